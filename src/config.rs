@@ -1,0 +1,190 @@
+//! Loading TOML configuration with errors that name the file, the key path
+//! and what was expected.
+
+use std::path::{Path, PathBuf};
+
+use serde::de::DeserializeOwned;
+
+/// A configuration error: which file, which key, what was wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {source}")]
+    Read {
+        /// The file.
+        file: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The file was read but a key is missing, unknown, of the wrong type or
+    /// out of range.
+    #[error("{file}: {key}: {message}")]
+    Invalid {
+        /// The file.
+        file: PathBuf,
+        /// The key path, dotted (`airframe.mass_kg`, `fleet[1].count`), or
+        /// `(document)` for a syntax error.
+        key: String,
+        /// What was expected.
+        message: String,
+    },
+}
+
+impl ConfigError {
+    /// An invalid-value error.
+    pub fn invalid(file: &Path, key: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::Invalid {
+            file: file.to_path_buf(),
+            key: key.into(),
+            message: message.into(),
+        }
+    }
+
+    /// The key path, when the error has one.
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            Self::Invalid { key, .. } => Some(key),
+            Self::Read { .. } => None,
+        }
+    }
+}
+
+/// Reads a file to a string.
+///
+/// # Errors
+/// [`ConfigError::Read`] naming the file.
+pub fn read_file(file: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(file).map_err(|source| ConfigError::Read {
+        file: file.to_path_buf(),
+        source,
+    })
+}
+
+/// Deserialises TOML `text` (that came from `file`) into `T`, tracking the
+/// key path of any error.
+///
+/// # Errors
+/// [`ConfigError::Invalid`] with the dotted key path and the message.
+pub fn parse_toml<T: DeserializeOwned>(file: &Path, text: &str) -> Result<T, ConfigError> {
+    let de = toml::Deserializer::parse(text).map_err(|e| syntax_error(file, text, &e))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let key = if path.is_empty() || path == "." {
+            "(document)".to_string()
+        } else {
+            path
+        };
+        let mut message = inner.message().to_string();
+        if let Some(span) = inner.span() {
+            message.push_str(&format!(" (line {})", line_of(text, span.start)));
+        }
+        ConfigError::invalid(file, key, message)
+    })
+}
+
+/// Deserialises a TOML value (an inline table, say) found at `key` in `file`.
+///
+/// # Errors
+/// [`ConfigError::Invalid`] with `key` prefixed to the inner key path.
+pub fn from_value<T: DeserializeOwned>(file: &Path, key: &str, value: toml::Value) -> Result<T, ConfigError> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let key = if path.is_empty() || path == "." {
+            key.to_string()
+        } else {
+            format!("{key}.{path}")
+        };
+        ConfigError::invalid(file, key, e.into_inner().message().to_string())
+    })
+}
+
+fn syntax_error(file: &Path, text: &str, e: &toml::de::Error) -> ConfigError {
+    let mut message = format!("invalid TOML: {}", e.message());
+    if let Some(span) = e.span() {
+        message.push_str(&format!(" (line {})", line_of(text, span.start)));
+    }
+    ConfigError::invalid(file, "(document)", message)
+}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].matches('\n').count() + 1
+}
+
+/// Collects range checks on values that parsed, naming the key of the first
+/// failure.
+pub struct Checker<'a> {
+    file: &'a Path,
+    prefix: String,
+}
+
+impl<'a> Checker<'a> {
+    /// A checker for keys under `prefix` (empty for the top level).
+    pub fn new(file: &'a Path, prefix: impl Into<String>) -> Self {
+        Self {
+            file,
+            prefix: prefix.into(),
+        }
+    }
+
+    fn key(&self, key: &str) -> String {
+        if self.prefix.is_empty() {
+            key.to_string()
+        } else {
+            format!("{}.{key}", self.prefix)
+        }
+    }
+
+    /// Fails unless `value` is finite and > 0.
+    ///
+    /// # Errors
+    /// [`ConfigError::Invalid`] naming the key.
+    pub fn positive(&self, key: &str, value: f64) -> Result<(), ConfigError> {
+        if value.is_finite() && value > 0.0 {
+            Ok(())
+        } else {
+            Err(self.fail(key, format!("expected a positive number, got {value}")))
+        }
+    }
+
+    /// Fails unless `value` is finite and ≥ 0.
+    ///
+    /// # Errors
+    /// [`ConfigError::Invalid`] naming the key.
+    pub fn non_negative(&self, key: &str, value: f64) -> Result<(), ConfigError> {
+        if value.is_finite() && value >= 0.0 {
+            Ok(())
+        } else {
+            Err(self.fail(key, format!("expected a number ≥ 0, got {value}")))
+        }
+    }
+
+    /// Fails unless `value` is finite and within `[lo, hi]`.
+    ///
+    /// # Errors
+    /// [`ConfigError::Invalid`] naming the key.
+    pub fn within(&self, key: &str, value: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+        if value.is_finite() && value >= lo && value <= hi {
+            Ok(())
+        } else {
+            Err(self.fail(key, format!("expected a number in [{lo}, {hi}], got {value}")))
+        }
+    }
+
+    /// Fails unless `value` is finite.
+    ///
+    /// # Errors
+    /// [`ConfigError::Invalid`] naming the key.
+    pub fn finite(&self, key: &str, value: f64) -> Result<(), ConfigError> {
+        if value.is_finite() {
+            Ok(())
+        } else {
+            Err(self.fail(key, format!("expected a finite number, got {value}")))
+        }
+    }
+
+    /// An error at `key` under this checker's prefix.
+    pub fn fail(&self, key: &str, message: impl Into<String>) -> ConfigError {
+        ConfigError::invalid(self.file, self.key(key), message)
+    }
+}

@@ -1,0 +1,349 @@
+//! The multirotor autopilot of section 3: cascaded SISO loops
+//! position → velocity → attitude → body rate → wrench, then the mixer.
+
+use serde::Deserialize;
+
+use crate::control::mixer::{Mixer, Wrench};
+use crate::control::pid::{Pid, PidGains};
+use crate::math::{Matrix3, Real, UnitQuaternion, Vector3, wrap_pi};
+use crate::model::RigidBodyState;
+use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, RotorCommand};
+
+/// Gains and limits of the multirotor autopilot (the `[control]` table of a
+/// multirotor params file). Every field has a default tuned for the x500.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct McGains {
+    /// Controller rate, Hz (typical 250; at most the physics rate).
+    pub rate_hz: Real,
+    /// Position error → velocity, 1/s (typical 0.95).
+    pub pos_p: Real,
+    /// Horizontal velocity P, (m/s²)/(m/s) (typical 4.0).
+    pub vel_xy_p: Real,
+    /// Horizontal velocity I, (m/s²)/m (typical 0.4).
+    pub vel_xy_i: Real,
+    /// Horizontal velocity D, s·(m/s²)/(m/s) (typical 0.2).
+    pub vel_xy_d: Real,
+    /// Vertical velocity P (typical 4.0).
+    pub vel_z_p: Real,
+    /// Vertical velocity I (typical 2.0).
+    pub vel_z_i: Real,
+    /// Vertical velocity D (typical 0.0).
+    pub vel_z_d: Real,
+    /// Roll and pitch attitude P, (rad/s)/rad (typical 6.5).
+    pub att_rp_p: Real,
+    /// Yaw attitude P, (rad/s)/rad (typical 2.8).
+    pub att_yaw_p: Real,
+    /// Roll and pitch rate P, (rad/s²)/(rad/s) (typical 20).
+    pub rate_rp_p: Real,
+    /// Roll and pitch rate I, (rad/s²)/rad (typical 10).
+    pub rate_rp_i: Real,
+    /// Roll and pitch rate D, (rad/s²)/(rad/s²) (typical 0.3).
+    pub rate_rp_d: Real,
+    /// Yaw rate P (typical 8).
+    pub rate_yaw_p: Real,
+    /// Yaw rate I (typical 2).
+    pub rate_yaw_i: Real,
+    /// Largest tilt from level, degrees (typical 35).
+    pub tilt_max_deg: Real,
+    /// Largest horizontal speed, m/s (typical 5).
+    pub speed_xy_max_mps: Real,
+    /// Largest climb rate, m/s (typical 3).
+    pub speed_up_max_mps: Real,
+    /// Largest descent rate, m/s (typical 1.5).
+    pub speed_down_max_mps: Real,
+    /// Largest horizontal acceleration command, m/s² (typical 5).
+    pub accel_xy_max_mps2: Real,
+    /// Largest roll and pitch rate command, deg/s (typical 220).
+    pub rate_rp_max_degps: Real,
+    /// Largest yaw rate command, deg/s (typical 200).
+    pub rate_yaw_max_degps: Real,
+    /// Descent speed when landing, m/s (typical 0.7).
+    pub land_speed_mps: Real,
+    /// Climb speed in takeoff, m/s (typical 1.5).
+    pub takeoff_speed_mps: Real,
+}
+
+impl Default for McGains {
+    fn default() -> Self {
+        Self {
+            rate_hz: 250.0,
+            pos_p: 0.95,
+            vel_xy_p: 4.0,
+            vel_xy_i: 0.4,
+            vel_xy_d: 0.2,
+            vel_z_p: 4.0,
+            vel_z_i: 2.0,
+            vel_z_d: 0.0,
+            att_rp_p: 6.5,
+            att_yaw_p: 2.8,
+            rate_rp_p: 20.0,
+            rate_rp_i: 10.0,
+            rate_rp_d: 0.3,
+            rate_yaw_p: 8.0,
+            rate_yaw_i: 2.0,
+            tilt_max_deg: 35.0,
+            speed_xy_max_mps: 5.0,
+            speed_up_max_mps: 3.0,
+            speed_down_max_mps: 1.5,
+            accel_xy_max_mps2: 5.0,
+            rate_rp_max_degps: 220.0,
+            rate_yaw_max_degps: 200.0,
+            land_speed_mps: 0.7,
+            takeoff_speed_mps: 1.5,
+        }
+    }
+}
+
+/// What the autopilot should track. Each NED axis takes a position (with
+/// the velocity as feed-forward if given), else a velocity, else it brakes
+/// to zero velocity. Yaw takes an angle, else a rate, else holds.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct McTarget {
+    /// Position per NED axis, m.
+    pub pos_ned_m: [Option<Real>; 3],
+    /// Velocity per NED axis, m/s.
+    pub vel_ned_mps: [Option<Real>; 3],
+    /// Yaw angle, rad.
+    pub yaw_rad: Option<Real>,
+    /// Yaw rate, rad/s (used when no yaw angle is given).
+    pub yaw_rate_radps: Option<Real>,
+    /// Tighter climb limit than the gains', m/s (for takeoff).
+    pub speed_up_max_mps: Option<Real>,
+    /// Tighter descent limit than the gains', m/s (for landing).
+    pub speed_down_max_mps: Option<Real>,
+    /// Tighter horizontal speed limit than the gains', m/s.
+    pub speed_xy_max_mps: Option<Real>,
+}
+
+/// The cascaded multirotor controller of one vehicle.
+#[derive(Debug, Clone)]
+pub struct MultirotorController {
+    /// Gains in force (changing them changes the flight at once).
+    pub gains: McGains,
+    mixer: Mixer,
+    n: usize,
+    mass_kg: Real,
+    gravity: Real,
+    inertia: Matrix3,
+    k_t: Real,
+    t_min: Real,
+    t_max: Real,
+    speed_min: Real,
+    speed_max: Real,
+    vel_pid: [Pid; 3],
+    rate_pid: [Pid; 3],
+    yaw_hold_rad: Option<Real>,
+    /// The last attitude setpoint, for telemetry.
+    pub att_sp: UnitQuaternion,
+    /// The last collective thrust, as a fraction of the maximum.
+    pub throttle: Real,
+}
+
+impl MultirotorController {
+    /// A controller for `model` with `gains`.
+    pub fn new(model: &MultirotorModel, gains: McGains) -> Self {
+        let mut c = Self {
+            gains,
+            mixer: Mixer::new(&model.rotors, model.thrust_coeff, model.torque_coeff),
+            n: model.rotor_count(),
+            mass_kg: model.body.mass_kg,
+            gravity: model.body.gravity_mps2,
+            inertia: model.body.inertia_kg_m2,
+            k_t: model.thrust_coeff,
+            t_min: model.thrust_coeff * model.speed_min_radps.powi(2),
+            t_max: model.thrust_coeff * model.speed_max_radps.powi(2),
+            speed_min: model.speed_min_radps,
+            speed_max: model.speed_max_radps,
+            vel_pid: [Pid::new(zero_gains()); 3],
+            rate_pid: [Pid::new(zero_gains()); 3],
+            yaw_hold_rad: None,
+            att_sp: UnitQuaternion::identity(),
+            throttle: 0.0,
+        };
+        c.set_gains(gains);
+        c
+    }
+
+    /// Replaces the gains, keeping the controller state.
+    pub fn set_gains(&mut self, g: McGains) {
+        self.gains = g;
+        let big = 1e9;
+        let xy = PidGains {
+            kp: g.vel_xy_p,
+            ki: g.vel_xy_i,
+            kd: g.vel_xy_d,
+            i_limit: g.accel_xy_max_mps2,
+            out_limit: big,
+        };
+        let z = PidGains {
+            kp: g.vel_z_p,
+            ki: g.vel_z_i,
+            kd: g.vel_z_d,
+            i_limit: 0.5 * self.gravity,
+            out_limit: big,
+        };
+        let rp = PidGains {
+            kp: g.rate_rp_p,
+            ki: g.rate_rp_i,
+            kd: g.rate_rp_d,
+            i_limit: 20.0,
+            out_limit: big,
+        };
+        let yaw = PidGains {
+            kp: g.rate_yaw_p,
+            ki: g.rate_yaw_i,
+            kd: 0.0,
+            i_limit: 5.0,
+            out_limit: big,
+        };
+        for (pid, gains) in self.vel_pid.iter_mut().zip([xy, xy, z]) {
+            pid.gains = gains;
+        }
+        for (pid, gains) in self.rate_pid.iter_mut().zip([rp, rp, yaw]) {
+            pid.gains = gains;
+        }
+    }
+
+    /// Clears integrators and held yaw (call while landed or disarmed).
+    pub fn reset(&mut self) {
+        self.vel_pid.iter_mut().for_each(Pid::reset);
+        self.rate_pid.iter_mut().for_each(Pid::reset);
+        self.yaw_hold_rad = None;
+    }
+
+    /// The controller period, s.
+    pub fn period_s(&self) -> Real {
+        1.0 / self.gains.rate_hz
+    }
+
+    /// Rotors at their armed idle speed.
+    pub fn idle(&self) -> RotorCommand {
+        let mut c = [0.0; MAX_ROTORS];
+        c[..self.n].iter_mut().for_each(|w| *w = self.speed_min);
+        RotorCommand(c)
+    }
+
+    /// One update of the whole cascade over `dt_s`.
+    pub fn update(&mut self, s: &RigidBodyState, target: &McTarget, dt_s: Real) -> RotorCommand {
+        let g = self.gains;
+        let att = s.attitude();
+        let vel = s.vel_ned_mps();
+        let pos = s.pos_ned_m;
+
+        // Position → velocity.
+        let mut vel_sp = Vector3::zeros();
+        for i in 0..3 {
+            let ff = target.vel_ned_mps[i].unwrap_or(0.0);
+            vel_sp[i] = match target.pos_ned_m[i] {
+                Some(p) => g.pos_p * (p - pos[i]) + ff,
+                None => ff,
+            };
+        }
+        let xy_max = target.speed_xy_max_mps.map_or(g.speed_xy_max_mps, |v| v.min(g.speed_xy_max_mps));
+        let xy = (vel_sp.x.hypot(vel_sp.y)).max(1e-12);
+        if xy > xy_max {
+            vel_sp.x *= xy_max / xy;
+            vel_sp.y *= xy_max / xy;
+        }
+        let up_max = target.speed_up_max_mps.map_or(g.speed_up_max_mps, |v| v.min(g.speed_up_max_mps));
+        let down_max = target.speed_down_max_mps.map_or(g.speed_down_max_mps, |v| v.min(g.speed_down_max_mps));
+        vel_sp.z = vel_sp.z.clamp(-up_max, down_max);
+
+        // Velocity → acceleration → thrust vector.
+        let mut acc_sp = Vector3::zeros();
+        for i in 0..3 {
+            acc_sp[i] = self.vel_pid[i].update(vel_sp[i], vel[i], 0.0, dt_s);
+        }
+        let axy = acc_sp.x.hypot(acc_sp.y).max(1e-12);
+        if axy > g.accel_xy_max_mps2 {
+            acc_sp.x *= g.accel_xy_max_mps2 / axy;
+            acc_sp.y *= g.accel_xy_max_mps2 / axy;
+        }
+        // Thrust in NED: m (a − g ẑ); keep at least 10 % of hover upwards.
+        let mut f = (acc_sp - Vector3::new(0.0, 0.0, self.gravity)) * self.mass_kg;
+        f.z = f.z.min(-0.1 * self.mass_kg * self.gravity);
+        let tilt_max = g.tilt_max_deg.to_radians();
+        let fxy = f.x.hypot(f.y);
+        let fxy_max = -f.z * tilt_max.tan();
+        if fxy > fxy_max {
+            f.x *= fxy_max / fxy;
+            f.y *= fxy_max / fxy;
+        }
+
+        // Desired attitude from the thrust direction and yaw.
+        let yaw_now = att.euler_angles().2;
+        let yaw_sp = match (target.yaw_rad, target.yaw_rate_radps) {
+            (Some(y), _) => {
+                self.yaw_hold_rad = Some(y);
+                y
+            }
+            (None, Some(r)) => {
+                let y = wrap_pi(self.yaw_hold_rad.unwrap_or(yaw_now) + r * dt_s);
+                self.yaw_hold_rad = Some(y);
+                y
+            }
+            (None, None) => *self.yaw_hold_rad.get_or_insert(yaw_now),
+        };
+        let z_b = -f.normalize();
+        let x_c = Vector3::new(yaw_sp.cos(), yaw_sp.sin(), 0.0);
+        let y_b = z_b.cross(&x_c).normalize();
+        let x_b = y_b.cross(&z_b);
+        let r_des = Matrix3::from_columns(&[x_b, y_b, z_b]);
+        let q_des = UnitQuaternion::from_matrix(&r_des);
+        self.att_sp = q_des;
+        let z_now = att * Vector3::z();
+        let thrust = (-f.dot(&z_now)).clamp(0.0, self.n as Real * self.t_max);
+        self.throttle = thrust / (self.n as Real * self.t_max);
+
+        // Attitude → rates.
+        let q_err = att.inverse() * q_des;
+        let sgn = if q_err.w < 0.0 { -1.0 } else { 1.0 };
+        let e = q_err.imag() * 2.0 * sgn;
+        let rp_max = g.rate_rp_max_degps.to_radians();
+        let yaw_max = g.rate_yaw_max_degps.to_radians();
+        let yaw_ff = if target.yaw_rad.is_none() {
+            target.yaw_rate_radps.unwrap_or(0.0)
+        } else {
+            0.0
+        };
+        let rate_sp = Vector3::new(
+            (g.att_rp_p * e.x).clamp(-rp_max, rp_max),
+            (g.att_rp_p * e.y).clamp(-rp_max, rp_max),
+            (g.att_yaw_p * e.z + yaw_ff).clamp(-yaw_max, yaw_max),
+        );
+
+        // Rates → moments.
+        let w = s.rates_frd_radps;
+        let mut ang_acc = Vector3::zeros();
+        for i in 0..3 {
+            ang_acc[i] = self.rate_pid[i].update(rate_sp[i], w[i], 0.0, dt_s);
+        }
+        let moment = self.inertia * ang_acc + w.cross(&(self.inertia * w));
+
+        // Mixer → rotor speeds.
+        let thrusts = self.mixer.mix(
+            &Wrench {
+                thrust_n: thrust,
+                moment_frd_nm: [moment.x, moment.y, moment.z],
+            },
+            self.t_min,
+            self.t_max,
+        );
+        let mut cmd = [0.0; MAX_ROTORS];
+        for i in 0..self.n {
+            cmd[i] = (thrusts[i].max(0.0) / self.k_t).sqrt().clamp(self.speed_min, self.speed_max);
+        }
+        RotorCommand(cmd)
+    }
+}
+
+fn zero_gains() -> PidGains {
+    PidGains {
+        kp: 0.0,
+        ki: 0.0,
+        kd: 0.0,
+        i_limit: 0.0,
+        out_limit: 0.0,
+    }
+}

@@ -1,0 +1,4 @@
+//! The environment the vehicles live in: geodesy now; atmosphere, wind and
+//! terrain as they are built.
+
+pub mod geodesy;

@@ -1,0 +1,185 @@
+//! Autopilot flavors: how modes are numbered and announced.
+
+use serde::Deserialize;
+
+use crate::link::dialect::MavAutopilot;
+use crate::vehicle::{FlightMode, VehicleKind};
+
+/// Which autopilot a vehicle pretends to be.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Flavor {
+    /// PX4: packed main/sub custom modes, NaN for unused params.
+    #[default]
+    Px4,
+    /// ArduPilot: mode numbers per vehicle kind.
+    Ardupilot,
+}
+
+/// PX4 main modes.
+mod px4 {
+    pub const MANUAL: u8 = 1;
+    pub const ALTCTL: u8 = 2;
+    pub const POSCTL: u8 = 3;
+    pub const AUTO: u8 = 4;
+    pub const OFFBOARD: u8 = 6;
+    pub const STABILIZED: u8 = 7;
+    pub const AUTO_READY: u8 = 1;
+    pub const AUTO_TAKEOFF: u8 = 2;
+    pub const AUTO_LOITER: u8 = 3;
+    pub const AUTO_MISSION: u8 = 4;
+    pub const AUTO_RTL: u8 = 5;
+    pub const AUTO_LAND: u8 = 6;
+}
+
+/// ArduCopter mode numbers.
+mod copter {
+    pub const STABILIZE: u32 = 0;
+    pub const ALT_HOLD: u32 = 2;
+    pub const AUTO: u32 = 3;
+    pub const GUIDED: u32 = 4;
+    pub const LOITER: u32 = 5;
+    pub const RTL: u32 = 6;
+    pub const LAND: u32 = 9;
+    pub const POSHOLD: u32 = 16;
+    pub const BRAKE: u32 = 17;
+}
+
+impl Flavor {
+    /// HEARTBEAT.autopilot.
+    pub fn autopilot(self) -> MavAutopilot {
+        match self {
+            Self::Px4 => MavAutopilot::MAV_AUTOPILOT_PX4,
+            Self::Ardupilot => MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+        }
+    }
+
+    /// HEARTBEAT.custom_mode of a mode.
+    pub fn custom_mode(self, kind: VehicleKind, mode: FlightMode) -> u32 {
+        match self {
+            Self::Px4 => {
+                let (main, sub) = match mode {
+                    FlightMode::Manual => (px4::MANUAL, 0),
+                    FlightMode::Stabilized => (px4::STABILIZED, 0),
+                    FlightMode::AltHold => (px4::ALTCTL, 0),
+                    FlightMode::PosHold => (px4::POSCTL, 0),
+                    FlightMode::Guided => (px4::OFFBOARD, 0),
+                    FlightMode::Mission => (px4::AUTO, px4::AUTO_MISSION),
+                    FlightMode::Takeoff => (px4::AUTO, px4::AUTO_TAKEOFF),
+                    FlightMode::Land => (px4::AUTO, px4::AUTO_LAND),
+                    FlightMode::ReturnToLaunch => (px4::AUTO, px4::AUTO_RTL),
+                    FlightMode::Hold => (px4::AUTO, px4::AUTO_LOITER),
+                };
+                (u32::from(main) << 16) | (u32::from(sub) << 24)
+            }
+            Self::Ardupilot => match kind {
+                VehicleKind::Multirotor => match mode {
+                    FlightMode::Manual | FlightMode::Stabilized => copter::STABILIZE,
+                    FlightMode::AltHold => copter::ALT_HOLD,
+                    FlightMode::PosHold => copter::LOITER,
+                    FlightMode::Guided | FlightMode::Takeoff => copter::GUIDED,
+                    FlightMode::Mission => copter::AUTO,
+                    FlightMode::Land => copter::LAND,
+                    FlightMode::ReturnToLaunch => copter::RTL,
+                    FlightMode::Hold => copter::BRAKE,
+                },
+            },
+        }
+    }
+
+    /// The mode a DO_SET_MODE asks for (PX4: p2 main, p3 sub; ArduPilot: p2
+    /// mode number), or None for a mode this flavor does not know.
+    pub fn decode_set_mode(self, kind: VehicleKind, p2: f32, p3: f32) -> Option<FlightMode> {
+        if !p2.is_finite() || p2 < 0.0 {
+            return None;
+        }
+        match self {
+            Self::Px4 => {
+                let main = p2 as u32;
+                let sub = if p3.is_finite() && p3 >= 0.0 { p3 as u32 } else { 0 };
+                Self::decode_px4(main, sub)
+            }
+            Self::Ardupilot => Self::decode_ardupilot(kind, p2 as u32),
+        }
+    }
+
+    /// The mode of a packed custom_mode word (SET_MODE), or None.
+    pub fn decode_custom_mode(self, kind: VehicleKind, custom_mode: u32) -> Option<FlightMode> {
+        match self {
+            Self::Px4 => Self::decode_px4((custom_mode >> 16) & 0xff, custom_mode >> 24),
+            Self::Ardupilot => Self::decode_ardupilot(kind, custom_mode),
+        }
+    }
+
+    fn decode_px4(main: u32, sub: u32) -> Option<FlightMode> {
+        let main = u8::try_from(main).ok()?;
+        let sub = u8::try_from(sub).ok()?;
+        Some(match (main, sub) {
+            (px4::MANUAL, _) => FlightMode::Manual,
+            (px4::ALTCTL, _) => FlightMode::AltHold,
+            (px4::POSCTL, _) => FlightMode::PosHold,
+            (px4::OFFBOARD, _) => FlightMode::Guided,
+            (px4::STABILIZED, _) => FlightMode::Stabilized,
+            (px4::AUTO, px4::AUTO_TAKEOFF) => FlightMode::Takeoff,
+            (px4::AUTO, px4::AUTO_LOITER | px4::AUTO_READY) => FlightMode::Hold,
+            (px4::AUTO, px4::AUTO_MISSION) => FlightMode::Mission,
+            (px4::AUTO, px4::AUTO_RTL) => FlightMode::ReturnToLaunch,
+            (px4::AUTO, px4::AUTO_LAND) => FlightMode::Land,
+            _ => return None,
+        })
+    }
+
+    fn decode_ardupilot(kind: VehicleKind, number: u32) -> Option<FlightMode> {
+        match kind {
+            VehicleKind::Multirotor => Some(match number {
+                copter::STABILIZE => FlightMode::Stabilized,
+                copter::ALT_HOLD => FlightMode::AltHold,
+                copter::AUTO => FlightMode::Mission,
+                copter::GUIDED => FlightMode::Guided,
+                copter::LOITER | copter::POSHOLD => FlightMode::PosHold,
+                copter::RTL => FlightMode::ReturnToLaunch,
+                copter::LAND => FlightMode::Land,
+                copter::BRAKE => FlightMode::Hold,
+                _ => return None,
+            }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn px4_custom_modes_match_the_table() {
+        let f = Flavor::Px4;
+        let k = VehicleKind::Multirotor;
+        assert_eq!(f.custom_mode(k, FlightMode::Hold), 50_593_792);
+        assert_eq!(f.custom_mode(k, FlightMode::Guided), 393_216);
+        assert_eq!(f.custom_mode(k, FlightMode::Land), 100_925_440);
+        assert_eq!(f.custom_mode(k, FlightMode::Takeoff), 33_816_576);
+        for m in [
+            FlightMode::Manual,
+            FlightMode::Stabilized,
+            FlightMode::AltHold,
+            FlightMode::PosHold,
+            FlightMode::Guided,
+            FlightMode::Mission,
+            FlightMode::Takeoff,
+            FlightMode::Land,
+            FlightMode::ReturnToLaunch,
+            FlightMode::Hold,
+        ] {
+            for f in [Flavor::Px4, Flavor::Ardupilot] {
+                let cm = f.custom_mode(k, m);
+                let back = f.decode_custom_mode(k, cm).expect("known");
+                if f == Flavor::Px4 || !matches!(m, FlightMode::Manual | FlightMode::Takeoff) {
+                    assert_eq!(back, m, "{f:?} {m:?}");
+                }
+            }
+        }
+        assert_eq!(f.decode_set_mode(k, 4.0, 3.0), Some(FlightMode::Hold));
+        assert_eq!(f.decode_set_mode(k, 9.0, 0.0), None);
+        assert_eq!(f.decode_set_mode(k, f32::NAN, 0.0), None);
+    }
+}

@@ -1,0 +1,173 @@
+//! The `mavswarm` command line: parses arguments, loads the scenario, binds
+//! the links and runs. All printing and process exit codes live here.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+
+use mavswarm::scenario::Scenario;
+use mavswarm::sim::{RunOptions, Runner};
+
+/// MAVLink software-in-the-loop emulator for heterogeneous drone fleets.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Cmd>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Cmd {
+    /// Run a fleet in real time (or accelerated with --speed).
+    Run(RunArgs),
+    /// Check a scenario and its params files, then exit.
+    Validate {
+        /// The scenario TOML.
+        scenario: PathBuf,
+    },
+}
+
+#[derive(Debug, Default, clap::Args)]
+struct RunArgs {
+    /// The scenario TOML (without it, the built-in default fleet, unless
+    /// --fleet is given).
+    scenario: Option<PathBuf>,
+    /// Add vehicles: PARAMS:COUNT, where PARAMS is a built-in airframe
+    /// (quad, hexa) or a params TOML path. Repeatable.
+    #[arg(long = "fleet", value_name = "PARAMS:COUNT")]
+    fleet: Vec<String>,
+    /// Stop after this many seconds of simulated time.
+    #[arg(long, value_name = "SECONDS")]
+    duration: Option<f64>,
+    /// Simulated seconds per wall-clock second (1 = real time).
+    #[arg(long, default_value_t = 1.0, value_name = "X")]
+    speed: f64,
+}
+
+fn load(args: &RunArgs) -> Result<Scenario, mavswarm::config::ConfigError> {
+    match &args.scenario {
+        Some(path) => Scenario::load_with_fleet(path, &args.fleet),
+        None if !args.fleet.is_empty() => Scenario::from_fleet_args(&args.fleet, std::path::Path::new(".")),
+        None => Ok(Scenario::default_fleet()),
+    }
+}
+
+async fn shutdown_signal() {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        match signal(SignalKind::terminate()) {
+            Ok(mut term) => {
+                tokio::select! {
+                    _ = tokio::signal::ctrl_c() => {}
+                    _ = term.recv() => {}
+                }
+            }
+            Err(_) => {
+                let _ = tokio::signal::ctrl_c().await;
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = tokio::signal::ctrl_c().await;
+    }
+}
+
+fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
+    if !(args.speed.is_finite() && args.speed > 0.0) {
+        eprintln!("mavswarm: --speed: expected a number > 0, got {}", args.speed);
+        return Ok(ExitCode::from(2));
+    }
+    if let Some(d) = args.duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        eprintln!("mavswarm: --duration: expected a number of seconds > 0, got {d}");
+        return Ok(ExitCode::from(2));
+    }
+    let scenario = match load(&args) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("mavswarm: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    let opts = RunOptions {
+        speed: args.speed,
+        duration_s: args.duration.or(scenario.duration_s),
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("starting the tokio runtime")?;
+    rt.block_on(async move {
+        let runner = Runner::bind(&scenario).context("binding the vehicle links")?;
+        let mut stdout = std::io::stdout().lock();
+        writeln!(
+            stdout,
+            "mavswarm {}: {} vehicles, physics {} Hz, speed {}",
+            env!("CARGO_PKG_VERSION"),
+            scenario.vehicles.len(),
+            scenario.physics_rate_hz,
+            opts.speed
+        )?;
+        for line in runner.describe() {
+            writeln!(stdout, "{line}")?;
+        }
+        writeln!(stdout, "ready")?;
+        stdout.flush()?;
+        drop(stdout);
+        let report = runner.run(opts, shutdown_signal()).await;
+        println!(
+            "stopped: {:.2} s simulated in {:.2} s wall (real-time factor {:.2}), {} datagrams in ({} malformed), {} out",
+            report.sim_time_s,
+            report.wall_time_s,
+            report.real_time_factor(),
+            report.rx_datagrams,
+            report.rx_malformed,
+            report.tx_datagrams
+        );
+        Ok(ExitCode::SUCCESS)
+    })
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => run(RunArgs::default_speed()),
+        Some(Cmd::Run(args)) => run(args),
+        Some(Cmd::Validate { scenario }) => match Scenario::load(&scenario) {
+            Ok(s) => {
+                println!("{}: ok, {} vehicles", scenario.display(), s.vehicles.len());
+                Ok(ExitCode::SUCCESS)
+            }
+            Err(e) => {
+                eprintln!("mavswarm: {e}");
+                Ok(ExitCode::from(2))
+            }
+        },
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("mavswarm: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+impl RunArgs {
+    fn default_speed() -> Self {
+        Self {
+            speed: 1.0,
+            ..Self::default()
+        }
+    }
+}

@@ -1,0 +1,10 @@
+//! Vehicle dynamics, pure: equations of motion as functions from state and
+//! input to the state derivative, and the fixed-step integrator that advances
+//! them. Nothing here knows about autopilots, modes or MAVLink.
+
+pub mod integrator;
+pub mod multirotor;
+pub mod rigid_body;
+
+pub use integrator::{Dynamics, OdeState, rk4_step};
+pub use rigid_body::{RigidBody, RigidBodyState};

@@ -1,0 +1,252 @@
+//! The multirotor params file (`params/quad.toml` and friends).
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::config::{Checker, ConfigError};
+use crate::control::mixer::Mixer;
+use crate::control::multirotor::McGains;
+use crate::math::{Matrix3, Real, Vector3};
+use crate::model::RigidBody;
+use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, Rotor};
+
+/// A multirotor airframe.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MultirotorParams {
+    /// Always `"multirotor"`.
+    pub kind: String,
+    /// A short name for the airframe (`x500`).
+    pub name: String,
+    /// Mass properties and drag.
+    pub airframe: Airframe,
+    /// Rotor layout and propulsion.
+    pub rotors: Rotors,
+    /// Autopilot gains and limits.
+    #[serde(default)]
+    pub control: McGains,
+}
+
+/// Mass, inertia and drag.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Airframe {
+    /// Take-off mass, kg.
+    pub mass_kg: Real,
+    /// Full inertia tensor about the centre of mass, body FRD, kg·m², rows.
+    pub inertia_kg_m2: [[Real; 3]; 3],
+    /// Linear drag per body axis, N per m/s of air-relative velocity.
+    pub drag_frd_n_per_mps: [Real; 3],
+}
+
+/// The rotor layout names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Layout {
+    /// Four rotors in an X, PX4 order: front-right CCW, back-left CCW,
+    /// front-left CW, back-right CW.
+    QuadX,
+    /// Four rotors in a +, PX4 order: right CCW, left CCW, front CW, back CW.
+    QuadPlus,
+    /// Six rotors in an X, PX4 order.
+    HexaX,
+    /// Positions and spins given in `positions_frd_m` and `spin_ccw`.
+    Custom,
+}
+
+/// Rotor layout and propulsion.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rotors {
+    /// The layout.
+    pub layout: Layout,
+    /// Distance from the centre of mass to each hub, m (not for `custom`).
+    pub arm_length_m: Option<Real>,
+    /// Hub positions, body FRD, m (only for `custom`).
+    pub positions_frd_m: Option<Vec<[Real; 3]>>,
+    /// Spin per rotor, true for counter-clockwise seen from above (only for
+    /// `custom`).
+    pub spin_ccw: Option<Vec<bool>>,
+    /// Thrust coefficient k_T: thrust = k_T ω², N/(rad/s)².
+    pub thrust_coeff_n_per_radps2: Real,
+    /// Drag-torque coefficient k_Q: torque = k_Q ω², N·m/(rad/s)².
+    pub torque_coeff_nm_per_radps2: Real,
+    /// Lowest rotor speed while armed (idle), rad/s.
+    pub speed_min_radps: Real,
+    /// Highest rotor speed, rad/s.
+    pub speed_max_radps: Real,
+    /// Motor time constant spinning up, s.
+    pub tau_up_s: Real,
+    /// Motor time constant spinning down, s.
+    pub tau_down_s: Real,
+}
+
+fn ring(n: usize, arm: Real, first_deg: Real, spins: &[Real], order: &[usize]) -> Vec<Rotor> {
+    // `order[k]` is the angular slot (clockwise from the nose, in steps of
+    // 360/n starting at `first_deg`) of rotor k.
+    order
+        .iter()
+        .zip(spins)
+        .map(|(&slot, &spin)| {
+            let a = (first_deg + 360.0 * slot as Real / n as Real).to_radians();
+            Rotor {
+                pos_frd_m: Vector3::new(arm * a.cos(), arm * a.sin(), 0.0),
+                spin,
+            }
+        })
+        .collect()
+}
+
+impl Rotors {
+    /// The rotors this layout describes.
+    pub fn rotors(&self) -> Vec<Rotor> {
+        let arm = self.arm_length_m.unwrap_or(0.0);
+        match self.layout {
+            // Slots clockwise from 45°: 0 FR, 1 BR, 2 BL, 3 FL.
+            Layout::QuadX => ring(4, arm, 45.0, &[1.0, 1.0, -1.0, -1.0], &[0, 2, 3, 1]),
+            // Slots clockwise from 0°: 0 F, 1 R, 2 B, 3 L.
+            Layout::QuadPlus => ring(4, arm, 0.0, &[1.0, 1.0, -1.0, -1.0], &[1, 3, 0, 2]),
+            // Slots clockwise from 30°: 0 30°, 1 90°, 2 150°, 3 210°, 4 270°, 5 330°.
+            Layout::HexaX => ring(6, arm, 30.0, &[-1.0, 1.0, -1.0, 1.0, 1.0, -1.0], &[1, 4, 5, 2, 0, 3]),
+            Layout::Custom => self
+                .positions_frd_m
+                .iter()
+                .flatten()
+                .zip(self.spin_ccw.iter().flatten())
+                .map(|(p, &ccw)| Rotor {
+                    pos_frd_m: Vector3::new(p[0], p[1], p[2]),
+                    spin: if ccw { 1.0 } else { -1.0 },
+                })
+                .collect(),
+        }
+    }
+}
+
+impl MultirotorParams {
+    /// Range and consistency checks, naming the key of the first failure.
+    ///
+    /// # Errors
+    /// [`ConfigError::Invalid`] naming `file` and the key under `prefix`.
+    pub fn validate(&self, file: &Path, prefix: &str) -> Result<(), ConfigError> {
+        let join = |k: &str| if prefix.is_empty() { k.to_string() } else { format!("{prefix}.{k}") };
+        let a = Checker::new(file, join("airframe"));
+        a.positive("mass_kg", self.airframe.mass_kg)?;
+        let i = self.inertia();
+        if !i.iter().all(|x| x.is_finite()) || (i - i.transpose()).abs().max() > 1e-12 {
+            return Err(a.fail("inertia_kg_m2", "expected a finite symmetric 3×3 matrix"));
+        }
+        if i.symmetric_eigenvalues().iter().any(|&e| e <= 0.0) {
+            return Err(a.fail("inertia_kg_m2", "expected a positive-definite matrix"));
+        }
+        for (k, d) in self.airframe.drag_frd_n_per_mps.iter().enumerate() {
+            a.non_negative(&format!("drag_frd_n_per_mps[{k}]"), *d)?;
+        }
+        let r = Checker::new(file, join("rotors"));
+        let rt = &self.rotors;
+        r.positive("thrust_coeff_n_per_radps2", rt.thrust_coeff_n_per_radps2)?;
+        r.positive("torque_coeff_nm_per_radps2", rt.torque_coeff_nm_per_radps2)?;
+        r.non_negative("speed_min_radps", rt.speed_min_radps)?;
+        r.positive("speed_max_radps", rt.speed_max_radps)?;
+        if rt.speed_min_radps >= rt.speed_max_radps {
+            return Err(r.fail("speed_min_radps", "expected less than speed_max_radps"));
+        }
+        r.positive("tau_up_s", rt.tau_up_s)?;
+        r.positive("tau_down_s", rt.tau_down_s)?;
+        match rt.layout {
+            Layout::Custom => {
+                let (Some(p), Some(s)) = (&rt.positions_frd_m, &rt.spin_ccw) else {
+                    return Err(r.fail("positions_frd_m", "layout \"custom\" needs positions_frd_m and spin_ccw"));
+                };
+                if p.len() != s.len() {
+                    return Err(r.fail("spin_ccw", format!("expected {} entries, one per rotor position", p.len())));
+                }
+                if p.len() < 4 || p.len() > MAX_ROTORS {
+                    return Err(r.fail("positions_frd_m", format!("expected 4 to {MAX_ROTORS} rotors, got {}", p.len())));
+                }
+                if p.iter().flatten().any(|x| !x.is_finite()) {
+                    return Err(r.fail("positions_frd_m", "expected finite numbers"));
+                }
+            }
+            _ => {
+                let Some(arm) = rt.arm_length_m else {
+                    return Err(r.fail("arm_length_m", "missing key: expected the arm length in m"));
+                };
+                r.positive("arm_length_m", arm)?;
+            }
+        }
+        if !Mixer::is_full_rank(&rt.rotors(), rt.thrust_coeff_n_per_radps2, rt.torque_coeff_nm_per_radps2) {
+            return Err(r.fail("layout", "the rotors cannot produce independent roll, pitch and yaw"));
+        }
+        let model = self.model();
+        let weight = model.body.mass_kg * model.body.gravity_mps2;
+        let t_max = model.rotor_count() as Real * rt.thrust_coeff_n_per_radps2 * rt.speed_max_radps.powi(2);
+        if t_max <= weight * 1.05 {
+            return Err(r.fail(
+                "speed_max_radps",
+                format!("maximum thrust {t_max:.2} N cannot lift the weight {weight:.2} N"),
+            ));
+        }
+        let c = Checker::new(file, join("control"));
+        let g = &self.control;
+        for (k, v) in [
+            ("rate_hz", g.rate_hz),
+            ("pos_p", g.pos_p),
+            ("vel_xy_p", g.vel_xy_p),
+            ("vel_z_p", g.vel_z_p),
+            ("att_rp_p", g.att_rp_p),
+            ("att_yaw_p", g.att_yaw_p),
+            ("rate_rp_p", g.rate_rp_p),
+            ("rate_yaw_p", g.rate_yaw_p),
+            ("speed_xy_max_mps", g.speed_xy_max_mps),
+            ("speed_up_max_mps", g.speed_up_max_mps),
+            ("speed_down_max_mps", g.speed_down_max_mps),
+            ("accel_xy_max_mps2", g.accel_xy_max_mps2),
+            ("rate_rp_max_degps", g.rate_rp_max_degps),
+            ("rate_yaw_max_degps", g.rate_yaw_max_degps),
+            ("land_speed_mps", g.land_speed_mps),
+            ("takeoff_speed_mps", g.takeoff_speed_mps),
+        ] {
+            c.positive(k, v)?;
+        }
+        for (k, v) in [
+            ("vel_xy_i", g.vel_xy_i),
+            ("vel_xy_d", g.vel_xy_d),
+            ("vel_z_i", g.vel_z_i),
+            ("vel_z_d", g.vel_z_d),
+            ("rate_rp_i", g.rate_rp_i),
+            ("rate_rp_d", g.rate_rp_d),
+            ("rate_yaw_i", g.rate_yaw_i),
+        ] {
+            c.non_negative(k, v)?;
+        }
+        c.within("tilt_max_deg", g.tilt_max_deg, 1.0, 89.0)?;
+        Ok(())
+    }
+
+    /// The inertia tensor.
+    pub fn inertia(&self) -> Matrix3 {
+        let m = self.airframe.inertia_kg_m2;
+        Matrix3::new(
+            m[0][0], m[0][1], m[0][2], //
+            m[1][0], m[1][1], m[1][2], //
+            m[2][0], m[2][1], m[2][2],
+        )
+    }
+
+    /// The dynamics model these params describe.
+    pub fn model(&self) -> MultirotorModel {
+        let d = self.airframe.drag_frd_n_per_mps;
+        MultirotorModel {
+            body: RigidBody::new(self.airframe.mass_kg, self.inertia()),
+            rotors: self.rotors.rotors(),
+            thrust_coeff: self.rotors.thrust_coeff_n_per_radps2,
+            torque_coeff: self.rotors.torque_coeff_nm_per_radps2,
+            speed_min_radps: self.rotors.speed_min_radps,
+            speed_max_radps: self.rotors.speed_max_radps,
+            tau_up_s: self.rotors.tau_up_s,
+            tau_down_s: self.rotors.tau_down_s,
+            drag_frd_n_per_mps: Vector3::new(d[0], d[1], d[2]),
+        }
+    }
+}

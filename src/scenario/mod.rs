@@ -1,0 +1,420 @@
+//! Scenario files: home, physics rate, links and the fleet, in any of the
+//! paper's three import modes (section 4.2): params written inline, one
+//! params file per vehicle, or a list of params files with a count each.
+//!
+//! ```toml
+//! [sim]
+//! physics_rate_hz = 250.0
+//!
+//! [home]
+//! lat_deg = 47.397742
+//! lon_deg = 8.545594
+//! alt_msl_m = 488.0
+//!
+//! [spawn]
+//! layout = "line"      # or "grid"
+//! spacing_m = 5.0
+//! start_alt_m = 5.0
+//!
+//! [[fleet]]
+//! params = "quad"      # a built-in name or a params file (relative to this file)
+//! count = 3
+//! ```
+
+use std::collections::HashSet;
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::config::{Checker, ConfigError, parse_toml, read_file};
+use crate::env::geodesy::GeoPoint;
+use crate::link::Flavor;
+use crate::math::{Real, Vector3};
+use crate::params::{self, VehicleParams};
+use crate::vehicle::{Agent, AgentConfig};
+use crate::world::World;
+
+/// The built-in default home: PX4 SITL's Zurich Irchel park.
+pub const DEFAULT_HOME: GeoPoint = GeoPoint {
+    lat_deg: 47.397742,
+    lon_deg: 8.545594,
+    alt_msl_m: 488.0,
+};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioFile {
+    #[serde(default)]
+    sim: SimSection,
+    home: Option<HomeSection>,
+    #[serde(default)]
+    spawn: SpawnSection,
+    #[serde(default)]
+    link: LinkSection,
+    fleet: Vec<FleetEntry>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct SimSection {
+    physics_rate_hz: Real,
+    duration_s: Option<Real>,
+}
+
+impl Default for SimSection {
+    fn default() -> Self {
+        Self {
+            physics_rate_hz: 250.0,
+            duration_s: None,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HomeSection {
+    lat_deg: Real,
+    lon_deg: Real,
+    alt_msl_m: Real,
+}
+
+/// How vehicles without explicit positions are placed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpawnLayout {
+    /// In a line towards east, `spacing_m` apart.
+    Line,
+    /// In a square grid, `spacing_m` apart, rows towards north.
+    Grid,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct SpawnSection {
+    layout: SpawnLayout,
+    spacing_m: Real,
+    start_alt_m: Real,
+}
+
+impl Default for SpawnSection {
+    fn default() -> Self {
+        Self {
+            layout: SpawnLayout::Line,
+            spacing_m: 5.0,
+            start_alt_m: 0.0,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct LinkSection {
+    bind: IpAddr,
+    first_sysid: u32,
+    gcs_local_port: u32,
+    gcs_remote: SocketAddr,
+    api_local_port: u32,
+    api_remote_ip: IpAddr,
+    api_remote_port: u32,
+}
+
+impl Default for LinkSection {
+    fn default() -> Self {
+        Self {
+            bind: IpAddr::V4(Ipv4Addr::LOCALHOST),
+            first_sysid: 1,
+            gcs_local_port: 18570,
+            gcs_remote: SocketAddr::new(IpAddr::V4(Ipv4Addr::LOCALHOST), 14550),
+            api_local_port: 14580,
+            api_remote_ip: IpAddr::V4(Ipv4Addr::LOCALHOST),
+            api_remote_port: 14540,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FleetEntry {
+    params: Option<String>,
+    inline: Option<toml::Value>,
+    #[serde(default = "one")]
+    count: u32,
+    #[serde(default)]
+    flavor: Flavor,
+    start_alt_m: Option<Real>,
+    positions_ned_m: Option<Vec<Vec<Real>>>,
+    heading_deg: Option<Real>,
+}
+
+fn one() -> u32 {
+    1
+}
+
+/// One link of a vehicle: where it listens and where it sends unasked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LinkPlan {
+    /// The local address the socket binds.
+    pub local: SocketAddr,
+    /// The fixed remote it streams to (peers that send to it are added).
+    pub remote: SocketAddr,
+}
+
+/// One vehicle of the expanded fleet.
+#[derive(Debug, Clone)]
+pub struct VehicleSpec {
+    /// Airframe params.
+    pub params: VehicleParams,
+    /// Autopilot flavor.
+    pub flavor: Flavor,
+    /// MAVLink system ID.
+    pub sysid: u8,
+    /// Agent settings (spawn position, timeouts…).
+    pub agent: AgentConfig,
+    /// The GCS link (QGroundControl, MAVProxy: 18570+i → 14550).
+    pub gcs: LinkPlan,
+    /// The API link (MAVSDK: 14580+i → 14540+i).
+    pub api: LinkPlan,
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Where it came from.
+    pub file: PathBuf,
+    /// Home: the origin of the NED frame, on the ground.
+    pub home: GeoPoint,
+    /// Physics rate, Hz.
+    pub physics_rate_hz: Real,
+    /// Stop after this much simulated time, s.
+    pub duration_s: Option<Real>,
+    /// The fleet, in system-ID order.
+    pub vehicles: Vec<VehicleSpec>,
+}
+
+struct Expanded {
+    params: VehicleParams,
+    flavor: Flavor,
+    start_alt_m: Real,
+    position: Option<(Real, Real)>,
+    heading_rad: Real,
+}
+
+impl Scenario {
+    /// Loads and validates a scenario file.
+    ///
+    /// # Errors
+    /// [`ConfigError`] naming the file (the scenario or a params file it
+    /// names) and the key.
+    pub fn load(file: &Path) -> Result<Self, ConfigError> {
+        let text = read_file(file)?;
+        Self::parse(file, &text, &[])
+    }
+
+    /// Loads a scenario and appends `--fleet PARAMS:COUNT` groups to it.
+    ///
+    /// # Errors
+    /// As [`Scenario::load`], plus a bad `--fleet` argument.
+    pub fn load_with_fleet(file: &Path, fleet_args: &[String]) -> Result<Self, ConfigError> {
+        let text = read_file(file)?;
+        Self::parse(file, &text, fleet_args)
+    }
+
+    /// A scenario of the default home with the given `PARAMS:COUNT` groups
+    /// (params names resolve against built-ins and `base_dir`).
+    ///
+    /// # Errors
+    /// A bad argument or params file.
+    pub fn from_fleet_args(fleet_args: &[String], base_dir: &Path) -> Result<Self, ConfigError> {
+        let file = base_dir.join("<command line>");
+        Self::parse(&file, "fleet = []\n", fleet_args)
+    }
+
+    /// The built-in default fleet of `cargo run`: three quadrotors.
+    pub fn default_fleet() -> Self {
+        Self::from_fleet_args(&["quad:3".to_string()], Path::new(".")).expect("built-in default fleet is valid")
+    }
+
+    fn parse(file: &Path, text: &str, fleet_args: &[String]) -> Result<Self, ConfigError> {
+        let raw: ScenarioFile = parse_toml(file, text)?;
+        let base = file.parent().unwrap_or(Path::new("."));
+        let chk = Checker::new(file, "sim");
+        chk.within("physics_rate_hz", raw.sim.physics_rate_hz, 50.0, 10_000.0)?;
+        if let Some(d) = raw.sim.duration_s {
+            chk.positive("duration_s", d)?;
+        }
+        let home = match &raw.home {
+            Some(h) => {
+                let c = Checker::new(file, "home");
+                c.within("lat_deg", h.lat_deg, -90.0, 90.0)?;
+                c.within("lon_deg", h.lon_deg, -180.0, 180.0)?;
+                c.within("alt_msl_m", h.alt_msl_m, -500.0, 10_000.0)?;
+                GeoPoint {
+                    lat_deg: h.lat_deg,
+                    lon_deg: h.lon_deg,
+                    alt_msl_m: h.alt_msl_m,
+                }
+            }
+            None => DEFAULT_HOME,
+        };
+        let sp = Checker::new(file, "spawn");
+        sp.positive("spacing_m", raw.spawn.spacing_m)?;
+        sp.within("start_alt_m", raw.spawn.start_alt_m, 0.0, 10_000.0)?;
+
+        let mut expanded = Vec::new();
+        for (i, entry) in raw.fleet.iter().enumerate() {
+            let key = format!("fleet[{i}]");
+            let c = Checker::new(file, key.clone());
+            let params = match (&entry.params, &entry.inline) {
+                (Some(name), None) => params::load(name, base)?,
+                (None, Some(v)) => params::from_toml_value(
+                    &params::Source {
+                        file: file.to_path_buf(),
+                        prefix: format!("{key}.inline"),
+                    },
+                    v.clone(),
+                )?,
+                _ => return Err(c.fail("params", "expected exactly one of `params` (a name or file) or `inline` (a table)")),
+            };
+            if entry.count == 0 {
+                return Err(c.fail("count", "expected at least 1"));
+            }
+            let start_alt = entry.start_alt_m.unwrap_or(raw.spawn.start_alt_m);
+            c.within("start_alt_m", start_alt, 0.0, 10_000.0)?;
+            let heading = entry.heading_deg.unwrap_or(0.0);
+            c.finite("heading_deg", heading)?;
+            if let Some(pos) = &entry.positions_ned_m {
+                if pos.len() != entry.count as usize {
+                    return Err(c.fail(
+                        "positions_ned_m",
+                        format!("expected {} positions (one per vehicle), got {}", entry.count, pos.len()),
+                    ));
+                }
+                for (k, p) in pos.iter().enumerate() {
+                    if p.len() != 2 || !p.iter().all(|x| x.is_finite()) {
+                        return Err(c.fail(&format!("positions_ned_m[{k}]"), "expected [north_m, east_m]"));
+                    }
+                }
+            }
+            for k in 0..entry.count as usize {
+                expanded.push(Expanded {
+                    params: params.clone(),
+                    flavor: entry.flavor,
+                    start_alt_m: start_alt,
+                    position: entry.positions_ned_m.as_ref().map(|p| (p[k][0], p[k][1])),
+                    heading_rad: heading.to_radians(),
+                });
+            }
+        }
+        for arg in fleet_args {
+            let bad = |m: &str| ConfigError::invalid(Path::new("--fleet"), arg.clone(), m.to_string());
+            let (name, count) = arg.rsplit_once(':').ok_or_else(|| bad("expected PARAMS:COUNT, for example quad:3"))?;
+            let count: u32 = count.parse().map_err(|_| bad("expected a whole number after the colon"))?;
+            if count == 0 {
+                return Err(bad("expected a count of at least 1"));
+            }
+            let params = params::load(name, Path::new("."))?;
+            for _ in 0..count {
+                expanded.push(Expanded {
+                    params: params.clone(),
+                    flavor: Flavor::Px4,
+                    start_alt_m: raw.spawn.start_alt_m,
+                    position: None,
+                    heading_rad: 0.0,
+                });
+            }
+        }
+        if expanded.is_empty() {
+            return Err(ConfigError::invalid(file, "fleet", "expected at least one vehicle"));
+        }
+        let n = expanded.len();
+        let link = &raw.link;
+        let lc = Checker::new(file, "link");
+        if link.first_sysid == 0 || link.first_sysid as usize + n - 1 > 255 {
+            return Err(lc.fail(
+                "first_sysid",
+                format!("{n} vehicles from system ID {} do not fit in 1..=255", link.first_sysid),
+            ));
+        }
+        let port = |base: u32, i: usize, key: &str| -> Result<u16, ConfigError> {
+            u16::try_from(base as usize + i)
+                .ok()
+                .filter(|p| *p > 0)
+                .ok_or_else(|| lc.fail(key, format!("port {} + {i} is outside 1..=65535", base)))
+        };
+        let cols = (n as Real).sqrt().ceil() as usize;
+        let mut vehicles = Vec::with_capacity(n);
+        let mut slot = 0usize;
+        for (i, e) in expanded.into_iter().enumerate() {
+            let (north, east) = e.position.unwrap_or_else(|| {
+                let s = raw.spawn.spacing_m;
+                let p = match raw.spawn.layout {
+                    SpawnLayout::Line => (0.0, slot as Real * s),
+                    SpawnLayout::Grid => ((slot / cols) as Real * s, (slot % cols) as Real * s),
+                };
+                slot += 1;
+                p
+            });
+            let agent = AgentConfig {
+                spawn_ned_m: Vector3::new(north, east, -e.start_alt_m),
+                spawn_yaw_rad: e.heading_rad,
+                guided_needs_stream: e.flavor == Flavor::Px4,
+                ..AgentConfig::default()
+            };
+            vehicles.push(VehicleSpec {
+                params: e.params,
+                flavor: e.flavor,
+                sysid: (link.first_sysid as usize + i) as u8,
+                agent,
+                gcs: LinkPlan {
+                    local: SocketAddr::new(link.bind, port(link.gcs_local_port, i, "gcs_local_port")?),
+                    remote: link.gcs_remote,
+                },
+                api: LinkPlan {
+                    local: SocketAddr::new(link.bind, port(link.api_local_port, i, "api_local_port")?),
+                    remote: SocketAddr::new(link.api_remote_ip, port(link.api_remote_port, i, "api_remote_port")?),
+                },
+            });
+        }
+        // No two sockets on one port, and no vehicle streaming into another's
+        // socket or into the GCS port by accident.
+        let mut locals = HashSet::new();
+        for v in &vehicles {
+            for l in [v.gcs.local, v.api.local] {
+                if !locals.insert(l.port()) {
+                    return Err(lc.fail("gcs_local_port", format!("local port {} is used twice in this fleet", l.port())));
+                }
+            }
+        }
+        for v in &vehicles {
+            if v.api.remote.port() == link.gcs_remote.port() || locals.contains(&v.api.remote.port()) {
+                return Err(lc.fail(
+                    "api_remote_port",
+                    format!(
+                        "vehicle {} would stream its API link to port {}, which the fleet uses for something else; \
+                         set link.api_remote_port so the {} API ports stay clear of the GCS port and local ports",
+                        v.sysid,
+                        v.api.remote.port(),
+                        n
+                    ),
+                ));
+            }
+            if locals.contains(&link.gcs_remote.port()) {
+                return Err(lc.fail("gcs_remote", "the GCS port is also a vehicle's local port"));
+            }
+        }
+        Ok(Self {
+            file: file.to_path_buf(),
+            home,
+            physics_rate_hz: raw.sim.physics_rate_hz,
+            duration_s: raw.sim.duration_s,
+            vehicles,
+        })
+    }
+
+    /// The world this scenario starts from.
+    pub fn build_world(&self) -> World {
+        let agents = self.vehicles.iter().map(|v| Agent::new(&v.params, v.agent.clone())).collect();
+        World::new(self.home, self.physics_rate_hz, agents)
+    }
+}

@@ -1,0 +1,93 @@
+//! Flavor-neutral commands, modes and setpoints.
+
+use crate::math::Real;
+
+/// A flight mode, independent of PX4 or ArduPilot numbering.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FlightMode {
+    /// Direct manual control (needs RC; refused without one).
+    Manual,
+    /// Attitude-stabilised manual control (needs RC; refused without one).
+    Stabilized,
+    /// Altitude hold.
+    AltHold,
+    /// Position hold (PX4 POSCTL, ArduPilot LOITER/POSHOLD).
+    PosHold,
+    /// External setpoints (PX4 OFFBOARD, ArduPilot GUIDED).
+    Guided,
+    /// Flying the uploaded mission.
+    Mission,
+    /// Climbing to the takeoff altitude.
+    Takeoff,
+    /// Descending to land, then disarming.
+    Land,
+    /// Returning to launch, then landing.
+    ReturnToLaunch,
+    /// Holding position (PX4 AUTO.LOITER, ArduPilot BRAKE/LOITER/HOLD).
+    Hold,
+}
+
+/// What an axis or yaw setpoint may hold.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Setpoint {
+    /// Position per NED axis, m (None: not controlled by position).
+    pub pos_ned_m: [Option<Real>; 3],
+    /// Velocity per NED axis, m/s (None: not given).
+    pub vel_ned_mps: [Option<Real>; 3],
+    /// Yaw, rad.
+    pub yaw_rad: Option<Real>,
+    /// Yaw rate, rad/s.
+    pub yaw_rate_radps: Option<Real>,
+}
+
+impl Setpoint {
+    /// True when every given value is finite.
+    pub fn is_finite(&self) -> bool {
+        self.pos_ned_m
+            .iter()
+            .chain(self.vel_ned_mps.iter())
+            .chain([self.yaw_rad, self.yaw_rate_radps].iter())
+            .flatten()
+            .all(|x| x.is_finite())
+    }
+}
+
+/// A command to a vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    /// Arm the motors.
+    Arm,
+    /// Disarm; in the air only when forced.
+    Disarm {
+        /// Disarm even in the air (MAVLink force value 21196).
+        force: bool,
+    },
+    /// Take off to an altitude above home (None: the vehicle's default).
+    Takeoff {
+        /// Altitude above home, m.
+        alt_rel_m: Option<Real>,
+    },
+    /// Land here.
+    Land,
+    /// Return to launch.
+    ReturnToLaunch,
+    /// Switch mode.
+    SetMode(FlightMode),
+    /// A guided/offboard setpoint.
+    Setpoint(Setpoint),
+}
+
+/// How a vehicle answered a command (maps to MAV_RESULT).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Done or started.
+    Accepted,
+    /// Not now, maybe later (for example OFFBOARD without a setpoint stream).
+    TemporarilyRejected,
+    /// Not in this state (for example takeoff while disarmed).
+    Denied,
+    /// This vehicle cannot do it at all.
+    Unsupported,
+    /// Tried and failed.
+    Failed,
+}

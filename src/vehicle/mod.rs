@@ -1,0 +1,26 @@
+//! The agent: one vehicle's params, model, autopilot and flavor-neutral mode
+//! logic. Commands come in as plain [`Command`] values (the link turns
+//! MAVLink into them) and are answered with an [`Outcome`].
+
+pub mod agent;
+pub mod command;
+pub mod multirotor;
+
+pub use agent::{Agent, AgentConfig, Event, LandedState};
+pub use command::{Command, FlightMode, Outcome, Setpoint};
+
+/// The kinds of vehicle the fleet may hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum VehicleKind {
+    /// A multirotor (RUAV).
+    Multirotor,
+}
+
+impl VehicleKind {
+    /// A lower-case name (`multirotor`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Multirotor => "multirotor",
+        }
+    }
+}

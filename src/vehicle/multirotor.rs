@@ -1,0 +1,150 @@
+//! The multirotor body of an agent: model, autopilot and the mode logic that
+//! turns the flight mode into an autopilot target.
+
+use crate::control::multirotor::{McTarget, MultirotorController};
+use crate::math::{Real, UnitQuaternion, Vector3};
+use crate::model::multirotor::{MAX_ROTORS, MultirotorEnv, MultirotorModel, MultirotorState, RotorCommand};
+use crate::params::MultirotorParams;
+use crate::vehicle::FlightMode;
+use crate::vehicle::agent::{AgentConfig, Core};
+
+/// A multirotor's model, state and autopilot.
+#[derive(Debug, Clone)]
+pub struct MultirotorBody {
+    /// The airframe.
+    pub model: MultirotorModel,
+    /// The integrated state.
+    pub state: MultirotorState,
+    /// The autopilot.
+    pub ctrl: MultirotorController,
+    /// The command computed at the last controller tick, applied from the
+    /// next physics tick on (zero-order hold with one tick of delay).
+    pub held_cmd: RotorCommand,
+    /// The environment the model sees.
+    pub env: MultirotorEnv,
+}
+
+impl MultirotorBody {
+    pub(crate) fn new(p: &MultirotorParams, _cfg: &AgentConfig) -> Self {
+        let model = p.model();
+        let ctrl = MultirotorController::new(&model, p.control);
+        Self {
+            model,
+            state: MultirotorState::default(),
+            ctrl,
+            held_cmd: RotorCommand::default(),
+            env: MultirotorEnv::default(),
+        }
+    }
+
+    /// Puts the body at `pos_ned_m` with heading `yaw_rad`, at rest; spinning
+    /// at hover when `flying`.
+    pub fn place(&mut self, pos_ned_m: Vector3, yaw_rad: Real, flying: bool) {
+        self.state = MultirotorState::default();
+        self.state.body.pos_ned_m = pos_ned_m;
+        self.state.body.set_attitude(UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_rad));
+        self.ctrl.reset();
+        let w = if flying { self.model.hover_speed_radps() } else { 0.0 };
+        let mut speeds = [0.0; MAX_ROTORS];
+        speeds[..self.model.rotor_count()].iter_mut().for_each(|s| *s = w);
+        self.state.rotor_speed_radps = speeds;
+        self.held_cmd = RotorCommand(speeds);
+    }
+
+    /// Collective throttle, 0..1.
+    pub fn throttle(&self) -> Real {
+        let max = self.model.rotor_count() as Real * self.model.thrust_coeff * self.model.speed_max_radps.powi(2);
+        self.model.total_thrust_n(&self.state.rotor_speed_radps) / max
+    }
+
+    fn target(&self, core: &mut Core) -> McTarget {
+        let pos = self.state.body.pos_ned_m;
+        let nav = core.nav;
+        let hold = |p: Vector3, yaw: Real| McTarget {
+            pos_ned_m: [Some(p.x), Some(p.y), Some(p.z)],
+            yaw_rad: Some(yaw),
+            ..McTarget::default()
+        };
+        match core.mode {
+            FlightMode::Takeoff => McTarget {
+                speed_up_max_mps: Some(self.ctrl.gains.takeoff_speed_mps),
+                ..hold(nav.takeoff_target_ned_m, nav.hold_yaw_rad)
+            },
+            FlightMode::Land => land_at(nav.hold_pos_ned_m, nav.hold_yaw_rad, self.ctrl.gains.land_speed_mps),
+            FlightMode::Guided => {
+                let sp = nav.setpoint;
+                McTarget {
+                    pos_ned_m: sp.pos_ned_m,
+                    vel_ned_mps: sp.vel_ned_mps,
+                    yaw_rad: sp.yaw_rad,
+                    yaw_rate_radps: sp.yaw_rate_radps,
+                    ..McTarget::default()
+                }
+            }
+            FlightMode::ReturnToLaunch => {
+                let home = nav.home_ned_m;
+                let rtl_z = (home.z - core.config.rtl_alt_m).min(nav.hold_pos_ned_m.z);
+                match nav.rtl_phase {
+                    0 => {
+                        if (pos.z - rtl_z).abs() < 0.5 {
+                            core.nav.rtl_phase = 1;
+                        }
+                        hold(Vector3::new(nav.hold_pos_ned_m.x, nav.hold_pos_ned_m.y, rtl_z), nav.hold_yaw_rad)
+                    }
+                    1 => {
+                        let target = Vector3::new(home.x, home.y, rtl_z);
+                        if (pos - target).xy().norm() < 1.0 {
+                            core.nav.rtl_phase = 2;
+                        }
+                        hold(target, nav.hold_yaw_rad)
+                    }
+                    _ => land_at(home, nav.hold_yaw_rad, self.ctrl.gains.land_speed_mps),
+                }
+            }
+            _ => hold(nav.hold_pos_ned_m, nav.hold_yaw_rad),
+        }
+    }
+
+    pub(crate) fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
+        let every = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
+        let apply = self.held_cmd;
+        if tick % every == 0 {
+            self.held_cmd = if core.armed {
+                let target = self.target(core);
+                let pos = self.state.body.pos_ned_m;
+                let wants_up = target.pos_ned_m[2].is_some_and(|z| z < pos.z - 0.1)
+                    || target.vel_ned_mps[2].is_some_and(|vz| vz < -0.1);
+                if core.landed && !wants_up {
+                    self.ctrl.reset();
+                    self.ctrl.throttle = 0.0;
+                    self.ctrl.idle()
+                } else {
+                    self.ctrl.update(&self.state.body, &target, every as Real * dt_s)
+                }
+            } else {
+                self.ctrl.reset();
+                RotorCommand::default()
+            };
+        }
+        let on_ground = self.model.step(&mut self.state, &apply, &self.env, dt_s, core.nav.home_ned_m.z);
+        core.set_landed(on_ground);
+        if core.mode == FlightMode::Takeoff {
+            let target = core.nav.takeoff_target_ned_m;
+            if (self.state.body.pos_ned_m.z - target.z).abs() < 0.3 {
+                core.nav.hold_pos_ned_m = target;
+                core.set_mode(FlightMode::Hold);
+                core.text(6, "Takeoff complete");
+            }
+        }
+    }
+}
+
+fn land_at(p: Vector3, yaw: Real, speed: Real) -> McTarget {
+    McTarget {
+        pos_ned_m: [Some(p.x), Some(p.y), None],
+        vel_ned_mps: [None, None, Some(speed)],
+        yaw_rad: Some(yaw),
+        speed_down_max_mps: Some(speed),
+        ..McTarget::default()
+    }
+}

@@ -1,0 +1,89 @@
+//! The world: the fleet, the home frame and the simulated time. One
+//! [`World::step`] advances every agent by one physics tick.
+
+use rayon::prelude::*;
+
+use crate::env::geodesy::{GeoPoint, LocalFrame};
+use crate::math::Real;
+use crate::vehicle::Agent;
+
+/// Fleets at least this large are stepped in parallel (results are identical
+/// to serial stepping: agents do not share state within a tick).
+pub const PARALLEL_THRESHOLD: usize = 64;
+
+/// The fleet and its environment.
+#[derive(Debug, Clone)]
+pub struct World {
+    frame: LocalFrame,
+    /// The agents, in system-ID order.
+    pub agents: Vec<Agent>,
+    dt_s: Real,
+    tick: u64,
+    parallel: bool,
+}
+
+impl World {
+    /// A world at `home` stepping at `physics_rate_hz`.
+    pub fn new(home: GeoPoint, physics_rate_hz: Real, agents: Vec<Agent>) -> Self {
+        Self {
+            frame: LocalFrame::new(home),
+            agents,
+            dt_s: 1.0 / physics_rate_hz,
+            tick: 0,
+            parallel: true,
+        }
+    }
+
+    /// Enables or disables parallel stepping of large fleets.
+    pub fn set_parallel(&mut self, parallel: bool) {
+        self.parallel = parallel;
+    }
+
+    /// The physics step, s.
+    pub fn dt_s(&self) -> Real {
+        self.dt_s
+    }
+
+    /// Physics ticks since the start.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// Simulated time since the start, s (exact multiple of the step).
+    pub fn time_s(&self) -> Real {
+        self.tick as Real * self.dt_s
+    }
+
+    /// The local NED frame at home.
+    pub fn frame(&self) -> &LocalFrame {
+        &self.frame
+    }
+
+    /// Advances every agent by one physics tick.
+    pub fn step(&mut self) {
+        let (dt, tick) = (self.dt_s, self.tick);
+        if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
+            self.agents.par_iter_mut().for_each(|a| a.step(dt, tick));
+        } else {
+            self.agents.iter_mut().for_each(|a| a.step(dt, tick));
+        }
+        self.tick += 1;
+    }
+
+    /// A hash of every agent's full state, for determinism checks.
+    pub fn state_hash(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        self.tick.hash(&mut h);
+        for a in &self.agents {
+            for v in a.pos_ned_m().iter().chain(a.vel_ned_mps().iter()).chain(a.rates_frd_radps().iter()) {
+                v.to_bits().hash(&mut h);
+            }
+            for v in a.attitude().coords.iter() {
+                v.to_bits().hash(&mut h);
+            }
+            a.armed().hash(&mut h);
+        }
+        h.finish()
+    }
+}

@@ -1,0 +1,146 @@
+//! Autopilot and mixer tests: the step-response spec of the multirotor
+//! cascade, takeoff and landing, and the mixer's round trip.
+
+use mavswarm::control::mixer::{Mixer, Wrench};
+use mavswarm::model::multirotor::MAX_ROTORS;
+use mavswarm::scenario::Scenario;
+use mavswarm::vehicle::{Command, FlightMode, LandedState, Setpoint};
+use mavswarm::world::World;
+
+fn world_of(fleet: &str) -> World {
+    Scenario::from_fleet_args(&[fleet.to_string()], std::path::Path::new("."))
+        .expect("built-in fleet")
+        .build_world()
+}
+
+fn run_for(world: &mut World, seconds: f64) {
+    let n = (seconds / world.dt_s()).round() as usize;
+    for _ in 0..n {
+        world.step();
+    }
+}
+
+fn takeoff(world: &mut World, alt: f64) {
+    let a = &mut world.agents[0];
+    assert_eq!(a.command(Command::Arm), mavswarm::vehicle::Outcome::Accepted);
+    assert_eq!(a.command(Command::Takeoff { alt_rel_m: Some(alt) }), mavswarm::vehicle::Outcome::Accepted);
+    run_for(world, 12.0);
+    let z = world.agents[0].pos_ned_m().z;
+    assert!((z + alt).abs() < 0.3, "takeoff altitude {z}");
+}
+
+/// Streams a position setpoint (as a client would, 20 Hz) for `seconds`,
+/// recording the north position at each tick.
+fn fly_setpoint(world: &mut World, sp: Setpoint, seconds: f64) -> Vec<(f64, f64, f64)> {
+    let mut trace = Vec::new();
+    let n = (seconds / world.dt_s()).round() as usize;
+    let every = (0.05 / world.dt_s()).round() as usize;
+    for k in 0..n {
+        if k % every == 0 {
+            world.agents[0].command(Command::Setpoint(sp));
+            if k == 0 {
+                assert_eq!(
+                    world.agents[0].command(Command::SetMode(FlightMode::Guided)),
+                    mavswarm::vehicle::Outcome::Accepted
+                );
+            }
+        }
+        world.step();
+        let p = world.agents[0].pos_ned_m();
+        trace.push((world.time_s(), p.x, world.agents[0].vel_ned_mps().norm()));
+    }
+    trace
+}
+
+fn hold_at(n: f64, e: f64, d: f64) -> Setpoint {
+    Setpoint {
+        pos_ned_m: [Some(n), Some(e), Some(d)],
+        yaw_rad: Some(0.0),
+        ..Setpoint::default()
+    }
+}
+
+#[test]
+fn step_of_10_m_settles_within_half_a_metre_in_10_s_with_little_overshoot() {
+    for fleet in ["quad:1", "hexa:1"] {
+        let mut w = world_of(fleet);
+        takeoff(&mut w, 5.0);
+        let trace = fly_setpoint(&mut w, hold_at(10.0, 0.0, -5.0), 20.0);
+        let t0 = trace[0].0;
+        let max_north = trace.iter().map(|s| s.1).fold(f64::MIN, f64::max);
+        let overshoot = (max_north - 10.0).max(0.0) / 10.0;
+        // Settling: the last time the error was above 0.5 m.
+        let last_out = trace.iter().filter(|s| (s.1 - 10.0).abs() > 0.5).map(|s| s.0).fold(t0, f64::max);
+        let settle = last_out - t0;
+        println!("{fleet}: settle {settle:.2} s, overshoot {:.1} %", overshoot * 100.0);
+        assert!(settle < 10.0, "{fleet}: settled after {settle:.2} s (limit 10 s)");
+        assert!(overshoot < 0.20, "{fleet}: overshoot {:.1} % (limit 20 %)", overshoot * 100.0);
+        let end = w.agents[0].pos_ned_m();
+        assert!((end.z + 5.0).abs() < 0.2, "{fleet}: altitude held {end}");
+    }
+}
+
+#[test]
+fn land_descends_and_disarms_on_the_ground() {
+    let mut w = world_of("quad:1");
+    takeoff(&mut w, 5.0);
+    assert_eq!(w.agents[0].command(Command::Land), mavswarm::vehicle::Outcome::Accepted);
+    run_for(&mut w, 15.0);
+    let a = &w.agents[0];
+    assert_eq!(a.landed_state(), LandedState::OnGround);
+    assert!(!a.armed(), "disarmed after touchdown");
+    assert!(a.pos_ned_m().z.abs() < 1e-9, "resting on the ground: {}", a.pos_ned_m());
+}
+
+#[test]
+fn vehicle_on_the_ground_never_sinks_and_rests_when_disarmed() {
+    let mut w = world_of("quad:1");
+    run_for(&mut w, 3.0);
+    let a = &w.agents[0];
+    assert_eq!(a.pos_ned_m().z, 0.0);
+    assert_eq!(a.landed_state(), LandedState::OnGround);
+}
+
+#[test]
+fn mixer_round_trips_a_wrench() {
+    let s = Scenario::from_fleet_args(&["hexa:1".to_string(), "quad:1".to_string()], std::path::Path::new(".")).unwrap();
+    for v in &s.vehicles {
+        let mavswarm::params::VehicleParams::Multirotor(p) = &v.params;
+        let m = p.model();
+        let mixer = Mixer::new(&m.rotors, m.thrust_coeff, m.torque_coeff);
+        let w = Wrench {
+            thrust_n: 22.0,
+            moment_frd_nm: [0.3, -0.2, 0.05],
+        };
+        let t = mixer.mix_unlimited(&w);
+        let back = mixer.wrench_of(&t);
+        assert!((back.thrust_n - w.thrust_n).abs() < 1e-9);
+        for k in 0..3 {
+            assert!((back.moment_frd_nm[k] - w.moment_frd_nm[k]).abs() < 1e-9, "{back:?}");
+        }
+        // The limited mixer gives the same when nothing saturates.
+        let tl = mixer.mix(&w, 0.0, 100.0);
+        for i in 0..MAX_ROTORS {
+            assert!((tl[i] - t[i]).abs() < 1e-9);
+        }
+    }
+}
+
+#[test]
+fn mixer_keeps_roll_and_pitch_when_saturated() {
+    let s = Scenario::from_fleet_args(&["quad:1".to_string()], std::path::Path::new(".")).unwrap();
+    let mavswarm::params::VehicleParams::Multirotor(p) = &s.vehicles[0].params;
+    let m = p.model();
+    let mixer = Mixer::new(&m.rotors, m.thrust_coeff, m.torque_coeff);
+    let t_max = m.thrust_coeff * m.speed_max_radps.powi(2);
+    // Near full collective with a roll demand and a large yaw demand.
+    let w = Wrench {
+        thrust_n: 4.0 * t_max * 0.95,
+        moment_frd_nm: [0.5, 0.0, 0.3],
+    };
+    let t = mixer.mix(&w, 0.0, t_max);
+    let got = mixer.wrench_of(&t);
+    assert!((got.moment_frd_nm[0] - 0.5).abs() < 1e-9, "roll kept: {got:?}");
+    assert!(got.moment_frd_nm[2].abs() < 0.3, "yaw reduced: {got:?}");
+    assert!(t[..4].iter().all(|&x| x <= t_max + 1e-9 && x >= -1e-9));
+}
