@@ -87,7 +87,11 @@ pub fn parse_toml<T: DeserializeOwned>(file: &Path, text: &str) -> Result<T, Con
 ///
 /// # Errors
 /// [`ConfigError::Invalid`] with `key` prefixed to the inner key path.
-pub fn from_value<T: DeserializeOwned>(file: &Path, key: &str, value: toml::Value) -> Result<T, ConfigError> {
+pub fn from_value<T: DeserializeOwned>(
+    file: &Path,
+    key: &str,
+    value: toml::Value,
+) -> Result<T, ConfigError> {
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
         let key = if path.is_empty() || path == "." {
@@ -167,7 +171,10 @@ impl<'a> Checker<'a> {
         if value.is_finite() && value >= lo && value <= hi {
             Ok(())
         } else {
-            Err(self.fail(key, format!("expected a number in [{lo}, {hi}], got {value}")))
+            Err(self.fail(
+                key,
+                format!("expected a number in [{lo}, {hi}], got {value}"),
+            ))
         }
     }
 

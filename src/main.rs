@@ -50,7 +50,9 @@ struct RunArgs {
 fn load(args: &RunArgs) -> Result<Scenario, mavswarm::config::ConfigError> {
     match &args.scenario {
         Some(path) => Scenario::load_with_fleet(path, &args.fleet),
-        None if !args.fleet.is_empty() => Scenario::from_fleet_args(&args.fleet, std::path::Path::new(".")),
+        None if !args.fleet.is_empty() => {
+            Scenario::from_fleet_args(&args.fleet, std::path::Path::new("."))
+        }
         None => Ok(Scenario::default_fleet()),
     }
 }
@@ -79,7 +81,10 @@ async fn shutdown_signal() {
 
 fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     if !(args.speed.is_finite() && args.speed > 0.0) {
-        eprintln!("mavswarm: --speed: expected a number > 0, got {}", args.speed);
+        eprintln!(
+            "mavswarm: --speed: expected a number > 0, got {}",
+            args.speed
+        );
         return Ok(ExitCode::from(2));
     }
     if let Some(d) = args.duration

@@ -76,7 +76,12 @@ impl World {
         let mut h = std::collections::hash_map::DefaultHasher::new();
         self.tick.hash(&mut h);
         for a in &self.agents {
-            for v in a.pos_ned_m().iter().chain(a.vel_ned_mps().iter()).chain(a.rates_frd_radps().iter()) {
+            for v in a
+                .pos_ned_m()
+                .iter()
+                .chain(a.vel_ned_mps().iter())
+                .chain(a.rates_frd_radps().iter())
+            {
                 v.to_bits().hash(&mut h);
             }
             for v in a.attitude().coords.iter() {

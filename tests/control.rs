@@ -22,8 +22,16 @@ fn run_for(world: &mut World, seconds: f64) {
 
 fn takeoff(world: &mut World, alt: f64) {
     let a = &mut world.agents[0];
-    assert_eq!(a.command(Command::Arm), mavswarm::vehicle::Outcome::Accepted);
-    assert_eq!(a.command(Command::Takeoff { alt_rel_m: Some(alt) }), mavswarm::vehicle::Outcome::Accepted);
+    assert_eq!(
+        a.command(Command::Arm),
+        mavswarm::vehicle::Outcome::Accepted
+    );
+    assert_eq!(
+        a.command(Command::Takeoff {
+            alt_rel_m: Some(alt)
+        }),
+        mavswarm::vehicle::Outcome::Accepted
+    );
     run_for(world, 12.0);
     let z = world.agents[0].pos_ned_m().z;
     assert!((z + alt).abs() < 0.3, "takeoff altitude {z}");
@@ -70,11 +78,25 @@ fn step_of_10_m_settles_within_half_a_metre_in_10_s_with_little_overshoot() {
         let max_north = trace.iter().map(|s| s.1).fold(f64::MIN, f64::max);
         let overshoot = (max_north - 10.0).max(0.0) / 10.0;
         // Settling: the last time the error was above 0.5 m.
-        let last_out = trace.iter().filter(|s| (s.1 - 10.0).abs() > 0.5).map(|s| s.0).fold(t0, f64::max);
+        let last_out = trace
+            .iter()
+            .filter(|s| (s.1 - 10.0).abs() > 0.5)
+            .map(|s| s.0)
+            .fold(t0, f64::max);
         let settle = last_out - t0;
-        println!("{fleet}: settle {settle:.2} s, overshoot {:.1} %", overshoot * 100.0);
-        assert!(settle < 10.0, "{fleet}: settled after {settle:.2} s (limit 10 s)");
-        assert!(overshoot < 0.20, "{fleet}: overshoot {:.1} % (limit 20 %)", overshoot * 100.0);
+        println!(
+            "{fleet}: settle {settle:.2} s, overshoot {:.1} %",
+            overshoot * 100.0
+        );
+        assert!(
+            settle < 10.0,
+            "{fleet}: settled after {settle:.2} s (limit 10 s)"
+        );
+        assert!(
+            overshoot < 0.20,
+            "{fleet}: overshoot {:.1} % (limit 20 %)",
+            overshoot * 100.0
+        );
         let end = w.agents[0].pos_ned_m();
         assert!((end.z + 5.0).abs() < 0.2, "{fleet}: altitude held {end}");
     }
@@ -84,12 +106,19 @@ fn step_of_10_m_settles_within_half_a_metre_in_10_s_with_little_overshoot() {
 fn land_descends_and_disarms_on_the_ground() {
     let mut w = world_of("quad:1");
     takeoff(&mut w, 5.0);
-    assert_eq!(w.agents[0].command(Command::Land), mavswarm::vehicle::Outcome::Accepted);
+    assert_eq!(
+        w.agents[0].command(Command::Land),
+        mavswarm::vehicle::Outcome::Accepted
+    );
     run_for(&mut w, 15.0);
     let a = &w.agents[0];
     assert_eq!(a.landed_state(), LandedState::OnGround);
     assert!(!a.armed(), "disarmed after touchdown");
-    assert!(a.pos_ned_m().z.abs() < 1e-9, "resting on the ground: {}", a.pos_ned_m());
+    assert!(
+        a.pos_ned_m().z.abs() < 1e-9,
+        "resting on the ground: {}",
+        a.pos_ned_m()
+    );
 }
 
 #[test]
@@ -103,7 +132,11 @@ fn vehicle_on_the_ground_never_sinks_and_rests_when_disarmed() {
 
 #[test]
 fn mixer_round_trips_a_wrench() {
-    let s = Scenario::from_fleet_args(&["hexa:1".to_string(), "quad:1".to_string()], std::path::Path::new(".")).unwrap();
+    let s = Scenario::from_fleet_args(
+        &["hexa:1".to_string(), "quad:1".to_string()],
+        std::path::Path::new("."),
+    )
+    .unwrap();
     for v in &s.vehicles {
         let mavswarm::params::VehicleParams::Multirotor(p) = &v.params;
         let m = p.model();
@@ -116,7 +149,10 @@ fn mixer_round_trips_a_wrench() {
         let back = mixer.wrench_of(&t);
         assert!((back.thrust_n - w.thrust_n).abs() < 1e-9);
         for k in 0..3 {
-            assert!((back.moment_frd_nm[k] - w.moment_frd_nm[k]).abs() < 1e-9, "{back:?}");
+            assert!(
+                (back.moment_frd_nm[k] - w.moment_frd_nm[k]).abs() < 1e-9,
+                "{back:?}"
+            );
         }
         // The limited mixer gives the same when nothing saturates.
         let tl = mixer.mix(&w, 0.0, 100.0);
@@ -140,7 +176,10 @@ fn mixer_keeps_roll_and_pitch_when_saturated() {
     };
     let t = mixer.mix(&w, 0.0, t_max);
     let got = mixer.wrench_of(&t);
-    assert!((got.moment_frd_nm[0] - 0.5).abs() < 1e-9, "roll kept: {got:?}");
+    assert!(
+        (got.moment_frd_nm[0] - 0.5).abs() < 1e-9,
+        "roll kept: {got:?}"
+    );
     assert!(got.moment_frd_nm[2].abs() < 0.3, "yaw reduced: {got:?}");
     assert!(t[..4].iter().all(|&x| x <= t_max + 1e-9 && x >= -1e-9));
 }

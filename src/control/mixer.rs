@@ -45,7 +45,10 @@ impl Mixer {
             a[(2, i)] = r.pos_frd_m.x;
             a[(3, i)] = r.spin * k_q / k_t;
         }
-        let p = a.clone().pseudo_inverse(1e-12).expect("allocation matrix pseudo-inverse");
+        let p = a
+            .clone()
+            .pseudo_inverse(1e-12)
+            .expect("allocation matrix pseudo-inverse");
         let mut alloc = [[0.0; MAX_ROTORS]; 4];
         let mut pinv = [[0.0; 4]; MAX_ROTORS];
         for i in 0..n {
@@ -146,5 +149,7 @@ impl Mixer {
 
 fn min_max(x: &[Real]) -> (Real, Real) {
     x.iter()
-        .fold((Real::INFINITY, Real::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
+        .fold((Real::INFINITY, Real::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        })
 }

@@ -240,14 +240,20 @@ impl MultirotorController {
                 None => ff,
             };
         }
-        let xy_max = target.speed_xy_max_mps.map_or(g.speed_xy_max_mps, |v| v.min(g.speed_xy_max_mps));
+        let xy_max = target
+            .speed_xy_max_mps
+            .map_or(g.speed_xy_max_mps, |v| v.min(g.speed_xy_max_mps));
         let xy = (vel_sp.x.hypot(vel_sp.y)).max(1e-12);
         if xy > xy_max {
             vel_sp.x *= xy_max / xy;
             vel_sp.y *= xy_max / xy;
         }
-        let up_max = target.speed_up_max_mps.map_or(g.speed_up_max_mps, |v| v.min(g.speed_up_max_mps));
-        let down_max = target.speed_down_max_mps.map_or(g.speed_down_max_mps, |v| v.min(g.speed_down_max_mps));
+        let up_max = target
+            .speed_up_max_mps
+            .map_or(g.speed_up_max_mps, |v| v.min(g.speed_up_max_mps));
+        let down_max = target
+            .speed_down_max_mps
+            .map_or(g.speed_down_max_mps, |v| v.min(g.speed_down_max_mps));
         vel_sp.z = vel_sp.z.clamp(-up_max, down_max);
 
         // Velocity → acceleration → thrust vector.
@@ -332,7 +338,9 @@ impl MultirotorController {
         );
         let mut cmd = [0.0; MAX_ROTORS];
         for i in 0..self.n {
-            cmd[i] = (thrusts[i].max(0.0) / self.k_t).sqrt().clamp(self.speed_min, self.speed_max);
+            cmd[i] = (thrusts[i].max(0.0) / self.k_t)
+                .sqrt()
+                .clamp(self.speed_min, self.speed_max);
         }
         RotorCommand(cmd)
     }

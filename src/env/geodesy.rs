@@ -65,9 +65,15 @@ impl LocalFrame {
         let (lat, lon) = (origin.lat_deg.to_radians(), origin.lon_deg.to_radians());
         let (sl, cl, so, co) = (lat.sin(), lat.cos(), lon.sin(), lon.cos());
         let r_ned_ecef = Matrix3::new(
-            -sl * co, -sl * so, cl, //
-            -so, co, 0.0, //
-            -cl * co, -cl * so, -sl,
+            -sl * co,
+            -sl * so,
+            cl, //
+            -so,
+            co,
+            0.0, //
+            -cl * co,
+            -cl * so,
+            -sl,
         );
         Self {
             origin,

@@ -14,7 +14,9 @@ use crate::link::AUTOPILOT_COMPID;
 use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
 use crate::math::{Real, Vector3, wrap_pi};
-use crate::vehicle::{Agent, Command, Event, FlightMode, LandedState, Outcome, Setpoint, VehicleKind};
+use crate::vehicle::{
+    Agent, Command, Event, FlightMode, LandedState, Outcome, Setpoint, VehicleKind,
+};
 
 /// Which of a vehicle's links a message goes out on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -92,7 +94,9 @@ pub struct Endpoint {
 
 /// The SYS_STATUS sensor bits of a healthy vehicle.
 fn healthy_sensors() -> MavSysStatusSensor {
-    MavSysStatusSensor::from_bits_truncate(1 | 2 | 4 | 8 | 32 | 0x0010_0000 | 0x0020_0000 | 0x0200_0000 | 0x1000_0000)
+    MavSysStatusSensor::from_bits_truncate(
+        1 | 2 | 4 | 8 | 32 | 0x0010_0000 | 0x0020_0000 | 0x0200_0000 | 0x1000_0000,
+    )
 }
 
 impl Endpoint {
@@ -122,14 +126,25 @@ impl Endpoint {
     /// True when a message with these targets is for this vehicle.
     pub fn is_for_us(&self, msg: &MavMessage) -> bool {
         use mavlink::Message;
-        let sys_ok = msg.target_system_id().is_none_or(|t| t == 0 || t == self.sysid);
-        let comp_ok = msg.target_component_id().is_none_or(|c| c == 0 || c == AUTOPILOT_COMPID);
+        let sys_ok = msg
+            .target_system_id()
+            .is_none_or(|t| t == 0 || t == self.sysid);
+        let comp_ok = msg
+            .target_component_id()
+            .is_none_or(|c| c == 0 || c == AUTOPILOT_COMPID);
         sys_ok && comp_ok
     }
 
     /// Handles one inbound message that arrived on link `link`, pushing
     /// replies to `out`.
-    pub fn handle(&mut self, agent: &mut Agent, header: &MavHeader, msg: &MavMessage, link: usize, out: &mut Vec<(LinkSel, MavMessage)>) {
+    pub fn handle(
+        &mut self,
+        agent: &mut Agent,
+        header: &MavHeader,
+        msg: &MavMessage,
+        link: usize,
+        out: &mut Vec<(LinkSel, MavMessage)>,
+    ) {
         if !self.is_for_us(msg) {
             self.stats.not_for_us += 1;
             return;
@@ -138,19 +153,29 @@ impl Endpoint {
         let reply = LinkSel::Only(link);
         match msg {
             MavMessage::COMMAND_LONG(c) => {
-                let p = [c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7];
+                let p = [
+                    c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7,
+                ];
                 self.command(agent, header, c.command, p, None, reply, out);
             }
             MavMessage::COMMAND_INT(c) => {
-                let p = [c.param1, c.param2, c.param3, c.param4, c.x as f32, c.y as f32, c.z];
-                self.command(agent, header, c.command, p, Some((c.frame, c.x, c.y, c.z)), reply, out);
+                let p = [
+                    c.param1, c.param2, c.param3, c.param4, c.x as f32, c.y as f32, c.z,
+                ];
+                self.command(
+                    agent,
+                    header,
+                    c.command,
+                    p,
+                    Some((c.frame, c.x, c.y, c.z)),
+                    reply,
+                    out,
+                );
             }
-            MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) => {
-                match local_setpoint(sp, agent) {
-                    Some(s) if agent.command(Command::Setpoint(s)) == Outcome::Accepted => {}
-                    _ => self.stats.rejected_setpoints += 1,
-                }
-            }
+            MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) => match local_setpoint(sp, agent) {
+                Some(s) if agent.command(Command::Setpoint(s)) == Outcome::Accepted => {}
+                _ => self.stats.rejected_setpoints += 1,
+            },
             MavMessage::PING(p) if p.target_system == 0 => {
                 out.push((
                     reply,
@@ -212,7 +237,14 @@ impl Endpoint {
         out.push((reply, ack(cmd, result, header)));
     }
 
-    fn execute(&mut self, agent: &mut Agent, cmd: MavCmd, p: [f32; 7], _int_frame: Option<(MavFrame, i32, i32, f32)>, extra: &mut Vec<MavMessage>) -> MavResult {
+    fn execute(
+        &mut self,
+        agent: &mut Agent,
+        cmd: MavCmd,
+        p: [f32; 7],
+        _int_frame: Option<(MavFrame, i32, i32, f32)>,
+        extra: &mut Vec<MavMessage>,
+    ) -> MavResult {
         use MavCmd::*;
         let outcome = match cmd {
             MAV_CMD_COMPONENT_ARM_DISARM => {
@@ -268,7 +300,11 @@ impl Endpoint {
                 }
             }
             MAV_CMD_REQUEST_MESSAGE => {
-                let id = if p[0].is_finite() { p[0] as u32 } else { u32::MAX };
+                let id = if p[0].is_finite() {
+                    p[0] as u32
+                } else {
+                    u32::MAX
+                };
                 match self.message(agent, id) {
                     Some(m) => {
                         extra.push(m);
@@ -302,7 +338,9 @@ impl Endpoint {
         for e in events {
             match e {
                 Event::ModeChanged(_) | Event::ArmedChanged(_) => heartbeat_now = true,
-                Event::Text { severity, text } => out.push((LinkSel::Both, statustext(severity, &text))),
+                Event::Text { severity, text } => {
+                    out.push((LinkSel::Both, statustext(severity, &text)))
+                }
             }
         }
         if heartbeat_now {
@@ -344,10 +382,18 @@ impl Endpoint {
         base |= match agent.mode() {
             FlightMode::Manual => MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED,
             FlightMode::Stabilized | FlightMode::AltHold | FlightMode::PosHold => {
-                MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
+                MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+                    | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
             }
-            FlightMode::Guided => MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED,
-            _ => MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED | MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED,
+            FlightMode::Guided => {
+                MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED
+                    | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
+            }
+            _ => {
+                MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED
+                    | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
+                    | MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED
+            }
         };
         MavMessage::HEARTBEAT(HEARTBEAT_DATA {
             custom_mode: self.flavor.custom_mode(agent.kind(), agent.mode()),
@@ -411,7 +457,11 @@ impl Endpoint {
                 onboard_control_sensors_health: healthy_sensors(),
                 load: 200,
                 voltage_battery: 16_200,
-                current_battery: if agent.armed() { (agent.throttle() * 3000.0) as i16 } else { 50 },
+                current_battery: if agent.armed() {
+                    (agent.throttle() * 3000.0) as i16
+                } else {
+                    50
+                },
                 battery_remaining: 100,
                 ..SYS_STATUS_DATA::default()
             }),
@@ -424,26 +474,30 @@ impl Endpoint {
                 pitchspeed: rates.y as f32,
                 yawspeed: rates.z as f32,
             }),
-            ATTITUDE_QUATERNION_DATA::ID => MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA {
-                time_boot_ms: t_ms,
-                q1: att.w as f32,
-                q2: att.i as f32,
-                q3: att.j as f32,
-                q4: att.k as f32,
-                rollspeed: rates.x as f32,
-                pitchspeed: rates.y as f32,
-                yawspeed: rates.z as f32,
-                repr_offset_q: [0.0; 4],
-            }),
-            LOCAL_POSITION_NED_DATA::ID => MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
-                time_boot_ms: t_ms,
-                x: pos.x as f32,
-                y: pos.y as f32,
-                z: pos.z as f32,
-                vx: vel.x as f32,
-                vy: vel.y as f32,
-                vz: vel.z as f32,
-            }),
+            ATTITUDE_QUATERNION_DATA::ID => {
+                MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA {
+                    time_boot_ms: t_ms,
+                    q1: att.w as f32,
+                    q2: att.i as f32,
+                    q3: att.j as f32,
+                    q4: att.k as f32,
+                    rollspeed: rates.x as f32,
+                    pitchspeed: rates.y as f32,
+                    yawspeed: rates.z as f32,
+                    repr_offset_q: [0.0; 4],
+                })
+            }
+            LOCAL_POSITION_NED_DATA::ID => {
+                MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+                    time_boot_ms: t_ms,
+                    x: pos.x as f32,
+                    y: pos.y as f32,
+                    z: pos.z as f32,
+                    vx: vel.x as f32,
+                    vy: vel.y as f32,
+                    vz: vel.z as f32,
+                })
+            }
             GLOBAL_POSITION_INT_DATA::ID => {
                 let g = geo();
                 MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
@@ -487,15 +541,17 @@ impl Endpoint {
                 heading: (heading_cdeg(yaw) / 100) as i16,
                 throttle: (agent.throttle() * 100.0).round() as u16,
             }),
-            EXTENDED_SYS_STATE_DATA::ID => MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
-                vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
-                landed_state: match agent.landed_state() {
-                    LandedState::OnGround => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
-                    LandedState::InAir => MavLandedState::MAV_LANDED_STATE_IN_AIR,
-                    LandedState::Takeoff => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
-                    LandedState::Landing => MavLandedState::MAV_LANDED_STATE_LANDING,
-                },
-            }),
+            EXTENDED_SYS_STATE_DATA::ID => {
+                MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
+                    vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
+                    landed_state: match agent.landed_state() {
+                        LandedState::OnGround => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
+                        LandedState::InAir => MavLandedState::MAV_LANDED_STATE_IN_AIR,
+                        LandedState::Takeoff => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
+                        LandedState::Landing => MavLandedState::MAV_LANDED_STATE_LANDING,
+                    },
+                })
+            }
             BATTERY_STATUS_DATA::ID => {
                 let mut voltages = [u16::MAX; 10];
                 voltages[..4].fill(4050);
@@ -504,7 +560,11 @@ impl Endpoint {
                     energy_consumed: 0,
                     temperature: i16::MAX,
                     voltages,
-                    current_battery: if agent.armed() { (agent.throttle() * 3000.0) as i16 } else { 50 },
+                    current_battery: if agent.armed() {
+                        (agent.throttle() * 3000.0) as i16
+                    } else {
+                        50
+                    },
                     id: 0,
                     battery_function: MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
                     mavtype: MavBatteryType::MAV_BATTERY_TYPE_LIPO,
@@ -588,7 +648,13 @@ pub fn statustext(severity: u8, text: &str) -> MavMessage {
 fn local_setpoint(sp: &SET_POSITION_TARGET_LOCAL_NED_DATA, agent: &Agent) -> Option<Setpoint> {
     let m = sp.type_mask.bits();
     let ignore = |bit: u16| m & bit != 0;
-    let pick = |bit: u16, v: f32| if ignore(bit) { None } else { Some(f64::from(v)) };
+    let pick = |bit: u16, v: f32| {
+        if ignore(bit) {
+            None
+        } else {
+            Some(f64::from(v))
+        }
+    };
     let mut out = Setpoint {
         pos_ned_m: [pick(1, sp.x), pick(2, sp.y), pick(4, sp.z)],
         vel_ned_mps: [pick(8, sp.vx), pick(16, sp.vy), pick(32, sp.vz)],
@@ -603,7 +669,11 @@ fn local_setpoint(sp: &SET_POSITION_TARGET_LOCAL_NED_DATA, agent: &Agent) -> Opt
         // Body-NED: x forward, y right in the heading frame, z down.
         let x = v[0].unwrap_or(0.0);
         let y = v[1].unwrap_or(0.0);
-        let r = Vector3::new(x * yaw.cos() - y * yaw.sin(), x * yaw.sin() + y * yaw.cos(), 0.0);
+        let r = Vector3::new(
+            x * yaw.cos() - y * yaw.sin(),
+            x * yaw.sin() + y * yaw.cos(),
+            0.0,
+        );
         [v[0].or(v[1]).map(|_| r.x), v[0].or(v[1]).map(|_| r.y), v[2]]
     };
     match sp.coordinate_frame {

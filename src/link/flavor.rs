@@ -96,7 +96,11 @@ impl Flavor {
         match self {
             Self::Px4 => {
                 let main = p2 as u32;
-                let sub = if p3.is_finite() && p3 >= 0.0 { p3 as u32 } else { 0 };
+                let sub = if p3.is_finite() && p3 >= 0.0 {
+                    p3 as u32
+                } else {
+                    0
+                };
                 Self::decode_px4(main, sub)
             }
             Self::Ardupilot => Self::decode_ardupilot(kind, p2 as u32),

@@ -74,7 +74,11 @@ impl UdpLink {
             } else {
                 ""
             };
-            LinkError::Bind { addr: local, source, hint }
+            LinkError::Bind {
+                addr: local,
+                source,
+                hint,
+            }
         };
         let std_socket = std::net::UdpSocket::bind(local).map_err(err)?;
         std_socket.set_nonblocking(true).map_err(err)?;
@@ -103,7 +107,8 @@ impl UdpLink {
 
     /// Drops peers silent for longer than [`PEER_TIMEOUT`].
     pub fn expire_peers(&mut self, now: Instant) {
-        self.peers.retain(|(_, t)| now.duration_since(*t) < PEER_TIMEOUT);
+        self.peers
+            .retain(|(_, t)| now.duration_since(*t) < PEER_TIMEOUT);
     }
 
     /// The current peers.
@@ -127,7 +132,12 @@ impl UdpLink {
 
     /// Starts the receive task of this link: every datagram is decoded and
     /// its messages sent to `tx`. Malformed input is counted and dropped.
-    pub fn spawn_receiver(&self, vehicle: usize, link: usize, tx: mpsc::Sender<Inbound>) -> tokio::task::JoinHandle<()> {
+    pub fn spawn_receiver(
+        &self,
+        vehicle: usize,
+        link: usize,
+        tx: mpsc::Sender<Inbound>,
+    ) -> tokio::task::JoinHandle<()> {
         let socket = Arc::clone(&self.socket);
         let counters = Arc::clone(&self.counters);
         tokio::spawn(async move {
@@ -144,7 +154,8 @@ impl UdpLink {
                 };
                 counters.rx_datagrams.fetch_add(1, Ordering::Relaxed);
                 let decoded = decode(&buf[..n]);
-                let bad = u64::from(decoded.bad_frames) + u64::from(decoded.messages.is_empty() && decoded.bad_frames == 0);
+                let bad = u64::from(decoded.bad_frames)
+                    + u64::from(decoded.messages.is_empty() && decoded.bad_frames == 0);
                 counters.rx_malformed.fetch_add(bad, Ordering::Relaxed);
                 for (header, msg) in decoded.messages {
                     counters.rx_messages.fetch_add(1, Ordering::Relaxed);

@@ -44,7 +44,12 @@ pub trait Dynamics {
 /// let x1 = rk4_step(&Decay, &X(1.0), &(), 0.1);
 /// assert!((x1.0 - (-0.1f64).exp()).abs() < 1e-6);
 /// ```
-pub fn rk4_step<D: Dynamics>(model: &D, state: &D::State, input: &D::Input, dt_s: Real) -> D::State {
+pub fn rk4_step<D: Dynamics>(
+    model: &D,
+    state: &D::State,
+    input: &D::Input,
+    dt_s: Real,
+) -> D::State {
     let k1 = model.derivative(state, input);
     let k2 = model.derivative(&state.add_scaled(&k1, 0.5 * dt_s), input);
     let k3 = model.derivative(&state.add_scaled(&k2, 0.5 * dt_s), input);

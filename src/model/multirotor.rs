@@ -131,8 +131,18 @@ impl MultirotorModel {
     /// Advances the state by one RK4 step of `dt_s`, then applies ground
     /// contact with a flat ground at NED down = `ground_down_m`. Returns true
     /// when the vehicle rests on the ground after the step.
-    pub fn step(&self, state: &mut MultirotorState, cmd: &RotorCommand, env: &MultirotorEnv, dt_s: Real, ground_down_m: Real) -> bool {
-        let input = Input { cmd: *cmd, env: *env };
+    pub fn step(
+        &self,
+        state: &mut MultirotorState,
+        cmd: &RotorCommand,
+        env: &MultirotorEnv,
+        dt_s: Real,
+        ground_down_m: Real,
+    ) -> bool {
+        let input = Input {
+            cmd: *cmd,
+            env: *env,
+        };
         *state = rk4_step(self, state, &input, dt_s);
         self.ground_contact(state, ground_down_m)
     }
@@ -153,7 +163,8 @@ impl MultirotorModel {
         let weight = self.body.mass_kg * self.body.gravity_mps2;
         if thrust_up < weight {
             let (_, _, yaw) = att.euler_angles();
-            s.body.set_attitude(UnitQuaternion::from_euler_angles(0.0, 0.0, yaw));
+            s.body
+                .set_attitude(UnitQuaternion::from_euler_angles(0.0, 0.0, yaw));
             s.body.vel_frd_mps = Vector3::zeros();
             s.body.rates_frd_radps = Vector3::zeros();
             true
@@ -186,7 +197,11 @@ impl Dynamics for MultirotorModel {
             let w = s.rotor_speed_radps[i].clamp(0.0, self.speed_max_radps);
             speeds[i] = w;
             let target = input.cmd.0[i].clamp(0.0, self.speed_max_radps);
-            let tau = if target > w { self.tau_up_s } else { self.tau_down_s };
+            let tau = if target > w {
+                self.tau_up_s
+            } else {
+                self.tau_down_s
+            };
             speed_dot[i] = (target - w) / tau;
         }
         let (mut force, moment) = self.rotor_wrench(&speeds);

@@ -114,7 +114,12 @@ impl RigidBody {
     /// The state derivative under body-frame force and moment (gravity is
     /// added here): equations (1), (2), (6) and the quaternion kinematics that
     /// replace (3)/(5).
-    pub fn derivative(&self, s: &RigidBodyState, force_frd_n: &Vector3, moment_frd_nm: &Vector3) -> RigidBodyState {
+    pub fn derivative(
+        &self,
+        s: &RigidBodyState,
+        force_frd_n: &Vector3,
+        moment_frd_nm: &Vector3,
+    ) -> RigidBodyState {
         let q = UnitQuaternion::new_unchecked(s.quat);
         let w = s.rates_frd_radps;
         // (6): gravity rotated from NED into the body frame.

@@ -71,7 +71,11 @@ pub fn from_toml_value(src: &Source, value: toml::Value) -> Result<VehicleParams
             key("kind"),
             format!("expected one of \"multirotor\", got \"{other}\""),
         )),
-        None => Err(ConfigError::invalid(&src.file, key("kind"), "missing key: expected \"multirotor\"")),
+        None => Err(ConfigError::invalid(
+            &src.file,
+            key("kind"),
+            "missing key: expected \"multirotor\"",
+        )),
     }
 }
 
@@ -86,14 +90,20 @@ pub fn load(name_or_path: &str, base_dir: &Path) -> Result<VehicleParams, Config
         let text = read_file(&path)?;
         (path, text)
     } else if let Some((_, text)) = BUILTIN.iter().find(|(n, _)| *n == name_or_path) {
-        (PathBuf::from(format!("<built-in {name_or_path}>")), (*text).to_string())
+        (
+            PathBuf::from(format!("<built-in {name_or_path}>")),
+            (*text).to_string(),
+        )
     } else {
         let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
         return Err(ConfigError::Read {
             file: path,
             source: std::io::Error::new(
                 std::io::ErrorKind::NotFound,
-                format!("no such params file, and not a built-in airframe (built-ins: {})", names.join(", ")),
+                format!(
+                    "no such params file, and not a built-in airframe (built-ins: {})",
+                    names.join(", ")
+                ),
             ),
         });
     };

@@ -108,7 +108,13 @@ impl Rotors {
             // Slots clockwise from 0°: 0 F, 1 R, 2 B, 3 L.
             Layout::QuadPlus => ring(4, arm, 0.0, &[1.0, 1.0, -1.0, -1.0], &[1, 3, 0, 2]),
             // Slots clockwise from 30°: 0 30°, 1 90°, 2 150°, 3 210°, 4 270°, 5 330°.
-            Layout::HexaX => ring(6, arm, 30.0, &[-1.0, 1.0, -1.0, 1.0, 1.0, -1.0], &[1, 4, 5, 2, 0, 3]),
+            Layout::HexaX => ring(
+                6,
+                arm,
+                30.0,
+                &[-1.0, 1.0, -1.0, 1.0, 1.0, -1.0],
+                &[1, 4, 5, 2, 0, 3],
+            ),
             Layout::Custom => self
                 .positions_frd_m
                 .iter()
@@ -129,7 +135,13 @@ impl MultirotorParams {
     /// # Errors
     /// [`ConfigError::Invalid`] naming `file` and the key under `prefix`.
     pub fn validate(&self, file: &Path, prefix: &str) -> Result<(), ConfigError> {
-        let join = |k: &str| if prefix.is_empty() { k.to_string() } else { format!("{prefix}.{k}") };
+        let join = |k: &str| {
+            if prefix.is_empty() {
+                k.to_string()
+            } else {
+                format!("{prefix}.{k}")
+            }
+        };
         let a = Checker::new(file, join("airframe"));
         a.positive("mass_kg", self.airframe.mass_kg)?;
         let i = self.inertia();
@@ -156,13 +168,22 @@ impl MultirotorParams {
         match rt.layout {
             Layout::Custom => {
                 let (Some(p), Some(s)) = (&rt.positions_frd_m, &rt.spin_ccw) else {
-                    return Err(r.fail("positions_frd_m", "layout \"custom\" needs positions_frd_m and spin_ccw"));
+                    return Err(r.fail(
+                        "positions_frd_m",
+                        "layout \"custom\" needs positions_frd_m and spin_ccw",
+                    ));
                 };
                 if p.len() != s.len() {
-                    return Err(r.fail("spin_ccw", format!("expected {} entries, one per rotor position", p.len())));
+                    return Err(r.fail(
+                        "spin_ccw",
+                        format!("expected {} entries, one per rotor position", p.len()),
+                    ));
                 }
                 if p.len() < 4 || p.len() > MAX_ROTORS {
-                    return Err(r.fail("positions_frd_m", format!("expected 4 to {MAX_ROTORS} rotors, got {}", p.len())));
+                    return Err(r.fail(
+                        "positions_frd_m",
+                        format!("expected 4 to {MAX_ROTORS} rotors, got {}", p.len()),
+                    ));
                 }
                 if p.iter().flatten().any(|x| !x.is_finite()) {
                     return Err(r.fail("positions_frd_m", "expected finite numbers"));
@@ -175,12 +196,20 @@ impl MultirotorParams {
                 r.positive("arm_length_m", arm)?;
             }
         }
-        if !Mixer::is_full_rank(&rt.rotors(), rt.thrust_coeff_n_per_radps2, rt.torque_coeff_nm_per_radps2) {
-            return Err(r.fail("layout", "the rotors cannot produce independent roll, pitch and yaw"));
+        if !Mixer::is_full_rank(
+            &rt.rotors(),
+            rt.thrust_coeff_n_per_radps2,
+            rt.torque_coeff_nm_per_radps2,
+        ) {
+            return Err(r.fail(
+                "layout",
+                "the rotors cannot produce independent roll, pitch and yaw",
+            ));
         }
         let model = self.model();
         let weight = model.body.mass_kg * model.body.gravity_mps2;
-        let t_max = model.rotor_count() as Real * rt.thrust_coeff_n_per_radps2 * rt.speed_max_radps.powi(2);
+        let t_max =
+            model.rotor_count() as Real * rt.thrust_coeff_n_per_radps2 * rt.speed_max_radps.powi(2);
         if t_max <= weight * 1.05 {
             return Err(r.fail(
                 "speed_max_radps",

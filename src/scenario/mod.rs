@@ -232,7 +232,8 @@ impl Scenario {
 
     /// The built-in default fleet of `cargo run`: three quadrotors.
     pub fn default_fleet() -> Self {
-        Self::from_fleet_args(&["quad:3".to_string()], Path::new(".")).expect("built-in default fleet is valid")
+        Self::from_fleet_args(&["quad:3".to_string()], Path::new("."))
+            .expect("built-in default fleet is valid")
     }
 
     fn parse(file: &Path, text: &str, fleet_args: &[String]) -> Result<Self, ConfigError> {
@@ -265,17 +266,21 @@ impl Scenario {
         for (i, entry) in raw.fleet.iter().enumerate() {
             let key = format!("fleet[{i}]");
             let c = Checker::new(file, key.clone());
-            let params = match (&entry.params, &entry.inline) {
-                (Some(name), None) => params::load(name, base)?,
-                (None, Some(v)) => params::from_toml_value(
-                    &params::Source {
-                        file: file.to_path_buf(),
-                        prefix: format!("{key}.inline"),
-                    },
-                    v.clone(),
-                )?,
-                _ => return Err(c.fail("params", "expected exactly one of `params` (a name or file) or `inline` (a table)")),
-            };
+            let params =
+                match (&entry.params, &entry.inline) {
+                    (Some(name), None) => params::load(name, base)?,
+                    (None, Some(v)) => params::from_toml_value(
+                        &params::Source {
+                            file: file.to_path_buf(),
+                            prefix: format!("{key}.inline"),
+                        },
+                        v.clone(),
+                    )?,
+                    _ => return Err(c.fail(
+                        "params",
+                        "expected exactly one of `params` (a name or file) or `inline` (a table)",
+                    )),
+                };
             if entry.count == 0 {
                 return Err(c.fail("count", "expected at least 1"));
             }
@@ -287,12 +292,19 @@ impl Scenario {
                 if pos.len() != entry.count as usize {
                     return Err(c.fail(
                         "positions_ned_m",
-                        format!("expected {} positions (one per vehicle), got {}", entry.count, pos.len()),
+                        format!(
+                            "expected {} positions (one per vehicle), got {}",
+                            entry.count,
+                            pos.len()
+                        ),
                     ));
                 }
                 for (k, p) in pos.iter().enumerate() {
                     if p.len() != 2 || !p.iter().all(|x| x.is_finite()) {
-                        return Err(c.fail(&format!("positions_ned_m[{k}]"), "expected [north_m, east_m]"));
+                        return Err(c.fail(
+                            &format!("positions_ned_m[{k}]"),
+                            "expected [north_m, east_m]",
+                        ));
                     }
                 }
             }
@@ -307,9 +319,14 @@ impl Scenario {
             }
         }
         for arg in fleet_args {
-            let bad = |m: &str| ConfigError::invalid(Path::new("--fleet"), arg.clone(), m.to_string());
-            let (name, count) = arg.rsplit_once(':').ok_or_else(|| bad("expected PARAMS:COUNT, for example quad:3"))?;
-            let count: u32 = count.parse().map_err(|_| bad("expected a whole number after the colon"))?;
+            let bad =
+                |m: &str| ConfigError::invalid(Path::new("--fleet"), arg.clone(), m.to_string());
+            let (name, count) = arg
+                .rsplit_once(':')
+                .ok_or_else(|| bad("expected PARAMS:COUNT, for example quad:3"))?;
+            let count: u32 = count
+                .parse()
+                .map_err(|_| bad("expected a whole number after the colon"))?;
             if count == 0 {
                 return Err(bad("expected a count of at least 1"));
             }
@@ -325,7 +342,11 @@ impl Scenario {
             }
         }
         if expanded.is_empty() {
-            return Err(ConfigError::invalid(file, "fleet", "expected at least one vehicle"));
+            return Err(ConfigError::invalid(
+                file,
+                "fleet",
+                "expected at least one vehicle",
+            ));
         }
         let n = expanded.len();
         let link = &raw.link;
@@ -333,7 +354,10 @@ impl Scenario {
         if link.first_sysid == 0 || link.first_sysid as usize + n - 1 > 255 {
             return Err(lc.fail(
                 "first_sysid",
-                format!("{n} vehicles from system ID {} do not fit in 1..=255", link.first_sysid),
+                format!(
+                    "{n} vehicles from system ID {} do not fit in 1..=255",
+                    link.first_sysid
+                ),
             ));
         }
         let port = |base: u32, i: usize, key: &str| -> Result<u16, ConfigError> {
@@ -367,12 +391,21 @@ impl Scenario {
                 sysid: (link.first_sysid as usize + i) as u8,
                 agent,
                 gcs: LinkPlan {
-                    local: SocketAddr::new(link.bind, port(link.gcs_local_port, i, "gcs_local_port")?),
+                    local: SocketAddr::new(
+                        link.bind,
+                        port(link.gcs_local_port, i, "gcs_local_port")?,
+                    ),
                     remote: link.gcs_remote,
                 },
                 api: LinkPlan {
-                    local: SocketAddr::new(link.bind, port(link.api_local_port, i, "api_local_port")?),
-                    remote: SocketAddr::new(link.api_remote_ip, port(link.api_remote_port, i, "api_remote_port")?),
+                    local: SocketAddr::new(
+                        link.bind,
+                        port(link.api_local_port, i, "api_local_port")?,
+                    ),
+                    remote: SocketAddr::new(
+                        link.api_remote_ip,
+                        port(link.api_remote_port, i, "api_remote_port")?,
+                    ),
                 },
             });
         }
@@ -382,12 +415,17 @@ impl Scenario {
         for v in &vehicles {
             for l in [v.gcs.local, v.api.local] {
                 if !locals.insert(l.port()) {
-                    return Err(lc.fail("gcs_local_port", format!("local port {} is used twice in this fleet", l.port())));
+                    return Err(lc.fail(
+                        "gcs_local_port",
+                        format!("local port {} is used twice in this fleet", l.port()),
+                    ));
                 }
             }
         }
         for v in &vehicles {
-            if v.api.remote.port() == link.gcs_remote.port() || locals.contains(&v.api.remote.port()) {
+            if v.api.remote.port() == link.gcs_remote.port()
+                || locals.contains(&v.api.remote.port())
+            {
                 return Err(lc.fail(
                     "api_remote_port",
                     format!(
@@ -414,7 +452,11 @@ impl Scenario {
 
     /// The world this scenario starts from.
     pub fn build_world(&self) -> World {
-        let agents = self.vehicles.iter().map(|v| Agent::new(&v.params, v.agent.clone())).collect();
+        let agents = self
+            .vehicles
+            .iter()
+            .map(|v| Agent::new(&v.params, v.agent.clone()))
+            .collect();
         World::new(self.home, self.physics_rate_hz, agents)
     }
 }

@@ -8,9 +8,9 @@ use std::time::{Duration, Instant};
 
 use tokio::sync::mpsc;
 
+use crate::link::dialect::MavMessage;
 use crate::link::udp::{Inbound, UdpLink};
 use crate::link::{AUTOPILOT_COMPID, Endpoint, LinkError, LinkSel};
-use crate::link::dialect::MavMessage;
 use crate::math::Real;
 use crate::scenario::Scenario;
 use crate::world::World;
@@ -134,7 +134,9 @@ impl Runner {
 
     fn send(links: &mut [UdpLink; 2], sysid: u8, sel: LinkSel, msg: &MavMessage) {
         match sel {
-            LinkSel::Both => links.iter_mut().for_each(|l| l.send(sysid, AUTOPILOT_COMPID, msg)),
+            LinkSel::Both => links
+                .iter_mut()
+                .for_each(|l| l.send(sysid, AUTOPILOT_COMPID, msg)),
             LinkSel::Only(i) => links[i].send(sysid, AUTOPILOT_COMPID, msg),
         }
     }
@@ -143,9 +145,14 @@ impl Runner {
     fn drain_inbound(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
         let now = Instant::now();
         while let Ok(m) = self.rx.try_recv() {
-            let Some(links) = self.links.get_mut(m.vehicle) else { continue };
+            let Some(links) = self.links.get_mut(m.vehicle) else {
+                continue;
+            };
             links[m.link].note_peer(m.from, now);
-            let (agent, ep) = (&mut self.world.agents[m.vehicle], &mut self.endpoints[m.vehicle]);
+            let (agent, ep) = (
+                &mut self.world.agents[m.vehicle],
+                &mut self.endpoints[m.vehicle],
+            );
             out.clear();
             ep.handle(agent, &m.header, &m.msg, m.link, out);
             for (sel, msg) in out.iter() {
@@ -158,7 +165,13 @@ impl Runner {
     fn tick(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
         self.drain_inbound(out);
         self.world.step();
-        for ((agent, ep), links) in self.world.agents.iter_mut().zip(self.endpoints.iter_mut()).zip(self.links.iter_mut()) {
+        for ((agent, ep), links) in self
+            .world
+            .agents
+            .iter_mut()
+            .zip(self.endpoints.iter_mut())
+            .zip(self.links.iter_mut())
+        {
             out.clear();
             ep.tick(agent, out);
             for (sel, msg) in out.iter() {
@@ -183,7 +196,8 @@ impl Runner {
         let max_lag_s = 0.1 * opts.speed.max(1.0);
         loop {
             let next_sim = self.world.time_s() + dt;
-            let due = wall_base + Duration::from_secs_f64(((next_sim - sim_base) / opts.speed).max(0.0));
+            let due =
+                wall_base + Duration::from_secs_f64(((next_sim - sim_base) / opts.speed).max(0.0));
             tokio::select! {
                 () = &mut shutdown => break,
                 () = tokio::time::sleep_until(due.into()) => {}
@@ -205,7 +219,10 @@ impl Runner {
             }
             if now.duration_since(last_expire) > Duration::from_secs(1) {
                 last_expire = now;
-                self.links.iter_mut().flatten().for_each(|l| l.expire_peers(now));
+                self.links
+                    .iter_mut()
+                    .flatten()
+                    .for_each(|l| l.expire_peers(now));
             }
         }
         self.finish(start)

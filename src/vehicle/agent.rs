@@ -3,6 +3,7 @@
 
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::params::VehicleParams;
+use crate::vehicle::command::AttitudeTarget;
 use crate::vehicle::multirotor::MultirotorBody;
 use crate::vehicle::{Command, FlightMode, Outcome, Setpoint, VehicleKind};
 
@@ -96,6 +97,10 @@ pub(crate) struct Nav {
     pub rtl_phase: u8,
     /// Time the vehicle last touched down or armed on the ground, s.
     pub ground_since_s: Real,
+    /// The latest attitude target (guided/offboard attitude control).
+    pub attitude_target: Option<AttitudeTarget>,
+    /// Cruise speed set by DO_CHANGE_SPEED, m/s (None: airframe default).
+    pub cruise_speed_mps: Option<Real>,
 }
 
 /// The kind-independent state of an agent, borrowed by the body in a step.
@@ -161,30 +166,34 @@ impl Agent {
     /// spawned above the ground starts armed, holding position.
     pub fn new(params: &VehicleParams, config: AgentConfig) -> Self {
         let body = match params {
-            VehicleParams::Multirotor(p) => Body::Multirotor(Box::new(MultirotorBody::new(p, &config))),
+            VehicleParams::Multirotor(p) => {
+                Body::Multirotor(Box::new(MultirotorBody::new(p, &config)))
+            }
         };
         let airborne = config.spawn_ned_m.z < -0.05;
         let home = Vector3::new(config.spawn_ned_m.x, config.spawn_ned_m.y, 0.0);
         let mut a = Self {
             body,
             core: Core {
-            name: params.name().to_string(),
-            armed: airborne,
-            mode: FlightMode::Hold,
-            landed: !airborne,
-            nav: Nav {
-                hold_pos_ned_m: config.spawn_ned_m,
-                hold_yaw_rad: config.spawn_yaw_rad,
-                takeoff_target_ned_m: config.spawn_ned_m,
-                setpoint: Setpoint::default(),
-                setpoint_time_s: None,
-                home_ned_m: home,
-                rtl_phase: 0,
-                ground_since_s: 0.0,
-            },
-            time_s: 0.0,
-            events: Vec::new(),
-            config,
+                name: params.name().to_string(),
+                armed: airborne,
+                mode: FlightMode::Hold,
+                landed: !airborne,
+                nav: Nav {
+                    hold_pos_ned_m: config.spawn_ned_m,
+                    hold_yaw_rad: config.spawn_yaw_rad,
+                    takeoff_target_ned_m: config.spawn_ned_m,
+                    setpoint: Setpoint::default(),
+                    setpoint_time_s: None,
+                    home_ned_m: home,
+                    rtl_phase: 0,
+                    ground_since_s: 0.0,
+                    attitude_target: None,
+                    cruise_speed_mps: None,
+                },
+                time_s: 0.0,
+                events: Vec::new(),
+                config,
             },
         };
         a.body_reset_to_spawn();
@@ -192,7 +201,11 @@ impl Agent {
     }
 
     fn body_reset_to_spawn(&mut self) {
-        let (pos, yaw, armed) = (self.core.config.spawn_ned_m, self.core.config.spawn_yaw_rad, self.core.armed);
+        let (pos, yaw, armed) = (
+            self.core.config.spawn_ned_m,
+            self.core.config.spawn_yaw_rad,
+            self.core.armed,
+        );
         match &mut self.body {
             Body::Multirotor(b) => b.place(pos, yaw, armed),
         }
@@ -248,7 +261,9 @@ impl Agent {
             LandedState::OnGround
         } else if self.core.mode == FlightMode::Takeoff {
             LandedState::Takeoff
-        } else if self.core.mode == FlightMode::Land || (self.core.mode == FlightMode::ReturnToLaunch && self.core.nav.rtl_phase == 2) {
+        } else if self.core.mode == FlightMode::Land
+            || (self.core.mode == FlightMode::ReturnToLaunch && self.core.nav.rtl_phase == 2)
+        {
             LandedState::Landing
         } else {
             LandedState::InAir
@@ -352,7 +367,8 @@ impl Agent {
                     return Outcome::Denied;
                 }
                 let p = self.pos_ned_m();
-                self.core.nav.takeoff_target_ned_m = Vector3::new(p.x, p.y, self.core.nav.home_ned_m.z - alt);
+                self.core.nav.takeoff_target_ned_m =
+                    Vector3::new(p.x, p.y, self.core.nav.home_ned_m.z - alt);
                 self.core.nav.hold_yaw_rad = self.attitude().euler_angles().2;
                 self.core.set_mode(FlightMode::Takeoff);
                 self.core.text(6, format!("Takeoff to {alt:.1} m"));
@@ -360,7 +376,11 @@ impl Agent {
             }
             Command::Land => {
                 if self.core.landed {
-                    return if self.core.armed { self.enter(FlightMode::Land) } else { Outcome::Denied };
+                    return if self.core.armed {
+                        self.enter(FlightMode::Land)
+                    } else {
+                        Outcome::Denied
+                    };
                 }
                 self.enter(FlightMode::Land)
             }
@@ -371,7 +391,44 @@ impl Agent {
                     return Outcome::Denied;
                 }
                 self.core.nav.setpoint = sp;
+                self.core.nav.attitude_target = None;
                 self.core.nav.setpoint_time_s = Some(self.core.time_s);
+                Outcome::Accepted
+            }
+            Command::Attitude(t) => {
+                let finite = t.thrust.is_finite()
+                    && t.attitude
+                        .is_none_or(|q| q.coords.iter().all(|x| x.is_finite()))
+                    && t.rates_frd_radps
+                        .is_none_or(|r| r.iter().all(|x| x.is_finite()));
+                if !finite {
+                    return Outcome::Denied;
+                }
+                self.core.nav.attitude_target = Some(t);
+                self.core.nav.setpoint_time_s = Some(self.core.time_s);
+                Outcome::Accepted
+            }
+            Command::Reposition { pos_ned_m, yaw_rad } => {
+                if !pos_ned_m.iter().all(|x| x.is_finite())
+                    || yaw_rad.is_some_and(|y| !y.is_finite())
+                {
+                    return Outcome::Denied;
+                }
+                if !self.core.armed || (self.core.landed && self.kind().is_aircraft()) {
+                    return Outcome::Denied;
+                }
+                self.core.nav.hold_pos_ned_m = pos_ned_m;
+                if let Some(y) = yaw_rad {
+                    self.core.nav.hold_yaw_rad = y;
+                }
+                self.core.set_mode(FlightMode::Hold);
+                Outcome::Accepted
+            }
+            Command::ChangeSpeed { speed_mps } => {
+                if speed_mps.is_some_and(|v| !v.is_finite() || v <= 0.0) {
+                    return Outcome::Denied;
+                }
+                self.core.nav.cruise_speed_mps = speed_mps;
                 Outcome::Accepted
             }
         }
@@ -420,10 +477,14 @@ impl Agent {
     pub fn step(&mut self, dt_s: Real, tick: u64) {
         self.core.time_s += dt_s;
         // Offboard loss failsafe (PX4): fall back to Hold.
-        if self.core.mode == FlightMode::Guided && self.core.config.guided_needs_stream && !self.core.setpoint_fresh() {
+        if self.core.mode == FlightMode::Guided
+            && self.core.config.guided_needs_stream
+            && !self.core.setpoint_fresh()
+        {
             self.hold_here();
             self.core.set_mode(FlightMode::Hold);
-            self.core.text(4, "Failsafe: offboard setpoints lost, holding");
+            self.core
+                .text(4, "Failsafe: offboard setpoints lost, holding");
         }
         match &mut self.body {
             Body::Multirotor(b) => b.step(&mut self.core, dt_s, tick),
@@ -431,14 +492,18 @@ impl Agent {
         // Auto-disarm on the ground.
         if self.core.armed && self.core.landed {
             let since = self.core.time_s - self.core.nav.ground_since_s;
-            let limit = if self.core.mode == FlightMode::Land || self.core.mode == FlightMode::ReturnToLaunch {
+            let limit = if self.core.mode == FlightMode::Land
+                || self.core.mode == FlightMode::ReturnToLaunch
+            {
                 self.core.config.disarm_land_s
             } else {
                 self.core.config.disarm_preflight_s
             };
             let waiting = !matches!(self.core.mode, FlightMode::Takeoff | FlightMode::Guided);
             if waiting && limit > 0.0 && since >= limit {
-                if self.core.mode == FlightMode::Land || self.core.mode == FlightMode::ReturnToLaunch {
+                if self.core.mode == FlightMode::Land
+                    || self.core.mode == FlightMode::ReturnToLaunch
+                {
                     self.core.text(6, "Landed, disarming");
                 } else {
                     self.core.text(6, "Disarmed: no takeoff");
@@ -449,5 +514,4 @@ impl Agent {
             }
         }
     }
-
 }

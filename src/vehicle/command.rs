@@ -52,6 +52,18 @@ impl Setpoint {
     }
 }
 
+/// An attitude target (SET_ATTITUDE_TARGET): attitude and/or body rates
+/// with a collective thrust.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeTarget {
+    /// Attitude, body → NED (None: rates only).
+    pub attitude: Option<crate::math::UnitQuaternion>,
+    /// Body rates, FRD, rad/s (None: attitude only).
+    pub rates_frd_radps: Option<crate::math::Vector3>,
+    /// Collective thrust or throttle, 0..1.
+    pub thrust: Real,
+}
+
 /// A command to a vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Command {
@@ -75,6 +87,24 @@ pub enum Command {
     SetMode(FlightMode),
     /// A guided/offboard setpoint.
     Setpoint(Setpoint),
+    /// A guided/offboard attitude target (counts as a setpoint for the
+    /// offboard stream rules).
+    Attitude(AttitudeTarget),
+    /// Go to a position and hold there (DO_REPOSITION): hover for a
+    /// multirotor, orbit for a plane, stop or keep station for a rover or a
+    /// boat.
+    Reposition {
+        /// Target, NED from home, m.
+        pos_ned_m: crate::math::Vector3,
+        /// Heading on arrival, rad (None: keep).
+        yaw_rad: Option<Real>,
+    },
+    /// Change the cruise speed (DO_CHANGE_SPEED), m/s; None resets to the
+    /// airframe default.
+    ChangeSpeed {
+        /// Ground speed (or airspeed for a plane), m/s.
+        speed_mps: Option<Real>,
+    },
 }
 
 /// How a vehicle answered a command (maps to MAV_RESULT).

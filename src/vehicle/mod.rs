@@ -7,7 +7,7 @@ pub mod command;
 pub mod multirotor;
 
 pub use agent::{Agent, AgentConfig, Event, LandedState};
-pub use command::{Command, FlightMode, Outcome, Setpoint};
+pub use command::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};
 
 /// The kinds of vehicle the fleet may hold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -17,6 +17,13 @@ pub enum VehicleKind {
 }
 
 impl VehicleKind {
+    /// True for vehicles that fly (ground contact means landed).
+    pub fn is_aircraft(self) -> bool {
+        match self {
+            Self::Multirotor => true,
+        }
+    }
+
     /// A lower-case name (`multirotor`).
     pub fn name(self) -> &'static str {
         match self {

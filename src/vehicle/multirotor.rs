@@ -3,7 +3,9 @@
 
 use crate::control::multirotor::{McTarget, MultirotorController};
 use crate::math::{Real, UnitQuaternion, Vector3};
-use crate::model::multirotor::{MAX_ROTORS, MultirotorEnv, MultirotorModel, MultirotorState, RotorCommand};
+use crate::model::multirotor::{
+    MAX_ROTORS, MultirotorEnv, MultirotorModel, MultirotorState, RotorCommand,
+};
 use crate::params::MultirotorParams;
 use crate::vehicle::FlightMode;
 use crate::vehicle::agent::{AgentConfig, Core};
@@ -42,18 +44,28 @@ impl MultirotorBody {
     pub fn place(&mut self, pos_ned_m: Vector3, yaw_rad: Real, flying: bool) {
         self.state = MultirotorState::default();
         self.state.body.pos_ned_m = pos_ned_m;
-        self.state.body.set_attitude(UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_rad));
+        self.state
+            .body
+            .set_attitude(UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_rad));
         self.ctrl.reset();
-        let w = if flying { self.model.hover_speed_radps() } else { 0.0 };
+        let w = if flying {
+            self.model.hover_speed_radps()
+        } else {
+            0.0
+        };
         let mut speeds = [0.0; MAX_ROTORS];
-        speeds[..self.model.rotor_count()].iter_mut().for_each(|s| *s = w);
+        speeds[..self.model.rotor_count()]
+            .iter_mut()
+            .for_each(|s| *s = w);
         self.state.rotor_speed_radps = speeds;
         self.held_cmd = RotorCommand(speeds);
     }
 
     /// Collective throttle, 0..1.
     pub fn throttle(&self) -> Real {
-        let max = self.model.rotor_count() as Real * self.model.thrust_coeff * self.model.speed_max_radps.powi(2);
+        let max = self.model.rotor_count() as Real
+            * self.model.thrust_coeff
+            * self.model.speed_max_radps.powi(2);
         self.model.total_thrust_n(&self.state.rotor_speed_radps) / max
     }
 
@@ -63,6 +75,7 @@ impl MultirotorBody {
         let hold = |p: Vector3, yaw: Real| McTarget {
             pos_ned_m: [Some(p.x), Some(p.y), Some(p.z)],
             yaw_rad: Some(yaw),
+            speed_xy_max_mps: nav.cruise_speed_mps,
             ..McTarget::default()
         };
         match core.mode {
@@ -70,7 +83,11 @@ impl MultirotorBody {
                 speed_up_max_mps: Some(self.ctrl.gains.takeoff_speed_mps),
                 ..hold(nav.takeoff_target_ned_m, nav.hold_yaw_rad)
             },
-            FlightMode::Land => land_at(nav.hold_pos_ned_m, nav.hold_yaw_rad, self.ctrl.gains.land_speed_mps),
+            FlightMode::Land => land_at(
+                nav.hold_pos_ned_m,
+                nav.hold_yaw_rad,
+                self.ctrl.gains.land_speed_mps,
+            ),
             FlightMode::Guided => {
                 let sp = nav.setpoint;
                 McTarget {
@@ -89,7 +106,10 @@ impl MultirotorBody {
                         if (pos.z - rtl_z).abs() < 0.5 {
                             core.nav.rtl_phase = 1;
                         }
-                        hold(Vector3::new(nav.hold_pos_ned_m.x, nav.hold_pos_ned_m.y, rtl_z), nav.hold_yaw_rad)
+                        hold(
+                            Vector3::new(nav.hold_pos_ned_m.x, nav.hold_pos_ned_m.y, rtl_z),
+                            nav.hold_yaw_rad,
+                        )
                     }
                     1 => {
                         let target = Vector3::new(home.x, home.y, rtl_z);
@@ -119,14 +139,21 @@ impl MultirotorBody {
                     self.ctrl.throttle = 0.0;
                     self.ctrl.idle()
                 } else {
-                    self.ctrl.update(&self.state.body, &target, every as Real * dt_s)
+                    self.ctrl
+                        .update(&self.state.body, &target, every as Real * dt_s)
                 }
             } else {
                 self.ctrl.reset();
                 RotorCommand::default()
             };
         }
-        let on_ground = self.model.step(&mut self.state, &apply, &self.env, dt_s, core.nav.home_ned_m.z);
+        let on_ground = self.model.step(
+            &mut self.state,
+            &apply,
+            &self.env,
+            dt_s,
+            core.nav.home_ned_m.z,
+        );
         core.set_landed(on_ground);
         if core.mode == FlightMode::Takeoff {
             let target = core.nav.takeoff_target_ned_m;
