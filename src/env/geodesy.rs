@@ -132,7 +132,9 @@ mod tests {
             lon_deg: 0.0,
             alt_msl_m: 0.0,
         });
-        assert!((n.x - 110_574.0).abs() < 5.0, "{n}");
+        // The tangent-plane north is the chord, a few metres short of the
+        // 110 574 m meridian arc.
+        assert!((n.x - 110_574.0).abs() < 10.0, "{n}");
         // Down grows as the surface curves away.
         assert!(n.z > 900.0 && n.z < 1000.0, "{n}");
     }

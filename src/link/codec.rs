@@ -2,17 +2,39 @@
 //! out. A datagram may hold several frames.
 
 use mavlink::error::MessageReadError;
-use mavlink::{MavHeader, MavlinkReader};
+use mavlink::{MavHeader, MavlinkReader, Message, MessageData};
 
-use crate::link::dialect::MavMessage;
+use crate::link::dialect::{COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA, MavMessage};
+
+/// A COMMAND_LONG or COMMAND_INT whose command ID the dialect does not know:
+/// it cannot be decoded into a message, but it still deserves an
+/// UNSUPPORTED answer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct UnknownCommand {
+    /// The command ID.
+    pub command: u16,
+    /// Its target system.
+    pub target_system: u8,
+    /// Its target component.
+    pub target_component: u8,
+}
+
+/// One decoded frame.
+#[derive(Debug, Clone)]
+pub enum Frame {
+    /// A message of the dialect.
+    Message(MavMessage),
+    /// A command the dialect does not know.
+    UnknownCommand(UnknownCommand),
+}
 
 /// What decoding one datagram found.
 #[derive(Debug, Default)]
 pub struct Decoded {
-    /// The messages, in order.
-    pub messages: Vec<(MavHeader, MavMessage)>,
+    /// The frames, in order.
+    pub frames: Vec<(MavHeader, Frame)>,
     /// Frames with a valid CRC whose payload did not decode (unknown enum
-    /// value, unknown message…).
+    /// value…).
     pub bad_frames: u32,
 }
 
@@ -23,13 +45,73 @@ pub fn decode(datagram: &[u8]) -> Decoded {
     let mut out = Decoded::default();
     // Each iteration consumes at least one byte, so this terminates.
     loop {
-        match reader.read_any_message::<MavMessage>() {
-            Ok(m) => out.messages.push(m),
+        let raw = match reader.read_any_raw_message::<MavMessage>() {
+            Ok(raw) => raw,
             Err(MessageReadError::Io(_)) => break,
-            Err(MessageReadError::Parse(_)) => out.bad_frames += 1,
+            Err(MessageReadError::Parse(_)) => {
+                out.bad_frames += 1;
+                continue;
+            }
+        };
+        let header = MavHeader {
+            system_id: raw.system_id(),
+            component_id: raw.component_id(),
+            sequence: raw.sequence(),
+        };
+        let id = raw.message_id();
+        match MavMessage::parse(raw.version(), id, raw.payload()) {
+            Ok(m) => out.frames.push((header, Frame::Message(m))),
+            Err(_) if id == COMMAND_LONG_DATA::ID || id == COMMAND_INT_DATA::ID => {
+                // Both share the layout of the fields needed here: the
+                // command at bytes 28..30 and the targets at 30 and 31
+                // (MAVLink 2 trims trailing zero bytes, so pad first).
+                let mut p = [0u8; 64];
+                let n = raw.payload().len().min(64);
+                p[..n].copy_from_slice(&raw.payload()[..n]);
+                out.frames.push((
+                    header,
+                    Frame::UnknownCommand(UnknownCommand {
+                        command: u16::from_le_bytes([p[28], p[29]]),
+                        target_system: p[30],
+                        target_component: p[31],
+                    }),
+                ));
+            }
+            Err(_) => out.bad_frames += 1,
         }
     }
     out
+}
+
+fn crc_accumulate(byte: u8, crc: u16) -> u16 {
+    let mut tmp = byte ^ (crc & 0xff) as u8;
+    tmp ^= tmp << 4;
+    let t = u16::from(tmp);
+    (crc >> 8) ^ (t << 8) ^ (t << 3) ^ (t >> 4)
+}
+
+/// A MAVLink 2 COMMAND_ACK frame for a command ID the dialect's enum cannot
+/// hold (built by hand: same bytes the typed encoder would write).
+pub fn encode_raw_command_ack(buf: &mut Vec<u8>, sysid: u8, compid: u8, sequence: u8, command: u16, result: u8, to: (u8, u8)) {
+    let mut payload = [0u8; 10];
+    payload[..2].copy_from_slice(&command.to_le_bytes());
+    payload[2] = result;
+    payload[8] = to.0;
+    payload[9] = to.1;
+    let mut len = payload.len();
+    while len > 1 && payload[len - 1] == 0 {
+        len -= 1;
+    }
+    let id = COMMAND_ACK_DATA::ID.to_le_bytes();
+    buf.clear();
+    buf.extend_from_slice(&[0xFD, len as u8, 0, 0, sequence, sysid, compid, id[0], id[1], id[2]]);
+    buf.extend_from_slice(&payload[..len]);
+    let mut crc = 0xFFFFu16;
+    for &b in &buf[1..] {
+        crc = crc_accumulate(b, crc);
+    }
+    crc = crc_accumulate(COMMAND_ACK_DATA::EXTRA_CRC, crc);
+    buf.extend_from_slice(&crc.to_le_bytes());
 }
 
 /// Encodes `msg` as one MAVLink 2 frame into `buf` (cleared first).
@@ -48,6 +130,7 @@ pub fn encode(buf: &mut Vec<u8>, sysid: u8, compid: u8, sequence: u8, msg: &MavM
 mod tests {
     use super::*;
     use crate::link::dialect::*;
+    use mavlink::MessageData;
 
     #[test]
     fn round_trip_and_garbage() {
@@ -59,11 +142,72 @@ mod tests {
         let mut two = buf.clone();
         two.extend_from_slice(&buf);
         let d = decode(&two);
-        assert_eq!(d.messages.len(), 2);
-        assert_eq!(d.messages[0].0.system_id, 7);
+        assert_eq!(d.frames.len(), 2);
+        assert_eq!(d.frames[0].0.system_id, 7);
         let garbage: Vec<u8> = (0..200u32).map(|i| (i * 37 % 251) as u8).collect();
-        assert!(decode(&garbage).messages.is_empty());
-        assert!(decode(&[]).messages.is_empty());
-        assert!(decode(&buf[..10]).messages.is_empty());
+        assert!(decode(&garbage).frames.is_empty());
+        assert!(decode(&[]).frames.is_empty());
+        assert!(decode(&buf[..10]).frames.is_empty());
+    }
+
+    #[test]
+    fn raw_ack_matches_the_typed_encoder() {
+        let typed = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+            command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            result: MavResult::MAV_RESULT_UNSUPPORTED,
+            progress: 0,
+            result_param2: 0,
+            target_system: 255,
+            target_component: 190,
+        });
+        let mut a = Vec::new();
+        encode(&mut a, 3, 1, 9, &typed);
+        let mut b = Vec::new();
+        encode_raw_command_ack(&mut b, 3, 1, 9, 400, 3, (255, 190));
+        assert_eq!(a, b);
+        let mut c = Vec::new();
+        encode_raw_command_ack(&mut c, 3, 1, 9, 400, 3, (0, 0));
+        encode(
+            &mut a,
+            3,
+            1,
+            9,
+            &MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+                command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                result: MavResult::MAV_RESULT_UNSUPPORTED,
+                ..COMMAND_ACK_DATA::default()
+            }),
+        );
+        assert_eq!(a, c);
+    }
+
+    #[test]
+    fn unknown_command_ids_are_recognised() {
+        // A COMMAND_LONG with command 12345 (not in common.xml): build it
+        // from a known one and patch the command bytes and CRC.
+        let mut raw = mavlink::MAVLinkV2MessageRaw::new();
+        let cl = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            command: MavCmd::MAV_CMD_NAV_TAKEOFF,
+            target_system: 1,
+            target_component: 1,
+            param7: 5.0,
+            ..COMMAND_LONG_DATA::default()
+        });
+        raw.serialize_message(mavlink::MavHeader::default(), &cl);
+        let mut bytes = raw.raw_bytes().to_vec();
+        let len = bytes[1] as usize;
+        bytes[10 + 28..10 + 30].copy_from_slice(&12345u16.to_le_bytes());
+        let mut crc = 0xFFFFu16;
+        for &b in &bytes[1..10 + len] {
+            crc = crc_accumulate(b, crc);
+        }
+        crc = crc_accumulate(COMMAND_LONG_DATA::EXTRA_CRC, crc);
+        bytes[10 + len..12 + len].copy_from_slice(&crc.to_le_bytes());
+        let d = decode(&bytes);
+        assert_eq!(d.frames.len(), 1, "{d:?}");
+        match &d.frames[0].1 {
+            Frame::UnknownCommand(u) => assert_eq!((u.command, u.target_system, u.target_component), (12345, 1, 1)),
+            other => panic!("{other:?}"),
+        }
     }
 }

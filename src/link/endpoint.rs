@@ -135,6 +135,19 @@ impl Endpoint {
         sys_ok && comp_ok
     }
 
+    /// Counts a command the dialect does not know; true when it is addressed
+    /// to this vehicle and deserves an UNSUPPORTED answer.
+    pub fn unknown_command(&mut self, u: &crate::link::codec::UnknownCommand) -> bool {
+        let ours = (u.target_system == 0 || u.target_system == self.sysid) && (u.target_component == 0 || u.target_component == AUTOPILOT_COMPID);
+        if ours {
+            self.stats.handled += 1;
+            self.stats.unsupported_commands += 1;
+        } else {
+            self.stats.not_for_us += 1;
+        }
+        ours
+    }
+
     /// Handles one inbound message that arrived on link `link`, pushing
     /// replies to `out`.
     pub fn handle(

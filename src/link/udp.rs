@@ -10,7 +10,7 @@ use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 
 use crate::link::LinkError;
-use crate::link::codec::{decode, encode};
+use crate::link::codec::{Frame, decode, encode, encode_raw_command_ack};
 use crate::link::dialect::MavMessage;
 
 /// Peers silent for this long are dropped (MAVSDK drops remotes after 10 s).
@@ -42,8 +42,8 @@ pub struct Inbound {
     pub from: SocketAddr,
     /// The frame header.
     pub header: mavlink::MavHeader,
-    /// The message.
-    pub msg: MavMessage,
+    /// The decoded frame.
+    pub frame: Frame,
 }
 
 /// One bound UDP link of a vehicle.
@@ -121,6 +121,10 @@ impl UdpLink {
     pub fn send(&mut self, sysid: u8, compid: u8, msg: &MavMessage) {
         encode(&mut self.buf, sysid, compid, self.sequence, msg);
         self.sequence = self.sequence.wrapping_add(1);
+        self.send_buf();
+    }
+
+    fn send_buf(&self) {
         for to in std::iter::once(self.remote).chain(self.peers.iter().map(|(a, _)| *a)) {
             let counter = match self.socket.try_send_to(&self.buf, to) {
                 Ok(_) => &self.counters.tx_datagrams,
@@ -128,6 +132,13 @@ impl UdpLink {
             };
             counter.fetch_add(1, Ordering::Relaxed);
         }
+    }
+
+    /// Sends a COMMAND_ACK for a command ID the dialect does not know.
+    pub fn send_raw_ack(&mut self, sysid: u8, compid: u8, command: u16, result: u8, to: (u8, u8)) {
+        encode_raw_command_ack(&mut self.buf, sysid, compid, self.sequence, command, result, to);
+        self.sequence = self.sequence.wrapping_add(1);
+        self.send_buf();
     }
 
     /// Starts the receive task of this link: every datagram is decoded and
@@ -155,16 +166,16 @@ impl UdpLink {
                 counters.rx_datagrams.fetch_add(1, Ordering::Relaxed);
                 let decoded = decode(&buf[..n]);
                 let bad = u64::from(decoded.bad_frames)
-                    + u64::from(decoded.messages.is_empty() && decoded.bad_frames == 0);
+                    + u64::from(decoded.frames.is_empty() && decoded.bad_frames == 0);
                 counters.rx_malformed.fetch_add(bad, Ordering::Relaxed);
-                for (header, msg) in decoded.messages {
+                for (header, frame) in decoded.frames {
                     counters.rx_messages.fetch_add(1, Ordering::Relaxed);
                     let inbound = Inbound {
                         vehicle,
                         link,
                         from,
                         header,
-                        msg,
+                        frame,
                     };
                     if tx.send(inbound).await.is_err() {
                         return;

@@ -8,7 +8,8 @@ use std::time::{Duration, Instant};
 
 use tokio::sync::mpsc;
 
-use crate::link::dialect::MavMessage;
+use crate::link::codec::Frame;
+use crate::link::dialect::{MavMessage, MavResult};
 use crate::link::udp::{Inbound, UdpLink};
 use crate::link::{AUTOPILOT_COMPID, Endpoint, LinkError, LinkSel};
 use crate::math::Real;
@@ -154,7 +155,16 @@ impl Runner {
                 &mut self.endpoints[m.vehicle],
             );
             out.clear();
-            ep.handle(agent, &m.header, &m.msg, m.link, out);
+            match &m.frame {
+                Frame::Message(msg) => ep.handle(agent, &m.header, msg, m.link, out),
+                Frame::UnknownCommand(u) => {
+                    if ep.unknown_command(u) {
+                        let to = (m.header.system_id as u8, m.header.component_id);
+                        let result = MavResult::MAV_RESULT_UNSUPPORTED as u8;
+                        links[m.link].send_raw_ack(ep.sysid, AUTOPILOT_COMPID, u.command, result, to);
+                    }
+                }
+            }
             for (sel, msg) in out.iter() {
                 Self::send(links, ep.sysid, *sel, msg);
             }
