@@ -94,10 +94,11 @@ pub fn from_value<T: DeserializeOwned>(
 ) -> Result<T, ConfigError> {
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
-        let key = if path.is_empty() || path == "." {
-            key.to_string()
-        } else {
-            format!("{key}.{path}")
+        let key = match (key.is_empty(), path.is_empty() || path == ".") {
+            (_, true) if key.is_empty() => "(document)".to_string(),
+            (_, true) => key.to_string(),
+            (true, false) => path,
+            (false, false) => format!("{key}.{path}"),
         };
         ConfigError::invalid(file, key, e.into_inner().message().to_string())
     })

@@ -92,7 +92,15 @@ fn crc_accumulate(byte: u8, crc: u16) -> u16 {
 
 /// A MAVLink 2 COMMAND_ACK frame for a command ID the dialect's enum cannot
 /// hold (built by hand: same bytes the typed encoder would write).
-pub fn encode_raw_command_ack(buf: &mut Vec<u8>, sysid: u8, compid: u8, sequence: u8, command: u16, result: u8, to: (u8, u8)) {
+pub fn encode_raw_command_ack(
+    buf: &mut Vec<u8>,
+    sysid: u8,
+    compid: u8,
+    sequence: u8,
+    command: u16,
+    result: u8,
+    to: (u8, u8),
+) {
     let mut payload = [0u8; 10];
     payload[..2].copy_from_slice(&command.to_le_bytes());
     payload[2] = result;
@@ -104,7 +112,9 @@ pub fn encode_raw_command_ack(buf: &mut Vec<u8>, sysid: u8, compid: u8, sequence
     }
     let id = COMMAND_ACK_DATA::ID.to_le_bytes();
     buf.clear();
-    buf.extend_from_slice(&[0xFD, len as u8, 0, 0, sequence, sysid, compid, id[0], id[1], id[2]]);
+    buf.extend_from_slice(&[
+        0xFD, len as u8, 0, 0, sequence, sysid, compid, id[0], id[1], id[2],
+    ]);
     buf.extend_from_slice(&payload[..len]);
     let mut crc = 0xFFFFu16;
     for &b in &buf[1..] {
@@ -206,7 +216,10 @@ mod tests {
         let d = decode(&bytes);
         assert_eq!(d.frames.len(), 1, "{d:?}");
         match &d.frames[0].1 {
-            Frame::UnknownCommand(u) => assert_eq!((u.command, u.target_system, u.target_component), (12345, 1, 1)),
+            Frame::UnknownCommand(u) => assert_eq!(
+                (u.command, u.target_system, u.target_component),
+                (12345, 1, 1)
+            ),
             other => panic!("{other:?}"),
         }
     }

@@ -138,7 +138,8 @@ impl Endpoint {
     /// Counts a command the dialect does not know; true when it is addressed
     /// to this vehicle and deserves an UNSUPPORTED answer.
     pub fn unknown_command(&mut self, u: &crate::link::codec::UnknownCommand) -> bool {
-        let ours = (u.target_system == 0 || u.target_system == self.sysid) && (u.target_component == 0 || u.target_component == AUTOPILOT_COMPID);
+        let ours = (u.target_system == 0 || u.target_system == self.sysid)
+            && (u.target_component == 0 || u.target_component == AUTOPILOT_COMPID);
         if ours {
             self.stats.handled += 1;
             self.stats.unsupported_commands += 1;

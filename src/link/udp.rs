@@ -136,7 +136,15 @@ impl UdpLink {
 
     /// Sends a COMMAND_ACK for a command ID the dialect does not know.
     pub fn send_raw_ack(&mut self, sysid: u8, compid: u8, command: u16, result: u8, to: (u8, u8)) {
-        encode_raw_command_ack(&mut self.buf, sysid, compid, self.sequence, command, result, to);
+        encode_raw_command_ack(
+            &mut self.buf,
+            sysid,
+            compid,
+            self.sequence,
+            command,
+            result,
+            to,
+        );
         self.sequence = self.sequence.wrapping_add(1);
         self.send_buf();
     }

@@ -161,7 +161,13 @@ impl Runner {
                     if ep.unknown_command(u) {
                         let to = (m.header.system_id as u8, m.header.component_id);
                         let result = MavResult::MAV_RESULT_UNSUPPORTED as u8;
-                        links[m.link].send_raw_ack(ep.sysid, AUTOPILOT_COMPID, u.command, result, to);
+                        links[m.link].send_raw_ack(
+                            ep.sysid,
+                            AUTOPILOT_COMPID,
+                            u.command,
+                            result,
+                            to,
+                        );
                     }
                 }
             }

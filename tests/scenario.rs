@@ -1,0 +1,194 @@
+//! Scenario and params loading: the three import modes, spawn layouts, and
+//! errors that name the file, the key path and what was expected.
+
+use std::path::{Path, PathBuf};
+
+use mavswarm::config::ConfigError;
+use mavswarm::scenario::Scenario;
+
+fn write(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("mavswarm-scenario-tests-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn quad_params_text() -> String {
+    std::fs::read_to_string("params/quad.toml").unwrap()
+}
+
+fn expect_err(path: &Path, key: &str, words: &str) -> ConfigError {
+    let e = Scenario::load(path).expect_err("must fail");
+    let text = e.to_string();
+    assert!(
+        text.contains(&path.display().to_string()) || text.contains(".toml"),
+        "names the file: {text}"
+    );
+    assert_eq!(e.key(), Some(key), "key path in: {text}");
+    assert!(
+        text.contains(words),
+        "says what was expected ({words}): {text}"
+    );
+    e
+}
+
+#[test]
+fn the_three_quads_use_case_loads() {
+    let s = Scenario::load(Path::new("missions/three_quads.toml")).unwrap();
+    assert_eq!(s.vehicles.len(), 3);
+    for (i, v) in s.vehicles.iter().enumerate() {
+        assert_eq!(v.sysid as usize, 1 + i);
+        assert_eq!(v.agent.spawn_ned_m.z, -5.0);
+        assert_eq!(v.gcs.local.port() as usize, 18570 + i);
+        assert_eq!(v.api.local.port() as usize, 14580 + i);
+        assert_eq!(v.api.remote.port() as usize, 14540 + i);
+        assert_eq!(v.gcs.remote.port(), 14550);
+        assert!(v.gcs.local.ip().is_loopback());
+    }
+    assert_eq!(s.vehicles[2].agent.spawn_ned_m.y, 10.0);
+    // Airborne at start: the world holds them at 5 m.
+    let mut w = s.build_world();
+    for _ in 0..2500 {
+        w.step();
+    }
+    for a in &w.agents {
+        assert!((a.pos_ned_m().z + 5.0).abs() < 0.05, "{}", a.pos_ned_m());
+        assert!(a.armed());
+    }
+}
+
+#[test]
+fn three_import_modes_and_grid_spawn() {
+    let dir = std::env::current_dir().unwrap();
+    let quad = dir.join("params/quad.toml");
+    let inline = quad_params_text()
+        .replace("[airframe]", "[fleet.inline.airframe]")
+        .replace("[rotors]", "[fleet.inline.rotors]")
+        .replace("[control]", "[fleet.inline.control]");
+    // Inline: top-level keys of the params file go under [fleet.inline].
+    let (top, rest) = inline.split_at(inline.find("[fleet.inline.airframe]").unwrap());
+    let text = format!(
+        "[spawn]\nlayout = \"grid\"\nspacing_m = 4.0\n\n[[fleet]]\nparams = \"{}\"\n\n[[fleet]]\nparams = \"quad\"\ncount = 2\n\n[[fleet]]\ncount = 1\n[fleet.inline]\n{}\n{}",
+        quad.display(),
+        top.lines()
+            .filter(|l| !l.trim_start().starts_with('#'))
+            .collect::<Vec<_>>()
+            .join("\n"),
+        rest
+    );
+    let p = write("modes.toml", &text);
+    let s = Scenario::load(&p).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.vehicles.len(), 4);
+    let pos: Vec<(f64, f64)> = s
+        .vehicles
+        .iter()
+        .map(|v| (v.agent.spawn_ned_m.x, v.agent.spawn_ned_m.y))
+        .collect();
+    assert_eq!(pos, vec![(0.0, 0.0), (0.0, 4.0), (4.0, 0.0), (4.0, 4.0)]);
+}
+
+#[test]
+fn a_missing_file_is_named() {
+    let e = Scenario::load(Path::new("missions/does-not-exist.toml")).unwrap_err();
+    assert!(
+        e.to_string().contains("missions/does-not-exist.toml"),
+        "{e}"
+    );
+    let p = write(
+        "missing-params.toml",
+        "[[fleet]]\nparams = \"nope/quad.toml\"\n",
+    );
+    let e = Scenario::load(&p).unwrap_err();
+    assert!(e.to_string().contains("nope/quad.toml"), "{e}");
+}
+
+#[test]
+fn an_unknown_key_is_named() {
+    let p = write(
+        "unknown.toml",
+        "[sim]\nphysics_rate_hz = 250.0\ngravity = 3.0\n\n[[fleet]]\nparams = \"quad\"\n",
+    );
+    expect_err(&p, "sim.gravity", "unknown field");
+}
+
+#[test]
+fn a_wrong_type_is_named() {
+    let p = write(
+        "type.toml",
+        "[[fleet]]\nparams = \"quad\"\ncount = \"three\"\n",
+    );
+    expect_err(&p, "fleet[0].count", "expected");
+}
+
+#[test]
+fn an_out_of_range_value_is_named() {
+    let p = write(
+        "rate.toml",
+        "[sim]\nphysics_rate_hz = -5.0\n\n[[fleet]]\nparams = \"quad\"\n",
+    );
+    expect_err(&p, "sim.physics_rate_hz", "expected a number in");
+}
+
+#[test]
+fn a_negative_mass_in_a_params_file_names_that_file_and_key() {
+    let bad = write(
+        "bad_quad.toml",
+        &quad_params_text().replace("mass_kg = 2.064", "mass_kg = -1.0"),
+    );
+    let p = write("neg.toml", "[[fleet]]\nparams = \"bad_quad.toml\"\n");
+    let e = Scenario::load(&p).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.contains(&bad.display().to_string()),
+        "names the params file: {text}"
+    );
+    assert_eq!(e.key(), Some("airframe.mass_kg"));
+    assert!(text.contains("expected a positive number"), "{text}");
+}
+
+#[test]
+fn an_unknown_params_key_and_a_bad_inline_value_are_named() {
+    let bad = write(
+        "extra_quad.toml",
+        &quad_params_text().replace("mass_kg = 2.064", "mass_kg = 2.064\nwingspan_m = 3.0"),
+    );
+    let p = write("extra.toml", "[[fleet]]\nparams = \"extra_quad.toml\"\n");
+    let e = Scenario::load(&p).unwrap_err();
+    assert!(e.to_string().contains(&bad.display().to_string()));
+    assert_eq!(e.key(), Some("airframe.wingspan_m"), "{e}");
+    let p = write(
+        "inline-bad.toml",
+        "[[fleet]]\n[fleet.inline]\nkind = \"submarine\"\n",
+    );
+    let e = Scenario::load(&p).unwrap_err();
+    assert_eq!(e.key(), Some("fleet[0].inline.kind"), "{e}");
+}
+
+#[test]
+fn a_toml_syntax_error_gives_the_line() {
+    let p = write("syntax.toml", "[[fleet]]\nparams = \"quad\n");
+    let e = Scenario::load(&p).unwrap_err();
+    assert!(e.to_string().contains("line 2"), "{e}");
+}
+
+#[test]
+fn fleet_arguments_are_checked() {
+    let e = Scenario::from_fleet_args(&["quad".to_string()], Path::new(".")).unwrap_err();
+    assert!(e.to_string().contains("PARAMS:COUNT"), "{e}");
+    let e = Scenario::from_fleet_args(&["quad:x".to_string()], Path::new(".")).unwrap_err();
+    assert!(e.to_string().contains("whole number"), "{e}");
+    let s = Scenario::from_fleet_args(
+        &["quad:2".to_string(), "hexa:1".to_string()],
+        Path::new("."),
+    )
+    .unwrap();
+    assert_eq!(s.vehicles.len(), 3);
+}
+
+#[test]
+fn colliding_ports_are_rejected() {
+    // The API remote of vehicle 10 would be 14550, the GCS port.
+    let e = Scenario::from_fleet_args(&["quad:11".to_string()], Path::new(".")).unwrap_err();
+    assert!(e.to_string().contains("14550"), "{e}");
+}
