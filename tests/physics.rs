@@ -80,8 +80,10 @@ fn spinning_body() -> (FreeBody, RigidBodyState) {
     );
     let mut body = RigidBody::new(1.5, inertia);
     body.gravity_mps2 = 0.0;
-    let mut s = RigidBodyState::default();
-    s.rates_frd_radps = Vector3::new(1.0, 3.0, -0.5);
+    let mut s = RigidBodyState {
+        rates_frd_radps: Vector3::new(1.0, 3.0, -0.5),
+        ..RigidBodyState::default()
+    };
     s.set_attitude(UnitQuaternion::from_euler_angles(0.2, -0.4, 1.0));
     (FreeBody(body), s)
 }

@@ -85,6 +85,8 @@ impl Mixer {
         }
     }
 
+    // Index loops over the fixed-size rotor arrays read as the matrix algebra.
+    #[allow(clippy::needless_range_loop)]
     fn apply(&self, w: Vector4<Real>) -> [Real; MAX_ROTORS] {
         let mut t = [0.0; MAX_ROTORS];
         for i in 0..self.n {

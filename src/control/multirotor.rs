@@ -205,6 +205,20 @@ impl MultirotorController {
         }
     }
 
+    /// Takes the integrators and held yaw of `other` (after a rebuild with
+    /// new params).
+    pub fn copy_state_from(&mut self, other: &Self) {
+        for i in 0..3 {
+            let g = self.vel_pid[i].gains;
+            self.vel_pid[i] = other.vel_pid[i];
+            self.vel_pid[i].gains = g;
+            let g = self.rate_pid[i].gains;
+            self.rate_pid[i] = other.rate_pid[i];
+            self.rate_pid[i].gains = g;
+        }
+        self.yaw_hold_rad = other.yaw_hold_rad;
+    }
+
     /// Clears integrators and held yaw (call while landed or disarmed).
     pub fn reset(&mut self) {
         self.vel_pid.iter_mut().for_each(Pid::reset);

@@ -20,6 +20,9 @@ pub struct UnknownCommand {
 }
 
 /// One decoded frame.
+// Boxing the message would cost an allocation per inbound frame for a rare
+// variant; frames are moved once, into the inbound queue.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Frame {
     /// A message of the dialect.

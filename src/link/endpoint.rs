@@ -13,6 +13,7 @@ use crate::env::geodesy::LocalFrame;
 use crate::link::AUTOPILOT_COMPID;
 use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
+use crate::link::params::ParamServer;
 use crate::math::{Real, Vector3, wrap_pi};
 use crate::vehicle::{
     Agent, Command, Event, FlightMode, LandedState, Outcome, Setpoint, VehicleKind,
@@ -90,6 +91,8 @@ pub struct Endpoint {
     pub stats: EndpointStats,
     /// Unix time of simulated t = 0, µs (SYSTEM_TIME).
     pub epoch_unix_us: u64,
+    /// The parameter table and protocol.
+    pub params: ParamServer,
 }
 
 /// The SYS_STATUS sensor bits of a healthy vehicle.
@@ -102,7 +105,7 @@ fn healthy_sensors() -> MavSysStatusSensor {
 impl Endpoint {
     /// An endpoint for system `sysid` of `flavor`, with positions converted
     /// through `frame` (the home tangent plane).
-    pub fn new(sysid: u8, flavor: Flavor, frame: LocalFrame) -> Self {
+    pub fn new(agent: &Agent, sysid: u8, flavor: Flavor, frame: LocalFrame) -> Self {
         let streams = DEFAULT_STREAMS
             .iter()
             .map(|&(msg_id, hz)| Stream {
@@ -120,6 +123,7 @@ impl Endpoint {
             last_command: None,
             stats: EndpointStats::default(),
             epoch_unix_us: 1_767_225_600_000_000, // 2026-01-01T00:00:00Z
+            params: ParamServer::new(agent, flavor, sysid),
         }
     }
 
@@ -165,6 +169,9 @@ impl Endpoint {
         }
         self.stats.handled += 1;
         let reply = LinkSel::Only(link);
+        if self.params.handle(agent, header, msg, reply, out) {
+            return;
+        }
         match msg {
             MavMessage::COMMAND_LONG(c) => {
                 let p = [
@@ -200,6 +207,66 @@ impl Endpoint {
                         target_component: header.component_id,
                     }),
                 ));
+            }
+            MavMessage::SET_MODE(m) => {
+                // No ACK for SET_MODE (as PX4); the HEARTBEAT shows the result.
+                if let Some(mode) = self.flavor.decode_custom_mode(agent.kind(), m.custom_mode) {
+                    agent.command(Command::SetMode(mode));
+                }
+            }
+            MavMessage::FILE_TRANSFER_PROTOCOL(f) => {
+                // No MAVFTP: NAK every request (FileNotFound) so that MAVProxy
+                // falls back to the parameter protocol at once.
+                let p = &f.payload;
+                let seq = u16::from_le_bytes([p[0], p[1]]).wrapping_add(1);
+                let mut payload = [0u8; 251];
+                payload[..2].copy_from_slice(&seq.to_le_bytes());
+                payload[2] = p[2];
+                payload[3] = 129; // NAK
+                payload[4] = 1; // size
+                payload[5] = p[3]; // the request's opcode
+                payload[12] = 10; // MAV_FTP_ERR_FILENOTFOUND
+                out.push((
+                    reply,
+                    MavMessage::FILE_TRANSFER_PROTOCOL(FILE_TRANSFER_PROTOCOL_DATA {
+                        target_network: 0,
+                        target_system: header.system_id as u8,
+                        target_component: header.component_id,
+                        payload,
+                    }),
+                ));
+            }
+            MavMessage::REQUEST_DATA_STREAM(r) if self.flavor == Flavor::Ardupilot => {
+                // ArduPilot stream groups; PX4 ignores this message.
+                use MavDataStream::*;
+                let ids: &[u32] = match r.req_stream_id {
+                    MAV_DATA_STREAM_ALL => &[
+                        SYS_STATUS_DATA::ID,
+                        GPS_RAW_INT_DATA::ID,
+                        ATTITUDE_DATA::ID,
+                        GLOBAL_POSITION_INT_DATA::ID,
+                        LOCAL_POSITION_NED_DATA::ID,
+                        VFR_HUD_DATA::ID,
+                        SYSTEM_TIME_DATA::ID,
+                    ],
+                    MAV_DATA_STREAM_EXTENDED_STATUS => &[SYS_STATUS_DATA::ID, GPS_RAW_INT_DATA::ID],
+                    MAV_DATA_STREAM_POSITION => {
+                        &[GLOBAL_POSITION_INT_DATA::ID, LOCAL_POSITION_NED_DATA::ID]
+                    }
+                    MAV_DATA_STREAM_EXTRA1 => &[ATTITUDE_DATA::ID],
+                    MAV_DATA_STREAM_EXTRA2 => &[VFR_HUD_DATA::ID],
+                    MAV_DATA_STREAM_EXTRA3 => &[SYSTEM_TIME_DATA::ID, BATTERY_STATUS_DATA::ID],
+                    _ => &[],
+                };
+                let now = agent.time_s();
+                for s in self.streams.iter_mut().filter(|s| ids.contains(&s.msg_id)) {
+                    s.interval_s = if r.start_stop == 0 || r.req_message_rate == 0 {
+                        -1.0
+                    } else {
+                        1.0 / f64::from(r.req_message_rate)
+                    };
+                    s.next_due_s = now;
+                }
             }
             MavMessage::TIMESYNC(t) if t.tc1 == 0 => {
                 out.push((
@@ -327,6 +394,27 @@ impl Endpoint {
                     None => Outcome::Unsupported,
                 }
             }
+            MAV_CMD_DO_SET_HOME => {
+                let home = if p[0] >= 0.5 {
+                    Some(agent.pos_ned_m())
+                } else if p[4].is_finite() && p[5].is_finite() && p[6].is_finite() {
+                    Some(self.frame.to_ned(&crate::env::geodesy::GeoPoint {
+                        lat_deg: f64::from(p[4]),
+                        lon_deg: f64::from(p[5]),
+                        alt_msl_m: f64::from(p[6]),
+                    }))
+                } else {
+                    None
+                };
+                match home {
+                    Some(h) => {
+                        agent.set_home_ned(h);
+                        extra.push(self.home_position(agent));
+                        Outcome::Accepted
+                    }
+                    None => Outcome::Denied,
+                }
+            }
             MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
                 extra.push(self.autopilot_version());
                 Outcome::Accepted
@@ -353,7 +441,7 @@ impl Endpoint {
             match e {
                 Event::ModeChanged(_) | Event::ArmedChanged(_) => heartbeat_now = true,
                 Event::Text { severity, text } => {
-                    out.push((LinkSel::Both, statustext(severity, &text)))
+                    out.push((LinkSel::Both, statustext(severity, &text)));
                 }
             }
         }

@@ -94,7 +94,12 @@ impl Runner {
             tasks.push(gcs.spawn_receiver(i, 0, tx.clone()));
             tasks.push(api.spawn_receiver(i, 1, tx.clone()));
             links.push([gcs, api]);
-            endpoints.push(Endpoint::new(v.sysid, v.flavor, *world.frame()));
+            endpoints.push(Endpoint::new(
+                &world.agents[i],
+                v.sysid,
+                v.flavor,
+                *world.frame(),
+            ));
         }
         Ok(Self {
             world,

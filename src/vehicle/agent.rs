@@ -310,6 +310,14 @@ impl Agent {
         self.core.nav.home_ned_m
     }
 
+    /// Moves home (the return point; the ground stays where it is).
+    pub fn set_home_ned(&mut self, home_ned_m: Vector3) {
+        if home_ned_m.iter().all(|x| x.is_finite()) {
+            self.core.nav.home_ned_m =
+                Vector3::new(home_ned_m.x, home_ned_m.y, self.core.nav.home_ned_m.z);
+        }
+    }
+
     /// The multirotor body, when this is one.
     pub fn multirotor(&self) -> Option<&MultirotorBody> {
         match &self.body {
@@ -321,6 +329,38 @@ impl Agent {
     pub fn multirotor_mut(&mut self) -> Option<&mut MultirotorBody> {
         match &mut self.body {
             Body::Multirotor(b) => Some(b),
+        }
+    }
+
+    /// The airframe parameters of this agent: (name, is integer, value).
+    pub fn airframe_params(&self) -> Vec<(&'static str, bool, Real)> {
+        match &self.body {
+            Body::Multirotor(b) => crate::vehicle::param_table::MULTIROTOR
+                .iter()
+                .map(|s| (s.name, s.int, (s.get)(&b.params)))
+                .collect(),
+        }
+    }
+
+    /// Sets an airframe parameter by name with immediate effect. Returns
+    /// false (and changes nothing) for an unknown name or a value the
+    /// params validation rejects.
+    pub fn set_airframe_param(&mut self, name: &str, value: Real) -> bool {
+        if !value.is_finite() {
+            return false;
+        }
+        match &mut self.body {
+            Body::Multirotor(b) => {
+                let Some(spec) = crate::vehicle::param_table::MULTIROTOR
+                    .iter()
+                    .find(|s| s.name == name)
+                else {
+                    return false;
+                };
+                let mut p = b.params.clone();
+                (spec.set)(&mut p, value);
+                b.set_params(p).is_ok()
+            }
         }
     }
 

@@ -5,6 +5,7 @@
 pub mod agent;
 pub mod command;
 pub mod multirotor;
+pub mod param_table;
 
 pub use agent::{Agent, AgentConfig, Event, LandedState};
 pub use command::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};

@@ -24,6 +24,8 @@ pub struct MultirotorBody {
     pub held_cmd: RotorCommand,
     /// The environment the model sees.
     pub env: MultirotorEnv,
+    /// The params in force (changed at run time through parameters).
+    pub params: MultirotorParams,
 }
 
 impl MultirotorBody {
@@ -36,7 +38,23 @@ impl MultirotorBody {
             ctrl,
             held_cmd: RotorCommand::default(),
             env: MultirotorEnv::default(),
+            params: p.clone(),
         }
+    }
+
+    /// Replaces the params, keeping the state: the model and the controller
+    /// take the new values from the next tick on.
+    ///
+    /// # Errors
+    /// The validation error when the new set is invalid (nothing changes).
+    pub fn set_params(&mut self, p: MultirotorParams) -> Result<(), crate::config::ConfigError> {
+        p.validate(std::path::Path::new("<parameter>"), "")?;
+        self.model = p.model();
+        let mut ctrl = MultirotorController::new(&self.model, p.control);
+        ctrl.copy_state_from(&self.ctrl);
+        self.ctrl = ctrl;
+        self.params = p;
+        Ok(())
     }
 
     /// Puts the body at `pos_ned_m` with heading `yaw_rad`, at rest; spinning
@@ -128,7 +146,7 @@ impl MultirotorBody {
     pub(crate) fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
         let every = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
         let apply = self.held_cmd;
-        if tick % every == 0 {
+        if tick.is_multiple_of(every) {
             self.held_cmd = if core.armed {
                 let target = self.target(core);
                 let pos = self.state.body.pos_ned_m;

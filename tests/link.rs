@@ -1,0 +1,318 @@
+//! The MAVLink endpoint driven message by message, without sockets:
+//! commands and their ACKs, target filtering, setpoints, parameters, MAVFTP.
+
+use mavlink::MavHeader;
+use mavswarm::link::dialect::*;
+use mavswarm::link::{Endpoint, Flavor, LinkSel};
+use mavswarm::scenario::Scenario;
+use mavswarm::vehicle::FlightMode;
+use mavswarm::world::World;
+
+struct Rig {
+    world: World,
+    ep: Endpoint,
+}
+
+fn rig(flavor: Flavor) -> Rig {
+    let world = Scenario::from_fleet_args(&["quad:1".to_string()], std::path::Path::new("."))
+        .unwrap()
+        .build_world();
+    let ep = Endpoint::new(&world.agents[0], 1, flavor, *world.frame());
+    Rig { world, ep }
+}
+
+const GCS: MavHeader = MavHeader {
+    system_id: 255,
+    component_id: 190,
+    sequence: 0,
+};
+
+impl Rig {
+    fn send(&mut self, msg: MavMessage) -> Vec<MavMessage> {
+        let mut out = Vec::new();
+        self.ep
+            .handle(&mut self.world.agents[0], &GCS, &msg, 0, &mut out);
+        for (sel, _) in &out {
+            assert!(matches!(sel, LinkSel::Only(0) | LinkSel::Both));
+        }
+        out.into_iter().map(|(_, m)| m).collect()
+    }
+
+    fn cmd(&mut self, command: MavCmd, p: [f32; 7]) -> COMMAND_ACK_DATA {
+        let out = self.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: p[0],
+            param2: p[1],
+            param3: p[2],
+            param4: p[3],
+            param5: p[4],
+            param6: p[5],
+            param7: p[6],
+            command,
+            target_system: 1,
+            target_component: 1,
+            confirmation: 0,
+        }));
+        match out.first() {
+            Some(MavMessage::COMMAND_ACK(a)) => a.clone(),
+            other => panic!("expected an ACK, got {other:?}"),
+        }
+    }
+
+    fn run(&mut self, seconds: f64) {
+        for _ in 0..(seconds / self.world.dt_s()).round() as usize {
+            self.world.step();
+        }
+    }
+}
+
+const NAN: f32 = f32::NAN;
+
+#[test]
+fn acks_are_addressed_to_the_sender_and_retransmissions_run_once() {
+    let mut r = rig(Flavor::Px4);
+    let a = r.cmd(
+        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+        [1.0, NAN, NAN, NAN, NAN, NAN, NAN],
+    );
+    assert_eq!(a.result, MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!((a.target_system, a.target_component), (255, 190));
+    // Takeoff with all-NaN params uses MIS_TAKEOFF_ALT (2.5 m).
+    let a = r.cmd(MavCmd::MAV_CMD_NAV_TAKEOFF, [NAN; 7]);
+    assert_eq!(a.result, MavResult::MAV_RESULT_ACCEPTED);
+    r.run(6.0);
+    let z = r.world.agents[0].pos_ned_m().z;
+    assert!((z + 2.5).abs() < 0.3, "{z}");
+    // In the air: disarm without force is denied, a retransmission of the
+    // same denied command gets the same answer.
+    let a = r.cmd(
+        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+        [0.0, NAN, NAN, NAN, NAN, NAN, NAN],
+    );
+    assert_eq!(a.result, MavResult::MAV_RESULT_DENIED);
+    let a = r.cmd(
+        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+        [0.0, NAN, NAN, NAN, NAN, NAN, NAN],
+    );
+    assert_eq!(a.result, MavResult::MAV_RESULT_DENIED);
+    // Unknown command of the dialect: UNSUPPORTED.
+    let a = r.cmd(
+        MavCmd::MAV_CMD_DO_VTOL_TRANSITION,
+        [4.0, NAN, NAN, NAN, NAN, NAN, NAN],
+    );
+    assert_eq!(a.result, MavResult::MAV_RESULT_UNSUPPORTED);
+    // Kill (21196) disarms in the air.
+    let a = r.cmd(
+        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+        [0.0, 21196.0, NAN, NAN, NAN, NAN, NAN],
+    );
+    assert_eq!(a.result, MavResult::MAV_RESULT_ACCEPTED);
+    assert!(!r.world.agents[0].armed());
+}
+
+#[test]
+fn messages_for_other_systems_are_ignored() {
+    let mut r = rig(Flavor::Px4);
+    let out = r.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: 1.0,
+        command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+        target_system: 2,
+        target_component: 1,
+        ..COMMAND_LONG_DATA::default()
+    }));
+    assert!(out.is_empty());
+    assert!(!r.world.agents[0].armed());
+    assert_eq!(r.ep.stats.not_for_us, 1);
+}
+
+#[test]
+fn px4_offboard_needs_a_setpoint_stream_and_nan_setpoints_are_rejected() {
+    let mut r = rig(Flavor::Px4);
+    let a = r.cmd(
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        [1.0, 6.0, 0.0, NAN, NAN, NAN, NAN],
+    );
+    assert_eq!(a.result, MavResult::MAV_RESULT_TEMPORARILY_REJECTED);
+    let sp = |x: f32| {
+        MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+            x,
+            y: 0.0,
+            z: -3.0,
+            type_mask: PositionTargetTypemask::from_bits_truncate(2552),
+            target_system: 1,
+            target_component: 1,
+            coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+            ..SET_POSITION_TARGET_LOCAL_NED_DATA::default()
+        })
+    };
+    r.send(sp(f32::NAN));
+    assert_eq!(r.ep.stats.rejected_setpoints, 1);
+    let a = r.cmd(
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        [1.0, 6.0, 0.0, NAN, NAN, NAN, NAN],
+    );
+    assert_eq!(
+        a.result,
+        MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
+        "a NaN setpoint does not count"
+    );
+    r.send(sp(2.0));
+    let a = r.cmd(
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        [129.0, 6.0, 0.0, NAN, NAN, NAN, NAN],
+    );
+    assert_eq!(a.result, MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(r.world.agents[0].mode(), FlightMode::Guided);
+    // Unknown PX4 main mode: DENIED.
+    let a = r.cmd(
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        [1.0, 12.0, 0.0, NAN, NAN, NAN, NAN],
+    );
+    assert_eq!(a.result, MavResult::MAV_RESULT_DENIED);
+}
+
+fn param_values(out: &[MavMessage]) -> Vec<PARAM_VALUE_DATA> {
+    out.iter()
+        .filter_map(|m| match m {
+            MavMessage::PARAM_VALUE(p) => Some(p.clone()),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn parameters_list_read_by_index_set_and_errors() {
+    for flavor in [Flavor::Px4, Flavor::Ardupilot] {
+        let mut r = rig(flavor);
+        let all = param_values(
+            &r.send(MavMessage::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
+                target_system: 1,
+                target_component: 1,
+            })),
+        );
+        assert!(all.len() > 40);
+        assert!(all.iter().all(|p| p.param_count as usize == all.len()));
+        let mut idx: Vec<u16> = all.iter().map(|p| p.param_index).collect();
+        idx.dedup();
+        assert_eq!(idx.len(), all.len(), "unique indices");
+        // Read by index.
+        let one = param_values(
+            &r.send(MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+                param_index: 3,
+                target_system: 1,
+                target_component: 0,
+                param_id: "".into(),
+            })),
+        );
+        assert_eq!(one.len(), 1);
+        assert_eq!(one[0].param_id, all[3].param_id);
+        // Unknown name: PARAM_ERROR.
+        let out = r.send(MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+            param_index: -1,
+            target_system: 1,
+            target_component: 1,
+            param_id: "NO_SUCH_PARAM".into(),
+        }));
+        assert!(matches!(out[0], MavMessage::PARAM_ERROR(_)), "{out:?}");
+        // Set a gain: echoed with the same name, type and value, and in force.
+        let out = r.send(MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: 1.5,
+            target_system: 1,
+            target_component: 1,
+            param_id: "MC_POS_P".into(),
+            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+        }));
+        let echo = param_values(&out)[0].clone();
+        assert_eq!(echo.param_id.to_str().unwrap(), "MC_POS_P");
+        assert_eq!(echo.param_value, 1.5);
+        assert_eq!(echo.param_type, MavParamType::MAV_PARAM_TYPE_REAL32);
+        let gains = r.world.agents[0].multirotor().unwrap().ctrl.gains;
+        assert_eq!(gains.pos_p, 1.5);
+        // A negative mass is refused: the echo carries the old value.
+        let out = r.send(MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: -2.0,
+            target_system: 1,
+            target_component: 1,
+            param_id: "MASS_KG".into(),
+            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+        }));
+        assert!((param_values(&out)[0].param_value - 2.064).abs() < 1e-6);
+        // The identity parameter, an integer, by flavor.
+        let (name, kind) = match flavor {
+            Flavor::Px4 => ("MAV_SYS_ID", MavParamType::MAV_PARAM_TYPE_INT32),
+            Flavor::Ardupilot => ("SYSID_THISMAV", MavParamType::MAV_PARAM_TYPE_INT16),
+        };
+        let id = all
+            .iter()
+            .find(|p| p.param_id.to_str().unwrap() == name)
+            .expect(name);
+        assert_eq!(id.param_type, kind);
+        match flavor {
+            // Bytewise: the int32 bits sit in the float.
+            Flavor::Px4 => assert_eq!(id.param_value.to_bits(), 1),
+            // C-cast.
+            Flavor::Ardupilot => assert_eq!(id.param_value, 1.0),
+        }
+    }
+}
+
+#[test]
+fn mavftp_is_nakked() {
+    let mut r = rig(Flavor::Ardupilot);
+    let mut payload = [0u8; 251];
+    payload[0] = 7; // seq
+    payload[3] = 4; // OpenFileRO
+    let out = r.send(MavMessage::FILE_TRANSFER_PROTOCOL(
+        FILE_TRANSFER_PROTOCOL_DATA {
+            target_network: 0,
+            target_system: 1,
+            target_component: 1,
+            payload,
+        },
+    ));
+    let MavMessage::FILE_TRANSFER_PROTOCOL(f) = &out[0] else {
+        panic!("{out:?}")
+    };
+    assert_eq!(f.payload[0], 8);
+    assert_eq!(f.payload[3], 129);
+    assert_eq!(f.payload[5], 4);
+    assert_eq!(f.payload[12], 10);
+}
+
+#[test]
+fn heartbeat_shows_mode_and_arming() {
+    let mut r = rig(Flavor::Px4);
+    let hb = |r: &Rig| match r.ep.heartbeat(&r.world.agents[0]) {
+        MavMessage::HEARTBEAT(h) => h,
+        _ => unreachable!(),
+    };
+    let h = hb(&r);
+    assert_eq!(h.mavtype, MavType::MAV_TYPE_QUADROTOR);
+    assert_eq!(h.autopilot, MavAutopilot::MAV_AUTOPILOT_PX4);
+    assert!(
+        h.base_mode
+            .contains(MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
+    );
+    assert!(
+        !h.base_mode
+            .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED)
+    );
+    assert_eq!(h.system_status, MavState::MAV_STATE_STANDBY);
+    r.cmd(
+        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+        [1.0, NAN, NAN, NAN, NAN, NAN, NAN],
+    );
+    let h = hb(&r);
+    assert!(
+        h.base_mode
+            .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED)
+    );
+    assert_eq!(h.system_status, MavState::MAV_STATE_ACTIVE);
+    assert_eq!(h.custom_mode, 50_593_792, "AUTO.LOITER");
+    // A heartbeat goes out right after the arming change.
+    let mut out = Vec::new();
+    r.ep.tick(&mut r.world.agents[0], &mut out);
+    assert!(
+        out.iter()
+            .any(|(_, m)| matches!(m, MavMessage::HEARTBEAT(_)))
+    );
+}
