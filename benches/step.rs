@@ -1,7 +1,7 @@
 //! Step benchmarks: one multirotor (physics and autopilot) and a fleet of
 //! 1000, figures in vehicle-steps per second.
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_main};
 use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{Command, Setpoint};
 use mavswarm::world::World;
@@ -46,10 +46,15 @@ fn bench(c: &mut Criterion) {
     g.bench_function("step_1000_vehicles_serial", |b| b.iter(|| serial.step()));
     let mut parallel = flying(1000, true);
     g.bench_function("step_1000_vehicles_parallel", |b| {
-        b.iter(|| parallel.step())
+        b.iter(|| parallel.step());
     });
     g.finish();
 }
 
-criterion_group!(benches, bench);
+// The macro generates undocumented items.
+#[allow(missing_docs)]
+mod group {
+    criterion::criterion_group!(benches, super::bench);
+}
+use group::benches;
 criterion_main!(benches);
