@@ -3,22 +3,24 @@
 
 use criterion::{Criterion, Throughput, criterion_main};
 use mavswarm::scenario::Scenario;
-use mavswarm::vehicle::{Command, Setpoint};
+use mavswarm::vehicle::{Command, FlightMode, Setpoint};
 use mavswarm::world::World;
 
 /// A world of `n` quads hovering at 5 m and flying towards a setpoint, so the
 /// whole cascade runs every tick.
 fn flying(n: usize, parallel: bool) -> World {
-    let s = Scenario::from_fleet_args(&[format!("quad:{n}")], std::path::Path::new("."))
+    // A scenario holds at most 255 system IDs; the world itself has no limit.
+    let s = Scenario::from_fleet_args(&["quad:1".to_string()], std::path::Path::new("."))
         .expect("fleet");
-    let mut w = s.build_world();
+    let template = s.build_world();
+    let agents = (0..n).map(|_| template.agents[0].clone()).collect();
+    let mut w = World::new(s.home, s.physics_rate_hz, agents);
     w.set_parallel(parallel);
-    for (i, a) in w.agents.iter_mut().enumerate() {
+    for a in &mut w.agents {
         a.command(Command::Arm);
         a.command(Command::Takeoff {
             alt_rel_m: Some(5.0),
         });
-        let _ = i;
     }
     for _ in 0..2000 {
         w.step();
@@ -31,7 +33,7 @@ fn flying(n: usize, parallel: bool) -> World {
             yaw_rad: Some(0.0),
             ..Setpoint::default()
         }));
-        a.command(Command::SetMode(mavswarm::vehicle::FlightMode::Guided));
+        a.command(Command::SetMode(FlightMode::Guided));
     }
     w
 }
