@@ -257,7 +257,7 @@ impl MultirotorController {
         let xy_max = target
             .speed_xy_max_mps
             .map_or(g.speed_xy_max_mps, |v| v.min(g.speed_xy_max_mps));
-        let xy = (vel_sp.x.hypot(vel_sp.y)).max(1e-12);
+        let xy = norm2(vel_sp.x, vel_sp.y).max(1e-12);
         if xy > xy_max {
             vel_sp.x *= xy_max / xy;
             vel_sp.y *= xy_max / xy;
@@ -275,7 +275,7 @@ impl MultirotorController {
         for i in 0..3 {
             acc_sp[i] = self.vel_pid[i].update(vel_sp[i], vel[i], 0.0, dt_s);
         }
-        let axy = acc_sp.x.hypot(acc_sp.y).max(1e-12);
+        let axy = norm2(acc_sp.x, acc_sp.y).max(1e-12);
         if axy > g.accel_xy_max_mps2 {
             acc_sp.x *= g.accel_xy_max_mps2 / axy;
             acc_sp.y *= g.accel_xy_max_mps2 / axy;
@@ -284,7 +284,7 @@ impl MultirotorController {
         let mut f = (acc_sp - Vector3::new(0.0, 0.0, self.gravity)) * self.mass_kg;
         f.z = f.z.min(-0.1 * self.mass_kg * self.gravity);
         let tilt_max = g.tilt_max_deg.to_radians();
-        let fxy = f.x.hypot(f.y);
+        let fxy = norm2(f.x, f.y);
         let fxy_max = -f.z * tilt_max.tan();
         if fxy > fxy_max {
             f.x *= fxy_max / fxy;
@@ -310,7 +310,9 @@ impl MultirotorController {
         let y_b = z_b.cross(&x_c).normalize();
         let x_b = y_b.cross(&z_b);
         let r_des = Matrix3::from_columns(&[x_b, y_b, z_b]);
-        let q_des = UnitQuaternion::from_matrix(&r_des);
+        // The columns are orthonormal by construction: Shepperd's method is exact.
+        let q_des =
+            UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(r_des));
         self.att_sp = q_des;
         let z_now = att * Vector3::z();
         let thrust = (-f.dot(&z_now)).clamp(0.0, self.n as Real * self.t_max);
@@ -358,6 +360,12 @@ impl MultirotorController {
         }
         RotorCommand(cmd)
     }
+}
+
+/// √(x² + y²) without `hypot`'s overflow care (the values here are small),
+/// which costs several times more.
+fn norm2(x: Real, y: Real) -> Real {
+    (x * x + y * y).sqrt()
 }
 
 fn zero_gains() -> PidGains {

@@ -22,7 +22,7 @@ pub const AUTOPILOT_COMPID: u8 = 1;
 #[derive(Debug, thiserror::Error)]
 pub enum LinkError {
     /// A socket could not be bound.
-    #[error("cannot bind UDP {addr}: {source}{hint}")]
+    #[error("cannot bind UDP {addr}{hint}")]
     Bind {
         /// The address.
         addr: std::net::SocketAddr,

@@ -70,7 +70,7 @@ impl UdpLink {
     pub fn bind(local: SocketAddr, remote: SocketAddr) -> Result<Self, LinkError> {
         let err = |source: std::io::Error| {
             let hint = if source.kind() == std::io::ErrorKind::AddrInUse {
-                " (the port is already in use: another mavswarm or PX4 SITL running? set other ports in the scenario's [link] table)"
+                " (already in use: is another mavswarm or PX4 SITL running? the scenario's [link] table sets other ports)"
             } else {
                 ""
             };
