@@ -23,6 +23,9 @@ struct Cli {
 enum Cmd {
     /// Run a fleet in real time (or accelerated with --speed).
     Run(RunArgs),
+    /// Run a scenario as fast as possible, without sockets: N copies over
+    /// sweeps, across all cores, with a CSV summary per run.
+    Batch(BatchArgs),
     /// Check a scenario and its params files, then exit.
     Validate {
         /// The scenario TOML.
@@ -45,6 +48,103 @@ struct RunArgs {
     /// Simulated seconds per wall-clock second (1 = real time).
     #[arg(long, default_value_t = 1.0, value_name = "X")]
     speed: f64,
+}
+
+#[derive(Debug, clap::Args)]
+struct BatchArgs {
+    /// The scenario TOML (its [[script]] and missions drive the vehicles).
+    scenario: PathBuf,
+    /// Simulated seconds per run (default: the scenario's [sim] duration_s).
+    #[arg(long, value_name = "SECONDS")]
+    duration: Option<f64>,
+    /// Copies of every sweep point.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    runs: usize,
+    /// Batch seed; run i gets a seed derived from (seed, i).
+    #[arg(long, default_value_t = 0, value_name = "S")]
+    seed: u64,
+    /// Override a scenario key: KEY=VALUE (sim.physics_rate_hz=500,
+    /// fleet[0].count=4, env.gust_std_mps=1.5). Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Sweep a key over STEPS values from FROM to TO: KEY=FROM..TO:STEPS.
+    /// Repeatable; the runs cover every combination.
+    #[arg(long = "sweep", value_name = "KEY=FROM..TO:STEPS")]
+    sweeps: Vec<String>,
+    /// Worker threads (0: one per core).
+    #[arg(long, default_value_t = 0, value_name = "J")]
+    jobs: usize,
+    /// Write the summary to DIR/summary.csv instead of standard output.
+    #[arg(long, value_name = "DIR")]
+    record: Option<PathBuf>,
+    /// Run only shard K of N (0-based, contiguous blocks of runs); shards
+    /// other than 0 print no header, so their tables concatenate.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+}
+
+fn batch(args: BatchArgs) -> anyhow::Result<ExitCode> {
+    use mavswarm::sim::batch::{Batch, shard};
+    let plan = match Batch::new(
+        &args.scenario,
+        &args.sets,
+        &args.sweeps,
+        args.runs,
+        args.seed,
+        args.duration,
+    ) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("mavswarm: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    let mut specs = plan.specs();
+    let mut header = true;
+    if let Some(sh) = &args.shard {
+        let parsed = sh
+            .split_once('/')
+            .and_then(|(k, n)| Some((k.parse::<usize>().ok()?, n.parse::<usize>().ok()?)))
+            .filter(|&(k, n)| n > 0 && k < n);
+        let Some((k, n)) = parsed else {
+            eprintln!("mavswarm: --shard: expected K/N with 0 <= K < N, got {sh}");
+            return Ok(ExitCode::from(2));
+        };
+        specs = shard(specs, k, n);
+        header = k == 0;
+    }
+    let bar = indicatif::ProgressBar::new(specs.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs, {elapsed} elapsed, ETA {eta}",
+        )
+        .expect("valid template"),
+    );
+    let results = plan.run(&specs, args.jobs, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    let mut table = String::new();
+    if header {
+        table.push_str(&plan.header());
+        table.push('\n');
+    }
+    for r in &results {
+        table.push_str(&r.csv_row());
+        table.push('\n');
+    }
+    match &args.record {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            let path = dir.join("summary.csv");
+            std::fs::write(&path, table).with_context(|| format!("writing {}", path.display()))?;
+            eprintln!(
+                "mavswarm: {} runs, summary in {}",
+                results.len(),
+                path.display()
+            );
+        }
+        None => print!("{table}"),
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn load(args: &RunArgs) -> Result<Scenario, mavswarm::config::ConfigError> {
@@ -148,6 +248,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         None => run(RunArgs::default_speed()),
         Some(Cmd::Run(args)) => run(args),
+        Some(Cmd::Batch(args)) => batch(args),
         Some(Cmd::Validate { scenario }) => match Scenario::load(&scenario) {
             Ok(s) => {
                 println!("{}: ok, {} vehicles", scenario.display(), s.vehicles.len());

@@ -4,6 +4,7 @@
 use rayon::prelude::*;
 
 use crate::env::geodesy::{GeoPoint, LocalFrame};
+use crate::env::wind::{Gusts, WindConfig};
 use crate::math::Real;
 use crate::vehicle::Agent;
 
@@ -20,18 +21,48 @@ pub struct World {
     dt_s: Real,
     tick: u64,
     parallel: bool,
+    seed: u64,
+    wind: WindConfig,
+    /// One random stream per agent, owned here (the only randomness).
+    gusts: Vec<Gusts>,
 }
 
 impl World {
     /// A world at `home` stepping at `physics_rate_hz`.
     pub fn new(home: GeoPoint, physics_rate_hz: Real, agents: Vec<Agent>) -> Self {
+        let gusts = (0..agents.len()).map(|i| Gusts::new(0, i)).collect();
         Self {
             frame: LocalFrame::new(home),
             agents,
             dt_s: 1.0 / physics_rate_hz,
             tick: 0,
             parallel: true,
+            seed: 0,
+            wind: WindConfig::default(),
+            gusts,
         }
+    }
+
+    /// Sets the wind and the seed of the world's random streams.
+    pub fn with_environment(mut self, seed: u64, wind: WindConfig) -> Self {
+        self.seed = seed;
+        self.wind = wind;
+        self.gusts = (0..self.agents.len())
+            .map(|i| Gusts::new(seed, i))
+            .collect();
+        self
+    }
+
+    /// The seed of the world's random streams.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// Adds an agent; returns its index.
+    pub fn add_agent(&mut self, agent: Agent) -> usize {
+        self.agents.push(agent);
+        self.gusts.push(Gusts::new(self.seed, self.gusts.len()));
+        self.agents.len() - 1
     }
 
     /// Enables or disables parallel stepping of large fleets.
@@ -62,6 +93,12 @@ impl World {
     /// Advances every agent by one physics tick.
     pub fn step(&mut self) {
         let (dt, tick) = (self.dt_s, self.tick);
+        let steady = self.wind.gust_std_mps <= 0.0;
+        if !(steady && self.wind.wind_ned_mps == [0.0; 3]) {
+            for (a, g) in self.agents.iter_mut().zip(self.gusts.iter_mut()) {
+                a.set_wind_ned(g.step(&self.wind, dt));
+            }
+        }
         if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
             self.agents.par_iter_mut().for_each(|a| a.step(dt, tick));
         } else {

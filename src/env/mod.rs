@@ -2,3 +2,4 @@
 //! terrain as they are built.
 
 pub mod geodesy;
+pub mod wind;

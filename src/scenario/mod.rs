@@ -21,6 +21,8 @@
 //! count = 3
 //! ```
 
+pub mod overrides;
+
 use std::collections::HashSet;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::{Path, PathBuf};
@@ -29,9 +31,11 @@ use serde::Deserialize;
 
 use crate::config::{Checker, ConfigError, parse_toml, read_file};
 use crate::env::geodesy::GeoPoint;
+use crate::env::wind::WindConfig;
 use crate::link::Flavor;
 use crate::math::{Real, Vector3};
 use crate::params::{self, VehicleParams};
+use crate::sim::script::ScriptItem;
 use crate::vehicle::{Agent, AgentConfig};
 use crate::world::World;
 
@@ -52,6 +56,10 @@ struct ScenarioFile {
     spawn: SpawnSection,
     #[serde(default)]
     link: LinkSection,
+    #[serde(default)]
+    env: WindConfig,
+    #[serde(default)]
+    script: Vec<ScriptItem>,
     fleet: Vec<FleetEntry>,
 }
 
@@ -60,6 +68,8 @@ struct ScenarioFile {
 struct SimSection {
     physics_rate_hz: Real,
     duration_s: Option<Real>,
+    seed: u64,
+    collision_radius_m: Real,
 }
 
 impl Default for SimSection {
@@ -67,6 +77,8 @@ impl Default for SimSection {
         Self {
             physics_rate_hz: 250.0,
             duration_s: None,
+            seed: 0,
+            collision_radius_m: 0.5,
         }
     }
 }
@@ -190,6 +202,14 @@ pub struct Scenario {
     pub duration_s: Option<Real>,
     /// The fleet, in system-ID order.
     pub vehicles: Vec<VehicleSpec>,
+    /// Seed of the world's random streams (`[sim] seed`).
+    pub seed: u64,
+    /// Wind and gusts (`[env]`).
+    pub wind: WindConfig,
+    /// Two vehicles closer than this collide, m (`[sim] collision_radius_m`).
+    pub collision_radius_m: Real,
+    /// Scripted commands (`[[script]]`).
+    pub script: Vec<ScriptItem>,
 }
 
 struct Expanded {
@@ -236,13 +256,46 @@ impl Scenario {
             .expect("built-in default fleet is valid")
     }
 
-    fn parse(file: &Path, text: &str, fleet_args: &[String]) -> Result<Self, ConfigError> {
+    /// Parses scenario `text` as if read from `file` (relative paths resolve
+    /// from its folder), then appends `--fleet` groups.
+    ///
+    /// # Errors
+    /// As [`Scenario::load`].
+    pub fn parse(file: &Path, text: &str, fleet_args: &[String]) -> Result<Self, ConfigError> {
         let raw: ScenarioFile = parse_toml(file, text)?;
         let base = file.parent().unwrap_or(Path::new("."));
         let chk = Checker::new(file, "sim");
         chk.within("physics_rate_hz", raw.sim.physics_rate_hz, 50.0, 10_000.0)?;
         if let Some(d) = raw.sim.duration_s {
             chk.positive("duration_s", d)?;
+        }
+        chk.non_negative("collision_radius_m", raw.sim.collision_radius_m)?;
+        let ec = Checker::new(file, "env");
+        for (i, w) in raw.env.wind_ned_mps.iter().enumerate() {
+            ec.within(&format!("wind_ned_mps[{i}]"), *w, -100.0, 100.0)?;
+        }
+        ec.within("gust_std_mps", raw.env.gust_std_mps, 0.0, 50.0)?;
+        ec.positive("gust_tau_s", raw.env.gust_tau_s)?;
+        for (i, item) in raw.script.iter().enumerate() {
+            let c = Checker::new(file, format!("script[{i}]"));
+            c.non_negative("t_s", item.t_s)?;
+            if let Some(a) = item.alt_m {
+                c.positive("alt_m", a)?;
+            }
+            if let Some(v) = item.speed_mps {
+                c.positive("speed_mps", v)?;
+            }
+            if let Some(p) = item.pos_ned_m
+                && !p.iter().all(|x| x.is_finite())
+            {
+                return Err(c.fail("pos_ned_m", "expected finite numbers"));
+            }
+            if item.action == crate::sim::script::Action::Goto && item.pos_ned_m.is_none() {
+                return Err(c.fail(
+                    "pos_ned_m",
+                    "missing key: `goto` needs pos_ned_m = [north, east, down]",
+                ));
+            }
         }
         let home = match &raw.home {
             Some(h) => {
@@ -441,12 +494,27 @@ impl Scenario {
                 return Err(lc.fail("gcs_remote", "the GCS port is also a vehicle's local port"));
             }
         }
+        for (i, item) in raw.script.iter().enumerate() {
+            if let Some(v) = item.vehicle
+                && v >= vehicles.len()
+            {
+                return Err(ConfigError::invalid(
+                    file,
+                    format!("script[{i}].vehicle"),
+                    format!("expected a fleet index below {}, got {v}", vehicles.len()),
+                ));
+            }
+        }
         Ok(Self {
             file: file.to_path_buf(),
             home,
             physics_rate_hz: raw.sim.physics_rate_hz,
             duration_s: raw.sim.duration_s,
             vehicles,
+            seed: raw.sim.seed,
+            wind: raw.env,
+            collision_radius_m: raw.sim.collision_radius_m,
+            script: raw.script,
         })
     }
 
@@ -457,6 +525,6 @@ impl Scenario {
             .iter()
             .map(|v| Agent::new(&v.params, v.agent.clone()))
             .collect();
-        World::new(self.home, self.physics_rate_hz, agents)
+        World::new(self.home, self.physics_rate_hz, agents).with_environment(self.seed, self.wind)
     }
 }

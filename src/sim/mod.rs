@@ -2,6 +2,8 @@
 //! to wall time (real time, or accelerated with a speed factor). The only
 //! place that reads the wall clock.
 
+pub mod batch;
 pub mod runner;
+pub mod script;
 
 pub use runner::{RunOptions, RunReport, Runner};

@@ -14,6 +14,7 @@ use crate::link::udp::{Inbound, UdpLink};
 use crate::link::{AUTOPILOT_COMPID, Endpoint, LinkError, LinkSel};
 use crate::math::Real;
 use crate::scenario::Scenario;
+use crate::sim::script::ScriptRunner;
 use crate::world::World;
 
 /// How to run.
@@ -71,6 +72,7 @@ pub struct Runner {
     links: Vec<[UdpLink; 2]>,
     rx: mpsc::Receiver<Inbound>,
     tasks: Vec<tokio::task::JoinHandle<()>>,
+    script: ScriptRunner,
 }
 
 /// Inbound messages queued at most (the receive tasks wait when it is full).
@@ -107,6 +109,7 @@ impl Runner {
             links,
             rx,
             tasks,
+            script: ScriptRunner::new(&scenario.script),
         })
     }
 
@@ -185,6 +188,7 @@ impl Runner {
     /// One physics tick with its I/O: inbound, step, telemetry.
     fn tick(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
         self.drain_inbound(out);
+        self.script.apply_due(&mut self.world);
         self.world.step();
         for ((agent, ep), links) in self
             .world

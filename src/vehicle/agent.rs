@@ -310,6 +310,38 @@ impl Agent {
         self.core.nav.home_ned_m
     }
 
+    /// Sets the wind the agent feels, NED, m/s.
+    pub fn set_wind_ned(&mut self, wind_ned_mps: Vector3) {
+        match &mut self.body {
+            Body::Multirotor(b) => b.env.wind_ned_mps = wind_ned_mps,
+        }
+    }
+
+    /// Shaft power the propulsion draws, W.
+    pub fn power_w(&self) -> Real {
+        match &self.body {
+            Body::Multirotor(b) => b.state.rotor_speed_radps[..b.model.rotor_count()]
+                .iter()
+                .map(|w| b.model.torque_coeff * w * w * w)
+                .sum(),
+        }
+    }
+
+    /// The position the agent is holding or was sent to, when it has one
+    /// (Hold and its kin, or a guided position setpoint on all axes).
+    pub fn position_target(&self) -> Option<Vector3> {
+        match self.core.mode {
+            FlightMode::Hold | FlightMode::PosHold | FlightMode::AltHold => {
+                Some(self.core.nav.hold_pos_ned_m)
+            }
+            FlightMode::Guided => {
+                let p = self.core.nav.setpoint.pos_ned_m;
+                Some(Vector3::new(p[0]?, p[1]?, p[2]?))
+            }
+            _ => None,
+        }
+    }
+
     /// Moves home (the return point; the ground stays where it is).
     pub fn set_home_ned(&mut self, home_ned_m: Vector3) {
         if home_ned_m.iter().all(|x| x.is_finite()) {

@@ -1,0 +1,305 @@
+//! Batch and Monte Carlo runs: the same core as real time, with no sockets,
+//! stepping as fast as the machine allows. `N` copies of a scenario, over
+//! the cartesian product of `--sweep` values, each with its own seed derived
+//! from `(seed, run index)`, spread over a rayon pool; the results come back
+//! in run order, so serial and parallel runs give the same table, byte for
+//! byte.
+
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+
+use crate::config::ConfigError;
+use crate::math::{Real, Vector3};
+use crate::scenario::Scenario;
+use crate::scenario::overrides::{Sweep, parse_value, set};
+use crate::sim::script::ScriptRunner;
+use crate::vehicle::LandedState;
+use crate::world::World;
+
+/// One run of a batch: its index, seed and swept values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec {
+    /// Index in the whole batch (0-based).
+    pub index: usize,
+    /// The run's seed.
+    pub seed: u64,
+    /// `(key, value)` of every sweep, in the order given.
+    pub values: Vec<(String, toml::Value)>,
+}
+
+/// What one run measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunResult {
+    /// The run.
+    pub spec: RunSpec,
+    /// Every scripted command ran and every vehicle ended disarmed on the
+    /// ground.
+    pub completed: bool,
+    /// Airborne time summed over the fleet, s.
+    pub flight_time_s: Real,
+    /// Times two vehicles came closer than the collision radius (once per
+    /// pair and contact).
+    pub collisions: u32,
+    /// Largest distance from a held target, 10 s or more after the target
+    /// was set, m.
+    pub worst_tracking_error_m: Real,
+    /// Propulsion energy used by the fleet, J.
+    pub energy_j: Real,
+    /// Hash of the final state of every vehicle.
+    pub state_hash: u64,
+}
+
+/// A batch: a scenario document, its overrides and the run plan.
+#[derive(Debug, Clone)]
+pub struct Batch {
+    file: PathBuf,
+    doc: toml::Value,
+    sweeps: Vec<Sweep>,
+    runs_per_point: usize,
+    seed: u64,
+    duration_s: Real,
+}
+
+/// SplitMix64: the seed of run `index` from the batch seed.
+pub fn run_seed(seed: u64, index: usize) -> u64 {
+    let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15u64.wrapping_mul(index as u64 + 1));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+impl Batch {
+    /// A batch of `file` with `--set` overrides and sweeps.
+    ///
+    /// # Errors
+    /// A bad file, override or sweep, or a run whose scenario does not
+    /// validate (every run is checked before any runs).
+    pub fn new(
+        file: &Path,
+        sets: &[String],
+        sweeps: &[String],
+        runs_per_point: usize,
+        seed: u64,
+        duration_s: Option<Real>,
+    ) -> Result<Self, ConfigError> {
+        let text = crate::config::read_file(file)?;
+        let mut doc: toml::Value = crate::config::parse_toml(file, &text)?;
+        for s in sets {
+            let (k, v) = s.split_once('=').ok_or_else(|| {
+                ConfigError::invalid(Path::new("--set"), s.clone(), "expected KEY=VALUE")
+            })?;
+            set(&mut doc, k, parse_value(v))?;
+        }
+        let sweeps = sweeps
+            .iter()
+            .map(|s| Sweep::parse(s))
+            .collect::<Result<Vec<_>, _>>()?;
+        if runs_per_point == 0 {
+            return Err(ConfigError::invalid(
+                Path::new("--runs"),
+                "runs",
+                "expected at least 1",
+            ));
+        }
+        let mut b = Self {
+            file: file.to_path_buf(),
+            doc,
+            sweeps,
+            runs_per_point,
+            seed,
+            duration_s: 0.0,
+        };
+        let first = b.scenario(&b.specs()[0])?;
+        b.duration_s = match duration_s.or(first.duration_s) {
+            Some(d) if d.is_finite() && d > 0.0 => d,
+            _ => {
+                return Err(ConfigError::invalid(
+                    Path::new("--duration"),
+                    "duration",
+                    "expected a duration in seconds > 0 (--duration or [sim] duration_s)",
+                ));
+            }
+        };
+        for spec in b.specs() {
+            b.scenario(&spec)?;
+        }
+        Ok(b)
+    }
+
+    /// Every run, in order: the sweep points (first sweep slowest), each
+    /// repeated `runs` times.
+    pub fn specs(&self) -> Vec<RunSpec> {
+        let mut points: Vec<Vec<(String, toml::Value)>> = vec![vec![]];
+        for s in &self.sweeps {
+            points = points
+                .into_iter()
+                .flat_map(|p| {
+                    s.values.iter().map(move |v| {
+                        let mut q = p.clone();
+                        q.push((s.key.clone(), v.clone()));
+                        q
+                    })
+                })
+                .collect();
+        }
+        let mut out = Vec::new();
+        for p in points {
+            for _ in 0..self.runs_per_point {
+                let index = out.len();
+                out.push(RunSpec {
+                    index,
+                    seed: run_seed(self.seed, index),
+                    values: p.clone(),
+                });
+            }
+        }
+        out
+    }
+
+    /// The scenario of one run.
+    ///
+    /// # Errors
+    /// A sweep value the scenario rejects.
+    pub fn scenario(&self, spec: &RunSpec) -> Result<Scenario, ConfigError> {
+        let mut doc = self.doc.clone();
+        for (k, v) in &spec.values {
+            set(&mut doc, k, v.clone())?;
+        }
+        let text = toml::to_string(&doc)
+            .map_err(|e| ConfigError::invalid(&self.file, "(document)", e.to_string()))?;
+        let mut s = Scenario::parse(&self.file, &text, &[])?;
+        s.seed = spec.seed;
+        Ok(s)
+    }
+
+    /// The CSV header.
+    pub fn header(&self) -> String {
+        let mut h = vec!["run".to_string(), "seed".to_string()];
+        h.extend(self.sweeps.iter().map(|s| s.key.clone()));
+        h.extend(
+            [
+                "completed",
+                "flight_time_s",
+                "collisions",
+                "worst_tracking_error_m",
+                "energy_j",
+                "state_hash",
+            ]
+            .map(String::from),
+        );
+        h.join(",")
+    }
+
+    /// Runs `specs` on `jobs` threads (0: all cores), calling `progress`
+    /// after each run, and returns the results in run order.
+    ///
+    /// # Errors
+    /// A run whose scenario does not validate.
+    pub fn run(
+        &self,
+        specs: &[RunSpec],
+        jobs: usize,
+        progress: &(dyn Fn() + Sync),
+    ) -> Result<Vec<RunResult>, ConfigError> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(jobs)
+            .build()
+            .map_err(|e| ConfigError::invalid(Path::new("--jobs"), "jobs", e.to_string()))?;
+        pool.install(|| {
+            specs
+                .par_iter()
+                .map(|spec| {
+                    let s = self.scenario(spec)?;
+                    let r = run_one(&s, spec.clone(), self.duration_s);
+                    progress();
+                    Ok(r)
+                })
+                .collect()
+        })
+    }
+}
+
+/// Runs one scenario for `duration_s` of simulated time, serially.
+pub fn run_one(scenario: &Scenario, spec: RunSpec, duration_s: Real) -> RunResult {
+    let mut world: World = scenario.build_world();
+    world.set_parallel(false);
+    let mut script = ScriptRunner::new(&scenario.script);
+    let n = world.agents.len();
+    let dt = world.dt_s();
+    let ticks = (duration_s / dt).round() as u64;
+    let r2 = scenario.collision_radius_m * scenario.collision_radius_m;
+    let mut touching = vec![false; n * n];
+    let mut targets: Vec<(Option<Vector3>, Real)> = vec![(None, 0.0); n];
+    let mut r = RunResult {
+        spec,
+        completed: false,
+        flight_time_s: 0.0,
+        collisions: 0,
+        worst_tracking_error_m: 0.0,
+        energy_j: 0.0,
+        state_hash: 0,
+    };
+    for _ in 0..ticks {
+        script.apply_due(&mut world);
+        world.step();
+        let now = world.time_s();
+        for (i, a) in world.agents.iter().enumerate() {
+            if a.landed_state() != LandedState::OnGround {
+                r.flight_time_s += dt;
+            }
+            r.energy_j += a.power_w() * dt;
+            let t = a.position_target();
+            if t != targets[i].0 {
+                targets[i] = (t, now);
+            } else if let Some(t) = t
+                && now - targets[i].1 >= 10.0
+            {
+                r.worst_tracking_error_m = r.worst_tracking_error_m.max((a.pos_ned_m() - t).norm());
+            }
+        }
+        for i in 0..n {
+            let pi = world.agents[i].pos_ned_m();
+            for j in i + 1..n {
+                let close = (world.agents[j].pos_ned_m() - pi).norm_squared() < r2;
+                if close && !touching[i * n + j] {
+                    r.collisions += 1;
+                }
+                touching[i * n + j] = close;
+            }
+        }
+    }
+    r.completed = script.done()
+        && world
+            .agents
+            .iter()
+            .all(|a| !a.armed() && a.landed_state() == LandedState::OnGround);
+    r.state_hash = world.state_hash();
+    r
+}
+
+impl RunResult {
+    /// The CSV row (fixed decimals, so the same run prints the same bytes).
+    pub fn csv_row(&self) -> String {
+        let mut f = vec![self.spec.index.to_string(), self.spec.seed.to_string()];
+        f.extend(self.spec.values.iter().map(|(_, v)| v.to_string()));
+        f.push(self.completed.to_string());
+        f.push(format!("{:.3}", self.flight_time_s));
+        f.push(self.collisions.to_string());
+        f.push(format!("{:.4}", self.worst_tracking_error_m));
+        f.push(format!("{:.1}", self.energy_j));
+        f.push(format!("{:016x}", self.state_hash));
+        f.join(",")
+    }
+}
+
+/// The runs of shard `k` of `n` (0-based): contiguous blocks, so the shard
+/// tables concatenated in order are the whole table.
+pub fn shard(specs: Vec<RunSpec>, k: usize, n: usize) -> Vec<RunSpec> {
+    let total = specs.len();
+    let (lo, hi) = (k * total / n, (k + 1) * total / n);
+    specs
+        .into_iter()
+        .filter(|s| s.index >= lo && s.index < hi)
+        .collect()
+}

@@ -1,0 +1,173 @@
+//! Determinism: the same scenario and seed give the same bytes; serial and
+//! parallel stepping and batch runs agree exactly; shard tables concatenate
+//! to the whole table.
+
+use std::path::Path;
+use std::process::Command as Process;
+
+use mavswarm::scenario::Scenario;
+use mavswarm::sim::batch::{Batch, shard};
+use mavswarm::vehicle::{Command, FlightMode, Setpoint};
+use mavswarm::world::World;
+
+fn gusty_fleet(n: usize) -> World {
+    let text = format!(
+        "[link]\napi_remote_port = 30540\n\n[env]\nwind_ned_mps = [1.0, 2.0, 0.0]\ngust_std_mps = 1.5\n\n[sim]\nseed = 42\n\n[[fleet]]\nparams = \"quad\"\ncount = {n}\n"
+    );
+    let s = Scenario::parse(Path::new("./determinism.toml"), &text, &[]).unwrap();
+    let mut w = s.build_world();
+    for (i, a) in w.agents.iter_mut().enumerate() {
+        a.command(Command::Arm);
+        a.command(Command::Takeoff {
+            alt_rel_m: Some(3.0 + i as f64 * 0.1),
+        });
+    }
+    w
+}
+
+#[test]
+fn parallel_stepping_gives_the_same_state_as_serial() {
+    let run = |threads: usize, parallel: bool| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut w = gusty_fleet(80);
+            w.set_parallel(parallel);
+            for k in 0..1500 {
+                if k == 1000 {
+                    for a in &mut w.agents {
+                        let p = a.pos_ned_m();
+                        a.config_mut().setpoint_timeout_s = f64::INFINITY;
+                        a.command(Command::Setpoint(Setpoint {
+                            pos_ned_m: [Some(p.x + 10.0), Some(p.y), Some(-4.0)],
+                            ..Setpoint::default()
+                        }));
+                        a.command(Command::SetMode(FlightMode::Guided));
+                    }
+                }
+                w.step();
+            }
+            w.state_hash()
+        })
+    };
+    let serial = run(1, false);
+    assert_eq!(serial, run(1, true), "one thread, parallel path");
+    assert_eq!(serial, run(2, true), "two threads");
+    assert_eq!(serial, run(2, false), "serial path on a pool of two");
+}
+
+#[test]
+fn a_different_seed_changes_the_gusts() {
+    let mut a = gusty_fleet(2);
+    let mut b = gusty_fleet(2).with_environment(43, a_wind());
+    for _ in 0..1000 {
+        a.step();
+        b.step();
+    }
+    assert_ne!(a.state_hash(), b.state_hash());
+}
+
+fn a_wind() -> mavswarm::env::wind::WindConfig {
+    mavswarm::env::wind::WindConfig {
+        wind_ned_mps: [1.0, 2.0, 0.0],
+        gust_std_mps: 1.5,
+        gust_tau_s: 2.0,
+    }
+}
+
+fn batch() -> Batch {
+    Batch::new(
+        Path::new("missions/batch_gusts.toml"),
+        &["sim.duration_s=40.0".to_string()],
+        &["env.gust_std_mps=0.5..1.5:2".to_string()],
+        3,
+        7,
+        None,
+    )
+    .unwrap()
+}
+
+fn table(b: &Batch, specs: &[mavswarm::sim::batch::RunSpec], jobs: usize) -> Vec<String> {
+    b.run(specs, jobs, &|| {})
+        .unwrap()
+        .iter()
+        .map(|r| r.csv_row())
+        .collect()
+}
+
+#[test]
+fn batch_serial_parallel_and_shards_agree() {
+    let b = batch();
+    let specs = b.specs();
+    assert_eq!(specs.len(), 6);
+    let serial = table(&b, &specs, 1);
+    let parallel = table(&b, &specs, 2);
+    assert_eq!(serial, parallel);
+    let mut concat = Vec::new();
+    for k in 0..4 {
+        concat.extend(table(&b, &shard(specs.clone(), k, 4), 2));
+    }
+    assert_eq!(serial, concat);
+    // Different seeds, different gusts: the runs of one sweep point differ.
+    assert_ne!(serial[0].rsplit(',').next(), serial[1].rsplit(',').next());
+}
+
+#[test]
+fn batch_output_is_byte_identical_across_processes() {
+    let exe = env!("CARGO_BIN_EXE_mavswarm");
+    let out = |dir: &str, extra: &[&str]| {
+        let dir = std::env::temp_dir().join(format!("mavswarm-det-{}-{dir}", std::process::id()));
+        let st = Process::new(exe)
+            .args([
+                "batch",
+                "missions/batch_gusts.toml",
+                "--duration",
+                "30",
+                "--runs",
+                "2",
+                "--seed",
+                "5",
+                "--record",
+            ])
+            .arg(&dir)
+            .args(extra)
+            .status()
+            .unwrap();
+        assert!(st.success());
+        std::fs::read(dir.join("summary.csv")).unwrap()
+    };
+    let a = out("a", &["--jobs", "1"]);
+    let b = out("b", &["--jobs", "2"]);
+    assert_eq!(a, b);
+    let s0 = out("s0", &["--shard", "0/2"]);
+    let s1 = out("s1", &["--shard", "1/2"]);
+    assert_eq!(
+        [s0, s1].concat(),
+        a,
+        "shard tables concatenate to the whole table"
+    );
+    assert!(
+        String::from_utf8(a)
+            .unwrap()
+            .starts_with("run,seed,completed,")
+    );
+}
+
+#[test]
+fn bad_batch_input_exits_2_and_names_the_key() {
+    let exe = env!("CARGO_BIN_EXE_mavswarm");
+    let o = Process::new(exe)
+        .args([
+            "batch",
+            "missions/batch_gusts.toml",
+            "--sweep",
+            "sim.physics_rate_hz=-10..-5:2",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("sim.physics_rate_hz"), "{err}");
+}
