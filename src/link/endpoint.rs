@@ -13,6 +13,7 @@ use crate::env::geodesy::LocalFrame;
 use crate::link::AUTOPILOT_COMPID;
 use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
+use crate::link::mission::MissionProtocol;
 use crate::math::{Real, Vector3, wrap_pi};
 use crate::vehicle::{
     Agent, Command, Event, FlightMode, LandedState, Outcome, Setpoint, VehicleKind,
@@ -64,6 +65,7 @@ const DEFAULT_STREAMS: &[(u32, Real)] = &[
     (BATTERY_STATUS_DATA::ID, 1.0),
     (HOME_POSITION_DATA::ID, 0.5),
     (SYSTEM_TIME_DATA::ID, 1.0),
+    (MISSION_CURRENT_DATA::ID, 1.0),
 ];
 
 use mavlink::MessageData;
@@ -90,6 +92,8 @@ pub struct Endpoint {
     pub stats: EndpointStats,
     /// Unix time of simulated t = 0, µs (SYSTEM_TIME).
     pub epoch_unix_us: u64,
+    /// The mission protocol (upload, download, progress).
+    pub mission: MissionProtocol,
 }
 
 /// The SYS_STATUS sensor bits of a healthy vehicle.
@@ -120,6 +124,7 @@ impl Endpoint {
             last_command: None,
             stats: EndpointStats::default(),
             epoch_unix_us: 1_767_225_600_000_000, // 2026-01-01T00:00:00Z
+            mission: MissionProtocol::default(),
         }
     }
 
@@ -197,6 +202,18 @@ impl Endpoint {
                         target_component: header.component_id,
                     }),
                 ));
+            }
+            MavMessage::MISSION_COUNT(_)
+            | MavMessage::MISSION_ITEM_INT(_)
+            | MavMessage::MISSION_ITEM(_)
+            | MavMessage::MISSION_REQUEST_LIST(_)
+            | MavMessage::MISSION_REQUEST_INT(_)
+            | MavMessage::MISSION_REQUEST(_)
+            | MavMessage::MISSION_CLEAR_ALL(_)
+            | MavMessage::MISSION_SET_CURRENT(_)
+            | MavMessage::MISSION_ACK(_) => {
+                self.mission
+                    .handle(agent, &self.frame, header, msg, link, out);
             }
             _ => {}
         }
@@ -321,6 +338,8 @@ impl Endpoint {
                 extra.push(self.home_position(agent));
                 Outcome::Accepted
             }
+            MAV_CMD_MISSION_START => self.mission.start_command(agent, p[0]),
+            MAV_CMD_DO_SET_MISSION_CURRENT => self.mission.set_current_command(agent, p[0], extra),
             _ => {
                 self.stats.unsupported_commands += 1;
                 Outcome::Unsupported
@@ -341,11 +360,13 @@ impl Endpoint {
                 Event::Text { severity, text } => {
                     out.push((LinkSel::Both, statustext(severity, &text)))
                 }
+                Event::Mission(ev) => self.mission.on_event(ev, out),
             }
         }
         if heartbeat_now {
             out.push((LinkSel::Both, self.heartbeat(agent)));
         }
+        self.mission.tick(agent, out);
         for i in 0..self.streams.len() {
             let s = self.streams[i];
             if s.interval_s <= 0.0 || now + 1e-9 < s.next_due_s {
@@ -440,7 +461,7 @@ impl Endpoint {
 
     /// The message `msg_id` with the agent's current values, if this
     /// endpoint can produce it.
-    pub fn message(&self, agent: &Agent, msg_id: u32) -> Option<MavMessage> {
+    pub fn message(&mut self, agent: &Agent, msg_id: u32) -> Option<MavMessage> {
         let t_ms = (agent.time_s() * 1000.0).round() as u32;
         let pos = agent.pos_ned_m();
         let vel = agent.vel_ned_mps();
@@ -580,6 +601,7 @@ impl Endpoint {
                 time_boot_ms: t_ms,
             }),
             AUTOPILOT_VERSION_DATA::ID => self.autopilot_version(),
+            MISSION_CURRENT_DATA::ID => self.mission.current_message(agent),
             _ => return None,
         })
     }

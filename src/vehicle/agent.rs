@@ -1,9 +1,14 @@
 //! [`Agent`]: the common part of every vehicle (arming, modes, setpoints,
 //! events) around a kind-specific body.
 
+use crate::env::geodesy::LocalFrame;
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::params::VehicleParams;
 use crate::vehicle::command::AttitudeTarget;
+use crate::vehicle::mission::{
+    ItemError, MissionConfig, MissionEvent, MissionExecutor, MissionItem, MissionRequest,
+    MissionType,
+};
 use crate::vehicle::multirotor::MultirotorBody;
 use crate::vehicle::{Command, FlightMode, Outcome, Setpoint, VehicleKind};
 
@@ -34,6 +39,8 @@ pub enum Event {
         /// The text (at most 50 characters travel in one STATUSTEXT).
         text: String,
     },
+    /// Mission progress (MISSION_CURRENT, MISSION_ITEM_REACHED).
+    Mission(MissionEvent),
 }
 
 /// Per-agent settings that are not airframe params.
@@ -56,6 +63,8 @@ pub struct AgentConfig {
     pub disarm_preflight_s: Real,
     /// Disarm this long after touchdown in LAND, s (PX4 COM_DISARM_LAND).
     pub disarm_land_s: Real,
+    /// Mission conventions (home item, end of mission) of the flavor.
+    pub mission: MissionConfig,
 }
 
 impl Default for AgentConfig {
@@ -69,6 +78,7 @@ impl Default for AgentConfig {
             rtl_alt_m: 30.0,
             disarm_preflight_s: 10.0,
             disarm_land_s: 2.0,
+            mission: MissionConfig::default(),
         }
     }
 }
@@ -101,6 +111,9 @@ pub(crate) struct Nav {
     pub attitude_target: Option<AttitudeTarget>,
     /// Cruise speed set by DO_CHANGE_SPEED, m/s (None: airframe default).
     pub cruise_speed_mps: Option<Real>,
+    /// True while a mission takeoff item climbs (bodies climb as in a
+    /// takeoff towards `takeoff_target_ned_m`).
+    pub mission_takeoff: bool,
 }
 
 /// The kind-independent state of an agent, borrowed by the body in a step.
@@ -159,6 +172,7 @@ impl Core {
 pub struct Agent {
     pub(crate) body: Body,
     pub(crate) core: Core,
+    pub(crate) mission: MissionExecutor,
 }
 
 impl Agent {
@@ -172,7 +186,9 @@ impl Agent {
         };
         let airborne = config.spawn_ned_m.z < -0.05;
         let home = Vector3::new(config.spawn_ned_m.x, config.spawn_ned_m.y, 0.0);
+        let mission = MissionExecutor::new(config.mission);
         let mut a = Self {
+            mission,
             body,
             core: Core {
                 name: params.name().to_string(),
@@ -190,6 +206,7 @@ impl Agent {
                     ground_since_s: 0.0,
                     attitude_target: None,
                     cruise_speed_mps: None,
+                    mission_takeoff: false,
                 },
                 time_s: 0.0,
                 events: Vec::new(),
@@ -437,7 +454,15 @@ impl Agent {
     fn enter(&mut self, mode: FlightMode) -> Outcome {
         match mode {
             FlightMode::Manual | FlightMode::Stabilized => return Outcome::Denied,
-            FlightMode::Mission => return Outcome::TemporarilyRejected,
+            FlightMode::Mission => {
+                // As real PX4: no mission mode without a valid mission.
+                if !self.mission.is_valid() {
+                    return Outcome::TemporarilyRejected;
+                }
+                if self.core.mode != FlightMode::Mission {
+                    self.mission.activate(&mut self.core.events);
+                }
+            }
             FlightMode::Guided => {
                 if self.core.config.guided_needs_stream && !self.core.setpoint_fresh() {
                     return Outcome::TemporarilyRejected;
@@ -486,6 +511,7 @@ impl Agent {
             self.core
                 .text(4, "Failsafe: offboard setpoints lost, holding");
         }
+        self.step_mission();
         match &mut self.body {
             Body::Multirotor(b) => b.step(&mut self.core, dt_s, tick),
         }
@@ -513,5 +539,103 @@ impl Agent {
                 self.hold_here();
             }
         }
+    }
+
+    /// Runs the mission executor for this step (before the body computes
+    /// its target, so the target of this step is the executor's).
+    fn step_mission(&mut self) {
+        if self.core.mode != FlightMode::Mission {
+            self.mission.deactivate();
+            self.core.nav.mission_takeoff = false;
+            return;
+        }
+        if !self.core.armed || self.mission.is_complete() {
+            self.core.nav.mission_takeoff = false;
+            return;
+        }
+        let (kind, pos) = (self.kind(), self.pos_ned_m());
+        let req = self.mission.update(&mut self.core, kind, pos);
+        self.core.nav.mission_takeoff = self.mission.taking_off();
+        match req {
+            None => {}
+            Some(MissionRequest::Land) => {
+                let (p, y) = (self.core.nav.hold_pos_ned_m, self.core.nav.hold_yaw_rad);
+                self.enter(FlightMode::Land);
+                self.core.nav.hold_pos_ned_m = Vector3::new(p.x, p.y, self.pos_ned_m().z);
+                self.core.nav.hold_yaw_rad = y;
+            }
+            Some(MissionRequest::ReturnToLaunch) => {
+                self.enter(FlightMode::ReturnToLaunch);
+            }
+            Some(MissionRequest::Hold(p)) => {
+                let y = self.core.nav.hold_yaw_rad;
+                self.enter(FlightMode::Hold);
+                self.core.nav.hold_pos_ned_m = p;
+                self.core.nav.hold_yaw_rad = y;
+                self.core.text(6, "Mission finished, holding");
+            }
+        }
+    }
+
+    /// The mission, fence and rally lists and the executor's progress.
+    pub fn mission(&self) -> &MissionExecutor {
+        &self.mission
+    }
+
+    /// Replaces a stored list; positions convert through `frame` (the
+    /// world's home frame).
+    ///
+    /// # Errors
+    /// The index and error of the first invalid item (nothing is stored).
+    pub fn set_mission_items(
+        &mut self,
+        kind: MissionType,
+        items: Vec<MissionItem>,
+        frame: &LocalFrame,
+    ) -> Result<(), (usize, ItemError)> {
+        self.mission.set_items(kind, items, frame)?;
+        if kind == MissionType::Mission {
+            self.core
+                .events
+                .push(Event::Mission(MissionEvent::CurrentChanged(
+                    self.mission.current(),
+                )));
+        }
+        Ok(())
+    }
+
+    /// Empties a stored list.
+    pub fn clear_mission_items(&mut self, kind: MissionType) {
+        self.mission.clear(kind);
+        if kind == MissionType::Mission {
+            self.core
+                .events
+                .push(Event::Mission(MissionEvent::CurrentChanged(
+                    self.mission.current(),
+                )));
+        }
+    }
+
+    /// Makes `seq` the current mission item.
+    ///
+    /// # Errors
+    /// When `seq` is out of range (nothing changes).
+    pub fn set_mission_current(&mut self, seq: u16) -> Result<(), ItemError> {
+        self.mission.set_current(seq, &mut self.core.events)
+    }
+
+    /// Starts the mission (MISSION_START): mission mode, restarting a
+    /// completed mission from its first item.
+    pub fn start_mission(&mut self) -> Outcome {
+        if !self.mission.is_valid() {
+            return Outcome::TemporarilyRejected;
+        }
+        if self.core.mode == FlightMode::Mission {
+            if self.mission.is_complete() {
+                self.mission.activate(&mut self.core.events);
+            }
+            return Outcome::Accepted;
+        }
+        self.enter(FlightMode::Mission)
     }
 }

@@ -4,10 +4,12 @@
 
 pub mod agent;
 pub mod command;
+pub mod mission;
 pub mod multirotor;
 
 pub use agent::{Agent, AgentConfig, Event, LandedState};
 pub use command::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};
+pub use mission::{MissionConfig, MissionEvent, MissionItem, MissionState, MissionType};
 
 /// The kinds of vehicle the fleet may hold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -83,6 +83,10 @@ impl MultirotorBody {
                 speed_up_max_mps: Some(self.ctrl.gains.takeoff_speed_mps),
                 ..hold(nav.takeoff_target_ned_m, nav.hold_yaw_rad)
             },
+            FlightMode::Mission if nav.mission_takeoff => McTarget {
+                speed_up_max_mps: Some(self.ctrl.gains.takeoff_speed_mps),
+                ..hold(nav.takeoff_target_ned_m, nav.hold_yaw_rad)
+            },
             FlightMode::Land => land_at(
                 nav.hold_pos_ned_m,
                 nav.hold_yaw_rad,

@@ -1,0 +1,654 @@
+//! The MAVLink mission protocol of one vehicle: upload (MISSION_COUNT →
+//! MISSION_REQUEST_INT per item → MISSION_ACK), download (MISSION_REQUEST_LIST
+//! → MISSION_COUNT → MISSION_ITEM_INT, or MISSION_ITEM for the legacy
+//! MISSION_REQUEST), clear, set current, start and progress
+//! (MISSION_CURRENT, MISSION_ITEM_REACHED), for the mission, fence and
+//! rally lists.
+//!
+//! The vehicle always requests items with MISSION_REQUEST_INT: MAVSDK
+//! refuses the legacy MISSION_REQUEST under PX4 and generic flavors. An
+//! out-of-range MISSION_SET_CURRENT is answered with MISSION_ACK
+//! INVALID_SEQUENCE and no MISSION_CURRENT, because a MISSION_CURRENT with
+//! another seq makes MAVSDK re-send the request in a tight loop.
+//!
+//! Scaling lives here: degE7 in the `_INT` messages is kept as is, and the
+//! float degrees of the legacy messages are converted to and from degE7.
+
+// MISSION_ITEM, MISSION_REQUEST and MISSION_SET_CURRENT are deprecated in
+// common.xml but pymavlink (`waypoint_request_send`), MAVProxy and MAVSDK
+// still send them, so the vehicle must answer them.
+#![allow(deprecated)]
+
+use mavlink::MavHeader;
+use num_traits::FromPrimitive;
+
+use crate::env::geodesy::LocalFrame;
+use crate::link::LinkSel;
+use crate::link::dialect::*;
+use crate::math::Real;
+use crate::vehicle::mission::{ItemError, MissionItem, MissionType};
+use crate::vehicle::{Agent, MissionEvent, MissionState as VState, Outcome};
+
+/// How long the vehicle waits for an item before requesting it again, s of
+/// simulated time.
+pub const REQUEST_TIMEOUT_S: Real = 1.0;
+/// How many times an item is requested again before the upload is given up.
+pub const MAX_RETRIES: u8 = 5;
+/// The most items a list may hold.
+pub const MAX_ITEMS: u16 = 2000;
+
+/// An upload in progress.
+#[derive(Debug, Clone)]
+struct Upload {
+    kind: MissionType,
+    count: u16,
+    items: Vec<MissionItem>,
+    link: usize,
+    peer_sys: u8,
+    peer_comp: u8,
+    last_request_s: Real,
+    retries: u8,
+}
+
+/// Counters of the mission protocol.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct MissionStats {
+    /// Uploads completed and accepted.
+    pub uploads_accepted: u64,
+    /// Uploads refused (invalid item) or given up (timeout).
+    pub uploads_failed: u64,
+    /// Items requested again after a timeout.
+    pub re_requests: u64,
+}
+
+/// The mission protocol state of one vehicle.
+#[derive(Debug, Clone, Default)]
+pub struct MissionProtocol {
+    upload: Option<Upload>,
+    /// The last finished upload (type, count, peer), to answer a repeated
+    /// last item whose ACK was lost.
+    last_upload: Option<(MissionType, u16, u8, u8)>,
+    /// The last MISSION_CURRENT announced (seq, total, state).
+    last_current: Option<(u16, u16, u8)>,
+    /// Counters.
+    pub stats: MissionStats,
+}
+
+fn mission_type_of(t: MavMissionType) -> Option<MissionType> {
+    MissionType::from_u8(t as u8)
+}
+
+fn mav_type_of(t: MissionType) -> MavMissionType {
+    match t {
+        MissionType::Mission => MavMissionType::MAV_MISSION_TYPE_MISSION,
+        MissionType::Fence => MavMissionType::MAV_MISSION_TYPE_FENCE,
+        MissionType::Rally => MavMissionType::MAV_MISSION_TYPE_RALLY,
+    }
+}
+
+fn result_of(e: ItemError) -> MavMissionResult {
+    match e {
+        ItemError::UnsupportedFrame => MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME,
+        ItemError::InvalidParam(1) => MavMissionResult::MAV_MISSION_INVALID_PARAM1,
+        ItemError::InvalidParam(2) => MavMissionResult::MAV_MISSION_INVALID_PARAM2,
+        ItemError::InvalidParam(3) => MavMissionResult::MAV_MISSION_INVALID_PARAM3,
+        ItemError::InvalidParam(4) => MavMissionResult::MAV_MISSION_INVALID_PARAM4,
+        ItemError::InvalidParam(5) => MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
+        ItemError::InvalidParam(6) => MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y,
+        ItemError::InvalidParam(7) => MavMissionResult::MAV_MISSION_INVALID_PARAM7,
+        ItemError::InvalidParam(_) => MavMissionResult::MAV_MISSION_INVALID,
+    }
+}
+
+/// A MISSION_ITEM_INT as a neutral item.
+pub fn item_from_int(m: &MISSION_ITEM_INT_DATA) -> MissionItem {
+    MissionItem {
+        seq: m.seq,
+        frame: m.frame as u8,
+        command: m.command as u16,
+        current: m.current != 0,
+        autocontinue: m.autocontinue != 0,
+        params: [m.param1, m.param2, m.param3, m.param4],
+        x: m.x,
+        y: m.y,
+        z: m.z,
+    }
+}
+
+/// A legacy MISSION_ITEM (float degrees) as a neutral item.
+///
+/// # Errors
+/// [`ItemError::InvalidParam`] 5 or 6 when a latitude or longitude of a
+/// global frame is not finite or out of range.
+pub fn item_from_float(m: &MISSION_ITEM_DATA) -> Result<MissionItem, ItemError> {
+    let mut it = MissionItem {
+        seq: m.seq,
+        frame: m.frame as u8,
+        command: m.command as u16,
+        current: m.current != 0,
+        autocontinue: m.autocontinue != 0,
+        params: [m.param1, m.param2, m.param3, m.param4],
+        x: 0,
+        y: 0,
+        z: m.z,
+    };
+    let conv = |v: f32, limit: f64, n: u8| -> Result<i32, ItemError> {
+        let v = f64::from(v);
+        if !v.is_finite() || v.abs() > limit {
+            return Err(ItemError::InvalidParam(n));
+        }
+        Ok((v * 1e7).round() as i32)
+    };
+    if it.is_global_frame() {
+        it.x = conv(m.x, 90.0, 5)?;
+        it.y = conv(m.y, 180.0, 6)?;
+    } else {
+        let raw = |v: f32, n: u8| -> Result<i32, ItemError> {
+            if !v.is_finite() || f64::from(v).abs() > f64::from(i32::MAX) {
+                Err(ItemError::InvalidParam(n))
+            } else {
+                Ok(v.round() as i32)
+            }
+        };
+        it.x = raw(m.x, 5)?;
+        it.y = raw(m.y, 6)?;
+    }
+    Ok(it)
+}
+
+/// A neutral item as MISSION_ITEM_INT (None when its command or frame has
+/// no number in this dialect).
+pub fn item_to_int(
+    it: &MissionItem,
+    kind: MissionType,
+    current: bool,
+    to: &MavHeader,
+) -> Option<MISSION_ITEM_INT_DATA> {
+    Some(MISSION_ITEM_INT_DATA {
+        param1: it.params[0],
+        param2: it.params[1],
+        param3: it.params[2],
+        param4: it.params[3],
+        x: it.x,
+        y: it.y,
+        z: it.z,
+        seq: it.seq,
+        command: MavCmd::from_u16(it.command)?,
+        target_system: to.system_id as u8,
+        target_component: to.component_id,
+        frame: MavFrame::from_u8(it.frame)?,
+        current: u8::from(current),
+        autocontinue: u8::from(it.autocontinue),
+        mission_type: mav_type_of(kind),
+    })
+}
+
+/// A neutral item as legacy MISSION_ITEM, latitude and longitude in
+/// degrees (None as for [`item_to_int`]).
+pub fn item_to_float(
+    it: &MissionItem,
+    kind: MissionType,
+    current: bool,
+    to: &MavHeader,
+) -> Option<MISSION_ITEM_DATA> {
+    let i = item_to_int(it, kind, current, to)?;
+    let (x, y) = if it.is_global_frame() {
+        (
+            (f64::from(it.x) * 1e-7) as f32,
+            (f64::from(it.y) * 1e-7) as f32,
+        )
+    } else {
+        (it.x as f32, it.y as f32)
+    };
+    Some(MISSION_ITEM_DATA {
+        param1: i.param1,
+        param2: i.param2,
+        param3: i.param3,
+        param4: i.param4,
+        x,
+        y,
+        z: i.z,
+        seq: i.seq,
+        command: i.command,
+        target_system: i.target_system,
+        target_component: i.target_component,
+        frame: i.frame,
+        current: i.current,
+        autocontinue: i.autocontinue,
+        mission_type: i.mission_type,
+    })
+}
+
+fn ack(to_sys: u8, to_comp: u8, kind: MavMissionType, result: MavMissionResult) -> MavMessage {
+    MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+        target_system: to_sys,
+        target_component: to_comp,
+        mavtype: result,
+        mission_type: kind,
+        opaque_id: 0,
+    })
+}
+
+fn request(u: &Upload, seq: u16) -> MavMessage {
+    MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+        seq,
+        target_system: u.peer_sys,
+        target_component: u.peer_comp,
+        mission_type: mav_type_of(u.kind),
+    })
+}
+
+impl MissionProtocol {
+    /// Handles a mission message that arrived on `link` from `header`'s
+    /// sender; replies go to `out` on that link. Returns false for messages
+    /// that are not part of the mission protocol.
+    pub fn handle(
+        &mut self,
+        agent: &mut Agent,
+        frame: &LocalFrame,
+        header: &MavHeader,
+        msg: &MavMessage,
+        link: usize,
+        out: &mut Vec<(LinkSel, MavMessage)>,
+    ) -> bool {
+        let reply = LinkSel::Only(link);
+        let (from_sys, from_comp) = (header.system_id as u8, header.component_id);
+        match msg {
+            MavMessage::MISSION_COUNT(c) => {
+                self.on_count(agent, frame, header, c, link, out);
+            }
+            MavMessage::MISSION_ITEM_INT(m) => {
+                let it = item_from_int(m);
+                self.on_item(agent, frame, header, m.mission_type, Ok(it), link, out);
+            }
+            MavMessage::MISSION_ITEM(m) => {
+                let it = item_from_float(m).map_err(|e| (m.seq, e));
+                self.on_item(agent, frame, header, m.mission_type, it, link, out);
+            }
+            MavMessage::MISSION_REQUEST_LIST(r) => match mission_type_of(r.mission_type) {
+                Some(kind) => out.push((
+                    reply,
+                    MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                        count: agent.mission().items(kind).len() as u16,
+                        target_system: from_sys,
+                        target_component: from_comp,
+                        mission_type: r.mission_type,
+                        opaque_id: 0,
+                    }),
+                )),
+                None => out.push((
+                    reply,
+                    ack(
+                        from_sys,
+                        from_comp,
+                        r.mission_type,
+                        MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                    ),
+                )),
+            },
+            MavMessage::MISSION_REQUEST_INT(r) => {
+                let m = self
+                    .download_item(agent, header, r.mission_type, r.seq)
+                    .map(MavMessage::MISSION_ITEM_INT);
+                self.answer_download(m, header, r.mission_type, reply, out);
+            }
+            MavMessage::MISSION_REQUEST(r) => {
+                let m = self
+                    .download_item(agent, header, r.mission_type, r.seq)
+                    .and_then(|i| {
+                        let kind = mission_type_of(r.mission_type)?;
+                        let it = agent.mission().items(kind).get(usize::from(r.seq))?;
+                        item_to_float(it, kind, i.current != 0, header)
+                    })
+                    .map(MavMessage::MISSION_ITEM);
+                self.answer_download(m, header, r.mission_type, reply, out);
+            }
+            MavMessage::MISSION_CLEAR_ALL(c) => {
+                let result = match c.mission_type {
+                    MavMissionType::MAV_MISSION_TYPE_ALL => {
+                        MissionType::ALL
+                            .iter()
+                            .for_each(|k| agent.clear_mission_items(*k));
+                        MavMissionResult::MAV_MISSION_ACCEPTED
+                    }
+                    t => match mission_type_of(t) {
+                        Some(k) => {
+                            agent.clear_mission_items(k);
+                            MavMissionResult::MAV_MISSION_ACCEPTED
+                        }
+                        None => MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                    },
+                };
+                if self.upload.as_ref().is_some_and(|u| {
+                    c.mission_type == MavMissionType::MAV_MISSION_TYPE_ALL
+                        || mission_type_of(c.mission_type) == Some(u.kind)
+                }) {
+                    self.upload = None;
+                }
+                out.push((reply, ack(from_sys, from_comp, c.mission_type, result)));
+            }
+            MavMessage::MISSION_SET_CURRENT(s) => {
+                if agent.set_mission_current(s.seq).is_ok() {
+                    out.push((reply, self.current_message(agent)));
+                } else {
+                    out.push((
+                        reply,
+                        ack(
+                            from_sys,
+                            from_comp,
+                            MavMissionType::MAV_MISSION_TYPE_MISSION,
+                            MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
+                        ),
+                    ));
+                }
+            }
+            // The GCS's final ACK of a download, and partial lists (not
+            // supported; ignored like unknown messages).
+            MavMessage::MISSION_ACK(_)
+            | MavMessage::MISSION_REQUEST_PARTIAL_LIST(_)
+            | MavMessage::MISSION_WRITE_PARTIAL_LIST(_) => {}
+            _ => return false,
+        }
+        true
+    }
+
+    fn on_count(
+        &mut self,
+        agent: &mut Agent,
+        frame: &LocalFrame,
+        header: &MavHeader,
+        c: &MISSION_COUNT_DATA,
+        link: usize,
+        out: &mut Vec<(LinkSel, MavMessage)>,
+    ) {
+        let reply = LinkSel::Only(link);
+        let (from_sys, from_comp) = (header.system_id as u8, header.component_id);
+        let Some(kind) = mission_type_of(c.mission_type) else {
+            out.push((
+                reply,
+                ack(
+                    from_sys,
+                    from_comp,
+                    c.mission_type,
+                    MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                ),
+            ));
+            return;
+        };
+        if c.count > MAX_ITEMS {
+            out.push((
+                reply,
+                ack(
+                    from_sys,
+                    from_comp,
+                    c.mission_type,
+                    MavMissionResult::MAV_MISSION_NO_SPACE,
+                ),
+            ));
+            return;
+        }
+        if c.count == 0 {
+            self.upload = None;
+            agent.clear_mission_items(kind);
+            self.last_upload = Some((kind, 0, from_sys, from_comp));
+            self.stats.uploads_accepted += 1;
+            out.push((
+                reply,
+                ack(
+                    from_sys,
+                    from_comp,
+                    c.mission_type,
+                    MavMissionResult::MAV_MISSION_ACCEPTED,
+                ),
+            ));
+            return;
+        }
+        let _ = frame;
+        // A new (or repeated) count restarts the transfer.
+        let u = Upload {
+            kind,
+            count: c.count,
+            items: Vec::with_capacity(usize::from(c.count)),
+            link,
+            peer_sys: from_sys,
+            peer_comp: from_comp,
+            last_request_s: agent.time_s(),
+            retries: 0,
+        };
+        out.push((reply, request(&u, 0)));
+        self.upload = Some(u);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn on_item(
+        &mut self,
+        agent: &mut Agent,
+        frame: &LocalFrame,
+        header: &MavHeader,
+        mission_type: MavMissionType,
+        item: Result<MissionItem, (u16, ItemError)>,
+        link: usize,
+        out: &mut Vec<(LinkSel, MavMessage)>,
+    ) {
+        let reply = LinkSel::Only(link);
+        let (from_sys, from_comp) = (header.system_id as u8, header.component_id);
+        let seq = match &item {
+            Ok(i) => i.seq,
+            Err((s, _)) => *s,
+        };
+        let Some(u) = self.upload.as_mut() else {
+            // The last item again: our ACK was lost, so ACK again.
+            if let Some((k, n, s, c)) = self.last_upload
+                && n > 0
+                && seq == n - 1
+                && s == from_sys
+                && c == from_comp
+                && mission_type_of(mission_type) == Some(k)
+            {
+                out.push((
+                    reply,
+                    ack(
+                        from_sys,
+                        from_comp,
+                        mission_type,
+                        MavMissionResult::MAV_MISSION_ACCEPTED,
+                    ),
+                ));
+            }
+            return;
+        };
+        if u.peer_sys != from_sys
+            || u.peer_comp != from_comp
+            || mission_type_of(mission_type) != Some(u.kind)
+        {
+            return;
+        }
+        let expected = u.items.len() as u16;
+        if seq < expected {
+            return; // a duplicate of an item we have
+        }
+        if seq > expected {
+            out.push((reply, request(u, expected)));
+            u.last_request_s = agent.time_s();
+            return;
+        }
+        let result = item.map_err(|(_, e)| e).and_then(|it| {
+            it.validate()?;
+            Ok(it)
+        });
+        match result {
+            Err(e) => {
+                out.push((reply, ack(from_sys, from_comp, mission_type, result_of(e))));
+                self.upload = None;
+                self.stats.uploads_failed += 1;
+            }
+            Ok(it) => {
+                u.items.push(it);
+                u.retries = 0;
+                u.last_request_s = agent.time_s();
+                if u.items.len() < usize::from(u.count) {
+                    let next = u.items.len() as u16;
+                    out.push((reply, request(u, next)));
+                    return;
+                }
+                let Some(u) = self.upload.take() else {
+                    return;
+                };
+                let r = match agent.set_mission_items(u.kind, u.items, frame) {
+                    Ok(()) => {
+                        self.last_upload = Some((u.kind, u.count, from_sys, from_comp));
+                        self.stats.uploads_accepted += 1;
+                        MavMissionResult::MAV_MISSION_ACCEPTED
+                    }
+                    Err((_, e)) => {
+                        self.stats.uploads_failed += 1;
+                        result_of(e)
+                    }
+                };
+                out.push((reply, ack(from_sys, from_comp, mission_type, r)));
+            }
+        }
+    }
+
+    fn download_item(
+        &self,
+        agent: &Agent,
+        header: &MavHeader,
+        mission_type: MavMissionType,
+        seq: u16,
+    ) -> Option<MISSION_ITEM_INT_DATA> {
+        let kind = mission_type_of(mission_type)?;
+        let it = agent.mission().items(kind).get(usize::from(seq))?;
+        let current = kind == MissionType::Mission && agent.mission().current() == seq;
+        item_to_int(it, kind, current, header)
+    }
+
+    fn answer_download(
+        &self,
+        m: Option<MavMessage>,
+        header: &MavHeader,
+        mission_type: MavMissionType,
+        reply: LinkSel,
+        out: &mut Vec<(LinkSel, MavMessage)>,
+    ) {
+        out.push((
+            reply,
+            m.unwrap_or_else(|| {
+                ack(
+                    header.system_id as u8,
+                    header.component_id,
+                    mission_type,
+                    MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
+                )
+            }),
+        ));
+    }
+
+    /// MAV_CMD_DO_SET_MISSION_CURRENT (224): p1 = seq. In range: ACCEPTED and
+    /// a MISSION_CURRENT with that seq in `extra`; out of range: DENIED and
+    /// no MISSION_CURRENT.
+    pub fn set_current_command(
+        &mut self,
+        agent: &mut Agent,
+        p1: f32,
+        extra: &mut Vec<MavMessage>,
+    ) -> Outcome {
+        if !p1.is_finite() || p1 < 0.0 || p1 > f32::from(u16::MAX) {
+            return Outcome::Denied;
+        }
+        match agent.set_mission_current(p1.round() as u16) {
+            Ok(()) => {
+                extra.push(self.current_message(agent));
+                Outcome::Accepted
+            }
+            Err(_) => Outcome::Denied,
+        }
+    }
+
+    /// MAV_CMD_MISSION_START (300): p1 = first item (0 or NaN: from the
+    /// current one). Enters mission mode.
+    pub fn start_command(&mut self, agent: &mut Agent, p1: f32) -> Outcome {
+        if !agent.mission().is_valid() {
+            return Outcome::TemporarilyRejected;
+        }
+        if p1.is_finite() && p1 >= 1.0 && agent.set_mission_current(p1.round() as u16).is_err() {
+            return Outcome::Denied;
+        }
+        agent.start_mission()
+    }
+
+    /// MISSION_CURRENT of the agent now; remembered as announced.
+    pub fn current_message(&mut self, agent: &Agent) -> MavMessage {
+        let m = agent.mission();
+        let state = m.state();
+        let key = (m.current(), m.total(), state.as_u8());
+        self.last_current = Some(key);
+        MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+            seq: key.0,
+            total: key.1,
+            mission_state: match state {
+                VState::NoMission => MissionState::MISSION_STATE_NO_MISSION,
+                VState::NotStarted => MissionState::MISSION_STATE_NOT_STARTED,
+                VState::Active => MissionState::MISSION_STATE_ACTIVE,
+                VState::Paused => MissionState::MISSION_STATE_PAUSED,
+                VState::Complete => MissionState::MISSION_STATE_COMPLETE,
+            },
+            mission_mode: u8::from(agent.mode() == crate::vehicle::FlightMode::Mission),
+            mission_id: 0,
+            fence_id: 0,
+            rally_points_id: 0,
+        })
+    }
+
+    /// Announces an executor event (MISSION_ITEM_REACHED on every link).
+    pub fn on_event(&mut self, ev: MissionEvent, out: &mut Vec<(LinkSel, MavMessage)>) {
+        if let MissionEvent::ItemReached(seq) = ev {
+            out.push((
+                LinkSel::Both,
+                MavMessage::MISSION_ITEM_REACHED(MISSION_ITEM_REACHED_DATA { seq }),
+            ));
+        }
+    }
+
+    /// Per-step work: a MISSION_CURRENT when the progress changed since the
+    /// last one announced, and item re-requests after a timeout.
+    pub fn tick(&mut self, agent: &Agent, out: &mut Vec<(LinkSel, MavMessage)>) {
+        let m = agent.mission();
+        let key = (m.current(), m.total(), m.state().as_u8());
+        if self.last_current != Some(key) {
+            out.push((LinkSel::Both, self.current_message(agent)));
+        }
+        let now = agent.time_s();
+        let Some(u) = self.upload.as_mut() else {
+            return;
+        };
+        if now - u.last_request_s < REQUEST_TIMEOUT_S {
+            return;
+        }
+        let reply = LinkSel::Only(u.link);
+        if u.retries >= MAX_RETRIES {
+            out.push((
+                reply,
+                ack(
+                    u.peer_sys,
+                    u.peer_comp,
+                    mav_type_of(u.kind),
+                    MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+                ),
+            ));
+            self.upload = None;
+            self.stats.uploads_failed += 1;
+            return;
+        }
+        u.retries += 1;
+        u.last_request_s = now;
+        self.stats.re_requests += 1;
+        let seq = u.items.len() as u16;
+        out.push((reply, request(u, seq)));
+    }
+
+    /// True while an upload is in progress.
+    pub fn uploading(&self) -> bool {
+        self.upload.is_some()
+    }
+}
