@@ -29,6 +29,7 @@
 //! Around it:
 //! - [`config`], [`params`], [`scenario`]: TOML files with errors that name
 //!   the file and the key.
+//! - [`mission_file`]: QGC `.plan` and WPL 110 mission files.
 //! - [`link`]: MAVLink endpoints, the only socket code.
 //! - [`sim`]: the clock and the real-time runner.
 //!
@@ -51,6 +52,7 @@ pub mod control;
 pub mod env;
 pub mod link;
 pub mod math;
+pub mod mission_file;
 pub mod model;
 pub mod params;
 pub mod scenario;

@@ -28,6 +28,14 @@ enum Cmd {
         /// The scenario TOML.
         scenario: PathBuf,
     },
+    /// Convert a mission between QGC .plan and WPL 110 (.waypoints), by
+    /// file extension.
+    Convert {
+        /// The mission file to read.
+        input: PathBuf,
+        /// The mission file to write.
+        output: PathBuf,
+    },
 }
 
 #[derive(Debug, Default, clap::Args)]
@@ -158,6 +166,17 @@ fn main() -> ExitCode {
                 Ok(ExitCode::from(2))
             }
         },
+        Some(Cmd::Convert { input, output }) => {
+            match mavswarm::mission_file::load(&input)
+                .and_then(|p| mavswarm::mission_file::save(&p, &output))
+            {
+                Ok(()) => Ok(ExitCode::SUCCESS),
+                Err(e) => {
+                    eprintln!("mavswarm: {e}");
+                    Ok(ExitCode::from(2))
+                }
+            }
+        }
     };
     match result {
         Ok(code) => code,

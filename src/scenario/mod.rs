@@ -19,6 +19,7 @@
 //! [[fleet]]
 //! params = "quad"      # a built-in name or a params file (relative to this file)
 //! count = 3
+//! mission = "missions/quad_square.plan"   # optional, relative to this file
 //! ```
 
 use std::collections::HashSet;
@@ -32,7 +33,8 @@ use crate::env::geodesy::GeoPoint;
 use crate::link::Flavor;
 use crate::math::{Real, Vector3};
 use crate::params::{self, VehicleParams};
-use crate::vehicle::{Agent, AgentConfig};
+use crate::mission_file::{self, MissionPlan};
+use crate::vehicle::{Agent, AgentConfig, MissionConfig, MissionItem, MissionType};
 use crate::world::World;
 
 /// The built-in default home: PX4 SITL's Zurich Irchel park.
@@ -145,6 +147,7 @@ struct FleetEntry {
     start_alt_m: Option<Real>,
     positions_ned_m: Option<Vec<Vec<Real>>>,
     heading_deg: Option<Real>,
+    mission: Option<String>,
 }
 
 fn one() -> u32 {
@@ -175,6 +178,8 @@ pub struct VehicleSpec {
     pub gcs: LinkPlan,
     /// The API link (MAVSDK: 14580+i → 14540+i).
     pub api: LinkPlan,
+    /// The mission (and fence, rally) the vehicle starts with.
+    pub mission: Option<MissionPlan>,
 }
 
 /// A validated scenario.
@@ -198,6 +203,7 @@ struct Expanded {
     start_alt_m: Real,
     position: Option<(Real, Real)>,
     heading_rad: Real,
+    mission: Option<MissionPlan>,
 }
 
 impl Scenario {
@@ -308,8 +314,34 @@ impl Scenario {
                     }
                 }
             }
+            let mission = match &entry.mission {
+                Some(m) => {
+                    let path = base.join(m);
+                    let plan = mission_file::load(&path).map_err(|e| {
+                        ConfigError::invalid(file, format!("{key}.mission"), e.to_string())
+                    })?;
+                    for (kind, items) in mission_lists(&plan, entry.flavor == Flavor::Ardupilot) {
+                        for it in &items {
+                            it.validate().map_err(|e| {
+                                ConfigError::invalid(
+                                    file,
+                                    format!("{key}.mission"),
+                                    format!(
+                                        "{}: {kind:?} item {}: {e}",
+                                        path.display(),
+                                        it.seq
+                                    ),
+                                )
+                            })?;
+                        }
+                    }
+                    Some(plan)
+                }
+                None => None,
+            };
             for k in 0..entry.count as usize {
                 expanded.push(Expanded {
+                    mission: mission.clone(),
                     params: params.clone(),
                     flavor: entry.flavor,
                     start_alt_m: start_alt,
@@ -338,6 +370,7 @@ impl Scenario {
                     start_alt_m: raw.spawn.start_alt_m,
                     position: None,
                     heading_rad: 0.0,
+                    mission: None,
                 });
             }
         }
@@ -383,6 +416,10 @@ impl Scenario {
                 spawn_ned_m: Vector3::new(north, east, -e.start_alt_m),
                 spawn_yaw_rad: e.heading_rad,
                 guided_needs_stream: e.flavor == Flavor::Px4,
+                mission: MissionConfig {
+                    home_item: e.flavor == Flavor::Ardupilot,
+                    hold_at_end: e.flavor == Flavor::Px4,
+                },
                 ..AgentConfig::default()
             };
             vehicles.push(VehicleSpec {
@@ -407,6 +444,7 @@ impl Scenario {
                         port(link.api_remote_port, i, "api_remote_port")?,
                     ),
                 },
+                mission: e.mission,
             });
         }
         // No two sockets on one port, and no vehicle streaming into another's
@@ -451,12 +489,36 @@ impl Scenario {
     }
 
     /// The world this scenario starts from.
+    ///
+    /// # Panics
+    /// Never for a scenario from [`Scenario::load`]: its missions were
+    /// validated when it was loaded.
     pub fn build_world(&self) -> World {
         let agents = self
             .vehicles
             .iter()
             .map(|v| Agent::new(&v.params, v.agent.clone()))
             .collect();
-        World::new(self.home, self.physics_rate_hz, agents)
+        let mut world = World::new(self.home, self.physics_rate_hz, agents);
+        let frame = *world.frame();
+        for (v, a) in self.vehicles.iter().zip(world.agents.iter_mut()) {
+            if let Some(plan) = &v.mission {
+                for (kind, items) in mission_lists(plan, v.agent.mission.home_item) {
+                    a.set_mission_items(kind, items, &frame)
+                        .expect("missions are validated when the scenario loads");
+                }
+            }
+        }
+        world
     }
+}
+
+/// The three lists of a plan for a vehicle (with a home item when
+/// `home_item`).
+fn mission_lists(plan: &MissionPlan, home_item: bool) -> [(MissionType, Vec<MissionItem>); 3] {
+    [
+        (MissionType::Mission, plan.mission_items(home_item)),
+        (MissionType::Fence, plan.fence_items()),
+        (MissionType::Rally, plan.rally_items()),
+    ]
 }
