@@ -273,7 +273,13 @@ pub fn parse_plan(file: &Path, text: &str) -> Result<MissionPlan, ConfigError> {
         let frame = get_u(file, it, &path, "frame", 255)? as u8;
         let autocontinue = get(file, it, &path, "autoContinue")?
             .as_bool()
-            .ok_or_else(|| err(file, format!("{path}autoContinue"), "expected true or false"))?;
+            .ok_or_else(|| {
+                err(
+                    file,
+                    format!("{path}autoContinue"),
+                    "expected true or false",
+                )
+            })?;
         let p = get_array(file, it, &path, "params")?;
         if p.len() != 7 {
             return Err(err(
@@ -293,9 +299,9 @@ pub fn parse_plan(file: &Path, text: &str) -> Result<MissionPlan, ConfigError> {
             })?;
         }
         let jump_id = match it.get("doJumpId") {
-            Some(j) => j.as_u64().ok_or_else(|| {
-                err(file, format!("{path}doJumpId"), "expected a whole number")
-            })?,
+            Some(j) => j
+                .as_u64()
+                .ok_or_else(|| err(file, format!("{path}doJumpId"), "expected a whole number"))?,
             None => i as u64 + 1,
         };
         jump_ids.push(jump_id);
@@ -607,7 +613,10 @@ pub fn parse_wpl(file: &Path, text: &str) -> Result<MissionPlan, ConfigError> {
                 return Err(err(
                     file,
                     &key,
-                    format!("field {} ({what}): expected a whole number 0..={max}", k + 1),
+                    format!(
+                        "field {} ({what}): expected a whole number 0..={max}",
+                        k + 1
+                    ),
                 ));
             }
         }

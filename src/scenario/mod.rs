@@ -32,8 +32,8 @@ use crate::config::{Checker, ConfigError, parse_toml, read_file};
 use crate::env::geodesy::GeoPoint;
 use crate::link::Flavor;
 use crate::math::{Real, Vector3};
-use crate::params::{self, VehicleParams};
 use crate::mission_file::{self, MissionPlan};
+use crate::params::{self, VehicleParams};
 use crate::vehicle::{Agent, AgentConfig, MissionConfig, MissionItem, MissionType};
 use crate::world::World;
 
@@ -326,11 +326,7 @@ impl Scenario {
                                 ConfigError::invalid(
                                     file,
                                     format!("{key}.mission"),
-                                    format!(
-                                        "{}: {kind:?} item {}: {e}",
-                                        path.display(),
-                                        it.seq
-                                    ),
+                                    format!("{}: {kind:?} item {}: {e}", path.display(), it.seq),
                                 )
                             })?;
                         }

@@ -1,0 +1,912 @@
+//! Missions: the MAVLink mission protocol driven message by message through
+//! `Endpoint::handle` (no sockets), the executor flying missions in a
+//! headless world, and the mission files.
+
+#![allow(deprecated)] // MISSION_ITEM, MISSION_REQUEST, MISSION_SET_CURRENT are still sent by clients
+
+use std::path::{Path, PathBuf};
+
+use mavlink::MavHeader;
+use mavswarm::link::dialect::*;
+use mavswarm::link::{Endpoint, Flavor, LinkSel};
+use mavswarm::mission_file::{self, MissionPlan};
+use mavswarm::scenario::Scenario;
+use mavswarm::vehicle::mission::{cmd, frame};
+use mavswarm::vehicle::{
+    Command, Event, FlightMode, MissionEvent, MissionItem, MissionState as VState, MissionType,
+    Outcome,
+};
+use mavswarm::world::World;
+
+const GCS: MavHeader = MavHeader {
+    system_id: 245,
+    component_id: 190,
+    sequence: 0,
+};
+
+const HOME_LAT_E7: i32 = 473_977_420;
+const HOME_LON_E7: i32 = 85_455_940;
+/// degE7 per metre north and east at home (approximate, for building test
+/// missions; the assertions use the exact geodesy).
+const E7_PER_M_N: f64 = 89.93;
+const E7_PER_M_E: f64 = 132.82;
+
+fn world_of(fleet: &str) -> World {
+    Scenario::from_fleet_args(&[fleet.to_string()], Path::new("."))
+        .expect("built-in fleet")
+        .build_world()
+}
+
+fn scenario_world(toml_text: &str, name: &str) -> (World, Scenario) {
+    let dir = std::env::temp_dir().join(format!("mavswarm-mission-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let f = dir.join(name);
+    std::fs::write(&f, toml_text).expect("write scenario");
+    let s = Scenario::load(&f).expect("scenario loads");
+    (s.build_world(), s)
+}
+
+fn run_for(world: &mut World, seconds: f64) {
+    for _ in 0..(seconds / world.dt_s()).round() as usize {
+        world.step();
+    }
+}
+
+fn wp(seq: u16, north_m: f64, east_m: f64, alt_rel_m: f32) -> MissionItem {
+    let mut it = MissionItem::new(
+        seq,
+        cmd::NAV_WAYPOINT,
+        frame::GLOBAL_RELATIVE_ALT,
+        HOME_LAT_E7 + (north_m * E7_PER_M_N).round() as i32,
+        HOME_LON_E7 + (east_m * E7_PER_M_E).round() as i32,
+        alt_rel_m,
+    );
+    it.params = [0.0, 1.0, 0.0, f32::NAN];
+    it
+}
+
+fn item_int(it: &MissionItem, kind: MavMissionType) -> MavMessage {
+    MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+        param1: it.params[0],
+        param2: it.params[1],
+        param3: it.params[2],
+        param4: it.params[3],
+        x: it.x,
+        y: it.y,
+        z: it.z,
+        seq: it.seq,
+        command: num_cmd(it.command),
+        target_system: 1,
+        target_component: 1,
+        frame: num_frame(it.frame),
+        current: u8::from(it.current),
+        autocontinue: u8::from(it.autocontinue),
+        mission_type: kind,
+    })
+}
+
+fn num_cmd(c: u16) -> MavCmd {
+    match c {
+        16 => MavCmd::MAV_CMD_NAV_WAYPOINT,
+        20 => MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH,
+        22 => MavCmd::MAV_CMD_NAV_TAKEOFF,
+        177 => MavCmd::MAV_CMD_DO_JUMP,
+        178 => MavCmd::MAV_CMD_DO_CHANGE_SPEED,
+        5001 => MavCmd::MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+        5100 => MavCmd::MAV_CMD_NAV_RALLY_POINT,
+        other => panic!("test helper lacks command {other}"),
+    }
+}
+
+fn num_frame(f: u8) -> MavFrame {
+    match f {
+        0 => MavFrame::MAV_FRAME_GLOBAL,
+        2 => MavFrame::MAV_FRAME_MISSION,
+        3 => MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        6 => MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        1 => MavFrame::MAV_FRAME_LOCAL_NED,
+        other => panic!("test helper lacks frame {other}"),
+    }
+}
+
+struct Rig {
+    world: World,
+    ep: Endpoint,
+    out: Vec<(LinkSel, MavMessage)>,
+}
+
+impl Rig {
+    fn new(flavor: Flavor) -> Self {
+        let world = world_of("quad:1");
+        let ep = Endpoint::new(1, flavor, *world.frame());
+        Self {
+            world,
+            ep,
+            out: Vec::new(),
+        }
+    }
+
+    /// Handles `msg` from the GCS on link 0 and returns the replies.
+    fn send(&mut self, msg: MavMessage) -> Vec<(LinkSel, MavMessage)> {
+        self.out.clear();
+        self.ep
+            .handle(&mut self.world.agents[0], &GCS, &msg, 0, &mut self.out);
+        std::mem::take(&mut self.out)
+    }
+
+    /// Steps the world for `seconds`, ticking the endpoint each step, and
+    /// returns everything it sent.
+    fn run(&mut self, seconds: f64) -> Vec<(LinkSel, MavMessage)> {
+        let mut all = Vec::new();
+        for _ in 0..(seconds / self.world.dt_s()).round() as usize {
+            self.world.step();
+            self.out.clear();
+            self.ep.tick(&mut self.world.agents[0], &mut self.out);
+            all.append(&mut self.out);
+        }
+        all
+    }
+
+    fn upload(&mut self, items: &[MissionItem], kind: MavMissionType) -> MavMissionResult {
+        let r = self.send(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: items.len() as u16,
+            target_system: 1,
+            target_component: 1,
+            mission_type: kind,
+            opaque_id: 0,
+        }));
+        let mut replies = r;
+        for it in items {
+            if replies
+                .iter()
+                .any(|(_, m)| matches!(m, MavMessage::MISSION_ACK(_)))
+            {
+                break; // refused early
+            }
+            let req = replies
+                .iter()
+                .find_map(|(_, m)| match m {
+                    MavMessage::MISSION_REQUEST_INT(q) => Some(q.clone()),
+                    _ => None,
+                })
+                .expect("a MISSION_REQUEST_INT for the next item");
+            assert_eq!(req.seq, it.seq);
+            assert_eq!(req.mission_type, kind);
+            replies = self.send(item_int(it, kind));
+        }
+        replies
+            .iter()
+            .find_map(|(_, m)| match m {
+                MavMessage::MISSION_ACK(a) => Some(a.mavtype),
+                _ => None,
+            })
+            .expect("a MISSION_ACK")
+    }
+}
+
+fn square() -> Vec<MissionItem> {
+    vec![
+        wp(0, 10.0, 0.0, 5.0),
+        wp(1, 10.0, 10.0, 5.0),
+        wp(2, 0.0, 10.0, 5.0),
+    ]
+}
+
+#[test]
+fn upload_requests_each_item_with_request_int_then_acks() {
+    let mut rig = Rig::new(Flavor::Px4);
+    let r = rig.send(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: 3,
+        target_system: 1,
+        target_component: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    }));
+    assert_eq!(r.len(), 1);
+    let (sel, MavMessage::MISSION_REQUEST_INT(q)) = &r[0] else {
+        panic!("expected MISSION_REQUEST_INT, got {r:?}");
+    };
+    assert_eq!(
+        *sel,
+        LinkSel::Only(0),
+        "the reply goes where the request came from"
+    );
+    assert_eq!((q.seq, q.target_system, q.target_component), (0, 245, 190));
+    let items = square();
+    for (k, it) in items.iter().enumerate() {
+        let r = rig.send(item_int(it, MavMissionType::MAV_MISSION_TYPE_MISSION));
+        assert_eq!(r.len(), 1, "{r:?}");
+        match &r[0].1 {
+            MavMessage::MISSION_REQUEST_INT(q) => assert_eq!(usize::from(q.seq), k + 1),
+            MavMessage::MISSION_ACK(a) => {
+                assert_eq!(k, 2, "ACK only after the last item");
+                assert_eq!(a.mavtype, MavMissionResult::MAV_MISSION_ACCEPTED);
+                assert_eq!((a.target_system, a.target_component), (245, 190));
+            }
+            m => panic!("unexpected {m:?}"),
+        }
+        assert!(
+            !r.iter()
+                .any(|(_, m)| matches!(m, MavMessage::MISSION_REQUEST(_))),
+            "the vehicle never uses legacy MISSION_REQUEST"
+        );
+    }
+    let stored = rig.world.agents[0].mission().items(MissionType::Mission);
+    assert_eq!(stored.len(), 3);
+    for (a, b) in stored.iter().zip(&items) {
+        assert_eq!(
+            (a.x, a.y, a.z, a.command, a.frame),
+            (b.x, b.y, b.z, b.command, b.frame)
+        );
+        assert!(a.params[3].is_nan(), "NaN yaw is kept as given");
+    }
+    assert_eq!(rig.world.agents[0].mission().state(), VState::NotStarted);
+    assert_eq!(rig.world.agents[0].mission().current(), 0);
+}
+
+#[test]
+fn download_answers_request_int_with_item_int_and_legacy_request_with_float_item() {
+    let mut rig = Rig::new(Flavor::Px4);
+    let items = square();
+    assert_eq!(
+        rig.upload(&items, MavMissionType::MAV_MISSION_TYPE_MISSION),
+        MavMissionResult::MAV_MISSION_ACCEPTED
+    );
+    let r = rig.send(MavMessage::MISSION_REQUEST_LIST(
+        MISSION_REQUEST_LIST_DATA {
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        },
+    ));
+    match &r[..] {
+        [(LinkSel::Only(0), MavMessage::MISSION_COUNT(c))] => {
+            assert_eq!(c.count, 3);
+            assert_eq!((c.target_system, c.target_component), (245, 190));
+        }
+        _ => panic!("expected one MISSION_COUNT, got {r:?}"),
+    }
+    for it in &items {
+        let r = rig.send(MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+            seq: it.seq,
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        }));
+        let [(_, MavMessage::MISSION_ITEM_INT(m))] = &r[..] else {
+            panic!("expected MISSION_ITEM_INT, got {r:?}");
+        };
+        assert_eq!((m.seq, m.x, m.y, m.z), (it.seq, it.x, it.y, it.z));
+        assert_eq!(m.command, MavCmd::MAV_CMD_NAV_WAYPOINT);
+        assert_eq!(m.frame, MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT);
+        assert_eq!(
+            m.current,
+            u8::from(it.seq == 0),
+            "current = 1 on the current item"
+        );
+        let r = rig.send(MavMessage::MISSION_REQUEST(MISSION_REQUEST_DATA {
+            seq: it.seq,
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        }));
+        let [(_, MavMessage::MISSION_ITEM(f))] = &r[..] else {
+            panic!("expected MISSION_ITEM, got {r:?}");
+        };
+        assert!(
+            (f64::from(f.x) - f64::from(it.x) * 1e-7).abs() < 1e-5,
+            "lat in degrees"
+        );
+        assert!(
+            (f64::from(f.y) - f64::from(it.y) * 1e-7).abs() < 1e-5,
+            "lon in degrees"
+        );
+    }
+    let r = rig.send(MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+        seq: 3,
+        target_system: 1,
+        target_component: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+    }));
+    assert!(
+        matches!(&r[..], [(_, MavMessage::MISSION_ACK(a))] if a.mavtype == MavMissionResult::MAV_MISSION_INVALID_SEQUENCE),
+        "{r:?}"
+    );
+}
+
+#[test]
+fn upload_re_requests_after_a_timeout_and_gives_up_after_the_retries() {
+    let mut rig = Rig::new(Flavor::Px4);
+    rig.send(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: 2,
+        target_system: 1,
+        target_component: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    }));
+    rig.send(item_int(
+        &square()[0],
+        MavMissionType::MAV_MISSION_TYPE_MISSION,
+    ));
+    let sent = rig.run(1.1);
+    let reqs: Vec<u16> = sent
+        .iter()
+        .filter_map(|(sel, m)| match m {
+            MavMessage::MISSION_REQUEST_INT(q) => {
+                assert_eq!(*sel, LinkSel::Only(0));
+                Some(q.seq)
+            }
+            _ => None,
+        })
+        .collect();
+    assert_eq!(reqs, vec![1], "item 1 is requested again after the timeout");
+    let sent = rig.run(10.0);
+    let n_req = sent
+        .iter()
+        .filter(|(_, m)| matches!(m, MavMessage::MISSION_REQUEST_INT(_)))
+        .count();
+    assert_eq!(n_req, 4, "five re-requests in all");
+    assert!(sent.iter().any(|(_, m)| matches!(m,
+        MavMessage::MISSION_ACK(a) if a.mavtype == MavMissionResult::MAV_MISSION_OPERATION_CANCELLED)));
+    assert!(!rig.ep.mission.uploading());
+    assert!(
+        rig.world.agents[0]
+            .mission()
+            .items(MissionType::Mission)
+            .is_empty(),
+        "a failed upload stores nothing"
+    );
+}
+
+#[test]
+fn empty_upload_nan_position_and_legacy_nan_latitude() {
+    let mut rig = Rig::new(Flavor::Px4);
+    assert_eq!(
+        rig.upload(&square(), MavMissionType::MAV_MISSION_TYPE_MISSION),
+        MavMissionResult::MAV_MISSION_ACCEPTED
+    );
+    // N = 0 stores an empty mission and ACKs at once.
+    assert_eq!(
+        rig.upload(&[], MavMissionType::MAV_MISSION_TYPE_MISSION),
+        MavMissionResult::MAV_MISSION_ACCEPTED
+    );
+    assert!(
+        rig.world.agents[0]
+            .mission()
+            .items(MissionType::Mission)
+            .is_empty()
+    );
+    assert_eq!(rig.world.agents[0].mission().state(), VState::NoMission);
+    // A NaN altitude is refused with INVALID_PARAM7 and nothing is stored.
+    let mut bad = square();
+    bad[1].z = f32::NAN;
+    assert_eq!(
+        rig.upload(&bad, MavMissionType::MAV_MISSION_TYPE_MISSION),
+        MavMissionResult::MAV_MISSION_INVALID_PARAM7
+    );
+    assert!(
+        rig.world.agents[0]
+            .mission()
+            .items(MissionType::Mission)
+            .is_empty()
+    );
+    // A local frame for a waypoint is refused.
+    let mut local = square();
+    local[0].frame = 1;
+    assert_eq!(
+        rig.upload(&local, MavMissionType::MAV_MISSION_TYPE_MISSION),
+        MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME
+    );
+    // Legacy MISSION_ITEM with a NaN latitude.
+    rig.send(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: 1,
+        target_system: 1,
+        target_component: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    }));
+    let r = rig.send(MavMessage::MISSION_ITEM(MISSION_ITEM_DATA {
+        x: f32::NAN,
+        y: 8.5,
+        z: 10.0,
+        seq: 0,
+        command: MavCmd::MAV_CMD_NAV_WAYPOINT,
+        frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        target_system: 1,
+        target_component: 1,
+        autocontinue: 1,
+        ..MISSION_ITEM_DATA::default()
+    }));
+    assert!(
+        matches!(&r[..], [(_, MavMessage::MISSION_ACK(a))] if a.mavtype == MavMissionResult::MAV_MISSION_INVALID_PARAM5_X),
+        "{r:?}"
+    );
+    let pos = rig.world.agents[0].pos_ned_m();
+    assert!(pos.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn set_current_in_range_answers_that_seq_and_out_of_range_does_not_flood() {
+    let mut rig = Rig::new(Flavor::Px4);
+    rig.upload(&square(), MavMissionType::MAV_MISSION_TYPE_MISSION);
+    rig.run(0.1);
+    let r = rig.send(MavMessage::MISSION_SET_CURRENT(MISSION_SET_CURRENT_DATA {
+        seq: 2,
+        target_system: 1,
+        target_component: 1,
+    }));
+    let [(LinkSel::Only(0), MavMessage::MISSION_CURRENT(c))] = &r[..] else {
+        panic!("expected one MISSION_CURRENT, got {r:?}");
+    };
+    assert_eq!((c.seq, c.total), (2, 3));
+    assert_eq!(c.mission_state, MissionState::MISSION_STATE_NOT_STARTED);
+    let after = rig.run(0.2);
+    assert!(
+        after
+            .iter()
+            .all(|(_, m)| !matches!(m, MavMessage::MISSION_CURRENT(c) if c.seq != 2)),
+        "no MISSION_CURRENT with another seq"
+    );
+    let r = rig.send(MavMessage::MISSION_SET_CURRENT(MISSION_SET_CURRENT_DATA {
+        seq: 7,
+        target_system: 1,
+        target_component: 1,
+    }));
+    assert!(
+        matches!(&r[..], [(_, MavMessage::MISSION_ACK(a))] if a.mavtype == MavMissionResult::MAV_MISSION_INVALID_SEQUENCE),
+        "{r:?}"
+    );
+    let after = rig.run(0.5);
+    assert!(
+        !after
+            .iter()
+            .any(|(_, m)| matches!(m, MavMessage::MISSION_CURRENT(_))),
+        "no extra MISSION_CURRENT after an invalid seq: {after:?}"
+    );
+    // The command form (MAVProxy `wp set`).
+    let r = rig.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        command: MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT,
+        param1: 1.0,
+        target_system: 1,
+        target_component: 1,
+        ..COMMAND_LONG_DATA::default()
+    }));
+    assert!(r.iter().any(|(_, m)| matches!(m,
+        MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_ACCEPTED)));
+    assert!(
+        r.iter()
+            .any(|(_, m)| matches!(m, MavMessage::MISSION_CURRENT(c) if c.seq == 1))
+    );
+    let r = rig.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        command: MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT,
+        param1: 9.0,
+        target_system: 1,
+        target_component: 1,
+        ..COMMAND_LONG_DATA::default()
+    }));
+    assert!(r.iter().any(|(_, m)| matches!(m,
+        MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_DENIED)));
+    assert!(
+        !r.iter()
+            .any(|(_, m)| matches!(m, MavMessage::MISSION_CURRENT(_)))
+    );
+}
+
+#[test]
+fn fence_and_rally_are_stored_served_and_cleared_per_type() {
+    let mut rig = Rig::new(Flavor::Px4);
+    let mut fence: Vec<MissionItem> = [(-50.0, -50.0), (50.0, -50.0), (50.0, 50.0)]
+        .iter()
+        .enumerate()
+        .map(|(i, (n, e))| {
+            let mut it = wp(i as u16, *n, *e, 0.0);
+            it.command = cmd::NAV_FENCE_POLYGON_VERTEX_INCLUSION;
+            it.frame = frame::GLOBAL;
+            it.params = [3.0, 0.0, 0.0, 0.0];
+            it
+        })
+        .collect();
+    fence[0].current = false;
+    let mut rally = wp(0, -20.0, -20.0, 15.0);
+    rally.command = cmd::NAV_RALLY_POINT;
+    assert_eq!(
+        rig.upload(&fence, MavMissionType::MAV_MISSION_TYPE_FENCE),
+        MavMissionResult::MAV_MISSION_ACCEPTED
+    );
+    assert_eq!(
+        rig.upload(&[rally], MavMissionType::MAV_MISSION_TYPE_RALLY),
+        MavMissionResult::MAV_MISSION_ACCEPTED
+    );
+    assert_eq!(
+        rig.upload(&square(), MavMissionType::MAV_MISSION_TYPE_MISSION),
+        MavMissionResult::MAV_MISSION_ACCEPTED
+    );
+    for (t, n) in [
+        (MavMissionType::MAV_MISSION_TYPE_MISSION, 3),
+        (MavMissionType::MAV_MISSION_TYPE_FENCE, 3),
+        (MavMissionType::MAV_MISSION_TYPE_RALLY, 1),
+    ] {
+        let r = rig.send(MavMessage::MISSION_REQUEST_LIST(
+            MISSION_REQUEST_LIST_DATA {
+                target_system: 1,
+                target_component: 1,
+                mission_type: t,
+            },
+        ));
+        assert!(
+            matches!(&r[..], [(_, MavMessage::MISSION_COUNT(c))] if c.count == n && c.mission_type == t)
+        );
+    }
+    let r = rig.send(MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+        seq: 0,
+        target_system: 1,
+        target_component: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_RALLY,
+    }));
+    assert!(matches!(&r[..], [(_, MavMessage::MISSION_ITEM_INT(m))]
+        if m.command == MavCmd::MAV_CMD_NAV_RALLY_POINT && m.mission_type == MavMissionType::MAV_MISSION_TYPE_RALLY && m.current == 0));
+    // Clearing the fence leaves the others.
+    let r = rig.send(MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
+        target_system: 1,
+        target_component: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_FENCE,
+    }));
+    assert!(matches!(&r[..], [(_, MavMessage::MISSION_ACK(a))]
+        if a.mavtype == MavMissionResult::MAV_MISSION_ACCEPTED && a.mission_type == MavMissionType::MAV_MISSION_TYPE_FENCE));
+    let m = rig.world.agents[0].mission();
+    assert_eq!(
+        (
+            m.items(MissionType::Mission).len(),
+            m.items(MissionType::Fence).len(),
+            m.items(MissionType::Rally).len()
+        ),
+        (3, 0, 1)
+    );
+    rig.send(MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
+        target_system: 1,
+        target_component: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_ALL,
+    }));
+    let m = rig.world.agents[0].mission();
+    assert!(MissionType::ALL.iter().all(|t| m.items(*t).is_empty()));
+    assert_eq!(m.state(), VState::NoMission);
+}
+
+fn set_mode_mission(rig: &mut Rig) -> MavResult {
+    let r = rig.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        command: MavCmd::MAV_CMD_DO_SET_MODE,
+        param1: 29.0,
+        param2: 4.0,
+        param3: 4.0,
+        target_system: 1,
+        target_component: 1,
+        ..COMMAND_LONG_DATA::default()
+    }));
+    r.iter()
+        .find_map(|(_, m)| match m {
+            MavMessage::COMMAND_ACK(a) => Some(a.result),
+            _ => None,
+        })
+        .expect("ACK")
+}
+
+#[test]
+fn mission_mode_is_temporarily_rejected_without_a_mission() {
+    let mut rig = Rig::new(Flavor::Px4);
+    assert_eq!(
+        set_mode_mission(&mut rig),
+        MavResult::MAV_RESULT_TEMPORARILY_REJECTED
+    );
+    assert_ne!(rig.world.agents[0].mode(), FlightMode::Mission);
+    rig.upload(&square(), MavMissionType::MAV_MISSION_TYPE_MISSION);
+    // A different command (params) so the retransmission de-dupe does not
+    // replay the earlier result.
+    let r = rig.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        command: MavCmd::MAV_CMD_DO_SET_MODE,
+        param1: 1.0,
+        param2: 4.0,
+        param3: 4.0,
+        target_system: 1,
+        target_component: 1,
+        ..COMMAND_LONG_DATA::default()
+    }));
+    assert!(r.iter().any(|(_, m)| matches!(m,
+        MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_ACCEPTED)));
+    assert_eq!(rig.world.agents[0].mode(), FlightMode::Mission);
+}
+
+/// Collects the mission events of agent 0 while running until `until` says
+/// stop or `max_s` passes.
+fn fly(
+    world: &mut World,
+    max_s: f64,
+    mut until: impl FnMut(&[MissionEvent]) -> bool,
+) -> Vec<MissionEvent> {
+    let mut evs = Vec::new();
+    for _ in 0..(max_s / world.dt_s()).round() as usize {
+        world.step();
+        for e in world.agents[0].drain_events() {
+            if let Event::Mission(m) = e {
+                evs.push(m);
+            }
+        }
+        if until(&evs) {
+            break;
+        }
+    }
+    evs
+}
+
+fn reached(evs: &[MissionEvent]) -> Vec<u16> {
+    evs.iter()
+        .filter_map(|e| match e {
+            MissionEvent::ItemReached(s) => Some(*s),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn a_quad_flies_a_three_waypoint_square_to_completion() {
+    let mut world = world_of("quad:1");
+    let frame = *world.frame();
+    let items = square();
+    let a = &mut world.agents[0];
+    a.set_mission_items(MissionType::Mission, items.clone(), &frame)
+        .expect("valid mission");
+    assert_eq!(a.command(Command::Arm), Outcome::Accepted);
+    assert_eq!(
+        a.command(Command::SetMode(FlightMode::Mission)),
+        Outcome::Accepted
+    );
+    let evs = fly(&mut world, 90.0, |e| e.contains(&MissionEvent::Complete));
+    assert!(evs.contains(&MissionEvent::Complete), "completed: {evs:?}");
+    assert_eq!(
+        reached(&evs),
+        vec![0, 1, 2],
+        "each item reached once, in order"
+    );
+    let a = &world.agents[0];
+    assert_eq!(a.mode(), FlightMode::Hold, "PX4 holds at the end");
+    assert_eq!(a.mission().state(), VState::Complete);
+    run_for(&mut world, 5.0);
+    let last = &items[2];
+    let target = frame.to_ned(&mavswarm::env::geodesy::GeoPoint {
+        lat_deg: f64::from(last.x) * 1e-7,
+        lon_deg: f64::from(last.y) * 1e-7,
+        alt_msl_m: frame.origin().alt_msl_m + f64::from(last.z),
+    });
+    let p = world.agents[0].pos_ned_m();
+    let err = (p - target).norm();
+    assert!(
+        err < 1.0,
+        "at the last waypoint within 1 m: {p} vs {target} ({err:.2} m)"
+    );
+}
+
+#[test]
+fn do_jump_repeats_the_given_number_of_times() {
+    let mut world = world_of("quad:1");
+    let frame = *world.frame();
+    let mut jump = MissionItem::new(3, cmd::DO_JUMP, frame::MISSION, 0, 0, 0.0);
+    jump.params = [1.0, 2.0, 0.0, 0.0];
+    let items = vec![
+        wp(0, 0.0, 0.0, 3.0),
+        wp(1, 4.0, 0.0, 3.0),
+        wp(2, 4.0, 4.0, 3.0),
+        jump,
+        wp(4, 0.0, 4.0, 3.0),
+    ];
+    let a = &mut world.agents[0];
+    a.set_mission_items(MissionType::Mission, items, &frame)
+        .expect("valid mission");
+    a.command(Command::Arm);
+    a.command(Command::SetMode(FlightMode::Mission));
+    let evs = fly(&mut world, 150.0, |e| e.contains(&MissionEvent::Complete));
+    assert!(evs.contains(&MissionEvent::Complete), "{evs:?}");
+    // 0, then (1, 2, jump) three times (the jump taken twice, then passed),
+    // then 4.
+    assert_eq!(reached(&evs), vec![0, 1, 2, 3, 1, 2, 3, 1, 2, 3, 4]);
+}
+
+#[test]
+fn ardupilot_skips_home_item_and_stays_in_auto_at_the_end() {
+    let (mut world, _) = scenario_world(
+        "[[fleet]]\nparams = \"quad\"\nflavor = \"ardupilot\"\n",
+        "apm.toml",
+    );
+    let frame = *world.frame();
+    let mut home = MissionItem::new(
+        0,
+        cmd::NAV_WAYPOINT,
+        frame::GLOBAL,
+        HOME_LAT_E7,
+        HOME_LON_E7,
+        488.0,
+    );
+    home.current = true;
+    let mut items = vec![home];
+    items.extend([wp(1, 6.0, 0.0, 4.0), wp(2, 6.0, 6.0, 4.0)]);
+    let a = &mut world.agents[0];
+    a.set_mission_items(MissionType::Mission, items, &frame)
+        .expect("valid");
+    assert_eq!(a.mission().current(), 1, "home is not flown");
+    assert_eq!(a.mission().total(), 2, "home is not counted");
+    a.command(Command::Arm);
+    assert_eq!(a.start_mission(), Outcome::Accepted);
+    let evs = fly(&mut world, 60.0, |e| e.contains(&MissionEvent::Complete));
+    assert_eq!(reached(&evs), vec![1, 2]);
+    run_for(&mut world, 1.0);
+    assert_eq!(
+        world.agents[0].mode(),
+        FlightMode::Mission,
+        "ArduPilot stays in AUTO"
+    );
+    assert_eq!(world.agents[0].mission().state(), VState::Complete);
+}
+
+#[test]
+fn mission_start_command_and_progress_messages() {
+    let mut rig = Rig::new(Flavor::Px4);
+    rig.upload(&square(), MavMissionType::MAV_MISSION_TYPE_MISSION);
+    rig.world.agents[0].command(Command::Arm);
+    let r = rig.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        command: MavCmd::MAV_CMD_MISSION_START,
+        target_system: 1,
+        target_component: 1,
+        ..COMMAND_LONG_DATA::default()
+    }));
+    assert!(r.iter().any(|(_, m)| matches!(m,
+        MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_ACCEPTED)));
+    let mut reached = Vec::new();
+    let mut states = Vec::new();
+    for _ in 0..90 {
+        for (_, m) in rig.run(1.0) {
+            match m {
+                MavMessage::MISSION_ITEM_REACHED(r) => reached.push(r.seq),
+                MavMessage::MISSION_CURRENT(c) => {
+                    assert_eq!(c.total, 3);
+                    states.push(c.mission_state);
+                }
+                _ => {}
+            }
+        }
+        if states.last() == Some(&MissionState::MISSION_STATE_COMPLETE) {
+            break;
+        }
+    }
+    assert_eq!(reached, vec![0, 1, 2]);
+    assert!(states.contains(&MissionState::MISSION_STATE_ACTIVE));
+    assert_eq!(states.last(), Some(&MissionState::MISSION_STATE_COMPLETE));
+}
+
+// ---------------------------------------------------------------- files
+
+fn mission_files(ext: &str) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir("missions")
+        .expect("missions/")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == ext))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn shipped_plans_and_waypoints_rewrite_byte_exact() {
+    let plans = mission_files("plan");
+    let wpls = mission_files("waypoints");
+    assert!(plans.len() >= 4 && wpls.len() >= 4, "{plans:?} {wpls:?}");
+    for p in &plans {
+        let text = std::fs::read_to_string(p).expect("read");
+        let plan = mission_file::parse_plan(p, &text).expect("parses");
+        assert_eq!(mission_file::write_plan(&plan), text, "{}", p.display());
+    }
+    for w in &wpls {
+        let text = std::fs::read_to_string(w).expect("read");
+        assert!(!text.contains('\r') && text.lines().skip(1).all(|l| l.split('\t').count() == 12));
+        let plan = mission_file::parse_wpl(w, &text).expect("parses");
+        assert_eq!(mission_file::write_wpl(&plan), text, "{}", w.display());
+        // WPL → plan → WPL.
+        let json = mission_file::write_plan(&plan);
+        let back = mission_file::parse_plan(w, &json).expect("own plan parses");
+        assert_eq!(
+            mission_file::write_wpl(&back),
+            text,
+            "{} via .plan",
+            w.display()
+        );
+    }
+}
+
+#[test]
+fn each_plan_and_its_waypoints_hold_the_same_mission_items() {
+    for p in mission_files("plan") {
+        let w = p.with_extension("waypoints");
+        let plan = mission_file::load(&p).expect("plan");
+        let wpl = mission_file::load(&w).expect("waypoints beside the plan");
+        // A PX4 WPL has no home row, so only ArduPilot files carry home.
+        let with_home: &[bool] = if plan.firmware_type == mission_file::FIRMWARE_ARDUPILOT {
+            &[false, true]
+        } else {
+            &[false]
+        };
+        for &home_item in with_home {
+            let a = plan.mission_items(home_item);
+            let b = wpl.mission_items(home_item);
+            assert_eq!(a.len(), b.len(), "{}", p.display());
+            for (x, y) in a.iter().zip(&b) {
+                assert_eq!(
+                    (x.seq, x.frame, x.command, x.x, x.y, x.autocontinue),
+                    (y.seq, y.frame, y.command, y.x, y.y, y.autocontinue),
+                    "{}",
+                    p.display()
+                );
+                assert!(x.z == y.z || (x.z.is_nan() && y.z.is_nan()));
+                for k in 0..4 {
+                    assert!(
+                        x.params[k] == y.params[k]
+                            || (x.params[k].is_nan() && y.params[k].is_nan()),
+                        "{} item {} p{}",
+                        p.display(),
+                        x.seq,
+                        k + 1
+                    );
+                }
+            }
+        }
+        // The plane's DO_JUMP targets the first waypoint in both.
+        for it in plan.mission_items(false) {
+            if it.command == cmd::DO_JUMP {
+                assert_eq!(it.params[0], 1.0);
+            }
+        }
+    }
+}
+
+#[test]
+fn plan_requires_geofence_and_rally_and_names_the_key() {
+    let p = Path::new("x.plan");
+    let text = std::fs::read_to_string("missions/quad_square.plan").expect("read");
+    let mut v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    v.as_object_mut().expect("object").remove("rallyPoints");
+    let e = mission_file::parse_plan(p, &v.to_string()).expect_err("rallyPoints is mandatory");
+    assert_eq!(e.key(), Some("rallyPoints"));
+    let mut v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    v["mission"]["items"][2]["params"] = serde_json::json!([1, 2, 3]);
+    let e = mission_file::parse_plan(p, &v.to_string()).expect_err("7 params");
+    assert_eq!(e.key(), Some("mission.items[2].params"));
+    let e = mission_file::parse_wpl(Path::new("x.waypoints"), "QGC WPL 110\n0\t1\t0\n")
+        .expect_err("12 fields");
+    assert_eq!(e.key(), Some("line 2"));
+}
+
+#[test]
+fn the_quad_scenario_starts_with_its_mission_fence_and_rally() {
+    let s = Scenario::load(Path::new("missions/quad_mission.toml")).expect("loads");
+    let w = s.build_world();
+    let m = w.agents[0].mission();
+    assert!(m.is_valid());
+    assert_eq!(m.state(), VState::NotStarted);
+    let plan: &MissionPlan = s.vehicles[0].mission.as_ref().expect("mission");
+    assert_eq!(m.items(MissionType::Mission).len(), plan.mission.len());
+    assert_eq!(
+        m.items(MissionType::Fence).len(),
+        5,
+        "4 polygon vertices and 1 circle"
+    );
+    assert_eq!(m.items(MissionType::Rally).len(), 1);
+    let bad = scenario_error("[[fleet]]\nparams = \"quad\"\nmission = \"missing.plan\"\n");
+    assert!(
+        bad.contains("fleet[0].mission") && bad.contains("missing.plan"),
+        "{bad}"
+    );
+}
+
+fn scenario_error(text: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("mavswarm-mission-err-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let f = dir.join("bad.toml");
+    std::fs::write(&f, text).expect("write");
+    Scenario::load(&f).expect_err("must fail").to_string()
+}
