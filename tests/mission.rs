@@ -118,7 +118,7 @@ struct Rig {
 impl Rig {
     fn new(flavor: Flavor) -> Self {
         let world = world_of("quad:1");
-        let ep = Endpoint::new(1, flavor, *world.frame());
+        let ep = Endpoint::new(&world.agents[0], 1, flavor, *world.frame());
         Self {
             world,
             ep,

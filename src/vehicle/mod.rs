@@ -6,6 +6,7 @@ pub mod agent;
 pub mod command;
 pub mod mission;
 pub mod multirotor;
+pub mod param_table;
 
 pub use agent::{Agent, AgentConfig, Event, LandedState};
 pub use command::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};
