@@ -1,0 +1,78 @@
+"""MAVSDK-Python 4.1.0 mission plugin against the real binary: upload,
+download and fly a three-waypoint mission, following its progress to
+completion (PX4 flavor)."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+from mavsdk.asyncio.plugins.action import ActionAsync
+from mavsdk.asyncio.plugins.mission import MissionAsync
+from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+from mavsdk.logging import log_subscribe
+from mavsdk.plugins.mission import MissionItem, MissionPlan
+
+from conftest import start_fleet
+
+HOME_LAT, HOME_LON = 47.397742, 8.545594
+M_PER_DEG_LAT = 111_195.0
+M_PER_DEG_LON = 111_195.0 * math.cos(math.radians(HOME_LAT))
+POINTS = [(0.0, 0.0), (10.0, 0.0), (10.0, 10.0)]
+ALT_M = 5.0
+
+
+def item(north: float, east: float) -> MissionItem:
+    return MissionItem(
+        latitude_deg=HOME_LAT + north / M_PER_DEG_LAT,
+        longitude_deg=HOME_LON + east / M_PER_DEG_LON,
+        relative_altitude_m=ALT_M,
+        speed_m_s=5.0,
+        is_fly_through=False,
+    )
+
+
+async def scenario(api_remote: int):
+    log_subscribe(lambda level, msg, file, line: True)
+    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(cfg) as mavsdk:
+        await mavsdk.add_any_connection(f"udpin://127.0.0.1:{api_remote}")
+        drone = await mavsdk.first_autopilot(timeout_s=15)
+        assert drone is not None, "no autopilot discovered"
+        mission, action, tel = MissionAsync(drone), ActionAsync(drone), TelemetryAsync(drone)
+
+        plan = MissionPlan([item(n, e) for n, e in POINTS])
+        await mission.upload_mission(plan)
+        down = await mission.download_mission()
+        assert len(down.mission_items) == len(POINTS)
+        for sent, got in zip(plan.mission_items, down.mission_items):
+            assert abs(sent.latitude_deg - got.latitude_deg) < 1e-6
+            assert abs(sent.longitude_deg - got.longitude_deg) < 1e-6
+            assert abs(sent.relative_altitude_m - got.relative_altitude_m) < 1e-3
+
+        await action.arm()
+        await mission.start_mission()
+        seen = []
+        async for p in mission.subscribe_mission_progress():
+            seen.append((p.current, p.total))
+            if p.total == len(POINTS) and await mission.is_mission_finished():
+                break
+        assert all(t == len(POINTS) for _, t in seen), seen
+        assert await mission.is_mission_finished()
+        await asyncio.sleep(3.0)
+        pos = await tel.position()
+        n, e = POINTS[-1]
+        dn = (pos.latitude_deg - (HOME_LAT + n / M_PER_DEG_LAT)) * M_PER_DEG_LAT
+        de = (pos.longitude_deg - (HOME_LON + e / M_PER_DEG_LON)) * M_PER_DEG_LON
+        du = pos.relative_altitude_m - ALT_M
+        err = math.sqrt(dn * dn + de * de + du * du)
+        assert err < 1.0, f"{err:.2f} m from the last waypoint"
+        return seen
+
+
+def test_mavsdk_upload_download_and_fly_three_waypoints():
+    with start_fleet(["--fleet", "quad:1"], port_base=23060) as fleet:
+        v = fleet.vehicles[0]
+        seen = asyncio.run(asyncio.wait_for(scenario(v.api_remote), timeout=120))
+        assert seen, "mission progress was reported"
