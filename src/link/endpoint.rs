@@ -563,7 +563,7 @@ impl Endpoint {
 
     /// The message `msg_id` with the agent's current values, if this
     /// endpoint can produce it.
-    pub fn message(&mut self, agent: &Agent, msg_id: u32) -> Option<MavMessage> {
+    pub fn message(&self, agent: &Agent, msg_id: u32) -> Option<MavMessage> {
         let t_ms = (agent.time_s() * 1000.0).round() as u32;
         let pos = agent.pos_ned_m();
         let vel = agent.vel_ned_mps();
@@ -703,7 +703,7 @@ impl Endpoint {
                 time_boot_ms: t_ms,
             }),
             AUTOPILOT_VERSION_DATA::ID => self.autopilot_version(),
-            MISSION_CURRENT_DATA::ID => self.mission.current_message(agent),
+            MISSION_CURRENT_DATA::ID => MissionProtocol::mission_current(agent),
             _ => return None,
         })
     }

@@ -580,9 +580,15 @@ impl MissionProtocol {
     /// MISSION_CURRENT of the agent now; remembered as announced.
     pub fn current_message(&mut self, agent: &Agent) -> MavMessage {
         let m = agent.mission();
+        self.last_current = Some((m.current(), m.total(), m.state().as_u8()));
+        Self::mission_current(agent)
+    }
+
+    /// MISSION_CURRENT of the agent now (the 1 Hz stream).
+    pub fn mission_current(agent: &Agent) -> MavMessage {
+        let m = agent.mission();
         let state = m.state();
         let key = (m.current(), m.total(), state.as_u8());
-        self.last_current = Some(key);
         MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
             seq: key.0,
             total: key.1,
