@@ -40,7 +40,20 @@ def connect(port: int):
     return m
 
 
+_last_beat = [0.0]
+
+
+def beat(m):
+    """A GCS heartbeat at most once a second: the vehicle forgets peers that
+    stay silent for 10 s, like PX4 and MAVSDK do."""
+    now = time.monotonic()
+    if now - _last_beat[0] >= 1.0:
+        _last_beat[0] = now
+        m.mav.heartbeat_send(ML.MAV_TYPE_GCS, ML.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+
+
 def recv(m, types, timeout=5.0, condition=None):
+    beat(m)
     msg = m.recv_match(type=types, blocking=True, timeout=timeout, condition=condition)
     assert msg is not None, f"no {types} within {timeout} s"
     return msg
@@ -102,7 +115,8 @@ def fly_to_completion(m, timeout_s: float = 90.0):
     reached, states = [], []
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        msg = m.recv_match(type=["MISSION_ITEM_REACHED", "MISSION_CURRENT"], blocking=True, timeout=2)
+        beat(m)
+        msg = m.recv_match(type=["MISSION_ITEM_REACHED", "MISSION_CURRENT"], blocking=True, timeout=1)
         if msg is None:
             continue
         if msg.get_type() == "MISSION_ITEM_REACHED":
@@ -115,7 +129,9 @@ def fly_to_completion(m, timeout_s: float = 90.0):
 
 
 def position_error_m(m, north: float, east: float, alt_rel: float) -> float:
-    time.sleep(3.0)  # let the vehicle settle at the hold point
+    for _ in range(3):  # let the vehicle settle at the hold point
+        beat(m)
+        time.sleep(1.0)
     while m.recv_match(blocking=False) is not None:
         pass  # drop what queued up while sleeping
     p = recv(m, "GLOBAL_POSITION_INT")
@@ -165,6 +181,7 @@ def test_px4_upload_download_set_current_and_fly():
         assert ack.type == ML.MAV_MISSION_INVALID_SEQUENCE
         end = time.monotonic() + 2.5
         while time.monotonic() < end:
+            beat(m)
             c = m.recv_match(type="MISSION_CURRENT", blocking=True, timeout=0.5)
             if c is not None:
                 assert c.seq == 2, f"MISSION_CURRENT with seq {c.seq} after an invalid set-current"
