@@ -710,6 +710,84 @@ fn do_jump_repeats_the_given_number_of_times() {
 }
 
 #[test]
+fn takeoff_speed_loiter_delay_and_land_items_then_disarm() {
+    let mut world = world_of("quad:1");
+    let frame = *world.frame();
+    let mut takeoff = MissionItem::new(0, cmd::NAV_TAKEOFF, frame::GLOBAL_RELATIVE_ALT, 0, 0, 4.0);
+    takeoff.params = [f32::NAN; 4];
+    let mut speed = MissionItem::new(1, cmd::DO_CHANGE_SPEED, frame::MISSION, 0, 0, f32::NAN);
+    speed.params = [1.0, 3.0, -1.0, 0.0];
+    let mut loiter = wp(2, 5.0, 0.0, 4.0);
+    loiter.command = cmd::NAV_LOITER_TIME;
+    loiter.params = [2.0, 0.0, 0.0, 0.0];
+    let mut delay = MissionItem::new(3, cmd::NAV_DELAY, frame::MISSION, 0, 0, 0.0);
+    delay.params = [1.0, -1.0, -1.0, -1.0];
+    let mut land = wp(4, 5.0, 5.0, 0.0);
+    land.command = cmd::NAV_LAND;
+    land.params = [0.0, 0.0, 0.0, f32::NAN];
+    let a = &mut world.agents[0];
+    a.set_mission_items(
+        MissionType::Mission,
+        vec![takeoff, speed, loiter, delay, land],
+        &frame,
+    )
+    .expect("valid");
+    a.command(Command::Arm);
+    a.command(Command::SetMode(FlightMode::Mission));
+    let mut max_speed: f64 = 0.0;
+    let mut evs = Vec::new();
+    for _ in 0..(60.0 / world.dt_s()) as usize {
+        world.step();
+        max_speed = max_speed.max(world.agents[0].vel_ned_mps().xy().norm());
+        for e in world.agents[0].drain_events() {
+            if let Event::Mission(m) = e {
+                evs.push(m);
+            }
+        }
+        if evs.contains(&MissionEvent::Complete) {
+            break;
+        }
+    }
+    assert_eq!(reached(&evs), vec![0, 1, 2, 3, 4]);
+    assert!(
+        max_speed < 3.3,
+        "DO_CHANGE_SPEED 3 m/s limits the speed: {max_speed:.2}"
+    );
+    assert_eq!(world.agents[0].mode(), FlightMode::Land);
+    run_for(&mut world, 20.0);
+    let a = &world.agents[0];
+    assert!(!a.armed(), "landed and disarmed");
+    let target = frame.to_ned(&mavswarm::env::geodesy::GeoPoint {
+        lat_deg: f64::from(land.x) * 1e-7,
+        lon_deg: f64::from(land.y) * 1e-7,
+        alt_msl_m: frame.origin().alt_msl_m,
+    });
+    let d = (a.pos_ned_m() - target).xy().norm();
+    assert!(d < 1.0, "landed at the land item: {d:.2} m off");
+}
+
+#[test]
+fn rtl_item_returns_and_a_jump_loop_without_nav_items_is_passed() {
+    let mut world = world_of("quad:1");
+    let frame = *world.frame();
+    let mut jump = MissionItem::new(1, cmd::DO_JUMP, frame::MISSION, 0, 0, 0.0);
+    jump.params = [1.0, -1.0, 0.0, 0.0]; // to itself, forever
+    let rtl = MissionItem::new(2, cmd::NAV_RETURN_TO_LAUNCH, frame::MISSION, 0, 0, 0.0);
+    let a = &mut world.agents[0];
+    a.set_mission_items(
+        MissionType::Mission,
+        vec![wp(0, 6.0, 0.0, 4.0), jump, rtl],
+        &frame,
+    )
+    .expect("valid");
+    a.command(Command::Arm);
+    a.command(Command::SetMode(FlightMode::Mission));
+    let evs = fly(&mut world, 40.0, |e| e.contains(&MissionEvent::Complete));
+    assert_eq!(reached(&evs), vec![0, 1, 2]);
+    assert_eq!(world.agents[0].mode(), FlightMode::ReturnToLaunch);
+}
+
+#[test]
 fn ardupilot_skips_home_item_and_stays_in_auto_at_the_end() {
     let (mut world, _) = scenario_world(
         "[[fleet]]\nparams = \"quad\"\nflavor = \"ardupilot\"\n",

@@ -347,6 +347,9 @@ fn acceptance_m(kind: VehicleKind) -> (Real, Real) {
     }
 }
 
+/// MAV_CMD_NAV_LAST: commands below it are navigation items.
+const NAV_LAST: u16 = 95;
+
 /// Speed assumed for loiter-turn timing when no cruise speed is set, m/s.
 const DEFAULT_LOITER_SPEED_MPS: Real = 5.0;
 
@@ -651,10 +654,16 @@ impl MissionExecutor {
                             let repeat = item.param(2).map(|r| r.round()).unwrap_or(0.0);
                             let i = usize::from(self.current);
                             let done = self.jumps_done.get(i).copied().unwrap_or(0);
+                            // A backward jump over no navigation item would
+                            // loop without flying: it is passed instead.
+                            let loops_flying = |t: usize| {
+                                t > i || self.mission[t..i].iter().any(|m| m.command < NAV_LAST)
+                            };
                             match target {
                                 Some(t)
                                     if t >= 0.0
                                         && (t as usize) < self.mission.len()
+                                        && loops_flying(t as usize)
                                         && (repeat < 0.0 || Real::from(done) < repeat) =>
                                 {
                                     if let Some(j) = self.jumps_done.get_mut(i) {
@@ -728,6 +737,10 @@ impl MissionExecutor {
                     core.nav.hold_pos_ned_m = t;
                     if core.time_s + 1e-9 < until {
                         return None;
+                    }
+                    if item.command == cmd::NAV_DELAY && until.is_finite() {
+                        // A delay is done (not reached) when its time is up.
+                        self.reached(core, &item);
                     }
                     if !item.autocontinue {
                         // Hold here until the current item is changed.
