@@ -76,3 +76,59 @@ def test_mavsdk_upload_download_and_fly_three_waypoints():
         v = fleet.vehicles[0]
         seen = asyncio.run(asyncio.wait_for(scenario(v.api_remote), timeout=120))
         assert seen, "mission progress was reported"
+
+
+async def import_and_upload(api_remote: int):
+    from pathlib import Path
+
+    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+
+    from conftest import ROOT
+
+    log_subscribe(lambda level, msg, file, line: True)
+    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(cfg) as mavsdk:
+        await mavsdk.add_any_connection(f"udpin://127.0.0.1:{api_remote}")
+        drone = await mavsdk.first_autopilot(timeout_s=15)
+        assert drone is not None
+        raw = MissionRawAsync(drone)
+        results = {}
+        for f in sorted((ROOT / "missions").iterdir()):
+            if f.suffix == ".plan":
+                data = await raw.import_qgroundcontrol_mission(str(f))
+            elif f.suffix == ".waypoints":
+                data = await raw.import_mission_planner_mission(str(f))
+            else:
+                continue
+            items = data.mission_items
+            assert items, f"{f.name}: no mission items imported"
+            await raw.upload_mission(items)
+            if data.geofence_items:
+                await raw.upload_geofence(data.geofence_items)
+            if data.rally_items:
+                await raw.upload_rally_points(data.rally_items)
+            back = await raw.download_mission()
+            assert [(i.seq, i.command, i.frame, i.x, i.y) for i in back] == [
+                (i.seq, i.command, i.frame, i.x, i.y) for i in items
+            ], f.name
+            if data.geofence_items:
+                fence = await raw.download_geofence()
+                assert [i.command for i in fence] == [i.command for i in data.geofence_items], f.name
+            if data.rally_items:
+                rally = await raw.download_rallypoints()
+                assert [i.command for i in rally] == [i.command for i in data.rally_items], f.name
+            results[Path(f).name] = (len(items), len(data.geofence_items), len(data.rally_items))
+        return results
+
+
+def test_mavsdk_imports_and_uploads_the_shipped_mission_files():
+    """surprises 21 and 22: MAVSDK's importers accept the files as written
+    (tabs and LF in WPL; geoFence and rallyPoints in .plan)."""
+    with start_fleet(["--fleet", "quad:1"], port_base=23080) as fleet:
+        v = fleet.vehicles[0]
+        results = asyncio.run(asyncio.wait_for(import_and_upload(v.api_remote), timeout=120))
+        assert results["quad_square.plan"] == (6, 5, 1)
+        # PX4 flavor: MAVSDK keeps a WPL's home row as a waypoint.
+        assert results["quad_square_ardupilot.waypoints"][0] == 7
+        assert results["quad_square.waypoints"][0] == 6
+        assert len(results) >= 8
