@@ -51,7 +51,22 @@ async def scenario(api_remote: int):
             assert abs(sent.longitude_deg - got.longitude_deg) < 1e-6
             assert abs(sent.relative_altitude_m - got.relative_altitude_m) < 1e-3
 
+        # set_current_mission_item waits for a MISSION_CURRENT with the
+        # matching seq (surprise 11); it returns only if that came.
+        await mission.set_current_mission_item(2)
+        p = await mission.mission_progress()
+        assert p.current == 2, p
+        await mission.set_current_mission_item(0)
+
         await action.arm()
+        await mission.start_mission()
+        # Pause after the first waypoint, then resume.
+        async for p in mission.subscribe_mission_progress():
+            if p.current >= 1:
+                break
+        await mission.pause_mission()
+        await asyncio.sleep(1.0)
+        assert not await mission.is_mission_finished()
         await mission.start_mission()
         seen = []
         async for p in mission.subscribe_mission_progress():
