@@ -788,6 +788,37 @@ fn rtl_item_returns_and_a_jump_loop_without_nav_items_is_passed() {
 }
 
 #[test]
+fn amsl_relative_and_terrain_frames_give_the_same_altitudes() {
+    // 0 ≡ 5 AMSL, 3 ≡ 6 relative to home, 10 ≡ 11 terrain (flat ground).
+    for (f, z, want_up_m) in [
+        (frame::GLOBAL, 494.0, 6.0),
+        (frame::GLOBAL_INT, 494.0, 6.0),
+        (frame::GLOBAL_RELATIVE_ALT, 6.0, 6.0),
+        (frame::GLOBAL_RELATIVE_ALT_INT, 6.0, 6.0),
+        (frame::GLOBAL_TERRAIN_ALT, 4.0, 4.0),
+        (frame::GLOBAL_TERRAIN_ALT_INT, 4.0, 4.0),
+    ] {
+        let mut world = world_of("quad:1");
+        let frame = *world.frame();
+        let mut it = wp(0, 3.0, 3.0, z);
+        it.frame = f;
+        let a = &mut world.agents[0];
+        a.set_mission_items(MissionType::Mission, vec![it], &frame)
+            .expect("valid");
+        a.command(Command::Arm);
+        a.command(Command::SetMode(FlightMode::Mission));
+        let evs = fly(&mut world, 30.0, |e| e.contains(&MissionEvent::Complete));
+        assert!(evs.contains(&MissionEvent::Complete), "frame {f}");
+        run_for(&mut world, 4.0);
+        let up = -world.agents[0].pos_ned_m().z;
+        assert!(
+            (up - want_up_m).abs() < 0.3,
+            "frame {f}: {up:.2} m up, want {want_up_m}"
+        );
+    }
+}
+
+#[test]
 fn ardupilot_skips_home_item_and_stays_in_auto_at_the_end() {
     let (mut world, _) = scenario_world(
         "[[fleet]]\nparams = \"quad\"\nflavor = \"ardupilot\"\n",

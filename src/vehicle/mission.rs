@@ -340,10 +340,21 @@ impl Default for MissionExecutor {
 }
 
 /// Acceptance radius used when an item gives none (or ≤ 0), m, and the
-/// vertical acceptance, m, per vehicle kind.
+/// vertical acceptance, m, per vehicle kind. A kind whose body circles
+/// `hold_pos_ned_m` instead of stopping on it (a fixed wing orbits its
+/// hold point) needs a default radius of at least its loiter radius, or it
+/// never reaches a waypoint; the item's own p2 is used only when larger.
 fn acceptance_m(kind: VehicleKind) -> (Real, Real) {
     match kind {
         VehicleKind::Multirotor => (1.0, 0.8),
+    }
+}
+
+/// True for kinds that can stop on a point (the item's acceptance radius is
+/// used as given); others use at least the kind's default.
+fn hovers(kind: VehicleKind) -> bool {
+    match kind {
+        VehicleKind::Multirotor => true,
     }
 }
 
@@ -692,7 +703,13 @@ impl MissionExecutor {
                     let radius = item
                         .param(2)
                         .filter(|r| *r > 0.0 && item.command == cmd::NAV_WAYPOINT)
-                        .unwrap_or(def_radius);
+                        .map_or(def_radius, |r| {
+                            if kind.is_aircraft() && !hovers(kind) {
+                                r.max(def_radius)
+                            } else {
+                                r
+                            }
+                        });
                     let vertical_ok = !kind.is_aircraft() || d.z.abs() < vert_radius;
                     let reached = match item.command {
                         cmd::NAV_TAKEOFF => !kind.is_aircraft() || d.z.abs() < 0.5,
