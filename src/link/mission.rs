@@ -599,7 +599,12 @@ impl MissionProtocol {
                 VState::Paused => MissionState::MISSION_STATE_PAUSED,
                 VState::Complete => MissionState::MISSION_STATE_COMPLETE,
             },
-            mission_mode: u8::from(agent.mode() == crate::vehicle::FlightMode::Mission),
+            // 1: in mission mode, 2: suspended (another mode).
+            mission_mode: if agent.mode() == crate::vehicle::FlightMode::Mission {
+                1
+            } else {
+                2
+            },
             mission_id: 0,
             fence_id: 0,
             rally_points_id: 0,

@@ -147,3 +147,34 @@ def test_mavsdk_imports_and_uploads_the_shipped_mission_files():
         assert results["quad_square_ardupilot.waypoints"][0] == 7
         assert results["quad_square.waypoints"][0] == 6
         assert len(results) >= 8
+
+
+async def ardupilot_flow(api_remote: int):
+    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+
+    log_subscribe(lambda level, msg, file, line: True)
+    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(cfg) as mavsdk:
+        await mavsdk.add_any_connection(f"udpin://127.0.0.1:{api_remote}")
+        drone = await mavsdk.first_autopilot(timeout_s=15)
+        assert drone is not None
+        mission, action = MissionAsync(drone), ActionAsync(drone)
+        await mission.upload_mission(MissionPlan([item(n, e) for n, e in POINTS]))
+        raw = await MissionRawAsync(drone).download_mission()
+        # MAVSDK inserts no home item for ArduPilot: its first waypoint is
+        # seq 0, which ArduPilot (and this vehicle) take as home.
+        assert raw[0].command == 16 and raw[0].seq == 0
+        await action.arm()
+        # Mode AUTO, then MISSION_START: start_mission fails unless both are ACKed.
+        await mission.start_mission()
+        async for p in mission.subscribe_mission_progress():
+            if await mission.is_mission_finished():
+                break
+        assert await mission.is_mission_finished()
+
+
+def test_mavsdk_ardupilot_start_mission_sends_auto_and_mission_start():
+    scenario = '[[fleet]]\nparams = "quad"\nflavor = "ardupilot"\n'
+    with start_fleet([], scenario=scenario, port_base=23140) as fleet:
+        v = fleet.vehicles[0]
+        asyncio.run(asyncio.wait_for(ardupilot_flow(v.api_remote), timeout=120))
