@@ -1019,3 +1019,148 @@ fn scenario_error(text: &str) -> String {
     std::fs::write(&f, text).expect("write");
     Scenario::load(&f).expect_err("must fail").to_string()
 }
+
+#[test]
+fn hostile_mission_messages_never_panic_and_never_put_nan_in_the_state() {
+    let mut rig = Rig::new(Flavor::Px4);
+    let types = [
+        MavMissionType::MAV_MISSION_TYPE_MISSION,
+        MavMissionType::MAV_MISSION_TYPE_FENCE,
+        MavMissionType::MAV_MISSION_TYPE_RALLY,
+        MavMissionType::MAV_MISSION_TYPE_ALL,
+    ];
+    let floats = [
+        0.0,
+        -1.0,
+        f32::NAN,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::MAX,
+        1e-30,
+    ];
+    let ints = [0, 1, -1, i32::MAX, i32::MIN, 900_000_001, HOME_LAT_E7];
+    let seqs = [0u16, 1, 2, 3, 999, u16::MAX];
+    let mut k = 0usize;
+    for &t in &types {
+        for &count in &[0u16, 1, 3, 2000, 2001, u16::MAX] {
+            rig.send(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                count,
+                target_system: 1,
+                target_component: 1,
+                mission_type: t,
+                opaque_id: 0,
+            }));
+            for &seq in &seqs {
+                k += 1;
+                let (f, i) = (floats[k % floats.len()], ints[k % ints.len()]);
+                rig.send(MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+                    param1: f,
+                    param2: floats[(k + 1) % floats.len()],
+                    param3: f,
+                    param4: f,
+                    x: i,
+                    y: ints[(k + 3) % ints.len()],
+                    z: floats[(k + 2) % floats.len()],
+                    seq,
+                    command: [
+                        MavCmd::MAV_CMD_NAV_WAYPOINT,
+                        MavCmd::MAV_CMD_DO_JUMP,
+                        MavCmd::MAV_CMD_NAV_TAKEOFF,
+                        MavCmd::MAV_CMD_NAV_LOITER_TURNS,
+                        MavCmd::MAV_CMD_DO_SET_HOME,
+                    ][k % 5],
+                    target_system: 1,
+                    target_component: 1,
+                    frame: [
+                        MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                        MavFrame::MAV_FRAME_MISSION,
+                        MavFrame::MAV_FRAME_GLOBAL,
+                    ][k % 3],
+                    current: 1,
+                    autocontinue: (k % 2) as u8,
+                    mission_type: t,
+                }));
+                rig.send(MavMessage::MISSION_ITEM(MISSION_ITEM_DATA {
+                    x: f,
+                    y: f,
+                    z: f,
+                    seq,
+                    mission_type: t,
+                    target_system: 1,
+                    target_component: 1,
+                    ..MISSION_ITEM_DATA::default()
+                }));
+                rig.send(MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+                    seq,
+                    target_system: 1,
+                    target_component: 1,
+                    mission_type: t,
+                }));
+                rig.send(MavMessage::MISSION_REQUEST(MISSION_REQUEST_DATA {
+                    seq,
+                    target_system: 1,
+                    target_component: 1,
+                    mission_type: t,
+                }));
+                rig.send(MavMessage::MISSION_SET_CURRENT(MISSION_SET_CURRENT_DATA {
+                    seq,
+                    target_system: 1,
+                    target_component: 1,
+                }));
+                for (c, p1) in [
+                    (MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT, f),
+                    (MavCmd::MAV_CMD_MISSION_START, f),
+                ] {
+                    rig.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                        command: c,
+                        param1: p1,
+                        target_system: 1,
+                        target_component: 1,
+                        ..COMMAND_LONG_DATA::default()
+                    }));
+                }
+            }
+            rig.send(MavMessage::MISSION_REQUEST_LIST(
+                MISSION_REQUEST_LIST_DATA {
+                    target_system: 1,
+                    target_component: 1,
+                    mission_type: t,
+                },
+            ));
+        }
+        // Whatever was stored, try to fly it for a while.
+        rig.world.agents[0].command(Command::Arm);
+        rig.world.agents[0].start_mission();
+        rig.run(2.0);
+        rig.send(MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
+            target_system: 1,
+            target_component: 1,
+            mission_type: t,
+        }));
+    }
+    let a = &rig.world.agents[0];
+    assert!(a.pos_ned_m().iter().all(|v| v.is_finite()));
+    assert!(a.vel_ned_mps().iter().all(|v| v.is_finite()));
+    assert!(a.home_ned_m().iter().all(|v| v.is_finite()));
+    for kind in MissionType::ALL {
+        for it in a.mission().items(kind) {
+            assert!(it.validate().is_ok(), "only valid items are stored: {it:?}");
+        }
+    }
+}
+
+#[test]
+fn a_mission_flight_is_deterministic() {
+    let run = || {
+        let mut world = world_of("quad:1");
+        let frame = *world.frame();
+        let a = &mut world.agents[0];
+        a.set_mission_items(MissionType::Mission, square(), &frame)
+            .expect("valid");
+        a.command(Command::Arm);
+        a.command(Command::SetMode(FlightMode::Mission));
+        run_for(&mut world, 12.0);
+        (world.state_hash(), world.agents[0].mission().current())
+    };
+    assert_eq!(run(), run());
+}

@@ -152,6 +152,16 @@ impl MissionItem {
     /// # Errors
     /// The [`ItemError`] naming the offending field.
     pub fn validate(&self) -> Result<(), ItemError> {
+        if self.command == cmd::DO_SET_HOME {
+            // Its position is used only when p1 ≠ 1, but must be sane.
+            if !(-900_000_000..=900_000_000).contains(&self.x) {
+                return Err(ItemError::InvalidParam(5));
+            }
+            if !(-1_800_000_000..=1_800_000_000).contains(&self.y) {
+                return Err(ItemError::InvalidParam(6));
+            }
+            return Ok(());
+        }
         if !self.has_position() {
             return Ok(());
         }
@@ -648,7 +658,7 @@ impl MissionExecutor {
                             let home = core.nav.home_ned_m;
                             let new = if item.param(1).is_some_and(|p| p >= 0.5) {
                                 Some(here)
-                            } else if item.has_latlon() {
+                            } else if item.has_latlon() && item.is_global_frame() {
                                 self.target_of(&item, here, home)
                             } else {
                                 None
