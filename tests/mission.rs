@@ -819,6 +819,55 @@ fn amsl_relative_and_terrain_frames_give_the_same_altitudes() {
 }
 
 #[test]
+fn loiter_turns_circle_the_centre_at_the_radius() {
+    let mut world = world_of("quad:1");
+    let frame = *world.frame();
+    let mut speed = MissionItem::new(1, cmd::DO_CHANGE_SPEED, frame::MISSION, 0, 0, 0.0);
+    speed.params = [1.0, 2.0, -1.0, 0.0];
+    let mut turns = wp(2, 0.0, 0.0, 5.0);
+    turns.command = cmd::NAV_LOITER_TURNS;
+    turns.params = [1.0, 0.0, 6.0, 0.0]; // one clockwise turn of 6 m
+    let a = &mut world.agents[0];
+    a.set_mission_items(
+        MissionType::Mission,
+        vec![wp(0, 0.0, 0.0, 5.0), speed, turns],
+        &frame,
+    )
+    .expect("valid");
+    a.command(Command::Arm);
+    a.command(Command::SetMode(FlightMode::Mission));
+    let evs = fly(&mut world, 30.0, |e| {
+        e.contains(&MissionEvent::ItemReached(2))
+    });
+    assert!(evs.contains(&MissionEvent::ItemReached(2)));
+    let centre = world.agents[0].pos_ned_m();
+    // One turn of 2π·6 m at 2 m/s takes 18.8 s: sample the middle of it.
+    let mut dist = Vec::new();
+    let mut east_min: f64 = 0.0;
+    let mut east_max: f64 = 0.0;
+    for k in 0..(18.0 / world.dt_s()) as usize {
+        world.step();
+        let d = world.agents[0].pos_ned_m() - centre;
+        if k as f64 * world.dt_s() > 5.0 {
+            dist.push(d.xy().norm());
+            east_min = east_min.min(d.y);
+            east_max = east_max.max(d.y);
+        }
+    }
+    let mean = dist.iter().sum::<f64>() / dist.len() as f64;
+    assert!(
+        (mean - 6.0).abs() < 1.0,
+        "mean distance from the centre {mean:.2} m, radius 6 m"
+    );
+    assert!(
+        east_min < -4.0 && east_max > 4.0,
+        "went round: east {east_min:.1}..{east_max:.1}"
+    );
+    let evs = fly(&mut world, 10.0, |e| e.contains(&MissionEvent::Complete));
+    assert!(evs.contains(&MissionEvent::Complete), "the turns end");
+}
+
+#[test]
 fn ardupilot_skips_home_item_and_stays_in_auto_at_the_end() {
     let (mut world, _) = scenario_world(
         "[[fleet]]\nparams = \"quad\"\nflavor = \"ardupilot\"\n",

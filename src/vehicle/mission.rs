@@ -11,11 +11,15 @@
 //! metres happens when an item starts, through the world's [`LocalFrame`].
 //!
 //! Approximations, stated: terrain frames (10, 11) are flown as relative to
-//! home (the ground is flat); NAV_LOITER_TURNS holds at the centre for the
-//! time the turns would take at the cruise speed; DO_SET_HOME moves home
+//! home (the ground is flat); NAV_LOITER_TURNS moves the hold point around
+//! the circle at the cruise speed for a vehicle that hovers and holds the
+//! centre for the same time otherwise (a fixed wing circles its hold point
+//! by itself); DO_SET_HOME moves home
 //! horizontally only (home altitude is the ground the body stands on).
 
 use crate::env::geodesy::{GeoPoint, LocalFrame};
+use std::f64::consts::FRAC_PI_2;
+
 use crate::math::{Real, Vector3, wrap_pi};
 use crate::vehicle::VehicleKind;
 use crate::vehicle::agent::{Core, Event};
@@ -322,6 +326,16 @@ enum Phase {
     /// At the target, waiting until the time (s; infinite for loiter
     /// unlimited or an item without autocontinue).
     Wait(Vector3, Real),
+    /// Circling `center` (loiter turns of a vehicle that can hover): the
+    /// hold point moves along the circle.
+    Orbit {
+        center: Vector3,
+        radius_m: Real,
+        /// Angular rate, rad/s (positive: clockwise seen from above).
+        rate_radps: Real,
+        start_s: Real,
+        until_s: Real,
+    },
 }
 
 /// The three lists of a vehicle and the executor that flies the mission.
@@ -752,13 +766,43 @@ impl MissionExecutor {
                                 .cruise_speed_mps
                                 .unwrap_or(DEFAULT_LOITER_SPEED_MPS);
                             let wait = turns * std::f64::consts::TAU * r / v;
-                            self.phase = Phase::Wait(t, core.time_s + wait);
+                            self.phase = if hovers(kind) {
+                                // p3 > 0 clockwise, < 0 counter-clockwise.
+                                let dir = if item.params[2] < 0.0 { -1.0 } else { 1.0 };
+                                Phase::Orbit {
+                                    center: t,
+                                    radius_m: r,
+                                    rate_radps: dir * v / r,
+                                    start_s: core.time_s,
+                                    until_s: core.time_s + wait,
+                                }
+                            } else {
+                                // The body circles its hold point by itself.
+                                Phase::Wait(t, core.time_s + wait)
+                            };
                         }
                         _ => {
                             self.reached(core, &item);
                             self.phase = Phase::Wait(t, core.time_s);
                         }
                     }
+                }
+                Phase::Orbit {
+                    center,
+                    radius_m,
+                    rate_radps,
+                    start_s,
+                    until_s,
+                } => {
+                    let now = core.time_s.min(until_s);
+                    let a = rate_radps * (now - start_s);
+                    let p = center + Vector3::new(radius_m * a.cos(), radius_m * a.sin(), 0.0);
+                    core.nav.hold_pos_ned_m = p;
+                    core.nav.hold_yaw_rad = wrap_pi(a + rate_radps.signum() * FRAC_PI_2);
+                    if core.time_s + 1e-9 < until_s {
+                        return None;
+                    }
+                    self.phase = Phase::Wait(p, core.time_s);
                 }
                 Phase::Wait(t, until) => {
                     core.nav.hold_pos_ned_m = t;
@@ -827,6 +871,7 @@ impl MissionExecutor {
     fn finish(&mut self, core: &mut Core, pos: Vector3) -> Option<MissionRequest> {
         let hold = match self.phase {
             Phase::Approach(t) | Phase::Wait(t, _) => t,
+            Phase::Orbit { .. } => core.nav.hold_pos_ned_m,
             Phase::Start => pos,
         };
         core.nav.hold_pos_ned_m = hold;
