@@ -255,7 +255,7 @@ impl MissionProtocol {
         let (from_sys, from_comp) = (header.system_id as u8, header.component_id);
         match msg {
             MavMessage::MISSION_COUNT(c) => {
-                self.on_count(agent, frame, header, c, link, out);
+                self.on_count(agent, header, c, link, out);
             }
             MavMessage::MISSION_ITEM_INT(m) => {
                 let it = item_from_int(m);
@@ -355,7 +355,6 @@ impl MissionProtocol {
     fn on_count(
         &mut self,
         agent: &mut Agent,
-        frame: &LocalFrame,
         header: &MavHeader,
         c: &MISSION_COUNT_DATA,
         link: usize,
@@ -403,7 +402,6 @@ impl MissionProtocol {
             ));
             return;
         }
-        let _ = frame;
         // A new (or repeated) count restarts the transfer.
         let u = Upload {
             kind,
