@@ -13,6 +13,7 @@ use crate::env::geodesy::LocalFrame;
 use crate::link::AUTOPILOT_COMPID;
 use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
+use crate::link::mission::MissionProtocol;
 use crate::link::params::ParamServer;
 use crate::math::{Real, Vector3, wrap_pi};
 use crate::vehicle::{
@@ -65,6 +66,7 @@ const DEFAULT_STREAMS: &[(u32, Real)] = &[
     (BATTERY_STATUS_DATA::ID, 1.0),
     (HOME_POSITION_DATA::ID, 0.5),
     (SYSTEM_TIME_DATA::ID, 1.0),
+    (MISSION_CURRENT_DATA::ID, 1.0),
 ];
 
 use mavlink::MessageData;
@@ -91,6 +93,8 @@ pub struct Endpoint {
     pub stats: EndpointStats,
     /// Unix time of simulated t = 0, µs (SYSTEM_TIME).
     pub epoch_unix_us: u64,
+    /// The mission protocol (upload, download, progress).
+    pub mission: MissionProtocol,
     /// The parameter table and protocol.
     pub params: ParamServer,
 }
@@ -123,6 +127,7 @@ impl Endpoint {
             last_command: None,
             stats: EndpointStats::default(),
             epoch_unix_us: 1_767_225_600_000_000, // 2026-01-01T00:00:00Z
+            mission: MissionProtocol::default(),
             params: ParamServer::new(agent, flavor, sysid),
         }
     }
@@ -279,6 +284,18 @@ impl Endpoint {
                     }),
                 ));
             }
+            MavMessage::MISSION_COUNT(_)
+            | MavMessage::MISSION_ITEM_INT(_)
+            | MavMessage::MISSION_ITEM(_)
+            | MavMessage::MISSION_REQUEST_LIST(_)
+            | MavMessage::MISSION_REQUEST_INT(_)
+            | MavMessage::MISSION_REQUEST(_)
+            | MavMessage::MISSION_CLEAR_ALL(_)
+            | MavMessage::MISSION_SET_CURRENT(_)
+            | MavMessage::MISSION_ACK(_) => {
+                self.mission
+                    .handle(agent, &self.frame, header, msg, link, out);
+            }
             _ => {}
         }
     }
@@ -423,6 +440,8 @@ impl Endpoint {
                 extra.push(self.home_position(agent));
                 Outcome::Accepted
             }
+            MAV_CMD_MISSION_START => self.mission.start_command(agent, p[0]),
+            MAV_CMD_DO_SET_MISSION_CURRENT => self.mission.set_current_command(agent, p[0], extra),
             _ => {
                 self.stats.unsupported_commands += 1;
                 Outcome::Unsupported
@@ -443,11 +462,13 @@ impl Endpoint {
                 Event::Text { severity, text } => {
                     out.push((LinkSel::Both, statustext(severity, &text)));
                 }
+                Event::Mission(ev) => self.mission.on_event(ev, out),
             }
         }
         if heartbeat_now {
             out.push((LinkSel::Both, self.heartbeat(agent)));
         }
+        self.mission.tick(agent, out);
         for i in 0..self.streams.len() {
             let s = self.streams[i];
             if s.interval_s <= 0.0 || now + 1e-9 < s.next_due_s {
@@ -682,6 +703,7 @@ impl Endpoint {
                 time_boot_ms: t_ms,
             }),
             AUTOPILOT_VERSION_DATA::ID => self.autopilot_version(),
+            MISSION_CURRENT_DATA::ID => MissionProtocol::mission_current(agent),
             _ => return None,
         })
     }
