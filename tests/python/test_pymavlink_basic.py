@@ -253,7 +253,7 @@ def quad_inline(mass: float) -> str:
 
 
 BAD = {
-    "unknown-key": ("[sim]\nphysics_rate_hz = 250.0\nbogus_knob = 3\n\n[[fleet]]\nparams = \"quad\"\n", ["sim", "bogus_knob"]),
+    "unknown-key": ("[sim]\nphysics_rate_hz = 250.0\nbogus_knob = 3\n\n[[fleet]]\nparams = \"quad\"\n", ["sim.bogus_knob"]),
     "wrong-type": ("[sim]\nphysics_rate_hz = \"fast\"\n\n[[fleet]]\nparams = \"quad\"\n", ["sim.physics_rate_hz"]),
     "negative-mass": (quad_inline(-2.0), ["fleet[0].inline.airframe.mass_kg"]),
 }
