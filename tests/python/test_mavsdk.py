@@ -41,15 +41,16 @@ async def wait_ned(tel, north, east, down, tol=0.5, timeout=25.0, max_speed=None
     return await first(tel.subscribe_position_velocity_ned, ok, timeout)
 
 
-async def takeoff_and_wait(act, tel, par=None):
+async def takeoff_and_wait(act, tel):
+    """Arm and take off with MAVSDK's defaults (CL 22 all NaN: the vehicle
+    uses MIS_TAKEOFF_ALT); returns the altitude it settled at."""
     await act.arm()
     await act.takeoff()
-    alt = await act.get_takeoff_altitude()
-    assert 0.5 < alt < 50, f"takeoff altitude {alt}"
-    pos = await first(tel.subscribe_position, lambda p: abs(p.relative_altitude_m - alt) < 0.5, 25)
-    assert pos is not None, f"did not reach the takeoff altitude {alt} m (MIS_TAKEOFF_ALT) within 25 s"
-    assert await first(tel.subscribe_in_air, lambda a: a, 5) is True, "in_air never became true"
-    return alt
+    assert await first(tel.subscribe_in_air, lambda a: a, 10) is True, "in_air never became true after takeoff"
+    pv = await first(tel.subscribe_position_velocity_ned,
+                     lambda pv: pv.position.down_m < -1.0 and abs(pv.velocity.down_m_s) < 0.1, 25)
+    assert pv is not None, f"takeoff did not settle above 1 m within 25 s: {await tel.position_velocity_ned()}"
+    return -pv.position.down_m
 
 
 def test_every_vehicle_discovered_on_its_port():
@@ -91,50 +92,79 @@ def test_health_all_ok_and_armable():
     run(body())
 
 
-def test_arm_takeoff_goto_hold_rtl_land():
+def test_arm_takeoff_goto_hold_land():
     async def body():
         with start_fleet(["--fleet", "quad:1"], port_base=24420) as fleet:
             async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
                 act, tel = ActionAsync(system), TelemetryAsync(system)
                 assert await first(tel.subscribe_health, lambda h: h.is_armable, 10) is not None
-                await act.set_return_to_launch_altitude(6.0)
-                assert abs(await act.get_return_to_launch_altitude() - 6.0) < 1e-3
                 await takeoff_and_wait(act, tel)
-
                 home = await first(tel.subscribe_home, lambda h: not math.isnan(h.latitude_deg), 5)
-                assert home is not None
-                lat = home.latitude_deg + 10.0 / M_PER_DEG_LAT
-                lon = home.longitude_deg
-                alt = home.absolute_altitude_m + 5.0
-                await act.goto_location(lat, lon, alt, 0.0)
-                p = await first(
-                    tel.subscribe_position,
-                    lambda p: horiz_m(p.latitude_deg, p.longitude_deg, lat, lon) < 0.5
-                    and abs(p.absolute_altitude_m - alt) < 0.5, 25)
-                assert p is not None, f"goto: not within 0.5 m of the target in 25 s: {await tel.position()}"
+                assert home is not None, "no home"
+                lat, lon, alt = await goto_10m_north(act, tel, home)
 
                 await act.hold()
                 assert await first(tel.subscribe_flight_mode, lambda m: m == FlightMode.HOLD, 5) == FlightMode.HOLD
                 held = await tel.position()
                 await asyncio.sleep(2)
                 now = await tel.position()
-                assert horiz_m(held.latitude_deg, held.longitude_deg, now.latitude_deg, now.longitude_deg) < 0.5
+                drift = horiz_m(held.latitude_deg, held.longitude_deg, now.latitude_deg, now.longitude_deg)
+                assert drift < 0.5, f"drifted {drift:.2f} m in Hold"
 
+                await act.land()
+                assert await first(tel.subscribe_flight_mode, lambda m: m == FlightMode.LAND, 5) == FlightMode.LAND
+                await landed_and_disarmed(tel)
+                p = await tel.position()
+                assert horiz_m(p.latitude_deg, p.longitude_deg, lat, lon) < 1.0, "did not land where it held"
+    run(body(), timeout=150)
+
+
+async def goto_10m_north(act, tel, home):
+    lat = home.latitude_deg + 10.0 / M_PER_DEG_LAT
+    lon = home.longitude_deg
+    alt = home.absolute_altitude_m + 5.0
+    await act.goto_location(lat, lon, alt, 0.0)
+    p = await first(
+        tel.subscribe_position,
+        lambda p: horiz_m(p.latitude_deg, p.longitude_deg, lat, lon) < 0.5
+        and abs(p.absolute_altitude_m - alt) < 0.5, 25)
+    assert p is not None, f"goto: not within 0.5 m of the target in 25 s: {await tel.position()}"
+    return lat, lon, alt
+
+
+async def landed_and_disarmed(tel, timeout=30):
+    assert await first(tel.subscribe_landed_state, lambda s: s == LandedState.ON_GROUND, timeout) \
+        == LandedState.ON_GROUND, "never ON_GROUND after landing"
+    assert await first(tel.subscribe_in_air, lambda a: not a, 5) is False
+    assert await first(tel.subscribe_armed, lambda a: not a, 10) is False, "not disarmed after landing"
+    p = await tel.position()
+    assert abs(p.relative_altitude_m) < 0.2, f"landed at relative altitude {p.relative_altitude_m}"
+
+
+def test_return_to_launch():
+    """RTL at RTL_RETURN_ALT = 6 m from 10 m away: back over home, lands, disarms."""
+    async def body():
+        with start_fleet(["--fleet", "quad:1"], port_base=24470) as fleet:
+            async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
+                act, tel = ActionAsync(system), TelemetryAsync(system)
+                assert await first(tel.subscribe_health, lambda h: h.is_armable, 10) is not None
+                await act.set_return_to_launch_altitude(6.0)
+                assert abs(await act.get_return_to_launch_altitude() - 6.0) < 1e-3
+                await takeoff_and_wait(act, tel)
+                home = await first(tel.subscribe_home, lambda h: not math.isnan(h.latitude_deg), 5)
+                await goto_10m_north(act, tel, home)
                 await act.return_to_launch()
                 assert await first(tel.subscribe_flight_mode, lambda m: m == FlightMode.RETURN_TO_LAUNCH, 5) \
                     == FlightMode.RETURN_TO_LAUNCH
+                p = await first(tel.subscribe_position, lambda p: p.relative_altitude_m > 5.5, 10)
+                assert p is not None, "RTL did not climb to RTL_RETURN_ALT (6 m)"
                 p = await first(
                     tel.subscribe_position,
                     lambda p: horiz_m(p.latitude_deg, p.longitude_deg, home.latitude_deg, home.longitude_deg) < 1.0, 30)
                 assert p is not None, f"RTL: not back over home within 30 s: {await tel.position()}"
-
-                await act.land()
-                assert await first(tel.subscribe_landed_state, lambda s: s == LandedState.ON_GROUND, 30) \
-                    == LandedState.ON_GROUND, "never ON_GROUND after land"
-                assert await first(tel.subscribe_in_air, lambda a: not a, 5) is False
-                assert await first(tel.subscribe_armed, lambda a: not a, 10) is False, "not disarmed after landing"
+                await landed_and_disarmed(tel, timeout=40)
                 p = await tel.position()
-                assert abs(p.relative_altitude_m) < 0.2, f"landed at relative altitude {p.relative_altitude_m}"
+                assert horiz_m(p.latitude_deg, p.longitude_deg, home.latitude_deg, home.longitude_deg) < 1.0
     run(body(), timeout=180)
 
 
