@@ -148,7 +148,7 @@ def test_mode_arm_takeoff(tmp_path):
         assert mp.wait_for(r"Mode LAND", 5, n) is not None, mp.output()
         assert mp.wait_for(r"DISARMED", 30, n) is not None, f"not disarmed after LAND:\n{mp.output()}"
         pos = watch.wait("LOCAL_POSITION_NED", sysid=1, timeout=2)
-        assert abs(pos.z) < 0.2, f"z = {pos.z} after landing"
+        assert abs(pos.z) < 0.2, f"z = {pos.z} after MAVProxy printed DISARMED:\n{mp.output()}"
 
 
 def wpl(rows) -> str:
