@@ -444,3 +444,189 @@ def test_19_mavlink2_from_the_first_byte_and_v1_accepted():
                         if m.get_type() == "COMMAND_ACK" and m.command == 400:
                             ack = m
                 assert ack is not None and ack.result == ACCEPTED, f"v1 COMMAND_LONG arm: {ack}"
+
+
+# 9–11. Missions: REQUEST_INT, frames, MISSION_SET_CURRENT ----------------------------
+
+M_PER_DEG_LAT = 111_320.0
+HOME_LAT, HOME_LON = 47.397742, 8.545594
+
+
+def upload(gcs: Gcs, sysid: int, items, timeout: float = 5.0):
+    """Uploads `items` (frame, command, p1..p4, lat_deg, lon_deg, z) as
+    MISSION_ITEM_INT, answering the vehicle's requests. Returns (request
+    message types seen, MISSION_ACK or None)."""
+    with gcs.lock:
+        gcs.m.mav.mission_count_send(sysid, 1, len(items), mavlink.MAV_MISSION_TYPE_MISSION)
+    kinds = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        m = gcs.wait(("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"), sysid=sysid,
+                     timeout=deadline - time.monotonic())
+        if m is None:
+            break
+        if m.get_type() == "MISSION_ACK":
+            return kinds, m
+        kinds.append(m.get_type())
+        frame, cmd, p1, p2, p3, p4, lat, lon, z = items[m.seq]
+        with gcs.lock:
+            gcs.m.mav.mission_item_int_send(sysid, 1, m.seq, frame, cmd, int(m.seq == 0), 1, p1, p2, p3, p4,
+                                            int(round(lat * 1e7)), int(round(lon * 1e7)), z,
+                                            mavlink.MAV_MISSION_TYPE_MISSION)
+    return kinds, None
+
+
+def download(gcs: Gcs, sysid: int, timeout: float = 5.0):
+    with gcs.lock:
+        gcs.m.mav.mission_request_list_send(sysid, 1, mavlink.MAV_MISSION_TYPE_MISSION)
+    cnt = gcs.wait("MISSION_COUNT", sysid=sysid, timeout=timeout)
+    assert cnt is not None, "no MISSION_COUNT for MISSION_REQUEST_LIST"
+    out = []
+    for seq in range(cnt.count):
+        with gcs.lock:
+            gcs.m.mav.mission_request_int_send(sysid, 1, seq, mavlink.MAV_MISSION_TYPE_MISSION)
+        it = gcs.wait("MISSION_ITEM_INT", cond=lambda m: m.seq == seq, sysid=sysid, timeout=timeout)
+        assert it is not None, f"no MISSION_ITEM_INT {seq}"
+        out.append(it)
+    with gcs.lock:
+        gcs.m.mav.mission_ack_send(sysid, 1, mavlink.MAV_MISSION_ACCEPTED, mavlink.MAV_MISSION_TYPE_MISSION)
+    return out
+
+
+def test_09_10_mission_upload_requests_int_and_keeps_frames():
+    """The vehicle requests items with MISSION_REQUEST_INT (never the legacy
+    40, which kills MAVSDK uploads on PX4) and keeps frames 0/3/5/6, with x/y
+    in degE7 in all of them."""
+    n = 5.0 / M_PER_DEG_LAT
+    WP = mavlink.MAV_CMD_NAV_WAYPOINT
+    items = [
+        (mavlink.MAV_FRAME_GLOBAL, WP, 0, 1, 0, NAN, HOME_LAT + n, HOME_LON, HOME_AMSL + 5),
+        (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, WP, 0, 1, 0, NAN, HOME_LAT + 2 * n, HOME_LON, 5),
+        (mavlink.MAV_FRAME_GLOBAL_INT, WP, 0, 1, 0, NAN, HOME_LAT + 3 * n, HOME_LON, HOME_AMSL + 5),
+        (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, WP, 0, 1, 0, NAN, HOME_LAT + 4 * n, HOME_LON, 5),
+    ]
+    with start_fleet(["--fleet", "quad:1"], port_base=25720) as fleet, api(fleet) as gcs:
+        assert gcs.heartbeat(1) is not None
+        kinds, ack = upload(gcs, 1, items)
+        assert kinds and set(kinds) == {"MISSION_REQUEST_INT"}, f"the vehicle requested items with {kinds}"
+        assert ack is not None and ack.type == mavlink.MAV_MISSION_ACCEPTED, f"MISSION_ACK {ack}"
+        got = download(gcs, 1)
+        assert [(i.frame, i.command) for i in got] == [(f, c) for f, c, *_ in items]
+        for it, (_, _, _, _, _, _, lat, lon, z) in zip(got, items):
+            assert abs(it.x - lat * 1e7) <= 1 and abs(it.y - lon * 1e7) <= 1 and abs(it.z - z) < 1e-3, f"item {it}"
+        cur = gcs.wait("MISSION_CURRENT", sysid=1, timeout=3)
+        assert cur is not None and cur.total == len(items), f"MISSION_CURRENT {cur} (total should be {len(items)})"
+
+
+def test_11_mission_set_current_out_of_range_gets_invalid_sequence():
+    WP, REL = mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+    items = [(REL, WP, 0, 1, 0, NAN, HOME_LAT + k * 1e-4, HOME_LON, 5) for k in (1, 2)]
+    with start_fleet(["--fleet", "quad:1"], port_base=25730) as fleet, api(fleet) as gcs:
+        assert gcs.heartbeat(1) is not None
+        _, ack = upload(gcs, 1, items)
+        assert ack is not None and ack.type == mavlink.MAV_MISSION_ACCEPTED, f"upload: {ack}"
+        with gcs.lock:
+            gcs.m.mav.mission_set_current_send(1, 1, 1)
+        cur = gcs.wait("MISSION_CURRENT", cond=lambda c: c.seq == 1, sysid=1, timeout=2)
+        assert cur is not None, "MISSION_SET_CURRENT 1 not confirmed by MISSION_CURRENT seq 1"
+        with gcs.lock:
+            gcs.m.mav.mission_set_current_send(1, 1, 7)
+        nak = gcs.wait("MISSION_ACK", sysid=1, timeout=2)
+        assert nak is not None and nak.type == mavlink.MAV_MISSION_INVALID_SEQUENCE, f"seq 7 of 2: {nak}"
+        wrong = gcs.wait("MISSION_CURRENT", cond=lambda c: c.seq not in (1,), sysid=1, timeout=1.5)
+        assert wrong is None, f"an out-of-range MISSION_SET_CURRENT changed MISSION_CURRENT: {wrong}"
+
+
+def test_09_mavsdk_mission_upload_download_and_fly():
+    from mavsdk.asyncio.plugins.mission import MissionAsync
+    from mavsdk.plugins.mission import MissionItem, MissionPlan
+
+    async def body():
+        with start_fleet(["--fleet", "quad:1"], port_base=25740) as fleet:
+            async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
+                mis, act, tel = MissionAsync(system), ActionAsync(system), TelemetryAsync(system)
+                n = 6.0 / M_PER_DEG_LAT
+                plan = MissionPlan([MissionItem(latitude_deg=HOME_LAT + n, longitude_deg=HOME_LON, relative_altitude_m=4.0,
+                                                is_fly_through=True),
+                                    MissionItem(latitude_deg=HOME_LAT + 2 * n, longitude_deg=HOME_LON, relative_altitude_m=4.0,
+                                                is_fly_through=False)])
+                await mis.upload_mission(plan)
+                back = await mis.download_mission()
+                assert len(back.mission_items) == 2
+                assert abs(back.mission_items[1].latitude_deg - (HOME_LAT + 2 * n)) < 1e-7
+                assert await first(tel.subscribe_health, lambda h: h.is_armable, 10) is not None
+                await act.arm()
+                await mis.start_mission()
+                assert await first(tel.subscribe_flight_mode, lambda m: m == FlightMode.MISSION, 3) == FlightMode.MISSION
+                p = await first(mis.subscribe_mission_progress, lambda p: p.current == p.total == 2, 45)
+                assert p is not None, f"mission progress never reached 2/2: {await mis.mission_progress()}"
+                fin = False
+                for _ in range(100):
+                    fin = await mis.is_mission_finished()
+                    if fin:
+                        break
+                    await asyncio.sleep(0.2)
+                assert fin, "is_mission_finished() stays False (MISSION_CURRENT mission_state COMPLETE?)"
+                pos = await tel.position()
+                d = math.hypot((pos.latitude_deg - HOME_LAT - 2 * n) * M_PER_DEG_LAT,
+                               (pos.longitude_deg - HOME_LON) * M_PER_DEG_LAT * math.cos(math.radians(HOME_LAT)))
+                assert d < 1.0 and abs(pos.relative_altitude_m - 4.0) < 0.5, f"ended {d:.2f} m from the last item, {pos}"
+    run(body(), timeout=120)
+
+
+# 10. DO_REPOSITION frames: 0 = AMSL, 3 = relative --------------------------------------
+
+def test_10_do_reposition_frame_0_amsl_and_3_relative():
+    with start_fleet(["--fleet", "quad:1"], port_base=25750) as fleet, api(fleet) as gcs:
+        assert gcs.heartbeat(1) is not None
+        take_off(gcs, 1, 3.0)
+        for frame, z, want in ((mavlink.MAV_FRAME_GLOBAL, HOME_AMSL + 6.0, 6.0),
+                               (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, 4.0, 4.0)):
+            with gcs.lock:
+                gcs.m.mav.command_int_send(1, 1, frame, mavlink.MAV_CMD_DO_REPOSITION, 0, 0, -1, 1, 0, NAN,
+                                           int(HOME_LAT * 1e7), int(HOME_LON * 1e7), z)
+            ack = gcs.wait("COMMAND_ACK", cond=lambda a: a.command == mavlink.MAV_CMD_DO_REPOSITION, sysid=1, timeout=3)
+            assert ack is not None and ack.result == ACCEPTED, f"DO_REPOSITION frame {frame}: {ack}"
+            msg, used = gcs.wait_position(1, (0.0, 0.0, -want), tol=0.5, max_speed=0.3, sim_timeout=20)
+            assert used is not None, f"DO_REPOSITION frame {frame} z={z}: expected {want} m above home, got {msg}"
+
+
+# 13 and 15. ArduPilot copter: hold = BRAKE, GUIDED shows as OFFBOARD ---------------------
+
+def test_13_15_ardupilot_copter_hold_is_brake_guided_is_offboard():
+    async def body():
+        with start_fleet(scenario=APM_QUAD, port_base=25760) as fleet, api(fleet) as gcs:
+            async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
+                act, tel = ActionAsync(system), TelemetryAsync(system)
+                assert await first(tel.subscribe_health, lambda h: h.is_armable, 10) is not None
+                await act.set_takeoff_altitude(3.0)
+                await act.arm()
+                await act.takeoff()  # DO_SET_MODE 4 (GUIDED), then CL 22 p7 = 3 (relative)
+                assert await first(tel.subscribe_flight_mode, lambda m: m == FlightMode.OFFBOARD, 5) == FlightMode.OFFBOARD, \
+                    "copter GUIDED (4) did not show as OFFBOARD"
+                p = await first(tel.subscribe_position, lambda p: abs(p.relative_altitude_m - 3.0) < 0.3, 20)
+                assert p is not None, f"APM takeoff p7=3 (relative): {await tel.position()}"
+                await act.hold()  # DO_SET_MODE 17 (BRAKE)
+                assert await first(tel.subscribe_flight_mode, lambda m: m == FlightMode.HOLD, 5) == FlightMode.HOLD
+                hb = gcs.heartbeat(1, cond=lambda h: h.custom_mode == 17, timeout=3)
+                assert hb is not None, "heartbeat custom_mode is not 17 (BRAKE) after hold()"
+    run(body())
+
+
+# 20. MAVFTP NAK so MAVProxy falls back to PARAM_REQUEST_LIST at once ---------------------
+
+def test_20_mavftp_open_is_nakked_file_not_found():
+    with start_fleet(["--fleet", "quad:1"], port_base=25770) as fleet, api(fleet) as gcs:
+        assert gcs.heartbeat(1) is not None
+        path = b"@PARAM/param.pck?withdefaults=1"
+        # seq u16, session u8, opcode u8 (4 = OpenFileRO), size u8, req_opcode u8, burst u8, pad u8, offset u32, data
+        payload = struct.pack("<HBBBBBBI", 7, 0, 4, len(path), 0, 0, 0, 0) + path
+        payload += bytes(251 - len(payload))
+        with gcs.lock:
+            gcs.m.mav.file_transfer_protocol_send(0, 1, 1, list(payload))
+        ans = gcs.wait("FILE_TRANSFER_PROTOCOL", sysid=1, timeout=2)
+        assert ans is not None, "no FILE_TRANSFER_PROTOCOL answer to OpenFileRO"
+        b = bytes(ans.payload)
+        seq, session, opcode, size, req_opcode = struct.unpack("<HBBBB", b[:6])
+        assert opcode == 129 and req_opcode == 4, f"opcode {opcode} req_opcode {req_opcode}, expected NAK 129 for 4"
+        assert size >= 1 and b[12] == 10, f"NAK error {b[12]}, expected FileNotFound (10)"
