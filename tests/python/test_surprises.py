@@ -47,7 +47,11 @@ HOME_AMSL = 488.0
 
 
 def api(fleet, i=0) -> Gcs:
-    return Gcs(f"udpin:127.0.0.1:{fleet.vehicles[i].api_remote}")
+    """A udpin GCS on vehicle i's API remote port, once the vehicle's first
+    heartbeat arrived (a udpin socket can only answer a sender it has seen)."""
+    gcs = Gcs(f"udpin:127.0.0.1:{fleet.vehicles[i].api_remote}")
+    assert gcs.heartbeat(fleet.vehicles[i].sysid) is not None, f"no heartbeat from vehicle {i}"
+    return gcs
 
 
 def read_param(gcs: Gcs, sysid: int, name: str = "", index: int = -1, timeout: float = 2.0):
