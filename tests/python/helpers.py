@@ -70,6 +70,14 @@ class Gcs:
             self.last[(msg.get_srcSystem(), msg.get_type())] = msg
         return msg
 
+    def drain(self) -> int:
+        """Discards every datagram queued on the socket (messages that
+        arrived while nobody read), so the next wait sees current state."""
+        n = 0
+        while self.m.recv_match(blocking=False) is not None:
+            n += 1
+        return n
+
     def wait(self, mtype: str | tuple[str, ...], cond=None, sysid: int | None = None, compid: int | None = None,
              timeout: float = 5.0, idle=None):
         """The first message of `mtype` (from `sysid`/`compid` when given)
@@ -193,6 +201,7 @@ class Gcs:
         """Waits for a disarmed heartbeat, ON_GROUND and z≈0. Returns the
         (heartbeat, extended_sys_state, local_position) or Nones."""
         wall_deadline = time.monotonic() + 2 * sim_timeout + 10
+        self.drain()
         while time.monotonic() < wall_deadline:
             hb = self.heartbeat(sysid, timeout=2.0)
             if hb is None or hb.base_mode & MODE_FLAG_ARMED:

@@ -128,6 +128,7 @@ def test_mode_arm_takeoff(tmp_path):
         mp.send("mode GUIDED")
         assert mp.wait_for(r"Got COMMAND_ACK: DO_SET_MODE: ACCEPTED", 5, n) is not None, mp.output()
         assert mp.wait_for(r"Mode GUIDED", 5, n) is not None, mp.output()
+        watch.drain()
         hb = watch.heartbeat(1, cond=lambda h: h.custom_mode == 4)
         assert hb is not None, "heartbeat custom_mode never became 4 (GUIDED)"
 
@@ -147,6 +148,7 @@ def test_mode_arm_takeoff(tmp_path):
         assert mp.wait_for(r"Got COMMAND_ACK: DO_SET_MODE: ACCEPTED", 5, n) is not None, mp.output()
         assert mp.wait_for(r"Mode LAND", 5, n) is not None, mp.output()
         assert mp.wait_for(r"DISARMED", 30, n) is not None, f"not disarmed after LAND:\n{mp.output()}"
+        watch.drain()
         pos = watch.wait("LOCAL_POSITION_NED", sysid=1, timeout=2)
         assert abs(pos.z) < 0.2, f"z = {pos.z} after MAVProxy printed DISARMED:\n{mp.output()}"
 

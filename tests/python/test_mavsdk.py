@@ -150,9 +150,15 @@ def test_return_to_launch():
                 assert await first(tel.subscribe_health, lambda h: h.is_armable, 10) is not None
                 await act.set_return_to_launch_altitude(6.0)
                 assert abs(await act.get_return_to_launch_altitude() - 6.0) < 1e-3
-                await takeoff_and_wait(act, tel)
+                alt = await takeoff_and_wait(act, tel)
                 home = await first(tel.subscribe_home, lambda h: not math.isnan(h.latitude_deg), 5)
-                await goto_10m_north(act, tel, home)
+                assert home is not None, "no home"
+                # 10 m away with offboard (goto has its own test), then Hold.
+                off = OffboardAsync(system)
+                await off.set_position_ned(PositionNedYaw(10.0, 0.0, -alt, 0.0))
+                await off.start()
+                assert await wait_ned(tel, 10.0, 0.0, -alt, tol=0.5, timeout=20) is not None, "offboard leg failed"
+                await off.stop()
                 await act.return_to_launch()
                 assert await first(tel.subscribe_flight_mode, lambda m: m == FlightMode.RETURN_TO_LAUNCH, 5) \
                     == FlightMode.RETURN_TO_LAUNCH

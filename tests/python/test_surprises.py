@@ -612,6 +612,7 @@ def test_13_15_ardupilot_copter_hold_is_brake_guided_is_offboard():
                 assert p is not None, f"APM takeoff p7=3 (relative): {await tel.position()}"
                 await act.hold()  # DO_SET_MODE 17 (BRAKE)
                 assert await first(tel.subscribe_flight_mode, lambda m: m == FlightMode.HOLD, 5) == FlightMode.HOLD
+                gcs.drain()
                 hb = gcs.heartbeat(1, cond=lambda h: h.custom_mode == 17, timeout=3)
                 assert hb is not None, "heartbeat custom_mode is not 17 (BRAKE) after hold()"
     run(body())
