@@ -599,7 +599,9 @@ def test_10_do_reposition_frame_0_amsl_and_3_relative():
 
 def test_13_15_ardupilot_copter_hold_is_brake_guided_is_offboard():
     async def body():
-        with start_fleet(scenario=APM_QUAD, port_base=25760) as fleet, api(fleet) as gcs:
+        # MAVSDK owns the API port; pymavlink watches the GCS link.
+        with start_fleet(scenario=APM_QUAD, port_base=25760) as fleet, \
+                Gcs(f"udpin:127.0.0.1:{fleet.vehicles[0].gcs_remote}") as gcs:
             async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
                 act, tel = ActionAsync(system), TelemetryAsync(system)
                 assert await first(tel.subscribe_health, lambda h: h.is_armable, 10) is not None
