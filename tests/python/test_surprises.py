@@ -1,7 +1,7 @@
 """One test per surprise of requirements §13 that applies to a multirotor:
 each fails on the naive implementation the surprise describes.
 
-Port bases: 25200 … 25290 and 25600 … 25690, 10 apart."""
+Port bases: 25200 … 25290 and 25600 … 25800, 10 apart (tests run serially)."""
 
 from __future__ import annotations
 
@@ -396,7 +396,8 @@ def test_18_mavsdk_on_a_shared_port_arms_only_its_target():
                     await asyncio.sleep(0.1)
                 assert sorted(systems) == [1, 2, 3], f"systems on the shared port: {sorted(systems)}"
                 await ActionAsync(systems[2]).arm()
-                await asyncio.sleep(1.5)
+                assert await first(TelemetryAsync(systems[2]).subscribe_armed, lambda a: a, 3) is True
+                # The next heartbeat of each vehicle, sent after the arm.
                 armed = {i: await first(TelemetryAsync(s).subscribe_armed, timeout=3) for i, s in systems.items()}
                 assert armed == {1: False, 2: True, 3: False}, f"armed states after arming 2: {armed}"
     run(body())
@@ -518,8 +519,8 @@ def test_09_10_mission_upload_requests_int_and_keeps_frames():
         assert [(i.frame, i.command) for i in got] == [(f, c) for f, c, *_ in items]
         for it, (_, _, _, _, _, _, lat, lon, z) in zip(got, items):
             assert abs(it.x - lat * 1e7) <= 1 and abs(it.y - lon * 1e7) <= 1 and abs(it.z - z) < 1e-3, f"item {it}"
-        cur = gcs.wait("MISSION_CURRENT", sysid=1, timeout=3)
-        assert cur is not None and cur.total == len(items), f"MISSION_CURRENT {cur} (total should be {len(items)})"
+        cur = gcs.wait("MISSION_CURRENT", cond=lambda c: c.total == len(items), sysid=1, timeout=3)
+        assert cur is not None, f"no MISSION_CURRENT with total = {len(items)}: last {gcs.last.get((1, 'MISSION_CURRENT'))}"
 
 
 def test_11_mission_set_current_out_of_range_gets_invalid_sequence():
@@ -560,6 +561,8 @@ def test_09_mavsdk_mission_upload_download_and_fly():
                 assert abs(back.mission_items[1].latitude_deg - (HOME_LAT + 2 * n)) < 1e-7
                 assert await first(tel.subscribe_health, lambda h: h.is_armable, 10) is not None
                 await act.arm()
+                await act.takeoff()
+                assert await first(tel.subscribe_position, lambda p: p.relative_altitude_m > 1.5, 20) is not None
                 await mis.start_mission()
                 assert await first(tel.subscribe_flight_mode, lambda m: m == FlightMode.MISSION, 3) == FlightMode.MISSION
                 p = await first(mis.subscribe_mission_progress, lambda p: p.current == p.total == 2, 45)
@@ -637,3 +640,33 @@ def test_20_mavftp_open_is_nakked_file_not_found():
         seq, session, opcode, size, req_opcode = struct.unpack("<HBBBB", b[:6])
         assert opcode == 129 and req_opcode == 4, f"opcode {opcode} req_opcode {req_opcode}, expected NAK 129 for 4"
         assert size >= 1 and b[12] == 10, f"NAK error {b[12]}, expected FileNotFound (10)"
+
+
+# §0 checklist 6: the streams MAVSDK needs, and SET_MESSAGE_INTERVAL honoured ----------
+
+def test_00_default_streams_and_set_message_interval():
+    with start_fleet(["--fleet", "quad:1"], port_base=25800) as fleet, api(fleet) as gcs:
+        need = ["HEARTBEAT", "SYS_STATUS", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE",
+                "ATTITUDE_QUATERNION", "GPS_RAW_INT", "EXTENDED_SYS_STATE", "BATTERY_STATUS", "HOME_POSITION"]
+        seen = set()
+        deadline = time.monotonic() + 4
+        while time.monotonic() < deadline and not set(need) <= seen:
+            m = gcs.recv(0.1)
+            if m is not None and m.get_srcSystem() == 1 and m.get_srcComponent() == 1:
+                seen.add(m.get_type())
+        assert set(need) <= seen, f"missing streams: {sorted(set(need) - seen)}"
+        # GLOBAL_POSITION_INT at 5 Hz (200 000 µs), measured in simulated time.
+        r = gcs.command_result(1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                               (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 200000, NAN, NAN, NAN, NAN, NAN))
+        assert r == ACCEPTED, f"SET_MESSAGE_INTERVAL: {r}"
+        gcs.collect("GLOBAL_POSITION_INT", 0.5)
+        msgs = [m for m in gcs.collect("GLOBAL_POSITION_INT", 3.0) if m.get_srcSystem() == 1]
+        assert len(msgs) >= 5, f"{len(msgs)} GLOBAL_POSITION_INT in 3 s"
+        span = (msgs[-1].time_boot_ms - msgs[0].time_boot_ms) / 1000.0
+        rate = (len(msgs) - 1) / span
+        assert 4.0 <= rate <= 6.0, f"GLOBAL_POSITION_INT at {rate:.1f} Hz (simulated), expected 5 ± 1"
+        # Interval −1 stops it.
+        assert gcs.command_result(1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                                  (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, -1, NAN, NAN, NAN, NAN, NAN)) == ACCEPTED
+        gcs.collect("GLOBAL_POSITION_INT", 0.5)
+        assert not [m for m in gcs.collect("GLOBAL_POSITION_INT", 1.5) if m.get_srcSystem() == 1], "interval -1 did not stop it"
