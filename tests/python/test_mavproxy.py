@@ -55,9 +55,9 @@ class MavProxy:
         self.proc.stdin.flush()
         time.sleep(pause)
 
-    def wait_for(self, pattern: str, timeout: float, start: int = 0):
+    def wait_for(self, pattern: str, timeout: float, start: int = 0, cond=None):
         """(index, time, match) of the first line from index `start` on that
-        matches `pattern`, or None after `timeout` s."""
+        matches `pattern` (and `cond(match)`), or None after `timeout` s."""
         rx = re.compile(pattern)
         deadline = time.monotonic() + timeout
         i = start
@@ -66,7 +66,7 @@ class MavProxy:
                 while i < len(self.lines):
                     t, line = self.lines[i]
                     m = rx.search(line)
-                    if m:
+                    if m and (cond is None or cond(m)):
                         return i, t, m
                     i += 1
                 left = deadline - time.monotonic()
@@ -191,7 +191,11 @@ def test_wp_load_mission_then_flies(tmp_path):
         assert mp.wait_for(r"Got MISSION_ACK: TYPE_MISSION: ACCEPTED", 10, n) is not None, mp.output()
         n = len(mp.lines)
         mp.send("wp list")
-        assert mp.wait_for(r"Saved 3 waypoints", 10, n) is not None, f"`wp list` download failed:\n{mp.output()}"
+        # With --no-state `wp list` only prints the items: "cmd frame lat lon alt p1=… cur=… auto=…".
+        item = r"\b16 3 (-?[\d.]+) (-?[\d.]+) (-?[\d.]+) p1="
+        back = mp.wait_for(item, 10, n, cond=lambda m: abs(float(m.group(1)) - (HOME_LAT + north)) < 1e-6
+                           and abs(float(m.group(2)) - (HOME_LON + east)) < 1e-6 and abs(float(m.group(3)) - 5.0) < 1e-3)
+        assert back is not None, f"`wp list` did not show item 2 back:\n{mp.output()}"
 
         n = len(mp.lines)
         mp.send("mode AUTO")
