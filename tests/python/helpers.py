@@ -261,10 +261,6 @@ def recv_any(sock: socket.socket, timeout: float) -> bytes | None:
         return None
 
 
-def param_id(name: str) -> str:
-    return name
-
-
 def decode_bytewise_int(value: float) -> int:
     """The int32 whose bits sit in a PARAM_VALUE float (PX4 bytewise)."""
     return struct.unpack("<i", struct.pack("<f", value))[0]

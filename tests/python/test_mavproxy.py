@@ -18,10 +18,8 @@ import threading
 import time
 from pathlib import Path
 
-import pytest
-
 from conftest import start_fleet
-from helpers import MODE_FLAG_ARMED, Gcs, mavlink
+from helpers import Gcs, mavlink
 
 MAVPROXY = str(Path(sys.executable).with_name("mavproxy.py"))
 APM_QUAD = '[[fleet]]\nparams = "quad"\nflavor = "ardupilot"\n'

@@ -8,13 +8,11 @@ test, 10 apart (a base uses base+k, base+100+k, base+200+k, base+300+k)."""
 from __future__ import annotations
 
 import math
-import os
 import random
 import re
 import signal
 import subprocess
 import time
-from pathlib import Path
 
 import pytest
 
@@ -22,7 +20,6 @@ from conftest import ROOT, binary, start_fleet
 from helpers import (
     MODE_FLAG_ARMED,
     NAN,
-    POS_ONLY_MASK,
     PX4_OFFBOARD,
     Gcs,
     SetpointStream,
