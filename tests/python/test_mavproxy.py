@@ -5,7 +5,7 @@ mission that flies. The vehicle is ArduPilot-flavoured because MAVProxy's
 
 Commands are paced from the test thread: each is sent once the output shows
 the previous one took effect (bounded waits), with a short pause between.
-Port bases: 24800 … 24890, 10 apart."""
+Port bases: 24800 … 24840, 10 apart."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from conftest import start_fleet
-from helpers import Gcs, mavlink
+from helpers import MODE_FLAG_ARMED, Gcs, decode_bytewise_int, mavlink
 
 MAVPROXY = str(Path(sys.executable).with_name("mavproxy.py"))
 APM_QUAD = '[[fleet]]\nparams = "quad"\nflavor = "ardupilot"\n'
@@ -204,3 +204,52 @@ def test_wp_load_mission_then_flies(tmp_path):
         msg, used = watch.wait_position(1, (10.0, 10.0, -5.0), tol=0.5, max_speed=0.5, sim_timeout=25)
         assert used is not None, f"mission item 2 (10 m north, 10 m east) not reached: {msg}"
         assert mp.wait_for(r"waypoint 2", 5, n) is not None, f"MISSION_CURRENT never showed seq 2:\n{mp.output()}"
+
+
+def test_px4_long_set_mode_param_set_and_disarm(tmp_path):
+    """Against PX4: `long DO_SET_MODE 1 4 3` is the working mode change
+    (§3.3), `param set` encodes ints bytewise, and `disarm` goes to comp 0."""
+    with start_fleet(["--fleet", "quad:1"], port_base=24830) as fleet, \
+            MavProxy(fleet.vehicles[0].gcs_remote, tmp_path) as mp, \
+            Gcs(f"udpin:127.0.0.1:{fleet.vehicles[0].api_remote}") as watch:
+        connected(mp)
+        assert mp.wait_for(r"Received \d+ parameters", 15) is not None, mp.output()
+        n = len(mp.lines)
+        mp.send("long DO_SET_MODE 1 4 3")
+        assert mp.wait_for(r"Got COMMAND_ACK: DO_SET_MODE: ACCEPTED", 5, n) is not None, mp.output()
+        mp.send("param set MIS_TAKEOFF_ALT 3.5")
+        mp.send("param set SYS_FAILURE_EN 1")
+        assert watch.heartbeat(1) is not None
+        with watch.lock:
+            watch.m.mav.param_request_read_send(1, 1, b"SYS_FAILURE_EN", -1)
+        pv = watch.wait("PARAM_VALUE", cond=lambda m: m.param_id == "SYS_FAILURE_EN", sysid=1, timeout=3)
+        assert pv is not None and pv.param_type == mavlink.MAV_PARAM_TYPE_INT32, f"SYS_FAILURE_EN {pv}"
+        assert decode_bytewise_int(pv.param_value) == 1, f"MAVProxy `param set SYS_FAILURE_EN 1` stored {pv.param_value!r}"
+        with watch.lock:
+            watch.m.mav.param_request_read_send(1, 1, b"MIS_TAKEOFF_ALT", -1)
+        pv = watch.wait("PARAM_VALUE", cond=lambda m: m.param_id == "MIS_TAKEOFF_ALT", sysid=1, timeout=3)
+        assert pv is not None and pv.param_value == 3.5, f"MIS_TAKEOFF_ALT {pv}"
+        n = len(mp.lines)
+        mp.send("arm throttle")
+        assert mp.wait_for(r"^ARMED", 5, n) is not None, mp.output()
+        mp.send("disarm")
+        assert mp.wait_for(r"DISARMED", 5, n) is not None, f"`disarm` (to component 0) did not disarm:\n{mp.output()}"
+
+
+def test_vehicle_command_targets_one_of_three(tmp_path):
+    """Three vehicles on one MAVProxy link: `vehicle 2` + `arm throttle`
+    arms system 2 only (every vehicle receives the datagrams)."""
+    with start_fleet(["--fleet", "quad:3"], port_base=24840) as fleet, \
+            MavProxy(fleet.vehicles[0].gcs_remote, tmp_path) as mp:
+        for sysid in (1, 2, 3):
+            assert mp.wait_for(rf"Detected vehicle {sysid}:1", 10) is not None, mp.output()
+        n = len(mp.lines)
+        mp.send("vehicle 2", pause=1.0)
+        mp.send("arm throttle")
+        assert mp.wait_for(r"Got COMMAND_ACK: COMPONENT_ARM_DISARM: ACCEPTED", 5, n) is not None, mp.output()
+        for v in fleet.vehicles:
+            with Gcs(f"udpin:127.0.0.1:{v.api_remote}") as watch:
+                hb = watch.heartbeat(v.sysid, timeout=3)
+                assert hb is not None
+                armed = bool(hb.base_mode & MODE_FLAG_ARMED)
+                assert armed == (v.sysid == 2), f"system {v.sysid} armed={armed} after `vehicle 2` + `arm throttle`"
