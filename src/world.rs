@@ -62,6 +62,16 @@ impl World {
     /// Advances every agent by one physics tick.
     pub fn step(&mut self) {
         let (dt, tick) = (self.dt_s, self.tick);
+        // Mobile bases: copy each base's state into the agents based on it,
+        // before anyone moves, so serial and parallel stepping agree.
+        for i in 0..self.agents.len() {
+            if let Some(b) = self.agents[i].base_index() {
+                let view = (b != i)
+                    .then(|| self.agents.get(b).and_then(Agent::base_view))
+                    .flatten();
+                self.agents[i].set_base_view(view);
+            }
+        }
         if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
             self.agents.par_iter_mut().for_each(|a| a.step(dt, tick));
         } else {

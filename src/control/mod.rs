@@ -2,6 +2,8 @@
 //! current state to actuator commands. They run at their own rate; the
 //! command a controller computes at one tick acts from the next physics tick.
 
+/// Ground and surface vehicles: guidance, speed and yaw-rate loops.
+pub mod ground;
 pub mod mixer;
 pub mod multirotor;
 pub mod pid;

@@ -90,6 +90,9 @@ pub struct Endpoint {
     pub stats: EndpointStats,
     /// Unix time of simulated t = 0, µs (SYSTEM_TIME).
     pub epoch_unix_us: u64,
+    /// The system ID of fleet vehicle 0 (to turn a system ID in a command,
+    /// such as DO_FOLLOW's base, into an agent index).
+    pub fleet_first_sysid: u8,
 }
 
 /// The SYS_STATUS sensor bits of a healthy vehicle.
@@ -120,6 +123,7 @@ impl Endpoint {
             last_command: None,
             stats: EndpointStats::default(),
             epoch_unix_us: 1_767_225_600_000_000, // 2026-01-01T00:00:00Z
+            fleet_first_sysid: 1,
         }
     }
 
@@ -276,6 +280,22 @@ impl Endpoint {
                 agent.command(Command::Takeoff { alt_rel_m: rel })
             }
             MAV_CMD_NAV_LAND => agent.command(Command::Land),
+            // Mobile base station: param1 = the base's system ID (0 clears).
+            MAV_CMD_DO_FOLLOW => {
+                let sysid = p[0];
+                if !sysid.is_finite() || !(0.0..=255.0).contains(&sysid) {
+                    Outcome::Denied
+                } else if sysid < 0.5 {
+                    agent.command(Command::SetBase { index: None })
+                } else {
+                    match (sysid.round() as usize).checked_sub(usize::from(self.fleet_first_sysid)) {
+                        Some(i) if i as u8 != self.sysid.wrapping_sub(self.fleet_first_sysid) => {
+                            agent.command(Command::SetBase { index: Some(i) })
+                        }
+                        _ => Outcome::Denied,
+                    }
+                }
+            }
             MAV_CMD_NAV_RETURN_TO_LAUNCH => agent.command(Command::ReturnToLaunch),
             MAV_CMD_DO_SET_MODE => match self.flavor.decode_set_mode(agent.kind(), p[1], p[2]) {
                 Some(mode) => agent.command(Command::SetMode(mode)),
@@ -370,6 +390,8 @@ impl Endpoint {
                 8 => MavType::MAV_TYPE_OCTOROTOR,
                 _ => MavType::MAV_TYPE_QUADROTOR,
             },
+            VehicleKind::Rover => MavType::MAV_TYPE_GROUND_ROVER,
+            VehicleKind::Boat => MavType::MAV_TYPE_SURFACE_BOAT,
         }
     }
 

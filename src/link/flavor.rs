@@ -45,6 +45,20 @@ mod copter {
     pub const BRAKE: u32 = 17;
 }
 
+/// ArduPilot Rover mode numbers (also used by boats, FRAME_CLASS 2).
+mod rover {
+    pub const MANUAL: u32 = 0;
+    pub const ACRO: u32 = 1;
+    pub const STEERING: u32 = 3;
+    pub const HOLD: u32 = 4;
+    pub const LOITER: u32 = 5;
+    pub const FOLLOW: u32 = 6;
+    pub const AUTO: u32 = 10;
+    pub const RTL: u32 = 11;
+    pub const SMART_RTL: u32 = 12;
+    pub const GUIDED: u32 = 15;
+}
+
 impl Flavor {
     /// HEARTBEAT.autopilot.
     pub fn autopilot(self) -> MavAutopilot {
@@ -82,6 +96,16 @@ impl Flavor {
                     FlightMode::Land => copter::LAND,
                     FlightMode::ReturnToLaunch => copter::RTL,
                     FlightMode::Hold => copter::BRAKE,
+                },
+                VehicleKind::Rover | VehicleKind::Boat => match mode {
+                    FlightMode::Manual => rover::MANUAL,
+                    FlightMode::Stabilized => rover::ACRO,
+                    FlightMode::AltHold => rover::STEERING,
+                    FlightMode::PosHold => rover::LOITER,
+                    FlightMode::Guided | FlightMode::Takeoff => rover::GUIDED,
+                    FlightMode::Mission => rover::AUTO,
+                    FlightMode::ReturnToLaunch => rover::RTL,
+                    FlightMode::Hold | FlightMode::Land => rover::HOLD,
                 },
             },
         }
@@ -144,6 +168,17 @@ impl Flavor {
                 copter::RTL => FlightMode::ReturnToLaunch,
                 copter::LAND => FlightMode::Land,
                 copter::BRAKE => FlightMode::Hold,
+                _ => return None,
+            }),
+            VehicleKind::Rover | VehicleKind::Boat => Some(match number {
+                rover::MANUAL => FlightMode::Manual,
+                rover::ACRO => FlightMode::Stabilized,
+                rover::STEERING => FlightMode::AltHold,
+                rover::HOLD => FlightMode::Hold,
+                rover::LOITER | rover::FOLLOW => FlightMode::PosHold,
+                rover::AUTO => FlightMode::Mission,
+                rover::RTL | rover::SMART_RTL => FlightMode::ReturnToLaunch,
+                rover::GUIDED => FlightMode::Guided,
                 _ => return None,
             }),
         }

@@ -2,9 +2,11 @@
 //! input to the state derivative, and the fixed-step integrator that advances
 //! them. Nothing here knows about autopilots, modes or MAVLink.
 
+pub mod ground;
 pub mod integrator;
 pub mod multirotor;
 pub mod rigid_body;
+pub mod surface;
 
 pub use integrator::{Dynamics, OdeState, rk4_step};
 pub use rigid_body::{RigidBody, RigidBodyState};

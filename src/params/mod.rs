@@ -1,19 +1,26 @@
 //! Airframe params files: one TOML per airframe, units in the key names,
 //! unknown keys rejected. Built-in airframes are compiled in by name.
 
+pub mod boat;
 pub mod multirotor;
+pub mod rover;
 
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
 use crate::config::{ConfigError, from_value, parse_toml, read_file};
+pub use boat::BoatParams;
 pub use multirotor::MultirotorParams;
+pub use rover::RoverParams;
 
 /// The built-in params files, by name.
 pub const BUILTIN: &[(&str, &str)] = &[
     ("quad", include_str!("../../params/quad.toml")),
     ("hexa", include_str!("../../params/hexa.toml")),
+    ("rover", include_str!("../../params/rover.toml")),
+    ("rover_skid", include_str!("../../params/rover_skid.toml")),
+    ("boat", include_str!("../../params/boat.toml")),
 ];
 
 /// The params of one airframe of any kind.
@@ -21,6 +28,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
 pub enum VehicleParams {
     /// A multirotor.
     Multirotor(Box<MultirotorParams>),
+    /// A ground rover.
+    Rover(Box<RoverParams>),
+    /// A surface boat.
+    Boat(Box<BoatParams>),
 }
 
 impl VehicleParams {
@@ -28,6 +39,8 @@ impl VehicleParams {
     pub fn name(&self) -> &str {
         match self {
             Self::Multirotor(p) => &p.name,
+            Self::Rover(p) => &p.name,
+            Self::Boat(p) => &p.name,
         }
     }
 }
@@ -66,15 +79,25 @@ pub fn from_toml_value(src: &Source, value: toml::Value) -> Result<VehicleParams
             p.validate(&src.file, &src.prefix)?;
             Ok(VehicleParams::Multirotor(Box::new(p)))
         }
+        Some("rover") => {
+            let p: RoverParams = from_value(&src.file, &src.prefix, value)?;
+            p.validate(&src.file, &src.prefix)?;
+            Ok(VehicleParams::Rover(Box::new(p)))
+        }
+        Some("boat") => {
+            let p: BoatParams = from_value(&src.file, &src.prefix, value)?;
+            p.validate(&src.file, &src.prefix)?;
+            Ok(VehicleParams::Boat(Box::new(p)))
+        }
         Some(other) => Err(ConfigError::invalid(
             &src.file,
             key("kind"),
-            format!("expected one of \"multirotor\", got \"{other}\""),
+            format!("expected one of \"multirotor\", \"rover\", \"boat\", got \"{other}\""),
         )),
         None => Err(ConfigError::invalid(
             &src.file,
             key("kind"),
-            "missing key: expected \"multirotor\"",
+            "missing key: expected \"multirotor\", \"rover\" or \"boat\"",
         )),
     }
 }

@@ -19,6 +19,13 @@
 //! [[fleet]]
 //! params = "quad"      # a built-in name or a params file (relative to this file)
 //! count = 3
+//!
+//! [[fleet]]
+//! params = "rover"
+//!
+//! [[fleet]]            # a quad whose RTL returns to and lands on vehicle 3
+//! params = "quad"
+//! base = 3             # 0-based index of a rover or boat in the expanded fleet
 //! ```
 
 use std::collections::HashSet;
@@ -145,6 +152,9 @@ struct FleetEntry {
     start_alt_m: Option<Real>,
     positions_ned_m: Option<Vec<Vec<Real>>>,
     heading_deg: Option<Real>,
+    /// Mobile base: the 0-based index (in the expanded fleet) of a rover or
+    /// boat these multirotors return to and land on.
+    base: Option<usize>,
 }
 
 fn one() -> u32 {
@@ -198,6 +208,8 @@ struct Expanded {
     start_alt_m: Real,
     position: Option<(Real, Real)>,
     heading_rad: Real,
+    base: Option<usize>,
+    entry: Option<usize>,
 }
 
 impl Scenario {
@@ -230,10 +242,17 @@ impl Scenario {
         Self::parse(&file, "fleet = []\n", fleet_args)
     }
 
-    /// The built-in default fleet of `cargo run`: three quadrotors.
+    /// The built-in default fleet of `cargo run`: three quadrotors, a rover
+    /// and a boat, in a line towards east 5 m apart (system IDs 1–5). The
+    /// flat world has no water yet, so the boat floats on the home plane.
     pub fn default_fleet() -> Self {
-        Self::from_fleet_args(&["quad:3".to_string()], Path::new("."))
-            .expect("built-in default fleet is valid")
+        let fleet = [
+            "quad:3", // multirotors
+            // "plane:1", once the fixed-wing kind exists
+            "rover:1", "boat:1",
+        ];
+        let args: Vec<String> = fleet.iter().map(|s| (*s).to_string()).collect();
+        Self::from_fleet_args(&args, Path::new(".")).expect("built-in default fleet is valid")
     }
 
     fn parse(file: &Path, text: &str, fleet_args: &[String]) -> Result<Self, ConfigError> {
@@ -315,6 +334,8 @@ impl Scenario {
                     start_alt_m: start_alt,
                     position: entry.positions_ned_m.as_ref().map(|p| (p[k][0], p[k][1])),
                     heading_rad: heading.to_radians(),
+                    base: entry.base,
+                    entry: Some(i),
                 });
             }
         }
@@ -338,6 +359,8 @@ impl Scenario {
                     start_alt_m: raw.spawn.start_alt_m,
                     position: None,
                     heading_rad: 0.0,
+                    base: None,
+                    entry: None,
                 });
             }
         }
@@ -349,6 +372,24 @@ impl Scenario {
             ));
         }
         let n = expanded.len();
+        for e in &expanded {
+            let (Some(b), Some(i)) = (e.base, e.entry) else {
+                continue;
+            };
+            let c = Checker::new(file, format!("fleet[{i}]"));
+            if !matches!(e.params, VehicleParams::Multirotor(_)) {
+                return Err(c.fail("base", "only a multirotor can have a mobile base"));
+            }
+            match expanded.get(b).map(|x| &x.params) {
+                Some(VehicleParams::Rover(_) | VehicleParams::Boat(_)) => {}
+                _ => {
+                    return Err(c.fail(
+                        "base",
+                        format!("expected the index (0..{n}) of a rover or boat in the fleet, got {b}"),
+                    ));
+                }
+            }
+        }
         let link = &raw.link;
         let lc = Checker::new(file, "link");
         if link.first_sysid == 0 || link.first_sysid as usize + n - 1 > 255 {
@@ -383,6 +424,7 @@ impl Scenario {
                 spawn_ned_m: Vector3::new(north, east, -e.start_alt_m),
                 spawn_yaw_rad: e.heading_rad,
                 guided_needs_stream: e.flavor == Flavor::Px4,
+                base_index: e.base,
                 ..AgentConfig::default()
             };
             vehicles.push(VehicleSpec {

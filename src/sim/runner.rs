@@ -93,7 +93,9 @@ impl Runner {
             tasks.push(gcs.spawn_receiver(i, 0, tx.clone()));
             tasks.push(api.spawn_receiver(i, 1, tx.clone()));
             links.push([gcs, api]);
-            endpoints.push(Endpoint::new(v.sysid, v.flavor, *world.frame()));
+            let mut ep = Endpoint::new(v.sysid, v.flavor, *world.frame());
+            ep.fleet_first_sysid = scenario.vehicles[0].sysid;
+            endpoints.push(ep);
         }
         Ok(Self {
             world,

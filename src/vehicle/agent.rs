@@ -4,7 +4,9 @@
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::params::VehicleParams;
 use crate::vehicle::command::AttitudeTarget;
+use crate::vehicle::boat::BoatBody;
 use crate::vehicle::multirotor::MultirotorBody;
+use crate::vehicle::rover::RoverBody;
 use crate::vehicle::{Command, FlightMode, Outcome, Setpoint, VehicleKind};
 
 /// Whether the vehicle is on the ground or flying (MAV_LANDED_STATE).
@@ -56,6 +58,9 @@ pub struct AgentConfig {
     pub disarm_preflight_s: Real,
     /// Disarm this long after touchdown in LAND, s (PX4 COM_DISARM_LAND).
     pub disarm_land_s: Real,
+    /// The mobile base station (agent index of a rover or boat) a
+    /// multirotor returns to and lands on in RTL (None: home).
+    pub base_index: Option<usize>,
 }
 
 impl Default for AgentConfig {
@@ -69,6 +74,7 @@ impl Default for AgentConfig {
             rtl_alt_m: 30.0,
             disarm_preflight_s: 10.0,
             disarm_land_s: 2.0,
+            base_index: None,
         }
     }
 }
@@ -77,6 +83,22 @@ impl Default for AgentConfig {
 #[derive(Debug, Clone)]
 pub(crate) enum Body {
     Multirotor(Box<MultirotorBody>),
+    Rover(Box<RoverBody>),
+    Boat(Box<BoatBody>),
+}
+
+/// What a multirotor knows of its mobile base in a step: copied in by the
+/// world before every tick (so serial and parallel stepping agree).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BaseView {
+    /// The centre of the deck's top, NED m.
+    pub deck_ned_m: Vector3,
+    /// The base's velocity over ground, NED m/s.
+    pub vel_ned_mps: Vector3,
+    /// The base's heading, rad.
+    pub yaw_rad: Real,
+    /// The deck radius, m.
+    pub deck_radius_m: Real,
 }
 
 /// Navigation state shared by the mode logic of every kind.
@@ -101,6 +123,8 @@ pub(crate) struct Nav {
     pub attitude_target: Option<AttitudeTarget>,
     /// Cruise speed set by DO_CHANGE_SPEED, m/s (None: airframe default).
     pub cruise_speed_mps: Option<Real>,
+    /// The mobile base (agent index) a multirotor returns to (None: home).
+    pub base_index: Option<usize>,
 }
 
 /// The kind-independent state of an agent, borrowed by the body in a step.
@@ -114,6 +138,8 @@ pub(crate) struct Core {
     pub nav: Nav,
     pub time_s: Real,
     pub events: Vec<Event>,
+    /// The base's state at the start of this tick (set by the world).
+    pub base: Option<BaseView>,
 }
 
 impl Core {
@@ -169,8 +195,10 @@ impl Agent {
             VehicleParams::Multirotor(p) => {
                 Body::Multirotor(Box::new(MultirotorBody::new(p, &config)))
             }
+            VehicleParams::Rover(p) => Body::Rover(Box::new(RoverBody::new(p))),
+            VehicleParams::Boat(p) => Body::Boat(Box::new(BoatBody::new(p))),
         };
-        let airborne = config.spawn_ned_m.z < -0.05;
+        let airborne = config.spawn_ned_m.z < -0.05 && matches!(body, Body::Multirotor(_));
         let home = Vector3::new(config.spawn_ned_m.x, config.spawn_ned_m.y, 0.0);
         let mut a = Self {
             body,
@@ -190,9 +218,11 @@ impl Agent {
                     ground_since_s: 0.0,
                     attitude_target: None,
                     cruise_speed_mps: None,
+                    base_index: config.base_index,
                 },
                 time_s: 0.0,
                 events: Vec::new(),
+                base: None,
                 config,
             },
         };
@@ -208,6 +238,8 @@ impl Agent {
         );
         match &mut self.body {
             Body::Multirotor(b) => b.place(pos, yaw, armed),
+            Body::Rover(b) => b.place(pos, yaw),
+            Body::Boat(b) => b.place(pos, yaw),
         }
     }
 
@@ -220,6 +252,8 @@ impl Agent {
     pub fn kind(&self) -> VehicleKind {
         match self.body {
             Body::Multirotor(_) => VehicleKind::Multirotor,
+            Body::Rover(_) => VehicleKind::Rover,
+            Body::Boat(_) => VehicleKind::Boat,
         }
     }
 
@@ -227,6 +261,7 @@ impl Agent {
     pub fn rotor_count(&self) -> usize {
         match &self.body {
             Body::Multirotor(b) => b.model.rotor_count(),
+            Body::Rover(_) | Body::Boat(_) => 0,
         }
     }
 
@@ -274,6 +309,8 @@ impl Agent {
     pub fn pos_ned_m(&self) -> Vector3 {
         match &self.body {
             Body::Multirotor(b) => b.state.body.pos_ned_m,
+            Body::Rover(b) => b.state.pos_ned_m,
+            Body::Boat(b) => b.state.pos_ned_m,
         }
     }
 
@@ -281,6 +318,8 @@ impl Agent {
     pub fn vel_ned_mps(&self) -> Vector3 {
         match &self.body {
             Body::Multirotor(b) => b.state.body.vel_ned_mps(),
+            Body::Rover(b) => b.state.vel_ned_mps(),
+            Body::Boat(b) => b.vel_ned_mps(),
         }
     }
 
@@ -288,6 +327,8 @@ impl Agent {
     pub fn attitude(&self) -> UnitQuaternion {
         match &self.body {
             Body::Multirotor(b) => b.state.body.attitude(),
+            Body::Rover(b) => b.attitude(),
+            Body::Boat(b) => b.attitude(),
         }
     }
 
@@ -295,6 +336,8 @@ impl Agent {
     pub fn rates_frd_radps(&self) -> Vector3 {
         match &self.body {
             Body::Multirotor(b) => b.state.body.rates_frd_radps,
+            Body::Rover(b) => b.rates_frd_radps(),
+            Body::Boat(b) => b.rates_frd_radps(),
         }
     }
 
@@ -302,6 +345,8 @@ impl Agent {
     pub fn throttle(&self) -> Real {
         match &self.body {
             Body::Multirotor(b) => b.throttle(),
+            Body::Rover(b) => b.throttle(),
+            Body::Boat(b) => b.throttle(),
         }
     }
 
@@ -314,13 +359,74 @@ impl Agent {
     pub fn multirotor(&self) -> Option<&MultirotorBody> {
         match &self.body {
             Body::Multirotor(b) => Some(b),
+            _ => None,
         }
+    }
+
+    /// The rover body, when this is one.
+    pub fn rover(&self) -> Option<&RoverBody> {
+        match &self.body {
+            Body::Rover(b) => Some(b),
+            _ => None,
+        }
+    }
+
+    /// The rover body, mutable, when this is one.
+    pub fn rover_mut(&mut self) -> Option<&mut RoverBody> {
+        match &mut self.body {
+            Body::Rover(b) => Some(b),
+            _ => None,
+        }
+    }
+
+    /// The boat body, when this is one.
+    pub fn boat(&self) -> Option<&BoatBody> {
+        match &self.body {
+            Body::Boat(b) => Some(b),
+            _ => None,
+        }
+    }
+
+    /// The boat body, mutable, when this is one.
+    pub fn boat_mut(&mut self) -> Option<&mut BoatBody> {
+        match &mut self.body {
+            Body::Boat(b) => Some(b),
+            _ => None,
+        }
+    }
+
+    /// What a multirotor based on this vehicle sees of it (None unless this
+    /// is a rover or a boat).
+    pub fn base_view(&self) -> Option<BaseView> {
+        let (deck_h, radius) = match &self.body {
+            Body::Rover(b) => (b.model.deck_height_m, b.model.deck_radius_m),
+            Body::Boat(b) => (b.model.deck_height_m, b.model.deck_radius_m),
+            Body::Multirotor(_) => return None,
+        };
+        Some(BaseView {
+            deck_ned_m: self.pos_ned_m() - Vector3::new(0.0, 0.0, deck_h),
+            vel_ned_mps: self.vel_ned_mps(),
+            yaw_rad: self.attitude().euler_angles().2,
+            deck_radius_m: radius,
+        })
+    }
+
+    /// The base this agent returns to (agent index), if any.
+    pub fn base_index(&self) -> Option<usize> {
+        self.core.nav.base_index
+    }
+
+    /// Sets what the agent sees of its base this tick (the world calls this
+    /// before every step).
+    pub fn set_base_view(&mut self, view: Option<BaseView>) {
+        self.core.base = view;
     }
 
     /// The multirotor body, mutable, when this is one.
     pub fn multirotor_mut(&mut self) -> Option<&mut MultirotorBody> {
         match &mut self.body {
             Body::Multirotor(b) => Some(b),
+            _ => None,
         }
     }
 
@@ -356,6 +462,21 @@ impl Agent {
                 }
                 self.core.set_armed(false);
                 self.core.text(6, "Disarmed");
+                Outcome::Accepted
+            }
+            Command::Takeoff { .. } | Command::Land if !self.kind().is_aircraft() => {
+                Outcome::Denied
+            }
+            Command::SetBase { index } => {
+                if self.kind() != VehicleKind::Multirotor {
+                    return Outcome::Unsupported;
+                }
+                self.core.nav.base_index = index;
+                self.core.base = None;
+                match index {
+                    Some(i) => self.core.text(6, format!("Base set to vehicle {i}")),
+                    None => self.core.text(6, "Base cleared"),
+                }
                 Outcome::Accepted
             }
             Command::Takeoff { alt_rel_m } => {
@@ -437,7 +558,19 @@ impl Agent {
     fn enter(&mut self, mode: FlightMode) -> Outcome {
         match mode {
             FlightMode::Manual | FlightMode::Stabilized => return Outcome::Denied,
-            FlightMode::Mission => return Outcome::TemporarilyRejected,
+            FlightMode::Mission => {
+                let has_route = match &self.body {
+                    Body::Rover(b) => b.route.is_some(),
+                    Body::Boat(b) => b.route.is_some(),
+                    Body::Multirotor(_) => false,
+                };
+                if !has_route {
+                    return Outcome::TemporarilyRejected;
+                }
+            }
+            FlightMode::Takeoff | FlightMode::Land if !self.kind().is_aircraft() => {
+                return Outcome::Denied;
+            }
             FlightMode::Guided => {
                 if self.core.config.guided_needs_stream && !self.core.setpoint_fresh() {
                     return Outcome::TemporarilyRejected;
@@ -458,7 +591,7 @@ impl Agent {
                 }
             }
             FlightMode::ReturnToLaunch => {
-                if self.core.landed {
+                if self.core.landed && self.kind().is_aircraft() {
                     return Outcome::Denied;
                 }
                 if self.core.mode != FlightMode::ReturnToLaunch {
@@ -488,9 +621,11 @@ impl Agent {
         }
         match &mut self.body {
             Body::Multirotor(b) => b.step(&mut self.core, dt_s, tick),
+            Body::Rover(b) => b.step(&mut self.core, dt_s, tick),
+            Body::Boat(b) => b.step(&mut self.core, dt_s, tick),
         }
         // Auto-disarm on the ground.
-        if self.core.armed && self.core.landed {
+        if self.core.armed && self.core.landed && self.kind().is_aircraft() {
             let since = self.core.time_s - self.core.nav.ground_since_s;
             let limit = if self.core.mode == FlightMode::Land
                 || self.core.mode == FlightMode::ReturnToLaunch

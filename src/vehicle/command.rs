@@ -99,6 +99,13 @@ pub enum Command {
         /// Heading on arrival, rad (None: keep).
         yaw_rad: Option<Real>,
     },
+    /// Give a multirotor a mobile base station (a rover or boat of the
+    /// fleet, by agent index) to return to and land on; None clears it
+    /// (MAV_CMD_DO_FOLLOW with param1 = the base's system ID, 0 clears).
+    SetBase {
+        /// Agent index of the base.
+        index: Option<usize>,
+    },
     /// Change the cruise speed (DO_CHANGE_SPEED), m/s; None resets to the
     /// airframe default.
     ChangeSpeed {

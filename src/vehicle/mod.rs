@@ -3,10 +3,12 @@
 //! MAVLink into them) and are answered with an [`Outcome`].
 
 pub mod agent;
+pub mod boat;
 pub mod command;
 pub mod multirotor;
+pub mod rover;
 
-pub use agent::{Agent, AgentConfig, Event, LandedState};
+pub use agent::{Agent, AgentConfig, BaseView, Event, LandedState};
 pub use command::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};
 
 /// The kinds of vehicle the fleet may hold.
@@ -14,6 +16,10 @@ pub use command::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};
 pub enum VehicleKind {
     /// A multirotor (RUAV).
     Multirotor,
+    /// A ground rover (UGV).
+    Rover,
+    /// A surface boat (USV).
+    Boat,
 }
 
 impl VehicleKind {
@@ -21,13 +27,16 @@ impl VehicleKind {
     pub fn is_aircraft(self) -> bool {
         match self {
             Self::Multirotor => true,
+            Self::Rover | Self::Boat => false,
         }
     }
 
-    /// A lower-case name (`multirotor`).
+    /// A lower-case name (`multirotor`, `rover`, `boat`).
     pub fn name(self) -> &'static str {
         match self {
             Self::Multirotor => "multirotor",
+            Self::Rover => "rover",
+            Self::Boat => "boat",
         }
     }
 }

@@ -8,7 +8,7 @@ use crate::model::multirotor::{
 };
 use crate::params::MultirotorParams;
 use crate::vehicle::FlightMode;
-use crate::vehicle::agent::{AgentConfig, Core};
+use crate::vehicle::agent::{AgentConfig, BaseView, Core};
 
 /// A multirotor's model, state and autopilot.
 #[derive(Debug, Clone)]
@@ -24,6 +24,17 @@ pub struct MultirotorBody {
     pub held_cmd: RotorCommand,
     /// The environment the model sees.
     pub env: MultirotorEnv,
+    /// While resting on a mobile base's deck: the position offset in the
+    /// base's heading frame (m) and the yaw offset (rad).
+    pub on_deck: Option<(Vector3, Real)>,
+}
+
+/// Clearance over the deck kept while returning to a mobile base, m.
+const BASE_CLEARANCE_M: Real = 3.0;
+
+fn rot_z(v: Vector3, yaw: Real) -> Vector3 {
+    let (c, s) = (yaw.cos(), yaw.sin());
+    Vector3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)
 }
 
 impl MultirotorBody {
@@ -36,6 +47,7 @@ impl MultirotorBody {
             ctrl,
             held_cmd: RotorCommand::default(),
             env: MultirotorEnv::default(),
+            on_deck: None,
         }
     }
 
@@ -59,6 +71,7 @@ impl MultirotorBody {
             .for_each(|s| *s = w);
         self.state.rotor_speed_radps = speeds;
         self.held_cmd = RotorCommand(speeds);
+        self.on_deck = None;
     }
 
     /// Collective throttle, 0..1.
@@ -98,6 +111,10 @@ impl MultirotorBody {
                     ..McTarget::default()
                 }
             }
+            FlightMode::ReturnToLaunch if nav.base_index.is_some() && core.base.is_some() => {
+                let base = core.base.expect("checked");
+                self.base_target(core, &base)
+            }
             FlightMode::ReturnToLaunch => {
                 let home = nav.home_ned_m;
                 let rtl_z = (home.z - core.config.rtl_alt_m).min(nav.hold_pos_ned_m.z);
@@ -125,6 +142,70 @@ impl MultirotorBody {
         }
     }
 
+    /// RTL to a mobile base: keep altitude (at least 3 m over the deck), fly
+    /// to the base's current position with its velocity as feed-forward,
+    /// then descend onto the deck while tracking it.
+    fn base_target(&self, core: &mut Core, base: &BaseView) -> McTarget {
+        let pos = self.state.body.pos_ned_m;
+        let vel = self.state.body.vel_ned_mps();
+        let nav = core.nav;
+        let deck = base.deck_ned_m;
+        let ret_z = nav.hold_pos_ned_m.z.min(deck.z - BASE_CLEARANCE_M);
+        let err = (deck - pos).xy().norm();
+        let track = |z: Option<Real>, vz: Option<Real>| McTarget {
+            pos_ned_m: [Some(deck.x), Some(deck.y), z],
+            vel_ned_mps: [Some(base.vel_ned_mps.x), Some(base.vel_ned_mps.y), vz],
+            yaw_rad: Some(nav.hold_yaw_rad),
+            speed_xy_max_mps: nav
+                .cruise_speed_mps
+                .map(|v| v + base.vel_ned_mps.xy().norm()),
+            speed_down_max_mps: vz,
+            ..McTarget::default()
+        };
+        match nav.rtl_phase {
+            0 => {
+                if (pos.z - ret_z).abs() < 0.5 {
+                    core.nav.rtl_phase = 1;
+                }
+                McTarget {
+                    pos_ned_m: [Some(nav.hold_pos_ned_m.x), Some(nav.hold_pos_ned_m.y), Some(ret_z)],
+                    yaw_rad: Some(nav.hold_yaw_rad),
+                    ..McTarget::default()
+                }
+            }
+            1 => {
+                let rel_speed = (vel - base.vel_ned_mps).xy().norm();
+                if err < 0.3 * base.deck_radius_m.max(0.5) && rel_speed < 0.5 {
+                    core.nav.rtl_phase = 2;
+                }
+                track(Some(ret_z), None)
+            }
+            _ => {
+                if err > 2.0 * base.deck_radius_m.max(0.5) && pos.z < deck.z - 0.5 {
+                    core.nav.rtl_phase = 1;
+                    core.nav.hold_pos_ned_m.z = pos.z;
+                }
+                track(None, Some(self.ctrl.gains.land_speed_mps))
+            }
+        }
+    }
+
+    /// The ground plane under the multirotor (NED down, m): the base's deck
+    /// when over it, home otherwise.
+    fn ground_down(&self, core: &Core) -> Real {
+        let pos = self.state.body.pos_ned_m;
+        match core.base {
+            Some(b)
+                if core.nav.base_index.is_some()
+                    && (pos - b.deck_ned_m).xy().norm() <= b.deck_radius_m
+                    && pos.z <= b.deck_ned_m.z + 0.05 =>
+            {
+                b.deck_ned_m.z
+            }
+            _ => core.nav.home_ned_m.z,
+        }
+    }
+
     pub(crate) fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
         let every = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
         let apply = self.held_cmd;
@@ -147,14 +228,10 @@ impl MultirotorBody {
                 RotorCommand::default()
             };
         }
-        let on_ground = self.model.step(
-            &mut self.state,
-            &apply,
-            &self.env,
-            dt_s,
-            core.nav.home_ned_m.z,
-        );
+        let ground = self.ground_down(core);
+        let on_ground = self.model.step(&mut self.state, &apply, &self.env, dt_s, ground);
         core.set_landed(on_ground);
+        self.ride_base(core, on_ground, ground);
         if core.mode == FlightMode::Takeoff {
             let target = core.nav.takeoff_target_ned_m;
             if (self.state.body.pos_ned_m.z - target.z).abs() < 0.3 {
@@ -163,6 +240,28 @@ impl MultirotorBody {
                 core.text(6, "Takeoff complete");
             }
         }
+    }
+}
+
+impl MultirotorBody {
+    /// While resting on a base's deck, moves with it: position and heading
+    /// follow the base, velocity is the base's.
+    fn ride_base(&mut self, core: &Core, on_ground: bool, ground: Real) {
+        let Some(b) = core.base.filter(|b| on_ground && (ground - b.deck_ned_m.z).abs() < 1e-9) else {
+            self.on_deck = None;
+            return;
+        };
+        let (offset, dyaw) = *self.on_deck.get_or_insert_with(|| {
+            let p = self.state.body.pos_ned_m;
+            let yaw = self.state.body.attitude().euler_angles().2;
+            (rot_z(p - b.deck_ned_m, -b.yaw_rad), yaw - b.yaw_rad)
+        });
+        let p = b.deck_ned_m + rot_z(offset, b.yaw_rad);
+        self.state.body.pos_ned_m = Vector3::new(p.x, p.y, b.deck_ned_m.z);
+        self.state
+            .body
+            .set_attitude(UnitQuaternion::from_euler_angles(0.0, 0.0, b.yaw_rad + dyaw));
+        self.state.body.set_vel_ned(b.vel_ned_mps);
     }
 }
 

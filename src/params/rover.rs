@@ -1,0 +1,175 @@
+//! The rover params file (`params/rover.toml`, `params/rover_skid.toml`).
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::config::{Checker, ConfigError};
+use crate::control::ground::GroundGains;
+use crate::math::{GRAVITY_MPS2, Real};
+use crate::model::ground::{RoverModel, Steering};
+
+/// Steering kinds as written in params.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SteeringKind {
+    /// Car-like front-wheel steering.
+    Ackermann,
+    /// Differential (skid) steering.
+    Skid,
+}
+
+/// A ground rover.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoverParams {
+    /// Always `"rover"`.
+    pub kind: String,
+    /// A short name.
+    pub name: String,
+    /// Chassis and drive.
+    pub chassis: Chassis,
+    /// Autopilot gains and limits.
+    #[serde(default)]
+    pub control: GroundGains,
+}
+
+/// Chassis, drive and steering figures.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Chassis {
+    /// Steering kind.
+    pub steering: SteeringKind,
+    /// Mass, kg.
+    pub mass_kg: Real,
+    /// Top speed on the flat, m/s.
+    pub speed_max_mps: Real,
+    /// Acceleration at full throttle from rest, m/s².
+    pub accel_max_mps2: Real,
+    /// Largest braking deceleration, m/s².
+    pub brake_max_mps2: Real,
+    /// Tyre friction coefficient μ.
+    pub friction_coeff: Real,
+    /// Rolling-resistance coefficient.
+    pub rolling_coeff: Real,
+    /// Wheelbase, m.
+    pub wheelbase_m: Real,
+    /// Track width, m.
+    pub track_m: Real,
+    /// Largest wheel angle, deg (Ackermann).
+    pub steer_max_deg: Real,
+    /// Yaw rate at full differential, deg/s (skid).
+    pub yaw_rate_max_degps: Real,
+    /// Steering lag, s.
+    pub steer_tau_s: Real,
+    /// Deck height above the ground, m.
+    pub deck_height_m: Real,
+    /// Deck radius, m.
+    pub deck_radius_m: Real,
+}
+
+impl RoverParams {
+    /// Range checks, naming the key of the first failure.
+    ///
+    /// # Errors
+    /// [`ConfigError::Invalid`] naming `file` and the key under `prefix`.
+    pub fn validate(&self, file: &Path, prefix: &str) -> Result<(), ConfigError> {
+        let join = |k: &str| {
+            if prefix.is_empty() {
+                k.to_string()
+            } else {
+                format!("{prefix}.{k}")
+            }
+        };
+        let c = Checker::new(file, join("chassis"));
+        let h = &self.chassis;
+        for (k, v) in [
+            ("mass_kg", h.mass_kg),
+            ("speed_max_mps", h.speed_max_mps),
+            ("accel_max_mps2", h.accel_max_mps2),
+            ("brake_max_mps2", h.brake_max_mps2),
+            ("friction_coeff", h.friction_coeff),
+            ("wheelbase_m", h.wheelbase_m),
+            ("track_m", h.track_m),
+            ("yaw_rate_max_degps", h.yaw_rate_max_degps),
+            ("steer_tau_s", h.steer_tau_s),
+            ("deck_radius_m", h.deck_radius_m),
+        ] {
+            c.positive(k, v)?;
+        }
+        c.non_negative("rolling_coeff", h.rolling_coeff)?;
+        c.non_negative("deck_height_m", h.deck_height_m)?;
+        c.within("steer_max_deg", h.steer_max_deg, 1.0, 60.0)?;
+        if h.accel_max_mps2 > h.friction_coeff * GRAVITY_MPS2 {
+            return Err(c.fail(
+                "accel_max_mps2",
+                format!(
+                    "expected at most the traction limit friction_coeff × g = {:.2} m/s²",
+                    h.friction_coeff * GRAVITY_MPS2
+                ),
+            ));
+        }
+        check_gains(file, &join("control"), &self.control)
+    }
+
+    /// The model these params describe.
+    pub fn model(&self) -> RoverModel {
+        let h = &self.chassis;
+        RoverModel {
+            steering: match h.steering {
+                SteeringKind::Ackermann => Steering::Ackermann,
+                SteeringKind::Skid => Steering::Skid,
+            },
+            mass_kg: h.mass_kg,
+            speed_max_mps: h.speed_max_mps,
+            accel_max_mps2: h.accel_max_mps2,
+            brake_max_mps2: h.brake_max_mps2,
+            friction_coeff: h.friction_coeff,
+            rolling_coeff: h.rolling_coeff,
+            wheelbase_m: h.wheelbase_m,
+            track_m: h.track_m,
+            steer_max_rad: h.steer_max_deg.to_radians(),
+            yaw_rate_max_radps: h.yaw_rate_max_degps.to_radians(),
+            steer_tau_s: h.steer_tau_s,
+            deck_height_m: h.deck_height_m,
+            deck_radius_m: h.deck_radius_m,
+            gravity_mps2: GRAVITY_MPS2,
+        }
+    }
+}
+
+/// Checks a `[control]` table of ground gains.
+///
+/// # Errors
+/// [`ConfigError::Invalid`] naming the key.
+pub fn check_gains(file: &Path, prefix: &str, g: &GroundGains) -> Result<(), ConfigError> {
+    let c = Checker::new(file, prefix.to_string());
+    for (k, v) in [
+        ("rate_hz", g.rate_hz),
+        ("cruise_speed_mps", g.cruise_speed_mps),
+        ("speed_max_mps", g.speed_max_mps),
+        ("decel_plan_mps2", g.decel_plan_mps2),
+        ("speed_p", g.speed_p),
+        ("heading_p", g.heading_p),
+        ("yaw_rate_max_degps", g.yaw_rate_max_degps),
+        ("yaw_rate_p", g.yaw_rate_p),
+        ("lookahead_m", g.lookahead_m),
+        ("accept_radius_m", g.accept_radius_m),
+        ("corner_error_m", g.corner_error_m),
+        ("station_p", g.station_p),
+    ] {
+        c.positive(k, v)?;
+    }
+    for (k, v) in [
+        ("speed_i", g.speed_i),
+        ("yaw_rate_i", g.yaw_rate_i),
+        ("lookahead_time_s", g.lookahead_time_s),
+        ("station_i", g.station_i),
+    ] {
+        c.non_negative(k, v)?;
+    }
+    if g.cruise_speed_mps > g.speed_max_mps {
+        return Err(c.fail("cruise_speed_mps", "expected at most speed_max_mps"));
+    }
+    Ok(())
+}

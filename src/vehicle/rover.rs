@@ -1,0 +1,274 @@
+//! The rover body of an agent, and the mode logic that ground and surface
+//! vehicles share: how the flavor-neutral mode becomes a guidance target.
+
+use crate::control::ground::{Demand, GroundGains, GroundTarget, Guidance, PlanarMeas, Route};
+use crate::control::pid::{Pid, PidGains};
+use crate::math::{Real, UnitQuaternion, Vector3};
+use crate::model::ground::{GroundSurface, RoverCommand, RoverInput, RoverModel, RoverState, Steering};
+use crate::params::RoverParams;
+use crate::vehicle::FlightMode;
+use crate::vehicle::agent::Core;
+
+/// Where a ground or surface vehicle is going: the goal of the current
+/// position target and where its leg started.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LegMemory {
+    /// The current goal, NED m (None: no position goal).
+    pub goal: Option<Vector3>,
+    /// Where the leg to the goal started, NED m.
+    pub origin: Vector3,
+    /// The goal was reached (then the vehicle stops or keeps station).
+    pub arrived: bool,
+}
+
+/// The guidance target of a ground or surface vehicle in the current mode.
+/// `station` says what holding means: keep station (boat) or stop (rover).
+pub(crate) fn mode_target(
+    core: &Core,
+    pos: Vector3,
+    leg: &mut LegMemory,
+    route: &mut Option<Route>,
+    gains: &GroundGains,
+    station: bool,
+) -> GroundTarget {
+    if !core.armed {
+        leg.goal = None;
+        return GroundTarget::Stop;
+    }
+    let nav = core.nav;
+    let speed = nav.cruise_speed_mps.unwrap_or(gains.cruise_speed_mps);
+    let goal = match core.mode {
+        FlightMode::Guided => {
+            let sp = nav.setpoint;
+            if sp.vel_ned_mps[0].is_some() || sp.vel_ned_mps[1].is_some() {
+                leg.goal = None;
+                return GroundTarget::Velocity {
+                    vel_ned_mps: Vector3::new(
+                        sp.vel_ned_mps[0].unwrap_or(0.0),
+                        sp.vel_ned_mps[1].unwrap_or(0.0),
+                        0.0,
+                    ),
+                };
+            }
+            match (sp.pos_ned_m[0], sp.pos_ned_m[1]) {
+                (Some(n), Some(e)) => Some(Vector3::new(n, e, pos.z)),
+                _ => None,
+            }
+        }
+        FlightMode::ReturnToLaunch => Some(Vector3::new(nav.home_ned_m.x, nav.home_ned_m.y, pos.z)),
+        FlightMode::Mission => {
+            if let Some(r) = route {
+                leg.goal = None;
+                return r.target(&pos, speed, gains.accept_radius_m);
+            }
+            None
+        }
+        _ => Some(Vector3::new(nav.hold_pos_ned_m.x, nav.hold_pos_ned_m.y, pos.z)),
+    };
+    let Some(goal) = goal else {
+        leg.goal = None;
+        return GroundTarget::Stop;
+    };
+    if leg.goal.is_none_or(|g| (g - goal).xy().norm() > 1e-6) {
+        leg.goal = Some(goal);
+        leg.origin = pos;
+        leg.arrived = (goal - pos).xy().norm() < gains.accept_radius_m;
+    }
+    if !leg.arrived && (goal - pos).xy().norm() < gains.accept_radius_m {
+        leg.arrived = true;
+    }
+    if leg.arrived {
+        if station {
+            GroundTarget::Station { pos_ned_m: goal }
+        } else {
+            GroundTarget::Stop
+        }
+    } else {
+        GroundTarget::Leg {
+            from: leg.origin,
+            to: goal,
+            next: None,
+            speed_mps: speed,
+        }
+    }
+}
+
+/// A rover's model, state and autopilot.
+#[derive(Debug, Clone)]
+pub struct RoverBody {
+    /// The chassis.
+    pub model: RoverModel,
+    /// The integrated state.
+    pub state: RoverState,
+    /// Waypoint guidance.
+    pub guidance: Guidance,
+    /// The gains.
+    pub gains: GroundGains,
+    speed_pid: Pid,
+    yaw_pid: Pid,
+    /// The command computed at the last controller tick, applied from the
+    /// next physics tick on.
+    pub held_cmd: RoverCommand,
+    /// The ground under the rover.
+    pub ground: GroundSurface,
+    /// A waypoint route flown in Mission mode (None: Mission is refused).
+    pub route: Option<Route>,
+    /// The latest guidance demand (for logs and tests).
+    pub demand: Demand,
+    leg: LegMemory,
+}
+
+impl RoverBody {
+    pub(crate) fn new(p: &RoverParams) -> Self {
+        let model = p.model();
+        let g = p.control;
+        let turns = model.steering == Steering::Skid;
+        let cap = match model.steering {
+            Steering::Skid => model.yaw_rate_max_radps,
+            Steering::Ackermann => {
+                g.cruise_speed_mps / model.min_turn_radius_m().max(1e-3)
+            }
+        };
+        Self {
+            guidance: Guidance::new(g, cap, model.min_turn_radius_m(), turns),
+            gains: g,
+            speed_pid: Pid::new(PidGains {
+                kp: g.speed_p,
+                ki: g.speed_i,
+                kd: 0.0,
+                i_limit: 0.3 * model.accel_max_mps2,
+                out_limit: Real::INFINITY,
+            }),
+            yaw_pid: Pid::new(PidGains {
+                kp: g.yaw_rate_p,
+                ki: g.yaw_rate_i,
+                kd: 0.0,
+                i_limit: 0.3,
+                out_limit: 1.0,
+            }),
+            model,
+            state: RoverState::default(),
+            held_cmd: RoverCommand::default(),
+            ground: GroundSurface::default(),
+            route: None,
+            demand: Demand::default(),
+            leg: LegMemory::default(),
+        }
+    }
+
+    /// Puts the rover at `pos_ned_m` (on the ground) with heading `yaw_rad`, at rest.
+    pub fn place(&mut self, pos_ned_m: Vector3, yaw_rad: Real) {
+        self.state = RoverState {
+            pos_ned_m,
+            yaw_rad,
+            ..RoverState::default()
+        };
+        self.ground.down_m = 0.0;
+        self.model.follow_surface(&mut self.state, &self.ground);
+        self.held_cmd = RoverCommand::default();
+        self.speed_pid.reset();
+        self.yaw_pid.reset();
+        self.guidance.reset();
+    }
+
+    /// The measurement the guidance sees.
+    pub fn meas(&self) -> PlanarMeas {
+        PlanarMeas {
+            pos_ned_m: self.state.pos_ned_m,
+            vel_ned_mps: self.state.vel_ned_mps(),
+            yaw_rad: self.state.yaw_rad,
+        }
+    }
+
+    /// Attitude body → NED.
+    pub fn attitude(&self) -> UnitQuaternion {
+        self.state.attitude()
+    }
+
+    /// Body rates FRD (flat ground: yaw rate only), rad/s.
+    pub fn rates_frd_radps(&self) -> Vector3 {
+        Vector3::new(
+            0.0,
+            0.0,
+            self.model
+                .yaw_rate_radps(self.state.steer, self.state.speed_mps),
+        )
+    }
+
+    /// Throttle, 0..1 (magnitude of the drive command).
+    pub fn throttle(&self) -> Real {
+        self.held_cmd.throttle.abs().min(1.0)
+    }
+
+    /// The inner loops: speed → throttle, yaw rate → steering.
+    pub fn inner(&mut self, d: &Demand, dt_s: Real) -> RoverCommand {
+        let m = &self.model;
+        let g = m.gravity_mps2;
+        let u = self.state.speed_mps;
+        let full = m.accel_max_mps2 + m.rolling_coeff * g;
+        let ff = m.rolling_coeff * g * d.speed_mps.signum() * (d.speed_mps.abs() > 0.01) as u8 as Real
+            + m.drag_coeff_per_m() * d.speed_mps * d.speed_mps.abs();
+        let accel = self.speed_pid.update(d.speed_mps, u, ff, dt_s);
+        let throttle = if d.speed_mps.abs() < 0.01 && u.abs() < 0.05 {
+            self.speed_pid.reset();
+            0.0
+        } else if accel * u < 0.0 {
+            accel / m.brake_max_mps2
+        } else {
+            accel / full
+        }
+        .clamp(-1.0, 1.0);
+        let r_meas = m.yaw_rate_radps(self.state.steer, u);
+        let steer_ff = match m.steering {
+            Steering::Skid => d.yaw_rate_radps / m.yaw_rate_max_radps,
+            Steering::Ackermann => {
+                let v = u.abs().max(0.3).copysign(if u.abs() < 0.3 { 1.0 } else { u });
+                (d.yaw_rate_radps * m.wheelbase_m / v).atan() / m.steer_max_rad
+            }
+        };
+        let steering = self.yaw_pid.update(d.yaw_rate_radps, r_meas, steer_ff, dt_s);
+        RoverCommand {
+            throttle,
+            steering: steering.clamp(-1.0, 1.0),
+        }
+    }
+
+    pub(crate) fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
+        let every = ((1.0 / (self.gains.rate_hz * dt_s)).round() as u64).max(1);
+        let apply = self.held_cmd;
+        if tick % every == 0 {
+            let target = mode_target(
+                core,
+                self.state.pos_ned_m,
+                &mut self.leg,
+                &mut self.route,
+                &self.gains,
+                false,
+            );
+            let ctrl_dt = every as Real * dt_s;
+            self.held_cmd = if core.armed {
+                self.demand = self.guidance.update(&self.meas(), &target, ctrl_dt);
+                self.inner(&self.demand.clone(), ctrl_dt)
+            } else {
+                self.speed_pid.reset();
+                self.yaw_pid.reset();
+                self.demand = Demand::default();
+                // Disarmed: brakes on (a parked rover does not roll).
+                let u = self.state.speed_mps;
+                RoverCommand {
+                    throttle: if u.abs() > 0.01 { -u.signum() } else { 0.0 },
+                    steering: 0.0,
+                }
+            };
+        }
+        self.model.step(
+            &mut self.state,
+            &RoverInput {
+                cmd: apply,
+                ground: self.ground,
+            },
+            dt_s,
+        );
+        core.set_landed(true);
+    }
+}
