@@ -137,7 +137,9 @@ impl RoverBody {
                 ki: g.speed_i,
                 kd: 0.0,
                 i_limit: 0.3 * model.accel_max_mps2,
-                out_limit: Real::INFINITY,
+                // The drive's limit: the integrator stops while saturated.
+                out_limit: (model.accel_max_mps2 + model.rolling_coeff * model.gravity_mps2)
+                    .max(model.brake_max_mps2),
             }),
             yaw_pid: Pid::new(PidGains {
                 kp: g.yaw_rate_p,

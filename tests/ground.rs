@@ -1,0 +1,331 @@
+//! Ground and surface vehicles (issue 5): rover speed, turning and skid
+//! yaw rate, boat surge equilibrium and drift, waypoint squares, and a
+//! multirotor returning to a moving rover base.
+
+use mavswarm::control::ground::{Route, distance_to_segment};
+use mavswarm::math::Vector3;
+use mavswarm::model::ground::{GroundSurface, RoverCommand, RoverInput, RoverState};
+use mavswarm::model::surface::{BoatInput, BoatState, ThrusterCommand, WaterEnv};
+use mavswarm::params::{self, VehicleParams};
+use mavswarm::scenario::Scenario;
+use mavswarm::vehicle::{Command, FlightMode, LandedState, Outcome, Setpoint};
+use mavswarm::world::World;
+
+fn world_of(fleet: &[&str]) -> World {
+    let args: Vec<String> = fleet.iter().map(|s| (*s).to_string()).collect();
+    Scenario::from_fleet_args(&args, std::path::Path::new("."))
+        .expect("built-in fleet")
+        .build_world()
+}
+
+fn run_for(world: &mut World, seconds: f64) {
+    for _ in 0..(seconds / world.dt_s()).round() as usize {
+        world.step();
+    }
+}
+
+fn rover_params(name: &str) -> mavswarm::params::RoverParams {
+    match params::load(name, std::path::Path::new(".")).expect("built-in") {
+        VehicleParams::Rover(p) => *p,
+        _ => panic!("{name} is not a rover"),
+    }
+}
+
+fn boat_params() -> mavswarm::params::BoatParams {
+    match params::load("boat", std::path::Path::new(".")).expect("built-in") {
+        VehicleParams::Boat(p) => *p,
+        _ => panic!("boat is not a boat"),
+    }
+}
+
+#[test]
+fn rover_speed_step_reaches_90_percent_in_the_acceleration_limited_time() {
+    let p = rover_params("rover");
+    let mut w = world_of(&["rover:1"]);
+    let a = &mut w.agents[0];
+    assert_eq!(a.command(Command::Arm), Outcome::Accepted);
+    let v_t = 5.0;
+    a.command(Command::Setpoint(Setpoint {
+        vel_ned_mps: [Some(v_t), Some(0.0), None],
+        ..Setpoint::default()
+    }));
+    assert_eq!(a.command(Command::SetMode(FlightMode::Guided)), Outcome::Accepted);
+    let dt = w.dt_s();
+    let mut t90 = None;
+    for k in 0..(3.0 / dt) as usize {
+        if k % 25 == 0 {
+            w.agents[0].command(Command::Setpoint(Setpoint {
+                vel_ned_mps: [Some(v_t), Some(0.0), None],
+                ..Setpoint::default()
+            }));
+        }
+        w.step();
+        if t90.is_none() && w.agents[0].vel_ned_mps().x >= 0.9 * v_t {
+            t90 = Some(w.time_s());
+        }
+    }
+    let t90 = t90.expect("reached 90 %");
+    // u̇ = a_max (1 − u²/v_max²) at full throttle ⇒ t = (v_max/a_max) atanh(u/v_max).
+    let (vm, am) = (p.chassis.speed_max_mps, p.chassis.accel_max_mps2);
+    let implied = vm / am * (0.9 * v_t / vm).atanh();
+    println!("rover speed step: t90 {t90:.3} s, acceleration-limited {implied:.3} s");
+    assert!(
+        t90 >= implied - 2.0 * dt && t90 <= implied * 1.10 + 0.04,
+        "t90 {t90:.3} s vs implied {implied:.3} s (tolerance −2 ticks / +10 % + 2 controller ticks)"
+    );
+    let v_end = w.agents[0].vel_ned_mps().x;
+    assert!((v_end - v_t).abs() < 0.1, "settled speed {v_end}");
+}
+
+#[test]
+fn ackermann_radius_at_full_lock_is_wheelbase_over_tan_delta() {
+    let p = rover_params("rover");
+    let m = p.model();
+    let mut s = RoverState {
+        speed_mps: 1.0,
+        steer: 1.0,
+        ..RoverState::default()
+    };
+    let dt = 0.004;
+    let mut pts = Vec::new();
+    let input = RoverInput {
+        cmd: RoverCommand {
+            throttle: (m.rolling_coeff * m.gravity_mps2 + m.drag_coeff_per_m())
+                / (m.accel_max_mps2 + m.rolling_coeff * m.gravity_mps2),
+            steering: 1.0,
+        },
+        ground: GroundSurface::default(),
+    };
+    for _ in 0..(10.0 / dt) as usize {
+        m.step(&mut s, &input, dt);
+        pts.push(s.pos_ned_m);
+    }
+    // Diameter: the largest distance between two points of the closed circle.
+    let mut diam: f64 = 0.0;
+    for (i, a) in pts.iter().enumerate().step_by(5) {
+        for b in pts[i..].iter().step_by(5) {
+            diam = diam.max((a - b).xy().norm());
+        }
+    }
+    let radius = 0.5 * diam;
+    let expect = p.chassis.wheelbase_m / p.chassis.steer_max_deg.to_radians().tan();
+    println!("ackermann full-lock radius {radius:.4} m, L/tan δ {expect:.4} m");
+    assert!(
+        (radius - expect).abs() / expect < 0.02,
+        "radius {radius:.4} m vs {expect:.4} m (2 %)"
+    );
+}
+
+#[test]
+fn skid_steer_yaw_rate_at_full_differential_matches_params() {
+    let p = rover_params("rover_skid");
+    let m = p.model();
+    let mut s = RoverState::default();
+    let input = RoverInput {
+        cmd: RoverCommand::from_tracks(1.0, -1.0),
+        ground: GroundSurface::default(),
+    };
+    for _ in 0..500 {
+        m.step(&mut s, &input, 0.004);
+    }
+    let r = m.yaw_rate_radps(s.steer, s.speed_mps);
+    let expect = p.chassis.yaw_rate_max_degps.to_radians();
+    println!(
+        "skid yaw rate at full differential {:.2} deg/s, params {:.2} deg/s",
+        r.to_degrees(),
+        expect.to_degrees()
+    );
+    assert!((r - expect).abs() / expect < 0.01, "{r} vs {expect}");
+    assert!(s.speed_mps.abs() < 1e-9, "turning on the spot, speed {}", s.speed_mps);
+}
+
+#[test]
+fn boat_steady_surge_equals_damping_equilibrium() {
+    let m = boat_params().model();
+    for n in [40.0, 70.0, 103.9] {
+        let mut s = BoatState::default();
+        let input = BoatInput {
+            cmd: ThrusterCommand([n, n]),
+            water: WaterEnv::default(),
+        };
+        for _ in 0..(60.0 / 0.004) as usize {
+            m.step(&mut s, &input, 0.004);
+        }
+        let x = 2.0 * m.thrust_n(n);
+        let expect = m.steady_surge_mps(x);
+        println!(
+            "boat surge at n {n} rad/s (X {x:.1} N): {:.4} m/s, equilibrium {expect:.4} m/s",
+            s.nu_rel.x
+        );
+        assert!((s.nu_rel.x - expect).abs() / expect < 0.01);
+        assert!(s.nu_rel.y.abs() < 1e-6 && s.nu_rel.z.abs() < 1e-6);
+    }
+}
+
+#[test]
+fn boat_with_thrusters_off_drifts_with_the_current() {
+    let mut w = world_of(&["boat:1"]);
+    let current = Vector3::new(0.3, -0.4, 0.0);
+    w.agents[0].boat_mut().expect("boat").water.current_ned_mps = current;
+    let p0 = w.agents[0].pos_ned_m();
+    run_for(&mut w, 20.0);
+    let drift = (w.agents[0].pos_ned_m() - p0) / 20.0;
+    println!(
+        "drift {:.4} {:.4} m/s, current {:.4} {:.4} m/s",
+        drift.x, drift.y, current.x, current.y
+    );
+    assert!((drift - current).norm() < 1e-6, "drift {drift} vs {current}");
+}
+
+fn square_cross_track(fleet: &str, side_m: f64, current: Option<Vector3>) -> f64 {
+    let mut w = world_of(&[fleet]);
+    let wps = vec![
+        Vector3::new(side_m, 0.0, 0.0),
+        Vector3::new(side_m, side_m, 0.0),
+        Vector3::new(0.0, side_m, 0.0),
+        Vector3::new(0.0, 0.0, 0.0),
+    ];
+    let a = &mut w.agents[0];
+    let start = a.pos_ned_m();
+    let route = Route::new(start, wps.clone(), false);
+    if let Some(r) = a.rover_mut() {
+        r.route = Some(route);
+    } else if let Some(b) = a.boat_mut() {
+        b.route = Some(route);
+        if let Some(c) = current {
+            b.water.current_ned_mps = c;
+        }
+    }
+    assert_eq!(a.command(Command::Arm), Outcome::Accepted);
+    assert_eq!(a.command(Command::SetMode(FlightMode::Mission)), Outcome::Accepted);
+    let mut legs = vec![start];
+    legs.extend(wps.iter().copied());
+    let mut worst: f64 = 0.0;
+    let dt = w.dt_s();
+    for _ in 0..(4.0 * side_m / 1.0 / dt) as usize {
+        w.step();
+        let p = w.agents[0].pos_ned_m();
+        let d = legs
+            .windows(2)
+            .map(|s| distance_to_segment(&s[0], &s[1], &p))
+            .fold(f64::INFINITY, f64::min);
+        worst = worst.max(d);
+    }
+    let end = w.agents[0].pos_ned_m();
+    assert!(end.xy().norm() < 2.5, "{fleet} ended at {end}, not back at the start");
+    worst
+}
+
+#[test]
+fn rover_follows_a_square_within_1_m() {
+    for fleet in ["rover:1", "rover_skid:1"] {
+        let e = square_cross_track(fleet, 30.0, None);
+        println!("{fleet} square 30 m: max cross-track {e:.3} m");
+        assert!(e < 1.0, "{fleet} cross-track {e:.3} m (limit 1 m)");
+    }
+}
+
+#[test]
+fn boat_follows_a_square_within_3_m() {
+    let e = square_cross_track("boat:1", 50.0, None);
+    println!("boat square 50 m: max cross-track {e:.3} m");
+    assert!(e < 3.0, "boat cross-track {e:.3} m (limit 3 m)");
+}
+
+#[test]
+fn boat_keeps_station_against_current() {
+    let mut w = world_of(&["boat:1"]);
+    w.agents[0].boat_mut().expect("boat").water.current_ned_mps = Vector3::new(0.5, 0.0, 0.0);
+    assert_eq!(w.agents[0].command(Command::Arm), Outcome::Accepted);
+    assert_eq!(w.agents[0].command(Command::SetMode(FlightMode::Hold)), Outcome::Accepted);
+    run_for(&mut w, 120.0);
+    let mut worst: f64 = 0.0;
+    for _ in 0..(60.0 / w.dt_s()) as usize {
+        w.step();
+        worst = worst.max(w.agents[0].pos_ned_m().xy().norm());
+    }
+    println!("boat station keeping in 0.5 m/s current: max error {worst:.3} m");
+    assert!(worst < 3.0, "station error {worst:.3} m");
+}
+
+#[test]
+fn ground_vehicles_refuse_takeoff_and_land_and_stay_on_ground() {
+    let mut w = world_of(&["rover:1", "boat:1"]);
+    for a in &mut w.agents {
+        assert!(!a.kind().is_aircraft());
+        assert_eq!(a.command(Command::Arm), Outcome::Accepted);
+        assert_eq!(a.command(Command::Takeoff { alt_rel_m: Some(5.0) }), Outcome::Denied);
+        assert_eq!(a.command(Command::Land), Outcome::Denied);
+        assert_eq!(a.command(Command::ReturnToLaunch), Outcome::Accepted);
+        assert_eq!(a.landed_state(), LandedState::OnGround);
+    }
+    run_for(&mut w, 15.0);
+    for a in &w.agents {
+        assert!(a.armed(), "{} auto-disarmed", a.name());
+    }
+}
+
+#[test]
+fn reposition_drives_there_and_stops() {
+    let mut w = world_of(&["rover:1"]);
+    let a = &mut w.agents[0];
+    a.command(Command::Arm);
+    let goal = Vector3::new(20.0, -10.0, 0.0);
+    assert_eq!(
+        a.command(Command::Reposition {
+            pos_ned_m: goal,
+            yaw_rad: None
+        }),
+        Outcome::Accepted
+    );
+    run_for(&mut w, 20.0);
+    let a = &w.agents[0];
+    assert!((a.pos_ned_m() - goal).xy().norm() < 1.5, "at {}", a.pos_ned_m());
+    assert!(a.vel_ned_mps().norm() < 0.05, "still moving {}", a.vel_ned_mps());
+}
+
+#[test]
+fn quad_returns_to_a_moving_rover_lands_on_it_and_rides_along() {
+    let mut s = Scenario::from_fleet_args(
+        &["rover:1".to_string(), "quad:1".to_string()],
+        std::path::Path::new("."),
+    )
+    .expect("fleet");
+    s.vehicles[1].agent.base_index = Some(0);
+    s.vehicles[1].agent.spawn_ned_m = Vector3::new(0.0, 5.0, -8.0);
+    let mut w = s.build_world();
+    assert_eq!(w.agents[1].base_index(), Some(0));
+    // The rover drives north at 2 m/s.
+    w.agents[0].command(Command::Arm);
+    w.agents[0].command(Command::ChangeSpeed { speed_mps: Some(2.0) });
+    w.agents[0].command(Command::Reposition {
+        pos_ned_m: Vector3::new(300.0, 0.0, 0.0),
+        yaw_rad: None,
+    });
+    run_for(&mut w, 5.0);
+    assert_eq!(w.agents[1].command(Command::ReturnToLaunch), Outcome::Accepted);
+    let mut landed_at = None;
+    for _ in 0..(60.0 / w.dt_s()) as usize {
+        w.step();
+        if w.agents[1].landed_state() == LandedState::OnGround {
+            landed_at = Some(w.time_s());
+            break;
+        }
+    }
+    let t = landed_at.expect("the quad landed");
+    let (r, q) = (w.agents[0].pos_ned_m(), w.agents[1].pos_ned_m());
+    let deck = r.z - 0.3;
+    println!("quad landed on the rover at t {t:.1} s, offset {:.3} m", (q - r).xy().norm());
+    assert!((q - r).xy().norm() < 0.6, "landed {:.2} m from the rover", (q - r).xy().norm());
+    assert!((q.z - deck).abs() < 0.02, "on the deck: z {} vs {deck}", q.z);
+    let off0 = q - r;
+    run_for(&mut w, 10.0);
+    let (r2, q2) = (w.agents[0].pos_ned_m(), w.agents[1].pos_ned_m());
+    assert!((r2 - r).norm() > 15.0, "the rover moved on");
+    assert!(((q2 - r2) - off0).norm() < 0.05, "carried along: offset changed by {}", ((q2 - r2) - off0).norm());
+    // And it can take off from the deck again.
+    w.agents[1].command(Command::Arm);
+    assert_eq!(w.agents[1].command(Command::Takeoff { alt_rel_m: Some(4.0) }), Outcome::Accepted);
+    run_for(&mut w, 6.0);
+    assert!(w.agents[1].pos_ned_m().z < -3.0, "took off: z {}", w.agents[1].pos_ned_m().z);
+}
