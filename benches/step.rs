@@ -1,1 +1,2 @@
+//! Step benchmark (placeholder until the criterion benchmark lands).
 fn main() {}

@@ -49,7 +49,10 @@ fn rover_speed_step_reaches_90_percent_in_the_acceleration_limited_time() {
         vel_ned_mps: [Some(v_t), Some(0.0), None],
         ..Setpoint::default()
     }));
-    assert_eq!(a.command(Command::SetMode(FlightMode::Guided)), Outcome::Accepted);
+    assert_eq!(
+        a.command(Command::SetMode(FlightMode::Guided)),
+        Outcome::Accepted
+    );
     let dt = w.dt_s();
     let mut t90 = None;
     for k in 0..(3.0 / dt) as usize {
@@ -136,7 +139,11 @@ fn skid_steer_yaw_rate_at_full_differential_matches_params() {
         expect.to_degrees()
     );
     assert!((r - expect).abs() / expect < 0.01, "{r} vs {expect}");
-    assert!(s.speed_mps.abs() < 1e-9, "turning on the spot, speed {}", s.speed_mps);
+    assert!(
+        s.speed_mps.abs() < 1e-9,
+        "turning on the spot, speed {}",
+        s.speed_mps
+    );
 }
 
 #[test]
@@ -174,7 +181,10 @@ fn boat_with_thrusters_off_drifts_with_the_current() {
         "drift {:.4} {:.4} m/s, current {:.4} {:.4} m/s",
         drift.x, drift.y, current.x, current.y
     );
-    assert!((drift - current).norm() < 1e-6, "drift {drift} vs {current}");
+    assert!(
+        (drift - current).norm() < 1e-6,
+        "drift {drift} vs {current}"
+    );
 }
 
 fn square_cross_track(fleet: &str, side_m: f64, current: Option<Vector3>) -> f64 {
@@ -197,7 +207,10 @@ fn square_cross_track(fleet: &str, side_m: f64, current: Option<Vector3>) -> f64
         }
     }
     assert_eq!(a.command(Command::Arm), Outcome::Accepted);
-    assert_eq!(a.command(Command::SetMode(FlightMode::Mission)), Outcome::Accepted);
+    assert_eq!(
+        a.command(Command::SetMode(FlightMode::Mission)),
+        Outcome::Accepted
+    );
     let mut legs = vec![start];
     legs.extend(wps.iter().copied());
     let mut worst: f64 = 0.0;
@@ -212,7 +225,10 @@ fn square_cross_track(fleet: &str, side_m: f64, current: Option<Vector3>) -> f64
         worst = worst.max(d);
     }
     let end = w.agents[0].pos_ned_m();
-    assert!(end.xy().norm() < 2.5, "{fleet} ended at {end}, not back at the start");
+    assert!(
+        end.xy().norm() < 2.5,
+        "{fleet} ended at {end}, not back at the start"
+    );
     worst
 }
 
@@ -237,7 +253,10 @@ fn boat_keeps_station_against_current() {
     let mut w = world_of(&["boat:1"]);
     w.agents[0].boat_mut().expect("boat").water.current_ned_mps = Vector3::new(0.5, 0.0, 0.0);
     assert_eq!(w.agents[0].command(Command::Arm), Outcome::Accepted);
-    assert_eq!(w.agents[0].command(Command::SetMode(FlightMode::Hold)), Outcome::Accepted);
+    assert_eq!(
+        w.agents[0].command(Command::SetMode(FlightMode::Hold)),
+        Outcome::Accepted
+    );
     run_for(&mut w, 120.0);
     let mut worst: f64 = 0.0;
     for _ in 0..(60.0 / w.dt_s()) as usize {
@@ -254,7 +273,12 @@ fn ground_vehicles_refuse_takeoff_and_land_and_stay_on_ground() {
     for a in &mut w.agents {
         assert!(!a.kind().is_aircraft());
         assert_eq!(a.command(Command::Arm), Outcome::Accepted);
-        assert_eq!(a.command(Command::Takeoff { alt_rel_m: Some(5.0) }), Outcome::Denied);
+        assert_eq!(
+            a.command(Command::Takeoff {
+                alt_rel_m: Some(5.0)
+            }),
+            Outcome::Denied
+        );
         assert_eq!(a.command(Command::Land), Outcome::Denied);
         assert_eq!(a.command(Command::ReturnToLaunch), Outcome::Accepted);
         assert_eq!(a.landed_state(), LandedState::OnGround);
@@ -280,8 +304,16 @@ fn reposition_drives_there_and_stops() {
     );
     run_for(&mut w, 20.0);
     let a = &w.agents[0];
-    assert!((a.pos_ned_m() - goal).xy().norm() < 1.5, "at {}", a.pos_ned_m());
-    assert!(a.vel_ned_mps().norm() < 0.05, "still moving {}", a.vel_ned_mps());
+    assert!(
+        (a.pos_ned_m() - goal).xy().norm() < 1.5,
+        "at {}",
+        a.pos_ned_m()
+    );
+    assert!(
+        a.vel_ned_mps().norm() < 0.05,
+        "still moving {}",
+        a.vel_ned_mps()
+    );
 }
 
 #[test]
@@ -297,13 +329,18 @@ fn quad_returns_to_a_moving_rover_lands_on_it_and_rides_along() {
     assert_eq!(w.agents[1].base_index(), Some(0));
     // The rover drives north at 2 m/s.
     w.agents[0].command(Command::Arm);
-    w.agents[0].command(Command::ChangeSpeed { speed_mps: Some(2.0) });
+    w.agents[0].command(Command::ChangeSpeed {
+        speed_mps: Some(2.0),
+    });
     w.agents[0].command(Command::Reposition {
         pos_ned_m: Vector3::new(300.0, 0.0, 0.0),
         yaw_rad: None,
     });
     run_for(&mut w, 5.0);
-    assert_eq!(w.agents[1].command(Command::ReturnToLaunch), Outcome::Accepted);
+    assert_eq!(
+        w.agents[1].command(Command::ReturnToLaunch),
+        Outcome::Accepted
+    );
     let mut landed_at = None;
     for _ in 0..(60.0 / w.dt_s()) as usize {
         w.step();
@@ -315,17 +352,41 @@ fn quad_returns_to_a_moving_rover_lands_on_it_and_rides_along() {
     let t = landed_at.expect("the quad landed");
     let (r, q) = (w.agents[0].pos_ned_m(), w.agents[1].pos_ned_m());
     let deck = r.z - 0.3;
-    println!("quad landed on the rover at t {t:.1} s, offset {:.3} m", (q - r).xy().norm());
-    assert!((q - r).xy().norm() < 0.6, "landed {:.2} m from the rover", (q - r).xy().norm());
-    assert!((q.z - deck).abs() < 0.02, "on the deck: z {} vs {deck}", q.z);
+    println!(
+        "quad landed on the rover at t {t:.1} s, offset {:.3} m",
+        (q - r).xy().norm()
+    );
+    assert!(
+        (q - r).xy().norm() < 0.6,
+        "landed {:.2} m from the rover",
+        (q - r).xy().norm()
+    );
+    assert!(
+        (q.z - deck).abs() < 0.02,
+        "on the deck: z {} vs {deck}",
+        q.z
+    );
     let off0 = q - r;
     run_for(&mut w, 10.0);
     let (r2, q2) = (w.agents[0].pos_ned_m(), w.agents[1].pos_ned_m());
     assert!((r2 - r).norm() > 15.0, "the rover moved on");
-    assert!(((q2 - r2) - off0).norm() < 0.05, "carried along: offset changed by {}", ((q2 - r2) - off0).norm());
+    assert!(
+        ((q2 - r2) - off0).norm() < 0.05,
+        "carried along: offset changed by {}",
+        ((q2 - r2) - off0).norm()
+    );
     // And it can take off from the deck again.
     w.agents[1].command(Command::Arm);
-    assert_eq!(w.agents[1].command(Command::Takeoff { alt_rel_m: Some(4.0) }), Outcome::Accepted);
+    assert_eq!(
+        w.agents[1].command(Command::Takeoff {
+            alt_rel_m: Some(4.0)
+        }),
+        Outcome::Accepted
+    );
     run_for(&mut w, 6.0);
-    assert!(w.agents[1].pos_ned_m().z < -3.0, "took off: z {}", w.agents[1].pos_ned_m().z);
+    assert!(
+        w.agents[1].pos_ned_m().z < -3.0,
+        "took off: z {}",
+        w.agents[1].pos_ned_m().z
+    );
 }

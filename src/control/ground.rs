@@ -305,8 +305,13 @@ impl Guidance {
                     Some(n) => self.corner_speed(&from, &to, &n),
                     None => 0.0,
                 };
-                let remaining = (dist - if next.is_some() { g.accept_radius_m } else { 0.0 })
-                    .max(0.0);
+                let remaining = (dist
+                    - if next.is_some() {
+                        g.accept_radius_m
+                    } else {
+                        0.0
+                    })
+                .max(0.0);
                 let v_plan = (v_end * v_end + 2.0 * g.decel_plan_mps2 * remaining).sqrt();
                 let speed = speed_cmd.min(v_plan) * self.heading_factor(m, hdg);
                 Demand {
@@ -349,7 +354,12 @@ impl Route {
     }
 
     /// The target at `pos`, advancing past reached waypoints.
-    pub fn target(&mut self, pos: &Vector3, speed_mps: Real, accept_radius_m: Real) -> GroundTarget {
+    pub fn target(
+        &mut self,
+        pos: &Vector3,
+        speed_mps: Real,
+        accept_radius_m: Real,
+    ) -> GroundTarget {
         let n = self.waypoints.len();
         if n == 0 {
             return GroundTarget::Stop;

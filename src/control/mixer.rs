@@ -87,8 +87,8 @@ impl Mixer {
 
     fn apply(&self, w: Vector4<Real>) -> [Real; MAX_ROTORS] {
         let mut t = [0.0; MAX_ROTORS];
-        for i in 0..self.n {
-            t[i] = (0..4).map(|j| self.pinv[i][j] * w[j]).sum();
+        for (ti, row) in t.iter_mut().zip(&self.pinv).take(self.n) {
+            *ti = (0..4).map(|j| row[j] * w[j]).sum();
         }
         t
     }

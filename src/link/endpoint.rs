@@ -288,7 +288,8 @@ impl Endpoint {
                 } else if sysid < 0.5 {
                     agent.command(Command::SetBase { index: None })
                 } else {
-                    match (sysid.round() as usize).checked_sub(usize::from(self.fleet_first_sysid)) {
+                    match (sysid.round() as usize).checked_sub(usize::from(self.fleet_first_sysid))
+                    {
                         Some(i) if i as u8 != self.sysid.wrapping_sub(self.fleet_first_sysid) => {
                             agent.command(Command::SetBase { index: Some(i) })
                         }
@@ -359,7 +360,7 @@ impl Endpoint {
             match e {
                 Event::ModeChanged(_) | Event::ArmedChanged(_) => heartbeat_now = true,
                 Event::Text { severity, text } => {
-                    out.push((LinkSel::Both, statustext(severity, &text)))
+                    out.push((LinkSel::Both, statustext(severity, &text)));
                 }
             }
         }

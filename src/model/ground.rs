@@ -181,7 +181,9 @@ impl RoverModel {
     /// rad/s.
     pub fn kinematic_yaw_rate_radps(&self, steer: Real, speed_mps: Real) -> Real {
         match self.steering {
-            Steering::Ackermann => speed_mps * (steer * self.steer_max_rad).tan() / self.wheelbase_m,
+            Steering::Ackermann => {
+                speed_mps * (steer * self.steer_max_rad).tan() / self.wheelbase_m
+            }
             Steering::Skid => steer * self.yaw_rate_max_radps,
         }
     }

@@ -135,7 +135,11 @@ impl BoatState {
 impl BoatModel {
     /// Thrust of one propeller at speed `n`, N.
     pub fn thrust_n(&self, n_radps: Real) -> Real {
-        let k = if n_radps >= 0.0 { self.k_pos } else { self.k_neg };
+        let k = if n_radps >= 0.0 {
+            self.k_pos
+        } else {
+            self.k_neg
+        };
         k * n_radps * n_radps.abs()
     }
 
@@ -152,7 +156,10 @@ impl BoatModel {
 
     /// Largest forward and reverse thrust of one propeller, N.
     pub fn thrust_limits_n(&self) -> (Real, Real) {
-        (self.thrust_n(self.n_max_radps), self.thrust_n(self.n_min_radps))
+        (
+            self.thrust_n(self.n_max_radps),
+            self.thrust_n(self.n_min_radps),
+        )
     }
 
     /// Generalised force (X, Y, N) of the propellers.
@@ -218,9 +225,8 @@ impl Dynamics for BoatModel {
         let (c, sn) = rot(s.yaw_rad);
         let vc = input.water.current_ned_mps;
         let cmd = input.cmd.0;
-        let n_dot = [0, 1].map(|i| {
-            (cmd[i].clamp(self.n_min_radps, self.n_max_radps) - n[i]) / self.tau_n_s
-        });
+        let n_dot = [0, 1]
+            .map(|i| (cmd[i].clamp(self.n_min_radps, self.n_max_radps) - n[i]) / self.tau_n_s);
         BoatState {
             pos_ned_m: Vector3::new(c * u - sn * v + vc.x, sn * u + c * v + vc.y, 0.0),
             yaw_rad: r,

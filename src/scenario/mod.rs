@@ -385,7 +385,9 @@ impl Scenario {
                 _ => {
                     return Err(c.fail(
                         "base",
-                        format!("expected the index (0..{n}) of a rover or boat in the fleet, got {b}"),
+                        format!(
+                            "expected the index (0..{n}) of a rover or boat in the fleet, got {b}"
+                        ),
                     ));
                 }
             }
@@ -405,7 +407,7 @@ impl Scenario {
             u16::try_from(base as usize + i)
                 .ok()
                 .filter(|p| *p > 0)
-                .ok_or_else(|| lc.fail(key, format!("port {} + {i} is outside 1..=65535", base)))
+                .ok_or_else(|| lc.fail(key, format!("port {base} + {i} is outside 1..=65535")))
         };
         let cols = (n as Real).sqrt().ceil() as usize;
         let mut vehicles = Vec::with_capacity(n);

@@ -3,8 +3,8 @@
 
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::params::VehicleParams;
-use crate::vehicle::command::AttitudeTarget;
 use crate::vehicle::boat::BoatBody;
+use crate::vehicle::command::AttitudeTarget;
 use crate::vehicle::multirotor::MultirotorBody;
 use crate::vehicle::rover::RoverBody;
 use crate::vehicle::{Command, FlightMode, Outcome, Setpoint, VehicleKind};

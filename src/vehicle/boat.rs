@@ -161,7 +161,7 @@ impl BoatBody {
     pub(crate) fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
         let every = ((1.0 / (self.gains.rate_hz * dt_s)).round() as u64).max(1);
         let apply = self.held_cmd;
-        if tick % every == 0 {
+        if tick.is_multiple_of(every) {
             let target = mode_target(
                 core,
                 self.state.pos_ned_m,

@@ -168,7 +168,11 @@ impl MultirotorBody {
                     core.nav.rtl_phase = 1;
                 }
                 McTarget {
-                    pos_ned_m: [Some(nav.hold_pos_ned_m.x), Some(nav.hold_pos_ned_m.y), Some(ret_z)],
+                    pos_ned_m: [
+                        Some(nav.hold_pos_ned_m.x),
+                        Some(nav.hold_pos_ned_m.y),
+                        Some(ret_z),
+                    ],
                     yaw_rad: Some(nav.hold_yaw_rad),
                     ..McTarget::default()
                 }
@@ -209,7 +213,7 @@ impl MultirotorBody {
     pub(crate) fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
         let every = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
         let apply = self.held_cmd;
-        if tick % every == 0 {
+        if tick.is_multiple_of(every) {
             self.held_cmd = if core.armed {
                 let target = self.target(core);
                 let pos = self.state.body.pos_ned_m;
@@ -229,7 +233,9 @@ impl MultirotorBody {
             };
         }
         let ground = self.ground_down(core);
-        let on_ground = self.model.step(&mut self.state, &apply, &self.env, dt_s, ground);
+        let on_ground = self
+            .model
+            .step(&mut self.state, &apply, &self.env, dt_s, ground);
         core.set_landed(on_ground);
         self.ride_base(core, on_ground, ground);
         if core.mode == FlightMode::Takeoff {
@@ -247,7 +253,10 @@ impl MultirotorBody {
     /// While resting on a base's deck, moves with it: position and heading
     /// follow the base, velocity is the base's.
     fn ride_base(&mut self, core: &Core, on_ground: bool, ground: Real) {
-        let Some(b) = core.base.filter(|b| on_ground && (ground - b.deck_ned_m.z).abs() < 1e-9) else {
+        let Some(b) = core
+            .base
+            .filter(|b| on_ground && (ground - b.deck_ned_m.z).abs() < 1e-9)
+        else {
             self.on_deck = None;
             return;
         };
@@ -260,7 +269,11 @@ impl MultirotorBody {
         self.state.body.pos_ned_m = Vector3::new(p.x, p.y, b.deck_ned_m.z);
         self.state
             .body
-            .set_attitude(UnitQuaternion::from_euler_angles(0.0, 0.0, b.yaw_rad + dyaw));
+            .set_attitude(UnitQuaternion::from_euler_angles(
+                0.0,
+                0.0,
+                b.yaw_rad + dyaw,
+            ));
         self.state.body.set_vel_ned(b.vel_ned_mps);
     }
 }

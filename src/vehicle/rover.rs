@@ -4,7 +4,9 @@
 use crate::control::ground::{Demand, GroundGains, GroundTarget, Guidance, PlanarMeas, Route};
 use crate::control::pid::{Pid, PidGains};
 use crate::math::{Real, UnitQuaternion, Vector3};
-use crate::model::ground::{GroundSurface, RoverCommand, RoverInput, RoverModel, RoverState, Steering};
+use crate::model::ground::{
+    GroundSurface, RoverCommand, RoverInput, RoverModel, RoverState, Steering,
+};
 use crate::params::RoverParams;
 use crate::vehicle::FlightMode;
 use crate::vehicle::agent::Core;
@@ -63,7 +65,11 @@ pub(crate) fn mode_target(
             }
             None
         }
-        _ => Some(Vector3::new(nav.hold_pos_ned_m.x, nav.hold_pos_ned_m.y, pos.z)),
+        _ => Some(Vector3::new(
+            nav.hold_pos_ned_m.x,
+            nav.hold_pos_ned_m.y,
+            pos.z,
+        )),
     };
     let Some(goal) = goal else {
         leg.goal = None;
@@ -125,9 +131,7 @@ impl RoverBody {
         let turns = model.steering == Steering::Skid;
         let cap = match model.steering {
             Steering::Skid => model.yaw_rate_max_radps,
-            Steering::Ackermann => {
-                g.cruise_speed_mps / model.min_turn_radius_m().max(1e-3)
-            }
+            Steering::Ackermann => g.cruise_speed_mps / model.min_turn_radius_m().max(1e-3),
         };
         Self {
             guidance: Guidance::new(g, cap, model.min_turn_radius_m(), turns),
@@ -208,8 +212,9 @@ impl RoverBody {
         let g = m.gravity_mps2;
         let u = self.state.speed_mps;
         let full = m.accel_max_mps2 + m.rolling_coeff * g;
-        let ff = m.rolling_coeff * g * d.speed_mps.signum() * (d.speed_mps.abs() > 0.01) as u8 as Real
-            + m.drag_coeff_per_m() * d.speed_mps * d.speed_mps.abs();
+        let ff =
+            m.rolling_coeff * g * d.speed_mps.signum() * (d.speed_mps.abs() > 0.01) as u8 as Real
+                + m.drag_coeff_per_m() * d.speed_mps * d.speed_mps.abs();
         let accel = self.speed_pid.update(d.speed_mps, u, ff, dt_s);
         let throttle = if d.speed_mps.abs() < 0.01 && u.abs() < 0.05 {
             self.speed_pid.reset();
@@ -224,11 +229,16 @@ impl RoverBody {
         let steer_ff = match m.steering {
             Steering::Skid => d.yaw_rate_radps / m.yaw_rate_max_radps,
             Steering::Ackermann => {
-                let v = u.abs().max(0.3).copysign(if u.abs() < 0.3 { 1.0 } else { u });
+                let v = u
+                    .abs()
+                    .max(0.3)
+                    .copysign(if u.abs() < 0.3 { 1.0 } else { u });
                 (d.yaw_rate_radps * m.wheelbase_m / v).atan() / m.steer_max_rad
             }
         };
-        let steering = self.yaw_pid.update(d.yaw_rate_radps, r_meas, steer_ff, dt_s);
+        let steering = self
+            .yaw_pid
+            .update(d.yaw_rate_radps, r_meas, steer_ff, dt_s);
         RoverCommand {
             throttle,
             steering: steering.clamp(-1.0, 1.0),
@@ -238,7 +248,7 @@ impl RoverBody {
     pub(crate) fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
         let every = ((1.0 / (self.gains.rate_hz * dt_s)).round() as u64).max(1);
         let apply = self.held_cmd;
-        if tick % every == 0 {
+        if tick.is_multiple_of(every) {
             let target = mode_target(
                 core,
                 self.state.pos_ned_m,
