@@ -8,7 +8,7 @@ use mavswarm::model::ground::{GroundSurface, RoverCommand, RoverInput, RoverStat
 use mavswarm::model::surface::{BoatInput, BoatState, ThrusterCommand, WaterEnv};
 use mavswarm::params::{self, VehicleParams};
 use mavswarm::scenario::Scenario;
-use mavswarm::vehicle::{Command, FlightMode, LandedState, Outcome, Setpoint};
+use mavswarm::vehicle::{Agent, Command, FlightMode, LandedState, Outcome, Setpoint};
 use mavswarm::world::World;
 
 fn world_of(fleet: &[&str]) -> World {
@@ -214,6 +214,7 @@ fn square_cross_track(fleet: &str, side_m: f64, current: Option<Vector3>) -> f64
     let mut legs = vec![start];
     legs.extend(wps.iter().copied());
     let mut worst: f64 = 0.0;
+    let mut worst_at = (0.0, start);
     let dt = w.dt_s();
     for _ in 0..(4.0 * side_m / 1.0 / dt) as usize {
         w.step();
@@ -222,8 +223,15 @@ fn square_cross_track(fleet: &str, side_m: f64, current: Option<Vector3>) -> f64
             .windows(2)
             .map(|s| distance_to_segment(&s[0], &s[1], &p))
             .fold(f64::INFINITY, f64::min);
-        worst = worst.max(d);
+        if d > worst {
+            worst = d;
+            worst_at = (w.time_s(), p);
+        }
     }
+    println!(
+        "{fleet}: worst cross-track {worst:.3} m at t {:.1} s, position {:.2} {:.2}",
+        worst_at.0, worst_at.1.x, worst_at.1.y
+    );
     let end = w.agents[0].pos_ned_m();
     assert!(
         end.xy().norm() < 2.5,
@@ -389,4 +397,104 @@ fn quad_returns_to_a_moving_rover_lands_on_it_and_rides_along() {
         "took off: z {}",
         w.agents[1].pos_ned_m().z
     );
+}
+
+#[test]
+fn bases_give_identical_results_serial_and_parallel() {
+    // 40 rover + quad pairs: 80 agents, above the parallel threshold.
+    let s = Scenario::from_fleet_args(
+        &["rover:1".to_string(), "quad:1".to_string()],
+        std::path::Path::new("."),
+    )
+    .expect("fleet");
+    let run = |parallel: bool| {
+        let mut agents = Vec::new();
+        for k in 0..40 {
+            let mut rover = s.vehicles[0].agent.clone();
+            rover.spawn_ned_m = Vector3::new(0.0, 10.0 * k as f64, 0.0);
+            let mut quad = s.vehicles[1].agent.clone();
+            quad.spawn_ned_m = Vector3::new(-3.0, 10.0 * k as f64, -6.0);
+            quad.base_index = Some(2 * k);
+            agents.push(Agent::new(&s.vehicles[0].params, rover));
+            agents.push(Agent::new(&s.vehicles[1].params, quad));
+        }
+        let mut w = World::new(s.home, s.physics_rate_hz, agents);
+        assert!(w.agents.len() >= mavswarm::world::PARALLEL_THRESHOLD);
+        w.set_parallel(parallel);
+        for k in 0..40 {
+            w.agents[2 * k].command(Command::Arm);
+            w.agents[2 * k].command(Command::Reposition {
+                pos_ned_m: Vector3::new(50.0, 10.0 * k as f64, 0.0),
+                yaw_rad: None,
+            });
+            w.agents[2 * k + 1].command(Command::ReturnToLaunch);
+        }
+        run_for(&mut w, 8.0);
+        w.state_hash()
+    };
+    assert_eq!(run(false), run(true));
+}
+
+#[test]
+fn scenario_base_must_name_a_rover_or_boat() {
+    let dir = std::env::temp_dir().join(format!("mavswarm-ground-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let file = dir.join("bad_base.toml");
+    std::fs::write(
+        &file,
+        "[[fleet]]\nparams = \"quad\"\ncount = 2\n\n[[fleet]]\nparams = \"quad\"\nbase = 1\n",
+    )
+    .expect("write");
+    let err = Scenario::load(&file).expect_err("a quad is not a base");
+    assert_eq!(err.key(), Some("fleet[1].base"), "{err}");
+    std::fs::write(
+        &file,
+        "[[fleet]]\nparams = \"boat\"\n\n[[fleet]]\nparams = \"quad\"\nbase = 0\n",
+    )
+    .expect("write");
+    let s = Scenario::load(&file).expect("a boat is a base");
+    assert_eq!(s.vehicles[1].agent.base_index, Some(0));
+    let ok = Scenario::load(std::path::Path::new("missions/base_station.toml")).expect("mission");
+    assert_eq!(ok.vehicles[1].agent.base_index, Some(0));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_rover_params_name_file_and_key() {
+    let dir = std::env::temp_dir().join(format!("mavswarm-ground-p-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let text = std::fs::read_to_string("params/rover.toml")
+        .expect("rover.toml")
+        .replace("accel_max_mps2 = 10.0", "accel_max_mps2 = 30.0");
+    let file = dir.join("fast_rover.toml");
+    std::fs::write(&file, text).expect("write");
+    let err = params::load(file.to_str().expect("utf-8"), std::path::Path::new("."))
+        .expect_err("beyond traction");
+    assert_eq!(err.key(), Some("chassis.accel_max_mps2"), "{err}");
+    assert!(err.to_string().contains("fast_rover.toml"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn default_fleet_is_heterogeneous() {
+    use mavswarm::vehicle::VehicleKind;
+    let w = Scenario::default_fleet().build_world();
+    let kinds: Vec<VehicleKind> = w.agents.iter().map(|a| a.kind()).collect();
+    assert_eq!(
+        kinds,
+        [
+            VehicleKind::Multirotor,
+            VehicleKind::Multirotor,
+            VehicleKind::Multirotor,
+            VehicleKind::Rover,
+            VehicleKind::Boat
+        ]
+    );
+}
+
+#[test]
+fn boat_follows_a_square_in_a_current_within_3_m() {
+    let e = square_cross_track("boat:1", 50.0, Some(Vector3::new(0.0, 0.3, 0.0)));
+    println!("boat square 50 m in a 0.3 m/s cross current: max cross-track {e:.3} m");
+    assert!(e < 3.0, "boat cross-track {e:.3} m (limit 3 m)");
 }

@@ -120,6 +120,20 @@ pub struct PlanarMeas {
     pub yaw_rad: Real,
 }
 
+impl PlanarMeas {
+    /// Course over ground (the velocity's direction) above 0.5 m/s, the
+    /// heading below, rad. Steering the course rather than the heading makes
+    /// pure pursuit compensate a current or a side slip, as L1 does.
+    pub fn course_rad(&self) -> Real {
+        let v = self.vel_ned_mps.xy();
+        if v.norm() > 0.5 {
+            v.y.atan2(v.x)
+        } else {
+            self.yaw_rad
+        }
+    }
+}
+
 /// The guidance: pure pursuit along legs, station keeping.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Guidance {
@@ -193,7 +207,7 @@ impl Guidance {
     /// pursuit curvature 2 sin η / L_d at speed, a proportional heading loop
     /// at low speed.
     fn steer_to(&self, m: &PlanarMeas, heading_rad: Real, speed_mps: Real, ld: Real) -> Real {
-        let eta = wrap_pi(heading_rad - m.yaw_rad);
+        let eta = wrap_pi(heading_rad - m.course_rad());
         let k = self.gains.heading_p.max(2.0 * speed_mps.abs() / ld);
         let r = if eta.abs() < std::f64::consts::FRAC_PI_2 {
             k * eta.sin()
@@ -313,7 +327,12 @@ impl Guidance {
                     })
                 .max(0.0);
                 let v_plan = (v_end * v_end + 2.0 * g.decel_plan_mps2 * remaining).sqrt();
-                let speed = speed_cmd.min(v_plan) * self.heading_factor(m, hdg);
+                // Pure pursuit asks for curvature 2 sin η / L_d: at most
+                // r_max L_d / (2 |sin η|) keeps it within the yaw-rate limit.
+                let sin_eta = wrap_pi(hdg - m.course_rad()).sin().abs();
+                let v_turn = self.yaw_rate_max() * ld / (2.0 * sin_eta).max(1e-6);
+                let speed =
+                    speed_cmd.min(v_plan).min(v_turn.max(0.3)) * self.heading_factor(m, hdg);
                 Demand {
                     speed_mps: speed,
                     yaw_rate_radps: self.steer_to(m, hdg, ground_speed.max(speed), ld),

@@ -221,4 +221,26 @@ mod tests {
         assert_eq!(f.decode_set_mode(k, 9.0, 0.0), None);
         assert_eq!(f.decode_set_mode(k, f32::NAN, 0.0), None);
     }
+
+    #[test]
+    fn ardupilot_rover_modes_round_trip() {
+        let f = Flavor::Ardupilot;
+        for k in [VehicleKind::Rover, VehicleKind::Boat] {
+            assert_eq!(f.custom_mode(k, FlightMode::Hold), 4);
+            assert_eq!(f.custom_mode(k, FlightMode::Mission), 10);
+            assert_eq!(f.custom_mode(k, FlightMode::ReturnToLaunch), 11);
+            assert_eq!(f.custom_mode(k, FlightMode::Guided), 15);
+            assert_eq!(f.custom_mode(k, FlightMode::Manual), 0);
+            for n in [0, 1, 3, 4, 5, 10, 11, 15] {
+                let m = f.decode_custom_mode(k, n).expect("known");
+                assert_eq!(f.custom_mode(k, m), n, "{k:?} {n}");
+            }
+            assert_eq!(
+                f.decode_custom_mode(k, 12),
+                Some(FlightMode::ReturnToLaunch)
+            );
+            assert_eq!(f.decode_custom_mode(k, 6), Some(FlightMode::PosHold));
+            assert_eq!(f.decode_custom_mode(k, 7), None);
+        }
+    }
 }
