@@ -498,3 +498,45 @@ fn boat_follows_a_square_in_a_current_within_3_m() {
     println!("boat square 50 m in a 0.3 m/s cross current: max cross-track {e:.3} m");
     assert!(e < 3.0, "boat cross-track {e:.3} m (limit 3 m)");
 }
+
+#[test]
+fn rover_full_brake_stops_within_the_braking_limit_distance() {
+    let p = rover_params("rover");
+    let m = p.model();
+    let v0 = 10.0;
+    let mut s = RoverState {
+        speed_mps: v0,
+        ..RoverState::default()
+    };
+    let input = RoverInput {
+        cmd: RoverCommand {
+            throttle: -1.0,
+            steering: 0.0,
+        },
+        ground: GroundSurface::default(),
+    };
+    let dt = 0.004;
+    let mut t = 0.0;
+    while s.speed_mps > 0.01 && t < 10.0 {
+        m.step(&mut s, &input, dt);
+        t += dt;
+    }
+    let d = s.pos_ned_m.x;
+    // Braking alone gives v²/(2 a_b); rolling resistance and drag only help.
+    let upper = v0 * v0 / (2.0 * m.brake_max_mps2);
+    let g = m.gravity_mps2;
+    let lower =
+        v0 * v0 / (2.0 * (m.brake_max_mps2 + m.rolling_coeff * g + m.drag_coeff_per_m() * v0 * v0));
+    println!(
+        "rover full brake from {v0} m/s: {d:.3} m in {t:.2} s (bounds {lower:.3}–{upper:.3} m)"
+    );
+    assert!(
+        d > lower && d < upper * 1.01,
+        "stop distance {d:.3} m outside {lower:.3}–{upper:.3} m"
+    );
+    assert!(
+        s.speed_mps.abs() < 0.05 && s.speed_mps > -0.05,
+        "no reversing: {}",
+        s.speed_mps
+    );
+}

@@ -391,7 +391,7 @@ impl Route {
             }
             let to = self.waypoints[self.index];
             let is_last = self.index + 1 >= n && !self.looped;
-            if !is_last && (to - pos).xy().norm() < accept_radius_m {
+            if (to - pos).xy().norm() < accept_radius_m {
                 self.index += 1;
                 if self.looped && self.index >= n {
                     self.index = 0;

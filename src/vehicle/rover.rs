@@ -61,7 +61,11 @@ pub(crate) fn mode_target(
         FlightMode::Mission => {
             if let Some(r) = route {
                 leg.goal = None;
-                return r.target(&pos, speed, gains.accept_radius_m);
+                return match r.target(&pos, speed, gains.accept_radius_m) {
+                    // The route is done: a rover stops, a boat keeps station.
+                    GroundTarget::Station { .. } if !station => GroundTarget::Stop,
+                    t => t,
+                };
             }
             None
         }
