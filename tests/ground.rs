@@ -454,6 +454,21 @@ fn scenario_base_must_name_a_rover_or_boat() {
     .expect("write");
     let s = Scenario::load(&file).expect("a boat is a base");
     assert_eq!(s.vehicles[1].agent.base_index, Some(0));
+    std::fs::write(
+        &file,
+        "[water]\ncurrent_ned_mps = [0.2, -0.1]\n\n[[fleet]]\nparams = \"boat\"\n",
+    )
+    .expect("write");
+    let w = Scenario::load(&file).expect("water").build_world();
+    let c = w.agents[0].boat().expect("boat").water.current_ned_mps;
+    assert_eq!((c.x, c.y), (0.2, -0.1));
+    std::fs::write(
+        &file,
+        "[water]\ncurrent_ned_mps = [0.2, 99.0]\n\n[[fleet]]\nparams = \"boat\"\n",
+    )
+    .expect("write");
+    let err = Scenario::load(&file).expect_err("too fast");
+    assert_eq!(err.key(), Some("water.current_ned_mps[1]"), "{err}");
     let ok = Scenario::load(std::path::Path::new("missions/base_station.toml")).expect("mission");
     assert_eq!(ok.vehicles[1].agent.base_index, Some(0));
     std::fs::remove_dir_all(&dir).ok();

@@ -23,6 +23,9 @@
 //! [[fleet]]
 //! params = "rover"
 //!
+//! [water]             # boats drift with this current
+//! current_ned_mps = [0.2, 0.0]
+//!
 //! [[fleet]]            # a quad whose RTL returns to and lands on vehicle 3
 //! params = "quad"
 //! base = 3             # 0-based index of a rover or boat in the expanded fleet
@@ -59,6 +62,8 @@ struct ScenarioFile {
     spawn: SpawnSection,
     #[serde(default)]
     link: LinkSection,
+    #[serde(default)]
+    water: WaterSection,
     fleet: Vec<FleetEntry>,
 }
 
@@ -84,6 +89,14 @@ struct HomeSection {
     lat_deg: Real,
     lon_deg: Real,
     alt_msl_m: Real,
+}
+
+/// `[water]`: the water the boats float on (flat, at home level).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct WaterSection {
+    /// Current velocity [north, east], m/s.
+    current_ned_mps: [Real; 2],
 }
 
 /// How vehicles without explicit positions are placed.
@@ -200,6 +213,8 @@ pub struct Scenario {
     pub duration_s: Option<Real>,
     /// The fleet, in system-ID order.
     pub vehicles: Vec<VehicleSpec>,
+    /// Water current for the boats, NED m/s (`[water] current_ned_mps`).
+    pub water_current_ned_mps: Vector3,
 }
 
 struct Expanded {
@@ -277,6 +292,10 @@ impl Scenario {
             }
             None => DEFAULT_HOME,
         };
+        let wc = Checker::new(file, "water");
+        for (k, v) in raw.water.current_ned_mps.iter().enumerate() {
+            wc.within(&format!("current_ned_mps[{k}]"), *v, -10.0, 10.0)?;
+        }
         let sp = Checker::new(file, "spawn");
         sp.positive("spacing_m", raw.spawn.spacing_m)?;
         sp.within("start_alt_m", raw.spawn.start_alt_m, 0.0, 10_000.0)?;
@@ -490,6 +509,11 @@ impl Scenario {
             home,
             physics_rate_hz: raw.sim.physics_rate_hz,
             duration_s: raw.sim.duration_s,
+            water_current_ned_mps: Vector3::new(
+                raw.water.current_ned_mps[0],
+                raw.water.current_ned_mps[1],
+                0.0,
+            ),
             vehicles,
         })
     }
@@ -499,7 +523,13 @@ impl Scenario {
         let agents = self
             .vehicles
             .iter()
-            .map(|v| Agent::new(&v.params, v.agent.clone()))
+            .map(|v| {
+                let mut a = Agent::new(&v.params, v.agent.clone());
+                if let Some(b) = a.boat_mut() {
+                    b.water.current_ned_mps = self.water_current_ned_mps;
+                }
+                a
+            })
             .collect();
         World::new(self.home, self.physics_rate_hz, agents)
     }
