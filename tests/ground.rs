@@ -555,3 +555,37 @@ fn rover_full_brake_stops_within_the_braking_limit_distance() {
         s.speed_mps
     );
 }
+
+#[test]
+fn absurd_targets_never_put_nan_in_the_state() {
+    let mut w = world_of(&["rover:1", "boat:1"]);
+    for a in &mut w.agents {
+        a.command(Command::Arm);
+        assert_eq!(
+            a.command(Command::Reposition {
+                pos_ned_m: Vector3::new(1e300, -1e300, 0.0),
+                yaw_rad: None
+            }),
+            Outcome::Accepted
+        );
+    }
+    run_for(&mut w, 2.0);
+    for a in &mut w.agents {
+        a.command(Command::Setpoint(Setpoint {
+            vel_ned_mps: [Some(1e300), Some(1e300), None],
+            ..Setpoint::default()
+        }));
+        a.command(Command::SetMode(FlightMode::Guided));
+    }
+    run_for(&mut w, 2.0);
+    for a in &w.agents {
+        let p = a.pos_ned_m();
+        let v = a.vel_ned_mps();
+        assert!(
+            p.iter().chain(v.iter()).all(|x| x.is_finite()),
+            "{}: {p} {v}",
+            a.name()
+        );
+        assert!(a.attitude().coords.iter().all(|x| x.is_finite()));
+    }
+}

@@ -248,8 +248,19 @@ impl Guidance {
         self.yaw_rate_max() * 0.7 * radius
     }
 
-    /// One guidance update.
+    /// One guidance update. A target so far away that the geometry
+    /// overflows gives a zero demand (stop), never a NaN.
     pub fn update(&mut self, m: &PlanarMeas, target: &GroundTarget, dt_s: Real) -> Demand {
+        let d = self.update_raw(m, target, dt_s);
+        if d.speed_mps.is_finite() && d.yaw_rate_radps.is_finite() {
+            d
+        } else {
+            self.reset();
+            Demand::default()
+        }
+    }
+
+    fn update_raw(&mut self, m: &PlanarMeas, target: &GroundTarget, dt_s: Real) -> Demand {
         let g = self.gains;
         match *target {
             GroundTarget::Stop => {

@@ -129,7 +129,6 @@ positions_ned_m = [[0.0, 0.0]]
 params = "quad"
 positions_ned_m = [[0.0, 5.0]]
 start_alt_m = 8.0
-base = 0
 """
 
 
@@ -138,8 +137,10 @@ def test_quad_returns_to_moving_rover_lands_and_is_carried():
         rover, quad = fleet.vehicles
         r, _ = connect(rover)
         q, _ = connect(quad)
-        # The base is also settable over MAVLink: DO_FOLLOW, param1 = base sysid.
+        # The base is set over MAVLink: DO_FOLLOW, param1 = the base's sysid
+        # (a scenario can also set it: `base = 0` on the quad's entry).
         assert command(q, mavutil.mavlink.MAV_CMD_DO_FOLLOW, rover.sysid) == 0
+        assert command(r, mavutil.mavlink.MAV_CMD_DO_FOLLOW, quad.sysid) == mavutil.mavlink.MAV_RESULT_UNSUPPORTED
         start_offboard(r, vx=2.0, velocity=True)
         t_end = time.monotonic() + 3.0
         while time.monotonic() < t_end:
@@ -168,3 +169,40 @@ def test_quad_returns_to_moving_rover_lands_and_is_carried():
         q2, r2 = position(q), position(r)
         assert q2.x - landed.x > 7.0, f"quad moved {q2.x - landed.x:.1f} m"
         assert math.hypot(q2.x - r2.x, q2.y - r2.y) < 1.5
+
+
+SCENARIO_AP = """
+[[fleet]]
+params = "rover"
+flavor = "ardupilot"
+positions_ned_m = [[0.0, 0.0]]
+
+[[fleet]]
+params = "boat"
+flavor = "ardupilot"
+positions_ned_m = [[0.0, 20.0]]
+"""
+
+
+def test_ardupilot_rover_modes_and_ground_rules():
+    with start_fleet([], scenario=SCENARIO_AP, port_base=22030) as fleet:
+        for v in fleet.vehicles:
+            m, hb = connect(v)
+            assert hb.autopilot == mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+            assert hb.custom_mode == 4, "starts in HOLD"
+            assert command(m, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
+            assert command(m, mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 5) == mavutil.mavlink.MAV_RESULT_DENIED
+            assert command(m, mavutil.mavlink.MAV_CMD_NAV_LAND) == mavutil.mavlink.MAV_RESULT_DENIED
+            for number in (15, 11, 4):  # GUIDED, RTL, HOLD
+                assert command(m, mavutil.mavlink.MAV_CMD_DO_SET_MODE, 1, number) == 0
+                deadline = time.monotonic() + 3.0
+                seen = None
+                while time.monotonic() < deadline:
+                    hb = m.recv_match(type="HEARTBEAT", blocking=True, timeout=1.0)
+                    if hb is not None and hb.custom_mode == number:
+                        seen = hb
+                        break
+                assert seen is not None, f"{v.type}: mode {number} not reported"
+                assert seen.base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+            s = latest(m, "EXTENDED_SYS_STATE")
+            assert s.landed_state == mavutil.mavlink.MAV_LANDED_STATE_ON_GROUND
