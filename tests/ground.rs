@@ -589,3 +589,59 @@ fn absurd_targets_never_put_nan_in_the_state() {
         assert!(a.attitude().coords.iter().all(|x| x.is_finite()));
     }
 }
+
+#[test]
+fn boat_allocation_keeps_the_yaw_moment_and_respects_thrust_limits() {
+    let w = world_of(&["boat:1"]);
+    let b = w.agents[0].boat().expect("boat");
+    let m = &b.model;
+    let (t_max, t_min) = m.thrust_limits_n();
+    // Unsaturated: exact.
+    let cmd = b.allocate(60.0, 10.0);
+    let tau = m.tau(&cmd.0);
+    assert!(
+        (tau.x - 60.0).abs() < 1e-9 && (tau.z - 10.0).abs() < 1e-9,
+        "{tau}"
+    );
+    // Saturated surge: the yaw moment is kept, the surge force reduced.
+    let cmd = b.allocate(1000.0, 30.0);
+    let tau = m.tau(&cmd.0);
+    assert!((tau.z - 30.0).abs() < 1e-9, "yaw moment {}", tau.z);
+    assert!(
+        tau.x < 2.0 * t_max && tau.x > 2.0 * t_max - 2.0 * 30.0 / (2.0 * m.thruster_arm_m) - 1e-9
+    );
+    for n in cmd.0 {
+        let t = m.thrust_n(n);
+        assert!(t <= t_max + 1e-9 && t >= t_min - 1e-9);
+    }
+}
+
+#[test]
+fn rover_and_boat_return_to_launch_and_hold() {
+    let mut w = world_of(&["rover:1", "boat:1"]);
+    let homes: Vec<Vector3> = w.agents.iter().map(|a| a.home_ned_m()).collect();
+    for a in &mut w.agents {
+        a.command(Command::Arm);
+        let p = a.pos_ned_m();
+        a.command(Command::Reposition {
+            pos_ned_m: p + Vector3::new(30.0, 10.0, 0.0),
+            yaw_rad: None,
+        });
+    }
+    run_for(&mut w, 30.0);
+    for a in &mut w.agents {
+        assert_eq!(a.command(Command::ReturnToLaunch), Outcome::Accepted);
+        assert_eq!(a.mode(), FlightMode::ReturnToLaunch);
+    }
+    run_for(&mut w, 45.0);
+    for (a, h) in w.agents.iter().zip(&homes) {
+        let e = (a.pos_ned_m() - h).xy().norm();
+        println!(
+            "{} RTL: {e:.2} m from home, speed {:.3} m/s",
+            a.name(),
+            a.vel_ned_mps().norm()
+        );
+        assert!(e < 2.0, "{} is {e:.2} m from home", a.name());
+        assert!(a.vel_ned_mps().norm() < 0.2, "{} still moving", a.name());
+    }
+}
