@@ -198,7 +198,8 @@ impl Agent {
             VehicleParams::Rover(p) => Body::Rover(Box::new(RoverBody::new(p))),
             VehicleParams::Boat(p) => Body::Boat(Box::new(BoatBody::new(p))),
         };
-        let airborne = config.spawn_ned_m.z < -0.05 && matches!(body, Body::Multirotor(_));
+        let airborne =
+            config.spawn_ned_m.z < -0.05 && !matches!(body, Body::Rover(_) | Body::Boat(_));
         let home = Vector3::new(config.spawn_ned_m.x, config.spawn_ned_m.y, 0.0);
         let mut a = Self {
             body,
@@ -401,7 +402,7 @@ impl Agent {
         let (deck_h, radius) = match &self.body {
             Body::Rover(b) => (b.model.deck_height_m, b.model.deck_radius_m),
             Body::Boat(b) => (b.model.deck_height_m, b.model.deck_radius_m),
-            Body::Multirotor(_) => return None,
+            _ => return None,
         };
         Some(BaseView {
             deck_ned_m: self.pos_ned_m() - Vector3::new(0.0, 0.0, deck_h),
@@ -562,7 +563,7 @@ impl Agent {
                 let has_route = match &self.body {
                     Body::Rover(b) => b.route.is_some(),
                     Body::Boat(b) => b.route.is_some(),
-                    Body::Multirotor(_) => false,
+                    _ => false,
                 };
                 if !has_route {
                     return Outcome::TemporarilyRejected;
