@@ -26,8 +26,11 @@ def connect(vehicle):
     return m, hb
 
 
-def command(m, cmd, *params, timeout=3.0):
+def command(m, cmd, *params, timeout=5.0):
     p = list(params) + [0.0] * (7 - len(params))
+    # Drop the telemetry backlog first, so the ACK is not behind it.
+    while m.recv_match(blocking=False) is not None:
+        pass
     m.mav.command_long_send(m.target_system, 1, cmd, 0, *p)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
