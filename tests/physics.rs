@@ -12,6 +12,7 @@ use mavswarm::params::{self, VehicleParams};
 fn quad() -> MultirotorModel {
     match params::load("quad", std::path::Path::new(".")).expect("built-in quad") {
         VehicleParams::Multirotor(p) => p.model(),
+        other => panic!("quad is a multirotor, got {}", other.name()),
     }
 }
 

@@ -20,6 +20,16 @@
 //! params = "quad"      # a built-in name or a params file (relative to this file)
 //! count = 3
 //! mission = "missions/quad_square.plan"   # optional, relative to this file
+//!
+//! [[fleet]]
+//! params = "rover"
+//!
+//! [water]             # boats drift with this current
+//! current_ned_mps = [0.2, 0.0]
+//!
+//! [[fleet]]            # a quad whose RTL returns to and lands on vehicle 3
+//! params = "quad"
+//! base = 3             # 0-based index of a rover or boat in the expanded fleet
 //! ```
 
 pub mod overrides;
@@ -62,6 +72,8 @@ struct ScenarioFile {
     env: WindConfig,
     #[serde(default)]
     script: Vec<ScriptItem>,
+    #[serde(default)]
+    water: WaterSection,
     fleet: Vec<FleetEntry>,
 }
 
@@ -91,6 +103,14 @@ struct HomeSection {
     lat_deg: Real,
     lon_deg: Real,
     alt_msl_m: Real,
+}
+
+/// `[water]`: the water the boats float on (flat, at home level).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct WaterSection {
+    /// Current velocity [north, east], m/s.
+    current_ned_mps: [Real; 2],
 }
 
 /// How vehicles without explicit positions are placed.
@@ -160,6 +180,9 @@ struct FleetEntry {
     positions_ned_m: Option<Vec<Vec<Real>>>,
     heading_deg: Option<Real>,
     mission: Option<String>,
+    /// Mobile base: the 0-based index (in the expanded fleet) of a rover or
+    /// boat these multirotors return to and land on.
+    base: Option<usize>,
 }
 
 fn one() -> u32 {
@@ -215,6 +238,8 @@ pub struct Scenario {
     pub collision_radius_m: Real,
     /// Scripted commands (`[[script]]`).
     pub script: Vec<ScriptItem>,
+    /// Water current for the boats, NED m/s (`[water] current_ned_mps`).
+    pub water_current_ned_mps: Vector3,
 }
 
 struct Expanded {
@@ -224,6 +249,8 @@ struct Expanded {
     position: Option<(Real, Real)>,
     heading_rad: Real,
     mission: Option<MissionPlan>,
+    base: Option<usize>,
+    entry: Option<usize>,
 }
 
 impl Scenario {
@@ -256,10 +283,17 @@ impl Scenario {
         Self::parse(&file, "fleet = []\n", fleet_args)
     }
 
-    /// The built-in default fleet of `cargo run`: three quadrotors.
+    /// The built-in default fleet of `cargo run`: three quadrotors, a rover
+    /// and a boat, in a line towards east 5 m apart (system IDs 1–5). The
+    /// flat world has no water yet, so the boat floats on the home plane.
     pub fn default_fleet() -> Self {
-        Self::from_fleet_args(&["quad:3".to_string()], Path::new("."))
-            .expect("built-in default fleet is valid")
+        let fleet = [
+            "quad:3", // multirotors
+            // "plane:1", once the fixed-wing kind exists
+            "rover:1", "boat:1",
+        ];
+        let args: Vec<String> = fleet.iter().map(|s| (*s).to_string()).collect();
+        Self::from_fleet_args(&args, Path::new(".")).expect("built-in default fleet is valid")
     }
 
     /// Parses scenario `text` as if read from `file` (relative paths resolve
@@ -317,6 +351,10 @@ impl Scenario {
             }
             None => DEFAULT_HOME,
         };
+        let wc = Checker::new(file, "water");
+        for (k, v) in raw.water.current_ned_mps.iter().enumerate() {
+            wc.within(&format!("current_ned_mps[{k}]"), *v, -10.0, 10.0)?;
+        }
         let sp = Checker::new(file, "spawn");
         sp.positive("spacing_m", raw.spawn.spacing_m)?;
         sp.within("start_alt_m", raw.spawn.start_alt_m, 0.0, 10_000.0)?;
@@ -396,6 +434,8 @@ impl Scenario {
                     start_alt_m: start_alt,
                     position: entry.positions_ned_m.as_ref().map(|p| (p[k][0], p[k][1])),
                     heading_rad: heading.to_radians(),
+                    base: entry.base,
+                    entry: Some(i),
                 });
             }
         }
@@ -420,6 +460,8 @@ impl Scenario {
                     position: None,
                     heading_rad: 0.0,
                     mission: None,
+                    base: None,
+                    entry: None,
                 });
             }
         }
@@ -431,6 +473,26 @@ impl Scenario {
             ));
         }
         let n = expanded.len();
+        for e in &expanded {
+            let (Some(b), Some(i)) = (e.base, e.entry) else {
+                continue;
+            };
+            let c = Checker::new(file, format!("fleet[{i}]"));
+            if !matches!(e.params, VehicleParams::Multirotor(_)) {
+                return Err(c.fail("base", "only a multirotor can have a mobile base"));
+            }
+            match expanded.get(b).map(|x| &x.params) {
+                Some(VehicleParams::Rover(_) | VehicleParams::Boat(_)) => {}
+                _ => {
+                    return Err(c.fail(
+                        "base",
+                        format!(
+                            "expected the index (0..{n}) of a rover or boat in the fleet, got {b}"
+                        ),
+                    ));
+                }
+            }
+        }
         let link = &raw.link;
         let lc = Checker::new(file, "link");
         if link.first_sysid == 0 || link.first_sysid as usize + n - 1 > 255 {
@@ -469,6 +531,7 @@ impl Scenario {
                     home_item: e.flavor == Flavor::Ardupilot,
                     hold_at_end: e.flavor == Flavor::Px4,
                 },
+                base_index: e.base,
                 ..AgentConfig::default()
             };
             vehicles.push(VehicleSpec {
@@ -544,6 +607,11 @@ impl Scenario {
             home,
             physics_rate_hz: raw.sim.physics_rate_hz,
             duration_s: raw.sim.duration_s,
+            water_current_ned_mps: Vector3::new(
+                raw.water.current_ned_mps[0],
+                raw.water.current_ned_mps[1],
+                0.0,
+            ),
             vehicles,
             seed: raw.sim.seed,
             wind: raw.env,
@@ -561,7 +629,13 @@ impl Scenario {
         let agents = self
             .vehicles
             .iter()
-            .map(|v| Agent::new(&v.params, v.agent.clone()))
+            .map(|v| {
+                let mut a = Agent::new(&v.params, v.agent.clone());
+                if let Some(b) = a.boat_mut() {
+                    b.water.current_ned_mps = self.water_current_ned_mps;
+                }
+                a
+            })
             .collect();
         let mut world = World::new(self.home, self.physics_rate_hz, agents)
             .with_environment(self.seed, self.wind);

@@ -371,6 +371,8 @@ impl Default for MissionExecutor {
 fn acceptance_m(kind: VehicleKind) -> (Real, Real) {
     match kind {
         VehicleKind::Multirotor => (1.0, 0.8),
+        // Altitude does not apply on the ground or the water.
+        VehicleKind::Rover | VehicleKind::Boat => (2.0, Real::INFINITY),
     }
 }
 
@@ -378,7 +380,7 @@ fn acceptance_m(kind: VehicleKind) -> (Real, Real) {
 /// used as given); others use at least the kind's default.
 fn hovers(kind: VehicleKind) -> bool {
     match kind {
-        VehicleKind::Multirotor => true,
+        VehicleKind::Multirotor | VehicleKind::Rover | VehicleKind::Boat => true,
     }
 }
 

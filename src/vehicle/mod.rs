@@ -3,12 +3,14 @@
 //! MAVLink into them) and are answered with an [`Outcome`].
 
 pub mod agent;
+pub mod boat;
 pub mod command;
 pub mod mission;
 pub mod multirotor;
 pub mod param_table;
+pub mod rover;
 
-pub use agent::{Agent, AgentConfig, Event, LandedState};
+pub use agent::{Agent, AgentConfig, BaseView, Event, LandedState};
 pub use command::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};
 pub use mission::{MissionConfig, MissionEvent, MissionItem, MissionState, MissionType};
 
@@ -17,6 +19,10 @@ pub use mission::{MissionConfig, MissionEvent, MissionItem, MissionState, Missio
 pub enum VehicleKind {
     /// A multirotor (RUAV).
     Multirotor,
+    /// A ground rover (UGV).
+    Rover,
+    /// A surface boat (USV).
+    Boat,
 }
 
 impl VehicleKind {
@@ -24,13 +30,16 @@ impl VehicleKind {
     pub fn is_aircraft(self) -> bool {
         match self {
             Self::Multirotor => true,
+            Self::Rover | Self::Boat => false,
         }
     }
 
-    /// A lower-case name (`multirotor`).
+    /// A lower-case name (`multirotor`, `rover`, `boat`).
     pub fn name(self) -> &'static str {
         match self {
             Self::Multirotor => "multirotor",
+            Self::Rover => "rover",
+            Self::Boat => "boat",
         }
     }
 }
