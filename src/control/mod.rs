@@ -2,6 +2,8 @@
 //! current state to actuator commands. They run at their own rate; the
 //! command a controller computes at one tick acts from the next physics tick.
 
+pub mod fixed_wing;
+pub mod guidance;
 pub mod mixer;
 pub mod multirotor;
 pub mod pid;

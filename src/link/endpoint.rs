@@ -13,6 +13,7 @@ use crate::env::geodesy::LocalFrame;
 use crate::link::AUTOPILOT_COMPID;
 use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
+use crate::link::setpoints::{self, SpeedRequest};
 use crate::math::{Real, Vector3, wrap_pi};
 use crate::vehicle::{
     Agent, Command, Event, FlightMode, LandedState, Outcome, Setpoint, VehicleKind,
@@ -176,6 +177,16 @@ impl Endpoint {
                 Some(s) if agent.command(Command::Setpoint(s)) == Outcome::Accepted => {}
                 _ => self.stats.rejected_setpoints += 1,
             },
+            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(sp) => {
+                match setpoints::global_setpoint(sp, &self.frame, agent.home_ned_m().z) {
+                    Some(s) if agent.command(Command::Setpoint(s)) == Outcome::Accepted => {}
+                    _ => self.stats.rejected_setpoints += 1,
+                }
+            }
+            MavMessage::SET_ATTITUDE_TARGET(t) => match setpoints::attitude_target(t) {
+                Some(t) if agent.command(Command::Attitude(t)) == Outcome::Accepted => {}
+                _ => self.stats.rejected_setpoints += 1,
+            },
             MavMessage::PING(p) if p.target_system == 0 => {
                 out.push((
                     reply,
@@ -242,7 +253,7 @@ impl Endpoint {
         agent: &mut Agent,
         cmd: MavCmd,
         p: [f32; 7],
-        _int_frame: Option<(MavFrame, i32, i32, f32)>,
+        int_frame: Option<(MavFrame, i32, i32, f32)>,
         extra: &mut Vec<MavMessage>,
     ) -> MavResult {
         use MavCmd::*;
@@ -276,6 +287,18 @@ impl Endpoint {
                 agent.command(Command::Takeoff { alt_rel_m: rel })
             }
             MAV_CMD_NAV_LAND => agent.command(Command::Land),
+            MAV_CMD_DO_REPOSITION => {
+                let (home_z, here) = (agent.home_ned_m().z, agent.pos_ned_m());
+                match setpoints::reposition(p, int_frame, &self.frame, home_z, here) {
+                    Some(c) => agent.command(c),
+                    None => Outcome::Denied,
+                }
+            }
+            MAV_CMD_DO_CHANGE_SPEED => match setpoints::change_speed(p) {
+                SpeedRequest::Change(c) => agent.command(c),
+                SpeedRequest::NoChange => Outcome::Accepted,
+                SpeedRequest::Invalid => Outcome::Denied,
+            },
             MAV_CMD_NAV_RETURN_TO_LAUNCH => agent.command(Command::ReturnToLaunch),
             MAV_CMD_DO_SET_MODE => match self.flavor.decode_set_mode(agent.kind(), p[1], p[2]) {
                 Some(mode) => agent.command(Command::SetMode(mode)),
@@ -370,6 +393,7 @@ impl Endpoint {
                 8 => MavType::MAV_TYPE_OCTOROTOR,
                 _ => MavType::MAV_TYPE_QUADROTOR,
             },
+            VehicleKind::FixedWing => MavType::MAV_TYPE_FIXED_WING,
         }
     }
 
@@ -534,7 +558,7 @@ impl Endpoint {
                 })
             }
             VFR_HUD_DATA::ID => MavMessage::VFR_HUD(VFR_HUD_DATA {
-                airspeed: vel.norm() as f32,
+                airspeed: agent.airspeed_mps() as f32,
                 groundspeed: vel.xy().norm() as f32,
                 alt: (self.frame.origin().alt_msl_m - pos.z) as f32,
                 climb: -vel.z as f32,

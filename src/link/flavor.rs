@@ -45,6 +45,21 @@ mod copter {
     pub const BRAKE: u32 = 17;
 }
 
+/// ArduPlane mode numbers.
+mod plane {
+    pub const MANUAL: u32 = 0;
+    pub const CIRCLE: u32 = 1;
+    pub const STABILIZE: u32 = 2;
+    pub const FBWA: u32 = 5;
+    pub const FBWB: u32 = 6;
+    pub const CRUISE: u32 = 7;
+    pub const AUTO: u32 = 10;
+    pub const RTL: u32 = 11;
+    pub const LOITER: u32 = 12;
+    pub const TAKEOFF: u32 = 13;
+    pub const GUIDED: u32 = 15;
+}
+
 impl Flavor {
     /// HEARTBEAT.autopilot.
     pub fn autopilot(self) -> MavAutopilot {
@@ -82,6 +97,18 @@ impl Flavor {
                     FlightMode::Land => copter::LAND,
                     FlightMode::ReturnToLaunch => copter::RTL,
                     FlightMode::Hold => copter::BRAKE,
+                },
+                // ArduPlane has no LAND mode: landing is part of AUTO.
+                VehicleKind::FixedWing => match mode {
+                    FlightMode::Manual => plane::MANUAL,
+                    FlightMode::Stabilized => plane::STABILIZE,
+                    FlightMode::AltHold => plane::FBWB,
+                    FlightMode::PosHold => plane::CRUISE,
+                    FlightMode::Guided => plane::GUIDED,
+                    FlightMode::Mission | FlightMode::Land => plane::AUTO,
+                    FlightMode::Takeoff => plane::TAKEOFF,
+                    FlightMode::ReturnToLaunch => plane::RTL,
+                    FlightMode::Hold => plane::LOITER,
                 },
             },
         }
@@ -146,6 +173,18 @@ impl Flavor {
                 copter::BRAKE => FlightMode::Hold,
                 _ => return None,
             }),
+            VehicleKind::FixedWing => Some(match number {
+                plane::MANUAL => FlightMode::Manual,
+                plane::STABILIZE | plane::FBWA => FlightMode::Stabilized,
+                plane::FBWB => FlightMode::AltHold,
+                plane::CRUISE => FlightMode::PosHold,
+                plane::AUTO => FlightMode::Mission,
+                plane::RTL => FlightMode::ReturnToLaunch,
+                plane::LOITER | plane::CIRCLE => FlightMode::Hold,
+                plane::TAKEOFF => FlightMode::Takeoff,
+                plane::GUIDED => FlightMode::Guided,
+                _ => return None,
+            }),
         }
     }
 }
@@ -185,5 +224,33 @@ mod tests {
         assert_eq!(f.decode_set_mode(k, 4.0, 3.0), Some(FlightMode::Hold));
         assert_eq!(f.decode_set_mode(k, 9.0, 0.0), None);
         assert_eq!(f.decode_set_mode(k, f32::NAN, 0.0), None);
+    }
+
+    #[test]
+    fn ardupilot_plane_modes_round_trip() {
+        let f = Flavor::Ardupilot;
+        let k = VehicleKind::FixedWing;
+        assert_eq!(f.custom_mode(k, FlightMode::Hold), 12);
+        assert_eq!(f.custom_mode(k, FlightMode::Guided), 15);
+        assert_eq!(f.custom_mode(k, FlightMode::Takeoff), 13);
+        assert_eq!(f.custom_mode(k, FlightMode::ReturnToLaunch), 11);
+        for m in [
+            FlightMode::Manual,
+            FlightMode::Stabilized,
+            FlightMode::AltHold,
+            FlightMode::PosHold,
+            FlightMode::Guided,
+            FlightMode::Mission,
+            FlightMode::Takeoff,
+            FlightMode::ReturnToLaunch,
+            FlightMode::Hold,
+        ] {
+            assert_eq!(f.decode_custom_mode(k, f.custom_mode(k, m)), Some(m), "{m:?}");
+        }
+        assert_eq!(f.decode_set_mode(k, 5.0, 0.0), Some(FlightMode::Stabilized));
+        assert_eq!(f.decode_set_mode(k, 1.0, 0.0), Some(FlightMode::Hold));
+        assert_eq!(f.decode_set_mode(k, 99.0, 0.0), None);
+        // PX4 planes use the same main/sub encoding as multirotors.
+        assert_eq!(Flavor::Px4.custom_mode(k, FlightMode::Hold), 50_593_792);
     }
 }

@@ -6,6 +6,7 @@
 pub mod codec;
 pub mod endpoint;
 pub mod flavor;
+pub mod setpoints;
 pub mod udp;
 
 pub use endpoint::{Endpoint, LinkSel};

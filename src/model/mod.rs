@@ -2,6 +2,7 @@
 //! input to the state derivative, and the fixed-step integrator that advances
 //! them. Nothing here knows about autopilots, modes or MAVLink.
 
+pub mod fixed_wing;
 pub mod integrator;
 pub mod multirotor;
 pub mod rigid_body;

@@ -1,6 +1,7 @@
 //! Airframe params files: one TOML per airframe, units in the key names,
 //! unknown keys rejected. Built-in airframes are compiled in by name.
 
+pub mod fixed_wing;
 pub mod multirotor;
 
 use std::path::{Path, PathBuf};
@@ -8,12 +9,14 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::config::{ConfigError, from_value, parse_toml, read_file};
+pub use fixed_wing::FixedWingParams;
 pub use multirotor::MultirotorParams;
 
 /// The built-in params files, by name.
 pub const BUILTIN: &[(&str, &str)] = &[
     ("quad", include_str!("../../params/quad.toml")),
     ("hexa", include_str!("../../params/hexa.toml")),
+    ("plane", include_str!("../../params/plane.toml")),
 ];
 
 /// The params of one airframe of any kind.
@@ -21,6 +24,8 @@ pub const BUILTIN: &[(&str, &str)] = &[
 pub enum VehicleParams {
     /// A multirotor.
     Multirotor(Box<MultirotorParams>),
+    /// A fixed-wing aircraft.
+    FixedWing(Box<FixedWingParams>),
 }
 
 impl VehicleParams {
@@ -28,6 +33,7 @@ impl VehicleParams {
     pub fn name(&self) -> &str {
         match self {
             Self::Multirotor(p) => &p.name,
+            Self::FixedWing(p) => &p.name,
         }
     }
 }
@@ -66,15 +72,20 @@ pub fn from_toml_value(src: &Source, value: toml::Value) -> Result<VehicleParams
             p.validate(&src.file, &src.prefix)?;
             Ok(VehicleParams::Multirotor(Box::new(p)))
         }
+        Some("fixed_wing") => {
+            let p: FixedWingParams = from_value(&src.file, &src.prefix, value)?;
+            p.validate(&src.file, &src.prefix)?;
+            Ok(VehicleParams::FixedWing(Box::new(p)))
+        }
         Some(other) => Err(ConfigError::invalid(
             &src.file,
             key("kind"),
-            format!("expected one of \"multirotor\", got \"{other}\""),
+            format!("expected one of \"multirotor\", \"fixed_wing\", got \"{other}\""),
         )),
         None => Err(ConfigError::invalid(
             &src.file,
             key("kind"),
-            "missing key: expected \"multirotor\"",
+            "missing key: expected \"multirotor\" or \"fixed_wing\"",
         )),
     }
 }

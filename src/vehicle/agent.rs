@@ -4,6 +4,7 @@
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::params::VehicleParams;
 use crate::vehicle::command::AttitudeTarget;
+use crate::vehicle::fixed_wing::FixedWingBody;
 use crate::vehicle::multirotor::MultirotorBody;
 use crate::vehicle::{Command, FlightMode, Outcome, Setpoint, VehicleKind};
 
@@ -77,6 +78,7 @@ impl Default for AgentConfig {
 #[derive(Debug, Clone)]
 pub(crate) enum Body {
     Multirotor(Box<MultirotorBody>),
+    FixedWing(Box<FixedWingBody>),
 }
 
 /// Navigation state shared by the mode logic of every kind.
@@ -169,6 +171,7 @@ impl Agent {
             VehicleParams::Multirotor(p) => {
                 Body::Multirotor(Box::new(MultirotorBody::new(p, &config)))
             }
+            VehicleParams::FixedWing(p) => Body::FixedWing(Box::new(FixedWingBody::new(p, &config))),
         };
         let airborne = config.spawn_ned_m.z < -0.05;
         let home = Vector3::new(config.spawn_ned_m.x, config.spawn_ned_m.y, 0.0);
@@ -208,6 +211,7 @@ impl Agent {
         );
         match &mut self.body {
             Body::Multirotor(b) => b.place(pos, yaw, armed),
+            Body::FixedWing(b) => b.place(pos, yaw, armed),
         }
     }
 
@@ -220,6 +224,7 @@ impl Agent {
     pub fn kind(&self) -> VehicleKind {
         match self.body {
             Body::Multirotor(_) => VehicleKind::Multirotor,
+            Body::FixedWing(_) => VehicleKind::FixedWing,
         }
     }
 
@@ -227,6 +232,7 @@ impl Agent {
     pub fn rotor_count(&self) -> usize {
         match &self.body {
             Body::Multirotor(b) => b.model.rotor_count(),
+            Body::FixedWing(_) => 0,
         }
     }
 
@@ -274,6 +280,7 @@ impl Agent {
     pub fn pos_ned_m(&self) -> Vector3 {
         match &self.body {
             Body::Multirotor(b) => b.state.body.pos_ned_m,
+            Body::FixedWing(b) => b.state.body.pos_ned_m,
         }
     }
 
@@ -281,6 +288,7 @@ impl Agent {
     pub fn vel_ned_mps(&self) -> Vector3 {
         match &self.body {
             Body::Multirotor(b) => b.state.body.vel_ned_mps(),
+            Body::FixedWing(b) => b.state.body.vel_ned_mps(),
         }
     }
 
@@ -288,6 +296,7 @@ impl Agent {
     pub fn attitude(&self) -> UnitQuaternion {
         match &self.body {
             Body::Multirotor(b) => b.state.body.attitude(),
+            Body::FixedWing(b) => b.state.body.attitude(),
         }
     }
 
@@ -295,6 +304,7 @@ impl Agent {
     pub fn rates_frd_radps(&self) -> Vector3 {
         match &self.body {
             Body::Multirotor(b) => b.state.body.rates_frd_radps,
+            Body::FixedWing(b) => b.state.body.rates_frd_radps,
         }
     }
 
@@ -302,6 +312,15 @@ impl Agent {
     pub fn throttle(&self) -> Real {
         match &self.body {
             Body::Multirotor(b) => b.throttle(),
+            Body::FixedWing(b) => b.throttle(),
+        }
+    }
+
+    /// True airspeed, m/s (a multirotor reports |velocity|: still air).
+    pub fn airspeed_mps(&self) -> Real {
+        match &self.body {
+            Body::Multirotor(b) => b.state.body.vel_ned_mps().norm(),
+            Body::FixedWing(b) => b.airspeed_mps(),
         }
     }
 
@@ -314,6 +333,23 @@ impl Agent {
     pub fn multirotor(&self) -> Option<&MultirotorBody> {
         match &self.body {
             Body::Multirotor(b) => Some(b),
+            Body::FixedWing(_) => None,
+        }
+    }
+
+    /// The fixed-wing body, when this is one.
+    pub fn fixed_wing(&self) -> Option<&FixedWingBody> {
+        match &self.body {
+            Body::FixedWing(b) => Some(b),
+            Body::Multirotor(_) => None,
+        }
+    }
+
+    /// The fixed-wing body, mutable, when this is one.
+    pub fn fixed_wing_mut(&mut self) -> Option<&mut FixedWingBody> {
+        match &mut self.body {
+            Body::FixedWing(b) => Some(b),
+            Body::Multirotor(_) => None,
         }
     }
 
@@ -321,6 +357,7 @@ impl Agent {
     pub fn multirotor_mut(&mut self) -> Option<&mut MultirotorBody> {
         match &mut self.body {
             Body::Multirotor(b) => Some(b),
+            Body::FixedWing(_) => None,
         }
     }
 
@@ -488,6 +525,7 @@ impl Agent {
         }
         match &mut self.body {
             Body::Multirotor(b) => b.step(&mut self.core, dt_s, tick),
+            Body::FixedWing(b) => b.step(&mut self.core, dt_s, tick),
         }
         // Auto-disarm on the ground.
         if self.core.armed && self.core.landed {

@@ -4,6 +4,7 @@
 
 pub mod agent;
 pub mod command;
+pub mod fixed_wing;
 pub mod multirotor;
 
 pub use agent::{Agent, AgentConfig, Event, LandedState};
@@ -14,20 +15,23 @@ pub use command::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};
 pub enum VehicleKind {
     /// A multirotor (RUAV).
     Multirotor,
+    /// A fixed-wing aircraft (UAV).
+    FixedWing,
 }
 
 impl VehicleKind {
     /// True for vehicles that fly (ground contact means landed).
     pub fn is_aircraft(self) -> bool {
         match self {
-            Self::Multirotor => true,
+            Self::Multirotor | Self::FixedWing => true,
         }
     }
 
-    /// A lower-case name (`multirotor`).
+    /// A lower-case name (`multirotor`, `fixed_wing`).
     pub fn name(self) -> &'static str {
         match self {
             Self::Multirotor => "multirotor",
+            Self::FixedWing => "fixed_wing",
         }
     }
 }

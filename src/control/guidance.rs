@@ -1,0 +1,137 @@
+//! Path following in the horizontal plane by vector fields (Beard & McLain,
+//! ch. 10): a straight line and a circular orbit each give a commanded
+//! course from the position, plus a feed-forward turn rate for the orbit.
+//! Nothing here is aircraft-specific: a rover can steer to the same course.
+
+use crate::math::{Real, wrap_pi};
+
+/// A course command from a path follower.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CourseCommand {
+    /// Commanded course over ground, rad (from north, clockwise).
+    pub course_rad: Real,
+    /// Feed-forward turn rate of the path at the vehicle's groundspeed,
+    /// rad/s (positive clockwise seen from above; zero on a line).
+    pub turn_rate_ff_radps: Real,
+    /// Signed cross-track error, m (positive right of the path, or outside
+    /// the orbit).
+    pub cross_track_m: Real,
+}
+
+/// Follows the straight line through `origin_ne_m` with course `dir_rad`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineFollower {
+    /// Largest approach angle to the line, rad (typical 1.2, below π/2).
+    pub approach_max_rad: Real,
+    /// Gain of the field, 1/m (typical 0.01 for 25 m/s).
+    pub gain_per_m: Real,
+}
+
+impl LineFollower {
+    /// The course to fly from `pos_ne_m` to converge on the line.
+    pub fn command(&self, origin_ne_m: [Real; 2], dir_rad: Real, pos_ne_m: [Real; 2]) -> CourseCommand {
+        let (s, c) = dir_rad.sin_cos();
+        let dn = pos_ne_m[0] - origin_ne_m[0];
+        let de = pos_ne_m[1] - origin_ne_m[1];
+        // Cross-track error, positive right of the path direction.
+        let e = -s * dn + c * de;
+        let course = dir_rad - self.approach_max_rad * 2.0 / std::f64::consts::PI
+            * (self.gain_per_m * e).atan();
+        CourseCommand {
+            course_rad: wrap_pi(course),
+            turn_rate_ff_radps: 0.0,
+            cross_track_m: e,
+        }
+    }
+
+    /// The line from `from_ne_m` to `to_ne_m`, with the distance left along
+    /// it (m, negative past the end). Falls back to a direct course when the
+    /// points coincide.
+    pub fn segment(&self, from_ne_m: [Real; 2], to_ne_m: [Real; 2], pos_ne_m: [Real; 2]) -> (CourseCommand, Real) {
+        let dn = to_ne_m[0] - from_ne_m[0];
+        let de = to_ne_m[1] - from_ne_m[1];
+        let len = dn.hypot(de);
+        if len < 1e-6 {
+            let course = (to_ne_m[1] - pos_ne_m[1]).atan2(to_ne_m[0] - pos_ne_m[0]);
+            return (
+                CourseCommand {
+                    course_rad: course,
+                    turn_rate_ff_radps: 0.0,
+                    cross_track_m: 0.0,
+                },
+                (to_ne_m[0] - pos_ne_m[0]).hypot(to_ne_m[1] - pos_ne_m[1]),
+            );
+        }
+        let dir = de.atan2(dn);
+        let along = ((pos_ne_m[0] - from_ne_m[0]) * dn + (pos_ne_m[1] - from_ne_m[1]) * de) / len;
+        (self.command(from_ne_m, dir, pos_ne_m), len - along)
+    }
+}
+
+/// Follows a circle around `centre_ne_m`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OrbitFollower {
+    /// Gain of the field (dimensionless, typical 2–4).
+    pub gain: Real,
+}
+
+impl OrbitFollower {
+    /// The course to fly from `pos_ne_m` to converge on the orbit of
+    /// `radius_m` (`clockwise` seen from above), at `groundspeed_mps`.
+    pub fn command(
+        &self,
+        centre_ne_m: [Real; 2],
+        radius_m: Real,
+        clockwise: bool,
+        pos_ne_m: [Real; 2],
+        groundspeed_mps: Real,
+    ) -> CourseCommand {
+        let lambda = if clockwise { 1.0 } else { -1.0 };
+        let dn = pos_ne_m[0] - centre_ne_m[0];
+        let de = pos_ne_m[1] - centre_ne_m[1];
+        let d = dn.hypot(de);
+        let radius = radius_m.max(1.0);
+        let bearing = de.atan2(dn);
+        let course = bearing
+            + lambda * (std::f64::consts::FRAC_PI_2 + (self.gain * (d - radius) / radius).atan());
+        // The feed-forward turn rate applies once on the circle; far away
+        // the field is nearly straight, so it fades out.
+        let near = (1.0 - ((d - radius).abs() / radius)).clamp(0.0, 1.0);
+        CourseCommand {
+            course_rad: wrap_pi(course),
+            turn_rate_ff_radps: lambda * groundspeed_mps / radius * near,
+            cross_track_m: d - radius,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_field_points_back_to_the_line() {
+        let f = LineFollower {
+            approach_max_rad: 1.2,
+            gain_per_m: 0.01,
+        };
+        // Path north; vehicle 100 m east (right): steer west of north.
+        let c = f.command([0.0, 0.0], 0.0, [0.0, 100.0]);
+        assert!(c.course_rad < -0.3 && c.course_rad > -1.2, "{}", c.course_rad);
+        assert!((c.cross_track_m - 100.0).abs() < 1e-9);
+        let on = f.command([0.0, 0.0], 0.0, [50.0, 0.0]);
+        assert!(on.course_rad.abs() < 1e-12);
+    }
+
+    #[test]
+    fn orbit_field_is_tangent_on_the_circle() {
+        let f = OrbitFollower { gain: 3.0 };
+        // North of the centre, clockwise: fly east.
+        let c = f.command([0.0, 0.0], 100.0, true, [100.0, 0.0], 25.0);
+        assert!((c.course_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
+        assert!((c.turn_rate_ff_radps - 0.25).abs() < 1e-9);
+        // Far outside: head nearly towards the centre.
+        let far = f.command([0.0, 0.0], 100.0, true, [1000.0, 0.0], 25.0);
+        assert!((wrap_pi(far.course_rad - std::f64::consts::PI)).abs() < 0.4);
+    }
+}

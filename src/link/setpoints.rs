@@ -1,0 +1,409 @@
+//! Decoders of the setpoint messages and commands every vehicle kind
+//! understands: SET_ATTITUDE_TARGET, SET_POSITION_TARGET_GLOBAL_INT,
+//! MAV_CMD_DO_REPOSITION and MAV_CMD_DO_CHANGE_SPEED. They turn MAVLink
+//! scaling (degE7, frames, type masks) into neutral [`Command`] values and
+//! reject non-finite fields, so NaN never reaches a vehicle.
+
+// The non-INT global frames are deprecated in common.xml but still sent.
+#![allow(deprecated)]
+
+use crate::env::geodesy::{GeoPoint, LocalFrame};
+use crate::link::dialect::*;
+use crate::math::{Quaternion, Real, UnitQuaternion, Vector3};
+use crate::vehicle::{AttitudeTarget, Command, Setpoint};
+
+/// SET_ATTITUDE_TARGET type-mask bits.
+mod att_mask {
+    pub const ROLL_RATE_IGNORE: u8 = 1;
+    pub const PITCH_RATE_IGNORE: u8 = 2;
+    pub const YAW_RATE_IGNORE: u8 = 4;
+    pub const ATTITUDE_IGNORE: u8 = 128;
+}
+
+/// A SET_ATTITUDE_TARGET as an attitude target, or None when a used field
+/// is not finite, the quaternion is degenerate, or everything is masked.
+/// When the attitude is masked (bit 7) the quaternion is not looked at
+/// (clients send all zeros there, which must not be normalised).
+pub fn attitude_target(m: &SET_ATTITUDE_TARGET_DATA) -> Option<AttitudeTarget> {
+    let bits = m.type_mask.bits();
+    let attitude = if bits & att_mask::ATTITUDE_IGNORE != 0 {
+        None
+    } else {
+        let q = Quaternion::new(
+            f64::from(m.q[0]),
+            f64::from(m.q[1]),
+            f64::from(m.q[2]),
+            f64::from(m.q[3]),
+        );
+        let n = q.norm();
+        if !n.is_finite() || n < 0.5 {
+            return None;
+        }
+        Some(UnitQuaternion::new_normalize(q))
+    };
+    let rate_bits = att_mask::ROLL_RATE_IGNORE | att_mask::PITCH_RATE_IGNORE | att_mask::YAW_RATE_IGNORE;
+    let rates = if bits & rate_bits == rate_bits {
+        None
+    } else {
+        let pick = |bit: u8, v: f32| {
+            if bits & bit != 0 {
+                0.0
+            } else {
+                f64::from(v)
+            }
+        };
+        let r = Vector3::new(
+            pick(att_mask::ROLL_RATE_IGNORE, m.body_roll_rate),
+            pick(att_mask::PITCH_RATE_IGNORE, m.body_pitch_rate),
+            pick(att_mask::YAW_RATE_IGNORE, m.body_yaw_rate),
+        );
+        if !r.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        Some(r)
+    };
+    if attitude.is_none() && rates.is_none() {
+        return None;
+    }
+    let thrust = f64::from(m.thrust);
+    if !thrust.is_finite() {
+        return None;
+    }
+    Some(AttitudeTarget {
+        attitude,
+        rates_frd_radps: rates,
+        thrust: thrust.clamp(0.0, 1.0),
+    })
+}
+
+/// How an altitude in a global frame is measured.
+fn altitude_down_m(
+    frame_id: MavFrame,
+    lat_deg: Real,
+    lon_deg: Real,
+    alt_m: Real,
+    frame: &LocalFrame,
+    home_down_m: Real,
+) -> Option<Real> {
+    use MavFrame::*;
+    match frame_id {
+        MAV_FRAME_GLOBAL | MAV_FRAME_GLOBAL_INT => Some(
+            frame
+                .to_ned(&GeoPoint {
+                    lat_deg,
+                    lon_deg,
+                    alt_msl_m: alt_m,
+                })
+                .z,
+        ),
+        // Terrain is flat at home height here, so terrain-relative equals
+        // home-relative.
+        MAV_FRAME_GLOBAL_RELATIVE_ALT
+        | MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+        | MAV_FRAME_GLOBAL_TERRAIN_ALT
+        | MAV_FRAME_GLOBAL_TERRAIN_ALT_INT => Some(home_down_m - alt_m),
+        _ => None,
+    }
+}
+
+/// The NED north/east of a latitude/longitude, m.
+fn ne_of(lat_deg: Real, lon_deg: Real, frame: &LocalFrame) -> (Real, Real) {
+    let p = frame.to_ned(&GeoPoint {
+        lat_deg,
+        lon_deg,
+        alt_msl_m: frame.origin().alt_msl_m,
+    });
+    (p.x, p.y)
+}
+
+/// A SET_POSITION_TARGET_GLOBAL_INT as a setpoint (positions converted
+/// through `frame`; relative and terrain altitudes measured from
+/// `home_down_m`), or None for a non-finite used field or another frame.
+pub fn global_setpoint(
+    m: &SET_POSITION_TARGET_GLOBAL_INT_DATA,
+    frame: &LocalFrame,
+    home_down_m: Real,
+) -> Option<Setpoint> {
+    let bits = m.type_mask.bits();
+    let ignore = |bit: u16| bits & bit != 0;
+    let pick = |bit: u16, v: f32| {
+        if ignore(bit) {
+            None
+        } else {
+            Some(f64::from(v))
+        }
+    };
+    let lat = f64::from(m.lat_int) * 1e-7;
+    let lon = f64::from(m.lon_int) * 1e-7;
+    let alt = f64::from(m.alt);
+    let (n, e) = ne_of(lat, lon, frame);
+    let z = if ignore(4) {
+        None
+    } else {
+        if !alt.is_finite() {
+            return None;
+        }
+        Some(altitude_down_m(
+            m.coordinate_frame,
+            lat,
+            lon,
+            alt,
+            frame,
+            home_down_m,
+        )?)
+    };
+    // Reject unsupported frames even when the altitude is masked.
+    altitude_down_m(m.coordinate_frame, lat, lon, 0.0, frame, home_down_m)?;
+    let sp = Setpoint {
+        pos_ned_m: [
+            if ignore(1) { None } else { Some(n) },
+            if ignore(2) { None } else { Some(e) },
+            z,
+        ],
+        vel_ned_mps: [pick(8, m.vx), pick(16, m.vy), pick(32, m.vz)],
+        yaw_rad: pick(1024, m.yaw),
+        yaw_rate_radps: pick(2048, m.yaw_rate),
+    };
+    sp.is_finite().then_some(sp)
+}
+
+/// A MAV_CMD_DO_REPOSITION (params `p`; `int_frame` holds the COMMAND_INT
+/// frame and its degE7 x, y and z) as a reposition, or None when it cannot
+/// be understood. Latitude/longitude NaN (COMMAND_LONG) or 0/0 (COMMAND_INT)
+/// keep the current position, altitude NaN keeps the current altitude; a
+/// COMMAND_LONG altitude is AMSL; p4 is the yaw (rad, NaN keeps it).
+pub fn reposition(
+    p: [f32; 7],
+    int_frame: Option<(MavFrame, i32, i32, f32)>,
+    frame: &LocalFrame,
+    home_down_m: Real,
+    current_ned_m: Vector3,
+) -> Option<Command> {
+    let (frame_id, lat, alt) = match int_frame {
+        Some((f, x, y, z)) => {
+            let ll = if x == 0 && y == 0 {
+                None
+            } else {
+                Some((f64::from(x) * 1e-7, f64::from(y) * 1e-7))
+            };
+            (f, ll, f64::from(z))
+        }
+        None => {
+            let ll = if p[4].is_nan() || p[5].is_nan() {
+                None
+            } else {
+                Some((f64::from(p[4]), f64::from(p[5])))
+            };
+            (MavFrame::MAV_FRAME_GLOBAL, ll, f64::from(p[6]))
+        }
+    };
+    let (n, e) = match lat {
+        Some((la, lo)) if la.is_finite() && lo.is_finite() && la.abs() <= 90.0 && lo.abs() <= 180.0 => {
+            ne_of(la, lo, frame)
+        }
+        Some(_) => return None,
+        None => (current_ned_m.x, current_ned_m.y),
+    };
+    let (la, lo) = lat.unwrap_or_else(|| {
+        let g = frame.to_geo(&current_ned_m);
+        (g.lat_deg, g.lon_deg)
+    });
+    let z = if alt.is_nan() {
+        current_ned_m.z
+    } else if alt.is_finite() {
+        altitude_down_m(frame_id, la, lo, alt, frame, home_down_m)?
+    } else {
+        return None;
+    };
+    let yaw = f64::from(p[3]);
+    let yaw_rad = if yaw.is_nan() {
+        None
+    } else if yaw.is_finite() {
+        Some(yaw)
+    } else {
+        return None;
+    };
+    Some(Command::Reposition {
+        pos_ned_m: Vector3::new(n, e, z),
+        yaw_rad,
+    })
+}
+
+/// What a DO_CHANGE_SPEED asks for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SpeedRequest {
+    /// Change the cruise speed (None: back to the airframe default).
+    Change(Command),
+    /// p2 = −1: no change.
+    NoChange,
+    /// Not a usable speed.
+    Invalid,
+}
+
+/// A MAV_CMD_DO_CHANGE_SPEED: p2 is the speed in m/s, −1 means no change
+/// and −2 the airframe default.
+pub fn change_speed(p: [f32; 7]) -> SpeedRequest {
+    let v = f64::from(p[1]);
+    if !v.is_finite() {
+        SpeedRequest::Invalid
+    } else if (v + 1.0).abs() < 1e-6 {
+        SpeedRequest::NoChange
+    } else if (v + 2.0).abs() < 1e-6 {
+        SpeedRequest::Change(Command::ChangeSpeed { speed_mps: None })
+    } else if v > 0.0 {
+        SpeedRequest::Change(Command::ChangeSpeed { speed_mps: Some(v) })
+    } else {
+        SpeedRequest::Invalid
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn frame() -> LocalFrame {
+        LocalFrame::new(GeoPoint {
+            lat_deg: 47.397742,
+            lon_deg: 8.545594,
+            alt_msl_m: 488.0,
+        })
+    }
+
+    #[test]
+    fn masked_zero_quaternion_is_not_normalised() {
+        let m = SET_ATTITUDE_TARGET_DATA {
+            q: [0.0; 4],
+            body_roll_rate: 0.3,
+            thrust: 0.6,
+            type_mask: AttitudeTargetTypemask::from_bits_truncate(128 | 2 | 4),
+            ..SET_ATTITUDE_TARGET_DATA::default()
+        };
+        let t = attitude_target(&m).expect("rates-only target");
+        assert!(t.attitude.is_none());
+        let r = t.rates_frd_radps.expect("rates");
+        assert_relative_eq!(r.x, 0.3, epsilon = 1e-6);
+        assert_eq!(r.y, 0.0);
+        assert_relative_eq!(t.thrust, 0.6, epsilon = 1e-6);
+    }
+
+    #[test]
+    fn attitude_target_rejects_zero_quaternion_and_nan() {
+        let m = SET_ATTITUDE_TARGET_DATA {
+            q: [0.0; 4],
+            type_mask: AttitudeTargetTypemask::from_bits_truncate(7),
+            ..SET_ATTITUDE_TARGET_DATA::default()
+        };
+        assert!(attitude_target(&m).is_none());
+        let q = UnitQuaternion::from_euler_angles(0.5, 0.1, 1.0);
+        let m = SET_ATTITUDE_TARGET_DATA {
+            q: [q.w as f32, q.i as f32, q.j as f32, q.k as f32],
+            thrust: f32::NAN,
+            type_mask: AttitudeTargetTypemask::from_bits_truncate(7),
+            ..SET_ATTITUDE_TARGET_DATA::default()
+        };
+        assert!(attitude_target(&m).is_none());
+        let ok = SET_ATTITUDE_TARGET_DATA { thrust: 0.5, ..m };
+        let t = attitude_target(&ok).expect("attitude");
+        let (r, p, y) = t.attitude.expect("attitude").euler_angles();
+        assert_relative_eq!(r, 0.5, epsilon = 1e-6);
+        assert_relative_eq!(p, 0.1, epsilon = 1e-6);
+        assert_relative_eq!(y, 1.0, epsilon = 1e-6);
+        assert!(t.rates_frd_radps.is_none());
+    }
+
+    #[test]
+    fn global_setpoint_frames() {
+        let f = frame();
+        let target = f.to_geo(&Vector3::new(300.0, -400.0, 0.0));
+        let base = SET_POSITION_TARGET_GLOBAL_INT_DATA {
+            lat_int: (target.lat_deg * 1e7).round() as i32,
+            lon_int: (target.lon_deg * 1e7).round() as i32,
+            alt: 50.0,
+            type_mask: PositionTargetTypemask::from_bits_truncate(0b1111_1111_1000),
+            coordinate_frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            ..SET_POSITION_TARGET_GLOBAL_INT_DATA::default()
+        };
+        let sp = global_setpoint(&base, &f, 0.0).expect("relative");
+        assert!((sp.pos_ned_m[0].unwrap() - 300.0).abs() < 0.05);
+        assert!((sp.pos_ned_m[1].unwrap() + 400.0).abs() < 0.05);
+        assert_relative_eq!(sp.pos_ned_m[2].unwrap(), -50.0, epsilon = 1e-9);
+        assert!(sp.vel_ned_mps.iter().all(Option::is_none));
+        let amsl = SET_POSITION_TARGET_GLOBAL_INT_DATA {
+            alt: 538.0,
+            coordinate_frame: MavFrame::MAV_FRAME_GLOBAL_INT,
+            ..base
+        };
+        let z = global_setpoint(&amsl, &f, 0.0).unwrap().pos_ned_m[2].unwrap();
+        // 50 m above home, less the curvature drop at 500 m (2 cm).
+        assert!((z + 50.0).abs() < 0.05, "{z}");
+        let terrain = SET_POSITION_TARGET_GLOBAL_INT_DATA {
+            coordinate_frame: MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+            ..base
+        };
+        assert_relative_eq!(
+            global_setpoint(&terrain, &f, 0.0).unwrap().pos_ned_m[2].unwrap(),
+            -50.0
+        );
+        let bad = SET_POSITION_TARGET_GLOBAL_INT_DATA {
+            coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+            ..base
+        };
+        assert!(global_setpoint(&bad, &f, 0.0).is_none());
+        let nan = SET_POSITION_TARGET_GLOBAL_INT_DATA {
+            alt: f32::NAN,
+            ..base
+        };
+        assert!(global_setpoint(&nan, &f, 0.0).is_none());
+    }
+
+    #[test]
+    fn reposition_and_change_speed() {
+        let f = frame();
+        let here = Vector3::new(10.0, 20.0, -30.0);
+        let g = f.to_geo(&Vector3::new(100.0, 0.0, 0.0));
+        let c = reposition(
+            [-1.0, 0.0, 0.0, f32::NAN, 0.0, 0.0, 40.0],
+            Some((
+                MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                (g.lat_deg * 1e7).round() as i32,
+                (g.lon_deg * 1e7).round() as i32,
+                40.0,
+            )),
+            &f,
+            0.0,
+            here,
+        )
+        .expect("reposition");
+        let Command::Reposition { pos_ned_m, yaw_rad } = c else {
+            panic!("{c:?}")
+        };
+        assert!((pos_ned_m.x - 100.0).abs() < 0.05 && pos_ned_m.y.abs() < 0.05);
+        assert_relative_eq!(pos_ned_m.z, -40.0);
+        assert!(yaw_rad.is_none());
+        // COMMAND_LONG, NaN position and altitude: stay here, new yaw.
+        let c = reposition(
+            [-1.0, 0.0, 0.0, 1.5, f32::NAN, f32::NAN, f32::NAN],
+            None,
+            &f,
+            0.0,
+            here,
+        )
+        .unwrap();
+        assert_eq!(
+            c,
+            Command::Reposition {
+                pos_ned_m: here,
+                yaw_rad: Some(1.5)
+            }
+        );
+        assert_eq!(
+            change_speed([1.0, 18.0, -1.0, 0.0, 0.0, 0.0, 0.0]),
+            SpeedRequest::Change(Command::ChangeSpeed {
+                speed_mps: Some(18.0)
+            })
+        );
+        assert_eq!(change_speed([1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0]), SpeedRequest::NoChange);
+        assert_eq!(change_speed([1.0, f32::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]), SpeedRequest::Invalid);
+    }
+}

@@ -1,0 +1,536 @@
+//! The fixed-wing params file (`params/plane.toml`).
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::config::{Checker, ConfigError};
+use crate::control::fixed_wing::FwGains;
+use crate::math::{Matrix3, Real};
+use crate::model::RigidBody;
+use crate::model::fixed_wing::{Actuator, AeroCoeffs, FixedWingModel, Ground, Propulsion};
+
+/// A fixed-wing airframe.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FixedWingParams {
+    /// Always `"fixed_wing"`.
+    pub kind: String,
+    /// A short name for the airframe (`aerosonde`).
+    pub name: String,
+    /// Mass and inertia.
+    pub airframe: FwAirframe,
+    /// Wing geometry and air density.
+    pub geometry: FwGeometry,
+    /// Aerodynamic coefficients.
+    pub aero: FwAero,
+    /// Motor and propeller.
+    pub propulsion: FwPropulsion,
+    /// Actuator limits and lags.
+    pub actuators: FwActuators,
+    /// Wheels, runway and touchdown limits.
+    pub ground: FwGround,
+    /// Takeoff and landing.
+    pub flight: FwFlight,
+    /// Autopilot gains and limits.
+    #[serde(default)]
+    pub control: FwGains,
+}
+
+/// Mass and inertia.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FwAirframe {
+    /// Mass, kg.
+    pub mass_kg: Real,
+    /// Roll inertia Jx, kg·m².
+    pub jx_kg_m2: Real,
+    /// Pitch inertia Jy, kg·m².
+    pub jy_kg_m2: Real,
+    /// Yaw inertia Jz, kg·m².
+    pub jz_kg_m2: Real,
+    /// Product of inertia Jxz = ∫xz dm, kg·m².
+    pub jxz_kg_m2: Real,
+}
+
+/// Wing geometry and air density.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FwGeometry {
+    /// Wing area S, m².
+    pub wing_area_m2: Real,
+    /// Span b, m.
+    pub span_m: Real,
+    /// Mean chord c, m.
+    pub chord_m: Real,
+    /// Air density ρ, kg/m³.
+    pub air_density_kg_m3: Real,
+}
+
+/// Aerodynamic coefficients (per rad where angular).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct FwAero {
+    pub c_l0: Real,
+    pub c_l_alpha_per_rad: Real,
+    pub c_l_q: Real,
+    pub c_l_de_per_rad: Real,
+    pub c_d0: Real,
+    pub c_d_alpha_per_rad: Real,
+    pub c_d_q: Real,
+    pub c_d_de_per_rad: Real,
+    pub c_d_p: Real,
+    pub drag_polar: bool,
+    pub oswald: Real,
+    pub c_m0: Real,
+    pub c_m_alpha_per_rad: Real,
+    pub c_m_q: Real,
+    pub c_m_de_per_rad: Real,
+    pub stall_sharpness: Real,
+    pub stall_alpha_rad: Real,
+    pub c_y0: Real,
+    pub c_y_beta_per_rad: Real,
+    pub c_y_p: Real,
+    pub c_y_r: Real,
+    pub c_y_da_per_rad: Real,
+    pub c_y_dr_per_rad: Real,
+    pub c_ell0: Real,
+    pub c_ell_beta_per_rad: Real,
+    pub c_ell_p: Real,
+    pub c_ell_r: Real,
+    pub c_ell_da_per_rad: Real,
+    pub c_ell_dr_per_rad: Real,
+    pub c_n0: Real,
+    pub c_n_beta_per_rad: Real,
+    pub c_n_p: Real,
+    pub c_n_r: Real,
+    pub c_n_da_per_rad: Real,
+    pub c_n_dr_per_rad: Real,
+}
+
+/// Motor and propeller.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FwPropulsion {
+    /// Propeller diameter, m.
+    pub prop_diameter_m: Real,
+    /// Motor KV, rpm per volt.
+    pub motor_kv_rpm_per_v: Real,
+    /// Winding resistance, Ω.
+    pub motor_resistance_ohm: Real,
+    /// No-load current, A.
+    pub no_load_current_a: Real,
+    /// Battery voltage at full throttle, V.
+    pub voltage_max_v: Real,
+    /// Thrust coefficient fit [C_T0, C_T1, C_T2] in the advance ratio J.
+    pub c_t: [Real; 3],
+    /// Torque coefficient fit [C_Q0, C_Q1, C_Q2] in J.
+    pub c_q: [Real; 3],
+}
+
+/// One surface's limits and lag.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FwSurface {
+    /// Largest deflection either way, degrees.
+    pub limit_deg: Real,
+    /// First-order time constant, s.
+    pub tau_s: Real,
+    /// Largest rate, deg/s.
+    pub rate_max_degps: Real,
+}
+
+/// The throttle channel.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FwThrottle {
+    /// First-order time constant, s.
+    pub tau_s: Real,
+    /// Largest rate, 1/s (full range per second).
+    pub rate_max_per_s: Real,
+}
+
+/// Actuator limits and lags.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FwActuators {
+    /// Elevator.
+    pub elevator: FwSurface,
+    /// Aileron.
+    pub aileron: FwSurface,
+    /// Rudder.
+    pub rudder: FwSurface,
+    /// Throttle.
+    pub throttle: FwThrottle,
+}
+
+/// Wheels, runway and touchdown limits.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FwGround {
+    /// Rolling friction coefficient.
+    pub rolling_friction: Real,
+    /// Braking friction coefficient (throttle idle).
+    pub brake_friction: Real,
+    /// Nose-wheel steering, yaw rate per m/s of speed per rad of rudder, 1/m.
+    pub steer_per_m: Real,
+    /// Pitch resting on the wheels, degrees.
+    pub pitch_on_wheels_deg: Real,
+    /// Pitch at which the tail strikes, degrees.
+    pub pitch_max_deg: Real,
+    /// Hardest survivable touchdown sink rate, m/s.
+    pub touchdown_sink_max_mps: Real,
+    /// Largest survivable roll at touchdown, degrees.
+    pub touchdown_roll_max_deg: Real,
+}
+
+/// How the plane leaves the ground.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LaunchMethod {
+    /// A takeoff roll on the runway heading.
+    Runway,
+    /// A hand or catapult launch at `launch_speed_mps`.
+    Catapult,
+}
+
+/// Takeoff and landing.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FwFlight {
+    /// `runway` or `catapult`.
+    pub launch: LaunchMethod,
+    /// Speed given by a catapult or hand launch, m/s.
+    pub launch_speed_mps: Real,
+    /// Airspeed at which the takeoff roll rotates, m/s.
+    pub rotate_speed_mps: Real,
+    /// Pitch held while climbing out, degrees.
+    pub climb_out_pitch_deg: Real,
+    /// Height above ground below which the climb-out holds that pitch, m.
+    pub climb_out_pitch_alt_m: Real,
+    /// Lowest takeoff altitude above home, m (lower requests are raised).
+    pub takeoff_alt_min_m: Real,
+    /// Glide-slope angle of the final approach, degrees.
+    pub glide_slope_deg: Real,
+    /// Length of the final approach, m.
+    pub approach_length_m: Real,
+    /// Approach airspeed, m/s.
+    pub approach_airspeed_mps: Real,
+    /// Height of the flare, m.
+    pub flare_alt_m: Real,
+    /// Sink rate aimed for at touchdown, m/s.
+    pub flare_sink_mps: Real,
+}
+
+impl FixedWingParams {
+    /// Range and consistency checks, naming the key of the first failure.
+    ///
+    /// # Errors
+    /// [`ConfigError::Invalid`] naming `file` and the key under `prefix`.
+    pub fn validate(&self, file: &Path, prefix: &str) -> Result<(), ConfigError> {
+        let join = |k: &str| {
+            if prefix.is_empty() {
+                k.to_string()
+            } else {
+                format!("{prefix}.{k}")
+            }
+        };
+        let a = Checker::new(file, join("airframe"));
+        a.positive("mass_kg", self.airframe.mass_kg)?;
+        a.positive("jx_kg_m2", self.airframe.jx_kg_m2)?;
+        a.positive("jy_kg_m2", self.airframe.jy_kg_m2)?;
+        a.positive("jz_kg_m2", self.airframe.jz_kg_m2)?;
+        a.finite("jxz_kg_m2", self.airframe.jxz_kg_m2)?;
+        let af = &self.airframe;
+        if af.jx_kg_m2 * af.jz_kg_m2 <= af.jxz_kg_m2 * af.jxz_kg_m2 {
+            return Err(a.fail(
+                "jxz_kg_m2",
+                "expected Jx·Jz > Jxz² (a positive-definite inertia tensor)",
+            ));
+        }
+        let g = Checker::new(file, join("geometry"));
+        g.positive("wing_area_m2", self.geometry.wing_area_m2)?;
+        g.positive("span_m", self.geometry.span_m)?;
+        g.positive("chord_m", self.geometry.chord_m)?;
+        g.within(
+            "air_density_kg_m3",
+            self.geometry.air_density_kg_m3,
+            0.1,
+            2.0,
+        )?;
+        let c = Checker::new(file, join("aero"));
+        let ar = &self.aero;
+        for (k, v) in [
+            ("c_l0", ar.c_l0),
+            ("c_l_q", ar.c_l_q),
+            ("c_l_de_per_rad", ar.c_l_de_per_rad),
+            ("c_d_alpha_per_rad", ar.c_d_alpha_per_rad),
+            ("c_d_q", ar.c_d_q),
+            ("c_d_de_per_rad", ar.c_d_de_per_rad),
+            ("c_m0", ar.c_m0),
+            ("c_y0", ar.c_y0),
+            ("c_y_beta_per_rad", ar.c_y_beta_per_rad),
+            ("c_y_p", ar.c_y_p),
+            ("c_y_r", ar.c_y_r),
+            ("c_y_da_per_rad", ar.c_y_da_per_rad),
+            ("c_y_dr_per_rad", ar.c_y_dr_per_rad),
+            ("c_ell0", ar.c_ell0),
+            ("c_ell_beta_per_rad", ar.c_ell_beta_per_rad),
+            ("c_ell_r", ar.c_ell_r),
+            ("c_ell_dr_per_rad", ar.c_ell_dr_per_rad),
+            ("c_n0", ar.c_n0),
+            ("c_n_beta_per_rad", ar.c_n_beta_per_rad),
+            ("c_n_p", ar.c_n_p),
+            ("c_n_da_per_rad", ar.c_n_da_per_rad),
+            ("c_n_dr_per_rad", ar.c_n_dr_per_rad),
+        ] {
+            c.finite(k, v)?;
+        }
+        c.positive("c_l_alpha_per_rad", ar.c_l_alpha_per_rad)?;
+        c.non_negative("c_d0", ar.c_d0)?;
+        c.non_negative("c_d_p", ar.c_d_p)?;
+        c.within("oswald", ar.oswald, 0.3, 1.0)?;
+        c.positive("stall_sharpness", ar.stall_sharpness)?;
+        c.within("stall_alpha_rad", ar.stall_alpha_rad, 0.05, 1.2)?;
+        // Static stability and damping: the autopilot assumes them.
+        if !(ar.c_m_alpha_per_rad < 0.0) {
+            return Err(c.fail(
+                "c_m_alpha_per_rad",
+                "expected a negative pitch stiffness (statically stable airframe)",
+            ));
+        }
+        for (k, v) in [
+            ("c_m_q", ar.c_m_q),
+            ("c_ell_p", ar.c_ell_p),
+            ("c_n_r", ar.c_n_r),
+            ("c_m_de_per_rad", ar.c_m_de_per_rad),
+        ] {
+            if !(v < 0.0) {
+                return Err(c.fail(k, format!("expected a negative number, got {v}")));
+            }
+        }
+        if !(ar.c_ell_da_per_rad > 0.0) {
+            return Err(c.fail(
+                "c_ell_da_per_rad",
+                "expected a positive aileron power (positive aileron rolls right)",
+            ));
+        }
+        let p = Checker::new(file, join("propulsion"));
+        let pr = &self.propulsion;
+        p.positive("prop_diameter_m", pr.prop_diameter_m)?;
+        p.positive("motor_kv_rpm_per_v", pr.motor_kv_rpm_per_v)?;
+        p.positive("motor_resistance_ohm", pr.motor_resistance_ohm)?;
+        p.non_negative("no_load_current_a", pr.no_load_current_a)?;
+        p.positive("voltage_max_v", pr.voltage_max_v)?;
+        for k in 0..3 {
+            p.finite(&format!("c_t[{k}]"), pr.c_t[k])?;
+            p.finite(&format!("c_q[{k}]"), pr.c_q[k])?;
+        }
+        p.positive("c_t[0]", pr.c_t[0])?;
+        p.positive("c_q[0]", pr.c_q[0])?;
+        let ac = Checker::new(file, join("actuators"));
+        for (name, s) in [
+            ("elevator", self.actuators.elevator),
+            ("aileron", self.actuators.aileron),
+            ("rudder", self.actuators.rudder),
+        ] {
+            ac.within(&format!("{name}.limit_deg"), s.limit_deg, 1.0, 60.0)?;
+            ac.positive(&format!("{name}.tau_s"), s.tau_s)?;
+            ac.positive(&format!("{name}.rate_max_degps"), s.rate_max_degps)?;
+        }
+        ac.positive("throttle.tau_s", self.actuators.throttle.tau_s)?;
+        ac.positive("throttle.rate_max_per_s", self.actuators.throttle.rate_max_per_s)?;
+        let gr = Checker::new(file, join("ground"));
+        let gd = &self.ground;
+        gr.within("rolling_friction", gd.rolling_friction, 0.0, 1.0)?;
+        gr.within("brake_friction", gd.brake_friction, 0.0, 1.5)?;
+        gr.non_negative("steer_per_m", gd.steer_per_m)?;
+        gr.within("pitch_on_wheels_deg", gd.pitch_on_wheels_deg, -10.0, 15.0)?;
+        gr.within("pitch_max_deg", gd.pitch_max_deg, 0.0, 30.0)?;
+        if gd.pitch_max_deg < gd.pitch_on_wheels_deg {
+            return Err(gr.fail("pitch_max_deg", "expected at least pitch_on_wheels_deg"));
+        }
+        gr.positive("touchdown_sink_max_mps", gd.touchdown_sink_max_mps)?;
+        gr.within("touchdown_roll_max_deg", gd.touchdown_roll_max_deg, 1.0, 60.0)?;
+        let f = Checker::new(file, join("flight"));
+        let fl = &self.flight;
+        f.positive("launch_speed_mps", fl.launch_speed_mps)?;
+        f.positive("rotate_speed_mps", fl.rotate_speed_mps)?;
+        f.within("climb_out_pitch_deg", fl.climb_out_pitch_deg, 0.0, 30.0)?;
+        f.non_negative("climb_out_pitch_alt_m", fl.climb_out_pitch_alt_m)?;
+        f.positive("takeoff_alt_min_m", fl.takeoff_alt_min_m)?;
+        f.within("glide_slope_deg", fl.glide_slope_deg, 1.0, 15.0)?;
+        f.positive("approach_length_m", fl.approach_length_m)?;
+        f.positive("approach_airspeed_mps", fl.approach_airspeed_mps)?;
+        f.positive("flare_alt_m", fl.flare_alt_m)?;
+        f.positive("flare_sink_mps", fl.flare_sink_mps)?;
+        let k = Checker::new(file, join("control"));
+        let cg = &self.control;
+        for (key, v) in [
+            ("rate_hz", cg.rate_hz),
+            ("roll_p", cg.roll_p),
+            ("pitch_p", cg.pitch_p),
+            ("course_p", cg.course_p),
+            ("alt_p", cg.alt_p),
+            ("climb_p", cg.climb_p),
+            ("speed_p", cg.speed_p),
+            ("yaw_washout_s", cg.yaw_washout_s),
+            ("climb_rate_max_mps", cg.climb_rate_max_mps),
+            ("sink_rate_max_mps", cg.sink_rate_max_mps),
+            ("airspeed_cruise_mps", cg.airspeed_cruise_mps),
+            ("airspeed_min_mps", cg.airspeed_min_mps),
+            ("airspeed_max_mps", cg.airspeed_max_mps),
+            ("loiter_radius_m", cg.loiter_radius_m),
+            ("line_gain_per_m", cg.line_gain_per_m),
+            ("orbit_gain", cg.orbit_gain),
+        ] {
+            k.positive(key, v)?;
+        }
+        for (key, v) in [
+            ("roll_i", cg.roll_i),
+            ("roll_damper", cg.roll_damper),
+            ("pitch_i", cg.pitch_i),
+            ("pitch_damper", cg.pitch_damper),
+            ("yaw_damper", cg.yaw_damper),
+            ("beta_p", cg.beta_p),
+            ("beta_i", cg.beta_i),
+            ("course_i", cg.course_i),
+            ("climb_i", cg.climb_i),
+            ("speed_i", cg.speed_i),
+        ] {
+            k.non_negative(key, v)?;
+        }
+        k.within("bank_max_deg", cg.bank_max_deg, 5.0, 75.0)?;
+        k.within("pitch_max_deg", cg.pitch_max_deg, 1.0, 60.0)?;
+        k.within("pitch_min_deg", cg.pitch_min_deg, -60.0, -1.0)?;
+        k.within("stall_margin", cg.stall_margin, 1.0, 3.0)?;
+        k.within("line_approach_max_deg", cg.line_approach_max_deg, 5.0, 89.0)?;
+        if cg.airspeed_min_mps > cg.airspeed_max_mps {
+            return Err(k.fail("airspeed_min_mps", "expected at most airspeed_max_mps"));
+        }
+        let model = self.model();
+        let floor = cg.airspeed_min_mps.max(cg.stall_margin * model.stall_speed_mps());
+        if cg.airspeed_cruise_mps < floor || cg.airspeed_cruise_mps > cg.airspeed_max_mps {
+            return Err(k.fail(
+                "airspeed_cruise_mps",
+                format!(
+                    "expected between the stall floor {floor:.1} m/s and airspeed_max_mps"
+                ),
+            ));
+        }
+        if model.trim(cg.airspeed_cruise_mps).is_none() {
+            return Err(k.fail(
+                "airspeed_cruise_mps",
+                "the airframe cannot trim for level flight at this airspeed within its actuator limits",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The inertia tensor, body FRD (products of inertia with the usual
+    /// minus sign).
+    pub fn inertia(&self) -> Matrix3 {
+        let a = &self.airframe;
+        Matrix3::new(
+            a.jx_kg_m2,
+            0.0,
+            -a.jxz_kg_m2,
+            0.0,
+            a.jy_kg_m2,
+            0.0,
+            -a.jxz_kg_m2,
+            0.0,
+            a.jz_kg_m2,
+        )
+    }
+
+    /// The dynamics model these params describe.
+    pub fn model(&self) -> FixedWingModel {
+        let ar = &self.aero;
+        let pr = &self.propulsion;
+        let k_v = 60.0 / (std::f64::consts::TAU * pr.motor_kv_rpm_per_v);
+        let surf = |s: FwSurface| Actuator {
+            min: -s.limit_deg.to_radians(),
+            max: s.limit_deg.to_radians(),
+            tau_s: s.tau_s,
+            rate_max: s.rate_max_degps.to_radians(),
+        };
+        let th = self.actuators.throttle;
+        let gd = &self.ground;
+        FixedWingModel {
+            body: RigidBody::new(self.airframe.mass_kg, self.inertia()),
+            wing_area_m2: self.geometry.wing_area_m2,
+            span_m: self.geometry.span_m,
+            chord_m: self.geometry.chord_m,
+            air_density_kg_m3: self.geometry.air_density_kg_m3,
+            aero: AeroCoeffs {
+                c_l0: ar.c_l0,
+                c_l_alpha: ar.c_l_alpha_per_rad,
+                c_l_q: ar.c_l_q,
+                c_l_de: ar.c_l_de_per_rad,
+                c_d0: ar.c_d0,
+                c_d_alpha: ar.c_d_alpha_per_rad,
+                c_d_q: ar.c_d_q,
+                c_d_de: ar.c_d_de_per_rad,
+                c_d_p: ar.c_d_p,
+                drag_polar: ar.drag_polar,
+                oswald: ar.oswald,
+                c_m0: ar.c_m0,
+                c_m_alpha: ar.c_m_alpha_per_rad,
+                c_m_q: ar.c_m_q,
+                c_m_de: ar.c_m_de_per_rad,
+                stall_sharpness: ar.stall_sharpness,
+                stall_alpha_rad: ar.stall_alpha_rad,
+                c_y0: ar.c_y0,
+                c_y_beta: ar.c_y_beta_per_rad,
+                c_y_p: ar.c_y_p,
+                c_y_r: ar.c_y_r,
+                c_y_da: ar.c_y_da_per_rad,
+                c_y_dr: ar.c_y_dr_per_rad,
+                c_ell0: ar.c_ell0,
+                c_ell_beta: ar.c_ell_beta_per_rad,
+                c_ell_p: ar.c_ell_p,
+                c_ell_r: ar.c_ell_r,
+                c_ell_da: ar.c_ell_da_per_rad,
+                c_ell_dr: ar.c_ell_dr_per_rad,
+                c_n0: ar.c_n0,
+                c_n_beta: ar.c_n_beta_per_rad,
+                c_n_p: ar.c_n_p,
+                c_n_r: ar.c_n_r,
+                c_n_da: ar.c_n_da_per_rad,
+                c_n_dr: ar.c_n_dr_per_rad,
+            },
+            prop: Propulsion {
+                prop_diameter_m: pr.prop_diameter_m,
+                k_v_vs_per_rad: k_v,
+                k_q_nm_per_a: k_v,
+                resistance_ohm: pr.motor_resistance_ohm,
+                no_load_current_a: pr.no_load_current_a,
+                voltage_max_v: pr.voltage_max_v,
+                c_t: pr.c_t,
+                c_q: pr.c_q,
+            },
+            actuators: [
+                surf(self.actuators.elevator),
+                surf(self.actuators.aileron),
+                surf(self.actuators.rudder),
+                Actuator {
+                    min: 0.0,
+                    max: 1.0,
+                    tau_s: th.tau_s,
+                    rate_max: th.rate_max_per_s,
+                },
+            ],
+            ground: Ground {
+                rolling_friction: gd.rolling_friction,
+                brake_friction: gd.brake_friction,
+                steer_per_m: gd.steer_per_m,
+                pitch_on_wheels_rad: gd.pitch_on_wheels_deg.to_radians(),
+                pitch_max_rad: gd.pitch_max_deg.to_radians(),
+                touchdown_sink_max_mps: gd.touchdown_sink_max_mps,
+                touchdown_roll_max_rad: gd.touchdown_roll_max_deg.to_radians(),
+            },
+        }
+    }
+}

@@ -1,0 +1,496 @@
+//! The fixed-wing body of an agent: model, autopilot and the mode logic that
+//! turns the flight mode into autopilot targets.
+//!
+//! Per neutral mode: Hold / PosHold / Reposition orbit `nav.hold_pos_ned_m`
+//! at its altitude; AltHold flies straight on the held heading; Guided
+//! orbits a position setpoint, follows a velocity setpoint's course, or an
+//! attitude target's roll, pitch and thrust; Takeoff rolls (or launches) on
+//! the spawn heading, climbs out to the takeoff altitude, then holds;
+//! Land approaches home on the runway heading, flares, touches down and
+//! rolls out (the agent disarms); RTL flies home and orbits at the RTL
+//! altitude (PX4 behaviour).
+
+use crate::control::fixed_wing::{FixedWingController, FwTarget, Lateral, Longitudinal, Speed};
+use crate::control::guidance::{LineFollower, OrbitFollower};
+use crate::math::{Real, UnitQuaternion, Vector3, wrap_pi};
+use crate::model::fixed_wing::{
+    FixedWingEnv, FixedWingInput, FixedWingModel, FixedWingState, GroundContact, Surfaces, Trim,
+};
+use crate::params::fixed_wing::{FixedWingParams, FwFlight, LaunchMethod};
+use crate::vehicle::FlightMode;
+use crate::vehicle::agent::{AgentConfig, Core};
+
+/// Phases of takeoff and landing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FwPhase {
+    /// No takeoff or landing in progress.
+    None,
+    /// Rolling on the runway (or just launched) towards rotation.
+    TakeoffRoll,
+    /// Climbing out on the runway heading.
+    ClimbOut,
+    /// Orbiting to join the final approach.
+    Join,
+    /// On the glide slope.
+    Final,
+    /// Flaring.
+    Flare,
+    /// On the wheels after touchdown.
+    Rollout,
+}
+
+/// A fixed-wing aircraft's model, state and autopilot.
+#[derive(Debug, Clone)]
+pub struct FixedWingBody {
+    /// The airframe.
+    pub model: FixedWingModel,
+    /// The integrated state.
+    pub state: FixedWingState,
+    /// The autopilot.
+    pub ctrl: FixedWingController,
+    /// Takeoff and landing settings.
+    pub flight: FwFlight,
+    /// Trim at the cruise airspeed.
+    pub trim: Trim,
+    /// The command computed at the last controller tick, applied from the
+    /// next physics tick on (zero-order hold with one tick of delay).
+    pub held_cmd: Surfaces,
+    /// The environment the model sees.
+    pub env: FixedWingEnv,
+    /// Takeoff / landing phase.
+    pub phase: FwPhase,
+    /// True after a crash: the vehicle has stopped.
+    pub crashed: bool,
+    /// Runway heading, rad (the spawn heading).
+    pub runway_yaw_rad: Real,
+    /// Where the takeoff started, NED m.
+    runway_start_ned_m: Vector3,
+    on_wheels: bool,
+    last_mode: FlightMode,
+}
+
+impl FixedWingBody {
+    pub(crate) fn new(p: &FixedWingParams, cfg: &AgentConfig) -> Self {
+        let model = p.model();
+        let ctrl = FixedWingController::new(&model, p.control);
+        let trim = model
+            .trim(p.control.airspeed_cruise_mps)
+            .expect("params validation checks that the cruise airspeed trims");
+        Self {
+            model,
+            state: FixedWingState::default(),
+            ctrl,
+            flight: p.flight.clone(),
+            trim,
+            held_cmd: Surfaces::default(),
+            env: FixedWingEnv::default(),
+            phase: FwPhase::None,
+            crashed: false,
+            runway_yaw_rad: cfg.spawn_yaw_rad,
+            runway_start_ned_m: cfg.spawn_ned_m,
+            on_wheels: true,
+            last_mode: FlightMode::Hold,
+        }
+    }
+
+    /// Puts the body at `pos_ned_m` with heading `yaw_rad`: at rest on the
+    /// ground, or at the cruise trim when `flying`.
+    pub fn place(&mut self, pos_ned_m: Vector3, yaw_rad: Real, flying: bool) {
+        self.ctrl.reset();
+        self.phase = FwPhase::None;
+        self.crashed = false;
+        self.runway_yaw_rad = yaw_rad;
+        if flying {
+            self.state = self.trim.state(pos_ned_m, yaw_rad);
+            self.held_cmd = self.trim.surfaces;
+            self.on_wheels = false;
+        } else {
+            let mut s = FixedWingState::default();
+            s.body.pos_ned_m = pos_ned_m;
+            s.body
+                .set_attitude(UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_rad));
+            self.state = s;
+            self.held_cmd = Surfaces::default();
+            self.on_wheels = true;
+        }
+    }
+
+    /// Throttle, 0..1.
+    pub fn throttle(&self) -> Real {
+        self.state.surfaces.throttle
+    }
+
+    /// True airspeed, m/s.
+    pub fn airspeed_mps(&self) -> Real {
+        self.model
+            .air_data(&self.state.body, &self.env.wind_ned_mps)
+            .airspeed_mps
+    }
+
+    fn cruise_airspeed(&self, core: &Core) -> Real {
+        self.ctrl.limit_airspeed(
+            core.nav
+                .cruise_speed_mps
+                .unwrap_or(self.ctrl.gains.airspeed_cruise_mps),
+        )
+    }
+
+    fn orbit(&self, centre: Vector3, core: &Core) -> FwTarget {
+        let g = &self.ctrl.gains;
+        let pos = self.state.body.pos_ned_m;
+        let gs = self.state.body.vel_ned_mps().xy().norm();
+        let c = OrbitFollower { gain: g.orbit_gain }.command(
+            [centre.x, centre.y],
+            g.loiter_radius_m,
+            g.loiter_clockwise,
+            [pos.x, pos.y],
+            gs,
+        );
+        FwTarget {
+            lateral: Lateral::Course {
+                course_rad: c.course_rad,
+                turn_rate_ff_radps: c.turn_rate_ff_radps,
+            },
+            longitudinal: Longitudinal::AltitudeDown(centre.z),
+            speed: Speed::Airspeed(self.cruise_airspeed(core)),
+        }
+    }
+
+    fn line(&self) -> LineFollower {
+        LineFollower {
+            approach_max_rad: self.ctrl.gains.line_approach_max_deg.to_radians(),
+            gain_per_m: self.ctrl.gains.line_gain_per_m,
+        }
+    }
+
+    /// Direct-to-point course (for velocity setpoints and guided targets).
+    fn along(&self, origin: Vector3, dir_rad: Real, alt_down_m: Real, airspeed: Real) -> FwTarget {
+        let pos = self.state.body.pos_ned_m;
+        let c = self
+            .line()
+            .command([origin.x, origin.y], dir_rad, [pos.x, pos.y]);
+        FwTarget {
+            lateral: Lateral::Course {
+                course_rad: c.course_rad,
+                turn_rate_ff_radps: 0.0,
+            },
+            longitudinal: Longitudinal::AltitudeDown(alt_down_m),
+            speed: Speed::Airspeed(airspeed),
+        }
+    }
+
+    fn idle(&self) -> Surfaces {
+        // Wheels: steer to the runway heading with the rudder.
+        let (_, _, yaw) = self.state.body.attitude().euler_angles();
+        Surfaces {
+            elevator_rad: 0.0,
+            aileron_rad: 0.0,
+            rudder_rad: 0.0 * yaw,
+            throttle: 0.0,
+        }
+    }
+
+    /// The takeoff roll: full throttle, wings level, nose wheel on the
+    /// runway heading.
+    fn roll_cmd(&self) -> Surfaces {
+        let (_, _, yaw) = self.state.body.attitude().euler_angles();
+        let err = wrap_pi(self.runway_yaw_rad - yaw);
+        self.model.clamp_surfaces(&Surfaces {
+            elevator_rad: 0.0,
+            aileron_rad: 0.0,
+            // Positive rudder steers left, so a heading error to the right
+            // needs negative rudder.
+            rudder_rad: -2.0 * err,
+            throttle: 1.0,
+        })
+    }
+
+    fn target(&mut self, core: &mut Core) -> Option<FwTarget> {
+        let pos = self.state.body.pos_ned_m;
+        let nav = core.nav;
+        let home = nav.home_ned_m;
+        let cruise = self.cruise_airspeed(core);
+        Some(match core.mode {
+            FlightMode::Takeoff => {
+                let agl = home.z - pos.z;
+                match self.phase {
+                    FwPhase::TakeoffRoll => return None,
+                    _ if agl < self.flight.climb_out_pitch_alt_m => FwTarget {
+                        lateral: Lateral::Roll(0.0),
+                        longitudinal: Longitudinal::Pitch(
+                            self.flight.climb_out_pitch_deg.to_radians(),
+                        ),
+                        speed: Speed::Throttle(1.0),
+                    },
+                    _ => self.along(
+                        self.runway_start_ned_m,
+                        self.runway_yaw_rad,
+                        nav.takeoff_target_ned_m.z,
+                        cruise,
+                    ),
+                }
+            }
+            FlightMode::Land => return self.landing_target(core),
+            FlightMode::ReturnToLaunch => {
+                let z = home.z - core.config.rtl_alt_m;
+                self.orbit(Vector3::new(home.x, home.y, z.min(pos.z.min(z))), core)
+            }
+            FlightMode::Guided => {
+                if let Some(t) = nav.attitude_target {
+                    let (roll, pitch) = match t.attitude {
+                        Some(q) => {
+                            let (r, p, _) = q.euler_angles();
+                            (r, p)
+                        }
+                        None => {
+                            // Rates only: integrate into the attitude command.
+                            let r = t.rates_frd_radps.unwrap_or_default();
+                            let dt = 1.0 / self.ctrl.gains.rate_hz;
+                            let (r0, p0) = self.ctrl.attitude_cmd_rad;
+                            (r0 + r.x * dt, p0 + r.y * dt)
+                        }
+                    };
+                    FwTarget {
+                        lateral: Lateral::Roll(roll),
+                        longitudinal: Longitudinal::Pitch(pitch),
+                        speed: Speed::Throttle(t.thrust.clamp(0.0, 1.0)),
+                    }
+                } else {
+                    let sp = nav.setpoint;
+                    let z = sp.pos_ned_m[2].unwrap_or(nav.hold_pos_ned_m.z);
+                    match (sp.pos_ned_m[0], sp.pos_ned_m[1]) {
+                        (Some(x), Some(y)) => self.orbit(Vector3::new(x, y, z), core),
+                        _ => match (sp.vel_ned_mps[0], sp.vel_ned_mps[1]) {
+                            (Some(vx), Some(vy)) if vx.hypot(vy) > 0.5 => {
+                                let dir = vy.atan2(vx);
+                                let mut t = self.along(pos, dir, z, vx.hypot(vy));
+                                t.lateral = Lateral::Course {
+                                    course_rad: dir,
+                                    turn_rate_ff_radps: 0.0,
+                                };
+                                t
+                            }
+                            _ => self.orbit(nav.hold_pos_ned_m, core),
+                        },
+                    }
+                }
+            }
+            FlightMode::AltHold => self.along(
+                nav.hold_pos_ned_m,
+                nav.hold_yaw_rad,
+                nav.hold_pos_ned_m.z,
+                cruise,
+            ),
+            _ => self.orbit(nav.hold_pos_ned_m, core),
+        })
+    }
+
+    fn landing_target(&mut self, core: &mut Core) -> Option<FwTarget> {
+        let pos = self.state.body.pos_ned_m;
+        let home = core.nav.home_ned_m;
+        let f = &self.flight;
+        let g = &self.ctrl.gains;
+        let dir = self.runway_yaw_rad;
+        let (s, c) = dir.sin_cos();
+        let gamma = f.glide_slope_deg.to_radians();
+        let agl = home.z - pos.z;
+        let approach = self.ctrl.limit_airspeed(f.approach_airspeed_mps);
+        // Distance to the touchdown point (home) along the runway heading.
+        let to_go = (home.x - pos.x) * c + (home.y - pos.y) * s;
+        let entry_alt = f.approach_length_m * gamma.tan();
+        let entry = Vector3::new(
+            home.x - c * f.approach_length_m,
+            home.y - s * f.approach_length_m,
+            home.z - entry_alt,
+        );
+        if self.on_wheels && self.phase != FwPhase::None {
+            self.phase = FwPhase::Rollout;
+        }
+        if self.phase == FwPhase::None {
+            self.phase = FwPhase::Join;
+        }
+        match self.phase {
+            FwPhase::Join => {
+                // Orbit tangent to the final approach line at its entry.
+                let r = g.loiter_radius_m;
+                let lambda = if g.loiter_clockwise { 1.0 } else { -1.0 };
+                let centre = Vector3::new(entry.x - lambda * r * s, entry.y + lambda * r * c, entry.z);
+                let chi = {
+                    let v = self.state.body.vel_ned_mps();
+                    v.y.atan2(v.x)
+                };
+                let line = self.line().command([home.x, home.y], dir, [pos.x, pos.y]);
+                let aligned = wrap_pi(chi - dir).abs() < 15f64.to_radians();
+                if aligned
+                    && line.cross_track_m.abs() < 20.0
+                    && to_go > 0.5 * f.approach_length_m
+                    && (pos.z - entry.z).abs() < 10.0
+                {
+                    self.phase = FwPhase::Final;
+                    core.text(6, "Landing: on final");
+                }
+                let mut t = self.orbit(centre, core);
+                t.speed = Speed::Airspeed(approach);
+                Some(t)
+            }
+            FwPhase::Final => {
+                if agl < f.flare_alt_m {
+                    self.phase = FwPhase::Flare;
+                    core.text(6, "Landing: flare");
+                }
+                let alt = (to_go.max(0.0) * gamma.tan()).min(entry_alt);
+                let mut t = self.along(home, dir, home.z - alt, approach);
+                // Glide-slope tracking as a climb rate with the slope's
+                // sink as feed-forward.
+                let sink_ff = -approach * gamma.sin();
+                t.longitudinal = Longitudinal::ClimbRate(sink_ff + g.alt_p * (agl - alt) * -1.0);
+                Some(t)
+            }
+            FwPhase::Flare => {
+                let mut t = self.along(home, dir, home.z, approach);
+                let sink = (agl * 0.5).max(f.flare_sink_mps);
+                t.longitudinal = Longitudinal::ClimbRate(-sink);
+                t.speed = Speed::Throttle(0.0);
+                if let Lateral::Course { course_rad, .. } = t.lateral {
+                    // Hold the runway heading closely in the flare.
+                    t.lateral = Lateral::Course {
+                        course_rad: dir + wrap_pi(course_rad - dir).clamp(-0.1, 0.1),
+                        turn_rate_ff_radps: 0.0,
+                    };
+                }
+                Some(t)
+            }
+            _ => None,
+        }
+    }
+
+    pub(crate) fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
+        if self.crashed {
+            core.set_landed(true);
+            return;
+        }
+        if core.mode != self.last_mode {
+            // A new mode restarts takeoff/landing sequencing.
+            self.phase = FwPhase::None;
+            self.last_mode = core.mode;
+        }
+        let every = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
+        let ctrl_dt = every as Real * dt_s;
+        let apply = self.held_cmd;
+        if tick % every == 0 {
+            self.held_cmd = self.compute(core, ctrl_dt);
+        }
+        let input = FixedWingInput {
+            cmd: apply,
+            env: self.env,
+        };
+        let contact = self
+            .model
+            .step(&mut self.state, &input, dt_s, core.nav.home_ned_m.z);
+        match contact {
+            GroundContact::Crashed => {
+                self.crashed = true;
+                self.held_cmd = Surfaces::default();
+                self.state.surfaces = Surfaces::default();
+                core.text(2, "Crashed: hard or unlevel touchdown");
+                core.set_armed(false);
+                core.set_landed(true);
+                return;
+            }
+            GroundContact::OnWheels => self.on_wheels = true,
+            GroundContact::Airborne => self.on_wheels = false,
+        }
+        // Landed: on the wheels and not carrying the weight on the wings
+        // (slow), so a takeoff roll at speed counts as still on the ground.
+        core.set_landed(self.on_wheels);
+        self.check_takeoff_done(core);
+    }
+
+    fn compute(&mut self, core: &mut Core, dt_s: Real) -> Surfaces {
+        if !core.armed {
+            self.ctrl.reset();
+            return self.idle();
+        }
+        if core.mode == FlightMode::Takeoff {
+            self.sequence_takeoff(core);
+            if self.phase == FwPhase::TakeoffRoll {
+                self.ctrl.reset();
+                return self.roll_cmd();
+            }
+        } else if self.on_wheels && core.mode != FlightMode::Land {
+            // On the ground outside a takeoff: stay put.
+            self.ctrl.reset();
+            return self.idle();
+        }
+        match self.target(core) {
+            Some(t) => self
+                .ctrl
+                .update(&self.model, &self.state, &self.env.wind_ned_mps, &t, dt_s),
+            None => {
+                self.ctrl.reset();
+                if self.phase == FwPhase::Rollout {
+                    let mut c = self.roll_cmd();
+                    c.throttle = 0.0;
+                    c
+                } else {
+                    self.roll_cmd()
+                }
+            }
+        }
+    }
+
+    fn sequence_takeoff(&mut self, core: &mut Core) {
+        let min_z = core.nav.home_ned_m.z - self.flight.takeoff_alt_min_m;
+        if core.nav.takeoff_target_ned_m.z > min_z {
+            core.nav.takeoff_target_ned_m.z = min_z;
+        }
+        if self.phase == FwPhase::None {
+            let (_, _, yaw) = self.state.body.attitude().euler_angles();
+            if self.on_wheels {
+                self.runway_yaw_rad = yaw;
+                self.runway_start_ned_m = self.state.body.pos_ned_m;
+                if self.flight.launch == LaunchMethod::Catapult {
+                    // The launcher gives the airframe its exit speed on the
+                    // runway heading, nose slightly up.
+                    let pitch = self.flight.climb_out_pitch_deg.to_radians();
+                    self.state
+                        .body
+                        .set_attitude(UnitQuaternion::from_euler_angles(0.0, pitch, yaw));
+                    let v = self.flight.launch_speed_mps;
+                    self.state.body.vel_frd_mps = Vector3::new(v, 0.0, 0.0);
+                    self.state.body.pos_ned_m.z -= 0.5;
+                    self.on_wheels = false;
+                    self.phase = FwPhase::ClimbOut;
+                    core.text(6, "Takeoff: launched");
+                } else {
+                    self.phase = FwPhase::TakeoffRoll;
+                    core.text(6, "Takeoff: rolling");
+                }
+            } else {
+                self.runway_yaw_rad = yaw;
+                self.runway_start_ned_m = self.state.body.pos_ned_m;
+                self.phase = FwPhase::ClimbOut;
+            }
+        }
+        if self.phase == FwPhase::TakeoffRoll && self.airspeed_mps() >= self.flight.rotate_speed_mps {
+            self.phase = FwPhase::ClimbOut;
+            core.text(6, "Takeoff: rotate");
+        }
+    }
+
+    fn check_takeoff_done(&mut self, core: &mut Core) {
+        if core.mode != FlightMode::Takeoff || self.phase != FwPhase::ClimbOut {
+            return;
+        }
+        let target = core.nav.takeoff_target_ned_m;
+        let pos = self.state.body.pos_ned_m;
+        if (pos.z - target.z).abs() < 2.0 {
+            core.nav.hold_pos_ned_m = Vector3::new(pos.x, pos.y, target.z);
+            core.nav.hold_yaw_rad = self.runway_yaw_rad;
+            core.set_mode(FlightMode::Hold);
+            self.last_mode = FlightMode::Hold;
+            self.phase = FwPhase::None;
+            core.text(6, "Takeoff complete");
+        }
+    }
+}
