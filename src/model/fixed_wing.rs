@@ -629,7 +629,7 @@ impl FixedWingModel {
     /// Solves straight, wings-level, constant-altitude flight at
     /// `airspeed_mps` in still air: unknowns α, δe, δt, β, δa, δr; residuals
     /// u̇, ẇ, q̇, v̇, ṗ, ṙ. Newton's method with a finite-difference
-    /// Jacobian, started from α = 0.05, δe = −0.1, δt = 0.5. Returns None
+    /// Jacobian, started from α = 0.05, δe = −0.1, δt = 0.8 (where the propeller still gives thrust). Returns None
     /// when it does not converge (for example below the stall speed) or the
     /// solution is outside the actuator limits.
     pub fn trim(&self, airspeed_mps: Real) -> Option<Trim> {
@@ -661,7 +661,7 @@ impl FixedWingModel {
                 d.rates_frd_radps.z,
             ]
         };
-        let mut x = [0.05, -0.1, 0.5, 0.0, 0.0, 0.0];
+        let mut x = [0.05, -0.1, 0.8, 0.0, 0.0, 0.0];
         for _ in 0..50 {
             let r = resid(&x);
             let rn = r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));

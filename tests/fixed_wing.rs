@@ -1,0 +1,529 @@
+//! Fixed-wing validation against the Aerosonde references
+//! (`references.md` C1: `ref_*`) and closed-loop behaviour of the autopilot.
+//! Run with `--nocapture` to see the measured figures.
+
+use mavswarm::control::fixed_wing::{FixedWingController, FwTarget, Lateral, Longitudinal, Speed};
+use mavswarm::math::{Real, Vector3, wrap_pi};
+use mavswarm::model::fixed_wing::{FixedWingInput, FixedWingModel, FixedWingState, Surfaces};
+use mavswarm::params::{self, FixedWingParams, VehicleParams};
+use mavswarm::scenario::Scenario;
+use mavswarm::vehicle::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};
+use mavswarm::world::World;
+
+fn plane_params() -> FixedWingParams {
+    match params::load("plane", std::path::Path::new(".")).expect("built-in plane") {
+        VehicleParams::FixedWing(p) => *p,
+        other => panic!("not a plane: {}", other.name()),
+    }
+}
+
+fn model() -> FixedWingModel {
+    plane_params().model()
+}
+
+fn rel_err(got: Real, want: Real) -> Real {
+    ((got - want) / want).abs()
+}
+
+/// Asserts `|got − want| ≤ tol·|want|`, printing both.
+fn assert_rel(what: &str, got: Real, want: Real, tol: Real) {
+    let e = rel_err(got, want);
+    println!("{what}: {got:.6} vs {want:.6} ({:.2} %)", e * 100.0);
+    assert!(e <= tol, "{what}: {got} vs reference {want}, error {:.2} % > {:.0} %", e * 100.0, tol * 100.0);
+}
+
+#[test]
+fn ref_trim_at_25_mps_matches_aerosonde() {
+    let m = model();
+    let t = m.trim(25.0).expect("trim at 25 m/s");
+    println!(
+        "trim: alpha {:.6} rad, de {:.6}, da {:.6}, dr {:.6}, dt {:.6}, beta {:.6}, residual {:.1e}",
+        t.alpha_rad,
+        t.surfaces.elevator_rad,
+        t.surfaces.aileron_rad,
+        t.surfaces.rudder_rad,
+        t.surfaces.throttle,
+        t.beta_rad,
+        t.residual
+    );
+    assert_rel("alpha", t.alpha_rad, 0.050011, 0.05);
+    assert_rel("elevator", t.surfaces.elevator_rad, -0.124778, 0.05);
+    // Throttle: not a hard target (references.md C1: the public propeller
+    // coefficients need δt ≈ 0.7735 for the 10.3 N of trim thrust, where the
+    // course's solution gives 0.6768). Check the thrust balance instead.
+    let (_, thrust, _) = m.propeller(25.0, t.surfaces.throttle);
+    println!("throttle {:.4} (course solution 0.676752), thrust {thrust:.3} N", t.surfaces.throttle);
+    assert!((thrust - 10.33).abs() < 0.3, "trim thrust {thrust} N, expected ≈ 10.33 N");
+    assert!(t.residual < 1e-9);
+}
+
+/// The eigenvalue of `eig` nearest to `want` (re, im).
+fn nearest(eig: &[(Real, Real)], want: (Real, Real)) -> (Real, Real) {
+    *eig.iter()
+        .min_by(|a, b| {
+            let da = (a.0 - want.0).hypot(a.1 - want.1);
+            let db = (b.0 - want.0).hypot(b.1 - want.1);
+            da.total_cmp(&db)
+        })
+        .expect("eigenvalues")
+}
+
+fn eigs(a: &nalgebra::SMatrix<Real, 5, 5>) -> Vec<(Real, Real)> {
+    a.complex_eigenvalues().iter().map(|c| (c.re, c.im)).collect()
+}
+
+#[test]
+fn ref_linear_modes_match_aerosonde() {
+    let m = model();
+    let t = m.trim(25.0).expect("trim");
+    let (lon, lat) = m.linearise(&t);
+    let (el, ea) = (eigs(&lon), eigs(&lat));
+    println!("lon eigenvalues: {el:?}");
+    println!("lat eigenvalues: {ea:?}");
+    let check = |name: &str, set: &[(Real, Real)], want: (Real, Real)| {
+        let got = nearest(set, (want.0, want.1.abs()));
+        let got = (got.0, got.1.abs());
+        let err = (got.0 - want.0).hypot(got.1 - want.1) / want.0.hypot(want.1);
+        println!(
+            "{name}: {:.4} ± {:.4}j vs {:.4} ± {:.4}j ({:.2} %)",
+            got.0,
+            got.1,
+            want.0,
+            want.1,
+            err * 100.0
+        );
+        assert!(err < 0.10, "{name}: {got:?} vs {want:?}: {:.1} %", err * 100.0);
+        // Real and imaginary parts each within 10 % too, except the
+        // phugoid's real part: its damping comes from the thrust's speed
+        // derivative, and the reference linear model was taken at the
+        // course's propeller operating point (δt 0.677, 0.95 N of thrust,
+        // references.md C1), not at the public-parameter trim used here.
+        if name != "phugoid" {
+            assert!(rel_err(got.0, want.0) < 0.10, "{name} real part");
+        }
+        if want.1 != 0.0 {
+            assert!(rel_err(got.1, want.1) < 0.10, "{name} imaginary part");
+        }
+    };
+    check("short period", &el, (-4.879, 9.870));
+    check("phugoid", &el, (-0.104, 0.489));
+    check("roll", &ea, (-22.44, 0.0));
+    check("dutch roll", &ea, (-1.141, 4.655));
+    check("spiral", &ea, (0.0894, 0.0));
+}
+
+/// Steps the bare airframe with the actuators commanded to `cmd`.
+fn open_loop(m: &FixedWingModel, s: &mut FixedWingState, cmd: Surfaces, seconds: Real, dt: Real) {
+    let input = FixedWingInput {
+        cmd,
+        ..FixedWingInput::default()
+    };
+    for _ in 0..(seconds / dt).round() as usize {
+        m.step(s, &input, dt, 1.0e6);
+    }
+}
+
+#[test]
+fn ref_open_loop_from_trim_holds_for_60_s() {
+    let m = model();
+    let t = m.trim(25.0).expect("trim");
+    let mut s = t.state(Vector3::new(0.0, 0.0, -100.0), 0.3);
+    open_loop(&m, &mut s, t.surfaces, 60.0, 1.0 / 250.0);
+    let dz = s.body.pos_ned_m.z + 100.0;
+    let va = m.air_data(&s.body, &Vector3::zeros()).airspeed_mps;
+    println!("open loop 60 s: altitude change {:.2e} m, airspeed {va:.6} m/s", -dz);
+    assert!(dz.abs() < 2.0, "altitude drifted {dz} m");
+    assert!((va - 25.0).abs() < 0.5, "airspeed drifted to {va}");
+}
+
+#[test]
+fn ref_stall_loses_lift() {
+    // The static lift curve falls past the stall angle instead of growing.
+    let m = model();
+    let a0 = m.aero.stall_alpha_rad;
+    let (cl_pre, _) = m.lift_drag_coeffs(a0 - 0.1);
+    let (cl_post, cd_post) = m.lift_drag_coeffs(a0 + 0.15);
+    let (_, cd_pre) = m.lift_drag_coeffs(a0 - 0.1);
+    println!("C_L {cl_pre:.3} → {cl_post:.3}, C_D {cd_pre:.3} → {cd_post:.3} across the stall");
+    assert!(cl_post < 0.7 * cl_pre, "lift must fall past the stall");
+    assert!(cd_post > cd_pre, "drag must rise past the stall");
+    let linear = m.aero.c_l0 + m.aero.c_l_alpha * (a0 + 0.15);
+    assert!(cl_post < 0.5 * linear);
+}
+
+fn step_ctrl(
+    m: &FixedWingModel,
+    c: &mut FixedWingController,
+    s: &mut FixedWingState,
+    target: &mut dyn FnMut(&FixedWingState) -> FwTarget,
+    seconds: Real,
+    mut each: impl FnMut(Real, &FixedWingState),
+) {
+    let dt = 1.0 / 250.0;
+    let every = 2;
+    let mut held = s.surfaces;
+    let n = (seconds / dt).round() as usize;
+    for k in 0..n {
+        let apply = held;
+        if k % every == 0 {
+            let t = target(s);
+            held = c.update(m, s, &Vector3::zeros(), &t, dt * every as Real);
+        }
+        m.step(
+            s,
+            &FixedWingInput {
+                cmd: apply,
+                ..FixedWingInput::default()
+            },
+            dt,
+            1.0e6,
+        );
+        assert!(s.body.is_finite());
+        each(k as Real * dt, s);
+    }
+}
+
+fn trimmed() -> (FixedWingModel, FixedWingController, FixedWingState) {
+    let p = plane_params();
+    let m = p.model();
+    let c = FixedWingController::new(&m, p.control);
+    let t = m.trim(25.0).expect("trim");
+    let s = t.state(Vector3::new(0.0, 0.0, -100.0), 0.0);
+    (m, c, s)
+}
+
+#[test]
+fn closed_loop_altitude_step_settles() {
+    let (m, mut c, mut s) = trimmed();
+    let mut tgt = |_: &FixedWingState| FwTarget {
+        lateral: Lateral::Course {
+            course_rad: 0.0,
+            turn_rate_ff_radps: 0.0,
+        },
+        longitudinal: Longitudinal::AltitudeDown(-120.0),
+        speed: Speed::Airspeed(25.0),
+    };
+    let mut worst_after_30: Real = 0.0;
+    let mut overshoot: Real = 0.0;
+    step_ctrl(&m, &mut c, &mut s, &mut tgt, 45.0, |t, s| {
+        let e = s.body.pos_ned_m.z + 120.0;
+        overshoot = overshoot.max(-e);
+        if t >= 30.0 {
+            worst_after_30 = worst_after_30.max(e.abs());
+        }
+    });
+    println!("20 m step: overshoot {overshoot:.2} m, worst error after 30 s {worst_after_30:.2} m");
+    assert!(worst_after_30 < 2.0, "altitude error {worst_after_30} m after 30 s");
+}
+
+#[test]
+fn closed_loop_course_change_keeps_altitude() {
+    let (m, mut c, mut s) = trimmed();
+    let mut tgt = |_: &FixedWingState| FwTarget {
+        lateral: Lateral::Course {
+            course_rad: std::f64::consts::FRAC_PI_2,
+            turn_rate_ff_radps: 0.0,
+        },
+        longitudinal: Longitudinal::AltitudeDown(-100.0),
+        speed: Speed::Airspeed(25.0),
+    };
+    let mut loss: Real = 0.0;
+    let mut course_err = 0.0;
+    step_ctrl(&m, &mut c, &mut s, &mut tgt, 30.0, |_, s| {
+        loss = loss.max(s.body.pos_ned_m.z + 100.0);
+        let v = s.body.vel_ned_mps();
+        course_err = wrap_pi(v.y.atan2(v.x) - std::f64::consts::FRAC_PI_2);
+    });
+    println!("90° turn: largest altitude loss {loss:.2} m, final course error {:.2}°", course_err.to_degrees());
+    assert!(loss < 5.0, "lost {loss} m in the turn");
+    assert!(course_err.abs() < 2f64.to_radians());
+}
+
+fn world_of(fleet: &str, start_alt_m: Option<Real>) -> World {
+    let mut sc = Scenario::from_fleet_args(&[fleet.to_string()], std::path::Path::new("."))
+        .expect("built-in fleet");
+    if let Some(alt) = start_alt_m {
+        for v in &mut sc.vehicles {
+            v.agent.spawn_ned_m.z = -alt;
+        }
+    }
+    sc.build_world()
+}
+
+fn run_for(world: &mut World, seconds: Real, mut each: impl FnMut(&World)) {
+    let n = (seconds / world.dt_s()).round() as usize;
+    for _ in 0..n {
+        world.step();
+        each(world);
+    }
+}
+
+#[test]
+fn closed_loop_orbit_radius_is_held() {
+    let mut w = world_of("plane:1", Some(80.0));
+    let a = &w.agents[0];
+    assert!(a.armed());
+    assert_eq!(a.mode(), FlightMode::Hold);
+    let centre = a.pos_ned_m();
+    let radius = plane_params().control.loiter_radius_m;
+    run_for(&mut w, 60.0, |_| {});
+    let mut worst: Real = 0.0;
+    let mut alt_worst: Real = 0.0;
+    run_for(&mut w, 40.0, |w| {
+        let p = w.agents[0].pos_ned_m();
+        worst = worst.max(((p - centre).xy().norm() - radius).abs());
+        alt_worst = alt_worst.max((p.z - centre.z).abs());
+    });
+    println!("orbit: radius error {worst:.2} m, altitude error {alt_worst:.2} m");
+    assert!(worst < 5.0, "orbit radius error {worst} m");
+    assert!(alt_worst < 5.0);
+}
+
+/// Holds the nose 30° up (attitude pinned, body rates zeroed every step)
+/// with the throttle at idle, from trim at 25 m/s; returns the largest α,
+/// the largest height gained, and the height change and climb rate at the
+/// end of `seconds`.
+fn nose_held_high(m: &FixedWingModel, seconds: Real) -> (Real, Real, Real, Real) {
+    let t = m.trim(25.0).expect("trim");
+    let mut s = t.state(Vector3::new(0.0, 0.0, -300.0), 0.0);
+    let pinned = mavswarm::math::from_euler_rpy(0.0, 30f64.to_radians(), 0.0);
+    let v_ned = s.body.vel_ned_mps();
+    s.body.set_attitude(pinned);
+    s.body.set_vel_ned(v_ned);
+    let cmd = Surfaces {
+        throttle: 0.0,
+        ..t.surfaces
+    };
+    let input = FixedWingInput {
+        cmd,
+        ..FixedWingInput::default()
+    };
+    let dt = 1.0 / 250.0;
+    let (mut alpha_max, mut gain_max): (Real, Real) = (0.0, 0.0);
+    for _ in 0..(seconds / dt).round() as usize {
+        m.step(&mut s, &input, dt, 1.0e6);
+        let v = s.body.vel_ned_mps();
+        s.body.set_attitude(pinned);
+        s.body.set_vel_ned(v);
+        s.body.rates_frd_radps = Vector3::zeros();
+        alpha_max = alpha_max.max(m.air_data(&s.body, &Vector3::zeros()).alpha_rad);
+        gain_max = gain_max.max(-300.0 - s.body.pos_ned_m.z);
+    }
+    (
+        alpha_max,
+        gain_max,
+        -300.0 - s.body.pos_ned_m.z,
+        -s.body.vel_ned_mps().z,
+    )
+}
+
+#[test]
+fn closed_loop_stall_with_nose_high_and_idle_gives_no_climb() {
+    // With the stall blend (the model as configured).
+    let m = model();
+    let (alpha_max, gain, dh, climb) = nose_held_high(&m, 12.0);
+    println!(
+        "stall (nose 30° up, idle): alpha max {:.1}°, peak gain {gain:.1} m, after 12 s {dh:.1} m at {climb:.2} m/s",
+        alpha_max.to_degrees()
+    );
+    // The same airframe without a stall (lift linear in α for ever).
+    let mut linear = model();
+    linear.aero.stall_alpha_rad = 100.0;
+    let (_, gain_lin, dh_lin, _) = nose_held_high(&linear, 12.0);
+    println!("without the stall blend: peak gain {gain_lin:.1} m, after 12 s {dh_lin:.1} m");
+    assert!(alpha_max > m.aero.stall_alpha_rad, "the wing must stall");
+    assert!(dh < -20.0, "the stalled plane must lose height, changed {dh} m");
+    assert!(climb < -3.0, "the stalled plane must sink, climb rate {climb}");
+    // Both zoom at first (kinetic energy traded for height, bounded by
+    // V²/2g ≈ 32 m); only the linear-lift model then stays up.
+    assert!(gain < 32.0 && gain_lin < 32.0);
+    assert!(dh_lin > 0.0, "the linear-lift control case should hold its height");
+
+    // The autopilot never flies its own modes below the stall margin, and
+    // its pitch CAS cannot drive the Aerosonde past the stall (elevator
+    // limited): with the nose commanded 30° up at idle, α stays below α₀.
+    let mut w = world_of("plane:1", Some(150.0));
+    let q = mavswarm::math::from_euler_rpy(0.0, 30f64.to_radians(), 0.0);
+    let t = AttitudeTarget {
+        attitude: Some(q),
+        rates_frd_radps: None,
+        thrust: 0.0,
+    };
+    w.agents[0].command(Command::Attitude(t));
+    assert_eq!(w.agents[0].command(Command::SetMode(FlightMode::Guided)), Outcome::Accepted);
+    let z0 = w.agents[0].pos_ned_m().z;
+    let every = (0.1 / w.dt_s()).round() as usize;
+    let mut alpha_cas: Real = 0.0;
+    for k in 0..(60.0 / w.dt_s()).round() as usize {
+        if k % every == 0 {
+            w.agents[0].command(Command::Attitude(t));
+        }
+        w.step();
+        let b = w.agents[0].fixed_wing().unwrap();
+        alpha_cas = alpha_cas.max(m.air_data(&b.state.body, &Vector3::zeros()).alpha_rad);
+    }
+    let dz = z0 - w.agents[0].pos_ned_m().z;
+    println!("CAS nose-up at idle, 60 s: alpha max {:.1}°, height change {dz:.1} m", alpha_cas.to_degrees());
+    assert!(alpha_cas < m.aero.stall_alpha_rad);
+    assert!(dz < 0.0, "idle power cannot gain height over a minute");
+}
+
+#[test]
+fn takeoff_from_runway_then_hold() {
+    let mut w = world_of("plane:1", None);
+    let a = &mut w.agents[0];
+    assert_eq!(a.command(Command::Arm), Outcome::Accepted);
+    assert_eq!(
+        a.command(Command::Takeoff {
+            alt_rel_m: Some(40.0)
+        }),
+        Outcome::Accepted
+    );
+    let mut lift_off = None;
+    run_for(&mut w, 40.0, |w| {
+        if lift_off.is_none() && w.agents[0].pos_ned_m().z < -0.5 {
+            lift_off = Some((w.time_s(), w.agents[0].pos_ned_m().x));
+        }
+    });
+    let a = &w.agents[0];
+    println!("lift-off {lift_off:?}, mode {:?}, z {:.1}", a.mode(), a.pos_ned_m().z);
+    assert!(lift_off.is_some(), "never left the ground");
+    assert_eq!(a.mode(), FlightMode::Hold, "takeoff should complete into Hold");
+    assert!((a.pos_ned_m().z + 40.0).abs() < 3.0);
+}
+
+#[test]
+fn guided_global_style_setpoint_orbits_target() {
+    let mut w = world_of("plane:1", Some(60.0));
+    let target = Vector3::new(500.0, 0.0, -60.0);
+    let sp = Setpoint {
+        pos_ned_m: [Some(target.x), Some(target.y), Some(target.z)],
+        ..Setpoint::default()
+    };
+    let every = (0.2 / w.dt_s()).round() as usize;
+    let mut k = 0usize;
+    w.agents[0].command(Command::Setpoint(sp));
+    assert_eq!(w.agents[0].command(Command::SetMode(FlightMode::Guided)), Outcome::Accepted);
+    let radius = plane_params().control.loiter_radius_m;
+    let mut worst: Real = 0.0;
+    let n = (90.0 / w.dt_s()) as usize;
+    for _ in 0..n {
+        if k % every == 0 {
+            w.agents[0].command(Command::Setpoint(sp));
+        }
+        k += 1;
+        w.step();
+        if w.time_s() > 60.0 {
+            let p = w.agents[0].pos_ned_m();
+            worst = worst.max(((p - target).xy().norm() - radius).abs().max((p.z - target.z).abs()));
+        }
+    }
+    println!("guided orbit: worst radius/altitude error {worst:.2} m");
+    assert_eq!(w.agents[0].mode(), FlightMode::Guided);
+    assert!(worst < 5.0);
+}
+
+#[test]
+fn landing_touches_down_on_the_runway_and_disarms() {
+    let mut w = world_of("plane:1", Some(40.0));
+    assert_eq!(w.agents[0].command(Command::Land), Outcome::Accepted);
+    let mut touchdown = None;
+    run_for(&mut w, 240.0, |w| {
+        let a = &w.agents[0];
+        if touchdown.is_none() && a.pos_ned_m().z >= -1e-6 {
+            touchdown = Some((w.time_s(), a.pos_ned_m(), a.vel_ned_mps()));
+        }
+    });
+    let a = &w.agents[0];
+    println!("touchdown {touchdown:?}; final armed {} pos {:?}", a.armed(), a.pos_ned_m());
+    let (_, p, v) = touchdown.expect("never touched down");
+    assert!(!a.fixed_wing().unwrap().crashed, "crashed on landing");
+    assert!(p.y.abs() < 10.0, "touchdown {:.1} m off the runway centre line", p.y);
+    assert!(v.z < 2.5);
+    assert!(!a.armed(), "disarms after landing");
+}
+
+#[test]
+fn hard_touchdown_is_a_crash() {
+    let mut w = world_of("plane:1", Some(30.0));
+    // Nose down, full throttle into the ground.
+    let q = mavswarm::math::from_euler_rpy(0.0, -30f64.to_radians(), 0.0);
+    let t = AttitudeTarget {
+        attitude: Some(q),
+        rates_frd_radps: None,
+        thrust: 1.0,
+    };
+    let a = &mut w.agents[0];
+    a.command(Command::Attitude(t));
+    assert_eq!(a.command(Command::SetMode(FlightMode::Guided)), Outcome::Accepted);
+    let every = (0.2 / w.dt_s()).round() as usize;
+    let n = (20.0 / w.dt_s()) as usize;
+    for k in 0..n {
+        if k % every == 0 {
+            w.agents[0].command(Command::Attitude(t));
+        }
+        w.step();
+    }
+    let a = &w.agents[0];
+    assert!(a.fixed_wing().unwrap().crashed);
+    assert!(!a.armed());
+    assert!(a.vel_ned_mps().norm() < 1e-9, "a crash stops the vehicle");
+}
+
+#[test]
+fn attitude_target_bank_is_followed() {
+    let mut w = world_of("plane:1", Some(100.0));
+    let q = mavswarm::math::from_euler_rpy(30f64.to_radians(), 5f64.to_radians(), 0.0);
+    let t = AttitudeTarget {
+        attitude: Some(q),
+        rates_frd_radps: None,
+        thrust: 0.8,
+    };
+    w.agents[0].command(Command::Attitude(t));
+    assert_eq!(w.agents[0].command(Command::SetMode(FlightMode::Guided)), Outcome::Accepted);
+    let every = (0.1 / w.dt_s()).round() as usize;
+    let n = (10.0 / w.dt_s()) as usize;
+    for k in 0..n {
+        if k % every == 0 {
+            w.agents[0].command(Command::Attitude(t));
+        }
+        w.step();
+    }
+    let (roll, pitch, _) = w.agents[0].attitude().euler_angles();
+    println!("attitude target: roll {:.2}°, pitch {:.2}°", roll.to_degrees(), pitch.to_degrees());
+    assert!((roll.to_degrees() - 30.0).abs() < 3.0);
+    assert!((pitch.to_degrees() - 5.0).abs() < 3.0);
+}
+
+#[test]
+fn plane_params_errors_name_the_key() {
+    let text = include_str!("../params/plane.toml").replace("mass_kg = 11.0", "mass_kg = -1.0");
+    let v: toml::Value = toml::from_str(&text).unwrap();
+    let e = params::from_toml_value(
+        &params::Source {
+            file: "plane.toml".into(),
+            prefix: String::new(),
+        },
+        v,
+    )
+    .unwrap_err();
+    assert_eq!(e.key(), Some("airframe.mass_kg"), "{e}");
+}
+
+#[test]
+fn change_speed_never_goes_below_the_stall_margin() {
+    let mut w = world_of("plane:1", Some(100.0));
+    assert_eq!(
+        w.agents[0].command(Command::ChangeSpeed {
+            speed_mps: Some(5.0)
+        }),
+        Outcome::Accepted
+    );
+    run_for(&mut w, 40.0, |_| {});
+    let b = w.agents[0].fixed_wing().unwrap();
+    let floor = b.ctrl.airspeed_floor_mps();
+    let va = w.agents[0].airspeed_mps();
+    println!("stall speed {:.2} m/s, floor {floor:.2} m/s, airspeed {va:.2}", b.model.stall_speed_mps());
+    assert!(floor >= 1.3 * b.model.stall_speed_mps() - 1e-9);
+    assert!(va > floor - 1.0, "airspeed {va} below the floor {floor}");
+}
