@@ -29,7 +29,12 @@ fn rel_err(got: Real, want: Real) -> Real {
 fn assert_rel(what: &str, got: Real, want: Real, tol: Real) {
     let e = rel_err(got, want);
     println!("{what}: {got:.6} vs {want:.6} ({:.2} %)", e * 100.0);
-    assert!(e <= tol, "{what}: {got} vs reference {want}, error {:.2} % > {:.0} %", e * 100.0, tol * 100.0);
+    assert!(
+        e <= tol,
+        "{what}: {got} vs reference {want}, error {:.2} % > {:.0} %",
+        e * 100.0,
+        tol * 100.0
+    );
 }
 
 #[test]
@@ -52,8 +57,14 @@ fn ref_trim_at_25_mps_matches_aerosonde() {
     // coefficients need δt ≈ 0.7735 for the 10.3 N of trim thrust, where the
     // course's solution gives 0.6768). Check the thrust balance instead.
     let (_, thrust, _) = m.propeller(25.0, t.surfaces.throttle);
-    println!("throttle {:.4} (course solution 0.676752), thrust {thrust:.3} N", t.surfaces.throttle);
-    assert!((thrust - 10.33).abs() < 0.3, "trim thrust {thrust} N, expected ≈ 10.33 N");
+    println!(
+        "throttle {:.4} (course solution 0.676752), thrust {thrust:.3} N",
+        t.surfaces.throttle
+    );
+    assert!(
+        (thrust - 10.33).abs() < 0.3,
+        "trim thrust {thrust} N, expected ≈ 10.33 N"
+    );
     assert!(t.residual < 1e-9);
 }
 
@@ -69,7 +80,10 @@ fn nearest(eig: &[(Real, Real)], want: (Real, Real)) -> (Real, Real) {
 }
 
 fn eigs(a: &nalgebra::SMatrix<Real, 5, 5>) -> Vec<(Real, Real)> {
-    a.complex_eigenvalues().iter().map(|c| (c.re, c.im)).collect()
+    a.complex_eigenvalues()
+        .iter()
+        .map(|c| (c.re, c.im))
+        .collect()
 }
 
 #[test]
@@ -92,7 +106,11 @@ fn ref_linear_modes_match_aerosonde() {
             want.1,
             err * 100.0
         );
-        assert!(err < 0.10, "{name}: {got:?} vs {want:?}: {:.1} %", err * 100.0);
+        assert!(
+            err < 0.10,
+            "{name}: {got:?} vs {want:?}: {:.1} %",
+            err * 100.0
+        );
         // Real and imaginary parts each within 10 % too, except the
         // phugoid's real part: its damping comes from the thrust's speed
         // derivative, and the reference linear model was taken at the
@@ -131,7 +149,10 @@ fn ref_open_loop_from_trim_holds_for_60_s() {
     open_loop(&m, &mut s, t.surfaces, 60.0, 1.0 / 250.0);
     let dz = s.body.pos_ned_m.z + 100.0;
     let va = m.air_data(&s.body, &Vector3::zeros()).airspeed_mps;
-    println!("open loop 60 s: altitude change {:.2e} m, airspeed {va:.6} m/s", -dz);
+    println!(
+        "open loop 60 s: altitude change {:.2e} m, airspeed {va:.6} m/s",
+        -dz
+    );
     assert!(dz.abs() < 2.0, "altitude drifted {dz} m");
     assert!((va - 25.0).abs() < 0.5, "airspeed drifted to {va}");
 }
@@ -213,7 +234,10 @@ fn closed_loop_altitude_step_settles() {
         }
     });
     println!("20 m step: overshoot {overshoot:.2} m, worst error after 30 s {worst_after_30:.2} m");
-    assert!(worst_after_30 < 2.0, "altitude error {worst_after_30} m after 30 s");
+    assert!(
+        worst_after_30 < 2.0,
+        "altitude error {worst_after_30} m after 30 s"
+    );
 }
 
 #[test]
@@ -234,7 +258,10 @@ fn closed_loop_course_change_keeps_altitude() {
         let v = s.body.vel_ned_mps();
         course_err = wrap_pi(v.y.atan2(v.x) - std::f64::consts::FRAC_PI_2);
     });
-    println!("90° turn: largest altitude loss {loss:.2} m, final course error {:.2}°", course_err.to_degrees());
+    println!(
+        "90° turn: largest altitude loss {loss:.2} m, final course error {:.2}°",
+        course_err.to_degrees()
+    );
     assert!(loss < 5.0, "lost {loss} m in the turn");
     assert!(course_err.abs() < 2f64.to_radians());
 }
@@ -332,12 +359,21 @@ fn closed_loop_stall_with_nose_high_and_idle_gives_no_climb() {
     let (_, gain_lin, dh_lin, _) = nose_held_high(&linear, 12.0);
     println!("without the stall blend: peak gain {gain_lin:.1} m, after 12 s {dh_lin:.1} m");
     assert!(alpha_max > m.aero.stall_alpha_rad, "the wing must stall");
-    assert!(dh < -20.0, "the stalled plane must lose height, changed {dh} m");
-    assert!(climb < -3.0, "the stalled plane must sink, climb rate {climb}");
+    assert!(
+        dh < -20.0,
+        "the stalled plane must lose height, changed {dh} m"
+    );
+    assert!(
+        climb < -3.0,
+        "the stalled plane must sink, climb rate {climb}"
+    );
     // Both zoom at first (kinetic energy traded for height, bounded by
     // V²/2g ≈ 32 m); only the linear-lift model then stays up.
     assert!(gain < 32.0 && gain_lin < 32.0);
-    assert!(dh_lin > 0.0, "the linear-lift control case should hold its height");
+    assert!(
+        dh_lin > 0.0,
+        "the linear-lift control case should hold its height"
+    );
 
     // The autopilot never flies its own modes below the stall margin, and
     // its pitch CAS cannot drive the Aerosonde past the stall (elevator
@@ -350,7 +386,10 @@ fn closed_loop_stall_with_nose_high_and_idle_gives_no_climb() {
         thrust: 0.0,
     };
     w.agents[0].command(Command::Attitude(t));
-    assert_eq!(w.agents[0].command(Command::SetMode(FlightMode::Guided)), Outcome::Accepted);
+    assert_eq!(
+        w.agents[0].command(Command::SetMode(FlightMode::Guided)),
+        Outcome::Accepted
+    );
     let z0 = w.agents[0].pos_ned_m().z;
     let every = (0.1 / w.dt_s()).round() as usize;
     let mut alpha_cas: Real = 0.0;
@@ -363,7 +402,10 @@ fn closed_loop_stall_with_nose_high_and_idle_gives_no_climb() {
         alpha_cas = alpha_cas.max(m.air_data(&b.state.body, &Vector3::zeros()).alpha_rad);
     }
     let dz = z0 - w.agents[0].pos_ned_m().z;
-    println!("CAS nose-up at idle, 60 s: alpha max {:.1}°, height change {dz:.1} m", alpha_cas.to_degrees());
+    println!(
+        "CAS nose-up at idle, 60 s: alpha max {:.1}°, height change {dz:.1} m",
+        alpha_cas.to_degrees()
+    );
     assert!(alpha_cas < m.aero.stall_alpha_rad);
     assert!(dz < 0.0, "idle power cannot gain height over a minute");
 }
@@ -386,9 +428,17 @@ fn takeoff_from_runway_then_hold() {
         }
     });
     let a = &w.agents[0];
-    println!("lift-off {lift_off:?}, mode {:?}, z {:.1}", a.mode(), a.pos_ned_m().z);
+    println!(
+        "lift-off {lift_off:?}, mode {:?}, z {:.1}",
+        a.mode(),
+        a.pos_ned_m().z
+    );
     assert!(lift_off.is_some(), "never left the ground");
-    assert_eq!(a.mode(), FlightMode::Hold, "takeoff should complete into Hold");
+    assert_eq!(
+        a.mode(),
+        FlightMode::Hold,
+        "takeoff should complete into Hold"
+    );
     assert!((a.pos_ned_m().z + 40.0).abs() < 3.0);
 }
 
@@ -403,7 +453,10 @@ fn guided_global_style_setpoint_orbits_target() {
     let every = (0.2 / w.dt_s()).round() as usize;
     let mut k = 0usize;
     w.agents[0].command(Command::Setpoint(sp));
-    assert_eq!(w.agents[0].command(Command::SetMode(FlightMode::Guided)), Outcome::Accepted);
+    assert_eq!(
+        w.agents[0].command(Command::SetMode(FlightMode::Guided)),
+        Outcome::Accepted
+    );
     let radius = plane_params().control.loiter_radius_m;
     let mut worst: Real = 0.0;
     let n = (90.0 / w.dt_s()) as usize;
@@ -415,7 +468,11 @@ fn guided_global_style_setpoint_orbits_target() {
         w.step();
         if w.time_s() > 60.0 {
             let p = w.agents[0].pos_ned_m();
-            worst = worst.max(((p - target).xy().norm() - radius).abs().max((p.z - target.z).abs()));
+            worst = worst.max(
+                ((p - target).xy().norm() - radius)
+                    .abs()
+                    .max((p.z - target.z).abs()),
+            );
         }
     }
     println!("guided orbit: worst radius/altitude error {worst:.2} m");
@@ -435,10 +492,18 @@ fn landing_touches_down_on_the_runway_and_disarms() {
         }
     });
     let a = &w.agents[0];
-    println!("touchdown {touchdown:?}; final armed {} pos {:?}", a.armed(), a.pos_ned_m());
+    println!(
+        "touchdown {touchdown:?}; final armed {} pos {:?}",
+        a.armed(),
+        a.pos_ned_m()
+    );
     let (_, p, v) = touchdown.expect("never touched down");
     assert!(!a.fixed_wing().unwrap().crashed, "crashed on landing");
-    assert!(p.y.abs() < 10.0, "touchdown {:.1} m off the runway centre line", p.y);
+    assert!(
+        p.y.abs() < 10.0,
+        "touchdown {:.1} m off the runway centre line",
+        p.y
+    );
     assert!(v.z < 2.5);
     assert!(!a.armed(), "disarms after landing");
 }
@@ -455,7 +520,10 @@ fn hard_touchdown_is_a_crash() {
     };
     let a = &mut w.agents[0];
     a.command(Command::Attitude(t));
-    assert_eq!(a.command(Command::SetMode(FlightMode::Guided)), Outcome::Accepted);
+    assert_eq!(
+        a.command(Command::SetMode(FlightMode::Guided)),
+        Outcome::Accepted
+    );
     let every = (0.2 / w.dt_s()).round() as usize;
     let n = (20.0 / w.dt_s()) as usize;
     for k in 0..n {
@@ -480,7 +548,10 @@ fn attitude_target_bank_is_followed() {
         thrust: 0.8,
     };
     w.agents[0].command(Command::Attitude(t));
-    assert_eq!(w.agents[0].command(Command::SetMode(FlightMode::Guided)), Outcome::Accepted);
+    assert_eq!(
+        w.agents[0].command(Command::SetMode(FlightMode::Guided)),
+        Outcome::Accepted
+    );
     let every = (0.1 / w.dt_s()).round() as usize;
     let n = (10.0 / w.dt_s()) as usize;
     for k in 0..n {
@@ -490,7 +561,11 @@ fn attitude_target_bank_is_followed() {
         w.step();
     }
     let (roll, pitch, _) = w.agents[0].attitude().euler_angles();
-    println!("attitude target: roll {:.2}°, pitch {:.2}°", roll.to_degrees(), pitch.to_degrees());
+    println!(
+        "attitude target: roll {:.2}°, pitch {:.2}°",
+        roll.to_degrees(),
+        pitch.to_degrees()
+    );
     assert!((roll.to_degrees() - 30.0).abs() < 3.0);
     assert!((pitch.to_degrees() - 5.0).abs() < 3.0);
 }
@@ -523,7 +598,10 @@ fn change_speed_never_goes_below_the_stall_margin() {
     let b = w.agents[0].fixed_wing().unwrap();
     let floor = b.ctrl.airspeed_floor_mps();
     let va = w.agents[0].airspeed_mps();
-    println!("stall speed {:.2} m/s, floor {floor:.2} m/s, airspeed {va:.2}", b.model.stall_speed_mps());
+    println!(
+        "stall speed {:.2} m/s, floor {floor:.2} m/s, airspeed {va:.2}",
+        b.model.stall_speed_mps()
+    );
     assert!(floor >= 1.3 * b.model.stall_speed_mps() - 1e-9);
     assert!(va > floor - 1.0, "airspeed {va} below the floor {floor}");
 }

@@ -29,14 +29,19 @@ pub struct LineFollower {
 
 impl LineFollower {
     /// The course to fly from `pos_ne_m` to converge on the line.
-    pub fn command(&self, origin_ne_m: [Real; 2], dir_rad: Real, pos_ne_m: [Real; 2]) -> CourseCommand {
+    pub fn command(
+        &self,
+        origin_ne_m: [Real; 2],
+        dir_rad: Real,
+        pos_ne_m: [Real; 2],
+    ) -> CourseCommand {
         let (s, c) = dir_rad.sin_cos();
         let dn = pos_ne_m[0] - origin_ne_m[0];
         let de = pos_ne_m[1] - origin_ne_m[1];
         // Cross-track error, positive right of the path direction.
         let e = -s * dn + c * de;
-        let course = dir_rad - self.approach_max_rad * 2.0 / std::f64::consts::PI
-            * (self.gain_per_m * e).atan();
+        let course = dir_rad
+            - self.approach_max_rad * 2.0 / std::f64::consts::PI * (self.gain_per_m * e).atan();
         CourseCommand {
             course_rad: wrap_pi(course),
             turn_rate_ff_radps: 0.0,
@@ -47,7 +52,12 @@ impl LineFollower {
     /// The line from `from_ne_m` to `to_ne_m`, with the distance left along
     /// it (m, negative past the end). Falls back to a direct course when the
     /// points coincide.
-    pub fn segment(&self, from_ne_m: [Real; 2], to_ne_m: [Real; 2], pos_ne_m: [Real; 2]) -> (CourseCommand, Real) {
+    pub fn segment(
+        &self,
+        from_ne_m: [Real; 2],
+        to_ne_m: [Real; 2],
+        pos_ne_m: [Real; 2],
+    ) -> (CourseCommand, Real) {
         let dn = to_ne_m[0] - from_ne_m[0];
         let de = to_ne_m[1] - from_ne_m[1];
         let len = dn.hypot(de);
@@ -117,7 +127,11 @@ mod tests {
         };
         // Path north; vehicle 100 m east (right): steer west of north.
         let c = f.command([0.0, 0.0], 0.0, [0.0, 100.0]);
-        assert!(c.course_rad < -0.3 && c.course_rad > -1.2, "{}", c.course_rad);
+        assert!(
+            c.course_rad < -0.3 && c.course_rad > -1.2,
+            "{}",
+            c.course_rad
+        );
         assert!((c.cross_track_m - 100.0).abs() < 1e-9);
         let on = f.command([0.0, 0.0], 0.0, [50.0, 0.0]);
         assert!(on.course_rad.abs() < 1e-12);

@@ -245,7 +245,11 @@ mod tests {
             FlightMode::ReturnToLaunch,
             FlightMode::Hold,
         ] {
-            assert_eq!(f.decode_custom_mode(k, f.custom_mode(k, m)), Some(m), "{m:?}");
+            assert_eq!(
+                f.decode_custom_mode(k, f.custom_mode(k, m)),
+                Some(m),
+                "{m:?}"
+            );
         }
         assert_eq!(f.decode_set_mode(k, 5.0, 0.0), Some(FlightMode::Stabilized));
         assert_eq!(f.decode_set_mode(k, 1.0, 0.0), Some(FlightMode::Hold));

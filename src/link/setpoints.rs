@@ -41,16 +41,13 @@ pub fn attitude_target(m: &SET_ATTITUDE_TARGET_DATA) -> Option<AttitudeTarget> {
         }
         Some(UnitQuaternion::new_normalize(q))
     };
-    let rate_bits = att_mask::ROLL_RATE_IGNORE | att_mask::PITCH_RATE_IGNORE | att_mask::YAW_RATE_IGNORE;
+    let rate_bits =
+        att_mask::ROLL_RATE_IGNORE | att_mask::PITCH_RATE_IGNORE | att_mask::YAW_RATE_IGNORE;
     let rates = if bits & rate_bits == rate_bits {
         None
     } else {
         let pick = |bit: u8, v: f32| {
-            if bits & bit != 0 {
-                0.0
-            } else {
-                f64::from(v)
-            }
+            if bits & bit != 0 { 0.0 } else { f64::from(v) }
         };
         let r = Vector3::new(
             pick(att_mask::ROLL_RATE_IGNORE, m.body_roll_rate),
@@ -198,7 +195,9 @@ pub fn reposition(
         }
     };
     let (n, e) = match lat {
-        Some((la, lo)) if la.is_finite() && lo.is_finite() && la.abs() <= 90.0 && lo.abs() <= 180.0 => {
+        Some((la, lo))
+            if la.is_finite() && lo.is_finite() && la.abs() <= 90.0 && lo.abs() <= 180.0 =>
+        {
             ne_of(la, lo, frame)
         }
         Some(_) => return None,
@@ -403,7 +402,13 @@ mod tests {
                 speed_mps: Some(18.0)
             })
         );
-        assert_eq!(change_speed([1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0]), SpeedRequest::NoChange);
-        assert_eq!(change_speed([1.0, f32::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]), SpeedRequest::Invalid);
+        assert_eq!(
+            change_speed([1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+            SpeedRequest::NoChange
+        );
+        assert_eq!(
+            change_speed([1.0, f32::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]),
+            SpeedRequest::Invalid
+        );
     }
 }

@@ -338,7 +338,10 @@ impl FixedWingModel {
     /// The largest static lift coefficient (scanning α from 0 to 45°).
     pub fn c_l_max(&self) -> Real {
         (0..=450)
-            .map(|k| self.lift_drag_coeffs(Real::from(k) * 0.1_f64.to_radians()).0)
+            .map(|k| {
+                self.lift_drag_coeffs(Real::from(k) * 0.1_f64.to_radians())
+                    .0
+            })
             .fold(Real::MIN, Real::max)
     }
 
@@ -360,7 +363,8 @@ impl FixedWingModel {
         let va = va_mps.max(0.0);
         let v_in = p.voltage_max_v * throttle.clamp(0.0, 1.0);
         let a = p.c_q[0] * rho * d.powi(5) / (tau * tau);
-        let b = p.c_q[1] * rho * d.powi(4) / tau * va + p.k_q_nm_per_a * p.k_v_vs_per_rad / p.resistance_ohm;
+        let b = p.c_q[1] * rho * d.powi(4) / tau * va
+            + p.k_q_nm_per_a * p.k_v_vs_per_rad / p.resistance_ohm;
         let c = p.c_q[2] * rho * d.powi(3) * va * va - p.k_q_nm_per_a / p.resistance_ohm * v_in
             + p.k_q_nm_per_a * p.no_load_current_a;
         let disc = b * b - 4.0 * a * c;
@@ -452,12 +456,15 @@ impl FixedWingModel {
                 + a.c_ell_r * rb
                 + a.c_ell_da * da
                 + a.c_ell_dr * dr);
-        let m = qbar_s
-            * self.chord_m
-            * (a.c_m0 + a.c_m_alpha * alpha + a.c_m_q * qc + a.c_m_de * de);
+        let m =
+            qbar_s * self.chord_m * (a.c_m0 + a.c_m_alpha * alpha + a.c_m_q * qc + a.c_m_de * de);
         let n = qbar_s
             * self.span_m
-            * (a.c_n0 + a.c_n_beta * beta + a.c_n_p * pb + a.c_n_r * rb + a.c_n_da * da
+            * (a.c_n0
+                + a.c_n_beta * beta
+                + a.c_n_p * pb
+                + a.c_n_r * rb
+                + a.c_n_da * da
                 + a.c_n_dr * dr);
         let (_, thrust, torque) = self.propeller(va, dt);
         (
@@ -498,7 +505,14 @@ impl FixedWingModel {
         let next = rk4_step(self, state, input, dt_s);
         *state = next;
         state.surfaces = self.clamp_surfaces(&state.surfaces);
-        self.ground_contact(state, input, dt_s, ground_down_m, was_on_ground, sink_before)
+        self.ground_contact(
+            state,
+            input,
+            dt_s,
+            ground_down_m,
+            was_on_ground,
+            sink_before,
+        )
     }
 
     fn ground_contact(
@@ -561,7 +575,8 @@ impl FixedWingModel {
         };
         s.body
             .set_attitude(UnitQuaternion::from_euler_angles(0.0, pitch, yaw));
-        s.body.set_vel_ned(heading * v_h + Vector3::new(0.0, 0.0, up));
+        s.body
+            .set_vel_ned(heading * v_h + Vector3::new(0.0, 0.0, up));
         s.body.rates_frd_radps = Vector3::new(0.0, pitch_rate, yaw_rate);
         GroundContact::OnWheels
     }
@@ -760,10 +775,7 @@ impl FixedWingModel {
     pub fn linearise(
         &self,
         trim: &Trim,
-    ) -> (
-        nalgebra::SMatrix<Real, 5, 5>,
-        nalgebra::SMatrix<Real, 5, 5>,
-    ) {
+    ) -> (nalgebra::SMatrix<Real, 5, 5>, nalgebra::SMatrix<Real, 5, 5>) {
         let b = trim.body_state(Vector3::zeros(), 0.0);
         let x0 = [
             0.0,

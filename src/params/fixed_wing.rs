@@ -70,42 +70,76 @@ pub struct FwGeometry {
 /// Aerodynamic coefficients (per rad where angular).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
-#[allow(missing_docs)]
 pub struct FwAero {
+    /// Lift coefficient at α = 0.
     pub c_l0: Real,
+    /// Lift slope C_Lα, 1/rad.
     pub c_l_alpha_per_rad: Real,
+    /// Lift due to pitch rate C_Lq (per c/2Va).
     pub c_l_q: Real,
+    /// Lift due to elevator C_Lδe, 1/rad.
     pub c_l_de_per_rad: Real,
+    /// Drag at α = 0 (linear drag model only).
     pub c_d0: Real,
+    /// Drag slope C_Dα (linear drag model only), 1/rad.
     pub c_d_alpha_per_rad: Real,
+    /// Drag due to pitch rate C_Dq.
     pub c_d_q: Real,
+    /// Drag due to elevator C_Dδe, 1/rad.
     pub c_d_de_per_rad: Real,
+    /// Parasitic drag C_Dp of the quadratic polar.
     pub c_d_p: Real,
+    /// True: C_D = C_Dp + (C_L0 + C_Lα α)²/(π e AR); false: C_D0 + C_Dα α.
     pub drag_polar: bool,
+    /// Oswald efficiency e.
     pub oswald: Real,
+    /// Pitching moment at α = 0.
     pub c_m0: Real,
+    /// Pitch stiffness C_mα, 1/rad (negative: stable).
     pub c_m_alpha_per_rad: Real,
+    /// Pitch damping C_mq (per c/2Va).
     pub c_m_q: Real,
+    /// Elevator power C_mδe, 1/rad.
     pub c_m_de_per_rad: Real,
+    /// Sharpness M of the blend to flat-plate coefficients past the stall.
     pub stall_sharpness: Real,
+    /// Stall angle α₀, rad.
     pub stall_alpha_rad: Real,
+    /// Side force at β = 0.
     pub c_y0: Real,
+    /// Side force due to sideslip C_Yβ, 1/rad.
     pub c_y_beta_per_rad: Real,
+    /// Side force due to roll rate (per b/2Va).
     pub c_y_p: Real,
+    /// Side force due to yaw rate (per b/2Va).
     pub c_y_r: Real,
+    /// Side force due to aileron, 1/rad.
     pub c_y_da_per_rad: Real,
+    /// Side force due to rudder, 1/rad.
     pub c_y_dr_per_rad: Real,
+    /// Rolling moment at β = 0.
     pub c_ell0: Real,
+    /// Dihedral effect C_lβ, 1/rad.
     pub c_ell_beta_per_rad: Real,
+    /// Roll damping C_lp (per b/2Va).
     pub c_ell_p: Real,
+    /// Roll due to yaw rate C_lr (per b/2Va).
     pub c_ell_r: Real,
+    /// Aileron power C_lδa, 1/rad.
     pub c_ell_da_per_rad: Real,
+    /// Roll due to rudder C_lδr, 1/rad.
     pub c_ell_dr_per_rad: Real,
+    /// Yawing moment at β = 0.
     pub c_n0: Real,
+    /// Weathercock stability C_nβ, 1/rad.
     pub c_n_beta_per_rad: Real,
+    /// Yaw due to roll rate C_np (per b/2Va).
     pub c_n_p: Real,
+    /// Yaw damping C_nr (per b/2Va).
     pub c_n_r: Real,
+    /// Adverse yaw of the aileron C_nδa, 1/rad.
     pub c_n_da_per_rad: Real,
+    /// Rudder power C_nδr, 1/rad.
     pub c_n_dr_per_rad: Real,
 }
 
@@ -340,7 +374,10 @@ impl FixedWingParams {
             ac.positive(&format!("{name}.rate_max_degps"), s.rate_max_degps)?;
         }
         ac.positive("throttle.tau_s", self.actuators.throttle.tau_s)?;
-        ac.positive("throttle.rate_max_per_s", self.actuators.throttle.rate_max_per_s)?;
+        ac.positive(
+            "throttle.rate_max_per_s",
+            self.actuators.throttle.rate_max_per_s,
+        )?;
         let gr = Checker::new(file, join("ground"));
         let gd = &self.ground;
         gr.within("rolling_friction", gd.rolling_friction, 0.0, 1.0)?;
@@ -352,7 +389,12 @@ impl FixedWingParams {
             return Err(gr.fail("pitch_max_deg", "expected at least pitch_on_wheels_deg"));
         }
         gr.positive("touchdown_sink_max_mps", gd.touchdown_sink_max_mps)?;
-        gr.within("touchdown_roll_max_deg", gd.touchdown_roll_max_deg, 1.0, 60.0)?;
+        gr.within(
+            "touchdown_roll_max_deg",
+            gd.touchdown_roll_max_deg,
+            1.0,
+            60.0,
+        )?;
         let f = Checker::new(file, join("flight"));
         let fl = &self.flight;
         f.positive("launch_speed_mps", fl.launch_speed_mps)?;
@@ -410,13 +452,13 @@ impl FixedWingParams {
             return Err(k.fail("airspeed_min_mps", "expected at most airspeed_max_mps"));
         }
         let model = self.model();
-        let floor = cg.airspeed_min_mps.max(cg.stall_margin * model.stall_speed_mps());
+        let floor = cg
+            .airspeed_min_mps
+            .max(cg.stall_margin * model.stall_speed_mps());
         if cg.airspeed_cruise_mps < floor || cg.airspeed_cruise_mps > cg.airspeed_max_mps {
             return Err(k.fail(
                 "airspeed_cruise_mps",
-                format!(
-                    "expected between the stall floor {floor:.1} m/s and airspeed_max_mps"
-                ),
+                format!("expected between the stall floor {floor:.1} m/s and airspeed_max_mps"),
             ));
         }
         if model.trim(cg.airspeed_cruise_mps).is_none() {

@@ -171,7 +171,9 @@ impl Agent {
             VehicleParams::Multirotor(p) => {
                 Body::Multirotor(Box::new(MultirotorBody::new(p, &config)))
             }
-            VehicleParams::FixedWing(p) => Body::FixedWing(Box::new(FixedWingBody::new(p, &config))),
+            VehicleParams::FixedWing(p) => {
+                Body::FixedWing(Box::new(FixedWingBody::new(p, &config)))
+            }
         };
         let airborne = config.spawn_ned_m.z < -0.05;
         let home = Vector3::new(config.spawn_ned_m.x, config.spawn_ned_m.y, 0.0);

@@ -179,15 +179,10 @@ impl FixedWingBody {
         }
     }
 
+    /// On the ground and not taking off: surfaces neutral, throttle idle
+    /// (the wheels brake).
     fn idle(&self) -> Surfaces {
-        // Wheels: steer to the runway heading with the rudder.
-        let (_, _, yaw) = self.state.body.attitude().euler_angles();
-        Surfaces {
-            elevator_rad: 0.0,
-            aileron_rad: 0.0,
-            rudder_rad: 0.0 * yaw,
-            throttle: 0.0,
-        }
+        Surfaces::default()
     }
 
     /// The takeoff roll: full throttle, wings level, nose wheel on the
@@ -314,7 +309,8 @@ impl FixedWingBody {
                 // Orbit tangent to the final approach line at its entry.
                 let r = g.loiter_radius_m;
                 let lambda = if g.loiter_clockwise { 1.0 } else { -1.0 };
-                let centre = Vector3::new(entry.x - lambda * r * s, entry.y + lambda * r * c, entry.z);
+                let centre =
+                    Vector3::new(entry.x - lambda * r * s, entry.y + lambda * r * c, entry.z);
                 let chi = {
                     let v = self.state.body.vel_ned_mps();
                     v.y.atan2(v.x)
@@ -472,7 +468,8 @@ impl FixedWingBody {
                 self.phase = FwPhase::ClimbOut;
             }
         }
-        if self.phase == FwPhase::TakeoffRoll && self.airspeed_mps() >= self.flight.rotate_speed_mps {
+        if self.phase == FwPhase::TakeoffRoll && self.airspeed_mps() >= self.flight.rotate_speed_mps
+        {
             self.phase = FwPhase::ClimbOut;
             core.text(6, "Takeoff: rotate");
         }
