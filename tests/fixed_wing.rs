@@ -605,3 +605,61 @@ fn change_speed_never_goes_below_the_stall_margin() {
     assert!(floor >= 1.3 * b.model.stall_speed_mps() - 1e-9);
     assert!(va > floor - 1.0, "airspeed {va} below the floor {floor}");
 }
+
+#[test]
+fn catapult_launch_climbs_out() {
+    let mut p = plane_params();
+    p.flight.launch = mavswarm::params::fixed_wing::LaunchMethod::Catapult;
+    let agent = mavswarm::vehicle::Agent::new(
+        &VehicleParams::FixedWing(Box::new(p)),
+        mavswarm::vehicle::AgentConfig::default(),
+    );
+    let mut w = World::new(mavswarm::scenario::DEFAULT_HOME, 250.0, vec![agent]);
+    let a = &mut w.agents[0];
+    assert_eq!(a.command(Command::Arm), Outcome::Accepted);
+    assert_eq!(
+        a.command(Command::Takeoff {
+            alt_rel_m: Some(35.0)
+        }),
+        Outcome::Accepted
+    );
+    run_for(&mut w, 40.0, |_| {});
+    let a = &w.agents[0];
+    println!(
+        "catapult: mode {:?}, z {:.1} m, x {:.1} m",
+        a.mode(),
+        a.pos_ned_m().z,
+        a.pos_ned_m().x
+    );
+    assert!(!a.fixed_wing().unwrap().crashed);
+    assert_eq!(a.mode(), FlightMode::Hold);
+    assert!((a.pos_ned_m().z + 35.0).abs() < 3.0);
+}
+
+#[test]
+fn rtl_orbits_home_at_rtl_altitude() {
+    let mut w = world_of("plane:1", Some(50.0));
+    // Fly away first.
+    w.agents[0].command(Command::Reposition {
+        pos_ned_m: Vector3::new(600.0, 300.0, -50.0),
+        yaw_rad: None,
+    });
+    run_for(&mut w, 30.0, |_| {});
+    assert_eq!(
+        w.agents[0].command(Command::ReturnToLaunch),
+        Outcome::Accepted
+    );
+    let rtl_alt = w.agents[0].config().rtl_alt_m;
+    let radius = plane_params().control.loiter_radius_m;
+    run_for(&mut w, 90.0, |_| {});
+    let mut worst: Real = 0.0;
+    run_for(&mut w, 20.0, |w| {
+        let p = w.agents[0].pos_ned_m();
+        let e_r = (p.xy().norm() - radius).abs();
+        let e_z = (p.z + rtl_alt.max(50.0)).abs();
+        worst = worst.max(e_r.max(e_z));
+    });
+    println!("RTL orbit error {worst:.2} m");
+    assert_eq!(w.agents[0].mode(), FlightMode::ReturnToLaunch);
+    assert!(worst < 5.0);
+}

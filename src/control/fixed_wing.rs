@@ -90,7 +90,7 @@ pub struct FwGains {
     pub line_gain_per_m: Real,
     /// Largest approach angle to a line, degrees (typical 60).
     pub line_approach_max_deg: Real,
-    /// Orbit vector-field gain (typical 3).
+    /// Orbit vector-field gain (typical 1.5).
     pub orbit_gain: Real,
 }
 
@@ -128,7 +128,7 @@ impl Default for FwGains {
             loiter_clockwise: true,
             line_gain_per_m: 0.02,
             line_approach_max_deg: 60.0,
-            orbit_gain: 3.0,
+            orbit_gain: 1.5,
         }
     }
 }

@@ -227,8 +227,10 @@ impl FixedWingBody {
             }
             FlightMode::Land => return self.landing_target(core),
             FlightMode::ReturnToLaunch => {
-                let z = home.z - core.config.rtl_alt_m;
-                self.orbit(Vector3::new(home.x, home.y, z.min(pos.z.min(z))), core)
+                // The RTL altitude is a floor: a plane above it keeps the
+                // altitude it had when RTL began.
+                let z = (home.z - core.config.rtl_alt_m).min(nav.hold_pos_ned_m.z);
+                self.orbit(Vector3::new(home.x, home.y, z), core)
             }
             FlightMode::Guided => {
                 if let Some(t) = nav.attitude_target {
@@ -298,7 +300,8 @@ impl FixedWingBody {
             home.y - s * f.approach_length_m,
             home.z - entry_alt,
         );
-        if self.on_wheels && self.phase != FwPhase::None {
+        if self.on_wheels {
+            // Touched down (or asked to land while on the ground): roll out.
             self.phase = FwPhase::Rollout;
         }
         if self.phase == FwPhase::None {

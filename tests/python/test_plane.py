@@ -17,6 +17,29 @@ EARTH_R = 6_371_000.0
 LOITER_RADIUS_M = 100.0  # params/plane.toml control.loiter_radius_m
 
 
+class Gcs:
+    """A pymavlink connection that keeps sending a GCS HEARTBEAT at 1 Hz, as
+    a ground station does (the vehicle forgets silent peers)."""
+
+    def __init__(self, conn):
+        self.conn = conn
+        self.mav = conn.mav
+        self.last_hb = 0.0
+
+    def heartbeat(self):
+        now = time.monotonic()
+        if now - self.last_hb >= 1.0:
+            self.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+            self.last_hb = now
+
+    def recv_match(self, **kw):
+        self.heartbeat()
+        return self.conn.recv_match(**kw)
+
+    def close(self):
+        self.conn.close()
+
+
 def connect(port: int):
     conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190)
     deadline = time.monotonic() + 10
@@ -24,7 +47,7 @@ def connect(port: int):
         conn.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         hb = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.5)
         if hb is not None and hb.get_srcComponent() == 1:
-            return conn, hb
+            return Gcs(conn), hb
     raise AssertionError("no HEARTBEAT from the plane")
 
 
@@ -124,6 +147,7 @@ def test_plane_takeoff_orbit_and_attitude_target():
                     done = True
         assert on_orbit_since is not None, "never reached the orbit"
         assert done, "orbit not held long enough"
+        print(f"orbit: worst radius/altitude error {worst:.2f} m over 12 s")
         assert worst < 5.0, f"orbit error {worst:.2f} m"
 
         # SET_ATTITUDE_TARGET: 30° right bank, 3° nose up, 70 % thrust.
@@ -143,6 +167,7 @@ def test_plane_takeoff_orbit_and_attitude_target():
                 rolls.append(math.degrees(m.roll))
         assert rolls, "no ATTITUDE"
         worst_bank = max(abs(r - 30.0) for r in rolls)
+        print(f"attitude target: bank {sum(rolls) / len(rolls):.2f}° (worst error {worst_bank:.2f}°)")
         assert worst_bank < 3.0, f"bank error {worst_bank:.2f}°"
 
         hud = conn.recv_match(type="VFR_HUD", blocking=True, timeout=2)
