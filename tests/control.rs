@@ -138,7 +138,9 @@ fn mixer_round_trips_a_wrench() {
     )
     .unwrap();
     for v in &s.vehicles {
-        let mavswarm::params::VehicleParams::Multirotor(p) = &v.params;
+        let mavswarm::params::VehicleParams::Multirotor(p) = &v.params else {
+            panic!("a multirotor fleet");
+        };
         let m = p.model();
         let mixer = Mixer::new(&m.rotors, m.thrust_coeff, m.torque_coeff);
         let w = Wrench {
@@ -165,7 +167,9 @@ fn mixer_round_trips_a_wrench() {
 #[test]
 fn mixer_keeps_roll_and_pitch_when_saturated() {
     let s = Scenario::from_fleet_args(&["quad:1".to_string()], std::path::Path::new(".")).unwrap();
-    let mavswarm::params::VehicleParams::Multirotor(p) = &s.vehicles[0].params;
+    let mavswarm::params::VehicleParams::Multirotor(p) = &s.vehicles[0].params else {
+        panic!("a multirotor fleet");
+    };
     let m = p.model();
     let mixer = Mixer::new(&m.rotors, m.thrust_coeff, m.torque_coeff);
     let t_max = m.thrust_coeff * m.speed_max_radps.powi(2);
