@@ -2,6 +2,9 @@
 //! agent (autopilot on its ticks, mode logic, model) orbiting in Hold.
 //! Figures read as agent-steps per second.
 
+// criterion_group! generates an undocumented public function.
+#![allow(missing_docs)]
+
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use mavswarm::math::Vector3;
 use mavswarm::model::fixed_wing::FixedWingInput;
@@ -25,7 +28,7 @@ fn bench(c: &mut Criterion) {
         ..FixedWingInput::default()
     };
     g.bench_function("model_step", |b| {
-        b.iter(|| model.step(black_box(&mut s), black_box(&input), 0.004, 1.0e6))
+        b.iter(|| model.step(black_box(&mut s), black_box(&input), 0.004, 1.0e6));
     });
     let mut sc = Scenario::from_fleet_args(&["plane:1".to_string()], std::path::Path::new("."))
         .expect("fleet");

@@ -451,7 +451,6 @@ fn guided_global_style_setpoint_orbits_target() {
         ..Setpoint::default()
     };
     let every = (0.2 / w.dt_s()).round() as usize;
-    let mut k = 0usize;
     w.agents[0].command(Command::Setpoint(sp));
     assert_eq!(
         w.agents[0].command(Command::SetMode(FlightMode::Guided)),
@@ -460,11 +459,10 @@ fn guided_global_style_setpoint_orbits_target() {
     let radius = plane_params().control.loiter_radius_m;
     let mut worst: Real = 0.0;
     let n = (90.0 / w.dt_s()) as usize;
-    for _ in 0..n {
-        if k % every == 0 {
+    for k in 0..n {
+        if k.is_multiple_of(every) {
             w.agents[0].command(Command::Setpoint(sp));
         }
-        k += 1;
         w.step();
         if w.time_s() > 60.0 {
             let p = w.agents[0].pos_ned_m();

@@ -328,7 +328,7 @@ impl FixedWingParams {
         c.positive("stall_sharpness", ar.stall_sharpness)?;
         c.within("stall_alpha_rad", ar.stall_alpha_rad, 0.05, 1.2)?;
         // Static stability and damping: the autopilot assumes them.
-        if !(ar.c_m_alpha_per_rad < 0.0) {
+        if !ar.c_m_alpha_per_rad.is_finite() || ar.c_m_alpha_per_rad >= 0.0 {
             return Err(c.fail(
                 "c_m_alpha_per_rad",
                 "expected a negative pitch stiffness (statically stable airframe)",
@@ -340,11 +340,11 @@ impl FixedWingParams {
             ("c_n_r", ar.c_n_r),
             ("c_m_de_per_rad", ar.c_m_de_per_rad),
         ] {
-            if !(v < 0.0) {
+            if !v.is_finite() || v >= 0.0 {
                 return Err(c.fail(k, format!("expected a negative number, got {v}")));
             }
         }
-        if !(ar.c_ell_da_per_rad > 0.0) {
+        if !ar.c_ell_da_per_rad.is_finite() || ar.c_ell_da_per_rad <= 0.0 {
             return Err(c.fail(
                 "c_ell_da_per_rad",
                 "expected a positive aileron power (positive aileron rolls right)",

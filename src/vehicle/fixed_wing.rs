@@ -342,7 +342,7 @@ impl FixedWingBody {
                 // Glide-slope tracking as a climb rate with the slope's
                 // sink as feed-forward.
                 let sink_ff = -approach * gamma.sin();
-                t.longitudinal = Longitudinal::ClimbRate(sink_ff + g.alt_p * (agl - alt) * -1.0);
+                t.longitudinal = Longitudinal::ClimbRate(sink_ff - g.alt_p * (agl - alt));
                 Some(t)
             }
             FwPhase::Flare => {
@@ -376,7 +376,7 @@ impl FixedWingBody {
         let every = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
         let ctrl_dt = every as Real * dt_s;
         let apply = self.held_cmd;
-        if tick % every == 0 {
+        if tick.is_multiple_of(every) {
             self.held_cmd = self.compute(core, ctrl_dt);
         }
         let input = FixedWingInput {
