@@ -226,14 +226,20 @@ fn closed_loop_altitude_step_settles() {
     };
     let mut worst_after_30: Real = 0.0;
     let mut overshoot: Real = 0.0;
+    let mut settled_at: Real = 0.0;
     step_ctrl(&m, &mut c, &mut s, &mut tgt, 45.0, |t, s| {
         let e = s.body.pos_ned_m.z + 120.0;
         overshoot = overshoot.max(-e);
+        if e.abs() >= 2.0 {
+            settled_at = t;
+        }
         if t >= 30.0 {
             worst_after_30 = worst_after_30.max(e.abs());
         }
     });
-    println!("20 m step: overshoot {overshoot:.2} m, worst error after 30 s {worst_after_30:.2} m");
+    println!(
+        "20 m step: within 2 m from {settled_at:.1} s, overshoot {overshoot:.2} m, worst error after 30 s {worst_after_30:.3} m"
+    );
     assert!(
         worst_after_30 < 2.0,
         "altitude error {worst_after_30} m after 30 s"
@@ -483,26 +489,36 @@ fn landing_touches_down_on_the_runway_and_disarms() {
     let mut w = world_of("plane:1", Some(40.0));
     assert_eq!(w.agents[0].command(Command::Land), Outcome::Accepted);
     let mut touchdown = None;
+    let mut last_air_vel = Vector3::zeros();
     run_for(&mut w, 240.0, |w| {
         let a = &w.agents[0];
-        if touchdown.is_none() && a.pos_ned_m().z >= -1e-6 {
-            touchdown = Some((w.time_s(), a.pos_ned_m(), a.vel_ned_mps()));
+        if touchdown.is_none() {
+            if a.pos_ned_m().z >= -1e-6 {
+                // The sink rate is the last one in the air (contact removes it).
+                touchdown = Some((w.time_s(), a.pos_ned_m(), last_air_vel));
+            } else {
+                last_air_vel = a.vel_ned_mps();
+            }
         }
     });
     let a = &w.agents[0];
+    let (t_td, p, v) = touchdown.expect("never touched down");
     println!(
-        "touchdown {touchdown:?}; final armed {} pos {:?}",
-        a.armed(),
-        a.pos_ned_m()
+        "landing: touchdown at {t_td:.1} s, {:.1} m past the aim point, {:.2} m off the centre line, sink {:.2} m/s, groundspeed {:.1} m/s; stopped at {:.1} m, armed {}",
+        p.x,
+        p.y,
+        v.z,
+        v.xy().norm(),
+        a.pos_ned_m().x,
+        a.armed()
     );
-    let (_, p, v) = touchdown.expect("never touched down");
     assert!(!a.fixed_wing().unwrap().crashed, "crashed on landing");
     assert!(
         p.y.abs() < 10.0,
         "touchdown {:.1} m off the runway centre line",
         p.y
     );
-    assert!(v.z < 2.5);
+    assert!(v.z > 0.0 && v.z < 1.0, "touchdown sink {} m/s", v.z);
     assert!(!a.armed(), "disarms after landing");
 }
 

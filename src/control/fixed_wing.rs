@@ -51,7 +51,7 @@ pub struct FwGains {
     pub beta_i: Real,
     /// Course P, rad bank per rad (typical 1.5).
     pub course_p: Real,
-    /// Course I, rad bank per rad·s (typical 0.05).
+    /// Course I, rad bank per rad·s (typical 0.2).
     pub course_i: Real,
     /// Altitude error → climb rate, 1/s (typical 0.3).
     pub alt_p: Real,
@@ -90,7 +90,7 @@ pub struct FwGains {
     pub line_gain_per_m: Real,
     /// Largest approach angle to a line, degrees (typical 60).
     pub line_approach_max_deg: Real,
-    /// Orbit vector-field gain (typical 1.5).
+    /// Orbit vector-field gain (typical 2).
     pub orbit_gain: Real,
 }
 
@@ -109,7 +109,7 @@ impl Default for FwGains {
             beta_p: 0.5,
             beta_i: 0.2,
             course_p: 1.5,
-            course_i: 0.05,
+            course_i: 0.2,
             alt_p: 0.3,
             climb_p: 0.05,
             climb_i: 0.03,
@@ -128,7 +128,7 @@ impl Default for FwGains {
             loiter_clockwise: true,
             line_gain_per_m: 0.02,
             line_approach_max_deg: 60.0,
-            orbit_gain: 1.5,
+            orbit_gain: 2.0,
         }
     }
 }

@@ -86,31 +86,52 @@ pub struct OrbitFollower {
 }
 
 impl OrbitFollower {
-    /// The course to fly from `pos_ne_m` to converge on the orbit of
-    /// `radius_m` (`clockwise` seen from above), at `groundspeed_mps`.
+    /// The field's course at `pos_ne_m`, with the signed distance from the
+    /// circle.
+    fn course_at(
+        &self,
+        centre_ne_m: [Real; 2],
+        radius_m: Real,
+        lambda: Real,
+        pos_ne_m: [Real; 2],
+    ) -> (Real, Real) {
+        let dn = pos_ne_m[0] - centre_ne_m[0];
+        let de = pos_ne_m[1] - centre_ne_m[1];
+        let d = dn.hypot(de);
+        let bearing = de.atan2(dn);
+        let e = d - radius_m;
+        (
+            bearing + lambda * (std::f64::consts::FRAC_PI_2 + (self.gain * e / radius_m).atan()),
+            e,
+        )
+    }
+
+    /// The course to fly from `pos_ne_m` at ground velocity `vel_ne_mps`
+    /// to converge on the orbit of `radius_m` (`clockwise` seen from above).
+    /// The feed-forward turn rate is the rate at which the field's course
+    /// changes along the current velocity: V/R on the circle, and the turn
+    /// that the capture needs on the way in.
     pub fn command(
         &self,
         centre_ne_m: [Real; 2],
         radius_m: Real,
         clockwise: bool,
         pos_ne_m: [Real; 2],
-        groundspeed_mps: Real,
+        vel_ne_mps: [Real; 2],
     ) -> CourseCommand {
         let lambda = if clockwise { 1.0 } else { -1.0 };
-        let dn = pos_ne_m[0] - centre_ne_m[0];
-        let de = pos_ne_m[1] - centre_ne_m[1];
-        let d = dn.hypot(de);
         let radius = radius_m.max(1.0);
-        let bearing = de.atan2(dn);
-        let course = bearing
-            + lambda * (std::f64::consts::FRAC_PI_2 + (self.gain * (d - radius) / radius).atan());
-        // The feed-forward turn rate applies once on the circle; far away
-        // the field is nearly straight, so it fades out.
-        let near = (1.0 - ((d - radius).abs() / radius)).clamp(0.0, 1.0);
+        let (course, e) = self.course_at(centre_ne_m, radius, lambda, pos_ne_m);
+        let h = 0.02;
+        let ahead = [
+            pos_ne_m[0] + vel_ne_mps[0] * h,
+            pos_ne_m[1] + vel_ne_mps[1] * h,
+        ];
+        let (course_ahead, _) = self.course_at(centre_ne_m, radius, lambda, ahead);
         CourseCommand {
             course_rad: wrap_pi(course),
-            turn_rate_ff_radps: lambda * groundspeed_mps / radius * near,
-            cross_track_m: d - radius,
+            turn_rate_ff_radps: wrap_pi(course_ahead - course) / h,
+            cross_track_m: e,
         }
     }
 }
@@ -141,11 +162,16 @@ mod tests {
     fn orbit_field_is_tangent_on_the_circle() {
         let f = OrbitFollower { gain: 3.0 };
         // North of the centre, clockwise: fly east.
-        let c = f.command([0.0, 0.0], 100.0, true, [100.0, 0.0], 25.0);
+        let c = f.command([0.0, 0.0], 100.0, true, [100.0, 0.0], [0.0, 25.0]);
         assert!((c.course_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
-        assert!((c.turn_rate_ff_radps - 0.25).abs() < 1e-9);
+        // On the circle the field turns at V/R.
+        assert!(
+            (c.turn_rate_ff_radps - 0.25).abs() < 0.01,
+            "{}",
+            c.turn_rate_ff_radps
+        );
         // Far outside: head nearly towards the centre.
-        let far = f.command([0.0, 0.0], 100.0, true, [1000.0, 0.0], 25.0);
+        let far = f.command([0.0, 0.0], 100.0, true, [1000.0, 0.0], [-25.0, 0.0]);
         assert!((wrap_pi(far.course_rad - std::f64::consts::PI)).abs() < 0.4);
     }
 }

@@ -138,13 +138,13 @@ impl FixedWingBody {
     fn orbit(&self, centre: Vector3, core: &Core) -> FwTarget {
         let g = &self.ctrl.gains;
         let pos = self.state.body.pos_ned_m;
-        let gs = self.state.body.vel_ned_mps().xy().norm();
+        let v = self.state.body.vel_ned_mps();
         let c = OrbitFollower { gain: g.orbit_gain }.command(
             [centre.x, centre.y],
             g.loiter_radius_m,
             g.loiter_clockwise,
             [pos.x, pos.y],
-            gs,
+            [v.x, v.y],
         );
         FwTarget {
             lateral: Lateral::Course {

@@ -119,8 +119,8 @@ def test_plane_takeoff_orbit_and_attitude_target():
             time.sleep(0.2)
         assert command(conn, sysid, mavutil.mavlink.MAV_CMD_DO_SET_MODE, 1, PX4_OFFBOARD_MAIN, 0) == 0
 
-        # Fly there and orbit: once on the circle, stay within 5 m of the
-        # radius and of the altitude for 12 s.
+        # Fly there and orbit: once on the circle (within 3 m), stay within
+        # 5 m of the radius and of the altitude for 12 s.
         deadline = time.monotonic() + 60
         last_send = 0.0
         on_orbit_since = None
@@ -138,7 +138,9 @@ def test_plane_takeoff_orbit_and_attitude_target():
             a_err = m.relative_alt / 1000 - alt_rel
             err = max(abs(r_err), abs(a_err))
             if on_orbit_since is None:
-                if err < 5.0:
+                # On the orbit once well inside the tolerance; the capture
+                # converges from outside without overshoot.
+                if err < 3.0:
                     on_orbit_since = now
                     worst = err
             else:
