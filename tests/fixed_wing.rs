@@ -677,3 +677,83 @@ fn rtl_orbits_home_at_rtl_altitude() {
     assert_eq!(w.agents[0].mode(), FlightMode::ReturnToLaunch);
     assert!(worst < 5.0);
 }
+
+#[test]
+fn endpoint_speaks_fixed_wing() {
+    use mavlink::MessageData;
+    use mavswarm::link::dialect::*;
+    use mavswarm::link::{Endpoint, Flavor};
+    let mut w = world_of("plane:1", Some(80.0));
+    let frame = *w.frame();
+    let mut ep = Endpoint::new(1, Flavor::Px4, frame);
+    let a = &mut w.agents[0];
+    let MavMessage::HEARTBEAT(hb) = ep.heartbeat(a) else {
+        panic!("heartbeat")
+    };
+    assert_eq!(hb.mavtype, MavType::MAV_TYPE_FIXED_WING);
+    let Some(MavMessage::VFR_HUD(hud)) = ep.message(a, VFR_HUD_DATA::ID) else {
+        panic!("VFR_HUD")
+    };
+    assert!(
+        (f64::from(hud.airspeed) - 25.0).abs() < 1e-3,
+        "{}",
+        hud.airspeed
+    );
+    assert!(hud.throttle > 50 && hud.throttle < 100);
+    let header = mavlink::MavHeader {
+        system_id: 255,
+        component_id: 190,
+        sequence: 0,
+    };
+    let mut out = Vec::new();
+    // Rates-only attitude target with an all-zero quaternion (masked).
+    let msg = MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
+        target_system: 1,
+        target_component: 1,
+        q: [0.0; 4],
+        body_roll_rate: 0.1,
+        thrust: 0.6,
+        type_mask: AttitudeTargetTypemask::from_bits_truncate(128 | 6),
+        ..SET_ATTITUDE_TARGET_DATA::default()
+    });
+    ep.handle(a, &header, &msg, 0, &mut out);
+    assert_eq!(ep.stats.rejected_setpoints, 0);
+    // DO_CHANGE_SPEED and DO_REPOSITION are acknowledged as accepted.
+    for (cmd, p) in [
+        (
+            MavCmd::MAV_CMD_DO_CHANGE_SPEED,
+            [0.0, 20.0, -1.0, 0.0, 0.0, 0.0, 0.0],
+        ),
+        (
+            MavCmd::MAV_CMD_DO_REPOSITION,
+            [-1.0, 0.0, 0.0, f32::NAN, f32::NAN, f32::NAN, 600.0],
+        ),
+    ] {
+        out.clear();
+        let msg = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            target_system: 1,
+            target_component: 1,
+            command: cmd,
+            param1: p[0],
+            param2: p[1],
+            param3: p[2],
+            param4: p[3],
+            param5: p[4],
+            param6: p[5],
+            param7: p[6],
+            confirmation: 0,
+        });
+        ep.handle(a, &header, &msg, 0, &mut out);
+        let ack = out.iter().find_map(|(_, m)| match m {
+            MavMessage::COMMAND_ACK(k) => Some(k.result),
+            _ => None,
+        });
+        assert_eq!(ack, Some(MavResult::MAV_RESULT_ACCEPTED), "{cmd:?}");
+    }
+    // The reposition (keep position, 600 m AMSL = 112 m above home) holds.
+    assert_eq!(a.mode(), FlightMode::Hold);
+    run_for(&mut w, 60.0, |_| {});
+    let alt = -w.agents[0].pos_ned_m().z;
+    println!("reposition to 600 m AMSL: altitude above home {alt:.2} m");
+    assert!((alt - 112.0).abs() < 2.0, "{alt}");
+}

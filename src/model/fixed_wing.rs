@@ -111,9 +111,9 @@ pub struct Propulsion {
     pub no_load_current_a: Real,
     /// Battery voltage at full throttle, V (V_in = V_max δt).
     pub voltage_max_v: Real,
-    /// C_T(J) = c_t[0] + c_t[1] J + c_t[2] J².
+    /// `C_T(J) = c_t[0] + c_t[1] J + c_t[2] J²`.
     pub c_t: [Real; 3],
-    /// C_Q(J) = c_q[0] + c_q[1] J + c_q[2] J².
+    /// `C_Q(J) = c_q[0] + c_q[1] J + c_q[2] J²`.
     pub c_q: [Real; 3],
 }
 
