@@ -395,7 +395,8 @@ impl FixedWingModel {
         if self.propeller(va_mps, hi).1 <= thrust_n {
             return 1.0;
         }
-        for _ in 0..30 {
+        // 20 halvings: 1e-6 of full throttle.
+        for _ in 0..20 {
             let mid = 0.5 * (lo + hi);
             if self.propeller(va_mps, mid).1 < thrust_n {
                 lo = mid;

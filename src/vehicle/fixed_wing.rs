@@ -446,7 +446,8 @@ impl FixedWingBody {
         if self.phase == FwPhase::None {
             let (_, _, yaw) = self.state.body.attitude().euler_angles();
             if self.on_wheels {
-                self.runway_yaw_rad = yaw;
+                // The runway runs along the spawn heading.
+                self.runway_yaw_rad = core.config.spawn_yaw_rad;
                 self.runway_start_ned_m = self.state.body.pos_ned_m;
                 if self.flight.launch == LaunchMethod::Catapult {
                     // The launcher gives the airframe its exit speed on the
