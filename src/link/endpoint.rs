@@ -15,6 +15,7 @@ use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
 use crate::link::mission::MissionProtocol;
 use crate::link::params::ParamServer;
+use crate::link::setpoints::{self, SpeedRequest};
 use crate::math::{Real, Vector3, wrap_pi};
 use crate::vehicle::{
     Agent, Command, Event, FlightMode, LandedState, Outcome, Setpoint, VehicleKind,
@@ -206,6 +207,16 @@ impl Endpoint {
                 Some(s) if agent.command(Command::Setpoint(s)) == Outcome::Accepted => {}
                 _ => self.stats.rejected_setpoints += 1,
             },
+            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(sp) => {
+                match setpoints::global_setpoint(sp, &self.frame, agent.home_ned_m().z) {
+                    Some(s) if agent.command(Command::Setpoint(s)) == Outcome::Accepted => {}
+                    _ => self.stats.rejected_setpoints += 1,
+                }
+            }
+            MavMessage::SET_ATTITUDE_TARGET(t) => match setpoints::attitude_target(t) {
+                Some(t) if agent.command(Command::Attitude(t)) == Outcome::Accepted => {}
+                _ => self.stats.rejected_setpoints += 1,
+            },
             MavMessage::PING(p) if p.target_system == 0 => {
                 out.push((
                     reply,
@@ -344,7 +355,7 @@ impl Endpoint {
         agent: &mut Agent,
         cmd: MavCmd,
         p: [f32; 7],
-        _int_frame: Option<(MavFrame, i32, i32, f32)>,
+        int_frame: Option<(MavFrame, i32, i32, f32)>,
         extra: &mut Vec<MavMessage>,
     ) -> MavResult {
         use MavCmd::*;
@@ -395,6 +406,18 @@ impl Endpoint {
                     }
                 }
             }
+            MAV_CMD_DO_REPOSITION => {
+                let (home_z, here) = (agent.home_ned_m().z, agent.pos_ned_m());
+                match setpoints::reposition(p, int_frame, &self.frame, home_z, here) {
+                    Some(c) => agent.command(c),
+                    None => Outcome::Denied,
+                }
+            }
+            MAV_CMD_DO_CHANGE_SPEED => match setpoints::change_speed(p) {
+                SpeedRequest::Change(c) => agent.command(c),
+                SpeedRequest::NoChange => Outcome::Accepted,
+                SpeedRequest::Invalid => Outcome::Denied,
+            },
             MAV_CMD_NAV_RETURN_TO_LAUNCH => agent.command(Command::ReturnToLaunch),
             MAV_CMD_DO_SET_MODE => match self.flavor.decode_set_mode(agent.kind(), p[1], p[2]) {
                 Some(mode) => agent.command(Command::SetMode(mode)),
@@ -516,6 +539,7 @@ impl Endpoint {
             },
             VehicleKind::Rover => MavType::MAV_TYPE_GROUND_ROVER,
             VehicleKind::Boat => MavType::MAV_TYPE_SURFACE_BOAT,
+            VehicleKind::FixedWing => MavType::MAV_TYPE_FIXED_WING,
         }
     }
 
@@ -680,7 +704,7 @@ impl Endpoint {
                 })
             }
             VFR_HUD_DATA::ID => MavMessage::VFR_HUD(VFR_HUD_DATA {
-                airspeed: vel.norm() as f32,
+                airspeed: agent.airspeed_mps() as f32,
                 groundspeed: vel.xy().norm() as f32,
                 alt: (self.frame.origin().alt_msl_m - pos.z) as f32,
                 climb: -vel.z as f32,

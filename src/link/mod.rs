@@ -8,6 +8,7 @@ pub mod endpoint;
 pub mod flavor;
 pub mod mission;
 pub mod params;
+pub mod setpoints;
 pub mod udp;
 
 pub use endpoint::{Endpoint, LinkSel};

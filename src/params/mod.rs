@@ -2,6 +2,7 @@
 //! unknown keys rejected. Built-in airframes are compiled in by name.
 
 pub mod boat;
+pub mod fixed_wing;
 pub mod multirotor;
 pub mod rover;
 
@@ -11,6 +12,7 @@ use serde::Deserialize;
 
 use crate::config::{ConfigError, from_value, parse_toml, read_file};
 pub use boat::BoatParams;
+pub use fixed_wing::FixedWingParams;
 pub use multirotor::MultirotorParams;
 pub use rover::RoverParams;
 
@@ -21,6 +23,7 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("rover", include_str!("../../params/rover.toml")),
     ("rover_skid", include_str!("../../params/rover_skid.toml")),
     ("boat", include_str!("../../params/boat.toml")),
+    ("plane", include_str!("../../params/plane.toml")),
 ];
 
 /// The params of one airframe of any kind.
@@ -32,6 +35,8 @@ pub enum VehicleParams {
     Rover(Box<RoverParams>),
     /// A surface boat.
     Boat(Box<BoatParams>),
+    /// A fixed-wing aircraft.
+    FixedWing(Box<FixedWingParams>),
 }
 
 impl VehicleParams {
@@ -41,6 +46,7 @@ impl VehicleParams {
             Self::Multirotor(p) => &p.name,
             Self::Rover(p) => &p.name,
             Self::Boat(p) => &p.name,
+            Self::FixedWing(p) => &p.name,
         }
     }
 }
@@ -89,15 +95,22 @@ pub fn from_toml_value(src: &Source, value: toml::Value) -> Result<VehicleParams
             p.validate(&src.file, &src.prefix)?;
             Ok(VehicleParams::Boat(Box::new(p)))
         }
+        Some("fixed_wing") => {
+            let p: FixedWingParams = from_value(&src.file, &src.prefix, value)?;
+            p.validate(&src.file, &src.prefix)?;
+            Ok(VehicleParams::FixedWing(Box::new(p)))
+        }
         Some(other) => Err(ConfigError::invalid(
             &src.file,
             key("kind"),
-            format!("expected one of \"multirotor\", \"rover\", \"boat\", got \"{other}\""),
+            format!(
+                "expected one of \"multirotor\", \"fixed_wing\", \"rover\", \"boat\", got \"{other}\""
+            ),
         )),
         None => Err(ConfigError::invalid(
             &src.file,
             key("kind"),
-            "missing key: expected \"multirotor\", \"rover\" or \"boat\"",
+            "missing key: expected \"multirotor\", \"fixed_wing\", \"rover\" or \"boat\"",
         )),
     }
 }

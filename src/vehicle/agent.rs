@@ -6,6 +6,7 @@ use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::params::VehicleParams;
 use crate::vehicle::boat::BoatBody;
 use crate::vehicle::command::AttitudeTarget;
+use crate::vehicle::fixed_wing::FixedWingBody;
 use crate::vehicle::mission::{
     ItemError, MissionConfig, MissionEvent, MissionExecutor, MissionItem, MissionRequest,
     MissionType,
@@ -95,6 +96,7 @@ pub(crate) enum Body {
     Multirotor(Box<MultirotorBody>),
     Rover(Box<RoverBody>),
     Boat(Box<BoatBody>),
+    FixedWing(Box<FixedWingBody>),
 }
 
 /// What a multirotor knows of its mobile base in a step: copied in by the
@@ -211,6 +213,9 @@ impl Agent {
             }
             VehicleParams::Rover(p) => Body::Rover(Box::new(RoverBody::new(p))),
             VehicleParams::Boat(p) => Body::Boat(Box::new(BoatBody::new(p))),
+            VehicleParams::FixedWing(p) => {
+                Body::FixedWing(Box::new(FixedWingBody::new(p, &config)))
+            }
         };
         let airborne =
             config.spawn_ned_m.z < -0.05 && !matches!(body, Body::Rover(_) | Body::Boat(_));
@@ -258,6 +263,7 @@ impl Agent {
             Body::Multirotor(b) => b.place(pos, yaw, armed),
             Body::Rover(b) => b.place(pos, yaw),
             Body::Boat(b) => b.place(pos, yaw),
+            Body::FixedWing(b) => b.place(pos, yaw, armed),
         }
     }
 
@@ -272,6 +278,7 @@ impl Agent {
             Body::Multirotor(_) => VehicleKind::Multirotor,
             Body::Rover(_) => VehicleKind::Rover,
             Body::Boat(_) => VehicleKind::Boat,
+            Body::FixedWing(_) => VehicleKind::FixedWing,
         }
     }
 
@@ -280,6 +287,7 @@ impl Agent {
         match &self.body {
             Body::Multirotor(b) => b.model.rotor_count(),
             Body::Rover(_) | Body::Boat(_) => 0,
+            Body::FixedWing(_) => 0,
         }
     }
 
@@ -329,6 +337,7 @@ impl Agent {
             Body::Multirotor(b) => b.state.body.pos_ned_m,
             Body::Rover(b) => b.state.pos_ned_m,
             Body::Boat(b) => b.state.pos_ned_m,
+            Body::FixedWing(b) => b.state.body.pos_ned_m,
         }
     }
 
@@ -338,6 +347,7 @@ impl Agent {
             Body::Multirotor(b) => b.state.body.vel_ned_mps(),
             Body::Rover(b) => b.state.vel_ned_mps(),
             Body::Boat(b) => b.vel_ned_mps(),
+            Body::FixedWing(b) => b.state.body.vel_ned_mps(),
         }
     }
 
@@ -347,6 +357,7 @@ impl Agent {
             Body::Multirotor(b) => b.state.body.attitude(),
             Body::Rover(b) => b.attitude(),
             Body::Boat(b) => b.attitude(),
+            Body::FixedWing(b) => b.state.body.attitude(),
         }
     }
 
@@ -356,6 +367,7 @@ impl Agent {
             Body::Multirotor(b) => b.state.body.rates_frd_radps,
             Body::Rover(b) => b.rates_frd_radps(),
             Body::Boat(b) => b.rates_frd_radps(),
+            Body::FixedWing(b) => b.state.body.rates_frd_radps,
         }
     }
 
@@ -365,6 +377,17 @@ impl Agent {
             Body::Multirotor(b) => b.throttle(),
             Body::Rover(b) => b.throttle(),
             Body::Boat(b) => b.throttle(),
+            Body::FixedWing(b) => b.throttle(),
+        }
+    }
+
+    /// True airspeed, m/s (a multirotor reports |velocity|: still air).
+    pub fn airspeed_mps(&self) -> Real {
+        match &self.body {
+            Body::Multirotor(b) => b.state.body.vel_ned_mps().norm(),
+            Body::FixedWing(b) => b.airspeed_mps(),
+            Body::Rover(b) => b.state.vel_ned_mps().norm(),
+            Body::Boat(b) => b.vel_ned_mps().norm(),
         }
     }
 
@@ -377,6 +400,7 @@ impl Agent {
     pub fn set_wind_ned(&mut self, wind_ned_mps: Vector3) {
         match &mut self.body {
             Body::Multirotor(b) => b.env.wind_ned_mps = wind_ned_mps,
+            Body::FixedWing(b) => b.env.wind_ned_mps = wind_ned_mps,
             // Ground and surface models take no wind yet.
             Body::Rover(_) | Body::Boat(_) => {}
         }
@@ -389,6 +413,11 @@ impl Agent {
                 .iter()
                 .map(|w| b.model.torque_coeff * w * w * w)
                 .sum(),
+            // Shaft power: propeller torque times its speed.
+            Body::FixedWing(b) => {
+                let (omega, _, torque) = b.model.propeller(b.airspeed_mps(), b.throttle());
+                (omega * torque).abs()
+            }
             // No propulsion power model for ground and surface vehicles yet.
             Body::Rover(_) | Body::Boat(_) => 0.0,
         }
@@ -421,6 +450,22 @@ impl Agent {
     pub fn multirotor(&self) -> Option<&MultirotorBody> {
         match &self.body {
             Body::Multirotor(b) => Some(b),
+            _ => None,
+        }
+    }
+
+    /// The fixed-wing body, when this is one.
+    pub fn fixed_wing(&self) -> Option<&FixedWingBody> {
+        match &self.body {
+            Body::FixedWing(b) => Some(b),
+            _ => None,
+        }
+    }
+
+    /// The fixed-wing body, mutable, when this is one.
+    pub fn fixed_wing_mut(&mut self) -> Option<&mut FixedWingBody> {
+        match &mut self.body {
+            Body::FixedWing(b) => Some(b),
             _ => None,
         }
     }
@@ -499,7 +544,7 @@ impl Agent {
                 .iter()
                 .map(|s| (s.name, s.int, (s.get)(&b.params)))
                 .collect(),
-            Body::Rover(_) | Body::Boat(_) => Vec::new(),
+            Body::FixedWing(_) | Body::Rover(_) | Body::Boat(_) => Vec::new(),
         }
     }
 
@@ -522,7 +567,7 @@ impl Agent {
                 (spec.set)(&mut p, value);
                 b.set_params(p).is_ok()
             }
-            Body::Rover(_) | Body::Boat(_) => false,
+            Body::FixedWing(_) | Body::Rover(_) | Body::Boat(_) => false,
         }
     }
 
@@ -725,6 +770,7 @@ impl Agent {
             Body::Multirotor(b) => b.step(&mut self.core, dt_s, tick),
             Body::Rover(b) => b.step(&mut self.core, dt_s, tick),
             Body::Boat(b) => b.step(&mut self.core, dt_s, tick),
+            Body::FixedWing(b) => b.step(&mut self.core, dt_s, tick),
         }
         // Auto-disarm on the ground.
         if self.core.armed && self.core.landed && self.kind().is_aircraft() {

@@ -371,6 +371,9 @@ impl Default for MissionExecutor {
 fn acceptance_m(kind: VehicleKind) -> (Real, Real) {
     match kind {
         VehicleKind::Multirotor => (1.0, 0.8),
+        // A plane orbits its hold point at the loiter radius (100 m for the
+        // Aerosonde): a waypoint is reached on the orbit.
+        VehicleKind::FixedWing => (120.0, 10.0),
         // Altitude does not apply on the ground or the water.
         VehicleKind::Rover | VehicleKind::Boat => (2.0, Real::INFINITY),
     }
@@ -381,6 +384,7 @@ fn acceptance_m(kind: VehicleKind) -> (Real, Real) {
 fn hovers(kind: VehicleKind) -> bool {
     match kind {
         VehicleKind::Multirotor | VehicleKind::Rover | VehicleKind::Boat => true,
+        VehicleKind::FixedWing => false,
     }
 }
 

@@ -5,6 +5,7 @@
 pub mod agent;
 pub mod boat;
 pub mod command;
+pub mod fixed_wing;
 pub mod mission;
 pub mod multirotor;
 pub mod param_table;
@@ -23,21 +24,24 @@ pub enum VehicleKind {
     Rover,
     /// A surface boat (USV).
     Boat,
+    /// A fixed-wing aircraft (UAV).
+    FixedWing,
 }
 
 impl VehicleKind {
     /// True for vehicles that fly (ground contact means landed).
     pub fn is_aircraft(self) -> bool {
         match self {
-            Self::Multirotor => true,
+            Self::Multirotor | Self::FixedWing => true,
             Self::Rover | Self::Boat => false,
         }
     }
 
-    /// A lower-case name (`multirotor`, `rover`, `boat`).
+    /// A lower-case name (`multirotor`, `fixed_wing`, `rover`, `boat`).
     pub fn name(self) -> &'static str {
         match self {
             Self::Multirotor => "multirotor",
+            Self::FixedWing => "fixed_wing",
             Self::Rover => "rover",
             Self::Boat => "boat",
         }
