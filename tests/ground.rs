@@ -501,6 +501,7 @@ fn default_fleet_is_heterogeneous() {
             VehicleKind::Multirotor,
             VehicleKind::Multirotor,
             VehicleKind::Multirotor,
+            VehicleKind::FixedWing,
             VehicleKind::Rover,
             VehicleKind::Boat
         ]

@@ -287,11 +287,10 @@ impl Scenario {
     /// and a boat, in a line towards east 5 m apart (system IDs 1–5). The
     /// flat world has no water yet, so the boat floats on the home plane.
     pub fn default_fleet() -> Self {
-        let fleet = [
-            "quad:3", // multirotors
-            // "plane:1", once the fixed-wing kind exists
-            "rover:1", "boat:1",
-        ];
+        // Three multirotors, a plane, a rover and a boat, 5 m apart in a line
+        // towards east, all on the ground at home (the flat world has no
+        // water yet: the boat rests on the same plane).
+        let fleet = ["quad:3", "plane:1", "rover:1", "boat:1"];
         let args: Vec<String> = fleet.iter().map(|s| (*s).to_string()).collect();
         Self::from_fleet_args(&args, Path::new(".")).expect("built-in default fleet is valid")
     }
