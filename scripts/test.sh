@@ -7,20 +7,37 @@ cd "$(dirname "$0")/.."
 
 VENV=${MAVSWARM_VENV:-.venv}
 REQ=tests/python/requirements.txt
-if [ ! -x "$VENV/bin/python" ] || ! cmp -s "$REQ" "$VENV/.requirements.txt"; then
-    echo "== creating Python venv in $VENV from $REQ"
+if [ ! -x "$VENV/bin/python" ]; then
+    echo "== creating Python venv in $VENV"
     python3 -m venv "$VENV"
     "$VENV/bin/python" -m pip install --quiet --upgrade pip
+fi
+if ! cmp -s "$REQ" "$VENV/.requirements.txt"; then
+    echo "== installing $REQ into $VENV"
     "$VENV/bin/python" -m pip install --quiet -r "$REQ"
     cp "$REQ" "$VENV/.requirements.txt"
 fi
 
-echo "== cargo test"
-cargo test --all-targets
-cargo test --doc
+echo "== formatting, lints, docs"
+cargo fmt --all -- --check
+cargo clippy --release --all-targets -- -D warnings
+RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps --quiet
+# The core never reads the wall clock, an unseeded RNG or a socket.
+if grep -rnE 'Instant::now|SystemTime::now|thread_rng|rand::rng\(|tokio::|UdpSocket' \
+    src/model src/control src/vehicle src/env src/world.rs; then
+    echo "determinism deny-list: the lines above do not belong in the pure core" >&2
+    exit 1
+fi
+
+# One build profile for everything: the Rust tests, and the binary the
+# Python tests start, are all built with --release.
+echo "== cargo test --release"
+cargo test --release --all-targets
+cargo test --release --doc
 
 echo "== cargo build --release (the binary the Python tests start)"
 cargo build --release
 
-echo "== pytest"
-MAVSWARM_BIN="$PWD/target/release/mavswarm" "$VENV/bin/python" -m pytest tests/python -m "not scale" "$@"
+echo "== pytest (two workers; long scale runs are marked and skipped)"
+MAVSWARM_BIN="$PWD/target/release/mavswarm" "$VENV/bin/python" -m pytest tests/python \
+    -m "not scale" -n 2 --dist loadgroup "$@"

@@ -105,10 +105,14 @@ impl UdpLink {
         }
     }
 
-    /// Drops peers silent for longer than [`PEER_TIMEOUT`].
+    /// Drops peers silent for longer than [`PEER_TIMEOUT`], except the most
+    /// recent one: a single client that sent once (a pymavlink `udpout`
+    /// script) keeps its telemetry, as with PX4, which answers the last
+    /// sender.
     pub fn expire_peers(&mut self, now: Instant) {
+        let newest = self.peers.iter().max_by_key(|(_, t)| *t).map(|(a, _)| *a);
         self.peers
-            .retain(|(_, t)| now.duration_since(*t) < PEER_TIMEOUT);
+            .retain(|(a, t)| Some(*a) == newest || now.duration_since(*t) < PEER_TIMEOUT);
     }
 
     /// The current peers.

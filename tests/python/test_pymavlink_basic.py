@@ -44,6 +44,8 @@ def api_gcs(fleet, i: int = 0) -> Gcs:
 # Discovery on the default ports
 
 
+# The only fleet on the default ports: pytest-xdist keeps the group on one worker.
+@pytest.mark.xdist_group("default_ports")
 def test_three_quads_heartbeat_on_default_ports():
     """--fleet quad:3: sysids 1, 2, 3, MAV_TYPE_QUADROTOR, on 14550 and on 14540+i."""
     with start_fleet(["--fleet", "quad:3"]) as fleet:
