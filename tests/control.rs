@@ -187,3 +187,58 @@ fn mixer_keeps_roll_and_pitch_when_saturated() {
     assert!(got.moment_frd_nm[2].abs() < 0.3, "yaw reduced: {got:?}");
     assert!(t[..4].iter().all(|&x| x <= t_max + 1e-9 && x >= -1e-9));
 }
+
+#[test]
+fn attitude_target_is_followed_with_the_commanded_thrust() {
+    use mavswarm::math::{UnitQuaternion, Vector3};
+    use mavswarm::vehicle::AttitudeTarget;
+    let mut w = world_of("quad:1");
+    takeoff(&mut w, 10.0);
+    let hover = {
+        let m = &w.agents[0].multirotor().unwrap().model;
+        let t_max = m.rotor_count() as f64 * m.thrust_coeff * m.speed_max_radps.powi(2);
+        m.body.mass_kg * m.body.gravity_mps2 / t_max
+    };
+    let roll = 15f64.to_radians();
+    let t = AttitudeTarget {
+        attitude: Some(UnitQuaternion::from_euler_angles(roll, 0.0, 0.3)),
+        rates_frd_radps: None,
+        thrust: hover / roll.cos(),
+    };
+    let a = &mut w.agents[0];
+    a.config_mut().setpoint_timeout_s = f64::INFINITY;
+    assert_eq!(
+        a.command(Command::Attitude(t)),
+        mavswarm::vehicle::Outcome::Accepted
+    );
+    assert_eq!(
+        a.command(Command::SetMode(FlightMode::Guided)),
+        mavswarm::vehicle::Outcome::Accepted
+    );
+    run_for(&mut w, 2.0);
+    let (r, p, y) = w.agents[0].attitude().euler_angles();
+    assert!(
+        (r - roll).abs() < 1f64.to_radians(),
+        "roll {:.2}°",
+        r.to_degrees()
+    );
+    assert!(p.abs() < 1f64.to_radians(), "pitch {:.2}°", p.to_degrees());
+    assert!(
+        (y - 0.3).abs() < 2f64.to_radians(),
+        "yaw {:.2}°",
+        y.to_degrees()
+    );
+    // Tilted thrust with its vertical part equal to the weight: altitude kept.
+    let vz = w.agents[0].vel_ned_mps().z;
+    assert!(vz.abs() < 0.5, "vertical speed {vz}");
+    // Body rates only (all-zero quaternion masked): a yaw rate of 0.5 rad/s.
+    let rates = AttitudeTarget {
+        attitude: None,
+        rates_frd_radps: Some(Vector3::new(0.0, 0.0, 0.5)),
+        thrust: hover,
+    };
+    w.agents[0].command(Command::Attitude(rates));
+    run_for(&mut w, 1.0);
+    let wz = w.agents[0].rates_frd_radps().z;
+    assert!((wz - 0.5).abs() < 0.05, "yaw rate {wz}");
+}

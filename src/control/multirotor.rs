@@ -8,6 +8,7 @@ use crate::control::pid::{Pid, PidGains};
 use crate::math::{Matrix3, Real, UnitQuaternion, Vector3, wrap_pi};
 use crate::model::RigidBodyState;
 use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, RotorCommand};
+use crate::vehicle::AttitudeTarget;
 
 /// Gains and limits of the multirotor autopilot (the `[control]` table of a
 /// multirotor params file). Every field has a default tuned for the x500.
@@ -319,35 +320,47 @@ impl MultirotorController {
         let thrust = (-f.dot(&z_now)).clamp(0.0, self.n as Real * self.t_max);
         self.throttle = thrust / (self.n as Real * self.t_max);
 
-        // Attitude → rates.
-        let q_err = att.inverse() * q_des;
-        let sgn = if q_err.w < 0.0 { -1.0 } else { 1.0 };
-        let e = q_err.imag() * 2.0 * sgn;
-        let rp_max = g.rate_rp_max_degps.to_radians();
-        let yaw_max = g.rate_yaw_max_degps.to_radians();
         let yaw_ff = if target.yaw_rad.is_none() {
             target.yaw_rate_radps.unwrap_or(0.0)
         } else {
             0.0
         };
-        let rate_sp = Vector3::new(
+        let rate_sp = self.rates_for(&att, &q_des, yaw_ff);
+        self.rates_and_mix(s, rate_sp, thrust, dt_s)
+    }
+
+    /// Attitude → body-rate setpoint (quaternion error, P per axis, limits).
+    fn rates_for(&self, att: &UnitQuaternion, q_des: &UnitQuaternion, yaw_ff: Real) -> Vector3 {
+        let g = &self.gains;
+        let q_err = att.inverse() * q_des;
+        let sgn = if q_err.w < 0.0 { -1.0 } else { 1.0 };
+        let e = q_err.imag() * 2.0 * sgn;
+        let rp_max = g.rate_rp_max_degps.to_radians();
+        let yaw_max = g.rate_yaw_max_degps.to_radians();
+        Vector3::new(
             (g.att_rp_p * e.x).clamp(-rp_max, rp_max),
             (g.att_rp_p * e.y).clamp(-rp_max, rp_max),
             (g.att_yaw_p * e.z + yaw_ff).clamp(-yaw_max, yaw_max),
-        );
+        )
+    }
 
-        // Rates → moments.
+    /// Rates → moments → mixer → rotor speeds.
+    fn rates_and_mix(
+        &mut self,
+        s: &RigidBodyState,
+        rate_sp: Vector3,
+        thrust_n: Real,
+        dt_s: Real,
+    ) -> RotorCommand {
         let w = s.rates_frd_radps;
         let mut ang_acc = Vector3::zeros();
         for i in 0..3 {
             ang_acc[i] = self.rate_pid[i].update(rate_sp[i], w[i], 0.0, dt_s);
         }
         let moment = self.inertia * ang_acc + w.cross(&(self.inertia * w));
-
-        // Mixer → rotor speeds.
         let thrusts = self.mixer.mix(
             &Wrench {
-                thrust_n: thrust,
+                thrust_n,
                 moment_frd_nm: [moment.x, moment.y, moment.z],
             },
             self.t_min,
@@ -360,6 +373,46 @@ impl MultirotorController {
                 .clamp(self.speed_min, self.speed_max);
         }
         RotorCommand(cmd)
+    }
+
+    /// The collective thrust that `fraction` (0..1) of the maximum gives, N.
+    pub fn thrust_of_fraction(&self, fraction: Real) -> Real {
+        fraction.clamp(0.0, 1.0) * self.n as Real * self.t_max
+    }
+
+    /// Follows an attitude target (SET_ATTITUDE_TARGET): the attitude, or
+    /// the body rates when the attitude is masked, with a collective thrust
+    /// as a fraction of the maximum. The position and velocity loops rest.
+    pub fn update_attitude(
+        &mut self,
+        s: &RigidBodyState,
+        target: &AttitudeTarget,
+        dt_s: Real,
+    ) -> RotorCommand {
+        let att = s.attitude();
+        let thrust = self.thrust_of_fraction(target.thrust);
+        self.throttle = target.thrust.clamp(0.0, 1.0);
+        self.vel_pid.iter_mut().for_each(Pid::reset);
+        let rp_max = self.gains.rate_rp_max_degps.to_radians();
+        let yaw_max = self.gains.rate_yaw_max_degps.to_radians();
+        let rate_sp = match (target.attitude, target.rates_frd_radps) {
+            (Some(q), rates) => {
+                self.att_sp = q;
+                self.yaw_hold_rad = Some(q.euler_angles().2);
+                let ff = rates.map_or(0.0, |r| r.z);
+                self.rates_for(&att, &q, ff)
+            }
+            (None, Some(r)) => {
+                self.yaw_hold_rad = None;
+                Vector3::new(
+                    r.x.clamp(-rp_max, rp_max),
+                    r.y.clamp(-rp_max, rp_max),
+                    r.z.clamp(-yaw_max, yaw_max),
+                )
+            }
+            (None, None) => self.rates_for(&att, &self.att_sp.clone(), 0.0),
+        };
+        self.rates_and_mix(s, rate_sp, thrust, dt_s)
     }
 }
 

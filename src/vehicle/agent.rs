@@ -657,6 +657,11 @@ impl Agent {
                 self.core.nav.setpoint_time_s = Some(self.core.time_s);
                 Outcome::Accepted
             }
+            Command::Attitude(_) if !self.kind().is_aircraft() => {
+                // A rover or a boat has no attitude to command: ignored (the
+                // link counts it as rejected).
+                Outcome::Unsupported
+            }
             Command::Attitude(t) => {
                 let finite = t.thrust.is_finite()
                     && t.attitude

@@ -236,7 +236,23 @@ impl MultirotorBody {
         let every = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
         let apply = self.held_cmd;
         if tick.is_multiple_of(every) {
-            self.held_cmd = if core.armed {
+            let attitude_target = match core.mode {
+                FlightMode::Guided => core.nav.attitude_target,
+                _ => None,
+            };
+            let weight = self.model.body.mass_kg * self.model.body.gravity_mps2;
+            self.held_cmd = if let (true, Some(t)) = (core.armed, attitude_target) {
+                // Attitude control (SET_ATTITUDE_TARGET): lifts off once the
+                // commanded thrust carries the weight.
+                if core.landed && self.ctrl.thrust_of_fraction(t.thrust) <= weight {
+                    self.ctrl.reset();
+                    self.ctrl.throttle = 0.0;
+                    self.ctrl.idle()
+                } else {
+                    self.ctrl
+                        .update_attitude(&self.state.body, &t, every as Real * dt_s)
+                }
+            } else if core.armed {
                 let target = self.target(core);
                 let pos = self.state.body.pos_ned_m;
                 let wants_up = target.pos_ned_m[2].is_some_and(|z| z < pos.z - 0.1)
