@@ -26,6 +26,13 @@ enum Cmd {
     /// Run a scenario as fast as possible, without sockets: N copies over
     /// sweeps, across all cores, with a CSV summary per run.
     Batch(BatchArgs),
+    /// Print the MAVLink parameters of an airframe (built-in name or params
+    /// file): name, params-file key, type, value.
+    Params {
+        /// A built-in airframe (quad, hexa, plane, rover, rover_skid, boat)
+        /// or a params TOML path.
+        airframe: String,
+    },
     /// Check a scenario and its params files, then exit.
     Validate {
         /// The scenario TOML.
@@ -155,6 +162,58 @@ fn batch(args: BatchArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn params(airframe: &str) -> anyhow::Result<ExitCode> {
+    use mavswarm::params::VehicleParams;
+    use mavswarm::vehicle::param_table::{LeafKind, MULTIROTOR, leaves};
+    let p = match mavswarm::params::load(airframe, std::path::Path::new(".")) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("mavswarm: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    let rows: Vec<(String, String, &str, f64)> = match &p {
+        VehicleParams::Multirotor(m) => MULTIROTOR
+            .iter()
+            .map(|s| {
+                (
+                    s.name.to_string(),
+                    "(see docs/parameters.md)".to_string(),
+                    "REAL32",
+                    (s.get)(m),
+                )
+            })
+            .collect(),
+        other => {
+            let l = match other {
+                VehicleParams::FixedWing(x) => leaves(x.as_ref()),
+                VehicleParams::Rover(x) => leaves(x.as_ref()),
+                VehicleParams::Boat(x) => leaves(x.as_ref()),
+                VehicleParams::Multirotor(_) => unreachable!("handled above"),
+            };
+            l.into_iter()
+                .map(|l| {
+                    let t = if l.kind == LeafKind::Real {
+                        "REAL32"
+                    } else {
+                        "INT32"
+                    };
+                    (l.name, l.key, t, l.value)
+                })
+                .collect()
+        }
+    };
+    let mut out = std::io::stdout().lock();
+    // A closed pipe (`| head`) just ends the listing.
+    let _ = writeln!(out, "| parameter | params file key | type | value |")
+        .and_then(|()| writeln!(out, "| --- | --- | --- | --- |"))
+        .and_then(|()| {
+            rows.iter()
+                .try_for_each(|(n, k, t, v)| writeln!(out, "| {n} | {k} | {t} | {v} |"))
+        });
+    Ok(ExitCode::SUCCESS)
+}
+
 fn load(args: &RunArgs) -> Result<Scenario, mavswarm::config::ConfigError> {
     match &args.scenario {
         Some(path) => Scenario::load_with_fleet(path, &args.fleet),
@@ -257,6 +316,7 @@ fn main() -> ExitCode {
         None => run(RunArgs::default_speed()),
         Some(Cmd::Run(args)) => run(args),
         Some(Cmd::Batch(args)) => batch(args),
+        Some(Cmd::Params { airframe }) => params(&airframe),
         Some(Cmd::Validate { scenario }) => match Scenario::load(&scenario) {
             Ok(s) => {
                 println!("{}: ok, {} vehicles", scenario.display(), s.vehicles.len());

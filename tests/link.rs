@@ -316,3 +316,62 @@ fn heartbeat_shows_mode_and_arming() {
             .any(|(_, m)| matches!(m, MavMessage::HEARTBEAT(_)))
     );
 }
+
+#[test]
+fn every_kind_exposes_its_params_file_as_parameters() {
+    for (fleet, name, value) in [
+        ("plane:1", "AER_C_L0", 0.25f32),
+        ("rover:1", "CHA_SPEED_MAX", 12.0),
+        ("boat:1", "CON_CRUISE_SPEED", 1.5),
+    ] {
+        let world = Scenario::from_fleet_args(&[fleet.to_string()], std::path::Path::new("."))
+            .unwrap()
+            .build_world();
+        let ep = Endpoint::new(&world.agents[0], 1, Flavor::Px4, *world.frame());
+        let mut r = Rig { world, ep };
+        let all = param_values(
+            &r.send(MavMessage::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
+                target_system: 1,
+                target_component: 1,
+            })),
+        );
+        assert!(all.len() > 20, "{fleet}: {} parameters", all.len());
+        let names: Vec<String> = all
+            .iter()
+            .map(|p| p.param_id.to_str().unwrap().to_string())
+            .collect();
+        assert!(names.iter().all(|n| n.len() <= 16));
+        let mut unique = names.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!(unique.len(), names.len(), "{fleet}: unique names");
+        assert!(
+            names.iter().any(|n| n == name),
+            "{fleet}: {name} in {names:?}"
+        );
+        let out = r.send(MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: value,
+            target_system: 1,
+            target_component: 1,
+            param_id: name.into(),
+            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+        }));
+        let echo = param_values(&out)[0].clone();
+        assert_eq!(echo.param_id.to_str().unwrap(), name);
+        assert!(
+            (echo.param_value - value).abs() < 1e-6,
+            "{fleet}: echo {}",
+            echo.param_value
+        );
+        let now = r.world.agents[0]
+            .airframe_params()
+            .into_iter()
+            .find(|(n, _, _)| n == name)
+            .unwrap()
+            .2;
+        assert!(
+            (now - f64::from(value)).abs() < 1e-6,
+            "{fleet}: in force {now}"
+        );
+    }
+}

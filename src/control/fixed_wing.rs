@@ -24,7 +24,7 @@ use crate::model::fixed_wing::{FixedWingModel, FixedWingState, Surfaces};
 /// Gains and limits of the fixed-wing autopilot (the `[control]` table of a
 /// fixed-wing params file). Every field has a default tuned for the
 /// Aerosonde.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FwGains {
     /// Controller rate, Hz (typical 125; at most the physics rate).

@@ -9,7 +9,7 @@ use crate::math::{Real, Vector3, wrap_pi};
 
 /// Guidance and loop gains (the `[control]` table of a rover or boat params
 /// file). Every field has a default.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GroundGains {
     /// Controller rate, Hz (typical 50).

@@ -12,7 +12,7 @@ use crate::vehicle::AttitudeTarget;
 
 /// Gains and limits of the multirotor autopilot (the `[control]` table of a
 /// multirotor params file). Every field has a default tuned for the x500.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct McGains {
     /// Controller rate, Hz (typical 250; at most the physics rate).

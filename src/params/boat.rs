@@ -11,7 +11,7 @@ use crate::model::surface::BoatModel;
 use crate::params::rover::check_gains;
 
 /// A surface vessel.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoatParams {
     /// Always `"boat"`.
@@ -28,7 +28,7 @@ pub struct BoatParams {
 }
 
 /// Hull figures in the 3-DOF (surge, sway, yaw) form.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Hull {
     /// Mass matrix M = M_RB + M_A over (u, v, r), rows.
@@ -44,7 +44,7 @@ pub struct Hull {
 }
 
 /// Two propellers, port and starboard.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Thrusters {
     /// Lateral offset of each propeller from the centre line, m.

@@ -11,7 +11,7 @@ use crate::model::RigidBody;
 use crate::model::fixed_wing::{Actuator, AeroCoeffs, FixedWingModel, Ground, Propulsion};
 
 /// A fixed-wing airframe.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FixedWingParams {
     /// Always `"fixed_wing"`.
@@ -38,7 +38,7 @@ pub struct FixedWingParams {
 }
 
 /// Mass and inertia.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FwAirframe {
     /// Mass, kg.
@@ -54,7 +54,7 @@ pub struct FwAirframe {
 }
 
 /// Wing geometry and air density.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FwGeometry {
     /// Wing area S, m².
@@ -68,7 +68,7 @@ pub struct FwGeometry {
 }
 
 /// Aerodynamic coefficients (per rad where angular).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FwAero {
     /// Lift coefficient at α = 0.
@@ -144,7 +144,7 @@ pub struct FwAero {
 }
 
 /// Motor and propeller.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FwPropulsion {
     /// Propeller diameter, m.
@@ -164,7 +164,7 @@ pub struct FwPropulsion {
 }
 
 /// One surface's limits and lag.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FwSurface {
     /// Largest deflection either way, degrees.
@@ -176,7 +176,7 @@ pub struct FwSurface {
 }
 
 /// The throttle channel.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FwThrottle {
     /// First-order time constant, s.
@@ -186,7 +186,7 @@ pub struct FwThrottle {
 }
 
 /// Actuator limits and lags.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FwActuators {
     /// Elevator.
@@ -200,7 +200,7 @@ pub struct FwActuators {
 }
 
 /// Wheels, runway and touchdown limits.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FwGround {
     /// Rolling friction coefficient.
@@ -220,7 +220,7 @@ pub struct FwGround {
 }
 
 /// How the plane leaves the ground.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LaunchMethod {
     /// A takeoff roll on the runway heading.
@@ -230,7 +230,7 @@ pub enum LaunchMethod {
 }
 
 /// Takeoff and landing.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FwFlight {
     /// `runway` or `catapult`.

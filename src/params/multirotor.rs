@@ -12,7 +12,7 @@ use crate::model::RigidBody;
 use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, Rotor};
 
 /// A multirotor airframe.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MultirotorParams {
     /// Always `"multirotor"`.
@@ -29,7 +29,7 @@ pub struct MultirotorParams {
 }
 
 /// Mass, inertia and drag.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Airframe {
     /// Take-off mass, kg.
@@ -41,7 +41,7 @@ pub struct Airframe {
 }
 
 /// The rotor layout names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Layout {
     /// Four rotors in an X, PX4 order: front-right CCW, back-left CCW,
@@ -56,7 +56,7 @@ pub enum Layout {
 }
 
 /// Rotor layout and propulsion.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Rotors {
     /// The layout.

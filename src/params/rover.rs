@@ -10,7 +10,7 @@ use crate::math::{GRAVITY_MPS2, Real};
 use crate::model::ground::{RoverModel, Steering};
 
 /// Steering kinds as written in params.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SteeringKind {
     /// Car-like front-wheel steering.
@@ -20,7 +20,7 @@ pub enum SteeringKind {
 }
 
 /// A ground rover.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RoverParams {
     /// Always `"rover"`.
@@ -35,7 +35,7 @@ pub struct RoverParams {
 }
 
 /// Chassis, drive and steering figures.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Chassis {
     /// Steering kind.

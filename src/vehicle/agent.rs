@@ -538,13 +538,23 @@ impl Agent {
     }
 
     /// The airframe parameters of this agent: (name, is integer, value).
-    pub fn airframe_params(&self) -> Vec<(&'static str, bool, Real)> {
+    /// Multirotors use the curated names of `docs/parameters.md`; the other
+    /// kinds generated ones (`mavswarm params AIRFRAME` prints the table).
+    pub fn airframe_params(&self) -> Vec<(String, bool, Real)> {
+        use crate::vehicle::param_table::{LeafKind, leaves};
+        let generic = |l: Vec<crate::vehicle::param_table::Leaf>| {
+            l.into_iter()
+                .map(|l| (l.name, l.kind != LeafKind::Real, l.value))
+                .collect()
+        };
         match &self.body {
             Body::Multirotor(b) => crate::vehicle::param_table::MULTIROTOR
                 .iter()
-                .map(|s| (s.name, s.int, (s.get)(&b.params)))
+                .map(|s| (s.name.to_string(), s.int, (s.get)(&b.params)))
                 .collect(),
-            Body::FixedWing(_) | Body::Rover(_) | Body::Boat(_) => Vec::new(),
+            Body::FixedWing(b) => generic(leaves(&b.params)),
+            Body::Rover(b) => generic(leaves(&b.params)),
+            Body::Boat(b) => generic(leaves(&b.params)),
         }
     }
 
@@ -552,8 +562,17 @@ impl Agent {
     /// false (and changes nothing) for an unknown name or a value the
     /// params validation rejects.
     pub fn set_airframe_param(&mut self, name: &str, value: Real) -> bool {
+        use crate::vehicle::param_table::{leaves, with_leaf};
         if !value.is_finite() {
             return false;
+        }
+        fn find<T: serde::Serialize + serde::de::DeserializeOwned>(
+            p: &T,
+            name: &str,
+            v: Real,
+        ) -> Option<T> {
+            let leaf = leaves(p).into_iter().find(|l| l.name == name)?;
+            with_leaf(p, &leaf.key, leaf.kind, v)
         }
         match &mut self.body {
             Body::Multirotor(b) => {
@@ -567,7 +586,10 @@ impl Agent {
                 (spec.set)(&mut p, value);
                 b.set_params(p).is_ok()
             }
-            Body::FixedWing(_) | Body::Rover(_) | Body::Boat(_) => false,
+            Body::FixedWing(b) => find(&b.params, name, value)
+                .is_some_and(|p| b.set_params(p, &self.core.config).is_ok()),
+            Body::Rover(b) => find(&b.params, name, value).is_some_and(|p| b.set_params(p).is_ok()),
+            Body::Boat(b) => find(&b.params, name, value).is_some_and(|p| b.set_params(p).is_ok()),
         }
     }
 

@@ -32,6 +32,8 @@ pub struct BoatBody {
     /// The latest guidance demand.
     pub demand: Demand,
     leg: LegMemory,
+    /// The params in force (changed at run time through parameters).
+    pub params: BoatParams,
 }
 
 impl BoatBody {
@@ -49,6 +51,7 @@ impl BoatBody {
             0.5 * n_max / dl
         };
         Self {
+            params: p.clone(),
             guidance: Guidance::new(g, r_cap, 0.0, true),
             gains: g,
             speed_pid: Pid::new(PidGains {
@@ -191,5 +194,26 @@ impl BoatBody {
             dt_s,
         );
         core.set_landed(true);
+    }
+}
+
+impl BoatBody {
+    /// Replaces the params, keeping the vehicle's motion, route and demand:
+    /// the model and the autopilot take the new values from the next tick.
+    ///
+    /// # Errors
+    /// The validation error when the new set is invalid (nothing changes).
+    pub fn set_params(&mut self, p: BoatParams) -> Result<(), crate::config::ConfigError> {
+        p.validate(std::path::Path::new("<parameter>"), "")?;
+        let fresh = Self::new(&p);
+        *self = Self {
+            state: self.state,
+            held_cmd: self.held_cmd,
+            water: self.water,
+            route: self.route.take(),
+            demand: self.demand,
+            ..fresh
+        };
+        Ok(())
     }
 }

@@ -67,6 +67,8 @@ pub struct FixedWingBody {
     runway_start_ned_m: Vector3,
     on_wheels: bool,
     last_mode: FlightMode,
+    /// The params in force (changed at run time through parameters).
+    pub params: FixedWingParams,
 }
 
 impl FixedWingBody {
@@ -77,6 +79,7 @@ impl FixedWingBody {
             .trim(p.control.airspeed_cruise_mps)
             .expect("params validation checks that the cruise airspeed trims");
         Self {
+            params: p.clone(),
             model,
             state: FixedWingState::default(),
             ctrl,
@@ -493,5 +496,28 @@ impl FixedWingBody {
             self.phase = FwPhase::None;
             core.text(6, "Takeoff complete");
         }
+    }
+}
+
+impl FixedWingBody {
+    /// Replaces the params, keeping the flight (state, phase, runway): the
+    /// model, trim and autopilot are rebuilt from the new set (the
+    /// autopilot's integrators restart).
+    ///
+    /// # Errors
+    /// The validation error when the new set is invalid (nothing changes).
+    pub fn set_params(
+        &mut self,
+        p: FixedWingParams,
+        cfg: &AgentConfig,
+    ) -> Result<(), crate::config::ConfigError> {
+        p.validate(std::path::Path::new("<parameter>"), "")?;
+        let fresh = Self::new(&p, cfg);
+        self.model = fresh.model;
+        self.ctrl = fresh.ctrl;
+        self.flight = fresh.flight;
+        self.trim = fresh.trim;
+        self.params = fresh.params;
+        Ok(())
     }
 }

@@ -110,3 +110,182 @@ mod tests {
         }
     }
 }
+
+/// The type of a generated parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LeafKind {
+    /// A real number.
+    Real,
+    /// A whole number.
+    Int,
+    /// A flag (0 or 1).
+    Bool,
+}
+
+/// One numeric value of a params file, as a parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Leaf {
+    /// The parameter name (at most 16 characters).
+    pub name: String,
+    /// The params-file key path (`aero.c_l_alpha`, `airframe.inertia_kg_m2[0][1]`).
+    pub key: String,
+    /// Its type.
+    pub kind: LeafKind,
+    /// Its value.
+    pub value: Real,
+}
+
+fn flatten(v: &toml::Value, path: &str, out: &mut Vec<(String, LeafKind, Real)>) {
+    match v {
+        toml::Value::Float(x) => out.push((path.to_string(), LeafKind::Real, *x)),
+        toml::Value::Integer(i) => out.push((path.to_string(), LeafKind::Int, *i as Real)),
+        toml::Value::Boolean(b) => {
+            out.push((path.to_string(), LeafKind::Bool, Real::from(u8::from(*b))))
+        }
+        toml::Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                flatten(x, &format!("{path}[{i}]"), out);
+            }
+        }
+        toml::Value::Table(t) => {
+            for (k, x) in t {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                flatten(x, &p, out);
+            }
+        }
+        toml::Value::String(_) | toml::Value::Datetime(_) => {}
+    }
+}
+
+/// Unit suffixes dropped from key names to make parameter names.
+const UNITS: &[&str] = &[
+    "_per_rad",
+    "_per_s",
+    "_n_per_mps",
+    "_nm_per_radps2",
+    "_n_per_radps2",
+    "_kg_m2",
+    "_mps2",
+    "_radps",
+    "_degps",
+    "_mps",
+    "_rad",
+    "_deg",
+    "_kg",
+    "_hz",
+    "_nm",
+    "_m",
+    "_s",
+    "_n",
+    "_w",
+    "_v",
+    "_a",
+    "_ohm",
+];
+
+fn short(key: &str) -> String {
+    let (body, idx): (String, String) = {
+        let mut b = String::new();
+        let mut i = String::new();
+        let mut in_idx = false;
+        for c in key.chars() {
+            match c {
+                '[' => in_idx = true,
+                ']' => in_idx = false,
+                _ if in_idx => i.push(c),
+                _ => b.push(c),
+            }
+        }
+        (b, i)
+    };
+    let mut parts: Vec<String> = body.split('.').map(str::to_string).collect();
+    let leaf = parts.pop().unwrap_or_default();
+    let mut leaf = leaf.as_str();
+    for u in UNITS {
+        if let Some(stripped) = leaf.strip_suffix(u)
+            && !stripped.is_empty()
+        {
+            leaf = stripped;
+            break;
+        }
+    }
+    let section: String = parts
+        .iter()
+        .map(|p| p.chars().take(3).collect::<String>())
+        .collect::<Vec<_>>()
+        .join("_");
+    let mut name = if section.is_empty() {
+        leaf.to_string()
+    } else {
+        format!("{section}_{leaf}")
+    };
+    name.push_str(&idx);
+    let mut name = name.to_uppercase();
+    if name.len() > 16 {
+        // Drop the vowels after the first letter of each word, then cut.
+        let squeezed: String = name
+            .split('_')
+            .map(|w| {
+                let mut cs = w.chars();
+                let first = cs.next().map(String::from).unwrap_or_default();
+                first + &cs.filter(|c| !"AEIOU".contains(*c)).collect::<String>()
+            })
+            .collect::<Vec<_>>()
+            .join("_");
+        name = squeezed.chars().take(16).collect();
+    }
+    name
+}
+
+/// Every numeric value of `params` as a parameter with a generated name
+/// (section abbreviation + key without its unit, at most 16 characters,
+/// made unique with a numeric suffix). The order and names are stable for a
+/// given params schema.
+pub fn leaves<T: serde::Serialize>(params: &T) -> Vec<Leaf> {
+    let Ok(v) = toml::Value::try_from(params) else {
+        return Vec::new();
+    };
+    let mut raw = Vec::new();
+    flatten(&v, "", &mut raw);
+    let mut seen = std::collections::HashSet::new();
+    raw.into_iter()
+        .map(|(key, kind, value)| {
+            let base = short(&key);
+            let mut name = base.clone();
+            let mut n = 2;
+            while !seen.insert(name.clone()) {
+                let tag = n.to_string();
+                name = format!("{}{tag}", &base[..base.len().min(16 - tag.len())]);
+                n += 1;
+            }
+            Leaf {
+                name,
+                key,
+                kind,
+                value,
+            }
+        })
+        .collect()
+}
+
+/// `params` with the value at `key` replaced, or None when the key is
+/// unknown or the result does not deserialise.
+pub fn with_leaf<T: serde::Serialize + serde::de::DeserializeOwned>(
+    params: &T,
+    key: &str,
+    kind: LeafKind,
+    value: Real,
+) -> Option<T> {
+    let mut v = toml::Value::try_from(params).ok()?;
+    let new = match kind {
+        LeafKind::Real => toml::Value::Float(value),
+        LeafKind::Int => toml::Value::Integer(value.round() as i64),
+        LeafKind::Bool => toml::Value::Boolean(value >= 0.5),
+    };
+    crate::scenario::overrides::set(&mut v, key, new).ok()?;
+    v.try_into().ok()
+}

@@ -126,6 +126,8 @@ pub struct RoverBody {
     /// The latest guidance demand (for logs and tests).
     pub demand: Demand,
     leg: LegMemory,
+    /// The params in force (changed at run time through parameters).
+    pub params: RoverParams,
 }
 
 impl RoverBody {
@@ -138,6 +140,7 @@ impl RoverBody {
             Steering::Ackermann => g.cruise_speed_mps / model.min_turn_radius_m().max(1e-3),
         };
         Self {
+            params: p.clone(),
             guidance: Guidance::new(g, cap, model.min_turn_radius_m(), turns),
             gains: g,
             speed_pid: Pid::new(PidGains {
@@ -286,5 +289,26 @@ impl RoverBody {
             dt_s,
         );
         core.set_landed(true);
+    }
+}
+
+impl RoverBody {
+    /// Replaces the params, keeping the vehicle's motion, route and demand:
+    /// the model and the autopilot take the new values from the next tick.
+    ///
+    /// # Errors
+    /// The validation error when the new set is invalid (nothing changes).
+    pub fn set_params(&mut self, p: RoverParams) -> Result<(), crate::config::ConfigError> {
+        p.validate(std::path::Path::new("<parameter>"), "")?;
+        let fresh = Self::new(&p);
+        *self = Self {
+            state: self.state,
+            held_cmd: self.held_cmd,
+            ground: self.ground,
+            route: self.route.take(),
+            demand: self.demand,
+            ..fresh
+        };
+        Ok(())
     }
 }
