@@ -140,7 +140,7 @@ fn flatten(v: &toml::Value, path: &str, out: &mut Vec<(String, LeafKind, Real)>)
         toml::Value::Float(x) => out.push((path.to_string(), LeafKind::Real, *x)),
         toml::Value::Integer(i) => out.push((path.to_string(), LeafKind::Int, *i as Real)),
         toml::Value::Boolean(b) => {
-            out.push((path.to_string(), LeafKind::Bool, Real::from(u8::from(*b))))
+            out.push((path.to_string(), LeafKind::Bool, Real::from(u8::from(*b))));
         }
         toml::Value::Array(a) => {
             for (i, x) in a.iter().enumerate() {
