@@ -132,6 +132,35 @@ impl<'a> Checker<'a> {
         }
     }
 
+    /// A checker for the table `section` under `prefix` (`prefix.section`,
+    /// or `section` when `prefix` is empty).
+    pub fn section(file: &'a Path, prefix: &str, section: &str) -> Self {
+        let p = if prefix.is_empty() {
+            section.to_string()
+        } else {
+            format!("{prefix}.{section}")
+        };
+        Self::new(file, p)
+    }
+
+    /// [`Checker::positive`] for each `(key, value)`.
+    ///
+    /// # Errors
+    /// The first failure, naming its key.
+    pub fn all_positive(&self, values: &[(&str, f64)]) -> Result<(), ConfigError> {
+        values.iter().try_for_each(|(k, v)| self.positive(k, *v))
+    }
+
+    /// [`Checker::non_negative`] for each `(key, value)`.
+    ///
+    /// # Errors
+    /// The first failure, naming its key.
+    pub fn all_non_negative(&self, values: &[(&str, f64)]) -> Result<(), ConfigError> {
+        values
+            .iter()
+            .try_for_each(|(k, v)| self.non_negative(k, *v))
+    }
+
     fn key(&self, key: &str) -> String {
         if self.prefix.is_empty() {
             key.to_string()

@@ -38,13 +38,7 @@ impl Mixer {
     /// params validation rejects such layouts first).
     pub fn new(rotors: &[Rotor], k_t: Real, k_q: Real) -> Self {
         let n = rotors.len();
-        let mut a = DMatrix::<Real>::zeros(4, n);
-        for (i, r) in rotors.iter().enumerate() {
-            a[(0, i)] = 1.0;
-            a[(1, i)] = -r.pos_frd_m.y;
-            a[(2, i)] = r.pos_frd_m.x;
-            a[(3, i)] = r.spin * k_q / k_t;
-        }
+        let a = allocation_matrix(rotors, k_t, k_q);
         let p = a
             .clone()
             .pseudo_inverse(1e-12)
@@ -62,15 +56,7 @@ impl Mixer {
 
     /// True when the layout can produce every wrench (rank 4).
     pub fn is_full_rank(rotors: &[Rotor], k_t: Real, k_q: Real) -> bool {
-        let n = rotors.len();
-        let mut a = DMatrix::<Real>::zeros(4, n);
-        for (i, r) in rotors.iter().enumerate() {
-            a[(0, i)] = 1.0;
-            a[(1, i)] = -r.pos_frd_m.y;
-            a[(2, i)] = r.pos_frd_m.x;
-            a[(3, i)] = r.spin * k_q / k_t;
-        }
-        a.rank(1e-9) == 4
+        allocation_matrix(rotors, k_t, k_q).rank(1e-9) == 4
     }
 
     /// The wrench that per-rotor thrusts produce.
@@ -147,6 +133,19 @@ impl Mixer {
         }
         t
     }
+}
+
+/// A: 4 × n, column i = [1, −y_i, x_i, spin_i·k_Q/k_T] (thrust up, roll,
+/// pitch and yaw per newton of rotor thrust).
+fn allocation_matrix(rotors: &[Rotor], k_t: Real, k_q: Real) -> DMatrix<Real> {
+    let mut a = DMatrix::<Real>::zeros(4, rotors.len());
+    for (i, r) in rotors.iter().enumerate() {
+        a[(0, i)] = 1.0;
+        a[(1, i)] = -r.pos_frd_m.y;
+        a[(2, i)] = r.pos_frd_m.x;
+        a[(3, i)] = r.spin * k_q / k_t;
+    }
+    a
 }
 
 fn min_max(x: &[Real]) -> (Real, Real) {

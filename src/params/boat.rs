@@ -84,7 +84,7 @@ impl BoatParams {
                 format!("{prefix}.{k}")
             }
         };
-        let h = Checker::new(file, join("hull"));
+        let h = Checker::section(file, prefix, "hull");
         let m = self.mass();
         if !m.iter().all(|x| x.is_finite()) || (m - m.transpose()).abs().max() > 1e-9 {
             return Err(h.fail("mass_matrix", "expected a finite symmetric 3×3 matrix"));
@@ -107,7 +107,7 @@ impl BoatParams {
         }
         h.non_negative("deck_height_m", self.hull.deck_height_m)?;
         h.positive("deck_radius_m", self.hull.deck_radius_m)?;
-        let t = Checker::new(file, join("thrusters"));
+        let t = Checker::section(file, prefix, "thrusters");
         let th = &self.thrusters;
         t.positive("arm_m", th.arm_m)?;
         t.positive("k_pos_n_per_radps2", th.k_pos_n_per_radps2)?;

@@ -263,14 +263,7 @@ impl FixedWingParams {
     /// # Errors
     /// [`ConfigError::Invalid`] naming `file` and the key under `prefix`.
     pub fn validate(&self, file: &Path, prefix: &str) -> Result<(), ConfigError> {
-        let join = |k: &str| {
-            if prefix.is_empty() {
-                k.to_string()
-            } else {
-                format!("{prefix}.{k}")
-            }
-        };
-        let a = Checker::new(file, join("airframe"));
+        let a = Checker::section(file, prefix, "airframe");
         a.positive("mass_kg", self.airframe.mass_kg)?;
         a.positive("jx_kg_m2", self.airframe.jx_kg_m2)?;
         a.positive("jy_kg_m2", self.airframe.jy_kg_m2)?;
@@ -283,7 +276,7 @@ impl FixedWingParams {
                 "expected Jx·Jz > Jxz² (a positive-definite inertia tensor)",
             ));
         }
-        let g = Checker::new(file, join("geometry"));
+        let g = Checker::section(file, prefix, "geometry");
         g.positive("wing_area_m2", self.geometry.wing_area_m2)?;
         g.positive("span_m", self.geometry.span_m)?;
         g.positive("chord_m", self.geometry.chord_m)?;
@@ -293,7 +286,7 @@ impl FixedWingParams {
             0.1,
             2.0,
         )?;
-        let c = Checker::new(file, join("aero"));
+        let c = Checker::section(file, prefix, "aero");
         let ar = &self.aero;
         for (k, v) in [
             ("c_l0", ar.c_l0),
@@ -350,7 +343,7 @@ impl FixedWingParams {
                 "expected a positive aileron power (positive aileron rolls right)",
             ));
         }
-        let p = Checker::new(file, join("propulsion"));
+        let p = Checker::section(file, prefix, "propulsion");
         let pr = &self.propulsion;
         p.positive("prop_diameter_m", pr.prop_diameter_m)?;
         p.positive("motor_kv_rpm_per_v", pr.motor_kv_rpm_per_v)?;
@@ -363,7 +356,7 @@ impl FixedWingParams {
         }
         p.positive("c_t[0]", pr.c_t[0])?;
         p.positive("c_q[0]", pr.c_q[0])?;
-        let ac = Checker::new(file, join("actuators"));
+        let ac = Checker::section(file, prefix, "actuators");
         for (name, s) in [
             ("elevator", self.actuators.elevator),
             ("aileron", self.actuators.aileron),
@@ -378,7 +371,7 @@ impl FixedWingParams {
             "throttle.rate_max_per_s",
             self.actuators.throttle.rate_max_per_s,
         )?;
-        let gr = Checker::new(file, join("ground"));
+        let gr = Checker::section(file, prefix, "ground");
         let gd = &self.ground;
         gr.within("rolling_friction", gd.rolling_friction, 0.0, 1.0)?;
         gr.within("brake_friction", gd.brake_friction, 0.0, 1.5)?;
@@ -395,7 +388,7 @@ impl FixedWingParams {
             1.0,
             60.0,
         )?;
-        let f = Checker::new(file, join("flight"));
+        let f = Checker::section(file, prefix, "flight");
         let fl = &self.flight;
         f.positive("launch_speed_mps", fl.launch_speed_mps)?;
         f.positive("rotate_speed_mps", fl.rotate_speed_mps)?;
@@ -407,9 +400,9 @@ impl FixedWingParams {
         f.positive("approach_airspeed_mps", fl.approach_airspeed_mps)?;
         f.positive("flare_alt_m", fl.flare_alt_m)?;
         f.positive("flare_sink_mps", fl.flare_sink_mps)?;
-        let k = Checker::new(file, join("control"));
+        let k = Checker::section(file, prefix, "control");
         let cg = &self.control;
-        for (key, v) in [
+        k.all_positive(&[
             ("rate_hz", cg.rate_hz),
             ("roll_p", cg.roll_p),
             ("pitch_p", cg.pitch_p),
@@ -426,10 +419,8 @@ impl FixedWingParams {
             ("loiter_radius_m", cg.loiter_radius_m),
             ("line_gain_per_m", cg.line_gain_per_m),
             ("orbit_gain", cg.orbit_gain),
-        ] {
-            k.positive(key, v)?;
-        }
-        for (key, v) in [
+        ])?;
+        k.all_non_negative(&[
             ("roll_i", cg.roll_i),
             ("roll_damper", cg.roll_damper),
             ("pitch_i", cg.pitch_i),
@@ -440,9 +431,7 @@ impl FixedWingParams {
             ("course_i", cg.course_i),
             ("climb_i", cg.climb_i),
             ("speed_i", cg.speed_i),
-        ] {
-            k.non_negative(key, v)?;
-        }
+        ])?;
         k.within("bank_max_deg", cg.bank_max_deg, 5.0, 75.0)?;
         k.within("pitch_max_deg", cg.pitch_max_deg, 1.0, 60.0)?;
         k.within("pitch_min_deg", cg.pitch_min_deg, -60.0, -1.0)?;

@@ -135,14 +135,7 @@ impl MultirotorParams {
     /// # Errors
     /// [`ConfigError::Invalid`] naming `file` and the key under `prefix`.
     pub fn validate(&self, file: &Path, prefix: &str) -> Result<(), ConfigError> {
-        let join = |k: &str| {
-            if prefix.is_empty() {
-                k.to_string()
-            } else {
-                format!("{prefix}.{k}")
-            }
-        };
-        let a = Checker::new(file, join("airframe"));
+        let a = Checker::section(file, prefix, "airframe");
         a.positive("mass_kg", self.airframe.mass_kg)?;
         let i = self.inertia();
         if !i.iter().all(|x| x.is_finite()) || (i - i.transpose()).abs().max() > 1e-12 {
@@ -154,7 +147,7 @@ impl MultirotorParams {
         for (k, d) in self.airframe.drag_frd_n_per_mps.iter().enumerate() {
             a.non_negative(&format!("drag_frd_n_per_mps[{k}]"), *d)?;
         }
-        let r = Checker::new(file, join("rotors"));
+        let r = Checker::section(file, prefix, "rotors");
         let rt = &self.rotors;
         r.positive("thrust_coeff_n_per_radps2", rt.thrust_coeff_n_per_radps2)?;
         r.positive("torque_coeff_nm_per_radps2", rt.torque_coeff_nm_per_radps2)?;
@@ -216,9 +209,9 @@ impl MultirotorParams {
                 format!("maximum thrust {t_max:.2} N cannot lift the weight {weight:.2} N"),
             ));
         }
-        let c = Checker::new(file, join("control"));
+        let c = Checker::section(file, prefix, "control");
         let g = &self.control;
-        for (k, v) in [
+        c.all_positive(&[
             ("rate_hz", g.rate_hz),
             ("pos_p", g.pos_p),
             ("vel_xy_p", g.vel_xy_p),
@@ -235,10 +228,8 @@ impl MultirotorParams {
             ("rate_yaw_max_degps", g.rate_yaw_max_degps),
             ("land_speed_mps", g.land_speed_mps),
             ("takeoff_speed_mps", g.takeoff_speed_mps),
-        ] {
-            c.positive(k, v)?;
-        }
-        for (k, v) in [
+        ])?;
+        c.all_non_negative(&[
             ("vel_xy_i", g.vel_xy_i),
             ("vel_xy_d", g.vel_xy_d),
             ("vel_z_i", g.vel_z_i),
@@ -246,9 +237,7 @@ impl MultirotorParams {
             ("rate_rp_i", g.rate_rp_i),
             ("rate_rp_d", g.rate_rp_d),
             ("rate_yaw_i", g.rate_yaw_i),
-        ] {
-            c.non_negative(k, v)?;
-        }
+        ])?;
         c.within("tilt_max_deg", g.tilt_max_deg, 1.0, 89.0)?;
         Ok(())
     }

@@ -81,9 +81,9 @@ impl RoverParams {
                 format!("{prefix}.{k}")
             }
         };
-        let c = Checker::new(file, join("chassis"));
+        let c = Checker::section(file, prefix, "chassis");
         let h = &self.chassis;
-        for (k, v) in [
+        c.all_positive(&[
             ("mass_kg", h.mass_kg),
             ("speed_max_mps", h.speed_max_mps),
             ("accel_max_mps2", h.accel_max_mps2),
@@ -94,9 +94,7 @@ impl RoverParams {
             ("yaw_rate_max_degps", h.yaw_rate_max_degps),
             ("steer_tau_s", h.steer_tau_s),
             ("deck_radius_m", h.deck_radius_m),
-        ] {
-            c.positive(k, v)?;
-        }
+        ])?;
         c.non_negative("rolling_coeff", h.rolling_coeff)?;
         c.non_negative("deck_height_m", h.deck_height_m)?;
         c.within("steer_max_deg", h.steer_max_deg, 1.0, 60.0)?;
@@ -144,7 +142,7 @@ impl RoverParams {
 /// [`ConfigError::Invalid`] naming the key.
 pub fn check_gains(file: &Path, prefix: &str, g: &GroundGains) -> Result<(), ConfigError> {
     let c = Checker::new(file, prefix.to_string());
-    for (k, v) in [
+    c.all_positive(&[
         ("rate_hz", g.rate_hz),
         ("cruise_speed_mps", g.cruise_speed_mps),
         ("speed_max_mps", g.speed_max_mps),
@@ -157,17 +155,13 @@ pub fn check_gains(file: &Path, prefix: &str, g: &GroundGains) -> Result<(), Con
         ("accept_radius_m", g.accept_radius_m),
         ("corner_error_m", g.corner_error_m),
         ("station_p", g.station_p),
-    ] {
-        c.positive(k, v)?;
-    }
-    for (k, v) in [
+    ])?;
+    c.all_non_negative(&[
         ("speed_i", g.speed_i),
         ("yaw_rate_i", g.yaw_rate_i),
         ("lookahead_time_s", g.lookahead_time_s),
         ("station_i", g.station_i),
-    ] {
-        c.non_negative(k, v)?;
-    }
+    ])?;
     if g.cruise_speed_mps > g.speed_max_mps {
         return Err(c.fail("cruise_speed_mps", "expected at most speed_max_mps"));
     }
