@@ -187,8 +187,70 @@ fn fleet_arguments_are_checked() {
 }
 
 #[test]
-fn colliding_ports_are_rejected() {
-    // The API remote of vehicle 10 would be 14550, the GCS port.
-    let e = Scenario::from_fleet_args(&["quad:11".to_string()], Path::new(".")).unwrap_err();
-    assert!(e.to_string().contains("14550"), "{e}");
+fn default_ports_equal_px4_for_the_first_ten() {
+    let s = Scenario::from_fleet_args(&["quad:10".to_string()], Path::new(".")).unwrap();
+    for (i, v) in s.vehicles.iter().enumerate() {
+        let i = i as u16;
+        assert_eq!(v.sysid as u16, 1 + i);
+        assert_eq!(v.gcs.local.port(), 18570 + i);
+        assert_eq!(v.gcs.remote.port(), 14550);
+        assert_eq!(v.api.local.port(), 14580 + i);
+        assert_eq!(v.api.remote.port(), 14540 + i);
+    }
+}
+
+fn assert_collision_free(s: &Scenario) {
+    let mut used = std::collections::HashMap::new();
+    let mut gcs = std::collections::HashSet::new();
+    for v in &s.vehicles {
+        gcs.insert(v.gcs.remote.port());
+        for (what, p) in [
+            ("gcs local", v.gcs.local.port()),
+            ("api local", v.api.local.port()),
+            ("api remote", v.api.remote.port()),
+        ] {
+            if let Some(prev) = used.insert(p, (v.sysid, v.network, what)) {
+                panic!(
+                    "port {p} used by {prev:?} and {:?}",
+                    (v.sysid, v.network, what)
+                );
+            }
+        }
+    }
+    for g in gcs {
+        assert!(
+            !used.contains_key(&g),
+            "GCS port {g} is also {:?}",
+            used[&g]
+        );
+    }
+}
+
+#[test]
+fn eleven_and_a_thousand_vehicles_get_a_collision_free_plan() {
+    let s = Scenario::from_fleet_args(&["quad:11".to_string()], Path::new(".")).unwrap();
+    assert_collision_free(&s);
+    assert_eq!(s.vehicles[9].api.remote.port(), 14549);
+    assert_ne!(s.vehicles[10].api.remote.port(), 14550);
+    let s = Scenario::from_fleet_args(&["quad:1000".to_string()], Path::new(".")).unwrap();
+    assert_collision_free(&s);
+    // System IDs stop at 254 per network; vehicle 254 opens network 1.
+    assert_eq!((s.vehicles[253].network, s.vehicles[253].sysid), (0, 254));
+    assert_eq!((s.vehicles[254].network, s.vehicles[254].sysid), (1, 1));
+    assert_eq!(s.vehicles[999].network, 3);
+    assert_eq!(s.vehicles[0].gcs.remote.port(), 14550);
+    assert_eq!(s.vehicles[254].gcs.remote.port(), 14560);
+}
+
+#[test]
+fn user_set_overlapping_ports_are_rejected() {
+    let p = write(
+        "overlap.toml",
+        "[[fleet]]\nparams = \"quad\"\ncount = 20\n[link]\ngcs_local_port = 30000\napi_local_port = 30010\n",
+    );
+    let e = expect_err(&p, "link.api_local_port", "overlap");
+    let msg = e.to_string();
+    assert!(msg.contains("30010"), "{msg}");
+    assert!(msg.contains("vehicle 10's GCS local port"), "{msg}");
+    assert!(msg.contains("vehicle 0's API local port"), "{msg}");
 }

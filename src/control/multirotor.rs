@@ -311,8 +311,9 @@ impl MultirotorController {
         let x_b = y_b.cross(&z_b);
         let r_des = Matrix3::from_columns(&[x_b, y_b, z_b]);
         // The columns are orthonormal by construction: Shepperd's method is exact.
-        let q_des =
-            UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(r_des));
+        let q_des = UnitQuaternion::from_rotation_matrix(
+            &nalgebra::Rotation3::from_matrix_unchecked(r_des),
+        );
         self.att_sp = q_des;
         let z_now = att * Vector3::z();
         let thrust = (-f.dot(&z_now)).clamp(0.0, self.n as Real * self.t_max);

@@ -21,7 +21,8 @@
 //! count = 3
 //! ```
 
-use std::collections::HashSet;
+pub mod ports;
+
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::{Path, PathBuf};
 
@@ -112,11 +113,11 @@ impl Default for SpawnSection {
 struct LinkSection {
     bind: IpAddr,
     first_sysid: u32,
-    gcs_local_port: u32,
-    gcs_remote: SocketAddr,
-    api_local_port: u32,
+    gcs_local_port: Option<u32>,
+    gcs_remote: Option<SocketAddr>,
+    api_local_port: Option<u32>,
     api_remote_ip: IpAddr,
-    api_remote_port: u32,
+    api_remote_port: Option<u32>,
 }
 
 impl Default for LinkSection {
@@ -124,13 +125,29 @@ impl Default for LinkSection {
         Self {
             bind: IpAddr::V4(Ipv4Addr::LOCALHOST),
             first_sysid: 1,
-            gcs_local_port: 18570,
-            gcs_remote: SocketAddr::new(IpAddr::V4(Ipv4Addr::LOCALHOST), 14550),
-            api_local_port: 14580,
+            gcs_local_port: None,
+            gcs_remote: None,
+            api_local_port: None,
             api_remote_ip: IpAddr::V4(Ipv4Addr::LOCALHOST),
-            api_remote_port: 14540,
+            api_remote_port: None,
         }
     }
+}
+
+/// The addresses of a fleet's links, kept to place vehicles spawned while
+/// running.
+#[derive(Debug, Clone)]
+pub struct LinkSettings {
+    /// The address sockets bind (loopback unless told otherwise).
+    pub bind: IpAddr,
+    /// The GCS's address (its port is network 0's GCS port).
+    pub gcs_ip: IpAddr,
+    /// The address API links stream to.
+    pub api_remote_ip: IpAddr,
+    /// The ports in use and what uses them.
+    pub ports: ports::PortMap,
+    /// The GCS port of each MAVLink network.
+    pub network_gcs_ports: Vec<u16>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -175,6 +192,9 @@ pub struct VehicleSpec {
     pub gcs: LinkPlan,
     /// The API link (MAVSDK: 14580+i → 14540+i).
     pub api: LinkPlan,
+    /// The MAVLink network (0 unless the fleet exceeds one network's 254
+    /// system IDs; see [`ports`]).
+    pub network: usize,
 }
 
 /// A validated scenario.
@@ -190,6 +210,8 @@ pub struct Scenario {
     pub duration_s: Option<Real>,
     /// The fleet, in system-ID order.
     pub vehicles: Vec<VehicleSpec>,
+    /// The link addresses and the port map.
+    pub link: LinkSettings,
 }
 
 struct Expanded {
@@ -351,25 +373,61 @@ impl Scenario {
         let n = expanded.len();
         let link = &raw.link;
         let lc = Checker::new(file, "link");
-        if link.first_sysid == 0 || link.first_sysid as usize + n - 1 > 255 {
+        let first_sysid = u8::try_from(link.first_sysid)
+            .ok()
+            .filter(|s| *s > 0)
+            .ok_or_else(|| lc.fail("first_sysid", "expected a system ID in 1..=255"))?;
+        if ports::network_of(n - 1, n, first_sysid).is_none() {
             return Err(lc.fail(
                 "first_sysid",
                 format!(
-                    "{n} vehicles from system ID {} do not fit in 1..=255",
-                    link.first_sysid
+                    "{n} vehicles from system ID {first_sysid} do not fit in 1..=255; \
+                     leave first_sysid at 1 to split the fleet into MAVLink networks of {} vehicles",
+                    ports::NETWORK_SIZE
                 ),
             ));
         }
-        let port = |base: u32, i: usize, key: &str| -> Result<u16, ConfigError> {
-            u16::try_from(base as usize + i)
-                .ok()
-                .filter(|p| *p > 0)
-                .ok_or_else(|| lc.fail(key, format!("port {base} + {i} is outside 1..=65535")))
+        let port16 = |v: Option<u32>, key: &str| -> Result<Option<u16>, ConfigError> {
+            v.map(|p| {
+                u16::try_from(p)
+                    .ok()
+                    .filter(|p| *p > 0)
+                    .ok_or_else(|| lc.fail(key, format!("port {p} is outside 1..=65535")))
+            })
+            .transpose()
         };
+        let bases = ports::PortBases {
+            gcs_remote: link.gcs_remote.map(|a| a.port()),
+            gcs_local: port16(link.gcs_local_port, "gcs_local_port")?,
+            api_local: port16(link.api_local_port, "api_local_port")?,
+            api_remote: port16(link.api_remote_port, "api_remote_port")?,
+        };
+        let networks = ports::network_count(n, first_sysid);
+        let net = |i: usize| ports::network_of(i, n, first_sysid).map_or(0, |x| x.0);
+        let (plan, port_map) = ports::plan(n, networks, net, bases).map_err(|e| {
+            let key = match &e {
+                ports::PortError::Overlap { second, .. }
+                | ports::PortError::OutOfRange { role: second, .. }
+                | ports::PortError::NoBlock { role: second, .. } => match second {
+                    ports::Role::GcsRemote(_) => "gcs_remote",
+                    ports::Role::GcsLocal(_) => "gcs_local_port",
+                    ports::Role::ApiLocal(_) => "api_local_port",
+                    ports::Role::ApiRemote(_) => "api_remote_port",
+                },
+            };
+            lc.fail(key, e.to_string())
+        })?;
+        let gcs_ip = link
+            .gcs_remote
+            .map_or(IpAddr::V4(Ipv4Addr::LOCALHOST), |a| a.ip());
+        let mut network_gcs_ports = vec![0u16; networks];
+        for p in &plan {
+            network_gcs_ports[p.network] = p.gcs_remote;
+        }
         let cols = (n as Real).sqrt().ceil() as usize;
         let mut vehicles = Vec::with_capacity(n);
         let mut slot = 0usize;
-        for (i, e) in expanded.into_iter().enumerate() {
+        for (i, (e, ports)) in expanded.into_iter().zip(plan).enumerate() {
             let (north, east) = e.position.unwrap_or_else(|| {
                 let s = raw.spawn.spacing_m;
                 let p = match raw.spawn.layout {
@@ -385,61 +443,22 @@ impl Scenario {
                 guided_needs_stream: e.flavor == Flavor::Px4,
                 ..AgentConfig::default()
             };
+            let (network, sysid) = ports::network_of(i, n, first_sysid).unwrap_or((0, 1));
             vehicles.push(VehicleSpec {
                 params: e.params,
                 flavor: e.flavor,
-                sysid: (link.first_sysid as usize + i) as u8,
+                sysid,
                 agent,
                 gcs: LinkPlan {
-                    local: SocketAddr::new(
-                        link.bind,
-                        port(link.gcs_local_port, i, "gcs_local_port")?,
-                    ),
-                    remote: link.gcs_remote,
+                    local: SocketAddr::new(link.bind, ports.gcs_local),
+                    remote: SocketAddr::new(gcs_ip, ports.gcs_remote),
                 },
                 api: LinkPlan {
-                    local: SocketAddr::new(
-                        link.bind,
-                        port(link.api_local_port, i, "api_local_port")?,
-                    ),
-                    remote: SocketAddr::new(
-                        link.api_remote_ip,
-                        port(link.api_remote_port, i, "api_remote_port")?,
-                    ),
+                    local: SocketAddr::new(link.bind, ports.api_local),
+                    remote: SocketAddr::new(link.api_remote_ip, ports.api_remote),
                 },
+                network,
             });
-        }
-        // No two sockets on one port, and no vehicle streaming into another's
-        // socket or into the GCS port by accident.
-        let mut locals = HashSet::new();
-        for v in &vehicles {
-            for l in [v.gcs.local, v.api.local] {
-                if !locals.insert(l.port()) {
-                    return Err(lc.fail(
-                        "gcs_local_port",
-                        format!("local port {} is used twice in this fleet", l.port()),
-                    ));
-                }
-            }
-        }
-        for v in &vehicles {
-            if v.api.remote.port() == link.gcs_remote.port()
-                || locals.contains(&v.api.remote.port())
-            {
-                return Err(lc.fail(
-                    "api_remote_port",
-                    format!(
-                        "vehicle {} would stream its API link to port {}, which the fleet uses for something else; \
-                         set link.api_remote_port so the {} API ports stay clear of the GCS port and local ports",
-                        v.sysid,
-                        v.api.remote.port(),
-                        n
-                    ),
-                ));
-            }
-            if locals.contains(&link.gcs_remote.port()) {
-                return Err(lc.fail("gcs_remote", "the GCS port is also a vehicle's local port"));
-            }
         }
         Ok(Self {
             file: file.to_path_buf(),
@@ -447,6 +466,13 @@ impl Scenario {
             physics_rate_hz: raw.sim.physics_rate_hz,
             duration_s: raw.sim.duration_s,
             vehicles,
+            link: LinkSettings {
+                bind: link.bind,
+                gcs_ip,
+                api_remote_ip: link.api_remote_ip,
+                ports: port_map,
+                network_gcs_ports,
+            },
         })
     }
 
