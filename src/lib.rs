@@ -49,6 +49,7 @@
 pub mod config;
 pub mod control;
 pub mod env;
+pub mod http;
 pub mod link;
 pub mod math;
 pub mod model;

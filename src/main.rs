@@ -9,7 +9,28 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 
 use mavswarm::scenario::Scenario;
-use mavswarm::sim::{RunOptions, Runner};
+use mavswarm::sim::{ClockState, RunOptions, Runner};
+
+mod cli;
+
+/// How often the achieved real-time factor is printed while running.
+const STATUS_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
+
+fn status_line(c: &ClockState) -> String {
+    let behind = if !c.paused && c.real_time_factor < 0.9 * c.speed {
+        " (falling behind: the machine cannot keep up with this speed)"
+    } else {
+        ""
+    };
+    format!(
+        "clock: sim {:.2} s, speed {}, {}real-time factor {:.2}, {} vehicles{behind}",
+        c.sim_time_s,
+        c.speed,
+        if c.paused { "paused, " } else { "" },
+        c.real_time_factor,
+        c.vehicles
+    )
+}
 
 /// MAVLink software-in-the-loop emulator for heterogeneous drone fleets.
 #[derive(Debug, Parser)]
@@ -23,6 +44,10 @@ struct Cli {
 enum Cmd {
     /// Run a fleet in real time (or accelerated with --speed).
     Run(RunArgs),
+    /// Measure: vehicle-steps per second per kind and thread count, then
+    /// fleets with sockets on 127.0.0.1 (largest holding real time, CPU and
+    /// memory per vehicle, datagrams per second).
+    Bench(cli::bench::BenchArgs),
     /// Check a scenario and its params files, then exit.
     Validate {
         /// The scenario TOML.
@@ -45,6 +70,10 @@ struct RunArgs {
     /// Simulated seconds per wall-clock second (1 = real time).
     #[arg(long, default_value_t = 1.0, value_name = "X")]
     speed: f64,
+    /// Serve the HTTP control interface on 127.0.0.1:PORT (off unless
+    /// given; 0 picks a free port, printed as `control http://...`).
+    #[arg(long, value_name = "PORT")]
+    control_port: Option<u16>,
 }
 
 fn load(args: &RunArgs) -> Result<Scenario, mavswarm::config::ConfigError> {
@@ -109,7 +138,26 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         .build()
         .context("starting the tokio runtime")?;
     rt.block_on(async move {
+        let launched = std::time::Instant::now();
         let runner = Runner::bind(&scenario).context("binding the vehicle links")?;
+        let (stop_http, http_stopped) = tokio::sync::oneshot::channel::<()>();
+        let control_url = match args.control_port {
+            Some(port) => {
+                let addr = std::net::SocketAddr::from(([127, 0, 0, 1], port));
+                let (local, server) = mavswarm::http::serve(addr, runner.control(), async {
+                    let _ = http_stopped.await;
+                })
+                .await
+                .with_context(|| format!("binding the control endpoint {addr}"))?;
+                tokio::spawn(async move {
+                    if let Err(e) = server.await {
+                        eprintln!("mavswarm: control endpoint: {e}");
+                    }
+                });
+                Some(format!("http://{local}"))
+            }
+            None => None,
+        };
         let mut stdout = std::io::stdout().lock();
         writeln!(
             stdout,
@@ -122,18 +170,43 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         for line in runner.describe() {
             writeln!(stdout, "{line}")?;
         }
+        for line in runner.describe_networks() {
+            writeln!(stdout, "{line}")?;
+        }
+        if let Some(url) = &control_url {
+            writeln!(stdout, "control {url}")?;
+        }
+        writeln!(
+            stdout,
+            "ready in {:.0} ms",
+            launched.elapsed().as_secs_f64() * 1000.0
+        )?;
         writeln!(stdout, "ready")?;
         stdout.flush()?;
         drop(stdout);
+        let mut clock = runner.clock_watch();
+        let status = tokio::spawn(async move {
+            let mut every = tokio::time::interval(STATUS_EVERY);
+            every.tick().await;
+            loop {
+                every.tick().await;
+                let c = *clock.borrow_and_update();
+                println!("{}", status_line(&c));
+            }
+        });
         let report = runner.run(opts, shutdown_signal()).await;
+        status.abort();
+        let _ = stop_http.send(());
         println!(
-            "stopped: {:.2} s simulated in {:.2} s wall (real-time factor {:.2}), {} datagrams in ({} malformed), {} out",
+            "stopped: {:.2} s simulated in {:.2} s wall ({:.2} s paused; real-time factor {:.2}), {} datagrams in ({} malformed), {} out carrying {} frames",
             report.sim_time_s,
             report.wall_time_s,
+            report.paused_s,
             report.real_time_factor(),
             report.rx_datagrams,
             report.rx_malformed,
-            report.tx_datagrams
+            report.tx_datagrams,
+            report.tx_frames
         );
         Ok(ExitCode::SUCCESS)
     })
@@ -148,6 +221,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         None => run(RunArgs::default_speed()),
         Some(Cmd::Run(args)) => run(args),
+        Some(Cmd::Bench(args)) => cli::bench::run(&args),
         Some(Cmd::Validate { scenario }) => match Scenario::load(&scenario) {
             Ok(s) => {
                 println!("{}: ok, {} vehicles", scenario.display(), s.vehicles.len());

@@ -59,6 +59,20 @@ impl World {
         &self.frame
     }
 
+    /// Adds an agent at the end of the fleet, starting at the world's
+    /// current time; returns its index.
+    pub fn add_agent(&mut self, mut agent: Agent) -> usize {
+        agent.core.time_s = self.time_s();
+        self.agents.push(agent);
+        self.agents.len() - 1
+    }
+
+    /// Removes and returns the agent at `index` (later agents move down by
+    /// one), or `None` when there is no such agent.
+    pub fn remove_agent(&mut self, index: usize) -> Option<Agent> {
+        (index < self.agents.len()).then(|| self.agents.remove(index))
+    }
+
     /// Advances every agent by one physics tick.
     pub fn step(&mut self) {
         let (dt, tick) = (self.dt_s, self.tick);

@@ -130,6 +130,12 @@ pub fn encode_raw_command_ack(
 /// Encodes `msg` as one MAVLink 2 frame into `buf` (cleared first).
 pub fn encode(buf: &mut Vec<u8>, sysid: u8, compid: u8, sequence: u8, msg: &MavMessage) {
     buf.clear();
+    encode_append(buf, sysid, compid, sequence, msg);
+}
+
+/// Appends `msg` as one MAVLink 2 frame to `buf` (for packing several
+/// frames into one datagram).
+pub fn encode_append(buf: &mut Vec<u8>, sysid: u8, compid: u8, sequence: u8, msg: &MavMessage) {
     let header = MavHeader {
         system_id: u32::from(sysid),
         component_id: compid,

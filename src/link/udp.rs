@@ -10,8 +10,12 @@ use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 
 use crate::link::LinkError;
-use crate::link::codec::{Frame, decode, encode, encode_raw_command_ack};
+use crate::link::codec::{Frame, decode, encode_append, encode_raw_command_ack};
 use crate::link::dialect::MavMessage;
+
+/// Frames are packed into datagrams of at most this many bytes (below the
+/// 1500-byte Ethernet MTU with room for IP and UDP headers).
+pub const MAX_DATAGRAM: usize = 1400;
 
 /// Peers silent for this long are dropped (MAVSDK drops remotes after 10 s).
 pub const PEER_TIMEOUT: Duration = Duration::from_secs(10);
@@ -25,8 +29,10 @@ pub struct LinkCounters {
     pub rx_messages: AtomicU64,
     /// Datagrams that held no valid frame, plus frames that did not decode.
     pub rx_malformed: AtomicU64,
-    /// Datagrams sent.
+    /// Datagrams sent (each may hold several frames).
     pub tx_datagrams: AtomicU64,
+    /// Frames queued for sending.
+    pub tx_frames: AtomicU64,
     /// Send errors (nobody listening, buffer full…).
     pub tx_errors: AtomicU64,
 }
@@ -34,8 +40,8 @@ pub struct LinkCounters {
 /// A decoded inbound message and where it came from.
 #[derive(Debug)]
 pub struct Inbound {
-    /// Index of the vehicle in the fleet.
-    pub vehicle: usize,
+    /// The vehicle's stable ID (its index at creation).
+    pub vehicle: u32,
     /// Which of its links (0 GCS, 1 API).
     pub link: usize,
     /// The sender.
@@ -56,7 +62,10 @@ pub struct UdpLink {
     pub local: SocketAddr,
     peers: Vec<(SocketAddr, Instant)>,
     sequence: u8,
-    buf: Vec<u8>,
+    /// Frames waiting to go out in one datagram (reused).
+    pending: Vec<u8>,
+    /// One frame being encoded (reused).
+    frame: Vec<u8>,
     /// Counters.
     pub counters: Arc<LinkCounters>,
 }
@@ -89,7 +98,8 @@ impl UdpLink {
             local,
             peers: Vec::new(),
             sequence: 0,
-            buf: Vec::with_capacity(300),
+            pending: Vec::with_capacity(MAX_DATAGRAM + 300),
+            frame: Vec::with_capacity(300),
             counters: Arc::new(LinkCounters::default()),
         })
     }
@@ -116,28 +126,44 @@ impl UdpLink {
         self.peers.iter().map(|(a, _)| *a)
     }
 
-    /// Encodes and sends `msg` to the remote and every peer, without
-    /// blocking. Errors are counted, never fatal.
+    /// Encodes `msg` and queues it for the remote and every peer, without
+    /// blocking. Queued frames go out in datagrams of at most
+    /// [`MAX_DATAGRAM`] bytes, on [`UdpLink::flush`] or when the next frame
+    /// would not fit. Errors are counted, never fatal.
     pub fn send(&mut self, sysid: u8, compid: u8, msg: &MavMessage) {
-        encode(&mut self.buf, sysid, compid, self.sequence, msg);
+        self.frame.clear();
+        encode_append(&mut self.frame, sysid, compid, self.sequence, msg);
         self.sequence = self.sequence.wrapping_add(1);
-        self.send_buf();
+        self.queue_frame();
     }
 
-    fn send_buf(&self) {
+    fn queue_frame(&mut self) {
+        self.counters.tx_frames.fetch_add(1, Ordering::Relaxed);
+        if !self.pending.is_empty() && self.pending.len() + self.frame.len() > MAX_DATAGRAM {
+            self.flush();
+        }
+        self.pending.extend_from_slice(&self.frame);
+    }
+
+    /// Sends the queued frames as one datagram to the remote and every peer.
+    pub fn flush(&mut self) {
+        if self.pending.is_empty() {
+            return;
+        }
         for to in std::iter::once(self.remote).chain(self.peers.iter().map(|(a, _)| *a)) {
-            let counter = match self.socket.try_send_to(&self.buf, to) {
+            let counter = match self.socket.try_send_to(&self.pending, to) {
                 Ok(_) => &self.counters.tx_datagrams,
                 Err(_) => &self.counters.tx_errors,
             };
             counter.fetch_add(1, Ordering::Relaxed);
         }
+        self.pending.clear();
     }
 
-    /// Sends a COMMAND_ACK for a command ID the dialect does not know.
+    /// Queues a COMMAND_ACK for a command ID the dialect does not know.
     pub fn send_raw_ack(&mut self, sysid: u8, compid: u8, command: u16, result: u8, to: (u8, u8)) {
         encode_raw_command_ack(
-            &mut self.buf,
+            &mut self.frame,
             sysid,
             compid,
             self.sequence,
@@ -146,14 +172,14 @@ impl UdpLink {
             to,
         );
         self.sequence = self.sequence.wrapping_add(1);
-        self.send_buf();
+        self.queue_frame();
     }
 
     /// Starts the receive task of this link: every datagram is decoded and
     /// its messages sent to `tx`. Malformed input is counted and dropped.
     pub fn spawn_receiver(
         &self,
-        vehicle: usize,
+        vehicle: u32,
         link: usize,
         tx: mpsc::Sender<Inbound>,
     ) -> tokio::task::JoinHandle<()> {

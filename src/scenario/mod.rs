@@ -252,6 +252,15 @@ impl Scenario {
         Self::parse(&file, "fleet = []\n", fleet_args)
     }
 
+    /// Parses scenario TOML text; `file` names it in errors and anchors
+    /// relative params paths.
+    ///
+    /// # Errors
+    /// As [`Scenario::load`].
+    pub fn from_text(file: &Path, text: &str) -> Result<Self, ConfigError> {
+        Self::parse(file, text, &[])
+    }
+
     /// The built-in default fleet of `cargo run`: three quadrotors.
     pub fn default_fleet() -> Self {
         Self::from_fleet_args(&["quad:3".to_string()], Path::new("."))

@@ -1,7 +1,12 @@
 //! The clock and the runner: simulated time in fixed physics steps, mapped
-//! to wall time (real time, or accelerated with a speed factor). The only
-//! place that reads the wall clock.
+//! to wall time (real time, accelerated or slowed with a speed factor,
+//! paused, stepped), and the control commands that steer a running world.
+//! The only place that reads the wall clock.
 
+pub mod clock;
+pub mod control;
 pub mod runner;
 
+pub use clock::Pacer;
+pub use control::{ClockState, Control, ControlError, ControlHandle};
 pub use runner::{RunOptions, RunReport, Runner};

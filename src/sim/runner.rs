@@ -1,19 +1,36 @@
 //! The real-time runner: binds every vehicle's links, then steps the world
-//! in fixed physics steps paced by the wall clock, handling inbound MAVLink
-//! between steps and streaming telemetry after each.
+//! in fixed physics steps paced by the wall clock (see [`Pacer`]), handling
+//! inbound MAVLink and control commands between steps and streaming
+//! telemetry after each.
+//!
+//! The runner owns the world. Control commands (see [`Control`]) arrive on
+//! an `mpsc` channel and are answered on their `oneshot`; nothing else can
+//! touch the world, so no lock is ever held across an `.await`.
 
+use std::collections::HashMap;
 use std::future::Future;
+use std::net::SocketAddr;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
-use tokio::sync::mpsc;
+use tokio::sync::{mpsc, watch};
+use tokio::task::JoinHandle;
 
 use crate::link::codec::Frame;
 use crate::link::dialect::{MavMessage, MavResult};
 use crate::link::udp::{Inbound, UdpLink};
-use crate::link::{AUTOPILOT_COMPID, Endpoint, LinkError, LinkSel};
-use crate::math::Real;
-use crate::scenario::Scenario;
+use crate::link::{AUTOPILOT_COMPID, Endpoint, Flavor, LinkError, LinkSel};
+use crate::math::{Real, Vector3};
+use crate::scenario::ports::{
+    NETWORK_GCS_STRIDE, NETWORK_SIZE, PX4_API_LOCAL, PX4_API_REMOTE, PX4_GCS_LOCAL, Role,
+};
+use crate::scenario::{LinkSettings, Scenario};
+use crate::sim::clock::Pacer;
+use crate::sim::control::{
+    ClockState, Control, ControlError, ControlHandle, Reply, SpawnRequest, TeleportRequest,
+    VehicleInfo, VehicleRef, VehicleState,
+};
+use crate::vehicle::{Agent, AgentConfig, LandedState};
 use crate::world::World;
 
 /// How to run.
@@ -41,6 +58,8 @@ pub struct RunReport {
     pub sim_time_s: Real,
     /// Wall time taken, s.
     pub wall_time_s: Real,
+    /// Wall time spent paused, s.
+    pub paused_s: Real,
     /// Physics ticks run.
     pub ticks: u64,
     /// Datagrams received, over all links.
@@ -49,32 +68,82 @@ pub struct RunReport {
     pub rx_malformed: u64,
     /// Datagrams sent.
     pub tx_datagrams: u64,
+    /// Frames sent (several share a datagram).
+    pub tx_frames: u64,
 }
 
 impl RunReport {
-    /// The achieved real-time factor.
+    /// The achieved real-time factor over the time not paused.
     pub fn real_time_factor(&self) -> Real {
-        if self.wall_time_s > 0.0 {
-            self.sim_time_s / self.wall_time_s
+        let running = self.wall_time_s - self.paused_s;
+        if running > 0.0 {
+            self.sim_time_s / running
         } else {
             0.0
         }
     }
 }
 
+/// One vehicle's link side.
+struct Slot {
+    id: u32,
+    network: usize,
+    endpoint: Endpoint,
+    links: [UdpLink; 2],
+    tasks: [JoinHandle<()>; 2],
+    /// The agent's setpoint timeout at speed 1, s.
+    base_setpoint_timeout_s: Real,
+}
+
 /// A world with its MAVLink endpoints and bound sockets.
 pub struct Runner {
-    /// The world.
-    pub world: World,
-    /// One endpoint per agent.
-    pub endpoints: Vec<Endpoint>,
-    links: Vec<[UdpLink; 2]>,
+    world: World,
+    slots: Vec<Slot>,
+    index_of: HashMap<u32, usize>,
+    scenario: Scenario,
+    link: LinkSettings,
+    next_id: u32,
     rx: mpsc::Receiver<Inbound>,
-    tasks: Vec<tokio::task::JoinHandle<()>>,
+    tx: mpsc::Sender<Inbound>,
+    control_rx: Option<mpsc::Receiver<Control>>,
+    control_tx: mpsc::Sender<Control>,
+    status: watch::Sender<ClockState>,
+    speed: Real,
+    /// Counters of links already closed.
+    closed: RunReport,
 }
 
 /// Inbound messages queued at most (the receive tasks wait when it is full).
 const INBOUND_QUEUE: usize = 16_384;
+
+/// Ticks of a step run between two looks at the sockets and commands.
+const STEP_CHUNK: u64 = 50;
+
+/// How often a paused runner wakes to answer MAVLink.
+const PAUSED_POLL: Duration = Duration::from_millis(10);
+
+/// A paused runner still sends a HEARTBEAT this often (wall time), so
+/// ground stations keep the link.
+const PAUSED_HEARTBEAT: Duration = Duration::from_secs(1);
+
+fn bind_links(
+    id: u32,
+    gcs: (SocketAddr, SocketAddr),
+    api: (SocketAddr, SocketAddr),
+    tx: &mpsc::Sender<Inbound>,
+) -> Result<([UdpLink; 2], [JoinHandle<()>; 2]), LinkError> {
+    let gcs = UdpLink::bind(gcs.0, gcs.1)?;
+    let api = UdpLink::bind(api.0, api.1)?;
+    let tasks = [
+        gcs.spawn_receiver(id, 0, tx.clone()),
+        api.spawn_receiver(id, 1, tx.clone()),
+    ];
+    Ok(([gcs, api], tasks))
+}
+
+fn lower(debug: impl std::fmt::Debug) -> String {
+    format!("{debug:?}").to_lowercase()
+}
 
 impl Runner {
     /// Builds the world of `scenario` and binds all its sockets. Must run
@@ -85,57 +154,157 @@ impl Runner {
     pub fn bind(scenario: &Scenario) -> Result<Self, LinkError> {
         let world = scenario.build_world();
         let (tx, rx) = mpsc::channel(INBOUND_QUEUE);
-        let mut links = Vec::with_capacity(scenario.vehicles.len());
-        let mut endpoints = Vec::with_capacity(scenario.vehicles.len());
-        let mut tasks = Vec::new();
+        let (control_tx, control_rx) = mpsc::channel(64);
+        let mut slots = Vec::with_capacity(scenario.vehicles.len());
         for (i, v) in scenario.vehicles.iter().enumerate() {
-            let gcs = UdpLink::bind(v.gcs.local, v.gcs.remote)?;
-            let api = UdpLink::bind(v.api.local, v.api.remote)?;
-            tasks.push(gcs.spawn_receiver(i, 0, tx.clone()));
-            tasks.push(api.spawn_receiver(i, 1, tx.clone()));
-            links.push([gcs, api]);
-            endpoints.push(Endpoint::new(
-                &world.agents[i],
-                v.sysid,
-                v.flavor,
-                *world.frame(),
-            ));
+            let id = i as u32;
+            let (links, tasks) = bind_links(
+                id,
+                (v.gcs.local, v.gcs.remote),
+                (v.api.local, v.api.remote),
+                &tx,
+            )?;
+            slots.push(Slot {
+                id,
+                network: v.network,
+                endpoint: Endpoint::new(&world.agents[i], v.sysid, v.flavor, *world.frame()),
+                links,
+                tasks,
+                base_setpoint_timeout_s: v.agent.setpoint_timeout_s,
+            });
         }
+        let index_of = slots.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
+        let (status, _) = watch::channel(ClockState {
+            sim_time_s: 0.0,
+            ticks: 0,
+            physics_rate_hz: scenario.physics_rate_hz,
+            speed: 1.0,
+            paused: false,
+            real_time_factor: 0.0,
+            vehicles: slots.len(),
+        });
         Ok(Self {
             world,
-            endpoints,
-            links,
+            next_id: slots.len() as u32,
+            slots,
+            index_of,
+            scenario: scenario.clone(),
+            link: scenario.link.clone(),
             rx,
-            tasks,
+            tx,
+            control_rx: Some(control_rx),
+            control_tx,
+            status,
+            speed: 1.0,
+            closed: RunReport::default(),
         })
+    }
+
+    /// The world (read only: while running, the runner owns it).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// A handle that sends [`Control`] commands to this runner.
+    pub fn control(&self) -> ControlHandle {
+        ControlHandle::new(self.control_tx.clone())
+    }
+
+    /// The clock, updated about once a second while running and after every
+    /// control command.
+    pub fn clock_watch(&self) -> watch::Receiver<ClockState> {
+        self.status.subscribe()
     }
 
     /// One line per vehicle: index, system ID, type, airframe, flavor, local
     /// ports and targets.
     pub fn describe(&self) -> Vec<String> {
-        self.world
-            .agents
-            .iter()
-            .zip(&self.endpoints)
-            .zip(&self.links)
-            .enumerate()
-            .map(|(i, ((a, e), l))| {
-                let t = format!("{:?}", Endpoint::mav_type(a));
-                let t = t.trim_start_matches("MAV_TYPE_").to_lowercase();
+        (0..self.slots.len())
+            .map(|i| self.describe_one(i))
+            .collect()
+    }
+
+    /// One line per MAVLink network, when there is more than one: its GCS
+    /// port and its vehicles.
+    pub fn describe_networks(&self) -> Vec<String> {
+        let nets = self.link.network_gcs_ports.len();
+        if nets < 2 {
+            return Vec::new();
+        }
+        (0..nets)
+            .map(|k| {
+                let ids: Vec<u32> = self
+                    .slots
+                    .iter()
+                    .filter(|s| s.network == k)
+                    .map(|s| s.id)
+                    .collect();
                 format!(
-                    "vehicle {i} sysid {} type {t} airframe {} flavor {:?} gcs {} -> {} api {} -> {}",
-                    e.sysid,
-                    a.name(),
-                    e.flavor,
-                    l[0].local,
-                    l[0].remote,
-                    l[1].local,
-                    l[1].remote
+                    "network {k} gcs port {} vehicles {}..={} ({} vehicles, system IDs 1..={})",
+                    self.link.network_gcs_ports[k],
+                    ids.first().copied().unwrap_or(0),
+                    ids.last().copied().unwrap_or(0),
+                    ids.len(),
+                    ids.len().min(NETWORK_SIZE)
                 )
-                .replace("flavor Px4", "flavor px4")
-                .replace("flavor Ardupilot", "flavor ardupilot")
             })
             .collect()
+    }
+
+    fn info(&self, i: usize) -> VehicleInfo {
+        let (a, s) = (&self.world.agents[i], &self.slots[i]);
+        let t = lower(Endpoint::mav_type(a));
+        VehicleInfo {
+            id: s.id,
+            network: s.network,
+            sysid: s.endpoint.sysid,
+            mav_type: t.trim_start_matches("mav_type_").to_string(),
+            airframe: a.name().to_string(),
+            flavor: lower(s.endpoint.flavor),
+            gcs_local: s.links[0].local.to_string(),
+            gcs_remote: s.links[0].remote.to_string(),
+            api_local: s.links[1].local.to_string(),
+            api_remote: s.links[1].remote.to_string(),
+        }
+    }
+
+    fn describe_one(&self, i: usize) -> String {
+        let v = self.info(i);
+        format!(
+            "vehicle {} sysid {} type {} airframe {} flavor {} gcs {} -> {} api {} -> {}",
+            v.id,
+            v.sysid,
+            v.mav_type,
+            v.airframe,
+            v.flavor,
+            v.gcs_local,
+            v.gcs_remote,
+            v.api_local,
+            v.api_remote
+        )
+    }
+
+    fn state(&self, i: usize) -> VehicleState {
+        let a = &self.world.agents[i];
+        let (p, v) = (a.pos_ned_m(), a.vel_ned_mps());
+        let (r, pi, y) = a.attitude().euler_angles();
+        let g = self.world.frame().to_geo(&p);
+        VehicleState {
+            info: self.info(i),
+            position_ned_m: [p.x, p.y, p.z],
+            velocity_ned_mps: [v.x, v.y, v.z],
+            attitude_deg: [r.to_degrees(), pi.to_degrees(), y.to_degrees()],
+            lat_lon_alt: [g.lat_deg, g.lon_deg, g.alt_msl_m],
+            armed: a.armed(),
+            mode: lower(a.mode()),
+            landed_state: match a.landed_state() {
+                LandedState::OnGround => "on_ground",
+                LandedState::InAir => "in_air",
+                LandedState::Takeoff => "takeoff",
+                LandedState::Landing => "landing",
+            }
+            .to_string(),
+        }
     }
 
     fn send(links: &mut [UdpLink; 2], sysid: u8, sel: LinkSel, msg: &MavMessage) {
@@ -147,18 +316,25 @@ impl Runner {
         }
     }
 
-    /// Handles every queued inbound message.
+    fn flush_all(&mut self) {
+        self.slots
+            .iter_mut()
+            .flat_map(|s| s.links.iter_mut())
+            .for_each(UdpLink::flush);
+    }
+
+    /// Handles every queued inbound message; replies are queued on their
+    /// links.
     fn drain_inbound(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
         let now = Instant::now();
         while let Ok(m) = self.rx.try_recv() {
-            let Some(links) = self.links.get_mut(m.vehicle) else {
-                continue;
+            let Some(&i) = self.index_of.get(&m.vehicle) else {
+                continue; // removed since
             };
+            let slot = &mut self.slots[i];
+            let links = &mut slot.links;
             links[m.link].note_peer(m.from, now);
-            let (agent, ep) = (
-                &mut self.world.agents[m.vehicle],
-                &mut self.endpoints[m.vehicle],
-            );
+            let (agent, ep) = (&mut self.world.agents[i], &mut slot.endpoint);
             out.clear();
             match &m.frame {
                 Frame::Message(msg) => ep.handle(agent, &m.header, msg, m.link, out),
@@ -182,22 +358,365 @@ impl Runner {
         }
     }
 
-    /// One physics tick with its I/O: inbound, step, telemetry.
+    /// One physics tick with its I/O: inbound, step, telemetry. The frames
+    /// of one tick and one link leave in as few datagrams as fit.
     fn tick(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
         self.drain_inbound(out);
         self.world.step();
-        for ((agent, ep), links) in self
-            .world
-            .agents
-            .iter_mut()
-            .zip(self.endpoints.iter_mut())
-            .zip(self.links.iter_mut())
-        {
+        for (agent, slot) in self.world.agents.iter_mut().zip(self.slots.iter_mut()) {
             out.clear();
-            ep.tick(agent, out);
+            slot.endpoint.tick(agent, out);
             for (sel, msg) in out.iter() {
-                Self::send(links, ep.sysid, *sel, msg);
+                Self::send(&mut slot.links, slot.endpoint.sysid, *sel, msg);
             }
+            slot.links.iter_mut().for_each(UdpLink::flush);
+        }
+    }
+
+    /// Scales the timeouts that watch input arriving in wall time (offboard
+    /// setpoint streams) by the speed factor, as PX4 does, so that an
+    /// accelerated run does not trip them by itself.
+    fn apply_speed(&mut self, speed: Real) {
+        self.speed = speed;
+        for (a, s) in self.world.agents.iter_mut().zip(&self.slots) {
+            a.config_mut().setpoint_timeout_s = s.base_setpoint_timeout_s * speed;
+        }
+    }
+
+    fn clock(&self, pacer: &Pacer) -> ClockState {
+        ClockState {
+            sim_time_s: self.world.time_s(),
+            ticks: self.world.tick(),
+            physics_rate_hz: 1.0 / self.world.dt_s(),
+            speed: pacer.speed(),
+            paused: pacer.paused(),
+            real_time_factor: pacer.achieved(),
+            vehicles: self.slots.len(),
+        }
+    }
+
+    fn find(&self, r: VehicleRef) -> Result<usize, ControlError> {
+        self.slots
+            .iter()
+            .position(|s| s.network == r.network && s.endpoint.sysid == r.sysid)
+            .ok_or_else(|| {
+                ControlError::NotFound(format!(
+                    "no vehicle with system ID {} in network {}",
+                    r.sysid, r.network
+                ))
+            })
+    }
+
+    fn rebuild_index(&mut self) {
+        self.index_of = self
+            .slots
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (s.id, i))
+            .collect();
+    }
+
+    fn close_slot(&mut self, slot: Slot) {
+        for t in &slot.tasks {
+            t.abort();
+        }
+        for l in &slot.links {
+            self.closed.rx_datagrams += l.counters.rx_datagrams.load(Ordering::Relaxed);
+            self.closed.rx_malformed += l.counters.rx_malformed.load(Ordering::Relaxed);
+            self.closed.tx_datagrams += l.counters.tx_datagrams.load(Ordering::Relaxed);
+            self.link.ports.release(l.local.port());
+        }
+        self.link.ports.release(slot.links[1].remote.port());
+    }
+
+    /// A free (network, system ID) for a new vehicle.
+    fn free_sysid(&mut self) -> Result<(usize, u8), ControlError> {
+        for k in 0..=self.link.network_gcs_ports.len() {
+            let used: std::collections::HashSet<u8> = self
+                .slots
+                .iter()
+                .filter(|s| s.network == k)
+                .map(|s| s.endpoint.sysid)
+                .collect();
+            if let Some(id) = (1..=NETWORK_SIZE as u8).find(|id| !used.contains(id)) {
+                if k == self.link.network_gcs_ports.len() {
+                    let base = u32::from(self.link.network_gcs_ports[0]);
+                    let p = self
+                        .link
+                        .ports
+                        .take_near(base + NETWORK_GCS_STRIDE * k as u32, Role::GcsRemote(k))
+                        .map_err(|e| ControlError::Conflict(e.to_string()))?;
+                    self.link.network_gcs_ports.push(p);
+                }
+                return Ok((k, id));
+            }
+        }
+        Err(ControlError::Conflict("no free system ID".into()))
+    }
+
+    fn spawn(&mut self, req: SpawnRequest) -> Result<VehicleInfo, ControlError> {
+        let params = crate::params::load(&req.params, std::path::Path::new("."))
+            .map_err(|e| ControlError::BadRequest(e.to_string()))?;
+        let pos = req.position_ned_m.unwrap_or([0.0; 3]);
+        let yaw = req.yaw_deg.unwrap_or(0.0);
+        if !pos
+            .iter()
+            .chain(std::iter::once(&yaw))
+            .all(|x| x.is_finite())
+        {
+            return Err(ControlError::BadRequest(
+                "position_ned_m and yaw_deg must be finite numbers".into(),
+            ));
+        }
+        let (network, sysid) = self.free_sysid()?;
+        let id = self.next_id;
+        let i = id as usize;
+        let ports = &mut self.link.ports;
+        let conflict = |e: crate::scenario::ports::PortError| ControlError::Conflict(e.to_string());
+        let gcs_local = ports
+            .take_near(u32::from(PX4_GCS_LOCAL) + id, Role::GcsLocal(i))
+            .map_err(conflict)?;
+        let api_local = ports
+            .take_near(u32::from(PX4_API_LOCAL) + id, Role::ApiLocal(i))
+            .map_err(conflict)?;
+        let api_remote = ports
+            .take_near(u32::from(PX4_API_REMOTE) + id, Role::ApiRemote(i))
+            .map_err(conflict)?;
+        let gcs = (
+            SocketAddr::new(self.link.bind, gcs_local),
+            SocketAddr::new(self.link.gcs_ip, self.link.network_gcs_ports[network]),
+        );
+        let api = (
+            SocketAddr::new(self.link.bind, api_local),
+            SocketAddr::new(self.link.api_remote_ip, api_remote),
+        );
+        let (links, tasks) = match bind_links(id, gcs, api, &self.tx) {
+            Ok(x) => x,
+            Err(e) => {
+                for p in [gcs_local, api_local, api_remote] {
+                    self.link.ports.release(p);
+                }
+                return Err(ControlError::Conflict(e.to_string()));
+            }
+        };
+        let config = AgentConfig {
+            spawn_ned_m: Vector3::new(pos[0], pos[1], pos[2]),
+            spawn_yaw_rad: yaw.to_radians(),
+            guided_needs_stream: req.flavor == Flavor::Px4,
+            ..AgentConfig::default()
+        };
+        let base_timeout = config.setpoint_timeout_s;
+        let mut agent = Agent::new(&params, config);
+        agent.config_mut().setpoint_timeout_s = base_timeout * self.speed;
+        let endpoint = Endpoint::new(&agent, sysid, req.flavor, *self.world.frame());
+        self.world.add_agent(agent);
+        self.slots.push(Slot {
+            id,
+            network,
+            endpoint,
+            links,
+            tasks,
+            base_setpoint_timeout_s: base_timeout,
+        });
+        self.next_id += 1;
+        self.rebuild_index();
+        let info = self.info(self.slots.len() - 1);
+        tracing::info!("spawned {}", self.describe_one(self.slots.len() - 1));
+        Ok(info)
+    }
+
+    fn remove(&mut self, r: VehicleRef) -> Result<VehicleInfo, ControlError> {
+        let i = self.find(r)?;
+        let info = self.info(i);
+        self.world.remove_agent(i);
+        let slot = self.slots.remove(i);
+        self.close_slot(slot);
+        self.rebuild_index();
+        Ok(info)
+    }
+
+    fn teleport(
+        &mut self,
+        r: VehicleRef,
+        t: TeleportRequest,
+    ) -> Result<VehicleState, ControlError> {
+        let i = self.find(r)?;
+        let p = t.position_ned_m;
+        let agent = &mut self.world.agents[i];
+        let yaw = match t.yaw_deg {
+            Some(y) => y.to_radians(),
+            None => agent.attitude().euler_angles().2,
+        };
+        if !p.iter().chain(std::iter::once(&yaw)).all(|x| x.is_finite()) {
+            return Err(ControlError::BadRequest(
+                "position_ned_m and yaw_deg must be finite numbers".into(),
+            ));
+        }
+        agent.teleport(Vector3::new(p[0], p[1], p[2]), yaw);
+        Ok(self.state(i))
+    }
+
+    /// Back to the scenario's fleet at time 0. Sockets of vehicles that
+    /// stay are kept (clients stay connected); spawned vehicles go, removed
+    /// ones come back.
+    fn reset(&mut self) -> Result<(), ControlError> {
+        let initial = self.scenario.vehicles.len() as u32;
+        let mut kept: HashMap<u32, Slot> = HashMap::new();
+        for slot in std::mem::take(&mut self.slots) {
+            if slot.id < initial {
+                kept.insert(slot.id, slot);
+            } else {
+                self.close_slot(slot);
+            }
+        }
+        self.link.network_gcs_ports = self.scenario.link.network_gcs_ports.clone();
+        let world = self.scenario.build_world();
+        let mut slots = Vec::with_capacity(initial as usize);
+        let mut failed = None;
+        for (i, v) in self.scenario.vehicles.iter().enumerate() {
+            let id = i as u32;
+            let endpoint = Endpoint::new(&world.agents[i], v.sysid, v.flavor, *world.frame());
+            let (links, tasks) = match kept.remove(&id) {
+                Some(s) => (s.links, s.tasks),
+                None => {
+                    for (p, role) in [
+                        (v.gcs.local.port(), Role::GcsLocal(i)),
+                        (v.api.local.port(), Role::ApiLocal(i)),
+                        (v.api.remote.port(), Role::ApiRemote(i)),
+                    ] {
+                        let _ = self.link.ports.take(p, role);
+                    }
+                    match bind_links(
+                        id,
+                        (v.gcs.local, v.gcs.remote),
+                        (v.api.local, v.api.remote),
+                        &self.tx,
+                    ) {
+                        Ok(x) => x,
+                        Err(e) => {
+                            failed.get_or_insert(e.to_string());
+                            continue;
+                        }
+                    }
+                }
+            };
+            slots.push(Slot {
+                id,
+                network: v.network,
+                endpoint,
+                links,
+                tasks,
+                base_setpoint_timeout_s: v.agent.setpoint_timeout_s,
+            });
+        }
+        let mut world = world;
+        if slots.len() < world.agents.len() {
+            let ids: std::collections::HashSet<u32> = slots.iter().map(|s| s.id).collect();
+            let mut k = 0u32;
+            world.agents.retain(|_| {
+                k += 1;
+                ids.contains(&(k - 1))
+            });
+        }
+        self.world = world;
+        self.slots = slots;
+        self.next_id = initial;
+        self.rebuild_index();
+        self.apply_speed(self.speed);
+        match failed {
+            Some(e) => Err(ControlError::Conflict(format!(
+                "reset, but a removed vehicle could not bind its port again: {e}"
+            ))),
+            None => Ok(()),
+        }
+    }
+
+    fn reply<T>(reply: Reply<T>, r: Result<T, ControlError>) {
+        // The asker may have gone (HTTP client closed): nothing to do.
+        let _ = reply.send(r);
+    }
+
+    /// Applies one control command. Steps are answered once they are done,
+    /// so their replies are parked in `steps`.
+    fn control_cmd(&mut self, c: Control, pacer: &mut Pacer, steps: &mut Vec<Reply<ClockState>>) {
+        let now = Instant::now();
+        match c {
+            Control::Vehicles(r) => {
+                let v = (0..self.slots.len()).map(|i| self.state(i)).collect();
+                Self::reply(r, Ok(v));
+            }
+            Control::Spawn(req, r) => {
+                let res = self.spawn(req);
+                Self::reply(r, res);
+            }
+            Control::Remove(v, r) => {
+                let res = self.remove(v);
+                Self::reply(r, res);
+            }
+            Control::Teleport(v, t, r) => {
+                let res = self.teleport(v, t);
+                Self::reply(r, res);
+            }
+            Control::Pause(r) => {
+                pacer.pause();
+                Self::reply(r, Ok(self.clock(pacer)));
+            }
+            Control::Resume(r) => {
+                if pacer.paused() {
+                    pacer.resume(now, self.world.time_s());
+                }
+                Self::reply(r, Ok(self.clock(pacer)));
+            }
+            Control::Speed(s, r) => {
+                if !(s.is_finite() && s > 0.0 && s <= 1000.0) {
+                    Self::reply(
+                        r,
+                        Err(ControlError::BadRequest(format!(
+                            "speed: expected a number in (0, 1000], got {s}"
+                        ))),
+                    );
+                    return;
+                }
+                pacer.set_speed(s, now, self.world.time_s());
+                self.apply_speed(s);
+                Self::reply(r, Ok(self.clock(pacer)));
+            }
+            Control::Step(seconds, r) => {
+                let dt = self.world.dt_s();
+                let ticks = (seconds / dt).round();
+                if !pacer.paused() {
+                    Self::reply(
+                        r,
+                        Err(ControlError::Conflict(
+                            "step needs a paused clock: POST /pause first".into(),
+                        )),
+                    );
+                } else if !(seconds.is_finite() && (1.0..=1e9).contains(&ticks)) {
+                    Self::reply(
+                        r,
+                        Err(ControlError::BadRequest(format!(
+                            "seconds: expected at least one physics step ({dt} s), got {seconds}"
+                        ))),
+                    );
+                } else {
+                    pacer.add_steps(ticks as u64);
+                    steps.push(r);
+                }
+            }
+            Control::Reset(r) => {
+                let res = self.reset();
+                pacer.rebase(now, self.world.time_s());
+                Self::reply(r, res.map(|()| self.clock(pacer)));
+            }
+            Control::Clock(r) => Self::reply(r, Ok(self.clock(pacer))),
+        }
+        self.status.send_replace(self.clock(pacer));
+    }
+
+    fn paused_heartbeats(&mut self) {
+        for (agent, slot) in self.world.agents.iter().zip(self.slots.iter_mut()) {
+            let hb = slot.endpoint.heartbeat(agent);
+            Self::send(&mut slot.links, slot.endpoint.sysid, LinkSel::Both, &hb);
         }
     }
 
@@ -208,62 +727,126 @@ impl Runner {
         tokio::pin!(shutdown);
         let dt = self.world.dt_s();
         let start = Instant::now();
-        let mut wall_base = start;
-        let mut sim_base = self.world.time_s();
+        let mut pacer = Pacer::new(opts.speed, self.world.time_s(), start);
+        self.apply_speed(opts.speed);
+        self.status.send_replace(self.clock(&pacer));
+        let mut control = self.control_rx.take();
+        let mut steps: Vec<Reply<ClockState>> = Vec::new();
         let mut out = Vec::with_capacity(64);
         let mut last_expire = start;
-        // At most this much simulated time is caught up at once before the
-        // clock is re-based (the run slows down instead of skipping).
-        let max_lag_s = 0.1 * opts.speed.max(1.0);
-        loop {
-            let next_sim = self.world.time_s() + dt;
-            let due =
-                wall_base + Duration::from_secs_f64(((next_sim - sim_base) / opts.speed).max(0.0));
+        let mut last_heartbeat = start;
+        let mut paused_s = 0.0;
+        let mut paused_since: Option<Instant> = None;
+        let reached = |w: &World| opts.duration_s.is_some_and(|d| w.time_s() + 0.5 * dt >= d);
+        'run: loop {
+            let now = Instant::now();
+            let due = pacer
+                .due(self.world.time_s() + dt)
+                .unwrap_or(now + PAUSED_POLL);
             tokio::select! {
+                biased;
                 () = &mut shutdown => break,
+                c = async {
+                    match control.as_mut() {
+                        Some(rx) => rx.recv().await,
+                        None => std::future::pending().await,
+                    }
+                } => {
+                    match c {
+                        Some(c) => self.control_cmd(c, &mut pacer, &mut steps),
+                        None => control = None,
+                    }
+                    continue;
+                }
                 () = tokio::time::sleep_until(due.into()) => {}
             }
             let now = Instant::now();
-            let target = sim_base + now.duration_since(wall_base).as_secs_f64() * opts.speed;
+            match (pacer.paused(), paused_since) {
+                (true, None) => paused_since = Some(now),
+                (false, Some(t)) => {
+                    paused_s += now.duration_since(t).as_secs_f64();
+                    paused_since = None;
+                }
+                _ => {}
+            }
+            if pacer.pending_steps() > 0 {
+                for _ in 0..pacer.pending_steps().min(STEP_CHUNK) {
+                    self.tick(&mut out);
+                    pacer.step_done();
+                    if reached(&self.world) {
+                        break 'run;
+                    }
+                }
+                if pacer.pending_steps() == 0 {
+                    let c = self.clock(&pacer);
+                    for r in steps.drain(..) {
+                        Self::reply(r, Ok(c));
+                    }
+                    self.status.send_replace(c);
+                }
+                tokio::task::yield_now().await;
+                continue;
+            }
+            if pacer.paused() {
+                self.drain_inbound(&mut out);
+                if now.duration_since(last_heartbeat) >= PAUSED_HEARTBEAT {
+                    last_heartbeat = now;
+                    self.paused_heartbeats();
+                }
+                self.flush_all();
+                continue;
+            }
+            let target = pacer.target(now);
+            // At most this much simulated time is caught up at once before
+            // the clock is re-based (the run slows down instead of skipping).
+            let max_lag_s = 0.1 * pacer.speed().max(1.0);
             while self.world.time_s() + 0.5 * dt <= target {
                 self.tick(&mut out);
-                if let Some(d) = opts.duration_s
-                    && self.world.time_s() + 0.5 * dt >= d
-                {
-                    return self.finish(start);
+                if reached(&self.world) {
+                    break 'run;
                 }
                 if target - self.world.time_s() > max_lag_s {
-                    sim_base = self.world.time_s();
-                    wall_base = Instant::now();
+                    pacer.rebase(Instant::now(), self.world.time_s());
                     break;
                 }
             }
+            if pacer.measure(now, self.world.time_s()) {
+                self.status.send_replace(self.clock(&pacer));
+            }
             if now.duration_since(last_expire) > Duration::from_secs(1) {
                 last_expire = now;
-                self.links
+                self.slots
                     .iter_mut()
-                    .flatten()
+                    .flat_map(|s| s.links.iter_mut())
                     .for_each(|l| l.expire_peers(now));
             }
         }
-        self.finish(start)
+        if let Some(t) = paused_since {
+            paused_s += t.elapsed().as_secs_f64();
+        }
+        for r in steps.drain(..) {
+            Self::reply(r, Err(ControlError::Stopped));
+        }
+        self.finish(start, paused_s)
     }
 
-    fn finish(self, start: Instant) -> RunReport {
-        for t in &self.tasks {
-            t.abort();
+    fn finish(mut self, start: Instant, paused_s: Real) -> RunReport {
+        let mut r = std::mem::take(&mut self.closed);
+        for s in &self.slots {
+            for t in &s.tasks {
+                t.abort();
+            }
+            for l in &s.links {
+                r.rx_datagrams += l.counters.rx_datagrams.load(Ordering::Relaxed);
+                r.rx_malformed += l.counters.rx_malformed.load(Ordering::Relaxed);
+                r.tx_datagrams += l.counters.tx_datagrams.load(Ordering::Relaxed);
+                r.tx_frames += l.counters.tx_frames.load(Ordering::Relaxed);
+            }
         }
-        let mut r = RunReport {
-            sim_time_s: self.world.time_s(),
-            wall_time_s: start.elapsed().as_secs_f64(),
-            ticks: self.world.tick(),
-            ..RunReport::default()
-        };
-        for l in self.links.iter().flatten() {
-            r.rx_datagrams += l.counters.rx_datagrams.load(Ordering::Relaxed);
-            r.rx_malformed += l.counters.rx_malformed.load(Ordering::Relaxed);
-            r.tx_datagrams += l.counters.tx_datagrams.load(Ordering::Relaxed);
-        }
+        r.sim_time_s = self.world.time_s();
+        r.wall_time_s = start.elapsed().as_secs_f64();
+        r.paused_s = paused_s;
+        r.ticks = self.world.tick();
         r
     }
 }

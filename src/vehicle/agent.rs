@@ -369,6 +369,20 @@ impl Agent {
         self.core.events.drain(..)
     }
 
+    /// Moves the vehicle to `pos_ned_m` with heading `yaw_rad`, at rest,
+    /// and holds there (keeping its mode and arming; a vehicle placed on the
+    /// ground counts as landed). Used by the control interface.
+    pub fn teleport(&mut self, pos_ned_m: Vector3, yaw_rad: Real) {
+        let flying = self.core.armed && pos_ned_m.z < -0.05;
+        match &mut self.body {
+            Body::Multirotor(b) => b.place(pos_ned_m, yaw_rad, flying),
+        }
+        self.core.set_landed(pos_ned_m.z >= -0.05);
+        self.core.nav.hold_pos_ned_m = pos_ned_m;
+        self.core.nav.hold_yaw_rad = yaw_rad;
+        self.core.nav.takeoff_target_ned_m = pos_ned_m;
+    }
+
     fn hold_here(&mut self) {
         self.core.nav.hold_pos_ned_m = self.pos_ned_m();
         self.core.nav.hold_yaw_rad = self.attitude().euler_angles().2;

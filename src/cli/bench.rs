@@ -1,0 +1,212 @@
+//! `mavswarm bench`: the figures of the README's benchmark table, measured
+//! on this machine. Step figures are in-process without sockets; fleet
+//! figures run the real runner with every vehicle's two links on 127.0.0.1
+//! and default telemetry.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+
+use mavswarm::scenario::Scenario;
+use mavswarm::sim::{RunOptions, Runner};
+
+/// Options of `mavswarm bench`.
+#[derive(Debug, clap::Args)]
+pub struct BenchArgs {
+    /// Seconds of simulated time per fleet run.
+    #[arg(long, default_value_t = 5.0)]
+    seconds: f64,
+    /// Fleet sizes to try, smallest first (half quads, half hexas).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "500,1000,1500,2000,2500,3000"
+    )]
+    sizes: Vec<usize>,
+    /// First port of the fleet runs (GCS local; +5000 API local, +10000 API
+    /// remote, +15000 GCS). Keep clear of running SITLs.
+    #[arg(long, default_value_t = 40_000)]
+    port_base: u16,
+    /// Vehicles per step measurement.
+    #[arg(long, default_value_t = 1000)]
+    step_vehicles: usize,
+}
+
+/// A fleet hovering 10 m up, from `fleet` arguments, with `link` ports.
+fn scenario(fleet: &[(&str, usize)], port_base: Option<u16>) -> anyhow::Result<Scenario> {
+    let mut text = String::from("[spawn]\nlayout = \"grid\"\nstart_alt_m = 10.0\n");
+    for (p, n) in fleet {
+        text.push_str(&format!("[[fleet]]\nparams = \"{p}\"\ncount = {n}\n"));
+    }
+    if let Some(b) = port_base {
+        let b = u32::from(b);
+        text.push_str(&format!(
+            "[link]\ngcs_local_port = {b}\napi_local_port = {}\napi_remote_port = {}\ngcs_remote = \"127.0.0.1:{}\"\n",
+            b + 5000,
+            b + 10_000,
+            b + 15_000
+        ));
+    }
+    Scenario::from_text(Path::new("<bench>"), &text).context("building the bench scenario")
+}
+
+/// Vehicle-steps per second of `n` vehicles of `kind` on `threads` threads.
+fn steps_per_s(kind: &str, n: usize, threads: usize, seconds: f64) -> anyhow::Result<f64> {
+    let mut world = scenario(&[(kind, n)], None)?.build_world();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("starting the thread pool")?;
+    pool.install(|| {
+        for _ in 0..50 {
+            world.step(); // warm up
+        }
+        let start = Instant::now();
+        let mut ticks = 0u64;
+        while start.elapsed().as_secs_f64() < seconds {
+            for _ in 0..10 {
+                world.step();
+            }
+            ticks += 10;
+        }
+        Ok(ticks as f64 * n as f64 / start.elapsed().as_secs_f64())
+    })
+}
+
+/// User + system CPU time of this process, s (Linux /proc; USER_HZ 100).
+fn cpu_s() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // Fields after the command name (which is in parentheses).
+    let rest = stat.rsplit_once(')').map_or("", |x| x.1);
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |i: usize| {
+        f.get(i)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
+    (tick(11) + tick(12)) / 100.0
+}
+
+/// Resident memory, bytes.
+fn rss_bytes() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmRSS:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+        })
+        .map_or(f64::NAN, |kb| kb * 1024.0)
+}
+
+struct FleetRun {
+    n: usize,
+    bind_ms: f64,
+    rtf: f64,
+    cpu_us_per_vehicle_s: f64,
+    mem_kib_per_vehicle: f64,
+    datagrams_per_s: f64,
+    frames_per_datagram: f64,
+}
+
+async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
+    let s = scenario(
+        &[("quad", n / 2), ("hexa", n - n / 2)],
+        Some(args.port_base),
+    )?;
+    let rss0 = rss_bytes();
+    let t0 = Instant::now();
+    let runner = match Runner::bind(&s) {
+        Ok(r) => r,
+        Err(_) => {
+            // The previous run's sockets may still be closing.
+            tokio::time::sleep(Duration::from_secs(1)).await;
+            Runner::bind(&s).context("binding the bench fleet")?
+        }
+    };
+    let bind_ms = t0.elapsed().as_secs_f64() * 1000.0;
+    let cpu0 = cpu_s();
+    let opts = RunOptions {
+        speed: 1.0,
+        duration_s: Some(args.seconds),
+    };
+    let report = runner.run(opts, std::future::pending()).await;
+    let cpu = cpu_s() - cpu0;
+    let rss = rss_bytes() - rss0;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    Ok(FleetRun {
+        n,
+        bind_ms,
+        rtf: report.real_time_factor(),
+        cpu_us_per_vehicle_s: cpu / report.sim_time_s / n as f64 * 1e6,
+        mem_kib_per_vehicle: rss / n as f64 / 1024.0,
+        datagrams_per_s: report.tx_datagrams as f64 / report.wall_time_s,
+        frames_per_datagram: report.tx_frames as f64 / report.tx_datagrams.max(1) as f64,
+    })
+}
+
+/// Runs the benchmark and prints its table.
+///
+/// # Errors
+/// A scenario or socket problem.
+pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
+    if !(args.seconds.is_finite() && args.seconds > 0.0) || args.sizes.is_empty() {
+        anyhow::bail!("--seconds must be > 0 and --sizes must name at least one fleet size");
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!("mavswarm bench: {cores} cores, physics 250 Hz");
+    println!();
+    println!(
+        "vehicle-steps per second ({} vehicles, no sockets)",
+        args.step_vehicles
+    );
+    println!("| kind | 1 thread | 2 threads |");
+    println!("| --- | ---: | ---: |");
+    for kind in ["quad", "hexa"] {
+        let one = steps_per_s(kind, args.step_vehicles, 1, 2.0)?;
+        let two = steps_per_s(kind, args.step_vehicles, 2, 2.0)?;
+        println!("| {kind} | {one:.0} | {two:.0} |");
+    }
+    println!();
+    println!(
+        "fleets in real time (half quad, half hexa; default telemetry on both links; 127.0.0.1; {} s each)",
+        args.seconds
+    );
+    println!(
+        "| vehicles | bind ms | real-time factor | CPU µs per vehicle per sim s | RSS KiB per vehicle | datagrams/s | frames per datagram |"
+    );
+    println!("| ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("starting the tokio runtime")?;
+    let mut largest = None;
+    for &n in &args.sizes {
+        let r = rt.block_on(fleet_run(n.max(2), args))?;
+        println!(
+            "| {} | {:.0} | {:.3} | {:.0} | {:.1} | {:.0} | {:.2} |",
+            r.n,
+            r.bind_ms,
+            r.rtf,
+            r.cpu_us_per_vehicle_s,
+            r.mem_kib_per_vehicle,
+            r.datagrams_per_s,
+            r.frames_per_datagram
+        );
+        if r.rtf >= 0.98 {
+            largest = Some(r.n);
+        } else {
+            break;
+        }
+    }
+    println!();
+    match largest {
+        Some(n) => println!("largest fleet holding real time (factor >= 0.98): {n} vehicles"),
+        None => println!("no fleet size tried held real time"),
+    }
+    Ok(std::process::ExitCode::SUCCESS)
+}

@@ -1,0 +1,3 @@
+//! Subcommands of the binary beyond `run` and `validate`.
+
+pub mod bench;

@@ -1,0 +1,150 @@
+//! The mapping from simulated time to wall time: a speed factor, pause,
+//! pending single steps, and the achieved real-time factor. The wall clock
+//! is passed in (`now`), so the pacing logic is testable without sleeping.
+
+use std::time::{Duration, Instant};
+
+use crate::math::Real;
+
+/// How the wall clock paces the simulated clock.
+#[derive(Debug, Clone)]
+pub struct Pacer {
+    speed: Real,
+    paused: bool,
+    wall_base: Instant,
+    sim_base: Real,
+    /// Ticks still to run as fast as possible (a step while paused).
+    pending_steps: u64,
+    window_wall: Instant,
+    window_sim: Real,
+    achieved: Real,
+}
+
+/// The achieved real-time factor is measured over windows this long.
+pub const RTF_WINDOW: Duration = Duration::from_secs(1);
+
+impl Pacer {
+    /// A running clock at `speed` from simulated time `sim_s`.
+    pub fn new(speed: Real, sim_s: Real, now: Instant) -> Self {
+        Self {
+            speed,
+            paused: false,
+            wall_base: now,
+            sim_base: sim_s,
+            pending_steps: 0,
+            window_wall: now,
+            window_sim: sim_s,
+            achieved: 0.0,
+        }
+    }
+
+    /// Simulated seconds per wall second requested.
+    pub fn speed(&self) -> Real {
+        self.speed
+    }
+
+    /// True while paused.
+    pub fn paused(&self) -> bool {
+        self.paused
+    }
+
+    /// Ticks of a step still to run.
+    pub fn pending_steps(&self) -> u64 {
+        self.pending_steps
+    }
+
+    /// The real-time factor achieved over the latest window (0 while
+    /// paused).
+    pub fn achieved(&self) -> Real {
+        if self.paused { 0.0 } else { self.achieved }
+    }
+
+    /// Re-anchors the wall ↔ simulated mapping at (`now`, `sim_s`).
+    pub fn rebase(&mut self, now: Instant, sim_s: Real) {
+        self.wall_base = now;
+        self.sim_base = sim_s;
+        self.window_wall = now;
+        self.window_sim = sim_s;
+    }
+
+    /// Changes the speed (the mapping is re-anchored, so time does not jump).
+    pub fn set_speed(&mut self, speed: Real, now: Instant, sim_s: Real) {
+        self.speed = speed;
+        self.rebase(now, sim_s);
+    }
+
+    /// Pauses (pending steps still run).
+    pub fn pause(&mut self) {
+        self.paused = true;
+    }
+
+    /// Resumes from simulated time `sim_s`.
+    pub fn resume(&mut self, now: Instant, sim_s: Real) {
+        self.paused = false;
+        self.rebase(now, sim_s);
+    }
+
+    /// Adds `ticks` ticks to run as fast as possible.
+    pub fn add_steps(&mut self, ticks: u64) {
+        self.pending_steps += ticks;
+    }
+
+    /// One pending step was run.
+    pub fn step_done(&mut self) {
+        self.pending_steps = self.pending_steps.saturating_sub(1);
+    }
+
+    /// When the tick ending at `next_sim_s` is due: `None` while paused with
+    /// nothing to step.
+    pub fn due(&self, next_sim_s: Real) -> Option<Instant> {
+        if self.pending_steps > 0 {
+            return Some(self.wall_base);
+        }
+        if self.paused {
+            return None;
+        }
+        let lead = ((next_sim_s - self.sim_base) / self.speed).max(0.0);
+        Some(self.wall_base + Duration::from_secs_f64(lead))
+    }
+
+    /// The simulated time the clock should have reached at `now`.
+    pub fn target(&self, now: Instant) -> Real {
+        self.sim_base + now.saturating_duration_since(self.wall_base).as_secs_f64() * self.speed
+    }
+
+    /// Updates the achieved real-time factor; true when a window closed.
+    pub fn measure(&mut self, now: Instant, sim_s: Real) -> bool {
+        let wall = now.saturating_duration_since(self.window_wall);
+        if wall < RTF_WINDOW {
+            return false;
+        }
+        self.achieved = (sim_s - self.window_sim) / wall.as_secs_f64();
+        self.window_wall = now;
+        self.window_sim = sim_s;
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn due_follows_speed_and_pause() {
+        let t0 = Instant::now();
+        let mut p = Pacer::new(10.0, 0.0, t0);
+        assert_eq!(p.due(1.0), Some(t0 + Duration::from_millis(100)));
+        p.pause();
+        assert_eq!(p.due(1.0), None);
+        p.add_steps(2);
+        assert!(p.due(1.0).is_some());
+        p.step_done();
+        p.step_done();
+        assert_eq!(p.due(1.0), None);
+        let t1 = t0 + Duration::from_secs(5);
+        p.resume(t1, 0.5);
+        assert_eq!(p.target(t1 + Duration::from_secs(1)), 10.5);
+        p.set_speed(0.5, t1, 0.5);
+        assert_eq!(p.due(1.0), Some(t1 + Duration::from_secs(1)));
+    }
+}

@@ -1,0 +1,187 @@
+//! Commands to a running [`crate::sim::Runner`] for what MAVLink has no
+//! message for: list, spawn, remove and teleport vehicles; pause, resume,
+//! step and speed; reset. The runner owns the world: these go to it over an
+//! `mpsc` channel, each with a `oneshot` for its answer.
+
+use serde::{Deserialize, Serialize};
+use tokio::sync::{mpsc, oneshot};
+
+use crate::math::Real;
+
+/// The answer to one command.
+pub type Reply<T> = oneshot::Sender<Result<T, ControlError>>;
+
+/// Why a command failed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ControlError {
+    /// The request is malformed or out of range (HTTP 400).
+    #[error("{0}")]
+    BadRequest(String),
+    /// No such vehicle (HTTP 404).
+    #[error("{0}")]
+    NotFound(String),
+    /// Not possible in the current state (HTTP 409).
+    #[error("{0}")]
+    Conflict(String),
+    /// The runner has stopped (HTTP 503).
+    #[error("the simulation is not running")]
+    Stopped,
+}
+
+/// Which vehicle: its system ID within a MAVLink network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct VehicleRef {
+    /// MAVLink network (0 unless the fleet has more than 254 vehicles).
+    pub network: usize,
+    /// MAVLink system ID.
+    pub sysid: u8,
+}
+
+/// A vehicle to add while running.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpawnRequest {
+    /// A built-in airframe name (`quad`, `hexa`) or a params TOML path.
+    pub params: String,
+    /// Start position, NED from home, m (default: on the ground at home).
+    #[serde(default)]
+    pub position_ned_m: Option<[Real; 3]>,
+    /// Heading, degrees (default 0, north).
+    #[serde(default)]
+    pub yaw_deg: Option<Real>,
+    /// `px4` (default) or `ardupilot`.
+    #[serde(default)]
+    pub flavor: crate::link::Flavor,
+}
+
+/// Where to move a vehicle.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeleportRequest {
+    /// New position, NED from home, m.
+    pub position_ned_m: [Real; 3],
+    /// New heading, degrees (default: keep the current one).
+    #[serde(default)]
+    pub yaw_deg: Option<Real>,
+}
+
+/// A vehicle's identity and ports.
+#[derive(Debug, Clone, Serialize, PartialEq, Eq)]
+pub struct VehicleInfo {
+    /// Stable ID (the `vehicle N` index printed at start; spawned vehicles
+    /// get the next unused one).
+    pub id: u32,
+    /// MAVLink network.
+    pub network: usize,
+    /// MAVLink system ID.
+    pub sysid: u8,
+    /// MAV_TYPE, lower case without the prefix (`quadrotor`).
+    #[serde(rename = "type")]
+    pub mav_type: String,
+    /// Airframe name.
+    pub airframe: String,
+    /// `px4` or `ardupilot`.
+    pub flavor: String,
+    /// GCS link: local address.
+    pub gcs_local: String,
+    /// GCS link: remote address.
+    pub gcs_remote: String,
+    /// API link: local address.
+    pub api_local: String,
+    /// API link: remote address.
+    pub api_remote: String,
+}
+
+/// A vehicle's ground-truth state.
+#[derive(Debug, Clone, Serialize)]
+pub struct VehicleState {
+    /// Identity and ports.
+    #[serde(flatten)]
+    pub info: VehicleInfo,
+    /// Position, NED from home, m.
+    pub position_ned_m: [Real; 3],
+    /// Velocity, NED, m/s.
+    pub velocity_ned_mps: [Real; 3],
+    /// Roll, pitch, yaw, degrees.
+    pub attitude_deg: [Real; 3],
+    /// Latitude, longitude (degrees) and altitude AMSL (m).
+    pub lat_lon_alt: [Real; 3],
+    /// Armed.
+    pub armed: bool,
+    /// Flight mode.
+    pub mode: String,
+    /// Landed state.
+    pub landed_state: String,
+}
+
+/// The simulated clock.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct ClockState {
+    /// Simulated time since start (or the last reset), s.
+    pub sim_time_s: Real,
+    /// Physics ticks run.
+    pub ticks: u64,
+    /// Physics rate, Hz.
+    pub physics_rate_hz: Real,
+    /// Requested simulated seconds per wall second.
+    pub speed: Real,
+    /// True while paused.
+    pub paused: bool,
+    /// Achieved real-time factor over the latest second (0 while paused).
+    pub real_time_factor: Real,
+    /// Vehicles in the fleet.
+    pub vehicles: usize,
+}
+
+/// One command to the runner.
+#[derive(Debug)]
+pub enum Control {
+    /// Every vehicle with its state.
+    Vehicles(Reply<Vec<VehicleState>>),
+    /// Add a vehicle.
+    Spawn(SpawnRequest, Reply<VehicleInfo>),
+    /// Remove a vehicle (its sockets close).
+    Remove(VehicleRef, Reply<VehicleInfo>),
+    /// Move a vehicle.
+    Teleport(VehicleRef, TeleportRequest, Reply<VehicleState>),
+    /// Stop the clock (MAVLink is still answered).
+    Pause(Reply<ClockState>),
+    /// Restart the clock.
+    Resume(Reply<ClockState>),
+    /// While paused, run exactly this many simulated seconds (rounded to
+    /// whole physics ticks) as fast as possible; answered when done.
+    Step(Real, Reply<ClockState>),
+    /// Change the speed factor.
+    Speed(Real, Reply<ClockState>),
+    /// Back to the scenario's initial fleet and state at time 0.
+    Reset(Reply<ClockState>),
+    /// The clock.
+    Clock(Reply<ClockState>),
+}
+
+/// The sending side, for the HTTP endpoint or an embedding program.
+#[derive(Debug, Clone)]
+pub struct ControlHandle {
+    tx: mpsc::Sender<Control>,
+}
+
+impl ControlHandle {
+    /// A handle over `tx`.
+    pub fn new(tx: mpsc::Sender<Control>) -> Self {
+        Self { tx }
+    }
+
+    /// Sends a command built around its reply channel and waits for the
+    /// answer.
+    ///
+    /// # Errors
+    /// The command's own error, or [`ControlError::Stopped`].
+    pub async fn call<T>(&self, make: impl FnOnce(Reply<T>) -> Control) -> Result<T, ControlError> {
+        let (tx, rx) = oneshot::channel();
+        self.tx
+            .send(make(tx))
+            .await
+            .map_err(|_| ControlError::Stopped)?;
+        rx.await.map_err(|_| ControlError::Stopped)?
+    }
+}
