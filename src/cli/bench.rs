@@ -24,36 +24,23 @@ pub struct BenchArgs {
         default_value = "500,1000,1500,2000,2500,3000"
     )]
     sizes: Vec<usize>,
-    /// First port of the fleet runs (GCS local; +5000 API local, +10000 API
-    /// remote, +15000 GCS). Keep clear of running SITLs.
-    #[arg(long, default_value_t = 40_000)]
-    port_base: u16,
     /// Vehicles per step measurement.
     #[arg(long, default_value_t = 1000)]
     step_vehicles: usize,
 }
 
-/// A fleet hovering 10 m up, from `fleet` arguments, with `link` ports.
-fn scenario(fleet: &[(&str, usize)], port_base: Option<u16>) -> anyhow::Result<Scenario> {
+/// A fleet hovering 10 m up, from `fleet` arguments.
+fn scenario(fleet: &[(&str, usize)]) -> anyhow::Result<Scenario> {
     let mut text = String::from("[spawn]\nlayout = \"grid\"\nstart_alt_m = 10.0\n");
     for (p, n) in fleet {
         text.push_str(&format!("[[fleet]]\nparams = \"{p}\"\ncount = {n}\n"));
-    }
-    if let Some(b) = port_base {
-        let b = u32::from(b);
-        text.push_str(&format!(
-            "[link]\ngcs_local_port = {b}\napi_local_port = {}\napi_remote_port = {}\ngcs_remote = \"127.0.0.1:{}\"\n",
-            b + 5000,
-            b + 10_000,
-            b + 15_000
-        ));
     }
     Scenario::from_text(Path::new("<bench>"), &text).context("building the bench scenario")
 }
 
 /// Vehicle-steps per second of `n` vehicles of `kind` on `threads` threads.
 fn steps_per_s(kind: &str, n: usize, threads: usize, seconds: f64) -> anyhow::Result<f64> {
-    let mut world = scenario(&[(kind, n)], None)?.build_world();
+    let mut world = scenario(&[(kind, n)])?.build_world();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -113,10 +100,21 @@ struct FleetRun {
 }
 
 async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
-    let s = scenario(
-        &[("quad", n / 2), ("hexa", n - n / 2)],
-        Some(args.port_base),
-    )?;
+    let mut s = scenario(&[("quad", n / 2), ("hexa", n - n / 2)])?;
+    // Every vehicle binds two OS-chosen loopback ports (no clash with
+    // anything else on the machine) and streams to a GCS socket and an API
+    // socket that are bound but never read: the kernel queues datagrams
+    // until their buffers are full and drops the rest, the cheapest
+    // faithful stand-in for a listening client.
+    let gcs_sink = std::net::UdpSocket::bind("127.0.0.1:0").context("binding the GCS sink")?;
+    let api_sink = std::net::UdpSocket::bind("127.0.0.1:0").context("binding the API sink")?;
+    let any = std::net::SocketAddr::from(([127, 0, 0, 1], 0));
+    for v in &mut s.vehicles {
+        v.gcs.local = any;
+        v.api.local = any;
+        v.gcs.remote = gcs_sink.local_addr()?;
+        v.api.remote = api_sink.local_addr()?;
+    }
     let rss0 = rss_bytes();
     let t0 = Instant::now();
     let runner = match Runner::bind(&s) {
@@ -134,6 +132,7 @@ async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
         duration_s: Some(args.seconds),
     };
     let report = runner.run(opts, std::future::pending()).await;
+    drop((gcs_sink, api_sink));
     let cpu = cpu_s() - cpu0;
     let rss = rss_bytes() - rss0;
     tokio::time::sleep(Duration::from_millis(300)).await;

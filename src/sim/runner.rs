@@ -54,13 +54,13 @@ impl Default for RunOptions {
 /// What a run did.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct RunReport {
-    /// Simulated time reached, s.
+    /// Simulated time run, s (summed over resets).
     pub sim_time_s: Real,
     /// Wall time taken, s.
     pub wall_time_s: Real,
     /// Wall time spent paused, s.
     pub paused_s: Real,
-    /// Physics ticks run.
+    /// Physics ticks run (summed over resets).
     pub ticks: u64,
     /// Datagrams received, over all links.
     pub rx_datagrams: u64,
@@ -109,7 +109,8 @@ pub struct Runner {
     control_tx: mpsc::Sender<Control>,
     status: watch::Sender<ClockState>,
     speed: Real,
-    /// Counters of links already closed.
+    /// Counters of links already closed, and simulated time and ticks run
+    /// before the latest reset.
     closed: RunReport,
 }
 
@@ -561,6 +562,8 @@ impl Runner {
     /// ones come back.
     fn reset(&mut self) -> Result<(), ControlError> {
         let initial = self.scenario.vehicles.len() as u32;
+        self.closed.sim_time_s += self.world.time_s();
+        self.closed.ticks += self.world.tick();
         let mut kept: HashMap<u32, Slot> = HashMap::new();
         for slot in std::mem::take(&mut self.slots) {
             if slot.id < initial {
@@ -843,10 +846,10 @@ impl Runner {
                 r.tx_frames += l.counters.tx_frames.load(Ordering::Relaxed);
             }
         }
-        r.sim_time_s = self.world.time_s();
+        r.sim_time_s += self.world.time_s();
         r.wall_time_s = start.elapsed().as_secs_f64();
         r.paused_s = paused_s;
-        r.ticks = self.world.tick();
+        r.ticks += self.world.tick();
         r
     }
 }
