@@ -148,6 +148,9 @@ pub struct LinkSettings {
     pub ports: ports::PortMap,
     /// The GCS port of each MAVLink network.
     pub network_gcs_ports: Vec<u16>,
+    /// Vehicle 0's GCS local, API local and API remote ports: a vehicle
+    /// spawned while running with ID `id` prefers these plus `id`.
+    pub first_ports: [u16; 3],
 }
 
 #[derive(Debug, Deserialize)]
@@ -469,6 +472,11 @@ impl Scenario {
                 network,
             });
         }
+        let first_ports = [
+            vehicles[0].gcs.local.port(),
+            vehicles[0].api.local.port(),
+            vehicles[0].api.remote.port(),
+        ];
         Ok(Self {
             file: file.to_path_buf(),
             home,
@@ -480,6 +488,7 @@ impl Scenario {
                 gcs_ip,
                 api_remote_ip: link.api_remote_ip,
                 ports: port_map,
+                first_ports,
                 network_gcs_ports,
             },
         })

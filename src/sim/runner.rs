@@ -21,9 +21,7 @@ use crate::link::dialect::{MavMessage, MavResult};
 use crate::link::udp::{Inbound, UdpLink};
 use crate::link::{AUTOPILOT_COMPID, Endpoint, Flavor, LinkError, LinkSel};
 use crate::math::{Real, Vector3};
-use crate::scenario::ports::{
-    NETWORK_GCS_STRIDE, NETWORK_SIZE, PX4_API_LOCAL, PX4_API_REMOTE, PX4_GCS_LOCAL, Role,
-};
+use crate::scenario::ports::{NETWORK_GCS_STRIDE, NETWORK_SIZE, Role};
 use crate::scenario::{LinkSettings, Scenario};
 use crate::sim::clock::Pacer;
 use crate::sim::control::{
@@ -472,16 +470,17 @@ impl Runner {
         let (network, sysid) = self.free_sysid()?;
         let id = self.next_id;
         let i = id as usize;
+        let [g0, a0, r0] = self.link.first_ports.map(u32::from);
         let ports = &mut self.link.ports;
         let conflict = |e: crate::scenario::ports::PortError| ControlError::Conflict(e.to_string());
         let gcs_local = ports
-            .take_near(u32::from(PX4_GCS_LOCAL) + id, Role::GcsLocal(i))
+            .take_near(g0 + id, Role::GcsLocal(i))
             .map_err(conflict)?;
         let api_local = ports
-            .take_near(u32::from(PX4_API_LOCAL) + id, Role::ApiLocal(i))
+            .take_near(a0 + id, Role::ApiLocal(i))
             .map_err(conflict)?;
         let api_remote = ports
-            .take_near(u32::from(PX4_API_REMOTE) + id, Role::ApiRemote(i))
+            .take_near(r0 + id, Role::ApiRemote(i))
             .map_err(conflict)?;
         let gcs = (
             SocketAddr::new(self.link.bind, gcs_local),

@@ -1,0 +1,214 @@
+"""The live runtime: the simulated clock at --speed 10, pause and step, and
+spawn and remove through the HTTP control interface (issue 6).
+
+Ports 28000-29999 are this file's; control ports 29900-29999.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import urllib.error
+import urllib.request
+
+from pymavlink import mavutil
+
+from conftest import start_fleet
+
+MAV = mavutil.mavlink
+
+
+def http(port: int, method: str, path: str, body: dict | None = None) -> tuple[int, dict]:
+    data = None if body is None else json.dumps(body).encode()
+    req = urllib.request.Request(
+        f"http://127.0.0.1:{port}{path}",
+        data=data,
+        method=method,
+        headers={"content-type": "application/json"},
+    )
+    try:
+        with urllib.request.urlopen(req, timeout=30) as r:
+            return r.status, json.loads(r.read())
+    except urllib.error.HTTPError as e:
+        return e.code, json.loads(e.read())
+
+
+def connect(port: int) -> mavutil.mavfile:
+    """Listens where the vehicle streams; pymavlink answers its last sender."""
+    return mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, source_component=190)
+
+
+def wait(conn, pred, timeout: float, what: str, types=None):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        m = conn.recv_match(type=types, blocking=True, timeout=0.5)
+        if m is not None and pred(m):
+            return m
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def drain(conn) -> None:
+    while conn.recv_match(blocking=False) is not None:
+        pass
+
+
+def command(conn, sysid: int, cmd: int, *params: float) -> int:
+    p = list(params) + [0.0] * (7 - len(params))
+    conn.mav.command_long_send(sysid, 1, cmd, 0, *p)
+    ack = wait(conn, lambda m: m.command == cmd and m.get_srcSystem() == sysid, 10, f"ACK of {cmd}", "COMMAND_ACK")
+    return ack.result
+
+
+def test_speed_10_time_and_offboard_flight_without_failsafe():
+    with start_fleet(["--fleet", "quad:1", "--speed", "10"], port_base=28000) as fleet:
+        v = fleet.vehicles[0]
+        conn = connect(v.gcs_remote)
+        wait(conn, lambda m: m.get_srcSystem() == v.sysid, 10, "heartbeat", "HEARTBEAT")
+        # time_boot_ms advances 10 s per wall second (within 10 %).
+        first = wait(conn, lambda m: True, 5, "ATTITUDE", "ATTITUDE")
+        w0, t0 = time.monotonic(), first.time_boot_ms
+        last = first
+        while time.monotonic() - w0 < 2.0:
+            m = conn.recv_match(type="ATTITUDE", blocking=True, timeout=1)
+            if m is not None:
+                last, w1 = m, time.monotonic()
+        ratio = (last.time_boot_ms - t0) / 1000.0 / (w1 - w0)
+        assert abs(ratio - 10.0) <= 1.0, f"sim/wall ratio {ratio:.2f}, expected 10 within 10 %"
+
+        texts = []
+
+        def note(m):
+            if m.get_type() == "STATUSTEXT":
+                texts.append(m.text)
+            return True
+
+        assert command(conn, v.sysid, MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1) == MAV.MAV_RESULT_ACCEPTED
+        assert command(conn, v.sysid, MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, 488.0 + 5.0) == MAV.MAV_RESULT_ACCEPTED
+        wait(conn, lambda m: note(m) and m.get_type() == "LOCAL_POSITION_NED" and m.z < -4.5, 30, "takeoff to 5 m")
+
+        # Offboard: stream a position target at 10 Hz of wall time (1 Hz of
+        # simulated time at --speed 10), switch to OFFBOARD, fly 10 m north.
+        def setpoint():
+            conn.mav.set_position_target_local_ned_send(
+                0, v.sysid, 1, MAV.MAV_FRAME_LOCAL_NED, 0b0000_1111_1111_1000, 10.0, 0.0, -5.0, 0, 0, 0, 0, 0, 0, 0, 0
+            )
+
+        for _ in range(5):
+            setpoint()
+            time.sleep(0.1)
+        assert command(conn, v.sysid, MAV.MAV_CMD_DO_SET_MODE, 1, 6) == MAV.MAV_RESULT_ACCEPTED
+        reached = False
+        deadline = time.monotonic() + 30
+        next_sp = 0.0
+        while time.monotonic() < deadline and not reached:
+            if time.monotonic() >= next_sp:
+                setpoint()
+                next_sp = time.monotonic() + 0.1
+            m = conn.recv_match(blocking=True, timeout=0.05)
+            if m is None:
+                continue
+            note(m)
+            if m.get_type() == "LOCAL_POSITION_NED" and abs(m.x - 10.0) < 0.5 and abs(m.z + 5.0) < 0.5:
+                reached = True
+        assert reached, f"did not reach the offboard target; texts {texts}"
+        hb = wait(conn, lambda m: note(m) and m.get_type() == "HEARTBEAT" and m.get_srcSystem() == v.sysid, 5, "heartbeat")
+        assert (hb.custom_mode >> 16) & 0xFF == 6, f"left OFFBOARD: custom_mode {hb.custom_mode:#x}, texts {texts}"
+        assert not any("ailsafe" in t for t in texts), texts
+
+        assert command(conn, v.sysid, MAV.MAV_CMD_NAV_LAND) == MAV.MAV_RESULT_ACCEPTED
+        wait(
+            conn,
+            lambda m: note(m)
+            and m.get_type() == "EXTENDED_SYS_STATE"
+            and m.landed_state == MAV.MAV_LANDED_STATE_ON_GROUND,
+            60,
+            "landing",
+        )
+        assert not any("ailsafe" in t for t in texts), texts
+        conn.close()
+        assert fleet.stop() == 0
+
+
+def request_time_boot_ms(conn, sysid: int) -> int:
+    drain(conn)
+    conn.mav.command_long_send(sysid, 1, MAV.MAV_CMD_REQUEST_MESSAGE, 0, MAV.MAVLINK_MSG_ID_SYSTEM_TIME, 0, 0, 0, 0, 0, 0)
+    return wait(conn, lambda m: m.get_srcSystem() == sysid, 5, "SYSTEM_TIME", "SYSTEM_TIME").time_boot_ms
+
+
+def test_pause_stops_time_and_step_advances_exactly():
+    with start_fleet(["--fleet", "quad:1", "--control-port", "29901"], port_base=28400) as fleet:
+        v = fleet.vehicles[0]
+        assert "control http://127.0.0.1:29901" in fleet.output
+        conn = connect(v.gcs_remote)
+        wait(conn, lambda m: m.get_srcSystem() == v.sysid, 10, "heartbeat", "HEARTBEAT")
+        code, clock = http(29901, "POST", "/pause")
+        assert code == 200 and clock["paused"] is True
+        time.sleep(0.2)
+        a = request_time_boot_ms(conn, v.sysid)
+        time.sleep(1.0)
+        b = request_time_boot_ms(conn, v.sysid)
+        assert a == b, f"time_boot_ms moved while paused: {a} -> {b}"
+        # While paused, no stream carries time: nothing but HEARTBEATs and
+        # answers arrive.
+        drain(conn)
+        time.sleep(0.5)
+        while (m := conn.recv_match(blocking=False)) is not None:
+            assert m.get_type() in ("HEARTBEAT", "COMMAND_ACK", "SYSTEM_TIME"), m.get_type()
+        code, clock = http(29901, "POST", "/step", {"seconds": 2.0})
+        assert code == 200, clock
+        c = request_time_boot_ms(conn, v.sysid)
+        assert c - b == 2000, f"step of 2 s moved time_boot_ms by {c - b} ms"
+        code, err = http(29901, "POST", "/step", {"seconds": -1})
+        assert code == 400 and "error" in err
+        code, clock = http(29901, "POST", "/resume")
+        assert code == 200 and clock["paused"] is False
+        code, err = http(29901, "POST", "/step", {"seconds": 1.0})
+        assert code == 409 and "pause" in err["error"]
+        wait(conn, lambda m: m.time_boot_ms > c + 200, 5, "time moving again", "ATTITUDE")
+        code, clock = http(29901, "POST", "/speed", {"speed": 3.0})
+        assert code == 200 and clock["speed"] == 3.0
+        conn.close()
+        assert fleet.stop() == 0
+
+
+def test_spawn_heartbeats_on_its_ports_and_remove_stops_it():
+    with start_fleet(["--fleet", "quad:1", "--control-port", "29902"], port_base=28800) as fleet:
+        gcs = connect(fleet.vehicles[0].gcs_remote)
+        wait(gcs, lambda m: m.get_srcSystem() == 1, 10, "heartbeat of vehicle 1", "HEARTBEAT")
+        code, info = http(29902, "POST", "/vehicles", {"params": "hexa", "position_ned_m": [0, 5, 0], "flavor": "px4"})
+        assert code == 201, info
+        assert info["sysid"] == 2 and info["type"] == "hexarotor"
+        assert info["gcs_remote"] == f"127.0.0.1:{fleet.vehicles[0].gcs_remote}"
+        hb = wait(gcs, lambda m: m.get_srcSystem() == 2, 10, "heartbeat of the spawned vehicle", "HEARTBEAT")
+        assert hb.type == MAV.MAV_TYPE_HEXAROTOR
+        # Its API local port answers whoever sends to it.
+        api = mavutil.mavlink_connection(f"udpout:{info['api_local']}", source_system=255)
+        api.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        wait(api, lambda m: m.get_srcSystem() == 2, 10, "heartbeat on the spawned API port", "HEARTBEAT")
+        code, vehicles = http(29902, "GET", "/vehicles")
+        assert code == 200 and [v["sysid"] for v in vehicles] == [1, 2]
+        assert vehicles[1]["position_ned_m"][1] == 5.0
+
+        code, moved = http(29902, "POST", "/vehicles/2/teleport", {"position_ned_m": [20, 0, 0], "yaw_deg": 90})
+        assert code == 200 and moved["position_ned_m"] == [20.0, 0.0, 0.0]
+
+        code, gone = http(29902, "DELETE", "/vehicles/2")
+        assert code == 200 and gone["sysid"] == 2
+        code, err = http(29902, "DELETE", "/vehicles/2")
+        assert code == 404 and "error" in err
+        time.sleep(0.5)
+        drain(gcs)
+        seen = set()
+        deadline = time.monotonic() + 3
+        while time.monotonic() < deadline:
+            m = gcs.recv_match(type="HEARTBEAT", blocking=True, timeout=0.5)
+            if m is not None:
+                seen.add(m.get_srcSystem())
+        assert seen == {1}, f"heartbeats after removal from {seen}"
+
+        code, clock = http(29902, "POST", "/reset")
+        assert code == 200 and clock["sim_time_s"] < 0.5 and clock["vehicles"] == 1
+        gcs.close()
+        api.close()
+        assert fleet.stop() == 0
