@@ -299,8 +299,17 @@ impl Endpoint {
         let now = agent.time_s();
         let result = match self.last_command {
             // A retransmission (same command, same params, within 1 s) is
-            // answered again but not executed twice.
-            Some(l) if l.id == id && l.params == bits && now - l.time_s < 1.0 => l.result,
+            // answered again but not executed twice. REQUEST_MESSAGE is
+            // idempotent and always answered with its message (a paused
+            // clock makes every repeat look like a retransmission).
+            Some(l)
+                if l.id == id
+                    && l.params == bits
+                    && now - l.time_s < 1.0
+                    && cmd != MavCmd::MAV_CMD_REQUEST_MESSAGE =>
+            {
+                l.result
+            }
             _ => {
                 let mut extra = Vec::new();
                 let r = self.execute(agent, cmd, p, int_frame, &mut extra);
