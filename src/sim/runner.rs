@@ -29,7 +29,8 @@ use crate::sim::control::{
     VehicleInfo, VehicleRef, VehicleState,
 };
 use crate::vehicle::{Agent, AgentConfig, LandedState};
-use crate::world::World;
+use crate::world::{PARALLEL_THRESHOLD, World};
+use rayon::prelude::*;
 
 /// How to run.
 #[derive(Debug, Clone, Copy)]
@@ -362,13 +363,30 @@ impl Runner {
     fn tick(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
         self.drain_inbound(out);
         self.world.step();
-        for (agent, slot) in self.world.agents.iter_mut().zip(self.slots.iter_mut()) {
+        let telemetry = |out: &mut Vec<(LinkSel, MavMessage)>,
+                         (agent, slot): (&mut Agent, &mut Slot)| {
             out.clear();
             slot.endpoint.tick(agent, out);
             for (sel, msg) in out.iter() {
                 Self::send(&mut slot.links, slot.endpoint.sysid, *sel, msg);
             }
             slot.links.iter_mut().for_each(UdpLink::flush);
+        };
+        // Encoding and sending are per vehicle and share nothing, so large
+        // fleets spread them over the rayon pool like the physics step
+        // (non-blocking sends from any thread).
+        if self.slots.len() >= PARALLEL_THRESHOLD {
+            self.world
+                .agents
+                .par_iter_mut()
+                .zip(self.slots.par_iter_mut())
+                .for_each_init(|| Vec::with_capacity(64), telemetry);
+        } else {
+            self.world
+                .agents
+                .iter_mut()
+                .zip(self.slots.iter_mut())
+                .for_each(|x| telemetry(out, x));
         }
     }
 

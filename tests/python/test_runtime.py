@@ -12,6 +12,8 @@ import time
 import urllib.error
 import urllib.request
 
+import pytest
+
 from pymavlink import mavutil
 
 from conftest import start_fleet
@@ -211,4 +213,38 @@ def test_spawn_heartbeats_on_its_ports_and_remove_stops_it():
         assert code == 200 and clock["sim_time_s"] < 0.5 and clock["vehicles"] == 1
         gcs.close()
         api.close()
+        assert fleet.stop() == 0
+
+
+@pytest.mark.scale
+def test_1000_vehicles_heartbeat_and_arm_soon_after_launch():
+    """1000 vehicles: the first and the last heartbeat and accept ARM soon
+    after launch (the elapsed time is printed, not asserted: run with -s)."""
+    text = (
+        "[[fleet]]\nparams = \"quad\"\ncount = 500\n"
+        "[[fleet]]\nparams = \"hexa\"\ncount = 500\n"
+        "[link]\ngcs_local_port = 28000\napi_local_port = 29000\n"
+        'gcs_remote = "127.0.0.1:61000"\napi_remote_port = 62000\n'
+    )
+    launched = time.monotonic()
+    with start_fleet(scenario=text) as fleet:
+        ready = time.monotonic() - launched
+        assert len(fleet.vehicles) == 1000
+        last = fleet.vehicles[-1]
+        assert (last.sysid, last.gcs_remote) == (238, 61030), "vehicle 999 is sysid 238 of network 3"
+        times = {}
+        for v in (fleet.vehicles[0], last):
+            conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{v.api_local}", source_system=255)
+            result = None
+            deadline = time.monotonic() + 10
+            while result is None and time.monotonic() < deadline:
+                conn.mav.command_long_send(v.sysid, 1, MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+                ack = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.1)
+                if ack is not None and ack.get_srcSystem() == v.sysid:
+                    result = ack.result
+            assert result == MAV.MAV_RESULT_ACCEPTED
+            wait(conn, lambda m: m.get_srcSystem() == v.sysid, 5, "heartbeat", "HEARTBEAT")
+            times[v.index] = time.monotonic() - launched
+            conn.close()
+        print(f"\n1000 vehicles: 'ready' after {ready:.3f} s; vehicle 0 armed at {times[0]:.3f} s, vehicle 999 at {times[999]:.3f} s ({[l for l in fleet.output if l.startswith('ready in')]})")
         assert fleet.stop() == 0
