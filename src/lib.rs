@@ -23,7 +23,7 @@
 //! - [`model`]: equations of motion and the RK4 integrator.
 //! - [`control`]: PIDs, the multirotor cascade and its mixer.
 //! - [`vehicle`]: the [`vehicle::Agent`]: modes, arming, commands.
-//! - [`env`]: geodesy (and, as they come, atmosphere, wind, terrain).
+//! - [`env`](mod@env): geodesy (and, as they come, atmosphere, wind, terrain).
 //! - [`world`]: the fleet and one step for all of it.
 //!
 //! Around it:
