@@ -1,0 +1,174 @@
+//! The runner driven in-process through its control handle: pause, exact
+//! steps, speed, spawn, remove, teleport, reset, and the packing of one
+//! tick's telemetry into one datagram. Sockets are on 127.0.0.1 with
+//! OS-chosen ports; no assertion depends on timing.
+
+use std::net::{SocketAddr, UdpSocket};
+use std::time::Duration;
+
+use mavswarm::link::codec::decode;
+use mavswarm::scenario::Scenario;
+use mavswarm::sim::control::{SpawnRequest, TeleportRequest, VehicleRef};
+use mavswarm::sim::{Control, ControlError, RunOptions, Runner};
+
+fn scenario(gcs: SocketAddr, api: SocketAddr) -> Scenario {
+    let mut s = Scenario::from_fleet_args(&["quad:2".to_string()], std::path::Path::new("."))
+        .expect("built-in fleet");
+    let any = SocketAddr::from(([127, 0, 0, 1], 0));
+    for v in &mut s.vehicles {
+        v.gcs.local = any;
+        v.api.local = any;
+        v.gcs.remote = gcs;
+        v.api.remote = api;
+    }
+    s
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn pause_step_spawn_remove_reset_through_the_control_handle() {
+    let gcs = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let api = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let runner = Runner::bind(&scenario(
+        gcs.local_addr().unwrap(),
+        api.local_addr().unwrap(),
+    ))
+    .expect("bind");
+    let c = runner.control();
+    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let run = tokio::spawn(runner.run(RunOptions::default(), async {
+        let _ = stop_rx.await;
+    }));
+
+    let paused = c.call(Control::Pause).await.unwrap();
+    assert!(paused.paused);
+    let before = c.call(Control::Clock).await.unwrap();
+    tokio::time::sleep(Duration::from_millis(50)).await;
+    assert_eq!(
+        c.call(Control::Clock).await.unwrap().ticks,
+        before.ticks,
+        "paused clock moved"
+    );
+    let after = c.call(|r| Control::Step(2.0, r)).await.unwrap();
+    assert_eq!(after.ticks - before.ticks, 500, "2 s at 250 Hz");
+    assert!(matches!(
+        c.call(|r| Control::Step(-1.0, r)).await,
+        Err(ControlError::BadRequest(_))
+    ));
+    assert!(matches!(
+        c.call(|r| Control::Speed(f64::NAN, r)).await,
+        Err(ControlError::BadRequest(_))
+    ));
+    assert_eq!(c.call(|r| Control::Speed(4.0, r)).await.unwrap().speed, 4.0);
+
+    let info = c
+        .call(|r| {
+            Control::Spawn(
+                SpawnRequest {
+                    params: "hexa".into(),
+                    position_ned_m: Some([1.0, 2.0, -3.0]),
+                    yaw_deg: None,
+                    flavor: Default::default(),
+                },
+                r,
+            )
+        })
+        .await
+        .unwrap();
+    assert_eq!(
+        (info.id, info.sysid, info.mav_type.as_str()),
+        (2, 3, "hexarotor")
+    );
+    assert!(matches!(
+        c.call(|r| Control::Spawn(
+            SpawnRequest {
+                params: "no-such-airframe".into(),
+                position_ned_m: None,
+                yaw_deg: None,
+                flavor: Default::default(),
+            },
+            r
+        ))
+        .await,
+        Err(ControlError::BadRequest(_))
+    ));
+    let v3 = VehicleRef {
+        network: 0,
+        sysid: 3,
+    };
+    let moved = c
+        .call(|r| {
+            Control::Teleport(
+                v3,
+                TeleportRequest {
+                    position_ned_m: [10.0, 0.0, 0.0],
+                    yaw_deg: Some(90.0),
+                },
+                r,
+            )
+        })
+        .await
+        .unwrap();
+    assert_eq!(moved.position_ned_m, [10.0, 0.0, 0.0]);
+    assert_eq!(c.call(Control::Vehicles).await.unwrap().len(), 3);
+    c.call(|r| {
+        Control::Remove(
+            VehicleRef {
+                network: 0,
+                sysid: 1,
+            },
+            r,
+        )
+    })
+    .await
+    .unwrap();
+    assert!(matches!(
+        c.call(|r| Control::Remove(
+            VehicleRef {
+                network: 0,
+                sysid: 1
+            },
+            r
+        ))
+        .await,
+        Err(ControlError::NotFound(_))
+    ));
+    let sysids: Vec<u8> = c
+        .call(Control::Vehicles)
+        .await
+        .unwrap()
+        .iter()
+        .map(|v| v.info.sysid)
+        .collect();
+    assert_eq!(sysids, [2, 3]);
+
+    let reset = c.call(Control::Reset).await.unwrap();
+    assert_eq!((reset.ticks, reset.vehicles), (0, 2));
+    let sysids: Vec<u8> = c
+        .call(Control::Vehicles)
+        .await
+        .unwrap()
+        .iter()
+        .map(|v| v.info.sysid)
+        .collect();
+    assert_eq!(sysids, [1, 2]);
+
+    stop_tx.send(()).unwrap();
+    let report = run.await.unwrap();
+    assert_eq!(report.ticks, after.ticks, "ticks are summed over the reset");
+    assert!(report.tx_frames > report.tx_datagrams, "frames are packed");
+
+    // One datagram holds several frames of one tick.
+    gcs.set_nonblocking(true).unwrap();
+    let mut buf = [0u8; 65_536];
+    let mut most = 0;
+    while let Ok((n, _)) = gcs.recv_from(&mut buf) {
+        assert!(
+            n <= mavswarm::link::udp::MAX_DATAGRAM,
+            "datagram of {n} bytes"
+        );
+        let d = decode(&buf[..n]);
+        assert_eq!(d.bad_frames, 0);
+        most = most.max(d.frames.len());
+    }
+    assert!(most > 1, "at most {most} frames per datagram");
+}
