@@ -84,6 +84,36 @@ impl World {
         self.tick += 1;
     }
 
+    /// Advances every agent by one physics tick, then calls `after` with it
+    /// and its partner in `others` (same index), in the same pass: the
+    /// runner encodes each vehicle's telemetry while its state is still in
+    /// cache, and large fleets run both on the rayon pool. Agents do not
+    /// share state within a tick, so the result equals [`World::step`].
+    ///
+    /// # Panics
+    /// When `others` is not as long as the fleet.
+    pub fn step_then<T: Send>(
+        &mut self,
+        others: &mut [T],
+        after: impl Fn(&mut Agent, &mut T) + Sync + Send,
+    ) {
+        assert_eq!(others.len(), self.agents.len(), "one partner per agent");
+        let (dt, tick) = (self.dt_s, self.tick);
+        let each = |(a, o): (&mut Agent, &mut T)| {
+            a.step(dt, tick);
+            after(a, o);
+        };
+        if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
+            self.agents
+                .par_iter_mut()
+                .zip(others.par_iter_mut())
+                .for_each(each);
+        } else {
+            self.agents.iter_mut().zip(others.iter_mut()).for_each(each);
+        }
+        self.tick += 1;
+    }
+
     /// A hash of every agent's full state, for determinism checks.
     pub fn state_hash(&self) -> u64 {
         use std::hash::{Hash, Hasher};

@@ -29,8 +29,7 @@ use crate::sim::control::{
     VehicleInfo, VehicleRef, VehicleState,
 };
 use crate::vehicle::{Agent, AgentConfig, LandedState};
-use crate::world::{PARALLEL_THRESHOLD, World};
-use rayon::prelude::*;
+use crate::world::World;
 
 /// How to run.
 #[derive(Debug, Clone, Copy)]
@@ -92,6 +91,8 @@ struct Slot {
     tasks: [JoinHandle<()>; 2],
     /// The agent's setpoint timeout at speed 1, s.
     base_setpoint_timeout_s: Real,
+    /// Outbound messages of one tick (reused).
+    out: Vec<(LinkSel, MavMessage)>,
 }
 
 /// A world with its MAVLink endpoints and bound sockets.
@@ -171,6 +172,7 @@ impl Runner {
                 links,
                 tasks,
                 base_setpoint_timeout_s: v.agent.setpoint_timeout_s,
+                out: Vec::new(),
             });
         }
         let index_of = slots.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
@@ -362,32 +364,15 @@ impl Runner {
     /// of one tick and one link leave in as few datagrams as fit.
     fn tick(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
         self.drain_inbound(out);
-        self.world.step();
-        let telemetry = |out: &mut Vec<(LinkSel, MavMessage)>,
-                         (agent, slot): (&mut Agent, &mut Slot)| {
+        self.world.step_then(&mut self.slots, |agent, slot| {
+            let out = &mut slot.out;
             out.clear();
             slot.endpoint.tick(agent, out);
             for (sel, msg) in out.iter() {
                 Self::send(&mut slot.links, slot.endpoint.sysid, *sel, msg);
             }
             slot.links.iter_mut().for_each(UdpLink::flush);
-        };
-        // Encoding and sending are per vehicle and share nothing, so large
-        // fleets spread them over the rayon pool like the physics step
-        // (non-blocking sends from any thread).
-        if self.slots.len() >= PARALLEL_THRESHOLD {
-            self.world
-                .agents
-                .par_iter_mut()
-                .zip(self.slots.par_iter_mut())
-                .for_each_init(|| Vec::with_capacity(64), telemetry);
-        } else {
-            self.world
-                .agents
-                .iter_mut()
-                .zip(self.slots.iter_mut())
-                .for_each(|x| telemetry(out, x));
-        }
+        });
     }
 
     /// Scales the timeouts that watch input arriving in wall time (offboard
@@ -535,6 +520,7 @@ impl Runner {
             links,
             tasks,
             base_setpoint_timeout_s: base_timeout,
+            out: Vec::new(),
         });
         self.next_id += 1;
         self.rebuild_index();
@@ -627,6 +613,7 @@ impl Runner {
                 links,
                 tasks,
                 base_setpoint_timeout_s: v.agent.setpoint_timeout_s,
+                out: Vec::new(),
             });
         }
         let mut world = world;
