@@ -56,10 +56,20 @@ def drain(conn) -> None:
 
 
 def command(conn, sysid: int, cmd: int, *params: float) -> int:
+    """COMMAND_LONG, resent every 0.5 s until its ACK arrives (as MAVSDK and
+    MAVProxy do: at --speed 10 the telemetry flood can overflow the client's
+    socket buffer and drop an ACK)."""
     p = list(params) + [0.0] * (7 - len(params))
-    conn.mav.command_long_send(sysid, 1, cmd, 0, *p)
-    ack = wait(conn, lambda m: m.command == cmd and m.get_srcSystem() == sysid, 10, f"ACK of {cmd}", "COMMAND_ACK")
-    return ack.result
+    deadline = time.monotonic() + 15
+    while time.monotonic() < deadline:
+        drain(conn)
+        conn.mav.command_long_send(sysid, 1, cmd, 0, *p)
+        resend = time.monotonic() + 0.5
+        while time.monotonic() < resend:
+            m = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.1)
+            if m is not None and m.command == cmd and m.get_srcSystem() == sysid:
+                return m.result
+    raise AssertionError(f"no ACK of command {cmd}")
 
 
 def test_speed_10_time_and_offboard_flight_without_failsafe():
