@@ -97,6 +97,7 @@ struct FleetRun {
     mem_kib_per_vehicle: f64,
     datagrams_per_s: f64,
     frames_per_datagram: f64,
+    busy: f64,
 }
 
 async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
@@ -144,6 +145,7 @@ async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
         mem_kib_per_vehicle: rss / n as f64 / 1024.0,
         datagrams_per_s: report.tx_datagrams as f64 / report.wall_time_s,
         frames_per_datagram: report.tx_frames as f64 / report.tx_datagrams.max(1) as f64,
+        busy: report.busy_s / report.wall_time_s,
     })
 }
 
@@ -175,9 +177,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
         args.seconds
     );
     println!(
-        "| vehicles | bind ms | real-time factor | CPU µs per vehicle per sim s | RSS KiB per vehicle | datagrams/s | frames per datagram |"
+        "| vehicles | bind ms | real-time factor | tick busy | CPU µs per vehicle per sim s | RSS KiB per vehicle | datagrams/s | frames per datagram |"
     );
-    println!("| ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    println!("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -187,10 +189,11 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
     for &n in &args.sizes {
         let r = rt.block_on(fleet_run(n.max(2), args))?;
         println!(
-            "| {} | {:.0} | {:.3} | {:.0} | {:.1} | {:.0} | {:.2} |",
+            "| {} | {:.0} | {:.3} | {:.0} % | {:.0} | {:.1} | {:.0} | {:.2} |",
             r.n,
             r.bind_ms,
             r.rtf,
+            r.busy * 100.0,
             r.cpu_us_per_vehicle_s,
             r.mem_kib_per_vehicle,
             r.datagrams_per_s,

@@ -6,12 +6,57 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 
 use crate::link::LinkError;
 use crate::link::codec::{Frame, decode, encode_append, encode_raw_command_ack};
 use crate::link::dialect::MavMessage;
+
+/// The socket as the runtime sees it. On Unix the reactor watches it for
+/// reading only: sends are plain non-blocking `sendto` calls, so the write
+/// space freed after every datagram does not wake the reactor (with a
+/// read+write registration that wake-up cost more than the send itself
+/// in fleets of thousands).
+#[cfg(unix)]
+type Shared = tokio::io::unix::AsyncFd<std::net::UdpSocket>;
+#[cfg(not(unix))]
+type Shared = tokio::net::UdpSocket;
+
+#[cfg(unix)]
+fn share(s: std::net::UdpSocket) -> std::io::Result<Shared> {
+    // SAFETY: the `UdpSocket` owns its descriptor, keeps it open until it
+    // is dropped (which the `AsyncFd` does first) and always returns the
+    // same one from `as_raw_fd`.
+    unsafe { tokio::io::unix::AsyncFd::register_with_interest(s, tokio::io::Interest::READABLE) }
+        .map_err(std::io::Error::from)
+}
+#[cfg(not(unix))]
+fn share(s: std::net::UdpSocket) -> std::io::Result<Shared> {
+    tokio::net::UdpSocket::from_std(s)
+}
+
+#[cfg(unix)]
+fn try_send_to(s: &Shared, buf: &[u8], to: SocketAddr) -> std::io::Result<usize> {
+    s.get_ref().send_to(buf, to)
+}
+#[cfg(not(unix))]
+fn try_send_to(s: &Shared, buf: &[u8], to: SocketAddr) -> std::io::Result<usize> {
+    s.try_send_to(buf, to)
+}
+
+#[cfg(unix)]
+async fn recv_from(s: &Shared, buf: &mut [u8]) -> std::io::Result<(usize, SocketAddr)> {
+    loop {
+        let mut ready = s.readable().await?;
+        if let Ok(r) = ready.try_io(|inner| inner.get_ref().recv_from(buf)) {
+            return r;
+        }
+    }
+}
+#[cfg(not(unix))]
+async fn recv_from(s: &Shared, buf: &mut [u8]) -> std::io::Result<(usize, SocketAddr)> {
+    s.recv_from(buf).await
+}
 
 /// Frames are packed into datagrams of at most this many bytes (below the
 /// 1500-byte Ethernet MTU with room for IP and UDP headers).
@@ -55,7 +100,7 @@ pub struct Inbound {
 /// One bound UDP link of a vehicle.
 #[derive(Debug)]
 pub struct UdpLink {
-    socket: Arc<UdpSocket>,
+    socket: Arc<Shared>,
     /// The fixed remote.
     pub remote: SocketAddr,
     /// The local address.
@@ -91,7 +136,7 @@ impl UdpLink {
         };
         let std_socket = std::net::UdpSocket::bind(local).map_err(err)?;
         std_socket.set_nonblocking(true).map_err(err)?;
-        let socket = UdpSocket::from_std(std_socket).map_err(err)?;
+        let socket = share(std_socket).map_err(err)?;
         Ok(Self {
             socket: Arc::new(socket),
             remote,
@@ -151,7 +196,7 @@ impl UdpLink {
             return;
         }
         for to in std::iter::once(self.remote).chain(self.peers.iter().map(|(a, _)| *a)) {
-            let counter = match self.socket.try_send_to(&self.pending, to) {
+            let counter = match try_send_to(&self.socket, &self.pending, to) {
                 Ok(_) => &self.counters.tx_datagrams,
                 Err(_) => &self.counters.tx_errors,
             };
@@ -188,7 +233,7 @@ impl UdpLink {
         tokio::spawn(async move {
             let mut buf = vec![0u8; 65_536];
             loop {
-                let (n, from) = match socket.recv_from(&mut buf).await {
+                let (n, from) = match recv_from(&socket, &mut buf).await {
                     Ok(r) => r,
                     // ICMP port-unreachable from an earlier send and similar
                     // transient errors: keep listening.

@@ -68,6 +68,9 @@ pub struct RunReport {
     pub tx_datagrams: u64,
     /// Frames sent (several share a datagram).
     pub tx_frames: u64,
+    /// Wall time spent running ticks (physics, inbound, telemetry), s: the
+    /// runner is saturated when this approaches the wall time not paused.
+    pub busy_s: Real,
 }
 
 impl RunReport {
@@ -743,6 +746,7 @@ impl Runner {
         let mut last_expire = start;
         let mut last_heartbeat = start;
         let mut paused_s = 0.0;
+        let mut busy_s = 0.0;
         let mut paused_since: Option<Instant> = None;
         let reached = |w: &World| opts.duration_s.is_some_and(|d| w.time_s() + 0.5 * dt >= d);
         'run: loop {
@@ -808,7 +812,9 @@ impl Runner {
             // the clock is re-based (the run slows down instead of skipping).
             let max_lag_s = 0.1 * pacer.speed().max(1.0);
             while self.world.time_s() + 0.5 * dt <= target {
+                let t = Instant::now();
                 self.tick(&mut out);
+                busy_s += t.elapsed().as_secs_f64();
                 if reached(&self.world) {
                     break 'run;
                 }
@@ -834,7 +840,9 @@ impl Runner {
         for r in steps.drain(..) {
             Self::reply(r, Err(ControlError::Stopped));
         }
-        self.finish(start, paused_s)
+        let mut report = self.finish(start, paused_s);
+        report.busy_s = busy_s;
+        report
     }
 
     fn finish(mut self, start: Instant, paused_s: Real) -> RunReport {
