@@ -21,7 +21,7 @@ pub struct BenchArgs {
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "500,1000,1500,2000,2500,3000"
+        default_value = "500,1000,2000,2500,3000,3500,4000"
     )]
     sizes: Vec<usize>,
     /// Vehicles per step measurement.
@@ -95,6 +95,7 @@ struct FleetRun {
     rtf: f64,
     cpu_us_per_vehicle_s: f64,
     mem_kib_per_vehicle: f64,
+    rss_mib: f64,
     datagrams_per_s: f64,
     frames_per_datagram: f64,
     busy: f64,
@@ -135,7 +136,8 @@ async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
     let report = runner.run(opts, std::future::pending()).await;
     drop((gcs_sink, api_sink));
     let cpu = cpu_s() - cpu0;
-    let rss = rss_bytes() - rss0;
+    let rss_end = rss_bytes();
+    let rss = rss_end - rss0;
     tokio::time::sleep(Duration::from_millis(300)).await;
     Ok(FleetRun {
         n,
@@ -143,6 +145,7 @@ async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
         rtf: report.real_time_factor(),
         cpu_us_per_vehicle_s: cpu / report.sim_time_s / n as f64 * 1e6,
         mem_kib_per_vehicle: rss / n as f64 / 1024.0,
+        rss_mib: rss_end / 1024.0 / 1024.0,
         datagrams_per_s: report.tx_datagrams as f64 / report.wall_time_s,
         frames_per_datagram: report.tx_frames as f64 / report.tx_datagrams.max(1) as f64,
         busy: report.busy_s / report.wall_time_s,
@@ -177,9 +180,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
         args.seconds
     );
     println!(
-        "| vehicles | bind ms | real-time factor | tick busy | CPU µs per vehicle per sim s | RSS KiB per vehicle | datagrams/s | frames per datagram |"
+        "| vehicles | bind ms | real-time factor | tick busy | CPU µs per vehicle per sim s | RSS growth KiB per vehicle | process RSS MiB | datagrams/s | frames per datagram |"
     );
-    println!("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    println!("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -189,13 +192,14 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
     for &n in &args.sizes {
         let r = rt.block_on(fleet_run(n.max(2), args))?;
         println!(
-            "| {} | {:.0} | {:.3} | {:.0} % | {:.0} | {:.1} | {:.0} | {:.2} |",
+            "| {} | {:.0} | {:.3} | {:.0} % | {:.0} | {:.1} | {:.0} | {:.0} | {:.2} |",
             r.n,
             r.bind_ms,
             r.rtf,
             r.busy * 100.0,
             r.cpu_us_per_vehicle_s,
             r.mem_kib_per_vehicle,
+            r.rss_mib,
             r.datagrams_per_s,
             r.frames_per_datagram
         );
