@@ -36,6 +36,10 @@ use crate::params::{self, VehicleParams};
 use crate::vehicle::{Agent, AgentConfig};
 use crate::world::World;
 
+/// Unix time of simulated t = 0 unless `[sim] epoch_unix_s` says otherwise:
+/// 2026-01-01T00:00:00Z. SYSTEM_TIME carries this epoch plus simulated time.
+pub const DEFAULT_EPOCH_UNIX_S: u64 = 1_767_225_600;
+
 /// The built-in default home: PX4 SITL's Zurich Irchel park.
 pub const DEFAULT_HOME: GeoPoint = GeoPoint {
     lat_deg: 47.397742,
@@ -61,6 +65,7 @@ struct ScenarioFile {
 struct SimSection {
     physics_rate_hz: Real,
     duration_s: Option<Real>,
+    epoch_unix_s: u64,
 }
 
 impl Default for SimSection {
@@ -68,6 +73,7 @@ impl Default for SimSection {
         Self {
             physics_rate_hz: 250.0,
             duration_s: None,
+            epoch_unix_s: DEFAULT_EPOCH_UNIX_S,
         }
     }
 }
@@ -211,6 +217,8 @@ pub struct Scenario {
     pub physics_rate_hz: Real,
     /// Stop after this much simulated time, s.
     pub duration_s: Option<Real>,
+    /// Unix time of simulated t = 0, s (SYSTEM_TIME).
+    pub epoch_unix_s: u64,
     /// The fleet, in system-ID order.
     pub vehicles: Vec<VehicleSpec>,
     /// The link addresses and the port map.
@@ -482,6 +490,7 @@ impl Scenario {
             home,
             physics_rate_hz: raw.sim.physics_rate_hz,
             duration_s: raw.sim.duration_s,
+            epoch_unix_s: raw.sim.epoch_unix_s,
             vehicles,
             link: LinkSettings {
                 bind: link.bind,

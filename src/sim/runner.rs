@@ -145,6 +145,13 @@ fn bind_links(
     Ok(([gcs, api], tasks))
 }
 
+/// A vehicle's endpoint with the scenario's SYSTEM_TIME epoch.
+fn endpoint(agent: &Agent, sysid: u8, flavor: Flavor, world: &World, s: &Scenario) -> Endpoint {
+    let mut e = Endpoint::new(agent, sysid, flavor, *world.frame());
+    e.epoch_unix_us = s.epoch_unix_s.saturating_mul(1_000_000);
+    e
+}
+
 fn lower(debug: impl std::fmt::Debug) -> String {
     format!("{debug:?}").to_lowercase()
 }
@@ -171,7 +178,7 @@ impl Runner {
             slots.push(Slot {
                 id,
                 network: v.network,
-                endpoint: Endpoint::new(&world.agents[i], v.sysid, v.flavor, *world.frame()),
+                endpoint: endpoint(&world.agents[i], v.sysid, v.flavor, &world, scenario),
                 links,
                 tasks,
                 base_setpoint_timeout_s: v.agent.setpoint_timeout_s,
@@ -514,7 +521,7 @@ impl Runner {
         let base_timeout = config.setpoint_timeout_s;
         let mut agent = Agent::new(&params, config);
         agent.config_mut().setpoint_timeout_s = base_timeout * self.speed;
-        let endpoint = Endpoint::new(&agent, sysid, req.flavor, *self.world.frame());
+        let endpoint = endpoint(&agent, sysid, req.flavor, &self.world, &self.scenario);
         self.world.add_agent(agent);
         self.slots.push(Slot {
             id,
@@ -584,7 +591,7 @@ impl Runner {
         let mut failed = None;
         for (i, v) in self.scenario.vehicles.iter().enumerate() {
             let id = i as u32;
-            let endpoint = Endpoint::new(&world.agents[i], v.sysid, v.flavor, *world.frame());
+            let endpoint = endpoint(&world.agents[i], v.sysid, v.flavor, &world, &self.scenario);
             let (links, tasks) = match kept.remove(&id) {
                 Some(s) => (s.links, s.tasks),
                 None => {
