@@ -109,6 +109,14 @@ async fn pause_step_spawn_remove_reset_through_the_control_handle() {
         .await
         .unwrap();
     assert_eq!(moved.position_ned_m, [10.0, 0.0, 0.0]);
+    let below = TeleportRequest {
+        position_ned_m: [0.0, 0.0, 3.0],
+        yaw_deg: None,
+    };
+    assert!(matches!(
+        c.call(|r| Control::Teleport(v3, below, r)).await,
+        Err(ControlError::BadRequest(_))
+    ));
     assert_eq!(c.call(Control::Vehicles).await.unwrap().len(), 3);
     c.call(|r| {
         Control::Remove(

@@ -123,6 +123,9 @@ const INBOUND_QUEUE: usize = 16_384;
 /// Ticks of a step run between two looks at the sockets and commands.
 const STEP_CHUNK: u64 = 50;
 
+/// The longest step one request may ask for, in ticks (11 h at 250 Hz).
+const MAX_STEP_TICKS: Real = 1e7;
+
 /// How often a paused runner wakes to answer MAVLink.
 const PAUSED_POLL: Duration = Duration::from_millis(10);
 
@@ -143,6 +146,22 @@ fn bind_links(
         api.spawn_receiver(id, 1, tx.clone()),
     ];
     Ok(([gcs, api], tasks))
+}
+
+/// A spawn or teleport pose must be finite and not below the (flat) ground.
+fn check_pose(p: &[Real; 3], yaw: Real) -> Result<(), ControlError> {
+    if !p.iter().chain(std::iter::once(&yaw)).all(|x| x.is_finite()) {
+        return Err(ControlError::BadRequest(
+            "position_ned_m and yaw_deg must be finite numbers".into(),
+        ));
+    }
+    if p[2] > 0.0 {
+        return Err(ControlError::BadRequest(format!(
+            "position_ned_m: down = {} m is below the ground (z = 0 at home; negative is up)",
+            p[2]
+        )));
+    }
+    Ok(())
 }
 
 /// A vehicle's endpoint with the scenario's SYSTEM_TIME epoch.
@@ -471,15 +490,7 @@ impl Runner {
             .map_err(|e| ControlError::BadRequest(e.to_string()))?;
         let pos = req.position_ned_m.unwrap_or([0.0; 3]);
         let yaw = req.yaw_deg.unwrap_or(0.0);
-        if !pos
-            .iter()
-            .chain(std::iter::once(&yaw))
-            .all(|x| x.is_finite())
-        {
-            return Err(ControlError::BadRequest(
-                "position_ned_m and yaw_deg must be finite numbers".into(),
-            ));
-        }
+        check_pose(&pos, yaw)?;
         let (network, sysid) = self.free_sysid()?;
         let id = self.next_id;
         let i = id as usize;
@@ -561,11 +572,7 @@ impl Runner {
             Some(y) => y.to_radians(),
             None => agent.attitude().euler_angles().2,
         };
-        if !p.iter().chain(std::iter::once(&yaw)).all(|x| x.is_finite()) {
-            return Err(ControlError::BadRequest(
-                "position_ned_m and yaw_deg must be finite numbers".into(),
-            ));
-        }
+        check_pose(&p, yaw)?;
         agent.teleport(Vector3::new(p[0], p[1], p[2]), yaw);
         Ok(self.state(i))
     }
@@ -708,11 +715,12 @@ impl Runner {
                             "step needs a paused clock: POST /pause first".into(),
                         )),
                     );
-                } else if !(seconds.is_finite() && (1.0..=1e9).contains(&ticks)) {
+                } else if !(seconds.is_finite() && (1.0..=MAX_STEP_TICKS).contains(&ticks)) {
                     Self::reply(
                         r,
                         Err(ControlError::BadRequest(format!(
-                            "seconds: expected at least one physics step ({dt} s), got {seconds}"
+                            "seconds: expected from one physics step ({dt} s) to {} s, got {seconds}",
+                            MAX_STEP_TICKS * dt
                         ))),
                     );
                 } else {
