@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 
 use crate::link::LinkError;
-use crate::link::codec::{Frame, decode, encode_append, encode_raw_command_ack};
+use crate::link::codec::{Decoded, Frame, decode, encode_append, encode_raw_command_ack};
 use crate::link::dialect::MavMessage;
 
 /// The socket as the runtime sees it. On Unix the reactor watches it for
@@ -44,18 +44,44 @@ fn try_send_to(s: &Shared, buf: &[u8], to: SocketAddr) -> std::io::Result<usize>
     s.try_send_to(buf, to)
 }
 
+/// The largest UDP payload.
+const RX_BUF: usize = 65_536;
+
 #[cfg(unix)]
-async fn recv_from(s: &Shared, buf: &mut [u8]) -> std::io::Result<(usize, SocketAddr)> {
+thread_local! {
+    /// One receive buffer per runtime thread: on Unix a datagram is read
+    /// and decoded synchronously once the socket is readable, so thousands
+    /// of links need no 64 KiB buffer each.
+    static RX: std::cell::RefCell<Vec<u8>> = std::cell::RefCell::new(vec![0u8; RX_BUF]);
+}
+
+/// Waits for one datagram and decodes it: its size, sender and frames.
+#[cfg(unix)]
+async fn recv_decoded(
+    s: &Shared,
+    _buf: &mut Vec<u8>,
+) -> std::io::Result<(usize, SocketAddr, Decoded)> {
     loop {
         let mut ready = s.readable().await?;
-        if let Ok(r) = ready.try_io(|inner| inner.get_ref().recv_from(buf)) {
+        let r = ready.try_io(|inner| {
+            RX.with_borrow_mut(|buf| {
+                let (n, from) = inner.get_ref().recv_from(buf)?;
+                Ok((n, from, decode(&buf[..n])))
+            })
+        });
+        if let Ok(r) = r {
             return r;
         }
     }
 }
 #[cfg(not(unix))]
-async fn recv_from(s: &Shared, buf: &mut [u8]) -> std::io::Result<(usize, SocketAddr)> {
-    s.recv_from(buf).await
+async fn recv_decoded(
+    s: &Shared,
+    buf: &mut Vec<u8>,
+) -> std::io::Result<(usize, SocketAddr, Decoded)> {
+    buf.resize(RX_BUF, 0);
+    let (n, from) = s.recv_from(buf).await?;
+    Ok((n, from, decode(&buf[..n])))
 }
 
 /// Frames are packed into datagrams of at most this many bytes (below the
@@ -231,9 +257,9 @@ impl UdpLink {
         let socket = Arc::clone(&self.socket);
         let counters = Arc::clone(&self.counters);
         tokio::spawn(async move {
-            let mut buf = vec![0u8; 65_536];
+            let mut buf = Vec::new();
             loop {
-                let (n, from) = match recv_from(&socket, &mut buf).await {
+                let (_, from, decoded) = match recv_decoded(&socket, &mut buf).await {
                     Ok(r) => r,
                     // ICMP port-unreachable from an earlier send and similar
                     // transient errors: keep listening.
@@ -243,7 +269,6 @@ impl UdpLink {
                     }
                 };
                 counters.rx_datagrams.fetch_add(1, Ordering::Relaxed);
-                let decoded = decode(&buf[..n]);
                 let bad = u64::from(decoded.bad_frames)
                     + u64::from(decoded.frames.is_empty() && decoded.bad_frames == 0);
                 counters.rx_malformed.fetch_add(bad, Ordering::Relaxed);
