@@ -58,13 +58,6 @@ impl World {
         self.seed
     }
 
-    /// Adds an agent; returns its index.
-    pub fn add_agent(&mut self, agent: Agent) -> usize {
-        self.agents.push(agent);
-        self.gusts.push(Gusts::new(self.seed, self.gusts.len()));
-        self.agents.len() - 1
-    }
-
     /// Enables or disables parallel stepping of large fleets.
     pub fn set_parallel(&mut self, parallel: bool) {
         self.parallel = parallel;
@@ -90,9 +83,29 @@ impl World {
         &self.frame
     }
 
-    /// Advances every agent by one physics tick.
-    pub fn step(&mut self) {
-        let (dt, tick) = (self.dt_s, self.tick);
+    /// Adds an agent at the end of the fleet, starting at the world's
+    /// current time; returns its index.
+    pub fn add_agent(&mut self, mut agent: Agent) -> usize {
+        agent.core.time_s = self.time_s();
+        self.agents.push(agent);
+        self.gusts.push(Gusts::new(self.seed, self.gusts.len()));
+        self.agents.len() - 1
+    }
+
+    /// Removes and returns the agent at `index` (later agents move down by
+    /// one), or `None` when there is no such agent.
+    pub fn remove_agent(&mut self, index: usize) -> Option<Agent> {
+        (index < self.agents.len()).then(|| {
+            self.gusts.remove(index);
+            self.agents.remove(index)
+        })
+    }
+
+    /// What every tick does before the agents move: the wind of each
+    /// agent from its own random stream, and each mobile base's state copied
+    /// into the agents based on it (so serial and parallel stepping agree).
+    fn pre_step(&mut self) {
+        let dt = self.dt_s;
         let steady = self.wind.gust_std_mps <= 0.0;
         if !(steady && self.wind.wind_ned_mps == [0.0; 3]) {
             for (a, g) in self.agents.iter_mut().zip(self.gusts.iter_mut()) {
@@ -109,10 +122,47 @@ impl World {
                 self.agents[i].set_base_view(view);
             }
         }
+    }
+
+    /// Advances every agent by one physics tick.
+    pub fn step(&mut self) {
+        self.pre_step();
+        let (dt, tick) = (self.dt_s, self.tick);
         if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
             self.agents.par_iter_mut().for_each(|a| a.step(dt, tick));
         } else {
             self.agents.iter_mut().for_each(|a| a.step(dt, tick));
+        }
+        self.tick += 1;
+    }
+
+    /// Advances every agent by one physics tick, then calls `after` with it
+    /// and its partner in `others` (same index), in the same pass: the
+    /// runner encodes each vehicle's telemetry while its state is still in
+    /// cache, and large fleets run both on the rayon pool. Agents do not
+    /// share state within a tick, so the result equals [`World::step`].
+    ///
+    /// # Panics
+    /// When `others` is not as long as the fleet.
+    pub fn step_then<T: Send>(
+        &mut self,
+        others: &mut [T],
+        after: impl Fn(&mut Agent, &mut T) + Sync + Send,
+    ) {
+        assert_eq!(others.len(), self.agents.len(), "one partner per agent");
+        self.pre_step();
+        let (dt, tick) = (self.dt_s, self.tick);
+        let each = |(a, o): (&mut Agent, &mut T)| {
+            a.step(dt, tick);
+            after(a, o);
+        };
+        if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
+            self.agents
+                .par_iter_mut()
+                .zip(others.par_iter_mut())
+                .for_each(each);
+        } else {
+            self.agents.iter_mut().zip(others.iter_mut()).for_each(each);
         }
         self.tick += 1;
     }

@@ -6,12 +6,87 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 
 use crate::link::LinkError;
-use crate::link::codec::{Frame, decode, encode, encode_raw_command_ack};
+use crate::link::codec::{Decoded, Frame, decode, encode_append, encode_raw_command_ack};
 use crate::link::dialect::MavMessage;
+
+/// The socket as the runtime sees it. On Unix the reactor watches it for
+/// reading only: sends are plain non-blocking `sendto` calls, so the write
+/// space freed after every datagram does not wake the reactor (with a
+/// read+write registration that wake-up cost more than the send itself
+/// in fleets of thousands).
+#[cfg(unix)]
+type Shared = tokio::io::unix::AsyncFd<std::net::UdpSocket>;
+#[cfg(not(unix))]
+type Shared = tokio::net::UdpSocket;
+
+#[cfg(unix)]
+fn share(s: std::net::UdpSocket) -> std::io::Result<Shared> {
+    // SAFETY: the `UdpSocket` owns its descriptor, keeps it open until it
+    // is dropped (which the `AsyncFd` does first) and always returns the
+    // same one from `as_raw_fd`.
+    unsafe { tokio::io::unix::AsyncFd::register_with_interest(s, tokio::io::Interest::READABLE) }
+        .map_err(std::io::Error::from)
+}
+#[cfg(not(unix))]
+fn share(s: std::net::UdpSocket) -> std::io::Result<Shared> {
+    tokio::net::UdpSocket::from_std(s)
+}
+
+#[cfg(unix)]
+fn try_send_to(s: &Shared, buf: &[u8], to: SocketAddr) -> std::io::Result<usize> {
+    s.get_ref().send_to(buf, to)
+}
+#[cfg(not(unix))]
+fn try_send_to(s: &Shared, buf: &[u8], to: SocketAddr) -> std::io::Result<usize> {
+    s.try_send_to(buf, to)
+}
+
+/// The largest UDP payload.
+const RX_BUF: usize = 65_536;
+
+#[cfg(unix)]
+thread_local! {
+    /// One receive buffer per runtime thread: on Unix a datagram is read
+    /// and decoded synchronously once the socket is readable, so thousands
+    /// of links need no 64 KiB buffer each.
+    static RX: std::cell::RefCell<Vec<u8>> = std::cell::RefCell::new(vec![0u8; RX_BUF]);
+}
+
+/// Waits for one datagram and decodes it: its size, sender and frames.
+#[cfg(unix)]
+async fn recv_decoded(
+    s: &Shared,
+    _buf: &mut Vec<u8>,
+) -> std::io::Result<(usize, SocketAddr, Decoded)> {
+    loop {
+        let mut ready = s.readable().await?;
+        let r = ready.try_io(|inner| {
+            RX.with_borrow_mut(|buf| {
+                let (n, from) = inner.get_ref().recv_from(buf)?;
+                Ok((n, from, decode(&buf[..n])))
+            })
+        });
+        if let Ok(r) = r {
+            return r;
+        }
+    }
+}
+#[cfg(not(unix))]
+async fn recv_decoded(
+    s: &Shared,
+    buf: &mut Vec<u8>,
+) -> std::io::Result<(usize, SocketAddr, Decoded)> {
+    buf.resize(RX_BUF, 0);
+    let (n, from) = s.recv_from(buf).await?;
+    Ok((n, from, decode(&buf[..n])))
+}
+
+/// Frames are packed into datagrams of at most this many bytes (below the
+/// 1500-byte Ethernet MTU with room for IP and UDP headers).
+pub const MAX_DATAGRAM: usize = 1400;
 
 /// Peers silent for this long are dropped (MAVSDK drops remotes after 10 s).
 pub const PEER_TIMEOUT: Duration = Duration::from_secs(10);
@@ -25,8 +100,10 @@ pub struct LinkCounters {
     pub rx_messages: AtomicU64,
     /// Datagrams that held no valid frame, plus frames that did not decode.
     pub rx_malformed: AtomicU64,
-    /// Datagrams sent.
+    /// Datagrams sent (each may hold several frames).
     pub tx_datagrams: AtomicU64,
+    /// Frames queued for sending.
+    pub tx_frames: AtomicU64,
     /// Send errors (nobody listening, buffer full…).
     pub tx_errors: AtomicU64,
 }
@@ -34,8 +111,8 @@ pub struct LinkCounters {
 /// A decoded inbound message and where it came from.
 #[derive(Debug)]
 pub struct Inbound {
-    /// Index of the vehicle in the fleet.
-    pub vehicle: usize,
+    /// The vehicle's stable ID (its index at creation).
+    pub vehicle: u32,
     /// Which of its links (0 GCS, 1 API).
     pub link: usize,
     /// The sender.
@@ -49,14 +126,17 @@ pub struct Inbound {
 /// One bound UDP link of a vehicle.
 #[derive(Debug)]
 pub struct UdpLink {
-    socket: Arc<UdpSocket>,
+    socket: Arc<Shared>,
     /// The fixed remote.
     pub remote: SocketAddr,
     /// The local address.
     pub local: SocketAddr,
     peers: Vec<(SocketAddr, Instant)>,
     sequence: u8,
-    buf: Vec<u8>,
+    /// Frames waiting to go out in one datagram (reused).
+    pending: Vec<u8>,
+    /// One frame being encoded (reused).
+    frame: Vec<u8>,
     /// Counters.
     pub counters: Arc<LinkCounters>,
 }
@@ -82,14 +162,15 @@ impl UdpLink {
         };
         let std_socket = std::net::UdpSocket::bind(local).map_err(err)?;
         std_socket.set_nonblocking(true).map_err(err)?;
-        let socket = UdpSocket::from_std(std_socket).map_err(err)?;
+        let socket = share(std_socket).map_err(err)?;
         Ok(Self {
             socket: Arc::new(socket),
             remote,
             local,
             peers: Vec::new(),
             sequence: 0,
-            buf: Vec::with_capacity(300),
+            pending: Vec::with_capacity(MAX_DATAGRAM + 300),
+            frame: Vec::with_capacity(300),
             counters: Arc::new(LinkCounters::default()),
         })
     }
@@ -120,28 +201,44 @@ impl UdpLink {
         self.peers.iter().map(|(a, _)| *a)
     }
 
-    /// Encodes and sends `msg` to the remote and every peer, without
-    /// blocking. Errors are counted, never fatal.
+    /// Encodes `msg` and queues it for the remote and every peer, without
+    /// blocking. Queued frames go out in datagrams of at most
+    /// [`MAX_DATAGRAM`] bytes, on [`UdpLink::flush`] or when the next frame
+    /// would not fit. Errors are counted, never fatal.
     pub fn send(&mut self, sysid: u8, compid: u8, msg: &MavMessage) {
-        encode(&mut self.buf, sysid, compid, self.sequence, msg);
+        self.frame.clear();
+        encode_append(&mut self.frame, sysid, compid, self.sequence, msg);
         self.sequence = self.sequence.wrapping_add(1);
-        self.send_buf();
+        self.queue_frame();
     }
 
-    fn send_buf(&self) {
+    fn queue_frame(&mut self) {
+        self.counters.tx_frames.fetch_add(1, Ordering::Relaxed);
+        if !self.pending.is_empty() && self.pending.len() + self.frame.len() > MAX_DATAGRAM {
+            self.flush();
+        }
+        self.pending.extend_from_slice(&self.frame);
+    }
+
+    /// Sends the queued frames as one datagram to the remote and every peer.
+    pub fn flush(&mut self) {
+        if self.pending.is_empty() {
+            return;
+        }
         for to in std::iter::once(self.remote).chain(self.peers.iter().map(|(a, _)| *a)) {
-            let counter = match self.socket.try_send_to(&self.buf, to) {
+            let counter = match try_send_to(&self.socket, &self.pending, to) {
                 Ok(_) => &self.counters.tx_datagrams,
                 Err(_) => &self.counters.tx_errors,
             };
             counter.fetch_add(1, Ordering::Relaxed);
         }
+        self.pending.clear();
     }
 
-    /// Sends a COMMAND_ACK for a command ID the dialect does not know.
+    /// Queues a COMMAND_ACK for a command ID the dialect does not know.
     pub fn send_raw_ack(&mut self, sysid: u8, compid: u8, command: u16, result: u8, to: (u8, u8)) {
         encode_raw_command_ack(
-            &mut self.buf,
+            &mut self.frame,
             sysid,
             compid,
             self.sequence,
@@ -150,23 +247,23 @@ impl UdpLink {
             to,
         );
         self.sequence = self.sequence.wrapping_add(1);
-        self.send_buf();
+        self.queue_frame();
     }
 
     /// Starts the receive task of this link: every datagram is decoded and
     /// its messages sent to `tx`. Malformed input is counted and dropped.
     pub fn spawn_receiver(
         &self,
-        vehicle: usize,
+        vehicle: u32,
         link: usize,
         tx: mpsc::Sender<Inbound>,
     ) -> tokio::task::JoinHandle<()> {
         let socket = Arc::clone(&self.socket);
         let counters = Arc::clone(&self.counters);
         tokio::spawn(async move {
-            let mut buf = vec![0u8; 65_536];
+            let mut buf = Vec::new();
             loop {
-                let (n, from) = match socket.recv_from(&mut buf).await {
+                let (_, from, decoded) = match recv_decoded(&socket, &mut buf).await {
                     Ok(r) => r,
                     // ICMP port-unreachable from an earlier send and similar
                     // transient errors: keep listening.
@@ -176,7 +273,6 @@ impl UdpLink {
                     }
                 };
                 counters.rx_datagrams.fetch_add(1, Ordering::Relaxed);
-                let decoded = decode(&buf[..n]);
                 let bad = u64::from(decoded.bad_frames)
                     + u64::from(decoded.frames.is_empty() && decoded.bad_frames == 0);
                 counters.rx_malformed.fetch_add(bad, Ordering::Relaxed);
