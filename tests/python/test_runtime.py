@@ -16,7 +16,7 @@ import pytest
 
 from pymavlink import mavutil
 
-from conftest import start_fleet
+from conftest import ROOT, start_fleet
 
 MAV = mavutil.mavlink
 
@@ -138,6 +138,42 @@ def test_speed_10_time_and_offboard_flight_without_failsafe():
             "landing",
         )
         assert not any("ailsafe" in t for t in texts), texts
+        conn.close()
+        assert fleet.stop() == 0
+
+
+def test_speed_10_mission_completes_without_failsafe():
+    """The shipped quad mission (missions/quad_mission.toml) at --speed 10:
+    every item reached, mission_state COMPLETE, no failsafe."""
+    scenario = (ROOT / "missions" / "quad_mission.toml").read_text().replace(
+        'mission = "quad_square.plan"', 'mission = "missions/quad_square.plan"'
+    )
+    with start_fleet(["--speed", "10"], scenario=scenario, port_base=28500) as fleet:
+        v = fleet.vehicles[0]
+        conn = connect(v.gcs_remote)
+        wait(conn, lambda m: m.get_srcSystem() == v.sysid, 10, "heartbeat", "HEARTBEAT")
+        texts, reached = [], set()
+
+        def note(m):
+            if m.get_type() == "STATUSTEXT":
+                texts.append(m.text)
+            if m.get_type() == "MISSION_ITEM_REACHED":
+                reached.add(m.seq)
+            return True
+
+        total = wait(conn, lambda m: m.total > 0, 10, "MISSION_CURRENT", "MISSION_CURRENT").total
+        assert command(conn, v.sysid, MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1) == MAV.MAV_RESULT_ACCEPTED
+        # PX4 mission start: DO_SET_MODE main 4 (AUTO), sub 4 (MISSION).
+        assert command(conn, v.sysid, MAV.MAV_CMD_DO_SET_MODE, 1, 4, 4) == MAV.MAV_RESULT_ACCEPTED
+        done = wait(
+            conn,
+            lambda m: note(m) and m.get_type() == "MISSION_CURRENT" and m.mission_state == MAV.MISSION_STATE_COMPLETE,
+            120,
+            "mission COMPLETE",
+        )
+        assert done.total == total
+        assert not any("ailsafe" in t for t in texts), texts
+        assert reached == set(range(total)), f"items reached: {sorted(reached)} of {total}"
         conn.close()
         assert fleet.stop() == 0
 
