@@ -206,7 +206,7 @@ impl FixedWingBody {
         let home = nav.home_ned_m;
         let cruise = self.cruise_airspeed(core);
         Some(match core.mode {
-            FlightMode::Takeoff => {
+            _ if Self::taking_off(core) => {
                 let agl = home.z - pos.z;
                 match self.phase {
                     FwPhase::TakeoffRoll => return None,
@@ -410,7 +410,7 @@ impl FixedWingBody {
             self.ctrl.reset();
             return self.idle();
         }
-        if core.mode == FlightMode::Takeoff {
+        if Self::taking_off(core) {
             self.sequence_takeoff(core);
             if self.phase == FwPhase::TakeoffRoll {
                 self.ctrl.reset();
@@ -436,6 +436,13 @@ impl FixedWingBody {
                 }
             }
         }
+    }
+
+    /// In Takeoff mode, or flying a mission's NAV_TAKEOFF item (which
+    /// starts from the runway like the Takeoff mode).
+    fn taking_off(core: &Core) -> bool {
+        core.mode == FlightMode::Takeoff
+            || (core.mode == FlightMode::Mission && core.nav.mission_takeoff)
     }
 
     fn sequence_takeoff(&mut self, core: &mut Core) {
