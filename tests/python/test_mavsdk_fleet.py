@@ -39,11 +39,13 @@ M_PER_DEG_LAT = 111_320.0
 M_PER_DEG_LON = M_PER_DEG_LAT * math.cos(math.radians(HOME_LAT))
 
 # MAV_TYPE names printed by the binary → MAVSDK vehicle_type. MAVSDK 4.1.0's
-# Vehicle enum has no boat: SURFACE_BOAT (11) is not one of its cases.
+# Vehicle enum has no boat: SURFACE_BOAT (11) shows as GENERIC (observed);
+# test 4 checks the HEARTBEAT type itself.
 EXPECTED_VEHICLE = {
     "quadrotor": Vehicle.MULTICOPTER,
     "fixed_wing": Vehicle.FIXED_WING,
     "ground_rover": Vehicle.ROVER,
+    "surface_boat": Vehicle.GENERIC,
 }
 
 
@@ -108,11 +110,7 @@ async def check_vehicle(v, system) -> list[str]:
     check(await system.has_autopilot(), "has_autopilot() is False")
     check(await system.autopilot_type() == Autopilot.PX4, f"autopilot_type {await system.autopilot_type()!r}, expected PX4")
     vt = await system.vehicle_type()
-    if v.type in EXPECTED_VEHICLE:
-        check(vt == EXPECTED_VEHICLE[v.type], f"vehicle_type {vt!r}, expected {EXPECTED_VEHICLE[v.type]!r}")
-    else:
-        # The boat: MAVSDK has no boat type; it must at least not be an aircraft.
-        check(vt not in (Vehicle.MULTICOPTER, Vehicle.FIXED_WING), f"vehicle_type {vt!r} for a boat")
+    check(vt == EXPECTED_VEHICLE.get(v.type), f"vehicle_type {vt!r}, expected {EXPECTED_VEHICLE.get(v.type)!r}")
 
     tel = TelemetryAsync(system)
     h = await first(tel.subscribe_health, lambda h: h.is_armable, 10)
@@ -134,7 +132,7 @@ async def check_vehicle(v, system) -> list[str]:
     else:
         # Spawned in a line towards east, 5 m apart.
         d = horiz_m(p.latitude_deg, p.longitude_deg, HOME_LAT, HOME_LON)
-        check(d < 5 * len(EXPECTED_VEHICLE) + 15, f"position {d:.1f} m from the fleet home: {p}")
+        check(d < 5 * 5 + 15, f"position {d:.1f} m from the fleet home: {p}")
         check(abs(p.absolute_altitude_m - HOME_AMSL) < 1.0, f"absolute altitude {p.absolute_altitude_m}")
         check(abs(p.relative_altitude_m) < 0.5, f"relative altitude {p.relative_altitude_m} on the ground")
     e = await first(tel.subscribe_attitude_euler, timeout=5)
@@ -162,6 +160,16 @@ async def check_vehicle(v, system) -> list[str]:
     elif p is not None:
         check(horiz_m(home.latitude_deg, home.longitude_deg, p.latitude_deg, p.longitude_deg) < 1.0,
               f"home {home} is not where the vehicle sits {p}")
+
+    # Armable means it arms: arm, see it in the heartbeat, disarm.
+    act = ActionAsync(system)
+    try:
+        await act.arm()
+        check(await first(tel.subscribe_armed, lambda a: a, 5) is True, "arm() returned but armed never True")
+        await act.disarm()
+        check(await first(tel.subscribe_armed, lambda a: not a, 5) is False, "disarm() returned but still armed")
+    except Exception as exc:  # ActionError: report with the others
+        out.append(f"{tag}: arm/disarm failed: {exc!r}")
     return out
 
 
