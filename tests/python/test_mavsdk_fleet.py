@@ -88,6 +88,9 @@ def test_heterogeneous_fleet_discovery_health_and_telemetry():
             assert len({v.sysid for v in vs}) == 5 and len({v.api_remote for v in vs}) == 5
             for i, v in enumerate(vs):
                 assert v.api_remote == 30300 + i, f"vehicle {i}: api remote {v.api_remote}, expected {30300 + i}"
+            # Each API port carries its own vehicle only.
+            wrong = own_port_only(vs)
+            assert not wrong, "\n".join(wrong)
             async with mavsdk_gcs(*[f"udpin://127.0.0.1:{v.api_remote}" for v in vs]) as m:
                 systems = await connected_systems(m, {v.sysid for v in vs})
                 assert set(systems) == {v.sysid for v in vs}, f"connected autopilots {sorted(systems)}"
@@ -96,6 +99,34 @@ def test_heterogeneous_fleet_discovery_health_and_telemetry():
                     problems += await check_vehicle(v, systems[v.sysid])
                 assert not problems, "\n".join(problems)
     run(body(), timeout=150)
+
+
+def own_port_only(vs, seconds: float = 2.5) -> list[str]:
+    """Listens on every API remote port at once; each must receive
+    heartbeats from its vehicle (compid 1) and from no other system."""
+    conns = [mavutil.mavlink_connection(f"udpin:127.0.0.1:{v.api_remote}", source_system=GCS_SYSID,
+                                        source_component=GCS_COMPID, autoreconnect=False) for v in vs]
+    seen = [dict() for _ in vs]
+    try:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            for c, s in zip(conns, seen):
+                while (msg := c.recv_match(blocking=False)) is not None:
+                    if msg.get_type() == "HEARTBEAT":
+                        key = (msg.get_srcSystem(), msg.get_srcComponent())
+                        s[key] = s.get(key, 0) + 1
+            time.sleep(0.02)
+    finally:
+        for c in conns:
+            c.close()
+    out = []
+    for v, s in zip(vs, seen):
+        if (v.sysid, 1) not in s:
+            out.append(f"port {v.api_remote}: no HEARTBEAT from ({v.sysid}, 1) in {seconds} s: {s}")
+        others = {k for k in s if k[0] != v.sysid}
+        if others:
+            out.append(f"port {v.api_remote} (sysid {v.sysid}): heartbeats from other systems {sorted(others)}")
+    return out
 
 
 async def check_vehicle(v, system) -> list[str]:
@@ -237,7 +268,10 @@ def test_plane_mission_flies_to_completion():
                 pos = await tel.position()
                 assert finished, (f"mission not finished within 110 s: progress {seen}, position "
                                   f"{pos}, mode {await tel.flight_mode()}")
+                print("plane mission progress:", seen)
                 assert all(t == len(items) for _, t in seen), seen
+                currents = [c for c, _ in seen]
+                assert currents == sorted(currents), f"progress went backwards: {seen}"
                 assert seen[-1][0] >= len(items) - 1, f"progress never reached the last item: {seen}"
                 # Where the last waypoint is: the plane orbits it (100 m loiter
                 # radius) in Hold once done.
@@ -311,11 +345,14 @@ PX4_MODES = {
     "rover": (["POSCTL", "LOITER", "RTL", "OFFBOARD"], []),
     "boat": (["POSCTL", "LOITER", "RTL", "OFFBOARD"], []),
 }
+# The optional ArduPilot modes also include ones the vehicle folds into
+# another (POSHOLD, CIRCLE, SMART_RTL): refusing them is fine, accepting one
+# and reporting a different mode in the HEARTBEAT is not.
 APM_MODES = {
-    "quad": (["GUIDED", "LOITER", "BRAKE", "ALT_HOLD"], ["RTL"]),
-    "plane": (["LOITER", "GUIDED", "CRUISE"], ["RTL", "FBWA"]),
-    "rover": (["HOLD", "GUIDED", "RTL", "LOITER"], ["MANUAL"]),
-    "boat": (["HOLD", "GUIDED", "RTL", "LOITER"], ["MANUAL"]),
+    "quad": (["GUIDED", "LOITER", "BRAKE", "ALT_HOLD"], ["RTL", "POSHOLD"]),
+    "plane": (["LOITER", "GUIDED", "CRUISE"], ["RTL", "FBWA", "CIRCLE"]),
+    "rover": (["HOLD", "GUIDED", "RTL", "LOITER"], ["MANUAL", "SMART_RTL"]),
+    "boat": (["HOLD", "GUIDED", "RTL", "LOITER"], ["MANUAL", "SMART_RTL"]),
 }
 MAV_TYPE_OF = {
     "quad": mavlink.MAV_TYPE_QUADROTOR,
