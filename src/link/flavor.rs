@@ -154,7 +154,7 @@ impl Flavor {
                 };
                 Self::decode_px4(main, sub)
             }
-            Self::Ardupilot => Self::decode_ardupilot(kind, p2 as u32),
+            Self::Ardupilot => Self::decode_ardupilot_exact(kind, p2 as u32),
         }
     }
 
@@ -162,7 +162,7 @@ impl Flavor {
     pub fn decode_custom_mode(self, kind: VehicleKind, custom_mode: u32) -> Option<FlightMode> {
         match self {
             Self::Px4 => Self::decode_px4((custom_mode >> 16) & 0xff, custom_mode >> 24),
-            Self::Ardupilot => Self::decode_ardupilot(kind, custom_mode),
+            Self::Ardupilot => Self::decode_ardupilot_exact(kind, custom_mode),
         }
     }
 
@@ -182,6 +182,16 @@ impl Flavor {
             (px4::AUTO, px4::AUTO_LAND) => FlightMode::Land,
             _ => return None,
         })
+    }
+
+    /// An ArduPilot mode number only when the HEARTBEAT would show that very
+    /// number for the resulting mode: modes this emulator folds into another
+    /// (copter POSHOLD into LOITER, plane CIRCLE into LOITER, rover
+    /// SMART_RTL into RTL…) are refused rather than reported as a different
+    /// mode than the one asked for.
+    fn decode_ardupilot_exact(kind: VehicleKind, number: u32) -> Option<FlightMode> {
+        Self::decode_ardupilot(kind, number)
+            .filter(|&m| Self::Ardupilot.custom_mode(kind, m) == number)
     }
 
     fn decode_ardupilot(kind: VehicleKind, number: u32) -> Option<FlightMode> {
@@ -274,11 +284,9 @@ mod tests {
                 let m = f.decode_custom_mode(k, n).expect("known");
                 assert_eq!(f.custom_mode(k, m), n, "{k:?} {n}");
             }
-            assert_eq!(
-                f.decode_custom_mode(k, 12),
-                Some(FlightMode::ReturnToLaunch)
-            );
-            assert_eq!(f.decode_custom_mode(k, 6), Some(FlightMode::PosHold));
+            // SMART_RTL and FOLLOW would show as RTL and LOITER: refused.
+            assert_eq!(f.decode_custom_mode(k, 12), None);
+            assert_eq!(f.decode_custom_mode(k, 6), None);
             assert_eq!(f.decode_custom_mode(k, 7), None);
         }
     }
@@ -308,8 +316,9 @@ mod tests {
                 "{m:?}"
             );
         }
-        assert_eq!(f.decode_set_mode(k, 5.0, 0.0), Some(FlightMode::Stabilized));
-        assert_eq!(f.decode_set_mode(k, 1.0, 0.0), Some(FlightMode::Hold));
+        // FBWA and CIRCLE would show as STABILIZE and LOITER: refused.
+        assert_eq!(f.decode_set_mode(k, 5.0, 0.0), None);
+        assert_eq!(f.decode_set_mode(k, 1.0, 0.0), None);
         assert_eq!(f.decode_set_mode(k, 99.0, 0.0), None);
         // PX4 planes use the same main/sub encoding as multirotors.
         assert_eq!(Flavor::Px4.custom_mode(k, FlightMode::Hold), 50_593_792);
