@@ -38,6 +38,9 @@ cargo test --release --doc
 echo "== cargo build --release (the binary the Python tests start)"
 cargo build --release
 
+# Two workers; the tests of one file run on one worker, one after another,
+# so port bases need only be unique across files. Long scale runs are
+# marked and skipped.
 echo "== pytest (two workers; long scale runs are marked and skipped)"
 MAVSWARM_BIN="$PWD/target/release/mavswarm" "$VENV/bin/python" -m pytest tests/python \
-    -m "not scale" -n 2 --dist loadgroup "$@"
+    -m "not scale" -n 2 --dist loadfile "$@"

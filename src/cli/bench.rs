@@ -17,7 +17,8 @@ pub struct BenchArgs {
     /// Seconds of simulated time per fleet run.
     #[arg(long, default_value_t = 5.0)]
     seconds: f64,
-    /// Fleet sizes to try, smallest first (half quads, half hexas).
+    /// Fleet sizes to try, smallest first (quads, hexas, planes, rovers and
+    /// boats in equal shares).
     #[arg(
         long,
         value_delimiter = ',',
@@ -29,11 +30,16 @@ pub struct BenchArgs {
     step_vehicles: usize,
 }
 
-/// A fleet hovering 10 m up, from `fleet` arguments.
+/// The kinds a mixed bench fleet holds, in equal shares.
+const KINDS: [&str; 5] = ["quad", "hexa", "plane", "rover", "boat"];
+
+/// A fleet from `fleet` arguments: aircraft airborne 10 m up (holding, the
+/// plane orbiting), rovers and boats on the ground, every vehicle armed.
 fn scenario(fleet: &[(&str, usize)]) -> anyhow::Result<Scenario> {
-    let mut text = String::from("[spawn]\nlayout = \"grid\"\nstart_alt_m = 10.0\n");
-    for (p, n) in fleet {
-        text.push_str(&format!("[[fleet]]\nparams = \"{p}\"\ncount = {n}\n"));
+    let mut text = String::from("[spawn]\nlayout = \"grid\"\n");
+    for (p, n) in fleet.iter().filter(|(_, n)| *n > 0) {
+        let alt = if matches!(*p, "rover" | "rover_skid" | "boat") { 0.0 } else { 10.0 };
+        text.push_str(&format!("[[fleet]]\nparams = \"{p}\"\ncount = {n}\nstart_alt_m = {alt:.1}\n"));
     }
     Scenario::from_text(Path::new("<bench>"), &text).context("building the bench scenario")
 }
@@ -102,7 +108,12 @@ struct FleetRun {
 }
 
 async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
-    let mut s = scenario(&[("quad", n / 2), ("hexa", n - n / 2)])?;
+    let shares: Vec<(&str, usize)> = KINDS
+        .iter()
+        .enumerate()
+        .map(|(i, k)| (*k, n / KINDS.len() + usize::from(i < n % KINDS.len())))
+        .collect();
+    let mut s = scenario(&shares)?;
     // Every vehicle binds two OS-chosen loopback ports (no clash with
     // anything else on the machine) and streams to a GCS socket and an API
     // socket that are bound but never read: the kernel queues datagrams
@@ -169,14 +180,14 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
     );
     println!("| kind | 1 thread | 2 threads |");
     println!("| --- | ---: | ---: |");
-    for kind in ["quad", "hexa"] {
+    for kind in KINDS {
         let one = steps_per_s(kind, args.step_vehicles, 1, 2.0)?;
         let two = steps_per_s(kind, args.step_vehicles, 2, 2.0)?;
         println!("| {kind} | {one:.0} | {two:.0} |");
     }
     println!();
     println!(
-        "fleets in real time (half quad, half hexa; default telemetry on both links; 127.0.0.1; {} s each)",
+        "fleets in real time (quad, hexa, plane, rover, boat in equal shares; default telemetry on both links; 127.0.0.1; {} s each)",
         args.seconds
     );
     println!(

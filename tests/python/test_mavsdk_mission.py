@@ -175,6 +175,6 @@ async def ardupilot_flow(api_remote: int):
 
 def test_mavsdk_ardupilot_start_mission_sends_auto_and_mission_start():
     scenario = '[[fleet]]\nparams = "quad"\nflavor = "ardupilot"\n'
-    with start_fleet([], scenario=scenario, port_base=23140) as fleet:
+    with start_fleet([], scenario=scenario, port_base=31010) as fleet:
         v = fleet.vehicles[0]
         asyncio.run(asyncio.wait_for(ardupilot_flow(v.api_remote), timeout=120))

@@ -148,7 +148,7 @@ def test_speed_10_mission_completes_without_failsafe():
     scenario = (ROOT / "missions" / "quad_mission.toml").read_text().replace(
         'mission = "quad_square.plan"', 'mission = "missions/quad_square.plan"'
     )
-    with start_fleet(["--speed", "10"], scenario=scenario, port_base=28500) as fleet:
+    with start_fleet(["--speed", "10"], scenario=scenario, port_base=28010) as fleet:
         v = fleet.vehicles[0]
         conn = connect(v.gcs_remote)
         wait(conn, lambda m: m.get_srcSystem() == v.sysid, 10, "heartbeat", "HEARTBEAT")
