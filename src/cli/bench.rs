@@ -38,8 +38,14 @@ const KINDS: [&str; 5] = ["quad", "hexa", "plane", "rover", "boat"];
 fn scenario(fleet: &[(&str, usize)]) -> anyhow::Result<Scenario> {
     let mut text = String::from("[spawn]\nlayout = \"grid\"\n");
     for (p, n) in fleet.iter().filter(|(_, n)| *n > 0) {
-        let alt = if matches!(*p, "rover" | "rover_skid" | "boat") { 0.0 } else { 10.0 };
-        text.push_str(&format!("[[fleet]]\nparams = \"{p}\"\ncount = {n}\nstart_alt_m = {alt:.1}\n"));
+        let alt = if matches!(*p, "rover" | "rover_skid" | "boat") {
+            0.0
+        } else {
+            10.0
+        };
+        text.push_str(&format!(
+            "[[fleet]]\nparams = \"{p}\"\ncount = {n}\nstart_alt_m = {alt:.1}\n"
+        ));
     }
     Scenario::from_text(Path::new("<bench>"), &text).context("building the bench scenario")
 }
