@@ -24,8 +24,9 @@ pub struct Wrench {
 #[derive(Debug, Clone)]
 pub struct Mixer {
     n: usize,
-    /// A: 4 × n, column i = [1, −y_i, x_i, spin_i·k_Q/k_T].
-    alloc: [[Real; MAX_ROTORS]; 4],
+    /// A: 4 × n, column i = [1, −y_i, x_i, spin_i·k_Q/k_T] (boxed: only
+    /// [`Mixer::wrench_of`] reads it, the per-tick path does not).
+    alloc: Box<[[Real; MAX_ROTORS]; 4]>,
     /// pinv(A): n × 4.
     pinv: [[Real; 4]; MAX_ROTORS],
 }
@@ -51,7 +52,11 @@ impl Mixer {
                 pinv[i][j] = p[(i, j)];
             }
         }
-        Self { n, alloc, pinv }
+        Self {
+            n,
+            alloc: Box::new(alloc),
+            pinv,
+        }
     }
 
     /// True when the layout can produce every wrench (rank 4).
@@ -71,12 +76,11 @@ impl Mixer {
         }
     }
 
-    // Index loops over the fixed-size rotor arrays read as the matrix algebra.
-    #[allow(clippy::needless_range_loop)]
+    #[inline(always)]
     fn apply(&self, w: Vector4<Real>) -> [Real; MAX_ROTORS] {
         let mut t = [0.0; MAX_ROTORS];
         for (ti, row) in t.iter_mut().zip(&self.pinv).take(self.n) {
-            *ti = (0..4).map(|j| row[j] * w[j]).sum();
+            *ti = row[0] * w[0] + row[1] * w[1] + row[2] * w[2] + row[3] * w[3];
         }
         t
     }
@@ -89,9 +93,15 @@ impl Mixer {
 
     /// Per-rotor thrusts for `w` within `[t_min, t_max]` per rotor, keeping
     /// roll and pitch ahead of collective, and collective ahead of yaw.
+    #[inline]
     pub fn mix(&self, w: &Wrench, t_min: Real, t_max: Real) -> [Real; MAX_ROTORS] {
         let m = w.moment_frd_nm;
         let n = self.n;
+        // Within limits as it is (the common case): nothing to trade off.
+        let all = self.apply(Vector4::new(w.thrust_n, m[0], m[1], m[2]));
+        if all[..n].iter().all(|t| (t_min..=t_max).contains(t)) {
+            return all;
+        }
         let col = self.apply(Vector4::new(w.thrust_n, 0.0, 0.0, 0.0));
         let rp = self.apply(Vector4::new(0.0, m[0], m[1], 0.0));
         let yaw = self.apply(Vector4::new(0.0, 0.0, 0.0, m[2]));

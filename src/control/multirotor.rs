@@ -15,8 +15,12 @@ use crate::vehicle::AttitudeTarget;
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct McGains {
-    /// Controller rate, Hz (typical 250; at most the physics rate).
+    /// Controller rate of the attitude and rate loops and the mixer, Hz
+    /// (typical 250; at most the physics rate).
     pub rate_hz: Real,
+    /// Rate of the position and velocity loops, Hz (typical 50; at most
+    /// `rate_hz`, rounded to a whole divisor of it).
+    pub pos_rate_hz: Real,
     /// Position error → velocity, 1/s (typical 0.95).
     pub pos_p: Real,
     /// Horizontal velocity P, (m/s²)/(m/s) (typical 4.0).
@@ -69,6 +73,7 @@ impl Default for McGains {
     fn default() -> Self {
         Self {
             rate_hz: 250.0,
+            pos_rate_hz: 50.0,
             pos_p: 0.95,
             vel_xy_p: 4.0,
             vel_xy_i: 0.4,
@@ -127,7 +132,9 @@ pub struct MultirotorController {
     mass_kg: Real,
     gravity: Real,
     inertia: Matrix3,
-    k_t: Real,
+    k_t_inv: Real,
+    /// 1 / (n · t_max): throttle per newton of collective thrust.
+    throttle_per_n: Real,
     t_min: Real,
     t_max: Real,
     speed_min: Real,
@@ -135,6 +142,16 @@ pub struct MultirotorController {
     vel_pid: [Pid; 3],
     rate_pid: [Pid; 3],
     yaw_hold_rad: Option<Real>,
+    /// Inner-loop ticks until the outer loops run again (0: at the next).
+    outer_countdown: u32,
+    /// The thrust vector the outer loops ask for, NED, N.
+    thrust_ned_n: Vector3,
+    /// Yaw-rate feed-forward of the current target, rad/s.
+    yaw_ff_radps: Real,
+    /// `tan(tilt_max)`, and the rate limits in rad/s (from the gains).
+    tan_tilt_max: Real,
+    rate_rp_max_radps: Real,
+    rate_yaw_max_radps: Real,
     /// The last attitude setpoint, for telemetry.
     pub att_sp: UnitQuaternion,
     /// The last collective thrust, as a fraction of the maximum.
@@ -150,8 +167,12 @@ impl MultirotorController {
             n: model.rotor_count(),
             mass_kg: model.body.mass_kg,
             gravity: model.body.gravity_mps2,
-            inertia: model.body.inertia_kg_m2,
-            k_t: model.thrust_coeff,
+            inertia: *model.body.inertia_kg_m2(),
+            k_t_inv: 1.0 / model.thrust_coeff,
+            throttle_per_n: 1.0
+                / (model.rotor_count() as Real
+                    * model.thrust_coeff
+                    * model.speed_max_radps.powi(2)),
             t_min: model.thrust_coeff * model.speed_min_radps.powi(2),
             t_max: model.thrust_coeff * model.speed_max_radps.powi(2),
             speed_min: model.speed_min_radps,
@@ -159,6 +180,12 @@ impl MultirotorController {
             vel_pid: [Pid::new(zero_gains()); 3],
             rate_pid: [Pid::new(zero_gains()); 3],
             yaw_hold_rad: None,
+            outer_countdown: 0,
+            thrust_ned_n: Vector3::zeros(),
+            yaw_ff_radps: 0.0,
+            tan_tilt_max: 0.0,
+            rate_rp_max_radps: 0.0,
+            rate_yaw_max_radps: 0.0,
             att_sp: UnitQuaternion::identity(),
             throttle: 0.0,
         };
@@ -169,6 +196,9 @@ impl MultirotorController {
     /// Replaces the gains, keeping the controller state.
     pub fn set_gains(&mut self, g: McGains) {
         self.gains = g;
+        self.tan_tilt_max = g.tilt_max_deg.to_radians().tan();
+        self.rate_rp_max_radps = g.rate_rp_max_degps.to_radians();
+        self.rate_yaw_max_radps = g.rate_yaw_max_degps.to_radians();
         let big = 1e9;
         let xy = PidGains {
             kp: g.vel_xy_p,
@@ -225,6 +255,7 @@ impl MultirotorController {
         self.vel_pid.iter_mut().for_each(Pid::reset);
         self.rate_pid.iter_mut().for_each(Pid::reset);
         self.yaw_hold_rad = None;
+        self.outer_countdown = 0;
     }
 
     /// The controller period, s.
@@ -239,11 +270,41 @@ impl MultirotorController {
         RotorCommand(c)
     }
 
-    /// One update of the whole cascade over `dt_s`.
+    /// One controller tick over `dt_s` (the period of `rate_hz`): the
+    /// attitude and rate loops and the mixer run every tick, the position
+    /// and velocity loops every `rate_hz / pos_rate_hz` ticks (and at the
+    /// first tick after [`MultirotorController::reset`]).
     pub fn update(&mut self, s: &RigidBodyState, target: &McTarget, dt_s: Real) -> RotorCommand {
+        // The integrator keeps the quaternion unit.
+        let att = UnitQuaternion::new_unchecked(s.quat);
+        if self.outer_countdown == 0 {
+            let every = (self.gains.rate_hz / self.gains.pos_rate_hz)
+                .round()
+                .max(1.0);
+            self.outer(s, &att, target, every * dt_s);
+            self.outer_countdown = every as u32;
+        }
+        self.outer_countdown -= 1;
+        // The body's down axis in NED: the third column of R(q).
+        let q = &s.quat;
+        let z_now = Vector3::new(
+            2.0 * (q.i * q.k + q.w * q.j),
+            2.0 * (q.j * q.k - q.w * q.i),
+            1.0 - 2.0 * (q.i * q.i + q.j * q.j),
+        );
+        let f = self.thrust_ned_n;
+        let thrust = (-f.dot(&z_now)).clamp(0.0, self.n as Real * self.t_max);
+        self.throttle = thrust * self.throttle_per_n;
+        let q_des = self.att_sp;
+        let rate_sp = self.rates_for(&att, &q_des, self.yaw_ff_radps);
+        self.rates_and_mix(s, rate_sp, thrust, dt_s)
+    }
+
+    /// The position and velocity loops over `dt_s`: the thrust vector and
+    /// the attitude setpoint.
+    fn outer(&mut self, s: &RigidBodyState, att: &UnitQuaternion, target: &McTarget, dt_s: Real) {
         let g = self.gains;
-        let att = s.attitude();
-        let vel = s.vel_ned_mps();
+        let vel = att * s.vel_frd_mps;
         let pos = s.pos_ned_m;
 
         // Position → velocity.
@@ -284,27 +345,29 @@ impl MultirotorController {
         // Thrust in NED: m (a − g ẑ); keep at least 10 % of hover upwards.
         let mut f = (acc_sp - Vector3::new(0.0, 0.0, self.gravity)) * self.mass_kg;
         f.z = f.z.min(-0.1 * self.mass_kg * self.gravity);
-        let tilt_max = g.tilt_max_deg.to_radians();
         let fxy = norm2(f.x, f.y);
-        let fxy_max = -f.z * tilt_max.tan();
+        let fxy_max = -f.z * self.tan_tilt_max;
         if fxy > fxy_max {
             f.x *= fxy_max / fxy;
             f.y *= fxy_max / fxy;
         }
+        self.thrust_ned_n = f;
 
         // Desired attitude from the thrust direction and yaw.
-        let yaw_now = att.euler_angles().2;
         let yaw_sp = match (target.yaw_rad, target.yaw_rate_radps) {
             (Some(y), _) => {
                 self.yaw_hold_rad = Some(y);
                 y
             }
             (None, Some(r)) => {
-                let y = wrap_pi(self.yaw_hold_rad.unwrap_or(yaw_now) + r * dt_s);
+                let base = self.yaw_hold_rad.unwrap_or_else(|| att.euler_angles().2);
+                let y = wrap_pi(base + r * dt_s);
                 self.yaw_hold_rad = Some(y);
                 y
             }
-            (None, None) => *self.yaw_hold_rad.get_or_insert(yaw_now),
+            (None, None) => *self
+                .yaw_hold_rad
+                .get_or_insert_with(|| att.euler_angles().2),
         };
         let z_b = -f.normalize();
         let x_c = Vector3::new(yaw_sp.cos(), yaw_sp.sin(), 0.0);
@@ -312,21 +375,14 @@ impl MultirotorController {
         let x_b = y_b.cross(&z_b);
         let r_des = Matrix3::from_columns(&[x_b, y_b, z_b]);
         // The columns are orthonormal by construction: Shepperd's method is exact.
-        let q_des = UnitQuaternion::from_rotation_matrix(
+        self.att_sp = UnitQuaternion::from_rotation_matrix(
             &nalgebra::Rotation3::from_matrix_unchecked(r_des),
         );
-        self.att_sp = q_des;
-        let z_now = att * Vector3::z();
-        let thrust = (-f.dot(&z_now)).clamp(0.0, self.n as Real * self.t_max);
-        self.throttle = thrust / (self.n as Real * self.t_max);
-
-        let yaw_ff = if target.yaw_rad.is_none() {
+        self.yaw_ff_radps = if target.yaw_rad.is_none() {
             target.yaw_rate_radps.unwrap_or(0.0)
         } else {
             0.0
         };
-        let rate_sp = self.rates_for(&att, &q_des, yaw_ff);
-        self.rates_and_mix(s, rate_sp, thrust, dt_s)
     }
 
     /// Attitude → body-rate setpoint (quaternion error, P per axis, limits).
@@ -335,8 +391,7 @@ impl MultirotorController {
         let q_err = att.inverse() * q_des;
         let sgn = if q_err.w < 0.0 { -1.0 } else { 1.0 };
         let e = q_err.imag() * 2.0 * sgn;
-        let rp_max = g.rate_rp_max_degps.to_radians();
-        let yaw_max = g.rate_yaw_max_degps.to_radians();
+        let (rp_max, yaw_max) = (self.rate_rp_max_radps, self.rate_yaw_max_radps);
         Vector3::new(
             (g.att_rp_p * e.x).clamp(-rp_max, rp_max),
             (g.att_rp_p * e.y).clamp(-rp_max, rp_max),
@@ -368,7 +423,7 @@ impl MultirotorController {
         );
         let mut cmd = [0.0; MAX_ROTORS];
         for i in 0..self.n {
-            cmd[i] = (thrusts[i].max(0.0) / self.k_t)
+            cmd[i] = (thrusts[i].max(0.0) * self.k_t_inv)
                 .sqrt()
                 .clamp(self.speed_min, self.speed_max);
         }
@@ -393,8 +448,8 @@ impl MultirotorController {
         let thrust = self.thrust_of_fraction(target.thrust);
         self.throttle = target.thrust.clamp(0.0, 1.0);
         self.vel_pid.iter_mut().for_each(Pid::reset);
-        let rp_max = self.gains.rate_rp_max_degps.to_radians();
-        let yaw_max = self.gains.rate_yaw_max_degps.to_radians();
+        let (rp_max, yaw_max) = (self.rate_rp_max_radps, self.rate_yaw_max_radps);
+        self.outer_countdown = 0;
         let rate_sp = match (target.attitude, target.rates_frd_radps) {
             (Some(q), rates) => {
                 self.att_sp = q;

@@ -51,11 +51,12 @@ impl Pid {
 
     /// One update over `dt_s` with the given setpoint and measurement, plus
     /// a feed-forward term added before the output clamp.
+    #[inline(always)]
     pub fn update(&mut self, setpoint: Real, meas: Real, feedforward: Real, dt_s: Real) -> Real {
         let g = self.gains;
         let err = setpoint - meas;
         let d = match self.last_meas {
-            Some(prev) if dt_s > 0.0 => -(meas - prev) / dt_s,
+            Some(prev) if dt_s > 0.0 && g.kd != 0.0 => -(meas - prev) / dt_s,
             _ => 0.0,
         };
         self.last_meas = Some(meas);

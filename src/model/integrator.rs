@@ -10,6 +10,15 @@ use crate::math::Real;
 pub trait OdeState: Clone {
     /// `self + h · deriv`.
     fn add_scaled(&self, deriv: &Self, h: Real) -> Self;
+    /// The RK4 combination `self + h/6 · (k1 + 2 k2 + 2 k3 + k4)`. The
+    /// default chains [`OdeState::add_scaled`]; states override it with a
+    /// fused loop.
+    fn rk4_combine(&self, k: [&Self; 4], h: Real) -> Self {
+        self.add_scaled(k[0], h / 6.0)
+            .add_scaled(k[1], h / 3.0)
+            .add_scaled(k[2], h / 3.0)
+            .add_scaled(k[3], h / 6.0)
+    }
     /// Projects the state back onto its manifold after a step (for example,
     /// renormalises a quaternion). The default does nothing.
     fn project(&mut self) {}
@@ -54,11 +63,46 @@ pub fn rk4_step<D: Dynamics>(
     let k2 = model.derivative(&state.add_scaled(&k1, 0.5 * dt_s), input);
     let k3 = model.derivative(&state.add_scaled(&k2, 0.5 * dt_s), input);
     let k4 = model.derivative(&state.add_scaled(&k3, dt_s), input);
-    let mut next = state
-        .add_scaled(&k1, dt_s / 6.0)
-        .add_scaled(&k2, dt_s / 3.0)
-        .add_scaled(&k3, dt_s / 3.0)
-        .add_scaled(&k4, dt_s / 6.0);
+    let mut next = state.rk4_combine([&k1, &k2, &k3, &k4], dt_s);
+    next.project();
+    next
+}
+
+/// One RK4 step of length `dt_s` with an input that changes over the step:
+/// `inputs` holds the input at the start, the middle and the end of the step
+/// (the three instants RK4 samples), followed by [`OdeState::project`]. With
+/// three equal inputs it is [`rk4_step`].
+///
+/// # Example
+/// ```
+/// use mavswarm::model::{Dynamics, OdeState, rk4_step_varying};
+/// #[derive(Clone)]
+/// struct X(f64);
+/// impl OdeState for X {
+///     fn add_scaled(&self, d: &Self, h: f64) -> Self { X(self.0 + h * d.0) }
+/// }
+/// struct Ramp;
+/// impl Dynamics for Ramp {
+///     type State = X;
+///     type Input = f64;
+///     fn derivative(&self, _: &X, u: &f64) -> X { X(*u) }
+/// }
+/// // ẋ = t over [0, 1]: x(1) = ½, exact for RK4.
+/// let x1 = rk4_step_varying(&Ramp, &X(0.0), [&0.0, &0.5, &1.0], 1.0);
+/// assert!((x1.0 - 0.5).abs() < 1e-12);
+/// ```
+pub fn rk4_step_varying<D: Dynamics>(
+    model: &D,
+    state: &D::State,
+    inputs: [&D::Input; 3],
+    dt_s: Real,
+) -> D::State {
+    let [start, mid, end] = inputs;
+    let k1 = model.derivative(state, start);
+    let k2 = model.derivative(&state.add_scaled(&k1, 0.5 * dt_s), mid);
+    let k3 = model.derivative(&state.add_scaled(&k2, 0.5 * dt_s), mid);
+    let k4 = model.derivative(&state.add_scaled(&k3, dt_s), end);
+    let mut next = state.rk4_combine([&k1, &k2, &k3, &k4], dt_s);
     next.project();
     next
 }

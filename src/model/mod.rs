@@ -9,5 +9,5 @@ pub mod multirotor;
 pub mod rigid_body;
 pub mod surface;
 
-pub use integrator::{Dynamics, OdeState, rk4_step};
+pub use integrator::{Dynamics, OdeState, rk4_step, rk4_step_varying};
 pub use rigid_body::{RigidBody, RigidBodyState};

@@ -4,7 +4,8 @@
 //! speeds saturated to `[ω_min, ω_max]`, and linear drag on the body velocity.
 
 use crate::math::{Real, UnitQuaternion, Vector3};
-use crate::model::{Dynamics, OdeState, RigidBody, RigidBodyState, rk4_step};
+use crate::model::rigid_body::body_to_ned;
+use crate::model::{Dynamics, RigidBody, RigidBodyState, rk4_step_varying};
 
 /// The most rotors a multirotor may have.
 pub const MAX_ROTORS: usize = 8;
@@ -60,22 +61,6 @@ impl Default for MultirotorState {
     }
 }
 
-impl OdeState for MultirotorState {
-    fn add_scaled(&self, d: &Self, h: Real) -> Self {
-        let mut w = self.rotor_speed_radps;
-        for (wi, di) in w.iter_mut().zip(d.rotor_speed_radps.iter()) {
-            *wi += h * di;
-        }
-        Self {
-            body: self.body.add_scaled(&d.body, h),
-            rotor_speed_radps: w,
-        }
-    }
-    fn project(&mut self) {
-        self.body.project();
-    }
-}
-
 /// Rotor speed commands, rad/s, one per rotor.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RotorCommand(pub [Real; MAX_ROTORS]);
@@ -128,9 +113,24 @@ impl MultirotorModel {
         (weight / (self.rotor_count() as Real * self.thrust_coeff)).sqrt()
     }
 
-    /// Advances the state by one RK4 step of `dt_s`, then applies ground
-    /// contact with a flat ground at NED down = `ground_down_m`. Returns true
-    /// when the vehicle rests on the ground after the step.
+    /// The motor-lag factors of a step of `dt_s`.
+    pub fn motor_lag(&self, dt_s: Real) -> MotorLag {
+        MotorLag {
+            dt_s,
+            up_half: (-0.5 * dt_s / self.tau_up_s).exp(),
+            up_full: (-dt_s / self.tau_up_s).exp(),
+            down_half: (-0.5 * dt_s / self.tau_down_s).exp(),
+            down_full: (-dt_s / self.tau_down_s).exp(),
+        }
+    }
+
+    /// Advances the state by one step of `dt_s`, then applies ground contact
+    /// with a flat ground at NED down = `ground_down_m`. Returns true when
+    /// the vehicle rests on the ground after the step.
+    ///
+    /// The rotor speeds follow their first-order lag exactly (the command is
+    /// held over the step); the rigid body takes one RK4 step with the rotor
+    /// wrench of the start, middle and end of the step.
     pub fn step(
         &self,
         state: &mut MultirotorState,
@@ -139,11 +139,60 @@ impl MultirotorModel {
         dt_s: Real,
         ground_down_m: Real,
     ) -> bool {
-        let input = Input {
-            cmd: *cmd,
-            env: *env,
+        self.step_with_lag(state, cmd, env, &self.motor_lag(dt_s), ground_down_m)
+    }
+
+    /// [`MultirotorModel::step`] with the motor-lag factors computed once
+    /// for the step length (`lag.dt_s`), as the hot loop keeps them.
+    pub fn step_with_lag(
+        &self,
+        state: &mut MultirotorState,
+        cmd: &RotorCommand,
+        env: &MultirotorEnv,
+        lag: &MotorLag,
+        ground_down_m: Real,
+    ) -> bool {
+        // ω(t) = c + (ω0 − c) e^(−t/τ), monotonic towards c: the lag's
+        // direction does not change within the step. The rotor wrench at
+        // the start, middle and end of the step, per rotor: thrust k_T ω²
+        // along −Z, moment r × (0, 0, −k_T ω²) + spin k_Q ω² about Z.
+        let speed_max = self.speed_max_radps;
+        let (kt, kq) = (self.thrust_coeff, self.torque_coeff);
+        // [thrust, Mx, My, Mz] at the three instants.
+        let mut wrench = [[0.0; 4]; 3];
+        for ((r, w_now), c) in self
+            .rotors
+            .iter()
+            .zip(state.rotor_speed_radps.iter_mut())
+            .zip(cmd.0.iter())
+        {
+            // Saturation block: the motor cannot exceed its limits.
+            let w0 = w_now.clamp(0.0, speed_max);
+            let c = c.clamp(0.0, speed_max);
+            let (half, full) = if c > w0 {
+                (lag.up_half, lag.up_full)
+            } else {
+                (lag.down_half, lag.down_full)
+            };
+            let wh = c + (w0 - c) * half;
+            let wf = c + (w0 - c) * full;
+            *w_now = wf;
+            for (acc, w) in wrench.iter_mut().zip([w0, wh, wf]) {
+                let w2 = w * w;
+                let t = kt * w2;
+                acc[0] += t;
+                acc[1] -= r.pos_frd_m.y * t;
+                acc[2] += r.pos_frd_m.x * t;
+                acc[3] += r.spin * kq * w2;
+            }
+        }
+        let stage = |w: &[Real; 4]| Stage {
+            force_frd_n: Vector3::new(0.0, 0.0, -w[0]),
+            moment_frd_nm: Vector3::new(w[1], w[2], w[3]),
+            wind_ned_mps: env.wind_ned_mps,
         };
-        *state = rk4_step(self, state, &input, dt_s);
+        let (s0, sh, s1) = (stage(&wrench[0]), stage(&wrench[1]), stage(&wrench[2]));
+        state.body = rk4_step_varying(self, &state.body, [&s0, &sh, &s1], lag.dt_s);
         self.ground_contact(state, ground_down_m)
     }
 
@@ -175,42 +224,49 @@ impl MultirotorModel {
     }
 }
 
-/// The held input of one step.
+/// Motor-lag factors for one step length: `e^(−h/τ)` over the whole step
+/// and half of it, spinning up and down.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotorLag {
+    /// The step length they were computed for, s.
+    pub dt_s: Real,
+    /// `e^(−h/(2τ_up))`.
+    pub up_half: Real,
+    /// `e^(−h/τ_up)`.
+    pub up_full: Real,
+    /// `e^(−h/(2τ_down))`.
+    pub down_half: Real,
+    /// `e^(−h/τ_down)`.
+    pub down_full: Real,
+}
+
+/// The input of one RK4 stage of the rigid body: the rotor wrench at the
+/// stage's instant and the wind.
 #[derive(Debug, Clone, Copy)]
-pub struct Input {
-    /// Rotor speed commands.
-    pub cmd: RotorCommand,
-    /// Environment.
-    pub env: MultirotorEnv,
+pub struct Stage {
+    /// Rotor force, body FRD, N.
+    pub force_frd_n: Vector3,
+    /// Rotor moment, body FRD, N·m.
+    pub moment_frd_nm: Vector3,
+    /// Wind velocity, NED, m/s.
+    pub wind_ned_mps: Vector3,
 }
 
 impl Dynamics for MultirotorModel {
-    type State = MultirotorState;
-    type Input = Input;
+    type State = RigidBodyState;
+    type Input = Stage;
 
-    fn derivative(&self, s: &MultirotorState, input: &Input) -> MultirotorState {
-        let n = self.rotor_count();
-        let mut speeds = [0.0; MAX_ROTORS];
-        let mut speed_dot = [0.0; MAX_ROTORS];
-        for i in 0..n {
-            // Saturation block: the motor cannot exceed its limits.
-            let w = s.rotor_speed_radps[i].clamp(0.0, self.speed_max_radps);
-            speeds[i] = w;
-            let target = input.cmd.0[i].clamp(0.0, self.speed_max_radps);
-            let tau = if target > w {
-                self.tau_up_s
-            } else {
-                self.tau_down_s
-            };
-            speed_dot[i] = (target - w) / tau;
-        }
-        let (mut force, moment) = self.rotor_wrench(&speeds);
-        let q = UnitQuaternion::new_unchecked(s.body.quat);
-        let air_frd = s.body.vel_frd_mps - q.inverse_transform_vector(&input.env.wind_ned_mps);
-        force -= self.drag_frd_n_per_mps.component_mul(&air_frd);
-        MultirotorState {
-            body: self.body.derivative(&s.body, &force, &moment),
-            rotor_speed_radps: speed_dot,
-        }
+    #[inline(always)]
+    fn derivative(&self, s: &RigidBodyState, input: &Stage) -> RigidBodyState {
+        let r = body_to_ned(&s.quat);
+        // Linear drag on the air-relative velocity.
+        let air_frd = if input.wind_ned_mps == Vector3::zeros() {
+            s.vel_frd_mps
+        } else {
+            s.vel_frd_mps - r.tr_mul(&input.wind_ned_mps)
+        };
+        let force = input.force_frd_n - self.drag_frd_n_per_mps.component_mul(&air_frd);
+        self.body
+            .derivative_rotated(s, &r, &force, &input.moment_frd_nm)
     }
 }

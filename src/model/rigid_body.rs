@@ -64,6 +64,7 @@ impl RigidBodyState {
 }
 
 impl OdeState for RigidBodyState {
+    #[inline]
     fn add_scaled(&self, d: &Self, h: Real) -> Self {
         Self {
             pos_ned_m: self.pos_ned_m + d.pos_ned_m * h,
@@ -73,10 +74,36 @@ impl OdeState for RigidBodyState {
         }
     }
 
+    fn rk4_combine(&self, k: [&Self; 4], h: Real) -> Self {
+        let (a, b) = (h / 6.0, h / 3.0);
+        let f = |x: Real, d: [Real; 4]| x + a * (d[0] + d[3]) + b * (d[1] + d[2]);
+        let v3 = |x: &Vector3, d: [&Vector3; 4]| {
+            Vector3::new(
+                f(x.x, [d[0].x, d[1].x, d[2].x, d[3].x]),
+                f(x.y, [d[0].y, d[1].y, d[2].y, d[3].y]),
+                f(x.z, [d[0].z, d[1].z, d[2].z, d[3].z]),
+            )
+        };
+        let q = |x: &Quaternion, d: [&Quaternion; 4]| {
+            Quaternion::new(
+                f(x.w, [d[0].w, d[1].w, d[2].w, d[3].w]),
+                f(x.i, [d[0].i, d[1].i, d[2].i, d[3].i]),
+                f(x.j, [d[0].j, d[1].j, d[2].j, d[3].j]),
+                f(x.k, [d[0].k, d[1].k, d[2].k, d[3].k]),
+            )
+        };
+        Self {
+            pos_ned_m: v3(&self.pos_ned_m, k.map(|k| &k.pos_ned_m)),
+            vel_frd_mps: v3(&self.vel_frd_mps, k.map(|k| &k.vel_frd_mps)),
+            quat: q(&self.quat, k.map(|k| &k.quat)),
+            rates_frd_radps: v3(&self.rates_frd_radps, k.map(|k| &k.rates_frd_radps)),
+        }
+    }
+
     fn project(&mut self) {
         let n = self.quat.norm();
         if n > 0.0 {
-            self.quat /= n;
+            self.quat *= 1.0 / n;
         }
     }
 }
@@ -87,9 +114,13 @@ pub struct RigidBody {
     /// Mass, kg.
     pub mass_kg: Real,
     /// Inertia tensor about the centre of mass in the body frame, kg·m².
-    pub inertia_kg_m2: Matrix3,
+    inertia_kg_m2: Matrix3,
     /// Inverse of the inertia tensor.
-    pub inertia_inv: Matrix3,
+    inertia_inv: Matrix3,
+    /// The diagonals of the tensor and its inverse when the tensor is
+    /// diagonal (principal axes along FRD, the common case): the rotational
+    /// equations then take a fifth of the multiplications.
+    principal: Option<(Vector3, Vector3)>,
     /// Gravity, m/s² (positive, along NED down).
     pub gravity_mps2: Real,
 }
@@ -101,14 +132,27 @@ impl RigidBody {
     /// Panics if the inertia tensor is singular; params validation rejects
     /// such tensors before a body is built.
     pub fn new(mass_kg: Real, inertia_kg_m2: Matrix3) -> Self {
+        let inertia_inv = inertia_kg_m2
+            .try_inverse()
+            .expect("inertia tensor must be invertible");
+        let diagonal = (0..3).all(|i| (0..3).all(|j| i == j || inertia_kg_m2[(i, j)] == 0.0));
         Self {
             mass_kg,
             inertia_kg_m2,
-            inertia_inv: inertia_kg_m2
-                .try_inverse()
-                .expect("inertia tensor must be invertible"),
+            inertia_inv,
+            principal: diagonal.then(|| (inertia_kg_m2.diagonal(), inertia_inv.diagonal())),
             gravity_mps2: GRAVITY_MPS2,
         }
+    }
+
+    /// The inertia tensor about the centre of mass, body FRD, kg·m².
+    pub fn inertia_kg_m2(&self) -> &Matrix3 {
+        &self.inertia_kg_m2
+    }
+
+    /// The inverse of the inertia tensor, 1/(kg·m²).
+    pub fn inertia_inv(&self) -> &Matrix3 {
+        &self.inertia_inv
     }
 
     /// The state derivative under body-frame force and moment (gravity is
@@ -120,18 +164,45 @@ impl RigidBody {
         force_frd_n: &Vector3,
         moment_frd_nm: &Vector3,
     ) -> RigidBodyState {
-        let q = UnitQuaternion::new_unchecked(s.quat);
+        self.derivative_rotated(s, &body_to_ned(&s.quat), force_frd_n, moment_frd_nm)
+    }
+
+    /// [`RigidBody::derivative`] with the body → NED rotation matrix of
+    /// `s.quat` already computed (by [`body_to_ned`]), for models that need
+    /// it for their own forces too.
+    #[inline(always)]
+    pub fn derivative_rotated(
+        &self,
+        s: &RigidBodyState,
+        r_body_to_ned: &Matrix3,
+        force_frd_n: &Vector3,
+        moment_frd_nm: &Vector3,
+    ) -> RigidBodyState {
+        let r = r_body_to_ned;
         let w = s.rates_frd_radps;
-        // (6): gravity rotated from NED into the body frame.
-        let gravity_frd = q.inverse_transform_vector(&Vector3::new(0.0, 0.0, self.gravity_mps2));
+        // (6): gravity rotated from NED into the body frame, g · Rᵀ ẑ (the
+        // bottom row of R).
+        let gravity_frd = Vector3::new(r[(2, 0)], r[(2, 1)], r[(2, 2)]) * self.gravity_mps2;
         // (1), translational: F = m (v̇ + ω × v).
-        let vel_dot = force_frd_n / self.mass_kg + gravity_frd - w.cross(&s.vel_frd_mps);
+        let vel_dot = force_frd_n * (1.0 / self.mass_kg) + gravity_frd - w.cross(&s.vel_frd_mps);
         // (1), rotational: M = I ω̇ + ω × I ω.
-        let rates_dot = self.inertia_inv * (moment_frd_nm - w.cross(&(self.inertia_kg_m2 * w)));
+        let rates_dot = match &self.principal {
+            Some((i, i_inv)) => {
+                (moment_frd_nm - w.cross(&i.component_mul(&w))).component_mul(i_inv)
+            }
+            None => self.inertia_inv * (moment_frd_nm - w.cross(&(self.inertia_kg_m2 * w))),
+        };
         // (2): position rate is the body velocity rotated into NED.
-        let pos_dot = q.transform_vector(&s.vel_frd_mps);
+        let pos_dot = r * s.vel_frd_mps;
         // q̇ = ½ q ⊗ (0, ω).
-        let quat_dot = s.quat * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5;
+        let q = &s.quat;
+        let (hx, hy, hz) = (0.5 * w.x, 0.5 * w.y, 0.5 * w.z);
+        let quat_dot = Quaternion::new(
+            -q.i * hx - q.j * hy - q.k * hz,
+            q.w * hx + q.j * hz - q.k * hy,
+            q.w * hy + q.k * hx - q.i * hz,
+            q.w * hz + q.i * hy - q.j * hx,
+        );
         RigidBodyState {
             pos_ned_m: pos_dot,
             vel_frd_mps: vel_dot,
@@ -144,6 +215,28 @@ impl RigidBody {
     pub fn angular_momentum_ned(&self, s: &RigidBodyState) -> Vector3 {
         s.attitude() * (self.inertia_kg_m2 * s.rates_frd_radps)
     }
+}
+
+/// The body → NED rotation matrix of a quaternion taken as unit (inside an
+/// RK4 stage the quaternion is within rounding of unit norm; the formula is
+/// the one `UnitQuaternion` rotations use).
+#[inline]
+pub fn body_to_ned(q: &Quaternion) -> Matrix3 {
+    let (w, x, y, z) = (q.w, q.i, q.j, q.k);
+    let (xx, yy, zz) = (x * x, y * y, z * z);
+    let (xy, xz, yz) = (x * y, x * z, y * z);
+    let (wx, wy, wz) = (w * x, w * y, w * z);
+    Matrix3::new(
+        1.0 - 2.0 * (yy + zz),
+        2.0 * (xy - wz),
+        2.0 * (xz + wy),
+        2.0 * (xy + wz),
+        1.0 - 2.0 * (xx + zz),
+        2.0 * (yz - wx),
+        2.0 * (xz - wy),
+        2.0 * (yz + wx),
+        1.0 - 2.0 * (xx + yy),
+    )
 }
 
 /// A rigid body with constant applied body-frame wrench (gravity added by the

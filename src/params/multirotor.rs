@@ -213,6 +213,7 @@ impl MultirotorParams {
         let g = &self.control;
         c.all_positive(&[
             ("rate_hz", g.rate_hz),
+            ("pos_rate_hz", g.pos_rate_hz),
             ("pos_p", g.pos_p),
             ("vel_xy_p", g.vel_xy_p),
             ("vel_z_p", g.vel_z_p),
@@ -239,6 +240,15 @@ impl MultirotorParams {
             ("rate_yaw_i", g.rate_yaw_i),
         ])?;
         c.within("tilt_max_deg", g.tilt_max_deg, 1.0, 89.0)?;
+        if g.pos_rate_hz > g.rate_hz {
+            return Err(c.fail(
+                "pos_rate_hz",
+                format!(
+                    "expected at most control.rate_hz = {} Hz (the position loops run every few ticks of the attitude loops), got {}",
+                    g.rate_hz, g.pos_rate_hz
+                ),
+            ));
+        }
         Ok(())
     }
 

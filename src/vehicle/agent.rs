@@ -582,7 +582,7 @@ impl Agent {
                 else {
                     return false;
                 };
-                let mut p = b.params.clone();
+                let mut p = (*b.params).clone();
                 (spec.set)(&mut p, value);
                 b.set_params(p).is_ok()
             }

@@ -4,7 +4,7 @@
 use crate::control::multirotor::{McTarget, MultirotorController};
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::model::multirotor::{
-    MAX_ROTORS, MultirotorEnv, MultirotorModel, MultirotorState, RotorCommand,
+    MAX_ROTORS, MotorLag, MultirotorEnv, MultirotorModel, MultirotorState, RotorCommand,
 };
 use crate::params::MultirotorParams;
 use crate::vehicle::FlightMode;
@@ -24,11 +24,17 @@ pub struct MultirotorBody {
     pub held_cmd: RotorCommand,
     /// The environment the model sees.
     pub env: MultirotorEnv,
-    /// The params in force (changed at run time through parameters).
-    pub params: MultirotorParams,
+    /// The params in force (changed at run time through parameters; boxed,
+    /// as the per-tick path does not read them).
+    pub params: Box<MultirotorParams>,
     /// While resting on a mobile base's deck: the position offset in the
     /// base's heading frame (m) and the yaw offset (rad).
     pub on_deck: Option<(Vector3, Real)>,
+    /// Motor-lag factors of the last step length (recomputed when the step
+    /// length or the params change).
+    lag: MotorLag,
+    /// Physics ticks per controller tick at that step length.
+    ticks_per_ctrl: u64,
 }
 
 /// Clearance over the deck kept while returning to a mobile base, m.
@@ -44,13 +50,15 @@ impl MultirotorBody {
         let model = p.model();
         let ctrl = MultirotorController::new(&model, p.control);
         Self {
-            model,
             state: MultirotorState::default(),
             ctrl,
             held_cmd: RotorCommand::default(),
             env: MultirotorEnv::default(),
-            params: p.clone(),
+            params: Box::new(p.clone()),
             on_deck: None,
+            lag: model.motor_lag(0.0),
+            ticks_per_ctrl: 1,
+            model,
         }
     }
 
@@ -62,10 +70,11 @@ impl MultirotorBody {
     pub fn set_params(&mut self, p: MultirotorParams) -> Result<(), crate::config::ConfigError> {
         p.validate(std::path::Path::new("<parameter>"), "")?;
         self.model = p.model();
+        self.lag = self.model.motor_lag(0.0);
         let mut ctrl = MultirotorController::new(&self.model, p.control);
         ctrl.copy_state_from(&self.ctrl);
         self.ctrl = ctrl;
-        self.params = p;
+        self.params = Box::new(p);
         Ok(())
     }
 
@@ -233,7 +242,11 @@ impl MultirotorBody {
     }
 
     pub(crate) fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
-        let every = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
+        if self.lag.dt_s != dt_s {
+            self.lag = self.model.motor_lag(dt_s);
+            self.ticks_per_ctrl = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
+        }
+        let every = self.ticks_per_ctrl;
         let apply = self.held_cmd;
         if tick.is_multiple_of(every) {
             let attitude_target = match core.mode {
@@ -271,9 +284,9 @@ impl MultirotorBody {
             };
         }
         let ground = self.ground_down(core);
-        let on_ground = self
-            .model
-            .step(&mut self.state, &apply, &self.env, dt_s, ground);
+        let on_ground =
+            self.model
+                .step_with_lag(&mut self.state, &apply, &self.env, &self.lag, ground);
         core.set_landed(on_ground);
         self.ride_base(core, on_ground, ground);
         if core.mode == FlightMode::Takeoff {

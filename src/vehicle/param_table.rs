@@ -72,6 +72,7 @@ pub const MULTIROTOR: &[ParamSpec<MultirotorParams>] = &[
     real!("ROT_TAU_UP", rotors.tau_up_s),
     real!("ROT_TAU_DN", rotors.tau_down_s),
     real!("MC_RATE_HZ", control.rate_hz),
+    real!("MC_POS_RATE_HZ", control.pos_rate_hz),
     real!("MC_POS_P", control.pos_p),
     real!("MC_VXY_P", control.vel_xy_p),
     real!("MC_VXY_I", control.vel_xy_i),
