@@ -74,7 +74,7 @@ impl MultirotorBody {
         let mut ctrl = MultirotorController::new(&self.model, p.control);
         ctrl.copy_state_from(&self.ctrl);
         self.ctrl = ctrl;
-        self.params = Box::new(p);
+        *self.params = p;
         Ok(())
     }
 
