@@ -132,6 +132,8 @@ pub struct MultirotorController {
     mass_kg: Real,
     gravity: Real,
     inertia: Matrix3,
+    /// The inertia's diagonal when the tensor is diagonal.
+    principal_inertia: Option<Vector3>,
     k_t_inv: Real,
     /// 1 / (n · t_max): throttle per newton of collective thrust.
     throttle_per_n: Real,
@@ -168,6 +170,7 @@ impl MultirotorController {
             mass_kg: model.body.mass_kg,
             gravity: model.body.gravity_mps2,
             inertia: *model.body.inertia_kg_m2(),
+            principal_inertia: model.body.principal_inertia_kg_m2(),
             k_t_inv: 1.0 / model.thrust_coeff,
             throttle_per_n: 1.0
                 / (model.rotor_count() as Real
@@ -386,6 +389,7 @@ impl MultirotorController {
     }
 
     /// Attitude → body-rate setpoint (quaternion error, P per axis, limits).
+    #[inline(always)]
     fn rates_for(&self, att: &UnitQuaternion, q_des: &UnitQuaternion, yaw_ff: Real) -> Vector3 {
         let g = &self.gains;
         let q_err = att.inverse() * q_des;
@@ -400,6 +404,7 @@ impl MultirotorController {
     }
 
     /// Rates → moments → mixer → rotor speeds.
+    #[inline(always)]
     fn rates_and_mix(
         &mut self,
         s: &RigidBodyState,
@@ -412,7 +417,10 @@ impl MultirotorController {
         for i in 0..3 {
             ang_acc[i] = self.rate_pid[i].update(rate_sp[i], w[i], 0.0, dt_s);
         }
-        let moment = self.inertia * ang_acc + w.cross(&(self.inertia * w));
+        let moment = match &self.principal_inertia {
+            Some(i) => i.component_mul(&ang_acc) + w.cross(&i.component_mul(&w)),
+            None => self.inertia * ang_acc + w.cross(&(self.inertia * w)),
+        };
         let thrusts = self.mixer.mix(
             &Wrench {
                 thrust_n,
@@ -423,9 +431,8 @@ impl MultirotorController {
         );
         let mut cmd = [0.0; MAX_ROTORS];
         for i in 0..self.n {
-            cmd[i] = (thrusts[i].max(0.0) * self.k_t_inv)
-                .sqrt()
-                .clamp(self.speed_min, self.speed_max);
+            let w = (thrusts[i].max(0.0) * self.k_t_inv).sqrt();
+            cmd[i] = w.clamp(self.speed_min, self.speed_max);
         }
         RotorCommand(cmd)
     }

@@ -150,6 +150,12 @@ impl RigidBody {
         &self.inertia_kg_m2
     }
 
+    /// The diagonal of the inertia tensor when the tensor is diagonal
+    /// (principal axes along FRD), kg·m².
+    pub fn principal_inertia_kg_m2(&self) -> Option<Vector3> {
+        self.principal.map(|(i, _)| i)
+    }
+
     /// The inverse of the inertia tensor, 1/(kg·m²).
     pub fn inertia_inv(&self) -> &Matrix3 {
         &self.inertia_inv
