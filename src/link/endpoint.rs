@@ -217,6 +217,10 @@ impl Endpoint {
                 Some(t) if agent.command(Command::Attitude(t)) == Outcome::Accepted => {}
                 _ => self.stats.rejected_setpoints += 1,
             },
+            MavMessage::HEARTBEAT(h) if h.mavtype == MavType::MAV_TYPE_GCS => {
+                // Any ground station on either link keeps the data link up.
+                agent.note_gcs_heartbeat();
+            }
             MavMessage::PING(p) if p.target_system == 0 => {
                 out.push((
                     reply,
@@ -516,6 +520,18 @@ impl Endpoint {
                     out.push((LinkSel::Both, statustext(severity, &text)));
                 }
                 Event::Mission(ev) => self.mission.on_event(ev, out),
+                Event::DatalinkLost => {
+                    let (severity, text) = self.flavor.datalink_lost_text();
+                    out.push((LinkSel::Both, statustext(severity, text)));
+                }
+                Event::DatalinkFailsafe(mode) => {
+                    let (severity, text) = self.flavor.datalink_failsafe_text(mode);
+                    out.push((LinkSel::Both, statustext(severity, &text)));
+                }
+                Event::DatalinkRegained => {
+                    let (severity, text) = self.flavor.datalink_regained_text();
+                    out.push((LinkSel::Both, statustext(severity, text)));
+                }
             }
         }
         if heartbeat_now {

@@ -3,7 +3,8 @@
 use serde::Deserialize;
 
 use crate::link::dialect::MavAutopilot;
-use crate::vehicle::{FlightMode, VehicleKind};
+use crate::math::Real;
+use crate::vehicle::{FailsafeAction, FlightMode, VehicleKind};
 
 /// Which autopilot a vehicle pretends to be.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
@@ -75,6 +76,83 @@ mod plane {
 }
 
 impl Flavor {
+    /// The data-link loss timeout of this flavor unless configured, s (PX4
+    /// COM_DL_LOSS_T 10 s, ArduPilot FS_GCS_TIMEOUT 5 s).
+    pub fn default_datalink_loss_timeout_s(self) -> Real {
+        match self {
+            Self::Px4 => crate::vehicle::DEFAULT_DATALINK_LOSS_TIMEOUT_S,
+            Self::Ardupilot => 5.0,
+        }
+    }
+
+    /// The data-link loss action as its parameter value: PX4 NAV_DLL_ACT
+    /// (0 disabled, 1 Hold, 2 Return, 3 Land), ArduPilot FS_GCS_ENABLE
+    /// (0 disabled, 1 RTL, 5 Land, 7 Brake, which is Hold here).
+    pub fn datalink_loss_code(self, action: FailsafeAction) -> i32 {
+        match (self, action) {
+            (_, FailsafeAction::Disabled) => 0,
+            (Self::Px4, FailsafeAction::Hold) => 1,
+            (Self::Px4, FailsafeAction::ReturnToLaunch) => 2,
+            (Self::Px4, FailsafeAction::Land) => 3,
+            (Self::Ardupilot, FailsafeAction::ReturnToLaunch) => 1,
+            (Self::Ardupilot, FailsafeAction::Land) => 5,
+            (Self::Ardupilot, FailsafeAction::Hold) => 7,
+        }
+    }
+
+    /// The data-link loss action of a parameter value, or None for a value
+    /// this flavor does not define or the emulator cannot do (PX4
+    /// Terminate 5 and Disarm 6; ArduPilot SmartRTL 3 and 4, continue the
+    /// mission 2, DO_LAND_START 6).
+    pub fn datalink_loss_action(self, code: Real) -> Option<FailsafeAction> {
+        if !code.is_finite() || code.fract() != 0.0 {
+            return None;
+        }
+        [
+            FailsafeAction::Disabled,
+            FailsafeAction::Hold,
+            FailsafeAction::ReturnToLaunch,
+            FailsafeAction::Land,
+        ]
+        .into_iter()
+        .find(|&a| Real::from(self.datalink_loss_code(a)) == code)
+    }
+
+    /// The STATUSTEXT (MAV_SEVERITY, text) a vehicle of this flavor sends
+    /// when its data link is lost (PX4 "Data link lost", critical;
+    /// ArduPilot "GCS Failsafe", warning).
+    pub fn datalink_lost_text(self) -> (u8, &'static str) {
+        match self {
+            Self::Px4 => (2, "Data link lost"),
+            Self::Ardupilot => (4, "GCS Failsafe: data link lost"),
+        }
+    }
+
+    /// The STATUSTEXT announcing the failsafe's switch to `mode`.
+    pub fn datalink_failsafe_text(self, mode: FlightMode) -> (u8, String) {
+        let name = |px4: &str, apm: &str| match self {
+            Self::Px4 => px4.to_string(),
+            Self::Ardupilot => apm.to_string(),
+        };
+        let m = match mode {
+            FlightMode::ReturnToLaunch => name("Return", "RTL"),
+            FlightMode::Land => name("Land", "LAND"),
+            _ => name("Hold", "HOLD"),
+        };
+        match self {
+            Self::Px4 => (4, format!("Failsafe: no data link, switching to {m}")),
+            Self::Ardupilot => (4, format!("GCS Failsafe: {m}")),
+        }
+    }
+
+    /// The STATUSTEXT a vehicle sends when its data link is back.
+    pub fn datalink_regained_text(self) -> (u8, &'static str) {
+        match self {
+            Self::Px4 => (6, "Data link regained"),
+            Self::Ardupilot => (4, "GCS Failsafe Cleared: data link regained"),
+        }
+    }
+
     /// HEARTBEAT.autopilot.
     pub fn autopilot(self) -> MavAutopilot {
         match self {
@@ -269,6 +347,39 @@ mod tests {
         assert_eq!(f.decode_set_mode(k, 4.0, 3.0), Some(FlightMode::Hold));
         assert_eq!(f.decode_set_mode(k, 9.0, 0.0), None);
         assert_eq!(f.decode_set_mode(k, f32::NAN, 0.0), None);
+    }
+
+    #[test]
+    fn datalink_loss_codes_round_trip_and_refuse_the_rest() {
+        for f in [Flavor::Px4, Flavor::Ardupilot] {
+            for a in [
+                FailsafeAction::Disabled,
+                FailsafeAction::Hold,
+                FailsafeAction::ReturnToLaunch,
+                FailsafeAction::Land,
+            ] {
+                let code = Real::from(f.datalink_loss_code(a));
+                assert_eq!(f.datalink_loss_action(code), Some(a), "{f:?} {a:?}");
+            }
+            for bad in [-1.0, 0.5, 4.0, 6.0, 8.0, f64::NAN, f64::INFINITY] {
+                assert_eq!(f.datalink_loss_action(bad), None, "{f:?} {bad}");
+            }
+        }
+        let px4 = Flavor::Px4;
+        assert_eq!(
+            px4.datalink_loss_action(2.0),
+            Some(FailsafeAction::ReturnToLaunch)
+        );
+        assert_eq!(px4.datalink_loss_action(5.0), None, "terminate");
+        let apm = Flavor::Ardupilot;
+        assert_eq!(
+            apm.datalink_loss_action(1.0),
+            Some(FailsafeAction::ReturnToLaunch)
+        );
+        assert_eq!(apm.datalink_loss_action(5.0), Some(FailsafeAction::Land));
+        for smart_rtl_or_auto in [2.0, 3.0, 6.0] {
+            assert_eq!(apm.datalink_loss_action(smart_rtl_or_auto), None);
+        }
     }
 
     #[test]

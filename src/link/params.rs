@@ -22,6 +22,10 @@ enum Slot {
     RtlAlt(Real),
     /// `AgentConfig::setpoint_timeout_s`.
     OffboardLoss,
+    /// `AgentConfig::datalink_loss_timeout_s`.
+    DatalinkLossTimeout,
+    /// `AgentConfig::datalink_loss_action`, numbered per flavor.
+    DatalinkLossAction,
     /// `AgentConfig::disarm_preflight_s`.
     DisarmPreflight,
     /// `AgentConfig::disarm_land_s`.
@@ -89,6 +93,12 @@ impl ParamServer {
                     Slot::Local(0.0),
                 ),
                 e("COM_OF_LOSS_T", real, Slot::OffboardLoss),
+                e("COM_DL_LOSS_T", real, Slot::DatalinkLossTimeout),
+                e(
+                    "NAV_DLL_ACT",
+                    MavParamType::MAV_PARAM_TYPE_INT32,
+                    Slot::DatalinkLossAction,
+                ),
                 e("COM_DISARM_PRFLT", real, Slot::DisarmPreflight),
                 e("COM_DISARM_LAND", real, Slot::DisarmLand),
             ]),
@@ -110,6 +120,12 @@ impl ParamServer {
                 ),
                 e("PILOT_TKOFF_ALT", real, Slot::TakeoffAlt(100.0)),
                 e("GUID_TIMEOUT", real, Slot::OffboardLoss),
+                e(
+                    "FS_GCS_ENABLE",
+                    MavParamType::MAV_PARAM_TYPE_INT8,
+                    Slot::DatalinkLossAction,
+                ),
+                e("FS_GCS_TIMEOUT", real, Slot::DatalinkLossTimeout),
                 e(
                     "DISARM_DELAY",
                     MavParamType::MAV_PARAM_TYPE_INT8,
@@ -137,20 +153,33 @@ impl ParamServer {
             Slot::TakeoffAlt(k) => c.takeoff_alt_m * k,
             Slot::RtlAlt(k) => c.rtl_alt_m * k,
             Slot::OffboardLoss => c.setpoint_timeout_s,
+            Slot::DatalinkLossTimeout => c.datalink_loss_timeout_s,
+            Slot::DatalinkLossAction => {
+                Real::from(self.flavor.datalink_loss_code(c.datalink_loss_action))
+            }
             Slot::DisarmPreflight => c.disarm_preflight_s,
             Slot::DisarmLand => c.disarm_land_s,
             Slot::Local(v) => v,
         }
     }
 
+    /// Stores `v` in entry `i`; false (nothing changes) for a value the
+    /// parameter does not take.
     fn set(&mut self, agent: &mut Agent, i: usize, v: Real) -> bool {
         let name = self.entries[i].name.clone();
+        let kind = agent.kind();
+        let flavor = self.flavor;
         let c = agent.config_mut();
         match &mut self.entries[i].slot {
             Slot::Airframe => return agent.set_airframe_param(&name, v),
             Slot::TakeoffAlt(k) if v > 0.0 => c.takeoff_alt_m = v / *k,
             Slot::RtlAlt(k) if v > 0.0 => c.rtl_alt_m = v / *k,
             Slot::OffboardLoss if v > 0.0 => c.setpoint_timeout_s = v,
+            Slot::DatalinkLossTimeout if v > 0.0 => c.datalink_loss_timeout_s = v,
+            Slot::DatalinkLossAction => match flavor.datalink_loss_action(v) {
+                Some(a) if a.possible_for(kind) => c.datalink_loss_action = a,
+                _ => return false,
+            },
             Slot::DisarmPreflight => c.disarm_preflight_s = v,
             Slot::DisarmLand => c.disarm_land_s = v,
             Slot::Local(x) => *x = v,

@@ -48,7 +48,9 @@ use crate::math::{Real, Vector3};
 use crate::mission_file::{self, MissionPlan};
 use crate::params::{self, VehicleParams};
 use crate::sim::script::ScriptItem;
-use crate::vehicle::{Agent, AgentConfig, MissionConfig, MissionItem, MissionType};
+use crate::vehicle::{
+    Agent, AgentConfig, FailsafeAction, MissionConfig, MissionItem, MissionType, VehicleKind,
+};
 use crate::world::World;
 
 /// Unix time of simulated t = 0 unless `[sim] epoch_unix_s` says otherwise:
@@ -208,6 +210,12 @@ struct FleetEntry {
     /// Mobile base: the 0-based index (in the expanded fleet) of a rover or
     /// boat these multirotors return to and land on.
     base: Option<usize>,
+    /// The data-link loss failsafe's action (PX4 NAV_DLL_ACT, ArduPilot
+    /// FS_GCS_ENABLE): "disabled" (default), "hold", "return" or "land".
+    datalink_loss_action: Option<FailsafeAction>,
+    /// The data-link loss timeout, s (PX4 COM_DL_LOSS_T, default 10;
+    /// ArduPilot FS_GCS_TIMEOUT, default 5).
+    datalink_loss_timeout_s: Option<Real>,
 }
 
 fn one() -> u32 {
@@ -283,6 +291,8 @@ struct Expanded {
     mission: Option<MissionPlan>,
     base: Option<usize>,
     entry: Option<usize>,
+    datalink_loss_action: FailsafeAction,
+    datalink_loss_timeout_s: Real,
 }
 
 impl Scenario {
@@ -425,6 +435,26 @@ impl Scenario {
             c.within("start_alt_m", start_alt, 0.0, 10_000.0)?;
             let heading = entry.heading_deg.unwrap_or(0.0);
             c.finite("heading_deg", heading)?;
+            let dl_timeout = entry
+                .datalink_loss_timeout_s
+                .unwrap_or(entry.flavor.default_datalink_loss_timeout_s());
+            c.positive("datalink_loss_timeout_s", dl_timeout)?;
+            let dl_action = entry.datalink_loss_action.unwrap_or_default();
+            let kind = match &params {
+                VehicleParams::Multirotor(_) => VehicleKind::Multirotor,
+                VehicleParams::FixedWing(_) => VehicleKind::FixedWing,
+                VehicleParams::Rover(_) => VehicleKind::Rover,
+                VehicleParams::Boat(_) => VehicleKind::Boat,
+            };
+            if !dl_action.possible_for(kind) {
+                return Err(c.fail(
+                    "datalink_loss_action",
+                    format!(
+                        "a {} cannot land: expected \"disabled\", \"hold\" or \"return\"",
+                        kind.name()
+                    ),
+                ));
+            }
             if let Some(pos) = &entry.positions_ned_m {
                 if pos.len() != entry.count as usize {
                     return Err(c.fail(
@@ -476,6 +506,8 @@ impl Scenario {
                     heading_rad: heading.to_radians(),
                     base: entry.base,
                     entry: Some(i),
+                    datalink_loss_action: dl_action,
+                    datalink_loss_timeout_s: dl_timeout,
                 });
             }
         }
@@ -502,6 +534,8 @@ impl Scenario {
                     mission: None,
                     base: None,
                     entry: None,
+                    datalink_loss_action: FailsafeAction::Disabled,
+                    datalink_loss_timeout_s: Flavor::Px4.default_datalink_loss_timeout_s(),
                 });
             }
         }
@@ -608,6 +642,8 @@ impl Scenario {
                     hold_at_end: e.flavor == Flavor::Px4,
                 },
                 base_index: e.base,
+                datalink_loss_action: e.datalink_loss_action,
+                datalink_loss_timeout_s: e.datalink_loss_timeout_s,
                 ..AgentConfig::default()
             };
             let (network, sysid) = ports::network_of(i, n, first_sysid).unwrap_or((0, 1));

@@ -93,8 +93,6 @@ struct Slot {
     endpoint: Endpoint,
     links: [UdpLink; 2],
     tasks: [JoinHandle<()>; 2],
-    /// The agent's setpoint timeout at speed 1, s.
-    base_setpoint_timeout_s: Real,
     /// Outbound messages of one tick (reused).
     out: Vec<(LinkSel, MavMessage)>,
 }
@@ -204,7 +202,6 @@ impl Runner {
                 endpoint: endpoint(&world.agents[i], v.sysid, v.flavor, &world, scenario),
                 links,
                 tasks,
-                base_setpoint_timeout_s: v.agent.setpoint_timeout_s,
                 out: Vec::new(),
             });
         }
@@ -411,12 +408,13 @@ impl Runner {
     }
 
     /// Scales the timeouts that watch input arriving in wall time (offboard
-    /// setpoint streams) by the speed factor, as PX4 does, so that an
-    /// accelerated run does not trip them by itself.
+    /// setpoint streams, GCS heartbeats) by the speed factor, as PX4 does,
+    /// so that an accelerated run does not trip them by itself. The
+    /// parameters (COM_OF_LOSS_T, COM_DL_LOSS_T…) keep their values.
     fn apply_speed(&mut self, speed: Real) {
         self.speed = speed;
-        for (a, s) in self.world.agents.iter_mut().zip(&self.slots) {
-            a.config_mut().setpoint_timeout_s = s.base_setpoint_timeout_s * speed;
+        for a in &mut self.world.agents {
+            a.set_input_time_scale(speed);
         }
     }
 
@@ -533,11 +531,11 @@ impl Runner {
             spawn_ned_m: Vector3::new(pos[0], pos[1], pos[2]),
             spawn_yaw_rad: yaw.to_radians(),
             guided_needs_stream: req.flavor == Flavor::Px4,
+            datalink_loss_timeout_s: req.flavor.default_datalink_loss_timeout_s(),
             ..AgentConfig::default()
         };
-        let base_timeout = config.setpoint_timeout_s;
         let mut agent = Agent::new(&params, config);
-        agent.config_mut().setpoint_timeout_s = base_timeout * self.speed;
+        agent.set_input_time_scale(self.speed);
         let endpoint = endpoint(&agent, sysid, req.flavor, &self.world, &self.scenario);
         self.world.add_agent(agent);
         self.slots.push(Slot {
@@ -546,7 +544,6 @@ impl Runner {
             endpoint,
             links,
             tasks,
-            base_setpoint_timeout_s: base_timeout,
             out: Vec::new(),
         });
         self.next_id += 1;
@@ -636,7 +633,6 @@ impl Runner {
                 endpoint,
                 links,
                 tasks,
-                base_setpoint_timeout_s: v.agent.setpoint_timeout_s,
                 out: Vec::new(),
             });
         }

@@ -44,6 +44,49 @@ pub enum Event {
     },
     /// Mission progress (MISSION_CURRENT, MISSION_ITEM_REACHED).
     Mission(MissionEvent),
+    /// The GCS data link was declared lost: no GCS HEARTBEAT for the
+    /// data-link loss timeout (only while the failsafe is enabled).
+    DatalinkLost,
+    /// The data-link loss failsafe switched to this mode.
+    DatalinkFailsafe(FlightMode),
+    /// A GCS HEARTBEAT arrived after the link had been declared lost.
+    DatalinkRegained,
+}
+
+/// What the data-link (GCS heartbeat) loss failsafe does when it trips
+/// (PX4 `NAV_DLL_ACT`, ArduPilot `FS_GCS_ENABLE`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailsafeAction {
+    /// No failsafe (the default of PX4 and ArduPilot).
+    #[default]
+    #[serde(alias = "none")]
+    Disabled,
+    /// Hold position (PX4 Hold; aircraft hover or loiter, ground vehicles stop).
+    Hold,
+    /// Return to launch (and land there).
+    #[serde(rename = "return", alias = "rtl", alias = "return_to_launch")]
+    ReturnToLaunch,
+    /// Land where it is (aircraft only).
+    Land,
+}
+
+impl FailsafeAction {
+    /// The mode the action switches to (None when disabled).
+    pub fn mode(self) -> Option<FlightMode> {
+        match self {
+            Self::Disabled => None,
+            Self::Hold => Some(FlightMode::Hold),
+            Self::ReturnToLaunch => Some(FlightMode::ReturnToLaunch),
+            Self::Land => Some(FlightMode::Land),
+        }
+    }
+
+    /// True when a vehicle of `kind` can carry the action out (only
+    /// aircraft land).
+    pub fn possible_for(self, kind: VehicleKind) -> bool {
+        self != Self::Land || kind.is_aircraft()
+    }
 }
 
 /// Per-agent settings that are not airframe params.
@@ -55,8 +98,17 @@ pub struct AgentConfig {
     pub spawn_yaw_rad: Real,
     /// Guided mode needs a setpoint stream (PX4 OFFBOARD rule) when true.
     pub guided_needs_stream: bool,
-    /// Setpoint-stream loss timeout, s of simulated time (PX4 COM_OF_LOSS_T).
+    /// Setpoint-stream loss timeout, s (PX4 COM_OF_LOSS_T), counted in
+    /// simulated time scaled by the input time scale (see
+    /// [`Agent::set_input_time_scale`]).
     pub setpoint_timeout_s: Real,
+    /// Data-link loss timeout, s (PX4 COM_DL_LOSS_T, ArduPilot
+    /// FS_GCS_TIMEOUT): this long without a GCS HEARTBEAT, counted like
+    /// `setpoint_timeout_s`, trips the data-link loss failsafe.
+    pub datalink_loss_timeout_s: Real,
+    /// What the data-link loss failsafe does (PX4 NAV_DLL_ACT, ArduPilot
+    /// FS_GCS_ENABLE; disabled by default).
+    pub datalink_loss_action: FailsafeAction,
     /// Default takeoff altitude above home, m (PX4 MIS_TAKEOFF_ALT).
     pub takeoff_alt_m: Real,
     /// Return altitude above home, m (PX4 RTL_RETURN_ALT).
@@ -73,6 +125,10 @@ pub struct AgentConfig {
     pub base_index: Option<usize>,
 }
 
+/// The data-link loss timeout unless configured otherwise, s (PX4's
+/// COM_DL_LOSS_T default; ArduPilot's FS_GCS_TIMEOUT default is 5 s).
+pub const DEFAULT_DATALINK_LOSS_TIMEOUT_S: Real = 10.0;
+
 impl Default for AgentConfig {
     fn default() -> Self {
         Self {
@@ -80,6 +136,8 @@ impl Default for AgentConfig {
             spawn_yaw_rad: 0.0,
             guided_needs_stream: true,
             setpoint_timeout_s: 1.0,
+            datalink_loss_timeout_s: DEFAULT_DATALINK_LOSS_TIMEOUT_S,
+            datalink_loss_action: FailsafeAction::Disabled,
             takeoff_alt_m: 2.5,
             rtl_alt_m: 30.0,
             disarm_preflight_s: 10.0,
@@ -142,6 +200,24 @@ pub(crate) struct Nav {
     pub base_index: Option<usize>,
 }
 
+/// The data-link watch: when the last GCS HEARTBEAT arrived and whether the
+/// link is considered lost.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct DatalinkWatch {
+    /// Simulated time of the latest GCS HEARTBEAT, s (None: none yet, so
+    /// the timer has not started).
+    pub last_heartbeat_s: Option<Real>,
+    /// True from the timeout until the next GCS HEARTBEAT.
+    pub lost: bool,
+    /// True once the failsafe acted (or found nothing to do in the air)
+    /// in this loss.
+    pub acted: bool,
+}
+
+/// Slack on timeout comparisons, s: far below one physics step, above the
+/// rounding of summed steps.
+const TIME_EPS_S: Real = 1e-9;
+
 /// The kind-independent state of an agent, borrowed by the body in a step.
 #[derive(Debug, Clone)]
 pub(crate) struct Core {
@@ -155,6 +231,11 @@ pub(crate) struct Core {
     pub events: Vec<Event>,
     /// The base's state at the start of this tick (set by the world).
     pub base: Option<BaseView>,
+    /// Simulated seconds per second of the timeouts that watch input
+    /// arriving in wall time (the run's speed factor; 1 without a runner).
+    pub input_time_scale: Real,
+    /// The GCS data-link watch.
+    pub datalink: DatalinkWatch,
 }
 
 impl Core {
@@ -189,9 +270,10 @@ impl Core {
     }
 
     pub fn setpoint_fresh(&self) -> bool {
+        let limit = self.config.setpoint_timeout_s * self.input_time_scale;
         self.nav
             .setpoint_time_s
-            .is_some_and(|t| self.time_s - t <= self.config.setpoint_timeout_s)
+            .is_some_and(|t| self.time_s - t <= limit)
     }
 }
 
@@ -246,6 +328,8 @@ impl Agent {
                 time_s: 0.0,
                 events: Vec::new(),
                 base: None,
+                input_time_scale: 1.0,
+                datalink: DatalinkWatch::default(),
                 config,
             },
         };
@@ -598,6 +682,43 @@ impl Agent {
         self.core.events.drain(..)
     }
 
+    /// Sets how many simulated seconds count as one second for the
+    /// timeouts that watch input arriving in wall time: the offboard
+    /// setpoint stream (`setpoint_timeout_s`) and the GCS heartbeat
+    /// (`datalink_loss_timeout_s`). A runner at speed X sets X, as PX4
+    /// does in lockstep, so an accelerated run does not trip them by
+    /// itself. Values that are not finite and positive are ignored.
+    pub fn set_input_time_scale(&mut self, scale: Real) {
+        if scale.is_finite() && scale > 0.0 {
+            self.core.input_time_scale = scale;
+        }
+    }
+
+    /// The input time scale (1 unless a runner set its speed).
+    pub fn input_time_scale(&self) -> Real {
+        self.core.input_time_scale
+    }
+
+    /// Notes a GCS HEARTBEAT (MAV_TYPE_GCS, from any peer on any link) at
+    /// the agent's current time: the data-link timer starts with the first
+    /// one and restarts with every one; a link declared lost is regained.
+    pub fn note_gcs_heartbeat(&mut self) {
+        let w = &mut self.core.datalink;
+        w.last_heartbeat_s = Some(self.core.time_s);
+        if w.lost {
+            w.lost = false;
+            w.acted = false;
+            self.core.events.push(Event::DatalinkRegained);
+        }
+    }
+
+    /// True while the GCS data link is considered lost (the failsafe is
+    /// enabled, a GCS HEARTBEAT was seen once, and none came for the
+    /// timeout since).
+    pub fn datalink_lost(&self) -> bool {
+        self.core.datalink.lost
+    }
+
     /// Moves the vehicle to `pos_ned_m` with heading `yaw_rad`, at rest,
     /// and holds there (keeping its mode and arming; a vehicle placed on the
     /// ground counts as landed). Used by the control interface.
@@ -809,6 +930,7 @@ impl Agent {
             self.core
                 .text(4, "Failsafe: offboard setpoints lost, holding");
         }
+        self.step_datalink();
         self.step_mission();
         match &mut self.body {
             Body::Multirotor(b) => b.step(&mut self.core, dt_s, tick),
@@ -839,6 +961,46 @@ impl Agent {
                 self.core.set_mode(FlightMode::Hold);
                 self.hold_here();
             }
+        }
+    }
+
+    /// The data-link loss failsafe: declares the link lost once no GCS
+    /// HEARTBEAT came for the timeout (after a first one), then, armed and
+    /// flying (ground vehicles: armed), switches once to the action's mode.
+    /// A landed aircraft is left alone (as PX4 does); a mode at least as
+    /// safe as the action's (Land, or Return for Hold) is kept.
+    fn step_datalink(&mut self) {
+        let action = self.core.config.datalink_loss_action;
+        let Some(target) = action.mode() else {
+            return;
+        };
+        let Some(seen_s) = self.core.datalink.last_heartbeat_s else {
+            return;
+        };
+        if !self.core.datalink.lost {
+            let limit = self.core.config.datalink_loss_timeout_s * self.core.input_time_scale;
+            if self.core.time_s - seen_s + TIME_EPS_S < limit {
+                return;
+            }
+            self.core.datalink.lost = true;
+            self.core.datalink.acted = false;
+            self.core.events.push(Event::DatalinkLost);
+        }
+        let flying = !self.core.landed || !self.kind().is_aircraft();
+        if self.core.datalink.acted || !self.core.armed || !flying {
+            return;
+        }
+        self.core.datalink.acted = true;
+        let keep = match self.core.mode {
+            FlightMode::Land => true,
+            FlightMode::ReturnToLaunch => target != FlightMode::Land,
+            m => m == target,
+        };
+        if keep || !action.possible_for(self.kind()) {
+            return;
+        }
+        if self.enter(target) == Outcome::Accepted {
+            self.core.events.push(Event::DatalinkFailsafe(target));
         }
     }
 

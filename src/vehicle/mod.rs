@@ -11,7 +11,10 @@ pub mod multirotor;
 pub mod param_table;
 pub mod rover;
 
-pub use agent::{Agent, AgentConfig, BaseView, Event, LandedState};
+pub use agent::{
+    Agent, AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, Event, FailsafeAction,
+    LandedState,
+};
 pub use command::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};
 pub use mission::{MissionConfig, MissionEvent, MissionItem, MissionState, MissionType};
 
