@@ -306,7 +306,14 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         .context("starting the tokio runtime")?;
     rt.block_on(async move {
         let launched = std::time::Instant::now();
-        let runner = Runner::bind(&scenario).context("binding the vehicle links")?;
+        let mut runner = Runner::bind(&scenario).context("binding the vehicle links")?;
+        // Vehicles spawned or removed through the control endpoint get
+        // their line too, flushed before the request is answered.
+        runner.set_announcer(Box::new(|line| {
+            let mut out = std::io::stdout().lock();
+            let _ = writeln!(out, "{line}");
+            let _ = out.flush();
+        }));
         let (stop_http, http_stopped) = tokio::sync::oneshot::channel::<()>();
         let control_url = match args.control_port {
             Some(port) => {

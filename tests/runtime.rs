@@ -28,11 +28,17 @@ fn scenario(gcs: SocketAddr, api: SocketAddr) -> Scenario {
 async fn pause_step_spawn_remove_reset_through_the_control_handle() {
     let gcs = UdpSocket::bind("127.0.0.1:0").unwrap();
     let api = UdpSocket::bind("127.0.0.1:0").unwrap();
-    let runner = Runner::bind(&scenario(
+    let mut runner = Runner::bind(&scenario(
         gcs.local_addr().unwrap(),
         api.local_addr().unwrap(),
     ))
     .expect("bind");
+    let announced = std::sync::Arc::new(std::sync::Mutex::new(Vec::<String>::new()));
+    let sink = announced.clone();
+    runner.set_announcer(Box::new(move |line| {
+        sink.lock().unwrap().push(line.to_string());
+    }));
+    let lines = || announced.lock().unwrap().clone();
     let c = runner.control();
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let run = tokio::spawn(runner.run(RunOptions::default(), async {
@@ -77,6 +83,14 @@ async fn pause_step_spawn_remove_reset_through_the_control_handle() {
     assert_eq!(
         (info.id, info.sysid, info.mav_type.as_str()),
         (2, 3, "hexarotor")
+    );
+    // Announced (before the answer) with the start-up line's format.
+    assert_eq!(
+        lines(),
+        [format!(
+            "vehicle 2 sysid 3 type hexarotor airframe {} flavor px4 gcs {} -> {} api {} -> {}",
+            info.airframe, info.gcs_local, info.gcs_remote, info.api_local, info.api_remote
+        )]
     );
     assert!(matches!(
         c.call(|r| Control::Spawn(
@@ -148,6 +162,7 @@ async fn pause_step_spawn_remove_reset_through_the_control_handle() {
         .map(|v| v.info.sysid)
         .collect();
     assert_eq!(sysids, [2, 3]);
+    assert_eq!(lines().last().unwrap(), "removed vehicle 0 sysid 1");
 
     let reset = c.call(Control::Reset).await.unwrap();
     assert_eq!((reset.ticks, reset.vehicles), (0, 2));
@@ -159,6 +174,14 @@ async fn pause_step_spawn_remove_reset_through_the_control_handle() {
         .map(|v| v.info.sysid)
         .collect();
     assert_eq!(sysids, [1, 2]);
+    // The reset dropped the spawned vehicle and brought vehicle 0 back.
+    let l = lines();
+    assert_eq!(l.len(), 4, "{l:?}");
+    assert_eq!(l[2], "removed vehicle 2 sysid 3");
+    assert!(
+        l[3].starts_with("vehicle 0 sysid 1 type quadrotor "),
+        "{l:?}"
+    );
 
     stop_tx.send(()).unwrap();
     let report = run.await.unwrap();

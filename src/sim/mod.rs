@@ -11,4 +11,4 @@ pub mod script;
 
 pub use clock::Pacer;
 pub use control::{ClockState, Control, ControlError, ControlHandle};
-pub use runner::{RunOptions, RunReport, Runner};
+pub use runner::{Announcer, RunOptions, RunReport, Runner};

@@ -116,7 +116,14 @@ pub struct Runner {
     closed: RunReport,
     /// The scenario's scripted commands.
     script: ScriptRunner,
+    /// Where lines about vehicles added or removed while running go.
+    announce: Option<Announcer>,
 }
+
+/// Receives one line per vehicle added or removed while running (the same
+/// `vehicle …` line [`Runner::describe`] gives at start, or `removed vehicle
+/// N sysid S`), before the request that caused it is answered.
+pub type Announcer = Box<dyn FnMut(&str) + Send>;
 
 /// Inbound messages queued at most (the receive tasks wait when it is full).
 const INBOUND_QUEUE: usize = 16_384;
@@ -230,7 +237,29 @@ impl Runner {
             speed: 1.0,
             closed: RunReport::default(),
             script: ScriptRunner::new(&scenario.script),
+            announce: None,
         })
+    }
+
+    /// Sends a line for every vehicle spawned, removed, or brought back or
+    /// dropped by a reset while running to `announce` (the binary prints
+    /// them on stdout).
+    pub fn set_announcer(&mut self, announce: Announcer) {
+        self.announce = Some(announce);
+    }
+
+    fn announce(&mut self, line: &str) {
+        if let Some(a) = self.announce.as_mut() {
+            a(line);
+        }
+    }
+
+    fn removed_line(id: u32, network: usize, sysid: u8) -> String {
+        if network == 0 {
+            format!("removed vehicle {id} sysid {sysid}")
+        } else {
+            format!("removed vehicle {id} sysid {sysid} network {network}")
+        }
     }
 
     /// The world (read only: while running, the runner owns it).
@@ -549,7 +578,9 @@ impl Runner {
         self.next_id += 1;
         self.rebuild_index();
         let info = self.info(self.slots.len() - 1);
-        tracing::info!("spawned {}", self.describe_one(self.slots.len() - 1));
+        let line = self.describe_one(self.slots.len() - 1);
+        tracing::info!("spawned {line}");
+        self.announce(&line);
         Ok(info)
     }
 
@@ -560,6 +591,7 @@ impl Runner {
         let slot = self.slots.remove(i);
         self.close_slot(slot);
         self.rebuild_index();
+        self.announce(&Self::removed_line(info.id, info.network, info.sysid));
         Ok(info)
     }
 
@@ -588,13 +620,20 @@ impl Runner {
         self.closed.sim_time_s += self.world.time_s();
         self.closed.ticks += self.world.tick();
         let mut kept: HashMap<u32, Slot> = HashMap::new();
+        let mut lines = Vec::new();
         for slot in std::mem::take(&mut self.slots) {
             if slot.id < initial {
                 kept.insert(slot.id, slot);
             } else {
+                lines.push(Self::removed_line(
+                    slot.id,
+                    slot.network,
+                    slot.endpoint.sysid,
+                ));
                 self.close_slot(slot);
             }
         }
+        let mut rebound = Vec::new();
         self.link.network_gcs_ports = self.scenario.link.network_gcs_ports.clone();
         let world = self.scenario.build_world();
         self.script = ScriptRunner::new(&self.scenario.script);
@@ -606,6 +645,7 @@ impl Runner {
             let (links, tasks) = match kept.remove(&id) {
                 Some(s) => (s.links, s.tasks),
                 None => {
+                    rebound.push(id);
                     for (p, role) in [
                         (v.gcs.local.port(), Role::GcsLocal(i)),
                         (v.api.local.port(), Role::ApiLocal(i)),
@@ -650,6 +690,14 @@ impl Runner {
         self.next_id = initial;
         self.rebuild_index();
         self.apply_speed(self.speed);
+        for id in rebound {
+            if let Some(&i) = self.index_of.get(&id) {
+                lines.push(self.describe_one(i));
+            }
+        }
+        for line in lines {
+            self.announce(&line);
+        }
         match failed {
             Some(e) => Err(ControlError::Conflict(format!(
                 "reset, but a removed vehicle could not bind its port again: {e}"

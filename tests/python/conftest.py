@@ -16,6 +16,7 @@ import re
 import signal
 import subprocess
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,12 +57,58 @@ class Vehicle:
     api_remote: int
 
 
+def parse_vehicle(line: str) -> Vehicle | None:
+    """The Vehicle of a `vehicle N sysid S type ...` line (printed at start
+    and for every vehicle spawned while running), or None."""
+    m = LINE.match(line)
+    if not m:
+        return None
+    d = m.groupdict()
+    return Vehicle(
+        index=int(d["index"]),
+        sysid=int(d["sysid"]),
+        type=d["type"],
+        airframe=d["airframe"],
+        flavor=d["flavor"],
+        gcs_local=port_of(d["gcs_local"]),
+        gcs_remote=port_of(d["gcs_remote"]),
+        api_local=port_of(d["api_local"]),
+        api_remote=port_of(d["api_remote"]),
+    )
+
+
 @dataclass
 class Fleet:
     proc: subprocess.Popen
     vehicles: list[Vehicle]
     header: str
+    # Every line printed so far: up to `ready` at start, then appended by a
+    # reader thread (which also keeps the pipe from filling up).
     output: list[str] = field(default_factory=list)
+    _more: threading.Condition = field(default_factory=threading.Condition, repr=False)
+
+    def _read_rest(self) -> None:
+        for line in self.proc.stdout:
+            with self._more:
+                self.output.append(line.rstrip("\n"))
+                self._more.notify_all()
+
+    def wait_line(self, pattern: str, since: int = 0, timeout: float = 10.0) -> re.Match:
+        """The first output line from index `since` on that matches the
+        regex `pattern` (waiting up to `timeout` s for it to be printed)."""
+        rx = re.compile(pattern)
+        deadline = time.monotonic() + timeout
+        with self._more:
+            while True:
+                for line in self.output[since:]:
+                    m = rx.search(line)
+                    if m:
+                        return m
+                since = len(self.output)
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise AssertionError(f"no line matching {pattern!r} within {timeout} s:\n" + "\n".join(self.output))
+                self._more.wait(left)
 
     def stop(self) -> int:
         """SIGTERM, wait, return the exit code (0 on a clean stop)."""
@@ -127,23 +174,11 @@ def start_fleet(args: list[str] | None = None, scenario: str | None = None, port
                 break
             if line.startswith("mavswarm "):
                 header = line
-            m = LINE.match(line)
-            if m:
-                d = m.groupdict()
-                vehicles.append(
-                    Vehicle(
-                        index=int(d["index"]),
-                        sysid=int(d["sysid"]),
-                        type=d["type"],
-                        airframe=d["airframe"],
-                        flavor=d["flavor"],
-                        gcs_local=port_of(d["gcs_local"]),
-                        gcs_remote=port_of(d["gcs_remote"]),
-                        api_local=port_of(d["api_local"]),
-                        api_remote=port_of(d["api_remote"]),
-                    )
-                )
+            v = parse_vehicle(line)
+            if v is not None:
+                vehicles.append(v)
         fleet = Fleet(proc=proc, vehicles=vehicles, header=header, output=lines)
+        threading.Thread(target=fleet._read_rest, daemon=True).start()
         yield fleet
     finally:
         if proc.poll() is None:

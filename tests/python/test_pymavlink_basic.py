@@ -296,5 +296,5 @@ def test_sigterm_exits_0():
         fleet.proc.send_signal(signal.SIGTERM)
         rc = fleet.proc.wait(timeout=10)
         assert rc == 0, f"exit code {rc} after SIGTERM"
-        rest = fleet.proc.stdout.read()
-        assert "stopped:" in rest, f"no 'stopped:' summary after SIGTERM: {rest!r}"
+        # The fixture's reader thread collects the rest of stdout.
+        fleet.wait_line(r"^stopped:", timeout=10)

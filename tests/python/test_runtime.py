@@ -16,7 +16,7 @@ import pytest
 
 from pymavlink import mavutil
 
-from conftest import ROOT, start_fleet
+from conftest import LINE, ROOT, parse_vehicle, port_of, start_fleet
 
 MAV = mavutil.mavlink
 
@@ -224,14 +224,32 @@ def test_spawn_heartbeats_on_its_ports_and_remove_stops_it():
     with start_fleet(["--fleet", "quad:1", "--control-port", "29902"], port_base=28800) as fleet:
         gcs = connect(fleet.vehicles[0].gcs_remote)
         wait(gcs, lambda m: m.get_srcSystem() == 1, 10, "heartbeat of vehicle 1", "HEARTBEAT")
+        mark = len(fleet.output)
         code, info = http(29902, "POST", "/vehicles", {"params": "hexa", "position_ned_m": [0, 5, 0], "flavor": "px4"})
         assert code == 201, info
         assert info["sysid"] == 2 and info["type"] == "hexarotor"
         assert info["gcs_remote"] == f"127.0.0.1:{fleet.vehicles[0].gcs_remote}"
+        # It printed its line, as the start-up fleet did, with its ports.
+        line = fleet.wait_line(LINE.pattern, since=mark, timeout=10).group(0)
+        printed = parse_vehicle(line)
+        assert (printed.index, printed.sysid, printed.type, printed.flavor) == (info["id"], 2, "hexarotor", "px4"), line
+        assert printed.airframe == info["airframe"], line
+        for key in ("gcs_local", "gcs_remote", "api_local", "api_remote"):
+            assert getattr(printed, key) == port_of(info[key]), f"{key}: {line} vs {info}"
+        # ... and heartbeats on exactly those: to the GCS remote port,
         hb = wait(gcs, lambda m: m.get_srcSystem() == 2, 10, "heartbeat of the spawned vehicle", "HEARTBEAT")
         assert hb.type == MAV.MAV_TYPE_HEXAROTOR
-        # Its API local port answers whoever sends to it.
-        api = mavutil.mavlink_connection(f"udpout:{info['api_local']}", source_system=255)
+        assert printed.gcs_remote == fleet.vehicles[0].gcs_remote
+        # to the API remote port,
+        api_remote = mavutil.mavlink_connection(f"udpin:127.0.0.1:{printed.api_remote}", source_system=255)
+        wait(api_remote, lambda m: m.get_srcSystem() == 2, 10, "heartbeat on the printed API remote port", "HEARTBEAT")
+        api_remote.close()
+        # and its local ports answer whoever sends to them.
+        gcs_local = mavutil.mavlink_connection(f"udpout:127.0.0.1:{printed.gcs_local}", source_system=255)
+        gcs_local.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        wait(gcs_local, lambda m: m.get_srcSystem() == 2, 10, "heartbeat on the printed GCS local port", "HEARTBEAT")
+        gcs_local.close()
+        api = mavutil.mavlink_connection(f"udpout:127.0.0.1:{printed.api_local}", source_system=255)
         api.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         wait(api, lambda m: m.get_srcSystem() == 2, 10, "heartbeat on the spawned API port", "HEARTBEAT")
         code, vehicles = http(29902, "GET", "/vehicles")
@@ -241,8 +259,10 @@ def test_spawn_heartbeats_on_its_ports_and_remove_stops_it():
         code, moved = http(29902, "POST", "/vehicles/2/teleport", {"position_ned_m": [20, 0, 0], "yaw_deg": 90})
         assert code == 200 and moved["position_ned_m"] == [20.0, 0.0, 0.0]
 
+        mark = len(fleet.output)
         code, gone = http(29902, "DELETE", "/vehicles/2")
         assert code == 200 and gone["sysid"] == 2
+        fleet.wait_line(rf"^removed vehicle {info['id']} sysid 2$", since=mark, timeout=10)
         code, err = http(29902, "DELETE", "/vehicles/2")
         assert code == 404 and "error" in err
         time.sleep(0.5)
