@@ -93,8 +93,6 @@ struct Slot {
     endpoint: Endpoint,
     links: [UdpLink; 2],
     tasks: [JoinHandle<()>; 2],
-    /// The agent's setpoint timeout at speed 1, s.
-    base_setpoint_timeout_s: Real,
     /// Outbound messages of one tick (reused).
     out: Vec<(LinkSel, MavMessage)>,
 }
@@ -118,7 +116,14 @@ pub struct Runner {
     closed: RunReport,
     /// The scenario's scripted commands.
     script: ScriptRunner,
+    /// Where lines about vehicles added or removed while running go.
+    announce: Option<Announcer>,
 }
+
+/// Receives one line per vehicle added or removed while running (the same
+/// `vehicle …` line [`Runner::describe`] gives at start, or `removed vehicle
+/// N sysid S`), before the request that caused it is answered.
+pub type Announcer = Box<dyn FnMut(&str) + Send>;
 
 /// Inbound messages queued at most (the receive tasks wait when it is full).
 const INBOUND_QUEUE: usize = 16_384;
@@ -204,7 +209,6 @@ impl Runner {
                 endpoint: endpoint(&world.agents[i], v.sysid, v.flavor, &world, scenario),
                 links,
                 tasks,
-                base_setpoint_timeout_s: v.agent.setpoint_timeout_s,
                 out: Vec::new(),
             });
         }
@@ -233,7 +237,29 @@ impl Runner {
             speed: 1.0,
             closed: RunReport::default(),
             script: ScriptRunner::new(&scenario.script),
+            announce: None,
         })
+    }
+
+    /// Sends a line for every vehicle spawned, removed, or brought back or
+    /// dropped by a reset while running to `announce` (the binary prints
+    /// them on stdout).
+    pub fn set_announcer(&mut self, announce: Announcer) {
+        self.announce = Some(announce);
+    }
+
+    fn announce(&mut self, line: &str) {
+        if let Some(a) = self.announce.as_mut() {
+            a(line);
+        }
+    }
+
+    fn removed_line(id: u32, network: usize, sysid: u8) -> String {
+        if network == 0 {
+            format!("removed vehicle {id} sysid {sysid}")
+        } else {
+            format!("removed vehicle {id} sysid {sysid} network {network}")
+        }
     }
 
     /// The world (read only: while running, the runner owns it).
@@ -411,12 +437,13 @@ impl Runner {
     }
 
     /// Scales the timeouts that watch input arriving in wall time (offboard
-    /// setpoint streams) by the speed factor, as PX4 does, so that an
-    /// accelerated run does not trip them by itself.
+    /// setpoint streams, GCS heartbeats) by the speed factor, as PX4 does,
+    /// so that an accelerated run does not trip them by itself. The
+    /// parameters (COM_OF_LOSS_T, COM_DL_LOSS_T…) keep their values.
     fn apply_speed(&mut self, speed: Real) {
         self.speed = speed;
-        for (a, s) in self.world.agents.iter_mut().zip(&self.slots) {
-            a.config_mut().setpoint_timeout_s = s.base_setpoint_timeout_s * speed;
+        for a in &mut self.world.agents {
+            a.set_input_time_scale(speed);
         }
     }
 
@@ -533,11 +560,11 @@ impl Runner {
             spawn_ned_m: Vector3::new(pos[0], pos[1], pos[2]),
             spawn_yaw_rad: yaw.to_radians(),
             guided_needs_stream: req.flavor == Flavor::Px4,
+            datalink_loss_timeout_s: req.flavor.default_datalink_loss_timeout_s(),
             ..AgentConfig::default()
         };
-        let base_timeout = config.setpoint_timeout_s;
         let mut agent = Agent::new(&params, config);
-        agent.config_mut().setpoint_timeout_s = base_timeout * self.speed;
+        agent.set_input_time_scale(self.speed);
         let endpoint = endpoint(&agent, sysid, req.flavor, &self.world, &self.scenario);
         self.world.add_agent(agent);
         self.slots.push(Slot {
@@ -546,13 +573,14 @@ impl Runner {
             endpoint,
             links,
             tasks,
-            base_setpoint_timeout_s: base_timeout,
             out: Vec::new(),
         });
         self.next_id += 1;
         self.rebuild_index();
         let info = self.info(self.slots.len() - 1);
-        tracing::info!("spawned {}", self.describe_one(self.slots.len() - 1));
+        let line = self.describe_one(self.slots.len() - 1);
+        tracing::info!("spawned {line}");
+        self.announce(&line);
         Ok(info)
     }
 
@@ -563,6 +591,7 @@ impl Runner {
         let slot = self.slots.remove(i);
         self.close_slot(slot);
         self.rebuild_index();
+        self.announce(&Self::removed_line(info.id, info.network, info.sysid));
         Ok(info)
     }
 
@@ -591,13 +620,20 @@ impl Runner {
         self.closed.sim_time_s += self.world.time_s();
         self.closed.ticks += self.world.tick();
         let mut kept: HashMap<u32, Slot> = HashMap::new();
+        let mut lines = Vec::new();
         for slot in std::mem::take(&mut self.slots) {
             if slot.id < initial {
                 kept.insert(slot.id, slot);
             } else {
+                lines.push(Self::removed_line(
+                    slot.id,
+                    slot.network,
+                    slot.endpoint.sysid,
+                ));
                 self.close_slot(slot);
             }
         }
+        let mut rebound = Vec::new();
         self.link.network_gcs_ports = self.scenario.link.network_gcs_ports.clone();
         let world = self.scenario.build_world();
         self.script = ScriptRunner::new(&self.scenario.script);
@@ -609,6 +645,7 @@ impl Runner {
             let (links, tasks) = match kept.remove(&id) {
                 Some(s) => (s.links, s.tasks),
                 None => {
+                    rebound.push(id);
                     for (p, role) in [
                         (v.gcs.local.port(), Role::GcsLocal(i)),
                         (v.api.local.port(), Role::ApiLocal(i)),
@@ -636,7 +673,6 @@ impl Runner {
                 endpoint,
                 links,
                 tasks,
-                base_setpoint_timeout_s: v.agent.setpoint_timeout_s,
                 out: Vec::new(),
             });
         }
@@ -654,6 +690,14 @@ impl Runner {
         self.next_id = initial;
         self.rebuild_index();
         self.apply_speed(self.speed);
+        for id in rebound {
+            if let Some(&i) = self.index_of.get(&id) {
+                lines.push(self.describe_one(i));
+            }
+        }
+        for line in lines {
+            self.announce(&line);
+        }
         match failed {
             Some(e) => Err(ControlError::Conflict(format!(
                 "reset, but a removed vehicle could not bind its port again: {e}"
