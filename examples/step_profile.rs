@@ -1,34 +1,42 @@
-//! Steps 1000 hovering quads for a while: a target for `perf record`.
-use mavswarm::scenario::Scenario;
+//! A target for `perf record`: steps a fleet of one airframe, hovering 10 m
+//! up (rovers and boats on the ground), and prints the best of five rounds.
+//!
+//! ```text
+//! cargo run --release --example step_profile -- quad 1000 [--parallel]
+//! ```
+
 use std::path::Path;
-fn main() {
-    println!(
-        "Agent {} B, MultirotorBody {} B, Core {} B, params {} B, ctrl {} B",
-        std::mem::size_of::<mavswarm::vehicle::Agent>(),
-        std::mem::size_of::<mavswarm::vehicle::multirotor::MultirotorBody>(),
-        0,
-        std::mem::size_of::<mavswarm::params::MultirotorParams>(),
-        std::mem::size_of::<mavswarm::control::multirotor::MultirotorController>()
-    );
-    let kind = std::env::args().nth(1).unwrap_or_else(|| "quad".into());
-    let count: usize = std::env::args().nth(2).map_or(1000, |c| c.parse().unwrap());
+use std::time::Instant;
+
+use mavswarm::scenario::Scenario;
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let kind = args.first().map_or("quad", String::as_str);
+    let count: usize = args.get(1).map_or(Ok(1000), |c| c.parse())?;
+    let parallel = args.iter().any(|a| a == "--parallel");
+    let alt = if matches!(kind, "rover" | "rover_skid" | "boat") {
+        0.0
+    } else {
+        10.0
+    };
     let text = format!(
-        "[spawn]\nlayout = \"grid\"\n[[fleet]]\nparams = \"{kind}\"\ncount = {count}\nstart_alt_m = 10.0\n"
+        "[spawn]\nlayout = \"grid\"\n[[fleet]]\nparams = \"{kind}\"\ncount = {count}\nstart_alt_m = {alt:.1}\n"
     );
-    let mut w = Scenario::from_text(Path::new("<p>"), &text)
-        .unwrap()
-        .build_world();
-    let mut best = 0.0f64;
+    let mut world = Scenario::from_text(Path::new("<step_profile>"), &text)?.build_world();
+    world.set_parallel(parallel);
+    let ticks = (2_000_000 / count.max(1)).max(10);
+    let mut best: f64 = 0.0;
     for _ in 0..5 {
-        let t = std::time::Instant::now();
-        let n = 1_000_000 / count;
-        for _ in 0..n {
-            w.step();
+        let start = Instant::now();
+        for _ in 0..ticks {
+            world.step();
         }
-        let e = t.elapsed().as_secs_f64();
-        best = best.max(n as f64 * count as f64 / e / 1e6);
+        best = best.max((ticks * count) as f64 / start.elapsed().as_secs_f64());
     }
-    println!("{kind}: best {best:.3} M steps/s");
+    println!(
+        "{kind} x {count}: {:.3} M vehicle-steps/s (best of 5)",
+        best / 1e6
+    );
+    Ok(())
 }
-#[allow(dead_code)]
-fn sizes() {}

@@ -53,6 +53,9 @@ fn scenario(fleet: &[(&str, usize)]) -> anyhow::Result<Scenario> {
 /// Vehicle-steps per second of `n` vehicles of `kind` on `threads` threads.
 fn steps_per_s(kind: &str, n: usize, threads: usize, seconds: f64) -> anyhow::Result<f64> {
     let mut world = scenario(&[(kind, n)])?.build_world();
+    // One thread steps the fleet in order, as a batch run does; more
+    // threads share it through rayon.
+    world.set_parallel(threads > 1);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

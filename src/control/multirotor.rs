@@ -148,6 +148,9 @@ pub struct MultirotorController {
     outer_countdown: u32,
     /// The thrust vector the outer loops ask for, NED, N.
     thrust_ned_n: Vector3,
+    /// The last yaw setpoint with its cosine and sine (a held yaw needs no
+    /// new trigonometry).
+    yaw_sp_cos_sin: (Real, Real, Real),
     /// Yaw-rate feed-forward of the current target, rad/s.
     yaw_ff_radps: Real,
     /// `tan(tilt_max)`, and the rate limits in rad/s (from the gains).
@@ -186,6 +189,7 @@ impl MultirotorController {
             outer_countdown: 0,
             thrust_ned_n: Vector3::zeros(),
             yaw_ff_radps: 0.0,
+            yaw_sp_cos_sin: (0.0, 1.0, 0.0),
             tan_tilt_max: 0.0,
             rate_rp_max_radps: 0.0,
             rate_yaw_max_radps: 0.0,
@@ -278,16 +282,32 @@ impl MultirotorController {
     /// and velocity loops every `rate_hz / pos_rate_hz` ticks (and at the
     /// first tick after [`MultirotorController::reset`]).
     pub fn update(&mut self, s: &RigidBodyState, target: &McTarget, dt_s: Real) -> RotorCommand {
-        // The integrator keeps the quaternion unit.
-        let att = UnitQuaternion::new_unchecked(s.quat);
-        if self.outer_countdown == 0 {
+        if self.outer_due() {
+            let att = UnitQuaternion::new_unchecked(s.quat);
             let every = (self.gains.rate_hz / self.gains.pos_rate_hz)
                 .round()
                 .max(1.0);
             self.outer(s, &att, target, every * dt_s);
             self.outer_countdown = every as u32;
         }
-        self.outer_countdown -= 1;
+        self.update_inner(s, dt_s)
+    }
+
+    /// True when the next [`MultirotorController::update`] runs the
+    /// position and velocity loops (so the caller must have a target).
+    pub fn outer_due(&self) -> bool {
+        self.outer_countdown == 0
+    }
+
+    /// One controller tick of the attitude and rate loops only, towards the
+    /// thrust vector and attitude the position loops last asked for: what
+    /// [`MultirotorController::update`] does between runs of the position
+    /// loops, for callers that compute the target only when
+    /// [`MultirotorController::outer_due`] says it is needed.
+    pub fn update_inner(&mut self, s: &RigidBodyState, dt_s: Real) -> RotorCommand {
+        // The integrator keeps the quaternion unit.
+        let att = UnitQuaternion::new_unchecked(s.quat);
+        self.outer_countdown = self.outer_countdown.saturating_sub(1);
         // The body's down axis in NED: the third column of R(q).
         let q = &s.quat;
         let z_now = Vector3::new(
@@ -373,7 +393,10 @@ impl MultirotorController {
                 .get_or_insert_with(|| att.euler_angles().2),
         };
         let z_b = -f.normalize();
-        let x_c = Vector3::new(yaw_sp.cos(), yaw_sp.sin(), 0.0);
+        if self.yaw_sp_cos_sin.0 != yaw_sp {
+            self.yaw_sp_cos_sin = (yaw_sp, yaw_sp.cos(), yaw_sp.sin());
+        }
+        let x_c = Vector3::new(self.yaw_sp_cos_sin.1, self.yaw_sp_cos_sin.2, 0.0);
         let y_b = z_b.cross(&x_c).normalize();
         let x_b = y_b.cross(&z_b);
         let r_des = Matrix3::from_columns(&[x_b, y_b, z_b]);

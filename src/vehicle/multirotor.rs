@@ -265,6 +265,10 @@ impl MultirotorBody {
                     self.ctrl
                         .update_attitude(&self.state.body, &t, every as Real * dt_s)
                 }
+            } else if core.armed && !core.landed && !self.ctrl.outer_due() {
+                // Between runs of the position loops no target is needed.
+                self.ctrl
+                    .update_inner(&self.state.body, every as Real * dt_s)
             } else if core.armed {
                 let target = self.target(core);
                 let pos = self.state.body.pos_ned_m;
