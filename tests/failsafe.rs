@@ -296,14 +296,14 @@ fn parameters_per_flavor() {
     const REAL: MavParamType = MavParamType::MAV_PARAM_TYPE_REAL32;
     let mut w = world("quad", "px4", 0.0, "disabled", 10.0);
     let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
-    assert_eq!(set(&mut ep, &mut w, "COM_DL_LOSS_T", 5.0, REAL), 5.0);
+    assert_eq!(set(&mut ep, &mut w, "COM_DL_LOSS_T", 5.0, INT32), 5.0);
     assert_eq!(
-        set(&mut ep, &mut w, "COM_DL_LOSS_T", -1.0, REAL),
+        set(&mut ep, &mut w, "COM_DL_LOSS_T", -1.0, INT32),
         5.0,
         "refused"
     );
     assert_eq!(
-        set(&mut ep, &mut w, "COM_DL_LOSS_T", 0.0, REAL),
+        set(&mut ep, &mut w, "COM_DL_LOSS_T", 0.0, INT32),
         5.0,
         "refused"
     );

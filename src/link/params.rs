@@ -93,7 +93,12 @@ impl ParamServer {
                     Slot::Local(0.0),
                 ),
                 e("COM_OF_LOSS_T", real, Slot::OffboardLoss),
-                e("COM_DL_LOSS_T", real, Slot::DatalinkLossTimeout),
+                // INT32 in PX4 (whole seconds), unlike COM_OF_LOSS_T.
+                e(
+                    "COM_DL_LOSS_T",
+                    MavParamType::MAV_PARAM_TYPE_INT32,
+                    Slot::DatalinkLossTimeout,
+                ),
                 e(
                     "NAV_DLL_ACT",
                     MavParamType::MAV_PARAM_TYPE_INT32,

@@ -158,13 +158,14 @@ def test_px4_data_link_loss_returns_at_speed_10():
             link.heartbeat(timeout=20)
             # Defaults: disabled, 10 s.
             assert decode_bytewise_int(link.param("NAV_DLL_ACT").param_value) == 0
-            assert link.param("COM_DL_LOSS_T").param_value == 10.0
+            assert decode_bytewise_int(link.param("COM_DL_LOSS_T").param_value) == 10
             # Terminate (5) is refused: the echo keeps the stored value.
             echo = link.param("NAV_DLL_ACT", encode_bytewise_int(5), MAV.MAV_PARAM_TYPE_INT32)
             assert decode_bytewise_int(echo.param_value) == 0
             echo = link.param("NAV_DLL_ACT", encode_bytewise_int(2), MAV.MAV_PARAM_TYPE_INT32)
             assert echo.param_type == MAV.MAV_PARAM_TYPE_INT32 and decode_bytewise_int(echo.param_value) == 2
-            assert link.param("COM_DL_LOSS_T", 5.0).param_value == 5.0
+            echo = link.param("COM_DL_LOSS_T", encode_bytewise_int(5), MAV.MAV_PARAM_TYPE_INT32)
+            assert echo.param_type == MAV.MAV_PARAM_TYPE_INT32 and decode_bytewise_int(echo.param_value) == 5
 
             assert link.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1) == MAV.MAV_RESULT_ACCEPTED
             nan = math.nan
