@@ -6,11 +6,73 @@ use rayon::prelude::*;
 use crate::env::geodesy::{GeoPoint, LocalFrame};
 use crate::env::wind::{Gusts, WindConfig};
 use crate::math::Real;
+use crate::model::lanes::{LANES, MultirotorLanes};
 use crate::vehicle::Agent;
 
 /// Fleets at least this large are stepped in parallel (results are identical
 /// to serial stepping: agents do not share state within a tick).
 pub const PARALLEL_THRESHOLD: usize = 64;
+
+/// Agents stepped together: their autopilots, then their multirotors'
+/// physics in lanes of [`LANES`], then the rest of their steps. The chunks
+/// are the same with any number of threads (and a lane's result does not
+/// depend on its block), so parallel stepping equals serial stepping.
+const CHUNK: usize = 16;
+
+/// Steps a chunk of agents by one tick (see [`CHUNK`]), calling `after` on
+/// each agent and its partner at the end.
+fn step_chunk<T>(
+    agents: &mut [Agent],
+    others: &mut [T],
+    dt_s: Real,
+    tick: u64,
+    after: &impl Fn(&mut Agent, &mut T),
+) {
+    for a in agents.iter_mut() {
+        a.step_begin(dt_s, tick);
+    }
+    // Multirotor physics in lanes; the agent of each lane.
+    let mut lanes = MultirotorLanes::<LANES>::default();
+    let mut lane_agent = [0usize; LANES];
+    for i in 0..agents.len() {
+        let Some(b) = agents[i].multirotor_mut() else {
+            continue;
+        };
+        match b.push_physics(&mut lanes) {
+            Some(lane) => {
+                lane_agent[lane] = i;
+                if lanes.is_full() {
+                    step_lanes(&mut lanes, &lane_agent, agents);
+                }
+            }
+            None => b.step_physics(),
+        }
+    }
+    step_lanes(&mut lanes, &lane_agent, agents);
+    for (a, o) in agents.iter_mut().zip(others.iter_mut()) {
+        a.step_end();
+        after(a, o);
+    }
+}
+
+/// Steps the lanes in use and hands each its result back, then empties
+/// them.
+fn step_lanes(
+    lanes: &mut MultirotorLanes<LANES>,
+    lane_agent: &[usize; LANES],
+    agents: &mut [Agent],
+) {
+    if lanes.is_empty() {
+        return;
+    }
+    lanes.step();
+    for (lane, &i) in lane_agent[..lanes.len()].iter().enumerate() {
+        if let Some(b) = agents[i].multirotor_mut() {
+            b.take_physics(lanes, lane);
+        }
+    }
+    lanes.clear();
+}
 
 /// The fleet and its environment.
 #[derive(Debug, Clone)]
@@ -128,10 +190,17 @@ impl World {
     pub fn step(&mut self) {
         self.pre_step();
         let (dt, tick) = (self.dt_s, self.tick);
+        let mut none = vec![(); self.agents.len()];
+        let nothing = |_: &mut Agent, _: &mut ()| {};
         if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
-            self.agents.par_iter_mut().for_each(|a| a.step(dt, tick));
+            self.agents
+                .par_chunks_mut(CHUNK)
+                .zip(none.par_chunks_mut(CHUNK))
+                .for_each(|(a, o)| step_chunk(a, o, dt, tick, &nothing));
         } else {
-            self.agents.iter_mut().for_each(|a| a.step(dt, tick));
+            for (a, o) in self.agents.chunks_mut(CHUNK).zip(none.chunks_mut(CHUNK)) {
+                step_chunk(a, o, dt, tick, &nothing);
+            }
         }
         self.tick += 1;
     }
@@ -152,17 +221,15 @@ impl World {
         assert_eq!(others.len(), self.agents.len(), "one partner per agent");
         self.pre_step();
         let (dt, tick) = (self.dt_s, self.tick);
-        let each = |(a, o): (&mut Agent, &mut T)| {
-            a.step(dt, tick);
-            after(a, o);
-        };
         if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
             self.agents
-                .par_iter_mut()
-                .zip(others.par_iter_mut())
-                .for_each(each);
+                .par_chunks_mut(CHUNK)
+                .zip(others.par_chunks_mut(CHUNK))
+                .for_each(|(a, o)| step_chunk(a, o, dt, tick, &after));
         } else {
-            self.agents.iter_mut().zip(others.iter_mut()).for_each(each);
+            for (a, o) in self.agents.chunks_mut(CHUNK).zip(others.chunks_mut(CHUNK)) {
+                step_chunk(a, o, dt, tick, &after);
+            }
         }
         self.tick += 1;
     }

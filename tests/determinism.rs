@@ -59,6 +59,45 @@ fn parallel_stepping_gives_the_same_state_as_serial() {
 }
 
 #[test]
+fn stepping_multirotors_in_lanes_equals_stepping_each_alone() {
+    // Quads and hexas interleaved with other kinds, a fleet size that
+    // leaves partly filled lane blocks: the world's lane stepping gives
+    // every vehicle the state it gets when stepped on its own.
+    let text = "[link]\napi_remote_port = 30560\n\n[[fleet]]\nparams = \"quad\"\ncount = 13\n\n[[fleet]]\nparams = \"rover\"\ncount = 2\n\n[[fleet]]\nparams = \"hexa\"\ncount = 7\n\n[[fleet]]\nparams = \"plane\"\ncount = 1\n\n[[fleet]]\nparams = \"quad\"\ncount = 14\n";
+    let s = Scenario::parse(Path::new("./lanes.toml"), text, &[]).unwrap();
+    let mut world = s.build_world();
+    for (i, a) in world.agents.iter_mut().enumerate() {
+        a.command(Command::Arm);
+        a.command(Command::Takeoff {
+            alt_rel_m: Some(2.0 + i as f64 * 0.2),
+        });
+    }
+    let mut alone = world.agents.clone();
+    let dt = world.dt_s();
+    for _ in 0..2000 {
+        let tick = world.tick();
+        world.step();
+        for a in &mut alone {
+            a.step(dt, tick);
+        }
+    }
+    assert_eq!(world.agents.len(), alone.len());
+    for (i, (a, b)) in world.agents.iter().zip(&alone).enumerate() {
+        if a.multirotor().is_some() {
+            assert!(a.pos_ned_m().z < -1.0, "multirotor {i} took off");
+        }
+        assert_eq!(a.pos_ned_m(), b.pos_ned_m(), "vehicle {i} position");
+        assert_eq!(a.vel_ned_mps(), b.vel_ned_mps(), "vehicle {i} velocity");
+        assert_eq!(a.attitude(), b.attitude(), "vehicle {i} attitude");
+        assert_eq!(
+            a.rates_frd_radps(),
+            b.rates_frd_radps(),
+            "vehicle {i} rates"
+        );
+    }
+}
+
+#[test]
 fn a_different_seed_changes_the_gusts() {
     let mut a = gusty_fleet(2);
     let mut b = gusty_fleet(2).with_environment(43, a_wind());

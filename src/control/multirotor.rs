@@ -146,6 +146,8 @@ pub struct MultirotorController {
     yaw_hold_rad: Option<Real>,
     /// Inner-loop ticks until the outer loops run again (0: at the next).
     outer_countdown: u32,
+    /// Inner-loop ticks per run of the outer loops (from the gains).
+    outer_every: u32,
     /// The thrust vector the outer loops ask for, NED, N.
     thrust_ned_n: Vector3,
     /// The last yaw setpoint with its cosine and sine (a held yaw needs no
@@ -187,6 +189,7 @@ impl MultirotorController {
             rate_pid: [Pid::new(zero_gains()); 3],
             yaw_hold_rad: None,
             outer_countdown: 0,
+            outer_every: 1,
             thrust_ned_n: Vector3::zeros(),
             yaw_ff_radps: 0.0,
             yaw_sp_cos_sin: (0.0, 1.0, 0.0),
@@ -206,6 +209,7 @@ impl MultirotorController {
         self.tan_tilt_max = g.tilt_max_deg.to_radians().tan();
         self.rate_rp_max_radps = g.rate_rp_max_degps.to_radians();
         self.rate_yaw_max_radps = g.rate_yaw_max_degps.to_radians();
+        self.outer_every = (g.rate_hz / g.pos_rate_hz).round().max(1.0) as u32;
         let big = 1e9;
         let xy = PidGains {
             kp: g.vel_xy_p,
@@ -284,11 +288,9 @@ impl MultirotorController {
     pub fn update(&mut self, s: &RigidBodyState, target: &McTarget, dt_s: Real) -> RotorCommand {
         if self.outer_due() {
             let att = UnitQuaternion::new_unchecked(s.quat);
-            let every = (self.gains.rate_hz / self.gains.pos_rate_hz)
-                .round()
-                .max(1.0);
-            self.outer(s, &att, target, every * dt_s);
-            self.outer_countdown = every as u32;
+            let every = self.outer_every;
+            self.outer(s, &att, target, Real::from(every) * dt_s);
+            self.outer_countdown = every;
         }
         self.update_inner(s, dt_s)
     }

@@ -5,6 +5,7 @@
 pub mod fixed_wing;
 pub mod ground;
 pub mod integrator;
+pub mod lanes;
 pub mod multirotor;
 pub mod rigid_body;
 pub mod surface;

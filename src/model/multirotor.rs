@@ -4,6 +4,7 @@
 //! speeds saturated to `[ω_min, ω_max]`, and linear drag on the body velocity.
 
 use crate::math::{Real, UnitQuaternion, Vector3};
+use crate::model::lanes::{LaneAirframe, MultirotorLanes};
 use crate::model::rigid_body::body_to_ned;
 use crate::model::{Dynamics, RigidBody, RigidBodyState, rk4_step_varying};
 
@@ -152,6 +153,27 @@ impl MultirotorModel {
         lag: &MotorLag,
         ground_down_m: Real,
     ) -> bool {
+        if let Some(airframe) = LaneAirframe::new(self, lag) {
+            // Principal axes: the lane form, as the world steps fleets.
+            let mut lanes = MultirotorLanes::<1>::default();
+            lanes.push(&airframe, state, cmd, env);
+            lanes.step();
+            lanes.store(0, self.rotor_count(), state);
+            return self.ground_contact(state, ground_down_m);
+        }
+        self.step_rk4(state, cmd, env, lag, ground_down_m)
+    }
+
+    /// The step of [`MultirotorModel::step_with_lag`] through the generic
+    /// RK4 integrator (any inertia tensor).
+    pub(crate) fn step_rk4(
+        &self,
+        state: &mut MultirotorState,
+        cmd: &RotorCommand,
+        env: &MultirotorEnv,
+        lag: &MotorLag,
+        ground_down_m: Real,
+    ) -> bool {
         // ω(t) = c + (ω0 − c) e^(−t/τ), monotonic towards c: the lag's
         // direction does not change within the step. The rotor wrench at
         // the start, middle and end of the step, per rotor: thrust k_T ω²
@@ -198,7 +220,9 @@ impl MultirotorModel {
 
     /// Keeps the body on or above the ground plane. When the rotors cannot
     /// lift the weight, the body rests: level, still, yaw kept.
-    fn ground_contact(&self, s: &mut MultirotorState, ground_down_m: Real) -> bool {
+    ///
+    /// Returns true when the body rests on the ground.
+    pub fn ground_contact(&self, s: &mut MultirotorState, ground_down_m: Real) -> bool {
         if s.body.pos_ned_m.z < ground_down_m {
             return false;
         }

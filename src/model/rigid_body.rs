@@ -156,6 +156,12 @@ impl RigidBody {
         self.principal.map(|(i, _)| i)
     }
 
+    /// The diagonal of the inverse inertia tensor when the tensor is
+    /// diagonal, 1/(kg·m²).
+    pub fn principal_inertia_inv(&self) -> Option<Vector3> {
+        self.principal.map(|(_, i)| i)
+    }
+
     /// The inverse of the inertia tensor, 1/(kg·m²).
     pub fn inertia_inv(&self) -> &Matrix3 {
         &self.inertia_inv

@@ -919,6 +919,18 @@ impl Agent {
     /// Advances this agent by one physics tick of `dt_s`. `tick` counts
     /// physics ticks from the start, for controller scheduling.
     pub fn step(&mut self, dt_s: Real, tick: u64) {
+        self.step_begin(dt_s, tick);
+        if let Body::Multirotor(b) = &mut self.body {
+            b.step_physics();
+        }
+        self.step_end();
+    }
+
+    /// The first part of [`Agent::step`]: the clock, failsafes, mission and
+    /// the body's step, except a multirotor's physics (whose caller runs
+    /// it: [`MultirotorBody::step_physics`] or the lanes), then
+    /// [`Agent::step_end`].
+    pub(crate) fn step_begin(&mut self, dt_s: Real, tick: u64) {
         self.core.time_s += dt_s;
         // Offboard loss failsafe (PX4): fall back to Hold.
         if self.core.mode == FlightMode::Guided
@@ -933,10 +945,17 @@ impl Agent {
         self.step_datalink();
         self.step_mission();
         match &mut self.body {
-            Body::Multirotor(b) => b.step(&mut self.core, dt_s, tick),
+            Body::Multirotor(b) => b.step_control(&mut self.core, dt_s, tick),
             Body::Rover(b) => b.step(&mut self.core, dt_s, tick),
             Body::Boat(b) => b.step(&mut self.core, dt_s, tick),
             Body::FixedWing(b) => b.step(&mut self.core, dt_s, tick),
+        }
+    }
+
+    /// The last part of [`Agent::step`], after the physics.
+    pub(crate) fn step_end(&mut self) {
+        if let Body::Multirotor(b) = &mut self.body {
+            b.step_finish(&mut self.core);
         }
         // Auto-disarm on the ground.
         if self.core.armed && self.core.landed && self.kind().is_aircraft() {

@@ -3,6 +3,7 @@
 
 use crate::control::multirotor::{McTarget, MultirotorController};
 use crate::math::{Real, UnitQuaternion, Vector3};
+use crate::model::lanes::{LaneAirframe, MultirotorLanes};
 use crate::model::multirotor::{
     MAX_ROTORS, MotorLag, MultirotorEnv, MultirotorModel, MultirotorState, RotorCommand,
 };
@@ -33,8 +34,18 @@ pub struct MultirotorBody {
     /// Motor-lag factors of the last step length (recomputed when the step
     /// length or the params change).
     lag: MotorLag,
+    /// The airframe in lane form at that step length (`None` when its
+    /// inertia is not diagonal).
+    lane_airframe: Option<LaneAirframe>,
     /// Physics ticks per controller tick at that step length.
     ticks_per_ctrl: u64,
+    /// The rotor command of the current physics step (the one held from
+    /// the controller tick before).
+    applied_cmd: RotorCommand,
+    /// The ground plane under the vehicle in the current step, NED down, m.
+    ground_down_m: Real,
+    /// Whether the vehicle rests on the ground after the current step.
+    contact: bool,
 }
 
 /// Clearance over the deck kept while returning to a mobile base, m.
@@ -57,7 +68,11 @@ impl MultirotorBody {
             params: Box::new(p.clone()),
             on_deck: None,
             lag: model.motor_lag(0.0),
+            lane_airframe: None,
             ticks_per_ctrl: 1,
+            applied_cmd: RotorCommand::default(),
+            ground_down_m: 0.0,
+            contact: false,
             model,
         }
     }
@@ -241,9 +256,12 @@ impl MultirotorBody {
         }
     }
 
-    pub(crate) fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
+    /// The first part of a step, before the physics: the autopilot (at its
+    /// own rate) and the ground under the vehicle.
+    pub(crate) fn step_control(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
         if self.lag.dt_s != dt_s {
             self.lag = self.model.motor_lag(dt_s);
+            self.lane_airframe = LaneAirframe::new(&self.model, &self.lag);
             self.ticks_per_ctrl = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
         }
         let every = self.ticks_per_ctrl;
@@ -287,10 +305,45 @@ impl MultirotorBody {
                 RotorCommand::default()
             };
         }
-        let ground = self.ground_down(core);
-        let on_ground =
-            self.model
-                .step_with_lag(&mut self.state, &apply, &self.env, &self.lag, ground);
+        self.applied_cmd = apply;
+        self.ground_down_m = self.ground_down(core);
+    }
+
+    /// The physics of the step, alone (the world steps fleets in lanes:
+    /// [`MultirotorBody::push_physics`]).
+    pub(crate) fn step_physics(&mut self) {
+        self.contact = self.model.step_with_lag(
+            &mut self.state,
+            &self.applied_cmd,
+            &self.env,
+            &self.lag,
+            self.ground_down_m,
+        );
+    }
+
+    /// Puts the physics of the step into a lane of `lanes` when the airframe
+    /// can be stepped in lanes; [`MultirotorBody::take_physics`] takes the
+    /// result back.
+    pub(crate) fn push_physics<const N: usize>(
+        &self,
+        lanes: &mut MultirotorLanes<N>,
+    ) -> Option<usize> {
+        let airframe = self.lane_airframe.as_ref()?;
+        Some(lanes.push(airframe, &self.state, &self.applied_cmd, &self.env))
+    }
+
+    /// Takes the stepped state of lane `lane` back, then the ground contact.
+    pub(crate) fn take_physics<const N: usize>(&mut self, lanes: &MultirotorLanes<N>, lane: usize) {
+        lanes.store(lane, self.model.rotor_count(), &mut self.state);
+        self.contact = self
+            .model
+            .ground_contact(&mut self.state, self.ground_down_m);
+    }
+
+    /// The last part of a step, after the physics: landed state, riding a
+    /// base's deck, the end of a takeoff.
+    pub(crate) fn step_finish(&mut self, core: &mut Core) {
+        let (on_ground, ground) = (self.contact, self.ground_down_m);
         core.set_landed(on_ground);
         self.ride_base(core, on_ground, ground);
         if core.mode == FlightMode::Takeoff {

@@ -1,0 +1,627 @@
+//! Multirotor physics for several vehicles at once.
+//!
+//! [`MultirotorLanes`] holds up to `N` multirotors with principal-axis
+//! inertia in structure-of-arrays form (one array entry per vehicle, a
+//! "lane") and advances them together by one step. Each lane goes through
+//! exactly the computation of [`MultirotorModel::step_with_lag`]: the same
+//! operations in the same order, so a vehicle's result does not depend on
+//! the block it is stepped in, its neighbours or the lane width (a test
+//! checks this bit for bit). The compiler turns the lane-wise operations
+//! into SIMD instructions; [`MultirotorLanes::step`] on a block of
+//! [`LANES`] is compiled for AVX2 and AVX too and picks the best the CPU
+//! has at run time (the results are the same on each: IEEE operations,
+//! never fused).
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+use multiversion::multiversion;
+
+use crate::math::{Quaternion, Real, Vector3};
+use crate::model::RigidBodyState;
+use crate::model::multirotor::{
+    MAX_ROTORS, MotorLag, MultirotorEnv, MultirotorModel, MultirotorState, RotorCommand,
+};
+
+/// Vehicles per block in the world's stepping (four `f64` fill an AVX
+/// register).
+pub const LANES: usize = 4;
+
+/// One value per lane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct F<const N: usize>([Real; N]);
+
+impl<const N: usize> F<N> {
+    const ZERO: Self = Self([0.0; N]);
+
+    #[inline(always)]
+    fn splat(x: Real) -> Self {
+        Self([x; N])
+    }
+
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(Real, Real) -> Real) -> Self {
+        let mut r = self;
+        for l in 0..N {
+            r.0[l] = f(self.0[l], o.0[l]);
+        }
+        r
+    }
+
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        self.zip(o, Real::max)
+    }
+
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        self.zip(o, Real::min)
+    }
+
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        let mut r = self;
+        for x in &mut r.0 {
+            *x = x.sqrt();
+        }
+        r
+    }
+
+    /// `if self > o { a } else { b }`, lane by lane.
+    #[inline(always)]
+    fn gt_select(self, o: Self, a: Self, b: Self) -> Self {
+        let mut r = b;
+        for l in 0..N {
+            if self.0[l] > o.0[l] {
+                r.0[l] = a.0[l];
+            }
+        }
+        r
+    }
+
+    /// `if mask { a } else { b }`, lane by lane.
+    #[inline(always)]
+    fn select(mask: [bool; N], a: Self, b: Self) -> Self {
+        let mut r = b;
+        for ((r, a), m) in r.0.iter_mut().zip(a.0).zip(mask) {
+            if m {
+                *r = a;
+            }
+        }
+        r
+    }
+}
+
+macro_rules! lane_op {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl<const N: usize> $tr for F<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                self.zip(o, |a, b| a $op b)
+            }
+        }
+    };
+}
+lane_op!(Add, add, +);
+lane_op!(Sub, sub, -);
+lane_op!(Mul, mul, *);
+lane_op!(Div, div, /);
+
+impl<const N: usize> Neg for F<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        let mut r = self;
+        for x in &mut r.0 {
+            *x = -*x;
+        }
+        r
+    }
+}
+
+/// The rigid-body state of every lane, or its derivative: NED position
+/// (m), FRD velocity (m/s), attitude quaternion (w, i, j, k), FRD rates
+/// (rad/s).
+type Bodies<const N: usize> = [F<N>; 13];
+const POS: usize = 0;
+const VEL: usize = 3;
+const QUAT: usize = 6;
+const RATES: usize = 10;
+
+/// `x + d · h`, as [`crate::model::OdeState::add_scaled`].
+#[inline(always)]
+fn add_scaled<const N: usize>(x: &Bodies<N>, d: &Bodies<N>, h: F<N>) -> Bodies<N> {
+    let mut out = *x;
+    for (o, dx) in out.iter_mut().zip(d) {
+        *o = *o + *dx * h;
+    }
+    out
+}
+
+/// The per-lane constants of a block, one row each.
+const MASS_INV: usize = 0;
+const GRAVITY: usize = 1;
+const DRAG: usize = 2;
+const INERTIA: usize = 5;
+const INERTIA_INV: usize = 8;
+const THRUST_COEFF: usize = 11;
+const SPEED_MAX: usize = 12;
+/// Motor-lag factors: up half, up full, down half, down full.
+const LAG: usize = 13;
+const DT: usize = 17;
+const CONSTS: usize = 18;
+
+/// What a block needs of one airframe at one step length, flattened for
+/// loading into a lane (built once, kept by the vehicle).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LaneAirframe {
+    consts: [Real; CONSTS],
+    /// Per rotor: x, y (FRD, m) and `spin · k_Q`.
+    rotors: [[Real; 3]; MAX_ROTORS],
+    rotor_count: usize,
+}
+
+impl LaneAirframe {
+    /// The lane form of `model` at the step length of `lag`, or `None` when
+    /// the model's inertia tensor is not diagonal (such airframes take the
+    /// generic integrator).
+    pub fn new(model: &MultirotorModel, lag: &MotorLag) -> Option<Self> {
+        let inertia = model.body.principal_inertia_kg_m2()?;
+        let inertia_inv = model.body.principal_inertia_inv()?;
+        let mut consts = [0.0; CONSTS];
+        consts[MASS_INV] = 1.0 / model.body.mass_kg;
+        consts[GRAVITY] = model.body.gravity_mps2;
+        for i in 0..3 {
+            consts[DRAG + i] = model.drag_frd_n_per_mps[i];
+            consts[INERTIA + i] = inertia[i];
+            consts[INERTIA_INV + i] = inertia_inv[i];
+        }
+        consts[THRUST_COEFF] = model.thrust_coeff;
+        consts[SPEED_MAX] = model.speed_max_radps;
+        consts[LAG..LAG + 4].copy_from_slice(&[
+            lag.up_half,
+            lag.up_full,
+            lag.down_half,
+            lag.down_full,
+        ]);
+        consts[DT] = lag.dt_s;
+        let mut rotors = [[0.0; 3]; MAX_ROTORS];
+        for (out, r) in rotors.iter_mut().zip(&model.rotors) {
+            *out = [r.pos_frd_m.x, r.pos_frd_m.y, r.spin * model.torque_coeff];
+        }
+        Some(Self {
+            consts,
+            rotors,
+            rotor_count: model.rotor_count(),
+        })
+    }
+
+    /// The step length it was built for, s.
+    pub fn dt_s(&self) -> Real {
+        self.consts[DT]
+    }
+}
+
+/// A block of up to `N` multirotors stepped together (see the module
+/// documentation). Fill it with [`MultirotorLanes::push`], step it, and
+/// read each lane back with [`MultirotorLanes::store`].
+#[derive(Debug, Clone)]
+pub struct MultirotorLanes<const N: usize> {
+    /// Lanes in use; the rest repeat lane 0 while stepping.
+    len: usize,
+    /// The most rotors of any lane in use (the others' extra rotors are
+    /// still and add exactly nothing).
+    rotors: usize,
+    consts: [F<N>; CONSTS],
+    /// Per rotor: x, y, `spin · k_Q`, speed (rad/s), command (rad/s).
+    rotor: [[F<N>; 5]; MAX_ROTORS],
+    wind_ned: [F<N>; 3],
+    /// Lanes whose wind is zero (their drag acts on the body velocity as is).
+    calm: [bool; N],
+    body: Bodies<N>,
+}
+
+impl<const N: usize> Default for MultirotorLanes<N> {
+    fn default() -> Self {
+        Self {
+            len: 0,
+            rotors: 0,
+            consts: [F::ZERO; CONSTS],
+            rotor: [[F::ZERO; 5]; MAX_ROTORS],
+            wind_ned: [F::ZERO; 3],
+            calm: [true; N],
+            body: [F::ZERO; 13],
+        }
+    }
+}
+
+impl<const N: usize> MultirotorLanes<N> {
+    /// Lanes in use.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True when no lane is in use.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// True when every lane is in use.
+    pub fn is_full(&self) -> bool {
+        self.len == N
+    }
+
+    /// Empties the block.
+    pub fn clear(&mut self) {
+        self.len = 0;
+        self.rotors = 0;
+    }
+
+    /// Puts a vehicle into the next lane and returns the lane's index: its
+    /// airframe (at this step's length), state, held rotor command and
+    /// environment.
+    ///
+    /// # Panics
+    /// When the block is full.
+    pub fn push(
+        &mut self,
+        airframe: &LaneAirframe,
+        state: &MultirotorState,
+        cmd: &RotorCommand,
+        env: &MultirotorEnv,
+    ) -> usize {
+        assert!(self.len < N, "lane block is full");
+        let l = self.len;
+        self.len += 1;
+        let n = airframe.rotor_count;
+        self.rotors = self.rotors.max(n);
+        for (row, c) in self.consts.iter_mut().zip(airframe.consts) {
+            row.0[l] = c;
+        }
+        for (r, rotor) in self.rotor.iter_mut().enumerate() {
+            let [x, y, spin_kq] = airframe.rotors[r];
+            let (speed, cmd) = if r < n {
+                (state.rotor_speed_radps[r], cmd.0[r])
+            } else {
+                (0.0, 0.0)
+            };
+            for (row, v) in rotor.iter_mut().zip([x, y, spin_kq, speed, cmd]) {
+                row.0[l] = v;
+            }
+        }
+        for i in 0..3 {
+            self.wind_ned[i].0[l] = env.wind_ned_mps[i];
+        }
+        self.calm[l] = env.wind_ned_mps == Vector3::zeros();
+        let b = &state.body;
+        let q = &b.quat;
+        let values = [
+            b.pos_ned_m.x,
+            b.pos_ned_m.y,
+            b.pos_ned_m.z,
+            b.vel_frd_mps.x,
+            b.vel_frd_mps.y,
+            b.vel_frd_mps.z,
+            q.w,
+            q.i,
+            q.j,
+            q.k,
+            b.rates_frd_radps.x,
+            b.rates_frd_radps.y,
+            b.rates_frd_radps.z,
+        ];
+        for (row, v) in self.body.iter_mut().zip(values) {
+            row.0[l] = v;
+        }
+        l
+    }
+
+    /// Writes lane `lane`'s stepped state into `state` (the rigid body and
+    /// the first `rotor_count` rotor speeds). Ground contact is the
+    /// caller's: [`MultirotorModel::ground_contact`].
+    pub fn store(&self, lane: usize, rotor_count: usize, state: &mut MultirotorState) {
+        let v = |i: usize| self.body[i].0[lane];
+        state.body = RigidBodyState {
+            pos_ned_m: Vector3::new(v(POS), v(POS + 1), v(POS + 2)),
+            vel_frd_mps: Vector3::new(v(VEL), v(VEL + 1), v(VEL + 2)),
+            quat: Quaternion::new(v(QUAT), v(QUAT + 1), v(QUAT + 2), v(QUAT + 3)),
+            rates_frd_radps: Vector3::new(v(RATES), v(RATES + 1), v(RATES + 2)),
+        };
+        for (w, rotor) in state.rotor_speed_radps[..rotor_count]
+            .iter_mut()
+            .zip(&self.rotor)
+        {
+            *w = rotor[3].0[lane];
+        }
+    }
+
+    /// Fills the unused lanes with lane 0, so that they compute something
+    /// harmless.
+    fn pad(&mut self) {
+        let len = self.len.max(1);
+        if len == N {
+            return;
+        }
+        let rows = self
+            .consts
+            .iter_mut()
+            .chain(self.rotor.iter_mut().flatten())
+            .chain(&mut self.wind_ned)
+            .chain(&mut self.body);
+        for row in rows {
+            let first = row.0[0];
+            row.0[len..].iter_mut().for_each(|x| *x = first);
+        }
+        let calm = self.calm[0];
+        self.calm[len..].iter_mut().for_each(|c| *c = calm);
+    }
+
+    /// The rotor speeds over the step (exact first-order lag towards the
+    /// held command) and the rotor wrench (thrust up, FRD moments) at its
+    /// start, middle and end.
+    #[inline(always)]
+    fn rotor_wrenches(&mut self) -> [[F<N>; 4]; 3] {
+        let mut out = [[F::ZERO; 4]; 3];
+        let c = &self.consts;
+        let (zero, speed_max, kt) = (F::ZERO, c[SPEED_MAX], c[THRUST_COEFF]);
+        for rotor in &mut self.rotor[..self.rotors] {
+            let [x, y, spin_kq, speed, cmd] = *rotor;
+            // Saturation block: the motor cannot exceed its limits (as
+            // `clamp`, for the finite speeds the state holds).
+            let w0 = speed.max(zero).min(speed_max);
+            let cmd = cmd.max(zero).min(speed_max);
+            let half = cmd.gt_select(w0, c[LAG], c[LAG + 2]);
+            let full = cmd.gt_select(w0, c[LAG + 1], c[LAG + 3]);
+            let wh = cmd + (w0 - cmd) * half;
+            let wf = cmd + (w0 - cmd) * full;
+            rotor[3] = wf;
+            for (acc, w) in out.iter_mut().zip([w0, wh, wf]) {
+                let w2 = w * w;
+                let t = kt * w2;
+                acc[0] = acc[0] + t;
+                acc[1] = acc[1] - y * t;
+                acc[2] = acc[2] + x * t;
+                acc[3] = acc[3] + spin_kq * w2;
+            }
+        }
+        out
+    }
+
+    /// The state derivative of every lane under the rotor wrench `u`: the
+    /// lane-wise form of the multirotor's `Dynamics::derivative`.
+    #[inline(always)]
+    fn derivative<const WIND: bool>(&self, s: &Bodies<N>, u: &[F<N>; 4]) -> Bodies<N> {
+        let c = &self.consts;
+        let (one, two, half) = (F::splat(1.0), F::splat(2.0), F::splat(0.5));
+        let [w, x, y, z] = [s[QUAT], s[QUAT + 1], s[QUAT + 2], s[QUAT + 3]];
+        // body_to_ned(q).
+        let (xx, yy, zz) = (x * x, y * y, z * z);
+        let (xy, xz, yz) = (x * y, x * z, y * z);
+        let (wx, wy, wz) = (w * x, w * y, w * z);
+        let r = [
+            [one - two * (yy + zz), two * (xy - wz), two * (xz + wy)],
+            [two * (xy + wz), one - two * (xx + zz), two * (yz - wx)],
+            [two * (xz - wy), two * (yz + wx), one - two * (xx + yy)],
+        ];
+        let v = [s[VEL], s[VEL + 1], s[VEL + 2]];
+        // Linear drag on the air-relative velocity.
+        let air = if WIND {
+            let wn = &self.wind_ned;
+            let mut a = v;
+            for i in 0..3 {
+                let rel = v[i] - (r[0][i] * wn[0] + r[1][i] * wn[1] + r[2][i] * wn[2]);
+                a[i] = F::select(self.calm, v[i], rel);
+            }
+            a
+        } else {
+            v
+        };
+        let force = [
+            F::ZERO - c[DRAG] * air[0],
+            F::ZERO - c[DRAG + 1] * air[1],
+            -u[0] - c[DRAG + 2] * air[2],
+        ];
+        let om = [s[RATES], s[RATES + 1], s[RATES + 2]];
+        let mut d = [F::ZERO; 13];
+        // (1), translational, with gravity rotated into FRD (6).
+        let om_x_v = cross(&om, &v);
+        for i in 0..3 {
+            d[VEL + i] = force[i] * c[MASS_INV] + r[2][i] * c[GRAVITY] - om_x_v[i];
+        }
+        // (1), rotational, principal axes.
+        let i_om = [
+            c[INERTIA] * om[0],
+            c[INERTIA + 1] * om[1],
+            c[INERTIA + 2] * om[2],
+        ];
+        let gyro = cross(&om, &i_om);
+        for i in 0..3 {
+            d[RATES + i] = (u[1 + i] - gyro[i]) * c[INERTIA_INV + i];
+        }
+        // (2).
+        for i in 0..3 {
+            d[POS + i] = r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2];
+        }
+        // q̇ = ½ q ⊗ (0, ω).
+        let (hx, hy, hz) = (half * om[0], half * om[1], half * om[2]);
+        d[QUAT] = -x * hx - y * hy - z * hz;
+        d[QUAT + 1] = w * hx + y * hz - z * hy;
+        d[QUAT + 2] = w * hy + z * hx - x * hz;
+        d[QUAT + 3] = w * hz + x * hy - y * hx;
+        d
+    }
+
+    /// One RK4 step of every lane's rigid body (with the wrench of the
+    /// start, middle and end of the step), then the quaternion renormalised.
+    #[inline(always)]
+    fn integrate<const WIND: bool>(&mut self, u: &[[F<N>; 4]; 3]) {
+        let x = self.body;
+        let h = self.consts[DT];
+        let half = F::splat(0.5) * h;
+        let k1 = self.derivative::<WIND>(&x, &u[0]);
+        let k2 = self.derivative::<WIND>(&add_scaled(&x, &k1, half), &u[1]);
+        let k3 = self.derivative::<WIND>(&add_scaled(&x, &k2, half), &u[1]);
+        let k4 = self.derivative::<WIND>(&add_scaled(&x, &k3, h), &u[2]);
+        // The RK4 combination, as `OdeState::rk4_combine`.
+        let (a, b) = (h / F::splat(6.0), h / F::splat(3.0));
+        let mut next = x;
+        for i in 0..13 {
+            next[i] = x[i] + a * (k1[i] + k4[i]) + b * (k2[i] + k3[i]);
+        }
+        // |q| summed as nalgebra sums a 4-vector (storage order i, j, k, w).
+        let [w, i, j, k] = [next[QUAT], next[QUAT + 1], next[QUAT + 2], next[QUAT + 3]];
+        let n = ((i * i + k * k) + (j * j + w * w)).sqrt();
+        let scale = n.gt_select(F::ZERO, F::splat(1.0) / n, F::splat(1.0));
+        for q in &mut next[QUAT..QUAT + 4] {
+            *q = *q * scale;
+        }
+        self.body = next;
+    }
+
+    /// Advances every lane in use by one step (the lanes' own step lengths).
+    #[inline(always)]
+    fn step_lanes(&mut self) {
+        if self.len == 0 {
+            return;
+        }
+        self.pad();
+        let u = self.rotor_wrenches();
+        if self.calm.iter().all(|&c| c) {
+            self.integrate::<false>(&u);
+        } else {
+            self.integrate::<true>(&u);
+        }
+    }
+}
+
+impl MultirotorLanes<1> {
+    /// Advances the vehicle in the block by one step.
+    pub fn step(&mut self) {
+        self.step_lanes();
+    }
+}
+
+impl MultirotorLanes<LANES> {
+    /// Advances every lane in use by one step.
+    pub fn step(&mut self) {
+        step_block(self);
+    }
+}
+
+/// [`MultirotorLanes::step`] of a [`LANES`]-wide block, compiled for the
+/// SIMD extensions the CPU may have.
+#[multiversion(targets("x86_64+avx2+avx", "x86_64+avx"))]
+fn step_block(lanes: &mut MultirotorLanes<LANES>) {
+    lanes.step_lanes();
+}
+
+/// `a × b`, as nalgebra orders it.
+#[inline(always)]
+fn cross<const N: usize>(a: &[F<N>; 3], b: &[F<N>; 3]) -> [F<N>; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::UnitQuaternion;
+    use crate::params::{self, VehicleParams};
+
+    fn model(name: &str) -> MultirotorModel {
+        match params::load(name, std::path::Path::new(".")).expect("built-in params") {
+            VehicleParams::Multirotor(p) => p.model(),
+            other => panic!("{name} is a multirotor, got {}", other.name()),
+        }
+    }
+
+    /// A tumbling, moving state and a command off hover, different per seed.
+    fn case(m: &MultirotorModel, seed: u32) -> (MultirotorState, RotorCommand, MultirotorEnv) {
+        let k = f64::from(seed);
+        let mut s = MultirotorState::default();
+        s.body.pos_ned_m = Vector3::new(k, -2.0 * k, -10.0 - k);
+        s.body.vel_frd_mps = Vector3::new(1.0 + 0.1 * k, -0.5, 0.3 * k);
+        s.body
+            .set_attitude(UnitQuaternion::from_euler_angles(0.2 * k, -0.1, 1.0 + k));
+        s.body.rates_frd_radps = Vector3::new(0.5, -0.3 * k, 0.2);
+        let hover = m.hover_speed_radps();
+        let mut cmd = RotorCommand::default();
+        for r in 0..m.rotor_count() {
+            let f = r as f64 + k;
+            s.rotor_speed_radps[r] = hover * (1.0 + 0.05 * f.sin());
+            cmd.0[r] = hover * (1.0 + 0.1 * (1.7 * f).cos());
+        }
+        let env = MultirotorEnv {
+            wind_ned_mps: if seed.is_multiple_of(2) {
+                Vector3::zeros()
+            } else {
+                Vector3::new(3.0, -1.0, 0.5)
+            },
+        };
+        (s, cmd, env)
+    }
+
+    #[test]
+    fn one_lane_equals_the_generic_rk4_bit_for_bit() {
+        for name in ["quad", "hexa"] {
+            let m = model(name);
+            let lag = m.motor_lag(1.0 / 250.0);
+            for seed in 0..6 {
+                let (mut a, cmd, env) = case(&m, seed);
+                let mut b = a;
+                for _ in 0..200 {
+                    m.step_rk4(&mut a, &cmd, &env, &lag, 100.0);
+                    m.step_with_lag(&mut b, &cmd, &env, &lag, 100.0);
+                }
+                assert_eq!(a, b, "{name}, case {seed}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_lane_does_not_depend_on_its_block() {
+        // Quads and hexas, calm and windy, in blocks of four: each equals
+        // the same vehicle stepped alone.
+        let models = [model("quad"), model("hexa")];
+        let lag = models[0].motor_lag(1.0 / 250.0);
+        let lag_hexa = models[1].motor_lag(1.0 / 250.0);
+        let mut alone = Vec::new();
+        let mut together = Vec::new();
+        for seed in 0..7 {
+            let m = &models[seed as usize % 2];
+            let (s, cmd, env) = case(m, seed);
+            alone.push((s, cmd, env));
+            together.push(s);
+        }
+        for _ in 0..50 {
+            for (i, (s, cmd, env)) in alone.iter_mut().enumerate() {
+                let m = &models[i % 2];
+                let lag = if i.is_multiple_of(2) { &lag } else { &lag_hexa };
+                let mut one = MultirotorLanes::<1>::default();
+                one.push(&LaneAirframe::new(m, lag).expect("principal"), s, cmd, env);
+                one.step();
+                one.store(0, m.rotor_count(), s);
+            }
+            for (b, block) in together.chunks_mut(LANES).enumerate() {
+                let mut lanes = MultirotorLanes::<LANES>::default();
+                for (j, s) in block.iter().enumerate() {
+                    let i = b * LANES + j;
+                    let lag = if i.is_multiple_of(2) { &lag } else { &lag_hexa };
+                    let (_, cmd, env) = &alone[i];
+                    let airframe = LaneAirframe::new(&models[i % 2], lag).expect("principal");
+                    lanes.push(&airframe, s, cmd, env);
+                }
+                lanes.step();
+                for (j, s) in block.iter_mut().enumerate() {
+                    lanes.store(j, models[(b * LANES + j) % 2].rotor_count(), s);
+                }
+            }
+        }
+        for (i, ((a, _, _), b)) in alone.iter().zip(&together).enumerate() {
+            assert_eq!(a, b, "vehicle {i}");
+        }
+    }
+}
