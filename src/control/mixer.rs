@@ -93,7 +93,7 @@ impl Mixer {
 
     /// Per-rotor thrusts for `w` within `[t_min, t_max]` per rotor, keeping
     /// roll and pitch ahead of collective, and collective ahead of yaw.
-    #[inline]
+    #[inline(always)]
     pub fn mix(&self, w: &Wrench, t_min: Real, t_max: Real) -> [Real; MAX_ROTORS] {
         let m = w.moment_frd_nm;
         let n = self.n;

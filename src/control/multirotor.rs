@@ -306,6 +306,7 @@ impl MultirotorController {
     /// [`MultirotorController::update`] does between runs of the position
     /// loops, for callers that compute the target only when
     /// [`MultirotorController::outer_due`] says it is needed.
+    #[inline(always)]
     pub fn update_inner(&mut self, s: &RigidBodyState, dt_s: Real) -> RotorCommand {
         // The integrator keeps the quaternion unit.
         let att = UnitQuaternion::new_unchecked(s.quat);

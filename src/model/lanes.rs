@@ -278,16 +278,18 @@ impl<const N: usize> MultirotorLanes<N> {
         for (row, c) in self.consts.iter_mut().zip(airframe.consts) {
             row.0[l] = c;
         }
-        for (r, rotor) in self.rotor.iter_mut().enumerate() {
+        for (r, rotor) in self.rotor[..n].iter_mut().enumerate() {
             let [x, y, spin_kq] = airframe.rotors[r];
-            let (speed, cmd) = if r < n {
-                (state.rotor_speed_radps[r], cmd.0[r])
-            } else {
-                (0.0, 0.0)
-            };
-            for (row, v) in rotor.iter_mut().zip([x, y, spin_kq, speed, cmd]) {
+            let values = [x, y, spin_kq, state.rotor_speed_radps[r], cmd.0[r]];
+            for (row, v) in rotor.iter_mut().zip(values) {
                 row.0[l] = v;
             }
+        }
+        // Rotors past this airframe's stand still: whatever geometry the
+        // lane held for them, they add exactly nothing.
+        for rotor in &mut self.rotor[n..] {
+            rotor[3].0[l] = 0.0;
+            rotor[4].0[l] = 0.0;
         }
         for i in 0..3 {
             self.wind_ned[i].0[l] = env.wind_ned_mps[i];
