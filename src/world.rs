@@ -26,29 +26,30 @@ fn step_chunk<T>(
     others: &mut [T],
     dt_s: Real,
     tick: u64,
+    lanes: &mut MultirotorLanes<LANES>,
     after: &impl Fn(&mut Agent, &mut T),
 ) {
     for a in agents.iter_mut() {
         a.step_begin(dt_s, tick);
     }
     // Multirotor physics in lanes; the agent of each lane.
-    let mut lanes = MultirotorLanes::<LANES>::default();
+    lanes.clear();
     let mut lane_agent = [0usize; LANES];
     for i in 0..agents.len() {
         let Some(b) = agents[i].multirotor_mut() else {
             continue;
         };
-        match b.push_physics(&mut lanes) {
+        match b.push_physics(lanes) {
             Some(lane) => {
                 lane_agent[lane] = i;
                 if lanes.is_full() {
-                    step_lanes(&mut lanes, &lane_agent, agents);
+                    step_lanes(lanes, &lane_agent, agents);
                 }
             }
             None => b.step_physics(),
         }
     }
-    step_lanes(&mut lanes, &lane_agent, agents);
+    step_lanes(lanes, &lane_agent, agents);
     for (a, o) in agents.iter_mut().zip(others.iter_mut()) {
         a.step_end();
         after(a, o);
@@ -62,10 +63,18 @@ fn step_lanes(
     lane_agent: &[usize; LANES],
     agents: &mut [Agent],
 ) {
-    if lanes.is_empty() {
-        return;
+    match lanes.len() {
+        0 => return,
+        1 => {
+            // A lone vehicle is cheaper on the scalar path (same result).
+            if let Some(b) = agents[lane_agent[0]].multirotor_mut() {
+                b.step_physics();
+            }
+            lanes.clear();
+            return;
+        }
+        _ => lanes.step(),
     }
-    lanes.step();
     for (lane, &i) in lane_agent[..lanes.len()].iter().enumerate() {
         if let Some(b) = agents[i].multirotor_mut() {
             b.take_physics(lanes, lane);
@@ -87,6 +96,8 @@ pub struct World {
     wind: WindConfig,
     /// One random stream per agent, owned here (the only randomness).
     gusts: Vec<Gusts>,
+    /// Scratch space of serial lane stepping (holds nothing between ticks).
+    lanes: Box<MultirotorLanes<LANES>>,
 }
 
 impl World {
@@ -102,6 +113,7 @@ impl World {
             seed: 0,
             wind: WindConfig::default(),
             gusts,
+            lanes: Box::default(),
         }
     }
 
@@ -196,10 +208,12 @@ impl World {
             self.agents
                 .par_chunks_mut(CHUNK)
                 .zip(none.par_chunks_mut(CHUNK))
-                .for_each(|(a, o)| step_chunk(a, o, dt, tick, &nothing));
+                .for_each_init(MultirotorLanes::default, |lanes, (a, o)| {
+                    step_chunk(a, o, dt, tick, lanes, &nothing);
+                });
         } else {
             for (a, o) in self.agents.chunks_mut(CHUNK).zip(none.chunks_mut(CHUNK)) {
-                step_chunk(a, o, dt, tick, &nothing);
+                step_chunk(a, o, dt, tick, &mut self.lanes, &nothing);
             }
         }
         self.tick += 1;
@@ -225,10 +239,12 @@ impl World {
             self.agents
                 .par_chunks_mut(CHUNK)
                 .zip(others.par_chunks_mut(CHUNK))
-                .for_each(|(a, o)| step_chunk(a, o, dt, tick, &after));
+                .for_each_init(MultirotorLanes::default, |lanes, (a, o)| {
+                    step_chunk(a, o, dt, tick, lanes, &after);
+                });
         } else {
             for (a, o) in self.agents.chunks_mut(CHUNK).zip(others.chunks_mut(CHUNK)) {
-                step_chunk(a, o, dt, tick, &after);
+                step_chunk(a, o, dt, tick, &mut self.lanes, &after);
             }
         }
         self.tick += 1;

@@ -207,7 +207,8 @@ impl LaneAirframe {
 /// read each lane back with [`MultirotorLanes::store`].
 #[derive(Debug, Clone)]
 pub struct MultirotorLanes<const N: usize> {
-    /// Lanes in use; the rest repeat lane 0 while stepping.
+    /// Lanes in use. The others hold zeros or a vehicle stepped earlier:
+    /// they compute something finite and are not read.
     len: usize,
     /// The most rotors of any lane in use (the others' extra rotors are
     /// still and add exactly nothing).
@@ -335,27 +336,6 @@ impl<const N: usize> MultirotorLanes<N> {
         {
             *w = rotor[3].0[lane];
         }
-    }
-
-    /// Fills the unused lanes with lane 0, so that they compute something
-    /// harmless.
-    fn pad(&mut self) {
-        let len = self.len.max(1);
-        if len == N {
-            return;
-        }
-        let rows = self
-            .consts
-            .iter_mut()
-            .chain(self.rotor.iter_mut().flatten())
-            .chain(&mut self.wind_ned)
-            .chain(&mut self.body);
-        for row in rows {
-            let first = row.0[0];
-            row.0[len..].iter_mut().for_each(|x| *x = first);
-        }
-        let calm = self.calm[0];
-        self.calm[len..].iter_mut().for_each(|c| *c = calm);
     }
 
     /// The rotor speeds over the step (exact first-order lag towards the
@@ -486,20 +466,12 @@ impl<const N: usize> MultirotorLanes<N> {
         if self.len == 0 {
             return;
         }
-        self.pad();
         let u = self.rotor_wrenches();
-        if self.calm.iter().all(|&c| c) {
+        if self.calm[..self.len].iter().all(|&c| c) {
             self.integrate::<false>(&u);
         } else {
             self.integrate::<true>(&u);
         }
-    }
-}
-
-impl MultirotorLanes<1> {
-    /// Advances the vehicle in the block by one step.
-    pub fn step(&mut self) {
-        self.step_lanes();
     }
 }
 
@@ -567,62 +539,40 @@ mod tests {
     }
 
     #[test]
-    fn one_lane_equals_the_generic_rk4_bit_for_bit() {
-        for name in ["quad", "hexa"] {
-            let m = model(name);
-            let lag = m.motor_lag(1.0 / 250.0);
-            for seed in 0..6 {
-                let (mut a, cmd, env) = case(&m, seed);
-                let mut b = a;
-                for _ in 0..200 {
-                    m.step_rk4(&mut a, &cmd, &env, &lag, 100.0);
-                    m.step_with_lag(&mut b, &cmd, &env, &lag, 100.0);
-                }
-                assert_eq!(a, b, "{name}, case {seed}");
-            }
-        }
-    }
-
-    #[test]
-    fn a_lane_does_not_depend_on_its_block() {
-        // Quads and hexas, calm and windy, in blocks of four: each equals
-        // the same vehicle stepped alone.
+    fn lanes_equal_the_generic_rk4_bit_for_bit() {
+        // Quads and hexas, calm and windy, in blocks of four (the last one
+        // part full): each lane ends exactly where `step_with_lag` takes the
+        // same vehicle alone.
         let models = [model("quad"), model("hexa")];
-        let lag = models[0].motor_lag(1.0 / 250.0);
-        let lag_hexa = models[1].motor_lag(1.0 / 250.0);
-        let mut alone = Vec::new();
-        let mut together = Vec::new();
-        for seed in 0..7 {
-            let m = &models[seed as usize % 2];
-            let (s, cmd, env) = case(m, seed);
-            alone.push((s, cmd, env));
-            together.push(s);
-        }
-        for _ in 0..50 {
-            for (i, (s, cmd, env)) in alone.iter_mut().enumerate() {
-                let m = &models[i % 2];
-                let lag = if i.is_multiple_of(2) { &lag } else { &lag_hexa };
-                let mut one = MultirotorLanes::<1>::default();
-                one.push(&LaneAirframe::new(m, lag).expect("principal"), s, cmd, env);
-                one.step();
-                one.store(0, m.rotor_count(), s);
+        let lags = models.each_ref().map(|m| m.motor_lag(1.0 / 250.0));
+        let alone: Vec<_> = (0..7)
+            .map(|seed| case(&models[seed as usize % 2], seed))
+            .collect();
+        let mut reference = alone.clone();
+        let mut together: Vec<MultirotorState> = alone.iter().map(|c| c.0).collect();
+        for _ in 0..200 {
+            for (i, (s, cmd, env)) in reference.iter_mut().enumerate() {
+                models[i % 2].step_with_lag(s, cmd, env, &lags[i % 2], 100.0);
             }
+            let mut lanes = MultirotorLanes::<LANES>::default();
             for (b, block) in together.chunks_mut(LANES).enumerate() {
-                let mut lanes = MultirotorLanes::<LANES>::default();
+                lanes.clear();
                 for (j, s) in block.iter().enumerate() {
                     let i = b * LANES + j;
-                    let lag = if i.is_multiple_of(2) { &lag } else { &lag_hexa };
+                    let airframe =
+                        LaneAirframe::new(&models[i % 2], &lags[i % 2]).expect("principal");
                     let (_, cmd, env) = &alone[i];
-                    let airframe = LaneAirframe::new(&models[i % 2], lag).expect("principal");
                     lanes.push(&airframe, s, cmd, env);
                 }
                 lanes.step();
                 for (j, s) in block.iter_mut().enumerate() {
-                    lanes.store(j, models[(b * LANES + j) % 2].rotor_count(), s);
+                    let m = &models[(b * LANES + j) % 2];
+                    lanes.store(j, m.rotor_count(), s);
+                    m.ground_contact(s, 100.0);
                 }
             }
         }
-        for (i, ((a, _, _), b)) in alone.iter().zip(&together).enumerate() {
+        for (i, ((a, _, _), b)) in reference.iter().zip(&together).enumerate() {
             assert_eq!(a, b, "vehicle {i}");
         }
     }

@@ -4,7 +4,6 @@
 //! speeds saturated to `[ω_min, ω_max]`, and linear drag on the body velocity.
 
 use crate::math::{Real, UnitQuaternion, Vector3};
-use crate::model::lanes::{LaneAirframe, MultirotorLanes};
 use crate::model::rigid_body::body_to_ned;
 use crate::model::{Dynamics, RigidBody, RigidBodyState, rk4_step_varying};
 
@@ -146,27 +145,6 @@ impl MultirotorModel {
     /// [`MultirotorModel::step`] with the motor-lag factors computed once
     /// for the step length (`lag.dt_s`), as the hot loop keeps them.
     pub fn step_with_lag(
-        &self,
-        state: &mut MultirotorState,
-        cmd: &RotorCommand,
-        env: &MultirotorEnv,
-        lag: &MotorLag,
-        ground_down_m: Real,
-    ) -> bool {
-        if let Some(airframe) = LaneAirframe::new(self, lag) {
-            // Principal axes: the lane form, as the world steps fleets.
-            let mut lanes = MultirotorLanes::<1>::default();
-            lanes.push(&airframe, state, cmd, env);
-            lanes.step();
-            lanes.store(0, self.rotor_count(), state);
-            return self.ground_contact(state, ground_down_m);
-        }
-        self.step_rk4(state, cmd, env, lag, ground_down_m)
-    }
-
-    /// The step of [`MultirotorModel::step_with_lag`] through the generic
-    /// RK4 integrator (any inertia tensor).
-    pub(crate) fn step_rk4(
         &self,
         state: &mut MultirotorState,
         cmd: &RotorCommand,
