@@ -38,6 +38,28 @@ fn assert_rel(what: &str, got: Real, want: Real, tol: Real) {
 }
 
 #[test]
+fn throttle_for_thrust_inverts_the_propeller() {
+    // The closed-form inversion gives back the asked thrust at every
+    // airspeed the plane flies (and standing still), from 5 % to 95 % of
+    // what full throttle gives there.
+    let m = model();
+    for va in [0.0, 8.0, 15.0, 20.0, 25.0, 30.0, 35.0] {
+        let full = m.propeller(va, 1.0).1;
+        for k in 1..20 {
+            let want = full * f64::from(k) * 0.05;
+            let t = m.throttle_for_thrust(va, want);
+            let got = m.propeller(va, t).1;
+            assert!(
+                (got - want).abs() <= 1e-9 * full,
+                "{va} m/s: asked {want} N, throttle {t} gives {got} N"
+            );
+        }
+        assert_eq!(m.throttle_for_thrust(va, 2.0 * full), 1.0);
+        assert_eq!(m.throttle_for_thrust(va, 0.0), 0.0);
+    }
+}
+
+#[test]
 fn ref_trim_at_25_mps_matches_aerosonde() {
     let m = model();
     let t = m.trim(25.0).expect("trim at 25 m/s");

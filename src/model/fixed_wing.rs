@@ -385,16 +385,58 @@ impl FixedWingModel {
         (omega, thrust.max(0.0), torque.max(0.0))
     }
 
-    /// The throttle (0..1) that gives `thrust_n` at `va_mps` (bisection;
-    /// the thrust grows with throttle at fixed airspeed).
+    /// The throttle (0..1) that gives `thrust_n` at `va_mps` (the thrust
+    /// grows with throttle at fixed airspeed). Solved in closed form: the
+    /// thrust is quadratic in the propeller speed ω, and the motor balance
+    /// is linear in the voltage; bisection where that does not apply.
     pub fn throttle_for_thrust(&self, va_mps: Real, thrust_n: Real) -> Real {
         if !thrust_n.is_finite() || thrust_n <= 0.0 {
             return 0.0;
         }
-        let (mut lo, mut hi) = (0.0, 1.0);
-        if self.propeller(va_mps, hi).1 <= thrust_n {
+        if self.propeller(va_mps, 1.0).1 <= thrust_n {
             return 1.0;
         }
+        if let Some(t) = self.throttle_closed_form(va_mps, thrust_n) {
+            return t;
+        }
+        self.throttle_bisection(va_mps, thrust_n)
+    }
+
+    /// [`FixedWingModel::throttle_for_thrust`] in closed form, when the
+    /// inversion is well posed: thrust `K (C_T0 ω² + C_T1 u ω + C_T2 u²)`
+    /// with `K = ρ d⁴ / (2π)²` and `u = 2π V_a / d` gives ω, and the motor
+    /// balance of [`FixedWingModel::propeller`] gives the voltage.
+    fn throttle_closed_form(&self, va_mps: Real, thrust_n: Real) -> Option<Real> {
+        let p = &self.prop;
+        let rho = self.air_density_kg_m3;
+        let d = p.prop_diameter_m;
+        let tau = std::f64::consts::TAU;
+        let va = va_mps.max(0.0);
+        let k = rho * d.powi(4) / (tau * tau);
+        let u = tau * va / d;
+        let (a, b, c) = (p.c_t[0], p.c_t[1] * u, p.c_t[2] * u * u - thrust_n / k);
+        let disc = b * b - 4.0 * a * c;
+        if !(a > 0.0 && disc >= 0.0) {
+            return None;
+        }
+        let omega = (-b + disc.sqrt()) / (2.0 * a);
+        // Past the thrust's minimum (2 a ω + b > 0), where it grows with ω.
+        if !(omega > 1e-6 && 2.0 * a * omega + b > 0.0) {
+            return None;
+        }
+        let qa = p.c_q[0] * rho * d.powi(5) / (tau * tau);
+        let qb = p.c_q[1] * rho * d.powi(4) / tau * va
+            + p.k_q_nm_per_a * p.k_v_vs_per_rad / p.resistance_ohm;
+        let qc = p.c_q[2] * rho * d.powi(3) * va * va + p.k_q_nm_per_a * p.no_load_current_a;
+        let v_in = (qa * omega * omega + qb * omega + qc) * p.resistance_ohm / p.k_q_nm_per_a;
+        let throttle = v_in / p.voltage_max_v;
+        (throttle.is_finite() && (0.0..=1.0).contains(&throttle)).then_some(throttle)
+    }
+
+    /// [`FixedWingModel::throttle_for_thrust`] by bisection, to 1e-6 of
+    /// full throttle, for a thrust below the full-throttle thrust.
+    fn throttle_bisection(&self, va_mps: Real, thrust_n: Real) -> Real {
+        let (mut lo, mut hi) = (0.0, 1.0);
         // 20 halvings: 1e-6 of full throttle.
         for _ in 0..20 {
             let mid = 0.5 * (lo + hi);
