@@ -123,17 +123,30 @@ pub struct McTarget {
 }
 
 /// The cascaded multirotor controller of one vehicle.
+///
+/// The fields the attitude and rate loops read every tick come first, in
+/// declaration order (`repr(C)`), so that they share few cache lines.
 #[derive(Debug, Clone)]
+#[repr(C)]
 pub struct MultirotorController {
-    /// Gains in force (changing them changes the flight at once).
-    pub gains: McGains,
-    mixer: Mixer,
     n: usize,
-    mass_kg: Real,
-    gravity: Real,
-    inertia: Matrix3,
-    /// The inertia's diagonal when the tensor is diagonal.
-    principal_inertia: Option<Vector3>,
+    /// Inner-loop ticks until the outer loops run again (0: at the next).
+    outer_countdown: u32,
+    /// Inner-loop ticks per run of the outer loops (from the gains).
+    outer_every: u32,
+    /// The thrust vector the outer loops ask for, NED, N.
+    thrust_ned_n: Vector3,
+    /// Yaw-rate feed-forward of the current target, rad/s.
+    yaw_ff_radps: Real,
+    /// The last attitude setpoint, for telemetry.
+    pub att_sp: UnitQuaternion,
+    /// The last collective thrust, as a fraction of the maximum.
+    pub throttle: Real,
+    /// Attitude P gains (roll and pitch, yaw), copied from the gains.
+    att_p: (Real, Real),
+    /// The rate limits in rad/s (from the gains).
+    rate_rp_max_radps: Real,
+    rate_yaw_max_radps: Real,
     k_t_inv: Real,
     /// 1 / (n · t_max): throttle per newton of collective thrust.
     throttle_per_n: Real,
@@ -141,28 +154,22 @@ pub struct MultirotorController {
     t_max: Real,
     speed_min: Real,
     speed_max: Real,
-    vel_pid: [Pid; 3],
+    /// The inertia's diagonal when the tensor is diagonal.
+    principal_inertia: Option<Vector3>,
     rate_pid: [Pid; 3],
+    mixer: Mixer,
+    /// Gains in force (changing them changes the flight at once).
+    pub gains: McGains,
+    vel_pid: [Pid; 3],
+    mass_kg: Real,
+    gravity: Real,
+    inertia: Matrix3,
     yaw_hold_rad: Option<Real>,
-    /// Inner-loop ticks until the outer loops run again (0: at the next).
-    outer_countdown: u32,
-    /// Inner-loop ticks per run of the outer loops (from the gains).
-    outer_every: u32,
-    /// The thrust vector the outer loops ask for, NED, N.
-    thrust_ned_n: Vector3,
     /// The last yaw setpoint with its cosine and sine (a held yaw needs no
     /// new trigonometry).
     yaw_sp_cos_sin: (Real, Real, Real),
-    /// Yaw-rate feed-forward of the current target, rad/s.
-    yaw_ff_radps: Real,
-    /// `tan(tilt_max)`, and the rate limits in rad/s (from the gains).
+    /// `tan(tilt_max)`.
     tan_tilt_max: Real,
-    rate_rp_max_radps: Real,
-    rate_yaw_max_radps: Real,
-    /// The last attitude setpoint, for telemetry.
-    pub att_sp: UnitQuaternion,
-    /// The last collective thrust, as a fraction of the maximum.
-    pub throttle: Real,
 }
 
 impl MultirotorController {
@@ -196,6 +203,7 @@ impl MultirotorController {
             tan_tilt_max: 0.0,
             rate_rp_max_radps: 0.0,
             rate_yaw_max_radps: 0.0,
+            att_p: (0.0, 0.0),
             att_sp: UnitQuaternion::identity(),
             throttle: 0.0,
         };
@@ -209,6 +217,7 @@ impl MultirotorController {
         self.tan_tilt_max = g.tilt_max_deg.to_radians().tan();
         self.rate_rp_max_radps = g.rate_rp_max_degps.to_radians();
         self.rate_yaw_max_radps = g.rate_yaw_max_degps.to_radians();
+        self.att_p = (g.att_rp_p, g.att_yaw_p);
         self.outer_every = (g.rate_hz / g.pos_rate_hz).round().max(1.0) as u32;
         let big = 1e9;
         let xy = PidGains {
@@ -417,15 +426,15 @@ impl MultirotorController {
     /// Attitude → body-rate setpoint (quaternion error, P per axis, limits).
     #[inline(always)]
     fn rates_for(&self, att: &UnitQuaternion, q_des: &UnitQuaternion, yaw_ff: Real) -> Vector3 {
-        let g = &self.gains;
+        let (rp_p, yaw_p) = self.att_p;
         let q_err = att.inverse() * q_des;
         let sgn = if q_err.w < 0.0 { -1.0 } else { 1.0 };
         let e = q_err.imag() * 2.0 * sgn;
         let (rp_max, yaw_max) = (self.rate_rp_max_radps, self.rate_yaw_max_radps);
         Vector3::new(
-            (g.att_rp_p * e.x).clamp(-rp_max, rp_max),
-            (g.att_rp_p * e.y).clamp(-rp_max, rp_max),
-            (g.att_yaw_p * e.z + yaw_ff).clamp(-yaw_max, yaw_max),
+            (rp_p * e.x).clamp(-rp_max, rp_max),
+            (rp_p * e.y).clamp(-rp_max, rp_max),
+            (yaw_p * e.z + yaw_ff).clamp(-yaw_max, yaw_max),
         )
     }
 

@@ -319,10 +319,10 @@ impl<const N: usize> MultirotorLanes<N> {
         l
     }
 
-    /// Writes lane `lane`'s stepped state into `state` (the rigid body and
-    /// the first `rotor_count` rotor speeds). Ground contact is the
-    /// caller's: [`MultirotorModel::ground_contact`].
-    pub fn store(&self, lane: usize, rotor_count: usize, state: &mut MultirotorState) {
+    /// Writes lane `lane`'s stepped state into `state`: the rigid body and
+    /// the rotor speeds (those past the lane's airframe stay zero). Ground
+    /// contact is the caller's: [`MultirotorModel::ground_contact`].
+    pub fn store(&self, lane: usize, state: &mut MultirotorState) {
         let v = |i: usize| self.body[i].0[lane];
         state.body = RigidBodyState {
             pos_ned_m: Vector3::new(v(POS), v(POS + 1), v(POS + 2)),
@@ -330,10 +330,7 @@ impl<const N: usize> MultirotorLanes<N> {
             quat: Quaternion::new(v(QUAT), v(QUAT + 1), v(QUAT + 2), v(QUAT + 3)),
             rates_frd_radps: Vector3::new(v(RATES), v(RATES + 1), v(RATES + 2)),
         };
-        for (w, rotor) in state.rotor_speed_radps[..rotor_count]
-            .iter_mut()
-            .zip(&self.rotor)
-        {
+        for (w, rotor) in state.rotor_speed_radps.iter_mut().zip(&self.rotor) {
             *w = rotor[3].0[lane];
         }
     }
@@ -567,7 +564,7 @@ mod tests {
                 lanes.step();
                 for (j, s) in block.iter_mut().enumerate() {
                     let m = &models[(b * LANES + j) % 2];
-                    lanes.store(j, m.rotor_count(), s);
+                    lanes.store(j, s);
                     m.ground_contact(s, 100.0);
                 }
             }

@@ -12,40 +12,44 @@ use crate::vehicle::FlightMode;
 use crate::vehicle::agent::{AgentConfig, BaseView, Core};
 
 /// A multirotor's model, state and autopilot.
+///
+/// What every tick reads comes first, in declaration order (`repr(C)`), so
+/// that it shares few cache lines.
 #[derive(Debug, Clone)]
+#[repr(C)]
 pub struct MultirotorBody {
-    /// The airframe.
-    pub model: MultirotorModel,
-    /// The integrated state.
-    pub state: MultirotorState,
-    /// The autopilot.
-    pub ctrl: MultirotorController,
-    /// The command computed at the last controller tick, applied from the
-    /// next physics tick on (zero-order hold with one tick of delay).
-    pub held_cmd: RotorCommand,
-    /// The environment the model sees.
-    pub env: MultirotorEnv,
-    /// The params in force (changed at run time through parameters; boxed,
-    /// as the per-tick path does not read them).
-    pub params: Box<MultirotorParams>,
-    /// While resting on a mobile base's deck: the position offset in the
-    /// base's heading frame (m) and the yaw offset (rad).
-    pub on_deck: Option<(Vector3, Real)>,
     /// Motor-lag factors of the last step length (recomputed when the step
     /// length or the params change).
     lag: MotorLag,
-    /// The airframe in lane form at that step length (`None` when its
-    /// inertia is not diagonal).
-    lane_airframe: Option<LaneAirframe>,
-    /// Physics ticks per controller tick at that step length.
+    /// Physics ticks per controller tick at the step length of `lag`.
     ticks_per_ctrl: u64,
-    /// The rotor command of the current physics step (the one held from
-    /// the controller tick before).
-    applied_cmd: RotorCommand,
     /// The ground plane under the vehicle in the current step, NED down, m.
     ground_down_m: Real,
     /// Whether the vehicle rests on the ground after the current step.
     contact: bool,
+    /// The integrated state.
+    pub state: MultirotorState,
+    /// The command computed at the last controller tick, applied from the
+    /// next physics tick on (zero-order hold with one tick of delay).
+    pub held_cmd: RotorCommand,
+    /// The rotor command of the current physics step (the one held from
+    /// the controller tick before).
+    applied_cmd: RotorCommand,
+    /// The environment the model sees.
+    pub env: MultirotorEnv,
+    /// The airframe in lane form at the step length of `lag` (`None` when
+    /// its inertia is not diagonal).
+    lane_airframe: Option<LaneAirframe>,
+    /// The autopilot.
+    pub ctrl: MultirotorController,
+    /// The airframe.
+    pub model: MultirotorModel,
+    /// While resting on a mobile base's deck: the position offset in the
+    /// base's heading frame (m) and the yaw offset (rad).
+    pub on_deck: Option<(Vector3, Real)>,
+    /// The params in force (changed at run time through parameters; boxed,
+    /// as the per-tick path does not read them).
+    pub params: Box<MultirotorParams>,
 }
 
 /// Clearance over the deck kept while returning to a mobile base, m.
@@ -271,10 +275,10 @@ impl MultirotorBody {
                 FlightMode::Guided => core.nav.attitude_target,
                 _ => None,
             };
-            let weight = self.model.body.mass_kg * self.model.body.gravity_mps2;
             self.held_cmd = if let (true, Some(t)) = (core.armed, attitude_target) {
                 // Attitude control (SET_ATTITUDE_TARGET): lifts off once the
                 // commanded thrust carries the weight.
+                let weight = self.model.body.mass_kg * self.model.body.gravity_mps2;
                 if core.landed && self.ctrl.thrust_of_fraction(t.thrust) <= weight {
                     self.ctrl.reset();
                     self.ctrl.throttle = 0.0;
@@ -334,7 +338,7 @@ impl MultirotorBody {
 
     /// Takes the stepped state of lane `lane` back, then the ground contact.
     pub(crate) fn take_physics<const N: usize>(&mut self, lanes: &MultirotorLanes<N>, lane: usize) {
-        lanes.store(lane, self.model.rotor_count(), &mut self.state);
+        lanes.store(lane, &mut self.state);
         self.contact = self
             .model
             .ground_contact(&mut self.state, self.ground_down_m);
