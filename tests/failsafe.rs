@@ -463,11 +463,8 @@ async fn a_paused_clock_never_trips_it() {
          datalink_loss_action = \"return\"\ndatalink_loss_timeout_s = 0.5\n",
     )
     .unwrap();
-    // A free port for the GCS link (the printed address of an OS-chosen
-    // port would be :0).
-    let free = UdpSocket::bind(any).unwrap().local_addr().unwrap();
     for v in &mut s.vehicles {
-        v.gcs.local = free;
+        v.gcs.local = any;
         v.api.local = any;
         v.gcs.remote = sink.local_addr().unwrap();
         v.api.remote = sink.local_addr().unwrap();
@@ -479,7 +476,12 @@ async fn a_paused_clock_never_trips_it() {
         let _ = stop_rx.await;
     }));
     c.call(Control::Pause).await.unwrap();
-    let gcs_local = free;
+    // The GCS link's OS-chosen port, as the runner reports it.
+    let gcs_local: SocketAddr = c.call(Control::Vehicles).await.unwrap()[0]
+        .info
+        .gcs_local
+        .parse()
+        .unwrap();
     // One GCS heartbeat, then silence while paused, far beyond 0.5 s.
     let client = UdpSocket::bind("127.0.0.1:0").unwrap();
     let mut buf = Vec::new();

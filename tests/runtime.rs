@@ -84,6 +84,11 @@ async fn pause_step_spawn_remove_reset_through_the_control_handle() {
         (info.id, info.sysid, info.mav_type.as_str()),
         (2, 3, "hexarotor")
     );
+    // OS-chosen ports are reported as bound, not as port 0.
+    for addr in [&info.gcs_local, &info.api_local] {
+        let port = addr.parse::<SocketAddr>().expect("an address").port();
+        assert_ne!(port, 0, "{addr}");
+    }
     // Announced (before the answer) with the start-up line's format.
     assert_eq!(
         lines(),

@@ -129,8 +129,11 @@ pub struct UdpLink {
     socket: Arc<Shared>,
     /// The fixed remote.
     pub remote: SocketAddr,
-    /// The local address.
+    /// The local address bound (with the port the OS chose when asked for
+    /// port 0).
     pub local: SocketAddr,
+    /// The local address asked for (the port plan's entry).
+    pub requested_local: SocketAddr,
     peers: Vec<(SocketAddr, Instant)>,
     sequence: u8,
     /// Frames waiting to go out in one datagram (reused).
@@ -162,11 +165,14 @@ impl UdpLink {
         };
         let std_socket = std::net::UdpSocket::bind(local).map_err(err)?;
         std_socket.set_nonblocking(true).map_err(err)?;
+        // The address bound: with port 0 the one the OS chose.
+        let (requested_local, local) = (local, std_socket.local_addr().map_err(err)?);
         let socket = share(std_socket).map_err(err)?;
         Ok(Self {
             socket: Arc::new(socket),
             remote,
             local,
+            requested_local,
             peers: Vec::new(),
             sequence: 0,
             pending: Vec::with_capacity(MAX_DATAGRAM + 300),

@@ -488,7 +488,7 @@ impl Runner {
             self.closed.rx_datagrams += l.counters.rx_datagrams.load(Ordering::Relaxed);
             self.closed.rx_malformed += l.counters.rx_malformed.load(Ordering::Relaxed);
             self.closed.tx_datagrams += l.counters.tx_datagrams.load(Ordering::Relaxed);
-            self.link.ports.release(l.local.port());
+            self.link.ports.release(l.requested_local.port());
         }
         self.link.ports.release(slot.links[1].remote.port());
     }
