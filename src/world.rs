@@ -200,23 +200,8 @@ impl World {
 
     /// Advances every agent by one physics tick.
     pub fn step(&mut self) {
-        self.pre_step();
-        let (dt, tick) = (self.dt_s, self.tick);
         let mut none = vec![(); self.agents.len()];
-        let nothing = |_: &mut Agent, _: &mut ()| {};
-        if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
-            self.agents
-                .par_chunks_mut(CHUNK)
-                .zip(none.par_chunks_mut(CHUNK))
-                .for_each_init(MultirotorLanes::default, |lanes, (a, o)| {
-                    step_chunk(a, o, dt, tick, lanes, &nothing);
-                });
-        } else {
-            for (a, o) in self.agents.chunks_mut(CHUNK).zip(none.chunks_mut(CHUNK)) {
-                step_chunk(a, o, dt, tick, &mut self.lanes, &nothing);
-            }
-        }
-        self.tick += 1;
+        self.step_then(&mut none, |_, ()| {});
     }
 
     /// Advances every agent by one physics tick, then calls `after` with it

@@ -362,11 +362,8 @@ impl FixedWingModel {
         let tau = std::f64::consts::TAU;
         let va = va_mps.max(0.0);
         let v_in = p.voltage_max_v * throttle.clamp(0.0, 1.0);
-        let a = p.c_q[0] * rho * d.powi(5) / (tau * tau);
-        let b = p.c_q[1] * rho * d.powi(4) / tau * va
-            + p.k_q_nm_per_a * p.k_v_vs_per_rad / p.resistance_ohm;
-        let c = p.c_q[2] * rho * d.powi(3) * va * va - p.k_q_nm_per_a / p.resistance_ohm * v_in
-            + p.k_q_nm_per_a * p.no_load_current_a;
+        let [a, b, c_aero, c_idle] = self.motor_balance(va);
+        let c = c_aero - p.k_q_nm_per_a / p.resistance_ohm * v_in + c_idle;
         let disc = b * b - 4.0 * a * c;
         let omega = if disc > 0.0 && a.abs() > 1e-15 {
             ((-b + disc.sqrt()) / (2.0 * a)).max(0.0)
@@ -383,6 +380,23 @@ impl FixedWingModel {
         let thrust = rho * n * n * d.powi(4) * ct;
         let torque = rho * n * n * d.powi(5) * cq;
         (omega, thrust.max(0.0), torque.max(0.0))
+    }
+
+    /// The motor balance `a ω² + b ω + c_aero − (k_Q / R) V + c_idle = 0` of
+    /// [`FixedWingModel::propeller`] at airspeed `va` (m/s, ≥ 0): its
+    /// coefficients `[a, b, c_aero, c_idle]`.
+    fn motor_balance(&self, va: Real) -> [Real; 4] {
+        let p = &self.prop;
+        let rho = self.air_density_kg_m3;
+        let d = p.prop_diameter_m;
+        let tau = std::f64::consts::TAU;
+        [
+            p.c_q[0] * rho * d.powi(5) / (tau * tau),
+            p.c_q[1] * rho * d.powi(4) / tau * va
+                + p.k_q_nm_per_a * p.k_v_vs_per_rad / p.resistance_ohm,
+            p.c_q[2] * rho * d.powi(3) * va * va,
+            p.k_q_nm_per_a * p.no_load_current_a,
+        ]
     }
 
     /// The throttle (0..1) that gives `thrust_n` at `va_mps` (the thrust
@@ -424,11 +438,9 @@ impl FixedWingModel {
         if !(omega > 1e-6 && 2.0 * a * omega + b > 0.0) {
             return None;
         }
-        let qa = p.c_q[0] * rho * d.powi(5) / (tau * tau);
-        let qb = p.c_q[1] * rho * d.powi(4) / tau * va
-            + p.k_q_nm_per_a * p.k_v_vs_per_rad / p.resistance_ohm;
-        let qc = p.c_q[2] * rho * d.powi(3) * va * va + p.k_q_nm_per_a * p.no_load_current_a;
-        let v_in = (qa * omega * omega + qb * omega + qc) * p.resistance_ohm / p.k_q_nm_per_a;
+        let [qa, qb, q_aero, q_idle] = self.motor_balance(va);
+        let v_in =
+            (qa * omega * omega + qb * omega + q_aero + q_idle) * p.resistance_ohm / p.k_q_nm_per_a;
         let throttle = v_in / p.voltage_max_v;
         (throttle.is_finite() && (0.0..=1.0).contains(&throttle)).then_some(throttle)
     }

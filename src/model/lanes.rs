@@ -195,11 +195,6 @@ impl LaneAirframe {
             rotor_count: model.rotor_count(),
         })
     }
-
-    /// The step length it was built for, s.
-    pub fn dt_s(&self) -> Real {
-        self.consts[DT]
-    }
 }
 
 /// A block of up to `N` multirotors stepped together (see the module

@@ -269,7 +269,8 @@ impl MultirotorBody {
             self.ticks_per_ctrl = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
         }
         let every = self.ticks_per_ctrl;
-        let apply = self.held_cmd;
+        // The command held from the controller tick before drives this step.
+        self.applied_cmd = self.held_cmd;
         if tick.is_multiple_of(every) {
             let attitude_target = match core.mode {
                 FlightMode::Guided => core.nav.attitude_target,
@@ -309,7 +310,6 @@ impl MultirotorBody {
                 RotorCommand::default()
             };
         }
-        self.applied_cmd = apply;
         self.ground_down_m = self.ground_down(core);
     }
 
