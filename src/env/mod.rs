@@ -1,5 +1,6 @@
-//! The environment the vehicles live in: geodesy now; atmosphere, wind and
-//! terrain as they are built.
+//! The environment the vehicles live in: geodesy and the world bound now;
+//! atmosphere, wind and terrain as they are built.
 
+pub mod bounds;
 pub mod geodesy;
 pub mod wind;
