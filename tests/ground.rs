@@ -567,7 +567,8 @@ fn absurd_targets_never_put_nan_in_the_state() {
                 pos_ned_m: Vector3::new(1e300, -1e300, 0.0),
                 yaw_rad: None
             }),
-            Outcome::Accepted
+            Outcome::Denied,
+            "outside the world bound"
         );
     }
     run_for(&mut w, 2.0);

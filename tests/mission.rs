@@ -1213,3 +1213,89 @@ fn a_mission_flight_is_deterministic() {
     };
     assert_eq!(run(), run());
 }
+
+#[test]
+fn a_takeoff_with_1999_jumps_back_to_it_reaches_at_most_two_items_a_step() {
+    // The legal storm: TAKEOFF, then 1999 DO_JUMPs to item 0, forever.
+    // Reaching the takeoff altitude makes the loop free of flying, so each
+    // physics step may reach one navigation item and one jump, no more.
+    let mut world = world_of("quad:1");
+    let frame = *world.frame();
+    let mut items = vec![MissionItem::new(
+        0,
+        cmd::NAV_TAKEOFF,
+        frame::GLOBAL_RELATIVE_ALT,
+        0,
+        0,
+        3.0,
+    )];
+    for seq in 1..2000 {
+        let mut jump = MissionItem::new(seq, cmd::DO_JUMP, frame::MISSION, 0, 0, 0.0);
+        jump.params = [0.0, -1.0, 0.0, 0.0];
+        items.push(jump);
+    }
+    let a = &mut world.agents[0];
+    a.set_mission_items(MissionType::Mission, items, &frame)
+        .expect("valid mission");
+    a.command(Command::Arm);
+    a.command(Command::SetMode(FlightMode::Mission));
+    let steps = (20.0 / world.dt_s()).round() as usize;
+    let mut worst = 0;
+    let mut total = 0;
+    for _ in 0..steps {
+        world.step();
+        let n = world.agents[0]
+            .drain_events()
+            .filter(|e| matches!(e, Event::Mission(MissionEvent::ItemReached(_))))
+            .count();
+        worst = worst.max(n);
+        total += n;
+    }
+    assert!(worst <= 2, "{worst} items reached in one step");
+    assert!(total > 0, "the takeoff was reached");
+    assert!(world.agents[0].pos_ned_m().iter().all(|x| x.is_finite()));
+}
+
+#[test]
+fn a_chain_of_jumps_without_a_navigation_item_ends_the_mission() {
+    // Jumps forward over nothing but jumps: 1 → 3 → 5 → … each a legal
+    // forward jump, more than PX4's ten in a row without a navigation item.
+    let mut world = world_of("quad:1");
+    let frame = *world.frame();
+    let mut items = vec![wp(0, 0.0, 0.0, 3.0)];
+    for seq in 1..40u16 {
+        let mut jump = MissionItem::new(seq, cmd::DO_JUMP, frame::MISSION, 0, 0, 0.0);
+        jump.params = [f32::from(seq + 1), 1.0, 0.0, 0.0];
+        items.push(jump);
+    }
+    items.push(wp(40, 6.0, 0.0, 3.0));
+    let a = &mut world.agents[0];
+    a.set_mission_items(MissionType::Mission, items, &frame)
+        .expect("valid mission");
+    a.command(Command::Arm);
+    a.command(Command::SetMode(FlightMode::Mission));
+    let mut texts = Vec::new();
+    let mut evs = Vec::new();
+    for _ in 0..(30.0 / world.dt_s()).round() as usize {
+        world.step();
+        for e in world.agents[0].drain_events() {
+            match e {
+                Event::Text { text, .. } => texts.push(text),
+                Event::Mission(m) => evs.push(m),
+                _ => {}
+            }
+        }
+        if evs.contains(&MissionEvent::Complete) {
+            break;
+        }
+    }
+    assert!(evs.contains(&MissionEvent::Complete), "{evs:?}");
+    assert!(
+        texts.iter().any(|t| t.contains("DO JUMP is cycling")),
+        "{texts:?}"
+    );
+    assert!(
+        !reached(&evs).contains(&40),
+        "the last waypoint is not flown"
+    );
+}

@@ -440,6 +440,13 @@ impl Endpoint {
                 let (id, us) = (p[0], p[1]);
                 if !id.is_finite() || !us.is_finite() {
                     Outcome::Denied
+                } else if id as u32 == HEARTBEAT_DATA::ID
+                    && !(0.0..=MAX_HEARTBEAT_INTERVAL_US).contains(&us)
+                {
+                    // The heartbeat cannot be silenced or slowed below
+                    // 1 Hz: GCSs take a vehicle for lost without it (PX4
+                    // refuses to disable it).
+                    Outcome::Denied
                 } else if let Some(s) = self.streams.iter_mut().find(|s| s.msg_id == id as u32) {
                     s.interval_s = if us == 0.0 {
                         s.default_interval_s
@@ -471,7 +478,10 @@ impl Endpoint {
             MAV_CMD_DO_SET_HOME => {
                 let home = if p[0] >= 0.5 {
                     Some(agent.pos_ned_m())
-                } else if p[4].is_finite() && p[5].is_finite() && p[6].is_finite() {
+                } else if crate::env::bounds::check_lat_lon(f64::from(p[4]), f64::from(p[5]))
+                    .and(crate::env::bounds::check_alt(f64::from(p[6])))
+                    .is_ok()
+                {
                     Some(self.frame.to_ned(&crate::env::geodesy::GeoPoint {
                         lat_deg: f64::from(p[4]),
                         lon_deg: f64::from(p[5]),
@@ -481,12 +491,11 @@ impl Endpoint {
                     None
                 };
                 match home {
-                    Some(h) => {
-                        agent.set_home_ned(h);
+                    Some(h) if agent.set_home_ned(h) => {
                         extra.push(self.home_position(agent));
                         Outcome::Accepted
                     }
-                    None => Outcome::Denied,
+                    _ => Outcome::Denied,
                 }
             }
             MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
@@ -595,7 +604,9 @@ impl Endpoint {
             mavtype: Self::mav_type(agent),
             autopilot: self.flavor.autopilot(),
             base_mode: base,
-            system_status: if agent.armed() {
+            system_status: if agent.crashed() {
+                MavState::MAV_STATE_EMERGENCY
+            } else if agent.armed() {
                 MavState::MAV_STATE_ACTIVE
             } else {
                 MavState::MAV_STATE_STANDBY
@@ -780,6 +791,9 @@ impl Endpoint {
         })
     }
 }
+
+/// The slowest HEARTBEAT a peer may ask for, µs (1 Hz, the default).
+const MAX_HEARTBEAT_INTERVAL_US: f32 = 1.0e6;
 
 fn deg_e7(deg: Real) -> i32 {
     (deg * 1e7).round() as i32

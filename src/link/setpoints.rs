@@ -133,6 +133,10 @@ pub fn global_setpoint(
     let lat = f64::from(m.lat_int) * 1e-7;
     let lon = f64::from(m.lon_int) * 1e-7;
     let alt = f64::from(m.alt);
+    let uses_latlon = !(ignore(1) && ignore(2));
+    if uses_latlon && crate::env::bounds::check_lat_lon(lat, lon).is_err() {
+        return None;
+    }
     let (n, e) = ne_of(lat, lon, frame);
     let z = if ignore(4) {
         None

@@ -23,11 +23,26 @@ pub struct Pacer {
 /// The achieved real-time factor is measured over windows this long.
 pub const RTF_WINDOW: Duration = Duration::from_secs(1);
 
+/// The slowest and fastest speeds a clock runs at: any number in
+/// (0, [`SPEED_MAX`]] is taken (a speed of 1e-30 waits, it does not panic).
+pub const SPEED_MAX: Real = 1000.0;
+
+/// The furthest ahead a tick is ever scheduled (a very slow clock is woken
+/// at least this often to look again).
+const MAX_LEAD: Duration = Duration::from_secs(3600);
+
+/// True for a speed the clock runs at: finite, above 0, at most
+/// [`SPEED_MAX`].
+pub fn valid_speed(speed: Real) -> bool {
+    speed.is_finite() && speed > 0.0 && speed <= SPEED_MAX
+}
+
 impl Pacer {
-    /// A running clock at `speed` from simulated time `sim_s`.
+    /// A running clock at `speed` from simulated time `sim_s` (a speed
+    /// outside (0, [`SPEED_MAX`]] is taken as 1).
     pub fn new(speed: Real, sim_s: Real, now: Instant) -> Self {
         Self {
-            speed,
+            speed: if valid_speed(speed) { speed } else { 1.0 },
             paused: false,
             wall_base: now,
             sim_base: sim_s,
@@ -59,18 +74,31 @@ impl Pacer {
         if self.paused { 0.0 } else { self.achieved }
     }
 
-    /// Re-anchors the wall ↔ simulated mapping at (`now`, `sim_s`).
+    /// Re-anchors the wall ↔ simulated mapping at (`now`, `sim_s`). The
+    /// real-time factor's window goes on: a run that falls behind and is
+    /// re-based reports how fast it really went.
     pub fn rebase(&mut self, now: Instant, sim_s: Real) {
         self.wall_base = now;
         self.sim_base = sim_s;
+    }
+
+    /// Re-anchors the mapping and starts a new measuring window (after a
+    /// change of speed, a resume or a reset).
+    pub fn restart(&mut self, now: Instant, sim_s: Real) {
+        self.rebase(now, sim_s);
         self.window_wall = now;
         self.window_sim = sim_s;
     }
 
-    /// Changes the speed (the mapping is re-anchored, so time does not jump).
-    pub fn set_speed(&mut self, speed: Real, now: Instant, sim_s: Real) {
+    /// Changes the speed (the mapping is re-anchored, so time does not
+    /// jump). A speed outside (0, [`SPEED_MAX`]] is ignored; false then.
+    pub fn set_speed(&mut self, speed: Real, now: Instant, sim_s: Real) -> bool {
+        if !valid_speed(speed) {
+            return false;
+        }
         self.speed = speed;
-        self.rebase(now, sim_s);
+        self.restart(now, sim_s);
+        true
     }
 
     /// Pauses (pending steps still run).
@@ -81,7 +109,7 @@ impl Pacer {
     /// Resumes from simulated time `sim_s`.
     pub fn resume(&mut self, now: Instant, sim_s: Real) {
         self.paused = false;
-        self.rebase(now, sim_s);
+        self.restart(now, sim_s);
     }
 
     /// Adds `ticks` ticks to run as fast as possible.
@@ -94,17 +122,25 @@ impl Pacer {
         self.pending_steps = self.pending_steps.saturating_sub(1);
     }
 
-    /// When the tick ending at `next_sim_s` is due: `None` while paused with
-    /// nothing to step.
-    pub fn due(&self, next_sim_s: Real) -> Option<Instant> {
+    /// When the tick ending at `next_sim_s` is due, looking from `now`:
+    /// `None` while paused with nothing to step. A tick further away than
+    /// an hour (a clock slowed to nearly nothing) is looked at again in an
+    /// hour.
+    pub fn due(&self, next_sim_s: Real, now: Instant) -> Option<Instant> {
         if self.pending_steps > 0 {
             return Some(self.wall_base);
         }
         if self.paused {
             return None;
         }
+        let horizon = now + MAX_LEAD;
         let lead = ((next_sim_s - self.sim_base) / self.speed).max(0.0);
-        Some(self.wall_base + Duration::from_secs_f64(lead))
+        Some(
+            Duration::try_from_secs_f64(lead)
+                .ok()
+                .and_then(|d| self.wall_base.checked_add(d))
+                .map_or(horizon, |t| t.min(horizon)),
+        )
     }
 
     /// The simulated time the clock should have reached at `now`.
@@ -112,7 +148,9 @@ impl Pacer {
         self.sim_base + now.saturating_duration_since(self.wall_base).as_secs_f64() * self.speed
     }
 
-    /// Updates the achieved real-time factor; true when a window closed.
+    /// Updates the achieved real-time factor (simulated seconds run over
+    /// the wall seconds of the window, whatever re-basing happened in
+    /// between); true when a window closed.
     pub fn measure(&mut self, now: Instant, sim_s: Real) -> bool {
         let wall = now.saturating_duration_since(self.window_wall);
         if wall < RTF_WINDOW {
@@ -133,18 +171,45 @@ mod tests {
     fn due_follows_speed_and_pause() {
         let t0 = Instant::now();
         let mut p = Pacer::new(10.0, 0.0, t0);
-        assert_eq!(p.due(1.0), Some(t0 + Duration::from_millis(100)));
+        assert_eq!(p.due(1.0, t0), Some(t0 + Duration::from_millis(100)));
         p.pause();
-        assert_eq!(p.due(1.0), None);
+        assert_eq!(p.due(1.0, t0), None);
         p.add_steps(2);
-        assert!(p.due(1.0).is_some());
+        assert!(p.due(1.0, t0).is_some());
         p.step_done();
         p.step_done();
-        assert_eq!(p.due(1.0), None);
+        assert_eq!(p.due(1.0, t0), None);
         let t1 = t0 + Duration::from_secs(5);
         p.resume(t1, 0.5);
         assert_eq!(p.target(t1 + Duration::from_secs(1)), 10.5);
-        p.set_speed(0.5, t1, 0.5);
-        assert_eq!(p.due(1.0), Some(t1 + Duration::from_secs(1)));
+        assert!(p.set_speed(0.5, t1, 0.5));
+        assert_eq!(p.due(1.0, t0), Some(t1 + Duration::from_secs(1)));
+    }
+
+    #[test]
+    fn extreme_speeds_neither_panic_nor_stick() {
+        let t0 = Instant::now();
+        let mut p = Pacer::new(1e-30, 0.0, t0);
+        assert_eq!(p.due(1.0, t0), Some(t0 + MAX_LEAD));
+        let later = t0 + 2 * MAX_LEAD;
+        assert_eq!(p.due(1.0, later), Some(later + MAX_LEAD));
+        assert!(!p.set_speed(1e9, t0, 0.0));
+        assert!(!p.set_speed(Real::NAN, t0, 0.0));
+        assert!(!p.set_speed(0.0, t0, 0.0));
+        assert_eq!(p.speed(), 1e-30);
+        assert_eq!(Pacer::new(1e9, 0.0, t0).speed(), 1.0);
+    }
+
+    #[test]
+    fn the_real_time_factor_survives_rebasing() {
+        // A run asked for 1× that manages 0.25×: re-based while behind,
+        // it still reports 0.25 over the window.
+        let t0 = Instant::now();
+        let mut p = Pacer::new(1.0, 0.0, t0);
+        for k in 1..=4 {
+            p.rebase(t0 + Duration::from_millis(250 * k), 0.0625 * k as Real);
+        }
+        assert!(p.measure(t0 + Duration::from_secs(1), 0.25));
+        assert!((p.achieved() - 0.25).abs() < 1e-9);
     }
 }

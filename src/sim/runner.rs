@@ -23,7 +23,7 @@ use crate::link::{AUTOPILOT_COMPID, Endpoint, Flavor, LinkError, LinkSel};
 use crate::math::{Real, Vector3};
 use crate::scenario::ports::{NETWORK_GCS_STRIDE, NETWORK_SIZE, Role};
 use crate::scenario::{LinkSettings, Scenario};
-use crate::sim::clock::Pacer;
+use crate::sim::clock::{Pacer, SPEED_MAX};
 use crate::sim::control::{
     ClockState, Control, ControlError, ControlHandle, Reply, SpawnRequest, TeleportRequest,
     VehicleInfo, VehicleRef, VehicleState,
@@ -133,6 +133,10 @@ const STEP_CHUNK: u64 = 50;
 
 /// The longest step one request may ask for, in ticks (11 h at 250 Hz).
 const MAX_STEP_TICKS: Real = 1e7;
+
+/// The longest stretch of catching up between two looks at signals,
+/// control requests and sockets.
+const CATCH_UP_SLICE: Duration = Duration::from_millis(20);
 
 /// How often a paused runner wakes to answer MAVLink.
 const PAUSED_POLL: Duration = Duration::from_millis(10);
@@ -389,7 +393,12 @@ impl Runner {
     /// links.
     fn drain_inbound(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
         let now = Instant::now();
-        while let Ok(m) = self.rx.try_recv() {
+        // At most one queue's worth per tick: senders faster than the
+        // runner wait for the next tick instead of holding this one.
+        for _ in 0..INBOUND_QUEUE {
+            let Ok(m) = self.rx.try_recv() else {
+                break;
+            };
             let Some(&i) = self.index_of.get(&m.vehicle) else {
                 continue; // removed since
             };
@@ -743,16 +752,15 @@ impl Runner {
                 Self::reply(r, Ok(self.clock(pacer)));
             }
             Control::Speed(s, r) => {
-                if !(s.is_finite() && s > 0.0 && s <= 1000.0) {
+                if !pacer.set_speed(s, now, self.world.time_s()) {
                     Self::reply(
                         r,
                         Err(ControlError::BadRequest(format!(
-                            "speed: expected a number in (0, 1000], got {s}"
+                            "speed: expected a number in (0, {SPEED_MAX}], got {s}"
                         ))),
                     );
                     return;
                 }
-                pacer.set_speed(s, now, self.world.time_s());
                 self.apply_speed(s);
                 Self::reply(r, Ok(self.clock(pacer)));
             }
@@ -781,7 +789,7 @@ impl Runner {
             }
             Control::Reset(r) => {
                 let res = self.reset();
-                pacer.rebase(now, self.world.time_s());
+                pacer.restart(now, self.world.time_s());
                 Self::reply(r, res.map(|()| self.clock(pacer)));
             }
             Control::Clock(r) => Self::reply(r, Ok(self.clock(pacer))),
@@ -811,6 +819,7 @@ impl Runner {
         let mut out = Vec::with_capacity(64);
         let mut last_expire = start;
         let mut last_heartbeat = start;
+        let mut last_tick = start;
         let mut paused_s = 0.0;
         let mut busy_s = 0.0;
         let mut paused_since: Option<Instant> = None;
@@ -818,8 +827,11 @@ impl Runner {
         'run: loop {
             let now = Instant::now();
             let due = pacer
-                .due(self.world.time_s() + dt)
+                .due(self.world.time_s() + dt, now)
                 .unwrap_or(now + PAUSED_POLL);
+            // A clock slowed to a crawl still answers MAVLink between its
+            // ticks, as a paused one does.
+            let due = due.min(now + PAUSED_POLL);
             tokio::select! {
                 biased;
                 () = &mut shutdown => break,
@@ -864,9 +876,15 @@ impl Runner {
                 tokio::task::yield_now().await;
                 continue;
             }
-            if pacer.paused() {
+            let idle = pacer.paused()
+                || pacer
+                    .due(self.world.time_s() + dt, now)
+                    .is_some_and(|d| d > now);
+            if idle {
                 self.drain_inbound(&mut out);
-                if now.duration_since(last_heartbeat) >= PAUSED_HEARTBEAT {
+                if now.duration_since(last_heartbeat) >= PAUSED_HEARTBEAT
+                    && now.duration_since(last_tick) >= PAUSED_HEARTBEAT
+                {
                     last_heartbeat = now;
                     self.paused_heartbeats();
                 }
@@ -877,20 +895,32 @@ impl Runner {
             // At most this much simulated time is caught up at once before
             // the clock is re-based (the run slows down instead of skipping).
             let max_lag_s = 0.1 * pacer.speed().max(1.0);
+            let mut yield_now = false;
             while self.world.time_s() + 0.5 * dt <= target {
                 let t = Instant::now();
                 self.tick(&mut out);
-                busy_s += t.elapsed().as_secs_f64();
+                let after = Instant::now();
+                last_tick = after;
+                busy_s += after.duration_since(t).as_secs_f64();
                 if reached(&self.world) {
                     break 'run;
                 }
                 if target - self.world.time_s() > max_lag_s {
-                    pacer.rebase(Instant::now(), self.world.time_s());
+                    pacer.rebase(after, self.world.time_s());
+                    break;
+                }
+                // Catching up never holds the reactor for long: signals,
+                // control requests and the sockets get their turn.
+                if after.duration_since(now) >= CATCH_UP_SLICE {
+                    yield_now = true;
                     break;
                 }
             }
-            if pacer.measure(now, self.world.time_s()) {
+            if pacer.measure(Instant::now(), self.world.time_s()) {
                 self.status.send_replace(self.clock(&pacer));
+            }
+            if yield_now {
+                tokio::task::yield_now().await;
             }
             if now.duration_since(last_expire) > Duration::from_secs(1) {
                 last_expire = now;

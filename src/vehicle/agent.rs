@@ -236,6 +236,11 @@ pub(crate) struct Core {
     pub input_time_scale: Real,
     /// The GCS data-link watch.
     pub datalink: DatalinkWatch,
+    /// Stopped because its state stopped being finite or left the world
+    /// (see [`Agent::crashed`]).
+    pub crashed: bool,
+    /// The position at the end of the last sane step.
+    pub last_sane_pos_ned_m: Vector3,
 }
 
 impl Core {
@@ -276,6 +281,12 @@ impl Core {
             .is_some_and(|t| self.time_s - t <= limit)
     }
 }
+
+/// A vehicle moving faster than this, m/s, has left physics: it is
+/// stopped as crashed.
+pub const SANE_SPEED_MPS: Real = 1.0e4;
+/// A vehicle turning faster than this, rad/s, is stopped as crashed.
+pub const SANE_RATE_RADPS: Real = 1.0e4;
 
 /// One simulated vehicle.
 #[derive(Debug, Clone)]
@@ -330,6 +341,8 @@ impl Agent {
                 base: None,
                 input_time_scale: 1.0,
                 datalink: DatalinkWatch::default(),
+                crashed: false,
+                last_sane_pos_ned_m: Vector3::zeros(),
                 config,
             },
         };
@@ -523,11 +536,13 @@ impl Agent {
     }
 
     /// Moves home (the return point; the ground stays where it is).
-    pub fn set_home_ned(&mut self, home_ned_m: Vector3) {
-        if home_ned_m.iter().all(|x| x.is_finite()) {
+    pub fn set_home_ned(&mut self, home_ned_m: Vector3) -> bool {
+        let ok = crate::env::bounds::check_ned(&home_ned_m).is_ok();
+        if ok {
             self.core.nav.home_ned_m =
                 Vector3::new(home_ned_m.x, home_ned_m.y, self.core.nav.home_ned_m.z);
         }
+        ok
     }
 
     /// The multirotor body, when this is one.
@@ -722,7 +737,12 @@ impl Agent {
     /// Moves the vehicle to `pos_ned_m` with heading `yaw_rad`, at rest,
     /// and holds there (keeping its mode and arming; a vehicle placed on the
     /// ground counts as landed). Used by the control interface.
-    pub fn teleport(&mut self, pos_ned_m: Vector3, yaw_rad: Real) {
+    pub fn teleport(&mut self, pos_ned_m: Vector3, yaw_rad: Real) -> bool {
+        if crate::env::bounds::check_ned(&pos_ned_m).is_err() || !yaw_rad.is_finite() {
+            return false;
+        }
+        self.core.crashed = false;
+        self.core.last_sane_pos_ned_m = pos_ned_m;
         let flying = self.core.armed && pos_ned_m.z < -0.05;
         match &mut self.body {
             Body::Multirotor(b) => b.place(pos_ned_m, yaw_rad, flying),
@@ -734,6 +754,59 @@ impl Agent {
         self.core.nav.hold_pos_ned_m = pos_ned_m;
         self.core.nav.hold_yaw_rad = yaw_rad;
         self.core.nav.takeoff_target_ned_m = pos_ned_m;
+        true
+    }
+
+    /// True after the vehicle was stopped as crashed: its state stopped
+    /// being finite or left the world bound (defence in depth behind the
+    /// parameter and command ranges), or a plane hit the ground too hard.
+    /// A teleport clears it.
+    pub fn crashed(&self) -> bool {
+        self.core.crashed || self.fixed_wing().is_some_and(|b| b.crashed)
+    }
+
+    /// False when the state holds a non-finite number, is outside the
+    /// world bound, or moves faster than [`SANE_SPEED_MPS`] or turns
+    /// faster than [`SANE_RATE_RADPS`] (values no airframe reaches, and
+    /// beyond which telemetry in f32 would overflow). One sum and three comparisons: cheap enough for every
+    /// step.
+    fn state_sane(&self) -> bool {
+        use crate::env::bounds::{ALT_MAX_M, HORIZONTAL_M};
+        let (p, v, q, w) = (
+            self.pos_ned_m(),
+            self.vel_ned_mps(),
+            self.attitude(),
+            self.rates_frd_radps(),
+        );
+        let sum = p.sum() + v.sum() + q.coords.sum() + w.sum();
+        sum.is_finite()
+            && p.x.abs() <= HORIZONTAL_M
+            && p.y.abs() <= HORIZONTAL_M
+            && -p.z <= ALT_MAX_M
+            && v.norm_squared() <= SANE_SPEED_MPS * SANE_SPEED_MPS
+            && w.norm_squared() <= SANE_RATE_RADPS * SANE_RATE_RADPS
+    }
+
+    /// Stops a vehicle whose state went bad: disarmed, at rest on the
+    /// ground below its last sane position, marked crashed, with an
+    /// emergency message the first time.
+    fn stop_crashed(&mut self) {
+        let last = self.core.last_sane_pos_ned_m;
+        let pos = Vector3::new(last.x, last.y, 0.0);
+        match &mut self.body {
+            Body::Multirotor(b) => b.place(pos, 0.0, false),
+            Body::FixedWing(b) => b.place(pos, 0.0, false),
+            Body::Rover(b) => b.place(pos, 0.0),
+            Body::Boat(b) => b.place(pos, 0.0),
+        }
+        self.core.set_landed(true);
+        self.core.set_armed(false);
+        self.core.nav.hold_pos_ned_m = pos;
+        if !self.core.crashed {
+            self.core.crashed = true;
+            self.core
+                .text(0, "Crashed: the state is no longer finite, vehicle stopped");
+        }
     }
 
     fn hold_here(&mut self) {
@@ -743,7 +816,11 @@ impl Agent {
 
     /// Applies a command and says how it went.
     pub fn command(&mut self, cmd: Command) -> Outcome {
+        if !cmd.within_bounds() {
+            return Outcome::Denied;
+        }
         match cmd {
+            Command::Arm if self.core.crashed => Outcome::Denied,
             Command::Arm => {
                 if !self.core.armed {
                     self.core.set_armed(true);
@@ -956,6 +1033,12 @@ impl Agent {
     pub(crate) fn step_end(&mut self) {
         if let Body::Multirotor(b) = &mut self.body {
             b.step_finish(&mut self.core);
+        }
+        if self.core.crashed || !self.state_sane() {
+            // A crashed vehicle stays where it stopped until teleported.
+            self.stop_crashed();
+        } else {
+            self.core.last_sane_pos_ned_m = self.pos_ned_m();
         }
         // Auto-disarm on the ground.
         if self.core.armed && self.core.landed && self.kind().is_aircraft() {

@@ -1,5 +1,6 @@
 //! Flavor-neutral commands, modes and setpoints.
 
+use crate::env::bounds;
 use crate::math::Real;
 
 /// A flight mode, independent of PX4 or ArduPilot numbering.
@@ -112,6 +113,61 @@ pub enum Command {
         /// Ground speed (or airspeed for a plane), m/s.
         speed_mps: Option<Real>,
     },
+}
+
+/// The fastest body rate and yaw rate a setpoint may ask for, rad/s.
+pub const RATE_MAX_RADPS: Real = 100.0;
+
+fn within_ned(pos: [Option<Real>; 3]) -> bool {
+    let [n, e, d] = pos;
+    let h = |v: Option<Real>| v.is_none_or(|v| v.is_finite() && v.abs() <= bounds::HORIZONTAL_M);
+    h(n) && h(e) && d.is_none_or(|d| bounds::check_alt(-d).is_ok())
+}
+
+fn within_speed(v: Option<Real>) -> bool {
+    v.is_none_or(|v| v.is_finite() && v.abs() <= bounds::SPEED_MAX_MPS)
+}
+
+fn within_rate(v: Option<Real>) -> bool {
+    v.is_none_or(|v| v.is_finite() && v.abs() <= RATE_MAX_RADPS)
+}
+
+impl Command {
+    /// True when every value the command carries is finite and inside the
+    /// world bound ([`crate::env::bounds`]): positions, altitudes, speeds
+    /// up to [`bounds::SPEED_MAX_MPS`], rates up to [`RATE_MAX_RADPS`],
+    /// yaw angles within ±4π. A vehicle denies any other.
+    pub fn within_bounds(&self) -> bool {
+        let yaw_ok = |y: Option<Real>| {
+            y.is_none_or(|y| y.is_finite() && y.abs() <= 4.0 * std::f64::consts::PI)
+        };
+        match self {
+            Self::Takeoff { alt_rel_m } => alt_rel_m.is_none_or(|a| bounds::check_alt(a).is_ok()),
+            Self::Setpoint(s) => {
+                within_ned(s.pos_ned_m)
+                    && s.vel_ned_mps.iter().all(|v| within_speed(*v))
+                    && yaw_ok(s.yaw_rad)
+                    && within_rate(s.yaw_rate_radps)
+            }
+            Self::Attitude(t) => {
+                t.thrust.is_finite()
+                    && t.rates_frd_radps
+                        .is_none_or(|r| r.iter().all(|x| within_rate(Some(*x))))
+                    && t.attitude
+                        .is_none_or(|q| q.coords.iter().all(|x| x.is_finite()))
+            }
+            Self::Reposition { pos_ned_m, yaw_rad } => {
+                bounds::check_ned(pos_ned_m).is_ok() && yaw_ok(*yaw_rad)
+            }
+            Self::ChangeSpeed { speed_mps } => within_speed(*speed_mps),
+            Self::Arm
+            | Self::Disarm { .. }
+            | Self::Land
+            | Self::ReturnToLaunch
+            | Self::SetMode(_)
+            | Self::SetBase { .. } => true,
+        }
+    }
 }
 
 /// How a vehicle answered a command (maps to MAV_RESULT).

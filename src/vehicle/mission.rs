@@ -164,6 +164,9 @@ impl MissionItem {
             if !(-1_800_000_000..=1_800_000_000).contains(&self.y) {
                 return Err(ItemError::InvalidParam(6));
             }
+            if self.z.is_finite() && crate::env::bounds::check_alt(Real::from(self.z)).is_err() {
+                return Err(ItemError::InvalidParam(7));
+            }
             return Ok(());
         }
         if !self.has_position() {
@@ -182,6 +185,10 @@ impl MissionItem {
         // ground, takeoff uses the default altitude.
         let z_optional = matches!(self.command, cmd::NAV_LAND | cmd::NAV_TAKEOFF);
         if !self.z.is_finite() && !z_optional {
+            return Err(ItemError::InvalidParam(7));
+        }
+        // Inside the world bound (MSL or relative: the same range).
+        if self.z.is_finite() && crate::env::bounds::check_alt(Real::from(self.z)).is_err() {
             return Err(ItemError::InvalidParam(7));
         }
         Ok(())
@@ -394,6 +401,11 @@ const NAV_LAST: u16 = 95;
 /// Speed assumed for loiter-turn timing when no cruise speed is set, m/s.
 const DEFAULT_LOITER_SPEED_MPS: Real = 5.0;
 
+/// Jumps taken one after another without a navigation item reached in
+/// between before the mission gives up (PX4's limit: "DO JUMP is cycling,
+/// giving up"; ArduPilot gives up after 64).
+const MAX_JUMPS_WITHOUT_NAV: usize = 10;
+
 impl MissionExecutor {
     /// An empty executor.
     pub fn new(config: MissionConfig) -> Self {
@@ -599,7 +611,13 @@ impl MissionExecutor {
         }
         let (def_radius, vert_radius) = acceptance_m(kind);
         // DO items and jumps finish in the step they start; bound the chain
-        // so a jump loop without nav items cannot spin forever.
+        // so a jump loop without nav items cannot spin forever. At most one
+        // navigation item is reached per step (a loop of items reached at
+        // once goes on in the next step), and a chain of more than
+        // MAX_JUMPS_WITHOUT_NAV jumps without one ends the mission, as
+        // PX4's "DO JUMP is cycling, giving up" does.
+        let mut reached_nav = false;
+        let mut jumps = 0usize;
         for _ in 0..self.mission.len() + 2 {
             let Some(item) = self.mission.get(usize::from(self.current)).copied() else {
                 return self.finish(core, pos);
@@ -707,6 +725,11 @@ impl MissionExecutor {
                                         && loops_flying(t as usize)
                                         && (repeat < 0.0 || Real::from(done) < repeat) =>
                                 {
+                                    jumps += 1;
+                                    if jumps > MAX_JUMPS_WITHOUT_NAV {
+                                        core.text(2, "DO JUMP is cycling, giving up");
+                                        return self.finish(core, pos);
+                                    }
                                     if let Some(j) = self.jumps_done.get_mut(i) {
                                         *j = j.saturating_add(1);
                                     }
@@ -729,6 +752,9 @@ impl MissionExecutor {
                     }
                 }
                 Phase::Approach(t) => {
+                    if reached_nav {
+                        return None;
+                    }
                     let d = t - pos;
                     let radius = item
                         .param(2)
@@ -748,6 +774,8 @@ impl MissionExecutor {
                     if !reached {
                         return None;
                     }
+                    reached_nav = true;
+                    jumps = 0;
                     self.taking_off = false;
                     match item.command {
                         cmd::NAV_LAND => {

@@ -1,0 +1,237 @@
+//! Hostile values at the endpoint and the agent: positions outside the
+//! world, homes at impossible latitudes, a heartbeat asked to go silent, and
+//! the last line of defence that stops a vehicle whose state is no longer
+//! finite.
+
+use mavlink::{MavHeader, MessageData};
+use mavswarm::link::dialect::*;
+use mavswarm::link::{Endpoint, Flavor};
+use mavswarm::math::Vector3;
+use mavswarm::scenario::Scenario;
+use mavswarm::vehicle::{Command, Event, Outcome};
+use mavswarm::world::World;
+
+const GCS: MavHeader = MavHeader {
+    system_id: 255,
+    component_id: 190,
+    sequence: 0,
+};
+
+fn world() -> World {
+    Scenario::from_fleet_args(&["quad:1".to_string()], std::path::Path::new("."))
+        .unwrap()
+        .build_world()
+}
+
+fn command(world: &mut World, ep: &mut Endpoint, cmd: MavCmd, p: [f32; 7]) -> MavResult {
+    let mut out = Vec::new();
+    let msg = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: p[0],
+        param2: p[1],
+        param3: p[2],
+        param4: p[3],
+        param5: p[4],
+        param6: p[5],
+        param7: p[6],
+        command: cmd,
+        target_system: 1,
+        target_component: 1,
+        confirmation: 0,
+    });
+    ep.handle(&mut world.agents[0], &GCS, &msg, 0, &mut out);
+    match out.first() {
+        Some((_, MavMessage::COMMAND_ACK(a))) => a.result,
+        other => panic!("expected an ACK, got {other:?}"),
+    }
+}
+
+fn run(world: &mut World, seconds: f64) {
+    for _ in 0..(seconds / world.dt_s()).round() as usize {
+        world.step();
+    }
+}
+
+#[test]
+fn homes_takeoffs_and_targets_outside_the_world_are_denied() {
+    let mut w = world();
+    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let home = w.agents[0].home_ned_m();
+    use MavCmd::*;
+    let nan = f32::NAN;
+    for (lat, lon, alt) in [
+        (91.0, 8.5, 488.0),
+        (47.4, 1000.0, 488.0),
+        (47.4, 8.5, 3.4e38),
+    ] {
+        assert_eq!(
+            command(
+                &mut w,
+                &mut ep,
+                MAV_CMD_DO_SET_HOME,
+                [0.0, nan, nan, nan, lat, lon, alt]
+            ),
+            MavResult::MAV_RESULT_DENIED,
+            "home at {lat}, {lon}, {alt}"
+        );
+    }
+    assert_eq!(w.agents[0].home_ned_m(), home, "home unchanged");
+    assert_eq!(
+        command(
+            &mut w,
+            &mut ep,
+            MAV_CMD_DO_SET_HOME,
+            [0.0, nan, nan, nan, 47.3978, 8.5457, 488.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED,
+        "a home nearby is fine"
+    );
+    assert_eq!(
+        command(
+            &mut w,
+            &mut ep,
+            MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!(
+        command(
+            &mut w,
+            &mut ep,
+            MAV_CMD_NAV_TAKEOFF,
+            [0.0, 0.0, 0.0, nan, nan, nan, 3.4e38]
+        ),
+        MavResult::MAV_RESULT_DENIED
+    );
+    assert_eq!(
+        command(
+            &mut w,
+            &mut ep,
+            MAV_CMD_NAV_TAKEOFF,
+            [0.0, 0.0, 0.0, nan, nan, nan, 5.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    run(&mut w, 8.0);
+    let before = w.agents[0].pos_ned_m();
+    // A global target at latitude 214.7° is ignored.
+    let mut out = Vec::new();
+    let far = MavMessage::SET_POSITION_TARGET_GLOBAL_INT(SET_POSITION_TARGET_GLOBAL_INT_DATA {
+        lat_int: 2_147_000_000,
+        lon_int: 85_455_940,
+        alt: 10.0,
+        type_mask: PositionTargetTypemask::from_bits_truncate(0x0DF8),
+        target_system: 1,
+        target_component: 1,
+        coordinate_frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        ..SET_POSITION_TARGET_GLOBAL_INT_DATA::default()
+    });
+    w.agents[0].command(Command::SetMode(mavswarm::vehicle::FlightMode::Guided));
+    ep.handle(&mut w.agents[0], &GCS, &far, 0, &mut out);
+    run(&mut w, 3.0);
+    let after = w.agents[0].pos_ned_m();
+    assert!(
+        (after - before).xy().norm() < 1.0,
+        "stayed put: {before} → {after}"
+    );
+    // Core commands refuse the same values whatever the edge.
+    let a = &mut w.agents[0];
+    assert_eq!(
+        a.command(Command::Reposition {
+            pos_ned_m: Vector3::new(1e39, 0.0, -10.0),
+            yaw_rad: None
+        }),
+        Outcome::Denied
+    );
+    assert_eq!(
+        a.command(Command::ChangeSpeed {
+            speed_mps: Some(1e30)
+        }),
+        Outcome::Denied
+    );
+    assert!(!a.teleport(Vector3::new(0.0, 1e308, 0.0), 0.0));
+    assert!(!a.set_home_ned(Vector3::new(f64::INFINITY, 0.0, 0.0)));
+    assert!(a.pos_ned_m().iter().all(|x| x.is_finite()));
+}
+
+#[test]
+fn the_heartbeat_cannot_be_silenced_or_slowed() {
+    let mut w = world();
+    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let hb = HEARTBEAT_DATA::ID as f32;
+    use MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL as SMI;
+    for us in [-1.0, 5e6, f32::INFINITY] {
+        assert_eq!(
+            command(&mut w, &mut ep, SMI, [hb, us, 0.0, 0.0, 0.0, 0.0, 0.0]),
+            MavResult::MAV_RESULT_DENIED,
+            "interval {us}"
+        );
+    }
+    // Faster is fine, and so is back to the default.
+    assert_eq!(
+        command(
+            &mut w,
+            &mut ep,
+            SMI,
+            [hb, 500_000.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let mut beats = 0;
+    let mut out = Vec::new();
+    for _ in 0..(10.0 / w.dt_s()).round() as usize {
+        w.step();
+        out.clear();
+        ep.tick(&mut w.agents[0], &mut out);
+        beats += out
+            .iter()
+            .filter(|(_, m)| matches!(m, MavMessage::HEARTBEAT(_)))
+            .count();
+    }
+    assert!(
+        (19..=21).contains(&beats),
+        "{beats} heartbeats in 10 s at 2 Hz"
+    );
+}
+
+#[test]
+fn a_vehicle_whose_state_goes_bad_is_stopped_as_crashed() {
+    let mut w = world();
+    let ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let a = &mut w.agents[0];
+    a.command(Command::Arm);
+    a.command(Command::Takeoff {
+        alt_rel_m: Some(5.0),
+    });
+    run(&mut w, 6.0);
+    let here = w.agents[0].pos_ned_m();
+    // Something the ranges did not foresee poisons the state.
+    let b = w.agents[0].multirotor_mut().expect("a quad");
+    b.state.body.pos_ned_m.x = f64::NAN;
+    w.step();
+    let a = &mut w.agents[0];
+    assert!(a.crashed());
+    assert!(!a.armed());
+    let p = a.pos_ned_m();
+    assert!(p.iter().all(|x| x.is_finite()), "{p}");
+    assert!((p.xy() - here.xy()).norm() < 0.5, "stopped where it was");
+    let texts: Vec<String> = a
+        .drain_events()
+        .filter_map(|e| match e {
+            Event::Text { severity: 0, text } => Some(text),
+            _ => None,
+        })
+        .collect();
+    assert!(texts.iter().any(|t| t.starts_with("Crashed")), "{texts:?}");
+    assert_eq!(a.command(Command::Arm), Outcome::Denied);
+    match ep.heartbeat(a) {
+        MavMessage::HEARTBEAT(h) => assert_eq!(h.system_status, MavState::MAV_STATE_EMERGENCY),
+        m => panic!("{m:?}"),
+    }
+    run(&mut w, 2.0);
+    assert!(w.agents[0].pos_ned_m().iter().all(|x| x.is_finite()));
+    // A teleport brings it back.
+    assert!(w.agents[0].teleport(Vector3::zeros(), 0.0));
+    assert!(!w.agents[0].crashed());
+    assert_eq!(w.agents[0].command(Command::Arm), Outcome::Accepted);
+}
