@@ -8,7 +8,14 @@ use crate::config::{Checker, ConfigError};
 use crate::control::ground::GroundGains;
 use crate::math::{Matrix3, Real, Vector3};
 use crate::model::surface::BoatModel;
+use crate::params::ranges;
 use crate::params::rover::check_gains;
+
+/// Largest ratio of largest to smallest eigenvalue of the mass matrix.
+pub const MASS_CONDITION_MAX: Real = 1e6;
+/// Largest damping per unit of the matching mass-matrix diagonal (linear:
+/// 1/s; quadratic: 1/m or 1/rad).
+pub const DAMPING_PER_MASS_MAX: Real = 100.0;
 
 /// A surface vessel.
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
@@ -98,6 +105,8 @@ impl BoatParams {
         if m.symmetric_eigenvalues().iter().any(|&e| e <= 0.0) {
             return Err(h.fail("mass_matrix", "expected a positive-definite matrix"));
         }
+        // Before `model()` inverts it.
+        ranges::check_spd(&m, 1e-2, MASS_CONDITION_MAX).map_err(|e| h.fail("mass_matrix", e))?;
         for k in 0..3 {
             h.positive(&format!("damping_linear[{k}]"), self.hull.damping_linear[k])?;
             h.non_negative(
@@ -117,7 +126,39 @@ impl BoatParams {
         if !(th.speed_min_radps.is_finite() && th.speed_min_radps <= 0.0) {
             return Err(t.fail("speed_min_radps", "expected a number ≤ 0 (reverse)"));
         }
-        check_gains(file, &join("control"), &self.control)
+        check_gains(file, &join("control"), &self.control)?;
+        ranges::check(ranges::Schema::Boat, self, file, prefix)?;
+        // Damping per unit of inertia: how fast each motion relaxes. The
+        // allocation and the fixed-step integrator need it bounded.
+        let hl = &self.hull;
+        for k in 0..3 {
+            let per = hl.damping_linear[k] / m[(k, k)];
+            if per > DAMPING_PER_MASS_MAX {
+                return Err(h.fail(
+                    &format!("damping_linear[{k}]"),
+                    format!(
+                        "damping / mass_matrix[{k}][{k}] = {per:.3e} 1/s exceeds {DAMPING_PER_MASS_MAX} 1/s"
+                    ),
+                ));
+            }
+            let per = hl.damping_quadratic[k] / m[(k, k)];
+            if per > DAMPING_PER_MASS_MAX {
+                return Err(h.fail(
+                    &format!("damping_quadratic[{k}]"),
+                    format!(
+                        "damping / mass_matrix[{k}][{k}] = {per:.3e} per m (or rad) exceeds {DAMPING_PER_MASS_MAX}"
+                    ),
+                ));
+            }
+        }
+        let (t_max, t_min) = (
+            th.k_pos_n_per_radps2 * th.speed_max_radps.powi(2),
+            th.k_neg_n_per_radps2 * th.speed_min_radps.powi(2),
+        );
+        if !(t_max.is_finite() && t_min.is_finite()) {
+            return Err(t.fail("speed_max_radps", "the thrust limits are not finite"));
+        }
+        Ok(())
     }
 
     /// The model these params describe.

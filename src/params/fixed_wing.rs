@@ -9,6 +9,12 @@ use crate::control::fixed_wing::FwGains;
 use crate::math::{Matrix3, Real};
 use crate::model::RigidBody;
 use crate::model::fixed_wing::{Actuator, AeroCoeffs, FixedWingModel, Ground, Propulsion};
+use crate::params::ranges::{self, INERTIA_MIN_KG_M2, Schema, check_spd};
+
+/// Smallest wing aspect ratio span² / area.
+pub const ASPECT_RATIO_MIN: Real = 0.5;
+/// Largest wing aspect ratio span² / area.
+pub const ASPECT_RATIO_MAX: Real = 50.0;
 
 /// A fixed-wing airframe.
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
@@ -276,6 +282,13 @@ impl FixedWingParams {
                 "expected Jx·Jz > Jxz² (a positive-definite inertia tensor)",
             ));
         }
+        // Before anything inverts it (`RigidBody::new`).
+        check_spd(
+            &self.inertia(),
+            INERTIA_MIN_KG_M2,
+            crate::params::multirotor::INERTIA_CONDITION_MAX,
+        )
+        .map_err(|m| a.fail("jxz_kg_m2", format!("the inertia tensor: {m}")))?;
         let g = Checker::section(file, prefix, "geometry");
         g.positive("wing_area_m2", self.geometry.wing_area_m2)?;
         g.positive("span_m", self.geometry.span_m)?;
@@ -439,6 +452,26 @@ impl FixedWingParams {
         k.within("line_approach_max_deg", cg.line_approach_max_deg, 5.0, 89.0)?;
         if cg.airspeed_min_mps > cg.airspeed_max_mps {
             return Err(k.fail("airspeed_min_mps", "expected at most airspeed_max_mps"));
+        }
+        ranges::check(Schema::FixedWing, self, file, prefix)?;
+        let geo = &self.geometry;
+        let aspect = geo.span_m * geo.span_m / geo.wing_area_m2;
+        if !(ASPECT_RATIO_MIN..=ASPECT_RATIO_MAX).contains(&aspect) {
+            return Err(g.fail(
+                "span_m",
+                format!(
+                    "aspect ratio span² / wing_area = {aspect:.3} outside [{ASPECT_RATIO_MIN}, {ASPECT_RATIO_MAX}]"
+                ),
+            ));
+        }
+        let mac = geo.chord_m * geo.span_m / geo.wing_area_m2;
+        if !(0.2..=5.0).contains(&mac) {
+            return Err(g.fail(
+                "chord_m",
+                format!(
+                    "chord × span / wing_area = {mac:.3} outside [0.2, 5] (the chord does not fit the wing)"
+                ),
+            ));
         }
         let model = self.model();
         let floor = cg

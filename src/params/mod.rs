@@ -4,6 +4,7 @@
 pub mod boat;
 pub mod fixed_wing;
 pub mod multirotor;
+pub mod ranges;
 pub mod rover;
 
 use std::path::{Path, PathBuf};

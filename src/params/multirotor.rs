@@ -10,6 +10,14 @@ use crate::control::multirotor::McGains;
 use crate::math::{Matrix3, Real, Vector3};
 use crate::model::RigidBody;
 use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, Rotor};
+use crate::params::ranges::{self, INERTIA_MIN_KG_M2, Schema, check_spd};
+
+/// Largest ratio of largest to smallest principal inertia.
+pub const INERTIA_CONDITION_MAX: Real = 1e4;
+/// Largest linear drag per kg of mass, 1/s.
+pub const DRAG_PER_MASS_MAX: Real = 50.0;
+/// Largest ratio of the attitude-loop rate to the position-loop rate.
+pub const LOOP_RATIO_MAX: Real = 50.0;
 
 /// A multirotor airframe.
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
@@ -144,6 +152,9 @@ impl MultirotorParams {
         if i.symmetric_eigenvalues().iter().any(|&e| e <= 0.0) {
             return Err(a.fail("inertia_kg_m2", "expected a positive-definite matrix"));
         }
+        // Before anything inverts it (`RigidBody::new`).
+        check_spd(&i, INERTIA_MIN_KG_M2, INERTIA_CONDITION_MAX)
+            .map_err(|m| a.fail("inertia_kg_m2", m))?;
         for (k, d) in self.airframe.drag_frd_n_per_mps.iter().enumerate() {
             a.non_negative(&format!("drag_frd_n_per_mps[{k}]"), *d)?;
         }
@@ -188,6 +199,22 @@ impl MultirotorParams {
                 };
                 r.positive("arm_length_m", arm)?;
             }
+        }
+        ranges::check(Schema::Multirotor, self, file, prefix)?;
+        let drag_max = self
+            .airframe
+            .drag_frd_n_per_mps
+            .iter()
+            .copied()
+            .fold(0.0, Real::max);
+        if drag_max / self.airframe.mass_kg > DRAG_PER_MASS_MAX {
+            return Err(a.fail(
+                "drag_frd_n_per_mps",
+                format!(
+                    "drag / mass {:.3} 1/s exceeds {DRAG_PER_MASS_MAX} 1/s (the velocity would relax faster than the physics step can follow)",
+                    drag_max / self.airframe.mass_kg
+                ),
+            ));
         }
         if !Mixer::is_full_rank(
             &rt.rotors(),
@@ -240,6 +267,16 @@ impl MultirotorParams {
             ("rate_yaw_i", g.rate_yaw_i),
         ])?;
         c.within("tilt_max_deg", g.tilt_max_deg, 1.0, 89.0)?;
+        if g.rate_hz / g.pos_rate_hz > LOOP_RATIO_MAX {
+            return Err(c.fail(
+                "pos_rate_hz",
+                format!(
+                    "expected at least control.rate_hz / {LOOP_RATIO_MAX} = {} Hz (the position loops run every rate_hz / pos_rate_hz attitude ticks), got {}",
+                    g.rate_hz / LOOP_RATIO_MAX,
+                    g.pos_rate_hz
+                ),
+            ));
+        }
         if g.pos_rate_hz > g.rate_hz {
             return Err(c.fail(
                 "pos_rate_hz",

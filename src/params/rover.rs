@@ -107,7 +107,8 @@ impl RoverParams {
                 ),
             ));
         }
-        check_gains(file, &join("control"), &self.control)
+        check_gains(file, &join("control"), &self.control)?;
+        crate::params::ranges::check(crate::params::ranges::Schema::Rover, self, file, prefix)
     }
 
     /// The model these params describe.

@@ -9,6 +9,9 @@ use crate::params::MultirotorParams;
 pub struct ParamSpec<T> {
     /// The name, at most 16 characters.
     pub name: &'static str,
+    /// The params-file key path it reads and writes (its range is under
+    /// this key in [`crate::params::ranges`]).
+    pub key: &'static str,
     /// True for integer parameters.
     pub int: bool,
     /// Reads the value.
@@ -19,7 +22,13 @@ pub struct ParamSpec<T> {
 
 macro_rules! real {
     ($name:literal, $($path:tt)+) => {
-        ParamSpec { name: $name, int: false, get: |p| p.$($path)+, set: |p, v| p.$($path)+ = v }
+        ParamSpec {
+            name: $name,
+            key: stringify!($($path)+),
+            int: false,
+            get: |p| p.$($path)+,
+            set: |p, v| p.$($path)+ = v,
+        }
     };
 }
 
@@ -31,6 +40,7 @@ pub const MULTIROTOR: &[ParamSpec<MultirotorParams>] = &[
     real!("INERTIA_ZZ", airframe.inertia_kg_m2[2][2]),
     ParamSpec {
         name: "INERTIA_XY",
+        key: "airframe.inertia_kg_m2[0][1]",
         int: false,
         get: |p| p.airframe.inertia_kg_m2[0][1],
         set: |p, v| {
@@ -40,6 +50,7 @@ pub const MULTIROTOR: &[ParamSpec<MultirotorParams>] = &[
     },
     ParamSpec {
         name: "INERTIA_XZ",
+        key: "airframe.inertia_kg_m2[0][2]",
         int: false,
         get: |p| p.airframe.inertia_kg_m2[0][2],
         set: |p, v| {
@@ -49,6 +60,7 @@ pub const MULTIROTOR: &[ParamSpec<MultirotorParams>] = &[
     },
     ParamSpec {
         name: "INERTIA_YZ",
+        key: "airframe.inertia_kg_m2[1][2]",
         int: false,
         get: |p| p.airframe.inertia_kg_m2[1][2],
         set: |p, v| {
@@ -61,6 +73,7 @@ pub const MULTIROTOR: &[ParamSpec<MultirotorParams>] = &[
     real!("DRAG_Z", airframe.drag_frd_n_per_mps[2]),
     ParamSpec {
         name: "ROT_ARM_M",
+        key: "rotors.arm_length_m",
         int: false,
         get: |p| p.rotors.arm_length_m.unwrap_or(0.0),
         set: |p, v| p.rotors.arm_length_m = Some(v),
@@ -108,6 +121,7 @@ mod tests {
         for p in MULTIROTOR {
             assert!(p.name.len() <= 16, "{}", p.name);
             assert!(seen.insert(p.name), "duplicate {}", p.name);
+            assert!(!p.key.contains(' '), "{}: key {:?}", p.name, p.key);
         }
     }
 }

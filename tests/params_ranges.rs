@@ -1,0 +1,292 @@
+//! Parameter ranges: every key of every params schema has a documented
+//! range, the built-in airframes are inside theirs, out-of-range and
+//! model-breaking values are refused (files with a ConfigError naming the
+//! key, PARAM_SET through `Agent::set_airframe_param`), and whatever is
+//! accepted flies with a finite state.
+
+use mavswarm::math::Vector3;
+use mavswarm::params::ranges::{self, Schema};
+use mavswarm::params::{self, BUILTIN, VehicleParams};
+use mavswarm::scenario::Scenario;
+use mavswarm::vehicle::param_table::leaves;
+use mavswarm::vehicle::{Command, Outcome, VehicleKind};
+use mavswarm::world::World;
+
+fn schema_leaves(p: &VehicleParams) -> (Schema, Vec<mavswarm::vehicle::param_table::Leaf>) {
+    match p {
+        VehicleParams::Multirotor(x) => (Schema::Multirotor, leaves(x.as_ref())),
+        VehicleParams::FixedWing(x) => (Schema::FixedWing, leaves(x.as_ref())),
+        VehicleParams::Rover(x) => (Schema::Rover, leaves(x.as_ref())),
+        VehicleParams::Boat(x) => (Schema::Boat, leaves(x.as_ref())),
+    }
+}
+
+fn parse(name: &str, text: &str) -> Result<VehicleParams, mavswarm::config::ConfigError> {
+    let v: toml::Value = toml::from_str(text).expect("TOML");
+    params::from_toml_value(
+        &params::Source {
+            file: name.into(),
+            prefix: String::new(),
+        },
+        v,
+    )
+}
+
+#[test]
+fn every_leaf_of_every_builtin_airframe_has_a_range_and_is_inside_it() {
+    for (name, _) in BUILTIN {
+        let p = params::load(name, std::path::Path::new(".")).expect("built-in validates");
+        let (schema, ls) = schema_leaves(&p);
+        assert!(ls.len() > 20, "{name}: {} leaves", ls.len());
+        for l in ls {
+            let r = ranges::range_of(schema, &l.key)
+                .unwrap_or_else(|| panic!("{name}: {} has no range entry", l.key));
+            assert!(
+                r.contains(l.value),
+                "{name}: {} = {} outside {:?}",
+                l.key,
+                l.value,
+                r
+            );
+            assert!(!r.unit.is_empty() && r.min <= r.max, "{name}: {r:?}");
+        }
+    }
+}
+
+#[test]
+fn every_range_entry_is_used_by_some_builtin_or_a_pattern() {
+    // No stale entries: each exact key is a leaf of a built-in airframe of
+    // its schema (pattern entries with `[]` are for variable-length arrays).
+    let mut used = std::collections::HashSet::new();
+    for (name, _) in BUILTIN {
+        let p = params::load(name, std::path::Path::new(".")).unwrap();
+        let (schema, ls) = schema_leaves(&p);
+        for l in ls {
+            used.insert((
+                format!("{schema:?}"),
+                ranges::range_of(schema, &l.key).unwrap().key,
+            ));
+        }
+    }
+    for schema in [
+        Schema::Multirotor,
+        Schema::FixedWing,
+        Schema::Rover,
+        Schema::Boat,
+    ] {
+        for t in ranges::tables(schema) {
+            for r in *t {
+                assert!(
+                    r.key.contains("[]") || used.contains(&(format!("{schema:?}"), r.key)),
+                    "{schema:?}: {} matches no key of a built-in airframe",
+                    r.key
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_multirotor_parameter_table_maps_onto_ranged_keys() {
+    let p = params::load("quad", std::path::Path::new(".")).unwrap();
+    let VehicleParams::Multirotor(m) = p else {
+        panic!("quad")
+    };
+    for s in mavswarm::vehicle::param_table::MULTIROTOR {
+        let r = ranges::range_of(Schema::Multirotor, s.key)
+            .unwrap_or_else(|| panic!("{} -> {} has no range", s.name, s.key));
+        assert!(r.contains((s.get)(&m)), "{}", s.name);
+    }
+}
+
+#[test]
+fn an_out_of_range_file_value_names_the_file_the_key_and_the_range() {
+    let text = include_str!("../params/quad.toml").replace("mass_kg = 2.064", "mass_kg = 1e30");
+    let e = parse("big_quad.toml", &text).unwrap_err();
+    assert_eq!(e.key(), Some("airframe.mass_kg"), "{e}");
+    let msg = e.to_string();
+    assert!(msg.contains("big_quad.toml"), "{msg}");
+    assert!(msg.contains("[0.01, 10000] kg"), "{msg}");
+
+    let text = include_str!("../params/plane.toml").replace("chord_m = 0.18994", "chord_m = 1e30");
+    let e = parse("plane.toml", &text).unwrap_err();
+    assert_eq!(e.key(), Some("geometry.chord_m"), "{e}");
+
+    let text = include_str!("../params/boat.toml")
+        .replace("damping_linear = [77.55,", "damping_linear = [1e30,");
+    let e = parse("boat.toml", &text).unwrap_err();
+    assert_eq!(e.key(), Some("hull.damping_linear[0]"), "{e}");
+
+    let text = include_str!("../params/quad.toml").replace("rate_hz = 250.0", "rate_hz = 1e30");
+    let e = parse("quad.toml", &text).unwrap_err();
+    assert_eq!(e.key(), Some("control.rate_hz"), "{e}");
+}
+
+#[test]
+fn a_vanishing_inertia_is_a_config_error_not_a_panic() {
+    let quad = include_str!("../params/quad.toml").replace(
+        "inertia_kg_m2 = [[0.02167, 0.0, 0.0], [0.0, 0.02167, 0.0], [0.0, 0.0, 0.040]]",
+        "inertia_kg_m2 = [[1e-300, 0.0, 0.0], [0.0, 1e-300, 0.0], [0.0, 0.0, 1e-300]]",
+    );
+    let e = parse("tiny.toml", &quad).unwrap_err();
+    assert_eq!(e.key(), Some("airframe.inertia_kg_m2"), "{e}");
+    // Badly conditioned, each value in range.
+    let quad = include_str!("../params/quad.toml").replace(
+        "inertia_kg_m2 = [[0.02167, 0.0, 0.0], [0.0, 0.02167, 0.0], [0.0, 0.0, 0.040]]",
+        "inertia_kg_m2 = [[1e-6, 0.0, 0.0], [0.0, 0.02167, 0.0], [0.0, 0.0, 1e3]]",
+    );
+    let e = parse("skewed.toml", &quad).unwrap_err();
+    assert_eq!(e.key(), Some("airframe.inertia_kg_m2"), "{e}");
+    let plane = include_str!("../params/plane.toml")
+        .replace("jx_kg_m2 = 0.8244", "jx_kg_m2 = 1e-300")
+        .replace("jxz_kg_m2 = 0.1204", "jxz_kg_m2 = 0.0");
+    assert!(parse("plane.toml", &plane).is_err());
+    let boat = include_str!("../params/boat.toml").replace(
+        "mass_matrix = [[85.5, 0.0, 0.0], [0.0, 162.5, 12.25], [0.0, 12.25, 42.65]]",
+        "mass_matrix = [[1e-300, 0.0, 0.0], [0.0, 1e-300, 0.0], [0.0, 0.0, 1e-300]]",
+    );
+    let e = parse("boat.toml", &boat).unwrap_err();
+    assert_eq!(e.key(), Some("hull.mass_matrix"), "{e}");
+}
+
+fn world_of(fleet: &str) -> World {
+    Scenario::from_fleet_args(&[fleet.to_string()], std::path::Path::new("."))
+        .expect("built-in fleet")
+        .build_world()
+}
+
+fn run_for(world: &mut World, seconds: f64) {
+    let n = (seconds / world.dt_s()).round() as usize;
+    for _ in 0..n {
+        world.step();
+    }
+}
+
+/// Position and attitude finite, and the vehicle within `reach_m` of home.
+fn sane(world: &World, reach_m: f64) -> Result<(), String> {
+    let a = &world.agents[0];
+    let p = a.pos_ned_m();
+    let q = a.attitude();
+    let v = a.vel_ned_mps();
+    if !(p.iter().all(|x| x.is_finite())
+        && v.iter().all(|x| x.is_finite())
+        && q.coords.iter().all(|x| x.is_finite()))
+    {
+        return Err(format!("non-finite state: pos {p:?} vel {v:?} att {q:?}"));
+    }
+    if p.norm() > reach_m {
+        return Err(format!("flew away to {p:?}"));
+    }
+    Ok(())
+}
+
+/// Arms, takes off (aircraft) and goes somewhere for a few seconds.
+fn fly(world: &mut World) -> Result<(), String> {
+    let kind = world.agents[0].kind();
+    let a = &mut world.agents[0];
+    if a.command(Command::Arm) != Outcome::Accepted {
+        // Refusing to arm is a safe outcome; the state must still be sane.
+        run_for(world, 1.0);
+        return sane(world, 100.0);
+    }
+    match kind {
+        VehicleKind::Multirotor => {
+            a.command(Command::Takeoff {
+                alt_rel_m: Some(5.0),
+            });
+            run_for(world, 6.0);
+            sane(world, 500.0)?;
+            world.agents[0].command(Command::Reposition {
+                pos_ned_m: Vector3::new(20.0, 10.0, -8.0),
+                yaw_rad: None,
+            });
+            run_for(world, 6.0);
+            sane(world, 500.0)
+        }
+        VehicleKind::FixedWing => {
+            a.command(Command::Takeoff { alt_rel_m: None });
+            run_for(world, 25.0);
+            sane(world, 3000.0)?;
+            world.agents[0].command(Command::Reposition {
+                pos_ned_m: Vector3::new(300.0, 0.0, -50.0),
+                yaw_rad: None,
+            });
+            run_for(world, 10.0);
+            sane(world, 3000.0)
+        }
+        VehicleKind::Rover | VehicleKind::Boat => {
+            a.command(Command::Reposition {
+                pos_ned_m: Vector3::new(30.0, 10.0, 0.0),
+                yaw_rad: None,
+            });
+            run_for(world, 10.0);
+            sane(world, 2000.0)
+        }
+    }
+}
+
+const EXTREMES: [f64; 6] = [1e30, -1e30, 1e-30, 3.4e38, 0.0, -1.0];
+
+/// The key test: every parameter of every built-in airframe set to each
+/// extreme value is either refused (nothing changes) or leaves a vehicle
+/// that arms, takes off and flies for a few seconds with a finite state
+/// near home. Covers every parameter (the list comes from the agent), so a
+/// new key is swept too.
+#[test]
+fn every_parameter_at_extreme_values_is_refused_or_flies_finite() {
+    let mut failures = Vec::new();
+    let mut accepted = 0;
+    let mut refused = 0;
+    for fleet in [
+        "quad:1",
+        "hexa:1",
+        "plane:1",
+        "rover:1",
+        "rover_skid:1",
+        "boat:1",
+    ] {
+        let names: Vec<(String, f64)> = world_of(fleet).agents[0]
+            .airframe_params()
+            .into_iter()
+            .map(|(n, _, v)| (n, v))
+            .collect();
+        assert!(names.len() > 20, "{fleet}");
+        // The flight itself goes somewhere with the built-in values.
+        let mut w = world_of(fleet);
+        fly(&mut w).unwrap_or_else(|e| panic!("{fleet} unchanged: {e}"));
+        let moved = w.agents[0].pos_ned_m().norm();
+        assert!(moved > 5.0, "{fleet}: the test flight moved only {moved} m");
+        for (name, before) in &names {
+            for v in EXTREMES {
+                let mut w = world_of(fleet);
+                // PARAM_SET carries a float: what arrives is the f32 value.
+                let v = f64::from(v as f32);
+                let ok = w.agents[0].set_airframe_param(name, v);
+                let now = w.agents[0]
+                    .airframe_params()
+                    .into_iter()
+                    .find(|(n, _, _)| n == name)
+                    .map(|(_, _, x)| x)
+                    .unwrap();
+                if !ok {
+                    refused += 1;
+                    if now != *before {
+                        failures.push(format!("{fleet} {name}={v:e}: refused but changed"));
+                    }
+                    continue;
+                }
+                accepted += 1;
+                if let Err(e) = fly(&mut w) {
+                    failures.push(format!("{fleet} {name}={v:e}: {e}"));
+                }
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {accepted} accepted values ({refused} refused) failed:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+    assert!(accepted > 0 && refused > 0);
+}
