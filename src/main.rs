@@ -193,6 +193,7 @@ fn batch(args: BatchArgs) -> anyhow::Result<ExitCode> {
 
 fn params(airframe: &str) -> anyhow::Result<ExitCode> {
     use mavswarm::params::VehicleParams;
+    use mavswarm::params::ranges::{Schema, range_of};
     use mavswarm::vehicle::param_table::{LeafKind, MULTIROTOR, leaves};
     let p = match mavswarm::params::load(airframe, std::path::Path::new(".")) {
         Ok(p) => p,
@@ -204,14 +205,7 @@ fn params(airframe: &str) -> anyhow::Result<ExitCode> {
     let rows: Vec<(String, String, &str, f64)> = match &p {
         VehicleParams::Multirotor(m) => MULTIROTOR
             .iter()
-            .map(|s| {
-                (
-                    s.name.to_string(),
-                    "(see docs/parameters.md)".to_string(),
-                    "REAL32",
-                    (s.get)(m),
-                )
-            })
+            .map(|s| (s.name.to_string(), s.key.to_string(), "REAL32", (s.get)(m)))
             .collect(),
         other => {
             let l = match other {
@@ -232,14 +226,28 @@ fn params(airframe: &str) -> anyhow::Result<ExitCode> {
                 .collect()
         }
     };
+    let schema = match &p {
+        VehicleParams::Multirotor(_) => Schema::Multirotor,
+        VehicleParams::FixedWing(_) => Schema::FixedWing,
+        VehicleParams::Rover(_) => Schema::Rover,
+        VehicleParams::Boat(_) => Schema::Boat,
+    };
     let mut out = std::io::stdout().lock();
     // A closed pipe (`| head`) just ends the listing.
-    let _ = writeln!(out, "| parameter | params file key | type | value |")
-        .and_then(|()| writeln!(out, "| --- | --- | --- | --- |"))
-        .and_then(|()| {
-            rows.iter()
-                .try_for_each(|(n, k, t, v)| writeln!(out, "| {n} | {k} | {t} | {v} |"))
-        });
+    let _ = writeln!(
+        out,
+        "| parameter | params file key | type | value | min | max | unit |"
+    )
+    .and_then(|()| writeln!(out, "| --- | --- | --- | --- | --- | --- | --- |"))
+    .and_then(|()| {
+        rows.iter().try_for_each(|(n, k, t, v)| {
+            let (lo, hi, unit) = range_of(schema, k)
+                .map_or(("?".to_string(), "?".to_string(), "?"), |r| {
+                    (r.min.to_string(), r.max.to_string(), r.unit)
+                });
+            writeln!(out, "| {n} | {k} | {t} | {v} | {lo} | {hi} | {unit} |")
+        })
+    });
     Ok(ExitCode::SUCCESS)
 }
 

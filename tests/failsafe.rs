@@ -280,7 +280,12 @@ fn set(ep: &mut Endpoint, w: &mut World, name: &str, value: f64, kind: MavParamT
         &mut out,
     );
     match out.as_slice() {
-        [(_, MavMessage::PARAM_VALUE(p))] => {
+        // A refused value also gets PARAM_ERROR (VALUE_OUT_OF_RANGE).
+        [(_, MavMessage::PARAM_VALUE(p))]
+        | [
+            (_, MavMessage::PARAM_VALUE(p)),
+            (_, MavMessage::PARAM_ERROR(_)),
+        ] => {
             assert_eq!(p.param_id.to_str().unwrap(), name);
             assert_eq!(p.param_type, kind, "{name}");
             ep.params.decode(p.param_type, p.param_value)

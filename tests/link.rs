@@ -58,6 +58,25 @@ impl Rig {
         }
     }
 
+    /// Sends PARAM_REQUEST_LIST and steps the world (ticking the
+    /// endpoint) until the streamed list is complete.
+    fn param_list(&mut self) -> Vec<MavMessage> {
+        let mut msgs = self.send(MavMessage::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
+            target_system: 1,
+            target_component: 1,
+        }));
+        for _ in 0..10_000 {
+            if !self.ep.params.listing() {
+                break;
+            }
+            self.world.step();
+            let mut out = Vec::new();
+            self.ep.params.tick(&self.world.agents[0], &mut out);
+            msgs.extend(out.into_iter().map(|(_, m)| m));
+        }
+        msgs
+    }
+
     fn run(&mut self, seconds: f64) {
         for _ in 0..(seconds / self.world.dt_s()).round() as usize {
             self.world.step();
@@ -183,12 +202,7 @@ fn param_values(out: &[MavMessage]) -> Vec<PARAM_VALUE_DATA> {
 fn parameters_list_read_by_index_set_and_errors() {
     for flavor in [Flavor::Px4, Flavor::Ardupilot] {
         let mut r = rig(flavor);
-        let all = param_values(
-            &r.send(MavMessage::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
-                target_system: 1,
-                target_component: 1,
-            })),
-        );
+        let all = param_values(&r.param_list());
         assert!(all.len() > 40);
         assert!(all.iter().all(|p| p.param_count as usize == all.len()));
         let mut idx: Vec<u16> = all.iter().map(|p| p.param_index).collect();
@@ -329,12 +343,7 @@ fn every_kind_exposes_its_params_file_as_parameters() {
             .build_world();
         let ep = Endpoint::new(&world.agents[0], 1, Flavor::Px4, *world.frame());
         let mut r = Rig { world, ep };
-        let all = param_values(
-            &r.send(MavMessage::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
-                target_system: 1,
-                target_component: 1,
-            })),
-        );
+        let all = param_values(&r.param_list());
         assert!(all.len() > 20, "{fleet}: {} parameters", all.len());
         let names: Vec<String> = all
             .iter()

@@ -538,6 +538,8 @@ impl Endpoint {
             out.push((LinkSel::Both, self.heartbeat(agent)));
         }
         self.mission.tick(agent, out);
+        // Streams any pending PARAM_REQUEST_LIST at a bounded rate.
+        self.params.tick(agent, out);
         for i in 0..self.streams.len() {
             let s = self.streams[i];
             if s.interval_s <= 0.0 || now + 1e-9 < s.next_due_s {

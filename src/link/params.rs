@@ -2,6 +2,23 @@
 //! the agent plus the autopilot parameters clients themselves read, per
 //! flavor. Integers travel bytewise in the float under PX4 and C-cast under
 //! ArduPilot; the PARAM_VALUE echo carries the stored name, type and value.
+//!
+//! Serving is O(1) per value: the airframe values are cached here (and
+//! refreshed in one pass after a successful set), names are looked up in a
+//! hash map. A PARAM_REQUEST_LIST is not answered in one burst: as PX4
+//! does, the list is streamed, [`LIST_RATE_HZ`] values per second of
+//! simulated time per reply link, from [`ParamServer::tick`] (called every
+//! physics tick). A request while a list is still streaming on that link
+//! does not queue another list: the cursor carries on and sends one full
+//! round from where it is. A paused simulation streams nothing.
+//!
+//! A PARAM_SET with a value out of the parameter's range (see
+//! `docs/parameters.md`), one that would break the model, or one that is
+//! not finite is refused: the PARAM_VALUE echo carries the value still in
+//! force, and the requester also gets PARAM_ERROR
+//! `MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE` (both flavors).
+
+use std::collections::HashMap;
 
 use mavlink::MavHeader;
 
@@ -39,6 +56,30 @@ struct Entry {
     name: String,
     kind: MavParamType,
     slot: Slot,
+    /// Valid range of a local parameter, in its wire units (airframe
+    /// parameters are checked by the params validation).
+    range: Option<(Real, Real)>,
+}
+
+/// PARAM_VALUE messages per second of simulated time that a streamed
+/// parameter list sends on one link (PX4 spreads its list over a few
+/// seconds too).
+pub const LIST_RATE_HZ: Real = 400.0;
+
+/// At most this many PARAM_VALUE of one list per tick (a long tick, at a
+/// low physics rate, does not burst).
+pub const LIST_BURST: usize = 8;
+
+/// A parameter list being streamed to one link.
+#[derive(Debug, Clone, Copy)]
+struct ListCursor {
+    link: LinkSel,
+    /// The index sent next.
+    next: usize,
+    /// Values still to send in this round.
+    remaining: usize,
+    /// Values that may go out now (fractional credit of the rate).
+    credit: Real,
 }
 
 /// The parameter table and protocol of one vehicle.
@@ -46,6 +87,14 @@ struct Entry {
 pub struct ParamServer {
     flavor: Flavor,
     entries: Vec<Entry>,
+    /// Entry index by name.
+    index: HashMap<String, usize>,
+    /// The airframe values (entries `0..airframe.len()`), cached.
+    airframe: Vec<Real>,
+    /// Lists being streamed, one per reply link.
+    lists: Vec<ListCursor>,
+    /// Simulated time of the last [`ParamServer::tick`].
+    last_tick_s: Option<Real>,
 }
 
 fn int_type(flavor: Flavor, ardupilot: MavParamType) -> MavParamType {
@@ -56,27 +105,51 @@ fn int_type(flavor: Flavor, ardupilot: MavParamType) -> MavParamType {
     }
 }
 
+/// The valid range of a local (autopilot) parameter, in its wire units:
+/// m or cm for altitudes as the flavor has them, s for timeouts, the
+/// action codes for the failsafe action (which then also has to be one the
+/// flavor and vehicle take). Documented in `docs/parameters.md`.
+pub fn local_range(name: &str) -> Option<(Real, Real)> {
+    Some(match name {
+        "MAV_SYS_ID" | "SYSID_THISMAV" => (1.0, 255.0),
+        "MIS_TAKEOFF_ALT" | "RTL_RETURN_ALT" => (0.1, 10_000.0),
+        "PILOT_TKOFF_ALT" | "RTL_ALT" => (10.0, 1_000_000.0),
+        "SYS_FAILURE_EN" => (0.0, 1.0),
+        "ARMING_CHECK" => (0.0, 2_147_483_647.0),
+        "COM_OF_LOSS_T" | "GUID_TIMEOUT" => (0.01, 60.0),
+        "COM_DL_LOSS_T" | "FS_GCS_TIMEOUT" => (1.0, 300.0),
+        "NAV_DLL_ACT" => (0.0, 7.0),
+        "FS_GCS_ENABLE" => (0.0, 7.0),
+        "COM_DISARM_PRFLT" | "COM_DISARM_LAND" => (-1.0, 3600.0),
+        "DISARM_DELAY" => (0.0, 127.0),
+        _ => return None,
+    })
+}
+
 impl ParamServer {
     /// The table of `agent` under `flavor`, with indices stable for the run.
     pub fn new(agent: &Agent, flavor: Flavor, sysid: u8) -> Self {
         let real = MavParamType::MAV_PARAM_TYPE_REAL32;
-        let mut entries: Vec<Entry> = agent
-            .airframe_params()
+        let airframe_params = agent.airframe_params();
+        let airframe: Vec<Real> = airframe_params.iter().map(|(_, _, v)| *v).collect();
+        let mut entries: Vec<Entry> = airframe_params
             .into_iter()
             .map(|(name, int, _)| Entry {
-                name: name.to_string(),
+                name,
                 kind: if int {
                     int_type(flavor, MavParamType::MAV_PARAM_TYPE_INT32)
                 } else {
                     real
                 },
                 slot: Slot::Airframe,
+                range: None,
             })
             .collect();
         let e = |name: &str, kind: MavParamType, slot: Slot| Entry {
             name: name.to_string(),
             kind,
             slot,
+            range: local_range(name),
         };
         match flavor {
             Flavor::Px4 => entries.extend([
@@ -138,7 +211,19 @@ impl ParamServer {
                 ),
             ]),
         }
-        Self { flavor, entries }
+        let index = entries
+            .iter()
+            .enumerate()
+            .map(|(i, e)| (e.name.clone(), i))
+            .collect();
+        Self {
+            flavor,
+            entries,
+            index,
+            airframe,
+            lists: Vec::new(),
+            last_tick_s: None,
+        }
     }
 
     /// Number of parameters.
@@ -146,15 +231,23 @@ impl ParamServer {
         self.entries.len()
     }
 
+    /// The valid range `(min, max)` of parameter `name` in its wire units,
+    /// when it is a local (autopilot) parameter; airframe parameters have
+    /// theirs in [`crate::params::ranges`].
+    pub fn local_range(&self, name: &str) -> Option<(Real, Real)> {
+        self.index.get(name).and_then(|&i| self.entries[i].range)
+    }
+
+    /// True while a parameter list is still streaming on some link.
+    pub fn listing(&self) -> bool {
+        !self.lists.is_empty()
+    }
+
     fn value(&self, agent: &Agent, i: usize) -> Real {
         let e = &self.entries[i];
         let c = agent.config();
         match e.slot {
-            Slot::Airframe => agent
-                .airframe_params()
-                .into_iter()
-                .find(|(n, _, _)| *n == e.name)
-                .map_or(f64::NAN, |(_, _, v)| v),
+            Slot::Airframe => self.airframe.get(i).copied().unwrap_or(f64::NAN),
             Slot::TakeoffAlt(k) => c.takeoff_alt_m * k,
             Slot::RtlAlt(k) => c.rtl_alt_m * k,
             Slot::OffboardLoss => c.setpoint_timeout_s,
@@ -171,12 +264,31 @@ impl ParamServer {
     /// Stores `v` in entry `i`; false (nothing changes) for a value the
     /// parameter does not take.
     fn set(&mut self, agent: &mut Agent, i: usize, v: Real) -> bool {
-        let name = self.entries[i].name.clone();
+        if !v.is_finite() {
+            return false;
+        }
+        if let Some((lo, hi)) = self.entries[i].range
+            && !(lo..=hi).contains(&v)
+        {
+            return false;
+        }
         let kind = agent.kind();
         let flavor = self.flavor;
+        if self.entries[i].slot == Slot::Airframe {
+            let ok = agent.set_airframe_param(&self.entries[i].name, v);
+            if ok {
+                // One pass: a set can change derived values of others.
+                for (k, (_, _, x)) in agent.airframe_params().into_iter().enumerate() {
+                    if let Some(c) = self.airframe.get_mut(k) {
+                        *c = x;
+                    }
+                }
+            }
+            return ok;
+        }
         let c = agent.config_mut();
         match &mut self.entries[i].slot {
-            Slot::Airframe => return agent.set_airframe_param(&name, v),
+            Slot::Airframe => unreachable!("handled above"),
             Slot::TakeoffAlt(k) if v > 0.0 => c.takeoff_alt_m = v / *k,
             Slot::RtlAlt(k) if v > 0.0 => c.rtl_alt_m = v / *k,
             Slot::OffboardLoss if v > 0.0 => c.setpoint_timeout_s = v,
@@ -228,17 +340,63 @@ impl ParamServer {
 
     fn find(&self, id: &mavlink::types::CharArray<16>) -> Option<usize> {
         let name = id.to_str().ok()?;
-        self.entries.iter().position(|e| e.name == name)
+        self.index.get(name).copied()
     }
 
-    fn error(id: &mavlink::types::CharArray<16>, index: i16, to: &MavHeader) -> MavMessage {
+    fn error(
+        id: &mavlink::types::CharArray<16>,
+        index: i16,
+        to: &MavHeader,
+        error: MavParamError,
+    ) -> MavMessage {
         MavMessage::PARAM_ERROR(PARAM_ERROR_DATA {
             param_index: index,
             target_system: to.system_id as u8,
             target_component: to.component_id,
             param_id: *id,
-            error: MavParamError::MAV_PARAM_ERROR_DOES_NOT_EXIST,
+            error,
         })
+    }
+
+    /// Starts (or, when one is streaming there, renews for one full round
+    /// from where it is) the parameter list to `link`.
+    fn request_list(&mut self, link: LinkSel) {
+        let count = self.entries.len();
+        match self.lists.iter_mut().find(|l| l.link == link) {
+            Some(l) => l.remaining = count,
+            None => self.lists.push(ListCursor {
+                link,
+                next: 0,
+                remaining: count,
+                credit: 1.0,
+            }),
+        }
+    }
+
+    /// Streams the pending parameter lists: at most [`LIST_RATE_HZ`] values
+    /// per second of simulated time and [`LIST_BURST`] per call, per link.
+    /// Call once per physics tick.
+    pub fn tick(&mut self, agent: &Agent, out: &mut Vec<(LinkSel, MavMessage)>) {
+        let now = agent.time_s();
+        let dt = self.last_tick_s.map_or(0.0, |t| (now - t).max(0.0));
+        self.last_tick_s = Some(now);
+        if self.lists.is_empty() {
+            return;
+        }
+        let count = self.entries.len();
+        let mut lists = std::mem::take(&mut self.lists);
+        for l in &mut lists {
+            l.credit = (l.credit + dt * LIST_RATE_HZ).min(LIST_BURST as Real);
+            while l.credit >= 1.0 && l.remaining > 0 && count > 0 {
+                let i = l.next % count;
+                out.push((l.link, self.param_value(agent, i)));
+                l.next = (i + 1) % count;
+                l.remaining -= 1;
+                l.credit -= 1.0;
+            }
+        }
+        lists.retain(|l| l.remaining > 0);
+        self.lists = lists;
     }
 
     /// Handles a parameter message; returns false when `msg` is not one.
@@ -251,11 +409,7 @@ impl ParamServer {
         out: &mut Vec<(LinkSel, MavMessage)>,
     ) -> bool {
         match msg {
-            MavMessage::PARAM_REQUEST_LIST(_) => {
-                for i in 0..self.entries.len() {
-                    out.push((reply, self.param_value(agent, i)));
-                }
-            }
+            MavMessage::PARAM_REQUEST_LIST(_) => self.request_list(reply),
             MavMessage::PARAM_REQUEST_READ(r) => {
                 let i = if r.param_index >= 0 {
                     Some(r.param_index as usize).filter(|&i| i < self.entries.len())
@@ -264,7 +418,15 @@ impl ParamServer {
                 };
                 match i {
                     Some(i) => out.push((reply, self.param_value(agent, i))),
-                    None => out.push((reply, Self::error(&r.param_id, r.param_index, header))),
+                    None => out.push((
+                        reply,
+                        Self::error(
+                            &r.param_id,
+                            r.param_index,
+                            header,
+                            MavParamError::MAV_PARAM_ERROR_DOES_NOT_EXIST,
+                        ),
+                    )),
                 }
             }
             MavMessage::PARAM_SET(s) => match self.find(&s.param_id) {
@@ -280,14 +442,31 @@ impl ParamServer {
                         },
                         s.param_value,
                     );
-                    if v.is_finite() {
-                        self.set(agent, i, v);
-                    }
+                    let ok = self.set(agent, i, v);
                     // The echo carries what is now stored: the new value,
                     // or the old one when the value was refused.
                     out.push((LinkSel::Both, self.param_value(agent, i)));
+                    if !ok {
+                        out.push((
+                            reply,
+                            Self::error(
+                                &s.param_id,
+                                i as i16,
+                                header,
+                                MavParamError::MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE,
+                            ),
+                        ));
+                    }
                 }
-                None => out.push((reply, Self::error(&s.param_id, -1, header))),
+                None => out.push((
+                    reply,
+                    Self::error(
+                        &s.param_id,
+                        -1,
+                        header,
+                        MavParamError::MAV_PARAM_ERROR_DOES_NOT_EXIST,
+                    ),
+                )),
             },
             _ => return false,
         }
