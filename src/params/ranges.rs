@@ -464,7 +464,7 @@ pub fn check_spd(
     let e = m.symmetric_eigenvalues();
     let lo = e.min();
     let hi = e.max();
-    if !(lo > 0.0) {
+    if lo.is_nan() || lo <= 0.0 {
         return Err("expected a positive-definite matrix".into());
     }
     if lo < min_eig {
