@@ -5,11 +5,11 @@
     then ARM and DO_REPOSITION. Every value is refused (the PARAM_VALUE echo
     carries the value in force, PARAM_ERROR VALUE_OUT_OF_RANGE goes to the
     requester), the process stays up and the boat still answers and moves.
-(b) PARAM_REQUEST_LIST ten times a second to the plane: every vehicle's
+(b) PARAM_REQUEST_LIST ten (and a hundred) times a second to the plane: every vehicle's
     heartbeat still arrives at 1 Hz of simulated time, and the plane's
     parameter list still arrives complete.
 
-Port bases 40000-40010 (this file only).
+Port bases 40000, 40020 and 40110 (this file only).
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import time
 
+import pytest
 from conftest import start_fleet
 from helpers import NAN, Gcs, mavlink
 
@@ -84,8 +85,9 @@ def test_hostile_boat_parameters_are_refused_and_the_boat_keeps_working():
             assert again is not None and abs(again.param_value - 77.55) < 1e-3
 
 
-def test_param_list_flood_keeps_every_heartbeat_and_the_list_arrives_complete():
-    with start_fleet(DEFAULT_FLEET, port_base=40010) as fleet:
+@pytest.mark.parametrize("rate_hz", [10, 100])
+def test_param_list_flood_keeps_every_heartbeat_and_the_list_arrives_complete(rate_hz):
+    with start_fleet(DEFAULT_FLEET, port_base=40010 + rate_hz) as fleet:
         plane = next(v for v in fleet.vehicles if v.type == "fixed_wing")
         sysids = sorted(v.sysid for v in fleet.vehicles)
         # Every vehicle streams to the shared GCS port; the plane's API link
@@ -111,14 +113,14 @@ def test_param_list_flood_keeps_every_heartbeat_and_the_list_arrives_complete():
                 if now >= next_request:
                     api.m.mav.param_request_list_send(plane.sysid, 1)
                     requests += 1
-                    next_request = now + 0.1
+                    next_request = now + 1.0 / rate_hz
                 m = api.m.recv_match(blocking=False)
                 while m is not None:
                     if m.get_type() == "PARAM_VALUE" and m.get_srcSystem() == plane.sysid:
                         indices.add(m.param_index)
                         count = m.param_count
                     m = api.m.recv_match(blocking=False)
-                m = tele.m.recv_match(blocking=True, timeout=0.01)
+                m = tele.m.recv_match(blocking=True, timeout=0.2 / rate_hz)
                 while m is not None:
                     s = m.get_srcSystem()
                     if s in beats and m.get_srcComponent() == 1:
@@ -129,7 +131,7 @@ def test_param_list_flood_keeps_every_heartbeat_and_the_list_arrives_complete():
                         elif m.get_type() == "HEARTBEAT" and s in first:
                             beats[s] += 1
                     m = tele.m.recv_match(blocking=False)
-            assert requests >= 60, f"only {requests} requests sent"
+            assert requests >= 5 * rate_hz, f"only {requests} requests sent"
             assert fleet.proc.poll() is None, "the process died"
             for s in sysids:
                 span = last.get(s, 0.0) - first.get(s, 0.0)
