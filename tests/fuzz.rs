@@ -430,9 +430,15 @@ fn the_inbound_path_survives_hostile_input() {
     let mut frames_in = 0u64;
     let mut sent = 0u64;
     let mut seq = 0u8;
+    // Vehicles the last line of defence had to stop: the ranges should have
+    // refused whatever brought them there.
+    let mut stopped: Vec<String> = Vec::new();
+    // What each vehicle accepted since the fleet was built, for the report.
+    let mut history: Vec<Vec<String>> = vec![Vec::new(); FLEET.len()];
     for case in 0..cases {
         if case > 0 && case % REBUILD_EVERY == 0 {
             f = fleet();
+            history.iter_mut().for_each(Vec::clear);
         }
         let target = rng.random_range(1..=n as u8);
         // The datagram.
@@ -467,6 +473,7 @@ fn the_inbound_path_survives_hostile_input() {
         // Bytes → frames → endpoint → agent.
         let decoded = decode(&bytes);
         let v = usize::from(target - 1);
+        let v_idx = v;
         for (header, frame) in &decoded.frames {
             frames_in += 1;
             out.clear();
@@ -483,16 +490,45 @@ fn the_inbound_path_survives_hostile_input() {
                     telemetry_finite(m),
                     "seed {seed} case {case}: a reply carries NaN: {m:?}"
                 );
+                match (frame, m) {
+                    (Frame::Message(MavMessage::PARAM_SET(set)), MavMessage::PARAM_VALUE(v))
+                        if v.param_value.to_bits() == set.param_value.to_bits() =>
+                    {
+                        history[v_idx].push(format!(
+                            "{} = {}",
+                            v.param_id.to_str().unwrap_or_default(),
+                            set.param_value
+                        ));
+                    }
+                    (Frame::Message(msg), MavMessage::COMMAND_ACK(a))
+                        if a.result == MavResult::MAV_RESULT_ACCEPTED =>
+                    {
+                        history[v_idx].push(format!("{msg:?}").chars().take(300).collect());
+                    }
+                    _ => {}
+                }
             }
         }
         // A few steps of the world with telemetry.
         for _ in 0..rng.random_range(1..6) {
             f.world.step();
-            for (a, ep) in f.world.agents.iter_mut().zip(f.eps.iter_mut()) {
+            for (i, (a, ep)) in f.world.agents.iter_mut().zip(f.eps.iter_mut()).enumerate() {
                 out.clear();
                 ep.tick(a, &mut out);
                 sent += out.len() as u64;
                 for (_, m) in &out {
+                    if let MavMessage::STATUSTEXT(t) = m
+                        && t.text
+                            .to_str()
+                            .is_ok_and(|t| t.starts_with("Crashed: the state"))
+                    {
+                        stopped.push(format!(
+                            "case {case}: {} {} after {:?}",
+                            a.name(),
+                            t.text.to_str().unwrap_or_default(),
+                            history.get(i)
+                        ));
+                    }
                     assert!(
                         telemetry_finite(m),
                         "seed {seed} case {case}: telemetry of {} carries NaN: {m:?} (crashed {}, rates {:?}, pos {:?})",
@@ -522,6 +558,13 @@ fn the_inbound_path_survives_hostile_input() {
             );
         }
     }
-    println!("{cases} cases, {frames_in} frames handled, {sent} messages sent");
+    println!(
+        "{cases} cases, {frames_in} frames handled, {sent} messages sent, {} vehicles stopped as crashed",
+        stopped.len()
+    );
+    assert!(
+        stopped.is_empty(),
+        "seed {seed}: the parameter and command ranges let a state go bad: {stopped:?}"
+    );
     assert!(frames_in > cases / 2, "most cases reach the endpoint");
 }

@@ -787,10 +787,37 @@ impl Agent {
             && w.norm_squared() <= SANE_RATE_RADPS * SANE_RATE_RADPS
     }
 
+    /// What is wrong with a state [`Agent::state_sane`] refused, in a few
+    /// words (for the STATUSTEXT, at most 50 characters in all).
+    fn insanity(&self) -> String {
+        let (p, v, w) = (self.pos_ned_m(), self.vel_ned_mps(), self.rates_frd_radps());
+        let q = self.attitude();
+        if !(p
+            .iter()
+            .chain(v.iter())
+            .chain(w.iter())
+            .chain(q.coords.iter()))
+        .all(|x| x.is_finite())
+        {
+            "is not finite".into()
+        } else if v.norm() > SANE_SPEED_MPS {
+            format!("moves at {:.1e} m/s", v.norm())
+        } else if w.norm() > SANE_RATE_RADPS {
+            format!("turns at {:.1e} rad/s", w.norm())
+        } else {
+            "left the world".into()
+        }
+    }
+
     /// Stops a vehicle whose state went bad: disarmed, at rest on the
     /// ground below its last sane position, marked crashed, with an
     /// emergency message the first time.
     fn stop_crashed(&mut self) {
+        let why = if self.core.crashed {
+            String::new()
+        } else {
+            self.insanity()
+        };
         let last = self.core.last_sane_pos_ned_m;
         let pos = Vector3::new(last.x, last.y, 0.0);
         match &mut self.body {
@@ -804,8 +831,7 @@ impl Agent {
         self.core.nav.hold_pos_ned_m = pos;
         if !self.core.crashed {
             self.core.crashed = true;
-            self.core
-                .text(0, "Crashed: the state is no longer finite, vehicle stopped");
+            self.core.text(0, format!("Crashed: the state {why}"));
         }
     }
 
