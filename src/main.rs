@@ -307,6 +307,9 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     rt.block_on(async move {
         let launched = std::time::Instant::now();
         let mut runner = Runner::bind(&scenario).context("binding the vehicle links")?;
+        for w in scenario.link.security_warnings() {
+            eprintln!("mavswarm: warning: {w}");
+        }
         // Vehicles spawned or removed through the control endpoint get
         // their line too, flushed before the request is answered.
         runner.set_announcer(Box::new(|line| {
@@ -381,6 +384,10 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             report.rx_malformed,
             report.tx_datagrams,
             report.tx_frames
+        );
+        println!(
+            "dropped inbound: {} unsigned frames, {} bad signatures, {} datagrams over budget, {} messages on a full queue",
+            report.rx_unsigned, report.rx_bad_signature, report.rx_over_budget, report.rx_dropped
         );
         Ok(ExitCode::SUCCESS)
     })

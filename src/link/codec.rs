@@ -4,7 +4,10 @@
 use mavlink::error::MessageReadError;
 use mavlink::{MavHeader, MavlinkReader, Message, MessageData};
 
-use crate::link::dialect::{COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA, MavMessage};
+use crate::link::dialect::{
+    COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA, MavMessage, SETUP_SIGNING_DATA,
+};
+use crate::link::signing::{Checker, Verdict};
 
 /// A COMMAND_LONG or COMMAND_INT whose command ID the dialect does not know:
 /// it cannot be decoded into a message, but it still deserves an
@@ -39,11 +42,37 @@ pub struct Decoded {
     /// Frames with a valid CRC whose payload did not decode (unknown enum
     /// value…).
     pub bad_frames: u32,
+    /// Unsigned frames dropped because the link requires signing.
+    pub unsigned: u32,
+    /// Signed frames dropped: wrong key, replayed or stale timestamp.
+    pub bad_signature: u32,
+    /// SETUP_SIGNING frames (taken out of `frames`: the link handles them),
+    /// each with whether it carried a valid signature.
+    pub setup_signing: Vec<(MavHeader, SETUP_SIGNING_DATA, bool)>,
+}
+
+impl Decoded {
+    /// Frames seen, accepted or not (what a datagram costs to decode).
+    pub fn frames_seen(&self) -> u32 {
+        self.frames.len() as u32
+            + self.bad_frames
+            + self.unsigned
+            + self.bad_signature
+            + self.setup_signing.len() as u32
+    }
 }
 
 /// Decodes every frame of `datagram`. Bytes that are not a valid frame are
 /// skipped; a datagram that yields nothing is the caller's to count.
 pub fn decode(datagram: &[u8]) -> Decoded {
+    decode_checked(datagram, None)
+}
+
+/// Decodes every frame of `datagram`, checking signatures with `checker`
+/// when given: frames it rejects are counted in [`Decoded::unsigned`] or
+/// [`Decoded::bad_signature`] and left out. SETUP_SIGNING frames go to
+/// [`Decoded::setup_signing`] rather than [`Decoded::frames`].
+pub fn decode_checked(datagram: &[u8], checker: Option<&Checker>) -> Decoded {
     let mut reader = MavlinkReader::new(datagram);
     let mut out = Decoded::default();
     // Each iteration consumes at least one byte, so this terminates.
@@ -56,6 +85,17 @@ pub fn decode(datagram: &[u8]) -> Decoded {
                 continue;
             }
         };
+        let signed = match checker.map_or(Verdict::Accept { signed: false }, |c| c.check(&raw)) {
+            Verdict::Accept { signed } => signed,
+            Verdict::Unsigned => {
+                out.unsigned += 1;
+                continue;
+            }
+            Verdict::BadSignature => {
+                out.bad_signature += 1;
+                continue;
+            }
+        };
         let header = MavHeader {
             system_id: raw.system_id(),
             component_id: raw.component_id(),
@@ -63,6 +103,7 @@ pub fn decode(datagram: &[u8]) -> Decoded {
         };
         let id = raw.message_id();
         match MavMessage::parse(raw.version(), id, raw.payload()) {
+            Ok(MavMessage::SETUP_SIGNING(s)) => out.setup_signing.push((header, s, signed)),
             Ok(m) => out.frames.push((header, Frame::Message(m))),
             Err(_) if id == COMMAND_LONG_DATA::ID || id == COMMAND_INT_DATA::ID => {
                 // Both share the layout of the fields needed here: the
@@ -93,6 +134,15 @@ fn crc_accumulate(byte: u8, crc: u16) -> u16 {
     (crc >> 8) ^ (t << 8) ^ (t << 3) ^ (t >> 4)
 }
 
+/// The MAVLink CRC (X.25) of `bytes` (a frame without its start byte and
+/// checksum) followed by the message's CRC_EXTRA.
+pub fn frame_crc(bytes: &[u8], extra_crc: u8) -> u16 {
+    let crc = bytes
+        .iter()
+        .fold(0xFFFFu16, |crc, &b| crc_accumulate(b, crc));
+    crc_accumulate(extra_crc, crc)
+}
+
 /// A MAVLink 2 COMMAND_ACK frame for a command ID the dialect's enum cannot
 /// hold (built by hand: same bytes the typed encoder would write).
 pub fn encode_raw_command_ack(
@@ -119,11 +169,7 @@ pub fn encode_raw_command_ack(
         0xFD, len as u8, 0, 0, sequence, sysid, compid, id[0], id[1], id[2],
     ]);
     buf.extend_from_slice(&payload[..len]);
-    let mut crc = 0xFFFFu16;
-    for &b in &buf[1..] {
-        crc = crc_accumulate(b, crc);
-    }
-    crc = crc_accumulate(COMMAND_ACK_DATA::EXTRA_CRC, crc);
+    let crc = frame_crc(&buf[1..], COMMAND_ACK_DATA::EXTRA_CRC);
     buf.extend_from_slice(&crc.to_le_bytes());
 }
 

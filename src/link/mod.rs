@@ -9,6 +9,7 @@ pub mod flavor;
 pub mod mission;
 pub mod params;
 pub mod setpoints;
+pub mod signing;
 pub mod udp;
 
 pub use endpoint::{Endpoint, LinkSel};

@@ -6,11 +6,14 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
+use mavlink::MessageData;
+
 use tokio::sync::mpsc;
 
 use crate::link::LinkError;
-use crate::link::codec::{Decoded, Frame, decode, encode_append, encode_raw_command_ack};
-use crate::link::dialect::MavMessage;
+use crate::link::codec::{Frame, decode_checked, encode_raw_command_ack};
+use crate::link::dialect::{COMMAND_ACK_DATA, MavMessage};
+use crate::link::signing::{SetupOutcome, SigningMode, SigningPolicy, VehicleSigning};
 
 /// The socket as the runtime sees it. On Unix the reactor watches it for
 /// reading only: sends are plain non-blocking `sendto` calls, so the write
@@ -55,18 +58,20 @@ thread_local! {
     static RX: std::cell::RefCell<Vec<u8>> = std::cell::RefCell::new(vec![0u8; RX_BUF]);
 }
 
-/// Waits for one datagram and decodes it: its size, sender and frames.
+/// Waits for one datagram and hands its bytes and sender to `f` (on Unix
+/// in the thread's shared buffer, without a copy).
 #[cfg(unix)]
-async fn recv_decoded(
+async fn recv_with<R>(
     s: &Shared,
     _buf: &mut Vec<u8>,
-) -> std::io::Result<(usize, SocketAddr, Decoded)> {
+    mut f: impl FnMut(&[u8], SocketAddr) -> R,
+) -> std::io::Result<R> {
     loop {
         let mut ready = s.readable().await?;
         let r = ready.try_io(|inner| {
             RX.with_borrow_mut(|buf| {
                 let (n, from) = inner.get_ref().recv_from(buf)?;
-                Ok((n, from, decode(&buf[..n])))
+                Ok(f(&buf[..n], from))
             })
         });
         if let Ok(r) = r {
@@ -75,13 +80,14 @@ async fn recv_decoded(
     }
 }
 #[cfg(not(unix))]
-async fn recv_decoded(
+async fn recv_with<R>(
     s: &Shared,
     buf: &mut Vec<u8>,
-) -> std::io::Result<(usize, SocketAddr, Decoded)> {
+    mut f: impl FnMut(&[u8], SocketAddr) -> R,
+) -> std::io::Result<R> {
     buf.resize(RX_BUF, 0);
     let (n, from) = s.recv_from(buf).await?;
-    Ok((n, from, decode(&buf[..n])))
+    Ok(f(&buf[..n], from))
 }
 
 /// Frames are packed into datagrams of at most this many bytes (below the
@@ -91,21 +97,147 @@ pub const MAX_DATAGRAM: usize = 1400;
 /// Peers silent for this long are dropped (MAVSDK drops remotes after 10 s).
 pub const PEER_TIMEOUT: Duration = Duration::from_secs(10);
 
+/// The most peers a link answers besides its fixed remote. A new sender
+/// beyond this evicts the peer heard from least recently, so every outbound
+/// datagram goes to at most `1 + MAX_PEERS` addresses, however many source
+/// ports write to the link. Eight is more than a vehicle's real clients (a
+/// GCS, a MAVSDK program, a MAVProxy or a logger or two).
+pub const MAX_PEERS: usize = 8;
+
+/// Frames per second a link accepts on average (wall time). Above it,
+/// datagrams are dropped before decoding and counted in
+/// [`LinkCounters::rx_over_budget`]. Real clients stay far below: offboard
+/// setpoints at 100 Hz with a heartbeat and a few commands are ~110
+/// frames/s, a MAVProxy `param load` of 1000 parameters ~1000 frames in a
+/// burst, a MAVSDK mission upload one item per round trip.
+pub const INBOUND_RATE_FPS: f64 = 2000.0;
+
+/// Frames a link accepts at once after being quiet (the token bucket's
+/// depth): a whole `param load` or mission upload burst fits.
+pub const INBOUND_BURST: f64 = 1000.0;
+
+/// A token bucket that counts frames: each datagram is let in while the
+/// bucket holds a token and then costs the frames it held (the balance may
+/// go negative, so a datagram of 100 frames costs 100).
+#[derive(Debug, Clone, Copy)]
+pub struct FrameBudget {
+    tokens: f64,
+    last: tokio::time::Instant,
+    rate: f64,
+    burst: f64,
+}
+
+impl FrameBudget {
+    /// A full bucket of `burst` frames refilled at `rate` frames/s.
+    pub fn new(rate: f64, burst: f64, now: tokio::time::Instant) -> Self {
+        Self {
+            tokens: burst,
+            last: now,
+            rate,
+            burst,
+        }
+    }
+
+    /// True when a datagram arriving `now` may be decoded.
+    pub fn admit(&mut self, now: tokio::time::Instant) -> bool {
+        let dt = now.saturating_duration_since(self.last).as_secs_f64();
+        self.last = now;
+        self.tokens = (self.tokens + dt * self.rate).min(self.burst);
+        self.tokens >= 1.0
+    }
+
+    /// Takes the cost of a decoded datagram (at least one frame).
+    pub fn spend(&mut self, frames: u32) {
+        self.tokens -= f64::from(frames.max(1));
+    }
+}
+
 /// Counters shared between a link's receive task and its owner.
 #[derive(Debug, Default)]
 pub struct LinkCounters {
-    /// Datagrams received.
+    /// Datagrams received (dropped ones included).
     pub rx_datagrams: AtomicU64,
-    /// Messages decoded.
+    /// Messages decoded and passed on.
     pub rx_messages: AtomicU64,
     /// Datagrams that held no valid frame, plus frames that did not decode.
     pub rx_malformed: AtomicU64,
+    /// Unsigned (or MAVLink 1) frames dropped because signing is required.
+    pub rx_unsigned: AtomicU64,
+    /// Signed frames dropped: wrong key, replayed or stale timestamp.
+    pub rx_bad_signature: AtomicU64,
+    /// Datagrams dropped undecoded because the link was over its inbound
+    /// budget ([`INBOUND_RATE_FPS`], [`INBOUND_BURST`]).
+    pub rx_over_budget: AtomicU64,
+    /// Decoded messages dropped because the runner's inbound queue was
+    /// full.
+    pub rx_dropped: AtomicU64,
+    /// SETUP_SIGNING messages that changed the key.
+    pub rx_signing_setups: AtomicU64,
+    /// SETUP_SIGNING messages refused (see
+    /// [`crate::link::signing::VehicleSigning::setup`]).
+    pub rx_signing_refused: AtomicU64,
     /// Datagrams sent (each may hold several frames).
     pub tx_datagrams: AtomicU64,
     /// Frames queued for sending.
     pub tx_frames: AtomicU64,
     /// Send errors (nobody listening, buffer full…).
     pub tx_errors: AtomicU64,
+}
+
+/// The counters and state of one link at one moment (for `GET /vehicles`).
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
+pub struct LinkSnapshot {
+    /// Datagrams received (dropped ones included).
+    pub rx_datagrams: u64,
+    /// Messages decoded and passed on.
+    pub rx_messages: u64,
+    /// Malformed datagrams and frames.
+    pub rx_malformed: u64,
+    /// Unsigned frames dropped (signing required).
+    pub rx_unsigned: u64,
+    /// Frames with a bad signature dropped.
+    pub rx_bad_signature: u64,
+    /// Datagrams dropped over the inbound budget.
+    pub rx_over_budget: u64,
+    /// Messages dropped on a full inbound queue.
+    pub rx_dropped: u64,
+    /// SETUP_SIGNING messages applied.
+    pub rx_signing_setups: u64,
+    /// SETUP_SIGNING messages refused.
+    pub rx_signing_refused: u64,
+    /// Datagrams sent.
+    pub tx_datagrams: u64,
+    /// Frames sent.
+    pub tx_frames: u64,
+    /// Send errors.
+    pub tx_errors: u64,
+    /// Peers answered now besides the remote (at most [`MAX_PEERS`]).
+    pub peers: usize,
+    /// `off`, `optional` or `required`.
+    pub signing: Option<SigningMode>,
+}
+
+impl LinkCounters {
+    /// The counters now (`peers` and `signing` left for the link to fill).
+    pub fn snapshot(&self) -> LinkSnapshot {
+        let l = |c: &AtomicU64| c.load(Ordering::Relaxed);
+        LinkSnapshot {
+            rx_datagrams: l(&self.rx_datagrams),
+            rx_messages: l(&self.rx_messages),
+            rx_malformed: l(&self.rx_malformed),
+            rx_unsigned: l(&self.rx_unsigned),
+            rx_bad_signature: l(&self.rx_bad_signature),
+            rx_over_budget: l(&self.rx_over_budget),
+            rx_dropped: l(&self.rx_dropped),
+            rx_signing_setups: l(&self.rx_signing_setups),
+            rx_signing_refused: l(&self.rx_signing_refused),
+            tx_datagrams: l(&self.tx_datagrams),
+            tx_frames: l(&self.tx_frames),
+            tx_errors: l(&self.tx_errors),
+            peers: 0,
+            signing: None,
+        }
+    }
 }
 
 /// A decoded inbound message and where it came from.
@@ -134,19 +266,24 @@ pub struct UdpLink {
     pub local: SocketAddr,
     /// The local address asked for (the port plan's entry).
     pub requested_local: SocketAddr,
+    /// At most [`MAX_PEERS`] peers with the time each was last heard.
     peers: Vec<(SocketAddr, Instant)>,
     sequence: u8,
     /// Frames waiting to go out in one datagram (reused).
     pending: Vec<u8>,
     /// One frame being encoded (reused).
     frame: Vec<u8>,
+    /// Which link of its vehicle (0 GCS, 1 API): the signature's link ID.
+    index: usize,
+    /// The vehicle's signing state (shared with its other link).
+    signing: Arc<VehicleSigning>,
     /// Counters.
     pub counters: Arc<LinkCounters>,
 }
 
 impl UdpLink {
-    /// Binds `local`; streams will go to `remote`. Must run inside a tokio
-    /// runtime.
+    /// Binds `local`; streams will go to `remote`. Unsigned until
+    /// [`UdpLink::with_signing`]. Must run inside a tokio runtime.
     ///
     /// # Errors
     /// [`LinkError::Bind`] naming the address.
@@ -173,23 +310,59 @@ impl UdpLink {
             remote,
             local,
             requested_local,
-            peers: Vec::new(),
+            peers: Vec::with_capacity(MAX_PEERS),
             sequence: 0,
             pending: Vec::with_capacity(MAX_DATAGRAM + 300),
             frame: Vec::with_capacity(300),
+            index: 0,
+            signing: VehicleSigning::new(0, SigningPolicy::default()),
             counters: Arc::new(LinkCounters::default()),
         })
     }
 
-    /// Remembers `addr` as a peer to answer (refreshing its time).
+    /// This link as link `index` (0 GCS, 1 API) of a vehicle whose signing
+    /// state is `signing` (call before [`UdpLink::spawn_receiver`]).
+    pub fn with_signing(mut self, index: usize, signing: Arc<VehicleSigning>) -> Self {
+        self.index = index.min(1);
+        self.signing = signing;
+        self
+    }
+
+    /// How the link treats signatures now.
+    pub fn signing_mode(&self) -> SigningMode {
+        self.signing.mode()
+    }
+
+    /// The counters, peer count and signing mode now.
+    pub fn snapshot(&self) -> LinkSnapshot {
+        LinkSnapshot {
+            peers: self.peers.len(),
+            signing: Some(self.signing.mode()),
+            ..self.counters.snapshot()
+        }
+    }
+
+    /// Remembers `addr` as a peer to answer (refreshing its time). When the
+    /// table is full ([`MAX_PEERS`]) the peer heard from least recently
+    /// makes room: the newest sender is always answered. O(`MAX_PEERS`).
     pub fn note_peer(&mut self, addr: SocketAddr, now: Instant) {
         if addr == self.remote {
             return;
         }
-        match self.peers.iter_mut().find(|(a, _)| *a == addr) {
-            Some(p) => p.1 = now,
-            None => self.peers.push((addr, now)),
+        if let Some(p) = self.peers.iter_mut().find(|(a, _)| *a == addr) {
+            p.1 = now;
+            return;
         }
+        if self.peers.len() >= MAX_PEERS {
+            let oldest = self
+                .peers
+                .iter()
+                .enumerate()
+                .min_by_key(|(_, (_, t))| *t)
+                .map_or(0, |(i, _)| i);
+            self.peers.swap_remove(oldest);
+        }
+        self.peers.push((addr, now));
     }
 
     /// Drops peers silent for longer than [`PEER_TIMEOUT`], except the most
@@ -207,13 +380,19 @@ impl UdpLink {
         self.peers.iter().map(|(a, _)| *a)
     }
 
-    /// Encodes `msg` and queues it for the remote and every peer, without
-    /// blocking. Queued frames go out in datagrams of at most
-    /// [`MAX_DATAGRAM`] bytes, on [`UdpLink::flush`] or when the next frame
-    /// would not fit. Errors are counted, never fatal.
+    /// Encodes `msg` (signed when the vehicle has a key) and queues it for
+    /// the remote and every peer, without blocking. Queued frames go out in
+    /// datagrams of at most [`MAX_DATAGRAM`] bytes, on [`UdpLink::flush`] or
+    /// when the next frame would not fit. Errors are counted, never fatal.
     pub fn send(&mut self, sysid: u8, compid: u8, msg: &MavMessage) {
         self.frame.clear();
-        encode_append(&mut self.frame, sysid, compid, self.sequence, msg);
+        let header = mavlink::MavHeader {
+            system_id: u32::from(sysid),
+            component_id: compid,
+            sequence: self.sequence,
+        };
+        self.signing
+            .encode_append(self.index, &mut self.frame, header, msg);
         self.sequence = self.sequence.wrapping_add(1);
         self.queue_frame();
     }
@@ -241,7 +420,8 @@ impl UdpLink {
         self.pending.clear();
     }
 
-    /// Queues a COMMAND_ACK for a command ID the dialect does not know.
+    /// Queues a COMMAND_ACK for a command ID the dialect does not know
+    /// (signed when the vehicle has a key).
     pub fn send_raw_ack(&mut self, sysid: u8, compid: u8, command: u16, result: u8, to: (u8, u8)) {
         encode_raw_command_ack(
             &mut self.frame,
@@ -252,12 +432,19 @@ impl UdpLink {
             result,
             to,
         );
+        self.signing
+            .sign_raw(self.index, &mut self.frame, COMMAND_ACK_DATA::EXTRA_CRC);
         self.sequence = self.sequence.wrapping_add(1);
         self.queue_frame();
     }
 
-    /// Starts the receive task of this link: every datagram is decoded and
-    /// its messages sent to `tx`. Malformed input is counted and dropped.
+    /// Starts the receive task of this link: every datagram within the
+    /// link's inbound budget is decoded, its signatures checked, and its
+    /// messages sent to `tx`. Everything dropped is counted: malformed
+    /// input, unsigned or badly signed frames, datagrams over the budget
+    /// (dropped undecoded), and messages that find the inbound queue full
+    /// (the task never waits on the queue, so one flooding link cannot hold
+    /// the others back). SETUP_SIGNING is handled here, not by the runner.
     pub fn spawn_receiver(
         &self,
         vehicle: u32,
@@ -266,10 +453,24 @@ impl UdpLink {
     ) -> tokio::task::JoinHandle<()> {
         let socket = Arc::clone(&self.socket);
         let counters = Arc::clone(&self.counters);
+        let signing = Arc::clone(&self.signing);
+        let index = self.index;
         tokio::spawn(async move {
             let mut buf = Vec::new();
+            let mut budget =
+                FrameBudget::new(INBOUND_RATE_FPS, INBOUND_BURST, tokio::time::Instant::now());
             loop {
-                let (_, from, decoded) = match recv_decoded(&socket, &mut buf).await {
+                let got = recv_with(&socket, &mut buf, |bytes, from| {
+                    if !budget.admit(tokio::time::Instant::now()) {
+                        return (from, None);
+                    }
+                    let checker = signing.checker(index);
+                    let decoded = decode_checked(bytes, Some(&checker));
+                    budget.spend(decoded.frames_seen());
+                    (from, Some(decoded))
+                })
+                .await;
+                let (from, decoded) = match got {
                     Ok(r) => r,
                     // ICMP port-unreachable from an earlier send and similar
                     // transient errors: keep listening.
@@ -279,11 +480,30 @@ impl UdpLink {
                     }
                 };
                 counters.rx_datagrams.fetch_add(1, Ordering::Relaxed);
-                let bad = u64::from(decoded.bad_frames)
-                    + u64::from(decoded.frames.is_empty() && decoded.bad_frames == 0);
-                counters.rx_malformed.fetch_add(bad, Ordering::Relaxed);
+                let Some(decoded) = decoded else {
+                    counters.rx_over_budget.fetch_add(1, Ordering::Relaxed);
+                    continue;
+                };
+                let add = |c: &AtomicU64, n: u32| {
+                    if n > 0 {
+                        c.fetch_add(u64::from(n), Ordering::Relaxed);
+                    }
+                };
+                let empty = decoded.frames_seen() == 0;
+                add(
+                    &counters.rx_malformed,
+                    decoded.bad_frames + u32::from(empty),
+                );
+                add(&counters.rx_unsigned, decoded.unsigned);
+                add(&counters.rx_bad_signature, decoded.bad_signature);
+                for (_, setup, signed) in &decoded.setup_signing {
+                    let c = match signing.setup(setup, from, *signed) {
+                        SetupOutcome::Applied => &counters.rx_signing_setups,
+                        SetupOutcome::Refused => &counters.rx_signing_refused,
+                    };
+                    c.fetch_add(1, Ordering::Relaxed);
+                }
                 for (header, frame) in decoded.frames {
-                    counters.rx_messages.fetch_add(1, Ordering::Relaxed);
                     let inbound = Inbound {
                         vehicle,
                         link,
@@ -291,11 +511,89 @@ impl UdpLink {
                         header,
                         frame,
                     };
-                    if tx.send(inbound).await.is_err() {
-                        return;
-                    }
+                    match tx.try_send(inbound) {
+                        Ok(()) => counters.rx_messages.fetch_add(1, Ordering::Relaxed),
+                        Err(mpsc::error::TrySendError::Full(_)) => {
+                            counters.rx_dropped.fetch_add(1, Ordering::Relaxed)
+                        }
+                        Err(mpsc::error::TrySendError::Closed(_)) => return,
+                    };
                 }
             }
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::link::signing::{SigningKey, Verdict};
+
+    fn addr(port: u16) -> SocketAddr {
+        SocketAddr::from(([127, 0, 0, 1], port))
+    }
+
+    #[tokio::test]
+    async fn peer_table_keeps_the_newest_up_to_the_cap() {
+        let mut l = UdpLink::bind(addr(0), addr(9)).unwrap();
+        let t0 = Instant::now();
+        for k in 0..200u16 {
+            l.note_peer(addr(10_000 + k), t0 + Duration::from_millis(u64::from(k)));
+        }
+        let peers: Vec<_> = l.peers().collect();
+        assert_eq!(peers.len(), MAX_PEERS);
+        for k in 200 - MAX_PEERS as u16..200 {
+            assert!(peers.contains(&addr(10_000 + k)), "newest {k} kept");
+        }
+        assert!(!peers.contains(&addr(10_000)), "oldest evicted");
+        // A peer heard again is refreshed, not added twice.
+        l.note_peer(addr(10_199), t0 + Duration::from_secs(1));
+        assert_eq!(l.peers().count(), MAX_PEERS);
+        // The remote is never a peer.
+        l.note_peer(addr(9), t0);
+        assert!(!l.peers().any(|a| a == addr(9)));
+    }
+
+    #[test]
+    fn budget_counts_frames_and_refills() {
+        let t0 = tokio::time::Instant::now();
+        let mut b = FrameBudget::new(100.0, 10.0, t0);
+        assert!(b.admit(t0));
+        b.spend(100); // a datagram of 100 frames: deep in debt
+        assert!(!b.admit(t0 + Duration::from_millis(500)));
+        // 0.5 s + 0.5 s at 100/s repays the debt of 90 and more.
+        assert!(b.admit(t0 + Duration::from_secs(1)));
+        // The bucket never holds more than the burst.
+        let mut b = FrameBudget::new(100.0, 10.0, t0);
+        assert!(b.admit(t0 + Duration::from_secs(100)));
+        for _ in 0..10 {
+            b.spend(1);
+        }
+        assert!(!b.admit(t0 + Duration::from_secs(100)));
+    }
+
+    #[tokio::test]
+    async fn raw_acks_are_signed_when_the_vehicle_has_a_key() {
+        let policy = SigningPolicy {
+            key: Some(SigningKey::new([5; 32])),
+            require: true,
+        };
+        let mut l = UdpLink::bind(addr(0), addr(9))
+            .unwrap()
+            .with_signing(1, VehicleSigning::new(1, policy));
+        assert_eq!(l.signing_mode(), SigningMode::Required);
+        l.send_raw_ack(1, 1, 400, 3, (255, 190));
+        let frame = l.pending.clone();
+        assert_eq!(frame[2] & 1, 1, "signed flag");
+        let raw = mavlink::MavlinkReader::new(&frame[..])
+            .read_any_raw_message::<MavMessage>()
+            .unwrap();
+        let peer = VehicleSigning::new(9, policy);
+        assert_eq!(
+            peer.checker(1).check(&raw),
+            Verdict::Accept { signed: true }
+        );
+        let d = crate::link::codec::decode(&frame);
+        assert_eq!(d.frames.len(), 1, "{d:?}");
     }
 }

@@ -30,6 +30,10 @@
 //! [[fleet]]            # a quad whose RTL returns to and lands on vehicle 3
 //! params = "quad"
 //! base = 3             # 0-based index of a rover or boat in the expanded fleet
+//!
+//! [link.signing]       # optional: MAVLink 2 signing (docs/signing.md)
+//! key_file = "fleet.key"   # or key = "<64 hex digits>"; relative to this file
+//! require = true       # default: drop unsigned frames
 //! ```
 
 pub mod overrides;
@@ -44,6 +48,7 @@ use crate::config::{Checker, ConfigError, parse_toml, read_file};
 use crate::env::geodesy::GeoPoint;
 use crate::env::wind::WindConfig;
 use crate::link::Flavor;
+use crate::link::signing::{KEY_LEN, SigningKey, SigningPolicy};
 use crate::math::{Real, Vector3};
 use crate::mission_file::{self, MissionPlan};
 use crate::params::{self, VehicleParams};
@@ -159,6 +164,77 @@ struct LinkSection {
     api_local_port: Option<u32>,
     api_remote_ip: IpAddr,
     api_remote_port: Option<u32>,
+    signing: Option<SigningSection>,
+}
+
+/// `[link.signing]`: MAVLink 2 signing for every vehicle's links (see
+/// `docs/signing.md`).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SigningSection {
+    /// The fleet's 32-byte key as 64 hexadecimal digits.
+    key: Option<String>,
+    /// A file holding the key (64 hexadecimal digits, or 32 raw bytes),
+    /// relative to the scenario's folder.
+    key_file: Option<String>,
+    /// Drop unsigned and MAVLink 1 frames (default true).
+    #[serde(default = "yes")]
+    require: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl SigningSection {
+    /// The policy these keys give, reading `key_file` relative to `base`.
+    fn policy(&self, file: &Path, base: &Path) -> Result<SigningPolicy, ConfigError> {
+        let key_err =
+            |k: &str, m: String| ConfigError::invalid(file, format!("link.signing.{k}"), m);
+        let key = match (&self.key, &self.key_file) {
+            (Some(hex), None) => SigningKey::from_hex(hex).map_err(|m| key_err("key", m))?,
+            (None, Some(name)) => {
+                let path = base.join(name);
+                let bytes = std::fs::read(&path).map_err(|e| {
+                    key_err("key_file", format!("{}: cannot read: {e}", path.display()))
+                })?;
+                match <[u8; KEY_LEN]>::try_from(bytes.as_slice()) {
+                    Ok(raw) if !bytes.iter().all(|b| b.is_ascii_hexdigit()) => SigningKey::new(raw),
+                    _ => {
+                        let text = String::from_utf8_lossy(&bytes);
+                        SigningKey::from_hex(&text).map_err(|m| {
+                            key_err(
+                                "key_file",
+                                format!("{}: {m} (or exactly 32 raw bytes)", path.display()),
+                            )
+                        })?
+                    }
+                }
+            }
+            _ => {
+                return Err(key_err(
+                    "key",
+                    "expected exactly one of `key` (64 hexadecimal digits) or `key_file` (a path)"
+                        .into(),
+                ));
+            }
+        };
+        if key.is_zero() {
+            let k = if self.key.is_some() {
+                "key"
+            } else {
+                "key_file"
+            };
+            return Err(key_err(
+                k,
+                "the all-zero key means \"no signing\" in MAVLink: choose another".into(),
+            ));
+        }
+        Ok(SigningPolicy {
+            key: Some(key),
+            require: self.require,
+        })
+    }
 }
 
 impl Default for LinkSection {
@@ -171,6 +247,7 @@ impl Default for LinkSection {
             api_local_port: None,
             api_remote_ip: IpAddr::V4(Ipv4Addr::LOCALHOST),
             api_remote_port: None,
+            signing: None,
         }
     }
 }
@@ -192,6 +269,25 @@ pub struct LinkSettings {
     /// Vehicle 0's GCS local, API local and API remote ports: a vehicle
     /// spawned while running with ID `id` prefers these plus `id`.
     pub first_ports: [u16; 3],
+    /// MAVLink 2 signing of every vehicle's links (`[link.signing]`).
+    pub signing: SigningPolicy,
+}
+
+impl LinkSettings {
+    /// Warnings about the link setup to print at start: a `bind` address
+    /// other than loopback without required signing lets anyone on the
+    /// network command the vehicles.
+    pub fn security_warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if !self.bind.is_loopback() && !(self.signing.key.is_some() && self.signing.require) {
+            w.push(format!(
+                "[link] bind = {} is reachable from other hosts and MAVLink signing is not required: \
+                 anyone who can reach these ports can command the vehicles (set [link.signing] key and require = true)",
+                self.bind
+            ));
+        }
+        w
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -613,6 +709,10 @@ impl Scenario {
             };
             lc.fail(key, e.to_string())
         })?;
+        let signing = match &link.signing {
+            Some(sec) => sec.policy(file, base)?,
+            None => SigningPolicy::default(),
+        };
         let gcs_ip = link
             .gcs_remote
             .map_or(IpAddr::V4(Ipv4Addr::LOCALHOST), |a| a.ip());
@@ -703,6 +803,7 @@ impl Scenario {
                 ports: port_map,
                 first_ports,
                 network_gcs_ports,
+                signing,
             },
         })
     }

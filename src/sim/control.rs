@@ -112,6 +112,11 @@ pub struct VehicleState {
     pub mode: String,
     /// Landed state.
     pub landed_state: String,
+    /// The GCS link's counters (dropped frames by cause), peers and
+    /// signing mode.
+    pub gcs_link: crate::link::udp::LinkSnapshot,
+    /// The API link's counters, peers and signing mode.
+    pub api_link: crate::link::udp::LinkSnapshot,
 }
 
 /// The simulated clock.

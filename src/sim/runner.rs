@@ -10,7 +10,7 @@
 use std::collections::HashMap;
 use std::future::Future;
 use std::net::SocketAddr;
-use std::sync::atomic::Ordering;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use tokio::sync::{mpsc, watch};
@@ -18,6 +18,7 @@ use tokio::task::JoinHandle;
 
 use crate::link::codec::Frame;
 use crate::link::dialect::{MavMessage, MavResult};
+use crate::link::signing::{SigningPolicy, VehicleSigning};
 use crate::link::udp::{Inbound, UdpLink};
 use crate::link::{AUTOPILOT_COMPID, Endpoint, Flavor, LinkError, LinkSel};
 use crate::math::{Real, Vector3};
@@ -65,6 +66,14 @@ pub struct RunReport {
     pub rx_datagrams: u64,
     /// Malformed datagrams and frames dropped.
     pub rx_malformed: u64,
+    /// Unsigned frames dropped (signing required).
+    pub rx_unsigned: u64,
+    /// Frames with a wrong, replayed or stale signature dropped.
+    pub rx_bad_signature: u64,
+    /// Datagrams dropped undecoded over a link's inbound budget.
+    pub rx_over_budget: u64,
+    /// Messages dropped on a full inbound queue.
+    pub rx_dropped: u64,
     /// Datagrams sent.
     pub tx_datagrams: u64,
     /// Frames sent (several share a datagram).
@@ -75,6 +84,19 @@ pub struct RunReport {
 }
 
 impl RunReport {
+    /// Adds a link's counters.
+    fn add_link(&mut self, l: &UdpLink) {
+        let c = l.counters.snapshot();
+        self.rx_datagrams += c.rx_datagrams;
+        self.rx_malformed += c.rx_malformed;
+        self.rx_unsigned += c.rx_unsigned;
+        self.rx_bad_signature += c.rx_bad_signature;
+        self.rx_over_budget += c.rx_over_budget;
+        self.rx_dropped += c.rx_dropped;
+        self.tx_datagrams += c.tx_datagrams;
+        self.tx_frames += c.tx_frames;
+    }
+
     /// The achieved real-time factor over the time not paused.
     pub fn real_time_factor(&self) -> Real {
         let running = self.wall_time_s - self.paused_s;
@@ -141,14 +163,19 @@ const PAUSED_POLL: Duration = Duration::from_millis(10);
 /// ground stations keep the link.
 const PAUSED_HEARTBEAT: Duration = Duration::from_secs(1);
 
+/// Binds a vehicle's two links (sharing one signing state under `signing`)
+/// and starts their receive tasks.
 fn bind_links(
     id: u32,
+    sysid: u8,
     gcs: (SocketAddr, SocketAddr),
     api: (SocketAddr, SocketAddr),
+    signing: SigningPolicy,
     tx: &mpsc::Sender<Inbound>,
 ) -> Result<([UdpLink; 2], [JoinHandle<()>; 2]), LinkError> {
-    let gcs = UdpLink::bind(gcs.0, gcs.1)?;
-    let api = UdpLink::bind(api.0, api.1)?;
+    let keys = VehicleSigning::new(sysid, signing);
+    let gcs = UdpLink::bind(gcs.0, gcs.1)?.with_signing(0, Arc::clone(&keys));
+    let api = UdpLink::bind(api.0, api.1)?.with_signing(1, keys);
     let tasks = [
         gcs.spawn_receiver(id, 0, tx.clone()),
         api.spawn_receiver(id, 1, tx.clone()),
@@ -199,8 +226,10 @@ impl Runner {
             let id = i as u32;
             let (links, tasks) = bind_links(
                 id,
+                v.sysid,
                 (v.gcs.local, v.gcs.remote),
                 (v.api.local, v.api.remote),
+                scenario.link.signing,
                 &tx,
             )?;
             slots.push(Slot {
@@ -366,6 +395,8 @@ impl Runner {
                 LandedState::Landing => "landing",
             }
             .to_string(),
+            gcs_link: self.slots[i].links[0].snapshot(),
+            api_link: self.slots[i].links[1].snapshot(),
         }
     }
 
@@ -485,9 +516,7 @@ impl Runner {
             t.abort();
         }
         for l in &slot.links {
-            self.closed.rx_datagrams += l.counters.rx_datagrams.load(Ordering::Relaxed);
-            self.closed.rx_malformed += l.counters.rx_malformed.load(Ordering::Relaxed);
-            self.closed.tx_datagrams += l.counters.tx_datagrams.load(Ordering::Relaxed);
+            self.closed.add_link(l);
             self.link.ports.release(l.requested_local.port());
         }
         self.link.ports.release(slot.links[1].remote.port());
@@ -547,7 +576,7 @@ impl Runner {
             SocketAddr::new(self.link.bind, api_local),
             SocketAddr::new(self.link.api_remote_ip, api_remote),
         );
-        let (links, tasks) = match bind_links(id, gcs, api, &self.tx) {
+        let (links, tasks) = match bind_links(id, sysid, gcs, api, self.link.signing, &self.tx) {
             Ok(x) => x,
             Err(e) => {
                 for p in [gcs_local, api_local, api_remote] {
@@ -655,8 +684,10 @@ impl Runner {
                     }
                     match bind_links(
                         id,
+                        v.sysid,
                         (v.gcs.local, v.gcs.remote),
                         (v.api.local, v.api.remote),
+                        self.link.signing,
                         &self.tx,
                     ) {
                         Ok(x) => x,
@@ -918,10 +949,7 @@ impl Runner {
                 t.abort();
             }
             for l in &s.links {
-                r.rx_datagrams += l.counters.rx_datagrams.load(Ordering::Relaxed);
-                r.rx_malformed += l.counters.rx_malformed.load(Ordering::Relaxed);
-                r.tx_datagrams += l.counters.tx_datagrams.load(Ordering::Relaxed);
-                r.tx_frames += l.counters.tx_frames.load(Ordering::Relaxed);
+                r.add_link(l);
             }
         }
         r.sim_time_s += self.world.time_s();
