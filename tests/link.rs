@@ -375,3 +375,210 @@ fn every_kind_exposes_its_params_file_as_parameters() {
         );
     }
 }
+
+/// `[link.signing]`: keys inline or from a file, and errors naming the key.
+mod signing_config {
+    use mavswarm::link::signing::SigningKey;
+    use mavswarm::scenario::Scenario;
+    use std::path::Path;
+
+    const FLEET: &str = "[[fleet]]\nparams = \"quad\"\n";
+
+    fn parse(dir: &Path, link: &str) -> Result<Scenario, mavswarm::config::ConfigError> {
+        Scenario::from_text(&dir.join("s.toml"), &format!("{FLEET}\n{link}"))
+    }
+
+    #[test]
+    fn inline_key_file_key_and_defaults() {
+        let dir = std::env::temp_dir().join(format!("mavswarm-signing-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let hex = "0a".repeat(32);
+        let s = parse(&dir, "").unwrap();
+        assert_eq!(s.link.signing.key, None);
+        assert!(s.link.security_warnings().is_empty());
+        let s = parse(&dir, &format!("[link.signing]\nkey = \"{hex}\"\n")).unwrap();
+        assert_eq!(s.link.signing.key, Some(SigningKey::new([10; 32])));
+        assert!(s.link.signing.require, "require defaults to true");
+        std::fs::write(dir.join("k.hex"), format!("{hex}\n")).unwrap();
+        std::fs::write(dir.join("k.bin"), [7u8; 32]).unwrap();
+        let s = parse(
+            &dir,
+            "[link.signing]\nkey_file = \"k.hex\"\nrequire = false\n",
+        )
+        .unwrap();
+        assert_eq!(s.link.signing.key, Some(SigningKey::new([10; 32])));
+        assert!(!s.link.signing.require);
+        let s = parse(&dir, "[link.signing]\nkey_file = \"k.bin\"\n").unwrap();
+        assert_eq!(s.link.signing.key, Some(SigningKey::new([7; 32])));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn bad_keys_name_file_and_key() {
+        let dir = Path::new("/nonexistent-mavswarm");
+        let err = |link: &str| parse(dir, link).unwrap_err().to_string();
+        let e = err("[link.signing]\nkey = \"abc\"\n");
+        assert!(
+            e.contains("s.toml") && e.contains("link.signing.key") && e.contains("64"),
+            "{e}"
+        );
+        let e = err(&format!("[link.signing]\nkey = \"{}\"\n", "00".repeat(32)));
+        assert!(
+            e.contains("link.signing.key") && e.contains("all-zero"),
+            "{e}"
+        );
+        let e = err("[link.signing]\nrequire = true\n");
+        assert!(
+            e.contains("link.signing.key") && e.contains("exactly one"),
+            "{e}"
+        );
+        let e = err("[link.signing]\nkey_file = \"missing.key\"\n");
+        assert!(
+            e.contains("link.signing.key_file") && e.contains("missing.key"),
+            "{e}"
+        );
+        let e = err("[link.signing]\nkeys = \"x\"\n");
+        assert!(e.contains("keys"), "{e}");
+    }
+
+    #[test]
+    fn an_open_bind_without_required_signing_warns() {
+        let dir = Path::new(".");
+        let open = "[link]\nbind = \"0.0.0.0\"\n";
+        let s = parse(dir, open).unwrap();
+        assert_eq!(s.link.security_warnings().len(), 1);
+        let s = parse(
+            dir,
+            &format!("{open}[link.signing]\nkey = \"{}\"\n", "11".repeat(32)),
+        )
+        .unwrap();
+        assert!(s.link.security_warnings().is_empty());
+        let s = parse(
+            dir,
+            &format!(
+                "{open}[link.signing]\nkey = \"{}\"\nrequire = false\n",
+                "11".repeat(32)
+            ),
+        )
+        .unwrap();
+        assert_eq!(s.link.security_warnings().len(), 1);
+    }
+}
+
+/// A link's receive task on a real loopback socket: the inbound budget and
+/// the signature check drop and count before anything reaches the runner.
+mod receive_task {
+    use std::net::SocketAddr;
+    use std::sync::atomic::Ordering;
+    use std::time::Duration;
+
+    use mavlink::MavHeader;
+    use mavswarm::link::dialect::*;
+    use mavswarm::link::signing::{SigningKey, SigningPolicy, VehicleSigning};
+    use mavswarm::link::udp::{Inbound, UdpLink};
+    use tokio::sync::mpsc;
+
+    fn loopback() -> SocketAddr {
+        SocketAddr::from(([127, 0, 0, 1], 0))
+    }
+
+    fn frames(n: usize, signer: &VehicleSigning) -> Vec<u8> {
+        let msg = MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+            target_system: 1,
+            target_component: 1,
+            ..PARAM_REQUEST_READ_DATA::default()
+        });
+        let mut buf = Vec::new();
+        for k in 0..n {
+            let h = MavHeader {
+                system_id: 250,
+                component_id: 191,
+                sequence: k as u8,
+            };
+            signer.encode_append(0, &mut buf, h, &msg);
+        }
+        buf
+    }
+
+    async fn until(what: &str, mut f: impl FnMut() -> bool) {
+        for _ in 0..1000 {
+            if f() {
+                return;
+            }
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+        panic!("timed out waiting for {what}");
+    }
+
+    fn drain(rx: &mut mpsc::Receiver<Inbound>) -> usize {
+        let mut n = 0;
+        while rx.try_recv().is_ok() {
+            n += 1;
+        }
+        n
+    }
+
+    #[tokio::test]
+    async fn a_flood_is_cut_to_the_budget_before_decoding() {
+        let link = UdpLink::bind(loopback(), SocketAddr::from(([127, 0, 0, 1], 9))).unwrap();
+        let (tx, mut rx) = mpsc::channel(100_000);
+        let task = link.spawn_receiver(0, 0, tx);
+        let client = std::net::UdpSocket::bind(loopback()).unwrap();
+        let unsigned = VehicleSigning::new(250, SigningPolicy::default());
+        let datagram = frames(40, &unsigned);
+        for _ in 0..2000 {
+            let _ = client.send_to(&datagram, link.local);
+        }
+        let c = &link.counters;
+        until("over-budget drops", || {
+            c.rx_over_budget.load(Ordering::Relaxed) > 0
+        })
+        .await;
+        // The burst (1000 frames) got through; far from the 80 000 sent.
+        until("the burst", || {
+            c.rx_messages.load(Ordering::Relaxed) >= 1000
+        })
+        .await;
+        let passed = drain(&mut rx);
+        assert!((1000..40_000).contains(&passed), "{passed} frames passed");
+        task.abort();
+    }
+
+    #[tokio::test]
+    async fn required_signing_drops_unsigned_and_wrong_keys() {
+        let key = |b: u8| SigningPolicy {
+            key: Some(SigningKey::new([b; 32])),
+            require: true,
+        };
+        let link = UdpLink::bind(loopback(), SocketAddr::from(([127, 0, 0, 1], 9)))
+            .unwrap()
+            .with_signing(0, VehicleSigning::new(1, key(1)));
+        let (tx, mut rx) = mpsc::channel(1000);
+        let task = link.spawn_receiver(0, 0, tx);
+        let client = std::net::UdpSocket::bind(loopback()).unwrap();
+        let plain = VehicleSigning::new(250, SigningPolicy::default());
+        let wrong = VehicleSigning::new(250, key(2));
+        let right = VehicleSigning::new(250, key(1));
+        for s in [&plain, &wrong, &right] {
+            client.send_to(&frames(3, s), link.local).unwrap();
+        }
+        let c = &link.counters;
+        until("the signed frames", || {
+            c.rx_messages.load(Ordering::Relaxed) == 3
+        })
+        .await;
+        assert_eq!(c.rx_unsigned.load(Ordering::Relaxed), 3);
+        assert_eq!(c.rx_bad_signature.load(Ordering::Relaxed), 3);
+        assert_eq!(drain(&mut rx), 3);
+        // A replay of the signed datagram is refused.
+        let replay = frames(1, &right);
+        client.send_to(&replay, link.local).unwrap();
+        client.send_to(&replay, link.local).unwrap();
+        until("the replay", || {
+            c.rx_bad_signature.load(Ordering::Relaxed) == 4
+        })
+        .await;
+        assert_eq!(c.rx_messages.load(Ordering::Relaxed), 4);
+        task.abort();
+    }
+}

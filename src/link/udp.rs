@@ -266,7 +266,8 @@ pub struct UdpLink {
     pub local: SocketAddr,
     /// The local address asked for (the port plan's entry).
     pub requested_local: SocketAddr,
-    /// At most [`MAX_PEERS`] peers with the time each was last heard.
+    /// At most [`MAX_PEERS`] peers with the time each was last heard, least
+    /// recently heard first.
     peers: Vec<(SocketAddr, Instant)>,
     sequence: u8,
     /// Frames waiting to go out in one datagram (reused).
@@ -342,25 +343,19 @@ impl UdpLink {
         }
     }
 
-    /// Remembers `addr` as a peer to answer (refreshing its time). When the
-    /// table is full ([`MAX_PEERS`]) the peer heard from least recently
-    /// makes room: the newest sender is always answered. O(`MAX_PEERS`).
+    /// Remembers `addr` as a peer to answer (refreshing its time). The
+    /// table is kept in the order peers were last heard, so when it is full
+    /// ([`MAX_PEERS`]) the peer heard from least recently makes room and the
+    /// newest sender is always answered (even when several arrive with the
+    /// same `now`). O(`MAX_PEERS`).
     pub fn note_peer(&mut self, addr: SocketAddr, now: Instant) {
         if addr == self.remote {
             return;
         }
-        if let Some(p) = self.peers.iter_mut().find(|(a, _)| *a == addr) {
-            p.1 = now;
-            return;
-        }
-        if self.peers.len() >= MAX_PEERS {
-            let oldest = self
-                .peers
-                .iter()
-                .enumerate()
-                .min_by_key(|(_, (_, t))| *t)
-                .map_or(0, |(i, _)| i);
-            self.peers.swap_remove(oldest);
+        if let Some(i) = self.peers.iter().position(|(a, _)| *a == addr) {
+            self.peers.remove(i);
+        } else if self.peers.len() >= MAX_PEERS {
+            self.peers.remove(0);
         }
         self.peers.push((addr, now));
     }
@@ -549,6 +544,14 @@ mod tests {
         // A peer heard again is refreshed, not added twice.
         l.note_peer(addr(10_199), t0 + Duration::from_secs(1));
         assert_eq!(l.peers().count(), MAX_PEERS);
+        // Same-time arrivals: the first of them goes first.
+        let t1 = t0 + Duration::from_secs(2);
+        for k in 0..MAX_PEERS as u16 + 3 {
+            l.note_peer(addr(20_000 + k), t1);
+        }
+        let peers: Vec<_> = l.peers().collect();
+        assert_eq!(peers[0], addr(20_003));
+        assert_eq!(*peers.last().unwrap(), addr(20_000 + MAX_PEERS as u16 + 2));
         // The remote is never a peer.
         l.note_peer(addr(9), t0);
         assert!(!l.peers().any(|a| a == addr(9)));

@@ -279,7 +279,8 @@ impl LinkSettings {
     /// network command the vehicles.
     pub fn security_warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
-        if !self.bind.is_loopback() && !(self.signing.key.is_some() && self.signing.require) {
+        let enforced = self.signing.key.is_some() && self.signing.require;
+        if !self.bind.is_loopback() && !enforced {
             w.push(format!(
                 "[link] bind = {} is reachable from other hosts and MAVLink signing is not required: \
                  anyone who can reach these ports can command the vehicles (set [link.signing] key and require = true)",
