@@ -211,7 +211,7 @@ def test_peer_table_is_capped_and_keeps_the_newest():
             while got < 20:
                 assert recv_any(newest, 5.0) is not None, "telemetry to the newest peer stopped"
                 got += 1
-            assert recv_any(early, 0.0) is None, "an evicted peer still receives datagrams"
+            assert recv_any(early, 0.05) is None, "an evicted peer still receives datagrams"
             assert all(recv_any(s, 2.0) is not None for s in socks[-8:]), "one of the 8 newest peers gets nothing"
             # A fresh client still gets telemetry (it becomes the newest).
             with Gcs(f"udpout:127.0.0.1:{v.gcs_local}") as fresh:
