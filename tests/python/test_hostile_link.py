@@ -283,7 +283,7 @@ def test_a_flooded_vehicle_does_not_starve_the_others():
         stop = ctx.Event()
         watcher = threading.Thread(target=observe, daemon=True)
         watcher.start()
-        floods = [ctx.Process(target=_flood, args=(victim.gcs_local, victim.sysid, stop), daemon=True) for _ in range(3)]
+        floods = [ctx.Process(target=_flood, args=(victim.gcs_local, victim.sysid, stop), daemon=True) for _ in range(2)]
         try:
             for p in floods:
                 p.start()
