@@ -442,6 +442,46 @@ mod signing_config {
     }
 
     #[test]
+    fn per_vehicle_overrides() {
+        let dir = Path::new(".");
+        let fleet = "[[fleet]]\nparams = \"quad\"\ncount = 2\n";
+        let parse =
+            |link: &str| Scenario::from_text(&dir.join("s.toml"), &format!("{fleet}\n{link}"));
+        let (a, b) = ("11".repeat(32), "22".repeat(32));
+        let s = parse(&format!(
+            "[link.signing]\nkey = \"{a}\"\n[[link.signing.vehicle]]\nindex = 1\nkey = \"{b}\"\nrequire = false\n"
+        ))
+        .unwrap();
+        assert_eq!(s.link.signing_for(0).key, Some(SigningKey::new([0x11; 32])));
+        assert!(s.link.signing_for(0).require);
+        assert_eq!(s.link.signing_for(1).key, Some(SigningKey::new([0x22; 32])));
+        assert!(!s.link.signing_for(1).require);
+        // Spawned vehicles (index past the scenario fleet) get the fleet's.
+        assert_eq!(s.link.signing_for(7), s.link.signing);
+        // Only one vehicle signed: no fleet key needed.
+        let s = parse(&format!(
+            "[link.signing]\n[[link.signing.vehicle]]\nindex = 0\nkey = \"{b}\"\n"
+        ))
+        .unwrap();
+        assert_eq!(s.link.signing_for(1).key, None);
+        assert!(s.link.signing_for(0).require);
+        let err = |link: &str| parse(link).unwrap_err().to_string();
+        let e = err(&format!(
+            "[link.signing]\n[[link.signing.vehicle]]\nindex = 2\nkey = \"{b}\"\n"
+        ));
+        assert!(
+            e.contains("link.signing.vehicle[0].index") && e.contains("below 2"),
+            "{e}"
+        );
+        let e = err("[link.signing]\n[[link.signing.vehicle]]\nindex = 0\n");
+        assert!(e.contains("link.signing.vehicle[0].key"), "{e}");
+        let e = err(&format!(
+            "[link.signing]\nkey = \"{a}\"\n[[link.signing.vehicle]]\nindex = 0\n[[link.signing.vehicle]]\nindex = 0\n"
+        ));
+        assert!(e.contains("link.signing.vehicle[1].index"), "{e}");
+    }
+
+    #[test]
     fn an_open_bind_without_required_signing_warns() {
         let dir = Path::new(".");
         let open = "[link]\nbind = \"0.0.0.0\"\n";

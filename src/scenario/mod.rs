@@ -34,6 +34,10 @@
 //! [link.signing]       # optional: MAVLink 2 signing (docs/signing.md)
 //! key_file = "fleet.key"   # or key = "<64 hex digits>"; relative to this file
 //! require = true       # default: drop unsigned frames
+//!
+//! [[link.signing.vehicle]] # optional: one vehicle's own key or require
+//! index = 2            # 0-based index in the expanded fleet
+//! key_file = "vehicle2.key"
 //! ```
 
 pub mod overrides;
@@ -178,62 +182,123 @@ struct SigningSection {
     /// relative to the scenario's folder.
     key_file: Option<String>,
     /// Drop unsigned and MAVLink 1 frames (default true).
-    #[serde(default = "yes")]
-    require: bool,
+    require: Option<bool>,
+    /// `[[link.signing.vehicle]]`: per-vehicle keys or `require`.
+    #[serde(default)]
+    vehicle: Vec<VehicleSigningSection>,
 }
 
-fn yes() -> bool {
-    true
+/// `[[link.signing.vehicle]]`: one vehicle's own signing settings.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VehicleSigningSection {
+    /// 0-based index in the expanded fleet.
+    index: usize,
+    /// Its key (default: the fleet's).
+    key: Option<String>,
+    /// Its key file (default: the fleet's key).
+    key_file: Option<String>,
+    /// Its `require` (default: the fleet's).
+    require: Option<bool>,
+}
+
+/// Reads one key given as `key` or `key_file` (relative to `base`);
+/// `None` when neither is given. `prefix` is the table's key path.
+fn signing_key(
+    file: &Path,
+    base: &Path,
+    prefix: &str,
+    key: Option<&str>,
+    key_file: Option<&str>,
+) -> Result<Option<SigningKey>, ConfigError> {
+    let key_err = |k: &str, m: String| ConfigError::invalid(file, format!("{prefix}.{k}"), m);
+    let parsed = match (key, key_file) {
+        (None, None) => return Ok(None),
+        (Some(hex), None) => SigningKey::from_hex(hex).map_err(|m| key_err("key", m))?,
+        (None, Some(name)) => {
+            let path = base.join(name);
+            let bytes = std::fs::read(&path).map_err(|e| {
+                key_err("key_file", format!("{}: cannot read: {e}", path.display()))
+            })?;
+            match <[u8; KEY_LEN]>::try_from(bytes.as_slice()) {
+                Ok(raw) if !bytes.iter().all(|b| b.is_ascii_hexdigit()) => SigningKey::new(raw),
+                _ => SigningKey::from_hex(&String::from_utf8_lossy(&bytes)).map_err(|m| {
+                    key_err(
+                        "key_file",
+                        format!("{}: {m} (or exactly 32 raw bytes)", path.display()),
+                    )
+                })?,
+            }
+        }
+        (Some(_), Some(_)) => {
+            return Err(key_err(
+                "key",
+                "expected one of `key` or `key_file`, not both".into(),
+            ));
+        }
+    };
+    if parsed.is_zero() {
+        let k = if key.is_some() { "key" } else { "key_file" };
+        return Err(key_err(
+            k,
+            "the all-zero key means \"no signing\" in MAVLink: choose another".into(),
+        ));
+    }
+    Ok(Some(parsed))
 }
 
 impl SigningSection {
-    /// The policy these keys give, reading `key_file` relative to `base`.
-    fn policy(&self, file: &Path, base: &Path) -> Result<SigningPolicy, ConfigError> {
-        let key_err =
-            |k: &str, m: String| ConfigError::invalid(file, format!("link.signing.{k}"), m);
-        let key = match (&self.key, &self.key_file) {
-            (Some(hex), None) => SigningKey::from_hex(hex).map_err(|m| key_err("key", m))?,
-            (None, Some(name)) => {
-                let path = base.join(name);
-                let bytes = std::fs::read(&path).map_err(|e| {
-                    key_err("key_file", format!("{}: cannot read: {e}", path.display()))
-                })?;
-                match <[u8; KEY_LEN]>::try_from(bytes.as_slice()) {
-                    Ok(raw) if !bytes.iter().all(|b| b.is_ascii_hexdigit()) => SigningKey::new(raw),
-                    _ => {
-                        let text = String::from_utf8_lossy(&bytes);
-                        SigningKey::from_hex(&text).map_err(|m| {
-                            key_err(
-                                "key_file",
-                                format!("{}: {m} (or exactly 32 raw bytes)", path.display()),
-                            )
-                        })?
-                    }
-                }
-            }
-            _ => {
-                return Err(key_err(
-                    "key",
-                    "expected exactly one of `key` (64 hexadecimal digits) or `key_file` (a path)"
-                        .into(),
-                ));
-            }
-        };
-        if key.is_zero() {
-            let k = if self.key.is_some() {
-                "key"
-            } else {
-                "key_file"
-            };
-            return Err(key_err(
-                k,
-                "the all-zero key means \"no signing\" in MAVLink: choose another".into(),
+    /// The fleet's policy and one policy per vehicle of a fleet of `n`,
+    /// reading key files relative to `base`.
+    fn policies(
+        &self,
+        file: &Path,
+        base: &Path,
+        n: usize,
+    ) -> Result<(SigningPolicy, Vec<SigningPolicy>), ConfigError> {
+        let p = "link.signing";
+        let key = signing_key(file, base, p, self.key.as_deref(), self.key_file.as_deref())?;
+        if key.is_none() && self.vehicle.is_empty() {
+            return Err(ConfigError::invalid(
+                file,
+                format!("{p}.key"),
+                "expected exactly one of `key` (64 hexadecimal digits) or `key_file` (a path), \
+                 or per-vehicle keys in [[link.signing.vehicle]]",
             ));
         }
-        Ok(SigningPolicy {
-            key: Some(key),
-            require: self.require,
-        })
+        let require = self.require.unwrap_or(true);
+        let fleet = SigningPolicy { key, require };
+        let mut each = vec![fleet; n];
+        let mut seen = vec![false; n];
+        for (k, v) in self.vehicle.iter().enumerate() {
+            let vp = format!("{p}.vehicle[{k}]");
+            let bad = |key: &str, m: String| ConfigError::invalid(file, format!("{vp}.{key}"), m);
+            if v.index >= n {
+                return Err(bad(
+                    "index",
+                    format!("expected a fleet index below {n}, got {}", v.index),
+                ));
+            }
+            if std::mem::replace(&mut seen[v.index], true) {
+                return Err(bad(
+                    "index",
+                    format!("vehicle {} has settings already", v.index),
+                ));
+            }
+            let own = signing_key(file, base, &vp, v.key.as_deref(), v.key_file.as_deref())?;
+            let key = own.or(key);
+            if key.is_none() {
+                return Err(bad(
+                    "key",
+                    "expected `key` or `key_file` (the fleet has no key)".into(),
+                ));
+            }
+            each[v.index] = SigningPolicy {
+                key,
+                require: v.require.unwrap_or(require),
+            };
+        }
+        Ok((fleet, each))
     }
 }
 
@@ -269,18 +334,33 @@ pub struct LinkSettings {
     /// Vehicle 0's GCS local, API local and API remote ports: a vehicle
     /// spawned while running with ID `id` prefers these plus `id`.
     pub first_ports: [u16; 3],
-    /// MAVLink 2 signing of every vehicle's links (`[link.signing]`).
+    /// MAVLink 2 signing of the fleet's links (`[link.signing]`), also for
+    /// vehicles spawned while running.
     pub signing: SigningPolicy,
+    /// Each scenario vehicle's signing, by fleet index: the fleet's unless
+    /// `[[link.signing.vehicle]]` says otherwise.
+    pub vehicle_signing: Vec<SigningPolicy>,
 }
 
 impl LinkSettings {
+    /// The signing of scenario vehicle `index` (the fleet's for any other
+    /// index, as for vehicles spawned while running).
+    pub fn signing_for(&self, index: usize) -> SigningPolicy {
+        self.vehicle_signing
+            .get(index)
+            .copied()
+            .unwrap_or(self.signing)
+    }
+
     /// Warnings about the link setup to print at start: a `bind` address
     /// other than loopback without required signing lets anyone on the
     /// network command the vehicles.
     pub fn security_warnings(&self) -> Vec<String> {
+        // Spawned vehicles get the fleet's policy, so it must enforce too.
         let mut w = Vec::new();
-        let enforced = self.signing.key.is_some() && self.signing.require;
-        if !self.bind.is_loopback() && !enforced {
+        let enforced = |p: &SigningPolicy| p.key.is_some() && p.require;
+        let all = enforced(&self.signing) && self.vehicle_signing.iter().all(enforced);
+        if !self.bind.is_loopback() && !all {
             w.push(format!(
                 "[link] bind = {} is reachable from other hosts and MAVLink signing is not required: \
                  anyone who can reach these ports can command the vehicles (set [link.signing] key and require = true)",
@@ -710,9 +790,9 @@ impl Scenario {
             };
             lc.fail(key, e.to_string())
         })?;
-        let signing = match &link.signing {
-            Some(sec) => sec.policy(file, base)?,
-            None => SigningPolicy::default(),
+        let (signing, vehicle_signing) = match &link.signing {
+            Some(sec) => sec.policies(file, base, n)?,
+            None => (SigningPolicy::default(), vec![SigningPolicy::default(); n]),
         };
         let gcs_ip = link
             .gcs_remote
@@ -805,6 +885,7 @@ impl Scenario {
                 first_ports,
                 network_gcs_ports,
                 signing,
+                vehicle_signing,
             },
         })
     }

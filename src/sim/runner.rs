@@ -229,7 +229,7 @@ impl Runner {
                 v.sysid,
                 (v.gcs.local, v.gcs.remote),
                 (v.api.local, v.api.remote),
-                scenario.link.signing,
+                scenario.link.signing_for(i),
                 &tx,
             )?;
             slots.push(Slot {
@@ -687,7 +687,7 @@ impl Runner {
                         v.sysid,
                         (v.gcs.local, v.gcs.remote),
                         (v.api.local, v.api.remote),
-                        self.link.signing,
+                        self.scenario.link.signing_for(i),
                         &self.tx,
                     ) {
                         Ok(x) => x,
