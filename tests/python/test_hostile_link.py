@@ -317,3 +317,37 @@ def test_a_flooded_vehicle_does_not_starve_the_others():
         assert fleet.stop() == 0
         m = fleet.wait_line(r"^dropped inbound: .* (\d+) datagrams over budget")
         assert int(m.group(1)) > 0
+
+
+def test_per_vehicle_key_overrides_the_fleet_key():
+    base, ctl = 41050, 41950
+    own = bytes(range(201, 233))
+    text = (
+        '[[fleet]]\nparams = "quad"\ncount = 2\n\n' + link_table(base)
+        + f'\n[link.signing]\nkey = "{KEY.hex()}"\n\n[[link.signing.vehicle]]\nindex = 1\nkey = "{own.hex()}"\n'
+    )
+    with start_fleet(["--control-port", str(ctl)], scenario=text) as fleet:
+        v0, v1 = fleet.vehicles
+        assert link_counters(ctl, v1.sysid)["signing"] == "required"
+        # Both vehicles stream to the shared GCS port; each verifies only
+        # under its own key.
+        for key, mine, other in ((KEY, v0, v1), (own, v1, v0)):
+            with Gcs(f"udpin:127.0.0.1:{v0.gcs_remote}") as gcs:
+                gcs.m.setup_signing(key, sign_outgoing=True)
+                hb = gcs.heartbeat(mine.sysid, timeout=10)
+                assert hb is not None and hb.get_signed(), f"no HEARTBEAT signed with vehicle {mine.index}'s key"
+                assert gcs.heartbeat(other.sysid, timeout=1.5) is None, "a frame under the other key was accepted"
+            # A client signing with the vehicle's key, at its port, is answered.
+            client = Raw(mine.gcs_local, key=key)
+            try:
+                pv = None
+                deadline = time.monotonic() + 10
+                while pv is None and time.monotonic() < deadline:
+                    client.mav.param_request_read_send(mine.sysid, 1, b"", 0)
+                    data = recv_any(client.sock, 1.0)
+                    for m in (client.mav.parse_buffer(data) or []) if data else []:
+                        if m.get_type() == "PARAM_VALUE" and m.get_srcSystem() == mine.sysid:
+                            pv = m
+                assert pv is not None and pv.get_signed(), f"no signed PARAM_VALUE from vehicle {mine.index}"
+            finally:
+                client.close()
