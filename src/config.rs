@@ -49,14 +49,63 @@ impl ConfigError {
     }
 }
 
-/// Reads a file to a string.
+/// Largest configuration file read (scenario, params, mission), bytes: 16 MiB.
+pub const MAX_FILE_BYTES: u64 = 16 * 1024 * 1024;
+
+/// Reads a configuration file to a string: only a regular file (not a
+/// device, FIFO, socket or folder, so `/dev/zero` or a pipe cannot make a
+/// load read for ever) of at most [`MAX_FILE_BYTES`].
 ///
 /// # Errors
-/// [`ConfigError::Read`] naming the file.
+/// [`ConfigError::Read`] naming the file: the I/O error, a file that is not a
+/// regular file, one larger than [`MAX_FILE_BYTES`], or one that is not UTF-8.
 pub fn read_file(file: &Path) -> Result<String, ConfigError> {
-    std::fs::read_to_string(file).map_err(|source| ConfigError::Read {
+    use std::io::Read;
+    let fail = |source: std::io::Error| ConfigError::Read {
         file: file.to_path_buf(),
         source,
+    };
+    let refuse = |kind: std::io::ErrorKind, why: String| fail(std::io::Error::new(kind, why));
+    let not_regular = || {
+        refuse(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file (a device, FIFO, socket or folder); \
+             configuration is read only from regular files"
+                .into(),
+        )
+    };
+    let too_large = |len: u64| {
+        refuse(
+            std::io::ErrorKind::InvalidData,
+            format!("{len} bytes or more: larger than the {MAX_FILE_BYTES}-byte (16 MiB) limit"),
+        )
+    };
+    // Checked before opening, because opening a FIFO blocks until a writer
+    // comes; and again on the open file, in case it was swapped in between.
+    let meta = std::fs::metadata(file).map_err(fail)?;
+    if !meta.is_file() {
+        return Err(not_regular());
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(too_large(meta.len()));
+    }
+    let f = std::fs::File::open(file).map_err(fail)?;
+    let meta = f.metadata().map_err(fail)?;
+    if !meta.is_file() {
+        return Err(not_regular());
+    }
+    let mut bytes = Vec::with_capacity(usize::try_from(meta.len()).unwrap_or(0));
+    f.take(MAX_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(fail)?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(too_large(bytes.len() as u64));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        refuse(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text: {e}"),
+        )
     })
 }
 

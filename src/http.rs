@@ -11,25 +11,96 @@
 //! | `DELETE /vehicles/{sysid}[?network=k]` | | the removed vehicle |
 //! | `POST /vehicles/{sysid}/teleport[?network=k]` | `{"position_ned_m": [n, e, d], "yaw_deg": 90}` | its new state |
 //! | `GET /clock` | | sim time, speed, paused, achieved real-time factor |
-//! | `POST /pause`, `POST /resume` | | the clock |
+//! | `POST /pause`, `POST /resume` | none, or `{}` | the clock |
 //! | `POST /step` | `{"seconds": 2.0}` | the clock, once the steps ran |
 //! | `POST /speed` | `{"speed": 5.0}` | the clock |
-//! | `POST /reset` | | the clock (time 0, the scenario's fleet) |
+//! | `POST /reset` | none, or `{}` | the clock (time 0, the scenario's fleet) |
+//!
+//! # Fields and their ranges
+//!
+//! A value outside its range is refused with 400 and an error naming the
+//! field; nothing changes.
+//!
+//! | field | range |
+//! | --- | --- |
+//! | `position_ned_m` (spawn, teleport) | three finite numbers: north and east within ±1000 km of home, down from −100 km to 0 (not below the flat ground) ([`crate::env::bounds`]) |
+//! | `yaw_deg` (spawn, teleport) | finite, −360 … 360° |
+//! | `params` (spawn) | a built-in airframe (`quad`, `hexa`, `plane`, `rover`, `rover_skid`, `boat`) or a params file under the scenario's folder (the current folder without a scenario); `..` and symbolic links are resolved first, and a file outside is refused with 403 unless `mavswarm run --allow-params-anywhere` |
+//! | `flavor` (spawn) | `px4` or `ardupilot` |
+//! | `{sysid}` | 1 … 255 |
+//! | `network` | 0 … [`MAX_NETWORK`]; a network the fleet does not have answers 404 |
+//! | `seconds` (step) | see the runner (positive) |
+//!
+//! # What it refuses
+//!
+//! The endpoint listens on loopback only, and also refuses what a web page
+//! could send it (DNS rebinding, cross-origin requests):
+//!
+//! - a `Host` other than `127.0.0.1:PORT`, `localhost:PORT` or
+//!   `[::1]:PORT` (its own port): 403;
+//! - any request with an `Origin` other than `http://127.0.0.1:PORT`,
+//!   `http://localhost:PORT` or `http://[::1]:PORT`: 403;
+//! - a request body whose `Content-Type` is not `application/json`: 415
+//!   (routes without a body take an empty body or `{}`);
+//! - a body over [`MAX_BODY_BYTES`] (64 KiB): 413;
+//! - a body not complete within [`BODY_READ_TIMEOUT`]: 408;
+//! - an unknown route: 404; a known route with another method: 405.
+//!
+//! # Connections
+//!
+//! At most [`MAX_CONNECTIONS`] (64) connections are served at once; a
+//! connection beyond them gets a 503 answer and is closed at once (the
+//! client may retry). A client has [`HEADER_READ_TIMEOUT`] (5 s) to send its
+//! request head, else the connection is closed, so idle connections cannot
+//! hold the endpoint. Each connection carries one request (no keep-alive).
 
 use std::future::Future;
 use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
 
-use axum::extract::rejection::JsonRejection;
-use axum::extract::{Path, Query, State};
-use axum::http::StatusCode;
+use axum::body::{Body, Bytes};
+use axum::extract::{Path, Query, Request, State};
+use axum::http::{HeaderMap, Method, StatusCode, header};
+use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use axum::routing::{delete, get, post};
 use axum::{Json, Router};
+use http_body_util::BodyExt;
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::control::{
     Control, ControlError, ControlHandle, SpawnRequest, TeleportRequest, VehicleRef,
 };
+
+/// Most connections served at once.
+pub const MAX_CONNECTIONS: usize = 64;
+/// Time a client has to send its request line and headers.
+pub const HEADER_READ_TIMEOUT: Duration = Duration::from_secs(5);
+/// Time a client has to send its request body.
+pub const BODY_READ_TIMEOUT: Duration = Duration::from_secs(10);
+/// Largest request body, bytes (64 KiB).
+pub const MAX_BODY_BYTES: usize = 64 * 1024;
+/// A body over [`MAX_BODY_BYTES`] is still read (and dropped) up to this
+/// many bytes before the 413 answer, so that the client, still sending,
+/// sees the answer rather than a reset connection.
+const DRAIN_MAX_BYTES: usize = 4 * 1024 * 1024;
+/// Highest `network` index a request may name (the fleet cap split into
+/// networks of 254).
+pub const MAX_NETWORK: usize =
+    crate::scenario::MAX_VEHICLES.div_ceil(crate::scenario::ports::NETWORK_SIZE);
+
+/// What the endpoint needs to know besides the runner.
+#[derive(Debug, Clone)]
+pub struct HttpOptions {
+    /// The folder params files of `POST /vehicles` must be under (the
+    /// scenario's folder).
+    pub params_root: PathBuf,
+    /// `--allow-params-anywhere`: params files from any folder.
+    pub allow_params_anywhere: bool,
+}
 
 /// An error answer: a status and `{"error": message}`.
 #[derive(Debug)]
@@ -39,6 +110,7 @@ impl From<ControlError> for ApiError {
     fn from(e: ControlError) -> Self {
         let code = match e {
             ControlError::BadRequest(_) => StatusCode::BAD_REQUEST,
+            ControlError::Forbidden(_) => StatusCode::FORBIDDEN,
             ControlError::NotFound(_) => StatusCode::NOT_FOUND,
             ControlError::Conflict(_) => StatusCode::CONFLICT,
             ControlError::Stopped => StatusCode::SERVICE_UNAVAILABLE,
@@ -47,23 +119,56 @@ impl From<ControlError> for ApiError {
     }
 }
 
-impl From<JsonRejection> for ApiError {
-    fn from(e: JsonRejection) -> Self {
-        Self(StatusCode::BAD_REQUEST, e.body_text())
-    }
+#[derive(Serialize)]
+struct ErrorBody<'a> {
+    error: &'a str,
 }
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        #[derive(Serialize)]
-        struct Body {
-            error: String,
-        }
-        (self.0, Json(Body { error: self.1 })).into_response()
+        (self.0, Json(ErrorBody { error: &self.1 })).into_response()
     }
 }
 
 type ApiResult<T> = Result<Json<T>, ApiError>;
+
+fn bad(message: impl Into<String>) -> ApiError {
+    ApiError(StatusCode::BAD_REQUEST, message.into())
+}
+
+/// Deserialises a JSON body, naming the field of any error
+/// (`flavor: unknown variant ...`).
+fn json_body<T: DeserializeOwned>(body: &Bytes) -> Result<T, ApiError> {
+    if body.iter().all(u8::is_ascii_whitespace) {
+        return Err(bad("expected a JSON object body, got none"));
+    }
+    let mut de = serde_json::Deserializer::from_slice(body);
+    let value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        if path.is_empty() || path == "." {
+            bad(format!("invalid JSON body: {inner}"))
+        } else {
+            bad(format!("{path}: {inner}"))
+        }
+    })?;
+    de.end()
+        .map_err(|e| bad(format!("invalid JSON body: {e}")))?;
+    Ok(value)
+}
+
+/// Routes that take no body accept an empty one or `{}`.
+fn no_body(body: &Bytes) -> Result<(), ApiError> {
+    if body.iter().all(u8::is_ascii_whitespace) {
+        return Ok(());
+    }
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Empty {}
+    json_body::<Empty>(body)
+        .map(|_| ())
+        .map_err(|e| bad(format!("this route takes no body (or {{}}): {}", e.1)))
+}
 
 #[derive(Debug, Deserialize)]
 struct NetworkQuery {
@@ -85,100 +190,115 @@ struct SpeedBody {
 
 fn vehicle_ref(sysid: &str, q: &NetworkQuery) -> Result<VehicleRef, ApiError> {
     let sysid = sysid.parse::<u8>().ok().filter(|s| *s > 0).ok_or_else(|| {
-        ApiError(
-            StatusCode::BAD_REQUEST,
-            format!("expected a system ID in 1..=255, got {sysid:?}"),
-        )
+        bad(format!(
+            "sysid: expected a system ID in 1..=255, got {sysid:?}"
+        ))
     })?;
+    if q.network > MAX_NETWORK {
+        return Err(bad(format!(
+            "network: expected a network index in 0..={MAX_NETWORK}, got {}",
+            q.network
+        )));
+    }
     Ok(VehicleRef {
         network: q.network,
         sysid,
     })
 }
 
-/// The routes, over a handle to the runner.
-pub fn router(control: ControlHandle) -> Router {
+#[derive(Clone)]
+struct AppState {
+    control: ControlHandle,
+    options: Arc<HttpOptions>,
+}
+
+/// The routes, over a handle to the runner, for an endpoint listening on
+/// `port` (the `Host` and `Origin` it accepts name that port).
+pub fn router(control: ControlHandle, options: HttpOptions, port: u16) -> Router {
+    let state = AppState {
+        control,
+        options: Arc::new(options),
+    };
     Router::new()
         .route(
             "/vehicles",
-            get(|State(c): State<ControlHandle>| async move {
-                ApiResult::Ok(Json(c.call(Control::Vehicles).await?))
+            get(|State(s): State<AppState>| async move {
+                ApiResult::Ok(Json(s.control.call(Control::Vehicles).await?))
             })
-            .post(
-                |State(c): State<ControlHandle>,
-                 body: Result<Json<SpawnRequest>, JsonRejection>| async move {
-                    let Json(req) = body?;
-                    let info = c.call(|r| Control::Spawn(req, r)).await?;
-                    Ok::<_, ApiError>((StatusCode::CREATED, Json(info)))
-                },
-            ),
+            .post(|State(s): State<AppState>, body: Bytes| async move {
+                let mut req: SpawnRequest = json_body(&body)?;
+                req.validate()?;
+                req.confine_params(&s.options.params_root, s.options.allow_params_anywhere)?;
+                let info = s.control.call(|r| Control::Spawn(req, r)).await?;
+                Ok::<_, ApiError>((StatusCode::CREATED, Json(info)))
+            }),
         )
         .route(
             "/vehicles/{sysid}",
             delete(
-                |State(c): State<ControlHandle>,
+                |State(s): State<AppState>,
                  Path(sysid): Path<String>,
-                 Query(q): Query<NetworkQuery>| async move {
+                 Query(q): Query<NetworkQuery>,
+                 body: Bytes| async move {
+                    no_body(&body)?;
                     let v = vehicle_ref(&sysid, &q)?;
-                    ApiResult::Ok(Json(c.call(|r| Control::Remove(v, r)).await?))
+                    ApiResult::Ok(Json(s.control.call(|r| Control::Remove(v, r)).await?))
                 },
             ),
         )
         .route(
             "/vehicles/{sysid}/teleport",
             post(
-                |State(c): State<ControlHandle>,
+                |State(s): State<AppState>,
                  Path(sysid): Path<String>,
                  Query(q): Query<NetworkQuery>,
-                 body: Result<Json<TeleportRequest>, JsonRejection>| async move {
+                 body: Bytes| async move {
                     let v = vehicle_ref(&sysid, &q)?;
-                    let Json(t) = body?;
-                    ApiResult::Ok(Json(c.call(|r| Control::Teleport(v, t, r)).await?))
+                    let t: TeleportRequest = json_body(&body)?;
+                    t.validate()?;
+                    ApiResult::Ok(Json(s.control.call(|r| Control::Teleport(v, t, r)).await?))
                 },
             ),
         )
         .route(
             "/clock",
-            get(|State(c): State<ControlHandle>| async move {
-                ApiResult::Ok(Json(c.call(Control::Clock).await?))
+            get(|State(s): State<AppState>| async move {
+                ApiResult::Ok(Json(s.control.call(Control::Clock).await?))
             }),
         )
         .route(
             "/pause",
-            post(|State(c): State<ControlHandle>| async move {
-                ApiResult::Ok(Json(c.call(Control::Pause).await?))
+            post(|State(s): State<AppState>, body: Bytes| async move {
+                no_body(&body)?;
+                ApiResult::Ok(Json(s.control.call(Control::Pause).await?))
             }),
         )
         .route(
             "/resume",
-            post(|State(c): State<ControlHandle>| async move {
-                ApiResult::Ok(Json(c.call(Control::Resume).await?))
+            post(|State(s): State<AppState>, body: Bytes| async move {
+                no_body(&body)?;
+                ApiResult::Ok(Json(s.control.call(Control::Resume).await?))
             }),
         )
         .route(
             "/step",
-            post(
-                |State(c): State<ControlHandle>,
-                 body: Result<Json<StepBody>, JsonRejection>| async move {
-                    let Json(b) = body?;
-                    ApiResult::Ok(Json(c.call(|r| Control::Step(b.seconds, r)).await?))
-                },
-            ),
+            post(|State(s): State<AppState>, body: Bytes| async move {
+                let b: StepBody = json_body(&body)?;
+                ApiResult::Ok(Json(s.control.call(|r| Control::Step(b.seconds, r)).await?))
+            }),
         )
         .route(
             "/speed",
-            post(
-                |State(c): State<ControlHandle>,
-                 body: Result<Json<SpeedBody>, JsonRejection>| async move {
-                    let Json(b) = body?;
-                    ApiResult::Ok(Json(c.call(|r| Control::Speed(b.speed, r)).await?))
-                },
-            ),
+            post(|State(s): State<AppState>, body: Bytes| async move {
+                let b: SpeedBody = json_body(&body)?;
+                ApiResult::Ok(Json(s.control.call(|r| Control::Speed(b.speed, r)).await?))
+            }),
         )
         .route(
             "/reset",
-            post(|State(c): State<ControlHandle>| async move {
-                ApiResult::Ok(Json(c.call(Control::Reset).await?))
+            post(|State(s): State<AppState>, body: Bytes| async move {
+                no_body(&body)?;
+                ApiResult::Ok(Json(s.control.call(Control::Reset).await?))
             }),
         )
         .fallback(|| async {
@@ -187,21 +307,271 @@ pub fn router(control: ControlHandle) -> Router {
                 "no such route; see the README's control interface section".into(),
             )
         })
-        .with_state(control)
+        .with_state(state)
+        .layer(axum::middleware::from_fn_with_state(
+            Arc::new(Guard::new(port)),
+            guard,
+        ))
+}
+
+/// The names and origins the endpoint answers to.
+struct Guard {
+    hosts: Vec<String>,
+    origins: Vec<String>,
+}
+
+impl Guard {
+    fn new(port: u16) -> Self {
+        let names = ["127.0.0.1", "localhost", "[::1]"];
+        let mut hosts: Vec<String> = names.iter().map(|n| format!("{n}:{port}")).collect();
+        if port == 80 {
+            hosts.extend(names.iter().map(|n| (*n).to_string()));
+        }
+        let origins = hosts.iter().map(|h| format!("http://{h}")).collect();
+        Self { hosts, origins }
+    }
+
+    /// Why the request's headers are refused, if they are.
+    fn check(&self, headers: &HeaderMap) -> Result<(), ApiError> {
+        let forbidden = |m: String| ApiError(StatusCode::FORBIDDEN, m);
+        let host = headers
+            .get(header::HOST)
+            .and_then(|h| h.to_str().ok())
+            .map(str::to_ascii_lowercase);
+        match host {
+            Some(h) if self.hosts.contains(&h) => {}
+            other => {
+                return Err(forbidden(format!(
+                    "Host {:?} is not this endpoint: expected {} (the control endpoint \
+                     answers local clients only)",
+                    other.unwrap_or_default(),
+                    self.hosts.join(" or ")
+                )));
+            }
+        }
+        if let Some(origin) = headers.get(header::ORIGIN) {
+            let o = origin.to_str().unwrap_or("").to_ascii_lowercase();
+            if !self.origins.contains(&o) {
+                return Err(forbidden(format!(
+                    "cross-origin request from Origin {o:?} refused: expected no Origin or {}",
+                    self.origins.join(" or ")
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `application/json`, with or without parameters (`; charset=utf-8`).
+fn is_json(headers: &HeaderMap) -> bool {
+    headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.split(';').next())
+        .is_some_and(|m| m.trim().eq_ignore_ascii_case("application/json"))
+}
+
+/// Reads the whole body: at most [`MAX_BODY_BYTES`], within
+/// [`BODY_READ_TIMEOUT`].
+async fn read_body(body: Body, declared: Option<u64>) -> Result<Bytes, ApiError> {
+    let too_large = || {
+        ApiError(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            format!("request body larger than {MAX_BODY_BYTES} bytes (64 KiB)"),
+        )
+    };
+    let read = async {
+        let mut body = body;
+        let mut kept = Vec::new();
+        let mut seen = 0usize;
+        while let Some(frame) = body.frame().await {
+            let frame = frame.map_err(|e| bad(format!("reading the request body: {e}")))?;
+            if let Ok(data) = frame.into_data() {
+                seen = seen.saturating_add(data.len());
+                if seen <= MAX_BODY_BYTES {
+                    kept.extend_from_slice(&data);
+                } else if seen > DRAIN_MAX_BYTES {
+                    break;
+                }
+            }
+        }
+        if seen > MAX_BODY_BYTES {
+            Err(too_large())
+        } else {
+            Ok(Bytes::from(kept))
+        }
+    };
+    if declared.is_some_and(|n| n > DRAIN_MAX_BYTES as u64) {
+        return Err(too_large());
+    }
+    tokio::time::timeout(BODY_READ_TIMEOUT, read)
+        .await
+        .unwrap_or_else(|_| {
+            Err(ApiError(
+                StatusCode::REQUEST_TIMEOUT,
+                format!(
+                    "request body not complete within {} s",
+                    BODY_READ_TIMEOUT.as_secs()
+                ),
+            ))
+        })
+}
+
+/// Every request passes here: `Host` and `Origin`, the body's type and
+/// size; and every error answer leaves as JSON.
+async fn guard(State(g): State<Arc<Guard>>, req: Request, next: Next) -> Response {
+    let (parts, body) = req.into_parts();
+    if let Err(e) = g.check(&parts.headers) {
+        return e.into_response();
+    }
+    let declared = parts
+        .headers
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<u64>().ok());
+    let bytes = match read_body(body, declared).await {
+        Ok(b) => b,
+        Err(e) => return e.into_response(),
+    };
+    if !bytes.is_empty() && !is_json(&parts.headers) {
+        return ApiError(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            format!(
+                "expected Content-Type: application/json for a request body, got {:?}",
+                parts
+                    .headers
+                    .get(header::CONTENT_TYPE)
+                    .and_then(|v| v.to_str().ok())
+                    .unwrap_or("none")
+            ),
+        )
+        .into_response();
+    }
+    let (method, path) = (parts.method.clone(), parts.uri.path().to_string());
+    let res = next
+        .run(Request::from_parts(parts, Body::from(bytes)))
+        .await;
+    as_json_error(res, &method, &path).await
+}
+
+/// An error answer that is not JSON yet (axum's 405, an extractor's
+/// rejection) as `{"error": ...}`, status and `Allow` kept.
+async fn as_json_error(res: Response, method: &Method, path: &str) -> Response {
+    let status = res.status();
+    if !(status.is_client_error() || status.is_server_error()) || is_json(res.headers()) {
+        return res;
+    }
+    let allow = res.headers().get(header::ALLOW).cloned();
+    let text = axum::body::to_bytes(res.into_body(), 4096)
+        .await
+        .map(|b| String::from_utf8_lossy(&b).trim().to_string())
+        .unwrap_or_default();
+    let message = match (status, &allow) {
+        (StatusCode::METHOD_NOT_ALLOWED, Some(a)) => format!(
+            "method {method} not allowed on {path}; allowed: {}",
+            a.to_str().unwrap_or("")
+        ),
+        _ if !text.is_empty() => text,
+        _ => status
+            .canonical_reason()
+            .unwrap_or("error")
+            .to_ascii_lowercase(),
+    };
+    let mut out = ApiError(status, message).into_response();
+    if let Some(a) = allow {
+        out.headers_mut().insert(header::ALLOW, a);
+    }
+    out
+}
+
+/// The answer to a connection beyond [`MAX_CONNECTIONS`], before it is
+/// closed.
+fn busy_answer() -> Vec<u8> {
+    let body = format!(
+        "{{\"error\": \"too many connections (at most {MAX_CONNECTIONS}); try again shortly\"}}"
+    );
+    format!(
+        "HTTP/1.1 503 Service Unavailable\r\ncontent-type: application/json\r\n\
+         connection: close\r\ncontent-length: {}\r\n\r\n{body}",
+        body.len()
+    )
+    .into_bytes()
 }
 
 /// Binds `addr` (the caller passes 127.0.0.1) and returns the bound address
 /// and the server future, which runs until `shutdown` resolves.
+///
+/// The server accepts at most [`MAX_CONNECTIONS`] connections at once,
+/// gives each [`HEADER_READ_TIMEOUT`] to send its request head and serves
+/// one request per connection (see the module docs).
 ///
 /// # Errors
 /// The bind error.
 pub async fn serve(
     addr: SocketAddr,
     control: ControlHandle,
+    options: HttpOptions,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<(SocketAddr, impl Future<Output = std::io::Result<()>>)> {
     let listener = tokio::net::TcpListener::bind(addr).await?;
     let local = listener.local_addr()?;
-    let server = axum::serve(listener, router(control)).with_graceful_shutdown(shutdown);
-    Ok((local, async move { server.await }))
+    let app = router(control, options, local.port());
+    Ok((local, accept_loop(listener, app, shutdown)))
+}
+
+async fn accept_loop(
+    listener: tokio::net::TcpListener,
+    app: Router,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    use hyper_util::rt::{TokioIo, TokioTimer};
+    use hyper_util::service::TowerToHyperService;
+    let permits = Arc::new(tokio::sync::Semaphore::new(MAX_CONNECTIONS));
+    let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
+    let mut shutdown = std::pin::pin!(shutdown);
+    let busy = busy_answer();
+    loop {
+        let stream = tokio::select! {
+            r = listener.accept() => match r {
+                Ok((s, _)) => s,
+                Err(e) => {
+                    // Out of file descriptors and the like: the error is
+                    // the listener's, not the peer's; back off a moment.
+                    tracing::warn!("control endpoint: accept: {e}");
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                    continue;
+                }
+            },
+            () = &mut shutdown => break,
+        };
+        let Ok(permit) = permits.clone().try_acquire_owned() else {
+            let _ = stream.try_write(&busy);
+            drop(stream);
+            continue;
+        };
+        let svc = TowerToHyperService::new(app.clone());
+        let mut stop = stop_rx.clone();
+        tokio::spawn(async move {
+            let _permit = permit;
+            let conn = hyper::server::conn::http1::Builder::new()
+                .timer(TokioTimer::new())
+                .header_read_timeout(HEADER_READ_TIMEOUT)
+                .keep_alive(false)
+                .serve_connection(TokioIo::new(stream), svc);
+            let mut conn = std::pin::pin!(conn);
+            tokio::select! {
+                r = conn.as_mut() => {
+                    if let Err(e) = r {
+                        tracing::debug!("control endpoint: connection: {e}");
+                    }
+                }
+                _ = stop.changed() => {
+                    conn.as_mut().graceful_shutdown();
+                    let _ = conn.await;
+                }
+            }
+        });
+    }
+    let _ = stop_tx.send(true);
+    Ok(())
 }

@@ -16,6 +16,59 @@ mod cli;
 /// How often the achieved real-time factor is printed while running.
 const STATUS_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
 
+/// Largest `--speed`: simulated seconds per wall second.
+const MAX_SPEED: f64 = 1000.0;
+
+/// Standard output, a line at a time. A write that fails (the reader went
+/// away: `mavswarm run | head -1` gives EPIPE, since Rust ignores SIGPIPE)
+/// marks the output closed: later lines are dropped and [`Out::closed`]
+/// resolves, which stops the run cleanly with exit code 0, as `yes | head`
+/// stops `yes`.
+#[derive(Clone)]
+struct Out {
+    broken: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    closed: std::sync::Arc<tokio::sync::Notify>,
+}
+
+impl Out {
+    fn new() -> Self {
+        Self {
+            broken: std::sync::Arc::default(),
+            closed: std::sync::Arc::default(),
+        }
+    }
+
+    /// Writes `text` (a newline is added unless `raw`) and flushes; false
+    /// once standard output is closed.
+    fn write(&self, text: &str, raw: bool) -> bool {
+        use std::sync::atomic::Ordering;
+        if self.broken.load(Ordering::Relaxed) {
+            return false;
+        }
+        let mut out = std::io::stdout().lock();
+        let nl: &[u8] = if raw { b"" } else { b"\n" };
+        let written = out
+            .write_all(text.as_bytes())
+            .and_then(|()| out.write_all(nl))
+            .and_then(|()| out.flush());
+        if written.is_err() {
+            self.broken.store(true, Ordering::Relaxed);
+            self.closed.notify_one();
+        }
+        written.is_ok()
+    }
+
+    /// [`Out::write`] of one line.
+    fn line(&self, text: &str) -> bool {
+        self.write(text, false)
+    }
+
+    /// Resolves once a write has failed.
+    async fn closed(&self) {
+        self.closed.notified().await;
+    }
+}
+
 fn status_line(c: &ClockState) -> String {
     let behind = if !c.paused && c.real_time_factor < 0.9 * c.speed {
         " (falling behind: the machine cannot keep up with this speed)"
@@ -92,6 +145,11 @@ struct RunArgs {
     /// given; 0 picks a free port, printed as `control http://...`).
     #[arg(long, value_name = "PORT")]
     control_port: Option<u16>,
+    /// Let `POST /vehicles` load params files from anywhere (by default
+    /// only built-in airframes and files under the scenario's folder, or
+    /// the current folder without a scenario).
+    #[arg(long)]
+    allow_params_anywhere: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -186,7 +244,10 @@ fn batch(args: BatchArgs) -> anyhow::Result<ExitCode> {
                 path.display()
             );
         }
-        None => print!("{table}"),
+        None => {
+            // A closed pipe just ends the table (exit 0).
+            Out::new().write(&table, true);
+        }
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -253,6 +314,15 @@ fn load(args: &RunArgs) -> Result<Scenario, mavswarm::config::ConfigError> {
     }
 }
 
+/// The folder a scenario's relative paths resolve from (`.` for a bare
+/// file name or the command-line fleet).
+fn scenario_folder(file: &std::path::Path) -> PathBuf {
+    match file.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
 async fn shutdown_signal() {
     #[cfg(unix)]
     {
@@ -275,18 +345,29 @@ async fn shutdown_signal() {
     }
 }
 
-fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
-    if !(args.speed.is_finite() && args.speed > 0.0) {
-        eprintln!(
-            "mavswarm: --speed: expected a number > 0, got {}",
-            args.speed
-        );
-        return Ok(ExitCode::from(2));
+/// `--speed` within (0, [`MAX_SPEED`]] and `--duration` within (0,
+/// [`mavswarm::scenario::MAX_DURATION_S`]]: the message for the first flag
+/// outside its range.
+fn check_run_args(speed: f64, duration: Option<f64>) -> Result<(), String> {
+    if !(speed.is_finite() && speed > 0.0 && speed <= MAX_SPEED) {
+        return Err(format!(
+            "--speed: expected a number in (0, {MAX_SPEED}], got {speed}"
+        ));
     }
-    if let Some(d) = args.duration
-        && !(d.is_finite() && d > 0.0)
+    let max = mavswarm::scenario::MAX_DURATION_S;
+    if let Some(d) = duration
+        && !(d.is_finite() && d > 0.0 && d <= max)
     {
-        eprintln!("mavswarm: --duration: expected a number of seconds > 0, got {d}");
+        return Err(format!(
+            "--duration: expected a number of seconds in (0, {max}], got {d}"
+        ));
+    }
+    Ok(())
+}
+
+fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
+    if let Err(e) = check_run_args(args.speed, args.duration) {
+        eprintln!("mavswarm: {e}");
         return Ok(ExitCode::from(2));
     }
     let scenario = match load(&args) {
@@ -306,19 +387,23 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         .context("starting the tokio runtime")?;
     rt.block_on(async move {
         let launched = std::time::Instant::now();
+        let out = Out::new();
         let mut runner = Runner::bind(&scenario).context("binding the vehicle links")?;
         // Vehicles spawned or removed through the control endpoint get
         // their line too, flushed before the request is answered.
-        runner.set_announcer(Box::new(|line| {
-            let mut out = std::io::stdout().lock();
-            let _ = writeln!(out, "{line}");
-            let _ = out.flush();
+        let announce = out.clone();
+        runner.set_announcer(Box::new(move |line| {
+            announce.line(line);
         }));
         let (stop_http, http_stopped) = tokio::sync::oneshot::channel::<()>();
         let control_url = match args.control_port {
             Some(port) => {
                 let addr = std::net::SocketAddr::from(([127, 0, 0, 1], port));
-                let (local, server) = mavswarm::http::serve(addr, runner.control(), async {
+                let options = mavswarm::http::HttpOptions {
+                    params_root: scenario_folder(&scenario.file),
+                    allow_params_anywhere: args.allow_params_anywhere,
+                };
+                let (local, server) = mavswarm::http::serve(addr, runner.control(), options, async {
                     let _ = http_stopped.await;
                 })
                 .await
@@ -332,46 +417,52 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             }
             None => None,
         };
-        let mut stdout = std::io::stdout().lock();
-        writeln!(
-            stdout,
+        let mut start = vec![format!(
             "mavswarm {}: {} vehicles, physics {} Hz, speed {}",
             env!("CARGO_PKG_VERSION"),
             scenario.vehicles.len(),
             scenario.physics_rate_hz,
             opts.speed
-        )?;
-        for line in runner.describe() {
-            writeln!(stdout, "{line}")?;
-        }
-        for line in runner.describe_networks() {
-            writeln!(stdout, "{line}")?;
-        }
+        )];
+        start.extend(runner.describe());
+        start.extend(runner.describe_networks());
         if let Some(url) = &control_url {
-            writeln!(stdout, "control {url}")?;
+            start.push(format!("control {url}"));
         }
-        writeln!(
-            stdout,
+        start.push(format!(
             "ready in {:.0} ms",
             launched.elapsed().as_secs_f64() * 1000.0
-        )?;
-        writeln!(stdout, "ready")?;
-        stdout.flush()?;
-        drop(stdout);
+        ));
+        start.push("ready".to_string());
+        if !start.iter().all(|line| out.line(line)) {
+            // Nobody reads the output: nothing to run for.
+            let _ = stop_http.send(());
+            return Ok(ExitCode::SUCCESS);
+        }
         let mut clock = runner.clock_watch();
+        let status_out = out.clone();
         let status = tokio::spawn(async move {
             let mut every = tokio::time::interval(STATUS_EVERY);
             every.tick().await;
             loop {
                 every.tick().await;
                 let c = *clock.borrow_and_update();
-                println!("{}", status_line(&c));
+                if !status_out.line(&status_line(&c)) {
+                    break;
+                }
             }
         });
-        let report = runner.run(opts, shutdown_signal()).await;
+        let closed = out.clone();
+        let stop = async move {
+            tokio::select! {
+                () = shutdown_signal() => {}
+                () = closed.closed() => {}
+            }
+        };
+        let report = runner.run(opts, stop).await;
         status.abort();
         let _ = stop_http.send(());
-        println!(
+        out.line(&format!(
             "stopped: {:.2} s simulated in {:.2} s wall ({:.2} s paused; real-time factor {:.2}), {} datagrams in ({} malformed), {} out carrying {} frames",
             report.sim_time_s,
             report.wall_time_s,
@@ -381,7 +472,7 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             report.rx_malformed,
             report.tx_datagrams,
             report.tx_frames
-        );
+        ));
         Ok(ExitCode::SUCCESS)
     })
 }
@@ -400,7 +491,11 @@ fn main() -> ExitCode {
         Some(Cmd::Bench(args)) => cli::bench::run(&args),
         Some(Cmd::Validate { scenario }) => match Scenario::load(&scenario) {
             Ok(s) => {
-                println!("{}: ok, {} vehicles", scenario.display(), s.vehicles.len());
+                Out::new().line(&format!(
+                    "{}: ok, {} vehicles",
+                    scenario.display(),
+                    s.vehicles.len()
+                ));
                 Ok(ExitCode::SUCCESS)
             }
             Err(e) => {

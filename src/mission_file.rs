@@ -113,15 +113,14 @@ fn err(file: &Path, key: impl Into<String>, msg: impl Into<String>) -> ConfigErr
 /// # Errors
 /// [`ConfigError`] naming the file and the key (or line) that is wrong.
 pub fn load(file: &Path) -> Result<MissionPlan, ConfigError> {
+    // The name is checked before anything is read; the read itself takes
+    // only a regular file of at most `config::MAX_FILE_BYTES`.
+    let format = Format::of(file)
+        .ok_or_else(|| err(file, "(file name)", "expected a .plan or .waypoints file"))?;
     let text = crate::config::read_file(file)?;
-    match Format::of(file) {
-        Some(Format::Plan) => parse_plan(file, &text),
-        Some(Format::Wpl) => parse_wpl(file, &text),
-        None => Err(err(
-            file,
-            "(file name)",
-            "expected a .plan or .waypoints file",
-        )),
+    match format {
+        Format::Plan => parse_plan(file, &text),
+        Format::Wpl => parse_wpl(file, &text),
     }
 }
 

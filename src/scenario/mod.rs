@@ -31,6 +31,38 @@
 //! params = "quad"
 //! base = 3             # 0-based index of a rover or boat in the expanded fleet
 //! ```
+//!
+//! Every number has a range; a value outside it (or not finite) is refused
+//! naming the file and the key, and `mavswarm` exits with code 2.
+//!
+//! | key | range |
+//! | --- | --- |
+//! | `sim.physics_rate_hz` | 50 … 10 000 Hz |
+//! | `sim.duration_s` | > 0 … [`MAX_DURATION_S`] (10⁶ s) |
+//! | `sim.collision_radius_m` | 0 … 100 m |
+//! | `sim.epoch_unix_s` | 0 … [`MAX_EPOCH_UNIX_S`] (2100-01-01) |
+//! | `sim.seed` | any `u64` |
+//! | `home.lat_deg`, `home.lon_deg` | ±90°, ±180° ([`crate::env::bounds`]) |
+//! | `home.alt_msl_m` | −500 … 10 000 m |
+//! | `env.wind_ned_mps[k]` | ±100 m/s |
+//! | `env.gust_std_mps` | 0 … 50 m/s |
+//! | `env.gust_tau_s` | > 0 … [`MAX_TIME_CONSTANT_S`] (3600 s) |
+//! | `water.current_ned_mps[k]` | ±10 m/s |
+//! | `spawn.spacing_m` | > 0 … [`MAX_SPACING_M`] (10 km); every resulting position inside the world bound |
+//! | `spawn.start_alt_m`, `fleet[i].start_alt_m` | 0 … 10 000 m |
+//! | `fleet[i].count` | 1 … [`MAX_VEHICLES`], and at most [`MAX_VEHICLES`] vehicles in all (with `--fleet`) |
+//! | `fleet[i].positions_ned_m[k]` | north, east within ±1000 km ([`crate::env::bounds::HORIZONTAL_M`]) |
+//! | `fleet[i].heading_deg` | −360 … 360° |
+//! | `fleet[i].datalink_loss_timeout_s` | > 0 … [`MAX_TIME_CONSTANT_S`] (3600 s) |
+//! | `script[i].t_s` | 0 … [`MAX_DURATION_S`] |
+//! | `script[i].alt_m` | > 0 … 100 km ([`crate::env::bounds::ALT_MAX_M`]) |
+//! | `script[i].speed_mps` | > 0 … 1000 m/s ([`crate::env::bounds::SPEED_MAX_MPS`]) |
+//! | `script[i].pos_ned_m` | inside the world bound ([`crate::env::bounds::check_ned`]) |
+//! | `link.first_sysid` | 1 … 255 (the fleet must fit) |
+//! | `link.*_port` | 1 … 65 535 |
+//!
+//! Files (scenario, params, missions) are read only when they are regular
+//! files of at most 16 MiB ([`crate::config::MAX_FILE_BYTES`]).
 
 pub mod overrides;
 pub mod ports;
@@ -41,6 +73,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::config::{Checker, ConfigError, parse_toml, read_file};
+use crate::env::bounds;
 use crate::env::geodesy::GeoPoint;
 use crate::env::wind::WindConfig;
 use crate::link::Flavor;
@@ -63,6 +96,24 @@ pub const DEFAULT_HOME: GeoPoint = GeoPoint {
     lon_deg: 8.545594,
     alt_msl_m: 488.0,
 };
+
+/// Most vehicles in one scenario: every `[[fleet]]` group and `--fleet`
+/// argument together (a count beyond it would only exhaust memory).
+pub const MAX_VEHICLES: usize = 10_000;
+
+/// Longest simulated duration, s (`[sim] duration_s`, `--duration`,
+/// `script[i].t_s`): 10⁶ s, about 11.6 days.
+pub const MAX_DURATION_S: Real = 1.0e6;
+
+/// Largest spacing of the spawn layout, m (`[spawn] spacing_m`).
+pub const MAX_SPACING_M: Real = 1.0e4;
+
+/// Largest time constant or timeout, s (`env.gust_tau_s`,
+/// `fleet[i].datalink_loss_timeout_s`).
+pub const MAX_TIME_CONSTANT_S: Real = 3600.0;
+
+/// Latest simulated epoch, Unix s (`[sim] epoch_unix_s`): 2100-01-01T00:00:00Z.
+pub const MAX_EPOCH_UNIX_S: u64 = 4_102_444_800;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -358,27 +409,39 @@ impl Scenario {
         chk.within("physics_rate_hz", raw.sim.physics_rate_hz, 50.0, 10_000.0)?;
         if let Some(d) = raw.sim.duration_s {
             chk.positive("duration_s", d)?;
+            chk.within("duration_s", d, 0.0, MAX_DURATION_S)?;
         }
-        chk.non_negative("collision_radius_m", raw.sim.collision_radius_m)?;
+        chk.within("collision_radius_m", raw.sim.collision_radius_m, 0.0, 100.0)?;
+        if raw.sim.epoch_unix_s > MAX_EPOCH_UNIX_S {
+            return Err(chk.fail(
+                "epoch_unix_s",
+                format!(
+                    "expected a Unix time in [0, {MAX_EPOCH_UNIX_S}] (up to 2100-01-01), got {}",
+                    raw.sim.epoch_unix_s
+                ),
+            ));
+        }
         let ec = Checker::new(file, "env");
         for (i, w) in raw.env.wind_ned_mps.iter().enumerate() {
             ec.within(&format!("wind_ned_mps[{i}]"), *w, -100.0, 100.0)?;
         }
         ec.within("gust_std_mps", raw.env.gust_std_mps, 0.0, 50.0)?;
         ec.positive("gust_tau_s", raw.env.gust_tau_s)?;
+        ec.within("gust_tau_s", raw.env.gust_tau_s, 0.0, MAX_TIME_CONSTANT_S)?;
         for (i, item) in raw.script.iter().enumerate() {
             let c = Checker::new(file, format!("script[{i}]"));
-            c.non_negative("t_s", item.t_s)?;
+            c.within("t_s", item.t_s, 0.0, MAX_DURATION_S)?;
             if let Some(a) = item.alt_m {
                 c.positive("alt_m", a)?;
+                c.within("alt_m", a, 0.0, bounds::ALT_MAX_M)?;
             }
             if let Some(v) = item.speed_mps {
                 c.positive("speed_mps", v)?;
+                c.within("speed_mps", v, 0.0, bounds::SPEED_MAX_MPS)?;
             }
-            if let Some(p) = item.pos_ned_m
-                && !p.iter().all(|x| x.is_finite())
-            {
-                return Err(c.fail("pos_ned_m", "expected finite numbers"));
+            if let Some(p) = item.pos_ned_m {
+                bounds::check_ned(&Vector3::new(p[0], p[1], p[2]))
+                    .map_err(|e| c.fail("pos_ned_m", e))?;
             }
             if item.action == crate::sim::script::Action::Goto && item.pos_ned_m.is_none() {
                 return Err(c.fail(
@@ -390,8 +453,14 @@ impl Scenario {
         let home = match &raw.home {
             Some(h) => {
                 let c = Checker::new(file, "home");
-                c.within("lat_deg", h.lat_deg, -90.0, 90.0)?;
-                c.within("lon_deg", h.lon_deg, -180.0, 180.0)?;
+                bounds::check_lat_lon(h.lat_deg, h.lon_deg).map_err(|e| {
+                    let key = if h.lat_deg.is_finite() && h.lat_deg.abs() <= 90.0 {
+                        "lon_deg"
+                    } else {
+                        "lat_deg"
+                    };
+                    c.fail(key, e)
+                })?;
                 c.within("alt_msl_m", h.alt_msl_m, -500.0, 10_000.0)?;
                 GeoPoint {
                     lat_deg: h.lat_deg,
@@ -407,6 +476,7 @@ impl Scenario {
         }
         let sp = Checker::new(file, "spawn");
         sp.positive("spacing_m", raw.spawn.spacing_m)?;
+        sp.within("spacing_m", raw.spawn.spacing_m, 0.0, MAX_SPACING_M)?;
         sp.within("start_alt_m", raw.spawn.start_alt_m, 0.0, 10_000.0)?;
 
         let mut expanded = Vec::new();
@@ -431,14 +501,29 @@ impl Scenario {
             if entry.count == 0 {
                 return Err(c.fail("count", "expected at least 1"));
             }
+            if expanded.len() + entry.count as usize > MAX_VEHICLES {
+                return Err(c.fail(
+                    "count",
+                    format!(
+                        "{} vehicles with the groups before: expected at most {MAX_VEHICLES} in all",
+                        expanded.len() + entry.count as usize
+                    ),
+                ));
+            }
             let start_alt = entry.start_alt_m.unwrap_or(raw.spawn.start_alt_m);
             c.within("start_alt_m", start_alt, 0.0, 10_000.0)?;
             let heading = entry.heading_deg.unwrap_or(0.0);
-            c.finite("heading_deg", heading)?;
+            c.within("heading_deg", heading, -360.0, 360.0)?;
             let dl_timeout = entry
                 .datalink_loss_timeout_s
                 .unwrap_or(entry.flavor.default_datalink_loss_timeout_s());
             c.positive("datalink_loss_timeout_s", dl_timeout)?;
+            c.within(
+                "datalink_loss_timeout_s",
+                dl_timeout,
+                0.0,
+                MAX_TIME_CONSTANT_S,
+            )?;
             let dl_action = entry.datalink_loss_action.unwrap_or_default();
             let kind = match &params {
                 VehicleParams::Multirotor(_) => VehicleKind::Multirotor,
@@ -467,10 +552,17 @@ impl Scenario {
                     ));
                 }
                 for (k, p) in pos.iter().enumerate() {
-                    if p.len() != 2 || !p.iter().all(|x| x.is_finite()) {
+                    if p.len() != 2
+                        || !p
+                            .iter()
+                            .all(|x| x.is_finite() && x.abs() <= bounds::HORIZONTAL_M)
+                    {
                         return Err(c.fail(
                             &format!("positions_ned_m[{k}]"),
-                            "expected [north_m, east_m]",
+                            format!(
+                                "expected [north_m, east_m], each within ±{} m of home",
+                                bounds::HORIZONTAL_M
+                            ),
                         ));
                     }
                 }
@@ -522,6 +614,12 @@ impl Scenario {
                 .map_err(|_| bad("expected a whole number after the colon"))?;
             if count == 0 {
                 return Err(bad("expected a count of at least 1"));
+            }
+            if expanded.len() + count as usize > MAX_VEHICLES {
+                return Err(bad(&format!(
+                    "{} vehicles in all: expected at most {MAX_VEHICLES}",
+                    expanded.len() + count as usize
+                )));
             }
             let params = params::load(name, Path::new("."))?;
             for _ in 0..count {
@@ -633,6 +731,18 @@ impl Scenario {
                 slot += 1;
                 p
             });
+            if e.position.is_none() {
+                bounds::check_ned(&Vector3::new(north, east, -e.start_alt_m)).map_err(|why| {
+                    sp.fail(
+                        "spacing_m",
+                        format!(
+                            "vehicle {i} of the {:?} layout would spawn outside the world: {why}; \
+                             lower the spacing or the fleet size",
+                            raw.spawn.layout
+                        ),
+                    )
+                })?;
+            }
             let agent = AgentConfig {
                 spawn_ned_m: Vector3::new(north, east, -e.start_alt_m),
                 spawn_yaw_rad: e.heading_rad,

@@ -86,6 +86,9 @@ pub fn set(doc: &mut toml::Value, key: &str, value: toml::Value) -> Result<(), C
     Ok(())
 }
 
+/// Most values of one sweep (`STEPS` in `KEY=FROM..TO:STEPS`).
+pub const MAX_SWEEP_STEPS: usize = 10_000;
+
 /// A sweep: `KEY=FROM..TO:STEPS`, STEPS values from FROM to TO inclusive.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sweep {
@@ -112,6 +115,13 @@ impl Sweep {
         let (span, steps) = range.rsplit_once(':').ok_or_else(bad)?;
         let (from, to) = span.split_once("..").ok_or_else(bad)?;
         let steps: usize = steps.parse().ok().filter(|&s| s >= 1).ok_or_else(bad)?;
+        if steps > MAX_SWEEP_STEPS {
+            return Err(ConfigError::invalid(
+                Path::new("--sweep"),
+                arg,
+                format!("{steps} steps: expected 1 to {MAX_SWEEP_STEPS} steps per sweep"),
+            ));
+        }
         let (f, t): (f64, f64) = (
             from.parse().map_err(|_| bad())?,
             to.parse().map_err(|_| bad())?,

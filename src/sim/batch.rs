@@ -11,11 +11,14 @@ use rayon::prelude::*;
 
 use crate::config::ConfigError;
 use crate::math::{Real, Vector3};
-use crate::scenario::Scenario;
 use crate::scenario::overrides::{Sweep, parse_value, set};
+use crate::scenario::{MAX_DURATION_S, Scenario};
 use crate::sim::script::ScriptRunner;
 use crate::vehicle::LandedState;
 use crate::world::World;
+
+/// Most runs in one batch: `--runs` × the product of the `--sweep` sizes.
+pub const MAX_RUNS: usize = 100_000;
 
 /// One run of a batch: its index, seed and swept values.
 #[derive(Debug, Clone, PartialEq)]
@@ -91,15 +94,31 @@ impl Batch {
             })?;
             set(&mut doc, k, parse_value(v))?;
         }
+        if runs_per_point == 0 || runs_per_point > MAX_RUNS {
+            return Err(ConfigError::invalid(
+                Path::new("--runs"),
+                "runs",
+                format!("expected 1 to {MAX_RUNS} runs, got {runs_per_point}"),
+            ));
+        }
         let sweeps = sweeps
             .iter()
             .map(|s| Sweep::parse(s))
             .collect::<Result<Vec<_>, _>>()?;
-        if runs_per_point == 0 {
+        // Runs = runs per point × the product of the sweep sizes, checked
+        // before any list of runs is built.
+        let total = sweeps.iter().try_fold(runs_per_point, |acc, s| {
+            acc.checked_mul(s.values.len()).filter(|t| *t <= MAX_RUNS)
+        });
+        if total.is_none() {
+            let sizes: Vec<String> = sweeps.iter().map(|s| s.values.len().to_string()).collect();
             return Err(ConfigError::invalid(
                 Path::new("--runs"),
                 "runs",
-                "expected at least 1",
+                format!(
+                    "{runs_per_point} runs × sweep sizes [{}] is more than the {MAX_RUNS} runs a batch may hold",
+                    sizes.join(", ")
+                ),
             ));
         }
         let mut b = Self {
@@ -112,17 +131,21 @@ impl Batch {
         };
         let first = b.scenario(&b.specs()[0])?;
         b.duration_s = match duration_s.or(first.duration_s) {
-            Some(d) if d.is_finite() && d > 0.0 => d,
+            Some(d) if d.is_finite() && d > 0.0 && d <= MAX_DURATION_S => d,
             _ => {
                 return Err(ConfigError::invalid(
                     Path::new("--duration"),
                     "duration",
-                    "expected a duration in seconds > 0 (--duration or [sim] duration_s)",
+                    format!(
+                        "expected a duration in seconds in (0, {MAX_DURATION_S}] \
+                         (--duration or [sim] duration_s)"
+                    ),
                 ));
             }
         };
-        for spec in b.specs() {
-            b.scenario(&spec)?;
+        // Copies of one sweep point share its scenario: check each point once.
+        for spec in b.specs().iter().step_by(b.runs_per_point) {
+            b.scenario(spec)?;
         }
         Ok(b)
     }

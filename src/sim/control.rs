@@ -17,6 +17,10 @@ pub enum ControlError {
     /// The request is malformed or out of range (HTTP 400).
     #[error("{0}")]
     BadRequest(String),
+    /// Not allowed: a params path outside the folders a spawn may read
+    /// (HTTP 403).
+    #[error("{0}")]
+    Forbidden(String),
     /// No such vehicle (HTTP 404).
     #[error("{0}")]
     NotFound(String),
@@ -52,6 +56,102 @@ pub struct SpawnRequest {
     /// `px4` (default) or `ardupilot`.
     #[serde(default)]
     pub flavor: crate::link::Flavor,
+}
+
+/// Largest |yaw_deg| of a spawn or teleport, degrees.
+pub const YAW_MAX_DEG: Real = 360.0;
+
+/// Checks a spawn or teleport pose: the position inside the world bound
+/// ([`crate::env::bounds::check_ned`]) and not below the flat ground (down ≤ 0),
+/// the yaw finite within ±[`YAW_MAX_DEG`].
+///
+/// # Errors
+/// [`ControlError::BadRequest`] naming the field (`position_ned_m`,
+/// `yaw_deg`) and its range.
+pub fn check_pose(position_ned_m: &[Real; 3], yaw_deg: Option<Real>) -> Result<(), ControlError> {
+    let [n, e, d] = *position_ned_m;
+    crate::env::bounds::check_ned(&crate::math::Vector3::new(n, e, d))
+        .map_err(|why| ControlError::BadRequest(format!("position_ned_m: {why}")))?;
+    if d > 0.0 {
+        return Err(ControlError::BadRequest(format!(
+            "position_ned_m: down = {d} m is below the ground (z = 0 at home; negative is up)"
+        )));
+    }
+    if let Some(y) = yaw_deg
+        && !(y.is_finite() && y.abs() <= YAW_MAX_DEG)
+    {
+        return Err(ControlError::BadRequest(format!(
+            "yaw_deg: expected a number of degrees in [-{YAW_MAX_DEG}, {YAW_MAX_DEG}], got {y}"
+        )));
+    }
+    Ok(())
+}
+
+impl SpawnRequest {
+    /// Checks the pose fields ([`check_pose`]).
+    ///
+    /// # Errors
+    /// [`ControlError::BadRequest`] naming the field.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        check_pose(&self.position_ned_m.unwrap_or([0.0; 3]), self.yaw_deg)
+    }
+
+    /// Confines `params` to what a spawn may load: a built-in airframe name,
+    /// or a file under `root` (the scenario's folder; relative paths are
+    /// taken from it). The path is canonicalised (symbolic links and `..`
+    /// resolved) and must stay under the canonical `root` unless `anywhere`;
+    /// on success `params` holds the canonical path, so the file checked is
+    /// the file loaded. A name that is neither a file nor a built-in is left
+    /// for the loader, whose error lists the built-ins.
+    ///
+    /// # Errors
+    /// [`ControlError::Forbidden`] for a file outside `root`;
+    /// [`ControlError::BadRequest`] with the I/O error when the path cannot
+    /// be resolved.
+    pub fn confine_params(
+        &mut self,
+        root: &std::path::Path,
+        anywhere: bool,
+    ) -> Result<(), ControlError> {
+        let path = root.join(&self.params);
+        if std::fs::symlink_metadata(&path).is_err() {
+            // Not a file: a built-in name, or a missing file the loader
+            // reports (with the OS's reason and the built-in names).
+            return Ok(());
+        }
+        let canonical = path.canonicalize().map_err(|e| {
+            ControlError::BadRequest(format!("params: {}: cannot read: {e}", path.display()))
+        })?;
+        if !anywhere {
+            let root_c = root.canonicalize().map_err(|e| {
+                ControlError::BadRequest(format!(
+                    "params: the scenario folder {}: {e}",
+                    root.display()
+                ))
+            })?;
+            if !canonical.starts_with(&root_c) {
+                return Err(ControlError::Forbidden(format!(
+                    "params: {} is outside the scenario folder {}; spawn accepts built-in \
+                     airframes and params files under that folder (start mavswarm with \
+                     --allow-params-anywhere to lift this)",
+                    self.params,
+                    root_c.display()
+                )));
+            }
+        }
+        self.params = canonical.to_string_lossy().into_owned();
+        Ok(())
+    }
+}
+
+impl TeleportRequest {
+    /// Checks the pose fields ([`check_pose`]).
+    ///
+    /// # Errors
+    /// [`ControlError::BadRequest`] naming the field.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        check_pose(&self.position_ned_m, self.yaw_deg)
+    }
 }
 
 /// Where to move a vehicle.

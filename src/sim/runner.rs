@@ -519,8 +519,16 @@ impl Runner {
     }
 
     fn spawn(&mut self, req: SpawnRequest) -> Result<VehicleInfo, ControlError> {
-        let params = crate::params::load(&req.params, std::path::Path::new("."))
-            .map_err(|e| ControlError::BadRequest(e.to_string()))?;
+        // Fields first (nothing is read for a request that is refused), then
+        // params relative to the scenario's folder, as its [[fleet]] does
+        // (the HTTP endpoint has confined the path to it already).
+        req.validate()?;
+        let base = match self.scenario.file.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => std::path::Path::new("."),
+        };
+        let params = crate::params::load(&req.params, base)
+            .map_err(|e| ControlError::BadRequest(format!("params: {e}")))?;
         let pos = req.position_ned_m.unwrap_or([0.0; 3]);
         let yaw = req.yaw_deg.unwrap_or(0.0);
         check_pose(&pos, yaw)?;
@@ -553,7 +561,14 @@ impl Runner {
                 for p in [gcs_local, api_local, api_remote] {
                     self.link.ports.release(p);
                 }
-                return Err(ControlError::Conflict(e.to_string()));
+                // With the OS's reason (`Address already in use`).
+                let mut why = e.to_string();
+                let mut source = std::error::Error::source(&e);
+                while let Some(s) = source {
+                    why.push_str(&format!(": {s}"));
+                    source = s.source();
+                }
+                return Err(ControlError::Conflict(why));
             }
         };
         let config = AgentConfig {
@@ -600,6 +615,7 @@ impl Runner {
         r: VehicleRef,
         t: TeleportRequest,
     ) -> Result<VehicleState, ControlError> {
+        t.validate()?;
         let i = self.find(r)?;
         let p = t.position_ned_m;
         let agent = &mut self.world.agents[i];
