@@ -466,10 +466,10 @@ async fn as_json_error(res: Response, method: &Method, path: &str) -> Response {
         .await
         .map(|b| String::from_utf8_lossy(&b).trim().to_string())
         .unwrap_or_default();
-    let message = match (status, &allow) {
-        (StatusCode::METHOD_NOT_ALLOWED, Some(a)) => format!(
+    let message = match status {
+        StatusCode::METHOD_NOT_ALLOWED => format!(
             "method {method} not allowed on {path}; allowed: {}",
-            a.to_str().unwrap_or("")
+            allowed_methods(path)
         ),
         _ if !text.is_empty() => text,
         _ => status
@@ -482,6 +482,18 @@ async fn as_json_error(res: Response, method: &Method, path: &str) -> Response {
         out.headers_mut().insert(header::ALLOW, a);
     }
     out
+}
+
+/// The methods of a route, for the 405 message (axum adds the `Allow`
+/// header itself, after the middleware).
+fn allowed_methods(path: &str) -> &'static str {
+    let segs: Vec<&str> = path.trim_matches('/').split('/').collect();
+    match segs.as_slice() {
+        ["vehicles"] => "GET, POST",
+        ["vehicles", _] => "DELETE",
+        ["clock"] => "GET",
+        _ => "POST",
+    }
 }
 
 /// The answer to a connection beyond [`MAX_CONNECTIONS`], before it is

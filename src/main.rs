@@ -532,3 +532,26 @@ impl RunArgs {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::check_run_args;
+
+    #[test]
+    fn regress_hostile_speed_and_duration_flags_are_bounded() {
+        assert!(check_run_args(1.0, None).is_ok());
+        assert!(check_run_args(1000.0, Some(1e6)).is_ok());
+        for (speed, duration, flag) in [
+            (0.0, None, "--speed"),
+            (1e-30, Some(-1.0), "--duration"),
+            (1001.0, None, "--speed"),
+            (f64::NAN, None, "--speed"),
+            (1.0, Some(1e300), "--duration"),
+            (1.0, Some(0.0), "--duration"),
+            (1.0, Some(f64::INFINITY), "--duration"),
+        ] {
+            let e = check_run_args(speed, duration).expect_err(flag);
+            assert!(e.starts_with(flag), "{speed} {duration:?}: {e}");
+        }
+    }
+}

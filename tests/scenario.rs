@@ -254,3 +254,168 @@ fn user_set_overlapping_ports_are_rejected() {
     assert!(msg.contains("vehicle 10's GCS local port"), "{msg}");
     assert!(msg.contains("vehicle 0's API local port"), "{msg}");
 }
+
+// ---------------------------------------------------------------- hostile input
+// Every numeric key has a range; files are regular and bounded; batches are
+// capped. Each of these passed (or aborted on memory) before the bounds.
+
+#[test]
+fn regress_hostile_spacing_1e308_is_refused_naming_spawn_spacing_m() {
+    let p = write(
+        "hostile_spacing.toml",
+        "[spawn]\nspacing_m = 1e308\n[[fleet]]\nparams = \"quad\"\ncount = 2\n",
+    );
+    expect_err(&p, "spawn.spacing_m", "expected a number in");
+}
+
+#[test]
+fn regress_hostile_layout_past_the_world_bound_names_spawn_spacing_m() {
+    // Each spacing is allowed, but 2000 vehicles 1 km apart reach 2000 km.
+    let p = write(
+        "hostile_layout.toml",
+        "[spawn]\nspacing_m = 1000\n[[fleet]]\nparams = \"quad\"\ncount = 2000\n",
+    );
+    expect_err(&p, "spawn.spacing_m", "outside the world");
+}
+
+#[test]
+fn regress_hostile_fleet_count_is_capped() {
+    let p = write(
+        "hostile_count.toml",
+        "[[fleet]]\nparams = \"quad\"\ncount = 1000000000\n",
+    );
+    expect_err(&p, "fleet[0].count", "at most 10000");
+    let p = write(
+        "hostile_count_sum.toml",
+        "[[fleet]]\nparams = \"quad\"\ncount = 6000\n[[fleet]]\nparams = \"quad\"\ncount = 6000\n",
+    );
+    expect_err(&p, "fleet[1].count", "at most 10000");
+    let args = vec!["quad:20000".to_string()];
+    let e = Scenario::from_fleet_args(&args, Path::new(".")).expect_err("must fail");
+    assert!(e.to_string().contains("--fleet"), "{e}");
+    assert!(e.to_string().contains("at most 10000"), "{e}");
+}
+
+#[test]
+fn regress_hostile_numbers_outside_their_ranges_are_named() {
+    let fleet = "[[fleet]]\nparams = \"quad\"\n";
+    let cases = [
+        ("[sim]\nduration_s = 1e300\n", "sim.duration_s"),
+        (
+            "[sim]\ncollision_radius_m = 1e300\n",
+            "sim.collision_radius_m",
+        ),
+        (
+            "[sim]\nepoch_unix_s = 18446744073709551615\n",
+            "sim.epoch_unix_s",
+        ),
+        (
+            "[home]\nlat_deg = 214.0\nlon_deg = 0.0\nalt_msl_m = 0.0\n",
+            "home.lat_deg",
+        ),
+        (
+            "[home]\nlat_deg = 0.0\nlon_deg = 1e9\nalt_msl_m = 0.0\n",
+            "home.lon_deg",
+        ),
+        ("[env]\ngust_tau_s = 1e300\n", "env.gust_tau_s"),
+        (
+            "[[script]]\nt_s = 1e300\naction = \"arm\"\n",
+            "script[0].t_s",
+        ),
+        (
+            "[[script]]\nt_s = 1\naction = \"goto\"\npos_ned_m = [1e39, 0, -5]\n",
+            "script[0].pos_ned_m",
+        ),
+        (
+            "[[script]]\nt_s = 1\naction = \"takeoff\"\nalt_m = 1e300\n",
+            "script[0].alt_m",
+        ),
+    ];
+    for (i, (text, key)) in cases.iter().enumerate() {
+        let p = write(
+            &format!("hostile_number_{i}.toml"),
+            &format!("{text}{fleet}"),
+        );
+        let e = Scenario::load(&p).expect_err(key);
+        assert_eq!(e.key(), Some(*key), "{e}");
+    }
+    let entry = [
+        ("heading_deg = 1e300\n", "fleet[0].heading_deg"),
+        (
+            "datalink_loss_timeout_s = 1e300\n",
+            "fleet[0].datalink_loss_timeout_s",
+        ),
+        (
+            "positions_ned_m = [[1e300, 0.0]]\n",
+            "fleet[0].positions_ned_m[0]",
+        ),
+    ];
+    for (i, (text, key)) in entry.iter().enumerate() {
+        let p = write(
+            &format!("hostile_entry_{i}.toml"),
+            &format!("[[fleet]]\nparams = \"quad\"\n{text}"),
+        );
+        let e = Scenario::load(&p).expect_err(key);
+        assert_eq!(e.key(), Some(*key), "{e}");
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn regress_hostile_mission_dev_zero_is_refused_naming_the_file() {
+    let p = write(
+        "hostile_dev_zero.toml",
+        "[[fleet]]\nparams = \"quad\"\nmission = \"/dev/zero\"\n",
+    );
+    let e = expect_err(&p, "fleet[0].mission", "/dev/zero");
+    assert!(e.to_string().contains("/dev/zero"), "{e}");
+    // The same device under a mission file name: refused by the read, as
+    // not a regular file.
+    let link = p.with_file_name("zero.plan");
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+    let p = write(
+        "hostile_dev_zero_plan.toml",
+        "[[fleet]]\nparams = \"quad\"\nmission = \"zero.plan\"\n",
+    );
+    expect_err(&p, "fleet[0].mission", "not a regular file");
+}
+
+#[test]
+fn regress_hostile_config_files_must_be_regular_and_bounded() {
+    let dir = write("hostile_dir_marker", "").with_file_name("hostile_dir.toml");
+    std::fs::create_dir_all(&dir).unwrap();
+    let e = Scenario::load(&dir).expect_err("a folder");
+    assert!(matches!(e, ConfigError::Read { .. }), "{e}");
+    assert!(e.to_string().contains("not a regular file"), "{e}");
+    let big = write("hostile_big.toml", "");
+    let f = std::fs::File::create(&big).unwrap();
+    f.set_len(mavswarm::config::MAX_FILE_BYTES + 1).unwrap();
+    let e = Scenario::load(&big).expect_err("too large");
+    assert!(e.to_string().contains("16 MiB"), "{e}");
+    assert!(e.to_string().contains("hostile_big.toml"), "{e}");
+}
+
+#[test]
+fn regress_hostile_batch_runs_and_sweeps_are_capped() {
+    use mavswarm::sim::batch::Batch;
+    let p = write(
+        "hostile_batch.toml",
+        "[sim]\nduration_s = 1\n[[fleet]]\nparams = \"quad\"\n",
+    );
+    let none: Vec<String> = Vec::new();
+    let e = Batch::new(&p, &none, &none, 1_000_000_000_000, 0, None).expect_err("runs");
+    assert!(e.to_string().contains("--runs"), "{e}");
+    let sweep = vec!["env.gust_std_mps=0..1:1000000000000".to_string()];
+    let e = Batch::new(&p, &none, &sweep, 1, 0, None).expect_err("sweep steps");
+    assert!(e.to_string().contains("--sweep"), "{e}");
+    let two = vec![
+        "env.gust_std_mps=0..1:1000".to_string(),
+        "sim.collision_radius_m=0..1:1000".to_string(),
+    ];
+    let e = Batch::new(&p, &none, &two, 1, 0, None).expect_err("product");
+    assert!(e.to_string().contains("100000 runs"), "{e}");
+    let e = Batch::new(&p, &none, &none, 1, 0, Some(1e300)).expect_err("duration");
+    assert!(e.to_string().contains("--duration"), "{e}");
+    assert!(Batch::new(&p, &none, &none, 2, 0, Some(1.0)).is_ok());
+}

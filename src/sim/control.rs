@@ -285,3 +285,60 @@ impl ControlHandle {
         rx.await.map_err(|_| ControlError::Stopped)?
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn regress_hostile_poses_outside_the_world_are_refused_naming_the_field() {
+        assert!(check_pose(&[10.0, -20.0, -30.0], Some(90.0)).is_ok());
+        for (p, yaw, field) in [
+            ([1e39, 0.0, 0.0], None, "position_ned_m"),
+            ([1e308, 0.0, 0.0], None, "position_ned_m"),
+            ([0.0, Real::NAN, 0.0], None, "position_ned_m"),
+            ([0.0, 0.0, 5.0], None, "position_ned_m"),
+            ([0.0, 0.0, -1e6], None, "position_ned_m"),
+            ([0.0, 0.0, 0.0], Some(1e9), "yaw_deg"),
+            ([0.0, 0.0, 0.0], Some(Real::INFINITY), "yaw_deg"),
+        ] {
+            let e = check_pose(&p, yaw).expect_err("out of range");
+            assert!(
+                matches!(&e, ControlError::BadRequest(m) if m.starts_with(field)),
+                "{p:?} {yaw:?}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn regress_hostile_spawn_params_stay_under_the_scenario_folder() {
+        let root = std::env::temp_dir().join(format!("mavswarm-confine-{}", std::process::id()));
+        let inner = root.join("scenario");
+        std::fs::create_dir_all(&inner).unwrap();
+        std::fs::write(inner.join("mine.toml"), "").unwrap();
+        std::fs::write(root.join("outside.toml"), "").unwrap();
+        let req = |p: &str| SpawnRequest {
+            params: p.into(),
+            position_ned_m: None,
+            yaw_deg: None,
+            flavor: crate::link::Flavor::Px4,
+        };
+        let mut ok = req("mine.toml");
+        ok.confine_params(&inner, false).unwrap();
+        assert!(ok.params.ends_with("mine.toml"), "{}", ok.params);
+        let mut builtin = req("quad");
+        builtin.confine_params(&inner, false).unwrap();
+        assert_eq!(builtin.params, "quad");
+        for bad in [
+            "../outside.toml",
+            "/etc/passwd",
+            "../../../../../../etc/passwd",
+        ] {
+            let e = req(bad).confine_params(&inner, false).expect_err(bad);
+            assert!(matches!(e, ControlError::Forbidden(_)), "{bad}: {e}");
+        }
+        let mut anywhere = req("../outside.toml");
+        anywhere.confine_params(&inner, true).unwrap();
+        assert!(!anywhere.params.contains(".."), "{}", anywhere.params);
+    }
+}
