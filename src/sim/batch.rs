@@ -4,6 +4,12 @@
 //! from `(seed, run index)`, spread over a rayon pool; the results come back
 //! in run order, so serial and parallel runs give the same table, byte for
 //! byte.
+//!
+//! A batch holds at most [`MAX_RUNS`] runs (`--runs` × the product of the
+//! sweep sizes, each sweep at most
+//! [`crate::scenario::overrides::MAX_SWEEP_STEPS`] values), and a run lasts
+//! at most [`MAX_DURATION_S`] simulated seconds: larger plans are refused
+//! before any list of runs is built.
 
 use std::path::{Path, PathBuf};
 

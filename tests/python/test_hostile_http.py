@@ -196,6 +196,20 @@ def test_a_spawn_error_keeps_the_reason(fleet):
     assert code == 400 and "no such params file" in err["error"], err
 
 
+def test_a_spawn_whose_port_is_taken_says_address_in_use():
+    port = CONTROL + 2
+    with start_fleet(["--control-port", str(port)], scenario='[[fleet]]\nparams = "quad"\n', port_base=42800) as fleet:
+        # Vehicle 1 prefers vehicle 0's GCS port + 1: someone else has it.
+        taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        taken.bind(("127.0.0.1", fleet.vehicles[0].gcs_local + 1))
+        try:
+            code, err = raw_http(port, "POST", "/vehicles", {"Content-Type": "application/json"}, b'{"params": "quad"}')
+            assert code == 409 and "Address already in use" in err["error"], err
+        finally:
+            taken.close()
+        assert fleet.stop() == 0
+
+
 def test_many_idle_connections_do_not_lock_the_endpoint_out():
     """300 idle sockets against a process allowed 256 file descriptors:
     without a cap and a header timeout, accept fails with EMFILE for as long
