@@ -29,7 +29,7 @@
 //! | `flavor` (spawn) | `px4` or `ardupilot` |
 //! | `{sysid}` | 1 … 255 |
 //! | `network` | 0 … [`MAX_NETWORK`]; a network the fleet does not have answers 404 |
-//! | `seconds` (step) | see the runner (positive) |
+//! | `seconds` (step) | > 0 … [`crate::scenario::MAX_DURATION_S`] (10⁶ s) |
 //!
 //! # What it refuses
 //!
@@ -284,6 +284,13 @@ pub fn router(control: ControlHandle, options: HttpOptions, port: u16) -> Router
             "/step",
             post(|State(s): State<AppState>, body: Bytes| async move {
                 let b: StepBody = json_body(&body)?;
+                let max = crate::scenario::MAX_DURATION_S;
+                if !(b.seconds.is_finite() && b.seconds <= max) {
+                    return Err(bad(format!(
+                        "seconds: expected a number of seconds in (0, {max}], got {}",
+                        b.seconds
+                    )));
+                }
                 ApiResult::Ok(Json(s.control.call(|r| Control::Step(b.seconds, r)).await?))
             }),
         )

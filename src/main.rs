@@ -345,13 +345,23 @@ async fn shutdown_signal() {
     }
 }
 
+/// A number as typed in messages: `1e300` rather than its 301 digits.
+fn short(v: f64) -> String {
+    if v.is_finite() && v != 0.0 && !(1e-4..1e7).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
+}
+
 /// `--speed` within (0, [`MAX_SPEED`]] and `--duration` within (0,
 /// [`mavswarm::scenario::MAX_DURATION_S`]]: the message for the first flag
 /// outside its range.
 fn check_run_args(speed: f64, duration: Option<f64>) -> Result<(), String> {
     if !(speed.is_finite() && speed > 0.0 && speed <= MAX_SPEED) {
         return Err(format!(
-            "--speed: expected a number in (0, {MAX_SPEED}], got {speed}"
+            "--speed: expected a number in (0, {MAX_SPEED}], got {}",
+            short(speed)
         ));
     }
     let max = mavswarm::scenario::MAX_DURATION_S;
@@ -359,7 +369,8 @@ fn check_run_args(speed: f64, duration: Option<f64>) -> Result<(), String> {
         && !(d.is_finite() && d > 0.0 && d <= max)
     {
         return Err(format!(
-            "--duration: expected a number of seconds in (0, {max}], got {d}"
+            "--duration: expected a number of seconds in (0, {max}], got {}",
+            short(d)
         ));
     }
     Ok(())

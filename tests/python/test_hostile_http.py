@@ -136,6 +136,8 @@ def test_a_bad_field_is_400_naming_it(fleet):
     assert code == 400 and err["error"].startswith("flavor"), err
     code, err = api("POST", "/vehicles", {"params": "quad", "yaw_deg": 1e9})
     assert code == 400 and err["error"].startswith("yaw_deg"), err
+    code, err = api("POST", "/step", {"seconds": 1e300})
+    assert code == 400 and err["error"].startswith("seconds"), err
     code, err = api("DELETE", "/vehicles/1?network=1000000")
     assert code == 400 and err["error"].startswith("network"), err
     code, err = api("POST", "/vehicles/1/teleport", {"position_ned_m": [0, 0, 0], "yaw_deg": float("inf")})
