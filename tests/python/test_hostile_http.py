@@ -185,6 +185,22 @@ def test_a_spawn_from_outside_the_scenario_folder_is_refused(fleet):
     assert code == 200, gone
 
 
+def test_allow_params_anywhere_lifts_the_folder_limit():
+    port = CONTROL + 3
+    outside = tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False)
+    outside.write((ROOT / "params" / "hexa.toml").read_text())
+    outside.close()
+    try:
+        args = ["--control-port", str(port), "--allow-params-anywhere"]
+        with start_fleet(args, scenario='[[fleet]]\nparams = "quad"\n', port_base=42700) as fleet:
+            body = json.dumps({"params": outside.name, "position_ned_m": [0, 5, 0]}).encode()
+            code, info = raw_http(port, "POST", "/vehicles", {"Content-Type": "application/json"}, body)
+            assert code == 201 and info["type"] == "hexarotor", info
+            assert fleet.stop() == 0
+    finally:
+        os.unlink(outside.name)
+
+
 def test_a_spawn_error_keeps_the_reason(fleet):
     big = ROOT / ".test-hostile-big.toml"
     with open(big, "wb") as f:
