@@ -9,15 +9,13 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 
 use mavswarm::scenario::Scenario;
+use mavswarm::sim::clock::{SPEED_MAX, valid_speed};
 use mavswarm::sim::{ClockState, RunOptions, Runner};
 
 mod cli;
 
 /// How often the achieved real-time factor is printed while running.
 const STATUS_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
-
-/// Largest `--speed`: simulated seconds per wall second.
-const MAX_SPEED: f64 = 1000.0;
 
 /// Standard output, a line at a time. A write that fails (the reader went
 /// away: `mavswarm run | head -1` gives EPIPE, since Rust ignores SIGPIPE)
@@ -362,13 +360,13 @@ fn short(v: f64) -> String {
     }
 }
 
-/// `--speed` within (0, [`MAX_SPEED`]] and `--duration` within (0,
+/// `--speed` within (0, [`SPEED_MAX`]] and `--duration` within (0,
 /// [`mavswarm::scenario::MAX_DURATION_S`]]: the message for the first flag
 /// outside its range.
 fn check_run_args(speed: f64, duration: Option<f64>) -> Result<(), String> {
-    if !(speed.is_finite() && speed > 0.0 && speed <= MAX_SPEED) {
+    if !valid_speed(speed) {
         return Err(format!(
-            "--speed: expected a number in (0, {MAX_SPEED}], got {}",
+            "--speed: expected a number in (0, {SPEED_MAX}], got {}",
             short(speed)
         ));
     }
