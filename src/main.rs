@@ -193,7 +193,7 @@ fn batch(args: BatchArgs) -> anyhow::Result<ExitCode> {
 
 fn params(airframe: &str) -> anyhow::Result<ExitCode> {
     use mavswarm::params::VehicleParams;
-    use mavswarm::params::ranges::{Schema, range_of};
+    use mavswarm::params::ranges::{Schema, number, range_of};
     use mavswarm::vehicle::param_table::{LeafKind, MULTIROTOR, leaves};
     let p = match mavswarm::params::load(airframe, std::path::Path::new(".")) {
         Ok(p) => p,

@@ -512,3 +512,55 @@ mod protocol {
         }
     }
 }
+
+/// The ranges themselves are safe: every parameter of every built-in
+/// airframe set to the smallest and the largest value of its range is
+/// either refused by a combination check or flies with a finite state.
+#[test]
+fn every_parameter_at_its_range_bounds_is_refused_or_flies_finite() {
+    let mut failures = Vec::new();
+    let mut accepted = 0;
+    for fleet in [
+        "quad:1",
+        "hexa:1",
+        "plane:1",
+        "rover:1",
+        "rover_skid:1",
+        "boat:1",
+    ] {
+        let airframe = fleet.trim_end_matches(":1");
+        let p = params::load(airframe, std::path::Path::new(".")).unwrap();
+        let (schema, ls) = schema_leaves(&p);
+        // Parameter name -> params-file key.
+        let keys: Vec<(String, String)> = match &p {
+            VehicleParams::Multirotor(_) => mavswarm::vehicle::param_table::MULTIROTOR
+                .iter()
+                .map(|s| (s.name.to_string(), s.key.to_string()))
+                .collect(),
+            _ => ls.into_iter().map(|l| (l.name, l.key)).collect(),
+        };
+        for (name, key) in keys {
+            let r = ranges::range_of(schema, &key).unwrap();
+            if r.unit == "flag" {
+                continue;
+            }
+            for v in [r.min, r.max] {
+                let mut w = world_of(fleet);
+                let v = f64::from(v as f32);
+                if !w.agents[0].set_airframe_param(&name, v) {
+                    continue;
+                }
+                accepted += 1;
+                if let Err(e) = fly(&mut w) {
+                    failures.push(format!("{fleet} {name}={v:e} ({key}): {e}"));
+                }
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {accepted} accepted range bounds failed:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}

@@ -11,6 +11,10 @@ use crate::model::RigidBody;
 use crate::model::fixed_wing::{Actuator, AeroCoeffs, FixedWingModel, Ground, Propulsion};
 use crate::params::ranges::{self, INERTIA_MIN_KG_M2, Schema, check_spd};
 
+/// Smallest wing loading mass / wing area, kg/m².
+pub const WING_LOADING_MIN: Real = 1.0;
+/// Largest wing loading mass / wing area, kg/m².
+pub const WING_LOADING_MAX: Real = 1000.0;
 /// Smallest wing aspect ratio span² / area.
 pub const ASPECT_RATIO_MIN: Real = 0.5;
 /// Largest wing aspect ratio span² / area.
@@ -472,6 +476,32 @@ impl FixedWingParams {
                     "chord × span / wing_area = {mac:.3} outside [0.2, 5] (the chord does not fit the wing)"
                 ),
             ));
+        }
+        let loading = self.airframe.mass_kg / geo.wing_area_m2;
+        if !(WING_LOADING_MIN..=WING_LOADING_MAX).contains(&loading) {
+            return Err(a.fail(
+                "mass_kg",
+                format!(
+                    "wing loading mass / wing_area = {loading:.3} kg/m² outside [{WING_LOADING_MIN}, {WING_LOADING_MAX}]"
+                ),
+            ));
+        }
+        for (k, j) in [
+            ("jx_kg_m2", self.airframe.jx_kg_m2),
+            ("jy_kg_m2", self.airframe.jy_kg_m2),
+            ("jz_kg_m2", self.airframe.jz_kg_m2),
+        ] {
+            let gyration = (j / self.airframe.mass_kg).sqrt();
+            if gyration < geo.span_m / 100.0 || gyration > geo.span_m {
+                return Err(a.fail(
+                    k,
+                    format!(
+                        "radius of gyration sqrt({k} / mass_kg) = {gyration:.3} m outside [span / 100, span] = [{:.3}, {:.3}] m",
+                        geo.span_m / 100.0,
+                        geo.span_m
+                    ),
+                ));
+            }
         }
         let model = self.model();
         let floor = cg

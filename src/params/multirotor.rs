@@ -16,6 +16,10 @@ use crate::params::ranges::{self, INERTIA_MIN_KG_M2, Schema, check_spd};
 pub const INERTIA_CONDITION_MAX: Real = 1e4;
 /// Largest linear drag per kg of mass, 1/s.
 pub const DRAG_PER_MASS_MAX: Real = 50.0;
+/// Largest thrust-to-weight ratio.
+pub const THRUST_TO_WEIGHT_MAX: Real = 20.0;
+/// Largest moment constant k_Q / k_T, m.
+pub const MOMENT_CONSTANT_MAX_M: Real = 0.2;
 /// Largest ratio of the attitude-loop rate to the position-loop rate.
 pub const LOOP_RATIO_MAX: Real = 50.0;
 
@@ -234,6 +238,33 @@ impl MultirotorParams {
             return Err(r.fail(
                 "speed_max_radps",
                 format!("maximum thrust {t_max:.2} N cannot lift the weight {weight:.2} N"),
+            ));
+        }
+        if t_max > weight * THRUST_TO_WEIGHT_MAX {
+            return Err(r.fail(
+                "speed_max_radps",
+                format!(
+                    "maximum thrust {t_max:.3e} N is more than {THRUST_TO_WEIGHT_MAX} × the weight {weight:.3} N"
+                ),
+            ));
+        }
+        let t_idle =
+            model.rotor_count() as Real * rt.thrust_coeff_n_per_radps2 * rt.speed_min_radps.powi(2);
+        if t_idle >= weight * 0.9 {
+            return Err(r.fail(
+                "speed_min_radps",
+                format!(
+                    "idle thrust {t_idle:.3e} N is not below 0.9 × the weight {weight:.3} N (the vehicle could not descend)"
+                ),
+            ));
+        }
+        let moment_m = rt.torque_coeff_nm_per_radps2 / rt.thrust_coeff_n_per_radps2;
+        if moment_m > MOMENT_CONSTANT_MAX_M {
+            return Err(r.fail(
+                "torque_coeff_nm_per_radps2",
+                format!(
+                    "k_Q / k_T = {moment_m:.3e} m exceeds {MOMENT_CONSTANT_MAX_M} m (propeller drag torque per newton of thrust)"
+                ),
             ));
         }
         let c = Checker::section(file, prefix, "control");

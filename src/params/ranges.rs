@@ -37,18 +37,35 @@ pub struct Range {
 }
 
 impl Range {
-    /// True when `v` is finite and within `[min, max]`.
+    /// True when `v` is finite and within `[min, max]`, give or take the
+    /// rounding of a REAL32 (a client that sets a bound over MAVLink sends
+    /// the nearest float, which may lie just outside).
     pub fn contains(&self, v: Real) -> bool {
-        v.is_finite() && v >= self.min && v <= self.max
+        const F32_EPS: Real = f32::EPSILON as Real;
+        v.is_finite()
+            && v >= self.min - self.min.abs() * F32_EPS
+            && v <= self.max + self.max.abs() * F32_EPS
     }
 
     /// `[min, max] unit`, for messages and listings.
     pub fn describe(&self) -> String {
+        let (lo, hi) = (number(self.min), number(self.max));
         if self.unit == "-" {
-            format!("[{}, {}]", self.min, self.max)
+            format!("[{lo}, {hi}]")
         } else {
-            format!("[{}, {}] {}", self.min, self.max, self.unit)
+            format!("[{lo}, {hi}] {}", self.unit)
         }
+    }
+}
+
+/// `v` for people: plain for everyday magnitudes, in exponent form for
+/// very large or very small ones (`1e30`, `1e-6`).
+pub fn number(v: Real) -> String {
+    let a = v.abs();
+    if v.is_finite() && a != 0.0 && !(1e-4..1e6).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 
@@ -201,21 +218,21 @@ pub const FIXED_WING: &[Range] = &[
     r("aero.stall_sharpness", "-", 1.0, 500.0),
     r("aero.stall_alpha_rad", "rad", 0.05, 1.2),
     r("aero.c_y0", "-", -2.0, 2.0),
-    r("aero.c_y_beta_per_rad", "1/rad", -20.0, 20.0),
+    r("aero.c_y_beta_per_rad", "1/rad", -5.0, 0.5),
     r("aero.c_y_p", "-", -20.0, 20.0),
     r("aero.c_y_r", "-", -20.0, 20.0),
-    r("aero.c_y_da_per_rad", "1/rad", -10.0, 10.0),
+    r("aero.c_y_da_per_rad", "1/rad", -1.0, 1.0),
     r("aero.c_y_dr_per_rad", "1/rad", -10.0, 10.0),
     r("aero.c_ell0", "-", -2.0, 2.0),
     r("aero.c_ell_beta_per_rad", "1/rad", -10.0, 10.0),
-    r("aero.c_ell_p", "-", -100.0, -1e-3),
-    r("aero.c_ell_r", "-", -20.0, 20.0),
+    r("aero.c_ell_p", "-", -5.0, -1e-3),
+    r("aero.c_ell_r", "-", -2.0, 2.0),
     r("aero.c_ell_da_per_rad", "1/rad", 1e-3, 10.0),
     r("aero.c_ell_dr_per_rad", "1/rad", -10.0, 10.0),
     r("aero.c_n0", "-", -2.0, 2.0),
     r("aero.c_n_beta_per_rad", "1/rad", -10.0, 10.0),
     r("aero.c_n_p", "-", -20.0, 20.0),
-    r("aero.c_n_r", "-", -100.0, -1e-3),
+    r("aero.c_n_r", "-", -2.0, -1e-3),
     r("aero.c_n_da_per_rad", "1/rad", -10.0, 10.0),
     r("aero.c_n_dr_per_rad", "1/rad", -10.0, 10.0),
     r("propulsion.prop_diameter_m", "m", 0.02, 10.0),
@@ -224,8 +241,8 @@ pub const FIXED_WING: &[Range] = &[
     r("propulsion.no_load_current_a", "A", 0.0, 1e3),
     r("propulsion.voltage_max_v", "V", 0.1, 2000.0),
     r("propulsion.c_t[0]", "-", 1e-4, 1.0),
-    r("propulsion.c_t[1]", "-", -1.0, 1.0),
-    r("propulsion.c_t[2]", "-", -1.0, 1.0),
+    r("propulsion.c_t[1]", "-", -1.0, 0.05),
+    r("propulsion.c_t[2]", "-", -1.0, 0.05),
     r("propulsion.c_q[0]", "-", 1e-6, 1.0),
     r("propulsion.c_q[1]", "-", -1.0, 1.0),
     r("propulsion.c_q[2]", "-", -1.0, 1.0),
@@ -437,7 +454,7 @@ pub fn check<T: serde::Serialize>(
                 format!(
                     "expected a number in {}, got {}",
                     range.describe(),
-                    leaf.value
+                    number(leaf.value)
                 ),
             ));
         }
@@ -469,7 +486,9 @@ pub fn check_spd(
     }
     if lo < min_eig {
         return Err(format!(
-            "expected principal values of at least {min_eig}, got {lo:e}"
+            "expected principal values of at least {}, got {}",
+            number(min_eig),
+            number(lo)
         ));
     }
     if hi / lo > max_condition {

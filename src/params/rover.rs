@@ -107,6 +107,15 @@ impl RoverParams {
                 ),
             ));
         }
+        if h.speed_max_mps / h.accel_max_mps2 < 0.1 {
+            return Err(c.fail(
+                "speed_max_mps",
+                format!(
+                    "speed_max_mps / accel_max_mps2 = {:.3e} s is below 0.1 s (top speed reached faster than the physics can follow)",
+                    h.speed_max_mps / h.accel_max_mps2
+                ),
+            ));
+        }
         check_gains(file, &join("control"), &self.control)?;
         crate::params::ranges::check(crate::params::ranges::Schema::Rover, self, file, prefix)
     }
