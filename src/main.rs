@@ -243,7 +243,7 @@ fn params(airframe: &str) -> anyhow::Result<ExitCode> {
         rows.iter().try_for_each(|(n, k, t, v)| {
             let (lo, hi, unit) = range_of(schema, k)
                 .map_or(("?".to_string(), "?".to_string(), "?"), |r| {
-                    (r.min.to_string(), r.max.to_string(), r.unit)
+                    (number(r.min), number(r.max), r.unit)
                 });
             writeln!(out, "| {n} | {k} | {t} | {v} | {lo} | {hi} | {unit} |")
         })
