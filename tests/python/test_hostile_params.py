@@ -15,10 +15,11 @@ Port bases 40000, 40020 and 40110 (this file only).
 from __future__ import annotations
 
 import math
+import subprocess
 import time
 
 import pytest
-from conftest import start_fleet
+from conftest import ROOT, binary, start_fleet
 from helpers import NAN, Gcs, mavlink
 
 DEFAULT_FLEET = ["--fleet", "quad:3", "--fleet", "plane:1", "--fleet", "rover:1", "--fleet", "boat:1"]
@@ -142,3 +143,31 @@ def test_param_list_flood_keeps_every_heartbeat_and_the_list_arrives_complete(ra
             assert count is not None and count > 100, f"param_count {count}"
             assert indices == set(range(count)), (
                 f"list incomplete: {len(indices)} of {count}, missing {sorted(set(range(count)) - indices)[:10]}")
+
+
+def test_out_of_range_params_files_exit_2_naming_the_file_key_and_range(tmp_path):
+    """`validate`, `params FILE` and `run` on params with a vanishing inertia
+    (which panicked: "inertia tensor must be invertible") or an absurd
+    mass: exit code 2 and a message naming the file and the key."""
+    quad = (ROOT / "params" / "quad.toml").read_text()
+    cases = {
+        "tiny_inertia.toml": (
+            quad.replace("inertia_kg_m2 = [[0.02167, 0.0, 0.0], [0.0, 0.02167, 0.0], [0.0, 0.0, 0.040]]",
+                         "inertia_kg_m2 = [[1e-300, 0.0, 0.0], [0.0, 1e-300, 0.0], [0.0, 0.0, 1e-300]]"),
+            "airframe.inertia_kg_m2"),
+        "huge_mass.toml": (quad.replace("mass_kg = 2.064", "mass_kg = 1e30"), "airframe.mass_kg"),
+    }
+    for name, (text, key) in cases.items():
+        assert text != quad, name
+        params = tmp_path / name
+        params.write_text(text)
+        scenario = tmp_path / f"scenario-{name}"
+        scenario.write_text(f'[[fleet]]\nparams = "{params}"\n')
+        for args in (["validate", str(scenario)], ["params", str(params)], ["run", str(scenario), "--duration", "1"]):
+            r = subprocess.run([binary(), *args], cwd=ROOT, capture_output=True, text=True, timeout=20)
+            out = r.stdout + r.stderr
+            assert r.returncode == 2, f"{args}: exit code {r.returncode}:\n{out}"
+            assert "panicked" not in out, f"{args}:\n{out}"
+            assert name in out and key in out, f"{args}: does not name {name} and {key}:\n{out}"
+    r = subprocess.run([binary(), "params", str(tmp_path / "huge_mass.toml")], cwd=ROOT, capture_output=True, text=True, timeout=20)
+    assert "[0.01, 10000] kg" in r.stderr, r.stderr
