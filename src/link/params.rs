@@ -267,8 +267,10 @@ impl ParamServer {
         if !v.is_finite() {
             return false;
         }
+        // A bound sent as REAL32 may arrive just outside it.
+        const F32_EPS: Real = f32::EPSILON as Real;
         if let Some((lo, hi)) = self.entries[i].range
-            && !(lo..=hi).contains(&v)
+            && !(lo - lo.abs() * F32_EPS..=hi + hi.abs() * F32_EPS).contains(&v)
         {
             return false;
         }
