@@ -252,7 +252,7 @@ fn batch(args: BatchArgs) -> anyhow::Result<ExitCode> {
 
 fn params(airframe: &str) -> anyhow::Result<ExitCode> {
     use mavswarm::params::VehicleParams;
-    use mavswarm::params::ranges::{Schema, range_of};
+    use mavswarm::params::ranges::{Schema, number, range_of};
     use mavswarm::vehicle::param_table::{LeafKind, MULTIROTOR, leaves};
     let p = match mavswarm::params::load(airframe, std::path::Path::new(".")) {
         Ok(p) => p,
@@ -302,7 +302,7 @@ fn params(airframe: &str) -> anyhow::Result<ExitCode> {
         rows.iter().try_for_each(|(n, k, t, v)| {
             let (lo, hi, unit) = range_of(schema, k)
                 .map_or(("?".to_string(), "?".to_string(), "?"), |r| {
-                    (r.min.to_string(), r.max.to_string(), r.unit)
+                    (number(r.min), number(r.max), r.unit)
                 });
             writeln!(out, "| {n} | {k} | {t} | {v} | {lo} | {hi} | {unit} |")
         })
