@@ -10,7 +10,9 @@
 //! CI runs a bounded number of cases. The long run is
 //! `MAVSWARM_FUZZ_CASES=10000000 cargo test --release --test fuzz -- --nocapture`
 //! (`MAVSWARM_FUZZ_SEED=N` picks another seed; a failure prints the seed and
-//! case to replay).
+//! case to replay). A vehicle that diverges (a tuning that flies it apart)
+//! is stopped as crashed and only counted; `MAVSWARM_FUZZ_STRICT=1` fails
+//! on those too.
 
 // The deprecated frames, commands and SET_MODE are still sent by clients.
 #![allow(deprecated)]
@@ -430,9 +432,14 @@ fn the_inbound_path_survives_hostile_input() {
     let mut frames_in = 0u64;
     let mut sent = 0u64;
     let mut seq = 0u8;
-    // Vehicles the last line of defence had to stop: the ranges should have
-    // refused whatever brought them there.
-    let mut stopped: Vec<String> = Vec::new();
+    // Vehicles whose arithmetic broke (NaN or infinity from a finite
+    // state): the ranges should have refused what brought them there.
+    let mut broken: Vec<String> = Vec::new();
+    // Vehicles that diverged (a tuning that flies them apart, as a badly
+    // tuned real one does) and were stopped as crashed: counted.
+    let mut diverged = 0usize;
+    // MAVSWARM_FUZZ_STRICT=1 fails on any vehicle stopped as crashed.
+    let strict = std::env::var_os("MAVSWARM_FUZZ_STRICT").is_some();
     // What each vehicle accepted since the fleet was built, for the report.
     let mut history: Vec<Vec<String>> = vec![Vec::new(); FLEET.len()];
     for case in 0..cases {
@@ -500,11 +507,6 @@ fn the_inbound_path_survives_hostile_input() {
                             set.param_value
                         ));
                     }
-                    (Frame::Message(msg), MavMessage::COMMAND_ACK(a))
-                        if a.result == MavResult::MAV_RESULT_ACCEPTED =>
-                    {
-                        history[v_idx].push(format!("{msg:?}").chars().take(300).collect());
-                    }
                     _ => {}
                 }
             }
@@ -518,16 +520,17 @@ fn the_inbound_path_survives_hostile_input() {
                 sent += out.len() as u64;
                 for (_, m) in &out {
                     if let MavMessage::STATUSTEXT(t) = m
-                        && t.text
-                            .to_str()
-                            .is_ok_and(|t| t.starts_with("Crashed: the state"))
+                        && let Ok(text) = t.text.to_str()
+                        && text.starts_with("Crashed: the state")
                     {
-                        stopped.push(format!(
-                            "case {case}: {} {} after {:?}",
-                            a.name(),
-                            t.text.to_str().unwrap_or_default(),
-                            history.get(i)
-                        ));
+                        diverged += 1;
+                        if strict || text.ends_with("is not finite") {
+                            broken.push(format!(
+                                "case {case}: {} {text} after setting {:?}",
+                                a.name(),
+                                history.get(i)
+                            ));
+                        }
                     }
                     assert!(
                         telemetry_finite(m),
@@ -559,12 +562,14 @@ fn the_inbound_path_survives_hostile_input() {
         }
     }
     println!(
-        "{cases} cases, {frames_in} frames handled, {sent} messages sent, {} vehicles stopped as crashed",
-        stopped.len()
+        "{cases} cases, {frames_in} frames handled, {sent} messages sent, \
+         {diverged} vehicles stopped as crashed, {} of them not finite",
+        broken.len()
     );
     assert!(
-        stopped.is_empty(),
-        "seed {seed}: the parameter and command ranges let a state go bad: {stopped:?}"
+        broken.is_empty(),
+        "seed {seed}: the parameter and command ranges let NaN into a state: {:?}",
+        &broken[..broken.len().min(3)]
     );
     assert!(frames_in > cases / 2, "most cases reach the endpoint");
 }
