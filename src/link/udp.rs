@@ -90,6 +90,9 @@ async fn recv_with<R>(
     Ok(f(&buf[..n], from))
 }
 
+/// Receive errors of one link are logged at most this often.
+const RX_ERROR_LOG_EVERY: Duration = Duration::from_secs(10);
+
 /// Frames are packed into datagrams of at most this many bytes (below the
 /// 1500-byte Ethernet MTU with room for IP and UDP headers).
 pub const MAX_DATAGRAM: usize = 1400;
@@ -176,6 +179,9 @@ pub struct LinkCounters {
     /// SETUP_SIGNING messages refused (see
     /// [`crate::link::signing::VehicleSigning::setup`]).
     pub rx_signing_refused: AtomicU64,
+    /// Receive errors (an ICMP port-unreachable from an earlier send, and
+    /// the like); the link keeps listening.
+    pub rx_errors: AtomicU64,
     /// Datagrams sent (each may hold several frames).
     pub tx_datagrams: AtomicU64,
     /// Frames queued for sending.
@@ -205,6 +211,8 @@ pub struct LinkSnapshot {
     pub rx_signing_setups: u64,
     /// SETUP_SIGNING messages refused.
     pub rx_signing_refused: u64,
+    /// Receive errors.
+    pub rx_errors: u64,
     /// Datagrams sent.
     pub tx_datagrams: u64,
     /// Frames sent.
@@ -231,6 +239,7 @@ impl LinkCounters {
             rx_dropped: l(&self.rx_dropped),
             rx_signing_setups: l(&self.rx_signing_setups),
             rx_signing_refused: l(&self.rx_signing_refused),
+            rx_errors: l(&self.rx_errors),
             tx_datagrams: l(&self.tx_datagrams),
             tx_frames: l(&self.tx_frames),
             tx_errors: l(&self.tx_errors),
@@ -452,6 +461,7 @@ impl UdpLink {
         let index = self.index;
         tokio::spawn(async move {
             let mut buf = Vec::new();
+            let mut last_logged: Option<tokio::time::Instant> = None;
             let mut budget =
                 FrameBudget::new(INBOUND_RATE_FPS, INBOUND_BURST, tokio::time::Instant::now());
             loop {
@@ -469,7 +479,17 @@ impl UdpLink {
                     Ok(r) => r,
                     // ICMP port-unreachable from an earlier send and similar
                     // transient errors: keep listening.
-                    Err(_) => {
+                    // Counted, and logged at most every RX_ERROR_LOG_EVERY.
+                    Err(e) => {
+                        counters.rx_errors.fetch_add(1, Ordering::Relaxed);
+                        let now = tokio::time::Instant::now();
+                        if last_logged.is_none_or(|t| now.duration_since(t) >= RX_ERROR_LOG_EVERY) {
+                            last_logged = Some(now);
+                            tracing::warn!(
+                                "vehicle {vehicle} link {link}: receive error: {e} ({} so far)",
+                                counters.rx_errors.load(Ordering::Relaxed)
+                            );
+                        }
                         tokio::task::yield_now().await;
                         continue;
                     }
