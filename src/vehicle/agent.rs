@@ -765,29 +765,62 @@ impl Agent {
         self.core.crashed || self.fixed_wing().is_some_and(|b| b.crashed)
     }
 
-    /// False when the state holds a non-finite number, is outside the
-    /// world bound, or moves faster than [`SANE_SPEED_MPS`] or turns
-    /// faster than [`SANE_RATE_RADPS`] (values no airframe reaches, and
-    /// beyond which telemetry in f32 would overflow). One sum and three comparisons: cheap enough for every
+    /// The position, or None when the state holds a non-finite number, is
+    /// outside the world bound, or moves faster than [`SANE_SPEED_MPS`] or
+    /// turns faster than [`SANE_RATE_RADPS`] (values no airframe reaches,
+    /// and beyond which telemetry in f32 would overflow). One sum and three comparisons: cheap enough for every
     /// step.
-    fn state_sane(&self) -> bool {
+    fn sane_position(&self) -> Option<Vector3> {
         use crate::env::bounds::{ALT_MAX_M, HORIZONTAL_M};
-        let (p, v, q, w) = (
-            self.pos_ned_m(),
-            self.vel_ned_mps(),
-            self.attitude(),
-            self.rates_frd_radps(),
-        );
-        let sum = p.sum() + v.sum() + q.coords.sum() + w.sum();
-        sum.is_finite()
+        // The stored state, not the accessors: no rotation or normalising
+        // (a rotation keeps the speed, so the body-frame velocity serves).
+        let (p, v, w, extra) = match &self.body {
+            Body::Multirotor(b) => {
+                let s = &b.state.body;
+                (
+                    s.pos_ned_m,
+                    s.vel_frd_mps,
+                    s.rates_frd_radps,
+                    s.quat.coords.sum(),
+                )
+            }
+            Body::FixedWing(b) => {
+                let s = &b.state.body;
+                (
+                    s.pos_ned_m,
+                    s.vel_frd_mps,
+                    s.rates_frd_radps,
+                    s.quat.coords.sum(),
+                )
+            }
+            Body::Rover(b) => {
+                let s = &b.state;
+                let v = Vector3::new(s.speed_mps, 0.0, 0.0);
+                (
+                    s.pos_ned_m,
+                    v,
+                    Vector3::zeros(),
+                    s.yaw_rad + s.steer + s.pitch_rad + s.roll_rad,
+                )
+            }
+            Body::Boat(b) => {
+                let s = &b.state;
+                let v = Vector3::new(s.nu_rel.x, s.nu_rel.y, 0.0);
+                let w = Vector3::new(0.0, 0.0, s.nu_rel.z);
+                (s.pos_ned_m, v, w, s.yaw_rad + s.n_radps[0] + s.n_radps[1])
+            }
+        };
+        let sum = p.sum() + v.sum() + w.sum() + extra;
+        let sane = sum.is_finite()
             && p.x.abs() <= HORIZONTAL_M
             && p.y.abs() <= HORIZONTAL_M
             && -p.z <= ALT_MAX_M
             && v.norm_squared() <= SANE_SPEED_MPS * SANE_SPEED_MPS
-            && w.norm_squared() <= SANE_RATE_RADPS * SANE_RATE_RADPS
+            && w.norm_squared() <= SANE_RATE_RADPS * SANE_RATE_RADPS;
+        sane.then_some(p)
     }
 
-    /// What is wrong with a state [`Agent::state_sane`] refused, in a few
+    /// What is wrong with a state [`Agent::sane_position`] refused, in a few
     /// words (for the STATUSTEXT, at most 50 characters in all).
     fn insanity(&self) -> String {
         let (p, v, w) = (self.pos_ned_m(), self.vel_ned_mps(), self.rates_frd_radps());
@@ -1060,11 +1093,10 @@ impl Agent {
         if let Body::Multirotor(b) = &mut self.body {
             b.step_finish(&mut self.core);
         }
-        if self.core.crashed || !self.state_sane() {
+        match self.sane_position() {
+            Some(p) if !self.core.crashed => self.core.last_sane_pos_ned_m = p,
             // A crashed vehicle stays where it stopped until teleported.
-            self.stop_crashed();
-        } else {
-            self.core.last_sane_pos_ned_m = self.pos_ned_m();
+            _ => self.stop_crashed(),
         }
         // Auto-disarm on the ground.
         if self.core.armed && self.core.landed && self.kind().is_aircraft() {
