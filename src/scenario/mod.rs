@@ -927,15 +927,10 @@ impl Scenario {
             let agent = AgentConfig {
                 spawn_ned_m: Vector3::new(north, east, -e.start_alt_m),
                 spawn_yaw_rad: e.heading_rad,
-                guided_needs_stream: e.flavor == Flavor::Px4,
-                mission: MissionConfig {
-                    home_item: e.flavor == Flavor::Ardupilot,
-                    hold_at_end: e.flavor == Flavor::Px4,
-                },
                 base_index: e.base,
                 datalink_loss_action: e.datalink_loss_action,
                 datalink_loss_timeout_s: e.datalink_loss_timeout_s,
-                ..AgentConfig::default()
+                ..flavor_config(e.flavor)
             };
             let (network, sysid) = ports::network_of(i, n, first_sysid).unwrap_or((0, 1));
             vehicles.push(VehicleSpec {
@@ -1000,6 +995,15 @@ impl Scenario {
         })
     }
 
+    /// Gives a new agent what the scenario's environment holds for it (the
+    /// water current for a boat): for the fleet at start and for vehicles
+    /// spawned while running alike.
+    pub fn prepare(&self, agent: &mut Agent) {
+        if let Some(b) = agent.boat_mut() {
+            b.water.current_ned_mps = self.water_current_ned_mps;
+        }
+    }
+
     /// The world this scenario starts from.
     ///
     /// # Panics
@@ -1011,9 +1015,7 @@ impl Scenario {
             .iter()
             .map(|v| {
                 let mut a = Agent::new(&v.params, v.agent.clone());
-                if let Some(b) = a.boat_mut() {
-                    b.water.current_ned_mps = self.water_current_ned_mps;
-                }
+                self.prepare(&mut a);
                 a
             })
             .collect();
@@ -1029,6 +1031,23 @@ impl Scenario {
             }
         }
         world
+    }
+}
+
+/// The agent configuration a flavor implies, for the fleet of a scenario
+/// and for vehicles spawned while running alike: PX4's OFFBOARD needs a
+/// setpoint stream and PX4 holds at the end of a mission; ArduPilot's
+/// mission item 0 is home and it stays in AUTO at the end; each has its own
+/// default GCS-loss timeout.
+pub fn flavor_config(flavor: Flavor) -> AgentConfig {
+    AgentConfig {
+        guided_needs_stream: flavor == Flavor::Px4,
+        mission: MissionConfig {
+            home_item: flavor == Flavor::Ardupilot,
+            hold_at_end: flavor == Flavor::Px4,
+        },
+        datalink_loss_timeout_s: flavor.default_datalink_loss_timeout_s(),
+        ..AgentConfig::default()
     }
 }
 

@@ -612,11 +612,10 @@ impl Runner {
         let config = AgentConfig {
             spawn_ned_m: Vector3::new(pos[0], pos[1], pos[2]),
             spawn_yaw_rad: yaw.to_radians(),
-            guided_needs_stream: req.flavor == Flavor::Px4,
-            datalink_loss_timeout_s: req.flavor.default_datalink_loss_timeout_s(),
-            ..AgentConfig::default()
+            ..crate::scenario::flavor_config(req.flavor)
         };
         let mut agent = Agent::new(&params, config);
+        self.scenario.prepare(&mut agent);
         agent.set_input_time_scale(self.speed);
         let endpoint = endpoint(&agent, sysid, req.flavor, &self.world, &self.scenario);
         self.world.add_agent(agent);

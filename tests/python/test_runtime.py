@@ -314,3 +314,49 @@ def test_1000_vehicles_heartbeat_and_arm_soon_after_launch():
             conn.close()
         print(f"\n1000 vehicles: 'ready' after {ready:.3f} s; vehicle 0 armed at {times[0]:.3f} s, vehicle 999 at {times[999]:.3f} s ({[l for l in fleet.output if l.startswith('ready in')]})")
         assert fleet.stop() == 0
+
+
+def test_spawned_vehicles_get_their_flavor_conventions_and_the_water_current():
+    """A vehicle spawned at run time is made as the scenario's fleet is: an
+    ArduPilot quad takes mission item 0 as home, and a boat drifts with the
+    scenario's water current."""
+    scenario = "fleet = []\n[water]\ncurrent_ned_mps = [0.5, 0.0]\n"
+    with start_fleet(["--fleet", "quad:1", "--control-port", "29903", "--speed", "5"],
+                     scenario=scenario, port_base=28600) as fleet:
+        code, quad = http(29903, "POST", "/vehicles", {"params": "quad", "position_ned_m": [0, 5, 0], "flavor": "ardupilot"})
+        assert code == 201, quad
+        code, boat = http(29903, "POST", "/vehicles", {"params": "boat", "position_ned_m": [0, 10, 0]})
+        assert code == 201, boat
+        m = mavutil.mavlink_connection(f"udpout:{quad['gcs_local']}", source_system=245, source_component=190)
+        m.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        wait(m, lambda x: x.get_srcSystem() == quad["sysid"], 10, "heartbeat of the spawned quad", "HEARTBEAT")
+        # Home, then one waypoint: ArduPilot counts only the waypoint.
+        items = [
+            MAV.MAVLink_mission_item_int_message(quad["sysid"], 1, 0, MAV.MAV_FRAME_GLOBAL, MAV.MAV_CMD_NAV_WAYPOINT,
+                                                 1, 1, 0, 0, 0, 0, 473977420, 85455940, 488.0, 0),
+            MAV.MAVLink_mission_item_int_message(quad["sysid"], 1, 1, MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                                                 MAV.MAV_CMD_NAV_WAYPOINT, 0, 1, 0, 1, 0, 0, 473978420, 85455940, 5.0, 0),
+        ]
+        m.mav.mission_count_send(quad["sysid"], 1, len(items), 0)
+        while True:
+            msg = wait(m, lambda x: x.get_srcSystem() == quad["sysid"], 10, "mission protocol",
+                       ["MISSION_REQUEST_INT", "MISSION_ACK"])
+            if msg.get_type() == "MISSION_ACK":
+                assert msg.type == MAV.MAV_MISSION_ACCEPTED
+                break
+            m.mav.send(items[msg.seq])
+        current = wait(m, lambda x: x.get_srcSystem() == quad["sysid"], 10, "MISSION_CURRENT", "MISSION_CURRENT")
+        assert current.total == 1 and current.seq == 1, "ArduPilot: item 0 is home, not counted"
+        m.close()
+        # The boat, disarmed, drifts north with the current.
+        deadline = time.monotonic() + 20
+        north = 0.0
+        while time.monotonic() < deadline:
+            code, vehicles = http(29903, "GET", "/vehicles")
+            b = next(v for v in vehicles if v["sysid"] == boat["sysid"])
+            north = b["position_ned_m"][0]
+            if north > 1.0:
+                break
+            time.sleep(0.2)
+        assert north > 1.0, f"the spawned boat stayed at north {north:.2f} m in a 0.5 m/s current"
+        assert fleet.stop() == 0
