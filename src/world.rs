@@ -235,24 +235,28 @@ impl World {
         self.tick += 1;
     }
 
-    /// A hash of every agent's full state, for determinism checks.
+    /// A hash of every agent's state, for determinism checks and golden
+    /// files: the tick, and per agent its time, pose, velocity, rates,
+    /// attitude, arming, mode and landed state. FNV-1a over little-endian
+    /// bytes: the same on every platform and toolchain (unlike the standard
+    /// library's hasher, which may change between releases).
     pub fn state_hash(&self) -> u64 {
-        use std::hash::{Hash, Hasher};
-        let mut h = std::collections::hash_map::DefaultHasher::new();
-        self.tick.hash(&mut h);
+        use std::hash::Hasher;
+        let mut h = fnv::FnvHasher::default();
+        h.write(&self.tick.to_le_bytes());
         for a in &self.agents {
+            h.write(&a.time_s().to_bits().to_le_bytes());
             for v in a
                 .pos_ned_m()
                 .iter()
                 .chain(a.vel_ned_mps().iter())
                 .chain(a.rates_frd_radps().iter())
+                .chain(a.attitude().coords.iter())
             {
-                v.to_bits().hash(&mut h);
+                h.write(&v.to_bits().to_le_bytes());
             }
-            for v in a.attitude().coords.iter() {
-                v.to_bits().hash(&mut h);
-            }
-            a.armed().hash(&mut h);
+            h.write(&[u8::from(a.armed())]);
+            h.write(format!("{:?}/{:?}", a.mode(), a.landed_state()).as_bytes());
         }
         h.finish()
     }
