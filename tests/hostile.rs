@@ -8,7 +8,7 @@ use mavswarm::link::dialect::*;
 use mavswarm::link::{Endpoint, Flavor};
 use mavswarm::math::Vector3;
 use mavswarm::scenario::Scenario;
-use mavswarm::vehicle::{Command, Event, Outcome};
+use mavswarm::vehicle::{Command, Event, Outcome, Severity};
 use mavswarm::world::World;
 
 const GCS: MavHeader = MavHeader {
@@ -218,7 +218,10 @@ fn a_vehicle_whose_state_goes_bad_is_stopped_as_crashed() {
     let texts: Vec<String> = a
         .drain_events()
         .filter_map(|e| match e {
-            Event::Text { severity: 0, text } => Some(text),
+            Event::Text {
+                severity: Severity::Emergency,
+                text,
+            } => Some(text),
             _ => None,
         })
         .collect();

@@ -18,7 +18,7 @@ use crate::link::params::ParamServer;
 use crate::link::setpoints::{self, SpeedRequest};
 use crate::math::{Real, Vector3, wrap_pi};
 use crate::vehicle::{
-    Agent, Command, Event, FlightMode, LandedState, Outcome, Setpoint, VehicleKind,
+    Agent, Command, Event, FlightMode, LandedState, Outcome, Setpoint, Severity, VehicleKind,
 };
 
 /// Which of a vehicle's links a message goes out on.
@@ -832,20 +832,20 @@ fn mav_result(o: Outcome) -> MavResult {
 }
 
 /// A STATUSTEXT (text cut to 50 bytes).
-pub fn statustext(severity: u8, text: &str) -> MavMessage {
+pub fn statustext(severity: Severity, text: &str) -> MavMessage {
     let mut bytes = [0u8; 50];
     let src = text.as_bytes();
     let n = src.len().min(50);
     bytes[..n].copy_from_slice(&src[..n]);
     let severity = match severity {
-        0 => MavSeverity::MAV_SEVERITY_EMERGENCY,
-        1 => MavSeverity::MAV_SEVERITY_ALERT,
-        2 => MavSeverity::MAV_SEVERITY_CRITICAL,
-        3 => MavSeverity::MAV_SEVERITY_ERROR,
-        4 => MavSeverity::MAV_SEVERITY_WARNING,
-        5 => MavSeverity::MAV_SEVERITY_NOTICE,
-        6 => MavSeverity::MAV_SEVERITY_INFO,
-        _ => MavSeverity::MAV_SEVERITY_DEBUG,
+        Severity::Emergency => MavSeverity::MAV_SEVERITY_EMERGENCY,
+        Severity::Alert => MavSeverity::MAV_SEVERITY_ALERT,
+        Severity::Critical => MavSeverity::MAV_SEVERITY_CRITICAL,
+        Severity::Error => MavSeverity::MAV_SEVERITY_ERROR,
+        Severity::Warning => MavSeverity::MAV_SEVERITY_WARNING,
+        Severity::Notice => MavSeverity::MAV_SEVERITY_NOTICE,
+        Severity::Info => MavSeverity::MAV_SEVERITY_INFO,
+        Severity::Debug => MavSeverity::MAV_SEVERITY_DEBUG,
     };
     MavMessage::STATUSTEXT(STATUSTEXT_DATA {
         severity,

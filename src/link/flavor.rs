@@ -4,7 +4,7 @@ use serde::Deserialize;
 
 use crate::link::dialect::MavAutopilot;
 use crate::math::Real;
-use crate::vehicle::{FailsafeAction, FlightMode, VehicleKind};
+use crate::vehicle::{FailsafeAction, FlightMode, Severity, VehicleKind};
 
 /// Which autopilot a vehicle pretends to be.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
@@ -121,15 +121,15 @@ impl Flavor {
     /// The STATUSTEXT (MAV_SEVERITY, text) a vehicle of this flavor sends
     /// when its data link is lost (PX4 "Data link lost", critical;
     /// ArduPilot "GCS Failsafe", warning).
-    pub fn datalink_lost_text(self) -> (u8, &'static str) {
+    pub fn datalink_lost_text(self) -> (Severity, &'static str) {
         match self {
-            Self::Px4 => (2, "Data link lost"),
-            Self::Ardupilot => (4, "GCS Failsafe: data link lost"),
+            Self::Px4 => (Severity::Critical, "Data link lost"),
+            Self::Ardupilot => (Severity::Warning, "GCS Failsafe: data link lost"),
         }
     }
 
     /// The STATUSTEXT announcing the failsafe's switch to `mode`.
-    pub fn datalink_failsafe_text(self, mode: FlightMode) -> (u8, String) {
+    pub fn datalink_failsafe_text(self, mode: FlightMode) -> (Severity, String) {
         let name = |px4: &str, apm: &str| match self {
             Self::Px4 => px4.to_string(),
             Self::Ardupilot => apm.to_string(),
@@ -140,16 +140,22 @@ impl Flavor {
             _ => name("Hold", "HOLD"),
         };
         match self {
-            Self::Px4 => (4, format!("Failsafe: no data link, switching to {m}")),
-            Self::Ardupilot => (4, format!("GCS Failsafe: {m}")),
+            Self::Px4 => (
+                Severity::Warning,
+                format!("Failsafe: no data link, switching to {m}"),
+            ),
+            Self::Ardupilot => (Severity::Warning, format!("GCS Failsafe: {m}")),
         }
     }
 
     /// The STATUSTEXT a vehicle sends when its data link is back.
-    pub fn datalink_regained_text(self) -> (u8, &'static str) {
+    pub fn datalink_regained_text(self) -> (Severity, &'static str) {
         match self {
-            Self::Px4 => (6, "Data link regained"),
-            Self::Ardupilot => (4, "GCS Failsafe Cleared: data link regained"),
+            Self::Px4 => (Severity::Info, "Data link regained"),
+            Self::Ardupilot => (
+                Severity::Warning,
+                "GCS Failsafe Cleared: data link regained",
+            ),
         }
     }
 

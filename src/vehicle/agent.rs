@@ -13,7 +13,7 @@ use crate::vehicle::mission::{
 };
 use crate::vehicle::multirotor::MultirotorBody;
 use crate::vehicle::rover::RoverBody;
-use crate::vehicle::{Command, FlightMode, Outcome, Setpoint, VehicleKind};
+use crate::vehicle::{Command, FlightMode, Outcome, Setpoint, Severity, VehicleKind};
 
 /// Whether the vehicle is on the ground or flying (MAV_LANDED_STATE).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,8 +37,8 @@ pub enum Event {
     ArmedChanged(bool),
     /// A message for the operator (STATUSTEXT).
     Text {
-        /// Severity as MAV_SEVERITY (0 emergency … 7 debug).
-        severity: u8,
+        /// How urgent it is.
+        severity: Severity,
         /// The text (at most 50 characters travel in one STATUSTEXT).
         text: String,
     },
@@ -244,7 +244,7 @@ pub(crate) struct Core {
 }
 
 impl Core {
-    pub fn text(&mut self, severity: u8, text: impl Into<String>) {
+    pub fn text(&mut self, severity: Severity, text: impl Into<String>) {
         self.events.push(Event::Text {
             severity,
             text: text.into(),
@@ -864,7 +864,8 @@ impl Agent {
         self.core.nav.hold_pos_ned_m = pos;
         if !self.core.crashed {
             self.core.crashed = true;
-            self.core.text(0, format!("Crashed: the state {why}"));
+            self.core
+                .text(Severity::Emergency, format!("Crashed: the state {why}"));
         }
     }
 
@@ -883,7 +884,7 @@ impl Agent {
             Command::Arm => {
                 if !self.core.armed {
                     self.core.set_armed(true);
-                    self.core.text(6, "Armed");
+                    self.core.text(Severity::Info, "Armed");
                     if self.core.landed {
                         self.hold_here();
                     }
@@ -898,7 +899,7 @@ impl Agent {
                     return Outcome::Denied;
                 }
                 self.core.set_armed(false);
-                self.core.text(6, "Disarmed");
+                self.core.text(Severity::Info, "Disarmed");
                 Outcome::Accepted
             }
             Command::Takeoff { .. } | Command::Land if !self.kind().is_aircraft() => {
@@ -911,8 +912,10 @@ impl Agent {
                 self.core.nav.base_index = index;
                 self.core.base = None;
                 match index {
-                    Some(i) => self.core.text(6, format!("Base set to vehicle {i}")),
-                    None => self.core.text(6, "Base cleared"),
+                    Some(i) => self
+                        .core
+                        .text(Severity::Info, format!("Base set to vehicle {i}")),
+                    None => self.core.text(Severity::Info, "Base cleared"),
                 }
                 Outcome::Accepted
             }
@@ -929,7 +932,8 @@ impl Agent {
                     Vector3::new(p.x, p.y, self.core.nav.home_ned_m.z - alt);
                 self.core.nav.hold_yaw_rad = self.attitude().euler_angles().2;
                 self.core.set_mode(FlightMode::Takeoff);
-                self.core.text(6, format!("Takeoff to {alt:.1} m"));
+                self.core
+                    .text(Severity::Info, format!("Takeoff to {alt:.1} m"));
                 Outcome::Accepted
             }
             Command::Land => {
@@ -1034,7 +1038,7 @@ impl Agent {
             FlightMode::Land => {
                 if self.core.mode != FlightMode::Land {
                     self.hold_here();
-                    self.core.text(6, "Landing");
+                    self.core.text(Severity::Info, "Landing");
                 }
             }
             FlightMode::ReturnToLaunch => {
@@ -1044,7 +1048,7 @@ impl Agent {
                 if self.core.mode != FlightMode::ReturnToLaunch {
                     self.core.nav.rtl_phase = 0;
                     self.hold_here();
-                    self.core.text(6, "Returning to launch");
+                    self.core.text(Severity::Info, "Returning to launch");
                 }
             }
         }
@@ -1075,8 +1079,10 @@ impl Agent {
         {
             self.hold_here();
             self.core.set_mode(FlightMode::Hold);
-            self.core
-                .text(4, "Failsafe: offboard setpoints lost, holding");
+            self.core.text(
+                Severity::Warning,
+                "Failsafe: offboard setpoints lost, holding",
+            );
         }
         self.step_datalink();
         self.step_mission();
@@ -1113,9 +1119,9 @@ impl Agent {
                 if self.core.mode == FlightMode::Land
                     || self.core.mode == FlightMode::ReturnToLaunch
                 {
-                    self.core.text(6, "Landed, disarming");
+                    self.core.text(Severity::Info, "Landed, disarming");
                 } else {
-                    self.core.text(6, "Disarmed: no takeoff");
+                    self.core.text(Severity::Info, "Disarmed: no takeoff");
                 }
                 self.core.set_armed(false);
                 self.core.set_mode(FlightMode::Hold);
@@ -1195,7 +1201,7 @@ impl Agent {
                 self.enter(FlightMode::Hold);
                 self.core.nav.hold_pos_ned_m = p;
                 self.core.nav.hold_yaw_rad = y;
-                self.core.text(6, "Mission finished, holding");
+                self.core.text(Severity::Info, "Mission finished, holding");
             }
         }
     }

@@ -170,6 +170,28 @@ impl Command {
     }
 }
 
+/// How urgent an operator message is, most urgent first (the link maps it
+/// to MAV_SEVERITY).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Severity {
+    /// The vehicle is unusable (stopped as crashed).
+    Emergency,
+    /// Act now.
+    Alert,
+    /// A failure (a crash, a failsafe that must be seen).
+    Critical,
+    /// An error.
+    Error,
+    /// Something went wrong but the vehicle copes (a failsafe).
+    Warning,
+    /// Normal but significant.
+    Notice,
+    /// Progress (armed, takeoff, landing).
+    Info,
+    /// Debugging detail.
+    Debug,
+}
+
 /// How a vehicle answered a command (maps to MAV_RESULT).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Outcome {

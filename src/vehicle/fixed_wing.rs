@@ -17,8 +17,8 @@ use crate::model::fixed_wing::{
     FixedWingEnv, FixedWingInput, FixedWingModel, FixedWingState, GroundContact, Surfaces, Trim,
 };
 use crate::params::fixed_wing::{FixedWingParams, FwFlight, LaunchMethod};
-use crate::vehicle::FlightMode;
 use crate::vehicle::agent::{AgentConfig, Core};
+use crate::vehicle::{FlightMode, Severity};
 
 /// Phases of takeoff and landing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -329,7 +329,7 @@ impl FixedWingBody {
                     && (pos.z - entry.z).abs() < 10.0
                 {
                     self.phase = FwPhase::Final;
-                    core.text(6, "Landing: on final");
+                    core.text(Severity::Info, "Landing: on final");
                 }
                 let mut t = self.orbit(centre, core);
                 t.speed = Speed::Airspeed(approach);
@@ -338,7 +338,7 @@ impl FixedWingBody {
             FwPhase::Final => {
                 if agl < f.flare_alt_m {
                     self.phase = FwPhase::Flare;
-                    core.text(6, "Landing: flare");
+                    core.text(Severity::Info, "Landing: flare");
                 }
                 let alt = (to_go.max(0.0) * gamma.tan()).min(entry_alt);
                 let mut t = self.along(home, dir, home.z - alt, approach);
@@ -394,7 +394,7 @@ impl FixedWingBody {
                 self.crashed = true;
                 self.held_cmd = Surfaces::default();
                 self.state.surfaces = Surfaces::default();
-                core.text(2, "Crashed: hard or unlevel touchdown");
+                core.text(Severity::Critical, "Crashed: hard or unlevel touchdown");
                 core.set_armed(false);
                 core.set_landed(true);
                 return;
@@ -471,10 +471,10 @@ impl FixedWingBody {
                     self.state.body.pos_ned_m.z -= 0.5;
                     self.on_wheels = false;
                     self.phase = FwPhase::ClimbOut;
-                    core.text(6, "Takeoff: launched");
+                    core.text(Severity::Info, "Takeoff: launched");
                 } else {
                     self.phase = FwPhase::TakeoffRoll;
-                    core.text(6, "Takeoff: rolling");
+                    core.text(Severity::Info, "Takeoff: rolling");
                 }
             } else {
                 self.runway_yaw_rad = yaw;
@@ -485,7 +485,7 @@ impl FixedWingBody {
         if self.phase == FwPhase::TakeoffRoll && self.airspeed_mps() >= self.flight.rotate_speed_mps
         {
             self.phase = FwPhase::ClimbOut;
-            core.text(6, "Takeoff: rotate");
+            core.text(Severity::Info, "Takeoff: rotate");
         }
     }
 
@@ -501,7 +501,7 @@ impl FixedWingBody {
             core.set_mode(FlightMode::Hold);
             self.last_mode = FlightMode::Hold;
             self.phase = FwPhase::None;
-            core.text(6, "Takeoff complete");
+            core.text(Severity::Info, "Takeoff complete");
         }
     }
 }

@@ -21,8 +21,8 @@ use crate::env::geodesy::{GeoPoint, LocalFrame};
 use std::f64::consts::FRAC_PI_2;
 
 use crate::math::{Real, Vector3, wrap_pi};
-use crate::vehicle::VehicleKind;
 use crate::vehicle::agent::{Core, Event};
+use crate::vehicle::{Severity, VehicleKind};
 
 /// MAV_FRAME values a mission item may use.
 pub mod frame {
@@ -727,7 +727,10 @@ impl MissionExecutor {
                                 {
                                     jumps += 1;
                                     if jumps > MAX_JUMPS_WITHOUT_NAV {
-                                        core.text(2, "DO JUMP is cycling, giving up");
+                                        core.text(
+                                            Severity::Critical,
+                                            "DO JUMP is cycling, giving up",
+                                        );
                                         return self.finish(core, pos);
                                     }
                                     if let Some(j) = self.jumps_done.get_mut(i) {

@@ -15,7 +15,7 @@ pub use agent::{
     Agent, AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, Event, FailsafeAction,
     LandedState,
 };
-pub use command::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};
+pub use command::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint, Severity};
 pub use mission::{MissionConfig, MissionEvent, MissionItem, MissionState, MissionType};
 
 /// The kinds of vehicle the fleet may hold.

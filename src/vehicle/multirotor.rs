@@ -8,8 +8,8 @@ use crate::model::multirotor::{
     MAX_ROTORS, MotorLag, MultirotorEnv, MultirotorModel, MultirotorState, RotorCommand,
 };
 use crate::params::MultirotorParams;
-use crate::vehicle::FlightMode;
 use crate::vehicle::agent::{AgentConfig, BaseView, Core};
+use crate::vehicle::{FlightMode, Severity};
 
 /// A multirotor's model, state and autopilot.
 ///
@@ -355,7 +355,7 @@ impl MultirotorBody {
             if (self.state.body.pos_ned_m.z - target.z).abs() < 0.3 {
                 core.nav.hold_pos_ned_m = target;
                 core.set_mode(FlightMode::Hold);
-                core.text(6, "Takeoff complete");
+                core.text(Severity::Info, "Takeoff complete");
             }
         }
     }
