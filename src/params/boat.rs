@@ -16,6 +16,19 @@ pub const MASS_CONDITION_MAX: Real = 1e6;
 /// Largest damping per unit of the matching mass-matrix diagonal (linear:
 /// 1/s; quadratic: 1/m or 1/rad).
 pub const DAMPING_PER_MASS_MAX: Real = 100.0;
+/// Largest surge acceleration the thrusters can give the hull from rest
+/// (both at full thrust, forward or reverse, over M11), m/s² (the Otter:
+/// 2.8 forward, 1.6 reverse).
+pub const SURGE_ACCEL_MAX_MPS2: Real = 20.0;
+/// Largest yaw acceleration the thrusters can give the hull from rest
+/// (full forward on one side, full reverse on the other, over M33),
+/// rad/s² (the Otter: 1.8).
+pub const YAW_ACCEL_MAX_RADPS2: Real = 20.0;
+/// Smallest damping time constant, in physics steps (see
+/// [`ranges::PHYSICS_DT_REF_S`]): M_kk / D_k for the linear damping and
+/// M_kk / (2 D_kk U) at the top speed U for the quadratic (the Otter:
+/// 250, 20 and 30 steps).
+pub const DAMPING_TIME_CONSTANT_MIN_STEPS: Real = ranges::TIME_CONSTANT_MIN_STEPS;
 
 /// A surface vessel.
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
@@ -157,6 +170,84 @@ impl BoatParams {
         );
         if !(t_max.is_finite() && t_min.is_finite()) {
             return Err(t.fail("speed_max_radps", "the thrust limits are not finite"));
+        }
+        // Thruster authority against the hull's inertia.
+        for (key, thrust, what) in [
+            ("k_pos_n_per_radps2", t_max, "forward"),
+            ("k_neg_n_per_radps2", t_min, "reverse"),
+        ] {
+            let accel = 2.0 * thrust / m[(0, 0)];
+            if accel > SURGE_ACCEL_MAX_MPS2 {
+                return Err(t.fail(
+                    key,
+                    format!(
+                        "full {what} thrust 2 × {} N over mass_matrix[0][0] gives a surge acceleration of {} m/s², expected at most {SURGE_ACCEL_MAX_MPS2} m/s²",
+                        ranges::number(thrust),
+                        ranges::number(accel)
+                    ),
+                ));
+            }
+        }
+        let yaw_accel = (t_max + t_min) * th.arm_m / m[(2, 2)];
+        if yaw_accel > YAW_ACCEL_MAX_RADPS2 {
+            return Err(t.fail(
+                "arm_m",
+                format!(
+                    "the thrusters give a yaw acceleration of {} rad/s² over mass_matrix[2][2], expected at most {YAW_ACCEL_MAX_RADPS2} rad/s²",
+                    ranges::number(yaw_accel)
+                ),
+            ));
+        }
+        // Damping time constants at the speeds the thrusters reach: the
+        // top speed U solves thrust = D U + D_q U² (surge, also used for
+        // sway) and the top yaw rate the same for the yaw moment.
+        let top = |force: Real, d: Real, q: Real| {
+            if q > 0.0 {
+                (-d + (d * d + 4.0 * q * force).sqrt()) / (2.0 * q)
+            } else {
+                force / d
+            }
+        };
+        let u_top = top(2.0 * t_max, hl.damping_linear[0], hl.damping_quadratic[0]);
+        let r_top = top(
+            (t_max + t_min) * th.arm_m,
+            hl.damping_linear[2],
+            hl.damping_quadratic[2],
+        );
+        let tau_min = DAMPING_TIME_CONSTANT_MIN_STEPS * ranges::PHYSICS_DT_REF_S;
+        let speeds = [("m/s", u_top), ("m/s", u_top), ("rad/s", r_top)];
+        for (k, (unit, speed)) in speeds.into_iter().enumerate() {
+            let mk = m[(k, k)];
+            let tau = mk / hl.damping_linear[k];
+            if tau < tau_min {
+                return Err(h.fail(
+                    &format!("damping_linear[{k}]"),
+                    format!(
+                        "expected at most {} (time constant mass_matrix[{k}][{k}] / damping_linear[{k}] = {} s, at least {} s = {DAMPING_TIME_CONSTANT_MIN_STEPS} physics steps of 1/250 s), got {}",
+                        ranges::number(mk / tau_min),
+                        ranges::number(tau),
+                        ranges::number(tau_min),
+                        ranges::number(hl.damping_linear[k])
+                    ),
+                ));
+            }
+            let q = hl.damping_quadratic[k];
+            if q > 0.0 {
+                let tau = mk / (2.0 * q * speed);
+                if tau.is_nan() || tau < tau_min {
+                    return Err(h.fail(
+                        &format!("damping_quadratic[{k}]"),
+                        format!(
+                            "expected at most {} (time constant mass_matrix[{k}][{k}] / (2 damping_quadratic[{k}] U) = {} s at the top speed U = {} {unit} the thrusters reach, at least {} s = {DAMPING_TIME_CONSTANT_MIN_STEPS} physics steps of 1/250 s), got {}",
+                            ranges::number(mk / (2.0 * tau_min * speed)),
+                            ranges::number(tau),
+                            ranges::number(speed),
+                            ranges::number(tau_min),
+                            ranges::number(q)
+                        ),
+                    ));
+                }
+            }
         }
         Ok(())
     }

@@ -19,6 +19,17 @@ pub const WING_LOADING_MAX: Real = 1000.0;
 pub const ASPECT_RATIO_MIN: Real = 0.5;
 /// Largest wing aspect ratio span² / area.
 pub const ASPECT_RATIO_MAX: Real = 50.0;
+/// The airspeed at which the damping checks are made, per cruise airspeed.
+pub const DAMPING_AIRSPEED_PER_CRUISE: Real = 2.0;
+/// Smallest angular-rate time constant of the aero damping derivatives,
+/// in physics steps ([`ranges::PHYSICS_DT_REF_S`]). The Aerosonde at twice
+/// its cruise: roll 5.5, pitch 24, yaw 63.
+pub const AERO_DAMPING_MIN_STEPS: Real = 2.0;
+/// Largest product of a damper's (SAS) loop gain at cruise and its lag
+/// (the surface time constant plus one controller period): above about 2
+/// the damper pumps the motion it should damp (the Aerosonde: roll 0.19,
+/// pitch 0.46, yaw 0.14).
+pub const DAMPER_GAIN_LAG_MAX: Real = 2.0;
 
 /// A fixed-wing airframe.
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
@@ -499,6 +510,102 @@ impl FixedWingParams {
                         "radius of gyration sqrt({k} / mass_kg) = {gyration:.3} m outside [span / 100, span] = [{:.3}, {:.3}] m",
                         geo.span_m / 100.0,
                         geo.span_m
+                    ),
+                ));
+            }
+        }
+        // Aero rate damping: a moment −q̄·S·l·|C|·(l / 2V)·ω about an axis of
+        // inertia J relaxes ω with τ = 4 J / (ρ·V·S·l²·|C|) (l the chord
+        // for pitch, the span for roll and yaw). It must span a few physics
+        // steps at the fastest airspeed the airframe reaches (taken as
+        // twice the cruise airspeed).
+        let v_ref = DAMPING_AIRSPEED_PER_CRUISE * cg.airspeed_cruise_mps;
+        let rho_v_s = geo.air_density_kg_m3 * v_ref * geo.wing_area_m2;
+        let tau_min = AERO_DAMPING_MIN_STEPS * ranges::PHYSICS_DT_REF_S;
+        let af = &self.airframe;
+        for (key, cd, j, l, jk, lk) in [
+            (
+                "c_ell_p",
+                ar.c_ell_p,
+                af.jx_kg_m2,
+                geo.span_m,
+                "jx_kg_m2",
+                "span_m",
+            ),
+            (
+                "c_m_q",
+                ar.c_m_q,
+                af.jy_kg_m2,
+                geo.chord_m,
+                "jy_kg_m2",
+                "chord_m",
+            ),
+            (
+                "c_n_r",
+                ar.c_n_r,
+                af.jz_kg_m2,
+                geo.span_m,
+                "jz_kg_m2",
+                "span_m",
+            ),
+        ] {
+            let tau = 4.0 * j / (rho_v_s * l * l * cd.abs());
+            if tau < tau_min {
+                return Err(c.fail(
+                    key,
+                    format!(
+                        "expected |{key}| at most {} (rate time constant 4 {jk} / (ρ V S {lk}² |{key}|) = {} s at V = {} m/s, twice the cruise airspeed; at least {} s = {AERO_DAMPING_MIN_STEPS} physics steps of 1/250 s), got {}",
+                        ranges::number(cd.abs() * tau / tau_min),
+                        ranges::number(tau),
+                        ranges::number(v_ref),
+                        ranges::number(tau_min),
+                        ranges::number(cd)
+                    ),
+                ));
+            }
+        }
+        // The dampers (SAS) add surface deflection per rad/s: at cruise the
+        // loop gain is damper × q̄·S·l·|C_δ| / J, acting through the surface
+        // lag and one controller period.
+        let qbar = 0.5 * geo.air_density_kg_m3 * cg.airspeed_cruise_mps.powi(2);
+        let acts = &self.actuators;
+        for (key, gain, cdelta, j, l, tau_s) in [
+            (
+                "roll_damper",
+                cg.roll_damper,
+                ar.c_ell_da_per_rad,
+                af.jx_kg_m2,
+                geo.span_m,
+                acts.aileron.tau_s,
+            ),
+            (
+                "pitch_damper",
+                cg.pitch_damper,
+                ar.c_m_de_per_rad,
+                af.jy_kg_m2,
+                geo.chord_m,
+                acts.elevator.tau_s,
+            ),
+            (
+                "yaw_damper",
+                cg.yaw_damper,
+                ar.c_n_dr_per_rad,
+                af.jz_kg_m2,
+                geo.span_m,
+                acts.rudder.tau_s,
+            ),
+        ] {
+            let loop_gain = gain * qbar * geo.wing_area_m2 * l * cdelta.abs() / j;
+            let lag = tau_s + 1.0 / cg.rate_hz;
+            if loop_gain * lag > DAMPER_GAIN_LAG_MAX {
+                return Err(k.fail(
+                    key,
+                    format!(
+                        "expected at most {} (loop gain {} 1/s at the cruise airspeed × lag {} s exceeds {DAMPER_GAIN_LAG_MAX}: the damper would pump the motion it damps), got {}",
+                        ranges::number(gain * DAMPER_GAIN_LAG_MAX / (loop_gain * lag)),
+                        ranges::number(loop_gain),
+                        ranges::number(lag),
+                        ranges::number(gain)
                     ),
                 ));
             }

@@ -22,6 +22,18 @@ pub const THRUST_TO_WEIGHT_MAX: Real = 20.0;
 pub const MOMENT_CONSTANT_MAX_M: Real = 0.2;
 /// Largest ratio of the attitude-loop rate to the position-loop rate.
 pub const LOOP_RATIO_MAX: Real = 50.0;
+/// Smallest radius of gyration sqrt(I / mass) per arm length.
+pub const GYRATION_PER_ARM_MIN: Real = 1.0 / 50.0;
+/// Largest radius of gyration sqrt(I / mass) per arm length.
+pub const GYRATION_PER_ARM_MAX: Real = 2.0;
+/// Largest roll/pitch/yaw angular acceleration the rotors can produce,
+/// rad/s² (the built-ins: about 400 roll/pitch, 14 yaw).
+pub const ANGULAR_ACCEL_MAX_RADPS2: Real = 1e4;
+/// Largest product of a rate-loop P gain and the loop's lag (the motor
+/// time constant plus one controller period): above about 2 a P loop
+/// with that lag rings and then diverges (the built-ins: 0.58 roll/pitch,
+/// 0.23 yaw).
+pub const RATE_LOOP_GAIN_LAG_MAX: Real = 2.0;
 
 /// A multirotor airframe.
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
@@ -267,6 +279,87 @@ impl MultirotorParams {
                 ),
             ));
         }
+        // Inertia against mass and size: the principal moments of a rigid
+        // body obey the triangle inequality (each at most the sum of the
+        // other two), and its radii of gyration lie within reach of the
+        // arms. A tensor that breaks either drives the gyroscopic term
+        // ω × Iω far beyond what the fixed physics step integrates.
+        let e = self.inertia().symmetric_eigenvalues();
+        let (e0, e1, e2) = (e[0], e[1], e[2]);
+        let sum = e0 + e1 + e2;
+        for p in [e0, e1, e2] {
+            if p > (sum - p) * (1.0 + 1e-6) {
+                return Err(a.fail(
+                    "inertia_kg_m2",
+                    format!(
+                        "principal moments ({}, {}, {}) kg·m² break the triangle inequality (each at most the sum of the other two): no rigid body has them",
+                        ranges::number(e0),
+                        ranges::number(e1),
+                        ranges::number(e2)
+                    ),
+                ));
+            }
+        }
+        let arm = model
+            .rotors
+            .iter()
+            .map(|r| r.pos_frd_m.norm())
+            .fold(0.0, Real::max);
+        let mass = self.airframe.mass_kg;
+        let (lo, hi) = (arm * GYRATION_PER_ARM_MIN, arm * GYRATION_PER_ARM_MAX);
+        for (k, p) in [
+            ("inertia_kg_m2[0][0]", i[(0, 0)]),
+            ("inertia_kg_m2[1][1]", i[(1, 1)]),
+            ("inertia_kg_m2[2][2]", i[(2, 2)]),
+        ] {
+            let gyration = (p / mass).sqrt();
+            if !(lo..=hi).contains(&gyration) {
+                return Err(a.fail(
+                    k,
+                    format!(
+                        "radius of gyration sqrt({k} / mass_kg) = {} m outside [arm / 50, 2 × arm] = [{}, {}] m (arm {} m)",
+                        ranges::number(gyration),
+                        ranges::number(lo),
+                        ranges::number(hi),
+                        ranges::number(arm)
+                    ),
+                ));
+            }
+        }
+        // Control authority: the largest angular acceleration the rotors
+        // can give (all thrust at the arm, all drag torque about z).
+        let n = model.rotor_count() as Real;
+        let w2 = rt.speed_max_radps.powi(2);
+        for (k, torque, p) in [
+            (
+                "inertia_kg_m2[0][0]",
+                n * rt.thrust_coeff_n_per_radps2 * w2 * arm,
+                i[(0, 0)],
+            ),
+            (
+                "inertia_kg_m2[1][1]",
+                n * rt.thrust_coeff_n_per_radps2 * w2 * arm,
+                i[(1, 1)],
+            ),
+            (
+                "inertia_kg_m2[2][2]",
+                n * rt.torque_coeff_nm_per_radps2 * w2,
+                i[(2, 2)],
+            ),
+        ] {
+            let accel = torque / p;
+            if accel > ANGULAR_ACCEL_MAX_RADPS2 {
+                return Err(a.fail(
+                    k,
+                    format!(
+                        "the rotors give up to {} rad/s² about this axis (largest torque {} N·m / {k}), expected at most {} rad/s²",
+                        ranges::number(accel),
+                        ranges::number(torque),
+                        ranges::number(ANGULAR_ACCEL_MAX_RADPS2)
+                    ),
+                ));
+            }
+        }
         let c = Checker::section(file, prefix, "control");
         let g = &self.control;
         c.all_positive(&[
@@ -307,6 +400,51 @@ impl MultirotorParams {
                     g.pos_rate_hz
                 ),
             ));
+        }
+        // Cascade stability: the rate loops act through the motors (their
+        // time constant) one controller period late; each outer loop is
+        // slower than the loop it commands.
+        let lag = rt.tau_up_s.max(rt.tau_down_s) + 1.0 / g.rate_hz;
+        for (k, gain) in [("rate_rp_p", g.rate_rp_p), ("rate_yaw_p", g.rate_yaw_p)] {
+            if gain * lag > RATE_LOOP_GAIN_LAG_MAX {
+                return Err(c.fail(
+                    k,
+                    format!(
+                        "expected at most {} 1/s ({RATE_LOOP_GAIN_LAG_MAX} / (max(rotors.tau_up_s, rotors.tau_down_s) + 1 / control.rate_hz) = {RATE_LOOP_GAIN_LAG_MAX} / {} s), got {}: the rate loop would diverge",
+                        ranges::number(RATE_LOOP_GAIN_LAG_MAX / lag),
+                        ranges::number(lag),
+                        ranges::number(gain)
+                    ),
+                ));
+            }
+        }
+        let vel_lag = rt.tau_up_s.max(rt.tau_down_s) + 1.0 / g.pos_rate_hz;
+        if g.vel_z_p * vel_lag > RATE_LOOP_GAIN_LAG_MAX {
+            return Err(c.fail(
+                "vel_z_p",
+                format!(
+                    "expected at most {} 1/s ({RATE_LOOP_GAIN_LAG_MAX} / (max(rotors.tau_up_s, rotors.tau_down_s) + 1 / control.pos_rate_hz)), got {}: the climb-rate loop would diverge",
+                    ranges::number(RATE_LOOP_GAIN_LAG_MAX / vel_lag),
+                    ranges::number(g.vel_z_p)
+                ),
+            ));
+        }
+        for (outer, inner, ko, ki) in [
+            (g.att_rp_p, g.rate_rp_p, "att_rp_p", "rate_rp_p"),
+            (g.att_yaw_p, g.rate_yaw_p, "att_yaw_p", "rate_yaw_p"),
+            (g.vel_xy_p, 2.0 * g.att_rp_p, "vel_xy_p", "2 × att_rp_p"),
+            (g.pos_p, g.vel_xy_p, "pos_p", "vel_xy_p"),
+        ] {
+            if outer > inner {
+                return Err(c.fail(
+                    ko,
+                    format!(
+                        "expected at most control.{ki} = {} (an outer loop slower than the loop it commands), got {}",
+                        ranges::number(inner),
+                        ranges::number(outer)
+                    ),
+                ));
+            }
         }
         if g.pos_rate_hz > g.rate_hz {
             return Err(c.fail(
