@@ -19,6 +19,11 @@ pub const WING_LOADING_MAX: Real = 1000.0;
 pub const ASPECT_RATIO_MIN: Real = 0.5;
 /// Largest wing aspect ratio span² / area.
 pub const ASPECT_RATIO_MAX: Real = 50.0;
+/// Largest propeller tip speed at full throttle standing still, m/s (the
+/// speed of sound; the Aerosonde: 155).
+pub const PROP_TIP_SPEED_MAX_MPS: Real = 343.0;
+/// Largest static thrust at full throttle per weight (the Aerosonde: 0.8).
+pub const STATIC_THRUST_TO_WEIGHT_MAX: Real = 5.0;
 /// The airspeed at which the damping checks are made, per cruise airspeed.
 pub const DAMPING_AIRSPEED_PER_CRUISE: Real = 2.0;
 /// Smallest angular-rate time constant of the aero damping derivatives,
@@ -611,6 +616,32 @@ impl FixedWingParams {
             }
         }
         let model = self.model();
+        // Propulsion against the airframe: a propeller past the speed of
+        // sound, or thrust many times the weight, is no aircraft (and
+        // accelerates it beyond what the model covers).
+        let (omega, thrust, _) = model.propeller(0.0, 1.0);
+        let tip = omega * self.propulsion.prop_diameter_m / 2.0;
+        if !tip.is_finite() || tip > PROP_TIP_SPEED_MAX_MPS {
+            return Err(p.fail(
+                "voltage_max_v",
+                format!(
+                    "full throttle spins the propeller to a tip speed of {} m/s (ω {} rad/s × prop_diameter_m / 2), expected at most {PROP_TIP_SPEED_MAX_MPS} m/s",
+                    ranges::number(tip),
+                    ranges::number(omega)
+                ),
+            ));
+        }
+        let weight = self.airframe.mass_kg * model.body.gravity_mps2;
+        if !thrust.is_finite() || thrust > STATIC_THRUST_TO_WEIGHT_MAX * weight {
+            return Err(p.fail(
+                "voltage_max_v",
+                format!(
+                    "static thrust at full throttle {} N is more than {STATIC_THRUST_TO_WEIGHT_MAX} × the weight {} N",
+                    ranges::number(thrust),
+                    ranges::number(weight)
+                ),
+            ));
+        }
         let floor = cg
             .airspeed_min_mps
             .max(cg.stall_margin * model.stall_speed_mps());
