@@ -29,6 +29,11 @@ pub const YAW_ACCEL_MAX_RADPS2: Real = 20.0;
 /// M_kk / (2 D_kk U) at the top speed U for the quadratic (the Otter:
 /// 250, 20 and 30 steps).
 pub const DAMPING_TIME_CONSTANT_MIN_STEPS: Real = ranges::TIME_CONSTANT_MIN_STEPS;
+/// Largest product of a speed or yaw-rate P gain and the loop's lag (the
+/// thruster time constant plus one controller period); the I gain at
+/// most P / lag (the Routh bound of a PI loop on an integrator behind a
+/// lag). The Otter: 0.12 surge, 0.48 yaw rate.
+pub const LOOP_GAIN_LAG_MAX: Real = 2.0;
 
 /// A surface vessel.
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
@@ -247,6 +252,79 @@ impl BoatParams {
                         ),
                     ));
                 }
+            }
+        }
+        // Coupled: the sway–yaw entries of the mass matrix mix the motions,
+        // so the fastest mode is the largest eigenvalue of M⁻¹ D (D the
+        // damping slope at the top speeds), computed in the symmetric form
+        // D^½ M⁻¹ D^½.
+        let d_eff: Vec<Real> = (0..3)
+            .map(|k| hl.damping_linear[k] + 2.0 * hl.damping_quadratic[k] * speeds[k].1)
+            .collect();
+        let d_half = Matrix3::from_diagonal(&Vector3::new(
+            d_eff[0].sqrt(),
+            d_eff[1].sqrt(),
+            d_eff[2].sqrt(),
+        ));
+        let Some(m_inv) = m.try_inverse() else {
+            return Err(h.fail("mass_matrix", "expected an invertible matrix"));
+        };
+        let sym = d_half * m_inv * d_half;
+        let sym = (sym + sym.transpose()) * 0.5;
+        let fastest = sym.symmetric_eigenvalues().max();
+        if !fastest.is_finite() || fastest * tau_min > 1.0 {
+            return Err(h.fail(
+                "mass_matrix",
+                format!(
+                    "with the damping, the fastest coupled motion relaxes in {} s (1 / largest eigenvalue of M⁻¹ D at the top speeds), expected at least {} s = {DAMPING_TIME_CONSTANT_MIN_STEPS} physics steps of 1/250 s",
+                    ranges::number(1.0 / fastest),
+                    ranges::number(tau_min)
+                ),
+            ));
+        }
+        // The control loops act through the thrusters' lag.
+        let c = Checker::section(file, prefix, "control");
+        let g = &self.control;
+        let lag = th.tau_s + 1.0 / g.rate_hz;
+        for (kp, p, ki, i) in [
+            ("speed_p", g.speed_p, "speed_i", g.speed_i),
+            ("yaw_rate_p", g.yaw_rate_p, "yaw_rate_i", g.yaw_rate_i),
+        ] {
+            if p * lag > LOOP_GAIN_LAG_MAX {
+                return Err(c.fail(
+                    kp,
+                    format!(
+                        "expected at most {} ({LOOP_GAIN_LAG_MAX} / (thrusters.tau_s + 1 / control.rate_hz) = {LOOP_GAIN_LAG_MAX} / {} s), got {}: the loop would diverge",
+                        ranges::number(LOOP_GAIN_LAG_MAX / lag),
+                        ranges::number(lag),
+                        ranges::number(p)
+                    ),
+                ));
+            }
+            if i * lag > p {
+                return Err(c.fail(
+                    ki,
+                    format!(
+                        "expected at most control.{kp} / (thrusters.tau_s + 1 / control.rate_hz) = {}, got {}: the loop would diverge",
+                        ranges::number(p / lag),
+                        ranges::number(i)
+                    ),
+                ));
+            }
+        }
+        for (outer, inner, ko, ki) in [
+            (g.heading_p, g.yaw_rate_p, "heading_p", "yaw_rate_p"),
+            (g.station_p, g.speed_p, "station_p", "speed_p"),
+        ] {
+            if outer > inner {
+                return Err(c.fail(
+                    ko,
+                    format!(
+                        "expected at most control.{ki} = {} (an outer loop slower than the loop it commands), got {}",
+                        ranges::number(inner),
+                        ranges::number(outer)
+                    ),
+                ));
             }
         }
         Ok(())
