@@ -123,6 +123,19 @@ impl BoatParams {
         if m.symmetric_eigenvalues().iter().any(|&e| e <= 0.0) {
             return Err(h.fail("mass_matrix", "expected a positive-definite matrix"));
         }
+        // A hull's sway mass (rigid body plus the large sway added mass)
+        // exceeds its surge mass; the reverse makes the Munk moment
+        // (M22 − M11) u v a strong destabilising yaw moment.
+        if m[(0, 0)] > m[(1, 1)] {
+            return Err(h.fail(
+                "mass_matrix",
+                format!(
+                    "expected mass_matrix[0][0] (surge, {}) at most mass_matrix[1][1] (sway, {}): sway added mass exceeds surge added mass",
+                    ranges::number(m[(0, 0)]),
+                    ranges::number(m[(1, 1)])
+                ),
+            ));
+        }
         // Before `model()` inverts it.
         ranges::check_spd(&m, 1e-2, MASS_CONDITION_MAX).map_err(|e| h.fail("mass_matrix", e))?;
         for k in 0..3 {

@@ -519,6 +519,48 @@ impl FixedWingParams {
                 ));
             }
         }
+        // A rigid body's principal moments obey the triangle inequality;
+        // a tensor that breaks it drives the gyroscopic term ω × Jω beyond
+        // what the physics step integrates.
+        let e = self.inertia().symmetric_eigenvalues();
+        let sum = e[0] + e[1] + e[2];
+        if e.iter().any(|&p| p > (sum - p) * (1.0 + 1e-6)) {
+            return Err(a.fail(
+                "jx_kg_m2",
+                format!(
+                    "principal moments ({}, {}, {}) kg·m² break the triangle inequality (each at most the sum of the other two): no rigid body has them",
+                    ranges::number(e[0]),
+                    ranges::number(e[1]),
+                    ranges::number(e[2])
+                ),
+            ));
+        }
+        // The roll–yaw rate derivatives dissipate: with C_ℓp, C_nr < 0 the
+        // matrix [[C_ℓp, C_ℓr], [C_np, C_nr]] needs a positive determinant,
+        // else one lateral rate mode grows without bound.
+        let det = ar.c_ell_p * ar.c_n_r - ar.c_ell_r * ar.c_n_p;
+        if det <= 0.0 {
+            return Err(c.fail(
+                "c_n_p",
+                format!(
+                    "expected c_ell_p × c_n_r > c_ell_r × c_n_p (roll and yaw rate damping that dissipates), got {} ≤ {}",
+                    ranges::number(ar.c_ell_p * ar.c_n_r),
+                    ranges::number(ar.c_ell_r * ar.c_n_p)
+                ),
+            ));
+        }
+        // The airspeed loop acts through the throttle lag.
+        let speed_lag = self.actuators.throttle.tau_s + 1.0 / cg.rate_hz;
+        if cg.speed_p * speed_lag > DAMPER_GAIN_LAG_MAX {
+            return Err(k.fail(
+                "speed_p",
+                format!(
+                    "expected at most {} ({DAMPER_GAIN_LAG_MAX} / (actuators.throttle.tau_s + 1 / control.rate_hz)), got {}: the airspeed loop would diverge",
+                    ranges::number(DAMPER_GAIN_LAG_MAX / speed_lag),
+                    ranges::number(cg.speed_p)
+                ),
+            ));
+        }
         // Aero rate damping: a moment −q̄·S·l·|C|·(l / 2V)·ω about an axis of
         // inertia J relaxes ω with τ = 4 J / (ρ·V·S·l²·|C|) (l the chord
         // for pitch, the span for roll and yaw). It must span a few physics
