@@ -16,6 +16,24 @@ pub const MASS_CONDITION_MAX: Real = 1e6;
 /// Largest damping per unit of the matching mass-matrix diagonal (linear:
 /// 1/s; quadratic: 1/m or 1/rad).
 pub const DAMPING_PER_MASS_MAX: Real = 100.0;
+/// Largest surge acceleration the thrusters can give the hull from rest
+/// (both at full thrust, forward or reverse, over M11), m/s² (the Otter:
+/// 2.8 forward, 1.6 reverse).
+pub const SURGE_ACCEL_MAX_MPS2: Real = 20.0;
+/// Largest yaw acceleration the thrusters can give the hull from rest
+/// (full forward on one side, full reverse on the other, over M33),
+/// rad/s² (the Otter: 1.8).
+pub const YAW_ACCEL_MAX_RADPS2: Real = 20.0;
+/// Smallest damping time constant, in physics steps (see
+/// [`ranges::PHYSICS_DT_REF_S`]): M_kk / D_k for the linear damping and
+/// M_kk / (2 D_kk U) at the top speed U for the quadratic (the Otter:
+/// 250, 20 and 30 steps).
+pub const DAMPING_TIME_CONSTANT_MIN_STEPS: Real = ranges::TIME_CONSTANT_MIN_STEPS;
+/// Largest product of a speed or yaw-rate P gain and the loop's lag (the
+/// thruster time constant plus one controller period); the I gain at
+/// most P / lag (the Routh bound of a PI loop on an integrator behind a
+/// lag). The Otter: 0.12 surge, 0.48 yaw rate.
+pub const LOOP_GAIN_LAG_MAX: Real = 2.0;
 
 /// A surface vessel.
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
@@ -105,6 +123,19 @@ impl BoatParams {
         if m.symmetric_eigenvalues().iter().any(|&e| e <= 0.0) {
             return Err(h.fail("mass_matrix", "expected a positive-definite matrix"));
         }
+        // A hull's sway mass (rigid body plus the large sway added mass)
+        // exceeds its surge mass; the reverse makes the Munk moment
+        // (M22 − M11) u v a strong destabilising yaw moment.
+        if m[(0, 0)] > m[(1, 1)] {
+            return Err(h.fail(
+                "mass_matrix",
+                format!(
+                    "expected mass_matrix[0][0] (surge, {}) at most mass_matrix[1][1] (sway, {}): sway added mass exceeds surge added mass",
+                    ranges::number(m[(0, 0)]),
+                    ranges::number(m[(1, 1)])
+                ),
+            ));
+        }
         // Before `model()` inverts it.
         ranges::check_spd(&m, 1e-2, MASS_CONDITION_MAX).map_err(|e| h.fail("mass_matrix", e))?;
         for k in 0..3 {
@@ -157,6 +188,157 @@ impl BoatParams {
         );
         if !(t_max.is_finite() && t_min.is_finite()) {
             return Err(t.fail("speed_max_radps", "the thrust limits are not finite"));
+        }
+        // Thruster authority against the hull's inertia.
+        for (key, thrust, what) in [
+            ("k_pos_n_per_radps2", t_max, "forward"),
+            ("k_neg_n_per_radps2", t_min, "reverse"),
+        ] {
+            let accel = 2.0 * thrust / m[(0, 0)];
+            if accel > SURGE_ACCEL_MAX_MPS2 {
+                return Err(t.fail(
+                    key,
+                    format!(
+                        "full {what} thrust 2 × {} N over mass_matrix[0][0] gives a surge acceleration of {} m/s², expected at most {SURGE_ACCEL_MAX_MPS2} m/s²",
+                        ranges::number(thrust),
+                        ranges::number(accel)
+                    ),
+                ));
+            }
+        }
+        let yaw_accel = (t_max + t_min) * th.arm_m / m[(2, 2)];
+        if yaw_accel > YAW_ACCEL_MAX_RADPS2 {
+            return Err(t.fail(
+                "arm_m",
+                format!(
+                    "the thrusters give a yaw acceleration of {} rad/s² over mass_matrix[2][2], expected at most {YAW_ACCEL_MAX_RADPS2} rad/s²",
+                    ranges::number(yaw_accel)
+                ),
+            ));
+        }
+        // Damping time constants at the speeds the thrusters reach: the
+        // top speed U solves thrust = D U + D_q U² (surge, also used for
+        // sway) and the top yaw rate the same for the yaw moment.
+        let top = |force: Real, d: Real, q: Real| {
+            if q > 0.0 {
+                (-d + (d * d + 4.0 * q * force).sqrt()) / (2.0 * q)
+            } else {
+                force / d
+            }
+        };
+        let u_top = top(2.0 * t_max, hl.damping_linear[0], hl.damping_quadratic[0]);
+        let r_top = top(
+            (t_max + t_min) * th.arm_m,
+            hl.damping_linear[2],
+            hl.damping_quadratic[2],
+        );
+        let tau_min = DAMPING_TIME_CONSTANT_MIN_STEPS * ranges::PHYSICS_DT_REF_S;
+        let speeds = [("m/s", u_top), ("m/s", u_top), ("rad/s", r_top)];
+        for (k, (unit, speed)) in speeds.into_iter().enumerate() {
+            let mk = m[(k, k)];
+            let tau = mk / hl.damping_linear[k];
+            if tau < tau_min {
+                return Err(h.fail(
+                    &format!("damping_linear[{k}]"),
+                    format!(
+                        "expected at most {} (time constant mass_matrix[{k}][{k}] / damping_linear[{k}] = {} s, at least {} s = {DAMPING_TIME_CONSTANT_MIN_STEPS} physics steps of 1/250 s), got {}",
+                        ranges::number(mk / tau_min),
+                        ranges::number(tau),
+                        ranges::number(tau_min),
+                        ranges::number(hl.damping_linear[k])
+                    ),
+                ));
+            }
+            let q = hl.damping_quadratic[k];
+            if q > 0.0 {
+                let tau = mk / (2.0 * q * speed);
+                if tau.is_nan() || tau < tau_min {
+                    return Err(h.fail(
+                        &format!("damping_quadratic[{k}]"),
+                        format!(
+                            "expected at most {} (time constant mass_matrix[{k}][{k}] / (2 damping_quadratic[{k}] U) = {} s at the top speed U = {} {unit} the thrusters reach, at least {} s = {DAMPING_TIME_CONSTANT_MIN_STEPS} physics steps of 1/250 s), got {}",
+                            ranges::number(mk / (2.0 * tau_min * speed)),
+                            ranges::number(tau),
+                            ranges::number(speed),
+                            ranges::number(tau_min),
+                            ranges::number(q)
+                        ),
+                    ));
+                }
+            }
+        }
+        // Coupled: the sway–yaw entries of the mass matrix mix the motions,
+        // so the fastest mode is the largest eigenvalue of M⁻¹ D (D the
+        // damping slope at the top speeds), computed in the symmetric form
+        // D^½ M⁻¹ D^½.
+        let d_eff: Vec<Real> = (0..3)
+            .map(|k| hl.damping_linear[k] + 2.0 * hl.damping_quadratic[k] * speeds[k].1)
+            .collect();
+        let d_half = Matrix3::from_diagonal(&Vector3::new(
+            d_eff[0].sqrt(),
+            d_eff[1].sqrt(),
+            d_eff[2].sqrt(),
+        ));
+        let Some(m_inv) = m.try_inverse() else {
+            return Err(h.fail("mass_matrix", "expected an invertible matrix"));
+        };
+        let sym = d_half * m_inv * d_half;
+        let sym = (sym + sym.transpose()) * 0.5;
+        let fastest = sym.symmetric_eigenvalues().max();
+        if !fastest.is_finite() || fastest * tau_min > 1.0 {
+            return Err(h.fail(
+                "mass_matrix",
+                format!(
+                    "with the damping, the fastest coupled motion relaxes in {} s (1 / largest eigenvalue of M⁻¹ D at the top speeds), expected at least {} s = {DAMPING_TIME_CONSTANT_MIN_STEPS} physics steps of 1/250 s",
+                    ranges::number(1.0 / fastest),
+                    ranges::number(tau_min)
+                ),
+            ));
+        }
+        // The control loops act through the thrusters' lag.
+        let c = Checker::section(file, prefix, "control");
+        let g = &self.control;
+        let lag = th.tau_s + 1.0 / g.rate_hz;
+        for (kp, p, ki, i) in [
+            ("speed_p", g.speed_p, "speed_i", g.speed_i),
+            ("yaw_rate_p", g.yaw_rate_p, "yaw_rate_i", g.yaw_rate_i),
+        ] {
+            if p * lag > LOOP_GAIN_LAG_MAX {
+                return Err(c.fail(
+                    kp,
+                    format!(
+                        "expected at most {} ({LOOP_GAIN_LAG_MAX} / (thrusters.tau_s + 1 / control.rate_hz) = {LOOP_GAIN_LAG_MAX} / {} s), got {}: the loop would diverge",
+                        ranges::number(LOOP_GAIN_LAG_MAX / lag),
+                        ranges::number(lag),
+                        ranges::number(p)
+                    ),
+                ));
+            }
+            if i * lag > p {
+                return Err(c.fail(
+                    ki,
+                    format!(
+                        "expected at most control.{kp} / (thrusters.tau_s + 1 / control.rate_hz) = {}, got {}: the loop would diverge",
+                        ranges::number(p / lag),
+                        ranges::number(i)
+                    ),
+                ));
+            }
+        }
+        for (outer, inner, ko, ki) in [
+            (g.heading_p, g.yaw_rate_p, "heading_p", "yaw_rate_p"),
+            (g.station_p, g.speed_p, "station_p", "speed_p"),
+        ] {
+            if outer > inner {
+                return Err(c.fail(
+                    ko,
+                    format!(
+                        "expected at most control.{ki} = {} (an outer loop slower than the loop it commands), got {}",
+                        ranges::number(inner),
+                        ranges::number(outer)
+                    ),
+                ));
+            }
         }
         Ok(())
     }
