@@ -245,10 +245,17 @@ impl VehicleSigning {
         header: MavHeader,
         msg: &MavMessage,
     ) {
-        let keyed = self.current();
-        let data = keyed.as_ref().map(|k| &k.links[link.min(1)]);
-        // Writing into a Vec cannot fail.
-        let _ = mavlink::write_v2_msg_signed(buf, header, msg, data);
+        // Writing into a Vec cannot fail. Unsigned links take the plain
+        // encoder (the common case, on every frame of every vehicle).
+        match self.current() {
+            Some(keyed) => {
+                let _ =
+                    mavlink::write_v2_msg_signed(buf, header, msg, Some(&keyed.links[link.min(1)]));
+            }
+            None => {
+                let _ = mavlink::write_v2_msg(buf, header, msg);
+            }
+        }
     }
 
     /// Signs the unsigned MAVLink 2 frame in `frame` (of a message whose
