@@ -325,21 +325,13 @@ impl BoatParams {
                 ));
             }
         }
-        for (outer, inner, ko, ki) in [
-            (g.heading_p, g.yaw_rate_p, "heading_p", "yaw_rate_p"),
-            (g.station_p, g.speed_p, "station_p", "speed_p"),
-        ] {
-            if outer > inner {
-                return Err(c.fail(
-                    ko,
-                    format!(
-                        "expected at most control.{ki} = {} (an outer loop slower than the loop it commands), got {}",
-                        ranges::number(inner),
-                        ranges::number(outer)
-                    ),
-                ));
-            }
-        }
+        ranges::check_nested_loops(
+            &c,
+            &[
+                (g.heading_p, g.yaw_rate_p, "heading_p", "yaw_rate_p"),
+                (g.station_p, g.speed_p, "station_p", "speed_p"),
+            ],
+        )?;
         Ok(())
     }
 

@@ -429,23 +429,15 @@ impl MultirotorParams {
                 ),
             ));
         }
-        for (outer, inner, ko, ki) in [
-            (g.att_rp_p, g.rate_rp_p, "att_rp_p", "rate_rp_p"),
-            (g.att_yaw_p, g.rate_yaw_p, "att_yaw_p", "rate_yaw_p"),
-            (g.vel_xy_p, 2.0 * g.att_rp_p, "vel_xy_p", "2 × att_rp_p"),
-            (g.pos_p, g.vel_xy_p, "pos_p", "vel_xy_p"),
-        ] {
-            if outer > inner {
-                return Err(c.fail(
-                    ko,
-                    format!(
-                        "expected at most control.{ki} = {} (an outer loop slower than the loop it commands), got {}",
-                        ranges::number(inner),
-                        ranges::number(outer)
-                    ),
-                ));
-            }
-        }
+        ranges::check_nested_loops(
+            &c,
+            &[
+                (g.att_rp_p, g.rate_rp_p, "att_rp_p", "rate_rp_p"),
+                (g.att_yaw_p, g.rate_yaw_p, "att_yaw_p", "rate_yaw_p"),
+                (g.vel_xy_p, 2.0 * g.att_rp_p, "vel_xy_p", "2 × att_rp_p"),
+                (g.pos_p, g.vel_xy_p, "pos_p", "vel_xy_p"),
+            ],
+        )?;
         if g.pos_rate_hz > g.rate_hz {
             return Err(c.fail(
                 "pos_rate_hz",

@@ -58,6 +58,31 @@ impl Range {
     }
 }
 
+/// Refuses an outer loop whose gain exceeds the loop it commands: each
+/// entry is (outer gain, inner gain, outer key, inner key or expression),
+/// keys in `c`'s section.
+///
+/// # Errors
+/// [`ConfigError::Invalid`] naming the outer key.
+pub fn check_nested_loops(
+    c: &crate::config::Checker<'_>,
+    pairs: &[(Real, Real, &str, &str)],
+) -> Result<(), ConfigError> {
+    for &(outer, inner, ko, ki) in pairs {
+        if outer > inner {
+            return Err(c.fail(
+                ko,
+                format!(
+                    "expected at most control.{ki} = {} (an outer loop slower than the loop it commands), got {}",
+                    number(inner),
+                    number(outer)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// `v` for people: plain for everyday magnitudes, in exponent form for
 /// very large or very small ones (`1e30`, `1e-6`).
 pub fn number(v: Real) -> String {
