@@ -768,31 +768,23 @@ impl Agent {
     /// The position, or None when the state holds a non-finite number, is
     /// outside the world bound, or moves faster than [`SANE_SPEED_MPS`] or
     /// turns faster than [`SANE_RATE_RADPS`] (values no airframe reaches,
-    /// and beyond which telemetry in f32 would overflow). One sum and three comparisons: cheap enough for every
-    /// step.
+    /// and beyond which telemetry in f32 would overflow). One sum and a few
+    /// comparisons: cheap enough for every step.
     fn sane_position(&self) -> Option<Vector3> {
         use crate::env::bounds::{ALT_MAX_M, HORIZONTAL_M};
         // The stored state, not the accessors: no rotation or normalising
         // (a rotation keeps the speed, so the body-frame velocity serves).
+        let rigid = |s: &crate::model::RigidBodyState| {
+            (
+                s.pos_ned_m,
+                s.vel_frd_mps,
+                s.rates_frd_radps,
+                s.quat.coords.sum(),
+            )
+        };
         let (p, v, w, extra) = match &self.body {
-            Body::Multirotor(b) => {
-                let s = &b.state.body;
-                (
-                    s.pos_ned_m,
-                    s.vel_frd_mps,
-                    s.rates_frd_radps,
-                    s.quat.coords.sum(),
-                )
-            }
-            Body::FixedWing(b) => {
-                let s = &b.state.body;
-                (
-                    s.pos_ned_m,
-                    s.vel_frd_mps,
-                    s.rates_frd_radps,
-                    s.quat.coords.sum(),
-                )
-            }
+            Body::Multirotor(b) => rigid(&b.state.body),
+            Body::FixedWing(b) => rigid(&b.state.body),
             Body::Rover(b) => {
                 let s = &b.state;
                 let v = Vector3::new(s.speed_mps, 0.0, 0.0);
