@@ -25,7 +25,7 @@
 //! | --- | --- |
 //! | `position_ned_m` (spawn, teleport) | three finite numbers: north and east within ±1000 km of home, down from −100 km to 0 (not below the flat ground) ([`crate::env::bounds`]) |
 //! | `yaw_deg` (spawn, teleport) | finite, −360 … 360° |
-//! | `params` (spawn) | a built-in airframe (`quad`, `hexa`, `plane`, `rover`, `rover_skid`, `boat`) or a params file under the scenario's folder (the current folder without a scenario); `..` and symbolic links are resolved first, and a file outside is refused with 403 unless `mavswarm run --allow-params-anywhere` |
+//! | `params` (spawn) | a built-in airframe (`quad`, `hexa`, `plane`, `rover`, `rover_skid`, `boat`) or a params file under the scenario's folder (the current folder without a scenario); `..` and symbolic links are resolved first, and a file outside (or a missing path that climbs out of the folder or is absolute) is refused with 403 unless `mavswarm run --allow-params-anywhere` |
 //! | `flavor` (spawn) | `px4` or `ardupilot` |
 //! | `{sysid}` | 1 … 255 |
 //! | `network` | 0 … [`MAX_NETWORK`]; a network the fleet does not have answers 404 |

@@ -114,34 +114,73 @@ impl SpawnRequest {
         anywhere: bool,
     ) -> Result<(), ControlError> {
         let path = root.join(&self.params);
+        let root_c = || {
+            root.canonicalize().map_err(|e| {
+                ControlError::BadRequest(format!(
+                    "params: the scenario folder {}: {e}",
+                    root.display()
+                ))
+            })
+        };
+        let outside = |root_c: &std::path::Path| {
+            ControlError::Forbidden(format!(
+                "params: {} is outside the scenario folder {}; spawn accepts built-in \
+                 airframes and params files under that folder (start mavswarm with \
+                 --allow-params-anywhere to lift this)",
+                self.params,
+                root_c.display()
+            ))
+        };
         if std::fs::symlink_metadata(&path).is_err() {
             // Not a file: a built-in name, or a missing file the loader
-            // reports (with the OS's reason and the built-in names).
+            // reports (with the OS's reason and the built-in names). A
+            // missing path that leaves the folder on its face (absolute, or
+            // `..` climbing out) is refused all the same, so the answer
+            // does not tell an outsider which files exist.
+            if !anywhere {
+                let root_c = root_c()?;
+                if !lexically_under(&root_c.join(&self.params), &root_c) {
+                    return Err(outside(&root_c));
+                }
+            }
             return Ok(());
         }
         let canonical = path.canonicalize().map_err(|e| {
             ControlError::BadRequest(format!("params: {}: cannot read: {e}", path.display()))
         })?;
         if !anywhere {
-            let root_c = root.canonicalize().map_err(|e| {
-                ControlError::BadRequest(format!(
-                    "params: the scenario folder {}: {e}",
-                    root.display()
-                ))
-            })?;
+            let root_c = root_c()?;
             if !canonical.starts_with(&root_c) {
-                return Err(ControlError::Forbidden(format!(
-                    "params: {} is outside the scenario folder {}; spawn accepts built-in \
-                     airframes and params files under that folder (start mavswarm with \
-                     --allow-params-anywhere to lift this)",
-                    self.params,
-                    root_c.display()
-                )));
+                return Err(outside(&root_c));
             }
         }
         self.params = canonical.to_string_lossy().into_owned();
         Ok(())
     }
+}
+
+/// Whether `path`, with `.` and `..` resolved by their names alone (no file
+/// system access), stays under `root`.
+fn lexically_under(path: &std::path::Path, root: &std::path::Path) -> bool {
+    use std::path::Component;
+    let mut parts: Vec<Component<'_>> = Vec::new();
+    for c in path.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                if matches!(parts.last(), Some(Component::Normal(_))) {
+                    parts.pop();
+                } else {
+                    return false;
+                }
+            }
+            other => parts.push(other),
+        }
+    }
+    parts
+        .iter()
+        .collect::<std::path::PathBuf>()
+        .starts_with(root)
 }
 
 impl TeleportRequest {
@@ -338,10 +377,17 @@ mod tests {
             "../outside.toml",
             "/etc/passwd",
             "../../../../../../etc/passwd",
+            // Missing files that leave the folder on their face: refused
+            // the same way, whatever exists out there.
+            "../no-such-file.toml",
+            "/no/such/file.toml",
+            "sub/../../no-such-file.toml",
         ] {
             let e = req(bad).confine_params(&inner, false).expect_err(bad);
             assert!(matches!(e, ControlError::Forbidden(_)), "{bad}: {e}");
         }
+        let mut missing = req("sub/../no-such-file.toml");
+        missing.confine_params(&inner, false).unwrap();
         let mut anywhere = req("../outside.toml");
         anywhere.confine_params(&inner, true).unwrap();
         assert!(!anywhere.params.contains(".."), "{}", anywhere.params);
