@@ -6,15 +6,16 @@
 #![allow(missing_docs)]
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use mavswarm::airframe;
 use mavswarm::math::Vector3;
 use mavswarm::model::fixed_wing::FixedWingInput;
-use mavswarm::params::{self, VehicleParams};
+use mavswarm::params::VehicleParams;
 use mavswarm::scenario::Scenario;
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
     let VehicleParams::FixedWing(p) =
-        params::load("plane", std::path::Path::new(".")).expect("built-in plane")
+        airframe::load("plane", std::path::Path::new(".")).expect("built-in plane")
     else {
         panic!("plane is a fixed-wing airframe");
     };

@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 
 use serde::de::DeserializeOwned;
 
+use crate::params::{self, check::ParamError};
+
 /// A configuration error: which file, which key, what was wrong.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -38,6 +40,11 @@ impl ConfigError {
             key: key.into(),
             message: message.into(),
         }
+    }
+
+    /// A [`ParamError`] found in `file`.
+    pub fn from_param(file: &Path, e: ParamError) -> Self {
+        Self::invalid(file, e.key, e.message)
     }
 
     /// The key path, when the error has one.
@@ -165,11 +172,11 @@ fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
 }
 
-/// Collects range checks on values that parsed, naming the key of the first
-/// failure.
+/// Collects range checks on values that parsed, naming the file and the
+/// key of the first failure: [`params::check::Checker`] with a file.
 pub struct Checker<'a> {
     file: &'a Path,
-    prefix: String,
+    inner: params::check::Checker,
 }
 
 impl<'a> Checker<'a> {
@@ -177,45 +184,12 @@ impl<'a> Checker<'a> {
     pub fn new(file: &'a Path, prefix: impl Into<String>) -> Self {
         Self {
             file,
-            prefix: prefix.into(),
+            inner: params::check::Checker::new(prefix),
         }
     }
 
-    /// A checker for the table `section` under `prefix` (`prefix.section`,
-    /// or `section` when `prefix` is empty).
-    pub fn section(file: &'a Path, prefix: &str, section: &str) -> Self {
-        let p = if prefix.is_empty() {
-            section.to_string()
-        } else {
-            format!("{prefix}.{section}")
-        };
-        Self::new(file, p)
-    }
-
-    /// [`Checker::positive`] for each `(key, value)`.
-    ///
-    /// # Errors
-    /// The first failure, naming its key.
-    pub fn all_positive(&self, values: &[(&str, f64)]) -> Result<(), ConfigError> {
-        values.iter().try_for_each(|(k, v)| self.positive(k, *v))
-    }
-
-    /// [`Checker::non_negative`] for each `(key, value)`.
-    ///
-    /// # Errors
-    /// The first failure, naming its key.
-    pub fn all_non_negative(&self, values: &[(&str, f64)]) -> Result<(), ConfigError> {
-        values
-            .iter()
-            .try_for_each(|(k, v)| self.non_negative(k, *v))
-    }
-
-    fn key(&self, key: &str) -> String {
-        if self.prefix.is_empty() {
-            key.to_string()
-        } else {
-            format!("{}.{key}", self.prefix)
-        }
+    fn at<T>(&self, r: Result<T, ParamError>) -> Result<T, ConfigError> {
+        r.map_err(|e| ConfigError::from_param(self.file, e))
     }
 
     /// Fails unless `value` is finite and > 0.
@@ -223,11 +197,7 @@ impl<'a> Checker<'a> {
     /// # Errors
     /// [`ConfigError::Invalid`] naming the key.
     pub fn positive(&self, key: &str, value: f64) -> Result<(), ConfigError> {
-        if value.is_finite() && value > 0.0 {
-            Ok(())
-        } else {
-            Err(self.fail(key, format!("expected a positive number, got {value}")))
-        }
+        self.at(self.inner.positive(key, value))
     }
 
     /// Fails unless `value` is finite and ≥ 0.
@@ -235,11 +205,7 @@ impl<'a> Checker<'a> {
     /// # Errors
     /// [`ConfigError::Invalid`] naming the key.
     pub fn non_negative(&self, key: &str, value: f64) -> Result<(), ConfigError> {
-        if value.is_finite() && value >= 0.0 {
-            Ok(())
-        } else {
-            Err(self.fail(key, format!("expected a number ≥ 0, got {value}")))
-        }
+        self.at(self.inner.non_negative(key, value))
     }
 
     /// Fails unless `value` is finite and within `[lo, hi]`.
@@ -247,14 +213,7 @@ impl<'a> Checker<'a> {
     /// # Errors
     /// [`ConfigError::Invalid`] naming the key.
     pub fn within(&self, key: &str, value: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
-        if value.is_finite() && value >= lo && value <= hi {
-            Ok(())
-        } else {
-            Err(self.fail(
-                key,
-                format!("expected a number in [{lo}, {hi}], got {value}"),
-            ))
-        }
+        self.at(self.inner.within(key, value, lo, hi))
     }
 
     /// Fails unless `value` is finite.
@@ -262,15 +221,11 @@ impl<'a> Checker<'a> {
     /// # Errors
     /// [`ConfigError::Invalid`] naming the key.
     pub fn finite(&self, key: &str, value: f64) -> Result<(), ConfigError> {
-        if value.is_finite() {
-            Ok(())
-        } else {
-            Err(self.fail(key, format!("expected a finite number, got {value}")))
-        }
+        self.at(self.inner.finite(key, value))
     }
 
     /// An error at `key` under this checker's prefix.
     pub fn fail(&self, key: &str, message: impl Into<String>) -> ConfigError {
-        ConfigError::invalid(self.file, self.key(key), message)
+        ConfigError::from_param(self.file, self.inner.fail(key, message))
     }
 }

@@ -25,10 +25,12 @@
 //! - [`vehicle`]: the [`vehicle::Agent`]: modes, arming, commands.
 //! - [`mod@env`]: geodesy (and, as they come, atmosphere, wind, terrain).
 //! - [`world`]: the fleet and one step for all of it.
+//! - [`params`]: airframe parameters and their ranges.
 //!
+//! The core imports nothing from the edges (checked by `tests/layers.rs`).
 //! Around it:
-//! - [`config`], [`params`], [`scenario`]: TOML files with errors that name
-//!   the file and the key.
+//! - [`config`], [`airframe`], [`scenario`]: TOML files with errors that
+//!   name the file and the key.
 //! - [`mission_file`]: QGC `.plan` and WPL 110 mission files.
 //! - [`link`]: MAVLink endpoints, the only socket code.
 //! - [`sim`]: the clock and the real-time runner.
@@ -47,6 +49,7 @@
 //! assert!((world.agents[0].pos_ned_m().z + 5.0).abs() < 0.3);
 //! ```
 
+pub mod airframe;
 pub mod config;
 pub mod control;
 pub mod env;

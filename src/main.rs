@@ -253,8 +253,8 @@ fn batch(args: BatchArgs) -> anyhow::Result<ExitCode> {
 fn params(airframe: &str) -> anyhow::Result<ExitCode> {
     use mavswarm::params::VehicleParams;
     use mavswarm::params::ranges::{Schema, number, range_of};
-    use mavswarm::vehicle::param_table::{LeafKind, MULTIROTOR, leaves};
-    let p = match mavswarm::params::load(airframe, std::path::Path::new(".")) {
+    use mavswarm::params::table::{LeafKind, MULTIROTOR, leaves};
+    let p = match mavswarm::airframe::load(airframe, std::path::Path::new(".")) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("mavswarm: {e}");

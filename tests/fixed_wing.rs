@@ -2,16 +2,17 @@
 //! (`references.md` C1: `ref_*`) and closed-loop behaviour of the autopilot.
 //! Run with `--nocapture` to see the measured figures.
 
+use mavswarm::airframe;
 use mavswarm::control::fixed_wing::{FixedWingController, FwTarget, Lateral, Longitudinal, Speed};
 use mavswarm::math::{Real, Vector3, wrap_pi};
 use mavswarm::model::fixed_wing::{FixedWingInput, FixedWingModel, FixedWingState, Surfaces};
-use mavswarm::params::{self, FixedWingParams, VehicleParams};
+use mavswarm::params::{FixedWingParams, VehicleParams};
 use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};
 use mavswarm::world::World;
 
 fn plane_params() -> FixedWingParams {
-    match params::load("plane", std::path::Path::new(".")).expect("built-in plane") {
+    match airframe::load("plane", std::path::Path::new(".")).expect("built-in plane") {
         VehicleParams::FixedWing(p) => *p,
         other => panic!("not a plane: {}", other.name()),
     }
@@ -610,8 +611,8 @@ fn attitude_target_bank_is_followed() {
 fn plane_params_errors_name_the_key() {
     let text = include_str!("../params/plane.toml").replace("mass_kg = 11.0", "mass_kg = -1.0");
     let v: toml::Value = toml::from_str(&text).unwrap();
-    let e = params::from_toml_value(
-        &params::Source {
+    let e = airframe::from_toml_value(
+        &airframe::Source {
             file: "plane.toml".into(),
             prefix: String::new(),
         },

@@ -2,11 +2,12 @@
 //! yaw rate, boat surge equilibrium and drift, waypoint squares, and a
 //! multirotor returning to a moving rover base.
 
+use mavswarm::airframe;
 use mavswarm::control::ground::{Route, distance_to_segment};
 use mavswarm::math::Vector3;
 use mavswarm::model::ground::{GroundSurface, RoverCommand, RoverInput, RoverState};
 use mavswarm::model::surface::{BoatInput, BoatState, ThrusterCommand, WaterEnv};
-use mavswarm::params::{self, VehicleParams};
+use mavswarm::params::VehicleParams;
 use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{Agent, Command, FlightMode, LandedState, Outcome, Setpoint};
 use mavswarm::world::World;
@@ -25,14 +26,14 @@ fn run_for(world: &mut World, seconds: f64) {
 }
 
 fn rover_params(name: &str) -> mavswarm::params::RoverParams {
-    match params::load(name, std::path::Path::new(".")).expect("built-in") {
+    match airframe::load(name, std::path::Path::new(".")).expect("built-in") {
         VehicleParams::Rover(p) => *p,
         _ => panic!("{name} is not a rover"),
     }
 }
 
 fn boat_params() -> mavswarm::params::BoatParams {
-    match params::load("boat", std::path::Path::new(".")).expect("built-in") {
+    match airframe::load("boat", std::path::Path::new(".")).expect("built-in") {
         VehicleParams::Boat(p) => *p,
         _ => panic!("boat is not a boat"),
     }
@@ -483,7 +484,7 @@ fn bad_rover_params_name_file_and_key() {
         .replace("accel_max_mps2 = 10.0", "accel_max_mps2 = 30.0");
     let file = dir.join("fast_rover.toml");
     std::fs::write(&file, text).expect("write");
-    let err = params::load(file.to_str().expect("utf-8"), std::path::Path::new("."))
+    let err = airframe::load(file.to_str().expect("utf-8"), std::path::Path::new("."))
         .expect_err("beyond traction");
     assert_eq!(err.key(), Some("chassis.accel_max_mps2"), "{err}");
     assert!(err.to_string().contains("fast_rover.toml"), "{err}");

@@ -4,15 +4,16 @@
 //! key, PARAM_SET through `Agent::set_airframe_param`), and whatever is
 //! accepted flies with a finite state.
 
+use mavswarm::airframe::{self, BUILTIN};
 use mavswarm::math::Vector3;
+use mavswarm::params::VehicleParams;
 use mavswarm::params::ranges::{self, Schema};
-use mavswarm::params::{self, BUILTIN, VehicleParams};
+use mavswarm::params::table::leaves;
 use mavswarm::scenario::Scenario;
-use mavswarm::vehicle::param_table::leaves;
 use mavswarm::vehicle::{Command, Outcome, VehicleKind};
 use mavswarm::world::World;
 
-fn schema_leaves(p: &VehicleParams) -> (Schema, Vec<mavswarm::vehicle::param_table::Leaf>) {
+fn schema_leaves(p: &VehicleParams) -> (Schema, Vec<mavswarm::params::table::Leaf>) {
     match p {
         VehicleParams::Multirotor(x) => (Schema::Multirotor, leaves(x.as_ref())),
         VehicleParams::FixedWing(x) => (Schema::FixedWing, leaves(x.as_ref())),
@@ -23,8 +24,8 @@ fn schema_leaves(p: &VehicleParams) -> (Schema, Vec<mavswarm::vehicle::param_tab
 
 fn parse(name: &str, text: &str) -> Result<VehicleParams, mavswarm::config::ConfigError> {
     let v: toml::Value = toml::from_str(text).expect("TOML");
-    params::from_toml_value(
-        &params::Source {
+    airframe::from_toml_value(
+        &airframe::Source {
             file: name.into(),
             prefix: String::new(),
         },
@@ -35,7 +36,7 @@ fn parse(name: &str, text: &str) -> Result<VehicleParams, mavswarm::config::Conf
 #[test]
 fn every_leaf_of_every_builtin_airframe_has_a_range_and_is_inside_it() {
     for (name, _) in BUILTIN {
-        let p = params::load(name, std::path::Path::new(".")).expect("built-in validates");
+        let p = airframe::load(name, std::path::Path::new(".")).expect("built-in validates");
         let (schema, ls) = schema_leaves(&p);
         assert!(ls.len() > 20, "{name}: {} leaves", ls.len());
         for l in ls {
@@ -59,7 +60,7 @@ fn every_range_entry_is_used_by_some_builtin_or_a_pattern() {
     // its schema (pattern entries with `[]` are for variable-length arrays).
     let mut used = std::collections::HashSet::new();
     for (name, _) in BUILTIN {
-        let p = params::load(name, std::path::Path::new(".")).unwrap();
+        let p = airframe::load(name, std::path::Path::new(".")).unwrap();
         let (schema, ls) = schema_leaves(&p);
         for l in ls {
             used.insert((
@@ -88,11 +89,11 @@ fn every_range_entry_is_used_by_some_builtin_or_a_pattern() {
 
 #[test]
 fn the_multirotor_parameter_table_maps_onto_ranged_keys() {
-    let p = params::load("quad", std::path::Path::new(".")).unwrap();
+    let p = airframe::load("quad", std::path::Path::new(".")).unwrap();
     let VehicleParams::Multirotor(m) = p else {
         panic!("quad")
     };
-    for s in mavswarm::vehicle::param_table::MULTIROTOR {
+    for s in mavswarm::params::table::MULTIROTOR {
         let r = ranges::range_of(Schema::Multirotor, s.key)
             .unwrap_or_else(|| panic!("{} -> {} has no range", s.name, s.key));
         assert!(r.contains((s.get)(&m)), "{}", s.name);
@@ -529,11 +530,11 @@ fn every_parameter_at_its_range_bounds_is_refused_or_flies_finite() {
         "boat:1",
     ] {
         let airframe = fleet.trim_end_matches(":1");
-        let p = params::load(airframe, std::path::Path::new(".")).unwrap();
+        let p = airframe::load(airframe, std::path::Path::new(".")).unwrap();
         let (schema, ls) = schema_leaves(&p);
         // Parameter name -> params-file key.
         let keys: Vec<(String, String)> = match &p {
-            VehicleParams::Multirotor(_) => mavswarm::vehicle::param_table::MULTIROTOR
+            VehicleParams::Multirotor(_) => mavswarm::params::table::MULTIROTOR
                 .iter()
                 .map(|s| (s.name.to_string(), s.key.to_string()))
                 .collect(),

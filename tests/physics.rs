@@ -1,16 +1,17 @@
 //! Physics tests of the rigid body, the integrator and the multirotor model:
 //! hover equilibrium, free fall, torque-free rotation, RK4's order.
 
+use mavswarm::airframe;
 use mavswarm::math::{GRAVITY_MPS2, Matrix3, UnitQuaternion, Vector3};
 use mavswarm::model::multirotor::{
     MAX_ROTORS, MultirotorEnv, MultirotorModel, MultirotorState, RotorCommand,
 };
 use mavswarm::model::rigid_body::FreeBody;
 use mavswarm::model::{RigidBody, RigidBodyState, rk4_step};
-use mavswarm::params::{self, VehicleParams};
+use mavswarm::params::VehicleParams;
 
 fn quad() -> MultirotorModel {
-    match params::load("quad", std::path::Path::new(".")).expect("built-in quad") {
+    match airframe::load("quad", std::path::Path::new(".")).expect("built-in quad") {
         VehicleParams::Multirotor(p) => p.model(),
         other => panic!("quad is a multirotor, got {}", other.name()),
     }

@@ -9,3 +9,15 @@ pub mod guidance;
 pub mod mixer;
 pub mod multirotor;
 pub mod pid;
+
+/// An attitude target: attitude and/or body rates
+/// with a collective thrust.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeTarget {
+    /// Attitude, body → NED (None: rates only).
+    pub attitude: Option<crate::math::UnitQuaternion>,
+    /// Body rates, FRD, rad/s (None: attitude only).
+    pub rates_frd_radps: Option<crate::math::Vector3>,
+    /// Collective thrust or throttle, 0..1.
+    pub thrust: crate::math::Real,
+}

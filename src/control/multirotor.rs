@@ -3,12 +3,12 @@
 
 use serde::Deserialize;
 
+use crate::control::AttitudeTarget;
 use crate::control::mixer::{Mixer, Wrench};
 use crate::control::pid::{Pid, PidGains};
 use crate::math::{Matrix3, Real, UnitQuaternion, Vector3, wrap_pi};
 use crate::model::RigidBodyState;
 use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, RotorCommand};
-use crate::vehicle::AttitudeTarget;
 
 /// Gains and limits of the multirotor autopilot (the `[control]` table of a
 /// multirotor params file). Every field has a default tuned for the x500.

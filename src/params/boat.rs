@@ -1,13 +1,11 @@
 //! The boat params file (`params/boat.toml`): Fossen's 3-DOF form.
 
-use std::path::Path;
-
 use serde::Deserialize;
 
-use crate::config::{Checker, ConfigError};
 use crate::control::ground::GroundGains;
 use crate::math::{Matrix3, Real, Vector3};
 use crate::model::surface::BoatModel;
+use crate::params::check::{Checker, ParamError};
 use crate::params::ranges;
 use crate::params::rover::check_gains;
 
@@ -100,8 +98,8 @@ impl BoatParams {
     /// Range checks, naming the key of the first failure.
     ///
     /// # Errors
-    /// [`ConfigError::Invalid`] naming `file` and the key under `prefix`.
-    pub fn validate(&self, file: &Path, prefix: &str) -> Result<(), ConfigError> {
+    /// [`ParamError`] naming the key under `prefix`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         let join = |k: &str| {
             if prefix.is_empty() {
                 k.to_string()
@@ -109,7 +107,7 @@ impl BoatParams {
                 format!("{prefix}.{k}")
             }
         };
-        let h = Checker::section(file, prefix, "hull");
+        let h = Checker::section(prefix, "hull");
         let m = self.mass();
         if !m.iter().all(|x| x.is_finite()) || (m - m.transpose()).abs().max() > 1e-9 {
             return Err(h.fail("mass_matrix", "expected a finite symmetric 3×3 matrix"));
@@ -147,7 +145,7 @@ impl BoatParams {
         }
         h.non_negative("deck_height_m", self.hull.deck_height_m)?;
         h.positive("deck_radius_m", self.hull.deck_radius_m)?;
-        let t = Checker::section(file, prefix, "thrusters");
+        let t = Checker::section(prefix, "thrusters");
         let th = &self.thrusters;
         t.positive("arm_m", th.arm_m)?;
         t.positive("k_pos_n_per_radps2", th.k_pos_n_per_radps2)?;
@@ -157,8 +155,8 @@ impl BoatParams {
         if !(th.speed_min_radps.is_finite() && th.speed_min_radps <= 0.0) {
             return Err(t.fail("speed_min_radps", "expected a number ≤ 0 (reverse)"));
         }
-        check_gains(file, &join("control"), &self.control)?;
-        ranges::check(ranges::Schema::Boat, self, file, prefix)?;
+        check_gains(&join("control"), &self.control)?;
+        ranges::check(ranges::Schema::Boat, self, prefix)?;
         // Damping per unit of inertia: how fast each motion relaxes. The
         // allocation and the fixed-step integrator need it bounded.
         let hl = &self.hull;
@@ -296,7 +294,7 @@ impl BoatParams {
             ));
         }
         // The control loops act through the thrusters' lag.
-        let c = Checker::section(file, prefix, "control");
+        let c = Checker::section(prefix, "control");
         let g = &self.control;
         let lag = th.tau_s + 1.0 / g.rate_hz;
         for (kp, p, ki, i) in [

@@ -1,14 +1,12 @@
 //! The fixed-wing params file (`params/plane.toml`).
 
-use std::path::Path;
-
 use serde::Deserialize;
 
-use crate::config::{Checker, ConfigError};
 use crate::control::fixed_wing::FwGains;
 use crate::math::{Matrix3, Real};
 use crate::model::RigidBody;
 use crate::model::fixed_wing::{Actuator, AeroCoeffs, FixedWingModel, Ground, Propulsion};
+use crate::params::check::{Checker, ParamError};
 use crate::params::ranges::{self, INERTIA_MIN_KG_M2, Schema, check_spd};
 
 /// Smallest wing loading mass / wing area, kg/m².
@@ -287,9 +285,9 @@ impl FixedWingParams {
     /// Range and consistency checks, naming the key of the first failure.
     ///
     /// # Errors
-    /// [`ConfigError::Invalid`] naming `file` and the key under `prefix`.
-    pub fn validate(&self, file: &Path, prefix: &str) -> Result<(), ConfigError> {
-        let a = Checker::section(file, prefix, "airframe");
+    /// [`ParamError`] naming the key under `prefix`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+        let a = Checker::section(prefix, "airframe");
         a.positive("mass_kg", self.airframe.mass_kg)?;
         a.positive("jx_kg_m2", self.airframe.jx_kg_m2)?;
         a.positive("jy_kg_m2", self.airframe.jy_kg_m2)?;
@@ -309,7 +307,7 @@ impl FixedWingParams {
             crate::params::multirotor::INERTIA_CONDITION_MAX,
         )
         .map_err(|m| a.fail("jxz_kg_m2", format!("the inertia tensor: {m}")))?;
-        let g = Checker::section(file, prefix, "geometry");
+        let g = Checker::section(prefix, "geometry");
         g.positive("wing_area_m2", self.geometry.wing_area_m2)?;
         g.positive("span_m", self.geometry.span_m)?;
         g.positive("chord_m", self.geometry.chord_m)?;
@@ -319,7 +317,7 @@ impl FixedWingParams {
             0.1,
             2.0,
         )?;
-        let c = Checker::section(file, prefix, "aero");
+        let c = Checker::section(prefix, "aero");
         let ar = &self.aero;
         for (k, v) in [
             ("c_l0", ar.c_l0),
@@ -376,7 +374,7 @@ impl FixedWingParams {
                 "expected a positive aileron power (positive aileron rolls right)",
             ));
         }
-        let p = Checker::section(file, prefix, "propulsion");
+        let p = Checker::section(prefix, "propulsion");
         let pr = &self.propulsion;
         p.positive("prop_diameter_m", pr.prop_diameter_m)?;
         p.positive("motor_kv_rpm_per_v", pr.motor_kv_rpm_per_v)?;
@@ -389,7 +387,7 @@ impl FixedWingParams {
         }
         p.positive("c_t[0]", pr.c_t[0])?;
         p.positive("c_q[0]", pr.c_q[0])?;
-        let ac = Checker::section(file, prefix, "actuators");
+        let ac = Checker::section(prefix, "actuators");
         for (name, s) in [
             ("elevator", self.actuators.elevator),
             ("aileron", self.actuators.aileron),
@@ -404,7 +402,7 @@ impl FixedWingParams {
             "throttle.rate_max_per_s",
             self.actuators.throttle.rate_max_per_s,
         )?;
-        let gr = Checker::section(file, prefix, "ground");
+        let gr = Checker::section(prefix, "ground");
         let gd = &self.ground;
         gr.within("rolling_friction", gd.rolling_friction, 0.0, 1.0)?;
         gr.within("brake_friction", gd.brake_friction, 0.0, 1.5)?;
@@ -421,7 +419,7 @@ impl FixedWingParams {
             1.0,
             60.0,
         )?;
-        let f = Checker::section(file, prefix, "flight");
+        let f = Checker::section(prefix, "flight");
         let fl = &self.flight;
         f.positive("launch_speed_mps", fl.launch_speed_mps)?;
         f.positive("rotate_speed_mps", fl.rotate_speed_mps)?;
@@ -433,7 +431,7 @@ impl FixedWingParams {
         f.positive("approach_airspeed_mps", fl.approach_airspeed_mps)?;
         f.positive("flare_alt_m", fl.flare_alt_m)?;
         f.positive("flare_sink_mps", fl.flare_sink_mps)?;
-        let k = Checker::section(file, prefix, "control");
+        let k = Checker::section(prefix, "control");
         let cg = &self.control;
         k.all_positive(&[
             ("rate_hz", cg.rate_hz),
@@ -473,7 +471,7 @@ impl FixedWingParams {
         if cg.airspeed_min_mps > cg.airspeed_max_mps {
             return Err(k.fail("airspeed_min_mps", "expected at most airspeed_max_mps"));
         }
-        ranges::check(Schema::FixedWing, self, file, prefix)?;
+        ranges::check(Schema::FixedWing, self, prefix)?;
         let geo = &self.geometry;
         let aspect = geo.span_m * geo.span_m / geo.wing_area_m2;
         if !(ASPECT_RATIO_MIN..=ASPECT_RATIO_MAX).contains(&aspect) {

@@ -1,15 +1,13 @@
 //! The multirotor params file (`params/quad.toml` and friends).
 
-use std::path::Path;
-
 use serde::Deserialize;
 
-use crate::config::{Checker, ConfigError};
 use crate::control::mixer::Mixer;
 use crate::control::multirotor::McGains;
 use crate::math::{Matrix3, Real, Vector3};
 use crate::model::RigidBody;
 use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, Rotor};
+use crate::params::check::{Checker, ParamError};
 use crate::params::ranges::{self, INERTIA_MIN_KG_M2, Schema, check_spd};
 
 /// Largest ratio of largest to smallest principal inertia.
@@ -157,9 +155,9 @@ impl MultirotorParams {
     /// Range and consistency checks, naming the key of the first failure.
     ///
     /// # Errors
-    /// [`ConfigError::Invalid`] naming `file` and the key under `prefix`.
-    pub fn validate(&self, file: &Path, prefix: &str) -> Result<(), ConfigError> {
-        let a = Checker::section(file, prefix, "airframe");
+    /// [`ParamError`] naming the key under `prefix`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+        let a = Checker::section(prefix, "airframe");
         a.positive("mass_kg", self.airframe.mass_kg)?;
         let i = self.inertia();
         if !i.iter().all(|x| x.is_finite()) || (i - i.transpose()).abs().max() > 1e-12 {
@@ -174,7 +172,7 @@ impl MultirotorParams {
         for (k, d) in self.airframe.drag_frd_n_per_mps.iter().enumerate() {
             a.non_negative(&format!("drag_frd_n_per_mps[{k}]"), *d)?;
         }
-        let r = Checker::section(file, prefix, "rotors");
+        let r = Checker::section(prefix, "rotors");
         let rt = &self.rotors;
         r.positive("thrust_coeff_n_per_radps2", rt.thrust_coeff_n_per_radps2)?;
         r.positive("torque_coeff_nm_per_radps2", rt.torque_coeff_nm_per_radps2)?;
@@ -216,7 +214,7 @@ impl MultirotorParams {
                 r.positive("arm_length_m", arm)?;
             }
         }
-        ranges::check(Schema::Multirotor, self, file, prefix)?;
+        ranges::check(Schema::Multirotor, self, prefix)?;
         let drag_max = self
             .airframe
             .drag_frd_n_per_mps
@@ -360,7 +358,7 @@ impl MultirotorParams {
                 ));
             }
         }
-        let c = Checker::section(file, prefix, "control");
+        let c = Checker::section(prefix, "control");
         let g = &self.control;
         c.all_positive(&[
             ("rate_hz", g.rate_hz),

@@ -17,11 +17,9 @@
 //! rotors cannot lift, damping too stiff for the integrator) are checked by
 //! each schema's `validate` next to its range check.
 
-use std::path::Path;
-
-use crate::config::ConfigError;
 use crate::math::Real;
-use crate::vehicle::param_table::{LeafKind, leaves};
+use crate::params::check::{Checker, ParamError};
+use crate::params::table::{LeafKind, leaves};
 
 /// The valid range of one params-file key.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -63,11 +61,11 @@ impl Range {
 /// keys in `c`'s section.
 ///
 /// # Errors
-/// [`ConfigError::Invalid`] naming the outer key.
+/// [`ParamError`] naming the outer key.
 pub fn check_nested_loops(
-    c: &crate::config::Checker<'_>,
+    c: &Checker,
     pairs: &[(Real, Real, &str, &str)],
-) -> Result<(), ConfigError> {
+) -> Result<(), ParamError> {
     for &(outer, inner, ko, ki) in pairs {
         if outer > inner {
             return Err(c.fail(
@@ -451,18 +449,17 @@ pub fn range_of(schema: Schema, key: &str) -> Option<&'static Range> {
 }
 
 /// Checks every numeric value of `params` (every leaf
-/// [`crate::vehicle::param_table::leaves`] lists) against its range.
+/// [`crate::params::table::leaves`] lists) against its range.
 ///
 /// # Errors
-/// [`ConfigError::Invalid`] naming `file`, the key under `prefix` and the
+/// [`ParamError`] naming the key under `prefix` and the
 /// expected range; also for a key without a range entry (a schema key added
 /// without documenting its range).
 pub fn check<T: serde::Serialize>(
     schema: Schema,
     params: &T,
-    file: &Path,
     prefix: &str,
-) -> Result<(), ConfigError> {
+) -> Result<(), ParamError> {
     let full = |k: &str| {
         if prefix.is_empty() {
             k.to_string()
@@ -472,8 +469,7 @@ pub fn check<T: serde::Serialize>(
     };
     for leaf in leaves(params) {
         let Some(range) = range_of(schema, &leaf.key) else {
-            return Err(ConfigError::invalid(
-                file,
+            return Err(ParamError::new(
                 full(&leaf.key),
                 "this key has no documented range (see src/params/ranges.rs)",
             ));
@@ -482,8 +478,7 @@ pub fn check<T: serde::Serialize>(
             continue;
         }
         if !range.contains(leaf.value) {
-            return Err(ConfigError::invalid(
-                file,
+            return Err(ParamError::new(
                 full(&leaf.key),
                 format!(
                     "expected a number in {}, got {}",

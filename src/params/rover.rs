@@ -1,13 +1,11 @@
 //! The rover params file (`params/rover.toml`, `params/rover_skid.toml`).
 
-use std::path::Path;
-
 use serde::Deserialize;
 
-use crate::config::{Checker, ConfigError};
 use crate::control::ground::GroundGains;
 use crate::math::{GRAVITY_MPS2, Real};
 use crate::model::ground::{RoverModel, Steering};
+use crate::params::check::{Checker, ParamError};
 
 /// Steering kinds as written in params.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
@@ -72,8 +70,8 @@ impl RoverParams {
     /// Range checks, naming the key of the first failure.
     ///
     /// # Errors
-    /// [`ConfigError::Invalid`] naming `file` and the key under `prefix`.
-    pub fn validate(&self, file: &Path, prefix: &str) -> Result<(), ConfigError> {
+    /// [`ParamError`] naming the key under `prefix`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         let join = |k: &str| {
             if prefix.is_empty() {
                 k.to_string()
@@ -81,7 +79,7 @@ impl RoverParams {
                 format!("{prefix}.{k}")
             }
         };
-        let c = Checker::section(file, prefix, "chassis");
+        let c = Checker::section(prefix, "chassis");
         let h = &self.chassis;
         c.all_positive(&[
             ("mass_kg", h.mass_kg),
@@ -116,8 +114,8 @@ impl RoverParams {
                 ),
             ));
         }
-        check_gains(file, &join("control"), &self.control)?;
-        crate::params::ranges::check(crate::params::ranges::Schema::Rover, self, file, prefix)
+        check_gains(&join("control"), &self.control)?;
+        crate::params::ranges::check(crate::params::ranges::Schema::Rover, self, prefix)
     }
 
     /// The model these params describe.
@@ -149,9 +147,9 @@ impl RoverParams {
 /// Checks a `[control]` table of ground gains.
 ///
 /// # Errors
-/// [`ConfigError::Invalid`] naming the key.
-pub fn check_gains(file: &Path, prefix: &str, g: &GroundGains) -> Result<(), ConfigError> {
-    let c = Checker::new(file, prefix.to_string());
+/// [`ParamError`] naming the key.
+pub fn check_gains(prefix: &str, g: &GroundGains) -> Result<(), ParamError> {
+    let c = Checker::new(prefix.to_string());
     c.all_positive(&[
         ("rate_hz", g.rate_hz),
         ("cruise_speed_mps", g.cruise_speed_mps),

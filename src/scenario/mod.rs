@@ -74,12 +74,14 @@
 
 pub mod overrides;
 pub mod ports;
+pub mod script;
 
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use crate::airframe;
 use crate::config::{Checker, ConfigError, parse_toml, read_file};
 use crate::env::bounds;
 use crate::env::geodesy::GeoPoint;
@@ -88,8 +90,8 @@ use crate::link::Flavor;
 use crate::link::signing::{KEY_LEN, SigningKey, SigningPolicy};
 use crate::math::{Real, Vector3};
 use crate::mission_file::{self, MissionPlan};
-use crate::params::{self, VehicleParams};
-use crate::sim::script::ScriptItem;
+use crate::params::VehicleParams;
+use crate::scenario::script::ScriptItem;
 use crate::vehicle::{
     Agent, AgentConfig, FailsafeAction, MissionConfig, MissionItem, MissionType, VehicleKind,
 };
@@ -620,7 +622,7 @@ impl Scenario {
                 bounds::check_ned(&Vector3::new(p[0], p[1], p[2]))
                     .map_err(|e| c.fail("pos_ned_m", e))?;
             }
-            if item.action == crate::sim::script::Action::Goto && item.pos_ned_m.is_none() {
+            if item.action == crate::scenario::script::Action::Goto && item.pos_ned_m.is_none() {
                 return Err(c.fail(
                     "pos_ned_m",
                     "missing key: `goto` needs pos_ned_m = [north, east, down]",
@@ -662,9 +664,9 @@ impl Scenario {
             let c = Checker::new(file, key.clone());
             let params =
                 match (&entry.params, &entry.inline) {
-                    (Some(name), None) => params::load(name, base)?,
-                    (None, Some(v)) => params::from_toml_value(
-                        &params::Source {
+                    (Some(name), None) => airframe::load(name, base)?,
+                    (None, Some(v)) => airframe::from_toml_value(
+                        &airframe::Source {
                             file: file.to_path_buf(),
                             prefix: format!("{key}.inline"),
                         },
@@ -798,7 +800,7 @@ impl Scenario {
                     expanded.len() + count as usize
                 )));
             }
-            let params = params::load(name, Path::new("."))?;
+            let params = airframe::load(name, Path::new("."))?;
             for _ in 0..count {
                 expanded.push(Expanded {
                     params: params.clone(),

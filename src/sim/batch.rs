@@ -18,8 +18,8 @@ use rayon::prelude::*;
 use crate::config::ConfigError;
 use crate::math::{Real, Vector3};
 use crate::scenario::overrides::{Sweep, parse_value, set};
+use crate::scenario::script::ScriptRunner;
 use crate::scenario::{MAX_DURATION_S, Scenario};
-use crate::sim::script::ScriptRunner;
 use crate::vehicle::LandedState;
 use crate::world::World;
 

@@ -7,7 +7,6 @@ pub mod batch;
 pub mod clock;
 pub mod control;
 pub mod runner;
-pub mod script;
 
 pub use clock::Pacer;
 pub use control::{ClockState, Control, ControlError, ControlHandle};

@@ -23,13 +23,13 @@ use crate::link::udp::{Inbound, UdpLink};
 use crate::link::{AUTOPILOT_COMPID, Endpoint, Flavor, LinkError, LinkSel};
 use crate::math::{Real, Vector3};
 use crate::scenario::ports::{NETWORK_GCS_STRIDE, NETWORK_SIZE, Role};
+use crate::scenario::script::ScriptRunner;
 use crate::scenario::{LinkSettings, Scenario};
 use crate::sim::clock::{Pacer, SPEED_MAX};
 use crate::sim::control::{
     ClockState, Control, ControlError, ControlHandle, Reply, SpawnRequest, TeleportRequest,
     VehicleInfo, VehicleRef, VehicleState,
 };
-use crate::sim::script::ScriptRunner;
 use crate::vehicle::{Agent, AgentConfig, LandedState};
 use crate::world::World;
 
@@ -565,7 +565,7 @@ impl Runner {
             Some(p) if !p.as_os_str().is_empty() => p,
             _ => std::path::Path::new("."),
         };
-        let params = crate::params::load(&req.params, base)
+        let params = crate::airframe::load(&req.params, base)
             .map_err(|e| ControlError::BadRequest(format!("params: {e}")))?;
         let pos = req.position_ned_m.unwrap_or([0.0; 3]);
         let yaw = req.yaw_deg.unwrap_or(0.0);

@@ -640,14 +640,14 @@ impl Agent {
     /// Multirotors use the curated names of `docs/parameters.md`; the other
     /// kinds generated ones (`mavswarm params AIRFRAME` prints the table).
     pub fn airframe_params(&self) -> Vec<(String, bool, Real)> {
-        use crate::vehicle::param_table::{LeafKind, leaves};
-        let generic = |l: Vec<crate::vehicle::param_table::Leaf>| {
+        use crate::params::table::{LeafKind, leaves};
+        let generic = |l: Vec<crate::params::table::Leaf>| {
             l.into_iter()
                 .map(|l| (l.name, l.kind != LeafKind::Real, l.value))
                 .collect()
         };
         match &self.body {
-            Body::Multirotor(b) => crate::vehicle::param_table::MULTIROTOR
+            Body::Multirotor(b) => crate::params::table::MULTIROTOR
                 .iter()
                 .map(|s| (s.name.to_string(), s.int, (s.get)(&b.params)))
                 .collect(),
@@ -661,7 +661,7 @@ impl Agent {
     /// false (and changes nothing) for an unknown name or a value the
     /// params validation rejects.
     pub fn set_airframe_param(&mut self, name: &str, value: Real) -> bool {
-        use crate::vehicle::param_table::{leaves, with_leaf};
+        use crate::params::table::{leaves, with_leaf};
         if !value.is_finite() {
             return false;
         }
@@ -675,7 +675,7 @@ impl Agent {
         }
         match &mut self.body {
             Body::Multirotor(b) => {
-                let Some(spec) = crate::vehicle::param_table::MULTIROTOR
+                let Some(spec) = crate::params::table::MULTIROTOR
                     .iter()
                     .find(|s| s.name == name)
                 else {

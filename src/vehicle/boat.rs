@@ -203,8 +203,8 @@ impl BoatBody {
     ///
     /// # Errors
     /// The validation error when the new set is invalid (nothing changes).
-    pub fn set_params(&mut self, p: BoatParams) -> Result<(), crate::config::ConfigError> {
-        p.validate(std::path::Path::new("<parameter>"), "")?;
+    pub fn set_params(&mut self, p: BoatParams) -> Result<(), crate::params::check::ParamError> {
+        p.validate("")?;
         let fresh = Self::new(&p);
         *self = Self {
             state: self.state,

@@ -53,17 +53,7 @@ impl Setpoint {
     }
 }
 
-/// An attitude target (SET_ATTITUDE_TARGET): attitude and/or body rates
-/// with a collective thrust.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AttitudeTarget {
-    /// Attitude, body → NED (None: rates only).
-    pub attitude: Option<crate::math::UnitQuaternion>,
-    /// Body rates, FRD, rad/s (None: attitude only).
-    pub rates_frd_radps: Option<crate::math::Vector3>,
-    /// Collective thrust or throttle, 0..1.
-    pub thrust: Real,
-}
+pub use crate::control::AttitudeTarget;
 
 /// A command to a vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,7 +62,7 @@ pub enum Command {
     Arm,
     /// Disarm; in the air only when forced.
     Disarm {
-        /// Disarm even in the air (MAVLink force value 21196).
+        /// Disarm even in the air.
         force: bool,
     },
     /// Take off to an altitude above home (None: the vehicle's default).

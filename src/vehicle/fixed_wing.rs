@@ -517,8 +517,8 @@ impl FixedWingBody {
         &mut self,
         p: FixedWingParams,
         cfg: &AgentConfig,
-    ) -> Result<(), crate::config::ConfigError> {
-        p.validate(std::path::Path::new("<parameter>"), "")?;
+    ) -> Result<(), crate::params::check::ParamError> {
+        p.validate("")?;
         let fresh = Self::new(&p, cfg);
         self.model = fresh.model;
         self.ctrl = fresh.ctrl;

@@ -8,7 +8,6 @@ pub mod command;
 pub mod fixed_wing;
 pub mod mission;
 pub mod multirotor;
-pub mod param_table;
 pub mod rover;
 
 pub use agent::{

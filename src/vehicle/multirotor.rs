@@ -86,8 +86,11 @@ impl MultirotorBody {
     ///
     /// # Errors
     /// The validation error when the new set is invalid (nothing changes).
-    pub fn set_params(&mut self, p: MultirotorParams) -> Result<(), crate::config::ConfigError> {
-        p.validate(std::path::Path::new("<parameter>"), "")?;
+    pub fn set_params(
+        &mut self,
+        p: MultirotorParams,
+    ) -> Result<(), crate::params::check::ParamError> {
+        p.validate("")?;
         self.model = p.model();
         self.lag = self.model.motor_lag(0.0);
         let mut ctrl = MultirotorController::new(&self.model, p.control);

@@ -298,8 +298,8 @@ impl RoverBody {
     ///
     /// # Errors
     /// The validation error when the new set is invalid (nothing changes).
-    pub fn set_params(&mut self, p: RoverParams) -> Result<(), crate::config::ConfigError> {
-        p.validate(std::path::Path::new("<parameter>"), "")?;
+    pub fn set_params(&mut self, p: RoverParams) -> Result<(), crate::params::check::ParamError> {
+        p.validate("")?;
         let fresh = Self::new(&p);
         *self = Self {
             state: self.state,

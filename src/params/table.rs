@@ -1,6 +1,12 @@
 //! Every params-file value as a named parameter (at most 16 characters, the
-//! MAVLink limit), readable and settable while running with immediate
-//! effect. The mapping is documented in `docs/parameters.md`.
+//! length ground stations show), readable and settable while running with
+//! immediate effect. The mapping is documented in `docs/parameters.md`.
+//!
+//! The params structs are walked through serde's data model
+//! ([`serde_json::Value`] as the neutral tree; no file format is involved):
+//! maps come out in key order, so names and their order are stable.
+
+use serde_json::Value;
 
 use crate::math::Real;
 use crate::params::MultirotorParams;
@@ -150,19 +156,27 @@ pub struct Leaf {
     pub value: Real,
 }
 
-fn flatten(v: &toml::Value, path: &str, out: &mut Vec<(String, LeafKind, Real)>) {
+fn flatten(v: &Value, path: &str, out: &mut Vec<(String, LeafKind, Real)>) {
     match v {
-        toml::Value::Float(x) => out.push((path.to_string(), LeafKind::Real, *x)),
-        toml::Value::Integer(i) => out.push((path.to_string(), LeafKind::Int, *i as Real)),
-        toml::Value::Boolean(b) => {
+        Value::Number(n) => {
+            let kind = if n.is_f64() {
+                LeafKind::Real
+            } else {
+                LeafKind::Int
+            };
+            if let Some(x) = n.as_f64() {
+                out.push((path.to_string(), kind, x));
+            }
+        }
+        Value::Bool(b) => {
             out.push((path.to_string(), LeafKind::Bool, Real::from(u8::from(*b))));
         }
-        toml::Value::Array(a) => {
+        Value::Array(a) => {
             for (i, x) in a.iter().enumerate() {
                 flatten(x, &format!("{path}[{i}]"), out);
             }
         }
-        toml::Value::Table(t) => {
+        Value::Object(t) => {
             for (k, x) in t {
                 let p = if path.is_empty() {
                     k.clone()
@@ -172,8 +186,28 @@ fn flatten(v: &toml::Value, path: &str, out: &mut Vec<(String, LeafKind, Real)>)
                 flatten(x, &p, out);
             }
         }
-        toml::Value::String(_) | toml::Value::Datetime(_) => {}
+        Value::String(_) | Value::Null => {}
     }
+}
+
+/// The value at `key` (a leaf key path as [`leaves`] names it:
+/// `aero.c_l_alpha`, `airframe.inertia_kg_m2[0][1]`) in `v`.
+fn leaf_mut<'v>(v: &'v mut Value, key: &str) -> Option<&'v mut Value> {
+    let mut cur = v;
+    for part in key.split('.') {
+        let (name, mut rest) = part.split_at(part.find('[').unwrap_or(part.len()));
+        cur = cur.as_object_mut()?.get_mut(name)?;
+        while let Some(r) = rest.strip_prefix('[') {
+            let end = r.find(']')?;
+            let i: usize = r[..end].parse().ok()?;
+            cur = cur.as_array_mut()?.get_mut(i)?;
+            rest = &r[end + 1..];
+        }
+        if !rest.is_empty() {
+            return None;
+        }
+    }
+    Some(cur)
 }
 
 /// Unit suffixes dropped from key names to make parameter names.
@@ -261,7 +295,7 @@ fn short(key: &str) -> String {
 /// made unique with a numeric suffix). The order and names are stable for a
 /// given params schema.
 pub fn leaves<T: serde::Serialize>(params: &T) -> Vec<Leaf> {
-    let Ok(v) = toml::Value::try_from(params) else {
+    let Ok(v) = serde_json::to_value(params) else {
         return Vec::new();
     };
     let mut raw = Vec::new();
@@ -295,12 +329,12 @@ pub fn with_leaf<T: serde::Serialize + serde::de::DeserializeOwned>(
     kind: LeafKind,
     value: Real,
 ) -> Option<T> {
-    let mut v = toml::Value::try_from(params).ok()?;
+    let mut v = serde_json::to_value(params).ok()?;
     let new = match kind {
-        LeafKind::Real => toml::Value::Float(value),
-        LeafKind::Int => toml::Value::Integer(value.round() as i64),
-        LeafKind::Bool => toml::Value::Boolean(value >= 0.5),
+        LeafKind::Real => Value::from(value),
+        LeafKind::Int => Value::from(value.round() as i64),
+        LeafKind::Bool => Value::Bool(value >= 0.5),
     };
-    crate::scenario::overrides::set(&mut v, key, new).ok()?;
-    v.try_into().ok()
+    *leaf_mut(&mut v, key)? = new;
+    serde_json::from_value(v).ok()
 }
