@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::config::{ConfigError, from_value, parse_toml, read_file};
-use crate::params::{BoatParams, FixedWingParams, MultirotorParams, RoverParams, VehicleParams};
+use crate::params::{VehicleKind, VehicleParams};
 
 /// The built-in params files, by name.
 pub const BUILTIN: &[(&str, &str)] = &[
@@ -47,44 +47,36 @@ pub fn from_toml_value(src: &Source, value: toml::Value) -> Result<VehicleParams
         }
     };
     let kind: KindOnly = from_value(&src.file, &src.prefix, value.clone())?;
-    match kind.kind.as_deref() {
-        Some("multirotor") => {
-            let p: MultirotorParams = from_value(&src.file, &src.prefix, value)?;
-            p.validate(&src.prefix)
-                .map_err(|e| ConfigError::from_param(&src.file, e))?;
-            Ok(VehicleParams::Multirotor(Box::new(p)))
-        }
-        Some("rover") => {
-            let p: RoverParams = from_value(&src.file, &src.prefix, value)?;
-            p.validate(&src.prefix)
-                .map_err(|e| ConfigError::from_param(&src.file, e))?;
-            Ok(VehicleParams::Rover(Box::new(p)))
-        }
-        Some("boat") => {
-            let p: BoatParams = from_value(&src.file, &src.prefix, value)?;
-            p.validate(&src.prefix)
-                .map_err(|e| ConfigError::from_param(&src.file, e))?;
-            Ok(VehicleParams::Boat(Box::new(p)))
-        }
-        Some("fixed_wing") => {
-            let p: FixedWingParams = from_value(&src.file, &src.prefix, value)?;
-            p.validate(&src.prefix)
-                .map_err(|e| ConfigError::from_param(&src.file, e))?;
-            Ok(VehicleParams::FixedWing(Box::new(p)))
-        }
-        Some(other) => Err(ConfigError::invalid(
+    let quoted: Vec<String> = VehicleKind::ALL
+        .iter()
+        .map(|k| format!("\"{}\"", k.name()))
+        .collect();
+    let Some(name) = kind.kind else {
+        let (last, rest) = quoted.split_last().expect("at least one kind");
+        return Err(ConfigError::invalid(
             &src.file,
             key("kind"),
-            format!(
-                "expected one of \"multirotor\", \"fixed_wing\", \"rover\", \"boat\", got \"{other}\""
-            ),
-        )),
-        None => Err(ConfigError::invalid(
+            format!("missing key: expected {} or {last}", rest.join(", ")),
+        ));
+    };
+    let Some(kind) = VehicleKind::ALL.into_iter().find(|k| k.name() == name) else {
+        return Err(ConfigError::invalid(
             &src.file,
             key("kind"),
-            "missing key: expected \"multirotor\", \"fixed_wing\", \"rover\" or \"boat\"",
-        )),
-    }
+            format!("expected one of {}, got \"{name}\"", quoted.join(", ")),
+        ));
+    };
+    let (file, prefix) = (&src.file, src.prefix.as_str());
+    let params = match kind {
+        VehicleKind::Multirotor => VehicleParams::Multirotor(from_value(file, prefix, value)?),
+        VehicleKind::FixedWing => VehicleParams::FixedWing(from_value(file, prefix, value)?),
+        VehicleKind::Rover => VehicleParams::Rover(from_value(file, prefix, value)?),
+        VehicleKind::Boat => VehicleParams::Boat(from_value(file, prefix, value)?),
+    };
+    params
+        .validate(prefix)
+        .map_err(|e| ConfigError::from_param(file, e))?;
+    Ok(params)
 }
 
 /// Loads params by built-in name (`quad`) or by path (relative paths are

@@ -15,6 +15,19 @@ pub use fixed_wing::FixedWingParams;
 pub use multirotor::MultirotorParams;
 pub use rover::RoverParams;
 
+/// The kinds of vehicle the fleet may hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum VehicleKind {
+    /// A multirotor (RUAV).
+    Multirotor,
+    /// A ground rover (UGV).
+    Rover,
+    /// A surface boat (USV).
+    Boat,
+    /// A fixed-wing aircraft (UAV).
+    FixedWing,
+}
+
 /// The params of one airframe of any kind.
 #[derive(Debug, Clone, PartialEq)]
 pub enum VehicleParams {
@@ -28,7 +41,35 @@ pub enum VehicleParams {
     FixedWing(Box<FixedWingParams>),
 }
 
+impl VehicleKind {
+    /// Every kind, in the order error messages list them.
+    pub const ALL: [Self; 4] = [Self::Multirotor, Self::FixedWing, Self::Rover, Self::Boat];
+}
+
 impl VehicleParams {
+    /// Range checks, naming the key (under `prefix`) of the first failure.
+    ///
+    /// # Errors
+    /// [`check::ParamError`] naming the key.
+    pub fn validate(&self, prefix: &str) -> Result<(), check::ParamError> {
+        match self {
+            Self::Multirotor(p) => p.validate(prefix),
+            Self::Rover(p) => p.validate(prefix),
+            Self::Boat(p) => p.validate(prefix),
+            Self::FixedWing(p) => p.validate(prefix),
+        }
+    }
+
+    /// The kind of vehicle these params describe.
+    pub fn kind(&self) -> VehicleKind {
+        match self {
+            Self::Multirotor(_) => VehicleKind::Multirotor,
+            Self::Rover(_) => VehicleKind::Rover,
+            Self::Boat(_) => VehicleKind::Boat,
+            Self::FixedWing(_) => VehicleKind::FixedWing,
+        }
+    }
+
     /// The airframe's name (from its `name` key).
     pub fn name(&self) -> &str {
         match self {

@@ -6,7 +6,12 @@ use crate::control::pid::{Pid, PidGains};
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::model::surface::{BoatInput, BoatModel, BoatState, ThrusterCommand, WaterEnv};
 use crate::params::BoatParams;
-use crate::vehicle::agent::Core;
+use crate::vehicle::VehicleKind;
+use crate::vehicle::agent::{AgentConfig, Core};
+use crate::vehicle::body::{
+    KindPolicy, Kinematics, ParamValue, RawState, VehicleBody, generated_params,
+    with_generated_param,
+};
 use crate::vehicle::rover::{LegMemory, mode_target};
 
 /// A boat's model, state and autopilot.
@@ -80,7 +85,7 @@ impl BoatBody {
 
     /// Puts the boat at `pos_ned_m` on the water with heading `yaw_rad`, at
     /// rest relative to the water.
-    pub fn place(&mut self, pos_ned_m: Vector3, yaw_rad: Real) {
+    fn place_on_water(&mut self, pos_ned_m: Vector3, yaw_rad: Real) {
         self.state = BoatState {
             pos_ned_m: Vector3::new(pos_ned_m.x, pos_ned_m.y, self.water.surface_down_m),
             yaw_rad,
@@ -108,19 +113,13 @@ impl BoatBody {
     }
 
     /// Attitude body → NED.
-    pub fn attitude(&self) -> UnitQuaternion {
+    fn attitude(&self) -> UnitQuaternion {
         self.state.attitude()
     }
 
     /// Body rates FRD, rad/s.
-    pub fn rates_frd_radps(&self) -> Vector3 {
+    fn rates_frd_radps(&self) -> Vector3 {
         Vector3::new(0.0, 0.0, self.state.nu_rel.z)
-    }
-
-    /// Throttle, 0..1: mean propeller speed over its maximum.
-    pub fn throttle(&self) -> Real {
-        let n = self.state.n_radps;
-        (0.5 * (n[0].abs() + n[1].abs()) / self.model.n_max_radps).min(1.0)
     }
 
     /// Differential allocation of surge force `x_n` and yaw moment `n_nm` to
@@ -161,7 +160,7 @@ impl BoatBody {
         self.allocate(x, n)
     }
 
-    pub(crate) fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
+    fn step_autopilot_and_physics(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
         let every = ((1.0 / (self.gains.rate_hz * dt_s)).round() as u64).max(1);
         let apply = self.held_cmd;
         if tick.is_multiple_of(every) {
@@ -215,5 +214,84 @@ impl BoatBody {
             ..fresh
         };
         Ok(())
+    }
+}
+
+/// The boat's policy.
+pub const POLICY: KindPolicy = KindPolicy {
+    kind: VehicleKind::Boat,
+    name: "boat",
+    aircraft: false,
+    hovers: true,
+    acceptance_horizontal_m: 2.0,
+    // Altitude does not apply on the water.
+    acceptance_vertical_m: Real::INFINITY,
+};
+
+impl VehicleBody for BoatBody {
+    fn kind(&self) -> VehicleKind {
+        VehicleKind::Boat
+    }
+
+    /// On the water, whatever `flying` says.
+    fn place(&mut self, pos_ned_m: Vector3, yaw_rad: Real, _flying: bool) {
+        self.place_on_water(pos_ned_m, yaw_rad);
+    }
+
+    fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
+        self.step_autopilot_and_physics(core, dt_s, tick);
+    }
+
+    fn kinematics(&self) -> Kinematics {
+        Kinematics {
+            pos_ned_m: self.state.pos_ned_m,
+            vel_ned_mps: self.vel_ned_mps(),
+            attitude: self.attitude(),
+            rates_frd_radps: self.rates_frd_radps(),
+        }
+    }
+
+    fn raw_state(&self) -> RawState {
+        let s = &self.state;
+        RawState {
+            pos_ned_m: s.pos_ned_m,
+            vel_mps: Vector3::new(s.nu_rel.x, s.nu_rel.y, 0.0),
+            rates_radps: Vector3::new(0.0, 0.0, s.nu_rel.z),
+            rest: s.yaw_rad + s.n_radps[0] + s.n_radps[1],
+        }
+    }
+
+    /// Mean propeller speed over its maximum.
+    fn throttle(&self) -> Real {
+        let n = self.state.n_radps;
+        (0.5 * (n[0].abs() + n[1].abs()) / self.model.n_max_radps).min(1.0)
+    }
+
+    fn deck(&self) -> Option<(Real, Real)> {
+        Some((self.model.deck_height_m, self.model.deck_radius_m))
+    }
+
+    fn has_route(&self) -> bool {
+        self.route.is_some()
+    }
+
+    fn params(&self) -> Vec<ParamValue> {
+        generated_params(&self.params)
+    }
+
+    fn set_param(&mut self, name: &str, value: Real, _config: &AgentConfig) -> bool {
+        with_generated_param(&self.params, name, value).is_some_and(|p| self.set_params(p).is_ok())
+    }
+
+    fn clone_box(&self) -> Box<dyn VehicleBody> {
+        Box::new(self.clone())
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
+    fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
+        self
     }
 }

@@ -18,7 +18,11 @@ use crate::model::fixed_wing::{
 };
 use crate::params::fixed_wing::{FixedWingParams, FwFlight, LaunchMethod};
 use crate::vehicle::agent::{AgentConfig, Core};
-use crate::vehicle::{FlightMode, Severity};
+use crate::vehicle::body::{
+    KindPolicy, Kinematics, ParamValue, RawState, VehicleBody, generated_params, rigid_kinematics,
+    rigid_raw_state, with_generated_param,
+};
+use crate::vehicle::{FlightMode, Severity, VehicleKind};
 
 /// Phases of takeoff and landing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -93,28 +97,6 @@ impl FixedWingBody {
             runway_start_ned_m: cfg.spawn_ned_m,
             on_wheels: true,
             last_mode: FlightMode::Hold,
-        }
-    }
-
-    /// Puts the body at `pos_ned_m` with heading `yaw_rad`: at rest on the
-    /// ground, or at the cruise trim when `flying`.
-    pub fn place(&mut self, pos_ned_m: Vector3, yaw_rad: Real, flying: bool) {
-        self.ctrl.reset();
-        self.phase = FwPhase::None;
-        self.crashed = false;
-        self.runway_yaw_rad = yaw_rad;
-        if flying {
-            self.state = self.trim.state(pos_ned_m, yaw_rad);
-            self.held_cmd = self.trim.surfaces;
-            self.on_wheels = false;
-        } else {
-            let mut s = FixedWingState::default();
-            s.body.pos_ned_m = pos_ned_m;
-            s.body
-                .set_attitude(UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_rad));
-            self.state = s;
-            self.held_cmd = Surfaces::default();
-            self.on_wheels = true;
         }
     }
 
@@ -366,7 +348,7 @@ impl FixedWingBody {
         }
     }
 
-    pub(crate) fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
+    fn step_autopilot_and_physics(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
         if self.crashed {
             core.set_landed(true);
             return;
@@ -526,5 +508,96 @@ impl FixedWingBody {
         self.trim = fresh.trim;
         self.params = fresh.params;
         Ok(())
+    }
+}
+
+/// The fixed wing's policy.
+pub const POLICY: KindPolicy = KindPolicy {
+    kind: VehicleKind::FixedWing,
+    name: "fixed_wing",
+    aircraft: true,
+    // It circles its hold point instead of stopping on it.
+    hovers: false,
+    // A plane orbits its hold point at the loiter radius (100 m for the
+    // Aerosonde): a waypoint is reached on the orbit.
+    acceptance_horizontal_m: 120.0,
+    acceptance_vertical_m: 10.0,
+};
+
+impl VehicleBody for FixedWingBody {
+    fn kind(&self) -> VehicleKind {
+        VehicleKind::FixedWing
+    }
+
+    /// At rest on the ground, or at the cruise trim when `flying`.
+    fn place(&mut self, pos_ned_m: Vector3, yaw_rad: Real, flying: bool) {
+        self.ctrl.reset();
+        self.phase = FwPhase::None;
+        self.crashed = false;
+        self.runway_yaw_rad = yaw_rad;
+        if flying {
+            self.state = self.trim.state(pos_ned_m, yaw_rad);
+            self.held_cmd = self.trim.surfaces;
+            self.on_wheels = false;
+        } else {
+            let mut s = FixedWingState::default();
+            s.body.pos_ned_m = pos_ned_m;
+            s.body
+                .set_attitude(UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_rad));
+            self.state = s;
+            self.held_cmd = Surfaces::default();
+            self.on_wheels = true;
+        }
+    }
+
+    fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
+        self.step_autopilot_and_physics(core, dt_s, tick);
+    }
+
+    fn kinematics(&self) -> Kinematics {
+        rigid_kinematics(&self.state.body)
+    }
+
+    fn raw_state(&self) -> RawState {
+        rigid_raw_state(&self.state.body)
+    }
+
+    fn throttle(&self) -> Real {
+        Self::throttle(self)
+    }
+
+    fn airspeed_mps(&self) -> Real {
+        Self::airspeed_mps(self)
+    }
+
+    fn set_wind_ned(&mut self, wind_ned_mps: Vector3) {
+        self.env.wind_ned_mps = wind_ned_mps;
+    }
+
+    /// Shaft power: propeller torque times its speed.
+    fn power_w(&self) -> Real {
+        let (omega, _, torque) = self.model.propeller(self.airspeed_mps(), self.throttle());
+        (omega * torque).abs()
+    }
+
+    fn params(&self) -> Vec<ParamValue> {
+        generated_params(&self.params)
+    }
+
+    fn set_param(&mut self, name: &str, value: Real, config: &AgentConfig) -> bool {
+        with_generated_param(&self.params, name, value)
+            .is_some_and(|p| self.set_params(p, config).is_ok())
+    }
+
+    fn clone_box(&self) -> Box<dyn VehicleBody> {
+        Box::new(self.clone())
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
+    fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
+        self
     }
 }

@@ -9,7 +9,10 @@ use crate::model::multirotor::{
 };
 use crate::params::MultirotorParams;
 use crate::vehicle::agent::{AgentConfig, BaseView, Core};
-use crate::vehicle::{FlightMode, Severity};
+use crate::vehicle::body::{
+    KindPolicy, Kinematics, ParamValue, RawState, VehicleBody, rigid_kinematics, rigid_raw_state,
+};
+use crate::vehicle::{FlightMode, Severity, VehicleKind};
 
 /// A multirotor's model, state and autopilot.
 ///
@@ -98,37 +101,6 @@ impl MultirotorBody {
         self.ctrl = ctrl;
         *self.params = p;
         Ok(())
-    }
-
-    /// Puts the body at `pos_ned_m` with heading `yaw_rad`, at rest; spinning
-    /// at hover when `flying`.
-    pub fn place(&mut self, pos_ned_m: Vector3, yaw_rad: Real, flying: bool) {
-        self.state = MultirotorState::default();
-        self.state.body.pos_ned_m = pos_ned_m;
-        self.state
-            .body
-            .set_attitude(UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_rad));
-        self.ctrl.reset();
-        let w = if flying {
-            self.model.hover_speed_radps()
-        } else {
-            0.0
-        };
-        let mut speeds = [0.0; MAX_ROTORS];
-        speeds[..self.model.rotor_count()]
-            .iter_mut()
-            .for_each(|s| *s = w);
-        self.state.rotor_speed_radps = speeds;
-        self.held_cmd = RotorCommand(speeds);
-        self.on_deck = None;
-    }
-
-    /// Collective throttle, 0..1.
-    pub fn throttle(&self) -> Real {
-        let max = self.model.rotor_count() as Real
-            * self.model.thrust_coeff
-            * self.model.speed_max_radps.powi(2);
-        self.model.total_thrust_n(&self.state.rotor_speed_radps) / max
     }
 
     fn target(&self, core: &mut Core) -> McTarget {
@@ -265,7 +237,7 @@ impl MultirotorBody {
 
     /// The first part of a step, before the physics: the autopilot (at its
     /// own rate) and the ground under the vehicle.
-    pub(crate) fn step_control(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
+    fn step_control(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
         if self.lag.dt_s != dt_s {
             self.lag = self.model.motor_lag(dt_s);
             self.lane_airframe = LaneAirframe::new(&self.model, &self.lag);
@@ -400,5 +372,125 @@ fn land_at(p: Vector3, yaw: Real, speed: Real) -> McTarget {
         yaw_rad: Some(yaw),
         speed_down_max_mps: Some(speed),
         ..McTarget::default()
+    }
+}
+
+/// The multirotor's policy.
+pub const POLICY: KindPolicy = KindPolicy {
+    kind: VehicleKind::Multirotor,
+    name: "multirotor",
+    aircraft: true,
+    hovers: true,
+    acceptance_horizontal_m: 1.0,
+    acceptance_vertical_m: 0.8,
+};
+
+impl VehicleBody for MultirotorBody {
+    fn kind(&self) -> VehicleKind {
+        VehicleKind::Multirotor
+    }
+
+    /// At rest, or spinning at hover when `flying`.
+    fn place(&mut self, pos_ned_m: Vector3, yaw_rad: Real, flying: bool) {
+        self.state = MultirotorState::default();
+        self.state.body.pos_ned_m = pos_ned_m;
+        self.state
+            .body
+            .set_attitude(UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_rad));
+        self.ctrl.reset();
+        let w = if flying {
+            self.model.hover_speed_radps()
+        } else {
+            0.0
+        };
+        let mut speeds = [0.0; MAX_ROTORS];
+        speeds[..self.model.rotor_count()]
+            .iter_mut()
+            .for_each(|s| *s = w);
+        self.state.rotor_speed_radps = speeds;
+        self.held_cmd = RotorCommand(speeds);
+        self.on_deck = None;
+    }
+
+    /// The autopilot and the ground under the vehicle; the physics is
+    /// stepped apart (in lanes where the airframe allows).
+    fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
+        self.step_control(core, dt_s, tick);
+    }
+
+    fn steps_physics_apart(&self) -> bool {
+        true
+    }
+
+    fn step_physics(&mut self) {
+        Self::step_physics(self);
+    }
+
+    fn step_finish(&mut self, core: &mut Core) {
+        Self::step_finish(self, core);
+    }
+
+    fn kinematics(&self) -> Kinematics {
+        rigid_kinematics(&self.state.body)
+    }
+
+    fn raw_state(&self) -> RawState {
+        rigid_raw_state(&self.state.body)
+    }
+
+    /// Total thrust over the maximum.
+    fn throttle(&self) -> Real {
+        let max = self.model.rotor_count() as Real
+            * self.model.thrust_coeff
+            * self.model.speed_max_radps.powi(2);
+        self.model.total_thrust_n(&self.state.rotor_speed_radps) / max
+    }
+
+    fn set_wind_ned(&mut self, wind_ned_mps: Vector3) {
+        self.env.wind_ned_mps = wind_ned_mps;
+    }
+
+    /// Rotor torque times speed, summed.
+    fn power_w(&self) -> Real {
+        self.state.rotor_speed_radps[..self.model.rotor_count()]
+            .iter()
+            .map(|w| self.model.torque_coeff * w * w * w)
+            .sum()
+    }
+
+    fn rotor_count(&self) -> usize {
+        self.model.rotor_count()
+    }
+
+    /// The curated names of `docs/parameters.md`.
+    fn params(&self) -> Vec<ParamValue> {
+        crate::params::table::MULTIROTOR
+            .iter()
+            .map(|s| (s.name.to_string(), s.int, (s.get)(&self.params)))
+            .collect()
+    }
+
+    fn set_param(&mut self, name: &str, value: Real, _config: &AgentConfig) -> bool {
+        let Some(spec) = crate::params::table::MULTIROTOR
+            .iter()
+            .find(|s| s.name == name)
+        else {
+            return false;
+        };
+        let mut p = (*self.params).clone();
+        (spec.set)(&mut p, value);
+        self.set_params(p).is_ok()
+    }
+
+    fn clone_box(&self) -> Box<dyn VehicleBody> {
+        Box::new(self.clone())
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
+    fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
+        self
     }
 }

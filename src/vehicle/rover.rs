@@ -8,8 +8,12 @@ use crate::model::ground::{
     GroundSurface, RoverCommand, RoverInput, RoverModel, RoverState, Steering,
 };
 use crate::params::RoverParams;
-use crate::vehicle::FlightMode;
-use crate::vehicle::agent::Core;
+use crate::vehicle::agent::{AgentConfig, Core};
+use crate::vehicle::body::{
+    KindPolicy, Kinematics, ParamValue, RawState, VehicleBody, generated_params,
+    with_generated_param,
+};
+use crate::vehicle::{FlightMode, VehicleKind};
 
 /// Where a ground or surface vehicle is going: the goal of the current
 /// position target and where its leg started.
@@ -170,7 +174,7 @@ impl RoverBody {
     }
 
     /// Puts the rover at `pos_ned_m` (on the ground) with heading `yaw_rad`, at rest.
-    pub fn place(&mut self, pos_ned_m: Vector3, yaw_rad: Real) {
+    fn place_on_ground(&mut self, pos_ned_m: Vector3, yaw_rad: Real) {
         self.state = RoverState {
             pos_ned_m,
             yaw_rad,
@@ -194,23 +198,18 @@ impl RoverBody {
     }
 
     /// Attitude body → NED.
-    pub fn attitude(&self) -> UnitQuaternion {
+    fn attitude(&self) -> UnitQuaternion {
         self.state.attitude()
     }
 
     /// Body rates FRD (flat ground: yaw rate only), rad/s.
-    pub fn rates_frd_radps(&self) -> Vector3 {
+    fn rates_frd_radps(&self) -> Vector3 {
         Vector3::new(
             0.0,
             0.0,
             self.model
                 .yaw_rate_radps(self.state.steer, self.state.speed_mps),
         )
-    }
-
-    /// Throttle, 0..1 (magnitude of the drive command).
-    pub fn throttle(&self) -> Real {
-        self.held_cmd.throttle.abs().min(1.0)
     }
 
     /// The inner loops: speed → throttle, yaw rate → steering.
@@ -252,7 +251,7 @@ impl RoverBody {
         }
     }
 
-    pub(crate) fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
+    fn step_autopilot_and_physics(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
         let every = ((1.0 / (self.gains.rate_hz * dt_s)).round() as u64).max(1);
         let apply = self.held_cmd;
         if tick.is_multiple_of(every) {
@@ -310,5 +309,83 @@ impl RoverBody {
             ..fresh
         };
         Ok(())
+    }
+}
+
+/// The rover's policy.
+pub const POLICY: KindPolicy = KindPolicy {
+    kind: VehicleKind::Rover,
+    name: "rover",
+    aircraft: false,
+    hovers: true,
+    acceptance_horizontal_m: 2.0,
+    // Altitude does not apply on the ground.
+    acceptance_vertical_m: Real::INFINITY,
+};
+
+impl VehicleBody for RoverBody {
+    fn kind(&self) -> VehicleKind {
+        VehicleKind::Rover
+    }
+
+    /// On the ground, whatever `flying` says.
+    fn place(&mut self, pos_ned_m: Vector3, yaw_rad: Real, _flying: bool) {
+        self.place_on_ground(pos_ned_m, yaw_rad);
+    }
+
+    fn step(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
+        self.step_autopilot_and_physics(core, dt_s, tick);
+    }
+
+    fn kinematics(&self) -> Kinematics {
+        Kinematics {
+            pos_ned_m: self.state.pos_ned_m,
+            vel_ned_mps: self.state.vel_ned_mps(),
+            attitude: self.attitude(),
+            rates_frd_radps: self.rates_frd_radps(),
+        }
+    }
+
+    fn raw_state(&self) -> RawState {
+        let s = &self.state;
+        RawState {
+            pos_ned_m: s.pos_ned_m,
+            vel_mps: Vector3::new(s.speed_mps, 0.0, 0.0),
+            rates_radps: Vector3::zeros(),
+            rest: s.yaw_rad + s.steer + s.pitch_rad + s.roll_rad,
+        }
+    }
+
+    /// The magnitude of the drive command.
+    fn throttle(&self) -> Real {
+        self.held_cmd.throttle.abs().min(1.0)
+    }
+
+    fn deck(&self) -> Option<(Real, Real)> {
+        Some((self.model.deck_height_m, self.model.deck_radius_m))
+    }
+
+    fn has_route(&self) -> bool {
+        self.route.is_some()
+    }
+
+    fn params(&self) -> Vec<ParamValue> {
+        generated_params(&self.params)
+    }
+
+    fn set_param(&mut self, name: &str, value: Real, _config: &AgentConfig) -> bool {
+        with_generated_param(&self.params, name, value).is_some_and(|p| self.set_params(p).is_ok())
+    }
+
+    fn clone_box(&self) -> Box<dyn VehicleBody> {
+        Box::new(self.clone())
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
+    fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
+        self
     }
 }

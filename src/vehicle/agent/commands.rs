@@ -1,0 +1,196 @@
+//! Commands and mode changes: what an agent accepts, and how it enters
+//! each mode.
+
+use super::Agent;
+use crate::math::{Real, Vector3};
+use crate::vehicle::Setpoint;
+use crate::vehicle::command::AttitudeTarget;
+use crate::vehicle::{Command, FlightMode, Outcome, Severity, VehicleKind};
+
+impl Agent {
+    pub(super) fn hold_here(&mut self) {
+        self.core.nav.hold_pos_ned_m = self.pos_ned_m();
+        self.core.nav.hold_yaw_rad = self.attitude().euler_angles().2;
+    }
+
+    /// Applies a command and says how it went.
+    pub fn command(&mut self, cmd: Command) -> Outcome {
+        if !cmd.within_bounds() {
+            return Outcome::Denied;
+        }
+        let aircraft = self.kind().is_aircraft();
+        match cmd {
+            Command::Arm => self.arm(),
+            Command::Disarm { force } => self.disarm(force),
+            Command::Takeoff { .. } | Command::Land if !aircraft => Outcome::Denied,
+            Command::SetBase { index } => self.set_base(index),
+            Command::Takeoff { alt_rel_m } => self.takeoff(alt_rel_m),
+            Command::Land if self.core.landed && !self.core.armed => Outcome::Denied,
+            Command::Land => self.enter(FlightMode::Land),
+            Command::ReturnToLaunch => self.enter(FlightMode::ReturnToLaunch),
+            Command::SetMode(m) => self.enter(m),
+            Command::Setpoint(sp) => self.setpoint(sp),
+            // A rover or a boat has no attitude to command: ignored (the
+            // link counts it as rejected).
+            Command::Attitude(_) if !aircraft => Outcome::Unsupported,
+            Command::Attitude(t) => self.attitude_target(t),
+            Command::Reposition { pos_ned_m, yaw_rad } => self.reposition(pos_ned_m, yaw_rad),
+            Command::ChangeSpeed { speed_mps } => {
+                if speed_mps.is_some_and(|v| !v.is_finite() || v <= 0.0) {
+                    return Outcome::Denied;
+                }
+                self.core.nav.cruise_speed_mps = speed_mps;
+                Outcome::Accepted
+            }
+        }
+    }
+
+    fn arm(&mut self) -> Outcome {
+        if self.core.crashed {
+            return Outcome::Denied;
+        }
+        if !self.core.armed {
+            self.core.set_armed(true);
+            self.core.text(Severity::Info, "Armed");
+            if self.core.landed {
+                self.hold_here();
+            }
+        }
+        Outcome::Accepted
+    }
+
+    fn disarm(&mut self, force: bool) -> Outcome {
+        if !self.core.armed {
+            return Outcome::Accepted;
+        }
+        if !self.core.landed && !force {
+            return Outcome::Denied;
+        }
+        self.core.set_armed(false);
+        self.core.text(Severity::Info, "Disarmed");
+        Outcome::Accepted
+    }
+
+    fn set_base(&mut self, index: Option<usize>) -> Outcome {
+        if self.kind() != VehicleKind::Multirotor {
+            return Outcome::Unsupported;
+        }
+        self.core.nav.base_index = index;
+        self.core.base = None;
+        match index {
+            Some(i) => self
+                .core
+                .text(Severity::Info, format!("Base set to vehicle {i}")),
+            None => self.core.text(Severity::Info, "Base cleared"),
+        }
+        Outcome::Accepted
+    }
+
+    fn takeoff(&mut self, alt_rel_m: Option<Real>) -> Outcome {
+        if !self.core.armed {
+            return Outcome::Denied;
+        }
+        let alt = alt_rel_m.unwrap_or(self.core.config.takeoff_alt_m);
+        if !alt.is_finite() || alt <= 0.0 {
+            return Outcome::Denied;
+        }
+        let p = self.pos_ned_m();
+        self.core.nav.takeoff_target_ned_m =
+            Vector3::new(p.x, p.y, self.core.nav.home_ned_m.z - alt);
+        self.core.nav.hold_yaw_rad = self.attitude().euler_angles().2;
+        self.core.set_mode(FlightMode::Takeoff);
+        self.core
+            .text(Severity::Info, format!("Takeoff to {alt:.1} m"));
+        Outcome::Accepted
+    }
+
+    fn setpoint(&mut self, sp: Setpoint) -> Outcome {
+        if !sp.is_finite() {
+            return Outcome::Denied;
+        }
+        self.core.nav.setpoint = sp;
+        self.core.nav.attitude_target = None;
+        self.core.nav.setpoint_time_s = Some(self.core.time_s);
+        Outcome::Accepted
+    }
+
+    fn attitude_target(&mut self, t: AttitudeTarget) -> Outcome {
+        let finite = t.thrust.is_finite()
+            && t.attitude
+                .is_none_or(|q| q.coords.iter().all(|x| x.is_finite()))
+            && t.rates_frd_radps
+                .is_none_or(|r| r.iter().all(|x| x.is_finite()));
+        if !finite {
+            return Outcome::Denied;
+        }
+        self.core.nav.attitude_target = Some(t);
+        self.core.nav.setpoint_time_s = Some(self.core.time_s);
+        Outcome::Accepted
+    }
+
+    fn reposition(&mut self, pos_ned_m: Vector3, yaw_rad: Option<Real>) -> Outcome {
+        if !pos_ned_m.iter().all(|x| x.is_finite()) || yaw_rad.is_some_and(|y| !y.is_finite()) {
+            return Outcome::Denied;
+        }
+        if !self.core.armed || (self.core.landed && self.kind().is_aircraft()) {
+            return Outcome::Denied;
+        }
+        self.core.nav.hold_pos_ned_m = pos_ned_m;
+        if let Some(y) = yaw_rad {
+            self.core.nav.hold_yaw_rad = y;
+        }
+        self.core.set_mode(FlightMode::Hold);
+        Outcome::Accepted
+    }
+
+    pub(super) fn enter(&mut self, mode: FlightMode) -> Outcome {
+        match mode {
+            FlightMode::Manual | FlightMode::Stabilized => return Outcome::Denied,
+            FlightMode::Mission => {
+                // As real PX4: no mission mode without a valid mission (or,
+                // for ground and surface vehicles, a route set in code).
+                let has_route = self.body.has_route();
+                if !self.mission.is_valid() && !has_route {
+                    return Outcome::TemporarilyRejected;
+                }
+                if self.core.mode != FlightMode::Mission {
+                    self.mission.activate(&mut self.core.events);
+                }
+            }
+            FlightMode::Takeoff | FlightMode::Land if !self.kind().is_aircraft() => {
+                return Outcome::Denied;
+            }
+            FlightMode::Guided => {
+                if self.core.config.guided_needs_stream && !self.core.setpoint_fresh() {
+                    return Outcome::TemporarilyRejected;
+                }
+            }
+            FlightMode::Takeoff => {
+                return self.command(Command::Takeoff { alt_rel_m: None });
+            }
+            FlightMode::Hold | FlightMode::PosHold | FlightMode::AltHold => {
+                if self.core.mode != mode {
+                    self.hold_here();
+                }
+            }
+            FlightMode::Land => {
+                if self.core.mode != FlightMode::Land {
+                    self.hold_here();
+                    self.core.text(Severity::Info, "Landing");
+                }
+            }
+            FlightMode::ReturnToLaunch => {
+                if self.core.landed && self.kind().is_aircraft() {
+                    return Outcome::Denied;
+                }
+                if self.core.mode != FlightMode::ReturnToLaunch {
+                    self.core.nav.rtl_phase = 0;
+                    self.hold_here();
+                    self.core.text(Severity::Info, "Returning to launch");
+                }
+            }
+        }
+        self.core.set_mode(mode);
+        Outcome::Accepted
+    }
+}

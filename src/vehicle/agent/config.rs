@@ -1,0 +1,153 @@
+//! The settings and reports of an agent: its configuration, its events,
+//! its landed state, its failsafe actions and what it sees of a base.
+
+use crate::math::{Real, Vector3};
+use crate::vehicle::mission::{MissionConfig, MissionEvent};
+use crate::vehicle::{FlightMode, Severity, VehicleKind};
+
+/// Whether the vehicle is on the ground or flying (MAV_LANDED_STATE).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LandedState {
+    /// Resting on the ground.
+    OnGround,
+    /// Flying.
+    InAir,
+    /// Climbing out in a takeoff.
+    Takeoff,
+    /// Descending to land.
+    Landing,
+}
+
+/// Something that happened in a step, for the link to announce.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// The mode changed.
+    ModeChanged(FlightMode),
+    /// Armed or disarmed.
+    ArmedChanged(bool),
+    /// A message for the operator (STATUSTEXT).
+    Text {
+        /// How urgent it is.
+        severity: Severity,
+        /// The text (at most 50 characters travel in one STATUSTEXT).
+        text: String,
+    },
+    /// Mission progress (MISSION_CURRENT, MISSION_ITEM_REACHED).
+    Mission(MissionEvent),
+    /// The GCS data link was declared lost: no GCS HEARTBEAT for the
+    /// data-link loss timeout (only while the failsafe is enabled).
+    DatalinkLost,
+    /// The data-link loss failsafe switched to this mode.
+    DatalinkFailsafe(FlightMode),
+    /// A GCS HEARTBEAT arrived after the link had been declared lost.
+    DatalinkRegained,
+}
+
+/// What the data-link (GCS heartbeat) loss failsafe does when it trips
+/// (PX4 `NAV_DLL_ACT`, ArduPilot `FS_GCS_ENABLE`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailsafeAction {
+    /// No failsafe (the default of PX4 and ArduPilot).
+    #[default]
+    #[serde(alias = "none")]
+    Disabled,
+    /// Hold position (PX4 Hold; aircraft hover or loiter, ground vehicles stop).
+    Hold,
+    /// Return to launch (and land there).
+    #[serde(rename = "return", alias = "rtl", alias = "return_to_launch")]
+    ReturnToLaunch,
+    /// Land where it is (aircraft only).
+    Land,
+}
+
+impl FailsafeAction {
+    /// The mode the action switches to (None when disabled).
+    pub fn mode(self) -> Option<FlightMode> {
+        match self {
+            Self::Disabled => None,
+            Self::Hold => Some(FlightMode::Hold),
+            Self::ReturnToLaunch => Some(FlightMode::ReturnToLaunch),
+            Self::Land => Some(FlightMode::Land),
+        }
+    }
+
+    /// True when a vehicle of `kind` can carry the action out (only
+    /// aircraft land).
+    pub fn possible_for(self, kind: VehicleKind) -> bool {
+        self != Self::Land || kind.is_aircraft()
+    }
+}
+
+/// Per-agent settings that are not airframe params.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentConfig {
+    /// Spawn position, NED from home, m (z is the start altitude, negative up).
+    pub spawn_ned_m: Vector3,
+    /// Initial heading, rad.
+    pub spawn_yaw_rad: Real,
+    /// Guided mode needs a setpoint stream (PX4 OFFBOARD rule) when true.
+    pub guided_needs_stream: bool,
+    /// Setpoint-stream loss timeout, s (PX4 COM_OF_LOSS_T), counted in
+    /// simulated time scaled by the input time scale (see
+    /// [`Agent::set_input_time_scale`]).
+    pub setpoint_timeout_s: Real,
+    /// Data-link loss timeout, s (PX4 COM_DL_LOSS_T, ArduPilot
+    /// FS_GCS_TIMEOUT): this long without a GCS HEARTBEAT, counted like
+    /// `setpoint_timeout_s`, trips the data-link loss failsafe.
+    pub datalink_loss_timeout_s: Real,
+    /// What the data-link loss failsafe does (PX4 NAV_DLL_ACT, ArduPilot
+    /// FS_GCS_ENABLE; disabled by default).
+    pub datalink_loss_action: FailsafeAction,
+    /// Default takeoff altitude above home, m (PX4 MIS_TAKEOFF_ALT).
+    pub takeoff_alt_m: Real,
+    /// Return altitude above home, m (PX4 RTL_RETURN_ALT).
+    pub rtl_alt_m: Real,
+    /// Disarm after this long armed on the ground without taking off, s
+    /// (PX4 COM_DISARM_PRFLT; ≤ 0 disables).
+    pub disarm_preflight_s: Real,
+    /// Disarm this long after touchdown in LAND, s (PX4 COM_DISARM_LAND).
+    pub disarm_land_s: Real,
+    /// Mission conventions (home item, end of mission) of the flavor.
+    pub mission: MissionConfig,
+    /// The mobile base station (agent index of a rover or boat) a
+    /// multirotor returns to and lands on in RTL (None: home).
+    pub base_index: Option<usize>,
+}
+
+/// The data-link loss timeout unless configured otherwise, s (PX4's
+/// COM_DL_LOSS_T default; ArduPilot's FS_GCS_TIMEOUT default is 5 s).
+pub const DEFAULT_DATALINK_LOSS_TIMEOUT_S: Real = 10.0;
+
+impl Default for AgentConfig {
+    fn default() -> Self {
+        Self {
+            spawn_ned_m: Vector3::zeros(),
+            spawn_yaw_rad: 0.0,
+            guided_needs_stream: true,
+            setpoint_timeout_s: 1.0,
+            datalink_loss_timeout_s: DEFAULT_DATALINK_LOSS_TIMEOUT_S,
+            datalink_loss_action: FailsafeAction::Disabled,
+            takeoff_alt_m: 2.5,
+            rtl_alt_m: 30.0,
+            disarm_preflight_s: 10.0,
+            disarm_land_s: 2.0,
+            mission: MissionConfig::default(),
+            base_index: None,
+        }
+    }
+}
+
+/// What a multirotor knows of its mobile base in a step: copied in by the
+/// world before every tick (so serial and parallel stepping agree).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BaseView {
+    /// The centre of the deck's top, NED m.
+    pub deck_ned_m: Vector3,
+    /// The base's velocity over ground, NED m/s.
+    pub vel_ned_mps: Vector3,
+    /// The base's heading, rad.
+    pub yaw_rad: Real,
+    /// The deck radius, m.
+    pub deck_radius_m: Real,
+}

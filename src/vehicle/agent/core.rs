@@ -1,0 +1,118 @@
+//! The kind-independent state of an agent, which its body reads and writes
+//! in a step.
+
+use super::config::{AgentConfig, BaseView, Event};
+use crate::math::{Real, Vector3};
+use crate::vehicle::command::AttitudeTarget;
+use crate::vehicle::{FlightMode, Setpoint, Severity};
+
+/// Navigation state shared by the mode logic of every kind.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Nav {
+    /// Where hold/loiter keeps the vehicle, NED m.
+    pub hold_pos_ned_m: Vector3,
+    /// Heading held, rad.
+    pub hold_yaw_rad: Real,
+    /// Takeoff target, NED m.
+    pub takeoff_target_ned_m: Vector3,
+    /// The latest guided setpoint and when it arrived (sim s).
+    pub setpoint: Setpoint,
+    pub setpoint_time_s: Option<Real>,
+    /// Home (launch) position, NED m.
+    pub home_ned_m: Vector3,
+    /// RTL phase: 0 climb, 1 return, 2 land.
+    pub rtl_phase: u8,
+    /// Time the vehicle last touched down or armed on the ground, s.
+    pub ground_since_s: Real,
+    /// The latest attitude target (guided/offboard attitude control).
+    pub attitude_target: Option<AttitudeTarget>,
+    /// Cruise speed set by DO_CHANGE_SPEED, m/s (None: airframe default).
+    pub cruise_speed_mps: Option<Real>,
+    /// True while a mission takeoff item climbs (bodies climb as in a
+    /// takeoff towards `takeoff_target_ned_m`).
+    pub mission_takeoff: bool,
+    /// The mobile base (agent index) a multirotor returns to (None: home).
+    pub base_index: Option<usize>,
+}
+
+/// The data-link watch: when the last GCS HEARTBEAT arrived and whether the
+/// link is considered lost.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct DatalinkWatch {
+    /// Simulated time of the latest GCS HEARTBEAT, s (None: none yet, so
+    /// the timer has not started).
+    pub last_heartbeat_s: Option<Real>,
+    /// True from the timeout until the next GCS HEARTBEAT.
+    pub lost: bool,
+    /// True once the failsafe acted (or found nothing to do in the air)
+    /// in this loss.
+    pub acted: bool,
+}
+
+/// Slack on timeout comparisons, s: far below one physics step, above the
+/// rounding of summed steps.
+pub(super) const TIME_EPS_S: Real = 1e-9;
+
+/// The kind-independent state of an agent, borrowed by the body in a step.
+#[derive(Debug, Clone)]
+pub(crate) struct Core {
+    pub name: String,
+    pub config: AgentConfig,
+    pub armed: bool,
+    pub mode: FlightMode,
+    pub landed: bool,
+    pub nav: Nav,
+    pub time_s: Real,
+    pub events: Vec<Event>,
+    /// The base's state at the start of this tick (set by the world).
+    pub base: Option<BaseView>,
+    /// Simulated seconds per second of the timeouts that watch input
+    /// arriving in wall time (the run's speed factor; 1 without a runner).
+    pub input_time_scale: Real,
+    /// The GCS data-link watch.
+    pub datalink: DatalinkWatch,
+    /// Stopped because its state stopped being finite or left the world
+    /// (see [`Agent::crashed`]).
+    pub crashed: bool,
+    /// The position at the end of the last sane step.
+    pub last_sane_pos_ned_m: Vector3,
+}
+
+impl Core {
+    pub fn text(&mut self, severity: Severity, text: impl Into<String>) {
+        self.events.push(Event::Text {
+            severity,
+            text: text.into(),
+        });
+    }
+
+    pub fn set_mode(&mut self, mode: FlightMode) {
+        if self.mode != mode {
+            self.mode = mode;
+            self.events.push(Event::ModeChanged(mode));
+        }
+    }
+
+    pub fn set_armed(&mut self, armed: bool) {
+        if self.armed != armed {
+            self.armed = armed;
+            self.events.push(Event::ArmedChanged(armed));
+            self.nav.ground_since_s = self.time_s;
+        }
+    }
+
+    /// Called by bodies when ground contact changes.
+    pub fn set_landed(&mut self, landed: bool) {
+        if landed != self.landed {
+            self.landed = landed;
+            self.nav.ground_since_s = self.time_s;
+        }
+    }
+
+    pub fn setpoint_fresh(&self) -> bool {
+        let limit = self.config.setpoint_timeout_s * self.input_time_scale;
+        self.nav
+            .setpoint_time_s
+            .is_some_and(|t| self.time_s - t <= limit)
+    }
+}

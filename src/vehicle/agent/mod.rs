@@ -1,0 +1,415 @@
+//! [`Agent`]: the common part of every vehicle (arming, modes, setpoints,
+//! events) around a kind-specific body.
+
+mod commands;
+mod config;
+mod core;
+mod step;
+
+use crate::env::geodesy::LocalFrame;
+use crate::math::{Real, UnitQuaternion, Vector3};
+use crate::params::VehicleParams;
+use crate::vehicle::boat::BoatBody;
+use crate::vehicle::body::{self, VehicleBody};
+use crate::vehicle::fixed_wing::FixedWingBody;
+use crate::vehicle::mission::{ItemError, MissionEvent, MissionExecutor, MissionItem, MissionType};
+use crate::vehicle::multirotor::MultirotorBody;
+use crate::vehicle::rover::RoverBody;
+use crate::vehicle::{FlightMode, Outcome, Setpoint, VehicleKind};
+
+pub use config::{
+    AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, Event, FailsafeAction, LandedState,
+};
+pub(crate) use core::{Core, DatalinkWatch, Nav};
+
+/// A vehicle moving faster than this, m/s, has left physics: it is
+/// stopped as crashed.
+pub const SANE_SPEED_MPS: Real = 1.0e4;
+/// A vehicle turning faster than this, rad/s, is stopped as crashed.
+pub const SANE_RATE_RADPS: Real = 1.0e4;
+
+/// One simulated vehicle.
+#[derive(Debug, Clone)]
+pub struct Agent {
+    pub(crate) body: Box<dyn VehicleBody>,
+    pub(crate) core: Core,
+    pub(crate) mission: MissionExecutor,
+}
+
+impl Agent {
+    /// A vehicle built from airframe params and per-agent settings. A vehicle
+    /// spawned above the ground starts armed, holding position.
+    pub fn new(params: &VehicleParams, config: AgentConfig) -> Self {
+        let body = body::build(params, &config);
+        let airborne = config.spawn_ned_m.z < -0.05 && body.kind().is_aircraft();
+        let home = Vector3::new(config.spawn_ned_m.x, config.spawn_ned_m.y, 0.0);
+        let mission = MissionExecutor::new(config.mission);
+        let mut a = Self {
+            mission,
+            body,
+            core: Core {
+                name: params.name().to_string(),
+                armed: airborne,
+                mode: FlightMode::Hold,
+                landed: !airborne,
+                nav: Nav {
+                    hold_pos_ned_m: config.spawn_ned_m,
+                    hold_yaw_rad: config.spawn_yaw_rad,
+                    takeoff_target_ned_m: config.spawn_ned_m,
+                    setpoint: Setpoint::default(),
+                    setpoint_time_s: None,
+                    home_ned_m: home,
+                    rtl_phase: 0,
+                    ground_since_s: 0.0,
+                    attitude_target: None,
+                    cruise_speed_mps: None,
+                    mission_takeoff: false,
+                    base_index: config.base_index,
+                },
+                time_s: 0.0,
+                events: Vec::new(),
+                base: None,
+                input_time_scale: 1.0,
+                datalink: DatalinkWatch::default(),
+                crashed: false,
+                last_sane_pos_ned_m: Vector3::zeros(),
+                config,
+            },
+        };
+        a.body_reset_to_spawn();
+        a
+    }
+
+    fn body_reset_to_spawn(&mut self) {
+        let (pos, yaw, armed) = (
+            self.core.config.spawn_ned_m,
+            self.core.config.spawn_yaw_rad,
+            self.core.armed,
+        );
+        self.body.place(pos, yaw, armed);
+    }
+
+    /// The airframe name.
+    pub fn name(&self) -> &str {
+        &self.core.name
+    }
+
+    /// The vehicle kind.
+    pub fn kind(&self) -> VehicleKind {
+        self.body.kind()
+    }
+
+    /// Number of rotors (0 for vehicles without).
+    pub fn rotor_count(&self) -> usize {
+        self.body.rotor_count()
+    }
+
+    /// The per-agent settings.
+    pub fn config(&self) -> &AgentConfig {
+        &self.core.config
+    }
+
+    /// Mutable per-agent settings (takeoff altitude, timeouts…).
+    pub fn config_mut(&mut self) -> &mut AgentConfig {
+        &mut self.core.config
+    }
+
+    /// True when armed.
+    pub fn armed(&self) -> bool {
+        self.core.armed
+    }
+
+    /// The current mode.
+    pub fn mode(&self) -> FlightMode {
+        self.core.mode
+    }
+
+    /// Simulated time of this agent, s.
+    pub fn time_s(&self) -> Real {
+        self.core.time_s
+    }
+
+    /// Landed state.
+    pub fn landed_state(&self) -> LandedState {
+        if self.core.landed {
+            LandedState::OnGround
+        } else if self.core.mode == FlightMode::Takeoff {
+            LandedState::Takeoff
+        } else if self.core.mode == FlightMode::Land
+            || (self.core.mode == FlightMode::ReturnToLaunch && self.core.nav.rtl_phase == 2)
+        {
+            LandedState::Landing
+        } else {
+            LandedState::InAir
+        }
+    }
+
+    /// Position, NED from home, m.
+    pub fn pos_ned_m(&self) -> Vector3 {
+        self.body.kinematics().pos_ned_m
+    }
+
+    /// Velocity, NED, m/s.
+    pub fn vel_ned_mps(&self) -> Vector3 {
+        self.body.kinematics().vel_ned_mps
+    }
+
+    /// Attitude, body → NED.
+    pub fn attitude(&self) -> UnitQuaternion {
+        self.body.kinematics().attitude
+    }
+
+    /// Body rates, FRD, rad/s.
+    pub fn rates_frd_radps(&self) -> Vector3 {
+        self.body.kinematics().rates_frd_radps
+    }
+
+    /// Collective throttle, 0..1.
+    pub fn throttle(&self) -> Real {
+        self.body.throttle()
+    }
+
+    /// True airspeed, m/s (a multirotor reports |velocity|: still air).
+    pub fn airspeed_mps(&self) -> Real {
+        self.body.airspeed_mps()
+    }
+
+    /// Home position, NED m.
+    pub fn home_ned_m(&self) -> Vector3 {
+        self.core.nav.home_ned_m
+    }
+
+    /// Sets the wind the agent feels, NED, m/s.
+    pub fn set_wind_ned(&mut self, wind_ned_mps: Vector3) {
+        self.body.set_wind_ned(wind_ned_mps);
+    }
+
+    /// Shaft power the propulsion draws, W.
+    pub fn power_w(&self) -> Real {
+        self.body.power_w()
+    }
+
+    /// The position the agent is holding or was sent to, when it has one
+    /// (Hold and its kin, or a guided position setpoint on all axes).
+    pub fn position_target(&self) -> Option<Vector3> {
+        match self.core.mode {
+            FlightMode::Hold | FlightMode::PosHold | FlightMode::AltHold => {
+                Some(self.core.nav.hold_pos_ned_m)
+            }
+            FlightMode::Guided => {
+                let p = self.core.nav.setpoint.pos_ned_m;
+                Some(Vector3::new(p[0]?, p[1]?, p[2]?))
+            }
+            _ => None,
+        }
+    }
+
+    /// Moves home (the return point; the ground stays where it is).
+    pub fn set_home_ned(&mut self, home_ned_m: Vector3) -> bool {
+        let ok = crate::env::bounds::check_ned(&home_ned_m).is_ok();
+        if ok {
+            self.core.nav.home_ned_m =
+                Vector3::new(home_ned_m.x, home_ned_m.y, self.core.nav.home_ned_m.z);
+        }
+        ok
+    }
+
+    /// The multirotor body, when this is one.
+    pub fn multirotor(&self) -> Option<&MultirotorBody> {
+        self.body.as_any().downcast_ref::<MultirotorBody>()
+    }
+
+    /// The fixed-wing body, when this is one.
+    pub fn fixed_wing(&self) -> Option<&FixedWingBody> {
+        self.body.as_any().downcast_ref::<FixedWingBody>()
+    }
+
+    /// The fixed-wing body, mutable, when this is one.
+    pub fn fixed_wing_mut(&mut self) -> Option<&mut FixedWingBody> {
+        self.body.as_any_mut().downcast_mut::<FixedWingBody>()
+    }
+
+    /// The rover body, when this is one.
+    pub fn rover(&self) -> Option<&RoverBody> {
+        self.body.as_any().downcast_ref::<RoverBody>()
+    }
+
+    /// The rover body, mutable, when this is one.
+    pub fn rover_mut(&mut self) -> Option<&mut RoverBody> {
+        self.body.as_any_mut().downcast_mut::<RoverBody>()
+    }
+
+    /// The boat body, when this is one.
+    pub fn boat(&self) -> Option<&BoatBody> {
+        self.body.as_any().downcast_ref::<BoatBody>()
+    }
+
+    /// The boat body, mutable, when this is one.
+    pub fn boat_mut(&mut self) -> Option<&mut BoatBody> {
+        self.body.as_any_mut().downcast_mut::<BoatBody>()
+    }
+
+    /// What a multirotor based on this vehicle sees of it (None unless this
+    /// is a rover or a boat).
+    pub fn base_view(&self) -> Option<BaseView> {
+        let (deck_h, radius) = self.body.deck()?;
+        Some(BaseView {
+            deck_ned_m: self.pos_ned_m() - Vector3::new(0.0, 0.0, deck_h),
+            vel_ned_mps: self.vel_ned_mps(),
+            yaw_rad: self.attitude().euler_angles().2,
+            deck_radius_m: radius,
+        })
+    }
+
+    /// The base this agent returns to (agent index), if any.
+    pub fn base_index(&self) -> Option<usize> {
+        self.core.nav.base_index
+    }
+
+    /// Sets what the agent sees of its base this tick (the world calls this
+    /// before every step).
+    pub fn set_base_view(&mut self, view: Option<BaseView>) {
+        self.core.base = view;
+    }
+
+    /// The multirotor body, mutable, when this is one.
+    pub fn multirotor_mut(&mut self) -> Option<&mut MultirotorBody> {
+        self.body.as_any_mut().downcast_mut::<MultirotorBody>()
+    }
+
+    /// The airframe parameters of this agent: (name, is integer, value).
+    /// Multirotors use the curated names of `docs/parameters.md`; the other
+    /// kinds generated ones (`mavswarm params AIRFRAME` prints the table).
+    pub fn airframe_params(&self) -> Vec<(String, bool, Real)> {
+        self.body.params()
+    }
+
+    /// Sets an airframe parameter by name with immediate effect. Returns
+    /// false (and changes nothing) for an unknown name or a value the
+    /// params validation rejects.
+    pub fn set_airframe_param(&mut self, name: &str, value: Real) -> bool {
+        value.is_finite() && self.body.set_param(name, value, &self.core.config)
+    }
+
+    /// Takes the events since the last call.
+    pub fn drain_events(&mut self) -> std::vec::Drain<'_, Event> {
+        self.core.events.drain(..)
+    }
+
+    /// Sets how many simulated seconds count as one second for the
+    /// timeouts that watch input arriving in wall time: the offboard
+    /// setpoint stream (`setpoint_timeout_s`) and the GCS heartbeat
+    /// (`datalink_loss_timeout_s`). A runner at speed X sets X, as PX4
+    /// does in lockstep, so an accelerated run does not trip them by
+    /// itself. Values that are not finite and positive are ignored.
+    pub fn set_input_time_scale(&mut self, scale: Real) {
+        if scale.is_finite() && scale > 0.0 {
+            self.core.input_time_scale = scale;
+        }
+    }
+
+    /// The input time scale (1 unless a runner set its speed).
+    pub fn input_time_scale(&self) -> Real {
+        self.core.input_time_scale
+    }
+
+    /// Notes a GCS HEARTBEAT (MAV_TYPE_GCS, from any peer on any link) at
+    /// the agent's current time: the data-link timer starts with the first
+    /// one and restarts with every one; a link declared lost is regained.
+    pub fn note_gcs_heartbeat(&mut self) {
+        let w = &mut self.core.datalink;
+        w.last_heartbeat_s = Some(self.core.time_s);
+        if w.lost {
+            w.lost = false;
+            w.acted = false;
+            self.core.events.push(Event::DatalinkRegained);
+        }
+    }
+
+    /// True while the GCS data link is considered lost (the failsafe is
+    /// enabled, a GCS HEARTBEAT was seen once, and none came for the
+    /// timeout since).
+    pub fn datalink_lost(&self) -> bool {
+        self.core.datalink.lost
+    }
+
+    /// Moves the vehicle to `pos_ned_m` with heading `yaw_rad`, at rest,
+    /// and holds there (keeping its mode and arming; a vehicle placed on the
+    /// ground counts as landed). Used by the control interface.
+    pub fn teleport(&mut self, pos_ned_m: Vector3, yaw_rad: Real) -> bool {
+        if crate::env::bounds::check_ned(&pos_ned_m).is_err() || !yaw_rad.is_finite() {
+            return false;
+        }
+        self.core.crashed = false;
+        self.core.last_sane_pos_ned_m = pos_ned_m;
+        let flying = self.core.armed && pos_ned_m.z < -0.05;
+        self.body.place(pos_ned_m, yaw_rad, flying);
+        self.core.set_landed(pos_ned_m.z >= -0.05);
+        self.core.nav.hold_pos_ned_m = pos_ned_m;
+        self.core.nav.hold_yaw_rad = yaw_rad;
+        self.core.nav.takeoff_target_ned_m = pos_ned_m;
+        true
+    }
+
+    /// The mission, fence and rally lists and the executor's progress.
+    pub fn mission(&self) -> &MissionExecutor {
+        &self.mission
+    }
+
+    /// Replaces a stored list; positions convert through `frame` (the
+    /// world's home frame).
+    ///
+    /// # Errors
+    /// The index and error of the first invalid item (nothing is stored).
+    pub fn set_mission_items(
+        &mut self,
+        kind: MissionType,
+        items: Vec<MissionItem>,
+        frame: &LocalFrame,
+    ) -> Result<(), (usize, ItemError)> {
+        self.mission.set_items(kind, items, frame)?;
+        if kind == MissionType::Mission {
+            self.core
+                .events
+                .push(Event::Mission(MissionEvent::CurrentChanged(
+                    self.mission.current(),
+                )));
+        }
+        Ok(())
+    }
+
+    /// Empties a stored list.
+    pub fn clear_mission_items(&mut self, kind: MissionType) {
+        self.mission.clear(kind);
+        if kind == MissionType::Mission {
+            self.core
+                .events
+                .push(Event::Mission(MissionEvent::CurrentChanged(
+                    self.mission.current(),
+                )));
+        }
+    }
+
+    /// Makes `seq` the current mission item.
+    ///
+    /// # Errors
+    /// When `seq` is out of range (nothing changes).
+    pub fn set_mission_current(&mut self, seq: u16) -> Result<(), ItemError> {
+        self.mission.set_current(seq, &mut self.core.events)
+    }
+
+    /// Starts the mission (MISSION_START): mission mode, restarting a
+    /// completed mission from its first item.
+    pub fn start_mission(&mut self) -> Outcome {
+        if !self.mission.is_valid() {
+            return Outcome::TemporarilyRejected;
+        }
+        if self.core.mode == FlightMode::Mission {
+            if self.mission.is_complete() {
+                self.mission.activate(&mut self.core.events);
+            }
+            return Outcome::Accepted;
+        }
+        self.enter(FlightMode::Mission)
+    }
+}

@@ -1,0 +1,232 @@
+//! One step of an agent: the failsafes, the mission, the body, and the
+//! sanity check that stops a vehicle whose state went bad.
+
+use super::config::Event;
+use super::core::TIME_EPS_S;
+use super::{Agent, SANE_RATE_RADPS, SANE_SPEED_MPS};
+use crate::math::{Real, Vector3};
+use crate::vehicle::body::RawState;
+use crate::vehicle::mission::MissionRequest;
+use crate::vehicle::{FlightMode, Outcome, Severity};
+
+impl Agent {
+    /// True after the vehicle was stopped as crashed: its state stopped
+    /// being finite or left the world bound (defence in depth behind the
+    /// parameter and command ranges), or a plane hit the ground too hard.
+    /// A teleport clears it.
+    pub fn crashed(&self) -> bool {
+        self.core.crashed || self.fixed_wing().is_some_and(|b| b.crashed)
+    }
+
+    /// The position, or None when the state holds a non-finite number, is
+    /// outside the world bound, or moves faster than [`SANE_SPEED_MPS`] or
+    /// turns faster than [`SANE_RATE_RADPS`] (values no airframe reaches,
+    /// and beyond which telemetry in f32 would overflow). One sum and a few
+    /// comparisons: cheap enough for every step.
+    pub(super) fn sane_position(&self) -> Option<Vector3> {
+        use crate::env::bounds::{ALT_MAX_M, HORIZONTAL_M};
+        // The stored state, not the accessors: no rotation or normalising
+        // (a rotation keeps the speed, so the body-frame velocity serves).
+        let RawState {
+            pos_ned_m: p,
+            vel_mps: v,
+            rates_radps: w,
+            rest: extra,
+        } = self.body.raw_state();
+        let sum = p.sum() + v.sum() + w.sum() + extra;
+        let sane = sum.is_finite()
+            && p.x.abs() <= HORIZONTAL_M
+            && p.y.abs() <= HORIZONTAL_M
+            && -p.z <= ALT_MAX_M
+            && v.norm_squared() <= SANE_SPEED_MPS * SANE_SPEED_MPS
+            && w.norm_squared() <= SANE_RATE_RADPS * SANE_RATE_RADPS;
+        sane.then_some(p)
+    }
+
+    /// What is wrong with a state [`Agent::sane_position`] refused, in a few
+    /// words (for the STATUSTEXT, at most 50 characters in all).
+    pub(super) fn insanity(&self) -> String {
+        let (p, v, w) = (self.pos_ned_m(), self.vel_ned_mps(), self.rates_frd_radps());
+        let q = self.attitude();
+        if !(p
+            .iter()
+            .chain(v.iter())
+            .chain(w.iter())
+            .chain(q.coords.iter()))
+        .all(|x| x.is_finite())
+        {
+            "is not finite".into()
+        } else if v.norm() > SANE_SPEED_MPS {
+            format!("moves at {:.1e} m/s", v.norm())
+        } else if w.norm() > SANE_RATE_RADPS {
+            format!("turns at {:.1e} rad/s", w.norm())
+        } else {
+            "left the world".into()
+        }
+    }
+
+    /// Stops a vehicle whose state went bad: disarmed, at rest on the
+    /// ground below its last sane position, marked crashed, with an
+    /// emergency message the first time.
+    pub(super) fn stop_crashed(&mut self) {
+        let why = if self.core.crashed {
+            String::new()
+        } else {
+            self.insanity()
+        };
+        let last = self.core.last_sane_pos_ned_m;
+        let pos = Vector3::new(last.x, last.y, 0.0);
+        self.body.place(pos, 0.0, false);
+        self.core.set_landed(true);
+        self.core.set_armed(false);
+        self.core.nav.hold_pos_ned_m = pos;
+        if !self.core.crashed {
+            self.core.crashed = true;
+            self.core
+                .text(Severity::Emergency, format!("Crashed: the state {why}"));
+        }
+    }
+
+    /// Advances this agent by one physics tick of `dt_s`. `tick` counts
+    /// physics ticks from the start, for controller scheduling.
+    pub fn step(&mut self, dt_s: Real, tick: u64) {
+        self.step_begin(dt_s, tick);
+        if self.body.steps_physics_apart() {
+            self.body.step_physics();
+        }
+        self.step_end();
+    }
+
+    /// The first part of [`Agent::step`]: the clock, failsafes, mission and
+    /// the body's step, except a multirotor's physics (whose caller runs
+    /// it: [`MultirotorBody::step_physics`] or the lanes), then
+    /// [`Agent::step_end`].
+    pub(crate) fn step_begin(&mut self, dt_s: Real, tick: u64) {
+        self.core.time_s += dt_s;
+        // Offboard loss failsafe (PX4): fall back to Hold.
+        if self.core.mode == FlightMode::Guided
+            && self.core.config.guided_needs_stream
+            && !self.core.setpoint_fresh()
+        {
+            self.hold_here();
+            self.core.set_mode(FlightMode::Hold);
+            self.core.text(
+                Severity::Warning,
+                "Failsafe: offboard setpoints lost, holding",
+            );
+        }
+        self.step_datalink();
+        self.step_mission();
+        self.body.step(&mut self.core, dt_s, tick);
+    }
+
+    /// The last part of [`Agent::step`], after the physics.
+    pub(crate) fn step_end(&mut self) {
+        self.body.step_finish(&mut self.core);
+        match self.sane_position() {
+            Some(p) if !self.core.crashed => self.core.last_sane_pos_ned_m = p,
+            // A crashed vehicle stays where it stopped until teleported.
+            _ => self.stop_crashed(),
+        }
+        // Auto-disarm on the ground.
+        if self.core.armed && self.core.landed && self.kind().is_aircraft() {
+            let since = self.core.time_s - self.core.nav.ground_since_s;
+            let limit = if self.core.mode == FlightMode::Land
+                || self.core.mode == FlightMode::ReturnToLaunch
+            {
+                self.core.config.disarm_land_s
+            } else {
+                self.core.config.disarm_preflight_s
+            };
+            let waiting = !matches!(self.core.mode, FlightMode::Takeoff | FlightMode::Guided);
+            if waiting && limit > 0.0 && since >= limit {
+                if self.core.mode == FlightMode::Land
+                    || self.core.mode == FlightMode::ReturnToLaunch
+                {
+                    self.core.text(Severity::Info, "Landed, disarming");
+                } else {
+                    self.core.text(Severity::Info, "Disarmed: no takeoff");
+                }
+                self.core.set_armed(false);
+                self.core.set_mode(FlightMode::Hold);
+                self.hold_here();
+            }
+        }
+    }
+
+    /// The data-link loss failsafe: declares the link lost once no GCS
+    /// HEARTBEAT came for the timeout (after a first one), then, armed and
+    /// flying (ground vehicles: armed), switches once to the action's mode.
+    /// A landed aircraft is left alone (as PX4 does); a mode at least as
+    /// safe as the action's (Land, or Return for Hold) is kept.
+    pub(super) fn step_datalink(&mut self) {
+        let action = self.core.config.datalink_loss_action;
+        let Some(target) = action.mode() else {
+            return;
+        };
+        let Some(seen_s) = self.core.datalink.last_heartbeat_s else {
+            return;
+        };
+        if !self.core.datalink.lost {
+            let limit = self.core.config.datalink_loss_timeout_s * self.core.input_time_scale;
+            if self.core.time_s - seen_s + TIME_EPS_S < limit {
+                return;
+            }
+            self.core.datalink.lost = true;
+            self.core.datalink.acted = false;
+            self.core.events.push(Event::DatalinkLost);
+        }
+        let flying = !self.core.landed || !self.kind().is_aircraft();
+        if self.core.datalink.acted || !self.core.armed || !flying {
+            return;
+        }
+        self.core.datalink.acted = true;
+        let keep = match self.core.mode {
+            FlightMode::Land => true,
+            FlightMode::ReturnToLaunch => target != FlightMode::Land,
+            m => m == target,
+        };
+        if keep || !action.possible_for(self.kind()) {
+            return;
+        }
+        if self.enter(target) == Outcome::Accepted {
+            self.core.events.push(Event::DatalinkFailsafe(target));
+        }
+    }
+
+    /// Runs the mission executor for this step (before the body computes
+    /// its target, so the target of this step is the executor's).
+    pub(super) fn step_mission(&mut self) {
+        if self.core.mode != FlightMode::Mission {
+            self.mission.deactivate();
+            self.core.nav.mission_takeoff = false;
+            return;
+        }
+        if !self.core.armed || self.mission.is_complete() {
+            self.core.nav.mission_takeoff = false;
+            return;
+        }
+        let (kind, pos) = (self.kind(), self.pos_ned_m());
+        let req = self.mission.update(&mut self.core, kind, pos);
+        self.core.nav.mission_takeoff = self.mission.taking_off();
+        match req {
+            None => {}
+            Some(MissionRequest::Land) => {
+                let (p, y) = (self.core.nav.hold_pos_ned_m, self.core.nav.hold_yaw_rad);
+                self.enter(FlightMode::Land);
+                self.core.nav.hold_pos_ned_m = Vector3::new(p.x, p.y, self.pos_ned_m().z);
+                self.core.nav.hold_yaw_rad = y;
+            }
+            Some(MissionRequest::ReturnToLaunch) => {
+                self.enter(FlightMode::ReturnToLaunch);
+            }
+            Some(MissionRequest::Hold(p)) => {
+                let y = self.core.nav.hold_yaw_rad;
+                self.enter(FlightMode::Hold);
+                self.core.nav.hold_pos_ned_m = p;
+                self.core.nav.hold_yaw_rad = y;
+                self.core.text(Severity::Info, "Mission finished, holding");
+            }
+        }
+    }
+}
