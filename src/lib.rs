@@ -34,6 +34,8 @@
 //! - [`mission_file`]: QGC `.plan` and WPL 110 mission files.
 //! - [`link`]: MAVLink endpoints, the only socket code.
 //! - [`sim`]: the clock and the real-time runner.
+//! - [`record`]: recordings (tlog, ground truth, events, summary) off the
+//!   tick on a writer thread.
 //!
 //! ## Example: a headless world
 //! ```
@@ -59,6 +61,7 @@ pub mod math;
 pub mod mission_file;
 pub mod model;
 pub mod params;
+pub mod record;
 pub mod scenario;
 pub mod sim;
 pub mod vehicle;

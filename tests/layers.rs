@@ -1,7 +1,7 @@
 //! The layer rule, checked on the source: the pure core (`model`, `control`,
 //! `vehicle`, `env`, `world`, `math`, `params`) imports nothing from the
 //! edges (`link`, `sim`, `scenario`, `config`, `airframe`, `http`, `cli`,
-//! `mission_file`) nor any I/O or protocol crate, holds no MAVLink scaling
+//! `mission_file`, `record`) nor any I/O or protocol crate, holds no MAVLink scaling
 //! constants, and no two top-level modules import each other, directly or
 //! through others.
 //!
@@ -24,6 +24,7 @@ const EDGE: &[&str] = &[
     "http",
     "cli",
     "mission_file",
+    "record",
 ];
 const EDGE_CRATES: &[&str] = &[
     "toml",

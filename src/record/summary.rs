@@ -1,0 +1,317 @@
+//! The run summary: per vehicle, distance, flight time, tracking error,
+//! energy, collisions and mission completion, accumulated from the truth
+//! rows and events the recorder sees. Written as `summary.json` (the whole
+//! run) and `vehicles.csv` (one row per vehicle).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Write as _;
+
+use serde::{Deserialize, Serialize};
+
+use crate::record::events::{EventLine, EventRecord};
+use crate::record::truth::TruthRow;
+use crate::vehicle::LandedState;
+
+/// The `vehicles.csv` header, in order (the fields of [`VehicleSummary`]).
+pub const VEHICLE_COLUMNS: [&str; 15] = [
+    "sysid",
+    "kind",
+    "name",
+    "recorded_s",
+    "distance_m",
+    "flight_time_s",
+    "max_tracking_error_m",
+    "rms_tracking_error_m",
+    "energy_j",
+    "collisions",
+    "crashed",
+    "mission_items",
+    "mission_items_reached",
+    "mission_complete",
+    "truth_rows",
+];
+
+/// What one vehicle did over the run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct VehicleSummary {
+    /// MAVLink system ID.
+    pub sysid: u8,
+    /// Kind (`quad`, `plane`, …), from its spawn.
+    pub kind: String,
+    /// Name, from its spawn.
+    pub name: String,
+    /// Time between its first and last truth rows, s.
+    pub recorded_s: f64,
+    /// Path length over the truth rows (chords between samples), m.
+    pub distance_m: f64,
+    /// Time not on the ground (landed state other than on-ground at the
+    /// start of each sample interval), s.
+    pub flight_time_s: f64,
+    /// Largest distance to the active target over the rows that had one, m
+    /// (None if no row had a target).
+    pub max_tracking_error_m: Option<f64>,
+    /// Root mean square of that distance over the same rows, m.
+    pub rms_tracking_error_m: Option<f64>,
+    /// Propulsion energy, the trapezoidal integral of `power_w`, J.
+    pub energy_j: f64,
+    /// Collisions reported.
+    pub collisions: u32,
+    /// True if it crashed.
+    pub crashed: bool,
+    /// Items of the last mission uploaded (0 without a mission).
+    pub mission_items: u16,
+    /// Distinct items of it reached.
+    pub mission_items_reached: u16,
+    /// True once the mission's last item was done.
+    pub mission_complete: bool,
+    /// Truth rows seen.
+    pub truth_rows: u64,
+}
+
+/// The whole run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// Last simulated time recorded, s.
+    pub duration_s: f64,
+    /// Records dropped because the writer fell behind (see
+    /// `docs/recording.md`): the summary then misses those samples.
+    pub dropped_records: u64,
+    /// True if a write failed and recording stopped early.
+    pub write_failed: bool,
+    /// One entry per vehicle, by system ID.
+    pub vehicles: Vec<VehicleSummary>,
+}
+
+impl RunSummary {
+    /// The `vehicles.csv` text: header and one line per vehicle.
+    pub fn vehicles_csv(&self) -> String {
+        let mut s = VEHICLE_COLUMNS.join(",");
+        s.push('\n');
+        let opt = |v: Option<f64>| v.map(|v| format!("{v:.4}")).unwrap_or_default();
+        for v in &self.vehicles {
+            let _ = writeln!(
+                s,
+                "{},{},{},{:.6},{:.4},{:.6},{},{},{:.3},{},{},{},{},{},{}",
+                v.sysid,
+                csv_text(&v.kind),
+                csv_text(&v.name),
+                v.recorded_s,
+                v.distance_m,
+                v.flight_time_s,
+                opt(v.max_tracking_error_m),
+                opt(v.rms_tracking_error_m),
+                v.energy_j,
+                v.collisions,
+                u8::from(v.crashed),
+                v.mission_items,
+                v.mission_items_reached,
+                u8::from(v.mission_complete),
+                v.truth_rows,
+            );
+        }
+        s
+    }
+}
+
+/// A CSV field: quoted (quotes doubled) when it holds a comma, a quote or
+/// a line break.
+fn csv_text(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// Running sums of one vehicle.
+#[derive(Debug, Default)]
+struct Acc {
+    out: VehicleSummary,
+    first_t_s: Option<f64>,
+    last: Option<(f64, [f64; 3], LandedState, f64)>,
+    tracked_rows: u64,
+    sum_sq_error: f64,
+    reached: BTreeSet<u16>,
+}
+
+/// Accumulates the summary as rows and events come in.
+#[derive(Debug, Default)]
+pub struct SummaryBuilder {
+    vehicles: BTreeMap<u8, Acc>,
+    duration_s: f64,
+}
+
+impl SummaryBuilder {
+    /// An empty summary.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    fn acc(&mut self, sysid: u8) -> &mut Acc {
+        self.vehicles.entry(sysid).or_insert_with(|| Acc {
+            out: VehicleSummary {
+                sysid,
+                ..VehicleSummary::default()
+            },
+            ..Acc::default()
+        })
+    }
+
+    /// Adds a truth row of vehicle `sysid`. Rows of one vehicle come in time
+    /// order; a row not later than the previous one only counts as a sample.
+    pub fn truth(&mut self, sysid: u8, row: &TruthRow) {
+        self.duration_s = self.duration_s.max(row.time_s);
+        let a = self.acc(sysid);
+        a.out.truth_rows += 1;
+        let t0 = *a.first_t_s.get_or_insert(row.time_s);
+        a.out.recorded_s = (row.time_s - t0).max(a.out.recorded_s);
+        if let Some((t, p, landed, power)) = a.last {
+            let dt = row.time_s - t;
+            if dt > 0.0 {
+                let d = [
+                    row.pos_ned_m[0] - p[0],
+                    row.pos_ned_m[1] - p[1],
+                    row.pos_ned_m[2] - p[2],
+                ];
+                a.out.distance_m += (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                if landed != LandedState::OnGround {
+                    a.out.flight_time_s += dt;
+                }
+                a.out.energy_j += 0.5 * (power + row.power_w) * dt;
+            }
+        }
+        if let Some(e) = row.tracking_error_m() {
+            a.tracked_rows += 1;
+            a.sum_sq_error += e * e;
+            a.out.max_tracking_error_m = Some(a.out.max_tracking_error_m.map_or(e, |m| m.max(e)));
+            a.out.rms_tracking_error_m = Some((a.sum_sq_error / a.tracked_rows as f64).sqrt());
+        }
+        a.last = Some((row.time_s, row.pos_ned_m, row.landed, row.power_w));
+    }
+
+    /// Adds an event.
+    pub fn event(&mut self, line: &EventLine) {
+        self.duration_s = self.duration_s.max(line.t_s);
+        let a = self.acc(line.sysid);
+        match &line.event {
+            EventRecord::Spawn { kind, name } => {
+                a.out.kind.clone_from(kind);
+                a.out.name.clone_from(name);
+            }
+            EventRecord::MissionUploaded { items, .. } => {
+                a.out.mission_items = *items;
+                a.out.mission_items_reached = 0;
+                a.out.mission_complete = false;
+                a.reached.clear();
+            }
+            EventRecord::MissionItemReached { seq } => {
+                a.reached.insert(*seq);
+                a.out.mission_items_reached = u16::try_from(a.reached.len()).unwrap_or(u16::MAX);
+            }
+            EventRecord::MissionComplete => a.out.mission_complete = true,
+            EventRecord::Collision { .. } => a.out.collisions += 1,
+            EventRecord::Crash { .. } => a.out.crashed = true,
+            _ => {}
+        }
+    }
+
+    /// The summary so far.
+    pub fn summary(&self, dropped_records: u64, write_failed: bool) -> RunSummary {
+        RunSummary {
+            duration_s: self.duration_s,
+            dropped_records,
+            write_failed,
+            vehicles: self.vehicles.values().map(|a| a.out.clone()).collect(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vehicle::FlightMode;
+
+    fn row(t: f64, n: f64, landed: LandedState, target: Option<[f64; 3]>) -> TruthRow {
+        TruthRow {
+            time_s: t,
+            pos_ned_m: [n, 0.0, -5.0],
+            lat_deg: 0.0,
+            lon_deg: 0.0,
+            alt_msl_m: 5.0,
+            vel_ned_mps: [1.0, 0.0, 0.0],
+            attitude_wxyz: [1.0, 0.0, 0.0, 0.0],
+            rates_frd_radps: [0.0; 3],
+            airspeed_mps: None,
+            alpha_rad: None,
+            beta_rad: None,
+            actuators: [None; 8],
+            target_ned_m: target,
+            mode: FlightMode::Guided,
+            armed: true,
+            landed,
+            wind_ned_mps: [0.0; 3],
+            power_w: 100.0,
+        }
+    }
+
+    #[test]
+    fn distance_flight_time_energy_and_tracking_error_add_up() {
+        let mut b = SummaryBuilder::new();
+        b.event(&EventLine {
+            t_s: 0.0,
+            sysid: 2,
+            event: EventRecord::Spawn {
+                kind: "quad".into(),
+                name: "q, one".into(),
+            },
+        });
+        b.truth(2, &row(0.0, 0.0, LandedState::OnGround, None));
+        b.truth(
+            2,
+            &row(1.0, 3.0, LandedState::InAir, Some([3.0, 0.0, -1.0])),
+        );
+        b.truth(
+            2,
+            &row(2.0, 7.0, LandedState::InAir, Some([7.0, 0.0, -8.0])),
+        );
+        let s = b.summary(0, false);
+        let v = &s.vehicles[0];
+        assert_eq!(v.sysid, 2);
+        assert!((v.distance_m - 7.0).abs() < 1e-12);
+        assert!(
+            (v.flight_time_s - 1.0).abs() < 1e-12,
+            "the first second on the ground"
+        );
+        assert!((v.energy_j - 200.0).abs() < 1e-9);
+        assert_eq!(v.max_tracking_error_m, Some(4.0));
+        let rms = ((16.0f64 + 9.0) / 2.0).sqrt();
+        assert!((v.rms_tracking_error_m.unwrap() - rms).abs() < 1e-12);
+        assert_eq!(s.duration_s, 2.0);
+        let csv = s.vehicles_csv();
+        assert!(csv.starts_with(&VEHICLE_COLUMNS.join(",")));
+        assert!(csv.contains(",\"q, one\","), "{csv}");
+    }
+
+    #[test]
+    fn mission_completion_counts_distinct_items() {
+        let mut b = SummaryBuilder::new();
+        let ev = |event| EventLine {
+            t_s: 1.0,
+            sysid: 1,
+            event,
+        };
+        b.event(&ev(EventRecord::MissionUploaded {
+            items: 3,
+            waypoints_ned_m: vec![],
+        }));
+        for seq in [0, 1, 1, 2] {
+            b.event(&ev(EventRecord::MissionItemReached { seq }));
+        }
+        b.event(&ev(EventRecord::MissionComplete));
+        b.event(&ev(EventRecord::Collision { other_sysid: None }));
+        let v = &b.summary(0, false).vehicles[0];
+        assert_eq!((v.mission_items, v.mission_items_reached), (3, 3));
+        assert!(v.mission_complete);
+        assert_eq!(v.collisions, 1);
+    }
+}
