@@ -114,6 +114,14 @@ enum Cmd {
         /// The scenario TOML.
         scenario: PathBuf,
     },
+    /// Plot a recording: trajectories on a map, altitude, speed and
+    /// tracking error over time, on one PNG or SVG sheet.
+    Plot(cli::plot::PlotArgs),
+    /// Print a recording's run summary as a table.
+    Summary {
+        /// The recording directory.
+        dir: PathBuf,
+    },
     /// Convert a mission between QGC .plan and WPL 110 (.waypoints), by
     /// file extension.
     Convert {
@@ -513,6 +521,8 @@ fn main() -> ExitCode {
         Some(Cmd::Batch(args)) => batch(args),
         Some(Cmd::Params { airframe }) => params(&airframe),
         Some(Cmd::Bench(args)) => cli::bench::run(&args),
+        Some(Cmd::Plot(args)) => cli::plot::run(&args),
+        Some(Cmd::Summary { dir }) => cli::summary::run(&dir),
         Some(Cmd::Validate { scenario }) => match Scenario::load(&scenario) {
             Ok(s) => {
                 Out::new().line(&format!(

@@ -1,3 +1,5 @@
 //! Subcommands of the binary beyond `run` and `validate`.
 
 pub mod bench;
+pub mod plot;
+pub mod summary;

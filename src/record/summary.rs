@@ -123,6 +123,12 @@ fn csv_text(s: &str) -> String {
     }
 }
 
+/// `v` rounded to `decimals` decimals.
+fn round(v: f64, decimals: i32) -> f64 {
+    let scale = 10f64.powi(decimals);
+    (v * scale).round() / scale
+}
+
 /// Running sums of one vehicle.
 #[derive(Debug, Default)]
 struct Acc {
@@ -215,13 +221,32 @@ impl SummaryBuilder {
         }
     }
 
-    /// The summary so far.
+    /// The summary so far, rounded as `vehicles.csv` writes it (times to
+    /// 1 µs, lengths to 0.1 mm, energy to 1 mJ), so that `summary.json`
+    /// reads back to the same values and shows `11.9`, not
+    /// `11.899999999999999`.
     pub fn summary(&self, dropped_records: u64, write_failed: bool) -> RunSummary {
+        let vehicles = self
+            .vehicles
+            .values()
+            .map(|a| {
+                let v = &a.out;
+                VehicleSummary {
+                    recorded_s: round(v.recorded_s, 6),
+                    distance_m: round(v.distance_m, 4),
+                    flight_time_s: round(v.flight_time_s, 6),
+                    max_tracking_error_m: v.max_tracking_error_m.map(|e| round(e, 4)),
+                    rms_tracking_error_m: v.rms_tracking_error_m.map(|e| round(e, 4)),
+                    energy_j: round(v.energy_j, 3),
+                    ..v.clone()
+                }
+            })
+            .collect();
         RunSummary {
-            duration_s: self.duration_s,
+            duration_s: round(self.duration_s, 6),
             dropped_records,
             write_failed,
-            vehicles: self.vehicles.values().map(|a| a.out.clone()).collect(),
+            vehicles,
         }
     }
 }

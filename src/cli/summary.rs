@@ -1,0 +1,104 @@
+//! `mavswarm summary DIR`: a recording's `summary.json` as a table.
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::bail;
+
+use mavswarm::record::{RunSummary, read_summary};
+
+/// Prints the summary of the recording in `dir`.
+///
+/// # Errors
+/// A missing directory or an unreadable or malformed `summary.json`, named.
+pub fn run(dir: &Path) -> anyhow::Result<ExitCode> {
+    if !dir.is_dir() {
+        bail!("recording directory {} does not exist", dir.display());
+    }
+    print!("{}", table(&read_summary(dir)?));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The summary as aligned text: a line about the run, then one row per
+/// vehicle.
+pub fn table(s: &RunSummary) -> String {
+    let mut out = format!(
+        "{} vehicles, {:.1} s simulated, {} records dropped{}\n",
+        s.vehicles.len(),
+        s.duration_s,
+        s.dropped_records,
+        if s.write_failed {
+            ", recording stopped early (write error)"
+        } else {
+            ""
+        }
+    );
+    let head = [
+        "sysid",
+        "kind",
+        "name",
+        "dist_m",
+        "flight_s",
+        "err_max_m",
+        "err_rms_m",
+        "energy_kJ",
+        "collisions",
+        "crashed",
+        "mission",
+    ];
+    let opt = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.2}"));
+    let rows: Vec<[String; 11]> = s
+        .vehicles
+        .iter()
+        .map(|v| {
+            [
+                v.sysid.to_string(),
+                v.kind.clone(),
+                v.name.clone(),
+                format!("{:.1}", v.distance_m),
+                format!("{:.1}", v.flight_time_s),
+                opt(v.max_tracking_error_m),
+                opt(v.rms_tracking_error_m),
+                format!("{:.2}", v.energy_j / 1000.0),
+                v.collisions.to_string(),
+                if v.crashed { "yes" } else { "no" }.to_string(),
+                if v.mission_items == 0 {
+                    "-".to_string()
+                } else {
+                    format!(
+                        "{}/{}{}",
+                        v.mission_items_reached,
+                        v.mission_items,
+                        if v.mission_complete { " done" } else { "" }
+                    )
+                },
+            ]
+        })
+        .collect();
+    let mut width: Vec<usize> = head.iter().map(|h| h.len()).collect();
+    for r in &rows {
+        for (w, c) in width.iter_mut().zip(r) {
+            *w = (*w).max(c.chars().count());
+        }
+    }
+    let line = |cells: &mut dyn Iterator<Item = &str>| -> String {
+        let mut l = String::new();
+        for (i, c) in cells.enumerate() {
+            if i > 0 {
+                l.push_str("  ");
+            }
+            // Text columns (kind, name) left, numbers right.
+            if matches!(i, 1 | 2) {
+                l.push_str(&format!("{c:<w$}", w = width[i]));
+            } else {
+                l.push_str(&format!("{c:>w$}", w = width[i]));
+            }
+        }
+        l.trim_end().to_string() + "\n"
+    };
+    out += &line(&mut head.iter().copied());
+    for r in &rows {
+        out += &line(&mut r.iter().map(String::as_str));
+    }
+    out
+}

@@ -1,0 +1,631 @@
+//! Recordings (issue 14, phase 1: the writers, the recorder, `plot` and
+//! `summary`, without the run loop): the documented layout and columns,
+//! byte-identical files from identical inputs, errors that name the path,
+//! a writer that survives a full disk and a `kill -9`, and plots that
+//! decode.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use mavlink::MavHeader;
+use mavlink::dialects::common::{GLOBAL_POSITION_INT_DATA, HEARTBEAT_DATA, MavMessage};
+use mavswarm::record::tlog::read_records;
+use mavswarm::record::truth::{TRUTH_COLUMNS, TruthTable};
+use mavswarm::record::{
+    EventRecord, RecordConfig, RecordError, Recorder, TruthRow, WhenFull, read_events,
+    read_summary, tlog_path, truth_path,
+};
+use mavswarm::vehicle::{FlightMode, LandedState};
+
+/// 2026-01-01T00:00:00Z, the scenario default, in µs.
+const EPOCH_US: u64 = 1_767_225_600_000_000;
+/// Truth and position rate of the synthetic flights, Hz.
+const RATE_HZ: u32 = 10;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("mavswarm-record-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn frame(sysid: u8, seq: u8, msg: &MavMessage) -> Vec<u8> {
+    let mut buf = Vec::new();
+    let header = MavHeader {
+        system_id: u32::from(sysid),
+        component_id: 1,
+        sequence: seq,
+    };
+    mavlink::write_v2_msg(&mut buf, header, msg).expect("serialise");
+    buf
+}
+
+/// Vehicle `sysid` at time `t`: a climb to 10 m at 1 m/s while flying
+/// north at `sysid` m/s, holding a target 10 m up.
+fn truth_row(sysid: u8, t: f64) -> TruthRow {
+    let up = t.min(10.0);
+    TruthRow {
+        time_s: t,
+        pos_ned_m: [f64::from(sysid) * t, 5.0 * f64::from(sysid), -up],
+        lat_deg: 47.397742 + f64::from(sysid) * t * 1e-5,
+        lon_deg: 8.545594,
+        alt_msl_m: 488.0 + up,
+        vel_ned_mps: [f64::from(sysid), 0.0, if t < 10.0 { -1.0 } else { 0.0 }],
+        attitude_wxyz: [1.0, 0.0, 0.0, 0.0],
+        rates_frd_radps: [0.0; 3],
+        airspeed_mps: None,
+        alpha_rad: None,
+        beta_rad: None,
+        actuators: [
+            Some(0.6),
+            Some(0.6),
+            Some(0.6),
+            Some(0.6),
+            None,
+            None,
+            None,
+            None,
+        ],
+        target_ned_m: Some([f64::from(sysid) * t, 5.0 * f64::from(sysid), -10.0]),
+        mode: FlightMode::Guided,
+        armed: true,
+        landed: if t == 0.0 {
+            LandedState::OnGround
+        } else {
+            LandedState::InAir
+        },
+        wind_ned_mps: [0.0; 3],
+        power_w: 200.0,
+    }
+}
+
+/// Records `seconds` of a synthetic flight of vehicles 1 and 2: a HEARTBEAT
+/// per second and a GLOBAL_POSITION_INT and a truth row per tick, with
+/// events around it.
+fn record_flight(dir: &Path, seconds: u32) -> mavswarm::record::RecordReport {
+    let mut config = RecordConfig::new(dir, EPOCH_US);
+    config.when_full = WhenFull::Block;
+    let rec = Recorder::create(config).expect("create");
+    let sink = rec.sink();
+    for sysid in [1u8, 2] {
+        sink.event(
+            sysid,
+            0.0,
+            EventRecord::Spawn {
+                kind: "quad".into(),
+                name: format!("quad-{sysid}"),
+            },
+        );
+        sink.event(
+            sysid,
+            0.0,
+            EventRecord::MissionUploaded {
+                items: 2,
+                waypoints_ned_m: vec![[0.0, 0.0, -10.0], [f64::from(sysid) * 10.0, 0.0, -10.0]],
+            },
+        );
+        sink.event(sysid, 0.0, EventRecord::Arm);
+    }
+    for tick in 0..=seconds * RATE_HZ {
+        let t = f64::from(tick) / f64::from(RATE_HZ);
+        for sysid in [1u8, 2] {
+            let seq = tick as u8;
+            if tick % RATE_HZ == 0 {
+                let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
+                assert!(sink.frame(sysid, t, &frame(sysid, seq, &hb)));
+            }
+            let row = truth_row(sysid, t);
+            let gpi = MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+                time_boot_ms: (t * 1000.0) as u32,
+                lat: (row.lat_deg * 1e7).round() as i32,
+                lon: (row.lon_deg * 1e7).round() as i32,
+                alt: (row.alt_msl_m * 1000.0).round() as i32,
+                relative_alt: (-row.pos_ned_m[2] * 1000.0).round() as i32,
+                ..GLOBAL_POSITION_INT_DATA::default()
+            });
+            assert!(sink.frame(sysid, t, &frame(sysid, seq, &gpi)));
+            assert!(sink.truth(sysid, row));
+        }
+    }
+    let end = f64::from(seconds);
+    for sysid in [1u8, 2] {
+        sink.event(sysid, end, EventRecord::MissionItemReached { seq: 0 });
+        sink.event(sysid, end, EventRecord::MissionItemReached { seq: 1 });
+        sink.event(sysid, end, EventRecord::MissionComplete);
+        sink.event(
+            sysid,
+            end,
+            EventRecord::ModeChange {
+                mode: "land".into(),
+            },
+        );
+        sink.event(sysid, end, EventRecord::Disarm);
+    }
+    rec.finish().expect("finish")
+}
+
+/// The column names listed in docs/recording.md between the truth-column
+/// markers: the first backticked name of each table row.
+fn documented_truth_columns() -> Vec<String> {
+    let doc =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/recording.md"))
+            .expect("docs/recording.md");
+    let start = doc
+        .find("<!-- truth-columns:begin -->")
+        .expect("begin marker");
+    let end = doc.find("<!-- truth-columns:end -->").expect("end marker");
+    doc[start..end]
+        .lines()
+        .filter_map(|l| {
+            let cell = l.strip_prefix("| `")?;
+            Some(cell[..cell.find('`')?].to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn truth_header_is_exactly_the_documented_column_list() {
+    assert_eq!(documented_truth_columns(), TRUTH_COLUMNS);
+    let dir = temp_dir("header");
+    record_flight(&dir, 1);
+    let text = std::fs::read_to_string(truth_path(&dir, 1)).unwrap();
+    assert_eq!(text.lines().next().unwrap(), TRUTH_COLUMNS.join(","));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_recording_has_the_documented_layout_and_reads_back() {
+    let dir = temp_dir("layout");
+    let report = record_flight(&dir, 12);
+    assert_eq!(report.dropped, 0);
+    assert_eq!(report.error, None);
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "events.jsonl",
+            "summary.json",
+            "truth-1.csv",
+            "truth-2.csv",
+            "vehicle-1.tlog",
+            "vehicle-2.tlog",
+            "vehicles.csv"
+        ]
+    );
+
+    // tlog: stamps are the epoch plus simulated time; frames parse.
+    let bytes = std::fs::read(tlog_path(&dir, 1)).unwrap();
+    let (records, used) = read_records(&bytes);
+    assert_eq!(used, bytes.len());
+    assert_eq!(records.len(), 13 + 121, "13 HEARTBEATs and 121 positions");
+    let mut heartbeats = 0;
+    for r in &records {
+        let t = (r.stamp_us - EPOCH_US) as f64 / 1e6;
+        let mut reader = mavlink::MavlinkReader::new(r.frame);
+        let (h, msg): (MavHeader, MavMessage) = reader
+            .read_message(mavlink::MavlinkVersion::V2)
+            .expect("a whole frame");
+        assert_eq!(h.system_id, 1);
+        match msg {
+            MavMessage::HEARTBEAT(_) => {
+                assert_eq!(r.stamp_us, EPOCH_US + heartbeats * 1_000_000);
+                heartbeats += 1;
+            }
+            MavMessage::GLOBAL_POSITION_INT(p) => {
+                assert_eq!(i64::from(p.time_boot_ms), (t * 1000.0).round() as i64);
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+    }
+    assert_eq!(heartbeats, 13);
+
+    // Truth: a commanded 10 m climb shows in pos_d_m.
+    let truth = TruthTable::parse(&std::fs::read_to_string(truth_path(&dir, 2)).unwrap()).unwrap();
+    assert_eq!(truth.rows.len(), 121);
+    let d = truth.numbers("pos_d_m");
+    assert_eq!(d[0], Some(0.0));
+    assert_eq!(d[120], Some(-10.0));
+
+    // Events: in order, with non-decreasing times.
+    let events = read_events(&dir).unwrap();
+    let of_1: Vec<&EventRecord> = events
+        .iter()
+        .filter(|e| e.sysid == 1)
+        .map(|e| &e.event)
+        .collect();
+    assert!(matches!(of_1[0], EventRecord::Spawn { .. }));
+    assert_eq!(of_1[2], &EventRecord::Arm);
+    assert_eq!(of_1.last(), Some(&&EventRecord::Disarm));
+    assert!(events.windows(2).all(|w| w[0].t_s <= w[1].t_s));
+
+    // Summary: file and report agree; the figures of vehicle 2.
+    let summary = read_summary(&dir).unwrap();
+    assert_eq!(summary, report.summary);
+    let v = &summary.vehicles[1];
+    assert_eq!(
+        (v.sysid, v.kind.as_str(), v.name.as_str()),
+        (2, "quad", "quad-2")
+    );
+    // 10 s climbing at (2, 0, -1) m/s, then 2 s level at 2 m/s.
+    let expected_m = 10.0 * 5f64.sqrt() + 4.0;
+    assert!(
+        (v.distance_m - expected_m).abs() < 1e-4,
+        "{} vs {expected_m}",
+        v.distance_m
+    );
+    // On the ground for the first interval (t = 0 to 0.1 s).
+    assert!((v.flight_time_s - 11.9).abs() < 1e-9, "{}", v.flight_time_s);
+    assert!((v.energy_j - 2400.0).abs() < 1e-3);
+    assert!((v.max_tracking_error_m.unwrap() - 10.0).abs() < 1e-9);
+    assert_eq!(
+        (v.mission_items, v.mission_items_reached, v.mission_complete),
+        (2, 2, true)
+    );
+    let csv = std::fs::read_to_string(dir.join("vehicles.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_same_inputs_give_byte_identical_files() {
+    let (a, b) = (temp_dir("same-a"), temp_dir("same-b"));
+    record_flight(&a, 5);
+    record_flight(&b, 5);
+    for name in [
+        "events.jsonl",
+        "summary.json",
+        "vehicles.csv",
+        "truth-1.csv",
+        "truth-2.csv",
+        "vehicle-1.tlog",
+        "vehicle-2.tlog",
+    ] {
+        assert_eq!(
+            std::fs::read(a.join(name)).unwrap(),
+            std::fs::read(b.join(name)).unwrap(),
+            "{name} differs"
+        );
+    }
+    std::fs::remove_dir_all(&a).unwrap();
+    std::fs::remove_dir_all(&b).unwrap();
+}
+
+#[test]
+fn an_unusable_directory_is_an_error_that_names_it() {
+    let base = temp_dir("unusable");
+    std::fs::create_dir_all(&base).unwrap();
+    let file = base.join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let dir = file.join("rec");
+    let err = Recorder::create(RecordConfig::new(&dir, EPOCH_US)).unwrap_err();
+    assert!(matches!(err, RecordError::CreateDir { .. }), "{err:?}");
+    assert!(err.to_string().contains(&*dir.to_string_lossy()), "{err}");
+    std::fs::remove_dir_all(&base).unwrap();
+}
+
+/// A full disk at run time (the tlog is /dev/full): one error, recording
+/// stops, the senders are told, nothing panics, and the report says why.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_write_error_at_run_time_stops_recording_but_not_the_caller() {
+    let dir = temp_dir("full");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::os::unix::fs::symlink("/dev/full", tlog_path(&dir, 1)).unwrap();
+    let rec = Recorder::create(RecordConfig::new(&dir, EPOCH_US)).unwrap();
+    let sink = rec.sink();
+    let hb = frame(1, 0, &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()));
+    assert!(sink.frame(1, 0.0, &hb));
+    sink.sync();
+    assert!(sink.failed());
+    assert!(!sink.frame(1, 0.1, &hb), "refused once stopped");
+    assert!(!sink.event(1, 0.1, EventRecord::Arm));
+    let report = rec.finish().unwrap();
+    let error = report.error.expect("the error is reported");
+    assert!(error.contains("vehicle-1.tlog"), "{error}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// With a tiny queue and a producer faster than the writer, records are
+/// dropped, never waited for, and every one is either written or counted.
+#[test]
+fn a_full_queue_drops_and_counts_records() {
+    let dir = temp_dir("drop");
+    let mut config = RecordConfig::new(&dir, EPOCH_US);
+    config.queue_len = 1;
+    let rec = Recorder::create(config).unwrap();
+    let sink = rec.sink();
+    let hb = frame(1, 0, &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()));
+    let sent = 20_000u64;
+    let mut queued = 0;
+    for i in 0..sent {
+        queued += u64::from(sink.frame(1, i as f64 * 1e-3, &hb));
+    }
+    let report = rec.finish().unwrap();
+    assert_eq!(queued + report.dropped, sent);
+    assert_eq!(report.summary.dropped_records, report.dropped);
+    let bytes = std::fs::read(tlog_path(&dir, 1)).unwrap_or_default();
+    assert_eq!(read_records(&bytes).0.len() as u64, queued);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The child of [`kill_9_leaves_files_readable_up_to_their_last_record`]:
+/// records forever (until killed) into `MAVSWARM_RECORD_CHILD_DIR`.
+#[test]
+#[ignore = "run by kill_9_leaves_files_readable_up_to_their_last_record"]
+fn kill_9_child_records_until_killed() {
+    let Some(dir) = std::env::var_os("MAVSWARM_RECORD_CHILD_DIR") else {
+        return;
+    };
+    let rec = Recorder::create(RecordConfig::new(PathBuf::from(dir), EPOCH_US)).unwrap();
+    let sink = rec.sink();
+    let hb = frame(1, 0, &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()));
+    for tick in 0u64.. {
+        let t = tick as f64 * 0.01;
+        sink.frame(1, t, &hb);
+        sink.truth(1, truth_row(1, t));
+        sink.event(
+            1,
+            t,
+            EventRecord::Text {
+                severity: "info".into(),
+                text: format!("tick {tick}"),
+            },
+        );
+        if tick % 100 == 0 {
+            sink.sync();
+        }
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn kill_9_leaves_files_readable_up_to_their_last_record() {
+    let dir = temp_dir("kill9");
+    let mut child = Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "kill_9_child_records_until_killed",
+            "--ignored",
+            "--nocapture",
+        ])
+        .env("MAVSWARM_RECORD_CHILD_DIR", &dir)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait (with a timeout) until the child has written a good deal.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while std::fs::metadata(truth_path(&dir, 1)).map_or(0, |m| m.len()) < 200_000 {
+        assert!(
+            Instant::now() < deadline,
+            "the child wrote too little in 60 s"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the child ended by itself"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+
+    let bytes = std::fs::read(tlog_path(&dir, 1)).unwrap();
+    let (records, used) = read_records(&bytes);
+    assert!(!records.is_empty());
+    assert!(
+        bytes.len() - used < 8 + 21,
+        "at most one cut record at the end"
+    );
+    assert!(records.windows(2).all(|w| w[0].stamp_us < w[1].stamp_us));
+    let truth = TruthTable::parse(&std::fs::read_to_string(truth_path(&dir, 1)).unwrap())
+        .expect("every whole line has every column");
+    assert!(truth.rows.len() > 100);
+    assert!(truth.numbers("time_s").iter().all(Option::is_some));
+    let events = read_events(&dir).expect("every whole line is an event");
+    assert!(!events.is_empty());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// pymavlink reads the tlog: one HEARTBEAT per simulated second, stamps
+/// from the epoch, positions as written. Runs when `MAVSWARM_PYTHON` names
+/// a Python with pymavlink (the Python suite's venv).
+#[test]
+fn pymavlink_reads_the_tlog() {
+    let Some(python) = std::env::var_os("MAVSWARM_PYTHON") else {
+        eprintln!("MAVSWARM_PYTHON not set: pymavlink check skipped");
+        return;
+    };
+    let dir = temp_dir("pymavlink");
+    record_flight(&dir, 30);
+    let script = r#"
+import sys
+from pymavlink import mavutil
+m = mavutil.mavlink_connection(sys.argv[1])
+hb, gpi = [], []
+while True:
+    msg = m.recv_match(blocking=False)
+    if msg is None:
+        break
+    if msg.get_type() == "HEARTBEAT":
+        hb.append(msg._timestamp)
+    elif msg.get_type() == "GLOBAL_POSITION_INT":
+        gpi.append((msg._timestamp, msg.lat, msg.relative_alt))
+print(len(hb), "%.6f" % hb[0], "%.6f" % hb[-1], len(gpi))
+for t, lat, rel in gpi:
+    print("%.6f %d %d" % (t, lat, rel))
+"#;
+    let out = Command::new(python)
+        .args(["-c", script])
+        .arg(tlog_path(&dir, 2))
+        .env("MAVLINK20", "1")
+        .output()
+        .expect("run python");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(' ').collect();
+    let epoch_s = EPOCH_US as f64 / 1e6;
+    assert_eq!(
+        head[0], "31",
+        "one HEARTBEAT per second over 30 s, both ends"
+    );
+    assert_eq!(head[1].parse::<f64>().unwrap(), epoch_s);
+    assert_eq!(head[2].parse::<f64>().unwrap(), epoch_s + 30.0);
+    assert_eq!(head[3], "301");
+    let truth = TruthTable::parse(&std::fs::read_to_string(truth_path(&dir, 2)).unwrap()).unwrap();
+    let (lat, d) = (truth.numbers("lat_deg"), truth.numbers("pos_d_m"));
+    for (i, line) in lines.enumerate() {
+        let f: Vec<f64> = line.split(' ').map(|x| x.parse().unwrap()).collect();
+        assert!(
+            (f[0] - epoch_s - i as f64 * 0.1).abs() < 1e-5,
+            "stamp of row {i}"
+        );
+        // degE7 is ~1 cm; mm for altitude.
+        assert!(
+            (f[1] / 1e7 - lat[i].unwrap()).abs() < 1e-7,
+            "lat of row {i}"
+        );
+        assert!(
+            (f[2] / 1e3 + d[i].unwrap()).abs() < 1e-3,
+            "altitude of row {i}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn mavswarm(args: &[&std::ffi::OsStr]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_mavswarm"))
+        .args(args)
+        .output()
+        .expect("run mavswarm")
+}
+
+#[test]
+fn plot_writes_a_png_of_the_requested_size_and_an_svg_that_parses() {
+    let dir = temp_dir("plot");
+    record_flight(&dir, 12);
+    let png_path = dir.join("sheet.png");
+    let out = mavswarm(&[
+        "plot".as_ref(),
+        dir.as_os_str(),
+        "--out".as_ref(),
+        png_path.as_os_str(),
+        "--width".as_ref(),
+        "900".as_ref(),
+        "--height".as_ref(),
+        "700".as_ref(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let decoder = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(&png_path).unwrap(),
+    ));
+    let mut reader = decoder.read_info().expect("a PNG");
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).expect("decodes");
+    assert_eq!((info.width, info.height), (900, 700));
+    // Not a blank sheet: some pixels are neither white nor black (lines).
+    assert!(
+        buf.chunks(3).any(|p| p[0] != p[1] || p[1] != p[2]),
+        "coloured lines drawn"
+    );
+
+    let svg_path = dir.join("sheet.svg");
+    let out = mavswarm(&[
+        "plot".as_ref(),
+        dir.as_os_str(),
+        "--out".as_ref(),
+        svg_path.as_os_str(),
+        "--vehicles".as_ref(),
+        "2".as_ref(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let svg = std::fs::read_to_string(&svg_path).unwrap();
+    let doc = roxmltree::Document::parse(&svg).expect("well-formed SVG");
+    assert_eq!(doc.root_element().tag_name().name(), "svg");
+    assert_eq!(doc.root_element().attribute("width"), Some("1600"));
+    assert!(
+        svg.contains("sysid 2") && !svg.contains("sysid 1"),
+        "only vehicle 2"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn plot_handles_a_fleet_of_200() {
+    let dir = temp_dir("plot200");
+    let mut config = RecordConfig::new(&dir, EPOCH_US);
+    config.when_full = WhenFull::Block;
+    let rec = Recorder::create(config).unwrap();
+    let sink = rec.sink();
+    for tick in 0..=50 {
+        for sysid in 1..=200u8 {
+            sink.truth(sysid, truth_row(sysid, f64::from(tick) * 0.2));
+        }
+    }
+    rec.finish().unwrap();
+    let png_path = dir.join("fleet.png");
+    let out = mavswarm(&[
+        "plot".as_ref(),
+        dir.as_os_str(),
+        "--out".as_ref(),
+        png_path.as_os_str(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("fleet.png"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn plot_and_summary_of_a_missing_directory_fail_naming_it() {
+    let dir = temp_dir("missing");
+    for cmd in ["plot", "summary"] {
+        let out = mavswarm(&[cmd.as_ref(), dir.as_os_str()]);
+        assert_eq!(out.status.code(), Some(1), "{cmd}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(&*dir.to_string_lossy()), "{cmd}: {err}");
+    }
+}
+
+#[test]
+fn summary_prints_a_row_per_vehicle() {
+    let dir = temp_dir("summary");
+    record_flight(&dir, 3);
+    let out = mavswarm(&["summary".as_ref(), dir.as_os_str()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(
+        lines[0].starts_with("2 vehicles, 3.0 s simulated, 0 records dropped"),
+        "{text}"
+    );
+    assert!(lines[1].starts_with("sysid"), "{text}");
+    assert_eq!(lines.len(), 4, "{text}");
+    assert!(
+        lines[3].contains("quad-2") && lines[3].contains("2/2 done"),
+        "{text}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
