@@ -217,13 +217,14 @@ fn load(dir: &Path, only: &[u8]) -> anyhow::Result<Vec<Track>> {
 }
 
 /// The colour of track `i` of `n`: a qualitative palette for a few, hues
-/// spread around the wheel for many.
+/// from red to violet for many (not all the way round, so that the first
+/// and last differ).
 fn colour(i: usize, n: usize) -> RGBColor {
     if n <= LEGEND_MAX {
         let c = Palette99::pick(i).to_rgba();
         RGBColor(c.0, c.1, c.2)
     } else {
-        let (r, g, b) = HSLColor(i as f64 / n as f64, 0.75, 0.42).rgb();
+        let (r, g, b) = HSLColor(0.85 * i as f64 / n as f64, 0.75, 0.42).rgb();
         RGBColor(r, g, b)
     }
 }

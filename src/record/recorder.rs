@@ -46,7 +46,9 @@ pub struct RecordConfig {
     /// Unix time of simulated t = 0, µs: the scenario's `[sim]
     /// epoch_unix_s` × 10⁶. Stamps the tlogs.
     pub epoch_unix_us: u64,
-    /// Records the queue holds before [`WhenFull`] applies; typical 65 536.
+    /// Records the queue holds before [`WhenFull`] applies (about 400 bytes
+    /// each, allocated up front); default 16 384, 0.7 s of 200 vehicles at
+    /// a 50 Hz truth rate with their telemetry.
     pub queue_len: usize,
     /// What senders do when the queue is full.
     pub when_full: WhenFull,
@@ -65,7 +67,7 @@ impl RecordConfig {
         Self {
             dir: dir.into(),
             epoch_unix_us,
-            queue_len: 65_536,
+            queue_len: 16_384,
             when_full: WhenFull::Drop,
             flush_every: Duration::from_secs(1),
             tlog: true,
@@ -74,7 +76,10 @@ impl RecordConfig {
     }
 }
 
-/// What the writer thread is sent.
+/// What the writer thread is sent. Frames and truth rows, the common
+/// records, travel inline: nothing is allocated per record (events, rare,
+/// own their strings). The queue holds `queue_len` of these, about 400
+/// bytes each.
 enum Msg {
     /// A frame copied inline: no allocation per frame.
     Frame {
@@ -85,7 +90,7 @@ enum Msg {
     },
     Truth {
         sysid: u8,
-        row: Box<TruthRow>,
+        row: TruthRow,
     },
     Event(EventLine),
     /// Flush every file, then answer.
@@ -154,10 +159,7 @@ impl RecordSink {
         if !self.truth {
             return false;
         }
-        self.send(Msg::Truth {
-            sysid,
-            row: Box::new(row),
-        })
+        self.send(Msg::Truth { sysid, row })
     }
 
     /// Queues an event of vehicle `sysid` at simulated time `t_s`.

@@ -310,7 +310,8 @@ mod tests {
         assert!((v.energy_j - 200.0).abs() < 1e-9);
         assert_eq!(v.max_tracking_error_m, Some(4.0));
         let rms = ((16.0f64 + 9.0) / 2.0).sqrt();
-        assert!((v.rms_tracking_error_m.unwrap() - rms).abs() < 1e-12);
+        // Rounded to 0.1 mm in the summary.
+        assert!((v.rms_tracking_error_m.unwrap() - rms).abs() < 0.5e-4);
         assert_eq!(s.duration_s, 2.0);
         let csv = s.vehicles_csv();
         assert!(csv.starts_with(&VEHICLE_COLUMNS.join(",")));
