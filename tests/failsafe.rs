@@ -6,12 +6,14 @@
 
 use std::net::{SocketAddr, UdpSocket};
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Duration;
 
 use mavlink::MavHeader;
 use mavswarm::link::dialect::*;
 use mavswarm::link::{Endpoint, Flavor};
 use mavswarm::scenario::Scenario;
+use mavswarm::sim::clock::ManualClock;
 use mavswarm::sim::{Control, RunOptions, Runner};
 use mavswarm::vehicle::{Command, Event, FailsafeAction, FlightMode};
 use mavswarm::world::World;
@@ -474,7 +476,10 @@ async fn a_paused_clock_never_trips_it() {
         v.gcs.remote = sink.local_addr().unwrap();
         v.api.remote = sink.local_addr().unwrap();
     }
-    let runner = Runner::bind(&s).expect("bind");
+    let mut runner = Runner::bind(&s).expect("bind");
+    // The runner's wall clock moves only when the test advances it.
+    let wall = ManualClock::new();
+    runner.set_clock(Arc::new(wall.clone()));
     let c = runner.control();
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let run = tokio::spawn(runner.run(RunOptions::default(), async {
@@ -493,23 +498,33 @@ async fn a_paused_clock_never_trips_it() {
     mavswarm::link::codec::encode(&mut buf, 255, 190, 0, &heartbeat(MavType::MAV_TYPE_GCS));
     client.send_to(&buf, gcs_local).unwrap();
     // The vehicle learnt the client as a peer (so it handled the heartbeat)
-    // once its paused 1 Hz HEARTBEAT arrives there.
+    // once its paused 1 Hz HEARTBEAT arrives there: one per second of the
+    // injected clock.
     client
-        .set_read_timeout(Some(Duration::from_secs(10)))
+        .set_read_timeout(Some(Duration::from_millis(200)))
         .unwrap();
     let mut rx = [0u8; 2048];
-    assert!(
-        client.recv_from(&mut rx).is_ok(),
-        "no answer from the vehicle"
-    );
-    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let mut answered = false;
+    for _ in 0..50 {
+        wall.advance(Duration::from_secs(1));
+        if client.recv_from(&mut rx).is_ok() {
+            answered = true;
+            break;
+        }
+    }
+    assert!(answered, "no answer from the vehicle");
+    // 1.5 s more of paused wall time, with no real sleep: the runner gets a
+    // few of its 10 ms polls to look at the advanced clock.
+    wall.advance(Duration::from_millis(1500));
+    tokio::time::sleep(Duration::from_millis(50)).await;
     let v = &c.call(Control::Vehicles).await.unwrap()[0];
     assert_eq!(v.mode, "hold", "tripped while paused");
     // Running again, the silence trips it within simulated time.
     c.call(Control::Resume).await.unwrap();
     let mut mode = String::new();
-    for _ in 0..100 {
-        tokio::time::sleep(Duration::from_millis(100)).await;
+    for _ in 0..200 {
+        wall.advance(Duration::from_millis(100));
+        tokio::time::sleep(Duration::from_millis(20)).await;
         mode = c.call(Control::Vehicles).await.unwrap()[0].mode.clone();
         if mode != "hold" {
             break;

@@ -2,9 +2,74 @@
 //! pending single steps, and the achieved real-time factor. The wall clock
 //! is passed in (`now`), so the pacing logic is testable without sleeping.
 
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 use crate::math::Real;
+
+/// A source of wall time. The runner reads the wall clock only through
+/// one of these, so a test can run it on a [`ManualClock`] and advance
+/// time without sleeping (copper-rs's `RobotClock::mock()`).
+pub trait WallClock: Send + Sync {
+    /// The current wall time.
+    fn now(&self) -> Instant;
+}
+
+/// The real wall clock ([`Instant::now`]), the runner's default.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SystemClock;
+
+impl WallClock for SystemClock {
+    fn now(&self) -> Instant {
+        Instant::now()
+    }
+}
+
+/// A wall clock that stands still until advanced. Clones share one time,
+/// so a test keeps a clone and advances the clock a runner reads.
+///
+/// # Example
+/// ```
+/// use std::time::Duration;
+/// use mavswarm::sim::clock::{ManualClock, WallClock};
+///
+/// let clock = ManualClock::new();
+/// let t0 = clock.now();
+/// clock.advance(Duration::from_millis(1500));
+/// assert_eq!(clock.now() - t0, Duration::from_millis(1500));
+/// ```
+#[derive(Debug, Clone)]
+pub struct ManualClock {
+    base: Instant,
+    offset: Arc<Mutex<Duration>>,
+}
+
+impl ManualClock {
+    /// A clock standing at the real time of its creation.
+    pub fn new() -> Self {
+        Self {
+            base: Instant::now(),
+            offset: Arc::new(Mutex::new(Duration::ZERO)),
+        }
+    }
+
+    /// Moves the clock (and every clone of it) forward by `by`.
+    pub fn advance(&self, by: Duration) {
+        *self.offset.lock().unwrap_or_else(PoisonError::into_inner) += by;
+    }
+}
+
+impl Default for ManualClock {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl WallClock for ManualClock {
+    fn now(&self) -> Instant {
+        self.base + *self.offset.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+}
 
 /// How the wall clock paces the simulated clock.
 #[derive(Debug, Clone)]

@@ -1,0 +1,95 @@
+//! Control commands: each applied between ticks and answered on its
+//! `oneshot`.
+
+use super::{MAX_STEP_TICKS, Runner};
+use crate::sim::clock::{Pacer, SPEED_MAX};
+use crate::sim::control::{ClockState, Control, ControlError, Reply};
+
+impl Runner {
+    pub(super) fn reply<T>(reply: Reply<T>, r: Result<T, ControlError>) {
+        // The asker may have gone (HTTP client closed): nothing to do.
+        let _ = reply.send(r);
+    }
+
+    /// Applies one control command. Steps are answered once they are done,
+    /// so their replies are parked in `steps`.
+    pub(super) fn control_cmd(
+        &mut self,
+        c: Control,
+        pacer: &mut Pacer,
+        steps: &mut Vec<Reply<ClockState>>,
+    ) {
+        let now = self.wall.now();
+        match c {
+            Control::Vehicles(r) => {
+                let v = (0..self.slots.len()).map(|i| self.state(i)).collect();
+                Self::reply(r, Ok(v));
+            }
+            Control::Spawn(req, r) => {
+                let res = self.spawn(req);
+                Self::reply(r, res);
+            }
+            Control::Remove(v, r) => {
+                let res = self.remove(v);
+                Self::reply(r, res);
+            }
+            Control::Teleport(v, t, r) => {
+                let res = self.teleport(v, t);
+                Self::reply(r, res);
+            }
+            Control::Pause(r) => {
+                pacer.pause();
+                Self::reply(r, Ok(self.clock_state(pacer)));
+            }
+            Control::Resume(r) => {
+                if pacer.paused() {
+                    pacer.resume(now, self.world.time_s());
+                }
+                Self::reply(r, Ok(self.clock_state(pacer)));
+            }
+            Control::Speed(s, r) => {
+                if !pacer.set_speed(s, now, self.world.time_s()) {
+                    Self::reply(
+                        r,
+                        Err(ControlError::BadRequest(format!(
+                            "speed: expected a number in (0, {SPEED_MAX}], got {s}"
+                        ))),
+                    );
+                    return;
+                }
+                self.apply_speed(s);
+                Self::reply(r, Ok(self.clock_state(pacer)));
+            }
+            Control::Step(seconds, r) => {
+                let dt = self.world.dt_s();
+                let ticks = (seconds / dt).round();
+                if !pacer.paused() {
+                    Self::reply(
+                        r,
+                        Err(ControlError::Conflict(
+                            "step needs a paused clock: POST /pause first".into(),
+                        )),
+                    );
+                } else if !(seconds.is_finite() && (1.0..=MAX_STEP_TICKS).contains(&ticks)) {
+                    Self::reply(
+                        r,
+                        Err(ControlError::BadRequest(format!(
+                            "seconds: expected from one physics step ({dt} s) to {} s, got {seconds}",
+                            MAX_STEP_TICKS * dt
+                        ))),
+                    );
+                } else {
+                    pacer.add_steps(ticks as u64);
+                    steps.push(r);
+                }
+            }
+            Control::Reset(r) => {
+                let res = self.reset();
+                pacer.restart(now, self.world.time_s());
+                Self::reply(r, res.map(|()| self.clock_state(pacer)));
+            }
+            Control::Clock(r) => Self::reply(r, Ok(self.clock_state(pacer))),
+        }
+        self.status.send_replace(self.clock_state(pacer));
+    }
+}

@@ -1,0 +1,265 @@
+//! Fleet edits while running: spawn, remove, teleport and reset.
+
+use std::collections::HashMap;
+use std::net::SocketAddr;
+
+use tokio::task::JoinHandle;
+
+use super::Runner;
+use super::slots::{Slot, bind_links, endpoint};
+use crate::link::udp::UdpLink;
+use crate::math::{Real, Vector3};
+use crate::scenario::ports::Role;
+use crate::sim::control::{
+    ControlError, SpawnRequest, TeleportRequest, VehicleInfo, VehicleRef, VehicleState,
+};
+use crate::sim::script::ScriptRunner;
+use crate::vehicle::{Agent, AgentConfig};
+use crate::world::World;
+
+/// A spawn or teleport pose must be finite and not below the (flat) ground.
+fn check_pose(p: &[Real; 3], yaw: Real) -> Result<(), ControlError> {
+    if !p.iter().chain(std::iter::once(&yaw)).all(|x| x.is_finite()) {
+        return Err(ControlError::BadRequest(
+            "position_ned_m and yaw_deg must be finite numbers".into(),
+        ));
+    }
+    if p[2] > 0.0 {
+        return Err(ControlError::BadRequest(format!(
+            "position_ned_m: down = {} m is below the ground (z = 0 at home; negative is up)",
+            p[2]
+        )));
+    }
+    Ok(())
+}
+
+impl Runner {
+    pub(super) fn spawn(&mut self, req: SpawnRequest) -> Result<VehicleInfo, ControlError> {
+        // Fields first (nothing is read for a request that is refused), then
+        // params relative to the scenario's folder, as its [[fleet]] does
+        // (the HTTP endpoint has confined the path to it already).
+        req.validate()?;
+        let base = match self.scenario.file.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => std::path::Path::new("."),
+        };
+        let params = crate::params::load(&req.params, base)
+            .map_err(|e| ControlError::BadRequest(format!("params: {e}")))?;
+        let pos = req.position_ned_m.unwrap_or([0.0; 3]);
+        let yaw = req.yaw_deg.unwrap_or(0.0);
+        check_pose(&pos, yaw)?;
+        let (network, sysid) = self.free_sysid()?;
+        let id = self.next_id;
+        let (links, tasks) = self.bind_spawned(id, network, sysid)?;
+        let config = AgentConfig {
+            spawn_ned_m: Vector3::new(pos[0], pos[1], pos[2]),
+            spawn_yaw_rad: yaw.to_radians(),
+            ..crate::scenario::flavor_config(req.flavor)
+        };
+        let mut agent = Agent::new(&params, config);
+        self.scenario.prepare(&mut agent);
+        agent.set_input_time_scale(self.speed);
+        let endpoint = endpoint(&agent, sysid, req.flavor, &self.world, &self.scenario);
+        self.world.add_agent(agent);
+        self.slots.push(Slot {
+            id,
+            network,
+            endpoint,
+            links,
+            tasks,
+            out: Vec::new(),
+        });
+        self.next_id += 1;
+        self.rebuild_index();
+        let info = self.info(self.slots.len() - 1);
+        let line = self.describe_one(self.slots.len() - 1);
+        tracing::info!("spawned {line}");
+        self.announce(&line);
+        Ok(info)
+    }
+
+    /// Takes free ports near the first ones for vehicle `id` and binds its
+    /// links; the ports go back when binding fails.
+    fn bind_spawned(
+        &mut self,
+        id: u32,
+        network: usize,
+        sysid: u8,
+    ) -> Result<([UdpLink; 2], [JoinHandle<()>; 2]), ControlError> {
+        let i = id as usize;
+        let [g0, a0, r0] = self.link.first_ports.map(u32::from);
+        let ports = &mut self.link.ports;
+        let conflict = |e: crate::scenario::ports::PortError| ControlError::Conflict(e.to_string());
+        let gcs_local = ports
+            .take_near(g0 + id, Role::GcsLocal(i))
+            .map_err(conflict)?;
+        let api_local = ports
+            .take_near(a0 + id, Role::ApiLocal(i))
+            .map_err(conflict)?;
+        let api_remote = ports
+            .take_near(r0 + id, Role::ApiRemote(i))
+            .map_err(conflict)?;
+        let gcs = (
+            SocketAddr::new(self.link.bind, gcs_local),
+            SocketAddr::new(self.link.gcs_ip, self.link.network_gcs_ports[network]),
+        );
+        let api = (
+            SocketAddr::new(self.link.bind, api_local),
+            SocketAddr::new(self.link.api_remote_ip, api_remote),
+        );
+        match bind_links(id, sysid, gcs, api, self.link.signing, &self.tx) {
+            Ok(x) => Ok(x),
+            Err(e) => {
+                for p in [gcs_local, api_local, api_remote] {
+                    self.link.ports.release(p);
+                }
+                // With the OS's reason (`Address already in use`).
+                let mut why = e.to_string();
+                let mut source = std::error::Error::source(&e);
+                while let Some(s) = source {
+                    why.push_str(&format!(": {s}"));
+                    source = s.source();
+                }
+                Err(ControlError::Conflict(why))
+            }
+        }
+    }
+
+    pub(super) fn remove(&mut self, r: VehicleRef) -> Result<VehicleInfo, ControlError> {
+        let i = self.find(r)?;
+        let info = self.info(i);
+        self.world.remove_agent(i);
+        let slot = self.slots.remove(i);
+        self.close_slot(slot);
+        self.rebuild_index();
+        self.announce(&Self::removed_line(info.id, info.network, info.sysid));
+        Ok(info)
+    }
+
+    pub(super) fn teleport(
+        &mut self,
+        r: VehicleRef,
+        t: TeleportRequest,
+    ) -> Result<VehicleState, ControlError> {
+        t.validate()?;
+        let i = self.find(r)?;
+        let p = t.position_ned_m;
+        let agent = &mut self.world.agents[i];
+        let yaw = match t.yaw_deg {
+            Some(y) => y.to_radians(),
+            None => agent.attitude().euler_angles().2,
+        };
+        check_pose(&p, yaw)?;
+        agent.teleport(Vector3::new(p[0], p[1], p[2]), yaw);
+        Ok(self.state(i))
+    }
+
+    /// Back to the scenario's fleet at time 0. Sockets of vehicles that
+    /// stay are kept (clients stay connected); spawned vehicles go, removed
+    /// ones come back.
+    pub(super) fn reset(&mut self) -> Result<(), ControlError> {
+        let initial = self.scenario.vehicles.len() as u32;
+        self.closed.sim_time_s += self.world.time_s();
+        self.closed.ticks += self.world.tick();
+        let mut kept: HashMap<u32, Slot> = HashMap::new();
+        let mut lines = Vec::new();
+        for slot in std::mem::take(&mut self.slots) {
+            if slot.id < initial {
+                kept.insert(slot.id, slot);
+            } else {
+                lines.push(Self::removed_line(
+                    slot.id,
+                    slot.network,
+                    slot.endpoint.sysid,
+                ));
+                self.close_slot(slot);
+            }
+        }
+        let mut rebound = Vec::new();
+        self.link.network_gcs_ports = self.scenario.link.network_gcs_ports.clone();
+        let world = self.scenario.build_world();
+        self.script = ScriptRunner::new(&self.scenario.script);
+        let (slots, failed) = self.initial_slots(&world, &mut kept, &mut rebound);
+        let mut world = world;
+        if slots.len() < world.agents.len() {
+            let ids: std::collections::HashSet<u32> = slots.iter().map(|s| s.id).collect();
+            let mut k = 0u32;
+            world.agents.retain(|_| {
+                k += 1;
+                ids.contains(&(k - 1))
+            });
+        }
+        self.world = world;
+        self.slots = slots;
+        self.next_id = initial;
+        self.rebuild_index();
+        self.apply_speed(self.speed);
+        for id in rebound {
+            if let Some(&i) = self.index_of.get(&id) {
+                lines.push(self.describe_one(i));
+            }
+        }
+        for line in lines {
+            self.announce(&line);
+        }
+        match failed {
+            Some(e) => Err(ControlError::Conflict(format!(
+                "reset, but a removed vehicle could not bind its port again: {e}"
+            ))),
+            None => Ok(()),
+        }
+    }
+
+    /// The scenario's vehicles' slots over `world`: sockets of those in
+    /// `kept` are reused, the others bound again (their IDs pushed on
+    /// `rebound`); the first binding failure is returned with them.
+    fn initial_slots(
+        &mut self,
+        world: &World,
+        kept: &mut HashMap<u32, Slot>,
+        rebound: &mut Vec<u32>,
+    ) -> (Vec<Slot>, Option<String>) {
+        let mut slots = Vec::with_capacity(self.scenario.vehicles.len());
+        let mut failed = None;
+        for (i, v) in self.scenario.vehicles.iter().enumerate() {
+            let id = i as u32;
+            let endpoint = endpoint(&world.agents[i], v.sysid, v.flavor, world, &self.scenario);
+            let (links, tasks) = match kept.remove(&id) {
+                Some(s) => (s.links, s.tasks),
+                None => {
+                    rebound.push(id);
+                    for (p, role) in [
+                        (v.gcs.local.port(), Role::GcsLocal(i)),
+                        (v.api.local.port(), Role::ApiLocal(i)),
+                        (v.api.remote.port(), Role::ApiRemote(i)),
+                    ] {
+                        let _ = self.link.ports.take(p, role);
+                    }
+                    match bind_links(
+                        id,
+                        v.sysid,
+                        (v.gcs.local, v.gcs.remote),
+                        (v.api.local, v.api.remote),
+                        self.scenario.link.signing_for(i),
+                        &self.tx,
+                    ) {
+                        Ok(x) => x,
+                        Err(e) => {
+                            failed.get_or_insert(e.to_string());
+                            continue;
+                        }
+                    }
+                }
+            };
+            slots.push(Slot {
+                id,
+                network: v.network,
+                endpoint,
+                links,
+                tasks,
+                out: Vec::new(),
+            });
+        }
+        (slots, failed)
+    }
+}

@@ -1,0 +1,293 @@
+//! The real-time runner: binds every vehicle's links, then steps the world
+//! in fixed physics steps paced by the wall clock (see [`Pacer`]), handling
+//! inbound MAVLink and control commands between steps and streaming
+//! telemetry after each.
+//!
+//! The runner owns the world. Control commands (see [`Control`]) arrive on
+//! an `mpsc` channel and are answered on their `oneshot`; nothing else can
+//! touch the world, so no lock is ever held across an `.await`.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::time::Duration;
+
+use tokio::sync::{mpsc, watch};
+
+use crate::link::dialect::MavMessage;
+use crate::link::udp::{Inbound, UdpLink};
+use crate::link::{LinkError, LinkSel};
+use crate::math::Real;
+use crate::scenario::{LinkSettings, Scenario};
+use crate::sim::clock::{Pacer, SystemClock, WallClock};
+use crate::sim::control::{ClockState, Control, ControlHandle};
+use crate::sim::script::ScriptRunner;
+use crate::world::World;
+
+/// How to run.
+#[derive(Debug, Clone, Copy)]
+pub struct RunOptions {
+    /// Simulated seconds per wall second (1 = real time).
+    pub speed: Real,
+    /// Stop after this much simulated time, s.
+    pub duration_s: Option<Real>,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        Self {
+            speed: 1.0,
+            duration_s: None,
+        }
+    }
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunReport {
+    /// Simulated time run, s (summed over resets).
+    pub sim_time_s: Real,
+    /// Wall time taken, s.
+    pub wall_time_s: Real,
+    /// Wall time spent paused, s.
+    pub paused_s: Real,
+    /// Physics ticks run (summed over resets).
+    pub ticks: u64,
+    /// Datagrams received, over all links.
+    pub rx_datagrams: u64,
+    /// Malformed datagrams and frames dropped.
+    pub rx_malformed: u64,
+    /// Unsigned frames dropped (signing required).
+    pub rx_unsigned: u64,
+    /// Frames with a wrong, replayed or stale signature dropped.
+    pub rx_bad_signature: u64,
+    /// Datagrams dropped undecoded over a link's inbound budget.
+    pub rx_over_budget: u64,
+    /// Messages dropped on a full inbound queue.
+    pub rx_dropped: u64,
+    /// Datagrams sent.
+    pub tx_datagrams: u64,
+    /// Frames sent (several share a datagram).
+    pub tx_frames: u64,
+    /// Wall time spent running ticks (physics, inbound, telemetry), s: the
+    /// runner is saturated when this approaches the wall time not paused.
+    pub busy_s: Real,
+}
+
+impl RunReport {
+    /// Adds a link's counters.
+    pub(super) fn add_link(&mut self, l: &UdpLink) {
+        let c = l.counters.snapshot();
+        self.rx_datagrams += c.rx_datagrams;
+        self.rx_malformed += c.rx_malformed;
+        self.rx_unsigned += c.rx_unsigned;
+        self.rx_bad_signature += c.rx_bad_signature;
+        self.rx_over_budget += c.rx_over_budget;
+        self.rx_dropped += c.rx_dropped;
+        self.tx_datagrams += c.tx_datagrams;
+        self.tx_frames += c.tx_frames;
+    }
+
+    /// The achieved real-time factor over the time not paused.
+    pub fn real_time_factor(&self) -> Real {
+        let running = self.wall_time_s - self.paused_s;
+        if running > 0.0 {
+            self.sim_time_s / running
+        } else {
+            0.0
+        }
+    }
+}
+
+/// A world with its MAVLink endpoints and bound sockets.
+pub struct Runner {
+    world: World,
+    slots: Vec<Slot>,
+    index_of: HashMap<u32, usize>,
+    scenario: Scenario,
+    link: LinkSettings,
+    next_id: u32,
+    rx: mpsc::Receiver<Inbound>,
+    tx: mpsc::Sender<Inbound>,
+    control_rx: Option<mpsc::Receiver<Control>>,
+    control_tx: mpsc::Sender<Control>,
+    status: watch::Sender<ClockState>,
+    speed: Real,
+    /// Counters of links already closed, and simulated time and ticks run
+    /// before the latest reset.
+    closed: RunReport,
+    /// The scenario's scripted commands.
+    script: ScriptRunner,
+    /// Where lines about vehicles added or removed while running go.
+    announce: Option<Announcer>,
+    /// Where the wall time comes from ([`SystemClock`] unless set).
+    wall: Arc<dyn WallClock>,
+}
+
+/// Receives one line per vehicle added or removed while running (the same
+/// `vehicle …` line [`Runner::describe`] gives at start, or `removed vehicle
+/// N sysid S`), before the request that caused it is answered.
+pub type Announcer = Box<dyn FnMut(&str) + Send>;
+
+/// Inbound messages queued at most (the receive tasks wait when it is full).
+pub(super) const INBOUND_QUEUE: usize = 16_384;
+
+/// Ticks of a step run between two looks at the sockets and commands.
+pub(super) const STEP_CHUNK: u64 = 50;
+
+/// The longest step one request may ask for, in ticks (11 h at 250 Hz).
+pub(super) const MAX_STEP_TICKS: Real = 1e7;
+
+/// The longest stretch of catching up between two looks at signals,
+/// control requests and sockets.
+pub(super) const CATCH_UP_SLICE: Duration = Duration::from_millis(20);
+
+/// How often a paused runner wakes to answer MAVLink.
+pub(super) const PAUSED_POLL: Duration = Duration::from_millis(10);
+
+/// A paused runner still sends a HEARTBEAT this often (wall time), so
+/// ground stations keep the link.
+pub(super) const PAUSED_HEARTBEAT: Duration = Duration::from_secs(1);
+
+mod commands;
+mod describe;
+mod fleet_edit;
+mod run_loop;
+mod slots;
+
+use slots::{Slot, bind_links, endpoint};
+
+impl Runner {
+    /// Builds the world of `scenario` and binds all its sockets. Must run
+    /// inside a tokio runtime.
+    ///
+    /// # Errors
+    /// [`LinkError::Bind`] naming the first address that could not be bound.
+    pub fn bind(scenario: &Scenario) -> Result<Self, LinkError> {
+        let world = scenario.build_world();
+        let (tx, rx) = mpsc::channel(INBOUND_QUEUE);
+        let (control_tx, control_rx) = mpsc::channel(64);
+        let mut slots = Vec::with_capacity(scenario.vehicles.len());
+        for (i, v) in scenario.vehicles.iter().enumerate() {
+            let id = i as u32;
+            let (links, tasks) = bind_links(
+                id,
+                v.sysid,
+                (v.gcs.local, v.gcs.remote),
+                (v.api.local, v.api.remote),
+                scenario.link.signing_for(i),
+                &tx,
+            )?;
+            slots.push(Slot {
+                id,
+                network: v.network,
+                endpoint: endpoint(&world.agents[i], v.sysid, v.flavor, &world, scenario),
+                links,
+                tasks,
+                out: Vec::new(),
+            });
+        }
+        let index_of = slots.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
+        let (status, _) = watch::channel(ClockState {
+            sim_time_s: 0.0,
+            ticks: 0,
+            physics_rate_hz: scenario.physics_rate_hz,
+            speed: 1.0,
+            paused: false,
+            real_time_factor: 0.0,
+            vehicles: slots.len(),
+        });
+        Ok(Self {
+            world,
+            next_id: slots.len() as u32,
+            slots,
+            index_of,
+            scenario: scenario.clone(),
+            link: scenario.link.clone(),
+            rx,
+            tx,
+            control_rx: Some(control_rx),
+            control_tx,
+            status,
+            speed: 1.0,
+            closed: RunReport::default(),
+            script: ScriptRunner::new(&scenario.script),
+            announce: None,
+            wall: Arc::new(SystemClock),
+        })
+    }
+
+    /// Sends a line for every vehicle spawned, removed, or brought back or
+    /// dropped by a reset while running to `announce` (the binary prints
+    /// them on stdout).
+    pub fn set_announcer(&mut self, announce: Announcer) {
+        self.announce = Some(announce);
+    }
+
+    /// Reads the wall time from `clock` instead of the system clock (a
+    /// test advances a [`crate::sim::clock::ManualClock`] instead of
+    /// sleeping). Set it before [`Runner::run`].
+    pub fn set_clock(&mut self, clock: Arc<dyn WallClock>) {
+        self.wall = clock;
+    }
+
+    pub(super) fn announce(&mut self, line: &str) {
+        if let Some(a) = self.announce.as_mut() {
+            a(line);
+        }
+    }
+
+    /// The world (read only: while running, the runner owns it).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// A handle that sends [`Control`] commands to this runner.
+    pub fn control(&self) -> ControlHandle {
+        ControlHandle::new(self.control_tx.clone())
+    }
+
+    /// The clock, updated about once a second while running and after every
+    /// control command.
+    pub fn clock_watch(&self) -> watch::Receiver<ClockState> {
+        self.status.subscribe()
+    }
+
+    /// One physics tick with its I/O: inbound, step, telemetry. The frames
+    /// of one tick and one link leave in as few datagrams as fit.
+    pub(super) fn tick(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
+        self.drain_inbound(out);
+        self.script.apply_due(&mut self.world);
+        self.world.step_then(&mut self.slots, |agent, slot| {
+            let out = &mut slot.out;
+            out.clear();
+            slot.endpoint.tick(agent, out);
+            for (sel, msg) in out.iter() {
+                Self::send(&mut slot.links, slot.endpoint.sysid, *sel, msg);
+            }
+            slot.links.iter_mut().for_each(UdpLink::flush);
+        });
+    }
+
+    /// Scales the timeouts that watch input arriving in wall time (offboard
+    /// setpoint streams, GCS heartbeats) by the speed factor, as PX4 does,
+    /// so that an accelerated run does not trip them by itself. The
+    /// parameters (COM_OF_LOSS_T, COM_DL_LOSS_T…) keep their values.
+    pub(super) fn apply_speed(&mut self, speed: Real) {
+        self.speed = speed;
+        for a in &mut self.world.agents {
+            a.set_input_time_scale(speed);
+        }
+    }
+
+    pub(super) fn clock_state(&self, pacer: &Pacer) -> ClockState {
+        ClockState {
+            sim_time_s: self.world.time_s(),
+            ticks: self.world.tick(),
+            physics_rate_hz: 1.0 / self.world.dt_s(),
+            speed: pacer.speed(),
+            paused: pacer.paused(),
+            real_time_factor: pacer.achieved(),
+            vehicles: self.slots.len(),
+        }
+    }
+}

@@ -1,0 +1,175 @@
+//! Socket slots: each vehicle's two bound links and its endpoint, and the
+//! MAVLink traffic through them.
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+
+use tokio::sync::mpsc;
+use tokio::task::JoinHandle;
+
+use super::{INBOUND_QUEUE, Runner};
+use crate::link::codec::Frame;
+use crate::link::dialect::{MavMessage, MavResult};
+use crate::link::signing::{SigningPolicy, VehicleSigning};
+use crate::link::udp::{Inbound, UdpLink};
+use crate::link::{AUTOPILOT_COMPID, Endpoint, Flavor, LinkError, LinkSel};
+use crate::scenario::Scenario;
+use crate::scenario::ports::{NETWORK_GCS_STRIDE, NETWORK_SIZE, Role};
+use crate::sim::control::ControlError;
+use crate::vehicle::Agent;
+use crate::world::World;
+
+/// One vehicle's link side.
+pub(super) struct Slot {
+    pub(super) id: u32,
+    pub(super) network: usize,
+    pub(super) endpoint: Endpoint,
+    pub(super) links: [UdpLink; 2],
+    pub(super) tasks: [JoinHandle<()>; 2],
+    /// Outbound messages of one tick (reused).
+    pub(super) out: Vec<(LinkSel, MavMessage)>,
+}
+
+/// Binds a vehicle's two links (sharing one signing state under `signing`)
+/// and starts their receive tasks.
+pub(super) fn bind_links(
+    id: u32,
+    sysid: u8,
+    gcs: (SocketAddr, SocketAddr),
+    api: (SocketAddr, SocketAddr),
+    signing: SigningPolicy,
+    tx: &mpsc::Sender<Inbound>,
+) -> Result<([UdpLink; 2], [JoinHandle<()>; 2]), LinkError> {
+    let keys = VehicleSigning::new(sysid, signing);
+    let gcs = UdpLink::bind(gcs.0, gcs.1)?.with_signing(0, Arc::clone(&keys));
+    let api = UdpLink::bind(api.0, api.1)?.with_signing(1, keys);
+    let tasks = [
+        gcs.spawn_receiver(id, 0, tx.clone()),
+        api.spawn_receiver(id, 1, tx.clone()),
+    ];
+    Ok(([gcs, api], tasks))
+}
+
+/// A vehicle's endpoint with the scenario's SYSTEM_TIME epoch.
+pub(super) fn endpoint(
+    agent: &Agent,
+    sysid: u8,
+    flavor: Flavor,
+    world: &World,
+    s: &Scenario,
+) -> Endpoint {
+    let mut e = Endpoint::new(agent, sysid, flavor, *world.frame());
+    e.epoch_unix_us = s.epoch_unix_s.saturating_mul(1_000_000);
+    e.fleet_first_sysid = s.vehicles.first().map_or(1, |v| v.sysid);
+    e
+}
+
+impl Runner {
+    pub(super) fn send(links: &mut [UdpLink; 2], sysid: u8, sel: LinkSel, msg: &MavMessage) {
+        match sel {
+            LinkSel::Both => links
+                .iter_mut()
+                .for_each(|l| l.send(sysid, AUTOPILOT_COMPID, msg)),
+            LinkSel::Only(i) => links[i].send(sysid, AUTOPILOT_COMPID, msg),
+        }
+    }
+
+    pub(super) fn flush_all(&mut self) {
+        self.slots
+            .iter_mut()
+            .flat_map(|s| s.links.iter_mut())
+            .for_each(UdpLink::flush);
+    }
+
+    /// Handles every queued inbound message; replies are queued on their
+    /// links.
+    pub(super) fn drain_inbound(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
+        let now = self.wall.now();
+        // At most one queue's worth per tick: senders faster than the
+        // runner wait for the next tick instead of holding this one.
+        for _ in 0..INBOUND_QUEUE {
+            let Ok(m) = self.rx.try_recv() else {
+                break;
+            };
+            let Some(&i) = self.index_of.get(&m.vehicle) else {
+                continue; // removed since
+            };
+            let slot = &mut self.slots[i];
+            let links = &mut slot.links;
+            links[m.link].note_peer(m.from, now);
+            let (agent, ep) = (&mut self.world.agents[i], &mut slot.endpoint);
+            out.clear();
+            match &m.frame {
+                Frame::Message(msg) => ep.handle(agent, &m.header, msg, m.link, out),
+                Frame::UnknownCommand(u) => {
+                    if ep.unknown_command(u) {
+                        let to = (m.header.system_id as u8, m.header.component_id);
+                        let result = MavResult::MAV_RESULT_UNSUPPORTED as u8;
+                        links[m.link].send_raw_ack(
+                            ep.sysid,
+                            AUTOPILOT_COMPID,
+                            u.command,
+                            result,
+                            to,
+                        );
+                    }
+                }
+            }
+            for (sel, msg) in out.iter() {
+                Self::send(links, ep.sysid, *sel, msg);
+            }
+        }
+    }
+
+    pub(super) fn rebuild_index(&mut self) {
+        self.index_of = self
+            .slots
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (s.id, i))
+            .collect();
+    }
+
+    pub(super) fn close_slot(&mut self, slot: Slot) {
+        for t in &slot.tasks {
+            t.abort();
+        }
+        for l in &slot.links {
+            self.closed.add_link(l);
+            self.link.ports.release(l.requested_local.port());
+        }
+        self.link.ports.release(slot.links[1].remote.port());
+    }
+
+    /// A free (network, system ID) for a new vehicle.
+    pub(super) fn free_sysid(&mut self) -> Result<(usize, u8), ControlError> {
+        for k in 0..=self.link.network_gcs_ports.len() {
+            let used: std::collections::HashSet<u8> = self
+                .slots
+                .iter()
+                .filter(|s| s.network == k)
+                .map(|s| s.endpoint.sysid)
+                .collect();
+            if let Some(id) = (1..=NETWORK_SIZE as u8).find(|id| !used.contains(id)) {
+                if k == self.link.network_gcs_ports.len() {
+                    let base = u32::from(self.link.network_gcs_ports[0]);
+                    let p = self
+                        .link
+                        .ports
+                        .take_near(base + NETWORK_GCS_STRIDE * k as u32, Role::GcsRemote(k))
+                        .map_err(|e| ControlError::Conflict(e.to_string()))?;
+                    self.link.network_gcs_ports.push(p);
+                }
+                return Ok((k, id));
+            }
+        }
+        Err(ControlError::Conflict("no free system ID".into()))
+    }
+
+    pub(super) fn paused_heartbeats(&mut self) {
+        for (agent, slot) in self.world.agents.iter().zip(self.slots.iter_mut()) {
+            let hb = slot.endpoint.heartbeat(agent);
+            Self::send(&mut slot.links, slot.endpoint.sysid, LinkSel::Both, &hb);
+        }
+    }
+}
