@@ -1,5 +1,6 @@
 //! Decoders of the setpoint messages and commands every vehicle kind
-//! understands: SET_ATTITUDE_TARGET, SET_POSITION_TARGET_GLOBAL_INT,
+//! understands: SET_ATTITUDE_TARGET, SET_POSITION_TARGET_LOCAL_NED and
+//! _GLOBAL_INT,
 //! MAV_CMD_DO_REPOSITION and MAV_CMD_DO_CHANGE_SPEED. They turn MAVLink
 //! scaling (degE7, frames, type masks) into neutral [`Command`] values and
 //! reject non-finite fields, so NaN never reaches a vehicle.
@@ -9,8 +10,31 @@
 
 use crate::env::geodesy::{GeoPoint, LocalFrame};
 use crate::link::dialect::*;
-use crate::math::{Quaternion, Real, UnitQuaternion, Vector3};
-use crate::vehicle::{AttitudeTarget, Command, Setpoint};
+use crate::math::{Quaternion, Real, UnitQuaternion, Vector3, wrap_pi};
+use crate::vehicle::{Agent, AttitudeTarget, Command, Setpoint};
+
+/// SET_POSITION_TARGET_LOCAL_NED and _GLOBAL_INT type-mask bits (set =
+/// ignore the field).
+pub mod pos_mask {
+    use crate::link::dialect::PositionTargetTypemask as M;
+
+    /// Ignore x (north, or latitude).
+    pub const X_IGNORE: u16 = M::POSITION_TARGET_TYPEMASK_X_IGNORE.bits();
+    /// Ignore y (east, or longitude).
+    pub const Y_IGNORE: u16 = M::POSITION_TARGET_TYPEMASK_Y_IGNORE.bits();
+    /// Ignore z (down, or altitude).
+    pub const Z_IGNORE: u16 = M::POSITION_TARGET_TYPEMASK_Z_IGNORE.bits();
+    /// Ignore vx.
+    pub const VX_IGNORE: u16 = M::POSITION_TARGET_TYPEMASK_VX_IGNORE.bits();
+    /// Ignore vy.
+    pub const VY_IGNORE: u16 = M::POSITION_TARGET_TYPEMASK_VY_IGNORE.bits();
+    /// Ignore vz.
+    pub const VZ_IGNORE: u16 = M::POSITION_TARGET_TYPEMASK_VZ_IGNORE.bits();
+    /// Ignore the yaw.
+    pub const YAW_IGNORE: u16 = M::POSITION_TARGET_TYPEMASK_YAW_IGNORE.bits();
+    /// Ignore the yaw rate.
+    pub const YAW_RATE_IGNORE: u16 = M::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE.bits();
+}
 
 /// SET_ATTITUDE_TARGET type-mask bits.
 mod att_mask {
@@ -133,12 +157,12 @@ pub fn global_setpoint(
     let lat = f64::from(m.lat_int) * 1e-7;
     let lon = f64::from(m.lon_int) * 1e-7;
     let alt = f64::from(m.alt);
-    let uses_latlon = !(ignore(1) && ignore(2));
+    let uses_latlon = !(ignore(pos_mask::X_IGNORE) && ignore(pos_mask::Y_IGNORE));
     if uses_latlon && crate::env::bounds::check_lat_lon(lat, lon).is_err() {
         return None;
     }
     let (n, e) = ne_of(lat, lon, frame);
-    let z = if ignore(4) {
+    let z = if ignore(pos_mask::Z_IGNORE) {
         None
     } else {
         if !alt.is_finite() {
@@ -157,15 +181,92 @@ pub fn global_setpoint(
     altitude_down_m(m.coordinate_frame, lat, lon, 0.0, frame, home_down_m)?;
     let sp = Setpoint {
         pos_ned_m: [
-            if ignore(1) { None } else { Some(n) },
-            if ignore(2) { None } else { Some(e) },
+            if ignore(pos_mask::X_IGNORE) {
+                None
+            } else {
+                Some(n)
+            },
+            if ignore(pos_mask::Y_IGNORE) {
+                None
+            } else {
+                Some(e)
+            },
             z,
         ],
-        vel_ned_mps: [pick(8, m.vx), pick(16, m.vy), pick(32, m.vz)],
-        yaw_rad: pick(1024, m.yaw),
-        yaw_rate_radps: pick(2048, m.yaw_rate),
+        vel_ned_mps: [
+            pick(pos_mask::VX_IGNORE, m.vx),
+            pick(pos_mask::VY_IGNORE, m.vy),
+            pick(pos_mask::VZ_IGNORE, m.vz),
+        ],
+        yaw_rad: pick(pos_mask::YAW_IGNORE, m.yaw),
+        yaw_rate_radps: pick(pos_mask::YAW_RATE_IGNORE, m.yaw_rate),
     };
     sp.is_finite().then_some(sp)
+}
+
+/// A SET_POSITION_TARGET_LOCAL_NED as a setpoint, or None when a used field
+/// is not finite or the frame is not supported.
+pub fn local_setpoint(sp: &SET_POSITION_TARGET_LOCAL_NED_DATA, agent: &Agent) -> Option<Setpoint> {
+    let m = sp.type_mask.bits();
+    let ignore = |bit: u16| m & bit != 0;
+    let pick = |bit: u16, v: f32| {
+        if ignore(bit) {
+            None
+        } else {
+            Some(f64::from(v))
+        }
+    };
+    let mut out = Setpoint {
+        pos_ned_m: [
+            pick(pos_mask::X_IGNORE, sp.x),
+            pick(pos_mask::Y_IGNORE, sp.y),
+            pick(pos_mask::Z_IGNORE, sp.z),
+        ],
+        vel_ned_mps: [
+            pick(pos_mask::VX_IGNORE, sp.vx),
+            pick(pos_mask::VY_IGNORE, sp.vy),
+            pick(pos_mask::VZ_IGNORE, sp.vz),
+        ],
+        yaw_rad: pick(pos_mask::YAW_IGNORE, sp.yaw),
+        yaw_rate_radps: pick(pos_mask::YAW_RATE_IGNORE, sp.yaw_rate),
+    };
+    if !out.is_finite() {
+        return None;
+    }
+    let yaw = agent.attitude().euler_angles().2;
+    let rot = |v: [Option<Real>; 3]| -> [Option<Real>; 3] {
+        // Body-NED: x forward, y right in the heading frame, z down.
+        let x = v[0].unwrap_or(0.0);
+        let y = v[1].unwrap_or(0.0);
+        let r = Vector3::new(
+            x * yaw.cos() - y * yaw.sin(),
+            x * yaw.sin() + y * yaw.cos(),
+            0.0,
+        );
+        [v[0].or(v[1]).map(|_| r.x), v[0].or(v[1]).map(|_| r.y), v[2]]
+    };
+    match sp.coordinate_frame {
+        MavFrame::MAV_FRAME_LOCAL_NED => {}
+        MavFrame::MAV_FRAME_LOCAL_OFFSET_NED => {
+            let p = agent.pos_ned_m();
+            for i in 0..3 {
+                out.pos_ned_m[i] = out.pos_ned_m[i].map(|d| p[i] + d);
+            }
+        }
+        MavFrame::MAV_FRAME_BODY_NED | MavFrame::MAV_FRAME_BODY_OFFSET_NED => {
+            let p = agent.pos_ned_m();
+            let d = rot(out.pos_ned_m);
+            for i in 0..3 {
+                out.pos_ned_m[i] = d[i].map(|d| p[i] + d);
+            }
+            out.vel_ned_mps = rot(out.vel_ned_mps);
+            if sp.coordinate_frame == MavFrame::MAV_FRAME_BODY_OFFSET_NED {
+                out.yaw_rad = out.yaw_rad.map(|y| wrap_pi(yaw + y));
+            }
+        }
+        _ => return None,
+    }
+    Some(out)
 }
 
 /// A MAV_CMD_DO_REPOSITION (params `p`; `int_frame` holds the COMMAND_INT

@@ -1,0 +1,136 @@
+//! The MAVLink face of one vehicle: target filtering, commands and their
+//! ACKs, setpoints, and telemetry streams scheduled in simulated time. No
+//! sockets here: messages in, messages out. Split by concern: [`inbound`]
+//! handling, [`telemetry`] streams and [`units`] helpers.
+
+// PING, GET_HOME_POSITION, REQUEST_AUTOPILOT_CAPABILITIES and the BODY_NED
+// frames are deprecated in common.xml but still sent by MAVSDK, MAVProxy
+// and pymavlink, so the vehicle must answer them.
+#![allow(deprecated)]
+
+mod inbound;
+mod telemetry;
+mod units;
+
+pub use inbound::{COMMAND_RETRANSMIT_WINDOW_S, FORCE_DISARM_MAGIC};
+pub use telemetry::{ARDUPILOT_CAPABILITIES, HEALTHY_SENSORS, PX4_CAPABILITIES};
+pub use units::statustext;
+
+use crate::env::geodesy::LocalFrame;
+use crate::link::AUTOPILOT_COMPID;
+use crate::link::dialect::*;
+use crate::link::flavor::Flavor;
+use crate::link::mission::MissionProtocol;
+use crate::link::params::ParamServer;
+use crate::math::Real;
+use crate::scenario::DEFAULT_EPOCH_UNIX_S;
+use crate::vehicle::Agent;
+use telemetry::{DEFAULT_STREAMS, Stream};
+
+/// Which of a vehicle's links a message goes out on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinkSel {
+    /// Both links (telemetry, announcements).
+    Both,
+    /// Only link `0` (GCS) or `1` (API): replies go where the request came from.
+    Only(usize),
+}
+
+/// Counters of what an endpoint received.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct EndpointStats {
+    /// Messages addressed to this vehicle (or broadcast) and handled.
+    pub handled: u64,
+    /// Messages addressed to another system or component, ignored.
+    pub not_for_us: u64,
+    /// Setpoints rejected for a non-finite field or an unsupported frame.
+    pub rejected_setpoints: u64,
+    /// Commands answered UNSUPPORTED.
+    pub unsupported_commands: u64,
+}
+
+/// The latest command run, to tell a retransmission from a new one.
+#[derive(Debug, Clone, Copy)]
+struct LastCommand {
+    id: u32,
+    params: [u32; 7],
+    time_s: Real,
+    result: MavResult,
+}
+
+/// The MAVLink endpoint of one vehicle.
+#[derive(Debug, Clone)]
+pub struct Endpoint {
+    /// MAVLink system ID.
+    pub sysid: u8,
+    /// Autopilot flavor.
+    pub flavor: Flavor,
+    frame: LocalFrame,
+    streams: Vec<Stream>,
+    last_command: Option<LastCommand>,
+    /// Receive counters.
+    pub stats: EndpointStats,
+    /// Unix time of simulated t = 0, µs (SYSTEM_TIME).
+    pub epoch_unix_us: u64,
+    /// The mission protocol (upload, download, progress).
+    pub mission: MissionProtocol,
+    /// The parameter table and protocol.
+    pub params: ParamServer,
+    /// The system ID of fleet vehicle 0 (to turn a system ID in a command,
+    /// such as DO_FOLLOW's base, into an agent index).
+    pub fleet_first_sysid: u8,
+}
+
+impl Endpoint {
+    /// An endpoint for system `sysid` of `flavor`, with positions converted
+    /// through `frame` (the home tangent plane).
+    pub fn new(agent: &Agent, sysid: u8, flavor: Flavor, frame: LocalFrame) -> Self {
+        let streams = DEFAULT_STREAMS
+            .iter()
+            .map(|&(msg_id, hz)| Stream {
+                msg_id,
+                default_interval_s: 1.0 / hz,
+                interval_s: 1.0 / hz,
+                next_due_s: 0.0,
+            })
+            .collect();
+        Self {
+            sysid,
+            flavor,
+            frame,
+            streams,
+            last_command: None,
+            stats: EndpointStats::default(),
+            epoch_unix_us: DEFAULT_EPOCH_UNIX_S * 1_000_000,
+            mission: MissionProtocol::default(),
+            params: ParamServer::new(agent, flavor, sysid),
+            fleet_first_sysid: 1,
+        }
+    }
+
+    /// True when a message with these targets is for this vehicle.
+    pub fn is_for_us(&self, msg: &MavMessage) -> bool {
+        use mavlink::Message;
+        let sys_ok = msg
+            .target_system_id()
+            .is_none_or(|t| t == 0 || t == self.sysid);
+        let comp_ok = msg
+            .target_component_id()
+            .is_none_or(|c| c == 0 || c == AUTOPILOT_COMPID);
+        sys_ok && comp_ok
+    }
+
+    /// Counts a command the dialect does not know; true when it is addressed
+    /// to this vehicle and deserves an UNSUPPORTED answer.
+    pub fn unknown_command(&mut self, u: &crate::link::codec::UnknownCommand) -> bool {
+        let ours = (u.target_system == 0 || u.target_system == self.sysid)
+            && (u.target_component == 0 || u.target_component == AUTOPILOT_COMPID);
+        if ours {
+            self.stats.handled += 1;
+            self.stats.unsupported_commands += 1;
+        } else {
+            self.stats.not_for_us += 1;
+        }
+        ours
+    }
+}

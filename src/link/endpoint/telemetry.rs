@@ -1,0 +1,395 @@
+//! Telemetry: the streams scheduled in simulated time, the events
+//! announced, and the messages that describe a vehicle.
+
+use super::units::{cm_s, deg_e7, heading_cdeg, statustext};
+use super::{Endpoint, LinkSel};
+use crate::link::dialect::*;
+use crate::link::flavor::Flavor;
+use crate::link::mission::MissionProtocol;
+use crate::math::Real;
+use crate::vehicle::{Agent, Event, FlightMode, LandedState, VehicleKind};
+use mavlink::MessageData;
+
+/// One telemetry stream.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Stream {
+    pub(super) msg_id: u32,
+    pub(super) default_interval_s: Real,
+    /// Current interval, s; ≤ 0 disables.
+    pub(super) interval_s: Real,
+    pub(super) next_due_s: Real,
+}
+
+/// The streams and their default rates (Hz), PX4-like.
+pub(super) const DEFAULT_STREAMS: &[(u32, Real)] = &[
+    (HEARTBEAT_DATA::ID, 1.0),
+    (SYS_STATUS_DATA::ID, 1.0),
+    (ATTITUDE_DATA::ID, 50.0),
+    (ATTITUDE_QUATERNION_DATA::ID, 50.0),
+    (LOCAL_POSITION_NED_DATA::ID, 30.0),
+    (GLOBAL_POSITION_INT_DATA::ID, 30.0),
+    (GPS_RAW_INT_DATA::ID, 5.0),
+    (VFR_HUD_DATA::ID, 4.0),
+    (EXTENDED_SYS_STATE_DATA::ID, 2.0),
+    (BATTERY_STATUS_DATA::ID, 1.0),
+    (HOME_POSITION_DATA::ID, 0.5),
+    (SYSTEM_TIME_DATA::ID, 1.0),
+    (MISSION_CURRENT_DATA::ID, 1.0),
+];
+
+impl Endpoint {
+    /// Pushes the telemetry due at the agent's current time, and announces
+    /// its events (a HEARTBEAT right after a mode or arming change).
+    pub fn tick(&mut self, agent: &mut Agent, out: &mut Vec<(LinkSel, MavMessage)>) {
+        let now = agent.time_s();
+        let heartbeat_now = self.announce_events(agent, out);
+        if heartbeat_now {
+            out.push((LinkSel::Both, self.heartbeat(agent)));
+        }
+        self.mission.tick(agent, out);
+        // Streams any pending PARAM_REQUEST_LIST at a bounded rate.
+        self.params.tick(agent, out);
+        for i in 0..self.streams.len() {
+            let s = self.streams[i];
+            if s.interval_s <= 0.0 || now + 1e-9 < s.next_due_s {
+                continue;
+            }
+            let next = s.next_due_s + s.interval_s;
+            self.streams[i].next_due_s = if next < now { now + s.interval_s } else { next };
+            if s.msg_id == HEARTBEAT_DATA::ID && heartbeat_now {
+                continue;
+            }
+            if let Some(m) = self.message(agent, s.msg_id) {
+                out.push((LinkSel::Both, m));
+            }
+        }
+    }
+
+    /// Turns the agent's events into STATUSTEXTs and mission messages;
+    /// true when one calls for a HEARTBEAT at once (a mode or arming
+    /// change).
+    fn announce_events(&mut self, agent: &mut Agent, out: &mut Vec<(LinkSel, MavMessage)>) -> bool {
+        let mut heartbeat_now = false;
+        let events: Vec<Event> = agent.drain_events().collect();
+        for e in events {
+            match e {
+                Event::ModeChanged(_) | Event::ArmedChanged(_) => heartbeat_now = true,
+                Event::Text { severity, text } => {
+                    out.push((LinkSel::Both, statustext(severity, &text)));
+                }
+                Event::Mission(ev) => self.mission.on_event(ev, out),
+                Event::DatalinkLost => {
+                    let (severity, text) = self.flavor.datalink_lost_text();
+                    out.push((LinkSel::Both, statustext(severity, text)));
+                }
+                Event::DatalinkFailsafe(mode) => {
+                    let (severity, text) = self.flavor.datalink_failsafe_text(mode);
+                    out.push((LinkSel::Both, statustext(severity, &text)));
+                }
+                Event::DatalinkRegained => {
+                    let (severity, text) = self.flavor.datalink_regained_text();
+                    out.push((LinkSel::Both, statustext(severity, text)));
+                }
+            }
+        }
+        heartbeat_now
+    }
+
+    /// The MAV_TYPE of the agent.
+    pub fn mav_type(agent: &Agent) -> MavType {
+        match agent.kind() {
+            VehicleKind::Multirotor => match agent.rotor_count() {
+                6 => MavType::MAV_TYPE_HEXAROTOR,
+                8 => MavType::MAV_TYPE_OCTOROTOR,
+                _ => MavType::MAV_TYPE_QUADROTOR,
+            },
+            VehicleKind::Rover => MavType::MAV_TYPE_GROUND_ROVER,
+            VehicleKind::Boat => MavType::MAV_TYPE_SURFACE_BOAT,
+            VehicleKind::FixedWing => MavType::MAV_TYPE_FIXED_WING,
+        }
+    }
+
+    /// HEARTBEAT of the agent.
+    pub fn heartbeat(&self, agent: &Agent) -> MavMessage {
+        let mut base = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
+        if agent.armed() {
+            base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
+        }
+        base |= match agent.mode() {
+            FlightMode::Manual => MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED,
+            FlightMode::Stabilized | FlightMode::AltHold | FlightMode::PosHold => {
+                MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+                    | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
+            }
+            FlightMode::Guided => {
+                MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED
+                    | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
+            }
+            _ => {
+                MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED
+                    | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
+                    | MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED
+            }
+        };
+        MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: self.flavor.custom_mode(agent.kind(), agent.mode()),
+            mavtype: Self::mav_type(agent),
+            autopilot: self.flavor.autopilot(),
+            base_mode: base,
+            system_status: if agent.crashed() {
+                MavState::MAV_STATE_EMERGENCY
+            } else if agent.armed() {
+                MavState::MAV_STATE_ACTIVE
+            } else {
+                MavState::MAV_STATE_STANDBY
+            },
+            mavlink_version: 3,
+        })
+    }
+
+    pub(super) fn autopilot_version(&self) -> MavMessage {
+        let caps = match self.flavor {
+            Flavor::Px4 => PX4_CAPABILITIES,
+            Flavor::Ardupilot => ARDUPILOT_CAPABILITIES,
+        };
+        MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
+            capabilities: caps,
+            uid: 0x4d41_5653_0000_0000 | u64::from(self.sysid),
+            flight_sw_version: 0x010F_00FF,
+            ..AUTOPILOT_VERSION_DATA::default()
+        })
+    }
+
+    pub(super) fn home_position(&self, agent: &Agent) -> MavMessage {
+        let home = agent.home_ned_m();
+        let g = self.frame.to_geo(&home);
+        MavMessage::HOME_POSITION(HOME_POSITION_DATA {
+            latitude: deg_e7(g.lat_deg),
+            longitude: deg_e7(g.lon_deg),
+            altitude: (g.alt_msl_m * 1000.0).round() as i32,
+            x: home.x as f32,
+            y: home.y as f32,
+            z: home.z as f32,
+            q: [1.0, 0.0, 0.0, 0.0],
+            time_usec: (agent.time_s() * 1e6) as u64,
+            ..HOME_POSITION_DATA::default()
+        })
+    }
+
+    /// The message `msg_id` with the agent's current values, if this
+    /// endpoint can produce it.
+    pub fn message(&self, agent: &Agent, msg_id: u32) -> Option<MavMessage> {
+        let t_ms = (agent.time_s() * 1000.0).round() as u32;
+        let pos = agent.pos_ned_m();
+        let vel = agent.vel_ned_mps();
+        let att = agent.attitude();
+        let (roll, pitch, yaw) = att.euler_angles();
+        let rates = agent.rates_frd_radps();
+        Some(match msg_id {
+            HEARTBEAT_DATA::ID => self.heartbeat(agent),
+            SYS_STATUS_DATA::ID => sys_status(agent),
+            ATTITUDE_DATA::ID => MavMessage::ATTITUDE(ATTITUDE_DATA {
+                time_boot_ms: t_ms,
+                roll: roll as f32,
+                pitch: pitch as f32,
+                yaw: yaw as f32,
+                rollspeed: rates.x as f32,
+                pitchspeed: rates.y as f32,
+                yawspeed: rates.z as f32,
+            }),
+            ATTITUDE_QUATERNION_DATA::ID => {
+                MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA {
+                    time_boot_ms: t_ms,
+                    q1: att.w as f32,
+                    q2: att.i as f32,
+                    q3: att.j as f32,
+                    q4: att.k as f32,
+                    rollspeed: rates.x as f32,
+                    pitchspeed: rates.y as f32,
+                    yawspeed: rates.z as f32,
+                    repr_offset_q: [0.0; 4],
+                })
+            }
+            LOCAL_POSITION_NED_DATA::ID => {
+                MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+                    time_boot_ms: t_ms,
+                    x: pos.x as f32,
+                    y: pos.y as f32,
+                    z: pos.z as f32,
+                    vx: vel.x as f32,
+                    vy: vel.y as f32,
+                    vz: vel.z as f32,
+                })
+            }
+            GLOBAL_POSITION_INT_DATA::ID => self.global_position_int(agent, t_ms),
+            GPS_RAW_INT_DATA::ID => self.gps_raw_int(agent),
+            VFR_HUD_DATA::ID => MavMessage::VFR_HUD(VFR_HUD_DATA {
+                airspeed: agent.airspeed_mps() as f32,
+                groundspeed: vel.xy().norm() as f32,
+                alt: (self.frame.origin().alt_msl_m - pos.z) as f32,
+                climb: -vel.z as f32,
+                heading: (heading_cdeg(yaw) / 100) as i16,
+                throttle: (agent.throttle() * 100.0).round() as u16,
+            }),
+            EXTENDED_SYS_STATE_DATA::ID => extended_sys_state(agent),
+            BATTERY_STATUS_DATA::ID => battery_status(agent),
+            HOME_POSITION_DATA::ID => self.home_position(agent),
+            SYSTEM_TIME_DATA::ID => MavMessage::SYSTEM_TIME(SYSTEM_TIME_DATA {
+                time_unix_usec: self.epoch_unix_us + (agent.time_s() * 1e6) as u64,
+                time_boot_ms: t_ms,
+            }),
+            AUTOPILOT_VERSION_DATA::ID => self.autopilot_version(),
+            MISSION_CURRENT_DATA::ID => MissionProtocol::mission_current(agent),
+            _ => return None,
+        })
+    }
+}
+
+impl Endpoint {
+    fn global_position_int(&self, agent: &Agent, t_ms: u32) -> MavMessage {
+        let (pos, vel, home) = (agent.pos_ned_m(), agent.vel_ned_mps(), agent.home_ned_m());
+        let yaw = agent.attitude().euler_angles().2;
+        let g = self.frame.to_geo(&pos);
+        MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+            time_boot_ms: t_ms,
+            lat: deg_e7(g.lat_deg),
+            lon: deg_e7(g.lon_deg),
+            alt: (g.alt_msl_m * 1000.0).round() as i32,
+            relative_alt: (-(pos.z - home.z) * 1000.0).round() as i32,
+            vx: cm_s(vel.x),
+            vy: cm_s(vel.y),
+            vz: cm_s(vel.z),
+            hdg: heading_cdeg(yaw),
+        })
+    }
+
+    fn gps_raw_int(&self, agent: &Agent) -> MavMessage {
+        let (pos, vel) = (agent.pos_ned_m(), agent.vel_ned_mps());
+        let g = self.frame.to_geo(&pos);
+        MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+            time_usec: (agent.time_s() * 1e6) as u64,
+            lat: deg_e7(g.lat_deg),
+            lon: deg_e7(g.lon_deg),
+            alt: (g.alt_msl_m * 1000.0).round() as i32,
+            eph: 70,
+            epv: 100,
+            vel: (vel.xy().norm() * 100.0).round().min(65_534.0) as u16,
+            cog: heading_cdeg(vel.y.atan2(vel.x)),
+            fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
+            satellites_visible: 14,
+            alt_ellipsoid: (g.alt_msl_m * 1000.0).round() as i32,
+            h_acc: 500,
+            v_acc: 800,
+            vel_acc: 200,
+            hdg_acc: 0,
+            yaw: 0,
+        })
+    }
+}
+
+/// The SYS_STATUS sensor bits of a healthy vehicle: gyro, accelerometer,
+/// magnetometer, barometer, GPS, geofence, AHRS, battery and the pre-arm
+/// checks, present, enabled and healthy.
+pub const HEALTHY_SENSORS: MavSysStatusSensor = MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO
+    .union(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_ACCEL)
+    .union(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_MAG)
+    .union(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE)
+    .union(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS)
+    .union(MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE)
+    .union(MavSysStatusSensor::MAV_SYS_STATUS_AHRS)
+    .union(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_BATTERY)
+    .union(MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK);
+
+/// The AUTOPILOT_VERSION capabilities a PX4 vehicle reports: mission
+/// float and int, param float, COMMAND_INT, bytewise param encoding, the
+/// attitude and local/global position setpoints, MAVLink 2, fence and
+/// rally (57 823).
+pub const PX4_CAPABILITIES: MavProtocolCapability =
+    COMMON_CAPABILITIES.union(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE);
+
+/// The AUTOPILOT_VERSION capabilities an ArduPilot vehicle reports: as
+/// PX4, but C-cast param encoding instead of bytewise (188 879).
+pub const ARDUPILOT_CAPABILITIES: MavProtocolCapability =
+    COMMON_CAPABILITIES.union(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST);
+
+/// The capabilities both flavors report.
+const COMMON_CAPABILITIES: MavProtocolCapability =
+    MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+        .union(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT)
+        .union(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT)
+        .union(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_COMMAND_INT)
+        .union(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET)
+        .union(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED)
+        .union(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT)
+        .union(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2)
+        .union(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE)
+        .union(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY);
+
+/// The battery current reported, cA: 30 A at full throttle, 0.5 A
+/// disarmed.
+fn current_battery_ca(agent: &Agent) -> i16 {
+    if agent.armed() {
+        (agent.throttle() * 3000.0) as i16
+    } else {
+        50
+    }
+}
+
+fn sys_status(agent: &Agent) -> MavMessage {
+    MavMessage::SYS_STATUS(SYS_STATUS_DATA {
+        onboard_control_sensors_present: HEALTHY_SENSORS,
+        onboard_control_sensors_enabled: HEALTHY_SENSORS,
+        onboard_control_sensors_health: HEALTHY_SENSORS,
+        load: 200,
+        voltage_battery: 16_200,
+        current_battery: current_battery_ca(agent),
+        battery_remaining: 100,
+        ..SYS_STATUS_DATA::default()
+    })
+}
+
+fn extended_sys_state(agent: &Agent) -> MavMessage {
+    MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
+        vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
+        landed_state: match agent.landed_state() {
+            LandedState::OnGround => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
+            LandedState::InAir => MavLandedState::MAV_LANDED_STATE_IN_AIR,
+            LandedState::Takeoff => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
+            LandedState::Landing => MavLandedState::MAV_LANDED_STATE_LANDING,
+        },
+    })
+}
+
+fn battery_status(agent: &Agent) -> MavMessage {
+    let mut voltages = [u16::MAX; 10];
+    voltages[..4].fill(4050);
+    MavMessage::BATTERY_STATUS(BATTERY_STATUS_DATA {
+        current_consumed: 0,
+        energy_consumed: 0,
+        temperature: i16::MAX,
+        voltages,
+        current_battery: current_battery_ca(agent),
+        id: 0,
+        battery_function: MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
+        mavtype: MavBatteryType::MAV_BATTERY_TYPE_LIPO,
+        battery_remaining: 100,
+        time_remaining: 0,
+        charge_state: MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_OK,
+        ..BATTERY_STATUS_DATA::default()
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_named_bits_are_the_old_words() {
+        assert_eq!(
+            HEALTHY_SENSORS.bits(),
+            1 | 2 | 4 | 8 | 32 | 0x0010_0000 | 0x0020_0000 | 0x0200_0000 | 0x1000_0000
+        );
+        assert_eq!(PX4_CAPABILITIES.bits(), 57_823);
+        assert_eq!(ARDUPILOT_CAPABILITIES.bits(), 188_879);
+    }
+}
