@@ -73,27 +73,27 @@
 //! files of at most 16 MiB ([`crate::config::MAX_FILE_BYTES`]).
 
 pub mod overrides;
+mod parse;
 pub mod ports;
+mod sections;
 
-use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+pub use sections::SpawnLayout;
+
+use std::net::{IpAddr, SocketAddr};
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
-
-use crate::config::{Checker, ConfigError, parse_toml, read_file};
-use crate::env::bounds;
+use crate::config::{ConfigError, parse_toml, read_file};
 use crate::env::geodesy::GeoPoint;
 use crate::env::wind::WindConfig;
 use crate::link::Flavor;
-use crate::link::signing::{KEY_LEN, SigningKey, SigningPolicy};
+use crate::link::signing::SigningPolicy;
 use crate::math::{Real, Vector3};
-use crate::mission_file::{self, MissionPlan};
-use crate::params::{self, VehicleParams};
+use crate::mission_file::MissionPlan;
+use crate::params::VehicleParams;
 use crate::sim::script::ScriptItem;
-use crate::vehicle::{
-    Agent, AgentConfig, FailsafeAction, MissionConfig, MissionItem, MissionType, VehicleKind,
-};
+use crate::vehicle::{Agent, AgentConfig, MissionConfig, MissionItem, MissionType};
 use crate::world::World;
+use sections::ScenarioFile;
 
 /// Unix time of simulated t = 0 unless `[sim] epoch_unix_s` says otherwise:
 /// 2026-01-01T00:00:00Z. SYSTEM_TIME carries this epoch plus simulated time.
@@ -123,250 +123,6 @@ pub const MAX_TIME_CONSTANT_S: Real = 3600.0;
 
 /// Latest simulated epoch, Unix s (`[sim] epoch_unix_s`): 2100-01-01T00:00:00Z.
 pub const MAX_EPOCH_UNIX_S: u64 = 4_102_444_800;
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ScenarioFile {
-    #[serde(default)]
-    sim: SimSection,
-    home: Option<HomeSection>,
-    #[serde(default)]
-    spawn: SpawnSection,
-    #[serde(default)]
-    link: LinkSection,
-    #[serde(default)]
-    env: WindConfig,
-    #[serde(default)]
-    script: Vec<ScriptItem>,
-    #[serde(default)]
-    water: WaterSection,
-    fleet: Vec<FleetEntry>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct SimSection {
-    physics_rate_hz: Real,
-    duration_s: Option<Real>,
-    seed: u64,
-    collision_radius_m: Real,
-    epoch_unix_s: u64,
-}
-
-impl Default for SimSection {
-    fn default() -> Self {
-        Self {
-            physics_rate_hz: 250.0,
-            duration_s: None,
-            seed: 0,
-            collision_radius_m: 0.5,
-            epoch_unix_s: DEFAULT_EPOCH_UNIX_S,
-        }
-    }
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct HomeSection {
-    lat_deg: Real,
-    lon_deg: Real,
-    alt_msl_m: Real,
-}
-
-/// `[water]`: the water the boats float on (flat, at home level).
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct WaterSection {
-    /// Current velocity [north, east], m/s.
-    current_ned_mps: [Real; 2],
-}
-
-/// How vehicles without explicit positions are placed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SpawnLayout {
-    /// In a line towards east, `spacing_m` apart.
-    Line,
-    /// In a square grid, `spacing_m` apart, rows towards north.
-    Grid,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct SpawnSection {
-    layout: SpawnLayout,
-    spacing_m: Real,
-    start_alt_m: Real,
-}
-
-impl Default for SpawnSection {
-    fn default() -> Self {
-        Self {
-            layout: SpawnLayout::Line,
-            spacing_m: 5.0,
-            start_alt_m: 0.0,
-        }
-    }
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct LinkSection {
-    bind: IpAddr,
-    first_sysid: u32,
-    gcs_local_port: Option<u32>,
-    gcs_remote: Option<SocketAddr>,
-    api_local_port: Option<u32>,
-    api_remote_ip: IpAddr,
-    api_remote_port: Option<u32>,
-    signing: Option<SigningSection>,
-}
-
-/// `[link.signing]`: MAVLink 2 signing for every vehicle's links (see
-/// `docs/signing.md`).
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SigningSection {
-    /// The fleet's 32-byte key as 64 hexadecimal digits.
-    key: Option<String>,
-    /// A file holding the key (64 hexadecimal digits, or 32 raw bytes),
-    /// relative to the scenario's folder.
-    key_file: Option<String>,
-    /// Drop unsigned and MAVLink 1 frames (default true).
-    require: Option<bool>,
-    /// `[[link.signing.vehicle]]`: per-vehicle keys or `require`.
-    #[serde(default)]
-    vehicle: Vec<VehicleSigningSection>,
-}
-
-/// `[[link.signing.vehicle]]`: one vehicle's own signing settings.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct VehicleSigningSection {
-    /// 0-based index in the expanded fleet.
-    index: usize,
-    /// Its key (default: the fleet's).
-    key: Option<String>,
-    /// Its key file (default: the fleet's key).
-    key_file: Option<String>,
-    /// Its `require` (default: the fleet's).
-    require: Option<bool>,
-}
-
-/// Reads one key given as `key` or `key_file` (relative to `base`);
-/// `None` when neither is given. `prefix` is the table's key path.
-fn signing_key(
-    file: &Path,
-    base: &Path,
-    prefix: &str,
-    key: Option<&str>,
-    key_file: Option<&str>,
-) -> Result<Option<SigningKey>, ConfigError> {
-    let key_err = |k: &str, m: String| ConfigError::invalid(file, format!("{prefix}.{k}"), m);
-    let parsed = match (key, key_file) {
-        (None, None) => return Ok(None),
-        (Some(hex), None) => SigningKey::from_hex(hex).map_err(|m| key_err("key", m))?,
-        (None, Some(name)) => {
-            let path = base.join(name);
-            let bytes = std::fs::read(&path).map_err(|e| {
-                key_err("key_file", format!("{}: cannot read: {e}", path.display()))
-            })?;
-            match <[u8; KEY_LEN]>::try_from(bytes.as_slice()) {
-                Ok(raw) if !bytes.iter().all(|b| b.is_ascii_hexdigit()) => SigningKey::new(raw),
-                _ => SigningKey::from_hex(&String::from_utf8_lossy(&bytes)).map_err(|m| {
-                    key_err(
-                        "key_file",
-                        format!("{}: {m} (or exactly 32 raw bytes)", path.display()),
-                    )
-                })?,
-            }
-        }
-        (Some(_), Some(_)) => {
-            return Err(key_err(
-                "key",
-                "expected one of `key` or `key_file`, not both".into(),
-            ));
-        }
-    };
-    if parsed.is_zero() {
-        let k = if key.is_some() { "key" } else { "key_file" };
-        return Err(key_err(
-            k,
-            "the all-zero key means \"no signing\" in MAVLink: choose another".into(),
-        ));
-    }
-    Ok(Some(parsed))
-}
-
-impl SigningSection {
-    /// The fleet's policy and one policy per vehicle of a fleet of `n`,
-    /// reading key files relative to `base`.
-    fn policies(
-        &self,
-        file: &Path,
-        base: &Path,
-        n: usize,
-    ) -> Result<(SigningPolicy, Vec<SigningPolicy>), ConfigError> {
-        let p = "link.signing";
-        let key = signing_key(file, base, p, self.key.as_deref(), self.key_file.as_deref())?;
-        if key.is_none() && self.vehicle.is_empty() {
-            return Err(ConfigError::invalid(
-                file,
-                format!("{p}.key"),
-                "expected exactly one of `key` (64 hexadecimal digits) or `key_file` (a path), \
-                 or per-vehicle keys in [[link.signing.vehicle]]",
-            ));
-        }
-        let require = self.require.unwrap_or(true);
-        let fleet = SigningPolicy { key, require };
-        let mut each = vec![fleet; n];
-        let mut seen = vec![false; n];
-        for (k, v) in self.vehicle.iter().enumerate() {
-            let vp = format!("{p}.vehicle[{k}]");
-            let bad = |key: &str, m: String| ConfigError::invalid(file, format!("{vp}.{key}"), m);
-            if v.index >= n {
-                return Err(bad(
-                    "index",
-                    format!("expected a fleet index below {n}, got {}", v.index),
-                ));
-            }
-            if std::mem::replace(&mut seen[v.index], true) {
-                return Err(bad(
-                    "index",
-                    format!("vehicle {} has settings already", v.index),
-                ));
-            }
-            let own = signing_key(file, base, &vp, v.key.as_deref(), v.key_file.as_deref())?;
-            let key = own.or(key);
-            if key.is_none() {
-                return Err(bad(
-                    "key",
-                    "expected `key` or `key_file` (the fleet has no key)".into(),
-                ));
-            }
-            each[v.index] = SigningPolicy {
-                key,
-                require: v.require.unwrap_or(require),
-            };
-        }
-        Ok((fleet, each))
-    }
-}
-
-impl Default for LinkSection {
-    fn default() -> Self {
-        Self {
-            bind: IpAddr::V4(Ipv4Addr::LOCALHOST),
-            first_sysid: 1,
-            gcs_local_port: None,
-            gcs_remote: None,
-            api_local_port: None,
-            api_remote_ip: IpAddr::V4(Ipv4Addr::LOCALHOST),
-            api_remote_port: None,
-            signing: None,
-        }
-    }
-}
 
 /// The addresses of a fleet's links, kept to place vehicles spawned while
 /// running.
@@ -420,34 +176,6 @@ impl LinkSettings {
         }
         w
     }
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FleetEntry {
-    params: Option<String>,
-    inline: Option<toml::Value>,
-    #[serde(default = "one")]
-    count: u32,
-    #[serde(default)]
-    flavor: Flavor,
-    start_alt_m: Option<Real>,
-    positions_ned_m: Option<Vec<Vec<Real>>>,
-    heading_deg: Option<Real>,
-    mission: Option<String>,
-    /// Mobile base: the 0-based index (in the expanded fleet) of a rover or
-    /// boat these multirotors return to and land on.
-    base: Option<usize>,
-    /// The data-link loss failsafe's action (PX4 NAV_DLL_ACT, ArduPilot
-    /// FS_GCS_ENABLE): "disabled" (default), "hold", "return" or "land".
-    datalink_loss_action: Option<FailsafeAction>,
-    /// The data-link loss timeout, s (PX4 COM_DL_LOSS_T, default 10;
-    /// ArduPilot FS_GCS_TIMEOUT, default 5).
-    datalink_loss_timeout_s: Option<Real>,
-}
-
-fn one() -> u32 {
-    1
 }
 
 /// One link of a vehicle: where it listens and where it sends unasked.
@@ -510,19 +238,6 @@ pub struct Scenario {
     pub link: LinkSettings,
 }
 
-struct Expanded {
-    params: VehicleParams,
-    flavor: Flavor,
-    start_alt_m: Real,
-    position: Option<(Real, Real)>,
-    heading_rad: Real,
-    mission: Option<MissionPlan>,
-    base: Option<usize>,
-    entry: Option<usize>,
-    datalink_loss_action: FailsafeAction,
-    datalink_loss_timeout_s: Real,
-}
-
 impl Scenario {
     /// Loads and validates a scenario file.
     ///
@@ -582,385 +297,29 @@ impl Scenario {
     pub fn parse(file: &Path, text: &str, fleet_args: &[String]) -> Result<Self, ConfigError> {
         let raw: ScenarioFile = parse_toml(file, text)?;
         let base = file.parent().unwrap_or(Path::new("."));
-        let chk = Checker::new(file, "sim");
-        chk.within("physics_rate_hz", raw.sim.physics_rate_hz, 50.0, 10_000.0)?;
-        if let Some(d) = raw.sim.duration_s {
-            chk.positive("duration_s", d)?;
-            chk.within("duration_s", d, 0.0, MAX_DURATION_S)?;
-        }
-        chk.within("collision_radius_m", raw.sim.collision_radius_m, 0.0, 100.0)?;
-        if raw.sim.epoch_unix_s > MAX_EPOCH_UNIX_S {
-            return Err(chk.fail(
-                "epoch_unix_s",
-                format!(
-                    "expected a Unix time in [0, {MAX_EPOCH_UNIX_S}] (up to 2100-01-01), got {}",
-                    raw.sim.epoch_unix_s
-                ),
-            ));
-        }
-        let ec = Checker::new(file, "env");
-        for (i, w) in raw.env.wind_ned_mps.iter().enumerate() {
-            ec.within(&format!("wind_ned_mps[{i}]"), *w, -100.0, 100.0)?;
-        }
-        ec.within("gust_std_mps", raw.env.gust_std_mps, 0.0, 50.0)?;
-        ec.positive("gust_tau_s", raw.env.gust_tau_s)?;
-        ec.within("gust_tau_s", raw.env.gust_tau_s, 0.0, MAX_TIME_CONSTANT_S)?;
-        for (i, item) in raw.script.iter().enumerate() {
-            let c = Checker::new(file, format!("script[{i}]"));
-            c.within("t_s", item.t_s, 0.0, MAX_DURATION_S)?;
-            if let Some(a) = item.alt_m {
-                c.positive("alt_m", a)?;
-                c.within("alt_m", a, 0.0, bounds::ALT_MAX_M)?;
-            }
-            if let Some(v) = item.speed_mps {
-                c.positive("speed_mps", v)?;
-                c.within("speed_mps", v, 0.0, bounds::SPEED_MAX_MPS)?;
-            }
-            if let Some(p) = item.pos_ned_m {
-                bounds::check_ned(&Vector3::new(p[0], p[1], p[2]))
-                    .map_err(|e| c.fail("pos_ned_m", e))?;
-            }
-            if item.action == crate::sim::script::Action::Goto && item.pos_ned_m.is_none() {
-                return Err(c.fail(
-                    "pos_ned_m",
-                    "missing key: `goto` needs pos_ned_m = [north, east, down]",
-                ));
-            }
-        }
-        let home = match &raw.home {
-            Some(h) => {
-                let c = Checker::new(file, "home");
-                bounds::check_lat_lon(h.lat_deg, h.lon_deg).map_err(|e| {
-                    let key = if h.lat_deg.is_finite() && h.lat_deg.abs() <= 90.0 {
-                        "lon_deg"
-                    } else {
-                        "lat_deg"
-                    };
-                    c.fail(key, e)
-                })?;
-                c.within("alt_msl_m", h.alt_msl_m, -500.0, 10_000.0)?;
-                GeoPoint {
-                    lat_deg: h.lat_deg,
-                    lon_deg: h.lon_deg,
-                    alt_msl_m: h.alt_msl_m,
-                }
-            }
-            None => DEFAULT_HOME,
-        };
-        let wc = Checker::new(file, "water");
-        for (k, v) in raw.water.current_ned_mps.iter().enumerate() {
-            wc.within(&format!("current_ned_mps[{k}]"), *v, -10.0, 10.0)?;
-        }
-        let sp = Checker::new(file, "spawn");
-        sp.positive("spacing_m", raw.spawn.spacing_m)?;
-        sp.within("spacing_m", raw.spawn.spacing_m, 0.0, MAX_SPACING_M)?;
-        sp.within("start_alt_m", raw.spawn.start_alt_m, 0.0, 10_000.0)?;
-
+        parse::check_sim(file, &raw.sim)?;
+        parse::check_env(file, &raw.env)?;
+        parse::check_script(file, &raw.script)?;
+        let home = parse::parse_home(file, raw.home.as_ref())?;
+        parse::check_water_spawn(file, &raw.water, &raw.spawn)?;
         let mut expanded = Vec::new();
-        for (i, entry) in raw.fleet.iter().enumerate() {
-            let key = format!("fleet[{i}]");
-            let c = Checker::new(file, key.clone());
-            let params =
-                match (&entry.params, &entry.inline) {
-                    (Some(name), None) => params::load(name, base)?,
-                    (None, Some(v)) => params::from_toml_value(
-                        &params::Source {
-                            file: file.to_path_buf(),
-                            prefix: format!("{key}.inline"),
-                        },
-                        v.clone(),
-                    )?,
-                    _ => return Err(c.fail(
-                        "params",
-                        "expected exactly one of `params` (a name or file) or `inline` (a table)",
-                    )),
-                };
-            if entry.count == 0 {
-                return Err(c.fail("count", "expected at least 1"));
-            }
-            if expanded.len() + entry.count as usize > MAX_VEHICLES {
-                return Err(c.fail(
-                    "count",
-                    format!(
-                        "{} vehicles with the groups before: expected at most {MAX_VEHICLES} in all",
-                        expanded.len() + entry.count as usize
-                    ),
-                ));
-            }
-            let start_alt = entry.start_alt_m.unwrap_or(raw.spawn.start_alt_m);
-            c.within("start_alt_m", start_alt, 0.0, 10_000.0)?;
-            let heading = entry.heading_deg.unwrap_or(0.0);
-            c.within("heading_deg", heading, -360.0, 360.0)?;
-            let dl_timeout = entry
-                .datalink_loss_timeout_s
-                .unwrap_or(entry.flavor.default_datalink_loss_timeout_s());
-            c.positive("datalink_loss_timeout_s", dl_timeout)?;
-            c.within(
-                "datalink_loss_timeout_s",
-                dl_timeout,
-                0.0,
-                MAX_TIME_CONSTANT_S,
-            )?;
-            let dl_action = entry.datalink_loss_action.unwrap_or_default();
-            let kind = match &params {
-                VehicleParams::Multirotor(_) => VehicleKind::Multirotor,
-                VehicleParams::FixedWing(_) => VehicleKind::FixedWing,
-                VehicleParams::Rover(_) => VehicleKind::Rover,
-                VehicleParams::Boat(_) => VehicleKind::Boat,
-            };
-            if !dl_action.possible_for(kind) {
-                return Err(c.fail(
-                    "datalink_loss_action",
-                    format!(
-                        "a {} cannot land: expected \"disabled\", \"hold\" or \"return\"",
-                        kind.name()
-                    ),
-                ));
-            }
-            if let Some(pos) = &entry.positions_ned_m {
-                if pos.len() != entry.count as usize {
-                    return Err(c.fail(
-                        "positions_ned_m",
-                        format!(
-                            "expected {} positions (one per vehicle), got {}",
-                            entry.count,
-                            pos.len()
-                        ),
-                    ));
-                }
-                for (k, p) in pos.iter().enumerate() {
-                    if p.len() != 2
-                        || !p
-                            .iter()
-                            .all(|x| x.is_finite() && x.abs() <= bounds::HORIZONTAL_M)
-                    {
-                        return Err(c.fail(
-                            &format!("positions_ned_m[{k}]"),
-                            format!(
-                                "expected [north_m, east_m], each within ±{} m of home",
-                                bounds::HORIZONTAL_M
-                            ),
-                        ));
-                    }
-                }
-            }
-            let mission = match &entry.mission {
-                Some(m) => {
-                    let path = base.join(m);
-                    let plan = mission_file::load(&path).map_err(|e| {
-                        ConfigError::invalid(file, format!("{key}.mission"), e.to_string())
-                    })?;
-                    for (kind, items) in mission_lists(&plan, entry.flavor == Flavor::Ardupilot) {
-                        for it in &items {
-                            it.validate().map_err(|e| {
-                                ConfigError::invalid(
-                                    file,
-                                    format!("{key}.mission"),
-                                    format!("{}: {kind:?} item {}: {e}", path.display(), it.seq),
-                                )
-                            })?;
-                        }
-                    }
-                    Some(plan)
-                }
-                None => None,
-            };
-            for k in 0..entry.count as usize {
-                expanded.push(Expanded {
-                    mission: mission.clone(),
-                    params: params.clone(),
-                    flavor: entry.flavor,
-                    start_alt_m: start_alt,
-                    position: entry.positions_ned_m.as_ref().map(|p| (p[k][0], p[k][1])),
-                    heading_rad: heading.to_radians(),
-                    base: entry.base,
-                    entry: Some(i),
-                    datalink_loss_action: dl_action,
-                    datalink_loss_timeout_s: dl_timeout,
-                });
-            }
+        for entry in raw.fleet.iter().enumerate() {
+            parse::expand_entry(file, base, entry, raw.spawn.start_alt_m, &mut expanded)?;
         }
-        for arg in fleet_args {
-            let bad =
-                |m: &str| ConfigError::invalid(Path::new("--fleet"), arg.clone(), m.to_string());
-            let (name, count) = arg
-                .rsplit_once(':')
-                .ok_or_else(|| bad("expected PARAMS:COUNT, for example quad:3"))?;
-            let count: u32 = count
-                .parse()
-                .map_err(|_| bad("expected a whole number after the colon"))?;
-            if count == 0 {
-                return Err(bad("expected a count of at least 1"));
-            }
-            if expanded.len() + count as usize > MAX_VEHICLES {
-                return Err(bad(&format!(
-                    "{} vehicles in all: expected at most {MAX_VEHICLES}",
-                    expanded.len() + count as usize
-                )));
-            }
-            let params = params::load(name, Path::new("."))?;
-            for _ in 0..count {
-                expanded.push(Expanded {
-                    params: params.clone(),
-                    flavor: Flavor::Px4,
-                    start_alt_m: raw.spawn.start_alt_m,
-                    position: None,
-                    heading_rad: 0.0,
-                    mission: None,
-                    base: None,
-                    entry: None,
-                    datalink_loss_action: FailsafeAction::Disabled,
-                    datalink_loss_timeout_s: Flavor::Px4.default_datalink_loss_timeout_s(),
-                });
-            }
-        }
-        if expanded.is_empty() {
-            return Err(ConfigError::invalid(
-                file,
-                "fleet",
-                "expected at least one vehicle",
-            ));
-        }
-        let n = expanded.len();
-        for e in &expanded {
-            let (Some(b), Some(i)) = (e.base, e.entry) else {
-                continue;
-            };
-            let c = Checker::new(file, format!("fleet[{i}]"));
-            if !matches!(e.params, VehicleParams::Multirotor(_)) {
-                return Err(c.fail("base", "only a multirotor can have a mobile base"));
-            }
-            match expanded.get(b).map(|x| &x.params) {
-                Some(VehicleParams::Rover(_) | VehicleParams::Boat(_)) => {}
-                _ => {
-                    return Err(c.fail(
-                        "base",
-                        format!(
-                            "expected the index (0..{n}) of a rover or boat in the fleet, got {b}"
-                        ),
-                    ));
-                }
-            }
-        }
+        parse::expand_fleet_args(fleet_args, raw.spawn.start_alt_m, &mut expanded)?;
+        parse::check_bases(file, &expanded)?;
         let link = &raw.link;
-        let lc = Checker::new(file, "link");
-        let first_sysid = u8::try_from(link.first_sysid)
-            .ok()
-            .filter(|s| *s > 0)
-            .ok_or_else(|| lc.fail("first_sysid", "expected a system ID in 1..=255"))?;
-        if ports::network_of(n - 1, n, first_sysid).is_none() {
-            return Err(lc.fail(
-                "first_sysid",
-                format!(
-                    "{n} vehicles from system ID {first_sysid} do not fit in 1..=255; \
-                     leave first_sysid at 1 to split the fleet into MAVLink networks of {} vehicles",
-                    ports::NETWORK_SIZE
-                ),
-            ));
-        }
-        let port16 = |v: Option<u32>, key: &str| -> Result<Option<u16>, ConfigError> {
-            v.map(|p| {
-                u16::try_from(p)
-                    .ok()
-                    .filter(|p| *p > 0)
-                    .ok_or_else(|| lc.fail(key, format!("port {p} is outside 1..=65535")))
-            })
-            .transpose()
-        };
-        let bases = ports::PortBases {
-            gcs_remote: link.gcs_remote.map(|a| a.port()),
-            gcs_local: port16(link.gcs_local_port, "gcs_local_port")?,
-            api_local: port16(link.api_local_port, "api_local_port")?,
-            api_remote: port16(link.api_remote_port, "api_remote_port")?,
-        };
-        let networks = ports::network_count(n, first_sysid);
-        let net = |i: usize| ports::network_of(i, n, first_sysid).map_or(0, |x| x.0);
-        let (plan, port_map) = ports::plan(n, networks, net, bases).map_err(|e| {
-            let key = match &e {
-                ports::PortError::Overlap { second, .. }
-                | ports::PortError::OutOfRange { role: second, .. }
-                | ports::PortError::NoBlock { role: second, .. } => match second {
-                    ports::Role::GcsRemote(_) => "gcs_remote",
-                    ports::Role::GcsLocal(_) => "gcs_local_port",
-                    ports::Role::ApiLocal(_) => "api_local_port",
-                    ports::Role::ApiRemote(_) => "api_remote_port",
-                },
-            };
-            lc.fail(key, e.to_string())
-        })?;
-        let (signing, vehicle_signing) = match &link.signing {
-            Some(sec) => sec.policies(file, base, n)?,
-            None => (SigningPolicy::default(), vec![SigningPolicy::default(); n]),
-        };
-        let gcs_ip = link
-            .gcs_remote
-            .map_or(IpAddr::V4(Ipv4Addr::LOCALHOST), |a| a.ip());
-        let mut network_gcs_ports = vec![0u16; networks];
-        for p in &plan {
-            network_gcs_ports[p.network] = p.gcs_remote;
-        }
-        let cols = (n as Real).sqrt().ceil() as usize;
-        let mut vehicles = Vec::with_capacity(n);
-        let mut slot = 0usize;
-        for (i, (e, ports)) in expanded.into_iter().zip(plan).enumerate() {
-            let (north, east) = e.position.unwrap_or_else(|| {
-                let s = raw.spawn.spacing_m;
-                let p = match raw.spawn.layout {
-                    SpawnLayout::Line => (0.0, slot as Real * s),
-                    SpawnLayout::Grid => ((slot / cols) as Real * s, (slot % cols) as Real * s),
-                };
-                slot += 1;
-                p
-            });
-            if e.position.is_none() {
-                bounds::check_ned(&Vector3::new(north, east, -e.start_alt_m)).map_err(|why| {
-                    sp.fail(
-                        "spacing_m",
-                        format!(
-                            "vehicle {i} of the {:?} layout would spawn outside the world: {why}; \
-                             lower the spacing or the fleet size",
-                            raw.spawn.layout
-                        ),
-                    )
-                })?;
-            }
-            let agent = AgentConfig {
-                spawn_ned_m: Vector3::new(north, east, -e.start_alt_m),
-                spawn_yaw_rad: e.heading_rad,
-                base_index: e.base,
-                datalink_loss_action: e.datalink_loss_action,
-                datalink_loss_timeout_s: e.datalink_loss_timeout_s,
-                ..flavor_config(e.flavor)
-            };
-            let (network, sysid) = ports::network_of(i, n, first_sysid).unwrap_or((0, 1));
-            vehicles.push(VehicleSpec {
-                params: e.params,
-                flavor: e.flavor,
-                sysid,
-                agent,
-                gcs: LinkPlan {
-                    local: SocketAddr::new(link.bind, ports.gcs_local),
-                    remote: SocketAddr::new(gcs_ip, ports.gcs_remote),
-                },
-                api: LinkPlan {
-                    local: SocketAddr::new(link.bind, ports.api_local),
-                    remote: SocketAddr::new(link.api_remote_ip, ports.api_remote),
-                },
-                mission: e.mission,
-                network,
-            });
-        }
-        for (i, item) in raw.script.iter().enumerate() {
-            if let Some(v) = item.vehicle
-                && v >= vehicles.len()
-            {
-                return Err(ConfigError::invalid(
-                    file,
-                    format!("script[{i}].vehicle"),
-                    format!("expected a fleet index below {}, got {v}", vehicles.len()),
-                ));
-            }
-        }
+        let layout = parse::plan_links(file, base, link, expanded.len())?;
+        let vehicles = parse::place_vehicles(
+            file,
+            &raw.spawn,
+            link,
+            expanded,
+            layout.plan,
+            layout.gcs_ip,
+            layout.first_sysid,
+        )?;
+        parse::check_script_vehicles(file, &raw.script, vehicles.len())?;
         let first_ports = [
             vehicles[0].gcs.local.port(),
             vehicles[0].api.local.port(),
@@ -984,13 +343,13 @@ impl Scenario {
             epoch_unix_s: raw.sim.epoch_unix_s,
             link: LinkSettings {
                 bind: link.bind,
-                gcs_ip,
+                gcs_ip: layout.gcs_ip,
                 api_remote_ip: link.api_remote_ip,
-                ports: port_map,
+                ports: layout.port_map,
                 first_ports,
-                network_gcs_ports,
-                signing,
-                vehicle_signing,
+                network_gcs_ports: layout.network_gcs_ports,
+                signing: layout.signing,
+                vehicle_signing: layout.vehicle_signing,
             },
         })
     }
@@ -1053,7 +412,10 @@ pub fn flavor_config(flavor: Flavor) -> AgentConfig {
 
 /// The three lists of a plan for a vehicle (with a home item when
 /// `home_item`).
-fn mission_lists(plan: &MissionPlan, home_item: bool) -> [(MissionType, Vec<MissionItem>); 3] {
+pub(super) fn mission_lists(
+    plan: &MissionPlan,
+    home_item: bool,
+) -> [(MissionType, Vec<MissionItem>); 3] {
     [
         (MissionType::Mission, plan.mission_items(home_item)),
         (MissionType::Fence, plan.fence_items()),

@@ -1,0 +1,557 @@
+//! `Scenario::parse` section by section: each `[section]` checked (or
+//! turned into its part of the scenario) by one function, in the order the
+//! file's errors are reported.
+
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::path::Path;
+
+use super::sections::{
+    FleetEntry, HomeSection, LinkSection, SimSection, SpawnLayout, SpawnSection, WaterSection,
+};
+use super::{
+    DEFAULT_HOME, LinkPlan, MAX_DURATION_S, MAX_EPOCH_UNIX_S, MAX_SPACING_M, MAX_TIME_CONSTANT_S,
+    MAX_VEHICLES, VehicleSpec, flavor_config, mission_lists, ports,
+};
+use crate::config::{Checker, ConfigError};
+use crate::env::bounds;
+use crate::env::geodesy::GeoPoint;
+use crate::env::wind::WindConfig;
+use crate::link::Flavor;
+use crate::link::signing::SigningPolicy;
+use crate::math::{Real, Vector3};
+use crate::mission_file::{self, MissionPlan};
+use crate::params::{self, VehicleParams};
+use crate::sim::script::ScriptItem;
+use crate::vehicle::{AgentConfig, FailsafeAction, VehicleKind};
+
+/// `[sim]`: the physics rate, duration, collision radius and epoch.
+pub(super) fn check_sim(file: &Path, sim: &SimSection) -> Result<(), ConfigError> {
+    let chk = Checker::new(file, "sim");
+    chk.within("physics_rate_hz", sim.physics_rate_hz, 50.0, 10_000.0)?;
+    if let Some(d) = sim.duration_s {
+        chk.positive("duration_s", d)?;
+        chk.within("duration_s", d, 0.0, MAX_DURATION_S)?;
+    }
+    chk.within("collision_radius_m", sim.collision_radius_m, 0.0, 100.0)?;
+    if sim.epoch_unix_s > MAX_EPOCH_UNIX_S {
+        return Err(chk.fail(
+            "epoch_unix_s",
+            format!(
+                "expected a Unix time in [0, {MAX_EPOCH_UNIX_S}] (up to 2100-01-01), got {}",
+                sim.epoch_unix_s
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// `[env]`: wind and gusts.
+pub(super) fn check_env(file: &Path, env: &WindConfig) -> Result<(), ConfigError> {
+    let ec = Checker::new(file, "env");
+    for (i, w) in env.wind_ned_mps.iter().enumerate() {
+        ec.within(&format!("wind_ned_mps[{i}]"), *w, -100.0, 100.0)?;
+    }
+    ec.within("gust_std_mps", env.gust_std_mps, 0.0, 50.0)?;
+    ec.positive("gust_tau_s", env.gust_tau_s)?;
+    ec.within("gust_tau_s", env.gust_tau_s, 0.0, MAX_TIME_CONSTANT_S)?;
+    Ok(())
+}
+
+/// `[[script]]`: times, altitudes, speeds and positions.
+pub(super) fn check_script(file: &Path, script: &[ScriptItem]) -> Result<(), ConfigError> {
+    for (i, item) in script.iter().enumerate() {
+        let c = Checker::new(file, format!("script[{i}]"));
+        c.within("t_s", item.t_s, 0.0, MAX_DURATION_S)?;
+        if let Some(a) = item.alt_m {
+            c.positive("alt_m", a)?;
+            c.within("alt_m", a, 0.0, bounds::ALT_MAX_M)?;
+        }
+        if let Some(v) = item.speed_mps {
+            c.positive("speed_mps", v)?;
+            c.within("speed_mps", v, 0.0, bounds::SPEED_MAX_MPS)?;
+        }
+        if let Some(p) = item.pos_ned_m {
+            bounds::check_ned(&Vector3::new(p[0], p[1], p[2]))
+                .map_err(|e| c.fail("pos_ned_m", e))?;
+        }
+        if item.action == crate::sim::script::Action::Goto && item.pos_ned_m.is_none() {
+            return Err(c.fail(
+                "pos_ned_m",
+                "missing key: `goto` needs pos_ned_m = [north, east, down]",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `[home]`, or the default home.
+pub(super) fn parse_home(file: &Path, home: Option<&HomeSection>) -> Result<GeoPoint, ConfigError> {
+    let home = match home {
+        Some(h) => {
+            let c = Checker::new(file, "home");
+            bounds::check_lat_lon(h.lat_deg, h.lon_deg).map_err(|e| {
+                let key = if h.lat_deg.is_finite() && h.lat_deg.abs() <= 90.0 {
+                    "lon_deg"
+                } else {
+                    "lat_deg"
+                };
+                c.fail(key, e)
+            })?;
+            c.within("alt_msl_m", h.alt_msl_m, -500.0, 10_000.0)?;
+            GeoPoint {
+                lat_deg: h.lat_deg,
+                lon_deg: h.lon_deg,
+                alt_msl_m: h.alt_msl_m,
+            }
+        }
+        None => DEFAULT_HOME,
+    };
+    Ok(home)
+}
+
+/// `[water]` and `[spawn]`.
+pub(super) fn check_water_spawn(
+    file: &Path,
+    water: &WaterSection,
+    spawn: &SpawnSection,
+) -> Result<(), ConfigError> {
+    let wc = Checker::new(file, "water");
+    for (k, v) in water.current_ned_mps.iter().enumerate() {
+        wc.within(&format!("current_ned_mps[{k}]"), *v, -10.0, 10.0)?;
+    }
+    let sp = Checker::new(file, "spawn");
+    sp.positive("spacing_m", spawn.spacing_m)?;
+    sp.within("spacing_m", spawn.spacing_m, 0.0, MAX_SPACING_M)?;
+    sp.within("start_alt_m", spawn.start_alt_m, 0.0, 10_000.0)?;
+    Ok(())
+}
+
+/// `--fleet PARAMS:COUNT` groups, appended to `expanded`.
+pub(super) fn expand_fleet_args(
+    fleet_args: &[String],
+    start_alt_m: Real,
+    expanded: &mut Vec<Expanded>,
+) -> Result<(), ConfigError> {
+    for arg in fleet_args {
+        let bad = |m: &str| ConfigError::invalid(Path::new("--fleet"), arg.clone(), m.to_string());
+        let (name, count) = arg
+            .rsplit_once(':')
+            .ok_or_else(|| bad("expected PARAMS:COUNT, for example quad:3"))?;
+        let count: u32 = count
+            .parse()
+            .map_err(|_| bad("expected a whole number after the colon"))?;
+        if count == 0 {
+            return Err(bad("expected a count of at least 1"));
+        }
+        if expanded.len() + count as usize > MAX_VEHICLES {
+            return Err(bad(&format!(
+                "{} vehicles in all: expected at most {MAX_VEHICLES}",
+                expanded.len() + count as usize
+            )));
+        }
+        let params = params::load(name, Path::new("."))?;
+        for _ in 0..count {
+            expanded.push(Expanded {
+                params: params.clone(),
+                flavor: Flavor::Px4,
+                start_alt_m,
+                position: None,
+                heading_rad: 0.0,
+                mission: None,
+                base: None,
+                entry: None,
+                datalink_loss_action: FailsafeAction::Disabled,
+                datalink_loss_timeout_s: Flavor::Px4.default_datalink_loss_timeout_s(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// A fleet at all, and every mobile base a rover or boat of it.
+pub(super) fn check_bases(file: &Path, expanded: &[Expanded]) -> Result<(), ConfigError> {
+    if expanded.is_empty() {
+        return Err(ConfigError::invalid(
+            file,
+            "fleet",
+            "expected at least one vehicle",
+        ));
+    }
+    let n = expanded.len();
+    for e in expanded {
+        let (Some(b), Some(i)) = (e.base, e.entry) else {
+            continue;
+        };
+        let c = Checker::new(file, format!("fleet[{i}]"));
+        if !matches!(e.params, VehicleParams::Multirotor(_)) {
+            return Err(c.fail("base", "only a multirotor can have a mobile base"));
+        }
+        match expanded.get(b).map(|x| &x.params) {
+            Some(VehicleParams::Rover(_) | VehicleParams::Boat(_)) => {}
+            _ => {
+                return Err(c.fail(
+                    "base",
+                    format!("expected the index (0..{n}) of a rover or boat in the fleet, got {b}"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The expanded fleet: one entry per vehicle, with its group's settings.
+pub(super) struct Expanded {
+    pub(super) params: VehicleParams,
+    pub(super) flavor: Flavor,
+    pub(super) start_alt_m: Real,
+    pub(super) position: Option<(Real, Real)>,
+    pub(super) heading_rad: Real,
+    pub(super) mission: Option<MissionPlan>,
+    pub(super) base: Option<usize>,
+    pub(super) entry: Option<usize>,
+    pub(super) datalink_loss_action: FailsafeAction,
+    pub(super) datalink_loss_timeout_s: Real,
+}
+
+/// `[[fleet]]` entry `i`, checked and appended to `expanded` once per
+/// vehicle; params and missions resolve from `base`.
+pub(super) fn expand_entry(
+    file: &Path,
+    base: &Path,
+    (i, entry): (usize, &FleetEntry),
+    spawn_start_alt_m: Real,
+    expanded: &mut Vec<Expanded>,
+) -> Result<(), ConfigError> {
+    let key = format!("fleet[{i}]");
+    let c = Checker::new(file, key.clone());
+    let params = entry_params(file, base, &key, entry)?;
+    if entry.count == 0 {
+        return Err(c.fail("count", "expected at least 1"));
+    }
+    if expanded.len() + entry.count as usize > MAX_VEHICLES {
+        return Err(c.fail(
+            "count",
+            format!(
+                "{} vehicles with the groups before: expected at most {MAX_VEHICLES} in all",
+                expanded.len() + entry.count as usize
+            ),
+        ));
+    }
+    let start_alt = entry.start_alt_m.unwrap_or(spawn_start_alt_m);
+    c.within("start_alt_m", start_alt, 0.0, 10_000.0)?;
+    let heading = entry.heading_deg.unwrap_or(0.0);
+    c.within("heading_deg", heading, -360.0, 360.0)?;
+    let (dl_action, dl_timeout) = entry_failsafe(&c, entry, &params)?;
+    check_positions(&c, entry)?;
+    let mission = entry_mission(file, base, &key, entry)?;
+    for k in 0..entry.count as usize {
+        expanded.push(Expanded {
+            mission: mission.clone(),
+            params: params.clone(),
+            flavor: entry.flavor,
+            start_alt_m: start_alt,
+            position: entry.positions_ned_m.as_ref().map(|p| (p[k][0], p[k][1])),
+            heading_rad: heading.to_radians(),
+            base: entry.base,
+            entry: Some(i),
+            datalink_loss_action: dl_action,
+            datalink_loss_timeout_s: dl_timeout,
+        });
+    }
+    Ok(())
+}
+
+/// An entry's params: a name or file, or an inline table.
+fn entry_params(
+    file: &Path,
+    base: &Path,
+    key: &str,
+    entry: &FleetEntry,
+) -> Result<VehicleParams, ConfigError> {
+    let c = Checker::new(file, key.to_string());
+    match (&entry.params, &entry.inline) {
+        (Some(name), None) => Ok(params::load(name, base)?),
+        (None, Some(v)) => Ok(params::from_toml_value(
+            &params::Source {
+                file: file.to_path_buf(),
+                prefix: format!("{key}.inline"),
+            },
+            v.clone(),
+        )?),
+        _ => Err(c.fail(
+            "params",
+            "expected exactly one of `params` (a name or file) or `inline` (a table)",
+        )),
+    }
+}
+
+/// An entry's data-link loss failsafe: its action (possible for the
+/// vehicle kind) and timeout.
+fn entry_failsafe(
+    c: &Checker<'_>,
+    entry: &FleetEntry,
+    params: &VehicleParams,
+) -> Result<(FailsafeAction, Real), ConfigError> {
+    let dl_timeout = entry
+        .datalink_loss_timeout_s
+        .unwrap_or(entry.flavor.default_datalink_loss_timeout_s());
+    c.positive("datalink_loss_timeout_s", dl_timeout)?;
+    c.within(
+        "datalink_loss_timeout_s",
+        dl_timeout,
+        0.0,
+        MAX_TIME_CONSTANT_S,
+    )?;
+    let dl_action = entry.datalink_loss_action.unwrap_or_default();
+    let kind = match params {
+        VehicleParams::Multirotor(_) => VehicleKind::Multirotor,
+        VehicleParams::FixedWing(_) => VehicleKind::FixedWing,
+        VehicleParams::Rover(_) => VehicleKind::Rover,
+        VehicleParams::Boat(_) => VehicleKind::Boat,
+    };
+    if !dl_action.possible_for(kind) {
+        return Err(c.fail(
+            "datalink_loss_action",
+            format!(
+                "a {} cannot land: expected \"disabled\", \"hold\" or \"return\"",
+                kind.name()
+            ),
+        ));
+    }
+    Ok((dl_action, dl_timeout))
+}
+
+/// An entry's `positions_ned_m`: one [north, east] per vehicle, inside
+/// the world.
+fn check_positions(c: &Checker<'_>, entry: &FleetEntry) -> Result<(), ConfigError> {
+    let Some(pos) = &entry.positions_ned_m else {
+        return Ok(());
+    };
+    if pos.len() != entry.count as usize {
+        return Err(c.fail(
+            "positions_ned_m",
+            format!(
+                "expected {} positions (one per vehicle), got {}",
+                entry.count,
+                pos.len()
+            ),
+        ));
+    }
+    for (k, p) in pos.iter().enumerate() {
+        if p.len() != 2
+            || !p
+                .iter()
+                .all(|x| x.is_finite() && x.abs() <= bounds::HORIZONTAL_M)
+        {
+            return Err(c.fail(
+                &format!("positions_ned_m[{k}]"),
+                format!(
+                    "expected [north_m, east_m], each within ±{} m of home",
+                    bounds::HORIZONTAL_M
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// An entry's mission file, loaded and every item validated.
+fn entry_mission(
+    file: &Path,
+    base: &Path,
+    key: &str,
+    entry: &FleetEntry,
+) -> Result<Option<MissionPlan>, ConfigError> {
+    let Some(m) = &entry.mission else {
+        return Ok(None);
+    };
+    let path = base.join(m);
+    let plan = mission_file::load(&path)
+        .map_err(|e| ConfigError::invalid(file, format!("{key}.mission"), e.to_string()))?;
+    for (kind, items) in mission_lists(&plan, entry.flavor == Flavor::Ardupilot) {
+        for it in &items {
+            it.validate().map_err(|e| {
+                ConfigError::invalid(
+                    file,
+                    format!("{key}.mission"),
+                    format!("{}: {kind:?} item {}: {e}", path.display(), it.seq),
+                )
+            })?;
+        }
+    }
+    Ok(Some(plan))
+}
+
+/// The links of `n` vehicles planned from `[link]`: system IDs, ports,
+/// networks and signing.
+pub(super) struct LinkLayout {
+    pub(super) first_sysid: u8,
+    pub(super) plan: Vec<ports::VehiclePorts>,
+    pub(super) port_map: ports::PortMap,
+    pub(super) signing: SigningPolicy,
+    pub(super) vehicle_signing: Vec<SigningPolicy>,
+    pub(super) gcs_ip: IpAddr,
+    pub(super) network_gcs_ports: Vec<u16>,
+}
+
+/// `[link]`: the first system ID (the fleet must fit), the port plan and
+/// the signing policies of `n` vehicles.
+pub(super) fn plan_links(
+    file: &Path,
+    base: &Path,
+    link: &LinkSection,
+    n: usize,
+) -> Result<LinkLayout, ConfigError> {
+    let lc = Checker::new(file, "link");
+    let first_sysid = u8::try_from(link.first_sysid)
+        .ok()
+        .filter(|s| *s > 0)
+        .ok_or_else(|| lc.fail("first_sysid", "expected a system ID in 1..=255"))?;
+    if ports::network_of(n - 1, n, first_sysid).is_none() {
+        return Err(lc.fail(
+            "first_sysid",
+            format!(
+                "{n} vehicles from system ID {first_sysid} do not fit in 1..=255; \
+                 leave first_sysid at 1 to split the fleet into MAVLink networks of {} vehicles",
+                ports::NETWORK_SIZE
+            ),
+        ));
+    }
+    let port16 = |v: Option<u32>, key: &str| -> Result<Option<u16>, ConfigError> {
+        v.map(|p| {
+            u16::try_from(p)
+                .ok()
+                .filter(|p| *p > 0)
+                .ok_or_else(|| lc.fail(key, format!("port {p} is outside 1..=65535")))
+        })
+        .transpose()
+    };
+    let bases = ports::PortBases {
+        gcs_remote: link.gcs_remote.map(|a| a.port()),
+        gcs_local: port16(link.gcs_local_port, "gcs_local_port")?,
+        api_local: port16(link.api_local_port, "api_local_port")?,
+        api_remote: port16(link.api_remote_port, "api_remote_port")?,
+    };
+    let networks = ports::network_count(n, first_sysid);
+    let net = |i: usize| ports::network_of(i, n, first_sysid).map_or(0, |x| x.0);
+    let (plan, port_map) = ports::plan(n, networks, net, bases).map_err(|e| {
+        let key = match &e {
+            ports::PortError::Overlap { second, .. }
+            | ports::PortError::OutOfRange { role: second, .. }
+            | ports::PortError::NoBlock { role: second, .. } => match second {
+                ports::Role::GcsRemote(_) => "gcs_remote",
+                ports::Role::GcsLocal(_) => "gcs_local_port",
+                ports::Role::ApiLocal(_) => "api_local_port",
+                ports::Role::ApiRemote(_) => "api_remote_port",
+            },
+        };
+        lc.fail(key, e.to_string())
+    })?;
+    let (signing, vehicle_signing) = match &link.signing {
+        Some(sec) => sec.policies(file, base, n)?,
+        None => (SigningPolicy::default(), vec![SigningPolicy::default(); n]),
+    };
+    let gcs_ip = link
+        .gcs_remote
+        .map_or(IpAddr::V4(Ipv4Addr::LOCALHOST), |a| a.ip());
+    let mut network_gcs_ports = vec![0u16; networks];
+    for p in &plan {
+        network_gcs_ports[p.network] = p.gcs_remote;
+    }
+    Ok(LinkLayout {
+        first_sysid,
+        plan,
+        port_map,
+        signing,
+        vehicle_signing,
+        gcs_ip,
+        network_gcs_ports,
+    })
+}
+
+/// Places the expanded fleet (by its positions, or in the spawn layout)
+/// on its planned ports.
+pub(super) fn place_vehicles(
+    file: &Path,
+    spawn: &SpawnSection,
+    link: &LinkSection,
+    expanded: Vec<Expanded>,
+    plan: Vec<ports::VehiclePorts>,
+    gcs_ip: IpAddr,
+    first_sysid: u8,
+) -> Result<Vec<VehicleSpec>, ConfigError> {
+    let n = expanded.len();
+    let sp = Checker::new(file, "spawn");
+    let cols = (n as Real).sqrt().ceil() as usize;
+    let mut vehicles = Vec::with_capacity(n);
+    let mut slot = 0usize;
+    for (i, (e, ports)) in expanded.into_iter().zip(plan).enumerate() {
+        let (north, east) = e.position.unwrap_or_else(|| {
+            let s = spawn.spacing_m;
+            let p = match spawn.layout {
+                SpawnLayout::Line => (0.0, slot as Real * s),
+                SpawnLayout::Grid => ((slot / cols) as Real * s, (slot % cols) as Real * s),
+            };
+            slot += 1;
+            p
+        });
+        if e.position.is_none() {
+            bounds::check_ned(&Vector3::new(north, east, -e.start_alt_m)).map_err(|why| {
+                sp.fail(
+                    "spacing_m",
+                    format!(
+                        "vehicle {i} of the {:?} layout would spawn outside the world: {why}; \
+                         lower the spacing or the fleet size",
+                        spawn.layout
+                    ),
+                )
+            })?;
+        }
+        let agent = AgentConfig {
+            spawn_ned_m: Vector3::new(north, east, -e.start_alt_m),
+            spawn_yaw_rad: e.heading_rad,
+            base_index: e.base,
+            datalink_loss_action: e.datalink_loss_action,
+            datalink_loss_timeout_s: e.datalink_loss_timeout_s,
+            ..flavor_config(e.flavor)
+        };
+        let (network, sysid) = ports::network_of(i, n, first_sysid).unwrap_or((0, 1));
+        vehicles.push(VehicleSpec {
+            params: e.params,
+            flavor: e.flavor,
+            sysid,
+            agent,
+            gcs: LinkPlan {
+                local: SocketAddr::new(link.bind, ports.gcs_local),
+                remote: SocketAddr::new(gcs_ip, ports.gcs_remote),
+            },
+            api: LinkPlan {
+                local: SocketAddr::new(link.bind, ports.api_local),
+                remote: SocketAddr::new(link.api_remote_ip, ports.api_remote),
+            },
+            mission: e.mission,
+            network,
+        });
+    }
+    Ok(vehicles)
+}
+
+/// `[[script]]` vehicle indices: inside the fleet of `n`.
+pub(super) fn check_script_vehicles(
+    file: &Path,
+    script: &[ScriptItem],
+    n: usize,
+) -> Result<(), ConfigError> {
+    for (i, item) in script.iter().enumerate() {
+        if let Some(v) = item.vehicle
+            && v >= n
+        {
+            return Err(ConfigError::invalid(
+                file,
+                format!("script[{i}].vehicle"),
+                format!("expected a fleet index below {n}, got {v}"),
+            ));
+        }
+    }
+    Ok(())
+}

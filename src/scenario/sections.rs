@@ -1,0 +1,287 @@
+//! The scenario file's TOML sections as read (serde), before checking.
+
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::path::Path;
+
+use serde::Deserialize;
+
+use super::DEFAULT_EPOCH_UNIX_S;
+use crate::config::ConfigError;
+use crate::env::wind::WindConfig;
+use crate::link::Flavor;
+use crate::link::signing::{KEY_LEN, SigningKey, SigningPolicy};
+use crate::math::Real;
+use crate::sim::script::ScriptItem;
+use crate::vehicle::FailsafeAction;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct ScenarioFile {
+    #[serde(default)]
+    pub(super) sim: SimSection,
+    pub(super) home: Option<HomeSection>,
+    #[serde(default)]
+    pub(super) spawn: SpawnSection,
+    #[serde(default)]
+    pub(super) link: LinkSection,
+    #[serde(default)]
+    pub(super) env: WindConfig,
+    #[serde(default)]
+    pub(super) script: Vec<ScriptItem>,
+    #[serde(default)]
+    pub(super) water: WaterSection,
+    pub(super) fleet: Vec<FleetEntry>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub(super) struct SimSection {
+    pub(super) physics_rate_hz: Real,
+    pub(super) duration_s: Option<Real>,
+    pub(super) seed: u64,
+    pub(super) collision_radius_m: Real,
+    pub(super) epoch_unix_s: u64,
+}
+
+impl Default for SimSection {
+    fn default() -> Self {
+        Self {
+            physics_rate_hz: 250.0,
+            duration_s: None,
+            seed: 0,
+            collision_radius_m: 0.5,
+            epoch_unix_s: DEFAULT_EPOCH_UNIX_S,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct HomeSection {
+    pub(super) lat_deg: Real,
+    pub(super) lon_deg: Real,
+    pub(super) alt_msl_m: Real,
+}
+
+/// `[water]`: the water the boats float on (flat, at home level).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub(super) struct WaterSection {
+    /// Current velocity [north, east], m/s.
+    pub(super) current_ned_mps: [Real; 2],
+}
+
+/// How vehicles without explicit positions are placed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpawnLayout {
+    /// In a line towards east, `spacing_m` apart.
+    Line,
+    /// In a square grid, `spacing_m` apart, rows towards north.
+    Grid,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub(super) struct SpawnSection {
+    pub(super) layout: SpawnLayout,
+    pub(super) spacing_m: Real,
+    pub(super) start_alt_m: Real,
+}
+
+impl Default for SpawnSection {
+    fn default() -> Self {
+        Self {
+            layout: SpawnLayout::Line,
+            spacing_m: 5.0,
+            start_alt_m: 0.0,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub(super) struct LinkSection {
+    pub(super) bind: IpAddr,
+    pub(super) first_sysid: u32,
+    pub(super) gcs_local_port: Option<u32>,
+    pub(super) gcs_remote: Option<SocketAddr>,
+    pub(super) api_local_port: Option<u32>,
+    pub(super) api_remote_ip: IpAddr,
+    pub(super) api_remote_port: Option<u32>,
+    pub(super) signing: Option<SigningSection>,
+}
+
+/// `[link.signing]`: MAVLink 2 signing for every vehicle's links (see
+/// `docs/signing.md`).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct SigningSection {
+    /// The fleet's 32-byte key as 64 hexadecimal digits.
+    pub(super) key: Option<String>,
+    /// A file holding the key (64 hexadecimal digits, or 32 raw bytes),
+    /// relative to the scenario's folder.
+    pub(super) key_file: Option<String>,
+    /// Drop unsigned and MAVLink 1 frames (default true).
+    pub(super) require: Option<bool>,
+    /// `[[link.signing.vehicle]]`: per-vehicle keys or `require`.
+    #[serde(default)]
+    pub(super) vehicle: Vec<VehicleSigningSection>,
+}
+
+/// `[[link.signing.vehicle]]`: one vehicle's own signing settings.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct VehicleSigningSection {
+    /// 0-based index in the expanded fleet.
+    pub(super) index: usize,
+    /// Its key (default: the fleet's).
+    pub(super) key: Option<String>,
+    /// Its key file (default: the fleet's key).
+    pub(super) key_file: Option<String>,
+    /// Its `require` (default: the fleet's).
+    pub(super) require: Option<bool>,
+}
+
+/// Reads one key given as `key` or `key_file` (relative to `base`);
+/// `None` when neither is given. `prefix` is the table's key path.
+fn signing_key(
+    file: &Path,
+    base: &Path,
+    prefix: &str,
+    key: Option<&str>,
+    key_file: Option<&str>,
+) -> Result<Option<SigningKey>, ConfigError> {
+    let key_err = |k: &str, m: String| ConfigError::invalid(file, format!("{prefix}.{k}"), m);
+    let parsed = match (key, key_file) {
+        (None, None) => return Ok(None),
+        (Some(hex), None) => SigningKey::from_hex(hex).map_err(|m| key_err("key", m))?,
+        (None, Some(name)) => {
+            let path = base.join(name);
+            let bytes = std::fs::read(&path).map_err(|e| {
+                key_err("key_file", format!("{}: cannot read: {e}", path.display()))
+            })?;
+            match <[u8; KEY_LEN]>::try_from(bytes.as_slice()) {
+                Ok(raw) if !bytes.iter().all(|b| b.is_ascii_hexdigit()) => SigningKey::new(raw),
+                _ => SigningKey::from_hex(&String::from_utf8_lossy(&bytes)).map_err(|m| {
+                    key_err(
+                        "key_file",
+                        format!("{}: {m} (or exactly 32 raw bytes)", path.display()),
+                    )
+                })?,
+            }
+        }
+        (Some(_), Some(_)) => {
+            return Err(key_err(
+                "key",
+                "expected one of `key` or `key_file`, not both".into(),
+            ));
+        }
+    };
+    if parsed.is_zero() {
+        let k = if key.is_some() { "key" } else { "key_file" };
+        return Err(key_err(
+            k,
+            "the all-zero key means \"no signing\" in MAVLink: choose another".into(),
+        ));
+    }
+    Ok(Some(parsed))
+}
+
+impl SigningSection {
+    /// The fleet's policy and one policy per vehicle of a fleet of `n`,
+    /// reading key files relative to `base`.
+    pub(super) fn policies(
+        &self,
+        file: &Path,
+        base: &Path,
+        n: usize,
+    ) -> Result<(SigningPolicy, Vec<SigningPolicy>), ConfigError> {
+        let p = "link.signing";
+        let key = signing_key(file, base, p, self.key.as_deref(), self.key_file.as_deref())?;
+        if key.is_none() && self.vehicle.is_empty() {
+            return Err(ConfigError::invalid(
+                file,
+                format!("{p}.key"),
+                "expected exactly one of `key` (64 hexadecimal digits) or `key_file` (a path), \
+                 or per-vehicle keys in [[link.signing.vehicle]]",
+            ));
+        }
+        let require = self.require.unwrap_or(true);
+        let fleet = SigningPolicy { key, require };
+        let mut each = vec![fleet; n];
+        let mut seen = vec![false; n];
+        for (k, v) in self.vehicle.iter().enumerate() {
+            let vp = format!("{p}.vehicle[{k}]");
+            let bad = |key: &str, m: String| ConfigError::invalid(file, format!("{vp}.{key}"), m);
+            if v.index >= n {
+                return Err(bad(
+                    "index",
+                    format!("expected a fleet index below {n}, got {}", v.index),
+                ));
+            }
+            if std::mem::replace(&mut seen[v.index], true) {
+                return Err(bad(
+                    "index",
+                    format!("vehicle {} has settings already", v.index),
+                ));
+            }
+            let own = signing_key(file, base, &vp, v.key.as_deref(), v.key_file.as_deref())?;
+            let key = own.or(key);
+            if key.is_none() {
+                return Err(bad(
+                    "key",
+                    "expected `key` or `key_file` (the fleet has no key)".into(),
+                ));
+            }
+            each[v.index] = SigningPolicy {
+                key,
+                require: v.require.unwrap_or(require),
+            };
+        }
+        Ok((fleet, each))
+    }
+}
+
+impl Default for LinkSection {
+    fn default() -> Self {
+        Self {
+            bind: IpAddr::V4(Ipv4Addr::LOCALHOST),
+            first_sysid: 1,
+            gcs_local_port: None,
+            gcs_remote: None,
+            api_local_port: None,
+            api_remote_ip: IpAddr::V4(Ipv4Addr::LOCALHOST),
+            api_remote_port: None,
+            signing: None,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct FleetEntry {
+    pub(super) params: Option<String>,
+    pub(super) inline: Option<toml::Value>,
+    #[serde(default = "one")]
+    pub(super) count: u32,
+    #[serde(default)]
+    pub(super) flavor: Flavor,
+    pub(super) start_alt_m: Option<Real>,
+    pub(super) positions_ned_m: Option<Vec<Vec<Real>>>,
+    pub(super) heading_deg: Option<Real>,
+    pub(super) mission: Option<String>,
+    /// Mobile base: the 0-based index (in the expanded fleet) of a rover or
+    /// boat these multirotors return to and land on.
+    pub(super) base: Option<usize>,
+    /// The data-link loss failsafe's action (PX4 NAV_DLL_ACT, ArduPilot
+    /// FS_GCS_ENABLE): "disabled" (default), "hold", "return" or "land".
+    pub(super) datalink_loss_action: Option<FailsafeAction>,
+    /// The data-link loss timeout, s (PX4 COM_DL_LOSS_T, default 10;
+    /// ArduPilot FS_GCS_TIMEOUT, default 5).
+    pub(super) datalink_loss_timeout_s: Option<Real>,
+}
+
+pub(super) fn one() -> u32 {
+    1
+}
