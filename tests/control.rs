@@ -7,18 +7,8 @@ use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{Command, FlightMode, LandedState, Setpoint};
 use mavswarm::world::World;
 
-fn world_of(fleet: &str) -> World {
-    Scenario::from_fleet_args(&[fleet.to_string()], std::path::Path::new("."))
-        .expect("built-in fleet")
-        .build_world()
-}
-
-fn run_for(world: &mut World, seconds: f64) {
-    let n = (seconds / world.dt_s()).round() as usize;
-    for _ in 0..n {
-        world.step();
-    }
-}
+mod common;
+use common::{run_for, world_of};
 
 fn takeoff(world: &mut World, alt: f64) {
     let a = &mut world.agents[0];
@@ -71,7 +61,7 @@ fn hold_at(n: f64, e: f64, d: f64) -> Setpoint {
 #[test]
 fn step_of_10_m_settles_within_half_a_metre_in_10_s_with_little_overshoot() {
     for fleet in ["quad:1", "hexa:1"] {
-        let mut w = world_of(fleet);
+        let mut w = world_of(&[fleet]);
         takeoff(&mut w, 5.0);
         let trace = fly_setpoint(&mut w, hold_at(10.0, 0.0, -5.0), 20.0);
         let t0 = trace[0].0;
@@ -104,7 +94,7 @@ fn step_of_10_m_settles_within_half_a_metre_in_10_s_with_little_overshoot() {
 
 #[test]
 fn land_descends_and_disarms_on_the_ground() {
-    let mut w = world_of("quad:1");
+    let mut w = world_of(&["quad:1"]);
     takeoff(&mut w, 5.0);
     assert_eq!(
         w.agents[0].command(Command::Land),
@@ -123,7 +113,7 @@ fn land_descends_and_disarms_on_the_ground() {
 
 #[test]
 fn vehicle_on_the_ground_never_sinks_and_rests_when_disarmed() {
-    let mut w = world_of("quad:1");
+    let mut w = world_of(&["quad:1"]);
     run_for(&mut w, 3.0);
     let a = &w.agents[0];
     assert_eq!(a.pos_ned_m().z, 0.0);
@@ -192,7 +182,7 @@ fn mixer_keeps_roll_and_pitch_when_saturated() {
 fn attitude_target_is_followed_with_the_commanded_thrust() {
     use mavswarm::math::{UnitQuaternion, Vector3};
     use mavswarm::vehicle::AttitudeTarget;
-    let mut w = world_of("quad:1");
+    let mut w = world_of(&["quad:1"]);
     takeoff(&mut w, 10.0);
     let hover = {
         let m = &w.agents[0].multirotor().unwrap().model;

@@ -18,6 +18,9 @@ use mavswarm::sim::{Control, RunOptions, Runner};
 use mavswarm::vehicle::{Command, Event, FailsafeAction, FlightMode};
 use mavswarm::world::World;
 
+mod common;
+use common::{run_for, ticks};
+
 /// One vehicle of `params`, spawned `alt_m` up (armed and holding when
 /// above the ground), with the failsafe set to `action` after `timeout_s`.
 fn world(params: &str, flavor: &str, alt_m: f64, action: &str, timeout_s: f64) -> World {
@@ -28,17 +31,6 @@ fn world(params: &str, flavor: &str, alt_m: f64, action: &str, timeout_s: f64) -
     Scenario::from_text(Path::new("failsafe.toml"), &text)
         .expect("valid scenario")
         .build_world()
-}
-
-/// Physics ticks in `seconds` of simulated time.
-fn ticks(w: &World, seconds: f64) -> usize {
-    (seconds / w.dt_s()).round() as usize
-}
-
-fn run(w: &mut World, seconds: f64) {
-    for _ in 0..ticks(w, seconds) {
-        w.step();
-    }
 }
 
 /// Runs `seconds`, with a GCS heartbeat every `period_s` (the first now).
@@ -92,13 +84,13 @@ fn trips_after_exactly_the_timeout_of_simulated_time_and_not_before() {
 
     // Still lost: no second trip. The user takes over with Hold, and the
     // failsafe leaves it alone until the link is regained and lost again.
-    run(&mut w, 10.0);
+    run_for(&mut w, 10.0);
     assert!(datalink_events(&mut w).is_empty());
     assert_eq!(
         w.agents[0].command(Command::SetMode(FlightMode::Hold)),
         mavswarm::vehicle::Outcome::Accepted
     );
-    run(&mut w, 30.0);
+    run_for(&mut w, 30.0);
     assert_eq!(w.agents[0].mode(), FlightMode::Hold);
     assert!(datalink_events(&mut w).is_empty());
 
@@ -111,7 +103,7 @@ fn trips_after_exactly_the_timeout_of_simulated_time_and_not_before() {
     assert!(datalink_events(&mut w).is_empty());
 
     // Lost again: trips again.
-    run(&mut w, 5.0);
+    run_for(&mut w, 5.0);
     assert_eq!(w.agents[0].mode(), FlightMode::ReturnToLaunch);
     assert_eq!(
         datalink_events(&mut w),
@@ -136,7 +128,7 @@ fn disabled_by_default() {
             FailsafeAction::Disabled
         );
         w.agents[0].note_gcs_heartbeat();
-        run(&mut w, 120.0);
+        run_for(&mut w, 120.0);
         assert_eq!(w.agents[0].mode(), FlightMode::Hold, "{flavor}");
         assert!(!w.agents[0].datalink_lost());
         assert!(datalink_events(&mut w).is_empty());
@@ -146,7 +138,7 @@ fn disabled_by_default() {
 #[test]
 fn the_timer_starts_with_the_first_gcs_heartbeat() {
     let mut w = world("quad", "px4", 10.0, "return", 5.0);
-    run(&mut w, 60.0);
+    run_for(&mut w, 60.0);
     assert_eq!(
         w.agents[0].mode(),
         FlightMode::Hold,
@@ -154,7 +146,7 @@ fn the_timer_starts_with_the_first_gcs_heartbeat() {
     );
     assert!(datalink_events(&mut w).is_empty());
     w.agents[0].note_gcs_heartbeat();
-    run(&mut w, 5.0);
+    run_for(&mut w, 5.0);
     assert_eq!(w.agents[0].mode(), FlightMode::ReturnToLaunch);
 }
 
@@ -192,14 +184,14 @@ fn a_landed_or_disarmed_vehicle_is_left_alone() {
     );
     w.agents[0].note_gcs_heartbeat();
     w.agents[0].drain_events().for_each(drop);
-    run(&mut w, 20.0);
+    run_for(&mut w, 20.0);
     assert!(w.agents[0].armed());
     assert_eq!(w.agents[0].mode(), FlightMode::Hold);
     assert_eq!(datalink_events(&mut w), [Event::DatalinkLost]);
     // Disarmed on the ground: the same.
     let mut w = world("quad", "ardupilot", 0.0, "land", 2.0);
     w.agents[0].note_gcs_heartbeat();
-    run(&mut w, 20.0);
+    run_for(&mut w, 20.0);
     assert!(!w.agents[0].armed());
     assert_eq!(w.agents[0].mode(), FlightMode::Hold);
 }
@@ -211,14 +203,14 @@ fn a_safer_mode_is_kept_and_ground_vehicles_return() {
     w.agents[0].command(Command::Land);
     w.agents[0].note_gcs_heartbeat();
     w.agents[0].drain_events().for_each(drop);
-    run(&mut w, 2.0);
+    run_for(&mut w, 2.0);
     assert_eq!(w.agents[0].mode(), FlightMode::Land);
     assert_eq!(datalink_events(&mut w), [Event::DatalinkLost]);
     // A rover (always on the ground) fails safe when armed.
     let mut w = world("rover", "ardupilot", 0.0, "return", 5.0);
     w.agents[0].command(Command::Arm);
     w.agents[0].note_gcs_heartbeat();
-    run(&mut w, 5.0);
+    run_for(&mut w, 5.0);
     assert_eq!(w.agents[0].mode(), FlightMode::ReturnToLaunch);
 }
 
@@ -419,7 +411,7 @@ fn gcs_heartbeats_on_either_link_keep_it_up_and_the_endpoint_announces_loss() {
             0,
             &mut out,
         );
-        run(&mut w, 30.0);
+        run_for(&mut w, 30.0);
         assert_eq!(w.agents[0].mode(), FlightMode::Hold);
         // GCS heartbeats alternate between the GCS and the API link.
         for k in 0..20 {
@@ -430,12 +422,12 @@ fn gcs_heartbeats_on_either_link_keep_it_up_and_the_endpoint_announces_loss() {
                 k % 2,
                 &mut out,
             );
-            run(&mut w, 4.0);
+            run_for(&mut w, 4.0);
         }
         assert_eq!(w.agents[0].mode(), FlightMode::Hold, "{flavor}");
         out.clear();
         ep.tick(&mut w.agents[0], &mut out);
-        run(&mut w, 1.0);
+        run_for(&mut w, 1.0);
         out.clear();
         ep.tick(&mut w.agents[0], &mut out);
         let t = texts(&out);

@@ -10,6 +10,9 @@ use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};
 use mavswarm::world::World;
 
+mod common;
+use common::run_for_each;
+
 fn plane_params() -> FixedWingParams {
     match params::load("plane", std::path::Path::new(".")).expect("built-in plane") {
         VehicleParams::FixedWing(p) => *p,
@@ -305,14 +308,6 @@ fn world_of(fleet: &str, start_alt_m: Option<Real>) -> World {
     sc.build_world()
 }
 
-fn run_for(world: &mut World, seconds: Real, mut each: impl FnMut(&World)) {
-    let n = (seconds / world.dt_s()).round() as usize;
-    for _ in 0..n {
-        world.step();
-        each(world);
-    }
-}
-
 #[test]
 fn closed_loop_orbit_radius_is_held() {
     let mut w = world_of("plane:1", Some(80.0));
@@ -321,10 +316,10 @@ fn closed_loop_orbit_radius_is_held() {
     assert_eq!(a.mode(), FlightMode::Hold);
     let centre = a.pos_ned_m();
     let radius = plane_params().control.loiter_radius_m;
-    run_for(&mut w, 60.0, |_| {});
+    run_for_each(&mut w, 60.0, |_| {});
     let mut worst: Real = 0.0;
     let mut alt_worst: Real = 0.0;
-    run_for(&mut w, 40.0, |w| {
+    run_for_each(&mut w, 40.0, |w| {
         let p = w.agents[0].pos_ned_m();
         worst = worst.max(((p - centre).xy().norm() - radius).abs());
         alt_worst = alt_worst.max((p.z - centre.z).abs());
@@ -450,7 +445,7 @@ fn takeoff_from_runway_then_hold() {
         Outcome::Accepted
     );
     let mut lift_off = None;
-    run_for(&mut w, 40.0, |w| {
+    run_for_each(&mut w, 40.0, |w| {
         if lift_off.is_none() && w.agents[0].pos_ned_m().z < -0.5 {
             lift_off = Some((w.time_s(), w.agents[0].pos_ned_m().x));
         }
@@ -512,7 +507,7 @@ fn landing_touches_down_on_the_runway_and_disarms() {
     assert_eq!(w.agents[0].command(Command::Land), Outcome::Accepted);
     let mut touchdown = None;
     let mut last_air_vel = Vector3::zeros();
-    run_for(&mut w, 240.0, |w| {
+    run_for_each(&mut w, 240.0, |w| {
         let a = &w.agents[0];
         if touchdown.is_none() {
             if a.pos_ned_m().z >= -1e-6 {
@@ -630,7 +625,7 @@ fn change_speed_never_goes_below_the_stall_margin() {
         }),
         Outcome::Accepted
     );
-    run_for(&mut w, 40.0, |_| {});
+    run_for_each(&mut w, 40.0, |_| {});
     let b = w.agents[0].fixed_wing().unwrap();
     let floor = b.ctrl.airspeed_floor_mps();
     let va = w.agents[0].airspeed_mps();
@@ -659,7 +654,7 @@ fn catapult_launch_climbs_out() {
         }),
         Outcome::Accepted
     );
-    run_for(&mut w, 40.0, |_| {});
+    run_for_each(&mut w, 40.0, |_| {});
     let a = &w.agents[0];
     println!(
         "catapult: mode {:?}, z {:.1} m, x {:.1} m",
@@ -680,16 +675,16 @@ fn rtl_orbits_home_at_rtl_altitude() {
         pos_ned_m: Vector3::new(600.0, 300.0, -50.0),
         yaw_rad: None,
     });
-    run_for(&mut w, 30.0, |_| {});
+    run_for_each(&mut w, 30.0, |_| {});
     assert_eq!(
         w.agents[0].command(Command::ReturnToLaunch),
         Outcome::Accepted
     );
     let rtl_alt = w.agents[0].config().rtl_alt_m;
     let radius = plane_params().control.loiter_radius_m;
-    run_for(&mut w, 90.0, |_| {});
+    run_for_each(&mut w, 90.0, |_| {});
     let mut worst: Real = 0.0;
-    run_for(&mut w, 20.0, |w| {
+    run_for_each(&mut w, 20.0, |w| {
         let p = w.agents[0].pos_ned_m();
         let e_r = (p.xy().norm() - radius).abs();
         let e_z = (p.z + rtl_alt.max(50.0)).abs();
@@ -774,7 +769,7 @@ fn endpoint_speaks_fixed_wing() {
     }
     // The reposition (keep position, 600 m AMSL = 112 m above home) holds.
     assert_eq!(a.mode(), FlightMode::Hold);
-    run_for(&mut w, 60.0, |_| {});
+    run_for_each(&mut w, 60.0, |_| {});
     let alt = -w.agents[0].pos_ned_m().z;
     println!("reposition to 600 m AMSL: altitude above home {alt:.2} m");
     assert!((alt - 112.0).abs() < 2.0, "{alt}");

@@ -21,10 +21,12 @@ use mavlink::{MavHeader, Message};
 use mavswarm::link::codec::{Frame, decode, encode_append};
 use mavswarm::link::dialect::*;
 use mavswarm::link::{Endpoint, Flavor, LinkSel};
-use mavswarm::scenario::Scenario;
 use mavswarm::world::World;
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+mod common;
+use common::world_of;
 
 /// Cases run when `MAVSWARM_FUZZ_CASES` is not set.
 const CI_CASES: u64 = 50_000;
@@ -79,10 +81,7 @@ struct Fleet {
 }
 
 fn fleet() -> Fleet {
-    let args: Vec<String> = FLEET.iter().map(|s| (*s).to_string()).collect();
-    let mut world = Scenario::from_fleet_args(&args, std::path::Path::new("."))
-        .expect("fleet")
-        .build_world();
+    let mut world = world_of(FLEET);
     let frame = *world.frame();
     // Both flavors: even vehicles PX4, odd ones ArduPilot.
     let mut eps: Vec<Endpoint> = world

@@ -11,18 +11,8 @@ use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{Agent, Command, FlightMode, LandedState, Outcome, Setpoint};
 use mavswarm::world::World;
 
-fn world_of(fleet: &[&str]) -> World {
-    let args: Vec<String> = fleet.iter().map(|s| (*s).to_string()).collect();
-    Scenario::from_fleet_args(&args, std::path::Path::new("."))
-        .expect("built-in fleet")
-        .build_world()
-}
-
-fn run_for(world: &mut World, seconds: f64) {
-    for _ in 0..(seconds / world.dt_s()).round() as usize {
-        world.step();
-    }
-}
+mod common;
+use common::{run_for, world_of};
 
 fn rover_params(name: &str) -> mavswarm::params::RoverParams {
     match params::load(name, std::path::Path::new(".")).expect("built-in") {

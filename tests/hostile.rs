@@ -7,21 +7,17 @@ use mavlink::{MavHeader, MessageData};
 use mavswarm::link::dialect::*;
 use mavswarm::link::{Endpoint, Flavor};
 use mavswarm::math::Vector3;
-use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{Command, Event, Outcome, Severity};
 use mavswarm::world::World;
+
+mod common;
+use common::{run_for, world_of};
 
 const GCS: MavHeader = MavHeader {
     system_id: 255,
     component_id: 190,
     sequence: 0,
 };
-
-fn world() -> World {
-    Scenario::from_fleet_args(&["quad:1".to_string()], std::path::Path::new("."))
-        .unwrap()
-        .build_world()
-}
 
 fn command(world: &mut World, ep: &mut Endpoint, cmd: MavCmd, p: [f32; 7]) -> MavResult {
     let mut out = Vec::new();
@@ -45,15 +41,9 @@ fn command(world: &mut World, ep: &mut Endpoint, cmd: MavCmd, p: [f32; 7]) -> Ma
     }
 }
 
-fn run(world: &mut World, seconds: f64) {
-    for _ in 0..(seconds / world.dt_s()).round() as usize {
-        world.step();
-    }
-}
-
 #[test]
 fn homes_takeoffs_and_targets_outside_the_world_are_denied() {
-    let mut w = world();
+    let mut w = world_of(&["quad:1"]);
     let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
     let home = w.agents[0].home_ned_m();
     use MavCmd::*;
@@ -112,7 +102,7 @@ fn homes_takeoffs_and_targets_outside_the_world_are_denied() {
         ),
         MavResult::MAV_RESULT_ACCEPTED
     );
-    run(&mut w, 8.0);
+    run_for(&mut w, 8.0);
     let before = w.agents[0].pos_ned_m();
     // A global target at latitude 214.7° is ignored.
     let mut out = Vec::new();
@@ -128,7 +118,7 @@ fn homes_takeoffs_and_targets_outside_the_world_are_denied() {
     });
     w.agents[0].command(Command::SetMode(mavswarm::vehicle::FlightMode::Guided));
     ep.handle(&mut w.agents[0], &GCS, &far, 0, &mut out);
-    run(&mut w, 3.0);
+    run_for(&mut w, 3.0);
     let after = w.agents[0].pos_ned_m();
     assert!(
         (after - before).xy().norm() < 1.0,
@@ -156,7 +146,7 @@ fn homes_takeoffs_and_targets_outside_the_world_are_denied() {
 
 #[test]
 fn the_heartbeat_cannot_be_silenced_or_slowed() {
-    let mut w = world();
+    let mut w = world_of(&["quad:1"]);
     let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
     let hb = HEARTBEAT_DATA::ID as f32;
     use MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL as SMI;
@@ -196,14 +186,14 @@ fn the_heartbeat_cannot_be_silenced_or_slowed() {
 
 #[test]
 fn a_vehicle_whose_state_goes_bad_is_stopped_as_crashed() {
-    let mut w = world();
+    let mut w = world_of(&["quad:1"]);
     let ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
     let a = &mut w.agents[0];
     a.command(Command::Arm);
     a.command(Command::Takeoff {
         alt_rel_m: Some(5.0),
     });
-    run(&mut w, 6.0);
+    run_for(&mut w, 6.0);
     let here = w.agents[0].pos_ned_m();
     // Something the ranges did not foresee poisons the state.
     let b = w.agents[0].multirotor_mut().expect("a quad");
@@ -231,7 +221,7 @@ fn a_vehicle_whose_state_goes_bad_is_stopped_as_crashed() {
         MavMessage::HEARTBEAT(h) => assert_eq!(h.system_status, MavState::MAV_STATE_EMERGENCY),
         m => panic!("{m:?}"),
     }
-    run(&mut w, 2.0);
+    run_for(&mut w, 2.0);
     assert!(w.agents[0].pos_ned_m().iter().all(|x| x.is_finite()));
     // A teleport brings it back.
     assert!(w.agents[0].teleport(Vector3::zeros(), 0.0));

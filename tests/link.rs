@@ -4,9 +4,11 @@
 use mavlink::MavHeader;
 use mavswarm::link::dialect::*;
 use mavswarm::link::{Endpoint, Flavor, LinkSel};
-use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::FlightMode;
 use mavswarm::world::World;
+
+mod common;
+use common::{run_for, world_of};
 
 struct Rig {
     world: World,
@@ -14,9 +16,7 @@ struct Rig {
 }
 
 fn rig(flavor: Flavor) -> Rig {
-    let world = Scenario::from_fleet_args(&["quad:1".to_string()], std::path::Path::new("."))
-        .unwrap()
-        .build_world();
+    let world = world_of(&["quad:1"]);
     let ep = Endpoint::new(&world.agents[0], 1, flavor, *world.frame());
     Rig { world, ep }
 }
@@ -78,9 +78,7 @@ impl Rig {
     }
 
     fn run(&mut self, seconds: f64) {
-        for _ in 0..(seconds / self.world.dt_s()).round() as usize {
-            self.world.step();
-        }
+        run_for(&mut self.world, seconds);
     }
 }
 
@@ -338,9 +336,7 @@ fn every_kind_exposes_its_params_file_as_parameters() {
         ("rover:1", "CHA_SPEED_MAX", 12.0),
         ("boat:1", "CON_CRUISE_SPEED", 1.5),
     ] {
-        let world = Scenario::from_fleet_args(&[fleet.to_string()], std::path::Path::new("."))
-            .unwrap()
-            .build_world();
+        let world = world_of(&[fleet]);
         let ep = Endpoint::new(&world.agents[0], 1, Flavor::Px4, *world.frame());
         let mut r = Rig { world, ep };
         let all = param_values(&r.param_list());

@@ -7,10 +7,12 @@
 use mavswarm::math::Vector3;
 use mavswarm::params::ranges::{self, Schema};
 use mavswarm::params::{self, BUILTIN, VehicleParams};
-use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::param_table::leaves;
 use mavswarm::vehicle::{Command, Outcome, VehicleKind};
 use mavswarm::world::World;
+
+mod common;
+use common::{run_for, world_of};
 
 fn schema_leaves(p: &VehicleParams) -> (Schema, Vec<mavswarm::vehicle::param_table::Leaf>) {
     match p {
@@ -149,19 +151,6 @@ fn a_vanishing_inertia_is_a_config_error_not_a_panic() {
     assert_eq!(e.key(), Some("hull.mass_matrix"), "{e}");
 }
 
-fn world_of(fleet: &str) -> World {
-    Scenario::from_fleet_args(&[fleet.to_string()], std::path::Path::new("."))
-        .expect("built-in fleet")
-        .build_world()
-}
-
-fn run_for(world: &mut World, seconds: f64) {
-    let n = (seconds / world.dt_s()).round() as usize;
-    for _ in 0..n {
-        world.step();
-    }
-}
-
 /// Position and attitude finite, and the vehicle within `reach_m` of home.
 fn sane(world: &World, reach_m: f64) -> Result<(), String> {
     let a = &world.agents[0];
@@ -245,20 +234,20 @@ fn every_parameter_at_extreme_values_is_refused_or_flies_finite() {
         "rover_skid:1",
         "boat:1",
     ] {
-        let names: Vec<(String, f64)> = world_of(fleet).agents[0]
+        let names: Vec<(String, f64)> = world_of(&[fleet]).agents[0]
             .airframe_params()
             .into_iter()
             .map(|(n, _, v)| (n, v))
             .collect();
         assert!(names.len() > 20, "{fleet}");
         // The flight itself goes somewhere with the built-in values.
-        let mut w = world_of(fleet);
+        let mut w = world_of(&[fleet]);
         fly(&mut w).unwrap_or_else(|e| panic!("{fleet} unchanged: {e}"));
         let moved = w.agents[0].pos_ned_m().norm();
         assert!(moved > 5.0, "{fleet}: the test flight moved only {moved} m");
         for (name, before) in &names {
             for v in EXTREMES {
-                let mut w = world_of(fleet);
+                let mut w = world_of(&[fleet]);
                 // PARAM_SET carries a float: what arrives is the f32 value.
                 let v = f64::from(v as f32);
                 let ok = w.agents[0].set_airframe_param(name, v);
@@ -308,7 +297,7 @@ mod protocol {
     };
 
     fn rig(fleet: &str, flavor: Flavor) -> (World, Endpoint) {
-        let w = super::world_of(fleet);
+        let w = super::world_of(&[fleet]);
         let ep = Endpoint::new(&w.agents[0], 1, flavor, *w.frame());
         (w, ep)
     }
@@ -545,7 +534,7 @@ fn every_parameter_at_its_range_bounds_is_refused_or_flies_finite() {
                 continue;
             }
             for v in [r.min, r.max] {
-                let mut w = world_of(fleet);
+                let mut w = world_of(&[fleet]);
                 let v = f64::from(v as f32);
                 if !w.agents[0].set_airframe_param(&name, v) {
                     continue;

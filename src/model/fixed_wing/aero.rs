@@ -1,0 +1,138 @@
+//! Aerodynamics: air data, lift and drag with the stall blend, and the
+//! body-frame forces and moments of equations (7)–(9).
+
+use super::*;
+
+impl FixedWingModel {
+    /// Air data of a body state in wind `wind_ned_mps`.
+    pub fn air_data(&self, body: &RigidBodyState, wind_ned_mps: &Vector3) -> AirData {
+        let q = UnitQuaternion::new_unchecked(body.quat);
+        let air = body.vel_frd_mps - q.inverse_transform_vector(wind_ned_mps);
+        let va = air.norm();
+        let alpha = air.z.atan2(air.x);
+        let beta = if va > 1e-9 {
+            (air.y / va).clamp(-1.0, 1.0).asin()
+        } else {
+            0.0
+        };
+        AirData {
+            air_frd_mps: air,
+            airspeed_mps: va,
+            alpha_rad: alpha,
+            beta_rad: beta,
+        }
+    }
+
+    /// The stall blend σ(α) ∈ [0, 1]: 0 attached flow, 1 flat plate.
+    pub fn stall_blend(&self, alpha_rad: Real) -> Real {
+        let m = self.aero.stall_sharpness;
+        let a0 = self.aero.stall_alpha_rad;
+        // Exponents are clamped so the blend stays finite for any α.
+        let t1 = (-m * (alpha_rad - a0)).clamp(-50.0, 50.0).exp();
+        let t2 = (m * (alpha_rad + a0)).clamp(-50.0, 50.0).exp();
+        ((1.0 + t1 + t2) / ((1.0 + t1) * (1.0 + t2))).clamp(0.0, 1.0)
+    }
+
+    /// Static lift and drag coefficients at `alpha_rad` (no rate or
+    /// elevator terms), with the stall blend.
+    pub fn lift_drag_coeffs(&self, alpha_rad: Real) -> (Real, Real) {
+        let a = &self.aero;
+        let sigma = self.stall_blend(alpha_rad);
+        let cl_lin = a.c_l0 + a.c_l_alpha * alpha_rad;
+        let (s, c) = alpha_rad.sin_cos();
+        let cl_plate = 2.0 * s.signum() * s * s * c;
+        let cl = (1.0 - sigma) * cl_lin + sigma * cl_plate;
+        let cd_att = if a.drag_polar {
+            let ar = self.span_m * self.span_m / self.wing_area_m2;
+            a.c_d_p + cl_lin * cl_lin / (std::f64::consts::PI * a.oswald * ar)
+        } else {
+            a.c_d0 + a.c_d_alpha * alpha_rad
+        };
+        let cd_plate = a.c_d_p + 2.0 * s * s;
+        let cd = (1.0 - sigma) * cd_att + sigma * cd_plate;
+        (cl, cd)
+    }
+
+    /// The largest static lift coefficient (scanning α from 0 to 45°).
+    pub fn c_l_max(&self) -> Real {
+        (0..=450)
+            .map(|k| {
+                self.lift_drag_coeffs(Real::from(k) * 0.1_f64.to_radians())
+                    .0
+            })
+            .fold(Real::MIN, Real::max)
+    }
+
+    /// Level-flight stall speed at the model's mass and density, m/s.
+    pub fn stall_speed_mps(&self) -> Real {
+        let w = self.body.mass_kg * self.body.gravity_mps2;
+        (2.0 * w / (self.air_density_kg_m3 * self.wing_area_m2 * self.c_l_max())).sqrt()
+    }
+
+    /// Body-frame aerodynamic plus propulsive force (N) and moment (N·m) of
+    /// a state with actuator positions `s`, equations (7)–(9).
+    pub fn forces_moments(
+        &self,
+        body: &RigidBodyState,
+        s: &Surfaces,
+        wind_ned_mps: &Vector3,
+    ) -> (Vector3, Vector3) {
+        let act = &self.actuators;
+        let de = s.elevator_rad.clamp(act[0].min, act[0].max);
+        let da = s.aileron_rad.clamp(act[1].min, act[1].max);
+        let dr = s.rudder_rad.clamp(act[2].min, act[2].max);
+        let dt = s.throttle.clamp(act[3].min, act[3].max);
+        let ad = self.air_data(body, wind_ned_mps);
+        let va = ad.airspeed_mps;
+        let (alpha, beta) = (ad.alpha_rad, ad.beta_rad);
+        let (p, q, r) = (
+            body.rates_frd_radps.x,
+            body.rates_frd_radps.y,
+            body.rates_frd_radps.z,
+        );
+        let a = &self.aero;
+        let qbar_s = 0.5 * self.air_density_kg_m3 * va * va * self.wing_area_m2;
+        let va_nd = va.max(VA_MIN_MPS);
+        let qc = self.chord_m / (2.0 * va_nd) * q;
+        let (pb, rb) = (
+            self.span_m / (2.0 * va_nd) * p,
+            self.span_m / (2.0 * va_nd) * r,
+        );
+        let (cl, cd) = self.lift_drag_coeffs(alpha);
+        let lift = qbar_s * (cl + a.c_l_q * qc + a.c_l_de * de);
+        let drag = qbar_s * (cd + a.c_d_q * qc + a.c_d_de * de);
+        let (sa, ca) = alpha.sin_cos();
+        let fx = -ca * drag + sa * lift;
+        let fz = -sa * drag - ca * lift;
+        let fy = qbar_s
+            * (a.c_y0
+                + a.c_y_beta * beta
+                + a.c_y_p * pb
+                + a.c_y_r * rb
+                + a.c_y_da * da
+                + a.c_y_dr * dr);
+        let l = qbar_s
+            * self.span_m
+            * (a.c_ell0
+                + a.c_ell_beta * beta
+                + a.c_ell_p * pb
+                + a.c_ell_r * rb
+                + a.c_ell_da * da
+                + a.c_ell_dr * dr);
+        let m =
+            qbar_s * self.chord_m * (a.c_m0 + a.c_m_alpha * alpha + a.c_m_q * qc + a.c_m_de * de);
+        let n = qbar_s
+            * self.span_m
+            * (a.c_n0
+                + a.c_n_beta * beta
+                + a.c_n_p * pb
+                + a.c_n_r * rb
+                + a.c_n_da * da
+                + a.c_n_dr * dr);
+        let (_, thrust, torque) = self.propeller(va, dt);
+        (
+            Vector3::new(fx + thrust, fy, fz),
+            Vector3::new(l - torque, m, n),
+        )
+    }
+}

@@ -1,0 +1,38 @@
+//! Helpers shared by the integration tests: `mod common;` in a test file.
+//! Each test crate uses a part of them.
+#![allow(dead_code)]
+
+use std::path::Path;
+
+use mavswarm::scenario::Scenario;
+use mavswarm::world::World;
+
+/// The world of built-in `PARAMS:COUNT` fleet groups (`["quad:1"]`,
+/// `["rover:1", "boat:1"]`), at the default home.
+pub fn world_of(fleet: &[&str]) -> World {
+    let args: Vec<String> = fleet.iter().map(|s| (*s).to_string()).collect();
+    Scenario::from_fleet_args(&args, Path::new("."))
+        .expect("built-in fleet")
+        .build_world()
+}
+
+/// Physics ticks in `seconds` of simulated time.
+pub fn ticks(world: &World, seconds: f64) -> usize {
+    (seconds / world.dt_s()).round() as usize
+}
+
+/// Steps `world` through `seconds` of simulated time.
+pub fn run_for(world: &mut World, seconds: f64) {
+    for _ in 0..ticks(world, seconds) {
+        world.step();
+    }
+}
+
+/// Steps `world` through `seconds` of simulated time, calling `each` after
+/// every tick.
+pub fn run_for_each(world: &mut World, seconds: f64, mut each: impl FnMut(&World)) {
+    for _ in 0..ticks(world, seconds) {
+        world.step();
+        each(world);
+    }
+}
