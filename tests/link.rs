@@ -519,6 +519,7 @@ mod receive_task {
 
     use mavlink::MavHeader;
     use mavswarm::link::dialect::*;
+    use mavswarm::link::ids::LinkIndex;
     use mavswarm::link::signing::{SigningKey, SigningPolicy, VehicleSigning};
     use mavswarm::link::udp::{Inbound, UdpLink};
     use tokio::sync::mpsc;
@@ -567,7 +568,7 @@ mod receive_task {
     async fn a_flood_is_cut_to_the_budget_before_decoding() {
         let link = UdpLink::bind(loopback(), SocketAddr::from(([127, 0, 0, 1], 9))).unwrap();
         let (tx, mut rx) = mpsc::channel(100_000);
-        let task = link.spawn_receiver(0, 0, tx);
+        let task = link.spawn_receiver(0, LinkIndex::GCS, tx);
         let client = std::net::UdpSocket::bind(loopback()).unwrap();
         let unsigned = VehicleSigning::new(250, SigningPolicy::default());
         let datagram = frames(40, &unsigned);
@@ -597,9 +598,9 @@ mod receive_task {
         };
         let link = UdpLink::bind(loopback(), SocketAddr::from(([127, 0, 0, 1], 9)))
             .unwrap()
-            .with_signing(0, VehicleSigning::new(1, key(1)));
+            .with_signing(LinkIndex::GCS, VehicleSigning::new(1, key(1)));
         let (tx, mut rx) = mpsc::channel(1000);
-        let task = link.spawn_receiver(0, 0, tx);
+        let task = link.spawn_receiver(0, LinkIndex::GCS, tx);
         let client = std::net::UdpSocket::bind(loopback()).unwrap();
         let plain = VehicleSigning::new(250, SigningPolicy::default());
         let wrong = VehicleSigning::new(250, key(2));

@@ -6,6 +6,7 @@
 pub mod codec;
 pub mod endpoint;
 pub mod flavor;
+pub mod ids;
 pub mod mission;
 pub mod params;
 pub mod setpoints;
@@ -18,8 +19,9 @@ pub use flavor::Flavor;
 /// The MAVLink dialect in use.
 pub use mavlink::dialects::common as dialect;
 
-/// The component ID of every simulated autopilot (MAV_COMP_ID_AUTOPILOT1).
-pub const AUTOPILOT_COMPID: u8 = 1;
+/// The component ID of every simulated autopilot (MAV_COMP_ID_AUTOPILOT1),
+/// as a byte.
+pub const AUTOPILOT_COMPID: u8 = ids::ComponentId::AUTOPILOT1.0;
 
 /// Errors of the link layer.
 #[derive(Debug, thiserror::Error)]

@@ -25,6 +25,7 @@ use mavlink::MavHeader;
 use crate::link::dialect::*;
 use crate::link::endpoint::LinkSel;
 use crate::link::flavor::Flavor;
+use crate::link::ids::reply_target;
 use crate::math::Real;
 use crate::vehicle::Agent;
 
@@ -353,8 +354,8 @@ impl ParamServer {
     ) -> MavMessage {
         MavMessage::PARAM_ERROR(PARAM_ERROR_DATA {
             param_index: index,
-            target_system: to.system_id as u8,
-            target_component: to.component_id,
+            target_system: reply_target(to).0,
+            target_component: reply_target(to).1,
             param_id: *id,
             error,
         })

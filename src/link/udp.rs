@@ -13,6 +13,7 @@ use tokio::sync::mpsc;
 use crate::link::LinkError;
 use crate::link::codec::{Frame, decode_checked, encode_raw_command_ack};
 use crate::link::dialect::{COMMAND_ACK_DATA, MavMessage};
+use crate::link::ids::LinkIndex;
 use crate::link::signing::{SetupOutcome, SigningMode, SigningPolicy, VehicleSigning};
 
 /// The socket as the runtime sees it. On Unix the reactor watches it for
@@ -254,8 +255,8 @@ impl LinkCounters {
 pub struct Inbound {
     /// The vehicle's stable ID (its index at creation).
     pub vehicle: u32,
-    /// Which of its links (0 GCS, 1 API).
-    pub link: usize,
+    /// Which of its links.
+    pub link: LinkIndex,
     /// The sender.
     pub from: SocketAddr,
     /// The frame header.
@@ -330,10 +331,10 @@ impl UdpLink {
         })
     }
 
-    /// This link as link `index` (0 GCS, 1 API) of a vehicle whose signing
-    /// state is `signing` (call before [`UdpLink::spawn_receiver`]).
-    pub fn with_signing(mut self, index: usize, signing: Arc<VehicleSigning>) -> Self {
-        self.index = index.min(1);
+    /// This link as link `index` of a vehicle whose signing state is
+    /// `signing` (call before [`UdpLink::spawn_receiver`]).
+    pub fn with_signing(mut self, index: LinkIndex, signing: Arc<VehicleSigning>) -> Self {
+        self.index = index.get();
         self.signing = signing;
         self
     }
@@ -452,7 +453,7 @@ impl UdpLink {
     pub fn spawn_receiver(
         &self,
         vehicle: u32,
-        link: usize,
+        link: LinkIndex,
         tx: mpsc::Sender<Inbound>,
     ) -> tokio::task::JoinHandle<()> {
         let socket = Arc::clone(&self.socket);
@@ -603,7 +604,7 @@ mod tests {
         };
         let mut l = UdpLink::bind(addr(0), addr(9))
             .unwrap()
-            .with_signing(1, VehicleSigning::new(1, policy));
+            .with_signing(LinkIndex::API, VehicleSigning::new(1, policy));
         assert_eq!(l.signing_mode(), SigningMode::Required);
         l.send_raw_ack(1, 1, 400, 3, (255, 190));
         let frame = l.pending.clone();

@@ -36,6 +36,8 @@
 
 use std::collections::BTreeMap;
 
+use crate::link::ids::SystemId;
+
 /// Vehicles per MAVLink network when a fleet needs more than one.
 pub const NETWORK_SIZE: usize = 254;
 
@@ -218,10 +220,12 @@ impl PortMap {
 /// `first_sysid` (see the module docs), or `None` when a custom
 /// `first_sysid` makes the fleet overflow 255.
 pub fn network_of(i: usize, n: usize, first_sysid: u8) -> Option<(usize, u8)> {
+    // Checked conversions: an ID past 255 is `None`, never truncated.
+    let id = |k: usize| SystemId::from_wide(k).map(SystemId::get);
     if first_sysid as usize + n - 1 <= 255 {
-        Some((0, (first_sysid as usize + i) as u8))
+        Some((0, id(first_sysid as usize + i)?))
     } else if first_sysid == 1 {
-        Some((i / NETWORK_SIZE, (1 + i % NETWORK_SIZE) as u8))
+        Some((i / NETWORK_SIZE, id(1 + i % NETWORK_SIZE)?))
     } else {
         None
     }

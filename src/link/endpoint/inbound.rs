@@ -7,6 +7,7 @@ use super::units::{ack, mav_result};
 use super::{Endpoint, LastCommand, LinkSel};
 use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
+use crate::link::ids::reply_target;
 use crate::link::setpoints::{self, SpeedRequest};
 use crate::vehicle::{Agent, Command, Outcome};
 
@@ -57,8 +58,8 @@ fn ftp_nak(f: &FILE_TRANSFER_PROTOCOL_DATA, header: &MavHeader) -> MavMessage {
     payload[12] = 10; // MAV_FTP_ERR_FILENOTFOUND
     MavMessage::FILE_TRANSFER_PROTOCOL(FILE_TRANSFER_PROTOCOL_DATA {
         target_network: 0,
-        target_system: header.system_id as u8,
-        target_component: header.component_id,
+        target_system: reply_target(header).0,
+        target_component: reply_target(header).1,
         payload,
     })
 }
@@ -156,8 +157,8 @@ impl Endpoint {
                     MavMessage::PING(PING_DATA {
                         time_usec: p.time_usec,
                         seq: p.seq,
-                        target_system: header.system_id as u8,
-                        target_component: header.component_id,
+                        target_system: reply_target(header).0,
+                        target_component: reply_target(header).1,
                     }),
                 ));
             }
@@ -187,8 +188,8 @@ impl Endpoint {
                     MavMessage::TIMESYNC(TIMESYNC_DATA {
                         tc1: (agent.time_s() * 1e9) as i64,
                         ts1: t.ts1,
-                        target_system: header.system_id as u8,
-                        target_component: header.component_id,
+                        target_system: reply_target(header).0,
+                        target_component: reply_target(header).1,
                     }),
                 ));
             }
@@ -344,7 +345,10 @@ impl Endpoint {
             agent.command(Command::SetBase { index: None })
         } else {
             match (sysid.round() as usize).checked_sub(usize::from(self.fleet_first_sysid)) {
-                Some(i) if i as u8 != self.sysid.wrapping_sub(self.fleet_first_sysid) => {
+                Some(i)
+                    if u8::try_from(i).ok()
+                        != Some(self.sysid.wrapping_sub(self.fleet_first_sysid)) =>
+                {
                     agent.command(Command::SetBase { index: Some(i) })
                 }
                 _ => Outcome::Denied,

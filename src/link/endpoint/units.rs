@@ -4,6 +4,7 @@
 use mavlink::MavHeader;
 
 use crate::link::dialect::*;
+use crate::link::ids::reply_target;
 use crate::math::{Real, wrap_pi};
 use crate::vehicle::{Outcome, Severity};
 
@@ -30,8 +31,8 @@ pub(super) fn ack(cmd: MavCmd, result: MavResult, to: &MavHeader) -> MavMessage 
         result,
         progress: 0,
         result_param2: 0,
-        target_system: to.system_id as u8,
-        target_component: to.component_id,
+        target_system: reply_target(to).0,
+        target_component: reply_target(to).1,
     })
 }
 

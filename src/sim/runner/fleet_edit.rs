@@ -49,6 +49,7 @@ impl Runner {
         let yaw = req.yaw_deg.unwrap_or(0.0);
         check_pose(&pos, yaw)?;
         let (network, sysid) = self.free_sysid()?;
+        let sysid = sysid.get();
         let id = self.next_id;
         let (links, tasks) = self.bind_spawned(id, network, sysid)?;
         let config = AgentConfig {

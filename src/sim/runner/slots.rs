@@ -10,6 +10,7 @@ use tokio::task::JoinHandle;
 use super::{INBOUND_QUEUE, Runner};
 use crate::link::codec::Frame;
 use crate::link::dialect::{MavMessage, MavResult};
+use crate::link::ids::{LinkIndex, SystemId, reply_target};
 use crate::link::signing::{SigningPolicy, VehicleSigning};
 use crate::link::udp::{Inbound, UdpLink};
 use crate::link::{AUTOPILOT_COMPID, Endpoint, Flavor, LinkError, LinkSel};
@@ -41,11 +42,11 @@ pub(super) fn bind_links(
     tx: &mpsc::Sender<Inbound>,
 ) -> Result<([UdpLink; 2], [JoinHandle<()>; 2]), LinkError> {
     let keys = VehicleSigning::new(sysid, signing);
-    let gcs = UdpLink::bind(gcs.0, gcs.1)?.with_signing(0, Arc::clone(&keys));
-    let api = UdpLink::bind(api.0, api.1)?.with_signing(1, keys);
+    let gcs = UdpLink::bind(gcs.0, gcs.1)?.with_signing(LinkIndex::GCS, Arc::clone(&keys));
+    let api = UdpLink::bind(api.0, api.1)?.with_signing(LinkIndex::API, keys);
     let tasks = [
-        gcs.spawn_receiver(id, 0, tx.clone()),
-        api.spawn_receiver(id, 1, tx.clone()),
+        gcs.spawn_receiver(id, LinkIndex::GCS, tx.clone()),
+        api.spawn_receiver(id, LinkIndex::API, tx.clone()),
     ];
     Ok(([gcs, api], tasks))
 }
@@ -96,16 +97,16 @@ impl Runner {
             };
             let slot = &mut self.slots[i];
             let links = &mut slot.links;
-            links[m.link].note_peer(m.from, now);
+            links[m.link.get()].note_peer(m.from, now);
             let (agent, ep) = (&mut self.world.agents[i], &mut slot.endpoint);
             out.clear();
             match &m.frame {
-                Frame::Message(msg) => ep.handle(agent, &m.header, msg, m.link, out),
+                Frame::Message(msg) => ep.handle(agent, &m.header, msg, m.link.get(), out),
                 Frame::UnknownCommand(u) => {
                     if ep.unknown_command(u) {
-                        let to = (m.header.system_id as u8, m.header.component_id);
+                        let to = reply_target(&m.header);
                         let result = MavResult::MAV_RESULT_UNSUPPORTED as u8;
-                        links[m.link].send_raw_ack(
+                        links[m.link.get()].send_raw_ack(
                             ep.sysid,
                             AUTOPILOT_COMPID,
                             u.command,
@@ -142,7 +143,7 @@ impl Runner {
     }
 
     /// A free (network, system ID) for a new vehicle.
-    pub(super) fn free_sysid(&mut self) -> Result<(usize, u8), ControlError> {
+    pub(super) fn free_sysid(&mut self) -> Result<(usize, SystemId), ControlError> {
         for k in 0..=self.link.network_gcs_ports.len() {
             let used: std::collections::HashSet<u8> = self
                 .slots
@@ -150,7 +151,10 @@ impl Runner {
                 .filter(|s| s.network == k)
                 .map(|s| s.endpoint.sysid)
                 .collect();
-            if let Some(id) = (1..=NETWORK_SIZE as u8).find(|id| !used.contains(id)) {
+            let free = (1..=NETWORK_SIZE)
+                .filter_map(SystemId::from_wide)
+                .find(|id| !used.contains(&id.get()));
+            if let Some(id) = free {
                 if k == self.link.network_gcs_ports.len() {
                     let base = u32::from(self.link.network_gcs_ports[0]);
                     let p = self
