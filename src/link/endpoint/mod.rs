@@ -1,7 +1,7 @@
 //! The MAVLink face of one vehicle: target filtering, commands and their
 //! ACKs, setpoints, and telemetry streams scheduled in simulated time. No
-//! sockets here: messages in, messages out. Split by concern: [`inbound`]
-//! handling, [`telemetry`] streams and [`units`] helpers.
+//! sockets here: messages in, messages out. Split by concern: `inbound`
+//! handling, `telemetry` streams and `units` helpers.
 
 // PING, GET_HOME_POSITION, REQUEST_AUTOPILOT_CAPABILITIES and the BODY_NED
 // frames are deprecated in common.xml but still sent by MAVSDK, MAVProxy

@@ -15,8 +15,8 @@
 //!   friction, a nose wheel steers with the rudder; a touchdown that is too
 //!   hard or far from level is a crash.
 //!
-//! Split by concern: [`aero`] (air data, coefficients, forces and moments),
-//! [`propulsion`] (propeller and throttle) and [`trim`] (trim and
+//! Split by concern: `aero` (air data, coefficients, forces and moments),
+//! `propulsion` (propeller and throttle) and `trim` (trim and
 //! linearisation); the types, the step and the ground contact are here.
 
 mod aero;
