@@ -415,28 +415,7 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         runner.set_announcer(Box::new(move |line| {
             announce.line(line);
         }));
-        let (stop_http, http_stopped) = tokio::sync::oneshot::channel::<()>();
-        let control_url = match args.control_port {
-            Some(port) => {
-                let addr = std::net::SocketAddr::from(([127, 0, 0, 1], port));
-                let options = mavswarm::http::HttpOptions {
-                    params_root: scenario_folder(&scenario.file),
-                    allow_params_anywhere: args.allow_params_anywhere,
-                };
-                let (local, server) = mavswarm::http::serve(addr, runner.control(), options, async {
-                    let _ = http_stopped.await;
-                })
-                .await
-                .with_context(|| format!("binding the control endpoint {addr}"))?;
-                tokio::spawn(async move {
-                    if let Err(e) = server.await {
-                        eprintln!("mavswarm: control endpoint: {e}");
-                    }
-                });
-                Some(format!("http://{local}"))
-            }
-            None => None,
-        };
+        let (stop_http, control_url) = serve_control(&args, &scenario, &runner).await?;
         let mut start = vec![format!(
             "mavswarm {}: {} vehicles, physics {} Hz, speed {}",
             env!("CARGO_PKG_VERSION"),
@@ -459,19 +438,7 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             let _ = stop_http.send(());
             return Ok(ExitCode::SUCCESS);
         }
-        let mut clock = runner.clock_watch();
-        let status_out = out.clone();
-        let status = tokio::spawn(async move {
-            let mut every = tokio::time::interval(STATUS_EVERY);
-            every.tick().await;
-            loop {
-                every.tick().await;
-                let c = *clock.borrow_and_update();
-                if !status_out.line(&status_line(&c)) {
-                    break;
-                }
-            }
-        });
+        let status = spawn_status(out.clone(), runner.clock_watch());
         let closed = out.clone();
         let stop = async move {
             tokio::select! {
@@ -482,23 +449,78 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         let report = runner.run(opts, stop).await;
         status.abort();
         let _ = stop_http.send(());
-        out.line(&format!(
-            "stopped: {:.2} s simulated in {:.2} s wall ({:.2} s paused; real-time factor {:.2}), {} datagrams in ({} malformed), {} out carrying {} frames",
-            report.sim_time_s,
-            report.wall_time_s,
-            report.paused_s,
-            report.real_time_factor(),
-            report.rx_datagrams,
-            report.rx_malformed,
-            report.tx_datagrams,
-            report.tx_frames
-        ));
-        out.line(&format!(
-            "dropped inbound: {} unsigned frames, {} bad signatures, {} datagrams over budget, {} messages on a full queue",
-            report.rx_unsigned, report.rx_bad_signature, report.rx_over_budget, report.rx_dropped
-        ));
+        report_lines(&out, &report);
         Ok(ExitCode::SUCCESS)
     })
+}
+
+/// Serves the control endpoint when `--control-port` asks for it: the
+/// sender that stops it and its URL.
+async fn serve_control(
+    args: &RunArgs,
+    scenario: &Scenario,
+    runner: &Runner,
+) -> anyhow::Result<(tokio::sync::oneshot::Sender<()>, Option<String>)> {
+    let (stop_http, http_stopped) = tokio::sync::oneshot::channel::<()>();
+    let control_url = match args.control_port {
+        Some(port) => {
+            let addr = std::net::SocketAddr::from(([127, 0, 0, 1], port));
+            let options = mavswarm::http::HttpOptions {
+                params_root: scenario_folder(&scenario.file),
+                allow_params_anywhere: args.allow_params_anywhere,
+            };
+            let (local, server) = mavswarm::http::serve(addr, runner.control(), options, async {
+                let _ = http_stopped.await;
+            })
+            .await
+            .with_context(|| format!("binding the control endpoint {addr}"))?;
+            tokio::spawn(async move {
+                if let Err(e) = server.await {
+                    eprintln!("mavswarm: control endpoint: {e}");
+                }
+            });
+            Some(format!("http://{local}"))
+        }
+        None => None,
+    };
+    Ok((stop_http, control_url))
+}
+
+/// Prints a status line every [`STATUS_EVERY`] until nobody reads.
+fn spawn_status(
+    status_out: Out,
+    mut clock: tokio::sync::watch::Receiver<mavswarm::sim::ClockState>,
+) -> tokio::task::JoinHandle<()> {
+    tokio::spawn(async move {
+        let mut every = tokio::time::interval(STATUS_EVERY);
+        every.tick().await;
+        loop {
+            every.tick().await;
+            let c = *clock.borrow_and_update();
+            if !status_out.line(&status_line(&c)) {
+                break;
+            }
+        }
+    })
+}
+
+/// The two closing lines: what the run did and what it dropped.
+fn report_lines(out: &Out, report: &mavswarm::sim::RunReport) {
+    out.line(&format!(
+        "stopped: {:.2} s simulated in {:.2} s wall ({:.2} s paused; real-time factor {:.2}), {} datagrams in ({} malformed), {} out carrying {} frames",
+        report.sim_time_s,
+        report.wall_time_s,
+        report.paused_s,
+        report.real_time_factor(),
+        report.rx_datagrams,
+        report.rx_malformed,
+        report.tx_datagrams,
+        report.tx_frames
+    ));
+    out.line(&format!(
+        "dropped inbound: {} unsigned frames, {} bad signatures, {} datagrams over budget, {} messages on a full queue",
+        report.rx_unsigned, report.rx_bad_signature, report.rx_over_budget, report.rx_dropped
+    ));
 }
 
 fn main() -> ExitCode {

@@ -240,6 +240,63 @@ pub fn network_count(n: usize, first_sysid: u8) -> usize {
     }
 }
 
+/// Port `i` of a role placed at `base` with `stride`, if in 1..=65535.
+fn fixed_port(base: u16, i: usize, stride: u32, role: Role) -> Result<u16, PortError> {
+    let p = u32::from(base) + stride * i as u32;
+    u16::try_from(p)
+        .ok()
+        .filter(|p| *p > 0)
+        .ok_or(PortError::OutOfRange { role, port: p })
+}
+
+/// One role's ports for indices 0..count: from `base` when set (each one
+/// must be free), else from `default` while free, then the first free
+/// block.
+fn place_role(
+    map: &mut PortMap,
+    count: usize,
+    base: Option<u16>,
+    default: u16,
+    stride: u32,
+    role: fn(usize) -> Role,
+) -> Result<Vec<u16>, PortError> {
+    let mut out = Vec::with_capacity(count);
+    match base {
+        Some(b) => {
+            for i in 0..count {
+                let p = fixed_port(b, i, stride, role(i))?;
+                map.take(p, role(i))?;
+                out.push(p);
+            }
+        }
+        None => {
+            let keep = (0..count)
+                .take_while(|&i| {
+                    let p = u32::from(default) + stride * i as u32;
+                    p < 65_536 && map.owner(p as u16).is_none()
+                })
+                .count();
+            for i in 0..keep {
+                let p = (u32::from(default) + stride * i as u32) as u16;
+                map.take(p, role(i))?;
+                out.push(p);
+            }
+            if keep < count {
+                let start = map.find_block(count).ok_or(PortError::NoBlock {
+                    role: role(keep),
+                    len: count,
+                })?;
+                for i in keep..count {
+                    let p = (start + i as u32) as u16;
+                    map.take(p, role(i))?;
+                    out.push(p);
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// Plans the ports of `n` vehicles in `networks` networks (vehicle `i` in
 /// `network(i)`), returning the plan and the map of used ports.
 ///
@@ -252,60 +309,9 @@ pub fn plan(
     bases: PortBases,
 ) -> Result<(Vec<VehiclePorts>, PortMap), PortError> {
     let mut map = PortMap::default();
-    let fixed = |base: u16, i: usize, stride: u32, role: Role| -> Result<u16, PortError> {
-        let p = u32::from(base) + stride * i as u32;
-        u16::try_from(p)
-            .ok()
-            .filter(|p| *p > 0)
-            .ok_or(PortError::OutOfRange { role, port: p })
-    };
-    // One role's ports for indices 0..count.
-    let place = |map: &mut PortMap,
-                 count: usize,
-                 base: Option<u16>,
-                 default: u16,
-                 stride: u32,
-                 role: fn(usize) -> Role|
-     -> Result<Vec<u16>, PortError> {
-        let mut out = Vec::with_capacity(count);
-        match base {
-            Some(b) => {
-                for i in 0..count {
-                    let p = fixed(b, i, stride, role(i))?;
-                    map.take(p, role(i))?;
-                    out.push(p);
-                }
-            }
-            None => {
-                let keep = (0..count)
-                    .take_while(|&i| {
-                        let p = u32::from(default) + stride * i as u32;
-                        p < 65_536 && map.owner(p as u16).is_none()
-                    })
-                    .count();
-                for i in 0..keep {
-                    let p = (u32::from(default) + stride * i as u32) as u16;
-                    map.take(p, role(i))?;
-                    out.push(p);
-                }
-                if keep < count {
-                    let start = map.find_block(count).ok_or(PortError::NoBlock {
-                        role: role(keep),
-                        len: count,
-                    })?;
-                    for i in keep..count {
-                        let p = (start + i as u32) as u16;
-                        map.take(p, role(i))?;
-                        out.push(p);
-                    }
-                }
-            }
-        }
-        Ok(out)
-    };
     // Network 0's GCS port first (it is PX4's 14550), then the vehicles'
     // sockets, their API targets, and the other networks' GCS ports last.
-    let gcs0 = place(
+    let gcs0 = place_role(
         &mut map,
         1,
         bases.gcs_remote,
@@ -313,7 +319,7 @@ pub fn plan(
         0,
         Role::GcsRemote,
     )?[0];
-    let gcs_local = place(
+    let gcs_local = place_role(
         &mut map,
         n,
         bases.gcs_local,
@@ -321,7 +327,7 @@ pub fn plan(
         1,
         Role::GcsLocal,
     )?;
-    let api_local = place(
+    let api_local = place_role(
         &mut map,
         n,
         bases.api_local,
@@ -329,7 +335,7 @@ pub fn plan(
         1,
         Role::ApiLocal,
     )?;
-    let api_remote = place(
+    let api_remote = place_role(
         &mut map,
         n,
         bases.api_remote,
@@ -340,7 +346,7 @@ pub fn plan(
     let mut gcs = vec![gcs0];
     if networks > 1 {
         let first = u32::from(gcs0) + NETWORK_GCS_STRIDE;
-        let more = place(
+        let more = place_role(
             &mut map,
             networks - 1,
             bases.gcs_remote.map(|_| u16::try_from(first).unwrap_or(0)),
