@@ -6,15 +6,20 @@
 
 use std::net::{SocketAddr, UdpSocket};
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Duration;
 
 use mavlink::MavHeader;
 use mavswarm::link::dialect::*;
 use mavswarm::link::{Endpoint, Flavor};
 use mavswarm::scenario::Scenario;
+use mavswarm::sim::clock::ManualClock;
 use mavswarm::sim::{Control, RunOptions, Runner};
 use mavswarm::vehicle::{Command, Event, FailsafeAction, FlightMode};
 use mavswarm::world::World;
+
+mod common;
+use common::{run_for, ticks};
 
 /// One vehicle of `params`, spawned `alt_m` up (armed and holding when
 /// above the ground), with the failsafe set to `action` after `timeout_s`.
@@ -26,17 +31,6 @@ fn world(params: &str, flavor: &str, alt_m: f64, action: &str, timeout_s: f64) -
     Scenario::from_text(Path::new("failsafe.toml"), &text)
         .expect("valid scenario")
         .build_world()
-}
-
-/// Physics ticks in `seconds` of simulated time.
-fn ticks(w: &World, seconds: f64) -> usize {
-    (seconds / w.dt_s()).round() as usize
-}
-
-fn run(w: &mut World, seconds: f64) {
-    for _ in 0..ticks(w, seconds) {
-        w.step();
-    }
 }
 
 /// Runs `seconds`, with a GCS heartbeat every `period_s` (the first now).
@@ -90,13 +84,13 @@ fn trips_after_exactly_the_timeout_of_simulated_time_and_not_before() {
 
     // Still lost: no second trip. The user takes over with Hold, and the
     // failsafe leaves it alone until the link is regained and lost again.
-    run(&mut w, 10.0);
+    run_for(&mut w, 10.0);
     assert!(datalink_events(&mut w).is_empty());
     assert_eq!(
         w.agents[0].command(Command::SetMode(FlightMode::Hold)),
         mavswarm::vehicle::Outcome::Accepted
     );
-    run(&mut w, 30.0);
+    run_for(&mut w, 30.0);
     assert_eq!(w.agents[0].mode(), FlightMode::Hold);
     assert!(datalink_events(&mut w).is_empty());
 
@@ -109,7 +103,7 @@ fn trips_after_exactly_the_timeout_of_simulated_time_and_not_before() {
     assert!(datalink_events(&mut w).is_empty());
 
     // Lost again: trips again.
-    run(&mut w, 5.0);
+    run_for(&mut w, 5.0);
     assert_eq!(w.agents[0].mode(), FlightMode::ReturnToLaunch);
     assert_eq!(
         datalink_events(&mut w),
@@ -134,7 +128,7 @@ fn disabled_by_default() {
             FailsafeAction::Disabled
         );
         w.agents[0].note_gcs_heartbeat();
-        run(&mut w, 120.0);
+        run_for(&mut w, 120.0);
         assert_eq!(w.agents[0].mode(), FlightMode::Hold, "{flavor}");
         assert!(!w.agents[0].datalink_lost());
         assert!(datalink_events(&mut w).is_empty());
@@ -144,7 +138,7 @@ fn disabled_by_default() {
 #[test]
 fn the_timer_starts_with_the_first_gcs_heartbeat() {
     let mut w = world("quad", "px4", 10.0, "return", 5.0);
-    run(&mut w, 60.0);
+    run_for(&mut w, 60.0);
     assert_eq!(
         w.agents[0].mode(),
         FlightMode::Hold,
@@ -152,7 +146,7 @@ fn the_timer_starts_with_the_first_gcs_heartbeat() {
     );
     assert!(datalink_events(&mut w).is_empty());
     w.agents[0].note_gcs_heartbeat();
-    run(&mut w, 5.0);
+    run_for(&mut w, 5.0);
     assert_eq!(w.agents[0].mode(), FlightMode::ReturnToLaunch);
 }
 
@@ -190,14 +184,14 @@ fn a_landed_or_disarmed_vehicle_is_left_alone() {
     );
     w.agents[0].note_gcs_heartbeat();
     w.agents[0].drain_events().for_each(drop);
-    run(&mut w, 20.0);
+    run_for(&mut w, 20.0);
     assert!(w.agents[0].armed());
     assert_eq!(w.agents[0].mode(), FlightMode::Hold);
     assert_eq!(datalink_events(&mut w), [Event::DatalinkLost]);
     // Disarmed on the ground: the same.
     let mut w = world("quad", "ardupilot", 0.0, "land", 2.0);
     w.agents[0].note_gcs_heartbeat();
-    run(&mut w, 20.0);
+    run_for(&mut w, 20.0);
     assert!(!w.agents[0].armed());
     assert_eq!(w.agents[0].mode(), FlightMode::Hold);
 }
@@ -209,14 +203,14 @@ fn a_safer_mode_is_kept_and_ground_vehicles_return() {
     w.agents[0].command(Command::Land);
     w.agents[0].note_gcs_heartbeat();
     w.agents[0].drain_events().for_each(drop);
-    run(&mut w, 2.0);
+    run_for(&mut w, 2.0);
     assert_eq!(w.agents[0].mode(), FlightMode::Land);
     assert_eq!(datalink_events(&mut w), [Event::DatalinkLost]);
     // A rover (always on the ground) fails safe when armed.
     let mut w = world("rover", "ardupilot", 0.0, "return", 5.0);
     w.agents[0].command(Command::Arm);
     w.agents[0].note_gcs_heartbeat();
-    run(&mut w, 5.0);
+    run_for(&mut w, 5.0);
     assert_eq!(w.agents[0].mode(), FlightMode::ReturnToLaunch);
 }
 
@@ -417,7 +411,7 @@ fn gcs_heartbeats_on_either_link_keep_it_up_and_the_endpoint_announces_loss() {
             0,
             &mut out,
         );
-        run(&mut w, 30.0);
+        run_for(&mut w, 30.0);
         assert_eq!(w.agents[0].mode(), FlightMode::Hold);
         // GCS heartbeats alternate between the GCS and the API link.
         for k in 0..20 {
@@ -428,12 +422,12 @@ fn gcs_heartbeats_on_either_link_keep_it_up_and_the_endpoint_announces_loss() {
                 k % 2,
                 &mut out,
             );
-            run(&mut w, 4.0);
+            run_for(&mut w, 4.0);
         }
         assert_eq!(w.agents[0].mode(), FlightMode::Hold, "{flavor}");
         out.clear();
         ep.tick(&mut w.agents[0], &mut out);
-        run(&mut w, 1.0);
+        run_for(&mut w, 1.0);
         out.clear();
         ep.tick(&mut w.agents[0], &mut out);
         let t = texts(&out);
@@ -474,7 +468,10 @@ async fn a_paused_clock_never_trips_it() {
         v.gcs.remote = sink.local_addr().unwrap();
         v.api.remote = sink.local_addr().unwrap();
     }
-    let runner = Runner::bind(&s).expect("bind");
+    let mut runner = Runner::bind(&s).expect("bind");
+    // The runner's wall clock moves only when the test advances it.
+    let wall = ManualClock::new();
+    runner.set_clock(Arc::new(wall.clone()));
     let c = runner.control();
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let run = tokio::spawn(runner.run(RunOptions::default(), async {
@@ -493,23 +490,33 @@ async fn a_paused_clock_never_trips_it() {
     mavswarm::link::codec::encode(&mut buf, 255, 190, 0, &heartbeat(MavType::MAV_TYPE_GCS));
     client.send_to(&buf, gcs_local).unwrap();
     // The vehicle learnt the client as a peer (so it handled the heartbeat)
-    // once its paused 1 Hz HEARTBEAT arrives there.
+    // once its paused 1 Hz HEARTBEAT arrives there: one per second of the
+    // injected clock.
     client
-        .set_read_timeout(Some(Duration::from_secs(10)))
+        .set_read_timeout(Some(Duration::from_millis(200)))
         .unwrap();
     let mut rx = [0u8; 2048];
-    assert!(
-        client.recv_from(&mut rx).is_ok(),
-        "no answer from the vehicle"
-    );
-    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let mut answered = false;
+    for _ in 0..50 {
+        wall.advance(Duration::from_secs(1));
+        if client.recv_from(&mut rx).is_ok() {
+            answered = true;
+            break;
+        }
+    }
+    assert!(answered, "no answer from the vehicle");
+    // 1.5 s more of paused wall time, with no real sleep: the runner gets a
+    // few of its 10 ms polls to look at the advanced clock.
+    wall.advance(Duration::from_millis(1500));
+    tokio::time::sleep(Duration::from_millis(50)).await;
     let v = &c.call(Control::Vehicles).await.unwrap()[0];
     assert_eq!(v.mode, "hold", "tripped while paused");
     // Running again, the silence trips it within simulated time.
     c.call(Control::Resume).await.unwrap();
     let mut mode = String::new();
-    for _ in 0..100 {
-        tokio::time::sleep(Duration::from_millis(100)).await;
+    for _ in 0..200 {
+        wall.advance(Duration::from_millis(100));
+        tokio::time::sleep(Duration::from_millis(20)).await;
         mode = c.call(Control::Vehicles).await.unwrap()[0].mode.clone();
         if mode != "hold" {
             break;

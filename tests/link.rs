@@ -4,9 +4,11 @@
 use mavlink::MavHeader;
 use mavswarm::link::dialect::*;
 use mavswarm::link::{Endpoint, Flavor, LinkSel};
-use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::FlightMode;
 use mavswarm::world::World;
+
+mod common;
+use common::{run_for, world_of};
 
 struct Rig {
     world: World,
@@ -14,9 +16,7 @@ struct Rig {
 }
 
 fn rig(flavor: Flavor) -> Rig {
-    let world = Scenario::from_fleet_args(&["quad:1".to_string()], std::path::Path::new("."))
-        .unwrap()
-        .build_world();
+    let world = world_of(&["quad:1"]);
     let ep = Endpoint::new(&world.agents[0], 1, flavor, *world.frame());
     Rig { world, ep }
 }
@@ -78,9 +78,7 @@ impl Rig {
     }
 
     fn run(&mut self, seconds: f64) {
-        for _ in 0..(seconds / self.world.dt_s()).round() as usize {
-            self.world.step();
-        }
+        run_for(&mut self.world, seconds);
     }
 }
 
@@ -338,9 +336,7 @@ fn every_kind_exposes_its_params_file_as_parameters() {
         ("rover:1", "CHA_SPEED_MAX", 12.0),
         ("boat:1", "CON_CRUISE_SPEED", 1.5),
     ] {
-        let world = Scenario::from_fleet_args(&[fleet.to_string()], std::path::Path::new("."))
-            .unwrap()
-            .build_world();
+        let world = world_of(&[fleet]);
         let ep = Endpoint::new(&world.agents[0], 1, Flavor::Px4, *world.frame());
         let mut r = Rig { world, ep };
         let all = param_values(&r.param_list());
@@ -523,6 +519,7 @@ mod receive_task {
 
     use mavlink::MavHeader;
     use mavswarm::link::dialect::*;
+    use mavswarm::link::ids::LinkIndex;
     use mavswarm::link::signing::{SigningKey, SigningPolicy, VehicleSigning};
     use mavswarm::link::udp::{Inbound, UdpLink};
     use tokio::sync::mpsc;
@@ -571,7 +568,7 @@ mod receive_task {
     async fn a_flood_is_cut_to_the_budget_before_decoding() {
         let link = UdpLink::bind(loopback(), SocketAddr::from(([127, 0, 0, 1], 9))).unwrap();
         let (tx, mut rx) = mpsc::channel(100_000);
-        let task = link.spawn_receiver(0, 0, tx);
+        let task = link.spawn_receiver(0, LinkIndex::GCS, tx);
         let client = std::net::UdpSocket::bind(loopback()).unwrap();
         let unsigned = VehicleSigning::new(250, SigningPolicy::default());
         let datagram = frames(40, &unsigned);
@@ -601,9 +598,9 @@ mod receive_task {
         };
         let link = UdpLink::bind(loopback(), SocketAddr::from(([127, 0, 0, 1], 9)))
             .unwrap()
-            .with_signing(0, VehicleSigning::new(1, key(1)));
+            .with_signing(LinkIndex::GCS, VehicleSigning::new(1, key(1)));
         let (tx, mut rx) = mpsc::channel(1000);
-        let task = link.spawn_receiver(0, 0, tx);
+        let task = link.spawn_receiver(0, LinkIndex::GCS, tx);
         let client = std::net::UdpSocket::bind(loopback()).unwrap();
         let plain = VehicleSigning::new(250, SigningPolicy::default());
         let wrong = VehicleSigning::new(250, key(2));

@@ -4,3 +4,7 @@
 pub mod bounds;
 pub mod geodesy;
 pub mod wind;
+
+/// Unix time of simulated t = 0 unless the scenario's `[sim] epoch_unix_s` says otherwise:
+/// 2026-01-01T00:00:00Z. SYSTEM_TIME carries this epoch plus simulated time.
+pub const DEFAULT_EPOCH_UNIX_S: u64 = 1_767_225_600;
