@@ -9,8 +9,7 @@ use crate::params::BoatParams;
 use crate::vehicle::VehicleKind;
 use crate::vehicle::agent::{AgentConfig, Core};
 use crate::vehicle::body::{
-    KindPolicy, Kinematics, ParamValue, RawState, VehicleBody, generated_params,
-    with_generated_param,
+    KindPolicy, ParamValue, RawState, VehicleBody, generated_params, with_generated_param,
 };
 use crate::vehicle::rover::{LegMemory, mode_target};
 
@@ -110,16 +109,6 @@ impl BoatBody {
             vel_ned_mps: self.vel_ned_mps(),
             yaw_rad: self.state.yaw_rad,
         }
-    }
-
-    /// Attitude body → NED.
-    fn attitude(&self) -> UnitQuaternion {
-        self.state.attitude()
-    }
-
-    /// Body rates FRD, rad/s.
-    fn rates_frd_radps(&self) -> Vector3 {
-        Vector3::new(0.0, 0.0, self.state.nu_rel.z)
     }
 
     /// Differential allocation of surge force `x_n` and yaw moment `n_nm` to
@@ -242,13 +231,20 @@ impl VehicleBody for BoatBody {
         self.step_autopilot_and_physics(core, dt_s, tick);
     }
 
-    fn kinematics(&self) -> Kinematics {
-        Kinematics {
-            pos_ned_m: self.state.pos_ned_m,
-            vel_ned_mps: self.vel_ned_mps(),
-            attitude: self.attitude(),
-            rates_frd_radps: self.rates_frd_radps(),
-        }
+    fn pos_ned_m(&self) -> Vector3 {
+        self.state.pos_ned_m
+    }
+
+    fn vel_ned_mps(&self) -> Vector3 {
+        self.state.vel_ned_mps(&self.water.current_ned_mps)
+    }
+
+    fn attitude(&self) -> UnitQuaternion {
+        self.state.attitude()
+    }
+
+    fn rates_frd_radps(&self) -> Vector3 {
+        Vector3::new(0.0, 0.0, self.state.nu_rel.z)
     }
 
     fn raw_state(&self) -> RawState {

@@ -65,19 +65,6 @@ impl VehicleKind {
     }
 }
 
-/// The state a body reports: pose, velocity and rates.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Kinematics {
-    /// Position, NED from the local origin, m.
-    pub pos_ned_m: Vector3,
-    /// Velocity over ground, NED, m/s.
-    pub vel_ned_mps: Vector3,
-    /// Attitude, body (FRD) → NED.
-    pub attitude: UnitQuaternion,
-    /// Body rates, FRD, rad/s.
-    pub rates_frd_radps: Vector3,
-}
-
 /// The stored state in the few numbers the sanity check reads (position,
 /// a velocity and a rate of the same magnitude as the true ones, and a sum
 /// of the remaining state), read without rotating or normalising.
@@ -125,8 +112,17 @@ pub(crate) trait VehicleBody: std::fmt::Debug + Send + Sync {
     /// takeoff.
     fn step_finish(&mut self, _core: &mut Core) {}
 
-    /// Pose, velocity and rates.
-    fn kinematics(&self) -> Kinematics;
+    /// Position, NED from the local origin, m.
+    fn pos_ned_m(&self) -> Vector3;
+
+    /// Velocity over ground, NED, m/s.
+    fn vel_ned_mps(&self) -> Vector3;
+
+    /// Attitude, body (FRD) → NED.
+    fn attitude(&self) -> UnitQuaternion;
+
+    /// Body rates, FRD, rad/s.
+    fn rates_frd_radps(&self) -> Vector3;
 
     /// The state as the sanity check reads it.
     fn raw_state(&self) -> RawState;
@@ -136,7 +132,7 @@ pub(crate) trait VehicleBody: std::fmt::Debug + Send + Sync {
 
     /// Speed through the air, m/s (ground vehicles: over ground).
     fn airspeed_mps(&self) -> Real {
-        self.kinematics().vel_ned_mps.norm()
+        self.vel_ned_mps().norm()
     }
 
     /// The wind at the vehicle, NED m/s (kinds that feel no wind ignore it).
@@ -227,12 +223,25 @@ pub(crate) fn rigid_raw_state(s: &crate::model::RigidBodyState) -> RawState {
     }
 }
 
-/// The kinematics of a rigid body (multirotor, plane).
-pub(crate) fn rigid_kinematics(s: &crate::model::RigidBodyState) -> Kinematics {
-    Kinematics {
-        pos_ned_m: s.pos_ned_m,
-        vel_ned_mps: s.vel_ned_mps(),
-        attitude: s.attitude(),
-        rates_frd_radps: s.rates_frd_radps,
-    }
+/// [`VehicleBody`]'s pose, velocity and rates for a body whose state is a
+/// rigid body (multirotor, plane): the four methods, read from `$state`.
+macro_rules! rigid_body_kinematics {
+    ($($state:ident).+) => {
+        fn pos_ned_m(&self) -> Vector3 {
+            self.$($state).+.pos_ned_m
+        }
+
+        fn vel_ned_mps(&self) -> Vector3 {
+            self.$($state).+.vel_ned_mps()
+        }
+
+        fn attitude(&self) -> UnitQuaternion {
+            self.$($state).+.attitude()
+        }
+
+        fn rates_frd_radps(&self) -> Vector3 {
+            self.$($state).+.rates_frd_radps
+        }
+    };
 }
+pub(crate) use rigid_body_kinematics;

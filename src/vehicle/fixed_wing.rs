@@ -19,7 +19,7 @@ use crate::model::fixed_wing::{
 use crate::params::fixed_wing::{FixedWingParams, FwFlight, LaunchMethod};
 use crate::vehicle::agent::{AgentConfig, Core};
 use crate::vehicle::body::{
-    KindPolicy, Kinematics, ParamValue, RawState, VehicleBody, generated_params, rigid_kinematics,
+    KindPolicy, ParamValue, RawState, VehicleBody, generated_params, rigid_body_kinematics,
     rigid_raw_state, with_generated_param,
 };
 use crate::vehicle::{FlightMode, Severity, VehicleKind};
@@ -554,9 +554,7 @@ impl VehicleBody for FixedWingBody {
         self.step_autopilot_and_physics(core, dt_s, tick);
     }
 
-    fn kinematics(&self) -> Kinematics {
-        rigid_kinematics(&self.state.body)
-    }
+    rigid_body_kinematics!(state.body);
 
     fn raw_state(&self) -> RawState {
         rigid_raw_state(&self.state.body)

@@ -10,7 +10,7 @@ use crate::model::multirotor::{
 use crate::params::MultirotorParams;
 use crate::vehicle::agent::{AgentConfig, BaseView, Core};
 use crate::vehicle::body::{
-    KindPolicy, Kinematics, ParamValue, RawState, VehicleBody, rigid_kinematics, rigid_raw_state,
+    KindPolicy, ParamValue, RawState, VehicleBody, rigid_body_kinematics, rigid_raw_state,
 };
 use crate::vehicle::{FlightMode, Severity, VehicleKind};
 
@@ -430,9 +430,7 @@ impl VehicleBody for MultirotorBody {
         Self::step_finish(self, core);
     }
 
-    fn kinematics(&self) -> Kinematics {
-        rigid_kinematics(&self.state.body)
-    }
+    rigid_body_kinematics!(state.body);
 
     fn raw_state(&self) -> RawState {
         rigid_raw_state(&self.state.body)

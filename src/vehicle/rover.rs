@@ -10,8 +10,7 @@ use crate::model::ground::{
 use crate::params::RoverParams;
 use crate::vehicle::agent::{AgentConfig, Core};
 use crate::vehicle::body::{
-    KindPolicy, Kinematics, ParamValue, RawState, VehicleBody, generated_params,
-    with_generated_param,
+    KindPolicy, ParamValue, RawState, VehicleBody, generated_params, with_generated_param,
 };
 use crate::vehicle::{FlightMode, VehicleKind};
 
@@ -197,21 +196,6 @@ impl RoverBody {
         }
     }
 
-    /// Attitude body → NED.
-    fn attitude(&self) -> UnitQuaternion {
-        self.state.attitude()
-    }
-
-    /// Body rates FRD (flat ground: yaw rate only), rad/s.
-    fn rates_frd_radps(&self) -> Vector3 {
-        Vector3::new(
-            0.0,
-            0.0,
-            self.model
-                .yaw_rate_radps(self.state.steer, self.state.speed_mps),
-        )
-    }
-
     /// The inner loops: speed → throttle, yaw rate → steering.
     pub fn inner(&mut self, d: &Demand, dt_s: Real) -> RoverCommand {
         let m = &self.model;
@@ -337,13 +321,26 @@ impl VehicleBody for RoverBody {
         self.step_autopilot_and_physics(core, dt_s, tick);
     }
 
-    fn kinematics(&self) -> Kinematics {
-        Kinematics {
-            pos_ned_m: self.state.pos_ned_m,
-            vel_ned_mps: self.state.vel_ned_mps(),
-            attitude: self.attitude(),
-            rates_frd_radps: self.rates_frd_radps(),
-        }
+    fn pos_ned_m(&self) -> Vector3 {
+        self.state.pos_ned_m
+    }
+
+    fn vel_ned_mps(&self) -> Vector3 {
+        self.state.vel_ned_mps()
+    }
+
+    fn attitude(&self) -> UnitQuaternion {
+        self.state.attitude()
+    }
+
+    /// Flat ground: yaw rate only.
+    fn rates_frd_radps(&self) -> Vector3 {
+        Vector3::new(
+            0.0,
+            0.0,
+            self.model
+                .yaw_rate_radps(self.state.steer, self.state.speed_mps),
+        )
     }
 
     fn raw_state(&self) -> RawState {

@@ -146,22 +146,22 @@ impl Agent {
 
     /// Position, NED from home, m.
     pub fn pos_ned_m(&self) -> Vector3 {
-        self.body.kinematics().pos_ned_m
+        self.body.pos_ned_m()
     }
 
     /// Velocity, NED, m/s.
     pub fn vel_ned_mps(&self) -> Vector3 {
-        self.body.kinematics().vel_ned_mps
+        self.body.vel_ned_mps()
     }
 
     /// Attitude, body → NED.
     pub fn attitude(&self) -> UnitQuaternion {
-        self.body.kinematics().attitude
+        self.body.attitude()
     }
 
     /// Body rates, FRD, rad/s.
     pub fn rates_frd_radps(&self) -> Vector3 {
-        self.body.kinematics().rates_frd_radps
+        self.body.rates_frd_radps()
     }
 
     /// Collective throttle, 0..1.
