@@ -27,12 +27,28 @@ use serde_json::{Map, Value, json};
 
 use crate::config::ConfigError;
 use crate::env::geodesy::GeoPoint;
-use crate::vehicle::mission::{MissionItem, cmd, frame};
+use crate::link::mission_items::{self, DecodeError, WireItem, cmd, frame};
+use crate::vehicle::mission::{MissionItem, MissionType};
 
 /// MAV_AUTOPILOT_PX4.
 pub const FIRMWARE_PX4: u8 = 12;
 /// MAV_AUTOPILOT_ARDUPILOTMEGA.
 pub const FIRMWARE_ARDUPILOT: u8 = 3;
+
+/// The mission, fence and rally lists of a plan as the vehicle stores them.
+pub type VehicleLists = [(MissionType, Vec<MissionItem>); 3];
+
+/// An item of a plan the vehicle refuses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("{kind:?} item {index}: {error}")]
+pub struct RefusedItem {
+    /// Its list.
+    pub kind: MissionType,
+    /// Its index in the list the vehicle stores (home included).
+    pub index: usize,
+    /// Why.
+    pub error: DecodeError,
+}
 
 /// One item of a mission file.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,8 +72,7 @@ pub struct FileItem {
 
 impl FileItem {
     fn is_nav_position(&self) -> bool {
-        MissionItem::new(0, self.command, self.frame, 0, 0, 0.0).has_position()
-            && !matches!(self.command, 5001..=5004 | 5100)
+        mission_items::has_position(self.command) && !matches!(self.command, 5001..=5004 | 5100)
     }
 }
 
@@ -721,14 +736,14 @@ fn deg_e7(v: f64) -> i32 {
     }
 }
 
-fn to_item(seq: usize, f: &FileItem) -> MissionItem {
-    let global = MissionItem::new(0, f.command, f.frame, 0, 0, 0.0).is_global_frame();
+fn to_item(seq: usize, f: &FileItem) -> WireItem {
+    let global = mission_items::is_global_frame(f.frame);
     let (x, y) = if global {
         (deg_e7(f.lat_deg), deg_e7(f.lon_deg))
     } else {
         (f.lat_deg.round() as i32, f.lon_deg.round() as i32)
     };
-    MissionItem {
+    WireItem {
         seq: seq as u16,
         frame: f.frame,
         command: f.command,
@@ -742,9 +757,9 @@ fn to_item(seq: usize, f: &FileItem) -> MissionItem {
 }
 
 impl MissionPlan {
-    /// The vehicle's mission list: with a home item at seq 0 when
+    /// The mission list on the wire: with a home item at seq 0 when
     /// `home_item` (ArduPilot), DO_JUMP targets shifted to match.
-    pub fn mission_items(&self, home_item: bool) -> Vec<MissionItem> {
+    pub fn mission_items(&self, home_item: bool) -> Vec<WireItem> {
         let file_offset = f64::from(u16::from(self.firmware_type == FIRMWARE_ARDUPILOT));
         let offset = usize::from(home_item);
         let mut out = Vec::with_capacity(self.mission.len() + offset);
@@ -772,8 +787,8 @@ impl MissionPlan {
         out
     }
 
-    /// The fence list.
-    pub fn fence_items(&self) -> Vec<MissionItem> {
+    /// The fence list on the wire.
+    pub fn fence_items(&self) -> Vec<WireItem> {
         self.fence
             .iter()
             .enumerate()
@@ -781,12 +796,30 @@ impl MissionPlan {
             .collect()
     }
 
-    /// The rally list.
-    pub fn rally_items(&self) -> Vec<MissionItem> {
+    /// The rally list on the wire.
+    pub fn rally_items(&self) -> Vec<WireItem> {
         self.rally
             .iter()
             .enumerate()
             .map(|(i, f)| to_item(i, f))
             .collect()
+    }
+
+    /// The three lists for a vehicle (with a home item when `home_item`),
+    /// decoded by the link's decoder exactly as an upload would be.
+    ///
+    /// # Errors
+    /// The first item the vehicle refuses.
+    pub fn vehicle_lists(&self, home_item: bool) -> Result<VehicleLists, RefusedItem> {
+        let decode = |kind: MissionType, items: Vec<WireItem>| {
+            mission_items::decode_list(&items)
+                .map(|v| (kind, v))
+                .map_err(|(index, error)| RefusedItem { kind, index, error })
+        };
+        Ok([
+            decode(MissionType::Mission, self.mission_items(home_item))?,
+            decode(MissionType::Fence, self.fence_items())?,
+            decode(MissionType::Rally, self.rally_items())?,
+        ])
     }
 }

@@ -8,10 +8,10 @@ use std::path::{Path, PathBuf};
 
 use mavlink::MavHeader;
 use mavswarm::link::dialect::*;
+use mavswarm::link::mission_items::{WireItem, cmd, decode_list, frame, wire_list};
 use mavswarm::link::{Endpoint, Flavor, LinkSel};
 use mavswarm::mission_file::{self, MissionPlan};
 use mavswarm::scenario::Scenario;
-use mavswarm::vehicle::mission::{cmd, frame};
 use mavswarm::vehicle::{
     Command, Event, FlightMode, MissionEvent, MissionItem, MissionState as VState, MissionType,
     Outcome,
@@ -52,8 +52,8 @@ fn run_for(world: &mut World, seconds: f64) {
     }
 }
 
-fn wp(seq: u16, north_m: f64, east_m: f64, alt_rel_m: f32) -> MissionItem {
-    let mut it = MissionItem::new(
+fn wp(seq: u16, north_m: f64, east_m: f64, alt_rel_m: f32) -> WireItem {
+    let mut it = WireItem::new(
         seq,
         cmd::NAV_WAYPOINT,
         frame::GLOBAL_RELATIVE_ALT,
@@ -65,7 +65,12 @@ fn wp(seq: u16, north_m: f64, east_m: f64, alt_rel_m: f32) -> MissionItem {
     it
 }
 
-fn item_int(it: &MissionItem, kind: MavMissionType) -> MavMessage {
+/// The vehicle's items of wire items, through the link's decoder.
+fn decoded(items: Vec<WireItem>) -> Vec<MissionItem> {
+    decode_list(&items).expect("the items decode")
+}
+
+fn item_int(it: &WireItem, kind: MavMissionType) -> MavMessage {
     MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
         param1: it.params[0],
         param2: it.params[1],
@@ -147,7 +152,7 @@ impl Rig {
         all
     }
 
-    fn upload(&mut self, items: &[MissionItem], kind: MavMissionType) -> MavMissionResult {
+    fn upload(&mut self, items: &[WireItem], kind: MavMissionType) -> MavMissionResult {
         let r = self.send(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
             count: items.len() as u16,
             target_system: 1,
@@ -184,7 +189,7 @@ impl Rig {
     }
 }
 
-fn square() -> Vec<MissionItem> {
+fn square() -> Vec<WireItem> {
     vec![
         wp(0, 10.0, 0.0, 5.0),
         wp(1, 10.0, 10.0, 5.0),
@@ -231,7 +236,7 @@ fn upload_requests_each_item_with_request_int_then_acks() {
             "the vehicle never uses legacy MISSION_REQUEST"
         );
     }
-    let stored = rig.world.agents[0].mission().items(MissionType::Mission);
+    let stored = wire_list(rig.world.agents[0].mission().items(MissionType::Mission));
     assert_eq!(stored.len(), 3);
     for (a, b) in stored.iter().zip(&items) {
         assert_eq!(
@@ -495,7 +500,7 @@ fn set_current_in_range_answers_that_seq_and_out_of_range_does_not_flood() {
 #[test]
 fn fence_and_rally_are_stored_served_and_cleared_per_type() {
     let mut rig = Rig::new(Flavor::Px4);
-    let mut fence: Vec<MissionItem> = [(-50.0, -50.0), (50.0, -50.0), (50.0, 50.0)]
+    let mut fence: Vec<WireItem> = [(-50.0, -50.0), (50.0, -50.0), (50.0, 50.0)]
         .iter()
         .enumerate()
         .map(|(i, (n, e))| {
@@ -652,7 +657,7 @@ fn a_quad_flies_a_three_waypoint_square_to_completion() {
     let frame = *world.frame();
     let items = square();
     let a = &mut world.agents[0];
-    a.set_mission_items(MissionType::Mission, items.clone(), &frame)
+    a.set_mission_items(MissionType::Mission, decoded(items.clone()), &frame)
         .expect("valid mission");
     assert_eq!(a.command(Command::Arm), Outcome::Accepted);
     assert_eq!(
@@ -688,7 +693,7 @@ fn a_quad_flies_a_three_waypoint_square_to_completion() {
 fn do_jump_repeats_the_given_number_of_times() {
     let mut world = world_of("quad:1");
     let frame = *world.frame();
-    let mut jump = MissionItem::new(3, cmd::DO_JUMP, frame::MISSION, 0, 0, 0.0);
+    let mut jump = WireItem::new(3, cmd::DO_JUMP, frame::MISSION, 0, 0, 0.0);
     jump.params = [1.0, 2.0, 0.0, 0.0];
     let items = vec![
         wp(0, 0.0, 0.0, 3.0),
@@ -698,7 +703,7 @@ fn do_jump_repeats_the_given_number_of_times() {
         wp(4, 0.0, 4.0, 3.0),
     ];
     let a = &mut world.agents[0];
-    a.set_mission_items(MissionType::Mission, items, &frame)
+    a.set_mission_items(MissionType::Mission, decoded(items), &frame)
         .expect("valid mission");
     a.command(Command::Arm);
     a.command(Command::SetMode(FlightMode::Mission));
@@ -713,14 +718,14 @@ fn do_jump_repeats_the_given_number_of_times() {
 fn takeoff_speed_loiter_delay_and_land_items_then_disarm() {
     let mut world = world_of("quad:1");
     let frame = *world.frame();
-    let mut takeoff = MissionItem::new(0, cmd::NAV_TAKEOFF, frame::GLOBAL_RELATIVE_ALT, 0, 0, 4.0);
+    let mut takeoff = WireItem::new(0, cmd::NAV_TAKEOFF, frame::GLOBAL_RELATIVE_ALT, 0, 0, 4.0);
     takeoff.params = [f32::NAN; 4];
-    let mut speed = MissionItem::new(1, cmd::DO_CHANGE_SPEED, frame::MISSION, 0, 0, f32::NAN);
+    let mut speed = WireItem::new(1, cmd::DO_CHANGE_SPEED, frame::MISSION, 0, 0, f32::NAN);
     speed.params = [1.0, 3.0, -1.0, 0.0];
     let mut loiter = wp(2, 5.0, 0.0, 4.0);
     loiter.command = cmd::NAV_LOITER_TIME;
     loiter.params = [2.0, 0.0, 0.0, 0.0];
-    let mut delay = MissionItem::new(3, cmd::NAV_DELAY, frame::MISSION, 0, 0, 0.0);
+    let mut delay = WireItem::new(3, cmd::NAV_DELAY, frame::MISSION, 0, 0, 0.0);
     delay.params = [1.0, -1.0, -1.0, -1.0];
     let mut land = wp(4, 5.0, 5.0, 0.0);
     land.command = cmd::NAV_LAND;
@@ -728,7 +733,7 @@ fn takeoff_speed_loiter_delay_and_land_items_then_disarm() {
     let a = &mut world.agents[0];
     a.set_mission_items(
         MissionType::Mission,
-        vec![takeoff, speed, loiter, delay, land],
+        decoded(vec![takeoff, speed, loiter, delay, land]),
         &frame,
     )
     .expect("valid");
@@ -770,13 +775,13 @@ fn takeoff_speed_loiter_delay_and_land_items_then_disarm() {
 fn rtl_item_returns_and_a_jump_loop_without_nav_items_is_passed() {
     let mut world = world_of("quad:1");
     let frame = *world.frame();
-    let mut jump = MissionItem::new(1, cmd::DO_JUMP, frame::MISSION, 0, 0, 0.0);
+    let mut jump = WireItem::new(1, cmd::DO_JUMP, frame::MISSION, 0, 0, 0.0);
     jump.params = [1.0, -1.0, 0.0, 0.0]; // to itself, forever
-    let rtl = MissionItem::new(2, cmd::NAV_RETURN_TO_LAUNCH, frame::MISSION, 0, 0, 0.0);
+    let rtl = WireItem::new(2, cmd::NAV_RETURN_TO_LAUNCH, frame::MISSION, 0, 0, 0.0);
     let a = &mut world.agents[0];
     a.set_mission_items(
         MissionType::Mission,
-        vec![wp(0, 6.0, 0.0, 4.0), jump, rtl],
+        decoded(vec![wp(0, 6.0, 0.0, 4.0), jump, rtl]),
         &frame,
     )
     .expect("valid");
@@ -803,7 +808,7 @@ fn amsl_relative_and_terrain_frames_give_the_same_altitudes() {
         let mut it = wp(0, 3.0, 3.0, z);
         it.frame = f;
         let a = &mut world.agents[0];
-        a.set_mission_items(MissionType::Mission, vec![it], &frame)
+        a.set_mission_items(MissionType::Mission, decoded(vec![it]), &frame)
             .expect("valid");
         a.command(Command::Arm);
         a.command(Command::SetMode(FlightMode::Mission));
@@ -822,7 +827,7 @@ fn amsl_relative_and_terrain_frames_give_the_same_altitudes() {
 fn loiter_turns_circle_the_centre_at_the_radius() {
     let mut world = world_of("quad:1");
     let frame = *world.frame();
-    let mut speed = MissionItem::new(1, cmd::DO_CHANGE_SPEED, frame::MISSION, 0, 0, 0.0);
+    let mut speed = WireItem::new(1, cmd::DO_CHANGE_SPEED, frame::MISSION, 0, 0, 0.0);
     speed.params = [1.0, 2.0, -1.0, 0.0];
     let mut turns = wp(2, 0.0, 0.0, 5.0);
     turns.command = cmd::NAV_LOITER_TURNS;
@@ -830,7 +835,7 @@ fn loiter_turns_circle_the_centre_at_the_radius() {
     let a = &mut world.agents[0];
     a.set_mission_items(
         MissionType::Mission,
-        vec![wp(0, 0.0, 0.0, 5.0), speed, turns],
+        decoded(vec![wp(0, 0.0, 0.0, 5.0), speed, turns]),
         &frame,
     )
     .expect("valid");
@@ -874,7 +879,7 @@ fn ardupilot_skips_home_item_and_stays_in_auto_at_the_end() {
         "apm.toml",
     );
     let frame = *world.frame();
-    let mut home = MissionItem::new(
+    let mut home = WireItem::new(
         0,
         cmd::NAV_WAYPOINT,
         frame::GLOBAL,
@@ -886,7 +891,7 @@ fn ardupilot_skips_home_item_and_stays_in_auto_at_the_end() {
     let mut items = vec![home];
     items.extend([wp(1, 6.0, 0.0, 4.0), wp(2, 6.0, 6.0, 4.0)]);
     let a = &mut world.agents[0];
-    a.set_mission_items(MissionType::Mission, items, &frame)
+    a.set_mission_items(MissionType::Mission, decoded(items), &frame)
         .expect("valid");
     assert_eq!(a.mission().current(), 1, "home is not flown");
     assert_eq!(a.mission().total(), 2, "home is not counted");
@@ -1204,7 +1209,7 @@ fn a_mission_flight_is_deterministic() {
         let mut world = world_of("quad:1");
         let frame = *world.frame();
         let a = &mut world.agents[0];
-        a.set_mission_items(MissionType::Mission, square(), &frame)
+        a.set_mission_items(MissionType::Mission, decoded(square()), &frame)
             .expect("valid");
         a.command(Command::Arm);
         a.command(Command::SetMode(FlightMode::Mission));
@@ -1221,7 +1226,7 @@ fn a_takeoff_with_1999_jumps_back_to_it_reaches_at_most_two_items_a_step() {
     // physics step may reach one navigation item and one jump, no more.
     let mut world = world_of("quad:1");
     let frame = *world.frame();
-    let mut items = vec![MissionItem::new(
+    let mut items = vec![WireItem::new(
         0,
         cmd::NAV_TAKEOFF,
         frame::GLOBAL_RELATIVE_ALT,
@@ -1230,12 +1235,12 @@ fn a_takeoff_with_1999_jumps_back_to_it_reaches_at_most_two_items_a_step() {
         3.0,
     )];
     for seq in 1..2000 {
-        let mut jump = MissionItem::new(seq, cmd::DO_JUMP, frame::MISSION, 0, 0, 0.0);
+        let mut jump = WireItem::new(seq, cmd::DO_JUMP, frame::MISSION, 0, 0, 0.0);
         jump.params = [0.0, -1.0, 0.0, 0.0];
         items.push(jump);
     }
     let a = &mut world.agents[0];
-    a.set_mission_items(MissionType::Mission, items, &frame)
+    a.set_mission_items(MissionType::Mission, decoded(items), &frame)
         .expect("valid mission");
     a.command(Command::Arm);
     a.command(Command::SetMode(FlightMode::Mission));
@@ -1264,13 +1269,13 @@ fn a_chain_of_jumps_without_a_navigation_item_ends_the_mission() {
     let frame = *world.frame();
     let mut items = vec![wp(0, 0.0, 0.0, 3.0)];
     for seq in 1..40u16 {
-        let mut jump = MissionItem::new(seq, cmd::DO_JUMP, frame::MISSION, 0, 0, 0.0);
+        let mut jump = WireItem::new(seq, cmd::DO_JUMP, frame::MISSION, 0, 0, 0.0);
         jump.params = [f32::from(seq + 1), 1.0, 0.0, 0.0];
         items.push(jump);
     }
     items.push(wp(40, 6.0, 0.0, 3.0));
     let a = &mut world.agents[0];
-    a.set_mission_items(MissionType::Mission, items, &frame)
+    a.set_mission_items(MissionType::Mission, decoded(items), &frame)
         .expect("valid mission");
     a.command(Command::Arm);
     a.command(Command::SetMode(FlightMode::Mission));

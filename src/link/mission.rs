@@ -11,8 +11,10 @@
 //! INVALID_SEQUENCE and no MISSION_CURRENT, because a MISSION_CURRENT with
 //! another seq makes MAVSDK re-send the request in a tight loop.
 //!
-//! Scaling lives here: degE7 in the `_INT` messages is kept as is, and the
-//! float degrees of the legacy messages are converted to and from degE7.
+//! Items are decoded once, on arrival, by [`crate::link::mission_items`]
+//! (degE7 in the `_INT` messages kept as is, the float degrees of the legacy
+//! messages converted to and from degE7); downloads give back the wire item
+//! each stored item keeps.
 
 // MISSION_ITEM, MISSION_REQUEST and MISSION_SET_CURRENT are deprecated in
 // common.xml but pymavlink (`waypoint_request_send`), MAVProxy and MAVSDK
@@ -20,13 +22,16 @@
 #![allow(deprecated)]
 
 use mavlink::MavHeader;
-use num_traits::FromPrimitive;
 
 use crate::env::geodesy::LocalFrame;
 use crate::link::LinkSel;
 use crate::link::dialect::*;
+use crate::link::mission_items::{
+    DecodeError, WireItem, item_from_float, item_from_int, item_to_float, item_to_int, mav_type_of,
+    mission_type_of, wire_of,
+};
 use crate::math::Real;
-use crate::vehicle::mission::{ItemError, MissionItem, MissionType};
+use crate::vehicle::mission::{MissionItem, MissionType};
 use crate::vehicle::{Agent, MissionEvent, MissionState as VState, Outcome};
 
 /// How long the vehicle waits for an item before requesting it again, s of
@@ -69,154 +74,9 @@ pub struct MissionProtocol {
     /// last item whose ACK was lost.
     last_upload: Option<(MissionType, u16, u8, u8)>,
     /// The last MISSION_CURRENT announced (seq, total, state).
-    last_current: Option<(u16, u16, u8)>,
+    last_current: Option<(u16, u16, VState)>,
     /// Counters.
     pub stats: MissionStats,
-}
-
-fn mission_type_of(t: MavMissionType) -> Option<MissionType> {
-    MissionType::from_u8(t as u8)
-}
-
-fn mav_type_of(t: MissionType) -> MavMissionType {
-    match t {
-        MissionType::Mission => MavMissionType::MAV_MISSION_TYPE_MISSION,
-        MissionType::Fence => MavMissionType::MAV_MISSION_TYPE_FENCE,
-        MissionType::Rally => MavMissionType::MAV_MISSION_TYPE_RALLY,
-    }
-}
-
-fn result_of(e: ItemError) -> MavMissionResult {
-    match e {
-        ItemError::UnsupportedFrame => MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME,
-        ItemError::InvalidParam(1) => MavMissionResult::MAV_MISSION_INVALID_PARAM1,
-        ItemError::InvalidParam(2) => MavMissionResult::MAV_MISSION_INVALID_PARAM2,
-        ItemError::InvalidParam(3) => MavMissionResult::MAV_MISSION_INVALID_PARAM3,
-        ItemError::InvalidParam(4) => MavMissionResult::MAV_MISSION_INVALID_PARAM4,
-        ItemError::InvalidParam(5) => MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
-        ItemError::InvalidParam(6) => MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y,
-        ItemError::InvalidParam(7) => MavMissionResult::MAV_MISSION_INVALID_PARAM7,
-        ItemError::InvalidParam(_) => MavMissionResult::MAV_MISSION_INVALID,
-    }
-}
-
-/// A MISSION_ITEM_INT as a neutral item.
-pub fn item_from_int(m: &MISSION_ITEM_INT_DATA) -> MissionItem {
-    MissionItem {
-        seq: m.seq,
-        frame: m.frame as u8,
-        command: m.command as u16,
-        current: m.current != 0,
-        autocontinue: m.autocontinue != 0,
-        params: [m.param1, m.param2, m.param3, m.param4],
-        x: m.x,
-        y: m.y,
-        z: m.z,
-    }
-}
-
-/// A legacy MISSION_ITEM (float degrees) as a neutral item.
-///
-/// # Errors
-/// [`ItemError::InvalidParam`] 5 or 6 when a latitude or longitude of a
-/// global frame is not finite or out of range.
-pub fn item_from_float(m: &MISSION_ITEM_DATA) -> Result<MissionItem, ItemError> {
-    let mut it = MissionItem {
-        seq: m.seq,
-        frame: m.frame as u8,
-        command: m.command as u16,
-        current: m.current != 0,
-        autocontinue: m.autocontinue != 0,
-        params: [m.param1, m.param2, m.param3, m.param4],
-        x: 0,
-        y: 0,
-        z: m.z,
-    };
-    let conv = |v: f32, limit: f64, n: u8| -> Result<i32, ItemError> {
-        let v = f64::from(v);
-        if !v.is_finite() || v.abs() > limit {
-            return Err(ItemError::InvalidParam(n));
-        }
-        Ok((v * 1e7).round() as i32)
-    };
-    if it.is_global_frame() {
-        it.x = conv(m.x, 90.0, 5)?;
-        it.y = conv(m.y, 180.0, 6)?;
-    } else {
-        let raw = |v: f32, n: u8| -> Result<i32, ItemError> {
-            if !v.is_finite() || f64::from(v).abs() > f64::from(i32::MAX) {
-                Err(ItemError::InvalidParam(n))
-            } else {
-                Ok(v.round() as i32)
-            }
-        };
-        it.x = raw(m.x, 5)?;
-        it.y = raw(m.y, 6)?;
-    }
-    Ok(it)
-}
-
-/// A neutral item as MISSION_ITEM_INT (None when its command or frame has
-/// no number in this dialect).
-pub fn item_to_int(
-    it: &MissionItem,
-    kind: MissionType,
-    current: bool,
-    to: &MavHeader,
-) -> Option<MISSION_ITEM_INT_DATA> {
-    Some(MISSION_ITEM_INT_DATA {
-        param1: it.params[0],
-        param2: it.params[1],
-        param3: it.params[2],
-        param4: it.params[3],
-        x: it.x,
-        y: it.y,
-        z: it.z,
-        seq: it.seq,
-        command: MavCmd::from_u16(it.command)?,
-        target_system: to.system_id as u8,
-        target_component: to.component_id,
-        frame: MavFrame::from_u8(it.frame)?,
-        current: u8::from(current),
-        autocontinue: u8::from(it.autocontinue),
-        mission_type: mav_type_of(kind),
-    })
-}
-
-/// A neutral item as legacy MISSION_ITEM, latitude and longitude in
-/// degrees (None as for [`item_to_int`]).
-pub fn item_to_float(
-    it: &MissionItem,
-    kind: MissionType,
-    current: bool,
-    to: &MavHeader,
-) -> Option<MISSION_ITEM_DATA> {
-    let i = item_to_int(it, kind, current, to)?;
-    let (x, y) = if it.is_global_frame() {
-        (
-            (f64::from(it.x) * 1e-7) as f32,
-            (f64::from(it.y) * 1e-7) as f32,
-        )
-    } else {
-        (it.x as f32, it.y as f32)
-    };
-    Some(MISSION_ITEM_DATA {
-        param1: i.param1,
-        param2: i.param2,
-        param3: i.param3,
-        param4: i.param4,
-        x,
-        y,
-        z: i.z,
-        seq: i.seq,
-        command: i.command,
-        target_system: i.target_system,
-        target_component: i.target_component,
-        frame: i.frame,
-        current: i.current,
-        autocontinue: i.autocontinue,
-        mission_type: i.mission_type,
-    })
 }
 
 fn ack(to_sys: u8, to_comp: u8, kind: MavMissionType, result: MavMissionResult) -> MavMessage {
@@ -298,7 +158,7 @@ impl MissionProtocol {
                     .and_then(|i| {
                         let kind = mission_type_of(r.mission_type)?;
                         let it = agent.mission().items(kind).get(usize::from(r.seq))?;
-                        item_to_float(it, kind, i.current != 0, header)
+                        item_to_float(&wire_of(it), kind, i.current != 0, header)
                     })
                     .map(MavMessage::MISSION_ITEM);
                 self.answer_download(m, header, r.mission_type, reply, out);
@@ -424,7 +284,7 @@ impl MissionProtocol {
         frame: &LocalFrame,
         header: &MavHeader,
         mission_type: MavMissionType,
-        item: Result<MissionItem, (u16, ItemError)>,
+        item: Result<WireItem, (u16, DecodeError)>,
         link: usize,
         out: &mut Vec<(LinkSel, MavMessage)>,
     ) {
@@ -470,13 +330,9 @@ impl MissionProtocol {
             u.last_request_s = agent.time_s();
             return;
         }
-        let result = item.map_err(|(_, e)| e).and_then(|it| {
-            it.validate()?;
-            Ok(it)
-        });
-        match result {
+        match item.map_err(|(_, e)| e).and_then(|it| it.decode()) {
             Err(e) => {
-                out.push((reply, ack(from_sys, from_comp, mission_type, result_of(e))));
+                out.push((reply, ack(from_sys, from_comp, mission_type, e.result())));
                 self.upload = None;
                 self.stats.uploads_failed += 1;
             }
@@ -500,7 +356,7 @@ impl MissionProtocol {
                     }
                     Err((_, e)) => {
                         self.stats.uploads_failed += 1;
-                        result_of(e)
+                        DecodeError::from(e).result()
                     }
                 };
                 out.push((reply, ack(from_sys, from_comp, mission_type, r)));
@@ -518,7 +374,7 @@ impl MissionProtocol {
         let kind = mission_type_of(mission_type)?;
         let it = agent.mission().items(kind).get(usize::from(seq))?;
         let current = kind == MissionType::Mission && agent.mission().current() == seq;
-        item_to_int(it, kind, current, header)
+        item_to_int(&wire_of(it), kind, current, header)
     }
 
     fn answer_download(
@@ -578,7 +434,7 @@ impl MissionProtocol {
     /// MISSION_CURRENT of the agent now; remembered as announced.
     pub fn current_message(&mut self, agent: &Agent) -> MavMessage {
         let m = agent.mission();
-        self.last_current = Some((m.current(), m.total(), m.state().as_u8()));
+        self.last_current = Some((m.current(), m.total(), m.state()));
         Self::mission_current(agent)
     }
 
@@ -586,7 +442,7 @@ impl MissionProtocol {
     pub fn mission_current(agent: &Agent) -> MavMessage {
         let m = agent.mission();
         let state = m.state();
-        let key = (m.current(), m.total(), state.as_u8());
+        let key = (m.current(), m.total(), state);
         MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
             seq: key.0,
             total: key.1,
@@ -623,7 +479,7 @@ impl MissionProtocol {
     /// last one announced, and item re-requests after a timeout.
     pub fn tick(&mut self, agent: &Agent, out: &mut Vec<(LinkSel, MavMessage)>) {
         let m = agent.mission();
-        let key = (m.current(), m.total(), m.state().as_u8());
+        let key = (m.current(), m.total(), m.state());
         if self.last_current != Some(key) {
             out.push((LinkSel::Both, self.current_message(agent)));
         }

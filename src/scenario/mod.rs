@@ -90,9 +90,7 @@ use crate::math::{Real, Vector3};
 use crate::mission_file::{self, MissionPlan};
 use crate::params::{self, VehicleParams};
 use crate::sim::script::ScriptItem;
-use crate::vehicle::{
-    Agent, AgentConfig, FailsafeAction, MissionConfig, MissionItem, MissionType, VehicleKind,
-};
+use crate::vehicle::{Agent, AgentConfig, FailsafeAction, MissionConfig, VehicleKind};
 use crate::world::World;
 
 /// Unix time of simulated t = 0 unless `[sim] epoch_unix_s` says otherwise:
@@ -750,17 +748,14 @@ impl Scenario {
                     let plan = mission_file::load(&path).map_err(|e| {
                         ConfigError::invalid(file, format!("{key}.mission"), e.to_string())
                     })?;
-                    for (kind, items) in mission_lists(&plan, entry.flavor == Flavor::Ardupilot) {
-                        for it in &items {
-                            it.validate().map_err(|e| {
-                                ConfigError::invalid(
-                                    file,
-                                    format!("{key}.mission"),
-                                    format!("{}: {kind:?} item {}: {e}", path.display(), it.seq),
-                                )
-                            })?;
-                        }
-                    }
+                    plan.vehicle_lists(entry.flavor == Flavor::Ardupilot)
+                        .map_err(|e| {
+                            ConfigError::invalid(
+                                file,
+                                format!("{key}.mission"),
+                                format!("{}: {e}", path.display()),
+                            )
+                        })?;
                     Some(plan)
                 }
                 None => None,
@@ -1024,7 +1019,10 @@ impl Scenario {
         let frame = *world.frame();
         for (v, a) in self.vehicles.iter().zip(world.agents.iter_mut()) {
             if let Some(plan) = &v.mission {
-                for (kind, items) in mission_lists(plan, v.agent.mission.home_item) {
+                let lists = plan
+                    .vehicle_lists(v.agent.mission.home_item)
+                    .expect("missions are validated when the scenario loads");
+                for (kind, items) in lists {
                     a.set_mission_items(kind, items, &frame)
                         .expect("missions are validated when the scenario loads");
                 }
@@ -1049,14 +1047,4 @@ pub fn flavor_config(flavor: Flavor) -> AgentConfig {
         datalink_loss_timeout_s: flavor.default_datalink_loss_timeout_s(),
         ..AgentConfig::default()
     }
-}
-
-/// The three lists of a plan for a vehicle (with a home item when
-/// `home_item`).
-fn mission_lists(plan: &MissionPlan, home_item: bool) -> [(MissionType, Vec<MissionItem>); 3] {
-    [
-        (MissionType::Mission, plan.mission_items(home_item)),
-        (MissionType::Fence, plan.fence_items()),
-        (MissionType::Rally, plan.rally_items()),
-    ]
 }
