@@ -19,6 +19,7 @@
 
 mod command;
 mod executor;
+mod kind_policy;
 
 pub use command::{
     AltitudeRef, Attachment, ItemError, JumpRepeat, MissionCommand, MissionItem, MissionTarget,
