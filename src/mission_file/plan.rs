@@ -444,7 +444,7 @@ mod tests {
         let (k, _) = key_of(|v| v["mission"]["plannedHomePosition"] = json!([1, 2]));
         assert_eq!(k, "mission.plannedHomePosition");
         let (k, _) = key_of(|v| {
-            v["geoFence"]["polygons"] = json!([{"inclusion": true, "polygon": [[1, 2], [1, 2]]}])
+            v["geoFence"]["polygons"] = json!([{"inclusion": true, "polygon": [[1, 2], [1, 2]]}]);
         });
         assert_eq!(k, "geoFence.polygons[0].polygon");
         let (k, m) = key_of(|v| v["mission"]["items"][0]["command"] = json!(177));
