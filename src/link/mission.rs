@@ -89,6 +89,26 @@ fn ack(to_sys: u8, to_comp: u8, kind: MavMissionType, result: MavMissionResult) 
     })
 }
 
+/// The answer to MISSION_REQUEST_LIST: MISSION_COUNT of the list, or
+/// UNSUPPORTED for a type that is not a list.
+fn list_count(agent: &Agent, to_sys: u8, to_comp: u8, t: MavMissionType) -> MavMessage {
+    match mission_type_of(t) {
+        Some(kind) => MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: agent.mission().items(kind).len() as u16,
+            target_system: to_sys,
+            target_component: to_comp,
+            mission_type: t,
+            opaque_id: 0,
+        }),
+        None => ack(
+            to_sys,
+            to_comp,
+            t,
+            MavMissionResult::MAV_MISSION_UNSUPPORTED,
+        ),
+    }
+}
+
 fn request(u: &Upload, seq: u16) -> MavMessage {
     MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
         seq,
@@ -125,27 +145,12 @@ impl MissionProtocol {
                 let it = item_from_float(m).map_err(|e| (m.seq, e));
                 self.on_item(agent, frame, header, m.mission_type, it, link, out);
             }
-            MavMessage::MISSION_REQUEST_LIST(r) => match mission_type_of(r.mission_type) {
-                Some(kind) => out.push((
+            MavMessage::MISSION_REQUEST_LIST(r) => {
+                out.push((
                     reply,
-                    MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
-                        count: agent.mission().items(kind).len() as u16,
-                        target_system: from_sys,
-                        target_component: from_comp,
-                        mission_type: r.mission_type,
-                        opaque_id: 0,
-                    }),
-                )),
-                None => out.push((
-                    reply,
-                    ack(
-                        from_sys,
-                        from_comp,
-                        r.mission_type,
-                        MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                    ),
-                )),
-            },
+                    list_count(agent, from_sys, from_comp, r.mission_type),
+                ));
+            }
             MavMessage::MISSION_REQUEST_INT(r) => {
                 let m = self
                     .download_item(agent, header, r.mission_type, r.seq)
@@ -164,27 +169,7 @@ impl MissionProtocol {
                 self.answer_download(m, header, r.mission_type, reply, out);
             }
             MavMessage::MISSION_CLEAR_ALL(c) => {
-                let result = match c.mission_type {
-                    MavMissionType::MAV_MISSION_TYPE_ALL => {
-                        MissionType::ALL
-                            .iter()
-                            .for_each(|k| agent.clear_mission_items(*k));
-                        MavMissionResult::MAV_MISSION_ACCEPTED
-                    }
-                    t => match mission_type_of(t) {
-                        Some(k) => {
-                            agent.clear_mission_items(k);
-                            MavMissionResult::MAV_MISSION_ACCEPTED
-                        }
-                        None => MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                    },
-                };
-                if self.upload.as_ref().is_some_and(|u| {
-                    c.mission_type == MavMissionType::MAV_MISSION_TYPE_ALL
-                        || mission_type_of(c.mission_type) == Some(u.kind)
-                }) {
-                    self.upload = None;
-                }
+                let result = self.clear_all(agent, c.mission_type);
                 out.push((reply, ack(from_sys, from_comp, c.mission_type, result)));
             }
             MavMessage::MISSION_SET_CURRENT(s) => {
@@ -210,6 +195,32 @@ impl MissionProtocol {
             _ => return false,
         }
         true
+    }
+
+    /// MISSION_CLEAR_ALL of one list or all: clears the lists and an
+    /// upload in progress to them.
+    fn clear_all(&mut self, agent: &mut Agent, t: MavMissionType) -> MavMissionResult {
+        let result = match t {
+            MavMissionType::MAV_MISSION_TYPE_ALL => {
+                MissionType::ALL
+                    .iter()
+                    .for_each(|k| agent.clear_mission_items(*k));
+                MavMissionResult::MAV_MISSION_ACCEPTED
+            }
+            t => match mission_type_of(t) {
+                Some(k) => {
+                    agent.clear_mission_items(k);
+                    MavMissionResult::MAV_MISSION_ACCEPTED
+                }
+                None => MavMissionResult::MAV_MISSION_UNSUPPORTED,
+            },
+        };
+        if self.upload.as_ref().is_some_and(|u| {
+            t == MavMissionType::MAV_MISSION_TYPE_ALL || mission_type_of(t) == Some(u.kind)
+        }) {
+            self.upload = None;
+        }
+        result
     }
 
     fn on_count(
@@ -348,18 +359,30 @@ impl MissionProtocol {
                 let Some(u) = self.upload.take() else {
                     return;
                 };
-                let r = match agent.set_mission_items(u.kind, u.items, frame) {
-                    Ok(()) => {
-                        self.last_upload = Some((u.kind, u.count, from_sys, from_comp));
-                        self.stats.uploads_accepted += 1;
-                        MavMissionResult::MAV_MISSION_ACCEPTED
-                    }
-                    Err((_, e)) => {
-                        self.stats.uploads_failed += 1;
-                        DecodeError::from(e).result()
-                    }
-                };
+                let r = self.store(agent, frame, u, from_sys, from_comp);
                 out.push((reply, ack(from_sys, from_comp, mission_type, r)));
+            }
+        }
+    }
+
+    /// Stores a completed upload; its MAV_MISSION_RESULT.
+    fn store(
+        &mut self,
+        agent: &mut Agent,
+        frame: &LocalFrame,
+        u: Upload,
+        from_sys: u8,
+        from_comp: u8,
+    ) -> MavMissionResult {
+        match agent.set_mission_items(u.kind, u.items, frame) {
+            Ok(()) => {
+                self.last_upload = Some((u.kind, u.count, from_sys, from_comp));
+                self.stats.uploads_accepted += 1;
+                MavMissionResult::MAV_MISSION_ACCEPTED
+            }
+            Err((_, e)) => {
+                self.stats.uploads_failed += 1;
+                DecodeError::from(e).result()
             }
         }
     }

@@ -297,11 +297,11 @@ fn altitude_mode(frame: u8) -> u64 {
     }
 }
 
-/// The `.plan` JSON of a plan (LF line ends, a final newline).
-pub fn write_plan(plan: &MissionPlan) -> String {
+/// The `items` of a plan's mission (DO_JUMP p1 back to the target's
+/// `doJumpId`).
+fn items_json(plan: &MissionPlan) -> Vec<Value> {
     let home_offset = f64::from(u16::from(plan.firmware_type == FIRMWARE_ARDUPILOT));
-    let items: Vec<Value> = plan
-        .mission
+    plan.mission
         .iter()
         .enumerate()
         .map(|(i, it)| {
@@ -331,7 +331,12 @@ pub fn write_plan(plan: &MissionPlan) -> String {
             }
             Value::Object(o)
         })
-        .collect();
+        .collect()
+}
+
+/// The `polygons` and `circles` of a plan's fence (consecutive vertex
+/// items make one polygon of p1 vertices).
+fn fence_json(plan: &MissionPlan) -> (Vec<Value>, Vec<Value>) {
     let mut polygons = Vec::new();
     let mut circles = Vec::new();
     let mut i = 0;
@@ -365,6 +370,13 @@ pub fn write_plan(plan: &MissionPlan) -> String {
             _ => i += 1,
         }
     }
+    (polygons, circles)
+}
+
+/// The `.plan` JSON of a plan (LF line ends, a final newline).
+pub fn write_plan(plan: &MissionPlan) -> String {
+    let items = items_json(plan);
+    let (polygons, circles) = fence_json(plan);
     let points: Vec<Value> = plan
         .rally
         .iter()

@@ -17,6 +17,44 @@ fn is_home_row(f: &[f64; 12]) -> bool {
         && f[4..8].iter().all(|p| *p == 0.0)
 }
 
+/// The 12 numbers of a row (`key` names its line).
+fn parse_row(file: &Path, key: &str, line: &str) -> Result<[f64; 12], ConfigError> {
+    let fields: Vec<&str> = line.split_whitespace().collect();
+    if fields.len() != 12 {
+        return Err(err(
+            file,
+            key,
+            format!("expected 12 fields, got {}", fields.len()),
+        ));
+    }
+    let mut f = [0.0; 12];
+    for (k, s) in fields.iter().enumerate() {
+        f[k] = s
+            .parse::<f64>()
+            .map_err(|_| err(file, key, format!("field {}: expected a number", k + 1)))?;
+    }
+    let int_ok = |k: usize, max: f64| f[k].fract() == 0.0 && f[k] >= 0.0 && f[k] <= max;
+    for (k, max, what) in [
+        (0, 65535.0, "seq"),
+        (1, 1.0, "current"),
+        (2, 255.0, "frame"),
+        (3, 65535.0, "command"),
+        (11, 1.0, "autocontinue"),
+    ] {
+        if !int_ok(k, max) {
+            return Err(err(
+                file,
+                key,
+                format!(
+                    "field {} ({what}): expected a whole number 0..={max}",
+                    k + 1
+                ),
+            ));
+        }
+    }
+    Ok(f)
+}
+
 /// Parses QGC WPL 110 text (that came from `file`). Fields may be separated
 /// by tabs or spaces on reading (pymavlink accepts both); the writer uses
 /// tabs.
@@ -31,44 +69,9 @@ pub fn parse_wpl(file: &Path, text: &str) -> Result<MissionPlan, ConfigError> {
     }
     let mut rows = Vec::new();
     for (n, line) in lines {
-        let key = format!("line {}", n + 1);
-        if line.trim().is_empty() {
-            continue;
+        if !line.trim().is_empty() {
+            rows.push(parse_row(file, &format!("line {}", n + 1), line)?);
         }
-        let fields: Vec<&str> = line.split_whitespace().collect();
-        if fields.len() != 12 {
-            return Err(err(
-                file,
-                key,
-                format!("expected 12 fields, got {}", fields.len()),
-            ));
-        }
-        let mut f = [0.0; 12];
-        for (k, s) in fields.iter().enumerate() {
-            f[k] = s
-                .parse::<f64>()
-                .map_err(|_| err(file, &key, format!("field {}: expected a number", k + 1)))?;
-        }
-        let int_ok = |k: usize, max: f64| f[k].fract() == 0.0 && f[k] >= 0.0 && f[k] <= max;
-        for (k, max, what) in [
-            (0, 65535.0, "seq"),
-            (1, 1.0, "current"),
-            (2, 255.0, "frame"),
-            (3, 65535.0, "command"),
-            (11, 1.0, "autocontinue"),
-        ] {
-            if !int_ok(k, max) {
-                return Err(err(
-                    file,
-                    &key,
-                    format!(
-                        "field {} ({what}): expected a whole number 0..={max}",
-                        k + 1
-                    ),
-                ));
-            }
-        }
-        rows.push(f);
     }
     let has_home = rows.first().is_some_and(is_home_row);
     let home = match rows.first() {

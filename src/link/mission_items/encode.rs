@@ -67,23 +67,42 @@ fn encode_target(t: &MissionTarget) -> (u8, i32, i32, f32) {
 /// wire form; unsupported commands have no number and become a
 /// NAV_DELAY of 0 s, the nearest harmless item).
 pub fn encode(item: &MissionItem) -> WireItem {
+    let (command, params) = command_and_params(&item.command);
+    let (frame, x, y, z) = item
+        .command
+        .target()
+        .map_or((frame::MISSION, 0, 0, 0.0), encode_target);
+    WireItem {
+        seq: item.seq,
+        frame,
+        command,
+        current: false,
+        autocontinue: item.autocontinue,
+        params,
+        x,
+        y,
+        z,
+    }
+}
+
+/// MAV_CMD and params 1–4 of a command.
+fn command_and_params(c: &MissionCommand) -> (u16, [f32; 4]) {
     let nan = f32::NAN;
     let f = |v: Real| v as f32;
-    let (command, params) = match item.command {
+    let pick = |inclusion: bool, yes: u16, no: u16| if inclusion { yes } else { no };
+    match *c {
         MissionCommand::Waypoint {
             hold_s,
             acceptance_m,
             yaw_deg,
             ..
-        } => (
-            cmd::NAV_WAYPOINT,
-            [
-                f(hold_s),
-                acceptance_m.map_or(0.0, f),
-                0.0,
-                yaw_deg.map_or(nan, f),
-            ],
-        ),
+        } => {
+            let p2 = acceptance_m.map_or(0.0, f);
+            (
+                cmd::NAV_WAYPOINT,
+                [f(hold_s), p2, 0.0, yaw_deg.map_or(nan, f)],
+            )
+        }
         MissionCommand::LoiterUnlimited { .. } => (cmd::NAV_LOITER_UNLIM, [0.0, 0.0, 0.0, nan]),
         MissionCommand::LoiterTurns {
             turns,
@@ -106,59 +125,42 @@ pub fn encode(item: &MissionItem) -> WireItem {
                 JumpRepeat::Forever => -1.0,
                 JumpRepeat::Times(n) => n as f32,
             };
-            (
-                cmd::DO_JUMP,
-                [target_seq.map_or(-1.0, f32::from), r, 0.0, 0.0],
-            )
+            let t = target_seq.map_or(-1.0, f32::from);
+            (cmd::DO_JUMP, [t, r, 0.0, 0.0])
         }
-        MissionCommand::DoChangeSpeed { speed_mps } => (
-            cmd::DO_CHANGE_SPEED,
-            [1.0, speed_mps.map_or(-1.0, f), -1.0, 0.0],
-        ),
-        MissionCommand::DoSetHome { use_current, .. } => (
-            cmd::DO_SET_HOME,
-            [f32::from(u8::from(use_current)), 0.0, 0.0, 0.0],
-        ),
+        MissionCommand::DoChangeSpeed { speed_mps } => {
+            let v = speed_mps.map_or(-1.0, f);
+            (cmd::DO_CHANGE_SPEED, [1.0, v, -1.0, 0.0])
+        }
+        MissionCommand::DoSetHome { use_current, .. } => {
+            let p1 = f32::from(u8::from(use_current));
+            (cmd::DO_SET_HOME, [p1, 0.0, 0.0, 0.0])
+        }
         MissionCommand::FenceVertex {
             inclusion,
             vertex_count,
             ..
-        } => {
-            let c = if inclusion {
-                cmd::NAV_FENCE_POLYGON_VERTEX_INCLUSION
-            } else {
-                cmd::NAV_FENCE_POLYGON_VERTEX_EXCLUSION
-            };
-            (c, [f(vertex_count), 0.0, 0.0, 0.0])
-        }
+        } => (
+            pick(
+                inclusion,
+                cmd::NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+                cmd::NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+            ),
+            [f(vertex_count), 0.0, 0.0, 0.0],
+        ),
         MissionCommand::FenceCircle {
             inclusion,
             radius_m,
             ..
-        } => {
-            let c = if inclusion {
-                cmd::NAV_FENCE_CIRCLE_INCLUSION
-            } else {
-                cmd::NAV_FENCE_CIRCLE_EXCLUSION
-            };
-            (c, [f(radius_m), 0.0, 0.0, 0.0])
-        }
+        } => (
+            pick(
+                inclusion,
+                cmd::NAV_FENCE_CIRCLE_INCLUSION,
+                cmd::NAV_FENCE_CIRCLE_EXCLUSION,
+            ),
+            [f(radius_m), 0.0, 0.0, 0.0],
+        ),
         MissionCommand::RallyPoint { .. } => (cmd::NAV_RALLY_POINT, [0.0; 4]),
         MissionCommand::Unsupported { .. } => (cmd::NAV_DELAY, [0.0, -1.0, -1.0, -1.0]),
-    };
-    let (frame, x, y, z) = item
-        .command
-        .target()
-        .map_or((frame::MISSION, 0, 0, 0.0), encode_target);
-    WireItem {
-        seq: item.seq,
-        frame,
-        command,
-        current: false,
-        autocontinue: item.autocontinue,
-        params,
-        x,
-        y,
-        z,
     }
 }
