@@ -212,9 +212,7 @@ fn the_core_holds_no_mavlink_scaling() {
         };
         for (lits, factor) in [(WIRE_FACTORS, true), (WIRE_MAGIC, false)] {
             for lit in lits {
-                // Being moved to src/link with the typed mission commands.
-                let pending = s.file.ends_with("src/vehicle/mission.rs") && *lit == "1e-7";
-                if found(lit, factor) && !pending {
+                if found(lit, factor) {
                     bad.push(format!("{}: {lit}", s.file.display()));
                 }
             }

@@ -8,6 +8,7 @@ pub mod endpoint;
 pub mod flavor;
 pub mod ids;
 pub mod mission;
+pub mod mission_items;
 pub mod params;
 pub mod setpoints;
 pub mod signing;

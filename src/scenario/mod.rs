@@ -92,7 +92,7 @@ use crate::math::{Real, Vector3};
 use crate::mission_file::MissionPlan;
 use crate::params::VehicleParams;
 use crate::scenario::script::ScriptItem;
-use crate::vehicle::{Agent, AgentConfig, MissionConfig, MissionItem, MissionType};
+use crate::vehicle::{Agent, AgentConfig, MissionConfig};
 use crate::world::World;
 use sections::ScenarioFile;
 
@@ -382,7 +382,10 @@ impl Scenario {
         let frame = *world.frame();
         for (v, a) in self.vehicles.iter().zip(world.agents.iter_mut()) {
             if let Some(plan) = &v.mission {
-                for (kind, items) in mission_lists(plan, v.agent.mission.home_item) {
+                let lists = plan
+                    .vehicle_lists(v.agent.mission.home_item)
+                    .expect("missions are validated when the scenario loads");
+                for (kind, items) in lists {
                     a.set_mission_items(kind, items, &frame)
                         .expect("missions are validated when the scenario loads");
                 }
@@ -407,17 +410,4 @@ pub fn flavor_config(flavor: Flavor) -> AgentConfig {
         datalink_loss_timeout_s: flavor.default_datalink_loss_timeout_s(),
         ..AgentConfig::default()
     }
-}
-
-/// The three lists of a plan for a vehicle (with a home item when
-/// `home_item`).
-pub(super) fn mission_lists(
-    plan: &MissionPlan,
-    home_item: bool,
-) -> [(MissionType, Vec<MissionItem>); 3] {
-    [
-        (MissionType::Mission, plan.mission_items(home_item)),
-        (MissionType::Fence, plan.fence_items()),
-        (MissionType::Rally, plan.rally_items()),
-    ]
 }

@@ -10,7 +10,7 @@ use super::sections::{
 };
 use super::{
     DEFAULT_HOME, LinkPlan, MAX_DURATION_S, MAX_EPOCH_UNIX_S, MAX_SPACING_M, MAX_TIME_CONSTANT_S,
-    MAX_VEHICLES, VehicleSpec, flavor_config, mission_lists, ports,
+    MAX_VEHICLES, VehicleSpec, flavor_config, ports,
 };
 use crate::airframe;
 use crate::config::{Checker, ConfigError};
@@ -364,17 +364,14 @@ fn entry_mission(
     let path = base.join(m);
     let plan = mission_file::load(&path)
         .map_err(|e| ConfigError::invalid(file, format!("{key}.mission"), e.to_string()))?;
-    for (kind, items) in mission_lists(&plan, entry.flavor == Flavor::Ardupilot) {
-        for it in &items {
-            it.validate().map_err(|e| {
-                ConfigError::invalid(
-                    file,
-                    format!("{key}.mission"),
-                    format!("{}: {kind:?} item {}: {e}", path.display(), it.seq),
-                )
-            })?;
-        }
-    }
+    plan.vehicle_lists(entry.flavor == Flavor::Ardupilot)
+        .map_err(|e| {
+            ConfigError::invalid(
+                file,
+                format!("{key}.mission"),
+                format!("{}: {e}", path.display()),
+            )
+        })?;
     Ok(Some(plan))
 }
 
