@@ -309,9 +309,12 @@ FLOWS = [
     ("goto", goto, None),
     ("mission", mission, None),
     ("offboard_velocity", offboard_velocity, None),
+    # The command is answered UNSUPPORTED.
     ("orbit", orbit, NOT_YET.format("MAV_CMD_DO_ORBIT")),
-    ("follow_me", follow_me, NOT_YET.format("Follow Me (FOLLOW_TARGET)")),
-    ("manual_control", manual_control, NOT_YET.format("MANUAL_CONTROL in POSCTL")),
+    # set_config fails: no FLW_TGT_* parameters, no FOLLOW_TARGET handling.
+    ("follow_me", follow_me, NOT_YET.format("Follow Me (FLW_TGT_* params, FOLLOW_TARGET)")),
+    # POSCTL is entered, but MANUAL_CONTROL sticks are ignored (0 m moved).
+    ("manual_control", manual_control, NOT_YET.format("MANUAL_CONTROL sticks in POSCTL")),
 ]
 
 
