@@ -5,18 +5,28 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# make_venv DIR REQUIREMENTS: a venv in DIR with REQUIREMENTS installed,
+# reinstalled only when the file differs from the copy kept in DIR.
+make_venv() {
+    local venv=$1 req=$2
+    if [ ! -x "$venv/bin/python" ]; then
+        echo "== creating Python venv in $venv"
+        python3 -m venv "$venv"
+        "$venv/bin/python" -m pip install --quiet --upgrade pip
+    fi
+    if ! cmp -s "$req" "$venv/.requirements.txt"; then
+        echo "== installing $req into $venv"
+        "$venv/bin/python" -m pip install --quiet -r "$req"
+        cp "$req" "$venv/.requirements.txt"
+    fi
+}
+# Two MAVSDK-Python lines, each in its own venv: 4.x (the native binding)
+# with everything else in the main one, 3.x (gRPC, bundled mavsdk_server)
+# for tests/python/mavsdk3/.
 VENV=${MAVSWARM_VENV:-.venv}
-REQ=tests/python/requirements.txt
-if [ ! -x "$VENV/bin/python" ]; then
-    echo "== creating Python venv in $VENV"
-    python3 -m venv "$VENV"
-    "$VENV/bin/python" -m pip install --quiet --upgrade pip
-fi
-if ! cmp -s "$REQ" "$VENV/.requirements.txt"; then
-    echo "== installing $REQ into $VENV"
-    "$VENV/bin/python" -m pip install --quiet -r "$REQ"
-    cp "$REQ" "$VENV/.requirements.txt"
-fi
+VENV3=${MAVSWARM_VENV3:-.venv-mavsdk3}
+make_venv "$VENV" tests/python/requirements.txt
+make_venv "$VENV3" tests/python/requirements-mavsdk3.txt
 
 echo "== formatting, lints, docs"
 cargo fmt --all -- --check
@@ -43,4 +53,16 @@ cargo build --release
 # marked and skipped.
 echo "== pytest (two workers; long scale runs are marked and skipped)"
 MAVSWARM_BIN="$PWD/target/release/mavswarm" "$VENV/bin/python" -m pytest tests/python \
-    -m "not scale" -n 2 --dist loadfile "$@"
+    --ignore tests/python/mavsdk3 -m "not scale" -n 2 --dist loadfile "$@"
+
+# The MAVSDK 3.x tests in their own venv. Every test there has its own port
+# base and gRPC port, so they spread over both workers test by test. The
+# same extra arguments apply; "no tests collected" (5, e.g. for a -k that
+# selects none of them) is not a failure.
+echo "== pytest, MAVSDK-Python 3.x ($VENV3)"
+rc=0
+MAVSWARM_BIN="$PWD/target/release/mavswarm" "$VENV3/bin/python" -m pytest tests/python/mavsdk3 \
+    -m "not scale" -n 2 --dist load "$@" || rc=$?
+if [ "$rc" -ne 0 ] && [ "$rc" -ne 5 ]; then
+    exit "$rc"
+fi
