@@ -150,11 +150,12 @@ async def goto(c):
     assert d < 1.0, f"goto: drifted to {d:.2f} m from the target"
 
 
-MISSION_NE = [(15.0, 0.0), (15.0, 15.0), (0.0, 15.0), (5.0, 5.0)]
+MISSION_NE = [(10.0, 0.0), (10.0, 10.0), (0.0, 10.0), (4.0, 4.0)]
 
 
 async def mission(c):
-    """mission.py: upload a 4-waypoint mission with RTL after it, arm,
+    """mission.py: upload a 4-waypoint mission (a 10 m square's corners
+    and a point inside) with RTL after it, arm,
     start; progress reaches 4/4 (+ the RTL item), the vehicle passes every
     waypoint, returns and lands at home."""
     home = await ready(c)
@@ -162,6 +163,9 @@ async def mission(c):
     for n, e in MISSION_NE:
         lat, lon = offset(home.latitude_deg, home.longitude_deg, n, e)
         items.append(c.mission_item(lat, lon, TAKEOFF_ALT_M, 5.0, True))
+    # Return at 6 m (not PX4's default RTL_RETURN_ALT of 60 m), as the
+    # example's RTL ends it.
+    await c.action.set_return_to_launch_altitude(6.0)
     await c.mission.set_return_to_launch_after_mission(True)
     await c.mission.upload_mission(c.MissionPlan(items))
     await c.action.arm()
