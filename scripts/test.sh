@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# The one command that runs every test: builds the Python venv from the
-# pinned requirements (once), then cargo test, then the pytest suite against
-# the real release binary. CI (.ci/run) calls exactly this.
+# The one command that runs every test: builds the two Python venvs (MAVSDK
+# 4.x and 3.x) from the pinned requirements (once), then cargo test, then the
+# pytest suite against the real release binary, then the MAVSDK 3.x tests.
+# CI (.ci/run) calls exactly this.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
