@@ -287,7 +287,19 @@ impl FixedWingParams {
     /// # Errors
     /// [`ParamError`] naming the key under `prefix`.
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
-        let a = Checker::section(prefix, "airframe");
+        self.check_airframe(&Checker::section(prefix, "airframe"))?;
+        self.check_geometry(&Checker::section(prefix, "geometry"))?;
+        self.check_aero(&Checker::section(prefix, "aero"))?;
+        self.check_propulsion(&Checker::section(prefix, "propulsion"))?;
+        self.check_actuators(&Checker::section(prefix, "actuators"))?;
+        self.check_ground(&Checker::section(prefix, "ground"))?;
+        self.check_flight(&Checker::section(prefix, "flight"))?;
+        self.check_control(&Checker::section(prefix, "control"))?;
+        ranges::check(Schema::FixedWing, self, prefix)?;
+        self.check_combinations(prefix)
+    }
+
+    fn check_airframe(&self, a: &Checker) -> Result<(), ParamError> {
         a.positive("mass_kg", self.airframe.mass_kg)?;
         a.positive("jx_kg_m2", self.airframe.jx_kg_m2)?;
         a.positive("jy_kg_m2", self.airframe.jy_kg_m2)?;
@@ -307,7 +319,10 @@ impl FixedWingParams {
             crate::params::multirotor::INERTIA_CONDITION_MAX,
         )
         .map_err(|m| a.fail("jxz_kg_m2", format!("the inertia tensor: {m}")))?;
-        let g = Checker::section(prefix, "geometry");
+        Ok(())
+    }
+
+    fn check_geometry(&self, g: &Checker) -> Result<(), ParamError> {
         g.positive("wing_area_m2", self.geometry.wing_area_m2)?;
         g.positive("span_m", self.geometry.span_m)?;
         g.positive("chord_m", self.geometry.chord_m)?;
@@ -317,7 +332,10 @@ impl FixedWingParams {
             0.1,
             2.0,
         )?;
-        let c = Checker::section(prefix, "aero");
+        Ok(())
+    }
+
+    fn check_aero(&self, c: &Checker) -> Result<(), ParamError> {
         let ar = &self.aero;
         for (k, v) in [
             ("c_l0", ar.c_l0),
@@ -374,7 +392,10 @@ impl FixedWingParams {
                 "expected a positive aileron power (positive aileron rolls right)",
             ));
         }
-        let p = Checker::section(prefix, "propulsion");
+        Ok(())
+    }
+
+    fn check_propulsion(&self, p: &Checker) -> Result<(), ParamError> {
         let pr = &self.propulsion;
         p.positive("prop_diameter_m", pr.prop_diameter_m)?;
         p.positive("motor_kv_rpm_per_v", pr.motor_kv_rpm_per_v)?;
@@ -387,7 +408,10 @@ impl FixedWingParams {
         }
         p.positive("c_t[0]", pr.c_t[0])?;
         p.positive("c_q[0]", pr.c_q[0])?;
-        let ac = Checker::section(prefix, "actuators");
+        Ok(())
+    }
+
+    fn check_actuators(&self, ac: &Checker) -> Result<(), ParamError> {
         for (name, s) in [
             ("elevator", self.actuators.elevator),
             ("aileron", self.actuators.aileron),
@@ -402,7 +426,10 @@ impl FixedWingParams {
             "throttle.rate_max_per_s",
             self.actuators.throttle.rate_max_per_s,
         )?;
-        let gr = Checker::section(prefix, "ground");
+        Ok(())
+    }
+
+    fn check_ground(&self, gr: &Checker) -> Result<(), ParamError> {
         let gd = &self.ground;
         gr.within("rolling_friction", gd.rolling_friction, 0.0, 1.0)?;
         gr.within("brake_friction", gd.brake_friction, 0.0, 1.5)?;
@@ -419,7 +446,10 @@ impl FixedWingParams {
             1.0,
             60.0,
         )?;
-        let f = Checker::section(prefix, "flight");
+        Ok(())
+    }
+
+    fn check_flight(&self, f: &Checker) -> Result<(), ParamError> {
         let fl = &self.flight;
         f.positive("launch_speed_mps", fl.launch_speed_mps)?;
         f.positive("rotate_speed_mps", fl.rotate_speed_mps)?;
@@ -431,7 +461,10 @@ impl FixedWingParams {
         f.positive("approach_airspeed_mps", fl.approach_airspeed_mps)?;
         f.positive("flare_alt_m", fl.flare_alt_m)?;
         f.positive("flare_sink_mps", fl.flare_sink_mps)?;
-        let k = Checker::section(prefix, "control");
+        Ok(())
+    }
+
+    fn check_control(&self, k: &Checker) -> Result<(), ParamError> {
         let cg = &self.control;
         k.all_positive(&[
             ("rate_hz", cg.rate_hz),
@@ -471,7 +504,18 @@ impl FixedWingParams {
         if cg.airspeed_min_mps > cg.airspeed_max_mps {
             return Err(k.fail("airspeed_min_mps", "expected at most airspeed_max_mps"));
         }
-        ranges::check(Schema::FixedWing, self, prefix)?;
+        Ok(())
+    }
+
+    /// Checks across keys (aspect ratio, authority, loop gains), after
+    /// every key is in its range.
+    fn check_combinations(&self, prefix: &str) -> Result<(), ParamError> {
+        let (ar, cg) = (&self.aero, &self.control);
+        let a = Checker::section(prefix, "airframe");
+        let g = Checker::section(prefix, "geometry");
+        let c = Checker::section(prefix, "aero");
+        let p = Checker::section(prefix, "propulsion");
+        let k = Checker::section(prefix, "control");
         let geo = &self.geometry;
         let aspect = geo.span_m * geo.span_m / geo.wing_area_m2;
         if !(ASPECT_RATIO_MIN..=ASPECT_RATIO_MAX).contains(&aspect) {
