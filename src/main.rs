@@ -138,7 +138,7 @@ struct RunArgs {
     /// --fleet is given).
     scenario: Option<PathBuf>,
     /// Add vehicles: PARAMS:COUNT, where PARAMS is a built-in airframe
-    /// (quad, hexa, rover, rover_skid, boat) or a params TOML path. Repeatable.
+    /// (quad, hexa, plane, rover, rover_skid, boat) or a params TOML path. Repeatable.
     #[arg(long = "fleet", value_name = "PARAMS:COUNT")]
     fleet: Vec<String>,
     /// Stop after this many seconds of simulated time.
