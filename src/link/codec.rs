@@ -49,6 +49,10 @@ pub struct Decoded {
     /// SETUP_SIGNING frames (taken out of `frames`: the link handles them),
     /// each with whether it carried a valid signature.
     pub setup_signing: Vec<(MavHeader, SETUP_SIGNING_DATA, bool)>,
+    /// The raw bytes of each of [`Decoded::frames`], in order, when
+    /// [`decode_kept`] was asked to keep them (for a recording); empty
+    /// otherwise.
+    pub raw: Vec<Box<[u8]>>,
 }
 
 impl Decoded {
@@ -73,6 +77,12 @@ pub fn decode(datagram: &[u8]) -> Decoded {
 /// [`Decoded::bad_signature`] and left out. SETUP_SIGNING frames go to
 /// [`Decoded::setup_signing`] rather than [`Decoded::frames`].
 pub fn decode_checked(datagram: &[u8], checker: Option<&Checker>) -> Decoded {
+    decode_kept(datagram, checker, false)
+}
+
+/// [`decode_checked`], also keeping a copy of each accepted frame's raw
+/// bytes in [`Decoded::raw`] when `keep_raw`.
+pub fn decode_kept(datagram: &[u8], checker: Option<&Checker>, keep_raw: bool) -> Decoded {
     let mut reader = MavlinkReader::new(datagram);
     let mut out = Decoded::default();
     // Each iteration consumes at least one byte, so this terminates.
@@ -102,6 +112,7 @@ pub fn decode_checked(datagram: &[u8], checker: Option<&Checker>) -> Decoded {
             sequence: raw.sequence(),
         };
         let id = raw.message_id();
+        let before = out.frames.len();
         match MavMessage::parse(raw.version(), id, raw.payload()) {
             Ok(MavMessage::SETUP_SIGNING(s)) => out.setup_signing.push((header, s, signed)),
             Ok(m) => out.frames.push((header, Frame::Message(m))),
@@ -122,6 +133,13 @@ pub fn decode_checked(datagram: &[u8], checker: Option<&Checker>) -> Decoded {
                 ));
             }
             Err(_) => out.bad_frames += 1,
+        }
+        if keep_raw && out.frames.len() > before {
+            let bytes = match &raw {
+                mavlink::MAVLinkMessageRaw::V1(m) => m.raw_bytes(),
+                mavlink::MAVLinkMessageRaw::V2(m) => m.raw_bytes(),
+            };
+            out.raw.push(bytes.into());
         }
     }
     out

@@ -3,7 +3,7 @@
 
 use std::net::SocketAddr;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use mavlink::MessageData;
@@ -11,7 +11,7 @@ use mavlink::MessageData;
 use tokio::sync::mpsc;
 
 use crate::link::LinkError;
-use crate::link::codec::{Frame, decode_checked, encode_raw_command_ack};
+use crate::link::codec::{Frame, decode_kept, encode_raw_command_ack};
 use crate::link::dialect::{COMMAND_ACK_DATA, MavMessage};
 use crate::link::ids::LinkIndex;
 use crate::link::signing::{SetupOutcome, SigningMode, SigningPolicy, VehicleSigning};
@@ -263,6 +263,8 @@ pub struct Inbound {
     pub header: mavlink::MavHeader,
     /// The decoded frame.
     pub frame: Frame,
+    /// Its raw bytes, while the link is tapped ([`UdpLink::set_tap`]).
+    pub raw: Option<Box<[u8]>>,
 }
 
 /// One bound UDP link of a vehicle.
@@ -290,6 +292,16 @@ pub struct UdpLink {
     signing: Arc<VehicleSigning>,
     /// Counters.
     pub counters: Arc<LinkCounters>,
+    /// True while the link keeps a copy of the frames it sends and
+    /// receives (for a recording; shared with its receive task).
+    tap: Arc<AtomicBool>,
+    /// Frames sent since the last [`UdpLink::drain_tap`], end to end, and
+    /// where each ends (reused).
+    tapped: Vec<u8>,
+    tapped_ends: Vec<usize>,
+    /// The next frame is not tapped (a copy of a frame tapped on the
+    /// vehicle's other link).
+    skip_tap: bool,
 }
 
 impl UdpLink {
@@ -328,7 +340,36 @@ impl UdpLink {
             index: 0,
             signing: VehicleSigning::new(0, SigningPolicy::default()),
             counters: Arc::new(LinkCounters::default()),
+            tap: Arc::default(),
+            tapped: Vec::new(),
+            tapped_ends: Vec::new(),
+            skip_tap: false,
         })
+    }
+
+    /// Starts (or stops) keeping a copy of every frame sent, for
+    /// [`UdpLink::drain_tap`], and of every frame received, in
+    /// [`Inbound::raw`]. Off unless set.
+    pub fn set_tap(&mut self, on: bool) {
+        self.tap.store(on, Ordering::Relaxed);
+    }
+
+    /// Hands every frame sent since the last call to `f`, in order.
+    pub fn drain_tap(&mut self, mut f: impl FnMut(&[u8])) {
+        let mut start = 0;
+        for &end in &self.tapped_ends {
+            f(&self.tapped[start..end]);
+            start = end;
+        }
+        self.tapped.clear();
+        self.tapped_ends.clear();
+    }
+
+    /// [`UdpLink::send`] without tapping the frame: for the copy of a
+    /// message the vehicle's other link has tapped already.
+    pub fn send_untapped(&mut self, sysid: u8, compid: u8, msg: &MavMessage) {
+        self.skip_tap = true;
+        self.send(sysid, compid, msg);
     }
 
     /// This link as link `index` of a vehicle whose signing state is
@@ -403,6 +444,10 @@ impl UdpLink {
     }
 
     fn queue_frame(&mut self) {
+        if !std::mem::take(&mut self.skip_tap) && self.tap.load(Ordering::Relaxed) {
+            self.tapped.extend_from_slice(&self.frame);
+            self.tapped_ends.push(self.tapped.len());
+        }
         self.counters.tx_frames.fetch_add(1, Ordering::Relaxed);
         if !self.pending.is_empty() && self.pending.len() + self.frame.len() > MAX_DATAGRAM {
             self.flush();
@@ -459,6 +504,7 @@ impl UdpLink {
         let socket = Arc::clone(&self.socket);
         let counters = Arc::clone(&self.counters);
         let signing = Arc::clone(&self.signing);
+        let tap = Arc::clone(&self.tap);
         let index = self.index;
         tokio::spawn(async move {
             let mut buf = Vec::new();
@@ -471,7 +517,8 @@ impl UdpLink {
                         return (from, None);
                     }
                     let checker = signing.checker(index);
-                    let decoded = decode_checked(bytes, Some(&checker));
+                    let decoded =
+                        decode_kept(bytes, Some(&checker), tap.load(Ordering::Relaxed));
                     budget.spend(decoded.frames_seen());
                     (from, Some(decoded))
                 })
@@ -519,6 +566,7 @@ impl UdpLink {
                     };
                     c.fetch_add(1, Ordering::Relaxed);
                 }
+                let mut raw = decoded.raw.into_iter();
                 for (header, frame) in decoded.frames {
                     let inbound = Inbound {
                         vehicle,
@@ -526,6 +574,7 @@ impl UdpLink {
                         from,
                         header,
                         frame,
+                        raw: raw.next(),
                     };
                     match tx.try_send(inbound) {
                         Ok(()) => counters.rx_messages.fetch_add(1, Ordering::Relaxed),

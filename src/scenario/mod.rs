@@ -235,7 +235,18 @@ pub struct Scenario {
     pub water_current_ned_mps: Vector3,
     /// The link addresses and the port map.
     pub link: LinkSettings,
+    /// Truth rows per simulated second when recording (`[record]
+    /// truth_rate_hz`).
+    pub truth_rate_hz: Real,
 }
+
+/// `[record] truth_rate_hz` unless set, Hz.
+pub const DEFAULT_TRUTH_RATE_HZ: Real = 50.0;
+/// The lowest `[record] truth_rate_hz`, Hz.
+pub const MIN_TRUTH_RATE_HZ: Real = 0.1;
+/// The highest `[record] truth_rate_hz`, Hz (and never above the physics
+/// rate).
+pub const MAX_TRUTH_RATE_HZ: Real = 1000.0;
 
 impl Scenario {
     /// Loads and validates a scenario file.
@@ -298,6 +309,7 @@ impl Scenario {
         let base = file.parent().unwrap_or(Path::new("."));
         parse::check_sim(file, &raw.sim)?;
         parse::check_env(file, &raw.env)?;
+        parse::check_record(file, &raw.record, raw.sim.physics_rate_hz)?;
         parse::check_script(file, &raw.script)?;
         let home = parse::parse_home(file, raw.home.as_ref())?;
         parse::check_water_spawn(file, &raw.water, &raw.spawn)?;
@@ -340,6 +352,7 @@ impl Scenario {
             collision_radius_m: raw.sim.collision_radius_m,
             script: raw.script,
             epoch_unix_s: raw.sim.epoch_unix_s,
+            truth_rate_hz: raw.record.truth_rate_hz,
             link: LinkSettings {
                 bind: link.bind,
                 gcs_ip: layout.gcs_ip,

@@ -6,7 +6,7 @@ use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::Path;
 
 use super::sections::{
-    FleetEntry, HomeSection, LinkSection, SimSection, SpawnLayout, SpawnSection, WaterSection,
+    FleetEntry, HomeSection, LinkSection, RecordSection, SimSection, SpawnLayout, SpawnSection, WaterSection,
 };
 use super::{
     DEFAULT_HOME, LinkPlan, MAX_DURATION_S, MAX_EPOCH_UNIX_S, MAX_SPACING_M, MAX_TIME_CONSTANT_S,
@@ -44,6 +44,23 @@ pub(super) fn check_sim(file: &Path, sim: &SimSection) -> Result<(), ConfigError
         ));
     }
     Ok(())
+}
+
+/// `[record]`: the truth rate, within [`super::MIN_TRUTH_RATE_HZ`] and
+/// [`super::MAX_TRUTH_RATE_HZ`] and not above the physics rate.
+pub(super) fn check_record(
+    file: &Path,
+    rec: &RecordSection,
+    physics_rate_hz: Real,
+) -> Result<(), ConfigError> {
+    let chk = Checker::new(file, "record");
+    let max = super::MAX_TRUTH_RATE_HZ.min(physics_rate_hz);
+    chk.within(
+        "truth_rate_hz",
+        rec.truth_rate_hz,
+        super::MIN_TRUTH_RATE_HZ,
+        max,
+    )
 }
 
 /// `[env]`: wind and gusts.

@@ -30,7 +30,24 @@ pub(super) struct ScenarioFile {
     pub(super) script: Vec<ScriptItem>,
     #[serde(default)]
     pub(super) water: WaterSection,
+    #[serde(default)]
+    pub(super) record: RecordSection,
     pub(super) fleet: Vec<FleetEntry>,
+}
+
+/// `[record]`: what `--record DIR` records.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub(super) struct RecordSection {
+    pub(super) truth_rate_hz: Real,
+}
+
+impl Default for RecordSection {
+    fn default() -> Self {
+        Self {
+            truth_rate_hz: super::DEFAULT_TRUTH_RATE_HZ,
+        }
+    }
 }
 
 #[derive(Debug, Deserialize)]

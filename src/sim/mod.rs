@@ -8,6 +8,7 @@ pub mod batch;
 pub mod clock;
 pub mod control;
 pub mod runner;
+pub mod tap;
 
 pub use clock::{ManualClock, Pacer, SystemClock, WallClock};
 pub use control::{ClockState, Control, ControlError, ControlHandle};

@@ -261,6 +261,16 @@ impl VehicleBody for BoatBody {
         }
     }
 
+    fn actuators(&self) -> [Option<Real>; crate::vehicle::body::ACTUATORS] {
+        let [port, stbd] = self.held_cmd.0;
+        let max = self.model.n_max_radps;
+        let n = |x: Real| if max > 0.0 { x / max } else { 0.0 };
+        let mut out = [None; crate::vehicle::body::ACTUATORS];
+        out[0] = Some((0.5 * (n(port) - n(stbd))).clamp(-1.0, 1.0));
+        out[1] = Some((0.5 * (n(port) + n(stbd))).clamp(-1.0, 1.0));
+        out
+    }
+
     /// Mean propeller speed over its maximum.
     fn throttle(&self) -> Real {
         let n = self.state.n_radps;

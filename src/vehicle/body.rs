@@ -93,6 +93,9 @@ pub struct RawState {
     pub rest: Real,
 }
 
+/// Actuator slots of [`VehicleBody::actuators`].
+pub const ACTUATORS: usize = 8;
+
 /// One airframe parameter: name, whether it is an integer, value.
 pub type ParamValue = (String, bool, Real);
 
@@ -145,6 +148,15 @@ pub(crate) trait VehicleBody: std::fmt::Debug + Send + Sync {
     /// Shaft power the propulsion draws, W (0 without a power model).
     fn power_w(&self) -> Real {
         0.0
+    }
+
+    /// The actuator commands, normalised, for the truth log: multirotor
+    /// rotor speeds over their maximum (0..1, one per rotor); fixed wing
+    /// aileron, elevator, rudder (−1..1) and throttle (0..1); rover
+    /// steering and throttle (−1..1); boat differential and mean thrust
+    /// command (−1..1). `None` where a kind has no such actuator.
+    fn actuators(&self) -> [Option<Real>; ACTUATORS] {
+        [None; ACTUATORS]
     }
 
     /// Number of rotors (0 for kinds without).

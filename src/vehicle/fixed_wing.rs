@@ -574,6 +574,21 @@ impl VehicleBody for FixedWingBody {
         self.env.wind_ned_mps = wind_ned_mps;
     }
 
+    fn actuators(&self) -> [Option<Real>; crate::vehicle::body::ACTUATORS] {
+        let s = &self.state.surfaces;
+        let [e, a, r, _] = self.model.actuators;
+        let norm = |x: Real, lim: crate::model::fixed_wing::Actuator| {
+            let m = lim.min.abs().max(lim.max.abs());
+            if m > 0.0 { x / m } else { 0.0 }
+        };
+        let mut out = [None; crate::vehicle::body::ACTUATORS];
+        out[0] = Some(norm(s.aileron_rad, a));
+        out[1] = Some(norm(s.elevator_rad, e));
+        out[2] = Some(norm(s.rudder_rad, r));
+        out[3] = Some(s.throttle);
+        out
+    }
+
     /// Shaft power: propeller torque times its speed.
     fn power_w(&self) -> Real {
         let (omega, _, torque) = self.model.propeller(self.airspeed_mps(), self.throttle());

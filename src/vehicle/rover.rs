@@ -356,6 +356,13 @@ impl VehicleBody for RoverBody {
         }
     }
 
+    fn actuators(&self) -> [Option<Real>; crate::vehicle::body::ACTUATORS] {
+        let mut out = [None; crate::vehicle::body::ACTUATORS];
+        out[0] = Some(self.held_cmd.steering);
+        out[1] = Some(self.held_cmd.throttle);
+        out
+    }
+
     /// The magnitude of the drive command.
     fn throttle(&self) -> Real {
         self.held_cmd.throttle.abs().min(1.0)

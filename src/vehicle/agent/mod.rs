@@ -291,6 +291,30 @@ impl Agent {
         value.is_finite() && self.body.set_param(name, value, &self.core.config)
     }
 
+    /// The actuator commands, normalised (see `VehicleBody::actuators`:
+    /// rotor speeds, surfaces and throttle, steering…; `None` when unused).
+    pub fn actuators(&self) -> [Option<Real>; 8] {
+        self.body.actuators()
+    }
+
+    /// The wind the agent feels now, NED m/s (zero for kinds without a
+    /// wind model).
+    pub fn wind_ned_mps(&self) -> Vector3 {
+        if let Some(m) = self.multirotor() {
+            m.env.wind_ned_mps
+        } else if let Some(f) = self.fixed_wing() {
+            f.env.wind_ned_mps
+        } else {
+            Vector3::zeros()
+        }
+    }
+
+    /// The events since the last [`Agent::drain_events`], without taking
+    /// them (a recorder reads them before the link drains them).
+    pub fn pending_events(&self) -> &[Event] {
+        &self.core.events
+    }
+
     /// Takes the events since the last call.
     pub fn drain_events(&mut self) -> std::vec::Drain<'_, Event> {
         self.core.events.drain(..)

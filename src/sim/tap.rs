@@ -1,0 +1,180 @@
+//! The recording hook-up: what the runner and the batch hand a
+//! [`crate::record::Recorder`] — truth rows filled from the agents, their
+//! events translated, commands and their answers.
+
+use crate::env::geodesy::LocalFrame;
+use crate::link::dialect::MavMessage;
+use crate::math::Real;
+use crate::record::truth::mode_name;
+use crate::record::{EventRecord, RecordSink, TruthRow};
+use crate::vehicle::{Agent, Event, MissionEvent};
+
+/// A recording being fed: the sink and the truth decimation.
+#[derive(Debug, Clone)]
+pub struct Tap {
+    /// Where records go.
+    pub sink: RecordSink,
+    /// Physics ticks between two truth rows.
+    truth_every: u64,
+    dt_s: Real,
+}
+
+impl Tap {
+    /// Truth rows at `truth_rate_hz` (rounded to a whole number of physics
+    /// steps of `dt_s`, at least one).
+    pub fn new(sink: RecordSink, dt_s: Real, truth_rate_hz: Real) -> Self {
+        let every = (1.0 / (dt_s * truth_rate_hz)).round().max(1.0) as u64;
+        Self {
+            sink,
+            truth_every: every,
+            dt_s,
+        }
+    }
+
+    /// True when an agent at simulated time `t_s` is due a truth row.
+    pub fn truth_due(&self, t_s: Real) -> bool {
+        ((t_s / self.dt_s).round() as u64).is_multiple_of(self.truth_every)
+    }
+
+    /// Queues `agent`'s truth row and the events it has pending (not taken:
+    /// the link still announces them) into `events`.
+    pub fn after_step(
+        &self,
+        sysid: u8,
+        agent: &Agent,
+        frame: &LocalFrame,
+        state: &mut VehicleTapState,
+    ) {
+        let t = agent.time_s();
+        if self.truth_due(t) {
+            self.sink.truth(sysid, truth_row(agent, frame));
+        }
+        for e in agent.pending_events() {
+            if let Some(r) = event_record(e) {
+                state.events.push((t, r));
+            }
+        }
+        let crashed = agent.fixed_wing().is_some_and(|f| f.crashed);
+        if crashed && !state.crashed {
+            state
+                .events
+                .push((t, EventRecord::Crash { reason: "ground impact".into() }));
+        }
+        state.crashed = crashed;
+    }
+
+    /// Sends the events collected in `state` (in the order of the fleet,
+    /// so that the event log does not depend on thread scheduling);
+    /// returns how many.
+    pub fn flush_events(&self, sysid: u8, state: &mut VehicleTapState) -> usize {
+        let n = state.events.len();
+        for (t, e) in state.events.drain(..) {
+            self.sink.event(sysid, t, e);
+        }
+        n
+    }
+}
+
+/// Per-vehicle state of a [`Tap`]: events of the current tick, crash seen.
+#[derive(Debug, Default, Clone)]
+pub struct VehicleTapState {
+    events: Vec<(Real, EventRecord)>,
+    crashed: bool,
+}
+
+/// The ground-truth row of `agent` now.
+pub fn truth_row(agent: &Agent, frame: &LocalFrame) -> TruthRow {
+    let pos = agent.pos_ned_m();
+    let g = frame.to_geo(&pos);
+    let q = agent.attitude();
+    let c = q.coords; // [x, y, z, w]
+    let air = agent
+        .fixed_wing()
+        .map(|f| f.model.air_data(&f.state.body, &f.env.wind_ned_mps));
+    let aircraft = agent.kind().is_aircraft();
+    let a = agent.actuators();
+    TruthRow {
+        time_s: agent.time_s(),
+        pos_ned_m: [pos.x, pos.y, pos.z],
+        lat_deg: g.lat_deg,
+        lon_deg: g.lon_deg,
+        alt_msl_m: g.alt_msl_m,
+        vel_ned_mps: agent.vel_ned_mps().into(),
+        attitude_wxyz: [c[3], c[0], c[1], c[2]],
+        rates_frd_radps: agent.rates_frd_radps().into(),
+        airspeed_mps: aircraft.then(|| agent.airspeed_mps()),
+        alpha_rad: air.map(|d| d.alpha_rad),
+        beta_rad: air.map(|d| d.beta_rad),
+        actuators: a,
+        target_ned_m: agent.position_target().map(|t| [t.x, t.y, t.z]),
+        mode: agent.mode(),
+        armed: agent.armed(),
+        landed: agent.landed_state(),
+        wind_ned_mps: agent.wind_ned_mps().into(),
+        power_w: agent.power_w(),
+    }
+}
+
+/// The `spawn` event of `agent`.
+pub fn spawn_record(agent: &Agent) -> EventRecord {
+    EventRecord::Spawn {
+        kind: agent.kind().name().to_string(),
+        name: agent.name().to_string(),
+    }
+}
+
+/// The event record of an agent's event (None for mission progress that
+/// is not an event of the log: the current item changing).
+pub fn event_record(e: &Event) -> Option<EventRecord> {
+    Some(match e {
+        Event::ModeChanged(m) => EventRecord::ModeChange {
+            mode: mode_name(*m).to_string(),
+        },
+        Event::ArmedChanged(true) => EventRecord::Arm,
+        Event::ArmedChanged(false) => EventRecord::Disarm,
+        Event::Text { severity, text } => EventRecord::Text {
+            severity: format!("{severity:?}").to_lowercase(),
+            text: text.clone(),
+        },
+        Event::Mission(MissionEvent::ItemReached(seq)) => {
+            EventRecord::MissionItemReached { seq: *seq }
+        }
+        Event::Mission(MissionEvent::Complete) => EventRecord::MissionComplete,
+        Event::Mission(MissionEvent::CurrentChanged(_)) => return None,
+        Event::DatalinkLost => EventRecord::Failsafe {
+            kind: "datalink_lost".into(),
+            action: "none".into(),
+        },
+        Event::DatalinkFailsafe(m) => EventRecord::Failsafe {
+            kind: "datalink_lost".into(),
+            action: mode_name(*m).to_string(),
+        },
+        Event::DatalinkRegained => EventRecord::Failsafe {
+            kind: "datalink_regained".into(),
+            action: "none".into(),
+        },
+    })
+}
+
+/// The `command` event of an outbound COMMAND_ACK (the answer to a
+/// COMMAND_LONG or COMMAND_INT): the command's name and the result.
+pub fn command_record(msg: &MavMessage) -> Option<EventRecord> {
+    let MavMessage::COMMAND_ACK(ack) = msg else {
+        return None;
+    };
+    let result = format!("{:?}", ack.result);
+    let result = result.strip_prefix("MAV_RESULT_").unwrap_or(&result);
+    Some(EventRecord::Command {
+        command: format!("{:?}", ack.command),
+        result: result.to_lowercase(),
+    })
+}
+
+/// The `command` event of a command the dialect does not know (answered
+/// UNSUPPORTED).
+pub fn unknown_command_record(command: u16) -> EventRecord {
+    EventRecord::Command {
+        command: command.to_string(),
+        result: "unsupported".into(),
+    }
+}
