@@ -1,7 +1,7 @@
 //! The `mavswarm` command line: parses arguments, loads the scenario, binds
 //! the links and runs. All printing and process exit codes live here.
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -156,6 +156,14 @@ struct RunArgs {
     /// the current folder without a scenario).
     #[arg(long)]
     allow_params_anywhere: bool,
+    /// Record the run into DIR: per vehicle a .tlog of every MAVLink frame
+    /// and a ground-truth CSV, events.jsonl, summary.json and vehicles.csv
+    /// (docs/recording.md).
+    #[arg(long, value_name = "DIR")]
+    record: Option<PathBuf>,
+    /// No status line (on a terminal) and no 10 s clock lines (otherwise).
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -182,9 +190,13 @@ struct BatchArgs {
     /// Worker threads (0: one per core).
     #[arg(long, default_value_t = 0, value_name = "J")]
     jobs: usize,
-    /// Write the summary to DIR/summary.csv instead of standard output.
+    /// Write the summary to DIR/summary.csv instead of standard output,
+    /// and each run's recording (truth, events, summary) to DIR/run-NNNN/.
     #[arg(long, value_name = "DIR")]
     record: Option<PathBuf>,
+    /// With --record: only DIR/summary.csv, no per-run recordings.
+    #[arg(long, requires = "record")]
+    record_summary_only: bool,
     /// Run only shard K of N (0-based, contiguous blocks of runs); shards
     /// other than 0 print no header, so their tables concatenate.
     #[arg(long, value_name = "K/N")]
@@ -228,7 +240,19 @@ fn batch(args: BatchArgs) -> anyhow::Result<ExitCode> {
         )
         .expect("valid template"),
     );
-    let results = plan.run(&specs, args.jobs, &|| bar.inc(1))?;
+    let rec_dir = args
+        .record
+        .as_deref()
+        .filter(|_| !args.record_summary_only);
+    let results = match plan.run_recorded(&specs, args.jobs, rec_dir, &|| bar.inc(1)) {
+        Ok(r) => r,
+        Err(mavswarm::sim::batch::BatchError::Record(e)) => {
+            bar.finish_and_clear();
+            eprintln!("mavswarm: {e}");
+            return Ok(ExitCode::from(1));
+        }
+        Err(mavswarm::sim::batch::BatchError::Config(e)) => return Err(e.into()),
+    };
     bar.finish_and_clear();
     let mut table = String::new();
     if header {
@@ -410,10 +434,30 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         .enable_all()
         .build()
         .context("starting the tokio runtime")?;
+    // The recording directory is checked before any socket is opened.
+    let recorder = match &args.record {
+        Some(dir) => {
+            let cfg = mavswarm::record::RecordConfig::new(
+                dir,
+                scenario.epoch_unix_s.saturating_mul(1_000_000),
+            );
+            match mavswarm::record::Recorder::create(cfg) {
+                Ok(r) => Some(r),
+                Err(e) => {
+                    eprintln!("mavswarm: --record: {e}");
+                    return Ok(ExitCode::from(1));
+                }
+            }
+        }
+        None => None,
+    };
     rt.block_on(async move {
         let launched = std::time::Instant::now();
         let out = Out::new();
         let mut runner = Runner::bind(&scenario).context("binding the vehicle links")?;
+        if let Some(r) = &recorder {
+            runner.set_recording(r.sink());
+        }
         for w in scenario.link.security_warnings() {
             eprintln!("mavswarm: warning: {w}");
         }
@@ -446,7 +490,14 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             let _ = stop_http.send(());
             return Ok(ExitCode::SUCCESS);
         }
-        let status = spawn_status(out.clone(), runner.clock_watch());
+        let mode = if args.quiet {
+            StatusMode::Off
+        } else if std::io::stdout().is_terminal() {
+            StatusMode::Live
+        } else {
+            StatusMode::Lines
+        };
+        let status = spawn_status(out.clone(), runner.clock_watch(), runner.live_stats(), mode);
         let closed = out.clone();
         let stop = async move {
             tokio::select! {
@@ -456,7 +507,26 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         };
         let report = runner.run(opts, stop).await;
         status.abort();
+        if mode == StatusMode::Live {
+            out.write("\r\x1b[2K", true);
+        }
         let _ = stop_http.send(());
+        // Ctrl-C, SIGTERM and the end of the run all get here: the
+        // recording is closed (queued records written, summary, flush).
+        if let Some(r) = recorder {
+            let dir = r.dir().display().to_string();
+            match r.finish() {
+                Ok(rep) => {
+                    if let Some(e) = &rep.error {
+                        eprintln!("mavswarm: recording into {dir} stopped early: {e}");
+                    }
+                    if rep.dropped > 0 {
+                        eprintln!("mavswarm: recording dropped {} records (the writer fell behind)", rep.dropped);
+                    }
+                }
+                Err(e) => eprintln!("mavswarm: recording into {dir}: {e}"),
+            }
+        }
         report_lines(&out, &report);
         Ok(ExitCode::SUCCESS)
     })
@@ -494,18 +564,65 @@ async fn serve_control(
     Ok((stop_http, control_url))
 }
 
-/// Prints a status line every [`STATUS_EVERY`] until nobody reads.
+/// How the run reports its progress.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum StatusMode {
+    /// `--quiet`: nothing.
+    Off,
+    /// Standard output is not a terminal: a clock line every
+    /// [`STATUS_EVERY`].
+    Lines,
+    /// A terminal: one line rewritten every second.
+    Live,
+}
+
+/// The live status line: vehicles, simulated time, achieved real-time
+/// factor, datagrams in and out, events in the last second.
+fn live_line(c: &ClockState, rx: u64, tx: u64, events_1s: u64) -> String {
+    format!(
+        "{} vehicles | sim {:.1} s | {}RTF {:.2} | datagrams in {rx} out {tx} | {events_1s} events/s",
+        c.vehicles,
+        c.sim_time_s,
+        if c.paused { "paused | " } else { "" },
+        c.real_time_factor,
+    )
+}
+
+/// Prints the status (see [`StatusMode`]) until nobody reads.
 fn spawn_status(
     status_out: Out,
     mut clock: tokio::sync::watch::Receiver<mavswarm::sim::ClockState>,
+    live: std::sync::Arc<mavswarm::sim::LiveStats>,
+    mode: StatusMode,
 ) -> tokio::task::JoinHandle<()> {
+    use std::sync::atomic::Ordering;
     tokio::spawn(async move {
-        let mut every = tokio::time::interval(STATUS_EVERY);
+        let period = match mode {
+            StatusMode::Off => return,
+            StatusMode::Lines => STATUS_EVERY,
+            StatusMode::Live => std::time::Duration::from_secs(1),
+        };
+        let mut every = tokio::time::interval(period);
         every.tick().await;
+        let mut last_events = live.events.load(Ordering::Relaxed);
         loop {
             every.tick().await;
             let c = *clock.borrow_and_update();
-            if !status_out.line(&status_line(&c)) {
+            let ok = match mode {
+                StatusMode::Live => {
+                    let ev = live.events.load(Ordering::Relaxed);
+                    let line = live_line(
+                        &c,
+                        live.datagrams_in.load(Ordering::Relaxed),
+                        live.datagrams_out.load(Ordering::Relaxed),
+                        ev - last_events,
+                    );
+                    last_events = ev;
+                    status_out.write(&format!("\r\x1b[2K{line}"), true)
+                }
+                _ => status_out.line(&status_line(&c)),
+            };
+            if !ok {
                 break;
             }
         }

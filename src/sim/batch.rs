@@ -21,7 +21,20 @@ use crate::scenario::overrides::{Sweep, parse_value, set};
 use crate::scenario::script::ScriptRunner;
 use crate::scenario::{MAX_DURATION_S, Scenario};
 use crate::vehicle::LandedState;
+use crate::record::{RecordConfig, RecordError, Recorder, WhenFull, run_dir};
+use crate::sim::tap::{Tap, VehicleTapState};
 use crate::world::World;
+
+/// Why a batch could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum BatchError {
+    /// A run's scenario or the pool.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A run's recording.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+}
 
 /// Most runs in one batch: `--runs` × the product of the `--sweep` sizes.
 pub const MAX_RUNS: usize = 100_000;
@@ -220,6 +233,44 @@ impl Batch {
         h.join(",")
     }
 
+    /// [`Batch::run`], recording each run into `DIR/run-NNNN/` when `dir`
+    /// is given (truth rows, events and the run summary; a batch has no
+    /// MAVLink links, so no `.tlog`).
+    ///
+    /// # Errors
+    /// [`BatchError::Config`] as [`Batch::run`]; [`BatchError::Record`]
+    /// when a run's recording directory cannot be created.
+    pub fn run_recorded(
+        &self,
+        specs: &[RunSpec],
+        jobs: usize,
+        dir: Option<&Path>,
+        progress: &(dyn Fn() + Sync),
+    ) -> Result<Vec<RunResult>, BatchError> {
+        let Some(dir) = dir else {
+            return Ok(self.run(specs, jobs, progress)?);
+        };
+        std::fs::create_dir_all(dir).map_err(|source| RecordError::CreateDir {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(jobs)
+            .build()
+            .map_err(|e| ConfigError::invalid(Path::new("--jobs"), "jobs", e.to_string()))?;
+        pool.install(|| {
+            specs
+                .par_iter()
+                .map(|spec| {
+                    let s = self.scenario(spec)?;
+                    let r = run_recorded_one(&s, spec.clone(), self.duration_s, dir)?;
+                    progress();
+                    Ok(r)
+                })
+                .collect()
+        })
+    }
+
     /// Runs `specs` on `jobs` threads (0: all cores), calling `progress`
     /// after each run, and returns the results in run order.
     ///
@@ -249,9 +300,54 @@ impl Batch {
     }
 }
 
+/// Records one run into `dir` (blocking when the writer falls behind, so
+/// that every record is written and two batches give identical files).
+fn run_recorded_one(
+    scenario: &Scenario,
+    spec: RunSpec,
+    duration_s: Real,
+    dir: &Path,
+) -> Result<RunResult, RecordError> {
+    let mut cfg = RecordConfig::new(
+        run_dir(dir, spec.index),
+        scenario.epoch_unix_s.saturating_mul(1_000_000),
+    );
+    cfg.when_full = WhenFull::Block;
+    cfg.queue_len = 4096;
+    let recorder = Recorder::create(cfg)?;
+    let dt = 1.0 / scenario.physics_rate_hz;
+    let tap = Tap::new(recorder.sink(), dt, scenario.truth_rate_hz);
+    let r = run_one_tapped(scenario, spec, duration_s, Some(&tap));
+    drop(tap);
+    let report = recorder.finish()?;
+    if let Some(e) = report.error {
+        tracing::error!("recording of run {}: {e}", r.spec.index);
+    }
+    Ok(r)
+}
+
 /// Runs one scenario for `duration_s` of simulated time, serially.
 pub fn run_one(scenario: &Scenario, spec: RunSpec, duration_s: Real) -> RunResult {
+    run_one_tapped(scenario, spec, duration_s, None)
+}
+
+/// [`run_one`], recording truth rows and events into `tap` when given.
+pub fn run_one_tapped(
+    scenario: &Scenario,
+    spec: RunSpec,
+    duration_s: Real,
+    tap: Option<&Tap>,
+) -> RunResult {
     let mut world: World = scenario.build_world();
+    let frame = *world.frame();
+    let sysids: Vec<u8> = scenario.vehicles.iter().map(|v| v.sysid).collect();
+    let mut rec = vec![VehicleTapState::default(); sysids.len()];
+    if let Some(tap) = tap {
+        for (a, &sysid) in world.agents.iter().zip(&sysids) {
+            tap.sink.event(sysid, 0.0, crate::sim::tap::spawn_record(a));
+            tap.sink.truth(sysid, crate::sim::tap::truth_row(a, &frame));
+        }
+    }
     world.set_parallel(false);
     let mut script = ScriptRunner::new(&scenario.script);
     let n = world.agents.len();
@@ -272,6 +368,13 @@ pub fn run_one(scenario: &Scenario, spec: RunSpec, duration_s: Real) -> RunResul
     for _ in 0..ticks {
         script.apply_due(&mut world);
         world.step();
+        if let Some(tap) = tap {
+            for ((a, &sysid), st) in world.agents.iter_mut().zip(&sysids).zip(&mut rec) {
+                tap.after_step(sysid, a, &frame, st);
+                tap.flush_events(sysid, st);
+                a.drain_events().for_each(drop);
+            }
+        }
         let now = world.time_s();
         for (i, a) in world.agents.iter().enumerate() {
             if a.landed_state() != LandedState::OnGround {

@@ -12,4 +12,4 @@ pub mod tap;
 
 pub use clock::{ManualClock, Pacer, SystemClock, WallClock};
 pub use control::{ClockState, Control, ControlError, ControlHandle};
-pub use runner::{Announcer, RunOptions, RunReport, Runner};
+pub use runner::{Announcer, LiveStats, RunOptions, RunReport, Runner};

@@ -69,9 +69,19 @@ impl Runner {
             links,
             tasks,
             out: Vec::new(),
+            rec: Default::default(),
         });
         self.next_id += 1;
         self.rebuild_index();
+        if let Some(tap) = &self.tap {
+            let (agent, slot) = (
+                self.world.agents.last().expect("just added"),
+                self.slots.last_mut().expect("just added"),
+            );
+            slot.links.iter_mut().for_each(|l| l.set_tap(true));
+            tap.sink
+                .event(sysid, agent.time_s(), crate::sim::tap::spawn_record(agent));
+        }
         let info = self.info(self.slots.len() - 1);
         let line = self.describe_one(self.slots.len() - 1);
         tracing::info!("spawned {line}");
@@ -129,6 +139,15 @@ impl Runner {
     pub(super) fn remove(&mut self, r: VehicleRef) -> Result<VehicleInfo, ControlError> {
         let i = self.find(r)?;
         let info = self.info(i);
+        if let Some(tap) = &self.tap {
+            tap.sink.event(
+                info.sysid,
+                self.world.time_s(),
+                crate::record::EventRecord::Removal {
+                    reason: "removed".into(),
+                },
+            );
+        }
         self.world.remove_agent(i);
         let slot = self.slots.remove(i);
         self.close_slot(slot);
@@ -259,6 +278,7 @@ impl Runner {
                 links,
                 tasks,
                 out: Vec::new(),
+                rec: Default::default(),
             });
         }
         (slots, failed)

@@ -9,6 +9,7 @@
 
 use std::collections::HashMap;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 use tokio::sync::{mpsc, watch};
@@ -21,6 +22,8 @@ use crate::scenario::script::ScriptRunner;
 use crate::scenario::{LinkSettings, Scenario};
 use crate::sim::clock::{Pacer, SystemClock, WallClock};
 use crate::sim::control::{ClockState, Control, ControlHandle};
+use crate::sim::tap::{self, Tap};
+use crate::record::RecordSink;
 use crate::world::World;
 
 /// How to run.
@@ -121,6 +124,23 @@ pub struct Runner {
     announce: Option<Announcer>,
     /// Where the wall time comes from ([`SystemClock`] unless set).
     wall: Arc<dyn WallClock>,
+    /// The recording being fed, if any ([`Runner::set_recording`]).
+    tap: Option<Tap>,
+    /// Live counters for a status line.
+    live: Arc<LiveStats>,
+}
+
+/// Counters for a live status line, updated about once a second (events as
+/// they happen).
+#[derive(Debug, Default)]
+pub struct LiveStats {
+    /// Datagrams received so far, over all links.
+    pub datagrams_in: AtomicU64,
+    /// Datagrams sent so far.
+    pub datagrams_out: AtomicU64,
+    /// Vehicle events so far (arm, modes, mission progress, texts, command
+    /// answers).
+    pub events: AtomicU64,
 }
 
 /// Receives one line per vehicle added or removed while running (the same
@@ -184,6 +204,7 @@ impl Runner {
                 links,
                 tasks,
                 out: Vec::new(),
+                rec: Default::default(),
             });
         }
         let index_of = slots.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
@@ -213,6 +234,8 @@ impl Runner {
             script: ScriptRunner::new(&scenario.script),
             announce: None,
             wall: Arc::new(SystemClock),
+            tap: None,
+            live: Arc::default(),
         })
     }
 
@@ -228,6 +251,40 @@ impl Runner {
     /// sleeping). Set it before [`Runner::run`].
     pub fn set_clock(&mut self, clock: Arc<dyn WallClock>) {
         self.wall = clock;
+    }
+
+    /// Records the run into `sink`: every link's frames, truth rows at the
+    /// scenario's `[record] truth_rate_hz`, events, commands and their
+    /// answers, spawns and removals. Set it before [`Runner::run`]; the
+    /// owner of the [`crate::record::Recorder`] finishes it after the run.
+    pub fn set_recording(&mut self, sink: RecordSink) {
+        let tap = Tap::new(sink, self.world.dt_s(), self.scenario.truth_rate_hz);
+        let frame = *self.world.frame();
+        for (agent, slot) in self.world.agents.iter().zip(self.slots.iter_mut()) {
+            slot.links.iter_mut().for_each(|l| l.set_tap(true));
+            let sysid = slot.endpoint.sysid;
+            tap.sink.event(sysid, agent.time_s(), tap::spawn_record(agent));
+            if tap.truth_due(agent.time_s()) {
+                tap.sink.truth(sysid, tap::truth_row(agent, &frame));
+            }
+        }
+        self.tap = Some(tap);
+    }
+
+    /// Live counters (datagrams in and out, events) for a status line.
+    pub fn live_stats(&self) -> Arc<LiveStats> {
+        Arc::clone(&self.live)
+    }
+
+    /// Updates the datagram counters of [`Runner::live_stats`].
+    pub(super) fn update_live(&self) {
+        let (mut rx, mut tx) = (self.closed.rx_datagrams, self.closed.tx_datagrams);
+        for l in self.slots.iter().flat_map(|s| s.links.iter()) {
+            rx += l.counters.rx_datagrams.load(Ordering::Relaxed);
+            tx += l.counters.tx_datagrams.load(Ordering::Relaxed);
+        }
+        self.live.datagrams_in.store(rx, Ordering::Relaxed);
+        self.live.datagrams_out.store(tx, Ordering::Relaxed);
     }
 
     pub(super) fn announce(&mut self, line: &str) {
@@ -257,15 +314,33 @@ impl Runner {
     pub(super) fn tick(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
         self.drain_inbound(out);
         self.script.apply_due(&mut self.world);
+        let frame = *self.world.frame();
+        let (tap, live) = (self.tap.as_ref(), &self.live);
         self.world.step_then(&mut self.slots, |agent, slot| {
+            let n = agent.pending_events().len();
+            if n > 0 {
+                live.events.fetch_add(n as u64, Ordering::Relaxed);
+            }
+            if let Some(tap) = tap {
+                tap.after_step(slot.endpoint.sysid, agent, &frame, &mut slot.rec);
+            }
             let out = &mut slot.out;
             out.clear();
             slot.endpoint.tick(agent, out);
             for (sel, msg) in out.iter() {
                 Self::send(&mut slot.links, slot.endpoint.sysid, *sel, msg);
             }
+            if let Some(tap) = tap {
+                slots::drain_taps(tap, slot.endpoint.sysid, agent.time_s(), &mut slot.links);
+            }
             slot.links.iter_mut().for_each(UdpLink::flush);
         });
+        if let Some(tap) = &self.tap {
+            // Events in fleet order, whatever thread stepped each vehicle.
+            for slot in &mut self.slots {
+                tap.flush_events(slot.endpoint.sysid, &mut slot.rec);
+            }
+        }
     }
 
     /// Scales the timeouts that watch input arriving in wall time (offboard

@@ -205,6 +205,7 @@ impl Runner {
             }
         }
         if st.pacer.measure(self.wall.now(), self.world.time_s()) {
+            self.update_live();
             self.status.send_replace(self.clock_state(&st.pacer));
         }
         Flow::Continue(yield_now)

@@ -17,6 +17,7 @@ use crate::link::{AUTOPILOT_COMPID, Endpoint, Flavor, LinkError, LinkSel};
 use crate::scenario::Scenario;
 use crate::scenario::ports::{NETWORK_GCS_STRIDE, NETWORK_SIZE, Role};
 use crate::sim::control::ControlError;
+use crate::sim::tap::{self, Tap, VehicleTapState};
 use crate::vehicle::Agent;
 use crate::world::World;
 
@@ -29,6 +30,8 @@ pub(super) struct Slot {
     pub(super) tasks: [JoinHandle<()>; 2],
     /// Outbound messages of one tick (reused).
     pub(super) out: Vec<(LinkSel, MavMessage)>,
+    /// Its events of the current tick, for the recording.
+    pub(super) rec: VehicleTapState,
 }
 
 /// Binds a vehicle's two links (sharing one signing state under `signing`)
@@ -65,12 +68,25 @@ pub(super) fn endpoint(
     e
 }
 
+/// Hands the frames `links` sent since the last call to the recording,
+/// stamped `t_s`.
+pub(super) fn drain_taps(tap: &Tap, sysid: u8, t_s: f64, links: &mut [UdpLink; 2]) {
+    for l in links.iter_mut() {
+        l.drain_tap(|f| {
+            tap.sink.frame(sysid, t_s, f);
+        });
+    }
+}
+
 impl Runner {
     pub(super) fn send(links: &mut [UdpLink; 2], sysid: u8, sel: LinkSel, msg: &MavMessage) {
         match sel {
-            LinkSel::Both => links
-                .iter_mut()
-                .for_each(|l| l.send(sysid, AUTOPILOT_COMPID, msg)),
+            // The copy on the second link is not tapped: a recording holds
+            // each message once.
+            LinkSel::Both => {
+                links[0].send(sysid, AUTOPILOT_COMPID, msg);
+                links[1].send_untapped(sysid, AUTOPILOT_COMPID, msg);
+            }
             LinkSel::Only(i) => links[i].send(sysid, AUTOPILOT_COMPID, msg),
         }
     }
@@ -99,11 +115,19 @@ impl Runner {
             let links = &mut slot.links;
             links[m.link.get()].note_peer(m.from, now);
             let (agent, ep) = (&mut self.world.agents[i], &mut slot.endpoint);
+            let t = agent.time_s();
+            if let (Some(tap), Some(raw)) = (&self.tap, &m.raw) {
+                tap.sink.frame(ep.sysid, t, raw);
+            }
             out.clear();
             match &m.frame {
                 Frame::Message(msg) => ep.handle(agent, &m.header, msg, m.link.get(), out),
                 Frame::UnknownCommand(u) => {
                     if ep.unknown_command(u) {
+                        if let Some(tap) = &self.tap {
+                            tap.sink
+                                .event(ep.sysid, t, tap::unknown_command_record(u.command));
+                        }
                         let to = reply_target(&m.header);
                         let result = MavResult::MAV_RESULT_UNSUPPORTED as u8;
                         links[m.link.get()].send_raw_ack(
@@ -118,6 +142,13 @@ impl Runner {
             }
             for (sel, msg) in out.iter() {
                 Self::send(links, ep.sysid, *sel, msg);
+            }
+            if let Some(tap) = &self.tap {
+                for msg in out.iter().filter_map(|(_, m)| tap::command_record(m)) {
+                    tap.sink.event(ep.sysid, t, msg);
+                    self.live.events.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                }
+                drain_taps(tap, ep.sysid, t, links);
             }
         }
     }
@@ -174,6 +205,9 @@ impl Runner {
         for (agent, slot) in self.world.agents.iter().zip(self.slots.iter_mut()) {
             let hb = slot.endpoint.heartbeat(agent);
             Self::send(&mut slot.links, slot.endpoint.sysid, LinkSel::Both, &hb);
+            if let Some(tap) = &self.tap {
+                drain_taps(tap, slot.endpoint.sysid, agent.time_s(), &mut slot.links);
+            }
         }
     }
 }
