@@ -28,7 +28,18 @@ pub struct BenchArgs {
     /// Vehicles per step measurement.
     #[arg(long, default_value_t = 1000)]
     step_vehicles: usize,
+    /// Record every fleet run (tlogs of every frame and truth at 10 Hz,
+    /// events and summary) into a temporary directory, as `run --record`
+    /// does, and report the largest fleet holding real time while recording.
+    #[arg(long)]
+    record: bool,
+    /// Skip the vehicle-steps table (fleets only).
+    #[arg(long)]
+    fleets_only: bool,
 }
+
+/// Truth rate of `bench --record`, Hz.
+const BENCH_TRUTH_RATE_HZ: f64 = 10.0;
 
 /// The kinds a mixed bench fleet holds, in equal shares.
 const KINDS: [&str; 5] = ["quad", "hexa", "plane", "rover", "boat"];
@@ -114,6 +125,8 @@ struct FleetRun {
     datagrams_per_s: f64,
     frames_per_datagram: f64,
     busy: f64,
+    /// Records written and dropped (`--record`).
+    recorded: Option<(u64, u64)>,
 }
 
 async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
@@ -137,9 +150,17 @@ async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
         v.gcs.remote = gcs_sink.local_addr()?;
         v.api.remote = api_sink.local_addr()?;
     }
+    let recorder = if args.record {
+        s.truth_rate_hz = BENCH_TRUTH_RATE_HZ;
+        let dir = std::env::temp_dir().join(format!("mavswarm-bench-{}-{n}", std::process::id()));
+        let cfg = mavswarm::record::RecordConfig::new(&dir, s.epoch_unix_s * 1_000_000);
+        Some(mavswarm::record::Recorder::create(cfg).context("creating the bench recording")?)
+    } else {
+        None
+    };
     let rss0 = rss_bytes();
     let t0 = Instant::now();
-    let runner = match Runner::bind(&s) {
+    let mut runner = match Runner::bind(&s) {
         Ok(r) => r,
         Err(_) => {
             // The previous run's sockets may still be closing.
@@ -148,6 +169,9 @@ async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
         }
     };
     let bind_ms = t0.elapsed().as_secs_f64() * 1000.0;
+    if let Some(r) = &recorder {
+        runner.set_recording(r.sink());
+    }
     let cpu0 = cpu_s();
     let opts = RunOptions {
         speed: 1.0,
@@ -156,6 +180,16 @@ async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
     let report = runner.run(opts, std::future::pending()).await;
     drop((gcs_sink, api_sink));
     let cpu = cpu_s() - cpu0;
+    let recorded = match recorder {
+        Some(r) => {
+            let dir = r.dir().to_path_buf();
+            let rep = r.finish().context("closing the bench recording")?;
+            let rows: u64 = rep.summary.vehicles.iter().map(|v| v.truth_rows).sum();
+            let _ = std::fs::remove_dir_all(dir);
+            Some((rows, rep.dropped))
+        }
+        None => None,
+    };
     let rss_end = rss_bytes();
     let rss = rss_end - rss0;
     tokio::time::sleep(Duration::from_millis(300)).await;
@@ -169,6 +203,7 @@ async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
         datagrams_per_s: report.tx_datagrams as f64 / report.wall_time_s,
         frames_per_datagram: report.tx_frames as f64 / report.tx_datagrams.max(1) as f64,
         busy: report.busy_s / report.wall_time_s,
+        recorded,
     })
 }
 
@@ -182,27 +217,39 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
     }
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!("mavswarm bench: {cores} cores, physics 250 Hz");
-    println!();
-    println!(
-        "vehicle-steps per second ({} vehicles, no sockets)",
-        args.step_vehicles
-    );
-    println!("| kind | 1 thread | 2 threads |");
-    println!("| --- | ---: | ---: |");
-    for kind in KINDS {
-        let one = steps_per_s(kind, args.step_vehicles, 1, 2.0)?;
-        let two = steps_per_s(kind, args.step_vehicles, 2, 2.0)?;
-        println!("| {kind} | {one:.0} | {two:.0} |");
+    if !args.fleets_only {
+        println!();
+        println!(
+            "vehicle-steps per second ({} vehicles, no sockets)",
+            args.step_vehicles
+        );
+        println!("| kind | 1 thread | 2 threads |");
+        println!("| --- | ---: | ---: |");
+        for kind in KINDS {
+            let one = steps_per_s(kind, args.step_vehicles, 1, 2.0)?;
+            let two = steps_per_s(kind, args.step_vehicles, 2, 2.0)?;
+            println!("| {kind} | {one:.0} | {two:.0} |");
+        }
     }
     println!();
+    let recording = if args.record {
+        format!("; recording tlogs of every frame and truth at {BENCH_TRUTH_RATE_HZ} Hz")
+    } else {
+        String::new()
+    };
     println!(
-        "fleets in real time (quad, hexa, plane, rover, boat in equal shares; default telemetry on both links; 127.0.0.1; {} s each)",
+        "fleets in real time (quad, hexa, plane, rover, boat in equal shares; default telemetry on both links; 127.0.0.1; {} s each{recording})",
         args.seconds
     );
+    let (rec_h, rec_sep) = if args.record {
+        (" truth rows | records dropped |", " ---: | ---: |")
+    } else {
+        ("", "")
+    };
     println!(
-        "| vehicles | bind ms | real-time factor | tick busy | CPU µs per vehicle per sim s | RSS growth KiB per vehicle | process RSS MiB | datagrams/s | frames per datagram |"
+        "| vehicles | bind ms | real-time factor | tick busy | CPU µs per vehicle per sim s | RSS growth KiB per vehicle | process RSS MiB | datagrams/s | frames per datagram |{rec_h}"
     );
-    println!("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    println!("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |{rec_sep}");
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -211,8 +258,11 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
     let mut largest = None;
     for &n in &args.sizes {
         let r = rt.block_on(fleet_run(n.max(2), args))?;
+        let rec = r
+            .recorded
+            .map_or(String::new(), |(rows, dropped)| format!(" {rows} | {dropped} |"));
         println!(
-            "| {} | {:.0} | {:.3} | {:.0} % | {:.0} | {:.1} | {:.0} | {:.0} | {:.2} |",
+            "| {} | {:.0} | {:.3} | {:.0} % | {:.0} | {:.1} | {:.0} | {:.0} | {:.2} |{rec}",
             r.n,
             r.bind_ms,
             r.rtf,
@@ -231,7 +281,10 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
     }
     println!();
     match largest {
-        Some(n) => println!("largest fleet holding real time (factor >= 0.98): {n} vehicles"),
+        Some(n) => println!(
+            "largest fleet holding real time (factor >= 0.98){}: {n} vehicles",
+            if args.record { " while recording" } else { "" }
+        ),
         None => println!("no fleet size tried held real time"),
     }
     Ok(std::process::ExitCode::SUCCESS)

@@ -170,6 +170,26 @@ pub fn command_record(msg: &MavMessage) -> Option<EventRecord> {
     })
 }
 
+/// The `mission_uploaded` event of an outbound MISSION_ACK that accepts
+/// an upload of a mission proper (not a fence or rally points), with the
+/// number of items `agent` now holds (no waypoint positions: the items are
+/// in wire form).
+pub fn mission_uploaded_record(msg: &MavMessage, agent: &Agent) -> Option<EventRecord> {
+    use crate::link::dialect::{MavMissionResult, MavMissionType};
+    let MavMessage::MISSION_ACK(ack) = msg else {
+        return None;
+    };
+    (ack.mavtype == MavMissionResult::MAV_MISSION_ACCEPTED
+        && ack.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION)
+        .then(|| EventRecord::MissionUploaded {
+            items: agent
+                .mission()
+                .items(crate::vehicle::MissionType::Mission)
+                .len() as u16,
+            waypoints_ned_m: Vec::new(),
+        })
+}
+
 /// The `command` event of a command the dialect does not know (answered
 /// UNSUPPORTED).
 pub fn unknown_command_record(command: u16) -> EventRecord {

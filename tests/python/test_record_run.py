@@ -181,6 +181,8 @@ def test_recorded_flight_reads_back():
         for w in want:
             assert w in names[pos:], f"{w} after {names[:pos]} in {names}"
             pos = names.index(w, pos) + 1
+        uploads = [e for e in events if e["event"] == "mission_uploaded"]
+        assert [u["items"] for u in uploads] == [2], uploads
         cmds = [e for e in events if e["event"] == "command"]
         assert any(c["command"] == "MAV_CMD_COMPONENT_ARM_DISARM" and c["result"] == "accepted" for c in cmds)
         assert any(c["command"] == "MAV_CMD_NAV_TAKEOFF" and c["result"] == "accepted" for c in cmds)

@@ -144,7 +144,10 @@ impl Runner {
                 Self::send(links, ep.sysid, *sel, msg);
             }
             if let Some(tap) = &self.tap {
-                for msg in out.iter().filter_map(|(_, m)| tap::command_record(m)) {
+                let recs = out
+                    .iter()
+                    .filter_map(|(_, m)| tap::command_record(m).or_else(|| tap::mission_uploaded_record(m, agent)));
+                for msg in recs {
                     tap.sink.event(ep.sysid, t, msg);
                     self.live.events.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 }
