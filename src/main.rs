@@ -240,10 +240,7 @@ fn batch(args: BatchArgs) -> anyhow::Result<ExitCode> {
         )
         .expect("valid template"),
     );
-    let rec_dir = args
-        .record
-        .as_deref()
-        .filter(|_| !args.record_summary_only);
+    let rec_dir = args.record.as_deref().filter(|_| !args.record_summary_only);
     let results = match plan.run_recorded(&specs, args.jobs, rec_dir, &|| bar.inc(1)) {
         Ok(r) => r,
         Err(mavswarm::sim::batch::BatchError::Record(e)) => {
@@ -521,7 +518,10 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
                         eprintln!("mavswarm: recording into {dir} stopped early: {e}");
                     }
                     if rep.dropped > 0 {
-                        eprintln!("mavswarm: recording dropped {} records (the writer fell behind)", rep.dropped);
+                        eprintln!(
+                            "mavswarm: recording dropped {} records (the writer fell behind)",
+                            rep.dropped
+                        );
                     }
                 }
                 Err(e) => eprintln!("mavswarm: recording into {dir}: {e}"),

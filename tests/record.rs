@@ -667,7 +667,11 @@ fn batch_record(name: &str, extra: &[&str]) -> PathBuf {
         .args(extra)
         .output()
         .unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
     dir
 }
 
@@ -689,10 +693,21 @@ fn batch_record_with_2_jobs_and_1_job_writes_byte_identical_recordings() {
     assert_eq!(one.len(), two.len());
     for ((pa, a), (pb, b)) in one.iter().zip(&two) {
         assert_eq!(pa, pb);
-        assert!(a == b, "{} differs between --jobs 1 and --jobs 2", pa.display());
+        assert!(
+            a == b,
+            "{} differs between --jobs 1 and --jobs 2",
+            pa.display()
+        );
     }
     // The truth log of a run shows the scripted 5 m climb, at 50 Hz.
-    let truth = String::from_utf8(one.iter().find(|(p, _)| p == Path::new("run-0000/truth-1.csv")).unwrap().1.clone()).unwrap();
+    let truth = String::from_utf8(
+        one.iter()
+            .find(|(p, _)| p == Path::new("run-0000/truth-1.csv"))
+            .unwrap()
+            .1
+            .clone(),
+    )
+    .unwrap();
     let t = TruthTable::parse(&truth).unwrap();
     let d = t.numbers("pos_d_m");
     assert_eq!(d.len(), 20 * 50 + 1);
@@ -700,8 +715,19 @@ fn batch_record_with_2_jobs_and_1_job_writes_byte_identical_recordings() {
     // Recording does not change the batch's results, and
     // --record-summary-only writes the table alone.
     let only = tree(&batch_record("batch-only", &["--record-summary-only"]));
-    assert_eq!(only.len(), 1, "{:?}", only.iter().map(|(p, _)| p).collect::<Vec<_>>());
-    assert_eq!(only[0], one.iter().find(|(p, _)| p == Path::new("summary.csv")).unwrap().clone());
+    assert_eq!(
+        only.len(),
+        1,
+        "{:?}",
+        only.iter().map(|(p, _)| p).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        only[0],
+        one.iter()
+            .find(|(p, _)| p == Path::new("summary.csv"))
+            .unwrap()
+            .clone()
+    );
 }
 
 #[test]
@@ -722,6 +748,9 @@ fn a_bad_truth_rate_is_exit_2_naming_file_and_key() {
             .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{bad}: {err}");
-        assert!(err.contains("s.toml") && err.contains("truth_rate_hz"), "{bad}: {err}");
+        assert!(
+            err.contains("s.toml") && err.contains("truth_rate_hz"),
+            "{bad}: {err}"
+        );
     }
 }

@@ -258,9 +258,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
     let mut largest = None;
     for &n in &args.sizes {
         let r = rt.block_on(fleet_run(n.max(2), args))?;
-        let rec = r
-            .recorded
-            .map_or(String::new(), |(rows, dropped)| format!(" {rows} | {dropped} |"));
+        let rec = r.recorded.map_or(String::new(), |(rows, dropped)| {
+            format!(" {rows} | {dropped} |")
+        });
         println!(
             "| {} | {:.0} | {:.3} | {:.0} % | {:.0} | {:.1} | {:.0} | {:.0} | {:.2} |{rec}",
             r.n,

@@ -517,8 +517,7 @@ impl UdpLink {
                         return (from, None);
                     }
                     let checker = signing.checker(index);
-                    let decoded =
-                        decode_kept(bytes, Some(&checker), tap.load(Ordering::Relaxed));
+                    let decoded = decode_kept(bytes, Some(&checker), tap.load(Ordering::Relaxed));
                     budget.spend(decoded.frames_seen());
                     (from, Some(decoded))
                 })

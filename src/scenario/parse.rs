@@ -6,7 +6,8 @@ use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::Path;
 
 use super::sections::{
-    FleetEntry, HomeSection, LinkSection, RecordSection, SimSection, SpawnLayout, SpawnSection, WaterSection,
+    FleetEntry, HomeSection, LinkSection, RecordSection, SimSection, SpawnLayout, SpawnSection,
+    WaterSection,
 };
 use super::{
     DEFAULT_HOME, LinkPlan, MAX_DURATION_S, MAX_EPOCH_UNIX_S, MAX_SPACING_M, MAX_TIME_CONSTANT_S,

@@ -17,12 +17,12 @@ use rayon::prelude::*;
 
 use crate::config::ConfigError;
 use crate::math::{Real, Vector3};
+use crate::record::{RecordConfig, RecordError, Recorder, WhenFull, run_dir};
 use crate::scenario::overrides::{Sweep, parse_value, set};
 use crate::scenario::script::ScriptRunner;
 use crate::scenario::{MAX_DURATION_S, Scenario};
-use crate::vehicle::LandedState;
-use crate::record::{RecordConfig, RecordError, Recorder, WhenFull, run_dir};
 use crate::sim::tap::{Tap, VehicleTapState};
+use crate::vehicle::LandedState;
 use crate::world::World;
 
 /// Why a batch could not run.

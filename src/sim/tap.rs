@@ -56,9 +56,12 @@ impl Tap {
         }
         let crashed = agent.fixed_wing().is_some_and(|f| f.crashed);
         if crashed && !state.crashed {
-            state
-                .events
-                .push((t, EventRecord::Crash { reason: "ground impact".into() }));
+            state.events.push((
+                t,
+                EventRecord::Crash {
+                    reason: "ground impact".into(),
+                },
+            ));
         }
         state.crashed = crashed;
     }

@@ -453,7 +453,10 @@ impl VehicleBody for MultirotorBody {
     fn actuators(&self) -> [Option<Real>; crate::vehicle::body::ACTUATORS] {
         let mut a = [None; crate::vehicle::body::ACTUATORS];
         let max = self.model.speed_max_radps;
-        for (slot, w) in a.iter_mut().zip(&self.state.rotor_speed_radps[..self.model.rotor_count()]) {
+        for (slot, w) in a
+            .iter_mut()
+            .zip(&self.state.rotor_speed_radps[..self.model.rotor_count()])
+        {
             *slot = Some(if max > 0.0 { w / max } else { 0.0 });
         }
         a

@@ -18,12 +18,12 @@ use crate::link::dialect::MavMessage;
 use crate::link::udp::{Inbound, UdpLink};
 use crate::link::{LinkError, LinkSel};
 use crate::math::Real;
+use crate::record::RecordSink;
 use crate::scenario::script::ScriptRunner;
 use crate::scenario::{LinkSettings, Scenario};
 use crate::sim::clock::{Pacer, SystemClock, WallClock};
 use crate::sim::control::{ClockState, Control, ControlHandle};
 use crate::sim::tap::{self, Tap};
-use crate::record::RecordSink;
 use crate::world::World;
 
 /// How to run.
@@ -263,7 +263,8 @@ impl Runner {
         for (agent, slot) in self.world.agents.iter().zip(self.slots.iter_mut()) {
             slot.links.iter_mut().for_each(|l| l.set_tap(true));
             let sysid = slot.endpoint.sysid;
-            tap.sink.event(sysid, agent.time_s(), tap::spawn_record(agent));
+            tap.sink
+                .event(sysid, agent.time_s(), tap::spawn_record(agent));
             if tap.truth_due(agent.time_s()) {
                 tap.sink.truth(sysid, tap::truth_row(agent, &frame));
             }

@@ -144,12 +144,14 @@ impl Runner {
                 Self::send(links, ep.sysid, *sel, msg);
             }
             if let Some(tap) = &self.tap {
-                let recs = out
-                    .iter()
-                    .filter_map(|(_, m)| tap::command_record(m).or_else(|| tap::mission_uploaded_record(m, agent)));
+                let recs = out.iter().filter_map(|(_, m)| {
+                    tap::command_record(m).or_else(|| tap::mission_uploaded_record(m, agent))
+                });
                 for msg in recs {
                     tap.sink.event(ep.sysid, t, msg);
-                    self.live.events.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    self.live
+                        .events
+                        .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 }
                 drain_taps(tap, ep.sysid, t, links);
             }
