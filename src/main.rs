@@ -460,8 +460,19 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         }
         // Vehicles spawned or removed through the control endpoint get
         // their line too, flushed before the request is answered.
+        let mode = if args.quiet {
+            StatusMode::Off
+        } else if std::io::stdout().is_terminal() {
+            StatusMode::Live
+        } else {
+            StatusMode::Lines
+        };
         let announce = out.clone();
         runner.set_announcer(Box::new(move |line| {
+            if mode == StatusMode::Live {
+                // Over the live status line, which the next second redraws.
+                announce.write("\r\x1b[2K", true);
+            }
             announce.line(line);
         }));
         let (stop_http, control_url) = serve_control(&args, &scenario, &runner).await?;
@@ -487,13 +498,6 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             let _ = stop_http.send(());
             return Ok(ExitCode::SUCCESS);
         }
-        let mode = if args.quiet {
-            StatusMode::Off
-        } else if std::io::stdout().is_terminal() {
-            StatusMode::Live
-        } else {
-            StatusMode::Lines
-        };
         let status = spawn_status(out.clone(), runner.clock_watch(), runner.live_stats(), mode);
         let closed = out.clone();
         let stop = async move {
