@@ -8,7 +8,8 @@ pub mod batch;
 pub mod clock;
 pub mod control;
 pub mod runner;
+pub mod tap;
 
 pub use clock::{ManualClock, Pacer, SystemClock, WallClock};
 pub use control::{ClockState, Control, ControlError, ControlHandle};
-pub use runner::{Announcer, RunOptions, RunReport, Runner};
+pub use runner::{Announcer, LiveStats, RunOptions, RunReport, Runner};
