@@ -2,7 +2,7 @@
 //! [`crate::record::Recorder`] — truth rows filled from the agents, their
 //! events translated, commands and their answers.
 
-use crate::env::geodesy::LocalFrame;
+use crate::env::geodesy::{GeoPoint, LocalFrame};
 use crate::link::dialect::MavMessage;
 use crate::math::Real;
 use crate::record::truth::mode_name;
@@ -175,9 +175,13 @@ pub fn command_record(msg: &MavMessage) -> Option<EventRecord> {
 
 /// The `mission_uploaded` event of an outbound MISSION_ACK that accepts
 /// an upload of a mission proper (not a fence or rally points), with the
-/// number of items `agent` now holds (no waypoint positions: the items are
-/// in wire form).
-pub fn mission_uploaded_record(msg: &MavMessage, agent: &Agent) -> Option<EventRecord> {
+/// number of items `agent` now holds and the positions of its navigation
+/// items that have one (NED m in `frame`, for the plot).
+pub fn mission_uploaded_record(
+    msg: &MavMessage,
+    agent: &Agent,
+    frame: &LocalFrame,
+) -> Option<EventRecord> {
     use crate::link::dialect::{MavMissionResult, MavMissionType};
     let MavMessage::MISSION_ACK(ack) = msg else {
         return None;
@@ -189,8 +193,44 @@ pub fn mission_uploaded_record(msg: &MavMessage, agent: &Agent) -> Option<EventR
                 .mission()
                 .items(crate::vehicle::MissionType::Mission)
                 .len() as u16,
-            waypoints_ned_m: Vec::new(),
+            waypoints_ned_m: mission_waypoints_ned_m(agent, frame),
         })
+}
+
+/// The positions of the navigation items of `agent`'s mission that name
+/// one, NED m: altitudes above home (or terrain, flat here) from home's
+/// height, altitudes above sea level through `frame`.
+fn mission_waypoints_ned_m(agent: &Agent, frame: &LocalFrame) -> Vec<[f64; 3]> {
+    use crate::vehicle::mission::{AltitudeRef, MissionTarget};
+    let home = agent.home_ned_m();
+    agent
+        .mission()
+        .items(crate::vehicle::MissionType::Mission)
+        .iter()
+        .filter(|it| it.command.is_navigation())
+        .filter_map(|it| match *it.command.target()? {
+            MissionTarget::Local { pos_ned_m } => Some(pos_ned_m),
+            MissionTarget::Global {
+                lat_lon_deg: Some((lat_deg, lon_deg)),
+                alt_m,
+                alt_ref,
+            } => {
+                let mut p = frame.to_ned(&GeoPoint {
+                    lat_deg,
+                    lon_deg,
+                    alt_msl_m: frame.origin().alt_msl_m,
+                });
+                p.z = match (alt_m, alt_ref) {
+                    (None, _) => home.z,
+                    (Some(a), AltitudeRef::Msl) => frame.origin().alt_msl_m - a,
+                    (Some(a), AltitudeRef::Home | AltitudeRef::Terrain) => home.z - a,
+                };
+                Some(p)
+            }
+            MissionTarget::Global { .. } => None,
+        })
+        .map(|p| [p.x, p.y, p.z])
+        .collect()
 }
 
 /// The `command` event of a command the dialect does not know (answered

@@ -183,6 +183,11 @@ def test_recorded_flight_reads_back():
             pos = names.index(w, pos) + 1
         uploads = [e for e in events if e["event"] == "mission_uploaded"]
         assert [u["items"] for u in uploads] == [2], uploads
+        # The uploaded waypoints, NED from the origin (home), within 5 cm.
+        got = uploads[0]["waypoints_ned_m"]
+        assert len(got) == 2, got
+        for (n, e, d), (wn, we) in zip(got, [(8.0, 0.0), (8.0, 8.0)]):
+            assert abs(n - wn) < 0.05 and abs(e - we) < 0.05 and abs(d + 10.0) < 0.05, got
         cmds = [e for e in events if e["event"] == "command"]
         assert any(c["command"] == "MAV_CMD_COMPONENT_ARM_DISARM" and c["result"] == "accepted" for c in cmds)
         assert any(c["command"] == "MAV_CMD_NAV_TAKEOFF" and c["result"] == "accepted" for c in cmds)

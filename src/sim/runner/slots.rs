@@ -102,6 +102,7 @@ impl Runner {
     /// links.
     pub(super) fn drain_inbound(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
         let now = self.wall.now();
+        let frame = *self.world.frame();
         // At most one queue's worth per tick: senders faster than the
         // runner wait for the next tick instead of holding this one.
         for _ in 0..INBOUND_QUEUE {
@@ -145,7 +146,8 @@ impl Runner {
             }
             if let Some(tap) = &self.tap {
                 let recs = out.iter().filter_map(|(_, m)| {
-                    tap::command_record(m).or_else(|| tap::mission_uploaded_record(m, agent))
+                    tap::command_record(m)
+                        .or_else(|| tap::mission_uploaded_record(m, agent, &frame))
                 });
                 for msg in recs {
                     tap.sink.event(ep.sysid, t, msg);
