@@ -33,7 +33,7 @@ use crate::link::mission_items::{
 };
 use crate::math::Real;
 use crate::vehicle::mission::{MissionItem, MissionType};
-use crate::vehicle::{Agent, MissionEvent, MissionState as VState, Outcome};
+use crate::vehicle::{Agent, Command, FlightMode, MissionEvent, MissionState as VState, Outcome};
 
 /// How long the vehicle waits for an item before requesting it again, s of
 /// simulated time.
@@ -287,6 +287,43 @@ impl MissionProtocol {
         };
         out.push((reply, request(&u, 0)));
         self.upload = Some(u);
+    }
+
+    /// A guided go-to: a MISSION_ITEM_INT or MISSION_ITEM with current = 2
+    /// (ArduPilot's "guided mode waypoint", not part of the mission). As
+    /// ArduCopter: flown in GUIDED (a takeoff under way becomes GUIDED),
+    /// answered with MISSION_ACK ACCEPTED, or ERROR in another mode or for a
+    /// position it cannot use.
+    pub fn guided_goto(
+        agent: &mut Agent,
+        frame: &LocalFrame,
+        header: &MavHeader,
+        msg: &MavMessage,
+        reply: LinkSel,
+        out: &mut Vec<(LinkSel, MavMessage)>,
+    ) {
+        let (from_sys, from_comp) = reply_target(header);
+        let (item, mission_type) = match msg {
+            MavMessage::MISSION_ITEM_INT(m) => (Ok(item_from_int(m)), m.mission_type),
+            MavMessage::MISSION_ITEM(m) => (item_from_float(m), m.mission_type),
+            _ => return,
+        };
+        let sp = item.ok().filter(|it| it.has_position()).and_then(|it| {
+            let f = <MavFrame as num_traits::FromPrimitive>::from_u8(it.frame)?;
+            crate::link::setpoints::guided_goto(f, it.x, it.y, it.z, frame, agent.home_ned_m().z)
+        });
+        let mode = agent.mode();
+        let guided = matches!(mode, FlightMode::Guided | FlightMode::Takeoff);
+        let result = match sp {
+            Some(sp) if guided && agent.command(Command::Setpoint(sp)) == Outcome::Accepted => {
+                if mode == FlightMode::Takeoff {
+                    agent.command(Command::SetMode(FlightMode::Guided));
+                }
+                MavMissionResult::MAV_MISSION_ACCEPTED
+            }
+            _ => MavMissionResult::MAV_MISSION_ERROR,
+        };
+        out.push((reply, ack(from_sys, from_comp, mission_type, result)));
     }
 
     #[allow(clippy::too_many_arguments)]

@@ -204,6 +204,36 @@ pub fn global_setpoint(
     sp.is_finite().then_some(sp)
 }
 
+/// A guided go-to (a MISSION_ITEM_INT or MISSION_ITEM with current = 2, as
+/// MAVProxy's `guided` and Mission Planner's "fly to here" send it) as a
+/// position setpoint: latitude and longitude in degE7, the altitude in the
+/// meaning of `frame_id`. None for a position out of range, a non-finite
+/// altitude or a frame that is not global.
+pub fn guided_goto(
+    frame_id: MavFrame,
+    lat_e7: i32,
+    lon_e7: i32,
+    alt_m: f32,
+    frame: &LocalFrame,
+    home_down_m: Real,
+) -> Option<Setpoint> {
+    let (lat, lon, alt) = (
+        f64::from(lat_e7) * 1e-7,
+        f64::from(lon_e7) * 1e-7,
+        f64::from(alt_m),
+    );
+    if crate::env::bounds::check_lat_lon(lat, lon).is_err() || !alt.is_finite() {
+        return None;
+    }
+    let (n, e) = ne_of(lat, lon, frame);
+    let z = altitude_down_m(frame_id, lat, lon, alt, frame, home_down_m)?;
+    crate::env::bounds::check_ned(&crate::math::Vector3::new(n, e, z)).ok()?;
+    Some(Setpoint {
+        pos_ned_m: [Some(n), Some(e), Some(z)],
+        ..Setpoint::default()
+    })
+}
+
 /// A SET_POSITION_TARGET_LOCAL_NED as a setpoint, or None when a used field
 /// is not finite or the frame is not supported.
 pub fn local_setpoint(sp: &SET_POSITION_TARGET_LOCAL_NED_DATA, agent: &Agent) -> Option<Setpoint> {

@@ -92,7 +92,7 @@ use crate::math::{Real, Vector3};
 use crate::mission_file::MissionPlan;
 use crate::params::VehicleParams;
 use crate::scenario::script::ScriptItem;
-use crate::vehicle::{Agent, AgentConfig, MissionConfig};
+use crate::vehicle::{Agent, AgentConfig, DescentProfile, FlightMode, MissionConfig};
 use crate::world::World;
 use sections::ScenarioFile;
 
@@ -408,6 +408,21 @@ pub fn flavor_config(flavor: Flavor) -> AgentConfig {
             hold_at_end: flavor == Flavor::Px4,
         },
         datalink_loss_timeout_s: flavor.default_datalink_loss_timeout_s(),
+        start_mode: match flavor {
+            Flavor::Px4 => FlightMode::Hold,
+            Flavor::Ardupilot => FlightMode::Manual,
+        },
+        after_takeoff: match flavor {
+            Flavor::Px4 => FlightMode::Hold,
+            Flavor::Ardupilot => FlightMode::Guided,
+        },
+        keep_mode_after_disarm: flavor == Flavor::Ardupilot,
+        takeoff_only_on_ground: flavor == Flavor::Ardupilot,
+        land_detector_all_modes: flavor == Flavor::Px4,
+        descent: match flavor {
+            Flavor::Px4 => DescentProfile::PX4,
+            Flavor::Ardupilot => DescentProfile::ARDUPILOT,
+        },
         ..AgentConfig::default()
     }
 }

@@ -12,8 +12,8 @@ pub mod multirotor;
 pub mod rover;
 
 pub use agent::{
-    Agent, AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, Event, FailsafeAction,
-    LandedState,
+    Agent, AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, DescentProfile, Event,
+    FailsafeAction, LandedState,
 };
 pub use command::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint, Severity};
 pub use mission::{MissionConfig, MissionEvent, MissionItem, MissionState, MissionType};

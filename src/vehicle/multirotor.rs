@@ -12,7 +12,7 @@ use crate::vehicle::agent::{AgentConfig, BaseView, Core};
 use crate::vehicle::body::{
     KindPolicy, ParamValue, RawState, VehicleBody, rigid_body_kinematics, rigid_raw_state,
 };
-use crate::vehicle::{FlightMode, Severity, VehicleKind};
+use crate::vehicle::{FlightMode, VehicleKind};
 
 /// A multirotor's model, state and autopilot.
 ///
@@ -53,7 +53,19 @@ pub struct MultirotorBody {
     /// The params in force (changed at run time through parameters; boxed,
     /// as the per-tick path does not read them).
     pub params: Box<MultirotorParams>,
+    /// How long the land detector has seen the vehicle resting just over
+    /// the ground, slow, with nothing asking it up, s.
+    near_ground_s: Real,
 }
+
+/// The land detector (`AgentConfig::land_detector_all_modes`): a vehicle
+/// this close over the ground, m, ...
+const LAND_DETECT_HEIGHT_M: Real = 0.15;
+/// ... moving slower than this, m/s, ...
+const LAND_DETECT_SPEED_MPS: Real = 0.25;
+/// ... for this long, s, has touched down: the rotors go to idle and it
+/// settles (PX4's detector takes about as long).
+const LAND_DETECT_S: Real = 1.0;
 
 /// Clearance over the deck kept while returning to a mobile base, m.
 const BASE_CLEARANCE_M: Real = 3.0;
@@ -80,6 +92,7 @@ impl MultirotorBody {
             applied_cmd: RotorCommand::default(),
             ground_down_m: 0.0,
             contact: false,
+            near_ground_s: 0.0,
             model,
         }
     }
@@ -121,11 +134,7 @@ impl MultirotorBody {
                 speed_up_max_mps: Some(self.ctrl.gains.takeoff_speed_mps),
                 ..hold(nav.takeoff_target_ned_m, nav.hold_yaw_rad)
             },
-            FlightMode::Land => land_at(
-                nav.hold_pos_ned_m,
-                nav.hold_yaw_rad,
-                self.ctrl.gains.land_speed_mps,
-            ),
+            FlightMode::Land => land_at(nav.hold_pos_ned_m, nav.hold_yaw_rad, self.descent(core)),
             FlightMode::Guided => {
                 let sp = nav.setpoint;
                 McTarget {
@@ -160,11 +169,18 @@ impl MultirotorBody {
                         }
                         hold(target, nav.hold_yaw_rad)
                     }
-                    _ => land_at(home, nav.hold_yaw_rad, self.ctrl.gains.land_speed_mps),
+                    _ => land_at(home, nav.hold_yaw_rad, self.descent(core)),
                 }
             }
             _ => hold(nav.hold_pos_ned_m, nav.hold_yaw_rad),
         }
+    }
+
+    /// The descent speed of LAND and RTL at the current height over the
+    /// ground (`AgentConfig::descent`), m/s.
+    fn descent(&self, core: &Core) -> Real {
+        let height = self.ground_down_m - self.state.body.pos_ned_m.z;
+        core.config.descent.speed_at(height)
     }
 
     /// RTL to a mobile base: keep altitude (at least 3 m over the deck), fly
@@ -272,7 +288,18 @@ impl MultirotorBody {
                 let pos = self.state.body.pos_ned_m;
                 let wants_up = target.pos_ned_m[2].is_some_and(|z| z < pos.z - 0.1)
                     || target.vel_ned_mps[2].is_some_and(|vz| vz < -0.1);
-                if core.landed && !wants_up {
+                let resting = core.config.land_detector_all_modes
+                    && !core.landed
+                    && !wants_up
+                    && self.ground_down_m - pos.z < LAND_DETECT_HEIGHT_M
+                    && self.state.body.vel_ned_mps().norm() < LAND_DETECT_SPEED_MPS;
+                self.near_ground_s = if resting {
+                    self.near_ground_s + every as Real * dt_s
+                } else {
+                    0.0
+                };
+                let touchdown = self.near_ground_s >= LAND_DETECT_S;
+                if (core.landed || touchdown) && !wants_up {
                     self.ctrl.reset();
                     self.ctrl.throttle = 0.0;
                     self.ctrl.idle()
@@ -328,9 +355,7 @@ impl MultirotorBody {
         if core.mode == FlightMode::Takeoff {
             let target = core.nav.takeoff_target_ned_m;
             if (self.state.body.pos_ned_m.z - target.z).abs() < 0.3 {
-                core.nav.hold_pos_ned_m = target;
-                core.set_mode(FlightMode::Hold);
-                core.text(Severity::Info, "Takeoff complete");
+                core.finish_takeoff(target);
             }
         }
     }
@@ -410,6 +435,7 @@ impl VehicleBody for MultirotorBody {
         self.state.rotor_speed_radps = speeds;
         self.held_cmd = RotorCommand(speeds);
         self.on_deck = None;
+        self.near_ground_s = 0.0;
     }
 
     /// The autopilot and the ground under the vehicle; the physics is

@@ -8,6 +8,7 @@ use super::{Endpoint, LastCommand, LinkSel};
 use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
 use crate::link::ids::reply_target;
+use crate::link::mission::MissionProtocol;
 use crate::link::setpoints::{self, SpeedRequest};
 use crate::vehicle::{Agent, Command, Outcome};
 
@@ -104,6 +105,12 @@ impl Endpoint {
                     reply,
                     out,
                 );
+            }
+            MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA { current: 2, .. })
+            | MavMessage::MISSION_ITEM(MISSION_ITEM_DATA { current: 2, .. })
+                if self.flavor == Flavor::Ardupilot =>
+            {
+                MissionProtocol::guided_goto(agent, &self.frame, header, msg, reply, out);
             }
             MavMessage::MISSION_COUNT(_)
             | MavMessage::MISSION_ITEM_INT(_)

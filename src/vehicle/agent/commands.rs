@@ -49,6 +49,17 @@ impl Agent {
         if self.core.crashed {
             return Outcome::Denied;
         }
+        // As PX4 and ArduPilot: no arming in mission mode without a valid
+        // mission (nothing to fly).
+        if !self.core.armed
+            && self.core.mode == FlightMode::Mission
+            && !self.mission.is_valid()
+            && !self.body.has_route()
+        {
+            self.core
+                .text(Severity::Critical, "Arm: mode requires a mission");
+            return Outcome::Failed;
+        }
         if !self.core.armed {
             self.core.set_armed(true);
             self.core.text(Severity::Info, "Armed");
@@ -89,6 +100,15 @@ impl Agent {
     fn takeoff(&mut self, alt_rel_m: Option<Real>) -> Outcome {
         if !self.core.armed {
             return Outcome::Denied;
+        }
+        // ArduPilot takes off only from the ground (a takeoff already under
+        // way is left to climb).
+        let flying = !self.core.landed && self.core.mode != FlightMode::Takeoff;
+        if self.core.config.takeoff_only_on_ground && flying {
+            return Outcome::Failed;
+        }
+        if self.core.config.takeoff_only_on_ground && self.core.mode == FlightMode::Takeoff {
+            return Outcome::Accepted;
         }
         let alt = alt_rel_m.unwrap_or(self.core.config.takeoff_alt_m);
         if !alt.is_finite() || alt <= 0.0 {

@@ -113,6 +113,86 @@ pub struct AgentConfig {
     /// The mobile base station (agent index of a rover or boat) a
     /// multirotor returns to and lands on in RTL (None: home).
     pub base_index: Option<usize>,
+    /// The mode a vehicle starting on the ground is in: `Hold` (PX4), or
+    /// `Manual`, which is the kind's manual mode (a multirotor's is
+    /// `Stabilized`; ArduPilot's STABILIZE / `INITIAL_MODE` MANUAL).
+    pub start_mode: FlightMode,
+    /// The mode a completed takeoff switches to: `Hold` (PX4 Hold) or
+    /// `Guided` (ArduPilot: GUIDED, holding the takeoff point until told
+    /// otherwise).
+    pub after_takeoff: FlightMode,
+    /// After the automatic disarm on the ground the mode stays as it was
+    /// (ArduPilot keeps LAND or RTL) when true; PX4 switches to Hold.
+    pub keep_mode_after_disarm: bool,
+    /// A takeoff command while flying is refused (ArduPilot: only a vehicle
+    /// on the ground takes off; a takeoff already under way is left alone).
+    pub takeoff_only_on_ground: bool,
+    /// The land detector runs in every mode (PX4): a vehicle resting on the
+    /// ground under any setpoint counts as landed and disarms after
+    /// `disarm_land_s`. When false only LAND and RTL disarm after
+    /// `disarm_land_s`, the other modes after `disarm_preflight_s`.
+    pub land_detector_all_modes: bool,
+    /// How LAND and RTL descend.
+    pub descent: DescentProfile,
+}
+
+/// How a multirotor descends in LAND and in the last phase of RTL: at
+/// `fast_mps` down to `slow_from_m` above the ground, slowing linearly to
+/// `slow_mps` at `slow_at_m`, and at `slow_mps` below (PX4
+/// MPC_Z_V_AUTO_DN, MPC_LAND_ALT1, MPC_LAND_ALT2, MPC_LAND_SPEED;
+/// ArduPilot WPNAV_SPEED_DN or LAND_SPEED_HIGH above LAND_ALT_LOW,
+/// LAND_SPEED below, which is `slow_from_m == slow_at_m`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DescentProfile {
+    /// Descent speed high up, m/s (PX4 MPC_Z_V_AUTO_DN, ArduPilot
+    /// WPNAV_SPEED_DN).
+    pub fast_mps: Real,
+    /// When positive, the landing descent speed high up instead of
+    /// `fast_mps`, m/s (ArduPilot LAND_SPEED_HIGH; 0: `fast_mps`).
+    pub land_high_mps: Real,
+    /// Height above the ground where the slowdown starts, m.
+    pub slow_from_m: Real,
+    /// Height above the ground from which `slow_mps` holds, m.
+    pub slow_at_m: Real,
+    /// Descent speed near the ground, m/s.
+    pub slow_mps: Real,
+}
+
+impl DescentProfile {
+    /// PX4's defaults: 1.5 m/s down to 10 m, 0.7 m/s from 5 m.
+    pub const PX4: Self = Self {
+        fast_mps: 1.5,
+        land_high_mps: 0.0,
+        slow_from_m: 10.0,
+        slow_at_m: 5.0,
+        slow_mps: 0.7,
+    };
+    /// ArduCopter's defaults: WPNAV_SPEED_DN 1.5 m/s (LAND_SPEED_HIGH 0)
+    /// down to LAND_ALT_LOW 10 m, LAND_SPEED 0.5 m/s below.
+    pub const ARDUPILOT: Self = Self {
+        fast_mps: 1.5,
+        land_high_mps: 0.0,
+        slow_from_m: 10.0,
+        slow_at_m: 10.0,
+        slow_mps: 0.5,
+    };
+
+    /// The descent speed at `height_m` above the ground, m/s.
+    pub fn speed_at(&self, height_m: Real) -> Real {
+        let fast = if self.land_high_mps > 0.0 {
+            self.land_high_mps
+        } else {
+            self.fast_mps
+        };
+        if height_m >= self.slow_from_m {
+            fast
+        } else if height_m <= self.slow_at_m || self.slow_from_m <= self.slow_at_m {
+            self.slow_mps
+        } else {
+            let f = (height_m - self.slow_at_m) / (self.slow_from_m - self.slow_at_m);
+            self.slow_mps + f * (fast - self.slow_mps)
+        }
+    }
 }
 
 /// The data-link loss timeout unless configured otherwise, s (PX4's
@@ -134,6 +214,12 @@ impl Default for AgentConfig {
             disarm_land_s: 2.0,
             mission: MissionConfig::default(),
             base_index: None,
+            start_mode: FlightMode::Hold,
+            after_takeoff: FlightMode::Hold,
+            keep_mode_after_disarm: false,
+            takeoff_only_on_ground: false,
+            land_detector_all_modes: true,
+            descent: DescentProfile::PX4,
         }
     }
 }

@@ -33,6 +33,9 @@ pub(crate) struct Nav {
     pub mission_takeoff: bool,
     /// The mobile base (agent index) a multirotor returns to (None: home).
     pub base_index: Option<usize>,
+    /// True once the vehicle left the ground since it was armed (the land
+    /// detector tells a touchdown from a vehicle that never took off).
+    pub flown: bool,
 }
 
 /// The data-link watch: when the last GCS HEARTBEAT arrived and whether the
@@ -98,6 +101,7 @@ impl Core {
             self.armed = armed;
             self.events.push(Event::ArmedChanged(armed));
             self.nav.ground_since_s = self.time_s;
+            self.nav.flown = false;
         }
     }
 
@@ -107,6 +111,27 @@ impl Core {
             self.landed = landed;
             self.nav.ground_since_s = self.time_s;
         }
+    }
+
+    /// Ends a takeoff at `target` (NED m): the mode of
+    /// `AgentConfig::after_takeoff`, holding the target (in Guided, as a
+    /// position setpoint, as ArduPilot's GUIDED holds the takeoff point).
+    pub fn finish_takeoff(&mut self, target: Vector3) {
+        self.nav.hold_pos_ned_m = target;
+        match self.config.after_takeoff {
+            FlightMode::Guided => {
+                self.nav.setpoint = Setpoint {
+                    pos_ned_m: [Some(target.x), Some(target.y), Some(target.z)],
+                    yaw_rad: Some(self.nav.hold_yaw_rad),
+                    ..Setpoint::default()
+                };
+                self.nav.attitude_target = None;
+                self.nav.setpoint_time_s = Some(self.time_s);
+                self.set_mode(FlightMode::Guided);
+            }
+            m => self.set_mode(m),
+        }
+        self.text(Severity::Info, "Takeoff complete");
     }
 
     pub fn setpoint_fresh(&self) -> bool {

@@ -18,7 +18,8 @@ use crate::vehicle::rover::RoverBody;
 use crate::vehicle::{FlightMode, Outcome, Setpoint, VehicleKind};
 
 pub use config::{
-    AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, Event, FailsafeAction, LandedState,
+    AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, DescentProfile, Event, FailsafeAction,
+    LandedState,
 };
 pub(crate) use core::{Core, DatalinkWatch, Nav};
 
@@ -44,13 +45,18 @@ impl Agent {
         let airborne = config.spawn_ned_m.z < -0.05 && body.kind().is_aircraft();
         let home = Vector3::new(config.spawn_ned_m.x, config.spawn_ned_m.y, 0.0);
         let mission = MissionExecutor::new(config.mission);
+        let kind = body.kind();
         let mut a = Self {
             mission,
             body,
             core: Core {
                 name: params.name().to_string(),
                 armed: airborne,
-                mode: FlightMode::Hold,
+                mode: match (airborne, config.start_mode, kind) {
+                    (true, _, _) => FlightMode::Hold,
+                    (false, FlightMode::Manual, VehicleKind::Multirotor) => FlightMode::Stabilized,
+                    (false, m, _) => m,
+                },
                 landed: !airborne,
                 nav: Nav {
                     hold_pos_ned_m: config.spawn_ned_m,
@@ -65,6 +71,7 @@ impl Agent {
                     cruise_speed_mps: None,
                     mission_takeoff: false,
                     base_index: config.base_index,
+                    flown: false,
                 },
                 time_s: 0.0,
                 events: Vec::new(),

@@ -128,27 +128,38 @@ impl Agent {
             // A crashed vehicle stays where it stopped until teleported.
             _ => self.stop_crashed(),
         }
-        // Auto-disarm on the ground.
+        if self.core.armed && !self.core.landed {
+            self.core.nav.flown = true;
+        }
+        // Auto-disarm on the ground: after a landing (LAND, RTL, or with a
+        // land detector in every mode, any touchdown after a flight) once
+        // `disarm_land_s` passed, else after `disarm_preflight_s` without a
+        // takeoff.
         if self.core.armed && self.core.landed && self.kind().is_aircraft() {
             let since = self.core.time_s - self.core.nav.ground_since_s;
-            let limit = if self.core.mode == FlightMode::Land
-                || self.core.mode == FlightMode::ReturnToLaunch
-            {
+            let landing_mode = matches!(
+                self.core.mode,
+                FlightMode::Land | FlightMode::ReturnToLaunch
+            );
+            let after_flight =
+                landing_mode || (self.core.config.land_detector_all_modes && self.core.nav.flown);
+            let limit = if after_flight {
                 self.core.config.disarm_land_s
             } else {
                 self.core.config.disarm_preflight_s
             };
-            let waiting = !matches!(self.core.mode, FlightMode::Takeoff | FlightMode::Guided);
+            let waiting =
+                after_flight || !matches!(self.core.mode, FlightMode::Takeoff | FlightMode::Guided);
             if waiting && limit > 0.0 && since >= limit {
-                if self.core.mode == FlightMode::Land
-                    || self.core.mode == FlightMode::ReturnToLaunch
-                {
+                if after_flight {
                     self.core.text(Severity::Info, "Landed, disarming");
                 } else {
                     self.core.text(Severity::Info, "Disarmed: no takeoff");
                 }
                 self.core.set_armed(false);
-                self.core.set_mode(FlightMode::Hold);
+                if !self.core.config.keep_mode_after_disarm {
+                    self.core.set_mode(FlightMode::Hold);
+                }
                 self.hold_here();
             }
         }
