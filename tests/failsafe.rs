@@ -193,7 +193,8 @@ fn a_landed_or_disarmed_vehicle_is_left_alone() {
     w.agents[0].note_gcs_heartbeat();
     run_for(&mut w, 20.0);
     assert!(!w.agents[0].armed());
-    assert_eq!(w.agents[0].mode(), FlightMode::Hold);
+    // ArduCopter's start mode, STABILIZE.
+    assert_eq!(w.agents[0].mode(), FlightMode::Stabilized);
 }
 
 #[test]

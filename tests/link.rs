@@ -628,3 +628,173 @@ mod receive_task {
         task.abort();
     }
 }
+
+fn ardupilot_rig() -> Rig {
+    let text = "[[fleet]]\nparams = \"quad\"\nflavor = \"ardupilot\"\n";
+    let world = mavswarm::scenario::Scenario::parse(std::path::Path::new("./ap.toml"), text, &[])
+        .unwrap()
+        .build_world();
+    let ep = Endpoint::new(&world.agents[0], 1, Flavor::Ardupilot, *world.frame());
+    Rig { world, ep }
+}
+
+fn sys_status(r: &mut Rig) -> SYS_STATUS_DATA {
+    let mut out = Vec::new();
+    r.ep.handle(
+        &mut r.world.agents[0],
+        &GCS,
+        &MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: 1.0,
+            command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
+            target_system: 1,
+            target_component: 1,
+            ..COMMAND_LONG_DATA::default()
+        }),
+        0,
+        &mut out,
+    );
+    out.into_iter()
+        .find_map(|(_, m)| match m {
+            MavMessage::SYS_STATUS(s) => Some(s),
+            _ => None,
+        })
+        .expect("SYS_STATUS")
+}
+
+fn mission_item_int(
+    seq: u16,
+    command: MavCmd,
+    mission_type: MavMissionType,
+    current: u8,
+    lat_lon_alt: (i32, i32, f32),
+) -> MavMessage {
+    MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+        param1: 20.0,
+        param2: 0.0,
+        param3: 0.0,
+        param4: 0.0,
+        x: lat_lon_alt.0,
+        y: lat_lon_alt.1,
+        z: lat_lon_alt.2,
+        seq,
+        command,
+        target_system: 1,
+        target_component: 1,
+        frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        current,
+        autocontinue: 1,
+        mission_type,
+    })
+}
+
+#[test]
+fn sys_status_reports_a_geofence_only_with_a_fence_loaded() {
+    for flavor in [Flavor::Px4, Flavor::Ardupilot] {
+        let mut r = rig(flavor);
+        let fence = MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE;
+        let s = sys_status(&mut r);
+        assert!(
+            !s.onboard_control_sensors_present.contains(fence),
+            "{flavor:?}"
+        );
+        assert!(!s.onboard_control_sensors_enabled.contains(fence));
+        assert!(!s.onboard_control_sensors_health.contains(fence));
+        let gps = MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS;
+        assert!(s.onboard_control_sensors_health.contains(gps));
+        let t = MavMissionType::MAV_MISSION_TYPE_FENCE;
+        r.send(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: 1,
+            target_system: 1,
+            target_component: 1,
+            mission_type: t,
+            ..MISSION_COUNT_DATA::default()
+        }));
+        let out = r.send(mission_item_int(
+            0,
+            MavCmd::MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
+            t,
+            0,
+            (473_977_420, 85_455_940, 0.0),
+        ));
+        assert!(
+            out.iter().any(|m| matches!(m, MavMessage::MISSION_ACK(a)
+                if a.mavtype == MavMissionResult::MAV_MISSION_ACCEPTED)),
+            "{out:?}"
+        );
+        let s = sys_status(&mut r);
+        assert!(s.onboard_control_sensors_present.contains(fence));
+        assert!(s.onboard_control_sensors_enabled.contains(fence));
+        assert!(s.onboard_control_sensors_health.contains(fence));
+    }
+}
+
+#[test]
+fn ardupilot_guided_goto_by_mission_item_current_2() {
+    let mut r = ardupilot_rig();
+    assert_eq!(r.world.agents[0].mode(), FlightMode::Stabilized);
+    let p = [0.0, 4.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    assert_eq!(
+        r.cmd(MavCmd::MAV_CMD_DO_SET_MODE, p).result,
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let arm = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    assert_eq!(
+        r.cmd(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, arm).result,
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let takeoff = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 10.0];
+    assert_eq!(
+        r.cmd(MavCmd::MAV_CMD_NAV_TAKEOFF, takeoff).result,
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    r.run(15.0);
+    assert_eq!(r.world.agents[0].mode(), FlightMode::Guided);
+    // A point about 20 m north-east of home, 12 m up.
+    let home = r.world.frame().origin();
+    let goal = mavswarm::env::geodesy::GeoPoint {
+        lat_deg: home.lat_deg + 15.0 / 111_200.0,
+        lon_deg: home.lon_deg + 12.0 / (111_200.0 * home.lat_deg.to_radians().cos()),
+        alt_msl_m: home.alt_msl_m,
+    };
+    let out = r.send(mission_item_int(
+        0,
+        MavCmd::MAV_CMD_NAV_WAYPOINT,
+        MavMissionType::MAV_MISSION_TYPE_MISSION,
+        2,
+        (
+            (goal.lat_deg * 1e7).round() as i32,
+            (goal.lon_deg * 1e7).round() as i32,
+            12.0,
+        ),
+    ));
+    match out.as_slice() {
+        [MavMessage::MISSION_ACK(a)] => {
+            assert_eq!(a.mavtype, MavMissionResult::MAV_MISSION_ACCEPTED)
+        }
+        other => panic!("{other:?}"),
+    }
+    r.run(25.0);
+    let target = r.world.frame().to_ned(&goal);
+    let p = r.world.agents[0].pos_ned_m();
+    let err = ((p.x - target.x).powi(2) + (p.y - target.y).powi(2) + (p.z + 12.0).powi(2)).sqrt();
+    assert!(err < 1.0, "at {p}, goal {target} (error {err:.2} m)");
+    assert_eq!(r.world.agents[0].mode(), FlightMode::Guided);
+    // Takeoff while airborne: refused as ArduPilot does.
+    assert_eq!(
+        r.cmd(MavCmd::MAV_CMD_NAV_TAKEOFF, takeoff).result,
+        MavResult::MAV_RESULT_FAILED
+    );
+    // Outside GUIDED a go-to is refused.
+    r.cmd(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, [0.0; 7]);
+    let out = r.send(mission_item_int(
+        0,
+        MavCmd::MAV_CMD_NAV_WAYPOINT,
+        MavMissionType::MAV_MISSION_TYPE_MISSION,
+        2,
+        (473_977_420, 85_455_940, 12.0),
+    ));
+    assert!(
+        matches!(out.as_slice(), [MavMessage::MISSION_ACK(a)] if a.mavtype == MavMissionResult::MAV_MISSION_ERROR),
+        "{out:?}"
+    );
+}

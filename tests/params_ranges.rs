@@ -394,6 +394,71 @@ mod protocol {
         assert_eq!(w.agents[0].config().takeoff_alt_m, 7.5);
     }
 
+    #[test]
+    fn descent_parameters_per_flavor_have_ranges_and_set_the_profile() {
+        let (mut w, mut ep) = rig("quad:1", Flavor::Px4);
+        for (name, bad, good) in [
+            ("MPC_Z_V_AUTO_DN", 10.0f32, 1.2f32),
+            ("MPC_LAND_ALT1", -1.0, 12.0),
+            ("MPC_LAND_ALT2", 200.0, 4.0),
+            ("MPC_LAND_SPEED", 0.0, 0.6),
+        ] {
+            let out = send(&mut w, &mut ep, set(name, bad));
+            assert!(
+                matches!(
+                    out.as_slice(),
+                    [
+                        (_, MavMessage::PARAM_VALUE(_)),
+                        (_, MavMessage::PARAM_ERROR(_))
+                    ]
+                ),
+                "{name}={bad}: {out:?}"
+            );
+            let out = send(&mut w, &mut ep, set(name, good));
+            assert_eq!(out.len(), 1, "{name}={good}: {out:?}");
+        }
+        let d = w.agents[0].config().descent;
+        assert_eq!(
+            (d.fast_mps, d.slow_from_m, d.slow_at_m, d.slow_mps),
+            (1.2f32 as f64, 12.0, 4.0, 0.6f32 as f64)
+        );
+        let (mut w, mut ep) = rig("quad:1", Flavor::Ardupilot);
+        for (name, bad, good) in [
+            ("WPNAV_SPEED_DN", 5.0f32, 200.0f32),
+            ("LAND_SPEED_HIGH", 600.0, 100.0),
+            ("LAND_ALT_LOW", 50.0, 500.0),
+            ("LAND_SPEED", 20.0, 40.0),
+        ] {
+            let out = send(&mut w, &mut ep, set(name, bad));
+            assert!(
+                matches!(
+                    out.as_slice(),
+                    [
+                        (_, MavMessage::PARAM_VALUE(_)),
+                        (_, MavMessage::PARAM_ERROR(_))
+                    ]
+                ),
+                "{name}={bad}: {out:?}"
+            );
+            let out = send(&mut w, &mut ep, set(name, good));
+            assert_eq!(out.len(), 1, "{name}={good}: {out:?}");
+        }
+        let d = w.agents[0].config().descent;
+        assert_eq!(
+            (
+                d.fast_mps,
+                d.land_high_mps,
+                d.slow_from_m,
+                d.slow_at_m,
+                d.slow_mps
+            ),
+            (2.0, 1.0, 5.0, 5.0, 0.4)
+        );
+        // Only multirotors have them.
+        let (_, ep) = rig("rover:1", Flavor::Ardupilot);
+        assert!(ep.params.local_range("LAND_SPEED").is_none());
+    }
+
     /// Steps the world and ticks the parameter server until no list is
     /// pending; the PARAM_VALUE sent per tick.
     fn stream(w: &mut World, ep: &mut Endpoint) -> Vec<Vec<PARAM_VALUE_DATA>> {

@@ -423,19 +423,59 @@ impl MultirotorController {
         };
     }
 
-    /// Attitude → body-rate setpoint (quaternion error, P per axis, limits).
+    /// Attitude → body-rate setpoint, as PX4's attitude controller: the
+    /// tilt (the thrust direction) first, the heading after it with the
+    /// weight `att_yaw_p / att_rp_p`, so that a large heading change never
+    /// tilts the thrust beyond the setpoint's; then P per axis and limits.
     #[inline(always)]
     fn rates_for(&self, att: &UnitQuaternion, q_des: &UnitQuaternion, yaw_ff: Real) -> Vector3 {
         let (rp_p, yaw_p) = self.att_p;
+        let q_des = self.tilt_first(att, q_des);
         let q_err = att.inverse() * q_des;
         let sgn = if q_err.w < 0.0 { -1.0 } else { 1.0 };
         let e = q_err.imag() * 2.0 * sgn;
         let (rp_max, yaw_max) = (self.rate_rp_max_radps, self.rate_yaw_max_radps);
+        // The yaw-rate feed-forward is about the world's down axis.
+        let ff = att.inverse_transform_vector(&Vector3::z()) * yaw_ff;
+        let yaw_gain = if yaw_p < rp_p { rp_p } else { yaw_p };
         Vector3::new(
-            (rp_p * e.x).clamp(-rp_max, rp_max),
-            (rp_p * e.y).clamp(-rp_max, rp_max),
-            (yaw_p * e.z + yaw_ff).clamp(-yaw_max, yaw_max),
+            (rp_p * e.x + ff.x).clamp(-rp_max, rp_max),
+            (rp_p * e.y + ff.y).clamp(-rp_max, rp_max),
+            (yaw_gain * e.z + ff.z).clamp(-yaw_max, yaw_max),
         )
+    }
+
+    /// The attitude setpoint with its heading part weighted after the tilt
+    /// (PX4 `AttitudeControl::update`): the shortest rotation that brings
+    /// the body's thrust axis onto the setpoint's, then only the fraction
+    /// `att_yaw_p / att_rp_p` of the remaining rotation about that axis.
+    #[inline(always)]
+    fn tilt_first(&self, att: &UnitQuaternion, q_des: &UnitQuaternion) -> UnitQuaternion {
+        let (rp_p, yaw_p) = self.att_p;
+        let yaw_w = if rp_p > 0.0 {
+            (yaw_p / rp_p).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        if yaw_w >= 1.0 {
+            return *q_des;
+        }
+        let e_z = att * Vector3::z();
+        let e_z_d = q_des * Vector3::z();
+        let Some(q_tilt) = UnitQuaternion::rotation_between(&e_z, &e_z_d) else {
+            // Thrust axes opposite: no unique tilt rotation.
+            return *q_des;
+        };
+        let q_red = q_tilt * att;
+        let mut q_mix = q_red.inverse() * q_des;
+        if q_mix.w < 0.0 {
+            q_mix = UnitQuaternion::new_unchecked(-q_mix.into_inner());
+        }
+        let w = q_mix.w.clamp(-1.0, 1.0);
+        let z = q_mix.k.clamp(-1.0, 1.0);
+        let q_yaw =
+            nalgebra::Quaternion::new((yaw_w * w.acos()).cos(), 0.0, 0.0, (yaw_w * z.asin()).sin());
+        q_red * UnitQuaternion::new_unchecked(q_yaw)
     }
 
     /// Rates → moments → mixer → rotor speeds.

@@ -27,7 +27,7 @@ use crate::link::endpoint::LinkSel;
 use crate::link::flavor::Flavor;
 use crate::link::ids::reply_target;
 use crate::math::Real;
-use crate::vehicle::Agent;
+use crate::vehicle::{Agent, VehicleKind};
 
 /// Where a parameter's value lives.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,8 +48,21 @@ enum Slot {
     DisarmPreflight,
     /// `AgentConfig::disarm_land_s`.
     DisarmLand,
+    /// A field of `AgentConfig::descent`, scaled (1 = m or m/s, 100 = cm
+    /// or cm/s).
+    Descent(DescentField, Real),
     /// A value kept here (identity, arming checks…).
     Local(Real),
+}
+
+/// Which field of [`crate::vehicle::DescentProfile`] a parameter holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum DescentField {
+    Fast,
+    LandHigh,
+    SlowFrom,
+    SlowAt,
+    Slow,
 }
 
 #[derive(Debug, Clone)]
@@ -123,6 +136,13 @@ pub fn local_range(name: &str) -> Option<(Real, Real)> {
         "FS_GCS_ENABLE" => (0.0, 7.0),
         "COM_DISARM_PRFLT" | "COM_DISARM_LAND" => (-1.0, 3600.0),
         "DISARM_DELAY" => (0.0, 127.0),
+        "MPC_Z_V_AUTO_DN" => (0.5, 4.0),
+        "MPC_LAND_SPEED" => (0.1, 4.0),
+        "MPC_LAND_ALT1" | "MPC_LAND_ALT2" => (0.0, 122.0),
+        "WPNAV_SPEED_DN" => (10.0, 500.0),
+        "LAND_SPEED" => (30.0, 200.0),
+        "LAND_SPEED_HIGH" => (0.0, 500.0),
+        "LAND_ALT_LOW" => (100.0, 10_000.0),
         _ => return None,
     })
 }
@@ -212,6 +232,24 @@ impl ParamServer {
                 ),
             ]),
         }
+        if agent.kind() == VehicleKind::Multirotor {
+            use DescentField::*;
+            let d = |name: &str, f: DescentField, k: Real| e(name, real, Slot::Descent(f, k));
+            match flavor {
+                Flavor::Px4 => entries.extend([
+                    d("MPC_Z_V_AUTO_DN", Fast, 1.0),
+                    d("MPC_LAND_ALT1", SlowFrom, 1.0),
+                    d("MPC_LAND_ALT2", SlowAt, 1.0),
+                    d("MPC_LAND_SPEED", Slow, 1.0),
+                ]),
+                Flavor::Ardupilot => entries.extend([
+                    d("WPNAV_SPEED_DN", Fast, 100.0),
+                    d("LAND_SPEED_HIGH", LandHigh, 100.0),
+                    d("LAND_ALT_LOW", SlowFrom, 100.0),
+                    d("LAND_SPEED", Slow, 100.0),
+                ]),
+            }
+        }
         let index = entries
             .iter()
             .enumerate()
@@ -258,6 +296,16 @@ impl ParamServer {
             }
             Slot::DisarmPreflight => c.disarm_preflight_s,
             Slot::DisarmLand => c.disarm_land_s,
+            Slot::Descent(f, k) => {
+                let d = &c.descent;
+                k * match f {
+                    DescentField::Fast => d.fast_mps,
+                    DescentField::LandHigh => d.land_high_mps,
+                    DescentField::SlowFrom => d.slow_from_m,
+                    DescentField::SlowAt => d.slow_at_m,
+                    DescentField::Slow => d.slow_mps,
+                }
+            }
             Slot::Local(v) => v,
         }
     }
@@ -302,6 +350,22 @@ impl ParamServer {
             },
             Slot::DisarmPreflight => c.disarm_preflight_s = v,
             Slot::DisarmLand => c.disarm_land_s = v,
+            Slot::Descent(f, k) => {
+                let (d, v) = (&mut c.descent, v / *k);
+                match f {
+                    DescentField::Fast => d.fast_mps = v,
+                    DescentField::LandHigh => d.land_high_mps = v,
+                    // ArduPilot's one altitude (LAND_ALT_LOW) is both ends
+                    // of the slowdown: a step from fast to slow.
+                    DescentField::SlowFrom if flavor == Flavor::Ardupilot => {
+                        d.slow_from_m = v;
+                        d.slow_at_m = v;
+                    }
+                    DescentField::SlowFrom => d.slow_from_m = v,
+                    DescentField::SlowAt => d.slow_at_m = v,
+                    DescentField::Slow => d.slow_mps = v,
+                }
+            }
             Slot::Local(x) => *x = v,
             _ => return false,
         }

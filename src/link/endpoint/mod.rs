@@ -13,7 +13,9 @@ mod telemetry;
 mod units;
 
 pub use inbound::{COMMAND_RETRANSMIT_WINDOW_S, FORCE_DISARM_MAGIC};
-pub use telemetry::{ARDUPILOT_CAPABILITIES, HEALTHY_SENSORS, PX4_CAPABILITIES};
+pub use telemetry::{
+    ARDUPILOT_CAPABILITIES, GEOFENCE_SENSOR, HEALTHY_SENSORS, PX4_CAPABILITIES, sensor_bits,
+};
 pub use units::statustext;
 
 use crate::env::DEFAULT_EPOCH_UNIX_S;

@@ -7,7 +7,7 @@ use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
 use crate::link::mission::MissionProtocol;
 use crate::math::Real;
-use crate::vehicle::{Agent, Event, FlightMode, LandedState, VehicleKind};
+use crate::vehicle::{Agent, Event, FlightMode, LandedState, MissionType, VehicleKind};
 use mavlink::MessageData;
 
 /// One telemetry stream.
@@ -288,17 +288,33 @@ impl Endpoint {
 }
 
 /// The SYS_STATUS sensor bits of a healthy vehicle: gyro, accelerometer,
-/// magnetometer, barometer, GPS, geofence, AHRS, battery and the pre-arm
-/// checks, present, enabled and healthy.
+/// magnetometer, barometer, GPS, AHRS, battery and the pre-arm checks,
+/// present, enabled and healthy. The geofence bit ([`GEOFENCE_SENSOR`]) is
+/// added only while a fence is loaded.
 pub const HEALTHY_SENSORS: MavSysStatusSensor = MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO
     .union(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_ACCEL)
     .union(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_MAG)
     .union(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE)
     .union(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS)
-    .union(MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE)
     .union(MavSysStatusSensor::MAV_SYS_STATUS_AHRS)
     .union(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_BATTERY)
     .union(MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK);
+
+/// The SYS_STATUS geofence bit: present, enabled and healthy while fence
+/// items are loaded (mission_type FENCE); none of the three without a fence
+/// (PX4 and ArduPilot report a fence only when one is set up; the emulator
+/// has no fence-enable parameter, so a loaded fence counts as enabled).
+pub const GEOFENCE_SENSOR: MavSysStatusSensor = MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE;
+
+/// The SYS_STATUS sensor bits of `agent`: [`HEALTHY_SENSORS`], plus
+/// [`GEOFENCE_SENSOR`] while it has a fence.
+pub fn sensor_bits(agent: &Agent) -> MavSysStatusSensor {
+    if agent.mission().items(MissionType::Fence).is_empty() {
+        HEALTHY_SENSORS
+    } else {
+        HEALTHY_SENSORS.union(GEOFENCE_SENSOR)
+    }
+}
 
 /// The AUTOPILOT_VERSION capabilities a PX4 vehicle reports: mission
 /// float and int, param float, COMMAND_INT, bytewise param encoding, the
@@ -337,9 +353,9 @@ fn current_battery_ca(agent: &Agent) -> i16 {
 
 fn sys_status(agent: &Agent) -> MavMessage {
     MavMessage::SYS_STATUS(SYS_STATUS_DATA {
-        onboard_control_sensors_present: HEALTHY_SENSORS,
-        onboard_control_sensors_enabled: HEALTHY_SENSORS,
-        onboard_control_sensors_health: HEALTHY_SENSORS,
+        onboard_control_sensors_present: sensor_bits(agent),
+        onboard_control_sensors_enabled: sensor_bits(agent),
+        onboard_control_sensors_health: sensor_bits(agent),
         load: 200,
         voltage_battery: 16_200,
         current_battery: current_battery_ca(agent),
@@ -387,8 +403,9 @@ mod tests {
     fn the_named_bits_are_the_old_words() {
         assert_eq!(
             HEALTHY_SENSORS.bits(),
-            1 | 2 | 4 | 8 | 32 | 0x0010_0000 | 0x0020_0000 | 0x0200_0000 | 0x1000_0000
+            1 | 2 | 4 | 8 | 32 | 0x0020_0000 | 0x0200_0000 | 0x1000_0000
         );
+        assert_eq!(GEOFENCE_SENSOR.bits(), 0x0010_0000);
         assert_eq!(PX4_CAPABILITIES.bits(), 57_823);
         assert_eq!(ARDUPILOT_CAPABILITIES.bits(), 188_879);
     }
