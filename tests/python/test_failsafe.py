@@ -208,7 +208,8 @@ def test_ardupilot_gcs_failsafe_rtl_at_speed_10():
             assert link.command(MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 5.0) == MAV.MAV_RESULT_ACCEPTED
             hold_60_s_then_lose_the_link(
                 link,
-                holding=lambda h: h.custom_mode == COPTER_BRAKE,
+                # ArduCopter stays in GUIDED after a GUIDED takeoff.
+                holding=lambda h: h.custom_mode == COPTER_GUIDED,
                 returning=lambda h: h.custom_mode == COPTER_RTL,
             )
         finally:

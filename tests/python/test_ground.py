@@ -192,7 +192,7 @@ def test_ardupilot_rover_modes_and_ground_rules():
         for v in fleet.vehicles:
             m, hb = connect(v)
             assert hb.autopilot == mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
-            assert hb.custom_mode == 4, "starts in HOLD"
+            assert hb.custom_mode == 0, "starts in MANUAL (INITIAL_MODE)"
             assert command(m, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
             assert command(m, mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 5) == mavutil.mavlink.MAV_RESULT_DENIED
             assert command(m, mavutil.mavlink.MAV_CMD_NAV_LAND) == mavutil.mavlink.MAV_RESULT_DENIED
