@@ -769,7 +769,7 @@ fn ardupilot_guided_goto_by_mission_item_current_2() {
     ));
     match out.as_slice() {
         [MavMessage::MISSION_ACK(a)] => {
-            assert_eq!(a.mavtype, MavMissionResult::MAV_MISSION_ACCEPTED)
+            assert_eq!(a.mavtype, MavMissionResult::MAV_MISSION_ACCEPTED);
         }
         other => panic!("{other:?}"),
     }

@@ -123,11 +123,27 @@ fn px4_accepts_takeoff_in_air_and_goes_hold_after_landing() {
 
 #[test]
 fn arming_in_mission_mode_without_mission_is_refused() {
-    let mut w = world_flavored("quad", "ardupilot");
-    // Force the mode as a vehicle left in AUTO whose mission was cleared.
-    w.agents[0].command(Command::SetMode(FlightMode::Mission));
-    if w.agents[0].mode() == FlightMode::Mission {
-        assert_ne!(w.agents[0].command(Command::Arm), Outcome::Accepted);
+    for flavor in ["px4", "ardupilot"] {
+        let text = format!(
+            "[[fleet]]\nparams = \"quad\"\nflavor = \"{flavor}\"\nmission = \"missions/quad_square.plan\"\n"
+        );
+        let mut w = Scenario::parse(Path::new("./personality.toml"), &text, &[])
+            .expect("scenario")
+            .build_world();
+        assert_eq!(
+            w.agents[0].command(Command::SetMode(FlightMode::Mission)),
+            Outcome::Accepted,
+            "{flavor}"
+        );
+        // The mission is cleared while the vehicle sits in mission mode.
+        w.agents[0].clear_mission_items(mavswarm::vehicle::MissionType::Mission);
+        assert_eq!(w.agents[0].mode(), FlightMode::Mission);
+        assert_eq!(
+            w.agents[0].command(Command::Arm),
+            Outcome::Failed,
+            "{flavor}"
+        );
+        assert!(!w.agents[0].armed());
     }
 }
 
@@ -254,7 +270,7 @@ fn tilt_limit_holds_under_velocity_and_yaw_reversals() {
     for (v, yaw_deg, secs) in steps {
         let sp = Setpoint {
             vel_ned_mps: [Some(v[0]), Some(v[1]), Some(v[2])],
-            yaw_rad: Some((yaw_deg as f64).to_radians()),
+            yaw_rad: Some(yaw_deg.to_radians()),
             ..Setpoint::default()
         };
         for k in 0..((secs / w.dt_s()).round() as usize) {

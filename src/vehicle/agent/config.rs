@@ -90,7 +90,7 @@ pub struct AgentConfig {
     pub guided_needs_stream: bool,
     /// Setpoint-stream loss timeout, s (PX4 COM_OF_LOSS_T), counted in
     /// simulated time scaled by the input time scale (see
-    /// [`Agent::set_input_time_scale`]).
+    /// [`crate::vehicle::Agent::set_input_time_scale`]).
     pub setpoint_timeout_s: Real,
     /// Data-link loss timeout, s (PX4 COM_DL_LOSS_T, ArduPilot
     /// FS_GCS_TIMEOUT): this long without a GCS HEARTBEAT, counted like
@@ -106,7 +106,9 @@ pub struct AgentConfig {
     /// Disarm after this long armed on the ground without taking off, s
     /// (PX4 COM_DISARM_PRFLT; ≤ 0 disables).
     pub disarm_preflight_s: Real,
-    /// Disarm this long after touchdown in LAND, s (PX4 COM_DISARM_LAND).
+    /// Disarm this long after touchdown, s (PX4 COM_DISARM_LAND): in LAND
+    /// and RTL, and in every mode after a flight when
+    /// `land_detector_all_modes` is set.
     pub disarm_land_s: Real,
     /// Mission conventions (home item, end of mission) of the flavor.
     pub mission: MissionConfig,
