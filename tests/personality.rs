@@ -291,6 +291,7 @@ fn tilt_limit_holds_under_velocity_and_yaw_reversals() {
             }
         }
     }
+    eprintln!("worst tilt {worst:.1}°, worst sink {worst_sink:.2} m/s");
     assert!(
         worst <= tilt_max + 2.0,
         "tilt {worst:.1}° > {tilt_max}° + 2°"
