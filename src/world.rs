@@ -195,6 +195,17 @@ impl World {
                     .flatten();
                 self.agents[i].set_base_view(view);
             }
+            if let Some(f) = self.agents[i].follow_index() {
+                let view = (f != i)
+                    .then(|| {
+                        self.agents.get(f).map(|a| crate::vehicle::FollowTarget {
+                            pos_ned_m: a.pos_ned_m(),
+                            vel_ned_mps: a.vel_ned_mps(),
+                        })
+                    })
+                    .flatten();
+                self.agents[i].set_follow_view(view);
+            }
         }
     }
 

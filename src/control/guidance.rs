@@ -136,6 +136,52 @@ impl OrbitFollower {
     }
 }
 
+/// Where a vehicle flying a circle should be and how fast it should move
+/// there: the point of the circle nearest to it and the tangential velocity
+/// there (NED m and m/s, horizontal only), with the centripetal
+/// acceleration feed-forward folded into the velocity as the lead a
+/// velocity loop of time constant `lag_s` needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OrbitPoint {
+    /// The nearest point on the circle, [north, east], m.
+    pub pos_ne_m: [Real; 2],
+    /// The velocity to fly, [north, east], m/s.
+    pub vel_ne_mps: [Real; 2],
+    /// The bearing from the vehicle to the centre, rad.
+    pub bearing_to_centre_rad: Real,
+    /// The direction of travel, rad.
+    pub course_rad: Real,
+}
+
+/// The [`OrbitPoint`] for a vehicle at `pos_ne_m` on the circle of
+/// `centre_ne_m` and signed radius `radius_m` (positive clockwise seen from
+/// above) flown at `speed_mps`.
+pub fn orbit_point(
+    centre_ne_m: [Real; 2],
+    radius_m: Real,
+    speed_mps: Real,
+    pos_ne_m: [Real; 2],
+    lag_s: Real,
+) -> OrbitPoint {
+    let (dn, de) = (pos_ne_m[0] - centre_ne_m[0], pos_ne_m[1] - centre_ne_m[1]);
+    let r = radius_m.abs();
+    // The bearing of the vehicle from the centre (north when on it).
+    let theta = if dn.hypot(de) < 1e-6 { 0.0 } else { de.atan2(dn) };
+    let dir = if radius_m >= 0.0 { 1.0 } else { -1.0 };
+    let (s, c) = theta.sin_cos();
+    let pos = [centre_ne_m[0] + r * c, centre_ne_m[1] + r * s];
+    // Clockwise in NED: the bearing grows, the tangent is (-sin, cos).
+    let t = [-s * dir, c * dir];
+    let a = speed_mps * speed_mps / r.max(1e-6) * lag_s;
+    let vel = [t[0] * speed_mps - c * a, t[1] * speed_mps - s * a];
+    OrbitPoint {
+        pos_ne_m: pos,
+        vel_ne_mps: vel,
+        bearing_to_centre_rad: wrap_pi(theta + std::f64::consts::PI),
+        course_rad: t[1].atan2(t[0]),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -173,5 +219,38 @@ mod tests {
         // Far outside: head nearly towards the centre.
         let far = f.command([0.0, 0.0], 100.0, true, [1000.0, 0.0], [-25.0, 0.0]);
         assert!((wrap_pi(far.course_rad - std::f64::consts::PI)).abs() < 0.4);
+    }
+
+    #[test]
+    fn orbit_point_is_on_the_circle_and_tangent() {
+        use std::f64::consts::FRAC_PI_2;
+        // South of the centre, clockwise: travel west, face north.
+        let o = orbit_point([10.0, 0.0], 10.0, 2.0, [0.0, 0.0], 0.0);
+        assert!((o.pos_ne_m[0] - 0.0).abs() < 1e-9 && o.pos_ne_m[1].abs() < 1e-9);
+        assert!((o.vel_ne_mps[0]).abs() < 1e-9 && (o.vel_ne_mps[1] + 2.0).abs() < 1e-9);
+        assert!(o.bearing_to_centre_rad.abs() < 1e-9);
+        assert!((o.course_rad.abs() - std::f64::consts::PI).abs() < 1e-9);
+        // Counter-clockwise: travel east.
+        let o = orbit_point([10.0, 0.0], -10.0, 2.0, [0.0, 0.0], 0.0);
+        assert!((o.vel_ne_mps[1] - 2.0).abs() < 1e-9);
+        assert!((o.course_rad - FRAC_PI_2).abs() < 1e-9);
+        // Off the circle: the nearest point, at the radius.
+        let o = orbit_point([0.0, 0.0], 5.0, 1.0, [0.0, 20.0], 0.0);
+        assert!((o.pos_ne_m[1] - 5.0).abs() < 1e-9 && o.pos_ne_m[0].abs() < 1e-9);
+        // The lead points inwards with v^2 / r per second of lag.
+        let o = orbit_point([0.0, 0.0], 4.0, 2.0, [4.0, 0.0], 0.5);
+        assert!((o.vel_ne_mps[0] + 0.5).abs() < 1e-9);
+        assert!((o.vel_ne_mps[1] - 2.0).abs() < 1e-9);
+        for k in 0..16 {
+            let a = Real::from(k) * 0.4;
+            let p = [3.0 + 7.0 * a.cos(), -2.0 + 7.0 * a.sin()];
+            let o = orbit_point([3.0, -2.0], 7.0, 3.0, p, 0.0);
+            let r = (o.pos_ne_m[0] - 3.0).hypot(o.pos_ne_m[1] + 2.0);
+            assert!((r - 7.0).abs() < 1e-9);
+            let radial = [p[0] - 3.0, p[1] + 2.0];
+            let dot = radial[0] * o.vel_ne_mps[0] + radial[1] * o.vel_ne_mps[1];
+            assert!(dot.abs() < 1e-9, "tangent");
+            assert!((o.vel_ne_mps[0].hypot(o.vel_ne_mps[1]) - 3.0).abs() < 1e-9);
+        }
     }
 }

@@ -31,6 +31,8 @@ mod px4 {
     pub const AUTO_MISSION: u8 = 4;
     pub const AUTO_RTL: u8 = 5;
     pub const AUTO_LAND: u8 = 6;
+    pub const AUTO_FOLLOW_TARGET: u8 = 8;
+    pub const POSCTL_ORBIT: u8 = 1;
 }
 
 /// ArduCopter mode numbers.
@@ -41,7 +43,9 @@ mod copter {
     pub const GUIDED: u32 = 4;
     pub const LOITER: u32 = 5;
     pub const RTL: u32 = 6;
+    pub const CIRCLE: u32 = 7;
     pub const LAND: u32 = 9;
+    pub const FOLLOW: u32 = 23;
     pub const POSHOLD: u32 = 16;
     pub const BRAKE: u32 = 17;
 }
@@ -118,6 +122,35 @@ impl Flavor {
         .find(|&a| Real::from(self.datalink_loss_code(a)) == code)
     }
 
+    /// The stick-loss action as its parameter value: PX4 NAV_RCL_ACT (0
+    /// disabled, 1 Hold, 2 Return, 3 Land; PX4 has no "disabled" there, 0
+    /// stands for its SITL setting of no RC check), ArduPilot FS_THR_ENABLE
+    /// (0 disabled, 1 RTL, 3 Land; Hold is not an ArduPilot choice).
+    pub fn stick_loss_code(self, action: FailsafeAction) -> i32 {
+        match (self, action) {
+            (Self::Px4, a) => self.datalink_loss_code(a),
+            (Self::Ardupilot, FailsafeAction::ReturnToLaunch) => 1,
+            (Self::Ardupilot, FailsafeAction::Land) => 3,
+            (Self::Ardupilot, _) => 0,
+        }
+    }
+
+    /// The stick-loss action of a parameter value, or None.
+    pub fn stick_loss_action(self, code: Real) -> Option<FailsafeAction> {
+        if !code.is_finite() || code.fract() != 0.0 {
+            return None;
+        }
+        let all = [
+            FailsafeAction::Disabled,
+            FailsafeAction::Hold,
+            FailsafeAction::ReturnToLaunch,
+            FailsafeAction::Land,
+        ];
+        all.into_iter()
+            .filter(|&a| self == Self::Px4 || a != FailsafeAction::Hold)
+            .find(|&a| Real::from(self.stick_loss_code(a)) == code)
+    }
+
     /// The STATUSTEXT (MAV_SEVERITY, text) a vehicle of this flavor sends
     /// when its data link is lost (PX4 "Data link lost", critical;
     /// ArduPilot "GCS Failsafe", warning).
@@ -182,6 +215,8 @@ impl Flavor {
                     FlightMode::Land => (px4::AUTO, px4::AUTO_LAND),
                     FlightMode::ReturnToLaunch => (px4::AUTO, px4::AUTO_RTL),
                     FlightMode::Hold => (px4::AUTO, px4::AUTO_LOITER),
+                    FlightMode::Orbit => (px4::POSCTL, px4::POSCTL_ORBIT),
+                    FlightMode::Follow => (px4::AUTO, px4::AUTO_FOLLOW_TARGET),
                 };
                 (u32::from(main) << 16) | (u32::from(sub) << 24)
             }
@@ -195,6 +230,8 @@ impl Flavor {
                     FlightMode::Land => copter::LAND,
                     FlightMode::ReturnToLaunch => copter::RTL,
                     FlightMode::Hold => copter::BRAKE,
+                    FlightMode::Orbit => copter::CIRCLE,
+                    FlightMode::Follow => copter::FOLLOW,
                 },
                 VehicleKind::Rover | VehicleKind::Boat => match mode {
                     FlightMode::Manual => rover::MANUAL,
@@ -204,7 +241,9 @@ impl Flavor {
                     FlightMode::Guided | FlightMode::Takeoff => rover::GUIDED,
                     FlightMode::Mission => rover::AUTO,
                     FlightMode::ReturnToLaunch => rover::RTL,
-                    FlightMode::Hold | FlightMode::Land => rover::HOLD,
+                    // Never entered by ground vehicles.
+                    FlightMode::Hold | FlightMode::Land | FlightMode::Orbit => rover::HOLD,
+                    FlightMode::Follow => rover::FOLLOW,
                 },
                 // ArduPlane has no LAND mode: landing is part of AUTO.
                 VehicleKind::FixedWing => match mode {
@@ -216,7 +255,8 @@ impl Flavor {
                     FlightMode::Mission | FlightMode::Land => plane::AUTO,
                     FlightMode::Takeoff => plane::TAKEOFF,
                     FlightMode::ReturnToLaunch => plane::RTL,
-                    FlightMode::Hold => plane::LOITER,
+                    FlightMode::Hold | FlightMode::Orbit => plane::LOITER,
+                    FlightMode::Follow => plane::GUIDED,
                 },
             },
         }
@@ -256,6 +296,7 @@ impl Flavor {
         Some(match (main, sub) {
             (px4::MANUAL, _) => FlightMode::Manual,
             (px4::ALTCTL, _) => FlightMode::AltHold,
+            (px4::POSCTL, px4::POSCTL_ORBIT) => FlightMode::Orbit,
             (px4::POSCTL, _) => FlightMode::PosHold,
             (px4::OFFBOARD, _) => FlightMode::Guided,
             (px4::STABILIZED, _) => FlightMode::Stabilized,
@@ -264,6 +305,7 @@ impl Flavor {
             (px4::AUTO, px4::AUTO_MISSION) => FlightMode::Mission,
             (px4::AUTO, px4::AUTO_RTL) => FlightMode::ReturnToLaunch,
             (px4::AUTO, px4::AUTO_LAND) => FlightMode::Land,
+            (px4::AUTO, px4::AUTO_FOLLOW_TARGET) => FlightMode::Follow,
             _ => return None,
         })
     }
@@ -289,6 +331,8 @@ impl Flavor {
                 copter::RTL => FlightMode::ReturnToLaunch,
                 copter::LAND => FlightMode::Land,
                 copter::BRAKE => FlightMode::Hold,
+                copter::CIRCLE => FlightMode::Orbit,
+                copter::FOLLOW => FlightMode::Follow,
                 _ => return None,
             }),
             VehicleKind::Rover | VehicleKind::Boat => Some(match number {

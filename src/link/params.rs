@@ -48,8 +48,28 @@ enum Slot {
     DisarmPreflight,
     /// `AgentConfig::disarm_land_s`.
     DisarmLand,
+    /// `AgentConfig::stick_loss_timeout_s`.
+    StickLossTimeout,
+    /// `AgentConfig::stick_loss_action`, numbered per flavor.
+    StickLossAction,
+    /// A field of `AgentConfig::follow`.
+    Follow(FollowField),
     /// A value kept here (identity, arming checks…).
     Local(Real),
+}
+
+/// The follow-mode settings served as parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum FollowField {
+    Height,
+    Distance,
+    AngleDeg,
+    Responsiveness,
+    Enable,
+    /// ArduPilot FOLL_OFS_X/Y/Z (0, 1, 2).
+    Offset(usize),
+    /// ArduPilot FOLL_SYSID (0: FOLLOW_TARGET messages).
+    Sysid,
 }
 
 #[derive(Debug, Clone)]
@@ -87,6 +107,11 @@ struct ListCursor {
 #[derive(Debug, Clone)]
 pub struct ParamServer {
     flavor: Flavor,
+    /// This vehicle's system ID.
+    sysid: u8,
+    /// The first system ID of the fleet (FOLL_SYSID maps to agent indices
+    /// from it).
+    pub first_sysid: u8,
     entries: Vec<Entry>,
     /// Entry index by name.
     index: HashMap<String, usize>,
@@ -123,6 +148,18 @@ pub fn local_range(name: &str) -> Option<(Real, Real)> {
         "FS_GCS_ENABLE" => (0.0, 7.0),
         "COM_DISARM_PRFLT" | "COM_DISARM_LAND" => (-1.0, 3600.0),
         "DISARM_DELAY" => (0.0, 127.0),
+        "FLW_TGT_HT" => (8.0, 1000.0),
+        "FLW_TGT_DST" => (1.0, 1000.0),
+        "FLW_TGT_FA" => (-180.0, 180.0),
+        "FLW_TGT_RS" => (0.0, 1.0),
+        "FLW_TGT_ALT_M" => (0.0, 2.0),
+        "FLW_TGT_MAX_VEL" => (0.0, 100.0),
+        "COM_RC_LOSS_T" => (0.0, 35.0),
+        "NAV_RCL_ACT" => (0.0, 3.0),
+        "FS_THR_ENABLE" => (0.0, 3.0),
+        "FOLL_ENABLE" => (0.0, 1.0),
+        "FOLL_OFS_X" | "FOLL_OFS_Y" | "FOLL_OFS_Z" => (-100.0, 100.0),
+        "FOLL_SYSID" => (0.0, 255.0),
         _ => return None,
     })
 }
@@ -180,6 +217,26 @@ impl ParamServer {
                 ),
                 e("COM_DISARM_PRFLT", real, Slot::DisarmPreflight),
                 e("COM_DISARM_LAND", real, Slot::DisarmLand),
+                e("COM_RC_LOSS_T", real, Slot::StickLossTimeout),
+                e(
+                    "NAV_RCL_ACT",
+                    MavParamType::MAV_PARAM_TYPE_INT32,
+                    Slot::StickLossAction,
+                ),
+                e("FLW_TGT_HT", real, Slot::Follow(FollowField::Height)),
+                e("FLW_TGT_DST", real, Slot::Follow(FollowField::Distance)),
+                e("FLW_TGT_FA", real, Slot::Follow(FollowField::AngleDeg)),
+                e(
+                    "FLW_TGT_RS",
+                    real,
+                    Slot::Follow(FollowField::Responsiveness),
+                ),
+                e(
+                    "FLW_TGT_ALT_M",
+                    MavParamType::MAV_PARAM_TYPE_INT32,
+                    Slot::Local(0.0),
+                ),
+                e("FLW_TGT_MAX_VEL", real, Slot::Local(5.0)),
             ]),
             Flavor::Ardupilot => entries.extend([
                 e(
@@ -210,6 +267,24 @@ impl ParamServer {
                     MavParamType::MAV_PARAM_TYPE_INT8,
                     Slot::DisarmPreflight,
                 ),
+                e(
+                    "FS_THR_ENABLE",
+                    MavParamType::MAV_PARAM_TYPE_INT8,
+                    Slot::StickLossAction,
+                ),
+                e(
+                    "FOLL_ENABLE",
+                    MavParamType::MAV_PARAM_TYPE_INT8,
+                    Slot::Follow(FollowField::Enable),
+                ),
+                e("FOLL_OFS_X", real, Slot::Follow(FollowField::Offset(0))),
+                e("FOLL_OFS_Y", real, Slot::Follow(FollowField::Offset(1))),
+                e("FOLL_OFS_Z", real, Slot::Follow(FollowField::Offset(2))),
+                e(
+                    "FOLL_SYSID",
+                    MavParamType::MAV_PARAM_TYPE_INT16,
+                    Slot::Follow(FollowField::Sysid),
+                ),
             ]),
         }
         let index = entries
@@ -219,6 +294,8 @@ impl ParamServer {
             .collect();
         Self {
             flavor,
+            sysid,
+            first_sysid: 1,
             entries,
             index,
             airframe,
@@ -258,6 +335,24 @@ impl ParamServer {
             }
             Slot::DisarmPreflight => c.disarm_preflight_s,
             Slot::DisarmLand => c.disarm_land_s,
+            Slot::StickLossTimeout => c.stick_loss_timeout_s,
+            Slot::StickLossAction => {
+                Real::from(self.flavor.stick_loss_code(c.stick_loss_action))
+            }
+            Slot::Follow(f) => {
+                let fc = &c.follow;
+                match f {
+                    FollowField::Height => fc.height_m,
+                    FollowField::Distance => fc.distance_m,
+                    FollowField::AngleDeg => fc.angle_rad.to_degrees(),
+                    FollowField::Responsiveness => fc.responsiveness,
+                    FollowField::Enable => Real::from(u8::from(fc.enabled)),
+                    FollowField::Offset(k) => fc.offset_ned_m.map_or(0.0, |o| o[k]),
+                    FollowField::Sysid => fc
+                        .index
+                        .map_or(0.0, |i| (i + usize::from(self.first_sysid)) as Real),
+                }
+            }
             Slot::Local(v) => v,
         }
     }
@@ -302,6 +397,35 @@ impl ParamServer {
             },
             Slot::DisarmPreflight => c.disarm_preflight_s = v,
             Slot::DisarmLand => c.disarm_land_s = v,
+            Slot::StickLossTimeout if v > 0.0 => c.stick_loss_timeout_s = v,
+            Slot::StickLossAction => match flavor.stick_loss_action(v) {
+                Some(a) if a.possible_for(kind) => c.stick_loss_action = a,
+                _ => return false,
+            },
+            Slot::Follow(f) => {
+                let fc = &mut c.follow;
+                match f {
+                    FollowField::Height => fc.height_m = v,
+                    FollowField::Distance => fc.distance_m = v,
+                    FollowField::AngleDeg => fc.angle_rad = v.to_radians(),
+                    FollowField::Responsiveness => fc.responsiveness = v,
+                    FollowField::Enable if v.fract() == 0.0 => fc.enabled = v >= 0.5,
+                    FollowField::Offset(k) => {
+                        fc.offset_ned_m.get_or_insert_with(crate::math::Vector3::zeros)[*k] = v
+                    }
+                    FollowField::Sysid if v.fract() == 0.0 => {
+                        let first = Real::from(self.first_sysid);
+                        fc.index = if v < 0.5 {
+                            None
+                        } else if v >= first && v != Real::from(self.sysid) {
+                            Some((v - first) as usize)
+                        } else {
+                            return false;
+                        };
+                    }
+                    _ => return false,
+                }
+            }
             Slot::Local(x) => *x = v,
             _ => return false,
         }

@@ -11,7 +11,7 @@
 use crate::env::geodesy::{GeoPoint, LocalFrame};
 use crate::link::dialect::*;
 use crate::math::{Quaternion, Real, UnitQuaternion, Vector3, wrap_pi};
-use crate::vehicle::{Agent, AttitudeTarget, Command, Setpoint};
+use crate::vehicle::{Agent, AttitudeTarget, Command, FollowTarget, Orbit, OrbitYaw, Setpoint};
 
 /// SET_POSITION_TARGET_LOCAL_NED and _GLOBAL_INT type-mask bits (set =
 /// ignore the field).
@@ -331,6 +331,111 @@ pub fn reposition(
         pos_ned_m: Vector3::new(n, e, z),
         yaw_rad,
     })
+}
+
+/// Full deflection of a MANUAL_CONTROL axis.
+const STICK_FULL: f64 = 1000.0;
+/// A MANUAL_CONTROL axis with this value is not in use (centred).
+const STICK_UNUSED: i16 = i16::MAX;
+
+/// A MANUAL_CONTROL as normalised sticks: x (pitch, forward positive), y
+/// (roll, right positive) and r (yaw, clockwise positive) −1000..1000,
+/// z (throttle) 0..1000 as PX4 and MAVSDK send it (500 centred); an axis
+/// at INT16_MAX is unused (centred). None for a value out of range.
+pub fn manual_control(m: &MANUAL_CONTROL_DATA) -> Option<Command> {
+    let axis = |v: i16, centre: f64, lo: f64| -> Option<f64> {
+        if v == STICK_UNUSED {
+            return Some(centre);
+        }
+        let v = f64::from(v);
+        (lo..=STICK_FULL).contains(&v).then_some(v / STICK_FULL)
+    };
+    let c = Command::Sticks {
+        roll: axis(m.y, 0.0, -STICK_FULL)?,
+        pitch: axis(m.x, 0.0, -STICK_FULL)?,
+        throttle: axis(m.z, 0.5, 0.0)?,
+        yaw: axis(m.r, 0.0, -STICK_FULL)?,
+    };
+    c.within_bounds().then_some(c)
+}
+
+/// The orbit speed when DO_ORBIT leaves it unset, m/s (PX4 MC_ORBIT_V
+/// default... 1 m/s is PX4's minimum; 3 m/s its typical).
+pub const ORBIT_DEFAULT_SPEED_MPS: Real = 3.0;
+/// The orbit radius when DO_ORBIT leaves it unset, m (PX4 MC_ORBIT_RAD_MAX
+/// is the bound; 10 m is PX4's default radius).
+pub const ORBIT_DEFAULT_RADIUS_M: Real = 10.0;
+
+/// MAV_CMD_DO_ORBIT (p1 radius, positive clockwise; p2 tangential
+/// velocity; p3 ORBIT_YAW_BEHAVIOUR; p5/p6 or x/y the centre, NaN or 0/0
+/// the current position; p7 or z the altitude, NaN the current one) as an
+/// orbit, or None when it cannot be understood.
+pub fn orbit(
+    p: [f32; 7],
+    int_frame: Option<(MavFrame, i32, i32, f32)>,
+    frame: &LocalFrame,
+    home_down_m: Real,
+    current_ned_m: Vector3,
+) -> Option<Command> {
+    // The centre and altitude as DO_REPOSITION reads them.
+    let Command::Reposition { pos_ned_m, .. } =
+        reposition([0.0, 0.0, 0.0, f32::NAN, p[4], p[5], p[6]], int_frame, frame, home_down_m, current_ned_m)?
+    else {
+        return None;
+    };
+    let radius = if p[0].is_nan() {
+        ORBIT_DEFAULT_RADIUS_M
+    } else {
+        f64::from(p[0])
+    };
+    let mut speed = if p[1].is_nan() {
+        ORBIT_DEFAULT_SPEED_MPS
+    } else {
+        f64::from(p[1])
+    };
+    // A negative velocity flies the other way (as PX4).
+    let radius = if speed < 0.0 { -radius } else { radius };
+    speed = speed.abs();
+    let yaw = match p[2] {
+        v if v.is_nan() => OrbitYaw::TowardsCentre,
+        v if v == 0.0 => OrbitYaw::TowardsCentre,
+        v if v == 1.0 => OrbitYaw::Initial,
+        v if v == 2.0 => OrbitYaw::Uncontrolled,
+        v if v == 3.0 => OrbitYaw::Tangent,
+        v if v == 4.0 => OrbitYaw::Sticks,
+        _ => return None,
+    };
+    let c = Command::Orbit(Orbit {
+        centre_ned_m: pos_ned_m,
+        radius_m: radius,
+        speed_mps: speed,
+        yaw,
+    });
+    c.within_bounds().then_some(c)
+}
+
+/// A FOLLOW_TARGET (degE7 position, AMSL altitude, NED velocity) as a
+/// follow target, or None when it cannot be understood.
+pub fn follow_target(m: &FOLLOW_TARGET_DATA, frame: &LocalFrame) -> Option<Command> {
+    let (la, lo) = (f64::from(m.lat) * 1e-7, f64::from(m.lon) * 1e-7);
+    if la.abs() > 90.0 || lo.abs() > 180.0 || !m.alt.is_finite() {
+        return None;
+    }
+    let pos = frame.to_ned(&GeoPoint {
+        lat_deg: la,
+        lon_deg: lo,
+        alt_msl_m: f64::from(m.alt),
+    });
+    let vel = if m.vel.iter().all(|v| v.is_finite()) {
+        Vector3::new(f64::from(m.vel[0]), f64::from(m.vel[1]), f64::from(m.vel[2]))
+    } else {
+        Vector3::zeros()
+    };
+    let c = Command::FollowTarget(FollowTarget {
+        pos_ned_m: pos,
+        vel_ned_mps: vel,
+    });
+    c.within_bounds().then_some(c)
 }
 
 /// What a DO_CHANGE_SPEED asks for.

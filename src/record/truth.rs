@@ -146,6 +146,8 @@ pub fn mode_name(mode: FlightMode) -> &'static str {
         FlightMode::Land => "land",
         FlightMode::ReturnToLaunch => "return_to_launch",
         FlightMode::Hold => "hold",
+        FlightMode::Orbit => "orbit",
+        FlightMode::Follow => "follow",
     }
 }
 

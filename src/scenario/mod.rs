@@ -403,6 +403,15 @@ impl Scenario {
 pub fn flavor_config(flavor: Flavor) -> AgentConfig {
     AgentConfig {
         guided_needs_stream: flavor == Flavor::Px4,
+        follow: match flavor {
+            Flavor::Px4 => crate::vehicle::FollowConfig::default(),
+            // FOLL_ENABLE 0 and zero offsets (the offset at mode entry).
+            Flavor::Ardupilot => crate::vehicle::FollowConfig {
+                enabled: false,
+                offset_ned_m: Some(crate::math::Vector3::zeros()),
+                ..crate::vehicle::FollowConfig::default()
+            },
+        },
         mission: MissionConfig {
             home_item: flavor == Flavor::Ardupilot,
             hold_at_end: flavor == Flavor::Px4,

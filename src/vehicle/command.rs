@@ -26,6 +26,114 @@ pub enum FlightMode {
     ReturnToLaunch,
     /// Holding position (PX4 AUTO.LOITER, ArduPilot BRAKE/LOITER/HOLD).
     Hold,
+    /// Circling a centre ([`Orbit`]; PX4 Orbit, ArduPilot CIRCLE).
+    Orbit,
+    /// Following a target ([`FollowTarget`] or a fleet vehicle; PX4
+    /// AUTO.FOLLOW_TARGET, ArduPilot FOLLOW).
+    Follow,
+}
+
+/// Pilot sticks, normalised: roll, pitch and yaw −1..1 (right, forward,
+/// clockwise positive), throttle 0..1 (0.5 centred).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sticks {
+    /// Roll stick, −1..1 (right positive).
+    pub roll: Real,
+    /// Pitch stick, −1..1 (forward positive).
+    pub pitch: Real,
+    /// Throttle stick, 0..1 (0.5 centred: hover or hold altitude).
+    pub throttle: Real,
+    /// Yaw stick, −1..1 (clockwise positive).
+    pub yaw: Real,
+}
+
+impl Sticks {
+    /// All sticks centred (throttle at mid-stick).
+    pub const CENTRED: Self = Self {
+        roll: 0.0,
+        pitch: 0.0,
+        throttle: 0.5,
+        yaw: 0.0,
+    };
+
+    /// True when every stick is finite and in its range.
+    pub fn within_range(&self) -> bool {
+        let unit = |v: Real| v.is_finite() && (-1.0..=1.0).contains(&v);
+        unit(self.roll)
+            && unit(self.pitch)
+            && unit(self.yaw)
+            && self.throttle.is_finite()
+            && (0.0..=1.0).contains(&self.throttle)
+    }
+
+    /// A stick value with the centre dead band (±`STICK_DEADBAND`) removed
+    /// and the rest rescaled to −1..1.
+    pub fn shaped(v: Real) -> Real {
+        let a = v.abs();
+        if a <= STICK_DEADBAND {
+            0.0
+        } else {
+            v.signum() * (a - STICK_DEADBAND) / (1.0 - STICK_DEADBAND)
+        }
+    }
+
+    /// The throttle as a climb demand, −1 (full down) .. 1 (full up), with
+    /// the dead band around mid-stick.
+    pub fn climb(&self) -> Real {
+        Self::shaped(2.0 * self.throttle - 1.0)
+    }
+
+    /// True when roll, pitch and yaw are inside the dead band.
+    pub fn centred_xy(&self) -> bool {
+        Self::shaped(self.roll) == 0.0
+            && Self::shaped(self.pitch) == 0.0
+            && Self::shaped(self.yaw) == 0.0
+    }
+}
+
+/// The stick dead band around the centre, as a fraction of full stick.
+pub const STICK_DEADBAND: Real = 0.05;
+
+/// Which way an orbiting vehicle points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OrbitYaw {
+    /// Nose towards the centre (the default).
+    #[default]
+    TowardsCentre,
+    /// Keep the heading it had when the orbit began.
+    Initial,
+    /// Not controlled.
+    Uncontrolled,
+    /// Nose along the direction of travel.
+    Tangent,
+    /// From the yaw stick.
+    Sticks,
+}
+
+/// A circle to fly ([`Command::Orbit`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Orbit {
+    /// Centre, NED from home, m (z: the altitude to orbit at).
+    pub centre_ned_m: crate::math::Vector3,
+    /// Radius, m: positive clockwise (seen from above), negative
+    /// counter-clockwise.
+    pub radius_m: Real,
+    /// Tangential speed, m/s (positive).
+    pub speed_mps: Real,
+    /// Heading behaviour.
+    pub yaw: OrbitYaw,
+}
+
+/// The smallest and largest orbit radius, m.
+pub const ORBIT_RADIUS_M: (Real, Real) = (1.0, 10_000.0);
+
+/// A target to follow ([`Command::FollowTarget`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FollowTarget {
+    /// Position, NED from home, m.
+    pub pos_ned_m: crate::math::Vector3,
+    /// Velocity, NED, m/s.
+    pub vel_ned_mps: crate::math::Vector3,
 }
 
 /// What an axis or yaw setpoint may hold.
@@ -103,6 +211,23 @@ pub enum Command {
         /// Ground speed (or airspeed for a plane), m/s.
         speed_mps: Option<Real>,
     },
+    /// Pilot sticks (normalised as in [`Sticks`]); used in the modes that
+    /// take sticks.
+    Sticks {
+        /// −1..1, right positive.
+        roll: Real,
+        /// −1..1, forward positive.
+        pitch: Real,
+        /// 0..1, 0.5 centred.
+        throttle: Real,
+        /// −1..1, clockwise positive.
+        yaw: Real,
+    },
+    /// Fly a circle and switch to [`FlightMode::Orbit`] (multirotors and
+    /// planes).
+    Orbit(Orbit),
+    /// Where the follow target is now (follow mode tracks it).
+    FollowTarget(FollowTarget),
 }
 
 /// The fastest body rate and yaw rate a setpoint may ask for, rad/s.
@@ -150,6 +275,30 @@ impl Command {
                 bounds::check_ned(pos_ned_m).is_ok() && yaw_ok(*yaw_rad)
             }
             Self::ChangeSpeed { speed_mps } => within_speed(*speed_mps),
+            Self::Sticks {
+                roll,
+                pitch,
+                throttle,
+                yaw,
+            } => Sticks {
+                roll: *roll,
+                pitch: *pitch,
+                throttle: *throttle,
+                yaw: *yaw,
+            }
+            .within_range(),
+            Self::Orbit(o) => {
+                bounds::check_ned(&o.centre_ned_m).is_ok()
+                    && o.radius_m.is_finite()
+                    && (ORBIT_RADIUS_M.0..=ORBIT_RADIUS_M.1).contains(&o.radius_m.abs())
+                    && o.speed_mps.is_finite()
+                    && o.speed_mps > 0.0
+                    && o.speed_mps <= bounds::SPEED_MAX_MPS
+            }
+            Self::FollowTarget(t) => {
+                bounds::check_ned(&t.pos_ned_m).is_ok()
+                    && t.vel_ned_mps.iter().all(|v| within_speed(Some(*v)))
+            }
             Self::Arm
             | Self::Disarm { .. }
             | Self::Land

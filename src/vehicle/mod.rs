@@ -12,10 +12,13 @@ pub mod multirotor;
 pub mod rover;
 
 pub use agent::{
-    Agent, AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, Event, FailsafeAction,
+    Agent, AgentConfig, BaseView, FollowConfig, DEFAULT_DATALINK_LOSS_TIMEOUT_S, Event, FailsafeAction,
     LandedState,
 };
-pub use command::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint, Severity};
+pub use command::{
+    AttitudeTarget, Command, FlightMode, FollowTarget, Orbit, OrbitYaw, Outcome, Setpoint, Severity,
+    Sticks,
+};
 pub use mission::{MissionConfig, MissionEvent, MissionItem, MissionState, MissionType};
 
 pub use crate::params::VehicleKind;

@@ -12,7 +12,9 @@ use crate::vehicle::agent::{AgentConfig, BaseView, Core};
 use crate::vehicle::body::{
     KindPolicy, ParamValue, RawState, VehicleBody, rigid_body_kinematics, rigid_raw_state,
 };
-use crate::vehicle::{FlightMode, Severity, VehicleKind};
+use crate::control::guidance::orbit_point;
+use crate::vehicle::command::AttitudeTarget;
+use crate::vehicle::{FlightMode, OrbitYaw, Severity, Sticks, VehicleKind};
 
 /// A multirotor's model, state and autopilot.
 ///
@@ -54,6 +56,19 @@ pub struct MultirotorBody {
     /// as the per-tick path does not read them).
     pub params: Box<MultirotorParams>,
 }
+
+/// Horizontal speed at full stick in position control, m/s (PX4
+/// MPC_VEL_MANUAL).
+const STICK_SPEED_XY_MPS: Real = 10.0;
+/// Climb or sink rate at full throttle stick, m/s (PX4 MPC_Z_VEL_MAX_UP).
+const STICK_CLIMB_MPS: Real = 3.0;
+/// Yaw rate at full yaw stick, rad/s (PX4 MPC_MAN_Y_MAX, 150 °/s).
+const STICK_YAW_RATE_RADPS: Real = 150.0 * std::f64::consts::PI / 180.0;
+/// Below this horizontal speed a centred-stick brake becomes a position
+/// hold, m/s.
+const STICK_BRAKE_DONE_MPS: Real = 0.3;
+/// The velocity-loop lag the orbit's centripetal lead makes up for, s.
+const ORBIT_LAG_S: Real = 0.5;
 
 /// Clearance over the deck kept while returning to a mobile base, m.
 const BASE_CLEARANCE_M: Real = 3.0;
@@ -163,7 +178,170 @@ impl MultirotorBody {
                     _ => land_at(home, nav.hold_yaw_rad, self.ctrl.gains.land_speed_mps),
                 }
             }
+            FlightMode::PosHold | FlightMode::AltHold => self.stick_target(core),
+            FlightMode::Orbit if nav.orbit.is_some() => {
+                let o = nav.orbit.expect("checked");
+                let c = o.centre_ned_m;
+                let p = orbit_point([c.x, c.y], o.radius_m, o.speed_mps, [pos.x, pos.y], ORBIT_LAG_S);
+                let (yaw_rad, yaw_rate_radps) = match o.yaw {
+                    OrbitYaw::TowardsCentre => (Some(p.bearing_to_centre_rad), None),
+                    OrbitYaw::Initial => (Some(nav.hold_yaw_rad), None),
+                    OrbitYaw::Tangent => (Some(p.course_rad), None),
+                    OrbitYaw::Uncontrolled => (None, Some(0.0)),
+                    OrbitYaw::Sticks => (
+                        None,
+                        Some(Sticks::shaped(core.sticks().yaw) * STICK_YAW_RATE_RADPS),
+                    ),
+                };
+                McTarget {
+                    pos_ned_m: [Some(p.pos_ne_m[0]), Some(p.pos_ne_m[1]), Some(c.z)],
+                    vel_ned_mps: [Some(p.vel_ne_mps[0]), Some(p.vel_ne_mps[1]), None],
+                    yaw_rad,
+                    yaw_rate_radps,
+                    speed_xy_max_mps: Some(o.speed_mps * 1.5 + 1.0),
+                    ..McTarget::default()
+                }
+            }
+            FlightMode::Follow => self.follow_target(core),
             _ => hold(nav.hold_pos_ned_m, nav.hold_yaw_rad),
+        }
+    }
+
+    /// Position control (PX4 POSCTL, ArduPilot LOITER and POSHOLD) and
+    /// altitude control (ALTCTL, ALT_HOLD): the sticks give the horizontal
+    /// velocity (body frame), the climb rate and the yaw rate; centred,
+    /// the vehicle brakes and holds where it stopped (altitude control
+    /// holds the altitude and stops, but keeps no horizontal position).
+    fn stick_target(&self, core: &mut Core) -> McTarget {
+        let pos = self.state.body.pos_ned_m;
+        let vel = self.state.body.vel_ned_mps();
+        let st = core.sticks();
+        let yaw = self.state.body.attitude().euler_angles().2;
+        let (fwd, right) = (Sticks::shaped(st.pitch), Sticks::shaped(st.roll));
+        let climb = st.climb();
+        let yaw_in = Sticks::shaped(st.yaw);
+        let nav = &mut core.nav;
+        let mut t = McTarget::default();
+        if fwd != 0.0 || right != 0.0 {
+            let v = rot_z(
+                Vector3::new(fwd, right, 0.0) * STICK_SPEED_XY_MPS,
+                yaw,
+            );
+            t.vel_ned_mps[0] = Some(v.x);
+            t.vel_ned_mps[1] = Some(v.y);
+            nav.hold_pos_ned_m.x = pos.x;
+            nav.hold_pos_ned_m.y = pos.y;
+        } else if core.mode == FlightMode::AltHold || vel.xy().norm() > STICK_BRAKE_DONE_MPS {
+            t.vel_ned_mps[0] = Some(0.0);
+            t.vel_ned_mps[1] = Some(0.0);
+            nav.hold_pos_ned_m.x = pos.x;
+            nav.hold_pos_ned_m.y = pos.y;
+        } else {
+            t.pos_ned_m[0] = Some(nav.hold_pos_ned_m.x);
+            t.pos_ned_m[1] = Some(nav.hold_pos_ned_m.y);
+        }
+        if climb != 0.0 {
+            t.vel_ned_mps[2] = Some(-climb * STICK_CLIMB_MPS);
+            nav.hold_pos_ned_m.z = pos.z;
+        } else {
+            t.pos_ned_m[2] = Some(nav.hold_pos_ned_m.z);
+        }
+        if yaw_in != 0.0 {
+            t.yaw_rate_radps = Some(yaw_in * STICK_YAW_RATE_RADPS);
+            nav.hold_yaw_rad = yaw;
+        } else {
+            t.yaw_rad = Some(nav.hold_yaw_rad);
+        }
+        t
+    }
+
+    /// Follow mode: a point at the follow offset from the target (PX4:
+    /// distance and angle from the target's heading at a height above home;
+    /// ArduPilot: a NED offset), with the target's velocity as feed-forward,
+    /// facing the target. Without a target, hold.
+    fn follow_target(&self, core: &mut Core) -> McTarget {
+        let pos = self.state.body.pos_ned_m;
+        let nav = core.nav;
+        let Some(tg) = core.follow_target() else {
+            return McTarget {
+                pos_ned_m: [
+                    Some(nav.hold_pos_ned_m.x),
+                    Some(nav.hold_pos_ned_m.y),
+                    Some(nav.hold_pos_ned_m.z),
+                ],
+                yaw_rad: Some(nav.hold_yaw_rad),
+                ..McTarget::default()
+            };
+        };
+        let f = core.config.follow;
+        let goal = match nav.follow_offset_ned_m {
+            Some(o) => tg.pos_ned_m + o,
+            None => {
+                let v = tg.vel_ned_mps.xy();
+                // The target's heading from its velocity; standing still,
+                // keep the bearing the vehicle has from it.
+                let bearing = if v.norm() > 0.3 {
+                    v.y.atan2(v.x) + f.angle_rad
+                } else {
+                    let d = (pos - tg.pos_ned_m).xy();
+                    if d.norm() > 0.1 {
+                        d.y.atan2(d.x)
+                    } else {
+                        nav.hold_yaw_rad + f.angle_rad
+                    }
+                };
+                let (s, c) = bearing.sin_cos();
+                Vector3::new(
+                    tg.pos_ned_m.x + f.distance_m * c,
+                    tg.pos_ned_m.y + f.distance_m * s,
+                    nav.home_ned_m.z - f.height_m,
+                )
+            }
+        };
+        // Responsiveness: 0 tracks the goal itself, 1 lags it by 2 s of
+        // the target's motion.
+        let lead = 1.0 - f.responsiveness.clamp(0.0, 1.0);
+        let to_target = (tg.pos_ned_m - pos).xy();
+        let yaw = if to_target.norm() > 1.0 {
+            to_target.y.atan2(to_target.x)
+        } else {
+            nav.hold_yaw_rad
+        };
+        core.nav.hold_yaw_rad = yaw;
+        core.nav.hold_pos_ned_m = goal;
+        let vff = tg.vel_ned_mps * lead;
+        McTarget {
+            pos_ned_m: [Some(goal.x), Some(goal.y), Some(goal.z)],
+            vel_ned_mps: [Some(vff.x), Some(vff.y), None],
+            yaw_rad: Some(yaw),
+            ..McTarget::default()
+        }
+    }
+
+    /// Manual and stabilized: roll and pitch from the sticks up to the
+    /// tilt limit, the yaw rate from the yaw stick, the collective from
+    /// the throttle (mid-stick is hover).
+    fn stick_attitude(&self, core: &mut Core, dt_s: Real) -> AttitudeTarget {
+        let st = core.sticks();
+        let tilt = self.ctrl.gains.tilt_max_deg.to_radians();
+        core.nav.hold_yaw_rad = crate::math::wrap_pi(
+            core.nav.hold_yaw_rad + Sticks::shaped(st.yaw) * STICK_YAW_RATE_RADPS * dt_s,
+        );
+        let weight = self.model.body.mass_kg * self.model.body.gravity_mps2;
+        let hover = (weight / self.ctrl.thrust_of_fraction(1.0)).clamp(0.05, 0.95);
+        let thrust = if st.throttle <= 0.5 {
+            st.throttle / 0.5 * hover
+        } else {
+            hover + (st.throttle - 0.5) / 0.5 * (1.0 - hover)
+        };
+        AttitudeTarget {
+            attitude: Some(UnitQuaternion::from_euler_angles(
+                st.roll * tilt,
+                -st.pitch * tilt,
+                core.nav.hold_yaw_rad,
+            )),
+            rates_frd_radps: None,
+            thrust,
         }
     }
 
@@ -249,6 +427,9 @@ impl MultirotorBody {
         if tick.is_multiple_of(every) {
             let attitude_target = match core.mode {
                 FlightMode::Guided => core.nav.attitude_target,
+                FlightMode::Manual | FlightMode::Stabilized => {
+                    Some(self.stick_attitude(core, every as Real * dt_s))
+                }
                 _ => None,
             };
             self.held_cmd = if let (true, Some(t)) = (core.armed, attitude_target) {

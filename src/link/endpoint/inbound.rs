@@ -143,6 +143,14 @@ impl Endpoint {
                     _ => self.stats.rejected_setpoints += 1,
                 }
             }
+            MavMessage::MANUAL_CONTROL(m) => match setpoints::manual_control(m) {
+                Some(c) if agent.command(c) == Outcome::Accepted => {}
+                _ => self.stats.rejected_setpoints += 1,
+            },
+            MavMessage::FOLLOW_TARGET(m) => match setpoints::follow_target(m, &self.frame) {
+                Some(c) if agent.command(c) == Outcome::Accepted => {}
+                _ => self.stats.rejected_setpoints += 1,
+            },
             MavMessage::SET_ATTITUDE_TARGET(t) => match setpoints::attitude_target(t) {
                 Some(t) if agent.command(Command::Attitude(t)) == Outcome::Accepted => {}
                 _ => self.stats.rejected_setpoints += 1,
@@ -268,6 +276,13 @@ impl Endpoint {
             MAV_CMD_DO_REPOSITION => {
                 let (home_z, here) = (agent.home_ned_m().z, agent.pos_ned_m());
                 match setpoints::reposition(p, int_frame, &self.frame, home_z, here) {
+                    Some(c) => agent.command(c),
+                    None => Outcome::Denied,
+                }
+            }
+            MAV_CMD_DO_ORBIT => {
+                let (home_z, here) = (agent.home_ned_m().z, agent.pos_ned_m());
+                match setpoints::orbit(p, int_frame, &self.frame, home_z, here) {
                     Some(c) => agent.command(c),
                     None => Outcome::Denied,
                 }

@@ -35,6 +35,7 @@ pub(super) const DEFAULT_STREAMS: &[(u32, Real)] = &[
     (HOME_POSITION_DATA::ID, 0.5),
     (SYSTEM_TIME_DATA::ID, 1.0),
     (MISSION_CURRENT_DATA::ID, 1.0),
+    (RC_CHANNELS_DATA::ID, 2.0),
 ];
 
 impl Endpoint {
@@ -240,6 +241,7 @@ impl Endpoint {
             }),
             AUTOPILOT_VERSION_DATA::ID => self.autopilot_version(),
             MISSION_CURRENT_DATA::ID => MissionProtocol::mission_current(agent),
+            RC_CHANNELS_DATA::ID => rc_channels(agent, t_ms),
             _ => return None,
         })
     }
@@ -333,6 +335,48 @@ fn current_battery_ca(agent: &Agent) -> i16 {
     } else {
         50
     }
+}
+
+/// The PWM of a stick, µs: 1000..2000, 1500 centred.
+fn pwm(v: f64) -> u16 {
+    (1500.0 + 500.0 * v.clamp(-1.0, 1.0)).round() as u16
+}
+
+/// RC_CHANNELS from the sticks: channels 1–4 roll, pitch (forward low, as
+/// transmitters send channel 2), throttle and yaw as PWM 1000–2000; none
+/// (count 0, all UINT16_MAX) while no fresh sticks arrive.
+fn rc_channels(agent: &Agent, t_ms: u32) -> MavMessage {
+    let mut m = RC_CHANNELS_DATA {
+        time_boot_ms: t_ms,
+        chancount: 0,
+        chan1_raw: u16::MAX,
+        chan2_raw: u16::MAX,
+        chan3_raw: u16::MAX,
+        chan4_raw: u16::MAX,
+        chan5_raw: u16::MAX,
+        chan6_raw: u16::MAX,
+        chan7_raw: u16::MAX,
+        chan8_raw: u16::MAX,
+        chan9_raw: u16::MAX,
+        chan10_raw: u16::MAX,
+        chan11_raw: u16::MAX,
+        chan12_raw: u16::MAX,
+        chan13_raw: u16::MAX,
+        chan14_raw: u16::MAX,
+        chan15_raw: u16::MAX,
+        chan16_raw: u16::MAX,
+        chan17_raw: u16::MAX,
+        chan18_raw: u16::MAX,
+        rssi: u8::MAX,
+    };
+    if let Some(s) = agent.sticks_fresh() {
+        m.chancount = 4;
+        m.chan1_raw = pwm(s.roll);
+        m.chan2_raw = pwm(-s.pitch);
+        m.chan3_raw = pwm(2.0 * s.throttle - 1.0);
+        m.chan4_raw = pwm(s.yaw);
+    }
+    MavMessage::RC_CHANNELS(m)
 }
 
 fn sys_status(agent: &Agent) -> MavMessage {

@@ -5,7 +5,13 @@ use super::Agent;
 use crate::math::{Real, Vector3};
 use crate::vehicle::Setpoint;
 use crate::vehicle::command::AttitudeTarget;
-use crate::vehicle::{Command, FlightMode, Outcome, Severity, VehicleKind};
+use crate::vehicle::{Command, FlightMode, Orbit, Outcome, Severity, Sticks, VehicleKind};
+
+/// The circle radius when orbit mode is entered without a DO_ORBIT, m
+/// (ArduCopter CIRCLE_RADIUS).
+pub const DEFAULT_CIRCLE_RADIUS_M: Real = 10.0;
+/// The circling rate then, rad/s (ArduCopter CIRCLE_RATE, 20 °/s).
+pub const DEFAULT_CIRCLE_RATE_RADPS: Real = 20.0 * std::f64::consts::PI / 180.0;
 
 impl Agent {
     pub(super) fn hold_here(&mut self) {
@@ -42,7 +48,59 @@ impl Agent {
                 self.core.nav.cruise_speed_mps = speed_mps;
                 Outcome::Accepted
             }
+            Command::Sticks {
+                roll,
+                pitch,
+                throttle,
+                yaw,
+            } => {
+                self.core.nav.sticks = Sticks {
+                    roll,
+                    pitch,
+                    throttle,
+                    yaw,
+                };
+                self.core.nav.sticks_time_s = Some(self.core.time_s);
+                if self.core.nav.sticks_lost {
+                    self.core.nav.sticks_lost = false;
+                    self.core.text(Severity::Info, "Manual control regained");
+                }
+                Outcome::Accepted
+            }
+            Command::Orbit(o) => self.orbit(o),
+            Command::FollowTarget(t) => {
+                self.core.nav.follow_target = Some((t, self.core.time_s));
+                Outcome::Accepted
+            }
         }
+    }
+
+    /// True for the kinds that can orbit (multirotors and planes).
+    fn orbits(&self) -> bool {
+        matches!(
+            self.kind(),
+            VehicleKind::Multirotor | VehicleKind::FixedWing
+        )
+    }
+
+    fn orbit(&mut self, o: Orbit) -> Outcome {
+        if !self.orbits() {
+            return Outcome::Unsupported;
+        }
+        if !self.core.armed || self.core.landed {
+            return Outcome::Denied;
+        }
+        self.core.nav.orbit = Some(o);
+        self.core.nav.hold_yaw_rad = self.attitude().euler_angles().2;
+        self.core.nav.hold_pos_ned_m = o.centre_ned_m;
+        if self.core.mode != FlightMode::Orbit {
+            self.core.text(
+                Severity::Info,
+                format!("Orbit: radius {:.1} m", o.radius_m.abs()),
+            );
+        }
+        self.core.set_mode(FlightMode::Orbit);
+        Outcome::Accepted
     }
 
     fn arm(&mut self) -> Outcome {
@@ -145,7 +203,59 @@ impl Agent {
 
     pub(super) fn enter(&mut self, mode: FlightMode) -> Outcome {
         match mode {
-            FlightMode::Manual | FlightMode::Stabilized => return Outcome::Denied,
+            // As PX4 and ArduPilot: no manual mode without manual control.
+            FlightMode::Manual | FlightMode::Stabilized => {
+                if !self.core.sticks_fresh() {
+                    return Outcome::Denied;
+                }
+                if self.core.mode != mode {
+                    self.hold_here();
+                }
+            }
+            FlightMode::Orbit => {
+                if !self.orbits() || !self.core.armed || self.core.landed {
+                    return Outcome::Denied;
+                }
+                if self.core.mode != FlightMode::Orbit {
+                    // Entered by mode (ArduPilot CIRCLE): the centre one
+                    // radius ahead, at CIRCLE_RADIUS' and CIRCLE_RATE's
+                    // defaults (10 m, 20 °/s).
+                    let yaw = self.attitude().euler_angles().2;
+                    let r = DEFAULT_CIRCLE_RADIUS_M;
+                    let p = self.pos_ned_m();
+                    let o = Orbit {
+                        centre_ned_m: p + Vector3::new(yaw.cos() * r, yaw.sin() * r, 0.0),
+                        radius_m: r,
+                        speed_mps: r * DEFAULT_CIRCLE_RATE_RADPS,
+                        yaw: crate::vehicle::OrbitYaw::TowardsCentre,
+                    };
+                    return self.orbit(o);
+                }
+            }
+            FlightMode::Follow => {
+                let f = self.core.config.follow;
+                if self.kind() != VehicleKind::Multirotor || !f.enabled {
+                    return Outcome::Denied;
+                }
+                if !self.core.armed || self.core.landed {
+                    return Outcome::Denied;
+                }
+                if self.core.mode != FlightMode::Follow {
+                    self.hold_here();
+                    let here = self.pos_ned_m();
+                    self.core.nav.follow_filtered_ned_m = None;
+                    self.core.nav.follow_offset_ned_m = match f.offset_ned_m {
+                        // All zero: the offset the vehicle has now.
+                        Some(o) if o == Vector3::zeros() => self
+                            .core
+                            .follow_target()
+                            .map(|t| here - t.pos_ned_m)
+                            .or(Some(Vector3::zeros())),
+                        o => o,
+                    };
+                    self.core.text(Severity::Info, "Following target");
+                }
+            }
             FlightMode::Mission => {
                 // As real PX4: no mission mode without a valid mission (or,
                 // for ground and surface vehicles, a route set in code).

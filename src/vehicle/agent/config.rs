@@ -113,6 +113,51 @@ pub struct AgentConfig {
     /// The mobile base station (agent index of a rover or boat) a
     /// multirotor returns to and lands on in RTL (None: home).
     pub base_index: Option<usize>,
+    /// Sticks older than this count as lost, s (PX4 COM_RC_LOSS_T),
+    /// counted like `setpoint_timeout_s`.
+    pub stick_loss_timeout_s: Real,
+    /// What the stick-loss failsafe does in a mode that takes sticks (PX4
+    /// NAV_RCL_ACT, ArduPilot FS_THR_ENABLE; disabled by default, as in
+    /// SITL).
+    pub stick_loss_action: FailsafeAction,
+    /// Follow mode's geometry and source.
+    pub follow: FollowConfig,
+}
+
+/// How follow mode places the vehicle relative to its target.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FollowConfig {
+    /// Follow mode may be entered (ArduPilot FOLL_ENABLE; always for PX4).
+    pub enabled: bool,
+    /// Height above home, m (PX4 FLW_TGT_HT).
+    pub height_m: Real,
+    /// Horizontal distance from the target, m (PX4 FLW_TGT_DST).
+    pub distance_m: Real,
+    /// Angle from the target's heading to the vehicle, rad, clockwise (0
+    /// in front, π behind; PX4 FLW_TGT_FA).
+    pub angle_rad: Real,
+    /// Target filter, 0 (raw) .. 1 (sluggish) (PX4 FLW_TGT_RS).
+    pub responsiveness: Real,
+    /// A fixed NED offset from the target instead of distance, angle and
+    /// height, m (ArduPilot FOLL_OFS_X/Y/Z; all zero: the offset at mode
+    /// entry).
+    pub offset_ned_m: Option<Vector3>,
+    /// A fleet vehicle to follow (agent index; ArduPilot FOLL_SYSID).
+    pub index: Option<usize>,
+}
+
+impl Default for FollowConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            height_m: 8.0,
+            distance_m: 8.0,
+            angle_rad: std::f64::consts::PI,
+            responsiveness: 0.1,
+            offset_ned_m: None,
+            index: None,
+        }
+    }
 }
 
 /// The data-link loss timeout unless configured otherwise, s (PX4's
@@ -134,6 +179,9 @@ impl Default for AgentConfig {
             disarm_land_s: 2.0,
             mission: MissionConfig::default(),
             base_index: None,
+            stick_loss_timeout_s: 0.5,
+            stick_loss_action: FailsafeAction::Disabled,
+            follow: FollowConfig::default(),
         }
     }
 }

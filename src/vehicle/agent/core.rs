@@ -4,7 +4,7 @@
 use super::config::{AgentConfig, BaseView, Event};
 use crate::math::{Real, Vector3};
 use crate::vehicle::command::AttitudeTarget;
-use crate::vehicle::{FlightMode, Setpoint, Severity};
+use crate::vehicle::{FlightMode, FollowTarget, Orbit, Setpoint, Severity, Sticks};
 
 /// Navigation state shared by the mode logic of every kind.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,6 +33,20 @@ pub(crate) struct Nav {
     pub mission_takeoff: bool,
     /// The mobile base (agent index) a multirotor returns to (None: home).
     pub base_index: Option<usize>,
+    /// The latest pilot sticks and when they arrived (sim s).
+    pub sticks: Sticks,
+    pub sticks_time_s: Option<Real>,
+    /// True from the stick-loss timeout until sticks arrive again.
+    pub sticks_lost: bool,
+    /// The orbit commanded last.
+    pub orbit: Option<Orbit>,
+    /// The latest follow target and when it arrived (sim s).
+    pub follow_target: Option<(FollowTarget, Real)>,
+    /// The offset from the target held in follow mode, NED m (None: from
+    /// the follow configuration).
+    pub follow_offset_ned_m: Option<Vector3>,
+    /// The low-passed target position in follow mode, NED m.
+    pub follow_filtered_ned_m: Option<Vector3>,
 }
 
 /// The data-link watch: when the last GCS HEARTBEAT arrived and whether the
@@ -53,6 +67,9 @@ pub(crate) struct DatalinkWatch {
 /// rounding of summed steps.
 pub(super) const TIME_EPS_S: Real = 1e-9;
 
+/// A FOLLOW_TARGET older than this is lost (the vehicle holds), s.
+pub const FOLLOW_TARGET_TIMEOUT_S: Real = 5.0;
+
 /// The kind-independent state of an agent, borrowed by the body in a step.
 #[derive(Debug, Clone)]
 pub(crate) struct Core {
@@ -66,6 +83,9 @@ pub(crate) struct Core {
     pub events: Vec<Event>,
     /// The base's state at the start of this tick (set by the world).
     pub base: Option<BaseView>,
+    /// The followed fleet vehicle's state at the start of this tick (set
+    /// by the world).
+    pub follow_view: Option<FollowTarget>,
     /// Simulated seconds per second of the timeouts that watch input
     /// arriving in wall time (the run's speed factor; 1 without a runner).
     pub input_time_scale: Real,
@@ -107,6 +127,38 @@ impl Core {
             self.landed = landed;
             self.nav.ground_since_s = self.time_s;
         }
+    }
+
+    /// The sticks in force: the latest ones while fresh, else centred.
+    pub fn sticks(&self) -> Sticks {
+        if self.sticks_fresh() {
+            self.nav.sticks
+        } else {
+            Sticks::CENTRED
+        }
+    }
+
+    /// True when sticks arrived within the stick timeout.
+    pub fn sticks_fresh(&self) -> bool {
+        let limit = self.config.stick_loss_timeout_s * self.input_time_scale;
+        self.nav
+            .sticks_time_s
+            .is_some_and(|t| self.time_s - t <= limit + TIME_EPS_S)
+    }
+
+    /// Where the followed target is now: the fleet vehicle when one is
+    /// set, else the latest FOLLOW_TARGET while not older than
+    /// [`FOLLOW_TARGET_TIMEOUT_S`].
+    pub fn follow_target(&self) -> Option<FollowTarget> {
+        if self.config.follow.index.is_some() {
+            return self.follow_view;
+        }
+        let (t, at) = self.nav.follow_target?;
+        let age = self.time_s - at;
+        (age <= FOLLOW_TARGET_TIMEOUT_S * self.input_time_scale).then(|| FollowTarget {
+            pos_ned_m: t.pos_ned_m + t.vel_ned_mps * age.max(0.0),
+            ..t
+        })
     }
 
     pub fn setpoint_fresh(&self) -> bool {

@@ -18,7 +18,8 @@ use crate::vehicle::rover::RoverBody;
 use crate::vehicle::{FlightMode, Outcome, Setpoint, VehicleKind};
 
 pub use config::{
-    AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, Event, FailsafeAction, LandedState,
+    AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, Event, FailsafeAction, FollowConfig,
+    LandedState,
 };
 pub(crate) use core::{Core, DatalinkWatch, Nav};
 
@@ -65,10 +66,18 @@ impl Agent {
                     cruise_speed_mps: None,
                     mission_takeoff: false,
                     base_index: config.base_index,
+                    sticks: crate::vehicle::Sticks::CENTRED,
+                    sticks_time_s: None,
+                    sticks_lost: false,
+                    orbit: None,
+                    follow_target: None,
+                    follow_offset_ned_m: None,
+                    follow_filtered_ned_m: None,
                 },
                 time_s: 0.0,
                 events: Vec::new(),
                 base: None,
+                follow_view: None,
                 input_time_scale: 1.0,
                 datalink: DatalinkWatch::default(),
                 crashed: false,
@@ -259,6 +268,29 @@ impl Agent {
             yaw_rad: self.attitude().euler_angles().2,
             deck_radius_m: radius,
         })
+    }
+
+    /// The fleet vehicle (agent index) this agent follows in follow mode,
+    /// if any.
+    pub fn follow_index(&self) -> Option<usize> {
+        self.core.config.follow.index
+    }
+
+    /// Sets what the agent sees of the fleet vehicle it follows this tick
+    /// (the world calls this before every step).
+    pub fn set_follow_view(&mut self, view: Option<crate::vehicle::FollowTarget>) {
+        self.core.follow_view = view;
+    }
+
+    /// The latest pilot sticks while fresh (within the stick-loss
+    /// timeout), else None.
+    pub fn sticks_fresh(&self) -> Option<crate::vehicle::Sticks> {
+        self.core.sticks_fresh().then_some(self.core.nav.sticks)
+    }
+
+    /// The orbit being flown or last commanded.
+    pub fn orbit_commanded(&self) -> Option<crate::vehicle::Orbit> {
+        self.core.nav.orbit
     }
 
     /// The base this agent returns to (agent index), if any.

@@ -116,6 +116,7 @@ impl Agent {
             );
         }
         self.step_datalink();
+        self.step_sticks();
         self.step_mission();
         self.body.step(&mut self.core, dt_s, tick);
     }
@@ -191,6 +192,36 @@ impl Agent {
         }
         if self.enter(target) == Outcome::Accepted {
             self.core.events.push(Event::DatalinkFailsafe(target));
+        }
+    }
+
+    /// The stick-loss failsafe: in a mode that takes sticks, once sticks
+    /// were seen and none came for the stick timeout, switches once to the
+    /// action's mode (when flying; ground vehicles: armed).
+    pub(super) fn step_sticks(&mut self) {
+        let action = self.core.config.stick_loss_action;
+        let Some(target) = action.mode() else {
+            return;
+        };
+        if self.core.nav.sticks_time_s.is_none()
+            || self.core.nav.sticks_lost
+            || self.core.sticks_fresh()
+        {
+            return;
+        }
+        let stick_mode = matches!(
+            self.core.mode,
+            FlightMode::Manual | FlightMode::Stabilized | FlightMode::AltHold | FlightMode::PosHold
+        );
+        if !stick_mode {
+            return;
+        }
+        self.core.nav.sticks_lost = true;
+        self.core
+            .text(crate::vehicle::Severity::Critical, "Manual control lost");
+        let flying = !self.core.landed || !self.kind().is_aircraft();
+        if self.core.armed && flying && action.possible_for(self.kind()) {
+            self.enter(target);
         }
     }
 
