@@ -266,8 +266,10 @@ async def follow_me(c):
     await c.follow_me.set_config(FC(8.0, 2.0, 0.1, FC.FollowAltitudeMode.CONSTANT, 8.0, 180.0))
     alt = home.absolute_altitude_m
     lat, lon = home.latitude_deg, home.longitude_deg
-    await c.follow_me.set_target_location(c.TargetLocation(lat, lon, alt, 0.0, 0.0, 0.0))
+    # As follow_me_example.py: start first (MAVSDK refuses a target
+    # location with NOT_ACTIVE before), then stream the target.
     await c.follow_me.start()
+    await c.follow_me.set_target_location(c.TargetLocation(lat, lon, alt, 0.0, 0.0, 0.0))
     assert await first(c.stream("telemetry", "flight_mode"), lambda m: m == c.FlightMode.FOLLOW_ME, 5) \
         == c.FlightMode.FOLLOW_ME
     north = 0.0
@@ -314,11 +316,11 @@ FLOWS = [
     ("mission", mission, None),
     ("offboard_velocity", offboard_velocity, None),
     # The command is answered UNSUPPORTED.
-    ("orbit", orbit, NOT_YET.format("MAV_CMD_DO_ORBIT")),
+    ("orbit", orbit, None),
     # set_config fails: no FLW_TGT_* parameters, no FOLLOW_TARGET handling.
-    ("follow_me", follow_me, NOT_YET.format("Follow Me (FLW_TGT_* params, FOLLOW_TARGET)")),
+    ("follow_me", follow_me, None),
     # POSCTL is entered, but MANUAL_CONTROL sticks are ignored (0 m moved).
-    ("manual_control", manual_control, NOT_YET.format("MANUAL_CONTROL sticks in POSCTL")),
+    ("manual_control", manual_control, None),
 ]
 
 
