@@ -166,7 +166,11 @@ pub fn orbit_point(
     let (dn, de) = (pos_ne_m[0] - centre_ne_m[0], pos_ne_m[1] - centre_ne_m[1]);
     let r = radius_m.abs();
     // The bearing of the vehicle from the centre (north when on it).
-    let theta = if dn.hypot(de) < 1e-6 { 0.0 } else { de.atan2(dn) };
+    let theta = if dn.hypot(de) < 1e-6 {
+        0.0
+    } else {
+        de.atan2(dn)
+    };
     let dir = if radius_m >= 0.0 { 1.0 } else { -1.0 };
     let (s, c) = theta.sin_cos();
     let pos = [centre_ne_m[0] + r * c, centre_ne_m[1] + r * s];

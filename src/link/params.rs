@@ -336,9 +336,7 @@ impl ParamServer {
             Slot::DisarmPreflight => c.disarm_preflight_s,
             Slot::DisarmLand => c.disarm_land_s,
             Slot::StickLossTimeout => c.stick_loss_timeout_s,
-            Slot::StickLossAction => {
-                Real::from(self.flavor.stick_loss_code(c.stick_loss_action))
-            }
+            Slot::StickLossAction => Real::from(self.flavor.stick_loss_code(c.stick_loss_action)),
             Slot::Follow(f) => {
                 let fc = &c.follow;
                 match f {
@@ -411,7 +409,8 @@ impl ParamServer {
                     FollowField::Responsiveness => fc.responsiveness = v,
                     FollowField::Enable if v.fract() == 0.0 => fc.enabled = v >= 0.5,
                     FollowField::Offset(k) => {
-                        fc.offset_ned_m.get_or_insert_with(crate::math::Vector3::zeros)[*k] = v
+                        fc.offset_ned_m
+                            .get_or_insert_with(crate::math::Vector3::zeros)[*k] = v;
                     }
                     FollowField::Sysid if v.fract() == 0.0 => {
                         let first = Real::from(self.first_sysid);

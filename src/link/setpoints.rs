@@ -378,8 +378,13 @@ pub fn orbit(
     current_ned_m: Vector3,
 ) -> Option<Command> {
     // The centre and altitude as DO_REPOSITION reads them.
-    let Command::Reposition { pos_ned_m, .. } =
-        reposition([0.0, 0.0, 0.0, f32::NAN, p[4], p[5], p[6]], int_frame, frame, home_down_m, current_ned_m)?
+    let Command::Reposition { pos_ned_m, .. } = reposition(
+        [0.0, 0.0, 0.0, f32::NAN, p[4], p[5], p[6]],
+        int_frame,
+        frame,
+        home_down_m,
+        current_ned_m,
+    )?
     else {
         return None;
     };
@@ -398,11 +403,11 @@ pub fn orbit(
     speed = speed.abs();
     let yaw = match p[2] {
         v if v.is_nan() => OrbitYaw::TowardsCentre,
-        v if v == 0.0 => OrbitYaw::TowardsCentre,
-        v if v == 1.0 => OrbitYaw::Initial,
-        v if v == 2.0 => OrbitYaw::Uncontrolled,
-        v if v == 3.0 => OrbitYaw::Tangent,
-        v if v == 4.0 => OrbitYaw::Sticks,
+        0.0 => OrbitYaw::TowardsCentre,
+        1.0 => OrbitYaw::Initial,
+        2.0 => OrbitYaw::Uncontrolled,
+        3.0 => OrbitYaw::Tangent,
+        4.0 => OrbitYaw::Sticks,
         _ => return None,
     };
     let c = Command::Orbit(Orbit {
@@ -427,7 +432,11 @@ pub fn follow_target(m: &FOLLOW_TARGET_DATA, frame: &LocalFrame) -> Option<Comma
         alt_msl_m: f64::from(m.alt),
     });
     let vel = if m.vel.iter().all(|v| v.is_finite()) {
-        Vector3::new(f64::from(m.vel[0]), f64::from(m.vel[1]), f64::from(m.vel[2]))
+        Vector3::new(
+            f64::from(m.vel[0]),
+            f64::from(m.vel[1]),
+            f64::from(m.vel[2]),
+        )
     } else {
         Vector3::zeros()
     };
@@ -620,5 +629,44 @@ mod tests {
             change_speed([1.0, f32::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]),
             SpeedRequest::Invalid
         );
+    }
+
+    #[test]
+    fn manual_control_ranges() {
+        let m = |x: i16, y: i16, z: i16, r: i16| MANUAL_CONTROL_DATA {
+            x,
+            y,
+            z,
+            r,
+            ..MANUAL_CONTROL_DATA::DEFAULT
+        };
+        assert_eq!(
+            manual_control(&m(1000, -500, 500, 250)),
+            Some(Command::Sticks {
+                roll: -0.5,
+                pitch: 1.0,
+                throttle: 0.5,
+                yaw: 0.25
+            })
+        );
+        // Unused axes are centred.
+        assert_eq!(
+            manual_control(&m(i16::MAX, i16::MAX, i16::MAX, i16::MAX)),
+            Some(Command::Sticks {
+                roll: 0.0,
+                pitch: 0.0,
+                throttle: 0.5,
+                yaw: 0.0
+            })
+        );
+        for bad in [
+            m(1001, 0, 500, 0),
+            m(0, -1001, 500, 0),
+            m(0, 0, -1, 0),
+            m(0, 0, 1001, 0),
+            m(0, 0, 500, i16::MIN),
+        ] {
+            assert_eq!(manual_control(&bad), None);
+        }
     }
 }

@@ -12,12 +12,12 @@ pub mod multirotor;
 pub mod rover;
 
 pub use agent::{
-    Agent, AgentConfig, BaseView, FollowConfig, DEFAULT_DATALINK_LOSS_TIMEOUT_S, Event, FailsafeAction,
-    LandedState,
+    Agent, AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, Event, FailsafeAction,
+    FollowConfig, LandedState,
 };
 pub use command::{
-    AttitudeTarget, Command, FlightMode, FollowTarget, Orbit, OrbitYaw, Outcome, Setpoint, Severity,
-    Sticks,
+    AttitudeTarget, Command, FlightMode, FollowTarget, Orbit, OrbitYaw, Outcome, Setpoint,
+    Severity, Sticks,
 };
 pub use mission::{MissionConfig, MissionEvent, MissionItem, MissionState, MissionType};
 

@@ -1,6 +1,7 @@
 //! The multirotor body of an agent: model, autopilot and the mode logic that
 //! turns the flight mode into an autopilot target.
 
+use crate::control::guidance::orbit_point;
 use crate::control::multirotor::{McTarget, MultirotorController};
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::model::lanes::{LaneAirframe, MultirotorLanes};
@@ -12,7 +13,6 @@ use crate::vehicle::agent::{AgentConfig, BaseView, Core};
 use crate::vehicle::body::{
     KindPolicy, ParamValue, RawState, VehicleBody, rigid_body_kinematics, rigid_raw_state,
 };
-use crate::control::guidance::orbit_point;
 use crate::vehicle::command::AttitudeTarget;
 use crate::vehicle::{FlightMode, OrbitYaw, Severity, Sticks, VehicleKind};
 
@@ -182,7 +182,13 @@ impl MultirotorBody {
             FlightMode::Orbit if nav.orbit.is_some() => {
                 let o = nav.orbit.expect("checked");
                 let c = o.centre_ned_m;
-                let p = orbit_point([c.x, c.y], o.radius_m, o.speed_mps, [pos.x, pos.y], ORBIT_LAG_S);
+                let p = orbit_point(
+                    [c.x, c.y],
+                    o.radius_m,
+                    o.speed_mps,
+                    [pos.x, pos.y],
+                    ORBIT_LAG_S,
+                );
                 let (yaw_rad, yaw_rate_radps) = match o.yaw {
                     OrbitYaw::TowardsCentre => (Some(p.bearing_to_centre_rad), None),
                     OrbitYaw::Initial => (Some(nav.hold_yaw_rad), None),
@@ -223,10 +229,7 @@ impl MultirotorBody {
         let nav = &mut core.nav;
         let mut t = McTarget::default();
         if fwd != 0.0 || right != 0.0 {
-            let v = rot_z(
-                Vector3::new(fwd, right, 0.0) * STICK_SPEED_XY_MPS,
-                yaw,
-            );
+            let v = rot_z(Vector3::new(fwd, right, 0.0) * STICK_SPEED_XY_MPS, yaw);
             t.vel_ned_mps[0] = Some(v.x);
             t.vel_ned_mps[1] = Some(v.y);
             nav.hold_pos_ned_m.x = pos.x;

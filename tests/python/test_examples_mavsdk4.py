@@ -33,7 +33,7 @@ import example_flows  # noqa: E402
 from conftest import start_fleet  # noqa: E402
 from mavsdk_util import drone_on, run  # noqa: E402
 
-PORT_BASE = 55000
+PORT_BASE = 51000
 
 
 class Client4:

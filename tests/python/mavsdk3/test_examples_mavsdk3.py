@@ -33,8 +33,8 @@ from mavsdk.telemetry import FlightMode, LandedState  # noqa: E402
 import example_flows  # noqa: E402
 from conftest import start_fleet  # noqa: E402
 
-PORT_BASE = 55300
-GRPC_BASE = 55900
+PORT_BASE = 50000
+GRPC_BASE = 52000
 NAN = float("nan")
 
 # mavsdk 3.15.3's System.start uses importlib.resources.path (deprecated).
