@@ -233,7 +233,7 @@ mod tests {
         assert!((o.pos_ne_m[0] - 0.0).abs() < 1e-9 && o.pos_ne_m[1].abs() < 1e-9);
         assert!((o.vel_ne_mps[0]).abs() < 1e-9 && (o.vel_ne_mps[1] + 2.0).abs() < 1e-9);
         assert!(o.bearing_to_centre_rad.abs() < 1e-9);
-        assert!((o.course_rad.abs() - std::f64::consts::PI).abs() < 1e-9);
+        assert!((o.course_rad + FRAC_PI_2).abs() < 1e-9, "west");
         // Counter-clockwise: travel east.
         let o = orbit_point([10.0, 0.0], -10.0, 2.0, [0.0, 0.0], 0.0);
         assert!((o.vel_ne_mps[1] - 2.0).abs() < 1e-9);
