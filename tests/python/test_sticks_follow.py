@@ -1,0 +1,113 @@
+"""ArduPilot-flavoured quads under pymavlink (issue 13): MANUAL_CONTROL
+sticks in LOITER, and FOLLOW of another fleet vehicle through FOLL_SYSID.
+Port bases 55500 and 55510."""
+
+from __future__ import annotations
+
+import math
+import time
+
+from conftest import start_fleet
+from helpers import Gcs, mavlink, take_off
+
+COPTER_GUIDED, COPTER_LOITER, COPTER_FOLLOW = 4, 5, 23
+
+APM_QUAD = """
+[[fleet]]
+params = "quad"
+flavor = "ardupilot"
+"""
+
+APM_TWO = APM_QUAD + """
+[[fleet]]
+params = "quad"
+flavor = "ardupilot"
+"""
+
+
+def set_param(gcs: Gcs, sysid: int, name: str, value: float, ptype=mavlink.MAV_PARAM_TYPE_REAL32):
+    with gcs.lock:
+        gcs.m.mav.param_set_send(sysid, 1, name.encode(), value, ptype)
+    echo = gcs.wait("PARAM_VALUE", cond=lambda p: p.param_id == name, sysid=sysid, timeout=3)
+    assert echo is not None, f"no PARAM_VALUE echo for {name}"
+    return echo.param_value
+
+
+def sticks_for(gcs: Gcs, sysid: int, seconds: float, x: int, y: int = 0, z: int = 500, r: int = 0):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        with gcs.lock:
+            gcs.m.mav.manual_control_send(sysid, x, y, z, r, 0)
+        gcs.wait("HEARTBEAT", timeout=0.1)
+
+
+def pos(gcs: Gcs, sysid: int):
+    gcs.drain()
+    m = gcs.wait("LOCAL_POSITION_NED", sysid=sysid, timeout=3)
+    assert m is not None
+    return m
+
+
+def test_ardupilot_loiter_full_forward_stick_moves_north_and_centred_holds():
+    with start_fleet(scenario=APM_QUAD, port_base=55500) as fleet:
+        v = fleet.vehicles[0]
+        with Gcs(f"udpin:127.0.0.1:{v.api_remote}") as gcs:
+            assert gcs.heartbeat(v.sysid, timeout=20) is not None
+            assert gcs.command_result(v.sysid, mavlink.MAV_CMD_DO_SET_MODE, (1, COPTER_GUIDED)) == 0
+            take_off(gcs, v.sysid, 5.0)
+            sticks_for(gcs, v.sysid, 1.0, 0)
+            assert gcs.command_result(v.sysid, mavlink.MAV_CMD_DO_SET_MODE, (1, COPTER_LOITER)) == 0
+            assert gcs.heartbeat(v.sysid, cond=lambda h: h.custom_mode == COPTER_LOITER) is not None
+            rc = gcs.wait("RC_CHANNELS", sysid=v.sysid, timeout=3)
+            assert rc is not None and rc.chancount == 4 and rc.chan3_raw == 1500, rc
+            p0 = pos(gcs, v.sysid)
+            sticks_for(gcs, v.sysid, 5.0, 1000)
+            sticks_for(gcs, v.sysid, 3.0, 0)
+            p1 = pos(gcs, v.sysid)
+            assert p1.x - p0.x >= 10.0, f"moved only {p1.x - p0.x:.2f} m north"
+            sticks_for(gcs, v.sysid, 3.0, 0)
+            p2 = pos(gcs, v.sysid)
+            drift = math.hypot(p2.x - p1.x, p2.y - p1.y)
+            assert drift < 1.0, f"centred sticks drifted {drift:.2f} m"
+            assert abs(p2.z + 5.0) < 0.5, f"altitude not held: z {p2.z:.2f}"
+
+
+def test_ardupilot_follow_a_fleet_vehicle_by_foll_sysid():
+    with start_fleet(scenario=APM_TWO, port_base=55510) as fleet:
+        lead, foll = fleet.vehicles
+        with Gcs(f"udpin:127.0.0.1:{lead.api_remote}") as gl, Gcs(f"udpin:127.0.0.1:{foll.api_remote}") as gf:
+            for g, v in ((gl, lead), (gf, foll)):
+                assert g.heartbeat(v.sysid, timeout=20) is not None
+                assert g.command_result(v.sysid, mavlink.MAV_CMD_DO_SET_MODE, (1, COPTER_GUIDED)) == 0
+                take_off(g, v.sysid, 5.0)
+            # FOLLOW is refused while FOLL_ENABLE is 0.
+            assert gf.command_result(foll.sysid, mavlink.MAV_CMD_DO_SET_MODE, (1, COPTER_FOLLOW)) != 0
+            assert set_param(gf, foll.sysid, "FOLL_ENABLE", 1, mavlink.MAV_PARAM_TYPE_INT8) == 1
+            assert set_param(gf, foll.sysid, "FOLL_SYSID", lead.sysid, mavlink.MAV_PARAM_TYPE_INT16) == lead.sysid
+            assert set_param(gf, foll.sysid, "FOLL_OFS_X", -4.0) == -4.0
+            assert set_param(gf, foll.sysid, "FOLL_OFS_Z", -2.0) == -2.0
+            # Out of range: refused, the old value echoed.
+            assert set_param(gf, foll.sysid, "FOLL_OFS_Y", 1000.0) == 0.0
+            # (A repeat within 1 s would be answered as a retransmission.)
+            time.sleep(1.1)
+            assert gf.command_result(foll.sysid, mavlink.MAV_CMD_DO_SET_MODE, (1, COPTER_FOLLOW)) == 0
+            assert gf.heartbeat(foll.sysid, cond=lambda h: h.custom_mode == COPTER_FOLLOW) is not None
+            # The lead flies 20 m north (its socket drained of what queued
+            # meanwhile, so the ACK is seen in time).
+            gl.drain()
+            assert gl.command_result(lead.sysid, mavlink.MAV_CMD_DO_SET_MODE, (1, COPTER_GUIDED)) == 0
+            l0 = pos(gl, lead.sysid)
+            gl.send_setpoint(lead.sysid, l0.x + 20.0, l0.y, -5.0)
+            msg, used = gl.wait_position(lead.sysid, (l0.x + 20.0, l0.y, -5.0), tol=0.5, max_speed=0.3,
+                                         sim_timeout=40)
+            assert used is not None, f"lead never arrived: {msg}"
+            # Positions are NED from the shared home: the follower sits 4 m
+            # south of and 2 m above the lead.
+            deadline = time.monotonic() + 15
+            err = None
+            while time.monotonic() < deadline:
+                lp, fp = pos(gl, lead.sysid), pos(gf, foll.sysid)
+                err = math.dist((fp.x, fp.y, fp.z), (lp.x - 4.0, lp.y, lp.z - 2.0))
+                if err < 1.0:
+                    break
+            assert err is not None and err < 1.0, f"follower {err:.2f} m from its station"
