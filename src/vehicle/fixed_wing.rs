@@ -122,12 +122,24 @@ impl FixedWingBody {
 
     fn orbit(&self, centre: Vector3, core: &Core) -> FwTarget {
         let g = &self.ctrl.gains;
+        self.orbit_with(centre, g.loiter_radius_m, g.loiter_clockwise, core)
+    }
+
+    /// A loiter circle of `radius_m` round `centre`.
+    fn orbit_with(
+        &self,
+        centre: Vector3,
+        radius_m: Real,
+        clockwise: bool,
+        core: &Core,
+    ) -> FwTarget {
+        let g = &self.ctrl.gains;
         let pos = self.state.body.pos_ned_m;
         let v = self.state.body.vel_ned_mps();
         let c = OrbitFollower { gain: g.orbit_gain }.command(
             [centre.x, centre.y],
-            g.loiter_radius_m,
-            g.loiter_clockwise,
+            radius_m,
+            clockwise,
             [pos.x, pos.y],
             [v.x, v.y],
         );
@@ -263,6 +275,24 @@ impl FixedWingBody {
                 nav.hold_pos_ned_m.z,
                 cruise,
             ),
+            // DO_ORBIT: a loiter circle of its radius (at least the
+            // loiter radius, which the plane can turn).
+            FlightMode::Orbit if nav.orbit.is_some() => {
+                let o = nav.orbit.expect("checked");
+                let r = o.radius_m.abs().max(self.ctrl.gains.loiter_radius_m * 0.5);
+                self.orbit_with(o.centre_ned_m, r, o.radius_m >= 0.0, core)
+            }
+            // MANUAL and FBWA-like: bank and pitch from the sticks, the
+            // throttle direct.
+            FlightMode::Manual | FlightMode::Stabilized => {
+                let st = core.sticks();
+                let g = &self.ctrl.gains;
+                FwTarget {
+                    lateral: Lateral::Roll(st.roll * g.bank_max_deg.to_radians()),
+                    longitudinal: Longitudinal::Pitch(-st.pitch * g.pitch_max_deg.to_radians()),
+                    speed: Speed::Throttle(st.throttle),
+                }
+            }
             _ => self.orbit(nav.hold_pos_ned_m, core),
         })
     }

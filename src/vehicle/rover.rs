@@ -60,6 +60,23 @@ pub(crate) fn mode_target(
                 _ => None,
             }
         }
+        // MANUAL and ACRO: speed from the pitch stick (up to the cruise
+        // speed), steering from the yaw stick (a course up to 45° off the
+        // heading held at mode entry: a simplification); centred, stop.
+        FlightMode::Manual | FlightMode::Stabilized => {
+            leg.goal = None;
+            let st = core.sticks();
+            let fwd = crate::vehicle::Sticks::shaped(st.pitch);
+            if fwd == 0.0 {
+                return GroundTarget::Stop;
+            }
+            let steer = crate::vehicle::Sticks::shaped(st.yaw) * std::f64::consts::FRAC_PI_4;
+            let dir = nav.hold_yaw_rad + steer;
+            let v = fwd * speed;
+            return GroundTarget::Velocity {
+                vel_ned_mps: Vector3::new(v * dir.cos(), v * dir.sin(), 0.0),
+            };
+        }
         FlightMode::ReturnToLaunch => Some(Vector3::new(nav.home_ned_m.x, nav.home_ned_m.y, pos.z)),
         // A route set in code wins; otherwise the mission executor steers
         // through the hold position, as in Hold.
