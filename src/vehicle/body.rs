@@ -1,10 +1,10 @@
-//! The one interface every vehicle kind implements: [`VehicleBody`].
+//! The one interface every vehicle kind implements: `VehicleBody`.
 //!
 //! A body is a kind's model, autopilot and state; the [`Agent`] around it
 //! holds what every kind shares (modes, arming, navigation, mission,
 //! failsafes) in its `Core` and calls the body through this trait only.
 //! Adding a kind is a model file, a params file, a body file that
-//! implements [`VehicleBody`], and its registration in [`build`] and
+//! implements `VehicleBody`, and its registration in `build` and
 //! [`VehicleKind::policy`] (`docs/adding_a_vehicle_kind.md`).
 //!
 //! [`Agent`]: crate::vehicle::Agent

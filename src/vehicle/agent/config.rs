@@ -90,7 +90,7 @@ pub struct AgentConfig {
     pub guided_needs_stream: bool,
     /// Setpoint-stream loss timeout, s (PX4 COM_OF_LOSS_T), counted in
     /// simulated time scaled by the input time scale (see
-    /// [`Agent::set_input_time_scale`]).
+    /// [`crate::vehicle::Agent::set_input_time_scale`]).
     pub setpoint_timeout_s: Real,
     /// Data-link loss timeout, s (PX4 COM_DL_LOSS_T, ArduPilot
     /// FS_GCS_TIMEOUT): this long without a GCS HEARTBEAT, counted like
