@@ -13,9 +13,12 @@ pub mod rover;
 
 pub use agent::{
     Agent, AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, DescentProfile, Event,
-    FailsafeAction, LandedState,
+    FailsafeAction, FollowConfig, LandedState,
 };
-pub use command::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint, Severity};
+pub use command::{
+    AttitudeTarget, Command, FlightMode, FollowTarget, Orbit, OrbitYaw, Outcome, Setpoint,
+    Severity, Sticks,
+};
 pub use mission::{MissionConfig, MissionEvent, MissionItem, MissionState, MissionType};
 
 pub use crate::params::VehicleKind;

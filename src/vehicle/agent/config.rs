@@ -136,6 +136,15 @@ pub struct AgentConfig {
     pub land_detector_all_modes: bool,
     /// How LAND and RTL descend.
     pub descent: DescentProfile,
+    /// Sticks older than this count as lost, s (PX4 COM_RC_LOSS_T),
+    /// counted like `setpoint_timeout_s`.
+    pub stick_loss_timeout_s: Real,
+    /// What the stick-loss failsafe does in a mode that takes sticks (PX4
+    /// NAV_RCL_ACT, ArduPilot FS_THR_ENABLE; disabled by default, as in
+    /// SITL).
+    pub stick_loss_action: FailsafeAction,
+    /// Follow mode's geometry and source.
+    pub follow: FollowConfig,
 }
 
 /// How a multirotor descends in LAND and in the last phase of RTL: at
@@ -197,6 +206,42 @@ impl DescentProfile {
     }
 }
 
+/// How follow mode places the vehicle relative to its target.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FollowConfig {
+    /// Follow mode may be entered (ArduPilot FOLL_ENABLE; always for PX4).
+    pub enabled: bool,
+    /// Height above home, m (PX4 FLW_TGT_HT).
+    pub height_m: Real,
+    /// Horizontal distance from the target, m (PX4 FLW_TGT_DST).
+    pub distance_m: Real,
+    /// Angle from the target's heading to the vehicle, rad, clockwise (0
+    /// in front, π behind; PX4 FLW_TGT_FA).
+    pub angle_rad: Real,
+    /// Target filter, 0 (raw) .. 1 (sluggish) (PX4 FLW_TGT_RS).
+    pub responsiveness: Real,
+    /// A fixed NED offset from the target instead of distance, angle and
+    /// height, m (ArduPilot FOLL_OFS_X/Y/Z; all zero: the offset at mode
+    /// entry).
+    pub offset_ned_m: Option<Vector3>,
+    /// A fleet vehicle to follow (agent index; ArduPilot FOLL_SYSID).
+    pub index: Option<usize>,
+}
+
+impl Default for FollowConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            height_m: 8.0,
+            distance_m: 8.0,
+            angle_rad: std::f64::consts::PI,
+            responsiveness: 0.1,
+            offset_ned_m: None,
+            index: None,
+        }
+    }
+}
+
 /// The data-link loss timeout unless configured otherwise, s (PX4's
 /// COM_DL_LOSS_T default; ArduPilot's FS_GCS_TIMEOUT default is 5 s).
 pub const DEFAULT_DATALINK_LOSS_TIMEOUT_S: Real = 10.0;
@@ -222,6 +267,9 @@ impl Default for AgentConfig {
             takeoff_only_on_ground: false,
             land_detector_all_modes: true,
             descent: DescentProfile::PX4,
+            stick_loss_timeout_s: 0.5,
+            stick_loss_action: FailsafeAction::Disabled,
+            follow: FollowConfig::default(),
         }
     }
 }
