@@ -9,7 +9,7 @@ use crate::params::BoatParams;
 use crate::vehicle::VehicleKind;
 use crate::vehicle::agent::{AgentConfig, Core};
 use crate::vehicle::body::{
-    KindPolicy, ParamValue, RawState, VehicleBody, generated_params, with_generated_param,
+    KindPolicy, ParamValue, RawState, VehicleBody, body_any, generated_params, with_generated_param,
 };
 use crate::vehicle::rover::{LegMemory, mode_target};
 
@@ -289,15 +289,5 @@ impl VehicleBody for BoatBody {
         with_generated_param(&self.params, name, value).is_some_and(|p| self.set_params(p).is_ok())
     }
 
-    fn clone_box(&self) -> Box<dyn VehicleBody> {
-        Box::new(self.clone())
-    }
-
-    fn as_any(&self) -> &dyn std::any::Any {
-        self
-    }
-
-    fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
-        self
-    }
+    body_any!();
 }

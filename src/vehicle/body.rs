@@ -257,3 +257,22 @@ macro_rules! rigid_body_kinematics {
     };
 }
 pub(crate) use rigid_body_kinematics;
+
+/// The [`VehicleBody`] methods every body writes the same way: the boxed
+/// copy and the two `Any` views.
+macro_rules! body_any {
+    () => {
+        fn clone_box(&self) -> Box<dyn $crate::vehicle::body::VehicleBody> {
+            Box::new(self.clone())
+        }
+
+        fn as_any(&self) -> &dyn std::any::Any {
+            self
+        }
+
+        fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
+            self
+        }
+    };
+}
+pub(crate) use body_any;

@@ -19,8 +19,8 @@ use crate::model::fixed_wing::{
 use crate::params::fixed_wing::{FixedWingParams, FwFlight, LaunchMethod};
 use crate::vehicle::agent::{AgentConfig, Core};
 use crate::vehicle::body::{
-    KindPolicy, ParamValue, RawState, VehicleBody, generated_params, rigid_body_kinematics,
-    rigid_raw_state, with_generated_param,
+    KindPolicy, ParamValue, RawState, VehicleBody, body_any, generated_params,
+    rigid_body_kinematics, rigid_raw_state, with_generated_param,
 };
 use crate::vehicle::{FlightMode, Severity, VehicleKind};
 
@@ -632,15 +632,5 @@ impl VehicleBody for FixedWingBody {
             .is_some_and(|p| self.set_params(p, config).is_ok())
     }
 
-    fn clone_box(&self) -> Box<dyn VehicleBody> {
-        Box::new(self.clone())
-    }
-
-    fn as_any(&self) -> &dyn std::any::Any {
-        self
-    }
-
-    fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
-        self
-    }
+    body_any!();
 }

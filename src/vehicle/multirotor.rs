@@ -11,7 +11,7 @@ use crate::model::multirotor::{
 use crate::params::MultirotorParams;
 use crate::vehicle::agent::{AgentConfig, BaseView, Core};
 use crate::vehicle::body::{
-    KindPolicy, ParamValue, RawState, VehicleBody, rigid_body_kinematics, rigid_raw_state,
+    KindPolicy, ParamValue, RawState, VehicleBody, body_any, rigid_body_kinematics, rigid_raw_state,
 };
 use crate::vehicle::command::AttitudeTarget;
 use crate::vehicle::{FlightMode, OrbitYaw, Sticks, VehicleKind};
@@ -701,15 +701,5 @@ impl VehicleBody for MultirotorBody {
         self.set_params(p).is_ok()
     }
 
-    fn clone_box(&self) -> Box<dyn VehicleBody> {
-        Box::new(self.clone())
-    }
-
-    fn as_any(&self) -> &dyn std::any::Any {
-        self
-    }
-
-    fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
-        self
-    }
+    body_any!();
 }

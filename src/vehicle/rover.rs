@@ -10,7 +10,7 @@ use crate::model::ground::{
 use crate::params::RoverParams;
 use crate::vehicle::agent::{AgentConfig, Core};
 use crate::vehicle::body::{
-    KindPolicy, ParamValue, RawState, VehicleBody, generated_params, with_generated_param,
+    KindPolicy, ParamValue, RawState, VehicleBody, body_any, generated_params, with_generated_param,
 };
 use crate::vehicle::{FlightMode, VehicleKind};
 
@@ -398,15 +398,5 @@ impl VehicleBody for RoverBody {
         with_generated_param(&self.params, name, value).is_some_and(|p| self.set_params(p).is_ok())
     }
 
-    fn clone_box(&self) -> Box<dyn VehicleBody> {
-        Box::new(self.clone())
-    }
-
-    fn as_any(&self) -> &dyn std::any::Any {
-        self
-    }
-
-    fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
-        self
-    }
+    body_any!();
 }
