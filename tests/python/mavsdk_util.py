@@ -10,6 +10,8 @@ import contextlib
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.logging import log_subscribe
 
+from example_flows import first  # noqa: F401  (one helper for both MAVSDK lines)
+
 _quiet = False
 
 
@@ -39,26 +41,6 @@ async def drone_on(port: int, timeout: float = 10.0):
         system = await m.first_autopilot(timeout_s=timeout)
         assert system is not None, f"MAVSDK found no autopilot on udpin 127.0.0.1:{port} in {timeout} s"
         yield m, system
-
-
-async def first(make_stream, pred=lambda x: True, timeout: float = 10.0):
-    """The first item of the async generator `make_stream()` satisfying
-    `pred`, or None after `timeout` s."""
-    agen = make_stream()
-
-    async def go():
-        async for x in agen:
-            if pred(x):
-                return x
-        return None
-
-    try:
-        return await asyncio.wait_for(go(), timeout)
-    except asyncio.TimeoutError:
-        return None
-    finally:
-        with contextlib.suppress(Exception):
-            await agen.aclose()
 
 
 def run(coro, timeout: float = 120.0):
