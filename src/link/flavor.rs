@@ -318,6 +318,29 @@ impl Flavor {
     fn decode_ardupilot_exact(kind: VehicleKind, number: u32) -> Option<FlightMode> {
         Self::decode_ardupilot(kind, number)
             .filter(|&m| Self::Ardupilot.custom_mode(kind, m) == number)
+            .or_else(|| Self::ardupilot_alias(kind, number))
+    }
+
+    /// ArduPilot mode numbers flown as another mode and shown as asked
+    /// (the endpoint keeps the number while the mode lasts,
+    /// [`Flavor::shown_as`]): copter POSHOLD is flown as LOITER's position
+    /// control, plane FBWA as STABILIZE's stick-to-attitude.
+    fn ardupilot_alias(kind: VehicleKind, number: u32) -> Option<FlightMode> {
+        match (kind, number) {
+            (VehicleKind::Multirotor, copter::POSHOLD) => Some(FlightMode::PosHold),
+            (VehicleKind::FixedWing, plane::FBWA) => Some(FlightMode::Stabilized),
+            _ => None,
+        }
+    }
+
+    /// The custom-mode number to show for `mode` entered by asking for
+    /// `number` (SET_MODE or DO_SET_MODE), when it differs from the mode's
+    /// own number: the aliases of [`Flavor::decode_custom_mode`].
+    pub fn shown_as(self, kind: VehicleKind, mode: FlightMode, number: u32) -> Option<u32> {
+        (self == Self::Ardupilot
+            && Self::ardupilot_alias(kind, number) == Some(mode)
+            && self.custom_mode(kind, mode) != number)
+            .then_some(number)
     }
 
     fn decode_ardupilot(kind: VehicleKind, number: u32) -> Option<FlightMode> {
@@ -433,6 +456,22 @@ mod tests {
     }
 
     #[test]
+    fn ardupilot_poshold_is_flown_as_loiter_and_shown_as_poshold() {
+        let (f, k) = (Flavor::Ardupilot, VehicleKind::Multirotor);
+        assert_eq!(
+            f.decode_custom_mode(k, copter::POSHOLD),
+            Some(FlightMode::PosHold)
+        );
+        assert_eq!(
+            f.shown_as(k, FlightMode::PosHold, copter::POSHOLD),
+            Some(16)
+        );
+        // LOITER is the mode's own number: nothing to remember.
+        assert_eq!(f.shown_as(k, FlightMode::PosHold, copter::LOITER), None);
+        assert_eq!(Flavor::Px4.shown_as(k, FlightMode::PosHold, 16), None);
+    }
+
+    #[test]
     fn ardupilot_rover_modes_round_trip() {
         let f = Flavor::Ardupilot;
         for k in [VehicleKind::Rover, VehicleKind::Boat] {
@@ -477,8 +516,11 @@ mod tests {
                 "{m:?}"
             );
         }
-        // FBWA and CIRCLE would show as STABILIZE and LOITER: refused.
-        assert_eq!(f.decode_set_mode(k, 5.0, 0.0), None);
+        // FBWA is flown as STABILIZE and shown as FBWA (the endpoint keeps
+        // the number); CIRCLE would show as LOITER: refused.
+        assert_eq!(f.decode_set_mode(k, 5.0, 0.0), Some(FlightMode::Stabilized));
+        assert_eq!(f.shown_as(k, FlightMode::Stabilized, 5), Some(5));
+        assert_eq!(f.shown_as(k, FlightMode::Stabilized, 2), None);
         assert_eq!(f.decode_set_mode(k, 1.0, 0.0), None);
         assert_eq!(f.decode_set_mode(k, 99.0, 0.0), None);
         // PX4 planes use the same main/sub encoding as multirotors.

@@ -1,6 +1,6 @@
 """ArduPilot-flavoured quads under pymavlink (issue 13): MANUAL_CONTROL
 sticks in LOITER, and FOLLOW of another fleet vehicle through FOLL_SYSID.
-Port bases 55500 and 55510."""
+Port bases 55500, 55510 and 55520."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import time
 from conftest import start_fleet
 from helpers import Gcs, mavlink, take_off
 
-COPTER_GUIDED, COPTER_LOITER, COPTER_FOLLOW = 4, 5, 23
+COPTER_GUIDED, COPTER_LOITER, COPTER_POSHOLD, COPTER_FOLLOW = 4, 5, 16, 23
 
 APM_QUAD = """
 [[fleet]]
@@ -70,6 +70,25 @@ def test_ardupilot_loiter_full_forward_stick_moves_north_and_centred_holds():
             drift = math.hypot(p2.x - p1.x, p2.y - p1.y)
             assert drift < 1.0, f"centred sticks drifted {drift:.2f} m"
             assert abs(p2.z + 5.0) < 0.5, f"altitude not held: z {p2.z:.2f}"
+
+
+def test_ardupilot_poshold_is_shown_as_poshold_and_flies_the_sticks():
+    with start_fleet(scenario=APM_QUAD, port_base=55520) as fleet:
+        v = fleet.vehicles[0]
+        with Gcs(f"udpin:127.0.0.1:{v.api_remote}") as gcs:
+            assert gcs.heartbeat(v.sysid, timeout=20) is not None
+            assert gcs.command_result(v.sysid, mavlink.MAV_CMD_DO_SET_MODE, (1, COPTER_GUIDED)) == 0
+            take_off(gcs, v.sysid, 5.0)
+            sticks_for(gcs, v.sysid, 1.0, 0)
+            assert gcs.command_result(v.sysid, mavlink.MAV_CMD_DO_SET_MODE, (1, COPTER_POSHOLD)) == 0
+            assert gcs.heartbeat(v.sysid, cond=lambda h: h.custom_mode == COPTER_POSHOLD) is not None
+            p0 = pos(gcs, v.sysid)
+            sticks_for(gcs, v.sysid, 5.0, 1000)
+            sticks_for(gcs, v.sysid, 3.0, 0)
+            p1 = pos(gcs, v.sysid)
+            assert p1.x - p0.x >= 10.0, f"moved only {p1.x - p0.x:.2f} m north"
+            # Still shown as POSHOLD, not as the LOITER it is flown as.
+            assert gcs.heartbeat(v.sysid, cond=lambda h: h.custom_mode == COPTER_POSHOLD) is not None
 
 
 def test_ardupilot_follow_a_fleet_vehicle_by_foll_sysid():

@@ -180,7 +180,7 @@ impl Endpoint {
             MavMessage::SET_MODE(m) => {
                 // No ACK for SET_MODE (as PX4); the HEARTBEAT shows the result.
                 if let Some(mode) = self.flavor.decode_custom_mode(agent.kind(), m.custom_mode) {
-                    agent.command(Command::SetMode(mode));
+                    self.set_mode(agent, mode, m.custom_mode);
                 }
             }
             MavMessage::FILE_TRANSFER_PROTOCOL(f) => out.push((reply, ftp_nak(f, header))),
@@ -301,7 +301,9 @@ impl Endpoint {
             },
             MAV_CMD_NAV_RETURN_TO_LAUNCH => agent.command(Command::ReturnToLaunch),
             MAV_CMD_DO_SET_MODE => match self.flavor.decode_set_mode(agent.kind(), p[1], p[2]) {
-                Some(mode) => agent.command(Command::SetMode(mode)),
+                // p2 is the ArduPilot mode number (PX4 numbers are never
+                // aliases).
+                Some(mode) => self.set_mode(agent, mode, p[1] as u32),
                 None => Outcome::Denied,
             },
             MAV_CMD_SET_MESSAGE_INTERVAL => self.set_message_interval(agent, p),

@@ -26,7 +26,7 @@ use crate::link::flavor::Flavor;
 use crate::link::mission::MissionProtocol;
 use crate::link::params::ParamServer;
 use crate::math::Real;
-use crate::vehicle::Agent;
+use crate::vehicle::{Agent, Command, FlightMode, Outcome};
 use telemetry::{DEFAULT_STREAMS, Stream};
 
 /// Which of a vehicle's links a message goes out on.
@@ -81,6 +81,10 @@ pub struct Endpoint {
     /// The system ID of fleet vehicle 0 (to turn a system ID in a command,
     /// such as DO_FOLLOW's base, into an agent index).
     pub fleet_first_sysid: u8,
+    /// The custom-mode number the HEARTBEAT shows while the vehicle stays
+    /// in this mode, when it was entered by a number flown as another mode
+    /// (ArduCopter POSHOLD, ArduPlane FBWA; [`Flavor::shown_as`]).
+    mode_shown_as: Option<(FlightMode, u32)>,
 }
 
 impl Endpoint {
@@ -107,6 +111,30 @@ impl Endpoint {
             mission: MissionProtocol::default(),
             params: ParamServer::new(agent, flavor, sysid),
             fleet_first_sysid: 1,
+            mode_shown_as: None,
+        }
+    }
+
+    /// Asks `agent` for the mode a SET_MODE or DO_SET_MODE named by
+    /// `number` decodes to, and remembers the number to show when it is
+    /// an alias.
+    fn set_mode(&mut self, agent: &mut Agent, mode: FlightMode, number: u32) -> Outcome {
+        let outcome = agent.command(Command::SetMode(mode));
+        if outcome == Outcome::Accepted {
+            self.mode_shown_as = self
+                .flavor
+                .shown_as(agent.kind(), mode, number)
+                .map(|n| (mode, n));
+        }
+        outcome
+    }
+
+    /// The HEARTBEAT custom mode of `agent`'s mode: its alias number while
+    /// it lasts, else the flavor's number.
+    fn custom_mode(&self, agent: &Agent) -> u32 {
+        match self.mode_shown_as {
+            Some((mode, number)) if agent.mode() == mode => number,
+            _ => self.flavor.custom_mode(agent.kind(), agent.mode()),
         }
     }
 

@@ -133,7 +133,7 @@ impl Endpoint {
             }
         };
         MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-            custom_mode: self.flavor.custom_mode(agent.kind(), agent.mode()),
+            custom_mode: self.custom_mode(agent),
             mavtype: Self::mav_type(agent),
             autopilot: self.flavor.autopilot(),
             base_mode: base,
