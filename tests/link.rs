@@ -698,7 +698,9 @@ fn sys_status_reports_a_geofence_only_with_a_fence_loaded() {
             "{flavor:?}"
         );
         assert!(!s.onboard_control_sensors_enabled.contains(fence));
-        assert!(!s.onboard_control_sensors_health.contains(fence));
+        // Healthy (not breached) with or without a fence, as ArduPilot
+        // reports it: MAVProxy reads a cleared bit as a breach.
+        assert!(s.onboard_control_sensors_health.contains(fence));
         let gps = MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS;
         assert!(s.onboard_control_sensors_health.contains(gps));
         let t = MavMissionType::MAV_MISSION_TYPE_FENCE;

@@ -438,6 +438,7 @@ pub fn flavor_config(flavor: Flavor) -> AgentConfig {
             Flavor::Px4 => FlightMode::Hold,
             Flavor::Ardupilot => FlightMode::Guided,
         },
+        reposition_in_guided: flavor == Flavor::Ardupilot,
         keep_mode_after_disarm: flavor == Flavor::Ardupilot,
         takeoff_only_on_ground: flavor == Flavor::Ardupilot,
         land_detector_all_modes: flavor == Flavor::Px4,

@@ -5,7 +5,7 @@ mission that flies. The vehicle is ArduPilot-flavoured because MAVProxy's
 
 Commands are paced from the test thread: each is sent once the output shows
 the previous one took effect (bounded waits), with a short pause between.
-Port bases: 24800 … 24840, 10 apart."""
+Port bases: 24800 … 24850, 10 apart."""
 
 from __future__ import annotations
 
@@ -149,6 +149,33 @@ def test_mode_arm_takeoff(tmp_path):
         watch.drain()
         pos = watch.wait("LOCAL_POSITION_NED", sysid=1, timeout=2)
         assert abs(pos.z) < 0.2, f"z = {pos.z} after MAVProxy printed DISARMED:\n{mp.output()}"
+
+
+def test_guided_lat_lon_alt_flies_there(tmp_path):
+    """MAVProxy's `guided LAT LON ALT` after a GUIDED takeoff: MAVProxy
+    1.8.75 sends it as DO_REPOSITION, which ArduCopter flies in GUIDED and
+    stays GUIDED (older MAVProxy sends a mission item with current = 2,
+    tested in test_personality.py)."""
+    with start_fleet(scenario=APM_QUAD, port_base=24850) as fleet, \
+            MavProxy(fleet.vehicles[0].gcs_remote, tmp_path) as mp, \
+            Gcs(f"udpin:127.0.0.1:{fleet.vehicles[0].api_remote}") as watch:
+        connected(mp)
+        for cmd, ack in (("mode GUIDED", r"DO_SET_MODE: ACCEPTED"),
+                         ("arm throttle", r"COMPONENT_ARM_DISARM: ACCEPTED"),
+                         ("takeoff 5", r"NAV_TAKEOFF: ACCEPTED")):
+            n = len(mp.lines)
+            mp.send(cmd)
+            assert mp.wait_for(rf"Got COMMAND_ACK: {ack}", 5, n) is not None, mp.output()
+        msg, used = watch.wait_position(1, (None, None, -5.0), tol=0.5, max_speed=0.5, sim_timeout=20)
+        assert used is not None, f"takeoff did not reach 5 m: {msg}"
+        lat = HOME_LAT + 15.0 / M_PER_DEG_LAT
+        n = len(mp.lines)
+        mp.send(f"guided {lat:.7f} {HOME_LON:.7f} 5")
+        msg, used = watch.wait_position(1, (15.0, 0.0, -5.0), tol=1.0, max_speed=0.5, sim_timeout=30)
+        assert used is not None, f"`guided LAT LON 5` did not fly 15 m north: {msg}\n{mp.output()[-2000:]}"
+        watch.drain()
+        hb = watch.heartbeat(1)
+        assert hb is not None and hb.custom_mode == 4, f"not GUIDED after the go-to: {hb}\n{mp.output()[-3000:]}"
 
 
 def wpl(rows) -> str:

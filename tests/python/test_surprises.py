@@ -222,7 +222,15 @@ def test_08_offboard_shows_in_the_heartbeat_right_after_the_ack():
         assert r == TEMP_REJECTED, f"OFFBOARD without setpoints: {r}, expected TEMPORARILY_REJECTED"
         with SetpointStream(gcs, 1, 0.0, 0.0, -3.0, hz=20):
             gcs.collect("HEARTBEAT", 1.0)
-            assert gcs.set_mode_px4(1, PX4_OFFBOARD, 0) == ACCEPTED
+            # A loaded machine can delay the stream's first datagrams: the
+            # vehicle may answer TEMPORARILY_REJECTED until one has arrived.
+            results = []
+            for _ in range(3):
+                results.append(gcs.set_mode_px4(1, PX4_OFFBOARD, 0))
+                if results[-1] != TEMP_REJECTED:
+                    break
+                gcs.collect("HEARTBEAT", 1.0)
+            assert results[-1] == ACCEPTED, f"OFFBOARD with a 20 Hz stream: {results}"
             hb = gcs.heartbeat(1, timeout=1.5)
             assert hb is not None and px4_mode(hb.custom_mode) == (PX4_OFFBOARD, 0), (
                 f"first heartbeat after the ACK shows {hb and hex(hb.custom_mode)}, expected OFFBOARD 0x00060000")

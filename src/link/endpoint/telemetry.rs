@@ -302,14 +302,16 @@ pub const HEALTHY_SENSORS: MavSysStatusSensor = MavSysStatusSensor::MAV_SYS_STAT
     .union(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_BATTERY)
     .union(MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK);
 
-/// The SYS_STATUS geofence bit: present, enabled and healthy while fence
-/// items are loaded (mission_type FENCE); none of the three without a fence
-/// (PX4 and ArduPilot report a fence only when one is set up; the emulator
-/// has no fence-enable parameter, so a loaded fence counts as enabled).
+/// The SYS_STATUS geofence bit: present and enabled while fence items are
+/// loaded (mission_type FENCE), healthy unless breached, which it never is
+/// yet (ArduPilot reports a fence present only when one is set up, and
+/// healthy whenever it is not breached: a cleared health bit is what
+/// MAVProxy announces as "fence breach"; the emulator has no fence-enable
+/// parameter, so a loaded fence counts as enabled).
 pub const GEOFENCE_SENSOR: MavSysStatusSensor = MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE;
 
-/// The SYS_STATUS sensor bits of `agent`: [`HEALTHY_SENSORS`], plus
-/// [`GEOFENCE_SENSOR`] while it has a fence.
+/// The SYS_STATUS sensor bits of `agent` that are present (and enabled):
+/// [`HEALTHY_SENSORS`], plus [`GEOFENCE_SENSOR`] while it has a fence.
 pub fn sensor_bits(agent: &Agent) -> MavSysStatusSensor {
     if agent.mission().items(MissionType::Fence).is_empty() {
         HEALTHY_SENSORS
@@ -399,7 +401,8 @@ fn sys_status(agent: &Agent) -> MavMessage {
     MavMessage::SYS_STATUS(SYS_STATUS_DATA {
         onboard_control_sensors_present: sensor_bits(agent),
         onboard_control_sensors_enabled: sensor_bits(agent),
-        onboard_control_sensors_health: sensor_bits(agent),
+        // No fence breach is detected yet: the geofence is always healthy.
+        onboard_control_sensors_health: HEALTHY_SENSORS.union(GEOFENCE_SENSOR),
         load: 200,
         voltage_battery: 16_200,
         current_battery: current_battery_ca(agent),

@@ -213,11 +213,16 @@ impl Agent {
         if !self.core.armed || (self.core.landed && self.kind().is_aircraft()) {
             return Outcome::Denied;
         }
-        self.core.nav.hold_pos_ned_m = pos_ned_m;
         if let Some(y) = yaw_rad {
             self.core.nav.hold_yaw_rad = y;
         }
-        self.core.set_mode(FlightMode::Hold);
+        // A plane circles its hold point in either flavor.
+        if self.core.config.reposition_in_guided && self.kind().policy().hovers {
+            self.core.guided_hold(pos_ned_m);
+        } else {
+            self.core.nav.hold_pos_ned_m = pos_ned_m;
+            self.core.set_mode(FlightMode::Hold);
+        }
         Outcome::Accepted
     }
 

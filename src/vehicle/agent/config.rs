@@ -123,6 +123,11 @@ pub struct AgentConfig {
     /// `Guided` (ArduPilot: GUIDED, holding the takeoff point until told
     /// otherwise).
     pub after_takeoff: FlightMode,
+    /// DO_REPOSITION holds the point in Guided (ArduPilot: GUIDED flies
+    /// there and stays GUIDED; MAVProxy's `guided LAT LON ALT`) when true;
+    /// in Hold (PX4: Hold at the point) when false. Planes circle it in
+    /// Hold either way.
+    pub reposition_in_guided: bool,
     /// After the automatic disarm on the ground the mode stays as it was
     /// (ArduPilot keeps LAND or RTL) when true; PX4 switches to Hold.
     pub keep_mode_after_disarm: bool,
@@ -263,6 +268,7 @@ impl Default for AgentConfig {
             base_index: None,
             start_mode: FlightMode::Hold,
             after_takeoff: FlightMode::Hold,
+            reposition_in_guided: false,
             keep_mode_after_disarm: false,
             takeoff_only_on_ground: false,
             land_detector_all_modes: true,

@@ -139,19 +139,24 @@ impl Core {
     pub fn finish_takeoff(&mut self, target: Vector3) {
         self.nav.hold_pos_ned_m = target;
         match self.config.after_takeoff {
-            FlightMode::Guided => {
-                self.nav.setpoint = Setpoint {
-                    pos_ned_m: [Some(target.x), Some(target.y), Some(target.z)],
-                    yaw_rad: Some(self.nav.hold_yaw_rad),
-                    ..Setpoint::default()
-                };
-                self.nav.attitude_target = None;
-                self.nav.setpoint_time_s = Some(self.time_s);
-                self.set_mode(FlightMode::Guided);
-            }
+            FlightMode::Guided => self.guided_hold(target),
             m => self.set_mode(m),
         }
         self.text(Severity::Info, "Takeoff complete");
+    }
+
+    /// Holds `target` (NED m) in Guided, as a position setpoint with the
+    /// held heading (ArduPilot's GUIDED holding a point).
+    pub fn guided_hold(&mut self, target: Vector3) {
+        self.nav.hold_pos_ned_m = target;
+        self.nav.setpoint = Setpoint {
+            pos_ned_m: [Some(target.x), Some(target.y), Some(target.z)],
+            yaw_rad: Some(self.nav.hold_yaw_rad),
+            ..Setpoint::default()
+        };
+        self.nav.attitude_target = None;
+        self.nav.setpoint_time_s = Some(self.time_s);
+        self.set_mode(FlightMode::Guided);
     }
 
     /// The sticks in force: the latest ones while fresh, else centred.
