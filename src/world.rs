@@ -3,6 +3,7 @@
 
 use rayon::prelude::*;
 
+use crate::env::atmosphere::Atmosphere;
 use crate::env::geodesy::{GeoPoint, LocalFrame};
 use crate::env::wind::{Gusts, WindConfig};
 use crate::math::Real;
@@ -12,6 +13,9 @@ use crate::vehicle::Agent;
 /// Fleets at least this large are stepped in parallel (results are identical
 /// to serial stepping: agents do not share state within a tick).
 pub const PARALLEL_THRESHOLD: usize = 64;
+
+/// The climb or descent after which a vehicle's air is recomputed, m.
+const AIR_ALT_STEP_M: Real = 0.5;
 
 /// Agents stepped together: their autopilots, then their multirotors'
 /// physics in lanes of [`LANES`], then the rest of their steps. The chunks
@@ -94,6 +98,7 @@ pub struct World {
     parallel: bool,
     seed: u64,
     wind: WindConfig,
+    atmosphere: Atmosphere,
     /// One random stream per agent, owned here (the only randomness).
     gusts: Vec<Gusts>,
     /// Scratch space of serial lane stepping (holds nothing between ticks).
@@ -112,6 +117,7 @@ impl World {
             parallel: true,
             seed: 0,
             wind: WindConfig::default(),
+            atmosphere: Atmosphere::default(),
             gusts,
             lanes: Box::default(),
         }
@@ -125,6 +131,21 @@ impl World {
             .map(|i| Gusts::new(seed, i))
             .collect();
         self
+    }
+
+    /// Sets the atmosphere (ISA with offsets, or standard sea level
+    /// everywhere when disabled).
+    pub fn with_atmosphere(mut self, atmosphere: Atmosphere) -> Self {
+        self.atmosphere = atmosphere;
+        for a in &mut self.agents {
+            a.core.air_alt_msl_m = Real::NAN;
+        }
+        self
+    }
+
+    /// The atmosphere.
+    pub fn atmosphere(&self) -> &Atmosphere {
+        &self.atmosphere
     }
 
     /// The seed of the world's random streams.
@@ -181,9 +202,25 @@ impl World {
     fn pre_step(&mut self) {
         let dt = self.dt_s;
         let steady = self.wind.gust_std_mps <= 0.0;
-        if !(steady && self.wind.wind_ned_mps == [0.0; 3]) {
-            for (a, g) in self.agents.iter_mut().zip(self.gusts.iter_mut()) {
-                a.set_wind_ned(g.step(&self.wind, dt));
+        let calm = steady && self.wind.wind_ned_mps == [0.0; 3];
+        let home_alt_m = self.frame.origin().alt_msl_m;
+        for (a, g) in self.agents.iter_mut().zip(self.gusts.iter_mut()) {
+            // The air is recomputed when the vehicle has climbed or sunk by
+            // more than AIR_ALT_STEP_M (0.006 % of density per half metre).
+            let alt_m = home_alt_m - a.pos_ned_m().z;
+            let stale =
+                (alt_m - a.air_alt_msl_m()).abs() > AIR_ALT_STEP_M || a.air_alt_msl_m().is_nan();
+            match (calm, stale) {
+                (true, false) => {}
+                (true, true) => {
+                    let air = self.atmosphere.at_geometric(alt_m);
+                    a.set_air(a.wind_ned_mps(), air, alt_m);
+                }
+                (false, false) => a.set_wind_ned(g.step(&self.wind, dt)),
+                (false, true) => {
+                    let air = self.atmosphere.at_geometric(alt_m);
+                    a.set_air(g.step(&self.wind, dt), air, alt_m);
+                }
             }
         }
         // Mobile bases: copy each base's state into the agents based on it,

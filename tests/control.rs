@@ -187,7 +187,9 @@ fn attitude_target_is_followed_with_the_commanded_thrust() {
     let hover = {
         let m = &w.agents[0].multirotor().unwrap().model;
         let t_max = m.rotor_count() as f64 * m.thrust_coeff * m.speed_max_radps.powi(2);
-        m.body.mass_kg * m.body.gravity_mps2 / t_max
+        // The rotors' maximum thrust falls with the density of the air at
+        // home's 488 m (ISA): hover takes a larger share of it.
+        m.body.mass_kg * m.body.gravity_mps2 / (t_max * w.agents[0].air().density_ratio())
     };
     let roll = 15f64.to_radians();
     let t = AttitudeTarget {

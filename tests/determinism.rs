@@ -77,7 +77,9 @@ fn stepping_multirotors_in_lanes_equals_stepping_each_alone() {
     for _ in 0..2000 {
         let tick = world.tick();
         world.step();
-        for a in &mut alone {
+        for (a, w) in alone.iter_mut().zip(&world.agents) {
+            // The air the world gave the vehicle for this tick.
+            a.set_air(a.wind_ned_mps(), *w.air(), w.air_alt_msl_m());
             a.step(dt, tick);
         }
     }

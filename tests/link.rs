@@ -800,3 +800,69 @@ fn ardupilot_guided_goto_by_mission_item_current_2() {
         "{out:?}"
     );
 }
+
+/// The messages a MAV_CMD_REQUEST_MESSAGE for `id` brings.
+fn request(r: &mut Rig, id: u32) -> Vec<MavMessage> {
+    let mut out = Vec::new();
+    r.ep.handle(
+        &mut r.world.agents[0],
+        &GCS,
+        &MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: id as f32,
+            command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
+            target_system: 1,
+            target_component: 1,
+            ..COMMAND_LONG_DATA::default()
+        }),
+        0,
+        &mut out,
+    );
+    out.into_iter().map(|(_, m)| m).collect()
+}
+
+#[test]
+fn scaled_pressure_wind_and_airspeed_follow_the_air() {
+    use mavlink::MessageData;
+    use mavswarm::env::atmosphere::Atmosphere;
+    use mavswarm::env::wind::WindConfig;
+    let world = world_of(&["quad:1"]).with_environment(
+        0,
+        WindConfig {
+            wind_ned_mps: [3.0, 4.0, 0.0],
+            ..WindConfig::default()
+        },
+    );
+    let ep = Endpoint::new(&world.agents[0], 1, Flavor::Px4, *world.frame());
+    let mut r = Rig { world, ep };
+    r.run(1.0);
+    // Home is at 488 m MSL: ISA there.
+    let isa = Atmosphere::default().at_geometric(488.0);
+    let p = request(&mut r, SCALED_PRESSURE_DATA::ID)
+        .into_iter()
+        .find_map(|m| match m {
+            MavMessage::SCALED_PRESSURE(p) => Some(p),
+            _ => None,
+        })
+        .expect("SCALED_PRESSURE");
+    assert!(
+        (f64::from(p.press_abs) - isa.pressure_pa / 100.0).abs() < 0.05,
+        "press_abs {} hPa, ISA {} hPa",
+        p.press_abs,
+        isa.pressure_pa / 100.0
+    );
+    assert!((95_000.0..96_000.0).contains(&(f64::from(p.press_abs) * 100.0)));
+    assert_eq!(
+        i32::from(p.temperature),
+        ((isa.temperature_k - 273.15) * 100.0).round() as i32
+    );
+    let w = request(&mut r, WIND_COV_DATA::ID)
+        .into_iter()
+        .find_map(|m| match m {
+            MavMessage::WIND_COV(w) => Some(w),
+            _ => None,
+        })
+        .expect("WIND_COV");
+    assert_eq!((w.wind_x, w.wind_y, w.wind_z), (3.0, 4.0, 0.0));
+    // On the ground, still: the airspeed is the wind's 5 m/s.
+    assert!((r.world.agents[0].airspeed_mps() - 5.0).abs() < 1e-6);
+}

@@ -234,6 +234,7 @@ fn ardupilot_land_descent_profile() {
     let mut w = world_flavored("quad", "ardupilot");
     w.agents[0].command(Command::SetMode(FlightMode::Guided));
     takeoff(&mut w, 25.0);
+    run_for(&mut w, 10.0);
     w.agents[0].command(Command::Land);
     let t = descent_speeds(&mut w);
     let (lo, hi) = speed_between(&t, 12.0, 22.0);

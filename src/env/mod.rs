@@ -1,6 +1,7 @@
 //! The environment the vehicles live in: geodesy and the world bound now;
 //! atmosphere, wind and terrain as they are built.
 
+pub mod atmosphere;
 pub mod bounds;
 pub mod geodesy;
 pub mod wind;

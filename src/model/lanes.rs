@@ -274,8 +274,13 @@ impl<const N: usize> MultirotorLanes<N> {
         for (row, c) in self.consts.iter_mut().zip(airframe.consts) {
             row.0[l] = c;
         }
+        // Rotor thrust and torque scale with the density (as the scalar
+        // step scales k_T and k_Q: a sign flip and a product, exact alike).
+        let ratio = env.density_ratio;
+        self.consts[THRUST_COEFF].0[l] = airframe.consts[THRUST_COEFF] * ratio;
         for (r, rotor) in self.rotor[..n].iter_mut().enumerate() {
             let [x, y, spin_kq] = airframe.rotors[r];
+            let spin_kq = spin_kq * ratio;
             let values = [x, y, spin_kq, state.rotor_speed_radps[r], cmd.0[r]];
             for (row, v) in rotor.iter_mut().zip(values) {
                 row.0[l] = v;
@@ -527,6 +532,8 @@ mod tests {
             } else {
                 Vector3::new(3.0, -1.0, 0.5)
             },
+            // Thin air on some, standard on others.
+            density_ratio: if seed % 3 == 1 { 0.8875 } else { 1.0 },
         };
         (s, cmd, env)
     }
@@ -561,7 +568,7 @@ mod tests {
                 for (j, s) in block.iter_mut().enumerate() {
                     let m = &models[(b * LANES + j) % 2];
                     lanes.store(j, s);
-                    m.ground_contact(s, 100.0);
+                    m.ground_contact(s, &alone[b * LANES + j].2, 100.0);
                 }
             }
         }

@@ -72,10 +72,24 @@ impl Default for RotorCommand {
 }
 
 /// The environment a step sees.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 pub struct MultirotorEnv {
     /// Wind velocity in NED, m/s (the drag acts on the air-relative velocity).
     pub wind_ned_mps: Vector3,
+    /// Air density over the standard sea-level density (1.225 kg/m³), at
+    /// which the rotor coefficients are given: rotor thrust and torque
+    /// scale with it (the frame drag is taken at sea level).
+    pub density_ratio: Real,
+}
+
+impl Default for MultirotorEnv {
+    /// Calm air at standard sea-level density.
+    fn default() -> Self {
+        Self {
+            wind_ned_mps: Vector3::zeros(),
+            density_ratio: 1.0,
+        }
+    }
 }
 
 impl MultirotorModel {
@@ -157,7 +171,10 @@ impl MultirotorModel {
         // the start, middle and end of the step, per rotor: thrust k_T ω²
         // along −Z, moment r × (0, 0, −k_T ω²) + spin k_Q ω² about Z.
         let speed_max = self.speed_max_radps;
-        let (kt, kq) = (self.thrust_coeff, self.torque_coeff);
+        let (kt, kq) = (
+            self.thrust_coeff * env.density_ratio,
+            self.torque_coeff * env.density_ratio,
+        );
         // [thrust, Mx, My, Mz] at the three instants.
         let mut wrench = [[0.0; 4]; 3];
         for ((r, w_now), c) in self
@@ -193,14 +210,19 @@ impl MultirotorModel {
         };
         let (s0, sh, s1) = (stage(&wrench[0]), stage(&wrench[1]), stage(&wrench[2]));
         state.body = rk4_step_varying(self, &state.body, [&s0, &sh, &s1], lag.dt_s);
-        self.ground_contact(state, ground_down_m)
+        self.ground_contact(state, env, ground_down_m)
     }
 
     /// Keeps the body on or above the ground plane. When the rotors cannot
     /// lift the weight, the body rests: level, still, yaw kept.
     ///
     /// Returns true when the body rests on the ground.
-    pub fn ground_contact(&self, s: &mut MultirotorState, ground_down_m: Real) -> bool {
+    pub fn ground_contact(
+        &self,
+        s: &mut MultirotorState,
+        env: &MultirotorEnv,
+        ground_down_m: Real,
+    ) -> bool {
         if s.body.pos_ned_m.z < ground_down_m {
             return false;
         }
@@ -210,7 +232,9 @@ impl MultirotorModel {
             vel_ned.z = 0.0;
         }
         let att = s.body.attitude();
-        let thrust_up = self.total_thrust_n(&s.rotor_speed_radps) * (att * Vector3::z()).z.abs();
+        let thrust_up = self.total_thrust_n(&s.rotor_speed_radps)
+            * env.density_ratio
+            * (att * Vector3::z()).z.abs();
         let weight = self.body.mass_kg * self.body.gravity_mps2;
         if thrust_up < weight {
             let (_, _, yaw) = att.euler_angles();

@@ -55,6 +55,9 @@
 //! | `env.wind_ned_mps[k]` | ±100 m/s |
 //! | `env.gust_std_mps` | 0 … 50 m/s |
 //! | `env.gust_tau_s` | > 0 … [`MAX_TIME_CONSTANT_S`] (3600 s) |
+//! | `atmosphere.temperature_offset_k` | −50 … 50 K (ISA sea-level temperature offset) |
+//! | `atmosphere.sea_level_pressure_pa` | 80 000 … 110 000 Pa (default 101 325) |
+//! | `atmosphere.enabled` | `true` (default: ISA) or `false` (1.225 kg/m³ everywhere) |
 //! | `water.current_ned_mps[k]` | ±10 m/s |
 //! | `spawn.spacing_m` | > 0 … [`MAX_SPACING_M`] (10 km); every resulting position inside the world bound |
 //! | `spawn.start_alt_m`, `fleet[i].start_alt_m` | 0 … 10 000 m |
@@ -84,6 +87,7 @@ use std::net::{IpAddr, SocketAddr};
 use std::path::{Path, PathBuf};
 
 use crate::config::{ConfigError, parse_toml, read_file};
+use crate::env::atmosphere::Atmosphere;
 use crate::env::geodesy::GeoPoint;
 use crate::env::wind::WindConfig;
 use crate::link::Flavor;
@@ -227,6 +231,8 @@ pub struct Scenario {
     pub seed: u64,
     /// Wind and gusts (`[env]`).
     pub wind: WindConfig,
+    /// The atmosphere (`[atmosphere]`): ISA with sea-level offsets.
+    pub atmosphere: Atmosphere,
     /// Two vehicles closer than this collide, m (`[sim] collision_radius_m`).
     pub collision_radius_m: Real,
     /// Scripted commands (`[[script]]`).
@@ -309,6 +315,7 @@ impl Scenario {
         let base = file.parent().unwrap_or(Path::new("."));
         parse::check_sim(file, &raw.sim)?;
         parse::check_env(file, &raw.env)?;
+        parse::check_atmosphere(file, &raw.atmosphere)?;
         parse::check_record(file, &raw.record, raw.sim.physics_rate_hz)?;
         parse::check_script(file, &raw.script)?;
         let home = parse::parse_home(file, raw.home.as_ref())?;
@@ -349,6 +356,7 @@ impl Scenario {
             vehicles,
             seed: raw.sim.seed,
             wind: raw.env,
+            atmosphere: raw.atmosphere,
             collision_radius_m: raw.sim.collision_radius_m,
             script: raw.script,
             epoch_unix_s: raw.sim.epoch_unix_s,
@@ -391,7 +399,8 @@ impl Scenario {
             })
             .collect();
         let mut world = World::new(self.home, self.physics_rate_hz, agents)
-            .with_environment(self.seed, self.wind);
+            .with_environment(self.seed, self.wind)
+            .with_atmosphere(self.atmosphere);
         let frame = *world.frame();
         for (v, a) in self.vehicles.iter().zip(world.agents.iter_mut()) {
             if let Some(plan) = &v.mission {

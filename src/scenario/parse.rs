@@ -15,6 +15,7 @@ use super::{
 };
 use crate::airframe;
 use crate::config::{Checker, ConfigError};
+use crate::env::atmosphere::Atmosphere;
 use crate::env::bounds;
 use crate::env::geodesy::GeoPoint;
 use crate::env::wind::WindConfig;
@@ -73,6 +74,17 @@ pub(super) fn check_env(file: &Path, env: &WindConfig) -> Result<(), ConfigError
     ec.within("gust_std_mps", env.gust_std_mps, 0.0, 50.0)?;
     ec.positive("gust_tau_s", env.gust_tau_s)?;
     ec.within("gust_tau_s", env.gust_tau_s, 0.0, MAX_TIME_CONSTANT_S)?;
+    Ok(())
+}
+
+/// `[atmosphere]`: the sea-level offsets of the ISA.
+pub(super) fn check_atmosphere(file: &Path, a: &Atmosphere) -> Result<(), ConfigError> {
+    use crate::env::atmosphere::{
+        SEA_LEVEL_PRESSURE_RANGE_PA as P, TEMPERATURE_OFFSET_RANGE_K as T,
+    };
+    let c = Checker::new(file, "atmosphere");
+    c.within("temperature_offset_k", a.temperature_offset_k, T.0, T.1)?;
+    c.within("sea_level_pressure_pa", a.sea_level_pressure_pa, P.0, P.1)?;
     Ok(())
 }
 

@@ -7,6 +7,7 @@ use serde::Deserialize;
 
 use super::DEFAULT_EPOCH_UNIX_S;
 use crate::config::ConfigError;
+use crate::env::atmosphere::Atmosphere;
 use crate::env::wind::WindConfig;
 use crate::link::Flavor;
 use crate::link::signing::{KEY_LEN, SigningKey, SigningPolicy};
@@ -26,6 +27,8 @@ pub(super) struct ScenarioFile {
     pub(super) link: LinkSection,
     #[serde(default)]
     pub(super) env: WindConfig,
+    #[serde(default)]
+    pub(super) atmosphere: Atmosphere,
     #[serde(default)]
     pub(super) script: Vec<ScriptItem>,
     #[serde(default)]

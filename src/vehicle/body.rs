@@ -11,6 +11,7 @@
 
 use std::any::Any;
 
+use crate::env::atmosphere::AirState;
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::params::VehicleParams;
 use crate::params::table::{Leaf, LeafKind, leaves, with_leaf};
@@ -138,8 +139,9 @@ pub(crate) trait VehicleBody: std::fmt::Debug + Send + Sync {
         self.vel_ned_mps().norm()
     }
 
-    /// The wind at the vehicle, NED m/s (kinds that feel no wind ignore it).
-    fn set_wind_ned(&mut self, _wind_ned_mps: Vector3) {}
+    /// The wind at the vehicle, NED m/s, and the air it flies in (kinds
+    /// that feel neither ignore them).
+    fn set_air(&mut self, _wind_ned_mps: Vector3, _air: &AirState) {}
 
     /// Shaft power the propulsion draws, W (0 without a power model).
     fn power_w(&self) -> Real {

@@ -12,6 +12,7 @@
 
 use crate::control::fixed_wing::{FixedWingController, FwTarget, Lateral, Longitudinal, Speed};
 use crate::control::guidance::{LineFollower, OrbitFollower};
+use crate::env::atmosphere::AirState;
 use crate::math::{Real, UnitQuaternion, Vector3, wrap_pi};
 use crate::model::fixed_wing::{
     FixedWingEnv, FixedWingInput, FixedWingModel, FixedWingState, GroundContact, Surfaces, Trim,
@@ -598,8 +599,11 @@ impl VehicleBody for FixedWingBody {
         Self::airspeed_mps(self)
     }
 
-    fn set_wind_ned(&mut self, wind_ned_mps: Vector3) {
+    fn set_air(&mut self, wind_ned_mps: Vector3, air: &AirState) {
         self.env.wind_ned_mps = wind_ned_mps;
+        // The params give the density at sea level (the references' ρ);
+        // the atmosphere scales it with altitude and temperature.
+        self.model.air_density_kg_m3 = self.params.geometry.air_density_kg_m3 * air.density_ratio();
     }
 
     fn actuators(&self) -> [Option<Real>; crate::vehicle::body::ACTUATORS] {

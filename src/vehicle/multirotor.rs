@@ -3,6 +3,7 @@
 
 use crate::control::guidance::orbit_point;
 use crate::control::multirotor::{McTarget, MultirotorController};
+use crate::env::atmosphere::AirState;
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::model::lanes::{LaneAirframe, MultirotorLanes};
 use crate::model::multirotor::{
@@ -526,7 +527,7 @@ impl MultirotorBody {
         lanes.store(lane, &mut self.state);
         self.contact = self
             .model
-            .ground_contact(&mut self.state, self.ground_down_m);
+            .ground_contact(&mut self.state, &self.env, self.ground_down_m);
     }
 
     /// The last part of a step, after the physics: landed state, riding a
@@ -653,8 +654,9 @@ impl VehicleBody for MultirotorBody {
         self.model.total_thrust_n(&self.state.rotor_speed_radps) / max
     }
 
-    fn set_wind_ned(&mut self, wind_ned_mps: Vector3) {
+    fn set_air(&mut self, wind_ned_mps: Vector3, air: &AirState) {
         self.env.wind_ned_mps = wind_ned_mps;
+        self.env.density_ratio = air.density_ratio();
     }
 
     fn actuators(&self) -> [Option<Real>; crate::vehicle::body::ACTUATORS] {

@@ -36,6 +36,8 @@ pub(super) const DEFAULT_STREAMS: &[(u32, Real)] = &[
     (SYSTEM_TIME_DATA::ID, 1.0),
     (MISSION_CURRENT_DATA::ID, 1.0),
     (RC_CHANNELS_DATA::ID, 2.0),
+    (SCALED_PRESSURE_DATA::ID, 1.0),
+    (WIND_COV_DATA::ID, 1.0),
 ];
 
 impl Endpoint {
@@ -242,6 +244,21 @@ impl Endpoint {
             AUTOPILOT_VERSION_DATA::ID => self.autopilot_version(),
             MISSION_CURRENT_DATA::ID => MissionProtocol::mission_current(agent),
             RC_CHANNELS_DATA::ID => rc_channels(agent, t_ms),
+            SCALED_PRESSURE_DATA::ID => scaled_pressure(agent, t_ms),
+            WIND_COV_DATA::ID => {
+                let w = agent.wind_ned_mps();
+                MavMessage::WIND_COV(WIND_COV_DATA {
+                    time_usec: (agent.time_s() * 1e6) as u64,
+                    wind_x: w.x as f32,
+                    wind_y: w.y as f32,
+                    wind_z: w.z as f32,
+                    var_horiz: 0.0,
+                    var_vert: 0.0,
+                    wind_alt: (self.frame.origin().alt_msl_m - pos.z) as f32,
+                    horiz_accuracy: 0.0,
+                    vert_accuracy: 0.0,
+                })
+            }
             _ => return None,
         })
     }
@@ -439,6 +456,22 @@ fn battery_status(agent: &Agent) -> MavMessage {
         time_remaining: 0,
         charge_state: MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_OK,
         ..BATTERY_STATUS_DATA::default()
+    })
+}
+
+/// SCALED_PRESSURE from the atmosphere at the vehicle: static pressure
+/// (hPa), the differential pressure of its airspeed (½ρV², hPa) and the
+/// air temperature (cdegC).
+fn scaled_pressure(agent: &Agent, t_ms: u32) -> MavMessage {
+    let air = agent.air();
+    let v = agent.airspeed_mps();
+    let centi_deg = |k: f64| ((k - 273.15) * 100.0).round().clamp(-32_768.0, 32_767.0) as i16;
+    MavMessage::SCALED_PRESSURE(SCALED_PRESSURE_DATA {
+        time_boot_ms: t_ms,
+        press_abs: (air.pressure_pa / 100.0) as f32,
+        press_diff: (0.5 * air.density_kg_m3 * v * v / 100.0) as f32,
+        temperature: centi_deg(air.temperature_k),
+        temperature_press_diff: centi_deg(air.temperature_k),
     })
 }
 

@@ -2,6 +2,7 @@
 //! in a step.
 
 use super::config::{AgentConfig, BaseView, Event};
+use crate::env::atmosphere::AirState;
 use crate::math::{Real, Vector3};
 use crate::vehicle::command::AttitudeTarget;
 use crate::vehicle::{FlightMode, FollowTarget, Orbit, Setpoint, Severity, Sticks};
@@ -99,6 +100,11 @@ pub(crate) struct Core {
     pub crashed: bool,
     /// The position at the end of the last sane step.
     pub last_sane_pos_ned_m: Vector3,
+    /// The air at the vehicle (set by the world).
+    pub air: AirState,
+    /// The altitude above mean sea level `air` was computed for, m (NaN
+    /// before the first time).
+    pub air_alt_msl_m: Real,
 }
 
 impl Core {

@@ -6,6 +6,7 @@ mod config;
 mod core;
 mod step;
 
+use crate::env::atmosphere::AirState;
 use crate::env::geodesy::LocalFrame;
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::params::VehicleParams;
@@ -88,6 +89,8 @@ impl Agent {
                 datalink: DatalinkWatch::default(),
                 crashed: false,
                 last_sane_pos_ned_m: Vector3::zeros(),
+                air: AirState::default(),
+                air_alt_msl_m: Real::NAN,
                 config,
             },
         };
@@ -184,9 +187,15 @@ impl Agent {
         self.body.throttle()
     }
 
-    /// True airspeed, m/s (a multirotor reports |velocity|: still air).
+    /// True airspeed, m/s: the speed through the air (the ground velocity
+    /// less the wind at the vehicle; kinds that feel no wind report their
+    /// ground speed).
     pub fn airspeed_mps(&self) -> Real {
-        self.body.airspeed_mps()
+        if self.fixed_wing().is_some() {
+            self.body.airspeed_mps()
+        } else {
+            (self.vel_ned_mps() - self.wind_ned_mps()).norm()
+        }
     }
 
     /// Home position, NED m.
@@ -194,9 +203,31 @@ impl Agent {
         self.core.nav.home_ned_m
     }
 
-    /// Sets the wind the agent feels, NED, m/s.
+    /// Sets the wind the agent feels, NED, m/s, keeping the air it flies
+    /// in.
     pub fn set_wind_ned(&mut self, wind_ned_mps: Vector3) {
-        self.body.set_wind_ned(wind_ned_mps);
+        let air = self.core.air;
+        self.body.set_air(wind_ned_mps, &air);
+    }
+
+    /// Sets the wind the agent feels, NED, m/s, and the air it flies in,
+    /// computed at `alt_msl_m`.
+    pub fn set_air(&mut self, wind_ned_mps: Vector3, air: AirState, alt_msl_m: Real) {
+        self.core.air = air;
+        self.core.air_alt_msl_m = alt_msl_m;
+        self.body.set_air(wind_ned_mps, &air);
+    }
+
+    /// The air at the vehicle (standard sea level until the world sets
+    /// it).
+    pub fn air(&self) -> &AirState {
+        &self.core.air
+    }
+
+    /// The altitude above mean sea level the agent's air was computed
+    /// for, m (NaN before the world first set it).
+    pub fn air_alt_msl_m(&self) -> Real {
+        self.core.air_alt_msl_m
     }
 
     /// Shaft power the propulsion draws, W.
