@@ -113,6 +113,7 @@ fn a_wind() -> mavswarm::env::wind::WindConfig {
         wind_ned_mps: [1.0, 2.0, 0.0],
         gust_std_mps: 1.5,
         gust_tau_s: 2.0,
+        ..Default::default()
     }
 }
 

@@ -3,6 +3,7 @@
 
 pub mod bounds;
 pub mod geodesy;
+pub mod turbulence;
 pub mod wind;
 
 /// Unix time of simulated t = 0 unless the scenario's `[sim] epoch_unix_s` says otherwise:

@@ -391,7 +391,7 @@ impl Scenario {
             })
             .collect();
         let mut world = World::new(self.home, self.physics_rate_hz, agents)
-            .with_environment(self.seed, self.wind);
+            .with_environment(self.seed, self.wind.clone());
         let frame = *world.frame();
         for (v, a) in self.vehicles.iter().zip(world.agents.iter_mut()) {
             if let Some(plan) = &v.mission {
