@@ -249,7 +249,13 @@ impl Dryden {
     /// floored at [`V_MIN_MPS`]) with scales `s`, drawing five standard
     /// normals from `rng`, and returns (u, v, w) in m/s: along, across
     /// and down the mean wind.
-    pub fn step(&mut self, s: &Scales, dt_s: Real, speed_mps: Real, rng: &mut ChaCha8Rng) -> Vector3 {
+    pub fn step(
+        &mut self,
+        s: &Scales,
+        dt_s: Real,
+        speed_mps: Real,
+        rng: &mut ChaCha8Rng,
+    ) -> Vector3 {
         let v = if speed_mps.is_finite() {
             speed_mps.max(V_MIN_MPS)
         } else {
@@ -299,8 +305,16 @@ mod tests {
         assert!(close(sw, 1.54, 0.01), "σ_w {sw}");
         assert!(close(su, 2.46, 0.01), "σ_u {su}");
         let l = mil_f_8785c(50.0, TurbulencePreset::Light.w20_mps());
-        assert!(close(l.sigma_mps[2], 0.77, 0.01), "light σ_w {:?}", l.sigma_mps);
-        assert!(close(l.sigma_mps[0], 1.23, 0.01), "light σ_u {:?}", l.sigma_mps);
+        assert!(
+            close(l.sigma_mps[2], 0.77, 0.01),
+            "light σ_w {:?}",
+            l.sigma_mps
+        );
+        assert!(
+            close(l.sigma_mps[0], 1.23, 0.01),
+            "light σ_u {:?}",
+            l.sigma_mps
+        );
         assert!(close(TurbulencePreset::Severe.w20_mps(), 23.15, 0.001));
     }
 
@@ -380,7 +394,11 @@ mod tests {
             // Start in the stationary distribution: for tiny h the chain
             // barely moves, so only check finiteness there.
             for _ in 0..n {
-                let y = f.step(h, StandardNormal.sample(&mut rng), StandardNormal.sample(&mut rng));
+                let y = f.step(
+                    h,
+                    StandardNormal.sample(&mut rng),
+                    StandardNormal.sample(&mut rng),
+                );
                 assert!(y.is_finite());
                 s2 += y * y;
             }

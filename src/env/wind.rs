@@ -238,7 +238,10 @@ impl WindConfig {
             && self.gust_std_mps <= 0.0
             && self.schedule.is_empty()
             && self.gusts.is_empty()
-            && self.turbulence.as_ref().is_none_or(TurbulenceConfig::is_calm)
+            && self
+                .turbulence
+                .as_ref()
+                .is_none_or(TurbulenceConfig::is_calm)
     }
 
     /// Range checks on every key (see the [module docs](self)), naming the
@@ -248,18 +251,31 @@ impl WindConfig {
     /// [`ParamError`] naming the key.
     pub fn check(&self, c: &Checker) -> Result<(), ParamError> {
         for (i, w) in self.wind_ned_mps.iter().enumerate() {
-            c.within(&format!("wind_ned_mps[{i}]"), *w, -MAX_WIND_MPS, MAX_WIND_MPS)?;
+            c.within(
+                &format!("wind_ned_mps[{i}]"),
+                *w,
+                -MAX_WIND_MPS,
+                MAX_WIND_MPS,
+            )?;
         }
         c.within("wind_speed_mps", self.wind_speed_mps, 0.0, MAX_WIND_MPS)?;
         c.within("wind_from_deg", self.wind_from_deg, 0.0, 360.0)?;
-        c.within("wind_down_mps", self.wind_down_mps, -MAX_WIND_MPS, MAX_WIND_MPS)?;
+        c.within(
+            "wind_down_mps",
+            self.wind_down_mps,
+            -MAX_WIND_MPS,
+            MAX_WIND_MPS,
+        )?;
         c.within("gust_std_mps", self.gust_std_mps, 0.0, MAX_SIGMA_MPS)?;
         c.positive("gust_tau_s", self.gust_tau_s)?;
         c.within("gust_tau_s", self.gust_tau_s, 0.0, MAX_GUST_TAU_S)?;
         if self.schedule.len() > MAX_SCHEDULE {
             return Err(c.fail(
                 "schedule",
-                format!("at most {MAX_SCHEDULE} entries, got {}", self.schedule.len()),
+                format!(
+                    "at most {MAX_SCHEDULE} entries, got {}",
+                    self.schedule.len()
+                ),
             ));
         }
         let mut last = 0.0;
@@ -279,7 +295,11 @@ impl WindConfig {
             c.within(&k("tau_s"), s.tau_s, 0.0, MAX_T_S)?;
         }
         if let Some(t) = &self.turbulence {
-            let given = [t.preset.is_some(), t.w20_mps.is_some(), t.sigma_mps.is_some()];
+            let given = [
+                t.preset.is_some(),
+                t.w20_mps.is_some(),
+                t.sigma_mps.is_some(),
+            ];
             if given.iter().filter(|g| **g).count() != 1 {
                 return Err(c.fail(
                     "turbulence",
@@ -290,7 +310,12 @@ impl WindConfig {
                 c.within("turbulence.w20_mps", w, 0.0, MAX_WIND_MPS)?;
             }
             for (i, s) in t.sigma_mps.iter().flatten().enumerate() {
-                c.within(&format!("turbulence.sigma_mps[{i}]"), *s, 0.0, MAX_SIGMA_MPS)?;
+                c.within(
+                    &format!("turbulence.sigma_mps[{i}]"),
+                    *s,
+                    0.0,
+                    MAX_SIGMA_MPS,
+                )?;
             }
             let (lo, hi) = LENGTH_RANGE_M;
             for (i, l) in t.length_m.iter().flatten().enumerate() {
@@ -374,7 +399,8 @@ impl Gusts {
 
     /// The steady wind at `t_s` (NED, m/s), keeping the place in the
     /// schedule between calls (equal to [`WindConfig::steady_ned_mps`];
-    /// restarts from the top if time goes back).
+    /// restarts from the top if time goes back). Call it with the same
+    /// `cfg` every time: the place kept belongs to that schedule.
     pub fn steady_ned_mps(&mut self, cfg: &WindConfig, t_s: Real) -> Vector3 {
         if cfg.schedule.is_empty() {
             return cfg.initial_ned_mps();
@@ -461,7 +487,13 @@ mod tests {
         let total: usize = ds.iter().map(Vec::len).sum();
         let cov = |k: usize| {
             ds.iter()
-                .map(|d| d[..d.len() - k].iter().zip(&d[k..]).map(|(a, b)| a * b).sum::<Real>())
+                .map(|d| {
+                    d[..d.len() - k]
+                        .iter()
+                        .zip(&d[k..])
+                        .map(|(a, b)| a * b)
+                        .sum::<Real>()
+                })
                 .sum::<Real>()
                 / total as Real
         };
@@ -575,7 +607,10 @@ mod tests {
             ..cfg
         };
         let before = new.rng.clone();
-        assert_eq!(new.step_at(&steady, 1.0, 0.01, 0.0, 0.0), Vector3::new(1.5, -0.25, 0.1));
+        assert_eq!(
+            new.step_at(&steady, 1.0, 0.01, 0.0, 0.0),
+            Vector3::new(1.5, -0.25, 0.1)
+        );
         assert_eq!(new.rng, before);
     }
 
@@ -592,7 +627,10 @@ mod tests {
         assert_eq!(a, run(3, 1));
         assert_ne!(a, run(4, 1));
         assert_ne!(a, run(3, 2));
-        assert!(a.iter().all(|w| w.iter().all(|x| x.is_finite() && *x != 0.0)));
+        assert!(
+            a.iter()
+                .all(|w| w.iter().all(|x| x.is_finite() && *x != 0.0))
+        );
     }
 
     #[test]
@@ -697,14 +735,20 @@ mod tests {
                 at_tau = Some(w);
             }
             if t >= 100.0 {
-                assert!((w - Vector3::new(0.0, 3.0, -1.0)).norm() < 1e-12, "t {t}: {w}");
+                assert!(
+                    (w - Vector3::new(0.0, 3.0, -1.0)).norm() < 1e-12,
+                    "t {t}: {w}"
+                );
             }
         }
         // t = 14 s = 10 s + τ: 1 − 1/e of the way from 2 to 12.
         let frac = (at_tau.unwrap().x - 2.0) / 10.0;
         assert!((frac - 0.632).abs() < 0.001, "{frac}");
         // Time going back restarts the schedule.
-        assert_eq!(g.step_at(&cfg, 5.0, dt, 10.0, 0.0), Vector3::new(2.0, 0.0, 0.0));
+        assert_eq!(
+            g.step_at(&cfg, 5.0, dt, 10.0, 0.0),
+            Vector3::new(2.0, 0.0, 0.0)
+        );
         assert_eq!(g.steady_ned_mps(&cfg, 14.0), at_tau.unwrap());
     }
 
@@ -730,7 +774,9 @@ mod tests {
             .map(|k| g.step_at(&cfg, Real::from(k) * 0.004, 0.004, 0.0, 0.0).x)
             .fold(0.0, Real::max);
         assert!((peak - 8.0).abs() < 1e-9, "two gusts add: {peak}");
-        assert!((g.step_at(&cfg, 4.0, 0.004, 0.0, 0.0) - Vector3::new(8.0, -3.0, 2.0)).norm() < 1e-12);
+        assert!(
+            (g.step_at(&cfg, 4.0, 0.004, 0.0, 0.0) - Vector3::new(8.0, -3.0, 2.0)).norm() < 1e-12
+        );
     }
 
     #[test]
