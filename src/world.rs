@@ -200,9 +200,8 @@ impl World {
     /// agent from its own random stream, and each mobile base's state copied
     /// into the agents based on it (so serial and parallel stepping agree).
     fn pre_step(&mut self) {
-        let dt = self.dt_s;
-        let steady = self.wind.gust_std_mps <= 0.0;
-        let calm = steady && self.wind.wind_ned_mps == [0.0; 3];
+        let (dt, t) = (self.dt_s, self.time_s());
+        let calm = self.wind.is_calm();
         let home_alt_m = self.frame.origin().alt_msl_m;
         for (a, g) in self.agents.iter_mut().zip(self.gusts.iter_mut()) {
             // The air is recomputed when the vehicle has climbed or sunk by
@@ -216,10 +215,16 @@ impl World {
                     let air = self.atmosphere.at_geometric(alt_m);
                     a.set_air(a.wind_ned_mps(), air, alt_m);
                 }
-                (false, false) => a.set_wind_ned(g.step(&self.wind, dt)),
-                (false, true) => {
-                    let air = self.atmosphere.at_geometric(alt_m);
-                    a.set_air(g.step(&self.wind, dt), air, alt_m);
+                (false, stale) => {
+                    // Height above the ground for the turbulence's scales.
+                    let agl_m = -a.pos_ned_m().z;
+                    let wind = g.step_at(&self.wind, t, dt, agl_m, a.airspeed_mps());
+                    if stale {
+                        let air = self.atmosphere.at_geometric(alt_m);
+                        a.set_air(wind, air, alt_m);
+                    } else {
+                        a.set_wind_ned(wind);
+                    }
                 }
             }
         }

@@ -399,7 +399,7 @@ impl Scenario {
             })
             .collect();
         let mut world = World::new(self.home, self.physics_rate_hz, agents)
-            .with_environment(self.seed, self.wind)
+            .with_environment(self.seed, self.wind.clone())
             .with_atmosphere(self.atmosphere);
         let frame = *world.frame();
         for (v, a) in self.vehicles.iter().zip(world.agents.iter_mut()) {

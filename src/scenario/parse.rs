@@ -65,16 +65,11 @@ pub(super) fn check_record(
     )
 }
 
-/// `[env]`: wind and gusts.
+/// `[env]`: the steady wind, its schedule, turbulence and gusts (ranges in
+/// [`WindConfig::check`]).
 pub(super) fn check_env(file: &Path, env: &WindConfig) -> Result<(), ConfigError> {
-    let ec = Checker::new(file, "env");
-    for (i, w) in env.wind_ned_mps.iter().enumerate() {
-        ec.within(&format!("wind_ned_mps[{i}]"), *w, -100.0, 100.0)?;
-    }
-    ec.within("gust_std_mps", env.gust_std_mps, 0.0, 50.0)?;
-    ec.positive("gust_tau_s", env.gust_tau_s)?;
-    ec.within("gust_tau_s", env.gust_tau_s, 0.0, MAX_TIME_CONSTANT_S)?;
-    Ok(())
+    env.check(&crate::params::check::Checker::new("env"))
+        .map_err(|e| ConfigError::from_param(file, e))
 }
 
 /// `[atmosphere]`: the sea-level offsets of the ISA.
