@@ -1,8 +1,13 @@
-//! The environment the vehicles live in: geodesy and the world bound now;
-//! atmosphere, wind and terrain as they are built.
+//! The environment the vehicles live in: geodesy, the world bound, wind,
+//! and the geometry of the ground, the water and the obstacles (pure: the
+//! parsers take text or bytes, the scenario edge reads the files).
 
 pub mod bounds;
+pub mod broadphase;
 pub mod geodesy;
+pub mod obstacles;
+pub mod terrain;
+pub mod water;
 pub mod wind;
 
 /// Unix time of simulated t = 0 unless the scenario's `[sim] epoch_unix_s` says otherwise:

@@ -1,0 +1,236 @@
+//! Broad phase of vehicle–vehicle contact: a uniform-grid spatial hash that
+//! finds every pair of overlapping spheres in near O(N).
+//!
+//! The cell edge is twice the largest radius, so two spheres that overlap
+//! (`|pᵢ − pⱼ| < rᵢ + rⱼ ≤ 2 r_max`) lie in the same or in adjacent cells.
+//! Cells are keyed by their integer coordinates in a hash map (no dense
+//! array over the world), so vehicles 1000 km apart cost nothing more than
+//! vehicles 1 m apart. Coordinates saturate on conversion to integers, so
+//! huge or infinite positions merge into edge cells instead of panicking;
+//! the exact test ([`spheres_overlap`]) still decides every pair.
+
+use crate::math::{Real, Vector3};
+use fnv::FnvHashMap;
+
+/// Integer cell coordinates (north, east, down).
+type Cell = (i64, i64, i64);
+
+/// True when two spheres (centres NED, metres; radii, metres) overlap:
+/// `|a − b| < ra + rb`. Touching spheres do not overlap. This is the exact
+/// test [`BroadPhase::pairs`] applies to every candidate pair.
+pub fn spheres_overlap(a_ned_m: &Vector3, ra_m: Real, b_ned_m: &Vector3, rb_m: Real) -> bool {
+    let sum = ra_m + rb_m;
+    sum > 0.0 && (a_ned_m - b_ned_m).norm_squared() < sum * sum
+}
+
+/// The reusable buffers of the sphere-pair search. Keep one and call
+/// [`BroadPhase::pairs`] every tick: after the first calls it allocates
+/// nothing.
+#[derive(Debug, Default, Clone)]
+pub struct BroadPhase {
+    /// (cell, index) for every sphere, sorted.
+    entries: Vec<(Cell, u32)>,
+    /// Cell → range of `entries`.
+    cells: FnvHashMap<Cell, (u32, u32)>,
+}
+
+/// The 13 neighbour offsets of a cell in one half-space: each unordered
+/// pair of adjacent cells is visited once.
+const HALF_NEIGHBOURS: [(i64, i64, i64); 13] = [
+    (1, 0, 0),
+    (-1, 1, 0),
+    (0, 1, 0),
+    (1, 1, 0),
+    (-1, -1, 1),
+    (0, -1, 1),
+    (1, -1, 1),
+    (-1, 0, 1),
+    (0, 0, 1),
+    (1, 0, 1),
+    (-1, 1, 1),
+    (0, 1, 1),
+    (1, 1, 1),
+];
+
+fn cell_of(p: &Vector3, inv_cell_m: Real) -> Cell {
+    // `as` saturates (and maps NaN to 0): never a panic.
+    (
+        (p.x * inv_cell_m).floor() as i64,
+        (p.y * inv_cell_m).floor() as i64,
+        (p.z * inv_cell_m).floor() as i64,
+    )
+}
+
+impl BroadPhase {
+    /// An empty broad phase (no buffers allocated yet).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Every pair `(i, j)`, `i < j`, whose spheres overlap
+    /// ([`spheres_overlap`]), written to `out` (cleared first) in ascending
+    /// order. `positions_ned_m` are sphere centres (NED, metres), `radii_m`
+    /// their radii (metres); when the slices differ in length the extra
+    /// entries of the longer one are ignored. Spheres whose radii sum to
+    /// zero or less never overlap. Deterministic: the result depends only
+    /// on the input.
+    pub fn pairs(
+        &mut self,
+        positions_ned_m: &[Vector3],
+        radii_m: &[Real],
+        out: &mut Vec<(usize, usize)>,
+    ) {
+        out.clear();
+        self.entries.clear();
+        self.cells.clear();
+        let n = positions_ned_m.len().min(radii_m.len()).min(u32::MAX as usize);
+        if n < 2 {
+            return;
+        }
+        let r_max = radii_m[..n]
+            .iter()
+            .copied()
+            .filter(|r| !r.is_nan())
+            .fold(0.0, Real::max);
+        if r_max <= 0.0 {
+            return;
+        }
+        let cell_m = 2.0 * r_max;
+        // An infinite radius puts everything in one cell (exact, O(N²)).
+        let inv_cell_m = if cell_m.is_finite() { 1.0 / cell_m } else { 0.0 };
+        self.entries.extend(
+            positions_ned_m[..n]
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (cell_of(p, inv_cell_m), i as u32)),
+        );
+        self.entries.sort_unstable();
+        let mut start = 0;
+        while start < self.entries.len() {
+            let cell = self.entries[start].0;
+            let mut end = start + 1;
+            while end < self.entries.len() && self.entries[end].0 == cell {
+                end += 1;
+            }
+            self.cells.insert(cell, (start as u32, end as u32));
+            start = end;
+        }
+        let test = |a: u32, b: u32, out: &mut Vec<(usize, usize)>| {
+            let (a, b) = (a as usize, b as usize);
+            if spheres_overlap(&positions_ned_m[a], radii_m[a], &positions_ned_m[b], radii_m[b]) {
+                out.push((a.min(b), a.max(b)));
+            }
+        };
+        let mut start = 0;
+        while start < self.entries.len() {
+            let cell = self.entries[start].0;
+            let (_, end) = self.cells[&cell];
+            let end = end as usize;
+            let here = &self.entries[start..end];
+            for (k, &(_, a)) in here.iter().enumerate() {
+                for &(_, b) in &here[k + 1..] {
+                    test(a, b, out);
+                }
+            }
+            for (dx, dy, dz) in HALF_NEIGHBOURS {
+                let (Some(x), Some(y), Some(z)) = (
+                    cell.0.checked_add(dx),
+                    cell.1.checked_add(dy),
+                    cell.2.checked_add(dz),
+                ) else {
+                    continue;
+                };
+                if let Some(&(s, e)) = self.cells.get(&(x, y, z)) {
+                    let there = &self.entries[s as usize..e as usize];
+                    for &(_, a) in here {
+                        for &(_, b) in there {
+                            test(a, b, out);
+                        }
+                    }
+                }
+            }
+            start = end;
+        }
+        out.sort_unstable();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn brute(p: &[Vector3], r: &[Real]) -> Vec<(usize, usize)> {
+        let mut out = Vec::new();
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                if spheres_overlap(&p[i], r[i], &p[j], r[j]) {
+                    out.push((i, j));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn broadphase_matches_brute_force_for_4000_vehicles() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut bp = BroadPhase::new();
+        let mut out = Vec::new();
+        for (field_m, r_max) in [(2000.0, 3.0), (300.0, 2.0), (50.0, 0.5)] {
+            let p: Vec<Vector3> = (0..4000)
+                .map(|_| {
+                    Vector3::new(
+                        rng.random_range(-field_m..field_m),
+                        rng.random_range(-field_m..field_m),
+                        rng.random_range(-50.0..0.0),
+                    )
+                })
+                .collect();
+            let r: Vec<Real> = (0..4000).map(|_| rng.random_range(0.1..r_max)).collect();
+            bp.pairs(&p, &r, &mut out);
+            let want = brute(&p, &r);
+            assert!(!want.is_empty(), "the field should have contacts");
+            assert_eq!(out, want, "field {field_m} m");
+            // Reused buffers give the same answer.
+            bp.pairs(&p, &r, &mut out);
+            assert_eq!(out, want);
+        }
+    }
+
+    #[test]
+    fn broadphase_empty_and_single() {
+        let mut bp = BroadPhase::new();
+        let mut out = vec![(9, 9)];
+        bp.pairs(&[], &[], &mut out);
+        assert!(out.is_empty());
+        bp.pairs(&[Vector3::zeros()], &[1.0], &mut out);
+        assert!(out.is_empty());
+        bp.pairs(&[Vector3::zeros(), Vector3::zeros()], &[0.0, 0.0], &mut out);
+        assert!(out.is_empty());
+    }
+
+    #[test]
+    fn broadphase_survives_far_and_huge_positions() {
+        let mut bp = BroadPhase::new();
+        let mut out = Vec::new();
+        let p = [
+            Vector3::new(1.0e6, -1.0e6, 0.0),
+            Vector3::new(1.0e6 + 0.5, -1.0e6, 0.0),
+            Vector3::new(-1.0e6, 1.0e6, 0.0),
+            Vector3::new(1.0e300, -1.0e300, 1.0e300),
+            Vector3::new(Real::MAX, Real::MAX, Real::MAX),
+            Vector3::new(Real::INFINITY, 0.0, 0.0),
+            Vector3::new(-1.0e6, 1.0e6, 0.9),
+        ];
+        let r = [0.5; 7];
+        bp.pairs(&p, &r, &mut out);
+        assert_eq!(out, brute(&p, &r));
+        assert_eq!(out, [(0, 1), (2, 6)]);
+        // An infinite radius overlaps every finite neighbour.
+        let r = [Real::INFINITY, 0.5, 0.5];
+        bp.pairs(&p[..3], &r, &mut out);
+        assert_eq!(out, brute(&p[..3], &r));
+    }
+}

@@ -1,0 +1,1 @@
+//! Obstacles (being written).
