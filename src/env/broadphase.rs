@@ -83,7 +83,10 @@ impl BroadPhase {
         out.clear();
         self.entries.clear();
         self.cells.clear();
-        let n = positions_ned_m.len().min(radii_m.len()).min(u32::MAX as usize);
+        let n = positions_ned_m
+            .len()
+            .min(radii_m.len())
+            .min(u32::MAX as usize);
         if n < 2 {
             return;
         }
@@ -97,7 +100,11 @@ impl BroadPhase {
         }
         let cell_m = 2.0 * r_max;
         // An infinite radius puts everything in one cell (exact, O(N²)).
-        let inv_cell_m = if cell_m.is_finite() { 1.0 / cell_m } else { 0.0 };
+        let inv_cell_m = if cell_m.is_finite() {
+            1.0 / cell_m
+        } else {
+            0.0
+        };
         self.entries.extend(
             positions_ned_m[..n]
                 .iter()
@@ -117,7 +124,12 @@ impl BroadPhase {
         }
         let test = |a: u32, b: u32, out: &mut Vec<(usize, usize)>| {
             let (a, b) = (a as usize, b as usize);
-            if spheres_overlap(&positions_ned_m[a], radii_m[a], &positions_ned_m[b], radii_m[b]) {
+            if spheres_overlap(
+                &positions_ned_m[a],
+                radii_m[a],
+                &positions_ned_m[b],
+                radii_m[b],
+            ) {
                 out.push((a.min(b), a.max(b)));
             }
         };

@@ -113,9 +113,7 @@ pub enum TerrainError {
         name: String,
     },
     /// The SRTM file is neither 1201² nor 3601² big-endian 16-bit samples.
-    #[error(
-        "SRTM tile of {found} bytes: expected 2884802 (1201², 3\") or 25934402 (3601², 1\")"
-    )]
+    #[error("SRTM tile of {found} bytes: expected 2884802 (1201², 3\") or 25934402 (3601², 1\")")]
     HgtLength {
         /// Bytes given.
         found: usize,
@@ -249,7 +247,9 @@ impl HeightGrid {
                 return Err(bad("one value after the key"));
             }
             let count = |slot: &mut Option<usize>| -> Result<(), TerrainError> {
-                let n: usize = value.parse().map_err(|_| bad("a whole number of samples"))?;
+                let n: usize = value
+                    .parse()
+                    .map_err(|_| bad("a whole number of samples"))?;
                 if slot.replace(n).is_some() {
                     return Err(bad("the key once"));
                 }
@@ -307,7 +307,9 @@ impl HeightGrid {
         let (y, y_center) = h.y.ok_or(TerrainError::MissingKey {
             key: "yllcorner or yllcenter",
         })?;
-        let cs = h.cellsize.ok_or(TerrainError::MissingKey { key: "cellsize" })?;
+        let cs = h
+            .cellsize
+            .ok_or(TerrainError::MissingKey { key: "cellsize" })?;
         check_size(ncols, nrows)?;
         let expected = ncols * nrows;
         let mut heights = Vec::with_capacity(expected);
@@ -837,7 +839,10 @@ mod tests {
         assert_eq!(t.normal_ned(0.0, 0.0), Vector3::new(0.0, 0.0, -1.0));
         let t = Terrain::flat(488.0);
         // Home (the frame origin) at 500 m MSL, 10 m up: 22 m above 488 m.
-        assert_eq!(t.height_above_m(&Vector3::new(0.0, 0.0, -10.0), &frame()), 22.0);
+        assert_eq!(
+            t.height_above_m(&Vector3::new(0.0, 0.0, -10.0), &frame()),
+            22.0
+        );
         let text = "ncols 3\nnrows 2\nxllcenter 7\nyllcenter 45\ncellsize 0.01\n\
                     nodata_value -9999\n1 -9999 3\n-9999 -9999 6\n";
         let g = HeightGrid::from_esri_ascii(text).expect("grid");
