@@ -298,7 +298,7 @@ impl Obstacle {
     ) -> Option<Real> {
         let (o, d) = (origin_ned_m, dir_ned_unit);
         let (mut t0, mut t1) = (0.0, max_range_m);
-        if !(t1 >= 0.0) {
+        if t1.is_nan() || t1 < 0.0 {
             return None;
         }
         let hit = match self {
@@ -592,7 +592,7 @@ impl Obstacles {
         dir_ned_unit: &Vector3,
         max_range_m: Real,
     ) -> Option<Real> {
-        if !(max_range_m >= 0.0) {
+        if max_range_m.is_nan() || max_range_m < 0.0 {
             return None;
         }
         let (o, d) = (origin_ned_m, dir_ned_unit);
@@ -680,6 +680,9 @@ impl Obstacles {
     }
 }
 
+/// Inclusive cell ranges along north and east.
+type CellRange = ((usize, usize), (usize, usize));
+
 fn build_grid(boxes: &[Aabb]) -> Grid {
     if boxes.is_empty() {
         return Grid::default();
@@ -714,7 +717,7 @@ fn build_grid(boxes: &[Aabb]) -> Grid {
     // Cells of each box, widened by a hair so that a surface point on a
     // cell border is found from both sides.
     let eps = 1e-9 * cell_m;
-    let ranges: Vec<Option<((usize, usize), (usize, usize))>> = boxes
+    let ranges: Vec<Option<CellRange>> = boxes
         .iter()
         .enumerate()
         .map(|(i, b)| {
