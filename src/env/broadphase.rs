@@ -3,14 +3,18 @@
 //!
 //! The cell edge is twice the largest radius, so two spheres that overlap
 //! (`|pᵢ − pⱼ| < rᵢ + rⱼ ≤ 2 r_max`) lie in the same or in adjacent cells.
-//! Cells are keyed by their integer coordinates in a hash map (no dense
-//! array over the world), so vehicles 1000 km apart cost nothing more than
-//! vehicles 1 m apart. Coordinates saturate on conversion to integers, so
-//! huge or infinite positions merge into edge cells instead of panicking;
-//! the exact test ([`spheres_overlap`]) still decides every pair.
+//! Spheres are bucketed by column (north, east cell) in a hash map, no
+//! dense array over the world, so vehicles 1000 km apart cost nothing more
+//! than vehicles 1 m apart; within a column they are sorted by down cell,
+//! and each column is compared with itself and four neighbour columns
+//! over a sliding window of ±1 down cell. Coordinates saturate on
+//! conversion to integers, so huge or infinite positions merge into edge
+//! cells instead of panicking; the exact test ([`spheres_overlap`]) still
+//! decides every pair.
 
 use crate::math::{Real, Vector3};
-use fnv::FnvHashMap;
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 /// Integer cell coordinates (north, east, down).
 type Cell = (i64, i64, i64);
@@ -28,29 +32,43 @@ pub fn spheres_overlap(a_ned_m: &Vector3, ra_m: Real, b_ned_m: &Vector3, rb_m: R
 /// nothing.
 #[derive(Debug, Default, Clone)]
 pub struct BroadPhase {
-    /// (cell, index) for every sphere, sorted.
-    entries: Vec<(Cell, u32)>,
-    /// Cell → range of `entries`.
-    cells: FnvHashMap<Cell, (u32, u32)>,
+    /// The cell of every sphere, by index.
+    cells: Vec<Cell>,
+    /// (down cell, index) of every sphere, grouped by column, each
+    /// column's run sorted.
+    entries: Vec<(i64, u32)>,
+    /// Column (north, east cell) → (start, length) of its run in `entries`.
+    columns: HashMap<(i64, i64), (u32, u32), BuildHasherDefault<CellHasher>>,
 }
 
-/// The 13 neighbour offsets of a cell in one half-space: each unordered
-/// pair of adjacent cells is visited once.
-const HALF_NEIGHBOURS: [(i64, i64, i64); 13] = [
-    (1, 0, 0),
-    (-1, 1, 0),
-    (0, 1, 0),
-    (1, 1, 0),
-    (-1, -1, 1),
-    (0, -1, 1),
-    (1, -1, 1),
-    (-1, 0, 1),
-    (0, 0, 1),
-    (1, 0, 1),
-    (-1, 1, 1),
-    (0, 1, 1),
-    (1, 1, 1),
-];
+/// A multiply-rotate hasher for integer cell keys (the keys come from our
+/// own arithmetic, not from a peer, so no keyed hash is needed).
+#[derive(Debug, Default, Clone, Copy)]
+struct CellHasher(u64);
+
+impl Hasher for CellHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_i64(&mut self, v: i64) {
+        self.write_u64(v as u64);
+    }
+}
+
+/// The 4 neighbour columns (north, east) of a column in one half-plane:
+/// each unordered pair of adjacent columns is visited once.
+const HALF_NEIGHBOURS: [(i64, i64); 4] = [(1, 0), (-1, 1), (0, 1), (1, 1)];
 
 fn cell_of(p: &Vector3, inv_cell_m: Real) -> Cell {
     // `as` saturates (and maps NaN to 0): never a panic.
@@ -81,8 +99,9 @@ impl BroadPhase {
         out: &mut Vec<(usize, usize)>,
     ) {
         out.clear();
-        self.entries.clear();
         self.cells.clear();
+        self.entries.clear();
+        self.columns.clear();
         let n = positions_ned_m
             .len()
             .min(radii_m.len())
@@ -105,22 +124,29 @@ impl BroadPhase {
         } else {
             0.0
         };
-        self.entries.extend(
-            positions_ned_m[..n]
-                .iter()
-                .enumerate()
-                .map(|(i, p)| (cell_of(p, inv_cell_m), i as u32)),
-        );
-        self.entries.sort_unstable();
-        let mut start = 0;
-        while start < self.entries.len() {
-            let cell = self.entries[start].0;
-            let mut end = start + 1;
-            while end < self.entries.len() && self.entries[end].0 == cell {
-                end += 1;
+        self.cells
+            .extend(positions_ned_m[..n].iter().map(|p| cell_of(p, inv_cell_m)));
+        // A counting sort into columns: count, place the runs, fill.
+        for c in &self.cells {
+            self.columns.entry((c.0, c.1)).or_insert((0, 0)).1 += 1;
+        }
+        let mut offset = 0u32;
+        for v in self.columns.values_mut() {
+            let len = v.1;
+            *v = (offset, 0);
+            offset += len;
+        }
+        self.entries.resize(n, (0, 0));
+        for (i, c) in self.cells.iter().enumerate() {
+            if let Some(v) = self.columns.get_mut(&(c.0, c.1)) {
+                self.entries[(v.0 + v.1) as usize] = (c.2, i as u32);
+                v.1 += 1;
             }
-            self.cells.insert(cell, (start as u32, end as u32));
-            start = end;
+        }
+        for &(s, len) in self.columns.values() {
+            if len > 1 {
+                self.entries[s as usize..(s + len) as usize].sort_unstable();
+            }
         }
         let test = |a: u32, b: u32, out: &mut Vec<(usize, usize)>| {
             let (a, b) = (a as usize, b as usize);
@@ -133,35 +159,39 @@ impl BroadPhase {
                 out.push((a.min(b), a.max(b)));
             }
         };
-        let mut start = 0;
-        while start < self.entries.len() {
-            let cell = self.entries[start].0;
-            let (_, end) = self.cells[&cell];
-            let end = end as usize;
-            let here = &self.entries[start..end];
-            for (k, &(_, a)) in here.iter().enumerate() {
-                for &(_, b) in &here[k + 1..] {
+        for (&(x, y), &(s, len)) in &self.columns {
+            let here = &self.entries[s as usize..(s + len) as usize];
+            // Within the column: the same or the next down cell.
+            for (k, &(za, a)) in here.iter().enumerate() {
+                for &(zb, b) in &here[k + 1..] {
+                    if zb > za.saturating_add(1) {
+                        break;
+                    }
                     test(a, b, out);
                 }
             }
-            for (dx, dy, dz) in HALF_NEIGHBOURS {
-                let (Some(x), Some(y), Some(z)) = (
-                    cell.0.checked_add(dx),
-                    cell.1.checked_add(dy),
-                    cell.2.checked_add(dz),
-                ) else {
+            for (dx, dy) in HALF_NEIGHBOURS {
+                let (Some(nx), Some(ny)) = (x.checked_add(dx), y.checked_add(dy)) else {
                     continue;
                 };
-                if let Some(&(s, e)) = self.cells.get(&(x, y, z)) {
-                    let there = &self.entries[s as usize..e as usize];
-                    for &(_, a) in here {
-                        for &(_, b) in there {
-                            test(a, b, out);
+                let Some(&(s, len)) = self.columns.get(&(nx, ny)) else {
+                    continue;
+                };
+                let there = &self.entries[s as usize..(s + len) as usize];
+                // Both runs are sorted by down cell: a sliding window.
+                let mut lo = 0;
+                for &(za, a) in here {
+                    while lo < there.len() && there[lo].0 < za.saturating_sub(1) {
+                        lo += 1;
+                    }
+                    for &(zb, b) in &there[lo..] {
+                        if zb > za.saturating_add(1) {
+                            break;
                         }
+                        test(a, b, out);
                     }
                 }
             }
-            start = end;
         }
         out.sort_unstable();
     }
