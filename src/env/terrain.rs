@@ -14,7 +14,11 @@
 //! coarse lattice that maps local north/east metres to fractional grid
 //! coordinates (exact through the frame at its nodes, interpolated between
 //! them, a few millimetres off at most), so that a query is two bilinear
-//! interpolations and no trigonometry.
+//! interpolations and no trigonometry (about 70 ns). The mapping is taken
+//! at the frame origin's altitude; grids are meant to lie within the world
+//! bound around home ([`crate::env::bounds::HORIZONTAL_M`]) and not across
+//! the antimeridian. Outside the grid a query gets the height at the
+//! grid's edge (its coordinates are clamped).
 //!
 //! Sizes are bounded: at most [`MAX_GRID_SIDE`] × [`MAX_GRID_SIDE`] samples
 //! (a 1" SRTM tile, 3601 × 3601, fits) and at least 2 × 2. Void samples
