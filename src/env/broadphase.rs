@@ -1,0 +1,278 @@
+//! Broad phase of vehicle–vehicle contact: a uniform-grid spatial hash that
+//! finds every pair of overlapping spheres in near O(N).
+//!
+//! The cell edge is twice the largest radius, so two spheres that overlap
+//! (`|pᵢ − pⱼ| < rᵢ + rⱼ ≤ 2 r_max`) lie in the same or in adjacent cells.
+//! Spheres are bucketed by column (north, east cell) in a hash map, no
+//! dense array over the world, so vehicles 1000 km apart cost nothing more
+//! than vehicles 1 m apart; within a column they are sorted by down cell,
+//! and each column is compared with itself and four neighbour columns
+//! over a sliding window of ±1 down cell. Coordinates saturate on
+//! conversion to integers, so huge or infinite positions merge into edge
+//! cells instead of panicking; the exact test ([`spheres_overlap`]) still
+//! decides every pair.
+
+use crate::math::{Real, Vector3};
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// Integer cell coordinates (north, east, down).
+type Cell = (i64, i64, i64);
+
+/// True when two spheres (centres NED, metres; radii, metres) overlap:
+/// `|a − b| < ra + rb`. Touching spheres do not overlap. This is the exact
+/// test [`BroadPhase::pairs`] applies to every candidate pair.
+pub fn spheres_overlap(a_ned_m: &Vector3, ra_m: Real, b_ned_m: &Vector3, rb_m: Real) -> bool {
+    let sum = ra_m + rb_m;
+    sum > 0.0 && (a_ned_m - b_ned_m).norm_squared() < sum * sum
+}
+
+/// The reusable buffers of the sphere-pair search. Keep one and call
+/// [`BroadPhase::pairs`] every tick: after the first calls it allocates
+/// nothing.
+#[derive(Debug, Default, Clone)]
+pub struct BroadPhase {
+    /// The cell of every sphere, by index.
+    cells: Vec<Cell>,
+    /// (down cell, index) of every sphere, grouped by column, each
+    /// column's run sorted.
+    entries: Vec<(i64, u32)>,
+    /// Column (north, east cell) → (start, length) of its run in `entries`.
+    columns: HashMap<(i64, i64), (u32, u32), BuildHasherDefault<CellHasher>>,
+}
+
+/// A multiply-rotate hasher for integer cell keys (the keys come from our
+/// own arithmetic, not from a peer, so no keyed hash is needed).
+#[derive(Debug, Default, Clone, Copy)]
+struct CellHasher(u64);
+
+impl Hasher for CellHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_i64(&mut self, v: i64) {
+        self.write_u64(v as u64);
+    }
+}
+
+/// The 4 neighbour columns (north, east) of a column in one half-plane:
+/// each unordered pair of adjacent columns is visited once.
+const HALF_NEIGHBOURS: [(i64, i64); 4] = [(1, 0), (-1, 1), (0, 1), (1, 1)];
+
+fn cell_of(p: &Vector3, inv_cell_m: Real) -> Cell {
+    // `as` saturates (and maps NaN to 0): never a panic.
+    (
+        (p.x * inv_cell_m).floor() as i64,
+        (p.y * inv_cell_m).floor() as i64,
+        (p.z * inv_cell_m).floor() as i64,
+    )
+}
+
+impl BroadPhase {
+    /// An empty broad phase (no buffers allocated yet).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Every pair `(i, j)`, `i < j`, whose spheres overlap
+    /// ([`spheres_overlap`]), written to `out` (cleared first) in ascending
+    /// order. `positions_ned_m` are sphere centres (NED, metres), `radii_m`
+    /// their radii (metres); when the slices differ in length the extra
+    /// entries of the longer one are ignored. Spheres whose radii sum to
+    /// zero or less never overlap. Deterministic: the result depends only
+    /// on the input.
+    pub fn pairs(
+        &mut self,
+        positions_ned_m: &[Vector3],
+        radii_m: &[Real],
+        out: &mut Vec<(usize, usize)>,
+    ) {
+        out.clear();
+        self.cells.clear();
+        self.entries.clear();
+        self.columns.clear();
+        let n = positions_ned_m
+            .len()
+            .min(radii_m.len())
+            .min(u32::MAX as usize);
+        if n < 2 {
+            return;
+        }
+        let r_max = radii_m[..n]
+            .iter()
+            .copied()
+            .filter(|r| !r.is_nan())
+            .fold(0.0, Real::max);
+        if r_max <= 0.0 {
+            return;
+        }
+        let cell_m = 2.0 * r_max;
+        // An infinite radius puts everything in one cell (exact, O(N²)).
+        let inv_cell_m = if cell_m.is_finite() {
+            1.0 / cell_m
+        } else {
+            0.0
+        };
+        self.cells
+            .extend(positions_ned_m[..n].iter().map(|p| cell_of(p, inv_cell_m)));
+        // A counting sort into columns: count, place the runs, fill.
+        for c in &self.cells {
+            self.columns.entry((c.0, c.1)).or_insert((0, 0)).1 += 1;
+        }
+        let mut offset = 0u32;
+        for v in self.columns.values_mut() {
+            let len = v.1;
+            *v = (offset, 0);
+            offset += len;
+        }
+        self.entries.resize(n, (0, 0));
+        for (i, c) in self.cells.iter().enumerate() {
+            if let Some(v) = self.columns.get_mut(&(c.0, c.1)) {
+                self.entries[(v.0 + v.1) as usize] = (c.2, i as u32);
+                v.1 += 1;
+            }
+        }
+        for &(s, len) in self.columns.values() {
+            if len > 1 {
+                self.entries[s as usize..(s + len) as usize].sort_unstable();
+            }
+        }
+        let test = |a: u32, b: u32, out: &mut Vec<(usize, usize)>| {
+            let (a, b) = (a as usize, b as usize);
+            if spheres_overlap(
+                &positions_ned_m[a],
+                radii_m[a],
+                &positions_ned_m[b],
+                radii_m[b],
+            ) {
+                out.push((a.min(b), a.max(b)));
+            }
+        };
+        for (&(x, y), &(s, len)) in &self.columns {
+            let here = &self.entries[s as usize..(s + len) as usize];
+            // Within the column: the same or the next down cell.
+            for (k, &(za, a)) in here.iter().enumerate() {
+                for &(zb, b) in &here[k + 1..] {
+                    if zb > za.saturating_add(1) {
+                        break;
+                    }
+                    test(a, b, out);
+                }
+            }
+            for (dx, dy) in HALF_NEIGHBOURS {
+                let (Some(nx), Some(ny)) = (x.checked_add(dx), y.checked_add(dy)) else {
+                    continue;
+                };
+                let Some(&(s, len)) = self.columns.get(&(nx, ny)) else {
+                    continue;
+                };
+                let there = &self.entries[s as usize..(s + len) as usize];
+                // Both runs are sorted by down cell: a sliding window.
+                let mut lo = 0;
+                for &(za, a) in here {
+                    while lo < there.len() && there[lo].0 < za.saturating_sub(1) {
+                        lo += 1;
+                    }
+                    for &(zb, b) in &there[lo..] {
+                        if zb > za.saturating_add(1) {
+                            break;
+                        }
+                        test(a, b, out);
+                    }
+                }
+            }
+        }
+        out.sort_unstable();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn brute(p: &[Vector3], r: &[Real]) -> Vec<(usize, usize)> {
+        let mut out = Vec::new();
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                if spheres_overlap(&p[i], r[i], &p[j], r[j]) {
+                    out.push((i, j));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn broadphase_matches_brute_force_for_4000_vehicles() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut bp = BroadPhase::new();
+        let mut out = Vec::new();
+        for (field_m, r_max) in [(2000.0, 3.0), (300.0, 2.0), (50.0, 0.5)] {
+            let p: Vec<Vector3> = (0..4000)
+                .map(|_| {
+                    Vector3::new(
+                        rng.random_range(-field_m..field_m),
+                        rng.random_range(-field_m..field_m),
+                        rng.random_range(-50.0..0.0),
+                    )
+                })
+                .collect();
+            let r: Vec<Real> = (0..4000).map(|_| rng.random_range(0.1..r_max)).collect();
+            bp.pairs(&p, &r, &mut out);
+            let want = brute(&p, &r);
+            assert!(!want.is_empty(), "the field should have contacts");
+            assert_eq!(out, want, "field {field_m} m");
+            // Reused buffers give the same answer.
+            bp.pairs(&p, &r, &mut out);
+            assert_eq!(out, want);
+        }
+    }
+
+    #[test]
+    fn broadphase_empty_and_single() {
+        let mut bp = BroadPhase::new();
+        let mut out = vec![(9, 9)];
+        bp.pairs(&[], &[], &mut out);
+        assert!(out.is_empty());
+        bp.pairs(&[Vector3::zeros()], &[1.0], &mut out);
+        assert!(out.is_empty());
+        bp.pairs(&[Vector3::zeros(), Vector3::zeros()], &[0.0, 0.0], &mut out);
+        assert!(out.is_empty());
+    }
+
+    #[test]
+    fn broadphase_survives_far_and_huge_positions() {
+        let mut bp = BroadPhase::new();
+        let mut out = Vec::new();
+        let p = [
+            Vector3::new(1.0e6, -1.0e6, 0.0),
+            Vector3::new(1.0e6 + 0.5, -1.0e6, 0.0),
+            Vector3::new(-1.0e6, 1.0e6, 0.0),
+            Vector3::new(1.0e300, -1.0e300, 1.0e300),
+            Vector3::new(Real::MAX, Real::MAX, Real::MAX),
+            Vector3::new(Real::INFINITY, 0.0, 0.0),
+            Vector3::new(-1.0e6, 1.0e6, 0.9),
+        ];
+        let r = [0.5; 7];
+        bp.pairs(&p, &r, &mut out);
+        assert_eq!(out, brute(&p, &r));
+        assert_eq!(out, [(0, 1), (2, 6)]);
+        // An infinite radius overlaps every finite neighbour.
+        let r = [Real::INFINITY, 0.5, 0.5];
+        bp.pairs(&p[..3], &r, &mut out);
+        assert_eq!(out, brute(&p[..3], &r));
+    }
+}
