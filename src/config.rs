@@ -67,6 +67,26 @@ pub const MAX_FILE_BYTES: u64 = 16 * 1024 * 1024;
 /// [`ConfigError::Read`] naming the file: the I/O error, a file that is not a
 /// regular file, one larger than [`MAX_FILE_BYTES`], or one that is not UTF-8.
 pub fn read_file(file: &Path) -> Result<String, ConfigError> {
+    let bytes = read_bytes(file, MAX_FILE_BYTES)?;
+    String::from_utf8(bytes).map_err(|e| ConfigError::Read {
+        file: file.to_path_buf(),
+        source: std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text: {e}"),
+        ),
+    })
+}
+
+/// Largest height-map file read (an SRTM 1" tile is 25.9 MB), bytes:
+/// 64 MiB.
+pub const MAX_TERRAIN_FILE_BYTES: u64 = 64 * 1024 * 1024;
+
+/// Reads a data file (a height map) of at most `max_bytes`, only from a
+/// regular file, as [`read_file`] does.
+///
+/// # Errors
+/// [`ConfigError::Read`] naming the file, as [`read_file`].
+pub fn read_bytes(file: &Path, max_bytes: u64) -> Result<Vec<u8>, ConfigError> {
     use std::io::Read;
     let fail = |source: std::io::Error| ConfigError::Read {
         file: file.to_path_buf(),
@@ -84,7 +104,10 @@ pub fn read_file(file: &Path) -> Result<String, ConfigError> {
     let too_large = |len: u64| {
         refuse(
             std::io::ErrorKind::InvalidData,
-            format!("{len} bytes or more: larger than the {MAX_FILE_BYTES}-byte (16 MiB) limit"),
+            format!(
+                "{len} bytes or more: larger than the {max_bytes}-byte limit ({} MiB)",
+                max_bytes >> 20
+            ),
         )
     };
     // Checked before opening, because opening a FIFO blocks until a writer
@@ -93,7 +116,7 @@ pub fn read_file(file: &Path) -> Result<String, ConfigError> {
     if !meta.is_file() {
         return Err(not_regular());
     }
-    if meta.len() > MAX_FILE_BYTES {
+    if meta.len() > max_bytes {
         return Err(too_large(meta.len()));
     }
     let f = std::fs::File::open(file).map_err(fail)?;
@@ -102,18 +125,13 @@ pub fn read_file(file: &Path) -> Result<String, ConfigError> {
         return Err(not_regular());
     }
     let mut bytes = Vec::with_capacity(usize::try_from(meta.len()).unwrap_or(0));
-    f.take(MAX_FILE_BYTES + 1)
+    f.take(max_bytes + 1)
         .read_to_end(&mut bytes)
         .map_err(fail)?;
-    if bytes.len() as u64 > MAX_FILE_BYTES {
+    if bytes.len() as u64 > max_bytes {
         return Err(too_large(bytes.len() as u64));
     }
-    String::from_utf8(bytes).map_err(|e| {
-        refuse(
-            std::io::ErrorKind::InvalidData,
-            format!("not UTF-8 text: {e}"),
-        )
-    })
+    Ok(bytes)
 }
 
 /// Deserialises TOML `text` (that came from `file`) into `T`, tracking the

@@ -75,6 +75,7 @@
 //! Files (scenario, params, missions) are read only when they are regular
 //! files of at most 16 MiB ([`crate::config::MAX_FILE_BYTES`]).
 
+mod geometry;
 pub mod overrides;
 mod parse;
 pub mod ports;
@@ -233,6 +234,9 @@ pub struct Scenario {
     pub wind: WindConfig,
     /// The atmosphere (`[atmosphere]`): ISA with sea-level offsets.
     pub atmosphere: Atmosphere,
+    /// The terrain, water, obstacles and collision settings
+    /// (`[terrain]`, `[[water.area]]`, `[[obstacle]]`, `[collisions]`).
+    pub environment: crate::env::Environment,
     /// Two vehicles closer than this collide, m (`[sim] collision_radius_m`).
     pub collision_radius_m: Real,
     /// Scripted commands (`[[script]]`).
@@ -320,6 +324,19 @@ impl Scenario {
         parse::check_script(file, &raw.script)?;
         let home = parse::parse_home(file, raw.home.as_ref())?;
         parse::check_water_spawn(file, &raw.water, &raw.spawn)?;
+        let environment = geometry::build(
+            file,
+            base,
+            &crate::env::geodesy::LocalFrame::new(home),
+            &geometry::GeometrySections {
+                terrain: raw.terrain.as_ref(),
+                water_areas: &raw.water.area,
+                water_below_msl_m: raw.water.below_msl_m,
+                water_current_ne_mps: raw.water.current_ned_mps,
+                obstacles: &raw.obstacle,
+                collisions: &raw.collisions,
+            },
+        )?;
         let mut expanded = Vec::new();
         for entry in raw.fleet.iter().enumerate() {
             parse::expand_entry(file, base, entry, raw.spawn.start_alt_m, &mut expanded)?;
@@ -357,6 +374,7 @@ impl Scenario {
             seed: raw.sim.seed,
             wind: raw.env,
             atmosphere: raw.atmosphere,
+            environment,
             collision_radius_m: raw.sim.collision_radius_m,
             script: raw.script,
             epoch_unix_s: raw.sim.epoch_unix_s,
@@ -400,7 +418,8 @@ impl Scenario {
             .collect();
         let mut world = World::new(self.home, self.physics_rate_hz, agents)
             .with_environment(self.seed, self.wind.clone())
-            .with_atmosphere(self.atmosphere);
+            .with_atmosphere(self.atmosphere)
+            .with_geometry(self.environment.clone());
         let frame = *world.frame();
         for (v, a) in self.vehicles.iter().zip(world.agents.iter_mut()) {
             if let Some(plan) = &v.mission {

@@ -188,6 +188,7 @@ pub(super) fn expand_fleet_args(
                 entry: None,
                 datalink_loss_action: FailsafeAction::Disabled,
                 datalink_loss_timeout_s: Flavor::Px4.default_datalink_loss_timeout_s(),
+                collision_radius_m: None,
             });
         }
     }
@@ -237,6 +238,7 @@ pub(super) struct Expanded {
     pub(super) entry: Option<usize>,
     pub(super) datalink_loss_action: FailsafeAction,
     pub(super) datalink_loss_timeout_s: Real,
+    pub(super) collision_radius_m: Option<Real>,
 }
 
 /// `[[fleet]]` entry `i`, checked and appended to `expanded` once per
@@ -282,6 +284,7 @@ pub(super) fn expand_entry(
             entry: Some(i),
             datalink_loss_action: dl_action,
             datalink_loss_timeout_s: dl_timeout,
+            collision_radius_m: entry.collision_radius_m,
         });
     }
     Ok(())
@@ -322,6 +325,10 @@ fn entry_failsafe(
         .datalink_loss_timeout_s
         .unwrap_or(entry.flavor.default_datalink_loss_timeout_s());
     c.positive("datalink_loss_timeout_s", dl_timeout)?;
+    if let Some(r) = entry.collision_radius_m {
+        c.positive("collision_radius_m", r)?;
+        c.within("collision_radius_m", r, 0.0, 100.0)?;
+    }
     c.within(
         "datalink_loss_timeout_s",
         dl_timeout,
@@ -531,9 +538,14 @@ pub(super) fn place_vehicles(
             base_index: e.base,
             datalink_loss_action: e.datalink_loss_action,
             datalink_loss_timeout_s: e.datalink_loss_timeout_s,
+            collision_radius_m: e.collision_radius_m,
             ..flavor_config(e.flavor)
         };
         let (network, sysid) = ports::network_of(i, n, first_sysid).unwrap_or((0, 1));
+        let agent = AgentConfig {
+            fleet_id: u32::from(sysid),
+            ..agent
+        };
         vehicles.push(VehicleSpec {
             params: e.params,
             flavor: e.flavor,

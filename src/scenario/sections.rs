@@ -29,6 +29,11 @@ pub(super) struct ScenarioFile {
     pub(super) env: WindConfig,
     #[serde(default)]
     pub(super) atmosphere: Atmosphere,
+    pub(super) terrain: Option<super::geometry::TerrainSection>,
+    #[serde(default)]
+    pub(super) obstacle: Vec<super::geometry::ObstacleSection>,
+    #[serde(default)]
+    pub(super) collisions: crate::env::CollisionConfig,
     #[serde(default)]
     pub(super) script: Vec<ScriptItem>,
     #[serde(default)]
@@ -89,6 +94,11 @@ pub(super) struct HomeSection {
 pub(super) struct WaterSection {
     /// Current velocity [north, east], m/s.
     pub(super) current_ned_mps: [Real; 2],
+    /// Water areas (`[[water.area]]`); without any, boats float anywhere
+    /// at home's level.
+    pub(super) area: Vec<super::geometry::WaterAreaSection>,
+    /// Everywhere the terrain is below this level is water, m MSL.
+    pub(super) below_msl_m: Option<Real>,
 }
 
 /// How vehicles without explicit positions are placed.
@@ -300,6 +310,9 @@ pub(super) struct FleetEntry {
     /// The data-link loss timeout, s (PX4 COM_DL_LOSS_T, default 10;
     /// ArduPilot FS_GCS_TIMEOUT, default 5).
     pub(super) datalink_loss_timeout_s: Option<Real>,
+    /// The radius of the sphere standing for each of these vehicles in
+    /// collision checks, m (default: the kind's).
+    pub(super) collision_radius_m: Option<Real>,
 }
 
 pub(super) fn one() -> u32 {

@@ -7,7 +7,7 @@ use crate::link::dialect::MavMessage;
 use crate::math::Real;
 use crate::record::truth::mode_name;
 use crate::record::{EventRecord, RecordSink, TruthRow};
-use crate::vehicle::{Agent, Event, MissionEvent};
+use crate::vehicle::{Agent, CollisionWith, Event, MissionEvent};
 
 /// A recording being fed: the sink and the truth decimation.
 #[derive(Debug, Clone)]
@@ -54,16 +54,6 @@ impl Tap {
                 state.events.push((t, r));
             }
         }
-        let crashed = agent.fixed_wing().is_some_and(|f| f.crashed);
-        if crashed && !state.crashed {
-            state.events.push((
-                t,
-                EventRecord::Crash {
-                    reason: "ground impact".into(),
-                },
-            ));
-        }
-        state.crashed = crashed;
     }
 
     /// Sends the events collected in `state` (in the order of the fleet,
@@ -78,11 +68,10 @@ impl Tap {
     }
 }
 
-/// Per-vehicle state of a [`Tap`]: events of the current tick, crash seen.
+/// Per-vehicle state of a [`Tap`]: the events of the current tick.
 #[derive(Debug, Default, Clone)]
 pub struct VehicleTapState {
     events: Vec<(Real, EventRecord)>,
-    crashed: bool,
 }
 
 /// The ground-truth row of `agent` now.
@@ -156,6 +145,16 @@ pub fn event_record(e: &Event) -> Option<EventRecord> {
             kind: "datalink_regained".into(),
             action: "none".into(),
         },
+        Event::Collision(c) => EventRecord::Collision {
+            other_sysid: match c.with {
+                CollisionWith::Vehicle(id) => u8::try_from(id).ok(),
+                CollisionWith::Obstacle(_) => None,
+            },
+        },
+        Event::Crashed { reason } => EventRecord::Crash {
+            reason: reason.clone(),
+        },
+        Event::Stopped { .. } => return None,
     })
 }
 

@@ -215,6 +215,8 @@ pub const POLICY: KindPolicy = KindPolicy {
     acceptance_horizontal_m: 2.0,
     // Altitude does not apply on the water.
     acceptance_vertical_m: Real::INFINITY,
+    // Otter-sized: 2 m long.
+    collision_radius_m: 1.2,
 };
 
 impl VehicleBody for BoatBody {

@@ -41,6 +41,9 @@ pub struct KindPolicy {
     /// Default waypoint acceptance, vertical, m (infinite where altitude
     /// does not apply).
     pub acceptance_vertical_m: Real,
+    /// Default radius of the sphere that stands for the vehicle in
+    /// collision checks, m.
+    pub collision_radius_m: Real,
 }
 
 impl VehicleKind {

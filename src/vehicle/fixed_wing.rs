@@ -401,13 +401,16 @@ impl FixedWingBody {
         };
         let contact = self
             .model
-            .step(&mut self.state, &input, dt_s, core.nav.home_ned_m.z);
+            .step(&mut self.state, &input, dt_s, core.ground_down_m());
         match contact {
             GroundContact::Crashed => {
                 self.crashed = true;
                 self.held_cmd = Surfaces::default();
                 self.state.surfaces = Surfaces::default();
                 core.text(Severity::Critical, "Crashed: hard or unlevel touchdown");
+                core.events.push(crate::vehicle::Event::Crashed {
+                    reason: "hard or unlevel touchdown".into(),
+                });
                 core.set_armed(false);
                 core.set_landed(true);
                 return;
@@ -553,6 +556,8 @@ pub const POLICY: KindPolicy = KindPolicy {
     // Aerosonde): a waypoint is reached on the orbit.
     acceptance_horizontal_m: 120.0,
     acceptance_vertical_m: 10.0,
+    // half the Aerosonde's 2.9 m span.
+    collision_radius_m: 1.5,
 };
 
 impl VehicleBody for FixedWingBody {

@@ -12,8 +12,8 @@ pub mod multirotor;
 pub mod rover;
 
 pub use agent::{
-    Agent, AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, DescentProfile, Event,
-    FailsafeAction, FollowConfig, LandedState,
+    Agent, AgentConfig, BaseView, Collision, CollisionWith, DEFAULT_DATALINK_LOSS_TIMEOUT_S,
+    DescentProfile, Event, FailsafeAction, FollowConfig, LandedState,
 };
 pub use command::{
     AttitudeTarget, Command, FlightMode, FollowTarget, Orbit, OrbitYaw, Outcome, Setpoint,

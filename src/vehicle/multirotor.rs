@@ -428,7 +428,7 @@ impl MultirotorBody {
             {
                 b.deck_ned_m.z
             }
-            _ => core.nav.home_ned_m.z,
+            _ => core.ground_down_m(),
         }
     }
 
@@ -592,6 +592,8 @@ pub const POLICY: KindPolicy = KindPolicy {
     hovers: true,
     acceptance_horizontal_m: 1.0,
     acceptance_vertical_m: 0.8,
+    // rotor tips of a 450-550 mm frame.
+    collision_radius_m: 0.5,
 };
 
 impl VehicleBody for MultirotorBody {

@@ -280,6 +280,11 @@ impl RoverBody {
                 }
             };
         }
+        // The terrain under the wheels (height and slope), when the world
+        // has one; flat ground otherwise.
+        if let Some(g) = core.terrain {
+            self.ground = g;
+        }
         self.model.step(
             &mut self.state,
             &RoverInput {
@@ -322,6 +327,8 @@ pub const POLICY: KindPolicy = KindPolicy {
     acceptance_horizontal_m: 2.0,
     // Altitude does not apply on the ground.
     acceptance_vertical_m: Real::INFINITY,
+    // a small rover.
+    collision_radius_m: 0.6,
 };
 
 impl VehicleBody for RoverBody {

@@ -93,6 +93,8 @@ impl Endpoint {
                     let (severity, text) = self.flavor.datalink_regained_text();
                     out.push((LinkSel::Both, statustext(severity, text)));
                 }
+                // Each comes with its Text event (the STATUSTEXT).
+                Event::Collision(_) | Event::Crashed { .. } | Event::Stopped { .. } => {}
             }
         }
         heartbeat_now

@@ -55,6 +55,7 @@ impl Runner {
         let config = AgentConfig {
             spawn_ned_m: Vector3::new(pos[0], pos[1], pos[2]),
             spawn_yaw_rad: yaw.to_radians(),
+            fleet_id: u32::from(sysid),
             ..crate::scenario::flavor_config(req.flavor)
         };
         let mut agent = Agent::new(&params, config);

@@ -41,6 +41,42 @@ pub enum Event {
     DatalinkFailsafe(FlightMode),
     /// A GCS HEARTBEAT arrived after the link had been declared lost.
     DatalinkRegained,
+    /// The vehicle touched something (one event per contact: it is not
+    /// repeated while the contact lasts).
+    Collision(Collision),
+    /// The vehicle crashed and stopped (a collision with the crash
+    /// response, an impact on the ground or the water, or a state that
+    /// went bad).
+    Crashed {
+        /// Why, for the operator (`ground impact at 7.2 m/s`).
+        reason: String,
+    },
+    /// A boat ran aground on the shore, or a rover stopped at the water's
+    /// edge: it stays on its side.
+    Stopped {
+        /// Why (`aground on the shore`, `at the water's edge`).
+        reason: String,
+    },
+}
+
+/// What a vehicle collided with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CollisionWith {
+    /// Another fleet vehicle, by its fleet ID ([`AgentConfig::fleet_id`]).
+    Vehicle(u32),
+    /// An obstacle of the environment, by its index.
+    Obstacle(usize),
+}
+
+/// A collision: with what, where and how fast.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Collision {
+    /// The other party.
+    pub with: CollisionWith,
+    /// Where the vehicle was, local NED m.
+    pub pos_ned_m: Vector3,
+    /// The relative speed at contact, m/s.
+    pub rel_speed_mps: Real,
 }
 
 /// What the data-link (GCS heartbeat) loss failsafe does when it trips
@@ -128,6 +164,14 @@ pub struct AgentConfig {
     /// in Hold (PX4: Hold at the point) when false. Planes circle it in
     /// Hold either way.
     pub reposition_in_guided: bool,
+    /// The vehicle's number in the fleet, for collision reports (the
+    /// runner sets it to the MAVLink system ID; 0 when unset).
+    pub fleet_id: u32,
+    /// The radius of the sphere that stands for the vehicle in collision
+    /// checks, m (`None`: the kind's default, [`KindPolicy`]).
+    ///
+    /// [`KindPolicy`]: crate::vehicle::body::KindPolicy
+    pub collision_radius_m: Option<Real>,
     /// After the automatic disarm on the ground the mode stays as it was
     /// (ArduPilot keeps LAND or RTL) when true; PX4 switches to Hold.
     pub keep_mode_after_disarm: bool,
@@ -269,6 +313,8 @@ impl Default for AgentConfig {
             start_mode: FlightMode::Hold,
             after_takeoff: FlightMode::Hold,
             reposition_in_guided: false,
+            fleet_id: 0,
+            collision_radius_m: None,
             keep_mode_after_disarm: false,
             takeoff_only_on_ground: false,
             land_detector_all_modes: true,

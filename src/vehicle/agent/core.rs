@@ -4,6 +4,7 @@
 use super::config::{AgentConfig, BaseView, Event};
 use crate::env::atmosphere::AirState;
 use crate::math::{Real, Vector3};
+use crate::model::ground::GroundSurface;
 use crate::vehicle::command::AttitudeTarget;
 use crate::vehicle::{FlightMode, FollowTarget, Orbit, Setpoint, Severity, Sticks};
 
@@ -105,9 +106,18 @@ pub(crate) struct Core {
     /// The altitude above mean sea level `air` was computed for, m (NaN
     /// before the first time).
     pub air_alt_msl_m: Real,
+    /// The terrain under the vehicle (set by the world when it has one;
+    /// `None`: flat ground at home's height).
+    pub terrain: Option<GroundSurface>,
 }
 
 impl Core {
+    /// The ground under the vehicle as NED down, m: the terrain's when the
+    /// world has one, else home's height.
+    pub fn ground_down_m(&self) -> Real {
+        self.terrain.map_or(self.nav.home_ned_m.z, |g| g.down_m)
+    }
+
     pub fn text(&mut self, severity: Severity, text: impl Into<String>) {
         self.events.push(Event::Text {
             severity,

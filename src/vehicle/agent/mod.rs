@@ -19,8 +19,8 @@ use crate::vehicle::rover::RoverBody;
 use crate::vehicle::{FlightMode, Outcome, Setpoint, VehicleKind};
 
 pub use config::{
-    AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, DescentProfile, Event, FailsafeAction,
-    FollowConfig, LandedState,
+    AgentConfig, BaseView, Collision, CollisionWith, DEFAULT_DATALINK_LOSS_TIMEOUT_S,
+    DescentProfile, Event, FailsafeAction, FollowConfig, LandedState,
 };
 pub(crate) use core::{Core, DatalinkWatch, Nav};
 
@@ -91,6 +91,7 @@ impl Agent {
                 last_sane_pos_ned_m: Vector3::zeros(),
                 air: AirState::default(),
                 air_alt_msl_m: Real::NAN,
+                terrain: None,
                 config,
             },
         };
@@ -216,6 +217,32 @@ impl Agent {
         self.core.air = air;
         self.core.air_alt_msl_m = alt_msl_m;
         self.body.set_air(wind_ned_mps, &air);
+    }
+
+    /// The radius of the sphere that stands for the vehicle in collision
+    /// checks, m: the configured one, else the kind's default.
+    pub fn collision_radius_m(&self) -> Real {
+        self.core
+            .config
+            .collision_radius_m
+            .unwrap_or(self.kind().policy().collision_radius_m)
+    }
+
+    /// The vehicle's number in the fleet ([`AgentConfig::fleet_id`]).
+    pub fn fleet_id(&self) -> u32 {
+        self.core.config.fleet_id
+    }
+
+    /// Sets the terrain under the vehicle (`None`: flat ground at home's
+    /// height).
+    pub fn set_terrain(&mut self, ground: Option<crate::model::ground::GroundSurface>) {
+        self.core.terrain = ground;
+    }
+
+    /// The ground under the vehicle as NED down, m (the terrain's, or
+    /// home's height).
+    pub fn ground_down_m(&self) -> Real {
+        self.core.ground_down_m()
     }
 
     /// The air at the vehicle (standard sea level until the world sets

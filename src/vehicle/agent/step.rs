@@ -1,7 +1,7 @@
 //! One step of an agent: the failsafes, the mission, the body, and the
 //! sanity check that stops a vehicle whose state went bad.
 
-use super::config::Event;
+use super::config::{Collision, CollisionWith, Event};
 use super::core::TIME_EPS_S;
 use super::{Agent, SANE_RATE_RADPS, SANE_SPEED_MPS};
 use crate::math::{Real, Vector3};
@@ -75,15 +75,73 @@ impl Agent {
             self.insanity()
         };
         let last = self.core.last_sane_pos_ned_m;
-        let pos = Vector3::new(last.x, last.y, 0.0);
-        self.body.place(pos, 0.0, false);
+        let pos = Vector3::new(last.x, last.y, self.core.ground_down_m());
+        let yaw = self.heading_rad();
+        self.body.place(pos, yaw, false);
         self.core.set_landed(true);
         self.core.set_armed(false);
         self.core.nav.hold_pos_ned_m = pos;
         if !self.core.crashed {
             self.core.crashed = true;
+            let reason = format!("the state {why}");
             self.core
-                .text(Severity::Emergency, format!("Crashed: the state {why}"));
+                .text(Severity::Emergency, format!("Crashed: {reason}"));
+            self.core.events.push(Event::Crashed { reason });
+        }
+    }
+
+    /// The heading, rad (0 when the attitude is not finite).
+    fn heading_rad(&self) -> Real {
+        let (_, _, yaw) = self.attitude().euler_angles();
+        if yaw.is_finite() { yaw } else { 0.0 }
+    }
+
+    /// Stops the vehicle as crashed where it is (on the ground below it):
+    /// disarmed, at rest, MAV_STATE_EMERGENCY, with an emergency message
+    /// and a [`Event::Crashed`] — unless it already crashed. It stays down
+    /// until it is teleported or the world is reset.
+    pub fn crash(&mut self, reason: &str) {
+        if self.crashed() {
+            return;
+        }
+        let p = self.pos_ned_m();
+        self.core.last_sane_pos_ned_m = p;
+        self.core.crashed = true;
+        self.core
+            .text(Severity::Emergency, format!("Crashed: {reason}"));
+        self.core.events.push(Event::Crashed {
+            reason: reason.to_string(),
+        });
+        self.stop_crashed();
+    }
+
+    /// Reports a collision: the event and a critical STATUSTEXT naming
+    /// what was hit.
+    pub fn report_collision(&mut self, c: Collision) {
+        let what = match c.with {
+            CollisionWith::Vehicle(id) => format!("vehicle {id}"),
+            CollisionWith::Obstacle(i) => format!("obstacle {i}"),
+        };
+        self.core.text(
+            Severity::Critical,
+            format!("Collision with {what} at {:.1} m/s", c.rel_speed_mps),
+        );
+        self.core.events.push(Event::Collision(c));
+    }
+
+    /// Stops a ground or surface vehicle at `pos_ned_m` (at rest, heading
+    /// kept): a boat aground on the shore, a rover at the water's edge.
+    /// The message and the [`Event::Stopped`] come once per stop
+    /// (`first`).
+    pub fn stop_at(&mut self, pos_ned_m: Vector3, reason: &str, first: bool) {
+        let yaw = self.heading_rad();
+        self.body.place(pos_ned_m, yaw, false);
+        if first {
+            self.core
+                .text(Severity::Warning, format!("Stopped: {reason}"));
+            self.core.events.push(Event::Stopped {
+                reason: reason.to_string(),
+            });
         }
     }
 

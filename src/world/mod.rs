@@ -1,7 +1,14 @@
 //! The world: the fleet, the home frame and the simulated time. One
 //! [`World::step`] advances every agent by one physics tick.
 
+mod contacts;
+
+use std::sync::Arc;
+
 use rayon::prelude::*;
+
+use crate::env::Environment;
+use crate::model::ground::GroundSurface;
 
 use crate::env::atmosphere::Atmosphere;
 use crate::env::geodesy::{GeoPoint, LocalFrame};
@@ -103,6 +110,10 @@ pub struct World {
     gusts: Vec<Gusts>,
     /// Scratch space of serial lane stepping (holds nothing between ticks).
     lanes: Box<MultirotorLanes<LANES>>,
+    /// The ground, water and obstacles (shared by the world's clones).
+    env: Arc<Environment>,
+    /// Contact state between ticks.
+    contacts: contacts::Contacts,
 }
 
 impl World {
@@ -120,7 +131,33 @@ impl World {
             atmosphere: Atmosphere::default(),
             gusts,
             lanes: Box::default(),
+            env: Arc::default(),
+            contacts: contacts::Contacts::default(),
         }
+        .with_contacts_sized()
+    }
+
+    fn with_contacts_sized(mut self) -> Self {
+        self.contacts.resize(self.agents.len());
+        self
+    }
+
+    /// Sets the ground, the water and the obstacles, and how collisions
+    /// are handled.
+    pub fn with_geometry(mut self, env: Environment) -> Self {
+        self.env = Arc::new(env);
+        self
+    }
+
+    /// The ground, water and obstacles.
+    pub fn environment(&self) -> &Environment {
+        &self.env
+    }
+
+    /// Collisions reported since the start (with vehicles, counted once a
+    /// pair, and with obstacles).
+    pub fn collisions(&self) -> u64 {
+        self.contacts.collisions
     }
 
     /// Sets the wind and the seed of the world's random streams.
@@ -184,6 +221,7 @@ impl World {
         agent.core.time_s = self.time_s();
         self.agents.push(agent);
         self.gusts.push(Gusts::new(self.seed, self.gusts.len()));
+        self.contacts.push();
         self.agents.len() - 1
     }
 
@@ -192,6 +230,7 @@ impl World {
     pub fn remove_agent(&mut self, index: usize) -> Option<Agent> {
         (index < self.agents.len()).then(|| {
             self.gusts.remove(index);
+            self.contacts.remove(index);
             self.agents.remove(index)
         })
     }
@@ -228,6 +267,7 @@ impl World {
                 }
             }
         }
+        self.terrain_and_water();
         // Mobile bases: copy each base's state into the agents based on it,
         // before anyone moves, so serial and parallel stepping agree.
         for i in 0..self.agents.len() {
@@ -249,6 +289,47 @@ impl World {
                 self.agents[i].set_follow_view(view);
             }
         }
+    }
+
+    /// The terrain under every agent and the water under every boat, when
+    /// the environment has them; the state the contact checks start from.
+    fn terrain_and_water(&mut self) {
+        let env = &self.env;
+        if env.terrain.is_some() {
+            for a in &mut self.agents {
+                let p = a.pos_ned_m();
+                let g = env
+                    .ground_at(&self.frame, p.x, p.y)
+                    .map(|(down_m, gradient)| GroundSurface { down_m, gradient });
+                a.set_terrain(g);
+            }
+        }
+        if !env.water.is_empty() {
+            let home_alt_m = self.frame.origin().alt_msl_m;
+            for a in &mut self.agents {
+                let p = a.pos_ned_m();
+                let ground_msl = home_alt_m - a.ground_down_m();
+                let hit = env.water.at(p.x, p.y, ground_msl);
+                if let (Some(w), Some(b)) = (hit, a.boat_mut()) {
+                    b.water.current_ned_mps = w.current_ned_mps;
+                    b.water.surface_down_m = home_alt_m - w.surface_msl_m;
+                }
+            }
+        }
+        if contacts::Contacts::needs_before(env) {
+            self.contacts.record_before(&self.agents);
+        }
+    }
+
+    /// The contact checks after a tick (vehicle pairs at the environment's
+    /// check rate).
+    fn post_step(&mut self) {
+        let c = &self.env.collisions;
+        let every = ((1.0 / (self.dt_s * c.check_rate_hz)).round() as u64).max(1);
+        let due = self.tick.is_multiple_of(every);
+        let env = Arc::clone(&self.env);
+        self.contacts
+            .check(&env, &self.frame, &mut self.agents, due);
     }
 
     /// Advances every agent by one physics tick.
@@ -286,6 +367,7 @@ impl World {
             }
         }
         self.tick += 1;
+        self.post_step();
     }
 
     /// A hash of every agent's state, for determinism checks and golden
