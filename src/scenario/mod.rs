@@ -47,7 +47,7 @@
 //! | --- | --- |
 //! | `sim.physics_rate_hz` | 50 … 10 000 Hz |
 //! | `sim.duration_s` | > 0 … [`MAX_DURATION_S`] (10⁶ s) |
-//! | `sim.collision_radius_m` | 0 … 100 m |
+//! | `sim.collision_radius_m` | 0 … 100 m (ignored: kept so that older scenarios load; collisions use each vehicle's radius, `fleet[i].collision_radius_m`) |
 //! | `sim.epoch_unix_s` | 0 … [`MAX_EPOCH_UNIX_S`] (2100-01-01) |
 //! | `sim.seed` | any `u64` |
 //! | `home.lat_deg`, `home.lon_deg` | ±90°, ±180° ([`crate::env::bounds`]) |
@@ -258,6 +258,12 @@ pub const MIN_TRUTH_RATE_HZ: Real = 0.1;
 /// rate).
 pub const MAX_TRUTH_RATE_HZ: Real = 1000.0;
 
+/// The water of the default fleet: a pond 300 m by 177.5 m whose west
+/// shore runs 2.5 m west of the boat (east 25 m), so that the rover (east
+/// 20 m) and the aircraft stand on dry ground.
+pub const DEFAULT_POND: &str = "fleet = []\n\n[[water.area]]\n\
+    polygon_ned_m = [[-150.0, 22.5], [-150.0, 200.0], [150.0, 200.0], [150.0, 22.5]]\n";
+
 impl Scenario {
     /// Loads and validates a scenario file.
     ///
@@ -297,16 +303,14 @@ impl Scenario {
         Self::parse(file, text, &[])
     }
 
-    /// The built-in default fleet of `cargo run`: three quadrotors, a rover
-    /// and a boat, in a line towards east 5 m apart (system IDs 1–5). The
-    /// flat world has no water yet, so the boat floats on the home plane.
+    /// The built-in default fleet of `cargo run`: three quadrotors, a
+    /// plane, a rover and a boat, in a line towards east 5 m apart (system
+    /// IDs 1–6), with a pond east of home for the boat ([`DEFAULT_POND`]).
     pub fn default_fleet() -> Self {
-        // Three multirotors, a plane, a rover and a boat, 5 m apart in a line
-        // towards east, all on the ground at home (the flat world has no
-        // water yet: the boat rests on the same plane).
         let fleet = ["quad:3", "plane:1", "rover:1", "boat:1"];
         let args: Vec<String> = fleet.iter().map(|s| (*s).to_string()).collect();
-        Self::from_fleet_args(&args, Path::new(".")).expect("built-in default fleet is valid")
+        Self::parse(&Path::new(".").join("<default fleet>"), DEFAULT_POND, &args)
+            .expect("built-in default fleet is valid")
     }
 
     /// Parses scenario `text` as if read from `file` (relative paths resolve

@@ -60,8 +60,8 @@ pub struct RunResult {
     pub completed: bool,
     /// Airborne time summed over the fleet, s.
     pub flight_time_s: Real,
-    /// Times two vehicles came closer than the collision radius (once per
-    /// pair and contact).
+    /// Collisions reported: vehicle pairs whose collision spheres touched
+    /// (once per pair and contact) and contacts with obstacles.
     pub collisions: u32,
     /// Largest distance from a held target, 10 s or more after the target
     /// was set, m.
@@ -353,8 +353,6 @@ pub fn run_one_tapped(
     let n = world.agents.len();
     let dt = world.dt_s();
     let ticks = (duration_s / dt).round() as u64;
-    let r2 = scenario.collision_radius_m * scenario.collision_radius_m;
-    let mut touching = vec![false; n * n];
     let mut targets: Vec<(Option<Vector3>, Real)> = vec![(None, 0.0); n];
     let mut r = RunResult {
         spec,
@@ -390,17 +388,8 @@ pub fn run_one_tapped(
                 r.worst_tracking_error_m = r.worst_tracking_error_m.max((a.pos_ned_m() - t).norm());
             }
         }
-        for i in 0..n {
-            let pi = world.agents[i].pos_ned_m();
-            for j in i + 1..n {
-                let close = (world.agents[j].pos_ned_m() - pi).norm_squared() < r2;
-                if close && !touching[i * n + j] {
-                    r.collisions += 1;
-                }
-                touching[i * n + j] = close;
-            }
-        }
     }
+    r.collisions = u32::try_from(world.collisions()).unwrap_or(u32::MAX);
     r.completed = script.done()
         && world
             .agents
