@@ -1,11 +1,12 @@
 //! The environment the vehicles live in: geodesy, the world bound, the
-//! atmosphere, wind and turbulence,
+//! atmosphere, wind and turbulence, geofences,
 //! and the geometry of the ground, the water and the obstacles (pure: the
 //! parsers take text or bytes, the scenario edge reads the files).
 
 pub mod atmosphere;
 pub mod bounds;
 pub mod broadphase;
+pub mod fence;
 pub mod geodesy;
 pub mod obstacles;
 pub mod terrain;

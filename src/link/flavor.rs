@@ -151,6 +151,16 @@ impl Flavor {
             .find(|&a| Real::from(self.stick_loss_code(a)) == code)
     }
 
+    /// The STATUSTEXT announcing a geofence breach (critical): PX4
+    /// "Geofence violated: …", ArduPilot "Fence Breach: …".
+    pub fn fence_breach_text(self, breach: &crate::env::fence::Breach) -> (Severity, String) {
+        let why = breach.describe();
+        match self {
+            Self::Px4 => (Severity::Critical, format!("Geofence violated: {why}")),
+            Self::Ardupilot => (Severity::Critical, format!("Fence Breach: {why}")),
+        }
+    }
+
     /// The STATUSTEXT (MAV_SEVERITY, text) a vehicle of this flavor sends
     /// when its data link is lost (PX4 "Data link lost", critical;
     /// ArduPilot "GCS Failsafe", warning).

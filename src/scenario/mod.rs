@@ -455,6 +455,14 @@ pub fn flavor_config(flavor: Flavor) -> AgentConfig {
             Flavor::Px4 => DescentProfile::PX4,
             Flavor::Ardupilot => DescentProfile::ARDUPILOT,
         },
+        // PX4 GF_ACTION 2 Hold, ArduPilot FENCE_ACTION 1 RTL.
+        fence: crate::vehicle::FenceConfig {
+            action: match flavor {
+                Flavor::Px4 => crate::vehicle::FenceAction::Hold,
+                Flavor::Ardupilot => crate::vehicle::FenceAction::ReturnToLaunch,
+            },
+            ..crate::vehicle::FenceConfig::default()
+        },
         ..AgentConfig::default()
     }
 }

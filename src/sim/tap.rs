@@ -7,7 +7,7 @@ use crate::link::dialect::MavMessage;
 use crate::math::Real;
 use crate::record::truth::mode_name;
 use crate::record::{EventRecord, RecordSink, TruthRow};
-use crate::vehicle::{Agent, Event, MissionEvent};
+use crate::vehicle::{Agent, Event, FenceAction, MissionEvent};
 
 /// A recording being fed: the sink and the truth decimation.
 #[derive(Debug, Clone)]
@@ -155,6 +155,17 @@ pub fn event_record(e: &Event) -> Option<EventRecord> {
         Event::DatalinkRegained => EventRecord::Failsafe {
             kind: "datalink_regained".into(),
             action: "none".into(),
+        },
+        Event::FenceBreach { action, .. } => EventRecord::Failsafe {
+            kind: "fence_breach".into(),
+            action: match action {
+                FenceAction::None | FenceAction::Warn => "none",
+                FenceAction::Hold => "hold",
+                FenceAction::ReturnToLaunch => "rtl",
+                FenceAction::Land => "land",
+                FenceAction::Terminate => "terminate",
+            }
+            .into(),
         },
     })
 }

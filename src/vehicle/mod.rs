@@ -13,7 +13,7 @@ pub mod rover;
 
 pub use agent::{
     Agent, AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, DescentProfile, Event,
-    FailsafeAction, FollowConfig, LandedState,
+    FailsafeAction, FenceAction, FenceConfig, FollowConfig, LandedState,
 };
 pub use command::{
     AttitudeTarget, Command, FlightMode, FollowTarget, Orbit, OrbitYaw, Outcome, Setpoint,

@@ -7,7 +7,7 @@ use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
 use crate::link::mission::MissionProtocol;
 use crate::math::Real;
-use crate::vehicle::{Agent, Event, FlightMode, LandedState, MissionType, VehicleKind};
+use crate::vehicle::{Agent, Event, FlightMode, LandedState, VehicleKind};
 use mavlink::MessageData;
 
 /// One telemetry stream.
@@ -92,6 +92,10 @@ impl Endpoint {
                 Event::DatalinkRegained => {
                     let (severity, text) = self.flavor.datalink_regained_text();
                     out.push((LinkSel::Both, statustext(severity, text)));
+                }
+                Event::FenceBreach { breach, .. } => {
+                    let (severity, text) = self.flavor.fence_breach_text(&breach);
+                    out.push((LinkSel::Both, statustext(severity, &text)));
                 }
             }
         }
@@ -319,18 +323,39 @@ pub const HEALTHY_SENSORS: MavSysStatusSensor = MavSysStatusSensor::MAV_SYS_STAT
     .union(MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_BATTERY)
     .union(MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK);
 
-/// The SYS_STATUS geofence bit: present and enabled while fence items are
-/// loaded (mission_type FENCE), healthy unless breached, which it never is
-/// yet (ArduPilot reports a fence present only when one is set up, and
-/// healthy whenever it is not breached: a cleared health bit is what
-/// MAVProxy announces as "fence breach"; the emulator has no fence-enable
-/// parameter, so a loaded fence counts as enabled).
+/// The SYS_STATUS geofence bit: present while the vehicle has a fence
+/// (zones from the FENCE list or the scenario, or an altitude limit),
+/// enabled while that fence is checked (FENCE_ENABLE 1, GF_ACTION or
+/// FENCE_ACTION not "none"), healthy unless breached (ArduPilot reports a
+/// fence present only when one is set up, and healthy whenever it is not
+/// breached: a cleared health bit is what MAVProxy announces as "fence
+/// breach").
 pub const GEOFENCE_SENSOR: MavSysStatusSensor = MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE;
 
-/// The SYS_STATUS sensor bits of `agent` that are present (and enabled):
+/// The SYS_STATUS sensor bits of `agent` that are present:
 /// [`HEALTHY_SENSORS`], plus [`GEOFENCE_SENSOR`] while it has a fence.
 pub fn sensor_bits(agent: &Agent) -> MavSysStatusSensor {
-    if agent.mission().items(MissionType::Fence).is_empty() {
+    if agent.has_fence() {
+        HEALTHY_SENSORS.union(GEOFENCE_SENSOR)
+    } else {
+        HEALTHY_SENSORS
+    }
+}
+
+/// The SYS_STATUS sensor bits of `agent` that are enabled: the present
+/// ones, less [`GEOFENCE_SENSOR`] while the fence is not checked.
+pub fn enabled_bits(agent: &Agent) -> MavSysStatusSensor {
+    if agent.fence_enabled() {
+        HEALTHY_SENSORS.union(GEOFENCE_SENSOR)
+    } else {
+        HEALTHY_SENSORS
+    }
+}
+
+/// The SYS_STATUS sensor bits of `agent` that are healthy: all but
+/// [`GEOFENCE_SENSOR`] while the fence is breached.
+pub fn health_bits(agent: &Agent) -> MavSysStatusSensor {
+    if agent.fence_breach().is_some() {
         HEALTHY_SENSORS
     } else {
         HEALTHY_SENSORS.union(GEOFENCE_SENSOR)
@@ -417,9 +442,8 @@ fn rc_channels(agent: &Agent, t_ms: u32) -> MavMessage {
 fn sys_status(agent: &Agent) -> MavMessage {
     MavMessage::SYS_STATUS(SYS_STATUS_DATA {
         onboard_control_sensors_present: sensor_bits(agent),
-        onboard_control_sensors_enabled: sensor_bits(agent),
-        // No fence breach is detected yet: the geofence is always healthy.
-        onboard_control_sensors_health: HEALTHY_SENSORS.union(GEOFENCE_SENSOR),
+        onboard_control_sensors_enabled: enabled_bits(agent),
+        onboard_control_sensors_health: health_bits(agent),
         load: 200,
         voltage_battery: 16_200,
         current_battery: current_battery_ca(agent),

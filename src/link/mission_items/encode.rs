@@ -160,6 +160,7 @@ fn command_and_params(c: &MissionCommand) -> (u16, [f32; 4]) {
             ),
             [f(radius_m), 0.0, 0.0, 0.0],
         ),
+        MissionCommand::FenceReturnPoint { .. } => (cmd::NAV_FENCE_RETURN_POINT, [0.0; 4]),
         MissionCommand::RallyPoint { .. } => (cmd::NAV_RALLY_POINT, [0.0; 4]),
         MissionCommand::Unsupported { .. } => (cmd::NAV_DELAY, [0.0, -1.0, -1.0, -1.0]),
     }

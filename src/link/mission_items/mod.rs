@@ -74,6 +74,8 @@ pub mod cmd {
     pub const DO_CHANGE_SPEED: u16 = 178;
     /// DO_SET_HOME: p1 = 1 current position, else the item's position.
     pub const DO_SET_HOME: u16 = 179;
+    /// Fence: the return point.
+    pub const NAV_FENCE_RETURN_POINT: u16 = 5000;
     /// Fence: polygon vertex, inclusion (p1 vertex count).
     pub const NAV_FENCE_POLYGON_VERTEX_INCLUSION: u16 = 5001;
     /// Fence: polygon vertex, exclusion (p1 vertex count).
@@ -122,7 +124,7 @@ impl From<ItemError> for DecodeError {
             ItemError::Latitude | ItemError::Position => Self::InvalidParam(5),
             ItemError::Longitude => Self::InvalidParam(6),
             ItemError::Altitude => Self::InvalidParam(7),
-            ItemError::NoSuchItem(_) => Self::InvalidParam(1),
+            ItemError::NoSuchItem(_) | ItemError::FenceGeometry => Self::InvalidParam(1),
         }
     }
 }
@@ -295,6 +297,7 @@ impl WireItem {
                     radius_m: Real::from(self.params[0]),
                 }
             }
+            cmd::NAV_FENCE_RETURN_POINT => MissionCommand::FenceReturnPoint { target },
             cmd::NAV_RALLY_POINT => MissionCommand::RallyPoint { target },
             c => MissionCommand::Unsupported {
                 navigation: c < cmd::NAV_LAST,
@@ -364,6 +367,7 @@ pub fn has_position(c: u16) -> bool {
             | cmd::NAV_FENCE_POLYGON_VERTEX_EXCLUSION
             | cmd::NAV_FENCE_CIRCLE_INCLUSION
             | cmd::NAV_FENCE_CIRCLE_EXCLUSION
+            | cmd::NAV_FENCE_RETURN_POINT
             | cmd::NAV_RALLY_POINT
     )
 }

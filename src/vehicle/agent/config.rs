@@ -41,6 +41,64 @@ pub enum Event {
     DatalinkFailsafe(FlightMode),
     /// A GCS HEARTBEAT arrived after the link had been declared lost.
     DatalinkRegained,
+    /// The vehicle left its geofence (once per breach: the next one
+    /// counts after it came back inside).
+    FenceBreach {
+        /// The limit broken.
+        breach: crate::env::fence::Breach,
+        /// What the vehicle does about it.
+        action: FenceAction,
+    },
+}
+
+/// What a geofence breach makes the vehicle do (PX4 `GF_ACTION`,
+/// ArduPilot `FENCE_ACTION`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FenceAction {
+    /// Nothing: the fence is not checked (PX4 GF_ACTION 0).
+    None,
+    /// Report the breach only (PX4 1 Warning, ArduPilot 0 Report only).
+    Warn,
+    /// Hold where it is (PX4 2 Hold, the PX4 default; ArduPilot 4 Brake).
+    #[default]
+    Hold,
+    /// Return to launch (PX4 3 Return; ArduPilot 1 RTL, 3 and 5 SmartRTL,
+    /// which is RTL here).
+    ReturnToLaunch,
+    /// Land where it is (PX4 5 Land, ArduPilot 2 Land; ground vehicles
+    /// hold).
+    Land,
+    /// Flight termination: the motors stop and the vehicle falls (PX4 4
+    /// Terminate).
+    Terminate,
+}
+
+/// The geofence settings of an agent (the zones come from the stored
+/// fence list).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FenceConfig {
+    /// The fence is checked when true (ArduPilot `FENCE_ENABLE`; true by
+    /// default here, unlike ArduPilot's 0: a fence that was uploaded or
+    /// set by the scenario is enforced unless FENCE_ENABLE is set to 0).
+    pub enabled: bool,
+    /// What a breach does.
+    pub action: FenceAction,
+    /// The highest the vehicle may be above home, m (PX4
+    /// `GF_MAX_VER_DIST`, ArduPilot `FENCE_ALT_MAX`; None: no limit).
+    pub max_alt_m: Option<Real>,
+    /// How often the fence is checked, s of simulated time.
+    pub check_interval_s: Real,
+}
+
+impl Default for FenceConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            action: FenceAction::Hold,
+            max_alt_m: None,
+            check_interval_s: 0.1,
+        }
+    }
 }
 
 /// What the data-link (GCS heartbeat) loss failsafe does when it trips
@@ -150,6 +208,8 @@ pub struct AgentConfig {
     pub stick_loss_action: FailsafeAction,
     /// Follow mode's geometry and source.
     pub follow: FollowConfig,
+    /// The geofence's enable, action and altitude limit.
+    pub fence: FenceConfig,
 }
 
 /// How a multirotor descends in LAND and in the last phase of RTL: at
@@ -276,6 +336,7 @@ impl Default for AgentConfig {
             stick_loss_timeout_s: 0.5,
             stick_loss_action: FailsafeAction::Disabled,
             follow: FollowConfig::default(),
+            fence: FenceConfig::default(),
         }
     }
 }

@@ -4,6 +4,7 @@
 mod commands;
 mod config;
 mod core;
+mod fence;
 mod step;
 
 use crate::env::atmosphere::AirState;
@@ -20,7 +21,7 @@ use crate::vehicle::{FlightMode, Outcome, Setpoint, VehicleKind};
 
 pub use config::{
     AgentConfig, BaseView, DEFAULT_DATALINK_LOSS_TIMEOUT_S, DescentProfile, Event, FailsafeAction,
-    FollowConfig, LandedState,
+    FenceAction, FenceConfig, FollowConfig, LandedState,
 };
 pub(crate) use core::{Core, DatalinkWatch, Nav};
 
@@ -36,6 +37,7 @@ pub struct Agent {
     pub(crate) body: Box<dyn VehicleBody>,
     pub(crate) core: Core,
     pub(crate) mission: MissionExecutor,
+    pub(crate) fence: fence::FenceState,
 }
 
 impl Agent {
@@ -49,6 +51,7 @@ impl Agent {
         let kind = body.kind();
         let mut a = Self {
             mission,
+            fence: fence::FenceState::default(),
             body,
             core: Core {
                 name: params.name().to_string(),
@@ -460,7 +463,15 @@ impl Agent {
         items: Vec<MissionItem>,
         frame: &LocalFrame,
     ) -> Result<(), (usize, ItemError)> {
+        let fence = if kind == MissionType::Fence {
+            Some(crate::vehicle::mission::fence_of(&items, frame)?)
+        } else {
+            None
+        };
         self.mission.set_items(kind, items, frame)?;
+        if let Some(list) = fence {
+            self.fence.set_list(list);
+        }
         if kind == MissionType::Mission {
             self.core
                 .events
@@ -474,6 +485,9 @@ impl Agent {
     /// Empties a stored list.
     pub fn clear_mission_items(&mut self, kind: MissionType) {
         self.mission.clear(kind);
+        if kind == MissionType::Fence {
+            self.fence.set_list(Default::default());
+        }
         if kind == MissionType::Mission {
             self.core
                 .events

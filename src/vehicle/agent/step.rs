@@ -117,6 +117,7 @@ impl Agent {
         }
         self.step_datalink();
         self.step_sticks();
+        self.step_fence();
         self.step_mission();
         self.body.step(&mut self.core, dt_s, tick);
     }

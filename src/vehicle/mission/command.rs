@@ -148,6 +148,11 @@ pub enum MissionCommand {
         /// Radius, m, as given.
         radius_m: Real,
     },
+    /// The fence's return point (stored; the fence actions return home).
+    FenceReturnPoint {
+        /// Where.
+        target: MissionTarget,
+    },
     /// A rally point (stored, not flown).
     RallyPoint {
         /// Where.
@@ -180,6 +185,7 @@ impl MissionCommand {
             | Self::DoSetHome { .. }
             | Self::FenceVertex { .. }
             | Self::FenceCircle { .. }
+            | Self::FenceReturnPoint { .. }
             | Self::RallyPoint { .. } => false,
         }
     }
@@ -195,6 +201,7 @@ impl MissionCommand {
             | Self::Takeoff { target }
             | Self::FenceVertex { target, .. }
             | Self::FenceCircle { target, .. }
+            | Self::FenceReturnPoint { target }
             | Self::RallyPoint { target } => Some(target),
             Self::DoSetHome { target, .. } => target.as_ref(),
             Self::ReturnToLaunch
@@ -335,4 +342,10 @@ pub enum ItemError {
     /// No item has this index.
     #[error("no item {0}")]
     NoSuchItem(u16),
+    /// A fence item that does not make a zone: a polygon whose vertex
+    /// count is not a whole number ≥ 3 or disagrees with the vertices
+    /// that follow, a circle radius that is not positive, or a position
+    /// that is unset.
+    #[error("fence item does not make a zone")]
+    FenceGeometry,
 }

@@ -19,11 +19,13 @@
 
 mod command;
 mod executor;
+pub mod fence;
 
 pub use command::{
     AltitudeRef, Attachment, ItemError, JumpRepeat, MissionCommand, MissionItem, MissionTarget,
 };
 pub use executor::MissionExecutor;
+pub use fence::{FenceList, fence_of};
 
 use crate::math::Vector3;
 

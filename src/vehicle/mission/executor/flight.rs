@@ -197,6 +197,7 @@ impl MissionExecutor {
             // are passed.
             MissionCommand::FenceVertex { .. }
             | MissionCommand::FenceCircle { .. }
+            | MissionCommand::FenceReturnPoint { .. }
             | MissionCommand::RallyPoint { .. }
             | MissionCommand::Unsupported { .. } => self.advance(core, seq, pos),
         }
