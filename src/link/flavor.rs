@@ -4,7 +4,7 @@ use serde::Deserialize;
 
 use crate::link::dialect::MavAutopilot;
 use crate::math::Real;
-use crate::vehicle::{FailsafeAction, FlightMode, Severity, VehicleKind};
+use crate::vehicle::{FailsafeAction, FenceAction, FlightMode, Severity, VehicleKind};
 
 /// Which autopilot a vehicle pretends to be.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
@@ -149,6 +149,43 @@ impl Flavor {
         all.into_iter()
             .filter(|&a| self == Self::Px4 || a != FailsafeAction::Hold)
             .find(|&a| Real::from(self.stick_loss_code(a)) == code)
+    }
+
+    /// The geofence action as its parameter value: PX4 `GF_ACTION` (0
+    /// none, 1 warning, 2 Hold, 3 Return, 4 Terminate, 5 Land), ArduPilot
+    /// `FENCE_ACTION` (0 report only, 1 RTL, 2 Land, 4 Brake, which is Hold
+    /// here; 3 and 5, SmartRTL, read back as 1).
+    pub fn fence_action_code(self, action: FenceAction) -> i32 {
+        match (self, action) {
+            (Self::Px4, FenceAction::None) => 0,
+            (Self::Px4, FenceAction::Warn) => 1,
+            (Self::Px4, FenceAction::Hold) => 2,
+            (Self::Px4, FenceAction::ReturnToLaunch) => 3,
+            (Self::Px4, FenceAction::Terminate) => 4,
+            (Self::Px4, FenceAction::Land) => 5,
+            (Self::Ardupilot, FenceAction::None | FenceAction::Warn) => 0,
+            (Self::Ardupilot, FenceAction::ReturnToLaunch) => 1,
+            (Self::Ardupilot, FenceAction::Land | FenceAction::Terminate) => 2,
+            (Self::Ardupilot, FenceAction::Hold) => 4,
+        }
+    }
+
+    /// The geofence action of a parameter value (PX4 `GF_ACTION` 0…5,
+    /// ArduPilot `FENCE_ACTION` 0…5, SmartRTL 3 and 5 being RTL), or None
+    /// for a value outside these.
+    pub fn fence_action(self, code: Real) -> Option<FenceAction> {
+        if !code.is_finite() || code.fract() != 0.0 {
+            return None;
+        }
+        Some(match (self, code as i64) {
+            (Self::Px4, 0) => FenceAction::None,
+            (Self::Px4, 1) | (Self::Ardupilot, 0) => FenceAction::Warn,
+            (Self::Px4, 2) | (Self::Ardupilot, 4) => FenceAction::Hold,
+            (Self::Px4, 3) | (Self::Ardupilot, 1 | 3 | 5) => FenceAction::ReturnToLaunch,
+            (Self::Px4, 4) => FenceAction::Terminate,
+            (Self::Px4, 5) | (Self::Ardupilot, 2) => FenceAction::Land,
+            _ => return None,
+        })
     }
 
     /// The STATUSTEXT announcing a geofence breach (critical): PX4

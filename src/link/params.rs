@@ -57,6 +57,13 @@ enum Slot {
     StickLossAction,
     /// A field of `AgentConfig::follow`.
     Follow(FollowField),
+    /// `AgentConfig::fence.action`, numbered per flavor; the code last set
+    /// (ArduPilot has several codes for one action).
+    FenceAction(Real),
+    /// `AgentConfig::fence.enabled` (0/1).
+    FenceEnable,
+    /// `AgentConfig::fence.max_alt_m`, m (0: none).
+    FenceAltMax,
     /// A value kept here (identity, arming checks…).
     Local(Real),
 }
@@ -180,6 +187,9 @@ pub fn local_range(name: &str) -> Option<(Real, Real)> {
         "FOLL_ENABLE" => (0.0, 1.0),
         "FOLL_OFS_X" | "FOLL_OFS_Y" | "FOLL_OFS_Z" => (-100.0, 100.0),
         "FOLL_SYSID" => (0.0, 255.0),
+        "GF_ACTION" | "FENCE_ACTION" => (0.0, 5.0),
+        "GF_MAX_VER_DIST" | "FENCE_ALT_MAX" => (0.0, 10_000.0),
+        "FENCE_ENABLE" => (0.0, 1.0),
         _ => return None,
     })
 }
@@ -209,6 +219,7 @@ impl ParamServer {
             slot,
             range: local_range(name),
         };
+        let fence_code = Real::from(flavor.fence_action_code(agent.config().fence.action));
         match flavor {
             Flavor::Px4 => entries.extend([
                 e(
@@ -257,6 +268,12 @@ impl ParamServer {
                     Slot::Local(0.0),
                 ),
                 e("FLW_TGT_MAX_VEL", real, Slot::Local(5.0)),
+                e(
+                    "GF_ACTION",
+                    MavParamType::MAV_PARAM_TYPE_INT32,
+                    Slot::FenceAction(fence_code),
+                ),
+                e("GF_MAX_VER_DIST", real, Slot::FenceAltMax),
             ]),
             Flavor::Ardupilot => entries.extend([
                 e(
@@ -305,6 +322,17 @@ impl ParamServer {
                     MavParamType::MAV_PARAM_TYPE_INT16,
                     Slot::Follow(FollowField::Sysid),
                 ),
+                e(
+                    "FENCE_ENABLE",
+                    MavParamType::MAV_PARAM_TYPE_INT8,
+                    Slot::FenceEnable,
+                ),
+                e(
+                    "FENCE_ACTION",
+                    MavParamType::MAV_PARAM_TYPE_INT8,
+                    Slot::FenceAction(fence_code),
+                ),
+                e("FENCE_ALT_MAX", real, Slot::FenceAltMax),
             ]),
         }
         if agent.kind() == VehicleKind::Multirotor {
@@ -399,6 +427,15 @@ impl ParamServer {
                         .map_or(0.0, |i| (i + usize::from(self.first_sysid)) as Real),
                 }
             }
+            Slot::FenceAction(code) => {
+                if self.flavor.fence_action(code) == Some(c.fence.action) {
+                    code
+                } else {
+                    Real::from(self.flavor.fence_action_code(c.fence.action))
+                }
+            }
+            Slot::FenceEnable => Real::from(u8::from(c.fence.enabled)),
+            Slot::FenceAltMax => c.fence.max_alt_m.unwrap_or(0.0),
             Slot::Local(v) => v,
         }
     }
@@ -489,6 +526,15 @@ impl ParamServer {
                     _ => return false,
                 }
             }
+            Slot::FenceAction(code) => match flavor.fence_action(v) {
+                Some(a) => {
+                    c.fence.action = a;
+                    *code = v;
+                }
+                None => return false,
+            },
+            Slot::FenceEnable if v.fract() == 0.0 => c.fence.enabled = v >= 0.5,
+            Slot::FenceAltMax => c.fence.max_alt_m = (v > 0.0).then_some(v),
             Slot::Local(x) => *x = v,
             _ => return false,
         }

@@ -40,6 +40,26 @@
 //! key_file = "vehicle2.key"
 //! ```
 //!
+//! ```toml
+//! [[fence]]            # a geofence zone, stored in every vehicle's FENCE list
+//! type = "inclusion"   # or "exclusion"
+//! circle = { center_ned_m = [0.0, 0.0], radius_m = 100.0 }
+//!
+//! [[fence]]
+//! type = "exclusion"
+//! polygon_ned_m = [[20.0, 20.0], [40.0, 20.0], [40.0, 40.0]]
+//! vehicles = [0, 2]    # optional: only these (0-based) vehicles
+//!
+//! [fence_limits]
+//! max_alt_m = 60.0     # the fence's ceiling above home
+//! ```
+//!
+//! The zones follow the zones of a vehicle's mission plan in its FENCE
+//! list (a GCS downloads them; an upload or clear replaces them). The
+//! breach actions are the flavor's parameters (GF_ACTION, FENCE_ACTION:
+//! `docs/parameters.md`). Vehicles spawned while running get the altitude
+//! limit but no zones.
+//!
 //! Every number has a range; a value outside it (or not finite) is refused
 //! naming the file and the key, and `mavswarm` exits with code 2.
 //!
@@ -69,6 +89,13 @@
 //! | `script[i].alt_m` | > 0 … 100 km ([`crate::env::bounds::ALT_MAX_M`]) |
 //! | `script[i].speed_mps` | > 0 … 1000 m/s ([`crate::env::bounds::SPEED_MAX_MPS`]) |
 //! | `script[i].pos_ned_m` | inside the world bound ([`crate::env::bounds::check_ned`]) |
+//! | `fence[i].type` | `"inclusion"` (stay inside; inside at least one inclusion zone) or `"exclusion"` (stay out) |
+//! | `fence[i].polygon_ned_m[k]` | `[north, east]` within ±1000 km; at least 3 vertices (a closing repeat of the first is dropped), at most 100 000 |
+//! | `fence[i].polygon_lat_lon[k]` | `[lat, lon]` degrees (±90°, ±180°), placed from home, within ±1000 km of it |
+//! | `fence[i].circle` | `{ center_ned_m = [n, e], radius_m = r }`: centre within ±1000 km, 0 < r ≤ 1000 km |
+//! | `fence[i]` | exactly one of `polygon_ned_m`, `polygon_lat_lon`, `circle`; at most 10 000 zones |
+//! | `fence[i].vehicles[k]` | 0-based indices of the expanded fleet (default: every scenario vehicle) |
+//! | `fence_limits.max_alt_m` | > 0 … 10 000 m above home (GF_MAX_VER_DIST / FENCE_ALT_MAX; default none) |
 //! | `link.first_sysid` | 1 … 255 (the fleet must fit) |
 //! | `link.*_port` | 1 … 65 535 |
 //!
@@ -96,7 +123,7 @@ use crate::math::{Real, Vector3};
 use crate::mission_file::MissionPlan;
 use crate::params::VehicleParams;
 use crate::scenario::script::ScriptItem;
-use crate::vehicle::{Agent, AgentConfig, DescentProfile, FlightMode, MissionConfig};
+use crate::vehicle::{Agent, AgentConfig, DescentProfile, FlightMode, MissionConfig, MissionType};
 use crate::world::World;
 use sections::ScenarioFile;
 
@@ -244,6 +271,75 @@ pub struct Scenario {
     /// Truth rows per simulated second when recording (`[record]
     /// truth_rate_hz`).
     pub truth_rate_hz: Real,
+    /// The geofence zones (`[[fence]]`), stored in the vehicles' FENCE
+    /// lists after the zones of their mission plans.
+    pub fences: Vec<ScenarioFence>,
+    /// The fence altitude limit above home, m (`[fence_limits]
+    /// max_alt_m`; PX4 GF_MAX_VER_DIST, ArduPilot FENCE_ALT_MAX).
+    pub fence_max_alt_m: Option<Real>,
+}
+
+/// One `[[fence]]` zone of a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioFence {
+    /// True for an inclusion zone, false for an exclusion zone.
+    pub inclusion: bool,
+    /// The zone, local north/east m.
+    pub zone: crate::env::fence::Zone,
+    /// The fleet indices it applies to (None: every scenario vehicle).
+    pub vehicles: Option<Vec<usize>>,
+}
+
+impl ScenarioFence {
+    /// True when the zone applies to fleet vehicle `index`.
+    pub fn applies_to(&self, index: usize) -> bool {
+        self.vehicles.as_ref().is_none_or(|v| v.contains(&index))
+    }
+
+    /// The zone as FENCE list items (global positions through `frame`;
+    /// `seq` is renumbered when the list is stored).
+    pub fn items(&self, frame: &crate::env::geodesy::LocalFrame) -> Vec<crate::vehicle::MissionItem> {
+        use crate::env::fence::Zone;
+        use crate::vehicle::mission::{AltitudeRef, MissionCommand, MissionTarget};
+        let target = |n: Real, e: Real| {
+            let g = frame.to_geo(&Vector3::new(n, e, 0.0));
+            MissionTarget::Global {
+                lat_lon_deg: Some((g.lat_deg, g.lon_deg)),
+                alt_m: Some(0.0),
+                alt_ref: AltitudeRef::Home,
+            }
+        };
+        let inclusion = self.inclusion;
+        match &self.zone {
+            Zone::Polygon(p) => {
+                let n = p.vertices_ne_m().len() as Real;
+                p.vertices_ne_m()
+                    .iter()
+                    .map(|v| {
+                        crate::vehicle::MissionItem::new(
+                            0,
+                            MissionCommand::FenceVertex {
+                                target: target(v[0], v[1]),
+                                inclusion,
+                                vertex_count: n,
+                            },
+                        )
+                    })
+                    .collect()
+            }
+            Zone::Circle {
+                center_ne_m,
+                radius_m,
+            } => vec![crate::vehicle::MissionItem::new(
+                0,
+                MissionCommand::FenceCircle {
+                    target: target(center_ne_m[0], center_ne_m[1]),
+                    inclusion,
+                    radius_m: *radius_m,
+                },
+            )],
+        }
+    }
 }
 
 /// `[record] truth_rate_hz` unless set, Hz.
@@ -338,6 +434,8 @@ impl Scenario {
             layout.first_sysid,
         )?;
         parse::check_script_vehicles(file, &raw.script, vehicles.len())?;
+        let fences = parse::parse_fences(file, &raw.fence, &home, vehicles.len())?;
+        let fence_max_alt_m = parse::check_fence_limits(file, &raw.fence_limits)?;
         let first_ports = [
             vehicles[0].gcs.local.port(),
             vehicles[0].api.local.port(),
@@ -361,6 +459,8 @@ impl Scenario {
             script: raw.script,
             epoch_unix_s: raw.sim.epoch_unix_s,
             truth_rate_hz: raw.record.truth_rate_hz,
+            fences,
+            fence_max_alt_m,
             link: LinkSettings {
                 bind: link.bind,
                 gcs_ip: layout.gcs_ip,
@@ -380,6 +480,9 @@ impl Scenario {
     pub fn prepare(&self, agent: &mut Agent) {
         if let Some(b) = agent.boat_mut() {
             b.water.current_ned_mps = self.water_current_ned_mps;
+        }
+        if self.fence_max_alt_m.is_some() {
+            agent.config_mut().fence.max_alt_m = self.fence_max_alt_m;
         }
     }
 
@@ -402,15 +505,27 @@ impl Scenario {
             .with_environment(self.seed, self.wind.clone())
             .with_atmosphere(self.atmosphere);
         let frame = *world.frame();
-        for (v, a) in self.vehicles.iter().zip(world.agents.iter_mut()) {
+        for (i, (v, a)) in self.vehicles.iter().zip(world.agents.iter_mut()).enumerate() {
+            let mut fence = Vec::new();
             if let Some(plan) = &v.mission {
                 let lists = plan
                     .vehicle_lists(v.agent.mission.home_item)
                     .expect("missions are validated when the scenario loads");
                 for (kind, items) in lists {
+                    if kind == MissionType::Fence {
+                        fence = items;
+                        continue;
+                    }
                     a.set_mission_items(kind, items, &frame)
                         .expect("missions are validated when the scenario loads");
                 }
+            }
+            for f in self.fences.iter().filter(|f| f.applies_to(i)) {
+                fence.extend(f.items(&frame));
+            }
+            if !fence.is_empty() {
+                a.set_mission_items(MissionType::Fence, fence, &frame)
+                    .expect("fences are validated when the scenario loads");
             }
         }
         world

@@ -35,7 +35,47 @@ pub(super) struct ScenarioFile {
     pub(super) water: WaterSection,
     #[serde(default)]
     pub(super) record: RecordSection,
+    #[serde(default)]
+    pub(super) fence: Vec<FenceSection>,
+    #[serde(default)]
+    pub(super) fence_limits: FenceLimitsSection,
     pub(super) fleet: Vec<FleetEntry>,
+}
+
+/// Whether a `[[fence]]` zone keeps the vehicle in or out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum FenceKind {
+    Inclusion,
+    Exclusion,
+}
+
+/// `[[fence]]`: one zone of the geofence, for every vehicle or those
+/// listed.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct FenceSection {
+    #[serde(rename = "type")]
+    pub(super) kind: FenceKind,
+    pub(super) polygon_ned_m: Option<Vec<[Real; 2]>>,
+    pub(super) polygon_lat_lon: Option<Vec<[Real; 2]>>,
+    pub(super) circle: Option<FenceCircleSection>,
+    pub(super) vehicles: Option<Vec<usize>>,
+}
+
+/// `circle = { center_ned_m = [n, e], radius_m = r }`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct FenceCircleSection {
+    pub(super) center_ned_m: [Real; 2],
+    pub(super) radius_m: Real,
+}
+
+/// `[fence_limits]`: the fence's altitude limit for every vehicle.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub(super) struct FenceLimitsSection {
+    pub(super) max_alt_m: Option<Real>,
 }
 
 /// `[record]`: what `--record DIR` records.
