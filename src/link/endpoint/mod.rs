@@ -14,7 +14,8 @@ mod units;
 
 pub use inbound::{COMMAND_RETRANSMIT_WINDOW_S, FORCE_DISARM_MAGIC};
 pub use telemetry::{
-    ARDUPILOT_CAPABILITIES, GEOFENCE_SENSOR, HEALTHY_SENSORS, PX4_CAPABILITIES, sensor_bits,
+    ARDUPILOT_CAPABILITIES, GEOFENCE_SENSOR, HEALTHY_SENSORS, PX4_CAPABILITIES, enabled_bits,
+    health_bits, sensor_bits,
 };
 pub use units::statustext;
 

@@ -97,7 +97,8 @@ impl Agent {
     }
 
     /// Reports a new breach and carries out `action` (a mode at least as
-    /// safe as the action's is kept: Land, or Return for Hold).
+    /// safe as the action's is kept: Land, or Return for Hold and Return;
+    /// Hold stops where the vehicle is, whatever it held before).
     fn fence_act(&mut self, breach: Breach, action: FenceAction) {
         self.core.events.push(Event::FenceBreach { breach, action });
         let aircraft = self.kind().is_aircraft();
@@ -117,10 +118,16 @@ impl Agent {
         let keep = match self.core.mode {
             FlightMode::Land => true,
             FlightMode::ReturnToLaunch => target != FlightMode::Land,
-            m => m == target,
+            m => m == target && target != FlightMode::Hold,
         };
-        if !keep {
-            self.enter(target);
+        if keep {
+            return;
         }
+        if target == FlightMode::Hold {
+            // Hold stops here, also when already holding (a reposition
+            // holds the point it flies to).
+            self.hold_here();
+        }
+        self.enter(target);
     }
 }
