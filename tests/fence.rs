@@ -59,13 +59,18 @@ fn px4_holds_once_at_an_inclusion_circle() {
     assert!(breaches(&mut w).is_empty(), "inside at the start");
     fly_to(&mut w, 40.0, 0.0, 10.0);
     let mut max_n: f64 = 0.0;
-    run_for_each(&mut w, 30.0, |w| max_n = max_n.max(w.agents[0].pos_ned_m().x));
+    run_for_each(&mut w, 30.0, |w| {
+        max_n = max_n.max(w.agents[0].pos_ned_m().x);
+    });
     let b = breaches(&mut w);
     assert_eq!(b, [(Breach::OutsideInclusion, FenceAction::Hold)], "once");
     let a = &w.agents[0];
     assert_eq!(a.mode(), FlightMode::Hold);
     let p = a.pos_ned_m();
-    assert!(p.x > 20.0 && max_n < 28.0, "stops near the fence: {p} (max {max_n})");
+    assert!(
+        p.x > 20.0 && max_n < 28.0,
+        "stops near the fence: {p} (max {max_n})"
+    );
     assert!(a.vel_ned_mps().norm() < 0.3, "at rest");
     assert!(a.fence_breach().is_some(), "still outside: breached");
 }
@@ -135,7 +140,11 @@ fn max_altitude_is_a_breach_and_its_parameter_sets_it() {
 fn gf_action_none_and_fence_enable_zero_do_nothing() {
     for (flavor, name, kind) in [
         ("px4", "GF_ACTION", MavParamType::MAV_PARAM_TYPE_INT32),
-        ("ardupilot", "FENCE_ENABLE", MavParamType::MAV_PARAM_TYPE_INT8),
+        (
+            "ardupilot",
+            "FENCE_ENABLE",
+            MavParamType::MAV_PARAM_TYPE_INT8,
+        ),
     ] {
         let mut w = world(flavor, CIRCLE_20);
         let fl = if flavor == "px4" {
@@ -178,7 +187,10 @@ fn warning_reports_without_changing_mode_and_land_lands() {
         breaches(&mut w),
         [(Breach::OutsideInclusion, FenceAction::Land)]
     );
-    assert!(matches!(w.agents[0].mode(), FlightMode::Land | FlightMode::Hold));
+    assert!(matches!(
+        w.agents[0].mode(),
+        FlightMode::Land | FlightMode::Hold
+    ));
 }
 
 #[test]
@@ -190,7 +202,11 @@ fn parameters_have_ranges_and_flavor_codes() {
     let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
     assert!(!w.agents[0].has_fence(), "no fence without zones or limits");
     assert_eq!(get(&ep, &w, "GF_ACTION"), 2.0, "PX4 default Hold");
-    assert_eq!(set(&mut ep, &mut w, "GF_ACTION", 6.0, int32), 2.0, "refused");
+    assert_eq!(
+        set(&mut ep, &mut w, "GF_ACTION", 6.0, int32),
+        2.0,
+        "refused"
+    );
     assert_eq!(set(&mut ep, &mut w, "GF_ACTION", 3.0, int32), 3.0);
     assert_eq!(
         w.agents[0].config().fence.action,
@@ -223,8 +239,16 @@ fn parameters_have_ranges_and_flavor_codes() {
     assert_eq!(w.agents[0].config().fence.action, FenceAction::Hold);
     assert_eq!(set(&mut ep, &mut w, "FENCE_ACTION", 2.0, int8), 2.0);
     assert_eq!(w.agents[0].config().fence.action, FenceAction::Land);
-    assert_eq!(set(&mut ep, &mut w, "FENCE_ACTION", 7.0, int8), 2.0, "refused");
-    assert_eq!(set(&mut ep, &mut w, "FENCE_ENABLE", 2.0, int8), 1.0, "refused");
+    assert_eq!(
+        set(&mut ep, &mut w, "FENCE_ACTION", 7.0, int8),
+        2.0,
+        "refused"
+    );
+    assert_eq!(
+        set(&mut ep, &mut w, "FENCE_ENABLE", 2.0, int8),
+        1.0,
+        "refused"
+    );
     assert_eq!(set(&mut ep, &mut w, "FENCE_ALT_MAX", 120.0, real), 120.0);
     assert_eq!(
         set(&mut ep, &mut w, "FENCE_ALT_MAX", 20_000.0, real),
@@ -243,7 +267,10 @@ fn sys_status_geofence_bits_follow_the_fence() {
     assert!(health_bits(a).contains(GEOFENCE_SENSOR));
     fly_to(&mut w, 40.0, 0.0, 10.0);
     run_for(&mut w, 20.0);
-    assert!(!health_bits(&w.agents[0]).contains(GEOFENCE_SENSOR), "breached");
+    assert!(
+        !health_bits(&w.agents[0]).contains(GEOFENCE_SENSOR),
+        "breached"
+    );
     let plain = world_of(&["quad:1"]);
     assert!(!sensor_bits(&plain.agents[0]).contains(GEOFENCE_SENSOR));
     assert!(!enabled_bits(&plain.agents[0]).contains(GEOFENCE_SENSOR));
@@ -309,8 +336,14 @@ fn scenario_fence_keys_are_checked() {
             "[[fence]]\ntype = \"exclusion\"\ncircle = { center_ned_m = [0.0, 0.0], radius_m = 5.0 }\nvehicles = [3]\n",
             "fence[0].vehicles[0]",
         ),
-        ("[fence_limits]\nmax_alt_m = 0.0\n", "fence_limits.max_alt_m"),
-        ("[fence_limits]\nmax_alt_m = 1e5\n", "fence_limits.max_alt_m"),
+        (
+            "[fence_limits]\nmax_alt_m = 0.0\n",
+            "fence_limits.max_alt_m",
+        ),
+        (
+            "[fence_limits]\nmax_alt_m = 1e5\n",
+            "fence_limits.max_alt_m",
+        ),
     ] {
         let text = format!("{extra}\n[[fleet]]\nparams = \"quad\"\n");
         let e = Scenario::from_text(Path::new("bad.toml"), &text).expect_err(extra);

@@ -298,7 +298,10 @@ impl ScenarioFence {
 
     /// The zone as FENCE list items (global positions through `frame`;
     /// `seq` is renumbered when the list is stored).
-    pub fn items(&self, frame: &crate::env::geodesy::LocalFrame) -> Vec<crate::vehicle::MissionItem> {
+    pub fn items(
+        &self,
+        frame: &crate::env::geodesy::LocalFrame,
+    ) -> Vec<crate::vehicle::MissionItem> {
         use crate::env::fence::Zone;
         use crate::vehicle::mission::{AltitudeRef, MissionCommand, MissionTarget};
         let target = |n: Real, e: Real| {
@@ -505,7 +508,12 @@ impl Scenario {
             .with_environment(self.seed, self.wind.clone())
             .with_atmosphere(self.atmosphere);
         let frame = *world.frame();
-        for (i, (v, a)) in self.vehicles.iter().zip(world.agents.iter_mut()).enumerate() {
+        for (i, (v, a)) in self
+            .vehicles
+            .iter()
+            .zip(world.agents.iter_mut())
+            .enumerate()
+        {
             let mut fence = Vec::new();
             if let Some(plan) = &v.mission {
                 let lists = plan

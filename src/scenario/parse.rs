@@ -6,8 +6,8 @@ use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::Path;
 
 use super::sections::{
-    FenceKind, FenceLimitsSection, FenceSection, FleetEntry, HomeSection, LinkSection, RecordSection, SimSection, SpawnLayout, SpawnSection,
-    WaterSection,
+    FenceKind, FenceLimitsSection, FenceSection, FleetEntry, HomeSection, LinkSection,
+    RecordSection, SimSection, SpawnLayout, SpawnSection, WaterSection,
 };
 use super::{
     DEFAULT_HOME, LinkPlan, MAX_DURATION_S, MAX_EPOCH_UNIX_S, MAX_SPACING_M, MAX_TIME_CONSTANT_S,
@@ -656,13 +656,17 @@ pub(super) fn parse_fences(
             Zone::circle(c.center_ned_m, c.radius_m)
                 .map_err(|e| chk.fail("circle.radius_m", e.to_string()))?
         };
-        if let Some(vs) = &f.vehicles {
-            if let Some((k, v)) = vs.iter().enumerate().find(|(_, v)| **v >= vehicle_count) {
-                return Err(chk.fail(
-                    &format!("vehicles[{k}]"),
-                    format!("no vehicle {v}: the fleet has {vehicle_count} (0-based indices)"),
-                ));
-            }
+        if let Some((k, v)) = f
+            .vehicles
+            .iter()
+            .flatten()
+            .enumerate()
+            .find(|(_, v)| **v >= vehicle_count)
+        {
+            return Err(chk.fail(
+                &format!("vehicles[{k}]"),
+                format!("no vehicle {v}: the fleet has {vehicle_count} (0-based indices)"),
+            ));
         }
         out.push(super::ScenarioFence {
             inclusion: f.kind == FenceKind::Inclusion,

@@ -41,7 +41,10 @@ fn ne_of(target: &MissionTarget, frame: &LocalFrame) -> Option<[Real; 2]> {
 /// # Errors
 /// The index of the first item that does not make a zone and
 /// [`ItemError::FenceGeometry`].
-pub fn fence_of(items: &[MissionItem], frame: &LocalFrame) -> Result<FenceList, (usize, ItemError)> {
+pub fn fence_of(
+    items: &[MissionItem],
+    frame: &LocalFrame,
+) -> Result<FenceList, (usize, ItemError)> {
     let bad = |i: usize| (i, ItemError::FenceGeometry);
     let mut out = FenceList::default();
     let mut i = 0;
@@ -168,12 +171,18 @@ mod tests {
     #[test]
     fn counts_that_disagree_are_refused() {
         let items = vec![vertex(0.0, 0.0, 3.0, true), vertex(10.0, 0.0, 3.0, true)];
-        assert_eq!(fence_of(&items, &frame()), Err((0, ItemError::FenceGeometry)));
+        assert_eq!(
+            fence_of(&items, &frame()),
+            Err((0, ItemError::FenceGeometry))
+        );
         let items = vec![
             vertex(0.0, 0.0, 3.0, true),
             vertex(10.0, 0.0, 3.0, false),
             vertex(0.0, 10.0, 3.0, true),
         ];
-        assert_eq!(fence_of(&items, &frame()), Err((1, ItemError::FenceGeometry)));
+        assert_eq!(
+            fence_of(&items, &frame()),
+            Err((1, ItemError::FenceGeometry))
+        );
     }
 }
