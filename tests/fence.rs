@@ -430,3 +430,41 @@ fn get(ep: &Endpoint, w: &World, name: &str) -> f64 {
         other => panic!("{name}: {other:?}"),
     }
 }
+
+#[test]
+fn terminate_disarms_in_the_air_and_the_vehicle_falls() {
+    let mut w = world("px4", CIRCLE_20);
+    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let int32 = MavParamType::MAV_PARAM_TYPE_INT32;
+    assert_eq!(set(&mut ep, &mut w, "GF_ACTION", 4.0, int32), 4.0);
+    fly_to(&mut w, 40.0, 0.0, 10.0);
+    run_for(&mut w, 30.0);
+    assert_eq!(
+        breaches(&mut w),
+        [(Breach::OutsideInclusion, FenceAction::Terminate)]
+    );
+    let a = &w.agents[0];
+    assert!(!a.armed(), "disarmed");
+    assert!(a.pos_ned_m().z > -0.5, "on the ground: {}", a.pos_ned_m());
+    assert!(a.pos_ned_m().x < 35.0, "fell short of the target");
+}
+
+#[test]
+fn a_rover_holds_at_the_fence() {
+    let text = format!("{CIRCLE_20}\n[[fleet]]\nparams = \"rover\"\n");
+    let mut w = Scenario::from_text(Path::new("fence.toml"), &text)
+        .expect("valid scenario")
+        .build_world();
+    assert_eq!(
+        w.agents[0].command(Command::Arm),
+        mavswarm::vehicle::Outcome::Accepted
+    );
+    fly_to(&mut w, 40.0, 0.0, 0.0);
+    run_for(&mut w, 40.0);
+    assert_eq!(
+        breaches(&mut w),
+        [(Breach::OutsideInclusion, FenceAction::Hold)]
+    );
+    let p = w.agents[0].pos_ned_m();
+    assert!(p.x > 19.0 && p.x < 30.0, "stopped near the fence: {p}");
+}

@@ -5,9 +5,11 @@
     "Geofence violated" once, switches to Hold (AUTO.LOITER) near the
     fence, and SYS_STATUS shows the geofence present, enabled and not
     healthy while it is outside.
-(b) ArduPilot flavor, pymavlink: the same circle uploaded as a FENCE
-    mission (MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION); the quad flown out
-    says "Fence Breach" and switches to RTL (FENCE_ACTION 1).
+(b) ArduPilot flavor, pymavlink: a polygon whose vertex count disagrees
+    with its vertices is refused (MAV_MISSION_INVALID_PARAM1); the same
+    circle uploaded as a FENCE mission (MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION);
+    the quad flown out says "Fence Breach" and switches to RTL
+    (FENCE_ACTION 1).
 (c) MAVSDK-Python 4.x geofence plugin (PX4 flavor): an inclusion polygon
     uploaded with `upload_geofence`, downloaded back, then enforced: a
     goto beyond it ends in HOLD near its edge.
@@ -102,23 +104,31 @@ def test_px4_scenario_fence_holds_once_and_clears_the_health_bit():
             assert 19.0 < n < 28.0, f"held {n:.1f} m north, expected near the 20 m fence"
 
 
-def upload_fence_circle(gcs: Gcs, sysid: int, radius_m: float) -> int:
-    lat, lon = latlon(0.0, 0.0)
-    item = MAV.MAVLink_mission_item_int_message(
-        sysid, 1, 0, MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, MAV.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, 0, 1,
-        radius_m, 0.0, 0.0, 0.0, int(round(lat * 1e7)), int(round(lon * 1e7)), 0.0,
+def fence_item(sysid: int, seq: int, cmd: int, p1: float, north: float, east: float):
+    lat, lon = latlon(north, east)
+    return MAV.MAVLink_mission_item_int_message(
+        sysid, 1, seq, MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1,
+        p1, 0.0, 0.0, 0.0, int(round(lat * 1e7)), int(round(lon * 1e7)), 0.0,
         MAV.MAV_MISSION_TYPE_FENCE,
     )
-    gcs.m.mav.mission_count_send(sysid, 1, 1, MAV.MAV_MISSION_TYPE_FENCE)
+
+
+def upload_fence(gcs: Gcs, sysid: int, items) -> int:
+    """Uploads `items` as the FENCE list; the MISSION_ACK result."""
+    gcs.m.mav.mission_count_send(sysid, 1, len(items), MAV.MAV_MISSION_TYPE_FENCE)
     deadline = time.monotonic() + 10
     while time.monotonic() < deadline:
         msg = gcs.wait(("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"), sysid=sysid, timeout=5)
         assert msg is not None, "no MISSION_REQUEST_INT or MISSION_ACK"
         if msg.get_type() == "MISSION_ACK":
             return msg.type
-        assert msg.seq == 0 and msg.mission_type == MAV.MAV_MISSION_TYPE_FENCE
-        gcs.m.mav.send(item)
+        assert msg.mission_type == MAV.MAV_MISSION_TYPE_FENCE
+        gcs.m.mav.send(items[msg.seq])
     raise AssertionError("fence upload did not finish")
+
+
+def upload_fence_circle(gcs: Gcs, sysid: int, radius_m: float) -> int:
+    return upload_fence(gcs, sysid, [fence_item(sysid, 0, MAV.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, radius_m, 0, 0)])
 
 
 def test_ardupilot_uploaded_fence_breach_is_rtl():
@@ -128,6 +138,11 @@ def test_ardupilot_uploaded_fence_breach_is_rtl():
             assert gcs.wait("HEARTBEAT", sysid=v.sysid, timeout=10) is not None
             st = gcs.wait("SYS_STATUS", sysid=v.sysid, timeout=10)
             assert not st.onboard_control_sensors_present & GEOFENCE, "no fence yet"
+            # A polygon whose vertex count (3) disagrees with its 2 vertices
+            # is refused, naming param 1.
+            v5001 = MAV.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION
+            bad = [fence_item(v.sysid, 0, v5001, 3, 0, 0), fence_item(v.sysid, 1, v5001, 3, 10, 0)]
+            assert upload_fence(gcs, v.sysid, bad) == MAV.MAV_MISSION_INVALID_PARAM1
             assert upload_fence_circle(gcs, v.sysid, 20.0) == MAV.MAV_MISSION_ACCEPTED
             st = gcs.wait(
                 "SYS_STATUS", cond=lambda s: s.onboard_control_sensors_present & GEOFENCE, sysid=v.sysid, timeout=10
