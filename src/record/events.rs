@@ -61,7 +61,7 @@ pub enum EventRecord {
     MissionComplete,
     /// A failsafe tripped (or cleared).
     Failsafe {
-        /// Which (`datalink_lost`, `datalink_regained`, `battery`, …).
+        /// Which (`datalink_lost`, `datalink_regained`, `fence_breach`, `battery`, …).
         kind: String,
         /// What it did (a mode name, `none`).
         action: String,
