@@ -170,6 +170,15 @@ fn no_body(body: &Bytes) -> Result<(), ApiError> {
         .map_err(|e| bad(format!("this route takes no body (or {{}}): {}", e.1)))
 }
 
+/// `GET /events?since=N`: the events after sequence number N (0: from
+/// the oldest kept).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EventsQuery {
+    #[serde(default)]
+    since: u64,
+}
+
 #[derive(Debug, Deserialize)]
 struct NetworkQuery {
     #[serde(default)]
@@ -257,6 +266,14 @@ pub fn router(control: ControlHandle, options: HttpOptions, port: u16) -> Router
                     let t: TeleportRequest = json_body(&body)?;
                     t.validate()?;
                     ApiResult::Ok(Json(s.control.call(|r| Control::Teleport(v, t, r)).await?))
+                },
+            ),
+        )
+        .route(
+            "/events",
+            get(
+                |State(s): State<AppState>, Query(q): Query<EventsQuery>| async move {
+                    ApiResult::Ok(Json(s.control.call(|r| Control::Events(q.since, r)).await?))
                 },
             ),
         )

@@ -230,10 +230,14 @@ impl Dynamics for RoverModel {
         let u = s.speed_mps;
         let thr = input.cmd.throttle.clamp(-1.0, 1.0);
         let traction = self.friction_coeff * g;
+        let drive = self.accel_max_mps2 + self.rolling_coeff * g;
         let accel_cmd = if thr * u >= 0.0 {
-            thr * (self.accel_max_mps2 + self.rolling_coeff * g)
+            thr * drive
         } else {
-            thr * self.brake_max_mps2 * (u.abs() / SPEED_EPS_MPS).tanh()
+            // Against the motion: the brakes, fading out as the vehicle
+            // stops, and the drive once they have faded (so that a rover
+            // rolling back down a slope can still drive up it).
+            thr * (self.brake_max_mps2 * (u.abs() / SPEED_EPS_MPS).tanh()).max(drive)
         }
         .clamp(-traction, traction);
         let (c, sn) = (s.yaw_rad.cos(), s.yaw_rad.sin());

@@ -301,6 +301,55 @@ pub enum Control {
     Reset(Reply<ClockState>),
     /// The clock.
     Clock(Reply<ClockState>),
+    /// The world events logged after sequence number `since` (collisions,
+    /// crashes, stops at a shore, fence breaches).
+    Events(u64, Reply<EventsPage>),
+}
+
+/// Most world events kept for `GET /events` (older ones are dropped).
+pub const EVENT_LOG_CAP: usize = 10_000;
+/// Most world events one `GET /events` answer carries.
+pub const EVENTS_PER_PAGE: usize = 1_000;
+
+/// One world event (`GET /events`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WorldEvent {
+    /// Sequence number, from 1, increasing.
+    pub seq: u64,
+    /// Simulated time, s.
+    pub t_s: Real,
+    /// The vehicle's system ID.
+    pub sysid: u8,
+    /// Its MAVLink network (0 unless the fleet spans several).
+    pub network: usize,
+    /// `collision`, `crash`, `stopped` or `fence_breach`.
+    pub kind: &'static str,
+    /// The other vehicle of a collision, by system ID.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub other_sysid: Option<u32>,
+    /// The obstacle of a collision, by index in the scenario.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub obstacle: Option<usize>,
+    /// Where the vehicle was, local NED m.
+    pub pos_ned_m: [Real; 3],
+    /// Relative speed of a collision, m/s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rel_speed_mps: Option<Real>,
+    /// Why (crashes and stops), or the limit broken (fence breaches).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+}
+
+/// A page of world events (`GET /events?since=N`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EventsPage {
+    /// The events after `since`, oldest first (at most [`EVENTS_PER_PAGE`]).
+    pub events: Vec<WorldEvent>,
+    /// The `since` of the next request.
+    pub next: u64,
+    /// Events dropped from the log before they were read (the log keeps
+    /// the last [`EVENT_LOG_CAP`]).
+    pub dropped: u64,
 }
 
 /// The sending side, for the HTTP endpoint or an embedding program.

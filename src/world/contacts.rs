@@ -11,6 +11,9 @@ use crate::vehicle::{Agent, Collision, CollisionWith, VehicleKind};
 
 /// A vehicle touching the ground closer than this counts as on it, m.
 const TOUCH_M: Real = 0.02;
+/// A stop at a shore counts again once the vehicle is this far from
+/// where it stopped, m.
+const STOP_CLEAR_M: Real = 2.0;
 /// A rover facing a terrain slope steeper than this (rise over run,
 /// 45°) has driven into a wall of it.
 const WALL_SLOPE: Real = 1.0;
@@ -24,8 +27,9 @@ pub(crate) struct Contacts {
     before: Vec<(Vector3, Vector3)>,
     /// The obstacle each agent touches.
     obstacle: Vec<Option<usize>>,
-    /// Stopped at a shore or water's edge last tick.
-    stopped: Vec<bool>,
+    /// Where each agent was stopped at a shore or water's edge (cleared
+    /// once it is 2 m away from there).
+    stopped: Vec<Option<Vector3>>,
     /// Vehicle pairs in contact at the last check, sorted, `i < j`.
     pairs: Vec<(usize, usize)>,
     scratch: Vec<(usize, usize)>,
@@ -41,7 +45,7 @@ impl Contacts {
     pub(crate) fn push(&mut self) {
         self.before.push((Vector3::zeros(), Vector3::zeros()));
         self.obstacle.push(None);
-        self.stopped.push(false);
+        self.stopped.push(None);
     }
 
     /// Forgets agent `index` (later ones move down by one).
@@ -62,7 +66,7 @@ impl Contacts {
     pub(crate) fn resize(&mut self, n: usize) {
         self.before.resize(n, (Vector3::zeros(), Vector3::zeros()));
         self.obstacle.resize(n, None);
-        self.stopped.resize(n, false);
+        self.stopped.resize(n, None);
     }
 
     /// True when the tick's start state must be kept for the checks.
@@ -145,9 +149,12 @@ impl Contacts {
                         } else {
                             "at the water's edge"
                         };
-                        a.stop_at(Vector3::new(p0.x, p0.y, p.z), why, !self.stopped[i]);
+                        let at = Vector3::new(p0.x, p0.y, p.z);
+                        a.stop_at(at, why, self.stopped[i].is_none());
+                        self.stopped[i].get_or_insert(at);
+                    } else if self.stopped[i].is_some_and(|s| (p - s).xy().norm() > STOP_CLEAR_M) {
+                        self.stopped[i] = None;
                     }
-                    self.stopped[i] = blocked;
                 }
                 _ => {
                     if let Some(w) = wet

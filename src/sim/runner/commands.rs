@@ -89,6 +89,7 @@ impl Runner {
                 Self::reply(r, res.map(|()| self.clock_state(pacer)));
             }
             Control::Clock(r) => Self::reply(r, Ok(self.clock_state(pacer))),
+            Control::Events(since, r) => Self::reply(r, Ok(self.event_log.page(since))),
         }
         self.status.send_replace(self.clock_state(pacer));
     }

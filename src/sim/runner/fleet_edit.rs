@@ -71,6 +71,7 @@ impl Runner {
             tasks,
             out: Vec::new(),
             rec: Default::default(),
+            world_events: Vec::new(),
         });
         self.next_id += 1;
         self.rebuild_index();
@@ -280,6 +281,7 @@ impl Runner {
                 tasks,
                 out: Vec::new(),
                 rec: Default::default(),
+                world_events: Vec::new(),
             });
         }
         (slots, failed)

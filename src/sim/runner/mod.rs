@@ -17,13 +17,14 @@ use tokio::sync::{mpsc, watch};
 use crate::link::dialect::MavMessage;
 use crate::link::udp::{Inbound, UdpLink};
 use crate::link::{LinkError, LinkSel};
-use crate::math::Real;
+use crate::math::{Real, Vector3};
 use crate::record::RecordSink;
 use crate::scenario::script::ScriptRunner;
 use crate::scenario::{LinkSettings, Scenario};
 use crate::sim::clock::{Pacer, SystemClock, WallClock};
 use crate::sim::control::{ClockState, Control, ControlHandle};
 use crate::sim::tap::{self, Tap};
+use crate::vehicle::Event;
 use crate::world::World;
 
 /// How to run.
@@ -128,6 +129,93 @@ pub struct Runner {
     tap: Option<Tap>,
     /// Live counters for a status line.
     live: Arc<LiveStats>,
+    /// The last world events, for `GET /events`.
+    event_log: EventLog,
+}
+
+/// The world events kept for `GET /events`.
+#[derive(Debug, Default)]
+pub(super) struct EventLog {
+    events: std::collections::VecDeque<crate::sim::control::WorldEvent>,
+    next_seq: u64,
+    dropped: u64,
+}
+
+impl EventLog {
+    fn push(&mut self, mut e: crate::sim::control::WorldEvent) {
+        self.next_seq += 1;
+        e.seq = self.next_seq;
+        if self.events.len() == crate::sim::control::EVENT_LOG_CAP {
+            self.events.pop_front();
+            self.dropped += 1;
+        }
+        self.events.push_back(e);
+    }
+
+    /// The events after `since`.
+    pub(super) fn page(&self, since: u64) -> crate::sim::control::EventsPage {
+        let events: Vec<_> = self
+            .events
+            .iter()
+            .filter(|e| e.seq > since)
+            .take(crate::sim::control::EVENTS_PER_PAGE)
+            .cloned()
+            .collect();
+        let next = events.last().map_or(since, |e| e.seq);
+        crate::sim::control::EventsPage {
+            events,
+            next,
+            dropped: self.dropped,
+        }
+    }
+}
+
+/// The world event of an agent event, if it is one.
+fn world_event(
+    t_s: Real,
+    e: &Event,
+    pos: Vector3,
+    sysid: u8,
+    network: usize,
+) -> Option<crate::sim::control::WorldEvent> {
+    use crate::vehicle::CollisionWith;
+    let mut w = crate::sim::control::WorldEvent {
+        seq: 0,
+        t_s,
+        sysid,
+        network,
+        kind: "",
+        other_sysid: None,
+        obstacle: None,
+        pos_ned_m: pos.into(),
+        rel_speed_mps: None,
+        reason: None,
+    };
+    match e {
+        Event::Collision(c) => {
+            w.kind = "collision";
+            w.pos_ned_m = c.pos_ned_m.into();
+            w.rel_speed_mps = Some(c.rel_speed_mps);
+            match c.with {
+                CollisionWith::Vehicle(id) => w.other_sysid = Some(id),
+                CollisionWith::Obstacle(k) => w.obstacle = Some(k),
+            }
+        }
+        Event::Crashed { reason } => {
+            w.kind = "crash";
+            w.reason = Some(reason.clone());
+        }
+        Event::Stopped { reason } => {
+            w.kind = "stopped";
+            w.reason = Some(reason.clone());
+        }
+        Event::FenceBreach { breach, .. } => {
+            w.kind = "fence_breach";
+            w.reason = Some(breach.describe());
+        }
+        _ => return None,
+    }
+    Some(w)
 }
 
 /// Counters for a live status line, updated about once a second (events as
@@ -205,6 +293,7 @@ impl Runner {
                 tasks,
                 out: Vec::new(),
                 rec: Default::default(),
+                world_events: Vec::new(),
             });
         }
         let index_of = slots.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
@@ -236,6 +325,7 @@ impl Runner {
             wall: Arc::new(SystemClock),
             tap: None,
             live: Arc::default(),
+            event_log: EventLog::default(),
         })
     }
 
@@ -321,6 +411,22 @@ impl Runner {
             let n = agent.pending_events().len();
             if n > 0 {
                 live.events.fetch_add(n as u64, Ordering::Relaxed);
+                let (t, p) = (agent.time_s(), agent.pos_ned_m());
+                slot.world_events.extend(
+                    agent
+                        .pending_events()
+                        .iter()
+                        .filter(|e| {
+                            matches!(
+                                e,
+                                Event::Collision(_)
+                                    | Event::Crashed { .. }
+                                    | Event::Stopped { .. }
+                                    | Event::FenceBreach { .. }
+                            )
+                        })
+                        .map(|e| (t, e.clone(), p)),
+                );
             }
             if let Some(tap) = tap {
                 tap.after_step(slot.endpoint.sysid, agent, &frame, &mut slot.rec);
@@ -340,6 +446,13 @@ impl Runner {
             // Events in fleet order, whatever thread stepped each vehicle.
             for slot in &mut self.slots {
                 tap.flush_events(slot.endpoint.sysid, &mut slot.rec);
+            }
+        }
+        for slot in &mut self.slots {
+            for (t, e, p) in slot.world_events.drain(..) {
+                if let Some(w) = world_event(t, &e, p, slot.endpoint.sysid, slot.network) {
+                    self.event_log.push(w);
+                }
             }
         }
     }

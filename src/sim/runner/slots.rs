@@ -14,11 +14,13 @@ use crate::link::ids::{LinkIndex, SystemId, reply_target};
 use crate::link::signing::{SigningPolicy, VehicleSigning};
 use crate::link::udp::{Inbound, UdpLink};
 use crate::link::{AUTOPILOT_COMPID, Endpoint, Flavor, LinkError, LinkSel};
+use crate::math::{Real, Vector3};
 use crate::scenario::Scenario;
 use crate::scenario::ports::{NETWORK_GCS_STRIDE, NETWORK_SIZE, Role};
 use crate::sim::control::ControlError;
 use crate::sim::tap::{self, Tap, VehicleTapState};
 use crate::vehicle::Agent;
+use crate::vehicle::Event;
 use crate::world::World;
 
 /// One vehicle's link side.
@@ -32,6 +34,8 @@ pub(super) struct Slot {
     pub(super) out: Vec<(LinkSel, MavMessage)>,
     /// Its events of the current tick, for the recording.
     pub(super) rec: VehicleTapState,
+    /// Its world events of the current tick, for `GET /events`.
+    pub(super) world_events: Vec<(Real, Event, Vector3)>,
 }
 
 /// Binds a vehicle's two links (sharing one signing state under `signing`)
