@@ -65,6 +65,11 @@
 //! | `fleet[i].positions_ned_m[k]` | north, east within ±1000 km ([`crate::env::bounds::HORIZONTAL_M`]) |
 //! | `fleet[i].heading_deg` | −360 … 360° |
 //! | `fleet[i].datalink_loss_timeout_s` | > 0 … [`MAX_TIME_CONSTANT_S`] (3600 s) |
+//! | `fleet[i].rangefinder` | `"none"` (default), `"down"` (DISTANCE_SENSOR id 0, PITCH_270), `"forward"` (id 1, NONE) or `"both"` |
+//! | `fleet[i].proximity_ring_sectors` | 0 (default: no ring) … 72 ([`crate::vehicle::MAX_RING_SECTORS`]; OBSTACLE_DISTANCE) |
+//! | `fleet[i].proximity_range_m` | 1 … 500 m (default 40; [`crate::vehicle::SENSOR_RANGE_RANGE_M`]) |
+//! | `fleet[i].proximity_rate_hz` | 1 … 50 Hz (default 10; [`crate::vehicle::SENSOR_RATE_RANGE_HZ`]) |
+//! | `fleet[i].adsb_range_m` | 1 … 100 000 m (default: no ADSB_VEHICLE; [`crate::vehicle::ADSB_RANGE_RANGE_M`]) |
 //! | `script[i].t_s` | 0 … [`MAX_DURATION_S`] |
 //! | `script[i].alt_m` | > 0 … 100 km ([`crate::env::bounds::ALT_MAX_M`]) |
 //! | `script[i].speed_mps` | > 0 … 1000 m/s ([`crate::env::bounds::SPEED_MAX_MPS`]) |

@@ -25,7 +25,7 @@ use crate::math::{Real, Vector3};
 use crate::mission_file::{self, MissionPlan};
 use crate::params::VehicleParams;
 use crate::scenario::script::ScriptItem;
-use crate::vehicle::{AgentConfig, FailsafeAction};
+use crate::vehicle::{AgentConfig, FailsafeAction, SensorConfig};
 
 /// `[sim]`: the physics rate, duration, collision radius and epoch.
 pub(super) fn check_sim(file: &Path, sim: &SimSection) -> Result<(), ConfigError> {
@@ -189,6 +189,7 @@ pub(super) fn expand_fleet_args(
                 datalink_loss_action: FailsafeAction::Disabled,
                 datalink_loss_timeout_s: Flavor::Px4.default_datalink_loss_timeout_s(),
                 collision_radius_m: None,
+                sensors: SensorConfig::default(),
             });
         }
     }
@@ -239,6 +240,7 @@ pub(super) struct Expanded {
     pub(super) datalink_loss_action: FailsafeAction,
     pub(super) datalink_loss_timeout_s: Real,
     pub(super) collision_radius_m: Option<Real>,
+    pub(super) sensors: SensorConfig,
 }
 
 /// `[[fleet]]` entry `i`, checked and appended to `expanded` once per
@@ -270,6 +272,7 @@ pub(super) fn expand_entry(
     let heading = entry.heading_deg.unwrap_or(0.0);
     c.within("heading_deg", heading, -360.0, 360.0)?;
     let (dl_action, dl_timeout) = entry_failsafe(&c, entry, &params)?;
+    let sensors = entry_sensors(&c, entry)?;
     check_positions(&c, entry)?;
     let mission = entry_mission(file, base, &key, entry)?;
     for k in 0..entry.count as usize {
@@ -285,9 +288,56 @@ pub(super) fn expand_entry(
             datalink_loss_action: dl_action,
             datalink_loss_timeout_s: dl_timeout,
             collision_radius_m: entry.collision_radius_m,
+            sensors,
         });
     }
     Ok(())
+}
+
+/// An entry's sensors: rangefinders, ring, their range and rate, and the
+/// traffic range, each checked against its range.
+fn entry_sensors(c: &Checker<'_>, entry: &FleetEntry) -> Result<SensorConfig, ConfigError> {
+    use crate::vehicle::{
+        ADSB_RANGE_RANGE_M, MAX_RING_SECTORS, SENSOR_RANGE_RANGE_M, SENSOR_RATE_RANGE_HZ,
+    };
+    let mut s = SensorConfig::default();
+    match entry.rangefinder.as_deref() {
+        None | Some("none") => {}
+        Some("down") => s.rangefinder_down = true,
+        Some("forward") => s.rangefinder_forward = true,
+        Some("both") => (s.rangefinder_down, s.rangefinder_forward) = (true, true),
+        Some(other) => {
+            return Err(c.fail(
+                "rangefinder",
+                format!("expected \"none\", \"down\", \"forward\" or \"both\", got {other:?}"),
+            ));
+        }
+    }
+    if let Some(n) = entry.proximity_ring_sectors {
+        if !(0..=i64::from(MAX_RING_SECTORS)).contains(&n) {
+            return Err(c.fail(
+                "proximity_ring_sectors",
+                format!("expected 0 (no ring) … {MAX_RING_SECTORS}, got {n}"),
+            ));
+        }
+        s.ring_sectors = n as u8;
+    }
+    if let Some(r) = entry.proximity_range_m {
+        let (lo, hi) = SENSOR_RANGE_RANGE_M;
+        c.within("proximity_range_m", r, lo, hi)?;
+        s.max_range_m = r;
+    }
+    if let Some(r) = entry.proximity_rate_hz {
+        let (lo, hi) = SENSOR_RATE_RANGE_HZ;
+        c.within("proximity_rate_hz", r, lo, hi)?;
+        s.rate_hz = r;
+    }
+    if let Some(r) = entry.adsb_range_m {
+        let (lo, hi) = ADSB_RANGE_RANGE_M;
+        c.within("adsb_range_m", r, lo, hi)?;
+        s.adsb_range_m = Some(r);
+    }
+    Ok(s)
 }
 
 /// An entry's params: a name or file, or an inline table.
@@ -539,6 +589,7 @@ pub(super) fn place_vehicles(
             datalink_loss_action: e.datalink_loss_action,
             datalink_loss_timeout_s: e.datalink_loss_timeout_s,
             collision_radius_m: e.collision_radius_m,
+            sensors: e.sensors,
             ..flavor_config(e.flavor)
         };
         let (network, sysid) = ports::network_of(i, n, first_sysid).unwrap_or((0, 1));

@@ -313,6 +313,17 @@ pub(super) struct FleetEntry {
     /// The radius of the sphere standing for each of these vehicles in
     /// collision checks, m (default: the kind's).
     pub(super) collision_radius_m: Option<Real>,
+    /// Rangefinders: "none" (default), "down", "forward" or "both".
+    pub(super) rangefinder: Option<String>,
+    /// Sectors of a horizontal proximity ring (0: none, default; ≤ 72).
+    pub(super) proximity_ring_sectors: Option<i64>,
+    /// The range of the rangefinders and the ring, m (default 40).
+    pub(super) proximity_range_m: Option<Real>,
+    /// The update and message rate of the range sensors, Hz (default 10).
+    pub(super) proximity_rate_hz: Option<Real>,
+    /// Fleet vehicles within this distance are streamed as ADSB_VEHICLE,
+    /// m (default: none).
+    pub(super) adsb_range_m: Option<Real>,
 }
 
 pub(super) fn one() -> u32 {

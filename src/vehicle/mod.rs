@@ -12,8 +12,10 @@ pub mod multirotor;
 pub mod rover;
 
 pub use agent::{
-    Agent, AgentConfig, BaseView, Collision, CollisionWith, DEFAULT_DATALINK_LOSS_TIMEOUT_S,
-    DescentProfile, Event, FailsafeAction, FollowConfig, LandedState,
+    ADSB_RANGE_RANGE_M, Agent, AgentConfig, BaseView, Collision, CollisionWith,
+    DEFAULT_DATALINK_LOSS_TIMEOUT_S, DescentProfile, Event, FailsafeAction, FollowConfig,
+    LandedState, MAX_RING_SECTORS, Proximity, SENSOR_MIN_RANGE_M, SENSOR_RANGE_RANGE_M,
+    SENSOR_RATE_RANGE_HZ, SensorConfig, Traffic,
 };
 pub use command::{
     AttitudeTarget, Command, FlightMode, FollowTarget, Orbit, OrbitYaw, Outcome, Setpoint,

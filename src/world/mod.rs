@@ -2,6 +2,7 @@
 //! [`World::step`] advances every agent by one physics tick.
 
 mod contacts;
+mod sensing;
 
 use std::sync::Arc;
 
@@ -330,6 +331,7 @@ impl World {
         let env = Arc::clone(&self.env);
         self.contacts
             .check(&env, &self.frame, &mut self.agents, due);
+        sensing::update(&env, &self.frame, &mut self.agents, self.dt_s, self.tick);
     }
 
     /// Advances every agent by one physics tick.

@@ -15,6 +15,7 @@ mod units;
 pub use inbound::{COMMAND_RETRANSMIT_WINDOW_S, FORCE_DISARM_MAGIC};
 pub use telemetry::{
     ARDUPILOT_CAPABILITIES, GEOFENCE_SENSOR, HEALTHY_SENSORS, PX4_CAPABILITIES, sensor_bits,
+    sensor_messages,
 };
 pub use units::statustext;
 
@@ -85,6 +86,10 @@ pub struct Endpoint {
     /// in this mode, when it was entered by a number flown as another mode
     /// (ArduCopter POSHOLD, ArduPlane FBWA; [`Flavor::shown_as`]).
     mode_shown_as: Option<(FlightMode, u32)>,
+    /// When the next DISTANCE_SENSOR / OBSTACLE_DISTANCE set is due, s.
+    sensors_next_due_s: Real,
+    /// When the next ADSB_VEHICLE round is due, s.
+    adsb_next_due_s: Real,
 }
 
 impl Endpoint {
@@ -112,6 +117,8 @@ impl Endpoint {
             params: ParamServer::new(agent, flavor, sysid),
             fleet_first_sysid: 1,
             mode_shown_as: None,
+            sensors_next_due_s: 0.0,
+            adsb_next_due_s: 0.0,
         }
     }
 

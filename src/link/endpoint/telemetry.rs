@@ -7,7 +7,7 @@ use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
 use crate::link::mission::MissionProtocol;
 use crate::math::Real;
-use crate::vehicle::{Agent, Event, FlightMode, LandedState, MissionType, VehicleKind};
+use crate::vehicle::{Agent, Event, FlightMode, LandedState, MissionType, Traffic, VehicleKind};
 use mavlink::MessageData;
 
 /// One telemetry stream.
@@ -66,6 +66,65 @@ impl Endpoint {
                 out.push((LinkSel::Both, m));
             }
         }
+        self.sensor_streams(agent, out);
+    }
+
+    /// DISTANCE_SENSOR and OBSTACLE_DISTANCE at the sensor rate for a
+    /// vehicle with range sensors, and ADSB_VEHICLE for each neighbour at
+    /// 1 Hz for one with traffic.
+    fn sensor_streams(&mut self, agent: &Agent, out: &mut Vec<(LinkSel, MavMessage)>) {
+        let cfg = agent.config().sensors;
+        if !cfg.any() {
+            return;
+        }
+        let now = agent.time_s();
+        let due = |next: &mut Real, interval_s: Real| {
+            if now + 1e-9 < *next {
+                return false;
+            }
+            let n = *next + interval_s;
+            *next = if n < now { now + interval_s } else { n };
+            true
+        };
+        if cfg.has_range_sensors() && due(&mut self.sensors_next_due_s, 1.0 / cfg.rate_hz) {
+            out.extend(
+                sensor_messages(agent)
+                    .into_iter()
+                    .map(|m| (LinkSel::Both, m)),
+            );
+        }
+        if cfg.adsb_range_m.is_some() && due(&mut self.adsb_next_due_s, ADSB_INTERVAL_S) {
+            for t in agent.traffic() {
+                out.push((LinkSel::Both, self.adsb_vehicle(t)));
+            }
+        }
+    }
+
+    /// ADSB_VEHICLE of one neighbour: its sysid as the ICAO address,
+    /// callsign `MAVSW<sysid>`, position through this endpoint's frame.
+    pub fn adsb_vehicle(&self, t: &Traffic) -> MavMessage {
+        let g = self.frame.to_geo(&t.pos_ned_m);
+        let v = t.vel_ned_mps;
+        MavMessage::ADSB_VEHICLE(ADSB_VEHICLE_DATA {
+            ICAO_address: t.fleet_id,
+            lat: deg_e7(g.lat_deg),
+            lon: deg_e7(g.lon_deg),
+            altitude: (g.alt_msl_m * 1000.0).round() as i32,
+            heading: heading_cdeg(t.heading_rad),
+            hor_velocity: (v.xy().norm() * 100.0).round().min(65_535.0) as u16,
+            ver_velocity: cm_s(-v.z),
+            flags: AdsbFlags::ADSB_FLAGS_VALID_COORDS
+                | AdsbFlags::ADSB_FLAGS_VALID_ALTITUDE
+                | AdsbFlags::ADSB_FLAGS_VALID_HEADING
+                | AdsbFlags::ADSB_FLAGS_VALID_VELOCITY
+                | AdsbFlags::ADSB_FLAGS_VALID_CALLSIGN
+                | AdsbFlags::ADSB_FLAGS_SIMULATED,
+            squawk: 0,
+            altitude_type: AdsbAltitudeType::ADSB_ALTITUDE_TYPE_GEOMETRIC,
+            callsign: format!("MAVSW{}", t.fleet_id).as_str().into(),
+            emitter_type: AdsbEmitterType::ADSB_EMITTER_TYPE_UAV,
+            tslc: 1,
+        })
     }
 
     /// Turns the agent's events into STATUSTEXTs and mission messages;
@@ -306,6 +365,84 @@ impl Endpoint {
             yaw: 0,
         })
     }
+}
+
+/// Each neighbour's ADSB_VEHICLE is sent once a second, s.
+const ADSB_INTERVAL_S: Real = 1.0;
+
+/// A distance in cm for the wire, saturating below `u16::MAX`.
+fn dist_cm(m: Real) -> u16 {
+    (m * 100.0).round().clamp(0.0, 65_534.0) as u16
+}
+
+/// The range-sensor messages of the agent's latest readings (as PX4's
+/// collision prevention and terrain estimator consume them):
+/// DISTANCE_SENSOR id 0 (down, PITCH_270) and id 1 (forward, NONE) for
+/// the fitted rangefinders, and OBSTACLE_DISTANCE for a ring (BODY_FRD,
+/// sector 0 forward, clockwise; UINT16_MAX beyond the ring's sectors).
+/// Nothing in range reads `max_distance + 1`. Empty before the first
+/// readings.
+pub fn sensor_messages(agent: &Agent) -> Vec<MavMessage> {
+    let cfg = agent.config().sensors;
+    let p = agent.proximity();
+    if p.time_s.is_nan() {
+        return Vec::new();
+    }
+    let t_ms = (p.time_s * 1000.0).round() as u32;
+    let (min_cm, max_cm) = (
+        dist_cm(crate::vehicle::SENSOR_MIN_RANGE_M),
+        dist_cm(cfg.max_range_m),
+    );
+    let reading = |r: Option<Real>| r.map_or(max_cm + 1, dist_cm);
+    let distance = |id: u8, r: Option<Real>, orientation| {
+        MavMessage::DISTANCE_SENSOR(DISTANCE_SENSOR_DATA {
+            time_boot_ms: t_ms,
+            min_distance: min_cm,
+            max_distance: max_cm,
+            current_distance: reading(r),
+            mavtype: MavDistanceSensor::MAV_DISTANCE_SENSOR_LASER,
+            id,
+            orientation,
+            covariance: 0,
+            horizontal_fov: 0.0,
+            vertical_fov: 0.0,
+            quaternion: [0.0; 4],
+            signal_quality: if r.is_some() { 100 } else { 0 },
+        })
+    };
+    let mut out = Vec::new();
+    if cfg.rangefinder_down {
+        out.push(distance(
+            0,
+            p.down_m,
+            MavSensorOrientation::MAV_SENSOR_ROTATION_PITCH_270,
+        ));
+    }
+    if cfg.rangefinder_forward {
+        out.push(distance(
+            1,
+            p.forward_m,
+            MavSensorOrientation::MAV_SENSOR_ROTATION_NONE,
+        ));
+    }
+    if cfg.ring_sectors > 0 {
+        let mut distances = [u16::MAX; 72];
+        for (d, r) in distances.iter_mut().zip(&p.ring_m) {
+            *d = reading(*r);
+        }
+        out.push(MavMessage::OBSTACLE_DISTANCE(OBSTACLE_DISTANCE_DATA {
+            time_usec: (p.time_s * 1e6).round() as u64,
+            distances,
+            min_distance: min_cm,
+            max_distance: max_cm,
+            sensor_type: MavDistanceSensor::MAV_DISTANCE_SENSOR_LASER,
+            increment: (360 / u16::from(cfg.ring_sectors)).min(255) as u8,
+            increment_f: cfg.ring_increment_rad().to_degrees() as f32,
+            angle_offset: 0.0,
+            frame: MavFrame::MAV_FRAME_BODY_FRD,
+        }));
+    }
+    out
 }
 
 /// The SYS_STATUS sensor bits of a healthy vehicle: gyro, accelerometer,

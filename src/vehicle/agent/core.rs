@@ -109,6 +109,10 @@ pub(crate) struct Core {
     /// The terrain under the vehicle (set by the world when it has one;
     /// `None`: flat ground at home's height).
     pub terrain: Option<GroundSurface>,
+    /// The latest range readings (set by the world).
+    pub proximity: super::config::Proximity,
+    /// The traffic at the latest sensor update (set by the world).
+    pub traffic: Vec<super::config::Traffic>,
 }
 
 impl Core {

@@ -19,8 +19,10 @@ use crate::vehicle::rover::RoverBody;
 use crate::vehicle::{FlightMode, Outcome, Setpoint, VehicleKind};
 
 pub use config::{
-    AgentConfig, BaseView, Collision, CollisionWith, DEFAULT_DATALINK_LOSS_TIMEOUT_S,
-    DescentProfile, Event, FailsafeAction, FollowConfig, LandedState,
+    ADSB_RANGE_RANGE_M, AgentConfig, BaseView, Collision, CollisionWith,
+    DEFAULT_DATALINK_LOSS_TIMEOUT_S, DescentProfile, Event, FailsafeAction, FollowConfig,
+    LandedState, MAX_RING_SECTORS, Proximity, SENSOR_MIN_RANGE_M, SENSOR_RANGE_RANGE_M,
+    SENSOR_RATE_RANGE_HZ, SensorConfig, Traffic,
 };
 pub(crate) use core::{Core, DatalinkWatch, Nav};
 
@@ -92,6 +94,11 @@ impl Agent {
                 air: AirState::default(),
                 air_alt_msl_m: Real::NAN,
                 terrain: None,
+                proximity: Proximity {
+                    time_s: Real::NAN,
+                    ..Proximity::default()
+                },
+                traffic: Vec::new(),
                 config,
             },
         };
@@ -226,6 +233,24 @@ impl Agent {
             .config
             .collision_radius_m
             .unwrap_or(self.kind().policy().collision_radius_m)
+    }
+
+    /// The latest range readings (empty until the world computes them; see
+    /// [`AgentConfig::sensors`]).
+    pub fn proximity(&self) -> &Proximity {
+        &self.core.proximity
+    }
+
+    /// The other fleet vehicles within [`SensorConfig::adsb_range_m`] at
+    /// the latest sensor update, in fleet order.
+    pub fn traffic(&self) -> &[Traffic] {
+        &self.core.traffic
+    }
+
+    /// Stores the readings of a sensor update (the world's job).
+    pub(crate) fn set_sensed(&mut self, proximity: Proximity, traffic: Vec<Traffic>) {
+        self.core.proximity = proximity;
+        self.core.traffic = traffic;
     }
 
     /// The vehicle's number in the fleet ([`AgentConfig::fleet_id`]).
