@@ -419,3 +419,60 @@ fn regress_hostile_batch_runs_and_sweeps_are_capped() {
     assert!(e.to_string().contains("--duration"), "{e}");
     assert!(Batch::new(&p, &none, &none, 2, 0, Some(1.0)).is_ok());
 }
+
+#[test]
+fn sensor_keys_load_and_out_of_range_values_are_named() {
+    let ok = write(
+        "sensors-ok.toml",
+        "[[fleet]]\nparams = \"quad\"\nrangefinder = \"both\"\nproximity_ring_sectors = 72\n\
+         proximity_range_m = 40\nproximity_rate_hz = 10\nadsb_range_m = 500\n\n\
+         [[fleet]]\nparams = \"quad\"\n",
+    );
+    let s = Scenario::load(&ok).expect("loads");
+    let w = s.build_world();
+    let c = w.agents[0].config().sensors;
+    assert!(c.rangefinder_down && c.rangefinder_forward);
+    assert_eq!(c.ring_sectors, 72);
+    assert_eq!(c.max_range_m, 40.0);
+    assert_eq!(c.rate_hz, 10.0);
+    assert_eq!(c.adsb_range_m, Some(500.0));
+    assert!(!w.agents[1].config().sensors.any(), "off by default");
+    for (name, line, key, words) in [
+        (
+            "rf.toml",
+            "rangefinder = \"up\"",
+            "fleet[0].rangefinder",
+            "expected \"none\"",
+        ),
+        (
+            "ring.toml",
+            "proximity_ring_sectors = 73",
+            "fleet[0].proximity_ring_sectors",
+            "expected 0",
+        ),
+        (
+            "range.toml",
+            "proximity_range_m = 0.5",
+            "fleet[0].proximity_range_m",
+            "expected a number in",
+        ),
+        (
+            "rate.toml",
+            "proximity_rate_hz = 100",
+            "fleet[0].proximity_rate_hz",
+            "expected a number in",
+        ),
+        (
+            "adsb.toml",
+            "adsb_range_m = 1e6",
+            "fleet[0].adsb_range_m",
+            "expected a number in",
+        ),
+    ] {
+        let p = write(
+            &format!("sensors-{name}"),
+            &format!("[[fleet]]\nparams = \"quad\"\n{line}\n"),
+        );
+        expect_err(&p, key, words);
+    }
+}
