@@ -259,3 +259,49 @@ fn sensors_off_by_default_send_nothing() {
     assert!(world.agents[0].traffic().is_empty());
     assert!(world.agents[0].proximity().time_s.is_nan());
 }
+
+#[test]
+fn rays_meet_sloped_terrain() {
+    use mavswarm::env::geodesy::GeoPoint;
+    use mavswarm::env::terrain::HeightGrid;
+    // A ramp rising northwards: 2 m below home at the vehicle, 0.5 m per m.
+    let mut world = world_of(&["quad:1"]);
+    world.agents[0].config_mut().sensors = sensors(true, true, 4);
+    let f = *world.frame();
+    let o = f.origin();
+    let plane = |n: f64| o.alt_msl_m - 2.0 + 0.5 * n;
+    let (nc, nr, step) = (41usize, 41usize, 0.0002);
+    let (west, north) = (o.lon_deg - 20.0 * step, o.lat_deg + 20.0 * step);
+    let h: Vec<f32> = (0..nr)
+        .flat_map(|r| {
+            (0..nc).map(move |c| {
+                let p = f.to_ned(&GeoPoint {
+                    lat_deg: north - r as f64 * step,
+                    lon_deg: west + c as f64 * step,
+                    alt_msl_m: o.alt_msl_m,
+                });
+                plane(p.x) as f32
+            })
+        })
+        .collect();
+    let grid = HeightGrid::from_samples(nc, nr, west, north, step, step, h).expect("grid");
+    let mut world = world.with_geometry(Environment {
+        terrain: Some(Terrain::placed(grid, &f)),
+        ..Environment::default()
+    });
+    hover_at(&mut world, 0, Vector3::new(0.0, 0.0, -5.0), 0.0);
+    run_for(&mut world, 1.0);
+    let a = &world.agents[0];
+    let p = a.pos_ned_m();
+    let height = (o.alt_msl_m - plane(p.x)) - p.z;
+    let down = a.proximity().down_m.expect("ground below");
+    assert!((down - height).abs() < 0.05 * height, "{down} vs {height}");
+    // Level ray north meets the ramp where 0.5 n = height (from p.x on).
+    let want = height / 0.5;
+    let fwd = a.proximity().forward_m.expect("the ramp ahead");
+    assert!((fwd - want).abs() < 0.05 * want, "{fwd} vs {want}");
+    let ring = &a.proximity().ring_m;
+    assert!((ring[0].expect("ramp") - want).abs() < 0.05 * want);
+    // South, downhill: nothing within 40 m.
+    assert_eq!(ring[2], None);
+}
