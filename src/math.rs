@@ -20,6 +20,9 @@ pub type Quaternion = nalgebra::Quaternion<Real>;
 /// Standard gravity, m/s².
 pub const GRAVITY_MPS2: Real = 9.80665;
 
+/// Standard sea-level air density (ISA), kg/m³.
+pub const SEA_LEVEL_DENSITY_KG_M3: Real = 1.225;
+
 /// Wraps an angle to (−π, π].
 pub fn wrap_pi(angle_rad: Real) -> Real {
     let two_pi = std::f64::consts::TAU;

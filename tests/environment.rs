@@ -443,3 +443,25 @@ fn bad_environment_keys_name_the_file_and_the_key() {
         );
     }
 }
+
+#[test]
+fn rovers_and_boats_feel_the_wind() {
+    use mavswarm::model::ground::RoverModel;
+    let m = RoverModel::default();
+    // Still air adds nothing to the model's own drag; a tailwind pushes,
+    // a headwind holds back.
+    assert_eq!(m.wind_accel_mps2(0.0, 3.0), 0.0);
+    assert!(m.wind_accel_mps2(10.0, 0.0) > 0.0);
+    assert!(m.wind_accel_mps2(-10.0, 3.0) < 0.0);
+    // A disarmed boat drifts downwind: 10 m/s from the west.
+    let d = dir("boat-wind");
+    let mut w = world(
+        &d,
+        "[env]\nwind_speed_mps = 10.0\nwind_from_deg = 270.0\n\n[[fleet]]\nparams = \"boat\"\n",
+    );
+    run_for(&mut w, 60.0);
+    let p = w.agents[0].pos_ned_m();
+    println!("boat after 60 s in a 10 m/s westerly: {p:?}");
+    assert!(p.y > 2.0, "no drift downwind: {p:?}");
+    assert!(p.x.abs() < 0.2 * p.y, "drifted across the wind: {p:?}");
+}

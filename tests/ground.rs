@@ -89,6 +89,7 @@ fn ackermann_radius_at_full_lock_is_wheelbase_over_tan_delta() {
             steering: 1.0,
         },
         ground: GroundSurface::default(),
+        wind_ned_mps: Vector3::zeros(),
     };
     for _ in 0..(10.0 / dt) as usize {
         m.step(&mut s, &input, dt);
@@ -118,6 +119,7 @@ fn skid_steer_yaw_rate_at_full_differential_matches_params() {
     let input = RoverInput {
         cmd: RoverCommand::from_tracks(1.0, -1.0),
         ground: GroundSurface::default(),
+        wind_ned_mps: Vector3::zeros(),
     };
     for _ in 0..500 {
         m.step(&mut s, &input, 0.004);
@@ -521,6 +523,7 @@ fn rover_full_brake_stops_within_the_braking_limit_distance() {
             steering: 0.0,
         },
         ground: GroundSurface::default(),
+        wind_ned_mps: Vector3::zeros(),
     };
     let dt = 0.004;
     let mut t = 0.0;

@@ -866,3 +866,25 @@ fn scaled_pressure_wind_and_airspeed_follow_the_air() {
     // On the ground, still: the airspeed is the wind's 5 m/s.
     assert!((r.world.agents[0].airspeed_mps() - 5.0).abs() < 1e-6);
 }
+
+#[test]
+fn terrain_check_is_answered_with_the_terrain_height() {
+    let mut r = rig(Flavor::Ardupilot);
+    r.run(0.5);
+    let out = r.send(MavMessage::TERRAIN_CHECK(TERRAIN_CHECK_DATA {
+        lat: 473_977_420,
+        lon: 85_455_940,
+    }));
+    let rep = out
+        .iter()
+        .find_map(|m| match m {
+            MavMessage::TERRAIN_REPORT(t) => Some(t.clone()),
+            _ => None,
+        })
+        .expect("TERRAIN_REPORT");
+    // No height map: flat ground at home's 488 m; the vehicle is on it.
+    assert_eq!((rep.lat, rep.lon), (473_977_420, 85_455_940));
+    assert!((rep.terrain_height - 488.0).abs() < 1e-3, "{rep:?}");
+    assert!(rep.current_height.abs() < 0.05, "{rep:?}");
+    assert_eq!(rep.pending, 0);
+}

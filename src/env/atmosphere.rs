@@ -17,7 +17,7 @@ pub const T0_K: Real = 288.15;
 pub const P0_PA: Real = 101_325.0;
 /// Standard sea-level density, kg/m³ (the density at which the params'
 /// rotor and propeller coefficients are given).
-pub const RHO0_KG_M3: Real = 1.225;
+pub const RHO0_KG_M3: Real = crate::math::SEA_LEVEL_DENSITY_KG_M3;
 /// Specific gas constant of dry air, J/(kg·K).
 pub const R_AIR: Real = 287.053;
 /// Ratio of specific heats of air.

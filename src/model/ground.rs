@@ -169,12 +169,24 @@ pub struct RoverInput {
     pub cmd: RoverCommand,
     /// Ground surface.
     pub ground: GroundSurface,
+    /// The wind, NED m/s.
+    pub wind_ned_mps: Vector3,
 }
 
 impl RoverModel {
     /// Drag coefficient that makes `speed_max_mps` the top speed, 1/m.
     pub fn drag_coeff_per_m(&self) -> Real {
         self.accel_max_mps2 / (self.speed_max_mps * self.speed_max_mps)
+    }
+
+    /// The wind's push along the heading, m/s²: the air drag on the
+    /// air-relative speed less the still-air drag already in
+    /// [`RoverModel::drag_coeff_per_m`] (frontal area: the track by half a
+    /// metre, C_D 1, sea-level air), so that still air adds nothing.
+    pub fn wind_accel_mps2(&self, wind_along_mps: Real, speed_mps: Real) -> Real {
+        let k = 0.5 * crate::math::SEA_LEVEL_DENSITY_KG_M3 * 0.5 * self.track_m / self.mass_kg;
+        let rel = wind_along_mps - speed_mps;
+        k * (rel * rel.abs() + speed_mps * speed_mps.abs())
     }
 
     /// The yaw rate of a steering state at a speed, before the traction cap,
@@ -243,10 +255,16 @@ impl Dynamics for RoverModel {
         let (c, sn) = (s.yaw_rad.cos(), s.yaw_rad.sin());
         let along = input.ground.gradient.0 * c + input.ground.gradient.1 * sn;
         let slope = along / (1.0 + along * along).sqrt(); // sin of the climb angle
+        let wind = if input.wind_ned_mps == Vector3::zeros() {
+            0.0
+        } else {
+            self.wind_accel_mps2(input.wind_ned_mps.x * c + input.wind_ned_mps.y * sn, u)
+        };
         let u_dot = accel_cmd
             - self.rolling_coeff * g * (u / SPEED_EPS_MPS).tanh()
             - self.drag_coeff_per_m() * u * u.abs()
-            + g * slope;
+            + g * slope
+            + wind;
         let steer_cmd = input.cmd.steering.clamp(-1.0, 1.0);
         let steer_dot = (steer_cmd - s.steer.clamp(-1.0, 1.0)) / self.steer_tau_s;
         RoverState {
@@ -297,6 +315,7 @@ mod tests {
         let input = RoverInput {
             cmd: RoverCommand::default(),
             ground: GroundSurface::default(),
+            wind_ned_mps: Vector3::zeros(),
         };
         for _ in 0..10_000 {
             m.step(&mut s, &input, 0.004);

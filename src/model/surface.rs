@@ -80,14 +80,20 @@ impl OdeState for BoatState {
     }
 }
 
-/// Water current and the water surface height.
+/// Water current, the water surface height and the wind over it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct WaterEnv {
     /// Current velocity, NED, m/s (horizontal).
     pub current_ned_mps: Vector3,
     /// Water surface as NED down, m.
     pub surface_down_m: Real,
+    /// The wind, NED m/s: it pushes on the hull above the water.
+    pub wind_ned_mps: Vector3,
 }
+
+/// Drag area of the hull above the water, head-on and side-on, m² (C_D
+/// 1; an Otter-sized boat: 0.3 and 0.8).
+pub const WIND_AREA_M2: [Real; 2] = [0.3, 0.8];
 
 /// Propeller speed commands (port, starboard), rad/s.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -220,10 +226,26 @@ impl Dynamics for BoatModel {
             s.n_radps[0].clamp(self.n_min_radps, self.n_max_radps),
             s.n_radps[1].clamp(self.n_min_radps, self.n_max_radps),
         ];
-        let tau = self.tau(&n);
-        let nu_dot = self.mass_inv * (tau - c_nu - d_nu);
         let (c, sn) = rot(s.yaw_rad);
         let vc = input.water.current_ned_mps;
+        let mut tau = self.tau(&n);
+        let w = input.water.wind_ned_mps;
+        if w != Vector3::zeros() {
+            // The wind's push: air drag on the air-relative velocity less
+            // that in still air (the hull's damping holds the rest), body
+            // axes.
+            let to_body = |x: Real, y: Real| (c * x + sn * y, -sn * x + c * y);
+            let (cu, cv) = to_body(vc.x, vc.y);
+            let (gu, gv) = (u + cu, v + cv);
+            let (wu, wv) = to_body(w.x, w.y);
+            let k = 0.5 * crate::math::SEA_LEVEL_DENSITY_KG_M3;
+            let push = |rel: Real, still: Real, area: Real| {
+                k * area * (rel * rel.abs() - still * still.abs())
+            };
+            tau.x += push(wu - gu, -gu, WIND_AREA_M2[0]);
+            tau.y += push(wv - gv, -gv, WIND_AREA_M2[1]);
+        }
+        let nu_dot = self.mass_inv * (tau - c_nu - d_nu);
         let cmd = input.cmd.0;
         let n_dot = [0, 1]
             .map(|i| (cmd[i].clamp(self.n_min_radps, self.n_max_radps) - n[i]) / self.tau_n_s);

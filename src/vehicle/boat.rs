@@ -224,6 +224,10 @@ impl VehicleBody for BoatBody {
         VehicleKind::Boat
     }
 
+    fn set_air(&mut self, wind_ned_mps: Vector3, _air: &crate::env::atmosphere::AirState) {
+        self.water.wind_ned_mps = wind_ned_mps;
+    }
+
     /// On the water, whatever `flying` says.
     fn place(&mut self, pos_ned_m: Vector3, yaw_rad: Real, _flying: bool) {
         self.place_on_water(pos_ned_m, yaw_rad);

@@ -141,6 +141,8 @@ pub struct RoverBody {
     pub held_cmd: RoverCommand,
     /// The ground under the rover.
     pub ground: GroundSurface,
+    /// The wind at the rover, NED m/s (set by the world).
+    pub wind_ned_mps: Vector3,
     /// A waypoint route flown in Mission mode (None: Mission is refused).
     pub route: Option<Route>,
     /// The latest guidance demand (for logs and tests).
@@ -183,6 +185,7 @@ impl RoverBody {
             state: RoverState::default(),
             held_cmd: RoverCommand::default(),
             ground: GroundSurface::default(),
+            wind_ned_mps: Vector3::zeros(),
             route: None,
             demand: Demand::default(),
             leg: LegMemory::default(),
@@ -290,6 +293,7 @@ impl RoverBody {
             &RoverInput {
                 cmd: apply,
                 ground: self.ground,
+                wind_ned_mps: self.wind_ned_mps,
             },
             dt_s,
         );
@@ -334,6 +338,10 @@ pub const POLICY: KindPolicy = KindPolicy {
 impl VehicleBody for RoverBody {
     fn kind(&self) -> VehicleKind {
         VehicleKind::Rover
+    }
+
+    fn set_air(&mut self, wind_ned_mps: Vector3, _air: &crate::env::atmosphere::AirState) {
+        self.wind_ned_mps = wind_ned_mps;
     }
 
     /// On the ground, whatever `flying` says.

@@ -155,6 +155,12 @@ impl World {
         &self.env
     }
 
+    /// The ground, water and obstacles, shared (for the link's terrain
+    /// answers).
+    pub fn environment_arc(&self) -> Arc<Environment> {
+        Arc::clone(&self.env)
+    }
+
     /// Collisions reported since the start (with vehicles, counted once a
     /// pair, and with obstacles).
     pub fn collisions(&self) -> u64 {

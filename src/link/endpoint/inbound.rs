@@ -197,6 +197,12 @@ impl Endpoint {
                     s.next_due_s = now;
                 }
             }
+            MavMessage::TERRAIN_CHECK(c)
+                if (-900_000_000..=900_000_000).contains(&c.lat)
+                    && (-1_800_000_000..=1_800_000_000).contains(&c.lon) =>
+            {
+                out.push((reply, self.terrain_report(agent, c.lat, c.lon)));
+            }
             MavMessage::TIMESYNC(t) if t.tc1 == 0 => {
                 out.push((
                     reply,

@@ -90,6 +90,8 @@ pub struct Endpoint {
     sensors_next_due_s: Real,
     /// When the next ADSB_VEHICLE round is due, s.
     adsb_next_due_s: Real,
+    /// The world's ground, for TERRAIN_CHECK (flat at home without one).
+    environment: std::sync::Arc<crate::env::Environment>,
 }
 
 impl Endpoint {
@@ -119,7 +121,44 @@ impl Endpoint {
             mode_shown_as: None,
             sensors_next_due_s: 0.0,
             adsb_next_due_s: 0.0,
+            environment: std::sync::Arc::default(),
         }
+    }
+
+    /// Gives the endpoint the world's environment (TERRAIN_CHECK answers
+    /// from its terrain).
+    pub fn set_environment(&mut self, env: std::sync::Arc<crate::env::Environment>) {
+        self.environment = env;
+    }
+
+    /// The TERRAIN_REPORT answering a TERRAIN_CHECK at `lat_e7`, `lon_e7`:
+    /// the terrain's height there (m MSL; home's height without a
+    /// terrain) and the vehicle's height above the terrain under it.
+    fn terrain_report(&self, agent: &Agent, lat_e7: i32, lon_e7: i32) -> MavMessage {
+        let home = self.frame.origin();
+        let ground_msl = |n: Real, e: Real| {
+            self.environment
+                .terrain
+                .as_ref()
+                .map_or(home.alt_msl_m, |t| t.height_msl_m(n, e))
+        };
+        let at = self.frame.to_ned(&crate::env::geodesy::GeoPoint {
+            lat_deg: f64::from(lat_e7) / 1e7,
+            lon_deg: f64::from(lon_e7) / 1e7,
+            alt_msl_m: home.alt_msl_m,
+        });
+        let p = agent.pos_ned_m();
+        let above = home.alt_msl_m - p.z - ground_msl(p.x, p.y);
+        MavMessage::TERRAIN_REPORT(TERRAIN_REPORT_DATA {
+            lat: lat_e7,
+            lon: lon_e7,
+            terrain_height: ground_msl(at.x, at.y) as f32,
+            current_height: above as f32,
+            // ArduPilot's TERRAIN_SPACING default; the whole map is loaded.
+            spacing: 100,
+            pending: 0,
+            loaded: 1,
+        })
     }
 
     /// Asks `agent` for the mode a SET_MODE or DO_SET_MODE named by

@@ -67,6 +67,7 @@ pub(super) fn endpoint(
     s: &Scenario,
 ) -> Endpoint {
     let mut e = Endpoint::new(agent, sysid, flavor, *world.frame());
+    e.set_environment(world.environment_arc());
     e.epoch_unix_us = s.epoch_unix_s.saturating_mul(1_000_000);
     e.fleet_first_sysid = s.vehicles.first().map_or(1, |v| v.sysid);
     e.params.first_sysid = e.fleet_first_sysid;

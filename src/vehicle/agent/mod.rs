@@ -428,6 +428,10 @@ impl Agent {
             m.env.wind_ned_mps
         } else if let Some(f) = self.fixed_wing() {
             f.env.wind_ned_mps
+        } else if let Some(r) = self.rover() {
+            r.wind_ned_mps
+        } else if let Some(b) = self.boat() {
+            b.water.wind_ned_mps
         } else {
             Vector3::zeros()
         }
