@@ -101,13 +101,17 @@ fn a_multirotor_holds_position_in_steady_wind_and_in_turbulence() {
     assert!(gusty > 0.01, "the turbulence moved nothing: {gusty}");
 }
 
-#[test]
-fn a_plane_crabs_into_a_crosswind_and_keeps_its_line() {
-    // Wind from the west at 5 m/s; the plane flies 3 km north.
-    let d = dir("crosswind");
+/// A plane flying 3 km north from its hold in a westerly of `wind_mps`:
+/// its mean heading and course, its worst distance from the line it flies
+/// (from where the 40 s window starts to the target), its airspeed, and
+/// the worst mismatch of airspeed and |ground velocity − wind|.
+fn plane_north(name: &str, wind_mps: f64) -> (f64, f64, f64, f64, f64) {
+    let d = dir(name);
     let mut w = world(
         &d,
-        "[env]\nwind_speed_mps = 5.0\nwind_from_deg = 270.0\n\n[[fleet]]\nparams = \"plane\"\nstart_alt_m = 100.0\n",
+        &format!(
+            "[env]\nwind_speed_mps = {wind_mps}\nwind_from_deg = 270.0\n\n[[fleet]]\nparams = \"plane\"\nstart_alt_m = 100.0\n"
+        ),
     );
     let start = w.agents[0].pos_ned_m();
     go(&mut w, 0, 3000.0, start.y, -100.0);
@@ -118,26 +122,36 @@ fn a_plane_crabs_into_a_crosswind_and_keeps_its_line() {
     run_for_each(&mut w, 40.0, |w| {
         let a = &w.agents[0];
         let v = a.vel_ned_mps();
-        let wind = a.wind_ned_mps();
         // Ground velocity = air velocity + wind.
-        let air = v - wind;
+        let air = v - a.wind_ned_mps();
         kinematics_err = kinematics_err.max((air.norm() - a.airspeed_mps()).abs());
         let (_, _, yaw) = a.attitude().euler_angles();
         crab_sum += yaw;
         course_sum += v.y.atan2(v.x);
         n += 1.0;
-        // Off the line from where the window starts to the target.
         let p = a.pos_ned_m();
         let p0 = *line_from.get_or_insert(p);
         let dir = (Vector3::new(3000.0, start.y, p.z) - p0).xy().normalize();
         let off = (p - p0).xy();
         worst_cross = worst_cross.max((off.x * dir.y - off.y * dir.x).abs());
     });
-    let (crab, course) = (crab_sum / n, course_sum / n);
     let va = w.agents[0].airspeed_mps();
+    (
+        crab_sum / n,
+        course_sum / n,
+        worst_cross,
+        va,
+        kinematics_err,
+    )
+}
+
+#[test]
+fn a_plane_crabs_into_a_crosswind_and_keeps_its_line() {
+    let (_, _, calm_cross, _, _) = plane_north("calm", 0.0);
+    let (crab, course, cross, va, kinematics_err) = plane_north("crosswind", 5.0);
     let expected = -(5.0 / va).asin();
     println!(
-        "plane in a 5 m/s crosswind: heading {:.2}° (expected {:.2}°), course {:.2}°, worst cross-track {worst_cross:.2} m",
+        "plane in a 5 m/s crosswind: heading {:.2}° (expected {:.2}°), course {:.2}°, off its line {cross:.2} m (calm air: {calm_cross:.2} m)",
         crab.to_degrees(),
         expected.to_degrees(),
         course.to_degrees()
@@ -156,11 +170,10 @@ fn a_plane_crabs_into_a_crosswind_and_keeps_its_line() {
         "course {:.2}°",
         course.to_degrees()
     );
-    // Uncorrected, the wind would carry it 200 m east in the window: it
-    // flies direct to the target, whose bearing moves as it converges.
+    // As well as in still air (uncrabbed, the wind would carry it 200 m).
     assert!(
-        worst_cross < 40.0,
-        "drift across the line {worst_cross:.2} m"
+        cross < calm_cross + 2.0,
+        "off its line by {cross:.2} m, {calm_cross:.2} m in calm air"
     );
 }
 
