@@ -4,7 +4,6 @@
 
 use std::path::Path;
 
-use mavlink::MavHeader;
 use mavswarm::env::fence::Breach;
 use mavswarm::link::dialect::*;
 use mavswarm::link::{Endpoint, Flavor};
@@ -15,6 +14,7 @@ use mavswarm::vehicle::{Command, Event, FenceAction, FlightMode, MissionItem, Mi
 use mavswarm::world::World;
 
 mod common;
+use common::params::{GCS, set};
 use common::{run_for, run_for_each, world_of};
 
 /// One quad of `flavor`, 10 m up (armed, holding), with the scenario
@@ -367,46 +367,6 @@ fn scenario_fences_apply_to_the_vehicles_listed() {
     assert_eq!(f.inclusions.len(), 1);
     // Home (47.397742, 8.545594) is inside.
     assert!(f.inclusions[0].contains(0.0, 0.0));
-}
-
-const GCS: MavHeader = MavHeader {
-    system_id: 255,
-    component_id: 190,
-    sequence: 0,
-};
-
-fn param_set(name: &str, value: f32, kind: MavParamType) -> MavMessage {
-    MavMessage::PARAM_SET(PARAM_SET_DATA {
-        param_value: value,
-        target_system: 1,
-        target_component: 1,
-        param_id: name.into(),
-        param_type: kind,
-    })
-}
-
-fn set(ep: &mut Endpoint, w: &mut World, name: &str, value: f64, kind: MavParamType) -> f64 {
-    let wire = ep.params.encode(kind, value);
-    let mut out = Vec::new();
-    ep.handle(
-        &mut w.agents[0],
-        &GCS,
-        &param_set(name, wire, kind),
-        0,
-        &mut out,
-    );
-    match out.as_slice() {
-        [(_, MavMessage::PARAM_VALUE(p))]
-        | [
-            (_, MavMessage::PARAM_VALUE(p)),
-            (_, MavMessage::PARAM_ERROR(_)),
-        ] => {
-            assert_eq!(p.param_id.to_str().unwrap(), name);
-            assert_eq!(p.param_type, kind, "{name}");
-            ep.params.decode(p.param_type, p.param_value)
-        }
-        other => panic!("{name}: {other:?}"),
-    }
 }
 
 fn get(ep: &Endpoint, w: &World, name: &str) -> f64 {

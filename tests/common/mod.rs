@@ -2,6 +2,8 @@
 //! Each test crate uses a part of them.
 #![allow(dead_code)]
 
+pub mod params;
+
 use std::path::Path;
 
 use mavswarm::scenario::Scenario;
