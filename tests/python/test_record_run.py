@@ -153,10 +153,12 @@ def test_recorded_flight_reads_back():
                 continue
             if msg.get_type() == "HEARTBEAT":
                 t = msg._timestamp - EPOCH_S
-                if abs(t - round(t)) < 0.005:
-                    heartbeats += 1
-                else:
-                    assert any(abs(t - c) < 0.005 for c in change_times), f"HEARTBEAT at {t} s"
+                # A change's HEARTBEAT may fall within 5 ms of a whole
+                # second: it is a change's, not the stream's.
+                if any(abs(t - c) < 0.005 for c in change_times):
+                    continue
+                assert abs(t - round(t)) < 0.005, f"HEARTBEAT at {t} s"
+                heartbeats += 1
             elif msg.get_type() == "GLOBAL_POSITION_INT":
                 t = msg._timestamp - EPOCH_S
                 row = by_time.get(round(t * 1e4))
