@@ -478,3 +478,55 @@ fn rovers_and_boats_feel_the_wind() {
     assert!(p.y > 2.0, "no drift downwind: {p:?}");
     assert!(p.x.abs() < 0.2 * p.y, "drifted across the wind: {p:?}");
 }
+
+#[test]
+fn the_env_table_parses_with_every_key() {
+    use mavswarm::env::turbulence::TurbulencePreset;
+    let text = r#"
+[env]
+wind_speed_mps = 6.0
+wind_from_deg = 270.0
+gust_std_mps = 0.5
+turbulence = { preset = "moderate", length_m = [200.0, 200.0, 50.0] }
+
+[[env.schedule]]
+t_s = 60.0
+speed_mps = 9.0
+from_deg = 300.0
+tau_s = 5.0
+
+[[env.gusts]]
+t_s = 30.0
+duration_s = 4.0
+amplitude_ned_mps = [0.0, 5.0, -1.0]
+
+[[fleet]]
+params = "quad"
+"#;
+    let s = Scenario::parse(Path::new("./env.toml"), text, &[]).expect("parses");
+    let cfg = &s.wind;
+    assert_eq!(cfg.gust_tau_s, 2.0);
+    assert_eq!(cfg.schedule[0].down_mps, 0.0);
+    assert_eq!(
+        cfg.turbulence.as_ref().unwrap().preset,
+        Some(TurbulencePreset::Moderate)
+    );
+    assert_eq!(cfg.gusts.len(), 1);
+    for (bad, key) in [
+        ("[env]\nwind_speeed_mps = 1.0\n", "wind_speeed_mps"),
+        ("[env]\nturbulence = { preset = \"gale\" }\n", "env"),
+        ("[[env.gusts]]\nt_s = 1.0\n", "env"),
+    ] {
+        let err = Scenario::parse(
+            Path::new("./env.toml"),
+            &format!("{bad}\n[[fleet]]\nparams = \"quad\"\n"),
+            &[],
+        )
+        .expect_err(bad)
+        .to_string();
+        assert!(
+            err.contains(key) && err.contains("env.toml"),
+            "{bad:?}: {err}"
+        );
+    }
+}

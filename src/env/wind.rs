@@ -817,38 +817,6 @@ mod tests {
     }
 
     #[test]
-    fn the_env_table_parses_with_every_key() {
-        let cfg: WindConfig = toml::from_str(
-            r#"
-            wind_speed_mps = 6.0
-            wind_from_deg = 270.0
-            gust_std_mps = 0.5
-            turbulence = { preset = "moderate", length_m = [200.0, 200.0, 50.0] }
-            [[schedule]]
-            t_s = 60.0
-            speed_mps = 9.0
-            from_deg = 300.0
-            tau_s = 5.0
-            [[gusts]]
-            t_s = 30.0
-            duration_s = 4.0
-            amplitude_ned_mps = [0.0, 5.0, -1.0]
-            "#,
-        )
-        .expect("parses");
-        assert_eq!(cfg.gust_tau_s, 2.0);
-        assert_eq!(cfg.schedule[0].down_mps, 0.0);
-        assert_eq!(
-            cfg.turbulence.as_ref().unwrap().preset,
-            Some(TurbulencePreset::Moderate)
-        );
-        assert_eq!(cfg.check(&Checker::new("env")), Ok(()));
-        assert!(toml::from_str::<WindConfig>("wind_speeed_mps = 1.0").is_err());
-        assert!(toml::from_str::<WindConfig>("turbulence = { preset = \"gale\" }").is_err());
-        assert!(toml::from_str::<WindConfig>("[[gusts]]\nt_s = 1.0").is_err());
-    }
-
-    #[test]
     fn check_names_the_key_that_is_out_of_range() {
         let c = Checker::new("env");
         let key = |cfg: WindConfig| cfg.check(&c).unwrap_err().key;
