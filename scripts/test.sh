@@ -35,7 +35,7 @@ cargo clippy --release --all-targets -- -D warnings
 RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps --quiet
 # The core never reads the wall clock, an unseeded RNG or a socket.
 if grep -rnE 'Instant::now|SystemTime::now|thread_rng|rand::rng\(|tokio::|UdpSocket' \
-    src/model src/control src/vehicle src/env src/params src/world.rs src/math.rs; then
+    src/model src/control src/vehicle src/env src/params src/world src/math.rs; then
     echo "determinism deny-list: the lines above do not belong in the pure core" >&2
     exit 1
 fi
