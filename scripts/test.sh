@@ -52,21 +52,22 @@ cargo test --release --doc
 echo "== cargo build --release (the binary the Python tests start)"
 cargo build --release
 
-# Two workers; the tests of one file run on one worker, one after another,
-# so port bases need only be unique across files. Long scale runs are
-# marked and skipped.
-echo "== pytest (two workers; long scale runs are marked and skipped)"
+# Four workers (the tests wait on simulated flights far more than they
+# compute: four halve the wall time on two cores); the tests of one file
+# run on one worker, one after another, so port bases need only be unique
+# across files. Long scale runs are marked and skipped.
+echo "== pytest (four workers; long scale runs are marked and skipped)"
 MAVSWARM_BIN="$PWD/target/release/mavswarm" "$VENV/bin/python" -m pytest tests/python \
-    --ignore tests/python/mavsdk3 -m "not scale" -n 2 --dist loadfile "$@"
+    --ignore tests/python/mavsdk3 -m "not scale" -n 4 --dist loadfile "$@"
 
 # The MAVSDK 3.x tests in their own venv. Every test there has its own port
-# base and gRPC port, so they spread over both workers test by test. The
+# base and gRPC port, so they spread over the workers test by test. The
 # same extra arguments apply; "no tests collected" (5, e.g. for a -k that
 # selects none of them) is not a failure.
 echo "== pytest, MAVSDK-Python 3.x ($VENV3)"
 rc=0
 MAVSWARM_BIN="$PWD/target/release/mavswarm" "$VENV3/bin/python" -m pytest tests/python/mavsdk3 \
-    -m "not scale" -n 2 --dist load "$@" || rc=$?
+    -m "not scale" -n 4 --dist load "$@" || rc=$?
 if [ "$rc" -ne 0 ] && [ "$rc" -ne 5 ]; then
     exit "$rc"
 fi

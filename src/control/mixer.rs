@@ -29,6 +29,8 @@ pub struct Mixer {
     alloc: Box<[[Real; MAX_ROTORS]; 4]>,
     /// pinv(A): n × 4.
     pinv: [[Real; 4]; MAX_ROTORS],
+    /// Rotors left out of the allocation (failed): bit `i` is rotor `i`.
+    failed: u32,
 }
 
 impl Mixer {
@@ -38,8 +40,23 @@ impl Mixer {
     /// Panics when the layout cannot produce all four wrench components (the
     /// params validation rejects such layouts first).
     pub fn new(rotors: &[Rotor], k_t: Real, k_q: Real) -> Self {
+        Self::without(rotors, k_t, k_q, 0)
+    }
+
+    /// The mixer of `rotors` with the rotors of `failed` (bit `i`: rotor
+    /// `i`) left out, as an allocator that knows of a motor failure does:
+    /// their columns of `A` are zero, so the pseudo-inverse spreads the
+    /// wrench over the rest (least squares where they can no longer make
+    /// every wrench, as a quadrotor that lost a rotor), and they get no
+    /// thrust.
+    pub fn without(rotors: &[Rotor], k_t: Real, k_q: Real, failed: u32) -> Self {
         let n = rotors.len();
-        let a = allocation_matrix(rotors, k_t, k_q);
+        let mut a = allocation_matrix(rotors, k_t, k_q);
+        for i in 0..n {
+            if failed & (1 << i) != 0 {
+                a.column_mut(i).fill(0.0);
+            }
+        }
         let p = a
             .clone()
             .pseudo_inverse(1e-12)
@@ -56,7 +73,13 @@ impl Mixer {
             n,
             alloc: Box::new(alloc),
             pinv,
+            failed,
         }
+    }
+
+    /// The rotors left out (see [`Mixer::without`]).
+    pub fn failed(&self) -> u32 {
+        self.failed
     }
 
     /// True when the layout can produce every wrench (rank 4).
@@ -97,6 +120,9 @@ impl Mixer {
     pub fn mix(&self, w: &Wrench, t_min: Real, t_max: Real) -> [Real; MAX_ROTORS] {
         let m = w.moment_frd_nm;
         let n = self.n;
+        if self.failed != 0 {
+            return self.mix_without(w, t_min, t_max);
+        }
         // Within limits as it is (the common case): nothing to trade off.
         let all = self.apply(Vector4::new(w.thrust_n, m[0], m[1], m[2]));
         if all[..n].iter().all(|t| (t_min..=t_max).contains(t)) {
@@ -139,6 +165,51 @@ impl Mixer {
             }
         }
         for i in 0..n {
+            t[i] = (t[i] + s * yaw[i]).clamp(t_min, t_max);
+        }
+        t
+    }
+}
+
+impl Mixer {
+    /// [`Mixer::mix`] with failed rotors: the same priorities over the
+    /// rotors that are left; the failed ones get nothing.
+    fn mix_without(&self, w: &Wrench, t_min: Real, t_max: Real) -> [Real; MAX_ROTORS] {
+        let m = w.moment_frd_nm;
+        let live: Vec<usize> = (0..self.n).filter(|i| self.failed & (1 << i) == 0).collect();
+        let col = self.apply(Vector4::new(w.thrust_n, 0.0, 0.0, 0.0));
+        let rp = self.apply(Vector4::new(0.0, m[0], m[1], 0.0));
+        let yaw = self.apply(Vector4::new(0.0, 0.0, 0.0, m[2]));
+        let mut t = [0.0; MAX_ROTORS];
+        for &i in &live {
+            t[i] = col[i] + rp[i];
+        }
+        let lo = live.iter().map(|&i| t[i]).fold(Real::INFINITY, Real::min);
+        let hi = live.iter().map(|&i| t[i]).fold(Real::NEG_INFINITY, Real::max);
+        let range = t_max - t_min;
+        if hi - lo > range {
+            let rlo = live.iter().map(|&i| rp[i]).fold(Real::INFINITY, Real::min);
+            let rhi = live.iter().map(|&i| rp[i]).fold(Real::NEG_INFINITY, Real::max);
+            let scale = range / (rhi - rlo).max(1e-12);
+            let mid = 0.5 * (t_min + t_max);
+            for &i in &live {
+                t[i] = mid + rp[i] * scale;
+            }
+        } else if hi > t_max {
+            live.iter().for_each(|&i| t[i] -= hi - t_max);
+        } else if lo < t_min {
+            live.iter().for_each(|&i| t[i] += t_min - lo);
+        }
+        let mut s: Real = 1.0;
+        for &i in &live {
+            let y = yaw[i];
+            if y > 0.0 {
+                s = s.min(((t_max - t[i]) / y).max(0.0));
+            } else if y < 0.0 {
+                s = s.min(((t_min - t[i]) / y).max(0.0));
+            }
+        }
+        for &i in &live {
             t[i] = (t[i] + s * yaw[i]).clamp(t_min, t_max);
         }
         t

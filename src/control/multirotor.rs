@@ -211,6 +211,19 @@ impl MultirotorController {
         c
     }
 
+    /// Leaves the rotors of `failed` (bit `i`: rotor `i`) out of the
+    /// allocation from now on (0: all rotors in again).
+    pub fn set_failed_rotors(&mut self, model: &MultirotorModel, failed: u32) {
+        if self.mixer.failed() != failed {
+            self.mixer = Mixer::without(
+                &model.rotors,
+                model.thrust_coeff,
+                model.torque_coeff,
+                failed,
+            );
+        }
+    }
+
     /// Replaces the gains, keeping the controller state.
     pub fn set_gains(&mut self, g: McGains) {
         self.gains = g;
@@ -276,6 +289,11 @@ impl MultirotorController {
         self.rate_pid.iter_mut().for_each(Pid::reset);
         self.yaw_hold_rad = None;
         self.outer_countdown = 0;
+    }
+
+    /// The rotors left out of the allocation (bit `i`: rotor `i`).
+    pub fn failed_rotors(&self) -> u32 {
+        self.mixer.failed()
     }
 
     /// The controller period, s.

@@ -72,6 +72,16 @@ pub enum EventRecord {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         other_sysid: Option<u8>,
     },
+    /// A fault was injected, or cleared (`type` `ok`).
+    Fault {
+        /// The unit (`motor`, `gps`, …).
+        unit: String,
+        /// How it fails (`off`, `stuck`, …; `ok` when cleared).
+        #[serde(rename = "type")]
+        ty: String,
+        /// The instance (1-based; 0 for the whole unit).
+        instance: u32,
+    },
     /// The vehicle crashed (and stopped).
     Crash {
         /// Why (`ground impact at 7.2 m/s`, …).

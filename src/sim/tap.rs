@@ -155,6 +155,11 @@ pub fn event_record(e: &Event) -> Option<EventRecord> {
             reason: reason.clone(),
         },
         Event::Stopped { .. } => return None,
+        Event::Fault(f) => EventRecord::Fault {
+            unit: f.unit.name().to_string(),
+            ty: f.ty.name().to_string(),
+            instance: f.instance,
+        },
         Event::FenceBreach { action, .. } => EventRecord::Failsafe {
             kind: "fence_breach".into(),
             action: match action {

@@ -173,6 +173,12 @@ impl BoatBody {
                 ThrusterCommand::default()
             };
         }
+        let mut apply = apply;
+        for (i, n) in apply.0.iter_mut().enumerate() {
+            if core.faults.motor_off(i) {
+                *n = 0.0;
+            }
+        }
         self.model.step(
             &mut self.state,
             &BoatInput {
@@ -220,6 +226,16 @@ pub const POLICY: KindPolicy = KindPolicy {
 };
 
 impl VehicleBody for BoatBody {
+    /// Two thrusters (1 port, 2 starboard), no servo.
+    fn fault_targets(&self) -> crate::vehicle::faults::FaultTargets {
+        crate::vehicle::faults::FaultTargets {
+            kind: "boat",
+            motors: 2,
+            servos: 0,
+            airspeed: false,
+        }
+    }
+
     fn kind(&self) -> VehicleKind {
         VehicleKind::Boat
     }

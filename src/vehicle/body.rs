@@ -16,6 +16,7 @@ use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::params::VehicleParams;
 use crate::params::table::{Leaf, LeafKind, leaves, with_leaf};
 use crate::vehicle::VehicleKind;
+use crate::vehicle::faults::FaultTargets;
 use crate::vehicle::agent::{AgentConfig, Core};
 use crate::vehicle::boat::BoatBody;
 use crate::vehicle::fixed_wing::FixedWingBody;
@@ -164,6 +165,10 @@ pub(crate) trait VehicleBody: std::fmt::Debug + Send + Sync {
     fn rotor_count(&self) -> usize {
         0
     }
+
+    /// The motors and servos a fault may name, and whether an airspeed
+    /// sensor is fitted.
+    fn fault_targets(&self) -> FaultTargets;
 
     /// A landing deck on top, for multirotors to ride: (height above the
     /// body's reference, m; radius, m).

@@ -74,6 +74,8 @@ pub struct FixedWingBody {
     last_mode: FlightMode,
     /// The params in force (changed at run time through parameters).
     pub params: FixedWingParams,
+    /// The positions of stuck surfaces (aileron, elevator, rudder), rad.
+    stuck: [Option<Real>; 3],
 }
 
 impl FixedWingBody {
@@ -91,6 +93,7 @@ impl FixedWingBody {
             flight: p.flight.clone(),
             trim,
             held_cmd: Surfaces::default(),
+            stuck: [None; 3],
             env: FixedWingEnv::default(),
             phase: FwPhase::None,
             crashed: false,
@@ -391,9 +394,19 @@ impl FixedWingBody {
         }
         let every = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
         let ctrl_dt = every as Real * dt_s;
-        let apply = self.held_cmd;
+        let mut apply = self.held_cmd;
         if tick.is_multiple_of(every) {
             self.held_cmd = self.compute(core, ctrl_dt);
+        }
+        let f = &core.faults;
+        if !f.is_clear() {
+            use crate::vehicle::faults::servo_output;
+            apply.aileron_rad = servo_output(f.servo(0), apply.aileron_rad, &mut self.stuck[0]);
+            apply.elevator_rad = servo_output(f.servo(1), apply.elevator_rad, &mut self.stuck[1]);
+            apply.rudder_rad = servo_output(f.servo(2), apply.rudder_rad, &mut self.stuck[2]);
+            if f.motor_off(0) {
+                apply.throttle = 0.0;
+            }
         }
         let input = FixedWingInput {
             cmd: apply,
@@ -561,6 +574,16 @@ pub const POLICY: KindPolicy = KindPolicy {
 };
 
 impl VehicleBody for FixedWingBody {
+    /// One propeller; aileron, elevator and rudder; an airspeed sensor.
+    fn fault_targets(&self) -> crate::vehicle::faults::FaultTargets {
+        crate::vehicle::faults::FaultTargets {
+            kind: "fixed_wing",
+            motors: 1,
+            servos: 3,
+            airspeed: true,
+        }
+    }
+
     fn kind(&self) -> VehicleKind {
         VehicleKind::FixedWing
     }

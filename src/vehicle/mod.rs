@@ -6,6 +6,7 @@ pub mod agent;
 pub mod boat;
 pub mod body;
 pub mod command;
+pub mod faults;
 pub mod fixed_wing;
 pub mod mission;
 pub mod multirotor;

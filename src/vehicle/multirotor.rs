@@ -441,8 +441,19 @@ impl MultirotorBody {
             self.ticks_per_ctrl = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
         }
         let every = self.ticks_per_ctrl;
-        // The command held from the controller tick before drives this step.
+        // The command held from the controller tick before drives this step;
+        // a motor that is off gets none (its rotor spins down with the
+        // motor lag), and the allocation leaves it out.
         self.applied_cmd = self.held_cmd;
+        let off = core.faults.motors_off;
+        if off != 0 || self.ctrl.failed_rotors() != 0 {
+            self.ctrl.set_failed_rotors(&self.model, off);
+            for (i, w) in self.applied_cmd.0.iter_mut().enumerate() {
+                if off & (1 << i) != 0 {
+                    *w = 0.0;
+                }
+            }
+        }
         if tick.is_multiple_of(every) {
             let attitude_target = match core.mode {
                 FlightMode::Guided => core.nav.attitude_target,
@@ -597,6 +608,15 @@ pub const POLICY: KindPolicy = KindPolicy {
 };
 
 impl VehicleBody for MultirotorBody {
+    fn fault_targets(&self) -> crate::vehicle::faults::FaultTargets {
+        crate::vehicle::faults::FaultTargets {
+            kind: "multirotor",
+            motors: self.model.rotor_count() as u32,
+            servos: 0,
+            airspeed: false,
+        }
+    }
+
     fn kind(&self) -> VehicleKind {
         VehicleKind::Multirotor
     }

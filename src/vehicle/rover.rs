@@ -150,6 +150,8 @@ pub struct RoverBody {
     leg: LegMemory,
     /// The params in force (changed at run time through parameters).
     pub params: RoverParams,
+    /// The steering command a stuck steering servo holds.
+    stuck: Option<Real>,
 }
 
 impl RoverBody {
@@ -184,6 +186,7 @@ impl RoverBody {
             model,
             state: RoverState::default(),
             held_cmd: RoverCommand::default(),
+            stuck: None,
             ground: GroundSurface::default(),
             wind_ned_mps: Vector3::zeros(),
             route: None,
@@ -288,6 +291,15 @@ impl RoverBody {
         if let Some(g) = core.terrain {
             self.ground = g;
         }
+        let mut apply = apply;
+        if !core.faults.is_clear() {
+            let f = &core.faults;
+            apply.steering =
+                crate::vehicle::faults::servo_output(f.servo(0), apply.steering, &mut self.stuck);
+            if f.motor_off(0) {
+                apply.throttle = 0.0;
+            }
+        }
         self.model.step(
             &mut self.state,
             &RoverInput {
@@ -336,6 +348,16 @@ pub const POLICY: KindPolicy = KindPolicy {
 };
 
 impl VehicleBody for RoverBody {
+    /// One drive and the steering.
+    fn fault_targets(&self) -> crate::vehicle::faults::FaultTargets {
+        crate::vehicle::faults::FaultTargets {
+            kind: "rover",
+            motors: 1,
+            servos: 1,
+            airspeed: false,
+        }
+    }
+
     fn kind(&self) -> VehicleKind {
         VehicleKind::Rover
     }

@@ -1,7 +1,7 @@
 """Fixtures that start the real mavswarm binary and stop it on teardown.
 
 Every fleet a test starts either uses the default PX4 ports (only one test
-does) or its own port base. scripts/test.sh runs two pytest-xdist workers with
+does) or its own port base. scripts/test.sh runs four pytest-xdist workers with
 `--dist loadfile`: the tests of one file run one after another on one
 worker, so port ranges must not overlap across files (within a file they
 may). The binary prints one machine-readable line per vehicle, then

@@ -97,7 +97,9 @@ def test_ardupilot_follow_a_fleet_vehicle_by_foll_sysid():
         with Gcs(f"udpin:127.0.0.1:{lead.api_remote}") as gl, Gcs(f"udpin:127.0.0.1:{foll.api_remote}") as gf:
             for g, v in ((gl, lead), (gf, foll)):
                 assert g.heartbeat(v.sysid, timeout=20) is not None
-                assert g.command_result(v.sysid, mavlink.MAV_CMD_DO_SET_MODE, (1, COPTER_GUIDED)) == 0
+                # The follower's socket holds the telemetry of the lead's
+                # takeoff by now: its ACK comes after that backlog.
+                assert g.command_result(v.sysid, mavlink.MAV_CMD_DO_SET_MODE, (1, COPTER_GUIDED), timeout=10) == 0
                 take_off(g, v.sysid, 5.0)
             # FOLLOW is refused while FOLL_ENABLE is 0.
             assert gf.command_result(foll.sysid, mavlink.MAV_CMD_DO_SET_MODE, (1, COPTER_FOLLOW)) != 0

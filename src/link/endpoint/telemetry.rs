@@ -157,7 +157,10 @@ impl Endpoint {
                     out.push((LinkSel::Both, statustext(severity, &text)));
                 }
                 // Each comes with its Text event (the STATUSTEXT).
-                Event::Collision(_) | Event::Crashed { .. } | Event::Stopped { .. } => {}
+                Event::Collision(_)
+                | Event::Crashed { .. }
+                | Event::Stopped { .. }
+                | Event::Fault(_) => {}
             }
         }
         heartbeat_now

@@ -213,6 +213,14 @@ fn world_event(
             w.kind = "fence_breach";
             w.reason = Some(breach.describe());
         }
+        Event::Fault(f) => {
+            w.kind = "fault";
+            w.reason = Some(if f.instance == 0 {
+                format!("{} {}", f.unit.name(), f.ty.name())
+            } else {
+                format!("{} {} {}", f.unit.name(), f.instance, f.ty.name())
+            });
+        }
         _ => return None,
     }
     Some(w)

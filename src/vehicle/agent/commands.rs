@@ -48,6 +48,8 @@ impl Agent {
                 self.core.nav.cruise_speed_mps = speed_mps;
                 Outcome::Accepted
             }
+            // With the RC signal failed, pilot input never arrives.
+            Command::Sticks { .. } if self.core.faults.rc_lost => Outcome::TemporarilyRejected,
             Command::Sticks {
                 roll,
                 pitch,

@@ -59,6 +59,8 @@ pub enum Event {
         /// Why, for the operator (`ground impact at 7.2 m/s`).
         reason: String,
     },
+    /// A fault was injected or cleared (type `ok`).
+    Fault(crate::vehicle::faults::FaultEntry),
     /// A boat ran aground on the shore, or a rover stopped at the water's
     /// edge: it stays on its side.
     Stopped {
@@ -193,6 +195,13 @@ pub struct AgentConfig {
     /// What the data-link loss failsafe does (PX4 NAV_DLL_ACT, ArduPilot
     /// FS_GCS_ENABLE; disabled by default).
     pub datalink_loss_action: FailsafeAction,
+    /// True when MAV_CMD_INJECT_FAILURE is honoured (PX4 SYS_FAILURE_EN;
+    /// off by default). Faults from the scenario and the control endpoint
+    /// do not need it.
+    pub failure_injection: bool,
+    /// What the vehicle does once a motor failure is detected (PX4
+    /// COM_ACT_FAIL_ACT; disabled by default: it flies on what is left).
+    pub motor_failure_action: FailsafeAction,
     /// Default takeoff altitude above home, m (PX4 MIS_TAKEOFF_ALT).
     pub takeoff_alt_m: Real,
     /// Return altitude above home, m (PX4 RTL_RETURN_ALT).
@@ -367,6 +376,8 @@ impl Default for AgentConfig {
             setpoint_timeout_s: 1.0,
             datalink_loss_timeout_s: DEFAULT_DATALINK_LOSS_TIMEOUT_S,
             datalink_loss_action: FailsafeAction::Disabled,
+            failure_injection: false,
+            motor_failure_action: FailsafeAction::Disabled,
             takeoff_alt_m: 2.5,
             rtl_alt_m: 30.0,
             disarm_preflight_s: 10.0,

@@ -113,6 +113,11 @@ pub(crate) struct Core {
     pub proximity: super::config::Proximity,
     /// The traffic at the latest sensor update (set by the world).
     pub traffic: Vec<super::config::Traffic>,
+    /// The faults injected and not cleared.
+    pub faults: crate::vehicle::faults::Faults,
+    /// Simulated time a motor failure was first seen in this failure, s
+    /// (None: no motor off, or the failure was acted on).
+    pub motor_failure_since_s: Option<Real>,
 }
 
 impl Core {

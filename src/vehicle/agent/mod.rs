@@ -4,6 +4,7 @@
 mod commands;
 mod config;
 mod core;
+mod faults;
 mod fence;
 mod step;
 
@@ -26,6 +27,7 @@ pub use config::{
     SENSOR_RANGE_RANGE_M, SENSOR_RATE_RANGE_HZ, SensorConfig, Traffic,
 };
 pub(crate) use core::{Core, DatalinkWatch, Nav};
+pub use faults::MOTOR_FAILURE_DETECT_S;
 
 /// A vehicle moving faster than this, m/s, has left physics: it is
 /// stopped as crashed.
@@ -102,6 +104,8 @@ impl Agent {
                     ..Proximity::default()
                 },
                 traffic: Vec::new(),
+                faults: Default::default(),
+                motor_failure_since_s: None,
                 config,
             },
         };

@@ -174,6 +174,7 @@ impl Agent {
             );
         }
         self.step_datalink();
+        self.step_motor_failure();
         self.step_sticks();
         self.step_fence();
         self.step_mission();
