@@ -10,6 +10,8 @@
 //! | `POST /vehicles` | `{"params": "quad", "position_ned_m": [n, e, d], "yaw_deg": 0, "flavor": "px4"}` | the new vehicle's sysid and ports (201) |
 //! | `DELETE /vehicles/{sysid}[?network=k]` | | the removed vehicle |
 //! | `POST /vehicles/{sysid}/teleport[?network=k]` | `{"position_ned_m": [n, e, d], "yaw_deg": 90}` | its new state |
+//! | `GET /vehicles/{sysid}/faults[?network=k]` | | its active faults: `[{"unit": "motor", "type": "off", "instance": 1, "value": 0}]` |
+//! | `POST /vehicles/{sysid}/faults[?network=k]` | `{"unit": "motor", "type": "off", "instance": 1, "value": 0}` | its active faults (type `ok` clears) |
 //! | `GET /clock` | | sim time, speed, paused, achieved real-time factor |
 //! | `POST /pause`, `POST /resume` | none, or `{}` | the clock |
 //! | `POST /step` | `{"seconds": 2.0}` | the clock, once the steps ran |
@@ -29,6 +31,10 @@
 //! | `flavor` (spawn) | `px4` or `ardupilot` |
 //! | `{sysid}` | 1 … 255 |
 //! | `network` | 0 … [`MAX_NETWORK`]; a network the fleet does not have answers 404 |
+//! | `unit` (faults) | `gyro`, `accel`, `mag`, `baro`, `gps`, `airspeed`, `battery`, `motor`, `servo`, `rc_signal`, `mavlink_signal`, one the vehicle has (else 400 naming why) |
+//! | `type` (faults) | `ok`, `off` (default), `stuck`, `garbage`, `wrong`, `slow`, `delayed`, `intermittent`, one the unit takes |
+//! | `instance` (faults) | 0 (all, default) … 16, one the vehicle has |
+//! | `value` (faults) | finite, ±10⁶ |
 //! | `seconds` (step) | > 0 … [`crate::scenario::MAX_DURATION_S`] (10⁶ s) |
 //!
 //! # What it refuses
@@ -72,7 +78,7 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::control::{
-    Control, ControlError, ControlHandle, SpawnRequest, TeleportRequest, VehicleRef,
+    Control, ControlError, ControlHandle, FaultRequest, SpawnRequest, TeleportRequest, VehicleRef,
 };
 
 /// Most connections served at once.
@@ -266,6 +272,30 @@ pub fn router(control: ControlHandle, options: HttpOptions, port: u16) -> Router
                     let t: TeleportRequest = json_body(&body)?;
                     t.validate()?;
                     ApiResult::Ok(Json(s.control.call(|r| Control::Teleport(v, t, r)).await?))
+                },
+            ),
+        )
+        .route(
+            "/vehicles/{sysid}/faults",
+            get(
+                |State(s): State<AppState>,
+                 Path(sysid): Path<String>,
+                 Query(q): Query<NetworkQuery>| async move {
+                    let v = vehicle_ref(&sysid, &q)?;
+                    ApiResult::Ok(Json(s.control.call(|r| Control::Faults(v, r)).await?))
+                },
+            )
+            .post(
+                |State(s): State<AppState>,
+                 Path(sysid): Path<String>,
+                 Query(q): Query<NetworkQuery>,
+                 body: Bytes| async move {
+                    let v = vehicle_ref(&sysid, &q)?;
+                    let f: FaultRequest = json_body(&body)?;
+                    let f = f.entry()?;
+                    ApiResult::Ok(Json(
+                        s.control.call(|r| Control::InjectFault(v, f, r)).await?,
+                    ))
                 },
             ),
         )
@@ -515,6 +545,7 @@ fn allowed_methods(path: &str) -> &'static str {
     match segs.as_slice() {
         ["vehicles"] => "GET, POST",
         ["vehicles", _] => "DELETE",
+        ["vehicles", _, "faults"] => "GET, POST",
         ["clock"] => "GET",
         _ => "POST",
     }

@@ -176,7 +176,9 @@ impl Mixer {
     /// rotors that are left; the failed ones get nothing.
     fn mix_without(&self, w: &Wrench, t_min: Real, t_max: Real) -> [Real; MAX_ROTORS] {
         let m = w.moment_frd_nm;
-        let live: Vec<usize> = (0..self.n).filter(|i| self.failed & (1 << i) == 0).collect();
+        let live: Vec<usize> = (0..self.n)
+            .filter(|i| self.failed & (1 << i) == 0)
+            .collect();
         let col = self.apply(Vector4::new(w.thrust_n, 0.0, 0.0, 0.0));
         let rp = self.apply(Vector4::new(0.0, m[0], m[1], 0.0));
         let yaw = self.apply(Vector4::new(0.0, 0.0, 0.0, m[2]));
@@ -185,11 +187,17 @@ impl Mixer {
             t[i] = col[i] + rp[i];
         }
         let lo = live.iter().map(|&i| t[i]).fold(Real::INFINITY, Real::min);
-        let hi = live.iter().map(|&i| t[i]).fold(Real::NEG_INFINITY, Real::max);
+        let hi = live
+            .iter()
+            .map(|&i| t[i])
+            .fold(Real::NEG_INFINITY, Real::max);
         let range = t_max - t_min;
         if hi - lo > range {
             let rlo = live.iter().map(|&i| rp[i]).fold(Real::INFINITY, Real::min);
-            let rhi = live.iter().map(|&i| rp[i]).fold(Real::NEG_INFINITY, Real::max);
+            let rhi = live
+                .iter()
+                .map(|&i| rp[i])
+                .fold(Real::NEG_INFINITY, Real::max);
             let scale = range / (rhi - rlo).max(1e-12);
             let mid = 0.5 * (t_min + t_max);
             for &i in &live {

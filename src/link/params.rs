@@ -27,7 +27,7 @@ use crate::link::endpoint::LinkSel;
 use crate::link::flavor::Flavor;
 use crate::link::ids::reply_target;
 use crate::math::Real;
-use crate::vehicle::{Agent, VehicleKind};
+use crate::vehicle::{Agent, FailsafeAction, VehicleKind};
 
 /// Where a parameter's value lives.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,6 +55,10 @@ enum Slot {
     StickLossTimeout,
     /// `AgentConfig::stick_loss_action`, numbered per flavor.
     StickLossAction,
+    /// SYS_FAILURE_EN: MAV_CMD_INJECT_FAILURE honoured.
+    FailureInjection,
+    /// COM_ACT_FAIL_ACT: the motor-failure action.
+    MotorFailureAction,
     /// A field of `AgentConfig::follow`.
     Follow(FollowField),
     /// `AgentConfig::fence.action`, numbered per flavor; the code last set
@@ -151,6 +155,29 @@ fn int_type(flavor: Flavor, ardupilot: MavParamType) -> MavParamType {
     }
 }
 
+/// PX4 COM_ACT_FAIL_ACT of an action: 0 disabled, 1 Auto Loiter (Hold),
+/// 2 Auto Land, 3 Auto RTL (4, Terminate, is not taken).
+fn motor_failure_code(action: FailsafeAction) -> i32 {
+    match action {
+        FailsafeAction::Disabled => 0,
+        FailsafeAction::Hold => 1,
+        FailsafeAction::Land => 2,
+        FailsafeAction::ReturnToLaunch => 3,
+    }
+}
+
+/// The action of a COM_ACT_FAIL_ACT value, or None.
+fn motor_failure_action(code: Real) -> Option<FailsafeAction> {
+    [
+        FailsafeAction::Disabled,
+        FailsafeAction::Hold,
+        FailsafeAction::Land,
+        FailsafeAction::ReturnToLaunch,
+    ]
+    .into_iter()
+    .find(|&a| Real::from(motor_failure_code(a)) == code)
+}
+
 /// The valid range of a local (autopilot) parameter, in its wire units:
 /// m or cm for altitudes as the flavor has them, s for timeouts, the
 /// action codes for the failsafe action (which then also has to be one the
@@ -161,6 +188,7 @@ pub fn local_range(name: &str) -> Option<(Real, Real)> {
         "MIS_TAKEOFF_ALT" | "RTL_RETURN_ALT" => (0.1, 10_000.0),
         "PILOT_TKOFF_ALT" | "RTL_ALT" => (10.0, 1_000_000.0),
         "SYS_FAILURE_EN" => (0.0, 1.0),
+        "COM_ACT_FAIL_ACT" => (0.0, 3.0),
         "ARMING_CHECK" => (0.0, 2_147_483_647.0),
         "COM_OF_LOSS_T" | "GUID_TIMEOUT" => (0.01, 60.0),
         "COM_DL_LOSS_T" | "FS_GCS_TIMEOUT" => (1.0, 300.0),
@@ -232,7 +260,12 @@ impl ParamServer {
                 e(
                     "SYS_FAILURE_EN",
                     MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::Local(0.0),
+                    Slot::FailureInjection,
+                ),
+                e(
+                    "COM_ACT_FAIL_ACT",
+                    MavParamType::MAV_PARAM_TYPE_INT32,
+                    Slot::MotorFailureAction,
                 ),
                 e("COM_OF_LOSS_T", real, Slot::OffboardLoss),
                 // INT32 in PX4 (whole seconds), unlike COM_OF_LOSS_T.
@@ -413,6 +446,8 @@ impl ParamServer {
             }
             Slot::StickLossTimeout => c.stick_loss_timeout_s,
             Slot::StickLossAction => Real::from(self.flavor.stick_loss_code(c.stick_loss_action)),
+            Slot::FailureInjection => Real::from(u8::from(c.failure_injection)),
+            Slot::MotorFailureAction => Real::from(motor_failure_code(c.motor_failure_action)),
             Slot::Follow(f) => {
                 let fc = &c.follow;
                 match f {
@@ -499,6 +534,11 @@ impl ParamServer {
             Slot::StickLossTimeout if v > 0.0 => c.stick_loss_timeout_s = v,
             Slot::StickLossAction => match flavor.stick_loss_action(v) {
                 Some(a) if a.possible_for(kind) => c.stick_loss_action = a,
+                _ => return false,
+            },
+            Slot::FailureInjection if v.fract() == 0.0 => c.failure_injection = v >= 0.5,
+            Slot::MotorFailureAction => match motor_failure_action(v) {
+                Some(a) if a.possible_for(kind) => c.motor_failure_action = a,
                 _ => return false,
             },
             Slot::Follow(f) => {

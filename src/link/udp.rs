@@ -175,6 +175,9 @@ pub struct LinkCounters {
     /// Decoded messages dropped because the runner's inbound queue was
     /// full.
     pub rx_dropped: AtomicU64,
+    /// Messages dropped because the vehicle's link is cut (an injected
+    /// MAVLink signal failure).
+    pub rx_cut: AtomicU64,
     /// SETUP_SIGNING messages that changed the key.
     pub rx_signing_setups: AtomicU64,
     /// SETUP_SIGNING messages refused (see
@@ -208,6 +211,8 @@ pub struct LinkSnapshot {
     pub rx_over_budget: u64,
     /// Messages dropped on a full inbound queue.
     pub rx_dropped: u64,
+    /// Messages dropped while the link was cut by a fault.
+    pub rx_cut: u64,
     /// SETUP_SIGNING messages applied.
     pub rx_signing_setups: u64,
     /// SETUP_SIGNING messages refused.
@@ -238,6 +243,7 @@ impl LinkCounters {
             rx_bad_signature: l(&self.rx_bad_signature),
             rx_over_budget: l(&self.rx_over_budget),
             rx_dropped: l(&self.rx_dropped),
+            rx_cut: l(&self.rx_cut),
             rx_signing_setups: l(&self.rx_signing_setups),
             rx_signing_refused: l(&self.rx_signing_refused),
             rx_errors: l(&self.rx_errors),

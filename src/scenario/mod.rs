@@ -90,6 +90,13 @@
 //! | `fleet[i].proximity_range_m` | 1 … 500 m (default 40; [`crate::vehicle::SENSOR_RANGE_RANGE_M`]) |
 //! | `fleet[i].proximity_rate_hz` | 1 … 50 Hz (default 10; [`crate::vehicle::SENSOR_RATE_RANGE_HZ`]) |
 //! | `fleet[i].adsb_range_m` | 1 … 100 000 m (default: no ADSB_VEHICLE; [`crate::vehicle::ADSB_RANGE_RANGE_M`]) |
+//! | `fault[i].t_s` | 0 … [`MAX_DURATION_S`] |
+//! | `fault[i].vehicle` | a fleet index (all vehicles when absent) |
+//! | `fault[i].unit` | `gyro`, `accel`, `mag`, `baro`, `gps`, `airspeed`, `battery`, `motor`, `servo`, `rc_signal`, `mavlink_signal` (and the unsupported `optical_flow`, `vio`, `distance_sensor`, `avoidance`), one the vehicle has |
+//! | `fault[i].type` | `ok`, `off` (default), `stuck`, `garbage`, `wrong`, `slow`, `delayed`, `intermittent`, one the unit takes |
+//! | `fault[i].instance` | 0 (all, default) … 16 ([`crate::vehicle::faults::MAX_FAULT_INSTANCE`]), one the vehicle has |
+//! | `fault[i].value` | ±10⁶ ([`faults::MAX_FAULT_VALUE`]) |
+//! | `fault[i].duration_s` | > 0 … [`MAX_DURATION_S`] (kept when absent) |
 //! | `script[i].t_s` | 0 … [`MAX_DURATION_S`] |
 //! | `script[i].alt_m` | > 0 … 100 km ([`crate::env::bounds::ALT_MAX_M`]) |
 //! | `script[i].speed_mps` | > 0 … 1000 m/s ([`crate::env::bounds::SPEED_MAX_MPS`]) |
@@ -107,6 +114,7 @@
 //! Files (scenario, params, missions) are read only when they are regular
 //! files of at most 16 MiB ([`crate::config::MAX_FILE_BYTES`]).
 
+pub mod faults;
 mod geometry;
 pub mod overrides;
 mod parse;
@@ -273,6 +281,8 @@ pub struct Scenario {
     pub collision_radius_m: Real,
     /// Scripted commands (`[[script]]`).
     pub script: Vec<ScriptItem>,
+    /// Scheduled faults (`[[fault]]`).
+    pub faults: Vec<faults::ScheduledFault>,
     /// Water current for the boats, NED m/s (`[water] current_ned_mps`).
     pub water_current_ned_mps: Vector3,
     /// The link addresses and the port map.
@@ -463,6 +473,7 @@ impl Scenario {
             layout.first_sysid,
         )?;
         parse::check_script_vehicles(file, &raw.script, vehicles.len())?;
+        let faults = faults::schedule(file, &raw.fault, &vehicles)?;
         let fences = parse::parse_fences(file, &raw.fence, &home, vehicles.len())?;
         let fence_max_alt_m = parse::check_fence_limits(file, &raw.fence_limits)?;
         let first_ports = [
@@ -487,6 +498,7 @@ impl Scenario {
             environment,
             collision_radius_m: raw.sim.collision_radius_m,
             script: raw.script,
+            faults,
             epoch_unix_s: raw.sim.epoch_unix_s,
             truth_rate_hz: raw.record.truth_rate_hz,
             fences,

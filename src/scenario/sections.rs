@@ -37,6 +37,8 @@ pub(super) struct ScenarioFile {
     #[serde(default)]
     pub(super) script: Vec<ScriptItem>,
     #[serde(default)]
+    pub(super) fault: Vec<crate::scenario::faults::FaultSection>,
+    #[serde(default)]
     pub(super) water: WaterSection,
     #[serde(default)]
     pub(super) record: RecordSection,

@@ -350,6 +350,7 @@ pub fn run_one_tapped(
     }
     world.set_parallel(false);
     let mut script = ScriptRunner::new(&scenario.script);
+    let mut faults = crate::scenario::faults::FaultRunner::new(&scenario.faults);
     let n = world.agents.len();
     let dt = world.dt_s();
     let ticks = (duration_s / dt).round() as u64;
@@ -365,6 +366,7 @@ pub fn run_one_tapped(
     };
     for _ in 0..ticks {
         script.apply_due(&mut world);
+        faults.apply_due(&mut world);
         world.step();
         if let Some(tap) = tap {
             for ((a, &sysid), st) in world.agents.iter_mut().zip(&sysids).zip(&mut rec) {

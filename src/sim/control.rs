@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use tokio::sync::{mpsc, oneshot};
 
 use crate::math::Real;
+use crate::vehicle::faults::FaultEntry;
 
 /// The answer to one command.
 pub type Reply<T> = oneshot::Sender<Result<T, ControlError>>;
@@ -204,6 +205,95 @@ pub struct TeleportRequest {
     pub yaw_deg: Option<Real>,
 }
 
+/// A fault to inject or clear (`POST /vehicles/{sysid}/faults`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultRequest {
+    /// The unit (`motor`, `gps`, …).
+    pub unit: String,
+    /// The type (`off` when absent; `ok` clears).
+    #[serde(rename = "type", default)]
+    pub ty: Option<String>,
+    /// The instance, 1-based (0 or absent: every instance).
+    #[serde(default)]
+    pub instance: u32,
+    /// The value that goes with it (the offset of `wrong`).
+    #[serde(default)]
+    pub value: Real,
+}
+
+impl FaultRequest {
+    /// The fault asked for, with its names and ranges checked (whether
+    /// the vehicle has the unit is checked when it is injected).
+    ///
+    /// # Errors
+    /// [`ControlError::BadRequest`] naming the field.
+    pub fn entry(&self) -> Result<FaultEntry, ControlError> {
+        use crate::vehicle::faults::{FaultType, FaultUnit, MAX_FAULT_INSTANCE};
+        let bad = ControlError::BadRequest;
+        let unit = FaultUnit::from_name(&self.unit).ok_or_else(|| {
+            let names: Vec<&str> = FaultUnit::ALL.iter().map(|u| u.name()).collect();
+            bad(format!("unit: expected one of {}", names.join(", ")))
+        })?;
+        let ty = match &self.ty {
+            None => FaultType::Off,
+            Some(t) => FaultType::from_name(t).ok_or_else(|| {
+                let names: Vec<&str> = FaultType::ALL.iter().map(|t| t.name()).collect();
+                bad(format!("type: expected one of {}", names.join(", ")))
+            })?,
+        };
+        if self.instance > MAX_FAULT_INSTANCE {
+            return Err(bad(format!(
+                "instance: expected 0 (all) … {MAX_FAULT_INSTANCE}, got {}",
+                self.instance
+            )));
+        }
+        let max = crate::scenario::faults::MAX_FAULT_VALUE;
+        if !(self.value.is_finite() && self.value.abs() <= max) {
+            return Err(bad(format!(
+                "value: expected a number within ±{max:e}, got {}",
+                self.value
+            )));
+        }
+        Ok(FaultEntry {
+            unit,
+            ty,
+            instance: self.instance,
+            value: self.value,
+        })
+    }
+}
+
+/// One active fault, as the control endpoint shows it.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct FaultInfo {
+    /// The unit.
+    pub unit: &'static str,
+    /// The type.
+    #[serde(rename = "type")]
+    pub ty: &'static str,
+    /// The instance (0: the whole unit).
+    pub instance: u32,
+    /// The value that goes with it.
+    pub value: Real,
+}
+
+impl FaultInfo {
+    /// The active faults of `faults`.
+    pub fn list(faults: &crate::vehicle::faults::Faults) -> Vec<Self> {
+        faults
+            .entries()
+            .into_iter()
+            .map(|f| Self {
+                unit: f.unit.name(),
+                ty: f.ty.name(),
+                instance: f.instance,
+                value: f.value,
+            })
+            .collect()
+    }
+}
+
 /// A vehicle's identity and ports.
 #[derive(Debug, Clone, Serialize, PartialEq, Eq)]
 pub struct VehicleInfo {
@@ -256,6 +346,8 @@ pub struct VehicleState {
     pub gcs_link: crate::link::udp::LinkSnapshot,
     /// The API link's counters, peers and signing mode.
     pub api_link: crate::link::udp::LinkSnapshot,
+    /// The faults injected and not cleared.
+    pub faults: Vec<FaultInfo>,
 }
 
 /// The simulated clock.
@@ -288,6 +380,10 @@ pub enum Control {
     Remove(VehicleRef, Reply<VehicleInfo>),
     /// Move a vehicle.
     Teleport(VehicleRef, TeleportRequest, Reply<VehicleState>),
+    /// A vehicle's active faults.
+    Faults(VehicleRef, Reply<Vec<FaultInfo>>),
+    /// Inject (or clear) a fault; answered with the active faults.
+    InjectFault(VehicleRef, FaultEntry, Reply<Vec<FaultInfo>>),
     /// Stop the clock (MAVLink is still answered).
     Pause(Reply<ClockState>),
     /// Restart the clock.

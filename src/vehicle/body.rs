@@ -16,9 +16,9 @@ use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::params::VehicleParams;
 use crate::params::table::{Leaf, LeafKind, leaves, with_leaf};
 use crate::vehicle::VehicleKind;
-use crate::vehicle::faults::FaultTargets;
 use crate::vehicle::agent::{AgentConfig, Core};
 use crate::vehicle::boat::BoatBody;
+use crate::vehicle::faults::FaultTargets;
 use crate::vehicle::fixed_wing::FixedWingBody;
 use crate::vehicle::multirotor::MultirotorBody;
 use crate::vehicle::rover::RoverBody;
@@ -213,6 +213,12 @@ pub(crate) fn build(params: &VehicleParams, config: &AgentConfig) -> Box<dyn Veh
         VehicleParams::Rover(p) => Box::new(RoverBody::new(p)),
         VehicleParams::Boat(p) => Box::new(BoatBody::new(p)),
     }
+}
+
+/// What a vehicle of these params lets fail (for checking a scenario's
+/// scheduled faults before the world is built).
+pub fn fault_targets_of(params: &VehicleParams, config: &AgentConfig) -> FaultTargets {
+    build(params, config).fault_targets()
 }
 
 /// [`VehicleBody::params`] for a kind whose parameters are generated from

@@ -244,7 +244,8 @@ impl Faults {
     /// The fault of a sensor unit (`Ok` for a unit without, or a unit that
     /// is not a sensor).
     pub fn sensor(&self, unit: FaultUnit) -> FaultType {
-        unit.sensor_index().map_or(FaultType::Ok, |i| self.sensors[i].0)
+        unit.sensor_index()
+            .map_or(FaultType::Ok, |i| self.sensors[i].0)
     }
 
     /// The value set with a sensor's fault (0 without).
@@ -268,7 +269,11 @@ impl Faults {
         let on = f.ty != FaultType::Ok;
         let mask = |count: u32| -> u32 {
             if f.instance == 0 {
-                if count >= 32 { u32::MAX } else { (1 << count) - 1 }
+                if count >= 32 {
+                    u32::MAX
+                } else {
+                    (1 << count) - 1
+                }
             } else {
                 1 << (f.instance - 1)
             }
@@ -319,12 +324,7 @@ impl Faults {
             }
         }
         if self.battery.0 != FaultType::Ok {
-            out.push(entry(
-                FaultUnit::Battery,
-                self.battery.0,
-                0,
-                self.battery.1,
-            ));
+            out.push(entry(FaultUnit::Battery, self.battery.0, 0, self.battery.1));
         }
         for i in 0..32 {
             if self.motor_off(i) {
@@ -398,7 +398,10 @@ impl FaultTargets {
             | FaultUnit::Baro
             | FaultUnit::Gps => (true, 1),
             FaultUnit::Airspeed => (self.airspeed, 1),
-            FaultUnit::Motor => (matches!(f.ty, T::Ok | T::Off) && self.motors > 0, self.motors),
+            FaultUnit::Motor => (
+                matches!(f.ty, T::Ok | T::Off) && self.motors > 0,
+                self.motors,
+            ),
             FaultUnit::Servo => (
                 matches!(f.ty, T::Ok | T::Off | T::Stuck) && self.servos > 0,
                 self.servos,
@@ -483,11 +486,15 @@ mod tests {
             (FaultUnit::RcSignal, FaultType::Garbage),
         ] {
             assert!(
-                matches!(HEXA.check(&entry(u, t, 0)), Err(FaultRefusal::Unsupported { .. })),
+                matches!(
+                    HEXA.check(&entry(u, t, 0)),
+                    Err(FaultRefusal::Unsupported { .. })
+                ),
                 "{u:?} {t:?}"
             );
         }
-        HEXA.check(&entry(FaultUnit::Gps, FaultType::Off, 0)).unwrap();
+        HEXA.check(&entry(FaultUnit::Gps, FaultType::Off, 0))
+            .unwrap();
         HEXA.check(&entry(FaultUnit::Gps, FaultType::Off, 2))
             .unwrap_err();
     }

@@ -2,6 +2,7 @@
 //! their ACKs.
 
 use mavlink::{MavHeader, MessageData};
+use num_traits::FromPrimitive;
 
 use super::units::{ack, mav_result};
 use super::{Endpoint, LastCommand, LinkSel};
@@ -22,6 +23,63 @@ pub const COMMAND_RETRANSMIT_WINDOW_S: f64 = 1.0;
 
 /// The slowest HEARTBEAT a peer may ask for, µs (1 Hz, the default).
 const MAX_HEARTBEAT_INTERVAL_US: f32 = 1.0e6;
+
+/// The fault a MAV_CMD_INJECT_FAILURE names (param1 FAILURE_UNIT, param2
+/// FAILURE_TYPE, param3 the instance, 0..=[`MAX_FAULT_INSTANCE`]), or None
+/// for numbers MAVLink does not define.
+///
+/// [`MAX_FAULT_INSTANCE`]: crate::vehicle::faults::MAX_FAULT_INSTANCE
+pub fn decode_failure(p: [f32; 7]) -> Option<crate::vehicle::faults::FaultEntry> {
+    use crate::vehicle::faults::{FaultEntry, FaultType, FaultUnit, MAX_FAULT_INSTANCE};
+    let whole = |x: f32| (x.is_finite() && x >= 0.0 && x.fract() == 0.0).then_some(x as u32);
+    let unit = match FailureUnit::from_u32(whole(p[0])?)? {
+        FailureUnit::FAILURE_UNIT_SENSOR_GYRO => FaultUnit::Gyro,
+        FailureUnit::FAILURE_UNIT_SENSOR_ACCEL => FaultUnit::Accel,
+        FailureUnit::FAILURE_UNIT_SENSOR_MAG => FaultUnit::Mag,
+        FailureUnit::FAILURE_UNIT_SENSOR_BARO => FaultUnit::Baro,
+        FailureUnit::FAILURE_UNIT_SENSOR_GPS => FaultUnit::Gps,
+        FailureUnit::FAILURE_UNIT_SENSOR_OPTICAL_FLOW => FaultUnit::OpticalFlow,
+        FailureUnit::FAILURE_UNIT_SENSOR_VIO => FaultUnit::Vio,
+        FailureUnit::FAILURE_UNIT_SENSOR_DISTANCE_SENSOR => FaultUnit::DistanceSensor,
+        FailureUnit::FAILURE_UNIT_SENSOR_AIRSPEED => FaultUnit::Airspeed,
+        FailureUnit::FAILURE_UNIT_SYSTEM_BATTERY => FaultUnit::Battery,
+        FailureUnit::FAILURE_UNIT_SYSTEM_MOTOR => FaultUnit::Motor,
+        FailureUnit::FAILURE_UNIT_SYSTEM_SERVO => FaultUnit::Servo,
+        FailureUnit::FAILURE_UNIT_SYSTEM_AVOIDANCE => FaultUnit::Avoidance,
+        FailureUnit::FAILURE_UNIT_SYSTEM_RC_SIGNAL => FaultUnit::RcSignal,
+        FailureUnit::FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL => FaultUnit::MavlinkSignal,
+        // ESC telemetry and traffic avoidance are not modelled.
+        _ => return None,
+    };
+    let ty = match FailureType::from_u32(whole(p[1])?)? {
+        FailureType::FAILURE_TYPE_OK => FaultType::Ok,
+        FailureType::FAILURE_TYPE_OFF => FaultType::Off,
+        FailureType::FAILURE_TYPE_STUCK => FaultType::Stuck,
+        FailureType::FAILURE_TYPE_GARBAGE => FaultType::Garbage,
+        FailureType::FAILURE_TYPE_WRONG => FaultType::Wrong,
+        FailureType::FAILURE_TYPE_SLOW => FaultType::Slow,
+        FailureType::FAILURE_TYPE_DELAYED => FaultType::Delayed,
+        FailureType::FAILURE_TYPE_INTERMITTENT => FaultType::Intermittent,
+        // A drifting sensor is not modelled.
+        _ => return None,
+    };
+    let instance = whole(p[2]).filter(|&i| i <= MAX_FAULT_INSTANCE)?;
+    Some(FaultEntry {
+        unit,
+        ty,
+        instance,
+        value: 0.0,
+    })
+}
+
+/// True when `p` is a MAV_CMD_INJECT_FAILURE that clears a MAVLink signal
+/// failure: the one command a vehicle whose link is cut still hears.
+pub fn clears_mavlink_failure(cmd: u32, p: &[f32; 7]) -> bool {
+    use crate::vehicle::faults::{FaultType, FaultUnit};
+    cmd == MavCmd::MAV_CMD_INJECT_FAILURE as u32
+        && decode_failure(*p)
+            .is_some_and(|f| f.unit == FaultUnit::MavlinkSignal && f.ty == FaultType::Ok)
+}
 
 /// The streams REQUEST_DATA_STREAM `id` (an ArduPilot stream group) covers.
 fn data_stream_ids(id: MavDataStream) -> &'static [u32] {
@@ -336,6 +394,7 @@ impl Endpoint {
                 extra.push(self.home_position(agent));
                 Outcome::Accepted
             }
+            MAV_CMD_INJECT_FAILURE => self.inject_failure(agent, p),
             MAV_CMD_MISSION_START => self.mission.start_command(agent, p[0]),
             MAV_CMD_DO_SET_MISSION_CURRENT => self.mission.set_current_command(agent, p[0], extra),
             _ => {
@@ -344,6 +403,26 @@ impl Endpoint {
             }
         };
         mav_result(outcome)
+    }
+
+    /// MAV_CMD_INJECT_FAILURE (PX4, as MAVSDK's failure plugin sends it):
+    /// param1 the FAILURE_UNIT, param2 the FAILURE_TYPE, param3 the
+    /// instance (0 all). DENIED unless SYS_FAILURE_EN is set (as PX4's
+    /// MAVLink receiver answers) and for an instance the vehicle lacks,
+    /// UNSUPPORTED for a unit or type it cannot fail with; ArduPilot has no
+    /// such command (UNSUPPORTED; its SITL fails units through SIM_
+    /// parameters).
+    fn inject_failure(&mut self, agent: &mut Agent, p: [f32; 7]) -> Outcome {
+        if self.flavor == Flavor::Ardupilot {
+            return Outcome::Unsupported;
+        }
+        if !agent.config().failure_injection {
+            return Outcome::Denied;
+        }
+        match decode_failure(p) {
+            Some(f) => agent.inject_fault_outcome(f),
+            None => Outcome::Unsupported,
+        }
     }
 
     /// MAV_CMD_NAV_TAKEOFF: param 7 is the altitude.

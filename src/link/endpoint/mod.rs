@@ -12,7 +12,9 @@ mod inbound;
 mod telemetry;
 mod units;
 
-pub use inbound::{COMMAND_RETRANSMIT_WINDOW_S, FORCE_DISARM_MAGIC};
+pub use inbound::{
+    COMMAND_RETRANSMIT_WINDOW_S, FORCE_DISARM_MAGIC, clears_mavlink_failure, decode_failure,
+};
 pub use telemetry::{
     ARDUPILOT_CAPABILITIES, GEOFENCE_SENSOR, HEALTHY_SENSORS, PX4_CAPABILITIES, enabled_bits,
     health_bits, sensor_bits, sensor_messages,

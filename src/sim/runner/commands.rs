@@ -3,7 +3,7 @@
 
 use super::{MAX_STEP_TICKS, Runner};
 use crate::sim::clock::{Pacer, SPEED_MAX};
-use crate::sim::control::{ClockState, Control, ControlError, Reply};
+use crate::sim::control::{ClockState, Control, ControlError, FaultInfo, Reply};
 
 impl Runner {
     pub(super) fn reply<T>(reply: Reply<T>, r: Result<T, ControlError>) {
@@ -35,6 +35,21 @@ impl Runner {
             }
             Control::Teleport(v, t, r) => {
                 let res = self.teleport(v, t);
+                Self::reply(r, res);
+            }
+            Control::Faults(v, r) => {
+                let res = self
+                    .find(v)
+                    .map(|i| FaultInfo::list(self.world.agents[i].faults()));
+                Self::reply(r, res);
+            }
+            Control::InjectFault(v, f, r) => {
+                let res = self.find(v).and_then(|i| {
+                    let a = &mut self.world.agents[i];
+                    a.inject_fault(f)
+                        .map_err(|e| ControlError::BadRequest(e.to_string()))?;
+                    Ok(FaultInfo::list(a.faults()))
+                });
                 Self::reply(r, res);
             }
             Control::Pause(r) => {

@@ -111,6 +111,7 @@ impl Runner {
             .to_string(),
             gcs_link: self.slots[i].links[0].snapshot(),
             api_link: self.slots[i].links[1].snapshot(),
+            faults: crate::sim::control::FaultInfo::list(a.faults()),
         }
     }
 

@@ -121,6 +121,8 @@ pub struct Runner {
     closed: RunReport,
     /// The scenario's scripted commands.
     script: ScriptRunner,
+    /// The scenario's scheduled faults.
+    faults: crate::scenario::faults::FaultRunner,
     /// Where lines about vehicles added or removed while running go.
     announce: Option<Announcer>,
     /// Where the wall time comes from ([`SystemClock`] unless set).
@@ -329,6 +331,7 @@ impl Runner {
             speed: 1.0,
             closed: RunReport::default(),
             script: ScriptRunner::new(&scenario.script),
+            faults: crate::scenario::faults::FaultRunner::new(&scenario.faults),
             announce: None,
             wall: Arc::new(SystemClock),
             tap: None,
@@ -413,6 +416,7 @@ impl Runner {
     pub(super) fn tick(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
         self.drain_inbound(out);
         self.script.apply_due(&mut self.world);
+        self.faults.apply_due(&mut self.world);
         let frame = *self.world.frame();
         let (tap, live) = (self.tap.as_ref(), &self.live);
         self.world.step_then(&mut self.slots, |agent, slot| {
@@ -442,6 +446,11 @@ impl Runner {
             let out = &mut slot.out;
             out.clear();
             slot.endpoint.tick(agent, out);
+            if agent.faults().mavlink_lost {
+                // The link is cut (an injected MAVLink signal failure):
+                // nothing leaves the vehicle.
+                out.clear();
+            }
             for (sel, msg) in out.iter() {
                 Self::send(&mut slot.links, slot.endpoint.sysid, *sel, msg);
             }

@@ -84,6 +84,21 @@ pub(super) fn drain_taps(tap: &Tap, sysid: u8, t_s: f64, links: &mut [UdpLink; 2
     }
 }
 
+/// True for a COMMAND_LONG or COMMAND_INT that clears a MAVLink signal
+/// failure.
+fn clears_cut(frame: &Frame) -> bool {
+    use crate::link::endpoint::clears_mavlink_failure;
+    match frame {
+        Frame::Message(MavMessage::COMMAND_LONG(c)) => clears_mavlink_failure(
+            c.command as u32,
+            &[
+                c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7,
+            ],
+        ),
+        _ => false,
+    }
+}
+
 impl Runner {
     pub(super) fn send(links: &mut [UdpLink; 2], sysid: u8, sel: LinkSel, msg: &MavMessage) {
         match sel {
@@ -122,6 +137,15 @@ impl Runner {
             let links = &mut slot.links;
             links[m.link.get()].note_peer(m.from, now);
             let (agent, ep) = (&mut self.world.agents[i], &mut slot.endpoint);
+            // A cut link (an injected MAVLink signal failure) hears only
+            // the command that clears it, and answers nothing else.
+            if agent.faults().mavlink_lost && !clears_cut(&m.frame) {
+                links[m.link.get()]
+                    .counters
+                    .rx_cut
+                    .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                continue;
+            }
             let t = agent.time_s();
             if let (Some(tap), Some(raw)) = (&self.tap, &m.raw) {
                 tap.sink.frame(ep.sysid, t, raw);
@@ -216,6 +240,9 @@ impl Runner {
 
     pub(super) fn paused_heartbeats(&mut self) {
         for (agent, slot) in self.world.agents.iter().zip(self.slots.iter_mut()) {
+            if agent.faults().mavlink_lost {
+                continue;
+            }
             let hb = slot.endpoint.heartbeat(agent);
             Self::send(&mut slot.links, slot.endpoint.sysid, LinkSel::Both, &hb);
             if let Some(tap) = &self.tap {

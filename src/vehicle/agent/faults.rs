@@ -36,9 +36,7 @@ impl Agent {
                 kind: targets.kind,
             });
         }
-        self.core
-            .faults
-            .apply(&f, targets.motors, targets.servos);
+        self.core.faults.apply(&f, targets.motors, targets.servos);
         if self.core.faults.motors_off == 0 {
             self.core.motor_failure_since_s = None;
         } else if f.unit == FaultUnit::Motor && f.ty != FaultType::Ok {
