@@ -314,6 +314,27 @@ fn params(airframe: &str) -> anyhow::Result<ExitCode> {
                 .collect()
         }
     };
+    // The `[battery]` table: in the params file, not served as airframe
+    // parameters (the flavors' BAT1_* / BATT_* parameters show the pack).
+    #[derive(serde::Serialize)]
+    struct Battery<'a> {
+        battery: &'a mavswarm::params::battery::BatteryParams,
+    }
+    let mut rows = rows;
+    rows.extend(
+        leaves(&Battery {
+            battery: p.battery(),
+        })
+        .into_iter()
+        .map(|l| {
+            let t = if l.kind == LeafKind::Real {
+                "REAL32"
+            } else {
+                "INT32"
+            };
+            ("(file only)".to_string(), l.key, t, l.value)
+        }),
+    );
     let schema = match &p {
         VehicleParams::Multirotor(_) => Schema::Multirotor,
         VehicleParams::FixedWing(_) => Schema::FixedWing,

@@ -4,7 +4,9 @@ use serde::Deserialize;
 
 use crate::link::dialect::MavAutopilot;
 use crate::math::Real;
-use crate::vehicle::{FailsafeAction, FenceAction, FlightMode, Severity, VehicleKind};
+use crate::vehicle::{
+    BatteryFailsafe, BatteryLevel, FailsafeAction, FenceAction, FlightMode, Severity, VehicleKind,
+};
 
 /// Which autopilot a vehicle pretends to be.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
@@ -226,6 +228,133 @@ impl Flavor {
             ),
             Self::Ardupilot => (Severity::Warning, format!("GCS Failsafe: {m}")),
         }
+    }
+
+    /// The STATUSTEXT announcing a battery level: PX4 "Low battery level!
+    /// Return advised" and its kin, ArduPilot "Battery 1 is low 14.10V
+    /// used 3500 mAh".
+    pub fn battery_level_text(
+        self,
+        level: BatteryLevel,
+        voltage_v: Real,
+        consumed_mah: Real,
+    ) -> (Severity, String) {
+        match self {
+            Self::Px4 => match level {
+                BatteryLevel::Ok => (Severity::Info, "Battery level OK".into()),
+                BatteryLevel::Low => (
+                    Severity::Warning,
+                    "Low battery level! Return advised".into(),
+                ),
+                BatteryLevel::Critical => (
+                    Severity::Critical,
+                    "Critical battery level! Land advised".into(),
+                ),
+                BatteryLevel::Emergency => (
+                    Severity::Emergency,
+                    "Dangerously low battery! Land now".into(),
+                ),
+            },
+            Self::Ardupilot => (
+                if level >= BatteryLevel::Critical {
+                    Severity::Critical
+                } else {
+                    Severity::Warning
+                },
+                format!(
+                    "Battery 1 is {} {voltage_v:.2}V used {consumed_mah:.0} mAh",
+                    level.name()
+                ),
+            ),
+        }
+    }
+
+    /// The STATUSTEXT announcing the battery failsafe's switch to `mode`.
+    pub fn battery_failsafe_text(self, mode: FlightMode) -> (Severity, String) {
+        match (self, mode) {
+            (Self::Px4, FlightMode::ReturnToLaunch) => {
+                (Severity::Critical, "Battery failsafe: returning".into())
+            }
+            (Self::Px4, FlightMode::Land) => {
+                (Severity::Critical, "Battery failsafe: landing".into())
+            }
+            (Self::Px4, _) => (Severity::Critical, "Battery failsafe: holding".into()),
+            (Self::Ardupilot, m) => {
+                let name = match m {
+                    FlightMode::ReturnToLaunch => "RTL",
+                    FlightMode::Land => "LAND",
+                    _ => "HOLD",
+                };
+                (Severity::Critical, format!("Battery Failsafe: {name}"))
+            }
+        }
+    }
+
+    /// PX4 COM_LOW_BAT_ACT of the critical and emergency actions: 0
+    /// warning only, 2 Land (at critical and emergency), 3 Return at
+    /// critical and Land at emergency (1, the Return of PX4 before v1.13,
+    /// reads back as 3).
+    pub fn px4_low_bat_code(fs: &BatteryFailsafe) -> i32 {
+        match (fs.critical_action, fs.emergency_action) {
+            (FailsafeAction::Disabled, FailsafeAction::Disabled) => 0,
+            (FailsafeAction::Land, _) => 2,
+            _ => 3,
+        }
+    }
+
+    /// Applies PX4 COM_LOW_BAT_ACT `code` to `fs`; false (nothing changes)
+    /// for a code PX4 does not define.
+    pub fn px4_set_low_bat(fs: &mut BatteryFailsafe, code: Real) -> bool {
+        let (crit, emerg) = match code {
+            0.0 => (FailsafeAction::Disabled, FailsafeAction::Disabled),
+            1.0 | 3.0 => (FailsafeAction::ReturnToLaunch, FailsafeAction::Land),
+            2.0 => (FailsafeAction::Land, FailsafeAction::Land),
+            _ => return false,
+        };
+        fs.critical_action = crit;
+        fs.emergency_action = emerg;
+        true
+    }
+
+    /// ArduPilot BATT_FS_LOW_ACT / BATT_FS_CRT_ACT of an action, per
+    /// vehicle: Copter 0 none, 1 Land, 2 RTL, 7 Brake (Hold here); Rover
+    /// and boat 0 none, 1 RTL, 2 Hold; Plane 0 none, 1 RTL, 2 Land. None
+    /// for an action the vehicle has no code for.
+    pub fn ardupilot_battery_code(kind: VehicleKind, action: FailsafeAction) -> Option<i32> {
+        use FailsafeAction::*;
+        Some(match (kind, action) {
+            (_, Disabled) => 0,
+            (VehicleKind::Multirotor, Land) => 1,
+            (VehicleKind::Multirotor, ReturnToLaunch) => 2,
+            (VehicleKind::Multirotor, Hold) => 7,
+            (VehicleKind::Rover | VehicleKind::Boat, ReturnToLaunch) => 1,
+            (VehicleKind::Rover | VehicleKind::Boat, Hold) => 2,
+            (VehicleKind::FixedWing, ReturnToLaunch) => 1,
+            (VehicleKind::FixedWing, Land) => 2,
+            _ => return None,
+        })
+    }
+
+    /// The action of an ArduPilot BATT_FS_LOW_ACT / BATT_FS_CRT_ACT code,
+    /// or None for a code the vehicle does not define or the emulator
+    /// cannot do (Terminate, Parachute, QuadPlane modes). SmartRTL (Copter
+    /// 3 and 4, Rover 3 and 4) and DO_LAND_START (Copter 6) are RTL here.
+    pub fn ardupilot_battery_action(kind: VehicleKind, code: Real) -> Option<FailsafeAction> {
+        use FailsafeAction::*;
+        if !code.is_finite() || code.fract() != 0.0 {
+            return None;
+        }
+        Some(match (kind, code as i64) {
+            (_, 0) => Disabled,
+            (VehicleKind::Multirotor, 1) => Land,
+            (VehicleKind::Multirotor, 2 | 3 | 4 | 6) => ReturnToLaunch,
+            (VehicleKind::Multirotor, 7) => Hold,
+            (VehicleKind::Rover | VehicleKind::Boat, 1 | 3 | 4) => ReturnToLaunch,
+            (VehicleKind::Rover | VehicleKind::Boat, 2) => Hold,
+            (VehicleKind::FixedWing, 1) => ReturnToLaunch,
+            (VehicleKind::FixedWing, 2) => Land,
+            _ => return None,
+        })
     }
 
     /// The STATUSTEXT a vehicle sends when its data link is back.

@@ -64,8 +64,33 @@ enum Slot {
     FenceEnable,
     /// `AgentConfig::fence.max_alt_m`, m (0: none).
     FenceAltMax,
+    /// A threshold of `AgentConfig::battery_failsafe`.
+    BatteryThreshold(BatteryField),
+    /// PX4 COM_LOW_BAT_ACT (the critical and emergency actions); the code
+    /// last set.
+    Px4LowBatAct(Real),
+    /// ArduPilot BATT_FS_LOW_ACT (false) or BATT_FS_CRT_ACT (true); the
+    /// code last set.
+    ApBatteryAct(bool, Real),
+    /// The pack's capacity, mAh (read-only: set in the params file).
+    BatteryCapacity,
+    /// The pack's cell count (read-only: set in the params file).
+    BatteryCells,
     /// A value kept here (identity, arming checks…).
     Local(Real),
+}
+
+/// Which threshold of [`crate::vehicle::BatteryFailsafe`] a parameter
+/// holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum BatteryField {
+    LowRemaining,
+    CriticalRemaining,
+    EmergencyRemaining,
+    LowVoltage,
+    CriticalVoltage,
+    LowMah,
+    CriticalMah,
 }
 
 /// Which field of [`crate::vehicle::DescentProfile`] a parameter holds.
@@ -190,8 +215,44 @@ pub fn local_range(name: &str) -> Option<(Real, Real)> {
         "GF_ACTION" | "FENCE_ACTION" => (0.0, 5.0),
         "GF_MAX_VER_DIST" | "FENCE_ALT_MAX" => (0.0, 10_000.0),
         "FENCE_ENABLE" => (0.0, 1.0),
+        // PX4 documents 0.12–0.5, 0.05–0.25 and 0.03–0.1; the upper ends
+        // are widened so that a test can raise the levels.
+        "BAT_LOW_THR" => (0.12, 0.9),
+        "BAT_CRIT_THR" => (0.05, 0.9),
+        "BAT_EMERGEN_THR" => (0.03, 0.9),
+        "COM_LOW_BAT_ACT" => (0.0, 3.0),
+        "BATT_LOW_VOLT" | "BATT_CRT_VOLT" => (0.0, 1000.0),
+        "BATT_LOW_MAH" | "BATT_CRT_MAH" => (0.0, 1e6),
+        "BATT_FS_LOW_ACT" | "BATT_FS_CRT_ACT" => (0.0, 7.0),
+        "BAT1_CAPACITY" | "BATT_CAPACITY" => (10.0, 1e6),
+        "BAT1_N_CELLS" => (1.0, 24.0),
         _ => return None,
     })
+}
+
+/// The threshold `f` of `fs`.
+fn battery_field(fs: &mut crate::vehicle::BatteryFailsafe, f: BatteryField) -> &mut Real {
+    match f {
+        BatteryField::LowRemaining => &mut fs.low_remaining,
+        BatteryField::CriticalRemaining => &mut fs.critical_remaining,
+        BatteryField::EmergencyRemaining => &mut fs.emergency_remaining,
+        BatteryField::LowVoltage => &mut fs.low_voltage_v,
+        BatteryField::CriticalVoltage => &mut fs.critical_voltage_v,
+        BatteryField::LowMah => &mut fs.low_mah,
+        BatteryField::CriticalMah => &mut fs.critical_mah,
+    }
+}
+
+/// ArduPilot BATT_FS_LOW_ACT (`critical` false) or BATT_FS_CRT_ACT of the
+/// agent's battery failsafe (0 for an action its kind has no code for).
+fn ap_battery_code(agent: &Agent, critical: bool) -> Real {
+    let fs = &agent.config().battery_failsafe;
+    let action = if critical {
+        fs.critical_action
+    } else {
+        fs.low_action
+    };
+    Real::from(Flavor::ardupilot_battery_code(agent.kind(), action).unwrap_or(0))
 }
 
 impl ParamServer {
@@ -274,6 +335,34 @@ impl ParamServer {
                     Slot::FenceAction(fence_code),
                 ),
                 e("GF_MAX_VER_DIST", real, Slot::FenceAltMax),
+                e(
+                    "BAT_LOW_THR",
+                    real,
+                    Slot::BatteryThreshold(BatteryField::LowRemaining),
+                ),
+                e(
+                    "BAT_CRIT_THR",
+                    real,
+                    Slot::BatteryThreshold(BatteryField::CriticalRemaining),
+                ),
+                e(
+                    "BAT_EMERGEN_THR",
+                    real,
+                    Slot::BatteryThreshold(BatteryField::EmergencyRemaining),
+                ),
+                e(
+                    "COM_LOW_BAT_ACT",
+                    MavParamType::MAV_PARAM_TYPE_INT32,
+                    Slot::Px4LowBatAct(Real::from(Flavor::px4_low_bat_code(
+                        &agent.config().battery_failsafe,
+                    ))),
+                ),
+                e("BAT1_CAPACITY", real, Slot::BatteryCapacity),
+                e(
+                    "BAT1_N_CELLS",
+                    MavParamType::MAV_PARAM_TYPE_INT32,
+                    Slot::BatteryCells,
+                ),
             ]),
             Flavor::Ardupilot => entries.extend([
                 e(
@@ -333,6 +422,41 @@ impl ParamServer {
                     Slot::FenceAction(fence_code),
                 ),
                 e("FENCE_ALT_MAX", real, Slot::FenceAltMax),
+                e(
+                    "BATT_LOW_VOLT",
+                    real,
+                    Slot::BatteryThreshold(BatteryField::LowVoltage),
+                ),
+                e(
+                    "BATT_CRT_VOLT",
+                    real,
+                    Slot::BatteryThreshold(BatteryField::CriticalVoltage),
+                ),
+                e(
+                    "BATT_LOW_MAH",
+                    real,
+                    Slot::BatteryThreshold(BatteryField::LowMah),
+                ),
+                e(
+                    "BATT_CRT_MAH",
+                    real,
+                    Slot::BatteryThreshold(BatteryField::CriticalMah),
+                ),
+                e(
+                    "BATT_FS_LOW_ACT",
+                    MavParamType::MAV_PARAM_TYPE_INT8,
+                    Slot::ApBatteryAct(false, ap_battery_code(agent, false)),
+                ),
+                e(
+                    "BATT_FS_CRT_ACT",
+                    MavParamType::MAV_PARAM_TYPE_INT8,
+                    Slot::ApBatteryAct(true, ap_battery_code(agent, true)),
+                ),
+                e(
+                    "BATT_CAPACITY",
+                    MavParamType::MAV_PARAM_TYPE_INT32,
+                    Slot::BatteryCapacity,
+                ),
             ]),
         }
         if agent.kind() == VehicleKind::Multirotor {
@@ -436,6 +560,31 @@ impl ParamServer {
             }
             Slot::FenceEnable => Real::from(u8::from(c.fence.enabled)),
             Slot::FenceAltMax => c.fence.max_alt_m.unwrap_or(0.0),
+            Slot::BatteryThreshold(f) => *battery_field(&mut c.battery_failsafe.clone(), f),
+            Slot::Px4LowBatAct(code) => {
+                let now = Flavor::px4_low_bat_code(&c.battery_failsafe);
+                // 1 (PX4's old Return) reads back as set.
+                if code == 1.0 && now == 3 {
+                    code
+                } else {
+                    Real::from(now)
+                }
+            }
+            Slot::ApBatteryAct(critical, code) => {
+                let fs = &c.battery_failsafe;
+                let action = if critical {
+                    fs.critical_action
+                } else {
+                    fs.low_action
+                };
+                if Flavor::ardupilot_battery_action(agent.kind(), code) == Some(action) {
+                    code
+                } else {
+                    ap_battery_code(agent, critical)
+                }
+            }
+            Slot::BatteryCapacity => agent.battery().pack.capacity_mah,
+            Slot::BatteryCells => Real::from(agent.battery().pack.cells),
             Slot::Local(v) => v,
         }
     }
@@ -535,6 +684,25 @@ impl ParamServer {
             },
             Slot::FenceEnable if v.fract() == 0.0 => c.fence.enabled = v >= 0.5,
             Slot::FenceAltMax => c.fence.max_alt_m = (v > 0.0).then_some(v),
+            Slot::BatteryThreshold(f) => *battery_field(&mut c.battery_failsafe, *f) = v,
+            Slot::Px4LowBatAct(code) => {
+                if v.fract() != 0.0 || !Flavor::px4_set_low_bat(&mut c.battery_failsafe, v) {
+                    return false;
+                }
+                *code = v;
+            }
+            Slot::ApBatteryAct(critical, code) => {
+                match Flavor::ardupilot_battery_action(kind, v) {
+                    Some(a) if *critical => c.battery_failsafe.critical_action = a,
+                    Some(a) => c.battery_failsafe.low_action = a,
+                    None => return false,
+                }
+                *code = v;
+            }
+            // Read-only: the pack is set in the params file; the value in
+            // force is accepted (a client writing back what it read).
+            Slot::BatteryCapacity => return v == agent.battery().pack.capacity_mah.round(),
+            Slot::BatteryCells => return v == Real::from(agent.battery().pack.cells),
             Slot::Local(x) => *x = v,
             _ => return false,
         }

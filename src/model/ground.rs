@@ -215,6 +215,51 @@ impl RoverModel {
         }
     }
 
+    /// The acceleration the wheels give for `throttle` at speed `u_mps`,
+    /// m/s²: the drive along the motion, the brakes against it (fading out
+    /// as the vehicle stops, then the drive, so that a rover rolling back
+    /// down a slope can still drive up it), within the traction limit.
+    pub fn command_accel_mps2(&self, throttle: Real, u_mps: Real) -> Real {
+        let g = self.gravity_mps2;
+        let thr = throttle.clamp(-1.0, 1.0);
+        let traction = self.friction_coeff * g;
+        let drive = self.accel_max_mps2 + self.rolling_coeff * g;
+        if thr * u_mps >= 0.0 {
+            thr * drive
+        } else {
+            thr * (self.brake_max_mps2 * (u_mps.abs() / SPEED_EPS_MPS).tanh()).max(drive)
+        }
+        .clamp(-traction, traction)
+    }
+
+    /// The mechanical power the drive delivers at the wheels, W: the
+    /// traction force times the speed while driving (m a u when the force
+    /// is along the motion; braking draws none), plus, for a skid-steer,
+    /// the power its tracks scrub turning (μ m g |r| b / 4, b the track
+    /// width: half the weight on each side sliding at |r| b / 2, half the
+    /// time).
+    pub fn drive_power_w(&self, s: &RoverState, cmd: &RoverCommand) -> Real {
+        let u = s.speed_mps;
+        let a = self.command_accel_mps2(cmd.throttle, u);
+        let traction = if a * u > 0.0 {
+            self.mass_kg * a * u
+        } else {
+            0.0
+        };
+        let scrub = match self.steering {
+            Steering::Ackermann => 0.0,
+            Steering::Skid => {
+                let r = self.yaw_rate_radps(s.steer.clamp(-1.0, 1.0), u);
+                0.25 * self.friction_coeff
+                    * self.mass_kg
+                    * self.gravity_mps2
+                    * r.abs()
+                    * self.track_m
+            }
+        };
+        traction + scrub
+    }
+
     /// Advances by one RK4 step of `dt_s`, then puts the body on the surface.
     pub fn step(&self, s: &mut RoverState, input: &RoverInput, dt_s: Real) {
         *s = rk4_step(self, s, input, dt_s);
@@ -240,18 +285,7 @@ impl Dynamics for RoverModel {
     fn derivative(&self, s: &RoverState, input: &RoverInput) -> RoverState {
         let g = self.gravity_mps2;
         let u = s.speed_mps;
-        let thr = input.cmd.throttle.clamp(-1.0, 1.0);
-        let traction = self.friction_coeff * g;
-        let drive = self.accel_max_mps2 + self.rolling_coeff * g;
-        let accel_cmd = if thr * u >= 0.0 {
-            thr * drive
-        } else {
-            // Against the motion: the brakes, fading out as the vehicle
-            // stops, and the drive once they have faded (so that a rover
-            // rolling back down a slope can still drive up it).
-            thr * (self.brake_max_mps2 * (u.abs() / SPEED_EPS_MPS).tanh()).max(drive)
-        }
-        .clamp(-traction, traction);
+        let accel_cmd = self.command_accel_mps2(input.cmd.throttle, u);
         let (c, sn) = (s.yaw_rad.cos(), s.yaw_rad.sin());
         let along = input.ground.gradient.0 * c + input.ground.gradient.1 * sn;
         let slope = along / (1.0 + along * along).sqrt(); // sin of the climb angle

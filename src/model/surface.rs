@@ -138,6 +138,15 @@ impl BoatState {
     }
 }
 
+/// The propeller diameter the boat's power is computed with, m (the
+/// Otter's thrusters).
+pub const PROPELLER_DIAMETER_M: Real = 0.2;
+/// Ideal (momentum-theory) power over shaft power of the boat's
+/// propellers.
+pub const PROPELLER_EFFICIENCY: Real = 0.7;
+/// Sea-water density, kg/m³.
+pub const WATER_DENSITY_KG_M3: Real = 1025.0;
+
 impl BoatModel {
     /// Thrust of one propeller at speed `n`, N.
     pub fn thrust_n(&self, n_radps: Real) -> Real {
@@ -158,6 +167,24 @@ impl BoatModel {
             -(-t_n / self.k_neg).sqrt()
         };
         n.clamp(self.n_min_radps, self.n_max_radps)
+    }
+
+    /// The shaft power the two propellers draw, W, from momentum theory:
+    /// each thrust T at advance speed V through the water needs the ideal
+    /// power |T| (|V|/2 + √(V²/4 + |T| / (2 ρ A))) over a propeller
+    /// efficiency ([`PROPELLER_DIAMETER_M`], [`PROPELLER_EFFICIENCY`],
+    /// sea water).
+    pub fn shaft_power_w(&self, s: &BoatState) -> Real {
+        let area = std::f64::consts::PI * 0.25 * PROPELLER_DIAMETER_M * PROPELLER_DIAMETER_M;
+        let v = s.nu_rel.x.abs();
+        s.n_radps
+            .iter()
+            .map(|&n| {
+                let t = self.thrust_n(n).abs();
+                t * (0.5 * v + (0.25 * v * v + t / (2.0 * WATER_DENSITY_KG_M3 * area)).sqrt())
+            })
+            .sum::<Real>()
+            / PROPELLER_EFFICIENCY
     }
 
     /// Largest forward and reverse thrust of one propeller, N.

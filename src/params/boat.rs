@@ -48,6 +48,14 @@ pub struct BoatParams {
     /// Autopilot gains and limits.
     #[serde(default)]
     pub control: GroundGains,
+    /// The battery pack (`[battery]`; every key optional, the kind's default
+    /// pack otherwise). Not part of the generated parameters.
+    #[serde(
+        default = "crate::params::battery::default_boat",
+        deserialize_with = "crate::params::battery::de_boat",
+        skip_serializing
+    )]
+    pub battery: crate::params::battery::BatteryParams,
 }
 
 /// Hull figures in the 3-DOF (surge, sway, yaw) form.
@@ -157,6 +165,7 @@ impl BoatParams {
         }
         check_gains(&join("control"), &self.control)?;
         ranges::check(ranges::Schema::Boat, self, prefix)?;
+        self.battery.validate(ranges::Schema::Boat, prefix)?;
         // Damping per unit of inertia: how fast each motion relaxes. The
         // allocation and the fixed-step integrator need it bounded.
         let hl = &self.hull;

@@ -59,6 +59,14 @@ pub struct FixedWingParams {
     /// Autopilot gains and limits.
     #[serde(default)]
     pub control: FwGains,
+    /// The battery pack (`[battery]`; every key optional, the kind's default
+    /// pack otherwise). Not part of the generated parameters.
+    #[serde(
+        default = "crate::params::battery::default_fixed_wing",
+        deserialize_with = "crate::params::battery::de_fixed_wing",
+        skip_serializing
+    )]
+    pub battery: crate::params::battery::BatteryParams,
 }
 
 /// Mass and inertia.
@@ -296,6 +304,7 @@ impl FixedWingParams {
         self.check_flight(&Checker::section(prefix, "flight"))?;
         self.check_control(&Checker::section(prefix, "control"))?;
         ranges::check(Schema::FixedWing, self, prefix)?;
+        self.battery.validate(Schema::FixedWing, prefix)?;
         self.check_combinations(prefix)
     }
 

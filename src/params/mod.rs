@@ -2,6 +2,7 @@
 //! value range-checked ([`ranges`], [`check`]). The files they come from
 //! are read at the edge, by [`crate::airframe`].
 
+pub mod battery;
 pub mod boat;
 pub mod check;
 pub mod fixed_wing;
@@ -67,6 +68,16 @@ impl VehicleParams {
             Self::Rover(_) => VehicleKind::Rover,
             Self::Boat(_) => VehicleKind::Boat,
             Self::FixedWing(_) => VehicleKind::FixedWing,
+        }
+    }
+
+    /// The battery pack (`[battery]`).
+    pub fn battery(&self) -> &battery::BatteryParams {
+        match self {
+            Self::Multirotor(p) => &p.battery,
+            Self::Rover(p) => &p.battery,
+            Self::Boat(p) => &p.battery,
+            Self::FixedWing(p) => &p.battery,
         }
     }
 

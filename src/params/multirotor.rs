@@ -48,6 +48,14 @@ pub struct MultirotorParams {
     /// Autopilot gains and limits.
     #[serde(default)]
     pub control: McGains,
+    /// The battery pack (`[battery]`; every key optional, the kind's default
+    /// pack otherwise). Not part of the generated parameters.
+    #[serde(
+        default = "crate::params::battery::default_multirotor",
+        deserialize_with = "crate::params::battery::de_multirotor",
+        skip_serializing
+    )]
+    pub battery: crate::params::battery::BatteryParams,
 }
 
 /// Mass, inertia and drag.
@@ -215,6 +223,7 @@ impl MultirotorParams {
             }
         }
         ranges::check(Schema::Multirotor, self, prefix)?;
+        self.battery.validate(Schema::Multirotor, prefix)?;
         let drag_max = self
             .airframe
             .drag_frd_n_per_mps

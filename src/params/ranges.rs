@@ -402,6 +402,16 @@ pub const BOAT: &[Range] = &[
     r("thrusters.tau_s", "s", 1e-3, 10.0),
 ];
 
+/// The `[battery]` table of every schema ([`crate::params::battery`]).
+pub const BATTERY: &[Range] = &[
+    r("battery.capacity_mah", "mAh", 10.0, 1e6),
+    r("battery.cells", "-", 1.0, 24.0),
+    r("battery.internal_resistance_ohm", "Ω", 1e-4, 10.0),
+    r("battery.avionics_w", "W", 0.0, 1000.0),
+    r("battery.propulsion_efficiency", "-", 0.1, 1.0),
+    r("battery.drain", "flag", 0.0, 1.0),
+];
+
 /// The `[control]` table of the rover and the boat.
 pub fn ground_control() -> &'static [Range] {
     GROUND_CONTROL
@@ -410,10 +420,10 @@ pub fn ground_control() -> &'static [Range] {
 /// The tables that together cover `schema`.
 pub fn tables(schema: Schema) -> &'static [&'static [Range]] {
     match schema {
-        Schema::Multirotor => &[MULTIROTOR],
-        Schema::FixedWing => &[FIXED_WING],
-        Schema::Rover => &[ROVER, GROUND_CONTROL],
-        Schema::Boat => &[BOAT, GROUND_CONTROL],
+        Schema::Multirotor => &[MULTIROTOR, BATTERY],
+        Schema::FixedWing => &[FIXED_WING, BATTERY],
+        Schema::Rover => &[ROVER, GROUND_CONTROL, BATTERY],
+        Schema::Boat => &[BOAT, GROUND_CONTROL, BATTERY],
     }
 }
 

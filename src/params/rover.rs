@@ -30,6 +30,14 @@ pub struct RoverParams {
     /// Autopilot gains and limits.
     #[serde(default)]
     pub control: GroundGains,
+    /// The battery pack (`[battery]`; every key optional, the kind's default
+    /// pack otherwise). Not part of the generated parameters.
+    #[serde(
+        default = "crate::params::battery::default_rover",
+        deserialize_with = "crate::params::battery::de_rover",
+        skip_serializing
+    )]
+    pub battery: crate::params::battery::BatteryParams,
 }
 
 /// Chassis, drive and steering figures.
@@ -115,7 +123,9 @@ impl RoverParams {
             ));
         }
         check_gains(&join("control"), &self.control)?;
-        crate::params::ranges::check(crate::params::ranges::Schema::Rover, self, prefix)
+        crate::params::ranges::check(crate::params::ranges::Schema::Rover, self, prefix)?;
+        self.battery
+            .validate(crate::params::ranges::Schema::Rover, prefix)
     }
 
     /// The model these params describe.

@@ -90,6 +90,10 @@
 //! | `fleet[i].proximity_range_m` | 1 … 500 m (default 40; [`crate::vehicle::SENSOR_RANGE_RANGE_M`]) |
 //! | `fleet[i].proximity_rate_hz` | 1 … 50 Hz (default 10; [`crate::vehicle::SENSOR_RATE_RANGE_HZ`]) |
 //! | `fleet[i].adsb_range_m` | 1 … 100 000 m (default: no ADSB_VEHICLE; [`crate::vehicle::ADSB_RANGE_RANGE_M`]) |
+//! | `fleet[i].battery_soc` | 0 … 1 (the battery's state of charge at the start; default `battery.soc`, else 1) |
+//! | `battery.soc` | 0 … 1 (every vehicle's state of charge at the start; default 1) |
+//! | `battery.drain` | `true` or `false` (overrides every pack's `[battery] drain`; false: always full at 4.05 V per cell) |
+//! | `script[i].soc` | 0 … 1 (`action = "battery"`: sets the state of charge) |
 //! | `script[i].t_s` | 0 … [`MAX_DURATION_S`] |
 //! | `script[i].alt_m` | > 0 … 100 km ([`crate::env::bounds::ALT_MAX_M`]) |
 //! | `script[i].speed_mps` | > 0 … 1000 m/s ([`crate::env::bounds::SPEED_MAX_MPS`]) |
@@ -450,10 +454,16 @@ impl Scenario {
             parse::expand_entry(file, base, entry, raw.spawn.start_alt_m, &mut expanded)?;
         }
         parse::expand_fleet_args(fleet_args, raw.spawn.start_alt_m, &mut expanded)?;
+        if let Some(soc) = raw.battery.soc {
+            crate::config::Checker::new(file, "battery").within("soc", soc, 0.0, 1.0)?;
+            for e in &mut expanded {
+                e.battery_soc.get_or_insert(soc);
+            }
+        }
         parse::check_bases(file, &expanded)?;
         let link = &raw.link;
         let layout = parse::plan_links(file, base, link, expanded.len())?;
-        let vehicles = parse::place_vehicles(
+        let mut vehicles = parse::place_vehicles(
             file,
             &raw.spawn,
             link,
@@ -462,6 +472,11 @@ impl Scenario {
             layout.gcs_ip,
             layout.first_sysid,
         )?;
+        if let Some(drain) = raw.battery.drain {
+            for v in &mut vehicles {
+                v.agent.battery_drain = Some(drain);
+            }
+        }
         parse::check_script_vehicles(file, &raw.script, vehicles.len())?;
         let fences = parse::parse_fences(file, &raw.fence, &home, vehicles.len())?;
         let fence_max_alt_m = parse::check_fence_limits(file, &raw.fence_limits)?;

@@ -100,6 +100,15 @@ pub(super) fn check_script(file: &Path, script: &[ScriptItem]) -> Result<(), Con
             bounds::check_ned(&Vector3::new(p[0], p[1], p[2]))
                 .map_err(|e| c.fail("pos_ned_m", e))?;
         }
+        if let Some(soc) = item.soc {
+            c.within("soc", soc, 0.0, 1.0)?;
+        }
+        if item.action == crate::scenario::script::Action::Battery && item.soc.is_none() {
+            return Err(c.fail(
+                "soc",
+                "missing key: `battery` needs soc = a state of charge in [0, 1]",
+            ));
+        }
         if item.action == crate::scenario::script::Action::Goto && item.pos_ned_m.is_none() {
             return Err(c.fail(
                 "pos_ned_m",
@@ -190,6 +199,7 @@ pub(super) fn expand_fleet_args(
                 datalink_loss_timeout_s: Flavor::Px4.default_datalink_loss_timeout_s(),
                 collision_radius_m: None,
                 sensors: SensorConfig::default(),
+                battery_soc: None,
             });
         }
     }
@@ -241,6 +251,9 @@ pub(super) struct Expanded {
     pub(super) datalink_loss_timeout_s: Real,
     pub(super) collision_radius_m: Option<Real>,
     pub(super) sensors: SensorConfig,
+    /// The battery's state of charge at the start (None: the scenario's
+    /// `[battery] soc`, else full).
+    pub(super) battery_soc: Option<Real>,
 }
 
 /// `[[fleet]]` entry `i`, checked and appended to `expanded` once per
@@ -275,6 +288,9 @@ pub(super) fn expand_entry(
     let sensors = entry_sensors(&c, entry)?;
     check_positions(&c, entry)?;
     let mission = entry_mission(file, base, &key, entry)?;
+    if let Some(soc) = entry.battery_soc {
+        c.within("battery_soc", soc, 0.0, 1.0)?;
+    }
     for k in 0..entry.count as usize {
         expanded.push(Expanded {
             mission: mission.clone(),
@@ -289,6 +305,7 @@ pub(super) fn expand_entry(
             datalink_loss_timeout_s: dl_timeout,
             collision_radius_m: entry.collision_radius_m,
             sensors,
+            battery_soc: entry.battery_soc,
         });
     }
     Ok(())
@@ -590,6 +607,7 @@ pub(super) fn place_vehicles(
             datalink_loss_timeout_s: e.datalink_loss_timeout_s,
             collision_radius_m: e.collision_radius_m,
             sensors: e.sensors,
+            battery_soc: e.battery_soc.unwrap_or(1.0),
             ..flavor_config(e.flavor)
         };
         let (network, sysid) = ports::network_of(i, n, first_sysid).unwrap_or((0, 1));

@@ -30,6 +30,8 @@ pub enum Action {
     Speed,
     /// Start the mission.
     Mission,
+    /// Set the battery's state of charge to `soc` (0..1).
+    Battery,
 }
 
 /// One scripted command.
@@ -51,6 +53,8 @@ pub struct ScriptItem {
     pub relative: bool,
     /// Speed for `speed`, m/s.
     pub speed_mps: Option<Real>,
+    /// State of charge for `battery`, 0..1.
+    pub soc: Option<Real>,
 }
 
 /// Applies the script to a world as simulated time passes.
@@ -87,6 +91,11 @@ impl ScriptRunner {
             };
             for i in targets {
                 let a = &mut world.agents[i];
+                if item.action == Action::Battery {
+                    // Checked at load (0..1); a refusal leaves it as it is.
+                    let _ = a.set_battery_soc(item.soc.unwrap_or(1.0));
+                    continue;
+                }
                 let cmd = match item.action {
                     Action::Arm => Command::Arm,
                     Action::Disarm => Command::Disarm { force: false },
@@ -97,6 +106,7 @@ impl ScriptRunner {
                     Action::Rtl => Command::ReturnToLaunch,
                     Action::Hold => Command::SetMode(FlightMode::Hold),
                     Action::Mission => Command::SetMode(FlightMode::Mission),
+                    Action::Battery => unreachable!("handled above"),
                     Action::Speed => Command::ChangeSpeed {
                         speed_mps: item.speed_mps,
                     },

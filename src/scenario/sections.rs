@@ -44,7 +44,20 @@ pub(super) struct ScenarioFile {
     pub(super) fence: Vec<FenceSection>,
     #[serde(default)]
     pub(super) fence_limits: FenceLimitsSection,
+    #[serde(default)]
+    pub(super) battery: BatterySection,
     pub(super) fleet: Vec<FleetEntry>,
+}
+
+/// `[battery]`: every vehicle's battery at the start (a fleet entry's
+/// `battery_soc` wins over `soc`).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub(super) struct BatterySection {
+    /// State of charge at the start, 0..1 (default 1).
+    pub(super) soc: Option<Real>,
+    /// Overrides every pack's `drain` (false: always full, no sag).
+    pub(super) drain: Option<bool>,
 }
 
 /// Whether a `[[fence]]` zone keeps the vehicle in or out.
@@ -364,6 +377,9 @@ pub(super) struct FleetEntry {
     /// Fleet vehicles within this distance are streamed as ADSB_VEHICLE,
     /// m (default: none).
     pub(super) adsb_range_m: Option<Real>,
+    /// The battery's state of charge at the start, 0..1 (default: the
+    /// scenario's `[battery] soc`, else 1).
+    pub(super) battery_soc: Option<Real>,
 }
 
 pub(super) fn one() -> u32 {

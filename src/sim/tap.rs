@@ -141,6 +141,14 @@ pub fn event_record(e: &Event) -> Option<EventRecord> {
             kind: "datalink_lost".into(),
             action: mode_name(*m).to_string(),
         },
+        Event::BatteryLevel { level, .. } => EventRecord::Failsafe {
+            kind: format!("battery_{}", level.name()),
+            action: "none".into(),
+        },
+        Event::BatteryFailsafe(m) => EventRecord::Failsafe {
+            kind: "battery".into(),
+            action: mode_name(*m).to_string(),
+        },
         Event::DatalinkRegained => EventRecord::Failsafe {
             kind: "datalink_regained".into(),
             action: "none".into(),

@@ -273,6 +273,12 @@ impl VehicleBody for BoatBody {
         out
     }
 
+    /// The propellers' shaft power
+    /// ([`BoatModel::shaft_power_w`](crate::model::surface::BoatModel::shaft_power_w)).
+    fn power_w(&self) -> Real {
+        self.model.shaft_power_w(&self.state)
+    }
+
     /// Mean propeller speed over its maximum.
     fn throttle(&self) -> Real {
         let n = self.state.n_radps;

@@ -3,6 +3,7 @@
 //! MAVLink into them) and are answered with an [`Outcome`].
 
 pub mod agent;
+pub mod battery;
 pub mod boat;
 pub mod body;
 pub mod command;
@@ -12,11 +13,12 @@ pub mod multirotor;
 pub mod rover;
 
 pub use agent::{
-    ADSB_RANGE_RANGE_M, Agent, AgentConfig, BaseView, Collision, CollisionWith,
+    ADSB_RANGE_RANGE_M, Agent, AgentConfig, BaseView, BatteryFailsafe, Collision, CollisionWith,
     DEFAULT_DATALINK_LOSS_TIMEOUT_S, DescentProfile, Event, FailsafeAction, FenceAction,
     FenceConfig, FollowConfig, LandedState, MAX_RING_SECTORS, Proximity, SENSOR_MIN_RANGE_M,
     SENSOR_RANGE_RANGE_M, SENSOR_RATE_RANGE_HZ, SensorConfig, Traffic,
 };
+pub use battery::{Battery, BatteryFault, BatteryLevel, BatteryReading};
 pub use command::{
     AttitudeTarget, Command, FlightMode, FollowTarget, Orbit, OrbitYaw, Outcome, Setpoint,
     Severity, Sticks,

@@ -392,6 +392,12 @@ impl VehicleBody for RoverBody {
         out
     }
 
+    /// The drive's mechanical power at the wheels
+    /// ([`RoverModel::drive_power_w`](crate::model::ground::RoverModel::drive_power_w)).
+    fn power_w(&self) -> Real {
+        self.model.drive_power_w(&self.state, &self.held_cmd)
+    }
+
     /// The magnitude of the drive command.
     fn throttle(&self) -> Real {
         self.held_cmd.throttle.abs().min(1.0)

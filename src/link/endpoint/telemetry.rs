@@ -7,7 +7,9 @@ use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
 use crate::link::mission::MissionProtocol;
 use crate::math::Real;
-use crate::vehicle::{Agent, Event, FlightMode, LandedState, Traffic, VehicleKind};
+use crate::vehicle::{
+    Agent, BatteryLevel, BatteryReading, Event, FlightMode, LandedState, Traffic, VehicleKind,
+};
 use mavlink::MessageData;
 
 /// One telemetry stream.
@@ -146,6 +148,20 @@ impl Endpoint {
                 }
                 Event::DatalinkFailsafe(mode) => {
                     let (severity, text) = self.flavor.datalink_failsafe_text(mode);
+                    out.push((LinkSel::Both, statustext(severity, &text)));
+                }
+                Event::BatteryLevel {
+                    level,
+                    voltage_v,
+                    consumed_mah,
+                } => {
+                    let (severity, text) =
+                        self.flavor
+                            .battery_level_text(level, voltage_v, consumed_mah);
+                    out.push((LinkSel::Both, statustext(severity, &text)));
+                }
+                Event::BatteryFailsafe(mode) => {
+                    let (severity, text) = self.flavor.battery_failsafe_text(mode);
                     out.push((LinkSel::Both, statustext(severity, &text)));
                 }
                 Event::DatalinkRegained => {
@@ -526,14 +542,20 @@ const COMMON_CAPABILITIES: MavProtocolCapability =
         .union(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE)
         .union(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY);
 
-/// The battery current reported, cA: 30 A at full throttle, 0.5 A
-/// disarmed.
-fn current_battery_ca(agent: &Agent) -> i16 {
-    if agent.armed() {
-        (agent.throttle() * 3000.0) as i16
-    } else {
-        50
-    }
+/// The battery current reported, cA (clamped to the i16 range).
+fn current_battery_ca(r: &BatteryReading) -> i16 {
+    (r.current_a * 100.0).round().clamp(0.0, 32_767.0) as i16
+}
+
+/// The battery voltage reported, mV (clamped to the u16 range, below
+/// UINT16_MAX which means unknown).
+fn millivolts(v: Real) -> u16 {
+    (v * 1000.0).round().clamp(0.0, 65_534.0) as u16
+}
+
+/// The remaining fraction as a percentage, 0..100.
+fn percent(remaining: Real) -> i8 {
+    (remaining * 100.0).round().clamp(0.0, 100.0) as i8
 }
 
 /// The PWM of a stick, µs: 1000..2000, 1500 centred.
@@ -579,14 +601,15 @@ fn rc_channels(agent: &Agent, t_ms: u32) -> MavMessage {
 }
 
 fn sys_status(agent: &Agent) -> MavMessage {
+    let battery = agent.battery_reading();
     MavMessage::SYS_STATUS(SYS_STATUS_DATA {
         onboard_control_sensors_present: sensor_bits(agent),
         onboard_control_sensors_enabled: enabled_bits(agent),
         onboard_control_sensors_health: health_bits(agent),
         load: 200,
-        voltage_battery: 16_200,
-        current_battery: current_battery_ca(agent),
-        battery_remaining: 100,
+        voltage_battery: millivolts(battery.voltage_v),
+        current_battery: current_battery_ca(&battery),
+        battery_remaining: percent(battery.remaining),
         ..SYS_STATUS_DATA::default()
     })
 }
@@ -603,21 +626,43 @@ fn extended_sys_state(agent: &Agent) -> MavMessage {
     })
 }
 
+/// BATTERY_STATUS from the battery monitor: the cell voltages (the first
+/// ten in `voltages`, up to four more in `voltages_ext`), current, charge
+/// and energy consumed, remaining, time remaining (0: not known yet) and
+/// the charge state of the failsafe levels.
 fn battery_status(agent: &Agent) -> MavMessage {
+    let r = agent.battery_reading();
     let mut voltages = [u16::MAX; 10];
-    voltages[..4].fill(4050);
+    let mut voltages_ext = [0u16; 4];
+    let cell_mv = millivolts(r.cell_v);
+    for k in 0..(r.cells as usize).min(14) {
+        if k < 10 {
+            voltages[k] = cell_mv;
+        } else {
+            voltages_ext[k - 10] = cell_mv;
+        }
+    }
+    let charge_state = match agent.battery_level() {
+        BatteryLevel::Ok => MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_OK,
+        BatteryLevel::Low => MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_LOW,
+        BatteryLevel::Critical => MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_CRITICAL,
+        BatteryLevel::Emergency => MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_EMERGENCY,
+    };
     MavMessage::BATTERY_STATUS(BATTERY_STATUS_DATA {
-        current_consumed: 0,
-        energy_consumed: 0,
+        current_consumed: r.consumed_mah.round().clamp(0.0, 2.0e9) as i32,
+        energy_consumed: (r.energy_j / 100.0).round().clamp(0.0, 2.0e9) as i32,
         temperature: i16::MAX,
         voltages,
-        current_battery: current_battery_ca(agent),
+        voltages_ext,
+        current_battery: current_battery_ca(&r),
         id: 0,
         battery_function: MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
         mavtype: MavBatteryType::MAV_BATTERY_TYPE_LIPO,
-        battery_remaining: 100,
-        time_remaining: 0,
-        charge_state: MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_OK,
+        battery_remaining: percent(r.remaining),
+        time_remaining: r
+            .time_remaining_s
+            .map_or(0, |t| t.round().clamp(0.0, 2.0e9) as i32),
+        charge_state,
         ..BATTERY_STATUS_DATA::default()
     })
 }

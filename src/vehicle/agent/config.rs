@@ -2,6 +2,7 @@
 //! its landed state, its failsafe actions and what it sees of a base.
 
 use crate::math::{Real, Vector3};
+use crate::vehicle::battery::BatteryLevel;
 use crate::vehicle::mission::{MissionConfig, MissionEvent};
 use crate::vehicle::{FlightMode, Severity, VehicleKind};
 
@@ -39,6 +40,18 @@ pub enum Event {
     DatalinkLost,
     /// The data-link loss failsafe switched to this mode.
     DatalinkFailsafe(FlightMode),
+    /// The battery reached a lower level (once per level; again after a
+    /// recharge through the control endpoint).
+    BatteryLevel {
+        /// The level reached.
+        level: BatteryLevel,
+        /// The reported terminal voltage, V.
+        voltage_v: Real,
+        /// The reported charge consumed, mAh.
+        consumed_mah: Real,
+    },
+    /// The battery failsafe switched to this mode.
+    BatteryFailsafe(FlightMode),
     /// A GCS HEARTBEAT arrived after the link had been declared lost.
     DatalinkRegained,
     /// The vehicle left its geofence (once per breach: the next one
@@ -257,6 +270,109 @@ pub struct AgentConfig {
     /// What the vehicle senses (range sensors, traffic; all off by
     /// default).
     pub sensors: SensorConfig,
+    /// The battery's state of charge at the start, 0..1 (scenario
+    /// `battery_soc`; 1 by default).
+    pub battery_soc: Real,
+    /// Overrides the pack's `drain` when set (scenario `[battery] drain`).
+    pub battery_drain: Option<bool>,
+    /// The battery levels and what each does.
+    pub battery_failsafe: BatteryFailsafe,
+}
+
+/// The battery levels (low, critical, emergency) and their actions (PX4
+/// BAT_LOW_THR, BAT_CRIT_THR, BAT_EMERGEN_THR, COM_LOW_BAT_ACT; ArduPilot
+/// BATT_LOW_VOLT, BATT_CRT_VOLT, BATT_LOW_MAH, BATT_CRT_MAH,
+/// BATT_FS_LOW_ACT, BATT_FS_CRT_ACT). A level is reached when any of its
+/// enabled thresholds is crossed (a threshold of 0 is disabled); each
+/// level is announced once, and its action taken once, when armed and
+/// flying (ground vehicles: armed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BatteryFailsafe {
+    /// Low when the remaining fraction is below this (PX4 BAT_LOW_THR).
+    pub low_remaining: Real,
+    /// Critical below this fraction (PX4 BAT_CRIT_THR).
+    pub critical_remaining: Real,
+    /// Emergency below this fraction (PX4 BAT_EMERGEN_THR).
+    pub emergency_remaining: Real,
+    /// Low when the resting voltage is below this, V (ArduPilot
+    /// BATT_LOW_VOLT).
+    pub low_voltage_v: Real,
+    /// Critical below this resting voltage, V (ArduPilot BATT_CRT_VOLT).
+    pub critical_voltage_v: Real,
+    /// Low when the remaining charge is below this, mAh (ArduPilot
+    /// BATT_LOW_MAH).
+    pub low_mah: Real,
+    /// Critical below this remaining charge, mAh (ArduPilot BATT_CRT_MAH).
+    pub critical_mah: Real,
+    /// What the low level does (PX4: a warning only; ArduPilot
+    /// BATT_FS_LOW_ACT).
+    pub low_action: FailsafeAction,
+    /// What the critical level does (PX4 COM_LOW_BAT_ACT; ArduPilot
+    /// BATT_FS_CRT_ACT).
+    pub critical_action: FailsafeAction,
+    /// What the emergency level does (PX4: Land unless COM_LOW_BAT_ACT is
+    /// 0; ArduPilot has no emergency level).
+    pub emergency_action: FailsafeAction,
+}
+
+impl BatteryFailsafe {
+    /// PX4's defaults: 15 %, 7 %, 5 %, warnings only (COM_LOW_BAT_ACT 0).
+    pub const PX4: Self = Self {
+        low_remaining: 0.15,
+        critical_remaining: 0.07,
+        emergency_remaining: 0.05,
+        low_voltage_v: 0.0,
+        critical_voltage_v: 0.0,
+        low_mah: 0.0,
+        critical_mah: 0.0,
+        low_action: FailsafeAction::Disabled,
+        critical_action: FailsafeAction::Disabled,
+        emergency_action: FailsafeAction::Disabled,
+    };
+    /// ArduPilot's defaults: every threshold and action 0 (ArduCopter's
+    /// BATT_LOW_VOLT 10.5 V is for a 3S pack and is not applied).
+    pub const ARDUPILOT: Self = Self {
+        low_remaining: 0.0,
+        critical_remaining: 0.0,
+        emergency_remaining: 0.0,
+        ..Self::PX4
+    };
+
+    /// The level of a reading.
+    pub fn level(&self, r: &crate::vehicle::battery::BatteryReading) -> BatteryLevel {
+        let below = |v: Real, thr: Real| thr > 0.0 && v < thr;
+        if below(r.remaining, self.emergency_remaining) {
+            BatteryLevel::Emergency
+        } else if below(r.remaining, self.critical_remaining)
+            || below(r.resting_v, self.critical_voltage_v)
+            || below(r.remaining_mah, self.critical_mah)
+        {
+            BatteryLevel::Critical
+        } else if below(r.remaining, self.low_remaining)
+            || below(r.resting_v, self.low_voltage_v)
+            || below(r.remaining_mah, self.low_mah)
+        {
+            BatteryLevel::Low
+        } else {
+            BatteryLevel::Ok
+        }
+    }
+
+    /// The action of a level (none for `Ok`).
+    pub fn action(&self, level: BatteryLevel) -> FailsafeAction {
+        match level {
+            BatteryLevel::Ok => FailsafeAction::Disabled,
+            BatteryLevel::Low => self.low_action,
+            BatteryLevel::Critical => self.critical_action,
+            BatteryLevel::Emergency => self.emergency_action,
+        }
+    }
+}
+
+impl Default for BatteryFailsafe {
+    fn default() -> Self {
+        Self::PX4
+    }
 }
 
 /// How a multirotor descends in LAND and in the last phase of RTL: at
@@ -387,6 +503,9 @@ impl Default for AgentConfig {
             follow: FollowConfig::default(),
             fence: FenceConfig::default(),
             sensors: SensorConfig::default(),
+            battery_soc: 1.0,
+            battery_drain: None,
+            battery_failsafe: BatteryFailsafe::PX4,
         }
     }
 }

@@ -113,6 +113,23 @@ pub(crate) struct Core {
     pub proximity: super::config::Proximity,
     /// The traffic at the latest sensor update (set by the world).
     pub traffic: Vec<super::config::Traffic>,
+    /// The battery.
+    pub battery: crate::vehicle::battery::Battery,
+    /// The battery levels announced and acted on.
+    pub battery_watch: BatteryWatch,
+    /// The length of the step under way, s.
+    pub step_dt_s: Real,
+}
+
+/// The battery levels announced (STATUSTEXT) and acted on (failsafe) so
+/// far: each happens once per level.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct BatteryWatch {
+    /// The lowest level announced.
+    pub announced: crate::vehicle::battery::BatteryLevel,
+    /// The lowest level whose action was taken (or found nothing to do in
+    /// flight).
+    pub acted: crate::vehicle::battery::BatteryLevel,
 }
 
 impl Core {

@@ -20,12 +20,12 @@ use crate::vehicle::rover::RoverBody;
 use crate::vehicle::{FlightMode, Outcome, Setpoint, VehicleKind};
 
 pub use config::{
-    ADSB_RANGE_RANGE_M, AgentConfig, BaseView, Collision, CollisionWith,
+    ADSB_RANGE_RANGE_M, AgentConfig, BaseView, BatteryFailsafe, Collision, CollisionWith,
     DEFAULT_DATALINK_LOSS_TIMEOUT_S, DescentProfile, Event, FailsafeAction, FenceAction,
     FenceConfig, FollowConfig, LandedState, MAX_RING_SECTORS, Proximity, SENSOR_MIN_RANGE_M,
     SENSOR_RANGE_RANGE_M, SENSOR_RATE_RANGE_HZ, SensorConfig, Traffic,
 };
-pub(crate) use core::{Core, DatalinkWatch, Nav};
+pub(crate) use core::{BatteryWatch, Core, DatalinkWatch, Nav};
 
 /// A vehicle moving faster than this, m/s, has left physics: it is
 /// stopped as crashed.
@@ -102,6 +102,15 @@ impl Agent {
                     ..Proximity::default()
                 },
                 traffic: Vec::new(),
+                battery: {
+                    let mut pack = *params.battery();
+                    if let Some(d) = config.battery_drain {
+                        pack.drain = d;
+                    }
+                    crate::vehicle::battery::Battery::new(pack, config.battery_soc)
+                },
+                battery_watch: BatteryWatch::default(),
+                step_dt_s: 0.0,
                 config,
             },
         };
@@ -288,6 +297,50 @@ impl Agent {
     /// Shaft power the propulsion draws, W.
     pub fn power_w(&self) -> Real {
         self.body.power_w()
+    }
+
+    /// The battery (the truth: state of charge, voltage, current).
+    pub fn battery(&self) -> &crate::vehicle::battery::Battery {
+        &self.core.battery
+    }
+
+    /// What the battery monitor reports (what the autopilot acts on, and
+    /// what telemetry shows; a fault can falsify it).
+    pub fn battery_reading(&self) -> crate::vehicle::battery::BatteryReading {
+        self.core.battery.reading()
+    }
+
+    /// The battery level of the reading under the failsafe thresholds.
+    pub fn battery_level(&self) -> crate::vehicle::battery::BatteryLevel {
+        self.core
+            .config
+            .battery_failsafe
+            .level(&self.core.battery.reading())
+    }
+
+    /// Sets the battery's state of charge, 0..1 (the control endpoint's
+    /// `PUT /vehicles/{id}/battery`). A level above those announced
+    /// re-arms their warnings and actions.
+    ///
+    /// # Errors
+    /// The value, when it is not within 0..1 (nothing changes).
+    pub fn set_battery_soc(&mut self, soc: Real) -> Result<(), Real> {
+        if !(0.0..=1.0).contains(&soc) {
+            return Err(soc);
+        }
+        self.core.battery.set_soc(soc);
+        self.step_battery();
+        Ok(())
+    }
+
+    /// Sets or clears a battery monitor fault (the hook for
+    /// MAV_CMD_INJECT_FAILURE, unit battery: OFF is
+    /// [`BatteryFault::Off`](crate::vehicle::battery::BatteryFault::Off), WRONG or GARBAGE
+    /// [`BatteryFault::Wrong`](crate::vehicle::battery::BatteryFault::Wrong), OK `None`). The
+    /// autopilot acts on the falsified reading from the next step: Off
+    /// reads empty, so the emergency level (and its action) follows.
+    pub fn set_battery_fault(&mut self, fault: Option<crate::vehicle::battery::BatteryFault>) {
+        self.core.battery.set_fault(fault);
     }
 
     /// The position the agent is holding or was sent to, when it has one

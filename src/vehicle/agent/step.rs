@@ -161,6 +161,7 @@ impl Agent {
     /// [`Agent::step_end`].
     pub(crate) fn step_begin(&mut self, dt_s: Real, tick: u64) {
         self.core.time_s += dt_s;
+        self.core.step_dt_s = dt_s;
         // Offboard loss failsafe (PX4): fall back to Hold.
         if self.core.mode == FlightMode::Guided
             && self.core.config.guided_needs_stream
@@ -188,6 +189,9 @@ impl Agent {
             // A crashed vehicle stays where it stopped until teleported.
             _ => self.stop_crashed(),
         }
+        let power = self.body.power_w();
+        self.core.battery.step(power, self.core.step_dt_s);
+        self.step_battery();
         if self.core.armed && !self.core.landed {
             self.core.nav.flown = true;
         }
@@ -262,6 +266,73 @@ impl Agent {
         }
         if self.enter(target) == Outcome::Accepted {
             self.core.events.push(Event::DatalinkFailsafe(target));
+        }
+    }
+
+    /// The battery failsafe: announces each lower level once (an
+    /// [`Event::BatteryLevel`]), and, armed and flying (ground vehicles:
+    /// armed), takes the action of the lowest level reached once — the
+    /// most severe action of the levels not acted on yet, so a level
+    /// reached on the ground acts after takeoff. A mode at least as safe
+    /// as the action's is kept (Land; Return for Hold or Return); a ground
+    /// vehicle holds where an aircraft would land.
+    pub(crate) fn step_battery(&mut self) {
+        use crate::vehicle::FailsafeAction;
+        use crate::vehicle::battery::BatteryLevel;
+        let r = self.core.battery.reading();
+        let fs = self.core.config.battery_failsafe;
+        let level = fs.level(&r);
+        let w = &mut self.core.battery_watch;
+        if level < w.announced {
+            // Recharged (the control endpoint): the levels above re-arm.
+            w.announced = level;
+            w.acted = w.acted.min(level);
+        }
+        if level > w.announced {
+            w.announced = level;
+            self.core.events.push(Event::BatteryLevel {
+                level,
+                voltage_v: r.voltage_v,
+                consumed_mah: r.consumed_mah,
+            });
+        }
+        let flying = !self.core.landed || !self.kind().is_aircraft();
+        if !self.core.armed || !flying || self.core.battery_watch.acted >= level {
+            return;
+        }
+        let acted = self.core.battery_watch.acted;
+        self.core.battery_watch.acted = level;
+        let levels = [
+            BatteryLevel::Emergency,
+            BatteryLevel::Critical,
+            BatteryLevel::Low,
+        ];
+        let Some(action) = levels
+            .into_iter()
+            .filter(|&l| l <= level && l > acted)
+            .map(|l| fs.action(l))
+            .find(|a| *a != FailsafeAction::Disabled)
+        else {
+            return;
+        };
+        let action = if action.possible_for(self.kind()) {
+            action
+        } else {
+            FailsafeAction::Hold
+        };
+        let Some(target) = action.mode() else {
+            return;
+        };
+        let keep = match self.core.mode {
+            FlightMode::Land => true,
+            FlightMode::ReturnToLaunch => target != FlightMode::Land,
+            m => m == target,
+        };
+        if keep {
+            return;
+        }
+        if self.enter(target) == Outcome::Accepted {
+            self.core.events.push(Event::BatteryFailsafe(target));
         }
     }
 
