@@ -10,6 +10,7 @@
 //! | `POST /vehicles` | `{"params": "quad", "position_ned_m": [n, e, d], "yaw_deg": 0, "flavor": "px4"}` | the new vehicle's sysid and ports (201) |
 //! | `DELETE /vehicles/{sysid}[?network=k]` | | the removed vehicle |
 //! | `POST /vehicles/{sysid}/teleport[?network=k]` | `{"position_ned_m": [n, e, d], "yaw_deg": 90}` | its new state |
+//! | `PUT /vehicles/{sysid}/battery[?network=k]` | `{"soc": 0.3}` | its new state (with `battery`) |
 //! | `GET /clock` | | sim time, speed, paused, achieved real-time factor |
 //! | `POST /pause`, `POST /resume` | none, or `{}` | the clock |
 //! | `POST /step` | `{"seconds": 2.0}` | the clock, once the steps ran |
@@ -27,6 +28,7 @@
 //! | `yaw_deg` (spawn, teleport) | finite, −360 … 360° |
 //! | `params` (spawn) | a built-in airframe (`quad`, `hexa`, `plane`, `rover`, `rover_skid`, `boat`) or a params file under the scenario's folder (the current folder without a scenario); `..` and symbolic links are resolved first, and a file outside (or a missing path that climbs out of the folder or is absolute) is refused with 403 unless `mavswarm run --allow-params-anywhere` |
 //! | `flavor` (spawn) | `px4` or `ardupilot` |
+//! | `soc` (battery) | 0 … 1 (the state of charge; the failsafe levels above it re-arm) |
 //! | `{sysid}` | 1 … 255 |
 //! | `network` | 0 … [`MAX_NETWORK`]; a network the fleet does not have answers 404 |
 //! | `seconds` (step) | > 0 … [`crate::scenario::MAX_DURATION_S`] (10⁶ s) |
@@ -65,14 +67,14 @@ use axum::extract::{Path, Query, Request, State};
 use axum::http::{HeaderMap, Method, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
-use axum::routing::{delete, get, post};
+use axum::routing::{delete, get, post, put};
 use axum::{Json, Router};
 use http_body_util::BodyExt;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::control::{
-    Control, ControlError, ControlHandle, SpawnRequest, TeleportRequest, VehicleRef,
+    BatteryRequest, Control, ControlError, ControlHandle, SpawnRequest, TeleportRequest, VehicleRef,
 };
 
 /// Most connections served at once.
@@ -266,6 +268,20 @@ pub fn router(control: ControlHandle, options: HttpOptions, port: u16) -> Router
                     let t: TeleportRequest = json_body(&body)?;
                     t.validate()?;
                     ApiResult::Ok(Json(s.control.call(|r| Control::Teleport(v, t, r)).await?))
+                },
+            ),
+        )
+        .route(
+            "/vehicles/{sysid}/battery",
+            put(
+                |State(s): State<AppState>,
+                 Path(sysid): Path<String>,
+                 Query(q): Query<NetworkQuery>,
+                 body: Bytes| async move {
+                    let v = vehicle_ref(&sysid, &q)?;
+                    let b: BatteryRequest = json_body(&body)?;
+                    b.validate()?;
+                    ApiResult::Ok(Json(s.control.call(|r| Control::Battery(v, b, r)).await?))
                 },
             ),
         )
@@ -515,6 +531,7 @@ fn allowed_methods(path: &str) -> &'static str {
     match segs.as_slice() {
         ["vehicles"] => "GET, POST",
         ["vehicles", _] => "DELETE",
+        ["vehicles", _, "battery"] => "PUT",
         ["clock"] => "GET",
         _ => "POST",
     }

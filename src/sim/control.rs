@@ -204,6 +204,54 @@ pub struct TeleportRequest {
     pub yaw_deg: Option<Real>,
 }
 
+/// A battery's new state of charge (`PUT /vehicles/{sysid}/battery`).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BatteryRequest {
+    /// State of charge, 0..1.
+    pub soc: Real,
+}
+
+impl BatteryRequest {
+    /// Range check: `soc` finite and within 0..1.
+    ///
+    /// # Errors
+    /// [`ControlError::BadRequest`] naming the field.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        if self.soc.is_finite() && (0.0..=1.0).contains(&self.soc) {
+            Ok(())
+        } else {
+            Err(ControlError::BadRequest(format!(
+                "soc: expected a number in [0, 1], got {}",
+                self.soc
+            )))
+        }
+    }
+}
+
+/// A vehicle's battery as `GET /vehicles` shows it: the truth and the
+/// monitor's reading.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct BatteryState {
+    /// State of charge, 0..1 (the truth).
+    pub soc: Real,
+    /// Terminal voltage, V (the truth).
+    pub voltage_v: Real,
+    /// Current, A.
+    pub current_a: Real,
+    /// Charge consumed, mAh.
+    pub consumed_mah: Real,
+    /// Energy consumed, J.
+    pub energy_j: Real,
+    /// The remaining fraction the autopilot reads (differs from `soc`
+    /// under a fault), 0..1.
+    pub reported_remaining: Real,
+    /// `ok`, `low`, `critical` or `emergency`.
+    pub level: &'static str,
+    /// False when the pack does not drain (`drain = false`).
+    pub drain: bool,
+}
+
 /// A vehicle's identity and ports.
 #[derive(Debug, Clone, Serialize, PartialEq, Eq)]
 pub struct VehicleInfo {
@@ -256,6 +304,8 @@ pub struct VehicleState {
     pub gcs_link: crate::link::udp::LinkSnapshot,
     /// The API link's counters, peers and signing mode.
     pub api_link: crate::link::udp::LinkSnapshot,
+    /// The battery.
+    pub battery: BatteryState,
 }
 
 /// The simulated clock.
@@ -288,6 +338,8 @@ pub enum Control {
     Remove(VehicleRef, Reply<VehicleInfo>),
     /// Move a vehicle.
     Teleport(VehicleRef, TeleportRequest, Reply<VehicleState>),
+    /// Set a vehicle's battery state of charge.
+    Battery(VehicleRef, BatteryRequest, Reply<VehicleState>),
     /// Stop the clock (MAVLink is still answered).
     Pause(Reply<ClockState>),
     /// Restart the clock.

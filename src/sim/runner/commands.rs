@@ -37,6 +37,10 @@ impl Runner {
                 let res = self.teleport(v, t);
                 Self::reply(r, res);
             }
+            Control::Battery(v, t, r) => {
+                let res = self.set_battery(v, t);
+                Self::reply(r, res);
+            }
             Control::Pause(r) => {
                 pacer.pause();
                 Self::reply(r, Ok(self.clock_state(pacer)));

@@ -111,6 +111,20 @@ impl Runner {
             .to_string(),
             gcs_link: self.slots[i].links[0].snapshot(),
             api_link: self.slots[i].links[1].snapshot(),
+            battery: {
+                let b = a.battery();
+                let r = a.battery_reading();
+                crate::sim::control::BatteryState {
+                    soc: b.soc(),
+                    voltage_v: b.voltage_v(),
+                    current_a: b.current_a(),
+                    consumed_mah: r.consumed_mah,
+                    energy_j: r.energy_j,
+                    reported_remaining: r.remaining,
+                    level: a.battery_level().name(),
+                    drain: b.pack.drain,
+                }
+            },
         }
     }
 

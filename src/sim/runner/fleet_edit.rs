@@ -176,6 +176,20 @@ impl Runner {
         Ok(self.state(i))
     }
 
+    /// Sets a vehicle's battery state of charge.
+    pub(super) fn set_battery(
+        &mut self,
+        r: VehicleRef,
+        b: crate::sim::control::BatteryRequest,
+    ) -> Result<VehicleState, ControlError> {
+        b.validate()?;
+        let i = self.find(r)?;
+        self.world.agents[i]
+            .set_battery_soc(b.soc)
+            .map_err(|v| ControlError::BadRequest(format!("soc: expected [0, 1], got {v}")))?;
+        Ok(self.state(i))
+    }
+
     /// Back to the scenario's fleet at time 0. Sockets of vehicles that
     /// stay are kept (clients stay connected); spawned vehicles go, removed
     /// ones come back.
