@@ -70,6 +70,20 @@ fn every_range_entry_is_used_by_some_builtin_or_a_pattern() {
                 ranges::range_of(schema, &l.key).unwrap().key,
             ));
         }
+        // The `[battery]` table is not a generated parameter: its leaves
+        // under their own key.
+        #[derive(serde::Serialize)]
+        struct B<'a> {
+            battery: &'a mavswarm::params::battery::BatteryParams,
+        }
+        for l in mavswarm::params::table::leaves(&B {
+            battery: p.battery(),
+        }) {
+            used.insert((
+                format!("{schema:?}"),
+                ranges::range_of(schema, &l.key).unwrap().key,
+            ));
+        }
     }
     for schema in [
         Schema::Multirotor,
