@@ -65,7 +65,8 @@ fn three_import_modes_and_grid_spawn() {
     let inline = quad_params_text()
         .replace("[airframe]", "[fleet.inline.airframe]")
         .replace("[rotors]", "[fleet.inline.rotors]")
-        .replace("[control]", "[fleet.inline.control]");
+        .replace("[control]", "[fleet.inline.control]")
+        .replace("[battery]", "[fleet.inline.battery]");
     // Inline: top-level keys of the params file go under [fleet.inline].
     let (top, rest) = inline.split_at(inline.find("[fleet.inline.airframe]").unwrap());
     let text = format!(
