@@ -13,7 +13,7 @@
 //! | `servo` | `off`, `stuck` | plane: 1 aileron, 2 elevator, 3 rudder (off: neutral; stuck: held where it was); rover: 1 steering |
 //! | `gps`, `baro`, `mag`, `gyro`, `accel` | every type but `ok` resets | the sensor's reports (see the sensor models) |
 //! | `airspeed` | as the sensors | the plane's airspeed report |
-//! | `battery` | `off`, `garbage`, `wrong` | the battery's reports (see the battery model) |
+//! | `battery` | `off`, `garbage`, `wrong` | the battery monitor: off reads 0 V and 0 %, garbage reads full, wrong reads `value` (0..1) as the state of charge; the pack itself drains as before |
 //! | `rc_signal` | `off` | pilot input (MANUAL_CONTROL) is ignored: the stick-loss failsafe fires |
 //! | `mavlink_signal` | `off` | every datagram to and from the vehicle is dropped: the data-link failsafe fires |
 //!
@@ -179,7 +179,7 @@ impl FaultType {
 pub const MAX_FAULT_INSTANCE: u32 = 16;
 
 /// Why a fault was not injected.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FaultRefusal {
     /// The vehicle has no such unit, or the unit cannot fail this way
     /// (COMMAND_ACK UNSUPPORTED).
@@ -191,6 +191,18 @@ pub enum FaultRefusal {
         ty: &'static str,
         /// The vehicle kind's name.
         kind: &'static str,
+    },
+    /// The value does not fit the fault (COMMAND_ACK DENIED).
+    #[error("{unit} {ty}: {expected}, got {value}")]
+    BadValue {
+        /// The unit's name.
+        unit: &'static str,
+        /// The type's name.
+        ty: &'static str,
+        /// What the value must be.
+        expected: &'static str,
+        /// The value given.
+        value: Real,
     },
     /// The instance does not exist on this vehicle (COMMAND_ACK DENIED).
     #[error("{unit} instance {instance} does not exist (0 for all, 1..={count})")]
@@ -415,6 +427,18 @@ impl FaultTargets {
         };
         if !supported {
             return Err(unsupported());
+        }
+        let bad_value = |expected| FaultRefusal::BadValue {
+            unit: f.unit.name(),
+            ty: f.ty.name(),
+            expected,
+            value: f.value,
+        };
+        if !f.value.is_finite() {
+            return Err(bad_value("expected a finite number"));
+        }
+        if f.unit == FaultUnit::Battery && f.ty == T::Wrong && !(0.0..=1.0).contains(&f.value) {
+            return Err(bad_value("expected the state of charge it reads, 0..1"));
         }
         if f.instance > count.max(1) || (f.instance > 0 && count == 0) {
             return Err(FaultRefusal::NoSuchInstance {

@@ -118,6 +118,23 @@ pub(crate) struct Core {
     /// Simulated time a motor failure was first seen in this failure, s
     /// (None: no motor off, or the failure was acted on).
     pub motor_failure_since_s: Option<Real>,
+    /// The battery.
+    pub battery: crate::vehicle::battery::Battery,
+    /// The battery levels announced and acted on.
+    pub battery_watch: BatteryWatch,
+    /// The length of the step under way, s.
+    pub step_dt_s: Real,
+}
+
+/// The battery levels announced (STATUSTEXT) and acted on (failsafe) so
+/// far: each happens once per level.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct BatteryWatch {
+    /// The lowest level announced.
+    pub announced: crate::vehicle::battery::BatteryLevel,
+    /// The lowest level whose action was taken (or found nothing to do in
+    /// flight).
+    pub acted: crate::vehicle::battery::BatteryLevel,
 }
 
 impl Core {

@@ -29,14 +29,18 @@ impl Agent {
     pub fn inject_fault(&mut self, f: FaultEntry) -> Result<(), FaultRefusal> {
         let targets = self.body.fault_targets();
         targets.check(&f)?;
-        if !f.value.is_finite() {
-            return Err(FaultRefusal::Unsupported {
-                unit: f.unit.name(),
-                ty: f.ty.name(),
-                kind: targets.kind,
+        self.core.faults.apply(&f, targets.motors, targets.servos);
+        if f.unit == FaultUnit::Battery {
+            use crate::vehicle::battery::BatteryFault;
+            self.core.battery.set_fault(match f.ty {
+                FaultType::Off => Some(BatteryFault::Off),
+                FaultType::Garbage => Some(BatteryFault::Wrong { reported_soc: 1.0 }),
+                FaultType::Wrong => Some(BatteryFault::Wrong {
+                    reported_soc: f.value,
+                }),
+                _ => None,
             });
         }
-        self.core.faults.apply(&f, targets.motors, targets.servos);
         if self.core.faults.motors_off == 0 {
             self.core.motor_failure_since_s = None;
         } else if f.unit == FaultUnit::Motor && f.ty != FaultType::Ok {
@@ -66,7 +70,9 @@ impl Agent {
         match self.inject_fault(f) {
             Ok(()) => Outcome::Accepted,
             Err(FaultRefusal::Unsupported { .. }) => Outcome::Unsupported,
-            Err(FaultRefusal::NoSuchInstance { .. }) => Outcome::Denied,
+            Err(FaultRefusal::NoSuchInstance { .. } | FaultRefusal::BadValue { .. }) => {
+                Outcome::Denied
+            }
         }
     }
 
