@@ -120,6 +120,10 @@ pub struct McTarget {
     pub speed_down_max_mps: Option<Real>,
     /// Tighter horizontal speed limit than the gains', m/s.
     pub speed_xy_max_mps: Option<Real>,
+    /// No horizontal control at all (no position or velocity known): the
+    /// vehicle stays level and drifts with the wind (PX4's Descend without
+    /// a position, ArduCopter LAND without GPS).
+    pub level_xy: bool,
 }
 
 /// The cascaded multirotor controller of one vehicle.
@@ -371,6 +375,12 @@ impl MultirotorController {
         let mut acc_sp = Vector3::zeros();
         for i in 0..3 {
             acc_sp[i] = self.vel_pid[i].update(vel_sp[i], vel[i], 0.0, dt_s);
+        }
+        if target.level_xy {
+            acc_sp.x = 0.0;
+            acc_sp.y = 0.0;
+            self.vel_pid[0].reset();
+            self.vel_pid[1].reset();
         }
         let axy = norm2(acc_sp.x, acc_sp.y).max(1e-12);
         if axy > g.accel_xy_max_mps2 {

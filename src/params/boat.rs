@@ -8,6 +8,7 @@ use crate::model::surface::BoatModel;
 use crate::params::check::{Checker, ParamError};
 use crate::params::ranges;
 use crate::params::rover::check_gains;
+use crate::params::sensors::SensorNoiseParams;
 
 /// Largest ratio of largest to smallest eigenvalue of the mass matrix.
 pub const MASS_CONDITION_MAX: Real = 1e6;
@@ -48,6 +49,9 @@ pub struct BoatParams {
     /// Autopilot gains and limits.
     #[serde(default)]
     pub control: GroundGains,
+    /// Navigation-sensor noise and timing (`[sensors]`; absent: exact).
+    #[serde(default, skip_serializing_if = "SensorNoiseParams::is_off")]
+    pub sensors: SensorNoiseParams,
 }
 
 /// Hull figures in the 3-DOF (surge, sway, yaw) form.

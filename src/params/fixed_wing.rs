@@ -8,6 +8,7 @@ use crate::model::RigidBody;
 use crate::model::fixed_wing::{Actuator, AeroCoeffs, FixedWingModel, Ground, Propulsion};
 use crate::params::check::{Checker, ParamError};
 use crate::params::ranges::{self, INERTIA_MIN_KG_M2, Schema, check_spd};
+use crate::params::sensors::SensorNoiseParams;
 
 /// Smallest wing loading mass / wing area, kg/m².
 pub const WING_LOADING_MIN: Real = 1.0;
@@ -59,6 +60,9 @@ pub struct FixedWingParams {
     /// Autopilot gains and limits.
     #[serde(default)]
     pub control: FwGains,
+    /// Navigation-sensor noise and timing (`[sensors]`; absent: exact).
+    #[serde(default, skip_serializing_if = "SensorNoiseParams::is_off")]
+    pub sensors: SensorNoiseParams,
 }
 
 /// Mass and inertia.

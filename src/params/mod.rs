@@ -8,12 +8,14 @@ pub mod fixed_wing;
 pub mod multirotor;
 pub mod ranges;
 pub mod rover;
+pub mod sensors;
 pub mod table;
 
 pub use boat::BoatParams;
 pub use fixed_wing::FixedWingParams;
 pub use multirotor::MultirotorParams;
 pub use rover::RoverParams;
+pub use sensors::{SensorNoise, SensorNoiseParams, SensorPreset};
 
 /// The kinds of vehicle the fleet may hold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -52,6 +54,7 @@ impl VehicleParams {
     /// # Errors
     /// [`check::ParamError`] naming the key.
     pub fn validate(&self, prefix: &str) -> Result<(), check::ParamError> {
+        self.sensors().validate(prefix)?;
         match self {
             Self::Multirotor(p) => p.validate(prefix),
             Self::Rover(p) => p.validate(prefix),
@@ -67,6 +70,16 @@ impl VehicleParams {
             Self::Rover(_) => VehicleKind::Rover,
             Self::Boat(_) => VehicleKind::Boat,
             Self::FixedWing(_) => VehicleKind::FixedWing,
+        }
+    }
+
+    /// The `[sensors]` table of the airframe.
+    pub fn sensors(&self) -> &SensorNoiseParams {
+        match self {
+            Self::Multirotor(p) => &p.sensors,
+            Self::Rover(p) => &p.sensors,
+            Self::Boat(p) => &p.sensors,
+            Self::FixedWing(p) => &p.sensors,
         }
     }
 

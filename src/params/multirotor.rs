@@ -9,6 +9,7 @@ use crate::model::RigidBody;
 use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, Rotor};
 use crate::params::check::{Checker, ParamError};
 use crate::params::ranges::{self, INERTIA_MIN_KG_M2, Schema, check_spd};
+use crate::params::sensors::SensorNoiseParams;
 
 /// Largest ratio of largest to smallest principal inertia.
 pub const INERTIA_CONDITION_MAX: Real = 1e4;
@@ -48,6 +49,9 @@ pub struct MultirotorParams {
     /// Autopilot gains and limits.
     #[serde(default)]
     pub control: McGains,
+    /// Navigation-sensor noise and timing (`[sensors]`; absent: exact).
+    #[serde(default, skip_serializing_if = "SensorNoiseParams::is_off")]
+    pub sensors: SensorNoiseParams,
 }
 
 /// Mass, inertia and drag.

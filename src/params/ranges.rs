@@ -19,6 +19,7 @@
 
 use crate::math::Real;
 use crate::params::check::{Checker, ParamError};
+use crate::params::sensors::SENSOR_RANGES;
 use crate::params::table::{LeafKind, leaves};
 
 /// The valid range of one params-file key.
@@ -410,10 +411,10 @@ pub fn ground_control() -> &'static [Range] {
 /// The tables that together cover `schema`.
 pub fn tables(schema: Schema) -> &'static [&'static [Range]] {
     match schema {
-        Schema::Multirotor => &[MULTIROTOR],
-        Schema::FixedWing => &[FIXED_WING],
-        Schema::Rover => &[ROVER, GROUND_CONTROL],
-        Schema::Boat => &[BOAT, GROUND_CONTROL],
+        Schema::Multirotor => &[MULTIROTOR, SENSOR_RANGES],
+        Schema::FixedWing => &[FIXED_WING, SENSOR_RANGES],
+        Schema::Rover => &[ROVER, GROUND_CONTROL, SENSOR_RANGES],
+        Schema::Boat => &[BOAT, GROUND_CONTROL, SENSOR_RANGES],
     }
 }
 

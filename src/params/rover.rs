@@ -6,6 +6,7 @@ use crate::control::ground::GroundGains;
 use crate::math::{GRAVITY_MPS2, Real};
 use crate::model::ground::{RoverModel, Steering};
 use crate::params::check::{Checker, ParamError};
+use crate::params::sensors::SensorNoiseParams;
 
 /// Steering kinds as written in params.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
@@ -30,6 +31,9 @@ pub struct RoverParams {
     /// Autopilot gains and limits.
     #[serde(default)]
     pub control: GroundGains,
+    /// Navigation-sensor noise and timing (`[sensors]`; absent: exact).
+    #[serde(default, skip_serializing_if = "SensorNoiseParams::is_off")]
+    pub sensors: SensorNoiseParams,
 }
 
 /// Chassis, drive and steering figures.

@@ -10,12 +10,14 @@ pub mod fixed_wing;
 pub mod mission;
 pub mod multirotor;
 pub mod rover;
+pub mod sensors;
 
 pub use agent::{
     ADSB_RANGE_RANGE_M, Agent, AgentConfig, BaseView, Collision, CollisionWith,
-    DEFAULT_DATALINK_LOSS_TIMEOUT_S, DescentProfile, Event, FailsafeAction, FenceAction,
-    FenceConfig, FollowConfig, LandedState, MAX_RING_SECTORS, Proximity, SENSOR_MIN_RANGE_M,
-    SENSOR_RANGE_RANGE_M, SENSOR_RATE_RANGE_HZ, SensorConfig, Traffic,
+    DEFAULT_DATALINK_LOSS_TIMEOUT_S, DEFAULT_POSITION_LOSS_TIMEOUT_S, DescentProfile, Event,
+    FailsafeAction, FenceAction, FenceConfig, FollowConfig, LandedState, MAX_RING_SECTORS,
+    Proximity, SENSOR_MIN_RANGE_M, SENSOR_RANGE_RANGE_M, SENSOR_RATE_RANGE_HZ, SensorConfig,
+    Traffic,
 };
 pub use command::{
     AttitudeTarget, Command, FlightMode, FollowTarget, Orbit, OrbitYaw, Outcome, Setpoint,

@@ -132,7 +132,8 @@ impl MultirotorBody {
     }
 
     fn target(&self, core: &mut Core) -> McTarget {
-        let pos = self.state.body.pos_ned_m;
+        // Where the autopilot believes it is.
+        let pos = self.state.body.pos_ned_m + core.nav_error_ned_m;
         let nav = core.nav;
         let hold = |p: Vector3, yaw: Real| McTarget {
             pos_ned_m: [Some(p.x), Some(p.y), Some(p.z)],
@@ -235,7 +236,8 @@ impl MultirotorBody {
     /// the vehicle brakes and holds where it stopped (altitude control
     /// holds the altitude and stops, but keeps no horizontal position).
     fn stick_target(&self, core: &mut Core) -> McTarget {
-        let pos = self.state.body.pos_ned_m;
+        // Where the autopilot believes it is.
+        let pos = self.state.body.pos_ned_m + core.nav_error_ned_m;
         let vel = self.state.body.vel_ned_mps();
         let st = core.sticks();
         let yaw = self.state.body.attitude().euler_angles().2;
@@ -279,7 +281,8 @@ impl MultirotorBody {
     /// ArduPilot: a NED offset), with the target's velocity as feed-forward,
     /// facing the target. Without a target, hold.
     fn follow_target(&self, core: &mut Core) -> McTarget {
-        let pos = self.state.body.pos_ned_m;
+        // Where the autopilot believes it is.
+        let pos = self.state.body.pos_ned_m + core.nav_error_ned_m;
         let nav = core.nav;
         let Some(tg) = core.follow_target() else {
             return McTarget {
@@ -468,9 +471,18 @@ impl MultirotorBody {
                 self.ctrl
                     .update_inner(&self.state.body, every as Real * dt_s)
             } else if core.armed {
-                let target = self.target(core);
+                let mut target = self.target(core);
+                if !core.position_valid {
+                    // No position: vertical control only, level.
+                    target.pos_ned_m[0] = None;
+                    target.pos_ned_m[1] = None;
+                    target.vel_ned_mps[0] = None;
+                    target.vel_ned_mps[1] = None;
+                    target.level_xy = true;
+                }
                 let pos = self.state.body.pos_ned_m;
-                let wants_up = target.pos_ned_m[2].is_some_and(|z| z < pos.z - 0.1)
+                let believed_z = pos.z + core.nav_error_ned_m.z;
+                let wants_up = target.pos_ned_m[2].is_some_and(|z| z < believed_z - 0.1)
                     || target.vel_ned_mps[2].is_some_and(|vz| vz < -0.1);
                 let resting = core.config.land_detector_all_modes
                     && !core.landed
@@ -487,9 +499,14 @@ impl MultirotorBody {
                     self.ctrl.reset();
                     self.ctrl.throttle = 0.0;
                     self.ctrl.idle()
-                } else {
+                } else if core.nav_error_ned_m == Vector3::zeros() {
                     self.ctrl
                         .update(&self.state.body, &target, every as Real * dt_s)
+                } else {
+                    // The position loops fly on the estimate.
+                    let mut believed = self.state.body;
+                    believed.pos_ned_m += core.nav_error_ned_m;
+                    self.ctrl.update(&believed, &target, every as Real * dt_s)
                 }
             } else {
                 self.ctrl.reset();
@@ -538,7 +555,8 @@ impl MultirotorBody {
         self.ride_base(core, on_ground, ground);
         if core.mode == FlightMode::Takeoff {
             let target = core.nav.takeoff_target_ned_m;
-            if (self.state.body.pos_ned_m.z - target.z).abs() < 0.3 {
+            let believed_z = self.state.body.pos_ned_m.z + core.nav_error_ned_m.z;
+            if (believed_z - target.z).abs() < 0.3 {
                 core.finish_takeoff(target);
             }
         }

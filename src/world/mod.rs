@@ -6,6 +6,8 @@ mod sensing;
 
 use std::sync::Arc;
 
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::env::Environment;
@@ -95,6 +97,18 @@ fn step_lanes(
     lanes.clear();
 }
 
+/// The stream agent `i`'s sensors draw from is `i | SENSOR_STREAM` of the
+/// world seed (the wind uses `i` and `i | 1 << 63`).
+const SENSOR_STREAM: u64 = 1 << 62;
+
+/// The sensors' random stream of agent `index` in a world seeded with
+/// `seed`.
+fn sensor_rng(seed: u64, index: usize) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(index as u64 | SENSOR_STREAM);
+    rng
+}
+
 /// The fleet and its environment.
 #[derive(Debug, Clone)]
 pub struct World {
@@ -109,6 +123,9 @@ pub struct World {
     atmosphere: Atmosphere,
     /// One random stream per agent, owned here (the only randomness).
     gusts: Vec<Gusts>,
+    /// The sensors' random stream of each agent (apart from the wind's, so
+    /// sensor noise leaves the gusts unchanged).
+    sensor_rngs: Vec<ChaCha8Rng>,
     /// Scratch space of serial lane stepping (holds nothing between ticks).
     lanes: Box<MultirotorLanes<LANES>>,
     /// The ground, water and obstacles (shared by the world's clones).
@@ -121,7 +138,9 @@ impl World {
     /// A world at `home` stepping at `physics_rate_hz`.
     pub fn new(home: GeoPoint, physics_rate_hz: Real, agents: Vec<Agent>) -> Self {
         let gusts = (0..agents.len()).map(|i| Gusts::new(0, i)).collect();
+        let sensor_rngs = (0..agents.len()).map(|i| sensor_rng(0, i)).collect();
         Self {
+            sensor_rngs,
             frame: LocalFrame::new(home),
             agents,
             dt_s: 1.0 / physics_rate_hz,
@@ -173,6 +192,9 @@ impl World {
         self.wind = wind;
         self.gusts = (0..self.agents.len())
             .map(|i| Gusts::new(seed, i))
+            .collect();
+        self.sensor_rngs = (0..self.agents.len())
+            .map(|i| sensor_rng(seed, i))
             .collect();
         self
     }
@@ -228,6 +250,8 @@ impl World {
         agent.core.time_s = self.time_s();
         self.agents.push(agent);
         self.gusts.push(Gusts::new(self.seed, self.gusts.len()));
+        self.sensor_rngs
+            .push(sensor_rng(self.seed, self.sensor_rngs.len()));
         self.contacts.push();
         self.agents.len() - 1
     }
@@ -237,6 +261,7 @@ impl World {
     pub fn remove_agent(&mut self, index: usize) -> Option<Agent> {
         (index < self.agents.len()).then(|| {
             self.gusts.remove(index);
+            self.sensor_rngs.remove(index);
             self.contacts.remove(index);
             self.agents.remove(index)
         })
@@ -338,6 +363,9 @@ impl World {
         self.contacts
             .check(&env, &self.frame, &mut self.agents, due);
         sensing::update(&env, &self.frame, &mut self.agents, self.dt_s, self.tick);
+        for (a, rng) in self.agents.iter_mut().zip(self.sensor_rngs.iter_mut()) {
+            a.step_sensors(rng, self.dt_s);
+        }
     }
 
     /// Advances every agent by one physics tick.

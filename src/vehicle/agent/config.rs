@@ -173,6 +173,9 @@ impl FailsafeAction {
     }
 }
 
+/// The default position-loss failsafe delay, s (PX4 COM_POS_FS_DELAY).
+pub const DEFAULT_POSITION_LOSS_TIMEOUT_S: Real = 1.0;
+
 /// Per-agent settings that are not airframe params.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AgentConfig {
@@ -193,6 +196,17 @@ pub struct AgentConfig {
     /// What the data-link loss failsafe does (PX4 NAV_DLL_ACT, ArduPilot
     /// FS_GCS_ENABLE; disabled by default).
     pub datalink_loss_action: FailsafeAction,
+    /// Position-loss failsafe delay, s: this long after the estimate lost
+    /// its position (no usable GPS fix for
+    /// [`POSITION_STALE_S`](crate::vehicle::sensors::POSITION_STALE_S)) the
+    /// failsafe acts (PX4 COM_POS_FS_DELAY 1 s; ArduPilot's EKF failsafe
+    /// after 1 s of bad variances). Simulated time.
+    pub position_loss_timeout_s: Real,
+    /// What the position-loss failsafe does with an aircraft in the air
+    /// (PX4: multirotor Descend, shown as AUTO_LAND; ArduCopter
+    /// FS_EKF_ACTION 1 Land): `Land`, the default. Fixed wings loiter
+    /// (Hold) instead, ground vehicles stop (Hold); `Disabled` does nothing.
+    pub position_loss_action: FailsafeAction,
     /// Default takeoff altitude above home, m (PX4 MIS_TAKEOFF_ALT).
     pub takeoff_alt_m: Real,
     /// Return altitude above home, m (PX4 RTL_RETURN_ALT).
@@ -367,6 +381,8 @@ impl Default for AgentConfig {
             setpoint_timeout_s: 1.0,
             datalink_loss_timeout_s: DEFAULT_DATALINK_LOSS_TIMEOUT_S,
             datalink_loss_action: FailsafeAction::Disabled,
+            position_loss_timeout_s: DEFAULT_POSITION_LOSS_TIMEOUT_S,
+            position_loss_action: FailsafeAction::Land,
             takeoff_alt_m: 2.5,
             rtl_alt_m: 30.0,
             disarm_preflight_s: 10.0,

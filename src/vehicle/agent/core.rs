@@ -113,6 +113,15 @@ pub(crate) struct Core {
     pub proximity: super::config::Proximity,
     /// The traffic at the latest sensor update (set by the world).
     pub traffic: Vec<super::config::Traffic>,
+    /// The position estimate's error (estimate less truth), NED m: the
+    /// multirotor position loops fly on truth plus this.
+    pub nav_error_ned_m: Vector3,
+    /// True while the estimate has a position (a usable GPS fix).
+    pub position_valid: bool,
+    /// When the estimate lost its position, s (None: it has one).
+    pub position_lost_since_s: Option<Real>,
+    /// True once the position-loss failsafe acted in this loss.
+    pub position_failsafe_acted: bool,
 }
 
 impl Core {

@@ -5,6 +5,7 @@ mod commands;
 mod config;
 mod core;
 mod fence;
+mod nav;
 mod step;
 
 use crate::env::atmosphere::AirState;
@@ -21,9 +22,10 @@ use crate::vehicle::{FlightMode, Outcome, Setpoint, VehicleKind};
 
 pub use config::{
     ADSB_RANGE_RANGE_M, AgentConfig, BaseView, Collision, CollisionWith,
-    DEFAULT_DATALINK_LOSS_TIMEOUT_S, DescentProfile, Event, FailsafeAction, FenceAction,
-    FenceConfig, FollowConfig, LandedState, MAX_RING_SECTORS, Proximity, SENSOR_MIN_RANGE_M,
-    SENSOR_RANGE_RANGE_M, SENSOR_RATE_RANGE_HZ, SensorConfig, Traffic,
+    DEFAULT_DATALINK_LOSS_TIMEOUT_S, DEFAULT_POSITION_LOSS_TIMEOUT_S, DescentProfile, Event,
+    FailsafeAction, FenceAction, FenceConfig, FollowConfig, LandedState, MAX_RING_SECTORS,
+    Proximity, SENSOR_MIN_RANGE_M, SENSOR_RANGE_RANGE_M, SENSOR_RATE_RANGE_HZ, SensorConfig,
+    Traffic,
 };
 pub(crate) use core::{Core, DatalinkWatch, Nav};
 
@@ -40,6 +42,8 @@ pub struct Agent {
     pub(crate) core: Core,
     pub(crate) mission: MissionExecutor,
     pub(crate) fence: fence::FenceState,
+    /// The navigation sensors and the estimate.
+    pub(crate) sensors: crate::vehicle::sensors::SensorSuite,
 }
 
 impl Agent {
@@ -51,7 +55,9 @@ impl Agent {
         let home = Vector3::new(config.spawn_ned_m.x, config.spawn_ned_m.y, 0.0);
         let mission = MissionExecutor::new(config.mission);
         let kind = body.kind();
+        let sensors = crate::vehicle::sensors::SensorSuite::new(params.sensors().resolve());
         let mut a = Self {
+            sensors,
             mission,
             fence: fence::FenceState::default(),
             body,
@@ -102,6 +108,10 @@ impl Agent {
                     ..Proximity::default()
                 },
                 traffic: Vec::new(),
+                nav_error_ned_m: Vector3::zeros(),
+                position_valid: true,
+                position_lost_since_s: None,
+                position_failsafe_acted: false,
                 config,
             },
         };

@@ -174,6 +174,7 @@ impl Agent {
             );
         }
         self.step_datalink();
+        self.step_position_loss();
         self.step_sticks();
         self.step_fence();
         self.step_mission();
@@ -307,7 +308,7 @@ impl Agent {
             self.core.nav.mission_takeoff = false;
             return;
         }
-        let (kind, pos) = (self.kind(), self.pos_ned_m());
+        let (kind, pos) = (self.kind(), self.estimate_pos_ned_m());
         let req = self.mission.update(&mut self.core, kind, pos);
         self.core.nav.mission_takeoff = self.mission.taking_off();
         match req {
