@@ -363,6 +363,9 @@ pub struct SensorSuite {
     /// True once any sensor had a fault (then the reports go through the
     /// models even with exact figures).
     faulted: bool,
+    /// The truth of the latest step while the sensors were exact (what
+    /// they start from when a fault switches the models on).
+    last_truth: Option<SensorTruth>,
 }
 
 impl SensorSuite {
@@ -394,6 +397,7 @@ impl SensorSuite {
             accel_ned_mps2: Vector3::zeros(),
             est_error_ned_m: Vector3::zeros(),
             faulted: false,
+            last_truth: None,
         }
     }
 
@@ -411,6 +415,22 @@ impl SensorSuite {
 
     /// Sets the fault mode of one sensor.
     pub fn set_fault(&mut self, id: SensorId, mode: SensorFaultMode) {
+        if mode != SensorFaultMode::Ok && !self.is_modelled() {
+            // The models take over from the exact readings of now.
+            if let Some(truth) = self.last_truth {
+                let r = self.exact_readings(&truth);
+                self.gps.out = r.gps;
+                self.gps.last_good_s = Some(truth.time_s);
+                self.gyro.out = r.gyro_frd_radps;
+                self.accel.out = r.accel_frd_mps2;
+                self.mag.out = r.mag_frd_gauss;
+                self.baro.out = r.baro_pressure_pa.map(|p| (p, 0.0));
+                self.airspeed.out = r.airspeed_mps;
+                self.gps_next_s = truth.time_s;
+                self.imu_next_s = truth.time_s;
+                self.baro_next_s = truth.time_s;
+            }
+        }
         if mode != SensorFaultMode::Ok {
             self.faulted = true;
         }
@@ -518,6 +538,7 @@ impl SensorSuite {
                 self.accel_ned_mps2 = (truth.vel_ned_mps - v0) / (t - t0);
             }
             self.prev_vel = Some((t, truth.vel_ned_mps));
+            self.last_truth = Some(*truth);
             return;
         }
         // Accelerometer truth: the acceleration over the last IMU interval.

@@ -36,6 +36,11 @@ fn data_stream_ids(id: MavDataStream) -> &'static [u32] {
             VFR_HUD_DATA::ID,
             SYSTEM_TIME_DATA::ID,
         ],
+        MAV_DATA_STREAM_RAW_SENSORS => &[
+            HIGHRES_IMU_DATA::ID,
+            SCALED_IMU_DATA::ID,
+            SCALED_PRESSURE_DATA::ID,
+        ],
         MAV_DATA_STREAM_EXTENDED_STATUS => &[SYS_STATUS_DATA::ID, GPS_RAW_INT_DATA::ID],
         MAV_DATA_STREAM_POSITION => &[GLOBAL_POSITION_INT_DATA::ID, LOCAL_POSITION_NED_DATA::ID],
         MAV_DATA_STREAM_EXTRA1 => &[ATTITUDE_DATA::ID],

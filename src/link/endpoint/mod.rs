@@ -28,7 +28,7 @@ use crate::link::mission::MissionProtocol;
 use crate::link::params::ParamServer;
 use crate::math::Real;
 use crate::vehicle::{Agent, Command, FlightMode, Outcome};
-use telemetry::{DEFAULT_STREAMS, Stream};
+use telemetry::{DEFAULT_STREAMS, SENSOR_MODEL_STREAMS, Stream};
 
 /// Which of a vehicle's links a message goes out on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -103,7 +103,11 @@ impl Endpoint {
             .map(|&(msg_id, hz)| Stream {
                 msg_id,
                 default_interval_s: 1.0 / hz,
-                interval_s: 1.0 / hz,
+                interval_s: if SENSOR_MODEL_STREAMS.contains(&msg_id) && !agent.sensors_modelled() {
+                    -1.0
+                } else {
+                    1.0 / hz
+                },
                 next_due_s: 0.0,
             })
             .collect();

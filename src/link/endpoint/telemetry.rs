@@ -38,7 +38,14 @@ pub(super) const DEFAULT_STREAMS: &[(u32, Real)] = &[
     (RC_CHANNELS_DATA::ID, 2.0),
     (SCALED_PRESSURE_DATA::ID, 1.0),
     (WIND_COV_DATA::ID, 1.0),
+    (HIGHRES_IMU_DATA::ID, 50.0),
+    (SCALED_IMU_DATA::ID, 10.0),
 ];
+
+/// The streams that run by default only for a vehicle whose sensors are
+/// modelled (`[sensors]` in its params); any vehicle sends them on
+/// request (SET_MESSAGE_INTERVAL, ArduPilot RAW_SENSORS).
+pub(super) const SENSOR_MODEL_STREAMS: &[u32] = &[HIGHRES_IMU_DATA::ID, SCALED_IMU_DATA::ID];
 
 impl Endpoint {
     /// Pushes the telemetry due at the agent's current time, and announces
@@ -278,7 +285,9 @@ impl Endpoint {
                     repr_offset_q: [0.0; 4],
                 })
             }
+            LOCAL_POSITION_NED_DATA::ID if !agent.position_valid() => return None,
             LOCAL_POSITION_NED_DATA::ID => {
+                let pos = agent.estimate_pos_ned_m();
                 MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
                     time_boot_ms: t_ms,
                     x: pos.x as f32,
@@ -289,8 +298,13 @@ impl Endpoint {
                     vz: vel.z as f32,
                 })
             }
+            // PX4 publishes no global position without one.
+            GLOBAL_POSITION_INT_DATA::ID if !agent.position_valid() => return None,
             GLOBAL_POSITION_INT_DATA::ID => self.global_position_int(agent, t_ms),
+            GPS_RAW_INT_DATA::ID if agent.sensors_modelled() => self.gps_raw_int_modelled(agent),
             GPS_RAW_INT_DATA::ID => self.gps_raw_int(agent),
+            HIGHRES_IMU_DATA::ID => highres_imu(agent, self.frame.origin().alt_msl_m),
+            SCALED_IMU_DATA::ID => scaled_imu(agent, t_ms),
             VFR_HUD_DATA::ID => MavMessage::VFR_HUD(VFR_HUD_DATA {
                 airspeed: agent.airspeed_mps() as f32,
                 groundspeed: vel.xy().norm() as f32,
@@ -331,7 +345,11 @@ impl Endpoint {
 
 impl Endpoint {
     fn global_position_int(&self, agent: &Agent, t_ms: u32) -> MavMessage {
-        let (pos, vel, home) = (agent.pos_ned_m(), agent.vel_ned_mps(), agent.home_ned_m());
+        let (pos, vel, home) = (
+            agent.estimate_pos_ned_m(),
+            agent.vel_ned_mps(),
+            agent.home_ned_m(),
+        );
         let yaw = agent.attitude().euler_angles().2;
         let g = self.frame.to_geo(&pos);
         MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
@@ -344,6 +362,50 @@ impl Endpoint {
             vy: cm_s(vel.y),
             vz: cm_s(vel.z),
             hdg: heading_cdeg(yaw),
+        })
+    }
+
+    /// GPS_RAW_INT from the GPS model: its latest solution, eph/epv and
+    /// h_acc/v_acc from its σ; no fix (0 satellites, position 0) while it
+    /// delivers none.
+    fn gps_raw_int_modelled(&self, agent: &Agent) -> MavMessage {
+        let time_usec = (agent.time_s() * 1e6) as u64;
+        let Some(f) = agent.sensor_readings().gps else {
+            return MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+                time_usec,
+                eph: u16::MAX,
+                epv: u16::MAX,
+                vel: u16::MAX,
+                cog: u16::MAX,
+                fix_type: GpsFixType::GPS_FIX_TYPE_NO_FIX,
+                satellites_visible: 0,
+                ..GPS_RAW_INT_DATA::default()
+            });
+        };
+        let g = self.frame.to_geo(&f.pos_ned_m);
+        let v = f.vel_ned_mps;
+        let cm = |m: Real| (m * 100.0).round().clamp(1.0, 65_534.0) as u16;
+        let mm = |m: Real| (m * 1000.0).round().clamp(1.0, 4.0e9) as u32;
+        MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+            time_usec,
+            lat: deg_e7(g.lat_deg),
+            lon: deg_e7(g.lon_deg),
+            alt: (g.alt_msl_m * 1000.0).round() as i32,
+            eph: cm(f.eph_m),
+            epv: cm(f.epv_m),
+            vel: (v.xy().norm() * 100.0).round().min(65_534.0) as u16,
+            cog: heading_cdeg(v.y.atan2(v.x)),
+            fix_type: match f.fix {
+                crate::vehicle::sensors::GpsFix::NoFix => GpsFixType::GPS_FIX_TYPE_NO_FIX,
+                crate::vehicle::sensors::GpsFix::Fix3d => GpsFixType::GPS_FIX_TYPE_3D_FIX,
+            },
+            satellites_visible: f.satellites,
+            alt_ellipsoid: (g.alt_msl_m * 1000.0).round() as i32,
+            h_acc: mm(f.eph_m),
+            v_acc: mm(f.epv_m),
+            vel_acc: 200,
+            hdg_acc: 0,
+            yaw: 0,
         })
     }
 
@@ -494,11 +556,29 @@ pub fn enabled_bits(agent: &Agent) -> MavSysStatusSensor {
 /// The SYS_STATUS sensor bits of `agent` that are healthy: all but
 /// [`GEOFENCE_SENSOR`] while the fence is breached.
 pub fn health_bits(agent: &Agent) -> MavSysStatusSensor {
-    if agent.fence_breach().is_some() {
+    let mut bits = if agent.fence_breach().is_some() {
         HEALTHY_SENSORS
     } else {
         HEALTHY_SENSORS.union(GEOFENCE_SENSOR)
+    };
+    if agent.sensors_modelled() {
+        use crate::vehicle::sensors::SensorId as S;
+        for (id, bit) in [
+            (S::Gyro, MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO),
+            (S::Accel, MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_ACCEL),
+            (S::Mag, MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_MAG),
+            (
+                S::Baro,
+                MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE,
+            ),
+            (S::Gps, MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS),
+        ] {
+            if !agent.sensor_healthy(id) {
+                bits.remove(bit);
+            }
+        }
     }
+    bits
 }
 
 /// The AUTOPILOT_VERSION capabilities a PX4 vehicle reports: mission
@@ -626,8 +706,19 @@ fn battery_status(agent: &Agent) -> MavMessage {
 /// (hPa), the differential pressure of its airspeed (½ρV², hPa) and the
 /// air temperature (cdegC).
 fn scaled_pressure(agent: &Agent, t_ms: u32) -> MavMessage {
-    let air = agent.air();
-    let v = agent.airspeed_mps();
+    let air = *agent.air();
+    let r = agent.sensor_readings();
+    let (v, air) = if agent.sensors_modelled() {
+        (
+            r.airspeed_mps.unwrap_or(0.0),
+            crate::env::atmosphere::AirState {
+                pressure_pa: r.baro_pressure_pa.unwrap_or(0.0),
+                ..air
+            },
+        )
+    } else {
+        (agent.airspeed_mps(), air)
+    };
     let centi_deg = |k: f64| ((k - 273.15) * 100.0).round().clamp(-32_768.0, 32_767.0) as i16;
     MavMessage::SCALED_PRESSURE(SCALED_PRESSURE_DATA {
         time_boot_ms: t_ms,
@@ -635,6 +726,96 @@ fn scaled_pressure(agent: &Agent, t_ms: u32) -> MavMessage {
         press_diff: (0.5 * air.density_kg_m3 * v * v / 100.0) as f32,
         temperature: centi_deg(air.temperature_k),
         temperature_press_diff: centi_deg(air.temperature_k),
+    })
+}
+
+/// HIGHRES_IMU from the sensor models (SI: m/s², rad/s, gauss, hPa, m);
+/// a sensor without data reads 0 and its `fields_updated` bits are clear.
+fn highres_imu(agent: &Agent, home_alt_msl_m: Real) -> MavMessage {
+    use HighresImuUpdatedFlags as F;
+    let r = agent.sensor_readings();
+    let mut updated = F::empty();
+    let v3 = |v: Option<crate::math::Vector3>, bits: F, updated: &mut F| {
+        v.map_or([0.0; 3], |v| {
+            *updated |= bits;
+            [v.x as f32, v.y as f32, v.z as f32]
+        })
+    };
+    let acc = v3(
+        r.accel_frd_mps2,
+        F::HIGHRES_IMU_UPDATED_XACC | F::HIGHRES_IMU_UPDATED_YACC | F::HIGHRES_IMU_UPDATED_ZACC,
+        &mut updated,
+    );
+    let gyro = v3(
+        r.gyro_frd_radps,
+        F::HIGHRES_IMU_UPDATED_XGYRO | F::HIGHRES_IMU_UPDATED_YGYRO | F::HIGHRES_IMU_UPDATED_ZGYRO,
+        &mut updated,
+    );
+    let mag = v3(
+        r.mag_frd_gauss,
+        F::HIGHRES_IMU_UPDATED_XMAG | F::HIGHRES_IMU_UPDATED_YMAG | F::HIGHRES_IMU_UPDATED_ZMAG,
+        &mut updated,
+    );
+    let air = agent.air();
+    let (abs_hpa, alt_m) = match (r.baro_pressure_pa, r.baro_error_m) {
+        (Some(p), Some(e)) => {
+            updated |= F::HIGHRES_IMU_UPDATED_ABS_PRESSURE | F::HIGHRES_IMU_UPDATED_PRESSURE_ALT;
+            (
+                (p / 100.0) as f32,
+                (home_alt_msl_m - agent.pos_ned_m().z + e) as f32,
+            )
+        }
+        _ => (0.0, 0.0),
+    };
+    let v = r.airspeed_mps.unwrap_or(0.0);
+    if r.airspeed_mps.is_some() {
+        updated |= F::HIGHRES_IMU_UPDATED_DIFF_PRESSURE;
+    }
+    updated |= F::HIGHRES_IMU_UPDATED_TEMPERATURE;
+    MavMessage::HIGHRES_IMU(HIGHRES_IMU_DATA {
+        time_usec: (agent.time_s() * 1e6) as u64,
+        xacc: acc[0],
+        yacc: acc[1],
+        zacc: acc[2],
+        xgyro: gyro[0],
+        ygyro: gyro[1],
+        zgyro: gyro[2],
+        xmag: mag[0],
+        ymag: mag[1],
+        zmag: mag[2],
+        abs_pressure: abs_hpa,
+        diff_pressure: (0.5 * air.density_kg_m3 * v * v / 100.0) as f32,
+        pressure_alt: alt_m,
+        temperature: (air.temperature_k - 273.15) as f32,
+        fields_updated: updated,
+        id: 0,
+    })
+}
+
+/// SCALED_IMU from the sensor models: mG, mrad/s, mgauss (0 without data).
+fn scaled_imu(agent: &Agent, t_ms: u32) -> MavMessage {
+    let r = agent.sensor_readings();
+    let scale = |v: Option<crate::math::Vector3>, k: Real| {
+        v.map_or([0i16; 3], |v| {
+            [v.x, v.y, v.z].map(|x| (x * k).round().clamp(-32_767.0, 32_767.0) as i16)
+        })
+    };
+    let acc = scale(r.accel_frd_mps2, 1000.0 / crate::math::GRAVITY_MPS2);
+    let gyro = scale(r.gyro_frd_radps, 1000.0);
+    let mag = scale(r.mag_frd_gauss, 1000.0);
+    let t = agent.air().temperature_k - 273.15;
+    MavMessage::SCALED_IMU(SCALED_IMU_DATA {
+        time_boot_ms: t_ms,
+        xacc: acc[0],
+        yacc: acc[1],
+        zacc: acc[2],
+        xgyro: gyro[0],
+        ygyro: gyro[1],
+        zgyro: gyro[2],
+        xmag: mag[0],
+        ymag: mag[1],
+        zmag: mag[2],
+        temperature: (t * 100.0).round().clamp(-32_767.0, 32_767.0) as i16,
     })
 }
 
