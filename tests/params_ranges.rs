@@ -79,8 +79,12 @@ fn every_range_entry_is_used_by_some_builtin_or_a_pattern() {
     ] {
         for t in ranges::tables(schema) {
             for r in *t {
+                // The `[sensors]` keys are optional, absent from the
+                // built-ins (tests/sensors.rs checks them).
                 assert!(
-                    r.key.contains("[]") || used.contains(&(format!("{schema:?}"), r.key)),
+                    r.key.contains("[]")
+                        || r.key.starts_with("sensors.")
+                        || used.contains(&(format!("{schema:?}"), r.key)),
                     "{schema:?}: {} matches no key of a built-in airframe",
                     r.key
                 );

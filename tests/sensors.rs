@@ -227,3 +227,52 @@ fn stuck_delayed_and_wrong_faults_act_on_exact_sensors() {
     assert!(!a.sensor_healthy(SensorId::Gyro));
     assert!(a.sensor_healthy(SensorId::Baro));
 }
+
+#[test]
+fn every_sensors_key_has_a_range_and_bad_values_name_the_key() {
+    use mavswarm::params::ranges::{Schema, range_of};
+    let full: SensorNoiseParams = toml::from_str(
+        r#"
+        preset = "typical"
+        gps_bias_sigma_h_m = 1.0
+        gps_bias_sigma_v_m = 2.0
+        gps_bias_tau_s = 60.0
+        gps_noise_h_m = 0.3
+        gps_noise_v_m = 0.6
+        gps_rate_hz = 5.0
+        gps_latency_s = 0.1
+        gps_satellites = 12
+        baro_noise_m = 0.5
+        baro_drift_sigma_m = 0.5
+        baro_drift_tau_s = 300.0
+        gyro_noise_density_radps_per_sqrt_hz = 7e-5
+        gyro_bias_walk_radps2_per_sqrt_hz = 3.9e-5
+        accel_noise_density_mps2_per_sqrt_hz = 9.8e-4
+        accel_bias_walk_mps3_per_sqrt_hz = 6e-3
+        imu_rate_hz = 250.0
+        mag_heading_noise_deg = 1.0
+        "#,
+    )
+    .expect("every key parses");
+    for schema in [
+        Schema::Multirotor,
+        Schema::FixedWing,
+        Schema::Rover,
+        Schema::Boat,
+    ] {
+        for r in mavswarm::params::sensors::SENSOR_RANGES {
+            assert!(range_of(schema, r.key).is_some());
+        }
+    }
+    params_with("plane", full.clone());
+    let bad = SensorNoiseParams {
+        gps_rate_hz: Some(0.0),
+        ..full
+    };
+    let mut p = mavswarm::airframe::load("quad", Path::new(".")).unwrap();
+    if let VehicleParams::Multirotor(m) = &mut p {
+        m.sensors = bad;
+    }
+    let e = p.validate("").expect_err("gps_rate_hz 0 refused");
+    assert!(e.to_string().contains("sensors.gps_rate_hz"), "{e}");
+}
