@@ -9,12 +9,14 @@ pub mod fixed_wing;
 pub mod multirotor;
 pub mod ranges;
 pub mod rover;
+pub mod sensors;
 pub mod table;
 
 pub use boat::BoatParams;
 pub use fixed_wing::FixedWingParams;
 pub use multirotor::MultirotorParams;
 pub use rover::RoverParams;
+pub use sensors::{SensorNoise, SensorNoiseParams, SensorPreset};
 
 /// The kinds of vehicle the fleet may hold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -53,6 +55,7 @@ impl VehicleParams {
     /// # Errors
     /// [`check::ParamError`] naming the key.
     pub fn validate(&self, prefix: &str) -> Result<(), check::ParamError> {
+        self.sensors().validate(prefix)?;
         match self {
             Self::Multirotor(p) => p.validate(prefix),
             Self::Rover(p) => p.validate(prefix),
@@ -78,6 +81,16 @@ impl VehicleParams {
             Self::Rover(p) => &p.battery,
             Self::Boat(p) => &p.battery,
             Self::FixedWing(p) => &p.battery,
+        }
+    }
+
+    /// The `[sensors]` table of the airframe.
+    pub fn sensors(&self) -> &SensorNoiseParams {
+        match self {
+            Self::Multirotor(p) => &p.sensors,
+            Self::Rover(p) => &p.sensors,
+            Self::Boat(p) => &p.sensors,
+            Self::FixedWing(p) => &p.sensors,
         }
     }
 

@@ -19,6 +19,7 @@
 
 use crate::math::Real;
 use crate::params::check::{Checker, ParamError};
+use crate::params::sensors::SENSOR_RANGES;
 use crate::params::table::{LeafKind, leaves};
 
 /// The valid range of one params-file key.
@@ -420,10 +421,10 @@ pub fn ground_control() -> &'static [Range] {
 /// The tables that together cover `schema`.
 pub fn tables(schema: Schema) -> &'static [&'static [Range]] {
     match schema {
-        Schema::Multirotor => &[MULTIROTOR, BATTERY],
-        Schema::FixedWing => &[FIXED_WING, BATTERY],
-        Schema::Rover => &[ROVER, GROUND_CONTROL, BATTERY],
-        Schema::Boat => &[BOAT, GROUND_CONTROL, BATTERY],
+        Schema::Multirotor => &[MULTIROTOR, BATTERY, SENSOR_RANGES],
+        Schema::FixedWing => &[FIXED_WING, BATTERY, SENSOR_RANGES],
+        Schema::Rover => &[ROVER, GROUND_CONTROL, BATTERY, SENSOR_RANGES],
+        Schema::Boat => &[BOAT, GROUND_CONTROL, BATTERY, SENSOR_RANGES],
     }
 }
 

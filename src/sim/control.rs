@@ -217,7 +217,7 @@ pub struct FaultRequest {
     /// The instance, 1-based (0 or absent: every instance).
     #[serde(default)]
     pub instance: u32,
-    /// The value that goes with it (the offset of `wrong`).
+    /// The value that goes with it (a `wrong` battery: the charge it reads).
     #[serde(default)]
     pub value: Real,
 }

@@ -11,7 +11,7 @@
 //! | --- | --- | --- |
 //! | `motor` | `off` | instance `n` (1-based, 0 all): the rotor, propeller or drive stops; a multirotor's allocation leaves it out |
 //! | `servo` | `off`, `stuck` | plane: 1 aileron, 2 elevator, 3 rudder (off: neutral; stuck: held where it was); rover: 1 steering |
-//! | `gps`, `baro`, `mag`, `gyro`, `accel` | every type but `ok` resets | the sensor's reports (see the sensor models) |
+//! | `gps`, `baro`, `mag`, `gyro`, `accel` | every type (`ok` clears) | the sensor's reports and what the autopilot makes of them ([`crate::vehicle::sensors`]: off gives no data, a GPS no fix and then the position-loss failsafe; wrong adds the sensor's fixed offset) |
 //! | `airspeed` | as the sensors | the plane's airspeed report |
 //! | `battery` | `off`, `garbage`, `wrong` | the battery monitor: off reads 0 V and 0 %, garbage reads full, wrong reads `value` (0..1) as the state of charge; the pack itself drains as before |
 //! | `rc_signal` | `off` | pilot input (MANUAL_CONTROL) is ignored: the stick-loss failsafe fires |
@@ -225,7 +225,9 @@ pub struct FaultEntry {
     pub ty: FaultType,
     /// The instance (1-based; 0 for the whole unit).
     pub instance: u32,
-    /// The value that goes with it (an offset for `wrong`), 0 without.
+    /// The value that goes with it: the state of charge a `wrong` battery
+    /// monitor reads (0..1); unused by the other faults (a `wrong` sensor
+    /// takes its model's fixed offset). 0 without.
     pub value: Real,
 }
 

@@ -12,6 +12,20 @@ use crate::vehicle::{FlightMode, Outcome, Severity};
 /// or thrust mismatch).
 pub const MOTOR_FAILURE_DETECT_S: Real = 0.3;
 
+/// The sensor model behind a sensor fault unit.
+fn sensor_id(unit: FaultUnit) -> Option<crate::vehicle::sensors::SensorId> {
+    use crate::vehicle::sensors::SensorId;
+    Some(match unit {
+        FaultUnit::Gyro => SensorId::Gyro,
+        FaultUnit::Accel => SensorId::Accel,
+        FaultUnit::Mag => SensorId::Mag,
+        FaultUnit::Baro => SensorId::Baro,
+        FaultUnit::Gps => SensorId::Gps,
+        FaultUnit::Airspeed => SensorId::Airspeed,
+        _ => return None,
+    })
+}
+
 impl Agent {
     /// The faults active now.
     pub fn faults(&self) -> &Faults {
@@ -30,6 +44,22 @@ impl Agent {
         let targets = self.body.fault_targets();
         targets.check(&f)?;
         self.core.faults.apply(&f, targets.motors, targets.servos);
+        if let Some(id) = sensor_id(f.unit) {
+            use crate::vehicle::sensors::SensorFaultMode as M;
+            self.set_sensor_fault(
+                id,
+                match f.ty {
+                    FaultType::Ok => M::Ok,
+                    FaultType::Off => M::Off,
+                    FaultType::Stuck => M::Stuck,
+                    FaultType::Garbage => M::Garbage,
+                    FaultType::Wrong => M::Wrong,
+                    FaultType::Slow => M::Slow,
+                    FaultType::Delayed => M::Delayed,
+                    FaultType::Intermittent => M::Intermittent,
+                },
+            );
+        }
         if f.unit == FaultUnit::Battery {
             use crate::vehicle::battery::BatteryFault;
             self.core.battery.set_fault(match f.ty {

@@ -6,6 +6,7 @@ mod config;
 mod core;
 mod faults;
 mod fence;
+mod nav;
 mod step;
 
 use crate::env::atmosphere::AirState;
@@ -22,9 +23,10 @@ use crate::vehicle::{FlightMode, Outcome, Setpoint, VehicleKind};
 
 pub use config::{
     ADSB_RANGE_RANGE_M, AgentConfig, BaseView, BatteryFailsafe, Collision, CollisionWith,
-    DEFAULT_DATALINK_LOSS_TIMEOUT_S, DescentProfile, Event, FailsafeAction, FenceAction,
-    FenceConfig, FollowConfig, LandedState, MAX_RING_SECTORS, Proximity, SENSOR_MIN_RANGE_M,
-    SENSOR_RANGE_RANGE_M, SENSOR_RATE_RANGE_HZ, SensorConfig, Traffic,
+    DEFAULT_DATALINK_LOSS_TIMEOUT_S, DEFAULT_POSITION_LOSS_TIMEOUT_S, DescentProfile, Event,
+    FailsafeAction, FenceAction, FenceConfig, FollowConfig, LandedState, MAX_RING_SECTORS,
+    Proximity, SENSOR_MIN_RANGE_M, SENSOR_RANGE_RANGE_M, SENSOR_RATE_RANGE_HZ, SensorConfig,
+    Traffic,
 };
 pub(crate) use core::{BatteryWatch, Core, DatalinkWatch, Nav};
 pub use faults::MOTOR_FAILURE_DETECT_S;
@@ -42,6 +44,8 @@ pub struct Agent {
     pub(crate) core: Core,
     pub(crate) mission: MissionExecutor,
     pub(crate) fence: fence::FenceState,
+    /// The navigation sensors and the estimate.
+    pub(crate) sensors: crate::vehicle::sensors::SensorSuite,
 }
 
 impl Agent {
@@ -53,7 +57,9 @@ impl Agent {
         let home = Vector3::new(config.spawn_ned_m.x, config.spawn_ned_m.y, 0.0);
         let mission = MissionExecutor::new(config.mission);
         let kind = body.kind();
+        let sensors = crate::vehicle::sensors::SensorSuite::new(params.sensors().resolve());
         let mut a = Self {
+            sensors,
             mission,
             fence: fence::FenceState::default(),
             body,
@@ -115,6 +121,10 @@ impl Agent {
                 },
                 battery_watch: BatteryWatch::default(),
                 step_dt_s: 0.0,
+                nav_error_ned_m: Vector3::zeros(),
+                position_valid: true,
+                position_lost_since_s: None,
+                position_failsafe_acted: false,
                 config,
             },
         };

@@ -176,6 +176,7 @@ impl Agent {
         }
         self.step_datalink();
         self.step_motor_failure();
+        self.step_position_loss();
         self.step_sticks();
         self.step_fence();
         self.step_mission();
@@ -379,7 +380,7 @@ impl Agent {
             self.core.nav.mission_takeoff = false;
             return;
         }
-        let (kind, pos) = (self.kind(), self.pos_ned_m());
+        let (kind, pos) = (self.kind(), self.estimate_pos_ned_m());
         let req = self.mission.update(&mut self.core, kind, pos);
         self.core.nav.mission_takeoff = self.mission.taking_off();
         match req {
