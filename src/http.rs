@@ -10,6 +10,8 @@
 //! | `POST /vehicles` | `{"params": "quad", "position_ned_m": [n, e, d], "yaw_deg": 0, "flavor": "px4"}` | the new vehicle's sysid and ports (201) |
 //! | `DELETE /vehicles/{sysid}[?network=k]` | | the removed vehicle |
 //! | `POST /vehicles/{sysid}/teleport[?network=k]` | `{"position_ned_m": [n, e, d], "yaw_deg": 90}` | its new state |
+//! | `GET /vehicles/{sysid}/link[?network=k]` | | its link impairment: `gcs`/`api` × `up`/`down` channels, `cut`, `outages` |
+//! | `PUT /vehicles/{sysid}/link[?network=k]` | `{"preset": "sik", "links": "api", "loss": 0.2, "latency_ms": 200, "jitter_ms": 20, "bandwidth_bytes_per_s": 5760, "queue_bytes": 4096, "burst": {...}, "up": {...}, "down": {...}, "cut": false}` (every key optional; `{}` a perfect link; `{"cut": true}` alone cuts and keeps the rest) | the new impairment (README "Link impairment") |
 //! | `GET /clock` | | sim time, speed, paused, achieved real-time factor |
 //! | `POST /pause`, `POST /resume` | none, or `{}` | the clock |
 //! | `POST /step` | `{"seconds": 2.0}` | the clock, once the steps ran |
@@ -29,6 +31,11 @@
 //! | `flavor` (spawn) | `px4` or `ardupilot` |
 //! | `{sysid}` | 1 … 255 |
 //! | `network` | 0 … [`MAX_NETWORK`]; a network the fleet does not have answers 404 |
+//! | `loss`, `burst.*` (link) | 0 … 1 |
+//! | `latency_ms` (link) | 0 … 60 000 ms |
+//! | `jitter_ms` (link) | 0 … 10 000 ms |
+//! | `bandwidth_bytes_per_s` (link) | 0 (unlimited) or 10 … 10⁹ bytes/s |
+//! | `queue_bytes` (link) | 0 … 10⁸ bytes |
 //! | `seconds` (step) | > 0 … [`crate::scenario::MAX_DURATION_S`] (10⁶ s) |
 //!
 //! # What it refuses
@@ -72,6 +79,7 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::control::{
+    LinkRequest,
     Control, ControlError, ControlHandle, SpawnRequest, TeleportRequest, VehicleRef,
 };
 
@@ -155,6 +163,35 @@ fn json_body<T: DeserializeOwned>(body: &Bytes) -> Result<T, ApiError> {
     de.end()
         .map_err(|e| bad(format!("invalid JSON body: {e}")))?;
     Ok(value)
+}
+
+/// `PUT /vehicles/{sysid}/link`: the impairment keys and `cut`.
+fn link_request(body: &Bytes) -> Result<LinkRequest, ApiError> {
+    let mut v: serde_json::Value = json_body(body)?;
+    let Some(obj) = v.as_object_mut() else {
+        return Err(bad("expected a JSON object body"));
+    };
+    let cut = match obj.remove("cut") {
+        None => None,
+        Some(serde_json::Value::Bool(b)) => Some(b),
+        Some(other) => return Err(bad(format!("cut: expected true or false, got {other}"))),
+    };
+    if cut.is_some() && v.as_object().is_some_and(serde_json::Map::is_empty) {
+        return Ok(LinkRequest { spec: None, cut });
+    }
+    let spec = serde_path_to_error::deserialize(v).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        if path.is_empty() || path == "." {
+            bad(format!("invalid body: {inner}"))
+        } else {
+            bad(format!("{path}: {inner}"))
+        }
+    })?;
+    Ok(LinkRequest {
+        spec: Some(spec),
+        cut,
+    })
 }
 
 /// Routes that take no body accept an empty one or `{}`.
@@ -266,6 +303,32 @@ pub fn router(control: ControlHandle, options: HttpOptions, port: u16) -> Router
                     let t: TeleportRequest = json_body(&body)?;
                     t.validate()?;
                     ApiResult::Ok(Json(s.control.call(|r| Control::Teleport(v, t, r)).await?))
+                },
+            ),
+        )
+        .route(
+            "/vehicles/{sysid}/link",
+            get(
+                |State(s): State<AppState>,
+                 Path(sysid): Path<String>,
+                 Query(q): Query<NetworkQuery>| async move {
+                    let v = vehicle_ref(&sysid, &q)?;
+                    ApiResult::Ok(Json(s.control.call(|r| Control::GetLink(v, r)).await?))
+                },
+            )
+            .put(
+                |State(s): State<AppState>,
+                 Path(sysid): Path<String>,
+                 Query(q): Query<NetworkQuery>,
+                 body: Bytes| async move {
+                    let v = vehicle_ref(&sysid, &q)?;
+                    let req = link_request(&body)?;
+                    if let Some(spec) = &req.spec {
+                        spec.resolve().map_err(|e| bad(e.to_string()))?;
+                    }
+                    ApiResult::Ok(Json(
+                        s.control.call(|r| Control::PutLink(v, req, r)).await?,
+                    ))
                 },
             ),
         )
@@ -515,6 +578,7 @@ fn allowed_methods(path: &str) -> &'static str {
     match segs.as_slice() {
         ["vehicles"] => "GET, POST",
         ["vehicles", _] => "DELETE",
+        ["vehicles", _, "link"] => "GET, PUT",
         ["clock"] => "GET",
         _ => "POST",
     }

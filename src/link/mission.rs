@@ -371,8 +371,16 @@ impl MissionProtocol {
             return;
         }
         let expected = u.items.len() as u16;
+        if seq + 1 == expected {
+            // The previous item again: the client missed our request for
+            // the next one (a lossy link), so request it again now rather
+            // than after REQUEST_TIMEOUT_S.
+            out.push((reply, request(u, expected)));
+            u.last_request_s = agent.time_s();
+            return;
+        }
         if seq < expected {
-            return; // a duplicate of an item we have
+            return; // an older duplicate of an item we have
         }
         if seq > expected {
             out.push((reply, request(u, expected)));

@@ -7,6 +7,7 @@ pub mod codec;
 pub mod endpoint;
 pub mod flavor;
 pub mod ids;
+pub mod impair;
 pub mod mission;
 pub mod mission_items;
 pub mod params;

@@ -2,6 +2,7 @@
 //! streaming to a fixed remote and to every peer that has sent to it.
 
 use std::net::SocketAddr;
+use std::collections::VecDeque;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -14,6 +15,7 @@ use crate::link::LinkError;
 use crate::link::codec::{Frame, decode_kept, encode_raw_command_ack};
 use crate::link::dialect::{COMMAND_ACK_DATA, MavMessage};
 use crate::link::ids::LinkIndex;
+use crate::link::impair::{LinkImpairment, MAX_DELAYED, Verdict};
 use crate::link::signing::{SetupOutcome, SigningMode, SigningPolicy, VehicleSigning};
 
 /// The socket as the runtime sees it. On Unix the reactor watches it for
@@ -189,6 +191,21 @@ pub struct LinkCounters {
     pub tx_frames: AtomicU64,
     /// Send errors (nobody listening, buffer full…).
     pub tx_errors: AtomicU64,
+    /// Outbound datagrams dropped by the link impairment (loss, outage,
+    /// cut; [`crate::link::impair`]).
+    pub tx_impair_dropped: AtomicU64,
+    /// Outbound datagrams dropped on a full impairment queue (bandwidth
+    /// queue or [`crate::link::impair::MAX_DELAYED`]).
+    pub tx_impair_queue_full: AtomicU64,
+    /// Outbound datagrams held back for later delivery (latency or
+    /// bandwidth).
+    pub tx_impair_delayed: AtomicU64,
+    /// Inbound messages dropped by the link impairment (loss, outage, cut).
+    pub rx_impair_dropped: AtomicU64,
+    /// Inbound messages dropped on a full impairment queue.
+    pub rx_impair_queue_full: AtomicU64,
+    /// Inbound messages held back for later delivery.
+    pub rx_impair_delayed: AtomicU64,
 }
 
 /// The counters and state of one link at one moment (for `GET /vehicles`).
@@ -220,6 +237,24 @@ pub struct LinkSnapshot {
     pub tx_frames: u64,
     /// Send errors.
     pub tx_errors: u64,
+    /// Outbound datagrams dropped by the impairment (loss, outage, cut).
+    pub tx_impair_dropped: u64,
+    /// Outbound datagrams dropped on a full impairment queue.
+    pub tx_impair_queue_full: u64,
+    /// Outbound datagrams delayed so far.
+    pub tx_impair_delayed: u64,
+    /// Outbound datagrams waiting now for their delivery time.
+    pub tx_impair_waiting: usize,
+    /// Inbound messages dropped by the impairment (loss, outage, cut).
+    pub rx_impair_dropped: u64,
+    /// Inbound messages dropped on a full impairment queue.
+    pub rx_impair_queue_full: u64,
+    /// Inbound messages delayed so far.
+    pub rx_impair_delayed: u64,
+    /// Inbound messages waiting now for their delivery time.
+    pub rx_impair_waiting: usize,
+    /// True while the link is impaired (anything but perfect).
+    pub impaired: bool,
     /// Peers answered now besides the remote (at most [`MAX_PEERS`]).
     pub peers: usize,
     /// `off`, `optional` or `required`.
@@ -244,6 +279,15 @@ impl LinkCounters {
             tx_datagrams: l(&self.tx_datagrams),
             tx_frames: l(&self.tx_frames),
             tx_errors: l(&self.tx_errors),
+            tx_impair_dropped: l(&self.tx_impair_dropped),
+            tx_impair_queue_full: l(&self.tx_impair_queue_full),
+            tx_impair_delayed: l(&self.tx_impair_delayed),
+            tx_impair_waiting: 0,
+            rx_impair_dropped: l(&self.rx_impair_dropped),
+            rx_impair_queue_full: l(&self.rx_impair_queue_full),
+            rx_impair_delayed: l(&self.rx_impair_delayed),
+            rx_impair_waiting: 0,
+            impaired: false,
             peers: 0,
             signing: None,
         }
@@ -265,6 +309,10 @@ pub struct Inbound {
     pub frame: Frame,
     /// Its raw bytes, while the link is tapped ([`UdpLink::set_tap`]).
     pub raw: Option<Box<[u8]>>,
+    /// The size of the datagram it came in, bytes, on the datagram's first
+    /// message; 0 on the others (they share the first one's fate under
+    /// [`crate::link::impair`]).
+    pub datagram_bytes: u32,
 }
 
 /// One bound UDP link of a vehicle.
@@ -302,6 +350,25 @@ pub struct UdpLink {
     /// The next frame is not tapped (a copy of a frame tapped on the
     /// vehicle's other link).
     skip_tap: bool,
+    /// The impairment, if the link has one ([`UdpLink::set_impairment`]).
+    impair: Option<Box<LinkImpairment>>,
+    /// The link clock (simulated time), s ([`UdpLink::set_time`]).
+    now_s: f64,
+    /// Outbound datagrams waiting for their delivery time, in order.
+    delayed_out: VecDeque<(f64, Box<[u8]>)>,
+    /// Inbound messages waiting for their delivery time, in order.
+    delayed_in: VecDeque<(f64, Inbound)>,
+    /// The fate of the last inbound datagram (its other messages share it).
+    in_verdict: Verdict,
+}
+
+/// What to do with an inbound message ([`UdpLink::impair_inbound`]).
+#[derive(Debug)]
+pub enum InboundFate {
+    /// Handle it now.
+    Now(Inbound),
+    /// Dropped or held back (counted).
+    Held,
 }
 
 impl UdpLink {
@@ -344,6 +411,11 @@ impl UdpLink {
             tapped: Vec::new(),
             tapped_ends: Vec::new(),
             skip_tap: false,
+            impair: None,
+            now_s: 0.0,
+            delayed_out: VecDeque::new(),
+            delayed_in: VecDeque::new(),
+            in_verdict: Verdict::Deliver(0.0),
         })
     }
 
@@ -390,7 +462,124 @@ impl UdpLink {
         LinkSnapshot {
             peers: self.peers.len(),
             signing: Some(self.signing.mode()),
+            tx_impair_waiting: self.delayed_out.len(),
+            rx_impair_waiting: self.delayed_in.len(),
+            impaired: self.impair.is_some(),
             ..self.counters.snapshot()
+        }
+    }
+
+    /// Impairs the link (or, with `None` or a perfect impairment, makes it
+    /// perfect again; datagrams already held back still go out when due).
+    pub fn set_impairment(&mut self, impair: Option<LinkImpairment>) {
+        self.impair = impair.filter(|i| !i.is_perfect()).map(Box::new);
+    }
+
+    /// The impairment, if any.
+    pub fn impairment(&self) -> Option<&LinkImpairment> {
+        self.impair.as_deref()
+    }
+
+    /// Cuts the link (or restores it): every datagram both ways dropped
+    /// until called with `false` ([`LinkImpairment::set_cut`]). A perfect
+    /// link gets a perfect impairment to hold the cut.
+    pub fn set_cut(&mut self, cut: bool, make: impl FnOnce() -> LinkImpairment) {
+        match &mut self.impair {
+            Some(i) => {
+                i.set_cut(cut);
+                if i.is_perfect() {
+                    self.impair = None;
+                }
+            }
+            None if cut => {
+                let mut i = make();
+                i.set_cut(true);
+                self.impair = Some(Box::new(i));
+            }
+            None => {}
+        }
+    }
+
+    /// True while the link is impaired or still holds delayed traffic.
+    pub fn has_impairment_work(&self) -> bool {
+        self.impair.is_some() || !self.delayed_out.is_empty() || !self.delayed_in.is_empty()
+    }
+
+    /// Sets the link clock (simulated time, s). When it goes back (a
+    /// reset), everything held back is released at once.
+    pub fn set_time(&mut self, now_s: f64) {
+        if now_s < self.now_s {
+            for d in &mut self.delayed_out {
+                d.0 = now_s;
+            }
+            for d in &mut self.delayed_in {
+                d.0 = now_s;
+            }
+            if let Some(i) = &mut self.impair {
+                i.restart();
+            }
+        }
+        self.now_s = now_s;
+    }
+
+    /// Sends the outbound datagrams due by the link clock.
+    pub fn flush_due(&mut self) {
+        while self.delayed_out.front().is_some_and(|d| d.0 <= self.now_s) {
+            if let Some((_, bytes)) = self.delayed_out.pop_front() {
+                self.send_datagram(&bytes);
+            }
+        }
+    }
+
+    /// Passes an inbound message through the impairment's `up` channel:
+    /// handle it now, or it was dropped or held back (counted). The
+    /// messages of one datagram share the fate of its first.
+    pub fn impair_inbound(&mut self, m: Inbound) -> InboundFate {
+        let Some(imp) = self.impair.as_deref_mut() else {
+            if self.delayed_in.is_empty() {
+                return InboundFate::Now(m);
+            }
+            let at = self.delayed_in.back().map_or(self.now_s, |d| d.0);
+            self.delayed_in.push_back((at, m));
+            return InboundFate::Held;
+        };
+        if m.datagram_bytes > 0 {
+            let blocked = imp.blocked(self.now_s);
+            self.in_verdict = imp
+                .up
+                .offer(self.now_s, m.datagram_bytes as usize, blocked);
+        }
+        let c = &self.counters;
+        match self.in_verdict {
+            Verdict::Deliver(at) if at <= self.now_s && self.delayed_in.is_empty() => {
+                InboundFate::Now(m)
+            }
+            Verdict::Deliver(at) => {
+                if self.delayed_in.len() >= MAX_DELAYED {
+                    c.rx_impair_queue_full.fetch_add(1, Ordering::Relaxed);
+                } else {
+                    c.rx_impair_delayed.fetch_add(1, Ordering::Relaxed);
+                    self.delayed_in.push_back((at, m));
+                }
+                InboundFate::Held
+            }
+            Verdict::Lost | Verdict::Outage => {
+                c.rx_impair_dropped.fetch_add(1, Ordering::Relaxed);
+                InboundFate::Held
+            }
+            Verdict::QueueFull => {
+                c.rx_impair_queue_full.fetch_add(1, Ordering::Relaxed);
+                InboundFate::Held
+            }
+        }
+    }
+
+    /// The next inbound message held back that is due by the link clock.
+    pub fn next_due_inbound(&mut self) -> Option<Inbound> {
+        if self.delayed_in.front().is_some_and(|d| d.0 <= self.now_s) {
+            self.delayed_in.pop_front().map(|d| d.1)
+        } else {
+            None
         }
     }
 
@@ -455,19 +644,63 @@ impl UdpLink {
         self.pending.extend_from_slice(&self.frame);
     }
 
-    /// Sends the queued frames as one datagram to the remote and every peer.
+    /// Sends the queued frames as one datagram to the remote and every
+    /// peer. An impaired link passes the datagram through its `down`
+    /// channel first: it goes now, or is held back until due (sent by
+    /// [`UdpLink::flush_due`]), or is dropped (counted).
     pub fn flush(&mut self) {
         if self.pending.is_empty() {
             return;
         }
+        let Some(imp) = self.impair.as_deref_mut() else {
+            if self.delayed_out.is_empty() {
+                let pending = std::mem::take(&mut self.pending);
+                self.send_datagram(&pending);
+                self.pending = pending;
+            } else {
+                // Behind what an earlier impairment still holds.
+                let at = self.delayed_out.back().map_or(self.now_s, |d| d.0);
+                self.delayed_out.push_back((at, self.pending.as_slice().into()));
+            }
+            self.pending.clear();
+            return;
+        };
+        let blocked = imp.blocked(self.now_s);
+        let c = &self.counters;
+        match imp.down.offer(self.now_s, self.pending.len(), blocked) {
+            Verdict::Deliver(at) if at <= self.now_s && self.delayed_out.is_empty() => {
+                let pending = std::mem::take(&mut self.pending);
+                self.send_datagram(&pending);
+                self.pending = pending;
+            }
+            Verdict::Deliver(at) => {
+                if self.delayed_out.len() >= MAX_DELAYED {
+                    c.tx_impair_queue_full.fetch_add(1, Ordering::Relaxed);
+                } else {
+                    c.tx_impair_delayed.fetch_add(1, Ordering::Relaxed);
+                    self.delayed_out
+                        .push_back((at, self.pending.as_slice().into()));
+                }
+            }
+            Verdict::Lost | Verdict::Outage => {
+                c.tx_impair_dropped.fetch_add(1, Ordering::Relaxed);
+            }
+            Verdict::QueueFull => {
+                c.tx_impair_queue_full.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        self.pending.clear();
+    }
+
+    /// Sends one datagram to the remote and every peer now.
+    fn send_datagram(&self, bytes: &[u8]) {
         for to in std::iter::once(self.remote).chain(self.peers.iter().map(|(a, _)| *a)) {
-            let counter = match try_send_to(&self.socket, &self.pending, to) {
+            let counter = match try_send_to(&self.socket, bytes, to) {
                 Ok(_) => &self.counters.tx_datagrams,
                 Err(_) => &self.counters.tx_errors,
             };
             counter.fetch_add(1, Ordering::Relaxed);
         }
-        self.pending.clear();
     }
 
     /// Queues a COMMAND_ACK for a command ID the dialect does not know
@@ -519,7 +752,7 @@ impl UdpLink {
                     let checker = signing.checker(index);
                     let decoded = decode_kept(bytes, Some(&checker), tap.load(Ordering::Relaxed));
                     budget.spend(decoded.frames_seen());
-                    (from, Some(decoded))
+                    (from, Some((decoded, bytes.len())))
                 })
                 .await;
                 let (from, decoded) = match got {
@@ -542,7 +775,7 @@ impl UdpLink {
                     }
                 };
                 counters.rx_datagrams.fetch_add(1, Ordering::Relaxed);
-                let Some(decoded) = decoded else {
+                let Some((decoded, decoded_len)) = decoded else {
                     counters.rx_over_budget.fetch_add(1, Ordering::Relaxed);
                     continue;
                 };
@@ -566,6 +799,7 @@ impl UdpLink {
                     c.fetch_add(1, Ordering::Relaxed);
                 }
                 let mut raw = decoded.raw.into_iter();
+                let mut datagram_bytes = u32::try_from(decoded_len).unwrap_or(u32::MAX);
                 for (header, frame) in decoded.frames {
                     let inbound = Inbound {
                         vehicle,
@@ -574,6 +808,7 @@ impl UdpLink {
                         header,
                         frame,
                         raw: raw.next(),
+                        datagram_bytes: std::mem::take(&mut datagram_bytes),
                     };
                     match tx.try_send(inbound) {
                         Ok(()) => counters.rx_messages.fetch_add(1, Ordering::Relaxed),

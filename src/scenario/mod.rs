@@ -102,12 +102,26 @@
 //! | `fence[i].vehicles[k]` | 0-based indices of the expanded fleet (default: every scenario vehicle) |
 //! | `fence_limits.max_alt_m` | > 0 … 10 000 m above home (GF_MAX_VER_DIST / FENCE_ALT_MAX; default none) |
 //! | `link.first_sysid` | 1 … 255 (the fleet must fit) |
+//! | `link_impairment.preset`, `fleet[i].link_impairment.preset` | `"none"` (default), `"sik"`, `"wifi"`, `"lte"` ([`crate::link::impair::Preset`]) |
+//! | `link_impairment.links` | `"both"` (default), `"gcs"`, `"api"` |
+//! | `link_impairment.loss`, `.burst.p_good_bad`, `.burst.p_bad_good`, `.burst.loss_good`, `.burst.loss_bad` | 0 … 1 (`loss` and `burst` not both in one table) |
+//! | `link_impairment.latency_ms` | 0 … 60 000 ms |
+//! | `link_impairment.jitter_ms` | 0 … 10 000 ms (σ of the Gaussian jitter) |
+//! | `link_impairment.bandwidth_bytes_per_s` | 0 (unlimited) or 10 … 10⁹ bytes/s |
+//! | `link_impairment.queue_bytes` | 0 … 10⁸ bytes (default 16 384) |
+//! | `link_impairment.up.*`, `link_impairment.down.*` | the same keys, for one direction (up: to the vehicle) |
+//! | `fleet[i].link_impairment` | the same keys (no `outage`), replacing `[link_impairment]` for the group |
+//! | `link_impairment.outage[k].at_s` | 0 … [`MAX_DURATION_S`] |
+//! | `link_impairment.outage[k].duration_s` | > 0 … [`MAX_DURATION_S`] |
+//! | `link_impairment.outage[k].vehicles[j]` | 0-based indices of the expanded fleet (default: every vehicle) |
+//! | `link_impairment.outage[k].links` | `"both"` (default), `"gcs"`, `"api"` |
 //! | `link.*_port` | 1 … 65 535 |
 //!
 //! Files (scenario, params, missions) are read only when they are regular
 //! files of at most 16 MiB ([`crate::config::MAX_FILE_BYTES`]).
 
 mod geometry;
+mod impairment;
 pub mod overrides;
 mod parse;
 pub mod ports;
@@ -286,6 +300,10 @@ pub struct Scenario {
     /// The fence altitude limit above home, m (`[fence_limits]
     /// max_alt_m`; PX4 GF_MAX_VER_DIST, ArduPilot FENCE_ALT_MAX).
     pub fence_max_alt_m: Option<Real>,
+    /// The link impairment of every vehicle link (`[link_impairment]`,
+    /// `[[fleet]] link_impairment`; README "Link impairment"). Batch runs
+    /// have no MAVLink traffic and ignore it.
+    pub link_impairment: crate::link::impair::ImpairmentPlan,
 }
 
 /// One `[[fence]]` zone of a scenario.
@@ -451,6 +469,8 @@ impl Scenario {
         }
         parse::expand_fleet_args(fleet_args, raw.spawn.start_alt_m, &mut expanded)?;
         parse::check_bases(file, &expanded)?;
+        let link_impairment =
+            impairment::plan(file, raw.link_impairment.as_ref(), &raw.fleet, &expanded)?;
         let link = &raw.link;
         let layout = parse::plan_links(file, base, link, expanded.len())?;
         let vehicles = parse::place_vehicles(
@@ -491,6 +511,7 @@ impl Scenario {
             truth_rate_hz: raw.record.truth_rate_hz,
             fences,
             fence_max_alt_m,
+            link_impairment,
             link: LinkSettings {
                 bind: link.bind,
                 gcs_ip: layout.gcs_ip,

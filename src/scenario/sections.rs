@@ -44,6 +44,9 @@ pub(super) struct ScenarioFile {
     pub(super) fence: Vec<FenceSection>,
     #[serde(default)]
     pub(super) fence_limits: FenceLimitsSection,
+    /// `[link_impairment]` (with its `outage` list), checked by
+    /// `impairment::plan`.
+    pub(super) link_impairment: Option<toml::Value>,
     pub(super) fleet: Vec<FleetEntry>,
 }
 
@@ -364,6 +367,8 @@ pub(super) struct FleetEntry {
     /// Fleet vehicles within this distance are streamed as ADSB_VEHICLE,
     /// m (default: none).
     pub(super) adsb_range_m: Option<Real>,
+    /// This group's link impairment, instead of `[link_impairment]`'s.
+    pub(super) link_impairment: Option<crate::link::impair::ImpairmentSpec>,
 }
 
 pub(super) fn one() -> u32 {

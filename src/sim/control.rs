@@ -304,6 +304,69 @@ pub enum Control {
     /// The world events logged after sequence number `since` (collisions,
     /// crashes, stops at a shore, fence breaches).
     Events(u64, Reply<EventsPage>),
+    /// A vehicle's link impairment.
+    GetLink(VehicleRef, Reply<LinkImpairmentState>),
+    /// Replace a vehicle's link impairment (and set or clear its cut).
+    PutLink(VehicleRef, LinkRequest, Reply<LinkImpairmentState>),
+}
+
+/// `PUT /vehicles/{sysid}/link`: an impairment (the scenario's
+/// `link_impairment` keys: `preset`, `links`, `loss`, `burst`,
+/// `latency_ms`, `jitter_ms`, `bandwidth_bytes_per_s`, `queue_bytes`, `up`,
+/// `down`) that replaces the vehicle's, and optionally `cut`.
+#[derive(Debug, Clone, Default)]
+pub struct LinkRequest {
+    /// The impairment (`{}`: a perfect link); `None` (a body with `cut`
+    /// only) keeps the vehicle's.
+    pub spec: Option<crate::link::impair::ImpairmentSpec>,
+    /// Cut (`true`) or restore (`false`) both links; unchanged if absent.
+    pub cut: Option<bool>,
+}
+
+/// One link's two directions (`GET /vehicles/{sysid}/link`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LinkChannelsState {
+    /// To the vehicle.
+    pub up: crate::link::impair::ChannelConfig,
+    /// From the vehicle.
+    pub down: crate::link::impair::ChannelConfig,
+}
+
+impl From<[crate::link::impair::ChannelConfig; 2]> for LinkChannelsState {
+    fn from([up, down]: [crate::link::impair::ChannelConfig; 2]) -> Self {
+        Self { up, down }
+    }
+}
+
+/// A vehicle's scheduled outages, per link.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct LinkOutages {
+    /// On the GCS link.
+    pub gcs: Vec<crate::link::impair::Outage>,
+    /// On the API link.
+    pub api: Vec<crate::link::impair::Outage>,
+}
+
+impl From<[Vec<crate::link::impair::Outage>; 2]> for LinkOutages {
+    fn from([gcs, api]: [Vec<crate::link::impair::Outage>; 2]) -> Self {
+        Self { gcs, api }
+    }
+}
+
+/// A vehicle's link impairment (`GET`/`PUT /vehicles/{sysid}/link`); the
+/// counters are in `GET /vehicles` (`gcs_link`, `api_link`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LinkImpairmentState {
+    /// The vehicle's system ID.
+    pub sysid: u8,
+    /// The GCS link (0).
+    pub gcs: LinkChannelsState,
+    /// The API link (1).
+    pub api: LinkChannelsState,
+    /// True while the links are cut (every datagram dropped).
+    pub cut: bool,
+    /// The scenario's outages of this vehicle, simulated time.
+    pub outages: LinkOutages,
 }
 
 /// Most world events kept for `GET /events` (older ones are dropped).

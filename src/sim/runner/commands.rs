@@ -90,6 +90,11 @@ impl Runner {
             }
             Control::Clock(r) => Self::reply(r, Ok(self.clock_state(pacer))),
             Control::Events(since, r) => Self::reply(r, Ok(self.event_log.page(since))),
+            Control::GetLink(v, r) => Self::reply(r, self.get_link(v)),
+            Control::PutLink(v, req, r) => {
+                let res = self.put_link(v, req);
+                Self::reply(r, res);
+            }
         }
         self.status.send_replace(self.clock_state(pacer));
     }

@@ -63,6 +63,15 @@ impl Runner {
         agent.set_input_time_scale(self.speed);
         let endpoint = endpoint(&agent, sysid, req.flavor, &self.world, &self.scenario);
         self.world.add_agent(agent);
+        let mut links = links;
+        super::impair::apply_plan(
+            &self.scenario.link_impairment,
+            self.scenario.seed,
+            None,
+            id,
+            &mut links,
+        );
+        links.iter_mut().for_each(|l| l.set_time(self.world.time_s()));
         self.slots.push(Slot {
             id,
             network,
@@ -213,6 +222,18 @@ impl Runner {
         }
         self.world = world;
         self.slots = slots;
+        for s in &mut self.slots {
+            // Back to the scenario's impairment, generators restarted; the
+            // clock going back releases what the links held.
+            super::impair::apply_plan(
+                &self.scenario.link_impairment,
+                self.scenario.seed,
+                Some(s.id as usize),
+                s.id,
+                &mut s.links,
+            );
+            s.links.iter_mut().for_each(|l| l.set_time(0.0));
+        }
         self.next_id = initial;
         self.rebuild_index();
         self.apply_speed(self.speed);

@@ -259,6 +259,7 @@ pub(super) const PAUSED_HEARTBEAT: Duration = Duration::from_secs(1);
 mod commands;
 mod describe;
 mod fleet_edit;
+mod impair;
 mod run_loop;
 mod slots;
 
@@ -285,6 +286,8 @@ impl Runner {
                 scenario.link.signing_for(i),
                 &tx,
             )?;
+            let mut links = links;
+            impair::apply_plan(&scenario.link_impairment, scenario.seed, Some(i), id, &mut links);
             slots.push(Slot {
                 id,
                 network: v.network,
@@ -407,6 +410,8 @@ impl Runner {
         self.script.apply_due(&mut self.world);
         let frame = *self.world.frame();
         let (tap, live) = (self.tap.as_ref(), &self.live);
+        // The links' clock once the step is done.
+        let link_t = self.world.time_s() + self.world.dt_s();
         self.world.step_then(&mut self.slots, |agent, slot| {
             let n = agent.pending_events().len();
             if n > 0 {
@@ -440,7 +445,11 @@ impl Runner {
             if let Some(tap) = tap {
                 slots::drain_taps(tap, slot.endpoint.sysid, agent.time_s(), &mut slot.links);
             }
-            slot.links.iter_mut().for_each(UdpLink::flush);
+            for l in &mut slot.links {
+                l.set_time(link_t);
+                l.flush();
+                l.flush_due();
+            }
         });
         if let Some(tap) = &self.tap {
             // Events in fleet order, whatever thread stepped each vehicle.

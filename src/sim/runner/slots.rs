@@ -12,7 +12,7 @@ use crate::link::codec::Frame;
 use crate::link::dialect::{MavMessage, MavResult};
 use crate::link::ids::{LinkIndex, SystemId, reply_target};
 use crate::link::signing::{SigningPolicy, VehicleSigning};
-use crate::link::udp::{Inbound, UdpLink};
+use crate::link::udp::{Inbound, InboundFate, UdpLink};
 use crate::link::{AUTOPILOT_COMPID, Endpoint, Flavor, LinkError, LinkSel};
 use crate::math::{Real, Vector3};
 use crate::scenario::Scenario;
@@ -98,17 +98,21 @@ impl Runner {
     }
 
     pub(super) fn flush_all(&mut self) {
-        self.slots
-            .iter_mut()
-            .flat_map(|s| s.links.iter_mut())
-            .for_each(UdpLink::flush);
+        let t = self.world.time_s();
+        for l in self.slots.iter_mut().flat_map(|s| s.links.iter_mut()) {
+            l.set_time(t);
+            l.flush();
+            l.flush_due();
+        }
     }
 
     /// Handles every queued inbound message; replies are queued on their
-    /// links.
+    /// links. Impaired links drop or hold back messages first
+    /// ([`UdpLink::impair_inbound`]); those held back are handled once due
+    /// (simulated time).
     pub(super) fn drain_inbound(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
         let now = self.wall.now();
-        let frame = *self.world.frame();
+        self.set_link_time(self.world.time_s());
         // At most one queue's worth per tick: senders faster than the
         // runner wait for the next tick instead of holding this one.
         for _ in 0..INBOUND_QUEUE {
@@ -118,51 +122,72 @@ impl Runner {
             let Some(&i) = self.index_of.get(&m.vehicle) else {
                 continue; // removed since
             };
-            let slot = &mut self.slots[i];
-            let links = &mut slot.links;
-            links[m.link.get()].note_peer(m.from, now);
-            let (agent, ep) = (&mut self.world.agents[i], &mut slot.endpoint);
-            let t = agent.time_s();
-            if let (Some(tap), Some(raw)) = (&self.tap, &m.raw) {
-                tap.sink.frame(ep.sysid, t, raw);
+            let link = m.link.get();
+            if let InboundFate::Now(m) = self.slots[i].links[link].impair_inbound(m) {
+                self.handle_inbound(i, m, now, out);
             }
-            out.clear();
-            match &m.frame {
-                Frame::Message(msg) => ep.handle(agent, &m.header, msg, m.link.get(), out),
-                Frame::UnknownCommand(u) => {
-                    if ep.unknown_command(u) {
-                        if let Some(tap) = &self.tap {
-                            tap.sink
-                                .event(ep.sysid, t, tap::unknown_command_record(u.command));
-                        }
-                        let to = reply_target(&m.header);
-                        let result = MavResult::MAV_RESULT_UNSUPPORTED as u8;
-                        links[m.link.get()].send_raw_ack(
-                            ep.sysid,
-                            AUTOPILOT_COMPID,
-                            u.command,
-                            result,
-                            to,
-                        );
+        }
+        for i in 0..self.slots.len() {
+            for l in 0..2 {
+                while let Some(m) = self.slots[i].links[l].next_due_inbound() {
+                    self.handle_inbound(i, m, now, out);
+                }
+            }
+        }
+    }
+
+    /// Handles one inbound message of slot `i`.
+    fn handle_inbound(
+        &mut self,
+        i: usize,
+        m: Inbound,
+        now: std::time::Instant,
+        out: &mut Vec<(LinkSel, MavMessage)>,
+    ) {
+        let frame = *self.world.frame();
+        let slot = &mut self.slots[i];
+        let links = &mut slot.links;
+        links[m.link.get()].note_peer(m.from, now);
+        let (agent, ep) = (&mut self.world.agents[i], &mut slot.endpoint);
+        let t = agent.time_s();
+        if let (Some(tap), Some(raw)) = (&self.tap, &m.raw) {
+            tap.sink.frame(ep.sysid, t, raw);
+        }
+        out.clear();
+        match &m.frame {
+            Frame::Message(msg) => ep.handle(agent, &m.header, msg, m.link.get(), out),
+            Frame::UnknownCommand(u) => {
+                if ep.unknown_command(u) {
+                    if let Some(tap) = &self.tap {
+                        tap.sink
+                            .event(ep.sysid, t, tap::unknown_command_record(u.command));
                     }
+                    let to = reply_target(&m.header);
+                    let result = MavResult::MAV_RESULT_UNSUPPORTED as u8;
+                    links[m.link.get()].send_raw_ack(
+                        ep.sysid,
+                        AUTOPILOT_COMPID,
+                        u.command,
+                        result,
+                        to,
+                    );
                 }
             }
-            for (sel, msg) in out.iter() {
-                Self::send(links, ep.sysid, *sel, msg);
+        }
+        for (sel, msg) in out.iter() {
+            Self::send(links, ep.sysid, *sel, msg);
+        }
+        if let Some(tap) = &self.tap {
+            let recs = out.iter().filter_map(|(_, m)| {
+                tap::command_record(m).or_else(|| tap::mission_uploaded_record(m, agent, &frame))
+            });
+            for msg in recs {
+                tap.sink.event(ep.sysid, t, msg);
+                self.live
+                    .events
+                    .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             }
-            if let Some(tap) = &self.tap {
-                let recs = out.iter().filter_map(|(_, m)| {
-                    tap::command_record(m)
-                        .or_else(|| tap::mission_uploaded_record(m, agent, &frame))
-                });
-                for msg in recs {
-                    tap.sink.event(ep.sysid, t, msg);
-                    self.live
-                        .events
-                        .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                }
-                drain_taps(tap, ep.sysid, t, links);
-            }
+            drain_taps(tap, ep.sysid, t, links);
         }
     }
 
