@@ -79,8 +79,7 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::control::{
-    LinkRequest,
-    Control, ControlError, ControlHandle, SpawnRequest, TeleportRequest, VehicleRef,
+    Control, ControlError, ControlHandle, LinkRequest, SpawnRequest, TeleportRequest, VehicleRef,
 };
 
 /// Most connections served at once.
@@ -326,9 +325,7 @@ pub fn router(control: ControlHandle, options: HttpOptions, port: u16) -> Router
                     if let Some(spec) = &req.spec {
                         spec.resolve().map_err(|e| bad(e.to_string()))?;
                     }
-                    ApiResult::Ok(Json(
-                        s.control.call(|r| Control::PutLink(v, req, r)).await?,
-                    ))
+                    ApiResult::Ok(Json(s.control.call(|r| Control::PutLink(v, req, r)).await?))
                 },
             ),
         )

@@ -71,8 +71,8 @@ fn the_scenario_table_outages_and_fleet_override_resolve() {
     assert_eq!(p.outages_of(None, 1).len(), 1);
     assert_eq!(p.outages[0].links, LinkChoice::Gcs);
     // Without the table: perfect links.
-    let plain = Scenario::from_text(Path::new("plain.toml"), "[[fleet]]\nparams = \"quad\"\n")
-        .unwrap();
+    let plain =
+        Scenario::from_text(Path::new("plain.toml"), "[[fleet]]\nparams = \"quad\"\n").unwrap();
     assert!(
         plain.link_impairment.vehicles[0]
             .iter()
@@ -85,7 +85,11 @@ fn the_scenario_table_outages_and_fleet_override_resolve() {
 fn out_of_range_impairment_keys_are_refused_naming_file_and_key() {
     let fleet = "[[fleet]]\nparams = \"quad\"\n";
     for (table, key, words) in [
-        ("[link_impairment]\nloss = 1.5\n", "link_impairment.loss", "0 … 1"),
+        (
+            "[link_impairment]\nloss = 1.5\n",
+            "link_impairment.loss",
+            "0 … 1",
+        ),
         (
             "[link_impairment]\nlatency_ms = -5\n",
             "link_impairment.latency_ms",
@@ -174,5 +178,8 @@ fn batch_accepts_impairment_and_stays_byte_identical() {
     let plain = batch(&write("batch_plain.toml", base));
     assert!(!a.is_empty());
     assert_eq!(a, b, "same seed, same bytes");
-    assert_eq!(a, plain, "no MAVLink in batch: the impairment changes nothing");
+    assert_eq!(
+        a, plain,
+        "no MAVLink in batch: the impairment changes nothing"
+    );
 }

@@ -320,7 +320,7 @@ fn download_answers_request_int_with_item_int_and_legacy_request_with_float_item
 }
 
 #[test]
-fn upload_re_requests_after_a_timeout_and_gives_up_after_the_retries() {
+fn upload_re_requests_after_a_timeout_and_gives_up_without_progress() {
     let mut rig = Rig::new(Flavor::Px4);
     rig.send(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
         count: 2,
@@ -333,7 +333,9 @@ fn upload_re_requests_after_a_timeout_and_gives_up_after_the_retries() {
         &square()[0],
         MavMissionType::MAV_MISSION_TYPE_MISSION,
     ));
-    let sent = rig.run(1.1);
+    // The rig answers at once (round trip ~0): re-requests come every
+    // MIN_REQUEST_RETRY_S.
+    let sent = rig.run(0.3);
     let reqs: Vec<u16> = sent
         .iter()
         .filter_map(|(sel, m)| match m {
@@ -350,7 +352,13 @@ fn upload_re_requests_after_a_timeout_and_gives_up_after_the_retries() {
         .iter()
         .filter(|(_, m)| matches!(m, MavMessage::MISSION_REQUEST_INT(_)))
         .count();
-    assert_eq!(n_req, 4, "five re-requests in all");
+    // No progress for UPLOAD_TIMEOUT_S (5 s): given up after ~20 in all.
+    let expected = (mavswarm::link::mission::UPLOAD_TIMEOUT_S
+        / mavswarm::link::mission::MIN_REQUEST_RETRY_S) as usize;
+    assert!(
+        (expected - 3..=expected).contains(&n_req),
+        "{n_req} re-requests, expected about {expected}"
+    );
     assert!(sent.iter().any(|(_, m)| matches!(m,
         MavMessage::MISSION_ACK(a) if a.mavtype == MavMissionResult::MAV_MISSION_OPERATION_CANCELLED)));
     assert!(!rig.ep.mission.uploading());

@@ -182,7 +182,13 @@ impl ChannelConfig {
                 " bytes/s (or 0: unlimited)",
             )?;
         }
-        within("queue_bytes", self.queue_bytes, 0.0, MAX_QUEUE_BYTES, " bytes")?;
+        within(
+            "queue_bytes",
+            self.queue_bytes,
+            0.0,
+            MAX_QUEUE_BYTES,
+            " bytes",
+        )?;
         Ok(())
     }
 }
@@ -311,7 +317,8 @@ impl Channel {
         let sent_s = if c.bandwidth_bytes_per_s > 0.0 {
             let rate = c.bandwidth_bytes_per_s;
             let backlog = (self.busy_until_s - now_s).max(0.0) * rate;
-            if backlog + bytes as f64 > c.queue_bytes.max(0.0) && backlog > 0.0 {
+            // (A millibyte of slack for the rounding of the backlog.)
+            if backlog + bytes as f64 > c.queue_bytes.max(0.0) + 1e-3 && backlog > 0.0 {
                 return Verdict::QueueFull;
             }
             let done = self.busy_until_s.max(now_s) + bytes as f64 / rate;
@@ -480,7 +487,13 @@ impl ImpairmentSpec {
             }
         }
         let perfect = [ChannelConfig::default(); 2];
-        Ok([0, 1].map(|l| if self.links.includes(l) { dirs } else { perfect }))
+        Ok([0, 1].map(|l| {
+            if self.links.includes(l) {
+                dirs
+            } else {
+                perfect
+            }
+        }))
     }
 }
 

@@ -35,11 +35,25 @@ use crate::math::Real;
 use crate::vehicle::mission::{MissionItem, MissionType};
 use crate::vehicle::{Agent, Command, FlightMode, MissionEvent, MissionState as VState, Outcome};
 
-/// How long the vehicle waits for an item before requesting it again, s of
-/// simulated time.
+/// The longest the vehicle waits for an item before requesting it again,
+/// s of simulated time (before the link's round trip is measured, and on
+/// slow links).
 pub const REQUEST_TIMEOUT_S: Real = 1.0;
-/// How many times an item is requested again before the upload is given up.
-pub const MAX_RETRIES: u8 = 5;
+/// The shortest wait before an item is requested again, s. Between the two,
+/// the wait is [`RETRY_RTT_FACTOR`] times the round trip measured in this
+/// upload (request sent to item received) plus [`RETRY_MARGIN_S`], so that
+/// a lost request or item is asked for again soon after its answer should
+/// have come: clients time out themselves (MAVSDK after 0.5 s, five times
+/// per item) and a slow re-request would use up their retries.
+pub const MIN_REQUEST_RETRY_S: Real = 0.25;
+/// See [`MIN_REQUEST_RETRY_S`].
+pub const RETRY_RTT_FACTOR: Real = 1.25;
+/// See [`MIN_REQUEST_RETRY_S`], s.
+pub const RETRY_MARGIN_S: Real = 0.05;
+/// An upload that makes no progress (no new item) for this long is given
+/// up with MISSION_ACK OPERATION_CANCELLED, s (PX4's mission protocol
+/// timeout is 5 s too).
+pub const UPLOAD_TIMEOUT_S: Real = 5.0;
 /// The most items a list may hold.
 pub const MAX_ITEMS: u16 = 2000;
 
@@ -53,7 +67,17 @@ struct Upload {
     peer_sys: u8,
     peer_comp: u8,
     last_request_s: Real,
-    retries: u8,
+    /// When the last new item arrived (or the count), s.
+    last_progress_s: Real,
+    /// The wait before a re-request, s (from the measured round trip).
+    retry_s: Real,
+}
+
+impl Upload {
+    /// The wait before a re-request after a round trip of `rtt_s`.
+    fn retry_after(rtt_s: Real) -> Real {
+        (RETRY_RTT_FACTOR * rtt_s + RETRY_MARGIN_S).clamp(MIN_REQUEST_RETRY_S, REQUEST_TIMEOUT_S)
+    }
 }
 
 /// Counters of the mission protocol.
@@ -283,7 +307,8 @@ impl MissionProtocol {
             peer_sys: from_sys,
             peer_comp: from_comp,
             last_request_s: agent.time_s(),
-            retries: 0,
+            last_progress_s: agent.time_s(),
+            retry_s: REQUEST_TIMEOUT_S,
         };
         out.push((reply, request(&u, 0)));
         self.upload = Some(u);
@@ -373,10 +398,13 @@ impl MissionProtocol {
         let expected = u.items.len() as u16;
         if seq + 1 == expected {
             // The previous item again: the client missed our request for
-            // the next one (a lossy link), so request it again now rather
-            // than after REQUEST_TIMEOUT_S.
-            out.push((reply, request(u, expected)));
-            u.last_request_s = agent.time_s();
+            // the next one (a lossy link, its own timeout), so request it
+            // again now, unless our last request may still be on its way.
+            let now = agent.time_s();
+            if now - u.last_request_s >= u.retry_s / RETRY_RTT_FACTOR {
+                out.push((reply, request(u, expected)));
+                u.last_request_s = now;
+            }
             return;
         }
         if seq < expected {
@@ -395,8 +423,10 @@ impl MissionProtocol {
             }
             Ok(it) => {
                 u.items.push(it);
-                u.retries = 0;
-                u.last_request_s = agent.time_s();
+                let now = agent.time_s();
+                u.retry_s = Upload::retry_after(now - u.last_request_s);
+                u.last_request_s = now;
+                u.last_progress_s = now;
                 if u.items.len() < usize::from(u.count) {
                     let next = u.items.len() as u16;
                     out.push((reply, request(u, next)));
@@ -557,11 +587,11 @@ impl MissionProtocol {
         let Some(u) = self.upload.as_mut() else {
             return;
         };
-        if now - u.last_request_s < REQUEST_TIMEOUT_S {
+        if now - u.last_request_s < u.retry_s {
             return;
         }
         let reply = LinkSel::Only(u.link);
-        if u.retries >= MAX_RETRIES {
+        if now - u.last_progress_s >= UPLOAD_TIMEOUT_S {
             out.push((
                 reply,
                 ack(
@@ -575,7 +605,6 @@ impl MissionProtocol {
             self.stats.uploads_failed += 1;
             return;
         }
-        u.retries += 1;
         u.last_request_s = now;
         self.stats.re_requests += 1;
         let seq = u.items.len() as u16;

@@ -1,8 +1,8 @@
 //! UDP links: one socket per vehicle link, bound to a fixed local port,
 //! streaming to a fixed remote and to every peer that has sent to it.
 
-use std::net::SocketAddr;
 use std::collections::VecDeque;
+use std::net::SocketAddr;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -545,9 +545,7 @@ impl UdpLink {
         };
         if m.datagram_bytes > 0 {
             let blocked = imp.blocked(self.now_s);
-            self.in_verdict = imp
-                .up
-                .offer(self.now_s, m.datagram_bytes as usize, blocked);
+            self.in_verdict = imp.up.offer(self.now_s, m.datagram_bytes as usize, blocked);
         }
         let c = &self.counters;
         match self.in_verdict {
@@ -660,7 +658,8 @@ impl UdpLink {
             } else {
                 // Behind what an earlier impairment still holds.
                 let at = self.delayed_out.back().map_or(self.now_s, |d| d.0);
-                self.delayed_out.push_back((at, self.pending.as_slice().into()));
+                self.delayed_out
+                    .push_back((at, self.pending.as_slice().into()));
             }
             self.pending.clear();
             return;

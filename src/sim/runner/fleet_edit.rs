@@ -71,7 +71,9 @@ impl Runner {
             id,
             &mut links,
         );
-        links.iter_mut().for_each(|l| l.set_time(self.world.time_s()));
+        links
+            .iter_mut()
+            .for_each(|l| l.set_time(self.world.time_s()));
         self.slots.push(Slot {
             id,
             network,

@@ -57,18 +57,23 @@ impl Runner {
     pub(super) fn link_state(&self, i: usize) -> LinkImpairmentState {
         let links = &self.slots[i].links;
         let ch = |l: &UdpLink| {
-            l.impairment()
-                .map_or([Default::default(); 2], |imp| {
-                    [*imp.up.config(), *imp.down.config()]
-                })
+            l.impairment().map_or([Default::default(); 2], |imp| {
+                [*imp.up.config(), *imp.down.config()]
+            })
         };
         LinkImpairmentState {
             sysid: self.slots[i].endpoint.sysid,
             gcs: ch(&links[0]).into(),
             api: ch(&links[1]).into(),
-            cut: links.iter().any(|l| l.impairment().is_some_and(LinkImpairment::cut)),
+            cut: links
+                .iter()
+                .any(|l| l.impairment().is_some_and(LinkImpairment::cut)),
             outages: [0, 1]
-                .map(|l| links[l].impairment().map_or(Vec::new(), |i| i.outages.clone()))
+                .map(|l| {
+                    links[l]
+                        .impairment()
+                        .map_or(Vec::new(), |i| i.outages.clone())
+                })
                 .into(),
         }
     }

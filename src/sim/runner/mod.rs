@@ -287,7 +287,13 @@ impl Runner {
                 &tx,
             )?;
             let mut links = links;
-            impair::apply_plan(&scenario.link_impairment, scenario.seed, Some(i), id, &mut links);
+            impair::apply_plan(
+                &scenario.link_impairment,
+                scenario.seed,
+                Some(i),
+                id,
+                &mut links,
+            );
             slots.push(Slot {
                 id,
                 network: v.network,
