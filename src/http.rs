@@ -325,7 +325,11 @@ pub fn router(control: ControlHandle, options: HttpOptions, port: u16) -> Router
                     if let Some(spec) = &req.spec {
                         spec.resolve().map_err(|e| bad(e.to_string()))?;
                     }
-                    ApiResult::Ok(Json(s.control.call(|r| Control::PutLink(v, req, r)).await?))
+                    ApiResult::Ok(Json(
+                        s.control
+                            .call(|r| Control::PutLink(v, Box::new(req), r))
+                            .await?,
+                    ))
                 },
             ),
         )

@@ -362,15 +362,6 @@ pub struct UdpLink {
     in_verdict: Verdict,
 }
 
-/// What to do with an inbound message ([`UdpLink::impair_inbound`]).
-#[derive(Debug)]
-pub enum InboundFate {
-    /// Handle it now.
-    Now(Inbound),
-    /// Dropped or held back (counted).
-    Held,
-}
-
 impl UdpLink {
     /// Binds `local`; streams will go to `remote`. Unsigned until
     /// [`UdpLink::with_signing`]. Must run inside a tokio runtime.
@@ -532,16 +523,17 @@ impl UdpLink {
     }
 
     /// Passes an inbound message through the impairment's `up` channel:
-    /// handle it now, or it was dropped or held back (counted). The
+    /// `Some` to handle it now, `None` when it was dropped or held back
+    /// (counted; held ones come from [`UdpLink::next_due_inbound`]). The
     /// messages of one datagram share the fate of its first.
-    pub fn impair_inbound(&mut self, m: Inbound) -> InboundFate {
+    pub fn impair_inbound(&mut self, m: Inbound) -> Option<Inbound> {
         let Some(imp) = self.impair.as_deref_mut() else {
             if self.delayed_in.is_empty() {
-                return InboundFate::Now(m);
+                return Some(m);
             }
             let at = self.delayed_in.back().map_or(self.now_s, |d| d.0);
             self.delayed_in.push_back((at, m));
-            return InboundFate::Held;
+            return None;
         };
         if m.datagram_bytes > 0 {
             let blocked = imp.blocked(self.now_s);
@@ -549,9 +541,7 @@ impl UdpLink {
         }
         let c = &self.counters;
         match self.in_verdict {
-            Verdict::Deliver(at) if at <= self.now_s && self.delayed_in.is_empty() => {
-                InboundFate::Now(m)
-            }
+            Verdict::Deliver(at) if at <= self.now_s && self.delayed_in.is_empty() => Some(m),
             Verdict::Deliver(at) => {
                 if self.delayed_in.len() >= MAX_DELAYED {
                     c.rx_impair_queue_full.fetch_add(1, Ordering::Relaxed);
@@ -559,15 +549,15 @@ impl UdpLink {
                     c.rx_impair_delayed.fetch_add(1, Ordering::Relaxed);
                     self.delayed_in.push_back((at, m));
                 }
-                InboundFate::Held
+                None
             }
             Verdict::Lost | Verdict::Outage => {
                 c.rx_impair_dropped.fetch_add(1, Ordering::Relaxed);
-                InboundFate::Held
+                None
             }
             Verdict::QueueFull => {
                 c.rx_impair_queue_full.fetch_add(1, Ordering::Relaxed);
-                InboundFate::Held
+                None
             }
         }
     }

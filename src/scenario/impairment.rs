@@ -58,16 +58,16 @@ pub(super) fn plan(
                 c.within("at_s", o.at_s, 0.0, MAX_DURATION_S)?;
                 c.positive("duration_s", o.duration_s)?;
                 c.within("duration_s", o.duration_s, 0.0, MAX_DURATION_S)?;
-                if let Some(v) = &o.vehicles {
-                    if let Some(bad) = v.iter().find(|i| **i >= expanded.len()) {
-                        return Err(c.fail(
-                            "vehicles",
-                            format!(
-                                "expected 0-based indices below {} (the expanded fleet), got {bad}",
-                                expanded.len()
-                            ),
-                        ));
-                    }
+                if let Some(v) = &o.vehicles
+                    && let Some(bad) = v.iter().find(|i| **i >= expanded.len())
+                {
+                    return Err(c.fail(
+                        "vehicles",
+                        format!(
+                            "expected 0-based indices below {} (the expanded fleet), got {bad}",
+                            expanded.len()
+                        ),
+                    ));
                 }
                 outages.push(ScheduledOutage {
                     outage: Outage {

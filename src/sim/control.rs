@@ -307,7 +307,7 @@ pub enum Control {
     /// A vehicle's link impairment.
     GetLink(VehicleRef, Reply<LinkImpairmentState>),
     /// Replace a vehicle's link impairment (and set or clear its cut).
-    PutLink(VehicleRef, LinkRequest, Reply<LinkImpairmentState>),
+    PutLink(VehicleRef, Box<LinkRequest>, Reply<LinkImpairmentState>),
 }
 
 /// `PUT /vehicles/{sysid}/link`: an impairment (the scenario's

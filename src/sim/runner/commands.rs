@@ -92,7 +92,7 @@ impl Runner {
             Control::Events(since, r) => Self::reply(r, Ok(self.event_log.page(since))),
             Control::GetLink(v, r) => Self::reply(r, self.get_link(v)),
             Control::PutLink(v, req, r) => {
-                let res = self.put_link(v, req);
+                let res = self.put_link(v, *req);
                 Self::reply(r, res);
             }
         }

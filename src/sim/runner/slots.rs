@@ -12,7 +12,7 @@ use crate::link::codec::Frame;
 use crate::link::dialect::{MavMessage, MavResult};
 use crate::link::ids::{LinkIndex, SystemId, reply_target};
 use crate::link::signing::{SigningPolicy, VehicleSigning};
-use crate::link::udp::{Inbound, InboundFate, UdpLink};
+use crate::link::udp::{Inbound, UdpLink};
 use crate::link::{AUTOPILOT_COMPID, Endpoint, Flavor, LinkError, LinkSel};
 use crate::math::{Real, Vector3};
 use crate::scenario::Scenario;
@@ -123,7 +123,7 @@ impl Runner {
                 continue; // removed since
             };
             let link = m.link.get();
-            if let InboundFate::Now(m) = self.slots[i].links[link].impair_inbound(m) {
+            if let Some(m) = self.slots[i].links[link].impair_inbound(m) {
                 self.handle_inbound(i, m, now, out);
             }
         }
