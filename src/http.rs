@@ -13,6 +13,8 @@
 //! | `GET /vehicles/{sysid}/faults[?network=k]` | | its active faults: `[{"unit": "motor", "type": "off", "instance": 1, "value": 0}]` |
 //! | `POST /vehicles/{sysid}/faults[?network=k]` | `{"unit": "motor", "type": "off", "instance": 1, "value": 0}` | its active faults (type `ok` clears) |
 //! | `PUT /vehicles/{sysid}/battery[?network=k]` | `{"soc": 0.3}` | its new state (with `battery`) |
+//! | `GET /vehicles/{sysid}/link[?network=k]` | | its link impairment: `gcs`/`api` × `up`/`down` channels, `cut`, `outages` |
+//! | `PUT /vehicles/{sysid}/link[?network=k]` | `{"preset": "sik", "links": "api", "loss": 0.2, "latency_ms": 200, "jitter_ms": 20, "bandwidth_bytes_per_s": 5760, "queue_bytes": 4096, "burst": {...}, "up": {...}, "down": {...}, "cut": false}` (every key optional; `{}` a perfect link; `{"cut": true}` alone cuts and keeps the rest) | the new impairment (README "Link impairment") |
 //! | `GET /clock` | | sim time, speed, paused, achieved real-time factor |
 //! | `POST /pause`, `POST /resume` | none, or `{}` | the clock |
 //! | `POST /step` | `{"seconds": 2.0}` | the clock, once the steps ran |
@@ -37,6 +39,11 @@
 //! | `type` (faults) | `ok`, `off` (default), `stuck`, `garbage`, `wrong`, `slow`, `delayed`, `intermittent`, one the unit takes |
 //! | `instance` (faults) | 0 (all, default) … 16, one the vehicle has |
 //! | `value` (faults) | finite, ±10⁶ |
+//! | `loss`, `burst.*` (link) | 0 … 1 |
+//! | `latency_ms` (link) | 0 … 60 000 ms |
+//! | `jitter_ms` (link) | 0 … 10 000 ms |
+//! | `bandwidth_bytes_per_s` (link) | 0 (unlimited) or 10 … 10⁹ bytes/s |
+//! | `queue_bytes` (link) | 0 … 10⁸ bytes |
 //! | `seconds` (step) | > 0 … [`crate::scenario::MAX_DURATION_S`] (10⁶ s) |
 //!
 //! # What it refuses
@@ -80,7 +87,7 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::control::{
-    BatteryRequest, Control, ControlError, ControlHandle, FaultRequest, SpawnRequest,
+    BatteryRequest, Control, ControlError, ControlHandle, FaultRequest, LinkRequest, SpawnRequest,
     TeleportRequest, VehicleRef,
 };
 
@@ -164,6 +171,35 @@ fn json_body<T: DeserializeOwned>(body: &Bytes) -> Result<T, ApiError> {
     de.end()
         .map_err(|e| bad(format!("invalid JSON body: {e}")))?;
     Ok(value)
+}
+
+/// `PUT /vehicles/{sysid}/link`: the impairment keys and `cut`.
+fn link_request(body: &Bytes) -> Result<LinkRequest, ApiError> {
+    let mut v: serde_json::Value = json_body(body)?;
+    let Some(obj) = v.as_object_mut() else {
+        return Err(bad("expected a JSON object body"));
+    };
+    let cut = match obj.remove("cut") {
+        None => None,
+        Some(serde_json::Value::Bool(b)) => Some(b),
+        Some(other) => return Err(bad(format!("cut: expected true or false, got {other}"))),
+    };
+    if cut.is_some() && v.as_object().is_some_and(serde_json::Map::is_empty) {
+        return Ok(LinkRequest { spec: None, cut });
+    }
+    let spec = serde_path_to_error::deserialize(v).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        if path.is_empty() || path == "." {
+            bad(format!("invalid body: {inner}"))
+        } else {
+            bad(format!("{path}: {inner}"))
+        }
+    })?;
+    Ok(LinkRequest {
+        spec: Some(spec),
+        cut,
+    })
 }
 
 /// Routes that take no body accept an empty one or `{}`.
@@ -298,6 +334,34 @@ pub fn router(control: ControlHandle, options: HttpOptions, port: u16) -> Router
                     let f = f.entry()?;
                     ApiResult::Ok(Json(
                         s.control.call(|r| Control::InjectFault(v, f, r)).await?,
+                    ))
+                },
+            ),
+        )
+        .route(
+            "/vehicles/{sysid}/link",
+            get(
+                |State(s): State<AppState>,
+                 Path(sysid): Path<String>,
+                 Query(q): Query<NetworkQuery>| async move {
+                    let v = vehicle_ref(&sysid, &q)?;
+                    ApiResult::Ok(Json(s.control.call(|r| Control::GetLink(v, r)).await?))
+                },
+            )
+            .put(
+                |State(s): State<AppState>,
+                 Path(sysid): Path<String>,
+                 Query(q): Query<NetworkQuery>,
+                 body: Bytes| async move {
+                    let v = vehicle_ref(&sysid, &q)?;
+                    let req = link_request(&body)?;
+                    if let Some(spec) = &req.spec {
+                        spec.resolve().map_err(|e| bad(e.to_string()))?;
+                    }
+                    ApiResult::Ok(Json(
+                        s.control
+                            .call(|r| Control::PutLink(v, Box::new(req), r))
+                            .await?,
                     ))
                 },
             ),
@@ -564,6 +628,7 @@ fn allowed_methods(path: &str) -> &'static str {
         ["vehicles", _] => "DELETE",
         ["vehicles", _, "faults"] => "GET, POST",
         ["vehicles", _, "battery"] => "PUT",
+        ["vehicles", _, "link"] => "GET, PUT",
         ["clock"] => "GET",
         _ => "POST",
     }

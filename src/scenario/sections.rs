@@ -48,6 +48,9 @@ pub(super) struct ScenarioFile {
     pub(super) fence_limits: FenceLimitsSection,
     #[serde(default)]
     pub(super) battery: BatterySection,
+    /// `[link_impairment]` (with its `outage` list), checked by
+    /// `impairment::plan`.
+    pub(super) link_impairment: Option<toml::Value>,
     pub(super) fleet: Vec<FleetEntry>,
 }
 
@@ -382,6 +385,8 @@ pub(super) struct FleetEntry {
     /// The battery's state of charge at the start, 0..1 (default: the
     /// scenario's `[battery] soc`, else 1).
     pub(super) battery_soc: Option<Real>,
+    /// This group's link impairment, instead of `[link_impairment]`'s.
+    pub(super) link_impairment: Option<crate::link::impair::ImpairmentSpec>,
 }
 
 pub(super) fn one() -> u32 {
