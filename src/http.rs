@@ -100,6 +100,9 @@ pub struct HttpOptions {
     pub params_root: PathBuf,
     /// `--allow-params-anywhere`: params files from any folder.
     pub allow_params_anywhere: bool,
+    /// `--view`: also serve the live view's page and routes
+    /// ([`crate::view`]).
+    pub view: bool,
 }
 
 /// An error answer: a status and `{"error": message}`.
@@ -224,118 +227,133 @@ struct AppState {
 /// The routes, over a handle to the runner, for an endpoint listening on
 /// `port` (the `Host` and `Origin` it accepts name that port).
 pub fn router(control: ControlHandle, options: HttpOptions, port: u16) -> Router {
+    guarded(routes(control, options), port, None)
+}
+
+/// The routes, unguarded.
+fn routes(control: ControlHandle, options: HttpOptions) -> Router {
+    let view = options.view.then(|| {
+        crate::view::static_routes::<AppState>()
+            .merge(crate::view::live::routes::<AppState>(control.clone()))
+    });
     let state = AppState {
         control,
         options: Arc::new(options),
     };
-    Router::new()
-        .route(
-            "/vehicles",
-            get(|State(s): State<AppState>| async move {
-                ApiResult::Ok(Json(s.control.call(Control::Vehicles).await?))
-            })
-            .post(|State(s): State<AppState>, body: Bytes| async move {
-                let mut req: SpawnRequest = json_body(&body)?;
-                req.validate()?;
-                req.confine_params(&s.options.params_root, s.options.allow_params_anywhere)?;
-                let info = s.control.call(|r| Control::Spawn(req, r)).await?;
-                Ok::<_, ApiError>((StatusCode::CREATED, Json(info)))
-            }),
-        )
-        .route(
-            "/vehicles/{sysid}",
-            delete(
-                |State(s): State<AppState>,
-                 Path(sysid): Path<String>,
-                 Query(q): Query<NetworkQuery>,
-                 body: Bytes| async move {
-                    no_body(&body)?;
-                    let v = vehicle_ref(&sysid, &q)?;
-                    ApiResult::Ok(Json(s.control.call(|r| Control::Remove(v, r)).await?))
-                },
-            ),
-        )
-        .route(
-            "/vehicles/{sysid}/teleport",
-            post(
-                |State(s): State<AppState>,
-                 Path(sysid): Path<String>,
-                 Query(q): Query<NetworkQuery>,
-                 body: Bytes| async move {
-                    let v = vehicle_ref(&sysid, &q)?;
-                    let t: TeleportRequest = json_body(&body)?;
-                    t.validate()?;
-                    ApiResult::Ok(Json(s.control.call(|r| Control::Teleport(v, t, r)).await?))
-                },
-            ),
-        )
-        .route(
-            "/events",
-            get(
-                |State(s): State<AppState>, Query(q): Query<EventsQuery>| async move {
-                    ApiResult::Ok(Json(s.control.call(|r| Control::Events(q.since, r)).await?))
-                },
-            ),
-        )
-        .route(
-            "/clock",
-            get(|State(s): State<AppState>| async move {
-                ApiResult::Ok(Json(s.control.call(Control::Clock).await?))
-            }),
-        )
-        .route(
-            "/pause",
-            post(|State(s): State<AppState>, body: Bytes| async move {
-                no_body(&body)?;
-                ApiResult::Ok(Json(s.control.call(Control::Pause).await?))
-            }),
-        )
-        .route(
-            "/resume",
-            post(|State(s): State<AppState>, body: Bytes| async move {
-                no_body(&body)?;
-                ApiResult::Ok(Json(s.control.call(Control::Resume).await?))
-            }),
-        )
-        .route(
-            "/step",
-            post(|State(s): State<AppState>, body: Bytes| async move {
-                let b: StepBody = json_body(&body)?;
-                let max = crate::scenario::MAX_DURATION_S;
-                if !(b.seconds.is_finite() && b.seconds <= max) {
-                    return Err(bad(format!(
-                        "seconds: expected a number of seconds in (0, {max}], got {}",
-                        b.seconds
-                    )));
-                }
-                ApiResult::Ok(Json(s.control.call(|r| Control::Step(b.seconds, r)).await?))
-            }),
-        )
-        .route(
-            "/speed",
-            post(|State(s): State<AppState>, body: Bytes| async move {
-                let b: SpeedBody = json_body(&body)?;
-                ApiResult::Ok(Json(s.control.call(|r| Control::Speed(b.speed, r)).await?))
-            }),
-        )
-        .route(
-            "/reset",
-            post(|State(s): State<AppState>, body: Bytes| async move {
-                no_body(&body)?;
-                ApiResult::Ok(Json(s.control.call(Control::Reset).await?))
-            }),
-        )
-        .fallback(|| async {
-            ApiError(
-                StatusCode::NOT_FOUND,
-                "no such route; see the README's control interface section".into(),
-            )
+    let base = view.unwrap_or_default();
+    base.route(
+        "/vehicles",
+        get(|State(s): State<AppState>| async move {
+            ApiResult::Ok(Json(s.control.call(Control::Vehicles).await?))
         })
-        .with_state(state)
-        .layer(axum::middleware::from_fn_with_state(
-            Arc::new(Guard::new(port)),
-            guard,
-        ))
+        .post(|State(s): State<AppState>, body: Bytes| async move {
+            let mut req: SpawnRequest = json_body(&body)?;
+            req.validate()?;
+            req.confine_params(&s.options.params_root, s.options.allow_params_anywhere)?;
+            let info = s.control.call(|r| Control::Spawn(req, r)).await?;
+            Ok::<_, ApiError>((StatusCode::CREATED, Json(info)))
+        }),
+    )
+    .route(
+        "/vehicles/{sysid}",
+        delete(
+            |State(s): State<AppState>,
+             Path(sysid): Path<String>,
+             Query(q): Query<NetworkQuery>,
+             body: Bytes| async move {
+                no_body(&body)?;
+                let v = vehicle_ref(&sysid, &q)?;
+                ApiResult::Ok(Json(s.control.call(|r| Control::Remove(v, r)).await?))
+            },
+        ),
+    )
+    .route(
+        "/vehicles/{sysid}/teleport",
+        post(
+            |State(s): State<AppState>,
+             Path(sysid): Path<String>,
+             Query(q): Query<NetworkQuery>,
+             body: Bytes| async move {
+                let v = vehicle_ref(&sysid, &q)?;
+                let t: TeleportRequest = json_body(&body)?;
+                t.validate()?;
+                ApiResult::Ok(Json(s.control.call(|r| Control::Teleport(v, t, r)).await?))
+            },
+        ),
+    )
+    .route(
+        "/events",
+        get(
+            |State(s): State<AppState>, Query(q): Query<EventsQuery>| async move {
+                ApiResult::Ok(Json(s.control.call(|r| Control::Events(q.since, r)).await?))
+            },
+        ),
+    )
+    .route(
+        "/clock",
+        get(|State(s): State<AppState>| async move {
+            ApiResult::Ok(Json(s.control.call(Control::Clock).await?))
+        }),
+    )
+    .route(
+        "/pause",
+        post(|State(s): State<AppState>, body: Bytes| async move {
+            no_body(&body)?;
+            ApiResult::Ok(Json(s.control.call(Control::Pause).await?))
+        }),
+    )
+    .route(
+        "/resume",
+        post(|State(s): State<AppState>, body: Bytes| async move {
+            no_body(&body)?;
+            ApiResult::Ok(Json(s.control.call(Control::Resume).await?))
+        }),
+    )
+    .route(
+        "/step",
+        post(|State(s): State<AppState>, body: Bytes| async move {
+            let b: StepBody = json_body(&body)?;
+            let max = crate::scenario::MAX_DURATION_S;
+            if !(b.seconds.is_finite() && b.seconds <= max) {
+                return Err(bad(format!(
+                    "seconds: expected a number of seconds in (0, {max}], got {}",
+                    b.seconds
+                )));
+            }
+            ApiResult::Ok(Json(s.control.call(|r| Control::Step(b.seconds, r)).await?))
+        }),
+    )
+    .route(
+        "/speed",
+        post(|State(s): State<AppState>, body: Bytes| async move {
+            let b: SpeedBody = json_body(&body)?;
+            ApiResult::Ok(Json(s.control.call(|r| Control::Speed(b.speed, r)).await?))
+        }),
+    )
+    .route(
+        "/reset",
+        post(|State(s): State<AppState>, body: Bytes| async move {
+            no_body(&body)?;
+            ApiResult::Ok(Json(s.control.call(Control::Reset).await?))
+        }),
+    )
+    .fallback(|| async {
+        ApiError(
+            StatusCode::NOT_FOUND,
+            "no such route; see the README's control interface section".into(),
+        )
+    })
+    .with_state(state)
+}
+
+/// `router` behind the endpoint's checks (`Host`, `Origin`, body type and
+/// size; JSON errors) for an endpoint on `port`; `ip`, when it is not a
+/// loopback address (`--bind`), is accepted as a `Host` too.
+pub fn guarded(router: Router, port: u16, ip: Option<std::net::IpAddr>) -> Router {
+    router.layer(axum::middleware::from_fn_with_state(
+        Arc::new(Guard::new(port, ip)),
+        guard,
+    ))
 }
 
 /// The names and origins the endpoint answers to.
@@ -345,11 +363,16 @@ struct Guard {
 }
 
 impl Guard {
-    fn new(port: u16) -> Self {
-        let names = ["127.0.0.1", "localhost", "[::1]"];
+    fn new(port: u16, ip: Option<std::net::IpAddr>) -> Self {
+        let mut names = vec!["127.0.0.1".to_string(), "localhost".into(), "[::1]".into()];
+        match ip {
+            Some(std::net::IpAddr::V4(a)) if !a.is_loopback() => names.push(a.to_string()),
+            Some(std::net::IpAddr::V6(a)) if !a.is_loopback() => names.push(format!("[{a}]")),
+            _ => {}
+        }
         let mut hosts: Vec<String> = names.iter().map(|n| format!("{n}:{port}")).collect();
         if port == 80 {
-            hosts.extend(names.iter().map(|n| (*n).to_string()));
+            hosts.extend(names.iter().cloned());
         }
         let origins = hosts.iter().map(|h| format!("http://{h}")).collect();
         Self { hosts, origins }
@@ -515,7 +538,7 @@ fn allowed_methods(path: &str) -> &'static str {
     match segs.as_slice() {
         ["vehicles"] => "GET, POST",
         ["vehicles", _] => "DELETE",
-        ["clock"] => "GET",
+        ["clock" | "events" | "" | "view.js" | "view.css"] | ["view", _] => "GET",
         _ => "POST",
     }
 }
@@ -549,9 +572,26 @@ pub async fn serve(
     options: HttpOptions,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<(SocketAddr, impl Future<Output = std::io::Result<()>>)> {
+    serve_router(addr, |_| routes(control, options), shutdown).await
+}
+
+/// Binds `addr` and serves the router `make` builds for the bound port,
+/// behind the endpoint's checks ([`guarded`]) and with its connection
+/// limits, until `shutdown` resolves (what [`serve`] does for the control
+/// routes; `mavswarm view DIR` serves its replay this way). An `addr`
+/// other than loopback is accepted as a `Host`.
+///
+/// # Errors
+/// The bind error.
+pub async fn serve_router(
+    addr: SocketAddr,
+    make: impl FnOnce(u16) -> Router,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<(SocketAddr, impl Future<Output = std::io::Result<()>>)> {
     let listener = tokio::net::TcpListener::bind(addr).await?;
     let local = listener.local_addr()?;
-    let app = router(control, options, local.port());
+    let ip = (!addr.ip().is_loopback()).then_some(addr.ip());
+    let app = guarded(make(local.port()), local.port(), ip);
     Ok((local, accept_loop(listener, app, shutdown)))
 }
 

@@ -65,4 +65,5 @@ pub mod record;
 pub mod scenario;
 pub mod sim;
 pub mod vehicle;
+pub mod view;
 pub mod world;

@@ -122,6 +122,9 @@ enum Cmd {
         /// The recording directory.
         dir: PathBuf,
     },
+    /// Serve a recording (made with `run --record DIR`) in the live view's
+    /// page, with a time slider: `view http://127.0.0.1:PORT/`.
+    View(ViewArgs),
     /// Convert a mission between QGC .plan and WPL 110 (.waypoints), by
     /// file extension.
     Convert {
@@ -164,6 +167,84 @@ struct RunArgs {
     /// No status line (on a terminal) and no 10 s clock lines (otherwise).
     #[arg(long)]
     quiet: bool,
+    /// Serve the live view (a page with the map, the vehicle list and the
+    /// clock's controls) on the control endpoint, printed as
+    /// `view http://127.0.0.1:PORT/`; without --control-port on a free port.
+    #[arg(long)]
+    view: bool,
+    /// The address the control endpoint (and the view) listens on: a
+    /// loopback or one specific interface address, not 0.0.0.0 or ::
+    /// (anyone who reaches it drives the fleet).
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1")]
+    bind: Option<std::net::IpAddr>,
+}
+
+#[derive(Debug, clap::Args)]
+struct ViewArgs {
+    /// The recording directory.
+    dir: PathBuf,
+    /// The port to serve on (0: a free one).
+    #[arg(long, default_value_t = 0, value_name = "PORT")]
+    port: u16,
+    /// The address to listen on (as `run --bind`).
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1")]
+    bind: std::net::IpAddr,
+}
+
+/// Refuses an address that listens everywhere.
+fn check_bind(ip: std::net::IpAddr) -> Result<std::net::IpAddr, String> {
+    if ip.is_unspecified() {
+        Err(format!(
+            "--bind: {ip} listens on every interface; give one address (127.0.0.1, or the \
+             interface's own address)"
+        ))
+    } else {
+        Ok(ip)
+    }
+}
+
+/// `mavswarm view DIR`: loads the recording, serves it until Ctrl-C.
+fn view(args: &ViewArgs) -> anyhow::Result<ExitCode> {
+    let ip = match check_bind(args.bind) {
+        Ok(ip) => ip,
+        Err(e) => {
+            eprintln!("mavswarm: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    let doc = match mavswarm::view::replay::load(&args.dir) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("mavswarm: view: {e}");
+            return Ok(ExitCode::from(1));
+        }
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("starting the tokio runtime")?;
+    rt.block_on(async move {
+        let out = Out::new();
+        let addr = std::net::SocketAddr::new(ip, args.port);
+        let router = mavswarm::view::replay::router(&doc);
+        let (local, server) = mavswarm::http::serve_router(addr, |_| router, shutdown_signal())
+            .await
+            .with_context(|| format!("binding {addr}"))?;
+        let n = doc["vehicles"].as_array().map_or(0, Vec::len);
+        let lines = [
+            format!("replay {}: {n} vehicles", args.dir.display()),
+            format!("view http://{local}/"),
+            "ready".to_string(),
+        ];
+        if !lines.iter().all(|l| out.line(l)) {
+            return Ok(ExitCode::SUCCESS);
+        }
+        tokio::select! {
+            r = server => r.context("serving the view")?,
+            () = out.closed() => {}
+        }
+        Ok(ExitCode::SUCCESS)
+    })
 }
 
 #[derive(Debug, clap::Args)]
@@ -416,6 +497,10 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         eprintln!("mavswarm: {e}");
         return Ok(ExitCode::from(2));
     }
+    if let Some(Err(e)) = args.bind.map(check_bind) {
+        eprintln!("mavswarm: {e}");
+        return Ok(ExitCode::from(2));
+    }
     let scenario = match load(&args) {
         Ok(s) => s,
         Err(e) => {
@@ -487,6 +572,9 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         start.extend(runner.describe_networks());
         if let Some(url) = &control_url {
             start.push(format!("control {url}"));
+            if args.view {
+                start.push(format!("view {url}/"));
+            }
         }
         start.push(format!(
             "ready in {:.0} ms",
@@ -544,12 +632,16 @@ async fn serve_control(
     runner: &Runner,
 ) -> anyhow::Result<(tokio::sync::oneshot::Sender<()>, Option<String>)> {
     let (stop_http, http_stopped) = tokio::sync::oneshot::channel::<()>();
-    let control_url = match args.control_port {
+    let ip = check_bind(args.bind.unwrap_or(std::net::Ipv4Addr::LOCALHOST.into()))
+        .map_err(anyhow::Error::msg)?;
+    let port = args.control_port.or(args.view.then_some(0));
+    let control_url = match port {
         Some(port) => {
-            let addr = std::net::SocketAddr::from(([127, 0, 0, 1], port));
+            let addr = std::net::SocketAddr::new(ip, port);
             let options = mavswarm::http::HttpOptions {
                 params_root: scenario_folder(&scenario.file),
                 allow_params_anywhere: args.allow_params_anywhere,
+                view: args.view,
             };
             let (local, server) = mavswarm::http::serve(addr, runner.control(), options, async {
                 let _ = http_stopped.await;
@@ -666,6 +758,7 @@ fn main() -> ExitCode {
         Some(Cmd::Bench(args)) => cli::bench::run(&args),
         Some(Cmd::Plot(args)) => cli::plot::run(&args),
         Some(Cmd::Summary { dir }) => cli::summary::run(&dir),
+        Some(Cmd::View(args)) => view(&args),
         Some(Cmd::Validate { scenario }) => match Scenario::load(&scenario) {
             Ok(s) => {
                 Out::new().line(&format!(

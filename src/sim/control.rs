@@ -304,6 +304,14 @@ pub enum Control {
     /// The world events logged after sequence number `since` (collisions,
     /// crashes, stops at a shore, fence breaches).
     Events(u64, Reply<EventsPage>),
+    /// A live-view frame: a few numbers per vehicle, and the fleet's
+    /// identities when the asker's fleet generation (`Some(g)`) is not the
+    /// current one (`crate::view` encodes it).
+    ViewFrame(Option<u64>, Reply<crate::sim::view::ViewFrame>),
+    /// The world's static geometry for the map.
+    ViewWorld(Reply<crate::sim::view::ViewWorld>),
+    /// Every vehicle's uploaded mission and fence, for those that have one.
+    ViewPlans(Reply<Vec<crate::sim::view::ViewPlan>>),
 }
 
 /// Most world events kept for `GET /events` (older ones are dropped).

@@ -9,6 +9,7 @@ pub mod clock;
 pub mod control;
 pub mod runner;
 pub mod tap;
+pub mod view;
 
 pub use clock::{ManualClock, Pacer, SystemClock, WallClock};
 pub use control::{ClockState, Control, ControlError, ControlHandle};

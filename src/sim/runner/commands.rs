@@ -90,6 +90,18 @@ impl Runner {
             }
             Control::Clock(r) => Self::reply(r, Ok(self.clock_state(pacer))),
             Control::Events(since, r) => Self::reply(r, Ok(self.event_log.page(since))),
+            Control::ViewFrame(known, r) => {
+                // Built between ticks and sent off: the encoding (and any
+                // slow client) is the HTTP task's, never the run loop's.
+                let f = self.view_frame(known, self.clock_state(pacer));
+                Self::reply(r, Ok(f));
+                return;
+            }
+            Control::ViewWorld(r) => Self::reply(r, Ok(self.view_world())),
+            Control::ViewPlans(r) => {
+                Self::reply(r, Ok(self.view_plans()));
+                return;
+            }
         }
         self.status.send_replace(self.clock_state(pacer));
     }

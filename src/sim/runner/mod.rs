@@ -131,6 +131,9 @@ pub struct Runner {
     live: Arc<LiveStats>,
     /// The last world events, for `GET /events`.
     event_log: EventLog,
+    /// The fleet as the live view last saw it (vehicle IDs) and its
+    /// generation.
+    view_fleet: (Vec<u32>, u64),
 }
 
 /// The world events kept for `GET /events`.
@@ -261,6 +264,7 @@ mod describe;
 mod fleet_edit;
 mod run_loop;
 mod slots;
+mod view;
 
 use slots::{Slot, bind_links, endpoint};
 
@@ -326,6 +330,7 @@ impl Runner {
             tap: None,
             live: Arc::default(),
             event_log: EventLog::default(),
+            view_fleet: (Vec::new(), 0),
         })
     }
 

@@ -1,0 +1,207 @@
+//! The live view's copies of the world, made between ticks: cheap (a few
+//! numbers per vehicle, no strings but on a fleet change), so that a
+//! viewer costs the run loop next to nothing; the encoding is done by the
+//! HTTP task that asked.
+
+use super::Runner;
+use crate::params::VehicleKind;
+use crate::sim::control::ClockState;
+use crate::sim::view::{
+    FLAG_ARMED, FLAG_CRASHED, FLAG_FAILSAFE, FLAG_IN_AIR, ViewFrame, ViewMeta, ViewPlan, ViewRow,
+    ViewWorld,
+};
+use crate::vehicle::mission::MissionType;
+use crate::vehicle::{FlightMode, LandedState};
+
+/// The index of `m` in [`crate::sim::view::MODE_NAMES`].
+pub(super) fn mode_index(m: FlightMode) -> u8 {
+    match m {
+        FlightMode::Manual => 0,
+        FlightMode::Stabilized => 1,
+        FlightMode::AltHold => 2,
+        FlightMode::PosHold => 3,
+        FlightMode::Guided => 4,
+        FlightMode::Mission => 5,
+        FlightMode::Takeoff => 6,
+        FlightMode::Land => 7,
+        FlightMode::ReturnToLaunch => 8,
+        FlightMode::Hold => 9,
+        FlightMode::Orbit => 10,
+        FlightMode::Follow => 11,
+    }
+}
+
+/// The kind's name on the page.
+fn kind_name(k: VehicleKind) -> &'static str {
+    match k {
+        VehicleKind::Multirotor => "multirotor",
+        VehicleKind::FixedWing => "plane",
+        VehicleKind::Rover => "rover",
+        VehicleKind::Boat => "boat",
+    }
+}
+
+impl Runner {
+    /// A frame for a viewer that knows fleet generation `known`.
+    pub(super) fn view_frame(&mut self, known: Option<u64>, clock: ClockState) -> ViewFrame {
+        let (ids, generation) = &mut self.view_fleet;
+        if ids.len() != self.slots.len() || ids.iter().zip(&self.slots).any(|(a, s)| *a != s.id) {
+            ids.clear();
+            ids.extend(self.slots.iter().map(|s| s.id));
+            *generation += 1;
+        }
+        let fleet_gen = *generation;
+        let meta = (known != Some(fleet_gen)).then(|| {
+            (0..self.slots.len())
+                .map(|i| {
+                    let info = self.info(i);
+                    ViewMeta {
+                        id: info.id,
+                        network: info.network,
+                        sysid: info.sysid,
+                        kind: kind_name(self.world.agents[i].kind()),
+                        airframe: info.airframe,
+                        flavor: info.flavor,
+                        gcs: info.gcs_local,
+                        api: info.api_local,
+                    }
+                })
+                .collect()
+        });
+        let mut targets = Vec::new();
+        let rows = self
+            .world
+            .agents
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                let (p, v) = (a.pos_ned_m(), a.vel_ned_mps());
+                let (_, _, yaw) = a.attitude().euler_angles();
+                let mut flags = 0;
+                if a.armed() {
+                    flags |= FLAG_ARMED;
+                }
+                if a.landed_state() != LandedState::OnGround {
+                    flags |= FLAG_IN_AIR;
+                }
+                if a.datalink_lost() || a.fence_breach().is_some() {
+                    flags |= FLAG_FAILSAFE;
+                }
+                if a.crashed() {
+                    flags |= FLAG_CRASHED;
+                }
+                if let Some(t) = a.position_target().filter(|_| a.armed()) {
+                    targets.push((i as u32, [t.x as f32, t.y as f32, t.z as f32]));
+                }
+                ViewRow {
+                    pos_ned_m: [p.x as f32, p.y as f32, p.z as f32],
+                    yaw_deg: yaw.to_degrees() as f32,
+                    speed_mps: v.xy().norm() as f32,
+                    flags,
+                    mode: mode_index(a.mode()),
+                    battery_pct: None,
+                }
+            })
+            .collect();
+        ViewFrame {
+            clock,
+            fleet_gen,
+            meta,
+            rows,
+            targets,
+        }
+    }
+
+    /// The world's static geometry (shared, not copied).
+    pub(super) fn view_world(&self) -> ViewWorld {
+        ViewWorld {
+            origin: self.world.frame().origin(),
+            env: self.world.environment_arc(),
+        }
+    }
+
+    /// The plans of the vehicles that have a mission or a fence zone.
+    pub(super) fn view_plans(&self) -> Vec<ViewPlan> {
+        let frame = *self.world.frame();
+        let origin_alt = frame.origin().alt_msl_m;
+        self.world
+            .agents
+            .iter()
+            .zip(&self.slots)
+            .filter_map(|(a, s)| {
+                let items = a.mission().items(MissionType::Mission);
+                let fence = a.fence();
+                if items.is_empty() && fence.inclusions.is_empty() && fence.exclusions.is_empty() {
+                    return None;
+                }
+                let waypoints_ned_m = items
+                    .iter()
+                    .filter(|it| it.command.is_navigation())
+                    .filter_map(|it| it.command.target())
+                    .filter_map(|t| target_ned(t, &frame, origin_alt))
+                    .collect();
+                Some(ViewPlan {
+                    id: s.id,
+                    waypoints_ned_m,
+                    current: a.mission().current(),
+                    fence,
+                })
+            })
+            .collect()
+    }
+}
+
+/// A mission target's position, NED m (its altitude taken as given above
+/// home; unset: on the ground).
+fn target_ned(
+    t: &crate::vehicle::mission::MissionTarget,
+    frame: &crate::env::geodesy::LocalFrame,
+    origin_alt: crate::math::Real,
+) -> Option<[f32; 3]> {
+    use crate::vehicle::mission::MissionTarget;
+    match *t {
+        MissionTarget::Global {
+            lat_lon_deg, alt_m, ..
+        } => {
+            let (lat_deg, lon_deg) = lat_lon_deg?;
+            let p = frame.to_ned(&crate::env::geodesy::GeoPoint {
+                lat_deg,
+                lon_deg,
+                alt_msl_m: origin_alt,
+            });
+            Some([p.x as f32, p.y as f32, -alt_m.unwrap_or(0.0) as f32])
+        }
+        MissionTarget::Local { pos_ned_m } => {
+            Some([pos_ned_m.x as f32, pos_ned_m.y as f32, pos_ned_m.z as f32])
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::mode_index;
+    use crate::sim::view::MODE_NAMES;
+    use crate::vehicle::FlightMode;
+
+    #[test]
+    fn mode_names_match_the_vehicle_list() {
+        use FlightMode::*;
+        for m in [
+            Manual,
+            Stabilized,
+            AltHold,
+            PosHold,
+            Guided,
+            Mission,
+            Takeoff,
+            Land,
+            ReturnToLaunch,
+            Hold,
+            Orbit,
+            Follow,
+        ] {
+            let name = format!("{m:?}").to_lowercase();
+            assert_eq!(MODE_NAMES[mode_index(m) as usize], name);
+        }
+    }
+}

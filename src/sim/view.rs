@@ -1,0 +1,111 @@
+//! What the runner copies out of the world for a live viewer: a few
+//! numbers per vehicle ([`ViewFrame`]), the static geometry
+//! ([`ViewWorld`]) and the uploaded plans ([`ViewPlan`]). The encoding
+//! for the page is `crate::view`'s, off the run loop.
+
+use serde::Serialize;
+
+use crate::sim::control::ClockState;
+
+/// State byte: armed.
+pub const FLAG_ARMED: u8 = 1;
+/// State byte: in the air (not landed).
+pub const FLAG_IN_AIR: u8 = 2;
+/// State byte: a failsafe is active (data link lost, fence breached).
+pub const FLAG_FAILSAFE: u8 = 4;
+/// State byte: crashed (stopped).
+pub const FLAG_CRASHED: u8 = 8;
+
+/// Flight mode names by the index in the state byte's high nibble, as
+/// `GET /vehicles` spells them.
+pub const MODE_NAMES: [&str; 12] = [
+    "manual",
+    "stabilized",
+    "althold",
+    "poshold",
+    "guided",
+    "mission",
+    "takeoff",
+    "land",
+    "returntolaunch",
+    "hold",
+    "orbit",
+    "follow",
+];
+
+/// One vehicle in a frame (single precision: the page draws pixels).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ViewRow {
+    /// Position, NED from home, m.
+    pub pos_ned_m: [f32; 3],
+    /// Heading, degrees from north.
+    pub yaw_deg: f32,
+    /// Ground speed, m/s.
+    pub speed_mps: f32,
+    /// [`FLAG_ARMED`] | [`FLAG_IN_AIR`] | [`FLAG_FAILSAFE`] | [`FLAG_CRASHED`].
+    pub flags: u8,
+    /// Index into [`MODE_NAMES`].
+    pub mode: u8,
+    /// Remaining battery, percent, when the vehicle models one.
+    pub battery_pct: Option<f32>,
+}
+
+/// A vehicle's identity, sent with key frames.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct ViewMeta {
+    /// Stable vehicle ID.
+    pub id: u32,
+    /// MAVLink network.
+    pub network: usize,
+    /// MAVLink system ID.
+    pub sysid: u8,
+    /// `multirotor`, `plane`, `rover` or `boat`.
+    pub kind: &'static str,
+    /// Airframe name.
+    pub airframe: String,
+    /// `px4` or `ardupilot`.
+    pub flavor: String,
+    /// GCS link: local address.
+    pub gcs: String,
+    /// API link: local address.
+    pub api: String,
+}
+
+/// What the runner copies out for one viewer frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewFrame {
+    /// The clock.
+    pub clock: ClockState,
+    /// Fleet generation: changes whenever vehicles are added, removed or
+    /// reset.
+    pub fleet_gen: u64,
+    /// The fleet's identities, when the asker's generation was not this
+    /// one.
+    pub meta: Option<Vec<ViewMeta>>,
+    /// One row per vehicle, in fleet order.
+    pub rows: Vec<ViewRow>,
+    /// Active position targets: (row, NED m).
+    pub targets: Vec<(u32, [f32; 3])>,
+}
+
+/// The world's static geometry for the map (`GET /view/world`).
+#[derive(Debug, Clone)]
+pub struct ViewWorld {
+    /// Home: the local frame's origin.
+    pub origin: crate::env::geodesy::GeoPoint,
+    /// Terrain, water, obstacles.
+    pub env: std::sync::Arc<crate::env::Environment>,
+}
+
+/// A vehicle's uploaded mission and fence (`GET /view/plans`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewPlan {
+    /// Stable vehicle ID.
+    pub id: u32,
+    /// The mission's item positions, NED m (items without one skipped).
+    pub waypoints_ned_m: Vec<[f32; 3]>,
+    /// The index of the mission item being flown.
+    pub current: u16,
+    /// The fence in force.
+    pub fence: crate::env::fence::Fence,
+}
