@@ -408,7 +408,7 @@ function draw() {
   drawGrid(dpr);
   drawWorld(dpr);
   drawPlans(dpr);
-  if ($('opt-trails').checked) drawTrails(dpr, S.mode === 'replay' ? replayTrails() : S.trails.values());
+  if ($('opt-trails').checked) drawTrails(dpr, S.mode === 'replay' ? replayTrails() : Array.from(S.trails.values()));
   // Targets: small crosses joined to their vehicle.
   ctx.strokeStyle = '#00897b'; ctx.lineWidth = 1 * dpr;
   ctx.beginPath();
@@ -458,7 +458,8 @@ function draw() {
     for (let i = 0; i < n; i++) {
       const b = i * FIELDS, [x, y] = toScreen(S.vals[b] / 10, S.vals[b + 1] / 10);
       if (x < -20 || y < -20 || x > w + 20 || y > h + 20) continue;
-      ctx.fillText(String(S.meta[i][2]), x + 8 * dpr, y - 6 * dpr);
+      const label = n <= 50 && S.vals[b + 5] & F_AIR ? `${S.meta[i][2]} · ${(S.vals[b + 2] / 10).toFixed(0)} m` : String(S.meta[i][2]);
+      ctx.fillText(label, x + 8 * dpr, y - 6 * dpr);
     }
   }
 }
