@@ -29,6 +29,21 @@ VENV3=${MAVSWARM_VENV3:-.venv-mavsdk3}
 make_venv "$VENV" tests/python/requirements.txt
 make_venv "$VENV3" tests/python/requirements-mavsdk3.txt
 
+# The browser tests (tests/python/test_view.py) drive Debian's chromium
+# through Playwright (the system executable: no browser download). Install
+# it where we can (root with apt-get); elsewhere those tests skip and say
+# why.
+if ! command -v chromium >/dev/null 2>&1; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+        echo "== installing chromium for the browser tests"
+        apt-get install -y chromium >/dev/null 2>&1 \
+            || { apt-get update >/dev/null 2>&1 && apt-get install -y chromium >/dev/null 2>&1; } \
+            || echo "== chromium could not be installed: the browser tests will skip"
+    else
+        echo "== no chromium, and no root with apt-get to install it: the browser tests will skip"
+    fi
+fi
+
 echo "== formatting, lints, docs"
 cargo fmt --all -- --check
 cargo clippy --release --all-targets -- -D warnings

@@ -109,3 +109,92 @@ pub struct ViewPlan {
     /// The fence in force.
     pub fence: crate::env::fence::Fence,
 }
+
+/// The rows of every vehicle of `world`, in fleet order, and the active
+/// position targets of the armed ones: what the runner copies for a frame
+/// (a few loads and a quaternion-to-yaw per vehicle).
+pub fn rows_of(world: &crate::world::World) -> (Vec<ViewRow>, Vec<(u32, [f32; 3])>) {
+    use crate::vehicle::LandedState;
+    let mut targets = Vec::new();
+    let rows = world
+        .agents
+        .iter()
+        .enumerate()
+        .map(|(i, a)| {
+            let (p, v) = (a.pos_ned_m(), a.vel_ned_mps());
+            let (_, _, yaw) = a.attitude().euler_angles();
+            let mut flags = 0;
+            if a.armed() {
+                flags |= FLAG_ARMED;
+            }
+            if a.landed_state() != LandedState::OnGround {
+                flags |= FLAG_IN_AIR;
+            }
+            if a.datalink_lost() || a.fence_breach().is_some() {
+                flags |= FLAG_FAILSAFE;
+            }
+            if a.crashed() {
+                flags |= FLAG_CRASHED;
+            }
+            if let Some(t) = a.position_target().filter(|_| a.armed()) {
+                targets.push((i as u32, [t.x as f32, t.y as f32, t.z as f32]));
+            }
+            ViewRow {
+                pos_ned_m: [p.x as f32, p.y as f32, p.z as f32],
+                yaw_deg: yaw.to_degrees() as f32,
+                speed_mps: v.xy().norm() as f32,
+                flags,
+                mode: mode_index(a.mode()),
+                battery_pct: None,
+            }
+        })
+        .collect();
+    (rows, targets)
+}
+
+/// The index of `m` in [`MODE_NAMES`].
+pub fn mode_index(m: crate::vehicle::FlightMode) -> u8 {
+    use crate::vehicle::FlightMode;
+    match m {
+        FlightMode::Manual => 0,
+        FlightMode::Stabilized => 1,
+        FlightMode::AltHold => 2,
+        FlightMode::PosHold => 3,
+        FlightMode::Guided => 4,
+        FlightMode::Mission => 5,
+        FlightMode::Takeoff => 6,
+        FlightMode::Land => 7,
+        FlightMode::ReturnToLaunch => 8,
+        FlightMode::Hold => 9,
+        FlightMode::Orbit => 10,
+        FlightMode::Follow => 11,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{MODE_NAMES, mode_index};
+    use crate::vehicle::FlightMode;
+
+    #[test]
+    fn mode_names_match_the_vehicle_list() {
+        use FlightMode::*;
+        for m in [
+            Manual,
+            Stabilized,
+            AltHold,
+            PosHold,
+            Guided,
+            Mission,
+            Takeoff,
+            Land,
+            ReturnToLaunch,
+            Hold,
+            Orbit,
+            Follow,
+        ] {
+            let name = format!("{m:?}").to_lowercase();
+            assert_eq!(MODE_NAMES[mode_index(m) as usize], name);
+        }
+    }
+}

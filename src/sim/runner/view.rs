@@ -6,30 +6,8 @@
 use super::Runner;
 use crate::params::VehicleKind;
 use crate::sim::control::ClockState;
-use crate::sim::view::{
-    FLAG_ARMED, FLAG_CRASHED, FLAG_FAILSAFE, FLAG_IN_AIR, ViewFrame, ViewMeta, ViewPlan, ViewRow,
-    ViewWorld,
-};
+use crate::sim::view::{ViewFrame, ViewMeta, ViewPlan, ViewWorld, rows_of};
 use crate::vehicle::mission::MissionType;
-use crate::vehicle::{FlightMode, LandedState};
-
-/// The index of `m` in [`crate::sim::view::MODE_NAMES`].
-pub(super) fn mode_index(m: FlightMode) -> u8 {
-    match m {
-        FlightMode::Manual => 0,
-        FlightMode::Stabilized => 1,
-        FlightMode::AltHold => 2,
-        FlightMode::PosHold => 3,
-        FlightMode::Guided => 4,
-        FlightMode::Mission => 5,
-        FlightMode::Takeoff => 6,
-        FlightMode::Land => 7,
-        FlightMode::ReturnToLaunch => 8,
-        FlightMode::Hold => 9,
-        FlightMode::Orbit => 10,
-        FlightMode::Follow => 11,
-    }
-}
 
 /// The kind's name on the page.
 fn kind_name(k: VehicleKind) -> &'static str {
@@ -68,41 +46,7 @@ impl Runner {
                 })
                 .collect()
         });
-        let mut targets = Vec::new();
-        let rows = self
-            .world
-            .agents
-            .iter()
-            .enumerate()
-            .map(|(i, a)| {
-                let (p, v) = (a.pos_ned_m(), a.vel_ned_mps());
-                let (_, _, yaw) = a.attitude().euler_angles();
-                let mut flags = 0;
-                if a.armed() {
-                    flags |= FLAG_ARMED;
-                }
-                if a.landed_state() != LandedState::OnGround {
-                    flags |= FLAG_IN_AIR;
-                }
-                if a.datalink_lost() || a.fence_breach().is_some() {
-                    flags |= FLAG_FAILSAFE;
-                }
-                if a.crashed() {
-                    flags |= FLAG_CRASHED;
-                }
-                if let Some(t) = a.position_target().filter(|_| a.armed()) {
-                    targets.push((i as u32, [t.x as f32, t.y as f32, t.z as f32]));
-                }
-                ViewRow {
-                    pos_ned_m: [p.x as f32, p.y as f32, p.z as f32],
-                    yaw_deg: yaw.to_degrees() as f32,
-                    speed_mps: v.xy().norm() as f32,
-                    flags,
-                    mode: mode_index(a.mode()),
-                    battery_pct: None,
-                }
-            })
-            .collect();
+        let (rows, targets) = rows_of(&self.world);
         ViewFrame {
             clock,
             fleet_gen,
@@ -173,35 +117,6 @@ fn target_ned(
         }
         MissionTarget::Local { pos_ned_m } => {
             Some([pos_ned_m.x as f32, pos_ned_m.y as f32, pos_ned_m.z as f32])
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::mode_index;
-    use crate::sim::view::MODE_NAMES;
-    use crate::vehicle::FlightMode;
-
-    #[test]
-    fn mode_names_match_the_vehicle_list() {
-        use FlightMode::*;
-        for m in [
-            Manual,
-            Stabilized,
-            AltHold,
-            PosHold,
-            Guided,
-            Mission,
-            Takeoff,
-            Land,
-            ReturnToLaunch,
-            Hold,
-            Orbit,
-            Follow,
-        ] {
-            let name = format!("{m:?}").to_lowercase();
-            assert_eq!(MODE_NAMES[mode_index(m) as usize], name);
         }
     }
 }
