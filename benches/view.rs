@@ -39,7 +39,7 @@ fn bench(c: &mut Criterion) {
     for n in [1000, 5000] {
         let mut w = world(n);
         c.bench_function(&format!("view_rows_{n}"), |b| {
-            b.iter(|| rows_of(black_box(&w)))
+            b.iter(|| rows_of(black_box(&w)));
         });
         let clock = ClockState {
             sim_time_s: 1.0,

@@ -132,12 +132,12 @@ impl Stream {
     /// The next frame's JSON text.
     async fn frame(&mut self) -> String {
         loop {
-            if let Some(i) = self.buf.find("data: ") {
-                if let Some(j) = self.buf[i..].find('\n') {
-                    let text = self.buf[i + 6..i + j].trim_end().to_string();
-                    self.buf.drain(..i + j + 1);
-                    return text;
-                }
+            if let Some(i) = self.buf.find("data: ")
+                && let Some(j) = self.buf[i..].find('\n')
+            {
+                let text = self.buf[i + 6..i + j].trim_end().to_string();
+                self.buf.drain(..i + j + 1);
+                return text;
             }
             assert!(self.more().await > 0, "stream closed");
         }

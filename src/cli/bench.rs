@@ -36,6 +36,29 @@ pub struct BenchArgs {
     /// Skip the vehicle-steps table (fleets only).
     #[arg(long)]
     fleets_only: bool,
+    /// Live-view clients watching every fleet run (0 … 8): each asks the
+    /// runner for a frame 10 times a second and encodes it, as a browser's
+    /// stream does (`run --view`), without the HTTP.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    view_clients: usize,
+}
+
+/// A viewer in process: a frame 10 times a second, encoded; the bytes
+/// encoded.
+async fn view_client(control: mavswarm::sim::ControlHandle) -> u64 {
+    use mavswarm::sim::Control;
+    let mut enc = mavswarm::view::Encoder::new();
+    let mut every = tokio::time::interval(Duration::from_millis(100));
+    every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut bytes = 0u64;
+    loop {
+        every.tick().await;
+        let known = enc.known_gen();
+        match control.call(|r| Control::ViewFrame(known, r)).await {
+            Ok(f) => bytes += enc.encode(&f).len() as u64,
+            Err(_) => return bytes,
+        }
+    }
 }
 
 /// Truth rate of `bench --record`, Hz.
@@ -177,7 +200,13 @@ async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
         speed: 1.0,
         duration_s: Some(args.seconds),
     };
+    let viewers: Vec<_> = (0..args.view_clients)
+        .map(|_| tokio::spawn(view_client(runner.control())))
+        .collect();
     let report = runner.run(opts, std::future::pending()).await;
+    for v in viewers {
+        let _ = v.await;
+    }
     drop((gcs_sink, api_sink));
     let cpu = cpu_s() - cpu0;
     let recorded = match recorder {
@@ -215,6 +244,13 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
     if !(args.seconds.is_finite() && args.seconds > 0.0) || args.sizes.is_empty() {
         anyhow::bail!("--seconds must be > 0 and --sizes must name at least one fleet size");
     }
+    if args.view_clients > mavswarm::view::live::MAX_STREAMS {
+        anyhow::bail!(
+            "--view-clients: expected 0 to {} (the endpoint's stream cap), got {}",
+            mavswarm::view::live::MAX_STREAMS,
+            args.view_clients
+        );
+    }
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!("mavswarm bench: {cores} cores, physics 250 Hz");
     if !args.fleets_only {
@@ -232,11 +268,17 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
         }
     }
     println!();
-    let recording = if args.record {
+    let mut recording = if args.record {
         format!("; recording tlogs of every frame and truth at {BENCH_TRUTH_RATE_HZ} Hz")
     } else {
         String::new()
     };
+    if args.view_clients > 0 {
+        recording.push_str(&format!(
+            "; {} live-view client(s) at 10 Hz",
+            args.view_clients
+        ));
+    }
     println!(
         "fleets in real time (quad, hexa, plane, rover, boat in equal shares; default telemetry on both links; 127.0.0.1; {} s each{recording})",
         args.seconds
