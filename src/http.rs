@@ -15,6 +15,11 @@
 //! | `POST /step` | `{"seconds": 2.0}` | the clock, once the steps ran |
 //! | `POST /speed` | `{"speed": 5.0}` | the clock |
 //! | `POST /reset` | none, or `{}` | the clock (time 0, the scenario's fleet) |
+//! | `GET /events?since=N` | | the world events after N |
+//!
+//! With [`HttpOptions::view`] (`--view`) also the live view's page and
+//! routes (`GET /`, `/view/stream`, `/view/world`, `/view/plans`; see
+//! [`crate::view`]), behind the same checks.
 //!
 //! # Fields and their ranges
 //!

@@ -408,7 +408,7 @@ function draw() {
   drawGrid(dpr);
   drawWorld(dpr);
   drawPlans(dpr);
-  if ($('opt-trails').checked) drawTrails(dpr, S.mode === 'replay' ? replayTrails() : Array.from(S.trails.values()));
+  if ($('opt-trails').checked) drawTrails(dpr, S.mode === 'replay' ? (S.replay ? replayTrails() : []) : Array.from(S.trails.values()));
   // Targets: small crosses joined to their vehicle.
   ctx.strokeStyle = '#00897b'; ctx.lineWidth = 1 * dpr;
   ctx.beginPath();
