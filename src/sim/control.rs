@@ -456,6 +456,14 @@ pub enum Control {
     GetLink(VehicleRef, Reply<LinkImpairmentState>),
     /// Replace a vehicle's link impairment (and set or clear its cut).
     PutLink(VehicleRef, Box<LinkRequest>, Reply<LinkImpairmentState>),
+    /// A live-view frame: a few numbers per vehicle, and the fleet's
+    /// identities when the asker's fleet generation (`Some(g)`) is not the
+    /// current one (`crate::view` encodes it).
+    ViewFrame(Option<u64>, Reply<crate::sim::view::ViewFrame>),
+    /// The world's static geometry for the map.
+    ViewWorld(Reply<crate::sim::view::ViewWorld>),
+    /// Every vehicle's uploaded mission and fence, for those that have one.
+    ViewPlans(Reply<Vec<crate::sim::view::ViewPlan>>),
 }
 
 /// `PUT /vehicles/{sysid}/link`: an impairment (the scenario's

@@ -114,6 +114,18 @@ impl Runner {
                 let res = self.put_link(v, *req);
                 Self::reply(r, res);
             }
+            Control::ViewFrame(known, r) => {
+                // Built between ticks and sent off: the encoding (and any
+                // slow client) is the HTTP task's, never the run loop's.
+                let f = self.view_frame(known, self.clock_state(pacer));
+                Self::reply(r, Ok(f));
+                return;
+            }
+            Control::ViewWorld(r) => Self::reply(r, Ok(self.view_world())),
+            Control::ViewPlans(r) => {
+                Self::reply(r, Ok(self.view_plans()));
+                return;
+            }
         }
         self.status.send_replace(self.clock_state(pacer));
     }
