@@ -64,5 +64,6 @@ pub mod params;
 pub mod record;
 pub mod scenario;
 pub mod sim;
+pub mod validate;
 pub mod vehicle;
 pub mod world;

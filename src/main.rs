@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use mavswarm::scenario::Scenario;
 use mavswarm::sim::clock::{SPEED_MAX, valid_speed};
@@ -109,10 +109,20 @@ enum Cmd {
     /// fleets with sockets on 127.0.0.1 (largest holding real time, CPU and
     /// memory per vehicle, datagrams per second).
     Bench(cli::bench::BenchArgs),
-    /// Check a scenario and its params files, then exit.
+    /// Check a scenario and its params files, then exit; or, with
+    /// --report, run every model and autopilot check against its reference
+    /// and print the validation report (Markdown; exit 1 on a failure).
     Validate {
         /// The scenario TOML.
-        scenario: PathBuf,
+        #[arg(required_unless_present = "report", conflicts_with = "report")]
+        scenario: Option<PathBuf>,
+        /// Run the validation report instead of checking a scenario.
+        #[arg(long)]
+        report: bool,
+        /// With --report: write the report to FILE (the verdict line still
+        /// goes to standard output).
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
     },
     /// Plot a recording: trajectories on a map, altitude, speed and
     /// tracking error over time, on one PNG or SVG sheet.
@@ -652,12 +662,34 @@ fn report_lines(out: &Out, report: &mavswarm::sim::RunReport) {
     ));
 }
 
+/// The line every help page ends with, built from `airframe::BUILTIN` so
+/// it names every built-in airframe (tests/cli_help.rs).
+fn airframes_help() -> String {
+    let names: Vec<&str> = mavswarm::airframe::BUILTIN
+        .iter()
+        .map(|(n, _)| *n)
+        .collect();
+    format!(
+        "Built-in airframes: {} (anywhere a params file is accepted; `mavswarm params NAME` lists one's parameters).\nDocumentation: README.md and docs/ (docs/README.md is the index).",
+        names.join(", ")
+    )
+}
+
+/// Parses the command line with the airframe list after every help page.
+fn parse_cli() -> Cli {
+    let help = airframes_help();
+    let cmd = Cli::command()
+        .after_help(help.clone())
+        .mut_subcommands(|s| s.after_help(help.clone()));
+    Cli::from_arg_matches(&cmd.get_matches()).unwrap_or_else(|e| e.exit())
+}
+
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
         .with_writer(std::io::stderr)
         .init();
-    let cli = Cli::parse();
+    let cli = parse_cli();
     let result = match cli.command {
         None => run(RunArgs::default_speed()),
         Some(Cmd::Run(args)) => run(args),
@@ -666,7 +698,21 @@ fn main() -> ExitCode {
         Some(Cmd::Bench(args)) => cli::bench::run(&args),
         Some(Cmd::Plot(args)) => cli::plot::run(&args),
         Some(Cmd::Summary { dir }) => cli::summary::run(&dir),
-        Some(Cmd::Validate { scenario }) => match Scenario::load(&scenario) {
+        Some(Cmd::Validate {
+            report: true, out, ..
+        }) => cli::validate::run(out.as_deref()),
+        Some(Cmd::Validate {
+            report: false,
+            out: Some(_),
+            ..
+        }) => {
+            eprintln!("mavswarm: validate: --out needs --report");
+            Ok(ExitCode::from(2))
+        }
+        Some(Cmd::Validate {
+            scenario: Some(scenario),
+            ..
+        }) => match Scenario::load(&scenario) {
             Ok(s) => {
                 Out::new().line(&format!(
                     "{}: ok, {} vehicles",
@@ -680,6 +726,7 @@ fn main() -> ExitCode {
                 Ok(ExitCode::from(2))
             }
         },
+        Some(Cmd::Validate { .. }) => unreachable!("clap requires a scenario without --report"),
         Some(Cmd::Convert { input, output }) => {
             match mavswarm::mission_file::load(&input)
                 .and_then(|p| mavswarm::mission_file::save(&p, &output))

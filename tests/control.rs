@@ -4,11 +4,11 @@
 use mavswarm::control::mixer::{Mixer, Wrench};
 use mavswarm::model::multirotor::MAX_ROTORS;
 use mavswarm::scenario::Scenario;
-use mavswarm::vehicle::{Command, FlightMode, LandedState, Setpoint};
+use mavswarm::vehicle::{Command, FlightMode, LandedState};
 use mavswarm::world::World;
 
 mod common;
-use common::{run_for, world_of};
+use common::{assert_checks, run_for, world_of};
 
 fn takeoff(world: &mut World, alt: f64) {
     let a = &mut world.agents[0];
@@ -27,69 +27,9 @@ fn takeoff(world: &mut World, alt: f64) {
     assert!((z + alt).abs() < 0.3, "takeoff altitude {z}");
 }
 
-/// Streams a position setpoint (as a client would, 20 Hz) for `seconds`,
-/// recording the north position at each tick.
-fn fly_setpoint(world: &mut World, sp: Setpoint, seconds: f64) -> Vec<(f64, f64, f64)> {
-    let mut trace = Vec::new();
-    let n = (seconds / world.dt_s()).round() as usize;
-    let every = (0.05 / world.dt_s()).round() as usize;
-    for k in 0..n {
-        if k % every == 0 {
-            world.agents[0].command(Command::Setpoint(sp));
-            if k == 0 {
-                assert_eq!(
-                    world.agents[0].command(Command::SetMode(FlightMode::Guided)),
-                    mavswarm::vehicle::Outcome::Accepted
-                );
-            }
-        }
-        world.step();
-        let p = world.agents[0].pos_ned_m();
-        trace.push((world.time_s(), p.x, world.agents[0].vel_ned_mps().norm()));
-    }
-    trace
-}
-
-fn hold_at(n: f64, e: f64, d: f64) -> Setpoint {
-    Setpoint {
-        pos_ned_m: [Some(n), Some(e), Some(d)],
-        yaw_rad: Some(0.0),
-        ..Setpoint::default()
-    }
-}
-
 #[test]
 fn step_of_10_m_settles_within_half_a_metre_in_10_s_with_little_overshoot() {
-    for fleet in ["quad:1", "hexa:1"] {
-        let mut w = world_of(&[fleet]);
-        takeoff(&mut w, 5.0);
-        let trace = fly_setpoint(&mut w, hold_at(10.0, 0.0, -5.0), 20.0);
-        let t0 = trace[0].0;
-        let max_north = trace.iter().map(|s| s.1).fold(f64::MIN, f64::max);
-        let overshoot = (max_north - 10.0).max(0.0) / 10.0;
-        // Settling: the last time the error was above 0.5 m.
-        let last_out = trace
-            .iter()
-            .filter(|s| (s.1 - 10.0).abs() > 0.5)
-            .map(|s| s.0)
-            .fold(t0, f64::max);
-        let settle = last_out - t0;
-        println!(
-            "{fleet}: settle {settle:.2} s, overshoot {:.1} %",
-            overshoot * 100.0
-        );
-        assert!(
-            settle < 10.0,
-            "{fleet}: settled after {settle:.2} s (limit 10 s)"
-        );
-        assert!(
-            overshoot < 0.20,
-            "{fleet}: overshoot {:.1} % (limit 20 %)",
-            overshoot * 100.0
-        );
-        let end = w.agents[0].pos_ned_m();
-        assert!((end.z + 5.0).abs() < 0.2, "{fleet}: altitude held {end}");
-    }
+    assert_checks(&mavswarm::validate::multirotor::step_response());
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! Fixed-wing validation against the Aerosonde references
 //! (`references.md` C1: `ref_*`) and closed-loop behaviour of the autopilot.
-//! Run with `--nocapture` to see the measured figures.
+//! Run with `--nocapture` to see the measured figures. The `ref_*` checks
+//! are those of `mavswarm validate --report` (`mavswarm::validate::fixed_wing`).
 
 use mavswarm::airframe;
 use mavswarm::control::fixed_wing::{FixedWingController, FwTarget, Lateral, Longitudinal, Speed};
@@ -12,7 +13,8 @@ use mavswarm::vehicle::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};
 use mavswarm::world::World;
 
 mod common;
-use common::run_for_each;
+use common::{assert_checks, run_for_each};
+use mavswarm::validate;
 
 fn plane_params() -> FixedWingParams {
     match airframe::load("plane", std::path::Path::new(".")).expect("built-in plane") {
@@ -23,22 +25,6 @@ fn plane_params() -> FixedWingParams {
 
 fn model() -> FixedWingModel {
     plane_params().model()
-}
-
-fn rel_err(got: Real, want: Real) -> Real {
-    ((got - want) / want).abs()
-}
-
-/// Asserts `|got − want| ≤ tol·|want|`, printing both.
-fn assert_rel(what: &str, got: Real, want: Real, tol: Real) {
-    let e = rel_err(got, want);
-    println!("{what}: {got:.6} vs {want:.6} ({:.2} %)", e * 100.0);
-    assert!(
-        e <= tol,
-        "{what}: {got} vs reference {want}, error {:.2} % > {:.0} %",
-        e * 100.0,
-        tol * 100.0
-    );
 }
 
 #[test]
@@ -65,122 +51,17 @@ fn throttle_for_thrust_inverts_the_propeller() {
 
 #[test]
 fn ref_trim_at_25_mps_matches_aerosonde() {
-    let m = model();
-    let t = m.trim(25.0).expect("trim at 25 m/s");
-    println!(
-        "trim: alpha {:.6} rad, de {:.6}, da {:.6}, dr {:.6}, dt {:.6}, beta {:.6}, residual {:.1e}",
-        t.alpha_rad,
-        t.surfaces.elevator_rad,
-        t.surfaces.aileron_rad,
-        t.surfaces.rudder_rad,
-        t.surfaces.throttle,
-        t.beta_rad,
-        t.residual
-    );
-    assert_rel("alpha", t.alpha_rad, 0.050011, 0.05);
-    assert_rel("elevator", t.surfaces.elevator_rad, -0.124778, 0.05);
-    // Throttle: not a hard target (references.md C1: the public propeller
-    // coefficients need δt ≈ 0.7735 for the 10.3 N of trim thrust, where the
-    // course's solution gives 0.6768). Check the thrust balance instead.
-    let (_, thrust, _) = m.propeller(25.0, t.surfaces.throttle);
-    println!(
-        "throttle {:.4} (course solution 0.676752), thrust {thrust:.3} N",
-        t.surfaces.throttle
-    );
-    assert!(
-        (thrust - 10.33).abs() < 0.3,
-        "trim thrust {thrust} N, expected ≈ 10.33 N"
-    );
-    assert!(t.residual < 1e-9);
-}
-
-/// The eigenvalue of `eig` nearest to `want` (re, im).
-fn nearest(eig: &[(Real, Real)], want: (Real, Real)) -> (Real, Real) {
-    *eig.iter()
-        .min_by(|a, b| {
-            let da = (a.0 - want.0).hypot(a.1 - want.1);
-            let db = (b.0 - want.0).hypot(b.1 - want.1);
-            da.total_cmp(&db)
-        })
-        .expect("eigenvalues")
-}
-
-fn eigs(a: &nalgebra::SMatrix<Real, 5, 5>) -> Vec<(Real, Real)> {
-    a.complex_eigenvalues()
-        .iter()
-        .map(|c| (c.re, c.im))
-        .collect()
+    assert_checks(&validate::fixed_wing::trim());
 }
 
 #[test]
 fn ref_linear_modes_match_aerosonde() {
-    let m = model();
-    let t = m.trim(25.0).expect("trim");
-    let (lon, lat) = m.linearise(&t);
-    let (el, ea) = (eigs(&lon), eigs(&lat));
-    println!("lon eigenvalues: {el:?}");
-    println!("lat eigenvalues: {ea:?}");
-    let check = |name: &str, set: &[(Real, Real)], want: (Real, Real)| {
-        let got = nearest(set, (want.0, want.1.abs()));
-        let got = (got.0, got.1.abs());
-        let err = (got.0 - want.0).hypot(got.1 - want.1) / want.0.hypot(want.1);
-        println!(
-            "{name}: {:.4} ± {:.4}j vs {:.4} ± {:.4}j ({:.2} %)",
-            got.0,
-            got.1,
-            want.0,
-            want.1,
-            err * 100.0
-        );
-        assert!(
-            err < 0.10,
-            "{name}: {got:?} vs {want:?}: {:.1} %",
-            err * 100.0
-        );
-        // Real and imaginary parts each within 10 % too, except the
-        // phugoid's real part: its damping comes from the thrust's speed
-        // derivative, and the reference linear model was taken at the
-        // course's propeller operating point (δt 0.677, 0.95 N of thrust,
-        // references.md C1), not at the public-parameter trim used here.
-        if name != "phugoid" {
-            assert!(rel_err(got.0, want.0) < 0.10, "{name} real part");
-        }
-        if want.1 != 0.0 {
-            assert!(rel_err(got.1, want.1) < 0.10, "{name} imaginary part");
-        }
-    };
-    check("short period", &el, (-4.879, 9.870));
-    check("phugoid", &el, (-0.104, 0.489));
-    check("roll", &ea, (-22.44, 0.0));
-    check("dutch roll", &ea, (-1.141, 4.655));
-    check("spiral", &ea, (0.0894, 0.0));
-}
-
-/// Steps the bare airframe with the actuators commanded to `cmd`.
-fn open_loop(m: &FixedWingModel, s: &mut FixedWingState, cmd: Surfaces, seconds: Real, dt: Real) {
-    let input = FixedWingInput {
-        cmd,
-        ..FixedWingInput::default()
-    };
-    for _ in 0..(seconds / dt).round() as usize {
-        m.step(s, &input, dt, 1.0e6);
-    }
+    assert_checks(&validate::fixed_wing::modes());
 }
 
 #[test]
 fn ref_open_loop_from_trim_holds_for_60_s() {
-    let m = model();
-    let t = m.trim(25.0).expect("trim");
-    let mut s = t.state(Vector3::new(0.0, 0.0, -100.0), 0.3);
-    open_loop(&m, &mut s, t.surfaces, 60.0, 1.0 / 250.0);
-    let dz = s.body.pos_ned_m.z + 100.0;
-    let va = m.air_data(&s.body, &Vector3::zeros()).airspeed_mps;
-    println!(
-        "open loop 60 s: altitude change {:.2e} m, airspeed {va:.6} m/s",
-        -dz
-    );
-    assert!(dz.abs() < 2.0, "altitude drifted {dz} m");
-    assert!((va - 25.0).abs() < 0.5, "airspeed drifted to {va}");
+    assert_checks(&validate::fixed_wing::open_loop_trim_hold());
 }
 
 #[test]

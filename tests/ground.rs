@@ -1,183 +1,45 @@
 //! Ground and surface vehicles (issue 5): rover speed, turning and skid
 //! yaw rate, boat surge equilibrium and drift, waypoint squares, and a
-//! multirotor returning to a moving rover base.
+//! multirotor returning to a moving rover base. The reference checks are
+//! those of `mavswarm validate --report` (`mavswarm::validate::ground`).
 
 use mavswarm::airframe;
 use mavswarm::control::ground::{Route, distance_to_segment};
 use mavswarm::math::Vector3;
 use mavswarm::model::ground::{GroundSurface, RoverCommand, RoverInput, RoverState};
-use mavswarm::model::surface::{BoatInput, BoatState, ThrusterCommand, WaterEnv};
-use mavswarm::params::VehicleParams;
 use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{Agent, Command, FlightMode, LandedState, Outcome, Setpoint};
 use mavswarm::world::World;
 
 mod common;
-use common::{run_for, world_of};
+use common::{assert_checks, run_for, world_of};
+use mavswarm::validate;
 
-fn rover_params(name: &str) -> mavswarm::params::RoverParams {
-    match airframe::load(name, std::path::Path::new(".")).expect("built-in") {
-        VehicleParams::Rover(p) => *p,
-        _ => panic!("{name} is not a rover"),
-    }
-}
-
-fn boat_params() -> mavswarm::params::BoatParams {
-    match airframe::load("boat", std::path::Path::new(".")).expect("built-in") {
-        VehicleParams::Boat(p) => *p,
-        _ => panic!("boat is not a boat"),
-    }
-}
+use validate::ground::rover_params;
 
 #[test]
 fn rover_speed_step_reaches_90_percent_in_the_acceleration_limited_time() {
-    let p = rover_params("rover");
-    let mut w = world_of(&["rover:1"]);
-    let a = &mut w.agents[0];
-    assert_eq!(a.command(Command::Arm), Outcome::Accepted);
-    let v_t = 5.0;
-    a.command(Command::Setpoint(Setpoint {
-        vel_ned_mps: [Some(v_t), Some(0.0), None],
-        ..Setpoint::default()
-    }));
-    assert_eq!(
-        a.command(Command::SetMode(FlightMode::Guided)),
-        Outcome::Accepted
-    );
-    let dt = w.dt_s();
-    let mut t90 = None;
-    for k in 0..(3.0 / dt) as usize {
-        if k % 25 == 0 {
-            w.agents[0].command(Command::Setpoint(Setpoint {
-                vel_ned_mps: [Some(v_t), Some(0.0), None],
-                ..Setpoint::default()
-            }));
-        }
-        w.step();
-        if t90.is_none() && w.agents[0].vel_ned_mps().x >= 0.9 * v_t {
-            t90 = Some(w.time_s());
-        }
-    }
-    let t90 = t90.expect("reached 90 %");
-    // u̇ = a_max (1 − u²/v_max²) at full throttle ⇒ t = (v_max/a_max) atanh(u/v_max).
-    let (vm, am) = (p.chassis.speed_max_mps, p.chassis.accel_max_mps2);
-    let implied = vm / am * (0.9 * v_t / vm).atanh();
-    println!("rover speed step: t90 {t90:.3} s, acceleration-limited {implied:.3} s");
-    assert!(
-        t90 >= implied - 2.0 * dt && t90 <= implied * 1.10 + 0.04,
-        "t90 {t90:.3} s vs implied {implied:.3} s (tolerance −2 ticks / +10 % + 2 controller ticks)"
-    );
-    let v_end = w.agents[0].vel_ned_mps().x;
-    assert!((v_end - v_t).abs() < 0.1, "settled speed {v_end}");
+    assert_checks(&validate::ground::rover_speed_step());
 }
 
 #[test]
 fn ackermann_radius_at_full_lock_is_wheelbase_over_tan_delta() {
-    let p = rover_params("rover");
-    let m = p.model();
-    let mut s = RoverState {
-        speed_mps: 1.0,
-        steer: 1.0,
-        ..RoverState::default()
-    };
-    let dt = 0.004;
-    let mut pts = Vec::new();
-    let input = RoverInput {
-        cmd: RoverCommand {
-            throttle: (m.rolling_coeff * m.gravity_mps2 + m.drag_coeff_per_m())
-                / (m.accel_max_mps2 + m.rolling_coeff * m.gravity_mps2),
-            steering: 1.0,
-        },
-        ground: GroundSurface::default(),
-        wind_ned_mps: Vector3::zeros(),
-    };
-    for _ in 0..(10.0 / dt) as usize {
-        m.step(&mut s, &input, dt);
-        pts.push(s.pos_ned_m);
-    }
-    // Diameter: the largest distance between two points of the closed circle.
-    let mut diam: f64 = 0.0;
-    for (i, a) in pts.iter().enumerate().step_by(5) {
-        for b in pts[i..].iter().step_by(5) {
-            diam = diam.max((a - b).xy().norm());
-        }
-    }
-    let radius = 0.5 * diam;
-    let expect = p.chassis.wheelbase_m / p.chassis.steer_max_deg.to_radians().tan();
-    println!("ackermann full-lock radius {radius:.4} m, L/tan δ {expect:.4} m");
-    assert!(
-        (radius - expect).abs() / expect < 0.02,
-        "radius {radius:.4} m vs {expect:.4} m (2 %)"
-    );
+    assert_checks(&validate::ground::turning());
 }
 
 #[test]
-fn skid_steer_yaw_rate_at_full_differential_matches_params() {
-    let p = rover_params("rover_skid");
-    let m = p.model();
-    let mut s = RoverState::default();
-    let input = RoverInput {
-        cmd: RoverCommand::from_tracks(1.0, -1.0),
-        ground: GroundSurface::default(),
-        wind_ned_mps: Vector3::zeros(),
-    };
-    for _ in 0..500 {
-        m.step(&mut s, &input, 0.004);
-    }
-    let r = m.yaw_rate_radps(s.steer, s.speed_mps);
-    let expect = p.chassis.yaw_rate_max_degps.to_radians();
-    println!(
-        "skid yaw rate at full differential {:.2} deg/s, params {:.2} deg/s",
-        r.to_degrees(),
-        expect.to_degrees()
-    );
-    assert!((r - expect).abs() / expect < 0.01, "{r} vs {expect}");
-    assert!(
-        s.speed_mps.abs() < 1e-9,
-        "turning on the spot, speed {}",
-        s.speed_mps
-    );
+fn rover_top_speed_and_acceleration_match_sitl() {
+    assert_checks(&validate::ground::rover_top_speed_and_acceleration());
 }
 
 #[test]
 fn boat_steady_surge_equals_damping_equilibrium() {
-    let m = boat_params().model();
-    for n in [40.0, 70.0, 103.9] {
-        let mut s = BoatState::default();
-        let input = BoatInput {
-            cmd: ThrusterCommand([n, n]),
-            water: WaterEnv::default(),
-        };
-        for _ in 0..(60.0 / 0.004) as usize {
-            m.step(&mut s, &input, 0.004);
-        }
-        let x = 2.0 * m.thrust_n(n);
-        let expect = m.steady_surge_mps(x);
-        println!(
-            "boat surge at n {n} rad/s (X {x:.1} N): {:.4} m/s, equilibrium {expect:.4} m/s",
-            s.nu_rel.x
-        );
-        assert!((s.nu_rel.x - expect).abs() / expect < 0.01);
-        assert!(s.nu_rel.y.abs() < 1e-6 && s.nu_rel.z.abs() < 1e-6);
-    }
+    assert_checks(&validate::ground::boat_surge());
 }
 
 #[test]
 fn boat_with_thrusters_off_drifts_with_the_current() {
-    let mut w = world_of(&["boat:1"]);
-    let current = Vector3::new(0.3, -0.4, 0.0);
-    w.agents[0].boat_mut().expect("boat").water.current_ned_mps = current;
-    let p0 = w.agents[0].pos_ned_m();
-    run_for(&mut w, 20.0);
-    let drift = (w.agents[0].pos_ned_m() - p0) / 20.0;
-    println!(
-        "drift {:.4} {:.4} m/s, current {:.4} {:.4} m/s",
-        drift.x, drift.y, current.x, current.y
-    );
-    assert!(
-        (drift - current).norm() < 1e-6,
-        "drift {drift} vs {current}"
-    );
+    assert_checks(&validate::ground::boat_current_drift());
 }
 
 fn square_cross_track(fleet: &str, side_m: f64, current: Option<Vector3>) -> f64 {

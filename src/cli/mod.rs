@@ -3,3 +3,4 @@
 pub mod bench;
 pub mod plot;
 pub mod summary;
+pub mod validate;

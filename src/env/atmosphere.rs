@@ -142,28 +142,9 @@ mod tests {
         ((got - want) / want).abs() <= rel
     }
 
-    /// MathWorks `atmosisa` values (references.md C4), to 0.1 %.
-    #[test]
-    fn isa_matches_the_reference_values() {
-        let a = Atmosphere::default();
-        let s = a.at_geopotential(0.0);
-        assert!(close(s.temperature_k, 288.15, 1e-3));
-        assert!(close(s.pressure_pa, 101_325.0, 1e-3));
-        assert!(close(s.density_kg_m3, 1.225, 1e-3));
-        assert!(close(s.speed_of_sound_mps, 340.294, 1e-3));
-        let s = a.at_geopotential(1000.0);
-        assert!(close(s.temperature_k, 281.65, 1e-3), "{s:?}");
-        assert!(close(s.speed_of_sound_mps, 336.434, 1e-3), "{s:?}");
-        assert!(close(s.pressure_pa, 89_875.0, 1e-3), "{s:?}");
-        assert!(close(s.density_kg_m3, 1.1116, 1e-3), "{s:?}");
-        let s = a.at_geopotential(11_000.0);
-        assert!(close(s.temperature_k, 216.65, 1e-3), "{s:?}");
-        assert!(close(s.pressure_pa, 22_632.0, 1e-3), "{s:?}");
-        assert!(close(s.density_kg_m3, 0.3639, 1e-3), "{s:?}");
-        let s = a.at_geopotential(20_000.0);
-        assert!(close(s.pressure_pa, 5_475.0, 1e-3), "{s:?}");
-        assert!(close(s.density_kg_m3, 0.0880, 2e-3), "{s:?}");
-    }
+    // The ISA against the standard table is a validation check:
+    // `crate::validate::environment::isa` (tests/validation.rs, and
+    // `mavswarm validate --report`).
 
     #[test]
     fn offsets_shift_the_column_and_disabling_gives_sea_level() {

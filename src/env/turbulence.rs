@@ -288,33 +288,11 @@ mod tests {
         ((a - b) / b).abs() < rel
     }
 
+    // The scales at 50 m against the references are a validation check:
+    // `crate::validate::environment::dryden_scales` (tests/validation.rs,
+    // and `mavswarm validate --report`).
     #[test]
-    fn preset_scales_at_50_m_match_the_references() {
-        let m = TurbulenceConfig {
-            preset: Some(TurbulencePreset::Moderate),
-            ..Default::default()
-        }
-        .scales(50.0);
-        let [su, sv, sw] = m.sigma_mps;
-        let [lu, lv, lw] = m.length_m;
-        assert!(close(lu, 202.0, 0.01), "L_u {lu}");
-        assert!(close(lv, 202.0, 0.01), "L_v {lv}");
-        assert!(close(lw, 50.0, 0.01), "L_w {lw}");
-        assert!(close(su / sw, 1.59, 0.01), "ratio {}", su / sw);
-        assert_eq!(su, sv);
-        assert!(close(sw, 1.54, 0.01), "σ_w {sw}");
-        assert!(close(su, 2.46, 0.01), "σ_u {su}");
-        let l = mil_f_8785c(50.0, TurbulencePreset::Light.w20_mps());
-        assert!(
-            close(l.sigma_mps[2], 0.77, 0.01),
-            "light σ_w {:?}",
-            l.sigma_mps
-        );
-        assert!(
-            close(l.sigma_mps[0], 1.23, 0.01),
-            "light σ_u {:?}",
-            l.sigma_mps
-        );
+    fn severe_is_45_kt() {
         assert!(close(TurbulencePreset::Severe.w20_mps(), 23.15, 0.001));
     }
 

@@ -38,3 +38,22 @@ pub fn run_for_each(world: &mut World, seconds: f64, mut each: impl FnMut(&World
         each(world);
     }
 }
+
+/// Asserts that every validation check passed (`mavswarm::validate`, the
+/// same rows `mavswarm validate --report` prints), printing each.
+pub fn assert_checks(rows: &[mavswarm::validate::Check]) {
+    assert!(!rows.is_empty(), "no checks");
+    for c in rows {
+        println!(
+            "{}: {}: {} (reference {}, tolerance {}) {}",
+            c.group,
+            c.name,
+            c.measured,
+            c.reference,
+            c.tolerance,
+            if c.pass { "pass" } else { "FAIL" }
+        );
+    }
+    let failed: Vec<_> = rows.iter().filter(|c| !c.pass).collect();
+    assert!(failed.is_empty(), "failed checks: {failed:#?}");
+}
