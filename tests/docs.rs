@@ -263,7 +263,7 @@ fn generate(keys: &[Key]) -> String {
         };
         if let Some(r) = range {
             if !doc.is_empty() {
-                doc.push_str(" ");
+                doc.push(' ');
             }
             doc.push_str(&format!("Range: {r}."));
         }
