@@ -127,3 +127,55 @@ fn validate_still_checks_a_scenario_and_refuses_mixed_forms() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Replaces the text between `begin` and `end` in `text` by `body`.
+fn splice(text: &str, begin: &str, end: &str, body: &str) -> String {
+    let a = text.find(begin).expect("begin marker") + begin.len();
+    let b = text[a..].find(end).expect("end marker") + a;
+    format!("{}\n{body}{}", &text[..a], &text[b..])
+}
+
+#[test]
+fn the_docs_show_the_current_report() {
+    let r = Report::run();
+    let (pass, fail) = r.counts();
+    let full = r.markdown().replace("\n## ", "\n### ");
+    let full = full
+        .strip_prefix("## ")
+        .map_or(full.clone(), |f| format!("### {f}"));
+    let flight = validate::flight::markdown(&r.flights);
+    let flight = flight
+        .split_once("\n\n")
+        .map_or(flight.as_str(), |(_, rest)| rest)
+        .to_string();
+    let readme_body = format!(
+        "{pass} checks pass, {fail} fail. The flight comparison (headless World, no MAVLink):\n\n{flight}"
+    );
+    let update = std::env::var_os("MAVSWARM_UPDATE_DOCS").is_some();
+    for (path, begin, end, body) in [
+        (
+            "docs/validation.md",
+            "<!-- report:begin -->",
+            "<!-- report:end -->",
+            full,
+        ),
+        (
+            "README.md",
+            "<!-- validation:begin -->",
+            "<!-- validation:end -->",
+            readme_body,
+        ),
+    ] {
+        let text = std::fs::read_to_string(path).expect(path);
+        let want = splice(&text, begin, end, &body);
+        if update {
+            std::fs::write(path, &want).expect(path);
+        } else {
+            assert!(
+                text == want,
+                "{path} does not show the current validation report: run \
+                 MAVSWARM_UPDATE_DOCS=1 cargo test --release --test validation"
+            );
+        }
+    }
+}
