@@ -148,9 +148,8 @@ fn the_docs_show_the_current_report() {
         .split_once("\n\n")
         .map_or(flight.as_str(), |(_, rest)| rest)
         .to_string();
-    let readme_body = format!(
-        "{pass} checks pass, {fail} fail. The flight comparison (headless World, no MAVLink):\n\n{flight}"
-    );
+    let readme_body =
+        format!("{pass} checks pass, {fail} fail. The flight comparison:\n\n{flight}");
     let update = std::env::var_os("MAVSWARM_UPDATE_DOCS").is_some();
     for (path, begin, end, body) in [
         (
