@@ -9,7 +9,9 @@
 //!   table;
 //! - `docs/mavlink.md` names every stream of `DEFAULT_STREAMS`, and
 //!   `docs/control.md` every route of `src/http.rs`;
-//! - `docs/README.md` links every page and README.md links it.
+//! - `docs/README.md` links every page and README.md links it;
+//! - `docs/parameters.md` names every parameter and params key of every
+//!   built-in airframe (`mavswarm params NAME`).
 
 use std::path::Path;
 
@@ -397,4 +399,32 @@ fn control_doc_names_every_http_route() {
         }
     }
     assert!(n >= 8, "parsed {n} routes");
+}
+
+#[test]
+fn parameters_doc_names_every_parameter_and_key_of_every_built_in_airframe() {
+    let doc = std::fs::read_to_string("docs/parameters.md").expect("docs/parameters.md");
+    for (name, _) in mavswarm::airframe::BUILTIN {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_mavswarm"))
+            .args(["params", name])
+            .output()
+            .expect("run mavswarm params");
+        assert!(out.status.success(), "{name}: {out:?}");
+        let text = String::from_utf8(out.stdout).expect("utf-8");
+        let mut n = 0;
+        for row in text.lines().skip(2) {
+            let cells: Vec<&str> = row.split(" | ").collect();
+            let (param, key) = (cells[0].trim_start_matches("| "), cells[1]);
+            n += 1;
+            assert!(
+                doc.contains(param),
+                "docs/parameters.md lacks {name}'s parameter {param}"
+            );
+            assert!(
+                doc.contains(key),
+                "docs/parameters.md lacks {name}'s params key {key}"
+            );
+        }
+        assert!(n > 10, "{name}: {n} parameters");
+    }
 }
