@@ -12,6 +12,7 @@
 //! | `POST /vehicles/{sysid}/teleport[?network=k]` | `{"position_ned_m": [n, e, d], "yaw_deg": 90}` | its new state |
 //! | `GET /vehicles/{sysid}/faults[?network=k]` | | its active faults: `[{"unit": "motor", "type": "off", "instance": 1, "value": 0}]` |
 //! | `POST /vehicles/{sysid}/faults[?network=k]` | `{"unit": "motor", "type": "off", "instance": 1, "value": 0}` | its active faults (type `ok` clears) |
+//! | `PUT /vehicles/{sysid}/battery[?network=k]` | `{"soc": 0.3}` | its new state (with `battery`) |
 //! | `GET /clock` | | sim time, speed, paused, achieved real-time factor |
 //! | `POST /pause`, `POST /resume` | none, or `{}` | the clock |
 //! | `POST /step` | `{"seconds": 2.0}` | the clock, once the steps ran |
@@ -29,6 +30,7 @@
 //! | `yaw_deg` (spawn, teleport) | finite, −360 … 360° |
 //! | `params` (spawn) | a built-in airframe (`quad`, `hexa`, `plane`, `rover`, `rover_skid`, `boat`) or a params file under the scenario's folder (the current folder without a scenario); `..` and symbolic links are resolved first, and a file outside (or a missing path that climbs out of the folder or is absolute) is refused with 403 unless `mavswarm run --allow-params-anywhere` |
 //! | `flavor` (spawn) | `px4` or `ardupilot` |
+//! | `soc` (battery) | 0 … 1 (the state of charge; the failsafe levels above it re-arm) |
 //! | `{sysid}` | 1 … 255 |
 //! | `network` | 0 … [`MAX_NETWORK`]; a network the fleet does not have answers 404 |
 //! | `unit` (faults) | `gyro`, `accel`, `mag`, `baro`, `gps`, `airspeed`, `battery`, `motor`, `servo`, `rc_signal`, `mavlink_signal`, one the vehicle has (else 400 naming why) |
@@ -71,14 +73,15 @@ use axum::extract::{Path, Query, Request, State};
 use axum::http::{HeaderMap, Method, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
-use axum::routing::{delete, get, post};
+use axum::routing::{delete, get, post, put};
 use axum::{Json, Router};
 use http_body_util::BodyExt;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::control::{
-    Control, ControlError, ControlHandle, FaultRequest, SpawnRequest, TeleportRequest, VehicleRef,
+    BatteryRequest, Control, ControlError, ControlHandle, FaultRequest, SpawnRequest,
+    TeleportRequest, VehicleRef,
 };
 
 /// Most connections served at once.
@@ -296,6 +299,20 @@ pub fn router(control: ControlHandle, options: HttpOptions, port: u16) -> Router
                     ApiResult::Ok(Json(
                         s.control.call(|r| Control::InjectFault(v, f, r)).await?,
                     ))
+                },
+            ),
+        )
+        .route(
+            "/vehicles/{sysid}/battery",
+            put(
+                |State(s): State<AppState>,
+                 Path(sysid): Path<String>,
+                 Query(q): Query<NetworkQuery>,
+                 body: Bytes| async move {
+                    let v = vehicle_ref(&sysid, &q)?;
+                    let b: BatteryRequest = json_body(&body)?;
+                    b.validate()?;
+                    ApiResult::Ok(Json(s.control.call(|r| Control::Battery(v, b, r)).await?))
                 },
             ),
         )
@@ -546,6 +563,7 @@ fn allowed_methods(path: &str) -> &'static str {
         ["vehicles"] => "GET, POST",
         ["vehicles", _] => "DELETE",
         ["vehicles", _, "faults"] => "GET, POST",
+        ["vehicles", _, "battery"] => "PUT",
         ["clock"] => "GET",
         _ => "POST",
     }

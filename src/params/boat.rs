@@ -8,6 +8,7 @@ use crate::model::surface::BoatModel;
 use crate::params::check::{Checker, ParamError};
 use crate::params::ranges;
 use crate::params::rover::check_gains;
+use crate::params::sensors::SensorNoiseParams;
 
 /// Largest ratio of largest to smallest eigenvalue of the mass matrix.
 pub const MASS_CONDITION_MAX: Real = 1e6;
@@ -48,6 +49,17 @@ pub struct BoatParams {
     /// Autopilot gains and limits.
     #[serde(default)]
     pub control: GroundGains,
+    /// The battery pack (`[battery]`; every key optional, the kind's default
+    /// pack otherwise). Not part of the generated parameters.
+    #[serde(
+        default = "crate::params::battery::default_boat",
+        deserialize_with = "crate::params::battery::de_boat",
+        skip_serializing
+    )]
+    pub battery: crate::params::battery::BatteryParams,
+    /// Navigation-sensor noise and timing (`[sensors]`; absent: exact).
+    #[serde(default, skip_serializing_if = "SensorNoiseParams::is_off")]
+    pub sensors: SensorNoiseParams,
 }
 
 /// Hull figures in the 3-DOF (surge, sway, yaw) form.
@@ -157,6 +169,7 @@ impl BoatParams {
         }
         check_gains(&join("control"), &self.control)?;
         ranges::check(ranges::Schema::Boat, self, prefix)?;
+        self.battery.validate(ranges::Schema::Boat, prefix)?;
         // Damping per unit of inertia: how fast each motion relaxes. The
         // allocation and the fixed-step integrator need it bounded.
         let hl = &self.hull;

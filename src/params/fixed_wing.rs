@@ -8,6 +8,7 @@ use crate::model::RigidBody;
 use crate::model::fixed_wing::{Actuator, AeroCoeffs, FixedWingModel, Ground, Propulsion};
 use crate::params::check::{Checker, ParamError};
 use crate::params::ranges::{self, INERTIA_MIN_KG_M2, Schema, check_spd};
+use crate::params::sensors::SensorNoiseParams;
 
 /// Smallest wing loading mass / wing area, kg/m².
 pub const WING_LOADING_MIN: Real = 1.0;
@@ -59,6 +60,17 @@ pub struct FixedWingParams {
     /// Autopilot gains and limits.
     #[serde(default)]
     pub control: FwGains,
+    /// The battery pack (`[battery]`; every key optional, the kind's default
+    /// pack otherwise). Not part of the generated parameters.
+    #[serde(
+        default = "crate::params::battery::default_fixed_wing",
+        deserialize_with = "crate::params::battery::de_fixed_wing",
+        skip_serializing
+    )]
+    pub battery: crate::params::battery::BatteryParams,
+    /// Navigation-sensor noise and timing (`[sensors]`; absent: exact).
+    #[serde(default, skip_serializing_if = "SensorNoiseParams::is_off")]
+    pub sensors: SensorNoiseParams,
 }
 
 /// Mass and inertia.
@@ -296,6 +308,7 @@ impl FixedWingParams {
         self.check_flight(&Checker::section(prefix, "flight"))?;
         self.check_control(&Checker::section(prefix, "control"))?;
         ranges::check(Schema::FixedWing, self, prefix)?;
+        self.battery.validate(Schema::FixedWing, prefix)?;
         self.check_combinations(prefix)
     }
 

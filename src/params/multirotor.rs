@@ -9,6 +9,7 @@ use crate::model::RigidBody;
 use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, Rotor};
 use crate::params::check::{Checker, ParamError};
 use crate::params::ranges::{self, INERTIA_MIN_KG_M2, Schema, check_spd};
+use crate::params::sensors::SensorNoiseParams;
 
 /// Largest ratio of largest to smallest principal inertia.
 pub const INERTIA_CONDITION_MAX: Real = 1e4;
@@ -48,6 +49,17 @@ pub struct MultirotorParams {
     /// Autopilot gains and limits.
     #[serde(default)]
     pub control: McGains,
+    /// The battery pack (`[battery]`; every key optional, the kind's default
+    /// pack otherwise). Not part of the generated parameters.
+    #[serde(
+        default = "crate::params::battery::default_multirotor",
+        deserialize_with = "crate::params::battery::de_multirotor",
+        skip_serializing
+    )]
+    pub battery: crate::params::battery::BatteryParams,
+    /// Navigation-sensor noise and timing (`[sensors]`; absent: exact).
+    #[serde(default, skip_serializing_if = "SensorNoiseParams::is_off")]
+    pub sensors: SensorNoiseParams,
 }
 
 /// Mass, inertia and drag.
@@ -215,6 +227,7 @@ impl MultirotorParams {
             }
         }
         ranges::check(Schema::Multirotor, self, prefix)?;
+        self.battery.validate(Schema::Multirotor, prefix)?;
         let drag_max = self
             .airframe
             .drag_frd_n_per_mps

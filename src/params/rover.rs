@@ -6,6 +6,7 @@ use crate::control::ground::GroundGains;
 use crate::math::{GRAVITY_MPS2, Real};
 use crate::model::ground::{RoverModel, Steering};
 use crate::params::check::{Checker, ParamError};
+use crate::params::sensors::SensorNoiseParams;
 
 /// Steering kinds as written in params.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
@@ -30,6 +31,17 @@ pub struct RoverParams {
     /// Autopilot gains and limits.
     #[serde(default)]
     pub control: GroundGains,
+    /// The battery pack (`[battery]`; every key optional, the kind's default
+    /// pack otherwise). Not part of the generated parameters.
+    #[serde(
+        default = "crate::params::battery::default_rover",
+        deserialize_with = "crate::params::battery::de_rover",
+        skip_serializing
+    )]
+    pub battery: crate::params::battery::BatteryParams,
+    /// Navigation-sensor noise and timing (`[sensors]`; absent: exact).
+    #[serde(default, skip_serializing_if = "SensorNoiseParams::is_off")]
+    pub sensors: SensorNoiseParams,
 }
 
 /// Chassis, drive and steering figures.
@@ -115,7 +127,9 @@ impl RoverParams {
             ));
         }
         check_gains(&join("control"), &self.control)?;
-        crate::params::ranges::check(crate::params::ranges::Schema::Rover, self, prefix)
+        crate::params::ranges::check(crate::params::ranges::Schema::Rover, self, prefix)?;
+        self.battery
+            .validate(crate::params::ranges::Schema::Rover, prefix)
     }
 
     /// The model these params describe.

@@ -8,7 +8,7 @@
 //! unit = "motor"      # gyro accel mag baro gps airspeed battery motor servo rc_signal mavlink_signal
 //! type = "off"        # ok off stuck garbage wrong slow delayed intermittent (default off)
 //! instance = 1        # 1-based; 0 (default) every instance
-//! value = 0.0         # what goes with it (the offset of `wrong`)
+//! value = 0.0         # battery `wrong`: the state of charge it reads (0..1)
 //! duration_s = 10.0   # cleared after this long (kept when absent)
 //! ```
 //!

@@ -97,6 +97,10 @@
 //! | `fault[i].instance` | 0 (all, default) … 16 ([`crate::vehicle::faults::MAX_FAULT_INSTANCE`]), one the vehicle has |
 //! | `fault[i].value` | ±10⁶ ([`faults::MAX_FAULT_VALUE`]) |
 //! | `fault[i].duration_s` | > 0 … [`MAX_DURATION_S`] (kept when absent) |
+//! | `fleet[i].battery_soc` | 0 … 1 (the battery's state of charge at the start; default `battery.soc`, else 1) |
+//! | `battery.soc` | 0 … 1 (every vehicle's state of charge at the start; default 1) |
+//! | `battery.drain` | `true` or `false` (overrides every pack's `[battery] drain`; false: always full at 4.05 V per cell) |
+//! | `script[i].soc` | 0 … 1 (`action = "battery"`: sets the state of charge) |
 //! | `script[i].t_s` | 0 … [`MAX_DURATION_S`] |
 //! | `script[i].alt_m` | > 0 … 100 km ([`crate::env::bounds::ALT_MAX_M`]) |
 //! | `script[i].speed_mps` | > 0 … 1000 m/s ([`crate::env::bounds::SPEED_MAX_MPS`]) |
@@ -460,10 +464,16 @@ impl Scenario {
             parse::expand_entry(file, base, entry, raw.spawn.start_alt_m, &mut expanded)?;
         }
         parse::expand_fleet_args(fleet_args, raw.spawn.start_alt_m, &mut expanded)?;
+        if let Some(soc) = raw.battery.soc {
+            crate::config::Checker::new(file, "battery").within("soc", soc, 0.0, 1.0)?;
+            for e in &mut expanded {
+                e.battery_soc.get_or_insert(soc);
+            }
+        }
         parse::check_bases(file, &expanded)?;
         let link = &raw.link;
         let layout = parse::plan_links(file, base, link, expanded.len())?;
-        let vehicles = parse::place_vehicles(
+        let mut vehicles = parse::place_vehicles(
             file,
             &raw.spawn,
             link,
@@ -472,6 +482,11 @@ impl Scenario {
             layout.gcs_ip,
             layout.first_sysid,
         )?;
+        if let Some(drain) = raw.battery.drain {
+            for v in &mut vehicles {
+                v.agent.battery_drain = Some(drain);
+            }
+        }
         parse::check_script_vehicles(file, &raw.script, vehicles.len())?;
         let faults = faults::schedule(file, &raw.fault, &vehicles)?;
         let fences = parse::parse_fences(file, &raw.fence, &home, vehicles.len())?;

@@ -217,7 +217,7 @@ pub struct FaultRequest {
     /// The instance, 1-based (0 or absent: every instance).
     #[serde(default)]
     pub instance: u32,
-    /// The value that goes with it (the offset of `wrong`).
+    /// The value that goes with it (a `wrong` battery: the charge it reads).
     #[serde(default)]
     pub value: Real,
 }
@@ -294,6 +294,54 @@ impl FaultInfo {
     }
 }
 
+/// A battery's new state of charge (`PUT /vehicles/{sysid}/battery`).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BatteryRequest {
+    /// State of charge, 0..1.
+    pub soc: Real,
+}
+
+impl BatteryRequest {
+    /// Range check: `soc` finite and within 0..1.
+    ///
+    /// # Errors
+    /// [`ControlError::BadRequest`] naming the field.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        if self.soc.is_finite() && (0.0..=1.0).contains(&self.soc) {
+            Ok(())
+        } else {
+            Err(ControlError::BadRequest(format!(
+                "soc: expected a number in [0, 1], got {}",
+                self.soc
+            )))
+        }
+    }
+}
+
+/// A vehicle's battery as `GET /vehicles` shows it: the truth and the
+/// monitor's reading.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct BatteryState {
+    /// State of charge, 0..1 (the truth).
+    pub soc: Real,
+    /// Terminal voltage, V (the truth).
+    pub voltage_v: Real,
+    /// Current, A.
+    pub current_a: Real,
+    /// Charge consumed, mAh.
+    pub consumed_mah: Real,
+    /// Energy consumed, J.
+    pub energy_j: Real,
+    /// The remaining fraction the autopilot reads (differs from `soc`
+    /// under a fault), 0..1.
+    pub reported_remaining: Real,
+    /// `ok`, `low`, `critical` or `emergency`.
+    pub level: &'static str,
+    /// False when the pack does not drain (`drain = false`).
+    pub drain: bool,
+}
+
 /// A vehicle's identity and ports.
 #[derive(Debug, Clone, Serialize, PartialEq, Eq)]
 pub struct VehicleInfo {
@@ -348,6 +396,8 @@ pub struct VehicleState {
     pub api_link: crate::link::udp::LinkSnapshot,
     /// The faults injected and not cleared.
     pub faults: Vec<FaultInfo>,
+    /// The battery.
+    pub battery: BatteryState,
 }
 
 /// The simulated clock.
@@ -384,6 +434,8 @@ pub enum Control {
     Faults(VehicleRef, Reply<Vec<FaultInfo>>),
     /// Inject (or clear) a fault; answered with the active faults.
     InjectFault(VehicleRef, FaultEntry, Reply<Vec<FaultInfo>>),
+    /// Set a vehicle's battery state of charge.
+    Battery(VehicleRef, BatteryRequest, Reply<VehicleState>),
     /// Stop the clock (MAVLink is still answered).
     Pause(Reply<ClockState>),
     /// Restart the clock.

@@ -12,6 +12,20 @@ use crate::vehicle::{FlightMode, Outcome, Severity};
 /// or thrust mismatch).
 pub const MOTOR_FAILURE_DETECT_S: Real = 0.3;
 
+/// The sensor model behind a sensor fault unit.
+fn sensor_id(unit: FaultUnit) -> Option<crate::vehicle::sensors::SensorId> {
+    use crate::vehicle::sensors::SensorId;
+    Some(match unit {
+        FaultUnit::Gyro => SensorId::Gyro,
+        FaultUnit::Accel => SensorId::Accel,
+        FaultUnit::Mag => SensorId::Mag,
+        FaultUnit::Baro => SensorId::Baro,
+        FaultUnit::Gps => SensorId::Gps,
+        FaultUnit::Airspeed => SensorId::Airspeed,
+        _ => return None,
+    })
+}
+
 impl Agent {
     /// The faults active now.
     pub fn faults(&self) -> &Faults {
@@ -29,14 +43,34 @@ impl Agent {
     pub fn inject_fault(&mut self, f: FaultEntry) -> Result<(), FaultRefusal> {
         let targets = self.body.fault_targets();
         targets.check(&f)?;
-        if !f.value.is_finite() {
-            return Err(FaultRefusal::Unsupported {
-                unit: f.unit.name(),
-                ty: f.ty.name(),
-                kind: targets.kind,
+        self.core.faults.apply(&f, targets.motors, targets.servos);
+        if let Some(id) = sensor_id(f.unit) {
+            use crate::vehicle::sensors::SensorFaultMode as M;
+            self.set_sensor_fault(
+                id,
+                match f.ty {
+                    FaultType::Ok => M::Ok,
+                    FaultType::Off => M::Off,
+                    FaultType::Stuck => M::Stuck,
+                    FaultType::Garbage => M::Garbage,
+                    FaultType::Wrong => M::Wrong,
+                    FaultType::Slow => M::Slow,
+                    FaultType::Delayed => M::Delayed,
+                    FaultType::Intermittent => M::Intermittent,
+                },
+            );
+        }
+        if f.unit == FaultUnit::Battery {
+            use crate::vehicle::battery::BatteryFault;
+            self.core.battery.set_fault(match f.ty {
+                FaultType::Off => Some(BatteryFault::Off),
+                FaultType::Garbage => Some(BatteryFault::Wrong { reported_soc: 1.0 }),
+                FaultType::Wrong => Some(BatteryFault::Wrong {
+                    reported_soc: f.value,
+                }),
+                _ => None,
             });
         }
-        self.core.faults.apply(&f, targets.motors, targets.servos);
         if self.core.faults.motors_off == 0 {
             self.core.motor_failure_since_s = None;
         } else if f.unit == FaultUnit::Motor && f.ty != FaultType::Ok {
@@ -66,7 +100,9 @@ impl Agent {
         match self.inject_fault(f) {
             Ok(()) => Outcome::Accepted,
             Err(FaultRefusal::Unsupported { .. }) => Outcome::Unsupported,
-            Err(FaultRefusal::NoSuchInstance { .. }) => Outcome::Denied,
+            Err(FaultRefusal::NoSuchInstance { .. } | FaultRefusal::BadValue { .. }) => {
+                Outcome::Denied
+            }
         }
     }
 
