@@ -43,6 +43,7 @@ const SECTIONS: &[(&str, &str)] = &[
     ("FenceCircleSection", "[[fence]] circle = { … }"),
     ("FenceLimitsSection", "[fence_limits]"),
     ("FleetEntry", "[[fleet]]"),
+    ("BatterySection", "[battery]"),
     ("TerrainSection", "[terrain]"),
     ("ObstacleSection", "[[obstacle]] (by type)"),
     ("ScriptItem", "[[script]]"),
@@ -416,8 +417,9 @@ fn parameters_doc_names_every_parameter_and_key_of_every_built_in_airframe() {
             let cells: Vec<&str> = row.split(" | ").collect();
             let (param, key) = (cells[0].trim_start_matches("| "), cells[1]);
             n += 1;
+            // "(file only)": a params-file key with no MAVLink parameter.
             assert!(
-                doc.contains(param),
+                param == "(file only)" || doc.contains(param),
                 "docs/parameters.md lacks {name}'s parameter {param}"
             );
             assert!(
