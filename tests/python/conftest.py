@@ -1,24 +1,28 @@
-"""Fixtures that start the real mavswarm binary and stop it on teardown.
+"""The project's own fixtures: `start_fleet`, a thin wrapper over the
+mavswarm package's fleet launcher (python/mavswarm/fleet.py), which holds
+all the process handling, and the package's pytest plugin (its fixtures
+`mavswarm_fleet`, `mavswarm_fleet_factory`, ...), loaded from python/ so
+the tests need no build of the package.
 
 Every fleet a test starts either uses the default PX4 ports (only one test
-does) or its own port base. scripts/test.sh runs four pytest-xdist workers with
-`--dist loadfile`: the tests of one file run one after another on one
-worker, so port ranges must not overlap across files (within a file they
-may). The binary prints one machine-readable line per vehicle, then
-`ready`; `start_fleet` parses those lines.
+does), its own port base, or free ports the plugin picks in 37000-37990
+(pytest.ini's `mavswarm_port_range`, a range no fixed base uses).
+scripts/test.sh runs four pytest-xdist workers with `--dist loadfile`: the
+tests of one file run one after another on one worker, so fixed port ranges
+must not overlap across files (within a file they may). The binary prints
+one machine-readable line per vehicle, then `ready`; `start_fleet` returns
+once it did (it does not wait for heartbeats: some tests bind the GCS port
+themselves).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-import re
-import signal
 import subprocess
-import tempfile
-import threading
-import time
-from dataclasses import dataclass, field
+import sys
+from collections.abc import Iterator
+from importlib.metadata import entry_points
 from pathlib import Path
 
 import pytest
@@ -26,170 +30,41 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 os.environ.setdefault("MAVLINK20", "1")
 
-LINE = re.compile(
-    r"^vehicle (?P<index>\d+) sysid (?P<sysid>\d+) type (?P<type>\S+) airframe (?P<airframe>\S+) "
-    r"flavor (?P<flavor>\S+) gcs (?P<gcs_local>\S+) -> (?P<gcs_remote>\S+) "
-    r"api (?P<api_local>\S+) -> (?P<api_remote>\S+)$"
-)
+# The package from the source tree, unless it is installed (then pytest
+# loaded its plugin through the entry point already).
+if not any(ep.value == "mavswarm.pytest_plugin" for ep in entry_points(group="pytest11")):
+    sys.path.insert(0, str(ROOT / "python"))
+    pytest_plugins = ["mavswarm.pytest_plugin"]
+
+from mavswarm.fleet import VEHICLE_LINE as LINE  # noqa: E402
+from mavswarm.fleet import Fleet, Vehicle, launch_fleet, link_table, parse_vehicle, port_of  # noqa: E402,F401
 
 
 def binary() -> str:
+    """MAVSWARM_BIN, else the worktree's release binary (built if missing)."""
     path = os.environ.get("MAVSWARM_BIN", str(ROOT / "target" / "release" / "mavswarm"))
     if not Path(path).exists():
         subprocess.run(["cargo", "build", "--release"], cwd=ROOT, check=True)
     return path
 
 
-def port_of(addr: str) -> int:
-    return int(addr.rsplit(":", 1)[1])
-
-
-@dataclass
-class Vehicle:
-    index: int
-    sysid: int
-    type: str
-    airframe: str
-    flavor: str
-    gcs_local: int
-    gcs_remote: int
-    api_local: int
-    api_remote: int
-
-
-def parse_vehicle(line: str) -> Vehicle | None:
-    """The Vehicle of a `vehicle N sysid S type ...` line (printed at start
-    and for every vehicle spawned while running), or None."""
-    m = LINE.match(line)
-    if not m:
-        return None
-    d = m.groupdict()
-    return Vehicle(
-        index=int(d["index"]),
-        sysid=int(d["sysid"]),
-        type=d["type"],
-        airframe=d["airframe"],
-        flavor=d["flavor"],
-        gcs_local=port_of(d["gcs_local"]),
-        gcs_remote=port_of(d["gcs_remote"]),
-        api_local=port_of(d["api_local"]),
-        api_remote=port_of(d["api_remote"]),
-    )
-
-
-@dataclass
-class Fleet:
-    proc: subprocess.Popen
-    vehicles: list[Vehicle]
-    header: str
-    # Every line printed so far: up to `ready` at start, then appended by a
-    # reader thread (which also keeps the pipe from filling up).
-    output: list[str] = field(default_factory=list)
-    _more: threading.Condition = field(default_factory=threading.Condition, repr=False)
-
-    def _read_rest(self) -> None:
-        for line in self.proc.stdout:
-            with self._more:
-                self.output.append(line.rstrip("\n"))
-                self._more.notify_all()
-
-    def wait_line(self, pattern: str, since: int = 0, timeout: float = 10.0) -> re.Match:
-        """The first output line from index `since` on that matches the
-        regex `pattern` (waiting up to `timeout` s for it to be printed)."""
-        rx = re.compile(pattern)
-        deadline = time.monotonic() + timeout
-        with self._more:
-            while True:
-                for line in self.output[since:]:
-                    m = rx.search(line)
-                    if m:
-                        return m
-                since = len(self.output)
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    raise AssertionError(f"no line matching {pattern!r} within {timeout} s:\n" + "\n".join(self.output))
-                self._more.wait(left)
-
-    def stop(self) -> int:
-        """SIGTERM, wait, return the exit code (0 on a clean stop)."""
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        return self.proc.returncode
-
-
-def link_table(port_base: int) -> str:
-    """A [link] table giving a fleet its own ports from `port_base` on:
-    GCS local base, API local base +100, GCS remote +200, API remote +300."""
-    return (
-        "[link]\n"
-        f"gcs_local_port = {port_base}\n"
-        f"api_local_port = {port_base + 100}\n"
-        f'gcs_remote = "127.0.0.1:{port_base + 200}"\n'
-        f"api_remote_port = {port_base + 300}\n"
-    )
-
-
 @contextlib.contextmanager
-def start_fleet(args: list[str] | None = None, scenario: str | None = None, port_base: int | None = None, timeout: float = 20.0):
+def start_fleet(args: list[str] | None = None, scenario: str | None = None, port_base: int | None = None,
+                timeout: float = 20.0) -> Iterator[Fleet]:
     """Starts `mavswarm run [scenario] ARGS...` and yields a Fleet once it
-    printed `ready`. `scenario` is TOML text (written to a temp file);
-    `port_base` adds a [link] table to it (an empty fleet list is fine when
-    `--fleet` args give the vehicles)."""
-    args = list(args or [])
-    tmp = None
-    if scenario is not None or port_base is not None:
-        text = scenario if scenario is not None else "fleet = []\n"
-        if port_base is not None:
-            text = text + "\n" + link_table(port_base)
-        # In the repository root, so relative params paths resolve from it.
-        tmp = tempfile.NamedTemporaryFile("w", suffix=".toml", prefix=".test-scenario-", delete=False, dir=ROOT)
-        tmp.write(text)
-        tmp.close()
-        args = [tmp.name] + args
-    proc = subprocess.Popen(
-        [binary(), "run", *args],
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        bufsize=1,
+    printed `ready`. `scenario` is TOML text (written to a temp file in the
+    repository root, so relative params paths resolve from it); `port_base`
+    adds a [link] table to it (`link_table`: roles 100 apart; an empty
+    fleet list is fine when `--fleet` args give the vehicles). The fleet is
+    stopped when the block ends, however it ends."""
+    fleet = launch_fleet(
+        args=list(args or []), scenario_text=scenario, port_base=port_base, binary=binary(), cwd=ROOT,
+        timeout=timeout, control=False, wait_ready=False,
     )
-    vehicles, header, lines = [], "", []
-    deadline = time.monotonic() + timeout
     try:
-        while True:
-            if time.monotonic() > deadline:
-                raise RuntimeError("mavswarm did not print 'ready':\n" + "\n".join(lines))
-            line = proc.stdout.readline()
-            if not line:
-                raise RuntimeError(f"mavswarm exited with {proc.wait()}:\n" + "\n".join(lines))
-            line = line.rstrip("\n")
-            lines.append(line)
-            if line == "ready":
-                break
-            if line.startswith("mavswarm "):
-                header = line
-            v = parse_vehicle(line)
-            if v is not None:
-                vehicles.append(v)
-        fleet = Fleet(proc=proc, vehicles=vehicles, header=header, output=lines)
-        threading.Thread(target=fleet._read_rest, daemon=True).start()
         yield fleet
     finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-        if tmp is not None:
-            os.unlink(tmp.name)
+        fleet.stop()
 
 
 @pytest.fixture

@@ -1,0 +1,25 @@
+"""mavswarm: the MAVLink SITL emulator for heterogeneous fleets, from
+Python. `launch_fleet` starts `mavswarm run` on free ports and waits until
+every vehicle is ready to arm; `Fleet.control` drives the HTTP control
+endpoint (pause, step, teleport, spawn, ground truth...); the pytest plugin
+(`mavswarm.pytest_plugin`, loaded through its entry point) wraps both in
+fixtures."""
+
+from .binary import find_binary, installed_binary
+from .control import Control, ControlError
+from .fleet import Fleet, Vehicle, free_port_base, launch_fleet, link_table, parse_vehicle, running_fleet
+
+__all__ = [
+    "Control",
+    "ControlError",
+    "Fleet",
+    "Vehicle",
+    "find_binary",
+    "free_port_base",
+    "installed_binary",
+    "launch_fleet",
+    "link_table",
+    "parse_vehicle",
+    "running_fleet",
+]
+__version__ = "0.1.0"
