@@ -241,6 +241,25 @@ class Fleet:
         """The ground truth of vehicle `sysid` (position_ned_m, armed, ...)."""
         return self.control.truth(sysid)
 
+    def spawn(self, params: str, position_ned_m: Sequence[float] = (0.0, 0.0, 0.0), yaw_deg: float = 0.0,
+              flavor: str = "px4") -> Vehicle:
+        """Adds a vehicle (POST /vehicles; `params` a built-in airframe or a
+        params file) and returns it (also appended to `vehicles`)."""
+        info = self.control.spawn(params, position_ned_m, yaw_deg, flavor)
+        v = Vehicle(
+            index=int(info["id"]), sysid=int(info["sysid"]), type=info["type"], airframe=info["airframe"],
+            flavor=info["flavor"], gcs_local=port_of(info["gcs_local"]), gcs_remote=port_of(info["gcs_remote"]),
+            api_local=port_of(info["api_local"]), api_remote=port_of(info["api_remote"]),
+        )
+        self.vehicles.append(v)
+        return v
+
+    def remove(self, sysid: int) -> None:
+        """Removes the vehicle `sysid` (DELETE /vehicles/{sysid}) from the
+        fleet and from `vehicles`."""
+        self.control.remove(sysid)
+        self.vehicles = [v for v in self.vehicles if v.sysid != sysid]
+
     def sim_time_s(self) -> float:
         """The simulated time, s."""
         return self.control.sim_time_s()
