@@ -52,6 +52,14 @@ cargo test --release --doc
 echo "== cargo build --release (the binary the Python tests start)"
 cargo build --release
 
+# The Python package (python/: launcher and pytest plugin) into the main
+# venv, so its wheel build and entry point are what the suite loads. maturin
+# (pinned in requirements.txt) builds from the same target/ and profile, so
+# it reuses the binary just built: seconds, not a second cargo build.
+echo "== pip install ./python"
+PATH="$(cd "$VENV" && pwd)/bin:$PATH" CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/target}" \
+    "$VENV/bin/python" -m pip install --quiet --no-deps --no-build-isolation --force-reinstall ./python
+
 # Four workers (the tests wait on simulated flights far more than they
 # compute: four halve the wall time on two cores); the tests of one file
 # run on one worker, one after another, so port bases need only be unique
