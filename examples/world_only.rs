@@ -13,6 +13,7 @@
 
 use std::path::Path;
 
+use mavswarm::math::Vector3;
 use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{Command, Outcome};
 
@@ -38,30 +39,38 @@ fn main() -> anyhow::Result<()> {
     let seconds: f64 = std::env::args().nth(1).map_or(Ok(40.0), |s| s.parse())?;
     let mut world = Scenario::from_text(Path::new("<world_only>"), SCENARIO)?.build_world();
     for a in &mut world.agents {
-        anyhow::ensure!(a.command(Command::Arm) == Outcome::Accepted, "{} did not arm", a.name());
+        anyhow::ensure!(
+            a.command(Command::Arm) == Outcome::Accepted,
+            "{} did not arm",
+            a.name()
+        );
     }
     // The two multirotors take off; the rover heads north.
     for a in world.agents.iter_mut().take(2) {
         let takeoff = Command::Takeoff {
             alt_rel_m: Some(10.0),
         };
-        anyhow::ensure!(a.command(takeoff) == Outcome::Accepted, "{}: takeoff", a.name());
+        anyhow::ensure!(
+            a.command(takeoff) == Outcome::Accepted,
+            "{}: takeoff",
+            a.name()
+        );
     }
-    let rover_goal = world.agents[2].pos_ned_m() + mavswarm::math::Vector3::new(30.0, 0.0, 0.0);
+    let rover_goal = world.agents[2].pos_ned_m() + Vector3::new(30.0, 0.0, 0.0);
     let corners = [(0.0, 0.0), (20.0, 0.0), (20.0, 20.0), (0.0, 20.0)];
     let ticks_per_s = (1.0 / world.dt_s()).round() as u64;
     println!("t_s,vehicle,kind,north_m,east_m,down_m,speed_mps,mode");
     let total = (seconds * ticks_per_s as f64) as u64;
     for tick in 0..=total {
-        if tick % ticks_per_s == 0 {
+        if tick.is_multiple_of(ticks_per_s) {
             let t = world.time_s();
             let second = t.round() as usize;
             // From 15 s on, a new corner of the square every 6 s.
-            if second >= 15 && (second - 15) % 6 == 0 {
+            if second >= 15 && (second - 15).is_multiple_of(6) {
                 let (n, e) = corners[((second - 15) / 6) % corners.len()];
                 for a in world.agents.iter_mut().take(2) {
                     let home = a.home_ned_m();
-                    let pos_ned_m = mavswarm::math::Vector3::new(home.x + n, home.y + e, -10.0);
+                    let pos_ned_m = Vector3::new(home.x + n, home.y + e, -10.0);
                     a.command(Command::Reposition {
                         pos_ned_m,
                         yaw_rad: None,

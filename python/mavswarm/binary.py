@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import sys
 import sysconfig
 from pathlib import Path
 
@@ -20,7 +19,6 @@ def installed_binary() -> Path | None:
         folders.append(sysconfig.get_path("scripts", f"{os.name}_user"))
     except KeyError:
         pass
-    folders.append(str(Path(sys.executable).parent))
     for folder in folders:
         if folder:
             path = Path(folder) / EXE

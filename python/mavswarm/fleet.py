@@ -55,6 +55,8 @@ DEFAULT_PORT_RANGE = (20000, 32000)
 _PREARM_CHECK = 0x10000000
 # Output lines kept per fleet (older ones are dropped).
 _MAX_LINES = 20000
+# Fleets remembered in started_fleets (outside pytest nothing clears it).
+_MAX_REMEMBERED = 32
 
 # Every fleet started since the pytest plugin last cleared it (the plugin
 # attaches their output to a failing test's report).
@@ -562,6 +564,7 @@ def launch_fleet(
         f.port_base = None if base is None else int(base)
         f._cleanup = cleanup
         started_fleets.append(f)
+        del started_fleets[:-_MAX_REMEMBERED]
         if wait_ready and f.vehicles:
             try:
                 f.wait_ready(timeout=ready_timeout)

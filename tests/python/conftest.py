@@ -36,8 +36,11 @@ if not any(ep.value == "mavswarm.pytest_plugin" for ep in entry_points(group="py
     sys.path.insert(0, str(ROOT / "python"))
     pytest_plugins = ["mavswarm.pytest_plugin"]
 
-from mavswarm.fleet import VEHICLE_LINE as LINE  # noqa: E402
+# Re-exported: the test files import these from conftest.
+from mavswarm.fleet import VEHICLE_LINE as LINE  # noqa: E402,F401
 from mavswarm.fleet import Fleet, Vehicle, launch_fleet, link_table, parse_vehicle, port_of  # noqa: E402,F401
+
+__all__ = ["LINE", "ROOT", "Fleet", "Vehicle", "binary", "link_table", "parse_vehicle", "port_of", "start_fleet"]
 
 
 def binary() -> str:

@@ -14,9 +14,7 @@ import os
 import re
 import subprocess
 import sys
-import textwrap
 from importlib.metadata import entry_points
-from pathlib import Path
 
 import pytest
 
@@ -127,6 +125,20 @@ def test_record_directory(mavswarm_fleet, tmp_path):
     names = {p.name for p in f.record_dir.iterdir()}
     assert {"summary.json", "vehicles.csv", "events.jsonl"} <= names, names
     assert any(n.endswith(".tlog") for n in names) and any(n.startswith("truth-") for n in names), names
+
+
+def test_scenario_file_gets_free_ports_and_the_temporary_copy_goes(mavswarm_fleet_factory, tmp_path):
+    scenario = tmp_path / "two.toml"
+    scenario.write_text('[sim]\nphysics_rate_hz = 200.0\n\n[[fleet]]\nparams = "quad"\ncount = 2\n\n'
+                        '[[fleet]]\nparams = "rover"\n')
+    f = mavswarm_fleet_factory(scenario)
+    assert [v.kind for v in f.vehicles] == ["multirotor", "multirotor", "rover"]
+    assert all(in_range(v.api_remote) and in_range(v.gcs_local) for v in f.vehicles)
+    assert "physics 200 Hz" in f.header
+    copies = list(tmp_path.glob(".mavswarm-*.toml"))
+    assert len(copies) == 1 and "[link]" in copies[0].read_text()
+    assert f.stop() == 0
+    assert not list(tmp_path.glob(".mavswarm-*.toml")), "the scenario copy with the [link] table stayed"
 
 
 def test_binary_lookup_order(tmp_path, monkeypatch):
