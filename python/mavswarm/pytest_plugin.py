@@ -22,6 +22,7 @@ also the ini option `mavswarm_port_range` and MAVSWARM_PORT_RANGE).
 from __future__ import annotations
 
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -106,11 +107,17 @@ def mavswarm_fleet_factory(request: pytest.FixtureRequest) -> Iterator[FleetFact
 def mavswarm_fleet(request: pytest.FixtureRequest, mavswarm_fleet_factory: FleetFactory) -> Fleet:
     """A fleet for this test, ready to arm: the marker
     `@pytest.mark.mavswarm(scenario=..., fleet=[...], speed=..., record=...)`
-    configures it (default: one PX4 quad). `record=True` records into the
+    configures it (default: one PX4 quad). A relative scenario path is
+    looked up beside the test file first. `record=True` records into the
     test's tmp_path/record."""
     marker = request.node.get_closest_marker("mavswarm")
     kw: dict[str, Any] = dict(marker.kwargs) if marker else {}
     scenario = marker.args[0] if marker and marker.args else kw.pop("scenario", None)
+    if scenario is not None and not Path(scenario).is_absolute():
+        # Relative to the test file when it is there, else to the cwd.
+        beside = Path(str(request.path)).parent / scenario
+        if beside.exists():
+            scenario = beside
     if kw.get("record") is True:
         kw["record"] = request.getfixturevalue("tmp_path") / "record"
     return mavswarm_fleet_factory(scenario, **kw)

@@ -141,6 +141,15 @@ def test_scenario_file_gets_free_ports_and_the_temporary_copy_goes(mavswarm_flee
     assert not list(tmp_path.glob(".mavswarm-*.toml")), "the scenario copy with the [link] table stayed"
 
 
+@pytest.mark.mavswarm("../../missions/base_station.toml", speed=2)
+def test_marker_scenario_path_relative_to_the_test_file(mavswarm_fleet):
+    f = mavswarm_fleet
+    assert [v.kind for v in f.vehicles] == ["rover", "multirotor"]
+    assert all(in_range(v.gcs_remote) for v in f.vehicles)
+    # The quad starts hovering 8 m up (the scenario's start_alt_m).
+    assert f.truth(2)["position_ned_m"][2] == pytest.approx(-8.0, abs=0.5)
+
+
 def test_binary_lookup_order(tmp_path, monkeypatch):
     exe = tmp_path / "explicit"
     env = tmp_path / "env"
