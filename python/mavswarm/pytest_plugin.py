@@ -149,12 +149,13 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
     _fleet.started_fleets.clear()
 
 
-@pytest.hookimpl(wrapper=True)
-def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) -> Any:
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) -> Iterator[None]:
     """On a failing phase, adds each fleet's output (the last REPORT_LINES
     lines) as a report section: every fleet started during the test and
     every fleet fixture it uses."""
-    report = yield
+    outcome = yield
+    report = outcome.get_result()
     if report.failed:
         fleets: list[Fleet] = []
         for value in getattr(item, "funcargs", {}).values():
@@ -169,4 +170,3 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) ->
             state = "running" if code is None else f"exit code {code}"
             report.sections.append((f"mavswarm output (pid {f.proc.pid}, {state})",
                                     " ".join(f.argv) + "\n" + f.output_text(REPORT_LINES)))
-    return report
