@@ -543,8 +543,11 @@ def launch_fleet(
             if scenario is not None and base is None:
                 head = [str(scenario)]
             else:
-                tmp = tempfile.NamedTemporaryFile("w", suffix=".toml", prefix=".mavswarm-", delete=False,
-                                                  dir=scenario_dir)
+                try:
+                    tmp = tempfile.NamedTemporaryFile("w", suffix=".toml", prefix=".mavswarm-", delete=False,
+                                                      dir=scenario_dir)
+                except OSError:  # a read-only folder: relative paths in it will not resolve
+                    tmp = tempfile.NamedTemporaryFile("w", suffix=".toml", prefix=".mavswarm-", delete=False)
                 tmp.write(body)
                 tmp.close()
                 cleanup.append(lambda name=tmp.name: os.unlink(name))
