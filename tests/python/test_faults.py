@@ -173,3 +173,26 @@ def test_control_endpoint_faults_and_a_cut_link_trips_the_data_link_failsafe():
         land = (4 << 16) | (6 << 24)  # PX4 AUTO.LAND
         wait(conn, lambda m: m.get_srcSystem() == v.sysid and m.custom_mode == land, 10, "AUTO.LAND", ["HEARTBEAT"])
         conn.close()
+
+
+def test_gps_off_in_a_px4_hover_shows_no_fix_and_lands():
+    scenario = '[spawn]\nstart_alt_m = 5\n[[fleet]]\nparams = "params/quad.toml"\nflavor = "px4"\n'
+    with start_fleet(["--speed", "2"], scenario=scenario, port_base=36400) as fleet:
+        v = fleet.vehicles[0]
+        conn = connect(v.api_remote)
+        wait(conn, lambda m: m.get_srcSystem() == v.sysid, 20, "a heartbeat", ["HEARTBEAT"])
+        fix = wait(conn, lambda m: True, 5, "GPS_RAW_INT", ["GPS_RAW_INT"])
+        assert fix.fix_type == MAV.GPS_FIX_TYPE_3D_FIX and fix.satellites_visible > 0
+        conn.mav.param_set_send(v.sysid, 1, b"SYS_FAILURE_EN", encode_bytewise_int(1), MAV.MAV_PARAM_TYPE_INT32)
+        wait(conn, lambda m: m.param_id == "SYS_FAILURE_EN", 10, "PARAM_VALUE", ["PARAM_VALUE"])
+        inject = MAV.MAV_CMD_INJECT_FAILURE
+        assert command(conn, v.sysid, inject, MAV.FAILURE_UNIT_SENSOR_GPS, MAV.FAILURE_TYPE_OFF, 0) \
+            == MAV.MAV_RESULT_ACCEPTED
+        nofix = wait(conn, lambda m: m.fix_type <= MAV.GPS_FIX_TYPE_NO_FIX, 10, "GPS_RAW_INT without a fix",
+                     ["GPS_RAW_INT"])
+        assert nofix.satellites_visible == 0
+        land = (4 << 16) | (6 << 24)  # PX4 AUTO.LAND (its Descend shows so)
+        wait(conn, lambda m: m.get_srcSystem() == v.sysid and m.custom_mode == land, 15, "AUTO.LAND", ["HEARTBEAT"])
+        wait(conn, lambda m: m.landed_state == MAV.MAV_LANDED_STATE_ON_GROUND, 30, "on the ground",
+             ["EXTENDED_SYS_STATE"])
+        conn.close()
