@@ -57,21 +57,29 @@ pub(super) enum ObstacleSection {
     /// A box: centre (NED m), size (length north-ish along its heading,
     /// width, height, m), heading (degrees).
     Box {
+        /// The box's centre, NED m from home.
         center_ned_m: [Real; 3],
+        /// Length (along its heading), width and height, m (each > 0).
         size_m: [Real; 3],
+        /// The heading of its length, degrees from north (default 0).
         #[serde(default)]
         heading_deg: Real,
     },
     /// A vertical cylinder standing on home's ground: centre `[north,
     /// east]` m, radius and height m.
     Cylinder {
+        /// The axis, `[north, east]` m from home.
         center_ned_m: [Real; 2],
+        /// Radius, m (> 0).
         radius_m: Real,
+        /// Height above home's ground, m (> 0).
         height_m: Real,
     },
     /// A sphere: centre (NED m) and radius.
     Sphere {
+        /// The centre, NED m from home.
         center_ned_m: [Real; 3],
+        /// Radius, m (> 0).
         radius_m: Real,
     },
     /// Building footprints with heights from a GeoJSON file (relative to

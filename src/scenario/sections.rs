@@ -90,7 +90,9 @@ pub(super) struct FenceSection {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct FenceCircleSection {
+    /// The circle's centre, `[north, east]` m from home.
     pub(super) center_ned_m: [Real; 2],
+    /// Its radius, m (> 0, within the world's horizontal bound).
     pub(super) radius_m: Real,
 }
 
@@ -105,6 +107,8 @@ pub(super) struct FenceLimitsSection {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub(super) struct RecordSection {
+    /// Rows per second of the truth CSV, Hz (default 50; at most the
+    /// physics rate).
     pub(super) truth_rate_hz: Real,
 }
 
@@ -172,6 +176,8 @@ pub enum SpawnLayout {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub(super) struct SpawnSection {
+    /// Where vehicles without positions start: `"line"` (default: east
+    /// of home, `spacing_m` apart) or `"grid"`.
     pub(super) layout: SpawnLayout,
     pub(super) spacing_m: Real,
     pub(super) start_alt_m: Real,
@@ -190,13 +196,25 @@ impl Default for SpawnSection {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub(super) struct LinkSection {
+    /// The address every vehicle socket binds (default `127.0.0.1`).
     pub(super) bind: IpAddr,
     pub(super) first_sysid: u32,
+    /// Vehicle 0's GCS local port, 1 … 65535 (vehicle i: + i; default:
+    /// the port plan's 18570).
     pub(super) gcs_local_port: Option<u32>,
+    /// Where the GCS link streams, `"ip:port"` (default
+    /// `127.0.0.1:14550`, shared by the fleet as PX4 SITL does).
     pub(super) gcs_remote: Option<SocketAddr>,
+    /// Vehicle 0's API local port, 1 … 65535 (vehicle i: + i; default:
+    /// the port plan's 14580).
     pub(super) api_local_port: Option<u32>,
+    /// Where the API links stream: the address (default `127.0.0.1`).
     pub(super) api_remote_ip: IpAddr,
+    /// Vehicle 0's API remote port, 1 … 65535 (vehicle i: + i; default
+    /// 14540, PX4's offboard port).
     pub(super) api_remote_port: Option<u32>,
+    /// `[link.signing]`: MAVLink 2 signing for the fleet or per vehicle
+    /// (docs/signing.md).
     pub(super) signing: Option<SigningSection>,
 }
 
@@ -349,15 +367,23 @@ impl Default for LinkSection {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct FleetEntry {
+    /// The airframe: a built-in name (`quad`, `hexa`, `plane`, `rover`,
+    /// `rover_skid`, `boat`) or a params file relative to the scenario
+    /// (this or `inline`).
     pub(super) params: Option<String>,
+    /// `[fleet.inline]`: the params file's tables written in the scenario
+    /// (this or `params`).
     pub(super) inline: Option<toml::Value>,
     #[serde(default = "one")]
     pub(super) count: u32,
+    /// The autopilot personality: `"px4"` (default) or `"ardupilot"`.
     #[serde(default)]
     pub(super) flavor: Flavor,
     pub(super) start_alt_m: Option<Real>,
     pub(super) positions_ned_m: Option<Vec<Vec<Real>>>,
     pub(super) heading_deg: Option<Real>,
+    /// A mission file loaded at start (QGC `.plan` or `.waypoints`,
+    /// relative to the scenario).
     pub(super) mission: Option<String>,
     /// Mobile base: the 0-based index (in the expanded fleet) of a rover or
     /// boat these multirotors return to and land on.
