@@ -97,27 +97,13 @@ impl SensorId {
     }
 }
 
-/// What is wrong with a sensor (the failure types of MAV_CMD_INJECT_FAILURE).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
-pub enum SensorFaultMode {
-    /// Working.
-    #[default]
-    Ok,
-    /// No data at all (a GPS: no fix).
-    Off,
-    /// The last value frozen (no new samples: a stale sensor).
-    Stuck,
-    /// Random values within the sensor's range.
-    Garbage,
-    /// A fixed offset (see the `WRONG_*` constants).
-    Wrong,
-    /// One sample in [`FAULT_SLOW_FACTOR`].
-    Slow,
-    /// [`FAULT_DELAY_S`] of extra latency.
-    Delayed,
-    /// On and off at random ([`FAULT_INTERMITTENT_S`]).
-    Intermittent,
-}
+/// What is wrong with a sensor: a fault type of [`crate::vehicle::faults`].
+/// For a sensor, `Off` gives no data at all (a GPS: no fix), `Stuck` the
+/// last value frozen, `Garbage` random values within the sensor's range,
+/// `Wrong` a fixed offset (the `WRONG_*` constants), `Slow` one sample in
+/// [`FAULT_SLOW_FACTOR`], `Delayed` [`FAULT_DELAY_S`] of extra latency, and
+/// `Intermittent` data on and off at random ([`FAULT_INTERMITTENT_S`]).
+pub use crate::vehicle::faults::FaultType as SensorFaultMode;
 
 /// GPS fix types.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -45,20 +45,7 @@ impl Agent {
         targets.check(&f)?;
         self.core.faults.apply(&f, targets.motors, targets.servos);
         if let Some(id) = sensor_id(f.unit) {
-            use crate::vehicle::sensors::SensorFaultMode as M;
-            self.set_sensor_fault(
-                id,
-                match f.ty {
-                    FaultType::Ok => M::Ok,
-                    FaultType::Off => M::Off,
-                    FaultType::Stuck => M::Stuck,
-                    FaultType::Garbage => M::Garbage,
-                    FaultType::Wrong => M::Wrong,
-                    FaultType::Slow => M::Slow,
-                    FaultType::Delayed => M::Delayed,
-                    FaultType::Intermittent => M::Intermittent,
-                },
-            );
+            self.set_sensor_fault(id, f.ty);
         }
         if f.unit == FaultUnit::Battery {
             use crate::vehicle::battery::BatteryFault;
