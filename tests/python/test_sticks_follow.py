@@ -96,9 +96,11 @@ def test_ardupilot_follow_a_fleet_vehicle_by_foll_sysid():
         lead, foll = fleet.vehicles
         with Gcs(f"udpin:127.0.0.1:{lead.api_remote}") as gl, Gcs(f"udpin:127.0.0.1:{foll.api_remote}") as gf:
             for g, v in ((gl, lead), (gf, foll)):
+                # The follower's socket filled with telemetry during the
+                # lead's takeoff: a full receive buffer drops the ACK, so
+                # drain it first.
+                g.drain()
                 assert g.heartbeat(v.sysid, timeout=20) is not None
-                # The follower's socket holds the telemetry of the lead's
-                # takeoff by now: its ACK comes after that backlog.
                 assert g.command_result(v.sysid, mavlink.MAV_CMD_DO_SET_MODE, (1, COPTER_GUIDED), timeout=10) == 0
                 take_off(g, v.sysid, 5.0)
             # FOLLOW is refused while FOLL_ENABLE is 0.
