@@ -44,6 +44,20 @@ if ! command -v chromium >/dev/null 2>&1; then
     fi
 fi
 
+# The instruction-count guard (scripts/instructions.py) counts with
+# valgrind's callgrind; install it the same way, or the guard skips and says
+# so.
+if ! command -v valgrind >/dev/null 2>&1; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+        echo "== installing valgrind for the instruction-count guard"
+        apt-get install -y valgrind >/dev/null 2>&1 \
+            || { apt-get update >/dev/null 2>&1 && apt-get install -y valgrind >/dev/null 2>&1; } \
+            || echo "== valgrind could not be installed: the instruction-count guard will skip"
+    else
+        echo "== no valgrind, and no root with apt-get to install it: the instruction-count guard will skip"
+    fi
+fi
+
 echo "== formatting, lints, docs"
 cargo fmt --all -- --check
 cargo clippy --release --all-targets -- -D warnings
@@ -66,6 +80,12 @@ cargo test --release --doc
 
 echo "== cargo build --release (the binary the Python tests start)"
 cargo build --release
+
+# The only test that judges speed: instruction counts of fixed workloads
+# against the budgets in benches/instructions.toml (fails more than 3 %
+# above budget).
+echo "== instruction-count guard (callgrind)"
+python3 scripts/instructions.py --bin target/release/mavswarm
 
 # The Python package (python/: launcher and pytest plugin) into the main
 # venv, so its wheel build and entry point are what the suite loads. maturin

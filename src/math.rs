@@ -25,6 +25,11 @@ pub const SEA_LEVEL_DENSITY_KG_M3: Real = 1.225;
 
 /// Wraps an angle to (−π, π].
 pub fn wrap_pi(angle_rad: Real) -> Real {
+    use std::f64::consts::PI;
+    if angle_rad > -PI && angle_rad <= PI {
+        // Already in range: as it is (no rounding, no division).
+        return angle_rad;
+    }
     let two_pi = std::f64::consts::TAU;
     let mut a = (angle_rad + std::f64::consts::PI).rem_euclid(two_pi) - std::f64::consts::PI;
     if a <= -std::f64::consts::PI {

@@ -12,7 +12,7 @@ use mavswarm::scenario::Scenario;
 use mavswarm::sim::{RunOptions, Runner};
 
 /// Options of `mavswarm bench`.
-#[derive(Debug, clap::Args)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct BenchArgs {
     /// Seconds of simulated time per fleet run.
     #[arg(long, default_value_t = 5.0)]
@@ -41,6 +41,16 @@ pub struct BenchArgs {
     /// stream does (`run --view`), without the HTTP.
     #[arg(long, default_value_t = 0, value_name = "N")]
     view_clients: usize,
+    /// Instead of the tables: step a fixed workload of `--step-vehicles`
+    /// vehicles of this kind (quad, hexa, plane, rover, boat, or `mixed`
+    /// in equal shares) for `--ticks` ticks on one thread, no sockets, and
+    /// print its state hash. Deterministic: the instruction-count guard
+    /// (scripts/instructions.sh) counts it under callgrind.
+    #[arg(long, value_name = "KIND")]
+    workload: Option<String>,
+    /// Ticks of a `--workload` (1 … 1 000 000).
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    ticks: u64,
 }
 
 /// A viewer in process: a frame 10 times a second, encoded; the bytes
@@ -86,7 +96,13 @@ fn scenario(fleet: &[(&str, usize)]) -> anyhow::Result<Scenario> {
 
 /// Vehicle-steps per second of `n` vehicles of `kind` on `threads` threads.
 fn steps_per_s(kind: &str, n: usize, threads: usize, seconds: f64) -> anyhow::Result<f64> {
-    let mut world = scenario(&[(kind, n)])?.build_world();
+    steps_per_s_of(scenario(&workload_fleet(kind, n)?)?, threads, seconds)
+}
+
+/// Vehicle-steps per second of scenario `s` on `threads` threads.
+fn steps_per_s_of(s: Scenario, threads: usize, seconds: f64) -> anyhow::Result<f64> {
+    let n = s.vehicles.len();
+    let mut world = s.build_world();
     // One thread steps the fleet in order, as a batch run does; more
     // threads share it through rayon.
     world.set_parallel(threads > 1);
@@ -108,6 +124,144 @@ fn steps_per_s(kind: &str, n: usize, threads: usize, seconds: f64) -> anyhow::Re
         }
         Ok(ticks as f64 * n as f64 / start.elapsed().as_secs_f64())
     })
+}
+
+/// The fleet of a workload: `n` of `kind`, or of every kind in equal
+/// shares for `mixed`.
+fn workload_fleet(kind: &str, n: usize) -> anyhow::Result<Vec<(&'static str, usize)>> {
+    if kind == "mixed" {
+        return Ok(KINDS
+            .iter()
+            .enumerate()
+            .map(|(i, k)| (*k, n / KINDS.len() + usize::from(i < n % KINDS.len())))
+            .collect());
+    }
+    KINDS
+        .iter()
+        .find(|k| **k == kind)
+        .map(|k| vec![(*k, n)])
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "--workload: expected one of {} or mixed, got {kind:?}",
+                KINDS.join(", ")
+            )
+        })
+}
+
+/// Steps `world` by `ticks` on this thread. Not inlined: the
+/// instruction-count guard counts this function alone
+/// (`--toggle-collect`), not the set-up.
+#[inline(never)]
+pub fn workload_steps(world: &mut mavswarm::world::World, ticks: u64) {
+    for _ in 0..ticks {
+        world.step();
+    }
+}
+
+/// Runs a `--workload`: prints the fleet, the ticks and the state hash.
+fn run_workload(kind: &str, args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
+    let fleet = workload_fleet(kind, args.step_vehicles)?;
+    let mut world = scenario(&fleet)?.build_world();
+    world.set_parallel(false);
+    workload_steps(&mut world, args.ticks);
+    println!(
+        "workload {kind}: {} vehicles, {} ticks, state hash {:016x}",
+        world.agents.len(),
+        args.ticks,
+        world.state_hash()
+    );
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// CPU µs per vehicle per simulated second of a step rate at 250 Hz.
+fn us_per_vehicle_s(steps_per_s: f64) -> f64 {
+    1e6 / steps_per_s * 250.0
+}
+
+/// Every vehicle's sensors on the `typical` preset.
+fn with_sensors(s: &mut Scenario) {
+    use mavswarm::params::VehicleParams as P;
+    use mavswarm::params::sensors::SensorPreset;
+    for v in &mut s.vehicles {
+        let sensors = match &mut v.params {
+            P::Multirotor(p) => &mut p.sensors,
+            P::Rover(p) => &mut p.sensors,
+            P::Boat(p) => &mut p.sensors,
+            P::FixedWing(p) => &mut p.sensors,
+        };
+        sensors.preset = SensorPreset::Typical;
+    }
+}
+
+/// The cost of the battery model alone: one vehicle's pack stepped as
+/// every tick steps it (a tick's shaft energy, the pack and its reading
+/// at 50 Hz), CPU µs per vehicle per simulated second at 250 Hz.
+fn battery_us_per_vehicle_s() -> f64 {
+    use mavswarm::params::battery::BatteryParams;
+    use mavswarm::vehicle::battery::Battery;
+    let mut packs: Vec<Battery> = (0..1000)
+        .map(|_| Battery::new(BatteryParams::multirotor(), 1.0))
+        .collect();
+    let ticks = 2500u32;
+    let start = Instant::now();
+    let mut sink = 0.0;
+    for t in 0..ticks {
+        let p = 250.0 + f64::from(t % 7);
+        for b in &mut packs {
+            if b.accumulate(std::hint::black_box(p), 0.004) {
+                sink += b.reading().voltage_v;
+            }
+        }
+    }
+    std::hint::black_box(sink);
+    let per_step = start.elapsed().as_secs_f64() / (f64::from(ticks) * 1000.0);
+    per_step * 250.0 * 1e6
+}
+
+/// The table of what each feature costs: the mixed fleet of
+/// `--step-vehicles` on one thread with the feature on, less the same
+/// fleet with every default, in CPU µs per vehicle per simulated second;
+/// recording and the view on the real runner with sockets.
+fn features(args: &BenchArgs) -> anyhow::Result<()> {
+    let n = args.step_vehicles;
+    let mixed = || -> anyhow::Result<Scenario> { scenario(&workload_fleet("mixed", n)?) };
+    println!();
+    println!(
+        "what each feature costs ({n} vehicles in equal shares of every kind, one thread, no sockets; CPU µs per vehicle per simulated s)"
+    );
+    println!("| feature | µs per vehicle per sim s | of the defaults' |");
+    println!("| --- | ---: | ---: |");
+    let base = us_per_vehicle_s(steps_per_s_of(mixed()?, 1, 2.0)?);
+    println!(
+        "| every default (battery, collisions at 50 Hz, exact sensors, flat ground) | {base:.1} | 100 % |"
+    );
+    let row = |name: &str, cost: f64| {
+        println!("| {name} | {cost:+.1} | {:+.1} % |", cost / base * 100.0);
+    };
+    row(
+        "battery (alone: pack and failsafe levels at 50 Hz)",
+        battery_us_per_vehicle_s(),
+    );
+    let mut s = mixed()?;
+    with_sensors(&mut s);
+    row(
+        "sensors on (`typical`: GPS, baro, IMU, mag noise and the estimate)",
+        us_per_vehicle_s(steps_per_s_of(s, 1, 2.0)?) - base,
+    );
+    let mut s = mixed()?;
+    s.environment.collisions.enabled = false;
+    row(
+        "collisions (checks on, against off)",
+        base - us_per_vehicle_s(steps_per_s_of(s, 1, 2.0)?),
+    );
+    let mut s = mixed()?;
+    let home = s.home.alt_msl_m;
+    s.environment.terrain = Some(mavswarm::env::terrain::Terrain::flat(home));
+    row(
+        "terrain (a terrain model under every vehicle)",
+        us_per_vehicle_s(steps_per_s_of(s, 1, 2.0)?) - base,
+    );
+    Ok(())
 }
 
 /// User + system CPU time of this process, s (Linux /proc; USER_HZ 100).
@@ -251,6 +405,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
             args.view_clients
         );
     }
+    if let Some(kind) = &args.workload {
+        return run_workload(kind, args);
+    }
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!("mavswarm bench: {cores} cores, physics 250 Hz");
     if !args.fleets_only {
@@ -259,13 +416,14 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
             "vehicle-steps per second ({} vehicles, no sockets)",
             args.step_vehicles
         );
-        println!("| kind | 1 thread | 2 threads |");
-        println!("| --- | ---: | ---: |");
+        println!("| kind | 1 thread | 2 threads | 2 threads / 1 |");
+        println!("| --- | ---: | ---: | ---: |");
         for kind in KINDS {
             let one = steps_per_s(kind, args.step_vehicles, 1, 2.0)?;
             let two = steps_per_s(kind, args.step_vehicles, 2, 2.0)?;
-            println!("| {kind} | {one:.0} | {two:.0} |");
+            println!("| {kind} | {one:.0} | {two:.0} | {:.2}× |", two / one);
         }
+        features(args)?;
     }
     println!();
     let mut recording = if args.record {
@@ -319,6 +477,44 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
             largest = Some(r.n);
         } else {
             break;
+        }
+    }
+    if !args.fleets_only && !args.record && args.view_clients == 0 {
+        let n = args.sizes[0].max(2);
+        println!();
+        println!(
+            "what recording and the view cost ({n} vehicles on the runner with sockets, {} s each; CPU µs per vehicle per simulated s)",
+            args.seconds
+        );
+        println!("| run | µs per vehicle per sim s | real-time factor | more than plain |");
+        println!("| --- | ---: | ---: | ---: |");
+        let plain = rt.block_on(fleet_run(n, args))?;
+        let rec = rt.block_on(fleet_run(
+            n,
+            &BenchArgs {
+                record: true,
+                ..args.clone()
+            },
+        ))?;
+        let view = rt.block_on(fleet_run(
+            n,
+            &BenchArgs {
+                view_clients: 1,
+                ..args.clone()
+            },
+        ))?;
+        let p = plain.cpu_us_per_vehicle_s;
+        for (name, r) in [
+            ("plain (default telemetry)", &plain),
+            ("recording (tlogs of every frame, truth at 10 Hz)", &rec),
+            ("one live-view client at 10 Hz", &view),
+        ] {
+            println!(
+                "| {name} | {:.0} | {:.3} | {:+.0} |",
+                r.cpu_us_per_vehicle_s,
+                r.rtf,
+                r.cpu_us_per_vehicle_s - p
+            );
         }
     }
     println!();

@@ -18,8 +18,6 @@
 //! force, and the requester also gets PARAM_ERROR
 //! `MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE` (both flavors).
 
-use std::collections::HashMap;
-
 use mavlink::MavHeader;
 
 use crate::link::dialect::*;
@@ -162,8 +160,9 @@ pub struct ParamServer {
     /// from it).
     pub first_sysid: u8,
     entries: Vec<Entry>,
-    /// Entry index by name.
-    index: HashMap<String, usize>,
+    /// Entry indices sorted by name (a binary search finds one: a few
+    /// hundred bytes per vehicle where a hash map took kilobytes).
+    index: Vec<u16>,
     /// The airframe values (entries `0..airframe.len()`), cached.
     airframe: Vec<Real>,
     /// Lists being streamed, one per reply link.
@@ -510,11 +509,13 @@ impl ParamServer {
                 ]),
             }
         }
-        let index = entries
-            .iter()
-            .enumerate()
-            .map(|(i, e)| (e.name.clone(), i))
-            .collect();
+        entries.shrink_to_fit();
+        let mut index: Vec<u16> = (0..entries.len() as u16).collect();
+        index.sort_by(|&a, &b| {
+            entries[usize::from(a)]
+                .name
+                .cmp(&entries[usize::from(b)].name)
+        });
         Self {
             flavor,
             sysid,
@@ -536,7 +537,7 @@ impl ParamServer {
     /// when it is a local (autopilot) parameter; airframe parameters have
     /// theirs in [`crate::params::ranges`].
     pub fn local_range(&self, name: &str) -> Option<(Real, Real)> {
-        self.index.get(name).and_then(|&i| self.entries[i].range)
+        self.find_name(name).and_then(|i| self.entries[i].range)
     }
 
     /// True while a parameter list is still streaming on some link.
@@ -783,8 +784,15 @@ impl ParamServer {
     }
 
     fn find(&self, id: &mavlink::types::CharArray<16>) -> Option<usize> {
-        let name = id.to_str().ok()?;
-        self.index.get(name).copied()
+        self.find_name(id.to_str().ok()?)
+    }
+
+    /// The entry named `name`.
+    fn find_name(&self, name: &str) -> Option<usize> {
+        self.index
+            .binary_search_by(|&i| self.entries[usize::from(i)].name.as_str().cmp(name))
+            .ok()
+            .map(|k| usize::from(self.index[k]))
     }
 
     fn error(

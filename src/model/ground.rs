@@ -104,11 +104,23 @@ impl OdeState for RoverState {
         self.yaw_rad = wrap_pi(self.yaw_rad);
         self.steer = self.steer.clamp(-1.0, 1.0);
     }
+
+    fn is_zero(&self) -> bool {
+        self.pos_ned_m == Vector3::zeros()
+            && self.yaw_rad == 0.0
+            && self.speed_mps == 0.0
+            && self.steer == 0.0
+            && self.pitch_rad == 0.0
+            && self.roll_rad == 0.0
+    }
 }
 
 impl RoverState {
     /// Velocity NED, m/s (horizontal; the vertical part follows the slope).
     pub fn vel_ned_mps(&self) -> Vector3 {
+        if self.speed_mps == 0.0 {
+            return Vector3::zeros();
+        }
         Vector3::new(
             self.speed_mps * self.yaw_rad.cos(),
             self.speed_mps * self.yaw_rad.sin(),
@@ -269,6 +281,12 @@ impl RoverModel {
     /// Sets z, pitch and roll from the surface.
     pub fn follow_surface(&self, s: &mut RoverState, g: &GroundSurface) {
         s.pos_ned_m.z = g.down_m;
+        if g.gradient == (0.0, 0.0) {
+            // Level ground: no pitch or roll (and no trigonometry).
+            s.pitch_rad = 0.0;
+            s.roll_rad = 0.0;
+            return;
+        }
         let (c, sn) = (s.yaw_rad.cos(), s.yaw_rad.sin());
         let along = g.gradient.0 * c + g.gradient.1 * sn;
         let across = -g.gradient.0 * sn + g.gradient.1 * c;

@@ -22,6 +22,14 @@ pub trait OdeState: Clone {
     /// Projects the state back onto its manifold after a step (for example,
     /// renormalises a quaternion). The default does nothing.
     fn project(&mut self) {}
+    /// True when every component is exactly zero. A derivative that is
+    /// zero at the start of a step under a held input is zero at every
+    /// stage, so the step leaves the state where it is and
+    /// [`rk4_step`] skips the other three stages (a vehicle at rest). The
+    /// default says no (states that can rest override it).
+    fn is_zero(&self) -> bool {
+        false
+    }
 }
 
 /// Equations of motion: the derivative of a state under a held input.
@@ -60,6 +68,12 @@ pub fn rk4_step<D: Dynamics>(
     dt_s: Real,
 ) -> D::State {
     let k1 = model.derivative(state, input);
+    if k1.is_zero() {
+        // At rest under a held input: every stage is k1 = 0.
+        let mut next = state.clone();
+        next.project();
+        return next;
+    }
     let k2 = model.derivative(&state.add_scaled(&k1, 0.5 * dt_s), input);
     let k3 = model.derivative(&state.add_scaled(&k2, 0.5 * dt_s), input);
     let k4 = model.derivative(&state.add_scaled(&k3, dt_s), input);

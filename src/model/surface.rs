@@ -78,6 +78,13 @@ impl OdeState for BoatState {
     fn project(&mut self) {
         self.yaw_rad = wrap_pi(self.yaw_rad);
     }
+
+    fn is_zero(&self) -> bool {
+        self.pos_ned_m == Vector3::zeros()
+            && self.yaw_rad == 0.0
+            && self.nu_rel == Vector3::zeros()
+            && self.n_radps == [0.0, 0.0]
+    }
 }
 
 /// Water current, the water surface height and the wind over it.

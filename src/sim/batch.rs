@@ -332,6 +332,8 @@ pub fn run_one(scenario: &Scenario, spec: RunSpec, duration_s: Real) -> RunResul
 }
 
 /// [`run_one`], recording truth rows and events into `tap` when given.
+/// Not inlined: the instruction-count guard counts this function.
+#[inline(never)]
 pub fn run_one_tapped(
     scenario: &Scenario,
     spec: RunSpec,

@@ -39,12 +39,20 @@ pub const FIXED_CELL_V: Real = 4.05;
 /// from, s.
 pub const CURRENT_AVERAGE_TAU_S: Real = 10.0;
 
+/// How often the pack's state is advanced, Hz: every physics tick only adds
+/// its shaft energy ([`Battery::accumulate`]), and the pack steps with the
+/// mean power of the interval (the energy drawn is the same; voltage and
+/// current are those of the interval's mean load). Faster than any
+/// battery telemetry or failsafe needs.
+pub const BATTERY_RATE_HZ: Real = 50.0;
+
 /// The open-circuit voltage of one cell at state of charge `soc` (clamped
 /// to 0..1), V.
 pub fn ocv_cell_v(soc: Real) -> Real {
     let n = (OCV_CELL_V.len() - 1) as Real;
     let x = soc.clamp(0.0, 1.0) * n;
-    let i = (x.floor() as usize).min(OCV_CELL_V.len() - 2);
+    // x >= 0: truncation is the floor (without a libm call).
+    let i = (x as usize).min(OCV_CELL_V.len() - 2);
     let f = x - i as Real;
     OCV_CELL_V[i] + f * (OCV_CELL_V[i + 1] - OCV_CELL_V[i])
 }
@@ -106,6 +114,10 @@ pub struct Battery {
     energy_j: Real,
     current_avg_a: Real,
     fault: Option<BatteryFault>,
+    /// Shaft energy of the ticks since the last step, J.
+    pending_shaft_j: Real,
+    /// Time since the last step, s.
+    pending_s: Real,
 }
 
 impl Battery {
@@ -124,6 +136,8 @@ impl Battery {
             energy_j: 0.0,
             current_avg_a: 0.0,
             fault: None,
+            pending_shaft_j: 0.0,
+            pending_s: 0.0,
         };
         b.voltage_v = b.open_circuit_v();
         b
@@ -229,6 +243,29 @@ impl Battery {
             self.consumed_mah += ah * 1000.0;
             self.energy_j += self.voltage_v * i * dt;
         }
+    }
+
+    /// Adds one physics tick of `dt_s` at `shaft_power_w`; once
+    /// 1/[`BATTERY_RATE_HZ`] has passed, steps the pack with the mean shaft
+    /// power of the interval ([`Battery::step`]) and returns true.
+    pub fn accumulate(&mut self, shaft_power_w: Real, dt_s: Real) -> bool {
+        let p = if shaft_power_w.is_finite() {
+            shaft_power_w.max(0.0)
+        } else {
+            0.0
+        };
+        let dt = if dt_s.is_finite() { dt_s.max(0.0) } else { 0.0 };
+        self.pending_shaft_j += p * dt;
+        self.pending_s += dt;
+        // Within a nanosecond: five ticks of 4 ms make 20 ms.
+        if self.pending_s + 1e-9 < 1.0 / BATTERY_RATE_HZ {
+            return false;
+        }
+        let (energy, span) = (self.pending_shaft_j, self.pending_s);
+        self.pending_shaft_j = 0.0;
+        self.pending_s = 0.0;
+        self.step(energy / span, span);
+        true
     }
 
     /// What the monitor reports now (with the fault, if any).

@@ -255,6 +255,12 @@ impl Faults {
         *self == Self::default()
     }
 
+    /// True when no motor and no servo is broken (a cheaper test than
+    /// [`Faults::is_clear`] for the actuator path of every tick).
+    pub fn actuators_clear(&self) -> bool {
+        self.motors_off == 0 && self.servos == [FaultType::Ok; 3]
+    }
+
     /// The fault of a sensor unit (`Ok` for a unit without, or a unit that
     /// is not a sensor).
     pub fn sensor(&self, unit: FaultUnit) -> FaultType {

@@ -399,7 +399,7 @@ impl FixedWingBody {
             self.held_cmd = self.compute(core, ctrl_dt);
         }
         let f = &core.faults;
-        if !f.is_clear() {
+        if !f.actuators_clear() {
             use crate::vehicle::faults::servo_output;
             apply.aileron_rad = servo_output(f.servo(0), apply.aileron_rad, &mut self.stuck[0]);
             apply.elevator_rad = servo_output(f.servo(1), apply.elevator_rad, &mut self.stuck[1]);

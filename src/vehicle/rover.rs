@@ -292,7 +292,7 @@ impl RoverBody {
             self.ground = g;
         }
         let mut apply = apply;
-        if !core.faults.is_clear() {
+        if !core.faults.actuators_clear() {
             let f = &core.faults;
             apply.steering =
                 crate::vehicle::faults::servo_output(f.servo(0), apply.steering, &mut self.stuck);

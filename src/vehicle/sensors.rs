@@ -349,9 +349,6 @@ pub struct SensorSuite {
     /// True once any sensor had a fault (then the reports go through the
     /// models even with exact figures).
     faulted: bool,
-    /// The truth of the latest step while the sensors were exact (what
-    /// they start from when a fault switches the models on).
-    last_truth: Option<SensorTruth>,
 }
 
 impl SensorSuite {
@@ -383,7 +380,6 @@ impl SensorSuite {
             accel_ned_mps2: Vector3::zeros(),
             est_error_ned_m: Vector3::zeros(),
             faulted: false,
-            last_truth: None,
         }
     }
 
@@ -399,12 +395,26 @@ impl SensorSuite {
         self.faulted || !self.noise.is_exact() || self.noise.gps_latency_s > 0.0
     }
 
-    /// Sets the fault mode of one sensor.
-    pub fn set_fault(&mut self, id: SensorId, mode: SensorFaultMode) {
+    /// The step of exact sensors at `time_s`: only the acceleration, for
+    /// the IMU's specific force ([`SensorSuite::exact_readings`]), from the
+    /// velocity now.
+    pub fn step_exact(&mut self, time_s: Real, vel_ned_mps: Vector3) {
+        if let Some((t0, v0)) = self.prev_vel
+            && time_s > t0
+        {
+            self.accel_ned_mps2 = (vel_ned_mps - v0) / (time_s - t0);
+        }
+        self.prev_vel = Some((time_s, vel_ned_mps));
+    }
+
+    /// Sets the fault mode of one sensor; `truth` is the vehicle's state
+    /// now (what the models start from when a fault switches them on).
+    pub fn set_fault(&mut self, id: SensorId, mode: SensorFaultMode, truth: &SensorTruth) {
         if mode != SensorFaultMode::Ok && !self.is_modelled() {
-            // The models take over from the exact readings of now.
-            if let Some(truth) = self.last_truth {
-                let r = self.exact_readings(&truth);
+            // The models take over from the exact readings of now (once
+            // the sensors were stepped).
+            if self.prev_vel.is_some() {
+                let r = self.exact_readings(truth);
                 self.gps.out = r.gps;
                 self.gps.last_good_s = Some(truth.time_s);
                 self.gyro.out = r.gyro_frd_radps;
@@ -516,15 +526,7 @@ impl SensorSuite {
         let t = truth.time_s;
         let n = self.noise;
         if !self.is_modelled() {
-            // Exact sensors: only the acceleration, for the IMU's
-            // specific force ([`SensorSuite::exact_readings`]).
-            if let Some((t0, v0)) = self.prev_vel
-                && t > t0
-            {
-                self.accel_ned_mps2 = (truth.vel_ned_mps - v0) / (t - t0);
-            }
-            self.prev_vel = Some((t, truth.vel_ned_mps));
-            self.last_truth = Some(*truth);
+            self.step_exact(t, truth.vel_ned_mps);
             return;
         }
         // Accelerometer truth: the acceleration over the last IMU interval.
@@ -764,7 +766,7 @@ mod tests {
             s.step(&truth(k as Real * 0.004), 0.004, &mut rng);
         }
         assert!(s.position_valid(1.0));
-        s.set_fault(SensorId::Gps, SensorFaultMode::Off);
+        s.set_fault(SensorId::Gps, SensorFaultMode::Off, &truth(1.0));
         for k in 251..=500 {
             s.step(&truth(k as Real * 0.004), 0.004, &mut rng);
         }

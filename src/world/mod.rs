@@ -33,17 +33,61 @@ const AIR_ALT_STEP_M: Real = 0.5;
 /// depend on its block), so parallel stepping equals serial stepping.
 const CHUNK: usize = 16;
 
+/// What a tick sets before an agent moves: the wind of its own random
+/// stream and, once it climbed or sank by [`AIR_ALT_STEP_M`], its air.
+/// Depends on the agent alone, so it runs in the agent's chunk, on any
+/// thread, with the same result as before the fleet moves.
+#[derive(Clone, Copy)]
+struct AirStep<'a> {
+    wind: &'a WindConfig,
+    atmosphere: &'a Atmosphere,
+    time_s: Real,
+    dt_s: Real,
+    home_alt_m: Real,
+}
+
+impl AirStep<'_> {
+    fn apply(&self, a: &mut Agent, g: &mut Gusts) {
+        // The air is recomputed when the vehicle has climbed or sunk by
+        // more than AIR_ALT_STEP_M (0.006 % of density per half metre).
+        let alt_m = self.home_alt_m - a.pos_ned_m().z;
+        let stale =
+            (alt_m - a.air_alt_msl_m()).abs() > AIR_ALT_STEP_M || a.air_alt_msl_m().is_nan();
+        match (self.wind.is_calm(), stale) {
+            (true, false) => {}
+            (true, true) => {
+                let air = self.atmosphere.at_geometric(alt_m);
+                a.set_air(a.wind_ned_mps(), air, alt_m);
+            }
+            (false, stale) => {
+                // Height above the ground for the turbulence's scales.
+                let agl_m = -a.pos_ned_m().z;
+                let w = g.step_at(self.wind, self.time_s, self.dt_s, agl_m, a.airspeed_mps());
+                if stale {
+                    let air = self.atmosphere.at_geometric(alt_m);
+                    a.set_air(w, air, alt_m);
+                } else {
+                    a.set_wind_ned(w);
+                }
+            }
+        }
+    }
+}
+
 /// Steps a chunk of agents by one tick (see [`CHUNK`]), calling `after` on
 /// each agent and its partner at the end.
 fn step_chunk<T>(
     agents: &mut [Agent],
     others: &mut [T],
-    dt_s: Real,
+    gusts: &mut [Gusts],
+    air: AirStep<'_>,
     tick: u64,
     lanes: &mut MultirotorLanes<LANES>,
     after: &impl Fn(&mut Agent, &mut T),
 ) {
-    for a in agents.iter_mut() {
+    let dt_s = air.dt_s;
+    for (a, g) in agents.iter_mut().zip(gusts.iter_mut()) {
+        air.apply(a, g);
         a.step_begin(dt_s, tick);
     }
     // Multirotor physics in lanes; the agent of each lane.
@@ -267,38 +311,11 @@ impl World {
         })
     }
 
-    /// What every tick does before the agents move: the wind of each
-    /// agent from its own random stream, and each mobile base's state copied
-    /// into the agents based on it (so serial and parallel stepping agree).
+    /// What every tick does before the agents move: the terrain and water
+    /// under them, and each mobile base's state copied into the agents based
+    /// on it (so serial and parallel stepping agree). The wind and air are
+    /// set in each agent's chunk ([`AirStep`]).
     fn pre_step(&mut self) {
-        let (dt, t) = (self.dt_s, self.time_s());
-        let calm = self.wind.is_calm();
-        let home_alt_m = self.frame.origin().alt_msl_m;
-        for (a, g) in self.agents.iter_mut().zip(self.gusts.iter_mut()) {
-            // The air is recomputed when the vehicle has climbed or sunk by
-            // more than AIR_ALT_STEP_M (0.006 % of density per half metre).
-            let alt_m = home_alt_m - a.pos_ned_m().z;
-            let stale =
-                (alt_m - a.air_alt_msl_m()).abs() > AIR_ALT_STEP_M || a.air_alt_msl_m().is_nan();
-            match (calm, stale) {
-                (true, false) => {}
-                (true, true) => {
-                    let air = self.atmosphere.at_geometric(alt_m);
-                    a.set_air(a.wind_ned_mps(), air, alt_m);
-                }
-                (false, stale) => {
-                    // Height above the ground for the turbulence's scales.
-                    let agl_m = -a.pos_ned_m().z;
-                    let wind = g.step_at(&self.wind, t, dt, agl_m, a.airspeed_mps());
-                    if stale {
-                        let air = self.atmosphere.at_geometric(alt_m);
-                        a.set_air(wind, air, alt_m);
-                    } else {
-                        a.set_wind_ned(wind);
-                    }
-                }
-            }
-        }
         self.terrain_and_water();
         // Mobile bases: copy each base's state into the agents based on it,
         // before anyone moves, so serial and parallel stepping agree.
@@ -328,12 +345,20 @@ impl World {
     fn terrain_and_water(&mut self) {
         let env = &self.env;
         if env.terrain.is_some() {
-            for a in &mut self.agents {
+            let frame = &self.frame;
+            let ground = |a: &mut Agent| {
                 let p = a.pos_ned_m();
                 let g = env
-                    .ground_at(&self.frame, p.x, p.y)
+                    .ground_at(frame, p.x, p.y)
                     .map(|(down_m, gradient)| GroundSurface { down_m, gradient });
                 a.set_terrain(g);
+            };
+            if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
+                self.agents
+                    .par_chunks_mut(CHUNK)
+                    .for_each(|c| c.iter_mut().for_each(ground));
+            } else {
+                self.agents.iter_mut().for_each(ground);
             }
         }
         if !env.water.is_empty() {
@@ -363,9 +388,28 @@ impl World {
         self.contacts
             .check(&env, &self.frame, &mut self.agents, due);
         sensing::update(&env, &self.frame, &mut self.agents, self.dt_s, self.tick);
-        for (a, rng) in self.agents.iter_mut().zip(self.sensor_rngs.iter_mut()) {
-            a.step_sensors(rng, self.dt_s);
+        let dt = self.dt_s;
+        if self.stepped_in_parallel() {
+            // Each agent's sensors draw from its own stream: any order
+            // gives the same readings.
+            self.agents
+                .par_chunks_mut(CHUNK)
+                .zip(self.sensor_rngs.par_chunks_mut(CHUNK))
+                .for_each(|(a, r)| {
+                    a.iter_mut()
+                        .zip(r)
+                        .for_each(|(a, rng)| a.step_sensors(rng, dt));
+                });
+        } else {
+            for (a, rng) in self.agents.iter_mut().zip(self.sensor_rngs.iter_mut()) {
+                a.step_sensors(rng, dt);
+            }
         }
+    }
+
+    /// True when a tick steps the fleet on the rayon pool.
+    fn stepped_in_parallel(&self) -> bool {
+        self.parallel && self.agents.len() >= PARALLEL_THRESHOLD
     }
 
     /// Advances every agent by one physics tick.
@@ -389,17 +433,30 @@ impl World {
     ) {
         assert_eq!(others.len(), self.agents.len(), "one partner per agent");
         self.pre_step();
-        let (dt, tick) = (self.dt_s, self.tick);
+        let tick = self.tick;
+        let air = AirStep {
+            wind: &self.wind,
+            atmosphere: &self.atmosphere,
+            time_s: self.tick as Real * self.dt_s,
+            dt_s: self.dt_s,
+            home_alt_m: self.frame.origin().alt_msl_m,
+        };
         if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
             self.agents
                 .par_chunks_mut(CHUNK)
                 .zip(others.par_chunks_mut(CHUNK))
-                .for_each_init(MultirotorLanes::default, |lanes, (a, o)| {
-                    step_chunk(a, o, dt, tick, lanes, &after);
+                .zip(self.gusts.par_chunks_mut(CHUNK))
+                .for_each_init(MultirotorLanes::default, |lanes, ((a, o), g)| {
+                    step_chunk(a, o, g, air, tick, lanes, &after);
                 });
         } else {
-            for (a, o) in self.agents.chunks_mut(CHUNK).zip(others.chunks_mut(CHUNK)) {
-                step_chunk(a, o, dt, tick, &mut self.lanes, &after);
+            for ((a, o), g) in self
+                .agents
+                .chunks_mut(CHUNK)
+                .zip(others.chunks_mut(CHUNK))
+                .zip(self.gusts.chunks_mut(CHUNK))
+            {
+                step_chunk(a, o, g, air, tick, &mut self.lanes, &after);
             }
         }
         self.tick += 1;

@@ -36,10 +36,15 @@ impl FixedWingModel {
     /// Static lift and drag coefficients at `alpha_rad` (no rate or
     /// elevator terms), with the stall blend.
     pub fn lift_drag_coeffs(&self, alpha_rad: Real) -> (Real, Real) {
+        self.lift_drag_coeffs_sin_cos(alpha_rad, alpha_rad.sin_cos())
+    }
+
+    /// [`FixedWingModel::lift_drag_coeffs`] with sin α and cos α already
+    /// computed (the force step needs them too).
+    fn lift_drag_coeffs_sin_cos(&self, alpha_rad: Real, (s, c): (Real, Real)) -> (Real, Real) {
         let a = &self.aero;
         let sigma = self.stall_blend(alpha_rad);
         let cl_lin = a.c_l0 + a.c_l_alpha * alpha_rad;
-        let (s, c) = alpha_rad.sin_cos();
         let cl_plate = 2.0 * s.signum() * s * s * c;
         let cl = (1.0 - sigma) * cl_lin + sigma * cl_plate;
         let cd_att = if a.drag_polar {
@@ -98,10 +103,10 @@ impl FixedWingModel {
             self.span_m / (2.0 * va_nd) * p,
             self.span_m / (2.0 * va_nd) * r,
         );
-        let (cl, cd) = self.lift_drag_coeffs(alpha);
+        let (sa, ca) = alpha.sin_cos();
+        let (cl, cd) = self.lift_drag_coeffs_sin_cos(alpha, (sa, ca));
         let lift = qbar_s * (cl + a.c_l_q * qc + a.c_l_de * de);
         let drag = qbar_s * (cd + a.c_d_q * qc + a.c_d_de * de);
-        let (sa, ca) = alpha.sin_cos();
         let fx = -ca * drag + sa * lift;
         let fz = -sa * drag - ca * lift;
         let fy = qbar_s

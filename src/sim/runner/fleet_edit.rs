@@ -80,7 +80,6 @@ impl Runner {
             endpoint,
             links,
             tasks,
-            out: Vec::new(),
             rec: Default::default(),
             world_events: Vec::new(),
         });
@@ -316,7 +315,6 @@ impl Runner {
                 endpoint,
                 links,
                 tasks,
-                out: Vec::new(),
                 rec: Default::default(),
                 world_events: Vec::new(),
             });

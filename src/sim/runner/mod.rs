@@ -27,6 +27,12 @@ use crate::sim::tap::{self, Tap};
 use crate::vehicle::Event;
 use crate::world::World;
 
+std::thread_local! {
+    /// The messages of one vehicle's tick (reused, one per stepping thread).
+    static TICK_OUT: std::cell::RefCell<Vec<(LinkSel, MavMessage)>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// How to run.
 #[derive(Debug, Clone, Copy)]
 pub struct RunOptions {
@@ -314,7 +320,6 @@ impl Runner {
                 endpoint: endpoint(&world.agents[i], v.sysid, v.flavor, &world, scenario),
                 links,
                 tasks,
-                out: Vec::new(),
                 rec: Default::default(),
                 world_events: Vec::new(),
             });
@@ -459,17 +464,20 @@ impl Runner {
             if let Some(tap) = tap {
                 tap.after_step(slot.endpoint.sysid, agent, &frame, &mut slot.rec);
             }
-            let out = &mut slot.out;
-            out.clear();
-            slot.endpoint.tick(agent, out);
-            if agent.faults().mavlink_lost {
-                // The link is cut (an injected MAVLink signal failure):
-                // nothing leaves the vehicle.
+            // One scratch list per thread, not per vehicle: the messages
+            // of a tick are sent before the next vehicle's are made.
+            TICK_OUT.with_borrow_mut(|out| {
                 out.clear();
-            }
-            for (sel, msg) in out.iter() {
-                Self::send(&mut slot.links, slot.endpoint.sysid, *sel, msg);
-            }
+                slot.endpoint.tick(agent, out);
+                if agent.faults().mavlink_lost {
+                    // The link is cut (an injected MAVLink signal failure):
+                    // nothing leaves the vehicle.
+                    out.clear();
+                }
+                for (sel, msg) in out.iter() {
+                    Self::send(&mut slot.links, slot.endpoint.sysid, *sel, msg);
+                }
+            });
             if let Some(tap) = tap {
                 slots::drain_taps(tap, slot.endpoint.sysid, agent.time_s(), &mut slot.links);
             }

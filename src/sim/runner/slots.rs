@@ -30,8 +30,6 @@ pub(super) struct Slot {
     pub(super) endpoint: Endpoint,
     pub(super) links: [UdpLink; 2],
     pub(super) tasks: [JoinHandle<()>; 2],
-    /// Outbound messages of one tick (reused).
-    pub(super) out: Vec<(LinkSel, MavMessage)>,
     /// Its events of the current tick, for the recording.
     pub(super) rec: VehicleTapState,
     /// Its world events of the current tick, for `GET /events`.

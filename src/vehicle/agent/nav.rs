@@ -15,11 +15,14 @@ impl Agent {
     /// job, after the physics, with the agent's own random stream) and
     /// updates the estimate the autopilot flies on.
     pub(crate) fn step_sensors(&mut self, rng: &mut ChaCha8Rng, dt_s: Real) {
-        let truth = self.sensor_truth();
-        self.sensors.step(&truth, dt_s, rng);
         if !self.sensors.is_modelled() {
+            // Exact sensors: only the velocity (no truth to build).
+            let v = self.vel_ned_mps();
+            self.sensors.step_exact(self.core.time_s, v);
             return;
         }
+        let truth = self.sensor_truth();
+        self.sensors.step(&truth, dt_s, rng);
         self.update_estimate();
     }
 
@@ -98,7 +101,8 @@ impl Agent {
     /// working). Faults draw from the agent's seeded stream
     /// (deterministic).
     pub fn set_sensor_fault(&mut self, id: SensorId, mode: SensorFaultMode) {
-        self.sensors.set_fault(id, mode);
+        let truth = self.sensor_truth();
+        self.sensors.set_fault(id, mode, &truth);
     }
 
     /// The fault mode of one sensor.

@@ -191,9 +191,14 @@ impl Agent {
             // A crashed vehicle stays where it stopped until teleported.
             _ => self.stop_crashed(),
         }
-        let power = self.body.power_w();
-        self.core.battery.step(power, self.core.step_dt_s);
-        self.step_battery();
+        // The pack and its failsafe at the battery's own rate.
+        if self
+            .core
+            .battery
+            .accumulate(self.body.power_w(), self.core.step_dt_s)
+        {
+            self.step_battery();
+        }
         if self.core.armed && !self.core.landed {
             self.core.nav.flown = true;
         }
