@@ -113,6 +113,13 @@ pub(crate) trait VehicleBody: std::fmt::Debug + Send + Sync {
         false
     }
 
+    /// True while the vehicle is parked: disarmed at rest on the ground,
+    /// held there by it, so the last tick ran neither its autopilot nor its
+    /// physics, and the world leaves its wind alone too.
+    fn parked(&self) -> bool {
+        false
+    }
+
     /// The physics of one tick, for bodies that step it apart.
     fn step_physics(&mut self) {}
 

@@ -59,7 +59,15 @@ pub struct MultirotorBody {
     /// How long the land detector has seen the vehicle resting just over
     /// the ground, slow, with nothing asking it up, s.
     near_ground_s: Real,
+    /// Parked this tick: disarmed on the ground at rest with the rotors
+    /// stopped, so neither the autopilot nor the physics run (the ground
+    /// holds it, wind or not): a parked vehicle costs only its telemetry.
+    parked: bool,
 }
+
+/// Rotor speeds below this count as stopped for parking, rad/s (a rotor
+/// spinning down reaches it about 9 s after disarming; it is then set to 0).
+const PARKED_ROTOR_RADPS: Real = 1e-3;
 
 /// The land detector (`AgentConfig::land_detector_all_modes`): a vehicle
 /// this close over the ground, m, ...
@@ -108,6 +116,7 @@ impl MultirotorBody {
             ground_down_m: 0.0,
             contact: false,
             near_ground_s: 0.0,
+            parked: false,
             model,
         }
     }
@@ -444,6 +453,13 @@ impl MultirotorBody {
             self.ticks_per_ctrl = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
         }
         let every = self.ticks_per_ctrl;
+        self.parked = self.parks(core);
+        if self.parked {
+            self.state.rotor_speed_radps = [0.0; MAX_ROTORS];
+            self.applied_cmd = RotorCommand::default();
+            self.ground_down_m = self.state.body.pos_ned_m.z;
+            return;
+        }
         // The command held from the controller tick before drives this step;
         // a motor that is off gets none (its rotor spins down with the
         // motor lag), and the allocation leaves it out.
@@ -527,9 +543,38 @@ impl MultirotorBody {
         self.ground_down_m = self.ground_down(core);
     }
 
+    /// True when this tick parks the vehicle (see `parked`): disarmed,
+    /// resting on the ground where it was (not on a base's deck), still,
+    /// its rotors stopped and commanded to stay stopped.
+    fn parks(&self, core: &Core) -> bool {
+        let b = &self.state.body;
+        !core.armed
+            && self.contact
+            && self.on_deck.is_none()
+            && core.base.is_none()
+            && self.held_cmd == RotorCommand::default()
+            && b.vel_frd_mps == Vector3::zeros()
+            && b.rates_frd_radps == Vector3::zeros()
+            && b.pos_ned_m.z == self.ground_down(core)
+            && self
+                .state
+                .rotor_speed_radps
+                .iter()
+                .all(|w| w.abs() < PARKED_ROTOR_RADPS)
+    }
+
+    /// True when the vehicle is parked this tick: the world leaves its
+    /// physics out (its state stays as it is).
+    pub(crate) fn parked(&self) -> bool {
+        self.parked
+    }
+
     /// The physics of the step, alone (the world steps fleets in lanes:
     /// [`MultirotorBody::push_physics`]).
     pub(crate) fn step_physics(&mut self) {
+        if self.parked {
+            return;
+        }
         self.contact = self.model.step_with_lag(
             &mut self.state,
             &self.applied_cmd,
@@ -670,6 +715,10 @@ impl VehicleBody for MultirotorBody {
 
     fn steps_physics_apart(&self) -> bool {
         true
+    }
+
+    fn parked(&self) -> bool {
+        self.parked
     }
 
     fn step_physics(&mut self) {

@@ -48,6 +48,11 @@ struct AirStep<'a> {
 
 impl AirStep<'_> {
     fn apply(&self, a: &mut Agent, g: &mut Gusts) {
+        if a.parked() {
+            // Held by the ground where it was: neither its air nor the
+            // wind change anything (its gusts resume when it unparks).
+            return;
+        }
         // The air is recomputed when the vehicle has climbed or sunk by
         // more than AIR_ALT_STEP_M (0.006 % of density per half metre).
         let alt_m = self.home_alt_m - a.pos_ned_m().z;
@@ -97,6 +102,9 @@ fn step_chunk<T>(
         let Some(b) = agents[i].multirotor_mut() else {
             continue;
         };
+        if b.parked() {
+            continue;
+        }
         match b.push_physics(lanes) {
             Some(lane) => {
                 lane_agent[lane] = i;

@@ -387,6 +387,11 @@ impl Agent {
         self.body.as_any().downcast_ref::<MultirotorBody>()
     }
 
+    /// True while the vehicle is parked (see [`VehicleBody::parked`]).
+    pub fn parked(&self) -> bool {
+        self.body.parked()
+    }
+
     /// The fixed-wing body, when this is one.
     pub fn fixed_wing(&self) -> Option<&FixedWingBody> {
         self.body.as_any().downcast_ref::<FixedWingBody>()
