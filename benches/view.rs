@@ -51,13 +51,14 @@ fn bench(c: &mut Criterion) {
             vehicles: n,
         };
         let frame = |w: &mavswarm::world::World| {
-            let (rows, targets) = rows_of(w);
+            let r = rows_of(w);
             ViewFrame {
                 clock,
                 fleet_gen: 1,
                 meta: None,
-                rows,
-                targets,
+                rows: r.rows,
+                targets: r.targets,
+                faults: r.faults,
             }
         };
         let mut enc = Encoder::new();

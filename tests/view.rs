@@ -308,3 +308,75 @@ async fn at_most_eight_streams_and_no_view_without_the_flag() {
     r.stop.take().unwrap().send(()).unwrap();
     r.run.await.unwrap();
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn faults_and_a_cut_link_reach_the_frames_and_their_sparse_lists() {
+    use mavswarm::sim::control::{LinkRequest, VehicleRef};
+    use mavswarm::vehicle::faults::{FaultEntry, FaultType, FaultUnit};
+    use mavswarm::view::Encoder;
+    let mut r = start(35660);
+    let c = r.control.clone();
+    c.call(Control::Pause).await.unwrap();
+    let mut enc = Encoder::new();
+    let mut dec = Decoder::default();
+    let f = c.call(|t| Control::ViewFrame(None, t)).await.unwrap();
+    assert!(f.faults.is_empty());
+    assert_eq!(f.rows[0].link, 0);
+    dec.apply(&enc.encode(&f)).unwrap();
+    assert_eq!(dec.slow, vec![[0; 4]; 2]);
+    // Motor 2 of the quad off, the rover's links cut.
+    let quad = VehicleRef {
+        network: 0,
+        sysid: 1,
+    };
+    let rover = VehicleRef {
+        network: 0,
+        sysid: 2,
+    };
+    let motor = FaultEntry {
+        unit: FaultUnit::Motor,
+        ty: FaultType::Off,
+        instance: 2,
+        value: 0.0,
+    };
+    c.call(|t| Control::InjectFault(quad, motor, t))
+        .await
+        .unwrap();
+    let cut = LinkRequest {
+        spec: None,
+        cut: Some(true),
+    };
+    c.call(|t| Control::PutLink(rover, Box::new(cut), t))
+        .await
+        .unwrap();
+    let g = c
+        .call(|t| Control::ViewFrame(Some(f.fleet_gen), t))
+        .await
+        .unwrap();
+    assert_eq!(g.faults.len(), 1);
+    assert_eq!(g.faults[0].0, 0, "the quad's row");
+    let cut_bits = mavswarm::view::frame::LINK_CUT | mavswarm::view::frame::LINK_IMPAIRED;
+    assert_eq!(g.rows[1].link & cut_bits, cut_bits, "{:?}", g.rows[1]);
+    let text = enc.encode(&g);
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["fl"], serde_json::json!([[0, [["motor", "off", 2]]]]));
+    dec.apply(&text).unwrap();
+    assert_eq!(dec.slow[1][0] & i32::from(cut_bits), i32::from(cut_bits));
+    assert_eq!(dec.slow[0][0], 0);
+    // Nothing changed since: the lists stay empty.
+    let h = c
+        .call(|t| Control::ViewFrame(Some(f.fleet_gen), t))
+        .await
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_str(&enc.encode(&h)).unwrap();
+    assert_eq!(
+        (&v["fl"], &v["x"], &v["g"]),
+        (
+            &serde_json::json!([]),
+            &serde_json::json!([]),
+            &serde_json::json!([])
+        )
+    );
+    r.stop.take().unwrap().send(()).unwrap();
+    r.run.await.unwrap();
+}

@@ -16,6 +16,15 @@ pub const FLAG_FAILSAFE: u8 = 4;
 /// State byte: crashed (stopped).
 pub const FLAG_CRASHED: u8 = 8;
 
+/// Link byte: the GCS data link is declared lost (no GCS HEARTBEAT for the
+/// data-link loss timeout).
+pub const LINK_LOST: u8 = 1;
+/// Link byte: the MAVLink link is cut (an injected `mavlink_signal` fault,
+/// or a cut impairment).
+pub const LINK_CUT: u8 = 2;
+/// Link byte: a link impairment (loss, latency, outages…) is set.
+pub const LINK_IMPAIRED: u8 = 4;
+
 /// Flight mode names by the index in the state byte's high nibble, as
 /// `GET /vehicles` spells them.
 pub const MODE_NAMES: [&str; 12] = [
@@ -48,6 +57,19 @@ pub struct ViewRow {
     pub mode: u8,
     /// Remaining battery, percent, as the battery monitor reads it.
     pub battery_pct: Option<f32>,
+    /// The ground (terrain, or home's height) under the vehicle, m above
+    /// home: the height above ground is `-pos_ned_m[2] - ground_up_m`.
+    pub ground_up_m: f32,
+    /// [`LINK_LOST`] | [`LINK_CUT`] | [`LINK_IMPAIRED`].
+    pub link: u8,
+    /// The mission item being flown (its sequence number).
+    pub mission_current: u16,
+    /// The mission's items (0: no mission), as `mission_uploaded` counts
+    /// them.
+    pub mission_items: u16,
+    /// The mission's state: 0 none, 1 not started, 2 being flown, 3
+    /// paused, 4 complete.
+    pub mission_state: u8,
 }
 
 /// A vehicle's identity, sent with key frames.
@@ -86,6 +108,20 @@ pub struct ViewFrame {
     pub rows: Vec<ViewRow>,
     /// Active position targets: (row, NED m).
     pub targets: Vec<(u32, [f32; 3])>,
+    /// The faults of the vehicles that have any: (row, faults).
+    pub faults: Vec<(u32, crate::vehicle::faults::Faults)>,
+}
+
+/// What [`rows_of`] copies: the rows, the active position targets and the
+/// faults (both only for the vehicles that have one).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ViewRows {
+    /// One row per vehicle, in fleet order.
+    pub rows: Vec<ViewRow>,
+    /// Active position targets of the armed vehicles: (row, NED m).
+    pub targets: Vec<(u32, [f32; 3])>,
+    /// The faults of the vehicles that have any: (row, faults).
+    pub faults: Vec<(u32, crate::vehicle::faults::Faults)>,
 }
 
 /// The world's static geometry for the map (`GET /view/world`).
@@ -110,12 +146,16 @@ pub struct ViewPlan {
     pub fence: crate::env::fence::Fence,
 }
 
-/// The rows of every vehicle of `world`, in fleet order, and the active
-/// position targets of the armed ones: what the runner copies for a frame
-/// (a few loads and a quaternion-to-yaw per vehicle).
-pub fn rows_of(world: &crate::world::World) -> (Vec<ViewRow>, Vec<(u32, [f32; 3])>) {
+/// The rows of every vehicle of `world`, in fleet order, the active
+/// position targets of the armed ones and the faults of those that have
+/// any: what the runner copies for a frame (a few loads and a
+/// quaternion-to-yaw per vehicle). Only a viewer's frame request calls it:
+/// without a viewer it costs nothing.
+pub fn rows_of(world: &crate::world::World) -> ViewRows {
     use crate::vehicle::LandedState;
+    use crate::vehicle::mission::{MissionState, MissionType};
     let mut targets = Vec::new();
+    let mut faults = Vec::new();
     let rows = world
         .agents
         .iter()
@@ -139,6 +179,18 @@ pub fn rows_of(world: &crate::world::World) -> (Vec<ViewRow>, Vec<(u32, [f32; 3]
             if let Some(t) = a.position_target().filter(|_| a.armed()) {
                 targets.push((i as u32, [t.x as f32, t.y as f32, t.z as f32]));
             }
+            let f = a.faults();
+            if !f.is_clear() {
+                faults.push((i as u32, *f));
+            }
+            let mut link = 0;
+            if a.datalink_lost() {
+                link |= LINK_LOST;
+            }
+            if f.mavlink_lost {
+                link |= LINK_CUT;
+            }
+            let mission = a.mission();
             ViewRow {
                 pos_ned_m: [p.x as f32, p.y as f32, p.z as f32],
                 yaw_deg: yaw.to_degrees() as f32,
@@ -146,10 +198,26 @@ pub fn rows_of(world: &crate::world::World) -> (Vec<ViewRow>, Vec<(u32, [f32; 3]
                 flags,
                 mode: mode_index(a.mode()),
                 battery_pct: Some((a.battery_reading().remaining * 100.0) as f32),
+                ground_up_m: -a.ground_down_m() as f32,
+                link,
+                mission_current: mission.current(),
+                mission_items: u16::try_from(mission.items(MissionType::Mission).len())
+                    .unwrap_or(u16::MAX),
+                mission_state: match mission.state() {
+                    MissionState::NoMission => 0,
+                    MissionState::NotStarted => 1,
+                    MissionState::Active => 2,
+                    MissionState::Paused => 3,
+                    MissionState::Complete => 4,
+                },
             }
         })
         .collect();
-    (rows, targets)
+    ViewRows {
+        rows,
+        targets,
+        faults,
+    }
 }
 
 /// The index of `m` in [`MODE_NAMES`].

@@ -10,7 +10,8 @@
 //! ```text
 //! {"gen":G,"key":true|false,"clock":{…GET /clock…},
 //!  "modes":["manual",…],"meta":[[id,network,sysid,"kind","airframe","flavor","gcs","api"],…],  (key frames only)
-//!  "v":[…],"tg":[row,n,e,up,…]}
+//!  "v":[…],"tg":[row,n,e,up,…],
+//!  "g":[row,ground,…],"x":[row,link,item,items,state,…],"fl":[[row,[[unit,type,instance],…]],…]}
 //! ```
 //!
 //! `v` holds [`FIELDS`] integers per vehicle, in fleet order: north and
@@ -24,16 +25,30 @@
 //! active position targets, absolute, four integers each (fleet row,
 //! north, east, height in decimetres). A key frame comes first, and
 //! whenever the fleet changes (`gen` changes: a spawn, removal or reset).
+//!
+//! Three sparse lists carry what changes seldom, absolute, only for the
+//! rows where it changed since the frame before (in a key frame: where it
+//! is not zero or empty): `g` the height of the ground under the vehicle
+//! above home in decimetres (height above ground = height − ground; empty
+//! on flat ground), `x` the link byte ([`LINK_LOST`] | [`LINK_CUT`] |
+//! [`LINK_IMPAIRED`]), the mission item being flown, the mission's item
+//! count and its state (0 none, 1 not started, 2 flown, 3 paused, 4
+//! complete), `fl` the faults in force (unit, type, instance as
+//! `GET /vehicles/{sysid}/faults` names them; `[]`: cleared). A fleet
+//! that flies on flat ground without faults sends them empty.
 
 use std::fmt::Write as _;
 
 pub use crate::sim::view::{
-    FLAG_ARMED, FLAG_CRASHED, FLAG_FAILSAFE, FLAG_IN_AIR, MODE_NAMES, ViewFrame, ViewMeta,
-    ViewPlan, ViewRow, ViewWorld,
+    FLAG_ARMED, FLAG_CRASHED, FLAG_FAILSAFE, FLAG_IN_AIR, LINK_CUT, LINK_IMPAIRED, LINK_LOST,
+    MODE_NAMES, ViewFrame, ViewMeta, ViewPlan, ViewRow, ViewRows, ViewWorld,
 };
+use crate::vehicle::faults::Faults;
 
 /// Integers per vehicle in `v`.
 pub const FIELDS: usize = 7;
+/// Integers per changed vehicle in `x` (after its row).
+pub const SLOW: usize = 4;
 
 /// Decimetres, saturating (positions are bounded by the world long before).
 fn dm(m: f32) -> i32 {
@@ -56,6 +71,40 @@ impl ViewRow {
                 .map_or(-1, |b| b.clamp(0.0, 100.0).round() as i32),
         ]
     }
+
+    /// The ground under the vehicle, decimetres above home (`g`).
+    pub fn ground_dm(&self) -> i32 {
+        dm(self.ground_up_m)
+    }
+
+    /// The seldom-changing integers of `x`: link byte, mission item,
+    /// mission items, mission state.
+    pub fn slow(&self) -> [i32; SLOW] {
+        [
+            i32::from(self.link),
+            i32::from(self.mission_current),
+            i32::from(self.mission_items),
+            i32::from(self.mission_state),
+        ]
+    }
+}
+
+/// The faults of `f` as `[[unit, type, instance], …]`.
+fn faults_json(f: &Faults, s: &mut String) {
+    s.push('[');
+    for (k, e) in f.entries().iter().enumerate() {
+        if k > 0 {
+            s.push(',');
+        }
+        let _ = write!(
+            s,
+            "[\"{}\",\"{}\",{}]",
+            e.unit.name(),
+            e.ty.name(),
+            e.instance
+        );
+    }
+    s.push(']');
 }
 
 /// One viewer's encoder: remembers the last frame it encoded.
@@ -63,6 +112,10 @@ impl ViewRow {
 pub struct Encoder {
     known: Option<u64>,
     prev: Vec<[i32; FIELDS]>,
+    prev_ground: Vec<i32>,
+    prev_slow: Vec<[i32; SLOW]>,
+    /// The faults this client knows, by row, sorted.
+    prev_faults: Vec<(u32, Faults)>,
 }
 
 impl Encoder {
@@ -108,6 +161,11 @@ impl Encoder {
             );
             self.prev.clear();
             self.prev.resize(f.rows.len(), [0; FIELDS]);
+            self.prev_ground.clear();
+            self.prev_ground.resize(f.rows.len(), 0);
+            self.prev_slow.clear();
+            self.prev_slow.resize(f.rows.len(), [0; SLOW]);
+            self.prev_faults.clear();
         }
         s.push_str(",\"v\":[");
         let mut first = true;
@@ -129,9 +187,84 @@ impl Encoder {
             }
             let _ = write!(s, "{row},{},{},{}", dm(p[0]), dm(p[1]), dm(-p[2]));
         }
+        s.push_str("],\"g\":[");
+        let mut first = true;
+        for (i, (row, prev)) in f.rows.iter().zip(self.prev_ground.iter_mut()).enumerate() {
+            let g = row.ground_dm();
+            if g != *prev {
+                if !first {
+                    s.push(',');
+                }
+                first = false;
+                let _ = write!(s, "{i},{g}");
+                *prev = g;
+            }
+        }
+        s.push_str("],\"x\":[");
+        let mut first = true;
+        for (i, (row, prev)) in f.rows.iter().zip(self.prev_slow.iter_mut()).enumerate() {
+            let x = row.slow();
+            if x != *prev {
+                if !first {
+                    s.push(',');
+                }
+                first = false;
+                let _ = write!(s, "{i},{},{},{},{}", x[0], x[1], x[2], x[3]);
+                *prev = x;
+            }
+        }
+        s.push_str("],\"fl\":[");
+        self.encode_faults(&f.faults, &mut s);
         s.push_str("]}");
         self.known = Some(f.fleet_gen);
         s
+    }
+
+    /// The `fl` entries: rows whose faults differ from what the client
+    /// knows (a row gone from `now` is sent with `[]`).
+    fn encode_faults(&mut self, now: &[(u32, Faults)], s: &mut String) {
+        if now.is_empty() && self.prev_faults.is_empty() {
+            return;
+        }
+        let clear = Faults::default();
+        let (mut a, mut b) = (0, 0);
+        let mut first = true;
+        let mut emit = |s: &mut String, row: u32, f: &Faults| {
+            if !first {
+                s.push(',');
+            }
+            first = false;
+            let _ = write!(s, "[{row},");
+            faults_json(f, s);
+            s.push(']');
+        };
+        let old = &self.prev_faults;
+        while a < old.len() || b < now.len() {
+            match (old.get(a), now.get(b)) {
+                (Some(o), Some(n)) if o.0 == n.0 => {
+                    if o.1 != n.1 {
+                        emit(s, n.0, &n.1);
+                    }
+                    a += 1;
+                    b += 1;
+                }
+                (Some(o), Some(n)) if o.0 < n.0 => {
+                    emit(s, o.0, &clear);
+                    a += 1;
+                }
+                (Some(o), None) => {
+                    emit(s, o.0, &clear);
+                    a += 1;
+                }
+                (_, Some(n)) => {
+                    emit(s, n.0, &n.1);
+                    b += 1;
+                }
+                (None, None) => break,
+            }
+        }
+        self.prev_faults.clear();
+        self.prev_faults.extend_from_slice(now);
     }
 }
 
@@ -143,6 +276,13 @@ pub struct Decoder {
     pub values: Vec<i32>,
     /// The identities of the latest key frame.
     pub meta: Vec<serde_json::Value>,
+    /// The ground under every vehicle, decimetres above home (`g`).
+    pub ground: Vec<i32>,
+    /// Link byte, mission item, mission items and mission state of every
+    /// vehicle (`x`).
+    pub slow: Vec<[i32; SLOW]>,
+    /// The faults of every vehicle as `[[unit, type, instance], …]`.
+    pub faults: Vec<serde_json::Value>,
 }
 
 impl Decoder {
@@ -171,6 +311,35 @@ impl Decoder {
             }
             for (a, d) in self.values.iter_mut().zip(nums) {
                 *a += d;
+            }
+        }
+        let n = self.values.len() / FIELDS;
+        if v["key"].as_bool() == Some(true) {
+            self.ground = vec![0; n];
+            self.slow = vec![[0; SLOW]; n];
+            self.faults = vec![serde_json::json!([]); n];
+        }
+        let ints = |key: &str| -> Vec<i64> {
+            v[key]
+                .as_array()
+                .map(|a| a.iter().filter_map(serde_json::Value::as_i64).collect())
+                .unwrap_or_default()
+        };
+        for p in ints("g").chunks_exact(2) {
+            if let Some(g) = self.ground.get_mut(p[0] as usize) {
+                *g = p[1] as i32;
+            }
+        }
+        for p in ints("x").chunks_exact(SLOW + 1) {
+            if let Some(x) = self.slow.get_mut(p[0] as usize) {
+                for (k, v) in x.iter_mut().enumerate() {
+                    *v = p[k + 1] as i32;
+                }
+            }
+        }
+        for e in v["fl"].as_array().into_iter().flatten() {
+            if let Some(f) = e[0].as_u64().and_then(|r| self.faults.get_mut(r as usize)) {
+                *f = e[1].clone();
             }
         }
         Ok(())
@@ -215,6 +384,7 @@ mod tests {
             flags: FLAG_ARMED | FLAG_IN_AIR,
             mode: 6,
             battery_pct: None,
+            ..ViewRow::default()
         }
     }
 
@@ -225,6 +395,7 @@ mod tests {
             meta: with_meta.then(|| (0..rows.len() as u32).map(meta).collect()),
             rows,
             targets: vec![(1, [10.0, -5.0, -20.0])],
+            faults: Vec::new(),
         }
     }
 
@@ -284,6 +455,55 @@ mod tests {
         let mut dec = Decoder::default();
         dec.apply(&t).unwrap();
         assert!(dec.apply(r#"{"key":false,"v":[1]}"#).is_err());
+    }
+
+    #[test]
+    fn ground_link_mission_and_faults_go_only_where_they_changed() {
+        let mut enc = Encoder::new();
+        let mut dec = Decoder::default();
+        let mut a = vec![row(0.0, 0.0, -5.0, 0.0); 3];
+        a[1].ground_up_m = 2.5;
+        a[2].mission_items = 7;
+        a[2].mission_current = 2;
+        a[2].mission_state = 2;
+        let mut f = frame(1, true, a.clone());
+        let t0 = enc.encode(&f);
+        let v0: serde_json::Value = serde_json::from_str(&t0).unwrap();
+        assert_eq!(
+            v0["g"],
+            serde_json::json!([1, 25]),
+            "only the row off flat ground"
+        );
+        assert_eq!(v0["x"], serde_json::json!([2, 0, 2, 7, 2]));
+        assert_eq!(v0["fl"], serde_json::json!([]));
+        dec.apply(&t0).unwrap();
+        // Nothing changed: the three lists are empty.
+        f.meta = None;
+        let t1 = enc.encode(&f);
+        assert!(t1.ends_with(r#""g":[],"x":[],"fl":[]}"#), "{t1}");
+        // Item 2 reached, the link lost, motor 1 of vehicle 0 off.
+        a[2].mission_current = 3;
+        a[0].link = LINK_LOST | LINK_IMPAIRED;
+        let mut motor = Faults::default();
+        motor.motors_off = 1;
+        let mut f2 = frame(1, false, a.clone());
+        f2.faults = vec![(0, motor)];
+        let v2: serde_json::Value = serde_json::from_str(&enc.encode(&f2)).unwrap();
+        assert_eq!(v2["x"], serde_json::json!([0, 5, 0, 0, 0, 2, 0, 3, 7, 2]));
+        assert_eq!(v2["fl"], serde_json::json!([[0, [["motor", "off", 1]]]]));
+        assert_eq!(v2["g"], serde_json::json!([]));
+        dec.apply(&v2.to_string()).unwrap();
+        assert_eq!(dec.ground, vec![0, 25, 0]);
+        assert_eq!(dec.slow[2], [0, 3, 7, 2]);
+        assert_eq!(dec.faults[0], serde_json::json!([["motor", "off", 1]]));
+        // The fault cleared: sent once as an empty list.
+        let f3 = frame(1, false, a.clone());
+        let v3: serde_json::Value = serde_json::from_str(&enc.encode(&f3)).unwrap();
+        assert_eq!(v3["fl"], serde_json::json!([[0, []]]));
+        dec.apply(&v3.to_string()).unwrap();
+        assert_eq!(dec.faults[0], serde_json::json!([]));
+        let v4: serde_json::Value = serde_json::from_str(&enc.encode(&f3)).unwrap();
+        assert_eq!(v4["fl"], serde_json::json!([]));
     }
 
     #[test]

@@ -18,7 +18,7 @@ pub mod frame;
 pub mod live;
 pub mod replay;
 
-pub use frame::{Decoder, Encoder, FIELDS};
+pub use frame::{Decoder, Encoder, FIELDS, SLOW};
 
 /// The page.
 pub const INDEX_HTML: &str = include_str!("static/index.html");

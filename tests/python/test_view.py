@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -21,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, binary, start_fleet
+from conftest import ROOT, binary, link_table, start_fleet
 from helpers import Gcs, mavlink
 
 try:
@@ -88,7 +89,8 @@ def rows(page) -> dict[int, dict[str, str]]:
     """The vehicle list as shown: sysid -> {column: text}."""
     out = {}
     for tr in page.locator("#vehicle-table tbody tr").all():
-        cells = {c: tr.locator(f"td.{c}").inner_text() for c in ("sysid", "kind", "mode", "armed", "alt", "speed")}
+        cells = {c: tr.locator(f"td.{c}").inner_text()
+                 for c in ("sysid", "kind", "mode", "state", "alt", "speed", "soc", "link", "faults")}
         out[int(cells["sysid"])] = cells
     return out
 
@@ -117,7 +119,8 @@ def test_the_page_lists_the_default_fleet_by_kind_without_console_errors(browser
         types = {v["sysid"]: v["type"] for v in http(control, "GET", "/vehicles")}
         assert types == {1: "quadrotor", 2: "quadrotor", 3: "quadrotor", 4: "fixed_wing",
                          5: "ground_rover", 6: "surface_boat"}
-        assert all(r["armed"] == "no" and float(r["alt"]) == 0.0 for r in shown.values()), shown
+        assert all(r["state"] == "off" and float(r["alt"]) == 0.0 for r in shown.values()), shown
+        assert all(r["link"] == "ok" and r["faults"] == "–" for r in shown.values()), shown
         # The boat's pond is drawn from GET /view/world.
         assert page.evaluate("S.world.water.length") == 1
         page.close()
@@ -142,7 +145,7 @@ def test_the_altitude_shown_rises_after_a_takeoff(browser):
             assert used is not None, msg
         page.wait_for_function(f"Math.abs({alt_js(1)} - 8.0) < 0.5", timeout=10_000)
         row = rows(page)[1]
-        assert row["armed"] == "yes"
+        assert row["state"] == "in air"
         assert page.evaluate("S.vals[5] & 2") == 2, "the state byte says in the air"
         page.close()
         assert errors == [], errors
@@ -269,6 +272,314 @@ def test_mavswarm_view_replays_a_recording_with_a_time_slider(browser, tmp_path)
         assert "arm" in page.inner_text("#events") or page.evaluate("S.replay.doc.events.length") > 0
         page.close()
         assert errors == [], errors
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+# ---------- a swarm: 50 and 1000 vehicles ----------
+
+def swarm(n: int) -> str:
+    """n vehicles on a grid 6 m apart: quads, planes, rovers and boats 2:1:1:1
+    (in that order: the rovers are the fourth fifth of the fleet)."""
+    counts = {"quad": 2 * n // 5, "plane": n // 5, "rover": n // 5}
+    counts["boat"] = n - sum(counts.values())
+    text = '[spawn]\nlayout = "grid"\nspacing_m = 6.0\n'
+    for k, c in counts.items():
+        text += f'[[fleet]]\nparams = "{k}"\ncount = {c}\n'
+    return text
+
+
+def drawn_after(page, frames: int = 2) -> None:
+    """Waits until the page drew again after `frames` more frames."""
+    f = page.evaluate("S.frames")
+    page.wait_for_function(f"S.frames >= {f + frames}", timeout=30_000)
+    d = page.evaluate("S.drawCount")
+    page.wait_for_function(f"S.drawCount > {d}", timeout=10_000)
+
+
+def overlapping_labels(page) -> list:
+    """Pairs of drawn label boxes (and group badges) that intersect, from
+    the page's own layout (CSS pixels)."""
+    boxes = page.evaluate("[...S.drawn.labels, ...S.drawn.clusters].map(b => b.slice(0, 5))")
+    bad = []
+    order = sorted(range(len(boxes)), key=lambda k: boxes[k][0])
+    for a_i, i in enumerate(order):
+        a = boxes[i]
+        for j in order[a_i + 1:]:
+            b = boxes[j]
+            if b[0] >= a[0] + a[2]:
+                break
+            if a[1] < b[1] + b[3] and b[1] < a[1] + a[3]:
+                bad.append((a, b))
+    return bad
+
+
+def outside_view(page) -> list:
+    """Vehicles whose drawn position is outside the map canvas."""
+    return page.evaluate("""(() => { const d = S.drawn, out = [];
+        for (let i = 0; i < d.ids.length; i++) {
+          const x = d.xy[2 * i], y = d.xy[2 * i + 1];
+          if (!(x >= 2 && y >= 2 && x <= d.w - 2 && y <= d.h - 2)) out.push([d.ids[i], x, y]);
+        }
+        return out; })()""")
+
+
+def wait_sim(port: int, seconds: float, timeout: float = 60.0) -> float:
+    """Waits until the simulated clock moved `seconds` on; the time then."""
+    t0 = http(port, "GET", "/clock")["sim_time_s"]
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        t = http(port, "GET", "/clock")["sim_time_s"]
+        if t >= t0 + seconds:
+            return t
+        time.sleep(0.05)
+    raise AssertionError(f"the clock did not move {seconds} s in {timeout} s wall")
+
+
+def bump(port: int, a: dict, b: dict, times: int) -> float:
+    """Teleports rover `b` onto rover `a` and back, `times` contacts; the
+    simulated time of the last one."""
+    pa, pb = a["position_ned_m"], b["position_ned_m"]
+    q = f"?network={b['network']}" if b["network"] else ""
+    last = 0.0
+    for _ in range(times):
+        http(port, "POST", f"/vehicles/{b['sysid']}/teleport{q}",
+             {"position_ned_m": [pa[0], pa[1] + 0.3, 0.0], "yaw_deg": 0.0})
+        last = wait_sim(port, 0.3)
+        http(port, "POST", f"/vehicles/{b['sysid']}/teleport{q}",
+             {"position_ned_m": [pb[0], pb[1], 0.0], "yaw_deg": 0.0})
+        wait_sim(port, 0.3)
+    return last
+
+
+def check_swarm(browser, fleet, control: int, n: int, shot: str) -> None:
+    page, errors = open_page(browser, view_url(fleet), frames=3)
+    page.wait_for_function(f"S.meta.length === {n}", timeout=30_000)
+    drawn_after(page)
+    # Opens on the fleet: every vehicle inside the map, no label over another.
+    assert outside_view(page) == [], "vehicles outside the view after load"
+    assert overlapping_labels(page) == []
+    shown = page.evaluate("S.drawn.labels.length + S.drawn.clusters.reduce((a, c) => a + c[5], 0)")
+    assert shown >= n * 0.9, f"{shown} of {n} vehicles labelled or counted in a group"
+    # The debug line states the cost of a frame.
+    assert re.match(r"draw \d+\.\d ms", page.inner_text("#debug")), page.inner_text("#debug")
+    # The table fits the panel at 1400 px: no horizontal scrolling.
+    assert page.evaluate("(() => { const w = document.getElementById('table-wrap'); return w.scrollWidth <= w.clientWidth; })()")
+    # A collision: two rovers touch three times.
+    vehicles = [v for v in http(control, "GET", "/vehicles") if v["type"] == "ground_rover"]
+    a, b = vehicles[0], vehicles[1]
+    assert a["network"] == b["network"]
+    last = bump(control, a, b, 3)
+    page.wait_for_function("S.drawn.collisions >= 1", timeout=20_000)
+    assert page.evaluate("S.drawn.crashes") == 0, "a collision is not drawn as a crash"
+    assert page.evaluate("S.vals.filter((x, k) => k % 7 === 5 && (x & 8)).length") == 0, "nothing crashed"
+    pair = f"{min(a['sysid'], b['sysid'])}|{max(a['sysid'], b['sysid'])}"
+    line = page.locator(f'#events .ev.collision[data-pair="{pair}"]')
+    page.wait_for_function(
+        f"(() => {{ const e = document.querySelector('#events .ev.collision[data-pair=\"{pair}\"]'); "
+        "return e && e.dataset.count === '3'; })()", timeout=20_000)
+    assert line.count() == 1, "one line for the pair"
+    assert "3 contacts" in line.inner_text(), line.inner_text()
+    # The type filter keeps it, another type hides it.
+    page.select_option("#ev-type", "mode")
+    assert page.locator("#events .ev.collision").count() == 0
+    page.select_option("#ev-type", "collision")
+    page.fill("#ev-vehicle", str(b["sysid"]))
+    page.wait_for_function("document.querySelectorAll('#events .ev.collision').length === 1", timeout=5_000)
+    page.select_option("#ev-type", "")
+    page.fill("#ev-vehicle", "")
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / f"{shot}-collision.png"))
+    # The marks fade: none left once the fade time passed.
+    fade = page.evaluate("FADE_S")
+    page.wait_for_function(f"S.clock.sim_time_s > {last + fade + 0.5}", timeout=60_000)
+    drawn_after(page, 1)
+    assert page.evaluate("S.drawn.collisions") == 0
+    assert page.locator(f'#events .ev.collision[data-pair="{pair}"]').count() == 1, "the event stays listed"
+    # Altitude: colours by height above ground, and the strip chart of two
+    # selected vehicles (a click selects and centres, shift-click adds).
+    page.select_option("#opt-colour", "height")
+    page.click('#vehicle-table tbody tr[data-sysid="1"][data-network="0"]')
+    page.click('#vehicle-table tbody tr[data-sysid="3"][data-network="0"]', modifiers=["Shift"])
+    assert page.evaluate("S.sel") == [0, 2], "vehicle ids 0 and 2"
+    drawn_after(page, 1)
+    assert page.evaluate("S.drawn.labels.filter(b => b[5] === 0 || b[5] === 2).length") == 2, "selected labels shown"
+    assert overlapping_labels(page) == []
+    page.wait_for_timeout(700)
+    page.screenshot(path=str(ARTIFACTS / f"{shot}-height.png"))
+    page.select_option("#opt-colour", "state")
+    # Zoomed in, labels still never overlap.
+    page.click("#btn-zoom-in")
+    page.click("#btn-zoom-in")
+    drawn_after(page, 1)
+    assert overlapping_labels(page) == []
+    assert page.evaluate("S.drawn.labels.length") > 0
+    page.click("#btn-fit")
+    drawn_after(page, 1)
+    path = ARTIFACTS / f"{shot}.png"
+    page.screenshot(path=str(path))
+    print(f"\nscreenshot: {path}")
+    page.close()
+    assert errors == [], errors
+
+
+def take_off(fleet, index_alts) -> None:
+    """Arms and takes off each (vehicle index, altitude) through its own
+    API link (the shared GCS port of a big fleet carries more than pymavlink
+    reads)."""
+    for index, alt in index_alts:
+        v = fleet.vehicles[index]
+        sysid = v.sysid
+        with Gcs(f"udpout:127.0.0.1:{v.api_local}") as gcs:
+            gcs.send_heartbeat()
+            assert gcs.heartbeat(sysid, timeout=30) is not None
+            assert gcs.arm(sysid, timeout=15) == mavlink.MAV_RESULT_ACCEPTED
+            assert gcs.takeoff(sysid, alt, timeout=15) == mavlink.MAV_RESULT_ACCEPTED
+
+
+def test_50_vehicles_open_fitted_with_labels_apart_and_collisions_that_fade(browser):
+    control = 35905
+    with start_fleet(["--view", "--control-port", str(control)], scenario=swarm(50),
+                     port_base=PORT_BASE, timeout=60) as fleet:
+        assert len(fleet.vehicles) == 50
+        # Some quads up at different heights, for the colours and the chart.
+        take_off(fleet, [(i, 12.0 + 4 * i) for i in range(8)])
+        check_swarm(browser, fleet, control, 50, "view-50")
+
+
+def test_1000_vehicles_open_fitted_with_labels_apart_and_collisions_that_fade(browser):
+    control = 35906
+    # 4000 ports above the kernel's ephemeral range (32768-60999), which no
+    # other test binds: 1000 GCS and API sockets, 4 GCS ports, 1000 API sinks.
+    text = swarm(1000) + link_table(61000, stride=1000)
+    with start_fleet(["--view", "--control-port", str(control)], scenario=text, timeout=120) as fleet:
+        assert len(fleet.vehicles) == 1000
+        take_off(fleet, [(i, 12.0 + 4 * i) for i in range(8)])
+        check_swarm(browser, fleet, control, 1000, "view-1000")
+
+
+def test_the_default_fleet_at_home_has_its_six_labels_apart(browser):
+    control = 35907
+    with start_fleet([*DEFAULT_FLEET, "--view", "--control-port", str(control)], scenario=POND,
+                     port_base=PORT_BASE) as fleet:
+        page, errors = open_page(browser, view_url(fleet))
+        wait_rows(page, 6)
+        drawn_after(page)
+        assert outside_view(page) == []
+        assert overlapping_labels(page) == []
+        assert sorted(page.evaluate("S.drawn.labels.map(b => b[4])")) == ["1", "2", "3", "4", "5", "6"]
+        # A click on a row selects the vehicle and centres the map on it.
+        page.click('#vehicle-table tbody tr[data-sysid="4"]')
+        drawn_after(page, 1)
+        assert page.evaluate("S.sel") == [3]
+        x, y, w, h = page.evaluate("(() => { const i = S.rowOf.get(3); return [S.drawn.xy[2*i], S.drawn.xy[2*i+1], S.drawn.w, S.drawn.h]; })()")
+        assert abs(x - w / 2) < 2 and abs(y - h / 2) < 2, (x, y, w, h)
+        assert not page.evaluate("S.autoFit"), "the user's view is kept"
+        # Sorting by a column.
+        page.click('#vehicle-table th[data-key="kind"]')
+        kinds = [r["kind"] for r in rows_in_order(page)]
+        assert kinds == sorted(kinds), kinds
+        # Below 1100 px the panel goes under the map, the table still fits.
+        page.set_viewport_size({"width": 900, "height": 900})
+        page.wait_for_timeout(300)
+        m = page.locator("#mapwrap").bounding_box()
+        p = page.locator("#panel").bounding_box()
+        assert p["y"] >= m["y"] + m["height"] - 1, (m, p)
+        assert page.evaluate("(() => { const w = document.getElementById('table-wrap'); return w.scrollWidth <= w.clientWidth; })()")
+        page.close()
+        assert errors == [], errors
+
+
+def rows_in_order(page) -> list[dict[str, str]]:
+    return [{c: tr.locator(f"td.{c}").inner_text() for c in ("sysid", "kind")}
+            for tr in page.locator("#vehicle-table tbody tr").all()]
+
+
+def read_truth(path: Path) -> dict[str, list[float]]:
+    import csv
+    with path.open() as f:
+        r = csv.DictReader(f)
+        cols: dict[str, list[float]] = {"time_s": [], "pos_n_m": [], "pos_e_m": []}
+        for row in r:
+            for c in cols:
+                cols[c].append(float(row[c]))
+    return cols
+
+
+def interp(t: list[float], v: list[float], x: float) -> float:
+    import bisect
+    k = max(0, min(len(t) - 2, bisect.bisect_right(t, x) - 1))
+    f = 0.0 if t[k + 1] == t[k] else min(1.0, max(0.0, (x - t[k]) / (t[k + 1] - t[k])))
+    return v[k] + f * (v[k + 1] - v[k])
+
+
+def test_a_replay_opens_on_frame_0_fitted_and_seeks_to_the_time_in_its_address(browser, tmp_path):
+    rec = tmp_path / "rec"
+    with start_fleet(["--fleet", "quad:2", "--fleet", "plane:1", "--record", str(rec), "--speed", "4",
+                      "--duration", "32"], port_base=PORT_BASE) as fleet:
+        take_off(fleet, [(0, 10.0), (1, 20.0), (2, 40.0)])
+        assert fleet.proc.wait(timeout=90) == 0
+    port = 35911
+    proc = subprocess.Popen([binary(), "view", str(rec), "--port", str(port)], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lines = []
+        while "ready" not in lines:
+            line = proc.stdout.readline()
+            assert line, f"mavswarm view exited with {proc.wait()}: {lines}"
+            lines.append(line.rstrip("\n"))
+        url = f"http://127.0.0.1:{port}/"
+        page, errors = open_page(browser, url, frames=1)
+        page.wait_for_function("S.drawCount > 0", timeout=10_000)
+        t0 = page.evaluate("S.replay.t0")
+        assert page.evaluate("S.replay.t") == t0, "opens on the first frame"
+        assert page.evaluate("location.hash") == f"#t={t0:.1f}"
+        assert "real-time factor" not in page.inner_text("body")
+        # Every track, whole, inside the view.
+        view = page.evaluate("({cx: S.view.cx, cy: S.view.cy, k: S.view.scale, w: S.drawn.w, h: S.drawn.h})")
+        truth = {int(p.stem.split("-")[1]): read_truth(p) for p in rec.glob("truth-*.csv")}
+        assert sorted(truth) == [1, 2, 3]
+
+        def px(n, e):
+            return view["w"] / 2 + (e - view["cx"]) * view["k"], view["h"] / 2 - (n - view["cy"]) * view["k"]
+        for sysid, tr in truth.items():
+            for n, e in zip(tr["pos_n_m"], tr["pos_e_m"]):
+                x, y = px(n, e)
+                assert 0 <= x <= view["w"] and 0 <= y <= view["h"], (sysid, n, e, x, y, view)
+        spread = max(max(tr["pos_e_m"]) - min(tr["pos_e_m"]) for tr in truth.values())
+        assert spread * view["k"] > 100, "the recording fills the view, not a corner of it"
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / "view-replay-start.png"))
+        # The address follows the slider.
+        page.eval_on_selector("#slider", "s => { s.value = 500; s.dispatchEvent(new Event('input')); }")
+        half = page.evaluate("S.replay.t")
+        assert page.evaluate("location.hash") == f"#t={half:.1f}"
+        page.close()
+        # #t=25 opens on 25 s: the plane is drawn where the recording has it.
+        page, errors2 = open_page(browser, url + "#t=25", frames=1)
+        page.wait_for_function("S.drawCount > 0 && S.replay && S.replay.t === 25", timeout=10_000)
+        drawn_after_replay = page.evaluate("S.drawCount")
+        page.wait_for_function(f"S.drawCount >= {drawn_after_replay}", timeout=5_000)
+        view = page.evaluate("({cx: S.view.cx, cy: S.view.cy, k: S.view.scale, w: S.drawn.w, h: S.drawn.h})")
+        for sysid, tr in truth.items():
+            n = interp(tr["time_s"], tr["pos_n_m"], 25.0)
+            e = interp(tr["time_s"], tr["pos_e_m"], 25.0)
+            want = px(n, e)
+            got = page.evaluate(f"(() => {{ const i = S.rowOf.get({sysid}); return [S.drawn.xy[2*i], S.drawn.xy[2*i+1]]; }})()")
+            assert abs(got[0] - want[0]) <= 1.0 and abs(got[1] - want[1]) <= 1.0, (sysid, got, want, view)
+        assert float(page.inner_text("#clock-time").split()[0]) == pytest.approx(25.0, abs=0.01)
+        assert "real-time factor" not in page.inner_text("body")
+        # The events say what happened, in the order it happened.
+        text = page.inner_text("#events")
+        assert "armed" in text and "mode " in text, text
+        # A strip chart for a selected vehicle over the whole run.
+        page.click('#vehicle-table tbody tr[data-sysid="3"]')
+        page.wait_for_function("!document.getElementById('details').hidden", timeout=5_000)
+        page.wait_for_timeout(700)
+        page.screenshot(path=str(ARTIFACTS / "view-replay-25s.png"))
+        page.close()
+        assert errors == [] and errors2 == [], errors + errors2
     finally:
         proc.terminate()
         proc.wait(timeout=10)

@@ -6,7 +6,9 @@
 use super::Runner;
 use crate::params::VehicleKind;
 use crate::sim::control::ClockState;
-use crate::sim::view::{ViewFrame, ViewMeta, ViewPlan, ViewWorld, rows_of};
+use crate::sim::view::{
+    LINK_CUT, LINK_IMPAIRED, ViewFrame, ViewMeta, ViewPlan, ViewRows, ViewWorld, rows_of,
+};
 use crate::vehicle::mission::MissionType;
 
 /// The kind's name on the page.
@@ -46,13 +48,29 @@ impl Runner {
                 })
                 .collect()
         });
-        let (rows, targets) = rows_of(&self.world);
+        let ViewRows {
+            mut rows,
+            targets,
+            faults,
+        } = rows_of(&self.world);
+        // The links' impairments live with the sockets, not the world.
+        for (row, slot) in rows.iter_mut().zip(&self.slots) {
+            for l in &slot.links {
+                if let Some(i) = l.impairment() {
+                    row.link |= LINK_IMPAIRED;
+                    if i.cut() {
+                        row.link |= LINK_CUT;
+                    }
+                }
+            }
+        }
         ViewFrame {
             clock,
             fleet_gen,
             meta,
             rows,
             targets,
+            faults,
         }
     }
 
