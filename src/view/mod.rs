@@ -5,6 +5,15 @@
 //! delta-encoded frames ([`frame`]); and the same page over a recording
 //! ([`replay`], `mavswarm view DIR`).
 //!
+//! The page draws on one canvas (markers as cached sprites, the background
+//! and the trails as layers redrawn only when they change) and places the
+//! labels so that none overlaps another (priority: selected, failsafe or
+//! crashed, kind; count badges where a cell of the screen is crowded); it
+//! keeps what it drew in `S.drawn` for the browser tests
+//! (`tests/python/test_view.py`). Collisions get a mark of their own that
+//! fades; the events panel groups contacts by pair; a replay opens fitted
+//! on its first frame and follows `#t=SECONDS` in its address.
+//!
 //! | route | answer |
 //! | --- | --- |
 //! | `GET /` | the page |

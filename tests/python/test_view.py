@@ -397,6 +397,21 @@ def check_swarm(browser, fleet, control: int, n: int, shot: str) -> None:
     drawn_after(page, 1)
     assert page.evaluate("S.drawn.collisions") == 0
     assert page.locator(f'#events .ev.collision[data-pair="{pair}"]').count() == 1, "the event stays listed"
+    # Events that say what happened: a mode change of a climbing quad, a
+    # motor failed and a cut link on a quad on the ground (network 0,
+    # sysid 10), which the table shows too.
+    page.wait_for_function(
+        "[...document.querySelectorAll('#events .ev.mode')].some(e => e.textContent.includes('mode Takeoff → Hold'))",
+        timeout=90_000)
+    http(control, "POST", "/vehicles/10/faults", {"unit": "motor", "type": "off", "instance": 1})
+    http(control, "PUT", "/vehicles/10/link", {"cut": True})
+    page.wait_for_function(
+        "[...document.querySelectorAll('#events .ev.fault')].some(e => e.textContent.includes('motor 1 failed'))"
+        " && [...document.querySelectorAll('#events .ev.link')].some(e => e.textContent.includes('link cut'))",
+        timeout=20_000)
+    sel = '#vehicle-table tbody tr[data-sysid="10"][data-network="0"]'
+    page.wait_for_function(f"document.querySelector('{sel} td.faults').textContent === 'motor 1 off'"
+                           f" && document.querySelector('{sel} td.link').textContent === 'cut'", timeout=10_000)
     # Altitude: colours by height above ground, and the strip chart of two
     # selected vehicles (a click selects and centres, shift-click adds).
     page.select_option("#opt-colour", "height")

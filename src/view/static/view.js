@@ -723,7 +723,7 @@ function drawTrails(g, d, trails) {
 // first frame on.
 function drawWholeTracks(d) {
   ctx.lineWidth = 1 * d;
-  ctx.strokeStyle = 'rgba(40, 60, 110, 0.18)';
+  ctx.strokeStyle = 'rgba(40, 60, 110, 0.32)';
   ctx.setLineDash([4 * d, 3 * d]);
   const path = new Path2D();
   for (const v of S.replay.doc.vehicles) {
