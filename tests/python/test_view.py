@@ -502,6 +502,8 @@ def test_the_default_fleet_at_home_has_its_six_labels_apart(browser):
         p = page.locator("#panel").bounding_box()
         assert p["y"] >= m["y"] + m["height"] - 1, (m, p)
         assert page.evaluate("(() => { const w = document.getElementById('table-wrap'); return w.scrollWidth <= w.clientWidth; })()")
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / "view-narrow.png"), full_page=True)
         page.close()
         assert errors == [], errors
 
@@ -588,6 +590,21 @@ def test_a_replay_opens_on_frame_0_fitted_and_seeks_to_the_time_in_its_address(b
         # The events say what happened, in the order it happened.
         text = page.inner_text("#events")
         assert "armed" in text and "mode " in text, text
+        # Editing the address seeks too.
+        page.evaluate("location.hash = '#t=10'")
+        page.wait_for_function("S.replay.t === 10", timeout=5_000)
+        # The sentences the recording's events become (items count from 1,
+        # of the uploaded items; the mode before comes from the last change).
+        said = page.evaluate("""replayEvents({modes: [], events: [
+            {t_s: 1, sysid: 1, event: 'mode_change', mode: 'hold'},
+            {t_s: 2, sysid: 1, event: 'mission_uploaded', items: 7},
+            {t_s: 3, sysid: 1, event: 'mode_change', mode: 'mission'},
+            {t_s: 4, sysid: 1, event: 'mission_item_reached', seq: 2},
+            {t_s: 5, sysid: 1, event: 'fault', unit: 'motor', type: 'off', instance: 1},
+            {t_s: 6, sysid: 1, event: 'fault', unit: 'motor', type: 'ok', instance: 1},
+            {t_s: 7, sysid: 1, event: 'mode_change', mode: 'return_to_launch'}]}, {}).map(e => e.text)""")
+        assert said == ["mode Hold", "mission of 7 items uploaded", "mode Hold → Mission", "item 3 of 7 reached",
+                        "motor 1 failed", "motor 1 restored", "mode Mission → RTL"], said
         # A strip chart for a selected vehicle over the whole run.
         page.click('#vehicle-table tbody tr[data-sysid="3"]')
         page.wait_for_function("!document.getElementById('details').hidden", timeout=5_000)
