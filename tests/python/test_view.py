@@ -615,3 +615,36 @@ def test_a_replay_opens_on_frame_0_fitted_and_seeks_to_the_time_in_its_address(b
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def test_a_mission_flown_live_is_told_item_by_item(browser):
+    """The live events of a mission come from the frames' mission item and
+    count: uploaded, mode Hold → Mission, each item reached, complete."""
+    from pymavlink import mavwp
+    from test_mission import ML, SQUARE, command, connect, upload, waypoint
+    control = 35908
+    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", str(control), "--speed", "2"],
+                     port_base=PORT_BASE) as fleet:
+        page, errors = open_page(browser, view_url(fleet))
+        v = fleet.vehicles[0]
+        m = connect(v.gcs_local)
+        loader = mavwp.MAVWPLoader(target_system=v.sysid, target_component=1)
+        for i, (n, e, a) in enumerate(SQUARE):
+            loader.add(waypoint(v.sysid, i, n, e, a))
+        assert upload(m, v.sysid, loader) == ML.MAV_MISSION_ACCEPTED
+        assert command(m, v.sysid, ML.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ML.MAV_RESULT_ACCEPTED
+        assert command(m, v.sysid, ML.MAV_CMD_DO_SET_MODE, 29, 4, 4) == ML.MAV_RESULT_ACCEPTED
+        n = len(SQUARE)
+        page.wait_for_function(
+            f"[...document.querySelectorAll('#events .ev.mission')].some(e => e.textContent.includes('mission complete'))",
+            timeout=90_000)
+        lines = [e.inner_text().split("\n")[-1] for e in page.locator("#events .ev").all()]
+        said = [t for t in reversed(lines) if "mission" in t or "item" in t or "mode" in t]
+        assert f"mission of {n} items uploaded" in said[0], said
+        assert "mode Hold → Mission" in said, said
+        items = [t for t in said if t.startswith("item ")]
+        assert items[:n - 1] == [f"item {k} of {n} reached" for k in range(1, n)], said
+        assert items[-1] == f"item {n} of {n} reached: mission complete", said
+        m.close()
+        page.close()
+        assert errors == [], errors
