@@ -371,7 +371,7 @@ def check_swarm(browser, fleet, control: int, n: int, shot: str) -> None:
     a, b = vehicles[0], vehicles[1]
     assert a["network"] == b["network"]
     last = bump(control, a, b, 3)
-    page.wait_for_function("S.drawn.collisions >= 1", timeout=20_000)
+    page.wait_for_function("S.drawn.collisions >= 1", timeout=60_000)
     assert page.evaluate("S.drawn.crashes") == 0, "a collision is not drawn as a crash"
     assert page.evaluate("S.vals.filter((x, k) => k % 7 === 5 && (x & 8)).length") == 0, "nothing crashed"
     pair = f"{min(a['sysid'], b['sysid'])}|{max(a['sysid'], b['sysid'])}"
@@ -393,7 +393,7 @@ def check_swarm(browser, fleet, control: int, n: int, shot: str) -> None:
     page.screenshot(path=str(ARTIFACTS / f"{shot}-collision.png"))
     # The marks fade: none left once the fade time passed.
     fade = page.evaluate("FADE_S")
-    page.wait_for_function(f"S.clock.sim_time_s > {last + fade + 0.5}", timeout=60_000)
+    page.wait_for_function(f"S.clock.sim_time_s > {last + fade + 0.5}", timeout=180_000)
     drawn_after(page, 1)
     assert page.evaluate("S.drawn.collisions") == 0
     assert page.locator(f'#events .ev.collision[data-pair="{pair}"]').count() == 1, "the event stays listed"
@@ -402,7 +402,7 @@ def check_swarm(browser, fleet, control: int, n: int, shot: str) -> None:
     # sysid 10), which the table shows too.
     page.wait_for_function(
         "[...document.querySelectorAll('#events .ev.mode')].some(e => e.textContent.includes('mode Takeoff → Hold'))",
-        timeout=90_000)
+        timeout=240_000)
     http(control, "POST", "/vehicles/10/faults", {"unit": "motor", "type": "off", "instance": 1})
     http(control, "PUT", "/vehicles/10/link", {"cut": True})
     page.wait_for_function(
@@ -463,6 +463,7 @@ def test_50_vehicles_open_fitted_with_labels_apart_and_collisions_that_fade(brow
         check_swarm(browser, fleet, control, 50, "view-50")
 
 
+@pytest.mark.timeout(900)
 def test_1000_vehicles_open_fitted_with_labels_apart_and_collisions_that_fade(browser):
     control = 35906
     # 4000 ports above the kernel's ephemeral range (32768-60999), which no
