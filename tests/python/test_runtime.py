@@ -360,3 +360,69 @@ def test_spawned_vehicles_get_their_flavor_conventions_and_the_water_current():
             time.sleep(0.2)
         assert north > 1.0, f"the spawned boat stayed at north {north:.2f} m in a 0.5 m/s current"
         assert fleet.stop() == 0
+
+
+@pytest.mark.scale
+def test_10000_vehicles_each_heartbeat_on_its_networks_gcs_port():
+    """10 000 vehicles (quad, hexa, plane, rover, boat in equal shares, the
+    default telemetry on both links): every one of them heartbeats on its
+    network's GCS port. Kept out of CI (`-m scale`); it needs about 20 000
+    file descriptors and a few hundred MB. Ports: GCS links 10000-19999, API
+    links 20000-29999 (below the ephemeral range), the networks' GCS
+    sockets from 61000 on; the API links stream to 40000-49999, where nothing
+    listens. MAVSWARM_SCALE_VEHICLES sets another fleet size
+    (a multiple of 5), for machines whose file-descriptor limit is lower."""
+    import os
+    import resource
+    import socket
+
+    n = int(os.environ.get("MAVSWARM_SCALE_VEHICLES", "10000"))
+    assert n % 5 == 0 and 5 <= n <= 10000
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    need = 2 * n + 100
+    if hard < need:
+        pytest.skip(f"{n} vehicles need {need} file descriptors (two sockets each); the hard limit is {hard} "
+                    "(MAVSWARM_SCALE_VEHICLES sets a smaller fleet)")
+    resource.setrlimit(resource.RLIMIT_NOFILE, (hard, hard))
+    text = "".join(
+        f"[[fleet]]\nparams = \"{p}\"\ncount = {n // 5}\n" for p in ("quad", "hexa", "plane", "rover", "boat")
+    ) + (
+        "[link]\ngcs_local_port = 10000\napi_local_port = 20000\n"
+        'gcs_remote = "127.0.0.1:61000"\napi_remote_port = 40000\n'
+    )
+    with start_fleet(scenario=text, timeout=300) as fleet:
+        assert len(fleet.vehicles) == n
+        networks = sorted({v.gcs_remote for v in fleet.vehicles})
+        socks = {}
+        for port in networks:
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 8 << 20)
+            s.bind(("127.0.0.1", port))
+            s.settimeout(0.2)
+            socks[port] = s
+        want = {(v.gcs_remote, v.sysid) for v in fleet.vehicles}
+        parsers = {port: mavutil.mavlink.MAVLink(None) for port in networks}
+        seen = set()
+        deadline = time.monotonic() + 120
+        while seen != want and time.monotonic() < deadline:
+            for port, s in socks.items():
+                for _ in range(2000):
+                    try:
+                        data = s.recv(65536)
+                    except (BlockingIOError, TimeoutError, socket.timeout):
+                        break
+                    try:
+                        msgs = parsers[port].parse_buffer(data) or []
+                    except mavutil.mavlink.MAVError:
+                        continue
+                    for m in msgs:
+                        if m.get_type() == "HEARTBEAT":
+                            seen.add((port, m.get_srcSystem()))
+                    s.settimeout(0.0)
+                s.settimeout(0.2)
+        for s in socks.values():
+            s.close()
+        missing = sorted(want - seen)
+        print(f"\n{n} vehicles on {len(networks)} networks: {len(seen)} heartbeating; {fleet.output[-3:]}")
+        assert not missing, f"{len(missing)} vehicles never heartbeat, e.g. {missing[:5]}"
+        assert fleet.stop() == 0
