@@ -43,9 +43,10 @@ pub struct BenchArgs {
     view_clients: usize,
     /// Instead of the tables: step a fixed workload of `--step-vehicles`
     /// vehicles of this kind (quad, hexa, plane, rover, boat, or `mixed`
-    /// in equal shares) for `--ticks` ticks on one thread, no sockets, and
+    /// in equal shares; `+sensors` and `+terrain` turn those on, e.g.
+    /// `mixed+terrain`) for `--ticks` ticks on one thread, no sockets, and
     /// print its state hash. Deterministic: the instruction-count guard
-    /// (scripts/instructions.sh) counts it under callgrind.
+    /// (scripts/instructions.py) counts it under callgrind.
     #[arg(long, value_name = "KIND")]
     workload: Option<String>,
     /// Ticks of a `--workload` (1 … 1 000 000).
@@ -159,13 +160,23 @@ pub fn workload_steps(world: &mut mavswarm::world::World, ticks: u64) {
 }
 
 /// Runs a `--workload`: prints the fleet, the ticks and the state hash.
-fn run_workload(kind: &str, args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
+fn run_workload(name: &str, args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
+    let mut parts = name.split('+');
+    let kind = parts.next().unwrap_or_default();
     let fleet = workload_fleet(kind, args.step_vehicles)?;
-    let mut world = scenario(&fleet)?.build_world();
+    let mut s = scenario(&fleet)?;
+    for feature in parts {
+        match feature {
+            "sensors" => with_sensors(&mut s),
+            "terrain" => with_terrain(&mut s)?,
+            f => anyhow::bail!("--workload: expected +sensors or +terrain, got +{f}"),
+        }
+    }
+    let mut world = s.build_world();
     world.set_parallel(false);
     workload_steps(&mut world, args.ticks);
     println!(
-        "workload {kind}: {} vehicles, {} ticks, state hash {:016x}",
+        "workload {name}: {} vehicles, {} ticks, state hash {:016x}",
         world.agents.len(),
         args.ticks,
         world.state_hash()
@@ -191,6 +202,28 @@ fn with_sensors(s: &mut Scenario) {
         };
         sensors.preset = SensorPreset::Typical;
     }
+}
+
+/// A height map under every vehicle: 101 × 101 samples 10 m apart
+/// around home, rising 0.1 m per row towards north (a 1 % slope), so
+/// every look-up interpolates.
+fn with_terrain(s: &mut Scenario) -> anyhow::Result<()> {
+    use mavswarm::env::geodesy::LocalFrame;
+    use mavswarm::env::terrain::{HeightGrid, Terrain};
+    let frame = LocalFrame::new(s.home);
+    let (n, step_deg) = (101usize, 10.0 / 111_320.0);
+    let (north, west) = (
+        s.home.lat_deg + 50.0 * step_deg,
+        s.home.lon_deg - 50.0 * step_deg,
+    );
+    // Row 0 is the northernmost: heights fall by 0.1 m a row southwards.
+    let heights: Vec<f32> = (0..n * n)
+        .map(|k| (s.home.alt_msl_m + 5.0 - (k / n) as f64 * 0.1) as f32)
+        .collect();
+    let grid = HeightGrid::from_samples(n, n, west, north, step_deg, step_deg, heights)
+        .context("building the bench terrain")?;
+    s.environment.terrain = Some(Terrain::placed(grid, &frame));
+    Ok(())
 }
 
 /// The cost of the battery model alone: one vehicle's pack stepped as
@@ -255,10 +288,9 @@ fn features(args: &BenchArgs) -> anyhow::Result<()> {
         base - us_per_vehicle_s(steps_per_s_of(s, 1, 2.0)?),
     );
     let mut s = mixed()?;
-    let home = s.home.alt_msl_m;
-    s.environment.terrain = Some(mavswarm::env::terrain::Terrain::flat(home));
+    with_terrain(&mut s)?;
     row(
-        "terrain (a terrain model under every vehicle)",
+        "terrain (a height map under every vehicle)",
         us_per_vehicle_s(steps_per_s_of(s, 1, 2.0)?) - base,
     );
     Ok(())

@@ -30,6 +30,9 @@ pub(crate) struct Contacts {
     /// Where each agent was stopped at a shore or water's edge (cleared
     /// once it is 2 m away from there).
     stopped: Vec<Option<Vector3>>,
+    /// The ground under each agent where the last tick's checks left it:
+    /// north, east, and the ground there (down, gradient).
+    pub(crate) ground_end: Vec<Option<(Real, Real, Real, (Real, Real))>>,
     /// Vehicle pairs in contact at the last check, sorted, `i < j`.
     pairs: Vec<(usize, usize)>,
     scratch: Vec<(usize, usize)>,
@@ -46,6 +49,7 @@ impl Contacts {
         self.before.push((Vector3::zeros(), Vector3::zeros()));
         self.obstacle.push(None);
         self.stopped.push(None);
+        self.ground_end.push(None);
     }
 
     /// Forgets agent `index` (later ones move down by one).
@@ -54,6 +58,7 @@ impl Contacts {
             self.before.remove(index);
             self.obstacle.remove(index);
             self.stopped.remove(index);
+            self.ground_end.remove(index);
         }
         self.pairs.retain(|&(i, j)| i != index && j != index);
         for (i, j) in &mut self.pairs {
@@ -67,6 +72,7 @@ impl Contacts {
         self.before.resize(n, (Vector3::zeros(), Vector3::zeros()));
         self.obstacle.resize(n, None);
         self.stopped.resize(n, None);
+        self.ground_end.resize(n, None);
     }
 
     /// True when the tick's start state must be kept for the checks.
@@ -170,11 +176,14 @@ impl Contacts {
         let Some((ground, (gn, ge))) = env.ground_at(frame, p.x, p.y) else {
             return;
         };
+        // Kept for the next tick's start, where the vehicle still is unless
+        // something moved it between the ticks.
+        self.ground_end[i] = Some((p.x, p.y, ground, (gn, ge)));
         if kind.is_aircraft() {
             let touching = p.z >= ground - TOUCH_M;
-            let was_touching = env
-                .ground_at(frame, p0.x, p0.y)
-                .is_some_and(|(g0, _)| p0.z >= g0 - TOUCH_M);
+            // The ground under the start of the tick is the one the tick
+            // began with (set from the same position before it).
+            let was_touching = a.core.terrain.is_some_and(|g0| p0.z >= g0.down_m - TOUCH_M);
             // The speed into the surface: sinking, plus flying into a rise.
             let closing = v0.z - (gn * v0.x + ge * v0.y);
             if touching && !was_touching && closing > env.collisions.impact_speed_mps {

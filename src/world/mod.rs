@@ -354,19 +354,31 @@ impl World {
         let env = &self.env;
         if env.terrain.is_some() {
             let frame = &self.frame;
-            let ground = |a: &mut Agent| {
+            let ground = |a: &mut Agent, end: &Option<(Real, Real, Real, (Real, Real))>| {
                 let p = a.pos_ned_m();
-                let g = env
-                    .ground_at(frame, p.x, p.y)
-                    .map(|(down_m, gradient)| GroundSurface { down_m, gradient });
+                // Where the last tick's checks left it: their ground (the
+                // same function of the same place).
+                let g = match *end {
+                    Some((n, e, down_m, gradient)) if n == p.x && e == p.y => {
+                        Some(GroundSurface { down_m, gradient })
+                    }
+                    _ => env
+                        .ground_at(frame, p.x, p.y)
+                        .map(|(down_m, gradient)| GroundSurface { down_m, gradient }),
+                };
                 a.set_terrain(g);
             };
+            let ends = &self.contacts.ground_end;
             if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
                 self.agents
                     .par_chunks_mut(CHUNK)
-                    .for_each(|c| c.iter_mut().for_each(ground));
+                    .zip(ends.par_chunks(CHUNK))
+                    .for_each(|(c, e)| c.iter_mut().zip(e).for_each(|(a, e)| ground(a, e)));
             } else {
-                self.agents.iter_mut().for_each(ground);
+                self.agents
+                    .iter_mut()
+                    .zip(ends)
+                    .for_each(|(a, e)| ground(a, e));
             }
         }
         if !env.water.is_empty() {
