@@ -16,7 +16,7 @@ use mavswarm::record::{
     EventRecord, RecordConfig, RecordError, Recorder, TruthRow, WhenFull, read_events,
     read_summary, tlog_path, truth_path,
 };
-use mavswarm::vehicle::{FlightMode, LandedState};
+use mavswarm::vehicle::{ActiveTarget, FlightMode, LandedState};
 
 /// 2026-01-01T00:00:00Z, the scenario default, in µs.
 const EPOCH_US: u64 = 1_767_225_600_000_000;
@@ -66,7 +66,7 @@ fn truth_row(sysid: u8, t: f64) -> TruthRow {
             None,
             None,
         ],
-        target_ned_m: Some([f64::from(sysid) * t, 5.0 * f64::from(sysid), -10.0]),
+        target: Some(point([f64::from(sysid) * t, 5.0 * f64::from(sysid), -10.0])),
         mode: FlightMode::Guided,
         armed: true,
         landed: if t == 0.0 {
@@ -76,6 +76,22 @@ fn truth_row(sysid: u8, t: f64) -> TruthRow {
         },
         wind_ned_mps: [0.0; 3],
         power_w: 200.0,
+        // 200 W drawn from the pack: 16 V × 12.5 A.
+        battery_v: Some(16.0),
+        battery_a: Some(12.5),
+        battery_soc: Some(1.0 - t / 1000.0),
+    }
+}
+
+/// A target at a point, no leg, no circle.
+fn point(p: [f64; 3]) -> ActiveTarget {
+    ActiveTarget {
+        pos_ned_m: p.into(),
+        leg_from_ned_m: None,
+        mission_seq: None,
+        radius_m: None,
+        horizontal_only: false,
+        vertical_only: false,
     }
 }
 
@@ -260,6 +276,11 @@ fn a_recording_has_the_documented_layout_and_reads_back() {
     // On the ground for the first interval (t = 0 to 0.1 s).
     assert!((v.flight_time_s - 11.9).abs() < 1e-9, "{}", v.flight_time_s);
     assert!((v.energy_j - 2400.0).abs() < 1e-3);
+    assert!((v.shaft_energy_j - 2400.0).abs() < 1e-3);
+    // 12.5 A for 12 s.
+    assert!((v.battery_used_mah - 12.5 * 12.0 / 3.6).abs() < 1e-3);
+    assert_eq!(v.battery_min_v, Some(16.0));
+    assert_eq!(v.battery_soc_end, Some(0.988));
     assert!((v.max_tracking_error_m.unwrap() - 10.0).abs() < 1e-9);
     assert_eq!(
         (v.mission_items, v.mission_items_reached, v.mission_complete),

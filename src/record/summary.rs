@@ -1,7 +1,9 @@
-//! The run summary: per vehicle, distance, flight time, tracking error,
-//! energy, collisions and mission completion, accumulated from the truth
-//! rows and events the recorder sees. Written as `summary.json` (the whole
-//! run) and `vehicles.csv` (one row per vehicle).
+//! The run summary: per vehicle, distance, flight time, tracking error
+//! (overall and per mode), battery energy and charge, collisions and
+//! mission progress, accumulated from the truth rows and events the
+//! recorder sees. Written as `summary.json` (the whole run) and
+//! `vehicles.csv` (one row per vehicle; the per-mode figures are in the
+//! JSON only).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
@@ -9,11 +11,11 @@ use std::fmt::Write as _;
 use serde::{Deserialize, Serialize};
 
 use crate::record::events::{EventLine, EventRecord};
-use crate::record::truth::TruthRow;
+use crate::record::truth::{TruthRow, mode_name};
 use crate::vehicle::LandedState;
 
 /// The `vehicles.csv` header, in order (the fields of [`VehicleSummary`]).
-pub const VEHICLE_COLUMNS: [&str; 15] = [
+pub const VEHICLE_COLUMNS: [&str; 19] = [
     "sysid",
     "kind",
     "name",
@@ -29,7 +31,24 @@ pub const VEHICLE_COLUMNS: [&str; 15] = [
     "mission_items_reached",
     "mission_complete",
     "truth_rows",
+    "shaft_energy_j",
+    "battery_used_mah",
+    "battery_min_v",
+    "battery_soc_end",
 ];
+
+/// Tracking figures over the truth rows of one mode that had a target.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ModeTracking {
+    /// Rows with a target in this mode.
+    pub rows: u64,
+    /// Largest tracking error, m.
+    pub max_m: f64,
+    /// Root mean square of the tracking error, m.
+    pub rms_m: f64,
+    #[serde(skip)]
+    sum_sq: f64,
+}
 
 /// What one vehicle did over the run.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -47,13 +66,33 @@ pub struct VehicleSummary {
     /// Time not on the ground (landed state other than on-ground at the
     /// start of each sample interval), s.
     pub flight_time_s: f64,
-    /// Largest distance to the active target over the rows that had one, m
-    /// (None if no row had a target).
+    /// Largest tracking error (`truth::TruthRow::tracking_error_m`: the
+    /// distance to the active leg, circle or point) over the rows that had
+    /// a target, in every mode, m (None if no row had a target).
     pub max_tracking_error_m: Option<f64>,
-    /// Root mean square of that distance over the same rows, m.
+    /// Root mean square of it over the same rows, m.
     pub rms_tracking_error_m: Option<f64>,
-    /// Propulsion energy, the trapezoidal integral of `power_w`, J.
+    /// The same figures per mode (the truth CSV's mode names), for the
+    /// modes that had a target.
+    #[serde(default)]
+    pub tracking_by_mode: BTreeMap<String, ModeTracking>,
+    /// Energy drawn from the battery, the trapezoidal integral of its
+    /// voltage × current over the truth rows, J.
     pub energy_j: f64,
+    /// Propulsion shaft energy, the trapezoidal integral of `power_w`, J
+    /// (less than `energy_j` by the losses and the avionics).
+    #[serde(default)]
+    pub shaft_energy_j: f64,
+    /// Charge drawn from the battery, the integral of its current, mAh.
+    #[serde(default)]
+    pub battery_used_mah: f64,
+    /// Lowest terminal voltage seen, V (None without a battery).
+    #[serde(default)]
+    pub battery_min_v: Option<f64>,
+    /// State of charge at the last truth row, 0..1 (None without a
+    /// battery).
+    #[serde(default)]
+    pub battery_soc_end: Option<f64>,
     /// Collisions reported.
     pub collisions: u32,
     /// True if it crashed.
@@ -91,7 +130,7 @@ impl RunSummary {
         for v in &self.vehicles {
             let _ = writeln!(
                 s,
-                "{},{},{},{:.6},{:.4},{:.6},{},{},{:.3},{},{},{},{},{},{}",
+                "{},{},{},{:.6},{:.4},{:.6},{},{},{:.3},{},{},{},{},{},{},{:.3},{:.3},{},{}",
                 v.sysid,
                 csv_text(&v.kind),
                 csv_text(&v.name),
@@ -107,6 +146,12 @@ impl RunSummary {
                 v.mission_items_reached,
                 u8::from(v.mission_complete),
                 v.truth_rows,
+                v.shaft_energy_j,
+                v.battery_used_mah,
+                v.battery_min_v.map(|x| format!("{x:.3}")).unwrap_or_default(),
+                v.battery_soc_end
+                    .map(|x| format!("{x:.5}"))
+                    .unwrap_or_default(),
             );
         }
         s
@@ -134,7 +179,9 @@ fn round(v: f64, decimals: i32) -> f64 {
 struct Acc {
     out: VehicleSummary,
     first_t_s: Option<f64>,
-    last: Option<(f64, [f64; 3], LandedState, f64)>,
+    /// Time, position, landed state, shaft power, battery power and
+    /// current of the previous row.
+    last: Option<(f64, [f64; 3], LandedState, f64, f64, f64)>,
     tracked_rows: u64,
     sum_sq_error: f64,
     reached: BTreeSet<u16>,
@@ -171,7 +218,9 @@ impl SummaryBuilder {
         a.out.truth_rows += 1;
         let t0 = *a.first_t_s.get_or_insert(row.time_s);
         a.out.recorded_s = (row.time_s - t0).max(a.out.recorded_s);
-        if let Some((t, p, landed, power)) = a.last {
+        let battery_w = row.battery_power_w().filter(|w| w.is_finite()).unwrap_or(0.0);
+        let battery_a = row.battery_a.filter(|i| i.is_finite()).unwrap_or(0.0);
+        if let Some((t, p, landed, power, bat_w, bat_a)) = a.last {
             let dt = row.time_s - t;
             if dt > 0.0 {
                 let d = [
@@ -183,16 +232,43 @@ impl SummaryBuilder {
                 if landed != LandedState::OnGround {
                     a.out.flight_time_s += dt;
                 }
-                a.out.energy_j += 0.5 * (power + row.power_w) * dt;
+                a.out.shaft_energy_j += 0.5 * (power + row.power_w) * dt;
+                a.out.energy_j += 0.5 * (bat_w + battery_w) * dt;
+                a.out.battery_used_mah += 0.5 * (bat_a + battery_a) * dt / 3.6;
             }
         }
-        if let Some(e) = row.tracking_error_m() {
+        if let Some(v) = row.battery_v.filter(|v| v.is_finite()) {
+            a.out.battery_min_v = Some(a.out.battery_min_v.map_or(v, |m| m.min(v)));
+        }
+        if let Some(soc) = row.battery_soc.filter(|s| s.is_finite()) {
+            a.out.battery_soc_end = Some(soc);
+        }
+        if let Some(e) = row.tracking_error_m().filter(|e| e.is_finite()) {
             a.tracked_rows += 1;
             a.sum_sq_error += e * e;
             a.out.max_tracking_error_m = Some(a.out.max_tracking_error_m.map_or(e, |m| m.max(e)));
             a.out.rms_tracking_error_m = Some((a.sum_sq_error / a.tracked_rows as f64).sqrt());
+            let m = match a.out.tracking_by_mode.get_mut(mode_name(row.mode)) {
+                Some(m) => m,
+                None => a
+                    .out
+                    .tracking_by_mode
+                    .entry(mode_name(row.mode).to_string())
+                    .or_default(),
+            };
+            m.rows += 1;
+            m.sum_sq += e * e;
+            m.max_m = m.max_m.max(e);
+            m.rms_m = (m.sum_sq / m.rows as f64).sqrt();
         }
-        a.last = Some((row.time_s, row.pos_ned_m, row.landed, row.power_w));
+        a.last = Some((
+            row.time_s,
+            row.pos_ned_m,
+            row.landed,
+            row.power_w,
+            battery_w,
+            battery_a,
+        ));
     }
 
     /// Adds an event.
@@ -238,6 +314,25 @@ impl SummaryBuilder {
                     max_tracking_error_m: v.max_tracking_error_m.map(|e| round(e, 4)),
                     rms_tracking_error_m: v.rms_tracking_error_m.map(|e| round(e, 4)),
                     energy_j: round(v.energy_j, 3),
+                    shaft_energy_j: round(v.shaft_energy_j, 3),
+                    battery_used_mah: round(v.battery_used_mah, 3),
+                    battery_min_v: v.battery_min_v.map(|x| round(x, 3)),
+                    battery_soc_end: v.battery_soc_end.map(|x| round(x, 5)),
+                    tracking_by_mode: v
+                        .tracking_by_mode
+                        .iter()
+                        .map(|(k, m)| {
+                            (
+                                k.clone(),
+                                ModeTracking {
+                                    rows: m.rows,
+                                    max_m: round(m.max_m, 4),
+                                    rms_m: round(m.rms_m, 4),
+                                    sum_sq: 0.0,
+                                },
+                            )
+                        })
+                        .collect(),
                     ..v.clone()
                 }
             })
@@ -270,12 +365,15 @@ mod tests {
             alpha_rad: None,
             beta_rad: None,
             actuators: [None; 8],
-            target_ned_m: target,
+            target: target.map(crate::record::truth::tests::point),
             mode: FlightMode::Guided,
             armed: true,
             landed,
             wind_ned_mps: [0.0; 3],
             power_w: 100.0,
+            battery_v: Some(20.0),
+            battery_a: Some(6.0 + t),
+            battery_soc: Some(1.0 - 0.01 * t),
         }
     }
 
@@ -307,8 +405,15 @@ mod tests {
             (v.flight_time_s - 1.0).abs() < 1e-12,
             "the first second on the ground"
         );
-        assert!((v.energy_j - 200.0).abs() < 1e-9);
+        assert!((v.shaft_energy_j - 200.0).abs() < 1e-9);
+        // Battery: 20 V × (6 + t) A over 0..2 s: 20 × (12 + 2) J.
+        assert!((v.energy_j - 280.0).abs() < 1e-9, "{}", v.energy_j);
+        assert!((v.battery_used_mah - 14.0 / 3.6).abs() < 1e-3);
+        assert_eq!(v.battery_min_v, Some(20.0));
+        assert_eq!(v.battery_soc_end, Some(0.98));
         assert_eq!(v.max_tracking_error_m, Some(4.0));
+        let guided = &v.tracking_by_mode["guided"];
+        assert_eq!((guided.rows, guided.max_m), (2, 4.0));
         let rms = ((16.0f64 + 9.0) / 2.0).sqrt();
         // Rounded to 0.1 mm in the summary.
         assert!((v.rms_tracking_error_m.unwrap() - rms).abs() < 0.5e-4);

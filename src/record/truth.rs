@@ -10,8 +10,8 @@
 
 use std::fmt::Write as _;
 
-use crate::math::UnitQuaternion;
-use crate::vehicle::{FlightMode, LandedState};
+use crate::math::{UnitQuaternion, Vector3};
+use crate::vehicle::{ActiveTarget, FlightMode, LandedState};
 
 /// Actuator columns per row (`act0_norm` … `act7_norm`). Which actuator each
 /// holds depends on the kind; see [`TruthRow::actuators`].
@@ -19,7 +19,7 @@ pub const ACTUATOR_COLUMNS: usize = 8;
 
 /// The truth CSV header, in order. `docs/recording.md` lists the same names
 /// (checked by `tests/record.rs`).
-pub const TRUTH_COLUMNS: [&str; 43] = [
+pub const TRUTH_COLUMNS: [&str; 51] = [
     "time_s",
     "pos_n_m",
     "pos_e_m",
@@ -63,12 +63,21 @@ pub const TRUTH_COLUMNS: [&str; 43] = [
     "power_w",
     "speed_mps",
     "tracking_error_m",
+    "target_dist_m",
+    "cross_track_m",
+    "along_track_m",
+    "mission_seq",
+    "battery_v",
+    "battery_a",
+    "battery_soc",
+    "battery_power_w",
 ];
 
 /// One vehicle's state at one instant, as the runner fills it from the
 /// agent (`Agent::pos_ned_m`, `vel_ned_mps`, `attitude`, `rates_frd_radps`,
-/// `airspeed_mps`, `throttle`, `position_target`, `mode`, `armed`,
-/// `landed_state`, `power_w`) and the environment (geodesy, wind).
+/// `airspeed_mps`, `throttle`, `active_target`, `mode`, `armed`,
+/// `landed_state`, `power_w`, `battery`) and the environment (geodesy,
+/// wind).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TruthRow {
     /// Simulated time, s.
@@ -99,9 +108,10 @@ pub struct TruthRow {
     /// (−1..1), throttle (0..1). Rover: steering (−1..1), throttle
     /// (−1..1). Boat: rudder (−1..1), throttle (−1..1). Unused: None.
     pub actuators: [Option<f64>; ACTUATOR_COLUMNS],
-    /// The active position reference, NED m (`Agent::position_target`);
-    /// None when the mode holds none.
-    pub target_ned_m: Option<[f64; 3]>,
+    /// The active reference (`Agent::active_target`): a point, maybe the
+    /// end of a leg or the centre of a circle; None when the mode holds
+    /// none (disarmed, manual modes, velocity or attitude setpoints).
+    pub target: Option<ActiveTarget>,
     /// Flight mode.
     pub mode: FlightMode,
     /// Armed.
@@ -112,6 +122,12 @@ pub struct TruthRow {
     pub wind_ned_mps: [f64; 3],
     /// Shaft power the propulsion draws, W (0 where not modelled).
     pub power_w: f64,
+    /// The battery's terminal voltage, V (the truth); None without one.
+    pub battery_v: Option<f64>,
+    /// The current drawn from it, A.
+    pub battery_a: Option<f64>,
+    /// Its state of charge, 0..1.
+    pub battery_soc: Option<f64>,
 }
 
 impl TruthRow {
@@ -120,12 +136,36 @@ impl TruthRow {
         norm(self.vel_ned_mps)
     }
 
-    /// Distance from the position to the active target, m; None without
-    /// a target.
+    fn pos(&self) -> Vector3 {
+        Vector3::from(self.pos_ned_m)
+    }
+
+    /// The target point, NED m; None without a target.
+    pub fn target_ned_m(&self) -> Option<[f64; 3]> {
+        self.target.map(|t| t.pos_ned_m.into())
+    }
+
+    /// The tracking error, m ([`ActiveTarget::error_m`]: the distance to
+    /// the leg on a leg, from the circle on a circle, to the point
+    /// otherwise); None without a target.
     pub fn tracking_error_m(&self) -> Option<f64> {
-        let t = self.target_ned_m?;
-        let p = self.pos_ned_m;
-        Some(norm([p[0] - t[0], p[1] - t[1], p[2] - t[2]]))
+        Some(self.target?.error_m(self.pos()))
+    }
+
+    /// Distance to the target point, m (horizontal only when landing and
+    /// for ground vehicles, vertical only in altitude hold).
+    pub fn target_dist_m(&self) -> Option<f64> {
+        Some(self.target?.distance_m(self.pos()))
+    }
+
+    /// Cross-track and along-track distances to the active leg, m.
+    pub fn leg_track_m(&self) -> Option<(f64, f64)> {
+        self.target?.leg_track_m(self.pos())
+    }
+
+    /// Electrical power drawn from the battery, W (voltage × current).
+    pub fn battery_power_w(&self) -> Option<f64> {
+        Some(self.battery_v? * self.battery_a?)
     }
 }
 
@@ -232,9 +272,10 @@ pub fn format_row(row: &TruthRow, out: &mut String) {
         sep(out);
         opt(out, a, 5);
     }
+    let target = row.target_ned_m();
     for i in 0..3 {
         sep(out);
-        opt(out, row.target_ned_m.map(|t| t[i]), 4);
+        opt(out, target.map(|t| t[i]), 4);
     }
     sep(out);
     out.push_str(mode_name(row.mode));
@@ -252,6 +293,25 @@ pub fn format_row(row: &TruthRow, out: &mut String) {
     num(out, row.speed_mps(), 4);
     sep(out);
     opt(out, row.tracking_error_m(), 4);
+    sep(out);
+    opt(out, row.target_dist_m(), 4);
+    let track = row.leg_track_m();
+    sep(out);
+    opt(out, track.map(|t| t.0), 4);
+    sep(out);
+    opt(out, track.map(|t| t.1), 4);
+    sep(out);
+    if let Some(seq) = row.target.and_then(|t| t.mission_seq) {
+        let _ = write!(out, "{seq}");
+    }
+    sep(out);
+    opt(out, row.battery_v, 3);
+    sep(out);
+    opt(out, row.battery_a, 3);
+    sep(out);
+    opt(out, row.battery_soc, 5);
+    sep(out);
+    opt(out, row.battery_power_w(), 3);
     out.push('\n');
 }
 
@@ -311,7 +371,7 @@ impl TruthTable {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     pub(crate) fn sample(time_s: f64) -> TruthRow {
@@ -337,12 +397,26 @@ mod tests {
                 None,
                 None,
             ],
-            target_ned_m: Some([1.0, 2.0, -12.0]),
+            target: Some(point([1.0, 2.0, -12.0])),
             mode: FlightMode::PosHold,
             armed: true,
             landed: LandedState::InAir,
             wind_ned_mps: [0.0; 3],
             power_w: 123.4567,
+            battery_v: Some(15.2),
+            battery_a: Some(10.0),
+            battery_soc: Some(0.9),
+        }
+    }
+
+    pub(crate) fn point(p: [f64; 3]) -> ActiveTarget {
+        ActiveTarget {
+            pos_ned_m: Vector3::from(p),
+            leg_from_ned_m: None,
+            mission_seq: None,
+            radius_m: None,
+            horizontal_only: false,
+            vertical_only: false,
         }
     }
 
@@ -362,6 +436,59 @@ mod tests {
         assert_eq!(row[t.column("landed").unwrap()], "in_air");
         assert_eq!(row[t.column("vel_d_mps").unwrap()], "0.0000", "no -0");
         assert_eq!(row[t.column("act4_norm").unwrap()], "");
+        assert_eq!(t.numbers("battery_power_w"), vec![Some(152.0)]);
+        assert_eq!(row[t.column("cross_track_m").unwrap()], "", "no leg");
+    }
+
+    #[test]
+    fn without_a_target_the_target_columns_are_empty_not_zero() {
+        let mut r = sample(0.0);
+        r.target = None;
+        let mut text = header();
+        format_row(&r, &mut text);
+        let t = TruthTable::parse(&text).unwrap();
+        for c in [
+            "target_n_m",
+            "target_e_m",
+            "target_d_m",
+            "tracking_error_m",
+            "target_dist_m",
+            "cross_track_m",
+            "along_track_m",
+            "mission_seq",
+        ] {
+            assert_eq!(t.rows[0][t.column(c).unwrap()], "", "{c}");
+        }
+        assert_eq!(t.rows[0][t.column("mode").unwrap()], "pos_hold");
+    }
+
+    #[test]
+    fn on_a_leg_the_error_is_the_cross_track_distance() {
+        let mut r = sample(0.0);
+        // Leg from (0, 0) to (100, 0) at 10 m; the vehicle 3 m east of it,
+        // 40 m along.
+        r.pos_ned_m = [40.0, 3.0, -10.0];
+        r.target = Some(ActiveTarget {
+            leg_from_ned_m: Some(Vector3::new(0.0, 0.0, -10.0)),
+            mission_seq: Some(2),
+            ..point([100.0, 0.0, -10.0])
+        });
+        let mut text = header();
+        format_row(&r, &mut text);
+        let t = TruthTable::parse(&text).unwrap();
+        let n = |c: &str| t.numbers(c)[0].unwrap();
+        assert!((n("tracking_error_m") - 3.0).abs() < 1e-9);
+        assert!((n("cross_track_m") - 3.0).abs() < 1e-9);
+        assert!((n("along_track_m") - 40.0).abs() < 1e-9);
+        assert!((n("target_dist_m") - (60.0f64.hypot(3.0))).abs() < 1e-4);
+        assert_eq!(n("mission_seq"), 2.0);
+        // On a circle: the distance from it.
+        r.target = Some(ActiveTarget {
+            radius_m: Some(80.0),
+            ..point([0.0, 0.0, -10.0])
+        });
+        r.pos_ned_m = [0.0, 90.0, -10.0];
+        assert!((r.tracking_error_m().unwrap() - 10.0).abs() < 1e-9);
     }
 
     #[test]

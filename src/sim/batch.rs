@@ -344,7 +344,9 @@ pub fn run_one_tapped(
     let mut rec = vec![VehicleTapState::default(); sysids.len()];
     if let Some(tap) = tap {
         for (a, &sysid) in world.agents.iter().zip(&sysids) {
-            tap.sink.event(sysid, 0.0, crate::sim::tap::spawn_record(a));
+            for e in crate::sim::tap::spawn_records(a, &frame) {
+                tap.sink.event(sysid, 0.0, e);
+            }
             tap.sink.truth(sysid, crate::sim::tap::truth_row(a, &frame));
         }
     }

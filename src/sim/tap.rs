@@ -98,12 +98,15 @@ pub fn truth_row(agent: &Agent, frame: &LocalFrame) -> TruthRow {
         alpha_rad: air.map(|d| d.alpha_rad),
         beta_rad: air.map(|d| d.beta_rad),
         actuators: a,
-        target_ned_m: agent.position_target().map(|t| [t.x, t.y, t.z]),
+        target: agent.active_target(),
         mode: agent.mode(),
         armed: agent.armed(),
         landed: agent.landed_state(),
         wind_ned_mps: agent.wind_ned_mps().into(),
         power_w: agent.power_w(),
+        battery_v: Some(agent.battery().voltage_v()),
+        battery_a: Some(agent.battery().current_a()),
+        battery_soc: Some(agent.battery().soc()),
     }
 }
 
@@ -113,6 +116,25 @@ pub fn spawn_record(agent: &Agent) -> EventRecord {
         kind: agent.kind().name().to_string(),
         name: agent.name().to_string(),
     }
+}
+
+/// The events that introduce `agent` to a recording: its `spawn`, and a
+/// `mission_uploaded` for the mission it already holds (a scenario's
+/// `[[fleet]] mission`), so that the summary counts its items and the plot
+/// draws its waypoints.
+pub fn spawn_records(agent: &Agent, frame: &LocalFrame) -> Vec<EventRecord> {
+    let mut out = vec![spawn_record(agent)];
+    if !agent
+        .mission()
+        .items(crate::vehicle::MissionType::Mission)
+        .is_empty()
+    {
+        out.push(EventRecord::MissionUploaded {
+            items: agent.mission().total(),
+            waypoints_ned_m: mission_waypoints_ned_m(agent, frame),
+        });
+    }
+    out
 }
 
 /// The event record of an agent's event (None for mission progress that
@@ -198,7 +220,7 @@ pub fn command_record(msg: &MavMessage) -> Option<EventRecord> {
 
 /// The `mission_uploaded` event of an outbound MISSION_ACK that accepts
 /// an upload of a mission proper (not a fence or rally points), with the
-/// number of items `agent` now holds and the positions of its navigation
+/// number of items `agent` now holds (less ArduPilot's home item) and the positions of its navigation
 /// items that have one (NED m in `frame`, for the plot).
 pub fn mission_uploaded_record(
     msg: &MavMessage,
@@ -212,10 +234,8 @@ pub fn mission_uploaded_record(
     (ack.mavtype == MavMissionResult::MAV_MISSION_ACCEPTED
         && ack.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION)
         .then(|| EventRecord::MissionUploaded {
-            items: agent
-                .mission()
-                .items(crate::vehicle::MissionType::Mission)
-                .len() as u16,
+            // As a GCS counts them: ArduPilot's home item is not one.
+            items: agent.mission().total(),
             waypoints_ned_m: mission_waypoints_ned_m(agent, frame),
         })
 }

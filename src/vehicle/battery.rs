@@ -154,6 +154,24 @@ impl Battery {
         self.current_a
     }
 
+    /// Electrical power drawn from the pack now, W: terminal voltage ×
+    /// current (the truth).
+    pub fn power_w(&self) -> Real {
+        self.voltage_v * self.current_a
+    }
+
+    /// Charge drawn since the start (or the last reset), mAh (the truth;
+    /// stays 0 when the pack does not drain).
+    pub fn consumed_mah(&self) -> Real {
+        self.consumed_mah
+    }
+
+    /// Energy drawn since the start, J (the truth; stays 0 when the pack
+    /// does not drain).
+    pub fn energy_j(&self) -> Real {
+        self.energy_j
+    }
+
     /// The fault in force, if any.
     pub fn fault(&self) -> Option<BatteryFault> {
         self.fault

@@ -15,7 +15,7 @@ pub mod rover;
 pub mod sensors;
 
 pub use agent::{
-    ADSB_RANGE_RANGE_M, Agent, AgentConfig, BaseView, BatteryFailsafe, Collision, CollisionWith,
+    ADSB_RANGE_RANGE_M, ActiveTarget, Agent, AgentConfig, BaseView, BatteryFailsafe, Collision, CollisionWith,
     DEFAULT_DATALINK_LOSS_TIMEOUT_S, DEFAULT_POSITION_LOSS_TIMEOUT_S, DescentProfile, Event,
     FailsafeAction, FenceAction, FenceConfig, FollowConfig, LandedState, MAX_RING_SECTORS,
     Proximity, SENSOR_MIN_RANGE_M, SENSOR_RANGE_RANGE_M, SENSOR_RATE_RANGE_HZ, SensorConfig,

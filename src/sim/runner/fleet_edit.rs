@@ -92,8 +92,9 @@ impl Runner {
                 self.slots.last_mut().expect("just added"),
             );
             slot.links.iter_mut().for_each(|l| l.set_tap(true));
-            tap.sink
-                .event(sysid, agent.time_s(), crate::sim::tap::spawn_record(agent));
+            for e in crate::sim::tap::spawn_records(agent, self.world.frame()) {
+                tap.sink.event(sysid, agent.time_s(), e);
+            }
         }
         let info = self.info(self.slots.len() - 1);
         let line = self.describe_one(self.slots.len() - 1);

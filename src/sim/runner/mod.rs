@@ -378,8 +378,9 @@ impl Runner {
         for (agent, slot) in self.world.agents.iter().zip(self.slots.iter_mut()) {
             slot.links.iter_mut().for_each(|l| l.set_tap(true));
             let sysid = slot.endpoint.sysid;
-            tap.sink
-                .event(sysid, agent.time_s(), tap::spawn_record(agent));
+            for e in tap::spawn_records(agent, &frame) {
+                tap.sink.event(sysid, agent.time_s(), e);
+            }
             if tap.truth_due(agent.time_s()) {
                 tap.sink.truth(sysid, tap::truth_row(agent, &frame));
             }

@@ -8,6 +8,7 @@ mod faults;
 mod fence;
 mod nav;
 mod step;
+mod target;
 
 use crate::env::atmosphere::AirState;
 use crate::env::geodesy::LocalFrame;
@@ -30,6 +31,7 @@ pub use config::{
 };
 pub(crate) use core::{BatteryWatch, Core, DatalinkWatch, Nav};
 pub use faults::MOTOR_FAILURE_DETECT_S;
+pub use target::ActiveTarget;
 
 /// A vehicle moving faster than this, m/s, has left physics: it is
 /// stopped as crashed.

@@ -48,6 +48,10 @@ pub struct MissionExecutor {
     /// True while the current item is a takeoff climb (bodies limit the
     /// climb rate as in a takeoff).
     taking_off: bool,
+    /// Where the leg to the current navigation item began: the hold point
+    /// when the item started (the previous item's point, or where the
+    /// vehicle was holding). Set once per item; read by [`Self::leg`].
+    leg_from: Vector3,
 }
 
 impl Default for MissionExecutor {
@@ -70,6 +74,7 @@ impl MissionExecutor {
             phase: Phase::Start,
             jumps_done: Vec::new(),
             taking_off: false,
+            leg_from: Vector3::zeros(),
         }
     }
 
@@ -165,6 +170,17 @@ impl MissionExecutor {
     /// True while the current item is a takeoff climb.
     pub fn taking_off(&self) -> bool {
         self.taking_off
+    }
+
+    /// The leg being flown while the current navigation item is approached:
+    /// (where it began, the item's point), NED m. None while waiting at an
+    /// item, circling, or not flying one (computed on request: the
+    /// recorder's, not the step's).
+    pub fn leg(&self) -> Option<(Vector3, Vector3)> {
+        match self.phase {
+            Phase::Approach(t) if self.state == MissionState::Active => Some((self.leg_from, t)),
+            _ => None,
+        }
     }
 
     /// Makes `seq` the current item. A completed mission becomes not

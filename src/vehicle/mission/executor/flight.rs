@@ -254,6 +254,7 @@ impl MissionExecutor {
         if let Some(y) = yaw {
             core.nav.hold_yaw_rad = y;
         }
+        self.leg_from = core.nav.hold_pos_ned_m;
         core.nav.hold_pos_ned_m = t;
         self.phase = Phase::Approach(t);
         Flow::Continue

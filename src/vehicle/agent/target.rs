@@ -1,0 +1,235 @@
+//! What the vehicle is steering to in its current mode, for the recorder
+//! and other observers: computed on request from the navigation state (the
+//! step never calls it).
+
+use super::Agent;
+use crate::math::{Real, Vector3};
+use crate::vehicle::{FlightMode, VehicleKind};
+
+/// The reference an agent tracks now: a point, possibly the end of a leg
+/// or the centre of a circle, with how the tracking error is measured
+/// ([`ActiveTarget::error_m`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActiveTarget {
+    /// The point: the active mission item, the guided setpoint, the hold
+    /// point, the takeoff point, the return point, the touchdown point, an
+    /// orbit's or a loiter's centre, the follow point. NED m.
+    pub pos_ned_m: Vector3,
+    /// Where the leg to the point began, while one is flown (a mission
+    /// item's approach, the return leg of RTL), NED m.
+    pub leg_from_ned_m: Option<Vector3>,
+    /// The mission item (sequence number) the point belongs to, in
+    /// mission mode.
+    pub mission_seq: Option<u16>,
+    /// The radius of the circle flown round the point (an orbit, a
+    /// plane's loiter), m: the error is the distance from the circle.
+    pub radius_m: Option<Real>,
+    /// Only the horizontal distance counts: landing (the descent is the
+    /// manoeuvre, not an error) and ground and surface vehicles.
+    pub horizontal_only: bool,
+    /// Only the vertical distance counts (altitude hold).
+    pub vertical_only: bool,
+}
+
+impl ActiveTarget {
+    fn point(pos_ned_m: Vector3) -> Self {
+        Self {
+            pos_ned_m,
+            leg_from_ned_m: None,
+            mission_seq: None,
+            radius_m: None,
+            horizontal_only: false,
+            vertical_only: false,
+        }
+    }
+
+    fn delta(&self, pos: Vector3) -> Vector3 {
+        let mut d = pos - self.pos_ned_m;
+        if self.horizontal_only {
+            d.z = 0.0;
+        }
+        if self.vertical_only {
+            d.x = 0.0;
+            d.y = 0.0;
+        }
+        d
+    }
+
+    /// Distance from `pos` to the point, m (horizontal or vertical only
+    /// when so marked).
+    pub fn distance_m(&self, pos: Vector3) -> Real {
+        self.delta(pos).norm()
+    }
+
+    /// Cross-track and along-track distances of `pos` to the leg, m: the
+    /// distance from the leg's line, and how far along the leg from its
+    /// start the foot of that perpendicular is (negative before the
+    /// start, beyond the leg's length past the point). None without a leg
+    /// or for a leg shorter than 1 cm.
+    pub fn leg_track_m(&self, pos: Vector3) -> Option<(Real, Real)> {
+        let from = self.leg_from_ned_m?;
+        let mut leg = self.pos_ned_m - from;
+        let mut rel = pos - from;
+        if self.horizontal_only {
+            leg.z = 0.0;
+            rel.z = 0.0;
+        }
+        let len = leg.norm();
+        if len < 0.01 {
+            return None;
+        }
+        let u = leg / len;
+        let along = rel.dot(&u);
+        let cross = (rel - u * along).norm();
+        Some((cross, along))
+    }
+
+    /// The tracking error of `pos`, m: on a leg, the distance to the leg
+    /// (to its nearer end outside it); on a circle, the distance from the
+    /// circle; otherwise the distance to the point.
+    pub fn error_m(&self, pos: Vector3) -> Real {
+        if let Some(r) = self.radius_m {
+            let d = self.delta(pos);
+            let radial = d.xy().norm() - r;
+            return (radial * radial + d.z * d.z).sqrt();
+        }
+        if let (Some(from), Some((cross, along))) = (self.leg_from_ned_m, self.leg_track_m(pos)) {
+            let len = {
+                let mut l = self.pos_ned_m - from;
+                if self.horizontal_only {
+                    l.z = 0.0;
+                }
+                l.norm()
+            };
+            return if along < 0.0 {
+                let mut d = pos - from;
+                if self.horizontal_only {
+                    d.z = 0.0;
+                }
+                d.norm()
+            } else if along > len {
+                self.distance_m(pos)
+            } else {
+                cross
+            };
+        }
+        self.distance_m(pos)
+    }
+}
+
+impl Agent {
+    /// What the agent steers to in its current mode, or None when it has
+    /// no position reference (disarmed, manual and stabilized modes, a
+    /// velocity or attitude setpoint, a mission with nothing to fly).
+    /// Computed on request (for the recorder and the live view), never in
+    /// the step.
+    pub fn active_target(&self) -> Option<ActiveTarget> {
+        if !self.core.armed {
+            return None;
+        }
+        let kind = self.kind();
+        let nav = &self.core.nav;
+        let pos = self.pos_ned_m();
+        let ground = !kind.is_aircraft();
+        let plane = kind == VehicleKind::FixedWing;
+        let loiter_r = self.fixed_wing().map(|f| f.ctrl.gains.loiter_radius_m);
+        // Holding a point: a plane circles it, a ground vehicle drives to
+        // it on the surface, a multirotor hovers at it.
+        let hold = |p: Vector3| {
+            let mut t = ActiveTarget::point(p);
+            t.horizontal_only = ground;
+            if plane {
+                t.radius_m = loiter_r;
+            }
+            t
+        };
+        let touchdown = |x: Real, y: Real| ActiveTarget {
+            horizontal_only: true,
+            ..ActiveTarget::point(Vector3::new(x, y, self.core.ground_down_m()))
+        };
+        let t = match self.core.mode {
+            FlightMode::Manual | FlightMode::Stabilized => return None,
+            FlightMode::AltHold if !plane => ActiveTarget {
+                vertical_only: true,
+                ..ActiveTarget::point(Vector3::new(pos.x, pos.y, nav.hold_pos_ned_m.z))
+            },
+            FlightMode::AltHold => return None,
+            FlightMode::Takeoff => ActiveTarget::point(nav.takeoff_target_ned_m),
+            FlightMode::Guided => {
+                if nav.attitude_target.is_some() && kind.is_aircraft() {
+                    return None;
+                }
+                let sp = nav.setpoint;
+                let velocity = sp.vel_ned_mps.iter().any(Option::is_some);
+                match sp.pos_ned_m {
+                    [Some(x), Some(y), z] if ground || plane => {
+                        hold(Vector3::new(x, y, z.unwrap_or(nav.hold_pos_ned_m.z)))
+                    }
+                    [Some(x), Some(y), Some(z)] => ActiveTarget::point(Vector3::new(x, y, z)),
+                    _ if velocity => return None,
+                    _ => hold(nav.hold_pos_ned_m),
+                }
+            }
+            FlightMode::Mission => {
+                if !self.mission.is_valid() {
+                    return Some(hold(nav.hold_pos_ned_m));
+                }
+                if nav.mission_takeoff {
+                    let mut t = ActiveTarget::point(nav.takeoff_target_ned_m);
+                    t.mission_seq = Some(self.mission.current());
+                    return Some(t);
+                }
+                let mut t = match self.mission.leg() {
+                    Some((from, to)) => ActiveTarget {
+                        leg_from_ned_m: Some(from),
+                        horizontal_only: ground,
+                        ..ActiveTarget::point(to)
+                    },
+                    None => hold(nav.hold_pos_ned_m),
+                };
+                if !self.mission.is_complete() {
+                    t.mission_seq = Some(self.mission.current());
+                }
+                t
+            }
+            FlightMode::Land if plane => touchdown(nav.home_ned_m.x, nav.home_ned_m.y),
+            FlightMode::Land => touchdown(nav.hold_pos_ned_m.x, nav.hold_pos_ned_m.y),
+            FlightMode::ReturnToLaunch => {
+                let home = nav.home_ned_m;
+                let rtl_z = (home.z - self.core.config.rtl_alt_m).min(nav.hold_pos_ned_m.z);
+                if ground {
+                    hold(Vector3::new(home.x, home.y, pos.z))
+                } else if plane {
+                    hold(Vector3::new(home.x, home.y, rtl_z))
+                } else if let (Some(_), Some(base)) = (nav.base_index, self.core.base) {
+                    ActiveTarget::point(base.deck_ned_m)
+                } else {
+                    let above = Vector3::new(nav.hold_pos_ned_m.x, nav.hold_pos_ned_m.y, rtl_z);
+                    match nav.rtl_phase {
+                        0 => ActiveTarget::point(above),
+                        1 => ActiveTarget {
+                            leg_from_ned_m: Some(above),
+                            ..ActiveTarget::point(Vector3::new(home.x, home.y, rtl_z))
+                        },
+                        _ => touchdown(home.x, home.y),
+                    }
+                }
+            }
+            FlightMode::Orbit => match nav.orbit {
+                Some(o) if kind.is_aircraft() => {
+                    let r = match loiter_r {
+                        Some(l) => o.radius_m.abs().max(l * 0.5),
+                        None => o.radius_m.abs(),
+                    };
+                    ActiveTarget {
+                        radius_m: Some(r),
+                        ..ActiveTarget::point(o.centre_ned_m)
+                    }
+                }
+                _ => hold(nav.hold_pos_ned_m),
+            },
+            FlightMode::Hold | FlightMode::PosHold | FlightMode::Follow => hold(nav.hold_pos_ned_m),
+        };
+        Some(t)
+    }
+}
