@@ -19,8 +19,10 @@ pub fn run(dir: &Path) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The summary as aligned text: a line about the run, then one row per
-/// vehicle.
+/// The summary as aligned text: a line about the run, one row per
+/// vehicle (energy drawn from the battery, charge used, lowest voltage,
+/// state of charge at the end; mission items reached of those uploaded),
+/// then the tracking error per mode.
 pub fn table(s: &RunSummary) -> String {
     let mut out = format!(
         "{} vehicles, {:.1} s simulated, {} records dropped{}\n",
@@ -42,12 +44,15 @@ pub fn table(s: &RunSummary) -> String {
         "err_max_m",
         "err_rms_m",
         "energy_kJ",
+        "used_mAh",
+        "min_V",
+        "soc_end",
         "collisions",
         "crashed",
         "mission",
     ];
     let opt = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.2}"));
-    let rows: Vec<[String; 11]> = s
+    let rows: Vec<[String; 14]> = s
         .vehicles
         .iter()
         .map(|v| {
@@ -60,6 +65,10 @@ pub fn table(s: &RunSummary) -> String {
                 opt(v.max_tracking_error_m),
                 opt(v.rms_tracking_error_m),
                 format!("{:.2}", v.energy_j / 1000.0),
+                format!("{:.0}", v.battery_used_mah),
+                opt(v.battery_min_v),
+                v.battery_soc_end
+                    .map_or_else(|| "-".to_string(), |x| format!("{:.0} %", x * 100.0)),
                 v.collisions.to_string(),
                 if v.crashed { "yes" } else { "no" }.to_string(),
                 if v.mission_items == 0 {
@@ -99,6 +108,20 @@ pub fn table(s: &RunSummary) -> String {
     out += &line(&mut head.iter().copied());
     for r in &rows {
         out += &line(&mut r.iter().map(String::as_str));
+    }
+    if s.vehicles.iter().any(|v| !v.tracking_by_mode.is_empty()) {
+        out += "tracking error by mode (max / rms m, rows with a target):\n";
+        for v in &s.vehicles {
+            if v.tracking_by_mode.is_empty() {
+                continue;
+            }
+            let modes: Vec<String> = v
+                .tracking_by_mode
+                .iter()
+                .map(|(m, t)| format!("{m} {:.2} / {:.2} ({})", t.max_m, t.rms_m, t.rows))
+                .collect();
+            out += &format!("  {}: {}\n", v.sysid, modes.join(", "));
+        }
     }
     out
 }

@@ -472,6 +472,11 @@ impl FixedWingBody {
 
     /// In Takeoff mode, or flying a mission's NAV_TAKEOFF item (which
     /// starts from the runway like the Takeoff mode).
+    /// Where the takeoff started (the runway's start), NED m.
+    pub fn runway_start_ned_m(&self) -> Vector3 {
+        self.runway_start_ned_m
+    }
+
     fn taking_off(core: &Core) -> bool {
         core.mode == FlightMode::Takeoff
             || (core.mode == FlightMode::Mission && core.nav.mission_takeoff)

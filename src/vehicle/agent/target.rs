@@ -147,6 +147,42 @@ impl Agent {
             horizontal_only: true,
             ..ActiveTarget::point(Vector3::new(x, y, self.core.ground_down_m()))
         };
+        // A climb to `p` straight up from the ground below it: the error is
+        // the horizontal drift (and any overshoot above `p`).
+        let climb = |p: Vector3| ActiveTarget {
+            leg_from_ned_m: Some(Vector3::new(p.x, p.y, self.core.ground_down_m())),
+            ..ActiveTarget::point(p)
+        };
+        // A plane's takeoff: the runway's centre line (1 km of it) at the
+        // takeoff altitude, counted horizontally.
+        let runway = || {
+            let f = self.fixed_wing()?;
+            let from = f.runway_start_ned_m();
+            let (s, c) = f.runway_yaw_rad.sin_cos();
+            let z = nav.takeoff_target_ned_m.z;
+            Some(ActiveTarget {
+                leg_from_ned_m: Some(Vector3::new(from.x, from.y, z)),
+                horizontal_only: true,
+                ..ActiveTarget::point(Vector3::new(from.x + 1000.0 * c, from.y + 1000.0 * s, z))
+            })
+        };
+        let taking_off = self.core.mode == FlightMode::Takeoff
+            || (self.core.mode == FlightMode::Mission && nav.mission_takeoff);
+        if taking_off {
+            let mut t = if plane {
+                runway()?
+            } else {
+                climb(nav.takeoff_target_ned_m)
+            };
+            if self.core.mode == FlightMode::Mission {
+                t.mission_seq = Some(self.mission.current());
+            }
+            return Some(t);
+        }
+        // An aircraft on the ground, not taking off, tracks nothing.
+        if self.core.landed && kind.is_aircraft() {
+            return None;
+        }
         let t = match self.core.mode {
             FlightMode::Manual | FlightMode::Stabilized => return None,
             FlightMode::AltHold if !plane => ActiveTarget {
@@ -154,7 +190,7 @@ impl Agent {
                 ..ActiveTarget::point(Vector3::new(pos.x, pos.y, nav.hold_pos_ned_m.z))
             },
             FlightMode::AltHold => return None,
-            FlightMode::Takeoff => ActiveTarget::point(nav.takeoff_target_ned_m),
+            FlightMode::Takeoff => return None,
             FlightMode::Guided => {
                 if nav.attitude_target.is_some() && kind.is_aircraft() {
                     return None;
@@ -173,11 +209,6 @@ impl Agent {
             FlightMode::Mission => {
                 if !self.mission.is_valid() {
                     return Some(hold(nav.hold_pos_ned_m));
-                }
-                if nav.mission_takeoff {
-                    let mut t = ActiveTarget::point(nav.takeoff_target_ned_m);
-                    t.mission_seq = Some(self.mission.current());
-                    return Some(t);
                 }
                 let mut t = match self.mission.leg() {
                     Some((from, to)) => ActiveTarget {
@@ -206,7 +237,7 @@ impl Agent {
                 } else {
                     let above = Vector3::new(nav.hold_pos_ned_m.x, nav.hold_pos_ned_m.y, rtl_z);
                     match nav.rtl_phase {
-                        0 => ActiveTarget::point(above),
+                        0 => climb(above),
                         1 => ActiveTarget {
                             leg_from_ned_m: Some(above),
                             ..ActiveTarget::point(Vector3::new(home.x, home.y, rtl_z))
