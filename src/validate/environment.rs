@@ -1,6 +1,6 @@
 //! Environment checks: the ISA against the standard table and Dryden
 //! turbulence (MIL-F-8785C) scales and generated statistics,
-//! references.md C4.
+//! [C4].
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -12,8 +12,8 @@ use crate::math::Real;
 
 const G_ISA: &str = "atmosphere";
 const G_TURB: &str = "turbulence";
-const ISA_SRC: &str = "ISA / MathWorks atmosisa (references.md C4)";
-const MIL: &str = "MIL-F-8785C (references.md C4)";
+const ISA_SRC: &str = "ISA / MathWorks atmosisa [C4]";
+const MIL: &str = "MIL-F-8785C [C4]";
 
 /// The ISA at 0, 1, 11 and 20 km (geopotential) against the standard
 /// table, each quantity within 0.1 % (0.2 % for the 20 km density, given
@@ -120,7 +120,7 @@ pub fn dryden_statistics() -> Vec<Check> {
         out.push(Check::rel(
             G_TURB,
             &format!("generated σ_{axis} / σ_{axis} (moderate, 50 m)"),
-            "Dryden forming filters, MIL-F-8785C (references.md C4)",
+            "Dryden forming filters, MIL-F-8785C [C4]",
             var.sqrt() / scales.sigma_mps[i],
             1.0,
             0.05,
@@ -155,7 +155,7 @@ pub fn dryden_statistics() -> Vec<Check> {
         out.push(Check::rel(
             G_TURB,
             &format!("generated L_{axis} / L_{axis} (autocorrelation)"),
-            "Dryden autocorrelation, MIL-F-8785C (references.md C4)",
+            "Dryden autocorrelation, MIL-F-8785C [C4]",
             xi / scales.length_m[i],
             1.0,
             0.05,

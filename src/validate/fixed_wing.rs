@@ -8,7 +8,7 @@ use crate::model::fixed_wing::{FixedWingInput, FixedWingModel, FixedWingState, S
 use crate::params::VehicleParams;
 
 const G: &str = "fixed wing";
-const SRC: &str = "Beard & McLain Aerosonde, mavsim chap5_check.py (references.md C1)";
+const SRC: &str = "Beard & McLain Aerosonde, mavsim chap5_check.py [C1]";
 
 /// The built-in plane's model (the Aerosonde).
 pub fn model() -> FixedWingModel {
@@ -20,7 +20,7 @@ pub fn model() -> FixedWingModel {
 
 /// Trim at 25 m/s, straight and level: α and δe within 5 % of the
 /// reference, the thrust balance (≈ 10.33 N, the throttle itself is not a
-/// hard target: references.md C1) and the trim residual.
+/// hard target: [C1]) and the trim residual.
 pub fn trim() -> Vec<Check> {
     let m = model();
     let t = m.trim(25.0).expect("trim at 25 m/s");
@@ -47,7 +47,7 @@ pub fn trim() -> Vec<Check> {
         Check::abs(
             G,
             "trim thrust at 25 m/s",
-            "10.33 N trim solved with the public parameters (references.md C1)",
+            "10.33 N trim solved with the public parameters [C1]",
             thrust,
             10.33,
             0.3,
@@ -97,7 +97,7 @@ fn fmt_eig(e: (Real, Real)) -> String {
 /// the real and imaginary parts each within 10 % too, except the phugoid's
 /// real part (its damping comes from the thrust's speed derivative; the
 /// reference was linearised at the course's propeller operating point,
-/// not at the public-parameter trim, references.md C1).
+/// not at the public-parameter trim, [C1]).
 pub fn modes() -> Vec<Check> {
     let m = model();
     let t = m.trim(25.0).expect("trim");
@@ -129,6 +129,7 @@ pub fn modes() -> Vec<Check> {
             },
             value: err,
             pass: err < 0.10 && re_ok && im_ok,
+            consistency: false,
         });
     }
     out

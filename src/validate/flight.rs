@@ -3,9 +3,10 @@
 //! headless [`World`] (no MAVLink). Rise time (10 → 90 %), settling time
 //! (last time outside ± 0.5 m), overshoot and land-to-disarm time.
 //!
-//! `references.md` publishes no such figures for a reference autopilot
-//! (PX4 or ArduPilot), so the comparison column says so and the verdict
-//! uses the project's own limits ([`LIMITS`]).
+//! These rows are judged against the project's own limits ([`LIMITS`]):
+//! consistency checks. The comparison with a real autopilot, flown by the
+//! procedure of a measured ArduCopter SITL flight, is
+//! [`super::ardupilot`].
 
 use super::Check;
 use crate::math::Real;
@@ -153,8 +154,8 @@ pub fn compare() -> Vec<FlightMetrics> {
     VEHICLES.iter().map(|v| fly(v)).collect()
 }
 
-const NO_FIGURE: &str = "no published figure";
-const SRC: &str = "references.md (none for PX4 or ArduPilot); project limit";
+const NO_FIGURE: &str = "project limit (ArduPilot: see its reference flight)";
+const SRC: &str = "project limit";
 
 /// The checks of the comparison: each figure under its limit.
 pub fn checks(flights: &[FlightMetrics]) -> Vec<Check> {
@@ -189,7 +190,7 @@ pub fn markdown(flights: &[FlightMetrics]) -> String {
     for f in flights {
         out.push_str(&format!(" {} |", f.vehicle));
     }
-    out.push_str(" reference autopilot (PX4 / ArduPilot) | limit | result |\n|---|");
+    out.push_str(" reference | limit | result |\n|---|");
     for _ in flights {
         out.push_str("---|");
     }

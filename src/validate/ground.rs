@@ -1,6 +1,6 @@
 //! Rover and boat checks: ArduPilot's rover SITL figures (top speed,
 //! acceleration, turning) and Fossen's Otter (steady surge, drift with the
-//! current), references.md C3.
+//! current), [C3].
 
 use super::Check;
 use crate::math::{Real, Vector3};
@@ -11,8 +11,8 @@ use crate::vehicle::{Command, FlightMode, Setpoint};
 
 const G_ROVER: &str = "rover";
 const G_BOAT: &str = "boat";
-const SITL: &str = "ArduPilot SIM_Rover.cpp (references.md C3)";
-const OTTER: &str = "Fossen Otter, otter.py (references.md C3)";
+const SITL: &str = "ArduPilot SIM_Rover.cpp [C3]";
+const OTTER: &str = "Fossen Otter, otter.py [C3]";
 
 /// A built-in rover's params (`rover` or `rover_skid`).
 pub fn rover_params(name: &str) -> RoverParams {

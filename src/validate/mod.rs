@@ -10,15 +10,22 @@
 //! `tests/validation.rs`) assert on the same rows, so the report and the
 //! test suite cannot disagree.
 //!
-//! References are those of `references.md` (the project's reference
-//! sheet): Beard & McLain's Aerosonde, ArduPilot's rover SITL, Fossen's
-//! Otter, MIL-F-8785C Dryden turbulence and the ISA.
+//! Every row that validates cites its source by the ID of its entry in
+//! `docs/references.md` (`[C1]`, `[F1]`, …: Beard & McLain's Aerosonde,
+//! ArduPilot's rover SITL and Fossen's Otter, MIL-F-8785C Dryden
+//! turbulence and the ISA, a flight measured on ArduCopter SITL). Rows
+//! that check the model against itself (its own equations, a parameter
+//! read back, a symmetry, the project's limits) are consistency checks,
+//! listed apart ([`Check::consistency`]). The report fails when a
+//! validation row cites nothing or an ID that `docs/references.md` lacks
+//! ([`reference_problems`]).
 //!
 //! ```
 //! let rows = mavswarm::validate::multirotor::hover();
 //! assert!(rows.iter().all(|c| c.pass), "{rows:?}");
 //! ```
 
+pub mod ardupilot;
 pub mod environment;
 pub mod fixed_wing;
 pub mod flight;
@@ -46,6 +53,93 @@ pub struct Check {
     pub value: Real,
     /// True when the measured figure is within tolerance.
     pub pass: bool,
+    /// True for a consistency check: the model against itself (its own
+    /// equations, a parameter read back, a symmetry, a project limit), not
+    /// against an outside source.
+    pub consistency: bool,
+}
+
+/// `docs/references.md`, the sources every validation row cites.
+pub const REFERENCES_MD: &str = include_str!("../../docs/references.md");
+
+/// The IDs `text` cites: `[C1]`, `[F1]`, … (an upper-case letter, then
+/// letters, digits or `-`, in square brackets).
+pub fn cited_ids(text: &str) -> Vec<&str> {
+    let mut out = Vec::new();
+    let mut rest = text;
+    while let Some(i) = rest.find('[') {
+        rest = &rest[i + 1..];
+        let Some(j) = rest.find(']') else { break };
+        let id = &rest[..j];
+        let ok = id.chars().next().is_some_and(|c| c.is_ascii_uppercase())
+            && id
+                .chars()
+                .all(|c| c.is_ascii_uppercase() || c.is_ascii_digit() || c == '-');
+        if ok {
+            out.push(id);
+        }
+        rest = &rest[j..];
+    }
+    out
+}
+
+/// The entry IDs of a references file: each entry opens with an anchor
+/// `<a id="c1"></a>` and a heading `### C1. …`; the IDs are the headings'.
+pub fn reference_ids(references_md: &str) -> Vec<String> {
+    references_md
+        .lines()
+        .filter_map(|l| l.strip_prefix("### "))
+        .filter_map(|h| h.split_once('.').map(|(id, _)| id.trim().to_string()))
+        .filter(|id| !cited_ids(&format!("[{id}]")).is_empty())
+        .collect()
+}
+
+/// What is wrong with the citations of `checks` against `references_md`:
+/// a validation row that cites nothing, a row that cites an ID the file
+/// lacks, an entry without its anchor. Empty when every reference can be
+/// followed.
+pub fn reference_problems(checks: &[Check], references_md: &str) -> Vec<String> {
+    let ids = reference_ids(references_md);
+    let mut out = Vec::new();
+    for id in &ids {
+        let anchor = format!("<a id=\"{}\"></a>", id.to_lowercase());
+        if !references_md.contains(&anchor) {
+            out.push(format!("docs/references.md: entry {id} has no anchor {anchor}"));
+        }
+    }
+    for c in checks {
+        let cited = cited_ids(&c.source);
+        if cited.is_empty() && !c.consistency {
+            out.push(format!(
+                "{}: {}: a validation row that cites no entry of docs/references.md",
+                c.group, c.name
+            ));
+        }
+        for id in cited {
+            if !ids.iter().any(|i| i == id) {
+                out.push(format!(
+                    "{}: {}: cites [{id}], which docs/references.md lacks",
+                    c.group, c.name
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// `source` with each cited ID a link to its entry (`[C1](references.md#c1)`),
+/// for a report kept in `docs/`.
+pub fn link_citations(source: &str) -> String {
+    let mut out = source.to_string();
+    let mut seen: Vec<&str> = cited_ids(source);
+    seen.dedup();
+    for id in seen {
+        out = out.replace(
+            &format!("[{id}]"),
+            &format!("[{id}](references.md#{})", id.to_lowercase()),
+        );
+    }
+    out
 }
 
 /// Formats a figure with four significant digits (scientific notation
@@ -90,6 +184,7 @@ impl Check {
             tolerance: format!("± {} %", num(tol * 100.0)),
             value: got,
             pass: err <= tol,
+            consistency: false,
         }
     }
 
@@ -112,6 +207,7 @@ impl Check {
             tolerance: format!("± {} {unit}", num(tol)).trim_end().to_string(),
             value: got,
             pass: (got - want).abs() <= tol,
+            consistency: false,
         }
     }
 
@@ -144,8 +240,28 @@ impl Check {
             tolerance: tolerance.trim_end().to_string(),
             value: got,
             pass: got.is_finite() && got >= lo && got <= hi,
+            consistency: false,
         }
     }
+
+    /// The same row as a consistency check (the model against itself).
+    #[must_use]
+    pub fn consistency(mut self) -> Self {
+        self.consistency = true;
+        self
+    }
+}
+
+/// Every row of `rows` as a consistency check.
+fn consistent(rows: Vec<Check>) -> Vec<Check> {
+    rows.into_iter().map(Check::consistency).collect()
+}
+
+/// The rows of `rows` for which `pred` holds as consistency checks.
+fn consistent_if(rows: Vec<Check>, pred: impl Fn(&Check) -> bool) -> Vec<Check> {
+    rows.into_iter()
+        .map(|c| if pred(&c) { c.consistency() } else { c })
+        .collect()
 }
 
 /// All checks and the flight comparison.
@@ -155,29 +271,46 @@ pub struct Report {
     pub checks: Vec<Check>,
     /// The side-by-side flight comparison (arm, take off, step, land).
     pub flights: Vec<flight::FlightMetrics>,
+    /// The ArduPilot-flavoured quad flown by the procedure of the
+    /// ArduCopter SITL reference flight.
+    pub ardupilot: ardupilot::ApFlight,
+    /// The same flight with the `quad`'s own gains (shown, not judged).
+    pub ardupilot_untuned: ardupilot::ApFlight,
+    /// What is wrong with the citations ([`reference_problems`]); each is
+    /// also a failed row of `checks`.
+    pub reference_problems: Vec<String>,
 }
 
-/// Every model check, in report order (the flight comparison's checks
-/// included, last).
-pub fn all_checks(flights: &[flight::FlightMetrics]) -> Vec<Check> {
+/// Every model check, in report order (the flight comparisons' checks
+/// included, last), each marked validation or consistency: Newton's and
+/// Euler's laws, free fall, RK4's order, the trim residual and hold, the
+/// project's step and flight limits, a rover's parameters read back, the
+/// boat's symmetry and damping equilibrium and its drift with the current
+/// are the model against itself.
+pub fn all_checks(flights: &[flight::FlightMetrics], ap: &ardupilot::ApFlight) -> Vec<Check> {
     let mut c = Vec::new();
-    c.extend(multirotor::hover());
-    c.extend(multirotor::free_fall());
-    c.extend(multirotor::torque_free());
-    c.extend(multirotor::rk4_order());
-    c.extend(multirotor::step_response());
-    c.extend(fixed_wing::trim());
+    c.extend(consistent(multirotor::hover()));
+    c.extend(consistent(multirotor::free_fall()));
+    c.extend(consistent(multirotor::torque_free()));
+    c.extend(consistent(multirotor::rk4_order()));
+    c.extend(consistent(multirotor::step_response()));
+    c.extend(consistent_if(fixed_wing::trim(), |c| {
+        c.name.contains("residual")
+    }));
     c.extend(fixed_wing::modes());
-    c.extend(fixed_wing::open_loop_trim_hold());
-    c.extend(ground::rover_top_speed_and_acceleration());
-    c.extend(ground::rover_speed_step());
-    c.extend(ground::turning());
-    c.extend(ground::boat_surge());
-    c.extend(ground::boat_current_drift());
+    c.extend(consistent(fixed_wing::open_loop_trim_hold()));
+    c.extend(consistent(ground::rover_top_speed_and_acceleration()));
+    c.extend(consistent(ground::rover_speed_step()));
+    c.extend(consistent(ground::turning()));
+    c.extend(consistent_if(ground::boat_surge(), |c| {
+        !c.name.contains("U_max")
+    }));
+    c.extend(consistent(ground::boat_current_drift()));
     c.extend(environment::isa());
     c.extend(environment::dryden_scales());
     c.extend(environment::dryden_statistics());
-    c.extend(flight::checks(flights));
+    c.extend(consistent(flight::checks(flights)));
+    c.extend(ardupilot::checks(ap));
     c
 }
 
@@ -185,8 +318,43 @@ impl Report {
     /// Runs every check (a few seconds in a release build).
     pub fn run() -> Self {
         let flights = flight::compare();
-        let checks = all_checks(&flights);
-        Self { checks, flights }
+        let ardupilot = ardupilot::fly();
+        let checks = all_checks(&flights, &ardupilot);
+        let mut r = Self::from_checks(checks, flights, ardupilot, REFERENCES_MD);
+        r.ardupilot_untuned = ardupilot::fly_world(ardupilot::world_untuned());
+        r
+    }
+
+    /// A report of `checks` whose citations are checked against
+    /// `references_md`: each problem becomes a failed row (group
+    /// `references`), so the report, and `validate --report`, fail.
+    pub fn from_checks(
+        mut checks: Vec<Check>,
+        flights: Vec<flight::FlightMetrics>,
+        ardupilot: ardupilot::ApFlight,
+        references_md: &str,
+    ) -> Self {
+        let reference_problems = reference_problems(&checks, references_md);
+        for p in &reference_problems {
+            checks.push(Check {
+                group: "references",
+                name: p.clone(),
+                reference: "an entry of docs/references.md".into(),
+                source: "docs/references.md".into(),
+                measured: "missing".into(),
+                tolerance: "every citation resolves".into(),
+                value: Real::NAN,
+                pass: false,
+                consistency: false,
+            });
+        }
+        Self {
+            checks,
+            flights,
+            ardupilot,
+            ardupilot_untuned: ardupilot::ApFlight::default(),
+            reference_problems,
+        }
     }
 
     /// Checks that failed.
@@ -200,28 +368,55 @@ impl Report {
         (self.checks.len() - failed, failed)
     }
 
-    /// The report as Markdown: the check table, then the flight table.
+    /// (validation rows, consistency rows).
+    pub fn kinds(&self) -> (usize, usize) {
+        let consistency = self.checks.iter().filter(|c| c.consistency).count();
+        (self.checks.len() - consistency, consistency)
+    }
+
+    /// The report as Markdown: the validation table (each source linked
+    /// to its entry of `references.md`), the consistency table, then the
+    /// flight tables.
     pub fn markdown(&self) -> String {
         let cell = |s: &str| s.replace('|', "\\|");
         let (pass, fail) = self.counts();
+        let (validation, consistency) = self.kinds();
         let mut out = String::from("## Model and autopilot checks\n\n");
         out.push_str(&format!(
-            "{pass} passed, {fail} failed (`mavswarm validate --report`).\n\n"
+            "{pass} passed, {fail} failed (`mavswarm validate --report`): {validation} validation \
+             rows against a cited source, {consistency} consistency rows.\n\n"
         ));
-        out.push_str("| model | check | reference | source | measured | tolerance | result |\n");
-        out.push_str("| --- | --- | --- | --- | --- | --- | --- |\n");
-        for c in &self.checks {
-            out.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {} |\n",
-                c.group,
-                cell(&c.name),
-                cell(&c.reference),
-                cell(&c.source),
-                cell(&c.measured),
-                cell(&c.tolerance),
-                if c.pass { "pass" } else { "**FAIL**" }
-            ));
-        }
+        let table = |out: &mut String, consistency: bool| {
+            out.push_str("| model | check | reference | source | measured | tolerance | result |\n");
+            out.push_str("| --- | --- | --- | --- | --- | --- | --- |\n");
+            for c in self.checks.iter().filter(|c| c.consistency == consistency) {
+                out.push_str(&format!(
+                    "| {} | {} | {} | {} | {} | {} | {} |\n",
+                    c.group,
+                    cell(&c.name),
+                    cell(&c.reference),
+                    cell(&link_citations(&c.source)),
+                    cell(&c.measured),
+                    cell(&c.tolerance),
+                    if c.pass { "pass" } else { "**FAIL**" }
+                ));
+            }
+        };
+        out.push_str("### Validation: the model against a cited source\n\n");
+        out.push_str(
+            "Each source links to its entry in [references.md](references.md): the \
+             publication or measurement, and the figures used.\n\n",
+        );
+        table(&mut out, false);
+        out.push_str("\n### Consistency: the model against itself\n\n");
+        out.push_str(
+            "Its own equations (Newton, Euler, RK4's order, the trim), a parameter read \
+             back, a symmetry, the project's own limits. These catch bugs; they are not \
+             evidence that the model matches a real vehicle.\n\n",
+        );
+        table(&mut out, true);
+        out.push('\n');
+        out.push_str(&ardupilot::markdown(&self.ardupilot, &self.ardupilot_untuned));
         out.push('\n');
         out.push_str(&flight::markdown(&self.flights));
         out
