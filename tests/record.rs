@@ -863,7 +863,14 @@ fn a_scenario_mission_is_counted_tracked_and_plotted() {
     let items: Vec<_> = summary
         .vehicles
         .iter()
-        .map(|v| (v.kind.as_str(), v.mission_items, v.mission_items_reached, v.mission_complete))
+        .map(|v| {
+            (
+                v.kind.as_str(),
+                v.mission_items,
+                v.mission_items_reached,
+                v.mission_complete,
+            )
+        })
         .collect();
     // quad_square: takeoff, 4 waypoints, RTL; plane_box: takeoff, 4
     // waypoints, a jump; rover 4 waypoints; boat 4 waypoints and RTL.
@@ -896,10 +903,13 @@ fn a_scenario_mission_is_counted_tracked_and_plotted() {
     for sysid in [1u8, 2] {
         let v = &summary.vehicles[usize::from(sysid) - 1];
         let mission = &v.tracking_by_mode["mission"];
-        assert!(mission.rows > 100 && mission.rms_m > 0.0, "{sysid}: {mission:?}");
+        assert!(
+            mission.rows > 100 && mission.rms_m > 0.0,
+            "{sysid}: {mission:?}"
+        );
         assert!(v.max_tracking_error_m.unwrap() > 0.0);
-        let t = TruthTable::parse(&std::fs::read_to_string(truth_path(&run, sysid)).unwrap())
-            .unwrap();
+        let t =
+            TruthTable::parse(&std::fs::read_to_string(truth_path(&run, sysid)).unwrap()).unwrap();
         let (mode, cross, seq) = (
             t.column("mode").unwrap(),
             t.numbers("cross_track_m"),
@@ -914,14 +924,20 @@ fn a_scenario_mission_is_counted_tracked_and_plotted() {
             .collect();
         assert!(on_legs.len() > 100, "{sysid}: {} leg rows", on_legs.len());
         assert!(on_legs.iter().any(|c| *c > 0.01), "{sysid}");
-        assert!(seq.iter().flatten().any(|s| *s >= 2.0), "{sysid}: mission_seq");
+        assert!(
+            seq.iter().flatten().any(|s| *s >= 2.0),
+            "{sysid}: mission_seq"
+        );
     }
     // vehicles.csv and `mavswarm summary` say the same.
     let csv = std::fs::read_to_string(run.join("vehicles.csv")).unwrap();
     assert!(csv.lines().nth(1).unwrap().contains(",6,6,1,"), "{csv}");
     let out = mavswarm(&["summary".as_ref(), run.as_os_str()]);
     let table = String::from_utf8(out.stdout).unwrap();
-    assert!(table.contains("6/6 done") && table.contains("4/4 done"), "{table}");
+    assert!(
+        table.contains("6/6 done") && table.contains("4/4 done"),
+        "{table}"
+    );
     assert!(table.contains("mission "), "per-mode line: {table}");
 
     // The plot: per-vehicle maps (a 700 m plane circuit and 20 m loops),

@@ -137,13 +137,20 @@ fn validate_still_checks_a_scenario_and_refuses_mixed_forms() {
 #[test]
 fn every_validation_row_cites_an_entry_of_references_md() {
     let r = Report::run();
-    assert!(r.reference_problems.is_empty(), "{:#?}", r.reference_problems);
+    assert!(
+        r.reference_problems.is_empty(),
+        "{:#?}",
+        r.reference_problems
+    );
     let ids = validate::reference_ids(validate::REFERENCES_MD);
     for id in ["C1", "C2", "C3", "C4", "F1"] {
         assert!(ids.iter().any(|i| i == id), "{id} in {ids:?}");
     }
     let (validation, consistency) = r.kinds();
-    assert!(validation >= 30 && consistency >= 30, "{validation} / {consistency}");
+    assert!(
+        validation >= 30 && consistency >= 30,
+        "{validation} / {consistency}"
+    );
     for c in r.checks.iter().filter(|c| !c.consistency) {
         assert!(!validate::cited_ids(&c.source).is_empty(), "{}", c.name);
     }
@@ -163,15 +170,30 @@ fn every_validation_row_cites_an_entry_of_references_md() {
 
     // A row citing an entry the file lacks, and one citing nothing.
     let mut checks = r.checks.clone();
-    checks.push(validate::Check::abs("rover", "made up", "Nobody [C99]", 1.0, 1.0, 0.1, "m"));
-    checks.push(validate::Check::abs("rover", "uncited", "a blog", 1.0, 1.0, 0.1, "m"));
+    checks.push(validate::Check::abs(
+        "rover",
+        "made up",
+        "Nobody [C99]",
+        1.0,
+        1.0,
+        0.1,
+        "m",
+    ));
+    checks.push(validate::Check::abs(
+        "rover", "uncited", "a blog", 1.0, 1.0, 0.1, "m",
+    ));
     let bad = Report::from_checks(
         checks,
         r.flights.clone(),
         r.ardupilot.clone(),
         validate::REFERENCES_MD,
     );
-    assert_eq!(bad.reference_problems.len(), 2, "{:#?}", bad.reference_problems);
+    assert_eq!(
+        bad.reference_problems.len(),
+        2,
+        "{:#?}",
+        bad.reference_problems
+    );
     assert!(bad.reference_problems[0].contains("[C99]"));
     assert_eq!(bad.counts().1, 2, "each problem is a failed row");
     assert!(bad.markdown().contains("**FAIL**"));
@@ -201,7 +223,10 @@ fn the_ardupilot_comparison_meets_its_limits_and_fails_outside_them() {
     assert!((last[0] - 20.0).abs() < 0.1 && (last[2] + 10.0).abs() < 0.1);
     let (shift, at) = ardupilot::best_shift(&tuned.track, &track);
     let rms = ardupilot::move_rms_m(&tuned.track, &track);
-    assert!(shift.abs() <= 2.0 && at <= rms, "shift {shift} s, {at} m, {rms} m");
+    assert!(
+        shift.abs() <= 2.0 && at <= rms,
+        "shift {shift} s, {at} m, {rms} m"
+    );
 
     let untuned = ardupilot::fly_world(ardupilot::world_untuned());
     let rows = ardupilot::checks(&untuned);

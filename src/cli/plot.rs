@@ -105,7 +105,12 @@ impl Track {
         let mut it = self.map_points().peekable();
         it.peek()?;
         Some(it.fold(
-            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
+            (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            ),
             |(a, b, c, d), (x, y)| (a.min(x), b.max(x), c.min(y), d.max(y)),
         ))
     }
@@ -364,7 +369,9 @@ fn load(dir: &Path, only: &[u8]) -> anyhow::Result<Vec<Track>> {
                 _ => None,
             })
             .unwrap_or(("", ""));
-        let label = format!("sysid {sysid} {kind} {name}").trim_end().to_string();
+        let label = format!("sysid {sysid} {kind} {name}")
+            .trim_end()
+            .to_string();
         let mut track = Track {
             sysid,
             label,
@@ -431,7 +438,9 @@ fn split_maps(tracks: &[Track]) -> bool {
         return false;
     }
     let sizes = tracks.iter().map(Track::size_m);
-    let (lo, hi) = sizes.fold((f64::INFINITY, 0.0f64), |(lo, hi), s| (lo.min(s), hi.max(s)));
+    let (lo, hi) = sizes.fold((f64::INFINITY, 0.0f64), |(lo, hi), s| {
+        (lo.min(s), hi.max(s))
+    });
     hi > SCALE_SPLIT * lo
 }
 
@@ -471,7 +480,13 @@ fn draw<DB: DrawingBackend>(
         |t| &t.alt,
         true,
     )?;
-    draw_series(&panels[1], tracks, "ground speed (m/s)", |t| &t.speed, false)?;
+    draw_series(
+        &panels[1],
+        tracks,
+        "ground speed (m/s)",
+        |t| &t.speed,
+        false,
+    )?;
     draw_series(
         &panels[2],
         tracks,
@@ -611,7 +626,11 @@ fn draw_series<DB: DrawingBackend>(
     label_events: bool,
 ) -> anyhow::Result<()> {
     let n = tracks.len();
-    let all = || tracks.iter().flat_map(|t| series(t).iter().flatten().copied());
+    let all = || {
+        tracks
+            .iter()
+            .flat_map(|t| series(t).iter().flatten().copied())
+    };
     let times = || {
         all()
             .map(|p| p.0)

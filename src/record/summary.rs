@@ -148,7 +148,9 @@ impl RunSummary {
                 v.truth_rows,
                 v.shaft_energy_j,
                 v.battery_used_mah,
-                v.battery_min_v.map(|x| format!("{x:.3}")).unwrap_or_default(),
+                v.battery_min_v
+                    .map(|x| format!("{x:.3}"))
+                    .unwrap_or_default(),
                 v.battery_soc_end
                     .map(|x| format!("{x:.5}"))
                     .unwrap_or_default(),
@@ -218,7 +220,10 @@ impl SummaryBuilder {
         a.out.truth_rows += 1;
         let t0 = *a.first_t_s.get_or_insert(row.time_s);
         a.out.recorded_s = (row.time_s - t0).max(a.out.recorded_s);
-        let battery_w = row.battery_power_w().filter(|w| w.is_finite()).unwrap_or(0.0);
+        let battery_w = row
+            .battery_power_w()
+            .filter(|w| w.is_finite())
+            .unwrap_or(0.0);
         let battery_a = row.battery_a.filter(|i| i.is_finite()).unwrap_or(0.0);
         if let Some((t, p, landed, power, bat_w, bat_a)) = a.last {
             let dt = row.time_s - t;

@@ -112,11 +112,23 @@ pub enum Limit {
 
 /// One milestone: name, unit, the published figure, the accessor and the
 /// limit.
-pub type Milestone = (&'static str, &'static str, Real, fn(&ApFlight) -> Real, Limit);
+pub type Milestone = (
+    &'static str,
+    &'static str,
+    Real,
+    fn(&ApFlight) -> Real,
+    Limit,
+);
 
 /// The milestones of the reference flight (its README's table, speedup 1).
 pub const MILESTONES: &[Milestone] = &[
-    ("arm → 9.5 m", "s", 7.90, |f| f.arm_to_9_5_s, Limit::Ratio(0.25)),
+    (
+        "arm → 9.5 m",
+        "s",
+        7.90,
+        |f| f.arm_to_9_5_s,
+        Limit::Ratio(0.25),
+    ),
     (
         "takeoff command → settled at 10 m",
         "s",
@@ -247,8 +259,7 @@ fn reference_rows() -> Vec<(Real, String, [Real; 3], [Real; 3], Real, bool)> {
         .filter_map(|l| {
             let f: Vec<&str> = l.split(',').collect();
             let num = |i: Option<usize>| -> Real {
-                i.and_then(|i| f.get(i)?.parse().ok())
-                    .unwrap_or(Real::NAN)
+                i.and_then(|i| f.get(i)?.parse().ok()).unwrap_or(Real::NAN)
             };
             Some((
                 num(c[0]),
@@ -292,7 +303,8 @@ pub fn world() -> World {
     if let Some(m) = w.agents[0].multirotor_mut() {
         let mut p = (*m.params).clone();
         ardupilot_tuning(&mut p.control);
-        m.set_params(p).expect("the tuning is within the params' ranges");
+        m.set_params(p)
+            .expect("the tuning is within the params' ranges");
     }
     w
 }
@@ -548,7 +560,10 @@ pub fn markdown(f: &ApFlight, untuned: &ApFlight) -> String {
     let (worst_t, worst) = reference
         .iter()
         .map(|(t, p)| (*t, model_at(*t) - p[0]))
-        .fold((0.0, 0.0), |a: (Real, Real), b| if b.1.abs() > a.1.abs() { b } else { a });
+        .fold(
+            (0.0, 0.0),
+            |a: (Real, Real), b| if b.1.abs() > a.1.abs() { b } else { a },
+        );
     out.push_str(&format!(
         "\nWhere the model differs: ArduCopter starts the move on a jerk-limited S-curve, the \
          model at its acceleration limit at once, so 1.5 s after the command the model is {} m \

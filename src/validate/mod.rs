@@ -104,7 +104,9 @@ pub fn reference_problems(checks: &[Check], references_md: &str) -> Vec<String> 
     for id in &ids {
         let anchor = format!("<a id=\"{}\"></a>", id.to_lowercase());
         if !references_md.contains(&anchor) {
-            out.push(format!("docs/references.md: entry {id} has no anchor {anchor}"));
+            out.push(format!(
+                "docs/references.md: entry {id} has no anchor {anchor}"
+            ));
         }
     }
     for c in checks {
@@ -387,7 +389,9 @@ impl Report {
              rows against a cited source, {consistency} consistency rows.\n\n"
         ));
         let table = |out: &mut String, consistency: bool| {
-            out.push_str("| model | check | reference | source | measured | tolerance | result |\n");
+            out.push_str(
+                "| model | check | reference | source | measured | tolerance | result |\n",
+            );
             out.push_str("| --- | --- | --- | --- | --- | --- | --- |\n");
             for c in self.checks.iter().filter(|c| c.consistency == consistency) {
                 out.push_str(&format!(
@@ -416,7 +420,10 @@ impl Report {
         );
         table(&mut out, true);
         out.push('\n');
-        out.push_str(&ardupilot::markdown(&self.ardupilot, &self.ardupilot_untuned));
+        out.push_str(&ardupilot::markdown(
+            &self.ardupilot,
+            &self.ardupilot_untuned,
+        ));
         out.push('\n');
         out.push_str(&flight::markdown(&self.flights));
         out
