@@ -680,12 +680,15 @@ fn draw_series<DB: DrawingBackend>(
             }
         }
     }
+    // One pixel wide: the bitmap backend draws a thicker line's steep
+    // segment (a jump in the tracking error) as a polygon that can spill
+    // below the axis.
     for t in tracks {
         for run in series(t) {
             chart
                 .draw_series(LineSeries::new(
                     run.iter().copied(),
-                    t.colour.stroke_width(line_width(n)),
+                    t.colour.stroke_width(1),
                 ))
                 .map_err(plot_err)?;
         }
