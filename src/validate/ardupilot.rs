@@ -1,6 +1,6 @@
 //! A real autopilot beside the model: the flight measured on ArduCopter
-//! 4.8.0-dev SITL ([`REFERENCE_CSV`], `assets/reference-flights/`, entry
-//! [F1] of `docs/references.md`) flown again with the ArduPilot-flavoured
+//! 4.8.0-dev SITL ([`REFERENCE_CSV`], `assets/reference-flights/`,
+//! entry F1 of `docs/references.md`) flown again with the ArduPilot-flavoured
 //! `quad` on a headless [`World`], by the same procedure:
 //!
 //! 1. GUIDED, arm, take off to 10 m;
@@ -57,7 +57,7 @@ pub const TAKEOFF_ALT_M: Real = 10.0;
 pub const MOVE_RMS_LIMIT_M: Real = 2.0;
 
 /// The ArduPilot tuning of a multirotor's position controller, found by a
-/// sweep against [F1] to meet every limit of the comparison: position P
+/// sweep against entry F1 to meet every limit of the comparison: position P
 /// 0.8 1/s (ArduCopter's PSC_POSXY_P is 1.0), horizontal velocity P 3.0,
 /// I 1.0, D 0.5 (PSC_VELXY_P/I/D 2.0/1.0/0.5 in ArduCopter's own units),
 /// at most 6 m/s and 3.5 m/s² horizontally (WPNAV_SPEED and WPNAV_ACCEL
@@ -237,9 +237,12 @@ impl Limit {
     }
 }
 
-/// The reference flight parsed: (sim time s, phase, NED m, velocity NED
+/// A row of the reference flight: (sim time s, phase, NED m, velocity NED
 /// m/s, pitch °, armed).
-fn reference_rows() -> Vec<(Real, String, [Real; 3], [Real; 3], Real, bool)> {
+type RefRow = (Real, String, [Real; 3], [Real; 3], Real, bool);
+
+/// The reference flight parsed.
+fn reference_rows() -> Vec<RefRow> {
     let mut lines = REFERENCE_CSV.lines();
     let head: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
     let col = |name: &str| head.iter().position(|h| *h == name);

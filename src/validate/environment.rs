@@ -1,6 +1,6 @@
 //! Environment checks: the ISA against the standard table and Dryden
 //! turbulence (MIL-F-8785C) scales and generated statistics,
-//! [C4].
+//! entry C4.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

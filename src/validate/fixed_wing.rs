@@ -20,7 +20,7 @@ pub fn model() -> FixedWingModel {
 
 /// Trim at 25 m/s, straight and level: α and δe within 5 % of the
 /// reference, the thrust balance (≈ 10.33 N, the throttle itself is not a
-/// hard target: [C1]) and the trim residual.
+/// hard target: entry C1) and the trim residual.
 pub fn trim() -> Vec<Check> {
     let m = model();
     let t = m.trim(25.0).expect("trim at 25 m/s");
@@ -97,7 +97,7 @@ fn fmt_eig(e: (Real, Real)) -> String {
 /// the real and imaginary parts each within 10 % too, except the phugoid's
 /// real part (its damping comes from the thrust's speed derivative; the
 /// reference was linearised at the course's propeller operating point,
-/// not at the public-parameter trim, [C1]).
+/// not at the public-parameter trim, entry C1).
 pub fn modes() -> Vec<Check> {
     let m = model();
     let t = m.trim(25.0).expect("trim");

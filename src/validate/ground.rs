@@ -1,6 +1,6 @@
 //! Rover and boat checks: ArduPilot's rover SITL figures (top speed,
 //! acceleration, turning) and Fossen's Otter (steady surge, drift with the
-//! current), [C3].
+//! current), entry C3.
 
 use super::Check;
 use crate::math::{Real, Vector3};
