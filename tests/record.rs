@@ -1047,13 +1047,10 @@ fn energy_j_is_the_integral_of_the_battery_power() {
     use mavswarm::vehicle::{Command, Outcome};
     let mut w = mavswarm::validate::multirotor::world_of("quad");
     let frame = *w.frame();
-    let tap = mavswarm::sim::tap::Tap::new(
-        Recorder::create(RecordConfig::new(temp_dir("energy"), EPOCH_US))
-            .unwrap()
-            .sink(),
-        w.dt_s(),
-        50.0,
-    );
+    let dir = temp_dir("energy");
+    let rec = Recorder::create(RecordConfig::new(&dir, EPOCH_US)).unwrap();
+    // Only its truth decimation: 50 Hz, as a recording samples.
+    let tap = mavswarm::sim::tap::Tap::new(rec.sink(), w.dt_s(), 50.0);
     let mut b = SummaryBuilder::new();
     assert_eq!(w.agents[0].command(Command::Arm), Outcome::Accepted);
     assert_eq!(
@@ -1085,4 +1082,6 @@ fn energy_j_is_the_integral_of_the_battery_power() {
     );
     assert!(v.battery_soc_end.unwrap() < 1.0);
     assert!(v.battery_min_v.unwrap() < w.agents[0].battery().open_circuit_v());
+    rec.finish().unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
 }
