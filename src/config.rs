@@ -141,6 +141,16 @@ pub fn read_bytes(file: &Path, max_bytes: u64) -> Result<Vec<u8>, ConfigError> {
 /// [`ConfigError::Invalid`] with the dotted key path and the message.
 pub fn parse_toml<T: DeserializeOwned>(file: &Path, text: &str) -> Result<T, ConfigError> {
     let de = toml::Deserializer::parse(text).map_err(|e| syntax_error(file, text, &e))?;
+    // No key of any file takes a non-finite number (TOML allows them).
+    if let Ok(doc) = toml::from_str::<toml::Value>(text)
+        && let Some((key, value)) = params::check::first_non_finite(&doc)
+    {
+        return Err(ConfigError::invalid(
+            file,
+            key,
+            params::check::not_finite_message(value),
+        ));
+    }
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
@@ -166,6 +176,18 @@ pub fn from_value<T: DeserializeOwned>(
     key: &str,
     value: toml::Value,
 ) -> Result<T, ConfigError> {
+    if let Some((inner, v)) = params::check::first_non_finite(&value) {
+        let at = match (key.is_empty(), inner.is_empty()) {
+            (true, _) => inner,
+            (false, true) => key.to_string(),
+            (false, false) => format!("{key}.{inner}"),
+        };
+        return Err(ConfigError::invalid(
+            file,
+            at,
+            params::check::not_finite_message(v),
+        ));
+    }
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
         let key = match (key.is_empty(), path.is_empty() || path == ".") {

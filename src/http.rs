@@ -53,13 +53,17 @@
 //!
 //! # What it refuses
 //!
-//! The endpoint listens on loopback only, and also refuses what a web page
-//! could send it (DNS rebinding, cross-origin requests):
+//! The endpoint listens on one concrete local address (127.0.0.1 unless
+//! `--bind` names another; [`check_bind`] refuses every spelling of "any
+//! address", `::ffff:0.0.0.0` included, and any address this machine does
+//! not have), and also refuses what a web page could send it (DNS
+//! rebinding, cross-origin requests):
 //!
-//! - a `Host` other than `127.0.0.1:PORT`, `localhost:PORT` or
-//!   `[::1]:PORT` (its own port): 403;
-//! - any request with an `Origin` other than `http://127.0.0.1:PORT`,
-//!   `http://localhost:PORT` or `http://[::1]:PORT`: 403;
+//! - a `Host` other than the bound address with its port (`127.0.0.1:PORT`,
+//!   `[::1]:PORT`, `192.0.2.7:PORT`), or `localhost:PORT` when that address
+//!   is a loopback one: 403;
+//! - any request with an `Origin` other than `http://` and one of those
+//!   hosts: 403;
 //! - a request body whose `Content-Type` is not `application/json`: 415
 //!   (routes without a body take an empty body or `{}`);
 //! - a body over [`MAX_BODY_BYTES`] (64 KiB): 413;
@@ -68,11 +72,18 @@
 //!
 //! # Connections
 //!
-//! At most [`MAX_CONNECTIONS`] (64) connections are served at once; a
-//! connection beyond them gets a 503 answer and is closed at once (the
+//! At most [`MAX_CONNECTIONS`] (64) connections are served at once. A
+//! connection still sending its request (head or body) is *unfinished*: one
+//! peer address has at most [`UNFINISHED_PER_PEER`] (4) of them, and a new
+//! connection from it closes that peer's oldest unfinished one; when all 64
+//! places are taken, a new connection closes the oldest unfinished
+//! connection of any peer. So slow or idle clients (a slowloris) cannot
+//! lock the operator out: a client that sends its request at once always
+//! gets a place. Only when all 64 are complete requests waiting for their
+//! answer does a new connection get a 503 answer, closed at once (the
 //! client may retry). A client has [`HEADER_READ_TIMEOUT`] (5 s) to send its
-//! request head, else the connection is closed, so idle connections cannot
-//! hold the endpoint. Each connection carries one request (no keep-alive).
+//! request head, else the connection is closed. Each connection carries one
+//! request (no keep-alive).
 
 use std::future::Future;
 use std::net::SocketAddr;
@@ -98,6 +109,9 @@ use crate::sim::control::{
 
 /// Most connections served at once.
 pub const MAX_CONNECTIONS: usize = 64;
+/// Most connections of one peer address still sending their request; a new
+/// one closes the oldest.
+pub const UNFINISHED_PER_PEER: usize = 4;
 /// Time a client has to send its request line and headers.
 pub const HEADER_READ_TIMEOUT: Duration = Duration::from_secs(5);
 /// Time a client has to send its request body.
@@ -275,9 +289,9 @@ struct AppState {
 }
 
 /// The routes, over a handle to the runner, for an endpoint listening on
-/// `port` (the `Host` and `Origin` it accepts name that port).
-pub fn router(control: ControlHandle, options: HttpOptions, port: u16) -> Router {
-    guarded(routes(control, options), port, None)
+/// `local` (the `Host` and `Origin` it accepts name that address and port).
+pub fn router(control: ControlHandle, options: HttpOptions, local: SocketAddr) -> Router {
+    guarded(routes(control, options), local)
 }
 
 /// The routes, unguarded.
@@ -463,13 +477,53 @@ fn routes(control: ControlHandle, options: HttpOptions) -> Router {
 }
 
 /// `router` behind the endpoint's checks (`Host`, `Origin`, body type and
-/// size; JSON errors) for an endpoint on `port`; `ip`, when it is not a
-/// loopback address (`--bind`), is accepted as a `Host` too.
-pub fn guarded(router: Router, port: u16, ip: Option<std::net::IpAddr>) -> Router {
+/// size; JSON errors) for an endpoint bound to `local`: the `Host` must
+/// name that address and port (or `localhost` and the port, when it is a
+/// loopback address).
+pub fn guarded(router: Router, local: SocketAddr) -> Router {
     router.layer(axum::middleware::from_fn_with_state(
-        Arc::new(Guard::new(port, ip)),
+        Arc::new(Guard::new(local)),
         guard,
     ))
+}
+
+/// Refuses a listening address that is not one concrete address of this
+/// machine: every spelling of "any address" (`0.0.0.0`, `::`, the
+/// IPv4-mapped `::ffff:0.0.0.0`, `::0.0.0.0`), multicast and broadcast
+/// addresses, and one no interface here has. An IPv4-mapped address
+/// (`::ffff:127.0.0.1`) comes back as the IPv4 address it maps.
+/// (Bracketed and zero-padded spellings never parse as an address.)
+///
+/// # Errors
+/// A message naming the address and what is expected instead.
+pub fn check_bind(ip: std::net::IpAddr) -> Result<std::net::IpAddr, String> {
+    use std::net::IpAddr;
+    let expected = "give one address of this machine (127.0.0.1, or the interface's own address)";
+    let c = ip.to_canonical();
+    if c.is_unspecified() {
+        return Err(format!(
+            "--bind: {ip} listens on every interface; {expected}"
+        ));
+    }
+    let why = match c {
+        IpAddr::V4(a) if a.is_broadcast() => Some("is the broadcast address"),
+        IpAddr::V6(a) if a.segments()[..6] == [0; 6] && !a.is_loopback() => {
+            Some("is an IPv4-compatible IPv6 address (deprecated; give the IPv4 address)")
+        }
+        _ if c.is_multicast() => Some("is a multicast group"),
+        _ => None,
+    };
+    if let Some(why) = why {
+        return Err(format!(
+            "--bind: {ip} {why}, not one local address; {expected}"
+        ));
+    }
+    if let Err(e) = std::net::TcpListener::bind((c, 0)) {
+        return Err(format!(
+            "--bind: {ip} is not an address of this machine ({e}); {expected}"
+        ));
+    }
+    Ok(c)
 }
 
 /// The names and origins the endpoint answers to.
@@ -479,12 +533,15 @@ struct Guard {
 }
 
 impl Guard {
-    fn new(port: u16, ip: Option<std::net::IpAddr>) -> Self {
-        let mut names = vec!["127.0.0.1".to_string(), "localhost".into(), "[::1]".into()];
-        match ip {
-            Some(std::net::IpAddr::V4(a)) if !a.is_loopback() => names.push(a.to_string()),
-            Some(std::net::IpAddr::V6(a)) if !a.is_loopback() => names.push(format!("[{a}]")),
-            _ => {}
+    fn new(local: SocketAddr) -> Self {
+        let ip = local.ip().to_canonical();
+        let port = local.port();
+        let mut names = vec![match ip {
+            std::net::IpAddr::V4(a) => a.to_string(),
+            std::net::IpAddr::V6(a) => format!("[{a}]"),
+        }];
+        if ip.is_loopback() {
+            names.push("localhost".into());
         }
         let mut hosts: Vec<String> = names.iter().map(|n| format!("{n}:{port}")).collect();
         if port == 80 {
@@ -596,6 +653,11 @@ async fn guard(State(g): State<Arc<Guard>>, req: Request, next: Next) -> Respons
         Ok(b) => b,
         Err(e) => return e.into_response(),
     };
+    // The request is complete: its connection is no longer one a new
+    // connection may close.
+    if let Some(t) = parts.extensions.get::<Arc<Ticket>>() {
+        t.finished();
+    }
     if !bytes.is_empty() && !is_json(&parts.headers) {
         return ApiError(
             StatusCode::UNSUPPORTED_MEDIA_TYPE,
@@ -676,7 +738,7 @@ fn busy_answer() -> Vec<u8> {
     .into_bytes()
 }
 
-/// Binds `addr` (the caller passes 127.0.0.1) and returns the bound address
+/// Binds `addr` (127.0.0.1, or an address [`check_bind`] let through) and returns the bound address
 /// and the server future, which runs until `shutdown` resolves.
 ///
 /// The server accepts at most [`MAX_CONNECTIONS`] connections at once,
@@ -697,8 +759,9 @@ pub async fn serve(
 /// Binds `addr` and serves the router `make` builds for the bound port,
 /// behind the endpoint's checks ([`guarded`]) and with its connection
 /// limits, until `shutdown` resolves (what [`serve`] does for the control
-/// routes; `mavswarm view DIR` serves its replay this way). An `addr`
-/// other than loopback is accepted as a `Host`.
+/// routes; `mavswarm view DIR` serves its replay this way). The `Host` it
+/// accepts names the bound address ([`guarded`]); the caller checks `addr`
+/// with [`check_bind`] first.
 ///
 /// # Errors
 /// The bind error.
@@ -709,9 +772,115 @@ pub async fn serve_router(
 ) -> std::io::Result<(SocketAddr, impl Future<Output = std::io::Result<()>>)> {
     let listener = tokio::net::TcpListener::bind(addr).await?;
     let local = listener.local_addr()?;
-    let ip = (!addr.ip().is_loopback()).then_some(addr.ip());
-    let app = guarded(make(local.port()), local.port(), ip);
+    let app = guarded(make(local.port()), local);
     Ok((local, accept_loop(listener, app, shutdown)))
+}
+
+/// The connections served now, and which of them are still unfinished
+/// (sending their request), oldest first.
+#[derive(Default)]
+struct Admission {
+    inner: std::sync::Mutex<AdmissionState>,
+}
+
+#[derive(Default)]
+struct AdmissionState {
+    next_id: u64,
+    /// Connections alive and not closed by a newer one.
+    live: usize,
+    /// The unfinished ones, oldest first: id, peer, and what closes it.
+    unfinished:
+        std::collections::VecDeque<(u64, std::net::IpAddr, tokio::sync::oneshot::Sender<()>)>,
+    /// Closed by a newer connection, their tasks not ended yet.
+    closed: std::collections::HashSet<u64>,
+}
+
+/// One admitted connection's place.
+struct Ticket {
+    id: u64,
+    admission: Arc<Admission>,
+}
+
+impl Admission {
+    /// A place for a new connection from `peer`, and the receiver that
+    /// fires when a newer connection closes it; `None` when every place is
+    /// a complete request (503).
+    fn admit(
+        self: &Arc<Self>,
+        peer: std::net::IpAddr,
+    ) -> Option<(Arc<Ticket>, tokio::sync::oneshot::Receiver<()>)> {
+        let peer = peer.to_canonical();
+        let mut st = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+        let close_oldest = |st: &mut AdmissionState, of_peer: Option<std::net::IpAddr>| {
+            let at = st
+                .unfinished
+                .iter()
+                .position(|(_, p, _)| of_peer.is_none_or(|q| *p == q));
+            if let Some((id, _, close)) = at.and_then(|i| st.unfinished.remove(i)) {
+                let _ = close.send(());
+                st.closed.insert(id);
+                st.live -= 1;
+            }
+        };
+        if st.unfinished.iter().filter(|(_, p, _)| *p == peer).count() >= UNFINISHED_PER_PEER {
+            close_oldest(&mut st, Some(peer));
+        }
+        if st.live >= MAX_CONNECTIONS {
+            close_oldest(&mut st, None);
+        }
+        if st.live >= MAX_CONNECTIONS {
+            return None;
+        }
+        let id = st.next_id;
+        st.next_id += 1;
+        st.live += 1;
+        let (tx, rx) = tokio::sync::oneshot::channel();
+        st.unfinished.push_back((id, peer, tx));
+        drop(st);
+        Some((
+            Arc::new(Ticket {
+                id,
+                admission: Arc::clone(self),
+            }),
+            rx,
+        ))
+    }
+}
+
+impl Ticket {
+    /// Takes the connection off the unfinished list (its request is in).
+    /// False when a newer connection already closed it.
+    fn finished(&self) -> bool {
+        let mut st = self
+            .admission
+            .inner
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        match st.unfinished.iter().position(|(id, _, _)| *id == self.id) {
+            Some(i) => {
+                st.unfinished.remove(i);
+                true
+            }
+            None => false,
+        }
+    }
+}
+
+impl Drop for Ticket {
+    fn drop(&mut self) {
+        let mut st = self
+            .admission
+            .inner
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        if let Some(i) = st.unfinished.iter().position(|(id, _, _)| *id == self.id) {
+            // Still unfinished (it timed out or hung up): its place goes.
+            st.unfinished.remove(i);
+            st.live -= 1;
+        } else if !st.closed.remove(&self.id) {
+            st.live -= 1;
+        }
+    }
 }
 
 async fn accept_loop(
@@ -721,14 +890,14 @@ async fn accept_loop(
 ) -> std::io::Result<()> {
     use hyper_util::rt::{TokioIo, TokioTimer};
     use hyper_util::service::TowerToHyperService;
-    let permits = Arc::new(tokio::sync::Semaphore::new(MAX_CONNECTIONS));
+    let admission = Arc::new(Admission::default());
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     let mut shutdown = std::pin::pin!(shutdown);
     let busy = busy_answer();
     loop {
         let stream = tokio::select! {
             r = listener.accept() => match r {
-                Ok((s, _)) => s,
+                Ok(s) => s,
                 Err(e) => {
                     // Out of file descriptors and the like: the error is
                     // the listener's, not the peer's; back off a moment.
@@ -739,15 +908,22 @@ async fn accept_loop(
             },
             () = &mut shutdown => break,
         };
-        let Ok(permit) = permits.clone().try_acquire_owned() else {
+        let (stream, peer) = stream;
+        let Some((ticket, closed)) = admission.admit(peer.ip()) else {
             let _ = stream.try_write(&busy);
             drop(stream);
             continue;
         };
-        let svc = TowerToHyperService::new(app.clone());
+        let inner = TowerToHyperService::new(app.clone());
+        let t = Arc::clone(&ticket);
+        let svc =
+            hyper::service::service_fn(move |mut req: hyper::Request<hyper::body::Incoming>| {
+                req.extensions_mut().insert(Arc::clone(&t));
+                hyper::service::Service::call(&inner, req)
+            });
         let mut stop = stop_rx.clone();
         tokio::spawn(async move {
-            let _permit = permit;
+            let _ticket = ticket;
             let conn = hyper::server::conn::http1::Builder::new()
                 .timer(TokioTimer::new())
                 .header_read_timeout(HEADER_READ_TIMEOUT)
@@ -764,6 +940,9 @@ async fn accept_loop(
                     conn.as_mut().graceful_shutdown();
                     let _ = conn.await;
                 }
+                // A newer connection took its place while it was still
+                // sending its request: closed.
+                Ok(()) = closed => {}
             }
         });
     }

@@ -183,8 +183,8 @@ struct RunArgs {
     #[arg(long)]
     view: bool,
     /// The address the control endpoint (and the view) listens on: a
-    /// loopback or one specific interface address, not 0.0.0.0 or ::
-    /// (anyone who reaches it drives the fleet).
+    /// loopback or one specific address of this machine, not 0.0.0.0, ::
+    /// or ::ffff:0.0.0.0 (anyone who reaches it drives the fleet).
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1")]
     bind: Option<std::net::IpAddr>,
 }
@@ -201,16 +201,10 @@ struct ViewArgs {
     bind: std::net::IpAddr,
 }
 
-/// Refuses an address that listens everywhere.
+/// Refuses an address that is not one concrete address of this machine
+/// (every spelling of "any address" included).
 fn check_bind(ip: std::net::IpAddr) -> Result<std::net::IpAddr, String> {
-    if ip.is_unspecified() {
-        Err(format!(
-            "--bind: {ip} listens on every interface; give one address (127.0.0.1, or the \
-             interface's own address)"
-        ))
-    } else {
-        Ok(ip)
-    }
+    mavswarm::http::check_bind(ip)
 }
 
 /// `mavswarm view DIR`: loads the recording, serves it until Ctrl-C.
@@ -278,7 +272,7 @@ struct BatchArgs {
     /// Repeatable; the runs cover every combination.
     #[arg(long = "sweep", value_name = "KEY=FROM..TO:STEPS")]
     sweeps: Vec<String>,
-    /// Worker threads (0: one per core).
+    /// Worker threads (0: one per core; at most 1024).
     #[arg(long, default_value_t = 0, value_name = "J")]
     jobs: usize,
     /// Write the summary to DIR/summary.csv instead of standard output,
@@ -295,7 +289,11 @@ struct BatchArgs {
 }
 
 fn batch(args: BatchArgs) -> anyhow::Result<ExitCode> {
-    use mavswarm::sim::batch::{Batch, shard};
+    use mavswarm::sim::batch::{Batch, check_jobs, shard};
+    if let Err(e) = check_jobs(args.jobs) {
+        eprintln!("mavswarm: {e}");
+        return Ok(ExitCode::from(2));
+    }
     let plan = match Batch::new(
         &args.scenario,
         &args.sets,

@@ -2,20 +2,24 @@
 //!
 //! A vehicle has one [`VehicleSigning`], shared by its two links and their
 //! receive tasks. It holds the key (from the scenario's `[link.signing]`
-//! table, or set at run time by SETUP_SIGNING) and one rust-mavlink
-//! [`SigningData`] per link, which keeps that link's outgoing timestamp and
-//! the replay state of every stream heard on it.
+//! table, or set at run time by SETUP_SIGNING), the replay state of every
+//! stream heard on either link (the last timestamp per signature link ID,
+//! system and component: a frame accepted on one link is a replay on the
+//! other), and one outgoing clock for both links.
 //!
-//! Signing timestamps come from the wall clock (rust-mavlink reads
-//! `SystemTime::now()`, as the MAVLink specification asks: 10 µs units
-//! since 2015-01-01). That is the link layer only: the simulation never sees
+//! Signing timestamps come from the wall clock (`SystemTime::now()`, as the
+//! MAVLink specification asks: 10 µs units since 2015-01-01), are 48 bits
+//! and never go backwards nor wrap; an inbound timestamp more than
+//! [`FUTURE_WINDOW_S`] ahead of the vehicle's clock is dropped without
+//! moving its stream. That is the link layer only: the simulation never sees
 //! them, and batch mode has no links, so determinism is unaffected.
 
+use std::collections::HashMap;
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, RwLock};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, RwLock};
 
-use mavlink::{MAVLinkMessageRaw, MAVLinkV2MessageRaw, MavHeader, SigningConfig, SigningData};
+use mavlink::{MAVLinkMessageRaw, MAVLinkV2MessageRaw, MavHeader};
 
 use crate::link::dialect::{MavMessage, SETUP_SIGNING_DATA};
 
@@ -113,21 +117,87 @@ pub enum Verdict {
     BadSignature,
 }
 
-/// The key with one [`SigningData`] per link.
+/// Largest 48-bit signing timestamp: outgoing timestamps stop here rather
+/// than wrap to 0 (in the year 2104).
+pub const TIMESTAMP_MAX: u64 = (1 << 48) - 1;
+
+/// Signing timestamps per second (10 µs units).
+pub const TICKS_PER_S: u64 = 100_000;
+
+/// How far ahead of the vehicle's clock an inbound timestamp may be: a frame
+/// dated later is dropped and leaves its stream as it was, so one
+/// future-dated frame cannot lock out the peers whose clocks are right.
+pub const FUTURE_WINDOW_S: u64 = 60;
+
+/// How far behind the vehicle's clock the first frame of a new stream may
+/// be (the MAVLink 2 specification's one minute).
+pub const NEW_STREAM_PAST_S: u64 = 60;
+
+/// Most streams remembered per key: a new stream beyond them replaces the
+/// one heard least recently (only validly signed frames make streams, so
+/// only key holders fill it).
+pub const MAX_STREAMS: usize = 4096;
+
+/// A stream as MAVLink 2 signing names it: (signature link ID, source
+/// system, source component).
+type StreamKey = (u8, u32, u8);
+
+/// A key and the replay state of every stream heard under it, shared by the
+/// vehicle's two links: a frame accepted on one link is a replay on the
+/// other too (a stream is named by its link ID, system and component, not
+/// by the socket it came in on).
 struct Keyed {
-    links: [SigningData; 2],
+    key: SigningKey,
+    streams: Mutex<HashMap<StreamKey, u64>>,
 }
 
 impl Keyed {
-    fn new(key: SigningKey, require: bool) -> Self {
-        // The MAVLink link ID in outgoing signatures is the link's index.
-        let data = |link_id: u8| {
-            SigningData::from_config(SigningConfig::new(key.0, link_id, true, !require))
-        };
+    fn new(key: SigningKey) -> Self {
         Self {
-            links: [data(0), data(1)],
+            key,
+            streams: Mutex::new(HashMap::new()),
         }
     }
+
+    /// Checks one signed frame against the key and the replay state, with
+    /// the vehicle's clock at `now`; a valid frame moves its stream on.
+    fn verify(&self, v2: &MAVLinkV2MessageRaw, now: u64) -> bool {
+        let ts = v2.signature_timestamp();
+        if ts > now.saturating_add(FUTURE_WINDOW_S * TICKS_PER_S) {
+            return false;
+        }
+        let stream = (v2.signature_link_id(), v2.system_id(), v2.component_id());
+        let mut streams = self.streams.lock().unwrap_or_else(|e| e.into_inner());
+        match streams.get(&stream) {
+            Some(last) if ts <= *last => return false,
+            Some(_) => {}
+            None if ts.saturating_add(NEW_STREAM_PAST_S * TICKS_PER_S) < now => return false,
+            None => {}
+        }
+        let mut sig = [0u8; mavlink::consts::v2::SIGNATURE_VALUE_SIZE];
+        v2.calculate_signature(&self.key.0, &mut sig);
+        if sig != v2.signature_value() {
+            return false;
+        }
+        if streams.len() >= MAX_STREAMS && !streams.contains_key(&stream) {
+            let oldest = streams.iter().min_by_key(|(_, t)| **t).map(|(k, _)| *k);
+            if let Some(k) = oldest {
+                streams.remove(&k);
+            }
+        }
+        streams.insert(stream, ts);
+        true
+    }
+}
+
+/// The wall clock as a signing timestamp: 10 µs units since
+/// 2015-01-01 00:00 UTC.
+fn wall_timestamp() -> u64 {
+    let us = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros());
+    let t = us.saturating_sub(1_420_070_400_000_000) / 10;
+    u64::try_from(t).unwrap_or(u64::MAX).min(TIMESTAMP_MAX)
 }
 
 /// One vehicle's signing state, shared by its links and their receive tasks.
@@ -137,6 +207,11 @@ pub struct VehicleSigning {
     /// True once a key is set: lets unsigned fleets skip the lock.
     active: AtomicBool,
     keyed: RwLock<Option<Arc<Keyed>>>,
+    /// The last outgoing timestamp, of both links and every key the vehicle
+    /// had: outgoing timestamps only go up. Inbound timestamps never move it.
+    sent: AtomicU64,
+    /// The wall clock (a fixed one in tests).
+    clock: fn() -> u64,
 }
 
 impl std::fmt::Debug for VehicleSigning {
@@ -160,12 +235,20 @@ pub enum SetupOutcome {
 impl VehicleSigning {
     /// The signing state of vehicle `sysid` under `policy`.
     pub fn new(sysid: u8, policy: SigningPolicy) -> Arc<Self> {
-        let keyed = policy.key.map(|k| Arc::new(Keyed::new(k, policy.require)));
+        Self::with_clock(sysid, policy, wall_timestamp)
+    }
+
+    /// As [`VehicleSigning::new`] with `clock` for the wall clock (a signing
+    /// timestamp).
+    pub fn with_clock(sysid: u8, policy: SigningPolicy, clock: fn() -> u64) -> Arc<Self> {
+        let keyed = policy.key.map(|k| Arc::new(Keyed::new(k)));
         Arc::new(Self {
             sysid,
             require: policy.require && policy.key.is_some(),
             active: AtomicBool::new(keyed.is_some()),
             keyed: RwLock::new(keyed),
+            sent: AtomicU64::new(0),
+            clock,
         })
     }
 
@@ -177,10 +260,27 @@ impl VehicleSigning {
         self.keyed.read().unwrap_or_else(|e| e.into_inner()).clone()
     }
 
-    fn set(&self, keyed: Option<Keyed>) {
-        let on = keyed.is_some();
-        *self.keyed.write().unwrap_or_else(|e| e.into_inner()) = keyed.map(Arc::new);
-        self.active.store(on, Ordering::Release);
+    /// The vehicle's clock: the wall clock, or the last outgoing timestamp
+    /// when that is later.
+    fn now(&self) -> u64 {
+        (self.clock)().max(self.sent.load(Ordering::Acquire))
+    }
+
+    /// The next outgoing timestamp: the wall clock, but always above the
+    /// previous one, and never past [`TIMESTAMP_MAX`] (no wrap to 0).
+    fn next_timestamp(&self) -> u64 {
+        let wall = (self.clock)().min(TIMESTAMP_MAX);
+        let mut prev = self.sent.load(Ordering::Acquire);
+        loop {
+            let next = wall.max(prev.saturating_add(1)).min(TIMESTAMP_MAX);
+            match self
+                .sent
+                .compare_exchange_weak(prev, next, Ordering::AcqRel, Ordering::Acquire)
+            {
+                Ok(_) => return next,
+                Err(p) => prev = p,
+            }
+        }
     }
 
     /// The mode now.
@@ -192,13 +292,16 @@ impl VehicleSigning {
         }
     }
 
-    /// A checker for one datagram on `link`: takes the key once, then
-    /// checks every frame.
+    /// A checker for one datagram on `link` (either: both share the replay
+    /// state): takes the key and the clock once, then checks every frame.
     pub fn checker(&self, link: usize) -> Checker {
+        let keyed = self.current();
+        let now = if keyed.is_some() { self.now() } else { 0 };
+        let _ = link;
         Checker {
-            keyed: self.current(),
-            link: link.min(1),
+            keyed,
             require: self.require,
+            now,
         }
     }
 
@@ -211,13 +314,16 @@ impl VehicleSigning {
     ///   local GCS provisioning the vehicle), a remote peer may not;
     /// - an all-zero key turns signing off, unless the scenario requires
     ///   signing (then it is refused);
+    /// - the key in use again keeps the replay state (old frames stay
+    ///   replays); a new key starts it anew;
     /// - `initial_timestamp` is not used: outgoing timestamps follow the
     ///   wall clock and never go backwards.
     pub fn setup(&self, s: &SETUP_SIGNING_DATA, from: SocketAddr, signed: bool) -> SetupOutcome {
         if s.target_system != self.sysid {
             return SetupOutcome::Refused;
         }
-        let allowed = if self.current().is_some() {
+        let current = self.current();
+        let allowed = if current.is_some() {
             signed
         } else {
             from.ip().is_loopback()
@@ -228,12 +334,18 @@ impl VehicleSigning {
         }
         if key.is_zero() {
             self.set(None);
-        } else {
+        } else if current.is_none_or(|k| k.key != key) {
             // A run-time key keeps the scenario's `require`; without a
             // scenario key it is optional (unsigned peers still work).
-            self.set(Some(Keyed::new(key, self.require)));
+            self.set(Some(Keyed::new(key)));
         }
         SetupOutcome::Applied
+    }
+
+    fn set(&self, keyed: Option<Keyed>) {
+        let on = keyed.is_some();
+        *self.keyed.write().unwrap_or_else(|e| e.into_inner()) = keyed.map(Arc::new);
+        self.active.store(on, Ordering::Release);
     }
 
     /// Appends `msg` as one MAVLink 2 frame to `buf`, signed when a key is
@@ -249,13 +361,28 @@ impl VehicleSigning {
         // encoder (the common case, on every frame of every vehicle).
         match self.current() {
             Some(keyed) => {
-                let _ =
-                    mavlink::write_v2_msg_signed(buf, header, msg, Some(&keyed.links[link.min(1)]));
+                let mut raw = MAVLinkV2MessageRaw::new();
+                raw.serialize_message_for_signing(header, msg);
+                self.sign(&keyed, link, &mut raw);
+                buf.extend_from_slice(raw.raw_bytes());
             }
             None => {
                 let _ = mavlink::write_v2_msg(buf, header, msg);
             }
         }
+    }
+
+    /// Fills in the signature of `raw` (whose signed flag is set): the
+    /// link's ID, the next timestamp and the 6 signature bytes.
+    fn sign(&self, keyed: &Keyed, link: usize, raw: &mut MAVLinkV2MessageRaw) {
+        // The MAVLink link ID in outgoing signatures is the link's index.
+        *raw.signature_link_id_mut() = u8::try_from(link.min(1)).unwrap_or(1);
+        let ts = self.next_timestamp().to_le_bytes();
+        raw.signature_timestamp_bytes_mut()
+            .copy_from_slice(&ts[..mavlink::consts::v2::SIGNATURE_TIMESTAMP_SIZE]);
+        let mut sig = [0u8; mavlink::consts::v2::SIGNATURE_VALUE_SIZE];
+        raw.calculate_signature(&keyed.key.0, &mut sig);
+        raw.signature_value_mut().copy_from_slice(&sig);
     }
 
     /// Signs the unsigned MAVLink 2 frame in `frame` (of a message whose
@@ -265,7 +392,10 @@ impl VehicleSigning {
         let Some(keyed) = self.current() else {
             return;
         };
-        if frame.len() < 12 || frame[0] != 0xFD || frame.len() > mavlink::consts::MAX_FRAME_SIZE {
+        if frame.len() < 12
+            || frame[0] != 0xFD
+            || frame.len() + mavlink::consts::v2::SIGNATURE_SIZE > mavlink::consts::MAX_FRAME_SIZE
+        {
             return;
         }
         frame[2] |= IFLAG_SIGNED;
@@ -275,7 +405,7 @@ impl VehicleSigning {
         let mut bytes = [0u8; mavlink::consts::MAX_FRAME_SIZE];
         bytes[..frame.len()].copy_from_slice(frame);
         let mut raw = MAVLinkV2MessageRaw::from_bytes_unparsed(bytes);
-        keyed.links[link.min(1)].sign_message(&mut raw);
+        self.sign(&keyed, link, &mut raw);
         frame.clear();
         frame.extend_from_slice(raw.raw_bytes());
     }
@@ -285,8 +415,9 @@ impl VehicleSigning {
 /// datagram arrived.
 pub struct Checker {
     keyed: Option<Arc<Keyed>>,
-    link: usize,
     require: bool,
+    /// The vehicle's clock when the datagram arrived.
+    now: u64,
 }
 
 impl Checker {
@@ -297,7 +428,7 @@ impl Checker {
         };
         match raw {
             MAVLinkMessageRaw::V2(v2) if v2.incompatibility_flags() & IFLAG_SIGNED != 0 => {
-                if keyed.links[self.link].verify_signature(v2) {
+                if keyed.verify(v2, self.now) {
                     Verdict::Accept { signed: true }
                 } else {
                     Verdict::BadSignature
@@ -395,5 +526,144 @@ mod tests {
             optional.checker(1).check(&raw),
             Verdict::Accept { signed: false }
         );
+    }
+
+    /// A fixed wall clock for the vehicle under test (2025, in 10 µs units).
+    const NOW: u64 = 31_500_000_000_000;
+    fn at_now() -> u64 {
+        NOW
+    }
+    fn two_minutes_ahead() -> u64 {
+        NOW + 120 * TICKS_PER_S
+    }
+    fn end_of_time() -> u64 {
+        TIMESTAMP_MAX - 2
+    }
+
+    fn keyed(clock: fn() -> u64) -> Arc<VehicleSigning> {
+        VehicleSigning::with_clock(
+            1,
+            SigningPolicy {
+                key: Some(SigningKey::new([1; 32])),
+                require: true,
+            },
+            clock,
+        )
+    }
+
+    fn frame(from: &VehicleSigning, link: usize) -> (Vec<u8>, MAVLinkMessageRaw) {
+        let mut buf = Vec::new();
+        let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
+        from.encode_append(link, &mut buf, MavHeader::default(), &hb);
+        let raw = mavlink::MavlinkReader::new(&buf[..])
+            .read_any_raw_message::<MavMessage>()
+            .unwrap();
+        (buf, raw)
+    }
+
+    fn timestamp(raw: &MAVLinkMessageRaw) -> u64 {
+        match raw {
+            MAVLinkMessageRaw::V2(v2) => v2.signature_timestamp(),
+            MAVLinkMessageRaw::V1(_) => panic!("not MAVLink 2"),
+        }
+    }
+
+    #[test]
+    fn a_frame_accepted_on_one_link_is_a_replay_on_the_other() {
+        let gcs = keyed(at_now);
+        let v = keyed(at_now);
+        let (_, raw) = frame(&gcs, 0);
+        assert_eq!(v.checker(0).check(&raw), Verdict::Accept { signed: true });
+        assert_eq!(v.checker(1).check(&raw), Verdict::BadSignature);
+        assert_eq!(v.checker(0).check(&raw), Verdict::BadSignature);
+        // The next frame of the stream is fine on either link.
+        let (_, next) = frame(&gcs, 0);
+        assert_eq!(v.checker(1).check(&next), Verdict::Accept { signed: true });
+    }
+
+    #[test]
+    fn setup_signing_with_the_same_key_keeps_the_replay_state() {
+        let gcs = keyed(at_now);
+        let v = keyed(at_now);
+        let (_, raw) = frame(&gcs, 0);
+        assert_eq!(v.checker(0).check(&raw), Verdict::Accept { signed: true });
+        let s = SETUP_SIGNING_DATA {
+            target_system: 1,
+            secret_key: [1; 32],
+            ..SETUP_SIGNING_DATA::default()
+        };
+        let local: SocketAddr = "127.0.0.1:5000".parse().unwrap();
+        assert_eq!(v.setup(&s, local, true), SetupOutcome::Applied);
+        assert_eq!(v.checker(0).check(&raw), Verdict::BadSignature);
+        // A new key starts anew (the old frame does not verify under it).
+        let s2 = SETUP_SIGNING_DATA {
+            secret_key: [2; 32],
+            ..s
+        };
+        assert_eq!(v.setup(&s2, local, true), SetupOutcome::Applied);
+        assert_eq!(v.checker(0).check(&raw), Verdict::BadSignature);
+    }
+
+    #[test]
+    fn a_future_timestamp_is_refused_and_does_not_lock_out_a_correct_peer() {
+        let liar = keyed(two_minutes_ahead);
+        let honest = keyed(at_now);
+        let v = keyed(at_now);
+        let (_, future) = frame(&liar, 0);
+        assert_eq!(v.checker(0).check(&future), Verdict::BadSignature);
+        let (_, ok) = frame(&honest, 0);
+        assert_eq!(v.checker(0).check(&ok), Verdict::Accept { signed: true });
+        // Within the window is accepted, and still does not move the
+        // vehicle's own clock.
+        let (_, mut near) = frame(&honest, 0);
+        if let MAVLinkMessageRaw::V2(v2) = &mut near {
+            let ts = (NOW + 30 * TICKS_PER_S).to_le_bytes();
+            v2.signature_timestamp_bytes_mut().copy_from_slice(&ts[..6]);
+            let mut sig = [0u8; 6];
+            v2.calculate_signature(&[1; 32], &mut sig);
+            v2.signature_value_mut().copy_from_slice(&sig);
+        }
+        assert_eq!(v.checker(0).check(&near), Verdict::Accept { signed: true });
+        let (_, out) = frame(&v, 0);
+        assert!(timestamp(&out) <= NOW + 1, "{}", timestamp(&out));
+        // A new stream (another link ID) with a correct clock still gets in.
+        let (_, other) = frame(&honest, 1);
+        assert_eq!(v.checker(0).check(&other), Verdict::Accept { signed: true });
+    }
+
+    #[test]
+    fn outgoing_timestamps_rise_across_keys_and_never_wrap() {
+        let v = keyed(end_of_time);
+        let mut last = 0;
+        for i in 0..10 {
+            if i == 5 {
+                let s = SETUP_SIGNING_DATA {
+                    target_system: 1,
+                    secret_key: [3; 32],
+                    ..SETUP_SIGNING_DATA::default()
+                };
+                assert_eq!(
+                    v.setup(&s, "127.0.0.1:1".parse().unwrap(), true),
+                    SetupOutcome::Applied
+                );
+            }
+            let (_, raw) = frame(&v, i % 2);
+            let ts = timestamp(&raw);
+            assert!(ts >= last && ts <= TIMESTAMP_MAX, "{ts} after {last}");
+            assert!(ts >= TIMESTAMP_MAX - 2, "wrapped to {ts}");
+            last = ts;
+        }
+        let mut raw_frame = Vec::new();
+        mavlink::write_v2_msg(
+            &mut raw_frame,
+            MavHeader::default(),
+            &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()),
+        )
+        .unwrap();
+        v.sign_raw(0, &mut raw_frame, 50);
+        let raw = mavlink::MavlinkReader::new(&raw_frame[..])
+            .read_any_raw_message::<MavMessage>()
+            .unwrap();
+        assert_eq!(timestamp(&raw), TIMESTAMP_MAX);
     }
 }

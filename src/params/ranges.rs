@@ -478,6 +478,9 @@ pub fn check<T: serde::Serialize>(
             format!("{prefix}.{k}")
         }
     };
+    // Non-finite numbers first: the leaves below come through JSON, which
+    // has no NaN or infinity and would drop them.
+    crate::params::check::finite(params, prefix)?;
     for leaf in leaves(params) {
         let Some(range) = range_of(schema, &leaf.key) else {
             return Err(ParamError::new(

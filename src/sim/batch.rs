@@ -39,6 +39,33 @@ pub enum BatchError {
 /// Most runs in one batch: `--runs` × the product of the `--sweep` sizes.
 pub const MAX_RUNS: usize = 100_000;
 
+/// Most worker threads a batch may ask for (`--jobs`): each is an OS
+/// thread with its own stack, and more than the machine has cores only
+/// adds switching. A larger `--jobs` is refused before any run starts.
+pub const MAX_JOBS: usize = 1024;
+
+/// Checks `--jobs` (0: one per core) against [`MAX_JOBS`].
+///
+/// # Errors
+/// A message naming `--jobs` and the bound.
+pub fn check_jobs(jobs: usize) -> Result<usize, String> {
+    if jobs > MAX_JOBS {
+        Err(format!(
+            "--jobs: expected 0 (one per core) to {MAX_JOBS} worker threads, got {jobs}"
+        ))
+    } else {
+        Ok(jobs)
+    }
+}
+
+fn pool(jobs: usize) -> Result<rayon::ThreadPool, ConfigError> {
+    let invalid = |e: String| ConfigError::invalid(Path::new("--jobs"), "jobs", e);
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(check_jobs(jobs).map_err(invalid)?)
+        .build()
+        .map_err(|e| invalid(e.to_string()))
+}
+
 /// One run of a batch: its index, seed and swept values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunSpec {
@@ -254,10 +281,7 @@ impl Batch {
             path: dir.to_path_buf(),
             source,
         })?;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(jobs)
-            .build()
-            .map_err(|e| ConfigError::invalid(Path::new("--jobs"), "jobs", e.to_string()))?;
+        let pool = pool(jobs)?;
         pool.install(|| {
             specs
                 .par_iter()
@@ -282,10 +306,7 @@ impl Batch {
         jobs: usize,
         progress: &(dyn Fn() + Sync),
     ) -> Result<Vec<RunResult>, ConfigError> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(jobs)
-            .build()
-            .map_err(|e| ConfigError::invalid(Path::new("--jobs"), "jobs", e.to_string()))?;
+        let pool = pool(jobs)?;
         pool.install(|| {
             specs
                 .par_iter()

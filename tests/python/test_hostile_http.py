@@ -81,9 +81,45 @@ def test_a_host_of_another_name_is_refused(fleet):
     assert code == 403 and "Host" in err["error"], err
     code, err = api("GET", "/clock", Host="127.0.0.1:1")
     assert code == 403, err
-    for ok in (f"127.0.0.1:{CONTROL}", f"localhost:{CONTROL}", f"[::1]:{CONTROL}"):
+    for ok in (f"127.0.0.1:{CONTROL}", f"localhost:{CONTROL}"):
         code, clock = api("GET", "/clock", Host=ok)
         assert code == 200 and "sim_time_s" in clock, (ok, clock)
+    # The Host must name the address actually bound (127.0.0.1 here), not
+    # any loopback name.
+    code, err = api("GET", "/clock", Host=f"[::1]:{CONTROL}")
+    assert code == 403 and "127.0.0.1" in err["error"], err
+
+
+def test_the_host_check_follows_the_bound_address():
+    """Bound to ::ffff:127.0.0.1 (the IPv4-mapped spelling of 127.0.0.1) the
+    endpoint listens on 127.0.0.1 and takes Host 127.0.0.1:PORT; bound to
+    ::1 it takes [::1]:PORT and refuses 127.0.0.1:PORT (before, every
+    endpoint took all three loopback names, whatever it was bound to)."""
+    port = CONTROL + 4
+    with start_fleet(["--control-port", str(port), "--bind", "::ffff:127.0.0.1"],
+                     scenario='[[fleet]]\nparams = "quad"\n', port_base=42050) as fleet:
+        code, clock = raw_http(port, "GET", "/clock")
+        assert code == 200, clock
+        assert fleet.stop() == 0
+    if not socket.has_ipv6:
+        pytest.skip("no IPv6 here")
+    try:
+        socket.create_server(("::1", 0), family=socket.AF_INET6).close()
+    except OSError:
+        pytest.skip("no ::1 here")
+    with start_fleet(["--control-port", str(port), "--bind", "::1"],
+                     scenario='[[fleet]]\nparams = "quad"\n', port_base=42050) as fleet:
+        def get(host: str) -> int:
+            with socket.create_connection(("::1", port), timeout=30) as s:
+                s.sendall(f"GET /clock HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n".encode())
+                data = b""
+                while chunk := s.recv(65536):
+                    data += chunk
+            return int(data.split(b" ", 2)[1])
+        assert get(f"[::1]:{port}") == 200
+        assert get(f"localhost:{port}") == 200
+        assert get(f"127.0.0.1:{port}") == 403
+        assert fleet.stop() == 0
 
 
 def test_a_cross_origin_reset_is_refused_and_the_clock_kept(fleet):
@@ -262,6 +298,49 @@ def test_many_idle_connections_do_not_lock_the_endpoint_out():
         assert fleet.stop() == 0
 
 
+def test_slow_clients_cannot_lock_the_operator_out():
+    """64 connections that never finish their request head, 4 from each of
+    16 loopback addresses: before, they held all 64 places and a
+    legitimate request got 503 for the 5 s of the header timeout. Now a
+    peer keeps at most 4 unfinished connections, and a new connection
+    closes the oldest unfinished one when every place is taken: every
+    legitimate request is answered, and most slow sockets were closed."""
+    port = CONTROL + 5
+    with start_fleet(["--control-port", str(port)], scenario='[[fleet]]\nparams = "quad"\n', port_base=42060) as fleet:
+        slow = []
+        try:
+            head = f"GET /clock HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n".encode()
+            for i in range(64):
+                s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+                s.bind((f"127.0.0.{2 + i // 4}", 0))
+                s.settimeout(10)
+                s.connect(("127.0.0.1", port))
+                s.sendall(head)
+                slow.append(s)
+            # And 60 more from one address: each closes that address's oldest.
+            for _ in range(60):
+                s = socket.create_connection(("127.0.0.1", port), timeout=10)
+                s.sendall(head)
+                slow.append(s)
+            codes = [raw_http(port, "GET", "/clock")[0] for _ in range(20)]
+            assert codes == [200] * 20, codes
+            closed = 0
+            for s in slow[64:]:
+                s.settimeout(0.5)
+                try:
+                    if s.recv(1) == b"":
+                        closed += 1
+                except (TimeoutError, socket.timeout):
+                    pass
+                except ConnectionResetError:
+                    closed += 1
+            assert closed >= 60 - 4, f"only {closed} of the 60 slow sockets from one address were closed"
+        finally:
+            for s in slow:
+                s.close()
+        assert fleet.stop() == 0
+
+
 def test_a_closed_stdout_is_a_clean_exit():
     """`mavswarm run ... | head -1`: exit 0, no panic."""
     scenario = tempfile.NamedTemporaryFile("w", suffix=".toml", prefix=".test-scenario-", delete=False, dir=ROOT)
@@ -310,6 +389,19 @@ BATCH = "[sim]\nduration_s = 1\n[[fleet]]\nparams = \"quad\"\n"
         (("run", "--speed", "5000"), None, "--speed"),
         (("run", "--fleet", "quad:20000"), None, "--fleet"),
         (("run", "--fleet", "quad:4000000000"), None, "--fleet"),
+        # Every spelling of "any address", and addresses that are not one
+        # address of this machine.
+        (("run", "--bind", "::ffff:0.0.0.0", "--control-port", "0"), None, "every interface"),
+        (("run", "--bind", "::0.0.0.0", "--control-port", "0"), None, "every interface"),
+        (("run", "--bind", "0:0:0:0:0:0:0:0", "--control-port", "0"), None, "every interface"),
+        (("run", "--bind", "[::ffff:0.0.0.0]", "--control-port", "0"), None, "--bind"),
+        (("run", "--bind", "[::]", "--control-port", "0"), None, "--bind"),
+        (("run", "--bind", "000.000.000.000", "--control-port", "0"), None, "--bind"),
+        (("run", "--bind", "255.255.255.255", "--control-port", "0"), None, "broadcast"),
+        (("run", "--bind", "224.0.0.1", "--control-port", "0"), None, "multicast"),
+        (("run", "--bind", "192.0.2.1", "--control-port", "0"), None, "not an address of this machine"),
+        (("view", ".", "--bind", "::ffff:0.0.0.0"), None, "every interface"),
+        (("batch", "{scenario}", "--jobs", "100000"), BATCH, "--jobs"),
         (("batch", "{scenario}", "--runs", "1000000000000"), BATCH, "--runs"),
         (("batch", "{scenario}", "--sweep", "env.gust_std_mps=0..1:1000000000000"), BATCH, "--sweep"),
         (
