@@ -228,3 +228,86 @@ fn a_vehicle_whose_state_goes_bad_is_stopped_as_crashed() {
     assert!(!w.agents[0].crashed());
     assert_eq!(w.agents[0].command(Command::Arm), Outcome::Accepted);
 }
+
+/// A fresh folder under the system's temporary directory.
+fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("mavswarm-hostile-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn mkfifo(path: &std::path::Path) {
+    let ok = std::process::Command::new("mkfifo")
+        .arg(path)
+        .status()
+        .expect("mkfifo")
+        .success();
+    assert!(ok, "mkfifo {}", path.display());
+}
+
+/// A FIFO, a symbolic link out of the folder or a directory where the
+/// recording writes a file is refused before the run starts, with an error
+/// naming the file and what it is (a FIFO named `events.jsonl` blocked the
+/// open for ever, one named `vehicle-1.tlog` hung the writer and with it the
+/// end of the run).
+#[test]
+fn special_files_in_the_record_folder_are_refused_before_start() {
+    use mavswarm::record::{RecordConfig, Recorder};
+    let cases: [(&str, &str, &str); 4] = [
+        ("events.jsonl", "fifo", "FIFO"),
+        ("vehicle-1.tlog", "fifo", "FIFO"),
+        ("truth-3.csv", "symlink", "symbolic link"),
+        ("summary.json", "dir", "directory"),
+    ];
+    for (name, kind, says) in cases {
+        let dir = temp_dir(&format!("special-{kind}-{}", name.replace('.', "_")));
+        let path = dir.join(name);
+        match kind {
+            "fifo" => mkfifo(&path),
+            "symlink" => std::os::unix::fs::symlink("/dev/null", &path).unwrap(),
+            _ => std::fs::create_dir(&path).unwrap(),
+        }
+        let (tx, rx) = std::sync::mpsc::channel();
+        let d = dir.clone();
+        std::thread::spawn(move || {
+            let _ = tx.send(Recorder::create(RecordConfig::new(&d, 0)).map(|_| ()));
+        });
+        let got = rx
+            .recv_timeout(std::time::Duration::from_secs(10))
+            .unwrap_or_else(|_| panic!("{name} ({kind}): Recorder::create hung"));
+        let err = got.expect_err(name).to_string();
+        assert!(err.contains(name) && err.contains(says), "{name}: {err}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+/// A FIFO that appears after the start (between two checks) makes the
+/// writer fail at once instead of blocking: the run goes on, the report
+/// names the file and `summary.json` says `"write_failed": true`.
+#[test]
+fn a_fifo_made_while_recording_fails_the_recording_not_the_run() {
+    use mavswarm::record::{RecordConfig, Recorder};
+    let dir = temp_dir("late-fifo");
+    let rec = Recorder::create(RecordConfig::new(&dir, 0)).unwrap();
+    mkfifo(&dir.join("vehicle-1.tlog"));
+    let sink = rec.sink();
+    let frame = [0xFDu8, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0, 0];
+    sink.frame(1, 0.0, &frame);
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(rec.finish());
+    });
+    let report = rx
+        .recv_timeout(std::time::Duration::from_secs(10))
+        .expect("the recording hung on a FIFO")
+        .unwrap();
+    let err = report.error.expect("a write error");
+    assert!(
+        err.contains("vehicle-1.tlog") && err.contains("FIFO"),
+        "{err}"
+    );
+    let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    assert!(summary.contains("\"write_failed\": true"), "{summary}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -307,15 +307,18 @@ fn an_unusable_directory_is_an_error_that_names_it() {
     std::fs::remove_dir_all(&base).unwrap();
 }
 
-/// A full disk at run time (the tlog is /dev/full): one error, recording
+/// An error at run time (the tlog turned into a link to /dev/full after the
+/// start, which the recording refuses to open): one error, recording
 /// stops, the senders are told, nothing panics, and the report says why.
+/// (A link there before the start is refused by `Recorder::create`; a
+/// real full disk: tests/python/test_hostile_round3.py.)
 #[cfg(target_os = "linux")]
 #[test]
 fn a_write_error_at_run_time_stops_recording_but_not_the_caller() {
     let dir = temp_dir("full");
     std::fs::create_dir_all(&dir).unwrap();
-    std::os::unix::fs::symlink("/dev/full", tlog_path(&dir, 1)).unwrap();
     let rec = Recorder::create(RecordConfig::new(&dir, EPOCH_US)).unwrap();
+    std::os::unix::fs::symlink("/dev/full", tlog_path(&dir, 1)).unwrap();
     let sink = rec.sink();
     let hb = frame(1, 0, &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()));
     assert!(sink.frame(1, 0.0, &hb));

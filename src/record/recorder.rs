@@ -8,6 +8,14 @@
 //! buffers on, so the file only ever receives whole records, and it is
 //! flushed at least once per wall second. A kill can at worst cut the last
 //! write short; the readers in this module drop a cut last record.
+//!
+//! Why a recording cannot hang the run: every file is opened with
+//! `O_NOFOLLOW | O_NONBLOCK` and must then be a regular file
+//! ([`open_new`]), so a FIFO, a device or a symbolic link in the folder is
+//! refused instead of blocking the open or a write; [`Recorder::create`]
+//! looks for such entries among the recording's file names before the run
+//! starts. A write error stops the recording (not the run), says so on
+//! standard error at once, and `summary.json` says `"write_failed": true`.
 
 use std::collections::HashMap;
 use std::fs::File;
@@ -228,6 +236,7 @@ impl Recorder {
             path: config.dir.clone(),
             source,
         })?;
+        refuse_special_files(&config.dir)?;
         let events_path = config.dir.join(EVENTS_FILE);
         let events = create(&events_path)?;
         let (tx, rx) = mpsc::sync_channel(config.queue_len.max(1));
@@ -239,7 +248,7 @@ impl Recorder {
             tlog: config.tlog,
             truth: config.truth,
         };
-        let writer = Writer {
+        let mut writer = Writer {
             dir: config.dir.clone(),
             epoch_unix_us: config.epoch_unix_us,
             events: Out::new(events_path, events),
@@ -251,6 +260,11 @@ impl Recorder {
             text: String::with_capacity(512),
             bytes: Vec::with_capacity(512),
         };
+        // A first summary now: the folder takes it, and after a write
+        // error on a full disk the last one is rewritten over its blocks.
+        writer
+            .write_summary()
+            .map_err(|(path, source)| RecordError::Create { path, source })?;
         let flush_every = config.flush_every.min(Duration::from_secs(1));
         let thread = std::thread::Builder::new()
             .name("mavswarm-record".into())
@@ -309,10 +323,137 @@ impl Drop for Recorder {
 }
 
 fn create(path: &Path) -> Result<File, RecordError> {
-    File::create(path).map_err(|source| RecordError::Create {
+    open_new(path).map_err(|source| RecordError::Create {
         path: path.to_path_buf(),
         source,
     })
+}
+
+/// True for a name the recording writes: `events.jsonl`, `summary.json`,
+/// `vehicles.csv`, `vehicle-N.tlog`, `truth-N.csv`, and their `.tmp`
+/// files.
+fn is_recording_name(name: &str) -> bool {
+    let name = name.strip_suffix(".tmp").unwrap_or(name);
+    let numbered = |prefix: &str, suffix: &str| {
+        name.strip_prefix(prefix)
+            .and_then(|r| r.strip_suffix(suffix))
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+    };
+    name == EVENTS_FILE
+        || name == SUMMARY_FILE
+        || name == VEHICLES_FILE
+        || numbered("vehicle-", ".tlog")
+        || numbered("truth-", ".csv")
+}
+
+/// What a directory entry is, when it is not a regular file.
+fn special_kind(t: std::fs::FileType) -> Option<&'static str> {
+    #[cfg(unix)]
+    use std::os::unix::fs::FileTypeExt;
+    if t.is_file() {
+        return None;
+    }
+    if t.is_symlink() {
+        return Some("a symbolic link");
+    }
+    if t.is_dir() {
+        return Some("a directory");
+    }
+    #[cfg(unix)]
+    {
+        if t.is_fifo() {
+            return Some("a FIFO (named pipe)");
+        }
+        if t.is_char_device() || t.is_block_device() {
+            return Some("a device");
+        }
+        if t.is_socket() {
+            return Some("a socket");
+        }
+    }
+    Some("not a regular file")
+}
+
+/// Refuses, before the run starts, a recording folder where a file the
+/// recording would write is already something other than a regular file
+/// (a FIFO would block the open or the writes for ever, a device or a
+/// symbolic link would send the recording elsewhere).
+fn refuse_special_files(dir: &Path) -> Result<(), RecordError> {
+    let entries = std::fs::read_dir(dir).map_err(|source| RecordError::CreateDir {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        if !is_recording_name(name) {
+            continue;
+        }
+        if let Ok(t) = entry.file_type()
+            && let Some(kind) = special_kind(t)
+        {
+            return Err(RecordError::Create {
+                path: entry.path(),
+                source: std::io::Error::other(format!(
+                    "it is {kind}, not a regular file: remove it or record into another folder"
+                )),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Opens `path` for writing, created or truncated, without following a
+/// symbolic link and without blocking (`O_NOFOLLOW | O_NONBLOCK`: a FIFO
+/// without a reader fails at once instead of waiting for one), and
+/// refuses it unless it is a regular file.
+///
+/// # Errors
+/// The open error, or one saying what the path is instead.
+pub fn open_new(path: &Path) -> std::io::Result<File> {
+    let mut options = std::fs::OpenOptions::new();
+    options.write(true).create(true).truncate(false);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK);
+    }
+    let file = options.open(path).map_err(|e| {
+        if e.raw_os_error() == Some(libc_eloop()) {
+            std::io::Error::other("it is a symbolic link, not a regular file")
+        } else if e.raw_os_error() == Some(libc_enxio()) {
+            std::io::Error::other("it is a FIFO (named pipe), not a regular file")
+        } else {
+            e
+        }
+    })?;
+    let meta = file.metadata()?;
+    if let Some(kind) = special_kind(meta.file_type()) {
+        return Err(std::io::Error::other(format!(
+            "it is {kind}, not a regular file"
+        )));
+    }
+    // Only now, with a regular file: truncate (a FIFO or device is never
+    // truncated or written).
+    file.set_len(0)?;
+    Ok(file)
+}
+
+#[cfg(unix)]
+fn libc_eloop() -> i32 {
+    libc::ELOOP
+}
+#[cfg(unix)]
+fn libc_enxio() -> i32 {
+    libc::ENXIO
+}
+#[cfg(not(unix))]
+fn libc_eloop() -> i32 {
+    -1
+}
+#[cfg(not(unix))]
+fn libc_enxio() -> i32 {
+    -1
 }
 
 /// One open file and its name (for the error message).
@@ -390,9 +531,12 @@ impl Writer {
         }
         if let Err((path, e)) = f(self) {
             let msg = format!("cannot write recording file {}: {e}", path.display());
-            tracing::error!("{msg}; recording stops, the run goes on");
+            eprintln!("mavswarm: {msg}; recording stops, the run goes on");
             self.error = Some(msg);
             self.shared.failed.store(true, Ordering::Relaxed);
+            // The summary says so, even on a full disk (in place over the
+            // old one when there is no room for a new file).
+            self.write_failed_summary();
         }
     }
 
@@ -406,7 +550,7 @@ impl Writer {
             } => {
                 if !self.tlogs.contains_key(&sysid) {
                     let path = tlog_path(&self.dir, sysid);
-                    let file = File::create(&path).map_err(|e| (path.clone(), e))?;
+                    let file = open_new(&path).map_err(|e| (path.clone(), e))?;
                     let w = TlogWriter::new(
                         BufWriter::with_capacity(64 * 1024, file),
                         self.epoch_unix_us,
@@ -421,7 +565,7 @@ impl Writer {
                 self.summary.truth(sysid, &row);
                 if !self.truths.contains_key(&sysid) {
                     let path = truth_path(&self.dir, sysid);
-                    let file = File::create(&path).map_err(|e| (path.clone(), e))?;
+                    let file = open_new(&path).map_err(|e| (path.clone(), e))?;
                     let mut out = Out::new(path, file);
                     out.w
                         .write_all(truth::header().as_bytes())
@@ -445,6 +589,42 @@ impl Writer {
                     .map_err(|e| (self.events.path.clone(), e))
             }
             Msg::Sync(_) | Msg::Close => Ok(()),
+        }
+    }
+
+    /// Writes the summary after a failure (`write_failed: true`): through a
+    /// new file when it can, else over the old summary's own blocks, which
+    /// needs no free space when the new text is no longer than them.
+    fn write_failed_summary(&mut self) {
+        let summary = self.summary();
+        let mut json = serde_json::to_string_pretty(&summary).expect("serialise the summary");
+        json.push('\n');
+        let path = self.dir.join(SUMMARY_FILE);
+        if replace(&path, json.as_bytes()).is_ok() {
+            let _ = replace(
+                &self.dir.join(VEHICLES_FILE),
+                summary.vehicles_csv().as_bytes(),
+            );
+            return;
+        }
+        let in_place = || -> std::io::Result<()> {
+            let mut options = std::fs::OpenOptions::new();
+            options.write(true);
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::OpenOptionsExt;
+                options.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK);
+            }
+            let mut f = options.open(&path)?;
+            if !f.metadata()?.is_file() {
+                return Err(std::io::Error::other("not a regular file"));
+            }
+            f.write_all(json.as_bytes())?;
+            f.set_len(json.len() as u64)?;
+            f.sync_data()
+        };
+        if let Err(e) = in_place() {
+            eprintln!("mavswarm: cannot write {} either: {e}", path.display());
         }
     }
 
@@ -479,6 +659,8 @@ fn replace(path: &Path, bytes: &[u8]) -> Result<(), Failure> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes).map_err(|e| (tmp.clone(), e))?;
+    open_new(&tmp)
+        .and_then(|mut f| f.write_all(bytes))
+        .map_err(|e| (tmp.clone(), e))?;
     std::fs::rename(&tmp, path).map_err(|e| (path.to_path_buf(), e))
 }

@@ -1,0 +1,322 @@
+"""Hostile input, round three (issue 28), against the real binary:
+signed frames replayed on the other link or after a SETUP_SIGNING with the
+same key, a future-dated signed frame, the vehicle's own signing
+timestamps, special and full files in the recording folder, non-finite
+numbers in params files, a spawn storm over HTTP, and a scenario whose
+obstacle queries cost more per tick than the documented bound.
+
+Every test here failed before the fix it checks.
+
+Ports 44000-44990 are this file's: fleets at bases 44000-44090 (each uses
+base..base+3xx), control endpoints at 44900-44990.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import tempfile
+import threading
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("MAVLINK20", "1")
+
+from pymavlink import mavutil  # noqa: E402
+
+from conftest import ROOT, binary, link_table, start_fleet  # noqa: E402
+from helpers import Gcs, recv_any, udp_socket  # noqa: E402
+
+MAV = mavutil.mavlink
+KEY = bytes(range(1, 33))
+OTHER_KEY = bytes(range(40, 72))
+EPOCH_2015 = 1420070400
+
+
+def now_ts() -> int:
+    """The wall clock as a MAVLink signing timestamp (10 µs since 2015)."""
+    return int((time.time() - EPOCH_2015) * 100_000)
+
+
+def http(port: int, method: str, path: str, body: dict | None = None, timeout: float = 30) -> tuple[int, dict]:
+    data = None if body is None else json.dumps(body).encode()
+    req = urllib.request.Request(f"http://127.0.0.1:{port}{path}", data=data, method=method,
+                                 headers={"content-type": "application/json"})
+    try:
+        with urllib.request.urlopen(req, timeout=timeout) as r:
+            return r.status, json.loads(r.read())
+    except urllib.error.HTTPError as e:
+        return e.code, json.loads(e.read())
+
+
+def vehicle(ctl: int, sysid: int) -> dict:
+    code, vs = http(ctl, "GET", "/vehicles")
+    assert code == 200, vs
+    for v in vs:
+        if v["sysid"] == sysid:
+            return v
+    raise AssertionError(f"no vehicle {sysid}")
+
+
+def wait_for(pred, timeout: float, what: str):
+    deadline = time.monotonic() + timeout
+    while True:
+        got = pred()
+        if got:
+            return got
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.05)
+
+
+class Signer:
+    """A raw UDP peer that signs with pymavlink and keeps every datagram it
+    sent, so that a test can replay one."""
+
+    def __init__(self, to_port: int, key: bytes, sysid: int = 250, compid: int = 191, link_id: int = 7,
+                 timestamp: int | None = None):
+        self.sock = udp_socket()
+        self.to = ("127.0.0.1", to_port)
+        self.sent: list[bytes] = []
+        self.mav = MAV.MAVLink(self, srcSystem=sysid, srcComponent=compid)
+        self.mav.signing.secret_key = key
+        self.mav.signing.sign_outgoing = True
+        self.mav.signing.link_id = link_id
+        self.mav.signing.timestamp = now_ts() if timestamp is None else timestamp
+
+    def write(self, buf: bytes) -> None:  # pymavlink calls this from send()
+        self.sent.append(bytes(buf))
+        self.sock.sendto(buf, self.to)
+
+    def replay(self, frame: bytes, to_port: int) -> None:
+        self.sock.sendto(frame, ("127.0.0.1", to_port))
+
+    def arm(self, target: int, arm: bool = True) -> bytes:
+        self.mav.command_long_send(target, 1, MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1 if arm else 0,
+                                   0, 0, 0, 0, 0, 0)
+        return self.sent[-1]
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def signing_scenario(base: int, key: bytes = KEY) -> str:
+    return ('[[fleet]]\nparams = "quad"\n\n' + link_table(base)
+            + f'\n[link.signing]\nkey = "{key.hex()}"\nrequire = true\n')
+
+
+def signature_timestamp(msg) -> int:
+    buf = msg.get_msgbuf()
+    return int.from_bytes(buf[-12:-6], "little")
+
+
+def test_a_signed_arm_replayed_on_the_other_link_is_dropped():
+    base, ctl = 44000, 44900
+    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(base)) as fleet:
+        v = fleet.vehicles[0]
+        gcs = Signer(v.gcs_local, KEY)
+        try:
+            arm = gcs.arm(v.sysid)
+            wait_for(lambda: vehicle(ctl, v.sysid)["armed"], 10, "the signed ARM")
+            gcs.arm(v.sysid, arm=False)
+            wait_for(lambda: not vehicle(ctl, v.sysid)["armed"], 10, "the signed DISARM")
+            before = vehicle(ctl, v.sysid)["api_link"]["rx_bad_signature"]
+            # The captured ARM, on the same vehicle's API link.
+            gcs.replay(arm, v.api_local)
+            wait_for(lambda: vehicle(ctl, v.sysid)["api_link"]["rx_bad_signature"] > before, 10,
+                     "the replay counted as a bad signature")
+            time.sleep(0.5)
+            assert not vehicle(ctl, v.sysid)["armed"], "the replayed ARM re-armed the vehicle"
+        finally:
+            gcs.close()
+        assert fleet.stop() == 0
+
+
+def test_setup_signing_with_the_same_key_keeps_the_replay_state():
+    base, ctl = 44010, 44901
+    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(base)) as fleet:
+        v = fleet.vehicles[0]
+        gcs = Signer(v.gcs_local, KEY)
+        try:
+            arm = gcs.arm(v.sysid)
+            wait_for(lambda: vehicle(ctl, v.sysid)["armed"], 10, "the signed ARM")
+            gcs.arm(v.sysid, arm=False)
+            wait_for(lambda: not vehicle(ctl, v.sysid)["armed"], 10, "the signed DISARM")
+            setups = vehicle(ctl, v.sysid)["gcs_link"]["rx_signing_setups"]
+            gcs.mav.setup_signing_send(v.sysid, 1, KEY, now_ts())
+            wait_for(lambda: vehicle(ctl, v.sysid)["gcs_link"]["rx_signing_setups"] > setups, 10,
+                     "the SETUP_SIGNING applied")
+            before = vehicle(ctl, v.sysid)["gcs_link"]["rx_bad_signature"]
+            gcs.replay(arm, v.gcs_local)
+            wait_for(lambda: vehicle(ctl, v.sysid)["gcs_link"]["rx_bad_signature"] > before, 10,
+                     "the replay counted as a bad signature")
+            time.sleep(0.5)
+            assert not vehicle(ctl, v.sysid)["armed"], "an old ARM worked again after SETUP_SIGNING"
+        finally:
+            gcs.close()
+        assert fleet.stop() == 0
+
+
+def test_a_future_timestamp_does_not_lock_out_a_correct_gcs():
+    base, ctl = 44020, 44902
+    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(base)) as fleet:
+        v = fleet.vehicles[0]
+        # Ten minutes ahead, with the key.
+        liar = Signer(v.gcs_local, KEY, sysid=251, link_id=3, timestamp=now_ts() + 600 * 100_000)
+        try:
+            before = vehicle(ctl, v.sysid)["gcs_link"]["rx_bad_signature"]
+            liar.mav.param_request_read_send(v.sysid, 1, b"", 0)
+            wait_for(lambda: vehicle(ctl, v.sysid)["gcs_link"]["rx_bad_signature"] > before, 10,
+                     "the future-dated frame dropped")
+            assert recv_any(liar.sock, 0.5) is None, "the future-dated peer was answered"
+        finally:
+            liar.close()
+        # A new GCS with a correct clock is answered, and the vehicle's own
+        # timestamps did not jump ahead (pymavlink would drop them).
+        with Gcs(f"udpin:127.0.0.1:{v.gcs_remote}") as gcs:
+            gcs.m.setup_signing(KEY, sign_outgoing=True, link_id=9)
+            hb = gcs.heartbeat(v.sysid, timeout=10)
+            assert hb is not None and hb.get_signed(), "no signed HEARTBEAT for a correct GCS"
+            assert abs(signature_timestamp(hb) - now_ts()) < 30 * 100_000, signature_timestamp(hb) - now_ts()
+            gcs.m.mav.param_request_read_send(v.sysid, 1, b"", 0)
+            pv = gcs.wait("PARAM_VALUE", sysid=v.sysid, timeout=10)
+            assert pv is not None, "a correct GCS was locked out after a future-dated frame"
+        assert fleet.stop() == 0
+
+
+def test_outgoing_timestamps_rise_across_a_restart_of_the_stream_and_never_wrap():
+    """A frame dated just below 2^48 (refused now; before, the vehicle took
+    its clock from it and its next timestamps wrapped to 0...), then a new
+    key by SETUP_SIGNING: the vehicle's timestamps keep rising, near the
+    wall clock."""
+    base, ctl = 44030, 44903
+    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(base)) as fleet:
+        v = fleet.vehicles[0]
+        end = Signer(v.gcs_local, KEY, sysid=252, link_id=4, timestamp=(1 << 48) - 50)
+        try:
+            for _ in range(3):
+                end.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        finally:
+            end.close()
+        with Gcs(f"udpin:127.0.0.1:{v.gcs_remote}") as gcs:
+            gcs.m.setup_signing(KEY, sign_outgoing=True, link_id=10)
+            stamps = []
+            while len(stamps) < 3:
+                hb = gcs.heartbeat(v.sysid, timeout=10)
+                assert hb is not None, f"no signed HEARTBEAT after {stamps}"
+                stamps.append(signature_timestamp(hb))
+            # A new key, set by a signed SETUP_SIGNING: the stream restarts.
+            gcs.m.mav.setup_signing_send(v.sysid, 1, OTHER_KEY, now_ts())
+            gcs.m.setup_signing(OTHER_KEY, sign_outgoing=True, link_id=10)
+            after = []
+            deadline = time.monotonic() + 15
+            while len(after) < 3 and time.monotonic() < deadline:
+                hb = gcs.heartbeat(v.sysid, timeout=2)
+                if hb is not None:
+                    after.append(signature_timestamp(hb))
+            assert len(after) == 3, f"no HEARTBEAT signed with the new key: {after}"
+        seq = stamps + after
+        assert seq == sorted(seq) and len(set(seq)) == len(seq), seq
+        assert all(abs(t - now_ts()) < 60 * 100_000 for t in seq), [t - now_ts() for t in seq]
+        assert fleet.stop() == 0
+
+
+# ---- recording ----------------------------------------------------------
+
+
+def run_recording(record: Path, *extra: str, timeout: float = 60) -> subprocess.CompletedProcess:
+    text = '[[fleet]]\nparams = "quad"\n\n' + link_table(44040)
+    with tempfile.NamedTemporaryFile("w", suffix=".toml", prefix=".test-scenario-", delete=False, dir=ROOT) as f:
+        f.write(text)
+    try:
+        return subprocess.run([binary(), "run", f.name, "--record", str(record), "--quiet", *extra],
+                              cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+    finally:
+        os.unlink(f.name)
+
+
+@pytest.mark.parametrize("name", ["vehicle-1.tlog", "events.jsonl", "truth-1.csv"])
+def test_a_fifo_in_the_record_folder_is_refused_before_start(tmp_path, name):
+    """A FIFO named `vehicle-1.tlog` hung the run past --duration and
+    SIGTERM; one named `events.jsonl` blocked it before it started."""
+    os.mkfifo(tmp_path / name)
+    r = run_recording(tmp_path, "--duration", "2", "--speed", "10", timeout=30)
+    assert r.returncode != 0, r.stdout
+    assert name in r.stderr and "FIFO" in r.stderr, r.stderr
+    assert "ready" not in r.stdout, r.stdout
+
+
+def test_a_symlink_out_of_the_record_folder_is_refused(tmp_path):
+    outside = tmp_path / "outside.tlog"
+    outside.write_bytes(b"keep me")
+    rec = tmp_path / "rec"
+    rec.mkdir()
+    os.symlink(outside, rec / "vehicle-1.tlog")
+    r = run_recording(rec, "--duration", "1", "--speed", "10", timeout=30)
+    assert r.returncode != 0 and "symbolic link" in r.stderr, (r.returncode, r.stderr)
+    assert outside.read_bytes() == b"keep me"
+
+
+def test_a_full_disk_says_write_failed_and_the_run_goes_on(tmp_path):
+    mnt = tmp_path / "small"
+    mnt.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(mnt)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a small tmpfs here (needs root)")
+    try:
+        r = run_recording(mnt, "--duration", "60", "--speed", "20", timeout=120)
+        assert r.returncode == 0, r.stderr
+        assert "cannot write recording file" in r.stderr and "recording stops, the run goes on" in r.stderr, r.stderr
+        # The run simulated to its end.
+        assert "stopped" in r.stdout and "60." in r.stdout, r.stdout
+        summary = json.loads((mnt / "summary.json").read_text())
+        assert summary["write_failed"] is True, summary
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+# ---- non-finite numbers in files ----------------------------------------
+
+
+@pytest.mark.parametrize(
+    "table, key, value",
+    [("battery", "capacity_mah", "nan"), ("battery", "internal_resistance_ohm", "inf"),
+     ("sensors", "gps_latency_s", "-inf"), ("battery", "avionics_w", "1e400")],
+)
+def test_a_non_finite_number_in_a_params_file_exits_2_naming_the_key(tmp_path, table, key, value):
+    quad = (ROOT / "params" / "quad.toml").read_text()
+    if f"[{table}]" in quad:
+        out, section = [], None
+        for line in quad.splitlines():
+            if line.startswith("["):
+                section = line.strip("[] ")
+            if section == table and line.split("=")[0].strip() == key:
+                line = f"{key} = {value}"
+            out.append(line)
+        text = "\n".join(out) + "\n"
+        assert text != quad, (table, key)
+    else:
+        text = quad + f"\n[{table}]\n{key} = {value}\n"
+    params = tmp_path / "bad.toml"
+    params.write_text(text)
+    scenario = tmp_path / "scenario.toml"
+    scenario.write_text(f'[[fleet]]\nparams = "{params}"\n')
+    inline = tmp_path / "inline.toml"
+    inline.write_text(f'[[fleet]]\n[fleet.inline]\nkind = "multirotor"\n[fleet.inline.{table}]\n{key} = {value}\n')
+    for args, names in (
+        (["validate", str(scenario)], ["bad.toml", f"{table}.{key}"]),
+        (["params", str(params)], ["bad.toml", f"{table}.{key}"]),
+        (["run", str(scenario), "--duration", "1"], ["bad.toml", f"{table}.{key}"]),
+        (["validate", str(inline)], ["inline.toml", f"fleet[0].inline.{table}.{key}"]),
+    ):
+        r = subprocess.run([binary(), *args], cwd=ROOT, capture_output=True, text=True, timeout=30)
+        assert r.returncode == 2, (args, r.returncode, r.stdout, r.stderr)
+        assert all(n in r.stderr for n in names), (args, r.stderr)
+        assert "finite" in r.stderr or "overflow" in r.stderr, r.stderr
