@@ -73,10 +73,11 @@
 //! # Connections
 //!
 //! At most [`MAX_CONNECTIONS`] (64) connections are served at once. A
-//! connection still sending its request (head or body) is *unfinished*: one
-//! peer address has at most [`UNFINISHED_PER_PEER`] (4) of them, and a new
-//! connection from it closes that peer's oldest unfinished one; when all 64
-//! places are taken, a new connection closes the oldest unfinished
+//! connection still sending its request (head or body) after
+//! [`SLOW_AFTER`] (1 s) is *slow*: one peer address keeps at most
+//! [`UNFINISHED_PER_PEER`] (4) unfinished connections once they are slow (a
+//! new connection from it closes that peer's oldest slow ones), and when
+//! all 64 places are taken, a new connection closes the oldest slow
 //! connection of any peer. So slow or idle clients (a slowloris) cannot
 //! lock the operator out: a client that sends its request at once always
 //! gets a place. Only when all 64 are complete requests waiting for their
@@ -109,9 +110,12 @@ use crate::sim::control::{
 
 /// Most connections served at once.
 pub const MAX_CONNECTIONS: usize = 64;
-/// Most connections of one peer address still sending their request; a new
-/// one closes the oldest.
+/// Most slow connections of one peer address still sending their request;
+/// a new one closes the oldest.
 pub const UNFINISHED_PER_PEER: usize = 4;
+/// A connection still sending its request after this long is slow: a new
+/// connection may close it (a request sent at once is never closed so).
+pub const SLOW_AFTER: Duration = Duration::from_secs(1);
 /// Time a client has to send its request line and headers.
 pub const HEADER_READ_TIMEOUT: Duration = Duration::from_secs(5);
 /// Time a client has to send its request body.
@@ -314,6 +318,13 @@ fn routes(control: ControlHandle, options: HttpOptions) -> Router {
             let mut req: SpawnRequest = json_body(&body)?;
             req.validate()?;
             req.confine_params(&s.options.params_root, s.options.allow_params_anywhere)?;
+            // Read and check the params here, off the runner's thread.
+            let (name, root) = (req.params.clone(), s.options.params_root.clone());
+            let loaded = tokio::task::spawn_blocking(move || crate::airframe::load(&name, &root))
+                .await
+                .map_err(|e| bad(format!("params: {e}")))?
+                .map_err(|e| bad(format!("params: {e}")))?;
+            req.loaded = Some(Arc::new(loaded));
             let info = s.control.call(|r| Control::Spawn(req, r)).await?;
             Ok::<_, ApiError>((StatusCode::CREATED, Json(info)))
         }),
@@ -789,8 +800,12 @@ struct AdmissionState {
     /// Connections alive and not closed by a newer one.
     live: usize,
     /// The unfinished ones, oldest first: id, peer, and what closes it.
-    unfinished:
-        std::collections::VecDeque<(u64, std::net::IpAddr, tokio::sync::oneshot::Sender<()>)>,
+    unfinished: std::collections::VecDeque<(
+        u64,
+        std::net::IpAddr,
+        std::time::Instant,
+        tokio::sync::oneshot::Sender<()>,
+    )>,
     /// Closed by a newer connection, their tasks not ended yet.
     closed: std::collections::HashSet<u64>,
 }
@@ -810,20 +825,34 @@ impl Admission {
         peer: std::net::IpAddr,
     ) -> Option<(Arc<Ticket>, tokio::sync::oneshot::Receiver<()>)> {
         let peer = peer.to_canonical();
+        let now = std::time::Instant::now();
         let mut st = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+        // Closes the oldest slow unfinished connection (of `of_peer`, or of
+        // anyone); false when there is none.
         let close_oldest = |st: &mut AdmissionState, of_peer: Option<std::net::IpAddr>| {
-            let at = st
-                .unfinished
-                .iter()
-                .position(|(_, p, _)| of_peer.is_none_or(|q| *p == q));
-            if let Some((id, _, close)) = at.and_then(|i| st.unfinished.remove(i)) {
-                let _ = close.send(());
-                st.closed.insert(id);
-                st.live -= 1;
+            let at = st.unfinished.iter().position(|(_, p, t, _)| {
+                of_peer.is_none_or(|q| *p == q) && now.duration_since(*t) >= SLOW_AFTER
+            });
+            match at.and_then(|i| st.unfinished.remove(i)) {
+                Some((id, _, _, close)) => {
+                    let _ = close.send(());
+                    st.closed.insert(id);
+                    st.live -= 1;
+                    true
+                }
+                None => false,
             }
         };
-        if st.unfinished.iter().filter(|(_, p, _)| *p == peer).count() >= UNFINISHED_PER_PEER {
-            close_oldest(&mut st, Some(peer));
+        while st
+            .unfinished
+            .iter()
+            .filter(|(_, p, _, _)| *p == peer)
+            .count()
+            >= UNFINISHED_PER_PEER
+        {
+            if !close_oldest(&mut st, Some(peer)) {
+                break;
+            }
         }
         if st.live >= MAX_CONNECTIONS {
             close_oldest(&mut st, None);
@@ -835,7 +864,7 @@ impl Admission {
         st.next_id += 1;
         st.live += 1;
         let (tx, rx) = tokio::sync::oneshot::channel();
-        st.unfinished.push_back((id, peer, tx));
+        st.unfinished.push_back((id, peer, now, tx));
         drop(st);
         Some((
             Arc::new(Ticket {
@@ -856,7 +885,11 @@ impl Ticket {
             .inner
             .lock()
             .unwrap_or_else(|e| e.into_inner());
-        match st.unfinished.iter().position(|(id, _, _)| *id == self.id) {
+        match st
+            .unfinished
+            .iter()
+            .position(|(id, _, _, _)| *id == self.id)
+        {
             Some(i) => {
                 st.unfinished.remove(i);
                 true
@@ -873,7 +906,11 @@ impl Drop for Ticket {
             .inner
             .lock()
             .unwrap_or_else(|e| e.into_inner());
-        if let Some(i) = st.unfinished.iter().position(|(id, _, _)| *id == self.id) {
+        if let Some(i) = st
+            .unfinished
+            .iter()
+            .position(|(id, _, _, _)| *id == self.id)
+        {
             // Still unfinished (it timed out or hung up): its place goes.
             st.unfinished.remove(i);
             st.live -= 1;

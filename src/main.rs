@@ -572,6 +572,21 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         for w in scenario.link.security_warnings() {
             eprintln!("mavswarm: warning: {w}");
         }
+        // The worst per-tick cost of the range sensors against the
+        // obstacles, said at start when it is over the bound.
+        let world = runner.world();
+        let sensors = world.agents.iter().map(|a| {
+            let c = a.config().sensors;
+            let rays = u32::from(c.ring_sectors)
+                + u32::from(c.rangefinder_down)
+                + u32::from(c.rangefinder_forward);
+            (rays, c.max_range_m)
+        });
+        if let Some(w) =
+            mavswarm::env::obstacles::tick_cost_warning(&world.environment().obstacles, sensors)
+        {
+            eprintln!("mavswarm: warning: {w}");
+        }
         // Vehicles spawned or removed through the control endpoint get
         // their line too, flushed before the request is answered.
         let mode = if args.quiet {

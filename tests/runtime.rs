@@ -74,6 +74,7 @@ async fn pause_step_spawn_remove_reset_through_the_control_handle() {
                     position_ned_m: Some([1.0, 2.0, -3.0]),
                     yaw_deg: None,
                     flavor: Default::default(),
+                    loaded: None,
                 },
                 r,
             )
@@ -104,6 +105,7 @@ async fn pause_step_spawn_remove_reset_through_the_control_handle() {
                 position_ned_m: None,
                 yaw_deg: None,
                 flavor: Default::default(),
+                loaded: None,
             },
             r
         ))

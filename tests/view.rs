@@ -185,6 +185,7 @@ async fn frames_carry_identities_only_when_the_fleet_changes_and_match_the_vehic
                     position_ned_m: Some([4.0, -3.0, 0.0]),
                     yaw_deg: Some(90.0),
                     flavor: mavswarm::link::Flavor::Px4,
+                    loaded: None,
                 },
                 t,
             )

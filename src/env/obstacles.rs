@@ -467,6 +467,281 @@ fn prism_entry(footprint: &Polygon, o: &Vector3, d: &Vector3, t0: Real, t1: Real
     best
 }
 
+/// Most shape tests (bounding boxes, footprint edges, cells) the range
+/// sensors of a whole fleet may cost in one tick, worst case: beyond it a
+/// run warns at start with its cost ([`tick_cost_warning`];
+/// docs/limits.md).
+pub const TICK_COST_BOUND: u64 = 1_000_000;
+
+/// The warning for a fleet whose range sensors may cost more than
+/// [`TICK_COST_BOUND`] shape tests in one tick against `obstacles`:
+/// `sensors` gives each vehicle's rays per update and their range. Every
+/// vehicle's rays are counted in the same tick (updates at one rate fall
+/// on the same ticks).
+pub fn tick_cost_warning(
+    obstacles: &Obstacles,
+    sensors: impl IntoIterator<Item = (u32, Real)>,
+) -> Option<String> {
+    if obstacles.is_empty() {
+        return None;
+    }
+    let mut rays = 0u64;
+    let mut cost = 0u64;
+    let mut memo: Vec<(u64, u64)> = Vec::new();
+    for (n, range) in sensors {
+        if n == 0 {
+            continue;
+        }
+        let key = range.to_bits();
+        let per = match memo.iter().find(|(k, _)| *k == key) {
+            Some((_, c)) => *c,
+            None => {
+                let c = obstacles.worst_ray_cost(range);
+                memo.push((key, c));
+                c
+            }
+        };
+        rays += u64::from(n);
+        cost = cost.saturating_add(u64::from(n).saturating_mul(per));
+    }
+    (cost > TICK_COST_BOUND).then(|| {
+        format!(
+            "the range sensors may cost up to {cost} shape tests in one tick ({rays} rays against \
+             {} obstacles), over the bound of {TICK_COST_BOUND} (docs/limits.md): the run may fall \
+             behind real time; fewer ring sectors, a shorter range or simpler footprints help",
+            obstacles.items().len()
+        )
+    })
+}
+
+/// Footprints with more vertices than this get an [`EdgeIndex`]: a ray or
+/// a contact test then looks at the edges near it, not at all of them.
+pub const EDGE_INDEX_MIN_VERTICES: usize = 32;
+/// Most cells one footprint edge is registered in; longer edges are tested
+/// by every query of that footprint (like [`Grid::large`]).
+const MAX_CELLS_PER_EDGE: i64 = 256;
+
+/// A uniform north/east grid over one footprint's edges (edge `k` runs
+/// from vertex `k` to vertex `k + 1`, the last back to vertex 0).
+#[derive(Debug, Clone, Default, PartialEq)]
+struct EdgeIndex {
+    cells: Grid,
+}
+
+impl EdgeIndex {
+    fn new(v: &[[Real; 2]]) -> Self {
+        let n = v.len();
+        let boxes: Vec<Aabb> = (0..n)
+            .map(|k| {
+                let (a, b) = (v[k], v[(k + 1) % n]);
+                Aabb {
+                    min_ned_m: Vector3::new(a[0].min(b[0]), a[1].min(b[1]), 0.0),
+                    max_ned_m: Vector3::new(a[0].max(b[0]), a[1].max(b[1]), 0.0),
+                }
+            })
+            .collect();
+        Self {
+            cells: build_grid_capped(&boxes, MAX_CELLS_PER_EDGE),
+        }
+    }
+
+    /// The edges a visited cell holds, on average over the cells that
+    /// hold any, plus the long edges every query tests: the price of one
+    /// cell visit.
+    fn worst_cell(&self) -> usize {
+        let g = &self.cells;
+        let (sum, nonempty) = g
+            .offsets
+            .windows(2)
+            .map(|w| (w[1] - w[0]) as usize)
+            .filter(|n| *n > 0)
+            .fold((0, 0), |(s, c), n| (s + n, c + 1));
+        sum.div_ceil(nonempty.max(1)) + g.large.len()
+    }
+
+    /// [`Polygon::contains`] through the index: the crossings of the ray
+    /// from the point towards +north, counted in the cell holding each.
+    fn contains(&self, v: &[[Real; 2]], north_m: Real, east_m: Real) -> bool {
+        let g = &self.cells;
+        let n = v.len();
+        let mut inside = false;
+        let cross = |k: u32| -> Option<Real> {
+            let k = k as usize;
+            let (a, b) = (v[(k + 1) % n], v[k]);
+            ((a[1] > east_m) != (b[1] > east_m))
+                .then(|| a[0] + (east_m - a[1]) * (b[0] - a[0]) / (b[1] - a[1]))
+                .filter(|c| north_m < *c)
+        };
+        for &k in &g.large {
+            if cross(k).is_some() {
+                inside = !inside;
+            }
+        }
+        let Some((iy, _)) = g.range(east_m, east_m, 1) else {
+            return inside;
+        };
+        let from = g.range(north_m, north_m, 0).map_or(0, |r| r.0);
+        for ix in from..g.nx {
+            for &k in g.cell(ix, iy) {
+                if let Some(c) = cross(k)
+                    && g.range(c, c, 0).map(|r| r.0) == Some(ix)
+                {
+                    inside = !inside;
+                }
+            }
+        }
+        inside
+    }
+
+    /// The horizontal distance from the point to the footprint, 0 inside,
+    /// or `None` when it is at least `r` (only the cells within `r` are
+    /// looked at).
+    fn distance_within(
+        &self,
+        v: &[[Real; 2]],
+        north_m: Real,
+        east_m: Real,
+        r: Real,
+    ) -> Option<Real> {
+        if self.contains(v, north_m, east_m) {
+            return Some(0.0);
+        }
+        let g = &self.cells;
+        let n = v.len();
+        let p = [north_m, east_m];
+        let mut best = Real::INFINITY;
+        let mut test = |k: u32| {
+            let k = k as usize;
+            best = best.min(segment_distance(p, v[k], v[(k + 1) % n]));
+        };
+        for &k in &g.large {
+            test(k);
+        }
+        if let (Some((x0, x1)), Some((y0, y1))) = (
+            g.range(north_m - r, north_m + r, 0),
+            g.range(east_m - r, east_m + r, 1),
+        ) {
+            for ix in x0..=x1 {
+                for iy in y0..=y1 {
+                    for &k in g.cell(ix, iy) {
+                        test(k);
+                    }
+                }
+            }
+        }
+        (best < r).then_some(best)
+    }
+
+    /// [`prism_entry`] through the index: the edges of the cells along the
+    /// ray, nearest first, until a hit nearer than the cell's far side.
+    fn entry(&self, v: &[[Real; 2]], o: &Vector3, d: &Vector3, t0: Real, t1: Real) -> Option<Real> {
+        if self.contains(v, o.x + t0 * d.x, o.y + t0 * d.y) {
+            return Some(t0);
+        }
+        let n = v.len();
+        let (o2, d2) = ([o.x, o.y], [d.x, d.y]);
+        let mut best: Option<Real> = None;
+        let test = |k: u32, best: &mut Option<Real>| {
+            let k = k as usize;
+            let (a, b) = (v[k], v[(k + 1) % n]);
+            let e = [b[0] - a[0], b[1] - a[1]];
+            let den = cross(d2, e);
+            if den == 0.0 {
+                return;
+            }
+            let ao = [a[0] - o2[0], a[1] - o2[1]];
+            let t = cross(ao, e) / den;
+            let s = cross(ao, d2) / den;
+            if (0.0..=1.0).contains(&s) && t >= t0 && t <= t1 && best.is_none_or(|b| t < b) {
+                *best = Some(t);
+            }
+        };
+        for &k in &self.cells.large {
+            test(k, &mut best);
+        }
+        walk_cells(&self.cells, o, d, t0, t1, |cell, exit| {
+            for &k in cell {
+                test(k, &mut best);
+            }
+            best.is_some_and(|b| b <= exit)
+        });
+        best
+    }
+}
+
+/// The distance from `p` to the segment `a`–`b`.
+fn segment_distance(p: [Real; 2], a: [Real; 2], b: [Real; 2]) -> Real {
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let ap = [p[0] - a[0], p[1] - a[1]];
+    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
+    let t = if len2 > 0.0 {
+        ((ap[0] * ab[0] + ap[1] * ab[1]) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (ap[0] - t * ab[0]).hypot(ap[1] - t * ab[1])
+}
+
+/// Visits the cells of `g` along the ray `o + t d` for `t` in `[t0, t1]`,
+/// in order, with the `t` at which the ray leaves each, until `visit`
+/// returns true (a hit nearer than that).
+fn walk_cells(
+    g: &Grid,
+    o: &Vector3,
+    d: &Vector3,
+    t0: Real,
+    t1: Real,
+    mut visit: impl FnMut(&[u32], Real) -> bool,
+) {
+    if g.nx == 0 {
+        return;
+    }
+    let (mut t0, mut t1) = (t0, t1);
+    let ends = |k: usize, n: usize| (g.origin_ne_m[k], g.origin_ne_m[k] + g.cell_m * n as Real);
+    let (n_lo, n_hi) = ends(0, g.nx);
+    let (e_lo, e_hi) = ends(1, g.ny);
+    if !(slab(o.x, d.x, n_lo, n_hi, &mut t0, &mut t1)
+        && slab(o.y, d.y, e_lo, e_hi, &mut t0, &mut t1))
+    {
+        return;
+    }
+    let start = |k: usize, n: usize| {
+        let p = o[k] + t0 * d[k];
+        (((p - g.origin_ne_m[k]) / g.cell_m).floor() as i64).clamp(0, n as i64 - 1)
+    };
+    let (mut ix, mut iy) = (start(0, g.nx), start(1, g.ny));
+    let axis = |k: usize, i: i64| {
+        let dk = d[k];
+        if dk > 0.0 {
+            let edge = g.origin_ne_m[k] + (i + 1) as Real * g.cell_m;
+            ((edge - o[k]) / dk, g.cell_m / dk, 1)
+        } else if dk < 0.0 {
+            let edge = g.origin_ne_m[k] + i as Real * g.cell_m;
+            ((edge - o[k]) / dk, -g.cell_m / dk, -1)
+        } else {
+            (Real::INFINITY, Real::INFINITY, 0)
+        }
+    };
+    let (mut tx, dtx, sx) = axis(0, ix);
+    let (mut ty, dty, sy) = axis(1, iy);
+    for _ in 0..g.nx + g.ny + 2 {
+        let exit = tx.min(ty);
+        if visit(g.cell(ix as usize, iy as usize), exit) || exit > t1 {
+            return;
+        }
+        if tx < ty {
+            ix += sx;
+            tx += dtx;
+        } else {
+            iy += sy;
+            ty += dty;
+        }
+        if ix < 0 || iy < 0 || ix >= g.nx as i64 || iy >= g.ny as i64 {
+            return;
+        }
+    }
+}
+
 /// The north/east grid over the obstacles (compressed rows).
 #[derive(Debug, Clone, Default, PartialEq)]
 struct Grid {
@@ -509,6 +784,8 @@ pub struct Obstacles {
     items: Vec<Obstacle>,
     boxes: Vec<Aabb>,
     grid: Grid,
+    /// Per obstacle, the edge index of a prism with a large footprint.
+    edges: Vec<Option<EdgeIndex>>,
 }
 
 impl Obstacles {
@@ -532,7 +809,23 @@ impl Obstacles {
         }
         let boxes: Vec<Aabb> = items.iter().map(Obstacle::aabb).collect();
         let grid = build_grid(&boxes);
-        Ok(Self { items, boxes, grid })
+        let edges = items
+            .iter()
+            .map(|o| match o {
+                Obstacle::Prism { footprint, .. }
+                    if footprint.vertices_ne_m().len() > EDGE_INDEX_MIN_VERTICES =>
+                {
+                    Some(EdgeIndex::new(footprint.vertices_ne_m()))
+                }
+                _ => None,
+            })
+            .collect();
+        Ok(Self {
+            items,
+            boxes,
+            grid,
+            edges,
+        })
     }
 
     /// The obstacles, in the order given.
@@ -556,8 +849,7 @@ impl Obstacles {
             }
             let b = &self.boxes[i as usize];
             let d = b.distance_m(center_ned_m);
-            if (d < r || d <= 0.0) && self.items[i as usize].overlaps_sphere(center_ned_m, radius_m)
-            {
+            if (d < r || d <= 0.0) && self.overlaps_sphere(i as usize, center_ned_m, radius_m) {
                 best = Some(i);
             }
         };
@@ -578,6 +870,108 @@ impl Obstacles {
             }
         }
         best.map(|i| i as usize)
+    }
+
+    /// [`Obstacle::overlaps_sphere`] for obstacle `i`, through its edge
+    /// index when it has one.
+    fn overlaps_sphere(&self, i: usize, c: &Vector3, r: Real) -> bool {
+        match (&self.items[i], &self.edges[i]) {
+            (
+                Obstacle::Prism {
+                    footprint,
+                    top_down_m,
+                    bottom_down_m,
+                },
+                Some(ix),
+            ) => {
+                let vertical = (top_down_m - c.z).max(c.z - bottom_down_m).max(0.0);
+                if vertical >= r && vertical > 0.0 {
+                    return false;
+                }
+                match ix.distance_within(footprint.vertices_ne_m(), c.x, c.y, r) {
+                    Some(h) => {
+                        let d = h.hypot(vertical);
+                        d < r || d <= 0.0
+                    }
+                    None => false,
+                }
+            }
+            (o, _) => o.overlaps_sphere(c, r),
+        }
+    }
+
+    /// [`Obstacle::ray_cast`] for obstacle `i`, through its edge index
+    /// when it has one.
+    fn ray_cast_one(&self, i: usize, o: &Vector3, d: &Vector3, max_m: Real) -> Option<Real> {
+        match (&self.items[i], &self.edges[i]) {
+            (
+                Obstacle::Prism {
+                    footprint,
+                    top_down_m,
+                    bottom_down_m,
+                },
+                Some(ix),
+            ) => {
+                let (mut t0, mut t1) = (0.0, max_m);
+                if max_m.is_nan() || max_m < 0.0 {
+                    return None;
+                }
+                if !slab(o.z, d.z, *top_down_m, *bottom_down_m, &mut t0, &mut t1) {
+                    return None;
+                }
+                ix.entry(footprint.vertices_ne_m(), o, d, t0, t1)
+            }
+            (obstacle, _) => obstacle.ray_cast(o, d, max_m),
+        }
+    }
+
+    /// The most shape tests one ray of `max_range_m` can cost (bounding
+    /// boxes, footprint edges and cells visited, counted alike): the cells
+    /// it crosses times the obstacles a cell holds, each at the price of
+    /// its own worst cell walk. A bound, not an average.
+    pub fn worst_ray_cost(&self, max_range_m: Real) -> u64 {
+        let per_obstacle = |i: usize| -> u64 {
+            match &self.edges[i] {
+                Some(ix) => {
+                    let g = &ix.cells;
+                    let cells = (max_range_m / g.cell_m).ceil().max(0.0) as u64 * 2 + 2;
+                    let cells = cells.min((g.nx + g.ny + 2) as u64);
+                    let edges =
+                        g.offsets.last().copied().unwrap_or(0) as u64 + g.large.len() as u64;
+                    // The containment test walks one column; the edge walk
+                    // visits the cells along the ray. Never more than
+                    // every registered edge twice.
+                    let walk = (cells + g.nx as u64) * ix.worst_cell() as u64 + cells;
+                    walk.min(2 * edges + cells)
+                }
+                None => match &self.items[i] {
+                    Obstacle::Prism { footprint, .. } => footprint.vertices_ne_m().len() as u64,
+                    _ => 1,
+                },
+            }
+        };
+        let large: u64 = self
+            .grid
+            .large
+            .iter()
+            .map(|&i| per_obstacle(i as usize))
+            .sum();
+        let g = &self.grid;
+        if g.nx == 0 {
+            return large;
+        }
+        let cells =
+            ((max_range_m / g.cell_m).ceil().max(0.0) as u64 * 2 + 2).min((g.nx + g.ny + 2) as u64);
+        let worst_cell = (0..g.nx * g.ny)
+            .map(|c| {
+                g.members[g.offsets[c] as usize..g.offsets[c + 1] as usize]
+                    .iter()
+                    .map(|&i| per_obstacle(i as usize))
+                    .sum::<u64>()
+            })
+            .max()
+            .unwrap_or(0);
+        large + cells * (worst_cell + 1)
     }
 
     /// Distance (metres) along the ray `origin_ned_m + t · dir_ned_unit`
@@ -604,7 +998,7 @@ impl Obstacles {
             if self.boxes[i]
                 .ray_entry(o, d, *best * (1.0 + 1e-9) + 1e-9)
                 .is_some()
-                && let Some(t) = self.items[i].ray_cast(o, d, *best)
+                && let Some(t) = self.ray_cast_one(i, o, d, *best)
             {
                 *best = t;
                 found = true;
@@ -684,6 +1078,12 @@ impl Obstacles {
 type CellRange = ((usize, usize), (usize, usize));
 
 fn build_grid(boxes: &[Aabb]) -> Grid {
+    build_grid_capped(boxes, MAX_CELLS_PER_OBSTACLE)
+}
+
+/// [`build_grid`] with at most `max_cells` cells per box (larger boxes go
+/// to [`Grid::large`]).
+fn build_grid_capped(boxes: &[Aabb], max_cells: i64) -> Grid {
     if boxes.is_empty() {
         return Grid::default();
     }
@@ -724,7 +1124,7 @@ fn build_grid(boxes: &[Aabb]) -> Grid {
             let rx = grid.range(b.min_ned_m.x - eps, b.max_ned_m.x + eps, 0)?;
             let ry = grid.range(b.min_ned_m.y - eps, b.max_ned_m.y + eps, 1)?;
             let cells = (rx.1 - rx.0 + 1) as i64 * (ry.1 - ry.0 + 1) as i64;
-            if cells > MAX_CELLS_PER_OBSTACLE {
+            if cells > max_cells {
                 grid.large.push(i as u32);
                 None
             } else {
@@ -1347,5 +1747,65 @@ mod tests {
             };
             assert!(ok, "{what}: {e}");
         }
+    }
+
+    #[test]
+    fn obstacles_edge_index_matches_every_edge_on_big_footprints() {
+        let mut rng = ChaCha8Rng::seed_from_u64(28);
+        // Star-shaped footprints of 500 to 5000 vertices (concave, with
+        // long and short edges), plus one long thin one.
+        let mut items = Vec::new();
+        for b in 0..4 {
+            let n = [500usize, 1200, 5000, 800][b];
+            let c = [b as Real * 300.0 - 450.0, 40.0 * b as Real];
+            let v: Vec<[Real; 2]> = (0..n)
+                .map(|k| {
+                    let a = k as Real / n as Real * std::f64::consts::TAU;
+                    let r = if k % 2 == 0 {
+                        100.0
+                    } else {
+                        rng.random_range(30.0..95.0)
+                    };
+                    [c[0] + r * a.cos(), c[1] + r * a.sin()]
+                })
+                .collect();
+            items.push(Obstacle::Prism {
+                footprint: Polygon::new(v).expect("star"),
+                top_down_m: -30.0,
+                bottom_down_m: 0.0,
+            });
+        }
+        let obs = Obstacles::new(items.clone()).expect("obstacles");
+        assert!(obs.edges.iter().all(Option::is_some));
+        for _ in 0..4000 {
+            let o = Vector3::new(
+                rng.random_range(-700.0..500.0),
+                rng.random_range(-200.0..300.0),
+                rng.random_range(-40.0..1.0),
+            );
+            let a: Real = rng.random_range(0.0..std::f64::consts::TAU);
+            let el: Real = rng.random_range(-0.3..0.3);
+            let d = Vector3::new(a.cos() * el.cos(), a.sin() * el.cos(), el.sin());
+            let max = rng.random_range(1.0..400.0);
+            for (i, item) in items.iter().enumerate() {
+                let brute = item.ray_cast(&o, &d, max);
+                let fast = obs.ray_cast_one(i, &o, &d, max);
+                match (brute, fast) {
+                    (None, None) => {}
+                    (Some(x), Some(y)) => assert!((x - y).abs() < 1e-6, "{x} vs {y}"),
+                    other => panic!("obstacle {i} from {o:?} along {d:?}: {other:?}"),
+                }
+                let r = rng.random_range(0.1..5.0);
+                assert_eq!(
+                    item.overlaps_sphere(&o, r),
+                    obs.overlaps_sphere(i, &o, r),
+                    "sphere {o:?} r {r} on obstacle {i}"
+                );
+            }
+        }
+        // The bound for one ray of 40 m is finite and no worse than every
+        // registered edge of every footprint a few times over.
+        let worst = obs.worst_ray_cost(40.0);
+        assert!(worst > 0 && worst < 200_000, "{worst}");
     }
 }

@@ -57,7 +57,24 @@ pub struct SpawnRequest {
     /// `px4` (default) or `ardupilot`.
     #[serde(default)]
     pub flavor: crate::link::Flavor,
+    /// `params` loaded already (the HTTP endpoint reads and checks the file
+    /// before queueing the spawn, so the runner's tick never waits on it).
+    #[serde(skip)]
+    pub loaded: Option<std::sync::Arc<crate::params::VehicleParams>>,
 }
+
+/// Spawns applied at most per tick (the rest wait in the runner's queue,
+/// in order): a storm of spawn requests slows the fleet's growth, never
+/// the clock.
+pub const SPAWNS_PER_TICK: usize = 2;
+
+/// Spawns waiting at most; one more is answered 409 (retry later).
+pub const SPAWN_QUEUE_MAX: usize = 1024;
+
+/// Control commands answered at most between two ticks (or two idle
+/// passes while paused): the others wait in the channel, so requests
+/// cannot keep the runner from ticking.
+pub const CONTROLS_PER_PASS: usize = 8;
 
 /// Largest |yaw_deg| of a spawn or teleport, degrees.
 pub const YAW_MAX_DEG: Real = 360.0;
@@ -634,6 +651,7 @@ mod tests {
             position_ned_m: None,
             yaw_deg: None,
             flavor: crate::link::Flavor::Px4,
+            loaded: None,
         };
         let mut ok = req("mine.toml");
         ok.confine_params(&inner, false).unwrap();

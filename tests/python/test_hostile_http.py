@@ -302,9 +302,9 @@ def test_slow_clients_cannot_lock_the_operator_out():
     """64 connections that never finish their request head, 4 from each of
     16 loopback addresses: before, they held all 64 places and a
     legitimate request got 503 for the 5 s of the header timeout. Now a
-    peer keeps at most 4 unfinished connections, and a new connection
-    closes the oldest unfinished one when every place is taken: every
-    legitimate request is answered, and most slow sockets were closed."""
+    new connection closes the oldest slow one (unfinished after 1 s) when
+    every place is taken, and a peer keeps at most 4 slow ones: every
+    legitimate request is answered."""
     port = CONTROL + 5
     with start_fleet(["--control-port", str(port)], scenario='[[fleet]]\nparams = "quad"\n', port_base=42060) as fleet:
         slow = []
@@ -317,24 +317,46 @@ def test_slow_clients_cannot_lock_the_operator_out():
                 s.connect(("127.0.0.1", port))
                 s.sendall(head)
                 slow.append(s)
-            # And 60 more from one address: each closes that address's oldest.
-            for _ in range(60):
-                s = socket.create_connection(("127.0.0.1", port), timeout=10)
-                s.sendall(head)
-                slow.append(s)
+            # Slow: still unfinished a second later.
+            time.sleep(1.3)
             codes = [raw_http(port, "GET", "/clock")[0] for _ in range(20)]
             assert codes == [200] * 20, codes
-            closed = 0
-            for s in slow[64:]:
-                s.settimeout(0.5)
-                try:
-                    if s.recv(1) == b"":
-                        closed += 1
-                except (TimeoutError, socket.timeout):
-                    pass
-                except ConnectionResetError:
-                    closed += 1
-            assert closed >= 60 - 4, f"only {closed} of the 60 slow sockets from one address were closed"
+
+            def closed(socks) -> int:
+                # Quick looks: the 5 s header timeout closes them all later.
+                n = 0
+                for s in socks:
+                    s.settimeout(0.02)
+                    try:
+                        if s.recv(1) == b"":
+                            n += 1
+                    except (TimeoutError, socket.timeout):
+                        pass
+                    except ConnectionResetError:
+                        n += 1
+                return n
+
+            # The first legitimate request closed a slow connection to get
+            # in (each gives its place back when answered).
+            assert closed(slow) >= 1, "no slow connection was closed"
+            # Ten slow ones from one more address, then one more from it:
+            # that address keeps at most 4 unfinished ones.
+            mine = []
+            for _ in range(10):
+                s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+                s.bind(("127.0.0.200", 0))
+                s.settimeout(10)
+                s.connect(("127.0.0.1", port))
+                s.sendall(head)
+                mine.append(s)
+            slow.extend(mine)
+            time.sleep(1.3)
+            extra = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            extra.bind(("127.0.0.200", 0))
+            extra.connect(("127.0.0.1", port))
+            slow.append(extra)
+            time.sleep(0.3)
+            assert closed(mine) >= 7, "one address kept more than 4 slow connections"
         finally:
             for s in slow:
                 s.close()

@@ -320,3 +320,148 @@ def test_a_non_finite_number_in_a_params_file_exits_2_naming_the_key(tmp_path, t
         assert r.returncode == 2, (args, r.returncode, r.stdout, r.stderr)
         assert all(n in r.stderr for n in names), (args, r.stderr)
         assert "finite" in r.stderr or "overflow" in r.stderr, r.stderr
+
+
+# ---- control requests that cannot stop the clock ------------------------
+
+
+def test_eight_spawn_clients_keep_every_heartbeat_at_1_hz():
+    """Eight clients spawning and removing vehicles as fast as they can:
+    before, the runner answered control requests as long as one was
+    waiting and stopped ticking (every heartbeat at 0 Hz for seconds).
+    Now the clock keeps running and vehicle 1's heartbeats come once per
+    simulated second (timed by the ATTITUDE stamps around them)."""
+    base, ctl = 44050, 44904
+    with start_fleet(["--control-port", str(ctl)], scenario='[[fleet]]\nparams = "quad"\n\n' + link_table(base)) as fleet:
+        v = fleet.vehicles[0]
+        gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{v.gcs_remote}", source_system=255, source_component=190)
+        stop = threading.Event()
+        beats: list[tuple[float, int]] = []  # (wall, sim ms of the last ATTITUDE before it)
+
+        def listen():
+            last_ms = None
+            while not stop.is_set():
+                m = gcs.recv_match(type=["HEARTBEAT", "ATTITUDE"], blocking=True, timeout=0.2)
+                if m is None or m.get_srcSystem() != v.sysid or m.get_srcComponent() != 1:
+                    continue
+                if m.get_type() == "ATTITUDE":
+                    last_ms = m.time_boot_ms
+                elif last_ms is not None:
+                    beats.append((time.monotonic(), last_ms))
+
+        listener = threading.Thread(target=listen, daemon=True)
+        listener.start()
+        time.sleep(2.5)
+        counts = {"spawned": 0, "errors": []}
+        lock = threading.Lock()
+
+        def storm():
+            deadline = time.monotonic() + 8
+            for _ in range(400):
+                if time.monotonic() > deadline:
+                    return
+                code, body = http(ctl, "POST", "/vehicles", {"params": "quad"}, timeout=60)
+                if code == 409 and "already in use" in body.get("error", ""):
+                    # A port the system gave another socket meanwhile (the
+                    # spawn takes the next free ones): not this test's point.
+                    continue
+                if code != 201:
+                    with lock:
+                        counts["errors"].append((code, body))
+                    continue
+                code2, body2 = http(ctl, "DELETE", f"/vehicles/{body['sysid']}?network={body.get('network', 0)}",
+                                    timeout=60)
+                with lock:
+                    counts["spawned"] += 1
+                    if code2 != 200:
+                        counts["errors"].append((code2, body2))
+
+        t0_wall = time.monotonic()
+        t0_sim = http(ctl, "GET", "/clock")[1]["sim_time_s"]
+        clients = [threading.Thread(target=storm) for _ in range(8)]
+        for c in clients:
+            c.start()
+        for c in clients:
+            c.join(timeout=120)
+        t1_wall = time.monotonic()
+        t1_sim = http(ctl, "GET", "/clock")[1]["sim_time_s"]
+        time.sleep(1.5)
+        stop.set()
+        listener.join(timeout=5)
+        gcs.close()
+        assert not counts["errors"], counts["errors"][:5]
+        assert counts["spawned"] >= 40, counts
+        storm_beats = [ms for (w, ms) in beats if t0_wall <= w <= t1_wall]
+        span = t1_sim - t0_sim
+        wall = t1_wall - t0_wall
+        # The clock kept running (before: it stood still for the storm).
+        assert span >= 0.25 * wall, f"{span:.1f} s simulated in {wall:.1f} s of wall time"
+        # One heartbeat per simulated second, none missing.
+        assert span - 2 <= len(storm_beats) <= span + 2, (len(storm_beats), span)
+        sim_s = [ms / 1000 for (_, ms) in beats]
+        gaps = [b - a for a, b in zip(sim_s, sim_s[1:])]
+        assert gaps and max(gaps) <= 1.5, f"heartbeat gaps in simulated time: {max(gaps):.2f} s"
+        assert fleet.stop() == 0
+
+
+def test_clock_reports_the_true_factor_when_no_tick_runs():
+    """At a speed of 1e-6 no tick runs for hours; before, /clock kept the
+    factor measured at full speed (1.0) for ever."""
+    base, ctl = 44060, 44905
+    with start_fleet(["--control-port", str(ctl)], scenario='[[fleet]]\nparams = "quad"\n\n' + link_table(base)) as fleet:
+        time.sleep(2.5)
+        code, clock = http(ctl, "GET", "/clock")
+        assert code == 200 and clock["real_time_factor"] > 0.3, clock
+        code, clock = http(ctl, "POST", "/speed", {"speed": 1e-6})
+        assert code == 200, clock
+        time.sleep(1.2)
+        http(ctl, "GET", "/clock")
+        time.sleep(1.2)
+        code, clock = http(ctl, "GET", "/clock")
+        assert code == 200 and clock["real_time_factor"] < 0.01, clock
+        assert fleet.stop() == 0
+
+
+# ---- a per-tick cost with a bound ---------------------------------------
+
+
+def test_big_geojson_buildings_with_a_72_sector_ring_hold_real_time(tmp_path):
+    """Seven buildings of 20 000 vertices each and six quads with a
+    72-sector proximity ring at 50 Hz over 500 m: before, every ray was
+    tested against every footprint edge and the run fell to a real-time
+    factor of 0.25 here (0.056 in the report). Through the footprints' edge
+    index it holds real time; were its estimated cost over the bound, it
+    would say so at start."""
+    import math
+    lat0, lon0 = 47.0, 8.0
+    m_lat, m_lon = 111_132.0, 111_320.0 * math.cos(math.radians(lat0))
+    features = []
+    for b in range(7):
+        a0 = b / 7 * 2 * math.pi
+        cn, ce = 120 * math.cos(a0), 120 * math.sin(a0)
+        n = 20000
+        ring = []
+        for k in range(n):
+            a = k / n * 2 * math.pi
+            r = 50 if k % 2 == 0 else 45
+            ring.append([lon0 + (ce + r * math.sin(a)) / m_lon, lat0 + (cn + r * math.cos(a)) / m_lat])
+        ring.append(ring[0])
+        features.append({"type": "Feature", "properties": {"height": 40},
+                         "geometry": {"type": "Polygon", "coordinates": [ring]}})
+    (tmp_path / "buildings.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": features}))
+    scenario = tmp_path / "city.toml"
+    scenario.write_text(
+        "[home]\nlat_deg = 47.0\nlon_deg = 8.0\nalt_msl_m = 400\n\n"
+        '[[fleet]]\nparams = "quad"\ncount = 6\nproximity_ring_sectors = 72\n'
+        "proximity_rate_hz = 50\nproximity_range_m = 500\n\n"
+        '[[obstacle]]\ntype = "geojson"\nfile = "buildings.geojson"\n\n' + link_table(44070))
+    r = subprocess.run([binary(), "run", str(scenario), "--duration", "10", "--quiet"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    if "shape tests in one tick" in r.stderr:
+        return  # warned at start with its cost
+    import re
+    m = re.search(r"real-time factor ([0-9.]+)", r.stdout)
+    assert m, r.stdout
+    # Two cores shared with other tests: well above the 0.25 of before.
+    assert float(m.group(1)) >= 0.7, r.stdout

@@ -25,10 +25,7 @@ impl Runner {
                 let v = (0..self.slots.len()).map(|i| self.state(i)).collect();
                 Self::reply(r, Ok(v));
             }
-            Control::Spawn(req, r) => {
-                let res = self.spawn(req);
-                Self::reply(r, res);
-            }
+            Control::Spawn(req, r) => self.queue_spawn(req, r),
             Control::Remove(v, r) => {
                 let res = self.remove(v);
                 Self::reply(r, res);

@@ -12,7 +12,8 @@ use crate::math::{Real, Vector3};
 use crate::scenario::ports::Role;
 use crate::scenario::script::ScriptRunner;
 use crate::sim::control::{
-    ControlError, SpawnRequest, TeleportRequest, VehicleInfo, VehicleRef, VehicleState,
+    ControlError, Reply, SPAWN_QUEUE_MAX, SPAWNS_PER_TICK, SpawnRequest, TeleportRequest,
+    VehicleInfo, VehicleRef, VehicleState,
 };
 use crate::vehicle::{Agent, AgentConfig};
 use crate::world::World;
@@ -34,6 +35,37 @@ fn check_pose(p: &[Real; 3], yaw: Real) -> Result<(), ControlError> {
 }
 
 impl Runner {
+    /// Queues a spawn, applied by [`Runner::apply_queued_spawns`] at most
+    /// [`SPAWNS_PER_TICK`] per tick and answered then.
+    pub(super) fn queue_spawn(&mut self, req: SpawnRequest, reply: Reply<VehicleInfo>) {
+        if self.spawn_queue.len() >= SPAWN_QUEUE_MAX {
+            Self::reply(
+                reply,
+                Err(ControlError::Conflict(format!(
+                    "{SPAWN_QUEUE_MAX} spawns are waiting already; try again shortly"
+                ))),
+            );
+            return;
+        }
+        self.spawn_queue.push_back((req, reply));
+    }
+
+    /// Applies at most [`SPAWNS_PER_TICK`] queued spawns, in order, and
+    /// answers them.
+    pub(super) fn apply_queued_spawns(&mut self) {
+        for _ in 0..SPAWNS_PER_TICK {
+            let Some((req, reply)) = self.spawn_queue.pop_front() else {
+                return;
+            };
+            if reply.is_closed() {
+                // The asker gave up (its connection closed): nothing spawns.
+                continue;
+            }
+            let res = self.spawn(req);
+            Self::reply(reply, res);
+        }
+    }
+
     pub(super) fn spawn(&mut self, req: SpawnRequest) -> Result<VehicleInfo, ControlError> {
         // Fields first (nothing is read for a request that is refused), then
         // params relative to the scenario's folder, as its [[fleet]] does
@@ -43,8 +75,11 @@ impl Runner {
             Some(p) if !p.as_os_str().is_empty() => p,
             _ => std::path::Path::new("."),
         };
-        let params = crate::airframe::load(&req.params, base)
-            .map_err(|e| ControlError::BadRequest(format!("params: {e}")))?;
+        let params = match &req.loaded {
+            Some(p) => (**p).clone(),
+            None => crate::airframe::load(&req.params, base)
+                .map_err(|e| ControlError::BadRequest(format!("params: {e}")))?,
+        };
         let pos = req.position_ned_m.unwrap_or([0.0; 3]);
         let yaw = req.yaw_deg.unwrap_or(0.0);
         check_pose(&pos, yaw)?;
@@ -85,7 +120,9 @@ impl Runner {
             world_events: Vec::new(),
         });
         self.next_id += 1;
-        self.rebuild_index();
+        // Appended last: one index entry, not a rebuilt index (a storm of
+        // spawns stays linear).
+        self.index_of.insert(id, self.slots.len() - 1);
         if let Some(tap) = &self.tap {
             let (agent, slot) = (
                 self.world.agents.last().expect("just added"),

@@ -133,6 +133,11 @@ pub struct Runner {
     live: Arc<LiveStats>,
     /// The last world events, for `GET /events`.
     event_log: EventLog,
+    /// Spawns waiting for their tick ([`crate::sim::control::SPAWNS_PER_TICK`]).
+    spawn_queue: std::collections::VecDeque<(
+        crate::sim::control::SpawnRequest,
+        crate::sim::control::Reply<crate::sim::control::VehicleInfo>,
+    )>,
     /// The fleet as the live view last saw it (vehicle IDs) and its
     /// generation.
     view_fleet: (Vec<u32>, u64),
@@ -351,6 +356,7 @@ impl Runner {
             live: Arc::default(),
             event_log: EventLog::default(),
             view_fleet: (Vec::new(), 0),
+            spawn_queue: std::collections::VecDeque::new(),
         })
     }
 
@@ -428,6 +434,7 @@ impl Runner {
     /// One physics tick with its I/O: inbound, step, telemetry. The frames
     /// of one tick and one link leave in as few datagrams as fit.
     pub(super) fn tick(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
+        self.apply_queued_spawns();
         self.drain_inbound(out);
         self.script.apply_due(&mut self.world);
         self.faults.apply_due(&mut self.world);

@@ -11,7 +11,7 @@ use crate::link::LinkSel;
 use crate::link::dialect::MavMessage;
 use crate::math::Real;
 use crate::sim::clock::Pacer;
-use crate::sim::control::{ClockState, ControlError, Reply};
+use crate::sim::control::{CONTROLS_PER_PASS, ClockState, ControlError, Reply};
 use crate::world::World;
 
 /// The state of one run, besides the world: the pacer, parked step
@@ -29,6 +29,8 @@ struct RunState {
     busy_s: Real,
     paused_since: Option<Instant>,
     duration_s: Option<Real>,
+    /// Control commands answered since the last tick or idle pass.
+    controls: usize,
 }
 
 impl RunState {
@@ -79,6 +81,7 @@ impl Runner {
             busy_s: 0.0,
             paused_since: None,
             duration_s: opts.duration_s,
+            controls: 0,
         };
         self.apply_speed(opts.speed);
         self.status.send_replace(self.clock_state(&st.pacer));
@@ -93,6 +96,9 @@ impl Runner {
             // ticks, as a paused one does. The wait is relative, so that an
             // injected clock need not follow the reactor's.
             let due = due.min(now + PAUSED_POLL);
+            // At most CONTROLS_PER_PASS commands, then the ticks (or the
+            // idle pass) due get their turn: requests cannot stop the clock.
+            let take_control = st.controls < CONTROLS_PER_PASS;
             tokio::select! {
                 biased;
                 () = &mut shutdown => break,
@@ -101,15 +107,23 @@ impl Runner {
                         Some(rx) => rx.recv().await,
                         None => std::future::pending().await,
                     }
-                } => {
+                }, if take_control => {
                     match c {
-                        Some(c) => self.control_cmd(c, &mut st.pacer, &mut st.steps),
+                        Some(c) => {
+                            st.controls += 1;
+                            // The factor as it is, even when no tick ran.
+                            if st.pacer.measure(self.wall.now(), self.world.time_s()) {
+                                self.status.send_replace(self.clock_state(&st.pacer));
+                            }
+                            self.control_cmd(c, &mut st.pacer, &mut st.steps);
+                        }
                         None => control = None,
                     }
                     continue;
                 }
                 () = tokio::time::sleep(due.saturating_duration_since(now)) => {}
             }
+            st.controls = 0;
             let now = self.wall.now();
             st.note_pause(now);
             if st.pacer.pending_steps() > 0 {
@@ -164,6 +178,9 @@ impl Runner {
     /// Between ticks (or paused): answers MAVLink, and keeps the 1 Hz
     /// HEARTBEAT going when no tick has sent one.
     fn idle(&mut self, st: &mut RunState, now: Instant) {
+        // Paused or slowed to a crawl, spawns still apply (bounded per
+        // pass, as per tick).
+        self.apply_queued_spawns();
         self.drain_inbound(&mut st.out);
         if now.duration_since(st.last_heartbeat) >= PAUSED_HEARTBEAT
             && now.duration_since(st.last_tick) >= PAUSED_HEARTBEAT
