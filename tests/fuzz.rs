@@ -7,12 +7,20 @@
 //! the world run a few steps, and asserts that nothing panicked, that every
 //! vehicle's state is finite, and that no telemetry carries NaN.
 //!
+//! Every number of every outgoing message is checked finite (read from the
+//! message's `Debug` form, so HIGHRES_IMU, BATTERY_STATUS and every other
+//! message are covered without a list). Two more sources are fuzzed the
+//! same way: params and scenario files with hostile numbers (`nan`, `inf`,
+//! `1e400`, extremes; each refused naming the file, or loaded finite and
+//! flown), and the HTTP bodies' requests (refused, or finite and in range).
+//!
 //! CI runs a bounded number of cases. The long run is
 //! `MAVSWARM_FUZZ_CASES=10000000 cargo test --release --test fuzz -- --nocapture`
 //! (`MAVSWARM_FUZZ_SEED=N` picks another seed; a failure prints the seed and
-//! case to replay). A vehicle that diverges (a tuning that flies it apart)
-//! is stopped as crashed and only counted; `MAVSWARM_FUZZ_STRICT=1` fails
-//! on those too.
+//! case to replay). A vehicle that diverges (a tuning that flies it apart,
+//! stopped as crashed) fails the run; `MAVSWARM_FUZZ_LENIENT=1` only counts
+//! those. Each test prints its counts on standard error past the test
+//! harness's capture, so CI logs show them.
 
 // The deprecated frames, commands and SET_MODE are still sent by clients.
 #![allow(deprecated)]
@@ -385,8 +393,36 @@ fn finite_f32(xs: &[f32]) -> bool {
     xs.iter().all(|x| x.is_finite())
 }
 
+/// True when `text` holds `NaN` or `inf` as a word: how `Debug` writes a
+/// non-finite float (`-inf` included; `finite` or `INFO` are not matches).
+fn has_non_finite_token(text: &str) -> bool {
+    let b = text.as_bytes();
+    let word = |c: Option<&u8>| c.is_some_and(|c| c.is_ascii_alphanumeric() || *c == b'_');
+    ["NaN", "inf"].iter().any(|pat| {
+        text.match_indices(pat).any(|(i, _)| {
+            let before = i.checked_sub(1).and_then(|j| b.get(j));
+            !word(before) && !word(b.get(i + pat.len()))
+        })
+    })
+}
+
+/// False when any number in `m`, of any message, is not finite.
+fn all_finite(m: &MavMessage) -> bool {
+    !has_non_finite_token(&format!("{m:?}"))
+}
+
+/// Writes a line to the real standard error, past the test harness's
+/// capture (CI shows it without `--nocapture`).
+fn report(line: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "{line}");
+}
+
 /// False when a telemetry message carries a non-finite number.
 fn telemetry_finite(m: &MavMessage) -> bool {
+    if !all_finite(m) {
+        return false;
+    }
     match m {
         MavMessage::ATTITUDE(a) => finite_f32(&[
             a.roll,
@@ -437,8 +473,11 @@ fn the_inbound_path_survives_hostile_input() {
     // Vehicles that diverged (a tuning that flies them apart, as a badly
     // tuned real one does) and were stopped as crashed: counted.
     let mut diverged = 0usize;
-    // MAVSWARM_FUZZ_STRICT=1 fails on any vehicle stopped as crashed.
-    let strict = std::env::var_os("MAVSWARM_FUZZ_STRICT").is_some();
+    // Any vehicle stopped as crashed fails the run, unless
+    // MAVSWARM_FUZZ_LENIENT=1 (then they are only counted).
+    let strict = std::env::var_os("MAVSWARM_FUZZ_LENIENT").is_none();
+    // Outgoing messages seen, by type, for the report.
+    let mut seen: std::collections::BTreeMap<&'static str, u64> = Default::default();
     // What each vehicle accepted since the fleet was built, for the report.
     let mut history: Vec<Vec<String>> = vec![Vec::new(); FLEET.len()];
     for case in 0..cases {
@@ -518,6 +557,7 @@ fn the_inbound_path_survives_hostile_input() {
                 ep.tick(a, &mut out);
                 sent += out.len() as u64;
                 for (_, m) in &out {
+                    *seen.entry(m.message_name()).or_default() += 1;
                     if let MavMessage::STATUSTEXT(t) = m
                         && let Ok(text) = t.text.to_str()
                         && text.starts_with("Crashed: the state")
@@ -560,10 +600,18 @@ fn the_inbound_path_survives_hostile_input() {
             );
         }
     }
-    println!(
-        "{cases} cases, {frames_in} frames handled, {sent} messages sent, \
-         {diverged} vehicles stopped as crashed, {} of them not finite",
+    report(&format!(
+        "fuzz (MAVLink): {cases} cases, {frames_in} frames handled, {sent} messages sent \
+         ({} HIGHRES_IMU, {} BATTERY_STATUS, {} types), every number finite; \
+         {diverged} vehicles diverged, {} of them not finite",
+        seen.get("HIGHRES_IMU").copied().unwrap_or(0),
+        seen.get("BATTERY_STATUS").copied().unwrap_or(0),
+        seen.len(),
         broken.len()
+    ));
+    assert!(
+        seen.get("BATTERY_STATUS").is_some_and(|n| *n > 0),
+        "BATTERY_STATUS was checked: {seen:?}"
     );
     assert!(
         broken.is_empty(),
@@ -571,4 +619,299 @@ fn the_inbound_path_survives_hostile_input() {
         &broken[..broken.len().min(3)]
     );
     assert!(frames_in > cases / 2, "most cases reach the endpoint");
+    if strict {
+        assert_eq!(diverged, 0, "seed {seed}: vehicles diverged: {broken:?}");
+    }
+}
+
+/// The debug-form check finds every non-finite float and nothing else.
+#[test]
+fn the_finite_check_reads_every_field() {
+    let mut imu = HIGHRES_IMU_DATA::default();
+    assert!(all_finite(&MavMessage::HIGHRES_IMU(imu.clone())));
+    imu.abs_pressure = f32::INFINITY;
+    assert!(!all_finite(&MavMessage::HIGHRES_IMU(imu.clone())));
+    imu.abs_pressure = f32::NEG_INFINITY;
+    assert!(!all_finite(&MavMessage::HIGHRES_IMU(imu.clone())));
+    imu.abs_pressure = 0.0;
+    imu.zmag = f32::NAN;
+    assert!(!all_finite(&MavMessage::HIGHRES_IMU(imu)));
+    let b = BATTERY_STATUS_DATA {
+        energy_consumed: -1,
+        ..BATTERY_STATUS_DATA::default()
+    };
+    assert!(all_finite(&MavMessage::BATTERY_STATUS(b)));
+    let mut t = STATUSTEXT_DATA::default();
+    t.text = "Crashed: the state is not finite, INFO".into();
+    assert!(all_finite(&MavMessage::STATUSTEXT(t)));
+}
+
+/// Hostile numbers for a file, as TOML writes them.
+const NASTY_TOML: &[&str] = &[
+    "nan",
+    "+nan",
+    "-nan",
+    "inf",
+    "+inf",
+    "-inf",
+    "1e400",
+    "-1e400",
+    "1e308",
+    "-1e308",
+    "0",
+    "-0.0",
+    "1e-320",
+    "-1",
+    "4294967296",
+    "9007199254740993",
+    "1e30",
+    "-1e30",
+];
+
+/// `text` with its `k`-th number (a value after `= `) replaced by `with`.
+fn replace_number(text: &str, k: usize, with: &str) -> Option<String> {
+    let mut seen = 0;
+    let mut out = String::with_capacity(text.len() + 16);
+    let mut done = false;
+    for line in text.split_inclusive('\n') {
+        if !done
+            && let Some((key, rest)) = line.split_once('=')
+            && !key.trim_start().starts_with('#')
+        {
+            let v = rest.trim_start();
+            let end = v
+                .find(|c: char| !(c.is_ascii_digit() || "+-.eE_".contains(c)))
+                .unwrap_or(v.len());
+            let (num, tail) = v.split_at(end);
+            if !num.is_empty() && num.chars().any(|c| c.is_ascii_digit()) {
+                if seen == k {
+                    out.push_str(key);
+                    out.push_str("= ");
+                    out.push_str(with);
+                    out.push_str(tail);
+                    done = true;
+                    continue;
+                }
+                seen += 1;
+            }
+        }
+        out.push_str(line);
+    }
+    done.then_some(out)
+}
+
+/// Numbers (after `= `) in `text`.
+fn numbers_in(text: &str) -> usize {
+    (0..)
+        .take_while(|&k| replace_number(text, k, "0").is_some())
+        .count()
+}
+
+/// Steps `world` with an endpoint per vehicle, asserting every state and
+/// every outgoing message finite; returns the messages sent.
+fn fly_and_check(world: &mut World, ticks: usize, what: &str) -> u64 {
+    let frame = *world.frame();
+    let mut eps: Vec<Endpoint> = world
+        .agents
+        .iter()
+        .enumerate()
+        .map(|(i, a)| Endpoint::new(a, (i + 1) as u8, Flavor::Px4, frame))
+        .collect();
+    let mut out = Vec::new();
+    let mut sent = 0;
+    for _ in 0..ticks {
+        world.step();
+        for (a, ep) in world.agents.iter_mut().zip(eps.iter_mut()) {
+            out.clear();
+            ep.tick(a, &mut out);
+            sent += out.len() as u64;
+            for (_, m) in &out {
+                assert!(
+                    all_finite(m),
+                    "{what}: a message carries a non-finite number: {m:?}"
+                );
+            }
+            let p = a.pos_ned_m();
+            assert!(p.iter().all(|x| x.is_finite()), "{what}: state not finite");
+        }
+    }
+    sent
+}
+
+/// Params and scenario files with one number made hostile: each is refused
+/// with an error naming the file (and, for a non-finite number, saying
+/// so), or loads with every number finite and flies with finite telemetry.
+#[test]
+fn files_with_hostile_numbers_are_refused_or_fly_finite() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!("mavswarm-fuzz-files-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(0x28);
+    let (mut refused, mut loaded, mut sent) = (0u64, 0u64, 0u64);
+    let scenario = "[sim]\nduration_s = 10\nseed = 3\n\n[home]\nlat_deg = 47.3\nlon_deg = 8.5\nalt_msl_m = 400\n\n\
+        [env]\nwind_ned_mps = [2.0, 1.0, 0.0]\ngust_std_mps = 0.5\n\n[battery]\nsoc = 0.8\n\n\
+        [[fleet]]\nparams = \"quad\"\ncount = 2\nstart_alt_m = 0\nproximity_ring_sectors = 8\n\
+        proximity_range_m = 40\nproximity_rate_hz = 10\n\n[[obstacle]]\ntype = \"box\"\n\
+        center_ned_m = [20.0, 0.0, -5.0]\nsize_m = [4.0, 4.0, 10.0]\n";
+    let mut sources: Vec<(String, String)> = ["quad", "hexa", "plane", "rover", "boat"]
+        .iter()
+        .map(|n| {
+            let text =
+                std::fs::read_to_string(root.join("params").join(format!("{n}.toml"))).unwrap();
+            (format!("{n}.toml"), text)
+        })
+        .collect();
+    sources.push(("scenario.toml".into(), scenario.into()));
+    for (name, text) in &sources {
+        let n = numbers_in(text);
+        assert!(n > 3, "{name}: {n} numbers");
+        for case in 0..60 {
+            let k = rng.random_range(0..n);
+            let with = NASTY_TOML[rng.random_range(0..NASTY_TOML.len())];
+            let mutated = replace_number(text, k, with).unwrap();
+            let file = dir.join(format!("fuzz-{case}-{name}"));
+            std::fs::write(&file, &mutated).unwrap();
+            let what = format!("{name} number {k} = {with}");
+            let non_finite = with.contains("nan") || with.contains("inf") || with.contains("e400");
+            let world = if name == "scenario.toml" {
+                mavswarm::scenario::Scenario::parse(&file, &mutated, &[]).map(|s| s.build_world())
+            } else {
+                mavswarm::airframe::load(file.to_str().unwrap(), &dir).map(|p| {
+                    use mavswarm::params::VehicleParams as V;
+                    let finite = match &p {
+                        V::Multirotor(x) => mavswarm::params::check::finite(&**x, ""),
+                        V::Rover(x) => mavswarm::params::check::finite(&**x, ""),
+                        V::Boat(x) => mavswarm::params::check::finite(&**x, ""),
+                        V::FixedWing(x) => mavswarm::params::check::finite(&**x, ""),
+                    };
+                    finite.unwrap_or_else(|e| panic!("{what}: loaded with {e}"));
+                    let arg = format!("{}:1", file.display());
+                    mavswarm::scenario::Scenario::from_fleet_args(&[arg], &dir)
+                        .expect("loads as a fleet too")
+                        .build_world()
+                })
+            };
+            match world {
+                Err(e) => {
+                    let e = e.to_string();
+                    assert!(e.contains(&format!("fuzz-{case}-{name}")), "{what}: {e}");
+                    if non_finite {
+                        assert!(
+                            e.contains("finite") || e.contains("overflow"),
+                            "{what}: {e}"
+                        );
+                    }
+                    refused += 1;
+                }
+                Ok(mut w) => {
+                    assert!(!non_finite, "{what}: a non-finite number was accepted");
+                    sent += fly_and_check(&mut w, 250, &what);
+                    loaded += 1;
+                }
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    report(&format!(
+        "fuzz (files): {} files with a hostile number: {refused} refused naming the file, \
+         {loaded} loaded and flown ({sent} messages, every number finite)",
+        refused + loaded
+    ));
+    assert!(refused > 0 && loaded > 0);
+}
+
+/// The HTTP bodies' requests with hostile numbers: refused, or every number
+/// finite and in its documented range.
+#[test]
+fn http_bodies_with_hostile_numbers_are_refused_or_finite() {
+    use mavswarm::sim::control::{BatteryRequest, FaultRequest, SpawnRequest, TeleportRequest};
+    let mut rng = ChaCha8Rng::seed_from_u64(0x4854);
+    let nasty = [
+        "1e400",
+        "-1e400",
+        "1e308",
+        "-1e308",
+        "0",
+        "-0.0",
+        "1e-320",
+        "NaN",
+        "Infinity",
+        "-1",
+        "4294967296",
+        "1e30",
+        "0.5",
+        "360.0",
+        "361",
+        "\"1\"",
+        "null",
+        "[]",
+        "{}",
+    ];
+    let pick = |rng: &mut ChaCha8Rng| nasty[rng.random_range(0..nasty.len())];
+    let (mut refused, mut accepted) = (0u64, 0u64);
+    for _ in 0..20_000 {
+        let (a, b, c, y) = (
+            pick(&mut rng),
+            pick(&mut rng),
+            pick(&mut rng),
+            pick(&mut rng),
+        );
+        let body = match rng.random_range(0..4) {
+            0 => format!("{{\"position_ned_m\": [{a}, {b}, {c}], \"yaw_deg\": {y}}}"),
+            1 => format!(
+                "{{\"params\": \"quad\", \"position_ned_m\": [{a}, {b}, {c}], \"yaw_deg\": {y}}}"
+            ),
+            2 => format!("{{\"soc\": {a}}}"),
+            _ => format!(
+                "{{\"unit\": \"gps\", \"type\": \"wrong\", \"instance\": 0, \"value\": {a}}}"
+            ),
+        };
+        let ok = match body.as_bytes()[2] {
+            b'p' if body.starts_with("{\"position") => {
+                serde_json::from_str::<TeleportRequest>(&body)
+                    .ok()
+                    .and_then(|t| {
+                        t.validate().ok().map(|()| {
+                            assert!(t.position_ned_m.iter().all(|x| x.is_finite()), "{body}");
+                            assert!(
+                                t.yaw_deg.is_none_or(|y| y.is_finite() && y.abs() <= 360.0),
+                                "{body}"
+                            );
+                        })
+                    })
+            }
+            b'p' => serde_json::from_str::<SpawnRequest>(&body)
+                .ok()
+                .and_then(|t| {
+                    t.validate().ok().map(|()| {
+                        let p = t.position_ned_m.unwrap_or_default();
+                        assert!(p.iter().all(|x| x.is_finite()), "{body}");
+                    })
+                }),
+            b's' => serde_json::from_str::<BatteryRequest>(&body)
+                .ok()
+                .and_then(|t| {
+                    t.validate()
+                        .ok()
+                        .map(|()| assert!((0.0..=1.0).contains(&t.soc), "{body}"))
+                }),
+            _ => serde_json::from_str::<FaultRequest>(&body)
+                .ok()
+                .and_then(|f| {
+                    f.entry()
+                        .ok()
+                        .map(|_| assert!(f.value.is_finite(), "{body}"))
+                }),
+        };
+        if ok.is_some() {
+            accepted += 1;
+        } else {
+            refused += 1;
+        }
+    }
+    report(&format!(
+        "fuzz (HTTP bodies): {} bodies: {refused} refused, {accepted} accepted with every number finite and in range",
+        refused + accepted
+    ));
+    assert!(refused > 0 && accepted > 0);
 }
