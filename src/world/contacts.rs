@@ -18,6 +18,10 @@ const STOP_CLEAR_M: Real = 2.0;
 /// 45°) has driven into a wall of it.
 const WALL_SLOPE: Real = 1.0;
 
+/// The ground at a place: north and east, m, and the ground there (NED
+/// down, m, and its gradient).
+pub(crate) type GroundAt = (Real, Real, Real, (Real, Real));
+
 /// What the checks remember between ticks, one entry per agent (in fleet
 /// order) plus the vehicle pairs in contact.
 #[derive(Debug, Clone, Default)]
@@ -30,9 +34,8 @@ pub(crate) struct Contacts {
     /// Where each agent was stopped at a shore or water's edge (cleared
     /// once it is 2 m away from there).
     stopped: Vec<Option<Vector3>>,
-    /// The ground under each agent where the last tick's checks left it:
-    /// north, east, and the ground there (down, gradient).
-    pub(crate) ground_end: Vec<Option<(Real, Real, Real, (Real, Real))>>,
+    /// The ground under each agent where the last tick's checks left it.
+    pub(crate) ground_end: Vec<Option<GroundAt>>,
     /// Vehicle pairs in contact at the last check, sorted, `i < j`.
     pairs: Vec<(usize, usize)>,
     scratch: Vec<(usize, usize)>,

@@ -354,7 +354,7 @@ impl World {
         let env = &self.env;
         if env.terrain.is_some() {
             let frame = &self.frame;
-            let ground = |a: &mut Agent, end: &Option<(Real, Real, Real, (Real, Real))>| {
+            let ground = |a: &mut Agent, end: &Option<contacts::GroundAt>| {
                 let p = a.pos_ned_m();
                 // Where the last tick's checks left it: their ground (the
                 // same function of the same place).
