@@ -641,8 +641,10 @@ fn the_finite_check_reads_every_field() {
         ..BATTERY_STATUS_DATA::default()
     };
     assert!(all_finite(&MavMessage::BATTERY_STATUS(b)));
-    let mut t = STATUSTEXT_DATA::default();
-    t.text = "Crashed: the state is not finite, INFO".into();
+    let t = STATUSTEXT_DATA {
+        text: "Crashed: the state is not finite, INFO".into(),
+        ..STATUSTEXT_DATA::default()
+    };
     assert!(all_finite(&MavMessage::STATUSTEXT(t)));
 }
 

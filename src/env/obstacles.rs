@@ -514,7 +514,7 @@ pub fn tick_cost_warning(
     })
 }
 
-/// Footprints with more vertices than this get an [`EdgeIndex`]: a ray or
+/// Footprints with more vertices than this get an edge index: a ray or
 /// a contact test then looks at the edges near it, not at all of them.
 pub const EDGE_INDEX_MIN_VERTICES: usize = 32;
 /// Most cells one footprint edge is registered in; longer edges are tested
