@@ -76,6 +76,7 @@ fn truth_row(sysid: u8, t: f64) -> TruthRow {
         },
         wind_ned_mps: [0.0; 3],
         power_w: 200.0,
+        local_ned_m: [f64::from(sysid) * t, 0.0, -up],
     }
 }
 

@@ -5,8 +5,14 @@
 //! (MISSION_CURRENT, MISSION_ITEM_REACHED), for the mission, fence and
 //! rally lists.
 //!
-//! The vehicle always requests items with MISSION_REQUEST_INT: MAVSDK
-//! refuses the legacy MISSION_REQUEST under PX4 and generic flavors. An
+//! The vehicle requests items with MISSION_REQUEST_INT: MAVSDK refuses the
+//! legacy MISSION_REQUEST under PX4 and generic flavors. An ArduPilot
+//! vehicle also asks with the legacy MISSION_REQUEST, as ArduPilot does
+//! (`MissionItemProtocol::queued_request_send`), when a request goes
+//! unanswered before the first item, and from then on with a client that
+//! answered it (DroneKit answers nothing else). ArduPilot's mission list
+//! always holds home as item 0 (`AP_Mission::read_cmd_from_storage`): its
+//! count is at least 1 and item 0 downloads as the current home. An
 //! out-of-range MISSION_SET_CURRENT is answered with MISSION_ACK
 //! INVALID_SEQUENCE and no MISSION_CURRENT, because a MISSION_CURRENT with
 //! another seq makes MAVSDK re-send the request in a tight loop.
@@ -56,6 +62,8 @@ pub const RETRY_MARGIN_S: Real = 0.05;
 pub const UPLOAD_TIMEOUT_S: Real = 5.0;
 /// The most items a list may hold.
 pub const MAX_ITEMS: u16 = 2000;
+/// The most peers remembered as speaking the legacy MISSION_REQUEST.
+const MAX_LEGACY_PEERS: usize = 16;
 
 /// An upload in progress.
 #[derive(Debug, Clone)]
@@ -71,6 +79,9 @@ struct Upload {
     last_progress_s: Real,
     /// The wait before a re-request, s (from the measured round trip).
     retry_s: Real,
+    /// Requests go as legacy MISSION_REQUEST (ArduPilot, for a client that
+    /// answers no MISSION_REQUEST_INT).
+    legacy: bool,
 }
 
 impl Upload {
@@ -102,6 +113,12 @@ pub struct MissionProtocol {
     last_current: Option<(u16, u16, VState)>,
     /// Counters.
     pub stats: MissionStats,
+    /// ArduPilot's protocol: requests fall back to MISSION_REQUEST, and
+    /// the mission list holds home as item 0.
+    pub ardupilot: bool,
+    /// Peers (system, component) that answered legacy MISSION_REQUESTs or
+    /// downloaded with them: their uploads are requested that way.
+    legacy_peers: Vec<(u8, u8)>,
 }
 
 fn ack(to_sys: u8, to_comp: u8, kind: MavMissionType, result: MavMissionResult) -> MavMessage {
@@ -114,12 +131,24 @@ fn ack(to_sys: u8, to_comp: u8, kind: MavMissionType, result: MavMissionResult) 
     })
 }
 
+/// True when the list of `kind` holds home as item 0 (ArduPilot's mission).
+fn home_item(agent: &Agent, kind: MissionType) -> bool {
+    kind == MissionType::Mission && agent.mission().config.home_item
+}
+
+/// The number of items a client counts in the list of `kind`: ArduPilot's
+/// mission has home as item 0 even when empty.
+fn item_count(agent: &Agent, kind: MissionType) -> u16 {
+    let n = agent.mission().items(kind).len() as u16;
+    if home_item(agent, kind) { n.max(1) } else { n }
+}
+
 /// The answer to MISSION_REQUEST_LIST: MISSION_COUNT of the list, or
 /// UNSUPPORTED for a type that is not a list.
 fn list_count(agent: &Agent, to_sys: u8, to_comp: u8, t: MavMissionType) -> MavMessage {
     match mission_type_of(t) {
         Some(kind) => MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
-            count: agent.mission().items(kind).len() as u16,
+            count: item_count(agent, kind),
             target_system: to_sys,
             target_component: to_comp,
             mission_type: t,
@@ -135,6 +164,14 @@ fn list_count(agent: &Agent, to_sys: u8, to_comp: u8, t: MavMissionType) -> MavM
 }
 
 fn request(u: &Upload, seq: u16) -> MavMessage {
+    if u.legacy {
+        return MavMessage::MISSION_REQUEST(MISSION_REQUEST_DATA {
+            seq,
+            target_system: u.peer_sys,
+            target_component: u.peer_comp,
+            mission_type: mav_type_of(u.kind),
+        });
+    }
     MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
         seq,
         target_system: u.peer_sys,
@@ -143,7 +180,31 @@ fn request(u: &Upload, seq: u16) -> MavMessage {
     })
 }
 
+/// ArduPilot's home item: a NAV_WAYPOINT at home, altitude above mean sea
+/// level (AP_Mission reads item 0 as `AP::ahrs().get_home()`).
+fn home_wire(agent: &Agent, frame: &LocalFrame) -> WireItem {
+    let g = frame.to_geo(&agent.home_ned_m());
+    let e7 = |v: Real| (v * 1e7).round() as i32;
+    WireItem::new(
+        0,
+        crate::link::mission_items::cmd::NAV_WAYPOINT,
+        crate::link::mission_items::frame::GLOBAL,
+        e7(g.lat_deg),
+        e7(g.lon_deg),
+        g.alt_msl_m as f32,
+    )
+}
+
 impl MissionProtocol {
+    /// The protocol of a vehicle of `flavor` (ArduPilot's request fallback
+    /// and home item).
+    pub fn for_flavor(flavor: crate::link::Flavor) -> Self {
+        Self {
+            ardupilot: flavor == crate::link::Flavor::Ardupilot,
+            ..Self::default()
+        }
+    }
+
     /// Handles a mission message that arrived on `link` from `header`'s
     /// sender; replies go to `out` on that link. Returns false for messages
     /// that are not part of the mission protocol.
@@ -167,6 +228,9 @@ impl MissionProtocol {
                 self.on_item(agent, frame, header, m.mission_type, Ok(it), link, out);
             }
             MavMessage::MISSION_ITEM(m) => {
+                if self.upload.as_ref().is_some_and(|u| u.legacy) {
+                    self.note_legacy_peer(from_sys, from_comp);
+                }
                 let it = item_from_float(m).map_err(|e| (m.seq, e));
                 self.on_item(agent, frame, header, m.mission_type, it, link, out);
             }
@@ -178,18 +242,16 @@ impl MissionProtocol {
             }
             MavMessage::MISSION_REQUEST_INT(r) => {
                 let m = self
-                    .download_item(agent, header, r.mission_type, r.seq)
+                    .download_item(agent, frame, r.mission_type, r.seq)
+                    .and_then(|(w, kind, current)| item_to_int(&w, kind, current, header))
                     .map(MavMessage::MISSION_ITEM_INT);
                 self.answer_download(m, header, r.mission_type, reply, out);
             }
             MavMessage::MISSION_REQUEST(r) => {
+                self.note_legacy_peer(from_sys, from_comp);
                 let m = self
-                    .download_item(agent, header, r.mission_type, r.seq)
-                    .and_then(|i| {
-                        let kind = mission_type_of(r.mission_type)?;
-                        let it = agent.mission().items(kind).get(usize::from(r.seq))?;
-                        item_to_float(&wire_of(it), kind, i.current != 0, header)
-                    })
+                    .download_item(agent, frame, r.mission_type, r.seq)
+                    .and_then(|(w, kind, current)| item_to_float(&w, kind, current, header))
                     .map(MavMessage::MISSION_ITEM);
                 self.answer_download(m, header, r.mission_type, reply, out);
             }
@@ -309,6 +371,7 @@ impl MissionProtocol {
             last_request_s: agent.time_s(),
             last_progress_s: agent.time_s(),
             retry_s: REQUEST_TIMEOUT_S,
+            legacy: self.ardupilot && self.legacy_peers.contains(&(from_sys, from_comp)),
         };
         out.push((reply, request(&u, 0)));
         self.upload = Some(u);
@@ -463,17 +526,32 @@ impl MissionProtocol {
         }
     }
 
+    /// The wire item `seq` of the list `mission_type` asks for, its list
+    /// and whether it is the current item (ArduPilot's item 0: home).
     fn download_item(
         &self,
         agent: &Agent,
-        header: &MavHeader,
+        frame: &LocalFrame,
         mission_type: MavMissionType,
         seq: u16,
-    ) -> Option<MISSION_ITEM_INT_DATA> {
+    ) -> Option<(WireItem, MissionType, bool)> {
         let kind = mission_type_of(mission_type)?;
-        let it = agent.mission().items(kind).get(usize::from(seq))?;
         let current = kind == MissionType::Mission && agent.mission().current() == seq;
-        item_to_int(&wire_of(it), kind, current, header)
+        if seq == 0 && home_item(agent, kind) {
+            return Some((home_wire(agent, frame), kind, current));
+        }
+        let it = agent.mission().items(kind).get(usize::from(seq))?;
+        Some((wire_of(it), kind, current))
+    }
+
+    /// Remembers a peer that speaks the legacy MISSION_REQUEST.
+    fn note_legacy_peer(&mut self, sys: u8, comp: u8) {
+        if self.ardupilot && !self.legacy_peers.contains(&(sys, comp)) {
+            if self.legacy_peers.len() >= MAX_LEGACY_PEERS {
+                self.legacy_peers.remove(0);
+            }
+            self.legacy_peers.push((sys, comp));
+        }
     }
 
     fn answer_download(
@@ -607,6 +685,11 @@ impl MissionProtocol {
         }
         u.last_request_s = now;
         self.stats.re_requests += 1;
+        if self.ardupilot && u.items.is_empty() {
+            // No answer yet: ask the other way too (a client such as
+            // DroneKit answers only the legacy MISSION_REQUEST).
+            u.legacy = !u.legacy;
+        }
         let seq = u.items.len() as u16;
         out.push((reply, request(u, seq)));
     }

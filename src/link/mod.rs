@@ -19,7 +19,7 @@ pub use endpoint::{Endpoint, LinkSel};
 pub use flavor::Flavor;
 
 /// The MAVLink dialect in use.
-pub use mavlink::dialects::common as dialect;
+pub use mavlink::dialects::ardupilotmega as dialect;
 
 /// The component ID of every simulated autopilot (MAV_COMP_ID_AUTOPILOT1),
 /// as a byte.

@@ -80,8 +80,22 @@ enum Slot {
     BatteryCapacity,
     /// The pack's cell count (read-only: set in the params file).
     BatteryCells,
+    /// `AgentConfig::position_loss_timeout_s` (PX4 COM_POS_FS_DELAY).
+    PositionLossDelay,
+    /// `AgentConfig::position_loss_action` as ArduCopter's FS_EKF_ACTION
+    /// (1 Land, 2 AltHold, 3 Land even in Stabilize); the code last set.
+    EkfAction(Real),
     /// A value kept here (identity, arming checks…).
     Local(Real),
+}
+
+/// FS_EKF_ACTION of a position-loss action: Land 1, Hold (flown as
+/// ArduCopter's AltHold: level, altitude held, no position) 2.
+fn ekf_action_code(action: FailsafeAction) -> Real {
+    match action {
+        FailsafeAction::Hold => 2.0,
+        _ => 1.0,
+    }
 }
 
 /// Which threshold of [`crate::vehicle::BatteryFailsafe`] a parameter
@@ -254,6 +268,8 @@ pub fn local_range(name: &str) -> Option<(Real, Real)> {
         "BATT_FS_LOW_ACT" | "BATT_FS_CRT_ACT" => (0.0, 7.0),
         "BAT1_CAPACITY" | "BATT_CAPACITY" => (10.0, 1e6),
         "BAT1_N_CELLS" => (1.0, 24.0),
+        "COM_POS_FS_DELAY" => (1.0, 100.0),
+        "FS_EKF_ACTION" => (1.0, 3.0),
         _ => return None,
     })
 }
@@ -396,8 +412,18 @@ impl ParamServer {
                     MavParamType::MAV_PARAM_TYPE_INT32,
                     Slot::BatteryCells,
                 ),
+                e(
+                    "COM_POS_FS_DELAY",
+                    MavParamType::MAV_PARAM_TYPE_INT32,
+                    Slot::PositionLossDelay,
+                ),
             ]),
             Flavor::Ardupilot => entries.extend([
+                e(
+                    "FS_EKF_ACTION",
+                    MavParamType::MAV_PARAM_TYPE_INT8,
+                    Slot::EkfAction(ekf_action_code(agent.config().position_loss_action)),
+                ),
                 e(
                     "SYSID_THISMAV",
                     MavParamType::MAV_PARAM_TYPE_INT16,
@@ -620,6 +646,14 @@ impl ParamServer {
             }
             Slot::BatteryCapacity => agent.battery().pack.capacity_mah,
             Slot::BatteryCells => Real::from(agent.battery().pack.cells),
+            Slot::PositionLossDelay => c.position_loss_timeout_s,
+            // 3 (Land even in Stabilize) reads back as set.
+            Slot::EkfAction(code)
+                if code == 3.0 && c.position_loss_action == FailsafeAction::Land =>
+            {
+                code
+            }
+            Slot::EkfAction(_) => ekf_action_code(c.position_loss_action),
             Slot::Local(v) => v,
         }
     }
@@ -743,6 +777,15 @@ impl ParamServer {
             // force is accepted (a client writing back what it read).
             Slot::BatteryCapacity => return v == agent.battery().pack.capacity_mah.round(),
             Slot::BatteryCells => return v == Real::from(agent.battery().pack.cells),
+            Slot::PositionLossDelay => c.position_loss_timeout_s = v,
+            Slot::EkfAction(code) if v.fract() == 0.0 => {
+                c.position_loss_action = if v == 2.0 {
+                    FailsafeAction::Hold
+                } else {
+                    FailsafeAction::Land
+                };
+                *code = v;
+            }
             Slot::Local(x) => *x = v,
             _ => return false,
         }

@@ -276,7 +276,13 @@ pub fn local_setpoint(sp: &SET_POSITION_TARGET_LOCAL_NED_DATA, agent: &Agent) ->
         [v[0].or(v[1]).map(|_| r.x), v[0].or(v[1]).map(|_| r.y), v[2]]
     };
     match sp.coordinate_frame {
-        MavFrame::MAV_FRAME_LOCAL_NED => {}
+        MavFrame::MAV_FRAME_LOCAL_NED => {
+            // The vehicle's own frame: positions from its local origin.
+            let o = agent.local_origin_ned_m();
+            for i in 0..3 {
+                out.pos_ned_m[i] = out.pos_ned_m[i].map(|v| o[i] + v);
+            }
+        }
         MavFrame::MAV_FRAME_LOCAL_OFFSET_NED => {
             let p = agent.pos_ned_m();
             for i in 0..3 {
@@ -360,6 +366,31 @@ pub fn reposition(
     Some(Command::Reposition {
         pos_ned_m: Vector3::new(n, e, z),
         yaw_rad,
+    })
+}
+
+/// A COMMAND_INT's frame and position as PX4 reads them: its receiver
+/// copies z into param7 whatever the frame (`mavlink_receiver.cpp`,
+/// `handle_message_command_int`), and the navigator takes param7 of
+/// DO_ORBIT as an altitude above mean sea level, so a relative frame's z
+/// is AMSL too. A relative or terrain z below home's AMSL altitude can
+/// only be meant as relative (MAVProxy and hand-written scripts) and is
+/// read that way.
+pub fn px4_command_int_frame(
+    int_frame: Option<(MavFrame, i32, i32, f32)>,
+    frame: &LocalFrame,
+) -> Option<(MavFrame, i32, i32, f32)> {
+    use MavFrame::*;
+    int_frame.map(|(f, x, y, z)| match f {
+        MAV_FRAME_GLOBAL_RELATIVE_ALT
+        | MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+        | MAV_FRAME_GLOBAL_TERRAIN_ALT
+        | MAV_FRAME_GLOBAL_TERRAIN_ALT_INT
+            if f64::from(z) >= frame.origin().alt_msl_m =>
+        {
+            (MAV_FRAME_GLOBAL_INT, x, y, z)
+        }
+        _ => (f, x, y, z),
     })
 }
 
@@ -477,6 +508,26 @@ pub fn follow_target(m: &FOLLOW_TARGET_DATA, frame: &LocalFrame) -> Option<Comma
     c.within_bounds().then_some(c)
 }
 
+/// A MAV_CMD_CONDITION_YAW (p1 the angle, 0…360°; p3 the direction of a
+/// relative turn, −1 counter-clockwise, else clockwise; p4 1 relative, 0
+/// absolute) as the heading to hold, from the heading `yaw_now_rad`; None
+/// outside those ranges (ArduCopter answers FAILED: GCS_Mavlink.cpp).
+pub fn condition_yaw(p: [f32; 7], yaw_now_rad: Real) -> Option<Command> {
+    let (angle, dir, rel) = (f64::from(p[0]), f64::from(p[2]), f64::from(p[3]));
+    if !(angle.is_finite() && (0.0..=360.0).contains(&angle)) || !(rel == 0.0 || rel == 1.0) {
+        return None;
+    }
+    let yaw = if rel == 1.0 {
+        let sign = if dir < 0.0 { -1.0 } else { 1.0 };
+        yaw_now_rad + sign * angle.to_radians()
+    } else {
+        angle.to_radians()
+    };
+    Some(Command::Heading {
+        yaw_rad: wrap_pi(yaw),
+    })
+}
+
 /// What a DO_CHANGE_SPEED asks for.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SpeedRequest {
@@ -489,10 +540,16 @@ pub enum SpeedRequest {
 }
 
 /// A MAV_CMD_DO_CHANGE_SPEED: p2 is the speed in m/s, −1 means no change
-/// and −2 the airframe default.
+/// and −2 the airframe default; p1 2 or 3 (climb, descent speed) leaves
+/// the cruise speed as it is.
 pub fn change_speed(p: [f32; 7]) -> SpeedRequest {
     let v = f64::from(p[1]);
-    if !v.is_finite() {
+    // Speed types 2 and 3 (SPEED_TYPE_CLIMB_SPEED, _DESCENT_SPEED) set
+    // vertical speeds, not the cruise speed.
+    let vertical = p[0] == 2.0 || p[0] == 3.0;
+    if vertical && v.is_finite() {
+        SpeedRequest::NoChange
+    } else if !v.is_finite() {
         SpeedRequest::Invalid
     } else if (v + 1.0).abs() < 1e-6 {
         SpeedRequest::NoChange
@@ -658,6 +715,59 @@ mod tests {
         assert_eq!(
             change_speed([1.0, f32::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]),
             SpeedRequest::Invalid
+        );
+    }
+
+    #[test]
+    fn px4_reads_a_command_int_z_as_amsl_whatever_the_frame() {
+        let f = frame();
+        let rel = MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT;
+        // MAVSDK's do_orbit: AMSL in the relative frame.
+        assert_eq!(
+            px4_command_int_frame(Some((rel, 1, 2, 498.0)), &f),
+            Some((MavFrame::MAV_FRAME_GLOBAL_INT, 1, 2, 498.0))
+        );
+        // Below home's AMSL altitude it can only be relative.
+        assert_eq!(
+            px4_command_int_frame(Some((rel, 1, 2, 10.0)), &f),
+            Some((rel, 1, 2, 10.0))
+        );
+        assert_eq!(px4_command_int_frame(None, &f), None);
+        let here = Vector3::new(0.0, 0.0, -5.0);
+        let Some(Command::Orbit(o)) = orbit(
+            [10.0, 2.0, 0.0, f32::NAN, 0.0, 0.0, 498.0],
+            px4_command_int_frame(Some((rel, 0, 0, 498.0)), &f),
+            &f,
+            0.0,
+            here,
+        ) else {
+            panic!("orbit")
+        };
+        assert!((o.centre_ned_m.z + 10.0).abs() < 0.01, "{o:?}");
+    }
+
+    #[test]
+    fn condition_yaw_absolute_relative_and_refused() {
+        let abs = |p: [f32; 7], now: f64| match condition_yaw(p, now) {
+            Some(Command::Heading { yaw_rad }) => Some(yaw_rad),
+            _ => None,
+        };
+        assert_relative_eq!(
+            abs([90.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0], 0.3).unwrap(),
+            std::f64::consts::FRAC_PI_2,
+            epsilon = 1e-9
+        );
+        assert_relative_eq!(
+            abs([30.0, 0.0, -1.0, 1.0, 0.0, 0.0, 0.0], 0.0).unwrap(),
+            -30f64.to_radians(),
+            epsilon = 1e-6
+        );
+        assert!(abs([400.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0], 0.0).is_none());
+        assert!(abs([10.0, 0.0, 1.0, 0.5, 0.0, 0.0, 0.0], 0.0).is_none());
+        assert_eq!(
+            change_speed([2.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0]),
+            SpeedRequest::NoChange,
+            "a climb speed leaves the cruise speed"
         );
     }
 

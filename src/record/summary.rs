@@ -276,6 +276,7 @@ mod tests {
             landed,
             wind_ned_mps: [0.0; 3],
             power_w: 100.0,
+            local_ned_m: [n, 0.0, -5.0],
         }
     }
 

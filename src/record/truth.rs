@@ -19,7 +19,7 @@ pub const ACTUATOR_COLUMNS: usize = 8;
 
 /// The truth CSV header, in order. `docs/recording.md` lists the same names
 /// (checked by `tests/record.rs`).
-pub const TRUTH_COLUMNS: [&str; 43] = [
+pub const TRUTH_COLUMNS: [&str; 46] = [
     "time_s",
     "pos_n_m",
     "pos_e_m",
@@ -63,6 +63,9 @@ pub const TRUTH_COLUMNS: [&str; 43] = [
     "power_w",
     "speed_mps",
     "tracking_error_m",
+    "local_n_m",
+    "local_e_m",
+    "local_d_m",
 ];
 
 /// One vehicle's state at one instant, as the runner fills it from the
@@ -112,6 +115,10 @@ pub struct TruthRow {
     pub wind_ned_mps: [f64; 3],
     /// Shaft power the propulsion draws, W (0 where not modelled).
     pub power_w: f64,
+    /// Position in the vehicle's own local frame, NED m from its local
+    /// origin (`Agent::local_pos_ned_m`: where it first had a position, or
+    /// the scenario origin with a fleet frame).
+    pub local_ned_m: [f64; 3],
 }
 
 impl TruthRow {
@@ -252,6 +259,10 @@ pub fn format_row(row: &TruthRow, out: &mut String) {
     num(out, row.speed_mps(), 4);
     sep(out);
     opt(out, row.tracking_error_m(), 4);
+    for v in row.local_ned_m {
+        sep(out);
+        num(out, v, 4);
+    }
     out.push('\n');
 }
 
@@ -343,6 +354,7 @@ mod tests {
             landed: LandedState::InAir,
             wind_ned_mps: [0.0; 3],
             power_w: 123.4567,
+            local_ned_m: [1.0, -3.0, -10.0],
         }
     }
 

@@ -81,6 +81,7 @@
 //! | `water.current_ned_mps[k]` | ±10 m/s |
 //! | `spawn.spacing_m` | > 0 … [`MAX_SPACING_M`] (10 km); every resulting position inside the world bound |
 //! | `spawn.start_alt_m`, `fleet[i].start_alt_m` | 0 … 10 000 m |
+//! | `spawn.local_origin` | `"vehicle"` (default: each vehicle's local frame from its spawn point) or `"fleet"` (from home, shared) |
 //! | `fleet[i].count` | 1 … [`MAX_VEHICLES`], and at most [`MAX_VEHICLES`] vehicles in all (with `--fleet`) |
 //! | `fleet[i].positions_ned_m[k]` | north, east within ±1000 km ([`crate::env::bounds::HORIZONTAL_M`]) |
 //! | `fleet[i].heading_deg` | −360 … 360° |
@@ -318,6 +319,9 @@ pub struct Scenario {
     /// `[[fleet]] link_impairment`; README "Link impairment"). Batch runs
     /// have no MAVLink traffic and ignore it.
     pub link_impairment: crate::link::impair::ImpairmentPlan,
+    /// Where each vehicle's local frame has its origin (`[spawn]
+    /// local_origin`).
+    pub local_origin: crate::vehicle::LocalOrigin,
 }
 
 /// One `[[fence]]` zone of a scenario.
@@ -539,6 +543,7 @@ impl Scenario {
             fences,
             fence_max_alt_m,
             link_impairment,
+            local_origin: raw.spawn.local_origin,
             link: LinkSettings {
                 bind: link.bind,
                 gcs_ip: layout.gcs_ip,
@@ -562,6 +567,7 @@ impl Scenario {
         if self.fence_max_alt_m.is_some() {
             agent.config_mut().fence.max_alt_m = self.fence_max_alt_m;
         }
+        agent.config_mut().local_origin = self.local_origin;
     }
 
     /// The world this scenario starts from.
@@ -636,6 +642,7 @@ pub fn flavor_config(flavor: Flavor) -> AgentConfig {
         mission: MissionConfig {
             home_item: flavor == Flavor::Ardupilot,
             hold_at_end: flavor == Flavor::Px4,
+            ignore_autocontinue: flavor == Flavor::Ardupilot,
         },
         datalink_loss_timeout_s: flavor.default_datalink_loss_timeout_s(),
         start_mode: match flavor {
@@ -647,6 +654,10 @@ pub fn flavor_config(flavor: Flavor) -> AgentConfig {
             Flavor::Ardupilot => FlightMode::Guided,
         },
         reposition_in_guided: flavor == Flavor::Ardupilot,
+        guided_takeoff_required: flavor == Flavor::Ardupilot,
+        ardupilot_mode_rules: flavor == Flavor::Ardupilot,
+        guided_like_auto: flavor == Flavor::Ardupilot,
+        rtl_to_rally: flavor == Flavor::Ardupilot,
         keep_mode_after_disarm: flavor == Flavor::Ardupilot,
         takeoff_only_on_ground: flavor == Flavor::Ardupilot,
         land_detector_all_modes: flavor == Flavor::Px4,

@@ -181,6 +181,13 @@ pub(super) struct SpawnSection {
     pub(super) layout: SpawnLayout,
     pub(super) spacing_m: Real,
     pub(super) start_alt_m: Real,
+    /// Where each vehicle's local NED frame (LOCAL_POSITION_NED,
+    /// SET_POSITION_TARGET_LOCAL_NED, HOME_POSITION x/y/z,
+    /// GPS_GLOBAL_ORIGIN) has its origin: `"vehicle"` (default: its own
+    /// spawn point, as PX4 and ArduPilot set the EKF origin where the
+    /// vehicle first had a position) or `"fleet"` (home, one frame for the
+    /// whole fleet).
+    pub(super) local_origin: crate::vehicle::LocalOrigin,
 }
 
 impl Default for SpawnSection {
@@ -189,6 +196,7 @@ impl Default for SpawnSection {
             layout: SpawnLayout::Line,
             spacing_m: 5.0,
             start_alt_m: 0.0,
+            local_origin: crate::vehicle::LocalOrigin::Vehicle,
         }
     }
 }

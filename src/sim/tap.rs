@@ -104,6 +104,7 @@ pub fn truth_row(agent: &Agent, frame: &LocalFrame) -> TruthRow {
         landed: agent.landed_state(),
         wind_ned_mps: agent.wind_ned_mps().into(),
         power_w: agent.power_w(),
+        local_ned_m: agent.local_pos_ned_m().into(),
     }
 }
 

@@ -91,8 +91,10 @@ pub struct ViewFrame {
 /// The world's static geometry for the map (`GET /view/world`).
 #[derive(Debug, Clone)]
 pub struct ViewWorld {
-    /// Home: the local frame's origin.
+    /// Home: the world frame's origin.
     pub origin: crate::env::geodesy::GeoPoint,
+    /// Where the vehicles' own local frames start (`[spawn] local_origin`).
+    pub local_origin: crate::vehicle::LocalOrigin,
     /// Terrain, water, obstacles.
     pub env: std::sync::Arc<crate::env::Environment>,
 }

@@ -228,6 +228,13 @@ pub enum Command {
     Orbit(Orbit),
     /// Where the follow target is now (follow mode tracks it).
     FollowTarget(FollowTarget),
+    /// Turn to a heading and keep it (MAV_CMD_CONDITION_YAW): the held
+    /// heading, and the heading of a guided setpoint, until the next
+    /// go-to.
+    Heading {
+        /// Heading, rad from north, clockwise.
+        yaw_rad: Real,
+    },
 }
 
 /// The fastest body rate and yaw rate a setpoint may ask for, rad/s.
@@ -299,6 +306,7 @@ impl Command {
                 bounds::check_ned(&t.pos_ned_m).is_ok()
                     && t.vel_ned_mps.iter().all(|v| within_speed(Some(*v)))
             }
+            Self::Heading { yaw_rad } => yaw_ok(Some(*yaw_rad)),
             Self::Arm
             | Self::Disarm { .. }
             | Self::Land

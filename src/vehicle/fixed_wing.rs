@@ -44,6 +44,10 @@ pub enum FwPhase {
     Rollout,
 }
 
+/// The bank a plane without a position circles at, rad (PX4 FW_GPSF_R,
+/// 15°).
+pub const FW_GPSF_ROLL_RAD: Real = 15.0 * std::f64::consts::PI / 180.0;
+
 /// A fixed-wing aircraft's model, state and autopilot.
 #[derive(Debug, Clone)]
 pub struct FixedWingBody {
@@ -207,6 +211,21 @@ impl FixedWingBody {
         let home = nav.home_ned_m;
         let cruise = self.cruise_airspeed(core);
         Some(match core.mode {
+            // No position (GPS lost): PX4's GPS-failure loiter, a circle
+            // at a fixed bank (FW_GPSF_R, 15°) holding the altitude
+            // (navigator/gpsfailure.cpp), instead of a loiter round a
+            // point the vehicle can no longer find.
+            m if !core.position_valid
+                && !Self::taking_off(core)
+                && m != FlightMode::Land
+                && !self.on_wheels =>
+            {
+                FwTarget {
+                    lateral: Lateral::Roll(FW_GPSF_ROLL_RAD),
+                    longitudinal: Longitudinal::AltitudeDown(nav.hold_pos_ned_m.z),
+                    speed: Speed::Airspeed(cruise),
+                }
+            }
             _ if Self::taking_off(core) => {
                 let agl = home.z - pos.z;
                 match self.phase {
@@ -453,10 +472,18 @@ impl FixedWingBody {
             self.ctrl.reset();
             return self.idle();
         }
-        match self.target(core) {
-            Some(t) => self
-                .ctrl
-                .update(&self.model, &self.state, &self.env.wind_ned_mps, &t, dt_s),
+        // Guidance and control fly on the estimate: the position the
+        // autopilot believes (truth plus its error), restored after.
+        let truth = self.state.body.pos_ned_m;
+        self.state.body.pos_ned_m = truth + core.nav_error_ned_m;
+        let target = self.target(core);
+        let out = target.map(|t| {
+            self.ctrl
+                .update(&self.model, &self.state, &self.env.wind_ned_mps, &t, dt_s)
+        });
+        self.state.body.pos_ned_m = truth;
+        match out {
+            Some(c) => c,
             None => {
                 self.ctrl.reset();
                 if self.phase == FwPhase::Rollout {

@@ -85,6 +85,11 @@ const ORBIT_LAG_S: Real = 0.5;
 /// Clearance over the deck kept while returning to a mobile base, m.
 const BASE_CLEARANCE_M: Real = 3.0;
 
+/// Beyond this horizontal distance from its target a guided go-to turns to
+/// face it (with `AgentConfig::guided_like_auto`), m (ArduCopter stops
+/// turning within 2 m, where the bearing becomes noise).
+const GUIDED_YAW_MIN_DIST_M: Real = 2.0;
+
 fn rot_z(v: Vector3, yaw: Real) -> Vector3 {
     let (c, s) = (yaw.cos(), yaw.sin());
     Vector3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)
@@ -153,20 +158,37 @@ impl MultirotorBody {
             FlightMode::Land => land_at(nav.hold_pos_ned_m, nav.hold_yaw_rad, self.descent(core)),
             FlightMode::Guided => {
                 let sp = nav.setpoint;
-                McTarget {
+                let mut t = McTarget {
                     pos_ned_m: sp.pos_ned_m,
                     vel_ned_mps: sp.vel_ned_mps,
                     yaw_rad: sp.yaw_rad,
                     yaw_rate_radps: sp.yaw_rate_radps,
                     ..McTarget::default()
+                };
+                if core.config.guided_like_auto
+                    && let [Some(n), Some(e), _] = sp.pos_ned_m
+                {
+                    // ArduCopter: a go-to flies at WPNAV_SPEED (DO_CHANGE_SPEED
+                    // sets it) and, without a heading, turns to face its
+                    // target (WP_YAW_BEHAVIOR 2) until within 2 m.
+                    t.speed_xy_max_mps = nav.cruise_speed_mps;
+                    if sp.yaw_rad.is_none() && sp.yaw_rate_radps.is_none() {
+                        let (dn, de) = (n - pos.x, e - pos.y);
+                        if dn.hypot(de) > GUIDED_YAW_MIN_DIST_M {
+                            core.nav.hold_yaw_rad = de.atan2(dn);
+                        }
+                        t.yaw_rad = Some(core.nav.hold_yaw_rad);
+                    }
                 }
+                t
             }
             FlightMode::ReturnToLaunch if nav.base_index.is_some() && core.base.is_some() => {
                 let base = core.base.expect("checked");
                 self.base_target(core, &base)
             }
             FlightMode::ReturnToLaunch => {
-                let home = nav.home_ned_m;
+                // Home, or the rally point RTL chose (same altitudes).
+                let home = nav.rtl_point_ned_m.unwrap_or(nav.home_ned_m);
                 let rtl_z = (home.z - core.config.rtl_alt_m).min(nav.hold_pos_ned_m.z);
                 match nav.rtl_phase {
                     0 => {
@@ -506,7 +528,12 @@ impl MultirotorBody {
                     0.0
                 };
                 let touchdown = self.near_ground_s >= LAND_DETECT_S;
-                if (core.landed || touchdown) && !wants_up {
+                // ArduCopter's GUIDED on the ground waits for a takeoff
+                // (mode_guided.cpp: is_disarmed_or_landed → ground handling).
+                let held_down = core.landed
+                    && core.mode == FlightMode::Guided
+                    && core.config.guided_takeoff_required;
+                if ((core.landed || touchdown) && !wants_up) || held_down {
                     self.ctrl.reset();
                     self.ctrl.throttle = 0.0;
                     self.ctrl.idle()

@@ -262,9 +262,11 @@ impl RoverBody {
         let every = ((1.0 / (self.gains.rate_hz * dt_s)).round() as u64).max(1);
         let apply = self.held_cmd;
         if tick.is_multiple_of(every) {
+            // The autopilot steers on its estimate (truth plus its error).
+            let believed = self.state.pos_ned_m + core.nav_error_ned_m;
             let target = mode_target(
                 core,
-                self.state.pos_ned_m,
+                believed,
                 &mut self.leg,
                 &mut self.route,
                 &self.gains,
@@ -272,7 +274,9 @@ impl RoverBody {
             );
             let ctrl_dt = every as Real * dt_s;
             self.held_cmd = if core.armed {
-                self.demand = self.guidance.update(&self.meas(), &target, ctrl_dt);
+                let mut meas = self.meas();
+                meas.pos_ned_m = believed;
+                self.demand = self.guidance.update(&meas, &target, ctrl_dt);
                 self.inner(&self.demand.clone(), ctrl_dt)
             } else {
                 self.speed_pid.reset();

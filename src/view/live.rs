@@ -209,7 +209,9 @@ fn obstacle_json(o: &Obstacle) -> Value {
     }
 }
 
-/// `GET /view/world`: home, obstacles, water areas, and the terrain
+/// `GET /view/world`: home, where the vehicles' local frames start
+/// (`local_origin`: `"vehicle"`, each its own spawn point, or `"fleet"`,
+/// home), obstacles, water areas, and the terrain
 /// sampled on a [`TERRAIN_SAMPLES`]² grid over ±[`TERRAIN_HALF_SIDE_M`]
 /// around home (heights above home, m; `null` without a terrain or on a
 /// flat one).
@@ -263,6 +265,10 @@ pub fn world_json(w: &ViewWorld) -> Value {
     });
     json!({
         "home": { "lat_deg": w.origin.lat_deg, "lon_deg": w.origin.lon_deg, "alt_msl_m": home_alt },
+        "local_origin": match w.local_origin {
+            crate::vehicle::LocalOrigin::Vehicle => "vehicle",
+            crate::vehicle::LocalOrigin::Fleet => "fleet",
+        },
         "obstacles": env.obstacles.items().iter().map(obstacle_json).collect::<Vec<_>>(),
         "water": water,
         "terrain": terrain,

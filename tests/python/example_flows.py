@@ -1,6 +1,6 @@
 """The flows of the official MAVSDK-Python examples (takeoff_and_land.py,
 goto.py, mission.py, offboard_velocity_ned.py, do_orbit.py,
-follow_me_example.py, manual_control.py), written once, by this project,
+follow_me_example.py, manual_control.py, geofence.py), written once, by this project,
 against a small client interface. Two thin adapters implement it:
 
 * test_examples_mavsdk4.py: MAVSDK-Python 4.x, the native binding
@@ -12,16 +12,18 @@ against a small client interface. Two thin adapters implement it:
 This module imports no MAVSDK: everything line-specific comes from the
 client. A client has
 
-* `action`, `mission`, `offboard`, `follow_me`, `manual_control`: plugin
+* `action`, `mission`, `offboard`, `follow_me`, `manual_control`,
+  `geofence`: plugin
   objects whose coroutine methods have the same names and argument order
   in both lines (`arm()`, `goto_location(lat, lon, alt, yaw)`, ...);
 * `stream(plugin, name)`: a factory of the async generator of that
   subscription (3.x `drone.telemetry.position()`, 4.x
   `TelemetryAsync(system).subscribe_position()`);
 * the types `FlightMode`, `LandedState`, `OrbitYawBehavior`, `MissionItem`,
-  `MissionPlan`, `VelocityNedYaw`, `FollowConfig`, `TargetLocation` (all
-  built here with positional arguments, which both lines take in the same
-  order).
+  `MissionPlan`, `VelocityNedYaw`, `FollowConfig`, `TargetLocation`, and
+  `Geofence` (a namespace of the geofence plugin's `Point`, `Polygon`,
+  `Circle`, `FenceType`, `GeofenceData`), all built here with positional
+  arguments, which both lines take in the same order.
 
 Every wait is bounded by a timeout; the assertions are about where the
 vehicle is and what it reports, never about how long something took.
@@ -230,30 +232,63 @@ async def offboard_velocity(c):
 
 
 async def orbit(c):
-    """do_orbit.py: orbit a point 10 m north of the vehicle at radius 10 m,
-    2 m/s: after settling, every sample over 5 s is within 1 m of 10 m from
-    the centre, and it goes round (>= 30 degrees swept)."""
-    home = await ready(c)
+    """do_orbit.py: read the position on the ground, orbit at its AMSL
+    altitude + 10 m (the example's "10m height from the ground"), take
+    off, then orbit a point 10 m north of the vehicle at radius 10 m,
+    2 m/s. MAVSDK sends the altitude in COMMAND_INT's z with the
+    relative-altitude frame, and PX4 reads z as AMSL whatever the frame
+    (src/modules/mavlink/mavlink_receiver.cpp, handle_message_command_int,
+    copies z into param7): after settling, every sample over 5 s is within
+    1 m of 10 m from the centre and 10 +- 2 m above home, and it goes
+    round (>= 30 degrees swept)."""
+    await ready(c)
+    ground = await now(c, "position")
+    orbit_height = ground.absolute_altitude_m + 10.0
     await take_off(c)
     p = await now(c, "position")
     clat, clon = offset(p.latitude_deg, p.longitude_deg, 10.0, 0.0)
     await c.action.do_orbit(10.0, 2.0, c.OrbitYawBehavior.HOLD_FRONT_TO_CIRCLE_CENTER,
-                            clat, clon, home.absolute_altitude_m + TAKEOFF_ALT_M)
+                            clat, clon, orbit_height)
     await asyncio.sleep(15.0)
     samples = []
 
     async def collect():
         async for p in c.stream("telemetry", "position")():
-            samples.append(ne_of(clat, clon, p.latitude_deg, p.longitude_deg))
+            samples.append((*ne_of(clat, clon, p.latitude_deg, p.longitude_deg), p.relative_altitude_m))
 
     with contextlib.suppress(asyncio.TimeoutError):
         await asyncio.wait_for(collect(), 5.0)
     assert len(samples) >= 5, f"only {len(samples)} position samples in 5 s"
-    radii = [math.hypot(n, e) for n, e in samples]
+    radii = [math.hypot(n, e) for n, e, _ in samples]
     assert all(abs(r - 10.0) < 1.0 for r in radii), f"radius out of 10 +- 1 m: {min(radii):.2f} .. {max(radii):.2f}"
-    angles = [math.atan2(e, n) for n, e in samples]
+    alts = [a for _, _, a in samples]
+    assert all(abs(a - 10.0) < 2.0 for a in alts), \
+        f"orbit altitude out of 10 +- 2 m above home: {min(alts):.1f} .. {max(alts):.1f} m"
+    angles = [math.atan2(e, n) for n, e, _ in samples]
     swept = sum(abs(math.remainder(b - a, math.tau)) for a, b in zip(angles, angles[1:]))
     assert math.degrees(swept) >= 30.0, f"swept only {math.degrees(swept):.1f} degrees in 5 s"
+
+
+async def geofence(c):
+    """geofence.py: read home, build an inclusion square 0.0001 degrees
+    each way around it and the example's placeholder circle at (0, 0) with
+    radius 0 ("sending the circle object is necessary ... send it like
+    this"), upload both: accepted, as PX4 stores fence items as given
+    (src/modules/mavlink/mavlink_mission.cpp, parse_mavlink_mission_item:
+    a fence circle keeps its radius and position). Then a takeoff inside
+    the square is not a breach: the vehicle reaches its altitude and stays
+    in the mode it took off into."""
+    home = await ready(c)
+    lat, lon = home.latitude_deg, home.longitude_deg
+    G = c.Geofence
+    points = [G.Point(lat - 0.0001, lon - 0.0001), G.Point(lat + 0.0001, lon - 0.0001),
+              G.Point(lat + 0.0001, lon + 0.0001), G.Point(lat - 0.0001, lon + 0.0001)]
+    polygon = G.Polygon(points, G.FenceType.INCLUSION)
+    circle = G.Circle(G.Point(0, 0), 0, G.FenceType.INCLUSION)
+    await c.geofence.upload_geofence(G.GeofenceData([polygon], [circle]))
+    await take_off(c)
+    m = await now(c, "flight_mode")
+    assert m == c.FlightMode.HOLD, f"after a takeoff inside the fence: {m}"
 
 
 async def follow_me(c):
@@ -321,6 +356,7 @@ FLOWS = [
     ("follow_me", follow_me, None),
     # POSCTL is entered, but MANUAL_CONTROL sticks are ignored (0 m moved).
     ("manual_control", manual_control, None),
+    ("geofence", geofence, None),
 ]
 
 

@@ -1,6 +1,6 @@
 """The official MAVSDK-Python examples' flows (example_flows.py) under
 MAVSDK-Python 4.x, the native binding, against the real binary (PX4
-flavour, one quad per test). Port bases 51000 ... 51060, 10 apart; MAVSDK
+flavour, one quad per test). Port bases 51000 ... 51070, 10 apart; MAVSDK
 listens on the vehicle's API remote port. The same flows run under 3.x in
 mavsdk3/test_examples_mavsdk3.py. Skipped in a venv without MAVSDK 4."""
 
@@ -19,11 +19,13 @@ if not _MAVSDK.startswith("4."):
 
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.follow_me import FollowMeAsync  # noqa: E402
+from mavsdk.asyncio.plugins.geofence import GeofenceAsync  # noqa: E402
 from mavsdk.asyncio.plugins.manual_control import ManualControlAsync  # noqa: E402
 from mavsdk.asyncio.plugins.mission import MissionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.offboard import OffboardAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 from mavsdk.plugins.action import OrbitYawBehavior  # noqa: E402
+from mavsdk.plugins import geofence as geofence_types  # noqa: E402
 from mavsdk.plugins.follow_me import Config, TargetLocation  # noqa: E402
 from mavsdk.plugins.mission import MissionItem, MissionPlan  # noqa: E402
 from mavsdk.plugins.offboard import VelocityNedYaw  # noqa: E402
@@ -34,6 +36,15 @@ from conftest import start_fleet  # noqa: E402
 from mavsdk_util import drone_on, run  # noqa: E402
 
 PORT_BASE = 51000
+
+# Flows MAVSDK 4.x itself cannot run: name -> reason.
+INCOMPATIBLE = {
+    # upload_geofence answers INVALID_ARGUMENT before anything is sent (no
+    # MISSION_COUNT reaches the vehicle): the 4.x core refuses the
+    # example's zero-radius placeholder circle; 3.x sends it and PX4 (and
+    # the emulator) store it.
+    "geofence": "MAVSDK 4.x refuses the example's zero-radius placeholder circle client-side",
+}
 
 
 class Client4:
@@ -46,6 +57,7 @@ class Client4:
     VelocityNedYaw = VelocityNedYaw
     FollowConfig = Config
     TargetLocation = TargetLocation
+    Geofence = geofence_types
 
     def __init__(self, system):
         self.action = ActionAsync(system)
@@ -54,6 +66,7 @@ class Client4:
         self.offboard = OffboardAsync(system)
         self.follow_me = FollowMeAsync(system)
         self.manual_control = ManualControlAsync(system)
+        self.geofence = GeofenceAsync(system)
 
     def stream(self, plugin: str, name: str):
         return getattr(getattr(self, plugin), "subscribe_" + name)
@@ -63,7 +76,7 @@ class Client4:
         return MissionItem(lat, lon, rel_alt, speed, fly_through)
 
 
-@pytest.mark.parametrize("flow,index", example_flows.params(pytest))
+@pytest.mark.parametrize("flow,index", example_flows.params(pytest, INCOMPATIBLE))
 def test_example_flow(flow, index):
     async def body():
         with start_fleet(["--fleet", "quad:1"], port_base=PORT_BASE + 10 * index) as fleet:

@@ -123,7 +123,11 @@ def test_rover_and_boat_reach_a_point_100_m_away():
             print(f"vehicle {sysid}: within {err:.2f} m of the goal at t {t:.1f} s")
 
 
+# One local frame for both (the test compares their LOCAL_POSITION_NED).
 SCENARIO_BASE = """
+[spawn]
+local_origin = "fleet"
+
 [[fleet]]
 params = "rover"
 positions_ned_m = [[0.0, 0.0]]

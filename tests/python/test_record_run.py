@@ -131,7 +131,7 @@ def test_recorded_flight_reads_back():
         assert summary["write_failed"] is False and summary["dropped_records"] == 0
 
         header, truth = read_truth(rec / f"truth-{v.sysid}.csv")
-        assert len(header) == 43 and header[0] == "time_s"
+        assert len(header) == 46 and header[0] == "time_s"
         by_time = {round(float(r["time_s"]) * 1e4): r for r in truth}
         ups = [-float(r["pos_d_m"]) for r in truth]
         assert ups[0] < 0.5 and max(ups) > 9.5, "the commanded 10 m climb"

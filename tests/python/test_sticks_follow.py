@@ -18,7 +18,9 @@ params = "quad"
 flavor = "ardupilot"
 """
 
-APM_TWO = APM_QUAD + """
+# One local frame for both (the follow test compares their
+# LOCAL_POSITION_NED): `[spawn] local_origin = "fleet"`.
+APM_TWO = '[spawn]\nlocal_origin = "fleet"\n' + APM_QUAD + """
 [[fleet]]
 params = "quad"
 flavor = "ardupilot"

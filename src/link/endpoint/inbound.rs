@@ -103,7 +103,12 @@ fn data_stream_ids(id: MavDataStream) -> &'static [u32] {
         MAV_DATA_STREAM_POSITION => &[GLOBAL_POSITION_INT_DATA::ID, LOCAL_POSITION_NED_DATA::ID],
         MAV_DATA_STREAM_EXTRA1 => &[ATTITUDE_DATA::ID],
         MAV_DATA_STREAM_EXTRA2 => &[VFR_HUD_DATA::ID],
-        MAV_DATA_STREAM_EXTRA3 => &[SYSTEM_TIME_DATA::ID, BATTERY_STATUS_DATA::ID],
+        MAV_DATA_STREAM_EXTRA3 => &[
+            SYSTEM_TIME_DATA::ID,
+            BATTERY_STATUS_DATA::ID,
+            EKF_STATUS_REPORT_DATA::ID,
+        ],
+        MAV_DATA_STREAM_RC_CHANNELS => &[RC_CHANNELS_DATA::ID, RC_CHANNELS_RAW_DATA::ID],
         _ => &[],
     }
 }
@@ -213,6 +218,7 @@ impl Endpoint {
                     _ => self.stats.rejected_setpoints += 1,
                 }
             }
+            MavMessage::RC_CHANNELS_OVERRIDE(m) => self.rc_channels_override(agent, m),
             MavMessage::MANUAL_CONTROL(m) => match setpoints::manual_control(m) {
                 Some(c) if agent.command(c) == Outcome::Accepted => {}
                 _ => self.stats.rejected_setpoints += 1,
@@ -358,6 +364,10 @@ impl Endpoint {
             }
             MAV_CMD_DO_ORBIT => {
                 let (home_z, here) = (agent.home_ned_m().z, agent.pos_ned_m());
+                let int_frame = match self.flavor {
+                    Flavor::Px4 => setpoints::px4_command_int_frame(int_frame, &self.frame),
+                    Flavor::Ardupilot => int_frame,
+                };
                 match setpoints::orbit(p, int_frame, &self.frame, home_z, here) {
                     Some(c) => agent.command(c),
                     None => Outcome::Denied,
@@ -369,6 +379,12 @@ impl Endpoint {
                 SpeedRequest::Invalid => Outcome::Denied,
             },
             MAV_CMD_NAV_RETURN_TO_LAUNCH => agent.command(Command::ReturnToLaunch),
+            MAV_CMD_CONDITION_YAW => {
+                match setpoints::condition_yaw(p, agent.attitude().euler_angles().2) {
+                    Some(c) => agent.command(c),
+                    None => Outcome::Failed,
+                }
+            }
             MAV_CMD_DO_SET_MODE => match self.flavor.decode_set_mode(agent.kind(), p[1], p[2]) {
                 // p2 is the ArduPilot mode number (PX4 numbers are never
                 // aliases).
@@ -483,7 +499,11 @@ impl Endpoint {
             // 1 Hz: GCSs take a vehicle for lost without it (PX4
             // refuses to disable it).
             Outcome::Denied
-        } else if let Some(s) = self.streams.iter_mut().find(|s| s.msg_id == id as u32) {
+        } else if let Some(s) = self
+            .streams
+            .iter_mut()
+            .find(|s| s.msg_id == id as u32 && super::flavor_sends(self.flavor, s.msg_id))
+        {
             s.interval_s = if us == 0.0 {
                 s.default_interval_s
             } else if us < 0.0 {
@@ -496,6 +516,52 @@ impl Endpoint {
         } else {
             Outcome::Unsupported
         }
+    }
+
+    /// RC_CHANNELS_OVERRIDE (PX4 `handle_message_rc_channels_override`,
+    /// ArduPilot `handle_rc_channels_override`): channels 1–8 take their
+    /// value unless it is UINT16_MAX (ignored) or 0 (released); 9–18 unless
+    /// 0 or UINT16_MAX (ignored) or UINT16_MAX − 1 (released). The
+    /// override holds for [`RC_OVERRIDE_TIME_S`](super::RC_OVERRIDE_TIME_S)
+    /// after the last message; channels 1–4 are the sticks meanwhile.
+    fn rc_channels_override(&mut self, agent: &Agent, m: &RC_CHANNELS_OVERRIDE_DATA) {
+        let ch = [
+            m.chan1_raw,
+            m.chan2_raw,
+            m.chan3_raw,
+            m.chan4_raw,
+            m.chan5_raw,
+            m.chan6_raw,
+            m.chan7_raw,
+            m.chan8_raw,
+            m.chan9_raw,
+            m.chan10_raw,
+            m.chan11_raw,
+            m.chan12_raw,
+            m.chan13_raw,
+            m.chan14_raw,
+            m.chan15_raw,
+            m.chan16_raw,
+            m.chan17_raw,
+            m.chan18_raw,
+        ];
+        if !self.rc_override_active(agent) {
+            self.rc_override.values = [None; 18];
+        }
+        let o = &mut self.rc_override;
+        for (i, &v) in ch.iter().enumerate() {
+            let (ignore, release) = if i < 8 {
+                (v == u16::MAX, v == 0)
+            } else {
+                (v == 0 || v == u16::MAX, v == u16::MAX - 1)
+            };
+            if release {
+                o.values[i] = None;
+            } else if !ignore {
+                o.values[i] = Some(v);
+            }
+        }
+        o.time_s = Some(agent.time_s());
     }
 
     /// MAV_CMD_DO_SET_HOME: here (param1 = 1) or at param5..7 (lat, lon,

@@ -16,8 +16,8 @@ pub use inbound::{
     COMMAND_RETRANSMIT_WINDOW_S, FORCE_DISARM_MAGIC, clears_mavlink_failure, decode_failure,
 };
 pub use telemetry::{
-    ARDUPILOT_CAPABILITIES, GEOFENCE_SENSOR, HEALTHY_SENSORS, PX4_CAPABILITIES, enabled_bits,
-    health_bits, sensor_bits, sensor_messages,
+    ARDUPILOT_CAPABILITIES, ARDUPILOT_VERSION, GEOFENCE_SENSOR, HEALTHY_SENSORS, PX4_CAPABILITIES,
+    PX4_VERSION, RC_OVERRIDE_TIME_S, enabled_bits, health_bits, sensor_bits, sensor_messages,
 };
 pub use units::statustext;
 
@@ -30,7 +30,7 @@ use crate::link::mission::MissionProtocol;
 use crate::link::params::ParamServer;
 use crate::math::Real;
 use crate::vehicle::{Agent, Command, FlightMode, Outcome};
-use telemetry::{DEFAULT_STREAMS, SENSOR_MODEL_STREAMS, Stream};
+use telemetry::{DEFAULT_STREAMS, SENSOR_MODEL_STREAMS, Stream, flavor_sends};
 
 /// Which of a vehicle's links a message goes out on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -94,6 +94,18 @@ pub struct Endpoint {
     adsb_next_due_s: Real,
     /// The world's ground, for TERRAIN_CHECK (flat at home without one).
     environment: std::sync::Arc<crate::env::Environment>,
+    /// The local origin last announced in GPS_GLOBAL_ORIGIN (world NED m).
+    origin_announced: Option<crate::math::Vector3>,
+    /// The RC_CHANNELS_OVERRIDE in force.
+    rc_override: RcOverride,
+}
+
+/// The latest RC_CHANNELS_OVERRIDE: the channels it overrides (µs) and
+/// when it came (simulated s).
+#[derive(Debug, Clone, Copy, Default)]
+struct RcOverride {
+    values: [Option<u16>; 18],
+    time_s: Option<Real>,
 }
 
 impl Endpoint {
@@ -105,7 +117,9 @@ impl Endpoint {
             .map(|&(msg_id, hz)| Stream {
                 msg_id,
                 default_interval_s: 1.0 / hz,
-                interval_s: if SENSOR_MODEL_STREAMS.contains(&msg_id) && !agent.sensors_modelled() {
+                interval_s: if (SENSOR_MODEL_STREAMS.contains(&msg_id) && !agent.sensors_modelled())
+                    || !flavor_sends(flavor, msg_id)
+                {
                     -1.0
                 } else {
                     1.0 / hz
@@ -121,13 +135,15 @@ impl Endpoint {
             last_command: None,
             stats: EndpointStats::default(),
             epoch_unix_us: DEFAULT_EPOCH_UNIX_S * 1_000_000,
-            mission: MissionProtocol::default(),
+            mission: MissionProtocol::for_flavor(flavor),
             params: ParamServer::new(agent, flavor, sysid),
             fleet_first_sysid: 1,
             mode_shown_as: None,
             sensors_next_due_s: 0.0,
             adsb_next_due_s: 0.0,
             environment: std::sync::Arc::default(),
+            origin_announced: None,
+            rc_override: RcOverride::default(),
         }
     }
 

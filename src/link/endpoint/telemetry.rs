@@ -42,7 +42,21 @@ pub(super) const DEFAULT_STREAMS: &[(u32, Real)] = &[
     (WIND_COV_DATA::ID, 1.0),
     (HIGHRES_IMU_DATA::ID, 50.0),
     (SCALED_IMU_DATA::ID, 10.0),
+    (EKF_STATUS_REPORT_DATA::ID, 1.0),
+    (ESTIMATOR_STATUS_DATA::ID, 0.5),
+    (RC_CHANNELS_RAW_DATA::ID, 2.0),
 ];
+
+/// The streams only one flavor sends: ArduPilot's EKF_STATUS_REPORT (its
+/// EXTRA3 group) and RC_CHANNELS_RAW (its RC_CHANNELS group), PX4's
+/// ESTIMATOR_STATUS (`mavlink_main.cpp`, 0.5 Hz).
+pub(super) fn flavor_sends(flavor: Flavor, msg_id: u32) -> bool {
+    match msg_id {
+        EKF_STATUS_REPORT_DATA::ID | RC_CHANNELS_RAW_DATA::ID => flavor == Flavor::Ardupilot,
+        ESTIMATOR_STATUS_DATA::ID => flavor == Flavor::Px4,
+        _ => true,
+    }
+}
 
 /// The streams that run by default only for a vehicle whose sensors are
 /// modelled (`[sensors]` in its params); any vehicle sends them on
@@ -58,6 +72,16 @@ impl Endpoint {
         if heartbeat_now {
             out.push((LinkSel::Both, self.heartbeat(agent)));
         }
+        // GPS_GLOBAL_ORIGIN once the origin is known, and again whenever it
+        // moves (PX4's stream sends on change only; GPS_GLOBAL_ORIGIN.hpp).
+        if agent.position_valid() {
+            let origin = agent.local_origin_ned_m();
+            if self.origin_announced != Some(origin) {
+                self.origin_announced = Some(origin);
+                out.push((LinkSel::Both, self.gps_global_origin(agent)));
+            }
+        }
+        self.rc_override_tick(agent);
         self.mission.tick(agent, out);
         // Streams any pending PARAM_REQUEST_LIST at a bounded rate.
         self.params.tick(agent, out);
@@ -249,21 +273,42 @@ impl Endpoint {
         MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
             capabilities: caps,
             uid: 0x4d41_5653_0000_0000 | u64::from(self.sysid),
-            flight_sw_version: 0x010F_00FF,
+            flight_sw_version: match self.flavor {
+                Flavor::Px4 => PX4_VERSION,
+                Flavor::Ardupilot => ARDUPILOT_VERSION,
+            },
             ..AUTOPILOT_VERSION_DATA::default()
         })
     }
 
+    /// GPS_GLOBAL_ORIGIN: where the vehicle's local frame has its origin
+    /// (PX4 `GPS_GLOBAL_ORIGIN.hpp`: the EKF's reference; ArduPilot
+    /// `send_gps_global_origin`: the EKF origin).
+    pub(super) fn gps_global_origin(&self, agent: &Agent) -> MavMessage {
+        let g = self.frame.to_geo(&agent.local_origin_ned_m());
+        MavMessage::GPS_GLOBAL_ORIGIN(GPS_GLOBAL_ORIGIN_DATA {
+            latitude: deg_e7(g.lat_deg),
+            longitude: deg_e7(g.lon_deg),
+            altitude: (g.alt_msl_m * 1000.0).round() as i32,
+            time_usec: 0,
+        })
+    }
+
+    /// HOME_POSITION: home's latitude, longitude and altitude, and its
+    /// position in the vehicle's local frame (as PX4's HOME_POSITION.hpp
+    /// and ArduPilot's `send_home_position`, which measures it from the
+    /// EKF origin).
     pub(super) fn home_position(&self, agent: &Agent) -> MavMessage {
         let home = agent.home_ned_m();
         let g = self.frame.to_geo(&home);
+        let local = home - agent.local_origin_ned_m();
         MavMessage::HOME_POSITION(HOME_POSITION_DATA {
             latitude: deg_e7(g.lat_deg),
             longitude: deg_e7(g.lon_deg),
             altitude: (g.alt_msl_m * 1000.0).round() as i32,
-            x: home.x as f32,
-            y: home.y as f32,
-            z: home.z as f32,
+            x: local.x as f32,
+            y: local.y as f32,
+            z: local.z as f32,
             q: [1.0, 0.0, 0.0, 0.0],
             time_usec: (agent.time_s() * 1e6) as u64,
             ..HOME_POSITION_DATA::default()
@@ -273,6 +318,9 @@ impl Endpoint {
     /// The message `msg_id` with the agent's current values, if this
     /// endpoint can produce it.
     pub fn message(&self, agent: &Agent, msg_id: u32) -> Option<MavMessage> {
+        if !flavor_sends(self.flavor, msg_id) {
+            return None;
+        }
         let t_ms = (agent.time_s() * 1000.0).round() as u32;
         let pos = agent.pos_ned_m();
         let vel = agent.vel_ned_mps();
@@ -306,7 +354,9 @@ impl Endpoint {
             }
             LOCAL_POSITION_NED_DATA::ID if !agent.position_valid() => return None,
             LOCAL_POSITION_NED_DATA::ID => {
-                let pos = agent.estimate_pos_ned_m();
+                // In the vehicle's own frame (its origin: where it first had
+                // a position).
+                let pos = agent.estimate_pos_ned_m() - agent.local_origin_ned_m();
                 MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
                     time_boot_ms: t_ms,
                     x: pos.x as f32,
@@ -341,7 +391,12 @@ impl Endpoint {
             }),
             AUTOPILOT_VERSION_DATA::ID => self.autopilot_version(),
             MISSION_CURRENT_DATA::ID => MissionProtocol::mission_current(agent),
-            RC_CHANNELS_DATA::ID => rc_channels(agent, t_ms),
+            RC_CHANNELS_DATA::ID => self.rc_channels(agent, t_ms),
+            RC_CHANNELS_RAW_DATA::ID => self.rc_channels_raw(agent, t_ms),
+            GPS_GLOBAL_ORIGIN_DATA::ID if !agent.position_valid() => return None,
+            GPS_GLOBAL_ORIGIN_DATA::ID => self.gps_global_origin(agent),
+            EKF_STATUS_REPORT_DATA::ID => ekf_status_report(agent),
+            ESTIMATOR_STATUS_DATA::ID => estimator_status(agent),
             SCALED_PRESSURE_DATA::ID => scaled_pressure(agent, t_ms),
             WIND_COV_DATA::ID => {
                 let w = agent.wind_ned_mps();
@@ -646,41 +701,198 @@ fn pwm(v: f64) -> u16 {
     (1500.0 + 500.0 * v.clamp(-1.0, 1.0)).round() as u16
 }
 
-/// RC_CHANNELS from the sticks: channels 1–4 roll, pitch (forward low, as
-/// transmitters send channel 2), throttle and yaw as PWM 1000–2000; none
-/// (count 0, all UINT16_MAX) while no fresh sticks arrive.
-fn rc_channels(agent: &Agent, t_ms: u32) -> MavMessage {
-    let mut m = RC_CHANNELS_DATA {
-        time_boot_ms: t_ms,
-        chancount: 0,
-        chan1_raw: u16::MAX,
-        chan2_raw: u16::MAX,
-        chan3_raw: u16::MAX,
-        chan4_raw: u16::MAX,
-        chan5_raw: u16::MAX,
-        chan6_raw: u16::MAX,
-        chan7_raw: u16::MAX,
-        chan8_raw: u16::MAX,
-        chan9_raw: u16::MAX,
-        chan10_raw: u16::MAX,
-        chan11_raw: u16::MAX,
-        chan12_raw: u16::MAX,
-        chan13_raw: u16::MAX,
-        chan14_raw: u16::MAX,
-        chan15_raw: u16::MAX,
-        chan16_raw: u16::MAX,
-        chan17_raw: u16::MAX,
-        chan18_raw: u16::MAX,
-        rssi: u8::MAX,
+/// The flight software version PX4 flavors report: 1.15.0, official
+/// (`(major << 24) | (minor << 16) | (patch << 8) | FIRMWARE_VERSION_TYPE`).
+pub const PX4_VERSION: u32 = 0x010F_00FF;
+/// The flight software version ArduPilot flavors report: 4.5.7, official
+/// (ArduCopter, ArduPlane and Rover share the number; ArduPilot builds it
+/// from `FW_MAJOR`, `FW_MINOR`, `FW_PATCH` and `FW_TYPE` the same way).
+pub const ARDUPILOT_VERSION: u32 = 0x0405_07FF;
+
+/// EKF_STATUS_REPORT as ArduPilot's EKF3 fills it
+/// (`NavEKF3_core::send_status_report`, flags from its filter status):
+/// with a position, attitude, velocities, relative and absolute horizontal
+/// position, vertical position and their predictions (831, what SITL
+/// reports on the ground and in flight); without one, attitude, vertical
+/// velocity and position, in constant-position mode. Variances from the
+/// GPS figures (small: its innovations are consistent).
+fn ekf_status_report(agent: &Agent) -> MavMessage {
+    use EkfStatusFlags as F;
+    let flags = if agent.position_valid() {
+        F::EKF_ATTITUDE
+            | F::EKF_VELOCITY_HORIZ
+            | F::EKF_VELOCITY_VERT
+            | F::EKF_POS_HORIZ_REL
+            | F::EKF_POS_HORIZ_ABS
+            | F::EKF_POS_VERT_ABS
+            | F::EKF_PRED_POS_HORIZ_REL
+            | F::EKF_PRED_POS_HORIZ_ABS
+    } else {
+        F::EKF_ATTITUDE | F::EKF_VELOCITY_VERT | F::EKF_POS_VERT_ABS | F::EKF_CONST_POS_MODE
     };
-    if let Some(s) = agent.sticks_fresh() {
-        m.chancount = 4;
-        m.chan1_raw = pwm(s.roll);
-        m.chan2_raw = pwm(-s.pitch);
-        m.chan3_raw = pwm(2.0 * s.throttle - 1.0);
-        m.chan4_raw = pwm(s.yaw);
+    let (vel, pos) = if agent.position_valid() {
+        (0.02, 0.02)
+    } else {
+        (1.0, 1.0)
+    };
+    MavMessage::EKF_STATUS_REPORT(EKF_STATUS_REPORT_DATA {
+        velocity_variance: vel,
+        pos_horiz_variance: pos,
+        pos_vert_variance: 0.02,
+        compass_variance: 0.01,
+        terrain_alt_variance: 0.0,
+        flags,
+        airspeed_variance: 0.0,
+    })
+}
+
+/// ESTIMATOR_STATUS as PX4 streams it (`ESTIMATOR_STATUS.hpp`: the EKF2
+/// solution status flags and test ratios): with a position, attitude,
+/// velocities, horizontal position (relative and absolute), vertical
+/// position and their predictions; without one, attitude and vertical
+/// state only.
+fn estimator_status(agent: &Agent) -> MavMessage {
+    use EstimatorStatusFlags as F;
+    let valid = agent.position_valid();
+    let flags = if valid {
+        F::ESTIMATOR_ATTITUDE
+            | F::ESTIMATOR_VELOCITY_HORIZ
+            | F::ESTIMATOR_VELOCITY_VERT
+            | F::ESTIMATOR_POS_HORIZ_REL
+            | F::ESTIMATOR_POS_HORIZ_ABS
+            | F::ESTIMATOR_POS_VERT_ABS
+            | F::ESTIMATOR_PRED_POS_HORIZ_REL
+            | F::ESTIMATOR_PRED_POS_HORIZ_ABS
+    } else {
+        F::ESTIMATOR_ATTITUDE | F::ESTIMATOR_VELOCITY_VERT | F::ESTIMATOR_POS_VERT_ABS
+    };
+    let n = agent.sensor_noise();
+    let h = (n.gps_bias_sigma_h_m.hypot(n.gps_noise_h_m) as f32).max(0.5);
+    let v = (n.gps_bias_sigma_v_m.hypot(n.gps_noise_v_m) as f32).max(0.8);
+    MavMessage::ESTIMATOR_STATUS(ESTIMATOR_STATUS_DATA {
+        time_usec: (agent.time_s() * 1e6) as u64,
+        vel_ratio: 0.05,
+        pos_horiz_ratio: if valid { 0.05 } else { 1.0 },
+        pos_vert_ratio: 0.05,
+        mag_ratio: 0.05,
+        hagl_ratio: 0.0,
+        tas_ratio: 0.0,
+        pos_horiz_accuracy: h,
+        pos_vert_accuracy: v,
+        flags,
+    })
+}
+
+/// How long an RC_CHANNELS_OVERRIDE holds after the last one, s
+/// (ArduPilot RC_OVERRIDE_TIME default 3 s).
+pub const RC_OVERRIDE_TIME_S: Real = 3.0;
+
+impl Endpoint {
+    /// The RC input the vehicle reports, channels 1–18, µs (UINT16_MAX:
+    /// none): an RC_CHANNELS_OVERRIDE in force, else the sticks (1–4
+    /// roll, pitch with forward low as transmitters send channel 2,
+    /// throttle, yaw) while fresh; and the channel count.
+    fn rc_input(&self, agent: &Agent) -> ([u16; 18], u8) {
+        let mut ch = [u16::MAX; 18];
+        let mut count = 0u8;
+        if let Some(s) = agent.sticks_fresh() {
+            ch[0] = pwm(s.roll);
+            ch[1] = pwm(-s.pitch);
+            ch[2] = pwm(2.0 * s.throttle - 1.0);
+            ch[3] = pwm(s.yaw);
+            count = 4;
+        }
+        if self.rc_override_active(agent) {
+            for (i, v) in self.rc_override.values.iter().enumerate() {
+                if let Some(v) = v {
+                    ch[i] = *v;
+                    count = count.max(i as u8 + 1);
+                }
+            }
+        }
+        (ch, count)
     }
-    MavMessage::RC_CHANNELS(m)
+
+    /// RC_CHANNELS from [`Endpoint::rc_input`]: none (count 0, all
+    /// UINT16_MAX) without sticks or overrides.
+    fn rc_channels(&self, agent: &Agent, t_ms: u32) -> MavMessage {
+        let (c, count) = self.rc_input(agent);
+        MavMessage::RC_CHANNELS(RC_CHANNELS_DATA {
+            time_boot_ms: t_ms,
+            chancount: count,
+            chan1_raw: c[0],
+            chan2_raw: c[1],
+            chan3_raw: c[2],
+            chan4_raw: c[3],
+            chan5_raw: c[4],
+            chan6_raw: c[5],
+            chan7_raw: c[6],
+            chan8_raw: c[7],
+            chan9_raw: c[8],
+            chan10_raw: c[9],
+            chan11_raw: c[10],
+            chan12_raw: c[11],
+            chan13_raw: c[12],
+            chan14_raw: c[13],
+            chan15_raw: c[14],
+            chan16_raw: c[15],
+            chan17_raw: c[16],
+            chan18_raw: c[17],
+            rssi: u8::MAX,
+        })
+    }
+
+    /// RC_CHANNELS_RAW, channels 1–8 of [`Endpoint::rc_input`], port 0 (as
+    /// ArduPilot sends it for DroneKit and OSDs).
+    fn rc_channels_raw(&self, agent: &Agent, t_ms: u32) -> MavMessage {
+        let (c, _) = self.rc_input(agent);
+        MavMessage::RC_CHANNELS_RAW(RC_CHANNELS_RAW_DATA {
+            time_boot_ms: t_ms,
+            chan1_raw: c[0],
+            chan2_raw: c[1],
+            chan3_raw: c[2],
+            chan4_raw: c[3],
+            chan5_raw: c[4],
+            chan6_raw: c[5],
+            chan7_raw: c[6],
+            chan8_raw: c[7],
+            port: 0,
+            rssi: u8::MAX,
+        })
+    }
+
+    /// True while an RC_CHANNELS_OVERRIDE is in force.
+    pub(super) fn rc_override_active(&self, agent: &Agent) -> bool {
+        let limit = RC_OVERRIDE_TIME_S * agent.input_time_scale();
+        self.rc_override
+            .time_s
+            .is_some_and(|t| agent.time_s() - t <= limit)
+            && self.rc_override.values.iter().any(Option::is_some)
+    }
+
+    /// Feeds the overridden sticks (channels 1–4) to the agent every tick
+    /// while an override is in force, as the RC input it stands for.
+    fn rc_override_tick(&mut self, agent: &mut Agent) {
+        if !self.rc_override_active(agent) {
+            return;
+        }
+        let v = &self.rc_override.values;
+        if v[..4].iter().all(Option::is_none) {
+            return;
+        }
+        let axis = |i: usize, centre: f64| {
+            v[i].map_or(centre, |p| {
+                ((f64::from(p) - 1500.0) / 500.0).clamp(-1.0, 1.0)
+            })
+        };
+        let throttle = v[2].map_or(0.5, |p| ((f64::from(p) - 1000.0) / 1000.0).clamp(0.0, 1.0));
+        let _ = agent.command(crate::vehicle::Command::Sticks {
+            roll: axis(0, 0.0),
+            pitch: -axis(1, 0.0),
+            throttle,
+            yaw: axis(3, 0.0),
+        });
+    }
 }
 
 fn sys_status(agent: &Agent) -> MavMessage {

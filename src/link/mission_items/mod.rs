@@ -252,6 +252,17 @@ impl WireItem {
     fn command_of(&self) -> MissionCommand {
         let positive = |i: usize| self.param(i).filter(|v| *v > 0.0);
         let target = self.target();
+        // A fence point is where it says, 0°/0° included (PX4 stores the
+        // coordinates as given: mavlink_mission.cpp; MAVSDK's geofence
+        // example sends a placeholder circle at 0°, 0°).
+        let literal = MissionTarget::Global {
+            lat_lon_deg: Some((Real::from(self.x) * 1e-7, Real::from(self.y) * 1e-7)),
+            alt_m: self.z.is_finite().then_some(Real::from(self.z)),
+            alt_ref: match target {
+                MissionTarget::Global { alt_ref, .. } => alt_ref,
+                MissionTarget::Local { .. } => AltitudeRef::Home,
+            },
+        };
         match self.command {
             cmd::NAV_WAYPOINT => MissionCommand::Waypoint {
                 target,
@@ -286,13 +297,13 @@ impl WireItem {
             },
             c @ (cmd::NAV_FENCE_POLYGON_VERTEX_INCLUSION
             | cmd::NAV_FENCE_POLYGON_VERTEX_EXCLUSION) => MissionCommand::FenceVertex {
-                target,
+                target: literal,
                 inclusion: c == cmd::NAV_FENCE_POLYGON_VERTEX_INCLUSION,
                 vertex_count: Real::from(self.params[0]),
             },
             c @ (cmd::NAV_FENCE_CIRCLE_INCLUSION | cmd::NAV_FENCE_CIRCLE_EXCLUSION) => {
                 MissionCommand::FenceCircle {
-                    target,
+                    target: literal,
                     inclusion: c == cmd::NAV_FENCE_CIRCLE_INCLUSION,
                     radius_m: Real::from(self.params[0]),
                 }

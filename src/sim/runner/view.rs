@@ -60,6 +60,7 @@ impl Runner {
     pub(super) fn view_world(&self) -> ViewWorld {
         ViewWorld {
             origin: self.world.frame().origin(),
+            local_origin: self.scenario.local_origin,
             env: self.world.environment_arc(),
         }
     }

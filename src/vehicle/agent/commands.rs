@@ -74,6 +74,15 @@ impl Agent {
                 self.core.nav.follow_target = Some((t, self.core.time_s));
                 Outcome::Accepted
             }
+            Command::Heading { yaw_rad } => {
+                let yaw = crate::math::wrap_pi(yaw_rad);
+                self.core.nav.hold_yaw_rad = yaw;
+                if self.core.mode == FlightMode::Guided {
+                    self.core.nav.setpoint.yaw_rad = Some(yaw);
+                    self.core.nav.setpoint.yaw_rate_radps = None;
+                }
+                Outcome::Accepted
+            }
         }
     }
 
@@ -105,9 +114,32 @@ impl Agent {
         Outcome::Accepted
     }
 
+    /// True when ArduPilot's mode rules apply (a multirotor of that
+    /// flavor: ArduCopter).
+    fn copter_rules(&self) -> bool {
+        self.core.config.ardupilot_mode_rules && self.kind() == VehicleKind::Multirotor
+    }
+
     fn arm(&mut self) -> Outcome {
         if self.core.crashed {
             return Outcome::Denied;
+        }
+        // ArduCopter: LAND, RTL, BRAKE, CIRCLE and FOLLOW are not armable
+        // (their `allows_arming` is false; AP_Arming_Copter's mode check
+        // answers FAILED with "Mode not armable").
+        if !self.core.armed
+            && self.copter_rules()
+            && matches!(
+                self.core.mode,
+                FlightMode::Land
+                    | FlightMode::ReturnToLaunch
+                    | FlightMode::Hold
+                    | FlightMode::Orbit
+                    | FlightMode::Follow
+            )
+        {
+            self.core.text(Severity::Critical, "Arm: Mode not armable");
+            return Outcome::Failed;
         }
         // As PX4 and ArduPilot: no arming in mission mode without a valid
         // mission (nothing to fly).
@@ -170,6 +202,14 @@ impl Agent {
         if self.core.config.takeoff_only_on_ground && self.core.mode == FlightMode::Takeoff {
             return Outcome::Accepted;
         }
+        // ArduCopter takes off by command only in the modes with a user
+        // takeoff (GUIDED, LOITER, POSHOLD; Mode::do_user_takeoff, answered
+        // FAILED elsewhere: GCS_Mavlink.cpp, MAV_CMD_NAV_TAKEOFF).
+        if self.copter_rules()
+            && !matches!(self.core.mode, FlightMode::Guided | FlightMode::PosHold)
+        {
+            return Outcome::Failed;
+        }
         let alt = alt_rel_m.unwrap_or(self.core.config.takeoff_alt_m);
         if !alt.is_finite() || alt <= 0.0 {
             return Outcome::Denied;
@@ -221,6 +261,10 @@ impl Agent {
         // A plane circles its hold point in either flavor.
         if self.core.config.reposition_in_guided && self.kind().policy().hovers {
             self.core.guided_hold(pos_ned_m);
+            if yaw_rad.is_none() && self.core.config.guided_like_auto {
+                // No heading asked for: face the target (WP_YAW_BEHAVIOR).
+                self.core.nav.setpoint.yaw_rad = None;
+            }
         } else {
             self.core.nav.hold_pos_ned_m = pos_ned_m;
             self.core.set_mode(FlightMode::Hold);
@@ -228,11 +272,32 @@ impl Agent {
         Outcome::Accepted
     }
 
+    /// Where Return-to-launch goes when not home: with
+    /// [`rtl_to_rally`](crate::vehicle::AgentConfig::rtl_to_rally), the
+    /// nearest rally point when one is nearer than home (ArduPilot
+    /// `AP_Rally::calc_best_rally_or_home_location`, RALLY_INCL_HOME 1).
+    fn rtl_point(&self) -> Option<Vector3> {
+        if !self.core.config.rtl_to_rally {
+            return None;
+        }
+        let (here, home) = (self.pos_ned_m(), self.core.nav.home_ned_m);
+        let d = |p: &Vector3| (p - here).xy().norm();
+        self.mission
+            .rally_points_ned_m(here, home)
+            .into_iter()
+            .filter(|p| d(p) < d(&home))
+            .min_by(|a, b| d(a).total_cmp(&d(b)))
+            .map(|p| Vector3::new(p.x, p.y, home.z))
+    }
+
     pub(super) fn enter(&mut self, mode: FlightMode) -> Outcome {
         match mode {
             // As PX4 and ArduPilot: no manual mode without manual control.
             FlightMode::Manual | FlightMode::Stabilized => {
-                if !self.core.sticks_fresh() {
+                // ArduCopter starts in STABILIZE and switches back to it
+                // on the ground while disarmed, with or without a pilot.
+                let ardupilot_ground = self.copter_rules() && !self.core.armed;
+                if !self.core.sticks_fresh() && !ardupilot_ground {
                     return Outcome::Denied;
                 }
                 if self.core.mode != mode {
@@ -317,12 +382,17 @@ impl Agent {
                 }
             }
             FlightMode::ReturnToLaunch => {
-                if self.core.landed && self.kind().is_aircraft() {
+                // ArduCopter enters RTL on the ground while disarmed (it
+                // then refuses to arm in it); flying vehicles only
+                // otherwise.
+                let ardupilot_ground = self.copter_rules() && !self.core.armed;
+                if self.core.landed && self.kind().is_aircraft() && !ardupilot_ground {
                     return Outcome::Denied;
                 }
                 if self.core.mode != FlightMode::ReturnToLaunch {
                     self.core.nav.rtl_phase = 0;
                     self.hold_here();
+                    self.core.nav.rtl_point_ned_m = self.rtl_point();
                     self.core.text(Severity::Info, "Returning to launch");
                 }
             }

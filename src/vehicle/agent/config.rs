@@ -300,6 +300,46 @@ pub struct AgentConfig {
     pub battery_drain: Option<bool>,
     /// The battery levels and what each does.
     pub battery_failsafe: BatteryFailsafe,
+    /// Where the vehicle's local NED frame (LOCAL_POSITION_NED,
+    /// SET_POSITION_TARGET_LOCAL_NED, HOME_POSITION x/y/z,
+    /// GPS_GLOBAL_ORIGIN) has its origin: its own first position, as PX4
+    /// and ArduPilot set the EKF origin (default), or the fleet's home.
+    pub local_origin: LocalOrigin,
+    /// A multirotor on the ground in Guided stays there, whatever its
+    /// setpoint, until a takeoff command (ArduCopter: GUIDED runs its
+    /// position controller only once the land detector has been cleared
+    /// by a takeoff). PX4's OFFBOARD takes off towards a setpoint above.
+    pub guided_takeoff_required: bool,
+    /// ArduPilot's mode rules for takeoff and arming: NAV_TAKEOFF only in
+    /// Guided and PosHold (ArduCopter GUIDED, LOITER, POSHOLD: the modes
+    /// whose `has_user_takeoff` is true for a navigating takeoff), and no
+    /// arming in Land, Return-to-launch, Hold (BRAKE), Orbit (CIRCLE) and
+    /// Follow (their `allows_arming` is false).
+    pub ardupilot_mode_rules: bool,
+    /// Guided position targets without a heading face the target while
+    /// they fly to it (ArduPilot WP_YAW_BEHAVIOR 2, the default: the
+    /// vehicle turns towards the next waypoint), and DO_CHANGE_SPEED
+    /// limits their horizontal speed (WPNAV_SPEED). PX4's OFFBOARD keeps
+    /// the heading it is given and ignores DO_CHANGE_SPEED.
+    pub guided_like_auto: bool,
+    /// Return-to-launch goes to the nearest of home and the rally points
+    /// (ArduPilot RALLY_INCL_HOME 1) and lands there.
+    pub rtl_to_rally: bool,
+}
+
+/// Where a vehicle's local NED frame has its origin.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LocalOrigin {
+    /// Where the vehicle first had a position: its spawn point, on the
+    /// ground beneath it (PX4 and ArduPilot set the EKF origin at the first
+    /// GPS fix). A script that flies LOCAL_NED setpoints flies each vehicle
+    /// around its own spawn point.
+    #[default]
+    Vehicle,
+    /// The fleet's home (the scenario's `[home]`): one frame for every
+    /// vehicle, as the world's NED positions.
+    Fleet,
 }
 
 /// The battery levels (low, critical, emergency) and their actions (PX4
@@ -533,6 +573,11 @@ impl Default for AgentConfig {
             battery_soc: 1.0,
             battery_drain: None,
             battery_failsafe: BatteryFailsafe::PX4,
+            local_origin: LocalOrigin::Vehicle,
+            guided_takeoff_required: false,
+            ardupilot_mode_rules: false,
+            guided_like_auto: false,
+            rtl_to_rally: false,
         }
     }
 }

@@ -52,6 +52,9 @@ pub(crate) struct Nav {
     pub follow_offset_ned_m: Option<Vector3>,
     /// The low-passed target position in follow mode, NED m.
     pub follow_filtered_ned_m: Option<Vector3>,
+    /// Where Return-to-launch goes, NED m, when not home (the nearest
+    /// rally point with `AgentConfig::rtl_to_rally`; set on entering RTL).
+    pub rtl_point_ned_m: Option<Vector3>,
 }
 
 /// The data-link watch: when the last GCS HEARTBEAT arrived and whether the
@@ -133,6 +136,9 @@ pub(crate) struct Core {
     pub battery_watch: BatteryWatch,
     /// The length of the step under way, s.
     pub step_dt_s: Real,
+    /// The origin of the local frame, NED m: fixed at the first step (the
+    /// first position; None before).
+    pub origin_ned_m: Option<Vector3>,
 }
 
 /// The battery levels announced (STATUSTEXT) and acted on (failsafe) so

@@ -2,7 +2,9 @@
 //! every [`FenceConfig::check_interval_s`](super::FenceConfig) of
 //! simulated time while the vehicle is armed (and, for aircraft,
 //! flying); a breach is reported and acted on once, and counts again only
-//! after the vehicle came back inside.
+//! after the vehicle came back inside by [`FENCE_CLEAR_MARGIN_M`] (so a
+//! vehicle holding at the fence's edge, in and out by centimetres, is
+//! told once).
 
 use super::Agent;
 use super::config::{Event, FenceAction};
@@ -11,6 +13,11 @@ use crate::env::fence::{Breach, Fence};
 use crate::math::{Real, Vector3};
 use crate::vehicle::mission::FenceList;
 use crate::vehicle::{FlightMode, Severity};
+
+/// After a breach, how far inside every limit the vehicle must be again
+/// before the breach ends and a new one counts, m (ArduPilot's FENCE_MARGIN
+/// default; PX4 holds clear of the fence, GF_PREDICT, to the same end).
+pub const FENCE_CLEAR_MARGIN_M: Real = 2.0;
 
 /// The fence an agent enforces and the state of the check.
 #[derive(Debug, Clone, Default)]
@@ -90,10 +97,35 @@ impl Agent {
             .fence
             .breach(&self.pos_ned_m(), &self.core.nav.home_ned_m);
         let was = self.fence.breach;
+        let pos = self.pos_ned_m();
+        let now = match (now, was) {
+            // Back inside, but not yet by the margin: the same breach.
+            (None, Some(b)) if !self.fence_cleared(&pos) => Some(b),
+            _ => now,
+        };
         self.fence.breach = now;
         if let (Some(b), None) = (now, was) {
             self.fence_act(b, cfg.action);
         }
+    }
+
+    /// True when `pos` is inside every limit of the fence by at least
+    /// [`FENCE_CLEAR_MARGIN_M`].
+    fn fence_cleared(&self, pos: &Vector3) -> bool {
+        let f = &self.fence.list.fence;
+        let m = FENCE_CLEAR_MARGIN_M;
+        let home = self.core.nav.home_ned_m;
+        let alt_ok = f.max_alt_m.is_none_or(|max| max - (home.z - pos.z) >= m);
+        let (n, e) = (pos.x, pos.y);
+        let out_of_exclusions = f
+            .exclusions
+            .iter()
+            .all(|z| !z.contains(n, e) && z.distance_to_edge_m(n, e) >= m);
+        let in_inclusion = f.inclusions.is_empty()
+            || f.inclusions
+                .iter()
+                .any(|z| z.contains(n, e) && z.distance_to_edge_m(n, e) >= m);
+        alt_ok && out_of_exclusions && in_inclusion
     }
 
     /// Reports a new breach and carries out `action` (a mode at least as

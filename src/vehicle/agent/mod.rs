@@ -24,9 +24,9 @@ use crate::vehicle::{FlightMode, Outcome, Setpoint, VehicleKind};
 pub use config::{
     ADSB_RANGE_RANGE_M, AgentConfig, BaseView, BatteryFailsafe, Collision, CollisionWith,
     DEFAULT_DATALINK_LOSS_TIMEOUT_S, DEFAULT_POSITION_LOSS_TIMEOUT_S, DescentProfile, Event,
-    FailsafeAction, FenceAction, FenceConfig, FollowConfig, LandedState, MAX_RING_SECTORS,
-    Proximity, SENSOR_MIN_RANGE_M, SENSOR_RANGE_RANGE_M, SENSOR_RATE_RANGE_HZ, SensorConfig,
-    Traffic,
+    FailsafeAction, FenceAction, FenceConfig, FollowConfig, LandedState, LocalOrigin,
+    MAX_RING_SECTORS, Proximity, SENSOR_MIN_RANGE_M, SENSOR_RANGE_RANGE_M, SENSOR_RATE_RANGE_HZ,
+    SensorConfig, Traffic,
 };
 pub(crate) use core::{BatteryWatch, Core, DatalinkWatch, Nav};
 pub use faults::MOTOR_FAILURE_DETECT_S;
@@ -93,6 +93,7 @@ impl Agent {
                     follow_target: None,
                     follow_offset_ned_m: None,
                     follow_filtered_ned_m: None,
+                    rtl_point_ned_m: None,
                 },
                 time_s: 0.0,
                 events: Vec::new(),
@@ -125,6 +126,7 @@ impl Agent {
                 position_valid: true,
                 position_lost_since_s: None,
                 position_failsafe_acted: false,
+                origin_ned_m: None,
                 config,
             },
         };
@@ -235,6 +237,26 @@ impl Agent {
     /// Home position, NED m.
     pub fn home_ned_m(&self) -> Vector3 {
         self.core.nav.home_ned_m
+    }
+
+    /// The origin of the vehicle's local NED frame, in the world's NED
+    /// frame, m ([`AgentConfig::local_origin`]): where it first had a
+    /// position (its spawn point, on the ground beneath it; fixed by its
+    /// first step), or the world's origin for a fleet frame.
+    pub fn local_origin_ned_m(&self) -> Vector3 {
+        match self.core.config.local_origin {
+            LocalOrigin::Fleet => Vector3::zeros(),
+            LocalOrigin::Vehicle => self.core.origin_ned_m.unwrap_or_else(|| {
+                let s = self.core.config.spawn_ned_m;
+                Vector3::new(s.x, s.y, self.core.ground_down_m())
+            }),
+        }
+    }
+
+    /// The position in the vehicle's local frame, NED m (the truth; see
+    /// [`Agent::local_origin_ned_m`]).
+    pub fn local_pos_ned_m(&self) -> Vector3 {
+        self.pos_ned_m() - self.local_origin_ned_m()
     }
 
     /// Sets the wind the agent feels, NED, m/s, keeping the air it flies

@@ -162,6 +162,12 @@ impl Agent {
     pub(crate) fn step_begin(&mut self, dt_s: Real, tick: u64) {
         self.core.time_s += dt_s;
         self.core.step_dt_s = dt_s;
+        // The local frame's origin: where the vehicle first has a position
+        // (on the ground beneath it), as the EKF origin is set.
+        if self.core.origin_ned_m.is_none() && self.core.position_valid {
+            let p = self.pos_ned_m();
+            self.core.origin_ned_m = Some(Vector3::new(p.x, p.y, self.core.ground_down_m()));
+        }
         // Offboard loss failsafe (PX4): fall back to Hold.
         if self.core.mode == FlightMode::Guided
             && self.core.config.guided_needs_stream

@@ -91,7 +91,17 @@ pub fn fence_of(
                 radius_m,
             } => {
                 let c = ne_of(&target, frame).ok_or(bad(i))?;
-                let zone = Zone::circle(c, radius_m).map_err(|_| bad(i))?;
+                let zone = if radius_m == 0.0 && c.iter().all(|v| v.is_finite()) {
+                    // PX4 stores a circle of radius 0 (MAVSDK's geofence
+                    // example sends one as a placeholder): a zone holding
+                    // no point but its centre.
+                    Zone::Circle {
+                        center_ne_m: c,
+                        radius_m: 0.0,
+                    }
+                } else {
+                    Zone::circle(c, radius_m).map_err(|_| bad(i))?
+                };
                 if inclusion {
                     out.fence.inclusions.push(zone);
                 } else {

@@ -91,6 +91,11 @@ pub struct MissionConfig {
     /// At the end of the mission switch to Hold (PX4); otherwise stay in
     /// mission mode holding at the last position (ArduPilot copter).
     pub hold_at_end: bool,
+    /// Every item continues to the next one whatever its `autocontinue`
+    /// (ArduPilot: AP_Mission has no such flag and always moves on;
+    /// DroneKit's examples upload items with autocontinue 0). PX4 waits at
+    /// an item without it.
+    pub ignore_autocontinue: bool,
 }
 
 impl Default for MissionConfig {
@@ -98,6 +103,7 @@ impl Default for MissionConfig {
         Self {
             home_item: false,
             hold_at_end: true,
+            ignore_autocontinue: false,
         }
     }
 }

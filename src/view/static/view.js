@@ -766,6 +766,12 @@ async function main() {
   if (S.mode === 'replay') { await startReplay(); return; }
   const world = await api('GET', '/view/world');
   if (world) { S.world = world; S.dirty = true; }
+  const frames = document.getElementById('frames');
+  if (frames && world && world.local_origin) {
+    frames.textContent = world.local_origin === 'fleet'
+      ? ' · local frames: one for the fleet, from home'
+      : ' · local frames: each vehicle from its spawn point';
+  }
   connect();
   pollEvents(); pollPlans();
   setInterval(pollEvents, 1000);

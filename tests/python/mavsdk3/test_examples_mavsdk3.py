@@ -25,6 +25,7 @@ import asyncio  # noqa: E402
 
 from mavsdk import System  # noqa: E402
 from mavsdk.action import OrbitYawBehavior  # noqa: E402
+from mavsdk import geofence as geofence_types  # noqa: E402
 from mavsdk.follow_me import Config, TargetLocation  # noqa: E402
 from mavsdk.mission import MissionItem, MissionPlan  # noqa: E402
 from mavsdk.offboard import VelocityNedYaw  # noqa: E402
@@ -54,6 +55,7 @@ class Client3:
     VelocityNedYaw = VelocityNedYaw
     FollowConfig = Config
     TargetLocation = TargetLocation
+    Geofence = geofence_types
 
     def __init__(self, drone: System):
         self.action = drone.action
@@ -62,6 +64,7 @@ class Client3:
         self.offboard = drone.offboard
         self.follow_me = drone.follow_me
         self.manual_control = drone.manual_control
+        self.geofence = drone.geofence
         self.core = drone.core
 
     def stream(self, plugin: str, name: str):

@@ -47,6 +47,20 @@ struct Step {
 }
 
 impl MissionExecutor {
+    /// The rally points of the rally list, NED m (their altitudes as the
+    /// list gives them; items without a position are left out).
+    pub fn rally_points_ned_m(&self, here: Vector3, home: Vector3) -> Vec<Vector3> {
+        self.items(super::MissionType::Rally)
+            .iter()
+            .filter_map(|it| match &it.command {
+                super::super::MissionCommand::RallyPoint { target } => {
+                    self.target_of(target, here, home)
+                }
+                _ => None,
+            })
+            .collect()
+    }
+
     /// The NED point of `target`, or None when it is not finite. Without a
     /// latitude/longitude the horizontal position is `here`; without an
     /// altitude the altitude is `here`'s. Never below home.
@@ -123,7 +137,8 @@ impl MissionExecutor {
             let Some(item) = self.mission.get(usize::from(self.current)) else {
                 return self.finish(core, pos);
             };
-            let (seq, command, autocontinue) = (item.seq, item.command, item.autocontinue);
+            let (seq, command) = (item.seq, item.command);
+            let autocontinue = item.autocontinue || self.config.ignore_autocontinue;
             let flow = match self.phase {
                 Phase::Start => self.start(core, &mut step, seq, &command),
                 Phase::Approach(t) => self.approach(core, &mut step, seq, &command, t),
