@@ -80,6 +80,7 @@ fn truth_row(sysid: u8, t: f64) -> TruthRow {
         battery_v: Some(16.0),
         battery_a: Some(12.5),
         battery_soc: Some(1.0 - t / 1000.0),
+        local_ned_m: [f64::from(sysid) * t, 0.0, -up],
     }
 }
 

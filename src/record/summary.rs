@@ -379,6 +379,7 @@ mod tests {
             battery_v: Some(20.0),
             battery_a: Some(6.0 + t),
             battery_soc: Some(1.0 - 0.01 * t),
+            local_ned_m: [n, 0.0, -5.0],
         }
     }
 

@@ -19,7 +19,7 @@ pub const ACTUATOR_COLUMNS: usize = 8;
 
 /// The truth CSV header, in order. `docs/recording.md` lists the same names
 /// (checked by `tests/record.rs`).
-pub const TRUTH_COLUMNS: [&str; 51] = [
+pub const TRUTH_COLUMNS: [&str; 54] = [
     "time_s",
     "pos_n_m",
     "pos_e_m",
@@ -71,6 +71,9 @@ pub const TRUTH_COLUMNS: [&str; 51] = [
     "battery_a",
     "battery_soc",
     "battery_power_w",
+    "local_n_m",
+    "local_e_m",
+    "local_d_m",
 ];
 
 /// One vehicle's state at one instant, as the runner fills it from the
@@ -128,6 +131,10 @@ pub struct TruthRow {
     pub battery_a: Option<f64>,
     /// Its state of charge, 0..1.
     pub battery_soc: Option<f64>,
+    /// Position in the vehicle's own local frame, NED m from its local
+    /// origin (`Agent::local_pos_ned_m`: where it first had a position, or
+    /// the scenario origin with a fleet frame).
+    pub local_ned_m: [f64; 3],
 }
 
 impl TruthRow {
@@ -312,6 +319,10 @@ pub fn format_row(row: &TruthRow, out: &mut String) {
     opt(out, row.battery_soc, 5);
     sep(out);
     opt(out, row.battery_power_w(), 3);
+    for v in row.local_ned_m {
+        sep(out);
+        num(out, v, 4);
+    }
     out.push('\n');
 }
 
@@ -406,6 +417,7 @@ pub(crate) mod tests {
             battery_v: Some(15.2),
             battery_a: Some(10.0),
             battery_soc: Some(0.9),
+            local_ned_m: [1.0, -3.0, -10.0],
         }
     }
 

@@ -107,6 +107,7 @@ pub fn truth_row(agent: &Agent, frame: &LocalFrame) -> TruthRow {
         battery_v: Some(agent.battery().voltage_v()),
         battery_a: Some(agent.battery().current_a()),
         battery_soc: Some(agent.battery().soc()),
+        local_ned_m: agent.local_pos_ned_m().into(),
     }
 }
 
