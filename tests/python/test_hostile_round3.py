@@ -14,6 +14,7 @@ base..base+3xx), control endpoints at 44900-44990.
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 import shutil
 import signal
@@ -325,6 +326,46 @@ def test_a_non_finite_number_in_a_params_file_exits_2_naming_the_key(tmp_path, t
 # ---- control requests that cannot stop the clock ------------------------
 
 
+def storm_client(ctl: int, seconds: float, results) -> None:
+    """One client of the storm, in its own process: the fleet listed as
+    fast as it answers (the answer read and dropped), a spawn and a removal
+    every tenth request (each spawn takes the next vehicle ID, and its ports
+    follow the ID: they stay in this file's range)."""
+    spawned, errors = 0, []
+
+    def raw(method: str, path: str, body: bytes = b"") -> tuple[int, bytes]:
+        head = (f"{method} {path} HTTP/1.1\r\nHost: 127.0.0.1:{ctl}\r\nConnection: close\r\n"
+                + (f"Content-Type: application/json\r\nContent-Length: {len(body)}\r\n" if body else "") + "\r\n")
+        with socket.create_connection(("127.0.0.1", ctl), timeout=60) as s:
+            s.sendall(head.encode() + body)
+            data = b""
+            while chunk := s.recv(1 << 20):
+                data += chunk
+        return int(data.split(b" ", 2)[1]), data.partition(b"\r\n\r\n")[2]
+
+    deadline = time.monotonic() + seconds
+    i = 0
+    while time.monotonic() < deadline and i < 5000:
+        i += 1
+        if i % 10:
+            code, _ = raw("GET", "/vehicles")
+            if code != 200:
+                errors.append(code)
+            continue
+        code, body = raw("POST", "/vehicles", b'{"params": "quad"}')
+        if code == 409 and b"already in use" in body:
+            continue  # a port the system gave another socket meanwhile
+        if code != 201:
+            errors.append((code, body[:200]))
+            continue
+        info = json.loads(body)
+        code, _ = raw("DELETE", f"/vehicles/{info['sysid']}?network={info.get('network', 0)}")
+        spawned += 1
+        if code != 200:
+            errors.append(code)
+    results.put((spawned, errors))
+
+
 def test_eight_spawn_clients_keep_every_heartbeat_at_1_hz():
     """Eight clients spawning and removing vehicles as fast as they can:
     before, the runner answered control requests as long as one was
@@ -334,20 +375,32 @@ def test_eight_spawn_clients_keep_every_heartbeat_at_1_hz():
     base, ctl = 44050, 44904
     with start_fleet(["--control-port", str(ctl)], scenario='[[fleet]]\nparams = "quad"\n\n' + link_table(base)) as fleet:
         v = fleet.vehicles[0]
-        gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{v.gcs_remote}", source_system=255, source_component=190)
+        # Every vehicle streams to the one GCS port: a raw socket with a
+        # large buffer and a frame walk keep up where pymavlink would not.
+        gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 16 << 20)
+        gcs.bind(("127.0.0.1", v.gcs_remote))
+        gcs.settimeout(0.2)
         stop = threading.Event()
         beats: list[tuple[float, int]] = []  # (wall, sim ms of the last ATTITUDE before it)
 
         def listen():
             last_ms = None
             while not stop.is_set():
-                m = gcs.recv_match(type=["HEARTBEAT", "ATTITUDE"], blocking=True, timeout=0.2)
-                if m is None or m.get_srcSystem() != v.sysid or m.get_srcComponent() != 1:
+                try:
+                    data = gcs.recv(65536)
+                except (TimeoutError, socket.timeout):
                     continue
-                if m.get_type() == "ATTITUDE":
-                    last_ms = m.time_boot_ms
-                elif last_ms is not None:
-                    beats.append((time.monotonic(), last_ms))
+                i = 0
+                while i + 12 <= len(data) and data[i] == 0xFD:
+                    n, flags, sysid, compid = data[i + 1], data[i + 2], data[i + 5], data[i + 6]
+                    msgid = int.from_bytes(data[i + 7:i + 10], "little")
+                    if sysid == v.sysid and compid == 1:
+                        if msgid == 30:  # ATTITUDE: time_boot_ms first
+                            last_ms = int.from_bytes(data[i + 10:i + 10 + min(n, 4)].ljust(4, b"\0"), "little")
+                        elif msgid == 0 and last_ms is not None:
+                            beats.append((time.monotonic(), last_ms))
+                    i += 12 + n + (13 if flags & 1 else 0)
 
         listener = threading.Thread(target=listen, daemon=True)
         listener.start()
@@ -355,34 +408,27 @@ def test_eight_spawn_clients_keep_every_heartbeat_at_1_hz():
         counts = {"spawned": 0, "errors": []}
         lock = threading.Lock()
 
-        def storm():
-            deadline = time.monotonic() + 8
-            for _ in range(400):
-                if time.monotonic() > deadline:
-                    return
-                code, body = http(ctl, "POST", "/vehicles", {"params": "quad"}, timeout=60)
-                if code == 409 and "already in use" in body.get("error", ""):
-                    # A port the system gave another socket meanwhile (the
-                    # spawn takes the next free ones): not this test's point.
-                    continue
-                if code != 201:
-                    with lock:
-                        counts["errors"].append((code, body))
-                    continue
-                code2, body2 = http(ctl, "DELETE", f"/vehicles/{body['sysid']}?network={body.get('network', 0)}",
-                                    timeout=60)
-                with lock:
-                    counts["spawned"] += 1
-                    if code2 != 200:
-                        counts["errors"].append((code2, body2))
+        # A fleet of 121 first (one spawn after another), then the storm.
+        for _ in range(120):
+            code, body = http(ctl, "POST", "/vehicles", {"params": "quad"}, timeout=60)
+            assert code == 201, body
+        time.sleep(1.5)
 
+        ctx = multiprocessing.get_context("fork")
+        results = ctx.Queue()
         t0_wall = time.monotonic()
         t0_sim = http(ctl, "GET", "/clock")[1]["sim_time_s"]
-        clients = [threading.Thread(target=storm) for _ in range(8)]
+        # Eight client processes (threads here would starve the listener of
+        # the interpreter and lose heartbeats in the socket's buffer).
+        clients = [ctx.Process(target=storm_client, args=(ctl, 6.0, results)) for _ in range(8)]
         for c in clients:
             c.start()
         for c in clients:
             c.join(timeout=120)
+        for _ in clients:
+            spawned, errors = results.get(timeout=10)
+            counts["spawned"] += spawned
+            counts["errors"].extend(errors)
         t1_wall = time.monotonic()
         t1_sim = http(ctl, "GET", "/clock")[1]["sim_time_s"]
         time.sleep(1.5)
@@ -390,7 +436,7 @@ def test_eight_spawn_clients_keep_every_heartbeat_at_1_hz():
         listener.join(timeout=5)
         gcs.close()
         assert not counts["errors"], counts["errors"][:5]
-        assert counts["spawned"] >= 40, counts
+        assert counts["spawned"] >= 8, counts
         storm_beats = [ms for (w, ms) in beats if t0_wall <= w <= t1_wall]
         span = t1_sim - t0_sim
         wall = t1_wall - t0_wall
