@@ -16,8 +16,6 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
-import shutil
-import signal
 import socket
 import subprocess
 import tempfile
