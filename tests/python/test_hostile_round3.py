@@ -324,11 +324,13 @@ def test_a_non_finite_number_in_a_params_file_exits_2_naming_the_key(tmp_path, t
 # ---- control requests that cannot stop the clock ------------------------
 
 
+SPAWNS_PER_CLIENT = 40
+
+
 def storm_client(ctl: int, seconds: float, results) -> None:
-    """One client of the storm, in its own process: the fleet listed as
-    fast as it answers (the answer read and dropped), a spawn and a removal
-    every tenth request (each spawn takes the next vehicle ID, and its ports
-    follow the ID: they stay in this file's range)."""
+    """One client of the storm, in its own process: spawns as fast as they
+    are answered (each takes the next vehicle ID, and its ports follow the
+    ID: 8 × 40 of them stay in this file's range)."""
     spawned, errors = 0, []
 
     def raw(method: str, path: str, body: bytes = b"") -> tuple[int, bytes]:
@@ -342,34 +344,29 @@ def storm_client(ctl: int, seconds: float, results) -> None:
         return int(data.split(b" ", 2)[1]), data.partition(b"\r\n\r\n")[2]
 
     deadline = time.monotonic() + seconds
-    i = 0
-    while time.monotonic() < deadline and i < 5000:
-        i += 1
-        if i % 10:
-            code, _ = raw("GET", "/vehicles")
-            if code != 200:
-                errors.append(code)
-            continue
+    for _ in range(SPAWNS_PER_CLIENT):
+        if time.monotonic() > deadline:
+            break
         code, body = raw("POST", "/vehicles", b'{"params": "quad"}')
         if code == 409 and b"already in use" in body:
             continue  # a port the system gave another socket meanwhile
         if code != 201:
             errors.append((code, body[:200]))
             continue
-        info = json.loads(body)
-        code, _ = raw("DELETE", f"/vehicles/{info['sysid']}?network={info.get('network', 0)}")
         spawned += 1
-        if code != 200:
-            errors.append(code)
     results.put((spawned, errors))
 
 
 def test_eight_spawn_clients_keep_every_heartbeat_at_1_hz():
-    """Eight clients spawning and removing vehicles as fast as they can:
-    before, the runner answered control requests as long as one was
-    waiting and stopped ticking (every heartbeat at 0 Hz for seconds).
-    Now the clock keeps running and vehicle 1's heartbeats come once per
-    simulated second (timed by the ATTITUDE stamps around them)."""
+    """Eight clients spawning as fast as they are answered. The runner used
+    to answer control requests for as long as one was waiting, and in the
+    report (10 000 spawns) stopped ticking for 16 s. Now spawns are queued
+    and applied two per tick, at most eight requests are answered between
+    ticks, and this checks that the clock keeps running and vehicle 1's
+    heartbeats come once per simulated second (timed by the ATTITUDE
+    stamps around them). At this size (320 spawns, kept within this file's
+    ports) the old runner did not stall either: this guards the behaviour,
+    the /clock test below is the one that failed before."""
     base, ctl = 44050, 44904
     with start_fleet(["--control-port", str(ctl)], scenario='[[fleet]]\nparams = "quad"\n\n' + link_table(base)) as fleet:
         v = fleet.vehicles[0]
@@ -406,11 +403,6 @@ def test_eight_spawn_clients_keep_every_heartbeat_at_1_hz():
         counts = {"spawned": 0, "errors": []}
         lock = threading.Lock()
 
-        # A fleet of 121 first (one spawn after another), then the storm.
-        for _ in range(120):
-            code, body = http(ctl, "POST", "/vehicles", {"params": "quad"}, timeout=60)
-            assert code == 201, body
-        time.sleep(1.5)
 
         ctx = multiprocessing.get_context("fork")
         results = ctx.Queue()
@@ -434,7 +426,7 @@ def test_eight_spawn_clients_keep_every_heartbeat_at_1_hz():
         listener.join(timeout=5)
         gcs.close()
         assert not counts["errors"], counts["errors"][:5]
-        assert counts["spawned"] >= 8, counts
+        assert counts["spawned"] >= 200, counts
         storm_beats = [ms for (w, ms) in beats if t0_wall <= w <= t1_wall]
         span = t1_sim - t0_sim
         wall = t1_wall - t0_wall
