@@ -18,9 +18,8 @@ pub use agent::{
     ADSB_RANGE_RANGE_M, ActiveTarget, Agent, AgentConfig, BaseView, BatteryFailsafe, Collision,
     CollisionWith, DEFAULT_DATALINK_LOSS_TIMEOUT_S, DEFAULT_POSITION_LOSS_TIMEOUT_S,
     DescentProfile, Event, FailsafeAction, FenceAction, FenceConfig, FollowConfig, LandedState,
-    LocalOrigin,
-    MAX_RING_SECTORS, Proximity, SENSOR_MIN_RANGE_M, SENSOR_RANGE_RANGE_M, SENSOR_RATE_RANGE_HZ,
-    SensorConfig, Traffic,
+    LocalOrigin, MAX_RING_SECTORS, Proximity, SENSOR_MIN_RANGE_M, SENSOR_RANGE_RANGE_M,
+    SENSOR_RATE_RANGE_HZ, SensorConfig, Traffic,
 };
 pub use battery::{Battery, BatteryFault, BatteryLevel, BatteryReading};
 pub use command::{
