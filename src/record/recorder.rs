@@ -86,8 +86,10 @@ impl RecordConfig {
 
 /// What the writer thread is sent. Frames and truth rows, the common
 /// records, travel inline: nothing is allocated per record (events, rare,
-/// own their strings). The queue holds `queue_len` of these, about 400
-/// bytes each.
+/// own their strings). The queue holds `queue_len` of these, about 512
+/// bytes each (the truth row is the largest: boxing it would allocate per
+/// row, which the queue is there to avoid).
+#[allow(clippy::large_enum_variant)]
 enum Msg {
     /// A frame copied inline: no allocation per frame.
     Frame {
