@@ -411,7 +411,9 @@ impl Agent {
         self.body.as_any().downcast_ref::<MultirotorBody>()
     }
 
-    /// True while the vehicle is parked (see [`VehicleBody::parked`]).
+    /// True while the vehicle is parked: disarmed at rest on the ground,
+    /// held there, so its last tick ran neither its autopilot nor its
+    /// physics (multirotors; other kinds never park).
     pub fn parked(&self) -> bool {
         self.body.parked()
     }
