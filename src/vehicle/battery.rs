@@ -118,6 +118,9 @@ pub struct Battery {
     pending_shaft_j: Real,
     /// Time since the last step, s.
     pending_s: Real,
+    /// True once the pack stepped (the first tick steps it at once, so the
+    /// load's sag shows from the start).
+    stepped: bool,
 }
 
 impl Battery {
@@ -138,6 +141,7 @@ impl Battery {
             fault: None,
             pending_shaft_j: 0.0,
             pending_s: 0.0,
+            stepped: false,
         };
         b.voltage_v = b.open_circuit_v();
         b
@@ -275,14 +279,16 @@ impl Battery {
         let dt = if dt_s.is_finite() { dt_s.max(0.0) } else { 0.0 };
         self.pending_shaft_j += p * dt;
         self.pending_s += dt;
-        // Within a nanosecond: five ticks of 4 ms make 20 ms.
-        if self.pending_s + 1e-9 < 1.0 / BATTERY_RATE_HZ {
+        // Within a nanosecond: five ticks of 4 ms make 20 ms. The first
+        // tick steps at once.
+        if self.stepped && self.pending_s + 1e-9 < 1.0 / BATTERY_RATE_HZ {
             return false;
         }
+        self.stepped = true;
         let (energy, span) = (self.pending_shaft_j, self.pending_s);
         self.pending_shaft_j = 0.0;
         self.pending_s = 0.0;
-        self.step(energy / span, span);
+        self.step(if span > 0.0 { energy / span } else { p }, span);
         true
     }
 

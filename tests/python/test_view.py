@@ -586,6 +586,9 @@ def test_a_replay_opens_on_frame_0_fitted_and_seeks_to_the_time_in_its_address(b
             want = px(n, e)
             got = page.evaluate(f"(() => {{ const i = S.rowOf.get({sysid}); return [S.drawn.xy[2*i], S.drawn.xy[2*i+1]]; }})()")
             assert abs(got[0] - want[0]) <= 1.0 and abs(got[1] - want[1]) <= 1.0, (sysid, got, want, view)
+        # The clock panel is redrawn twice a second: wait for its first figure.
+        page.wait_for_function(
+            "!isNaN(parseFloat(document.getElementById('clock-time').textContent))", timeout=5_000)
         assert float(page.inner_text("#clock-time").split()[0]) == pytest.approx(25.0, abs=0.01)
         assert "real-time factor" not in page.inner_text("body")
         # The events say what happened, in the order it happened.
