@@ -29,34 +29,27 @@ VENV3=${MAVSWARM_VENV3:-.venv-mavsdk3}
 make_venv "$VENV" tests/python/requirements.txt
 make_venv "$VENV3" tests/python/requirements-mavsdk3.txt
 
-# The browser tests (tests/python/test_view.py) drive Debian's chromium
-# through Playwright (the system executable: no browser download). Install
-# it where we can (root with apt-get); elsewhere those tests skip and say
+# install_or_skip PKG WHAT: Debian's PKG (its command of the same name)
+# installed where we can (root with apt-get); elsewhere WHAT skips and says
 # why.
-if ! command -v chromium >/dev/null 2>&1; then
+install_or_skip() {
+    local pkg=$1 what=$2
+    command -v "$pkg" >/dev/null 2>&1 && return 0
     if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
-        echo "== installing chromium for the browser tests"
-        apt-get install -y chromium >/dev/null 2>&1 \
-            || { apt-get update >/dev/null 2>&1 && apt-get install -y chromium >/dev/null 2>&1; } \
-            || echo "== chromium could not be installed: the browser tests will skip"
+        echo "== installing $pkg for $what"
+        apt-get install -y "$pkg" >/dev/null 2>&1 \
+            || { apt-get update >/dev/null 2>&1 && apt-get install -y "$pkg" >/dev/null 2>&1; } \
+            || echo "== $pkg could not be installed: $what will skip"
     else
-        echo "== no chromium, and no root with apt-get to install it: the browser tests will skip"
+        echo "== no $pkg, and no root with apt-get to install it: $what will skip"
     fi
-fi
-
+}
+# The browser tests (tests/python/test_view.py) drive Debian's chromium
+# through Playwright (the system executable: no browser download).
+install_or_skip chromium "the browser tests"
 # The instruction-count guard (scripts/instructions.py) counts with
-# valgrind's callgrind; install it the same way, or the guard skips and says
-# so.
-if ! command -v valgrind >/dev/null 2>&1; then
-    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
-        echo "== installing valgrind for the instruction-count guard"
-        apt-get install -y valgrind >/dev/null 2>&1 \
-            || { apt-get update >/dev/null 2>&1 && apt-get install -y valgrind >/dev/null 2>&1; } \
-            || echo "== valgrind could not be installed: the instruction-count guard will skip"
-    else
-        echo "== no valgrind, and no root with apt-get to install it: the instruction-count guard will skip"
-    fi
-fi
+# valgrind's callgrind.
+install_or_skip valgrind "the instruction-count guard"
 
 echo "== formatting, lints, docs"
 cargo fmt --all -- --check
