@@ -246,6 +246,10 @@ def test_px4_long_set_mode_param_set_and_disarm(tmp_path):
         assert mp.wait_for(r"Got COMMAND_ACK: DO_SET_MODE: ACCEPTED", 5, n) is not None, mp.output()
         mp.send("param set MIS_TAKEOFF_ALT 3.5")
         mp.send("param set SYS_FAILURE_EN 1")
+        # The watch has not read while MAVProxy downloaded the parameters:
+        # its socket holds seconds of API-link telemetry. Drop that backlog,
+        # so the reply below is not queued behind it on a loaded machine.
+        watch.drain()
         assert watch.heartbeat(1) is not None
         with watch.lock:
             watch.m.mav.param_request_read_send(1, 1, b"SYS_FAILURE_EN", -1)
