@@ -7,7 +7,7 @@
 //! - every scenario key is also named in the hand-written scenario docs
 //!   (README, `src/scenario/mod.rs` key table, docs/*.md) or the generated
 //!   table;
-//! - `docs/mavlink.md` names every stream of `DEFAULT_STREAMS`, and
+//! - `docs/mavlink.md` names every stream of `STREAMS` with its rates, and
 //!   `docs/control.md` every route of `src/http.rs`;
 //! - `docs/README.md` links every page and README.md links it;
 //! - `docs/parameters.md` names every parameter and params key of every
@@ -338,21 +338,38 @@ fn every_scenario_key_has_a_documented_meaning() {
 }
 
 #[test]
-fn mavlink_doc_names_every_default_stream() {
+fn mavlink_doc_names_every_default_stream_with_its_rates() {
     let src = std::fs::read_to_string("src/link/endpoint/telemetry.rs").expect("telemetry.rs");
-    let start = src.find("DEFAULT_STREAMS").expect("DEFAULT_STREAMS");
+    let start = src.find("const STREAMS").expect("STREAMS");
     let body = &src[start..start + src[start..].find("];").expect("end")];
     let doc = std::fs::read_to_string("docs/mavlink.md").expect("docs/mavlink.md");
+    // "1.0" → "1", "0.5" → "0.5", "0.0" → "–" (off), as the table writes them.
+    let shown = |hz: &str| {
+        let v: f64 = hz.trim().parse().expect("a rate");
+        if v == 0.0 {
+            "–".to_string()
+        } else {
+            format!("{v}")
+        }
+    };
     let mut n = 0;
     for line in body.lines() {
-        if let Some(i) = line.find("_DATA::ID") {
-            let name = line[..i].trim().trim_start_matches('(');
-            n += 1;
-            assert!(
-                doc.contains(&format!("`{name}`")),
-                "docs/mavlink.md lacks the stream {name}"
-            );
-        }
+        let Some(i) = line.find("_DATA::ID") else {
+            continue;
+        };
+        let name = line[..i].trim().trim_start_matches('(');
+        let rates: Vec<String> = line[i + "_DATA::ID".len()..]
+            .split([',', '[', ']', '(', ')'])
+            .filter(|t| !t.trim().is_empty())
+            .map(shown)
+            .collect();
+        assert_eq!(rates.len(), 3, "{name}: {line}");
+        n += 1;
+        let row = format!("| `{name}` | {} | {} | {} |", rates[0], rates[1], rates[2]);
+        assert!(
+            doc.contains(&row),
+            "docs/mavlink.md lacks the stream row starting {row:?}"
+        );
     }
     assert!(n >= 10, "parsed {n} streams");
 }

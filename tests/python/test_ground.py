@@ -17,7 +17,10 @@ VEL_ONLY = 0b0000_1111_1100_0111  # use vx, vy, vz only
 
 
 def connect(vehicle):
-    m = mavutil.mavlink_connection(f"udpout:127.0.0.1:{vehicle.gcs_local}", source_system=255)
+    # The API link (PX4's offboard port, 14540 by default): offboard
+    # control reads LOCAL_POSITION_NED at PX4's onboard 30 Hz there (the
+    # GCS link streams it at PX4's normal 1 Hz).
+    m = mavutil.mavlink_connection(f"udpout:127.0.0.1:{vehicle.api_local}", source_system=255)
     m.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
     hb = m.recv_match(type="HEARTBEAT", blocking=True, timeout=5)
     assert hb is not None, "no HEARTBEAT"

@@ -25,9 +25,13 @@ def test_noisy_airframe_streams_noisy_imu_and_gps():
         scenario = f'[[fleet]]\nparams = "{os.path.basename(tmp.name)}"\n'
         with start_fleet(scenario=scenario, port_base=PORT_BASE) as fleet:
             v = fleet.vehicles[0]
-            m = mavutil.mavlink_connection(f"udpout:127.0.0.1:{v.gcs_local}", source_system=255)
+            # The API link: PX4's onboard set streams HIGHRES_IMU (50 Hz);
+            # SCALED_IMU is in neither of PX4's sets, so it is asked for.
+            m = mavutil.mavlink_connection(f"udpout:127.0.0.1:{v.api_local}", source_system=255)
             m.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
             assert m.recv_match(type="HEARTBEAT", blocking=True, timeout=5) is not None
+            m.mav.command_long_send(v.sysid, 1, mavutil.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                                    mavutil.mavlink.MAVLINK_MSG_ID_SCALED_IMU, 100_000, 0, 0, 0, 0, 0)
             zacc, xgyro, gps = [], [], []
             scaled = None
             deadline = time.monotonic() + 10

@@ -11,6 +11,7 @@ use crate::link::flavor::Flavor;
 use crate::link::ids::reply_target;
 use crate::link::mission::MissionProtocol;
 use crate::link::setpoints::{self, SpeedRequest};
+use crate::math::Real;
 use crate::vehicle::{Agent, Command, Outcome};
 
 /// MAV_CMD_COMPONENT_ARM_DISARM param2 that forces a disarm in flight
@@ -256,14 +257,17 @@ impl Endpoint {
             MavMessage::REQUEST_DATA_STREAM(r) if self.flavor == Flavor::Ardupilot => {
                 // ArduPilot stream groups; PX4 ignores this message.
                 let ids = data_stream_ids(r.req_stream_id);
-                let now = agent.time_s();
-                for s in self.streams.iter_mut().filter(|s| ids.contains(&s.msg_id)) {
-                    s.interval_s = if r.start_stop == 0 || r.req_message_rate == 0 {
-                        -1.0
-                    } else {
-                        1.0 / f64::from(r.req_message_rate)
-                    };
-                    s.next_due_s = now;
+                let interval_s = if r.start_stop == 0 || r.req_message_rate == 0 {
+                    -1.0
+                } else {
+                    1.0 / f64::from(r.req_message_rate)
+                };
+                let link = match reply {
+                    LinkSel::Only(l) => l,
+                    LinkSel::Both => 0,
+                };
+                for &id in ids {
+                    self.set_stream(agent, link, id, interval_s);
                 }
             }
             MavMessage::TERRAIN_CHECK(c)
@@ -316,7 +320,11 @@ impl Endpoint {
             }
             _ => {
                 let mut extra = Vec::new();
-                let r = self.execute(agent, cmd, p, int_frame, &mut extra);
+                let link = match reply {
+                    LinkSel::Only(l) => l,
+                    LinkSel::Both => 0,
+                };
+                let r = self.execute(agent, cmd, p, int_frame, link, &mut extra);
                 self.last_command = Some(LastCommand {
                     id,
                     params: bits,
@@ -337,6 +345,7 @@ impl Endpoint {
         cmd: MavCmd,
         p: [f32; 7],
         int_frame: Option<(MavFrame, i32, i32, f32)>,
+        link: usize,
         extra: &mut Vec<MavMessage>,
     ) -> MavResult {
         use MavCmd::*;
@@ -391,7 +400,7 @@ impl Endpoint {
                 Some(mode) => self.set_mode(agent, mode, p[1] as u32),
                 None => Outcome::Denied,
             },
-            MAV_CMD_SET_MESSAGE_INTERVAL => self.set_message_interval(agent, p),
+            MAV_CMD_SET_MESSAGE_INTERVAL => self.set_message_interval(agent, p, link),
             MAV_CMD_REQUEST_MESSAGE => {
                 let id = if p[0].is_finite() {
                     p[0] as u32
@@ -488,7 +497,7 @@ impl Endpoint {
 
     /// MAV_CMD_SET_MESSAGE_INTERVAL: param1 the message ID, param2 the
     /// interval (µs; 0 the default, negative disables).
-    fn set_message_interval(&mut self, agent: &Agent, p: [f32; 7]) -> Outcome {
+    fn set_message_interval(&mut self, agent: &Agent, p: [f32; 7], link: usize) -> Outcome {
         let (id, us) = (p[0], p[1]);
         if !id.is_finite() || !us.is_finite() {
             Outcome::Denied
@@ -499,23 +508,42 @@ impl Endpoint {
             // 1 Hz: GCSs take a vehicle for lost without it (PX4
             // refuses to disable it).
             Outcome::Denied
-        } else if let Some(s) = self
+        } else if self
             .streams
-            .iter_mut()
-            .find(|s| s.msg_id == id as u32 && super::flavor_sends(self.flavor, s.msg_id))
+            .iter()
+            .any(|s| s.msg_id == id as u32 && super::flavor_sends(self.flavor, s.msg_id))
         {
-            s.interval_s = if us == 0.0 {
-                s.default_interval_s
+            let id = id as u32;
+            let interval_s = if us == 0.0 {
+                super::interval_for(super::default_rate_hz(self.flavor, link, id))
             } else if us < 0.0 {
                 -1.0
             } else {
                 f64::from(us) * 1e-6
             };
-            s.next_due_s = agent.time_s();
+            self.set_stream(agent, link, id, interval_s);
             Outcome::Accepted
         } else {
             Outcome::Unsupported
         }
+    }
+
+    /// Sets stream `msg_id`'s interval on link `link` only (PX4 and
+    /// ArduPilot keep rates per link), due at once, and refits the link's
+    /// grid to its fastest stream.
+    fn set_stream(&mut self, agent: &Agent, link: usize, msg_id: u32, interval_s: Real) {
+        let link = link.min(1);
+        let now = agent.time_s();
+        if let Some(s) = self.streams.iter_mut().find(|s| s.msg_id == msg_id) {
+            s.links[link] = super::StreamLink {
+                interval_s,
+                next_due_s: now,
+            };
+        }
+        self.grids[link] = super::StreamGrid {
+            period_s: super::grid_period_s(&self.streams, link),
+            next_due_s: now,
+        };
     }
 
     /// RC_CHANNELS_OVERRIDE (PX4 `handle_message_rc_channels_override`,

@@ -30,7 +30,10 @@ use crate::link::mission::MissionProtocol;
 use crate::link::params::ParamServer;
 use crate::math::Real;
 use crate::vehicle::{Agent, Command, FlightMode, Outcome};
-use telemetry::{DEFAULT_STREAMS, SENSOR_MODEL_STREAMS, Stream, flavor_sends};
+use telemetry::{
+    SENSOR_MODEL_STREAMS, STREAMS, Stream, StreamGrid, StreamLink, default_rate_hz, flavor_sends,
+    grid_period_s, interval_for,
+};
 
 /// Which of a vehicle's links a message goes out on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -72,6 +75,8 @@ pub struct Endpoint {
     pub flavor: Flavor,
     frame: LocalFrame,
     streams: Vec<Stream>,
+    /// When each link's streams next go out.
+    grids: [StreamGrid; 2],
     last_command: Option<LastCommand>,
     /// Receive counters.
     pub stats: EndpointStats,
@@ -112,26 +117,34 @@ impl Endpoint {
     /// An endpoint for system `sysid` of `flavor`, with positions converted
     /// through `frame` (the home tangent plane).
     pub fn new(agent: &Agent, sysid: u8, flavor: Flavor, frame: LocalFrame) -> Self {
-        let streams = DEFAULT_STREAMS
+        let off = |msg_id| {
+            (SENSOR_MODEL_STREAMS.contains(&msg_id) && !agent.sensors_modelled())
+                || !flavor_sends(flavor, msg_id)
+        };
+        let streams: Vec<Stream> = STREAMS
             .iter()
-            .map(|&(msg_id, hz)| Stream {
+            .map(|&(msg_id, ..)| Stream {
                 msg_id,
-                default_interval_s: 1.0 / hz,
-                interval_s: if (SENSOR_MODEL_STREAMS.contains(&msg_id) && !agent.sensors_modelled())
-                    || !flavor_sends(flavor, msg_id)
-                {
-                    -1.0
-                } else {
-                    1.0 / hz
-                },
-                next_due_s: 0.0,
+                links: [0, 1].map(|link| StreamLink {
+                    interval_s: if off(msg_id) {
+                        -1.0
+                    } else {
+                        interval_for(default_rate_hz(flavor, link, msg_id))
+                    },
+                    next_due_s: 0.0,
+                }),
             })
             .collect();
+        let grids = [0, 1].map(|link| StreamGrid {
+            period_s: grid_period_s(&streams, link),
+            next_due_s: 0.0,
+        });
         Self {
             sysid,
             flavor,
             frame,
             streams,
+            grids,
             last_command: None,
             stats: EndpointStats::default(),
             epoch_unix_us: DEFAULT_EPOCH_UNIX_S * 1_000_000,

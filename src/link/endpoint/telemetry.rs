@@ -12,40 +12,90 @@ use crate::vehicle::{
 };
 use mavlink::MessageData;
 
-/// One telemetry stream.
+/// One telemetry stream on one link.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct Stream {
-    pub(super) msg_id: u32,
-    pub(super) default_interval_s: Real,
+pub(super) struct StreamLink {
     /// Current interval, s; ≤ 0 disables.
     pub(super) interval_s: Real,
     pub(super) next_due_s: Real,
 }
 
-/// The streams and their default rates (Hz), PX4-like.
-pub(super) const DEFAULT_STREAMS: &[(u32, Real)] = &[
-    (HEARTBEAT_DATA::ID, 1.0),
-    (SYS_STATUS_DATA::ID, 1.0),
-    (ATTITUDE_DATA::ID, 50.0),
-    (ATTITUDE_QUATERNION_DATA::ID, 50.0),
-    (LOCAL_POSITION_NED_DATA::ID, 30.0),
-    (GLOBAL_POSITION_INT_DATA::ID, 30.0),
-    (GPS_RAW_INT_DATA::ID, 5.0),
-    (VFR_HUD_DATA::ID, 4.0),
-    (EXTENDED_SYS_STATE_DATA::ID, 2.0),
-    (BATTERY_STATUS_DATA::ID, 1.0),
-    (HOME_POSITION_DATA::ID, 0.5),
-    (SYSTEM_TIME_DATA::ID, 1.0),
-    (MISSION_CURRENT_DATA::ID, 1.0),
-    (RC_CHANNELS_DATA::ID, 2.0),
-    (SCALED_PRESSURE_DATA::ID, 1.0),
-    (WIND_COV_DATA::ID, 1.0),
-    (HIGHRES_IMU_DATA::ID, 50.0),
-    (SCALED_IMU_DATA::ID, 10.0),
-    (EKF_STATUS_REPORT_DATA::ID, 1.0),
-    (ESTIMATOR_STATUS_DATA::ID, 0.5),
-    (RC_CHANNELS_RAW_DATA::ID, 2.0),
+/// One telemetry stream, scheduled on each of the vehicle's links.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Stream {
+    pub(super) msg_id: u32,
+    /// On the GCS link (0) and on the API link (1).
+    pub(super) links: [StreamLink; 2],
+}
+
+/// When one link's streams next go out. They leave together, on a grid as
+/// fine as the link's fastest stream, so the frames due between two grid
+/// points share one datagram; each stream keeps its own schedule and
+/// leaves at the first grid point at or after its due time, so its average
+/// rate is kept (a 30 Hz stream on a 100 Hz grid leaves 30 or 40 ms apart).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct StreamGrid {
+    pub(super) period_s: Real,
+    pub(super) next_due_s: Real,
+}
+
+/// The streams and their default rates (Hz; 0 off): for the PX4 flavor on
+/// the GCS link (PX4's "normal" set, as `mavlink start -u 18570` in SITL)
+/// and on the API link (PX4's "onboard" set, as `-m onboard` on 14580),
+/// from `streams_mode_normal` / `streams_mode_onboard` in PX4's
+/// `mavlink_main.cpp` (an "unlimited" GPS_RAW_INT there is every GPS
+/// sample: 10 Hz here); and for the ArduPilot flavor, on both links.
+pub(super) const STREAMS: &[(u32, [Real; 2], Real)] = &[
+    (HEARTBEAT_DATA::ID, [1.0, 1.0], 1.0),
+    (SYS_STATUS_DATA::ID, [1.0, 5.0], 1.0),
+    (ATTITUDE_DATA::ID, [15.0, 100.0], 50.0),
+    (ATTITUDE_QUATERNION_DATA::ID, [10.0, 50.0], 50.0),
+    (LOCAL_POSITION_NED_DATA::ID, [1.0, 30.0], 30.0),
+    (GLOBAL_POSITION_INT_DATA::ID, [5.0, 50.0], 30.0),
+    (GPS_RAW_INT_DATA::ID, [5.0, 10.0], 5.0),
+    (VFR_HUD_DATA::ID, [4.0, 10.0], 4.0),
+    (EXTENDED_SYS_STATE_DATA::ID, [1.0, 5.0], 2.0),
+    (BATTERY_STATUS_DATA::ID, [0.5, 0.5], 1.0),
+    (HOME_POSITION_DATA::ID, [0.5, 0.5], 0.5),
+    (SYSTEM_TIME_DATA::ID, [0.0, 1.0], 1.0),
+    // PX4's mission manager sends it on every link (1 Hz while idle).
+    (MISSION_CURRENT_DATA::ID, [1.0, 1.0], 1.0),
+    (RC_CHANNELS_DATA::ID, [5.0, 20.0], 2.0),
+    (SCALED_PRESSURE_DATA::ID, [1.0, 1.0], 1.0),
+    (WIND_COV_DATA::ID, [0.5, 10.0], 1.0),
+    (HIGHRES_IMU_DATA::ID, [0.0, 50.0], 50.0),
+    (SCALED_IMU_DATA::ID, [0.0, 0.0], 10.0),
+    (EKF_STATUS_REPORT_DATA::ID, [0.0, 0.0], 1.0),
+    (ESTIMATOR_STATUS_DATA::ID, [0.5, 1.0], 0.0),
+    (RC_CHANNELS_RAW_DATA::ID, [0.0, 0.0], 2.0),
 ];
+
+/// The default rate (Hz; 0 off) of stream `msg_id` on link `link` (0 GCS,
+/// 1 API) for `flavor`, from [`STREAMS`]; 0 for a message not streamed.
+pub(super) fn default_rate_hz(flavor: Flavor, link: usize, msg_id: u32) -> Real {
+    STREAMS
+        .iter()
+        .find(|s| s.0 == msg_id)
+        .map_or(0.0, |&(_, px4, ardupilot)| match flavor {
+            Flavor::Px4 => px4[link.min(1)],
+            Flavor::Ardupilot => ardupilot,
+        })
+}
+
+/// An interval (s) for a rate (Hz): ≤ 0 (off) for a rate of 0.
+pub(super) fn interval_for(hz: Real) -> Real {
+    if hz > 0.0 { 1.0 / hz } else { -1.0 }
+}
+
+/// The grid a link's streams leave on: as fine as its fastest enabled
+/// stream (the heartbeat's 1 s at the coarsest).
+pub(super) fn grid_period_s(streams: &[Stream], link: usize) -> Real {
+    streams
+        .iter()
+        .map(|s| s.links[link].interval_s)
+        .filter(|&i| i > 0.0)
+        .fold(1.0, Real::min)
+}
 
 /// The streams only one flavor sends: ArduPilot's EKF_STATUS_REPORT (its
 /// EXTRA3 group) and RC_CHANNELS_RAW (its RC_CHANNELS group), PX4's
@@ -85,18 +135,40 @@ impl Endpoint {
         self.mission.tick(agent, out);
         // Streams any pending PARAM_REQUEST_LIST at a bounded rate.
         self.params.tick(agent, out);
-        for i in 0..self.streams.len() {
-            let s = self.streams[i];
-            if s.interval_s <= 0.0 || now + 1e-9 < s.next_due_s {
-                continue;
+        // Each link's streams leave together on its grid (see StreamGrid).
+        let mut go = [false; 2];
+        for (g, go) in self.grids.iter_mut().zip(&mut go) {
+            if now + 1e-9 >= g.next_due_s {
+                *go = true;
+                let next = g.next_due_s + g.period_s;
+                g.next_due_s = if next < now { now + g.period_s } else { next };
             }
-            let next = s.next_due_s + s.interval_s;
-            self.streams[i].next_due_s = if next < now { now + s.interval_s } else { next };
-            if s.msg_id == HEARTBEAT_DATA::ID && heartbeat_now {
-                continue;
-            }
-            if let Some(m) = self.message(agent, s.msg_id) {
-                out.push((LinkSel::Both, m));
+        }
+        if go[0] || go[1] {
+            for i in 0..self.streams.len() {
+                let mut due = [false; 2];
+                for l in 0..2 {
+                    let s = &mut self.streams[i].links[l];
+                    if !go[l] || s.interval_s <= 0.0 || now + 1e-9 < s.next_due_s {
+                        continue;
+                    }
+                    let next = s.next_due_s + s.interval_s;
+                    s.next_due_s = if next < now { now + s.interval_s } else { next };
+                    due[l] = true;
+                }
+                let sel = match due {
+                    [true, true] => LinkSel::Both,
+                    [true, false] => LinkSel::Only(0),
+                    [false, true] => LinkSel::Only(1),
+                    [false, false] => continue,
+                };
+                let msg_id = self.streams[i].msg_id;
+                if msg_id == HEARTBEAT_DATA::ID && heartbeat_now {
+                    continue;
+                }
+                if let Some(m) = self.message(agent, msg_id) {
+                    out.push((sel, m));
+                }
             }
         }
         self.sensor_streams(agent, out);
