@@ -42,6 +42,40 @@ pub trait Dynamics {
     fn derivative(&self, state: &Self::State, input: &Self::Input) -> Self::State;
 }
 
+/// Remembers a fixed point of a pure step: when a step left the state as it
+/// was (compared with `==`), the same state under the same input and step
+/// stays put, so [`FixedPoint::step`] skips the next such steps until the
+/// state, the input or the step changes (a disarmed rover on flat ground, a
+/// boat at rest on still water: their telemetry is then all they cost).
+#[derive(Debug, Clone, Copy)]
+pub struct FixedPoint<S, I> {
+    last: Option<(S, I, Real)>,
+}
+
+impl<S, I> Default for FixedPoint<S, I> {
+    fn default() -> Self {
+        Self { last: None }
+    }
+}
+
+impl<S: PartialEq + Copy, I: PartialEq + Copy> FixedPoint<S, I> {
+    /// Runs `step` on `s` with `input` and `dt_s`, unless the last run was a
+    /// fixed point of this very state, input and step. `step` must depend
+    /// on nothing else.
+    pub fn step(&mut self, s: &mut S, input: &I, dt_s: Real, step: impl FnOnce(&mut S, &I, Real)) {
+        if let Some((s0, i0, dt0)) = &self.last
+            && s0 == s
+            && i0 == input
+            && *dt0 == dt_s
+        {
+            return;
+        }
+        let before = *s;
+        step(s, input, dt_s);
+        self.last = (*s == before).then_some((*s, *input, dt_s));
+    }
+}
+
 /// One RK4 step of length `dt_s`, followed by [`OdeState::project`].
 ///
 /// # Example
@@ -119,4 +153,39 @@ pub fn rk4_step_varying<D: Dynamics>(
     let mut next = state.rk4_combine([&k1, &k2, &k3, &k4], dt_s);
     next.project();
     next
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FixedPoint;
+    use crate::math::Real;
+
+    #[test]
+    fn a_fixed_point_skips_until_the_state_or_the_input_changes() {
+        let mut calls = 0;
+        let mut fp = FixedPoint::<Real, Real>::default();
+        // x' = u − x: at rest where x = u.
+        let step = |x: &mut Real, u: &Real, dt: Real, calls: &mut usize| {
+            *calls += 1;
+            *x += (u - *x) * dt;
+        };
+        let mut x = 1.0;
+        for _ in 0..3 {
+            fp.step(&mut x, &1.0, 0.1, |x, u, dt| step(x, u, dt, &mut calls));
+        }
+        assert_eq!(calls, 1, "the first step found the fixed point");
+        // Another input: stepped again.
+        fp.step(&mut x, &2.0, 0.1, |x, u, dt| step(x, u, dt, &mut calls));
+        assert_eq!((calls, x), (2, 1.1));
+        // The state moved from outside (a teleport): stepped again.
+        fp.step(&mut x, &2.0, 0.1, |x, u, dt| step(x, u, dt, &mut calls));
+        assert_eq!(calls, 3);
+        x = 2.0;
+        fp.step(&mut x, &2.0, 0.1, |x, u, dt| step(x, u, dt, &mut calls));
+        fp.step(&mut x, &2.0, 0.1, |x, u, dt| step(x, u, dt, &mut calls));
+        assert_eq!(calls, 4);
+        // Another step size: stepped again.
+        fp.step(&mut x, &2.0, 0.2, |x, u, dt| step(x, u, dt, &mut calls));
+        assert_eq!(calls, 5);
+    }
 }

@@ -4,6 +4,7 @@
 use crate::control::ground::{Demand, GroundGains, Guidance, PlanarMeas, Route};
 use crate::control::pid::{Pid, PidGains};
 use crate::math::{Real, UnitQuaternion, Vector3};
+use crate::model::integrator::FixedPoint;
 use crate::model::surface::{BoatInput, BoatModel, BoatState, ThrusterCommand, WaterEnv};
 use crate::params::BoatParams;
 use crate::vehicle::VehicleKind;
@@ -38,6 +39,9 @@ pub struct BoatBody {
     leg: LegMemory,
     /// The params in force (changed at run time through parameters).
     pub params: BoatParams,
+    /// The last step's fixed point (at rest on still water, thrusters
+    /// off): the model is not stepped while it holds.
+    still: FixedPoint<BoatState, BoatInput>,
 }
 
 impl BoatBody {
@@ -79,6 +83,7 @@ impl BoatBody {
             route: None,
             demand: Demand::default(),
             leg: LegMemory::default(),
+            still: FixedPoint::default(),
         }
     }
 
@@ -183,14 +188,14 @@ impl BoatBody {
                 *n = 0.0;
             }
         }
-        self.model.step(
-            &mut self.state,
-            &BoatInput {
-                cmd: apply,
-                water: self.water,
-            },
-            dt_s,
-        );
+        let input = BoatInput {
+            cmd: apply,
+            water: self.water,
+        };
+        let model = &self.model;
+        self.still.step(&mut self.state, &input, dt_s, |s, i, dt| {
+            model.step(s, i, dt);
+        });
         core.set_landed(true);
     }
 }

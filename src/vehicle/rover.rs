@@ -7,6 +7,7 @@ use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::model::ground::{
     GroundSurface, RoverCommand, RoverInput, RoverModel, RoverState, Steering,
 };
+use crate::model::integrator::FixedPoint;
 use crate::params::RoverParams;
 use crate::vehicle::agent::{AgentConfig, Core};
 use crate::vehicle::body::{
@@ -152,6 +153,9 @@ pub struct RoverBody {
     pub params: RoverParams,
     /// The steering command a stuck steering servo holds.
     stuck: Option<Real>,
+    /// The last step's fixed point (a braked rover at rest): the model is
+    /// not stepped while it holds.
+    still: FixedPoint<RoverState, RoverInput>,
 }
 
 impl RoverBody {
@@ -187,6 +191,7 @@ impl RoverBody {
             state: RoverState::default(),
             held_cmd: RoverCommand::default(),
             stuck: None,
+            still: FixedPoint::default(),
             ground: GroundSurface::default(),
             wind_ned_mps: Vector3::zeros(),
             route: None,
@@ -304,15 +309,15 @@ impl RoverBody {
                 apply.throttle = 0.0;
             }
         }
-        self.model.step(
-            &mut self.state,
-            &RoverInput {
-                cmd: apply,
-                ground: self.ground,
-                wind_ned_mps: self.wind_ned_mps,
-            },
-            dt_s,
-        );
+        let input = RoverInput {
+            cmd: apply,
+            ground: self.ground,
+            wind_ned_mps: self.wind_ned_mps,
+        };
+        let model = &self.model;
+        self.still.step(&mut self.state, &input, dt_s, |s, i, dt| {
+            model.step(s, i, dt);
+        });
         core.set_landed(true);
     }
 }
