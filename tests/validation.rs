@@ -247,8 +247,8 @@ fn the_ardupilot_comparison_meets_its_limits_and_fails_outside_them() {
     );
 }
 
-/// The README's prose figures, from the report.
-fn readme_figures(r: &Report) -> String {
+/// The prose figures of docs/validation.md's summary, from the report.
+fn summary_figures(r: &Report) -> String {
     let find = |s: &str| {
         r.checks
             .iter()
@@ -270,7 +270,7 @@ fn readme_figures(r: &Report) -> String {
     let rms = validate::ardupilot::move_rms_m(&ap.track, &validate::ardupilot::reference_track());
     format!(
         "Validation figures (from `mavswarm validate --report`, sources in\n\
-         [docs/references.md](docs/references.md)): the Aerosonde trim at 25 m/s\n\
+         [references.md](references.md)): the Aerosonde trim at 25 m/s\n\
          gives α within {} % and δe within {} % of Beard & McLain's [C1], its\n\
          short-period, roll, Dutch-roll and spiral eigenvalues within {} %\n\
          (phugoid {} %); the ArduPilot-flavoured quad, flown by the procedure of\n\
@@ -312,7 +312,7 @@ fn the_docs_show_the_current_report() {
         .split_once("\n\n")
         .map_or(flight.as_str(), |(_, rest)| rest)
         .to_string();
-    let readme_body =
+    let summary_body =
         format!("{pass} checks pass, {fail} fail. The flight comparison:\n\n{flight}");
     let update = std::env::var_os("MAVSWARM_UPDATE_DOCS").is_some();
     for (path, begin, end, body) in [
@@ -323,16 +323,16 @@ fn the_docs_show_the_current_report() {
             full,
         ),
         (
-            "README.md",
+            "docs/validation.md",
             "<!-- validation:begin -->",
             "<!-- validation:end -->",
-            readme_body,
+            summary_body,
         ),
         (
-            "README.md",
+            "docs/validation.md",
             "<!-- validation-figures:begin -->",
             "<!-- validation-figures:end -->",
-            readme_figures(&r),
+            summary_figures(&r),
         ),
     ] {
         let text = std::fs::read_to_string(path).expect(path);
