@@ -3,13 +3,23 @@ Python. `launch_fleet` starts `mavswarm run` on free ports and waits until
 every vehicle is ready to arm; `Fleet.control` drives the HTTP control
 endpoint (pause, step, teleport, spawn, ground truth...); the pytest plugin
 (`mavswarm.pytest_plugin`, loaded through its entry point) wraps both in
-fixtures."""
+fixtures. The answers are typed (`mavswarm.types`; the package ships
+`py.typed`)."""
 
 from .binary import find_binary, installed_binary
 from .control import Control, ControlError
+from .types import Battery, Clock, Event, Events, Fault, LinkCounters, Spawned, VehicleState
 from .fleet import Fleet, Vehicle, free_port_base, launch_fleet, link_table, parse_vehicle, running_fleet
 
 __all__ = [
+    "Battery",
+    "Clock",
+    "Event",
+    "Events",
+    "Fault",
+    "LinkCounters",
+    "Spawned",
+    "VehicleState",
     "Control",
     "ControlError",
     "Fleet",

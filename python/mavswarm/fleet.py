@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from .binary import find_binary
+from .types import VehicleState
 from .control import Control
 
 #: The machine-readable line the binary prints for every vehicle.
@@ -239,7 +240,7 @@ class Fleet:
             raise RuntimeError("this fleet has no control endpoint (started with control=False)")
         return Control(self.control_url)
 
-    def truth(self, sysid: int) -> dict[str, Any]:
+    def truth(self, sysid: int) -> VehicleState:
         """The ground truth of vehicle `sysid` (position_ned_m, armed, ...)."""
         return self.control.truth(sysid)
 

@@ -73,6 +73,48 @@ def test_three_quads_heartbeat_on_default_ports():
                 assert not others, f"port {14540 + i} also got heartbeats from {[m.get_srcSystem() for m in others]}"
 
 
+# The README's first command, `cargo run --release`: the binary with no
+# arguments. In this file because it is the one that uses the PX4 ports.
+@pytest.mark.xdist_group("default_ports")
+def test_the_default_fleet_prints_the_readmes_lines_and_heartbeats_on_the_px4_ports():
+    readme = (ROOT / "README.md").read_text()
+    sample = readme.split("`cargo run --release` starts the default", 1)[1].split("```\n", 2)[1]
+    want = [line for line in sample.splitlines() if line.startswith("vehicle ")]
+    assert len(want) >= 2, sample
+    proc = subprocess.Popen([binary()], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lines = []
+        for line in proc.stdout:
+            lines.append(line.rstrip("\n"))
+            if line.strip() == "ready" or len(lines) > 50:
+                break
+        assert lines[-1] == "ready", lines
+        assert lines[0] == sample.splitlines()[0], lines
+        got = [line for line in lines if line.startswith("vehicle ")]
+        assert len(got) == 6, lines
+        for w in want:
+            assert w in got, f"README line {w!r} not printed: {got}"
+        with Gcs("udpin:127.0.0.1:14550") as gcs:
+            seen = {}
+            deadline = time.monotonic() + 5
+            while len(seen) < 6 and time.monotonic() < deadline:
+                hb = gcs.wait("HEARTBEAT", compid=1, timeout=deadline - time.monotonic())
+                if hb is not None:
+                    seen[hb.get_srcSystem()] = hb.type
+        assert seen == {1: mavlink.MAV_TYPE_QUADROTOR, 2: mavlink.MAV_TYPE_QUADROTOR, 3: mavlink.MAV_TYPE_QUADROTOR,
+                        4: mavlink.MAV_TYPE_FIXED_WING, 5: mavlink.MAV_TYPE_GROUND_ROVER,
+                        6: mavlink.MAV_TYPE_SURFACE_BOAT}, seen
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            out, _ = proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+    assert proc.returncode == 0, out
+    assert "stopped:" in out, out
+
+
 # --------------------------------------------------------------------------
 # The acceptance flight
 
