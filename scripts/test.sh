@@ -80,13 +80,21 @@ cargo build --release
 echo "== instruction-count guard (callgrind)"
 python3 scripts/instructions.py --bin target/release/mavswarm
 
-# The Python package (python/: launcher and pytest plugin) into the main
-# venv, so its wheel build and entry point are what the suite loads. maturin
-# (pinned in requirements.txt) builds from the same target/ and profile, so
-# it reuses the binary just built: seconds, not a second cargo build.
-echo "== pip install ./python"
+# The Python package (python/: launcher and pytest plugin) as a wheel, into
+# target/wheels/, then into the main venv, so its wheel build and entry
+# point are what the suite loads; tests/python/test_wheel.py installs the
+# same wheel into a fresh venv without cargo. maturin (pinned in
+# requirements.txt) builds from the same target/ and profile, so it reuses
+# the binary just built: seconds, not a second cargo build.
+echo "== pip wheel ./python (into target/wheels), installed into $VENV"
+WHEELS="$PWD/target/wheels"
+mkdir -p "$WHEELS"
+rm -f "$WHEELS"/mavswarm-*.whl
 PATH="$(cd "$VENV" && pwd)/bin:$PATH" CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/target}" \
-    "$VENV/bin/python" -m pip install --quiet --no-deps --no-build-isolation --force-reinstall ./python
+    "$VENV/bin/python" -m pip wheel --quiet --no-deps --no-build-isolation ./python -w "$WHEELS"
+MAVSWARM_WHEEL="$(ls "$WHEELS"/mavswarm-*.whl)"
+export MAVSWARM_WHEEL
+"$VENV/bin/python" -m pip install --quiet --no-deps --force-reinstall "$MAVSWARM_WHEEL"
 
 # Four workers (the tests wait on simulated flights far more than they
 # compute: four halve the wall time on two cores); the tests of one file
