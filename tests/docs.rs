@@ -271,7 +271,9 @@ fn generate(keys: &[Key]) -> String {
             doc.push_str(&format!("Range: {r}."));
         }
         if doc.is_empty() {
-            doc = "(see the annotated example in [scenarios.md](scenarios.md#an-annotated-scenario))".to_string();
+            doc =
+                "(see the annotated example in [scenarios.md](scenarios.md#an-annotated-scenario))"
+                    .to_string();
         }
         let doc = doc.replace('|', "\\|");
         out.push_str(&format!("| {name} | {doc} |\n"));
