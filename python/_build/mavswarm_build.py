@@ -18,7 +18,7 @@ import maturin  # noqa: E402  (after the environment variable)
 
 NO_CARGO = (
     "mavswarm: installing from source needs Rust: no `cargo` on PATH.\n"
-    "The build compiles the mavswarm binary with cargo (a cold build takes about 6 minutes on 2 cores).\n"
+    "The build compiles the mavswarm binary with cargo (a cold build takes 6 to 15 minutes on 2 cores).\n"
     "Install Rust from https://rustup.rs (then open a new shell so that cargo is on PATH) and run pip again,\n"
     "or install a wheel built on a machine with Rust (`pip wheel ./python -w dist/`): a wheel needs no Rust."
 )
