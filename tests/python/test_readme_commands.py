@@ -7,7 +7,10 @@
   altitude the page shows rises), the rover and the boat drive off.
 - "Connecting clients": the MAVSDK and pymavlink snippets, taken from the
   README's text, run against a fleet of the default kinds on free ports
-  (the README's ports replaced by the fleet's) and take vehicle 0 off.
+  (the README's ports replaced by the fleet's) and take vehicle 0 off;
+  MAVProxy on the fleet's GCS port (the README's command, with
+  test_mavproxy's `--no-state` runner) sees it and the README's PX4 mode
+  tip is accepted.
 
 The fleets here take free ports (the demo's scenario gets a [link] table
 from the launcher); the default fleet on the PX4 ports is checked in
@@ -135,3 +138,23 @@ def test_every_docs_page_the_readme_names_exists():
     assert len(names) > 10, names
     assert all((ROOT / n).is_file() for n in names), [n for n in names if not (ROOT / n).is_file()]
     assert Path(ROOT / "docs" / "img" / "live-view.png").stat().st_size > 10_000
+
+
+def test_the_mavproxy_command_sees_the_fleet_and_sets_a_px4_mode(tmp_path):
+    from test_mavproxy import MavProxy
+
+    m = re.search(r"```sh\n(mavproxy\.py --master=udpin:127\.0\.0\.1:14550)\n```", README)
+    assert m, "README has no mavproxy.py block"
+    tip = re.search(r"for PX4 use `(long DO_SET_MODE [\d ]+)`", README)
+    assert tip, "README has no DO_SET_MODE tip for PX4"
+    with launch_fleet(args=DEFAULT_KINDS, binary=binary(), cwd=ROOT, timeout=30) as fleet:
+        port = fleet.vehicles[0].gcs_remote
+        assert m.group(1).split("udpin:127.0.0.1:")[1] == "14550"
+        with MavProxy(port, tmp_path) as mp:
+            assert mp.wait_for(r"online system 1|Detected vehicle 1:1", 20) is not None, mp.output()
+            n = len(mp.lines)
+            mp.send("vehicle 1")
+            mp.send(tip.group(1))
+            hit = mp.wait_for(r"Got COMMAND_ACK: DO_SET_MODE: (\w+)", 10, n)
+            assert hit is not None and hit[2].group(1) == "ACCEPTED", mp.output()
+        assert fleet.truth(1)["mode"] != "hold", fleet.truth(1)["mode"]
