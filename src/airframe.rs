@@ -79,20 +79,91 @@ pub fn from_toml_value(src: &Source, value: toml::Value) -> Result<VehicleParams
     Ok(params)
 }
 
+/// Defaults that an autopilot flavour gives one vehicle kind's params, by
+/// params-file key (`control.pos_p`): they replace a built-in airframe's
+/// values and fill the keys a user's params file or inline table leaves
+/// out, so whatever the user writes wins.
+#[derive(Debug, Clone, Copy)]
+pub struct ParamDefaults {
+    /// The kind they apply to (other kinds are left alone).
+    pub kind: VehicleKind,
+    /// The table of the params file the keys are in (`control`).
+    pub table: &'static str,
+    /// The keys and their values, in the file's units.
+    pub values: &'static [(&'static str, f64)],
+}
+
+impl ParamDefaults {
+    /// Writes the defaults into a params document: over the document's own
+    /// values when `replace` (a built-in airframe), else only where the
+    /// document has no value. A document of another kind, or one whose
+    /// table is not a table (refused later by the parser), is left alone.
+    pub fn apply(&self, doc: &mut toml::Value, replace: bool) {
+        let Some(root) = doc.as_table_mut() else {
+            return;
+        };
+        if root.get("kind").and_then(toml::Value::as_str) != Some(self.kind.name()) {
+            return;
+        }
+        let table = root
+            .entry(self.table)
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let Some(table) = table.as_table_mut() else {
+            return;
+        };
+        for &(k, v) in self.values {
+            if replace || !table.contains_key(k) {
+                table.insert(k.to_string(), toml::Value::Float(v));
+            }
+        }
+    }
+}
+
+/// Parses an inline params table as [`from_toml_value`] does, with a
+/// flavour's defaults filling the keys it leaves out.
+///
+/// # Errors
+/// [`ConfigError`] naming the file and the key.
+pub fn from_toml_value_with(
+    src: &Source,
+    mut value: toml::Value,
+    defaults: Option<&ParamDefaults>,
+) -> Result<VehicleParams, ConfigError> {
+    if let Some(d) = defaults {
+        d.apply(&mut value, false);
+    }
+    from_toml_value(src, value)
+}
+
 /// Loads params by built-in name (`quad`) or by path (relative paths are
 /// taken from `base_dir`). A file that exists wins over a built-in name.
 ///
 /// # Errors
 /// [`ConfigError`] naming the file and the key.
 pub fn load(name_or_path: &str, base_dir: &Path) -> Result<VehicleParams, ConfigError> {
+    load_with(name_or_path, base_dir, None)
+}
+
+/// Loads params as [`load`] does, with a flavour's defaults: they replace
+/// a built-in airframe's values and fill only the keys a params file
+/// leaves out (the file's own values win).
+///
+/// # Errors
+/// [`ConfigError`] naming the file and the key.
+pub fn load_with(
+    name_or_path: &str,
+    base_dir: &Path,
+    defaults: Option<&ParamDefaults>,
+) -> Result<VehicleParams, ConfigError> {
     let path = base_dir.join(name_or_path);
-    let (file, text) = if path.is_file() {
+    let (file, text, builtin) = if path.is_file() {
         let text = read_file(&path)?;
-        (path, text)
+        (path, text, false)
     } else if let Some((_, text)) = BUILTIN.iter().find(|(n, _)| *n == name_or_path) {
         (
             PathBuf::from(format!("<built-in {name_or_path}>")),
             (*text).to_string(),
+            true,
         )
     } else {
         let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
@@ -107,7 +178,10 @@ pub fn load(name_or_path: &str, base_dir: &Path) -> Result<VehicleParams, Config
             ),
         });
     };
-    let value: toml::Value = parse_toml(&file, &text)?;
+    let mut value: toml::Value = parse_toml(&file, &text)?;
+    if let Some(d) = defaults {
+        d.apply(&mut value, builtin);
+    }
     from_toml_value(
         &Source {
             file,

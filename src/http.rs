@@ -320,10 +320,13 @@ fn routes(control: ControlHandle, options: HttpOptions) -> Router {
             req.confine_params(&s.options.params_root, s.options.allow_params_anywhere)?;
             // Read and check the params here, off the runner's thread.
             let (name, root) = (req.params.clone(), s.options.params_root.clone());
-            let loaded = tokio::task::spawn_blocking(move || crate::airframe::load(&name, &root))
-                .await
-                .map_err(|e| bad(format!("params: {e}")))?
-                .map_err(|e| bad(format!("params: {e}")))?;
+            let defaults = crate::scenario::flavor_param_defaults(req.flavor);
+            let loaded = tokio::task::spawn_blocking(move || {
+                crate::airframe::load_with(&name, &root, defaults)
+            })
+            .await
+            .map_err(|e| bad(format!("params: {e}")))?
+            .map_err(|e| bad(format!("params: {e}")))?;
             req.loaded = Some(Arc::new(loaded));
             let info = s.control.call(|r| Control::Spawn(req, r)).await?;
             Ok::<_, ApiError>((StatusCode::CREATED, Json(info)))

@@ -32,6 +32,10 @@ use crate::vehicle::{Agent, FailsafeAction, VehicleKind};
 enum Slot {
     /// An airframe parameter of the agent (by name).
     Airframe,
+    /// Another name of airframe parameter `.0` (its entry index), in
+    /// units `.1` times its own (ArduPilot's WPNAV_SPEED, cm/s, for
+    /// MC_SPD_XY_MAX, m/s).
+    AirframeAlias(u16, Real),
     /// `AgentConfig::takeoff_alt_m`, scaled (1 = m, 100 = cm).
     TakeoffAlt(Real),
     /// `AgentConfig::rtl_alt_m`, scaled.
@@ -298,6 +302,17 @@ fn ap_battery_code(agent: &Agent, critical: bool) -> Real {
     Real::from(Flavor::ardupilot_battery_code(agent.kind(), action).unwrap_or(0))
 }
 
+/// ArduCopter's names of multirotor airframe parameters: (name, airframe
+/// parameter, its units per the airframe parameter's).
+const ARDUPILOT_MC_ALIASES: &[(&str, &str, Real)] = &[
+    ("WPNAV_SPEED", "MC_SPD_XY_MAX", 100.0),
+    ("WPNAV_ACCEL", "MC_ACC_XY_MAX", 100.0),
+    ("PSC_POSXY_P", "MC_POS_P", 1.0),
+    ("PSC_VELXY_P", "MC_VXY_P", 1.0),
+    ("PSC_VELXY_I", "MC_VXY_I", 1.0),
+    ("PSC_VELXY_D", "MC_VXY_D", 1.0),
+];
+
 impl ParamServer {
     /// The table of `agent` under `flavor`, with indices stable for the run.
     pub fn new(agent: &Agent, flavor: Flavor, sysid: u8) -> Self {
@@ -517,6 +532,15 @@ impl ParamServer {
                 ),
             ]),
         }
+        if agent.kind() == VehicleKind::Multirotor && flavor == Flavor::Ardupilot {
+            // ArduCopter's names for the position controller's gains and
+            // limits (the flavour's defaults: scenario::ARDUPILOT_MULTIROTOR_TUNING).
+            for (name, of, k) in ARDUPILOT_MC_ALIASES {
+                if let Some(i) = entries.iter().position(|e| e.name == *of) {
+                    entries.push(e(name, real, Slot::AirframeAlias(i as u16, *k)));
+                }
+            }
+        }
         if agent.kind() == VehicleKind::Multirotor {
             use DescentField::*;
             let d = |name: &str, f: DescentField, k: Real| e(name, real, Slot::Descent(f, k));
@@ -576,6 +600,10 @@ impl ParamServer {
         let c = agent.config();
         match e.slot {
             Slot::Airframe => self.airframe.get(i).copied().unwrap_or(f64::NAN),
+            Slot::AirframeAlias(of, k) => self
+                .airframe
+                .get(usize::from(of))
+                .map_or(f64::NAN, |v| v * k),
             Slot::TakeoffAlt(k) => c.takeoff_alt_m * k,
             Slot::RtlAlt(k) => c.rtl_alt_m * k,
             Slot::OffboardLoss => c.setpoint_timeout_s,
@@ -674,8 +702,13 @@ impl ParamServer {
         }
         let kind = agent.kind();
         let flavor = self.flavor;
-        if self.entries[i].slot == Slot::Airframe {
-            let ok = agent.set_airframe_param(&self.entries[i].name, v);
+        let airframe = match self.entries[i].slot {
+            Slot::Airframe => Some((i, v)),
+            Slot::AirframeAlias(of, k) => Some((usize::from(of), v / k)),
+            _ => None,
+        };
+        if let Some((of, v)) = airframe {
+            let ok = agent.set_airframe_param(&self.entries[of].name, v);
             if ok {
                 // One pass: a set can change derived values of others.
                 for (k, (_, _, x)) in agent.airframe_params().into_iter().enumerate() {
@@ -688,7 +721,7 @@ impl ParamServer {
         }
         let c = agent.config_mut();
         match &mut self.entries[i].slot {
-            Slot::Airframe => unreachable!("handled above"),
+            Slot::Airframe | Slot::AirframeAlias(..) => unreachable!("handled above"),
             Slot::TakeoffAlt(k) if v > 0.0 => c.takeoff_alt_m = v / *k,
             Slot::RtlAlt(k) if v > 0.0 => c.rtl_alt_m = v / *k,
             Slot::OffboardLoss if v > 0.0 => c.setpoint_timeout_s = v,

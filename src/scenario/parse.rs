@@ -365,14 +365,16 @@ fn entry_params(
     entry: &FleetEntry,
 ) -> Result<VehicleParams, ConfigError> {
     let c = Checker::new(file, key.to_string());
+    let defaults = super::flavor_param_defaults(entry.flavor);
     match (&entry.params, &entry.inline) {
-        (Some(name), None) => Ok(airframe::load(name, base)?),
-        (None, Some(v)) => Ok(airframe::from_toml_value(
+        (Some(name), None) => Ok(airframe::load_with(name, base, defaults)?),
+        (None, Some(v)) => Ok(airframe::from_toml_value_with(
             &airframe::Source {
                 file: file.to_path_buf(),
                 prefix: format!("{key}.inline"),
             },
             v.clone(),
+            defaults,
         )?),
         _ => Err(c.fail(
             "params",

@@ -23,8 +23,10 @@
 //!
 //! The `quad`'s own gains (tuned for PX4's x500) settle the step faster
 //! and overshoot less than ArduCopter does (both outside the limits), so
-//! the comparison flies it with [`ardupilot_tuning`], the position
-//! controller's gains and limits found to meet every limit; the report
+//! the ArduPilot flavour's default tuning
+//! ([`crate::scenario::ARDUPILOT_MULTIROTOR_TUNING`]: the position
+//! controller's gains and limits found to meet every limit) is what the
+//! comparison flies; the report
 //! shows the untuned flight beside it. Where the model cannot follow
 //! ArduCopter, the report says so: it has no jerk limit (ArduPilot's
 //! S-curve), so its move starts sooner and differs in shape, which no
@@ -55,22 +57,6 @@ pub const TAKEOFF_ALT_M: Real = 10.0;
 /// Limit on the RMS difference of the two trajectories over the move, m
 /// (10 % of the 20 m step).
 pub const MOVE_RMS_LIMIT_M: Real = 2.0;
-
-/// The ArduPilot tuning of a multirotor's position controller, found by a
-/// sweep against entry F1 to meet every limit of the comparison: position P
-/// 0.8 1/s (ArduCopter's PSC_POSXY_P is 1.0), horizontal velocity P 3.0,
-/// I 1.0, D 0.5 (PSC_VELXY_P/I/D 2.0/1.0/0.5 in ArduCopter's own units),
-/// at most 6 m/s and 3.5 m/s² horizontally (WPNAV_SPEED and WPNAV_ACCEL
-/// bound ArduCopter's move; its S-curve peaked at 6.6 m/s). The descent
-/// (LAND_SPEED 0.5 m/s below 10 m) is the ArduPilot flavour's already.
-pub fn ardupilot_tuning(c: &mut crate::control::multirotor::McGains) {
-    c.pos_p = 0.8;
-    c.vel_xy_p = 3.0;
-    c.vel_xy_i = 1.0;
-    c.vel_xy_d = 0.5;
-    c.speed_xy_max_mps = 6.0;
-    c.accel_xy_max_mps2 = 3.5;
-}
 
 /// The figures of one flight of the procedure.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -289,8 +275,10 @@ pub fn reference_track() -> Vec<(Real, [Real; 3])> {
         .collect()
 }
 
-/// The ArduPilot-flavoured `quad` on a headless world, with its own gains.
-pub fn world_untuned() -> World {
+/// The ArduPilot-flavoured `quad` on a headless world, with the flavour's
+/// default tuning ([`crate::scenario::ARDUPILOT_MULTIROTOR_TUNING`], which
+/// every ArduPilot-flavoured multirotor gets: `run`, `batch`, spawns).
+pub fn world() -> World {
     crate::scenario::Scenario::parse(
         std::path::Path::new("<validate ardupilot>"),
         "[[fleet]]\nparams = \"quad\"\nflavor = \"ardupilot\"\n",
@@ -300,14 +288,20 @@ pub fn world_untuned() -> World {
     .build_world()
 }
 
-/// The ArduPilot-flavoured `quad` with [`ardupilot_tuning`].
-pub fn world() -> World {
-    let mut w = world_untuned();
+/// The ArduPilot-flavoured `quad` with the built-in `quad`'s own position
+/// controller (tuned for PX4's x500), for comparison.
+pub fn world_untuned() -> World {
+    let mut w = world();
+    let crate::params::VehicleParams::Multirotor(own) =
+        crate::airframe::load("quad", std::path::Path::new(".")).expect("built-in quad")
+    else {
+        unreachable!("the built-in quad is a multirotor")
+    };
     if let Some(m) = w.agents[0].multirotor_mut() {
         let mut p = (*m.params).clone();
-        ardupilot_tuning(&mut p.control);
+        p.control = own.control;
         m.set_params(p)
-            .expect("the tuning is within the params' ranges");
+            .expect("the quad's own gains are within the params' ranges");
     }
     w
 }
@@ -503,7 +497,7 @@ pub fn markdown(f: &ApFlight, untuned: &ApFlight) -> String {
         "The procedure of [F1](references.md#f1) ({CITATION}): GUIDED, arm, take off to 10 m, \
          settle and wait 2 s, one position setpoint to (20, 0, −10) m NED, settle and wait 5 s, \
          LAND until disarmed; flown again with the ArduPilot-flavoured `quad` on a headless World, \
-         with the ArduPilot tuning of its position controller (`validate::ardupilot::ardupilot_tuning`) \
+         with the ArduPilot flavour's default tuning of its position controller (`scenario::ARDUPILOT_MULTIROTOR_TUNING`) \
          and, for comparison only, with the `quad`'s own gains.\n\n"
     ));
     out.push_str(

@@ -77,8 +77,12 @@ impl Runner {
         };
         let params = match &req.loaded {
             Some(p) => (**p).clone(),
-            None => crate::airframe::load(&req.params, base)
-                .map_err(|e| ControlError::BadRequest(format!("params: {e}")))?,
+            None => crate::airframe::load_with(
+                &req.params,
+                base,
+                crate::scenario::flavor_param_defaults(req.flavor),
+            )
+            .map_err(|e| ControlError::BadRequest(format!("params: {e}")))?,
         };
         let pos = req.position_ned_m.unwrap_or([0.0; 3]);
         let yaw = req.yaw_deg.unwrap_or(0.0);
