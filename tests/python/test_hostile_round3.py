@@ -30,7 +30,7 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink import mavutil  # noqa: E402
 
-from conftest import ROOT, binary, link_table, start_fleet  # noqa: E402
+from conftest import ROOT, binary, launch_fleet, link_table, start_fleet  # noqa: E402
 from helpers import Gcs, recv_any, udp_socket  # noqa: E402
 
 MAV = mavutil.mavlink
@@ -438,6 +438,135 @@ def test_eight_spawn_clients_keep_every_heartbeat_at_1_hz():
         gaps = [b - a for a, b in zip(sim_s, sim_s[1:])]
         assert gaps and max(gaps) <= 1.5, f"heartbeat gaps in simulated time: {max(gaps):.2f} s"
         assert fleet.stop() == 0
+
+
+def big_params_client(ctl: int, spawns: int, results) -> None:
+    """One client of the big-file storm, in its own process: `spawns`
+    spawns from `big.toml` (beside the scenario), one after another."""
+    spawned, errors = 0, []
+    body = b'{"params": "big.toml"}'
+    for _ in range(spawns):
+        head = (f"POST /vehicles HTTP/1.1\r\nHost: 127.0.0.1:{ctl}\r\nConnection: close\r\n"
+                f"Content-Type: application/json\r\nContent-Length: {len(body)}\r\n\r\n")
+        with socket.create_connection(("127.0.0.1", ctl), timeout=120) as s:
+            s.sendall(head.encode() + body)
+            data = b""
+            while chunk := s.recv(1 << 20):
+                data += chunk
+        code = int(data.split(b" ", 2)[1])
+        if code == 201:
+            spawned += 1
+        elif not (code == 409 and b"already in use" in data):
+            errors.append((code, data.partition(b"\r\n\r\n")[2][:200]))
+    results.put((spawned, errors))
+
+
+def test_eight_spawn_clients_with_big_params_files_never_stop_the_clock(tmp_path):
+    """The storm of issue 28 with a bounded number of spawns (and so of
+    sockets): eight client processes spawn 80 quads from a 12 MB params
+    file (a quad with a long comment). Before the fix, the runner read and
+    parsed each file itself and answered every waiting request before it
+    ticked again: with eight clients there always was one waiting, so no
+    tick ran for the whole storm (the 16 s stall the report measured took
+    ~10 000 spawns of a built-in airframe; a big file makes each spawn
+    cost as much). Now the endpoint reads the file off the runner and the
+    runner applies at most two spawns a tick: `/clock`, sampled all through
+    the storm, advances between every two samples, and every vehicle of the
+    fleet sends one heartbeat per simulated second, none missing."""
+    base, ctl = 44080, 44906
+    quad = (ROOT / "params" / "quad.toml").read_text()
+    pad = "".join(f"# padding {i:07d} " + "x" * 100 + "\n" for i in range(110_000))
+    (tmp_path / "big.toml").write_text(quad.replace("[control]\n", "[control]\n" + pad))
+    assert (tmp_path / "big.toml").stat().st_size > 12_000_000
+    scenario = tmp_path / "storm.toml"
+    scenario.write_text('[[fleet]]\nparams = "quad"\ncount = 3\n\n' + link_table(base))
+    fleet = launch_fleet(scenario=scenario, port_base=None, args=["--control-port", str(ctl)], binary=binary(),
+                         cwd=ROOT, control=False, wait_ready=False)
+    try:
+        sysids = [v.sysid for v in fleet.vehicles]
+        gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 16 << 20)
+        gcs.bind(("127.0.0.1", fleet.vehicles[0].gcs_remote))
+        gcs.settimeout(0.2)
+        stop = threading.Event()
+        beats: dict[int, list[tuple[float, int]]] = {s: [] for s in sysids}  # (wall, sim ms)
+
+        def listen():
+            last_ms: dict[int, int] = {}
+            while not stop.is_set():
+                try:
+                    data = gcs.recv(65536)
+                except (TimeoutError, socket.timeout):
+                    continue
+                i = 0
+                while i + 12 <= len(data) and data[i] == 0xFD:
+                    n, flags, sysid, compid = data[i + 1], data[i + 2], data[i + 5], data[i + 6]
+                    msgid = int.from_bytes(data[i + 7:i + 10], "little")
+                    if sysid in beats and compid == 1:
+                        if msgid == 30:  # ATTITUDE: time_boot_ms first
+                            last_ms[sysid] = int.from_bytes(data[i + 10:i + 10 + min(n, 4)].ljust(4, b"\0"),
+                                                            "little")
+                        elif msgid == 0 and sysid in last_ms:
+                            beats[sysid].append((time.monotonic(), last_ms[sysid]))
+                    i += 12 + n + (13 if flags & 1 else 0)
+
+        listener = threading.Thread(target=listen, daemon=True)
+        listener.start()
+        wait_for(lambda: all(len(b) >= 2 for b in beats.values()), 20, "heartbeats of the fleet")
+
+        clock: list[float] = []
+        clock_stop = threading.Event()
+
+        def sample_clock():
+            while not clock_stop.is_set():
+                clock.append(http(ctl, "GET", "/clock", timeout=120)[1]["sim_time_s"])
+                clock_stop.wait(0.5)
+
+        ctx = multiprocessing.get_context("fork")
+        results = ctx.Queue()
+        t0_wall = time.monotonic()
+        t0_sim = http(ctl, "GET", "/clock")[1]["sim_time_s"]
+        sampler = threading.Thread(target=sample_clock, daemon=True)
+        sampler.start()
+        clients = [ctx.Process(target=big_params_client, args=(ctl, 10, results)) for _ in range(8)]
+        for c in clients:
+            c.start()
+        spawned, errors = 0, []
+        for _ in clients:
+            n, e = results.get(timeout=300)
+            spawned += n
+            errors.extend(e)
+        for c in clients:
+            c.join(timeout=10)
+        clock_stop.set()
+        sampler.join(timeout=130)
+        t1_wall = time.monotonic()
+        t1_sim = http(ctl, "GET", "/clock")[1]["sim_time_s"]
+        time.sleep(1.5)
+        stop.set()
+        listener.join(timeout=5)
+        gcs.close()
+
+        assert not errors, errors[:5]
+        assert spawned >= 70, spawned
+        assert len(clock) >= 4, clock
+        # The clock advanced between every two samples (before: it stood
+        # still from the first spawn to the last).
+        standing = [(a, b) for a, b in zip(clock, clock[1:]) if b <= a]
+        assert not standing, f"/clock stood still during the storm: {standing[:5]} of {clock}"
+        span = t1_sim - t0_sim
+        assert span > 1.0, f"{span:.2f} s simulated during the storm"
+        for sysid, bs in beats.items():
+            # One heartbeat per simulated second during the storm, none
+            # missing, and no gap in simulated time.
+            storm = [ms for (w, ms) in bs if t0_wall <= w <= t1_wall]
+            assert span - 2 <= len(storm) <= span + 2, (sysid, len(storm), span)
+            sim_s = [ms / 1000 for (_, ms) in bs]
+            gaps = [b - a for a, b in zip(sim_s, sim_s[1:])]
+            assert gaps and max(gaps) <= 1.5, f"vehicle {sysid}: heartbeat gap of {max(gaps):.2f} s simulated"
+        assert fleet.stop() == 0
+    finally:
+        fleet.stop()
 
 
 def test_clock_reports_the_true_factor_when_no_tick_runs():
