@@ -786,6 +786,13 @@ fn report_lines(out: &Out, report: &mavswarm::sim::RunReport) {
         "dropped inbound: {} unsigned frames, {} bad signatures, {} datagrams over budget, {} messages on a full queue",
         report.rx_unsigned, report.rx_bad_signature, report.rx_over_budget, report.rx_dropped
     ));
+    if report.rays_skipped > 0 {
+        out.line(&format!(
+            "range sensors: {} rays skipped over the per-tick budget of {} obstacle shape tests (they kept their previous readings)",
+            report.rays_skipped,
+            mavswarm::env::obstacles::RAY_BUDGET_PER_TICK
+        ));
+    }
 }
 
 /// The line every help page ends with, built from `airframe::BUILTIN` so

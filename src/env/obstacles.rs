@@ -507,12 +507,23 @@ pub fn tick_cost_warning(
     (cost > TICK_COST_BOUND).then(|| {
         format!(
             "the range sensors may cost up to {cost} shape tests in one tick ({rays} rays against \
-             {} obstacles), over the bound of {TICK_COST_BOUND} (docs/limits.md): the run may fall \
-             behind real time; fewer ring sectors, a shorter range or simpler footprints help",
+             {} obstacles), over the bound of {TICK_COST_BOUND} (docs/limits.md): a tick casts rays \
+             until {RAY_BUDGET_PER_TICK} are spent and the rest keep their previous readings; fewer \
+             ring sectors, a shorter range or simpler footprints help",
             obstacles.items().len()
         )
     })
 }
+
+/// The shape tests (bounding boxes, footprint edges and cells visited,
+/// counted as by [`Obstacles::ray_cast_counted`]) that the range-sensor rays
+/// of the whole fleet may spend in one tick. Once a tick has spent it, the
+/// rays still due that tick are not cast: each keeps its previous reading
+/// (as a scanning sensor whose sweep takes longer), they are counted as
+/// skipped, and the next tick's rays start where this tick's stopped, so
+/// every sector is refreshed in turn. Serial and in fleet order: the same
+/// scenario and seed skip the same rays (docs/limits.md).
+pub const RAY_BUDGET_PER_TICK: u64 = 200_000;
 
 /// Footprints with more vertices than this get an edge index: a ray or
 /// a contact test then looks at the edges near it, not at all of them.
@@ -561,10 +572,11 @@ impl EdgeIndex {
 
     /// [`Polygon::contains`] through the index: the crossings of the ray
     /// from the point towards +north, counted in the cell holding each.
-    fn contains(&self, v: &[[Real; 2]], north_m: Real, east_m: Real) -> bool {
+    fn contains(&self, v: &[[Real; 2]], north_m: Real, east_m: Real, cost: &mut u64) -> bool {
         let g = &self.cells;
         let n = v.len();
         let mut inside = false;
+        *cost += g.large.len() as u64;
         let cross = |k: u32| -> Option<Real> {
             let k = k as usize;
             let (a, b) = (v[(k + 1) % n], v[k]);
@@ -582,7 +594,9 @@ impl EdgeIndex {
         };
         let from = g.range(north_m, north_m, 0).map_or(0, |r| r.0);
         for ix in from..g.nx {
-            for &k in g.cell(ix, iy) {
+            let cell = g.cell(ix, iy);
+            *cost += 1 + cell.len() as u64;
+            for &k in cell {
                 if let Some(c) = cross(k)
                     && g.range(c, c, 0).map(|r| r.0) == Some(ix)
                 {
@@ -603,7 +617,7 @@ impl EdgeIndex {
         east_m: Real,
         r: Real,
     ) -> Option<Real> {
-        if self.contains(v, north_m, east_m) {
+        if self.contains(v, north_m, east_m, &mut 0) {
             return Some(0.0);
         }
         let g = &self.cells;
@@ -634,8 +648,15 @@ impl EdgeIndex {
 
     /// [`prism_entry`] through the index: the edges of the cells along the
     /// ray, nearest first, until a hit nearer than the cell's far side.
-    fn entry(&self, v: &[[Real; 2]], o: &Vector3, d: &Vector3, t0: Real, t1: Real) -> Option<Real> {
-        if self.contains(v, o.x + t0 * d.x, o.y + t0 * d.y) {
+    fn entry(
+        &self,
+        v: &[[Real; 2]],
+        o: &Vector3,
+        d: &Vector3,
+        (t0, t1): (Real, Real),
+        cost: &mut u64,
+    ) -> Option<Real> {
+        if self.contains(v, o.x + t0 * d.x, o.y + t0 * d.y, cost) {
             return Some(t0);
         }
         let n = v.len();
@@ -656,10 +677,12 @@ impl EdgeIndex {
                 *best = Some(t);
             }
         };
+        *cost += self.cells.large.len() as u64;
         for &k in &self.cells.large {
             test(k, &mut best);
         }
         walk_cells(&self.cells, o, d, t0, t1, |cell, exit| {
+            *cost += 1 + cell.len() as u64;
             for &k in cell {
                 test(k, &mut best);
             }
@@ -902,7 +925,14 @@ impl Obstacles {
 
     /// [`Obstacle::ray_cast`] for obstacle `i`, through its edge index
     /// when it has one.
-    fn ray_cast_one(&self, i: usize, o: &Vector3, d: &Vector3, max_m: Real) -> Option<Real> {
+    fn ray_cast_one(
+        &self,
+        i: usize,
+        o: &Vector3,
+        d: &Vector3,
+        max_m: Real,
+        cost: &mut u64,
+    ) -> Option<Real> {
         match (&self.items[i], &self.edges[i]) {
             (
                 Obstacle::Prism {
@@ -919,9 +949,17 @@ impl Obstacles {
                 if !slab(o.z, d.z, *top_down_m, *bottom_down_m, &mut t0, &mut t1) {
                     return None;
                 }
-                ix.entry(footprint.vertices_ne_m(), o, d, t0, t1)
+                ix.entry(footprint.vertices_ne_m(), o, d, (t0, t1), cost)
             }
-            (obstacle, _) => obstacle.ray_cast(o, d, max_m),
+            (obstacle, _) => {
+                *cost += match obstacle {
+                    // The containment test and the edge test, each over
+                    // every vertex.
+                    Obstacle::Prism { footprint, .. } => 2 * footprint.vertices_ne_m().len() as u64,
+                    _ => 1,
+                };
+                obstacle.ray_cast(o, d, max_m)
+            }
         }
     }
 
@@ -986,26 +1024,41 @@ impl Obstacles {
         dir_ned_unit: &Vector3,
         max_range_m: Real,
     ) -> Option<Real> {
-        if max_range_m.is_nan() || max_range_m < 0.0 {
+        self.ray_cast_counted(origin_ned_m, dir_ned_unit, max_range_m, &mut 0)
+    }
+
+    /// [`Obstacles::ray_cast`], adding the shape tests it made (bounding
+    /// boxes, footprint edges and cells visited, counted alike) to `cost`:
+    /// what a tick's [`RAY_BUDGET_PER_TICK`] is spent on.
+    pub fn ray_cast_counted(
+        &self,
+        origin_ned_m: &Vector3,
+        dir_ned_unit: &Vector3,
+        max_range_m: Real,
+        cost: &mut u64,
+    ) -> Option<Real> {
+        if max_range_m.is_nan() || max_range_m < 0.0 || self.items.is_empty() {
             return None;
         }
         let (o, d) = (origin_ned_m, dir_ned_unit);
         let mut best = max_range_m;
         let mut found = false;
-        let mut test = |i: u32, best: &mut Real| {
+        let mut spent = 0u64;
+        let mut test = |i: u32, best: &mut Real, spent: &mut u64| {
             let i = i as usize;
+            *spent += 1;
             // The box test is a filter: a hair of slack keeps ties exact.
             if self.boxes[i]
                 .ray_entry(o, d, *best * (1.0 + 1e-9) + 1e-9)
                 .is_some()
-                && let Some(t) = self.ray_cast_one(i, o, d, *best)
+                && let Some(t) = self.ray_cast_one(i, o, d, *best, spent)
             {
                 *best = t;
                 found = true;
             }
         };
         for &i in &self.grid.large {
-            test(i, &mut best);
+            test(i, &mut best, &mut spent);
         }
         let g = &self.grid;
         if g.nx > 0 {
@@ -1038,8 +1091,9 @@ impl Obstacles {
                 let (mut ty, dty, sy) = axis(1, iy);
                 for _ in 0..g.nx + g.ny + 2 {
                     for &i in g.cell(ix as usize, iy as usize) {
-                        test(i, &mut best);
+                        test(i, &mut best, &mut spent);
                     }
+                    spent += 1;
                     let exit = tx.min(ty);
                     if best <= exit || exit > t1 {
                         break;
@@ -1057,6 +1111,7 @@ impl Obstacles {
                 }
             }
         }
+        *cost += spent;
         found.then_some(best)
     }
 
@@ -1789,7 +1844,7 @@ mod tests {
             let max = rng.random_range(1.0..400.0);
             for (i, item) in items.iter().enumerate() {
                 let brute = item.ray_cast(&o, &d, max);
-                let fast = obs.ray_cast_one(i, &o, &d, max);
+                let fast = obs.ray_cast_one(i, &o, &d, max, &mut 0);
                 match (brute, fast) {
                     (None, None) => {}
                     (Some(x), Some(y)) => assert!((x - y).abs() < 1e-6, "{x} vs {y}"),

@@ -724,7 +724,6 @@ mod tests {
             .expect("a multirotor")
             .params
             .control
-            .clone()
     }
 
     /// Issue 23: an ArduPilot-flavoured quad from a scenario flies the

@@ -184,6 +184,8 @@ pub struct World {
     env: Arc<Environment>,
     /// Contact state between ticks.
     contacts: contacts::Contacts,
+    /// The range sensors' per-tick ray budget, between ticks.
+    ray_budget: sensing::RayBudget,
 }
 
 impl World {
@@ -205,6 +207,7 @@ impl World {
             lanes: Box::default(),
             env: Arc::default(),
             contacts: contacts::Contacts::default(),
+            ray_budget: sensing::RayBudget::default(),
         }
         .with_contacts_sized()
     }
@@ -230,6 +233,14 @@ impl World {
     /// answers).
     pub fn environment_arc(&self) -> Arc<Environment> {
         Arc::clone(&self.env)
+    }
+
+    /// Range-sensor rays not cast since the start because their tick's
+    /// budget of obstacle shape tests was spent
+    /// ([`crate::env::obstacles::RAY_BUDGET_PER_TICK`]): each kept its
+    /// previous reading.
+    pub fn rays_skipped(&self) -> u64 {
+        self.ray_budget.skipped
     }
 
     /// Collisions reported since the start (with vehicles, counted once a
@@ -407,7 +418,13 @@ impl World {
         let env = Arc::clone(&self.env);
         self.contacts
             .check(&env, &self.frame, &mut self.agents, due);
-        sensing::update(&env, &self.frame, &mut self.agents, self.dt_s, self.tick);
+        sensing::update(
+            &env,
+            &self.frame,
+            &mut self.agents,
+            (self.dt_s, self.tick),
+            &mut self.ray_budget,
+        );
         let dt = self.dt_s;
         if self.stepped_in_parallel() {
             // Each agent's sensors draw from its own stream: any order

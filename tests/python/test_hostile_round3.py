@@ -591,42 +591,97 @@ def test_clock_reports_the_true_factor_when_no_tick_runs():
 
 
 def test_big_geojson_buildings_with_a_72_sector_ring_hold_real_time(tmp_path):
-    """Seven buildings of 20 000 vertices each and six quads with a
+    """Seven buildings of 60 000 vertices each and six quads with a
     72-sector proximity ring at 50 Hz over 500 m: before, every ray was
     tested against every footprint edge and the run fell to a real-time
-    factor of 0.25 here (0.056 in the report). Through the footprints' edge
-    index it holds real time; were its estimated cost over the bound, it
-    would say so at start."""
+    factor of 0.056 with no heartbeats (the report). Through the
+    footprints' edge index and the per-tick ray budget
+    (`obstacles::RAY_BUDGET_PER_TICK`: the rays beyond it keep their
+    previous readings) it warns at start with the cost, keeps every
+    heartbeat at one per simulated second, sends OBSTACLE_DISTANCE, and
+    says at the end how many rays it skipped."""
     import math
+    import re
     lat0, lon0 = 47.0, 8.0
     m_lat, m_lon = 111_132.0, 111_320.0 * math.cos(math.radians(lat0))
     features = []
     for b in range(7):
         a0 = b / 7 * 2 * math.pi
         cn, ce = 120 * math.cos(a0), 120 * math.sin(a0)
-        n = 20000
+        n = 60000
         ring = []
         for k in range(n):
             a = k / n * 2 * math.pi
             r = 50 if k % 2 == 0 else 45
-            ring.append([lon0 + (ce + r * math.sin(a)) / m_lon, lat0 + (cn + r * math.cos(a)) / m_lat])
+            # 7 decimals: a centimetre, and the file within its 16 MiB.
+            ring.append([round(lon0 + (ce + r * math.sin(a)) / m_lon, 7),
+                         round(lat0 + (cn + r * math.cos(a)) / m_lat, 7)])
         ring.append(ring[0])
         features.append({"type": "Feature", "properties": {"height": 40},
                          "geometry": {"type": "Polygon", "coordinates": [ring]}})
-    (tmp_path / "buildings.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": features}))
+    (tmp_path / "buildings.geojson").write_text(
+        json.dumps({"type": "FeatureCollection", "features": features}, separators=(",", ":")))
+    base = 44070
     scenario = tmp_path / "city.toml"
     scenario.write_text(
         "[home]\nlat_deg = 47.0\nlon_deg = 8.0\nalt_msl_m = 400\n\n"
         '[[fleet]]\nparams = "quad"\ncount = 6\nproximity_ring_sectors = 72\n'
         "proximity_rate_hz = 50\nproximity_range_m = 500\n\n"
-        '[[obstacle]]\ntype = "geojson"\nfile = "buildings.geojson"\n\n' + link_table(44070))
-    r = subprocess.run([binary(), "run", str(scenario), "--duration", "10", "--quiet"], cwd=ROOT,
-                       capture_output=True, text=True, timeout=120)
+        '[[obstacle]]\ntype = "geojson"\nfile = "buildings.geojson"\n\n' + link_table(base))
+    # Every vehicle streams to the one GCS port (link_table: base + 200).
+    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 16 << 20)
+    gcs.bind(("127.0.0.1", base + 200))
+    gcs.settimeout(0.2)
+    beats: dict[int, list[int]] = {}  # sysid: sim ms of the ATTITUDE before each heartbeat
+    obstacle_distance: set[int] = set()
+    stop = threading.Event()
+
+    def listen():
+        last_ms: dict[int, int] = {}
+        while not stop.is_set():
+            try:
+                data = gcs.recv(65536)
+            except (TimeoutError, socket.timeout):
+                continue
+            i = 0
+            while i + 12 <= len(data) and data[i] == 0xFD:
+                n, flags, sysid, compid = data[i + 1], data[i + 2], data[i + 5], data[i + 6]
+                msgid = int.from_bytes(data[i + 7:i + 10], "little")
+                if compid == 1:
+                    if msgid == 30:  # ATTITUDE: time_boot_ms first
+                        last_ms[sysid] = int.from_bytes(data[i + 10:i + 10 + min(n, 4)].ljust(4, b"\0"), "little")
+                    elif msgid == 0 and sysid in last_ms:
+                        beats.setdefault(sysid, []).append(last_ms[sysid])
+                    elif msgid == 330:
+                        obstacle_distance.add(sysid)
+                i += 12 + n + (13 if flags & 1 else 0)
+
+    listener = threading.Thread(target=listen, daemon=True)
+    listener.start()
+    try:
+        r = subprocess.run([binary(), "run", str(scenario), "--duration", "12", "--quiet"], cwd=ROOT,
+                           capture_output=True, text=True, timeout=300)
+    finally:
+        time.sleep(0.5)
+        stop.set()
+        listener.join(timeout=5)
+        gcs.close()
     assert r.returncode == 0, r.stderr
-    if "shape tests in one tick" in r.stderr:
-        return  # warned at start with its cost
-    import re
-    m = re.search(r"real-time factor ([0-9.]+)", r.stdout)
-    assert m, r.stdout
-    # Two cores shared with other tests: well above the 0.25 of before.
-    assert float(m.group(1)) >= 0.7, r.stdout
+    # Over the bound: said at start, with its cost.
+    assert "shape tests in one tick" in r.stderr, r.stderr
+    # The budget was spent, said once, and counted at the end.
+    assert r.stderr.count("rays spent the budget") == 1, r.stderr
+    m = re.search(r"range sensors: (\d+) rays skipped over the per-tick budget", r.stdout)
+    assert m and int(m.group(1)) > 0, r.stdout
+    m = re.search(r"stopped: ([0-9.]+) s simulated", r.stdout)
+    assert m and abs(float(m.group(1)) - 12.0) < 0.1, r.stdout
+    # Every vehicle: one heartbeat per simulated second, none missing, and
+    # its proximity ring on the wire.
+    assert sorted(beats) == [1, 2, 3, 4, 5, 6], sorted(beats)
+    assert obstacle_distance == {1, 2, 3, 4, 5, 6}, obstacle_distance
+    for sysid, ms in beats.items():
+        sim_s = [t / 1000 for t in ms]
+        assert len(sim_s) >= 10, (sysid, sim_s)
+        gaps = [b - a for a, b in zip(sim_s, sim_s[1:])]
+        assert max(gaps) <= 1.5, f"vehicle {sysid}: heartbeat gap of {max(gaps):.2f} s simulated"

@@ -249,6 +249,7 @@ impl Runner {
         let initial = self.scenario.vehicles.len() as u32;
         self.closed.sim_time_s += self.world.time_s();
         self.closed.ticks += self.world.tick();
+        self.closed.rays_skipped += self.world.rays_skipped();
         let mut kept: HashMap<u32, Slot> = HashMap::new();
         let mut lines = Vec::new();
         for slot in std::mem::take(&mut self.slots) {

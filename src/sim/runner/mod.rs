@@ -81,6 +81,10 @@ pub struct RunReport {
     /// Wall time spent running ticks (physics, inbound, telemetry), s: the
     /// runner is saturated when this approaches the wall time not paused.
     pub busy_s: Real,
+    /// Range-sensor rays not cast because their tick's budget of obstacle
+    /// shape tests was spent (summed over resets;
+    /// [`crate::env::obstacles::RAY_BUDGET_PER_TICK`]).
+    pub rays_skipped: u64,
 }
 
 impl RunReport {
@@ -131,6 +135,9 @@ pub struct Runner {
     faults: crate::scenario::faults::FaultRunner,
     /// Where lines about vehicles added or removed while running go.
     announce: Option<Announcer>,
+    /// The warning that the range sensors' ray budget was spent has been
+    /// given (once a run).
+    rays_warned: bool,
     /// Where the wall time comes from ([`SystemClock`] unless set).
     wall: Arc<dyn WallClock>,
     /// The recording being fed, if any ([`Runner::set_recording`]).
@@ -356,6 +363,7 @@ impl Runner {
             script: ScriptRunner::new(&scenario.script),
             faults: crate::scenario::faults::FaultRunner::new(&scenario.faults),
             announce: None,
+            rays_warned: false,
             wall: Arc::new(SystemClock),
             tap: None,
             live: Arc::default(),
@@ -500,6 +508,16 @@ impl Runner {
             for slot in &mut self.slots {
                 tap.flush_events(slot.endpoint.sysid, &mut slot.rec);
             }
+        }
+        if !self.rays_warned && self.world.rays_skipped() > 0 {
+            self.rays_warned = true;
+            eprintln!(
+                "mavswarm: warning: the range sensors' rays spent the budget of {} obstacle shape \
+                 tests in one tick at {:.2} s; the rays beyond it keep their previous readings \
+                 (counted at the end of the run; docs/limits.md)",
+                crate::env::obstacles::RAY_BUDGET_PER_TICK,
+                self.world.time_s()
+            );
         }
         for slot in &mut self.slots {
             for (t, e, p) in slot.world_events.drain(..) {

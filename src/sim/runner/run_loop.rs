@@ -261,6 +261,7 @@ impl Runner {
         r.wall_time_s = self.wall.now().duration_since(st.start).as_secs_f64();
         r.paused_s = st.paused_s;
         r.ticks += self.world.tick();
+        r.rays_skipped += self.world.rays_skipped();
         r.busy_s = st.busy_s;
         r
     }
