@@ -64,7 +64,13 @@ def test_ardupilot_loiter_full_forward_stick_moves_north_and_centred_holds():
             assert rc is not None and rc.chancount == 4 and rc.chan3_raw == 1500, rc
             p0 = pos(gcs, v.sysid)
             sticks_for(gcs, v.sysid, 5.0, 1000)
-            sticks_for(gcs, v.sysid, 3.0, 0)
+            # Centred: it brakes (under the ArduPilot flavour's tuning,
+            # WPNAV_ACCEL 3.5 m/s² and PSC_VELXY_I 1.0, the brake from 6 m/s
+            # overshoots and creeps back for some 6 s of simulated time),
+            # then holds where it stopped.
+            t0 = gcs.sim_time_s(v.sysid)
+            while gcs.sim_time_s(v.sysid) - t0 < 8.0:
+                sticks_for(gcs, v.sysid, 0.5, 0)
             p1 = pos(gcs, v.sysid)
             assert p1.x - p0.x >= 10.0, f"moved only {p1.x - p0.x:.2f} m north"
             sticks_for(gcs, v.sysid, 3.0, 0)
