@@ -544,6 +544,38 @@ mod tests {
         assert!(b.skipped > 0 && b.skipped < 6 * 72, "{}", b.skipped);
     }
 
+    /// The budget is deterministic: two worlds of the city stepped
+    /// alike skip the same rays and read the same, and a world without the
+    /// obstacles skips none.
+    #[test]
+    fn the_ray_budget_skips_the_same_rays_in_every_run() {
+        let home = crate::env::geodesy::GeoPoint {
+            lat_deg: 47.0,
+            lon_deg: 8.0,
+            alt_msl_m: 400.0,
+        };
+        let run = |obstacles: bool| {
+            let (env, agents) = city(20_000);
+            let env = if obstacles {
+                env
+            } else {
+                Environment::default()
+            };
+            let mut w = crate::world::World::new(home, 250.0, agents).with_geometry(env);
+            for _ in 0..50 {
+                w.step();
+            }
+            let readings: Vec<Proximity> = w.agents.iter().map(|a| a.proximity().clone()).collect();
+            (w.rays_skipped(), readings)
+        };
+        let (a, b) = (run(true), run(true));
+        assert!(a.0 > 0, "the city spends the budget");
+        assert_eq!(a, b);
+        let (skipped, readings) = run(false);
+        assert_eq!(skipped, 0);
+        assert!(readings.iter().all(|p| p.ring_m.len() == 72));
+    }
+
     #[test]
     fn a_ray_meets_a_sphere_in_front_only() {
         let (o, d) = (Vector3::zeros(), Vector3::x());
