@@ -30,7 +30,7 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink import mavutil  # noqa: E402
 
-from conftest import ROOT, binary, link_table, start_fleet  # noqa: E402
+from conftest import ROOT, binary, launch_fleet, link_table, start_fleet  # noqa: E402
 from helpers import Gcs, recv_any, udp_socket  # noqa: E402
 
 MAV = mavutil.mavlink
@@ -440,6 +440,135 @@ def test_eight_spawn_clients_keep_every_heartbeat_at_1_hz():
         assert fleet.stop() == 0
 
 
+def big_params_client(ctl: int, spawns: int, results) -> None:
+    """One client of the big-file storm, in its own process: `spawns`
+    spawns from `big.toml` (beside the scenario), one after another."""
+    spawned, errors = 0, []
+    body = b'{"params": "big.toml"}'
+    for _ in range(spawns):
+        head = (f"POST /vehicles HTTP/1.1\r\nHost: 127.0.0.1:{ctl}\r\nConnection: close\r\n"
+                f"Content-Type: application/json\r\nContent-Length: {len(body)}\r\n\r\n")
+        with socket.create_connection(("127.0.0.1", ctl), timeout=120) as s:
+            s.sendall(head.encode() + body)
+            data = b""
+            while chunk := s.recv(1 << 20):
+                data += chunk
+        code = int(data.split(b" ", 2)[1])
+        if code == 201:
+            spawned += 1
+        elif not (code == 409 and b"already in use" in data):
+            errors.append((code, data.partition(b"\r\n\r\n")[2][:200]))
+    results.put((spawned, errors))
+
+
+def test_eight_spawn_clients_with_big_params_files_never_stop_the_clock(tmp_path):
+    """The storm of issue 28 with a bounded number of spawns (and so of
+    sockets): eight client processes spawn 80 quads from a 12 MB params
+    file (a quad with a long comment). Before the fix, the runner read and
+    parsed each file itself and answered every waiting request before it
+    ticked again: with eight clients there always was one waiting, so no
+    tick ran for the whole storm (the 16 s stall the report measured took
+    ~10 000 spawns of a built-in airframe; a big file makes each spawn
+    cost as much). Now the endpoint reads the file off the runner and the
+    runner applies at most two spawns a tick: `/clock`, sampled all through
+    the storm, advances between every two samples, and every vehicle of the
+    fleet sends one heartbeat per simulated second, none missing."""
+    base, ctl = 44080, 44906
+    quad = (ROOT / "params" / "quad.toml").read_text()
+    pad = "".join(f"# padding {i:07d} " + "x" * 100 + "\n" for i in range(110_000))
+    (tmp_path / "big.toml").write_text(quad.replace("[control]\n", "[control]\n" + pad))
+    assert (tmp_path / "big.toml").stat().st_size > 12_000_000
+    scenario = tmp_path / "storm.toml"
+    scenario.write_text('[[fleet]]\nparams = "quad"\ncount = 3\n\n' + link_table(base))
+    fleet = launch_fleet(scenario=scenario, port_base=None, args=["--control-port", str(ctl)], binary=binary(),
+                         cwd=ROOT, control=False, wait_ready=False)
+    try:
+        sysids = [v.sysid for v in fleet.vehicles]
+        gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 16 << 20)
+        gcs.bind(("127.0.0.1", fleet.vehicles[0].gcs_remote))
+        gcs.settimeout(0.2)
+        stop = threading.Event()
+        beats: dict[int, list[tuple[float, int]]] = {s: [] for s in sysids}  # (wall, sim ms)
+
+        def listen():
+            last_ms: dict[int, int] = {}
+            while not stop.is_set():
+                try:
+                    data = gcs.recv(65536)
+                except (TimeoutError, socket.timeout):
+                    continue
+                i = 0
+                while i + 12 <= len(data) and data[i] == 0xFD:
+                    n, flags, sysid, compid = data[i + 1], data[i + 2], data[i + 5], data[i + 6]
+                    msgid = int.from_bytes(data[i + 7:i + 10], "little")
+                    if sysid in beats and compid == 1:
+                        if msgid == 30:  # ATTITUDE: time_boot_ms first
+                            last_ms[sysid] = int.from_bytes(data[i + 10:i + 10 + min(n, 4)].ljust(4, b"\0"),
+                                                            "little")
+                        elif msgid == 0 and sysid in last_ms:
+                            beats[sysid].append((time.monotonic(), last_ms[sysid]))
+                    i += 12 + n + (13 if flags & 1 else 0)
+
+        listener = threading.Thread(target=listen, daemon=True)
+        listener.start()
+        wait_for(lambda: all(len(b) >= 2 for b in beats.values()), 20, "heartbeats of the fleet")
+
+        clock: list[float] = []
+        clock_stop = threading.Event()
+
+        def sample_clock():
+            while not clock_stop.is_set():
+                clock.append(http(ctl, "GET", "/clock", timeout=120)[1]["sim_time_s"])
+                clock_stop.wait(0.5)
+
+        ctx = multiprocessing.get_context("fork")
+        results = ctx.Queue()
+        t0_wall = time.monotonic()
+        t0_sim = http(ctl, "GET", "/clock")[1]["sim_time_s"]
+        sampler = threading.Thread(target=sample_clock, daemon=True)
+        sampler.start()
+        clients = [ctx.Process(target=big_params_client, args=(ctl, 10, results)) for _ in range(8)]
+        for c in clients:
+            c.start()
+        spawned, errors = 0, []
+        for _ in clients:
+            n, e = results.get(timeout=300)
+            spawned += n
+            errors.extend(e)
+        for c in clients:
+            c.join(timeout=10)
+        clock_stop.set()
+        sampler.join(timeout=130)
+        t1_wall = time.monotonic()
+        t1_sim = http(ctl, "GET", "/clock")[1]["sim_time_s"]
+        time.sleep(1.5)
+        stop.set()
+        listener.join(timeout=5)
+        gcs.close()
+
+        assert not errors, errors[:5]
+        assert spawned >= 70, spawned
+        assert len(clock) >= 4, clock
+        # The clock advanced between every two samples (before: it stood
+        # still from the first spawn to the last).
+        standing = [(a, b) for a, b in zip(clock, clock[1:]) if b <= a]
+        assert not standing, f"/clock stood still during the storm: {standing[:5]} of {clock}"
+        span = t1_sim - t0_sim
+        assert span > 1.0, f"{span:.2f} s simulated during the storm"
+        for sysid, bs in beats.items():
+            # One heartbeat per simulated second during the storm, none
+            # missing, and no gap in simulated time.
+            storm = [ms for (w, ms) in bs if t0_wall <= w <= t1_wall]
+            assert span - 2 <= len(storm) <= span + 2, (sysid, len(storm), span)
+            sim_s = [ms / 1000 for (_, ms) in bs]
+            gaps = [b - a for a, b in zip(sim_s, sim_s[1:])]
+            assert gaps and max(gaps) <= 1.5, f"vehicle {sysid}: heartbeat gap of {max(gaps):.2f} s simulated"
+        assert fleet.stop() == 0
+    finally:
+        fleet.stop()
+
+
 def test_clock_reports_the_true_factor_when_no_tick_runs():
     """At a speed of 1e-6 no tick runs for hours; before, /clock kept the
     factor measured at full speed (1.0) for ever."""
@@ -462,42 +591,97 @@ def test_clock_reports_the_true_factor_when_no_tick_runs():
 
 
 def test_big_geojson_buildings_with_a_72_sector_ring_hold_real_time(tmp_path):
-    """Seven buildings of 20 000 vertices each and six quads with a
+    """Seven buildings of 60 000 vertices each and six quads with a
     72-sector proximity ring at 50 Hz over 500 m: before, every ray was
     tested against every footprint edge and the run fell to a real-time
-    factor of 0.25 here (0.056 in the report). Through the footprints' edge
-    index it holds real time; were its estimated cost over the bound, it
-    would say so at start."""
+    factor of 0.056 with no heartbeats (the report). Through the
+    footprints' edge index and the per-tick ray budget
+    (`obstacles::RAY_BUDGET_PER_TICK`: the rays beyond it keep their
+    previous readings) it warns at start with the cost, keeps every
+    heartbeat at one per simulated second, sends OBSTACLE_DISTANCE, and
+    says at the end how many rays it skipped."""
     import math
+    import re
     lat0, lon0 = 47.0, 8.0
     m_lat, m_lon = 111_132.0, 111_320.0 * math.cos(math.radians(lat0))
     features = []
     for b in range(7):
         a0 = b / 7 * 2 * math.pi
         cn, ce = 120 * math.cos(a0), 120 * math.sin(a0)
-        n = 20000
+        n = 60000
         ring = []
         for k in range(n):
             a = k / n * 2 * math.pi
             r = 50 if k % 2 == 0 else 45
-            ring.append([lon0 + (ce + r * math.sin(a)) / m_lon, lat0 + (cn + r * math.cos(a)) / m_lat])
+            # 7 decimals: a centimetre, and the file within its 16 MiB.
+            ring.append([round(lon0 + (ce + r * math.sin(a)) / m_lon, 7),
+                         round(lat0 + (cn + r * math.cos(a)) / m_lat, 7)])
         ring.append(ring[0])
         features.append({"type": "Feature", "properties": {"height": 40},
                          "geometry": {"type": "Polygon", "coordinates": [ring]}})
-    (tmp_path / "buildings.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": features}))
+    (tmp_path / "buildings.geojson").write_text(
+        json.dumps({"type": "FeatureCollection", "features": features}, separators=(",", ":")))
+    base = 44070
     scenario = tmp_path / "city.toml"
     scenario.write_text(
         "[home]\nlat_deg = 47.0\nlon_deg = 8.0\nalt_msl_m = 400\n\n"
         '[[fleet]]\nparams = "quad"\ncount = 6\nproximity_ring_sectors = 72\n'
         "proximity_rate_hz = 50\nproximity_range_m = 500\n\n"
-        '[[obstacle]]\ntype = "geojson"\nfile = "buildings.geojson"\n\n' + link_table(44070))
-    r = subprocess.run([binary(), "run", str(scenario), "--duration", "10", "--quiet"], cwd=ROOT,
-                       capture_output=True, text=True, timeout=120)
+        '[[obstacle]]\ntype = "geojson"\nfile = "buildings.geojson"\n\n' + link_table(base))
+    # Every vehicle streams to the one GCS port (link_table: base + 200).
+    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 16 << 20)
+    gcs.bind(("127.0.0.1", base + 200))
+    gcs.settimeout(0.2)
+    beats: dict[int, list[int]] = {}  # sysid: sim ms of the ATTITUDE before each heartbeat
+    obstacle_distance: set[int] = set()
+    stop = threading.Event()
+
+    def listen():
+        last_ms: dict[int, int] = {}
+        while not stop.is_set():
+            try:
+                data = gcs.recv(65536)
+            except (TimeoutError, socket.timeout):
+                continue
+            i = 0
+            while i + 12 <= len(data) and data[i] == 0xFD:
+                n, flags, sysid, compid = data[i + 1], data[i + 2], data[i + 5], data[i + 6]
+                msgid = int.from_bytes(data[i + 7:i + 10], "little")
+                if compid == 1:
+                    if msgid == 30:  # ATTITUDE: time_boot_ms first
+                        last_ms[sysid] = int.from_bytes(data[i + 10:i + 10 + min(n, 4)].ljust(4, b"\0"), "little")
+                    elif msgid == 0 and sysid in last_ms:
+                        beats.setdefault(sysid, []).append(last_ms[sysid])
+                    elif msgid == 330:
+                        obstacle_distance.add(sysid)
+                i += 12 + n + (13 if flags & 1 else 0)
+
+    listener = threading.Thread(target=listen, daemon=True)
+    listener.start()
+    try:
+        r = subprocess.run([binary(), "run", str(scenario), "--duration", "12", "--quiet"], cwd=ROOT,
+                           capture_output=True, text=True, timeout=300)
+    finally:
+        time.sleep(0.5)
+        stop.set()
+        listener.join(timeout=5)
+        gcs.close()
     assert r.returncode == 0, r.stderr
-    if "shape tests in one tick" in r.stderr:
-        return  # warned at start with its cost
-    import re
-    m = re.search(r"real-time factor ([0-9.]+)", r.stdout)
-    assert m, r.stdout
-    # Two cores shared with other tests: well above the 0.25 of before.
-    assert float(m.group(1)) >= 0.7, r.stdout
+    # Over the bound: said at start, with its cost.
+    assert "shape tests in one tick" in r.stderr, r.stderr
+    # The budget was spent, said once, and counted at the end.
+    assert r.stderr.count("rays spent the budget") == 1, r.stderr
+    m = re.search(r"range sensors: (\d+) rays skipped over the per-tick budget", r.stdout)
+    assert m and int(m.group(1)) > 0, r.stdout
+    m = re.search(r"stopped: ([0-9.]+) s simulated", r.stdout)
+    assert m and abs(float(m.group(1)) - 12.0) < 0.1, r.stdout
+    # Every vehicle: one heartbeat per simulated second, none missing, and
+    # its proximity ring on the wire.
+    assert sorted(beats) == [1, 2, 3, 4, 5, 6], sorted(beats)
+    assert obstacle_distance == {1, 2, 3, 4, 5, 6}, obstacle_distance
+    for sysid, ms in beats.items():
+        sim_s = [t / 1000 for t in ms]
+        assert len(sim_s) >= 10, (sysid, sim_s)
+        gaps = [b - a for a, b in zip(sim_s, sim_s[1:])]
+        assert max(gaps) <= 1.5, f"vehicle {sysid}: heartbeat gap of {max(gaps):.2f} s simulated"

@@ -77,8 +77,12 @@ impl Runner {
         };
         let params = match &req.loaded {
             Some(p) => (**p).clone(),
-            None => crate::airframe::load(&req.params, base)
-                .map_err(|e| ControlError::BadRequest(format!("params: {e}")))?,
+            None => crate::airframe::load_with(
+                &req.params,
+                base,
+                crate::scenario::flavor_param_defaults(req.flavor),
+            )
+            .map_err(|e| ControlError::BadRequest(format!("params: {e}")))?,
         };
         let pos = req.position_ned_m.unwrap_or([0.0; 3]);
         let yaw = req.yaw_deg.unwrap_or(0.0);
@@ -245,6 +249,7 @@ impl Runner {
         let initial = self.scenario.vehicles.len() as u32;
         self.closed.sim_time_s += self.world.time_s();
         self.closed.ticks += self.world.tick();
+        self.closed.rays_skipped += self.world.rays_skipped();
         let mut kept: HashMap<u32, Slot> = HashMap::new();
         let mut lines = Vec::new();
         for slot in std::mem::take(&mut self.slots) {
