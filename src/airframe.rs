@@ -110,9 +110,10 @@ pub fn load(name_or_path: &str, base_dir: &Path) -> Result<VehicleParams, Config
     let value: toml::Value = parse_toml(&file, &text)?;
     from_toml_value(
         &Source {
-            file,
+            file: file.clone(),
             prefix: String::new(),
         },
         value,
     )
+    .map_err(|e| e.with_line(&file, &text))
 }

@@ -20,7 +20,7 @@ pub enum ConfigError {
     },
     /// The file was read but a key is missing, unknown, of the wrong type or
     /// out of range.
-    #[error("{file}: {key}: {message}")]
+    #[error("{}: {}{message}", .file.display(), key_prefix(.key))]
     Invalid {
         /// The file.
         file: PathBuf,
@@ -30,6 +30,16 @@ pub enum ConfigError {
         /// What was expected.
         message: String,
     },
+}
+
+/// `key: `, or nothing for an error about a whole command-line flag (an
+/// empty key: `--runs: expected 1 to 100000 runs, got 0`).
+fn key_prefix(key: &str) -> String {
+    if key.is_empty() {
+        String::new()
+    } else {
+        format!("{key}: ")
+    }
 }
 
 impl ConfigError {
@@ -45,6 +55,31 @@ impl ConfigError {
     /// A [`ParamError`] found in `file`.
     pub fn from_param(file: &Path, e: ParamError) -> Self {
         Self::invalid(file, e.key, e.message)
+    }
+
+    /// The error with the line of its key in `text` (the text of `file`)
+    /// appended, `(line N)`, when the error is about a key of `file` and
+    /// names no line yet (nor a line of another file it quotes). A key missing from the text gets the line of the
+    /// nearest table that holds it.
+    #[must_use]
+    pub fn with_line(self, file: &Path, text: &str) -> Self {
+        match self {
+            Self::Invalid {
+                file: f,
+                key,
+                mut message,
+            } if f == file && !message.contains("line ") => {
+                if let Some(line) = key_line(text, &key) {
+                    message.push_str(&format!(" (line {line})"));
+                }
+                Self::Invalid {
+                    file: f,
+                    key,
+                    message,
+                }
+            }
+            other => other,
+        }
     }
 
     /// The key path, when the error has one.
@@ -159,7 +194,7 @@ pub fn parse_toml<T: DeserializeOwned>(file: &Path, text: &str) -> Result<T, Con
         } else {
             path
         };
-        let mut message = inner.message().to_string();
+        let mut message = plain_words(inner.message());
         if let Some(span) = inner.span() {
             message.push_str(&format!(" (line {})", line_of(text, span.start)));
         }
@@ -196,8 +231,112 @@ pub fn from_value<T: DeserializeOwned>(
             (true, false) => path,
             (false, false) => format!("{key}.{path}"),
         };
-        ConfigError::invalid(file, key, e.into_inner().message().to_string())
+        ConfigError::invalid(file, key, plain_words(e.into_inner().message()))
     })
+}
+
+/// A serde message in plain words: Rust's type names (`expected u32`,
+/// `expected f64`, `struct HomeSection`) as what a TOML file holds.
+pub fn plain_words(message: &str) -> String {
+    const WORDS: &[(&str, &str)] = &[
+        ("expected u8", "expected a whole number from 0 to 255"),
+        ("expected u16", "expected a whole number from 0 to 65535"),
+        ("expected u32", "expected a whole number ≥ 0"),
+        ("expected u64", "expected a whole number ≥ 0"),
+        ("expected usize", "expected a whole number ≥ 0"),
+        ("expected i8", "expected a whole number"),
+        ("expected i16", "expected a whole number"),
+        ("expected i32", "expected a whole number"),
+        ("expected i64", "expected a whole number"),
+        ("expected isize", "expected a whole number"),
+        ("expected f32", "expected a number"),
+        ("expected f64", "expected a number"),
+        ("expected a sequence", "expected an array"),
+        ("expected a map", "expected a table"),
+    ];
+    let mut out = message.to_string();
+    for (rust, plain) in WORDS {
+        // Whole words only: `expected u8` but not `expected u8x`.
+        let mut from = 0;
+        while let Some(i) = out[from..].find(rust).map(|i| i + from) {
+            let end = i + rust.len();
+            if out[end..].starts_with(|c: char| c.is_alphanumeric() || c == '_') {
+                from = end;
+                continue;
+            }
+            out.replace_range(i..end, plain);
+            from = i + plain.len();
+        }
+    }
+    // `expected struct HomeSection`, `expected enum Flavor`: the Rust type.
+    for what in ["struct ", "enum "] {
+        let needle = format!("expected {what}");
+        while let Some(i) = out.find(&needle) {
+            let name_end = out[i + needle.len()..]
+                .find(|c: char| !(c.is_alphanumeric() || c == '_'))
+                .map_or(out.len(), |k| i + needle.len() + k);
+            let plain = if what == "struct " {
+                "expected a table"
+            } else {
+                "expected one of the listed values"
+            };
+            out.replace_range(i..name_end, plain);
+        }
+    }
+    out
+}
+
+/// The 1-based line of `key` (a dotted path with `[i]` indices, as in
+/// [`ConfigError::Invalid`]) in TOML `text`: of its value, or of the
+/// nearest enclosing value that is present.
+pub fn key_line(text: &str, key: &str) -> Option<usize> {
+    use toml::de::{DeTable, DeValue};
+    if key.is_empty() || key.starts_with('(') {
+        return None;
+    }
+    let doc = DeTable::parse(text).ok()?;
+    let span = doc.span();
+    let root = toml::Spanned::new(span, DeValue::Table(doc.into_inner()));
+    let mut cur = &root;
+    let mut found = None;
+    for seg in key_segments(key) {
+        let next = match seg {
+            Segment::Key(k) => cur.get_ref().get(k),
+            Segment::Index(i) => cur.get_ref().get(i),
+        };
+        match next {
+            Some(v) => {
+                found = Some(v.span().start);
+                cur = v;
+            }
+            None => break,
+        }
+    }
+    found.map(|o| line_of(text, o))
+}
+
+enum Segment<'a> {
+    Key(&'a str),
+    Index(usize),
+}
+
+/// `fleet[1].inline.airframe.mass_kg` as keys and indices.
+fn key_segments(key: &str) -> Vec<Segment<'_>> {
+    let mut out = Vec::new();
+    for part in key.split('.') {
+        let (name, mut rest) = part.split_once('[').map_or((part, ""), |(n, r)| (n, r));
+        if !name.is_empty() {
+            out.push(Segment::Key(name));
+        }
+        while let Some((idx, after)) = rest.split_once(']') {
+            match idx.parse() {
+                Ok(i) => out.push(Segment::Index(i)),
+                Err(_) => return out,
+            }
+            rest = after.strip_prefix('[').unwrap_or(after);
+        }
+    }
+    out
 }
 
 fn syntax_error(file: &Path, text: &str, e: &toml::de::Error) -> ConfigError {

@@ -122,6 +122,7 @@ pub mod params;
 pub mod record;
 pub mod scenario;
 pub mod sim;
+pub mod text;
 pub mod validate;
 pub mod vehicle;
 pub mod view;

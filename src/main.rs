@@ -11,6 +11,7 @@ use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use mavswarm::scenario::Scenario;
 use mavswarm::sim::clock::{SPEED_MAX, valid_speed};
 use mavswarm::sim::{ClockState, RunOptions, Runner};
+use mavswarm::text::{count, count_of};
 
 mod cli;
 
@@ -74,12 +75,12 @@ fn status_line(c: &ClockState) -> String {
         ""
     };
     format!(
-        "clock: sim {:.2} s, speed {}, {}real-time factor {:.2}, {} vehicles{behind}",
+        "clock: sim {:.2} s, speed {}, {}real-time factor {:.2}, {}{behind}",
         c.sim_time_s,
         c.speed,
         if c.paused { "paused, " } else { "" },
         c.real_time_factor,
-        c.vehicles
+        count_of(c.vehicles, "vehicle")
     )
 }
 
@@ -155,15 +156,21 @@ struct RunArgs {
     #[arg(long = "fleet", value_name = "PARAMS:COUNT")]
     fleet: Vec<String>,
     /// Stop after this many seconds of simulated time.
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", value_parser = cli::args::number, allow_negative_numbers = true)]
     duration: Option<f64>,
     /// Simulated seconds per wall-clock second (1 = real time).
-    #[arg(long, default_value_t = 1.0, value_name = "X")]
+    #[arg(long, default_value_t = 1.0, value_name = "X", value_parser = cli::args::number, allow_negative_numbers = true)]
     speed: f64,
     /// Serve the HTTP control interface on 127.0.0.1:PORT (off unless
     /// given; 0 picks a free port, printed as `control http://...`).
-    #[arg(long, value_name = "PORT")]
+    #[arg(long, value_name = "PORT", value_parser = cli::args::port, allow_negative_numbers = true)]
     control_port: Option<u16>,
+    /// Move the fleet's UDP ports: vehicle i's API remote (MAVSDK) port is
+    /// PORT + i, the GCS port PORT + 10, API local PORT + 40 + i, GCS
+    /// local PORT + 4030 + i (1024 … 61000; default 14540, PX4 SITL's
+    /// ports). For a second fleet beside a first: --port-base 15540.
+    #[arg(long, value_name = "PORT", value_parser = cli::args::port_base, allow_negative_numbers = true)]
+    port_base: Option<u16>,
     /// Let `POST /vehicles` load params files from anywhere (by default
     /// only built-in airframes and files under the scenario's folder, or
     /// the current folder without a scenario).
@@ -194,7 +201,7 @@ struct ViewArgs {
     /// The recording directory.
     dir: PathBuf,
     /// The port to serve on (0: a free one).
-    #[arg(long, default_value_t = 0, value_name = "PORT")]
+    #[arg(long, default_value_t = 0, value_name = "PORT", value_parser = cli::args::port, allow_negative_numbers = true)]
     port: u16,
     /// The address to listen on (as `run --bind`).
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1")]
@@ -236,7 +243,7 @@ fn view(args: &ViewArgs) -> anyhow::Result<ExitCode> {
             .with_context(|| format!("binding {addr}"))?;
         let n = doc["vehicles"].as_array().map_or(0, Vec::len);
         let lines = [
-            format!("replay {}: {n} vehicles", args.dir.display()),
+            format!("replay {}: {}", args.dir.display(), count_of(n, "vehicle")),
             format!("view http://{local}/"),
             "ready".to_string(),
         ];
@@ -256,13 +263,13 @@ struct BatchArgs {
     /// The scenario TOML (its [[script]] and missions drive the vehicles).
     scenario: PathBuf,
     /// Simulated seconds per run (default: the scenario's [sim] duration_s).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", value_parser = cli::args::number, allow_negative_numbers = true)]
     duration: Option<f64>,
     /// Copies of every sweep point.
-    #[arg(long, default_value_t = 1, value_name = "N")]
+    #[arg(long, default_value_t = 1, value_name = "N", value_parser = cli::args::whole, allow_negative_numbers = true)]
     runs: usize,
     /// Batch seed; run i gets a seed derived from (seed, i).
-    #[arg(long, default_value_t = 0, value_name = "S")]
+    #[arg(long, default_value_t = 0, value_name = "S", value_parser = cli::args::whole_u64, allow_negative_numbers = true)]
     seed: u64,
     /// Override a scenario key: KEY=VALUE (sim.physics_rate_hz=500,
     /// fleet[0].count=4, env.gust_std_mps=1.5). Repeatable.
@@ -273,7 +280,7 @@ struct BatchArgs {
     #[arg(long = "sweep", value_name = "KEY=FROM..TO:STEPS")]
     sweeps: Vec<String>,
     /// Worker threads (0: one per core; at most 1024).
-    #[arg(long, default_value_t = 0, value_name = "J")]
+    #[arg(long, default_value_t = 0, value_name = "J", value_parser = cli::args::whole, allow_negative_numbers = true)]
     jobs: usize,
     /// Write the summary to DIR/summary.csv instead of standard output,
     /// and each run's recording (truth, events, summary) to DIR/run-NNNN/.
@@ -355,8 +362,8 @@ fn batch(args: BatchArgs) -> anyhow::Result<ExitCode> {
             let path = dir.join("summary.csv");
             std::fs::write(&path, table).with_context(|| format!("writing {}", path.display()))?;
             eprintln!(
-                "mavswarm: {} runs, summary in {}",
-                results.len(),
+                "mavswarm: {}, summary in {}",
+                count_of(results.len(), "run"),
                 path.display()
             );
         }
@@ -450,13 +457,7 @@ fn params(airframe: &str) -> anyhow::Result<ExitCode> {
 }
 
 fn load(args: &RunArgs) -> Result<Scenario, mavswarm::config::ConfigError> {
-    match &args.scenario {
-        Some(path) => Scenario::load_with_fleet(path, &args.fleet),
-        None if !args.fleet.is_empty() => {
-            Scenario::from_fleet_args(&args.fleet, std::path::Path::new("."))
-        }
-        None => Ok(Scenario::default_fleet()),
-    }
+    Scenario::load_run(args.scenario.as_deref(), &args.fleet, args.port_base)
 }
 
 /// The folder a scenario's relative paths resolve from (`.` for a bare
@@ -606,9 +607,9 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         }));
         let (stop_http, control_url) = serve_control(&args, &scenario, &runner).await?;
         let mut start = vec![format!(
-            "mavswarm {}: {} vehicles, physics {} Hz, speed {}",
+            "mavswarm {}: {}, physics {} Hz, speed {}",
             env!("CARGO_PKG_VERSION"),
-            scenario.vehicles.len(),
+            count_of(scenario.vehicles.len(), "vehicle"),
             scenario.physics_rate_hz,
             opts.speed
         )];
@@ -655,8 +656,8 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
                     }
                     if rep.dropped > 0 {
                         eprintln!(
-                            "mavswarm: recording dropped {} records (the writer fell behind)",
-                            rep.dropped
+                            "mavswarm: recording dropped {} (the writer fell behind)",
+                            count(rep.dropped, "record")
                         );
                     }
                 }
@@ -691,7 +692,14 @@ async fn serve_control(
                 let _ = http_stopped.await;
             })
             .await
-            .with_context(|| format!("binding the control endpoint {addr}"))?;
+            .map_err(|e| {
+                let hint = if e.kind() == std::io::ErrorKind::AddrInUse {
+                    " (already in use: --control-port 0 picks a free port, printed as `control http://...`)"
+                } else {
+                    ""
+                };
+                anyhow::anyhow!("binding the control endpoint {addr}{hint}: {e}")
+            })?;
             tokio::spawn(async move {
                 if let Err(e) = server.await {
                     eprintln!("mavswarm: control endpoint: {e}");
@@ -720,8 +728,8 @@ enum StatusMode {
 /// factor, datagrams in and out, events in the last second.
 fn live_line(c: &ClockState, rx: u64, tx: u64, events_1s: u64) -> String {
     format!(
-        "{} vehicles | sim {:.1} s | {}RTF {:.2} | datagrams in {rx} out {tx} | {events_1s} events/s",
-        c.vehicles,
+        "{} | sim {:.1} s | {}RTF {:.2} | datagrams in {rx} out {tx} | {events_1s} events/s",
+        count_of(c.vehicles, "vehicle"),
         c.sim_time_s,
         if c.paused { "paused | " } else { "" },
         c.real_time_factor,
@@ -842,9 +850,9 @@ fn main() -> ExitCode {
         }) => match Scenario::load(&scenario) {
             Ok(s) => {
                 Out::new().line(&format!(
-                    "{}: ok, {} vehicles",
+                    "{}: ok, {}",
                     scenario.display(),
-                    s.vehicles.len()
+                    count_of(s.vehicles.len(), "vehicle")
                 ));
                 Ok(ExitCode::SUCCESS)
             }
@@ -869,10 +877,29 @@ fn main() -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("mavswarm: {e:#}");
+            eprintln!("mavswarm: {}", error_text(&e));
             ExitCode::FAILURE
         }
     }
+}
+
+/// An error and its causes joined by `: `, leaving out a cause whose text
+/// the message already holds (an error that prints its source, as most of
+/// ours do, would otherwise say it twice: `No such file or directory (os
+/// error 2): No such file or directory (os error 2)`).
+fn error_text(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let t = cause.to_string();
+        if out.contains(&t) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&t);
+    }
+    out
 }
 
 impl RunArgs {

@@ -15,7 +15,7 @@ use mavswarm::sim::{RunOptions, Runner};
 #[derive(Debug, Clone, clap::Args)]
 pub struct BenchArgs {
     /// Seconds of simulated time per fleet run.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = super::args::number, allow_negative_numbers = true)]
     seconds: f64,
     /// Fleet sizes to try, smallest first (quads, hexas, planes, rovers and
     /// boats in equal shares).
@@ -26,7 +26,7 @@ pub struct BenchArgs {
     )]
     sizes: Vec<usize>,
     /// Vehicles per step measurement.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, value_parser = super::args::whole, allow_negative_numbers = true)]
     step_vehicles: usize,
     /// Record every fleet run (tlogs of every frame and truth at 10 Hz,
     /// events and summary) into a temporary directory, as `run --record`
@@ -39,7 +39,7 @@ pub struct BenchArgs {
     /// Live-view clients watching every fleet run (0 … 8): each asks the
     /// runner for a frame 10 times a second and encodes it, as a browser's
     /// stream does (`run --view`), without the HTTP.
-    #[arg(long, default_value_t = 0, value_name = "N")]
+    #[arg(long, default_value_t = 0, value_name = "N", value_parser = super::args::whole, allow_negative_numbers = true)]
     view_clients: usize,
     /// Instead of the tables: step a fixed workload of `--step-vehicles`
     /// vehicles of this kind (quad, hexa, plane, rover, boat, or `mixed`

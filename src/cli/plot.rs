@@ -59,10 +59,10 @@ pub struct PlotArgs {
     #[arg(long, value_delimiter = ',')]
     pub vehicles: Vec<u8>,
     /// Sheet width, px.
-    #[arg(long, default_value_t = 1600)]
+    #[arg(long, default_value_t = 1600, value_parser = super::args::whole_u32, allow_negative_numbers = true)]
     pub width: u32,
     /// Sheet height, px.
-    #[arg(long, default_value_t = 1200)]
+    #[arg(long, default_value_t = 1200, value_parser = super::args::whole_u32, allow_negative_numbers = true)]
     pub height: u32,
     /// Also write the sheet's layout as JSON (the map panels' ranges and
     /// pixel boxes, each track's extent, label, colour and waypoints): what

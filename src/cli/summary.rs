@@ -25,10 +25,10 @@ pub fn run(dir: &Path) -> anyhow::Result<ExitCode> {
 /// then the tracking error per mode.
 pub fn table(s: &RunSummary) -> String {
     let mut out = format!(
-        "{} vehicles, {:.1} s simulated, {} records dropped{}\n",
-        s.vehicles.len(),
+        "{}, {:.1} s simulated, {} dropped{}\n",
+        mavswarm::text::count_of(s.vehicles.len(), "vehicle"),
         s.duration_s,
-        s.dropped_records,
+        mavswarm::text::count(s.dropped_records, "record"),
         if s.write_failed {
             ", recording stopped early (write error)"
         } else {

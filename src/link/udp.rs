@@ -377,7 +377,7 @@ impl UdpLink {
     pub fn bind(local: SocketAddr, remote: SocketAddr) -> Result<Self, LinkError> {
         let err = |source: std::io::Error| {
             let hint = if source.kind() == std::io::ErrorKind::AddrInUse {
-                " (already in use: is another mavswarm or PX4 SITL running? the scenario's [link] table sets other ports)"
+                " (already in use: is another mavswarm or PX4 SITL running? `run --port-base N` moves the fleet's ports, e.g. --port-base 15540, or the scenario's [link] table sets them)"
             } else {
                 ""
             };

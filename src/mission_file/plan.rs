@@ -143,13 +143,9 @@ fn expect_version(file: &Path, key: &str, got: u64, want: u64) -> Result<(), Con
 /// # Errors
 /// [`ConfigError::Invalid`] naming the key path (`mission.items[2].params`).
 pub fn parse_plan(file: &Path, text: &str) -> Result<MissionPlan, ConfigError> {
-    let root: Value = serde_json::from_str(text).map_err(|e| {
-        err(
-            file,
-            "(document)",
-            format!("{e} (line {}, column {})", e.line(), e.column()),
-        )
-    })?;
+    // serde_json's message ends with `at line L column C` already.
+    let root: Value =
+        serde_json::from_str(text).map_err(|e| err(file, "(document)", e.to_string()))?;
     check_types(file, &root)?;
     let doc: PlanDoc = serde_path_to_error::deserialize(root).map_err(|e| doc_error(file, e))?;
     expect_version(file, "version", doc.version, 1)?;

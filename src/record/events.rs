@@ -99,13 +99,23 @@ pub enum EventRecord {
 /// One line of the event log.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EventLine {
-    /// Simulated time, s.
+    /// Simulated time, s; written rounded to the microsecond, so that a
+    /// tick's time reads as the tick (`1.004`, not the sum of 251 ticks
+    /// `1.0040000000000007`).
+    #[serde(serialize_with = "round_to_us")]
     pub t_s: f64,
     /// The vehicle's MAVLink system ID.
     pub sysid: u8,
     /// What happened.
     #[serde(flatten)]
     pub event: EventRecord,
+}
+
+/// Writes a time rounded to the microsecond (finer than any physics tick,
+/// 100 µs at 10 kHz).
+fn round_to_us<S: serde::Serializer>(t_s: &f64, s: S) -> Result<S::Ok, S::Error> {
+    let r = (t_s * 1e6).round() / 1e6;
+    s.serialize_f64(if r.is_finite() { r } else { *t_s })
 }
 
 /// Appends `line` as JSON and a newline to `out` (serde_json writes floats
@@ -138,6 +148,28 @@ pub fn parse_lines(text: &str) -> Result<Vec<EventLine>, (usize, String)> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn times_are_written_to_the_tick() {
+        let mut t = 0.0;
+        for _ in 0..251 {
+            t += 0.004;
+        }
+        assert_ne!(t, 1.004);
+        let mut out = Vec::new();
+        super::format_line(
+            &super::EventLine {
+                t_s: t,
+                sysid: 1,
+                event: super::EventRecord::Arm,
+            },
+            &mut out,
+        );
+        assert_eq!(
+            String::from_utf8(out).unwrap(),
+            "{\"t_s\":1.004,\"sysid\":1,\"event\":\"arm\"}\n"
+        );
+    }
+
     use super::*;
 
     #[test]

@@ -424,6 +424,35 @@ impl Scenario {
         Self::parse(file, &text, fleet_args)
     }
 
+    /// The scenario of `mavswarm run`: `file` with the `--fleet` groups
+    /// appended, or without a file the command-line fleet (params resolve
+    /// from the current folder), or without either the default fleet; the
+    /// ports moved to `port_base` when given (`--port-base`).
+    ///
+    /// # Errors
+    /// As [`Scenario::parse_with`].
+    pub fn load_run(
+        file: Option<&Path>,
+        fleet_args: &[String],
+        port_base: Option<u16>,
+    ) -> Result<Self, ConfigError> {
+        match file {
+            Some(f) => Self::parse_with(f, &read_file(f)?, fleet_args, port_base),
+            None if !fleet_args.is_empty() => Self::parse_with(
+                &Path::new(".").join("<command line>"),
+                "fleet = []\n",
+                fleet_args,
+                port_base,
+            ),
+            None => Self::parse_with(
+                &Path::new(".").join("<default fleet>"),
+                DEFAULT_POND,
+                &default_fleet_args(),
+                port_base,
+            ),
+        }
+    }
+
     /// A scenario of the default home with the given `PARAMS:COUNT` groups
     /// (params names resolve against built-ins and `base_dir`).
     ///
@@ -447,10 +476,12 @@ impl Scenario {
     /// plane, a rover and a boat, in a line towards east 5 m apart (system
     /// IDs 1–6), with a pond east of home for the boat ([`DEFAULT_POND`]).
     pub fn default_fleet() -> Self {
-        let fleet = ["quad:3", "plane:1", "rover:1", "boat:1"];
-        let args: Vec<String> = fleet.iter().map(|s| (*s).to_string()).collect();
-        Self::parse(&Path::new(".").join("<default fleet>"), DEFAULT_POND, &args)
-            .expect("built-in default fleet is valid")
+        Self::parse(
+            &Path::new(".").join("<default fleet>"),
+            DEFAULT_POND,
+            &default_fleet_args(),
+        )
+        .expect("built-in default fleet is valid")
     }
 
     /// Parses scenario `text` as if read from `file` (relative paths resolve
@@ -459,6 +490,30 @@ impl Scenario {
     /// # Errors
     /// As [`Scenario::load`].
     pub fn parse(file: &Path, text: &str, fleet_args: &[String]) -> Result<Self, ConfigError> {
+        Self::parse_with(file, text, fleet_args, None)
+    }
+
+    /// [`Scenario::parse`] with the fleet's ports moved to `port_base`
+    /// (`run --port-base`; see [`ports::PortBases::port_base`]).
+    ///
+    /// # Errors
+    /// As [`Scenario::load`], and a `port_base` outside
+    /// [`ports::PORT_BASE_RANGE`] or given with `[link]` ports.
+    pub fn parse_with(
+        file: &Path,
+        text: &str,
+        fleet_args: &[String],
+        port_base: Option<u16>,
+    ) -> Result<Self, ConfigError> {
+        Self::parse_text(file, text, fleet_args, port_base).map_err(|e| e.with_line(file, text))
+    }
+
+    fn parse_text(
+        file: &Path,
+        text: &str,
+        fleet_args: &[String],
+        port_base: Option<u16>,
+    ) -> Result<Self, ConfigError> {
         let raw: ScenarioFile = parse_toml(file, text)?;
         let base = file.parent().unwrap_or(Path::new("."));
         parse::check_sim(file, &raw.sim)?;
@@ -496,15 +551,13 @@ impl Scenario {
         let link_impairment =
             impairment::plan(file, raw.link_impairment.as_ref(), &raw.fleet, &expanded)?;
         let link = &raw.link;
-        let layout = parse::plan_links(file, base, link, expanded.len())?;
+        let layout = parse::plan_links(file, base, link, expanded.len(), port_base)?;
         let mut vehicles = parse::place_vehicles(
             file,
             &raw.spawn,
             link,
             expanded,
-            layout.plan,
-            layout.gcs_ip,
-            layout.first_sysid,
+            (layout.plan, layout.gcs_ip, layout.first_sysid),
         )?;
         if let Some(drain) = raw.battery.drain {
             for v in &mut vehicles {
@@ -620,6 +673,14 @@ impl Scenario {
         }
         world
     }
+}
+
+/// The `--fleet` groups of the built-in default fleet.
+fn default_fleet_args() -> Vec<String> {
+    ["quad:3", "plane:1", "rover:1", "boat:1"]
+        .iter()
+        .map(|s| (*s).to_string())
+        .collect()
 }
 
 /// The agent configuration a flavor implies, for the fleet of a scenario

@@ -169,6 +169,14 @@ pub(super) fn expand_fleet_args(
 ) -> Result<(), ConfigError> {
     for arg in fleet_args {
         let bad = |m: &str| ConfigError::invalid(Path::new("--fleet"), arg.clone(), m.to_string());
+        if arg.contains(',')
+            && !Path::new(arg.rsplit_once(':').map_or(arg.as_str(), |p| p.0)).is_file()
+        {
+            return Err(bad(&format!(
+                "expected one PARAMS:COUNT group per --fleet: repeat the flag, as in {}",
+                repeat_hint(arg)
+            )));
+        }
         let (name, count) = arg
             .rsplit_once(':')
             .ok_or_else(|| bad("expected PARAMS:COUNT, for example quad:3"))?;
@@ -184,7 +192,10 @@ pub(super) fn expand_fleet_args(
                 expanded.len() + count as usize
             )));
         }
-        let params = airframe::load(name, Path::new("."))?;
+        let params = airframe::load(name, Path::new(".")).map_err(|e| match e {
+            ConfigError::Read { .. } => bad(&e.to_string()),
+            other => other,
+        })?;
         for _ in 0..count {
             expanded.push(Expanded {
                 params: params.clone(),
@@ -204,6 +215,15 @@ pub(super) fn expand_fleet_args(
         }
     }
     Ok(())
+}
+
+/// `quad:20,plane:10` as `--fleet quad:20 --fleet plane:10`.
+fn repeat_hint(arg: &str) -> String {
+    arg.split(',')
+        .filter(|g| !g.trim().is_empty())
+        .map(|g| format!("--fleet {}", g.trim()))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// A fleet at all, and every mobile base a rover or boat of it.
@@ -366,7 +386,13 @@ fn entry_params(
 ) -> Result<VehicleParams, ConfigError> {
     let c = Checker::new(file, key.to_string());
     match (&entry.params, &entry.inline) {
-        (Some(name), None) => Ok(airframe::load(name, base)?),
+        // A missing file is named with the scenario key that named it.
+        (Some(name), None) => airframe::load(name, base).map_err(|e| match e {
+            ConfigError::Read { .. } => {
+                ConfigError::invalid(file, format!("{key}.params"), e.to_string())
+            }
+            other => other,
+        }),
         (None, Some(v)) => Ok(airframe::from_toml_value(
             &airframe::Source {
                 file: file.to_path_buf(),
@@ -426,8 +452,8 @@ fn check_positions(c: &Checker<'_>, entry: &FleetEntry) -> Result<(), ConfigErro
         return Err(c.fail(
             "positions_ned_m",
             format!(
-                "expected {} positions (one per vehicle), got {}",
-                entry.count,
+                "expected {} (one per vehicle), got {}",
+                crate::text::count(entry.count, "position"),
                 pos.len()
             ),
         ));
@@ -493,8 +519,32 @@ pub(super) fn plan_links(
     base: &Path,
     link: &LinkSection,
     n: usize,
+    port_base: Option<u16>,
 ) -> Result<LinkLayout, ConfigError> {
     let lc = Checker::new(file, "link");
+    if let Some(b) = port_base {
+        let (lo, hi) = ports::PORT_BASE_RANGE;
+        if !(lo..=hi).contains(&b) {
+            return Err(ConfigError::invalid(
+                Path::new("--port-base"),
+                b.to_string(),
+                format!("expected a port in {lo}..={hi} (default 14540, PX4's)"),
+            ));
+        }
+        let set = [
+            ("gcs_local_port", link.gcs_local_port.is_some()),
+            ("gcs_remote", link.gcs_remote.is_some()),
+            ("api_local_port", link.api_local_port.is_some()),
+            ("api_remote_port", link.api_remote_port.is_some()),
+        ];
+        if let Some((key, _)) = set.iter().find(|(_, s)| *s) {
+            return Err(lc.fail(
+                key,
+                "the scenario sets its own ports, so --port-base cannot move them: \
+                 drop --port-base or the [link] ports",
+            ));
+        }
+    }
     let first_sysid = u8::try_from(link.first_sysid)
         .ok()
         .filter(|s| *s > 0)
@@ -523,6 +573,7 @@ pub(super) fn plan_links(
         gcs_local: port16(link.gcs_local_port, "gcs_local_port")?,
         api_local: port16(link.api_local_port, "api_local_port")?,
         api_remote: port16(link.api_remote_port, "api_remote_port")?,
+        port_base,
     };
     let networks = ports::network_count(n, first_sysid);
     let net = |i: usize| ports::network_of(i, n, first_sysid).map_or(0, |x| x.0);
@@ -568,9 +619,7 @@ pub(super) fn place_vehicles(
     spawn: &SpawnSection,
     link: &LinkSection,
     expanded: Vec<Expanded>,
-    plan: Vec<ports::VehiclePorts>,
-    gcs_ip: IpAddr,
-    first_sysid: u8,
+    (plan, gcs_ip, first_sysid): (Vec<ports::VehiclePorts>, IpAddr, u8),
 ) -> Result<Vec<VehicleSpec>, ConfigError> {
     let n = expanded.len();
     let sp = Checker::new(file, "spawn");

@@ -131,6 +131,31 @@ pub struct PortBases {
     pub api_local: Option<u16>,
     /// API remote port of vehicle 0.
     pub api_remote: Option<u16>,
+    /// `run --port-base N`: every role left at its default starts at its
+    /// PX4 port moved by `N − 14540` (API remote `N + i`, GCS remote
+    /// `N + 10`, API local `N + 40 + i`, GCS local `N + 4030 + i`), and
+    /// the blocks of moved ranges start at `20000 + N − 14540`. `None`:
+    /// PX4's ports (the same as `Some(14540)`).
+    pub port_base: Option<u16>,
+}
+
+/// The range of `run --port-base`: 1024 (the first port that is not a
+/// system port) to 61 000 (so that GCS local `N + 4030` stays below
+/// 65 536 for the first vehicles; later ones move to a block).
+pub const PORT_BASE_RANGE: (u16, u16) = (1024, 61_000);
+
+impl PortBases {
+    /// How far `port_base` moves the default ports (0 without it).
+    fn shift(&self) -> i64 {
+        self.port_base
+            .map_or(0, |b| i64::from(b) - i64::from(PX4_API_REMOTE))
+    }
+
+    /// A default port moved by [`PortBases::port_base`] (0 when it would
+    /// leave 1..=65535, which makes the role move to a block).
+    fn moved(&self, px4: u16) -> u16 {
+        u16::try_from(i64::from(px4) + self.shift()).unwrap_or(0)
+    }
 }
 
 /// The ports of one vehicle.
@@ -194,7 +219,13 @@ impl PortMap {
     /// The first free range of `len` ports starting at a multiple of
     /// [`BLOCK_STEP`] from [`BLOCK_FLOOR`] on.
     pub fn find_block(&self, len: usize) -> Option<u32> {
-        (BLOCK_FLOOR..65_536)
+        self.find_block_from(BLOCK_FLOOR, len)
+    }
+
+    /// The first free range of `len` ports starting at `floor` plus a
+    /// multiple of [`BLOCK_STEP`].
+    fn find_block_from(&self, floor: u32, len: usize) -> Option<u32> {
+        (floor..65_536)
             .step_by(BLOCK_STEP as usize)
             .find(|&s| self.range_free(s, len))
     }
@@ -254,7 +285,7 @@ fn fixed_port(base: u16, i: usize, stride: u32, role: Role) -> Result<u16, PortE
 /// block.
 fn place_role(
     map: &mut PortMap,
-    count: usize,
+    (count, floor): (usize, u32),
     base: Option<u16>,
     default: u16,
     stride: u32,
@@ -273,7 +304,7 @@ fn place_role(
             let keep = (0..count)
                 .take_while(|&i| {
                     let p = u32::from(default) + stride * i as u32;
-                    p < 65_536 && map.owner(p as u16).is_none()
+                    default > 0 && p < 65_536 && map.owner(p as u16).is_none()
                 })
                 .count();
             for i in 0..keep {
@@ -282,10 +313,12 @@ fn place_role(
                 out.push(p);
             }
             if keep < count {
-                let start = map.find_block(count).ok_or(PortError::NoBlock {
-                    role: role(keep),
-                    len: count,
-                })?;
+                let start = map
+                    .find_block_from(floor, count)
+                    .ok_or(PortError::NoBlock {
+                        role: role(keep),
+                        len: count,
+                    })?;
                 for i in keep..count {
                     let p = (start + i as u32) as u16;
                     map.take(p, role(i))?;
@@ -309,37 +342,38 @@ pub fn plan(
     bases: PortBases,
 ) -> Result<(Vec<VehiclePorts>, PortMap), PortError> {
     let mut map = PortMap::default();
+    let floor = u32::try_from(i64::from(BLOCK_FLOOR) + bases.shift().max(0)).unwrap_or(BLOCK_FLOOR);
     // Network 0's GCS port first (it is PX4's 14550), then the vehicles'
     // sockets, their API targets, and the other networks' GCS ports last.
     let gcs0 = place_role(
         &mut map,
-        1,
+        (1, floor),
         bases.gcs_remote,
-        PX4_GCS_REMOTE,
+        bases.moved(PX4_GCS_REMOTE),
         0,
         Role::GcsRemote,
     )?[0];
     let gcs_local = place_role(
         &mut map,
-        n,
+        (n, floor),
         bases.gcs_local,
-        PX4_GCS_LOCAL,
+        bases.moved(PX4_GCS_LOCAL),
         1,
         Role::GcsLocal,
     )?;
     let api_local = place_role(
         &mut map,
-        n,
+        (n, floor),
         bases.api_local,
-        PX4_API_LOCAL,
+        bases.moved(PX4_API_LOCAL),
         1,
         Role::ApiLocal,
     )?;
     let api_remote = place_role(
         &mut map,
-        n,
+        (n, floor),
         bases.api_remote,
-        PX4_API_REMOTE,
+        bases.moved(PX4_API_REMOTE),
         1,
         Role::ApiRemote,
     )?;
@@ -348,7 +382,7 @@ pub fn plan(
         let first = u32::from(gcs0) + NETWORK_GCS_STRIDE;
         let more = place_role(
             &mut map,
-            networks - 1,
+            (networks - 1, floor),
             bases.gcs_remote.map(|_| u16::try_from(first).unwrap_or(0)),
             u16::try_from(first).unwrap_or(0),
             NETWORK_GCS_STRIDE,
@@ -416,6 +450,26 @@ mod tests {
             }
             assert_eq!(p[9].api_remote, 14549);
         }
+    }
+
+    #[test]
+    fn port_base_moves_every_default_port() {
+        let bases = PortBases {
+            port_base: Some(24_540),
+            ..PortBases::default()
+        };
+        let (p, _) = plan(3, 1, |_| 0, bases).unwrap();
+        for (i, v) in p.iter().enumerate() {
+            let i = i as u16;
+            assert_eq!(
+                (v.gcs_remote, v.gcs_local, v.api_local, v.api_remote),
+                (24_550, 28_570 + i, 24_580 + i, 24_540 + i)
+            );
+        }
+        // A larger fleet: its moved ranges go to blocks above 30000, not
+        // to the blocks the default fleet uses.
+        let (p, _) = plan(40, 1, |_| 0, bases).unwrap();
+        assert!(p[39].api_remote >= 30_000, "{:?}", p[39]);
     }
 
     #[test]

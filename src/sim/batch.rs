@@ -143,7 +143,7 @@ impl Batch {
         if runs_per_point == 0 || runs_per_point > MAX_RUNS {
             return Err(ConfigError::invalid(
                 Path::new("--runs"),
-                "runs",
+                "",
                 format!("expected 1 to {MAX_RUNS} runs, got {runs_per_point}"),
             ));
         }
@@ -160,7 +160,7 @@ impl Batch {
             let sizes: Vec<String> = sweeps.iter().map(|s| s.values.len().to_string()).collect();
             return Err(ConfigError::invalid(
                 Path::new("--runs"),
-                "runs",
+                "",
                 format!(
                     "{runs_per_point} runs × sweep sizes [{}] is more than the {MAX_RUNS} runs a batch may hold",
                     sizes.join(", ")
@@ -178,13 +178,14 @@ impl Batch {
         let first = b.scenario(&b.specs()[0])?;
         b.duration_s = match duration_s.or(first.duration_s) {
             Some(d) if d.is_finite() && d > 0.0 && d <= MAX_DURATION_S => d,
-            _ => {
+            other => {
+                let got = other.map_or_else(|| "none".to_string(), |d| d.to_string());
                 return Err(ConfigError::invalid(
                     Path::new("--duration"),
-                    "duration",
+                    "",
                     format!(
-                        "expected a duration in seconds in (0, {MAX_DURATION_S}] \
-                         (--duration or [sim] duration_s)"
+                        "expected a number of seconds in (0, {MAX_DURATION_S}] \
+                         (--duration or [sim] duration_s), got {got}"
                     ),
                 ));
             }
