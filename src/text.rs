@@ -4,8 +4,8 @@
 /// (the plural adds an `s`, which serves every noun the messages use).
 ///
 /// ```
-/// assert_eq!(mavswarm::text::count(1, "vehicle"), "1 vehicle");
-/// assert_eq!(mavswarm::text::count(0, "run"), "0 runs");
+/// assert_eq!(mavswarm::text::count(1_u32, "vehicle"), "1 vehicle");
+/// assert_eq!(mavswarm::text::count(0_u32, "run"), "0 runs");
 /// ```
 pub fn count(n: impl Into<u64>, noun: &str) -> String {
     let n = n.into();
