@@ -271,10 +271,12 @@ fn regress_hostile_spacing_1e308_is_refused_naming_spawn_spacing_m() {
 
 #[test]
 fn regress_hostile_layout_past_the_world_bound_names_spawn_spacing_m() {
-    // Each spacing is allowed, but 2000 vehicles 1 km apart reach 2000 km.
+    // Each spacing is allowed, but 2000 vehicles 1 km apart in a line
+    // reach 2000 km. (The default by-kind layout makes a 45 km square of
+    // them, inside the world: the line is named.)
     let p = write(
         "hostile_layout.toml",
-        "[spawn]\nspacing_m = 1000\n[[fleet]]\nparams = \"quad\"\ncount = 2000\n",
+        "[spawn]\nlayout = \"line\"\nspacing_m = 1000\n[[fleet]]\nparams = \"quad\"\ncount = 2000\n",
     );
     expect_err(&p, "spawn.spacing_m", "outside the world");
 }

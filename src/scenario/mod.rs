@@ -12,7 +12,7 @@
 //! alt_msl_m = 488.0
 //!
 //! [spawn]
-//! layout = "line"      # or "grid"
+//! layout = "by_kind"   # the default; or "line", "grid"
 //! spacing_m = 5.0
 //! start_alt_m = 5.0
 //!
@@ -79,6 +79,7 @@
 //! | `atmosphere.sea_level_pressure_pa` | 80 000 … 110 000 Pa (default 101 325) |
 //! | `atmosphere.enabled` | `true` (default: ISA) or `false` (1.225 kg/m³ everywhere) |
 //! | `water.current_ned_mps[k]` | ±10 m/s |
+//! | `spawn.layout` | `"by_kind"` (default: each kind in its own compact block, the blocks apart so that the kinds' first moves do not cross; boats on the water areas, when there are any; planes on runways of their own; see `scenario::layout`), `"line"` (towards east) or `"grid"` (square, rows towards north) |
 //! | `spawn.spacing_m` | > 0 … [`MAX_SPACING_M`] (10 km); every resulting position inside the world bound |
 //! | `spawn.start_alt_m`, `fleet[i].start_alt_m` | 0 … 10 000 m |
 //! | `spawn.local_origin` | `"vehicle"` (default: each vehicle's local frame from its spawn point) or `"fleet"` (from home, shared) |
@@ -135,6 +136,7 @@
 pub mod faults;
 mod geometry;
 mod impairment;
+mod layout;
 pub mod overrides;
 mod parse;
 pub mod ports;
@@ -399,8 +401,9 @@ pub const MIN_TRUTH_RATE_HZ: Real = 0.1;
 pub const MAX_TRUTH_RATE_HZ: Real = 1000.0;
 
 /// The water of the default fleet: a pond 300 m by 177.5 m whose west
-/// shore runs 2.5 m west of the boat (east 25 m), so that the rover (east
-/// 20 m) and the aircraft stand on dry ground.
+/// shore runs 7.5 m west of the boat (east 30 m in the by-kind layout),
+/// so that the quadrotors (east 0 … 10 m), the rover (20 m south of home)
+/// and the plane (30 m west) stand on dry ground.
 pub const DEFAULT_POND: &str = "fleet = []\n\n[[water.area]]\n\
     polygon_ned_m = [[-150.0, 22.5], [-150.0, 200.0], [150.0, 200.0], [150.0, 22.5]]\n";
 
@@ -473,8 +476,10 @@ impl Scenario {
     }
 
     /// The built-in default fleet of `cargo run`: three quadrotors, a
-    /// plane, a rover and a boat, in a line towards east 5 m apart (system
-    /// IDs 1–6), with a pond east of home for the boat ([`DEFAULT_POND`]).
+    /// plane, a rover and a boat (system IDs 1–6) in the by-kind layout:
+    /// the quadrotors at home in a line towards east 5 m apart, the plane
+    /// 30 m west of home facing north, the rover 20 m south of home, the
+    /// boat 30 m east on a pond ([`DEFAULT_POND`]).
     pub fn default_fleet() -> Self {
         Self::parse(
             &Path::new(".").join("<default fleet>"),
@@ -552,12 +557,23 @@ impl Scenario {
             impairment::plan(file, raw.link_impairment.as_ref(), &raw.fleet, &expanded)?;
         let link = &raw.link;
         let layout = parse::plan_links(file, base, link, expanded.len(), port_base)?;
+        // Where a boat of the default layout floats: anywhere without
+        // water areas, else on them.
+        let on_water = |n: Real, e: Real| {
+            let w = &environment.water;
+            let ground = environment
+                .terrain
+                .as_ref()
+                .map_or(home.alt_msl_m, |t| t.height_msl_m(n, e));
+            w.is_empty() || w.at(n, e, ground).is_some()
+        };
         let mut vehicles = parse::place_vehicles(
             file,
             &raw.spawn,
             link,
             expanded,
             (layout.plan, layout.gcs_ip, layout.first_sysid),
+            &on_water,
         )?;
         if let Some(drain) = raw.battery.drain {
             for v in &mut vehicles {

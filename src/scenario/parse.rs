@@ -612,24 +612,38 @@ pub(super) fn plan_links(
     })
 }
 
-/// Places the expanded fleet (by its positions, or in the spawn layout)
-/// on its planned ports.
+/// Places the expanded fleet (by its positions, or in the spawn layout;
+/// `on_water` says where the by-kind layout's boats float) on its planned
+/// ports.
 pub(super) fn place_vehicles(
     file: &Path,
     spawn: &SpawnSection,
     link: &LinkSection,
     expanded: Vec<Expanded>,
     (plan, gcs_ip, first_sysid): (Vec<ports::VehiclePorts>, IpAddr, u8),
+    on_water: &dyn Fn(Real, Real) -> bool,
 ) -> Result<Vec<VehicleSpec>, ConfigError> {
     let n = expanded.len();
     let sp = Checker::new(file, "spawn");
     let cols = (n as Real).sqrt().ceil() as usize;
     let mut vehicles = Vec::with_capacity(n);
     let mut slot = 0usize;
+    let by_kind = match spawn.layout {
+        SpawnLayout::ByKind => {
+            let kinds: Vec<_> = expanded
+                .iter()
+                .filter(|e| e.position.is_none())
+                .map(|e| e.params.kind())
+                .collect();
+            super::layout::by_kind(&kinds, spawn.spacing_m, on_water)
+        }
+        SpawnLayout::Line | SpawnLayout::Grid => Vec::new(),
+    };
     for (i, (e, ports)) in expanded.into_iter().zip(plan).enumerate() {
         let (north, east) = e.position.unwrap_or_else(|| {
             let s = spawn.spacing_m;
             let p = match spawn.layout {
+                SpawnLayout::ByKind => by_kind[slot],
                 SpawnLayout::Line => (0.0, slot as Real * s),
                 SpawnLayout::Grid => ((slot / cols) as Real * s, (slot % cols) as Real * s),
             };

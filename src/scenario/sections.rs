@@ -167,6 +167,12 @@ pub(super) struct WaterSection {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SpawnLayout {
+    /// The default: each kind in its own compact block, `spacing_m` apart
+    /// inside it, the blocks placed so that the kinds' first moves do not
+    /// cross (multirotors at home, rovers south of them, boats east on
+    /// the water, planes west on runways of their own; see
+    /// `scenario::layout`).
+    ByKind,
     /// In a line towards east, `spacing_m` apart.
     Line,
     /// In a square grid, `spacing_m` apart, rows towards north.
@@ -176,8 +182,9 @@ pub enum SpawnLayout {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub(super) struct SpawnSection {
-    /// Where vehicles without positions start: `"line"` (default: east
-    /// of home, `spacing_m` apart) or `"grid"`.
+    /// Where vehicles without positions start: `"by_kind"` (default:
+    /// each kind in its own block), `"line"` (east of home, `spacing_m`
+    /// apart) or `"grid"`.
     pub(super) layout: SpawnLayout,
     pub(super) spacing_m: Real,
     pub(super) start_alt_m: Real,
@@ -193,7 +200,7 @@ pub(super) struct SpawnSection {
 impl Default for SpawnSection {
     fn default() -> Self {
         Self {
-            layout: SpawnLayout::Line,
+            layout: SpawnLayout::ByKind,
             spacing_m: 5.0,
             start_alt_m: 0.0,
             local_origin: crate::vehicle::LocalOrigin::Vehicle,
