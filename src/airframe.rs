@@ -184,9 +184,10 @@ pub fn load_with(
     }
     from_toml_value(
         &Source {
-            file,
+            file: file.clone(),
             prefix: String::new(),
         },
         value,
     )
+    .map_err(|e| e.with_line(&file, &text))
 }

@@ -12,7 +12,7 @@
 //! alt_msl_m = 488.0
 //!
 //! [spawn]
-//! layout = "line"      # or "grid"
+//! layout = "by_kind"   # the default; or "line", "grid"
 //! spacing_m = 5.0
 //! start_alt_m = 5.0
 //!
@@ -79,6 +79,7 @@
 //! | `atmosphere.sea_level_pressure_pa` | 80 000 … 110 000 Pa (default 101 325) |
 //! | `atmosphere.enabled` | `true` (default: ISA) or `false` (1.225 kg/m³ everywhere) |
 //! | `water.current_ned_mps[k]` | ±10 m/s |
+//! | `spawn.layout` | `"by_kind"` (default: each kind in its own compact block, the blocks apart so that the kinds' first moves do not cross; boats on the water areas, when there are any; planes on runways of their own; see `scenario::layout`), `"line"` (towards east) or `"grid"` (square, rows towards north) |
 //! | `spawn.spacing_m` | > 0 … [`MAX_SPACING_M`] (10 km); every resulting position inside the world bound |
 //! | `spawn.start_alt_m`, `fleet[i].start_alt_m` | 0 … 10 000 m |
 //! | `spawn.local_origin` | `"vehicle"` (default: each vehicle's local frame from its spawn point) or `"fleet"` (from home, shared) |
@@ -135,6 +136,7 @@
 pub mod faults;
 mod geometry;
 mod impairment;
+mod layout;
 pub mod overrides;
 mod parse;
 pub mod ports;
@@ -399,8 +401,9 @@ pub const MIN_TRUTH_RATE_HZ: Real = 0.1;
 pub const MAX_TRUTH_RATE_HZ: Real = 1000.0;
 
 /// The water of the default fleet: a pond 300 m by 177.5 m whose west
-/// shore runs 2.5 m west of the boat (east 25 m), so that the rover (east
-/// 20 m) and the aircraft stand on dry ground.
+/// shore runs 7.5 m west of the boat (east 30 m in the by-kind layout),
+/// so that the quadrotors (east 0 … 10 m), the rover (20 m south of home)
+/// and the plane (30 m west) stand on dry ground.
 pub const DEFAULT_POND: &str = "fleet = []\n\n[[water.area]]\n\
     polygon_ned_m = [[-150.0, 22.5], [-150.0, 200.0], [150.0, 200.0], [150.0, 22.5]]\n";
 
@@ -424,6 +427,35 @@ impl Scenario {
         Self::parse(file, &text, fleet_args)
     }
 
+    /// The scenario of `mavswarm run`: `file` with the `--fleet` groups
+    /// appended, or without a file the command-line fleet (params resolve
+    /// from the current folder), or without either the default fleet; the
+    /// ports moved to `port_base` when given (`--port-base`).
+    ///
+    /// # Errors
+    /// As [`Scenario::parse_with`].
+    pub fn load_run(
+        file: Option<&Path>,
+        fleet_args: &[String],
+        port_base: Option<u16>,
+    ) -> Result<Self, ConfigError> {
+        match file {
+            Some(f) => Self::parse_with(f, &read_file(f)?, fleet_args, port_base),
+            None if !fleet_args.is_empty() => Self::parse_with(
+                &Path::new(".").join("<command line>"),
+                "fleet = []\n",
+                fleet_args,
+                port_base,
+            ),
+            None => Self::parse_with(
+                &Path::new(".").join("<default fleet>"),
+                DEFAULT_POND,
+                &default_fleet_args(),
+                port_base,
+            ),
+        }
+    }
+
     /// A scenario of the default home with the given `PARAMS:COUNT` groups
     /// (params names resolve against built-ins and `base_dir`).
     ///
@@ -444,13 +476,17 @@ impl Scenario {
     }
 
     /// The built-in default fleet of `cargo run`: three quadrotors, a
-    /// plane, a rover and a boat, in a line towards east 5 m apart (system
-    /// IDs 1–6), with a pond east of home for the boat ([`DEFAULT_POND`]).
+    /// plane, a rover and a boat (system IDs 1–6) in the by-kind layout:
+    /// the quadrotors at home in a line towards east 5 m apart, the plane
+    /// 30 m west of home facing north, the rover 20 m south of home, the
+    /// boat 30 m east on a pond ([`DEFAULT_POND`]).
     pub fn default_fleet() -> Self {
-        let fleet = ["quad:3", "plane:1", "rover:1", "boat:1"];
-        let args: Vec<String> = fleet.iter().map(|s| (*s).to_string()).collect();
-        Self::parse(&Path::new(".").join("<default fleet>"), DEFAULT_POND, &args)
-            .expect("built-in default fleet is valid")
+        Self::parse(
+            &Path::new(".").join("<default fleet>"),
+            DEFAULT_POND,
+            &default_fleet_args(),
+        )
+        .expect("built-in default fleet is valid")
     }
 
     /// Parses scenario `text` as if read from `file` (relative paths resolve
@@ -459,6 +495,30 @@ impl Scenario {
     /// # Errors
     /// As [`Scenario::load`].
     pub fn parse(file: &Path, text: &str, fleet_args: &[String]) -> Result<Self, ConfigError> {
+        Self::parse_with(file, text, fleet_args, None)
+    }
+
+    /// [`Scenario::parse`] with the fleet's ports moved to `port_base`
+    /// (`run --port-base`; see [`ports::PortBases::port_base`]).
+    ///
+    /// # Errors
+    /// As [`Scenario::load`], and a `port_base` outside
+    /// [`ports::PORT_BASE_RANGE`] or given with `[link]` ports.
+    pub fn parse_with(
+        file: &Path,
+        text: &str,
+        fleet_args: &[String],
+        port_base: Option<u16>,
+    ) -> Result<Self, ConfigError> {
+        Self::parse_text(file, text, fleet_args, port_base).map_err(|e| e.with_line(file, text))
+    }
+
+    fn parse_text(
+        file: &Path,
+        text: &str,
+        fleet_args: &[String],
+        port_base: Option<u16>,
+    ) -> Result<Self, ConfigError> {
         let raw: ScenarioFile = parse_toml(file, text)?;
         let base = file.parent().unwrap_or(Path::new("."));
         parse::check_sim(file, &raw.sim)?;
@@ -496,15 +556,24 @@ impl Scenario {
         let link_impairment =
             impairment::plan(file, raw.link_impairment.as_ref(), &raw.fleet, &expanded)?;
         let link = &raw.link;
-        let layout = parse::plan_links(file, base, link, expanded.len())?;
+        let layout = parse::plan_links(file, base, link, expanded.len(), port_base)?;
+        // Where a boat of the default layout floats: anywhere without
+        // water areas, else on them.
+        let on_water = |n: Real, e: Real| {
+            let w = &environment.water;
+            let ground = environment
+                .terrain
+                .as_ref()
+                .map_or(home.alt_msl_m, |t| t.height_msl_m(n, e));
+            w.is_empty() || w.at(n, e, ground).is_some()
+        };
         let mut vehicles = parse::place_vehicles(
             file,
             &raw.spawn,
             link,
             expanded,
-            layout.plan,
-            layout.gcs_ip,
-            layout.first_sysid,
+            (layout.plan, layout.gcs_ip, layout.first_sysid),
+            &on_water,
         )?;
         if let Some(drain) = raw.battery.drain {
             for v in &mut vehicles {
@@ -654,6 +723,14 @@ pub fn flavor_param_defaults(flavor: Flavor) -> Option<&'static crate::airframe:
         Flavor::Px4 => None,
         Flavor::Ardupilot => Some(&ARDUPILOT_MULTIROTOR_TUNING),
     }
+}
+
+/// The `--fleet` groups of the built-in default fleet.
+fn default_fleet_args() -> Vec<String> {
+    ["quad:3", "plane:1", "rover:1", "boat:1"]
+        .iter()
+        .map(|s| (*s).to_string())
+        .collect()
 }
 
 /// The agent configuration a flavor implies, for the fleet of a scenario

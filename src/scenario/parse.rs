@@ -169,6 +169,14 @@ pub(super) fn expand_fleet_args(
 ) -> Result<(), ConfigError> {
     for arg in fleet_args {
         let bad = |m: &str| ConfigError::invalid(Path::new("--fleet"), arg.clone(), m.to_string());
+        if arg.contains(',')
+            && !Path::new(arg.rsplit_once(':').map_or(arg.as_str(), |p| p.0)).is_file()
+        {
+            return Err(bad(&format!(
+                "expected one PARAMS:COUNT group per --fleet: repeat the flag, as in {}",
+                repeat_hint(arg)
+            )));
+        }
         let (name, count) = arg
             .rsplit_once(':')
             .ok_or_else(|| bad("expected PARAMS:COUNT, for example quad:3"))?;
@@ -184,7 +192,10 @@ pub(super) fn expand_fleet_args(
                 expanded.len() + count as usize
             )));
         }
-        let params = airframe::load(name, Path::new("."))?;
+        let params = airframe::load(name, Path::new(".")).map_err(|e| match e {
+            ConfigError::Read { .. } => bad(&e.to_string()),
+            other => other,
+        })?;
         for _ in 0..count {
             expanded.push(Expanded {
                 params: params.clone(),
@@ -204,6 +215,15 @@ pub(super) fn expand_fleet_args(
         }
     }
     Ok(())
+}
+
+/// `quad:20,plane:10` as `--fleet quad:20 --fleet plane:10`.
+fn repeat_hint(arg: &str) -> String {
+    arg.split(',')
+        .filter(|g| !g.trim().is_empty())
+        .map(|g| format!("--fleet {}", g.trim()))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// A fleet at all, and every mobile base a rover or boat of it.
@@ -367,7 +387,13 @@ fn entry_params(
     let c = Checker::new(file, key.to_string());
     let defaults = super::flavor_param_defaults(entry.flavor);
     match (&entry.params, &entry.inline) {
-        (Some(name), None) => Ok(airframe::load_with(name, base, defaults)?),
+        // A missing file is named with the scenario key that named it.
+        (Some(name), None) => airframe::load_with(name, base, defaults).map_err(|e| match e {
+            ConfigError::Read { .. } => {
+                ConfigError::invalid(file, format!("{key}.params"), e.to_string())
+            }
+            other => other,
+        }),
         (None, Some(v)) => Ok(airframe::from_toml_value_with(
             &airframe::Source {
                 file: file.to_path_buf(),
@@ -428,8 +454,8 @@ fn check_positions(c: &Checker<'_>, entry: &FleetEntry) -> Result<(), ConfigErro
         return Err(c.fail(
             "positions_ned_m",
             format!(
-                "expected {} positions (one per vehicle), got {}",
-                entry.count,
+                "expected {} (one per vehicle), got {}",
+                crate::text::count(entry.count, "position"),
                 pos.len()
             ),
         ));
@@ -495,8 +521,32 @@ pub(super) fn plan_links(
     base: &Path,
     link: &LinkSection,
     n: usize,
+    port_base: Option<u16>,
 ) -> Result<LinkLayout, ConfigError> {
     let lc = Checker::new(file, "link");
+    if let Some(b) = port_base {
+        let (lo, hi) = ports::PORT_BASE_RANGE;
+        if !(lo..=hi).contains(&b) {
+            return Err(ConfigError::invalid(
+                Path::new("--port-base"),
+                b.to_string(),
+                format!("expected a port in {lo}..={hi} (default 14540, PX4's)"),
+            ));
+        }
+        let set = [
+            ("gcs_local_port", link.gcs_local_port.is_some()),
+            ("gcs_remote", link.gcs_remote.is_some()),
+            ("api_local_port", link.api_local_port.is_some()),
+            ("api_remote_port", link.api_remote_port.is_some()),
+        ];
+        if let Some((key, _)) = set.iter().find(|(_, s)| *s) {
+            return Err(lc.fail(
+                key,
+                "the scenario sets its own ports, so --port-base cannot move them: \
+                 drop --port-base or the [link] ports",
+            ));
+        }
+    }
     let first_sysid = u8::try_from(link.first_sysid)
         .ok()
         .filter(|s| *s > 0)
@@ -525,6 +575,7 @@ pub(super) fn plan_links(
         gcs_local: port16(link.gcs_local_port, "gcs_local_port")?,
         api_local: port16(link.api_local_port, "api_local_port")?,
         api_remote: port16(link.api_remote_port, "api_remote_port")?,
+        port_base,
     };
     let networks = ports::network_count(n, first_sysid);
     let net = |i: usize| ports::network_of(i, n, first_sysid).map_or(0, |x| x.0);
@@ -563,26 +614,38 @@ pub(super) fn plan_links(
     })
 }
 
-/// Places the expanded fleet (by its positions, or in the spawn layout)
-/// on its planned ports.
+/// Places the expanded fleet (by its positions, or in the spawn layout;
+/// `on_water` says where the by-kind layout's boats float) on its planned
+/// ports.
 pub(super) fn place_vehicles(
     file: &Path,
     spawn: &SpawnSection,
     link: &LinkSection,
     expanded: Vec<Expanded>,
-    plan: Vec<ports::VehiclePorts>,
-    gcs_ip: IpAddr,
-    first_sysid: u8,
+    (plan, gcs_ip, first_sysid): (Vec<ports::VehiclePorts>, IpAddr, u8),
+    on_water: &dyn Fn(Real, Real) -> bool,
 ) -> Result<Vec<VehicleSpec>, ConfigError> {
     let n = expanded.len();
     let sp = Checker::new(file, "spawn");
     let cols = (n as Real).sqrt().ceil() as usize;
     let mut vehicles = Vec::with_capacity(n);
     let mut slot = 0usize;
+    let by_kind = match spawn.layout {
+        SpawnLayout::ByKind => {
+            let kinds: Vec<_> = expanded
+                .iter()
+                .filter(|e| e.position.is_none())
+                .map(|e| e.params.kind())
+                .collect();
+            super::layout::by_kind(&kinds, spawn.spacing_m, on_water)
+        }
+        SpawnLayout::Line | SpawnLayout::Grid => Vec::new(),
+    };
     for (i, (e, ports)) in expanded.into_iter().zip(plan).enumerate() {
         let (north, east) = e.position.unwrap_or_else(|| {
             let s = spawn.spacing_m;
             let p = match spawn.layout {
+                SpawnLayout::ByKind => by_kind[slot],
                 SpawnLayout::Line => (0.0, slot as Real * s),
                 SpawnLayout::Grid => ((slot / cols) as Real * s, (slot % cols) as Real * s),
             };
