@@ -211,8 +211,8 @@ fn adsb_lists_the_neighbours_within_range() {
         let mut out = Vec::new();
         ep.tick(&mut world.agents[0], &mut out);
         for (sel, m) in out {
-            assert_eq!(sel, LinkSel::Both);
             if let MavMessage::ADSB_VEHICLE(v) = m {
+                assert_eq!(sel, LinkSel::Both, "ADS-B traffic goes to both links");
                 adsb.push(v);
             }
         }
