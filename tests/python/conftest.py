@@ -60,10 +60,21 @@ def start_fleet(args: list[str] | None = None, scenario: str | None = None, port
     adds a [link] table to it (`link_table`: roles 100 apart; an empty
     fleet list is fine when `--fleet` args give the vehicles). The fleet is
     stopped when the block ends, however it ends."""
-    fleet = launch_fleet(
-        args=list(args or []), scenario_text=scenario, port_base=port_base, binary=binary(), cwd=ROOT,
-        timeout=timeout, control=False, wait_ready=False,
-    )
+    def launch(base):
+        return launch_fleet(
+            args=list(args or []), scenario_text=scenario, port_base=base, binary=binary(), cwd=ROOT,
+            timeout=timeout, control=False, wait_ready=False,
+        )
+
+    try:
+        fleet = launch(port_base)
+    except RuntimeError as e:
+        # A fixed base lies in the OS's ephemeral range (32768-60999), so
+        # another test's client socket can hold one of its ports: take free
+        # ports instead (the test reads its ports from the fleet).
+        if port_base is None or "already in use" not in str(e):
+            raise
+        fleet = launch("auto")
     try:
         yield fleet
     finally:
