@@ -18,14 +18,14 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 5.0, value_parser = super::args::number, allow_negative_numbers = true)]
     seconds: f64,
     /// Fleet sizes to try, smallest first (quads, hexas, planes, rovers and
-    /// boats in equal shares).
+    /// boats in equal shares), each 1 … 20 000.
     #[arg(
         long,
         value_delimiter = ',',
         default_value = "500,1000,2000,2500,3000,3500,4000"
     )]
     sizes: Vec<usize>,
-    /// Vehicles per step measurement.
+    /// Vehicles per step measurement (1 … 100 000).
     #[arg(long, default_value_t = 1000, value_parser = super::args::whole, allow_negative_numbers = true)]
     step_vehicles: usize,
     /// Record every fleet run (tlogs of every frame and truth at 10 Hz,
@@ -422,6 +422,12 @@ async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
     })
 }
 
+/// The largest fleet `--sizes` may ask for (two sockets per vehicle).
+const MAX_BENCH_FLEET: usize = 20_000;
+
+/// The most vehicles `--step-vehicles` may ask for.
+const MAX_STEP_VEHICLES: usize = 100_000;
+
 /// Runs the benchmark and prints its table.
 ///
 /// # Errors
@@ -429,6 +435,19 @@ async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
 pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
     if !(args.seconds.is_finite() && args.seconds > 0.0) || args.sizes.is_empty() {
         anyhow::bail!("--seconds must be > 0 and --sizes must name at least one fleet size");
+    }
+    if let Some(n) = args
+        .sizes
+        .iter()
+        .find(|n| !(1..=MAX_BENCH_FLEET).contains(*n))
+    {
+        anyhow::bail!("--sizes: expected fleet sizes of 1 to {MAX_BENCH_FLEET}, got {n}");
+    }
+    if !(1..=MAX_STEP_VEHICLES).contains(&args.step_vehicles) {
+        anyhow::bail!(
+            "--step-vehicles: expected 1 to {MAX_STEP_VEHICLES}, got {}",
+            args.step_vehicles
+        );
     }
     if args.view_clients > mavswarm::view::live::MAX_STREAMS {
         anyhow::bail!(
