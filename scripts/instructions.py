@@ -17,6 +17,7 @@ import argparse
 import os
 import re
 import shutil
+import concurrent.futures
 import subprocess
 import sys
 import tempfile
@@ -90,9 +91,17 @@ def main() -> int:
     print(f"| workload | instructions | budget | ratio | per vehicle-step |")
     print(f"| --- | ---: | ---: | ---: | ---: |")
     failed, counts = [], {}
-    for name in names:
+    # The workloads are independent and each count is deterministic: run
+    # as many at once as there are cores (each one is single-threaded).
+    jobs = max(1, min(len(names), os.cpu_count() or 1))
+    with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
+        counted = [
+            pool.submit(count, Path(a.bin), workloads[name]["args"], workloads[name]["toggle"])
+            for name in names
+        ]
+    for name, job in zip(names, counted):
         w = workloads[name]
-        n, _ = count(Path(a.bin), w["args"], w["toggle"])
+        n, _ = job.result()
         counts[name] = n
         budget = int(w["budget"])
         ratio = n / budget if budget else float("inf")
