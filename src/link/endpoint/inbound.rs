@@ -262,10 +262,7 @@ impl Endpoint {
                 } else {
                     1.0 / f64::from(r.req_message_rate)
                 };
-                let link = match reply {
-                    LinkSel::Only(l) => l,
-                    LinkSel::Both => 0,
-                };
+                let link = reply.link();
                 for &id in ids {
                     self.set_stream(agent, link, id, interval_s);
                 }
@@ -320,10 +317,7 @@ impl Endpoint {
             }
             _ => {
                 let mut extra = Vec::new();
-                let link = match reply {
-                    LinkSel::Only(l) => l,
-                    LinkSel::Both => 0,
-                };
+                let link = reply.link();
                 let r = self.execute(agent, cmd, p, int_frame, link, &mut extra);
                 self.last_command = Some(LastCommand {
                     id,

@@ -44,6 +44,17 @@ pub enum LinkSel {
     Only(usize),
 }
 
+impl LinkSel {
+    /// The link a reply goes back on: the one named, the GCS link (0) for
+    /// both.
+    pub fn link(self) -> usize {
+        match self {
+            Self::Only(l) => l,
+            Self::Both => 0,
+        }
+    }
+}
+
 /// Counters of what an endpoint received.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct EndpointStats {
