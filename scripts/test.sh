@@ -71,6 +71,8 @@ export MAVSWARM_PYTHON
 cargo test --release --all-targets
 cargo test --release --doc
 
+# A no-op after cargo test (Cargo.toml's resolver = "1" gives both the same
+# features), kept so the binary the Python tests start is the one built.
 echo "== cargo build --release (the binary the Python tests start)"
 cargo build --release
 
