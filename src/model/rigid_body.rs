@@ -8,6 +8,34 @@
 use crate::math::{GRAVITY_MPS2, Matrix3, Quaternion, Real, UnitQuaternion, Vector3};
 use crate::model::OdeState;
 
+/// A velocity kept as a body holds it, for a reader that may never need it
+/// in NED (the exact IMU's specific force is read far less often than the
+/// body steps): the rotation is done by [`VelSample::ned`], on read.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum VelSample {
+    /// Already in NED, m/s.
+    Ned(Vector3),
+    /// Body-frame velocity (FRD, m/s) with the attitude quaternion as the
+    /// state stores it (normalised on read, as [`RigidBodyState::attitude`]
+    /// does).
+    Body {
+        /// Attitude, body → NED, unnormalised.
+        quat: Quaternion,
+        /// Velocity, FRD, m/s.
+        vel_frd_mps: Vector3,
+    },
+}
+
+impl VelSample {
+    /// The velocity in NED, m/s.
+    pub fn ned(&self) -> Vector3 {
+        match *self {
+            Self::Ned(v) => v,
+            Self::Body { quat, vel_frd_mps } => UnitQuaternion::new_normalize(quat) * vel_frd_mps,
+        }
+    }
+}
+
 /// The kinematic and dynamic state of a rigid body.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RigidBodyState {
@@ -47,6 +75,16 @@ impl RigidBodyState {
     /// Velocity in NED, m/s (equation 2).
     pub fn vel_ned_mps(&self) -> Vector3 {
         self.attitude() * self.vel_frd_mps
+    }
+
+    /// The velocity as stored (body frame, with the attitude), rotated into
+    /// NED only when [`VelSample::ned`] reads it: the same figure as
+    /// [`RigidBodyState::vel_ned_mps`], bit for bit.
+    pub fn vel_sample(&self) -> VelSample {
+        VelSample::Body {
+            quat: self.quat,
+            vel_frd_mps: self.vel_frd_mps,
+        }
     }
 
     /// Sets the velocity from a NED vector, m/s.

@@ -133,6 +133,12 @@ pub(crate) trait VehicleBody: std::fmt::Debug + Send + Sync {
     /// Velocity over ground, NED, m/s.
     fn vel_ned_mps(&self) -> Vector3;
 
+    /// [`VehicleBody::vel_ned_mps`] as the body stores it, rotated only
+    /// when read.
+    fn vel_sample(&self) -> crate::model::rigid_body::VelSample {
+        crate::model::rigid_body::VelSample::Ned(self.vel_ned_mps())
+    }
+
     /// Attitude, body (FRD) → NED.
     fn attitude(&self) -> UnitQuaternion;
 
@@ -268,6 +274,10 @@ macro_rules! rigid_body_kinematics {
 
         fn vel_ned_mps(&self) -> Vector3 {
             self.$($state).+.vel_ned_mps()
+        }
+
+        fn vel_sample(&self) -> crate::model::rigid_body::VelSample {
+            self.$($state).+.vel_sample()
         }
 
         fn attitude(&self) -> UnitQuaternion {

@@ -31,6 +31,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
 use crate::math::{GRAVITY_MPS2, Real, UnitQuaternion, Vector3};
+use crate::model::rigid_body::VelSample;
 use crate::params::SensorNoise;
 
 /// The earth magnetic field the magnetometer sees, NED, gauss (a
@@ -344,11 +345,16 @@ pub struct SensorSuite {
     /// force).
     prev_vel: Option<(Real, Vector3)>,
     accel_ned_mps2: Vector3,
+    /// Exact sensors: the velocity samples of the two latest steps (the
+    /// older first), from which [`SensorSuite::exact_readings`] computes
+    /// the specific force when it is read.
+    exact_vel: [Option<(Real, VelSample)>; 2],
+    /// [`SensorSuite::is_modelled`], kept: noise or a latency at creation
+    /// (the figures are fixed then), or any sensor's fault once (then the
+    /// reports go through the models even with exact figures).
+    modelled: bool,
     /// The estimate's error (estimate less truth), NED m.
     est_error_ned_m: Vector3,
-    /// True once any sensor had a fault (then the reports go through the
-    /// models even with exact figures).
-    faulted: bool,
 }
 
 impl SensorSuite {
@@ -378,8 +384,9 @@ impl SensorSuite {
             accel_bias_mps2: Vector3::zeros(),
             prev_vel: None,
             accel_ned_mps2: Vector3::zeros(),
+            exact_vel: [None; 2],
+            modelled: !noise.is_exact() || noise.gps_latency_s > 0.0,
             est_error_ned_m: Vector3::zeros(),
-            faulted: false,
         }
     }
 
@@ -392,19 +399,26 @@ impl SensorSuite {
     /// latency, or a fault set once. Otherwise the vehicle reports its
     /// ground truth exactly (the default).
     pub fn is_modelled(&self) -> bool {
-        self.faulted || !self.noise.is_exact() || self.noise.gps_latency_s > 0.0
+        self.modelled
     }
 
-    /// The step of exact sensors at `time_s`: only the acceleration, for
-    /// the IMU's specific force ([`SensorSuite::exact_readings`]), from the
-    /// velocity now.
-    pub fn step_exact(&mut self, time_s: Real, vel_ned_mps: Vector3) {
-        if let Some((t0, v0)) = self.prev_vel
-            && time_s > t0
-        {
-            self.accel_ned_mps2 = (vel_ned_mps - v0) / (time_s - t0);
+    /// The step of exact sensors at `time_s`: only the velocity sample, for
+    /// the IMU's specific force ([`SensorSuite::exact_readings`] computes
+    /// it from the two latest samples when it is read).
+    pub fn step_exact(&mut self, time_s: Real, vel: VelSample) {
+        match self.exact_vel[1] {
+            Some((t1, _)) if time_s <= t1 => self.exact_vel[1] = Some((time_s, vel)),
+            last => self.exact_vel = [last, Some((time_s, vel))],
         }
-        self.prev_vel = Some((time_s, vel_ned_mps));
+    }
+
+    /// The acceleration over the latest step of exact sensors, NED m/s²
+    /// (zero before two steps).
+    fn exact_accel_ned_mps2(&self) -> Vector3 {
+        match self.exact_vel {
+            [Some((t0, v0)), Some((t1, v1))] => (v1.ned() - v0.ned()) / (t1 - t0),
+            _ => Vector3::zeros(),
+        }
     }
 
     /// Sets the fault mode of one sensor; `truth` is the vehicle's state
@@ -413,8 +427,10 @@ impl SensorSuite {
         if mode != SensorFaultMode::Ok && !self.is_modelled() {
             // The models take over from the exact readings of now (once
             // the sensors were stepped).
-            if self.prev_vel.is_some() {
+            if let Some((t1, v1)) = self.exact_vel[1] {
                 let r = self.exact_readings(truth);
+                self.accel_ned_mps2 = self.exact_accel_ned_mps2();
+                self.prev_vel = Some((t1, v1.ned()));
                 self.gps.out = r.gps;
                 self.gps.last_good_s = Some(truth.time_s);
                 self.gyro.out = r.gyro_frd_radps;
@@ -428,7 +444,7 @@ impl SensorSuite {
             }
         }
         if mode != SensorFaultMode::Ok {
-            self.faulted = true;
+            self.modelled = true;
         }
         match id {
             SensorId::Gyro => self.gyro.set_mode(mode),
@@ -481,7 +497,7 @@ impl SensorSuite {
     /// What exact sensors report of `truth` (the truth itself; the
     /// accelerometer the specific force of the latest step).
     pub fn exact_readings(&self, truth: &SensorTruth) -> SensorReadings {
-        let f_ned = self.accel_ned_mps2 - Vector3::new(0.0, 0.0, GRAVITY_MPS2);
+        let f_ned = self.exact_accel_ned_mps2() - Vector3::new(0.0, 0.0, GRAVITY_MPS2);
         SensorReadings {
             gps: Some(GpsReading {
                 pos_ned_m: truth.pos_ned_m,
@@ -526,7 +542,7 @@ impl SensorSuite {
         let t = truth.time_s;
         let n = self.noise;
         if !self.is_modelled() {
-            self.step_exact(t, truth.vel_ned_mps);
+            self.step_exact(t, VelSample::Ned(truth.vel_ned_mps));
             return;
         }
         // Accelerometer truth: the acceleration over the last IMU interval.

@@ -16,8 +16,9 @@ impl Agent {
     /// updates the estimate the autopilot flies on.
     pub(crate) fn step_sensors(&mut self, rng: &mut ChaCha8Rng, dt_s: Real) {
         if !self.sensors.is_modelled() {
-            // Exact sensors: only the velocity (no truth to build).
-            let v = self.vel_ned_mps();
+            // Exact sensors: only the velocity (no truth to build), as the
+            // body stores it (rotated when read).
+            let v = self.body.vel_sample();
             self.sensors.step_exact(self.core.time_s, v);
             return;
         }
