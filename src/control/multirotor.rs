@@ -142,8 +142,12 @@ pub struct MultirotorController {
     thrust_ned_n: Vector3,
     /// Yaw-rate feed-forward of the current target, rad/s.
     yaw_ff_radps: Real,
-    /// The last attitude setpoint, for telemetry.
-    pub att_sp: UnitQuaternion,
+    /// The last attitude setpoint ([`MultirotorController::att_sp`]).
+    att_sp: UnitQuaternion,
+    /// The setpoint's thrust axis (body down) in NED, `att_sp * ẑ`: kept
+    /// with the setpoint, which changes at the position loops' rate, not
+    /// the attitude loop's.
+    att_sp_down_ned: Vector3,
     /// The last collective thrust, as a fraction of the maximum.
     pub throttle: Real,
     /// Attitude P gains (roll and pitch, yaw), copied from the gains.
@@ -209,6 +213,7 @@ impl MultirotorController {
             rate_yaw_max_radps: 0.0,
             att_p: (0.0, 0.0),
             att_sp: UnitQuaternion::identity(),
+            att_sp_down_ned: Vector3::z(),
             throttle: 0.0,
         };
         c.set_gains(gains);
@@ -352,8 +357,7 @@ impl MultirotorController {
         let f = self.thrust_ned_n;
         let thrust = (-f.dot(&z_now)).clamp(0.0, self.n as Real * self.t_max);
         self.throttle = thrust * self.throttle_per_n;
-        let q_des = self.att_sp;
-        let rate_sp = self.rates_for(&att, &q_des, self.yaw_ff_radps);
+        let rate_sp = self.rates_for(&att, self.yaw_ff_radps);
         self.rates_and_mix(s, rate_sp, thrust, dt_s)
     }
 
@@ -441,9 +445,9 @@ impl MultirotorController {
         let x_b = y_b.cross(&z_b);
         let r_des = Matrix3::from_columns(&[x_b, y_b, z_b]);
         // The columns are orthonormal by construction: Shepperd's method is exact.
-        self.att_sp = UnitQuaternion::from_rotation_matrix(
+        self.set_att_sp(UnitQuaternion::from_rotation_matrix(
             &nalgebra::Rotation3::from_matrix_unchecked(r_des),
-        );
+        ));
         self.yaw_ff_radps = if target.yaw_rad.is_none() {
             target.yaw_rate_radps.unwrap_or(0.0)
         } else {
@@ -451,20 +455,36 @@ impl MultirotorController {
         };
     }
 
-    /// Attitude → body-rate setpoint, as PX4's attitude controller: the
-    /// tilt (the thrust direction) first, the heading after it with the
-    /// weight `att_yaw_p / att_rp_p`, so that a large heading change never
-    /// tilts the thrust beyond the setpoint's; then P per axis and limits.
+    /// The last attitude setpoint, for telemetry.
+    pub fn att_sp(&self) -> UnitQuaternion {
+        self.att_sp
+    }
+
+    fn set_att_sp(&mut self, q: UnitQuaternion) {
+        self.att_sp = q;
+        self.att_sp_down_ned = q * Vector3::z();
+    }
+
+    /// Attitude → body-rate setpoint towards [`MultirotorController::att_sp`],
+    /// as PX4's attitude controller: the tilt (the thrust direction) first,
+    /// the heading after it with the weight `att_yaw_p / att_rp_p`, so that
+    /// a large heading change never tilts the thrust beyond the setpoint's;
+    /// then P per axis and limits.
     #[inline(always)]
-    fn rates_for(&self, att: &UnitQuaternion, q_des: &UnitQuaternion, yaw_ff: Real) -> Vector3 {
+    fn rates_for(&self, att: &UnitQuaternion, yaw_ff: Real) -> Vector3 {
         let (rp_p, yaw_p) = self.att_p;
-        let q_des = self.tilt_first(att, q_des);
+        let q_des = self.tilt_first(att);
         let q_err = att.inverse() * q_des;
         let sgn = if q_err.w < 0.0 { -1.0 } else { 1.0 };
         let e = q_err.imag() * 2.0 * sgn;
         let (rp_max, yaw_max) = (self.rate_rp_max_radps, self.rate_yaw_max_radps);
-        // The yaw-rate feed-forward is about the world's down axis.
-        let ff = att.inverse_transform_vector(&Vector3::z()) * yaw_ff;
+        // The yaw-rate feed-forward is about the world's down axis (none
+        // while holding a heading: no rotation to compute).
+        let ff = if yaw_ff == 0.0 {
+            Vector3::zeros()
+        } else {
+            att.inverse_transform_vector(&Vector3::z()) * yaw_ff
+        };
         let yaw_gain = if yaw_p < rp_p { rp_p } else { yaw_p };
         Vector3::new(
             (rp_p * e.x + ff.x).clamp(-rp_max, rp_max),
@@ -478,7 +498,8 @@ impl MultirotorController {
     /// the body's thrust axis onto the setpoint's, then only the fraction
     /// `att_yaw_p / att_rp_p` of the remaining rotation about that axis.
     #[inline(always)]
-    fn tilt_first(&self, att: &UnitQuaternion, q_des: &UnitQuaternion) -> UnitQuaternion {
+    fn tilt_first(&self, att: &UnitQuaternion) -> UnitQuaternion {
+        let q_des = &self.att_sp;
         let (rp_p, yaw_p) = self.att_p;
         let yaw_w = if rp_p > 0.0 {
             (yaw_p / rp_p).clamp(0.0, 1.0)
@@ -489,7 +510,7 @@ impl MultirotorController {
             return *q_des;
         }
         let e_z = att * Vector3::z();
-        let e_z_d = q_des * Vector3::z();
+        let e_z_d = self.att_sp_down_ned;
         let Some(q_tilt) = UnitQuaternion::rotation_between(&e_z, &e_z_d) else {
             // Thrust axes opposite: no unique tilt rotation.
             return *q_des;
@@ -501,8 +522,22 @@ impl MultirotorController {
         }
         let w = q_mix.w.clamp(-1.0, 1.0);
         let z = q_mix.k.clamp(-1.0, 1.0);
-        let q_yaw =
-            nalgebra::Quaternion::new((yaw_w * w.acos()).cos(), 0.0, 0.0, (yaw_w * z.asin()).sin());
+        // cos(yaw_w·acos w) and sin(yaw_w·asin z), without the four libm
+        // calls where their results are exact: acos 1 = 0 and cos 0 = 1;
+        // below 2⁻²⁶ asin x and sin x round to x itself (the cubic term is
+        // under half an ulp), so sin(yaw_w·asin z) = yaw_w·z, bit for bit.
+        const TINY: Real = 1.0 / 67_108_864.0;
+        let c = if w == 1.0 {
+            1.0
+        } else {
+            (yaw_w * w.acos()).cos()
+        };
+        let s = if z.abs() < TINY {
+            yaw_w * z
+        } else {
+            (yaw_w * z.asin()).sin()
+        };
+        let q_yaw = nalgebra::Quaternion::new(c, 0.0, 0.0, s);
         q_red * UnitQuaternion::new_unchecked(q_yaw)
     }
 
@@ -562,10 +597,10 @@ impl MultirotorController {
         self.outer_countdown = 0;
         let rate_sp = match (target.attitude, target.rates_frd_radps) {
             (Some(q), rates) => {
-                self.att_sp = q;
+                self.set_att_sp(q);
                 self.yaw_hold_rad = Some(q.euler_angles().2);
                 let ff = rates.map_or(0.0, |r| r.z);
-                self.rates_for(&att, &q, ff)
+                self.rates_for(&att, ff)
             }
             (None, Some(r)) => {
                 self.yaw_hold_rad = None;
@@ -575,7 +610,7 @@ impl MultirotorController {
                     r.z.clamp(-yaw_max, yaw_max),
                 )
             }
-            (None, None) => self.rates_for(&att, &self.att_sp.clone(), 0.0),
+            (None, None) => self.rates_for(&att, 0.0),
         };
         self.rates_and_mix(s, rate_sp, thrust, dt_s)
     }
