@@ -40,6 +40,8 @@ const CHUNK: usize = 16;
 #[derive(Clone, Copy)]
 struct AirStep<'a> {
     wind: &'a WindConfig,
+    /// [`WindConfig::is_calm`], once per tick.
+    calm: bool,
     atmosphere: &'a Atmosphere,
     time_s: Real,
     dt_s: Real,
@@ -58,7 +60,7 @@ impl AirStep<'_> {
         let alt_m = self.home_alt_m - a.pos_ned_m().z;
         let stale =
             (alt_m - a.air_alt_msl_m()).abs() > AIR_ALT_STEP_M || a.air_alt_msl_m().is_nan();
-        match (self.wind.is_calm(), stale) {
+        match (self.calm, stale) {
             (true, false) => {}
             (true, true) => {
                 let air = self.atmosphere.at_geometric(alt_m);
@@ -473,6 +475,7 @@ impl World {
         let tick = self.tick;
         let air = AirStep {
             wind: &self.wind,
+            calm: self.wind.is_calm(),
             atmosphere: &self.atmosphere,
             time_s: self.tick as Real * self.dt_s,
             dt_s: self.dt_s,
