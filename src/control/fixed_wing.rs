@@ -280,8 +280,9 @@ impl FixedWingController {
         dt_s: Real,
     ) -> Surfaces {
         let g = self.gains;
-        let ad = model.air_data(&s.body, wind_ned_mps);
-        let va = ad.airspeed_mps;
+        // α is not needed here: no atan2.
+        let air = FixedWingModel::air_frd_mps(&s.body, wind_ned_mps);
+        let va = air.norm();
         let (phi, theta, psi) = s.body.attitude().euler_angles();
         let w = s.body.rates_frd_radps;
         let vel = s.body.vel_ned_mps();
@@ -347,7 +348,12 @@ impl FixedWingController {
         let tau = g.yaw_washout_s.max(1e-3);
         self.yaw_lowpass_radps += (w.z - self.yaw_lowpass_radps) * (dt_s / tau).min(1.0);
         let r_wo = w.z - self.yaw_lowpass_radps;
-        let dr = g.yaw_damper * r_wo + self.beta.update(0.0, ad.beta_rad, 0.0, dt_s);
+        let dr = g.yaw_damper * r_wo + self.beta.update(
+                0.0,
+                FixedWingModel::sideslip_rad(&air, va),
+                0.0,
+                dt_s,
+            );
 
         // Speed: thrust for drag + climb + acceleration, through the
         // propeller model.

@@ -115,9 +115,7 @@ impl FixedWingBody {
 
     /// True airspeed, m/s.
     pub fn airspeed_mps(&self) -> Real {
-        self.model
-            .air_data(&self.state.body, &self.env.wind_ned_mps)
-            .airspeed_mps
+        FixedWingModel::air_frd_mps(&self.state.body, &self.env.wind_ned_mps).norm()
     }
 
     fn cruise_airspeed(&self, core: &Core) -> Real {

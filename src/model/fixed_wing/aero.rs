@@ -6,20 +6,31 @@ use super::*;
 impl FixedWingModel {
     /// Air data of a body state in wind `wind_ned_mps`.
     pub fn air_data(&self, body: &RigidBodyState, wind_ned_mps: &Vector3) -> AirData {
-        let q = UnitQuaternion::new_unchecked(body.quat);
-        let air = body.vel_frd_mps - q.inverse_transform_vector(wind_ned_mps);
+        let air = Self::air_frd_mps(body, wind_ned_mps);
         let va = air.norm();
-        let alpha = air.z.atan2(air.x);
-        let beta = if va > 1e-9 {
-            (air.y / va).clamp(-1.0, 1.0).asin()
-        } else {
-            0.0
-        };
         AirData {
             air_frd_mps: air,
             airspeed_mps: va,
-            alpha_rad: alpha,
-            beta_rad: beta,
+            alpha_rad: air.z.atan2(air.x),
+            beta_rad: Self::sideslip_rad(&air, va),
+        }
+    }
+
+    /// The air-relative velocity of a body state in wind `wind_ned_mps`,
+    /// body FRD, m/s: [`AirData::air_frd_mps`] alone (its norm is the
+    /// airspeed), for callers that need neither α nor β.
+    pub fn air_frd_mps(body: &RigidBodyState, wind_ned_mps: &Vector3) -> Vector3 {
+        let q = UnitQuaternion::new_unchecked(body.quat);
+        body.vel_frd_mps - q.inverse_transform_vector(wind_ned_mps)
+    }
+
+    /// Sideslip β = asin(v / Va) of the air-relative velocity `air` whose
+    /// norm is `va_mps`, rad (0 below 1e-9 m/s).
+    pub fn sideslip_rad(air: &Vector3, va_mps: Real) -> Real {
+        if va_mps > 1e-9 {
+            (air.y / va_mps).clamp(-1.0, 1.0).asin()
+        } else {
+            0.0
         }
     }
 
