@@ -114,7 +114,15 @@ impl FixedWingModel {
             self.span_m / (2.0 * va_nd) * p,
             self.span_m / (2.0 * va_nd) * r,
         );
-        let (sa, ca) = alpha.sin_cos();
+        // sin α and cos α from the air vector itself (α = atan2(w, u)):
+        // the same values as sin_cos(α) to an ulp, without the libm call.
+        let air = &ad.air_frd_mps;
+        let r_xz = (air.x * air.x + air.z * air.z).sqrt();
+        let (sa, ca) = if r_xz > 0.0 {
+            (air.z / r_xz, air.x / r_xz)
+        } else {
+            alpha.sin_cos()
+        };
         let (cl, cd) = self.lift_drag_coeffs_sin_cos(alpha, (sa, ca));
         let lift = qbar_s * (cl + a.c_l_q * qc + a.c_l_de * de);
         let drag = qbar_s * (cd + a.c_d_q * qc + a.c_d_de * de);
