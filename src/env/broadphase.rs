@@ -66,6 +66,11 @@ impl Hasher for CellHasher {
     }
 }
 
+/// Up to this many spheres, [`BroadPhase::pairs`] tests every pair (at
+/// most 120 tests) instead of building its grid: the same pairs, cheaper
+/// for the small fleets of batch runs.
+const BRUTE_FORCE_MAX: usize = 16;
+
 /// The 4 neighbour columns (north, east) of a column in one half-plane:
 /// each unordered pair of adjacent columns is visited once.
 const HALF_NEIGHBOURS: [(i64, i64); 4] = [(1, 0), (-1, 1), (0, 1), (1, 1)];
@@ -107,6 +112,23 @@ impl BroadPhase {
             .min(radii_m.len())
             .min(u32::MAX as usize);
         if n < 2 {
+            return;
+        }
+        if n <= BRUTE_FORCE_MAX {
+            // A few spheres: every pair, in ascending order already (the
+            // grid's buffers would cost more than the tests).
+            for i in 0..n {
+                for j in i + 1..n {
+                    if spheres_overlap(
+                        &positions_ned_m[i],
+                        radii_m[i],
+                        &positions_ned_m[j],
+                        radii_m[j],
+                    ) {
+                        out.push((i, j));
+                    }
+                }
+            }
             return;
         }
         let r_max = radii_m[..n]
@@ -242,6 +264,28 @@ mod tests {
     }
 
     #[test]
+    fn few_and_many_spheres_give_the_brute_force_pairs() {
+        // Both sides of BRUTE_FORCE_MAX: every pair, or the grid.
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut bp = BroadPhase::new();
+        let mut out = Vec::new();
+        for n in 2..=3 * BRUTE_FORCE_MAX {
+            let p: Vec<Vector3> = (0..n)
+                .map(|_| {
+                    Vector3::new(
+                        rng.random_range(-6.0..6.0),
+                        rng.random_range(-6.0..6.0),
+                        rng.random_range(-3.0..0.0),
+                    )
+                })
+                .collect();
+            let r: Vec<Real> = (0..n).map(|_| rng.random_range(0.2..1.5)).collect();
+            bp.pairs(&p, &r, &mut out);
+            assert_eq!(out, brute(&p, &r), "{n} spheres");
+        }
+    }
+
+    #[test]
     fn broadphase_empty_and_single() {
         let mut bp = BroadPhase::new();
         let mut out = vec![(9, 9)];
@@ -269,6 +313,12 @@ mod tests {
         let r = [0.5; 7];
         bp.pairs(&p, &r, &mut out);
         assert_eq!(out, brute(&p, &r));
+        assert_eq!(out, [(0, 1), (2, 6)]);
+        // The same spheres among more than BRUTE_FORCE_MAX: through the grid.
+        let mut many = p.to_vec();
+        many.extend((0..BRUTE_FORCE_MAX).map(|k| Vector3::new(100.0 * k as Real, 0.0, 0.0)));
+        let r_many = vec![0.5; many.len()];
+        bp.pairs(&many, &r_many, &mut out);
         assert_eq!(out, [(0, 1), (2, 6)]);
         // An infinite radius overlaps every finite neighbour.
         let r = [Real::INFINITY, 0.5, 0.5];
