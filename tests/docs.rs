@@ -8,7 +8,7 @@
 //!   (README, `src/scenario/mod.rs` key table, docs/*.md) or the generated
 //!   table;
 //! - `docs/mavlink.md` names every stream of `STREAMS` with its rates, and
-//!   `docs/control.md` every route of `src/http.rs`;
+//!   `docs/control.md` every route of `src/http/mod.rs`;
 //! - `docs/README.md` links every page and README.md links it;
 //! - `docs/parameters.md` names every parameter and params key of every
 //!   built-in airframe (`mavswarm params NAME`).
@@ -402,7 +402,7 @@ fn readme_links_every_doc_page() {
 
 #[test]
 fn control_doc_names_every_http_route() {
-    let src = std::fs::read_to_string("src/http.rs").expect("http.rs");
+    let src = std::fs::read_to_string("src/http/mod.rs").expect("http/mod.rs");
     let doc = std::fs::read_to_string("docs/control.md").expect("docs/control.md");
     let mut n = 0;
     for line in src.lines() {
