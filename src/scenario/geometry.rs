@@ -1,15 +1,17 @@
 //! The scenario's world geometry: `[terrain]`, `[water]` areas,
 //! `[[obstacle]]` and `[collisions]`, checked and turned into an
 //! [`Environment`]. Files (height maps, GeoJSON) are read here, at the
-//! edge; the core parses their contents.
+//! edge; GeoJSON is parsed here too ([`super::geojson`]), height maps by
+//! the core.
 
 use std::path::Path;
 
 use serde::Deserialize;
 
+use super::geojson::from_geojson;
 use crate::config::{Checker, ConfigError, MAX_TERRAIN_FILE_BYTES, read_bytes, read_file};
 use crate::env::geodesy::LocalFrame;
-use crate::env::obstacles::{Obstacle, Obstacles, from_geojson};
+use crate::env::obstacles::{Obstacle, Obstacles};
 use crate::env::terrain::{HeightGrid, Terrain};
 use crate::env::water::{Polygon, Water, WaterArea, WaterShape};
 use crate::env::{

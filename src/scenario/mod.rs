@@ -134,6 +134,7 @@
 //! files of at most 16 MiB ([`crate::config::MAX_FILE_BYTES`]).
 
 pub mod faults;
+pub mod geojson;
 mod geometry;
 mod impairment;
 mod layout;
