@@ -3,12 +3,9 @@
 //!
 //! A [`HeightGrid`] is a geographic grid of heights above mean sea level,
 //! sampled at regular steps of latitude and longitude, rows north to south.
-//! It is parsed from text or bytes (no file I/O here: the scenario edge
-//! reads the files):
-//!
-//! * an ESRI ASCII grid ([`HeightGrid::from_esri_ascii`]) whose x and y are
-//!   **longitude and latitude in degrees** (WGS-84), not projected metres;
-//! * an SRTM `.hgt` tile ([`HeightGrid::from_hgt`]).
+//! It is built from plain samples ([`HeightGrid::from_samples`]); the
+//! file formats (ESRI ASCII grids, SRTM `.hgt` tiles) are read and parsed
+//! at the edge (`crate::scenario::heightmap`).
 //!
 //! [`Terrain::placed`] places a grid in a [`LocalFrame`]: it precomputes a
 //! coarse lattice that maps local north/east metres to fractional grid
@@ -35,32 +32,12 @@ pub const MAX_GRID_SIDE: usize = 4000;
 pub const MIN_HEIGHT_M: Real = -12_000.0;
 /// Highest height a sample may hold, metres MSL (higher than any mountain).
 pub const MAX_HEIGHT_M: Real = 10_000.0;
-/// The SRTM void marker.
-const HGT_VOID: i16 = i16::MIN;
 /// Nodes of the local → grid lattice along its longer side.
 const LATTICE_NODES: Real = 256.0;
 
 /// Why a height grid was refused: what is wrong and where.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TerrainError {
-    /// A required ESRI header key is absent.
-    #[error("ESRI grid: missing header key `{key}`")]
-    MissingKey {
-        /// The key (`ncols`, `nrows`, `xllcorner` or `xllcenter`, …).
-        key: &'static str,
-    },
-    /// An ESRI header line is malformed, unknown, repeated or out of range.
-    #[error("line {line}: header `{key}` is {found:?}, expected {expected}")]
-    BadHeader {
-        /// 1-based line number.
-        line: usize,
-        /// The key as written.
-        key: String,
-        /// What the line holds.
-        found: String,
-        /// What was expected there.
-        expected: &'static str,
-    },
     /// The grid has too many or too few samples per side.
     #[error("grid of {ncols} × {nrows} samples: each side must be 2 … {max}")]
     Size {
@@ -87,14 +64,6 @@ pub enum TerrainError {
         /// Samples present.
         found: usize,
     },
-    /// More samples follow the last one the header announced.
-    #[error("line {line}: data after the {expected} samples the header announced")]
-    TrailingData {
-        /// 1-based line number of the first extra token.
-        line: usize,
-        /// `nrows × ncols`.
-        expected: usize,
-    },
     /// The grid's corners are not on the Earth (x/y must be degrees).
     #[error(
         "grid spans latitude {south_deg}° … {north_deg}°, longitude {west_deg}° … {east_deg}°: \
@@ -109,18 +78,6 @@ pub enum TerrainError {
         west_deg: Real,
         /// Easternmost sample longitude, degrees.
         east_deg: Real,
-    },
-    /// The SRTM file name does not give the tile's south-west corner.
-    #[error("`{name}` is not an SRTM tile name like N45E007.hgt or S12W077.hgt")]
-    HgtName {
-        /// The name as given.
-        name: String,
-    },
-    /// The SRTM file is neither 1201² nor 3601² big-endian 16-bit samples.
-    #[error("SRTM tile of {found} bytes: expected 2884802 (1201², 3\") or 25934402 (3601², 1\")")]
-    HgtLength {
-        /// Bytes given.
-        found: usize,
     },
     /// Every sample is void.
     #[error("the grid holds no valid sample (all NODATA)")]
@@ -208,185 +165,6 @@ impl HeightGrid {
         })
     }
 
-    /// Parses an ESRI ASCII grid. Header lines `key value` (keys in any
-    /// case): `ncols`, `nrows`, `xllcorner` or `xllcenter`, `yllcorner` or
-    /// `yllcenter`, `cellsize`, optional `NODATA_value`; then `nrows × ncols`
-    /// heights in metres MSL, whitespace separated, rows north to south.
-    /// x is longitude and y latitude, both in degrees; `cellsize` is the
-    /// step of both, degrees. A `…corner` gives the outer corner of the
-    /// south-west cell (its sample sits half a cell inside), a `…center`
-    /// the south-west sample itself.
-    ///
-    /// # Errors
-    /// A [`TerrainError`] naming the line, the key and what was expected.
-    pub fn from_esri_ascii(text: &str) -> Result<Self, TerrainError> {
-        #[derive(Default)]
-        struct Header {
-            ncols: Option<usize>,
-            nrows: Option<usize>,
-            x: Option<(Real, bool)>,
-            y: Option<(Real, bool)>,
-            cellsize: Option<Real>,
-            nodata: Option<Real>,
-        }
-        let mut h = Header::default();
-        let mut lines = text.lines().enumerate().peekable();
-        while let Some(&(i, line)) = lines.peek() {
-            let mut tokens = line.split_whitespace();
-            let Some(key) = tokens.next() else {
-                lines.next();
-                continue;
-            };
-            if key.parse::<Real>().is_ok() {
-                break;
-            }
-            let value = tokens.next().unwrap_or("");
-            let bad = |expected: &'static str| TerrainError::BadHeader {
-                line: i + 1,
-                key: key.to_string(),
-                found: line.trim().to_string(),
-                expected,
-            };
-            if tokens.next().is_some() {
-                return Err(bad("one value after the key"));
-            }
-            let count = |slot: &mut Option<usize>| -> Result<(), TerrainError> {
-                let n: usize = value
-                    .parse()
-                    .map_err(|_| bad("a whole number of samples"))?;
-                if slot.replace(n).is_some() {
-                    return Err(bad("the key once"));
-                }
-                Ok(())
-            };
-            let real = |expected: &'static str| -> Result<Real, TerrainError> {
-                value
-                    .parse::<Real>()
-                    .ok()
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| bad(expected))
-            };
-            match key.to_ascii_lowercase().as_str() {
-                "ncols" => count(&mut h.ncols)?,
-                "nrows" => count(&mut h.nrows)?,
-                k @ ("xllcorner" | "xllcenter") => {
-                    let v = real("a longitude in degrees")?;
-                    if h.x.replace((v, k == "xllcenter")).is_some() {
-                        return Err(bad("one of xllcorner / xllcenter"));
-                    }
-                }
-                k @ ("yllcorner" | "yllcenter") => {
-                    let v = real("a latitude in degrees")?;
-                    if h.y.replace((v, k == "yllcenter")).is_some() {
-                        return Err(bad("one of yllcorner / yllcenter"));
-                    }
-                }
-                "cellsize" => {
-                    let v = real("a positive step in degrees")?;
-                    if !(v > 0.0 && v <= 1.0) {
-                        return Err(bad("a positive step in degrees (at most 1)"));
-                    }
-                    if h.cellsize.replace(v).is_some() {
-                        return Err(bad("the key once"));
-                    }
-                }
-                "nodata_value" => {
-                    if h.nodata.replace(real("a number")?).is_some() {
-                        return Err(bad("the key once"));
-                    }
-                }
-                _ => {
-                    return Err(bad(
-                        "ncols, nrows, xllcorner/xllcenter, yllcorner/yllcenter, cellsize or NODATA_value",
-                    ));
-                }
-            }
-            lines.next();
-        }
-        let ncols = h.ncols.ok_or(TerrainError::MissingKey { key: "ncols" })?;
-        let nrows = h.nrows.ok_or(TerrainError::MissingKey { key: "nrows" })?;
-        let (x, x_center) = h.x.ok_or(TerrainError::MissingKey {
-            key: "xllcorner or xllcenter",
-        })?;
-        let (y, y_center) = h.y.ok_or(TerrainError::MissingKey {
-            key: "yllcorner or yllcenter",
-        })?;
-        let cs = h
-            .cellsize
-            .ok_or(TerrainError::MissingKey { key: "cellsize" })?;
-        check_size(ncols, nrows)?;
-        let expected = ncols * nrows;
-        let mut heights = Vec::with_capacity(expected);
-        for (i, line) in lines {
-            for token in line.split_whitespace() {
-                if heights.len() == expected {
-                    return Err(TerrainError::TrailingData {
-                        line: i + 1,
-                        expected,
-                    });
-                }
-                let v: Real = token
-                    .parse()
-                    .ok()
-                    .filter(|v: &Real| v.is_finite())
-                    .ok_or_else(|| TerrainError::BadSample {
-                        line: i + 1,
-                        token: token.to_string(),
-                    })?;
-                if h.nodata == Some(v) {
-                    heights.push(f32::NAN);
-                } else if (MIN_HEIGHT_M..=MAX_HEIGHT_M).contains(&v) {
-                    heights.push(v as f32);
-                } else {
-                    return Err(TerrainError::BadSample {
-                        line: i + 1,
-                        token: token.to_string(),
-                    });
-                }
-            }
-        }
-        if heights.len() < expected {
-            return Err(TerrainError::Truncated {
-                expected,
-                found: heights.len(),
-            });
-        }
-        let west = if x_center { x } else { x + 0.5 * cs };
-        let south = if y_center { y } else { y + 0.5 * cs };
-        let north = south + cs * (nrows - 1) as Real;
-        Self::from_samples(ncols, nrows, west, north, cs, cs, heights)
-    }
-
-    /// Parses an SRTM `.hgt` tile: a square of 1201 (3") or 3601 (1")
-    /// big-endian signed 16-bit heights (metres MSL), rows north to south,
-    /// −32768 a void. `file_name` gives the south-west corner, the centre
-    /// of the south-west sample, like `N45E007.hgt` or `S12W077.hgt` (any
-    /// directory before it and the `.hgt` extension are optional, letters
-    /// in any case).
-    ///
-    /// # Errors
-    /// [`TerrainError::HgtName`], [`TerrainError::HgtLength`],
-    /// [`TerrainError::NoData`].
-    pub fn from_hgt(file_name: &str, bytes: &[u8]) -> Result<Self, TerrainError> {
-        let (lat, lon) = hgt_corner(file_name).ok_or_else(|| TerrainError::HgtName {
-            name: file_name.to_string(),
-        })?;
-        let side = match bytes.len() {
-            2_884_802 => 1201,
-            25_934_402 => 3601,
-            found => return Err(TerrainError::HgtLength { found }),
-        };
-        let heights = bytes
-            .chunks_exact(2)
-            .map(|b| match i16::from_be_bytes([b[0], b[1]]) {
-                HGT_VOID => f32::NAN,
-                v => f32::from(v),
-            })
-            .collect();
-        let step = 1.0 / (side - 1) as Real;
-        Self::from_samples(side, side, lon, lat + 1.0, step, step, heights)
-    }
-
     /// `(ncols, nrows)`: samples west to east and north to south.
     pub fn size(&self) -> (usize, usize) {
         (self.ncols, self.nrows)
@@ -430,7 +208,11 @@ impl HeightGrid {
     }
 }
 
-fn check_size(ncols: usize, nrows: usize) -> Result<(), TerrainError> {
+/// Checks a grid's size: 2 … [`MAX_GRID_SIDE`] samples along each side.
+///
+/// # Errors
+/// [`TerrainError::Size`].
+pub fn check_size(ncols: usize, nrows: usize) -> Result<(), TerrainError> {
     if (2..=MAX_GRID_SIDE).contains(&ncols) && (2..=MAX_GRID_SIDE).contains(&nrows) {
         Ok(())
     } else {
@@ -440,32 +222,6 @@ fn check_size(ncols: usize, nrows: usize) -> Result<(), TerrainError> {
             max: MAX_GRID_SIDE,
         })
     }
-}
-
-/// `N45E007.hgt` → (45, 7); `S12W077` → (−12, −77).
-fn hgt_corner(file_name: &str) -> Option<(Real, Real)> {
-    let base = file_name.rsplit(['/', '\\']).next()?;
-    let stem = match base.len().checked_sub(4) {
-        Some(i) if base.is_char_boundary(i) && base[i..].eq_ignore_ascii_case(".hgt") => &base[..i],
-        _ => base,
-    };
-    let b = stem.as_bytes();
-    if b.len() != 7 || !b[1..3].iter().chain(&b[4..7]).all(u8::is_ascii_digit) {
-        return None;
-    }
-    let lat: Real = stem[1..3].parse().ok()?;
-    let lon: Real = stem[4..7].parse().ok()?;
-    let lat = match b[0].to_ascii_uppercase() {
-        b'N' => lat,
-        b'S' => -lat,
-        _ => return None,
-    };
-    let lon = match b[3].to_ascii_uppercase() {
-        b'E' => lon,
-        b'W' => -lon,
-        _ => return None,
-    };
-    ((-90.0..=89.0).contains(&lat) && (-180.0..=179.0).contains(&lon)).then_some((lat, lon))
 }
 
 /// Gives every NaN sample the value of the nearest valid one
@@ -702,88 +458,6 @@ mod tests {
         })
     }
 
-    /// A cone 1000 m high, 4 km in radius, at home; the plain at 500 m.
-    fn cone(f: &LocalFrame, lat_deg: Real, lon_deg: Real) -> Real {
-        let p = f.to_ned(&GeoPoint {
-            lat_deg,
-            lon_deg,
-            alt_msl_m: 500.0,
-        });
-        500.0 + (1000.0 - 0.25 * p.x.hypot(p.y)).max(0.0)
-    }
-
-    fn hgt_bytes(f: &LocalFrame, side: usize, lat0: Real, lon0: Real) -> Vec<u8> {
-        let step = 1.0 / (side - 1) as Real;
-        let mut out = Vec::with_capacity(side * side * 2);
-        for r in 0..side {
-            for c in 0..side {
-                let h = cone(f, lat0 + 1.0 - r as Real * step, lon0 + c as Real * step);
-                out.extend_from_slice(&(h.round() as i16).to_be_bytes());
-            }
-        }
-        out
-    }
-
-    /// An ESRI grid of the cone: 3" steps, 0.2° square around home.
-    fn esri_text(f: &LocalFrame, corner: bool) -> String {
-        let cs = 1.0 / 1200.0;
-        let (n, west, south) = (241, 7.4, 45.4);
-        let mut s = format!("ncols {n}\nNROWS {n}\n");
-        if corner {
-            s += &format!(
-                "xllcorner {}\nyllcorner {}\n",
-                west - cs / 2.0,
-                south - cs / 2.0
-            );
-        } else {
-            s += &format!("xllcenter {west}\nyllcenter {south}\n");
-        }
-        s += &format!("cellsize {cs}\nNODATA_value -9999\n");
-        for r in 0..n {
-            let row: Vec<String> = (0..n)
-                .map(|c| {
-                    let lat = south + (n - 1 - r) as Real * cs;
-                    format!("{:.3}", cone(f, lat, west + c as Real * cs))
-                })
-                .collect();
-            s += &row.join(" ");
-            s.push('\n');
-        }
-        s
-    }
-
-    #[test]
-    fn terrain_cone_agrees_between_esri_and_hgt() {
-        let f = frame();
-        let hgt = HeightGrid::from_hgt("tiles/N45E007.hgt", &hgt_bytes(&f, 1201, 45.0, 7.0))
-            .expect("hgt");
-        assert_eq!(hgt.size(), (1201, 1201));
-        let hgt = Terrain::placed(hgt, &f);
-        let mut rng = ChaCha8Rng::seed_from_u64(3);
-        for corner in [false, true] {
-            let esri = Terrain::placed(
-                HeightGrid::from_esri_ascii(&esri_text(&f, corner)).expect("esri"),
-                &f,
-            );
-            for _ in 0..2000 {
-                let (n, e) = (
-                    rng.random_range(-5000.0..5000.0),
-                    rng.random_range(-5000.0..5000.0),
-                );
-                let (a, b) = (hgt.height_msl_m(n, e), esri.height_msl_m(n, e));
-                assert!((a - b).abs() <= 0.5 + 1e-3, "{n} {e}: hgt {a} esri {b}");
-            }
-            // Near the apex, the map follows the cone within a sample step.
-            assert!((esri.height_msl_m(0.0, 0.0) - 1500.0).abs() < 20.0);
-            assert!((esri.height_msl_m(3000.0, 0.0) - 750.0).abs() < 1.0);
-            assert!((esri.height_msl_m(0.0, -6000.0) - 500.0).abs() < 1e-3);
-        }
-        // South and west tile names.
-        let g = HeightGrid::from_hgt("s12w077.HGT", &hgt_bytes(&f, 1201, -12.0, -77.0))
-            .expect("southern tile");
-        assert!((g.height_at_geo_m(-11.5, -76.5) - 500.0).abs() < 1e-9);
-    }
-
     #[test]
     fn terrain_bilinear_is_exact_on_a_tilted_plane() {
         // h = 100 + 2 per column east + 3 per row south.
@@ -834,97 +508,5 @@ mod tests {
         let pos = Vector3::new(100.0, 200.0, -50.0);
         let above = t.height_above_m(&pos, &f);
         assert!((above - (550.0 - plane(100.0, 200.0))).abs() < 0.01);
-    }
-
-    #[test]
-    fn terrain_flat_default_and_voids() {
-        let t = Terrain::default();
-        assert_eq!(t.height_msl_m(1e6, -1e6), 0.0);
-        assert_eq!(t.normal_ned(0.0, 0.0), Vector3::new(0.0, 0.0, -1.0));
-        let t = Terrain::flat(488.0);
-        // Home (the frame origin) at 500 m MSL, 10 m up: 22 m above 488 m.
-        assert_eq!(
-            t.height_above_m(&Vector3::new(0.0, 0.0, -10.0), &frame()),
-            22.0
-        );
-        let text = "ncols 3\nnrows 2\nxllcenter 7\nyllcenter 45\ncellsize 0.01\n\
-                    nodata_value -9999\n1 -9999 3\n-9999 -9999 6\n";
-        let g = HeightGrid::from_esri_ascii(text).expect("grid");
-        assert!((g.height_at_geo_m(45.01, 7.01) - 1.0).abs() < 1e-9);
-        assert!((g.height_at_geo_m(45.0, 7.0) - 1.0).abs() < 1e-9);
-        assert!((g.height_at_geo_m(45.0, 7.01) - 6.0).abs() < 1e-9);
-        let all_void = "ncols 2\nnrows 2\nxllcenter 7\nyllcenter 45\ncellsize 0.01\n\
-                        NODATA_value 0\n0 0\n0 0\n";
-        assert_eq!(
-            HeightGrid::from_esri_ascii(all_void),
-            Err(TerrainError::NoData)
-        );
-    }
-
-    #[test]
-    fn terrain_errors_name_what_is_wrong() {
-        let head = "ncols 2\nnrows 2\nxllcorner 7\nyllcorner 45\ncellsize 0.5\n";
-        assert_eq!(
-            HeightGrid::from_esri_ascii(&format!("{head}1 2\n3\n")),
-            Err(TerrainError::Truncated {
-                expected: 4,
-                found: 3
-            })
-        );
-        assert_eq!(
-            HeightGrid::from_esri_ascii(&format!("{head}1 2\n3 4 5\n")),
-            Err(TerrainError::TrailingData {
-                line: 7,
-                expected: 4
-            })
-        );
-        assert!(matches!(
-            HeightGrid::from_esri_ascii(&format!("{head}1 2\n3 x\n")),
-            Err(TerrainError::BadSample { line: 7, .. })
-        ));
-        match HeightGrid::from_esri_ascii("ncols two\n") {
-            Err(TerrainError::BadHeader { line: 1, key, .. }) => assert_eq!(key, "ncols"),
-            other => panic!("{other:?}"),
-        }
-        match HeightGrid::from_esri_ascii("ncols 2\nnrows 2\nfoo 3\n") {
-            Err(TerrainError::BadHeader { line: 3, key, .. }) => assert_eq!(key, "foo"),
-            other => panic!("{other:?}"),
-        }
-        assert_eq!(
-            HeightGrid::from_esri_ascii("ncols 2\nnrows 2\nxllcorner 7\ncellsize 1\n1 2 3 4"),
-            Err(TerrainError::MissingKey {
-                key: "yllcorner or yllcenter"
-            })
-        );
-        assert!(matches!(
-            HeightGrid::from_esri_ascii(
-                "ncols 5000\nnrows 2\nxllcorner 7\nyllcorner 45\ncellsize 0.0001\n"
-            ),
-            Err(TerrainError::Size { ncols: 5000, .. })
-        ));
-        // Projected metres are not degrees.
-        assert!(matches!(
-            HeightGrid::from_esri_ascii(
-                "ncols 2\nnrows 2\nxllcorner 480000\nyllcorner 5100000\ncellsize 0.5\n1 2 3 4\n"
-            ),
-            Err(TerrainError::OutsideEarth { .. })
-        ));
-        assert_eq!(
-            HeightGrid::from_hgt("N45E007.hgt", &[0; 1000]),
-            Err(TerrainError::HgtLength { found: 1000 })
-        );
-        assert_eq!(
-            HeightGrid::from_hgt("N45E007.hgt", &vec![0; 2_884_801]),
-            Err(TerrainError::HgtLength { found: 2_884_801 })
-        );
-        for name in ["X45E007.hgt", "N45E07.hgt", "N95E007.hgt", "dem.hgt", ""] {
-            assert!(
-                matches!(
-                    HeightGrid::from_hgt(name, &[0; 2_884_802]),
-                    Err(TerrainError::HgtName { .. })
-                ),
-                "{name}"
-            );
-        }
     }
 }

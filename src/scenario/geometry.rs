@@ -1,18 +1,19 @@
 //! The scenario's world geometry: `[terrain]`, `[water]` areas,
 //! `[[obstacle]]` and `[collisions]`, checked and turned into an
 //! [`Environment`]. Files (height maps, GeoJSON) are read here, at the
-//! edge; GeoJSON is parsed here too ([`super::geojson`]), height maps by
-//! the core.
+//! edge, and parsed here too ([`super::geojson`], [`super::heightmap`]):
+//! the core gets plain prisms and height samples.
 
 use std::path::Path;
 
 use serde::Deserialize;
 
 use super::geojson::from_geojson;
+use super::heightmap;
 use crate::config::{Checker, ConfigError, MAX_TERRAIN_FILE_BYTES, read_bytes, read_file};
 use crate::env::geodesy::LocalFrame;
 use crate::env::obstacles::{Obstacle, Obstacles};
-use crate::env::terrain::{HeightGrid, Terrain};
+use crate::env::terrain::Terrain;
 use crate::env::water::{Polygon, Water, WaterArea, WaterShape};
 use crate::env::{
     CHECK_RATE_RANGE_HZ, CollisionConfig, Environment, IMPACT_SPEED_RANGE_MPS, bounds,
@@ -197,10 +198,10 @@ fn terrain(
             let grid = if lower.ends_with(".hgt") {
                 let bytes = read_bytes(&path, MAX_TERRAIN_FILE_BYTES)?;
                 let stem = path.file_name().and_then(|s| s.to_str()).unwrap_or("");
-                HeightGrid::from_hgt(stem, &bytes).map_err(|e| key_err(e.to_string()))?
+                heightmap::from_hgt(stem, &bytes).map_err(|e| key_err(e.to_string()))?
             } else if lower.ends_with(".asc") {
                 let text = read_file(&path)?;
-                HeightGrid::from_esri_ascii(&text).map_err(|e| key_err(e.to_string()))?
+                heightmap::from_esri_ascii(&text).map_err(|e| key_err(e.to_string()))?
             } else {
                 return Err(key_err(
                     "expected an ESRI ASCII grid (.asc) or an SRTM tile (.hgt)".into(),

@@ -136,6 +136,7 @@
 pub mod faults;
 pub mod geojson;
 mod geometry;
+pub mod heightmap;
 mod impairment;
 mod layout;
 pub mod overrides;
