@@ -1,9 +1,10 @@
 //! The layer rule, checked on the source: the pure core (`model`, `control`,
 //! `vehicle`, `env`, `world`, `math`, `params`) imports nothing from the
 //! edges (`link`, `sim`, `scenario`, `config`, `airframe`, `http`, `cli`,
-//! `mission_file`, `record`) nor any I/O or protocol crate, holds no MAVLink scaling
-//! constants, and no two top-level modules import each other, directly or
-//! through others.
+//! `mission_file`, `record`) nor any I/O or protocol crate, parses no file
+//! format (GeoJSON and height maps are parsed in `scenario`), holds no
+//! MAVLink scaling constants, and no two top-level modules import each
+//! other, directly or through others.
 //!
 //! Unit-test modules (`#[cfg(test)]`, at the end of a file) are left out:
 //! like a crate's dev-dependencies, they may load a params file to test
@@ -35,6 +36,13 @@ const EDGE_CRATES: &[&str] = &[
     "clap",
     "indicatif",
 ];
+/// Crates that parse file formats: their parsers live at the edge
+/// (`scenario::geojson`, `scenario::heightmap`, `config`), which hands the
+/// core plain data.
+const FORMAT_CRATES: &[&str] = &["serde_json"];
+/// Core files allowed a format crate: `params/table.rs` walks the params
+/// as a `serde_json::Value` tree (no text is parsed there).
+const FORMAT_EXCEPTIONS: &[&str] = &["params/table.rs"];
 /// MAVLink's encodings, which belong in `link`: degE7 scaling (a factor
 /// next to `*` or `/`) and the force-disarm magic number (anywhere).
 const WIRE_FACTORS: &[&str] = &["1e7", "1.0e7", "10_000_000", "1e-7", "1.0e-7"];
@@ -185,6 +193,29 @@ fn the_core_imports_no_edge_module_and_no_io_or_protocol_crate() {
     assert!(
         bad.is_empty(),
         "the core reaches its edges:\n{}",
+        bad.join("\n")
+    );
+}
+
+#[test]
+fn the_core_parses_no_file_format() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut bad = Vec::new();
+    for s in sources()
+        .iter()
+        .filter(|s| CORE.contains(&s.module.as_str()))
+    {
+        let rel = s.file.strip_prefix(&src).expect("under src");
+        if FORMAT_EXCEPTIONS.iter().any(|e| rel == Path::new(e)) {
+            continue;
+        }
+        for c in crate_uses(&s.code, FORMAT_CRATES) {
+            bad.push(format!("{}: uses the {c} crate", s.file.display()));
+        }
+    }
+    assert!(
+        bad.is_empty(),
+        "the core parses a file format (parse it at the edge):\n{}",
         bad.join("\n")
     );
 }
