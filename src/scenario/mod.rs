@@ -134,7 +134,9 @@
 //! files of at most 16 MiB ([`crate::config::MAX_FILE_BYTES`]).
 
 pub mod faults;
+pub mod geojson;
 mod geometry;
+pub mod heightmap;
 mod impairment;
 mod layout;
 pub mod overrides;
