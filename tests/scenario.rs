@@ -479,3 +479,63 @@ fn sensor_keys_load_and_out_of_range_values_are_named() {
         expect_err(&p, key, words);
     }
 }
+
+// ---------------------------------------------------------------- port 0
+
+#[test]
+fn local_ports_0_are_picked_by_the_os_and_printed_as_bound() {
+    let p = write(
+        "ports_zero.toml",
+        "[[fleet]]\nparams = \"quad\"\ncount = 3\n[[fleet]]\nparams = \"rover\"\n\
+         [link]\ngcs_local_port = 0\napi_local_port = 0\n\
+         gcs_remote = \"127.0.0.1:0\"\napi_remote_port = 0\n",
+    );
+    let s = Scenario::load(&p).unwrap();
+    assert!(
+        s.vehicles
+            .iter()
+            .all(|v| v.gcs.local.port() == 0 && v.api.local.port() == 0)
+    );
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    let _guard = rt.enter();
+    let runner = mavswarm::sim::runner::Runner::bind(&s).expect("bind");
+    let lines = runner.describe();
+    assert_eq!(lines.len(), 4);
+    let mut bound = std::collections::HashSet::new();
+    for (i, line) in lines.iter().enumerate() {
+        // `vehicle I sysid S ... gcs LOCAL -> REMOTE api LOCAL -> REMOTE`
+        let words: Vec<&str> = line.split(' ').collect();
+        assert_eq!(words[1], i.to_string(), "{line}");
+        let port = |w: &str| w.rsplit(':').next().unwrap().parse::<u16>().unwrap();
+        let gcs = words.iter().position(|w| *w == "gcs").unwrap();
+        let api = words.iter().position(|w| *w == "api").unwrap();
+        let (gl, gr) = (port(words[gcs + 1]), port(words[gcs + 3]));
+        let (al, ar) = (port(words[api + 1]), port(words[api + 3]));
+        assert!(gl != 0 && al != 0, "bound ports printed, not 0: {line}");
+        assert_eq!((gr, ar), (0, 0), "no fixed remotes: {line}");
+        // The ports printed are the ones bound: nobody else can bind them.
+        for port in [gl, al] {
+            assert!(bound.insert(port), "port {port} twice");
+            assert!(
+                std::net::UdpSocket::bind(("127.0.0.1", port)).is_err(),
+                "{port} is bound by the fleet"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_port_past_65535_is_refused_and_0_is_offered() {
+    let p = write(
+        "ports_big.toml",
+        "[[fleet]]\nparams = \"quad\"\n[link]\napi_local_port = 70000\n",
+    );
+    expect_err(
+        &p,
+        "link.api_local_port",
+        "outside 0..=65535 (0: the OS picks)",
+    );
+}

@@ -687,9 +687,11 @@ impl UdpLink {
         self.pending.clear();
     }
 
-    /// Sends one datagram to the remote and every peer now.
+    /// Sends one datagram to the remote (unless its port is 0: no fixed
+    /// remote) and every peer now.
     fn send_datagram(&self, bytes: &[u8]) {
-        for to in std::iter::once(self.remote).chain(self.peers.iter().map(|(a, _)| *a)) {
+        let remote = Some(self.remote).filter(|r| r.port() != 0);
+        for to in remote.into_iter().chain(self.peers.iter().map(|(a, _)| *a)) {
             let counter = match try_send_to(&self.socket, bytes, to) {
                 Ok(_) => &self.counters.tx_datagrams,
                 Err(_) => &self.counters.tx_errors,

@@ -561,12 +561,15 @@ pub(super) fn plan_links(
             ),
         ));
     }
+    // 0: the OS picks the local ports (a remote 0: no fixed remote).
     let port16 = |v: Option<u32>, key: &str| -> Result<Option<u16>, ConfigError> {
         v.map(|p| {
-            u16::try_from(p)
-                .ok()
-                .filter(|p| *p > 0)
-                .ok_or_else(|| lc.fail(key, format!("port {p} is outside 1..=65535")))
+            u16::try_from(p).map_err(|_| {
+                lc.fail(
+                    key,
+                    format!("port {p} is outside 0..=65535 (0: the OS picks)"),
+                )
+            })
         })
         .transpose()
     };

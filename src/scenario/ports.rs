@@ -16,7 +16,10 @@
 //! Roles are placed in that order of priority. A role set in the scenario's
 //! `[link]` table is fixed: its ports are `base + i` (GCS remote:
 //! `port + 10·k`) and any overlap with another use is rejected with an error
-//! naming both uses. A role left at its default keeps its preferred port for
+//! naming both uses. A role set to 0 takes no ports of the plan: each
+//! vehicle's local socket binds port 0, so the OS picks a free port (the
+//! runner prints and lists the ports bound), and a remote port 0 means no
+//! fixed remote: the link answers only the peers that send to it. A role left at its default keeps its preferred port for
 //! every vehicle up to the first one whose preferred port is already taken
 //! (or beyond 65535); that vehicle and every later one move to the role's
 //! block: the first range of ports `start + i` with `start` a multiple of
@@ -232,8 +235,17 @@ impl PortMap {
 
     /// A free port for `role`: `preferred` when free, otherwise the first
     /// free port from [`BLOCK_FLOOR`] on (used for vehicles spawned while
-    /// running).
-    pub fn take_near(&mut self, preferred: u32, role: Role) -> Result<u16, PortError> {
+    /// running). With `os_picks` (the role's scenario port is 0) it takes
+    /// nothing and returns 0.
+    pub fn take_near(
+        &mut self,
+        preferred: u32,
+        role: Role,
+        os_picks: bool,
+    ) -> Result<u16, PortError> {
+        if os_picks {
+            return Ok(0);
+        }
         let p = if preferred < 65_536 && preferred > 0 && self.owner(preferred as u16).is_none() {
             preferred as u16
         } else {
@@ -293,6 +305,8 @@ fn place_role(
 ) -> Result<Vec<u16>, PortError> {
     let mut out = Vec::with_capacity(count);
     match base {
+        // Port 0: the OS picks (a local socket) or no fixed remote.
+        Some(0) => out.resize(count, 0),
         Some(b) => {
             for i in 0..count {
                 let p = fixed_port(b, i, stride, role(i))?;
@@ -383,7 +397,13 @@ pub fn plan(
         let more = place_role(
             &mut map,
             (networks - 1, floor),
-            bases.gcs_remote.map(|_| u16::try_from(first).unwrap_or(0)),
+            bases.gcs_remote.map(|b| {
+                if b == 0 {
+                    0
+                } else {
+                    u16::try_from(first).unwrap_or(0)
+                }
+            }),
             u16::try_from(first).unwrap_or(0),
             NETWORK_GCS_STRIDE,
             |k| Role::GcsRemote(k + 1),
@@ -470,6 +490,37 @@ mod tests {
         // to the blocks the default fleet uses.
         let (p, _) = plan(40, 1, |_| 0, bases).unwrap();
         assert!(p[39].api_remote >= 30_000, "{:?}", p[39]);
+    }
+
+    #[test]
+    fn port_zero_takes_no_ports() {
+        let bases = PortBases {
+            gcs_remote: Some(0),
+            gcs_local: Some(0),
+            api_local: Some(0),
+            api_remote: Some(0),
+            port_base: None,
+        };
+        let (p, map) = plan(300, 2, |i| i / NETWORK_SIZE, bases).unwrap();
+        assert!(
+            p.iter()
+                .all(|v| (v.gcs_remote, v.gcs_local, v.api_local, v.api_remote) == (0, 0, 0, 0))
+        );
+        assert_eq!(map.owner(0), None);
+        // Local ports 0 beside default remotes: the remotes keep PX4's.
+        let bases = PortBases {
+            gcs_local: Some(0),
+            api_local: Some(0),
+            ..PortBases::default()
+        };
+        let (p, _) = plan(3, 1, |_| 0, bases).unwrap();
+        assert_eq!(
+            (p[2].gcs_local, p[2].api_remote, p[2].gcs_remote),
+            (0, 14542, 14550)
+        );
+        let mut map = PortMap::default();
+        assert_eq!(map.take_near(20_000, Role::GcsLocal(3), true), Ok(0));
+        assert_eq!(map.owner(0), None);
     }
 
     #[test]

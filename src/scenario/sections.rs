@@ -215,18 +215,21 @@ pub(super) struct LinkSection {
     pub(super) bind: IpAddr,
     pub(super) first_sysid: u32,
     /// Vehicle 0's GCS local port, 1 … 65535 (vehicle i: + i; default:
-    /// the port plan's 18570).
+    /// the port plan's 18570); 0: every vehicle's port is picked by the OS
+    /// (printed at start, listed by `GET /vehicles`).
     pub(super) gcs_local_port: Option<u32>,
     /// Where the GCS link streams, `"ip:port"` (default
-    /// `127.0.0.1:14550`, shared by the fleet as PX4 SITL does).
+    /// `127.0.0.1:14550`, shared by the fleet as PX4 SITL does); port 0:
+    /// no fixed remote, the link answers only whoever sends to it.
     pub(super) gcs_remote: Option<SocketAddr>,
     /// Vehicle 0's API local port, 1 … 65535 (vehicle i: + i; default:
-    /// the port plan's 14580).
+    /// the port plan's 14580); 0: picked by the OS, as `gcs_local_port`.
     pub(super) api_local_port: Option<u32>,
     /// Where the API links stream: the address (default `127.0.0.1`).
     pub(super) api_remote_ip: IpAddr,
     /// Vehicle 0's API remote port, 1 … 65535 (vehicle i: + i; default
-    /// 14540, PX4's offboard port).
+    /// 14540, PX4's offboard port); 0: no fixed remote, the API link
+    /// answers only whoever sends to it.
     pub(super) api_remote_port: Option<u32>,
     /// `[link.signing]`: MAVLink 2 signing for the fleet or per vehicle
     /// (docs/signing.md).

@@ -155,14 +155,15 @@ impl Runner {
         let [g0, a0, r0] = self.link.first_ports.map(u32::from);
         let ports = &mut self.link.ports;
         let conflict = |e: crate::scenario::ports::PortError| ControlError::Conflict(e.to_string());
+        // A first port 0 (the OS picks, or no fixed remote) stays 0.
         let gcs_local = ports
-            .take_near(g0 + id, Role::GcsLocal(i))
+            .take_near(g0 + id, Role::GcsLocal(i), g0 == 0)
             .map_err(conflict)?;
         let api_local = ports
-            .take_near(a0 + id, Role::ApiLocal(i))
+            .take_near(a0 + id, Role::ApiLocal(i), a0 == 0)
             .map_err(conflict)?;
         let api_remote = ports
-            .take_near(r0 + id, Role::ApiRemote(i))
+            .take_near(r0 + id, Role::ApiRemote(i), r0 == 0)
             .map_err(conflict)?;
         let gcs = (
             SocketAddr::new(self.link.bind, gcs_local),
@@ -176,7 +177,9 @@ impl Runner {
             Ok(x) => Ok(x),
             Err(e) => {
                 for p in [gcs_local, api_local, api_remote] {
-                    self.link.ports.release(p);
+                    if p != 0 {
+                        self.link.ports.release(p);
+                    }
                 }
                 // With the OS's reason (`Address already in use`).
                 let mut why = e.to_string();
@@ -334,7 +337,9 @@ impl Runner {
                         (v.api.local.port(), Role::ApiLocal(i)),
                         (v.api.remote.port(), Role::ApiRemote(i)),
                     ] {
-                        let _ = self.link.ports.take(p, role);
+                        if p != 0 {
+                            let _ = self.link.ports.take(p, role);
+                        }
                     }
                     match bind_links(
                         id,

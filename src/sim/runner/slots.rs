@@ -251,7 +251,11 @@ impl Runner {
                     let p = self
                         .link
                         .ports
-                        .take_near(base + NETWORK_GCS_STRIDE * k as u32, Role::GcsRemote(k))
+                        .take_near(
+                            base + NETWORK_GCS_STRIDE * k as u32,
+                            Role::GcsRemote(k),
+                            base == 0,
+                        )
                         .map_err(|e| ControlError::Conflict(e.to_string()))?;
                     self.link.network_gcs_ports.push(p);
                 }
