@@ -502,8 +502,10 @@ impl World {
 
     /// A hash of every agent's state, for determinism checks and golden
     /// files: the tick, and per agent its time, pose, velocity, rates,
-    /// attitude, arming, mode and landed state. FNV-1a over little-endian
-    /// bytes: the same on every platform and toolchain (unlike the standard
+    /// attitude, arming, mode, landed state, battery (state of charge,
+    /// charge and energy drawn), mission progress (current item and state)
+    /// and the body's actuator commands. FNV-1a over little-endian bytes:
+    /// the same on every platform and toolchain (unlike the standard
     /// library's hasher, which may change between releases).
     pub fn state_hash(&self) -> u64 {
         use std::hash::Hasher;
@@ -522,6 +524,23 @@ impl World {
             }
             h.write(&[u8::from(a.armed())]);
             h.write(format!("{:?}/{:?}", a.mode(), a.landed_state()).as_bytes());
+            let b = a.battery();
+            for v in [b.soc(), b.consumed_mah(), b.energy_j()] {
+                h.write(&v.to_bits().to_le_bytes());
+            }
+            let m = a.mission();
+            h.write(&m.current().to_le_bytes());
+            h.write(format!("{:?}", m.state()).as_bytes());
+            for u in a.actuators() {
+                // A tag byte: an unused channel hashes apart from every value.
+                match u {
+                    Some(v) => {
+                        h.write(&[1]);
+                        h.write(&v.to_bits().to_le_bytes());
+                    }
+                    None => h.write(&[0]),
+                }
+            }
         }
         h.finish()
     }
