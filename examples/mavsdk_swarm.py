@@ -6,7 +6,7 @@ a line formation, then a circle, keeping a minimum separation, and land.
     python examples/mavsdk_swarm.py --api-ports 14540,14541 # a running `mavswarm run --fleet quad:2`
 
 Without --api-ports the script starts `mavswarm run --fleet quad:N` itself
-on free ports (the mavswarm Python package: `pip install ./python`, or run
+on ports the OS picks (the mavswarm Python package: `pip install ./python`, or run
 from the repository, which finds python/ itself).
 
 Separation is kept by construction: every change of formation is flown
@@ -134,27 +134,28 @@ def circle(n: int, spacing: float, north: float) -> list[tuple[float, float]]:
     return [(north + r * math.cos(2 * math.pi * i / n), r * math.sin(2 * math.pi * i / n)) for i in range(n)]
 
 
-async def connect(ports: list[int], timeout_s: float = 20.0):
+async def connect(urls: list[str], timeout_s: float = 20.0):
     log_subscribe(lambda level, msg, file, line: True)  # MAVSDK's own logging off
     cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
     m = Mavsdk(cfg)
     await m.__aenter__()
-    for port in ports:
-        await m.add_any_connection(f"udpin://127.0.0.1:{port}")
+    for url in urls:
+        await m.add_any_connection(url)
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         found = {}
         for s in await m.get_systems():
             if await s.is_connected() and await s.has_autopilot():
                 found[await s.get_system_id()] = s
-        if len(found) >= len(ports):
+        if len(found) >= len(urls):
             return m, [Drone(k, found[k]) for k in sorted(found)]
         await asyncio.sleep(0.2)
-    raise TimeoutError(f"only {len(found)} of {len(ports)} vehicles connected")
+    raise TimeoutError(f"only {len(found)} of {len(urls)} vehicles connected")
 
 
-async def fly(ports: list[int], args: argparse.Namespace) -> int:
-    m, drones = await connect(ports)
+async def fly(urls: list[str], args: argparse.Namespace) -> int:
+    """Flies the swarm over the MAVSDK connection URLs `urls`."""
+    m, drones = await connect(urls)
     try:
         swarm = Swarm(drones, args.min_separation_m, args.speed)
         tasks = [asyncio.ensure_future(d.watch()) for d in drones] + [asyncio.ensure_future(swarm.monitor())]
@@ -202,22 +203,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--layer-m", type=float, default=3.0, help="vertical distance of the transit layers, m")
     p.add_argument("--min-separation-m", type=float, default=2.5, help="smallest distance allowed, m")
     p.add_argument("--binary", help="the mavswarm binary (default: MAVSWARM_BIN, the package's, PATH)")
-    p.add_argument("--port-range", default=None, help="free ports to pick from, LO-HI")
     args = p.parse_args(argv)
 
     if args.api_ports:
-        return asyncio.run(fly([int(x) for x in args.api_ports.split(",")], args))
+        return asyncio.run(fly([f"udpin://127.0.0.1:{int(x)}" for x in args.api_ports.split(",")], args))
     try:
         import mavswarm
     except ImportError:  # running from the repository
         sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
         import mavswarm
-    from mavswarm.fleet import parse_port_range
-
-    kw = {"port_range": parse_port_range(args.port_range)} if args.port_range else {}
-    with mavswarm.running_fleet(fleet=[f"quad:{args.count}"], speed=args.speed, binary=args.binary, **kw) as f:
-        print(f"started {len(f.vehicles)} quads: MAVSDK ports {[v.api_remote for v in f.vehicles]}", flush=True)
-        return asyncio.run(fly([v.api_remote for v in f.vehicles], args))
+    with mavswarm.running_fleet(fleet=[f"quad:{args.count}"], speed=args.speed, binary=args.binary) as f:
+        print(f"started {len(f.vehicles)} quads: MAVSDK {[v.mavsdk for v in f.vehicles]}", flush=True)
+        return asyncio.run(fly([v.mavsdk for v in f.vehicles], args))
 
 
 if __name__ == "__main__":

@@ -125,7 +125,6 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seconds", type=float, default=90.0, help="simulated seconds to get there")
     p.add_argument("--speed", type=float, default=1.0, help="--speed of the fleet started here")
     p.add_argument("--binary", help="the mavswarm binary (default: MAVSWARM_BIN, the package's, PATH)")
-    p.add_argument("--port-range", default=None, help="free ports to pick from, LO-HI")
     args = p.parse_args(argv)
     if args.gcs_port:
         return fly(args.gcs_port, args.count, args.seconds)
@@ -134,11 +133,8 @@ def main(argv: list[str] | None = None) -> int:
     except ImportError:  # running from the repository
         sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
         import mavswarm
-    from mavswarm.fleet import parse_port_range
-
-    kw = {"port_range": parse_port_range(args.port_range)} if args.port_range else {}
     specs = ["quad:1", "plane:1", "rover:1", "boat:1"]
-    with mavswarm.running_fleet(fleet=specs, speed=args.speed, binary=args.binary, **kw) as f:
+    with mavswarm.running_fleet(fleet=specs, speed=args.speed, binary=args.binary) as f:
         return fly(f.vehicles[0].gcs_remote, len(f.vehicles), args.seconds)
 
 

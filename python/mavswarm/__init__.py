@@ -9,7 +9,7 @@ fixtures. The answers are typed (`mavswarm.types`; the package ships
 from .binary import find_binary, installed_binary
 from .control import Control, ControlError
 from .types import Battery, Clock, Event, Events, Fault, LinkCounters, Spawned, VehicleState
-from .fleet import Fleet, Vehicle, free_port_base, launch_fleet, link_table, parse_vehicle, running_fleet
+from .fleet import Fleet, Vehicle, launch_fleet, link_table, mavsdk_url, os_link_table, parse_vehicle, reserve_ports, running_fleet
 
 __all__ = [
     "Battery",
@@ -25,10 +25,12 @@ __all__ = [
     "Fleet",
     "Vehicle",
     "find_binary",
-    "free_port_base",
     "installed_binary",
     "launch_fleet",
     "link_table",
+    "mavsdk_url",
+    "os_link_table",
+    "reserve_ports",
     "parse_vehicle",
     "running_fleet",
 ]

@@ -2,6 +2,15 @@
 waiting until every vehicle heartbeats and is ready to arm, and stopping
 it again.
 
+Ports: by default the vehicles bind ports the OS picks (`[link]
+gcs_local_port = 0`, `api_local_port = 0`); the fleet's lines at start say
+which. The ports the vehicles stream to (the GCS port, the API ports) are
+bound first, here, and held while the fleet runs (`reserve_ports`): a
+client that binds with SO_REUSEADDR (pymavlink and MAVProxy `udpin:`,
+DroneKit, `helpers.udp_socket`) binds the same port over the reservation
+and from then on receives its datagrams. No port is picked free and bound
+again later, so parallel fleets never race for one.
+
 `launch_fleet(...)` returns a running Fleet (stop it with `fleet.stop()`
 or use it as a context manager); the pytest plugin's fixtures are built
 on it.
@@ -11,7 +20,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import random
 import re
 import signal
 import socket
@@ -47,11 +55,6 @@ KINDS = {
     "surface_boat": "boat",
 }
 
-#: Where free port bases are looked for unless told otherwise
-#: (`--mavswarm-port-range`, MAVSWARM_PORT_RANGE): below Linux's ephemeral
-#: range and above PX4 SITL's ports.
-DEFAULT_PORT_RANGE = (20000, 32000)
-
 # SYS_STATUS: the pre-arm check bit (MAV_SYS_STATUS_PREARM_CHECK).
 _PREARM_CHECK = 0x10000000
 # Output lines kept per fleet (older ones are dropped).
@@ -62,6 +65,21 @@ _MAX_REMEMBERED = 32
 # Every fleet started since the pytest plugin last cleared it (the plugin
 # attaches their output to a failing test's report).
 started_fleets: list[Fleet] = []
+
+
+# Fleets started and not stopped yet (for `mavsdk_url`).
+_running: list[Fleet] = []
+
+
+def mavsdk_url(api_remote: int) -> str:
+    """A MAVSDK URL for the vehicle whose API link streams to `api_remote`:
+    its `Vehicle.mavsdk` when a running fleet has it, else `udpin://` on
+    the port (a fleet on PX4's ports, or one this process did not start)."""
+    for f in _running:
+        for v in f.vehicles:
+            if v.api_remote == api_remote:
+                return v.mavsdk
+    return f"udpin://127.0.0.1:{api_remote}"
 
 
 def port_of(addr: str) -> int:
@@ -104,8 +122,10 @@ class Vehicle:
 
     @property
     def mavsdk(self) -> str:
-        """A MAVSDK connection URL for this vehicle's API link alone."""
-        return f"udpin://127.0.0.1:{self.api_remote}"
+        """A MAVSDK connection URL for this vehicle's API link alone:
+        `udpout://` to the API port it bound (it answers whoever sends to
+        it; MAVSDK cannot bind the API port a fleet holds for it)."""
+        return f"udpout://127.0.0.1:{self.api_local}"
 
 
 def parse_vehicle(line: str) -> Vehicle | None:
@@ -137,7 +157,7 @@ class Fleet:
     control_url: str | None = None
     #: `--record DIR`, when asked for.
     record_dir: Path | None = None
-    #: The first port of the ports chosen for the fleet (None: the scenario's).
+    #: The fixed port base given (None: ports the OS picked, or the scenario's).
     port_base: int | None = None
     #: The command line run.
     argv: list[str] = field(default_factory=list)
@@ -318,6 +338,7 @@ class Fleet:
     def stop(self) -> int:
         """SIGTERM, wait (SIGKILL after 10 s), return the exit code (0 on a
         clean stop). Idempotent."""
+        _running[:] = [f for f in _running if f is not self]
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGTERM)
             try:
@@ -350,43 +371,39 @@ def link_table(port_base: int, stride: int = 100) -> str:
     )
 
 
-def _udp_free(port: int) -> bool:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        s.bind(("127.0.0.1", port))
-        return True
-    except OSError:
-        return False
-    finally:
-        s.close()
-
-
-def free_port_base(count: int, port_range: tuple[int, int] = DEFAULT_PORT_RANGE, tries: int = 200,
-                   rng: random.Random | None = None) -> int:
-    """A base `b` (a multiple of 10) in `port_range` with the `count` UDP
-    ports `b .. b+count-1` all free on 127.0.0.1 now (checked by binding
-    each), picked at random so parallel callers rarely collide."""
-    lo, hi = port_range
-    rng = rng or random.Random()
-    first, last = (lo + 9) // 10, (hi - count + 1) // 10
-    if last < first:
-        raise ValueError(f"port range {lo}-{hi} holds no {count} ports")
+def reserve_ports(count: int, stride: int = 1, tries: int = 50) -> list[socket.socket]:
+    """`count` UDP ports `stride` apart on 127.0.0.1, bound now and held
+    (the first one picked by the OS). Each socket gets SO_REUSEADDR after its
+    bind: the OS never hands the port to another socket binding port 0,
+    while a client that binds it with SO_REUSEADDR on purpose takes over
+    its datagrams (Linux delivers to the newest such socket). Close them to
+    free the ports."""
     for _ in range(tries):
-        b = 10 * rng.randint(first, last)
-        if all(_udp_free(p) for p in range(b, b + count)):
-            return b
-    raise RuntimeError(f"no {count} free UDP ports in {lo}-{hi} after {tries} tries")
+        held: list[socket.socket] = []
+        try:
+            for k in range(count):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                held.append(s)
+                s.bind(("127.0.0.1", 0 if k == 0 else held[0].getsockname()[1] + stride * k))
+                s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                s.setblocking(False)
+            return held
+        except OSError:
+            for s in held:
+                s.close()
+    raise RuntimeError(f"no {count} free UDP ports {stride} apart after {tries} tries")
 
 
-def parse_port_range(text: str) -> tuple[int, int]:
-    """`LO-HI` as a pair of ports (1024 <= LO < HI <= 65535)."""
-    try:
-        lo, hi = (int(x) for x in text.split("-"))
-    except ValueError:
-        raise ValueError(f"port range {text!r}: expected LO-HI, like 20000-32000") from None
-    if not 1024 <= lo < hi <= 65535:
-        raise ValueError(f"port range {text!r}: expected 1024 <= LO < HI <= 65535")
-    return lo, hi
+def os_link_table(gcs_remote: int, api_remote: int) -> str:
+    """A [link] table whose vehicles bind ports the OS picks, streaming to
+    the GCS port `gcs_remote` and to the API ports `api_remote + i`."""
+    return (
+        "[link]\n"
+        "gcs_local_port = 0\n"
+        "api_local_port = 0\n"
+        f'gcs_remote = "127.0.0.1:{gcs_remote}"\n'
+        f"api_remote_port = {api_remote}\n"
+    )
 
 
 def _fleet_count(specs: Sequence[str]) -> int:
@@ -419,6 +436,19 @@ def _scenario_count(text: str) -> int | None:
 
 
 _HAS_LINK = re.compile(r"^\s*(\[link\]|link\s*\.|link\s*=)", re.MULTILINE)
+_LINK_HEADER = re.compile(r"^\[link\][ \t]*(#.*)?$", re.MULTILINE)
+_LINK_PORT_KEY = re.compile(r"^\s*(gcs_local_port|api_local_port|gcs_remote|api_remote_port)\s*=", re.MULTILINE)
+
+
+def _with_ports(text: str, table: str) -> str | None:
+    """`text` with the port keys of `table` added to its own `[link]` table
+    (one without port keys, e.g. a signing test's), or None when it has
+    none or sets ports itself."""
+    m = _LINK_HEADER.search(text)
+    if m is None or _LINK_PORT_KEY.search(text):
+        return None
+    keys = table.split("\n", 1)[1]
+    return text[: m.end()] + "\n" + keys.rstrip("\n") + text[m.end():]
 
 
 def _start(argv: list[str], cwd: Path, timeout: float, env: dict[str, str] | None) -> Fleet:
@@ -468,9 +498,9 @@ def launch_fleet(
     args: Sequence[str] = (),
     scenario_text: str | None = None,
     port_base: int | str | None = "auto",
-    port_range: tuple[int, int] | None = None,
     spare_vehicles: int = 4,
-    port_stride: int | None = None,
+    gcs_remote: int | None = None,
+    api_remote: int | None = None,
     speed: float | None = None,
     control: bool = True,
     record: str | os.PathLike[str] | None = None,
@@ -488,14 +518,14 @@ def launch_fleet(
     - `scenario`: a scenario file; `scenario_text`: scenario TOML instead
       (written to a temporary file in `cwd`, so relative paths resolve
       from there); neither: only the `fleet` specs (`"quad:2"`, ...).
-    - `port_base`: `"auto"` picks free ports in `port_range` (default
-      MAVSWARM_PORT_RANGE or 20000-32000) and adds a [link] table; an int
-      uses that base; None keeps the scenario's ports (or PX4's defaults).
-      A scenario that has its own [link] table keeps its ports.
-    - `spare_vehicles`: ports kept free for vehicles spawned later.
-    - `port_stride`: the distance between the four port roles (see
-      `link_table`): by default the fleet's size plus the spares rounded
-      up to ten with `"auto"`, 100 with an int `port_base`.
+    - `port_base`: `"auto"` (the default) adds a [link] table whose
+      vehicles bind ports the OS picks and stream to ports held for the
+      fleet (see the module docs; `gcs_remote` / `api_remote` give a port
+      a client bound already instead); an int gives the fleet fixed ports
+      from that base (`link_table`); None keeps the scenario's ports (or
+      PX4's defaults). A scenario that has its own [link] table keeps its
+      ports.
+    - `spare_vehicles`: API ports held for vehicles spawned later.
     - `speed`: `--speed`; `control`: serve the control endpoint on a free
       port (`fleet.control`); `record`: `--record DIR`.
     - `binary`: the binary (default: find_binary()).
@@ -519,64 +549,74 @@ def launch_fleet(
     if scenario is not None:
         text = Path(scenario).read_text()
         scenario_dir = Path(scenario).resolve().parent
-    if port_base == "auto" and text is not None and _HAS_LINK.search(text):
+    own_link = port_base == "auto" and text is not None and _HAS_LINK.search(text)
+    if own_link and (_LINK_PORT_KEY.search(text) or not _LINK_HEADER.search(text)):
         port_base = None  # the scenario's own [link] ports
     if port_base == "auto" and text is None and not fleet and "--fleet" not in argv_tail:
         port_base = None  # the built-in default fleet: PX4's ports
 
     in_scenario = 0 if text is None else (_scenario_count(text) or 10)
     count = _fleet_count([*fleet, *_specs_in(argv_tail)]) + in_scenario
-    stride = port_stride or (max(10, -(-(count + spare_vehicles) // 10) * 10) if port_base == "auto" else 100)
-    if port_range is None:
-        env_range = os.environ.get("MAVSWARM_PORT_RANGE")
-        port_range = parse_port_range(env_range) if env_range else DEFAULT_PORT_RANGE
     exe = find_binary(binary)
 
-    attempts = 5 if port_base == "auto" else 1
-    for attempt in range(attempts):
-        base = free_port_base(4 * stride, port_range) if port_base == "auto" else port_base
-        cleanup: list[Callable[[], None]] = []
-        head: list[str] = []
-        if text is not None or base is not None:
-            body = (text if text is not None else "fleet = []\n")
-            if base is not None:
-                body += "\n" + link_table(int(base), stride)
-            if scenario is not None and base is None:
-                head = [str(scenario)]
-            else:
-                try:
-                    tmp = tempfile.NamedTemporaryFile("w", suffix=".toml", prefix=".mavswarm-", delete=False,
-                                                      dir=scenario_dir)
-                except OSError:  # a read-only folder: relative paths in it will not resolve
-                    tmp = tempfile.NamedTemporaryFile("w", suffix=".toml", prefix=".mavswarm-", delete=False)
-                tmp.write(body)
-                tmp.close()
-                cleanup.append(lambda name=tmp.name: os.unlink(name))
-                head = [tmp.name]
-        argv = [exe, "run", *head, *argv_tail]
-        try:
-            f = _start(argv, run_dir, timeout, env)
-        except RuntimeError as e:
-            for c in cleanup:
-                c()
-            # Another process took one of the ports between the check and
-            # the bind: try other ports.
-            if attempt + 1 < attempts and "already in use" in str(e):
-                continue
-            raise
-        f.record_dir = record_dir
-        f.port_base = None if base is None else int(base)
-        f._cleanup = cleanup
-        started_fleets.append(f)
-        del started_fleets[:-_MAX_REMEMBERED]
-        if wait_ready and f.vehicles:
+    held: list[socket.socket] = []
+    table = ""
+    if port_base == "auto":
+        if gcs_remote is None:
+            # One GCS port per MAVLink network of 254 (10 apart, as the
+            # binary places them).
+            gcs = reserve_ports(max(1, -(-count // 254)), stride=10)
+            held += gcs
+            gcs_remote = gcs[0].getsockname()[1]
+        if api_remote is None:  # (0: no fixed remote, the API links answer who sends)
+            api = reserve_ports(max(1, count + spare_vehicles))
+            held += api
+            api_remote = api[0].getsockname()[1]
+        table = os_link_table(gcs_remote, api_remote)
+        merged = None if text is None else _with_ports(text, table)
+        if merged is not None:  # into the scenario's own [link] table
+            text, table = merged, ""
+            scenario = None
+    elif port_base is not None:
+        table = link_table(int(port_base))
+    cleanup: list[Callable[[], None]] = [s.close for s in held]
+    head: list[str] = []
+    if text is not None or table:
+        body = (text if text is not None else "fleet = []\n")
+        if table:
+            body += "\n" + table
+        if scenario is not None and not table:
+            head = [str(scenario)]
+        else:
             try:
-                f.wait_ready(timeout=ready_timeout)
-            except BaseException:
-                f.stop()
-                raise
-        return f
-    raise AssertionError("unreachable")
+                tmp = tempfile.NamedTemporaryFile("w", suffix=".toml", prefix=".mavswarm-", delete=False,
+                                                  dir=scenario_dir)
+            except OSError:  # a read-only folder: relative paths in it will not resolve
+                tmp = tempfile.NamedTemporaryFile("w", suffix=".toml", prefix=".mavswarm-", delete=False)
+            tmp.write(body)
+            tmp.close()
+            cleanup.append(lambda name=tmp.name: os.unlink(name))
+            head = [tmp.name]
+    argv = [exe, "run", *head, *argv_tail]
+    try:
+        f = _start(argv, run_dir, timeout, env)
+    except BaseException:
+        for c in cleanup:
+            c()
+        raise
+    f.record_dir = record_dir
+    f.port_base = None if port_base in (None, "auto") else int(port_base)
+    f._cleanup = cleanup
+    started_fleets.append(f)
+    del started_fleets[:-_MAX_REMEMBERED]
+    _running.append(f)
+    if wait_ready and f.vehicles:
+        try:
+            f.wait_ready(timeout=ready_timeout)
+        except BaseException:
+            f.stop()
+            raise
+    return f
 
 
 @contextlib.contextmanager

@@ -5,6 +5,9 @@ report.
 
 Fixtures:
 
+Every fleet binds ports the OS picks and streams to ports held for it
+(see `mavswarm.fleet`), so fleets of parallel tests never collide.
+
 - `mavswarm_fleet`: one fleet per test, configured by the marker
   `@pytest.mark.mavswarm(scenario=..., fleet=[...], ...)` (the keywords of
   `mavswarm.launch_fleet`); without it, one PX4 quad;
@@ -15,8 +18,7 @@ Fixtures:
 
 Options: `--mavswarm-bin PATH` (else MAVSWARM_BIN, the binary installed
 with the package, PATH), `--mavswarm-speed X` (the fixtures' default
-`--speed`), `--mavswarm-port-range LO-HI` (where free ports are picked;
-also the ini option `mavswarm_port_range` and MAVSWARM_PORT_RANGE).
+`--speed`).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from typing import Any
 import pytest
 
 from . import fleet as _fleet
-from .fleet import Fleet, launch_fleet, parse_port_range
+from .fleet import Fleet, launch_fleet
 
 # Output lines attached to a failing test's report per fleet.
 REPORT_LINES = 200
@@ -40,9 +42,6 @@ def pytest_addoption(parser: pytest.Parser) -> None:
                     help="the mavswarm binary (default: MAVSWARM_BIN, the one installed with the package, PATH)")
     group.addoption("--mavswarm-speed", default=None, type=float, metavar="X",
                     help="default --speed of the fleets the fixtures start (simulated s per wall s)")
-    group.addoption("--mavswarm-port-range", default=None, metavar="LO-HI",
-                    help="UDP ports the fixtures pick free port bases from (default 20000-32000)")
-    parser.addini("mavswarm_port_range", "UDP ports the fixtures pick free port bases from (LO-HI)", default="")
     parser.addini("mavswarm_session_fleet", "--fleet specs of mavswarm_fleet_session", type="args",
                   default=["quad:1"])
 
@@ -60,15 +59,12 @@ def _defaults(config: pytest.Config) -> dict[str, Any]:
     speed = config.getoption("--mavswarm-speed")
     if speed is not None:
         kw["speed"] = speed
-    text = config.getoption("--mavswarm-port-range") or config.getini("mavswarm_port_range")
-    if text:
-        kw["port_range"] = parse_port_range(text)
     return kw
 
 
 class FleetFactory:
     """Starts fleets with `launch_fleet` and the session's defaults
-    (binary, speed, port range); `close()` stops them all."""
+    (binary, speed); `close()` stops them all."""
 
     def __init__(self, defaults: dict[str, Any]):
         self.defaults = defaults

@@ -4,15 +4,13 @@ all the process handling, and the package's pytest plugin (its fixtures
 `mavswarm_fleet`, `mavswarm_fleet_factory`, ...), loaded from python/ so
 the tests need no build of the package.
 
-Every fleet a test starts either uses the default PX4 ports (only one test
-does), its own port base, or free ports the plugin picks in 37000-37990
-(pytest.ini's `mavswarm_port_range`, a range no fixed base uses).
-scripts/test.sh runs four pytest-xdist workers with `--dist loadfile`: the
-tests of one file run one after another on one worker, so fixed port ranges
-must not overlap across files (within a file they may). The binary prints
-one machine-readable line per vehicle, then `ready`; `start_fleet` returns
-once it did (it does not wait for heartbeats: some tests bind the GCS port
-themselves).
+Every fleet a test starts binds ports the OS picks and streams to ports
+held for it (mavswarm.fleet's module docs), so fleets of tests running in
+parallel (scripts/test.sh runs four pytest-xdist workers) never collide;
+only the tests of the defaults use PX4's fixed ports, each alone on them.
+The binary prints one machine-readable line per vehicle, with the ports
+bound, then `ready`; `start_fleet` returns once it did (it does not wait
+for heartbeats).
 """
 
 from __future__ import annotations
@@ -38,9 +36,9 @@ if not any(ep.value == "mavswarm.pytest_plugin" for ep in entry_points(group="py
 
 # Re-exported: the test files import these from conftest.
 from mavswarm.fleet import VEHICLE_LINE as LINE  # noqa: E402,F401
-from mavswarm.fleet import Fleet, Vehicle, launch_fleet, link_table, parse_vehicle, port_of  # noqa: E402,F401
+from mavswarm.fleet import Fleet, Vehicle, launch_fleet, link_table, mavsdk_url, parse_vehicle, port_of  # noqa: E402,F401
 
-__all__ = ["LINE", "ROOT", "Fleet", "Vehicle", "binary", "link_table", "parse_vehicle", "port_of", "start_fleet"]
+__all__ = ["LINE", "ROOT", "Fleet", "Vehicle", "binary", "link_table", "mavsdk_url", "parse_vehicle", "port_of", "start_fleet"]
 
 
 def binary() -> str:
@@ -52,29 +50,22 @@ def binary() -> str:
 
 
 @contextlib.contextmanager
-def start_fleet(args: list[str] | None = None, scenario: str | None = None, port_base: int | None = None,
-                timeout: float = 20.0) -> Iterator[Fleet]:
+def start_fleet(args: list[str] | None = None, scenario: str | None = None, port_base: int | str | None = "auto",
+                timeout: float = 20.0, **kw) -> Iterator[Fleet]:
     """Starts `mavswarm run [scenario] ARGS...` and yields a Fleet once it
-    printed `ready`. `scenario` is TOML text (written to a temp file in the
-    repository root, so relative params paths resolve from it); `port_base`
-    adds a [link] table to it (`link_table`: roles 100 apart; an empty
-    fleet list is fine when `--fleet` args give the vehicles). The fleet is
-    stopped when the block ends, however it ends."""
-    def launch(base):
-        return launch_fleet(
-            args=list(args or []), scenario_text=scenario, port_base=base, binary=binary(), cwd=ROOT,
-            timeout=timeout, control=False, wait_ready=False,
-        )
-
-    try:
-        fleet = launch(port_base)
-    except RuntimeError as e:
-        # A fixed base lies in the OS's ephemeral range (32768-60999), so
-        # another test's client socket can hold one of its ports: take free
-        # ports instead (the test reads its ports from the fleet).
-        if port_base is None or "already in use" not in str(e):
-            raise
-        fleet = launch("auto")
+    printed `ready`: `launch_fleet` with the suite's binary, from the
+    repository root, without waiting for heartbeats. `scenario` is TOML
+    text (written to a temp file in the repository root, so relative params
+    paths resolve from it); by default the fleet gets ports the OS picks
+    (`port_base="auto"`; an empty fleet list is fine when `--fleet` args
+    give the vehicles); `port_base=None` keeps the scenario's (or PX4's)
+    ports. Other keywords (`gcs_remote`, `api_remote`, ...) go to
+    `launch_fleet`. The fleet is stopped when the block ends, however it
+    ends."""
+    fleet = launch_fleet(
+        args=list(args or []), scenario_text=scenario, port_base=port_base, binary=binary(), cwd=ROOT,
+        timeout=timeout, control=False, wait_ready=False, **kw,
+    )
     try:
         yield fleet
     finally:
@@ -83,5 +74,5 @@ def start_fleet(args: list[str] | None = None, scenario: str | None = None, port
 
 @pytest.fixture
 def fleet_factory():
-    """`with fleet_factory(args, scenario=..., port_base=...) as fleet:`"""
+    """`with fleet_factory(args, scenario=...) as fleet:`"""
     return start_fleet

@@ -245,9 +245,13 @@ def take_off(gcs: Gcs, sysid: int, alt: float = 5.0) -> None:
 
 
 def udp_socket(port: int | None = None) -> socket.socket:
-    """A UDP socket on 127.0.0.1 (bound to `port`, or ephemeral)."""
+    """A UDP socket on 127.0.0.1: bound to `port` with SO_REUSEADDR (over
+    the reservation of a fleet that streams there: it gets the datagrams
+    from then on), or to a port the OS picks (without SO_REUSEADDR, so the
+    OS cannot hand it a port a fleet holds)."""
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    if port:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     s.bind(("127.0.0.1", port or 0))
     return s
 

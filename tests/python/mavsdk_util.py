@@ -11,6 +11,7 @@ from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.logging import log_subscribe
 
 from example_flows import first  # noqa: F401  (one helper for both MAVSDK lines)
+from mavswarm.fleet import mavsdk_url
 
 _quiet = False
 
@@ -36,10 +37,12 @@ async def mavsdk_gcs(*urls: str):
 
 @contextlib.asynccontextmanager
 async def drone_on(port: int, timeout: float = 10.0):
-    """(mavsdk, system) for the autopilot that streams to udpin port `port`."""
-    async with mavsdk_gcs(f"udpin://127.0.0.1:{port}") as m:
+    """(mavsdk, system) for the autopilot whose API link streams to `port`
+    (`mavsdk_url`: udpout to its API port when a fleet of this process has
+    it)."""
+    async with mavsdk_gcs(mavsdk_url(port)) as m:
         system = await m.first_autopilot(timeout_s=timeout)
-        assert system is not None, f"MAVSDK found no autopilot on udpin 127.0.0.1:{port} in {timeout} s"
+        assert system is not None, f"MAVSDK found no autopilot on {mavsdk_url(port)} in {timeout} s"
         yield m, system
 
 

@@ -10,7 +10,7 @@ PUT /vehicles/1/battery sets the state of charge, refuses 1.5 naming
 `soc`, and GET /vehicles shows the battery.
 
 No timing assertions: every wait is for a condition with a wall timeout.
-Ports 32600-32990 (this helper's range: 32000-32990).
+Ports: the OS picks them (conftest.start_fleet).
 """
 
 from __future__ import annotations
@@ -59,7 +59,7 @@ def param_set(gcs: Gcs, sysid: int, name: str, value: float, ptype: int) -> floa
 
 def test_low_battery_returns_and_the_voltage_sags_in_flight():
     args = ["--speed", "5", "--control-port", str(CONTROL_PORT)]
-    with start_fleet(args, scenario=SCENARIO, port_base=32600) as fleet:
+    with start_fleet(args, scenario=SCENARIO) as fleet:
         v = fleet.vehicles[0]
         with Gcs(f"udpin:127.0.0.1:{v.gcs_remote}") as gcs:
             assert gcs.heartbeat(v.sysid, timeout=20) is not None

@@ -1,7 +1,7 @@
 """The official MAVSDK-Python examples' flows (example_flows.py) under
 MAVSDK-Python 4.x, the native binding, against the real binary (PX4
-flavour, one quad per test). Port bases 51000 ... 51070, 10 apart; MAVSDK
-listens on the vehicle's API remote port. The same flows run under 3.x in
+flavour, one quad per test). Ports: the OS picks them; MAVSDK
+connects with udpout to the vehicle's API port (mavsdk_url). The same flows run under 3.x in
 mavsdk3/test_examples_mavsdk3.py. Skipped in a venv without MAVSDK 4."""
 
 from __future__ import annotations
@@ -35,7 +35,6 @@ import example_flows  # noqa: E402
 from conftest import start_fleet  # noqa: E402
 from mavsdk_util import drone_on, run  # noqa: E402
 
-PORT_BASE = 51000
 
 # Flows MAVSDK 4.x itself cannot run: name -> reason.
 INCOMPATIBLE = {
@@ -79,7 +78,7 @@ class Client4:
 @pytest.mark.parametrize("flow,index", example_flows.params(pytest, INCOMPATIBLE))
 def test_example_flow(flow, index):
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=PORT_BASE + 10 * index) as fleet:
+        with start_fleet(["--fleet", "quad:1"]) as fleet:
             async with drone_on(fleet.vehicles[0].api_remote, timeout=15) as (_, system):
                 await flow(Client4(system))
     run(body(), timeout=180)

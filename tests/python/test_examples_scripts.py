@@ -4,7 +4,7 @@ the Monte Carlo sweep and its plot, the Rust World-only example, the
 pytest file using the plugin; and the README's pytest example is
 test_readme_example.py, word for word.
 
-Ports: the examples pick free ones in 37000-37990 (--port-range)."""
+Ports: the examples' fleets bind ports the OS picks."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ import pytest
 from conftest import ROOT, binary
 
 EXAMPLES = ROOT / "examples"
-PORTS = "37000-37990"
+
 
 
 def run_example(args: list[str], timeout: float = 240) -> str:
@@ -42,7 +42,7 @@ def mavsdk4() -> bool:
 
 @pytest.mark.skipif(not mavsdk4(), reason="needs MAVSDK-Python 4.x")
 def test_mavsdk_swarm_flies_line_and_circle_keeping_separation():
-    out = run_example([str(EXAMPLES / "mavsdk_swarm.py"), "--count", "3", "--speed", "3", "--port-range", PORTS,
+    out = run_example([str(EXAMPLES / "mavsdk_swarm.py"), "--count", "3", "--speed", "3",
                        "--min-separation-m", "2.5"])
     for line in ("3 vehicles at 10.0 m", "line formation reached", "circle formation reached", "done"):
         assert line in out, out
@@ -53,7 +53,7 @@ def test_mavsdk_swarm_flies_line_and_circle_keeping_separation():
 
 
 def test_pymavlink_heterogeneous_fleet():
-    out = run_example([str(EXAMPLES / "pymavlink_fleet.py"), "--speed", "4", "--port-range", PORTS])
+    out = run_example([str(EXAMPLES / "pymavlink_fleet.py"), "--speed", "4"])
     assert re.search(r"fleet: 1 quad, 2 plane, 3 rover, 4 boat", out), out
     for sysid, kind in ((1, "quad"), (2, "plane"), (3, "rover"), (4, "boat")):
         assert f"{sysid} {kind} reached" in out, out
@@ -96,7 +96,7 @@ def test_pytest_example_file_passes():
     installed = any(ep.value == "mavswarm.pytest_plugin" for ep in entry_points(group="pytest11"))
     plugin = [] if installed else ["-p", "mavswarm.pytest_plugin"]
     out = run_example(["-m", "pytest", "-q", "-p", "no:cacheprovider", "-p", "no:xdist", *plugin,
-                       "--mavswarm-port-range", PORTS, "--mavswarm-speed", "4",
+                       "--mavswarm-speed", "4",
                        str(EXAMPLES / "test_with_mavswarm.py")])
     assert re.search(r"\b3 passed\b", out), out
 

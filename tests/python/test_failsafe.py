@@ -10,7 +10,7 @@
     with RTL = copter mode 6.
 
 No timing assertions: every wait is for a condition with a generous wall
-timeout. Port bases 32000 and 32010 (this file's range: 32000-32399).
+timeout. Ports: the OS picks them.
 """
 
 from __future__ import annotations
@@ -151,7 +151,7 @@ def hold_60_s_then_lose_the_link(link: GcsLink, holding, returning) -> None:
 
 
 def test_px4_data_link_loss_returns_at_speed_10():
-    with start_fleet(["--fleet", "quad:1", "--speed", "10"], port_base=32000) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--speed", "10"]) as fleet:
         v = fleet.vehicles[0]
         link = GcsLink(v.gcs_remote, v.sysid)
         try:
@@ -189,7 +189,7 @@ flavor = "ardupilot"
 
 
 def test_ardupilot_gcs_failsafe_rtl_at_speed_10():
-    with start_fleet(["--speed", "10"], scenario=APM_QUAD, port_base=32010) as fleet:
+    with start_fleet(["--speed", "10"], scenario=APM_QUAD) as fleet:
         v = fleet.vehicles[0]
         assert v.flavor == "ardupilot"
         link = GcsLink(v.gcs_remote, v.sysid)

@@ -13,7 +13,7 @@
   vehicle meanwhile.
 - A scheduled `[[fault]]` in the scenario turns a motor off at its time.
 
-Ports: 36000-36990.
+Ports: the OS picks them (conftest.start_fleet).
 """
 
 from __future__ import annotations
@@ -77,7 +77,7 @@ async def fail_a_motor_in_flight(port: int, hexa: bool) -> None:
 
 def test_mavsdk_failure_plugin_motor_off_hexa_lands_and_quad_comes_down():
     async def body():
-        with start_fleet(["--fleet", "hexa:1", "--fleet", "quad:1"], port_base=36000) as fleet:
+        with start_fleet(["--fleet", "hexa:1", "--fleet", "quad:1"]) as fleet:
             hexa, quad = fleet.vehicles
             assert (hexa.type, quad.type) == ("hexarotor", "quadrotor"), fleet.vehicles
             await asyncio.gather(
@@ -92,7 +92,7 @@ def test_inject_failure_result_codes_per_flavor():
         '[[fleet]]\nparams = "params/quad.toml"\nflavor = "px4"\n'
         '[[fleet]]\nparams = "params/quad.toml"\nflavor = "ardupilot"\n'
     )
-    with start_fleet(scenario=scenario, port_base=36100) as fleet:
+    with start_fleet(scenario=scenario) as fleet:
         px4, apm = fleet.vehicles
         conn = connect(px4.api_remote)
         wait(conn, lambda m: m.get_srcSystem() == px4.sysid, 20, "a heartbeat", ["HEARTBEAT"])
@@ -125,7 +125,7 @@ def test_control_endpoint_faults_and_a_cut_link_trips_the_data_link_failsafe():
         # A scheduled fault: motor 3 off from t = 1 s to t = 1.5 s.
         '[[fault]]\nt_s = 1.0\nvehicle = 0\nunit = "motor"\ninstance = 3\nduration_s = 0.5\n'
     )
-    with start_fleet(["--control-port", "36290"], scenario=scenario, port_base=36200) as fleet:
+    with start_fleet(["--control-port", "36290"], scenario=scenario) as fleet:
         v = fleet.vehicles[0]
         port = 36290
         conn = connect(v.gcs_remote)
@@ -177,7 +177,7 @@ def test_control_endpoint_faults_and_a_cut_link_trips_the_data_link_failsafe():
 
 def test_gps_off_in_a_px4_hover_shows_no_fix_and_lands():
     scenario = '[spawn]\nstart_alt_m = 5\n[[fleet]]\nparams = "params/quad.toml"\nflavor = "px4"\n'
-    with start_fleet(["--speed", "2"], scenario=scenario, port_base=36400) as fleet:
+    with start_fleet(["--speed", "2"], scenario=scenario) as fleet:
         v = fleet.vehicles[0]
         conn = connect(v.api_remote)
         wait(conn, lambda m: m.get_srcSystem() == v.sysid, 20, "a heartbeat", ["HEARTBEAT"])

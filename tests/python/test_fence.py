@@ -14,7 +14,7 @@
     uploaded with `upload_geofence`, downloaded back, then enforced: a
     goto beyond it ends in HOLD near its edge.
 
-Port bases 26000-26990 (this file's range).
+Ports: the OS picks them (conftest.start_fleet).
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ def north_of(gpi) -> float:
 
 
 def test_px4_scenario_fence_holds_once_and_clears_the_health_bit():
-    with start_fleet(["--speed", "5"], scenario=scenario("px4", CIRCLE_20), port_base=26000) as fleet:
+    with start_fleet(["--speed", "5"], scenario=scenario("px4", CIRCLE_20)) as fleet:
         v = fleet.vehicles[0]
         with Gcs(f"udpin:127.0.0.1:{v.gcs_remote}") as gcs:
             st = gcs.wait("SYS_STATUS", sysid=v.sysid, timeout=10)
@@ -132,7 +132,7 @@ def upload_fence_circle(gcs: Gcs, sysid: int, radius_m: float) -> int:
 
 
 def test_ardupilot_uploaded_fence_breach_is_rtl():
-    with start_fleet(["--speed", "5"], scenario=scenario("ardupilot"), port_base=26010) as fleet:
+    with start_fleet(["--speed", "5"], scenario=scenario("ardupilot")) as fleet:
         v = fleet.vehicles[0]
         with Gcs(f"udpin:127.0.0.1:{v.gcs_remote}") as gcs:
             assert gcs.wait("HEARTBEAT", sysid=v.sysid, timeout=10) is not None
@@ -191,5 +191,5 @@ def test_mavsdk_geofence_plugin_upload_is_enforced():
             v = await tel.velocity_ned()
             assert math.hypot(v.north_m_s, v.east_m_s) < 0.5, v
 
-    with start_fleet(["--speed", "2"], scenario=scenario("px4"), port_base=26020) as fleet:
+    with start_fleet(["--speed", "2"], scenario=scenario("px4")) as fleet:
         run(body(fleet.vehicles[0].api_remote), timeout=120)

@@ -90,7 +90,7 @@ positions_ned_m = [[0.0, 20.0]]
 
 
 def test_rover_and_boat_reach_a_point_100_m_away():
-    with start_fleet([], scenario=SCENARIO_RB, port_base=22000) as fleet:
+    with start_fleet([], scenario=SCENARIO_RB) as fleet:
         rover, boat = fleet.vehicles
         assert rover.type == "ground_rover" and boat.type == "surface_boat"
         links = []
@@ -143,7 +143,7 @@ start_alt_m = 8.0
 
 
 def test_quad_returns_to_moving_rover_lands_and_is_carried():
-    with start_fleet([], scenario=SCENARIO_BASE, port_base=22010) as fleet:
+    with start_fleet([], scenario=SCENARIO_BASE) as fleet:
         rover, quad = fleet.vehicles
         r, _ = connect(rover)
         q, _ = connect(quad)
@@ -195,7 +195,7 @@ positions_ned_m = [[0.0, 20.0]]
 
 
 def test_ardupilot_rover_modes_and_ground_rules():
-    with start_fleet([], scenario=SCENARIO_AP, port_base=22030) as fleet:
+    with start_fleet([], scenario=SCENARIO_AP) as fleet:
         for v in fleet.vehicles:
             m, hb = connect(v)
             assert hb.autopilot == mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA

@@ -3,8 +3,8 @@ used to panic or hang it, a fleet too big for the machine that must report
 its true real-time factor, a heartbeat a peer tries to silence, and homes,
 takeoffs and targets outside the world.
 
-Ports 43000-43899 and, for the 1000-vehicle fleet, 45000-48999 are this
-file's; control ports 43900-43999.
+Fleet ports: the OS picks them (conftest.start_fleet); control ports
+43900-43999.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ def connect(port: int) -> mavutil.mavfile:
 
 
 def test_tiny_and_huge_speeds_neither_panic_nor_hang():
-    with start_fleet(["--fleet", "quad:1", "--control-port", "43901"], port_base=43000) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--control-port", "43901"]) as fleet:
         code, body = http(43901, "POST", "/speed", {"speed": 1e-30})
         assert code == 200, body
         assert math.isclose(body["speed"], 1e-30, rel_tol=1e-9)
@@ -51,12 +51,11 @@ def test_tiny_and_huge_speeds_neither_panic_nor_hang():
 def test_a_fleet_too_big_for_the_machine_reports_its_true_factor_and_stops_on_sigterm():
     # 1000 quads at 200× is about 80 million vehicle steps per second: far
     # beyond two cores, so the run falls behind and must say so.
-    text = (
-        "[[fleet]]\nparams = \"quad\"\ncount = 1000\n"
-        "[link]\ngcs_local_port = 45000\napi_local_port = 46000\n"
-        'gcs_remote = "127.0.0.1:47000"\napi_remote_port = 48000\n'
-    )
-    with start_fleet(["--speed", "200", "--control-port", "43902"], scenario=text, timeout=60) as fleet:
+    # 2000 sockets on ports the OS picks; the API links stream nowhere
+    # (api_remote 0), the four networks' GCS links to ports held for them.
+    text = "[[fleet]]\nparams = \"quad\"\ncount = 1000\n"
+    with start_fleet(["--speed", "200", "--control-port", "43902"], scenario=text, timeout=60,
+                     api_remote=0) as fleet:
         # Let two measuring windows close.
         deadline = time.monotonic() + 30
         rtf = 0.0
@@ -75,7 +74,7 @@ def test_a_fleet_too_big_for_the_machine_reports_its_true_factor_and_stops_on_si
 
 
 def test_the_heartbeat_cannot_be_silenced():
-    with start_fleet(["--fleet", "quad:1"], port_base=43010) as fleet:
+    with start_fleet(["--fleet", "quad:1"]) as fleet:
         v = fleet.vehicles[0]
         conn = connect(v.gcs_remote)
         wait(conn, lambda m: m.get_srcSystem() == v.sysid, 10, "heartbeat", "HEARTBEAT")
@@ -94,7 +93,7 @@ def test_the_heartbeat_cannot_be_silenced():
 
 
 def test_homes_takeoffs_and_targets_outside_the_world_are_refused():
-    with start_fleet(["--fleet", "quad:1"], port_base=43020) as fleet:
+    with start_fleet(["--fleet", "quad:1"]) as fleet:
         v = fleet.vehicles[0]
         conn = connect(v.gcs_remote)
         wait(conn, lambda m: m.get_srcSystem() == v.sysid, 10, "heartbeat", "HEARTBEAT")
@@ -119,7 +118,7 @@ def test_homes_takeoffs_and_targets_outside_the_world_are_refused():
 def test_a_tiny_cli_speed_does_not_panic():
     # A speed of 1e-25 would take 1e25 s for one simulated second: it
     # starts, answers, and stops on SIGTERM.
-    with start_fleet(["--fleet", "quad:1", "--speed", "1e-25"], port_base=43030) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--speed", "1e-25"]) as fleet:
         v = fleet.vehicles[0]
         conn = connect(v.gcs_remote)
         wait(conn, lambda m: m.get_srcSystem() == v.sysid, 10, "heartbeat", "HEARTBEAT")

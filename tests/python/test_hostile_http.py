@@ -7,8 +7,8 @@ body type and size limits, JSON errors, pose bounds, params confinement,
 the connection cap and header timeout, bounded CLI values and files, a
 broken pipe as a clean exit).
 
-Ports 42000-42990 are this file's: fleets from 42000 on, 400 apart; control
-ports 42900-42990.
+Fleet ports: the OS picks them (conftest.start_fleet); control ports
+42900-42990.
 """
 
 from __future__ import annotations
@@ -23,7 +23,8 @@ import time
 
 import pytest
 
-from conftest import ROOT, binary, link_table, start_fleet
+from conftest import ROOT, binary, start_fleet
+from mavswarm.fleet import os_link_table, reserve_ports
 
 CONTROL = 42900
 
@@ -64,7 +65,7 @@ def api(method: str, path: str, body: dict | None = None, **headers) -> tuple[in
 
 @pytest.fixture(scope="module")
 def fleet():
-    with start_fleet(["--control-port", str(CONTROL)], scenario='[[fleet]]\nparams = "quad"\n', port_base=42000) as f:
+    with start_fleet(["--control-port", str(CONTROL)], scenario='[[fleet]]\nparams = "quad"\n') as f:
         yield f
 
 
@@ -97,7 +98,7 @@ def test_the_host_check_follows_the_bound_address():
     endpoint took all three loopback names, whatever it was bound to)."""
     port = CONTROL + 4
     with start_fleet(["--control-port", str(port), "--bind", "::ffff:127.0.0.1"],
-                     scenario='[[fleet]]\nparams = "quad"\n', port_base=42050) as fleet:
+                     scenario='[[fleet]]\nparams = "quad"\n') as fleet:
         code, clock = raw_http(port, "GET", "/clock")
         assert code == 200, clock
         assert fleet.stop() == 0
@@ -108,7 +109,7 @@ def test_the_host_check_follows_the_bound_address():
     except OSError:
         pytest.skip("no ::1 here")
     with start_fleet(["--control-port", str(port), "--bind", "::1"],
-                     scenario='[[fleet]]\nparams = "quad"\n', port_base=42050) as fleet:
+                     scenario='[[fleet]]\nparams = "quad"\n') as fleet:
         def get(host: str) -> int:
             with socket.create_connection(("::1", port), timeout=30) as s:
                 s.sendall(f"GET /clock HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n".encode())
@@ -228,7 +229,7 @@ def test_allow_params_anywhere_lifts_the_folder_limit():
     outside.close()
     try:
         args = ["--control-port", str(port), "--allow-params-anywhere"]
-        with start_fleet(args, scenario='[[fleet]]\nparams = "quad"\n', port_base=42700) as fleet:
+        with start_fleet(args, scenario='[[fleet]]\nparams = "quad"\n') as fleet:
             body = json.dumps({"params": outside.name, "position_ned_m": [0, 5, 0]}).encode()
             code, info = raw_http(port, "POST", "/vehicles", {"Content-Type": "application/json"}, body)
             assert code == 201 and info["type"] == "hexarotor", info
@@ -252,15 +253,24 @@ def test_a_spawn_error_keeps_the_reason(fleet):
 
 def test_a_spawn_whose_port_is_taken_says_address_in_use():
     port = CONTROL + 2
-    with start_fleet(["--control-port", str(port)], scenario='[[fleet]]\nparams = "quad"\n', port_base=42800) as fleet:
+    # A fixed GCS local port (the only way a spawn can meet a taken port):
+    # two consecutive ports the OS gave; vehicle 0 binds the first (freed
+    # just before), and the second stays held here, "someone else's".
+    first, taken = reserve_ports(2)
+    gcs_local = first.getsockname()[1]
+    first.close()
+    sinks = reserve_ports(1) + reserve_ports(2)  # where the two vehicles stream
+    table = os_link_table(sinks[0].getsockname()[1], sinks[1].getsockname()[1])
+    scenario = '[[fleet]]\nparams = "quad"\n\n' + table.replace("gcs_local_port = 0", f"gcs_local_port = {gcs_local}")
+    with start_fleet(["--control-port", str(port)], scenario=scenario) as fleet:
         # Vehicle 1 prefers vehicle 0's GCS port + 1: someone else has it.
-        taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        taken.bind(("127.0.0.1", fleet.vehicles[0].gcs_local + 1))
+        assert fleet.vehicles[0].gcs_local + 1 == taken.getsockname()[1]
         try:
             code, err = raw_http(port, "POST", "/vehicles", {"Content-Type": "application/json"}, b'{"params": "quad"}')
             assert code == 409 and "Address already in use" in err["error"], err
         finally:
-            taken.close()
+            for s in [taken, *sinks]:
+                s.close()
         assert fleet.stop() == 0
 
 
@@ -269,7 +279,7 @@ def test_many_idle_connections_do_not_lock_the_endpoint_out():
     without a cap and a header timeout, accept fails with EMFILE for as long
     as the idle sockets stay open, and GET /clock is never answered."""
     port = CONTROL + 1
-    with start_fleet(["--control-port", str(port)], scenario='[[fleet]]\nparams = "quad"\n', port_base=42400) as fleet:
+    with start_fleet(["--control-port", str(port)], scenario='[[fleet]]\nparams = "quad"\n') as fleet:
         resource.prlimit(fleet.proc.pid, resource.RLIMIT_NOFILE, (256, 256))
         idle = []
         try:
@@ -306,7 +316,7 @@ def test_slow_clients_cannot_lock_the_operator_out():
     every place is taken, and a peer keeps at most 4 slow ones: every
     legitimate request is answered."""
     port = CONTROL + 5
-    with start_fleet(["--control-port", str(port)], scenario='[[fleet]]\nparams = "quad"\n', port_base=42060) as fleet:
+    with start_fleet(["--control-port", str(port)], scenario='[[fleet]]\nparams = "quad"\n') as fleet:
         slow = []
         try:
             head = f"GET /clock HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n".encode()
@@ -366,7 +376,7 @@ def test_slow_clients_cannot_lock_the_operator_out():
 def test_a_closed_stdout_is_a_clean_exit():
     """`mavswarm run ... | head -1`: exit 0, no panic."""
     scenario = tempfile.NamedTemporaryFile("w", suffix=".toml", prefix=".test-scenario-", delete=False, dir=ROOT)
-    scenario.write('[[fleet]]\nparams = "quad"\n\n' + link_table(42600))
+    scenario.write('[[fleet]]\nparams = "quad"\n\n' + "[link]\n")
     scenario.close()
     try:
         proc = subprocess.Popen(

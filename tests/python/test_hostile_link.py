@@ -2,8 +2,8 @@
 (required and optional, SETUP_SIGNING), the capped peer table, and the
 per-link inbound budget under a PARAM_REQUEST_READ flood.
 
-Ports 41000-41990 are this file's: fleets at port bases 41000-41050 (each
-uses base..base+3xx), control endpoints at 41900-41950.
+Fleet ports: the OS picks them (conftest.start_fleet); control endpoints
+at 41900-41950.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink import mavutil  # noqa: E402
 
-from conftest import link_table, start_fleet  # noqa: E402
+from conftest import start_fleet  # noqa: E402
 from helpers import Gcs, recv_any, udp_socket  # noqa: E402
 
 MAV = mavutil.mavlink
@@ -80,16 +80,16 @@ class Raw:
         self.mav.command_long_send(target, 1, MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
 
 
-def signing_scenario(base: int, require: bool, key: bytes | None = KEY) -> str:
-    text = '[[fleet]]\nparams = "quad"\n\n' + link_table(base)
+def signing_scenario(require: bool, key: bytes | None = KEY) -> str:
+    text = '[[fleet]]\nparams = "quad"\n\n' + "[link]\n"
     if key is not None:
         text += f'\n[link.signing]\nkey = "{key.hex()}"\nrequire = {"true" if require else "false"}\n'
     return text
 
 
 def test_required_signing_answers_only_the_signed_gcs():
-    base, ctl = 41000, 41900
-    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(base, True)) as fleet:
+    ctl = 41900
+    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(True)) as fleet:
         v = fleet.vehicles[0]
         with Gcs(f"udpin:127.0.0.1:{v.gcs_remote}") as gcs:
             gcs.m.setup_signing(KEY, sign_outgoing=True)
@@ -129,8 +129,8 @@ def test_required_signing_answers_only_the_signed_gcs():
 
 
 def test_optional_signing_accepts_unsigned_and_signs_outgoing():
-    base, ctl = 41030, 41930
-    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(base, False)) as fleet:
+    ctl = 41930
+    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(False)) as fleet:
         v = fleet.vehicles[0]
         plain = Raw(v.gcs_local)
         try:
@@ -157,8 +157,8 @@ def test_optional_signing_accepts_unsigned_and_signs_outgoing():
 
 
 def test_setup_signing_from_a_local_peer_then_only_signed_changes():
-    base, ctl = 41040, 41940
-    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(base, False, key=None)) as fleet:
+    ctl = 41940
+    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(False, key=None)) as fleet:
         v = fleet.vehicles[0]
         assert link_counters(ctl, v.sysid)["signing"] == "off"
         c = Raw(v.gcs_local)
@@ -183,8 +183,8 @@ def test_setup_signing_from_a_local_peer_then_only_signed_changes():
 
 
 def test_peer_table_is_capped_and_keeps_the_newest():
-    base, ctl = 41010, 41910
-    with start_fleet(["--fleet", "quad:1", "--control-port", str(ctl)], port_base=base) as fleet:
+    ctl = 41910
+    with start_fleet(["--fleet", "quad:1", "--control-port", str(ctl)]) as fleet:
         v = fleet.vehicles[0]
         n = 200
         socks = [udp_socket() for _ in range(n)]
@@ -253,8 +253,8 @@ def _frames(data: bytes):
 
 
 def test_a_flooded_vehicle_does_not_starve_the_others():
-    base, ctl = 41020, 41920
-    with start_fleet(["--fleet", "quad:2", "--control-port", str(ctl)], port_base=base) as fleet:
+    ctl = 41920
+    with start_fleet(["--fleet", "quad:2", "--control-port", str(ctl)]) as fleet:
         victim, other = fleet.vehicles[0], fleet.vehicles[1]
         obs = udp_socket(other.gcs_remote)  # the shared GCS port: both vehicles stream here
         obs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
@@ -320,10 +320,10 @@ def test_a_flooded_vehicle_does_not_starve_the_others():
 
 
 def test_per_vehicle_key_overrides_the_fleet_key():
-    base, ctl = 41050, 41950
+    ctl = 41950
     own = bytes(range(201, 233))
     text = (
-        '[[fleet]]\nparams = "quad"\ncount = 2\n\n' + link_table(base)
+        '[[fleet]]\nparams = "quad"\ncount = 2\n\n' + "[link]\n"
         + f'\n[link.signing]\nkey = "{KEY.hex()}"\n\n[[link.signing.vehicle]]\nindex = 1\nkey = "{own.hex()}"\n'
     )
     with start_fleet(["--control-port", str(ctl)], scenario=text) as fleet:

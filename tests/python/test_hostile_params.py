@@ -9,7 +9,7 @@
     heartbeat still arrives at 1 Hz of simulated time, and the plane's
     parameter list still arrives complete.
 
-Port bases 40000, 40020 and 40110 (this file only).
+Ports: the OS picks them (conftest.start_fleet).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def read_param(gcs: Gcs, sysid: int, name: str):
 
 
 def test_hostile_boat_parameters_are_refused_and_the_boat_keeps_working():
-    with start_fleet(DEFAULT_FLEET, port_base=40000) as fleet:
+    with start_fleet(DEFAULT_FLEET) as fleet:
         boat = next(v for v in fleet.vehicles if v.type == "surface_boat")
         with Gcs(f"udpin:127.0.0.1:{boat.api_remote}") as gcs:
             assert gcs.heartbeat(boat.sysid) is not None, "no heartbeat from the boat"
@@ -88,7 +88,7 @@ def test_hostile_boat_parameters_are_refused_and_the_boat_keeps_working():
 
 @pytest.mark.parametrize("rate_hz", [10, 100])
 def test_param_list_flood_keeps_every_heartbeat_and_the_list_arrives_complete(rate_hz):
-    with start_fleet(DEFAULT_FLEET, port_base=40010 + rate_hz) as fleet:
+    with start_fleet(DEFAULT_FLEET) as fleet:
         plane = next(v for v in fleet.vehicles if v.type == "fixed_wing")
         sysids = sorted(v.sysid for v in fleet.vehicles)
         # Every vehicle streams to the shared GCS port; the plane's API link

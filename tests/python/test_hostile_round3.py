@@ -7,8 +7,8 @@ obstacle queries cost more per tick than the documented bound.
 
 Every test here failed before the fix it checks.
 
-Ports 44000-44990 are this file's: fleets at bases 44000-44090 (each uses
-base..base+3xx), control endpoints at 44900-44990.
+Fleet ports: the OS picks them (conftest.start_fleet); control endpoints
+at 44900-44990.
 """
 
 from __future__ import annotations
@@ -30,7 +30,8 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink import mavutil  # noqa: E402
 
-from conftest import ROOT, binary, launch_fleet, link_table, start_fleet  # noqa: E402
+from conftest import ROOT, binary, launch_fleet, start_fleet  # noqa: E402
+from mavswarm.fleet import os_link_table  # noqa: E402
 from helpers import Gcs, recv_any, udp_socket  # noqa: E402
 
 MAV = mavutil.mavlink
@@ -106,8 +107,8 @@ class Signer:
         self.sock.close()
 
 
-def signing_scenario(base: int, key: bytes = KEY) -> str:
-    return ('[[fleet]]\nparams = "quad"\n\n' + link_table(base)
+def signing_scenario(key: bytes = KEY) -> str:
+    return ('[[fleet]]\nparams = "quad"\n\n' + "[link]\n"
             + f'\n[link.signing]\nkey = "{key.hex()}"\nrequire = true\n')
 
 
@@ -117,8 +118,8 @@ def signature_timestamp(msg) -> int:
 
 
 def test_a_signed_arm_replayed_on_the_other_link_is_dropped():
-    base, ctl = 44000, 44900
-    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(base)) as fleet:
+    ctl = 44900
+    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario()) as fleet:
         v = fleet.vehicles[0]
         gcs = Signer(v.gcs_local, KEY)
         try:
@@ -139,8 +140,8 @@ def test_a_signed_arm_replayed_on_the_other_link_is_dropped():
 
 
 def test_setup_signing_with_the_same_key_keeps_the_replay_state():
-    base, ctl = 44010, 44901
-    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(base)) as fleet:
+    ctl = 44901
+    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario()) as fleet:
         v = fleet.vehicles[0]
         gcs = Signer(v.gcs_local, KEY)
         try:
@@ -164,8 +165,8 @@ def test_setup_signing_with_the_same_key_keeps_the_replay_state():
 
 
 def test_a_future_timestamp_does_not_lock_out_a_correct_gcs():
-    base, ctl = 44020, 44902
-    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(base)) as fleet:
+    ctl = 44902
+    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario()) as fleet:
         v = fleet.vehicles[0]
         # Ten minutes ahead, with the key.
         liar = Signer(v.gcs_local, KEY, sysid=251, link_id=3, timestamp=now_ts() + 600 * 100_000)
@@ -195,8 +196,8 @@ def test_outgoing_timestamps_rise_across_a_restart_of_the_stream_and_never_wrap(
     its clock from it and its next timestamps wrapped to 0...), then a new
     key by SETUP_SIGNING: the vehicle's timestamps keep rising, near the
     wall clock."""
-    base, ctl = 44030, 44903
-    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(base)) as fleet:
+    ctl = 44903
+    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario()) as fleet:
         v = fleet.vehicles[0]
         end = Signer(v.gcs_local, KEY, sysid=252, link_id=4, timestamp=(1 << 48) - 50)
         try:
@@ -231,7 +232,7 @@ def test_outgoing_timestamps_rise_across_a_restart_of_the_stream_and_never_wrap(
 
 
 def run_recording(record: Path, *extra: str, timeout: float = 60) -> subprocess.CompletedProcess:
-    text = '[[fleet]]\nparams = "quad"\n\n' + link_table(44040)
+    text = '[[fleet]]\nparams = "quad"\n\n' + "[link]\n"
     with tempfile.NamedTemporaryFile("w", suffix=".toml", prefix=".test-scenario-", delete=False, dir=ROOT) as f:
         f.write(text)
     try:
@@ -367,13 +368,14 @@ def test_eight_spawn_clients_keep_every_heartbeat_at_1_hz():
     stamps around them). At this size (320 spawns, kept within this file's
     ports) the old runner did not stall either: this guards the behaviour,
     the /clock test below is the one that failed before."""
-    base, ctl = 44050, 44904
-    with start_fleet(["--control-port", str(ctl)], scenario='[[fleet]]\nparams = "quad"\n\n' + link_table(base)) as fleet:
+    ctl = 44904
+    with start_fleet(["--control-port", str(ctl)], scenario='[[fleet]]\nparams = "quad"\n\n' + "[link]\n") as fleet:
         v = fleet.vehicles[0]
         # Every vehicle streams to the one GCS port: a raw socket with a
         # large buffer and a frame walk keep up where pymavlink would not.
         gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 16 << 20)
+        gcs.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # over the fleet's reservation
         gcs.bind(("127.0.0.1", v.gcs_remote))
         gcs.settimeout(0.2)
         stop = threading.Event()
@@ -473,19 +475,20 @@ def test_eight_spawn_clients_with_big_params_files_never_stop_the_clock(tmp_path
     runner applies at most two spawns a tick: `/clock`, sampled all through
     the storm, advances between every two samples, and every vehicle of the
     fleet sends one heartbeat per simulated second, none missing."""
-    base, ctl = 44080, 44906
+    ctl = 44906
     quad = (ROOT / "params" / "quad.toml").read_text()
     pad = "".join(f"# padding {i:07d} " + "x" * 100 + "\n" for i in range(110_000))
     (tmp_path / "big.toml").write_text(quad.replace("[control]\n", "[control]\n" + pad))
     assert (tmp_path / "big.toml").stat().st_size > 12_000_000
     scenario = tmp_path / "storm.toml"
-    scenario.write_text('[[fleet]]\nparams = "quad"\ncount = 3\n\n' + link_table(base))
-    fleet = launch_fleet(scenario=scenario, port_base=None, args=["--control-port", str(ctl)], binary=binary(),
+    scenario.write_text('[[fleet]]\nparams = "quad"\ncount = 3\n\n' + "[link]\n")
+    fleet = launch_fleet(scenario=scenario, args=["--control-port", str(ctl)], binary=binary(),
                          cwd=ROOT, control=False, wait_ready=False)
     try:
         sysids = [v.sysid for v in fleet.vehicles]
         gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 16 << 20)
+        gcs.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # over the fleet's reservation
         gcs.bind(("127.0.0.1", fleet.vehicles[0].gcs_remote))
         gcs.settimeout(0.2)
         stop = threading.Event()
@@ -572,8 +575,8 @@ def test_eight_spawn_clients_with_big_params_files_never_stop_the_clock(tmp_path
 def test_clock_reports_the_true_factor_when_no_tick_runs():
     """At a speed of 1e-6 no tick runs for hours; before, /clock kept the
     factor measured at full speed (1.0) for ever."""
-    base, ctl = 44060, 44905
-    with start_fleet(["--control-port", str(ctl)], scenario='[[fleet]]\nparams = "quad"\n\n' + link_table(base)) as fleet:
+    ctl = 44905
+    with start_fleet(["--control-port", str(ctl)], scenario='[[fleet]]\nparams = "quad"\n\n' + "[link]\n") as fleet:
         time.sleep(2.5)
         code, clock = http(ctl, "GET", "/clock")
         assert code == 200 and clock["real_time_factor"] > 0.3, clock
@@ -621,17 +624,18 @@ def test_big_geojson_buildings_with_a_72_sector_ring_hold_real_time(tmp_path):
                          "geometry": {"type": "Polygon", "coordinates": [ring]}})
     (tmp_path / "buildings.geojson").write_text(
         json.dumps({"type": "FeatureCollection", "features": features}, separators=(",", ":")))
-    base = 44070
+    # Every vehicle streams to the one GCS port: this socket's, bound first
+    # (the vehicles bind ports the OS picks; their API links stream nowhere).
+    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 16 << 20)
+    gcs.bind(("127.0.0.1", 0))
     scenario = tmp_path / "city.toml"
     scenario.write_text(
         "[home]\nlat_deg = 47.0\nlon_deg = 8.0\nalt_msl_m = 400\n\n"
         '[[fleet]]\nparams = "quad"\ncount = 6\nproximity_ring_sectors = 72\n'
         "proximity_rate_hz = 50\nproximity_range_m = 500\n\n"
-        '[[obstacle]]\ntype = "geojson"\nfile = "buildings.geojson"\n\n' + link_table(base))
-    # Every vehicle streams to the one GCS port (link_table: base + 200).
-    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 16 << 20)
-    gcs.bind(("127.0.0.1", base + 200))
+        '[[obstacle]]\ntype = "geojson"\nfile = "buildings.geojson"\n\n'
+        + os_link_table(gcs.getsockname()[1], 0))
     gcs.settimeout(0.2)
     beats: dict[int, list[int]] = {}  # sysid: sim ms of the ATTITUDE before each heartbeat
     obstacle_distance: set[int] = set()

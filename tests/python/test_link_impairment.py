@@ -10,7 +10,7 @@ link because their retries and the vehicle's work.
   impairment while running; out-of-range values get 400; the counters of
   `GET /vehicles` show what was dropped.
 
-Ports 33000-33990 only.
+Ports: the OS picks them (conftest.start_fleet).
 """
 
 from __future__ import annotations
@@ -105,7 +105,7 @@ async def upload_and_fly(api_remote: int) -> tuple[int, dict]:
 
 
 def test_mavsdk_uploads_and_flies_20_items_over_a_lossy_slow_api_link():
-    with start_fleet(["--speed", "2"], scenario=LOSSY_API, port_base=33000) as fleet:
+    with start_fleet(["--speed", "2"], scenario=LOSSY_API) as fleet:
         v = fleet.vehicles[0]
         last, retried = asyncio.run(asyncio.wait_for(upload_and_fly(v.api_remote), timeout=150))
         print(f"mission flown to item {last}; application retries {retried}")
@@ -188,7 +188,7 @@ def http(port: int, method: str, path: str, body: dict | None = None) -> tuple[i
 
 def test_pymavlink_reads_every_parameter_and_uploads_a_mission_over_a_lossy_gcs_link():
     control = 33950
-    with start_fleet(["--control-port", str(control)], scenario=LOSSY_GCS, port_base=33010) as fleet:
+    with start_fleet(["--control-port", str(control)], scenario=LOSSY_GCS) as fleet:
         v = fleet.vehicles[0]
         with Gcs(f"udpin:127.0.0.1:{v.gcs_remote}") as g:
             hb = g.m.recv_match(type="HEARTBEAT", blocking=True, timeout=10)

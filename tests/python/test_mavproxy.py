@@ -5,7 +5,7 @@ mission that flies. The vehicle is ArduPilot-flavoured because MAVProxy's
 
 Commands are paced from the test thread: each is sent once the output shows
 the previous one took effect (bounded waits), with a short pause between.
-Port bases: 24800 … 24850, 10 apart."""
+Ports: the OS picks them (conftest.start_fleet)."""
 
 from __future__ import annotations
 
@@ -105,7 +105,7 @@ def connected(mp: MavProxy, sysid: int = 1, timeout: float = 15.0):
 
 
 def test_connects_and_receives_all_params_within_3_s(tmp_path):
-    with start_fleet(scenario=APM_QUAD, port_base=24800) as fleet, MavProxy(fleet.vehicles[0].gcs_remote, tmp_path) as mp:
+    with start_fleet(scenario=APM_QUAD) as fleet, MavProxy(fleet.vehicles[0].gcs_remote, tmp_path) as mp:
         assert fleet.vehicles[0].flavor.lower().startswith("ardu")
         _, t_online, _ = connected(mp)
         assert mp.wait_for(r"Detected vehicle 1:1", 5) is not None, mp.output()
@@ -118,7 +118,7 @@ def test_connects_and_receives_all_params_within_3_s(tmp_path):
 
 
 def test_mode_arm_takeoff(tmp_path):
-    with start_fleet(scenario=APM_QUAD, port_base=24810) as fleet, \
+    with start_fleet(scenario=APM_QUAD) as fleet, \
             MavProxy(fleet.vehicles[0].gcs_remote, tmp_path) as mp, \
             Gcs(f"udpin:127.0.0.1:{fleet.vehicles[0].api_remote}") as watch:
         connected(mp)
@@ -156,7 +156,7 @@ def test_guided_lat_lon_alt_flies_there(tmp_path):
     1.8.75 sends it as DO_REPOSITION, which ArduCopter flies in GUIDED and
     stays GUIDED (older MAVProxy sends a mission item with current = 2,
     tested in test_personality.py)."""
-    with start_fleet(scenario=APM_QUAD, port_base=24850) as fleet, \
+    with start_fleet(scenario=APM_QUAD) as fleet, \
             MavProxy(fleet.vehicles[0].gcs_remote, tmp_path) as mp, \
             Gcs(f"udpin:127.0.0.1:{fleet.vehicles[0].api_remote}") as watch:
         connected(mp)
@@ -195,7 +195,7 @@ def test_wp_load_mission_then_flies(tmp_path):
         (0, REL, WP, (0, 1, 0, 0), HOME_LAT + north, HOME_LON, 5.0),
         (0, REL, WP, (0, 1, 0, 0), HOME_LAT + north, HOME_LON + east, 5.0),
     ]))
-    with start_fleet(scenario=APM_QUAD, port_base=24820) as fleet, \
+    with start_fleet(scenario=APM_QUAD) as fleet, \
             MavProxy(fleet.vehicles[0].gcs_remote, tmp_path) as mp, \
             Gcs(f"udpin:127.0.0.1:{fleet.vehicles[0].api_remote}") as watch:
         connected(mp)
@@ -236,7 +236,7 @@ def test_wp_load_mission_then_flies(tmp_path):
 def test_px4_long_set_mode_param_set_and_disarm(tmp_path):
     """Against PX4: `long DO_SET_MODE 1 4 3` is the working mode change
     (§3.3), `param set` encodes ints bytewise, and `disarm` goes to comp 0."""
-    with start_fleet(["--fleet", "quad:1"], port_base=24830) as fleet, \
+    with start_fleet(["--fleet", "quad:1"]) as fleet, \
             MavProxy(fleet.vehicles[0].gcs_remote, tmp_path) as mp, \
             Gcs(f"udpin:127.0.0.1:{fleet.vehicles[0].api_remote}") as watch:
         connected(mp)
@@ -270,7 +270,7 @@ def test_px4_long_set_mode_param_set_and_disarm(tmp_path):
 def test_vehicle_command_targets_one_of_three(tmp_path):
     """Three vehicles on one MAVProxy link: `vehicle 2` + `arm throttle`
     arms system 2 only (every vehicle receives the datagrams)."""
-    with start_fleet(["--fleet", "quad:3"], port_base=24840) as fleet, \
+    with start_fleet(["--fleet", "quad:3"]) as fleet, \
             MavProxy(fleet.vehicles[0].gcs_remote, tmp_path) as mp:
         for sysid in (1, 2, 3):
             assert mp.wait_for(rf"Detected vehicle {sysid}:1", 10) is not None, mp.output()

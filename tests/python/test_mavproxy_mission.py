@@ -21,7 +21,7 @@ def test_mavproxy_wp_load_list_and_set():
     scenario = '[[fleet]]\nparams = "quad"\nflavor = "ardupilot"\n'
     wpl = ROOT / "missions" / "quad_square_ardupilot.waypoints"
     rows = len(wpl.read_text().splitlines()) - 1
-    with start_fleet([], scenario=scenario, port_base=31000) as fleet:
+    with start_fleet([], scenario=scenario) as fleet:
         v = fleet.vehicles[0]
         # MAVProxy executes commands as it reads them, so they are paced.
         script = f'sleep 5; echo "wp load {wpl}"; sleep 4; echo "wp list"; sleep 4; echo "wp set 2"; sleep 3'

@@ -1,8 +1,8 @@
 """MAVSDK-Python 4.1.0 against the real binary (PX4 flavour, multirotor):
 discovery, health, actions, offboard, params and telemetry.
 
-Each test body runs with `asyncio.run` (no pytest-asyncio). Port bases:
-24400 … 24490, 10 apart; MAVSDK listens on each vehicle's API remote port."""
+Each test body runs with `asyncio.run` (no pytest-asyncio). Ports: the OS
+picks them; MAVSDK connects with udpout to each vehicle's API port."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from mavsdk.plugins.offboard import PositionNedYaw, VelocityNedYaw
 from mavsdk.plugins.telemetry import FlightMode, LandedState
 from mavsdk.vehicle import Vehicle
 
-from conftest import start_fleet
+from conftest import mavsdk_url, start_fleet
 from mavsdk_util import drone_on, first, mavsdk_gcs, run
 
 HOME_LAT, HOME_LON, HOME_AMSL = 47.397742, 8.545594, 488.0
@@ -55,7 +55,7 @@ async def takeoff_and_wait(act, tel):
 
 def test_every_vehicle_discovered_on_its_port():
     async def body():
-        with start_fleet(["--fleet", "quad:3"], port_base=24400) as fleet:
+        with start_fleet(["--fleet", "quad:3"]) as fleet:
             ports = [v.api_remote for v in fleet.vehicles]
             # One MAVSDK instance per port: the autopilot found there is that vehicle.
             for v in fleet.vehicles:
@@ -65,7 +65,7 @@ def test_every_vehicle_discovered_on_its_port():
                     assert await system.autopilot_type() == Autopilot.PX4
                     assert await system.vehicle_type() == Vehicle.MULTICOPTER
             # One instance with all three ports: three connected systems.
-            async with mavsdk_gcs(*[f"udpin://127.0.0.1:{p}" for p in ports]) as m:
+            async with mavsdk_gcs(*[mavsdk_url(p) for p in ports]) as m:
                 ids = set()
                 for _ in range(100):
                     systems = await m.get_systems()
@@ -79,7 +79,7 @@ def test_every_vehicle_discovered_on_its_port():
 
 def test_health_all_ok_and_armable():
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=24410) as fleet:
+        with start_fleet(["--fleet", "quad:1"]) as fleet:
             async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
                 tel = TelemetryAsync(system)
                 h = await first(tel.subscribe_health, lambda h: h.is_armable and h.is_home_position_ok, 10)
@@ -94,7 +94,7 @@ def test_health_all_ok_and_armable():
 
 def test_arm_takeoff_goto_hold_land():
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=24420) as fleet:
+        with start_fleet(["--fleet", "quad:1"]) as fleet:
             async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
                 act, tel = ActionAsync(system), TelemetryAsync(system)
                 assert await first(tel.subscribe_health, lambda h: h.is_armable, 10) is not None
@@ -144,7 +144,7 @@ async def landed_and_disarmed(tel, timeout=30):
 def test_return_to_launch():
     """RTL at RTL_RETURN_ALT = 6 m from 10 m away: back over home, lands, disarms."""
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=24470) as fleet:
+        with start_fleet(["--fleet", "quad:1"]) as fleet:
             async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
                 act, tel = ActionAsync(system), TelemetryAsync(system)
                 assert await first(tel.subscribe_health, lambda h: h.is_armable, 10) is not None
@@ -176,7 +176,7 @@ def test_return_to_launch():
 
 def test_offboard_position_square():
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=24430) as fleet:
+        with start_fleet(["--fleet", "quad:1"]) as fleet:
             async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
                 act, tel, off = ActionAsync(system), TelemetryAsync(system), OffboardAsync(system)
                 assert await first(tel.subscribe_health, lambda h: h.is_armable, 10) is not None
@@ -201,7 +201,7 @@ def test_offboard_position_square():
 
 def test_offboard_velocity_square():
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=24440) as fleet:
+        with start_fleet(["--fleet", "quad:1"]) as fleet:
             async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
                 act, tel, off = ActionAsync(system), TelemetryAsync(system), OffboardAsync(system)
                 assert await first(tel.subscribe_health, lambda h: h.is_armable, 10) is not None
@@ -236,7 +236,7 @@ def test_offboard_velocity_square():
 
 def test_param_get_set_int_and_float():
     async def body():
-        with start_fleet(["--fleet", "quad:2"], port_base=24450) as fleet:
+        with start_fleet(["--fleet", "quad:2"]) as fleet:
             v = fleet.vehicles[1]
             async with drone_on(v.api_remote) as (_, system):
                 par = ParamAsync(system)
@@ -267,7 +267,7 @@ def test_param_get_set_int_and_float():
 
 def test_telemetry_arrives():
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=24460) as fleet:
+        with start_fleet(["--fleet", "quad:1"]) as fleet:
             async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
                 tel = TelemetryAsync(system)
                 p = await first(tel.subscribe_position, lambda p: not math.isnan(p.latitude_deg), 5)

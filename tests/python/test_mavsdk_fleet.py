@@ -11,7 +11,7 @@ boat, each its own system on its own API port.
    flavors, checked against the next HEARTBEAT.
 
 Requirements: shared/mavlink-client-requirements.md §2, §3, §5-§7, App. A.
-Port bases 30000 ... 30990, 10 apart per test; API remote = base + 300 + i.
+Ports: the OS picks them (conftest.start_fleet).
 Every wait is bounded; no timing assertions."""
 
 from __future__ import annotations
@@ -81,17 +81,18 @@ FLEET_ARGS = ["--fleet", "quad:2", "--fleet", "plane:1", "--fleet", "rover:1", "
 
 def test_heterogeneous_fleet_discovery_health_and_telemetry():
     async def body():
-        with start_fleet(FLEET_ARGS, port_base=30000) as fleet:
+        with start_fleet(FLEET_ARGS) as fleet:
             vs = fleet.vehicles
             assert [v.type for v in vs] == ["quadrotor", "quadrotor", "fixed_wing", "ground_rover", "surface_boat"], \
                 fleet.output
             assert len({v.sysid for v in vs}) == 5 and len({v.api_remote for v in vs}) == 5
             for i, v in enumerate(vs):
-                assert v.api_remote == 30300 + i, f"vehicle {i}: api remote {v.api_remote}, expected {30300 + i}"
+                want = vs[0].api_remote + i  # api_remote_port + i
+                assert v.api_remote == want, f"vehicle {i}: api remote {v.api_remote}, expected {want}"
             # Each API port carries its own vehicle only.
             wrong = own_port_only(vs)
             assert not wrong, "\n".join(wrong)
-            async with mavsdk_gcs(*[f"udpin://127.0.0.1:{v.api_remote}" for v in vs]) as m:
+            async with mavsdk_gcs(*[v.mavsdk for v in vs]) as m:
                 systems = await connected_systems(m, {v.sysid for v in vs})
                 assert set(systems) == {v.sysid for v in vs}, f"connected autopilots {sorted(systems)}"
                 problems = []
@@ -216,10 +217,10 @@ PLANE_POINTS = [(300.0, 0.0), (700.0, 0.0), (700.0, 500.0), (150.0, 500.0)]
 
 def test_plane_mission_flies_to_completion():
     async def body():
-        with start_fleet(["--fleet", "plane:1"], port_base=30010) as fleet:
+        with start_fleet(["--fleet", "plane:1"]) as fleet:
             v = fleet.vehicles[0]
             assert v.type == "fixed_wing"
-            async with mavsdk_gcs(f"udpin://127.0.0.1:{v.api_remote}") as m:
+            async with mavsdk_gcs(v.mavsdk) as m:
                 drone = await m.first_autopilot(timeout_s=10)
                 assert drone is not None, "no autopilot discovered"
                 assert await drone.vehicle_type() == Vehicle.FIXED_WING
@@ -288,9 +289,9 @@ def test_plane_mission_flies_to_completion():
 
 def test_rover_goto_location_and_hold():
     async def body():
-        with start_fleet(["--fleet", "rover:1"], port_base=30020) as fleet:
+        with start_fleet(["--fleet", "rover:1"]) as fleet:
             v = fleet.vehicles[0]
-            async with mavsdk_gcs(f"udpin://127.0.0.1:{v.api_remote}") as m:
+            async with mavsdk_gcs(v.mavsdk) as m:
                 drone = await m.first_autopilot(timeout_s=10)
                 assert drone is not None, "no autopilot discovered"
                 assert await drone.vehicle_type() == Vehicle.ROVER
@@ -452,9 +453,9 @@ def _custom_of(mapping, mode, flavor):
     return mapping[mode]
 
 
-@pytest.mark.parametrize("flavor,base", [("px4", 30030), ("ardupilot", 30040)])
-def test_pymavlink_set_mode_every_kind(flavor, base):
-    with start_fleet([], scenario=mode_scenario(flavor), port_base=base) as fleet:
+@pytest.mark.parametrize("flavor", ["px4", "ardupilot"])
+def test_pymavlink_set_mode_every_kind(flavor):
+    with start_fleet([], scenario=mode_scenario(flavor)) as fleet:
         assert [v.flavor for v in fleet.vehicles] == [flavor] * 4, fleet.output
         problems, refused = [], []
         for v, kind in zip(fleet.vehicles, KINDS):

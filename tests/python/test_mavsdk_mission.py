@@ -14,7 +14,7 @@ from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 from mavsdk.logging import log_subscribe
 from mavsdk.plugins.mission import MissionItem, MissionPlan
 
-from conftest import start_fleet
+from conftest import mavsdk_url, start_fleet
 
 HOME_LAT, HOME_LON = 47.397742, 8.545594
 M_PER_DEG_LAT = 111_195.0
@@ -37,7 +37,7 @@ async def scenario(api_remote: int):
     log_subscribe(lambda level, msg, file, line: True)
     cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
     async with Mavsdk(cfg) as mavsdk:
-        await mavsdk.add_any_connection(f"udpin://127.0.0.1:{api_remote}")
+        await mavsdk.add_any_connection(mavsdk_url(api_remote))
         drone = await mavsdk.first_autopilot(timeout_s=15)
         assert drone is not None, "no autopilot discovered"
         mission, action, tel = MissionAsync(drone), ActionAsync(drone), TelemetryAsync(drone)
@@ -87,7 +87,7 @@ async def scenario(api_remote: int):
 
 
 def test_mavsdk_upload_download_and_fly_three_waypoints():
-    with start_fleet(["--fleet", "quad:1"], port_base=23060) as fleet:
+    with start_fleet(["--fleet", "quad:1"]) as fleet:
         v = fleet.vehicles[0]
         seen = asyncio.run(asyncio.wait_for(scenario(v.api_remote), timeout=120))
         assert seen, "mission progress was reported"
@@ -103,7 +103,7 @@ async def import_and_upload(api_remote: int):
     log_subscribe(lambda level, msg, file, line: True)
     cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
     async with Mavsdk(cfg) as mavsdk:
-        await mavsdk.add_any_connection(f"udpin://127.0.0.1:{api_remote}")
+        await mavsdk.add_any_connection(mavsdk_url(api_remote))
         drone = await mavsdk.first_autopilot(timeout_s=15)
         assert drone is not None
         raw = MissionRawAsync(drone)
@@ -139,7 +139,7 @@ async def import_and_upload(api_remote: int):
 def test_mavsdk_imports_and_uploads_the_shipped_mission_files():
     """surprises 21 and 22: MAVSDK's importers accept the files as written
     (tabs and LF in WPL; geoFence and rallyPoints in .plan)."""
-    with start_fleet(["--fleet", "quad:1"], port_base=23080) as fleet:
+    with start_fleet(["--fleet", "quad:1"]) as fleet:
         v = fleet.vehicles[0]
         results = asyncio.run(asyncio.wait_for(import_and_upload(v.api_remote), timeout=120))
         assert results["quad_square.plan"] == (6, 5, 1)
@@ -155,7 +155,7 @@ async def ardupilot_flow(api_remote: int):
     log_subscribe(lambda level, msg, file, line: True)
     cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
     async with Mavsdk(cfg) as mavsdk:
-        await mavsdk.add_any_connection(f"udpin://127.0.0.1:{api_remote}")
+        await mavsdk.add_any_connection(mavsdk_url(api_remote))
         drone = await mavsdk.first_autopilot(timeout_s=15)
         assert drone is not None
         mission, action = MissionAsync(drone), ActionAsync(drone)
@@ -175,6 +175,6 @@ async def ardupilot_flow(api_remote: int):
 
 def test_mavsdk_ardupilot_start_mission_sends_auto_and_mission_start():
     scenario = '[[fleet]]\nparams = "quad"\nflavor = "ardupilot"\n'
-    with start_fleet([], scenario=scenario, port_base=31010) as fleet:
+    with start_fleet([], scenario=scenario) as fleet:
         v = fleet.vehicles[0]
         asyncio.run(asyncio.wait_for(ardupilot_flow(v.api_remote), timeout=120))

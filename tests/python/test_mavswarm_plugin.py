@@ -5,8 +5,8 @@ they promise; the sim-time waits; the factory; recording; the binary
 lookup order; and, in a pytest run of its own, the session fixture, the
 options and the emulator's output on a failing test's report.
 
-Ports: picked free by the plugin in 37000-37990 (pytest.ini's
-mavswarm_port_range)."""
+Ports: picked by the OS (the vehicles' sockets) and held by the launcher
+(the ports they stream to)."""
 
 from __future__ import annotations
 
@@ -23,11 +23,14 @@ from helpers import Gcs, mavlink, take_off
 from mavswarm import binary as binary_mod
 from mavswarm import ControlError, find_binary
 
-PORT_RANGE = (37000, 37990)
+# PX4 SITL's ports for the first ten vehicles: a fleet on OS-picked ports
+# is on none of them.
+PX4_PORTS = {14550, *range(14540, 14550), *range(14580, 14590), *range(18570, 18580)}
 
 
 def in_range(port: int) -> bool:
-    return PORT_RANGE[0] <= port <= PORT_RANGE[1]
+    """A port the OS picked: a real one, and not PX4's."""
+    return 1024 <= port <= 65535 and port not in PX4_PORTS
 
 
 @pytest.mark.mavswarm(fleet=["quad:1", "rover:1"])
@@ -37,10 +40,10 @@ def test_fixture_fleet_is_ready_to_arm_with_its_connection_strings(mavswarm_flee
     assert f.sysids == [1, 2]
     for v in f.vehicles:
         for port in (v.gcs_local, v.gcs_remote, v.api_local, v.api_remote):
-            assert in_range(port), f"port {port} outside the plugin's range"
+            assert in_range(port), f"port {port} is not one the OS picked"
         assert v.pymavlink_in == f"udpin:127.0.0.1:{v.gcs_remote}"
         assert v.pymavlink_out == f"udpout:127.0.0.1:{v.gcs_local}"
-        assert v.mavsdk == f"udpin://127.0.0.1:{v.api_remote}"
+        assert v.mavsdk == f"udpout://127.0.0.1:{v.api_local}"
     # Ready to arm: the first ARM is accepted, for both, over pymavlink_in
     # (both stream there) answered through each one's own udpout link.
     with Gcs(f.vehicles[0].pymavlink_in) as watch:
@@ -204,7 +207,7 @@ def test_plugin_options_session_fixture_and_failure_report(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT / "python"), "MAVSWARM_BIN": "/nonexistent"}
     out = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p", "no:xdist", *plugin_args(),
-         "--mavswarm-bin", binary(), "--mavswarm-speed", "3", "--mavswarm-port-range", "37000-37990",
+         "--mavswarm-bin", binary(), "--mavswarm-speed", "3",
          "-s", str(tmp_path / "test_inner.py")],
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120,
     )

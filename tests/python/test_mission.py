@@ -146,7 +146,7 @@ SQUARE = [(0.0, 0.0, 5.0), (10.0, 0.0, 5.0), (10.0, 10.0, 5.0)]
 
 
 def test_px4_upload_download_set_current_and_fly():
-    with start_fleet(["--fleet", "quad:1"], port_base=23000) as fleet:
+    with start_fleet(["--fleet", "quad:1"]) as fleet:
         v = fleet.vehicles[0]
         m = connect(v.gcs_local)
         # Mission mode without a mission: TEMPORARILY_REJECTED, as real PX4.
@@ -203,7 +203,7 @@ def test_px4_upload_download_set_current_and_fly():
 
 def test_ardupilot_auto_and_mission_start_skip_home():
     scenario = '[[fleet]]\nparams = "quad"\nflavor = "ardupilot"\n'
-    with start_fleet([], scenario=scenario, port_base=23020) as fleet:
+    with start_fleet([], scenario=scenario) as fleet:
         v = fleet.vehicles[0]
         m = connect(v.gcs_local)
         loader = mavwp.MAVWPLoader(target_system=v.sysid, target_component=1)
@@ -232,7 +232,7 @@ def test_ardupilot_auto_and_mission_start_skip_home():
 
 def test_scenario_mission_fence_and_rally_are_served():
     scenario = '[[fleet]]\nparams = "quad"\nmission = "missions/quad_square.plan"\n'
-    with start_fleet([], scenario=scenario, port_base=23040) as fleet:
+    with start_fleet([], scenario=scenario) as fleet:
         v = fleet.vehicles[0]
         m = connect(v.gcs_local)
         mission = download_int(m, v.sysid, 0)

@@ -5,7 +5,7 @@ MAVProxy's `guided LAT LON ALT` sends it); takeoff refused in RTL; start
 modes; a PX4 quad held on the ground by an offboard setpoint disarms after
 COM_DISARM_LAND; SYS_STATUS has no geofence without a fence.
 
-Ports: fleets from 54000 (one vehicle per fleet, bases 10 apart).
+Ports: the OS picks them (conftest.start_fleet).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ def connect(v) -> Gcs:
 
 
 def test_ardupilot_guided_takeoff_stays_guided_and_flies_targets_and_goto():
-    with start_fleet(["--speed", "4"], scenario=APM_QUAD, port_base=54000) as fleet:
+    with start_fleet(["--speed", "4"], scenario=APM_QUAD) as fleet:
         v = fleet.vehicles[0]
         with connect(v) as gcs:
             hb = gcs.heartbeat(v.sysid)
@@ -85,7 +85,7 @@ def test_ardupilot_guided_takeoff_stays_guided_and_flies_targets_and_goto():
 def test_ardupilot_rover_and_plane_start_in_manual():
     scenario = ('[[fleet]]\nparams = "rover"\nflavor = "ardupilot"\n'
                 '[[fleet]]\nparams = "plane"\nflavor = "ardupilot"\npositions_ned_m = [[0.0, 30.0]]\n')
-    with start_fleet([], scenario=scenario, port_base=54010) as fleet:
+    with start_fleet([], scenario=scenario) as fleet:
         for v in fleet.vehicles:
             with connect(v) as gcs:
                 hb = gcs.heartbeat(v.sysid)
@@ -94,7 +94,7 @@ def test_ardupilot_rover_and_plane_start_in_manual():
 
 
 def test_px4_quad_held_on_the_ground_by_offboard_disarms_after_com_disarm_land():
-    with start_fleet(["--fleet", "quad:1", "--speed", "4"], port_base=54020) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--speed", "4"]) as fleet:
         v = fleet.vehicles[0]
         with connect(v) as gcs:
             s = gcs.wait("SYS_STATUS", sysid=v.sysid, timeout=5)

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT, binary
-from mavswarm.fleet import free_port_base, link_table
+from mavswarm.fleet import os_link_table, reserve_ports
 
 QUAD = (ROOT / "params" / "quad.toml").read_text()
 
@@ -210,11 +210,16 @@ def test_busy_control_port_names_control_port_0(tmp_path):
     busy.bind(("127.0.0.1", 0))
     busy.listen()
     port = busy.getsockname()[1]
-    (tmp_path / "s.toml").write_text(link_table(free_port_base(400)) + '\n[[fleet]]\nparams = "quad"\n')
+    # The vehicle binds ports the OS picks and streams to sockets held here.
+    gcs_in, api_in = reserve_ports(1), reserve_ports(1)
+    (tmp_path / "s.toml").write_text(os_link_table(gcs_in[0].getsockname()[1], api_in[0].getsockname()[1])
+                                     + '\n[[fleet]]\nparams = "quad"\n')
     try:
         r = mavswarm(["run", "s.toml", "--control-port", str(port), "--duration", "0.2"], tmp_path)
     finally:
         busy.close()
+        for s in gcs_in + api_in:
+            s.close()
     assert r.returncode != 0, r.stdout
     assert f"127.0.0.1:{port}" in r.stderr and "--control-port 0" in r.stderr, r.stderr
     assert "ready" not in r.stdout

@@ -75,7 +75,7 @@ def distance_m(lat1: float, lon1: float, lat2: float, lon2: float) -> float:
 
 
 def test_plane_takeoff_orbit_and_attitude_target():
-    with start_fleet(["--fleet", "plane:1"], port_base=21000) as fleet:
+    with start_fleet(["--fleet", "plane:1"]) as fleet:
         v = fleet.vehicles[0]
         assert v.type == "fixed_wing"
         conn, hb = connect(v.gcs_local)

@@ -2,8 +2,8 @@
 against the real binary: discovery on the PX4 SITL ports, a short offboard
 flight, the command protocol's edge cases, bad scenarios and SIGTERM.
 
-Port bases (see conftest.link_table): 24000 … 24090 and 26000 … 26020, one per
-test, 10 apart (a base uses base+k, base+100+k, base+200+k, base+300+k)."""
+Ports: the OS picks them (conftest.start_fleet); only the test of the
+defaults uses PX4's."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ import time
 import pytest
 
 from conftest import ROOT, binary, start_fleet
+from mavswarm.fleet import os_link_table
 from helpers import (
     MODE_FLAG_ARMED,
     NAN,
@@ -48,7 +49,7 @@ def api_gcs(fleet, i: int = 0) -> Gcs:
 @pytest.mark.xdist_group("default_ports")
 def test_three_quads_heartbeat_on_default_ports():
     """--fleet quad:3: sysids 1, 2, 3, MAV_TYPE_QUADROTOR, on 14550 and on 14540+i."""
-    with start_fleet(["--fleet", "quad:3"]) as fleet:
+    with start_fleet(["--fleet", "quad:3"], port_base=None) as fleet:
         assert [v.sysid for v in fleet.vehicles] == [1, 2, 3]
         assert [v.gcs_remote for v in fleet.vehicles] == [14550] * 3
         assert [v.api_remote for v in fleet.vehicles] == [14540, 14541, 14542]
@@ -122,7 +123,7 @@ def test_the_default_fleet_prints_the_readmes_lines_and_heartbeats_on_the_px4_po
 def test_arm_takeoff_offboard_goto_land():
     """arm → takeoff 5 m → offboard (10, 0, −5) → within 0.5 m and < 0.3 m/s
     in 20 s of simulated time → land → disarmed on the ground."""
-    with start_fleet(["--fleet", "quad:1"], port_base=24000) as fleet, api_gcs(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api_gcs(fleet) as gcs:
         sysid = fleet.vehicles[0].sysid
         assert gcs.heartbeat(sysid) is not None
         take_off(gcs, sysid, 5.0)
@@ -151,7 +152,7 @@ def test_arm_takeoff_offboard_goto_land():
 
 
 def test_arm_twice_is_accepted_both_times():
-    with start_fleet(["--fleet", "quad:1"], port_base=24010) as fleet, api_gcs(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api_gcs(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         assert gcs.arm(1) == ACCEPTED
         assert gcs.arm(1) == ACCEPTED
@@ -164,7 +165,7 @@ def test_arm_twice_is_accepted_both_times():
 
 @pytest.mark.parametrize("cmd", [39999, mavlink.MAV_CMD_USER_1], ids=["not-in-dialect", "user-1"])
 def test_unknown_command_is_unsupported(cmd):
-    with start_fleet(["--fleet", "quad:1"], port_base=24020) as fleet, api_gcs(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api_gcs(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         ack = gcs.command(1, cmd, (1, 2, 3, 4, 5, 6, 7))
         assert ack is not None, f"no COMMAND_ACK for command {cmd}"
@@ -172,7 +173,7 @@ def test_unknown_command_is_unsupported(cmd):
 
 
 def test_garbage_datagram_gets_no_answer_and_streaming_continues():
-    with start_fleet(["--fleet", "quad:1"], port_base=24030) as fleet, api_gcs(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api_gcs(fleet) as gcs:
         v = fleet.vehicles[0]
         assert gcs.heartbeat(1) is not None
         rng = random.Random(7)
@@ -192,7 +193,7 @@ def test_garbage_datagram_gets_no_answer_and_streaming_continues():
 
 
 def test_disarm_in_flight_needs_force():
-    with start_fleet(["--fleet", "quad:1"], port_base=24040) as fleet, api_gcs(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api_gcs(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         take_off(gcs, 1, 3.0)
         assert gcs.disarm(1) == DENIED, "disarm in flight without 21196 was not DENIED"
@@ -204,7 +205,7 @@ def test_disarm_in_flight_needs_force():
 
 
 def test_takeoff_while_disarmed_is_denied():
-    with start_fleet(["--fleet", "quad:1"], port_base=24050) as fleet, api_gcs(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api_gcs(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         assert gcs.takeoff(1, 5.0) == DENIED
         pos = gcs.wait("LOCAL_POSITION_NED", sysid=1, timeout=3)
@@ -214,7 +215,7 @@ def test_takeoff_while_disarmed_is_denied():
 def test_setpoint_with_nan_is_ignored():
     """In OFFBOARD at A, setpoints with NaN in a used field (x) must not
     move the vehicle: it keeps A (a naive vehicle flies to y = 8)."""
-    with start_fleet(["--fleet", "quad:1"], port_base=24060) as fleet, api_gcs(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api_gcs(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         take_off(gcs, 1, 4.0)
         a = (0.0, 0.0, -4.0)
@@ -238,7 +239,7 @@ def test_setpoint_with_nan_is_ignored():
 def test_messages_for_another_system_are_ignored():
     """Two vehicles stream to one GCS port; pymavlink writes every message
     to both. ARM to sysid 2 arms 2 only; ARM to sysid 9 arms nobody."""
-    with start_fleet(["--fleet", "quad:2"], port_base=24070) as fleet:
+    with start_fleet(["--fleet", "quad:2"]) as fleet:
         gcs_port = fleet.vehicles[0].gcs_remote
         with Gcs(f"udpin:127.0.0.1:{gcs_port}") as gcs:
             # Learn both vehicles as peers of the udpin socket.
@@ -258,7 +259,7 @@ def test_messages_for_another_system_are_ignored():
 
 
 def test_ack_comes_from_component_1_addressed_to_sender():
-    with start_fleet(["--fleet", "quad:1"], port_base=24080) as fleet, api_gcs(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api_gcs(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         for target_comp in (1, 0):
             ack = gcs.command(1, mavlink.MAV_CMD_REQUEST_MESSAGE, (mavlink.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0),
@@ -303,13 +304,12 @@ BAD = {
 @pytest.mark.parametrize("case", sorted(BAD), ids=sorted(BAD))
 def test_bad_scenario_exits_2_naming_file_and_key(case, tmp_path):
     text, keys = BAD[case]
-    base = 26000 + 10 * sorted(BAD).index(case)
-    text += "\n[link]\n" f"gcs_local_port = {base}\napi_local_port = {base + 100}\n" \
-            f'gcs_remote = "127.0.0.1:{base + 200}"\napi_remote_port = {base + 300}\n'
-    path = tmp_path / f"bad-{case}.toml"
-    path.write_text(text)
-    # If it bound and streamed anything, it would arrive here.
-    with udp_socket(base + 200) as gcs_in, udp_socket(base + 300) as api_in:
+    # If it bound and streamed anything, it would arrive here: the sockets
+    # are bound first and the (bad) scenario streams to them.
+    with udp_socket() as gcs_in, udp_socket() as api_in:
+        text += "\n" + os_link_table(gcs_in.getsockname()[1], api_in.getsockname()[1])
+        path = tmp_path / f"bad-{case}.toml"
+        path.write_text(text)
         r = subprocess.run([binary(), "run", str(path)], cwd=ROOT, capture_output=True, text=True, timeout=20)
         out = r.stdout + r.stderr
         assert r.returncode == 2, f"exit code {r.returncode}, expected 2:\n{out}"
@@ -318,9 +318,6 @@ def test_bad_scenario_exits_2_naming_file_and_key(case, tmp_path):
             assert k in out, f"the error does not name {k!r}:\n{out}"
         assert not re.search(r"^ready$", r.stdout, re.M), f"printed ready:\n{out}"
         assert recv_any(gcs_in, 0.5) is None and recv_any(api_in, 0.5) is None, "it sent datagrams"
-    # Its ports are free.
-    for port in (base, base + 100):
-        udp_socket(port).close()
 
 
 def test_missing_scenario_exits_2_naming_file(tmp_path):
@@ -333,7 +330,7 @@ def test_missing_scenario_exits_2_naming_file(tmp_path):
 
 
 def test_sigterm_exits_0():
-    with start_fleet(["--fleet", "quad:2"], port_base=24090) as fleet, api_gcs(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:2"]) as fleet, api_gcs(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         fleet.proc.send_signal(signal.SIGTERM)
         rc = fleet.proc.wait(timeout=10)

@@ -125,7 +125,7 @@ def test_the_mavsdk_snippet_takes_vehicle_0_off():
     assert "udpin://127.0.0.1:14540" in code
     with launch_fleet(args=DEFAULT_KINDS, binary=binary(), cwd=ROOT, timeout=30) as fleet:
         v = fleet.vehicles[0]
-        r = run_snippet(code.replace("udpin://127.0.0.1:14540", f"udpin://127.0.0.1:{v.api_remote}"))
+        r = run_snippet(code.replace("udpin://127.0.0.1:14540", v.mavsdk))
         assert r.returncode == 0, r.stdout + r.stderr
         m = re.search(r"flying at ([\d.]+) m", r.stdout)
         assert m and float(m.group(1)) >= 2.0, r.stdout + r.stderr

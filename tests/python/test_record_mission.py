@@ -45,7 +45,7 @@ def summary_of(rec: Path):
 def test_scenario_missions_are_counted_tracked_and_plotted():
     with tempfile.TemporaryDirectory() as tmp:
         rec = Path(tmp) / "rec"
-        with start_fleet(["--speed", "5", "--record", str(rec)], scenario=SCENARIO, port_base=54000) as fleet:
+        with start_fleet(["--speed", "5", "--record", str(rec)], scenario=SCENARIO) as fleet:
             deadline = time.monotonic() + 60
             while time.monotonic() < deadline:
                 s = summary_of(rec)

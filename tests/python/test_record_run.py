@@ -9,7 +9,7 @@ arm, takeoff, the items reached, landing and disarm in order. A `kill -9`
 of a recording run leaves files that parse up to their last whole record,
 and an unwritable directory stops the run at start with exit code 1.
 
-Ports: 53000-53320 (one vehicle per fleet, each on its own base).
+Ports: the OS picks them (conftest.start_fleet).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from pathlib import Path
 
 from pymavlink import mavutil, mavwp
 
-from conftest import ROOT, binary, link_table, start_fleet
+from conftest import ROOT, binary, start_fleet
 
 ML = mavutil.mavlink
 EPOCH_S = 1_767_225_600  # the default [sim] epoch_unix_s, 2026-01-01T00:00:00Z
@@ -117,7 +117,7 @@ def fly(m, sysid):
 def test_recorded_flight_reads_back():
     with tempfile.TemporaryDirectory() as tmp:
         rec = Path(tmp) / "rec"
-        with start_fleet(["--fleet", "quad:1", "--speed", "3", "--record", str(rec)], port_base=53000) as fleet:
+        with start_fleet(["--fleet", "quad:1", "--speed", "3", "--record", str(rec)]) as fleet:
             v = fleet.vehicles[0]
             m = connect(v.gcs_local)
             fly(m, v.sysid)
@@ -198,7 +198,7 @@ def test_recorded_flight_reads_back():
 def test_kill_9_leaves_files_that_parse():
     with tempfile.TemporaryDirectory() as tmp:
         rec = Path(tmp) / "rec"
-        with start_fleet(["--fleet", "quad:1", "--speed", "2", "--record", str(rec)], port_base=53010) as fleet:
+        with start_fleet(["--fleet", "quad:1", "--speed", "2", "--record", str(rec)]) as fleet:
             time.sleep(3.0)  # the writer flushes at least once a wall second
             fleet.proc.send_signal(signal.SIGKILL)
             fleet.proc.wait()
@@ -227,7 +227,7 @@ def test_unwritable_record_dir_is_an_error_at_start():
         blocker.write_text("not a directory")
         bad = blocker / "rec"
         scenario = Path(tmp) / "s.toml"
-        scenario.write_text("fleet = []\n" + link_table(53020))
+        scenario.write_text("fleet = []\n" + "[link]\n")
         r = subprocess.run([binary(), "run", str(scenario), "--fleet", "quad:1", "--record", str(bad)],
                            cwd=ROOT, capture_output=True, text=True, timeout=30)
         assert r.returncode == 1, (r.returncode, r.stdout, r.stderr)

@@ -1,7 +1,8 @@
 """The live runtime: the simulated clock at --speed 10, pause and step, and
 spawn and remove through the HTTP control interface (issue 6).
 
-Ports 28000-29999 are this file's; control ports 29900-29999.
+Fleet ports: the OS picks them (conftest.start_fleet), but for the
+10 000-vehicle run's own plan; control ports 29900-29999.
 """
 
 from __future__ import annotations
@@ -73,7 +74,7 @@ def command(conn, sysid: int, cmd: int, *params: float) -> int:
 
 
 def test_speed_10_time_and_offboard_flight_without_failsafe():
-    with start_fleet(["--fleet", "quad:1", "--speed", "10"], port_base=28000) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--speed", "10"]) as fleet:
         v = fleet.vehicles[0]
         conn = connect(v.gcs_remote)
         wait(conn, lambda m: m.get_srcSystem() == v.sysid, 10, "heartbeat", "HEARTBEAT")
@@ -148,7 +149,7 @@ def test_speed_10_mission_completes_without_failsafe():
     scenario = (ROOT / "missions" / "quad_mission.toml").read_text().replace(
         'mission = "quad_square.plan"', 'mission = "missions/quad_square.plan"'
     )
-    with start_fleet(["--speed", "10"], scenario=scenario, port_base=28010) as fleet:
+    with start_fleet(["--speed", "10"], scenario=scenario) as fleet:
         v = fleet.vehicles[0]
         conn = connect(v.gcs_remote)
         wait(conn, lambda m: m.get_srcSystem() == v.sysid, 10, "heartbeat", "HEARTBEAT")
@@ -185,7 +186,7 @@ def request_time_boot_ms(conn, sysid: int) -> int:
 
 
 def test_pause_stops_time_and_step_advances_exactly():
-    with start_fleet(["--fleet", "quad:1", "--control-port", "29901"], port_base=28400) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--control-port", "29901"]) as fleet:
         v = fleet.vehicles[0]
         assert "control http://127.0.0.1:29901" in fleet.output
         conn = connect(v.gcs_remote)
@@ -221,7 +222,7 @@ def test_pause_stops_time_and_step_advances_exactly():
 
 
 def test_spawn_heartbeats_on_its_ports_and_remove_stops_it():
-    with start_fleet(["--fleet", "quad:1", "--control-port", "29902"], port_base=28800) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--control-port", "29902"]) as fleet:
         gcs = connect(fleet.vehicles[0].gcs_remote)
         wait(gcs, lambda m: m.get_srcSystem() == 1, 10, "heartbeat of vehicle 1", "HEARTBEAT")
         mark = len(fleet.output)
@@ -322,7 +323,7 @@ def test_spawned_vehicles_get_their_flavor_conventions_and_the_water_current():
     scenario's water current."""
     scenario = "fleet = []\n[water]\ncurrent_ned_mps = [0.5, 0.0]\n"
     with start_fleet(["--fleet", "quad:1", "--control-port", "29903", "--speed", "5"],
-                     scenario=scenario, port_base=28600) as fleet:
+                     scenario=scenario) as fleet:
         code, quad = http(29903, "POST", "/vehicles", {"params": "quad", "position_ned_m": [0, 5, 0], "flavor": "ardupilot"})
         assert code == 201, quad
         code, boat = http(29903, "POST", "/vehicles", {"params": "boat", "position_ned_m": [0, 10, 0]})

@@ -55,7 +55,7 @@ def collect(m, kinds, seconds):
 
 
 def test_distance_sensor_and_adsb_vehicle_arrive_with_the_right_values():
-    with start_fleet([], scenario=SCENARIO, port_base=27000) as fleet:
+    with start_fleet([], scenario=SCENARIO) as fleet:
         a, b = fleet.vehicles
         ma, mb = connect(a), connect(b)
         # Let the quads settle in their hover.

@@ -12,7 +12,6 @@ from pymavlink import mavutil
 
 from conftest import ROOT, start_fleet
 
-PORT_BASE = 34000
 
 
 def test_noisy_airframe_streams_noisy_imu_and_gps():
@@ -23,7 +22,7 @@ def test_noisy_airframe_streams_noisy_imu_and_gps():
     tmp.close()
     try:
         scenario = f'[[fleet]]\nparams = "{os.path.basename(tmp.name)}"\n'
-        with start_fleet(scenario=scenario, port_base=PORT_BASE) as fleet:
+        with start_fleet(scenario=scenario) as fleet:
             v = fleet.vehicles[0]
             # The API link: PX4's onboard set streams HIGHRES_IMU (50 Hz);
             # SCALED_IMU is in neither of PX4's sets, so it is asked for.

@@ -7,7 +7,7 @@ from conftest import start_fleet
 
 
 def test_fleet_heartbeats_and_clean_stop():
-    with start_fleet(["--fleet", "quad:2", "--fleet", "hexa:1"], port_base=27000) as fleet:
+    with start_fleet(["--fleet", "quad:2", "--fleet", "hexa:1"]) as fleet:
         assert [v.sysid for v in fleet.vehicles] == [1, 2, 3]
         assert [v.type for v in fleet.vehicles] == ["quadrotor", "quadrotor", "hexarotor"]
         gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{fleet.vehicles[0].gcs_remote}")

@@ -1,6 +1,6 @@
 """ArduPilot-flavoured quads under pymavlink (issue 13): MANUAL_CONTROL
 sticks in LOITER, and FOLLOW of another fleet vehicle through FOLL_SYSID.
-Port bases 55500, 55510 and 55520."""
+Ports: the OS picks them."""
 
 from __future__ import annotations
 
@@ -51,7 +51,7 @@ def pos(gcs: Gcs, sysid: int):
 
 
 def test_ardupilot_loiter_full_forward_stick_moves_north_and_centred_holds():
-    with start_fleet(scenario=APM_QUAD, port_base=55500) as fleet:
+    with start_fleet(scenario=APM_QUAD) as fleet:
         v = fleet.vehicles[0]
         with Gcs(f"udpin:127.0.0.1:{v.api_remote}") as gcs:
             assert gcs.heartbeat(v.sysid, timeout=20) is not None
@@ -81,7 +81,7 @@ def test_ardupilot_loiter_full_forward_stick_moves_north_and_centred_holds():
 
 
 def test_ardupilot_poshold_is_shown_as_poshold_and_flies_the_sticks():
-    with start_fleet(scenario=APM_QUAD, port_base=55520) as fleet:
+    with start_fleet(scenario=APM_QUAD) as fleet:
         v = fleet.vehicles[0]
         with Gcs(f"udpin:127.0.0.1:{v.api_remote}") as gcs:
             assert gcs.heartbeat(v.sysid, timeout=20) is not None
@@ -100,7 +100,7 @@ def test_ardupilot_poshold_is_shown_as_poshold_and_flies_the_sticks():
 
 
 def test_ardupilot_follow_a_fleet_vehicle_by_foll_sysid():
-    with start_fleet(scenario=APM_TWO, port_base=55510) as fleet:
+    with start_fleet(scenario=APM_TWO) as fleet:
         lead, foll = fleet.vehicles
         with Gcs(f"udpin:127.0.0.1:{lead.api_remote}") as gl, Gcs(f"udpin:127.0.0.1:{foll.api_remote}") as gf:
             for g, v in ((gl, lead), (gf, foll)):

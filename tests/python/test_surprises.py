@@ -1,7 +1,7 @@
 """One test per surprise of requirements §13 that applies to a multirotor:
 each fails on the naive implementation the surprise describes.
 
-Port bases: 25200 … 25290 and 25600 … 25800, 10 apart (tests run serially)."""
+Ports: the OS picks them (conftest.start_fleet)."""
 
 from __future__ import annotations
 
@@ -79,7 +79,7 @@ def set_param(gcs: Gcs, sysid: int, name: str, value: float, ptype: int, timeout
 def test_01_nan_params_in_commands_as_mavsdk_sends_them():
     """MAVSDK (PX4) fills unused params with NaN: arm p2..p7, takeoff all
     seven, DO_SET_MODE p4..p7, land all seven. All must work."""
-    with start_fleet(["--fleet", "quad:1"], port_base=25200) as fleet, api(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         arm = gcs.command_result(1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1, NAN, NAN, NAN, NAN, NAN, NAN))
         assert arm == ACCEPTED, f"arm with NaN p2..p7: {arm}"
@@ -102,7 +102,7 @@ def test_02_mavsdk_commands_are_acked_from_compid_1():
     """MAVSDK times out unless the ACK is from compid 1 and addressed to
     245/190 or 0: arm and disarm must succeed at once."""
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=25210) as fleet:
+        with start_fleet(["--fleet", "quad:1"]) as fleet:
             async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
                 act, tel = ActionAsync(system), TelemetryAsync(system)
                 t0 = time.monotonic()
@@ -117,7 +117,7 @@ def test_02_mavsdk_commands_are_acked_from_compid_1():
 # 3. PX4 DO_SET_MODE takes main and sub separately ---------------------------
 
 def test_03_px4_do_set_mode_separate_main_and_sub():
-    with start_fleet(["--fleet", "quad:1"], port_base=25220) as fleet, api(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         take_off(gcs, 1, 3.0)
         # MAVSDK: p1 = 1|128 when armed, p2 main, p3 sub.
@@ -138,7 +138,7 @@ def test_03_px4_do_set_mode_separate_main_and_sub():
 
 def test_04_custom_mode_enabled_always_and_mavsdk_decodes_the_mode():
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=25230) as fleet, api(fleet) as gcs:
+        with start_fleet(["--fleet", "quad:1"]) as fleet, api(fleet) as gcs:
             beats = [h for h in gcs.collect("HEARTBEAT", 2.2) if h.get_srcSystem() == 1]
             assert beats and all(h.base_mode & MODE_FLAG_CUSTOM for h in beats), [h.base_mode for h in beats]
             assert gcs.arm(1) == ACCEPTED
@@ -156,8 +156,7 @@ def test_04_custom_mode_enabled_always_and_mavsdk_decodes_the_mode():
 @pytest.mark.parametrize("flavor", ["px4", "ardupilot"])
 def test_05_autopilot_version_advertises_mission_int(flavor):
     scenario = APM_QUAD if flavor == "ardupilot" else '[[fleet]]\nparams = "quad"\n'
-    base = 25240 if flavor == "px4" else 25250
-    with start_fleet(scenario=scenario, port_base=base) as fleet, api(fleet) as gcs:
+    with start_fleet(scenario=scenario) as fleet, api(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         for cmd, p1 in ((mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION),
                         (mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1)):
@@ -178,7 +177,7 @@ def test_05_autopilot_version_advertises_mission_int(flavor):
 # 6. ATTITUDE_QUATERNION is sent ---------------------------------------------
 
 def test_06_attitude_quaternion_sent_and_consistent():
-    with start_fleet(["--fleet", "quad:1"], port_base=25260) as fleet, api(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api(fleet) as gcs:
         q = gcs.wait("ATTITUDE_QUATERNION", sysid=1, timeout=3)
         a = gcs.wait("ATTITUDE", sysid=1, timeout=3)
         assert q is not None, "no ATTITUDE_QUATERNION"
@@ -192,7 +191,7 @@ def test_06_attitude_quaternion_sent_and_consistent():
 
 def test_07_sys_status_gps_bits_and_local_position_ok_steady():
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=25270) as fleet, api(fleet) as gcs:
+        with start_fleet(["--fleet", "quad:1"]) as fleet, api(fleet) as gcs:
             s = gcs.wait("SYS_STATUS", sysid=1, timeout=3)
             assert s is not None
             gps = mavlink.MAV_SYS_STATUS_SENSOR_GPS
@@ -214,7 +213,7 @@ def test_07_sys_status_gps_bits_and_local_position_ok_steady():
 # 8. The offboard watchdog ----------------------------------------------------
 
 def test_08_offboard_shows_in_the_heartbeat_right_after_the_ack():
-    with start_fleet(["--fleet", "quad:1"], port_base=25280) as fleet, api(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         take_off(gcs, 1, 3.0)
         # Without a setpoint stream PX4 refuses OFFBOARD.
@@ -242,7 +241,7 @@ def test_08_offboard_shows_in_the_heartbeat_right_after_the_ack():
 
 def test_08b_mavsdk_offboard_stays_active():
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=25290) as fleet:
+        with start_fleet(["--fleet", "quad:1"]) as fleet:
             async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
                 act, tel, off = ActionAsync(system), TelemetryAsync(system), OffboardAsync(system)
                 assert await first(tel.subscribe_health, lambda h: h.is_armable, 10) is not None
@@ -262,7 +261,7 @@ def test_08b_mavsdk_offboard_stays_active():
 
 def test_12_arm_force_is_kill_and_does_not_arm():
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=25600) as fleet:
+        with start_fleet(["--fleet", "quad:1"]) as fleet:
             async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
                 act, tel = ActionAsync(system), TelemetryAsync(system)
                 assert await first(tel.subscribe_armed, lambda a: not a, 3) is False
@@ -281,8 +280,7 @@ def test_12_arm_force_is_kill_and_does_not_arm():
 
 @pytest.mark.parametrize("case", ["nan-uses-MIS_TAKEOFF_ALT", "relative", "px4-amsl"])
 def test_14_takeoff_p7_semantics(case):
-    base = {"nan-uses-MIS_TAKEOFF_ALT": 25610, "relative": 25620, "px4-amsl": 25630}[case]
-    with start_fleet(["--fleet", "quad:1"], port_base=base) as fleet, api(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         if case.startswith("nan"):
             pv = set_param(gcs, 1, "MIS_TAKEOFF_ALT", 3.5, mavlink.MAV_PARAM_TYPE_REAL32)
@@ -301,7 +299,7 @@ def test_14_takeoff_p7_semantics(case):
 # 16. Param int encoding by flavour ----------------------------------------------------
 
 def test_16_param_int_bytewise_under_px4():
-    with start_fleet(["--fleet", "quad:2"], port_base=25640) as fleet, api(fleet, 1) as gcs:
+    with start_fleet(["--fleet", "quad:2"]) as fleet, api(fleet, 1) as gcs:
         pv = read_param(gcs, 2, "MAV_SYS_ID")
         assert pv is not None and pv.get_type() == "PARAM_VALUE", f"MAV_SYS_ID: {pv}"
         assert pv.param_type == mavlink.MAV_PARAM_TYPE_INT32, f"type {pv.param_type}, expected INT32 (6)"
@@ -314,7 +312,7 @@ def test_16_param_int_bytewise_under_px4():
 
 
 def test_16_param_int_c_cast_under_ardupilot():
-    with start_fleet(scenario=APM_QUAD, port_base=25650) as fleet, api(fleet) as gcs:
+    with start_fleet(scenario=APM_QUAD) as fleet, api(fleet) as gcs:
         pv = read_param(gcs, 1, "SYSID_THISMAV")
         assert pv is not None and pv.get_type() == "PARAM_VALUE", f"SYSID_THISMAV: {pv}"
         assert pv.param_type in (mavlink.MAV_PARAM_TYPE_INT8, mavlink.MAV_PARAM_TYPE_INT16, mavlink.MAV_PARAM_TYPE_INT32)
@@ -329,7 +327,7 @@ def test_16_param_int_c_cast_under_ardupilot():
 
 def test_16_mavsdk_set_param_int_under_ardupilot():
     async def body():
-        with start_fleet(scenario=APM_QUAD, port_base=25660) as fleet:
+        with start_fleet(scenario=APM_QUAD) as fleet:
             async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
                 par = ParamAsync(system)
                 assert await par.get_param_int("SYSID_THISMAV") == 1
@@ -342,7 +340,7 @@ def test_16_mavsdk_set_param_int_under_ardupilot():
 # 17. PARAM_REQUEST_READ by index, PARAM_ERROR for unknown names --------------------
 
 def test_17_param_request_read_by_index():
-    with start_fleet(["--fleet", "quad:1"], port_base=25670) as fleet, api(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api(fleet) as gcs:
         first_pv = read_param(gcs, 1, index=0)
         assert first_pv is not None and first_pv.get_type() == "PARAM_VALUE", f"index 0: {first_pv}"
         count = first_pv.param_count
@@ -371,7 +369,7 @@ def test_17_param_request_read_by_index():
 
 def test_17_param_error_for_unknown_names():
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=25680) as fleet, api(fleet) as gcs:
+        with start_fleet(["--fleet", "quad:1"]) as fleet, api(fleet) as gcs:
             err = read_param(gcs, 1, "NO_SUCH_PARAM")
             assert err is not None and err.get_type() == "PARAM_ERROR", f"read of an unknown name: {err}"
             assert err.error == mavlink.MAV_PARAM_ERROR_DOES_NOT_EXIST and err.param_id == "NO_SUCH_PARAM"
@@ -392,7 +390,7 @@ def test_17_param_error_for_unknown_names():
 
 def test_18_mavsdk_on_a_shared_port_arms_only_its_target():
     async def body():
-        with start_fleet(["--fleet", "quad:3"], port_base=25690) as fleet:
+        with start_fleet(["--fleet", "quad:3"]) as fleet:
             async with mavsdk_gcs(f"udpin://127.0.0.1:{fleet.vehicles[0].gcs_remote}") as m:
                 systems = {}
                 for _ in range(100):
@@ -414,7 +412,7 @@ def test_18_mavsdk_on_a_shared_port_arms_only_its_target():
 # 19. pymavlink udpout and MAVLink 2 from the first byte ---------------------------
 
 def test_19_pymavlink_udpout_client_that_sends_first_is_answered():
-    with start_fleet(["--fleet", "quad:2"], port_base=25700) as fleet:
+    with start_fleet(["--fleet", "quad:2"]) as fleet:
         v = fleet.vehicles[1]
         for port in (v.gcs_local, v.api_local):
             with Gcs(f"udpout:127.0.0.1:{port}") as gcs:
@@ -427,9 +425,9 @@ def test_19_pymavlink_udpout_client_that_sends_first_is_answered():
 
 
 def test_19_mavlink2_from_the_first_byte_and_v1_accepted():
-    base = 25710
-    with udp_socket(base + 300) as api_in:
-        with start_fleet(["--fleet", "quad:1"], port_base=base) as fleet:
+    # The client binds first; the fleet is told its port.
+    with udp_socket() as api_in:
+        with start_fleet(["--fleet", "quad:1"], api_remote=api_in.getsockname()[1]) as fleet:
             frames = []
             while len(frames) < 30:
                 d = recv_any(api_in, 3)
@@ -518,7 +516,7 @@ def test_09_10_mission_upload_requests_int_and_keeps_frames():
         (mavlink.MAV_FRAME_GLOBAL_INT, WP, 0, 1, 0, NAN, HOME_LAT + 3 * n, HOME_LON, HOME_AMSL + 5),
         (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, WP, 0, 1, 0, NAN, HOME_LAT + 4 * n, HOME_LON, 5),
     ]
-    with start_fleet(["--fleet", "quad:1"], port_base=25720) as fleet, api(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         kinds, ack = upload(gcs, 1, items)
         assert kinds and set(kinds) == {"MISSION_REQUEST_INT"}, f"the vehicle requested items with {kinds}"
@@ -534,7 +532,7 @@ def test_09_10_mission_upload_requests_int_and_keeps_frames():
 def test_11_mission_set_current_out_of_range_gets_invalid_sequence():
     WP, REL = mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
     items = [(REL, WP, 0, 1, 0, NAN, HOME_LAT + k * 1e-4, HOME_LON, 5) for k in (1, 2)]
-    with start_fleet(["--fleet", "quad:1"], port_base=25730) as fleet, api(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         _, ack = upload(gcs, 1, items)
         assert ack is not None and ack.type == mavlink.MAV_MISSION_ACCEPTED, f"upload: {ack}"
@@ -555,7 +553,7 @@ def test_09_mavsdk_mission_upload_download_and_fly():
     from mavsdk.plugins.mission import MissionItem, MissionPlan
 
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=25740) as fleet:
+        with start_fleet(["--fleet", "quad:1"]) as fleet:
             async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
                 mis, act, tel = MissionAsync(system), ActionAsync(system), TelemetryAsync(system)
                 n = 6.0 / M_PER_DEG_LAT
@@ -592,7 +590,7 @@ def test_09_mavsdk_mission_upload_download_and_fly():
 # 10. DO_REPOSITION frames: 0 = AMSL, 3 = relative --------------------------------------
 
 def test_10_do_reposition_frame_0_amsl_and_3_relative():
-    with start_fleet(["--fleet", "quad:1"], port_base=25750) as fleet, api(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         take_off(gcs, 1, 3.0)
         for frame, z, want in ((mavlink.MAV_FRAME_GLOBAL, HOME_AMSL + 6.0, 6.0),
@@ -611,7 +609,7 @@ def test_10_do_reposition_frame_0_amsl_and_3_relative():
 def test_13_15_ardupilot_copter_hold_is_brake_guided_is_offboard():
     async def body():
         # MAVSDK owns the API port; pymavlink watches the GCS link.
-        with start_fleet(scenario=APM_QUAD, port_base=25760) as fleet, \
+        with start_fleet(scenario=APM_QUAD) as fleet, \
                 Gcs(f"udpin:127.0.0.1:{fleet.vehicles[0].gcs_remote}") as gcs:
             async with drone_on(fleet.vehicles[0].api_remote) as (_, system):
                 act, tel = ActionAsync(system), TelemetryAsync(system)
@@ -634,7 +632,7 @@ def test_13_15_ardupilot_copter_hold_is_brake_guided_is_offboard():
 # 20. MAVFTP NAK so MAVProxy falls back to PARAM_REQUEST_LIST at once ---------------------
 
 def test_20_mavftp_open_is_nakked_file_not_found():
-    with start_fleet(["--fleet", "quad:1"], port_base=25770) as fleet, api(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api(fleet) as gcs:
         assert gcs.heartbeat(1) is not None
         path = b"@PARAM/param.pck?withdefaults=1"
         # seq u16, session u8, opcode u8 (4 = OpenFileRO), size u8, req_opcode u8, burst u8, pad u8, offset u32, data
@@ -653,7 +651,7 @@ def test_20_mavftp_open_is_nakked_file_not_found():
 # §0 checklist 6: the streams MAVSDK needs, and SET_MESSAGE_INTERVAL honoured ----------
 
 def test_00_default_streams_and_set_message_interval():
-    with start_fleet(["--fleet", "quad:1"], port_base=25800) as fleet, api(fleet) as gcs:
+    with start_fleet(["--fleet", "quad:1"]) as fleet, api(fleet) as gcs:
         need = ["HEARTBEAT", "SYS_STATUS", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE",
                 "ATTITUDE_QUATERNION", "GPS_RAW_INT", "EXTENDED_SYS_STATE", "BATTERY_STATUS", "HOME_POSITION"]
         seen = set()

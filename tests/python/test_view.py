@@ -5,7 +5,8 @@ tests skip and say why.
 
 Every value the page shows is checked against the protocol (pymavlink) or
 the control endpoint's own routes; waits are bounded, nothing is timed.
-Ports: 35000-35990 (the fleets' links from 35000, control ports from 35900).
+Ports: the fleets' the OS picks (conftest.start_fleet); control ports from
+35900.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, binary, link_table, start_fleet
+from conftest import ROOT, binary, start_fleet
 from helpers import Gcs, mavlink
 
 try:
@@ -31,7 +32,6 @@ except ImportError:  # pragma: no cover - the skip says it
     sync_playwright = None
 
 CHROMIUM = os.environ.get("MAVSWARM_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
-PORT_BASE = 35000
 ARTIFACTS = ROOT / "tests" / "python" / "artifacts"
 # The built-in default fleet (three quads, a plane, a rover, a boat) with its
 # pond, on this file's ports.
@@ -105,8 +105,7 @@ def alt_js(sysid: int) -> str:
 
 def test_the_page_lists_the_default_fleet_by_kind_without_console_errors(browser):
     control = 35900
-    with start_fleet([*DEFAULT_FLEET, "--view", "--control-port", str(control)], scenario=POND,
-                     port_base=PORT_BASE) as fleet:
+    with start_fleet([*DEFAULT_FLEET, "--view", "--control-port", str(control)], scenario=POND) as fleet:
         url = view_url(fleet)
         assert url == f"http://127.0.0.1:{control}/"
         out = fleet.output
@@ -129,8 +128,7 @@ def test_the_page_lists_the_default_fleet_by_kind_without_console_errors(browser
 
 def test_the_altitude_shown_rises_after_a_takeoff(browser):
     control = 35901
-    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", str(control), "--speed", "2"],
-                     port_base=PORT_BASE) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", str(control), "--speed", "2"]) as fleet:
         page, errors = open_page(browser, view_url(fleet))
         wait_rows(page, 1)
         assert page.evaluate(alt_js(1)) == 0.0
@@ -153,8 +151,7 @@ def test_the_altitude_shown_rises_after_a_takeoff(browser):
 
 def test_pause_stops_the_clock_on_the_page_and_on_get_clock(browser):
     control = 35902
-    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", str(control)],
-                     port_base=PORT_BASE) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", str(control)]) as fleet:
         page, errors = open_page(browser, view_url(fleet))
         page.click("#btn-pause")
         page.wait_for_function("document.getElementById('clock-paused').textContent === 'paused'", timeout=10_000)
@@ -177,8 +174,7 @@ def test_pause_stops_the_clock_on_the_page_and_on_get_clock(browser):
 
 def test_a_spawn_from_the_form_adds_a_vehicle_that_heartbeats_on_its_printed_port(browser):
     control = 35903
-    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", str(control)],
-                     port_base=PORT_BASE) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", str(control)]) as fleet:
         page, errors = open_page(browser, view_url(fleet))
         wait_rows(page, 1)
         since = len(fleet.output)
@@ -214,7 +210,7 @@ def test_a_spawn_from_the_form_adds_a_vehicle_that_heartbeats_on_its_printed_por
 def test_a_screenshot_of_the_default_fleet_flying(browser):
     control = 35904
     with start_fleet([*DEFAULT_FLEET, "--view", "--control-port", str(control), "--speed", "2"],
-                     scenario=POND, port_base=PORT_BASE) as fleet:
+                     scenario=POND) as fleet:
         page, errors = open_page(browser, view_url(fleet))
         wait_rows(page, 6)
         v = fleet.vehicles[0]
@@ -239,8 +235,7 @@ def test_a_screenshot_of_the_default_fleet_flying(browser):
 
 def test_mavswarm_view_replays_a_recording_with_a_time_slider(browser, tmp_path):
     rec = tmp_path / "rec"
-    with start_fleet(["--fleet", "quad:1", "--record", str(rec), "--speed", "4", "--duration", "12"],
-                     port_base=PORT_BASE) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--record", str(rec), "--speed", "4", "--duration", "12"]) as fleet:
         v = fleet.vehicles[0]
         with Gcs(f"udpin:127.0.0.1:{v.gcs_remote}") as gcs:
             assert gcs.heartbeat(1) is not None
@@ -455,8 +450,7 @@ def take_off(fleet, index_alts) -> None:
 
 def test_50_vehicles_open_fitted_with_labels_apart_and_collisions_that_fade(browser):
     control = 35905
-    with start_fleet(["--view", "--control-port", str(control)], scenario=swarm(50),
-                     port_base=PORT_BASE, timeout=60) as fleet:
+    with start_fleet(["--view", "--control-port", str(control)], scenario=swarm(50), timeout=60) as fleet:
         assert len(fleet.vehicles) == 50
         # Some quads up at different heights, for the colours and the chart.
         take_off(fleet, [(i, 12.0 + 4 * i) for i in range(8)])
@@ -466,10 +460,11 @@ def test_50_vehicles_open_fitted_with_labels_apart_and_collisions_that_fade(brow
 @pytest.mark.timeout(900)
 def test_1000_vehicles_open_fitted_with_labels_apart_and_collisions_that_fade(browser):
     control = 35906
-    # 4000 ports above the kernel's ephemeral range (32768-60999), which no
-    # other test binds: 1000 GCS and API sockets, 4 GCS ports, 1000 API sinks.
-    text = swarm(1000) + link_table(61000, stride=1000)
-    with start_fleet(["--view", "--control-port", str(control)], scenario=text, timeout=120) as fleet:
+    # 2000 sockets on ports the OS picks; the API links stream nowhere
+    # (api_remote 0: they answer only who sends), the GCS links to one held
+    # port.
+    with start_fleet(["--view", "--control-port", str(control)], scenario=swarm(1000), timeout=120,
+                     api_remote=0) as fleet:
         assert len(fleet.vehicles) == 1000
         take_off(fleet, [(i, 12.0 + 4 * i) for i in range(8)])
         check_swarm(browser, fleet, control, 1000, "view-1000")
@@ -477,8 +472,7 @@ def test_1000_vehicles_open_fitted_with_labels_apart_and_collisions_that_fade(br
 
 def test_the_default_fleet_at_home_has_its_six_labels_apart(browser):
     control = 35907
-    with start_fleet([*DEFAULT_FLEET, "--view", "--control-port", str(control)], scenario=POND,
-                     port_base=PORT_BASE) as fleet:
+    with start_fleet([*DEFAULT_FLEET, "--view", "--control-port", str(control)], scenario=POND) as fleet:
         page, errors = open_page(browser, view_url(fleet))
         wait_rows(page, 6)
         drawn_after(page)
@@ -535,7 +529,7 @@ def interp(t: list[float], v: list[float], x: float) -> float:
 def test_a_replay_opens_on_frame_0_fitted_and_seeks_to_the_time_in_its_address(browser, tmp_path):
     rec = tmp_path / "rec"
     with start_fleet(["--fleet", "quad:2", "--fleet", "plane:1", "--record", str(rec), "--speed", "4",
-                      "--duration", "32"], port_base=PORT_BASE) as fleet:
+                      "--duration", "32"]) as fleet:
         take_off(fleet, [(0, 10.0), (1, 20.0), (2, 40.0)])
         assert fleet.proc.wait(timeout=90) == 0
     port = 35911
@@ -627,8 +621,7 @@ def test_a_mission_flown_live_is_told_item_by_item(browser):
     from pymavlink import mavwp
     from test_mission import ML, SQUARE, command, connect, upload, waypoint
     control = 35908
-    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", str(control), "--speed", "2"],
-                     port_base=PORT_BASE) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", str(control), "--speed", "2"]) as fleet:
         page, errors = open_page(browser, view_url(fleet))
         v = fleet.vehicles[0]
         m = connect(v.gcs_local)

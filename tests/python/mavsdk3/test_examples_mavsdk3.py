@@ -1,7 +1,7 @@
 """The official MAVSDK-Python examples' flows (../example_flows.py) under
 MAVSDK-Python 3.x: the gRPC API (`from mavsdk import System`), each test
 with its own mavsdk_server (the one bundled in the wheel) on its own gRPC
-port, 52000 + index, and its own fleet on port base 50000 + 10 index.
+port, 52000 + index, and its own fleet on ports the OS picks.
 
 scripts/test.sh runs this folder with the 3.x venv
 (tests/python/requirements-mavsdk3.txt) after the main run, which ignores
@@ -34,7 +34,6 @@ from mavsdk.telemetry import FlightMode, LandedState  # noqa: E402
 import example_flows  # noqa: E402
 from conftest import start_fleet  # noqa: E402
 
-PORT_BASE = 50000
 GRPC_BASE = 52000
 NAN = float("nan")
 
@@ -89,14 +88,15 @@ class _System(System):
 
 
 @contextlib.asynccontextmanager
-async def drone3(api_port: int, grpc_port: int, timeout: float = 20.0):
-    """A 3.x System with its own mavsdk_server listening on udpin
-    127.0.0.1:api_port, connected to the autopilot found there."""
+async def drone3(url: str, grpc_port: int, timeout: float = 20.0):
+    """A 3.x System with its own mavsdk_server on the connection `url`
+    (a vehicle's `mavsdk`: udpout to its API port), connected to the
+    autopilot found there."""
     drone = _System(port=grpc_port)
-    await drone.connect(system_address=f"udpin://127.0.0.1:{api_port}")
+    await drone.connect(system_address=url)
     try:
         state = await example_flows.first(drone.core.connection_state, lambda s: s.is_connected, timeout)
-        assert state is not None, f"mavsdk_server found no system on udpin 127.0.0.1:{api_port} in {timeout} s"
+        assert state is not None, f"mavsdk_server found no system on {url} in {timeout} s"
         yield drone
     finally:
         drone._stop_mavsdk_server()
@@ -105,7 +105,7 @@ async def drone3(api_port: int, grpc_port: int, timeout: float = 20.0):
 @pytest.mark.parametrize("flow,index", example_flows.params(pytest, INCOMPATIBLE))
 def test_example_flow_mavsdk3(flow, index):
     async def body():
-        with start_fleet(["--fleet", "quad:1"], port_base=PORT_BASE + 10 * index) as fleet:
-            async with drone3(fleet.vehicles[0].api_remote, GRPC_BASE + index) as drone:
+        with start_fleet(["--fleet", "quad:1"]) as fleet:
+            async with drone3(fleet.vehicles[0].mavsdk, GRPC_BASE + index) as drone:
                 await flow(Client3(drone))
     asyncio.run(asyncio.wait_for(body(), 180))
