@@ -375,8 +375,11 @@ def test_slow_clients_cannot_lock_the_operator_out():
 
 def test_a_closed_stdout_is_a_clean_exit():
     """`mavswarm run ... | head -1`: exit 0, no panic."""
+    # Ports the OS picks; it streams to sockets held here.
+    sinks = reserve_ports(1) + reserve_ports(1)
     scenario = tempfile.NamedTemporaryFile("w", suffix=".toml", prefix=".test-scenario-", delete=False, dir=ROOT)
-    scenario.write('[[fleet]]\nparams = "quad"\n\n' + "[link]\n")
+    scenario.write('[[fleet]]\nparams = "quad"\n\n'
+                   + os_link_table(sinks[0].getsockname()[1], sinks[1].getsockname()[1]))
     scenario.close()
     try:
         proc = subprocess.Popen(
@@ -393,6 +396,8 @@ def test_a_closed_stdout_is_a_clean_exit():
         assert b"panicked" not in err, err.decode()
     finally:
         os.unlink(scenario.name)
+        for s in sinks:
+            s.close()
 
 
 def mavswarm(*args: str, scenario: str | None = None) -> subprocess.CompletedProcess:

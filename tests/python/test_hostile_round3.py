@@ -31,7 +31,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
 from conftest import ROOT, binary, launch_fleet, start_fleet  # noqa: E402
-from mavswarm.fleet import os_link_table  # noqa: E402
+from mavswarm.fleet import os_link_table, reserve_ports  # noqa: E402
 from helpers import Gcs, recv_any, udp_socket  # noqa: E402
 
 MAV = mavutil.mavlink
@@ -232,7 +232,9 @@ def test_outgoing_timestamps_rise_across_a_restart_of_the_stream_and_never_wrap(
 
 
 def run_recording(record: Path, *extra: str, timeout: float = 60) -> subprocess.CompletedProcess:
-    text = '[[fleet]]\nparams = "quad"\n\n' + "[link]\n"
+    # Ports the OS picks; it streams to sockets held here.
+    sinks = reserve_ports(1) + reserve_ports(1)
+    text = '[[fleet]]\nparams = "quad"\n\n' + os_link_table(*(s.getsockname()[1] for s in sinks))
     with tempfile.NamedTemporaryFile("w", suffix=".toml", prefix=".test-scenario-", delete=False, dir=ROOT) as f:
         f.write(text)
     try:
@@ -240,6 +242,8 @@ def run_recording(record: Path, *extra: str, timeout: float = 60) -> subprocess.
                               cwd=ROOT, capture_output=True, text=True, timeout=timeout)
     finally:
         os.unlink(f.name)
+        for s in sinks:
+            s.close()
 
 
 @pytest.mark.parametrize("name", ["vehicle-1.tlog", "events.jsonl", "truth-1.csv"])

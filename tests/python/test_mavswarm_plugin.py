@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import re
+import socket
 import subprocess
 import sys
 from importlib.metadata import entry_points
@@ -22,6 +23,7 @@ from conftest import ROOT, binary
 from helpers import Gcs, mavlink, take_off
 from mavswarm import binary as binary_mod
 from mavswarm import ControlError, find_binary
+from mavswarm.fleet import reserve_ports
 
 # PX4 SITL's ports for the first ten vehicles: a fleet on OS-picked ports
 # is on none of them.
@@ -224,3 +226,37 @@ def test_plugin_options_session_fixture_and_failure_report(tmp_path):
         assert str(pid) in sections
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)  # stopped after the failing test and the session
+
+
+def test_reserved_ports_are_held_until_a_client_binds_over_them():
+    """The launcher's reservations: consecutive ports the OS gave, that no
+    plain bind can take (another fleet, a port-0 socket) but a client with
+    SO_REUSEADDR can, which then gets the datagrams; closed, they are free."""
+    held = reserve_ports(3)
+    ports = [s.getsockname()[1] for s in held]
+    assert ports == [ports[0], ports[0] + 1, ports[0] + 2]
+    plain = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    with pytest.raises(OSError):
+        plain.bind(("127.0.0.1", ports[1]))
+    plain.close()
+    client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    client.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    client.bind(("127.0.0.1", ports[1]))
+    client.settimeout(2)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    tx.sendto(b"x", ("127.0.0.1", ports[1]))
+    assert client.recv(16) == b"x"
+    for s in [client, tx, *held]:
+        s.close()
+    free = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    free.bind(("127.0.0.1", ports[1]))
+    free.close()
+
+
+def test_a_scenario_with_its_own_link_table_gets_os_ports(mavswarm_fleet_factory):
+    """A [link] table without ports (here: a first system ID) keeps its keys
+    and gets the OS-picked ports added."""
+    f = mavswarm_fleet_factory(scenario_text='[[fleet]]\nparams = "quad"\ncount = 2\n\n[link]\nfirst_sysid = 7\n')
+    assert f.sysids == [7, 8]
+    assert all(in_range(p) for v in f.vehicles for p in (v.gcs_local, v.api_local, v.gcs_remote, v.api_remote))
+    assert len({v.gcs_local for v in f.vehicles} | {v.api_local for v in f.vehicles}) == 4

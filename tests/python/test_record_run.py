@@ -28,6 +28,7 @@ from pathlib import Path
 from pymavlink import mavutil, mavwp
 
 from conftest import ROOT, binary, start_fleet
+from mavswarm.fleet import os_link_table
 
 ML = mavutil.mavlink
 EPOCH_S = 1_767_225_600  # the default [sim] epoch_unix_s, 2026-01-01T00:00:00Z
@@ -227,7 +228,8 @@ def test_unwritable_record_dir_is_an_error_at_start():
         blocker.write_text("not a directory")
         bad = blocker / "rec"
         scenario = Path(tmp) / "s.toml"
-        scenario.write_text("fleet = []\n" + "[link]\n")
+        # It must fail before binding: every port 0 (nothing streams anywhere).
+        scenario.write_text("fleet = []\n" + os_link_table(0, 0))
         r = subprocess.run([binary(), "run", str(scenario), "--fleet", "quad:1", "--record", str(bad)],
                            cwd=ROOT, capture_output=True, text=True, timeout=30)
         assert r.returncode == 1, (r.returncode, r.stdout, r.stderr)
