@@ -371,27 +371,39 @@ def link_table(port_base: int, stride: int = 100) -> str:
     )
 
 
-def reserve_ports(count: int, stride: int = 1, tries: int = 50) -> list[socket.socket]:
-    """`count` UDP ports `stride` apart on 127.0.0.1, bound now and held
-    (the first one picked by the OS). Each socket gets SO_REUSEADDR after its
+def reserve_ports(count: int, stride: int = 1, tries: int = 2000) -> list[socket.socket]:
+    """`count` UDP ports `stride` apart on 127.0.0.1, bound now and held:
+    the first one picked by the OS, and when a later one is taken, the run
+    starts again just past it (each port is bound the moment it is chosen,
+    never picked and bound later). Each socket gets SO_REUSEADDR after its
     bind: the OS never hands the port to another socket binding port 0,
     while a client that binds it with SO_REUSEADDR on purpose takes over
     its datagrams (Linux delivers to the newest such socket). Close them to
     free the ports."""
+    start = 0  # 0: the OS picks the first port
+    last: OSError | None = None
     for _ in range(tries):
         held: list[socket.socket] = []
+        port = start
         try:
             for k in range(count):
+                port = held[0].getsockname()[1] + stride * k if held else start
+                if port > 65535:
+                    raise OSError(f"port {port} past 65535")
                 s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
                 held.append(s)
-                s.bind(("127.0.0.1", 0 if k == 0 else held[0].getsockname()[1] + stride * k))
+                s.bind(("127.0.0.1", port))
                 s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
                 s.setblocking(False)
             return held
-        except OSError:
+        except OSError as e:
+            last = e
+            later = len(held) > 1  # the first port was bound, a later one not
             for s in held:
                 s.close()
-    raise RuntimeError(f"no {count} free UDP ports {stride} apart after {tries} tries")
+            # Past the port that was taken, or from a new OS pick.
+            start = port + 1 if later and port + stride * count <= 65535 else 0
+    raise RuntimeError(f"no {count} free UDP ports {stride} apart after {tries} tries: {last}")
 
 
 def os_link_table(gcs_remote: int, api_remote: int) -> str:
