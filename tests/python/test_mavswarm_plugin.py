@@ -5,13 +5,14 @@ they promise; the sim-time waits; the factory; recording; the binary
 lookup order; and, in a pytest run of its own, the session fixture, the
 options and the emulator's output on a failing test's report.
 
-Ports: picked free by the plugin in 37000-37990 (pytest.ini's
-mavswarm_port_range)."""
+Ports: picked by the OS (the vehicles' sockets) and held by the launcher
+(the ports they stream to)."""
 
 from __future__ import annotations
 
 import os
 import re
+import socket
 import subprocess
 import sys
 from importlib.metadata import entry_points
@@ -22,12 +23,16 @@ from conftest import ROOT, binary
 from helpers import Gcs, mavlink, take_off
 from mavswarm import binary as binary_mod
 from mavswarm import ControlError, find_binary
+from mavswarm.fleet import reserve_ports
 
-PORT_RANGE = (37000, 37990)
+# PX4 SITL's ports for the first ten vehicles: a fleet on OS-picked ports
+# is on none of them.
+PX4_PORTS = {14550, *range(14540, 14550), *range(14580, 14590), *range(18570, 18580)}
 
 
 def in_range(port: int) -> bool:
-    return PORT_RANGE[0] <= port <= PORT_RANGE[1]
+    """A port the OS picked: a real one, and not PX4's."""
+    return 1024 <= port <= 65535 and port not in PX4_PORTS
 
 
 @pytest.mark.mavswarm(fleet=["quad:1", "rover:1"])
@@ -37,10 +42,10 @@ def test_fixture_fleet_is_ready_to_arm_with_its_connection_strings(mavswarm_flee
     assert f.sysids == [1, 2]
     for v in f.vehicles:
         for port in (v.gcs_local, v.gcs_remote, v.api_local, v.api_remote):
-            assert in_range(port), f"port {port} outside the plugin's range"
+            assert in_range(port), f"port {port} is not one the OS picked"
         assert v.pymavlink_in == f"udpin:127.0.0.1:{v.gcs_remote}"
         assert v.pymavlink_out == f"udpout:127.0.0.1:{v.gcs_local}"
-        assert v.mavsdk == f"udpin://127.0.0.1:{v.api_remote}"
+        assert v.mavsdk == f"udpout://127.0.0.1:{v.api_local}"
     # Ready to arm: the first ARM is accepted, for both, over pymavlink_in
     # (both stream there) answered through each one's own udpout link.
     with Gcs(f.vehicles[0].pymavlink_in) as watch:
@@ -204,7 +209,7 @@ def test_plugin_options_session_fixture_and_failure_report(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT / "python"), "MAVSWARM_BIN": "/nonexistent"}
     out = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p", "no:xdist", *plugin_args(),
-         "--mavswarm-bin", binary(), "--mavswarm-speed", "3", "--mavswarm-port-range", "37000-37990",
+         "--mavswarm-bin", binary(), "--mavswarm-speed", "3",
          "-s", str(tmp_path / "test_inner.py")],
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120,
     )
@@ -221,3 +226,37 @@ def test_plugin_options_session_fixture_and_failure_report(tmp_path):
         assert str(pid) in sections
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)  # stopped after the failing test and the session
+
+
+def test_reserved_ports_are_held_until_a_client_binds_over_them():
+    """The launcher's reservations: consecutive ports the OS gave, that no
+    plain bind can take (another fleet, a port-0 socket) but a client with
+    SO_REUSEADDR can, which then gets the datagrams; closed, they are free."""
+    held = reserve_ports(3)
+    ports = [s.getsockname()[1] for s in held]
+    assert ports == [ports[0], ports[0] + 1, ports[0] + 2]
+    plain = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    with pytest.raises(OSError):
+        plain.bind(("127.0.0.1", ports[1]))
+    plain.close()
+    client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    client.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    client.bind(("127.0.0.1", ports[1]))
+    client.settimeout(2)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    tx.sendto(b"x", ("127.0.0.1", ports[1]))
+    assert client.recv(16) == b"x"
+    for s in [client, tx, *held]:
+        s.close()
+    free = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    free.bind(("127.0.0.1", ports[1]))
+    free.close()
+
+
+def test_a_scenario_with_its_own_link_table_gets_os_ports(mavswarm_fleet_factory):
+    """A [link] table without ports (here: a first system ID) keeps its keys
+    and gets the OS-picked ports added."""
+    f = mavswarm_fleet_factory(scenario_text='[[fleet]]\nparams = "quad"\ncount = 2\n\n[link]\nfirst_sysid = 7\n')
+    assert f.sysids == [7, 8]
+    assert all(in_range(p) for v in f.vehicles for p in (v.gcs_local, v.api_local, v.gcs_remote, v.api_remote))
+    assert len({v.gcs_local for v in f.vehicles} | {v.api_local for v in f.vehicles}) == 4
