@@ -53,11 +53,12 @@ install_or_skip valgrind "the instruction-count guard"
 
 echo "== formatting, lints, docs"
 cargo fmt --all -- --check
-cargo clippy --release --all-targets -- -D warnings
-RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps --quiet
-# The core never reads the wall clock, an unseeded RNG or a socket.
+cargo clippy --release --workspace --all-targets -- -D warnings
+RUSTDOCFLAGS="-D warnings" cargo doc --release --workspace --no-deps --quiet
+# The core (its own crate, crates/mavswarm-core) never reads the wall
+# clock, an unseeded RNG or a socket.
 if grep -rnE 'Instant::now|SystemTime::now|thread_rng|rand::rng\(|tokio::|UdpSocket' \
-    src/model src/control src/vehicle src/env src/params src/world src/math.rs; then
+    crates/mavswarm-core/src; then
     echo "determinism deny-list: the lines above do not belong in the pure core" >&2
     exit 1
 fi
@@ -68,8 +69,8 @@ echo "== cargo test --release"
 # tests/record.rs checks that pymavlink reads a tlog with this Python.
 MAVSWARM_PYTHON="$(cd "$VENV" && pwd)/bin/python"
 export MAVSWARM_PYTHON
-cargo test --release --all-targets
-cargo test --release --doc
+cargo test --release --workspace --all-targets
+cargo test --release --workspace --doc
 
 # A no-op after cargo test (Cargo.toml's resolver = "1" gives both the same
 # features), kept so the binary the Python tests start is the one built.

@@ -27,7 +27,9 @@
 //! - [`world`]: the fleet and one step for all of it.
 //! - [`params`]: airframe parameters and their ranges.
 //!
-//! The core imports nothing from the edges (checked by `tests/layers.rs`).
+//! The core is its own crate, `mavswarm-core` (`crates/mavswarm-core`),
+//! re-exported here under the same paths: its `Cargo.toml` has no I/O,
+//! MAVLink or file-format crate, so the compiler keeps it pure.
 //! Around it:
 //! - [`config`], [`airframe`], [`scenario`]: TOML files with errors that
 //!   name the file and the key.
@@ -111,19 +113,14 @@
 
 pub mod airframe;
 pub mod config;
-pub mod control;
-pub mod env;
 pub mod http;
 pub mod link;
-pub mod math;
 pub mod mission_file;
-pub mod model;
-pub mod params;
 pub mod record;
 pub mod scenario;
 pub mod sim;
 pub mod text;
 pub mod validate;
-pub mod vehicle;
 pub mod view;
-pub mod world;
+
+pub use mavswarm_core::{control, env, math, model, params, vehicle, world};

@@ -21,10 +21,10 @@ const SOURCES: &[&str] = &[
     "src/scenario/geometry.rs",
     "src/scenario/script.rs",
     "src/scenario/faults.rs",
-    "src/env/mod.rs",
-    "src/env/wind.rs",
-    "src/env/turbulence.rs",
-    "src/env/atmosphere.rs",
+    "crates/mavswarm-core/src/env/mod.rs",
+    "crates/mavswarm-core/src/env/wind.rs",
+    "crates/mavswarm-core/src/env/turbulence.rs",
+    "crates/mavswarm-core/src/env/atmosphere.rs",
 ];
 
 /// Where each struct sits in a scenario file.

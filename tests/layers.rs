@@ -1,48 +1,40 @@
-//! The layer rule, checked on the source: the pure core (`model`, `control`,
-//! `vehicle`, `env`, `world`, `math`, `params`) imports nothing from the
-//! edges (`link`, `sim`, `scenario`, `config`, `airframe`, `http`, `cli`,
-//! `mission_file`, `record`) nor any I/O or protocol crate, parses no file
-//! format (GeoJSON and height maps are parsed in `scenario`), holds no
-//! MAVLink scaling constants, and no two top-level modules import each
-//! other, directly or through others.
-//!
-//! Unit-test modules (`#[cfg(test)]`, at the end of a file) are left out:
-//! like a crate's dev-dependencies, they may load a params file to test
-//! the core with it.
+//! The layer rule, where the compiler cannot see it. The pure core is its
+//! own crate (`crates/mavswarm-core`): that it imports nothing from the
+//! edges is a compiler fact (it does not depend on them), and which
+//! crates it may use is its `Cargo.toml`, checked here against a short
+//! list. What is left to check on the source, whole files: the core holds
+//! no MAVLink scaling constants and names no I/O of the standard library,
+//! and no two top-level modules of either crate import each other.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-const CORE: &[&str] = &[
-    "model", "control", "vehicle", "env", "world", "math", "params",
+/// The crates the core may depend on: maths, serde's derives, seeded
+/// generators, rayon, error types. `serde_json` is the neutral tree the
+/// params' name table walks (`params/table.rs`; it parses no text).
+const CORE_DEPENDENCIES: &[&str] = &[
+    "nalgebra",
+    "serde",
+    "serde_json",
+    "rayon",
+    "thiserror",
+    "rand",
+    "rand_chacha",
+    "rand_distr",
+    "multiversion",
+    "fnv",
 ];
-const EDGE: &[&str] = &[
-    "link",
-    "sim",
-    "scenario",
-    "config",
-    "airframe",
-    "http",
-    "cli",
-    "mission_file",
-    "record",
+/// The standard library's I/O, clock and process: never in the core.
+const CORE_STD_DENIED: &[&str] = &[
+    "std::fs",
+    "std::net",
+    "std::io::stdin",
+    "std::env",
+    "std::process",
+    "Instant::now",
+    "SystemTime",
+    "thread::sleep",
 ];
-const EDGE_CRATES: &[&str] = &[
-    "toml",
-    "mavlink",
-    "tokio",
-    "axum",
-    "hyper",
-    "clap",
-    "indicatif",
-];
-/// Crates that parse file formats: their parsers live at the edge
-/// (`scenario::geojson`, `scenario::heightmap`, `config`), which hands the
-/// core plain data.
-const FORMAT_CRATES: &[&str] = &["serde_json"];
-/// Core files allowed a format crate: `params/table.rs` walks the params
-/// as a `serde_json::Value` tree (no text is parsed there).
-const FORMAT_EXCEPTIONS: &[&str] = &["params/table.rs"];
 /// MAVLink's encodings, which belong in `link`: degE7 scaling (a factor
 /// next to `*` or `/`) and the force-disarm magic number (anywhere).
 const WIRE_FACTORS: &[&str] = &["1e7", "1.0e7", "10_000_000", "1e-7", "1.0e-7"];
@@ -68,14 +60,10 @@ fn module_of(src: &Path, file: &Path) -> Option<String> {
     (!matches!(name.as_str(), "lib" | "main" | "bin")).then_some(name)
 }
 
-/// The code of a file without comments, string literals' contents, and
-/// the unit-test module at its end.
+/// The code of a file (the whole file, its tests too) without comments
+/// and string literals' contents.
 fn code_of(text: &str) -> String {
-    let body = match text.find("#[cfg(test)]") {
-        Some(i) => &text[..i],
-        None => text,
-    };
-    body.lines()
+    text.lines()
         .map(|line| {
             let code = match line.find("//") {
                 Some(i) => &line[..i],
@@ -137,30 +125,21 @@ fn crate_refs(code: &str) -> BTreeSet<String> {
     out
 }
 
-/// External crates `code` names (`toml::`, `use mavlink`).
-fn crate_uses<'a>(code: &str, crates: &[&'a str]) -> Vec<&'a str> {
-    let ident_char = |c: char| c.is_alphanumeric() || c == '_';
-    crates
-        .iter()
-        .copied()
-        .filter(|name| {
-            code.match_indices(&format!("{name}::")).any(|(i, _)| {
-                let before = code[..i].chars().next_back();
-                // `crate::toml_x::` or `my_toml::` are not the crate.
-                !before.is_some_and(|c| ident_char(c) || c == ':')
-            })
-        })
-        .collect()
-}
-
 struct Source {
     module: String,
     file: PathBuf,
     code: String,
 }
 
-fn sources() -> Vec<Source> {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+/// The sources of the edge crate (`src`) or of the core
+/// (`crates/mavswarm-core/src`).
+fn sources(core: bool) -> Vec<Source> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let src = if core {
+        root.join("crates/mavswarm-core/src")
+    } else {
+        root.join("src")
+    };
     let mut files = Vec::new();
     rust_files(&src, &mut files);
     files.sort();
@@ -175,47 +154,46 @@ fn sources() -> Vec<Source> {
 }
 
 #[test]
-fn the_core_imports_no_edge_module_and_no_io_or_protocol_crate() {
-    let mut bad = Vec::new();
-    for s in sources()
-        .iter()
-        .filter(|s| CORE.contains(&s.module.as_str()))
-    {
-        for m in crate_refs(&s.code) {
-            if EDGE.contains(&m.as_str()) {
-                bad.push(format!("{}: imports crate::{m}", s.file.display()));
-            }
-        }
-        for c in crate_uses(&s.code, EDGE_CRATES) {
-            bad.push(format!("{}: uses the {c} crate", s.file.display()));
-        }
-    }
+fn the_core_crate_depends_only_on_its_listed_crates() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/mavswarm-core/Cargo.toml");
+    let manifest: toml::Table = std::fs::read_to_string(&path)
+        .expect("read the core's Cargo.toml")
+        .parse()
+        .expect("the core's Cargo.toml parses");
+    let deps = manifest
+        .get("dependencies")
+        .and_then(toml::Value::as_table)
+        .expect("[dependencies]");
+    let bad: Vec<&String> = deps
+        .keys()
+        .filter(|d| !CORE_DEPENDENCIES.contains(&d.replace('-', "_").as_str()))
+        .collect();
     assert!(
         bad.is_empty(),
-        "the core reaches its edges:\n{}",
-        bad.join("\n")
+        "the core depends on {bad:?}: its crates are {CORE_DEPENDENCIES:?} (I/O, protocols \
+         and file formats belong in the mavswarm crate)"
     );
+    for table in ["target", "build-dependencies"] {
+        assert!(
+            manifest.get(table).is_none(),
+            "the core's Cargo.toml has [{table}]"
+        );
+    }
 }
 
 #[test]
-fn the_core_parses_no_file_format() {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+fn the_core_names_no_io_of_the_standard_library() {
     let mut bad = Vec::new();
-    for s in sources()
-        .iter()
-        .filter(|s| CORE.contains(&s.module.as_str()))
-    {
-        let rel = s.file.strip_prefix(&src).expect("under src");
-        if FORMAT_EXCEPTIONS.iter().any(|e| rel == Path::new(e)) {
-            continue;
-        }
-        for c in crate_uses(&s.code, FORMAT_CRATES) {
-            bad.push(format!("{}: uses the {c} crate", s.file.display()));
+    for s in sources(true) {
+        for name in CORE_STD_DENIED {
+            if s.code.contains(name) {
+                bad.push(format!("{}: {name}", s.file.display()));
+            }
         }
     }
     assert!(
         bad.is_empty(),
-        "the core parses a file format (parse it at the edge):\n{}",
+        "I/O or the clock in the core (they belong at the edge):\n{}",
         bad.join("\n")
     );
 }
@@ -223,10 +201,7 @@ fn the_core_parses_no_file_format() {
 #[test]
 fn the_core_holds_no_mavlink_scaling() {
     let mut bad = Vec::new();
-    for s in sources()
-        .iter()
-        .filter(|s| CORE.contains(&s.module.as_str()))
-    {
+    for s in &sources(true) {
         let ident_char = |c: char| c.is_alphanumeric() || c == '_' || c == '.';
         let found = |lit: &str, factor: bool| {
             s.code.match_indices(lit).any(|(i, _)| {
@@ -258,12 +233,59 @@ fn the_core_holds_no_mavlink_scaling() {
 
 #[test]
 fn no_two_top_level_modules_import_each_other() {
+    for core in [true, false] {
+        import_cycles(&sources(core));
+    }
+}
+
+/// `code` without its `#[cfg(test)] mod … { … }` blocks (found by brace
+/// matching, wherever they are): a unit test may reach any module of its
+/// crate without making a cycle of the code itself.
+fn without_test_modules(code: &str) -> String {
+    let mut out = String::new();
+    let mut rest = code;
+    while let Some(i) = rest.find("#[cfg(test)]") {
+        let after = &rest[i + "#[cfg(test)]".len()..];
+        let is_mod = after.trim_start().starts_with("mod ");
+        let open = after.find('{');
+        match (is_mod, open) {
+            (true, Some(o)) => {
+                out.push_str(&rest[..i]);
+                let mut depth = 0usize;
+                let mut end = after.len();
+                for (k, c) in after[o..].char_indices() {
+                    match c {
+                        '{' => depth += 1,
+                        '}' => {
+                            depth -= 1;
+                            if depth == 0 {
+                                end = o + k + 1;
+                                break;
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+                rest = &after[end..];
+            }
+            _ => {
+                out.push_str(&rest[..i + "#[cfg(test)]".len()]);
+                rest = after;
+            }
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
+/// Fails on a cycle among the top-level modules of one crate (their code
+/// outside unit-test modules).
+fn import_cycles(all: &[Source]) {
     let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-    let all = sources();
     let modules: BTreeSet<String> = all.iter().map(|s| s.module.clone()).collect();
-    for s in &all {
+    for s in all {
         let deps = graph.entry(s.module.clone()).or_default();
-        for m in crate_refs(&s.code) {
+        for m in crate_refs(&without_test_modules(&s.code)) {
             if m != s.module && modules.contains(&m) {
                 deps.insert(m);
             }
@@ -311,10 +333,13 @@ fn the_checker_sees_imports_in_all_their_forms() {
          // crate::http in a comment\nlet s = \"crate::cli\";\n#[cfg(test)]\nuse crate::config;",
     );
     let refs: Vec<String> = crate_refs(&code).into_iter().collect();
-    assert_eq!(refs, ["link", "scenario", "sim"]);
-    assert_eq!(
-        crate_uses("let v: toml::Value; use mavlink;", EDGE_CRATES),
-        ["toml"]
+    assert_eq!(refs, ["config", "link", "scenario", "sim"]);
+    let code = code_of(
+        "use crate::a::X;\n#[cfg(test)]\nmod tests {\n    use crate::b;\n    fn f() { g(); }\n}\n\
+         fn h() -> u8 { crate::c::k() }",
     );
-    assert_eq!(crate_uses("use mavlink::common;", EDGE_CRATES), ["mavlink"]);
+    let refs: Vec<String> = crate_refs(&without_test_modules(&code))
+        .into_iter()
+        .collect();
+    assert_eq!(refs, ["a", "c"]);
 }

@@ -499,12 +499,11 @@ fn cross<const N: usize>(a: &[F<N>; 3], b: &[F<N>; 3]) -> [F<N>; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::airframe;
     use crate::math::UnitQuaternion;
     use crate::params::VehicleParams;
 
     fn model(name: &str) -> MultirotorModel {
-        match airframe::load(name, std::path::Path::new(".")).expect("built-in params") {
+        match crate::params::test_multirotor(name) {
             VehicleParams::Multirotor(p) => p.model(),
             other => panic!("{name} is a multirotor, got {}", other.name()),
         }

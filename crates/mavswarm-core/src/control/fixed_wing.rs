@@ -348,12 +348,10 @@ impl FixedWingController {
         let tau = g.yaw_washout_s.max(1e-3);
         self.yaw_lowpass_radps += (w.z - self.yaw_lowpass_radps) * (dt_s / tau).min(1.0);
         let r_wo = w.z - self.yaw_lowpass_radps;
-        let dr = g.yaw_damper * r_wo + self.beta.update(
-                0.0,
-                FixedWingModel::sideslip_rad(&air, va),
-                0.0,
-                dt_s,
-            );
+        let dr = g.yaw_damper * r_wo
+            + self
+                .beta
+                .update(0.0, FixedWingModel::sideslip_rad(&air, va), 0.0, dt_s);
 
         // Speed: thrust for drag + climb + acceleration, through the
         // propeller model.

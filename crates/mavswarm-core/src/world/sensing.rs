@@ -407,7 +407,7 @@ mod tests {
             obstacles: Obstacles::new(items).expect("obstacles"),
             ..Environment::default()
         };
-        let params = crate::airframe::load("quad", std::path::Path::new(".")).expect("quad");
+        let params = crate::params::test_multirotor("quad");
         let agents = (0..6)
             .map(|k| {
                 let mut config = crate::vehicle::AgentConfig {

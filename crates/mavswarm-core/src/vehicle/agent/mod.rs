@@ -146,41 +146,49 @@ impl Agent {
     }
 
     /// The airframe name.
+    #[inline]
     pub fn name(&self) -> &str {
         &self.core.name
     }
 
     /// The vehicle kind.
+    #[inline]
     pub fn kind(&self) -> VehicleKind {
         self.body.kind()
     }
 
     /// Number of rotors (0 for vehicles without).
+    #[inline]
     pub fn rotor_count(&self) -> usize {
         self.body.rotor_count()
     }
 
     /// The per-agent settings.
+    #[inline]
     pub fn config(&self) -> &AgentConfig {
         &self.core.config
     }
 
     /// Mutable per-agent settings (takeoff altitude, timeouts…).
+    #[inline]
     pub fn config_mut(&mut self) -> &mut AgentConfig {
         &mut self.core.config
     }
 
     /// True when armed.
+    #[inline]
     pub fn armed(&self) -> bool {
         self.core.armed
     }
 
     /// The current mode.
+    #[inline]
     pub fn mode(&self) -> FlightMode {
         self.core.mode
     }
 
     /// Simulated time of this agent, s.
+    #[inline]
     pub fn time_s(&self) -> Real {
         self.core.time_s
     }
@@ -201,26 +209,31 @@ impl Agent {
     }
 
     /// Position, NED from home, m.
+    #[inline]
     pub fn pos_ned_m(&self) -> Vector3 {
         self.body.pos_ned_m()
     }
 
     /// Velocity, NED, m/s.
+    #[inline]
     pub fn vel_ned_mps(&self) -> Vector3 {
         self.body.vel_ned_mps()
     }
 
     /// Attitude, body → NED.
+    #[inline]
     pub fn attitude(&self) -> UnitQuaternion {
         self.body.attitude()
     }
 
     /// Body rates, FRD, rad/s.
+    #[inline]
     pub fn rates_frd_radps(&self) -> Vector3 {
         self.body.rates_frd_radps()
     }
 
     /// Collective throttle, 0..1.
+    #[inline]
     pub fn throttle(&self) -> Real {
         self.body.throttle()
     }
@@ -237,6 +250,7 @@ impl Agent {
     }
 
     /// Home position, NED m.
+    #[inline]
     pub fn home_ned_m(&self) -> Vector3 {
         self.core.nav.home_ned_m
     }
@@ -245,6 +259,7 @@ impl Agent {
     /// frame, m ([`AgentConfig::local_origin`]): where it first had a
     /// position (its spawn point, on the ground beneath it; fixed by its
     /// first step), or the world's origin for a fleet frame.
+    #[inline]
     pub fn local_origin_ned_m(&self) -> Vector3 {
         match self.core.config.local_origin {
             LocalOrigin::Fleet => Vector3::zeros(),
@@ -257,6 +272,7 @@ impl Agent {
 
     /// The position in the vehicle's local frame, NED m (the truth; see
     /// [`Agent::local_origin_ned_m`]).
+    #[inline]
     pub fn local_pos_ned_m(&self) -> Vector3 {
         self.pos_ned_m() - self.local_origin_ned_m()
     }
@@ -287,12 +303,14 @@ impl Agent {
 
     /// The latest range readings (empty until the world computes them; see
     /// [`AgentConfig::sensors`]).
+    #[inline]
     pub fn proximity(&self) -> &Proximity {
         &self.core.proximity
     }
 
     /// The other fleet vehicles within [`SensorConfig::adsb_range_m`] at
     /// the latest sensor update, in fleet order.
+    #[inline]
     pub fn traffic(&self) -> &[Traffic] {
         &self.core.traffic
     }
@@ -304,46 +322,54 @@ impl Agent {
     }
 
     /// The vehicle's number in the fleet ([`AgentConfig::fleet_id`]).
+    #[inline]
     pub fn fleet_id(&self) -> u32 {
         self.core.config.fleet_id
     }
 
     /// Sets the terrain under the vehicle (`None`: flat ground at home's
     /// height).
+    #[inline]
     pub fn set_terrain(&mut self, ground: Option<crate::model::ground::GroundSurface>) {
         self.core.terrain = ground;
     }
 
     /// The ground under the vehicle as NED down, m (the terrain's, or
     /// home's height).
+    #[inline]
     pub fn ground_down_m(&self) -> Real {
         self.core.ground_down_m()
     }
 
     /// The air at the vehicle (standard sea level until the world sets
     /// it).
+    #[inline]
     pub fn air(&self) -> &AirState {
         &self.core.air
     }
 
     /// The altitude above mean sea level the agent's air was computed
     /// for, m (NaN before the world first set it).
+    #[inline]
     pub fn air_alt_msl_m(&self) -> Real {
         self.core.air_alt_msl_m
     }
 
     /// Shaft power the propulsion draws, W.
+    #[inline]
     pub fn power_w(&self) -> Real {
         self.body.power_w()
     }
 
     /// The battery (the truth: state of charge, voltage, current).
+    #[inline]
     pub fn battery(&self) -> &crate::vehicle::battery::Battery {
         &self.core.battery
     }
 
     /// What the battery monitor reports (what the autopilot acts on, and
     /// what telemetry shows; a fault can falsify it).
+    #[inline]
     pub fn battery_reading(&self) -> crate::vehicle::battery::BatteryReading {
         self.core.battery.reading()
     }
@@ -377,6 +403,7 @@ impl Agent {
     /// [`BatteryFault::Wrong`](crate::vehicle::battery::BatteryFault::Wrong), OK `None`). The
     /// autopilot acts on the falsified reading from the next step: Off
     /// reads empty, so the emergency level (and its action) follows.
+    #[inline]
     pub fn set_battery_fault(&mut self, fault: Option<crate::vehicle::battery::BatteryFault>) {
         self.core.battery.set_fault(fault);
     }
@@ -407,6 +434,7 @@ impl Agent {
     }
 
     /// The multirotor body, when this is one.
+    #[inline]
     pub fn multirotor(&self) -> Option<&MultirotorBody> {
         self.body.as_any().downcast_ref::<MultirotorBody>()
     }
@@ -414,36 +442,43 @@ impl Agent {
     /// True while the vehicle is parked: disarmed at rest on the ground,
     /// held there, so its last tick ran neither its autopilot nor its
     /// physics (multirotors; other kinds never park).
+    #[inline]
     pub fn parked(&self) -> bool {
         self.body.parked()
     }
 
     /// The fixed-wing body, when this is one.
+    #[inline]
     pub fn fixed_wing(&self) -> Option<&FixedWingBody> {
         self.body.as_any().downcast_ref::<FixedWingBody>()
     }
 
     /// The fixed-wing body, mutable, when this is one.
+    #[inline]
     pub fn fixed_wing_mut(&mut self) -> Option<&mut FixedWingBody> {
         self.body.as_any_mut().downcast_mut::<FixedWingBody>()
     }
 
     /// The rover body, when this is one.
+    #[inline]
     pub fn rover(&self) -> Option<&RoverBody> {
         self.body.as_any().downcast_ref::<RoverBody>()
     }
 
     /// The rover body, mutable, when this is one.
+    #[inline]
     pub fn rover_mut(&mut self) -> Option<&mut RoverBody> {
         self.body.as_any_mut().downcast_mut::<RoverBody>()
     }
 
     /// The boat body, when this is one.
+    #[inline]
     pub fn boat(&self) -> Option<&BoatBody> {
         self.body.as_any().downcast_ref::<BoatBody>()
     }
 
     /// The boat body, mutable, when this is one.
+    #[inline]
     pub fn boat_mut(&mut self) -> Option<&mut BoatBody> {
         self.body.as_any_mut().downcast_mut::<BoatBody>()
     }
@@ -462,39 +497,46 @@ impl Agent {
 
     /// The fleet vehicle (agent index) this agent follows in follow mode,
     /// if any.
+    #[inline]
     pub fn follow_index(&self) -> Option<usize> {
         self.core.config.follow.index
     }
 
     /// Sets what the agent sees of the fleet vehicle it follows this tick
     /// (the world calls this before every step).
+    #[inline]
     pub fn set_follow_view(&mut self, view: Option<crate::vehicle::FollowTarget>) {
         self.core.follow_view = view;
     }
 
     /// The latest pilot sticks while fresh (within the stick-loss
     /// timeout), else None.
+    #[inline]
     pub fn sticks_fresh(&self) -> Option<crate::vehicle::Sticks> {
         self.core.sticks_fresh().then_some(self.core.nav.sticks)
     }
 
     /// The orbit being flown or last commanded.
+    #[inline]
     pub fn orbit_commanded(&self) -> Option<crate::vehicle::Orbit> {
         self.core.nav.orbit
     }
 
     /// The base this agent returns to (agent index), if any.
+    #[inline]
     pub fn base_index(&self) -> Option<usize> {
         self.core.nav.base_index
     }
 
     /// Sets what the agent sees of its base this tick (the world calls this
     /// before every step).
+    #[inline]
     pub fn set_base_view(&mut self, view: Option<BaseView>) {
         self.core.base = view;
     }
 
     /// The multirotor body, mutable, when this is one.
+    #[inline]
     pub fn multirotor_mut(&mut self) -> Option<&mut MultirotorBody> {
         self.body.as_any_mut().downcast_mut::<MultirotorBody>()
     }
@@ -502,6 +544,7 @@ impl Agent {
     /// The airframe parameters of this agent: (name, is integer, value).
     /// Multirotors use the curated names of `docs/parameters.md`; the other
     /// kinds generated ones (`mavswarm params AIRFRAME` prints the table).
+    #[inline]
     pub fn airframe_params(&self) -> Vec<(String, bool, Real)> {
         self.body.params()
     }
@@ -509,12 +552,14 @@ impl Agent {
     /// Sets an airframe parameter by name with immediate effect. Returns
     /// false (and changes nothing) for an unknown name or a value the
     /// params validation rejects.
+    #[inline]
     pub fn set_airframe_param(&mut self, name: &str, value: Real) -> bool {
         value.is_finite() && self.body.set_param(name, value, &self.core.config)
     }
 
     /// The actuator commands, normalised (see `VehicleBody::actuators`:
     /// rotor speeds, surfaces and throttle, steering…; `None` when unused).
+    #[inline]
     pub fn actuators(&self) -> [Option<Real>; 8] {
         self.body.actuators()
     }
@@ -537,11 +582,13 @@ impl Agent {
 
     /// The events since the last [`Agent::drain_events`], without taking
     /// them (a recorder reads them before the link drains them).
+    #[inline]
     pub fn pending_events(&self) -> &[Event] {
         &self.core.events
     }
 
     /// Takes the events since the last call.
+    #[inline]
     pub fn drain_events(&mut self) -> std::vec::Drain<'_, Event> {
         self.core.events.drain(..)
     }
@@ -559,6 +606,7 @@ impl Agent {
     }
 
     /// The input time scale (1 unless a runner set its speed).
+    #[inline]
     pub fn input_time_scale(&self) -> Real {
         self.core.input_time_scale
     }
@@ -579,6 +627,7 @@ impl Agent {
     /// True while the GCS data link is considered lost (the failsafe is
     /// enabled, a GCS HEARTBEAT was seen once, and none came for the
     /// timeout since).
+    #[inline]
     pub fn datalink_lost(&self) -> bool {
         self.core.datalink.lost
     }
@@ -602,6 +651,7 @@ impl Agent {
     }
 
     /// The mission, fence and rally lists and the executor's progress.
+    #[inline]
     pub fn mission(&self) -> &MissionExecutor {
         &self.mission
     }
@@ -655,6 +705,7 @@ impl Agent {
     ///
     /// # Errors
     /// When `seq` is out of range (nothing changes).
+    #[inline]
     pub fn set_mission_current(&mut self, seq: u16) -> Result<(), ItemError> {
         self.mission.set_current(seq, &mut self.core.events)
     }

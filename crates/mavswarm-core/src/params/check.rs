@@ -1,7 +1,7 @@
 //! Range checks on parsed params, with errors that name the key.
 //!
 //! The core knows keys, not files: the loader at the edge
-//! ([`crate::airframe`]) adds the file name when it reports a
+//! (`mavswarm::airframe`) adds the file name when it reports a
 //! [`ParamError`].
 
 /// A params value out of its range: which key, what was expected.

@@ -1,6 +1,6 @@
 //! Airframe params: one set per airframe, units in the key names, each
 //! value range-checked ([`ranges`], [`check`]). The files they come from
-//! are read at the edge, by [`crate::airframe`].
+//! are read at the edge, by `mavswarm::airframe`.
 
 pub mod battery;
 pub mod boat;
@@ -103,4 +103,22 @@ impl VehicleParams {
             Self::FixedWing(p) => &p.name,
         }
     }
+}
+
+/// The shipped multirotor airframes (`params/NAME.toml` at the repository's
+/// root), for the core's own tests: the edge's loader (`airframe`) is not
+/// in this crate.
+#[cfg(test)]
+pub(crate) fn test_multirotor(name: &str) -> VehicleParams {
+    let text = match name {
+        "quad" => include_str!("../../../../params/quad.toml"),
+        "hexa" => include_str!("../../../../params/hexa.toml"),
+        other => panic!("no shipped multirotor {other}"),
+    };
+    let mut doc: toml::Table = toml::from_str(text).expect("a shipped airframe parses");
+    doc.remove("kind");
+    let p: MultirotorParams = doc.try_into().expect("a shipped multirotor");
+    let params = VehicleParams::Multirotor(Box::new(p));
+    params.validate("").expect("a shipped airframe is valid");
+    params
 }
