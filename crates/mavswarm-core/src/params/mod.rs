@@ -115,9 +115,7 @@ pub(crate) fn test_multirotor(name: &str) -> VehicleParams {
         "hexa" => include_str!("../../../../params/hexa.toml"),
         other => panic!("no shipped multirotor {other}"),
     };
-    let mut doc: toml::Table = toml::from_str(text).expect("a shipped airframe parses");
-    doc.remove("kind");
-    let p: MultirotorParams = doc.try_into().expect("a shipped multirotor");
+    let p: MultirotorParams = toml::from_str(text).expect("a shipped multirotor");
     let params = VehicleParams::Multirotor(Box::new(p));
     params.validate("").expect("a shipped airframe is valid");
     params
