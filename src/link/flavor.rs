@@ -322,17 +322,26 @@ impl Flavor {
     /// for an action the vehicle has no code for.
     pub fn ardupilot_battery_code(kind: VehicleKind, action: FailsafeAction) -> Option<i32> {
         use FailsafeAction::*;
-        Some(match (kind, action) {
-            (_, Disabled) => 0,
-            (VehicleKind::Multirotor, Land) => 1,
-            (VehicleKind::Multirotor, ReturnToLaunch) => 2,
-            (VehicleKind::Multirotor, Hold) => 7,
-            (VehicleKind::Rover | VehicleKind::Boat, ReturnToLaunch) => 1,
-            (VehicleKind::Rover | VehicleKind::Boat, Hold) => 2,
-            (VehicleKind::FixedWing, ReturnToLaunch) => 1,
-            (VehicleKind::FixedWing, Land) => 2,
-            _ => return None,
-        })
+        match kind {
+            VehicleKind::Multirotor => match action {
+                Disabled => Some(0),
+                Land => Some(1),
+                ReturnToLaunch => Some(2),
+                Hold => Some(7),
+            },
+            VehicleKind::Rover | VehicleKind::Boat => match action {
+                Disabled => Some(0),
+                ReturnToLaunch => Some(1),
+                Hold => Some(2),
+                Land => None,
+            },
+            VehicleKind::FixedWing => match action {
+                Disabled => Some(0),
+                ReturnToLaunch => Some(1),
+                Land => Some(2),
+                Hold => None,
+            },
+        }
     }
 
     /// The action of an ArduPilot BATT_FS_LOW_ACT / BATT_FS_CRT_ACT code,
@@ -344,17 +353,29 @@ impl Flavor {
         if !code.is_finite() || code.fract() != 0.0 {
             return None;
         }
-        Some(match (kind, code as i64) {
-            (_, 0) => Disabled,
-            (VehicleKind::Multirotor, 1) => Land,
-            (VehicleKind::Multirotor, 2 | 3 | 4 | 6) => ReturnToLaunch,
-            (VehicleKind::Multirotor, 7) => Hold,
-            (VehicleKind::Rover | VehicleKind::Boat, 1 | 3 | 4) => ReturnToLaunch,
-            (VehicleKind::Rover | VehicleKind::Boat, 2) => Hold,
-            (VehicleKind::FixedWing, 1) => ReturnToLaunch,
-            (VehicleKind::FixedWing, 2) => Land,
-            _ => return None,
-        })
+        let code = code as i64;
+        if code == 0 {
+            return Some(Disabled);
+        }
+        // The `_` arms are over codes, not kinds.
+        match kind {
+            VehicleKind::Multirotor => match code {
+                1 => Some(Land),
+                2 | 3 | 4 | 6 => Some(ReturnToLaunch),
+                7 => Some(Hold),
+                _ => None,
+            },
+            VehicleKind::Rover | VehicleKind::Boat => match code {
+                1 | 3 | 4 => Some(ReturnToLaunch),
+                2 => Some(Hold),
+                _ => None,
+            },
+            VehicleKind::FixedWing => match code {
+                1 => Some(ReturnToLaunch),
+                2 => Some(Land),
+                _ => None,
+            },
+        }
     }
 
     /// The STATUSTEXT a vehicle sends when its data link is back.
@@ -502,10 +523,10 @@ impl Flavor {
     /// [`Flavor::shown_as`]): copter POSHOLD is flown as LOITER's position
     /// control, plane FBWA as STABILIZE's stick-to-attitude.
     fn ardupilot_alias(kind: VehicleKind, number: u32) -> Option<FlightMode> {
-        match (kind, number) {
-            (VehicleKind::Multirotor, copter::POSHOLD) => Some(FlightMode::PosHold),
-            (VehicleKind::FixedWing, plane::FBWA) => Some(FlightMode::Stabilized),
-            _ => None,
+        match kind {
+            VehicleKind::Multirotor => (number == copter::POSHOLD).then_some(FlightMode::PosHold),
+            VehicleKind::FixedWing => (number == plane::FBWA).then_some(FlightMode::Stabilized),
+            VehicleKind::Rover | VehicleKind::Boat => None,
         }
     }
 

@@ -25,7 +25,7 @@ use crate::link::endpoint::LinkSel;
 use crate::link::flavor::Flavor;
 use crate::link::ids::reply_target;
 use crate::math::Real;
-use crate::vehicle::{Agent, FailsafeAction, VehicleKind};
+use crate::vehicle::{Agent, FailsafeAction};
 
 /// Where a parameter's value lives.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -532,7 +532,7 @@ impl ParamServer {
                 ),
             ]),
         }
-        if agent.kind() == VehicleKind::Multirotor && flavor == Flavor::Ardupilot {
+        if agent.kind().flies_as_copter() && flavor == Flavor::Ardupilot {
             // ArduCopter's names for the position controller's gains and
             // limits (the flavour's defaults: scenario::ARDUPILOT_MULTIROTOR_TUNING).
             for (name, of, k) in ARDUPILOT_MC_ALIASES {
@@ -541,7 +541,7 @@ impl ParamServer {
                 }
             }
         }
-        if agent.kind() == VehicleKind::Multirotor {
+        if agent.kind().flies_as_copter() {
             use DescentField::*;
             let d = |name: &str, f: DescentField, k: Real| e(name, real, Slot::Descent(f, k));
             match flavor {

@@ -249,6 +249,10 @@ impl VehicleBody for BoatBody {
         VehicleKind::Boat
     }
 
+    fn wind_ned_mps(&self) -> Vector3 {
+        self.water.wind_ned_mps
+    }
+
     fn set_air(&mut self, wind_ned_mps: Vector3, _air: &crate::env::atmosphere::AirState) {
         self.water.wind_ned_mps = wind_ned_mps;
     }

@@ -156,9 +156,12 @@ pub(crate) trait VehicleBody: std::fmt::Debug + Send + Sync {
         self.vel_ned_mps().norm()
     }
 
-    /// The wind at the vehicle, NED m/s, and the air it flies in (kinds
-    /// that feel neither ignore them).
-    fn set_air(&mut self, _wind_ned_mps: Vector3, _air: &AirState) {}
+    /// The wind at the vehicle, NED m/s, and the air it flies in.
+    fn set_air(&mut self, wind_ned_mps: Vector3, air: &AirState);
+
+    /// The wind the body feels now (the last [`VehicleBody::set_air`]),
+    /// NED m/s.
+    fn wind_ned_mps(&self) -> Vector3;
 
     /// Shaft power the propulsion draws, W (0 without a power model).
     fn power_w(&self) -> Real {

@@ -657,6 +657,10 @@ impl VehicleBody for FixedWingBody {
         Self::airspeed_mps(self)
     }
 
+    fn wind_ned_mps(&self) -> Vector3 {
+        self.env.wind_ned_mps
+    }
+
     fn set_air(&mut self, wind_ned_mps: Vector3, air: &AirState) {
         self.env.wind_ned_mps = wind_ned_mps;
         // The params give the density at sea level (the references' ρ);

@@ -9,6 +9,7 @@ pub mod body;
 pub mod command;
 pub mod faults;
 pub mod fixed_wing;
+pub mod kind;
 pub mod mission;
 pub mod multirotor;
 pub mod rover;
@@ -29,3 +30,4 @@ pub use command::{
 pub use mission::{MissionConfig, MissionEvent, MissionItem, MissionState, MissionType};
 
 pub use crate::params::VehicleKind;
+pub use kind::WaterRule;

@@ -770,6 +770,10 @@ impl VehicleBody for MultirotorBody {
         self.model.total_thrust_n(&self.state.rotor_speed_radps) / max
     }
 
+    fn wind_ned_mps(&self) -> Vector3 {
+        self.env.wind_ned_mps
+    }
+
     fn set_air(&mut self, wind_ned_mps: Vector3, air: &AirState) {
         self.env.wind_ned_mps = wind_ned_mps;
         self.env.density_ratio = air.density_ratio();

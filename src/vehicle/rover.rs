@@ -371,6 +371,10 @@ impl VehicleBody for RoverBody {
         VehicleKind::Rover
     }
 
+    fn wind_ned_mps(&self) -> Vector3 {
+        self.wind_ned_mps
+    }
+
     fn set_air(&mut self, wind_ned_mps: Vector3, _air: &crate::env::atmosphere::AirState) {
         self.wind_ned_mps = wind_ned_mps;
     }

@@ -11,6 +11,7 @@ use axum::Router;
 use axum::routing::get;
 use serde_json::{Value, json};
 
+use crate::params::VehicleKind;
 use crate::record::{EventRecord, RecordError};
 
 /// Most samples kept per vehicle track (longer tracks are thinned evenly).
@@ -35,14 +36,14 @@ pub enum ReplayError {
     },
 }
 
-/// The page's kind for a recorded kind (`fixed_wing` → `plane`).
+/// The page's kind for a recorded kind (`fixed_wing` → `plane`); a
+/// recording's unknown kind is shown as a multirotor.
 fn page_kind(recorded: &str) -> &'static str {
-    match recorded {
-        "fixed_wing" => "plane",
-        "rover" => "rover",
-        "boat" => "boat",
-        _ => "multirotor",
-    }
+    VehicleKind::ALL
+        .into_iter()
+        .find(|k| k.name() == recorded)
+        .unwrap_or(VehicleKind::Multirotor)
+        .view_name()
 }
 
 /// Rounds to a decimetre (or `null`).

@@ -7,7 +7,7 @@ use crate::env::broadphase::BroadPhase;
 use crate::env::geodesy::LocalFrame;
 use crate::env::{CollisionResponse, Environment};
 use crate::math::{Real, Vector3};
-use crate::vehicle::{Agent, Collision, CollisionWith, VehicleKind};
+use crate::vehicle::{Agent, Collision, CollisionWith, WaterRule};
 
 /// A vehicle touching the ground closer than this counts as on it, m.
 const TOUCH_M: Real = 0.02;
@@ -149,11 +149,12 @@ impl Contacts {
         if !env.water.is_empty() {
             let ground_msl = home_alt_m - a.ground_down_m();
             let wet = env.water.at(p.x, p.y, ground_msl);
-            match kind {
-                VehicleKind::Boat | VehicleKind::Rover => {
-                    let blocked = (kind == VehicleKind::Boat) == wet.is_none();
+            match kind.water_rule() {
+                rule @ (WaterRule::StaysOnWater | WaterRule::StaysOnLand) => {
+                    let on_water = rule == WaterRule::StaysOnWater;
+                    let blocked = on_water == wet.is_none();
                     if blocked {
-                        let why = if kind == VehicleKind::Boat {
+                        let why = if on_water {
                             "aground on the shore"
                         } else {
                             "at the water's edge"
@@ -165,7 +166,7 @@ impl Contacts {
                         self.stopped[i] = None;
                     }
                 }
-                _ => {
+                WaterRule::CrashesIntoWater => {
                     if let Some(w) = wet
                         && p.z >= home_alt_m - w.surface_msl_m - TOUCH_M
                     {
@@ -192,7 +193,7 @@ impl Contacts {
             if touching && !was_touching && closing > env.collisions.impact_speed_mps {
                 a.crash(&format!("ground impact at {closing:.1} m/s"));
             }
-        } else if kind == VehicleKind::Rover {
+        } else if kind.crashes_into_walls() {
             let v = a.vel_ned_mps();
             let speed = v.xy().norm();
             if speed > 0.1 {

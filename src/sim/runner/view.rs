@@ -4,22 +4,11 @@
 //! HTTP task that asked.
 
 use super::Runner;
-use crate::params::VehicleKind;
 use crate::sim::control::ClockState;
 use crate::sim::view::{
     LINK_CUT, LINK_IMPAIRED, ViewFrame, ViewMeta, ViewPlan, ViewRows, ViewWorld, rows_of,
 };
 use crate::vehicle::mission::MissionType;
-
-/// The kind's name on the page.
-fn kind_name(k: VehicleKind) -> &'static str {
-    match k {
-        VehicleKind::Multirotor => "multirotor",
-        VehicleKind::FixedWing => "plane",
-        VehicleKind::Rover => "rover",
-        VehicleKind::Boat => "boat",
-    }
-}
 
 impl Runner {
     /// A frame for a viewer that knows fleet generation `known`.
@@ -39,7 +28,7 @@ impl Runner {
                         id: info.id,
                         network: info.network,
                         sysid: info.sysid,
-                        kind: kind_name(self.world.agents[i].kind()),
+                        kind: self.world.agents[i].kind().view_name(),
                         airframe: info.airframe,
                         flavor: info.flavor,
                         gcs: info.gcs_local,

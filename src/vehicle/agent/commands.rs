@@ -5,7 +5,7 @@ use super::Agent;
 use crate::math::{Real, Vector3};
 use crate::vehicle::Setpoint;
 use crate::vehicle::command::AttitudeTarget;
-use crate::vehicle::{Command, FlightMode, Orbit, Outcome, Severity, Sticks, VehicleKind};
+use crate::vehicle::{Command, FlightMode, Orbit, Outcome, Severity, Sticks};
 
 /// The circle radius when orbit mode is entered without a DO_ORBIT, m
 /// (ArduCopter CIRCLE_RADIUS).
@@ -88,10 +88,7 @@ impl Agent {
 
     /// True for the kinds that can orbit (multirotors and planes).
     fn orbits(&self) -> bool {
-        matches!(
-            self.kind(),
-            VehicleKind::Multirotor | VehicleKind::FixedWing
-        )
+        self.kind().orbits()
     }
 
     fn orbit(&mut self, o: Orbit) -> Outcome {
@@ -117,7 +114,7 @@ impl Agent {
     /// True when ArduPilot's mode rules apply (a multirotor of that
     /// flavor: ArduCopter).
     fn copter_rules(&self) -> bool {
-        self.core.config.ardupilot_mode_rules && self.kind() == VehicleKind::Multirotor
+        self.core.config.ardupilot_mode_rules && self.kind().flies_as_copter()
     }
 
     fn arm(&mut self) -> Outcome {
@@ -175,7 +172,7 @@ impl Agent {
     }
 
     fn set_base(&mut self, index: Option<usize>) -> Outcome {
-        if self.kind() != VehicleKind::Multirotor {
+        if !self.kind().lands_on_base() {
             return Outcome::Unsupported;
         }
         self.core.nav.base_index = index;
@@ -326,7 +323,7 @@ impl Agent {
             }
             FlightMode::Follow => {
                 let f = self.core.config.follow;
-                if self.kind() != VehicleKind::Multirotor || !f.enabled {
+                if !self.kind().follows() || !f.enabled {
                     return Outcome::Denied;
                 }
                 if !self.core.armed || self.core.landed {

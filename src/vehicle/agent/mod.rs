@@ -68,10 +68,10 @@ impl Agent {
             core: Core {
                 name: params.name().to_string(),
                 armed: airborne,
-                mode: match (airborne, config.start_mode, kind) {
-                    (true, _, _) => FlightMode::Hold,
-                    (false, FlightMode::Manual, VehicleKind::Multirotor) => FlightMode::Stabilized,
-                    (false, m, _) => m,
+                mode: if airborne {
+                    FlightMode::Hold
+                } else {
+                    kind.start_mode(config.start_mode)
                 },
                 landed: !airborne,
                 nav: Nav {
@@ -519,20 +519,9 @@ impl Agent {
         self.body.actuators()
     }
 
-    /// The wind the agent feels now, NED m/s (zero for kinds without a
-    /// wind model).
+    /// The wind the agent feels now, NED m/s.
     pub fn wind_ned_mps(&self) -> Vector3 {
-        if let Some(m) = self.multirotor() {
-            m.env.wind_ned_mps
-        } else if let Some(f) = self.fixed_wing() {
-            f.env.wind_ned_mps
-        } else if let Some(r) = self.rover() {
-            r.wind_ned_mps
-        } else if let Some(b) = self.boat() {
-            b.water.wind_ned_mps
-        } else {
-            Vector3::zeros()
-        }
+        self.body.wind_ned_mps()
     }
 
     /// The events since the last [`Agent::drain_events`], without taking

@@ -8,7 +8,7 @@ use super::core::TIME_EPS_S;
 use crate::math::{Real, Vector3};
 use crate::params::SensorNoise;
 use crate::vehicle::sensors::{SensorFaultMode, SensorId, SensorReadings, SensorTruth};
-use crate::vehicle::{FailsafeAction, FlightMode, Severity, VehicleKind};
+use crate::vehicle::{FailsafeAction, FlightMode, Severity};
 
 impl Agent {
     /// Advances the sensors by one physics step of `dt_s` (the world's
@@ -84,10 +84,7 @@ impl Agent {
         if !self.core.armed || !flying {
             return;
         }
-        let target = match (self.kind(), action) {
-            (VehicleKind::Multirotor, a) => a.mode().unwrap_or(FlightMode::Land),
-            _ => FlightMode::Hold,
-        };
+        let target = self.kind().position_loss_mode(action);
         if self.core.mode == target || self.core.mode == FlightMode::Land {
             return;
         }

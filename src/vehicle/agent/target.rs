@@ -4,7 +4,7 @@
 
 use super::Agent;
 use crate::math::{Real, Vector3};
-use crate::vehicle::{FlightMode, VehicleKind};
+use crate::vehicle::FlightMode;
 
 /// The reference an agent tracks now: a point, possibly the end of a leg
 /// or the centre of a circle, with how the tracking error is measured
@@ -131,7 +131,7 @@ impl Agent {
         let nav = &self.core.nav;
         let pos = self.pos_ned_m();
         let ground = !kind.is_aircraft();
-        let plane = kind == VehicleKind::FixedWing;
+        let plane = kind.circles_to_hold();
         let loiter_r = self.fixed_wing().map(|f| f.ctrl.gains.loiter_radius_m);
         // Holding a point: a plane circles it, a ground vehicle drives to
         // it on the surface, a multirotor hovers at it.
