@@ -241,17 +241,17 @@ pub(super) fn check_bases(file: &Path, expanded: &[Expanded]) -> Result<(), Conf
             continue;
         };
         let c = Checker::new(file, format!("fleet[{i}]"));
-        if !matches!(e.params, VehicleParams::Multirotor(_)) {
+        if !e.params.kind().lands_on_base() {
             return Err(c.fail("base", "only a multirotor can have a mobile base"));
         }
-        match expanded.get(b).map(|x| &x.params) {
-            Some(VehicleParams::Rover(_) | VehicleParams::Boat(_)) => {}
-            _ => {
-                return Err(c.fail(
-                    "base",
-                    format!("expected the index (0..{n}) of a rover or boat in the fleet, got {b}"),
-                ));
-            }
+        if !expanded
+            .get(b)
+            .is_some_and(|x| x.params.kind().carries_deck())
+        {
+            return Err(c.fail(
+                "base",
+                format!("expected the index (0..{n}) of a rover or boat in the fleet, got {b}"),
+            ));
         }
     }
     Ok(())

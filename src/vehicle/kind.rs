@@ -46,6 +46,15 @@ impl VehicleKind {
         }
     }
 
+    /// True for the kinds that can carry a base deck for another vehicle
+    /// to land on (a scenario's mobile base).
+    pub fn carries_deck(self) -> bool {
+        match self {
+            Self::Rover | Self::Boat => true,
+            Self::Multirotor | Self::FixedWing => false,
+        }
+    }
+
     /// True for the kinds the autopilots fly as a copter: ArduCopter's
     /// mode rules, its gain and limit names, the descent params.
     pub fn flies_as_copter(self) -> bool {
