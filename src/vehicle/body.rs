@@ -4,8 +4,9 @@
 //! holds what every kind shares (modes, arming, navigation, mission,
 //! failsafes) in its `Core` and calls the body through this trait only.
 //! Adding a kind is a model file, a params file, a body file that
-//! implements `VehicleBody`, and its registration in `build` and
-//! [`VehicleKind::policy`] (`docs/adding_a_vehicle_kind.md`).
+//! implements `VehicleBody`, its registration in `build` and
+//! [`VehicleKind::policy`], and an answer in each kind policy of
+//! `vehicle/kind.rs` (`docs/adding_a_vehicle_kind.md`).
 //!
 //! [`Agent`]: crate::vehicle::Agent
 

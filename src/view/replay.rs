@@ -84,7 +84,7 @@ pub fn load(dir: &Path) -> Result<Value, ReplayError> {
                 }
                 _ => None,
             })
-            .unwrap_or(("multirotor", String::new()));
+            .unwrap_or((VehicleKind::Multirotor.view_name(), String::new()));
         let rows = table.rows.len();
         let keep: Vec<usize> = if rows > MAX_SAMPLES {
             (0..MAX_SAMPLES)
