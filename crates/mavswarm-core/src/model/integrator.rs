@@ -80,7 +80,7 @@ impl<S: PartialEq + Copy, I: PartialEq + Copy> FixedPoint<S, I> {
 ///
 /// # Example
 /// ```
-/// use mavswarm::model::{Dynamics, OdeState, rk4_step};
+/// use mavswarm_core::model::{Dynamics, OdeState, rk4_step};
 /// #[derive(Clone)]
 /// struct X(f64);
 /// impl OdeState for X {
@@ -123,7 +123,7 @@ pub fn rk4_step<D: Dynamics>(
 ///
 /// # Example
 /// ```
-/// use mavswarm::model::{Dynamics, OdeState, rk4_step_varying};
+/// use mavswarm_core::model::{Dynamics, OdeState, rk4_step_varying};
 /// #[derive(Clone)]
 /// struct X(f64);
 /// impl OdeState for X {
