@@ -5,7 +5,8 @@
 //! difference is a regression (or a broken determinism).
 //!
 //! Besides the quads' gust batch there is one golden run per kind (hexa,
-//! plane, rover, boat: `tests/golden/scenarios/`) and a mixed fleet, each
+//! plane, rover, boat: `tests/golden/scenarios/`), a mixed fleet and a
+//! quad and a rover over a height map (`terrain`), each
 //! run on one worker thread and on two against the same file, so the table
 //! cannot depend on the thread count. Its `state_hash` column covers every
 //! agent's kinematics, mode, arming, landed state, battery, mission
@@ -101,6 +102,13 @@ fn batch_boat_mission() {
 #[test]
 fn batch_mixed_fleet() {
     check_kind("mixed");
+}
+
+/// A quad and a rover over a height map (`scenarios/hill.asc`): the terrain
+/// look-ups, ground contact on a slope and the rover on the surface.
+#[test]
+fn batch_terrain_flight() {
+    check_kind("terrain");
 }
 
 /// The state hash sees the parts of the state that can change without the
