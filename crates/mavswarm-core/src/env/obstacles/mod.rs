@@ -370,57 +370,15 @@ impl Obstacles {
         for &i in &self.grid.large {
             test(i, &mut best, &mut spent);
         }
-        let g = &self.grid;
-        if g.nx > 0 {
-            let (mut t0, mut t1) = (0.0, best);
-            let ends =
-                |k: usize, n: usize| (g.origin_ne_m[k], g.origin_ne_m[k] + g.cell_m * n as Real);
-            let (n_lo, n_hi) = ends(0, g.nx);
-            let (e_lo, e_hi) = ends(1, g.ny);
-            if slab(o.x, d.x, n_lo, n_hi, &mut t0, &mut t1)
-                && slab(o.y, d.y, e_lo, e_hi, &mut t0, &mut t1)
-            {
-                let start = |k: usize, n: usize| {
-                    let p = o[k] + t0 * d[k];
-                    (((p - g.origin_ne_m[k]) / g.cell_m).floor() as i64).clamp(0, n as i64 - 1)
-                };
-                let (mut ix, mut iy) = (start(0, g.nx), start(1, g.ny));
-                let axis = |k: usize, i: i64| {
-                    let dk = d[k];
-                    if dk > 0.0 {
-                        let edge = g.origin_ne_m[k] + (i + 1) as Real * g.cell_m;
-                        ((edge - o[k]) / dk, g.cell_m / dk, 1)
-                    } else if dk < 0.0 {
-                        let edge = g.origin_ne_m[k] + i as Real * g.cell_m;
-                        ((edge - o[k]) / dk, -g.cell_m / dk, -1)
-                    } else {
-                        (Real::INFINITY, Real::INFINITY, 0)
-                    }
-                };
-                let (mut tx, dtx, sx) = axis(0, ix);
-                let (mut ty, dty, sy) = axis(1, iy);
-                for _ in 0..g.nx + g.ny + 2 {
-                    for &i in g.cell(ix as usize, iy as usize) {
-                        test(i, &mut best, &mut spent);
-                    }
-                    spent += 1;
-                    let exit = tx.min(ty);
-                    if best <= exit || exit > t1 {
-                        break;
-                    }
-                    if tx < ty {
-                        ix += sx;
-                        tx += dtx;
-                    } else {
-                        iy += sy;
-                        ty += dty;
-                    }
-                    if ix < 0 || iy < 0 || ix >= g.nx as i64 || iy >= g.ny as i64 {
-                        break;
-                    }
-                }
+        // The cells along the ray, nearest first, until a hit nearer than
+        // the cell's far side (each visited cell counts one).
+        grid::walk_cells(&self.grid, o, d, 0.0, best, |cell, exit| {
+            for &i in cell {
+                test(i, &mut best, &mut spent);
             }
-        }
+            spent += 1;
+            best <= exit
+        });
         *cost += spent;
         found.then_some(best)
     }
