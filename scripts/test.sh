@@ -75,7 +75,7 @@ cargo test --release --workspace --doc
 # A no-op after cargo test (Cargo.toml's resolver = "1" gives both the same
 # features), kept so the binary the Python tests start is the one built.
 echo "== cargo build --release (the binary the Python tests start)"
-cargo build --release
+cargo build --release --workspace
 
 # The only test that judges speed: instruction counts of fixed workloads
 # against the budgets in benches/instructions.toml (fails more than 3 %

@@ -19,11 +19,10 @@ use crate::config::ConfigError;
 use crate::math::{Real, Vector3};
 use crate::record::{RecordConfig, RecordError, Recorder, WhenFull, run_dir};
 use crate::scenario::overrides::{Sweep, parse_value, set};
-use crate::scenario::script::ScriptRunner;
 use crate::scenario::{MAX_DURATION_S, Scenario};
-use crate::sim::tap::{Tap, VehicleTapState};
+use crate::sim::scripted::ScriptedRun;
+use crate::sim::tap::Tap;
 use crate::vehicle::LandedState;
-use crate::world::World;
 
 /// Why a batch could not run.
 #[derive(Debug, thiserror::Error)]
@@ -362,23 +361,10 @@ pub fn run_one_tapped(
     duration_s: Real,
     tap: Option<&Tap>,
 ) -> RunResult {
-    let mut world: World = scenario.build_world();
-    let frame = *world.frame();
-    let sysids: Vec<u8> = scenario.vehicles.iter().map(|v| v.sysid).collect();
-    let mut rec = vec![VehicleTapState::default(); sysids.len()];
-    if let Some(tap) = tap {
-        for (a, &sysid) in world.agents.iter().zip(&sysids) {
-            for e in crate::sim::tap::spawn_records(a, &frame) {
-                tap.sink.event(sysid, 0.0, e);
-            }
-            tap.sink.truth(sysid, crate::sim::tap::truth_row(a, &frame));
-        }
-    }
-    world.set_parallel(false);
-    let mut script = ScriptRunner::new(&scenario.script);
-    let mut faults = crate::scenario::faults::FaultRunner::new(&scenario.faults);
-    let n = world.agents.len();
-    let dt = world.dt_s();
+    let mut run = ScriptedRun::new(scenario, tap);
+    run.world.set_parallel(false);
+    let n = run.world.agents.len();
+    let dt = run.world.dt_s();
     let ticks = (duration_s / dt).round() as u64;
     let mut targets: Vec<(Option<Vector3>, Real)> = vec![(None, 0.0); n];
     let mut r = RunResult {
@@ -391,16 +377,8 @@ pub fn run_one_tapped(
         state_hash: 0,
     };
     for _ in 0..ticks {
-        script.apply_due(&mut world);
-        faults.apply_due(&mut world);
-        world.step();
-        if let Some(tap) = tap {
-            for ((a, &sysid), st) in world.agents.iter_mut().zip(&sysids).zip(&mut rec) {
-                tap.after_step(sysid, a, &frame, st);
-                tap.flush_events(sysid, st);
-                a.drain_events().for_each(drop);
-            }
-        }
+        run.tick(tap, None);
+        let world = &run.world;
         let now = world.time_s();
         for (i, a) in world.agents.iter().enumerate() {
             if a.landed_state() != LandedState::OnGround {
@@ -417,8 +395,9 @@ pub fn run_one_tapped(
             }
         }
     }
+    let world = &run.world;
     r.collisions = u32::try_from(world.collisions()).unwrap_or(u32::MAX);
-    r.completed = script.done()
+    r.completed = run.script_done()
         && world
             .agents
             .iter()

@@ -8,6 +8,7 @@ pub mod batch;
 pub mod clock;
 pub mod control;
 pub mod runner;
+pub mod scripted;
 pub mod tap;
 pub mod view;
 

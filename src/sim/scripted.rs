@@ -1,0 +1,91 @@
+//! A scenario's world with its script and scheduled faults, stepped one
+//! tick at a time: what a batch run steps, and what the Python `World`
+//! (crates/mavswarm-py) holds, so that both give the same truth for the
+//! same scenario and seed.
+
+use crate::env::geodesy::LocalFrame;
+use crate::math::Real;
+use crate::scenario::Scenario;
+use crate::scenario::faults::FaultRunner;
+use crate::scenario::script::ScriptRunner;
+use crate::sim::tap::{Tap, VehicleTapState};
+use crate::vehicle::Event;
+use crate::world::World;
+
+/// A world, its scenario's script and fault schedule, and the per-vehicle
+/// state of a recording.
+#[derive(Debug)]
+pub struct ScriptedRun {
+    /// The world being stepped.
+    pub world: World,
+    script: ScriptRunner,
+    faults: FaultRunner,
+    sysids: Vec<u8>,
+    frame: LocalFrame,
+    rec: Vec<VehicleTapState>,
+}
+
+impl ScriptedRun {
+    /// The world of `scenario` (its seed included) at time 0; with a `tap`,
+    /// each vehicle's spawn records and first truth row go into it.
+    pub fn new(scenario: &Scenario, tap: Option<&Tap>) -> Self {
+        let world = scenario.build_world();
+        let frame = *world.frame();
+        let sysids: Vec<u8> = scenario.vehicles.iter().map(|v| v.sysid).collect();
+        if let Some(tap) = tap {
+            for (a, &sysid) in world.agents.iter().zip(&sysids) {
+                for e in crate::sim::tap::spawn_records(a, &frame) {
+                    tap.sink.event(sysid, 0.0, e);
+                }
+                tap.sink.truth(sysid, crate::sim::tap::truth_row(a, &frame));
+            }
+        }
+        Self {
+            world,
+            script: ScriptRunner::new(&scenario.script),
+            faults: FaultRunner::new(&scenario.faults),
+            rec: vec![VehicleTapState::default(); sysids.len()],
+            sysids,
+            frame,
+        }
+    }
+
+    /// The MAVLink system ID of each vehicle, in the world's order.
+    pub fn sysids(&self) -> &[u8] {
+        &self.sysids
+    }
+
+    /// True when every item of the script has run.
+    pub fn script_done(&self) -> bool {
+        self.script.done()
+    }
+
+    /// One tick: the script and faults due, the world's step, then the
+    /// truth rows and events due into `tap`. Each vehicle's events are
+    /// taken when there is a tap or an `events` list to take them into
+    /// (`(sysid, time_s, event)`, in fleet order), and left with the
+    /// vehicle otherwise.
+    #[inline]
+    pub fn tick(&mut self, tap: Option<&Tap>, mut events: Option<&mut Vec<(u8, Real, Event)>>) {
+        self.script.apply_due(&mut self.world);
+        self.faults.apply_due(&mut self.world);
+        self.world.step();
+        if tap.is_none() && events.is_none() {
+            return;
+        }
+        let agents = self.world.agents.iter_mut().zip(&self.sysids);
+        for ((a, &sysid), st) in agents.zip(&mut self.rec) {
+            if let Some(tap) = tap {
+                tap.after_step(sysid, a, &self.frame, st);
+                tap.flush_events(sysid, st);
+            }
+            match events.as_deref_mut() {
+                Some(out) => {
+                    let t = a.time_s();
+                    out.extend(a.drain_events().map(|e| (sysid, t, e)));
+                }
+                None => a.drain_events().for_each(drop),
+            }
+        }
+    }
+}
