@@ -254,6 +254,15 @@ class Fleet:
     # ---- the control endpoint -------------------------------------------
 
     @property
+    def control_port(self) -> int:
+        """The port the control endpoint bound (`--control-port 0`, which
+        `launch_fleet` passes, lets the OS pick it; the binary prints it in
+        its `control http://HOST:PORT` line)."""
+        if self.control_url is None:
+            raise RuntimeError("this fleet has no control endpoint (start it with --control-port 0)")
+        return port_of(self.control_url)
+
+    @property
     def control(self) -> Control:
         """The control endpoint's client (the fleet must have one)."""
         if self.control_url is None:

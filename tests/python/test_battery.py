@@ -25,7 +25,6 @@ from conftest import start_fleet
 from helpers import Gcs, encode_bytewise_int, px4_mode
 
 MAV = mavutil.mavlink
-CONTROL_PORT = 32990
 PX4_RTL = (4, 5)  # AUTO.RTL
 
 SCENARIO = """
@@ -36,10 +35,10 @@ battery_soc = 0.3
 """
 
 
-def http(method: str, path: str, body: dict | None = None) -> tuple[int, object]:
+def http(port: int, method: str, path: str, body: dict | None = None) -> tuple[int, object]:
     data = None if body is None else json.dumps(body).encode()
     req = urllib.request.Request(
-        f"http://127.0.0.1:{CONTROL_PORT}{path}", data=data, method=method,
+        f"http://127.0.0.1:{port}{path}", data=data, method=method,
         headers={"content-type": "application/json"},
     )
     try:
@@ -58,7 +57,7 @@ def param_set(gcs: Gcs, sysid: int, name: str, value: float, ptype: int) -> floa
 
 
 def test_low_battery_returns_and_the_voltage_sags_in_flight():
-    args = ["--speed", "5", "--control-port", str(CONTROL_PORT)]
+    args = ["--speed", "5", "--control-port", "0"]
     with start_fleet(args, scenario=SCENARIO) as fleet:
         v = fleet.vehicles[0]
         with Gcs(f"udpin:127.0.0.1:{v.gcs_remote}") as gcs:
@@ -90,10 +89,10 @@ def test_low_battery_returns_and_the_voltage_sags_in_flight():
             assert load.charge_state == MAV.MAV_BATTERY_CHARGE_STATE_CRITICAL
             assert load.current_consumed >= 0 and load.time_remaining > 0
 
-        code, state = http("PUT", f"/vehicles/{v.sysid}/battery", {"soc": 0.9})
+        code, state = http(fleet.control_port, "PUT", f"/vehicles/{v.sysid}/battery", {"soc": 0.9})
         assert code == 200, state
         assert abs(state["battery"]["soc"] - 0.9) < 1e-9 and state["battery"]["level"] == "ok"
-        code, err = http("PUT", f"/vehicles/{v.sysid}/battery", {"soc": 1.5})
+        code, err = http(fleet.control_port, "PUT", f"/vehicles/{v.sysid}/battery", {"soc": 1.5})
         assert code == 400 and "soc" in err["error"], err
-        code, vehicles = http("GET", "/vehicles")
+        code, vehicles = http(fleet.control_port, "GET", "/vehicles")
         assert code == 200 and 0.85 < vehicles[0]["battery"]["soc"] <= 0.9, vehicles

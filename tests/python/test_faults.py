@@ -125,9 +125,9 @@ def test_control_endpoint_faults_and_a_cut_link_trips_the_data_link_failsafe():
         # A scheduled fault: motor 3 off from t = 1 s to t = 1.5 s.
         '[[fault]]\nt_s = 1.0\nvehicle = 0\nunit = "motor"\ninstance = 3\nduration_s = 0.5\n'
     )
-    with start_fleet(["--control-port", "36290"], scenario=scenario) as fleet:
+    with start_fleet(["--control-port", "0"], scenario=scenario) as fleet:
         v = fleet.vehicles[0]
-        port = 36290
+        port = fleet.control_port
         conn = connect(v.gcs_remote)
         hb = lambda: conn.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         hb()

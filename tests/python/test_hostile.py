@@ -3,8 +3,8 @@ used to panic or hang it, a fleet too big for the machine that must report
 its true real-time factor, a heartbeat a peer tries to silence, and homes,
 takeoffs and targets outside the world.
 
-Fleet ports: the OS picks them (conftest.start_fleet); control ports
-43900-43999.
+Ports: the OS picks them, the control endpoint's too (`--control-port 0`,
+read back as `fleet.control_port`).
 """
 
 from __future__ import annotations
@@ -26,24 +26,25 @@ def connect(port: int) -> mavutil.mavfile:
 
 
 def test_tiny_and_huge_speeds_neither_panic_nor_hang():
-    with start_fleet(["--fleet", "quad:1", "--control-port", "43901"]) as fleet:
-        code, body = http(43901, "POST", "/speed", {"speed": 1e-30})
+    with start_fleet(["--fleet", "quad:1", "--control-port", "0"]) as fleet:
+        ctl = fleet.control_port
+        code, body = http(ctl, "POST", "/speed", {"speed": 1e-30})
         assert code == 200, body
         assert math.isclose(body["speed"], 1e-30, rel_tol=1e-9)
-        code, body = http(43901, "GET", "/clock")
+        code, body = http(ctl, "GET", "/clock")
         assert code == 200 and math.isclose(body["speed"], 1e-30, rel_tol=1e-9)
         for bad in (0, -1, 1e9, 1001):
-            code, body = http(43901, "POST", "/speed", {"speed": bad})
+            code, body = http(ctl, "POST", "/speed", {"speed": bad})
             assert code == 400, (bad, body)
             assert "speed" in body["error"]
         # Back to full speed: the clock runs again.
-        code, body = http(43901, "POST", "/speed", {"speed": 1000})
+        code, body = http(ctl, "POST", "/speed", {"speed": 1000})
         assert code == 200
-        t0 = http(43901, "GET", "/clock")[1]["sim_time_s"]
+        t0 = http(ctl, "GET", "/clock")[1]["sim_time_s"]
         deadline = time.monotonic() + 20
-        while http(43901, "GET", "/clock")[1]["sim_time_s"] < t0 + 10 and time.monotonic() < deadline:
+        while http(ctl, "GET", "/clock")[1]["sim_time_s"] < t0 + 10 and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert http(43901, "GET", "/clock")[1]["sim_time_s"] >= t0 + 10
+        assert http(ctl, "GET", "/clock")[1]["sim_time_s"] >= t0 + 10
         assert fleet.proc.poll() is None, "still running"
         assert fleet.stop() == 0
 
@@ -54,13 +55,14 @@ def test_a_fleet_too_big_for_the_machine_reports_its_true_factor_and_stops_on_si
     # 2000 sockets on ports the OS picks; the API links stream nowhere
     # (api_remote 0), the four networks' GCS links to ports held for them.
     text = "[[fleet]]\nparams = \"quad\"\ncount = 1000\n"
-    with start_fleet(["--speed", "200", "--control-port", "43902"], scenario=text, timeout=60,
+    with start_fleet(["--speed", "200", "--control-port", "0"], scenario=text, timeout=60,
                      api_remote=0) as fleet:
+        ctl = fleet.control_port
         # Let two measuring windows close.
         deadline = time.monotonic() + 30
         rtf = 0.0
         while time.monotonic() < deadline:
-            code, clock = http(43902, "GET", "/clock")
+            code, clock = http(ctl, "GET", "/clock")
             assert code == 200, clock
             rtf = clock["real_time_factor"]
             if rtf > 0 and clock["sim_time_s"] > 1.0:

@@ -7,8 +7,8 @@ body type and size limits, JSON errors, pose bounds, params confinement,
 the connection cap and header timeout, bounded CLI values and files, a
 broken pipe as a clean exit).
 
-Fleet ports: the OS picks them (conftest.start_fleet); control ports
-42900-42990.
+Ports: the OS picks them (conftest.start_fleet), the control endpoint's
+too (`--control-port 0`, read back as `fleet.control_port`).
 """
 
 from __future__ import annotations
@@ -26,7 +26,9 @@ import pytest
 from conftest import ROOT, binary, start_fleet
 from mavswarm.fleet import os_link_table, reserve_ports
 
-CONTROL = 42900
+# The control port of the module's fleet (the OS picks it: the `fleet`
+# fixture sets it; only the tests that take that fixture use it).
+CONTROL = 0
 
 
 def raw_http(port: int, method: str, path: str, headers: dict | None = None, body: bytes = b"") -> tuple[int, dict]:
@@ -65,7 +67,9 @@ def api(method: str, path: str, body: dict | None = None, **headers) -> tuple[in
 
 @pytest.fixture(scope="module")
 def fleet():
-    with start_fleet(["--control-port", str(CONTROL)], scenario='[[fleet]]\nparams = "quad"\n') as f:
+    global CONTROL
+    with start_fleet(["--control-port", "0"], scenario='[[fleet]]\nparams = "quad"\n') as f:
+        CONTROL = f.control_port
         yield f
 
 
@@ -96,9 +100,9 @@ def test_the_host_check_follows_the_bound_address():
     endpoint listens on 127.0.0.1 and takes Host 127.0.0.1:PORT; bound to
     ::1 it takes [::1]:PORT and refuses 127.0.0.1:PORT (before, every
     endpoint took all three loopback names, whatever it was bound to)."""
-    port = CONTROL + 4
-    with start_fleet(["--control-port", str(port), "--bind", "::ffff:127.0.0.1"],
+    with start_fleet(["--control-port", "0", "--bind", "::ffff:127.0.0.1"],
                      scenario='[[fleet]]\nparams = "quad"\n') as fleet:
+        port = fleet.control_port
         code, clock = raw_http(port, "GET", "/clock")
         assert code == 200, clock
         assert fleet.stop() == 0
@@ -108,8 +112,10 @@ def test_the_host_check_follows_the_bound_address():
         socket.create_server(("::1", 0), family=socket.AF_INET6).close()
     except OSError:
         pytest.skip("no ::1 here")
-    with start_fleet(["--control-port", str(port), "--bind", "::1"],
+    with start_fleet(["--control-port", "0", "--bind", "::1"],
                      scenario='[[fleet]]\nparams = "quad"\n') as fleet:
+        port = fleet.control_port
+        assert fleet.control_url == f"http://[::1]:{port}", fleet.control_url
         def get(host: str) -> int:
             with socket.create_connection(("::1", port), timeout=30) as s:
                 s.sendall(f"GET /clock HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n".encode())
@@ -223,13 +229,13 @@ def test_a_spawn_from_outside_the_scenario_folder_is_refused(fleet):
 
 
 def test_allow_params_anywhere_lifts_the_folder_limit():
-    port = CONTROL + 3
     outside = tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False)
     outside.write((ROOT / "params" / "hexa.toml").read_text())
     outside.close()
     try:
-        args = ["--control-port", str(port), "--allow-params-anywhere"]
+        args = ["--control-port", "0", "--allow-params-anywhere"]
         with start_fleet(args, scenario='[[fleet]]\nparams = "quad"\n') as fleet:
+            port = fleet.control_port
             body = json.dumps({"params": outside.name, "position_ned_m": [0, 5, 0]}).encode()
             code, info = raw_http(port, "POST", "/vehicles", {"Content-Type": "application/json"}, body)
             assert code == 201 and info["type"] == "hexarotor", info
@@ -252,7 +258,6 @@ def test_a_spawn_error_keeps_the_reason(fleet):
 
 
 def test_a_spawn_whose_port_is_taken_says_address_in_use():
-    port = CONTROL + 2
     # A fixed GCS local port (the only way a spawn can meet a taken port):
     # two consecutive ports the OS gave; vehicle 0 binds the first (freed
     # just before), and the second stays held here, "someone else's".
@@ -262,7 +267,8 @@ def test_a_spawn_whose_port_is_taken_says_address_in_use():
     sinks = reserve_ports(1) + reserve_ports(2)  # where the two vehicles stream
     table = os_link_table(sinks[0].getsockname()[1], sinks[1].getsockname()[1])
     scenario = '[[fleet]]\nparams = "quad"\n\n' + table.replace("gcs_local_port = 0", f"gcs_local_port = {gcs_local}")
-    with start_fleet(["--control-port", str(port)], scenario=scenario) as fleet:
+    with start_fleet(["--control-port", "0"], scenario=scenario) as fleet:
+        port = fleet.control_port
         # Vehicle 1 prefers vehicle 0's GCS port + 1: someone else has it.
         assert fleet.vehicles[0].gcs_local + 1 == taken.getsockname()[1]
         try:
@@ -278,8 +284,8 @@ def test_many_idle_connections_do_not_lock_the_endpoint_out():
     """300 idle sockets against a process allowed 256 file descriptors:
     without a cap and a header timeout, accept fails with EMFILE for as long
     as the idle sockets stay open, and GET /clock is never answered."""
-    port = CONTROL + 1
-    with start_fleet(["--control-port", str(port)], scenario='[[fleet]]\nparams = "quad"\n') as fleet:
+    with start_fleet(["--control-port", "0"], scenario='[[fleet]]\nparams = "quad"\n') as fleet:
+        port = fleet.control_port
         resource.prlimit(fleet.proc.pid, resource.RLIMIT_NOFILE, (256, 256))
         idle = []
         try:
@@ -315,8 +321,8 @@ def test_slow_clients_cannot_lock_the_operator_out():
     new connection closes the oldest slow one (unfinished after 1 s) when
     every place is taken, and a peer keeps at most 4 slow ones: every
     legitimate request is answered."""
-    port = CONTROL + 5
-    with start_fleet(["--control-port", str(port)], scenario='[[fleet]]\nparams = "quad"\n') as fleet:
+    with start_fleet(["--control-port", "0"], scenario='[[fleet]]\nparams = "quad"\n') as fleet:
+        port = fleet.control_port
         slow = []
         try:
             head = f"GET /clock HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n".encode()

@@ -2,8 +2,8 @@
 (required and optional, SETUP_SIGNING), the capped peer table, and the
 per-link inbound budget under a PARAM_REQUEST_READ flood.
 
-Fleet ports: the OS picks them (conftest.start_fleet); control endpoints
-at 41900-41950.
+Ports: the OS picks them (conftest.start_fleet), the control endpoint's
+too (`--control-port 0`, read back as `fleet.control_port`).
 """
 
 from __future__ import annotations
@@ -88,8 +88,8 @@ def signing_scenario(require: bool, key: bytes | None = KEY) -> str:
 
 
 def test_required_signing_answers_only_the_signed_gcs():
-    ctl = 41900
-    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(True)) as fleet:
+    with start_fleet(["--control-port", "0"], scenario=signing_scenario(True)) as fleet:
+        ctl = fleet.control_port
         v = fleet.vehicles[0]
         with Gcs(f"udpin:127.0.0.1:{v.gcs_remote}") as gcs:
             gcs.m.setup_signing(KEY, sign_outgoing=True)
@@ -129,8 +129,8 @@ def test_required_signing_answers_only_the_signed_gcs():
 
 
 def test_optional_signing_accepts_unsigned_and_signs_outgoing():
-    ctl = 41930
-    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(False)) as fleet:
+    with start_fleet(["--control-port", "0"], scenario=signing_scenario(False)) as fleet:
+        ctl = fleet.control_port
         v = fleet.vehicles[0]
         plain = Raw(v.gcs_local)
         try:
@@ -157,8 +157,8 @@ def test_optional_signing_accepts_unsigned_and_signs_outgoing():
 
 
 def test_setup_signing_from_a_local_peer_then_only_signed_changes():
-    ctl = 41940
-    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario(False, key=None)) as fleet:
+    with start_fleet(["--control-port", "0"], scenario=signing_scenario(False, key=None)) as fleet:
+        ctl = fleet.control_port
         v = fleet.vehicles[0]
         assert link_counters(ctl, v.sysid)["signing"] == "off"
         c = Raw(v.gcs_local)
@@ -183,8 +183,8 @@ def test_setup_signing_from_a_local_peer_then_only_signed_changes():
 
 
 def test_peer_table_is_capped_and_keeps_the_newest():
-    ctl = 41910
-    with start_fleet(["--fleet", "quad:1", "--control-port", str(ctl)]) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--control-port", "0"]) as fleet:
+        ctl = fleet.control_port
         v = fleet.vehicles[0]
         n = 200
         socks = [udp_socket() for _ in range(n)]
@@ -253,8 +253,8 @@ def _frames(data: bytes):
 
 
 def test_a_flooded_vehicle_does_not_starve_the_others():
-    ctl = 41920
-    with start_fleet(["--fleet", "quad:2", "--control-port", str(ctl)]) as fleet:
+    with start_fleet(["--fleet", "quad:2", "--control-port", "0"]) as fleet:
+        ctl = fleet.control_port
         victim, other = fleet.vehicles[0], fleet.vehicles[1]
         obs = udp_socket(other.gcs_remote)  # the shared GCS port: both vehicles stream here
         obs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
@@ -320,13 +320,13 @@ def test_a_flooded_vehicle_does_not_starve_the_others():
 
 
 def test_per_vehicle_key_overrides_the_fleet_key():
-    ctl = 41950
     own = bytes(range(201, 233))
     text = (
         '[[fleet]]\nparams = "quad"\ncount = 2\n\n' + "[link]\n"
         + f'\n[link.signing]\nkey = "{KEY.hex()}"\n\n[[link.signing.vehicle]]\nindex = 1\nkey = "{own.hex()}"\n'
     )
-    with start_fleet(["--control-port", str(ctl)], scenario=text) as fleet:
+    with start_fleet(["--control-port", "0"], scenario=text) as fleet:
+        ctl = fleet.control_port
         v0, v1 = fleet.vehicles
         assert link_counters(ctl, v1.sysid)["signing"] == "required"
         # Both vehicles stream to the shared GCS port; each verifies only

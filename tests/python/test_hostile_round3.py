@@ -7,8 +7,8 @@ obstacle queries cost more per tick than the documented bound.
 
 Every test here failed before the fix it checks.
 
-Fleet ports: the OS picks them (conftest.start_fleet); control endpoints
-at 44900-44990.
+Ports: the OS picks them (conftest.start_fleet), the control endpoint's
+too (`--control-port 0`, read back as `fleet.control_port`).
 """
 
 from __future__ import annotations
@@ -118,8 +118,8 @@ def signature_timestamp(msg) -> int:
 
 
 def test_a_signed_arm_replayed_on_the_other_link_is_dropped():
-    ctl = 44900
-    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario()) as fleet:
+    with start_fleet(["--control-port", "0"], scenario=signing_scenario()) as fleet:
+        ctl = fleet.control_port
         v = fleet.vehicles[0]
         gcs = Signer(v.gcs_local, KEY)
         try:
@@ -140,8 +140,8 @@ def test_a_signed_arm_replayed_on_the_other_link_is_dropped():
 
 
 def test_setup_signing_with_the_same_key_keeps_the_replay_state():
-    ctl = 44901
-    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario()) as fleet:
+    with start_fleet(["--control-port", "0"], scenario=signing_scenario()) as fleet:
+        ctl = fleet.control_port
         v = fleet.vehicles[0]
         gcs = Signer(v.gcs_local, KEY)
         try:
@@ -165,8 +165,8 @@ def test_setup_signing_with_the_same_key_keeps_the_replay_state():
 
 
 def test_a_future_timestamp_does_not_lock_out_a_correct_gcs():
-    ctl = 44902
-    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario()) as fleet:
+    with start_fleet(["--control-port", "0"], scenario=signing_scenario()) as fleet:
+        ctl = fleet.control_port
         v = fleet.vehicles[0]
         # Ten minutes ahead, with the key.
         liar = Signer(v.gcs_local, KEY, sysid=251, link_id=3, timestamp=now_ts() + 600 * 100_000)
@@ -196,8 +196,8 @@ def test_outgoing_timestamps_rise_across_a_restart_of_the_stream_and_never_wrap(
     its clock from it and its next timestamps wrapped to 0...), then a new
     key by SETUP_SIGNING: the vehicle's timestamps keep rising, near the
     wall clock."""
-    ctl = 44903
-    with start_fleet(["--control-port", str(ctl)], scenario=signing_scenario()) as fleet:
+    with start_fleet(["--control-port", "0"], scenario=signing_scenario()) as fleet:
+        ctl = fleet.control_port
         v = fleet.vehicles[0]
         end = Signer(v.gcs_local, KEY, sysid=252, link_id=4, timestamp=(1 << 48) - 50)
         try:
@@ -372,8 +372,8 @@ def test_eight_spawn_clients_keep_every_heartbeat_at_1_hz():
     stamps around them). At this size (320 spawns, kept within this file's
     ports) the old runner did not stall either: this guards the behaviour,
     the /clock test below is the one that failed before."""
-    ctl = 44904
-    with start_fleet(["--control-port", str(ctl)], scenario='[[fleet]]\nparams = "quad"\n\n' + "[link]\n") as fleet:
+    with start_fleet(["--control-port", "0"], scenario='[[fleet]]\nparams = "quad"\n\n' + "[link]\n") as fleet:
+        ctl = fleet.control_port
         v = fleet.vehicles[0]
         # Every vehicle streams to the one GCS port: a raw socket with a
         # large buffer and a frame walk keep up where pymavlink would not.
@@ -479,15 +479,15 @@ def test_eight_spawn_clients_with_big_params_files_never_stop_the_clock(tmp_path
     runner applies at most two spawns a tick: `/clock`, sampled all through
     the storm, advances between every two samples, and every vehicle of the
     fleet sends one heartbeat per simulated second, none missing."""
-    ctl = 44906
     quad = (ROOT / "params" / "quad.toml").read_text()
     pad = "".join(f"# padding {i:07d} " + "x" * 100 + "\n" for i in range(110_000))
     (tmp_path / "big.toml").write_text(quad.replace("[control]\n", "[control]\n" + pad))
     assert (tmp_path / "big.toml").stat().st_size > 12_000_000
     scenario = tmp_path / "storm.toml"
     scenario.write_text('[[fleet]]\nparams = "quad"\ncount = 3\n\n' + "[link]\n")
-    fleet = launch_fleet(scenario=scenario, args=["--control-port", str(ctl)], binary=binary(),
+    fleet = launch_fleet(scenario=scenario, args=["--control-port", "0"], binary=binary(),
                          cwd=ROOT, control=False, wait_ready=False)
+    ctl = fleet.control_port
     try:
         sysids = [v.sysid for v in fleet.vehicles]
         gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -579,8 +579,8 @@ def test_eight_spawn_clients_with_big_params_files_never_stop_the_clock(tmp_path
 def test_clock_reports_the_true_factor_when_no_tick_runs():
     """At a speed of 1e-6 no tick runs for hours; before, /clock kept the
     factor measured at full speed (1.0) for ever."""
-    ctl = 44905
-    with start_fleet(["--control-port", str(ctl)], scenario='[[fleet]]\nparams = "quad"\n\n' + "[link]\n") as fleet:
+    with start_fleet(["--control-port", "0"], scenario='[[fleet]]\nparams = "quad"\n\n' + "[link]\n") as fleet:
+        ctl = fleet.control_port
         time.sleep(2.5)
         code, clock = http(ctl, "GET", "/clock")
         assert code == 200 and clock["real_time_factor"] > 0.3, clock

@@ -187,8 +187,8 @@ def http(port: int, method: str, path: str, body: dict | None = None) -> tuple[i
 
 
 def test_pymavlink_reads_every_parameter_and_uploads_a_mission_over_a_lossy_gcs_link():
-    control = 33950
-    with start_fleet(["--control-port", str(control)], scenario=LOSSY_GCS) as fleet:
+    with start_fleet(["--control-port", "0"], scenario=LOSSY_GCS) as fleet:
+        control = fleet.control_port
         v = fleet.vehicles[0]
         with Gcs(f"udpin:127.0.0.1:{v.gcs_remote}") as g:
             hb = g.m.recv_match(type="HEARTBEAT", blocking=True, timeout=10)

@@ -1,8 +1,9 @@
 """The live runtime: the simulated clock at --speed 10, pause and step, and
 spawn and remove through the HTTP control interface (issue 6).
 
-Fleet ports: the OS picks them (conftest.start_fleet), but for the
-10 000-vehicle run's own plan; control ports 29900-29999.
+Ports: the OS picks them (conftest.start_fleet), the control endpoint's
+too (`--control-port 0`, read back as `fleet.control_port`), but for the
+scale runs' own plans.
 """
 
 from __future__ import annotations
@@ -186,12 +187,14 @@ def request_time_boot_ms(conn, sysid: int) -> int:
 
 
 def test_pause_stops_time_and_step_advances_exactly():
-    with start_fleet(["--fleet", "quad:1", "--control-port", "29901"]) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--control-port", "0"]) as fleet:
         v = fleet.vehicles[0]
-        assert "control http://127.0.0.1:29901" in fleet.output
+        # Port 0: the OS picked the port, and the line printed names it.
+        ctl = fleet.control_port
+        assert ctl != 0 and f"control http://127.0.0.1:{ctl}" in fleet.output
         conn = connect(v.gcs_remote)
         wait(conn, lambda m: m.get_srcSystem() == v.sysid, 10, "heartbeat", "HEARTBEAT")
-        code, clock = http(29901, "POST", "/pause")
+        code, clock = http(ctl, "POST", "/pause")
         assert code == 200 and clock["paused"] is True
         time.sleep(0.2)
         a = request_time_boot_ms(conn, v.sysid)
@@ -204,29 +207,30 @@ def test_pause_stops_time_and_step_advances_exactly():
         time.sleep(0.5)
         while (m := conn.recv_match(blocking=False)) is not None:
             assert m.get_type() in ("HEARTBEAT", "COMMAND_ACK", "SYSTEM_TIME"), m.get_type()
-        code, clock = http(29901, "POST", "/step", {"seconds": 2.0})
+        code, clock = http(ctl, "POST", "/step", {"seconds": 2.0})
         assert code == 200, clock
         c = request_time_boot_ms(conn, v.sysid)
         assert c - b == 2000, f"step of 2 s moved time_boot_ms by {c - b} ms"
-        code, err = http(29901, "POST", "/step", {"seconds": -1})
+        code, err = http(ctl, "POST", "/step", {"seconds": -1})
         assert code == 400 and "error" in err
-        code, clock = http(29901, "POST", "/resume")
+        code, clock = http(ctl, "POST", "/resume")
         assert code == 200 and clock["paused"] is False
-        code, err = http(29901, "POST", "/step", {"seconds": 1.0})
+        code, err = http(ctl, "POST", "/step", {"seconds": 1.0})
         assert code == 409 and "pause" in err["error"]
         wait(conn, lambda m: m.time_boot_ms > c + 200, 5, "time moving again", "ATTITUDE")
-        code, clock = http(29901, "POST", "/speed", {"speed": 3.0})
+        code, clock = http(ctl, "POST", "/speed", {"speed": 3.0})
         assert code == 200 and clock["speed"] == 3.0
         conn.close()
         assert fleet.stop() == 0
 
 
 def test_spawn_heartbeats_on_its_ports_and_remove_stops_it():
-    with start_fleet(["--fleet", "quad:1", "--control-port", "29902"]) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--control-port", "0"]) as fleet:
+        ctl = fleet.control_port
         gcs = connect(fleet.vehicles[0].gcs_remote)
         wait(gcs, lambda m: m.get_srcSystem() == 1, 10, "heartbeat of vehicle 1", "HEARTBEAT")
         mark = len(fleet.output)
-        code, info = http(29902, "POST", "/vehicles", {"params": "hexa", "position_ned_m": [0, 5, 0], "flavor": "px4"})
+        code, info = http(ctl, "POST", "/vehicles", {"params": "hexa", "position_ned_m": [0, 5, 0], "flavor": "px4"})
         assert code == 201, info
         assert info["sysid"] == 2 and info["type"] == "hexarotor"
         assert info["gcs_remote"] == f"127.0.0.1:{fleet.vehicles[0].gcs_remote}"
@@ -253,18 +257,18 @@ def test_spawn_heartbeats_on_its_ports_and_remove_stops_it():
         api = mavutil.mavlink_connection(f"udpout:127.0.0.1:{printed.api_local}", source_system=255)
         api.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         wait(api, lambda m: m.get_srcSystem() == 2, 10, "heartbeat on the spawned API port", "HEARTBEAT")
-        code, vehicles = http(29902, "GET", "/vehicles")
+        code, vehicles = http(ctl, "GET", "/vehicles")
         assert code == 200 and [v["sysid"] for v in vehicles] == [1, 2]
         assert vehicles[1]["position_ned_m"][1] == 5.0
 
-        code, moved = http(29902, "POST", "/vehicles/2/teleport", {"position_ned_m": [20, 0, 0], "yaw_deg": 90})
+        code, moved = http(ctl, "POST", "/vehicles/2/teleport", {"position_ned_m": [20, 0, 0], "yaw_deg": 90})
         assert code == 200 and moved["position_ned_m"] == [20.0, 0.0, 0.0]
 
         mark = len(fleet.output)
-        code, gone = http(29902, "DELETE", "/vehicles/2")
+        code, gone = http(ctl, "DELETE", "/vehicles/2")
         assert code == 200 and gone["sysid"] == 2
         fleet.wait_line(rf"^removed vehicle {info['id']} sysid 2$", since=mark, timeout=10)
-        code, err = http(29902, "DELETE", "/vehicles/2")
+        code, err = http(ctl, "DELETE", "/vehicles/2")
         assert code == 404 and "error" in err
         time.sleep(0.5)
         drain(gcs)
@@ -276,7 +280,7 @@ def test_spawn_heartbeats_on_its_ports_and_remove_stops_it():
                 seen.add(m.get_srcSystem())
         assert seen == {1}, f"heartbeats after removal from {seen}"
 
-        code, clock = http(29902, "POST", "/reset")
+        code, clock = http(ctl, "POST", "/reset")
         assert code == 200 and clock["sim_time_s"] < 0.5 and clock["vehicles"] == 1
         gcs.close()
         api.close()
@@ -322,11 +326,12 @@ def test_spawned_vehicles_get_their_flavor_conventions_and_the_water_current():
     ArduPilot quad takes mission item 0 as home, and a boat drifts with the
     scenario's water current."""
     scenario = "fleet = []\n[water]\ncurrent_ned_mps = [0.5, 0.0]\n"
-    with start_fleet(["--fleet", "quad:1", "--control-port", "29903", "--speed", "5"],
+    with start_fleet(["--fleet", "quad:1", "--control-port", "0", "--speed", "5"],
                      scenario=scenario) as fleet:
-        code, quad = http(29903, "POST", "/vehicles", {"params": "quad", "position_ned_m": [0, 5, 0], "flavor": "ardupilot"})
+        ctl = fleet.control_port
+        code, quad = http(ctl, "POST", "/vehicles", {"params": "quad", "position_ned_m": [0, 5, 0], "flavor": "ardupilot"})
         assert code == 201, quad
-        code, boat = http(29903, "POST", "/vehicles", {"params": "boat", "position_ned_m": [0, 10, 0]})
+        code, boat = http(ctl, "POST", "/vehicles", {"params": "boat", "position_ned_m": [0, 10, 0]})
         assert code == 201, boat
         m = mavutil.mavlink_connection(f"udpout:{quad['gcs_local']}", source_system=245, source_component=190)
         m.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
@@ -353,7 +358,7 @@ def test_spawned_vehicles_get_their_flavor_conventions_and_the_water_current():
         deadline = time.monotonic() + 20
         north = 0.0
         while time.monotonic() < deadline:
-            code, vehicles = http(29903, "GET", "/vehicles")
+            code, vehicles = http(ctl, "GET", "/vehicles")
             b = next(v for v in vehicles if v["sysid"] == boat["sysid"])
             north = b["position_ned_m"][0]
             if north > 1.0:

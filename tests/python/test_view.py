@@ -5,8 +5,8 @@ tests skip and say why.
 
 Every value the page shows is checked against the protocol (pymavlink) or
 the control endpoint's own routes; waits are bounded, nothing is timed.
-Ports: the fleets' the OS picks (conftest.start_fleet); control ports from
-35900.
+Ports: the OS picks them all (conftest.start_fleet; `--control-port 0`
+and `view --port 0`, read back from the printed lines).
 """
 
 from __future__ import annotations
@@ -73,6 +73,19 @@ def view_url(fleet) -> str:
     return fleet.wait_line(r"^view (http://127\.0\.0\.1:\d+/)$").group(1)
 
 
+def replay_url(proc: subprocess.Popen) -> str:
+    """The address `mavswarm view DIR --port 0` printed (the port the OS
+    picked), read up to its `ready` line."""
+    lines: list[str] = []
+    while "ready" not in lines:
+        line = proc.stdout.readline()
+        assert line, f"mavswarm view exited with {proc.wait()}: {lines}"
+        lines.append(line.rstrip("\n"))
+    urls = [m.group(1) for m in map(re.compile(r"^view (http://127\.0\.0\.1:(\d+)/)$").match, lines) if m]
+    assert len(urls) == 1 and not urls[0].endswith(":0/"), lines
+    return urls[0]
+
+
 def open_page(browser, url: str, frames: int = 3):
     """The page at `url` once it drew `frames` frames, and the list its
     console errors and uncaught exceptions go to."""
@@ -104,8 +117,8 @@ def alt_js(sysid: int) -> str:
 
 
 def test_the_page_lists_the_default_fleet_by_kind_without_console_errors(browser):
-    control = 35900
-    with start_fleet([*DEFAULT_FLEET, "--view", "--control-port", str(control)], scenario=POND) as fleet:
+    with start_fleet([*DEFAULT_FLEET, "--view", "--control-port", "0"], scenario=POND) as fleet:
+        control = fleet.control_port
         url = view_url(fleet)
         assert url == f"http://127.0.0.1:{control}/"
         out = fleet.output
@@ -127,8 +140,8 @@ def test_the_page_lists_the_default_fleet_by_kind_without_console_errors(browser
 
 
 def test_the_altitude_shown_rises_after_a_takeoff(browser):
-    control = 35901
-    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", str(control), "--speed", "2"]) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", "0", "--speed", "2"]) as fleet:
+        control = fleet.control_port
         page, errors = open_page(browser, view_url(fleet))
         wait_rows(page, 1)
         assert page.evaluate(alt_js(1)) == 0.0
@@ -150,8 +163,8 @@ def test_the_altitude_shown_rises_after_a_takeoff(browser):
 
 
 def test_pause_stops_the_clock_on_the_page_and_on_get_clock(browser):
-    control = 35902
-    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", str(control)]) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", "0"]) as fleet:
+        control = fleet.control_port
         page, errors = open_page(browser, view_url(fleet))
         page.click("#btn-pause")
         page.wait_for_function("document.getElementById('clock-paused').textContent === 'paused'", timeout=10_000)
@@ -173,8 +186,8 @@ def test_pause_stops_the_clock_on_the_page_and_on_get_clock(browser):
 
 
 def test_a_spawn_from_the_form_adds_a_vehicle_that_heartbeats_on_its_printed_port(browser):
-    control = 35903
-    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", str(control)]) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", "0"]) as fleet:
+        control = fleet.control_port
         page, errors = open_page(browser, view_url(fleet))
         wait_rows(page, 1)
         since = len(fleet.output)
@@ -208,9 +221,9 @@ def test_a_spawn_from_the_form_adds_a_vehicle_that_heartbeats_on_its_printed_por
 
 
 def test_a_screenshot_of_the_default_fleet_flying(browser):
-    control = 35904
-    with start_fleet([*DEFAULT_FLEET, "--view", "--control-port", str(control), "--speed", "2"],
+    with start_fleet([*DEFAULT_FLEET, "--view", "--control-port", "0", "--speed", "2"],
                      scenario=POND) as fleet:
+        control = fleet.control_port
         page, errors = open_page(browser, view_url(fleet))
         wait_rows(page, 6)
         v = fleet.vehicles[0]
@@ -242,16 +255,11 @@ def test_mavswarm_view_replays_a_recording_with_a_time_slider(browser, tmp_path)
             assert gcs.arm(1) == mavlink.MAV_RESULT_ACCEPTED
             assert gcs.takeoff(1, 6.0) == mavlink.MAV_RESULT_ACCEPTED
         assert fleet.proc.wait(timeout=60) == 0
-    proc = subprocess.Popen([binary(), "view", str(rec), "--port", "35910"], cwd=ROOT,
+    proc = subprocess.Popen([binary(), "view", str(rec), "--port", "0"], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        lines = []
-        while "ready" not in lines:
-            line = proc.stdout.readline()
-            assert line, f"mavswarm view exited with {proc.wait()}: {lines}"
-            lines.append(line.rstrip("\n"))
-        assert "view http://127.0.0.1:35910/" in lines, lines
-        page, errors = open_page(browser, "http://127.0.0.1:35910/", frames=1)
+        url = replay_url(proc)
+        page, errors = open_page(browser, url, frames=1)
         assert page.is_visible("#replay-bar")
         assert not page.is_visible("#btn-pause"), "no clock controls over a recording"
         wait_rows(page, 1)
@@ -449,8 +457,8 @@ def take_off(fleet, index_alts) -> None:
 
 
 def test_50_vehicles_open_fitted_with_labels_apart_and_collisions_that_fade(browser):
-    control = 35905
-    with start_fleet(["--view", "--control-port", str(control)], scenario=swarm(50), timeout=60) as fleet:
+    with start_fleet(["--view", "--control-port", "0"], scenario=swarm(50), timeout=60) as fleet:
+        control = fleet.control_port
         assert len(fleet.vehicles) == 50
         # Some quads up at different heights, for the colours and the chart.
         take_off(fleet, [(i, 12.0 + 4 * i) for i in range(8)])
@@ -459,20 +467,20 @@ def test_50_vehicles_open_fitted_with_labels_apart_and_collisions_that_fade(brow
 
 @pytest.mark.timeout(900)
 def test_1000_vehicles_open_fitted_with_labels_apart_and_collisions_that_fade(browser):
-    control = 35906
     # 2000 sockets on ports the OS picks; the API links stream nowhere
     # (api_remote 0: they answer only who sends), the GCS links to one held
     # port.
-    with start_fleet(["--view", "--control-port", str(control)], scenario=swarm(1000), timeout=120,
+    with start_fleet(["--view", "--control-port", "0"], scenario=swarm(1000), timeout=120,
                      api_remote=0) as fleet:
+        control = fleet.control_port
         assert len(fleet.vehicles) == 1000
         take_off(fleet, [(i, 12.0 + 4 * i) for i in range(8)])
         check_swarm(browser, fleet, control, 1000, "view-1000")
 
 
 def test_the_default_fleet_at_home_has_its_six_labels_apart(browser):
-    control = 35907
-    with start_fleet([*DEFAULT_FLEET, "--view", "--control-port", str(control)], scenario=POND) as fleet:
+    with start_fleet([*DEFAULT_FLEET, "--view", "--control-port", "0"], scenario=POND) as fleet:
+        control = fleet.control_port
         page, errors = open_page(browser, view_url(fleet))
         wait_rows(page, 6)
         drawn_after(page)
@@ -532,16 +540,10 @@ def test_a_replay_opens_on_frame_0_fitted_and_seeks_to_the_time_in_its_address(b
                       "--duration", "32"]) as fleet:
         take_off(fleet, [(0, 10.0), (1, 20.0), (2, 40.0)])
         assert fleet.proc.wait(timeout=90) == 0
-    port = 35911
-    proc = subprocess.Popen([binary(), "view", str(rec), "--port", str(port)], cwd=ROOT,
+    proc = subprocess.Popen([binary(), "view", str(rec), "--port", "0"], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        lines = []
-        while "ready" not in lines:
-            line = proc.stdout.readline()
-            assert line, f"mavswarm view exited with {proc.wait()}: {lines}"
-            lines.append(line.rstrip("\n"))
-        url = f"http://127.0.0.1:{port}/"
+        url = replay_url(proc)
         page, errors = open_page(browser, url, frames=1)
         page.wait_for_function("S.drawCount > 0", timeout=10_000)
         t0 = page.evaluate("S.replay.t0")
@@ -620,8 +622,8 @@ def test_a_mission_flown_live_is_told_item_by_item(browser):
     count: uploaded, mode Hold → Mission, each item reached, complete."""
     from pymavlink import mavwp
     from test_mission import ML, SQUARE, command, connect, upload, waypoint
-    control = 35908
-    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", str(control), "--speed", "2"]) as fleet:
+    with start_fleet(["--fleet", "quad:1", "--view", "--control-port", "0", "--speed", "2"]) as fleet:
+        control = fleet.control_port
         page, errors = open_page(browser, view_url(fleet))
         v = fleet.vehicles[0]
         m = connect(v.gcs_local)
