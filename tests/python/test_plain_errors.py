@@ -7,6 +7,7 @@ a fleet's ports, and a busy port says which flag moves it."""
 from __future__ import annotations
 
 import json
+import random
 import socket
 import subprocess
 from pathlib import Path
@@ -159,14 +160,22 @@ def test_event_times_are_rounded_to_the_tick(tmp_path):
 
 
 def free_base() -> int:
-    """A --port-base whose vehicle-0 ports (base, +10, +40, +4030) are free."""
+    """A --port-base whose vehicle-0 ports (base, +10, +40, +4030) are free,
+    all of them below Linux's ephemeral range: a port the OS picks for a
+    socket bound to port 0 (every other fleet of the suite) never lands
+    there, so between this check and the binary's bind only a fixed-port
+    binder could take one (the suite's are PX4's 14540-18570, outside the
+    span searched). The flag takes nothing but a fixed base."""
+    try:
+        ephemeral_lo = int(Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        ephemeral_lo = 32768
+    lo, hi = 20000, min(ephemeral_lo, 61001) - 4031
+    if hi <= lo:
+        pytest.skip(f"no --port-base span below the ephemeral range (from {ephemeral_lo})")
+    rng = random.Random()
     for _ in range(50):
-        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        s.bind(("127.0.0.1", 0))
-        base = s.getsockname()[1]
-        s.close()
-        if not 1024 <= base <= 61000:
-            continue
+        base = rng.randrange(lo, hi)
         ok = True
         for p in (base, base + 10, base + 40, base + 4030):
             t = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

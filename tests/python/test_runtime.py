@@ -1,9 +1,8 @@
 """The live runtime: the simulated clock at --speed 10, pause and step, and
 spawn and remove through the HTTP control interface (issue 6).
 
-Ports: the OS picks them (conftest.start_fleet), the control endpoint's
-too (`--control-port 0`, read back as `fleet.control_port`), but for the
-scale runs' own plans.
+Ports: the OS picks them all (conftest.start_fleet), the control
+endpoint's too (`--control-port 0`, read back as `fleet.control_port`).
 """
 
 from __future__ import annotations
@@ -294,15 +293,17 @@ def test_1000_vehicles_heartbeat_and_arm_soon_after_launch():
     text = (
         "[[fleet]]\nparams = \"quad\"\ncount = 500\n"
         "[[fleet]]\nparams = \"hexa\"\ncount = 500\n"
-        "[link]\ngcs_local_port = 28000\napi_local_port = 29000\n"
-        'gcs_remote = "127.0.0.1:61000"\napi_remote_port = 62000\n'
     )
     launched = time.monotonic()
-    with start_fleet(scenario=text) as fleet:
+    # 2000 sockets on ports the OS picks; the four networks' GCS links
+    # stream to ports held for them (10 apart), the API links nowhere
+    # (api_remote 0: they answer whoever sends, as below).
+    with start_fleet(scenario=text, api_remote=0) as fleet:
         ready = time.monotonic() - launched
         assert len(fleet.vehicles) == 1000
         last = fleet.vehicles[-1]
-        assert (last.sysid, last.gcs_remote) == (238, 61030), "vehicle 999 is sysid 238 of network 3"
+        assert (last.sysid, last.gcs_remote) == (238, fleet.vehicles[0].gcs_remote + 30), \
+            "vehicle 999 is sysid 238 of network 3"
         times = {}
         for v in (fleet.vehicles[0], last):
             conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{v.api_local}", source_system=255)
@@ -373,10 +374,10 @@ def test_10000_vehicles_each_heartbeat_on_its_networks_gcs_port():
     """10 000 vehicles (quad, hexa, plane, rover, boat in equal shares, the
     default telemetry on both links): every one of them heartbeats on its
     network's GCS port. Kept out of CI (`-m scale`); it needs about 20 000
-    file descriptors and a few hundred MB. Ports: GCS links 10000-19999, API
-    links 20000-29999 (below the ephemeral range), the networks' GCS
-    sockets from 61000 on; the API links stream to 40000-49999, where nothing
-    listens. MAVSWARM_SCALE_VEHICLES sets another fleet size
+    file descriptors and a few hundred MB. Ports: the OS picks the 20 000
+    the vehicles bind (of some 28 000 in Linux's ephemeral range); the
+    networks' GCS ports are held for them (10 apart), the API links stream
+    nowhere (api_remote 0). MAVSWARM_SCALE_VEHICLES sets another fleet size
     (a multiple of 5), for machines whose file-descriptor limit is lower."""
     import os
     import resource
@@ -392,17 +393,15 @@ def test_10000_vehicles_each_heartbeat_on_its_networks_gcs_port():
     resource.setrlimit(resource.RLIMIT_NOFILE, (hard, hard))
     text = "".join(
         f"[[fleet]]\nparams = \"{p}\"\ncount = {n // 5}\n" for p in ("quad", "hexa", "plane", "rover", "boat")
-    ) + (
-        "[link]\ngcs_local_port = 10000\napi_local_port = 20000\n"
-        'gcs_remote = "127.0.0.1:61000"\napi_remote_port = 40000\n'
     )
-    with start_fleet(scenario=text, timeout=300) as fleet:
+    with start_fleet(scenario=text, timeout=300, api_remote=0) as fleet:
         assert len(fleet.vehicles) == n
         networks = sorted({v.gcs_remote for v in fleet.vehicles})
         socks = {}
         for port in networks:
             s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 8 << 20)
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # over the fleet's reservation
             s.bind(("127.0.0.1", port))
             s.settimeout(0.2)
             socks[port] = s
