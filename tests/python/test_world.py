@@ -182,3 +182,12 @@ def test_mission_upload_flies_and_lands():
         w.upload_mission(1, [{"command": "waypoint", "lat_deg": 200.0, "lon_deg": 0.0, "alt_m": 5.0}])
     with pytest.raises(ValueError, match="item 0: command"):
         w.upload_mission(1, [{"command": "teleport"}])
+
+
+def test_readme_world_example():
+    """The README's World example, as printed there."""
+    text = (ROOT / "README.md").read_text()
+    marker = "<!-- test_world.py::test_readme_world_example -->\n```python\n"
+    code = text[text.index(marker) + len(marker):]
+    code = code[: code.index("```")]
+    exec(compile(code, "README.md", "exec"), {})
