@@ -74,7 +74,7 @@ def test_the_wheel_installs_without_cargo_and_the_readmes_pytest_example_passes(
         pytest.skip("no wheel to install: scripts/test.sh builds it "
                     "(pip wheel ./python -w target/wheels), or set MAVSWARM_WHEEL")
     py, env = fresh_venv(tmp_path / "venv")
-    r = pip(py, env, "install", "--quiet", "-c", str(REQUIREMENTS), f"{wheel}[pytest]")
+    r = pip(py, env, "install", "--quiet", "-c", str(REQUIREMENTS), f"{wheel}[pytest,world]")
     skip_if_offline(r)
     assert r.returncode == 0, r.stdout + r.stderr
 
@@ -85,6 +85,15 @@ def test_the_wheel_installs_without_cargo_and_the_readmes_pytest_example_passes(
                            capture_output=True, text=True, timeout=60)
     assert found.returncode == 0, found.stderr
     assert Path(found.stdout.strip()).resolve() == exe.resolve(), found.stdout
+
+    # The extension module came with it too: a World steps, in this venv.
+    world = subprocess.run([str(py), "-c", """
+import mavswarm
+w = mavswarm.World(fleet=["quad:2"], seed=1)
+w.arm(w.sysids); w.takeoff(w.sysids, alt_m=5.0); w.run_until(10.0)
+print("up", round(float(-w.state()["position_ned_m"][:, 2].min()), 1))
+"""], env=env, capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert world.returncode == 0 and "up 5.0" in world.stdout, world.stdout + world.stderr
 
     # Typed: py.typed ships, and no Control answer is an untyped dict.
     check = subprocess.run([str(py), "-c", """
@@ -135,6 +144,7 @@ def test_the_package_metadata_declares_the_extras():
     meta = tomllib.loads((ROOT / "python" / "pyproject.toml").read_text())
     extras = meta["project"]["optional-dependencies"]
     names = {k: sorted(d.split(">")[0].split("=")[0].strip() for d in v) for k, v in extras.items()}
-    assert names == {"pytest": ["pymavlink", "pytest"], "mavsdk": ["mavsdk"]}, names
+    assert names == {"pytest": ["pymavlink", "pytest"], "mavsdk": ["mavsdk"], "world": ["numpy"],
+                     "gym": ["gymnasium", "numpy"]}, names
     assert meta["build-system"]["build-backend"] == "mavswarm_build"
     assert (ROOT / "python" / "mavswarm" / "py.typed").is_file()
