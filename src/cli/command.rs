@@ -73,7 +73,7 @@ enum Cmd {
 }
 
 /// The line every help page ends with, built from `airframe::BUILTIN` so
-/// it names every built-in airframe (tests/cli_help.rs).
+/// it names every built-in airframe (tests/repo/cli_help.rs).
 fn airframes_help() -> String {
     let names: Vec<&str> = mavswarm::airframe::BUILTIN
         .iter()

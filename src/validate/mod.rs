@@ -5,9 +5,9 @@
 //! [`World`](crate::world::World)) and returns [`Check`] rows: what was
 //! measured, the reference with its source, the tolerance and the verdict.
 //! `mavswarm validate --report` prints them as a Markdown table
-//! ([`Report::markdown`]); the cargo tests (`tests/physics.rs`,
-//! `tests/fixed_wing.rs`, `tests/ground.rs`, `tests/control.rs`,
-//! `tests/validation.rs`) assert on the same rows, so the report and the
+//! ([`Report::markdown`]); the cargo tests (`tests/flight/physics.rs`,
+//! `tests/flight/fixed_wing.rs`, `tests/flight/ground.rs`, `tests/protocol/control.rs`,
+//! `tests/flight/validation.rs`) assert on the same rows, so the report and the
 //! test suite cannot disagree.
 //!
 //! Every row that validates cites its source by the ID of its entry in

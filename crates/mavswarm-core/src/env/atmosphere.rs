@@ -143,7 +143,7 @@ mod tests {
     }
 
     // The ISA against the standard table is a validation check:
-    // `crate::validate::environment::isa` (tests/validation.rs, and
+    // `crate::validate::environment::isa` (tests/flight/validation.rs, and
     // `mavswarm validate --report`).
 
     #[test]

@@ -289,7 +289,7 @@ mod tests {
     }
 
     // The scales at 50 m against the references are a validation check:
-    // `crate::validate::environment::dryden_scales` (tests/validation.rs,
+    // `crate::validate::environment::dryden_scales` (tests/flight/validation.rs,
     // and `mavswarm validate --report`).
     #[test]
     fn severe_is_45_kt() {

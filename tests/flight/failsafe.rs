@@ -17,7 +17,7 @@ use mavswarm::sim::{Control, RunOptions, Runner};
 use mavswarm::vehicle::{Command, Event, FailsafeAction, FlightMode};
 use mavswarm::world::World;
 
-mod common;
+use crate::common;
 use common::params::{GCS, set};
 use common::{run_for, ticks};
 

@@ -12,7 +12,7 @@ use mavswarm::params::table::leaves;
 use mavswarm::vehicle::{Command, Outcome, VehicleKind};
 use mavswarm::world::World;
 
-mod common;
+use crate::common;
 use common::{run_for, world_of};
 
 fn schema_leaves(p: &VehicleParams) -> (Schema, Vec<mavswarm::params::table::Leaf>) {
@@ -94,7 +94,7 @@ fn every_range_entry_is_used_by_some_builtin_or_a_pattern() {
         for t in ranges::tables(schema) {
             for r in *t {
                 // The `[sensors]` keys are optional, absent from the
-                // built-ins (tests/sensors.rs checks them).
+                // built-ins (tests/flight/sensors.rs checks them).
                 assert!(
                     r.key.contains("[]")
                         || r.key.starts_with("sensors.")
@@ -122,47 +122,48 @@ fn the_multirotor_parameter_table_maps_onto_ranged_keys() {
 
 #[test]
 fn an_out_of_range_file_value_names_the_file_the_key_and_the_range() {
-    let text = include_str!("../params/quad.toml").replace("mass_kg = 2.064", "mass_kg = 1e30");
+    let text = include_str!("../../params/quad.toml").replace("mass_kg = 2.064", "mass_kg = 1e30");
     let e = parse("big_quad.toml", &text).unwrap_err();
     assert_eq!(e.key(), Some("airframe.mass_kg"), "{e}");
     let msg = e.to_string();
     assert!(msg.contains("big_quad.toml"), "{msg}");
     assert!(msg.contains("[0.01, 10000] kg"), "{msg}");
 
-    let text = include_str!("../params/plane.toml").replace("chord_m = 0.18994", "chord_m = 1e30");
+    let text =
+        include_str!("../../params/plane.toml").replace("chord_m = 0.18994", "chord_m = 1e30");
     let e = parse("plane.toml", &text).unwrap_err();
     assert_eq!(e.key(), Some("geometry.chord_m"), "{e}");
 
-    let text = include_str!("../params/boat.toml")
+    let text = include_str!("../../params/boat.toml")
         .replace("damping_linear = [77.55,", "damping_linear = [1e30,");
     let e = parse("boat.toml", &text).unwrap_err();
     assert_eq!(e.key(), Some("hull.damping_linear[0]"), "{e}");
 
-    let text = include_str!("../params/quad.toml").replace("rate_hz = 250.0", "rate_hz = 1e30");
+    let text = include_str!("../../params/quad.toml").replace("rate_hz = 250.0", "rate_hz = 1e30");
     let e = parse("quad.toml", &text).unwrap_err();
     assert_eq!(e.key(), Some("control.rate_hz"), "{e}");
 }
 
 #[test]
 fn a_vanishing_inertia_is_a_config_error_not_a_panic() {
-    let quad = include_str!("../params/quad.toml").replace(
+    let quad = include_str!("../../params/quad.toml").replace(
         "inertia_kg_m2 = [[0.02167, 0.0, 0.0], [0.0, 0.02167, 0.0], [0.0, 0.0, 0.040]]",
         "inertia_kg_m2 = [[1e-300, 0.0, 0.0], [0.0, 1e-300, 0.0], [0.0, 0.0, 1e-300]]",
     );
     let e = parse("tiny.toml", &quad).unwrap_err();
     assert_eq!(e.key(), Some("airframe.inertia_kg_m2"), "{e}");
     // Badly conditioned, each value in range.
-    let quad = include_str!("../params/quad.toml").replace(
+    let quad = include_str!("../../params/quad.toml").replace(
         "inertia_kg_m2 = [[0.02167, 0.0, 0.0], [0.0, 0.02167, 0.0], [0.0, 0.0, 0.040]]",
         "inertia_kg_m2 = [[1e-6, 0.0, 0.0], [0.0, 0.02167, 0.0], [0.0, 0.0, 1e3]]",
     );
     let e = parse("skewed.toml", &quad).unwrap_err();
     assert_eq!(e.key(), Some("airframe.inertia_kg_m2"), "{e}");
-    let plane = include_str!("../params/plane.toml")
+    let plane = include_str!("../../params/plane.toml")
         .replace("jx_kg_m2 = 0.8244", "jx_kg_m2 = 1e-300")
         .replace("jxz_kg_m2 = 0.1204", "jxz_kg_m2 = 0.0");
     assert!(parse("plane.toml", &plane).is_err());
-    let boat = include_str!("../params/boat.toml").replace(
+    let boat = include_str!("../../params/boat.toml").replace(
         "mass_matrix = [[85.5, 0.0, 0.0], [0.0, 162.5, 12.25], [0.0, 12.25, 42.65]]",
         "mass_matrix = [[1e-300, 0.0, 0.0], [0.0, 1e-300, 0.0], [0.0, 0.0, 1e-300]]",
     );

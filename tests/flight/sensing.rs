@@ -2,7 +2,7 @@
 //! proximity ring against obstacles, the ground and other vehicles, and
 //! the fleet traffic as ADSB_VEHICLE.
 
-mod common;
+use crate::common;
 
 use mavswarm::env::Environment;
 use mavswarm::env::obstacles::{Obstacle, Obstacles};

@@ -11,7 +11,7 @@ use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{Agent, Command, FlightMode, LandedState, Outcome, Setpoint};
 use mavswarm::world::World;
 
-mod common;
+use crate::common;
 use common::{assert_checks, run_for, world_of};
 use mavswarm::validate;
 

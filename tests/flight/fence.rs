@@ -13,7 +13,7 @@ use mavswarm::vehicle::mission::{AltitudeRef, MissionCommand, MissionTarget};
 use mavswarm::vehicle::{Command, Event, FenceAction, FlightMode, MissionItem, MissionType};
 use mavswarm::world::World;
 
-mod common;
+use crate::common;
 use common::params::{GCS, set};
 use common::{run_for, run_for_each, world_of};
 

@@ -3,7 +3,7 @@
 //!   scenario parser reads (every field with its doc comment: unit,
 //!   default, range); a key the parser accepts but the file lacks fails
 //!   here. Regenerate with `MAVSWARM_UPDATE_DOCS=1 cargo test --release
-//!   --test docs`.
+//!   --test repo docs::`.
 //! - every scenario key is also named in the hand-written scenario docs
 //!   (README, `src/scenario/mod.rs` key table, docs/*.md) or the generated
 //!   table;
@@ -219,7 +219,7 @@ fn generate(keys: &[Key]) -> String {
     let mut out = String::from(
         "# Scenario keys (generated)\n\n\
          Generated from the serde structs the scenario parser reads, by\n\
-         `MAVSWARM_UPDATE_DOCS=1 cargo test --release --test docs`; `tests/docs.rs`\n\
+         `MAVSWARM_UPDATE_DOCS=1 cargo test --release --test repo docs::`; `tests/repo/docs.rs`\n\
          fails when this file and the code differ. Each row is a key the parser\n\
          accepts, with its doc comment (unit, default, range). The ranges are\n\
          enforced when the scenario loads (a value outside is refused naming the\n\
@@ -288,7 +288,7 @@ fn scenario_keys_doc_is_generated_from_the_parser_structs() {
     for k in &keys {
         assert!(
             SECTIONS.iter().any(|(s, _)| *s == k.owner),
-            "{} ({}) is not mapped to a scenario section in tests/docs.rs SECTIONS",
+            "{} ({}) is not mapped to a scenario section in tests/repo/docs.rs SECTIONS",
             k.owner,
             k.file
         );
@@ -302,7 +302,7 @@ fn scenario_keys_doc_is_generated_from_the_parser_structs() {
     assert!(
         got == want,
         "docs/scenario-keys.md is out of date with the scenario parser: run \
-         MAVSWARM_UPDATE_DOCS=1 cargo test --release --test docs"
+         MAVSWARM_UPDATE_DOCS=1 cargo test --release --test repo docs::"
     );
     for k in &keys {
         assert!(

@@ -10,7 +10,7 @@ use mavswarm::math::Vector3;
 use mavswarm::vehicle::{Command, Event, Outcome, Severity};
 use mavswarm::world::World;
 
-mod common;
+use crate::common;
 use common::{run_for, world_of};
 
 const GCS: MavHeader = MavHeader {

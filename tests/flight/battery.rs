@@ -11,7 +11,7 @@ use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{BatteryFault, BatteryLevel, Command, Event, FlightMode};
 use mavswarm::world::World;
 
-mod common;
+use crate::common;
 use common::params::set;
 use common::{run_for, ticks};
 

@@ -7,7 +7,7 @@ use mavswarm::model::multirotor::MAX_ROTORS;
 use mavswarm::validate;
 use mavswarm::validate::multirotor::quad;
 
-mod common;
+use crate::common;
 use common::assert_checks;
 
 #[test]

@@ -15,7 +15,7 @@
 //! flown), and the HTTP bodies' requests (refused, or finite and in range).
 //!
 //! CI runs a bounded number of cases. The long run is
-//! `MAVSWARM_FUZZ_CASES=10000000 cargo test --release --test fuzz -- --nocapture`
+//! `MAVSWARM_FUZZ_CASES=10000000 cargo test --release --test protocol fuzz:: -- --nocapture`
 //! (`MAVSWARM_FUZZ_SEED=N` picks another seed; a failure prints the seed and
 //! case to replay). A vehicle that diverges (a tuning that flies it apart,
 //! stopped as crashed) fails the run; `MAVSWARM_FUZZ_LENIENT=1` only counts
@@ -33,7 +33,7 @@ use mavswarm::world::World;
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-mod common;
+use crate::common;
 use common::world_of;
 
 /// Cases run when `MAVSWARM_FUZZ_CASES` is not set.

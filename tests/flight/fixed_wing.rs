@@ -12,7 +12,7 @@ use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{AttitudeTarget, Command, FlightMode, Outcome, Setpoint};
 use mavswarm::world::World;
 
-mod common;
+use crate::common;
 use common::{assert_checks, run_for_each};
 use mavswarm::validate;
 
@@ -485,7 +485,7 @@ fn attitude_target_bank_is_followed() {
 
 #[test]
 fn plane_params_errors_name_the_key() {
-    let text = include_str!("../params/plane.toml").replace("mass_kg = 11.0", "mass_kg = -1.0");
+    let text = include_str!("../../params/plane.toml").replace("mass_kg = 11.0", "mass_kg = -1.0");
     let v: toml::Value = toml::from_str(&text).unwrap();
     let e = airframe::from_toml_value(
         &airframe::Source {

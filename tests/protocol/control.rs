@@ -7,7 +7,7 @@ use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{Command, FlightMode, LandedState};
 use mavswarm::world::World;
 
-mod common;
+use crate::common;
 use common::{assert_checks, run_for, world_of};
 
 fn takeoff(world: &mut World, alt: f64) {

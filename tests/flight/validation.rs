@@ -1,13 +1,13 @@
 //! The validation report (`mavswarm validate --report`): the environment
 //! checks and the flight comparison (the model checks are asserted in
-//! tests/physics.rs, fixed_wing.rs, ground.rs and control.rs, on the same
+//! tests/flight/physics.rs, fixed_wing.rs, ground.rs and control.rs, on the same
 //! `mavswarm::validate` rows), the whole report, and the command line.
 
 use std::process::Command;
 
 use mavswarm::validate::{self, Report};
 
-mod common;
+use crate::common;
 use common::assert_checks;
 
 #[test]
@@ -343,7 +343,7 @@ fn the_docs_show_the_current_report() {
             assert!(
                 text == want,
                 "{path} does not show the current validation report: run \
-                 MAVSWARM_UPDATE_DOCS=1 cargo test --release --test validation"
+                 MAVSWARM_UPDATE_DOCS=1 cargo test --release --test flight validation::"
             );
         }
     }

@@ -7,7 +7,7 @@ use mavswarm::link::{Endpoint, Flavor, LinkSel};
 use mavswarm::vehicle::FlightMode;
 use mavswarm::world::World;
 
-mod common;
+use crate::common;
 use common::{run_for, world_of};
 
 struct Rig {

@@ -9,7 +9,7 @@ use mavswarm::link::dialect::*;
 use mavswarm::link::{Endpoint, Flavor, LinkSel};
 use mavswarm::world::World;
 
-mod common;
+use crate::common;
 use common::world_of;
 
 const GCS: MavHeader = MavHeader {

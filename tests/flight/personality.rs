@@ -8,7 +8,7 @@ use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{Command, FlightMode, LandedState, Outcome, Setpoint};
 use mavswarm::world::World;
 
-mod common;
+use crate::common;
 use common::{run_for, run_for_each, world_of};
 
 fn world_flavored(params: &str, flavor: &str) -> World {

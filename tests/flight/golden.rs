@@ -1,6 +1,6 @@
 //! Golden files: the summary table of a reference batch run, compared byte
 //! for byte. A change that is meant to alter behaviour updates them with
-//! `MAVSWARM_UPDATE_GOLDEN=1 cargo test --release --test golden` and
+//! `MAVSWARM_UPDATE_GOLDEN=1 cargo test --release --test flight golden::` and
 //! commits the new file with the change that explains it; any other
 //! difference is a regression (or a broken determinism).
 //!

@@ -10,7 +10,7 @@ use mavswarm::scenario::Scenario;
 use mavswarm::vehicle::{CollisionWith, Command, Event, Outcome};
 use mavswarm::world::World;
 
-mod common;
+use crate::common;
 use common::{run_for, run_for_each};
 
 /// Home of every scenario here (the default home).

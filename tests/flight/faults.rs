@@ -10,7 +10,7 @@ use mavswarm::vehicle::faults::{FaultEntry, FaultRefusal, FaultType, FaultUnit};
 use mavswarm::vehicle::{Command, FailsafeAction, FlightMode, LandedState, Outcome};
 use mavswarm::world::World;
 
-mod common;
+use crate::common;
 use common::run_for;
 
 /// One vehicle of `params` hovering (or flying) `alt_m` up.
