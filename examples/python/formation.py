@@ -37,7 +37,7 @@ def slots():
 w.set_position_targets(quads, slots()[0])
 w.set_mode(quads, "guided")                        # after a first target, as PX4 offboard wants
 w.set_mode(rover, "mission")
-worst, t_end = 0.0, w.time_s + a.seconds
+worst, t_end, start = 0.0, w.time_s + a.seconds, w.state()[-1]["position_ned_m"].copy()
 while w.time_s < t_end:
     target, s = slots()
     w.set_position_targets(quads, target)
@@ -45,5 +45,6 @@ while w.time_s < t_end:
     if w.time_s > t_end - a.seconds + SETTLE_S:    # the ring error against the rover where it is now
         err = np.linalg.norm(s["position_ned_m"][:-1] - (s[-1]["position_ned_m"] * [1, 1, 0] + ring), axis=1)
         worst = max(worst, float(err.max()))
-print(f"rover at {np.round(w.state()[-1]['position_ned_m'], 1).tolist()}, mode {w.state()[-1]['mode']}")
+end = w.state()[-1]["position_ned_m"]
+print(f"rover from {np.round(start, 1).tolist()} to {np.round(end, 1).tolist()} ({np.linalg.norm(end - start):.1f} m)")
 print(f"worst ring error after {SETTLE_S:.0f} s: {worst:.3f} m")
