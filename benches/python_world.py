@@ -1,0 +1,197 @@
+#!/usr/bin/env python3
+"""Issue 29's benchmark: mavswarm.World stepped from Python against
+PyFlyt's quadx Aviary, side by side in one run. Not run by the tests.
+
+    python benches/python_world.py [--quads 100] [--sim-s 20] [--pyflyt-quads 100] [--pyflyt-sim-s 2] [--no-pyflyt]
+
+mavswarm (in this process, the package on PYTHONPATH or installed):
+  100 quads in the air (armed, taken off to 10 m, hovering), then
+  - `step(1)` + `state()` every tick: the figure of the issue's target
+    (at least 10 000 vehicle-seconds per wall second per core);
+  - `step(1)` every tick without reading the state;
+  - the same world stepped in one big `step(n)` (no Python in the loop).
+  The overhead per `step()` call is the difference per tick against the
+  big chunk, in µs (with and without the state read), by wall and by CPU
+  time; each measurement is the best of `--repeats` runs.
+PyFlyt (its own venv under target/bench-pyflyt, `pip install PyFlyt` from
+the package index on the first run): an Aviary of quadx drones in mode 7
+(position setpoints: hover where they start), stepped with `step()`.
+If PyFlyt cannot be installed, only mavswarm's figures are printed.
+
+"Per core": each side runs on one thread (the World steps its vehicles on
+the calling thread; PyBullet is single-threaded); the figures are
+vehicle-seconds per wall second and per CPU second of the process (the
+latter stays fair on a loaded machine).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+VENV = ROOT / "target" / "bench-pyflyt"
+
+PYFLYT_CHILD = r"""
+import json, sys, time
+import numpy as np
+from PyFlyt.core import Aviary
+n, sim_s = int(sys.argv[1]), float(sys.argv[2])
+start_pos = np.array([[2.0 * (i % 10), 2.0 * (i // 10), 1.0] for i in range(n)])
+env = Aviary(start_pos=start_pos, start_orn=np.zeros_like(start_pos), render=False, drone_type="quadx")
+env.set_mode(7)
+env.set_all_setpoints(np.array([[p[0], p[1], 0.0, p[2]] for p in start_pos]))
+for _ in range(10):
+    env.step()
+t_sim0 = float(env.elapsed_time)
+steps = 0
+w0, c0 = time.perf_counter(), time.process_time()
+while float(env.elapsed_time) - t_sim0 < sim_s:
+    env.step()
+    steps += 1
+wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+sim = float(env.elapsed_time) - t_sim0
+from importlib.metadata import version
+print(json.dumps({"n": n, "sim_s": sim, "steps": steps, "wall_s": wall, "cpu_s": cpu,
+                  "physics_hz": getattr(env, "physics_hz", None),
+                  "version": version("PyFlyt")}))
+env.disconnect()
+"""
+
+
+def mavswarm_figures(n: int, sim_s: float, repeats: int) -> dict[str, float]:
+    try:
+        import mavswarm
+    except ImportError:
+        sys.path.insert(0, str(ROOT / "python"))
+        import mavswarm
+
+    def airborne() -> "mavswarm.World":
+        w = mavswarm.World(fleet=[f"quad:{n}"], seed=1)
+        w.arm(w.sysids)
+        w.takeoff(w.sysids, alt_m=10.0)
+        w.run_until(10.0)
+        return w
+
+    ticks = int(round(sim_s / airborne().dt_s))
+    out: dict[str, float] = {"n": n, "ticks": ticks}
+
+    def timed(label: str, body) -> None:
+        # Best of `repeats` (wall and CPU separately): the machine is shared.
+        for _ in range(repeats):
+            w = airborne()
+            assert set(w.state()["landed"]) == {"in_air"}, "the quads are not in the air"
+            w0, c0 = time.perf_counter(), time.process_time()
+            body(w)
+            wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+            out[label + "_wall_s"] = min(wall, out.get(label + "_wall_s", wall))
+            out[label + "_cpu_s"] = min(cpu, out.get(label + "_cpu_s", cpu))
+            out["sim_s"] = ticks * w.dt_s
+            out["dt_s"] = w.dt_s
+
+    def loop_state(w):
+        for _ in range(ticks):
+            w.step(1)
+            s = w.state()
+        assert s["position_ned_m"].shape == (n, 3)
+
+    def loop_plain(w):
+        for _ in range(ticks):
+            w.step(1)
+
+    def chunk(w):
+        w.step(ticks)
+
+    # The two calls alone, best of 5 × 2000 (timeit): the overhead without
+    # the noise of the ticks around them.
+    import timeit
+
+    w = airborne()
+    out["state_call_us"] = min(timeit.repeat(w.state, number=2000, repeat=5)) / 2000 * 1e6
+    out["step0_call_us"] = min(timeit.repeat(lambda: w.step(0), number=2000, repeat=5)) / 2000 * 1e6
+    timed("state", loop_state)
+    timed("plain", loop_plain)
+    timed("chunk", chunk)
+    return out
+
+
+def pyflyt_python() -> str | None:
+    py = VENV / "bin" / "python"
+    if py.exists():
+        ok = subprocess.run([str(py), "-c", "import PyFlyt.core"], capture_output=True)
+        if ok.returncode == 0:
+            return str(py)
+    print(f"== installing PyFlyt into {VENV} (pip install PyFlyt; once)", flush=True)
+    try:
+        subprocess.run([sys.executable, "-m", "venv", str(VENV)], check=True)
+        r = subprocess.run([str(py), "-m", "pip", "install", "--quiet", "PyFlyt"], capture_output=True, text=True)
+    except (OSError, subprocess.CalledProcessError) as e:
+        print(f"PyFlyt: could not make the venv ({e}); only mavswarm's figures follow")
+        return None
+    if r.returncode != 0:
+        tail = "\n".join((r.stdout + r.stderr).strip().splitlines()[-8:])
+        print(f"PyFlyt: pip install PyFlyt failed; only mavswarm's figures follow:\n{tail}")
+        return None
+    return str(py)
+
+
+def pyflyt_figures(n: int, sim_s: float) -> dict | None:
+    py = pyflyt_python()
+    if py is None:
+        return None
+    r = subprocess.run([py, "-c", PYFLYT_CHILD, str(n), str(sim_s)], capture_output=True, text=True)
+    if r.returncode != 0:
+        print(f"PyFlyt: the Aviary run failed; only mavswarm's figures follow:\n{r.stderr[-2000:]}")
+        return None
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--quads", type=int, default=100)
+    p.add_argument("--sim-s", type=float, default=20.0, help="simulated seconds per mavswarm measurement")
+    p.add_argument("--pyflyt-quads", type=int, default=100)
+    p.add_argument("--pyflyt-sim-s", type=float, default=2.0, help="simulated seconds of the PyFlyt run")
+    p.add_argument("--repeats", type=int, default=3, help="best of this many runs per mavswarm measurement")
+    p.add_argument("--no-pyflyt", action="store_true")
+    a = p.parse_args()
+
+    m = mavswarm_figures(a.quads, a.sim_s, a.repeats)
+    n, ticks, vs = m["n"], m["ticks"], m["n"] * m["sim_s"]
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
+    print(f"mavswarm.World, {n} quads hovering, {m['sim_s']:.0f} s simulated ({ticks} ticks of {m['dt_s'] * 1e3:.0f} ms):")
+    print(f"  {'':34} {'wall s':>8} {'veh-s/wall-s':>13} {'veh-s/cpu-s':>12} {'us/tick':>8}")
+    for label, what in (("state", "step(1) + state() every tick"), ("plain", "step(1) every tick"),
+                        ("chunk", f"step({ticks}) once")):
+        wall, cpu = m[label + "_wall_s"], m[label + "_cpu_s"]
+        print(f"  {what:34} {wall:8.2f} {vs / wall:13.0f} {vs / cpu:12.0f} {wall / ticks * 1e6:8.1f}")
+    for clock in ("wall", "cpu"):
+        over_state = (m[f"state_{clock}_s"] - m[f"chunk_{clock}_s"]) / ticks * 1e6
+        over_plain = (m[f"plain_{clock}_s"] - m[f"chunk_{clock}_s"]) / ticks * 1e6
+        print(f"  Python overhead per step() call ({clock} time): {over_state:.1f} us with the state read "
+              f"({over_plain:.1f} us for step(1) alone, {over_state - over_plain:.1f} us for state() of {n} rows)")
+
+    print(f"  alone (timeit, best of 5 x 2000): state() of {n} rows {m['state_call_us']:.1f} us, "
+          f"step(0) {m['step0_call_us']:.2f} us")
+    if a.no_pyflyt:
+        return 0
+    f = pyflyt_figures(a.pyflyt_quads, a.pyflyt_sim_s)
+    if f is None:
+        return 0
+    fvs = f["n"] * f["sim_s"]
+    print(f"PyFlyt {f['version']} quadx Aviary, {f['n']} drones, mode 7, {f['sim_s']:.2f} s simulated "
+          f"({f['steps']} step() calls, physics {f['physics_hz']} Hz):")
+    print(f"  wall {f['wall_s']:.2f} s, {fvs / f['wall_s']:.1f} veh-s/wall-s, {fvs / f['cpu_s']:.1f} veh-s/cpu-s")
+    ratio_wall = (vs / m["state_wall_s"]) / (fvs / f["wall_s"])
+    ratio_cpu = (vs / m["state_cpu_s"]) / (fvs / f["cpu_s"])
+    print(f"mavswarm (step(1) + state() every tick) / PyFlyt: x{ratio_wall:.0f} per wall second, x{ratio_cpu:.0f} per CPU second")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
