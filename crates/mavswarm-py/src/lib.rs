@@ -39,6 +39,9 @@ const LANDED_CHARS: usize = 9;
 const MAX_EVENTS: usize = 100_000;
 /// Most ticks one `step` call may ask for (an hour at 250 Hz ×1000).
 const MAX_TICKS: u64 = 1_000_000_000;
+/// Fleets of at least this many vehicles step on the world's threads
+/// (the same states either way: the world's stepping is deterministic).
+const PARALLEL_MIN_VEHICLES: usize = 128;
 /// Physics rates a fleet world accepts, Hz (as a scenario's `[sim]`).
 const PHYSICS_RATE_HZ: (Real, Real) = (50.0, 10_000.0);
 
@@ -59,6 +62,7 @@ struct World {
     events_dropped: u64,
     record_dir: Option<PathBuf>,
     recording: Option<Recording>,
+    names: std::cell::RefCell<Names>,
 }
 
 fn config_err(e: impl std::fmt::Display) -> PyErr {
@@ -90,7 +94,11 @@ impl World {
             }
         };
         let mut run = ScriptedRun::new(scenario, recording.as_ref().map(|r| &r.tap));
-        run.world.set_parallel(true);
+        // The world's threads pay for themselves from a few chunks of 16
+        // vehicles on: below, handing each tick to the pool costs more than
+        // it saves (measured: 100 quads step 25 % slower in parallel).
+        let parallel = run.world.agents.len() >= PARALLEL_MIN_VEHICLES;
+        run.world.set_parallel(parallel);
         Ok((run, recording))
     }
 
@@ -204,15 +212,37 @@ fn put_ucs4(out: &mut Vec<u8>, s: &str, chars: usize) {
     out.resize(out.len() + 4 * (chars - n), 0);
 }
 
+/// The UCS-4 encodings of the names rows carry (a few dozen static
+/// strings), kept once encoded: a row copies them instead of encoding them.
+#[derive(Default)]
+struct Names(Vec<(NameKey, Box<[u8]>)>);
+
+/// A name's address and field width.
+type NameKey = (usize, usize);
+
+impl Names {
+    fn put(&mut self, out: &mut Vec<u8>, s: &'static str, chars: usize) {
+        let key = (s.as_ptr() as usize, chars);
+        if let Some((_, b)) = self.0.iter().find(|(k, _)| *k == key) {
+            out.extend_from_slice(b);
+            return;
+        }
+        let mut b = Vec::with_capacity(4 * chars);
+        put_ucs4(&mut b, s, chars);
+        out.extend_from_slice(&b);
+        self.0.push((key, b.into_boxed_slice()));
+    }
+}
+
 fn put_f64s(out: &mut Vec<u8>, xs: &[Real]) {
     for x in xs {
         out.extend_from_slice(&x.to_le_bytes());
     }
 }
 
-fn put_row(out: &mut Vec<u8>, sysid: u8, a: &Agent, estimate: bool) {
+fn put_row(out: &mut Vec<u8>, names: &mut Names, sysid: u8, a: &Agent, estimate: bool) {
     out.push(sysid);
-    put_ucs4(out, a.kind().name(), KIND_CHARS);
+    names.put(out, a.kind().name(), KIND_CHARS);
     let pos = if estimate {
         a.estimate_pos_ned_m()
     } else {
@@ -226,8 +256,8 @@ fn put_row(out: &mut Vec<u8>, sysid: u8, a: &Agent, estimate: bool) {
     put_f64s(out, &[r.to_degrees(), p.to_degrees(), y.to_degrees()]);
     put_f64s(out, a.rates_frd_radps().as_slice());
     out.push(u8::from(a.armed()));
-    put_ucs4(out, mode_name(a.mode()), MODE_CHARS);
-    put_ucs4(out, landed_name(a.landed_state()), LANDED_CHARS);
+    names.put(out, mode_name(a.mode()), MODE_CHARS);
+    names.put(out, landed_name(a.landed_state()), LANDED_CHARS);
     put_f64s(out, &[a.battery().soc()]);
 }
 
@@ -307,6 +337,7 @@ impl World {
             events_dropped: 0,
             record_dir: record,
             recording,
+            names: Default::default(),
         };
         w.reindex();
         Ok(w)
@@ -410,8 +441,9 @@ impl World {
             ));
         }
         let mut out = Vec::with_capacity(ROW_BYTES * agents.len());
+        let names = &mut *self.names.borrow_mut();
         for (a, &sysid) in agents.iter().zip(self.run.sysids()) {
-            put_row(&mut out, sysid, a, estimate);
+            put_row(&mut out, names, sysid, a, estimate);
         }
         debug_assert_eq!(out.len(), ROW_BYTES * agents.len());
         Ok(PyBytes::new(py, &out))

@@ -11,6 +11,15 @@
 //! conversion to integers, so huge or infinite positions merge into edge
 //! cells instead of panicking; the exact test ([`spheres_overlap`]) still
 //! decides every pair.
+//!
+//! The grid is not built every call. A build finds the candidate pairs of
+//! spheres grown by [`HALF_MARGIN_M`] each; while no sphere has moved more
+//! than that margin from where it was at the build, and the radii are the
+//! same, every overlapping pair is among those candidates
+//! (`|a₀ − b₀| ≤ |a − b| + 2h < rₐ + r_b + 2h`), so a call only applies the
+//! exact test to them. The result is the same pairs as a fresh build, in
+//! the same order; vehicles that hover or drive slowly rebuild the grid
+//! every few dozen ticks instead of every tick.
 
 use crate::math::{Real, Vector3};
 use std::collections::HashMap;
@@ -39,7 +48,18 @@ pub struct BroadPhase {
     entries: Vec<(i64, u32)>,
     /// Column (north, east cell) → (start, length) of its run in `entries`.
     columns: HashMap<(i64, i64), (u32, u32), BuildHasherDefault<CellHasher>>,
+    /// The sphere centres at the last build of the grid.
+    anchor_ned_m: Vec<Vector3>,
+    /// The radii at the last build.
+    anchor_radii_m: Vec<Real>,
+    /// The pairs of the last build whose grown spheres overlap, ascending.
+    candidates: Vec<(usize, usize)>,
 }
+
+/// How far a sphere may move from where it was when the grid was built
+/// before the grid is built again, m (the spheres are grown by this much
+/// for the candidate pairs).
+pub const HALF_MARGIN_M: Real = 0.5;
 
 /// A multiply-rotate hasher for integer cell keys (the keys come from our
 /// own arithmetic, not from a peer, so no keyed hash is needed).
@@ -104,9 +124,6 @@ impl BroadPhase {
         out: &mut Vec<(usize, usize)>,
     ) {
         out.clear();
-        self.cells.clear();
-        self.entries.clear();
-        self.columns.clear();
         let n = positions_ned_m
             .len()
             .min(radii_m.len())
@@ -131,11 +148,59 @@ impl BroadPhase {
             }
             return;
         }
+        if !self.built_for(positions_ned_m, radii_m, n) {
+            self.anchor_ned_m.clear();
+            self.anchor_ned_m.extend_from_slice(&positions_ned_m[..n]);
+            self.anchor_radii_m.clear();
+            self.anchor_radii_m.extend_from_slice(&radii_m[..n]);
+            let mut candidates = std::mem::take(&mut self.candidates);
+            self.grid_pairs(positions_ned_m, radii_m, n, HALF_MARGIN_M, &mut candidates);
+            self.candidates = candidates;
+        }
+        out.extend(self.candidates.iter().copied().filter(|&(a, b)| {
+            spheres_overlap(
+                &positions_ned_m[a],
+                radii_m[a],
+                &positions_ned_m[b],
+                radii_m[b],
+            )
+        }));
+    }
+
+    /// True when the last build still covers `n` spheres at these centres
+    /// and radii: the same radii, and no centre further than
+    /// [`HALF_MARGIN_M`] from where it was (a NaN never is).
+    fn built_for(&self, positions_ned_m: &[Vector3], radii_m: &[Real], n: usize) -> bool {
+        let h2 = HALF_MARGIN_M * HALF_MARGIN_M;
+        self.anchor_ned_m.len() == n
+            && self.anchor_radii_m[..] == radii_m[..n]
+            && positions_ned_m[..n]
+                .iter()
+                .zip(&self.anchor_ned_m)
+                .all(|(p, a)| (p - a).norm_squared() <= h2)
+    }
+
+    /// The grid search: every pair `(i, j)`, `i < j`, of the first `n`
+    /// spheres whose spheres grown by `grow_m` overlap, into `out`
+    /// (cleared first), ascending.
+    fn grid_pairs(
+        &mut self,
+        positions_ned_m: &[Vector3],
+        radii_m: &[Real],
+        n: usize,
+        grow_m: Real,
+        out: &mut Vec<(usize, usize)>,
+    ) {
+        out.clear();
+        self.cells.clear();
+        self.entries.clear();
+        self.columns.clear();
         let r_max = radii_m[..n]
             .iter()
             .copied()
             .filter(|r| !r.is_nan())
-            .fold(0.0, Real::max);
+            .fold(0.0, Real::max)
+            + grow_m;
         if r_max <= 0.0 {
             return;
         }
@@ -174,9 +239,9 @@ impl BroadPhase {
             let (a, b) = (a as usize, b as usize);
             if spheres_overlap(
                 &positions_ned_m[a],
-                radii_m[a],
+                radii_m[a] + grow_m,
                 &positions_ned_m[b],
-                radii_m[b],
+                radii_m[b] + grow_m,
             ) {
                 out.push((a.min(b), a.max(b)));
             }
@@ -283,6 +348,50 @@ mod tests {
             bp.pairs(&p, &r, &mut out);
             assert_eq!(out, brute(&p, &r), "{n} spheres");
         }
+    }
+
+    #[test]
+    fn a_kept_grid_gives_the_brute_force_pairs_as_spheres_move() {
+        // 200 spheres wander (steps of 0 to 0.3 m, now and then a jump of
+        // 40 m, a radius change, a NaN), packed so that pairs come and go:
+        // every call, the pairs of a fresh search.
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut bp = BroadPhase::new();
+        let mut out = Vec::new();
+        let n = 200;
+        let mut p: Vec<Vector3> = (0..n)
+            .map(|_| {
+                Vector3::new(
+                    rng.random_range(0.0..40.0),
+                    rng.random_range(0.0..40.0),
+                    rng.random_range(-3.0..0.0),
+                )
+            })
+            .collect();
+        let mut r: Vec<Real> = (0..n).map(|_| rng.random_range(0.2..1.0)).collect();
+        let mut reused = 0;
+        for call in 0..400 {
+            let before = bp.anchor_ned_m.clone();
+            bp.pairs(&p, &r, &mut out);
+            reused += usize::from(bp.anchor_ned_m == before);
+            assert_eq!(out, brute(&p, &r), "call {call}");
+            for q in &mut p {
+                let step = rng.random_range(0.0..0.3);
+                *q += Vector3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    0.0,
+                ) * step;
+            }
+            match call % 97 {
+                13 => p[5].x += 40.0,
+                41 => r[7] = 1.5,
+                71 => p[9].y = Real::NAN,
+                72 => p[9].y = 10.0,
+                _ => {}
+            }
+        }
+        assert!(reused > 100, "the grid was kept on {reused} calls of 400");
     }
 
     #[test]
