@@ -34,6 +34,12 @@ import sys
 import time
 from pathlib import Path
 
+# numpy's OpenBLAS starts a thread pool that spins beside the stepping (7 %
+# of the samples in a perf profile of this benchmark): one thread, as the
+# figures are per core. Set before numpy is imported.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 ROOT = Path(__file__).resolve().parents[1]
 VENV = ROOT / "target" / "bench-pyflyt"
 

@@ -108,10 +108,19 @@ fn gps_and_imu_scatter_match_the_configured_sigma_and_truth_is_unaffected() {
     }
     let f = w.agents[0].sensor_readings().gps.unwrap();
     assert!((f.eph_m - 1.0).abs() < 1e-9 && (f.epv_m - 1.5).abs() < 1e-9);
-    // The truth of the noisy world is the truth of the exact one.
-    assert_eq!(w.state_hash(), exact.state_hash(), "truth unaffected");
+    // The truth of the noisy world is the truth of the exact one; the
+    // state hash covers the estimate too, which the noise moved.
+    assert_ne!(
+        w.state_hash(),
+        exact.state_hash(),
+        "the estimate is in the hash"
+    );
     for (a, b) in w.agents.iter().zip(&exact.agents) {
         assert_eq!(a.pos_ned_m(), b.pos_ned_m());
+        assert_eq!(a.vel_ned_mps(), b.vel_ned_mps());
+        assert_eq!(a.attitude(), b.attitude());
+        assert_eq!(a.rates_frd_radps(), b.rates_frd_radps());
+        assert_eq!((a.armed(), a.mode()), (b.armed(), b.mode()));
     }
 }
 

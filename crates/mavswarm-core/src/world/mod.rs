@@ -506,8 +506,9 @@ impl World {
     /// A hash of every agent's state, for determinism checks and golden
     /// files: the tick, and per agent its time, pose, velocity, rates,
     /// attitude, arming, mode, landed state, battery (state of charge,
-    /// charge and energy drawn), mission progress (current item and state)
-    /// and the body's actuator commands. FNV-1a over little-endian bytes:
+    /// charge and energy drawn), the estimate (its position and whether it
+    /// is valid, when the sensor models are on), mission progress (current
+    /// item and state) and the body's actuator commands. FNV-1a over little-endian bytes:
     /// the same on every platform and toolchain (unlike the standard
     /// library's hasher, which may change between releases).
     pub fn state_hash(&self) -> u64 {
@@ -530,6 +531,15 @@ impl World {
             let b = a.battery();
             for v in [b.soc(), b.consumed_mah(), b.energy_j()] {
                 h.write(&v.to_bits().to_le_bytes());
+            }
+            if a.sensors_modelled() {
+                // What the vehicle believes, apart from the truth once its
+                // sensor models are on (nothing is written otherwise, so
+                // the hash of a world without them is as it was).
+                for v in a.estimate_pos_ned_m().iter() {
+                    h.write(&v.to_bits().to_le_bytes());
+                }
+                h.write(&[u8::from(a.position_valid())]);
             }
             let m = a.mission();
             h.write(&m.current().to_le_bytes());
