@@ -9,6 +9,7 @@ pub mod guidance;
 pub mod mixer;
 pub mod multirotor;
 pub mod pid;
+mod quat;
 
 /// An attitude target: attitude and/or body rates
 /// with a collective thrust.

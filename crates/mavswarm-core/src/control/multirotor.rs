@@ -6,7 +6,8 @@ use serde::Deserialize;
 use crate::control::AttitudeTarget;
 use crate::control::mixer::{Mixer, Wrench};
 use crate::control::pid::{Pid, PidGains};
-use crate::math::{Matrix3, Real, UnitQuaternion, Vector3, wrap_pi};
+use crate::control::quat;
+use crate::math::{Matrix3, Quaternion, Real, UnitQuaternion, Vector3, wrap_pi};
 use crate::model::RigidBodyState;
 use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, RotorCommand};
 
@@ -152,6 +153,11 @@ pub struct MultirotorController {
     pub throttle: Real,
     /// Attitude P gains (roll and pitch, yaw), copied from the gains.
     att_p: (Real, Real),
+    /// The heading's weight after the tilt, `att_yaw_p / att_rp_p` within
+    /// 0..1 (1 without a roll and pitch gain), from the gains.
+    yaw_w: Real,
+    /// The yaw error's gain: the larger of the two attitude gains.
+    yaw_gain: Real,
     /// The rate limits in rad/s (from the gains).
     rate_rp_max_radps: Real,
     rate_yaw_max_radps: Real,
@@ -212,6 +218,8 @@ impl MultirotorController {
             rate_rp_max_radps: 0.0,
             rate_yaw_max_radps: 0.0,
             att_p: (0.0, 0.0),
+            yaw_w: 1.0,
+            yaw_gain: 0.0,
             att_sp: UnitQuaternion::identity(),
             att_sp_down_ned: Vector3::z(),
             throttle: 0.0,
@@ -240,6 +248,13 @@ impl MultirotorController {
         self.rate_rp_max_radps = g.rate_rp_max_degps.to_radians();
         self.rate_yaw_max_radps = g.rate_yaw_max_degps.to_radians();
         self.att_p = (g.att_rp_p, g.att_yaw_p);
+        let (rp_p, yaw_p) = self.att_p;
+        self.yaw_w = if rp_p > 0.0 {
+            (yaw_p / rp_p).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        self.yaw_gain = if yaw_p < rp_p { rp_p } else { yaw_p };
         self.outer_every = (g.rate_hz / g.pos_rate_hz).round().max(1.0) as u32;
         let big = 1e9;
         let xy = PidGains {
@@ -472,9 +487,9 @@ impl MultirotorController {
     /// then P per axis and limits.
     #[inline(always)]
     fn rates_for(&self, att: &UnitQuaternion, yaw_ff: Real) -> Vector3 {
-        let (rp_p, yaw_p) = self.att_p;
+        let rp_p = self.att_p.0;
         let q_des = self.tilt_first(att);
-        let q_err = att.inverse() * q_des;
+        let q_err = quat::mul(&quat::conj(att), &q_des);
         let sgn = if q_err.w < 0.0 { -1.0 } else { 1.0 };
         let e = q_err.imag() * 2.0 * sgn;
         let (rp_max, yaw_max) = (self.rate_rp_max_radps, self.rate_yaw_max_radps);
@@ -483,9 +498,9 @@ impl MultirotorController {
         let ff = if yaw_ff == 0.0 {
             Vector3::zeros()
         } else {
-            att.inverse_transform_vector(&Vector3::z()) * yaw_ff
+            quat::rotate(&quat::conj(att), &Vector3::z()) * yaw_ff
         };
-        let yaw_gain = if yaw_p < rp_p { rp_p } else { yaw_p };
+        let yaw_gain = self.yaw_gain;
         Vector3::new(
             (rp_p * e.x + ff.x).clamp(-rp_max, rp_max),
             (rp_p * e.y + ff.y).clamp(-rp_max, rp_max),
@@ -498,27 +513,23 @@ impl MultirotorController {
     /// the body's thrust axis onto the setpoint's, then only the fraction
     /// `att_yaw_p / att_rp_p` of the remaining rotation about that axis.
     #[inline(always)]
-    fn tilt_first(&self, att: &UnitQuaternion) -> UnitQuaternion {
-        let q_des = &self.att_sp;
-        let (rp_p, yaw_p) = self.att_p;
-        let yaw_w = if rp_p > 0.0 {
-            (yaw_p / rp_p).clamp(0.0, 1.0)
-        } else {
-            1.0
-        };
+    fn tilt_first(&self, att: &UnitQuaternion) -> Quaternion {
+        let q_des = self.att_sp.quaternion();
+        let yaw_w = self.yaw_w;
         if yaw_w >= 1.0 {
             return *q_des;
         }
-        let e_z = att * Vector3::z();
+        let att = att.quaternion();
+        let e_z = quat::rotate(att, &Vector3::z());
         let e_z_d = self.att_sp_down_ned;
-        let Some(q_tilt) = UnitQuaternion::rotation_between(&e_z, &e_z_d) else {
+        let Some(q_tilt) = quat::rotation_between(&e_z, &e_z_d) else {
             // Thrust axes opposite: no unique tilt rotation.
             return *q_des;
         };
-        let q_red = q_tilt * att;
-        let mut q_mix = q_red.inverse() * q_des;
+        let q_red = quat::mul(&q_tilt, att);
+        let mut q_mix = quat::mul(&quat::conj(&q_red), q_des);
         if q_mix.w < 0.0 {
-            q_mix = UnitQuaternion::new_unchecked(-q_mix.into_inner());
+            q_mix = -q_mix;
         }
         let w = q_mix.w.clamp(-1.0, 1.0);
         let z = q_mix.k.clamp(-1.0, 1.0);
@@ -537,8 +548,7 @@ impl MultirotorController {
         } else {
             (yaw_w * z.asin()).sin()
         };
-        let q_yaw = nalgebra::Quaternion::new(c, 0.0, 0.0, s);
-        q_red * UnitQuaternion::new_unchecked(q_yaw)
+        quat::mul(&q_red, &Quaternion::new(c, 0.0, 0.0, s))
     }
 
     /// Rates → moments → mixer → rotor speeds.

@@ -1,0 +1,187 @@
+//! Quaternion products and rotations of the attitude loop, inlined.
+//!
+//! Each is the computation nalgebra does for the same call (the same IEEE
+//! operations in the same order, never fused), so results are equal bit
+//! for bit (tests below check it); written out here so that the attitude
+//! loop's products are inlined and the constant operands (the unit axis
+//! `ẑ`, a yaw-only quaternion) fold where IEEE arithmetic allows, instead
+//! of nalgebra's out-of-line calls by reference.
+
+use crate::math::{Quaternion, Real, UnitQuaternion, Vector3};
+
+/// `a · b`, as nalgebra's `Quaternion * Quaternion`.
+#[inline(always)]
+pub(crate) fn mul(a: &Quaternion, b: &Quaternion) -> Quaternion {
+    let (a0, a1, a2, a3) = (a.i, a.j, a.k, a.w);
+    let (b0, b1, b2, b3) = (b.i, b.j, b.k, b.w);
+    Quaternion::new(
+        a3 * b3 - a0 * b0 - a1 * b1 - a2 * b2,
+        a3 * b0 + a0 * b3 + a1 * b2 - a2 * b1,
+        a3 * b1 - a0 * b2 + a1 * b3 + a2 * b0,
+        a3 * b2 + a0 * b1 - a1 * b0 + a2 * b3,
+    )
+}
+
+/// The conjugate (the inverse of a unit quaternion), as nalgebra's.
+#[inline(always)]
+pub(crate) fn conj(q: &Quaternion) -> Quaternion {
+    Quaternion::new(q.w, -q.i, -q.j, -q.k)
+}
+
+/// `a × b`, as nalgebra's `Vector3::cross`.
+#[inline(always)]
+fn cross(a: &Vector3, b: &Vector3) -> Vector3 {
+    Vector3::new(
+        a.y * b.z - a.z * b.y,
+        a.z * b.x - a.x * b.z,
+        a.x * b.y - a.y * b.x,
+    )
+}
+
+/// `a · b`, as nalgebra's `Vector3::dot` (left to right).
+#[inline(always)]
+fn dot(a: &Vector3, b: &Vector3) -> Real {
+    a.x * b.x + a.y * b.y + a.z * b.z
+}
+
+/// `v` rotated by the unit quaternion `q`, as nalgebra's
+/// `UnitQuaternion * Vector3`.
+#[inline(always)]
+pub(crate) fn rotate(q: &Quaternion, v: &Vector3) -> Vector3 {
+    let u = Vector3::new(q.i, q.j, q.k);
+    let c = cross(&u, v);
+    let t = Vector3::new(c.x * 2.0, c.y * 2.0, c.z * 2.0);
+    let c = cross(&u, &t);
+    let w = q.w;
+    Vector3::new(
+        t.x * w + c.x + v.x,
+        t.y * w + c.y + v.y,
+        t.z * w + c.z + v.z,
+    )
+}
+
+/// `v` scaled to unit length, as nalgebra's `Unit::try_new(v, min_norm)`:
+/// `None` when its squared norm is not above `min_norm²`.
+#[inline(always)]
+fn try_unit(v: &Vector3, min_norm: Real) -> Option<Vector3> {
+    let sq = dot(v, v);
+    if sq > min_norm * min_norm {
+        let n = sq.sqrt();
+        Some(Vector3::new(v.x / n, v.y / n, v.z / n))
+    } else {
+        None
+    }
+}
+
+/// nalgebra's `UnitQuaternion::rotation_between(a, b)`: the shortest
+/// rotation that takes the direction of `a` onto that of `b` (identity when
+/// either is zero or they agree, `None` when they are opposite). The
+/// axis-angle construction, where they differ, is nalgebra's own call.
+#[inline(always)]
+pub(crate) fn rotation_between(a: &Vector3, b: &Vector3) -> Option<Quaternion> {
+    let identity = Quaternion::new(1.0, 0.0, 0.0, 0.0);
+    let (Some(na), Some(nb)) = (try_unit(a, 0.0), try_unit(b, 0.0)) else {
+        return Some(identity);
+    };
+    let c = cross(&na, &nb);
+    match try_unit(&c, Real::EPSILON) {
+        Some(axis) => {
+            let cos = dot(&na, &nb);
+            if cos <= -1.0 {
+                None
+            } else if cos >= 1.0 {
+                Some(identity)
+            } else {
+                let axis = nalgebra::Unit::new_unchecked(axis);
+                Some(UnitQuaternion::from_axis_angle(&axis, cos.acos() * 1.0).into_inner())
+            }
+        }
+        None if dot(&na, &nb) < 0.0 => None,
+        None => Some(identity),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Values with signed zeros, tiny and large magnitudes among them.
+    fn values(seed: u64) -> impl FnMut() -> Real {
+        let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            match x % 11 {
+                0 => 0.0,
+                1 => -0.0,
+                2 => 1.0,
+                3 => (x >> 11) as Real * 1e-30,
+                _ => ((x >> 11) as Real / (1u64 << 53) as Real - 0.5) * 4.0,
+            }
+        }
+    }
+
+    fn same_q(a: &Quaternion, b: &Quaternion) -> bool {
+        a.coords
+            .iter()
+            .zip(b.coords.iter())
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
+    fn same_v(a: &Vector3, b: &Vector3) -> bool {
+        a.iter()
+            .zip(b.iter())
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
+    #[test]
+    fn the_inlined_products_equal_nalgebra_bit_for_bit() {
+        let mut r = values(7);
+        for _ in 0..20_000 {
+            let a = Quaternion::new(r(), r(), r(), r());
+            let b = Quaternion::new(r(), r(), r(), r());
+            let v = Vector3::new(r(), r(), r());
+            assert!(same_q(&mul(&a, &b), &(a * b)), "{a:?} * {b:?}");
+            let ua = UnitQuaternion::new_unchecked(a);
+            let ub = UnitQuaternion::new_unchecked(b);
+            assert!(same_q(&mul(&a, &b), (ua * ub).quaternion()));
+            assert!(same_q(&conj(&a), ua.inverse().quaternion()));
+            assert!(same_v(&rotate(&a, &v), &(ua * v)), "{a:?} * {v:?}");
+            assert!(same_v(&rotate(&a, &Vector3::z()), &(ua * Vector3::z())));
+            assert!(same_v(
+                &rotate(&conj(&a), &Vector3::z()),
+                &ua.inverse_transform_vector(&Vector3::z())
+            ));
+        }
+    }
+
+    #[test]
+    fn the_inlined_rotation_between_equals_nalgebra_bit_for_bit() {
+        let mut r = values(11);
+        let mut cases = vec![
+            (Vector3::z(), Vector3::z()),
+            (Vector3::z(), -Vector3::z()),
+            (Vector3::zeros(), Vector3::z()),
+            (Vector3::z(), Vector3::new(1e-17, 0.0, 1.0)),
+            (Vector3::new(0.0, 0.0, 2.0), Vector3::new(1e-9, -1e-9, 1.0)),
+        ];
+        for _ in 0..20_000 {
+            let a = Vector3::new(r(), r(), r());
+            let b = Vector3::new(r(), r(), r());
+            // Nearly parallel pairs, as the attitude loop sees them.
+            let c = a + Vector3::new(r(), r(), r()) * 1e-9;
+            cases.push((a, b));
+            cases.push((a, c));
+        }
+        for (a, b) in cases {
+            let ours = rotation_between(&a, &b);
+            let theirs = UnitQuaternion::rotation_between(&a, &b).map(|q| q.into_inner());
+            match (ours, theirs) {
+                (Some(x), Some(y)) => assert!(same_q(&x, &y), "{a:?} {b:?}: {x:?} {y:?}"),
+                (None, None) => {}
+                other => panic!("{a:?} {b:?}: {other:?}"),
+            }
+        }
+    }
+}
