@@ -27,8 +27,8 @@ pub struct Mixer {
     /// A: 4 × n, column i = [1, −y_i, x_i, spin_i·k_Q/k_T] (boxed: only
     /// [`Mixer::wrench_of`] reads it, the per-tick path does not).
     alloc: Box<[[Real; MAX_ROTORS]; 4]>,
-    /// pinv(A): n × 4.
-    pinv: [[Real; 4]; MAX_ROTORS],
+    /// pinv(A), n × 4, by columns (one entry per rotor; zero past `n`).
+    pinv_cols: [[Real; MAX_ROTORS]; 4],
     /// Rotors left out of the allocation (failed): bit `i` is rotor `i`.
     failed: u32,
 }
@@ -62,17 +62,17 @@ impl Mixer {
             .pseudo_inverse(1e-12)
             .expect("allocation matrix pseudo-inverse");
         let mut alloc = [[0.0; MAX_ROTORS]; 4];
-        let mut pinv = [[0.0; 4]; MAX_ROTORS];
+        let mut pinv_cols = [[0.0; MAX_ROTORS]; 4];
         for i in 0..n {
             for j in 0..4 {
                 alloc[j][i] = a[(j, i)];
-                pinv[i][j] = p[(i, j)];
+                pinv_cols[j][i] = p[(i, j)];
             }
         }
         Self {
             n,
             alloc: Box::new(alloc),
-            pinv,
+            pinv_cols,
             failed,
         }
     }
@@ -99,11 +99,23 @@ impl Mixer {
         }
     }
 
+    /// The rotor count.
+    pub(crate) fn rotor_count(&self) -> usize {
+        self.n
+    }
+
+    /// pinv(A) by columns: thrust per rotor for a unit of collective,
+    /// roll, pitch and yaw (zero past the rotor count).
+    pub(crate) fn pinv_columns(&self) -> &[[Real; MAX_ROTORS]; 4] {
+        &self.pinv_cols
+    }
+
     #[inline(always)]
     fn apply(&self, w: Vector4<Real>) -> [Real; MAX_ROTORS] {
         let mut t = [0.0; MAX_ROTORS];
-        for (ti, row) in t.iter_mut().zip(&self.pinv).take(self.n) {
-            *ti = row[0] * w[0] + row[1] * w[1] + row[2] * w[2] + row[3] * w[3];
+        let c = &self.pinv_cols;
+        for (i, ti) in t.iter_mut().enumerate().take(self.n) {
+            *ti = c[0][i] * w[0] + c[1][i] * w[1] + c[2][i] * w[2] + c[3][i] * w[3];
         }
         t
     }

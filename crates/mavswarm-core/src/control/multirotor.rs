@@ -6,9 +6,12 @@ use serde::Deserialize;
 use crate::control::AttitudeTarget;
 use crate::control::mixer::{Mixer, Wrench};
 use crate::control::pid::{Pid, PidGains};
+use multiversion::multiversion;
+
 use crate::control::quat;
 use crate::math::{Matrix3, Quaternion, Real, UnitQuaternion, Vector3, wrap_pi};
 use crate::model::RigidBodyState;
+use crate::model::lanes::F;
 use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, RotorCommand};
 
 /// Gains and limits of the multirotor autopilot (the `[control]` table of a
@@ -170,7 +173,7 @@ pub struct MultirotorController {
     speed_max: Real,
     /// The inertia's diagonal when the tensor is diagonal.
     principal_inertia: Option<Vector3>,
-    rate_pid: [Pid; 3],
+    rate_pids: RatePids,
     mixer: Mixer,
     /// Gains in force (changing them changes the flight at once).
     pub gains: McGains,
@@ -207,7 +210,7 @@ impl MultirotorController {
             speed_min: model.speed_min_radps,
             speed_max: model.speed_max_radps,
             vel_pid: [Pid::new(zero_gains()); 3],
-            rate_pid: [Pid::new(zero_gains()); 3],
+            rate_pids: RatePids::default(),
             yaw_hold_rad: None,
             outer_countdown: 0,
             outer_every: 1,
@@ -288,9 +291,7 @@ impl MultirotorController {
         for (pid, gains) in self.vel_pid.iter_mut().zip([xy, xy, z]) {
             pid.gains = gains;
         }
-        for (pid, gains) in self.rate_pid.iter_mut().zip([rp, rp, yaw]) {
-            pid.gains = gains;
-        }
+        self.rate_pids.set_gains([rp, rp, yaw]);
     }
 
     /// Takes the integrators and held yaw of `other` (after a rebuild with
@@ -300,17 +301,15 @@ impl MultirotorController {
             let g = self.vel_pid[i].gains;
             self.vel_pid[i] = other.vel_pid[i];
             self.vel_pid[i].gains = g;
-            let g = self.rate_pid[i].gains;
-            self.rate_pid[i] = other.rate_pid[i];
-            self.rate_pid[i].gains = g;
         }
+        self.rate_pids.copy_state_from(&other.rate_pids);
         self.yaw_hold_rad = other.yaw_hold_rad;
     }
 
     /// Clears integrators and held yaw (call while landed or disarmed).
     pub fn reset(&mut self) {
         self.vel_pid.iter_mut().for_each(Pid::reset);
-        self.rate_pid.iter_mut().for_each(Pid::reset);
+        self.rate_pids.reset();
         self.yaw_hold_rad = None;
         self.outer_countdown = 0;
     }
@@ -561,28 +560,60 @@ impl MultirotorController {
         dt_s: Real,
     ) -> RotorCommand {
         let w = s.rates_frd_radps;
-        let mut ang_acc = Vector3::zeros();
-        for i in 0..3 {
-            ang_acc[i] = self.rate_pid[i].update(rate_sp[i], w[i], 0.0, dt_s);
-        }
-        let moment = match &self.principal_inertia {
-            Some(i) => i.component_mul(&ang_acc) + w.cross(&i.component_mul(&w)),
-            None => self.inertia * ang_acc + w.cross(&(self.inertia * w)),
+        let limits = MixLimits {
+            t_min: self.t_min,
+            t_max: self.t_max,
+            k_t_inv: self.k_t_inv,
+            speed_min: self.speed_min,
+            speed_max: self.speed_max,
         };
-        let thrusts = self.mixer.mix(
-            &Wrench {
-                thrust_n,
-                moment_frd_nm: [moment.x, moment.y, moment.z],
-            },
-            self.t_min,
-            self.t_max,
-        );
-        let mut cmd = [0.0; MAX_ROTORS];
-        for i in 0..self.n {
-            let w = (thrusts[i].max(0.0) * self.k_t_inv).sqrt();
-            cmd[i] = w.clamp(self.speed_min, self.speed_max);
+        match &self.principal_inertia {
+            // The common airframe, every rotor working: in vector form.
+            Some(i) if self.mixer.failed() == 0 => {
+                let i = *i;
+                if self.n <= 4 {
+                    rate_mix_4(
+                        &mut self.rate_pids,
+                        &self.mixer,
+                        (&i, &w, &rate_sp),
+                        thrust_n,
+                        dt_s,
+                        &limits,
+                    )
+                } else {
+                    rate_mix_8(
+                        &mut self.rate_pids,
+                        &self.mixer,
+                        (&i, &w, &rate_sp),
+                        thrust_n,
+                        dt_s,
+                        &limits,
+                    )
+                }
+            }
+            principal => {
+                let a = self.rate_pids.update(&rate_sp, &w, dt_s);
+                let ang_acc = Vector3::new(a.0[0], a.0[1], a.0[2]);
+                let moment = match principal {
+                    Some(i) => i.component_mul(&ang_acc) + w.cross(&i.component_mul(&w)),
+                    None => self.inertia * ang_acc + w.cross(&(self.inertia * w)),
+                };
+                let thrusts = self.mixer.mix(
+                    &Wrench {
+                        thrust_n,
+                        moment_frd_nm: [moment.x, moment.y, moment.z],
+                    },
+                    self.t_min,
+                    self.t_max,
+                );
+                let mut cmd = [0.0; MAX_ROTORS];
+                for i in 0..self.n {
+                    let w = (thrusts[i].max(0.0) * self.k_t_inv).sqrt();
+                    cmd[i] = w.clamp(self.speed_min, self.speed_max);
+                }
+                RotorCommand(cmd)
+            }
         }
-        RotorCommand(cmd)
     }
 
     /// The collective thrust that `fraction` (0..1) of the maximum gives, N.
@@ -632,6 +663,176 @@ fn norm2(x: Real, y: Real) -> Real {
     (x * x + y * y).sqrt()
 }
 
+/// The three body-rate PIDs (roll, pitch, yaw) side by side, one lane
+/// each (the fourth has zero gains and state), so that they run as vector
+/// operations: each lane computes exactly what [`Pid::update`] computes
+/// (the same operations in the same order), with no feed-forward. The
+/// three always start, run and reset together, so one flag says whether
+/// they hold a last measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct RatePids {
+    kp: [Real; 4],
+    ki: [Real; 4],
+    kd: [Real; 4],
+    i_limit: [Real; 4],
+    out_limit: [Real; 4],
+    integral: [Real; 4],
+    last_meas: [Real; 4],
+    has_last: bool,
+}
+
+impl RatePids {
+    fn set_gains(&mut self, g: [PidGains; 3]) {
+        for (l, g) in g.iter().enumerate() {
+            self.kp[l] = g.kp;
+            self.ki[l] = g.ki;
+            self.kd[l] = g.kd;
+            self.i_limit[l] = g.i_limit;
+            self.out_limit[l] = g.out_limit;
+        }
+    }
+
+    fn reset(&mut self) {
+        self.integral = [0.0; 4];
+        self.last_meas = [0.0; 4];
+        self.has_last = false;
+    }
+
+    fn copy_state_from(&mut self, other: &Self) {
+        self.integral = other.integral;
+        self.last_meas = other.last_meas;
+        self.has_last = other.has_last;
+    }
+
+    /// One update of the three towards `sp` from `meas` over `dt_s`: the
+    /// angular accelerations (lane 3 is zero).
+    #[inline(always)]
+    fn update(&mut self, sp: &Vector3, meas: &Vector3, dt_s: Real) -> F<4> {
+        let sp = F([sp.x, sp.y, sp.z, 0.0]);
+        let m = F([meas.x, meas.y, meas.z, 0.0]);
+        let (kp, ki, kd) = (F(self.kp), F(self.ki), F(self.kd));
+        let integral = F(self.integral);
+        let err = sp - m;
+        let mut d = F::ZERO;
+        if self.has_last && dt_s > 0.0 {
+            let slope = -(m - F(self.last_meas)) / F::splat(dt_s);
+            for l in 0..4 {
+                if self.kd[l] != 0.0 {
+                    d.0[l] = slope.0[l];
+                }
+            }
+        }
+        self.last_meas = m.0;
+        self.has_last = true;
+        let unsat = kp * err + integral + kd * d + F::ZERO;
+        let out_limit = F(self.out_limit);
+        let out = unsat.clamp(-out_limit, out_limit);
+        let i_limit = F(self.i_limit);
+        let next = (integral + ki * err * F::splat(dt_s)).clamp(-i_limit, i_limit);
+        for l in 0..4 {
+            let saturated_same_way = (unsat.0[l] != out.0[l]) && (err.0[l] * unsat.0[l] > 0.0);
+            if !saturated_same_way {
+                self.integral[l] = next.0[l];
+            }
+        }
+        out
+    }
+}
+
+/// The rotor limits of the mixer and the thrust-to-speed conversion.
+struct MixLimits {
+    t_min: Real,
+    t_max: Real,
+    k_t_inv: Real,
+    speed_min: Real,
+    speed_max: Real,
+}
+
+/// Rates → moments → mixer → rotor speeds of a principal-axis airframe
+/// with every rotor working (`R` lanes, at least its rotor count), as
+/// vector operations over the axes and the rotors: the mixer's common case
+/// (every rotor within its limits as allocated) in lanes, the rest on
+/// [`Mixer::mix`]. The same operations per lane as the scalar path, so the
+/// same results bit for bit.
+#[inline(always)]
+fn rate_mix<const R: usize>(
+    pids: &mut RatePids,
+    mixer: &Mixer,
+    (inertia, w, rate_sp): (&Vector3, &Vector3, &Vector3),
+    thrust_n: Real,
+    dt_s: Real,
+    k: &MixLimits,
+) -> RotorCommand {
+    let a = pids.update(rate_sp, w, dt_s);
+    let ang_acc = Vector3::new(a.0[0], a.0[1], a.0[2]);
+    let m = inertia.component_mul(&ang_acc) + w.cross(&inertia.component_mul(w));
+    let n = mixer.rotor_count();
+    let cols = mixer.pinv_columns();
+    let col = |j: usize| F::<R>(cols[j][..R].try_into().expect("R <= MAX_ROTORS"));
+    let t = col(0) * F::splat(thrust_n)
+        + col(1) * F::splat(m.x)
+        + col(2) * F::splat(m.y)
+        + col(3) * F::splat(m.z);
+    let mut within = true;
+    for l in 0..n {
+        within &= (k.t_min..=k.t_max).contains(&t.0[l]);
+    }
+    let t = if within {
+        t
+    } else {
+        F(saturated_mix(mixer, thrust_n, &m, k)[..R]
+            .try_into()
+            .expect("R <= MAX_ROTORS"))
+    };
+    let speed = (t.max(F::ZERO) * F::splat(k.k_t_inv))
+        .sqrt()
+        .clamp(F::splat(k.speed_min), F::splat(k.speed_max));
+    let mut cmd = [0.0; MAX_ROTORS];
+    cmd[..n].copy_from_slice(&speed.0[..n]);
+    RotorCommand(cmd)
+}
+
+/// [`Mixer::mix`] out of line (the rare case of [`rate_mix`]).
+#[cold]
+#[inline(never)]
+fn saturated_mix(mixer: &Mixer, thrust_n: Real, m: &Vector3, k: &MixLimits) -> [Real; MAX_ROTORS] {
+    mixer.mix(
+        &Wrench {
+            thrust_n,
+            moment_frd_nm: [m.x, m.y, m.z],
+        },
+        k.t_min,
+        k.t_max,
+    )
+}
+
+/// [`rate_mix`] for up to four rotors, compiled for the SIMD extensions
+/// the CPU may have.
+#[multiversion(targets("x86_64+avx2+avx", "x86_64+avx"))]
+fn rate_mix_4(
+    pids: &mut RatePids,
+    mixer: &Mixer,
+    vectors: (&Vector3, &Vector3, &Vector3),
+    thrust_n: Real,
+    dt_s: Real,
+    k: &MixLimits,
+) -> RotorCommand {
+    rate_mix::<4>(pids, mixer, vectors, thrust_n, dt_s, k)
+}
+
+/// [`rate_mix`] for up to eight rotors (see [`rate_mix_4`]).
+#[multiversion(targets("x86_64+avx2+avx", "x86_64+avx"))]
+fn rate_mix_8(
+    pids: &mut RatePids,
+    mixer: &Mixer,
+    vectors: (&Vector3, &Vector3, &Vector3),
+    thrust_n: Real,
+    dt_s: Real,
+    k: &MixLimits,
+) -> RotorCommand {
+    rate_mix::<MAX_ROTORS>(pids, mixer, vectors, thrust_n, dt_s, k)
+}
+
 fn zero_gains() -> PidGains {
     PidGains {
         kp: 0.0,
@@ -639,5 +840,144 @@ fn zero_gains() -> PidGains {
         kd: 0.0,
         i_limit: 0.0,
         out_limit: 0.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::VehicleParams;
+
+    fn model(name: &str) -> MultirotorModel {
+        match crate::params::test_multirotor(name) {
+            VehicleParams::Multirotor(p) => p.model(),
+            other => panic!("{name} is a multirotor, got {}", other.name()),
+        }
+    }
+
+    /// The rate loop and mixer as they were written before the vector
+    /// form: three [`Pid`]s, the moment, [`Mixer::mix`], the rotor speeds.
+    struct Scalar {
+        pids: [Pid; 3],
+    }
+
+    impl Scalar {
+        fn new(g: &McGains, gravity: Real) -> Self {
+            let _ = gravity;
+            let big = 1e9;
+            let rp = PidGains {
+                kp: g.rate_rp_p,
+                ki: g.rate_rp_i,
+                kd: g.rate_rp_d,
+                i_limit: 20.0,
+                out_limit: big,
+            };
+            let yaw = PidGains {
+                kp: g.rate_yaw_p,
+                ki: g.rate_yaw_i,
+                kd: 0.0,
+                i_limit: 5.0,
+                out_limit: big,
+            };
+            Self {
+                pids: [Pid::new(rp), Pid::new(rp), Pid::new(yaw)],
+            }
+        }
+
+        fn step(
+            &mut self,
+            c: &MultirotorController,
+            w: Vector3,
+            rate_sp: Vector3,
+            thrust_n: Real,
+            dt_s: Real,
+        ) -> RotorCommand {
+            let mut ang_acc = Vector3::zeros();
+            for i in 0..3 {
+                ang_acc[i] = self.pids[i].update(rate_sp[i], w[i], 0.0, dt_s);
+            }
+            let i = c.principal_inertia.expect("principal");
+            let moment = i.component_mul(&ang_acc) + w.cross(&i.component_mul(&w));
+            let thrusts = c.mixer.mix(
+                &Wrench {
+                    thrust_n,
+                    moment_frd_nm: [moment.x, moment.y, moment.z],
+                },
+                c.t_min,
+                c.t_max,
+            );
+            let mut cmd = [0.0; MAX_ROTORS];
+            for i in 0..c.n {
+                let w = (thrusts[i].max(0.0) * c.k_t_inv).sqrt();
+                cmd[i] = w.clamp(c.speed_min, c.speed_max);
+            }
+            RotorCommand(cmd)
+        }
+    }
+
+    #[test]
+    fn the_vector_rate_loop_and_mixer_equal_the_scalar_path_bit_for_bit() {
+        // Quads and hexas, rates and setpoints from gentle to saturating
+        // (the mixer's trade-offs) and signed zeros, with resets between
+        // runs: every command and integrator as the scalar path's.
+        let mut x: u64 = 0x2545_F491_4F6C_DD1D;
+        let mut r = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as Real / (1u64 << 53) as Real - 0.5
+        };
+        let mut saturated = 0;
+        for name in ["quad", "hexa"] {
+            let m = model(name);
+            let mut c = MultirotorController::new(&m, McGains::default());
+            let mut reference = Scalar::new(&c.gains, c.gravity);
+            let dt = 1.0 / 250.0;
+            let hover = c.mass_kg * c.gravity;
+            for run in 0..200 {
+                let scale = [0.01, 0.3, 3.0, 30.0][run % 4];
+                let zeros = run % 5 == 0;
+                for _ in 0..50 {
+                    let mut w = Vector3::new(r(), r(), r()) * scale;
+                    let mut sp = Vector3::new(r(), r(), r()) * scale;
+                    if zeros {
+                        w = Vector3::new(0.0, -0.0, w.z);
+                        sp = Vector3::new(-0.0, 0.0, 0.0);
+                    }
+                    let thrust = hover * (1.0 + 2.0 * r() * scale.min(1.0));
+                    let s = RigidBodyState {
+                        rates_frd_radps: w,
+                        ..RigidBodyState::default()
+                    };
+                    let ours = c.rates_and_mix(&s, sp, thrust, dt);
+                    let theirs = reference.step(&c, w, sp, thrust, dt);
+                    let bits = |c: &RotorCommand| c.0.map(Real::to_bits);
+                    assert_eq!(bits(&ours), bits(&theirs), "{name} run {run}");
+                    for i in 0..3 {
+                        assert_eq!(
+                            c.rate_pids.integral[i].to_bits(),
+                            reference.pids[i].integral().to_bits(),
+                            "{name} run {run} axis {i}"
+                        );
+                    }
+                    let u = c.mixer.mix_unlimited(&Wrench {
+                        thrust_n: thrust,
+                        moment_frd_nm: [0.0; 3],
+                    });
+                    if ours.0[..c.n]
+                        .iter()
+                        .any(|&v| v == c.speed_max || v == c.speed_min)
+                        || u[0] > c.t_max
+                    {
+                        saturated += 1;
+                    }
+                }
+                if run % 7 == 6 {
+                    c.reset();
+                    reference.pids.iter_mut().for_each(Pid::reset);
+                }
+            }
+        }
+        assert!(saturated > 100, "the saturated paths ran {saturated} times");
     }
 }

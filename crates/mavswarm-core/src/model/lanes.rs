@@ -26,16 +26,33 @@ use crate::model::multirotor::{
 /// register).
 pub const LANES: usize = 4;
 
-/// One value per lane.
+/// One value per lane (also the form of the multirotor controller's rate
+/// loop and mixer: one lane per axis or rotor).
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct F<const N: usize>([Real; N]);
+pub(crate) struct F<const N: usize>(pub(crate) [Real; N]);
 
 impl<const N: usize> F<N> {
-    const ZERO: Self = Self([0.0; N]);
+    pub(crate) const ZERO: Self = Self([0.0; N]);
 
     #[inline(always)]
-    fn splat(x: Real) -> Self {
+    pub(crate) fn splat(x: Real) -> Self {
         Self([x; N])
+    }
+
+    /// `Real::clamp` lane by lane (the same comparisons in the same order;
+    /// the caller's limits are ordered).
+    #[inline(always)]
+    pub(crate) fn clamp(self, lo: Self, hi: Self) -> Self {
+        let mut r = self;
+        for l in 0..N {
+            if r.0[l] < lo.0[l] {
+                r.0[l] = lo.0[l];
+            }
+            if r.0[l] > hi.0[l] {
+                r.0[l] = hi.0[l];
+            }
+        }
+        r
     }
 
     #[inline(always)]
@@ -48,7 +65,7 @@ impl<const N: usize> F<N> {
     }
 
     #[inline(always)]
-    fn max(self, o: Self) -> Self {
+    pub(crate) fn max(self, o: Self) -> Self {
         self.zip(o, Real::max)
     }
 
@@ -58,7 +75,7 @@ impl<const N: usize> F<N> {
     }
 
     #[inline(always)]
-    fn sqrt(self) -> Self {
+    pub(crate) fn sqrt(self) -> Self {
         let mut r = self;
         for x in &mut r.0 {
             *x = x.sqrt();
