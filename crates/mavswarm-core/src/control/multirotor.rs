@@ -521,11 +521,13 @@ impl MultirotorController {
         let att = att.quaternion();
         let e_z = quat::rotate(att, &Vector3::z());
         let e_z_d = self.att_sp_down_ned;
-        let Some(q_tilt) = quat::rotation_between(&e_z, &e_z_d) else {
+        let q_red = match quat::rotation_between(&e_z, &e_z_d) {
+            // Thrust axes aligned (holding still): no product to compute.
+            quat::Between::Identity => quat::identity_times(att),
+            quat::Between::Rotation(q_tilt) => quat::mul(&q_tilt, att),
             // Thrust axes opposite: no unique tilt rotation.
-            return *q_des;
+            quat::Between::Opposite => return *q_des,
         };
-        let q_red = quat::mul(&q_tilt, att);
         let mut q_mix = quat::mul(&quat::conj(&q_red), q_des);
         if q_mix.w < 0.0 {
             q_mix = -q_mix;

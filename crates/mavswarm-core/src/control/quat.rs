@@ -73,31 +73,61 @@ fn try_unit(v: &Vector3, min_norm: Real) -> Option<Vector3> {
     }
 }
 
+/// The identity quaternion, as nalgebra's `UnitQuaternion::identity`.
+pub(crate) const IDENTITY: Quaternion = Quaternion::new(1.0, 0.0, 0.0, 0.0);
+
+/// A rotation from [`rotation_between`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Between {
+    /// nalgebra's identity (either vector zero, or the two agree).
+    Identity,
+    /// The rotation of the axis-angle construction.
+    Rotation(Quaternion),
+    /// The vectors are opposite: no unique rotation.
+    Opposite,
+}
+
+/// `IDENTITY · b` (as [`mul`] computes it): `b` itself when every component
+/// is finite and nonzero, since then each of the product's sums adds only
+/// signed zeros (`0 · x`) to `1 · b_i = b_i`, which leaves a nonzero `b_i`
+/// as it is; otherwise the product (signed zeros and non-finite values
+/// come out as the product makes them).
+#[inline(always)]
+pub(crate) fn identity_times(b: &Quaternion) -> Quaternion {
+    if b.coords.iter().all(|c| *c != 0.0 && c.is_finite()) {
+        *b
+    } else {
+        mul(&IDENTITY, b)
+    }
+}
+
 /// nalgebra's `UnitQuaternion::rotation_between(a, b)`: the shortest
 /// rotation that takes the direction of `a` onto that of `b` (identity when
-/// either is zero or they agree, `None` when they are opposite). The
-/// axis-angle construction, where they differ, is nalgebra's own call.
+/// either is zero or they agree, `None` when they are opposite), telling
+/// the identity apart. The axis-angle construction, where they differ, is
+/// nalgebra's own call.
 #[inline(always)]
-pub(crate) fn rotation_between(a: &Vector3, b: &Vector3) -> Option<Quaternion> {
-    let identity = Quaternion::new(1.0, 0.0, 0.0, 0.0);
+pub(crate) fn rotation_between(a: &Vector3, b: &Vector3) -> Between {
     let (Some(na), Some(nb)) = (try_unit(a, 0.0), try_unit(b, 0.0)) else {
-        return Some(identity);
+        return Between::Identity;
     };
     let c = cross(&na, &nb);
     match try_unit(&c, Real::EPSILON) {
         Some(axis) => {
             let cos = dot(&na, &nb);
             if cos <= -1.0 {
-                None
+                Between::Opposite
             } else if cos >= 1.0 {
-                Some(identity)
+                Between::Identity
             } else {
                 let axis = nalgebra::Unit::new_unchecked(axis);
-                Some(UnitQuaternion::from_axis_angle(&axis, cos.acos() * 1.0).into_inner())
+                Between::Rotation(
+                    UnitQuaternion::from_axis_angle(&axis, cos.acos() * 1.0).into_inner(),
+                )
             }
         }
-        None if dot(&na, &nb) < 0.0 => None,
-        None => Some(identity),
+        None if dot(&na, &nb) < 0.0 => Between::Opposite,
+        None => Between::Identity,
     }
 }
 
@@ -157,6 +187,34 @@ mod tests {
     }
 
     #[test]
+    fn identity_times_equals_the_product_bit_for_bit() {
+        let mut r = values(5);
+        let specials = [
+            Real::INFINITY,
+            Real::NEG_INFINITY,
+            Real::NAN,
+            1e-310,
+            -1e-310,
+        ];
+        for k in 0..50_000 {
+            let mut b = Quaternion::new(r(), r(), r(), r());
+            if k % 10 == 0 {
+                b.coords[k / 10 % 4] = specials[k / 40 % specials.len()];
+            }
+            let (x, y) = (identity_times(&b), mul(&IDENTITY, &b));
+            let same = x
+                .coords
+                .iter()
+                .zip(y.coords.iter())
+                .all(|(p, q)| p.to_bits() == q.to_bits() || (p.is_nan() && q.is_nan()));
+            assert!(same, "{b:?}: {x:?} {y:?}");
+            assert!(
+                same_q(&mul(&IDENTITY, &b), &(IDENTITY * b)) || b.coords.iter().any(|c| c.is_nan())
+            );
+        }
+    }
+
+    #[test]
     fn the_inlined_rotation_between_equals_nalgebra_bit_for_bit() {
         let mut r = values(11);
         let mut cases = vec![
@@ -175,7 +233,11 @@ mod tests {
             cases.push((a, c));
         }
         for (a, b) in cases {
-            let ours = rotation_between(&a, &b);
+            let ours = match rotation_between(&a, &b) {
+                Between::Identity => Some(IDENTITY),
+                Between::Rotation(q) => Some(q),
+                Between::Opposite => None,
+            };
             let theirs = UnitQuaternion::rotation_between(&a, &b).map(|q| q.into_inner());
             match (ours, theirs) {
                 (Some(x), Some(y)) => assert!(same_q(&x, &y), "{a:?} {b:?}: {x:?} {y:?}"),
