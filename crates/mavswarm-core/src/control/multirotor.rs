@@ -6,8 +6,12 @@ use serde::Deserialize;
 use crate::control::AttitudeTarget;
 use crate::control::mixer::{Mixer, Wrench};
 use crate::control::pid::{Pid, PidGains};
-use crate::math::{Matrix3, Real, UnitQuaternion, Vector3, wrap_pi};
+use multiversion::multiversion;
+
+use crate::control::quat;
+use crate::math::{Matrix3, Quaternion, Real, UnitQuaternion, Vector3, wrap_pi};
 use crate::model::RigidBodyState;
+use crate::model::lanes::F;
 use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, RotorCommand};
 
 /// Gains and limits of the multirotor autopilot (the `[control]` table of a
@@ -152,6 +156,11 @@ pub struct MultirotorController {
     pub throttle: Real,
     /// Attitude P gains (roll and pitch, yaw), copied from the gains.
     att_p: (Real, Real),
+    /// The heading's weight after the tilt, `att_yaw_p / att_rp_p` within
+    /// 0..1 (1 without a roll and pitch gain), from the gains.
+    yaw_w: Real,
+    /// The yaw error's gain: the larger of the two attitude gains.
+    yaw_gain: Real,
     /// The rate limits in rad/s (from the gains).
     rate_rp_max_radps: Real,
     rate_yaw_max_radps: Real,
@@ -164,7 +173,7 @@ pub struct MultirotorController {
     speed_max: Real,
     /// The inertia's diagonal when the tensor is diagonal.
     principal_inertia: Option<Vector3>,
-    rate_pid: [Pid; 3],
+    rate_pids: RatePids,
     mixer: Mixer,
     /// Gains in force (changing them changes the flight at once).
     pub gains: McGains,
@@ -201,7 +210,7 @@ impl MultirotorController {
             speed_min: model.speed_min_radps,
             speed_max: model.speed_max_radps,
             vel_pid: [Pid::new(zero_gains()); 3],
-            rate_pid: [Pid::new(zero_gains()); 3],
+            rate_pids: RatePids::default(),
             yaw_hold_rad: None,
             outer_countdown: 0,
             outer_every: 1,
@@ -212,6 +221,8 @@ impl MultirotorController {
             rate_rp_max_radps: 0.0,
             rate_yaw_max_radps: 0.0,
             att_p: (0.0, 0.0),
+            yaw_w: 1.0,
+            yaw_gain: 0.0,
             att_sp: UnitQuaternion::identity(),
             att_sp_down_ned: Vector3::z(),
             throttle: 0.0,
@@ -240,6 +251,13 @@ impl MultirotorController {
         self.rate_rp_max_radps = g.rate_rp_max_degps.to_radians();
         self.rate_yaw_max_radps = g.rate_yaw_max_degps.to_radians();
         self.att_p = (g.att_rp_p, g.att_yaw_p);
+        let (rp_p, yaw_p) = self.att_p;
+        self.yaw_w = if rp_p > 0.0 {
+            (yaw_p / rp_p).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        self.yaw_gain = if yaw_p < rp_p { rp_p } else { yaw_p };
         self.outer_every = (g.rate_hz / g.pos_rate_hz).round().max(1.0) as u32;
         let big = 1e9;
         let xy = PidGains {
@@ -273,9 +291,7 @@ impl MultirotorController {
         for (pid, gains) in self.vel_pid.iter_mut().zip([xy, xy, z]) {
             pid.gains = gains;
         }
-        for (pid, gains) in self.rate_pid.iter_mut().zip([rp, rp, yaw]) {
-            pid.gains = gains;
-        }
+        self.rate_pids.set_gains([rp, rp, yaw]);
     }
 
     /// Takes the integrators and held yaw of `other` (after a rebuild with
@@ -285,17 +301,15 @@ impl MultirotorController {
             let g = self.vel_pid[i].gains;
             self.vel_pid[i] = other.vel_pid[i];
             self.vel_pid[i].gains = g;
-            let g = self.rate_pid[i].gains;
-            self.rate_pid[i] = other.rate_pid[i];
-            self.rate_pid[i].gains = g;
         }
+        self.rate_pids.copy_state_from(&other.rate_pids);
         self.yaw_hold_rad = other.yaw_hold_rad;
     }
 
     /// Clears integrators and held yaw (call while landed or disarmed).
     pub fn reset(&mut self) {
         self.vel_pid.iter_mut().for_each(Pid::reset);
-        self.rate_pid.iter_mut().for_each(Pid::reset);
+        self.rate_pids.reset();
         self.yaw_hold_rad = None;
         self.outer_countdown = 0;
     }
@@ -472,9 +486,9 @@ impl MultirotorController {
     /// then P per axis and limits.
     #[inline(always)]
     fn rates_for(&self, att: &UnitQuaternion, yaw_ff: Real) -> Vector3 {
-        let (rp_p, yaw_p) = self.att_p;
+        let rp_p = self.att_p.0;
         let q_des = self.tilt_first(att);
-        let q_err = att.inverse() * q_des;
+        let q_err = quat::mul(&quat::conj(att), &q_des);
         let sgn = if q_err.w < 0.0 { -1.0 } else { 1.0 };
         let e = q_err.imag() * 2.0 * sgn;
         let (rp_max, yaw_max) = (self.rate_rp_max_radps, self.rate_yaw_max_radps);
@@ -483,9 +497,9 @@ impl MultirotorController {
         let ff = if yaw_ff == 0.0 {
             Vector3::zeros()
         } else {
-            att.inverse_transform_vector(&Vector3::z()) * yaw_ff
+            quat::rotate(&quat::conj(att), &Vector3::z()) * yaw_ff
         };
-        let yaw_gain = if yaw_p < rp_p { rp_p } else { yaw_p };
+        let yaw_gain = self.yaw_gain;
         Vector3::new(
             (rp_p * e.x + ff.x).clamp(-rp_max, rp_max),
             (rp_p * e.y + ff.y).clamp(-rp_max, rp_max),
@@ -498,27 +512,25 @@ impl MultirotorController {
     /// the body's thrust axis onto the setpoint's, then only the fraction
     /// `att_yaw_p / att_rp_p` of the remaining rotation about that axis.
     #[inline(always)]
-    fn tilt_first(&self, att: &UnitQuaternion) -> UnitQuaternion {
-        let q_des = &self.att_sp;
-        let (rp_p, yaw_p) = self.att_p;
-        let yaw_w = if rp_p > 0.0 {
-            (yaw_p / rp_p).clamp(0.0, 1.0)
-        } else {
-            1.0
-        };
+    fn tilt_first(&self, att: &UnitQuaternion) -> Quaternion {
+        let q_des = self.att_sp.quaternion();
+        let yaw_w = self.yaw_w;
         if yaw_w >= 1.0 {
             return *q_des;
         }
-        let e_z = att * Vector3::z();
+        let att = att.quaternion();
+        let e_z = quat::rotate(att, &Vector3::z());
         let e_z_d = self.att_sp_down_ned;
-        let Some(q_tilt) = UnitQuaternion::rotation_between(&e_z, &e_z_d) else {
+        let q_red = match quat::rotation_between(&e_z, &e_z_d) {
+            // Thrust axes aligned (holding still): no product to compute.
+            quat::Between::Identity => quat::identity_times(att),
+            quat::Between::Rotation(q_tilt) => quat::mul(&q_tilt, att),
             // Thrust axes opposite: no unique tilt rotation.
-            return *q_des;
+            quat::Between::Opposite => return *q_des,
         };
-        let q_red = q_tilt * att;
-        let mut q_mix = q_red.inverse() * q_des;
+        let mut q_mix = quat::mul(&quat::conj(&q_red), q_des);
         if q_mix.w < 0.0 {
-            q_mix = UnitQuaternion::new_unchecked(-q_mix.into_inner());
+            q_mix = -q_mix;
         }
         let w = q_mix.w.clamp(-1.0, 1.0);
         let z = q_mix.k.clamp(-1.0, 1.0);
@@ -537,8 +549,7 @@ impl MultirotorController {
         } else {
             (yaw_w * z.asin()).sin()
         };
-        let q_yaw = nalgebra::Quaternion::new(c, 0.0, 0.0, s);
-        q_red * UnitQuaternion::new_unchecked(q_yaw)
+        quat::mul(&q_red, &Quaternion::new(c, 0.0, 0.0, s))
     }
 
     /// Rates → moments → mixer → rotor speeds.
@@ -551,28 +562,60 @@ impl MultirotorController {
         dt_s: Real,
     ) -> RotorCommand {
         let w = s.rates_frd_radps;
-        let mut ang_acc = Vector3::zeros();
-        for i in 0..3 {
-            ang_acc[i] = self.rate_pid[i].update(rate_sp[i], w[i], 0.0, dt_s);
-        }
-        let moment = match &self.principal_inertia {
-            Some(i) => i.component_mul(&ang_acc) + w.cross(&i.component_mul(&w)),
-            None => self.inertia * ang_acc + w.cross(&(self.inertia * w)),
+        let limits = MixLimits {
+            t_min: self.t_min,
+            t_max: self.t_max,
+            k_t_inv: self.k_t_inv,
+            speed_min: self.speed_min,
+            speed_max: self.speed_max,
         };
-        let thrusts = self.mixer.mix(
-            &Wrench {
-                thrust_n,
-                moment_frd_nm: [moment.x, moment.y, moment.z],
-            },
-            self.t_min,
-            self.t_max,
-        );
-        let mut cmd = [0.0; MAX_ROTORS];
-        for i in 0..self.n {
-            let w = (thrusts[i].max(0.0) * self.k_t_inv).sqrt();
-            cmd[i] = w.clamp(self.speed_min, self.speed_max);
+        match &self.principal_inertia {
+            // The common airframe, every rotor working: in vector form.
+            Some(i) if self.mixer.failed() == 0 => {
+                let i = *i;
+                if self.n <= 4 {
+                    rate_mix_4(
+                        &mut self.rate_pids,
+                        &self.mixer,
+                        (&i, &w, &rate_sp),
+                        thrust_n,
+                        dt_s,
+                        &limits,
+                    )
+                } else {
+                    rate_mix_8(
+                        &mut self.rate_pids,
+                        &self.mixer,
+                        (&i, &w, &rate_sp),
+                        thrust_n,
+                        dt_s,
+                        &limits,
+                    )
+                }
+            }
+            principal => {
+                let a = self.rate_pids.update(&rate_sp, &w, dt_s);
+                let ang_acc = Vector3::new(a.0[0], a.0[1], a.0[2]);
+                let moment = match principal {
+                    Some(i) => i.component_mul(&ang_acc) + w.cross(&i.component_mul(&w)),
+                    None => self.inertia * ang_acc + w.cross(&(self.inertia * w)),
+                };
+                let thrusts = self.mixer.mix(
+                    &Wrench {
+                        thrust_n,
+                        moment_frd_nm: [moment.x, moment.y, moment.z],
+                    },
+                    self.t_min,
+                    self.t_max,
+                );
+                let mut cmd = [0.0; MAX_ROTORS];
+                for i in 0..self.n {
+                    let w = (thrusts[i].max(0.0) * self.k_t_inv).sqrt();
+                    cmd[i] = w.clamp(self.speed_min, self.speed_max);
+                }
+                RotorCommand(cmd)
+            }
         }
-        RotorCommand(cmd)
     }
 
     /// The collective thrust that `fraction` (0..1) of the maximum gives, N.
@@ -622,6 +665,176 @@ fn norm2(x: Real, y: Real) -> Real {
     (x * x + y * y).sqrt()
 }
 
+/// The three body-rate PIDs (roll, pitch, yaw) side by side, one lane
+/// each (the fourth has zero gains and state), so that they run as vector
+/// operations: each lane computes exactly what [`Pid::update`] computes
+/// (the same operations in the same order), with no feed-forward. The
+/// three always start, run and reset together, so one flag says whether
+/// they hold a last measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct RatePids {
+    kp: [Real; 4],
+    ki: [Real; 4],
+    kd: [Real; 4],
+    i_limit: [Real; 4],
+    out_limit: [Real; 4],
+    integral: [Real; 4],
+    last_meas: [Real; 4],
+    has_last: bool,
+}
+
+impl RatePids {
+    fn set_gains(&mut self, g: [PidGains; 3]) {
+        for (l, g) in g.iter().enumerate() {
+            self.kp[l] = g.kp;
+            self.ki[l] = g.ki;
+            self.kd[l] = g.kd;
+            self.i_limit[l] = g.i_limit;
+            self.out_limit[l] = g.out_limit;
+        }
+    }
+
+    fn reset(&mut self) {
+        self.integral = [0.0; 4];
+        self.last_meas = [0.0; 4];
+        self.has_last = false;
+    }
+
+    fn copy_state_from(&mut self, other: &Self) {
+        self.integral = other.integral;
+        self.last_meas = other.last_meas;
+        self.has_last = other.has_last;
+    }
+
+    /// One update of the three towards `sp` from `meas` over `dt_s`: the
+    /// angular accelerations (lane 3 is zero).
+    #[inline(always)]
+    fn update(&mut self, sp: &Vector3, meas: &Vector3, dt_s: Real) -> F<4> {
+        let sp = F([sp.x, sp.y, sp.z, 0.0]);
+        let m = F([meas.x, meas.y, meas.z, 0.0]);
+        let (kp, ki, kd) = (F(self.kp), F(self.ki), F(self.kd));
+        let integral = F(self.integral);
+        let err = sp - m;
+        let mut d = F::ZERO;
+        if self.has_last && dt_s > 0.0 {
+            let slope = -(m - F(self.last_meas)) / F::splat(dt_s);
+            for l in 0..4 {
+                if self.kd[l] != 0.0 {
+                    d.0[l] = slope.0[l];
+                }
+            }
+        }
+        self.last_meas = m.0;
+        self.has_last = true;
+        let unsat = kp * err + integral + kd * d + F::ZERO;
+        let out_limit = F(self.out_limit);
+        let out = unsat.clamp(-out_limit, out_limit);
+        let i_limit = F(self.i_limit);
+        let next = (integral + ki * err * F::splat(dt_s)).clamp(-i_limit, i_limit);
+        for l in 0..4 {
+            let saturated_same_way = (unsat.0[l] != out.0[l]) && (err.0[l] * unsat.0[l] > 0.0);
+            if !saturated_same_way {
+                self.integral[l] = next.0[l];
+            }
+        }
+        out
+    }
+}
+
+/// The rotor limits of the mixer and the thrust-to-speed conversion.
+struct MixLimits {
+    t_min: Real,
+    t_max: Real,
+    k_t_inv: Real,
+    speed_min: Real,
+    speed_max: Real,
+}
+
+/// Rates → moments → mixer → rotor speeds of a principal-axis airframe
+/// with every rotor working (`R` lanes, at least its rotor count), as
+/// vector operations over the axes and the rotors: the mixer's common case
+/// (every rotor within its limits as allocated) in lanes, the rest on
+/// [`Mixer::mix`]. The same operations per lane as the scalar path, so the
+/// same results bit for bit.
+#[inline(always)]
+fn rate_mix<const R: usize>(
+    pids: &mut RatePids,
+    mixer: &Mixer,
+    (inertia, w, rate_sp): (&Vector3, &Vector3, &Vector3),
+    thrust_n: Real,
+    dt_s: Real,
+    k: &MixLimits,
+) -> RotorCommand {
+    let a = pids.update(rate_sp, w, dt_s);
+    let ang_acc = Vector3::new(a.0[0], a.0[1], a.0[2]);
+    let m = inertia.component_mul(&ang_acc) + w.cross(&inertia.component_mul(w));
+    let n = mixer.rotor_count();
+    let cols = mixer.pinv_columns();
+    let col = |j: usize| F::<R>(cols[j][..R].try_into().expect("R <= MAX_ROTORS"));
+    let t = col(0) * F::splat(thrust_n)
+        + col(1) * F::splat(m.x)
+        + col(2) * F::splat(m.y)
+        + col(3) * F::splat(m.z);
+    let mut within = true;
+    for l in 0..n {
+        within &= (k.t_min..=k.t_max).contains(&t.0[l]);
+    }
+    let t = if within {
+        t
+    } else {
+        F(saturated_mix(mixer, thrust_n, &m, k)[..R]
+            .try_into()
+            .expect("R <= MAX_ROTORS"))
+    };
+    let speed = (t.max(F::ZERO) * F::splat(k.k_t_inv))
+        .sqrt()
+        .clamp(F::splat(k.speed_min), F::splat(k.speed_max));
+    let mut cmd = [0.0; MAX_ROTORS];
+    cmd[..n].copy_from_slice(&speed.0[..n]);
+    RotorCommand(cmd)
+}
+
+/// [`Mixer::mix`] out of line (the rare case of [`rate_mix`]).
+#[cold]
+#[inline(never)]
+fn saturated_mix(mixer: &Mixer, thrust_n: Real, m: &Vector3, k: &MixLimits) -> [Real; MAX_ROTORS] {
+    mixer.mix(
+        &Wrench {
+            thrust_n,
+            moment_frd_nm: [m.x, m.y, m.z],
+        },
+        k.t_min,
+        k.t_max,
+    )
+}
+
+/// [`rate_mix`] for up to four rotors, compiled for the SIMD extensions
+/// the CPU may have.
+#[multiversion(targets("x86_64+avx2+avx", "x86_64+avx"))]
+fn rate_mix_4(
+    pids: &mut RatePids,
+    mixer: &Mixer,
+    vectors: (&Vector3, &Vector3, &Vector3),
+    thrust_n: Real,
+    dt_s: Real,
+    k: &MixLimits,
+) -> RotorCommand {
+    rate_mix::<4>(pids, mixer, vectors, thrust_n, dt_s, k)
+}
+
+/// [`rate_mix`] for up to eight rotors (see [`rate_mix_4`]).
+#[multiversion(targets("x86_64+avx2+avx", "x86_64+avx"))]
+fn rate_mix_8(
+    pids: &mut RatePids,
+    mixer: &Mixer,
+    vectors: (&Vector3, &Vector3, &Vector3),
+    thrust_n: Real,
+    dt_s: Real,
+    k: &MixLimits,
+) -> RotorCommand {
+    rate_mix::<MAX_ROTORS>(pids, mixer, vectors, thrust_n, dt_s, k)
+}
+
 fn zero_gains() -> PidGains {
     PidGains {
         kp: 0.0,
@@ -629,5 +842,144 @@ fn zero_gains() -> PidGains {
         kd: 0.0,
         i_limit: 0.0,
         out_limit: 0.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::VehicleParams;
+
+    fn model(name: &str) -> MultirotorModel {
+        match crate::params::test_multirotor(name) {
+            VehicleParams::Multirotor(p) => p.model(),
+            other => panic!("{name} is a multirotor, got {}", other.name()),
+        }
+    }
+
+    /// The rate loop and mixer as they were written before the vector
+    /// form: three [`Pid`]s, the moment, [`Mixer::mix`], the rotor speeds.
+    struct Scalar {
+        pids: [Pid; 3],
+    }
+
+    impl Scalar {
+        fn new(g: &McGains, gravity: Real) -> Self {
+            let _ = gravity;
+            let big = 1e9;
+            let rp = PidGains {
+                kp: g.rate_rp_p,
+                ki: g.rate_rp_i,
+                kd: g.rate_rp_d,
+                i_limit: 20.0,
+                out_limit: big,
+            };
+            let yaw = PidGains {
+                kp: g.rate_yaw_p,
+                ki: g.rate_yaw_i,
+                kd: 0.0,
+                i_limit: 5.0,
+                out_limit: big,
+            };
+            Self {
+                pids: [Pid::new(rp), Pid::new(rp), Pid::new(yaw)],
+            }
+        }
+
+        fn step(
+            &mut self,
+            c: &MultirotorController,
+            w: Vector3,
+            rate_sp: Vector3,
+            thrust_n: Real,
+            dt_s: Real,
+        ) -> RotorCommand {
+            let mut ang_acc = Vector3::zeros();
+            for i in 0..3 {
+                ang_acc[i] = self.pids[i].update(rate_sp[i], w[i], 0.0, dt_s);
+            }
+            let i = c.principal_inertia.expect("principal");
+            let moment = i.component_mul(&ang_acc) + w.cross(&i.component_mul(&w));
+            let thrusts = c.mixer.mix(
+                &Wrench {
+                    thrust_n,
+                    moment_frd_nm: [moment.x, moment.y, moment.z],
+                },
+                c.t_min,
+                c.t_max,
+            );
+            let mut cmd = [0.0; MAX_ROTORS];
+            for i in 0..c.n {
+                let w = (thrusts[i].max(0.0) * c.k_t_inv).sqrt();
+                cmd[i] = w.clamp(c.speed_min, c.speed_max);
+            }
+            RotorCommand(cmd)
+        }
+    }
+
+    #[test]
+    fn the_vector_rate_loop_and_mixer_equal_the_scalar_path_bit_for_bit() {
+        // Quads and hexas, rates and setpoints from gentle to saturating
+        // (the mixer's trade-offs) and signed zeros, with resets between
+        // runs: every command and integrator as the scalar path's.
+        let mut x: u64 = 0x2545_F491_4F6C_DD1D;
+        let mut r = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as Real / (1u64 << 53) as Real - 0.5
+        };
+        let mut saturated = 0;
+        for name in ["quad", "hexa"] {
+            let m = model(name);
+            let mut c = MultirotorController::new(&m, McGains::default());
+            let mut reference = Scalar::new(&c.gains, c.gravity);
+            let dt = 1.0 / 250.0;
+            let hover = c.mass_kg * c.gravity;
+            for run in 0..200 {
+                let scale = [0.01, 0.3, 3.0, 30.0][run % 4];
+                let zeros = run % 5 == 0;
+                for _ in 0..50 {
+                    let mut w = Vector3::new(r(), r(), r()) * scale;
+                    let mut sp = Vector3::new(r(), r(), r()) * scale;
+                    if zeros {
+                        w = Vector3::new(0.0, -0.0, w.z);
+                        sp = Vector3::new(-0.0, 0.0, 0.0);
+                    }
+                    let thrust = hover * (1.0 + 2.0 * r() * scale.min(1.0));
+                    let s = RigidBodyState {
+                        rates_frd_radps: w,
+                        ..RigidBodyState::default()
+                    };
+                    let ours = c.rates_and_mix(&s, sp, thrust, dt);
+                    let theirs = reference.step(&c, w, sp, thrust, dt);
+                    let bits = |c: &RotorCommand| c.0.map(Real::to_bits);
+                    assert_eq!(bits(&ours), bits(&theirs), "{name} run {run}");
+                    for i in 0..3 {
+                        assert_eq!(
+                            c.rate_pids.integral[i].to_bits(),
+                            reference.pids[i].integral().to_bits(),
+                            "{name} run {run} axis {i}"
+                        );
+                    }
+                    let u = c.mixer.mix_unlimited(&Wrench {
+                        thrust_n: thrust,
+                        moment_frd_nm: [0.0; 3],
+                    });
+                    if ours.0[..c.n]
+                        .iter()
+                        .any(|&v| v == c.speed_max || v == c.speed_min)
+                        || u[0] > c.t_max
+                    {
+                        saturated += 1;
+                    }
+                }
+                if run % 7 == 6 {
+                    c.reset();
+                    reference.pids.iter_mut().for_each(Pid::reset);
+                }
+            }
+        }
+        assert!(saturated > 100, "the saturated paths ran {saturated} times");
     }
 }
