@@ -270,6 +270,23 @@ class World:
         return self._done("set_velocity_targets", s,
                           self._w.set_velocity_targets(s, _rows3(s, velocities_ned_mps, "velocities_ned_mps")), check)
 
+    def set_attitude_targets(self, sysids: int | Iterable[int], quats_wxyz: Any, thrust: Any,
+                             check: bool = True) -> list[str]:
+        """Attitude targets (SET_ATTITUDE_TARGET): one quaternion (w, x, y,
+        z; body FRD to NED) per sysid, an `n × 4` array, and a collective
+        thrust per sysid (0..1 of the maximum, a scalar for all or `n`
+        values), followed in guided mode while they keep coming. A
+        quaternion of norm under 0.5 or not finite, or a thrust that is not
+        finite, is denied."""
+        s = _sysids(sysids)
+        q = np.ascontiguousarray(quats_wxyz, dtype="<f8")
+        if q.shape == (4,) and len(s) == 1:
+            q = q.reshape(1, 4)
+        if q.shape != (len(s), 4):
+            raise ValueError(f"quats_wxyz: expected an array of shape ({len(s)}, 4), got {q.shape}")
+        t = np.ascontiguousarray(np.broadcast_to(np.asarray(thrust, dtype="<f8"), (len(s),)))
+        return self._done("set_attitude_targets", s, self._w.set_attitude_targets(s, q.tobytes(), t.tobytes()), check)
+
     def upload_mission(self, sysid: int, items: Sequence[Mapping[str, Any]]) -> None:
         """Replaces the mission of `sysid`. Each item is a dict: `command`
         (a name of `MISSION_COMMANDS` or a MAV_CMD number), `lat_deg` and

@@ -191,3 +191,26 @@ def test_readme_world_example():
     code = text[text.index(marker) + len(marker):]
     code = code[: code.index("```")]
     exec(compile(code, "README.md", "exec"), {})
+
+
+def test_attitude_targets_tilt_the_quads():
+    """SET_ATTITUDE_TARGET's semantics: a 10° roll with hover thrust held
+    for 2 s tilts each quad to 10° within 1° and pushes it east; a zero or
+    NaN quaternion, or a NaN thrust, is denied."""
+    w = World(fleet=["quad:2"], seed=1)
+    airborne(w, 10.0, 12.0)
+    hover = 0.5
+    roll = np.radians(10.0)
+    q = np.tile([np.cos(roll / 2), np.sin(roll / 2), 0.0, 0.0], (2, 1))
+    w.set_attitude_targets(w.sysids, q, hover)
+    w.set_mode(w.sysids, "offboard")
+    east0 = w.state()["position_ned_m"][:, 1].copy()
+    for _ in range(20):
+        w.set_attitude_targets(w.sysids, q, hover)
+        w.step(25)
+    s = w.state()
+    assert np.abs(s["euler_deg"][:, 0] - 10.0).max() < 1.0, s["euler_deg"]
+    assert (s["position_ned_m"][:, 1] - east0 > 0.5).all(), s["position_ned_m"]
+    assert w.set_attitude_targets([1], [0.0, 0.0, 0.0, 0.0], hover, check=False) == ["denied"]
+    assert w.set_attitude_targets([1], [np.nan, 0.0, 0.0, 1.0], hover, check=False) == ["denied"]
+    assert w.set_attitude_targets([1], [1.0, 0.0, 0.0, 0.0], np.nan, check=False) == ["denied"]

@@ -532,6 +532,59 @@ impl World {
         self.setpoints(&sysids, &cmds)
     }
 
+    /// Attitude targets, as SET_ATTITUDE_TARGET with an attitude: one
+    /// quaternion (w, x, y, z; body FRD to NED) per sysid as an `n × 4`
+    /// little-endian float64 buffer, and one collective thrust per sysid
+    /// (fraction of the maximum, clamped to 0..1) as an `n` float64 buffer.
+    /// A quaternion whose norm is not finite or under 0.5, or a thrust that
+    /// is not finite, is denied (the link refuses the same messages).
+    fn set_attitude_targets(
+        &mut self,
+        sysids: Vec<u8>,
+        quats_wxyz: &[u8],
+        thrust: &[u8],
+    ) -> PyResult<Vec<&'static str>> {
+        let n = sysids.len();
+        if quats_wxyz.len() != n * 32 || thrust.len() != n * 8 {
+            return Err(PyValueError::new_err(format!(
+                "attitude targets: expected {n} rows of 4 float64 and {n} thrusts, got {} and {} bytes",
+                quats_wxyz.len(),
+                thrust.len()
+            )));
+        }
+        let f = |b: &[u8], k: usize| {
+            Real::from_le_bytes(b[8 * k..8 * k + 8].try_into().expect("8 bytes"))
+        };
+        let cmds: Vec<Option<Command>> = (0..n)
+            .map(|i| {
+                let q = mavswarm::math::Quaternion::new(
+                    f(quats_wxyz, 4 * i),
+                    f(quats_wxyz, 4 * i + 1),
+                    f(quats_wxyz, 4 * i + 2),
+                    f(quats_wxyz, 4 * i + 3),
+                );
+                let norm = q.norm();
+                let t = f(thrust, i);
+                (norm.is_finite() && norm >= 0.5 && t.is_finite()).then(|| {
+                    Command::Attitude(mavswarm::vehicle::AttitudeTarget {
+                        attitude: Some(mavswarm::math::UnitQuaternion::new_normalize(q)),
+                        rates_frd_radps: None,
+                        thrust: t.clamp(0.0, 1.0),
+                    })
+                })
+            })
+            .collect();
+        let idx = self.indices(&sysids)?;
+        Ok(idx
+            .into_iter()
+            .zip(cmds)
+            .map(|(i, c)| match c {
+                Some(c) if c.within_bounds() => outcome_name(self.run.world.agents[i].command(c)),
+                _ => outcome_name(Outcome::Denied),
+            })
+            .collect())
+    }
+
     /// Replaces the mission of `sysid` with `items`: each a tuple
     /// `(command, frame, params1_4, lat_deg, lon_deg, alt_m, autocontinue)`
     /// as MISSION_ITEM_INT carries it (`python/mavswarm/world.py` builds
