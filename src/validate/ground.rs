@@ -16,18 +16,22 @@ const OTTER: &str = "Fossen Otter, otter.py [C3]";
 
 /// A built-in rover's params (`rover` or `rover_skid`).
 pub fn rover_params(name: &str) -> RoverParams {
-    match crate::airframe::load(name, std::path::Path::new(".")).expect("built-in") {
-        VehicleParams::Rover(p) => *p,
-        _ => panic!("{name} is not a rover"),
-    }
+    let VehicleParams::Rover(p) =
+        crate::airframe::load(name, std::path::Path::new(".")).expect("built-in")
+    else {
+        panic!("{name} is not a rover")
+    };
+    *p
 }
 
 /// The built-in boat's params (the Otter).
 pub fn boat_params() -> BoatParams {
-    match crate::airframe::load("boat", std::path::Path::new(".")).expect("built-in") {
-        VehicleParams::Boat(p) => *p,
-        _ => panic!("boat is not a boat"),
-    }
+    let VehicleParams::Boat(p) =
+        crate::airframe::load("boat", std::path::Path::new(".")).expect("built-in")
+    else {
+        panic!("boat is not a boat")
+    };
+    *p
 }
 
 fn straight(throttle: Real) -> RoverInput {

@@ -343,3 +343,162 @@ fn the_checker_sees_imports_in_all_their_forms() {
         .collect();
     assert_eq!(refs, ["a", "c"]);
 }
+
+/// The line (1-based) of every `match` in `code` that has an arm naming a
+/// kind's variant and a wildcard arm (`_` or `_ if …`): the
+/// silent default a new kind would fall into instead of a compile error.
+fn wildcard_kind_matches(code: &str) -> Vec<usize> {
+    kind_matches(code).1
+}
+
+/// True when an arm's pattern names a kind's variant: of `VehicleKind`,
+/// or of an enum keyed by kind (`VehicleParams`, `Schema`, …).
+fn names_a_kind(pattern: &str) -> bool {
+    ["::Multirotor", "::FixedWing", "::Rover", "::Boat"]
+        .iter()
+        .any(|v| {
+            pattern.match_indices(v).any(|(i, _)| {
+                !pattern[i + v.len()..]
+                    .chars()
+                    .next()
+                    .is_some_and(|c| c.is_alphanumeric() || c == '_')
+            })
+        })
+}
+
+/// How many `match`es in `code` have an arm naming a kind's variant
+/// ([`names_a_kind`]), and the lines of those with a wildcard arm.
+fn kind_matches(code: &str) -> (usize, Vec<usize>) {
+    let mut seen = 0;
+    let b = code.as_bytes();
+    let mut found = Vec::new();
+    let is_ident = |c: u8| c.is_ascii_alphanumeric() || c == b'_';
+    let mut i = 0;
+    while let Some(k) = code[i..].find("match") {
+        let at = i + k;
+        i = at + 5;
+        if (at > 0 && is_ident(b[at - 1])) || b.get(at + 5).is_some_and(|&c| is_ident(c)) {
+            continue;
+        }
+        // The body: the first `{` outside brackets after the scrutinee.
+        let mut j = at + 5;
+        let mut depth = 0i32;
+        while j < b.len() && !(depth == 0 && b[j] == b'{') {
+            match b[j] {
+                b'(' | b'[' => depth += 1,
+                b')' | b']' => depth -= 1,
+                b';' if depth == 0 => break,
+                _ => {}
+            }
+            j += 1;
+        }
+        if j >= b.len() || b[j] != b'{' {
+            continue;
+        }
+        let mut patterns = Vec::new();
+        let mut pat = String::new();
+        let (mut in_pattern, mut block_arm, mut depth) = (true, false, 0i32);
+        let mut p = j + 1;
+        while p < b.len() {
+            let c = b[p];
+            if in_pattern {
+                if depth == 0 && c == b'=' && b.get(p + 1) == Some(&b'>') {
+                    patterns.push(pat.trim().to_string());
+                    pat.clear();
+                    in_pattern = false;
+                    p += 2;
+                    while p < b.len() && b[p].is_ascii_whitespace() {
+                        p += 1;
+                    }
+                    block_arm = b.get(p) == Some(&b'{');
+                    continue;
+                }
+                match c {
+                    b'(' | b'[' | b'{' => depth += 1,
+                    b')' | b']' => depth -= 1,
+                    b'}' if depth == 0 => break,
+                    b'}' => depth -= 1,
+                    _ => {}
+                }
+                pat.push(c as char);
+            } else {
+                match c {
+                    b'(' | b'[' | b'{' => depth += 1,
+                    b')' | b']' => depth -= 1,
+                    b'}' if depth == 0 => break,
+                    b'}' => {
+                        depth -= 1;
+                        if depth == 0 && block_arm {
+                            in_pattern = true;
+                            // An optional comma after the block.
+                            let mut q = p + 1;
+                            while q < b.len() && b[q].is_ascii_whitespace() {
+                                q += 1;
+                            }
+                            if b.get(q) == Some(&b',') {
+                                p = q;
+                            }
+                        }
+                    }
+                    b',' if depth == 0 => in_pattern = true,
+                    _ => {}
+                }
+            }
+            p += 1;
+        }
+        let names_kind = patterns.iter().any(|p| names_a_kind(p));
+        let wildcard = patterns.iter().any(|p| p == "_" || p.starts_with("_ if"));
+        seen += usize::from(names_kind);
+        if names_kind && wildcard {
+            found.push(code[..at].matches('\n').count() + 1);
+        }
+    }
+    (seen, found)
+}
+
+#[test]
+fn no_match_over_kinds_has_a_wildcard_arm() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    for dir in ["src", "crates/mavswarm-core/src", "crates/mavswarm-py/src"] {
+        rust_files(&root.join(dir), &mut files);
+    }
+    files.sort();
+    let (mut bad, mut seen) = (Vec::new(), 0);
+    for f in &files {
+        let code = code_of(&std::fs::read_to_string(f).expect("read"));
+        let (n, lines) = kind_matches(&code);
+        seen += n;
+        for line in lines {
+            bad.push(format!(
+                "{}:{line}",
+                f.strip_prefix(root).unwrap_or(f).display()
+            ));
+        }
+    }
+    // The kind seam's matches are there to be checked (vehicle/kind.rs,
+    // flavor.rs, params, the CLI…).
+    assert!(
+        seen >= 20,
+        "only {seen} matches over VehicleKind found: the scan is broken"
+    );
+    assert!(
+        bad.is_empty(),
+        "a match over VehicleKind with a `_` arm (a new kind would get this default silently; \
+         name every kind, docs/adding_a_vehicle_kind.md): {bad:?}"
+    );
+}
+
+#[test]
+fn the_wildcard_check_sees_a_default_over_kinds() {
+    let bad = "fn f(k: VehicleKind) -> u8 {\n    match k {\n        VehicleKind::Rover => { 1 }\n        \
+               VehicleKind::Boat => 2,\n        _ => 3,\n    }\n}\n";
+    assert_eq!(wildcard_kind_matches(bad), vec![2]);
+    let guarded = "fn f(k: VehicleKind) { match (k, x) { (VehicleKind::Rover, _) => a(), _ if x => b(), (_, _) => c() } }";
+    assert_eq!(wildcard_kind_matches(guarded), vec![1]);
+    let good = "fn f(k: VehicleKind) -> u8 {\n    match k {\n        VehicleKind::Rover | VehicleKind::Boat => 1,\n        \
+                VehicleKind::Multirotor => match m { Mode::A => 0, _ => 1 },\n        VehicleKind::FixedWing => 2,\n    }\n}\n";
+    assert_eq!(wildcard_kind_matches(good), Vec::<usize>::new());
+    let other = "fn g(m: Mode) { match m { Mode::A => {} _ => {} } }";
+    assert_eq!(wildcard_kind_matches(other), Vec::<usize>::new());
+}
