@@ -214,3 +214,19 @@ def test_attitude_targets_tilt_the_quads():
     assert w.set_attitude_targets([1], [0.0, 0.0, 0.0, 0.0], hover, check=False) == ["denied"]
     assert w.set_attitude_targets([1], [np.nan, 0.0, 0.0, 1.0], hover, check=False) == ["denied"]
     assert w.set_attitude_targets([1], [1.0, 0.0, 0.0, 0.0], np.nan, check=False) == ["denied"]
+
+
+def test_reset_records_again_and_leaves_other_files(tmp_path):
+    """reset() with a recording: the recording's own files are written
+    again from time 0; anything else in the directory stays."""
+    keep = tmp_path / "notes.txt"
+    keep.write_text("mine")
+    w = World(fleet=["quad:1"], seed=1, record=tmp_path)
+    w.run_until(2.0)
+    w.reset()
+    w.run_until(1.0)
+    w.close()
+    assert keep.read_text() == "mine"
+    rows = (tmp_path / "truth-1.csv").read_text().splitlines()
+    last_t = float(rows[-1].split(",")[0])
+    assert last_t <= 1.0 + 1e-9, rows[-1]

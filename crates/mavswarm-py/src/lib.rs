@@ -135,12 +135,26 @@ impl World {
         Ok(())
     }
 
-    fn command_all(&mut self, sysids: &[u8], cmds: &[Command]) -> PyResult<Vec<&'static str>> {
+    /// The same command to every vehicle of `sysids`.
+    fn command_all(&mut self, sysids: &[u8], cmd: Command) -> PyResult<Vec<&'static str>> {
+        self.command_each(sysids, std::iter::repeat(Some(cmd)))
+    }
+
+    /// One command per vehicle of `sysids`, through [`Agent::command`]
+    /// (which denies values outside the world bound); `None`, a target the
+    /// link would refuse to decode, is denied as well. Every sysid is
+    /// checked first.
+    fn command_each(
+        &mut self,
+        sysids: &[u8],
+        cmds: impl IntoIterator<Item = Option<Command>>,
+    ) -> PyResult<Vec<&'static str>> {
         let idx = self.indices(sysids)?;
+        let agents = &mut self.run.world.agents;
         Ok(idx
             .into_iter()
-            .zip(cmds.iter().cycle())
-            .map(|(i, &c)| outcome_name(self.run.world.agents[i].command(c)))
+            .zip(cmds)
+            .map(|(i, c)| outcome_name(c.map_or(Outcome::Denied, |c| agents[i].command(c))))
             .collect())
     }
 
@@ -156,6 +170,33 @@ impl World {
             self.events_dropped += extra as u64;
         }
     }
+}
+
+/// Removes the files a recording of `sysids` wrote into `dir` (truth,
+/// tlogs, events, summaries); a file that is not there is no error.
+fn remove_recording(dir: &Path, sysids: &[u8]) -> PyResult<()> {
+    use mavswarm::record::{EVENTS_FILE, SUMMARY_FILE, VEHICLES_FILE, tlog_path, truth_path};
+    let mut files = vec![
+        dir.join(EVENTS_FILE),
+        dir.join(SUMMARY_FILE),
+        dir.join(VEHICLES_FILE),
+    ];
+    for &s in sysids {
+        files.push(truth_path(dir, s));
+        files.push(tlog_path(dir, s));
+    }
+    for f in files {
+        match std::fs::remove_file(&f) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(PyRuntimeError::new_err(format!(
+                    "reset: cannot remove {}: {e}",
+                    f.display()
+                )));
+            }
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 /// The name of an outcome, as `mavswarm.World` returns it (`accepted`,
@@ -412,8 +453,9 @@ impl World {
             self.scenario.seed = seed;
         }
         if let Some(dir) = &self.record_dir {
-            // A new recording refuses to overwrite the files of the last.
-            let _ = std::fs::remove_dir_all(dir);
+            // A new recording refuses to overwrite the files of the last:
+            // those files go (and nothing else of the directory).
+            remove_recording(dir, self.run.sysids())?;
         }
         let (run, recording) = Self::build(&self.scenario, self.record_dir.as_deref())?;
         self.run = run;
@@ -451,33 +493,29 @@ impl World {
 
     /// Arms each vehicle; one outcome name per sysid.
     fn arm(&mut self, sysids: Vec<u8>) -> PyResult<Vec<&'static str>> {
-        self.command_all(&sysids, &[Command::Arm])
+        self.command_all(&sysids, Command::Arm)
     }
 
     /// Disarms each vehicle (in the air only with `force`).
     #[pyo3(signature = (sysids, force=false))]
     fn disarm(&mut self, sysids: Vec<u8>, force: bool) -> PyResult<Vec<&'static str>> {
-        self.command_all(&sysids, &[Command::Disarm { force }])
+        self.command_all(&sysids, Command::Disarm { force })
     }
 
     /// Takes off to `alt_m` above home (None: the vehicle's default).
     #[pyo3(signature = (sysids, alt_m=None))]
     fn takeoff(&mut self, sysids: Vec<u8>, alt_m: Option<Real>) -> PyResult<Vec<&'static str>> {
-        let c = Command::Takeoff { alt_rel_m: alt_m };
-        if !c.within_bounds() {
-            return Ok(vec![outcome_name(Outcome::Denied); sysids.len()]);
-        }
-        self.command_all(&sysids, &[c])
+        self.command_all(&sysids, Command::Takeoff { alt_rel_m: alt_m })
     }
 
     /// Lands where the vehicle is.
     fn land(&mut self, sysids: Vec<u8>) -> PyResult<Vec<&'static str>> {
-        self.command_all(&sysids, &[Command::Land])
+        self.command_all(&sysids, Command::Land)
     }
 
     /// Returns to launch.
     fn return_to_launch(&mut self, sysids: Vec<u8>) -> PyResult<Vec<&'static str>> {
-        self.command_all(&sysids, &[Command::ReturnToLaunch])
+        self.command_all(&sysids, Command::ReturnToLaunch)
     }
 
     /// Changes the flight mode (`guided`/`offboard`, `mission`/`auto`,
@@ -489,7 +527,7 @@ impl World {
                  mission, auto, takeoff, land, return_to_launch, rtl, hold, loiter, orbit or follow)"
             ))
         })?;
-        self.command_all(&sysids, &[Command::SetMode(m)])
+        self.command_all(&sysids, Command::SetMode(m))
     }
 
     /// Position targets, NED m, one row per sysid (a little-endian float64
@@ -510,7 +548,7 @@ impl World {
                 })
             })
             .collect();
-        self.setpoints(&sysids, &cmds)
+        self.command_each(&sysids, cmds.into_iter().map(Some))
     }
 
     /// Velocity targets, NED m/s, as `set_position_targets`.
@@ -529,7 +567,7 @@ impl World {
                 })
             })
             .collect();
-        self.setpoints(&sysids, &cmds)
+        self.command_each(&sysids, cmds.into_iter().map(Some))
     }
 
     /// Attitude targets, as SET_ATTITUDE_TARGET with an attitude: one
@@ -574,15 +612,7 @@ impl World {
                 })
             })
             .collect();
-        let idx = self.indices(&sysids)?;
-        Ok(idx
-            .into_iter()
-            .zip(cmds)
-            .map(|(i, c)| match c {
-                Some(c) if c.within_bounds() => outcome_name(self.run.world.agents[i].command(c)),
-                _ => outcome_name(Outcome::Denied),
-            })
-            .collect())
+        self.command_each(&sysids, cmds)
     }
 
     /// Replaces the mission of `sysid` with `items`: each a tuple
@@ -673,23 +703,6 @@ impl World {
 
     fn __len__(&self) -> usize {
         self.run.world.agents.len()
-    }
-}
-
-impl World {
-    fn setpoints(&mut self, sysids: &[u8], cmds: &[Command]) -> PyResult<Vec<&'static str>> {
-        let idx = self.indices(sysids)?;
-        Ok(idx
-            .into_iter()
-            .zip(cmds)
-            .map(|(i, c)| {
-                if c.within_bounds() {
-                    outcome_name(self.run.world.agents[i].command(*c))
-                } else {
-                    outcome_name(Outcome::Denied)
-                }
-            })
-            .collect())
     }
 }
 
