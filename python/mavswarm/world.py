@@ -117,8 +117,16 @@ class World:
     `seed` replaces the scenario's seed. `record="dir"` records the run
     (truth.csv at the scenario's truth rate, events.jsonl) as
     `batch --record` does; `close()` completes the files.
-    `links` (MAVLink links for chosen vehicles, in lockstep) is not built
-    yet: giving it raises NotImplementedError.
+    `links=[1, 2]` opens both MAVLink links (GCS and API) of those
+    vehicles, in lockstep: what a client sends is handled before the next
+    tick, and the telemetry due goes out after each, so a MAVSDK or
+    pymavlink script can fly them while this process steps the world
+    (nothing answers between `step()` calls, and the vehicles see only
+    simulated time). `ports="plan"` (the default) puts them on the port
+    plan, PX4's ports for a fleet as `mavswarm run` does (vehicle i's GCS
+    link streams to 14550, its API link to 14540 + i); `ports="os"` binds
+    ports the OS picks, with no fixed remote: each link answers the peers
+    that send to it. `link_ports()` lists what was bound.
     """
 
     def __init__(
@@ -129,9 +137,8 @@ class World:
         physics_rate_hz: float | None = None,
         record: str | os.PathLike[str] | None = None,
         links: Sequence[int] | None = None,
+        ports: str | None = None,
     ):
-        if links:
-            raise NotImplementedError("World(links=...): MAVLink links on an in-process world are not built yet")
         if isinstance(fleet, str):
             fleet = [fleet]
         self._w = _world.World(
@@ -140,6 +147,8 @@ class World:
             seed=seed,
             physics_rate_hz=physics_rate_hz,
             record=None if record is None else os.fspath(record),
+            links=None if links is None else [int(i) for i in links],
+            ports=ports,
         )
         self.sysids = np.frombuffer(self._w.sysids(), dtype="u1").copy()
 
@@ -162,6 +171,21 @@ class World:
 
     def __len__(self) -> int:
         return len(self._w)
+
+    def link_ports(self) -> list[dict[str, Any]]:
+        """The bound ports of each linked vehicle (`links=`): one dict per
+        vehicle with `sysid` and `gcs_local`, `gcs_remote`, `api_local`,
+        `api_remote` as `(host, port)` (a remote port 0: no fixed remote,
+        the link answers the peers that send to it)."""
+
+        def addr(a: str) -> tuple[str, int]:
+            host, port = a.rsplit(":", 1)
+            return host, int(port)
+
+        return [
+            {"sysid": s, "gcs_local": addr(gl), "gcs_remote": addr(gr), "api_local": addr(al), "api_remote": addr(ar)}
+            for s, gl, gr, al, ar in self._w.link_ports()
+        ]
 
     def step(self, ticks: int = 1) -> None:
         """Steps `ticks` physics ticks (without the GIL, on the world's

@@ -38,4 +38,7 @@ pub enum LinkError {
         /// A hint for the usual cause.
         hint: &'static str,
     },
+    /// The runtime that receives on the links could not start.
+    #[error("cannot start the MAVLink links' runtime: {0}")]
+    Runtime(std::io::Error),
 }

@@ -377,7 +377,7 @@ pub fn run_one_tapped(
         state_hash: 0,
     };
     for _ in 0..ticks {
-        run.tick(tap, None);
+        run.tick(tap, None, None);
         let world = &run.world;
         let now = world.time_s();
         for (i, a) in world.agents.iter().enumerate() {

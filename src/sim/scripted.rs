@@ -8,6 +8,7 @@ use crate::math::Real;
 use crate::scenario::Scenario;
 use crate::scenario::faults::FaultRunner;
 use crate::scenario::script::ScriptRunner;
+use crate::sim::runner::Lockstep;
 use crate::sim::tap::{Tap, VehicleTapState};
 use crate::vehicle::Event;
 use crate::world::World;
@@ -60,32 +61,51 @@ impl ScriptedRun {
         self.script.done()
     }
 
-    /// One tick: the script and faults due, the world's step, then the
-    /// truth rows and events due into `tap`. Each vehicle's events are
-    /// taken when there is a tap or an `events` list to take them into
-    /// (`(sysid, time_s, event)`, in fleet order), and left with the
-    /// vehicle otherwise.
+    /// One tick: the messages the `links` received since the last one,
+    /// the script and faults due, the world's step, the truth rows and
+    /// events due into `tap`, then the linked vehicles' telemetry. Each
+    /// vehicle's events are taken when there is a tap or an `events` list
+    /// to take them into (`(sysid, time_s, event)`, in fleet order), and
+    /// left with the vehicle otherwise (a linked vehicle's telemetry takes
+    /// them after they are copied).
     #[inline]
-    pub fn tick(&mut self, tap: Option<&Tap>, mut events: Option<&mut Vec<(u8, Real, Event)>>) {
+    pub fn tick(
+        &mut self,
+        tap: Option<&Tap>,
+        mut events: Option<&mut Vec<(u8, Real, Event)>>,
+        mut links: Option<&mut Lockstep>,
+    ) {
+        if let Some(l) = links.as_deref_mut() {
+            l.before_tick(&mut self.world, tap);
+        }
         self.script.apply_due(&mut self.world);
         self.faults.apply_due(&mut self.world);
         self.world.step();
-        if tap.is_none() && events.is_none() {
+        if tap.is_none() && events.is_none() && links.is_none() {
             return;
         }
         let agents = self.world.agents.iter_mut().zip(&self.sysids);
-        for ((a, &sysid), st) in agents.zip(&mut self.rec) {
+        for (i, ((a, &sysid), st)) in agents.zip(&mut self.rec).enumerate() {
             if let Some(tap) = tap {
                 tap.after_step(sysid, a, &self.frame, st);
                 tap.flush_events(sysid, st);
             }
+            let linked = links.as_deref().is_some_and(|l| l.has(i));
             match events.as_deref_mut() {
+                Some(out) if linked => {
+                    let t = a.time_s();
+                    out.extend(a.pending_events().iter().map(|e| (sysid, t, e.clone())));
+                }
                 Some(out) => {
                     let t = a.time_s();
                     out.extend(a.drain_events().map(|e| (sysid, t, e)));
                 }
+                None if linked => {}
                 None => a.drain_events().for_each(drop),
             }
+        }
+        if let Some(l) = links {
+            l.after_tick(&mut self.world, tap);
         }
     }
 }

@@ -20,6 +20,7 @@ use mavswarm::record::events::{EventLine, format_line};
 use mavswarm::record::truth::{landed_name, mode_name};
 use mavswarm::record::{RecordConfig, Recorder, WhenFull};
 use mavswarm::scenario::Scenario;
+use mavswarm::sim::runner::Lockstep;
 use mavswarm::sim::scripted::ScriptedRun;
 use mavswarm::sim::tap::{Tap, event_record};
 use mavswarm::vehicle::{Agent, Command, Event, FlightMode, MissionType, Outcome, Setpoint};
@@ -33,6 +34,10 @@ const KIND_CHARS: usize = 10;
 const MODE_CHARS: usize = 16;
 /// Characters of the `landed` field (numpy `U9`).
 const LANDED_CHARS: usize = 9;
+/// The `[link]` table of `ports="os"`: every linked vehicle's sockets on
+/// ports the OS picks, and no fixed remote (each link answers the peers
+/// that send to it).
+const OS_LINK_TABLE: &str = "\n[link]\ngcs_local_port = 0\napi_local_port = 0\ngcs_remote = \"127.0.0.1:0\"\napi_remote_port = 0\n";
 /// Most events kept between two calls of `events()`; older ones are
 /// dropped (and counted) so that a script that never reads them cannot
 /// grow the process without bound.
@@ -63,6 +68,8 @@ struct World {
     record_dir: Option<PathBuf>,
     recording: Option<Recording>,
     names: std::cell::RefCell<Names>,
+    /// The MAVLink links of the vehicles `links=` chose.
+    links: Option<Lockstep>,
 }
 
 fn config_err(e: impl std::fmt::Display) -> PyErr {
@@ -162,7 +169,7 @@ impl World {
         let tap = self.recording.as_ref().map(|r| &r.tap);
         let (run, events) = (&mut self.run, &mut self.events);
         for _ in 0..ticks {
-            run.tick(tap, Some(events));
+            run.tick(tap, Some(events), self.links.as_mut());
         }
         if self.events.len() > MAX_EVENTS {
             let extra = self.events.len() - MAX_EVENTS;
@@ -329,14 +336,30 @@ impl World {
     /// replaces the scenario's; `record` is a directory that receives the
     /// truth rows and events as `batch --record` writes a run.
     #[new]
-    #[pyo3(signature = (scenario=None, fleet=None, seed=None, physics_rate_hz=None, record=None))]
+    #[pyo3(signature = (scenario=None, fleet=None, seed=None, physics_rate_hz=None, record=None, links=None, ports=None))]
     fn new(
         scenario: Option<PathBuf>,
         fleet: Option<Vec<String>>,
         seed: Option<u64>,
         physics_rate_hz: Option<Real>,
         record: Option<PathBuf>,
+        links: Option<Vec<u8>>,
+        ports: Option<&str>,
     ) -> PyResult<Self> {
+        let link_table = match ports {
+            None | Some("plan") => "",
+            Some("os") if scenario.is_some() => {
+                return Err(PyValueError::new_err(
+                    "ports: a scenario's ports come from its [link] table (gcs_local_port = 0, api_local_port = 0 for ports the OS picks)",
+                ));
+            }
+            Some("os") => OS_LINK_TABLE,
+            Some(other) => {
+                return Err(PyValueError::new_err(format!(
+                    "ports: expected \"plan\" (the port plan, PX4's ports by default) or \"os\" (ports the OS picks), got {other:?}"
+                )));
+            }
+        };
         let mut s = match (scenario, fleet) {
             (Some(path), None) => {
                 if physics_rate_hz.is_some() {
@@ -354,7 +377,7 @@ impl World {
                         PHYSICS_RATE_HZ.0, PHYSICS_RATE_HZ.1
                     )));
                 }
-                let text = format!("fleet = []\n\n[sim]\nphysics_rate_hz = {rate:?}\n");
+                let text = format!("fleet = []\n\n[sim]\nphysics_rate_hz = {rate:?}\n{link_table}");
                 let cwd =
                     std::env::current_dir().map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
                 Scenario::parse(&cwd.join("<fleet>"), &text, &fleet).map_err(config_err)?
@@ -370,6 +393,23 @@ impl World {
             s.seed = seed;
         }
         let (run, recording) = Self::build(&s, record.as_deref())?;
+        let links = match links {
+            None => None,
+            Some(sysids) => {
+                let mut idx = Vec::with_capacity(sysids.len());
+                for id in sysids {
+                    let i = s.vehicles.iter().position(|v| v.sysid == id);
+                    let i = i.ok_or_else(|| {
+                        PyKeyError::new_err(format!("links: no vehicle with sysid {id}"))
+                    })?;
+                    idx.push(i);
+                }
+                let mut l = Lockstep::bind(&s, &run.world, &idx)
+                    .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+                l.set_tap(recording.is_some());
+                Some(l)
+            }
+        };
         let mut w = Self {
             scenario: s,
             run,
@@ -379,6 +419,7 @@ impl World {
             record_dir: record,
             recording,
             names: Default::default(),
+            links,
         };
         w.reindex();
         Ok(w)
@@ -459,6 +500,10 @@ impl World {
         }
         let (run, recording) = Self::build(&self.scenario, self.record_dir.as_deref())?;
         self.run = run;
+        if let Some(l) = &mut self.links {
+            l.rebuild(&self.scenario, &self.run.world);
+            l.set_tap(recording.is_some());
+        }
         self.recording = recording;
         self.events.clear();
         self.reindex();
@@ -689,6 +734,26 @@ impl World {
         }
         let g = self.run.world.frame().to_geo(&p);
         Ok((g.lat_deg, g.lon_deg))
+    }
+
+    /// The bound ports of each linked vehicle: `(sysid, gcs_local,
+    /// gcs_remote, api_local, api_remote)` as `"ip:port"` strings (a remote
+    /// port 0: the link answers only the peers that send to it).
+    fn link_ports(&self) -> Vec<(u8, String, String, String, String)> {
+        self.links.as_ref().map_or_else(Vec::new, |l| {
+            l.ports()
+                .into_iter()
+                .map(|p| {
+                    (
+                        p.sysid,
+                        p.gcs_local.to_string(),
+                        p.gcs_remote.to_string(),
+                        p.api_local.to_string(),
+                        p.api_remote.to_string(),
+                    )
+                })
+                .collect()
+        })
     }
 
     /// The world's state hash (as `batch` prints it).

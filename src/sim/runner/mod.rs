@@ -291,10 +291,12 @@ mod commands;
 mod describe;
 mod fleet_edit;
 mod impair;
+mod lockstep;
 mod run_loop;
 mod slots;
 mod view;
 
+pub use lockstep::{LinkPorts, Lockstep};
 use slots::{Slot, bind_links, endpoint};
 
 impl Runner {
@@ -480,28 +482,7 @@ impl Runner {
             if let Some(tap) = tap {
                 tap.after_step(slot.endpoint.sysid, agent, &frame, &mut slot.rec);
             }
-            // One scratch list per thread, not per vehicle: the messages
-            // of a tick are sent before the next vehicle's are made.
-            TICK_OUT.with_borrow_mut(|out| {
-                out.clear();
-                slot.endpoint.tick(agent, out);
-                if agent.faults().mavlink_lost {
-                    // The link is cut (an injected MAVLink signal failure):
-                    // nothing leaves the vehicle.
-                    out.clear();
-                }
-                for (sel, msg) in out.iter() {
-                    Self::send(&mut slot.links, slot.endpoint.sysid, *sel, msg);
-                }
-            });
-            if let Some(tap) = tap {
-                slots::drain_taps(tap, slot.endpoint.sysid, agent.time_s(), &mut slot.links);
-            }
-            for l in &mut slot.links {
-                l.set_time(link_t);
-                l.flush();
-                l.flush_due();
-            }
+            slot.telemetry(agent, tap, link_t);
         });
         if let Some(tap) = &self.tap {
             // Events in fleet order, whatever thread stepped each vehicle.

@@ -3,11 +3,13 @@
 
 use std::net::SocketAddr;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
 
 use super::{INBOUND_QUEUE, Runner};
+use crate::env::geodesy::LocalFrame;
 use crate::link::codec::Frame;
 use crate::link::dialect::{MavMessage, MavResult};
 use crate::link::ids::{LinkIndex, SystemId, reply_target};
@@ -97,6 +99,97 @@ fn clears_cut(frame: &Frame) -> bool {
     }
 }
 
+/// Handles one inbound message of `slot`, whose vehicle is `agent`: the
+/// replies are queued on its links, and with a `tap` the frame, the
+/// command records and the replies go into the recording (`events`
+/// counts the records).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn handle_inbound(
+    slot: &mut Slot,
+    agent: &mut Agent,
+    frame: &LocalFrame,
+    tap: Option<&Tap>,
+    events: &AtomicU64,
+    m: Inbound,
+    now: std::time::Instant,
+    out: &mut Vec<(LinkSel, MavMessage)>,
+) {
+    let links = &mut slot.links;
+    links[m.link.get()].note_peer(m.from, now);
+    let ep = &mut slot.endpoint;
+    // A cut link (an injected MAVLink signal failure) hears only the
+    // command that clears it, and answers nothing else.
+    if agent.faults().mavlink_lost && !clears_cut(&m.frame) {
+        links[m.link.get()]
+            .counters
+            .rx_cut
+            .fetch_add(1, Ordering::Relaxed);
+        return;
+    }
+    let t = agent.time_s();
+    if let (Some(tap), Some(raw)) = (tap, &m.raw) {
+        tap.sink.frame(ep.sysid, t, raw);
+    }
+    out.clear();
+    match &m.frame {
+        Frame::Message(msg) => ep.handle(agent, &m.header, msg, m.link.get(), out),
+        Frame::UnknownCommand(u) => {
+            if ep.unknown_command(u) {
+                if let Some(tap) = tap {
+                    tap.sink
+                        .event(ep.sysid, t, tap::unknown_command_record(u.command));
+                }
+                let to = reply_target(&m.header);
+                let result = MavResult::MAV_RESULT_UNSUPPORTED as u8;
+                links[m.link.get()].send_raw_ack(ep.sysid, AUTOPILOT_COMPID, u.command, result, to);
+            }
+        }
+    }
+    for (sel, msg) in out.iter() {
+        Runner::send(links, ep.sysid, *sel, msg);
+    }
+    if let Some(tap) = tap {
+        let recs = out.iter().filter_map(|(_, m)| {
+            tap::command_record(m).or_else(|| tap::mission_uploaded_record(m, agent, frame))
+        });
+        for msg in recs {
+            tap.sink.event(ep.sysid, t, msg);
+            events.fetch_add(1, Ordering::Relaxed);
+        }
+        drain_taps(tap, ep.sysid, t, links);
+    }
+}
+
+impl Slot {
+    /// After its vehicle's step: the telemetry due this tick, queued on the
+    /// links (nothing while the link is cut), handed to the recording, and
+    /// flushed with the links' clock at `link_t`.
+    pub(super) fn telemetry(&mut self, agent: &mut Agent, tap: Option<&Tap>, link_t: f64) {
+        // One scratch list per thread, not per vehicle: the messages of a
+        // tick are sent before the next vehicle's are made.
+        super::TICK_OUT.with_borrow_mut(|out| {
+            out.clear();
+            self.endpoint.tick(agent, out);
+            if agent.faults().mavlink_lost {
+                // The link is cut (an injected MAVLink signal failure):
+                // nothing leaves the vehicle.
+                out.clear();
+            }
+            for (sel, msg) in out.iter() {
+                Runner::send(&mut self.links, self.endpoint.sysid, *sel, msg);
+            }
+        });
+        if let Some(tap) = tap {
+            drain_taps(tap, self.endpoint.sysid, agent.time_s(), &mut self.links);
+        }
+        for l in &mut self.links {
+            l.set_time(link_t);
+            l.flush();
+            l.flush_due();
+        }
+    }
+}
+
 impl Runner {
     pub(super) fn send(links: &mut [UdpLink; 2], sysid: u8, sel: LinkSel, msg: &MavMessage) {
         match sel {
@@ -158,59 +251,16 @@ impl Runner {
         out: &mut Vec<(LinkSel, MavMessage)>,
     ) {
         let frame = *self.world.frame();
-        let slot = &mut self.slots[i];
-        let links = &mut slot.links;
-        links[m.link.get()].note_peer(m.from, now);
-        let (agent, ep) = (&mut self.world.agents[i], &mut slot.endpoint);
-        // A cut link (an injected MAVLink signal failure) hears only the
-        // command that clears it, and answers nothing else.
-        if agent.faults().mavlink_lost && !clears_cut(&m.frame) {
-            links[m.link.get()]
-                .counters
-                .rx_cut
-                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            return;
-        }
-        let t = agent.time_s();
-        if let (Some(tap), Some(raw)) = (&self.tap, &m.raw) {
-            tap.sink.frame(ep.sysid, t, raw);
-        }
-        out.clear();
-        match &m.frame {
-            Frame::Message(msg) => ep.handle(agent, &m.header, msg, m.link.get(), out),
-            Frame::UnknownCommand(u) => {
-                if ep.unknown_command(u) {
-                    if let Some(tap) = &self.tap {
-                        tap.sink
-                            .event(ep.sysid, t, tap::unknown_command_record(u.command));
-                    }
-                    let to = reply_target(&m.header);
-                    let result = MavResult::MAV_RESULT_UNSUPPORTED as u8;
-                    links[m.link.get()].send_raw_ack(
-                        ep.sysid,
-                        AUTOPILOT_COMPID,
-                        u.command,
-                        result,
-                        to,
-                    );
-                }
-            }
-        }
-        for (sel, msg) in out.iter() {
-            Self::send(links, ep.sysid, *sel, msg);
-        }
-        if let Some(tap) = &self.tap {
-            let recs = out.iter().filter_map(|(_, m)| {
-                tap::command_record(m).or_else(|| tap::mission_uploaded_record(m, agent, &frame))
-            });
-            for msg in recs {
-                tap.sink.event(ep.sysid, t, msg);
-                self.live
-                    .events
-                    .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            }
-            drain_taps(tap, ep.sysid, t, links);
-        }
+        handle_inbound(
+            &mut self.slots[i],
+            &mut self.world.agents[i],
+            &frame,
+            self.tap.as_ref(),
+            &self.live.events,
+            m,
+            now,
+            out,
+        );
     }
 
     pub(super) fn rebuild_index(&mut self) {
