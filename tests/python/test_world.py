@@ -153,8 +153,8 @@ def test_bad_worlds_name_what_is_wrong(tmp_path):
         World(scenario=bad)
     with pytest.raises(ValueError, match="either"):
         World(fleet=["quad:1"], scenario=bad)
-    with pytest.raises(NotImplementedError):
-        World(fleet=["quad:1"], links=[1])
+    with pytest.raises(ValueError, match="ports: a scenario's ports come from its"):
+        World(scenario=SCENARIO, links=[1], ports="os")
 
 
 def test_mission_upload_flies_and_lands():

@@ -262,51 +262,86 @@ fn put_ucs4(out: &mut Vec<u8>, s: &str, chars: usize) {
 
 /// The UCS-4 encodings of the names rows carry (a few dozen static
 /// strings), kept once encoded: a row copies them instead of encoding them.
+/// Each field remembers its last name, which the next row mostly repeats.
 #[derive(Default)]
-struct Names(Vec<(NameKey, Box<[u8]>)>);
+struct Names {
+    encoded: Vec<(NameKey, Box<[u8]>)>,
+    last: [Option<usize>; 3],
+}
 
 /// A name's address and field width.
 type NameKey = (usize, usize);
 
 impl Names {
-    fn put(&mut self, out: &mut Vec<u8>, s: &'static str, chars: usize) {
+    /// Writes `s` into `out` (exactly `4 * chars` bytes) as field `field`
+    /// (0: kind, 1: mode, 2: landed) encodes it.
+    #[inline]
+    fn put(&mut self, out: &mut [u8], field: usize, s: &'static str, chars: usize) {
         let key = (s.as_ptr() as usize, chars);
-        if let Some((_, b)) = self.0.iter().find(|(k, _)| *k == key) {
-            out.extend_from_slice(b);
-            return;
+        let hit = match self.last[field] {
+            Some(i) if self.encoded[i].0 == key => i,
+            _ => {
+                let i = match self.encoded.iter().position(|(k, _)| *k == key) {
+                    Some(i) => i,
+                    None => {
+                        let mut b = Vec::with_capacity(4 * chars);
+                        put_ucs4(&mut b, s, chars);
+                        self.encoded.push((key, b.into_boxed_slice()));
+                        self.encoded.len() - 1
+                    }
+                };
+                self.last[field] = Some(i);
+                i
+            }
+        };
+        out.copy_from_slice(&self.encoded[hit].1);
+    }
+}
+
+/// Writes into a row, field after field.
+struct RowWriter<'a> {
+    row: &'a mut [u8],
+    at: usize,
+}
+
+impl RowWriter<'_> {
+    #[inline]
+    fn take(&mut self, n: usize) -> &mut [u8] {
+        let s = &mut self.row[self.at..self.at + n];
+        self.at += n;
+        s
+    }
+
+    #[inline]
+    fn f64s(&mut self, xs: &[Real]) {
+        for (c, x) in self.take(8 * xs.len()).chunks_exact_mut(8).zip(xs) {
+            c.copy_from_slice(&x.to_le_bytes());
         }
-        let mut b = Vec::with_capacity(4 * chars);
-        put_ucs4(&mut b, s, chars);
-        out.extend_from_slice(&b);
-        self.0.push((key, b.into_boxed_slice()));
     }
 }
 
-fn put_f64s(out: &mut Vec<u8>, xs: &[Real]) {
-    for x in xs {
-        out.extend_from_slice(&x.to_le_bytes());
-    }
-}
-
-fn put_row(out: &mut Vec<u8>, names: &mut Names, sysid: u8, a: &Agent, estimate: bool) {
-    out.push(sysid);
-    names.put(out, a.kind().name(), KIND_CHARS);
+/// Writes one row of `a` into `row` (exactly [`ROW_BYTES`] bytes).
+fn put_row(row: &mut [u8], names: &mut Names, sysid: u8, a: &Agent, estimate: bool) {
+    let mut w = RowWriter { row, at: 0 };
+    w.take(1)[0] = sysid;
+    names.put(w.take(4 * KIND_CHARS), 0, a.kind().name(), KIND_CHARS);
     let pos = if estimate {
         a.estimate_pos_ned_m()
     } else {
         a.pos_ned_m()
     };
-    put_f64s(out, pos.as_slice());
-    put_f64s(out, a.vel_ned_mps().as_slice());
     let q = a.attitude();
-    put_f64s(out, &[q.w, q.i, q.j, q.k]);
     let (r, p, y) = q.euler_angles();
-    put_f64s(out, &[r.to_degrees(), p.to_degrees(), y.to_degrees()]);
-    put_f64s(out, a.rates_frd_radps().as_slice());
-    out.push(u8::from(a.armed()));
-    names.put(out, mode_name(a.mode()), MODE_CHARS);
-    names.put(out, landed_name(a.landed_state()), LANDED_CHARS);
-    put_f64s(out, &[a.battery().soc()]);
+    w.f64s(pos.as_slice());
+    w.f64s(a.vel_ned_mps().as_slice());
+    w.f64s(&[q.w, q.i, q.j, q.k]);
+    w.f64s(&[r.to_degrees(), p.to_degrees(), y.to_degrees()]);
+    w.f64s(a.rates_frd_radps().as_slice());
+    w.take(1)[0] = u8::from(a.armed());
+    names.put(w.take(4 * MODE_CHARS), 1, mode_name(a.mode()), MODE_CHARS);
+    names.put(w.take(4 * LANDED_CHARS), 2, landed_name(a.landed_state()), LANDED_CHARS);
+    w.f64s(&[a.battery().soc()]);
+    debug_assert_eq!(w.at, ROW_BYTES);
 }
 
 /// A 3-vector per sysid from a flat little-endian f64 buffer.
@@ -527,13 +562,16 @@ impl World {
                 "estimate: every vehicle needs its sensors on (a [fleet.sensors] preset in the scenario)",
             ));
         }
-        let mut out = Vec::with_capacity(ROW_BYTES * agents.len());
         let names = &mut *self.names.borrow_mut();
-        for (a, &sysid) in agents.iter().zip(self.run.sysids()) {
-            put_row(&mut out, names, sysid, a, estimate);
-        }
-        debug_assert_eq!(out.len(), ROW_BYTES * agents.len());
-        Ok(PyBytes::new(py, &out))
+        let sysids = self.run.sysids();
+        // Written straight into the bytes object: one pass, no copy.
+        PyBytes::new_with(py, ROW_BYTES * agents.len(), |out| {
+            let rows = out.chunks_exact_mut(ROW_BYTES);
+            for ((row, a), &sysid) in rows.zip(agents.iter()).zip(sysids) {
+                put_row(row, names, sysid, a, estimate);
+            }
+            Ok(())
+        })
     }
 
     /// Arms each vehicle; one outcome name per sysid.
