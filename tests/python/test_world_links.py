@@ -10,6 +10,8 @@ vehicles answer pymavlink between the steps Python takes.
 - After a takeoff commanded from Python, the LOCAL_POSITION_NED the link
   streams agrees with the World's truth within 0.1 m, 10 m up within
   0.5 m.
+- MAVSDK (4.x), in a thread, arms and takes off a linked vehicle while
+  the test steps the World at about real time; the World agrees.
 - Bad `links`/`ports` values are refused with an error that names them.
 """
 from __future__ import annotations
@@ -138,3 +140,56 @@ def test_bad_links_and_ports_are_refused():
         World(fleet=["quad:2"], links=[9], ports="os")
     with pytest.raises(ValueError, match="ports: expected"):
         World(fleet=["quad:2"], links=[1], ports="any")
+
+
+def test_mavsdk_takes_off_a_linked_vehicle_while_python_steps():
+    """MAVSDK (4.x) in a thread arms and takes off vehicle 1 of a World,
+    while this thread steps it at about real time (the pacing is the
+    test's, not something it asserts): in air, settled above 1 m, and the
+    World's truth shows the same height within 0.2 m."""
+    import asyncio
+    import threading
+
+    pytest.importorskip("mavsdk.asyncio", reason="MAVSDK 4.x (tests/python/requirements.txt)")
+    from mavsdk.asyncio.plugins.action import ActionAsync
+    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+    from mavsdk_util import first, mavsdk_gcs
+
+    w = World(fleet=["quad:2"], seed=1, links=[1], ports="os")
+    (p,) = w.link_ports()
+    result: dict = {}
+
+    async def body():
+        async with mavsdk_gcs(f"udpout://127.0.0.1:{p['api_local'][1]}") as m:
+            system = await m.first_autopilot(timeout_s=20.0)
+            assert system is not None, "MAVSDK found no autopilot"
+            act, tel = ActionAsync(system), TelemetryAsync(system)
+            assert await first(tel.subscribe_health, lambda h: h.is_armable, 10) is not None
+            await act.arm()
+            await act.takeoff()
+            assert await first(tel.subscribe_in_air, lambda a: a, 10) is True
+            pv = await first(tel.subscribe_position_velocity_ned,
+                             lambda pv: pv.position.down_m < -1.0 and abs(pv.velocity.down_m_s) < 0.1, 25)
+            assert pv is not None, "takeoff did not settle above 1 m"
+            result["down_m"] = pv.position.down_m
+
+    def client():
+        try:
+            asyncio.run(asyncio.wait_for(body(), 90))
+        except BaseException as e:  # noqa: BLE001 (handed to the main thread)
+            result["error"] = e
+
+    t = threading.Thread(target=client, daemon=True)
+    t.start()
+    start = time.monotonic()
+    while t.is_alive() and time.monotonic() - start < 100:
+        w.step(5)  # 20 ms simulated, then about 20 ms of wall time
+        time.sleep(max(0.0, start + w.time_s - time.monotonic()))
+    t.join(5)
+    if "error" in result:
+        raise result["error"]
+    st = w.state()
+    mine = st[st["sysid"] == 1][0]
+    assert mine["armed"] and mine["landed"] == "in_air"
+    assert abs(mine["position_ned_m"][2] - result["down_m"]) < 0.2
+    assert not st[st["sysid"] == 2][0]["armed"]
