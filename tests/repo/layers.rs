@@ -10,12 +10,14 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// The crates the core may depend on: maths, serde's derives, seeded
-/// generators, rayon, error types. `serde_json` is the neutral tree the
-/// params' name table walks (`params/table.rs`; it parses no text).
+/// generators, rayon, error types. `serde-content` is serde's data model
+/// as a value, the neutral tree the params' name table walks
+/// (`params/table.rs`; it parses no text, and no file format is in the
+/// core: not `serde_json`, not `toml`).
 const CORE_DEPENDENCIES: &[&str] = &[
     "nalgebra",
     "serde",
-    "serde_json",
+    "serde_content",
     "rayon",
     "thiserror",
     "rand",

@@ -339,7 +339,12 @@ fn put_row(row: &mut [u8], names: &mut Names, sysid: u8, a: &Agent, estimate: bo
     w.f64s(a.rates_frd_radps().as_slice());
     w.take(1)[0] = u8::from(a.armed());
     names.put(w.take(4 * MODE_CHARS), 1, mode_name(a.mode()), MODE_CHARS);
-    names.put(w.take(4 * LANDED_CHARS), 2, landed_name(a.landed_state()), LANDED_CHARS);
+    names.put(
+        w.take(4 * LANDED_CHARS),
+        2,
+        landed_name(a.landed_state()),
+        LANDED_CHARS,
+    );
     w.f64s(&[a.battery().soc()]);
     debug_assert_eq!(w.at, ROW_BYTES);
 }

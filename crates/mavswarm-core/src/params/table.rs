@@ -3,10 +3,11 @@
 //! immediate effect. The mapping is documented in `docs/parameters.md`.
 //!
 //! The params structs are walked through serde's data model
-//! ([`serde_json::Value`] as the neutral tree; no file format is involved):
-//! maps come out in key order, so names and their order are stable.
+//! ([`serde_content::Value`] as the neutral tree; no file format is
+//! involved): struct fields and map keys are taken in key order, so names
+//! and their order are stable.
 
-use serde_json::Value;
+use serde_content::{Data, Number, Value};
 
 use crate::math::Real;
 use crate::params::MultirotorParams;
@@ -130,6 +131,93 @@ mod tests {
             assert!(!p.key.contains(' '), "{}: key {:?}", p.name, p.key);
         }
     }
+
+    #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+    #[serde(rename_all = "snake_case")]
+    enum Shape {
+        Round,
+        Square,
+    }
+
+    #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+    struct Arm {
+        length_m: f64,
+    }
+
+    #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+    struct Sample {
+        zeta: f64,
+        count: u32,
+        on: bool,
+        shape: Shape,
+        name: String,
+        pos_m: [f64; 3],
+        gain: Option<f64>,
+        none: Option<f64>,
+        arms: Vec<Arm>,
+    }
+
+    fn sample() -> Sample {
+        Sample {
+            zeta: 0.5,
+            count: 3,
+            on: true,
+            shape: Shape::Square,
+            name: "x".into(),
+            pos_m: [1.0, 2.0, 3.0],
+            gain: Some(4.0),
+            none: None,
+            arms: vec![Arm { length_m: 0.25 }],
+        }
+    }
+
+    #[test]
+    fn leaves_are_every_number_and_flag_in_key_order() {
+        let got: Vec<(String, LeafKind, Real)> = leaves(&sample())
+            .into_iter()
+            .map(|l| (l.key, l.kind, l.value))
+            .collect();
+        let want = [
+            ("arms[0].length_m", LeafKind::Real, 0.25),
+            ("count", LeafKind::Int, 3.0),
+            ("gain", LeafKind::Real, 4.0),
+            ("on", LeafKind::Bool, 1.0),
+            ("pos_m[0]", LeafKind::Real, 1.0),
+            ("pos_m[1]", LeafKind::Real, 2.0),
+            ("pos_m[2]", LeafKind::Real, 3.0),
+            ("zeta", LeafKind::Real, 0.5),
+        ];
+        let want: Vec<_> = want
+            .iter()
+            .map(|(k, t, v)| (k.to_string(), *t, *v))
+            .collect();
+        assert_eq!(got, want);
+    }
+
+    #[test]
+    fn with_leaf_changes_one_value_and_keeps_the_rest() {
+        let p = sample();
+        let set = |key, kind, v| with_leaf(&p, key, kind, v).expect(key);
+        assert_eq!(set("zeta", LeafKind::Real, 0.7).zeta, 0.7);
+        assert_eq!(set("count", LeafKind::Int, 5.4).count, 5);
+        assert!(!set("on", LeafKind::Bool, 0.0).on);
+        assert_eq!(set("pos_m[1]", LeafKind::Real, 9.0).pos_m, [1.0, 9.0, 3.0]);
+        assert_eq!(set("gain", LeafKind::Real, 2.0).gain, Some(2.0));
+        assert_eq!(
+            set("arms[0].length_m", LeafKind::Real, 0.3).arms[0].length_m,
+            0.3
+        );
+        let q = set("zeta", LeafKind::Real, 0.7);
+        assert_eq!(
+            (q.shape, q.name, q.none),
+            (Shape::Square, "x".to_string(), None)
+        );
+        // Unknown keys, a negative count and a name are refused.
+        assert!(with_leaf(&p, "nope", LeafKind::Real, 1.0).is_none());
+        assert!(with_leaf(&p, "pos_m[3]", LeafKind::Real, 1.0).is_none());
+        assert!(with_leaf(&p, "count", LeafKind::Int, -1.0).is_none());
+        assert!(with_leaf(&p, "name", LeafKind::Int, 1.0).is_none());
+    }
 }
 
 /// The type of a generated parameter.
@@ -156,58 +244,207 @@ pub struct Leaf {
     pub value: Real,
 }
 
-fn flatten(v: &Value, path: &str, out: &mut Vec<(String, LeafKind, Real)>) {
+/// A number's kind and value (`None` past f64's integers).
+fn number(n: &Number) -> (LeafKind, Real) {
+    match *n {
+        Number::F32(x) => (LeafKind::Real, Real::from(x)),
+        Number::F64(x) => (LeafKind::Real, x),
+        Number::I8(x) => (LeafKind::Int, Real::from(x)),
+        Number::U8(x) => (LeafKind::Int, Real::from(x)),
+        Number::I16(x) => (LeafKind::Int, Real::from(x)),
+        Number::U16(x) => (LeafKind::Int, Real::from(x)),
+        Number::I32(x) => (LeafKind::Int, Real::from(x)),
+        Number::U32(x) => (LeafKind::Int, Real::from(x)),
+        Number::I64(x) => (LeafKind::Int, x as Real),
+        Number::U64(x) => (LeafKind::Int, x as Real),
+        Number::I128(x) => (LeafKind::Int, x as Real),
+        Number::U128(x) => (LeafKind::Int, x as Real),
+        // A number type added to serde's model later: a real.
+        _ => (LeafKind::Real, Real::NAN),
+    }
+}
+
+/// `path.key`, or `key` at the top.
+fn child(path: &str, key: &str) -> String {
+    if path.is_empty() {
+        key.to_string()
+    } else {
+        format!("{path}.{key}")
+    }
+}
+
+/// The named children of a struct or a map with string keys, in key order.
+fn named<'v>(v: &'v Value<'_>) -> Vec<(&'v str, &'v Value<'v>)> {
+    let mut out: Vec<(&str, &Value)> = match v {
+        Value::Struct(s) => match &s.data {
+            Data::Struct { fields } => fields.iter().map(|(k, x)| (k.as_ref(), x)).collect(),
+            _ => Vec::new(),
+        },
+        Value::Map(m) => m
+            .iter()
+            .filter_map(|(k, x)| match k {
+                Value::String(k) => Some((k.as_ref(), x)),
+                _ => None,
+            })
+            .collect(),
+        _ => Vec::new(),
+    };
+    out.sort_by(|a, b| a.0.cmp(b.0));
+    out
+}
+
+fn flatten(v: &Value<'_>, path: &str, out: &mut Vec<(String, LeafKind, Real)>) {
     match v {
         Value::Number(n) => {
-            let kind = if n.is_f64() {
-                LeafKind::Real
-            } else {
-                LeafKind::Int
-            };
-            if let Some(x) = n.as_f64() {
-                out.push((path.to_string(), kind, x));
-            }
+            let (kind, x) = number(n);
+            out.push((path.to_string(), kind, x));
         }
         Value::Bool(b) => {
             out.push((path.to_string(), LeafKind::Bool, Real::from(u8::from(*b))));
         }
-        Value::Array(a) => {
+        Value::Seq(a) | Value::Tuple(a) => {
             for (i, x) in a.iter().enumerate() {
                 flatten(x, &format!("{path}[{i}]"), out);
             }
         }
-        Value::Object(t) => {
-            for (k, x) in t {
-                let p = if path.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{path}.{k}")
-                };
-                flatten(x, &p, out);
+        Value::Option(Some(x)) => flatten(x, path, out),
+        Value::Struct(s) => match &s.data {
+            Data::NewType { value } => flatten(value, path, out),
+            Data::Tuple { values } => {
+                for (i, x) in values.iter().enumerate() {
+                    flatten(x, &format!("{path}[{i}]"), out);
+                }
+            }
+            Data::Struct { .. } => {
+                for (k, x) in named(v) {
+                    flatten(x, &child(path, k), out);
+                }
+            }
+            Data::Unit => {}
+        },
+        Value::Map(_) => {
+            for (k, x) in named(v) {
+                flatten(x, &child(path, k), out);
             }
         }
-        Value::String(_) | Value::Null => {}
+        // An enum's data sits under its variant's name (as TOML writes a
+        // variant with data); a unit variant is a name, not a number.
+        Value::Enum(e) => match &e.data {
+            Data::Unit => {}
+            Data::NewType { value } => flatten(value, &child(path, &e.variant), out),
+            Data::Tuple { values } => {
+                let p = child(path, &e.variant);
+                for (i, x) in values.iter().enumerate() {
+                    flatten(x, &format!("{p}[{i}]"), out);
+                }
+            }
+            Data::Struct { fields } => {
+                let p = child(path, &e.variant);
+                let mut fields: Vec<_> = fields.iter().collect();
+                fields.sort_by(|a, b| a.0.cmp(&b.0));
+                for (k, x) in fields {
+                    flatten(x, &child(&p, k), out);
+                }
+            }
+        },
+        Value::Option(None) | Value::Unit | Value::Char(_) | Value::String(_) | Value::Bytes(_) => {
+        }
     }
 }
 
-/// The value at `key` (a leaf key path as [`leaves`] names it:
-/// `aero.c_l_alpha`, `airframe.inertia_kg_m2[0][1]`) in `v`.
-fn leaf_mut<'v>(v: &'v mut Value, key: &str) -> Option<&'v mut Value> {
+/// The child `name` of a struct or a string-keyed map.
+fn field_mut<'v, 'a>(v: &'v mut Value<'a>, name: &str) -> Option<&'v mut Value<'a>> {
+    match v {
+        Value::Struct(s) => match &mut s.data {
+            Data::Struct { fields } => fields.iter_mut().find(|(k, _)| k == name).map(|(_, x)| x),
+            _ => None,
+        },
+        Value::Map(m) => m
+            .iter_mut()
+            .find(|(k, _)| matches!(k, Value::String(k) if k == name))
+            .map(|(_, x)| x),
+        Value::Option(Some(x)) => field_mut(x, name),
+        _ => None,
+    }
+}
+
+/// Item `i` of a sequence, tuple or tuple struct.
+fn item_mut<'v, 'a>(v: &'v mut Value<'a>, i: usize) -> Option<&'v mut Value<'a>> {
+    match v {
+        Value::Seq(a) | Value::Tuple(a) => a.get_mut(i),
+        Value::Struct(s) => match &mut s.data {
+            Data::Tuple { values } => values.get_mut(i),
+            _ => None,
+        },
+        Value::Option(Some(x)) => item_mut(x, i),
+        _ => None,
+    }
+}
+
+/// The leaf at `key` (a key path as [`leaves`] names it: `aero.c_l_alpha`,
+/// `airframe.inertia_kg_m2[0][1]`) in `v`, through options and newtypes.
+fn leaf_mut<'v, 'a>(v: &'v mut Value<'a>, key: &str) -> Option<&'v mut Value<'a>> {
     let mut cur = v;
     for part in key.split('.') {
         let (name, mut rest) = part.split_at(part.find('[').unwrap_or(part.len()));
-        cur = cur.as_object_mut()?.get_mut(name)?;
+        cur = field_mut(cur, name)?;
         while let Some(r) = rest.strip_prefix('[') {
             let end = r.find(']')?;
             let i: usize = r[..end].parse().ok()?;
-            cur = cur.as_array_mut()?.get_mut(i)?;
+            cur = item_mut(cur, i)?;
             rest = &r[end + 1..];
         }
         if !rest.is_empty() {
             return None;
         }
     }
-    Some(cur)
+    Some(inner_mut(cur))
+}
+
+/// The value inside options and newtypes.
+fn inner_mut<'v, 'a>(v: &'v mut Value<'a>) -> &'v mut Value<'a> {
+    let wrapped = match &*v {
+        Value::Option(Some(_)) => true,
+        Value::Struct(s) => matches!(s.data, Data::NewType { .. }),
+        _ => false,
+    };
+    if !wrapped {
+        return v;
+    }
+    match v {
+        Value::Option(Some(x)) => inner_mut(x),
+        Value::Struct(s) => match &mut s.data {
+            Data::NewType { value } => inner_mut(value),
+            _ => unreachable!("a newtype, as checked"),
+        },
+        _ => unreachable!("an option or a newtype, as checked"),
+    }
+}
+
+/// `value` as the number type of `like`, or None when it does not fit.
+fn same_number(like: &Number, value: Real) -> Option<Number> {
+    let i = value.round();
+    macro_rules! int {
+        ($v:ident, $t:ty) => {{
+            let ok = i >= <$t>::MIN as Real && i <= <$t>::MAX as Real;
+            ok.then(|| Number::$v(i as $t))
+        }};
+    }
+    match like {
+        Number::F32(_) => Some(Number::F32(value as f32)),
+        Number::F64(_) => Some(Number::F64(value)),
+        Number::I8(_) => int!(I8, i8),
+        Number::U8(_) => int!(U8, u8),
+        Number::I16(_) => int!(I16, i16),
+        Number::U16(_) => int!(U16, u16),
+        Number::I32(_) => int!(I32, i32),
+        Number::U32(_) => int!(U32, u32),
+        Number::I64(_) => int!(I64, i64),
+        Number::U64(_) => int!(U64, u64),
+        Number::I128(_) => int!(I128, i128),
+        Number::U128(_) => int!(U128, u128),
+        _ => None,
+    }
 }
 
 /// Unit suffixes dropped from key names to make parameter names.
@@ -295,7 +532,7 @@ fn short(key: &str) -> String {
 /// made unique with a numeric suffix). The order and names are stable for a
 /// given params schema.
 pub fn leaves<T: serde::Serialize>(params: &T) -> Vec<Leaf> {
-    let Ok(v) = serde_json::to_value(params) else {
+    let Ok(v) = serde_content::Serializer::new().serialize(params) else {
         return Vec::new();
     };
     let mut raw = Vec::new();
@@ -329,12 +566,19 @@ pub fn with_leaf<T: serde::Serialize + serde::de::DeserializeOwned>(
     kind: LeafKind,
     value: Real,
 ) -> Option<T> {
-    let mut v = serde_json::to_value(params).ok()?;
-    let new = match kind {
-        LeafKind::Real => Value::from(value),
-        LeafKind::Int => Value::from(value.round() as i64),
-        LeafKind::Bool => Value::Bool(value >= 0.5),
+    let mut v = serde_content::Serializer::new().serialize(params).ok()?;
+    let leaf = leaf_mut(&mut v, key)?;
+    *leaf = match (kind, &*leaf) {
+        (LeafKind::Bool, _) => Value::Bool(value >= 0.5),
+        (LeafKind::Real, Value::Number(n)) if matches!(n, Number::F32(_) | Number::F64(_)) => {
+            Value::Number(same_number(n, value)?)
+        }
+        (LeafKind::Int, Value::Number(n)) => Value::Number(same_number(n, value)?),
+        (LeafKind::Real, _) => Value::Number(Number::F64(value)),
+        (LeafKind::Int, _) => Value::Number(Number::I64(value.round() as i64)),
     };
-    *leaf_mut(&mut v, key)? = new;
-    serde_json::from_value(v).ok()
+    serde_content::Deserializer::new(v)
+        .coerce_numbers()
+        .deserialize()
+        .ok()
 }
