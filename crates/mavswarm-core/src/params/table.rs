@@ -118,107 +118,6 @@ pub const MULTIROTOR: &[ParamSpec<MultirotorParams>] = &[
     real!("MC_TKO_SPD", control.takeoff_speed_mps),
 ];
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn names_fit_mavlink_and_are_unique() {
-        let mut seen = std::collections::HashSet::new();
-        for p in MULTIROTOR {
-            assert!(p.name.len() <= 16, "{}", p.name);
-            assert!(seen.insert(p.name), "duplicate {}", p.name);
-            assert!(!p.key.contains(' '), "{}: key {:?}", p.name, p.key);
-        }
-    }
-
-    #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-    #[serde(rename_all = "snake_case")]
-    enum Shape {
-        Round,
-        Square,
-    }
-
-    #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-    struct Arm {
-        length_m: f64,
-    }
-
-    #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-    struct Sample {
-        zeta: f64,
-        count: u32,
-        on: bool,
-        shape: Shape,
-        name: String,
-        pos_m: [f64; 3],
-        gain: Option<f64>,
-        none: Option<f64>,
-        arms: Vec<Arm>,
-    }
-
-    fn sample() -> Sample {
-        Sample {
-            zeta: 0.5,
-            count: 3,
-            on: true,
-            shape: Shape::Square,
-            name: "x".into(),
-            pos_m: [1.0, 2.0, 3.0],
-            gain: Some(4.0),
-            none: None,
-            arms: vec![Arm { length_m: 0.25 }],
-        }
-    }
-
-    #[test]
-    fn leaves_are_every_number_and_flag_in_key_order() {
-        let got: Vec<(String, LeafKind, Real)> = leaves(&sample())
-            .into_iter()
-            .map(|l| (l.key, l.kind, l.value))
-            .collect();
-        let want = [
-            ("arms[0].length_m", LeafKind::Real, 0.25),
-            ("count", LeafKind::Int, 3.0),
-            ("gain", LeafKind::Real, 4.0),
-            ("on", LeafKind::Bool, 1.0),
-            ("pos_m[0]", LeafKind::Real, 1.0),
-            ("pos_m[1]", LeafKind::Real, 2.0),
-            ("pos_m[2]", LeafKind::Real, 3.0),
-            ("zeta", LeafKind::Real, 0.5),
-        ];
-        let want: Vec<_> = want
-            .iter()
-            .map(|(k, t, v)| (k.to_string(), *t, *v))
-            .collect();
-        assert_eq!(got, want);
-    }
-
-    #[test]
-    fn with_leaf_changes_one_value_and_keeps_the_rest() {
-        let p = sample();
-        let set = |key, kind, v| with_leaf(&p, key, kind, v).expect(key);
-        assert_eq!(set("zeta", LeafKind::Real, 0.7).zeta, 0.7);
-        assert_eq!(set("count", LeafKind::Int, 5.4).count, 5);
-        assert!(!set("on", LeafKind::Bool, 0.0).on);
-        assert_eq!(set("pos_m[1]", LeafKind::Real, 9.0).pos_m, [1.0, 9.0, 3.0]);
-        assert_eq!(set("gain", LeafKind::Real, 2.0).gain, Some(2.0));
-        assert_eq!(
-            set("arms[0].length_m", LeafKind::Real, 0.3).arms[0].length_m,
-            0.3
-        );
-        let q = set("zeta", LeafKind::Real, 0.7);
-        assert_eq!(
-            (q.shape, q.name, q.none),
-            (Shape::Square, "x".to_string(), None)
-        );
-        // Unknown keys, a negative count and a name are refused.
-        assert!(with_leaf(&p, "nope", LeafKind::Real, 1.0).is_none());
-        assert!(with_leaf(&p, "pos_m[3]", LeafKind::Real, 1.0).is_none());
-        assert!(with_leaf(&p, "count", LeafKind::Int, -1.0).is_none());
-        assert!(with_leaf(&p, "name", LeafKind::Int, 1.0).is_none());
-    }
-}
 
 /// The type of a generated parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -581,4 +480,106 @@ pub fn with_leaf<T: serde::Serialize + serde::de::DeserializeOwned>(
         .coerce_numbers()
         .deserialize()
         .ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_fit_mavlink_and_are_unique() {
+        let mut seen = std::collections::HashSet::new();
+        for p in MULTIROTOR {
+            assert!(p.name.len() <= 16, "{}", p.name);
+            assert!(seen.insert(p.name), "duplicate {}", p.name);
+            assert!(!p.key.contains(' '), "{}: key {:?}", p.name, p.key);
+        }
+    }
+
+    #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+    #[serde(rename_all = "snake_case")]
+    enum Shape {
+        Round,
+        Square,
+    }
+
+    #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+    struct Arm {
+        length_m: f64,
+    }
+
+    #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+    struct Sample {
+        zeta: f64,
+        count: u32,
+        on: bool,
+        shape: Shape,
+        name: String,
+        pos_m: [f64; 3],
+        gain: Option<f64>,
+        none: Option<f64>,
+        arms: Vec<Arm>,
+    }
+
+    fn sample() -> Sample {
+        Sample {
+            zeta: 0.5,
+            count: 3,
+            on: true,
+            shape: Shape::Square,
+            name: "x".into(),
+            pos_m: [1.0, 2.0, 3.0],
+            gain: Some(4.0),
+            none: None,
+            arms: vec![Arm { length_m: 0.25 }],
+        }
+    }
+
+    #[test]
+    fn leaves_are_every_number_and_flag_in_key_order() {
+        let got: Vec<(String, LeafKind, Real)> = leaves(&sample())
+            .into_iter()
+            .map(|l| (l.key, l.kind, l.value))
+            .collect();
+        let want = [
+            ("arms[0].length_m", LeafKind::Real, 0.25),
+            ("count", LeafKind::Int, 3.0),
+            ("gain", LeafKind::Real, 4.0),
+            ("on", LeafKind::Bool, 1.0),
+            ("pos_m[0]", LeafKind::Real, 1.0),
+            ("pos_m[1]", LeafKind::Real, 2.0),
+            ("pos_m[2]", LeafKind::Real, 3.0),
+            ("zeta", LeafKind::Real, 0.5),
+        ];
+        let want: Vec<_> = want
+            .iter()
+            .map(|(k, t, v)| (k.to_string(), *t, *v))
+            .collect();
+        assert_eq!(got, want);
+    }
+
+    #[test]
+    fn with_leaf_changes_one_value_and_keeps_the_rest() {
+        let p = sample();
+        let set = |key, kind, v| with_leaf(&p, key, kind, v).expect(key);
+        assert_eq!(set("zeta", LeafKind::Real, 0.7).zeta, 0.7);
+        assert_eq!(set("count", LeafKind::Int, 5.4).count, 5);
+        assert!(!set("on", LeafKind::Bool, 0.0).on);
+        assert_eq!(set("pos_m[1]", LeafKind::Real, 9.0).pos_m, [1.0, 9.0, 3.0]);
+        assert_eq!(set("gain", LeafKind::Real, 2.0).gain, Some(2.0));
+        assert_eq!(
+            set("arms[0].length_m", LeafKind::Real, 0.3).arms[0].length_m,
+            0.3
+        );
+        let q = set("zeta", LeafKind::Real, 0.7);
+        assert_eq!(
+            (q.shape, q.name, q.none),
+            (Shape::Square, "x".to_string(), None)
+        );
+        // Unknown keys, a negative count and a name are refused.
+        assert!(with_leaf(&p, "nope", LeafKind::Real, 1.0).is_none());
+        assert!(with_leaf(&p, "pos_m[3]", LeafKind::Real, 1.0).is_none());
+        assert!(with_leaf(&p, "count", LeafKind::Int, -1.0).is_none());
+        assert!(with_leaf(&p, "name", LeafKind::Int, 1.0).is_none());
+    }
 }
