@@ -1,5 +1,11 @@
 //! UDP links: one socket per vehicle link, bound to a fixed local port,
 //! streaming to a fixed remote and to every peer that has sent to it.
+//!
+//! The send path allocates nothing once warm: frames are encoded straight
+//! into one reused buffer per link, packed into datagrams of at most
+//! [`MAX_DATAGRAM`] bytes, and the datagrams of one flush leave for every
+//! destination in one `sendmmsg(2)` call where the OS has it (Linux,
+//! Android, FreeBSD, NetBSD; through `nix`), one `send_to` each elsewhere.
 
 use std::collections::VecDeque;
 use std::net::SocketAddr;
@@ -52,6 +58,119 @@ fn try_send_to(s: &Shared, buf: &[u8], to: SocketAddr) -> std::io::Result<usize>
 
 /// The largest UDP payload.
 const RX_BUF: usize = 65_536;
+
+/// The most datagrams a link holds for one `sendmmsg` call: a flush of more
+/// (a burst of replies, a backlog released by the impairment) goes out in
+/// several calls of at most this many, so a link's buffer stays below
+/// `MAX_BATCH * MAX_DATAGRAM` bytes plus one frame.
+pub const MAX_BATCH: usize = 8;
+
+/// The most messages (datagram and destination pairs) of one call.
+const MAX_MESSAGES: usize = MAX_BATCH * (1 + MAX_PEERS);
+
+#[cfg(any(
+    target_os = "linux",
+    target_os = "android",
+    target_os = "freebsd",
+    target_os = "netbsd"
+))]
+mod mmsg {
+    //! The batched send: every (datagram, destination) pair of a flush in
+    //! one `sendmmsg(2)` call.
+
+    use std::cell::RefCell;
+    use std::io::IoSlice;
+    use std::net::SocketAddr;
+    use std::os::fd::AsRawFd;
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    use nix::errno::Errno;
+    use nix::sys::socket::{MsgFlags, MultiHeaders, SockaddrStorage, sendmmsg};
+
+    use super::MAX_MESSAGES;
+
+    /// Set once the kernel answered ENOSYS: every link sends one datagram
+    /// per call from then on.
+    static UNSUPPORTED: AtomicBool = AtomicBool::new(false);
+
+    thread_local! {
+        /// The message headers and addresses of one call, per thread (the
+        /// runner flushes links on its worker threads): no allocation per
+        /// flush, and none per link.
+        static SCRATCH: RefCell<(MultiHeaders<SockaddrStorage>, Vec<Option<SockaddrStorage>>)> =
+            RefCell::new((
+                MultiHeaders::preallocate(MAX_MESSAGES, None),
+                Vec::with_capacity(MAX_MESSAGES),
+            ));
+    }
+
+    /// True while the batched send is worth trying.
+    pub(super) fn available() -> bool {
+        !UNSUPPORTED.load(Ordering::Relaxed)
+    }
+
+    /// Sends each datagram `out[start..end]` of `spans` to every one of
+    /// `dests`, datagram by datagram (the order a loop of `send_to` would
+    /// take), in as few calls as the kernel takes them. Returns the
+    /// messages sent and failed; `None` when the kernel has no
+    /// `sendmmsg` (nothing sent: the caller falls back).
+    ///
+    /// A message the kernel refuses (buffer full, WouldBlock, unreachable)
+    /// is counted as failed and the rest are tried after it, as a loop
+    /// of `send_to` would.
+    pub(super) fn send<S: AsRawFd>(
+        socket: &S,
+        out: &[u8],
+        spans: &[(usize, usize)],
+        dests: &[SocketAddr],
+    ) -> Option<(u64, u64)> {
+        let total = spans.len() * dests.len();
+        debug_assert!(total <= MAX_MESSAGES);
+        let fd = socket.as_raw_fd();
+        SCRATCH.with_borrow_mut(|(headers, addrs)| {
+            addrs.clear();
+            for _ in spans {
+                addrs.extend(dests.iter().map(|d| Some(SockaddrStorage::from(*d))));
+            }
+            let (mut sent, mut failed) = (0u64, 0u64);
+            let mut next = 0;
+            while next < total {
+                // The I/O slices of the messages still to go, rebuilt on
+                // the rare retry after a refused one.
+                let mut iov = [[IoSlice::new(&[])]; MAX_MESSAGES];
+                for (k, slot) in iov.iter_mut().enumerate().take(total).skip(next) {
+                    let (a, b) = spans[k / dests.len()];
+                    *slot = [IoSlice::new(&out[a..b])];
+                }
+                match sendmmsg(
+                    fd,
+                    headers,
+                    &iov[next..total],
+                    &addrs[next..total],
+                    [],
+                    MsgFlags::empty(),
+                ) {
+                    Ok(done) => {
+                        // At least one: the kernel reports an error only
+                        // when the first message fails.
+                        let n = done.count().max(1);
+                        sent += n as u64;
+                        next += n;
+                    }
+                    Err(Errno::ENOSYS) if sent + failed == 0 => {
+                        UNSUPPORTED.store(true, Ordering::Relaxed);
+                        return None;
+                    }
+                    Err(_) => {
+                        failed += 1;
+                        next += 1;
+                    }
+                }
+            }
+            Some((sent, failed))
+        })
+    }
+}
 
 #[cfg(unix)]
 thread_local! {
@@ -336,10 +455,17 @@ pub struct UdpLink {
     /// recently heard first.
     peers: Vec<(SocketAddr, Instant)>,
     sequence: u8,
-    /// Frames waiting to go out in one datagram (reused).
-    pending: Vec<u8>,
-    /// One frame being encoded (reused).
+    /// The datagrams of the next flush end to end, then the open datagram
+    /// (the frames queued since the last one was sealed). Frames are
+    /// encoded straight into it; reused.
+    out: Vec<u8>,
+    /// Where each sealed datagram of `out` ends (at most [`MAX_BATCH`]).
+    ends: Vec<usize>,
+    /// One raw COMMAND_ACK being signed (reused; empty until the first).
     frame: Vec<u8>,
+    /// Sends with one `sendmmsg` per flush where the OS has it
+    /// ([`UdpLink::set_batched`]).
+    batched: bool,
     /// Which link of its vehicle (0 GCS, 1 API): the signature's link ID.
     index: usize,
     /// The vehicle's signing state (shared with its other link).
@@ -399,8 +525,10 @@ impl UdpLink {
             requested_local,
             peers: Vec::with_capacity(MAX_PEERS),
             sequence: 0,
-            pending: Vec::with_capacity(MAX_DATAGRAM + 300),
-            frame: Vec::with_capacity(300),
+            out: Vec::with_capacity(MAX_DATAGRAM + 300),
+            ends: Vec::with_capacity(MAX_BATCH),
+            frame: Vec::new(),
+            batched: true,
             index: 0,
             signing: VehicleSigning::new(0, SigningPolicy::default()),
             counters: Arc::new(LinkCounters::default()),
@@ -519,13 +647,35 @@ impl UdpLink {
         self.now_s = now_s;
     }
 
-    /// Sends the outbound datagrams due by the link clock.
+    /// Sends the outbound datagrams due by the link clock (ahead of the
+    /// frames queued and not yet flushed).
     pub fn flush_due(&mut self) {
+        self.release_due();
+        self.transmit();
+    }
+
+    /// Moves the held-back datagrams due by the link clock into the batch,
+    /// in order, ahead of the open datagram.
+    fn release_due(&mut self) {
         while self.delayed_out.front().is_some_and(|d| d.0 <= self.now_s) {
             if let Some((_, bytes)) = self.delayed_out.pop_front() {
-                self.send_datagram(&bytes);
+                let at = self.open_start();
+                self.out.splice(at..at, bytes.iter().copied());
+                self.ends.push(at + bytes.len());
+                if self.ends.len() >= MAX_BATCH {
+                    self.transmit();
+                }
             }
         }
+    }
+
+    /// Sends with one `sendmmsg` call per flush (`true`, the default where
+    /// the OS has it: Linux, Android, FreeBSD, NetBSD) or with one
+    /// `send_to` per datagram and destination (`false`, and always
+    /// elsewhere). Both send the same datagrams in the same order and count
+    /// them alike.
+    pub fn set_batched(&mut self, on: bool) {
+        self.batched = on;
     }
 
     /// Passes an inbound message through the impairment's `up` channel:
@@ -611,93 +761,194 @@ impl UdpLink {
 
     /// Encodes `msg` (signed when the vehicle has a key) and queues it for
     /// the remote and every peer, without blocking. Queued frames go out in
-    /// datagrams of at most [`MAX_DATAGRAM`] bytes, on [`UdpLink::flush`] or
-    /// when the next frame would not fit. Errors are counted, never fatal.
+    /// datagrams of at most [`MAX_DATAGRAM`] bytes, on [`UdpLink::flush`]
+    /// (or once [`MAX_BATCH`] datagrams are waiting). Errors are counted,
+    /// never fatal.
     pub fn send(&mut self, sysid: u8, compid: u8, msg: &MavMessage) {
-        self.frame.clear();
         let header = mavlink::MavHeader {
             system_id: u32::from(sysid),
             component_id: compid,
             sequence: self.sequence,
         };
+        let start = self.out.len();
         self.signing
-            .encode_append(self.index, &mut self.frame, header, msg);
+            .encode_append(self.index, &mut self.out, header, msg);
         self.sequence = self.sequence.wrapping_add(1);
-        self.queue_frame();
+        self.queued(start);
     }
 
-    fn queue_frame(&mut self) {
+    /// Where the open datagram starts in `out`.
+    fn open_start(&self) -> usize {
+        self.ends.last().copied().unwrap_or(0)
+    }
+
+    /// Books the frame just written at `out[start..]`: taps it, counts it,
+    /// and seals the open datagram before it when the frame makes it too
+    /// long.
+    fn queued(&mut self, start: usize) {
         if !std::mem::take(&mut self.skip_tap) && self.tap.load(Ordering::Relaxed) {
-            self.tapped.extend_from_slice(&self.frame);
+            self.tapped.extend_from_slice(&self.out[start..]);
             self.tapped_ends.push(self.tapped.len());
         }
         self.counters.tx_frames.fetch_add(1, Ordering::Relaxed);
-        if !self.pending.is_empty() && self.pending.len() + self.frame.len() > MAX_DATAGRAM {
-            self.flush();
+        let open = self.open_start();
+        if start > open && self.out.len() - open > MAX_DATAGRAM {
+            self.seal(start);
         }
-        self.pending.extend_from_slice(&self.frame);
     }
 
-    /// Sends the queued frames as one datagram to the remote and every
-    /// peer. An impaired link passes the datagram through its `down`
-    /// channel first: it goes now, or is held back until due (sent by
-    /// [`UdpLink::flush_due`]), or is dropped (counted).
-    pub fn flush(&mut self) {
-        if self.pending.is_empty() {
+    /// Seals the open datagram at `end` (bytes after it are the next one's
+    /// first frame). A perfect link batches it; an impaired one passes it
+    /// through its `down` channel first: it goes now, or is held back
+    /// until due (sent by [`UdpLink::flush_due`]), or is dropped (counted).
+    fn seal(&mut self, end: usize) {
+        let start = self.open_start();
+        if end <= start {
             return;
         }
-        let Some(imp) = self.impair.as_deref_mut() else {
-            if self.delayed_out.is_empty() {
-                let pending = std::mem::take(&mut self.pending);
-                self.send_datagram(&pending);
-                self.pending = pending;
-            } else {
-                // Behind what an earlier impairment still holds.
-                let at = self.delayed_out.back().map_or(self.now_s, |d| d.0);
-                self.delayed_out
-                    .push_back((at, self.pending.as_slice().into()));
-            }
-            self.pending.clear();
-            return;
-        };
-        let blocked = imp.blocked(self.now_s);
+        enum Fate {
+            Now,
+            Hold(f64),
+            Drop,
+        }
         let c = &self.counters;
-        match imp.down.offer(self.now_s, self.pending.len(), blocked) {
-            Verdict::Deliver(at) if at <= self.now_s && self.delayed_out.is_empty() => {
-                let pending = std::mem::take(&mut self.pending);
-                self.send_datagram(&pending);
-                self.pending = pending;
-            }
-            Verdict::Deliver(at) => {
-                if self.delayed_out.len() >= MAX_DELAYED {
-                    c.tx_impair_queue_full.fetch_add(1, Ordering::Relaxed);
-                } else {
-                    c.tx_impair_delayed.fetch_add(1, Ordering::Relaxed);
-                    self.delayed_out
-                        .push_back((at, self.pending.as_slice().into()));
+        let fate = match self.impair.as_deref_mut() {
+            None if self.delayed_out.is_empty() => Fate::Now,
+            // Behind what an earlier impairment still holds.
+            None => Fate::Hold(self.delayed_out.back().map_or(self.now_s, |d| d.0)),
+            Some(imp) => {
+                let blocked = imp.blocked(self.now_s);
+                match imp.down.offer(self.now_s, end - start, blocked) {
+                    Verdict::Deliver(at) if at <= self.now_s && self.delayed_out.is_empty() => {
+                        Fate::Now
+                    }
+                    Verdict::Deliver(at) => {
+                        if self.delayed_out.len() >= MAX_DELAYED {
+                            c.tx_impair_queue_full.fetch_add(1, Ordering::Relaxed);
+                            Fate::Drop
+                        } else {
+                            c.tx_impair_delayed.fetch_add(1, Ordering::Relaxed);
+                            Fate::Hold(at)
+                        }
+                    }
+                    Verdict::Lost | Verdict::Outage => {
+                        c.tx_impair_dropped.fetch_add(1, Ordering::Relaxed);
+                        Fate::Drop
+                    }
+                    Verdict::QueueFull => {
+                        c.tx_impair_queue_full.fetch_add(1, Ordering::Relaxed);
+                        Fate::Drop
+                    }
                 }
             }
-            Verdict::Lost | Verdict::Outage => {
-                c.tx_impair_dropped.fetch_add(1, Ordering::Relaxed);
+        };
+        match fate {
+            Fate::Now => {
+                self.ends.push(end);
+                if self.ends.len() >= MAX_BATCH {
+                    self.transmit();
+                }
             }
-            Verdict::QueueFull => {
-                c.tx_impair_queue_full.fetch_add(1, Ordering::Relaxed);
+            Fate::Hold(at) => {
+                self.delayed_out
+                    .push_back((at, self.out[start..end].into()));
+                self.out.drain(start..end);
+            }
+            Fate::Drop => {
+                self.out.drain(start..end);
             }
         }
-        self.pending.clear();
     }
 
-    /// Sends one datagram to the remote (unless its port is 0: no fixed
-    /// remote) and every peer now.
-    fn send_datagram(&self, bytes: &[u8]) {
+    /// Sends the queued frames (in datagrams of at most [`MAX_DATAGRAM`]
+    /// bytes) and the held-back datagrams now due to the remote and every
+    /// peer: in one `sendmmsg` call where the OS has it
+    /// ([`UdpLink::set_batched`]). An impaired link passes each datagram
+    /// through its `down` channel first: it goes now, or is held back until
+    /// due (sent by a later flush or [`UdpLink::flush_due`]), or is dropped
+    /// (counted).
+    pub fn flush(&mut self) {
+        self.seal(self.out.len());
+        self.release_due();
+        self.transmit();
+    }
+
+    /// Sends the sealed datagrams to the remote (unless its port is 0: no
+    /// fixed remote) and every peer now, datagram by datagram, and keeps
+    /// the open one.
+    fn transmit(&mut self) {
+        let Some(&sealed) = self.ends.last() else {
+            return;
+        };
+        let mut dests = [self.remote; 1 + MAX_PEERS];
+        let mut n = 0;
         let remote = Some(self.remote).filter(|r| r.port() != 0);
         for to in remote.into_iter().chain(self.peers.iter().map(|(a, _)| *a)) {
-            let counter = match try_send_to(&self.socket, bytes, to) {
-                Ok(_) => &self.counters.tx_datagrams,
-                Err(_) => &self.counters.tx_errors,
-            };
-            counter.fetch_add(1, Ordering::Relaxed);
+            dests[n] = to;
+            n += 1;
         }
+        let dests = &dests[..n];
+        if !dests.is_empty() {
+            let mut spans = [(0, 0); MAX_BATCH];
+            let mut a = 0;
+            for (span, &b) in spans.iter_mut().zip(&self.ends) {
+                *span = (a, b);
+                a = b;
+            }
+            let spans = &spans[..self.ends.len()];
+            let (sent, failed) = self
+                .send_batched(spans, dests)
+                .unwrap_or_else(|| self.send_each(spans, dests));
+            let c = &self.counters;
+            if sent > 0 {
+                c.tx_datagrams.fetch_add(sent, Ordering::Relaxed);
+            }
+            if failed > 0 {
+                c.tx_errors.fetch_add(failed, Ordering::Relaxed);
+            }
+        }
+        self.out.drain(..sealed);
+        self.ends.clear();
+    }
+
+    /// [`mmsg::send`] when batched and supported (`None` otherwise).
+    #[cfg(any(
+        target_os = "linux",
+        target_os = "android",
+        target_os = "freebsd",
+        target_os = "netbsd"
+    ))]
+    fn send_batched(&self, spans: &[(usize, usize)], dests: &[SocketAddr]) -> Option<(u64, u64)> {
+        // One message (the usual flush: a tick's frames in one datagram to
+        // the remote) is one call either way, and `send_to` is the cheaper.
+        if !self.batched || spans.len() * dests.len() < 2 || !mmsg::available() {
+            return None;
+        }
+        mmsg::send(self.socket.get_ref(), &self.out, spans, dests)
+    }
+    #[cfg(not(any(
+        target_os = "linux",
+        target_os = "android",
+        target_os = "freebsd",
+        target_os = "netbsd"
+    )))]
+    fn send_batched(&self, _: &[(usize, usize)], _: &[SocketAddr]) -> Option<(u64, u64)> {
+        None
+    }
+
+    /// The portable send: one `send_to` per datagram and destination.
+    /// Returns the messages sent and failed.
+    fn send_each(&self, spans: &[(usize, usize)], dests: &[SocketAddr]) -> (u64, u64) {
+        let (mut sent, mut failed) = (0, 0);
+        for &(a, b) in spans {
+            for &to in dests {
+                match try_send_to(&self.socket, &self.out[a..b], to) {
+                    Ok(_) => sent += 1,
+                    Err(_) => failed += 1,
+                }
+            }
+        }
+        (sent, failed)
     }
 
     /// Queues a COMMAND_ACK for a command ID the dialect does not know
@@ -715,7 +966,9 @@ impl UdpLink {
         self.signing
             .sign_raw(self.index, &mut self.frame, COMMAND_ACK_DATA::EXTRA_CRC);
         self.sequence = self.sequence.wrapping_add(1);
-        self.queue_frame();
+        let start = self.out.len();
+        self.out.extend_from_slice(&self.frame);
+        self.queued(start);
     }
 
     /// Starts the receive task of this link: every datagram within the
@@ -887,7 +1140,7 @@ mod tests {
             .with_signing(LinkIndex::API, VehicleSigning::new(1, policy));
         assert_eq!(l.signing_mode(), SigningMode::Required);
         l.send_raw_ack(1, 1, 400, 3, (255, 190));
-        let frame = l.pending.clone();
+        let frame = l.out.clone();
         assert_eq!(frame[2] & 1, 1, "signed flag");
         let raw = mavlink::MavlinkReader::new(&frame[..])
             .read_any_raw_message::<MavMessage>()

@@ -9,6 +9,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod batched_sends;
 mod control;
 mod fuzz;
 mod hostile;
