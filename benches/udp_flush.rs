@@ -26,7 +26,9 @@ fn bench(c: &mut Criterion) {
         .build()
         .expect("runtime");
     let _enter = rt.enter();
-    let sinks: Vec<UdpSocket> = (0..3).map(|_| UdpSocket::bind(loopback()).unwrap()).collect();
+    let sinks: Vec<UdpSocket> = (0..3)
+        .map(|_| UdpSocket::bind(loopback()).unwrap())
+        .collect();
     let attitude = MavMessage::ATTITUDE(ATTITUDE_DATA {
         time_boot_ms: 1234,
         roll: 0.1,

@@ -65,9 +65,6 @@ const RX_BUF: usize = 65_536;
 /// `MAX_BATCH * MAX_DATAGRAM` bytes plus one frame.
 pub const MAX_BATCH: usize = 8;
 
-/// The most messages (datagram and destination pairs) of one call.
-const MAX_MESSAGES: usize = MAX_BATCH * (1 + MAX_PEERS);
-
 #[cfg(any(
     target_os = "linux",
     target_os = "android",
@@ -87,7 +84,10 @@ mod mmsg {
     use nix::errno::Errno;
     use nix::sys::socket::{MsgFlags, MultiHeaders, SockaddrStorage, sendmmsg};
 
-    use super::MAX_MESSAGES;
+    use super::{MAX_BATCH, MAX_PEERS};
+
+    /// The most messages (datagram and destination pairs) of one call.
+    const MAX_MESSAGES: usize = MAX_BATCH * (1 + MAX_PEERS);
 
     /// Set once the kernel answered ENOSYS: every link sends one datagram
     /// per call from then on.
@@ -465,6 +465,15 @@ pub struct UdpLink {
     frame: Vec<u8>,
     /// Sends with one `sendmmsg` per flush where the OS has it
     /// ([`UdpLink::set_batched`]).
+    #[cfg_attr(
+        not(any(
+            target_os = "linux",
+            target_os = "android",
+            target_os = "freebsd",
+            target_os = "netbsd"
+        )),
+        allow(dead_code)
+    )]
     batched: bool,
     /// Which link of its vehicle (0 GCS, 1 API): the signature's link ID.
     index: usize,
