@@ -1001,3 +1001,57 @@ impl ParamServer {
         true
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every built-in airframe's table under both flavors: index, name,
+    /// wire type, value and range, one line each.
+    fn tables() -> String {
+        let mut out = String::new();
+        for airframe in ["quad", "hexa", "plane", "rover", "rover_skid", "boat"] {
+            let args = vec![format!("{airframe}:1")];
+            let s = crate::scenario::Scenario::from_fleet_args(&args, std::path::Path::new("."))
+                .expect("built-in fleet");
+            let world = s.build_world();
+            for flavor in [Flavor::Px4, Flavor::Ardupilot] {
+                let p = ParamServer::new(&world.agents[0], flavor, 7);
+                out.push_str(&format!(
+                    "# {airframe} {flavor:?}: {} parameters\n",
+                    p.count()
+                ));
+                for (i, e) in p.entries.iter().enumerate() {
+                    out.push_str(&format!(
+                        "{i} {} {:?} {} {:?}\n",
+                        e.name,
+                        e.kind,
+                        p.value(&world.agents[0], i),
+                        e.range
+                    ));
+                }
+            }
+        }
+        out
+    }
+
+    /// The parameter tables are users' interface (names, types, order,
+    /// defaults): `tests/golden/param_tables.txt` holds them, updated with
+    /// `MAVSWARM_UPDATE_GOLDEN=1` by a change that means to alter them.
+    #[test]
+    fn tables_match_the_golden_file() {
+        let file =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/param_tables.txt");
+        let got = tables();
+        if std::env::var_os("MAVSWARM_UPDATE_GOLDEN").is_some() {
+            std::fs::write(&file, &got).expect("write the golden file");
+            return;
+        }
+        let want = std::fs::read_to_string(&file).expect("tests/golden/param_tables.txt");
+        assert!(
+            got == want,
+            "the parameter tables differ from {}",
+            file.display()
+        );
+    }
+}

@@ -118,7 +118,6 @@ pub const MULTIROTOR: &[ParamSpec<MultirotorParams>] = &[
     real!("MC_TKO_SPD", control.takeoff_speed_mps),
 ];
 
-
 /// The type of a generated parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LeafKind {
