@@ -27,115 +27,10 @@ use crate::link::ids::reply_target;
 use crate::math::Real;
 use crate::vehicle::{Agent, FailsafeAction};
 
-/// Where a parameter's value lives.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Slot {
-    /// An airframe parameter of the agent (by name).
-    Airframe,
-    /// Another name of airframe parameter `.0` (its entry index), in
-    /// units `.1` times its own (ArduPilot's WPNAV_SPEED, cm/s, for
-    /// MC_SPD_XY_MAX, m/s).
-    AirframeAlias(u16, Real),
-    /// `AgentConfig::takeoff_alt_m`, scaled (1 = m, 100 = cm).
-    TakeoffAlt(Real),
-    /// `AgentConfig::rtl_alt_m`, scaled.
-    RtlAlt(Real),
-    /// `AgentConfig::setpoint_timeout_s`.
-    OffboardLoss,
-    /// `AgentConfig::datalink_loss_timeout_s`.
-    DatalinkLossTimeout,
-    /// `AgentConfig::datalink_loss_action`, numbered per flavor.
-    DatalinkLossAction,
-    /// `AgentConfig::disarm_preflight_s`.
-    DisarmPreflight,
-    /// `AgentConfig::disarm_land_s`.
-    DisarmLand,
-    /// A field of `AgentConfig::descent`, scaled (1 = m or m/s, 100 = cm
-    /// or cm/s).
-    Descent(DescentField, Real),
-    /// `AgentConfig::stick_loss_timeout_s`.
-    StickLossTimeout,
-    /// `AgentConfig::stick_loss_action`, numbered per flavor.
-    StickLossAction,
-    /// SYS_FAILURE_EN: MAV_CMD_INJECT_FAILURE honoured.
-    FailureInjection,
-    /// COM_ACT_FAIL_ACT: the motor-failure action.
-    MotorFailureAction,
-    /// A field of `AgentConfig::follow`.
-    Follow(FollowField),
-    /// `AgentConfig::fence.action`, numbered per flavor; the code last set
-    /// (ArduPilot has several codes for one action).
-    FenceAction(Real),
-    /// `AgentConfig::fence.enabled` (0/1).
-    FenceEnable,
-    /// `AgentConfig::fence.max_alt_m`, m (0: none).
-    FenceAltMax,
-    /// A threshold of `AgentConfig::battery_failsafe`.
-    BatteryThreshold(BatteryField),
-    /// PX4 COM_LOW_BAT_ACT (the critical and emergency actions); the code
-    /// last set.
-    Px4LowBatAct(Real),
-    /// ArduPilot BATT_FS_LOW_ACT (false) or BATT_FS_CRT_ACT (true); the
-    /// code last set.
-    ApBatteryAct(bool, Real),
-    /// The pack's capacity, mAh (read-only: set in the params file).
-    BatteryCapacity,
-    /// The pack's cell count (read-only: set in the params file).
-    BatteryCells,
-    /// `AgentConfig::position_loss_timeout_s` (PX4 COM_POS_FS_DELAY).
-    PositionLossDelay,
-    /// `AgentConfig::position_loss_action` as ArduCopter's FS_EKF_ACTION
-    /// (1 Land, 2 AltHold, 3 Land even in Stabilize); the code last set.
-    EkfAction(Real),
-    /// A value kept here (identity, arming checks…).
-    Local(Real),
-}
+mod table;
 
-/// FS_EKF_ACTION of a position-loss action: Land 1, Hold (flown as
-/// ArduCopter's AltHold: level, altitude held, no position) 2.
-fn ekf_action_code(action: FailsafeAction) -> Real {
-    match action {
-        FailsafeAction::Hold => 2.0,
-        _ => 1.0,
-    }
-}
-
-/// Which threshold of [`crate::vehicle::BatteryFailsafe`] a parameter
-/// holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum BatteryField {
-    LowRemaining,
-    CriticalRemaining,
-    EmergencyRemaining,
-    LowVoltage,
-    CriticalVoltage,
-    LowMah,
-    CriticalMah,
-}
-
-/// Which field of [`crate::vehicle::DescentProfile`] a parameter holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum DescentField {
-    Fast,
-    LandHigh,
-    SlowFrom,
-    SlowAt,
-    Slow,
-}
-
-/// The follow-mode settings served as parameters.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum FollowField {
-    Height,
-    Distance,
-    AngleDeg,
-    Responsiveness,
-    Enable,
-    /// ArduPilot FOLL_OFS_X/Y/Z (0, 1, 2).
-    Offset(usize),
-    /// ArduPilot FOLL_SYSID (0: FOLLOW_TARGET messages).
-    Sysid,
-}
+pub use table::local_range;
+use table::*;
 
 #[derive(Debug, Clone)]
 struct Entry {
@@ -189,375 +84,45 @@ pub struct ParamServer {
     last_tick_s: Option<Real>,
 }
 
-fn int_type(flavor: Flavor, ardupilot: MavParamType) -> MavParamType {
-    match flavor {
-        // PX4 has only INT32 and REAL32.
-        Flavor::Px4 => MavParamType::MAV_PARAM_TYPE_INT32,
-        Flavor::Ardupilot => ardupilot,
-    }
-}
-
-/// PX4 COM_ACT_FAIL_ACT of an action: 0 disabled, 1 Auto Loiter (Hold),
-/// 2 Auto Land, 3 Auto RTL (4, Terminate, is not taken).
-fn motor_failure_code(action: FailsafeAction) -> i32 {
-    match action {
-        FailsafeAction::Disabled => 0,
-        FailsafeAction::Hold => 1,
-        FailsafeAction::Land => 2,
-        FailsafeAction::ReturnToLaunch => 3,
-    }
-}
-
-/// The action of a COM_ACT_FAIL_ACT value, or None.
-fn motor_failure_action(code: Real) -> Option<FailsafeAction> {
-    [
-        FailsafeAction::Disabled,
-        FailsafeAction::Hold,
-        FailsafeAction::Land,
-        FailsafeAction::ReturnToLaunch,
-    ]
-    .into_iter()
-    .find(|&a| Real::from(motor_failure_code(a)) == code)
-}
-
-/// The valid range of a local (autopilot) parameter, in its wire units:
-/// m or cm for altitudes as the flavor has them, s for timeouts, the
-/// action codes for the failsafe action (which then also has to be one the
-/// flavor and vehicle take). Documented in `docs/parameters.md`.
-pub fn local_range(name: &str) -> Option<(Real, Real)> {
-    Some(match name {
-        "MAV_SYS_ID" | "SYSID_THISMAV" => (1.0, 255.0),
-        "MIS_TAKEOFF_ALT" | "RTL_RETURN_ALT" => (0.1, 10_000.0),
-        "PILOT_TKOFF_ALT" | "RTL_ALT" => (10.0, 1_000_000.0),
-        "SYS_FAILURE_EN" => (0.0, 1.0),
-        "COM_ACT_FAIL_ACT" => (0.0, 3.0),
-        "ARMING_CHECK" => (0.0, 2_147_483_647.0),
-        "COM_OF_LOSS_T" | "GUID_TIMEOUT" => (0.01, 60.0),
-        "COM_DL_LOSS_T" | "FS_GCS_TIMEOUT" => (1.0, 300.0),
-        "NAV_DLL_ACT" => (0.0, 7.0),
-        "FS_GCS_ENABLE" => (0.0, 7.0),
-        "COM_DISARM_PRFLT" | "COM_DISARM_LAND" => (-1.0, 3600.0),
-        "DISARM_DELAY" => (0.0, 127.0),
-        "MPC_Z_V_AUTO_DN" => (0.5, 4.0),
-        "MPC_LAND_SPEED" => (0.1, 4.0),
-        "MPC_LAND_ALT1" | "MPC_LAND_ALT2" => (0.0, 122.0),
-        "WPNAV_SPEED_DN" => (10.0, 500.0),
-        "LAND_SPEED" => (30.0, 200.0),
-        "LAND_SPEED_HIGH" => (0.0, 500.0),
-        "LAND_ALT_LOW" => (100.0, 10_000.0),
-        "FLW_TGT_HT" => (8.0, 1000.0),
-        "FLW_TGT_DST" => (1.0, 1000.0),
-        "FLW_TGT_FA" => (-180.0, 180.0),
-        "FLW_TGT_RS" => (0.0, 1.0),
-        "FLW_TGT_ALT_M" => (0.0, 2.0),
-        "FLW_TGT_MAX_VEL" => (0.0, 100.0),
-        "COM_RC_LOSS_T" => (0.0, 35.0),
-        "NAV_RCL_ACT" => (0.0, 3.0),
-        "FS_THR_ENABLE" => (0.0, 3.0),
-        "FOLL_ENABLE" => (0.0, 1.0),
-        "FOLL_OFS_X" | "FOLL_OFS_Y" | "FOLL_OFS_Z" => (-100.0, 100.0),
-        "FOLL_SYSID" => (0.0, 255.0),
-        "GF_ACTION" | "FENCE_ACTION" => (0.0, 5.0),
-        "GF_MAX_VER_DIST" | "FENCE_ALT_MAX" => (0.0, 10_000.0),
-        "FENCE_ENABLE" => (0.0, 1.0),
-        // PX4 documents 0.12–0.5, 0.05–0.25 and 0.03–0.1; the upper ends
-        // are widened so that a test can raise the levels.
-        "BAT_LOW_THR" => (0.12, 0.9),
-        "BAT_CRIT_THR" => (0.05, 0.9),
-        "BAT_EMERGEN_THR" => (0.03, 0.9),
-        "COM_LOW_BAT_ACT" => (0.0, 3.0),
-        "BATT_LOW_VOLT" | "BATT_CRT_VOLT" => (0.0, 1000.0),
-        "BATT_LOW_MAH" | "BATT_CRT_MAH" => (0.0, 1e6),
-        "BATT_FS_LOW_ACT" | "BATT_FS_CRT_ACT" => (0.0, 7.0),
-        "BAT1_CAPACITY" | "BATT_CAPACITY" => (10.0, 1e6),
-        "BAT1_N_CELLS" => (1.0, 24.0),
-        "COM_POS_FS_DELAY" => (1.0, 100.0),
-        "FS_EKF_ACTION" => (1.0, 3.0),
-        _ => return None,
-    })
-}
-
-/// The threshold `f` of `fs`.
-fn battery_field(fs: &mut crate::vehicle::BatteryFailsafe, f: BatteryField) -> &mut Real {
-    match f {
-        BatteryField::LowRemaining => &mut fs.low_remaining,
-        BatteryField::CriticalRemaining => &mut fs.critical_remaining,
-        BatteryField::EmergencyRemaining => &mut fs.emergency_remaining,
-        BatteryField::LowVoltage => &mut fs.low_voltage_v,
-        BatteryField::CriticalVoltage => &mut fs.critical_voltage_v,
-        BatteryField::LowMah => &mut fs.low_mah,
-        BatteryField::CriticalMah => &mut fs.critical_mah,
-    }
-}
-
-/// ArduPilot BATT_FS_LOW_ACT (`critical` false) or BATT_FS_CRT_ACT of the
-/// agent's battery failsafe (0 for an action its kind has no code for).
-fn ap_battery_code(agent: &Agent, critical: bool) -> Real {
-    let fs = &agent.config().battery_failsafe;
-    let action = if critical {
-        fs.critical_action
-    } else {
-        fs.low_action
-    };
-    Real::from(Flavor::ardupilot_battery_code(agent.kind(), action).unwrap_or(0))
-}
-
-/// ArduCopter's names of multirotor airframe parameters: (name, airframe
-/// parameter, its units per the airframe parameter's).
-const ARDUPILOT_MC_ALIASES: &[(&str, &str, Real)] = &[
-    ("WPNAV_SPEED", "MC_SPD_XY_MAX", 100.0),
-    ("WPNAV_ACCEL", "MC_ACC_XY_MAX", 100.0),
-    ("PSC_POSXY_P", "MC_POS_P", 1.0),
-    ("PSC_VELXY_P", "MC_VXY_P", 1.0),
-    ("PSC_VELXY_I", "MC_VXY_I", 1.0),
-    ("PSC_VELXY_D", "MC_VXY_D", 1.0),
-];
-
 impl ParamServer {
-    /// The table of `agent` under `flavor`, with indices stable for the run.
+    /// The table of `agent` under `flavor`, with indices stable for the run:
+    /// the airframe's parameters, then the flavor's autopilot parameters
+    /// (the tables above), then a copter's aliases and descent profile.
     pub fn new(agent: &Agent, flavor: Flavor, sysid: u8) -> Self {
-        let real = MavParamType::MAV_PARAM_TYPE_REAL32;
         let airframe_params = agent.airframe_params();
         let airframe: Vec<Real> = airframe_params.iter().map(|(_, _, v)| *v).collect();
         let mut entries: Vec<Entry> = airframe_params
             .into_iter()
             .map(|(name, int, _)| Entry {
                 name,
-                kind: if int {
-                    int_type(flavor, MavParamType::MAV_PARAM_TYPE_INT32)
-                } else {
-                    real
-                },
+                kind: if int { int_type(flavor, INT32) } else { REAL },
                 slot: Slot::Airframe,
                 range: None,
             })
             .collect();
-        let e = |name: &str, kind: MavParamType, slot: Slot| Entry {
+        let local = |&(name, kind, slot): &LocalSpec| Entry {
             name: name.to_string(),
             kind,
-            slot,
+            slot: seeded(slot, agent, flavor, sysid),
             range: local_range(name),
         };
-        let fence_code = Real::from(flavor.fence_action_code(agent.config().fence.action));
-        match flavor {
-            Flavor::Px4 => entries.extend([
-                e(
-                    "MAV_SYS_ID",
-                    MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::Local(f64::from(sysid)),
-                ),
-                e("MIS_TAKEOFF_ALT", real, Slot::TakeoffAlt(1.0)),
-                e("RTL_RETURN_ALT", real, Slot::RtlAlt(1.0)),
-                e(
-                    "SYS_FAILURE_EN",
-                    MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::FailureInjection,
-                ),
-                e(
-                    "COM_ACT_FAIL_ACT",
-                    MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::MotorFailureAction,
-                ),
-                e("COM_OF_LOSS_T", real, Slot::OffboardLoss),
-                // INT32 in PX4 (whole seconds), unlike COM_OF_LOSS_T.
-                e(
-                    "COM_DL_LOSS_T",
-                    MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::DatalinkLossTimeout,
-                ),
-                e(
-                    "NAV_DLL_ACT",
-                    MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::DatalinkLossAction,
-                ),
-                e("COM_DISARM_PRFLT", real, Slot::DisarmPreflight),
-                e("COM_DISARM_LAND", real, Slot::DisarmLand),
-                e("COM_RC_LOSS_T", real, Slot::StickLossTimeout),
-                e(
-                    "NAV_RCL_ACT",
-                    MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::StickLossAction,
-                ),
-                e("FLW_TGT_HT", real, Slot::Follow(FollowField::Height)),
-                e("FLW_TGT_DST", real, Slot::Follow(FollowField::Distance)),
-                e("FLW_TGT_FA", real, Slot::Follow(FollowField::AngleDeg)),
-                e(
-                    "FLW_TGT_RS",
-                    real,
-                    Slot::Follow(FollowField::Responsiveness),
-                ),
-                e(
-                    "FLW_TGT_ALT_M",
-                    MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::Local(0.0),
-                ),
-                e("FLW_TGT_MAX_VEL", real, Slot::Local(5.0)),
-                e(
-                    "GF_ACTION",
-                    MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::FenceAction(fence_code),
-                ),
-                e("GF_MAX_VER_DIST", real, Slot::FenceAltMax),
-                e(
-                    "BAT_LOW_THR",
-                    real,
-                    Slot::BatteryThreshold(BatteryField::LowRemaining),
-                ),
-                e(
-                    "BAT_CRIT_THR",
-                    real,
-                    Slot::BatteryThreshold(BatteryField::CriticalRemaining),
-                ),
-                e(
-                    "BAT_EMERGEN_THR",
-                    real,
-                    Slot::BatteryThreshold(BatteryField::EmergencyRemaining),
-                ),
-                e(
-                    "COM_LOW_BAT_ACT",
-                    MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::Px4LowBatAct(Real::from(Flavor::px4_low_bat_code(
-                        &agent.config().battery_failsafe,
-                    ))),
-                ),
-                e("BAT1_CAPACITY", real, Slot::BatteryCapacity),
-                e(
-                    "BAT1_N_CELLS",
-                    MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::BatteryCells,
-                ),
-                e(
-                    "COM_POS_FS_DELAY",
-                    MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::PositionLossDelay,
-                ),
-            ]),
-            Flavor::Ardupilot => entries.extend([
-                e(
-                    "FS_EKF_ACTION",
-                    MavParamType::MAV_PARAM_TYPE_INT8,
-                    Slot::EkfAction(ekf_action_code(agent.config().position_loss_action)),
-                ),
-                e(
-                    "SYSID_THISMAV",
-                    MavParamType::MAV_PARAM_TYPE_INT16,
-                    Slot::Local(f64::from(sysid)),
-                ),
-                e(
-                    "ARMING_CHECK",
-                    MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::Local(1.0),
-                ),
-                e(
-                    "RTL_ALT",
-                    MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::RtlAlt(100.0),
-                ),
-                e("PILOT_TKOFF_ALT", real, Slot::TakeoffAlt(100.0)),
-                e("GUID_TIMEOUT", real, Slot::OffboardLoss),
-                e(
-                    "FS_GCS_ENABLE",
-                    MavParamType::MAV_PARAM_TYPE_INT8,
-                    Slot::DatalinkLossAction,
-                ),
-                e("FS_GCS_TIMEOUT", real, Slot::DatalinkLossTimeout),
-                e(
-                    "DISARM_DELAY",
-                    MavParamType::MAV_PARAM_TYPE_INT8,
-                    Slot::DisarmPreflight,
-                ),
-                e(
-                    "FS_THR_ENABLE",
-                    MavParamType::MAV_PARAM_TYPE_INT8,
-                    Slot::StickLossAction,
-                ),
-                e(
-                    "FOLL_ENABLE",
-                    MavParamType::MAV_PARAM_TYPE_INT8,
-                    Slot::Follow(FollowField::Enable),
-                ),
-                e("FOLL_OFS_X", real, Slot::Follow(FollowField::Offset(0))),
-                e("FOLL_OFS_Y", real, Slot::Follow(FollowField::Offset(1))),
-                e("FOLL_OFS_Z", real, Slot::Follow(FollowField::Offset(2))),
-                e(
-                    "FOLL_SYSID",
-                    MavParamType::MAV_PARAM_TYPE_INT16,
-                    Slot::Follow(FollowField::Sysid),
-                ),
-                e(
-                    "FENCE_ENABLE",
-                    MavParamType::MAV_PARAM_TYPE_INT8,
-                    Slot::FenceEnable,
-                ),
-                e(
-                    "FENCE_ACTION",
-                    MavParamType::MAV_PARAM_TYPE_INT8,
-                    Slot::FenceAction(fence_code),
-                ),
-                e("FENCE_ALT_MAX", real, Slot::FenceAltMax),
-                e(
-                    "BATT_LOW_VOLT",
-                    real,
-                    Slot::BatteryThreshold(BatteryField::LowVoltage),
-                ),
-                e(
-                    "BATT_CRT_VOLT",
-                    real,
-                    Slot::BatteryThreshold(BatteryField::CriticalVoltage),
-                ),
-                e(
-                    "BATT_LOW_MAH",
-                    real,
-                    Slot::BatteryThreshold(BatteryField::LowMah),
-                ),
-                e(
-                    "BATT_CRT_MAH",
-                    real,
-                    Slot::BatteryThreshold(BatteryField::CriticalMah),
-                ),
-                e(
-                    "BATT_FS_LOW_ACT",
-                    MavParamType::MAV_PARAM_TYPE_INT8,
-                    Slot::ApBatteryAct(false, ap_battery_code(agent, false)),
-                ),
-                e(
-                    "BATT_FS_CRT_ACT",
-                    MavParamType::MAV_PARAM_TYPE_INT8,
-                    Slot::ApBatteryAct(true, ap_battery_code(agent, true)),
-                ),
-                e(
-                    "BATT_CAPACITY",
-                    MavParamType::MAV_PARAM_TYPE_INT32,
-                    Slot::BatteryCapacity,
-                ),
-            ]),
-        }
-        if agent.kind().flies_as_copter() && flavor == Flavor::Ardupilot {
-            // ArduCopter's names for the position controller's gains and
-            // limits (the flavour's defaults: scenario::ARDUPILOT_MULTIROTOR_TUNING).
-            for (name, of, k) in ARDUPILOT_MC_ALIASES {
-                if let Some(i) = entries.iter().position(|e| e.name == *of) {
-                    entries.push(e(name, real, Slot::AirframeAlias(i as u16, *k)));
+        let (common, descent) = match flavor {
+            Flavor::Px4 => (PX4_LOCAL, PX4_COPTER_DESCENT),
+            Flavor::Ardupilot => (ARDUPILOT_LOCAL, ARDUPILOT_COPTER_DESCENT),
+        };
+        entries.extend(common.iter().map(local));
+        if agent.kind().flies_as_copter() {
+            if flavor == Flavor::Ardupilot {
+                // ArduCopter's names for the position controller's gains and
+                // limits (the flavour's defaults: scenario::ARDUPILOT_MULTIROTOR_TUNING).
+                for (name, of, k) in ARDUPILOT_MC_ALIASES {
+                    if let Some(i) = entries.iter().position(|e| e.name == *of) {
+                        let alias = (*name, REAL, Slot::AirframeAlias(i as u16, *k));
+                        entries.push(local(&alias));
+                    }
                 }
             }
-        }
-        if agent.kind().flies_as_copter() {
-            use DescentField::*;
-            let d = |name: &str, f: DescentField, k: Real| e(name, real, Slot::Descent(f, k));
-            match flavor {
-                Flavor::Px4 => entries.extend([
-                    d("MPC_Z_V_AUTO_DN", Fast, 1.0),
-                    d("MPC_LAND_ALT1", SlowFrom, 1.0),
-                    d("MPC_LAND_ALT2", SlowAt, 1.0),
-                    d("MPC_LAND_SPEED", Slow, 1.0),
-                ]),
-                Flavor::Ardupilot => entries.extend([
-                    d("WPNAV_SPEED_DN", Fast, 100.0),
-                    d("LAND_SPEED_HIGH", LandHigh, 100.0),
-                    d("LAND_ALT_LOW", SlowFrom, 100.0),
-                    d("LAND_SPEED", Slow, 100.0),
-                ]),
-            }
+            entries.extend(descent.iter().map(local));
         }
         entries.shrink_to_fit();
         let mut index: Vec<u16> = (0..entries.len() as u16).collect();
@@ -684,6 +249,7 @@ impl ParamServer {
             }
             Slot::EkfAction(_) => ekf_action_code(c.position_loss_action),
             Slot::Local(v) => v,
+            Slot::SysId => Real::from(self.sysid),
         }
     }
 
