@@ -6,9 +6,10 @@
 //!
 //! Every value that comes in is checked here or by the core, as over
 //! MAVLink: commands go through [`Agent::command`], which refuses what the
-//! vehicle cannot do with the same [`Outcome`] a COMMAND_ACK carries.
+//! vehicle cannot do with the same [`Outcome`](mavswarm::vehicle::Outcome)
+//! a COMMAND_ACK carries.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -16,24 +17,21 @@ use pyo3::types::PyBytes;
 
 use mavswarm::link::mission_items::{WireItem, decode_list};
 use mavswarm::math::{Real, Vector3};
+use mavswarm::record::Recorder;
 use mavswarm::record::events::{EventLine, format_line};
-use mavswarm::record::truth::{landed_name, mode_name};
-use mavswarm::record::{RecordConfig, Recorder, WhenFull};
 use mavswarm::scenario::Scenario;
 use mavswarm::sim::runner::Lockstep;
 use mavswarm::sim::scripted::ScriptedRun;
 use mavswarm::sim::tap::{Tap, event_record};
-use mavswarm::vehicle::{Agent, Command, Event, FlightMode, MissionType, Outcome, Setpoint};
+use mavswarm::vehicle::{Agent, Command, Event, MissionType, Setpoint};
 
-/// Bytes of one row of [`World::state_bytes`]; `python/mavswarm/world.py`
-/// builds the numpy dtype of the same layout and checks this size.
-const ROW_BYTES: usize = 1 + 4 * KIND_CHARS + 8 * 16 + 1 + 4 * MODE_CHARS + 4 * LANDED_CHARS + 8;
-/// Characters of the `kind` field (numpy `U10`).
-const KIND_CHARS: usize = 10;
-/// Characters of the `mode` field (numpy `U16`).
-const MODE_CHARS: usize = 16;
-/// Characters of the `landed` field (numpy `U9`).
-const LANDED_CHARS: usize = 9;
+mod inner;
+mod state;
+
+use inner::{config_err, mode_of, remove_recording, vectors};
+
+use state::{Names, ROW_BYTES, put_row};
+
 /// The `[link]` table of `ports="os"`: every linked vehicle's sockets on
 /// ports the OS picks, and no fixed remote (each link answers the peers
 /// that send to it).
@@ -70,302 +68,6 @@ struct World {
     names: std::cell::RefCell<Names>,
     /// The MAVLink links of the vehicles `links=` chose.
     links: Option<Lockstep>,
-}
-
-fn config_err(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
-}
-
-impl World {
-    fn build(
-        scenario: &Scenario,
-        record_dir: Option<&Path>,
-    ) -> PyResult<(ScriptedRun, Option<Recording>)> {
-        let recording = match record_dir {
-            None => None,
-            Some(dir) => {
-                let mut cfg = RecordConfig::new(
-                    dir.to_path_buf(),
-                    scenario.epoch_unix_s.saturating_mul(1_000_000),
-                );
-                cfg.when_full = WhenFull::Block;
-                cfg.queue_len = 4096;
-                let recorder =
-                    Recorder::create(cfg).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-                let tap = Tap::new(
-                    recorder.sink(),
-                    1.0 / scenario.physics_rate_hz,
-                    scenario.truth_rate_hz,
-                );
-                Some(Recording { recorder, tap })
-            }
-        };
-        let mut run = ScriptedRun::new(scenario, recording.as_ref().map(|r| &r.tap));
-        // The world's threads pay for themselves from a few chunks of 16
-        // vehicles on: below, handing each tick to the pool costs more than
-        // it saves (measured: 100 quads step 25 % slower in parallel).
-        let parallel = run.world.agents.len() >= PARALLEL_MIN_VEHICLES;
-        run.world.set_parallel(parallel);
-        Ok((run, recording))
-    }
-
-    fn reindex(&mut self) {
-        let mut index = Box::new([None; 256]);
-        for (i, &s) in self.run.sysids().iter().enumerate() {
-            index[usize::from(s)] = u32::try_from(i).ok();
-        }
-        self.index = index;
-    }
-
-    fn agent_index(&self, sysid: u8) -> PyResult<usize> {
-        self.index[usize::from(sysid)]
-            .map(|i| i as usize)
-            .ok_or_else(|| PyKeyError::new_err(format!("no vehicle with sysid {sysid}")))
-    }
-
-    /// Checks every sysid first, so that a bad one changes nothing.
-    fn indices(&self, sysids: &[u8]) -> PyResult<Vec<usize>> {
-        sysids.iter().map(|&s| self.agent_index(s)).collect()
-    }
-
-    fn finish_recording(&mut self) -> PyResult<()> {
-        if let Some(r) = self.recording.take() {
-            drop(r.tap);
-            let report = r
-                .recorder
-                .finish()
-                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-            if let Some(e) = report.error {
-                return Err(PyRuntimeError::new_err(format!("recording: {e}")));
-            }
-        }
-        Ok(())
-    }
-
-    /// The same command to every vehicle of `sysids`.
-    fn command_all(&mut self, sysids: &[u8], cmd: Command) -> PyResult<Vec<&'static str>> {
-        self.command_each(sysids, std::iter::repeat(Some(cmd)))
-    }
-
-    /// One command per vehicle of `sysids`, through [`Agent::command`]
-    /// (which denies values outside the world bound); `None`, a target the
-    /// link would refuse to decode, is denied as well. Every sysid is
-    /// checked first.
-    fn command_each(
-        &mut self,
-        sysids: &[u8],
-        cmds: impl IntoIterator<Item = Option<Command>>,
-    ) -> PyResult<Vec<&'static str>> {
-        let idx = self.indices(sysids)?;
-        let agents = &mut self.run.world.agents;
-        Ok(idx
-            .into_iter()
-            .zip(cmds)
-            .map(|(i, c)| outcome_name(c.map_or(Outcome::Denied, |c| agents[i].command(c))))
-            .collect())
-    }
-
-    fn tick_n(&mut self, ticks: u64) {
-        let tap = self.recording.as_ref().map(|r| &r.tap);
-        let (run, events) = (&mut self.run, &mut self.events);
-        for _ in 0..ticks {
-            run.tick(tap, Some(events), self.links.as_mut());
-        }
-        if self.events.len() > MAX_EVENTS {
-            let extra = self.events.len() - MAX_EVENTS;
-            self.events.drain(..extra);
-            self.events_dropped += extra as u64;
-        }
-    }
-}
-
-/// Removes the files a recording of `sysids` wrote into `dir` (truth,
-/// tlogs, events, summaries); a file that is not there is no error.
-fn remove_recording(dir: &Path, sysids: &[u8]) -> PyResult<()> {
-    use mavswarm::record::{EVENTS_FILE, SUMMARY_FILE, VEHICLES_FILE, tlog_path, truth_path};
-    let mut files = vec![
-        dir.join(EVENTS_FILE),
-        dir.join(SUMMARY_FILE),
-        dir.join(VEHICLES_FILE),
-    ];
-    for &s in sysids {
-        files.push(truth_path(dir, s));
-        files.push(tlog_path(dir, s));
-    }
-    for f in files {
-        match std::fs::remove_file(&f) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                return Err(PyRuntimeError::new_err(format!(
-                    "reset: cannot remove {}: {e}",
-                    f.display()
-                )));
-            }
-            _ => {}
-        }
-    }
-    Ok(())
-}
-
-/// The name of an outcome, as `mavswarm.World` returns it (`accepted`,
-/// `temporarily_rejected`, `denied`, `unsupported`, `failed`).
-fn outcome_name(o: Outcome) -> &'static str {
-    match o {
-        Outcome::Accepted => "accepted",
-        Outcome::TemporarilyRejected => "temporarily_rejected",
-        Outcome::Denied => "denied",
-        Outcome::Unsupported => "unsupported",
-        Outcome::Failed => "failed",
-    }
-}
-
-/// The flight mode of a name: the truth CSV's names (`guided`, `mission`,
-/// `hold`, `return_to_launch`, …) and the usual aliases (`offboard`,
-/// `auto`, `loiter`, `rtl`, `position`, `altitude`).
-fn mode_of(name: &str) -> Option<FlightMode> {
-    const ALL: [FlightMode; 12] = [
-        FlightMode::Manual,
-        FlightMode::Stabilized,
-        FlightMode::AltHold,
-        FlightMode::PosHold,
-        FlightMode::Guided,
-        FlightMode::Mission,
-        FlightMode::Takeoff,
-        FlightMode::Land,
-        FlightMode::ReturnToLaunch,
-        FlightMode::Hold,
-        FlightMode::Orbit,
-        FlightMode::Follow,
-    ];
-    let n = name.to_ascii_lowercase();
-    let alias = match n.as_str() {
-        "offboard" => Some(FlightMode::Guided),
-        "auto" => Some(FlightMode::Mission),
-        "loiter" => Some(FlightMode::Hold),
-        "rtl" => Some(FlightMode::ReturnToLaunch),
-        "position" => Some(FlightMode::PosHold),
-        "altitude" => Some(FlightMode::AltHold),
-        _ => None,
-    };
-    alias.or_else(|| ALL.into_iter().find(|m| mode_name(*m) == n))
-}
-
-/// Appends `s` as `chars` UCS-4 code points (numpy's `U` fields), cut or
-/// padded with NULs.
-fn put_ucs4(out: &mut Vec<u8>, s: &str, chars: usize) {
-    let mut n = 0;
-    for c in s.chars().take(chars) {
-        out.extend_from_slice(&u32::from(c).to_le_bytes());
-        n += 1;
-    }
-    out.resize(out.len() + 4 * (chars - n), 0);
-}
-
-/// The UCS-4 encodings of the names rows carry (a few dozen static
-/// strings), kept once encoded: a row copies them instead of encoding them.
-/// Each field remembers its last name, which the next row mostly repeats.
-#[derive(Default)]
-struct Names {
-    encoded: Vec<(NameKey, Box<[u8]>)>,
-    last: [Option<usize>; 3],
-}
-
-/// A name's address and field width.
-type NameKey = (usize, usize);
-
-impl Names {
-    /// Writes `s` into `out` (exactly `4 * chars` bytes) as field `field`
-    /// (0: kind, 1: mode, 2: landed) encodes it.
-    #[inline]
-    fn put(&mut self, out: &mut [u8], field: usize, s: &'static str, chars: usize) {
-        let key = (s.as_ptr() as usize, chars);
-        let hit = match self.last[field] {
-            Some(i) if self.encoded[i].0 == key => i,
-            _ => {
-                let i = match self.encoded.iter().position(|(k, _)| *k == key) {
-                    Some(i) => i,
-                    None => {
-                        let mut b = Vec::with_capacity(4 * chars);
-                        put_ucs4(&mut b, s, chars);
-                        self.encoded.push((key, b.into_boxed_slice()));
-                        self.encoded.len() - 1
-                    }
-                };
-                self.last[field] = Some(i);
-                i
-            }
-        };
-        out.copy_from_slice(&self.encoded[hit].1);
-    }
-}
-
-/// Writes into a row, field after field.
-struct RowWriter<'a> {
-    row: &'a mut [u8],
-    at: usize,
-}
-
-impl RowWriter<'_> {
-    #[inline]
-    fn take(&mut self, n: usize) -> &mut [u8] {
-        let s = &mut self.row[self.at..self.at + n];
-        self.at += n;
-        s
-    }
-
-    #[inline]
-    fn f64s(&mut self, xs: &[Real]) {
-        for (c, x) in self.take(8 * xs.len()).chunks_exact_mut(8).zip(xs) {
-            c.copy_from_slice(&x.to_le_bytes());
-        }
-    }
-}
-
-/// Writes one row of `a` into `row` (exactly [`ROW_BYTES`] bytes).
-fn put_row(row: &mut [u8], names: &mut Names, sysid: u8, a: &Agent, estimate: bool) {
-    let mut w = RowWriter { row, at: 0 };
-    w.take(1)[0] = sysid;
-    names.put(w.take(4 * KIND_CHARS), 0, a.kind().name(), KIND_CHARS);
-    let pos = if estimate {
-        a.estimate_pos_ned_m()
-    } else {
-        a.pos_ned_m()
-    };
-    let q = a.attitude();
-    let (r, p, y) = q.euler_angles();
-    w.f64s(pos.as_slice());
-    w.f64s(a.vel_ned_mps().as_slice());
-    w.f64s(&[q.w, q.i, q.j, q.k]);
-    w.f64s(&[r.to_degrees(), p.to_degrees(), y.to_degrees()]);
-    w.f64s(a.rates_frd_radps().as_slice());
-    w.take(1)[0] = u8::from(a.armed());
-    names.put(w.take(4 * MODE_CHARS), 1, mode_name(a.mode()), MODE_CHARS);
-    names.put(
-        w.take(4 * LANDED_CHARS),
-        2,
-        landed_name(a.landed_state()),
-        LANDED_CHARS,
-    );
-    w.f64s(&[a.battery().soc()]);
-    debug_assert_eq!(w.at, ROW_BYTES);
-}
-
-/// A 3-vector per sysid from a flat little-endian f64 buffer.
-fn vectors(n: usize, data: &[u8]) -> PyResult<Vec<Vector3>> {
-    if data.len() != n * 24 {
-        return Err(PyValueError::new_err(format!(
-            "targets: expected {n} rows of 3 float64 ({} bytes), got {} bytes",
-            n * 24,
-            data.len()
-        )));
-    }
-    Ok(data
-        .chunks_exact(24)
-        .map(|c| {
-            let f =
-                |k: usize| Real::from_le_bytes(c[8 * k..8 * k + 8].try_into().expect("8 bytes"));
-            Vector3::new(f(0), f(1), f(2))
-        })
-        .collect())
 }
 
 #[pymethods]
