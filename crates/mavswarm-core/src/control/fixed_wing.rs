@@ -18,7 +18,7 @@
 use serde::Deserialize;
 
 use crate::control::pid::{Pid, PidGains};
-use crate::math::{Real, Vector3, wrap_pi};
+use crate::math::{Real, UnitQuaternion, Vector3, wrap_pi};
 use crate::model::fixed_wing::{FixedWingModel, FixedWingState, Surfaces};
 
 /// Gains and limits of the fixed-wing autopilot (the `[control]` table of a
@@ -283,9 +283,13 @@ impl FixedWingController {
         // α is not needed here: no atan2.
         let air = FixedWingModel::air_frd_mps(&s.body, wind_ned_mps);
         let va = air.norm();
-        let (phi, theta, psi) = s.body.attitude().euler_angles();
+        let att = s.body.attitude();
+        // Roll and pitch as `euler_angles` gives them; the yaw (one more
+        // atan2) only where it is used.
+        let (phi, theta, yaw) = roll_pitch_lazy_yaw(&att);
         let w = s.body.rates_frd_radps;
-        let vel = s.body.vel_ned_mps();
+        // `vel_ned_mps`, with the attitude already normalised.
+        let vel = att * s.body.vel_frd_mps;
         let gs = vel.xy().norm();
         let grav = model.body.gravity_mps2;
         let bank_max = g.bank_max_deg.to_radians();
@@ -296,7 +300,7 @@ impl FixedWingController {
                 course_rad,
                 turn_rate_ff_radps,
             } => {
-                let chi = if gs > 2.0 { vel.y.atan2(vel.x) } else { psi };
+                let chi = if gs > 2.0 { vel.y.atan2(vel.x) } else { yaw() };
                 let err = wrap_pi(course_rad - chi);
                 let ff = (gs.max(va) * turn_rate_ff_radps / grav).atan();
                 // The PID sees the wrapped error as setpoint − 0.
@@ -362,7 +366,7 @@ impl FixedWingController {
             }
             Speed::Airspeed(v) => {
                 let v_c = self.limit_airspeed(v);
-                let (_, cd) = model.lift_drag_coeffs(alpha_ff);
+                let cd = model.drag_coeff(alpha_ff);
                 let qs = 0.5 * model.air_density_kg_m3 * va * va * model.wing_area_m2;
                 let m = model.body.mass_kg;
                 let ff = (qs * cd + m * grav * (climb_cmd / va.max(5.0)).clamp(-0.5, 0.5)) / m;
@@ -377,4 +381,30 @@ impl FixedWingController {
             throttle: dt_cmd,
         })
     }
+}
+
+/// Roll and pitch of `att` as [`UnitQuaternion::euler_angles`] computes
+/// them (the same rotation matrix and operations, bit for bit), and its yaw
+/// as a closure, for a caller that needs it only sometimes.
+fn roll_pitch_lazy_yaw(att: &UnitQuaternion) -> (Real, Real, impl Fn() -> Real) {
+    let r = att.to_rotation_matrix().into_inner();
+    let (roll, pitch, yaw) = if r[(2, 0)].abs() < 1.0 {
+        let pitch = -r[(2, 0)].asin();
+        let c = pitch.cos();
+        let roll = (r[(2, 1)] / c).atan2(r[(2, 2)] / c);
+        (roll, pitch, Some((r[(1, 0)] / c, r[(0, 0)] / c)))
+    } else if r[(2, 0)] <= -1.0 {
+        (
+            r[(0, 1)].atan2(r[(0, 2)]),
+            std::f64::consts::FRAC_PI_2,
+            None,
+        )
+    } else {
+        (
+            -r[(0, 1)].atan2(-r[(0, 2)]),
+            -std::f64::consts::FRAC_PI_2,
+            None,
+        )
+    };
+    (roll, pitch, move || yaw.map_or(0.0, |(y, x)| y.atan2(x)))
 }

@@ -80,6 +80,9 @@ pub struct FixedWingBody {
     pub params: FixedWingParams,
     /// The positions of stuck surfaces (aileron, elevator, rudder), rad.
     stuck: [Option<Real>; 3],
+    /// The controller's rate (Hz), the physics step (s) and the physics
+    /// ticks per controller tick they give.
+    control_every: Option<(Real, Real, u64)>,
 }
 
 impl FixedWingBody {
@@ -98,6 +101,7 @@ impl FixedWingBody {
             trim,
             held_cmd: Surfaces::default(),
             stuck: [None; 3],
+            control_every: None,
             env: FixedWingEnv::default(),
             phase: FwPhase::None,
             crashed: false,
@@ -409,7 +413,7 @@ impl FixedWingBody {
             self.phase = FwPhase::None;
             self.last_mode = core.mode;
         }
-        let every = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
+        let every = self.control_every(dt_s);
         let ctrl_dt = every as Real * dt_s;
         let mut apply = self.held_cmd;
         if tick.is_multiple_of(every) {
@@ -452,6 +456,24 @@ impl FixedWingBody {
         // (slow), so a takeoff roll at speed counts as still on the ground.
         core.set_landed(self.on_wheels);
         self.check_takeoff_done(core);
+    }
+
+    /// Physics ticks of `dt_s` per controller tick (at least 1), kept for
+    /// the step and the rate it was worked out for.
+    fn control_every(&mut self, dt_s: Real) -> u64 {
+        let rate_hz = self.ctrl.gains.rate_hz;
+        match self.control_every {
+            Some((r, dt, every))
+                if r.to_bits() == rate_hz.to_bits() && dt.to_bits() == dt_s.to_bits() =>
+            {
+                every
+            }
+            _ => {
+                let every = ((1.0 / (rate_hz * dt_s)).round() as u64).max(1);
+                self.control_every = Some((rate_hz, dt_s, every));
+                every
+            }
+        }
     }
 
     fn compute(&mut self, core: &mut Core, dt_s: Real) -> Surfaces {

@@ -19,48 +19,86 @@ impl FixedWingModel {
     /// The air-relative velocity of a body state in wind `wind_ned_mps`,
     /// body FRD, m/s: [`AirData::air_frd_mps`] alone (its norm is the
     /// airspeed), for callers that need neither α nor β.
+    #[inline]
     pub fn air_frd_mps(body: &RigidBodyState, wind_ned_mps: &Vector3) -> Vector3 {
+        if is_calm(wind_ned_mps) {
+            // The rotation of (+0, +0, +0) is (+0, +0, +0) exactly (every
+            // product is a signed zero and the last sum adds +0), and
+            // v − (+0) is v for every v: the same vector without the
+            // rotation.
+            return body.vel_frd_mps;
+        }
         let q = UnitQuaternion::new_unchecked(body.quat);
         body.vel_frd_mps - q.inverse_transform_vector(wind_ned_mps)
     }
 
     /// Sideslip β = asin(v / Va) of the air-relative velocity `air` whose
     /// norm is `va_mps`, rad (0 below 1e-9 m/s).
+    #[inline]
     pub fn sideslip_rad(air: &Vector3, va_mps: Real) -> Real {
         if va_mps > 1e-9 {
-            (air.y / va_mps).clamp(-1.0, 1.0).asin()
+            clamp(air.y / va_mps, -1.0, 1.0).asin()
         } else {
             0.0
         }
     }
 
     /// The stall blend σ(α) ∈ [0, 1]: 0 attached flow, 1 flat plate.
+    #[inline]
     pub fn stall_blend(&self, alpha_rad: Real) -> Real {
         let m = self.aero.stall_sharpness;
         let a0 = self.aero.stall_alpha_rad;
         // Exponents are clamped so the blend stays finite for any α.
-        let t1 = (-m * (alpha_rad - a0)).clamp(-50.0, 50.0).exp();
-        let t2 = (m * (alpha_rad + a0)).clamp(-50.0, 50.0).exp();
-        ((1.0 + t1 + t2) / ((1.0 + t1) * (1.0 + t2))).clamp(0.0, 1.0)
+        let t1 = clamp(-m * (alpha_rad - a0), -50.0, 50.0).exp();
+        let t2 = clamp(m * (alpha_rad + a0), -50.0, 50.0).exp();
+        clamp((1.0 + t1 + t2) / ((1.0 + t1) * (1.0 + t2)), 0.0, 1.0)
     }
 
     /// Static lift and drag coefficients at `alpha_rad` (no rate or
     /// elevator terms), with the stall blend.
     pub fn lift_drag_coeffs(&self, alpha_rad: Real) -> (Real, Real) {
-        self.lift_drag_coeffs_sin_cos(alpha_rad, alpha_rad.sin_cos())
+        self.lift_drag_coeffs_sin_cos(&self.consts(), alpha_rad, alpha_rad.sin_cos())
+    }
+
+    /// The static drag coefficient alone at `alpha_rad`: the second of
+    /// [`FixedWingModel::lift_drag_coeffs`], bit for bit (the flat plate's
+    /// drag needs sin α only).
+    pub fn drag_coeff(&self, alpha_rad: Real) -> Real {
+        let sigma = self.stall_blend(alpha_rad);
+        self.drag_blend(&self.consts(), alpha_rad, sigma, alpha_rad.sin())
+    }
+
+    /// The drag of [`FixedWingModel::lift_drag_coeffs_sin_cos`] with the
+    /// blend σ and sin α given.
+    #[inline(always)]
+    fn drag_blend(&self, k: &Consts, alpha_rad: Real, sigma: Real, s: Real) -> Real {
+        let a = &self.aero;
+        let cd_att = if a.drag_polar {
+            let cl_lin = a.c_l0 + a.c_l_alpha * alpha_rad;
+            a.c_d_p + cl_lin * cl_lin / k.polar_k
+        } else {
+            a.c_d0 + a.c_d_alpha * alpha_rad
+        };
+        let cd_plate = a.c_d_p + 2.0 * s * s;
+        (1.0 - sigma) * cd_att + sigma * cd_plate
     }
 
     /// [`FixedWingModel::lift_drag_coeffs`] with sin α and cos α already
     /// computed (the force step needs them too).
-    fn lift_drag_coeffs_sin_cos(&self, alpha_rad: Real, (s, c): (Real, Real)) -> (Real, Real) {
+    #[inline(always)]
+    fn lift_drag_coeffs_sin_cos(
+        &self,
+        k: &Consts,
+        alpha_rad: Real,
+        (s, c): (Real, Real),
+    ) -> (Real, Real) {
         let a = &self.aero;
         let sigma = self.stall_blend(alpha_rad);
         let cl_lin = a.c_l0 + a.c_l_alpha * alpha_rad;
         let cl_plate = 2.0 * s.signum() * s * s * c;
         let cl = (1.0 - sigma) * cl_lin + sigma * cl_plate;
         let cd_att = if a.drag_polar {
-            let ar = self.span_m * self.span_m / self.wing_area_m2;
-            a.c_d_p + cl_lin * cl_lin / (std::f64::consts::PI * a.oswald * ar)
+            a.c_d_p + cl_lin * cl_lin / k.polar_k
         } else {
             a.c_d0 + a.c_d_alpha * alpha_rad
         };
@@ -93,21 +131,35 @@ impl FixedWingModel {
         s: &Surfaces,
         wind_ned_mps: &Vector3,
     ) -> (Vector3, Vector3) {
+        self.forces_moments_with(&self.consts(), body, s, wind_ned_mps)
+    }
+
+    /// [`FixedWingModel::forces_moments`] with the step's constants `k`
+    /// (of this model, [`FixedWingModel::consts`]).
+    #[inline(always)]
+    pub(super) fn forces_moments_with(
+        &self,
+        k: &Consts,
+        body: &RigidBodyState,
+        s: &Surfaces,
+        wind_ned_mps: &Vector3,
+    ) -> (Vector3, Vector3) {
         let act = &self.actuators;
-        let de = s.elevator_rad.clamp(act[0].min, act[0].max);
-        let da = s.aileron_rad.clamp(act[1].min, act[1].max);
-        let dr = s.rudder_rad.clamp(act[2].min, act[2].max);
-        let dt = s.throttle.clamp(act[3].min, act[3].max);
-        let ad = self.air_data(body, wind_ned_mps);
-        let va = ad.airspeed_mps;
-        let (alpha, beta) = (ad.alpha_rad, ad.beta_rad);
+        let de = clamp(s.elevator_rad, act[0].min, act[0].max);
+        let da = clamp(s.aileron_rad, act[1].min, act[1].max);
+        let dr = clamp(s.rudder_rad, act[2].min, act[2].max);
+        let dt = clamp(s.throttle, act[3].min, act[3].max);
+        let air = Self::air_frd_mps(body, wind_ned_mps);
+        let va = air.norm();
+        let alpha = air.z.atan2(air.x);
+        let beta = Self::sideslip_rad(&air, va);
         let (p, q, r) = (
             body.rates_frd_radps.x,
             body.rates_frd_radps.y,
             body.rates_frd_radps.z,
         );
         let a = &self.aero;
-        let qbar_s = 0.5 * self.air_density_kg_m3 * va * va * self.wing_area_m2;
+        let qbar_s = k.half_rho * va * va * self.wing_area_m2;
         let va_nd = va.max(VA_MIN_MPS);
         let qc = self.chord_m / (2.0 * va_nd) * q;
         let (pb, rb) = (
@@ -116,14 +168,13 @@ impl FixedWingModel {
         );
         // sin α and cos α from the air vector itself (α = atan2(w, u)):
         // the same values as sin_cos(α) to an ulp, without the libm call.
-        let air = &ad.air_frd_mps;
         let r_xz = (air.x * air.x + air.z * air.z).sqrt();
         let (sa, ca) = if r_xz > 0.0 {
             (air.z / r_xz, air.x / r_xz)
         } else {
             alpha.sin_cos()
         };
-        let (cl, cd) = self.lift_drag_coeffs_sin_cos(alpha, (sa, ca));
+        let (cl, cd) = self.lift_drag_coeffs_sin_cos(k, alpha, (sa, ca));
         let lift = qbar_s * (cl + a.c_l_q * qc + a.c_l_de * de);
         let drag = qbar_s * (cd + a.c_d_q * qc + a.c_d_de * de);
         let fx = -ca * drag + sa * lift;
@@ -153,7 +204,7 @@ impl FixedWingModel {
                 + a.c_n_r * rb
                 + a.c_n_da * da
                 + a.c_n_dr * dr);
-        let (_, thrust, torque) = self.propeller(va, dt);
+        let (_, thrust, torque) = self.propeller_with(k, va, dt);
         (
             Vector3::new(fx + thrust, fy, fz),
             Vector3::new(l - torque, m, n),

@@ -141,13 +141,98 @@ pub struct Actuator {
 }
 
 impl Actuator {
+    #[inline]
     fn rate(&self, pos: Real, cmd: Real) -> Real {
-        let target = if cmd.is_finite() {
-            cmd.clamp(self.min, self.max)
-        } else {
-            pos
-        };
-        ((target - pos.clamp(self.min, self.max)) / self.tau_s).clamp(-self.rate_max, self.rate_max)
+        self.rate_to(pos, self.target(cmd))
+    }
+
+    /// Where a command `cmd` drives the channel: the command within the
+    /// limits, or `None` (hold the position) when it is not finite.
+    #[inline]
+    fn target(&self, cmd: Real) -> Option<Real> {
+        cmd.is_finite().then(|| clamp(cmd, self.min, self.max))
+    }
+
+    /// The rate from `pos` towards `target` ([`Actuator::target`]).
+    #[inline(always)]
+    fn rate_to(&self, pos: Real, target: Option<Real>) -> Real {
+        let target = target.unwrap_or(pos);
+        clamp(
+            (target - clamp(pos, self.min, self.max)) / self.tau_s,
+            -self.rate_max,
+            self.rate_max,
+        )
+    }
+}
+
+/// `x.clamp(lo, hi)` for `lo ≤ hi` (the params are validated), without the
+/// check of the bounds: the same value for every `x`.
+#[inline(always)]
+pub(crate) fn clamp(x: Real, lo: Real, hi: Real) -> Real {
+    let x = if x < lo { lo } else { x };
+    if x > hi { hi } else { x }
+}
+
+/// True when the wind is exactly (+0, +0, +0): its rotation into the body
+/// frame is then (+0, +0, +0) too, and the air-relative velocity is the
+/// body velocity itself.
+#[inline(always)]
+fn is_calm(wind_ned_mps: &Vector3) -> bool {
+    (wind_ned_mps.x.to_bits() | wind_ned_mps.y.to_bits() | wind_ned_mps.z.to_bits()) == 0
+}
+
+/// The parts of the force model that depend on the params and the air
+/// density alone, computed once a step ([`FixedWingModel::consts`]) with
+/// the operations the per-stage formulas used, so every stage sees the
+/// same values bit for bit.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Consts {
+    /// ρ, kg/m³.
+    rho: Real,
+    /// ½ ρ.
+    half_rho: Real,
+    /// π e AR, the quadratic polar's denominator.
+    polar_k: Real,
+    /// d⁴ and d⁵ of the propeller diameter.
+    d4: Real,
+    d5: Real,
+    /// The motor balance of `motor_balance`: 2a, 4a, a ≠ 0, b = b_va·Va
+    /// + b0, c_aero = c_va2·Va·Va, c_idle, and k_Q / R.
+    mb_2a: Real,
+    mb_4a: Real,
+    mb_a_ok: bool,
+    mb_b_va: Real,
+    mb_b0: Real,
+    mb_c_va2: Real,
+    mb_idle: Real,
+    kq_per_r: Real,
+}
+
+impl FixedWingModel {
+    /// The step's constants of this model at its current density.
+    #[inline]
+    pub(crate) fn consts(&self) -> Consts {
+        let p = &self.prop;
+        let rho = self.air_density_kg_m3;
+        let d = p.prop_diameter_m;
+        let tau = std::f64::consts::TAU;
+        let ar = self.span_m * self.span_m / self.wing_area_m2;
+        let a = p.c_q[0] * rho * d.powi(5) / (tau * tau);
+        Consts {
+            rho,
+            half_rho: 0.5 * rho,
+            polar_k: std::f64::consts::PI * self.aero.oswald * ar,
+            d4: d.powi(4),
+            d5: d.powi(5),
+            mb_2a: 2.0 * a,
+            mb_4a: 4.0 * a,
+            mb_a_ok: a.abs() > 1e-15,
+            mb_b_va: p.c_q[1] * rho * d.powi(4) / tau,
+            mb_b0: p.k_q_nm_per_a * p.k_v_vs_per_rad / p.resistance_ohm,
+            mb_c_va2: p.c_q[2] * rho * d.powi(3),
+            mb_idle: p.k_q_nm_per_a * p.no_load_current_a,
+            kq_per_r: p.k_q_nm_per_a / p.resistance_ohm,
+        }
     }
 }
 
@@ -301,9 +386,9 @@ impl FixedWingModel {
         let a = &self.actuators;
         let c = |x: Real, k: usize| {
             if x.is_finite() {
-                x.clamp(a[k].min, a[k].max)
+                clamp(x, a[k].min, a[k].max)
             } else {
-                0.0_f64.clamp(a[k].min, a[k].max)
+                clamp(0.0, a[k].min, a[k].max)
             }
         };
         Surfaces {
@@ -324,8 +409,30 @@ impl FixedWingModel {
         ground_down_m: Real,
     ) -> GroundContact {
         let was_on_ground = state.body.pos_ned_m.z >= ground_down_m - 1e-9;
-        let sink_before = state.body.vel_ned_mps().z;
-        let next = rk4_step(self, state, input, dt_s);
+        let a = &self.actuators;
+        let c = &input.cmd;
+        let staged = Staged {
+            model: self,
+            k: self.consts(),
+            calm: is_calm(&input.env.wind_ned_mps),
+        };
+        let prepared = Prepared {
+            targets: [
+                a[0].target(c.elevator_rad),
+                a[1].target(c.aileron_rad),
+                a[2].target(c.rudder_rad),
+                a[3].target(c.throttle),
+            ],
+            wind_ned_mps: input.env.wind_ned_mps,
+        };
+        let next = rk4_step(&staged, state, &prepared, dt_s);
+        // The sink before the step matters only to a touchdown from the
+        // air.
+        let sink_before = if !was_on_ground && next.body.pos_ned_m.z >= ground_down_m {
+            state.body.vel_ned_mps().z
+        } else {
+            0.0
+        };
         *state = next;
         state.surfaces = self.clamp_surfaces(&state.surfaces);
         self.ground_contact(
@@ -402,6 +509,51 @@ impl FixedWingModel {
             .set_vel_ned(heading * v_h + Vector3::new(0.0, 0.0, up));
         s.body.rates_frd_radps = Vector3::new(0.0, pitch_rate, yaw_rate);
         GroundContact::OnWheels
+    }
+}
+
+/// The model of one step with its constants ([`FixedWingModel::consts`]),
+/// the integrator's view of it: the same derivative as
+/// [`FixedWingModel`]'s, bit for bit, with the per-step work done once.
+struct Staged<'a> {
+    model: &'a FixedWingModel,
+    k: Consts,
+    /// The wind is (+0, +0, +0) ([`is_calm`]).
+    calm: bool,
+}
+
+/// The input of a step as [`Staged`] holds it: the actuators' targets
+/// ([`Actuator::target`]) and the wind.
+struct Prepared {
+    targets: [Option<Real>; 4],
+    wind_ned_mps: Vector3,
+}
+
+impl Dynamics for Staged<'_> {
+    type State = FixedWingState;
+    type Input = Prepared;
+
+    #[inline(always)]
+    fn derivative(&self, s: &FixedWingState, input: &Prepared) -> FixedWingState {
+        let m = self.model;
+        let wind = if self.calm {
+            Vector3::zeros()
+        } else {
+            input.wind_ned_mps
+        };
+        let (force, moment) = m.forces_moments_with(&self.k, &s.body, &s.surfaces, &wind);
+        let a = &m.actuators;
+        let t = &input.targets;
+        let p = &s.surfaces;
+        FixedWingState {
+            body: m.body.derivative(&s.body, &force, &moment),
+            surfaces: Surfaces {
+                elevator_rad: a[0].rate_to(p.elevator_rad, t[0]),
+                aileron_rad: a[1].rate_to(p.aileron_rad, t[1]),
+                rudder_rad: a[2].rate_to(p.rudder_rad, t[2]),
+                throttle: a[3].rate_to(p.throttle, t[3]),
+            },
+        }
     }
 }
 

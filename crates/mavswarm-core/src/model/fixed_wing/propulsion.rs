@@ -8,29 +8,44 @@ impl FixedWingModel {
     /// valid only up to the windmill advance ratio; beyond it the
     /// propeller freewheels: no thrust and no torque.
     pub fn propeller(&self, va_mps: Real, throttle: Real) -> (Real, Real, Real) {
+        self.propeller_with(&self.consts(), va_mps, throttle)
+    }
+
+    /// [`FixedWingModel::propeller`] with the step's constants `k` (of this
+    /// model, [`FixedWingModel::consts`]): the same operations in the same
+    /// order, the parts that depend on the params and the density alone
+    /// taken from `k`.
+    #[inline(always)]
+    pub(super) fn propeller_with(
+        &self,
+        k: &Consts,
+        va_mps: Real,
+        throttle: Real,
+    ) -> (Real, Real, Real) {
         let p = &self.prop;
-        let rho = self.air_density_kg_m3;
-        let d = p.prop_diameter_m;
         let tau = std::f64::consts::TAU;
         let va = va_mps.max(0.0);
-        let v_in = p.voltage_max_v * throttle.clamp(0.0, 1.0);
-        let [a, b, c_aero, c_idle] = self.motor_balance(va);
-        let c = c_aero - p.k_q_nm_per_a / p.resistance_ohm * v_in + c_idle;
-        let disc = b * b - 4.0 * a * c;
-        let omega = if disc > 0.0 && a.abs() > 1e-15 {
-            ((-b + disc.sqrt()) / (2.0 * a)).max(0.0)
+        let v_in = p.voltage_max_v * clamp(throttle, 0.0, 1.0);
+        // The motor balance of `motor_balance`, term by term.
+        let b = k.mb_b_va * va + k.mb_b0;
+        let c_aero = k.mb_c_va2 * va * va;
+        let c = c_aero - k.kq_per_r * v_in + k.mb_idle;
+        let disc = b * b - k.mb_4a * c;
+        let omega = if disc > 0.0 && k.mb_a_ok {
+            ((-b + disc.sqrt()) / k.mb_2a).max(0.0)
         } else {
             0.0
         };
         if omega < 1e-6 {
             return (0.0, 0.0, 0.0);
         }
+        let d = p.prop_diameter_m;
         let j = tau * va / (omega * d);
         let ct = p.c_t[0] + p.c_t[1] * j + p.c_t[2] * j * j;
         let cq = p.c_q[0] + p.c_q[1] * j + p.c_q[2] * j * j;
         let n = omega / tau;
-        let thrust = rho * n * n * d.powi(4) * ct;
-        let torque = rho * n * n * d.powi(5) * cq;
+        let thrust = k.rho * n * n * k.d4 * ct;
+        let torque = k.rho * n * n * k.d5 * cq;
         (omega, thrust.max(0.0), torque.max(0.0))
     }
 
@@ -59,7 +74,7 @@ impl FixedWingModel {
         if !thrust_n.is_finite() || thrust_n <= 0.0 {
             return 0.0;
         }
-        if self.propeller(va_mps, 1.0).1 <= thrust_n {
+        if self.propeller_with(&self.consts(), va_mps, 1.0).1 <= thrust_n {
             return 1.0;
         }
         if let Some(t) = self.throttle_closed_form(va_mps, thrust_n) {
