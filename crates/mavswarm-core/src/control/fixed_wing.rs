@@ -261,12 +261,13 @@ impl FixedWingController {
         )
     }
 
-    /// Level-flight angle of attack at airspeed `va` and bank `phi`
-    /// (attached-flow lift slope), rad, kept below the stall angle.
-    fn alpha_level(model: &FixedWingModel, va: Real, phi: Real) -> Real {
+    /// Level-flight angle of attack at airspeed `va` and a bank whose
+    /// cosine is `cos_phi` (attached-flow lift slope), rad, kept below the
+    /// stall angle.
+    fn alpha_level(model: &FixedWingModel, va: Real, cos_phi: Real) -> Real {
         let a = &model.aero;
         let qs = 0.5 * model.air_density_kg_m3 * va.max(5.0).powi(2) * model.wing_area_m2;
-        let cl = model.body.mass_kg * model.body.gravity_mps2 / (qs * phi.cos().max(0.3));
+        let cl = model.body.mass_kg * model.body.gravity_mps2 / (qs * cos_phi.max(0.3));
         ((cl - a.c_l0) / a.c_l_alpha).clamp(-0.2, 0.8 * a.stall_alpha_rad)
     }
 
@@ -316,7 +317,9 @@ impl FixedWingController {
         // Longitudinal: altitude → climb rate → pitch.
         let climb_now = -vel.z;
         let theta_lim = (g.pitch_min_deg.to_radians(), g.pitch_max_deg.to_radians());
-        let alpha_ff = Self::alpha_level(model, va, phi);
+        // sin φ and cos φ in one call (the same values as sin and cos).
+        let (sin_phi, cos_phi) = phi.sin_cos();
+        let alpha_ff = Self::alpha_level(model, va, cos_phi);
         let mut climb_cmd = 0.0;
         let theta_c = match target.longitudinal {
             Longitudinal::Pitch(t) => {
@@ -345,7 +348,7 @@ impl FixedWingController {
         // damper on q minus the steady pitch rate of a coordinated turn.
         let a = &model.aero;
         let de_ff = -(a.c_m0 + a.c_m_alpha * alpha_ff) / a.c_m_de;
-        let q_turn = grav / va.max(5.0) * phi.sin() * phi.tan();
+        let q_turn = grav / va.max(5.0) * sin_phi * phi.tan();
         let u_theta = self.pitch.update(theta_c, theta, 0.0, dt_s);
         let de = de_ff - u_theta + g.pitch_damper * (w.y - q_turn);
         // SAS, yaw: washed-out yaw-rate damper; sideslip to zero by rudder.

@@ -26,6 +26,7 @@ mod trim;
 pub use trim::Trim;
 
 use crate::math::{Real, UnitQuaternion, Vector3};
+use crate::model::rigid_body::body_to_ned;
 use crate::model::{Dynamics, OdeState, RigidBody, RigidBodyState, rk4_step};
 
 /// Non-dimensional aerodynamic coefficients (stability and control
@@ -147,16 +148,21 @@ impl Actuator {
     }
 
     /// Where a command `cmd` drives the channel: the command within the
-    /// limits, or `None` (hold the position) when it is not finite.
+    /// limits, or NaN (hold the position) when it is not finite.
     #[inline]
-    fn target(&self, cmd: Real) -> Option<Real> {
-        cmd.is_finite().then(|| clamp(cmd, self.min, self.max))
+    fn target(&self, cmd: Real) -> Real {
+        if cmd.is_finite() {
+            clamp(cmd, self.min, self.max)
+        } else {
+            Real::NAN
+        }
     }
 
-    /// The rate from `pos` towards `target` ([`Actuator::target`]).
+    /// The rate from `pos` towards `target` ([`Actuator::target`]; NaN
+    /// holds the position).
     #[inline(always)]
-    fn rate_to(&self, pos: Real, target: Option<Real>) -> Real {
-        let target = target.unwrap_or(pos);
+    fn rate_to(&self, pos: Real, target: Real) -> Real {
+        let target = if target.is_nan() { pos } else { target };
         clamp(
             (target - clamp(pos, self.min, self.max)) / self.tau_s,
             -self.rate_max,
@@ -525,7 +531,7 @@ struct Staged<'a> {
 /// The input of a step as [`Staged`] holds it: the actuators' targets
 /// ([`Actuator::target`]) and the wind.
 struct Prepared {
-    targets: [Option<Real>; 4],
+    targets: [Real; 4],
     wind_ned_mps: Vector3,
 }
 
@@ -546,7 +552,11 @@ impl Dynamics for Staged<'_> {
         let t = &input.targets;
         let p = &s.surfaces;
         FixedWingState {
-            body: m.body.derivative(&s.body, &force, &moment),
+            // The body's derivative inlined into the stage (the same
+            // operations as `RigidBody::derivative`).
+            body: m
+                .body
+                .derivative_rotated(&s.body, &body_to_ned(&s.body.quat), &force, &moment),
             surfaces: Surfaces {
                 elevator_rad: a[0].rate_to(p.elevator_rad, t[0]),
                 aileron_rad: a[1].rate_to(p.aileron_rad, t[1]),
