@@ -148,10 +148,11 @@ pub struct MultirotorController {
     yaw_ff_radps: Real,
     /// The last attitude setpoint ([`MultirotorController::att_sp`]).
     att_sp: UnitQuaternion,
-    /// The setpoint's thrust axis (body down) in NED, `att_sp * ẑ`: kept
-    /// with the setpoint, which changes at the position loops' rate, not
-    /// the attitude loop's.
-    att_sp_down_ned: Vector3,
+    /// The direction of the setpoint's thrust axis (body down) in NED,
+    /// `att_sp * ẑ` as [`quat::direction`] takes it: kept with the
+    /// setpoint, which changes at the position loops' rate, not the
+    /// attitude loop's.
+    att_sp_down_dir: Option<Vector3>,
     /// The last collective thrust, as a fraction of the maximum.
     pub throttle: Real,
     /// Attitude P gains (roll and pitch, yaw), copied from the gains.
@@ -224,7 +225,7 @@ impl MultirotorController {
             yaw_w: 1.0,
             yaw_gain: 0.0,
             att_sp: UnitQuaternion::identity(),
-            att_sp_down_ned: Vector3::z(),
+            att_sp_down_dir: quat::direction(&Vector3::z()),
             throttle: 0.0,
         };
         c.set_gains(gains);
@@ -369,7 +370,7 @@ impl MultirotorController {
             1.0 - 2.0 * (q.i * q.i + q.j * q.j),
         );
         let f = self.thrust_ned_n;
-        let thrust = (-f.dot(&z_now)).clamp(0.0, self.n as Real * self.t_max);
+        let thrust = clamp(-f.dot(&z_now), 0.0, self.n as Real * self.t_max);
         self.throttle = thrust * self.throttle_per_n;
         let rate_sp = self.rates_for(&att, self.yaw_ff_radps);
         self.rates_and_mix(s, rate_sp, thrust, dt_s)
@@ -476,7 +477,7 @@ impl MultirotorController {
 
     fn set_att_sp(&mut self, q: UnitQuaternion) {
         self.att_sp = q;
-        self.att_sp_down_ned = q * Vector3::z();
+        self.att_sp_down_dir = quat::direction(&(q * Vector3::z()));
     }
 
     /// Attitude → body-rate setpoint towards [`MultirotorController::att_sp`],
@@ -501,9 +502,9 @@ impl MultirotorController {
         };
         let yaw_gain = self.yaw_gain;
         Vector3::new(
-            (rp_p * e.x + ff.x).clamp(-rp_max, rp_max),
-            (rp_p * e.y + ff.y).clamp(-rp_max, rp_max),
-            (yaw_gain * e.z + ff.z).clamp(-yaw_max, yaw_max),
+            clamp(rp_p * e.x + ff.x, -rp_max, rp_max),
+            clamp(rp_p * e.y + ff.y, -rp_max, rp_max),
+            clamp(yaw_gain * e.z + ff.z, -yaw_max, yaw_max),
         )
     }
 
@@ -520,8 +521,7 @@ impl MultirotorController {
         }
         let att = att.quaternion();
         let e_z = quat::rotate(att, &Vector3::z());
-        let e_z_d = self.att_sp_down_ned;
-        let q_red = match quat::rotation_between(&e_z, &e_z_d) {
+        let q_red = match quat::rotation_onto(&e_z, self.att_sp_down_dir) {
             // Thrust axes aligned (holding still): no product to compute.
             quat::Between::Identity => quat::identity_times(att),
             quat::Between::Rotation(q_tilt) => quat::mul(&q_tilt, att),
@@ -532,8 +532,8 @@ impl MultirotorController {
         if q_mix.w < 0.0 {
             q_mix = -q_mix;
         }
-        let w = q_mix.w.clamp(-1.0, 1.0);
-        let z = q_mix.k.clamp(-1.0, 1.0);
+        let w = clamp(q_mix.w, -1.0, 1.0);
+        let z = clamp(q_mix.k, -1.0, 1.0);
         // cos(yaw_w·acos w) and sin(yaw_w·asin z), without the four libm
         // calls where their results are exact: acos 1 = 0 and cos 0 = 1;
         // below 2⁻²⁶ asin x and sin x round to x itself (the cubic term is
@@ -657,6 +657,21 @@ impl MultirotorController {
         };
         self.rates_and_mix(s, rate_sp, thrust, dt_s)
     }
+}
+
+/// `x.clamp(lo, hi)` for limits known to be ordered, without the check
+/// that they are (the same comparisons in the same order, so the same
+/// result bit for bit; the hot loops' limits come from validated gains).
+#[inline(always)]
+fn clamp(x: Real, lo: Real, hi: Real) -> Real {
+    let mut r = x;
+    if r < lo {
+        r = lo;
+    }
+    if r > hi {
+        r = hi;
+    }
+    r
 }
 
 /// √(x² + y²) without `hypot`'s overflow care (the values here are small),

@@ -94,11 +94,14 @@ pub(crate) enum Between {
 /// come out as the product makes them).
 #[inline(always)]
 pub(crate) fn identity_times(b: &Quaternion) -> Quaternion {
-    if b.coords.iter().all(|c| *c != 0.0 && c.is_finite()) {
-        *b
-    } else {
-        mul(&IDENTITY, b)
-    }
+    // Nonzero and finite, all four at once (no branch per component): the
+    // magnitude's bits, less one, below those of the largest finite value
+    // (zero wraps around to the top; infinities and NaNs are above).
+    const LARGEST_FINITE_BITS: u64 = Real::MAX.to_bits();
+    let plain = b.coords.iter().fold(true, |ok, c| {
+        ok & ((c.to_bits() & !(1 << 63)).wrapping_sub(1) < LARGEST_FINITE_BITS)
+    });
+    if plain { *b } else { mul(&IDENTITY, b) }
 }
 
 /// nalgebra's `UnitQuaternion::rotation_between(a, b)`: the shortest
@@ -106,9 +109,23 @@ pub(crate) fn identity_times(b: &Quaternion) -> Quaternion {
 /// either is zero or they agree, `None` when they are opposite), telling
 /// the identity apart. The axis-angle construction, where they differ, is
 /// nalgebra's own call.
-#[inline(always)]
+#[cfg(test)]
 pub(crate) fn rotation_between(a: &Vector3, b: &Vector3) -> Between {
-    let (Some(na), Some(nb)) = (try_unit(a, 0.0), try_unit(b, 0.0)) else {
+    rotation_onto(a, direction(b))
+}
+
+/// The direction of `b` as [`rotation_between`] takes it (`None` when `b`
+/// is zero): what [`rotation_onto`] needs of a `b` that changes seldom.
+#[inline(always)]
+pub(crate) fn direction(b: &Vector3) -> Option<Vector3> {
+    try_unit(b, 0.0)
+}
+
+/// [`rotation_between`]`(a, b)` with the direction of `b` given
+/// ([`direction`]): the same result bit for bit.
+#[inline(always)]
+pub(crate) fn rotation_onto(a: &Vector3, b_direction: Option<Vector3>) -> Between {
+    let (Some(na), Some(nb)) = (try_unit(a, 0.0), b_direction) else {
         return Between::Identity;
     };
     let c = cross(&na, &nb);

@@ -176,6 +176,44 @@ pub struct LaneAirframe {
     /// Per rotor: x, y (FRD, m) and `spin · k_Q`.
     rotors: [[Real; 3]; MAX_ROTORS],
     rotor_count: usize,
+    /// The same number for airframes equal bit for bit, and for no other
+    /// ([`intern`]); 0 when not interned. A lane that holds the airframe of
+    /// an id already is not loaded again.
+    id: u32,
+}
+
+/// The most distinct airframes [`intern`] numbers; later ones get id 0
+/// (loaded into their lane at every step, as before ids).
+const MAX_INTERNED: usize = 1024;
+
+/// The number of the airframe `consts`, `rotors`, `rotor_count` among
+/// those seen so far in the process (from 1, equal bit for bit: the same
+/// number), or 0 once [`MAX_INTERNED`] are known. Called only when an
+/// airframe is built (at a vehicle's first step or a change of its params
+/// or step length), never per tick; the numbers only let a lane skip
+/// loading what it holds, so their order changes no result.
+fn intern(consts: &[Real; CONSTS], rotors: &[[Real; 3]; MAX_ROTORS], rotor_count: usize) -> u32 {
+    type Key = (Vec<u64>, usize);
+    static SEEN: std::sync::Mutex<Vec<Key>> = std::sync::Mutex::new(Vec::new());
+    let bits: Vec<u64> = consts
+        .iter()
+        .chain(rotors.iter().flatten())
+        .map(|v| v.to_bits())
+        .collect();
+    let Ok(mut seen) = SEEN.lock() else {
+        return 0;
+    };
+    if let Some(i) = seen
+        .iter()
+        .position(|(b, n)| *b == bits && *n == rotor_count)
+    {
+        return i as u32 + 1;
+    }
+    if seen.len() >= MAX_INTERNED {
+        return 0;
+    }
+    seen.push((bits, rotor_count));
+    seen.len() as u32
 }
 
 impl LaneAirframe {
@@ -206,10 +244,12 @@ impl LaneAirframe {
         for (out, r) in rotors.iter_mut().zip(&model.rotors) {
             *out = [r.pos_frd_m.x, r.pos_frd_m.y, r.spin * model.torque_coeff];
         }
+        let rotor_count = model.rotor_count();
         Some(Self {
+            id: intern(&consts, &rotors, rotor_count),
             consts,
             rotors,
-            rotor_count: model.rotor_count(),
+            rotor_count,
         })
     }
 }
@@ -226,6 +266,12 @@ pub struct MultirotorLanes<const N: usize> {
     /// still and add exactly nothing).
     rotors: usize,
     consts: [F<N>; CONSTS],
+    /// The id of the airframe each lane holds in `consts` and the rotor
+    /// geometry (0: none known, load at the next push).
+    loaded: [u32; N],
+    /// Air density over the standard sea-level density, per lane (the
+    /// rotor coefficients of `consts` and `rotor` are at sea level).
+    density_ratio: F<N>,
     /// Per rotor: x, y, `spin · k_Q`, speed (rad/s), command (rad/s).
     rotor: [[F<N>; 5]; MAX_ROTORS],
     wind_ned: [F<N>; 3],
@@ -240,6 +286,8 @@ impl<const N: usize> Default for MultirotorLanes<N> {
             len: 0,
             rotors: 0,
             consts: [F::ZERO; CONSTS],
+            loaded: [0; N],
+            density_ratio: F::splat(1.0),
             rotor: [[F::ZERO; 5]; MAX_ROTORS],
             wind_ned: [F::ZERO; 3],
             calm: [true; N],
@@ -288,31 +336,44 @@ impl<const N: usize> MultirotorLanes<N> {
         self.len += 1;
         let n = airframe.rotor_count;
         self.rotors = self.rotors.max(n);
-        for (row, c) in self.consts.iter_mut().zip(airframe.consts) {
-            row.0[l] = c;
+        if airframe.id == 0 || self.loaded[l] != airframe.id {
+            // A lane keeps its airframe between pushes: loaded only when it
+            // held another (or one without an id).
+            for (row, c) in self.consts.iter_mut().zip(airframe.consts) {
+                row.0[l] = c;
+            }
+            for (r, rotor) in self.rotor[..n].iter_mut().enumerate() {
+                for (row, v) in rotor.iter_mut().zip(airframe.rotors[r]) {
+                    row.0[l] = v;
+                }
+            }
+            // Rotors past this airframe's stand still: whatever geometry
+            // the lane held for them, they add exactly nothing (and a step
+            // keeps them still, so they need no zeroing while the lane
+            // keeps this airframe).
+            for rotor in &mut self.rotor[n..] {
+                rotor[3].0[l] = 0.0;
+                rotor[4].0[l] = 0.0;
+            }
+            self.loaded[l] = airframe.id;
         }
-        // Rotor thrust and torque scale with the density (as the scalar
-        // step scales k_T and k_Q: a sign flip and a product, exact alike).
-        let ratio = env.density_ratio;
-        self.consts[THRUST_COEFF].0[l] = airframe.consts[THRUST_COEFF] * ratio;
+        // Rotor thrust and torque scale with the density (the step scales
+        // k_T and k_Q as the scalar step does: a sign flip and a product,
+        // exact alike).
+        self.density_ratio.0[l] = env.density_ratio;
         for (r, rotor) in self.rotor[..n].iter_mut().enumerate() {
-            let [x, y, spin_kq] = airframe.rotors[r];
-            let spin_kq = spin_kq * ratio;
-            let values = [x, y, spin_kq, state.rotor_speed_radps[r], cmd.0[r]];
-            for (row, v) in rotor.iter_mut().zip(values) {
-                row.0[l] = v;
+            rotor[3].0[l] = state.rotor_speed_radps[r];
+            rotor[4].0[l] = cmd.0[r];
+        }
+        let calm = env.wind_ned_mps == Vector3::zeros();
+        self.calm[l] = calm;
+        if !calm {
+            // A calm lane's wind is not read (its drag takes the body
+            // velocity as is): it keeps a finite earlier one.
+            for i in 0..3 {
+                self.wind_ned[i].0[l] = env.wind_ned_mps[i];
             }
         }
-        // Rotors past this airframe's stand still: whatever geometry the
-        // lane held for them, they add exactly nothing.
-        for rotor in &mut self.rotor[n..] {
-            rotor[3].0[l] = 0.0;
-            rotor[4].0[l] = 0.0;
-        }
-        for i in 0..3 {
-            self.wind_ned[i].0[l] = env.wind_ned_mps[i];
-        }
-        self.calm[l] = env.wind_ned_mps == Vector3::zeros();
         let b = &state.body;
         let q = &b.quat;
         let values = [
@@ -359,9 +420,11 @@ impl<const N: usize> MultirotorLanes<N> {
     fn rotor_wrenches(&mut self) -> [[F<N>; 4]; 3] {
         let mut out = [[F::ZERO; 4]; 3];
         let c = &self.consts;
-        let (zero, speed_max, kt) = (F::ZERO, c[SPEED_MAX], c[THRUST_COEFF]);
+        let ratio = self.density_ratio;
+        let (zero, speed_max, kt) = (F::ZERO, c[SPEED_MAX], c[THRUST_COEFF] * ratio);
         for rotor in &mut self.rotor[..self.rotors] {
             let [x, y, spin_kq, speed, cmd] = *rotor;
+            let spin_kq = spin_kq * ratio;
             // Saturation block: the motor cannot exceed its limits (as
             // `clamp`, for the finite speeds the state holds).
             let w0 = speed.max(zero).min(speed_max);

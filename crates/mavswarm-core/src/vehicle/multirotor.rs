@@ -495,7 +495,7 @@ impl MultirotorBody {
                 }
             }
         }
-        if tick.is_multiple_of(every) {
+        if every == 1 || tick.is_multiple_of(every) {
             let attitude_target = match core.mode {
                 FlightMode::Guided => core.nav.attitude_target,
                 FlightMode::Manual | FlightMode::Stabilized => {
@@ -793,10 +793,17 @@ impl VehicleBody for MultirotorBody {
 
     /// Rotor torque times speed, summed.
     fn power_w(&self) -> Real {
-        self.state.rotor_speed_radps[..self.model.rotor_count()]
-            .iter()
-            .map(|w| self.model.torque_coeff * w * w * w)
-            .sum()
+        // The sum as `Iterator::sum` of the rotors' terms takes it (from
+        // −0, which the first term replaces exactly), over the fixed rotor
+        // slots.
+        let (kq, n) = (self.model.torque_coeff, self.model.rotor_count());
+        let mut p = -0.0;
+        for (i, w) in self.state.rotor_speed_radps.iter().enumerate() {
+            if i < n {
+                p += kq * w * w * w;
+            }
+        }
+        p
     }
 
     fn rotor_count(&self) -> usize {

@@ -19,6 +19,7 @@ use crate::env::wind::{Gusts, WindConfig};
 use crate::math::Real;
 use crate::model::lanes::{LANES, MultirotorLanes};
 use crate::vehicle::Agent;
+use crate::vehicle::multirotor::MultirotorBody;
 
 /// Fleets at least this large are stepped in parallel (results are identical
 /// to serial stepping: agents do not share state within a tick).
@@ -97,45 +98,43 @@ fn step_chunk<T>(
         air.apply(a, g);
         a.step_begin(dt_s, tick);
     }
-    // Multirotor physics in lanes; the agent of each lane.
+    // Multirotor physics in lanes; the body of each lane.
     lanes.clear();
-    let mut lane_agent = [0usize; LANES];
-    for i in 0..agents.len() {
-        let Some(b) = agents[i].multirotor_mut() else {
+    let mut block: [Option<&mut MultirotorBody>; LANES] = Default::default();
+    let mut filled = 0;
+    for a in agents.iter_mut() {
+        let Some(b) = a.multirotor_mut() else {
             continue;
         };
         if b.parked() {
             continue;
         }
-        match b.push_physics(lanes) {
-            Some(lane) => {
-                lane_agent[lane] = i;
-                if lanes.is_full() {
-                    step_lanes(lanes, &lane_agent, agents);
-                }
+        if b.push_physics(lanes).is_some() {
+            block[filled] = Some(b);
+            filled += 1;
+            if filled == LANES {
+                step_lanes(lanes, &mut block);
+                filled = 0;
             }
-            None => b.step_physics(),
+        } else {
+            b.step_physics();
         }
     }
-    step_lanes(lanes, &lane_agent, agents);
+    step_lanes(lanes, &mut block[..filled]);
     for (a, o) in agents.iter_mut().zip(others.iter_mut()) {
         a.step_end();
         after(a, o);
     }
 }
 
-/// Steps the lanes in use and hands each its result back, then empties
-/// them.
-fn step_lanes(
-    lanes: &mut MultirotorLanes<LANES>,
-    lane_agent: &[usize; LANES],
-    agents: &mut [Agent],
-) {
-    match lanes.len() {
-        0 => return,
-        1 => {
+/// Steps the lanes in use (lane `i` holds the physics of `bodies[i]`) and
+/// hands each its result back, then empties them.
+fn step_lanes(lanes: &mut MultirotorLanes<LANES>, bodies: &mut [Option<&mut MultirotorBody>]) {
+    match bodies {
+        [] => return,
+        [b] => {
             // A lone vehicle is cheaper on the scalar path (same result).
-            if let Some(b) = agents[lane_agent[0]].multirotor_mut() {
+            if let Some(b) = b.take() {
                 b.step_physics();
             }
             lanes.clear();
@@ -143,8 +142,8 @@ fn step_lanes(
         }
         _ => lanes.step(),
     }
-    for (lane, &i) in lane_agent[..lanes.len()].iter().enumerate() {
-        if let Some(b) = agents[i].multirotor_mut() {
+    for (lane, b) in bodies.iter_mut().enumerate() {
+        if let Some(b) = b.take() {
             b.take_physics(lanes, lane);
         }
     }
