@@ -2,6 +2,7 @@
 //! layout of `mavswarm.world.STATE_DTYPE` (numpy), written in one pass.
 
 use mavswarm::math::Real;
+use mavswarm::model::rigid_body::VelSample;
 use mavswarm::record::truth::{landed_name, mode_name};
 use mavswarm::vehicle::Agent;
 
@@ -100,7 +101,13 @@ pub(crate) fn put_row(row: &mut [u8], names: &mut Names, sysid: u8, a: &Agent, e
     let q = a.attitude();
     let (r, p, y) = q.euler_angles();
     w.f64s(pos.as_slice());
-    w.f64s(a.vel_ned_mps().as_slice());
+    // The NED velocity with the attitude already normalised (the bits of
+    // `Agent::vel_ned_mps`, one normalisation fewer).
+    let vel = match a.vel_sample() {
+        VelSample::Body { vel_frd_mps, .. } => q * vel_frd_mps,
+        VelSample::Ned(v) => v,
+    };
+    w.f64s(vel.as_slice());
     w.f64s(&[q.w, q.i, q.j, q.k]);
     w.f64s(&[r.to_degrees(), p.to_degrees(), y.to_degrees()]);
     w.f64s(a.rates_frd_radps().as_slice());

@@ -220,6 +220,15 @@ impl Agent {
         self.body.vel_ned_mps()
     }
 
+    /// The velocity as the body stores it (see
+    /// [`crate::model::rigid_body::VelSample`]): a reader that holds the
+    /// attitude already rotates it without normalising the quaternion
+    /// again, to the same bits as [`Agent::vel_ned_mps`].
+    #[inline]
+    pub fn vel_sample(&self) -> crate::model::rigid_body::VelSample {
+        self.body.vel_sample()
+    }
+
     /// Attitude, body → NED.
     #[inline]
     pub fn attitude(&self) -> UnitQuaternion {
