@@ -302,11 +302,14 @@ async def follow_me(c):
     alt = home.absolute_altitude_m
     lat, lon = home.latitude_deg, home.longitude_deg
     # As follow_me_example.py: start first (MAVSDK refuses a target
-    # location with NOT_ACTIVE before), then stream the target.
+    # location with NOT_ACTIVE before), then stream the target. MAVSDK's
+    # plugin takes its "active" from the HEARTBEATs it has handled, which
+    # may trail the start's COMMAND_ACK under load: wait for the mode in
+    # telemetry before the first target.
     await c.follow_me.start()
-    await c.follow_me.set_target_location(c.TargetLocation(lat, lon, alt, 0.0, 0.0, 0.0))
     assert await first(c.stream("telemetry", "flight_mode"), lambda m: m == c.FlightMode.FOLLOW_ME, 5) \
         == c.FlightMode.FOLLOW_ME
+    await c.follow_me.set_target_location(c.TargetLocation(lat, lon, alt, 0.0, 0.0, 0.0))
     north = 0.0
     for _ in range(100):  # 20 s at 5 Hz
         north += 1.5 * 0.2
