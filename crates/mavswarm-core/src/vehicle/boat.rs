@@ -12,7 +12,7 @@ use crate::vehicle::agent::{AgentConfig, Core};
 use crate::vehicle::body::{
     KindPolicy, ParamValue, RawState, VehicleBody, body_any, generated_params, with_generated_param,
 };
-use crate::vehicle::rover::{LegMemory, mode_target};
+use crate::vehicle::ground_modes::{LegMemory, mode_target};
 
 /// A boat's model, state and autopilot.
 #[derive(Debug, Clone)]

@@ -9,6 +9,7 @@ pub mod body;
 pub mod command;
 pub mod faults;
 pub mod fixed_wing;
+pub mod ground_modes;
 pub mod kind;
 pub mod mission;
 pub mod multirotor;
