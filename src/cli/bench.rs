@@ -44,7 +44,8 @@ pub struct BenchArgs {
     /// Instead of the tables: step a fixed workload of `--step-vehicles`
     /// vehicles of this kind (quad, hexa, plane, rover, boat, or `mixed`
     /// in equal shares; `+sensors` and `+terrain` turn those on, e.g.
-    /// `mixed+terrain`) for `--ticks` ticks on one thread, no sockets, and
+    /// `mixed+terrain`; `+parked` starts every vehicle disarmed on the
+    /// ground or the water) for `--ticks` ticks on one thread, no sockets, and
     /// print its state hash. Deterministic: the instruction-count guard
     /// (scripts/instructions.py) counts it under callgrind.
     #[arg(long, value_name = "KIND")]
@@ -81,9 +82,15 @@ const KINDS: [&str; 5] = ["quad", "hexa", "plane", "rover", "boat"];
 /// A fleet from `fleet` arguments: aircraft airborne 10 m up (holding, the
 /// plane orbiting), rovers and boats on the ground, every vehicle armed.
 fn scenario(fleet: &[(&str, usize)]) -> anyhow::Result<Scenario> {
+    scenario_placed(fleet, false)
+}
+
+/// A fleet from `fleet` arguments as [`scenario`] places it, or with
+/// every vehicle disarmed at rest on the ground or the water (`parked`).
+fn scenario_placed(fleet: &[(&str, usize)], parked: bool) -> anyhow::Result<Scenario> {
     let mut text = String::from("[spawn]\nlayout = \"grid\"\n");
     for (p, n) in fleet.iter().filter(|(_, n)| *n > 0) {
-        let alt = if matches!(*p, "rover" | "rover_skid" | "boat") {
+        let alt = if parked || matches!(*p, "rover" | "rover_skid" | "boat") {
             0.0
         } else {
             10.0
@@ -164,12 +171,14 @@ fn run_workload(name: &str, args: &BenchArgs) -> anyhow::Result<std::process::Ex
     let mut parts = name.split('+');
     let kind = parts.next().unwrap_or_default();
     let fleet = workload_fleet(kind, args.step_vehicles)?;
-    let mut s = scenario(&fleet)?;
-    for feature in parts {
+    let features: Vec<&str> = parts.collect();
+    let mut s = scenario_placed(&fleet, features.contains(&"parked"))?;
+    for feature in features {
         match feature {
             "sensors" => with_sensors(&mut s),
             "terrain" => with_terrain(&mut s)?,
-            f => anyhow::bail!("--workload: expected +sensors or +terrain, got +{f}"),
+            "parked" => {}
+            f => anyhow::bail!("--workload: expected +sensors, +terrain or +parked, got +{f}"),
         }
     }
     let mut world = s.build_world();

@@ -656,3 +656,71 @@ fn endpoint_speaks_fixed_wing() {
     println!("reposition to 600 m AMSL: altitude above home {alt:.2} m");
     assert!((alt - 112.0).abs() < 2.0, "{alt}");
 }
+
+/// A disarmed plane at rest on its wheels parks: its autopilot and physics
+/// stop (it draws only the avionics' current), the brakes hold it in a
+/// gusty 8 m/s wind, and it leaves the park when armed for a takeoff.
+#[test]
+fn disarmed_plane_parks_in_wind_and_takes_off_after() {
+    let mut w = world_of("plane:1", None).with_environment(
+        7,
+        mavswarm::env::wind::WindConfig {
+            wind_ned_mps: [6.0, 5.0, 0.0],
+            gust_std_mps: 1.5,
+            gust_tau_s: 2.0,
+            ..Default::default()
+        },
+    );
+    w.step();
+    let a = &w.agents[0];
+    assert!(a.parked(), "a plane placed disarmed at rest parks at once");
+    let (pos, att) = (a.pos_ned_m(), a.attitude());
+    let soc = a.battery().soc();
+    common::run_for(&mut w, 10.0);
+    let a = &w.agents[0];
+    assert!(a.parked());
+    assert_eq!(a.pos_ned_m(), pos, "held where it stood");
+    assert_eq!(a.attitude(), att);
+    assert_eq!(a.vel_ned_mps(), Vector3::zeros());
+    assert_eq!(a.throttle(), 0.0);
+    assert!(a.battery().soc() < soc, "the avionics still draw");
+    let a = &mut w.agents[0];
+    assert_eq!(a.command(Command::Arm), Outcome::Accepted);
+    assert_eq!(
+        a.command(Command::Takeoff {
+            alt_rel_m: Some(30.0)
+        }),
+        Outcome::Accepted
+    );
+    common::run_for(&mut w, 40.0);
+    let a = &w.agents[0];
+    assert!(!a.parked());
+    assert!(
+        a.pos_ned_m().z < -25.0,
+        "took off from the park: z {:.1} m",
+        a.pos_ned_m().z
+    );
+}
+
+/// After a landing and the auto-disarm, the surfaces ease back to neutral
+/// and the plane parks where it stopped; parked, it stays bit for bit.
+#[test]
+fn plane_parks_after_landing_and_disarming() {
+    let mut w = world_of("plane:1", Some(40.0));
+    assert_eq!(w.agents[0].command(Command::Land), Outcome::Accepted);
+    let mut parked_at = None;
+    run_for_each(&mut w, 300.0, |w| {
+        if parked_at.is_none() && w.agents[0].parked() {
+            parked_at = Some(w.time_s());
+        }
+    });
+    let a = &w.agents[0];
+    let t = parked_at.expect("never parked after the landing");
+    assert!(
+        !a.armed() && a.parked(),
+        "parked at {t:.1} s, then unparked"
+    );
+    let pos = a.pos_ned_m();
+    common::run_for(&mut w, 5.0);
+    assert_eq!(w.agents[0].pos_ned_m(), pos);
+}

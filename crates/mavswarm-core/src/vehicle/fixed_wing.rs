@@ -83,7 +83,17 @@ pub struct FixedWingBody {
     /// The controller's rate (Hz), the physics step (s) and the physics
     /// ticks per controller tick they give.
     control_every: Option<(Real, Real, u64)>,
+    /// Parked this tick: disarmed at rest on its wheels with the surfaces
+    /// and the throttle at zero, so neither the autopilot nor the physics
+    /// run (the brakes hold it, wind or not): a parked plane costs only
+    /// its telemetry.
+    parked: bool,
 }
+
+/// Surface deflections (rad) and throttle below this count as neutral for
+/// parking: a surface easing back to neutral after disarming (a first-order
+/// lag) gets there about 2 s later; it is then set to 0.
+const PARKED_SURFACE: Real = 1e-9;
 
 impl FixedWingBody {
     pub(crate) fn new(p: &FixedWingParams, cfg: &AgentConfig) -> Self {
@@ -109,6 +119,7 @@ impl FixedWingBody {
             runway_start_ned_m: cfg.spawn_ned_m,
             on_wheels: true,
             last_mode: FlightMode::Hold,
+            parked: false,
         }
     }
 
@@ -413,6 +424,16 @@ impl FixedWingBody {
             self.phase = FwPhase::None;
             self.last_mode = core.mode;
         }
+        self.parked = self.parks(core);
+        if self.parked {
+            // What a step of a disarmed plane at rest does, without the
+            // physics that would leave it where it is: the autopilot idles.
+            self.ctrl.reset();
+            self.held_cmd = self.idle();
+            self.state.surfaces = Surfaces::default();
+            core.set_landed(true);
+            return;
+        }
         let every = self.control_every(dt_s);
         let ctrl_dt = every as Real * dt_s;
         let mut apply = self.held_cmd;
@@ -456,6 +477,25 @@ impl FixedWingBody {
         // (slow), so a takeoff roll at speed counts as still on the ground.
         core.set_landed(self.on_wheels);
         self.check_takeoff_done(core);
+    }
+
+    /// True when this tick parks the vehicle (see `parked`): disarmed, on
+    /// its wheels on the ground where it was, still, with no stuck surface
+    /// or stopped motor to apply, the autopilot idle and every surface and
+    /// the throttle back at neutral.
+    fn parks(&self, core: &Core) -> bool {
+        let b = &self.state.body;
+        let s = &self.state.surfaces;
+        !core.armed
+            && self.on_wheels
+            && core.faults.actuators_clear()
+            && self.held_cmd == Surfaces::default()
+            && b.vel_frd_mps == Vector3::zeros()
+            && b.rates_frd_radps == Vector3::zeros()
+            && b.pos_ned_m.z == core.ground_down_m()
+            && [s.elevator_rad, s.aileron_rad, s.rudder_rad, s.throttle]
+                .iter()
+                .all(|x| x.abs() < PARKED_SURFACE)
     }
 
     /// Physics ticks of `dt_s` per controller tick (at least 1), kept for
@@ -665,6 +705,10 @@ impl VehicleBody for FixedWingBody {
         self.step_autopilot_and_physics(core, dt_s, tick);
     }
 
+    fn parked(&self) -> bool {
+        self.parked
+    }
+
     rigid_body_kinematics!(state.body);
 
     fn raw_state(&self) -> RawState {
@@ -707,6 +751,11 @@ impl VehicleBody for FixedWingBody {
 
     /// Shaft power: propeller torque times its speed.
     fn power_w(&self) -> Real {
+        if self.parked {
+            // The motor is stopped (what the propeller gives at rest with
+            // the throttle at 0).
+            return 0.0;
+        }
         let (omega, _, torque) = self.model.propeller(self.airspeed_mps(), self.throttle());
         (omega * torque).abs()
     }
