@@ -302,6 +302,14 @@ fn features(args: &BenchArgs) -> anyhow::Result<()> {
         "terrain (a height map under every vehicle)",
         us_per_vehicle_s(steps_per_s_of(s, 1, 2.0)?) - base,
     );
+    row(
+        "parked (every vehicle disarmed at rest, against the defaults with the aircraft in flight)",
+        us_per_vehicle_s(steps_per_s_of(
+            scenario_placed(&workload_fleet("mixed", n)?, true)?,
+            1,
+            2.0,
+        )?) - base,
+    );
     Ok(())
 }
 

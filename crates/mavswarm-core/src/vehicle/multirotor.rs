@@ -793,6 +793,11 @@ impl VehicleBody for MultirotorBody {
 
     /// Rotor torque times speed, summed.
     fn power_w(&self) -> Real {
+        if self.parked {
+            // The rotors are stopped (set to 0 when it parked): the sum
+            // below gives +0 too.
+            return 0.0;
+        }
         // The sum as `Iterator::sum` of the rotors' terms takes it (from
         // −0, which the first term replaces exactly), over the fixed rotor
         // slots.
