@@ -5,7 +5,7 @@ use std::io::Write;
 use std::process::ExitCode;
 
 use mavswarm::params::VehicleParams;
-use mavswarm::params::ranges::{Schema, number, range_of};
+use mavswarm::params::ranges::{number, range_of};
 use mavswarm::params::table::{Leaf, LeafKind, MULTIROTOR, leaves};
 
 /// One row: parameter name, params-file key, MAVLink type, value.
@@ -73,12 +73,7 @@ pub fn run(airframe: &str) -> anyhow::Result<ExitCode> {
     };
     let mut rows = airframe_rows(&p);
     rows.extend(battery_rows(&p));
-    let schema = match &p {
-        VehicleParams::Multirotor(_) => Schema::Multirotor,
-        VehicleParams::FixedWing(_) => Schema::FixedWing,
-        VehicleParams::Rover(_) => Schema::Rover,
-        VehicleParams::Boat(_) => Schema::Boat,
-    };
+    let kind = p.kind();
     let mut out = std::io::stdout().lock();
     // A closed pipe (`| head`) just ends the listing.
     let _ = writeln!(
@@ -88,7 +83,7 @@ pub fn run(airframe: &str) -> anyhow::Result<ExitCode> {
     .and_then(|()| writeln!(out, "| --- | --- | --- | --- | --- | --- | --- |"))
     .and_then(|()| {
         rows.iter().try_for_each(|(n, k, t, v)| {
-            let (lo, hi, unit) = range_of(schema, k)
+            let (lo, hi, unit) = range_of(kind, k)
                 .map_or(("?".to_string(), "?".to_string(), "?"), |r| {
                     (number(r.min), number(r.max), r.unit)
                 });

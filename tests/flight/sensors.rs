@@ -239,7 +239,8 @@ fn stuck_delayed_and_wrong_faults_act_on_exact_sensors() {
 
 #[test]
 fn every_sensors_key_has_a_range_and_bad_values_name_the_key() {
-    use mavswarm::params::ranges::{Schema, range_of};
+    use mavswarm::params::VehicleKind;
+    use mavswarm::params::ranges::range_of;
     let full: SensorNoiseParams = toml::from_str(
         r#"
         preset = "typical"
@@ -264,10 +265,10 @@ fn every_sensors_key_has_a_range_and_bad_values_name_the_key() {
     )
     .expect("every key parses");
     for schema in [
-        Schema::Multirotor,
-        Schema::FixedWing,
-        Schema::Rover,
-        Schema::Boat,
+        VehicleKind::Multirotor,
+        VehicleKind::FixedWing,
+        VehicleKind::Rover,
+        VehicleKind::Boat,
     ] {
         for r in mavswarm::params::sensors::SENSOR_RANGES {
             assert!(range_of(schema, r.key).is_some());

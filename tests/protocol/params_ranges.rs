@@ -7,7 +7,7 @@
 use mavswarm::airframe::{self, BUILTIN};
 use mavswarm::math::Vector3;
 use mavswarm::params::VehicleParams;
-use mavswarm::params::ranges::{self, Schema};
+use mavswarm::params::ranges;
 use mavswarm::params::table::leaves;
 use mavswarm::vehicle::{Command, Outcome, VehicleKind};
 use mavswarm::world::World;
@@ -15,12 +15,12 @@ use mavswarm::world::World;
 use crate::common;
 use common::{run_for, world_of};
 
-fn schema_leaves(p: &VehicleParams) -> (Schema, Vec<mavswarm::params::table::Leaf>) {
+fn schema_leaves(p: &VehicleParams) -> (VehicleKind, Vec<mavswarm::params::table::Leaf>) {
     match p {
-        VehicleParams::Multirotor(x) => (Schema::Multirotor, leaves(x.as_ref())),
-        VehicleParams::FixedWing(x) => (Schema::FixedWing, leaves(x.as_ref())),
-        VehicleParams::Rover(x) => (Schema::Rover, leaves(x.as_ref())),
-        VehicleParams::Boat(x) => (Schema::Boat, leaves(x.as_ref())),
+        VehicleParams::Multirotor(x) => (VehicleKind::Multirotor, leaves(x.as_ref())),
+        VehicleParams::FixedWing(x) => (VehicleKind::FixedWing, leaves(x.as_ref())),
+        VehicleParams::Rover(x) => (VehicleKind::Rover, leaves(x.as_ref())),
+        VehicleParams::Boat(x) => (VehicleKind::Boat, leaves(x.as_ref())),
     }
 }
 
@@ -86,10 +86,10 @@ fn every_range_entry_is_used_by_some_builtin_or_a_pattern() {
         }
     }
     for schema in [
-        Schema::Multirotor,
-        Schema::FixedWing,
-        Schema::Rover,
-        Schema::Boat,
+        VehicleKind::Multirotor,
+        VehicleKind::FixedWing,
+        VehicleKind::Rover,
+        VehicleKind::Boat,
     ] {
         for t in ranges::tables(schema) {
             for r in *t {
@@ -114,7 +114,7 @@ fn the_multirotor_parameter_table_maps_onto_ranged_keys() {
         panic!("quad")
     };
     for s in mavswarm::params::table::MULTIROTOR {
-        let r = ranges::range_of(Schema::Multirotor, s.key)
+        let r = ranges::range_of(VehicleKind::Multirotor, s.key)
             .unwrap_or_else(|| panic!("{} -> {} has no range", s.name, s.key));
         assert!(r.contains((s.get)(&m)), "{}", s.name);
     }

@@ -354,7 +354,7 @@ fn wildcard_kind_matches(code: &str) -> Vec<usize> {
 }
 
 /// True when an arm's pattern names a kind's variant: of `VehicleKind`,
-/// or of an enum keyed by kind (`VehicleParams`, `Schema`, …).
+/// or of an enum keyed by kind (`VehicleParams`, …).
 fn names_a_kind(pattern: &str) -> bool {
     ["::Multirotor", "::FixedWing", "::Rover", "::Boat"]
         .iter()

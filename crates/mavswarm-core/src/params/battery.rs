@@ -18,8 +18,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::math::Real;
+use crate::params::VehicleKind;
 use crate::params::check::ParamError;
-use crate::params::ranges::{self, Schema};
+use crate::params::ranges;
 
 /// A vehicle's battery pack.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
@@ -99,12 +100,12 @@ impl BatteryParams {
     ///
     /// # Errors
     /// [`ParamError`] naming the key.
-    pub fn validate(&self, schema: Schema, prefix: &str) -> Result<(), ParamError> {
+    pub fn validate(&self, kind: VehicleKind, prefix: &str) -> Result<(), ParamError> {
         #[derive(Serialize)]
         struct Wrap<'a> {
             battery: &'a BatteryParams,
         }
-        ranges::check(schema, &Wrap { battery: self }, prefix)
+        ranges::check(kind, &Wrap { battery: self }, prefix)
     }
 }
 

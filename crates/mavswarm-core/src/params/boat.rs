@@ -168,8 +168,9 @@ impl BoatParams {
             return Err(t.fail("speed_min_radps", "expected a number ≤ 0 (reverse)"));
         }
         check_gains(&join("control"), &self.control)?;
-        ranges::check(ranges::Schema::Boat, self, prefix)?;
-        self.battery.validate(ranges::Schema::Boat, prefix)?;
+        ranges::check(crate::params::VehicleKind::Boat, self, prefix)?;
+        self.battery
+            .validate(crate::params::VehicleKind::Boat, prefix)?;
         // Damping per unit of inertia: how fast each motion relaxes. The
         // allocation and the fixed-step integrator need it bounded.
         let hl = &self.hull;

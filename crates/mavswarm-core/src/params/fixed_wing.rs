@@ -7,7 +7,7 @@ use crate::math::{Matrix3, Real};
 use crate::model::RigidBody;
 use crate::model::fixed_wing::{Actuator, AeroCoeffs, FixedWingModel, Ground, Propulsion};
 use crate::params::check::{Checker, ParamError};
-use crate::params::ranges::{self, INERTIA_MIN_KG_M2, Schema, check_spd};
+use crate::params::ranges::{self, INERTIA_MIN_KG_M2, check_spd};
 use crate::params::sensors::SensorNoiseParams;
 
 /// Smallest wing loading mass / wing area, kg/m².
@@ -307,8 +307,9 @@ impl FixedWingParams {
         self.check_ground(&Checker::section(prefix, "ground"))?;
         self.check_flight(&Checker::section(prefix, "flight"))?;
         self.check_control(&Checker::section(prefix, "control"))?;
-        ranges::check(Schema::FixedWing, self, prefix)?;
-        self.battery.validate(Schema::FixedWing, prefix)?;
+        ranges::check(super::VehicleKind::FixedWing, self, prefix)?;
+        self.battery
+            .validate(super::VehicleKind::FixedWing, prefix)?;
         self.check_combinations(prefix)
     }
 

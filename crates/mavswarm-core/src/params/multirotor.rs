@@ -8,7 +8,7 @@ use crate::math::{Matrix3, Real, Vector3};
 use crate::model::RigidBody;
 use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, Rotor};
 use crate::params::check::{Checker, ParamError};
-use crate::params::ranges::{self, INERTIA_MIN_KG_M2, Schema, check_spd};
+use crate::params::ranges::{self, INERTIA_MIN_KG_M2, check_spd};
 use crate::params::sensors::SensorNoiseParams;
 
 /// Largest ratio of largest to smallest principal inertia.
@@ -226,8 +226,9 @@ impl MultirotorParams {
                 r.positive("arm_length_m", arm)?;
             }
         }
-        ranges::check(Schema::Multirotor, self, prefix)?;
-        self.battery.validate(Schema::Multirotor, prefix)?;
+        ranges::check(super::VehicleKind::Multirotor, self, prefix)?;
+        self.battery
+            .validate(super::VehicleKind::Multirotor, prefix)?;
         let drag_max = self
             .airframe
             .drag_frd_n_per_mps

@@ -18,6 +18,7 @@
 //! each schema's `validate` next to its range check.
 
 use crate::math::Real;
+use crate::params::VehicleKind;
 use crate::params::check::{Checker, ParamError};
 use crate::params::sensors::SENSOR_RANGES;
 use crate::params::table::{LeafKind, leaves};
@@ -91,19 +92,6 @@ pub fn number(v: Real) -> String {
     } else {
         format!("{v}")
     }
-}
-
-/// Which params schema a table belongs to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Schema {
-    /// `kind = "multirotor"`.
-    Multirotor,
-    /// `kind = "fixed_wing"`.
-    FixedWing,
-    /// `kind = "rover"`.
-    Rover,
-    /// `kind = "boat"`.
-    Boat,
 }
 
 const fn r(key: &'static str, unit: &'static str, min: Real, max: Real) -> Range {
@@ -418,13 +406,13 @@ pub fn ground_control() -> &'static [Range] {
     GROUND_CONTROL
 }
 
-/// The tables that together cover `schema`.
-pub fn tables(schema: Schema) -> &'static [&'static [Range]] {
-    match schema {
-        Schema::Multirotor => &[MULTIROTOR, BATTERY, SENSOR_RANGES],
-        Schema::FixedWing => &[FIXED_WING, BATTERY, SENSOR_RANGES],
-        Schema::Rover => &[ROVER, GROUND_CONTROL, BATTERY, SENSOR_RANGES],
-        Schema::Boat => &[BOAT, GROUND_CONTROL, BATTERY, SENSOR_RANGES],
+/// The tables that together cover the params of `kind`.
+pub fn tables(kind: VehicleKind) -> &'static [&'static [Range]] {
+    match kind {
+        VehicleKind::Multirotor => &[MULTIROTOR, BATTERY, SENSOR_RANGES],
+        VehicleKind::FixedWing => &[FIXED_WING, BATTERY, SENSOR_RANGES],
+        VehicleKind::Rover => &[ROVER, GROUND_CONTROL, BATTERY, SENSOR_RANGES],
+        VehicleKind::Boat => &[BOAT, GROUND_CONTROL, BATTERY, SENSOR_RANGES],
     }
 }
 
@@ -450,9 +438,9 @@ fn pattern(key: &str) -> String {
 }
 
 /// The range of `key` (a params-file key path without any scenario prefix)
-/// in `schema`: an exact entry first, then one with empty indices.
-pub fn range_of(schema: Schema, key: &str) -> Option<&'static Range> {
-    let all = || tables(schema).iter().flat_map(|t| t.iter());
+/// in the params of `kind`: an exact entry first, then one with empty indices.
+pub fn range_of(kind: VehicleKind, key: &str) -> Option<&'static Range> {
+    let all = || tables(kind).iter().flat_map(|t| t.iter());
     all().find(|r| r.key == key).or_else(|| {
         let p = pattern(key);
         all().find(|r| r.key == p)
@@ -467,7 +455,7 @@ pub fn range_of(schema: Schema, key: &str) -> Option<&'static Range> {
 /// expected range; also for a key without a range entry (a schema key added
 /// without documenting its range).
 pub fn check<T: serde::Serialize>(
-    schema: Schema,
+    kind: VehicleKind,
     params: &T,
     prefix: &str,
 ) -> Result<(), ParamError> {
@@ -482,7 +470,7 @@ pub fn check<T: serde::Serialize>(
     // has no NaN or infinity and would drop them.
     crate::params::check::finite(params, prefix)?;
     for leaf in leaves(params) {
-        let Some(range) = range_of(schema, &leaf.key) else {
+        let Some(range) = range_of(kind, &leaf.key) else {
             return Err(ParamError::new(
                 full(&leaf.key),
                 "this key has no documented range (see src/params/ranges.rs)",

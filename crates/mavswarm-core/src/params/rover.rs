@@ -127,9 +127,9 @@ impl RoverParams {
             ));
         }
         check_gains(&join("control"), &self.control)?;
-        crate::params::ranges::check(crate::params::ranges::Schema::Rover, self, prefix)?;
+        crate::params::ranges::check(crate::params::VehicleKind::Rover, self, prefix)?;
         self.battery
-            .validate(crate::params::ranges::Schema::Rover, prefix)
+            .validate(crate::params::VehicleKind::Rover, prefix)
     }
 
     /// The model these params describe.
