@@ -356,6 +356,10 @@ pub struct Gusts {
     dryden: Dryden,
     /// The current schedule segment and how many entries it has passed.
     seg: Option<(Segment, usize)>,
+    /// The first-order filter's coefficients `(a, b)` and the bits of the
+    /// step, time constant and standard deviation they were computed for:
+    /// the same numbers every tick, so the `exp` and `sqrt` run once.
+    first_order_k: Option<([u64; 3], Real, Real)>,
 }
 
 impl Gusts {
@@ -372,6 +376,7 @@ impl Gusts {
             turb_rng,
             dryden: Dryden::new(),
             seg: None,
+            first_order_k: None,
         }
     }
 
@@ -388,8 +393,20 @@ impl Gusts {
     }
 
     fn first_order(&mut self, cfg: &WindConfig, dt_s: Real) -> Vector3 {
-        let a = (-dt_s / cfg.gust_tau_s.max(1e-3)).exp();
-        let b = cfg.gust_std_mps * (1.0 - a * a).sqrt();
+        let key = [
+            dt_s.to_bits(),
+            cfg.gust_tau_s.to_bits(),
+            cfg.gust_std_mps.to_bits(),
+        ];
+        let (a, b) = match self.first_order_k {
+            Some((k, a, b)) if k == key => (a, b),
+            _ => {
+                let a = (-dt_s / cfg.gust_tau_s.max(1e-3)).exp();
+                let b = cfg.gust_std_mps * (1.0 - a * a).sqrt();
+                self.first_order_k = Some((key, a, b));
+                (a, b)
+            }
+        };
         for i in 0..3 {
             let w: Real = StandardNormal.sample(&mut self.rng);
             self.gust_ned_mps[i] = a * self.gust_ned_mps[i] + b * w;
