@@ -19,8 +19,8 @@ use std::time::{Duration, Instant};
 
 use tokio::sync::mpsc;
 
-use super::slots::{Slot, bind_links, endpoint, handle_inbound};
-use super::{INBOUND_QUEUE, impair};
+use super::INBOUND_QUEUE;
+use super::slots::{InboundCtx, Slot, drain_inbound, endpoint};
 use crate::link::dialect::MavMessage;
 use crate::link::udp::Inbound;
 use crate::link::{LinkError, LinkSel};
@@ -95,33 +95,8 @@ impl Lockstep {
         sorted.sort_unstable();
         sorted.dedup();
         for i in sorted {
-            let v = &scenario.vehicles[i];
             // The slot's id is its index here: inbound messages name it.
-            let id = slots.len() as u32;
-            let (mut links, tasks) = bind_links(
-                id,
-                v.sysid,
-                (v.gcs.local, v.gcs.remote),
-                (v.api.local, v.api.remote),
-                scenario.link.signing_for(i),
-                &tx,
-            )?;
-            impair::apply_plan(
-                &scenario.link_impairment,
-                scenario.seed,
-                Some(i),
-                i as u32,
-                &mut links,
-            );
-            slots.push(Slot {
-                id,
-                network: v.network,
-                endpoint: endpoint(&world.agents[i], v.sysid, v.flavor, world, scenario),
-                links,
-                tasks,
-                rec: Default::default(),
-                world_events: Vec::new(),
-            });
+            slots.push(Slot::bind(slots.len() as u32, i, scenario, world, &tx)?);
             agent_of.push(i);
             linked[i] = true;
         }
@@ -183,45 +158,22 @@ impl Lockstep {
         for l in self.slots.iter_mut().flat_map(|s| s.links.iter_mut()) {
             l.set_time(t);
         }
-        let frame = *world.frame();
-        for _ in 0..INBOUND_QUEUE {
-            let Ok(m) = self.rx.try_recv() else {
-                break;
-            };
-            let k = m.vehicle as usize;
-            let link = m.link.get();
-            if let Some(m) = self.slots[k].links[link].impair_inbound(m) {
-                let agent = &mut world.agents[self.agent_of[k]];
-                let slot = &mut self.slots[k];
-                handle_inbound(
-                    slot,
-                    agent,
-                    &frame,
-                    tap,
-                    &self.events,
-                    m,
-                    now,
-                    &mut self.out,
-                );
-            }
-        }
-        for (slot, &i) in self.slots.iter_mut().zip(&self.agent_of) {
-            for l in 0..2 {
-                while let Some(m) = slot.links[l].next_due_inbound() {
-                    let agent = &mut world.agents[i];
-                    handle_inbound(
-                        slot,
-                        agent,
-                        &frame,
-                        tap,
-                        &self.events,
-                        m,
-                        now,
-                        &mut self.out,
-                    );
-                }
-            }
-        }
+        let ctx = InboundCtx {
+            frame: *world.frame(),
+            tap,
+            events: &self.events,
+            now,
+        };
+        let agent_of = &self.agent_of;
+        drain_inbound(
+            &mut self.rx,
+            &mut self.slots,
+            &mut world.agents,
+            |id| Some(id as usize),
+            |k| agent_of[k],
+            &ctx,
+            &mut self.out,
+        );
         if now.duration_since(self.last_expire) > Duration::from_secs(1) {
             self.last_expire = now;
             self.slots

@@ -297,7 +297,7 @@ mod slots;
 mod view;
 
 pub use lockstep::{LinkPorts, Lockstep};
-use slots::{Slot, bind_links, endpoint};
+use slots::Slot;
 
 impl Runner {
     /// Builds the world of `scenario` and binds all its sockets. Must run
@@ -310,33 +310,8 @@ impl Runner {
         let (tx, rx) = mpsc::channel(INBOUND_QUEUE);
         let (control_tx, control_rx) = mpsc::channel(64);
         let mut slots = Vec::with_capacity(scenario.vehicles.len());
-        for (i, v) in scenario.vehicles.iter().enumerate() {
-            let id = i as u32;
-            let (links, tasks) = bind_links(
-                id,
-                v.sysid,
-                (v.gcs.local, v.gcs.remote),
-                (v.api.local, v.api.remote),
-                scenario.link.signing_for(i),
-                &tx,
-            )?;
-            let mut links = links;
-            impair::apply_plan(
-                &scenario.link_impairment,
-                scenario.seed,
-                Some(i),
-                id,
-                &mut links,
-            );
-            slots.push(Slot {
-                id,
-                network: v.network,
-                endpoint: endpoint(&world.agents[i], v.sysid, v.flavor, &world, scenario),
-                links,
-                tasks,
-                rec: Default::default(),
-                world_events: Vec::new(),
-            });
+        for i in 0..scenario.vehicles.len() {
+            slots.push(Slot::bind(i as u32, i, scenario, &world, &tx)?);
         }
         let index_of = slots.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
         let (status, _) = watch::channel(ClockState {

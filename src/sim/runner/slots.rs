@@ -38,6 +38,46 @@ pub(super) struct Slot {
     pub(super) world_events: Vec<(Real, Event, Vector3)>,
 }
 
+impl Slot {
+    /// The slot `id` of the scenario's vehicle `index` (agent `index` of
+    /// `world`): its two links bound as the port plan says, with the
+    /// scenario's signing and link impairment (drawn from the vehicle's
+    /// own stream), their receive tasks started, and its endpoint.
+    pub(super) fn bind(
+        id: u32,
+        index: usize,
+        scenario: &Scenario,
+        world: &World,
+        tx: &mpsc::Sender<Inbound>,
+    ) -> Result<Self, LinkError> {
+        let v = &scenario.vehicles[index];
+        let (mut links, tasks) = bind_links(
+            id,
+            v.sysid,
+            (v.gcs.local, v.gcs.remote),
+            (v.api.local, v.api.remote),
+            scenario.link.signing_for(index),
+            tx,
+        )?;
+        super::impair::apply_plan(
+            &scenario.link_impairment,
+            scenario.seed,
+            Some(index),
+            index as u32,
+            &mut links,
+        );
+        Ok(Self {
+            id,
+            network: v.network,
+            endpoint: endpoint(&world.agents[index], v.sysid, v.flavor, world, scenario),
+            links,
+            tasks,
+            rec: Default::default(),
+            world_events: Vec::new(),
+        })
+    }
+}
+
 /// Binds a vehicle's two links (sharing one signing state under `signing`)
 /// and starts their receive tasks.
 pub(super) fn bind_links(
@@ -99,21 +139,71 @@ fn clears_cut(frame: &Frame) -> bool {
     }
 }
 
+/// What handling inbound messages needs besides the slot and its vehicle:
+/// the world's frame, the recording (with the count of its records) and
+/// the wall time the messages are handled at.
+pub(super) struct InboundCtx<'a> {
+    pub(super) frame: LocalFrame,
+    pub(super) tap: Option<&'a Tap>,
+    pub(super) events: &'a AtomicU64,
+    pub(super) now: std::time::Instant,
+}
+
+/// Handles the inbound messages of a tick: at most one queue's worth from
+/// `rx` (senders faster than the stepping wait for the next tick instead
+/// of holding this one), each through its link's impairment, then every
+/// link's delayed messages now due. `slot_of` maps an inbound vehicle id to
+/// its slot (None: removed since), `agent_of` a slot to its agent.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn drain_inbound(
+    rx: &mut mpsc::Receiver<Inbound>,
+    slots: &mut [Slot],
+    agents: &mut [Agent],
+    slot_of: impl Fn(u32) -> Option<usize>,
+    agent_of: impl Fn(usize) -> usize,
+    ctx: &InboundCtx<'_>,
+    out: &mut Vec<(LinkSel, MavMessage)>,
+) {
+    for _ in 0..INBOUND_QUEUE {
+        let Ok(m) = rx.try_recv() else {
+            break;
+        };
+        let Some(k) = slot_of(m.vehicle).filter(|&k| k < slots.len()) else {
+            continue;
+        };
+        let link = m.link.get();
+        if let Some(m) = slots[k].links[link].impair_inbound(m) {
+            handle_inbound(&mut slots[k], &mut agents[agent_of(k)], ctx, m, out);
+        }
+    }
+    for (k, slot) in slots.iter_mut().enumerate() {
+        let agent = &mut agents[agent_of(k)];
+        for l in 0..2 {
+            while let Some(m) = slot.links[l].next_due_inbound() {
+                handle_inbound(slot, agent, ctx, m, out);
+            }
+        }
+    }
+}
+
 /// Handles one inbound message of `slot`, whose vehicle is `agent`: the
 /// replies are queued on its links, and with a `tap` the frame, the
 /// command records and the replies go into the recording (`events`
 /// counts the records).
-#[allow(clippy::too_many_arguments)]
 pub(super) fn handle_inbound(
     slot: &mut Slot,
     agent: &mut Agent,
-    frame: &LocalFrame,
-    tap: Option<&Tap>,
-    events: &AtomicU64,
+    ctx: &InboundCtx<'_>,
     m: Inbound,
-    now: std::time::Instant,
     out: &mut Vec<(LinkSel, MavMessage)>,
 ) {
+    let InboundCtx {
+        frame,
+        tap,
+        events,
+        now,
+    } = *ctx;
+    let frame = &frame;
     let links = &mut slot.links;
     links[m.link.get()].note_peer(m.from, now);
     let ep = &mut slot.endpoint;
@@ -219,46 +309,20 @@ impl Runner {
     pub(super) fn drain_inbound(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
         let now = self.wall.now();
         self.set_link_time(self.world.time_s());
-        // At most one queue's worth per tick: senders faster than the
-        // runner wait for the next tick instead of holding this one.
-        for _ in 0..INBOUND_QUEUE {
-            let Ok(m) = self.rx.try_recv() else {
-                break;
-            };
-            let Some(&i) = self.index_of.get(&m.vehicle) else {
-                continue; // removed since
-            };
-            let link = m.link.get();
-            if let Some(m) = self.slots[i].links[link].impair_inbound(m) {
-                self.handle_inbound(i, m, now, out);
-            }
-        }
-        for i in 0..self.slots.len() {
-            for l in 0..2 {
-                while let Some(m) = self.slots[i].links[l].next_due_inbound() {
-                    self.handle_inbound(i, m, now, out);
-                }
-            }
-        }
-    }
-
-    /// Handles one inbound message of slot `i`.
-    fn handle_inbound(
-        &mut self,
-        i: usize,
-        m: Inbound,
-        now: std::time::Instant,
-        out: &mut Vec<(LinkSel, MavMessage)>,
-    ) {
-        let frame = *self.world.frame();
-        handle_inbound(
-            &mut self.slots[i],
-            &mut self.world.agents[i],
-            &frame,
-            self.tap.as_ref(),
-            &self.live.events,
-            m,
+        let ctx = InboundCtx {
+            frame: *self.world.frame(),
+            tap: self.tap.as_ref(),
+            events: &self.live.events,
             now,
+        };
+        let index_of = &self.index_of;
+        drain_inbound(
+            &mut self.rx,
+            &mut self.slots,
+            &mut self.world.agents,
+            |id| index_of.get(&id).copied(),
+            |i| i,
+            &ctx,
             out,
         );
     }
