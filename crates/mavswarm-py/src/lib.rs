@@ -25,12 +25,13 @@ use mavswarm::sim::scripted::ScriptedRun;
 use mavswarm::sim::tap::{Tap, event_record};
 use mavswarm::vehicle::{Agent, Command, Event, MissionType, Setpoint};
 
+mod attitude;
 mod inner;
 mod state;
 
 use inner::{config_err, mode_of, remove_recording, vectors};
 
-use state::{Names, ROW_BYTES, put_row};
+use state::{ROW_BYTES, StateRows};
 
 /// The `[link]` table of `ports="os"`: every linked vehicle's sockets on
 /// ports the OS picks, and no fixed remote (each link answers the peers
@@ -65,7 +66,8 @@ struct World {
     events_dropped: u64,
     record_dir: Option<PathBuf>,
     recording: Option<Recording>,
-    names: std::cell::RefCell<Names>,
+    /// The rows `state_bytes` writes, kept between calls.
+    rows: std::cell::RefCell<StateRows>,
     /// The MAVLink links of the vehicles `links=` chose.
     links: Option<Lockstep>,
 }
@@ -160,7 +162,7 @@ impl World {
             events_dropped: 0,
             record_dir: record,
             recording,
-            names: Default::default(),
+            rows: Default::default(),
             links,
         };
         w.reindex();
@@ -269,16 +271,13 @@ impl World {
                 "estimate: every vehicle needs its sensors on (a [fleet.sensors] preset in the scenario)",
             ));
         }
-        let names = &mut *self.names.borrow_mut();
-        let sysids = self.run.sysids();
-        // Written straight into the bytes object: one pass, no copy.
-        PyBytes::new_with(py, ROW_BYTES * agents.len(), |out| {
-            let rows = out.chunks_exact_mut(ROW_BYTES);
-            for ((row, a), &sysid) in rows.zip(agents.iter()).zip(sysids) {
-                put_row(row, names, sysid, a, estimate);
-            }
-            Ok(())
-        })
+        let rows = &mut *self.rows.borrow_mut();
+        // One copy of the world's buffer into a new bytes object, which the
+        // returned array owns.
+        Ok(PyBytes::new(
+            py,
+            rows.fill(agents, self.run.sysids(), estimate),
+        ))
     }
 
     /// Arms each vehicle; one outcome name per sysid.

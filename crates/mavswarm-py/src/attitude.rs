@@ -1,0 +1,105 @@
+//! The attitude fields of four state rows at once (`wide`'s `f64x4`):
+//! the unit quaternion and the NED velocity with nalgebra's bits, and the
+//! Euler angles straight from the quaternion.
+//!
+//! [`normalize_x4`] and [`rotate_x4`] do lane by lane the operations, in
+//! the order, of nalgebra's `UnitQuaternion::new_normalize` and
+//! `UnitQuaternion * Vector3`: the same bits as `Agent::attitude` and
+//! `Agent::vel_ned_mps` (`tests/attitude.rs` checks them against nalgebra),
+//! four rows' latencies overlapped.
+//!
+//! [`euler_x4`]: the convention is nalgebra's `UnitQuaternion::euler_angles`
+//! (the aerospace 3-2-1 sequence: the attitude is `Rz(yaw) · Ry(pitch) ·
+//! Rx(roll)`; roll and yaw in (−π, π], pitch in [−π/2, π/2]; at ±90° of
+//! pitch, yaw is 0 and roll carries the whole angle about the vertical).
+//! The angles are not nalgebra's bits: `tests/attitude.rs` checks that they
+//! agree with nalgebra's within 1e-12 rad (modulo 2π) wherever the pitch is
+//! more than 0.06° from ±90°, and that everywhere, gimbal lock included,
+//! the rotation the three angles describe is the attitude within 1e-12
+//! (nalgebra's own angles miss that near the lock, by up to 0.1).
+//!
+//! With half angles `a = roll/2`, `b = pitch/2`, `c = yaw/2`, the quaternion
+//! of `Rz(yaw) · Ry(pitch) · Rx(roll)` has
+//! `x + z = (cos b − sin b) sin(a + c)`, `w − y = (cos b − sin b) cos(a + c)`,
+//! `x − z = (cos b + sin b) sin(a − c)` and `w + y = (cos b + sin b) cos(a − c)`;
+//! so `a + c` and `a − c` are two `atan2`s, and
+//! `(cos b − sin b) / (cos b + sin b) = tan(π/4 − b)` gives the pitch from
+//! the two lengths. Each `atan2` is well conditioned except the one whose
+//! pair vanishes at gimbal lock, and its error then moves roll and yaw
+//! together in the direction that hardly changes the rotation (unlike
+//! `asin` of a matrix entry near ±1). Scale and sign of the quaternion do
+//! not matter.
+
+use wide::{CmpGt, CmpLe, CmpLt, f64x4};
+
+/// A pair shorter than this fraction of the other is taken as gimbal lock
+/// (pitch ±90°): its `atan2` is rounding noise, and yaw is set to 0 as
+/// nalgebra does there. Forcing it moves the rotation by less than about
+/// this fraction (rad).
+const LOCK: f64 = 1e-15;
+
+/// Four quaternions `[w, x, y, z]` divided by their norms, as nalgebra's
+/// `UnitQuaternion::new_normalize` does each (`(x² + z²) + (y² + w²)`, its
+/// square root, four divisions).
+#[inline]
+pub(crate) fn normalize_x4([w, x, y, z]: [f64x4; 4]) -> [f64x4; 4] {
+    let n = ((x * x + z * z) + (y * y + w * w)).sqrt();
+    [w / n, x / n, y / n, z / n]
+}
+
+/// Three-vectors `v` rotated by unit quaternions `[w, x, y, z]`, as
+/// nalgebra's `UnitQuaternion * Vector3` does each
+/// (`t = 2 (q × v)`, `t w + q × t + v`).
+#[inline]
+pub(crate) fn rotate_x4([w, x, y, z]: [f64x4; 4], [vx, vy, vz]: [f64x4; 3]) -> [f64x4; 3] {
+    let two = f64x4::splat(2.0);
+    let (tx, ty, tz) = (
+        (y * vz - z * vy) * two,
+        (z * vx - x * vz) * two,
+        (x * vy - y * vx) * two,
+    );
+    let (cx, cy, cz) = (y * tz - z * ty, z * tx - x * tz, x * ty - y * tx);
+    [(tx * w + cx) + vx, (ty * w + cy) + vy, (tz * w + cz) + vz]
+}
+
+/// Roll, pitch and yaw (rad) of four quaternions given by their
+/// components (`w`, `x`, `y`, `z`, lane by lane; any non-zero norm).
+#[inline]
+pub(crate) fn euler_x4(w: f64x4, x: f64x4, y: f64x4, z: f64x4) -> [f64x4; 3] {
+    let (s1, c1) = (x + z, w - y);
+    let (s2, c2) = (x - z, w + y);
+    let h1 = s1.mul_add(s1, c1 * c1).sqrt();
+    let h2 = s2.mul_add(s2, c2 * c2).sqrt();
+    let mut plus = s1.atan2(c1);
+    let mut minus = s2.atan2(c2);
+    let half = h1.atan2(h2);
+    let pitch = f64x4::FRAC_PI_2 - (half + half);
+    // Pitch +90°: only a − c is known (yaw 0: a + c = a − c); −90°: only
+    // a + c.
+    let up = h1.cmp_lt(h2 * f64x4::splat(LOCK));
+    let down = h2.cmp_lt(h1 * f64x4::splat(LOCK));
+    plus = up.blend(minus, plus);
+    minus = down.blend(plus, minus);
+    let pitch = up.blend(
+        f64x4::FRAC_PI_2,
+        down.blend(f64x4::splat(-std::f64::consts::FRAC_PI_2), pitch),
+    );
+    [wrap(plus + minus), pitch, wrap(plus - minus)]
+}
+
+/// An angle of (−2π, 2π] into (−π, π].
+#[inline]
+fn wrap(a: f64x4) -> f64x4 {
+    let tau = f64x4::TAU;
+    let a = a.cmp_gt(f64x4::PI).blend(a - tau, a);
+    a.cmp_le(f64x4::splat(-std::f64::consts::PI))
+        .blend(a + tau, a)
+}
+
+/// Roll, pitch and yaw (rad) of one quaternion `[w, x, y, z]`, as
+/// [`euler_x4`] computes them.
+#[cfg_attr(not(test), allow(dead_code))]
+pub(crate) fn euler(q: [f64; 4]) -> [f64; 3] {
+    let [w, x, y, z] = q.map(f64x4::splat);
+    euler_x4(w, x, y, z).map(|v| v.to_array()[0])
+}
