@@ -2,17 +2,23 @@
 """Issue 29's benchmark: mavswarm.World stepped from Python against
 PyFlyt's quadx Aviary, side by side in one run. Not run by the tests.
 
-    python benches/python_world.py [--quads 100] [--sim-s 20] [--pyflyt-quads 100] [--pyflyt-sim-s 2] [--no-pyflyt]
+    python benches/python_world.py [--quads 100] [--rounds 15] [--round-s 4] [--pyflyt-quads 100] [--pyflyt-sim-s 2] [--no-pyflyt]
 
 mavswarm (in this process, the package on PYTHONPATH or installed):
-  100 quads in the air (armed, taken off to 10 m, hovering), then
+  `--rounds` rounds; in each, 100 quads in the air (armed, taken off to
+  10 m, hovering) step `--round-s` simulated seconds three ways, one after
+  the other:
   - `step(1)` + `state()` every tick: the figure of the issue's target
-    (at least 10 000 vehicle-seconds per wall second per core);
+    (at least 10 000 vehicle-seconds per wall second per core, i.e. at
+    most 40 us a tick for 100 quads at 250 Hz);
   - `step(1)` every tick without reading the state;
-  - the same world stepped in one big `step(n)` (no Python in the loop).
-  The overhead per `step()` call is the difference per tick against the
-  big chunk, in µs (with and without the state read), by wall and by CPU
-  time; each measurement is the best of `--repeats` runs.
+  - one big `step(n)` (no Python in the loop).
+  The best and the median round of each are printed (this machine's speed
+  moves by tens of percent within minutes: the median is the figure to
+  quote, the best what the code does on a quiet machine), with how many
+  rounds reach the target. The overhead per `step()` call is the
+  difference per tick against the big chunk, in µs, with and without the
+  state read.
 PyFlyt (its own venv under target/bench-pyflyt, `pip install PyFlyt` from
 the package index on the first run): an Aviary of quadx drones in mode 7
 (position setpoints: hover where they start), stepped with `step()`.
@@ -29,6 +35,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import time
@@ -70,7 +77,7 @@ env.disconnect()
 """
 
 
-def mavswarm_figures(n: int, sim_s: float, repeats: int) -> dict[str, float]:
+def mavswarm_figures(n: int, round_s: float, rounds: int) -> dict:
     try:
         import mavswarm
     except ImportError:
@@ -84,21 +91,10 @@ def mavswarm_figures(n: int, sim_s: float, repeats: int) -> dict[str, float]:
         w.run_until(10.0)
         return w
 
-    ticks = int(round(sim_s / airborne().dt_s))
-    out: dict[str, float] = {"n": n, "ticks": ticks}
-
-    def timed(label: str, body) -> None:
-        # Best of `repeats` (wall and CPU separately): the machine is shared.
-        for _ in range(repeats):
-            w = airborne()
-            assert set(w.state()["landed"]) == {"in_air"}, "the quads are not in the air"
-            w0, c0 = time.perf_counter(), time.process_time()
-            body(w)
-            wall, cpu = time.perf_counter() - w0, time.process_time() - c0
-            out[label + "_wall_s"] = min(wall, out.get(label + "_wall_s", wall))
-            out[label + "_cpu_s"] = min(cpu, out.get(label + "_cpu_s", cpu))
-            out["sim_s"] = ticks * w.dt_s
-            out["dt_s"] = w.dt_s
+    w = airborne()
+    dt_s = w.dt_s
+    ticks = int(round(round_s / dt_s))
+    out: dict = {"n": n, "ticks": ticks, "dt_s": dt_s, "sim_s": ticks * dt_s, "rounds": rounds}
 
     def loop_state(w):
         for _ in range(ticks):
@@ -113,16 +109,27 @@ def mavswarm_figures(n: int, sim_s: float, repeats: int) -> dict[str, float]:
     def chunk(w):
         w.step(ticks)
 
-    # The two calls alone, best of 5 × 2000 (timeit): the overhead without
+    # The two calls alone, best of 5 x 2000 (timeit): the overhead without
     # the noise of the ticks around them.
     import timeit
 
-    w = airborne()
     out["state_call_us"] = min(timeit.repeat(w.state, number=2000, repeat=5)) / 2000 * 1e6
     out["step0_call_us"] = min(timeit.repeat(lambda: w.step(0), number=2000, repeat=5)) / 2000 * 1e6
-    timed("state", loop_state)
-    timed("plain", loop_plain)
-    timed("chunk", chunk)
+
+    # Rounds: in each, a fresh world in the air steps `ticks` ticks three
+    # ways one after the other, so that the three see the same moments of
+    # a shared machine; per way, µs per tick by wall and by CPU time.
+    per: dict[str, list[tuple[float, float]]] = {"state": [], "plain": [], "chunk": []}
+    for _ in range(rounds):
+        w = airborne()
+        assert set(w.state()["landed"]) == {"in_air"}, "the quads are not in the air"
+        for label, body in (("state", loop_state), ("plain", loop_plain), ("chunk", chunk)):
+            w0, c0 = time.perf_counter(), time.process_time()
+            body(w)
+            wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+            per[label].append((wall / ticks * 1e6, cpu / ticks * 1e6))
+        assert set(w.state()["landed"]) == {"in_air"}, "the quads came down"
+    out["per_round_us"] = per
     return out
 
 
@@ -160,28 +167,41 @@ def pyflyt_figures(n: int, sim_s: float) -> dict | None:
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--quads", type=int, default=100)
-    p.add_argument("--sim-s", type=float, default=20.0, help="simulated seconds per mavswarm measurement")
+    p.add_argument("--round-s", type=float, default=4.0, help="simulated seconds per mavswarm round and way")
+    p.add_argument("--rounds", type=int, default=15, help="mavswarm rounds (best and median are printed)")
     p.add_argument("--pyflyt-quads", type=int, default=100)
     p.add_argument("--pyflyt-sim-s", type=float, default=2.0, help="simulated seconds of the PyFlyt run")
-    p.add_argument("--repeats", type=int, default=3, help="best of this many runs per mavswarm measurement")
     p.add_argument("--no-pyflyt", action="store_true")
     a = p.parse_args()
 
-    m = mavswarm_figures(a.quads, a.sim_s, a.repeats)
-    n, ticks, vs = m["n"], m["ticks"], m["n"] * m["sim_s"]
+    m = mavswarm_figures(a.quads, a.round_s, a.rounds)
+    n, ticks = m["n"], m["ticks"]
+    per = m["per_round_us"]
+
+    def stat(label: str, clock: int, how) -> float:
+        return how([r[clock] for r in per[label]])
+
+    best, med = min, statistics.median
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
-    print(f"mavswarm.World, {n} quads hovering, {m['sim_s']:.0f} s simulated ({ticks} ticks of {m['dt_s'] * 1e3:.0f} ms):")
-    print(f"  {'':34} {'wall s':>8} {'veh-s/wall-s':>13} {'veh-s/cpu-s':>12} {'us/tick':>8}")
+    print(f"mavswarm.World, {n} quads hovering, {m['rounds']} rounds of {m['sim_s']:.0f} s simulated "
+          f"({ticks} ticks of {m['dt_s'] * 1e3:.0f} ms) each way:")
+    print(f"  {'':34} {'us/tick':>16} {'veh-s/wall-s':>16} {'veh-s/cpu-s':>16}")
+    print(f"  {'':34} {'best':>7} {'median':>8} {'best':>7} {'median':>8} {'best':>7} {'median':>8}")
     for label, what in (("state", "step(1) + state() every tick"), ("plain", "step(1) every tick"),
                         ("chunk", f"step({ticks}) once")):
-        wall, cpu = m[label + "_wall_s"], m[label + "_cpu_s"]
-        print(f"  {what:34} {wall:8.2f} {vs / wall:13.0f} {vs / cpu:12.0f} {wall / ticks * 1e6:8.1f}")
-    for clock in ("wall", "cpu"):
-        over_state = (m[f"state_{clock}_s"] - m[f"chunk_{clock}_s"]) / ticks * 1e6
-        over_plain = (m[f"plain_{clock}_s"] - m[f"chunk_{clock}_s"]) / ticks * 1e6
-        print(f"  Python overhead per step() call ({clock} time): {over_state:.1f} us with the state read "
+        wb, wm = stat(label, 0, best), stat(label, 0, med)
+        cb, cm = stat(label, 1, best), stat(label, 1, med)
+        vs = lambda us: n * m["dt_s"] / (us * 1e-6)  # noqa: E731
+        print(f"  {what:34} {wb:7.1f} {wm:8.1f} {vs(wb):7.0f} {vs(wm):8.0f} {vs(cb):7.0f} {vs(cm):8.0f}")
+    for name, how in (("best", best), ("median", med)):
+        over_state = stat("state", 0, how) - stat("chunk", 0, how)
+        over_plain = stat("plain", 0, how) - stat("chunk", 0, how)
+        print(f"  Python overhead per step() call ({name} rounds, wall): {over_state:.1f} us with the state read "
               f"({over_plain:.1f} us for step(1) alone, {over_state - over_plain:.1f} us for state() of {n} rows)")
-
+    target_us = n * m["dt_s"] / 10_000 * 1e6
+    ok = sum(r[0] <= target_us for r in per["state"])
+    print(f"  rounds of step(1) + state() at 10 000 veh-s per wall s or more ({target_us:.0f} us/tick or less): "
+          f"{ok} of {len(per['state'])}")
     print(f"  alone (timeit, best of 5 x 2000): state() of {n} rows {m['state_call_us']:.1f} us, "
           f"step(0) {m['step0_call_us']:.2f} us")
     if a.no_pyflyt:
@@ -193,9 +213,12 @@ def main() -> int:
     print(f"PyFlyt {f['version']} quadx Aviary, {f['n']} drones, mode 7, {f['sim_s']:.2f} s simulated "
           f"({f['steps']} step() calls, physics {f['physics_hz']} Hz):")
     print(f"  wall {f['wall_s']:.2f} s, {fvs / f['wall_s']:.1f} veh-s/wall-s, {fvs / f['cpu_s']:.1f} veh-s/cpu-s")
-    ratio_wall = (vs / m["state_wall_s"]) / (fvs / f["wall_s"])
-    ratio_cpu = (vs / m["state_cpu_s"]) / (fvs / f["cpu_s"])
-    print(f"mavswarm (step(1) + state() every tick) / PyFlyt: x{ratio_wall:.0f} per wall second, x{ratio_cpu:.0f} per CPU second")
+    ours_wall = n * m["dt_s"] / (stat("state", 0, med) * 1e-6)
+    ours_cpu = n * m["dt_s"] / (stat("state", 1, med) * 1e-6)
+    ratio_wall = ours_wall / (fvs / f["wall_s"])
+    ratio_cpu = ours_cpu / (fvs / f["cpu_s"])
+    print(f"mavswarm (step(1) + state() every tick, median round) / PyFlyt: x{ratio_wall:.0f} per wall second, "
+          f"x{ratio_cpu:.0f} per CPU second")
     return 0
 
 

@@ -151,6 +151,10 @@ class World:
             ports=ports,
         )
         self.sysids = np.frombuffer(self._w.sysids(), dtype="u1").copy()
+        # The two calls of a loop that steps and reads every tick, bound
+        # once (each lookup costs as much as a tenth of a small step).
+        self._step = self._w.step
+        self._state_bytes = self._w.state_bytes
 
     # -- time ---------------------------------------------------------------
 
@@ -190,9 +194,11 @@ class World:
     def step(self, ticks: int = 1) -> None:
         """Steps `ticks` physics ticks (without the GIL, on the world's
         threads)."""
+        if ticks.__class__ is not int:
+            ticks = int(ticks)
         if ticks < 0:
             raise ValueError(f"ticks: expected 0 or more, got {ticks}")
-        self._w.step(int(ticks))
+        self._step(ticks)
 
     def run_until(self, sim_s: float) -> None:
         """Steps until the simulated time reaches `sim_s`."""
@@ -209,7 +215,9 @@ class World:
         """One row per vehicle (`STATE_DTYPE`), copied in one pass: the
         truth, or with `estimate=True` the position each vehicle believes
         (sensors on; the other fields stay the truth)."""
-        return np.frombuffer(self._w.state_bytes(estimate), dtype=STATE_DTYPE)
+        # dtype positional: numpy parses a keyword at a quarter of a
+        # microsecond.
+        return np.frombuffer(self._state_bytes(estimate), STATE_DTYPE)
 
     def events(self) -> list[dict[str, Any]]:
         """The events since the last call (armed, mode changes, takeoff,

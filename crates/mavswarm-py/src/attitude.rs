@@ -22,13 +22,13 @@
 //! of `Rz(yaw) · Ry(pitch) · Rx(roll)` has
 //! `x + z = (cos b − sin b) sin(a + c)`, `w − y = (cos b − sin b) cos(a + c)`,
 //! `x − z = (cos b + sin b) sin(a − c)` and `w + y = (cos b + sin b) cos(a − c)`;
-//! so `a + c` and `a − c` are two `atan2`s, and
-//! `(cos b − sin b) / (cos b + sin b) = tan(π/4 − b)` gives the pitch from
-//! the two lengths. Each `atan2` is well conditioned except the one whose
-//! pair vanishes at gimbal lock, and its error then moves roll and yaw
-//! together in the direction that hardly changes the rotation (unlike
-//! `asin` of a matrix entry near ±1). Scale and sign of the quaternion do
-//! not matter.
+//! so `a + c` and `a − c` are two `atan2`s, and the pitch `2b` is a third
+//! from the two pairs' squared lengths `n∓ = (cos b ∓ sin b)² |q|²`:
+//! `n₊ − n₋ = 2 |q|² sin 2b` and `2 √(n₋ n₊) = 2 |q|² cos 2b`. Each `atan2`
+//! is well conditioned except the one whose pair vanishes at gimbal lock,
+//! and its error then moves roll and yaw together in the direction that
+//! hardly changes the rotation (unlike `asin` of a matrix entry near ±1).
+//! Scale and sign of the quaternion do not matter.
 
 use wide::{CmpGt, CmpLe, CmpLt, f64x4};
 
@@ -68,16 +68,20 @@ pub(crate) fn rotate_x4([w, x, y, z]: [f64x4; 4], [vx, vy, vz]: [f64x4; 3]) -> [
 pub(crate) fn euler_x4(w: f64x4, x: f64x4, y: f64x4, z: f64x4) -> [f64x4; 3] {
     let (s1, c1) = (x + z, w - y);
     let (s2, c2) = (x - z, w + y);
-    let h1 = s1.mul_add(s1, c1 * c1).sqrt();
-    let h2 = s2.mul_add(s2, c2 * c2).sqrt();
+    // The squared lengths of the two pairs, (cos b ∓ sin b)² |q|²: their
+    // difference is sin(pitch) and twice their geometric mean cos(pitch),
+    // both times 2 |q|².
+    let n1 = s1 * s1 + c1 * c1;
+    let n2 = s2 * s2 + c2 * c2;
     let mut plus = s1.atan2(c1);
     let mut minus = s2.atan2(c2);
-    let half = h1.atan2(h2);
-    let pitch = f64x4::FRAC_PI_2 - (half + half);
+    let root = (n1 * n2).sqrt();
+    let pitch = (n2 - n1).atan2(root + root);
     // Pitch +90°: only a − c is known (yaw 0: a + c = a − c); −90°: only
     // a + c.
-    let up = h1.cmp_lt(h2 * f64x4::splat(LOCK));
-    let down = h2.cmp_lt(h1 * f64x4::splat(LOCK));
+    let lock = f64x4::splat(LOCK * LOCK);
+    let up = n1.cmp_lt(n2 * lock);
+    let down = n2.cmp_lt(n1 * lock);
     plus = up.blend(minus, plus);
     minus = down.blend(plus, minus);
     let pitch = up.blend(

@@ -14,7 +14,7 @@ use wide::f64x4;
 use mavswarm::math::Real;
 use mavswarm::model::rigid_body::VelSample;
 use mavswarm::record::truth::{landed_name, mode_name};
-use mavswarm::vehicle::Agent;
+use mavswarm::vehicle::{Agent, FlightMode, LandedState, VehicleKind};
 
 use crate::attitude::{euler_x4, normalize_x4, rotate_x4};
 
@@ -43,9 +43,9 @@ const SOC: usize = LANDED + 4 * LANDED_CHARS;
 /// One row.
 type Row = [u8; ROW_BYTES];
 
-/// The names a row of the buffer holds (kind, mode, landed state), or
-/// `None` before the row was first written.
-type RowNames = Option<[&'static str; 3]>;
+/// What the names a row of the buffer holds stand for (kind, mode, landed
+/// state), or `None` before the row was first written.
+type RowNames = Option<(VehicleKind, FlightMode, LandedState)>;
 
 /// The state rows of a world, kept between calls (see the module doc).
 #[derive(Default)]
@@ -173,16 +173,11 @@ fn put_row(
     put_f64s(row, RATES, [r.x, r.y, r.z]);
     row[ARMED] = u8::from(a.armed());
     put_f64s(row, SOC, [a.battery().soc()]);
-    let now = [
-        a.kind().name(),
-        mode_name(a.mode()),
-        landed_name(a.landed_state()),
-    ];
-    let same = names.is_some_and(|old| old.iter().zip(&now).all(|(o, n)| std::ptr::eq(*o, *n)));
-    if !same {
-        put_ucs4(row, KIND, now[0], KIND_CHARS);
-        put_ucs4(row, MODE, now[1], MODE_CHARS);
-        put_ucs4(row, LANDED, now[2], LANDED_CHARS);
+    let now = (a.kind(), a.mode(), a.landed_state());
+    if *names != Some(now) {
+        put_ucs4(row, KIND, now.0.name(), KIND_CHARS);
+        put_ucs4(row, MODE, mode_name(now.1), MODE_CHARS);
+        put_ucs4(row, LANDED, landed_name(now.2), LANDED_CHARS);
         *names = Some(now);
     }
 }
