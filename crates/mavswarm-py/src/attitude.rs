@@ -99,11 +99,3 @@ fn wrap(a: f64x4) -> f64x4 {
     a.cmp_le(f64x4::splat(-std::f64::consts::PI))
         .blend(a + tau, a)
 }
-
-/// Roll, pitch and yaw (rad) of one quaternion `[w, x, y, z]`, as
-/// [`euler_x4`] computes them.
-#[cfg_attr(not(test), allow(dead_code))]
-pub(crate) fn euler(q: [f64; 4]) -> [f64; 3] {
-    let [w, x, y, z] = q.map(f64x4::splat);
-    euler_x4(w, x, y, z).map(|v| v.to_array()[0])
-}

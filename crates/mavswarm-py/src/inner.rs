@@ -96,9 +96,10 @@ impl World {
         self.command_each(sysids, std::iter::repeat(Some(cmd)))
     }
 
-    /// One command per vehicle of `sysids`, through [`Agent::command`]
-    /// (which denies values outside the world bound); `None`, a target the
-    /// link would refuse to decode, is denied as well. Every sysid is
+    /// One command per vehicle of `sysids`, through
+    /// [`Agent::command`](mavswarm::vehicle::Agent::command) (which denies
+    /// values outside the world bound); `None`, a target the link would
+    /// refuse to decode, is denied as well. Every sysid is
     /// checked first.
     pub(crate) fn command_each(
         &mut self,

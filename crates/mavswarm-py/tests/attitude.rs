@@ -6,7 +6,6 @@
 //! axes' own.
 
 #[path = "../src/attitude.rs"]
-#[allow(dead_code)]
 mod attitude;
 
 use mavswarm::math::{Quaternion, UnitQuaternion, Vector3};
@@ -53,8 +52,15 @@ impl Rng {
     }
 }
 
+/// Roll, pitch and yaw of one quaternion `[w, x, y, z]` (in all four
+/// lanes).
+fn euler(q: [f64; 4]) -> [f64; 3] {
+    let [w, x, y, z] = q.map(f64x4::splat);
+    attitude::euler_x4(w, x, y, z).map(|v| v.to_array()[0])
+}
+
 fn ours(q: &UnitQuaternion) -> [f64; 3] {
-    attitude::euler([q.w, q.i, q.j, q.k])
+    euler([q.w, q.i, q.j, q.k])
 }
 
 /// The difference of two angles, modulo 2π, in [0, π].
@@ -138,7 +144,7 @@ fn euler_angles_round_trip_with_small_tilts() {
         let (r, p, y) = (
             rng.range(-0.3, 0.3),
             rng.range(-0.3, 0.3),
-            rng.range(-3.14, 3.14),
+            rng.range(-std::f64::consts::PI, std::f64::consts::PI),
         );
         let q = UnitQuaternion::from_euler_angles(r, p, y);
         check(&q);
@@ -213,7 +219,7 @@ fn the_axes_and_the_identity() {
         ([0.0, 0.0, 0.0, -1.0], [0.0, 0.0, pi]),
     ];
     for (q, want) in cases {
-        let got = attitude::euler(q);
+        let got = euler(q);
         for (a, b) in got.iter().zip(want) {
             assert!(angle_diff(*a, b) < ANGLE_TOL_RAD, "{q:?}: {got:?}");
         }
