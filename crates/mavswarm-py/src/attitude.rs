@@ -16,7 +16,9 @@
 //! agree with nalgebra's within 1e-12 rad (modulo 2π) wherever the pitch is
 //! more than 0.06° from ±90°, and that everywhere, gimbal lock included,
 //! the rotation the three angles describe is the attitude within 1e-12
-//! (nalgebra's own angles miss that near the lock, by up to 0.1).
+//! (nalgebra's own angles can miss it there by a whole rotation: for roll
+//! 2.27, pitch a rounding short of −90° and yaw 0.88 rad they are roll 0,
+//! pitch −89.999999°, yaw 0).
 //!
 //! With half angles `a = roll/2`, `b = pitch/2`, `c = yaw/2`, the quaternion
 //! of `Rz(yaw) · Ry(pitch) · Rx(roll)` has

@@ -195,8 +195,9 @@ fn at_gimbal_lock_yaw_is_zero_as_nalgebra_has_it() {
         assert!(angle_diff(got[0], roll) < ANGLE_TOL_RAD, "{got:?}");
         // nalgebra sees the lock only when its matrix entry is exactly ±1:
         // a rounding short of it (roll 0.3 or 1.0 here), its `asin` and
-        // `atan2`s of near-zero entries give angles that describe a
-        // rotation some 0.04 to 0.1 away; ours describe this one.
+        // `atan2`s of near-zero entries give angles that describe another
+        // rotation (0.04 and 0.1 away here, up to a whole rotation
+        // elsewhere); ours describe this one.
         assert!(rotation_error(&q, got) < ROTATION_TOL);
         if np.abs() == std::f64::consts::FRAC_PI_2 {
             assert_eq!(ny, 0.0);
