@@ -225,6 +225,7 @@ impl BoatBody {
 pub const POLICY: KindPolicy = KindPolicy {
     kind: VehicleKind::Boat,
     name: "boat",
+    view_name: "boat",
     aircraft: false,
     hovers: true,
     acceptance_horizontal_m: 2.0,
@@ -238,7 +239,7 @@ impl VehicleBody for BoatBody {
     /// Two thrusters (1 port, 2 starboard), no servo.
     fn fault_targets(&self) -> crate::vehicle::faults::FaultTargets {
         crate::vehicle::faults::FaultTargets {
-            kind: "boat",
+            kind: VehicleKind::Boat,
             motors: 2,
             servos: 0,
             airspeed: false,

@@ -31,6 +31,9 @@ pub struct KindPolicy {
     pub kind: VehicleKind,
     /// Its lower-case name, as params files spell it (`kind = "rover"`).
     pub name: &'static str,
+    /// Its name in the view's page and replays (`plane` for the fixed
+    /// wing; the others as `name`).
+    pub view_name: &'static str,
     /// True for vehicles that fly (ground contact means landed; takeoff
     /// and land apply).
     pub aircraft: bool,

@@ -387,8 +387,8 @@ pub fn servo_output(ty: FaultType, cmd: Real, held: &mut Option<Real>) -> Real {
 /// whether it has an airspeed sensor.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FaultTargets {
-    /// The kind's name, for refusals.
-    pub kind: &'static str,
+    /// The kind (its name goes into refusals).
+    pub kind: crate::vehicle::VehicleKind,
     /// Motors (rotors, propellers, drives, thrusters).
     pub motors: u32,
     /// Servos (control surfaces, steering).
@@ -409,7 +409,7 @@ impl FaultTargets {
         let unsupported = || FaultRefusal::Unsupported {
             unit: f.unit.name(),
             ty: f.ty.name(),
-            kind: self.kind,
+            kind: self.kind.name(),
         };
         let (supported, count) = match f.unit {
             FaultUnit::Gyro
@@ -464,7 +464,7 @@ mod tests {
     use super::*;
 
     const HEXA: FaultTargets = FaultTargets {
-        kind: "multirotor",
+        kind: crate::vehicle::VehicleKind::Multirotor,
         motors: 6,
         servos: 0,
         airspeed: false,

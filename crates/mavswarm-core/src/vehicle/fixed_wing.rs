@@ -654,6 +654,7 @@ impl FixedWingBody {
 pub const POLICY: KindPolicy = KindPolicy {
     kind: VehicleKind::FixedWing,
     name: "fixed_wing",
+    view_name: "plane",
     aircraft: true,
     // It circles its hold point instead of stopping on it.
     hovers: false,
@@ -669,7 +670,7 @@ impl VehicleBody for FixedWingBody {
     /// One propeller; aileron, elevator and rudder; an airspeed sensor.
     fn fault_targets(&self) -> crate::vehicle::faults::FaultTargets {
         crate::vehicle::faults::FaultTargets {
-            kind: "fixed_wing",
+            kind: VehicleKind::FixedWing,
             motors: 1,
             servos: 3,
             airspeed: true,

@@ -115,11 +115,6 @@ impl VehicleKind {
     /// The kind's name in the view's page (`multirotor`, `plane`, `rover`,
     /// `boat`).
     pub fn view_name(self) -> &'static str {
-        match self {
-            Self::Multirotor => "multirotor",
-            Self::FixedWing => "plane",
-            Self::Rover => "rover",
-            Self::Boat => "boat",
-        }
+        self.policy().view_name
     }
 }

@@ -689,6 +689,7 @@ fn land_at(p: Vector3, yaw: Real, speed: Real) -> McTarget {
 pub const POLICY: KindPolicy = KindPolicy {
     kind: VehicleKind::Multirotor,
     name: "multirotor",
+    view_name: "multirotor",
     aircraft: true,
     hovers: true,
     acceptance_horizontal_m: 1.0,
@@ -700,7 +701,7 @@ pub const POLICY: KindPolicy = KindPolicy {
 impl VehicleBody for MultirotorBody {
     fn fault_targets(&self) -> crate::vehicle::faults::FaultTargets {
         crate::vehicle::faults::FaultTargets {
-            kind: "multirotor",
+            kind: VehicleKind::Multirotor,
             motors: self.model.rotor_count() as u32,
             servos: 0,
             airspeed: false,

@@ -239,6 +239,7 @@ impl RoverBody {
 pub const POLICY: KindPolicy = KindPolicy {
     kind: VehicleKind::Rover,
     name: "rover",
+    view_name: "rover",
     aircraft: false,
     hovers: true,
     acceptance_horizontal_m: 2.0,
@@ -252,7 +253,7 @@ impl VehicleBody for RoverBody {
     /// One drive and the steering.
     fn fault_targets(&self) -> crate::vehicle::faults::FaultTargets {
         crate::vehicle::faults::FaultTargets {
-            kind: "rover",
+            kind: VehicleKind::Rover,
             motors: 1,
             servos: 1,
             airspeed: false,
