@@ -172,20 +172,6 @@ pub(crate) fn outcome_name(o: Outcome) -> &'static str {
 /// `hold`, `return_to_launch`, …) and the usual aliases (`offboard`,
 /// `auto`, `loiter`, `rtl`, `position`, `altitude`).
 pub(crate) fn mode_of(name: &str) -> Option<FlightMode> {
-    const ALL: [FlightMode; 12] = [
-        FlightMode::Manual,
-        FlightMode::Stabilized,
-        FlightMode::AltHold,
-        FlightMode::PosHold,
-        FlightMode::Guided,
-        FlightMode::Mission,
-        FlightMode::Takeoff,
-        FlightMode::Land,
-        FlightMode::ReturnToLaunch,
-        FlightMode::Hold,
-        FlightMode::Orbit,
-        FlightMode::Follow,
-    ];
     let n = name.to_ascii_lowercase();
     let alias = match n.as_str() {
         "offboard" => Some(FlightMode::Guided),
@@ -196,7 +182,7 @@ pub(crate) fn mode_of(name: &str) -> Option<FlightMode> {
         "altitude" => Some(FlightMode::AltHold),
         _ => None,
     };
-    alias.or_else(|| ALL.into_iter().find(|m| mode_name(*m) == n))
+    alias.or_else(|| FlightMode::ALL.into_iter().find(|m| mode_name(*m) == n))
 }
 
 /// A 3-vector per sysid from a flat little-endian f64 buffer.

@@ -33,6 +33,54 @@ pub enum FlightMode {
     Follow,
 }
 
+impl FlightMode {
+    /// Every mode, in the order they are declared.
+    pub const ALL: [Self; 12] = [
+        Self::Manual,
+        Self::Stabilized,
+        Self::AltHold,
+        Self::PosHold,
+        Self::Guided,
+        Self::Mission,
+        Self::Takeoff,
+        Self::Land,
+        Self::ReturnToLaunch,
+        Self::Hold,
+        Self::Orbit,
+        Self::Follow,
+    ];
+
+    /// The mode's place in [`FlightMode::ALL`]: an exhaustive match, so a
+    /// new mode fails to build here (give it the next index, and list it
+    /// in `ALL`, whose length the build checks against the indices).
+    pub const fn index(self) -> usize {
+        match self {
+            Self::Manual => 0,
+            Self::Stabilized => 1,
+            Self::AltHold => 2,
+            Self::PosHold => 3,
+            Self::Guided => 4,
+            Self::Mission => 5,
+            Self::Takeoff => 6,
+            Self::Land => 7,
+            Self::ReturnToLaunch => 8,
+            Self::Hold => 9,
+            Self::Orbit => 10,
+            Self::Follow => 11,
+        }
+    }
+}
+
+// ALL lists each mode once, at its index, and every index has its mode.
+const _: () = {
+    assert!(FlightMode::ALL.len() == FlightMode::Follow.index() + 1);
+    let mut i = 0;
+    while i < FlightMode::ALL.len() {
+        assert!(FlightMode::ALL[i].index() == i);
+        i += 1;
+    }
+};
+
 /// Pilot sticks, normalised: roll, pitch and yaw −1..1 (right, forward,
 /// clockwise positive), throttle 0..1 (0.5 centred).
 #[derive(Debug, Clone, Copy, PartialEq)]
