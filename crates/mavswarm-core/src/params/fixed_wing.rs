@@ -6,7 +6,7 @@ use crate::control::fixed_wing::FwGains;
 use crate::math::{Matrix3, Real};
 use crate::model::RigidBody;
 use crate::model::fixed_wing::{Actuator, AeroCoeffs, FixedWingModel, Ground, Propulsion};
-use crate::params::check::{Checker, ParamError};
+use crate::params::check::{self, ParamError, Rule};
 use crate::params::ranges::{self, INERTIA_MIN_KG_M2, check_spd};
 use crate::params::sensors::SensorNoiseParams;
 
@@ -293,341 +293,542 @@ pub struct FwFlight {
     pub flare_sink_mps: Real,
 }
 
-impl FixedWingParams {
-    /// Range and consistency checks, naming the key of the first failure.
-    ///
-    /// # Errors
-    /// [`ParamError`] naming the key under `prefix`.
-    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
-        self.check_airframe(&Checker::section(prefix, "airframe"))?;
-        self.check_geometry(&Checker::section(prefix, "geometry"))?;
-        self.check_aero(&Checker::section(prefix, "aero"))?;
-        self.check_propulsion(&Checker::section(prefix, "propulsion"))?;
-        self.check_actuators(&Checker::section(prefix, "actuators"))?;
-        self.check_ground(&Checker::section(prefix, "ground"))?;
-        self.check_flight(&Checker::section(prefix, "flight"))?;
-        self.check_control(&Checker::section(prefix, "control"))?;
-        ranges::check(super::VehicleKind::FixedWing, self, prefix)?;
-        self.battery
-            .validate(super::VehicleKind::FixedWing, prefix)?;
-        self.check_combinations(prefix)
-    }
+/// The per-key checks, before the range tables, section by section, in
+/// the order their failures are reported. Every key is also in
+/// [`ranges::FIXED_WING`], checked after these (with its own message, so
+/// these stay).
+pub const KEY_RULES: &[Rule<FixedWingParams>] = &[
+    Rule::positive("airframe", "mass_kg", |p| p.airframe.mass_kg),
+    Rule::positive("airframe", "jx_kg_m2", |p| p.airframe.jx_kg_m2),
+    Rule::positive("airframe", "jy_kg_m2", |p| p.airframe.jy_kg_m2),
+    Rule::positive("airframe", "jz_kg_m2", |p| p.airframe.jz_kg_m2),
+    Rule::finite("airframe", "jxz_kg_m2", |p| p.airframe.jxz_kg_m2),
+    Rule::fails_if(
+        "airframe",
+        "jxz_kg_m2",
+        "expected Jx·Jz > Jxz² (a positive-definite inertia tensor)",
+        |p| {
+            let af = &p.airframe;
+            af.jx_kg_m2 * af.jz_kg_m2 <= af.jxz_kg_m2 * af.jxz_kg_m2
+        },
+    ),
+    // Before anything inverts it (`RigidBody::new`).
+    Rule::check(
+        "airframe",
+        "jxz_kg_m2",
+        "an inertia tensor with principal values of at least INERTIA_MIN_KG_M2, condition at most INERTIA_CONDITION_MAX",
+        |p| {
+            check_spd(
+                &p.inertia(),
+                INERTIA_MIN_KG_M2,
+                crate::params::multirotor::INERTIA_CONDITION_MAX,
+            )
+            .map_err(|m| format!("the inertia tensor: {m}"))
+        },
+    ),
+    Rule::positive("geometry", "wing_area_m2", |p| p.geometry.wing_area_m2),
+    Rule::positive("geometry", "span_m", |p| p.geometry.span_m),
+    Rule::positive("geometry", "chord_m", |p| p.geometry.chord_m),
+    Rule::within("geometry", "air_density_kg_m3", 0.1, 2.0, |p| {
+        p.geometry.air_density_kg_m3
+    }),
+    Rule::finite("aero", "c_l0", |p| p.aero.c_l0),
+    Rule::finite("aero", "c_l_q", |p| p.aero.c_l_q),
+    Rule::finite("aero", "c_l_de_per_rad", |p| p.aero.c_l_de_per_rad),
+    Rule::finite("aero", "c_d_alpha_per_rad", |p| p.aero.c_d_alpha_per_rad),
+    Rule::finite("aero", "c_d_q", |p| p.aero.c_d_q),
+    Rule::finite("aero", "c_d_de_per_rad", |p| p.aero.c_d_de_per_rad),
+    Rule::finite("aero", "c_m0", |p| p.aero.c_m0),
+    Rule::finite("aero", "c_y0", |p| p.aero.c_y0),
+    Rule::finite("aero", "c_y_beta_per_rad", |p| p.aero.c_y_beta_per_rad),
+    Rule::finite("aero", "c_y_p", |p| p.aero.c_y_p),
+    Rule::finite("aero", "c_y_r", |p| p.aero.c_y_r),
+    Rule::finite("aero", "c_y_da_per_rad", |p| p.aero.c_y_da_per_rad),
+    Rule::finite("aero", "c_y_dr_per_rad", |p| p.aero.c_y_dr_per_rad),
+    Rule::finite("aero", "c_ell0", |p| p.aero.c_ell0),
+    Rule::finite("aero", "c_ell_beta_per_rad", |p| p.aero.c_ell_beta_per_rad),
+    Rule::finite("aero", "c_ell_r", |p| p.aero.c_ell_r),
+    Rule::finite("aero", "c_ell_dr_per_rad", |p| p.aero.c_ell_dr_per_rad),
+    Rule::finite("aero", "c_n0", |p| p.aero.c_n0),
+    Rule::finite("aero", "c_n_beta_per_rad", |p| p.aero.c_n_beta_per_rad),
+    Rule::finite("aero", "c_n_p", |p| p.aero.c_n_p),
+    Rule::finite("aero", "c_n_da_per_rad", |p| p.aero.c_n_da_per_rad),
+    Rule::finite("aero", "c_n_dr_per_rad", |p| p.aero.c_n_dr_per_rad),
+    Rule::positive("aero", "c_l_alpha_per_rad", |p| p.aero.c_l_alpha_per_rad),
+    Rule::non_negative("aero", "c_d0", |p| p.aero.c_d0),
+    Rule::non_negative("aero", "c_d_p", |p| p.aero.c_d_p),
+    Rule::within("aero", "oswald", 0.3, 1.0, |p| p.aero.oswald),
+    Rule::positive("aero", "stall_sharpness", |p| p.aero.stall_sharpness),
+    Rule::within("aero", "stall_alpha_rad", 0.05, 1.2, |p| {
+        p.aero.stall_alpha_rad
+    }),
+    // Static stability and damping: the autopilot assumes them.
+    Rule::fails_if(
+        "aero",
+        "c_m_alpha_per_rad",
+        "expected a negative pitch stiffness (statically stable airframe)",
+        |p| !p.aero.c_m_alpha_per_rad.is_finite() || p.aero.c_m_alpha_per_rad >= 0.0,
+    ),
+    Rule::check("aero", "c_m_q", "a negative number", |p| {
+        negative(p.aero.c_m_q)
+    }),
+    Rule::check("aero", "c_ell_p", "a negative number", |p| {
+        negative(p.aero.c_ell_p)
+    }),
+    Rule::check("aero", "c_n_r", "a negative number", |p| {
+        negative(p.aero.c_n_r)
+    }),
+    Rule::check("aero", "c_m_de_per_rad", "a negative number", |p| {
+        negative(p.aero.c_m_de_per_rad)
+    }),
+    Rule::fails_if(
+        "aero",
+        "c_ell_da_per_rad",
+        "expected a positive aileron power (positive aileron rolls right)",
+        |p| !p.aero.c_ell_da_per_rad.is_finite() || p.aero.c_ell_da_per_rad <= 0.0,
+    ),
+    Rule::positive("propulsion", "prop_diameter_m", |p| {
+        p.propulsion.prop_diameter_m
+    }),
+    Rule::positive("propulsion", "motor_kv_rpm_per_v", |p| {
+        p.propulsion.motor_kv_rpm_per_v
+    }),
+    Rule::positive("propulsion", "motor_resistance_ohm", |p| {
+        p.propulsion.motor_resistance_ohm
+    }),
+    Rule::non_negative("propulsion", "no_load_current_a", |p| {
+        p.propulsion.no_load_current_a
+    }),
+    Rule::positive("propulsion", "voltage_max_v", |p| {
+        p.propulsion.voltage_max_v
+    }),
+    Rule::finite("propulsion", "c_t[0]", |p| p.propulsion.c_t[0]),
+    Rule::finite("propulsion", "c_q[0]", |p| p.propulsion.c_q[0]),
+    Rule::finite("propulsion", "c_t[1]", |p| p.propulsion.c_t[1]),
+    Rule::finite("propulsion", "c_q[1]", |p| p.propulsion.c_q[1]),
+    Rule::finite("propulsion", "c_t[2]", |p| p.propulsion.c_t[2]),
+    Rule::finite("propulsion", "c_q[2]", |p| p.propulsion.c_q[2]),
+    Rule::positive("propulsion", "c_t[0]", |p| p.propulsion.c_t[0]),
+    Rule::positive("propulsion", "c_q[0]", |p| p.propulsion.c_q[0]),
+    Rule::within("actuators", "elevator.limit_deg", 1.0, 60.0, |p| {
+        p.actuators.elevator.limit_deg
+    }),
+    Rule::positive("actuators", "elevator.tau_s", |p| {
+        p.actuators.elevator.tau_s
+    }),
+    Rule::positive("actuators", "elevator.rate_max_degps", |p| {
+        p.actuators.elevator.rate_max_degps
+    }),
+    Rule::within("actuators", "aileron.limit_deg", 1.0, 60.0, |p| {
+        p.actuators.aileron.limit_deg
+    }),
+    Rule::positive("actuators", "aileron.tau_s", |p| p.actuators.aileron.tau_s),
+    Rule::positive("actuators", "aileron.rate_max_degps", |p| {
+        p.actuators.aileron.rate_max_degps
+    }),
+    Rule::within("actuators", "rudder.limit_deg", 1.0, 60.0, |p| {
+        p.actuators.rudder.limit_deg
+    }),
+    Rule::positive("actuators", "rudder.tau_s", |p| p.actuators.rudder.tau_s),
+    Rule::positive("actuators", "rudder.rate_max_degps", |p| {
+        p.actuators.rudder.rate_max_degps
+    }),
+    Rule::positive("actuators", "throttle.tau_s", |p| {
+        p.actuators.throttle.tau_s
+    }),
+    Rule::positive("actuators", "throttle.rate_max_per_s", |p| {
+        p.actuators.throttle.rate_max_per_s
+    }),
+    Rule::within("ground", "rolling_friction", 0.0, 1.0, |p| {
+        p.ground.rolling_friction
+    }),
+    Rule::within("ground", "brake_friction", 0.0, 1.5, |p| {
+        p.ground.brake_friction
+    }),
+    Rule::non_negative("ground", "steer_per_m", |p| p.ground.steer_per_m),
+    Rule::within("ground", "pitch_on_wheels_deg", -10.0, 15.0, |p| {
+        p.ground.pitch_on_wheels_deg
+    }),
+    Rule::within("ground", "pitch_max_deg", 0.0, 30.0, |p| {
+        p.ground.pitch_max_deg
+    }),
+    Rule::fails_if(
+        "ground",
+        "pitch_max_deg",
+        "expected at least pitch_on_wheels_deg",
+        |p| p.ground.pitch_max_deg < p.ground.pitch_on_wheels_deg,
+    ),
+    Rule::positive("ground", "touchdown_sink_max_mps", |p| {
+        p.ground.touchdown_sink_max_mps
+    }),
+    Rule::within("ground", "touchdown_roll_max_deg", 1.0, 60.0, |p| {
+        p.ground.touchdown_roll_max_deg
+    }),
+    Rule::positive("flight", "launch_speed_mps", |p| p.flight.launch_speed_mps),
+    Rule::positive("flight", "rotate_speed_mps", |p| p.flight.rotate_speed_mps),
+    Rule::within("flight", "climb_out_pitch_deg", 0.0, 30.0, |p| {
+        p.flight.climb_out_pitch_deg
+    }),
+    Rule::non_negative("flight", "climb_out_pitch_alt_m", |p| {
+        p.flight.climb_out_pitch_alt_m
+    }),
+    Rule::positive("flight", "takeoff_alt_min_m", |p| {
+        p.flight.takeoff_alt_min_m
+    }),
+    Rule::within("flight", "glide_slope_deg", 1.0, 15.0, |p| {
+        p.flight.glide_slope_deg
+    }),
+    Rule::positive("flight", "approach_length_m", |p| {
+        p.flight.approach_length_m
+    }),
+    Rule::positive("flight", "approach_airspeed_mps", |p| {
+        p.flight.approach_airspeed_mps
+    }),
+    Rule::positive("flight", "flare_alt_m", |p| p.flight.flare_alt_m),
+    Rule::positive("flight", "flare_sink_mps", |p| p.flight.flare_sink_mps),
+    Rule::positive("control", "rate_hz", |p| p.control.rate_hz),
+    Rule::positive("control", "roll_p", |p| p.control.roll_p),
+    Rule::positive("control", "pitch_p", |p| p.control.pitch_p),
+    Rule::positive("control", "course_p", |p| p.control.course_p),
+    Rule::positive("control", "alt_p", |p| p.control.alt_p),
+    Rule::positive("control", "climb_p", |p| p.control.climb_p),
+    Rule::positive("control", "speed_p", |p| p.control.speed_p),
+    Rule::positive("control", "yaw_washout_s", |p| p.control.yaw_washout_s),
+    Rule::positive("control", "climb_rate_max_mps", |p| {
+        p.control.climb_rate_max_mps
+    }),
+    Rule::positive("control", "sink_rate_max_mps", |p| {
+        p.control.sink_rate_max_mps
+    }),
+    Rule::positive("control", "airspeed_cruise_mps", |p| {
+        p.control.airspeed_cruise_mps
+    }),
+    Rule::positive("control", "airspeed_min_mps", |p| {
+        p.control.airspeed_min_mps
+    }),
+    Rule::positive("control", "airspeed_max_mps", |p| {
+        p.control.airspeed_max_mps
+    }),
+    Rule::positive("control", "loiter_radius_m", |p| p.control.loiter_radius_m),
+    Rule::positive("control", "line_gain_per_m", |p| p.control.line_gain_per_m),
+    Rule::positive("control", "orbit_gain", |p| p.control.orbit_gain),
+    Rule::non_negative("control", "roll_i", |p| p.control.roll_i),
+    Rule::non_negative("control", "roll_damper", |p| p.control.roll_damper),
+    Rule::non_negative("control", "pitch_i", |p| p.control.pitch_i),
+    Rule::non_negative("control", "pitch_damper", |p| p.control.pitch_damper),
+    Rule::non_negative("control", "yaw_damper", |p| p.control.yaw_damper),
+    Rule::non_negative("control", "beta_p", |p| p.control.beta_p),
+    Rule::non_negative("control", "beta_i", |p| p.control.beta_i),
+    Rule::non_negative("control", "course_i", |p| p.control.course_i),
+    Rule::non_negative("control", "climb_i", |p| p.control.climb_i),
+    Rule::non_negative("control", "speed_i", |p| p.control.speed_i),
+    Rule::within("control", "bank_max_deg", 5.0, 75.0, |p| {
+        p.control.bank_max_deg
+    }),
+    Rule::within("control", "pitch_max_deg", 1.0, 60.0, |p| {
+        p.control.pitch_max_deg
+    }),
+    Rule::within("control", "pitch_min_deg", -60.0, -1.0, |p| {
+        p.control.pitch_min_deg
+    }),
+    Rule::within("control", "stall_margin", 1.0, 3.0, |p| {
+        p.control.stall_margin
+    }),
+    Rule::within("control", "line_approach_max_deg", 5.0, 89.0, |p| {
+        p.control.line_approach_max_deg
+    }),
+    Rule::fails_if(
+        "control",
+        "airspeed_min_mps",
+        "expected at most airspeed_max_mps",
+        |p| p.control.airspeed_min_mps > p.control.airspeed_max_mps,
+    ),
+];
 
-    fn check_airframe(&self, a: &Checker) -> Result<(), ParamError> {
-        a.positive("mass_kg", self.airframe.mass_kg)?;
-        a.positive("jx_kg_m2", self.airframe.jx_kg_m2)?;
-        a.positive("jy_kg_m2", self.airframe.jy_kg_m2)?;
-        a.positive("jz_kg_m2", self.airframe.jz_kg_m2)?;
-        a.finite("jxz_kg_m2", self.airframe.jxz_kg_m2)?;
-        let af = &self.airframe;
-        if af.jx_kg_m2 * af.jz_kg_m2 <= af.jxz_kg_m2 * af.jxz_kg_m2 {
-            return Err(a.fail(
-                "jxz_kg_m2",
-                "expected Jx·Jz > Jxz² (a positive-definite inertia tensor)",
-            ));
-        }
-        // Before anything inverts it (`RigidBody::new`).
-        check_spd(
-            &self.inertia(),
-            INERTIA_MIN_KG_M2,
-            crate::params::multirotor::INERTIA_CONDITION_MAX,
-        )
-        .map_err(|m| a.fail("jxz_kg_m2", format!("the inertia tensor: {m}")))?;
-        Ok(())
-    }
-
-    fn check_geometry(&self, g: &Checker) -> Result<(), ParamError> {
-        g.positive("wing_area_m2", self.geometry.wing_area_m2)?;
-        g.positive("span_m", self.geometry.span_m)?;
-        g.positive("chord_m", self.geometry.chord_m)?;
-        g.within(
-            "air_density_kg_m3",
-            self.geometry.air_density_kg_m3,
-            0.1,
-            2.0,
-        )?;
-        Ok(())
-    }
-
-    fn check_aero(&self, c: &Checker) -> Result<(), ParamError> {
-        let ar = &self.aero;
-        for (k, v) in [
-            ("c_l0", ar.c_l0),
-            ("c_l_q", ar.c_l_q),
-            ("c_l_de_per_rad", ar.c_l_de_per_rad),
-            ("c_d_alpha_per_rad", ar.c_d_alpha_per_rad),
-            ("c_d_q", ar.c_d_q),
-            ("c_d_de_per_rad", ar.c_d_de_per_rad),
-            ("c_m0", ar.c_m0),
-            ("c_y0", ar.c_y0),
-            ("c_y_beta_per_rad", ar.c_y_beta_per_rad),
-            ("c_y_p", ar.c_y_p),
-            ("c_y_r", ar.c_y_r),
-            ("c_y_da_per_rad", ar.c_y_da_per_rad),
-            ("c_y_dr_per_rad", ar.c_y_dr_per_rad),
-            ("c_ell0", ar.c_ell0),
-            ("c_ell_beta_per_rad", ar.c_ell_beta_per_rad),
-            ("c_ell_r", ar.c_ell_r),
-            ("c_ell_dr_per_rad", ar.c_ell_dr_per_rad),
-            ("c_n0", ar.c_n0),
-            ("c_n_beta_per_rad", ar.c_n_beta_per_rad),
-            ("c_n_p", ar.c_n_p),
-            ("c_n_da_per_rad", ar.c_n_da_per_rad),
-            ("c_n_dr_per_rad", ar.c_n_dr_per_rad),
-        ] {
-            c.finite(k, v)?;
-        }
-        c.positive("c_l_alpha_per_rad", ar.c_l_alpha_per_rad)?;
-        c.non_negative("c_d0", ar.c_d0)?;
-        c.non_negative("c_d_p", ar.c_d_p)?;
-        c.within("oswald", ar.oswald, 0.3, 1.0)?;
-        c.positive("stall_sharpness", ar.stall_sharpness)?;
-        c.within("stall_alpha_rad", ar.stall_alpha_rad, 0.05, 1.2)?;
-        // Static stability and damping: the autopilot assumes them.
-        if !ar.c_m_alpha_per_rad.is_finite() || ar.c_m_alpha_per_rad >= 0.0 {
-            return Err(c.fail(
-                "c_m_alpha_per_rad",
-                "expected a negative pitch stiffness (statically stable airframe)",
-            ));
-        }
-        for (k, v) in [
-            ("c_m_q", ar.c_m_q),
-            ("c_ell_p", ar.c_ell_p),
-            ("c_n_r", ar.c_n_r),
-            ("c_m_de_per_rad", ar.c_m_de_per_rad),
-        ] {
-            if !v.is_finite() || v >= 0.0 {
-                return Err(c.fail(k, format!("expected a negative number, got {v}")));
-            }
-        }
-        if !ar.c_ell_da_per_rad.is_finite() || ar.c_ell_da_per_rad <= 0.0 {
-            return Err(c.fail(
-                "c_ell_da_per_rad",
-                "expected a positive aileron power (positive aileron rolls right)",
-            ));
-        }
-        Ok(())
-    }
-
-    fn check_propulsion(&self, p: &Checker) -> Result<(), ParamError> {
-        let pr = &self.propulsion;
-        p.positive("prop_diameter_m", pr.prop_diameter_m)?;
-        p.positive("motor_kv_rpm_per_v", pr.motor_kv_rpm_per_v)?;
-        p.positive("motor_resistance_ohm", pr.motor_resistance_ohm)?;
-        p.non_negative("no_load_current_a", pr.no_load_current_a)?;
-        p.positive("voltage_max_v", pr.voltage_max_v)?;
-        for k in 0..3 {
-            p.finite(&format!("c_t[{k}]"), pr.c_t[k])?;
-            p.finite(&format!("c_q[{k}]"), pr.c_q[k])?;
-        }
-        p.positive("c_t[0]", pr.c_t[0])?;
-        p.positive("c_q[0]", pr.c_q[0])?;
-        Ok(())
-    }
-
-    fn check_actuators(&self, ac: &Checker) -> Result<(), ParamError> {
-        for (name, s) in [
-            ("elevator", self.actuators.elevator),
-            ("aileron", self.actuators.aileron),
-            ("rudder", self.actuators.rudder),
-        ] {
-            ac.within(&format!("{name}.limit_deg"), s.limit_deg, 1.0, 60.0)?;
-            ac.positive(&format!("{name}.tau_s"), s.tau_s)?;
-            ac.positive(&format!("{name}.rate_max_degps"), s.rate_max_degps)?;
-        }
-        ac.positive("throttle.tau_s", self.actuators.throttle.tau_s)?;
-        ac.positive(
-            "throttle.rate_max_per_s",
-            self.actuators.throttle.rate_max_per_s,
-        )?;
-        Ok(())
-    }
-
-    fn check_ground(&self, gr: &Checker) -> Result<(), ParamError> {
-        let gd = &self.ground;
-        gr.within("rolling_friction", gd.rolling_friction, 0.0, 1.0)?;
-        gr.within("brake_friction", gd.brake_friction, 0.0, 1.5)?;
-        gr.non_negative("steer_per_m", gd.steer_per_m)?;
-        gr.within("pitch_on_wheels_deg", gd.pitch_on_wheels_deg, -10.0, 15.0)?;
-        gr.within("pitch_max_deg", gd.pitch_max_deg, 0.0, 30.0)?;
-        if gd.pitch_max_deg < gd.pitch_on_wheels_deg {
-            return Err(gr.fail("pitch_max_deg", "expected at least pitch_on_wheels_deg"));
-        }
-        gr.positive("touchdown_sink_max_mps", gd.touchdown_sink_max_mps)?;
-        gr.within(
-            "touchdown_roll_max_deg",
-            gd.touchdown_roll_max_deg,
-            1.0,
-            60.0,
-        )?;
-        Ok(())
-    }
-
-    fn check_flight(&self, f: &Checker) -> Result<(), ParamError> {
-        let fl = &self.flight;
-        f.positive("launch_speed_mps", fl.launch_speed_mps)?;
-        f.positive("rotate_speed_mps", fl.rotate_speed_mps)?;
-        f.within("climb_out_pitch_deg", fl.climb_out_pitch_deg, 0.0, 30.0)?;
-        f.non_negative("climb_out_pitch_alt_m", fl.climb_out_pitch_alt_m)?;
-        f.positive("takeoff_alt_min_m", fl.takeoff_alt_min_m)?;
-        f.within("glide_slope_deg", fl.glide_slope_deg, 1.0, 15.0)?;
-        f.positive("approach_length_m", fl.approach_length_m)?;
-        f.positive("approach_airspeed_mps", fl.approach_airspeed_mps)?;
-        f.positive("flare_alt_m", fl.flare_alt_m)?;
-        f.positive("flare_sink_mps", fl.flare_sink_mps)?;
-        Ok(())
-    }
-
-    fn check_control(&self, k: &Checker) -> Result<(), ParamError> {
-        let cg = &self.control;
-        k.all_positive(&[
-            ("rate_hz", cg.rate_hz),
-            ("roll_p", cg.roll_p),
-            ("pitch_p", cg.pitch_p),
-            ("course_p", cg.course_p),
-            ("alt_p", cg.alt_p),
-            ("climb_p", cg.climb_p),
-            ("speed_p", cg.speed_p),
-            ("yaw_washout_s", cg.yaw_washout_s),
-            ("climb_rate_max_mps", cg.climb_rate_max_mps),
-            ("sink_rate_max_mps", cg.sink_rate_max_mps),
-            ("airspeed_cruise_mps", cg.airspeed_cruise_mps),
-            ("airspeed_min_mps", cg.airspeed_min_mps),
-            ("airspeed_max_mps", cg.airspeed_max_mps),
-            ("loiter_radius_m", cg.loiter_radius_m),
-            ("line_gain_per_m", cg.line_gain_per_m),
-            ("orbit_gain", cg.orbit_gain),
-        ])?;
-        k.all_non_negative(&[
-            ("roll_i", cg.roll_i),
-            ("roll_damper", cg.roll_damper),
-            ("pitch_i", cg.pitch_i),
-            ("pitch_damper", cg.pitch_damper),
-            ("yaw_damper", cg.yaw_damper),
-            ("beta_p", cg.beta_p),
-            ("beta_i", cg.beta_i),
-            ("course_i", cg.course_i),
-            ("climb_i", cg.climb_i),
-            ("speed_i", cg.speed_i),
-        ])?;
-        k.within("bank_max_deg", cg.bank_max_deg, 5.0, 75.0)?;
-        k.within("pitch_max_deg", cg.pitch_max_deg, 1.0, 60.0)?;
-        k.within("pitch_min_deg", cg.pitch_min_deg, -60.0, -1.0)?;
-        k.within("stall_margin", cg.stall_margin, 1.0, 3.0)?;
-        k.within("line_approach_max_deg", cg.line_approach_max_deg, 5.0, 89.0)?;
-        if cg.airspeed_min_mps > cg.airspeed_max_mps {
-            return Err(k.fail("airspeed_min_mps", "expected at most airspeed_max_mps"));
-        }
-        Ok(())
-    }
-
-    /// Checks across keys (aspect ratio, authority, loop gains), after
-    /// every key is in its range.
-    fn check_combinations(&self, prefix: &str) -> Result<(), ParamError> {
-        let (ar, cg) = (&self.aero, &self.control);
-        let a = Checker::section(prefix, "airframe");
-        let g = Checker::section(prefix, "geometry");
-        let c = Checker::section(prefix, "aero");
-        let p = Checker::section(prefix, "propulsion");
-        let k = Checker::section(prefix, "control");
-        let geo = &self.geometry;
-        let aspect = geo.span_m * geo.span_m / geo.wing_area_m2;
-        if !(ASPECT_RATIO_MIN..=ASPECT_RATIO_MAX).contains(&aspect) {
-            return Err(g.fail(
-                "span_m",
-                format!(
+/// The checks across keys (aspect ratio, authority, loop gains), after
+/// the range tables (every key is then in its range), in the order their
+/// failures are reported.
+pub const COMBINATION_RULES: &[Rule<FixedWingParams>] = &[
+    Rule::check(
+        "geometry",
+        "span_m",
+        "aspect ratio span² / wing_area in [ASPECT_RATIO_MIN, ASPECT_RATIO_MAX]",
+        |p| {
+            let geo = &p.geometry;
+            let aspect = geo.span_m * geo.span_m / geo.wing_area_m2;
+            if !(ASPECT_RATIO_MIN..=ASPECT_RATIO_MAX).contains(&aspect) {
+                return Err(format!(
                     "aspect ratio span² / wing_area = {aspect:.3} outside [{ASPECT_RATIO_MIN}, {ASPECT_RATIO_MAX}]"
-                ),
-            ));
-        }
-        let mac = geo.chord_m * geo.span_m / geo.wing_area_m2;
-        if !(0.2..=5.0).contains(&mac) {
-            return Err(g.fail(
-                "chord_m",
-                format!(
-                    "chord × span / wing_area = {mac:.3} outside [0.2, 5] (the chord does not fit the wing)"
-                ),
-            ));
-        }
-        let loading = self.airframe.mass_kg / geo.wing_area_m2;
-        if !(WING_LOADING_MIN..=WING_LOADING_MAX).contains(&loading) {
-            return Err(a.fail(
-                "mass_kg",
-                format!(
-                    "wing loading mass / wing_area = {loading:.3} kg/m² outside [{WING_LOADING_MIN}, {WING_LOADING_MAX}]"
-                ),
-            ));
-        }
-        for (k, j) in [
-            ("jx_kg_m2", self.airframe.jx_kg_m2),
-            ("jy_kg_m2", self.airframe.jy_kg_m2),
-            ("jz_kg_m2", self.airframe.jz_kg_m2),
-        ] {
-            let gyration = (j / self.airframe.mass_kg).sqrt();
-            if gyration < geo.span_m / 100.0 || gyration > geo.span_m {
-                return Err(a.fail(
-                    k,
-                    format!(
-                        "radius of gyration sqrt({k} / mass_kg) = {gyration:.3} m outside [span / 100, span] = [{:.3}, {:.3}] m",
-                        geo.span_m / 100.0,
-                        geo.span_m
-                    ),
                 ));
             }
-        }
-        // A rigid body's principal moments obey the triangle inequality;
-        // a tensor that breaks it drives the gyroscopic term ω × Jω beyond
-        // what the physics step integrates.
-        let e = self.inertia().symmetric_eigenvalues();
-        let sum = e[0] + e[1] + e[2];
-        if e.iter().any(|&p| p > (sum - p) * (1.0 + 1e-6)) {
-            return Err(a.fail(
-                "jx_kg_m2",
-                format!(
+            Ok(())
+        },
+    ),
+    Rule::check(
+        "geometry",
+        "chord_m",
+        "chord × span / wing_area in [0.2, 5]",
+        |p| {
+            let geo = &p.geometry;
+            let mac = geo.chord_m * geo.span_m / geo.wing_area_m2;
+            if !(0.2..=5.0).contains(&mac) {
+                return Err(format!(
+                    "chord × span / wing_area = {mac:.3} outside [0.2, 5] (the chord does not fit the wing)"
+                ));
+            }
+            Ok(())
+        },
+    ),
+    Rule::check(
+        "airframe",
+        "mass_kg",
+        "wing loading in [WING_LOADING_MIN, WING_LOADING_MAX]",
+        |p| {
+            let loading = p.airframe.mass_kg / p.geometry.wing_area_m2;
+            if !(WING_LOADING_MIN..=WING_LOADING_MAX).contains(&loading) {
+                return Err(format!(
+                    "wing loading mass / wing_area = {loading:.3} kg/m² outside [{WING_LOADING_MIN}, {WING_LOADING_MAX}]"
+                ));
+            }
+            Ok(())
+        },
+    ),
+    Rule::check(
+        "airframe",
+        "jx_kg_m2",
+        "radius of gyration in [span / 100, span]",
+        |p| p.gyration("jx_kg_m2", p.airframe.jx_kg_m2),
+    ),
+    Rule::check(
+        "airframe",
+        "jy_kg_m2",
+        "radius of gyration in [span / 100, span]",
+        |p| p.gyration("jy_kg_m2", p.airframe.jy_kg_m2),
+    ),
+    Rule::check(
+        "airframe",
+        "jz_kg_m2",
+        "radius of gyration in [span / 100, span]",
+        |p| p.gyration("jz_kg_m2", p.airframe.jz_kg_m2),
+    ),
+    // A rigid body's principal moments obey the triangle inequality; a
+    // tensor that breaks it drives the gyroscopic term ω × Jω beyond what
+    // the physics step integrates.
+    Rule::check(
+        "airframe",
+        "jx_kg_m2",
+        "principal moments that obey the triangle inequality",
+        |p| {
+            let e = p.inertia().symmetric_eigenvalues();
+            let sum = e[0] + e[1] + e[2];
+            if e.iter().any(|&m| m > (sum - m) * (1.0 + 1e-6)) {
+                return Err(format!(
                     "principal moments ({}, {}, {}) kg·m² break the triangle inequality (each at most the sum of the other two): no rigid body has them",
                     ranges::number(e[0]),
                     ranges::number(e[1]),
                     ranges::number(e[2])
-                ),
-            ));
-        }
-        // The roll–yaw rate derivatives dissipate: with C_ℓp, C_nr < 0 the
-        // matrix [[C_ℓp, C_ℓr], [C_np, C_nr]] needs a positive determinant,
-        // else one lateral rate mode grows without bound.
-        let det = ar.c_ell_p * ar.c_n_r - ar.c_ell_r * ar.c_n_p;
-        if det <= 0.0 {
-            return Err(c.fail(
-                "c_n_p",
-                format!(
+                ));
+            }
+            Ok(())
+        },
+    ),
+    // The roll–yaw rate derivatives dissipate: with C_ℓp, C_nr < 0 the
+    // matrix [[C_ℓp, C_ℓr], [C_np, C_nr]] needs a positive determinant,
+    // else one lateral rate mode grows without bound.
+    Rule::check(
+        "aero",
+        "c_n_p",
+        "c_ell_p × c_n_r > c_ell_r × c_n_p",
+        |p| {
+            let ar = &p.aero;
+            let det = ar.c_ell_p * ar.c_n_r - ar.c_ell_r * ar.c_n_p;
+            if det <= 0.0 {
+                return Err(format!(
                     "expected c_ell_p × c_n_r > c_ell_r × c_n_p (roll and yaw rate damping that dissipates), got {} ≤ {}",
                     ranges::number(ar.c_ell_p * ar.c_n_r),
                     ranges::number(ar.c_ell_r * ar.c_n_p)
-                ),
-            ));
-        }
-        // The airspeed loop acts through the throttle lag.
-        let speed_lag = self.actuators.throttle.tau_s + 1.0 / cg.rate_hz;
-        if cg.speed_p * speed_lag > DAMPER_GAIN_LAG_MAX {
-            return Err(k.fail(
-                "speed_p",
-                format!(
+                ));
+            }
+            Ok(())
+        },
+    ),
+    // The airspeed loop acts through the throttle lag.
+    Rule::check(
+        "control",
+        "speed_p",
+        "gain × throttle lag at most DAMPER_GAIN_LAG_MAX",
+        |p| {
+            let cg = &p.control;
+            let speed_lag = p.actuators.throttle.tau_s + 1.0 / cg.rate_hz;
+            if cg.speed_p * speed_lag > DAMPER_GAIN_LAG_MAX {
+                return Err(format!(
                     "expected at most {} ({DAMPER_GAIN_LAG_MAX} / (actuators.throttle.tau_s + 1 / control.rate_hz)), got {}: the airspeed loop would diverge",
                     ranges::number(DAMPER_GAIN_LAG_MAX / speed_lag),
                     ranges::number(cg.speed_p)
-                ),
+                ));
+            }
+            Ok(())
+        },
+    ),
+    // Aero rate damping: a moment −q̄·S·l·|C|·(l / 2V)·ω about an axis of
+    // inertia J relaxes ω with τ = 4 J / (ρ·V·S·l²·|C|) (l the chord for
+    // pitch, the span for roll and yaw). It must span a few physics steps
+    // at the fastest airspeed the airframe reaches (taken as twice the
+    // cruise airspeed).
+    Rule::check(
+        "aero",
+        "c_ell_p",
+        "roll rate time constant at least AERO_DAMPING_MIN_STEPS",
+        |p| p.aero_damping(Axis::Roll),
+    ),
+    Rule::check(
+        "aero",
+        "c_m_q",
+        "pitch rate time constant at least AERO_DAMPING_MIN_STEPS",
+        |p| p.aero_damping(Axis::Pitch),
+    ),
+    Rule::check(
+        "aero",
+        "c_n_r",
+        "yaw rate time constant at least AERO_DAMPING_MIN_STEPS",
+        |p| p.aero_damping(Axis::Yaw),
+    ),
+    // The dampers (SAS) add surface deflection per rad/s: at cruise the
+    // loop gain is damper × q̄·S·l·|C_δ| / J, acting through the surface
+    // lag and one controller period.
+    Rule::check(
+        "control",
+        "roll_damper",
+        "loop gain × lag at most DAMPER_GAIN_LAG_MAX",
+        |p| p.damper(Axis::Roll),
+    ),
+    Rule::check(
+        "control",
+        "pitch_damper",
+        "loop gain × lag at most DAMPER_GAIN_LAG_MAX",
+        |p| p.damper(Axis::Pitch),
+    ),
+    Rule::check(
+        "control",
+        "yaw_damper",
+        "loop gain × lag at most DAMPER_GAIN_LAG_MAX",
+        |p| p.damper(Axis::Yaw),
+    ),
+    // Propulsion against the airframe: a propeller past the speed of
+    // sound, or thrust many times the weight, is no aircraft (and
+    // accelerates it beyond what the model covers).
+    Rule::check(
+        "propulsion",
+        "voltage_max_v",
+        "propeller tip speed at full throttle at most PROP_TIP_SPEED_MAX_MPS",
+        |p| {
+            let (omega, _, _) = p.model().propeller(0.0, 1.0);
+            let tip = omega * p.propulsion.prop_diameter_m / 2.0;
+            if !tip.is_finite() || tip > PROP_TIP_SPEED_MAX_MPS {
+                return Err(format!(
+                    "full throttle spins the propeller to a tip speed of {} m/s (ω {} rad/s × prop_diameter_m / 2), expected at most {PROP_TIP_SPEED_MAX_MPS} m/s",
+                    ranges::number(tip),
+                    ranges::number(omega)
+                ));
+            }
+            Ok(())
+        },
+    ),
+    Rule::check(
+        "propulsion",
+        "voltage_max_v",
+        "static thrust at most STATIC_THRUST_TO_WEIGHT_MAX × the weight",
+        |p| {
+            let model = p.model();
+            let (_, thrust, _) = model.propeller(0.0, 1.0);
+            let weight = p.airframe.mass_kg * model.body.gravity_mps2;
+            if !thrust.is_finite() || thrust > STATIC_THRUST_TO_WEIGHT_MAX * weight {
+                return Err(format!(
+                    "static thrust at full throttle {} N is more than {STATIC_THRUST_TO_WEIGHT_MAX} × the weight {} N",
+                    ranges::number(thrust),
+                    ranges::number(weight)
+                ));
+            }
+            Ok(())
+        },
+    ),
+    Rule::check(
+        "control",
+        "airspeed_cruise_mps",
+        "between the stall floor and airspeed_max_mps",
+        |p| {
+            let cg = &p.control;
+            let floor = cg
+                .airspeed_min_mps
+                .max(cg.stall_margin * p.model().stall_speed_mps());
+            if cg.airspeed_cruise_mps < floor || cg.airspeed_cruise_mps > cg.airspeed_max_mps {
+                return Err(format!(
+                    "expected between the stall floor {floor:.1} m/s and airspeed_max_mps"
+                ));
+            }
+            Ok(())
+        },
+    ),
+    Rule::fails_if(
+        "control",
+        "airspeed_cruise_mps",
+        "the airframe cannot trim for level flight at this airspeed within its actuator limits",
+        |p| p.model().trim(p.control.airspeed_cruise_mps).is_none(),
+    ),
+];
+
+/// `Ok` for a finite negative number, else the message.
+fn negative(v: Real) -> Result<(), String> {
+    if !v.is_finite() || v >= 0.0 {
+        return Err(format!("expected a negative number, got {v}"));
+    }
+    Ok(())
+}
+
+/// A body axis, for the checks made per axis.
+#[derive(Debug, Clone, Copy)]
+enum Axis {
+    Roll,
+    Pitch,
+    Yaw,
+}
+
+impl FixedWingParams {
+    /// Range and consistency checks, naming the key of the first failure:
+    /// the [`KEY_RULES`], the range tables ([`ranges::check`]), the
+    /// battery, then the [`COMBINATION_RULES`].
+    ///
+    /// # Errors
+    /// [`ParamError`] naming the key under `prefix`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+        check::run(prefix, self, KEY_RULES)?;
+        ranges::check(super::VehicleKind::FixedWing, self, prefix)?;
+        self.battery
+            .validate(super::VehicleKind::FixedWing, prefix)?;
+        check::run(prefix, self, COMBINATION_RULES)
+    }
+
+    /// The radius of gyration sqrt(`j` / mass) (`j` the inertia at key
+    /// `key`) within [span / 100, span].
+    fn gyration(&self, key: &str, j: Real) -> Result<(), String> {
+        let span = self.geometry.span_m;
+        let gyration = (j / self.airframe.mass_kg).sqrt();
+        if gyration < span / 100.0 || gyration > span {
+            return Err(format!(
+                "radius of gyration sqrt({key} / mass_kg) = {gyration:.3} m outside [span / 100, span] = [{:.3}, {:.3}] m",
+                span / 100.0,
+                span
             ));
         }
-        // Aero rate damping: a moment −q̄·S·l·|C|·(l / 2V)·ω about an axis of
-        // inertia J relaxes ω with τ = 4 J / (ρ·V·S·l²·|C|) (l the chord
-        // for pitch, the span for roll and yaw). It must span a few physics
-        // steps at the fastest airspeed the airframe reaches (taken as
-        // twice the cruise airspeed).
-        let v_ref = DAMPING_AIRSPEED_PER_CRUISE * cg.airspeed_cruise_mps;
-        let rho_v_s = geo.air_density_kg_m3 * v_ref * geo.wing_area_m2;
-        let tau_min = AERO_DAMPING_MIN_STEPS * ranges::PHYSICS_DT_REF_S;
-        let af = &self.airframe;
-        for (key, cd, j, l, jk, lk) in [
-            (
+        Ok(())
+    }
+
+    /// The rate time constant the aero damping derivative of `axis` gives
+    /// at twice the cruise airspeed, against a few physics steps.
+    fn aero_damping(&self, axis: Axis) -> Result<(), String> {
+        let (ar, af, geo) = (&self.aero, &self.airframe, &self.geometry);
+        let (key, cd, j, l, jk, lk) = match axis {
+            Axis::Roll => (
                 "c_ell_p",
                 ar.c_ell_p,
                 af.jx_kg_m2,
@@ -635,7 +836,7 @@ impl FixedWingParams {
                 "jx_kg_m2",
                 "span_m",
             ),
-            (
+            Axis::Pitch => (
                 "c_m_q",
                 ar.c_m_q,
                 af.jy_kg_m2,
@@ -643,7 +844,7 @@ impl FixedWingParams {
                 "jy_kg_m2",
                 "chord_m",
             ),
-            (
+            Axis::Yaw => (
                 "c_n_r",
                 ar.c_n_r,
                 af.jz_kg_m2,
@@ -651,108 +852,67 @@ impl FixedWingParams {
                 "jz_kg_m2",
                 "span_m",
             ),
-        ] {
-            let tau = 4.0 * j / (rho_v_s * l * l * cd.abs());
-            if tau < tau_min {
-                return Err(c.fail(
-                    key,
-                    format!(
-                        "expected |{key}| at most {} (rate time constant 4 {jk} / (ρ V S {lk}² |{key}|) = {} s at V = {} m/s, twice the cruise airspeed; at least {} s = {AERO_DAMPING_MIN_STEPS} physics steps of 1/250 s), got {}",
-                        ranges::number(cd.abs() * tau / tau_min),
-                        ranges::number(tau),
-                        ranges::number(v_ref),
-                        ranges::number(tau_min),
-                        ranges::number(cd)
-                    ),
-                ));
-            }
+        };
+        let v_ref = DAMPING_AIRSPEED_PER_CRUISE * self.control.airspeed_cruise_mps;
+        let rho_v_s = geo.air_density_kg_m3 * v_ref * geo.wing_area_m2;
+        let tau_min = AERO_DAMPING_MIN_STEPS * ranges::PHYSICS_DT_REF_S;
+        let tau = 4.0 * j / (rho_v_s * l * l * cd.abs());
+        if tau < tau_min {
+            return Err(format!(
+                "expected |{key}| at most {} (rate time constant 4 {jk} / (ρ V S {lk}² |{key}|) = {} s at V = {} m/s, twice the cruise airspeed; at least {} s = {AERO_DAMPING_MIN_STEPS} physics steps of 1/250 s), got {}",
+                ranges::number(cd.abs() * tau / tau_min),
+                ranges::number(tau),
+                ranges::number(v_ref),
+                ranges::number(tau_min),
+                ranges::number(cd)
+            ));
         }
-        // The dampers (SAS) add surface deflection per rad/s: at cruise the
-        // loop gain is damper × q̄·S·l·|C_δ| / J, acting through the surface
-        // lag and one controller period.
-        let qbar = 0.5 * geo.air_density_kg_m3 * cg.airspeed_cruise_mps.powi(2);
-        let acts = &self.actuators;
-        for (key, gain, cdelta, j, l, tau_s) in [
-            (
-                "roll_damper",
+        Ok(())
+    }
+
+    /// The loop gain of the damper (SAS) of `axis` at cruise times its
+    /// lag (the surface time constant plus one controller period).
+    fn damper(&self, axis: Axis) -> Result<(), String> {
+        let (ar, af, geo, cg, acts) = (
+            &self.aero,
+            &self.airframe,
+            &self.geometry,
+            &self.control,
+            &self.actuators,
+        );
+        let (gain, cdelta, j, l, tau_s) = match axis {
+            Axis::Roll => (
                 cg.roll_damper,
                 ar.c_ell_da_per_rad,
                 af.jx_kg_m2,
                 geo.span_m,
                 acts.aileron.tau_s,
             ),
-            (
-                "pitch_damper",
+            Axis::Pitch => (
                 cg.pitch_damper,
                 ar.c_m_de_per_rad,
                 af.jy_kg_m2,
                 geo.chord_m,
                 acts.elevator.tau_s,
             ),
-            (
-                "yaw_damper",
+            Axis::Yaw => (
                 cg.yaw_damper,
                 ar.c_n_dr_per_rad,
                 af.jz_kg_m2,
                 geo.span_m,
                 acts.rudder.tau_s,
             ),
-        ] {
-            let loop_gain = gain * qbar * geo.wing_area_m2 * l * cdelta.abs() / j;
-            let lag = tau_s + 1.0 / cg.rate_hz;
-            if loop_gain * lag > DAMPER_GAIN_LAG_MAX {
-                return Err(k.fail(
-                    key,
-                    format!(
-                        "expected at most {} (loop gain {} 1/s at the cruise airspeed × lag {} s exceeds {DAMPER_GAIN_LAG_MAX}: the damper would pump the motion it damps), got {}",
-                        ranges::number(gain * DAMPER_GAIN_LAG_MAX / (loop_gain * lag)),
-                        ranges::number(loop_gain),
-                        ranges::number(lag),
-                        ranges::number(gain)
-                    ),
-                ));
-            }
-        }
-        let model = self.model();
-        // Propulsion against the airframe: a propeller past the speed of
-        // sound, or thrust many times the weight, is no aircraft (and
-        // accelerates it beyond what the model covers).
-        let (omega, thrust, _) = model.propeller(0.0, 1.0);
-        let tip = omega * self.propulsion.prop_diameter_m / 2.0;
-        if !tip.is_finite() || tip > PROP_TIP_SPEED_MAX_MPS {
-            return Err(p.fail(
-                "voltage_max_v",
-                format!(
-                    "full throttle spins the propeller to a tip speed of {} m/s (ω {} rad/s × prop_diameter_m / 2), expected at most {PROP_TIP_SPEED_MAX_MPS} m/s",
-                    ranges::number(tip),
-                    ranges::number(omega)
-                ),
-            ));
-        }
-        let weight = self.airframe.mass_kg * model.body.gravity_mps2;
-        if !thrust.is_finite() || thrust > STATIC_THRUST_TO_WEIGHT_MAX * weight {
-            return Err(p.fail(
-                "voltage_max_v",
-                format!(
-                    "static thrust at full throttle {} N is more than {STATIC_THRUST_TO_WEIGHT_MAX} × the weight {} N",
-                    ranges::number(thrust),
-                    ranges::number(weight)
-                ),
-            ));
-        }
-        let floor = cg
-            .airspeed_min_mps
-            .max(cg.stall_margin * model.stall_speed_mps());
-        if cg.airspeed_cruise_mps < floor || cg.airspeed_cruise_mps > cg.airspeed_max_mps {
-            return Err(k.fail(
-                "airspeed_cruise_mps",
-                format!("expected between the stall floor {floor:.1} m/s and airspeed_max_mps"),
-            ));
-        }
-        if model.trim(cg.airspeed_cruise_mps).is_none() {
-            return Err(k.fail(
-                "airspeed_cruise_mps",
-                "the airframe cannot trim for level flight at this airspeed within its actuator limits",
+        };
+        let qbar = 0.5 * geo.air_density_kg_m3 * cg.airspeed_cruise_mps.powi(2);
+        let loop_gain = gain * qbar * geo.wing_area_m2 * l * cdelta.abs() / j;
+        let lag = tau_s + 1.0 / cg.rate_hz;
+        if loop_gain * lag > DAMPER_GAIN_LAG_MAX {
+            return Err(format!(
+                "expected at most {} (loop gain {} 1/s at the cruise airspeed × lag {} s exceeds {DAMPER_GAIN_LAG_MAX}: the damper would pump the motion it damps), got {}",
+                ranges::number(gain * DAMPER_GAIN_LAG_MAX / (loop_gain * lag)),
+                ranges::number(loop_gain),
+                ranges::number(lag),
+                ranges::number(gain)
             ));
         }
         Ok(())

@@ -5,7 +5,7 @@ use serde::Deserialize;
 use crate::control::ground::GroundGains;
 use crate::math::{GRAVITY_MPS2, Real};
 use crate::model::ground::{RoverModel, Steering};
-use crate::params::check::{Checker, ParamError};
+use crate::params::check::{self, ParamError, Rule, join};
 use crate::params::sensors::SensorNoiseParams;
 
 /// Steering kinds as written in params.
@@ -78,55 +78,69 @@ pub struct Chassis {
     pub deck_radius_m: Real,
 }
 
+/// The `[chassis]` checks, in the order their failures are reported.
+/// Every key is also in [`crate::params::ranges::ROVER`], checked after
+/// these (with its own message, so these stay).
+pub const CHASSIS_RULES: &[Rule<RoverParams>] = &[
+    Rule::positive("chassis", "mass_kg", |p| p.chassis.mass_kg),
+    Rule::positive("chassis", "speed_max_mps", |p| p.chassis.speed_max_mps),
+    Rule::positive("chassis", "accel_max_mps2", |p| p.chassis.accel_max_mps2),
+    Rule::positive("chassis", "brake_max_mps2", |p| p.chassis.brake_max_mps2),
+    Rule::positive("chassis", "friction_coeff", |p| p.chassis.friction_coeff),
+    Rule::positive("chassis", "wheelbase_m", |p| p.chassis.wheelbase_m),
+    Rule::positive("chassis", "track_m", |p| p.chassis.track_m),
+    Rule::positive("chassis", "yaw_rate_max_degps", |p| {
+        p.chassis.yaw_rate_max_degps
+    }),
+    Rule::positive("chassis", "steer_tau_s", |p| p.chassis.steer_tau_s),
+    Rule::positive("chassis", "deck_radius_m", |p| p.chassis.deck_radius_m),
+    Rule::non_negative("chassis", "rolling_coeff", |p| p.chassis.rolling_coeff),
+    Rule::non_negative("chassis", "deck_height_m", |p| p.chassis.deck_height_m),
+    Rule::within("chassis", "steer_max_deg", 1.0, 60.0, |p| {
+        p.chassis.steer_max_deg
+    }),
+    Rule::check(
+        "chassis",
+        "accel_max_mps2",
+        "at most the traction limit friction_coeff × g",
+        |p| {
+            let h = &p.chassis;
+            if h.accel_max_mps2 > h.friction_coeff * GRAVITY_MPS2 {
+                return Err(format!(
+                    "expected at most the traction limit friction_coeff × g = {:.2} m/s²",
+                    h.friction_coeff * GRAVITY_MPS2
+                ));
+            }
+            Ok(())
+        },
+    ),
+    Rule::check(
+        "chassis",
+        "speed_max_mps",
+        "speed_max_mps / accel_max_mps2 at least 0.1 s",
+        |p| {
+            let h = &p.chassis;
+            if h.speed_max_mps / h.accel_max_mps2 < 0.1 {
+                return Err(format!(
+                    "speed_max_mps / accel_max_mps2 = {:.3e} s is below 0.1 s (top speed reached faster than the physics can follow)",
+                    h.speed_max_mps / h.accel_max_mps2
+                ));
+            }
+            Ok(())
+        },
+    ),
+];
+
 impl RoverParams {
-    /// Range checks, naming the key of the first failure.
+    /// Range checks, naming the key of the first failure: the
+    /// [`CHASSIS_RULES`], the `[control]` gains ([`check_gains`]), the
+    /// range tables ([`crate::params::ranges::check`]) and the battery.
     ///
     /// # Errors
     /// [`ParamError`] naming the key under `prefix`.
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
-        let join = |k: &str| {
-            if prefix.is_empty() {
-                k.to_string()
-            } else {
-                format!("{prefix}.{k}")
-            }
-        };
-        let c = Checker::section(prefix, "chassis");
-        let h = &self.chassis;
-        c.all_positive(&[
-            ("mass_kg", h.mass_kg),
-            ("speed_max_mps", h.speed_max_mps),
-            ("accel_max_mps2", h.accel_max_mps2),
-            ("brake_max_mps2", h.brake_max_mps2),
-            ("friction_coeff", h.friction_coeff),
-            ("wheelbase_m", h.wheelbase_m),
-            ("track_m", h.track_m),
-            ("yaw_rate_max_degps", h.yaw_rate_max_degps),
-            ("steer_tau_s", h.steer_tau_s),
-            ("deck_radius_m", h.deck_radius_m),
-        ])?;
-        c.non_negative("rolling_coeff", h.rolling_coeff)?;
-        c.non_negative("deck_height_m", h.deck_height_m)?;
-        c.within("steer_max_deg", h.steer_max_deg, 1.0, 60.0)?;
-        if h.accel_max_mps2 > h.friction_coeff * GRAVITY_MPS2 {
-            return Err(c.fail(
-                "accel_max_mps2",
-                format!(
-                    "expected at most the traction limit friction_coeff × g = {:.2} m/s²",
-                    h.friction_coeff * GRAVITY_MPS2
-                ),
-            ));
-        }
-        if h.speed_max_mps / h.accel_max_mps2 < 0.1 {
-            return Err(c.fail(
-                "speed_max_mps",
-                format!(
-                    "speed_max_mps / accel_max_mps2 = {:.3e} s is below 0.1 s (top speed reached faster than the physics can follow)",
-                    h.speed_max_mps / h.accel_max_mps2
-                ),
-            ));
-        }
-        check_gains(&join("control"), &self.control)?;
+        check::run(prefix, self, CHASSIS_RULES)?;
+        check_gains(&join(prefix, "control"), &self.control)?;
         crate::params::ranges::check(crate::params::VehicleKind::Rover, self, prefix)?;
         self.battery
             .validate(crate::params::VehicleKind::Rover, prefix)
@@ -158,34 +172,40 @@ impl RoverParams {
     }
 }
 
-/// Checks a `[control]` table of ground gains.
+/// The `[control]` checks of the ground gains (rover and boat), keys at
+/// the prefix [`check_gains`] is given, in the order their failures are
+/// reported. Every key is also in the ground-control range table
+/// ([`crate::params::ranges::ground_control`]), checked after these (with
+/// its own message, so these stay).
+pub const GAIN_RULES: &[Rule<GroundGains>] = &[
+    Rule::positive("", "rate_hz", |g| g.rate_hz),
+    Rule::positive("", "cruise_speed_mps", |g| g.cruise_speed_mps),
+    Rule::positive("", "speed_max_mps", |g| g.speed_max_mps),
+    Rule::positive("", "decel_plan_mps2", |g| g.decel_plan_mps2),
+    Rule::positive("", "speed_p", |g| g.speed_p),
+    Rule::positive("", "heading_p", |g| g.heading_p),
+    Rule::positive("", "yaw_rate_max_degps", |g| g.yaw_rate_max_degps),
+    Rule::positive("", "yaw_rate_p", |g| g.yaw_rate_p),
+    Rule::positive("", "lookahead_m", |g| g.lookahead_m),
+    Rule::positive("", "accept_radius_m", |g| g.accept_radius_m),
+    Rule::positive("", "corner_error_m", |g| g.corner_error_m),
+    Rule::positive("", "station_p", |g| g.station_p),
+    Rule::non_negative("", "speed_i", |g| g.speed_i),
+    Rule::non_negative("", "yaw_rate_i", |g| g.yaw_rate_i),
+    Rule::non_negative("", "lookahead_time_s", |g| g.lookahead_time_s),
+    Rule::non_negative("", "station_i", |g| g.station_i),
+    Rule::fails_if(
+        "",
+        "cruise_speed_mps",
+        "expected at most speed_max_mps",
+        |g| g.cruise_speed_mps > g.speed_max_mps,
+    ),
+];
+
+/// Checks a `[control]` table of ground gains ([`GAIN_RULES`]).
 ///
 /// # Errors
 /// [`ParamError`] naming the key.
 pub fn check_gains(prefix: &str, g: &GroundGains) -> Result<(), ParamError> {
-    let c = Checker::new(prefix.to_string());
-    c.all_positive(&[
-        ("rate_hz", g.rate_hz),
-        ("cruise_speed_mps", g.cruise_speed_mps),
-        ("speed_max_mps", g.speed_max_mps),
-        ("decel_plan_mps2", g.decel_plan_mps2),
-        ("speed_p", g.speed_p),
-        ("heading_p", g.heading_p),
-        ("yaw_rate_max_degps", g.yaw_rate_max_degps),
-        ("yaw_rate_p", g.yaw_rate_p),
-        ("lookahead_m", g.lookahead_m),
-        ("accept_radius_m", g.accept_radius_m),
-        ("corner_error_m", g.corner_error_m),
-        ("station_p", g.station_p),
-    ])?;
-    c.all_non_negative(&[
-        ("speed_i", g.speed_i),
-        ("yaw_rate_i", g.yaw_rate_i),
-        ("lookahead_time_s", g.lookahead_time_s),
-        ("station_i", g.station_i),
-    ])?;
-    if g.cruise_speed_mps > g.speed_max_mps {
-        return Err(c.fail("cruise_speed_mps", "expected at most speed_max_mps"));
-    }
-    Ok(())
+    check::run(prefix, g, GAIN_RULES)
 }
