@@ -935,9 +935,50 @@ impl FixedWingParams {
         )
     }
 
+    /// The aerodynamic coefficients, per rad.
+    fn aero_coeffs(&self) -> AeroCoeffs {
+        let ar = &self.aero;
+        AeroCoeffs {
+            c_l0: ar.c_l0,
+            c_l_alpha: ar.c_l_alpha_per_rad,
+            c_l_q: ar.c_l_q,
+            c_l_de: ar.c_l_de_per_rad,
+            c_d0: ar.c_d0,
+            c_d_alpha: ar.c_d_alpha_per_rad,
+            c_d_q: ar.c_d_q,
+            c_d_de: ar.c_d_de_per_rad,
+            c_d_p: ar.c_d_p,
+            drag_polar: ar.drag_polar,
+            oswald: ar.oswald,
+            c_m0: ar.c_m0,
+            c_m_alpha: ar.c_m_alpha_per_rad,
+            c_m_q: ar.c_m_q,
+            c_m_de: ar.c_m_de_per_rad,
+            stall_sharpness: ar.stall_sharpness,
+            stall_alpha_rad: ar.stall_alpha_rad,
+            c_y0: ar.c_y0,
+            c_y_beta: ar.c_y_beta_per_rad,
+            c_y_p: ar.c_y_p,
+            c_y_r: ar.c_y_r,
+            c_y_da: ar.c_y_da_per_rad,
+            c_y_dr: ar.c_y_dr_per_rad,
+            c_ell0: ar.c_ell0,
+            c_ell_beta: ar.c_ell_beta_per_rad,
+            c_ell_p: ar.c_ell_p,
+            c_ell_r: ar.c_ell_r,
+            c_ell_da: ar.c_ell_da_per_rad,
+            c_ell_dr: ar.c_ell_dr_per_rad,
+            c_n0: ar.c_n0,
+            c_n_beta: ar.c_n_beta_per_rad,
+            c_n_p: ar.c_n_p,
+            c_n_r: ar.c_n_r,
+            c_n_da: ar.c_n_da_per_rad,
+            c_n_dr: ar.c_n_dr_per_rad,
+        }
+    }
+
     /// The dynamics model these params describe.
     pub fn model(&self) -> FixedWingModel {
-        let ar = &self.aero;
         let pr = &self.propulsion;
         let k_v = 60.0 / (std::f64::consts::TAU * pr.motor_kv_rpm_per_v);
         let surf = |s: FwSurface| Actuator {
@@ -954,43 +995,7 @@ impl FixedWingParams {
             span_m: self.geometry.span_m,
             chord_m: self.geometry.chord_m,
             air_density_kg_m3: self.geometry.air_density_kg_m3,
-            aero: AeroCoeffs {
-                c_l0: ar.c_l0,
-                c_l_alpha: ar.c_l_alpha_per_rad,
-                c_l_q: ar.c_l_q,
-                c_l_de: ar.c_l_de_per_rad,
-                c_d0: ar.c_d0,
-                c_d_alpha: ar.c_d_alpha_per_rad,
-                c_d_q: ar.c_d_q,
-                c_d_de: ar.c_d_de_per_rad,
-                c_d_p: ar.c_d_p,
-                drag_polar: ar.drag_polar,
-                oswald: ar.oswald,
-                c_m0: ar.c_m0,
-                c_m_alpha: ar.c_m_alpha_per_rad,
-                c_m_q: ar.c_m_q,
-                c_m_de: ar.c_m_de_per_rad,
-                stall_sharpness: ar.stall_sharpness,
-                stall_alpha_rad: ar.stall_alpha_rad,
-                c_y0: ar.c_y0,
-                c_y_beta: ar.c_y_beta_per_rad,
-                c_y_p: ar.c_y_p,
-                c_y_r: ar.c_y_r,
-                c_y_da: ar.c_y_da_per_rad,
-                c_y_dr: ar.c_y_dr_per_rad,
-                c_ell0: ar.c_ell0,
-                c_ell_beta: ar.c_ell_beta_per_rad,
-                c_ell_p: ar.c_ell_p,
-                c_ell_r: ar.c_ell_r,
-                c_ell_da: ar.c_ell_da_per_rad,
-                c_ell_dr: ar.c_ell_dr_per_rad,
-                c_n0: ar.c_n0,
-                c_n_beta: ar.c_n_beta_per_rad,
-                c_n_p: ar.c_n_p,
-                c_n_r: ar.c_n_r,
-                c_n_da: ar.c_n_da_per_rad,
-                c_n_dr: ar.c_n_dr_per_rad,
-            },
+            aero: self.aero_coeffs(),
             prop: Propulsion {
                 prop_diameter_m: pr.prop_diameter_m,
                 k_v_vs_per_rad: k_v,
