@@ -101,7 +101,9 @@ const TAU_MIN_S: Real = DAMPING_TIME_CONSTANT_MIN_STEPS * ranges::PHYSICS_DT_REF
 
 /// The per-key checks, before the range tables: hull and thrusters, in
 /// the order their failures are reported (the `[control]` gains follow,
-/// [`crate::params::rover::GAIN_RULES`]).
+/// [`crate::params::rover::GAIN_RULES`]). Their keys are also in
+/// [`ranges::BOAT`], checked after these; the range check words its
+/// refusal differently (the range and unit), so these stay.
 pub const KEY_RULES: &[Rule<BoatParams>] = &[
     Rule::fails_if(
         "hull",

@@ -164,7 +164,9 @@ impl Rotors {
 }
 
 /// The per-key checks, before the range tables: airframe and rotors, in
-/// the order their failures are reported.
+/// the order their failures are reported. Their keys are also in
+/// [`ranges::MULTIROTOR`], checked after these; the range check words its
+/// refusal differently (the range and unit), so these stay.
 pub const KEY_RULES: &[Rule<MultirotorParams>] = &[
     Rule::positive("airframe", "mass_kg", |p| p.airframe.mass_kg),
     Rule::fails_if(
