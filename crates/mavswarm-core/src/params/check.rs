@@ -24,6 +24,165 @@ impl ParamError {
     }
 }
 
+/// One rule of a params schema: the key a failure names and what is
+/// expected there. A schema's rules are tables (`&[Rule<P>]`) that
+/// [`run`] walks in order, reporting the first failure: reading a table
+/// tells every rule of the schema, and its order is the order in which
+/// failures are reported.
+pub struct Rule<P: 'static> {
+    /// The table the key is in (`airframe`, `control`), under the prefix
+    /// [`run`] is given; empty for keys at the prefix itself.
+    pub section: &'static str,
+    /// The key the failure names, within `section` (`mass_kg`,
+    /// `drag_frd_n_per_mps[2]`, `elevator.tau_s`).
+    pub key: &'static str,
+    /// What is expected.
+    pub test: Test<P>,
+}
+
+/// What a [`Rule`] expects of the params `P`.
+pub enum Test<P: 'static> {
+    /// A finite number > 0 ([`Checker::positive`]).
+    Positive(fn(&P) -> f64),
+    /// A finite number ≥ 0 ([`Checker::non_negative`]).
+    NonNegative(fn(&P) -> f64),
+    /// A finite number ([`Checker::finite`]).
+    Finite(fn(&P) -> f64),
+    /// A finite number in `[lo, hi]` ([`Checker::within`]).
+    Within(f64, f64, fn(&P) -> f64),
+    /// Fails, saying `expected`, when the predicate is true (the
+    /// condition written as the refusal, so that a NaN compares as it
+    /// reads).
+    FailsIf {
+        /// The message of a failure: what was expected.
+        expected: &'static str,
+        /// True when the params fail.
+        fails: fn(&P) -> bool,
+    },
+    /// A rule whose message is formatted from the values: `check`
+    /// returns the message of a failure.
+    Check {
+        /// What is expected, in a few words (for readers of the table; the
+        /// message comes from `check`).
+        expected: &'static str,
+        /// `Ok`, or the message naming the values.
+        check: fn(&P) -> Result<(), String>,
+    },
+}
+
+impl<P: 'static> Rule<P> {
+    /// `section.key` must be a finite number > 0.
+    pub const fn positive(section: &'static str, key: &'static str, value: fn(&P) -> f64) -> Self {
+        Self::new(section, key, Test::Positive(value))
+    }
+
+    /// `section.key` must be a finite number ≥ 0.
+    pub const fn non_negative(
+        section: &'static str,
+        key: &'static str,
+        value: fn(&P) -> f64,
+    ) -> Self {
+        Self::new(section, key, Test::NonNegative(value))
+    }
+
+    /// `section.key` must be a finite number.
+    pub const fn finite(section: &'static str, key: &'static str, value: fn(&P) -> f64) -> Self {
+        Self::new(section, key, Test::Finite(value))
+    }
+
+    /// `section.key` must be a finite number in `[lo, hi]`.
+    pub const fn within(
+        section: &'static str,
+        key: &'static str,
+        lo: f64,
+        hi: f64,
+        value: fn(&P) -> f64,
+    ) -> Self {
+        Self::new(section, key, Test::Within(lo, hi, value))
+    }
+
+    /// A failure at `section.key` saying `expected` when `fails` is true.
+    pub const fn fails_if(
+        section: &'static str,
+        key: &'static str,
+        expected: &'static str,
+        fails: fn(&P) -> bool,
+    ) -> Self {
+        Self::new(section, key, Test::FailsIf { expected, fails })
+    }
+
+    /// `check` must pass; otherwise the failure at `section.key` carries
+    /// the message it returns. `expected` says in a few words what it
+    /// checks.
+    pub const fn check(
+        section: &'static str,
+        key: &'static str,
+        expected: &'static str,
+        check: fn(&P) -> Result<(), String>,
+    ) -> Self {
+        Self::new(section, key, Test::Check { expected, check })
+    }
+
+    const fn new(section: &'static str, key: &'static str, test: Test<P>) -> Self {
+        Self { section, key, test }
+    }
+
+    /// What the rule expects, in words (`a positive number`, or the
+    /// rule's own `expected`).
+    pub fn expected(&self) -> String {
+        match self.test {
+            Test::Positive(_) => "a positive number".into(),
+            Test::NonNegative(_) => "a number ≥ 0".into(),
+            Test::Finite(_) => "a finite number".into(),
+            Test::Within(lo, hi, _) => format!("a number in [{lo}, {hi}]"),
+            Test::FailsIf { expected, .. } | Test::Check { expected, .. } => expected.into(),
+        }
+    }
+
+    /// Applies the rule to `params`, naming the key under `prefix`.
+    ///
+    /// # Errors
+    /// [`ParamError`] at `prefix.section.key`.
+    pub fn apply(&self, prefix: &str, params: &P) -> Result<(), ParamError> {
+        let c = if self.section.is_empty() {
+            Checker::new(prefix)
+        } else {
+            Checker::section(prefix, self.section)
+        };
+        match self.test {
+            Test::Positive(value) => c.positive(self.key, value(params)),
+            Test::NonNegative(value) => c.non_negative(self.key, value(params)),
+            Test::Finite(value) => c.finite(self.key, value(params)),
+            Test::Within(lo, hi, value) => c.within(self.key, value(params), lo, hi),
+            Test::FailsIf { expected, fails } => {
+                if fails(params) {
+                    Err(c.fail(self.key, expected))
+                } else {
+                    Ok(())
+                }
+            }
+            Test::Check { check, .. } => check(params).map_err(|m| c.fail(self.key, m)),
+        }
+    }
+}
+
+/// Applies each rule of `rules` in order to `params`, keys under `prefix`.
+///
+/// # Errors
+/// The first failure, naming its key.
+pub fn run<P>(prefix: &str, params: &P, rules: &[Rule<P>]) -> Result<(), ParamError> {
+    rules.iter().try_for_each(|r| r.apply(prefix, params))
+}
+
+/// `Ok` when `value` is finite and > 0, else the message of
+/// [`Checker::positive`] (for [`Test::Check`] rules).
+///
+/// # Errors
+/// The message.
+pub fn expect_positive(value: f64) -> Result<(), String> {
+    Checker::new("").positive("", value).map_err(|e| e.message)
+}
+
 /// Range checks on values that parsed, naming the key of the first
 /// failure under a key prefix.
 #[derive(Debug, Clone)]
@@ -590,6 +749,95 @@ mod walk {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    struct P {
+        a: f64,
+        b: f64,
+    }
+
+    const RULES: &[Rule<P>] = &[
+        Rule::positive("s", "a", |p| p.a),
+        Rule::fails_if("s", "b", "expected at most a", |p| p.b > p.a),
+        Rule::check("", "b", "b below 10", |p| {
+            if p.b >= 10.0 {
+                return Err(format!("got {}", p.b));
+            }
+            Ok(())
+        }),
+        Rule::within("t", "x.b", 0.0, 5.0, |p| p.b),
+    ];
+
+    #[test]
+    fn rules_report_the_first_failure_in_table_order_under_the_prefix() {
+        let fail = |a, b| run("v", &P { a, b }, RULES).unwrap_err();
+        let e = fail(-1.0, 20.0);
+        assert_eq!(e.key, "v.s.a");
+        assert_eq!(e.message, "expected a positive number, got -1");
+        let e = fail(1.0, 2.0);
+        assert_eq!(
+            (e.key.as_str(), e.message.as_str()),
+            ("v.s.b", "expected at most a")
+        );
+        let e = fail(20.0, 12.0);
+        assert_eq!((e.key.as_str(), e.message.as_str()), ("v.b", "got 12"));
+        let e = run("", &P { a: 20.0, b: 6.0 }, RULES).unwrap_err();
+        assert_eq!(e.key, "t.x.b");
+        assert_eq!(e.message, "expected a number in [0, 5], got 6");
+        assert!(run("v", &P { a: 2.0, b: 1.0 }, RULES).is_ok());
+        assert_eq!(RULES[0].expected(), "a positive number");
+        assert_eq!(RULES[2].expected(), "b below 10");
+        assert_eq!(RULES[3].expected(), "a number in [0, 5]");
+    }
+
+    /// Every rule of every kind names a key of its params file: a
+    /// documented range's key or the table of one (`inertia_kg_m2` for
+    /// `inertia_kg_m2[0][1]`), or the rotor layout.
+    #[test]
+    fn every_rule_names_a_key_of_its_kind() {
+        use crate::params::{VehicleKind, boat, fixed_wing, multirotor, ranges, rover};
+        fn keys<P>(rules: &[Rule<P>], section: &str) -> Vec<String> {
+            rules
+                .iter()
+                .map(|r| {
+                    [section, r.section, r.key]
+                        .iter()
+                        .filter(|s| !s.is_empty())
+                        .copied()
+                        .collect::<Vec<_>>()
+                        .join(".")
+                })
+                .collect()
+        }
+        let named = |kind: VehicleKind, key: &str| {
+            let pattern = |k: &str| k.split('[').next().map(str::to_string).unwrap_or_default();
+            key == "rotors.layout"
+                || ranges::tables(kind).iter().any(|t| {
+                    t.iter()
+                        .any(|r| r.key == key || pattern(r.key) == pattern(key))
+                })
+        };
+        let all = [
+            (VehicleKind::Multirotor, keys(multirotor::KEY_RULES, "")),
+            (
+                VehicleKind::Multirotor,
+                keys(multirotor::COMBINATION_RULES, ""),
+            ),
+            (VehicleKind::FixedWing, keys(fixed_wing::KEY_RULES, "")),
+            (
+                VehicleKind::FixedWing,
+                keys(fixed_wing::COMBINATION_RULES, ""),
+            ),
+            (VehicleKind::Rover, keys(rover::CHASSIS_RULES, "")),
+            (VehicleKind::Rover, keys(rover::GAIN_RULES, "control")),
+            (VehicleKind::Boat, keys(boat::KEY_RULES, "")),
+            (VehicleKind::Boat, keys(boat::COMBINATION_RULES, "")),
+        ];
+        for (kind, keys) in all {
+            for key in keys {
+                assert!(named(kind, &key), "{kind:?}: {key} is no params key");
+            }
+        }
+    }
 
     #[test]
     fn the_first_non_finite_number_is_named_by_its_path() {
