@@ -79,8 +79,8 @@ const BENCH_TRUTH_RATE_HZ: f64 = 10.0;
 /// The kinds a mixed bench fleet holds, in equal shares.
 const KINDS: [&str; 5] = ["quad", "hexa", "plane", "rover", "boat"];
 
-/// A fleet from `fleet` arguments: aircraft airborne 10 m up (holding, the
-/// plane orbiting), rovers and boats on the ground, every vehicle armed.
+/// A fleet from `fleet` arguments: aircraft armed and airborne 10 m up
+/// (holding, the plane orbiting), rovers and boats disarmed at rest.
 fn scenario(fleet: &[(&str, usize)]) -> anyhow::Result<Scenario> {
     scenario_placed(fleet, false)
 }

@@ -427,9 +427,9 @@ impl FixedWingBody {
         self.parked = self.parks(core);
         if self.parked {
             // What a step of a disarmed plane at rest does, without the
-            // physics that would leave it where it is: the autopilot idles.
+            // physics that would leave it where it is: the autopilot idles
+            // (its command is idle already: `parks` asks for it).
             self.ctrl.reset();
-            self.held_cmd = self.idle();
             self.state.surfaces = Surfaces::default();
             core.set_landed(true);
             return;
