@@ -1,0 +1,129 @@
+//! The attitude loop of the multirotor autopilot: attitude → body-rate
+//! setpoint, PX4's tilt first and heading after, and attitude targets
+//! (SET_ATTITUDE_TARGET).
+
+use super::*;
+
+impl MultirotorController {
+    /// The last attitude setpoint, for telemetry.
+    pub fn att_sp(&self) -> UnitQuaternion {
+        self.att_sp
+    }
+
+    pub(super) fn set_att_sp(&mut self, q: UnitQuaternion) {
+        self.att_sp = q;
+        self.att_sp_down_dir = quat::direction(&(q * Vector3::z()));
+    }
+
+    /// Attitude → body-rate setpoint towards [`MultirotorController::att_sp`],
+    /// as PX4's attitude controller: the tilt (the thrust direction) first,
+    /// the heading after it with the weight `att_yaw_p / att_rp_p`, so that
+    /// a large heading change never tilts the thrust beyond the setpoint's;
+    /// then P per axis and limits.
+    #[inline(always)]
+    pub(super) fn rates_for(&self, att: &UnitQuaternion, yaw_ff: Real) -> Vector3 {
+        let rp_p = self.att_p.0;
+        let q_des = self.tilt_first(att);
+        let q_err = quat::mul(&quat::conj(att), &q_des);
+        let sgn = if q_err.w < 0.0 { -1.0 } else { 1.0 };
+        let e = q_err.imag() * 2.0 * sgn;
+        let (rp_max, yaw_max) = (self.rate_rp_max_radps, self.rate_yaw_max_radps);
+        // The yaw-rate feed-forward is about the world's down axis (none
+        // while holding a heading: no rotation to compute).
+        let ff = if yaw_ff == 0.0 {
+            Vector3::zeros()
+        } else {
+            quat::rotate(&quat::conj(att), &Vector3::z()) * yaw_ff
+        };
+        let yaw_gain = self.yaw_gain;
+        Vector3::new(
+            clamp(rp_p * e.x + ff.x, -rp_max, rp_max),
+            clamp(rp_p * e.y + ff.y, -rp_max, rp_max),
+            clamp(yaw_gain * e.z + ff.z, -yaw_max, yaw_max),
+        )
+    }
+
+    /// The attitude setpoint with its heading part weighted after the tilt
+    /// (PX4 `AttitudeControl::update`): the shortest rotation that brings
+    /// the body's thrust axis onto the setpoint's, then only the fraction
+    /// `att_yaw_p / att_rp_p` of the remaining rotation about that axis.
+    #[inline(always)]
+    fn tilt_first(&self, att: &UnitQuaternion) -> Quaternion {
+        let q_des = self.att_sp.quaternion();
+        let yaw_w = self.yaw_w;
+        if yaw_w >= 1.0 {
+            return *q_des;
+        }
+        let att = att.quaternion();
+        let e_z = quat::rotate(att, &Vector3::z());
+        let q_red = match quat::rotation_onto(&e_z, self.att_sp_down_dir) {
+            // Thrust axes aligned (holding still): no product to compute.
+            quat::Between::Identity => quat::identity_times(att),
+            quat::Between::Rotation(q_tilt) => quat::mul(&q_tilt, att),
+            // Thrust axes opposite: no unique tilt rotation.
+            quat::Between::Opposite => return *q_des,
+        };
+        let mut q_mix = quat::mul(&quat::conj(&q_red), q_des);
+        if q_mix.w < 0.0 {
+            q_mix = -q_mix;
+        }
+        let w = clamp(q_mix.w, -1.0, 1.0);
+        let z = clamp(q_mix.k, -1.0, 1.0);
+        // cos(yaw_w·acos w) and sin(yaw_w·asin z), without the four libm
+        // calls where their results are exact: acos 1 = 0 and cos 0 = 1;
+        // below 2⁻²⁶ asin x and sin x round to x itself (the cubic term is
+        // under half an ulp), so sin(yaw_w·asin z) = yaw_w·z, bit for bit.
+        const TINY: Real = 1.0 / 67_108_864.0;
+        let c = if w == 1.0 {
+            1.0
+        } else {
+            (yaw_w * w.acos()).cos()
+        };
+        let s = if z.abs() < TINY {
+            yaw_w * z
+        } else {
+            (yaw_w * z.asin()).sin()
+        };
+        quat::mul(&q_red, &Quaternion::new(c, 0.0, 0.0, s))
+    }
+
+    /// The collective thrust that `fraction` (0..1) of the maximum gives, N.
+    pub fn thrust_of_fraction(&self, fraction: Real) -> Real {
+        fraction.clamp(0.0, 1.0) * self.n as Real * self.t_max
+    }
+
+    /// Follows an attitude target (SET_ATTITUDE_TARGET): the attitude, or
+    /// the body rates when the attitude is masked, with a collective thrust
+    /// as a fraction of the maximum. The position and velocity loops rest.
+    pub fn update_attitude(
+        &mut self,
+        s: &RigidBodyState,
+        target: &AttitudeTarget,
+        dt_s: Real,
+    ) -> RotorCommand {
+        let att = s.attitude();
+        let thrust = self.thrust_of_fraction(target.thrust);
+        self.throttle = target.thrust.clamp(0.0, 1.0);
+        self.vel_pid.iter_mut().for_each(Pid::reset);
+        let (rp_max, yaw_max) = (self.rate_rp_max_radps, self.rate_yaw_max_radps);
+        self.outer_countdown = 0;
+        let rate_sp = match (target.attitude, target.rates_frd_radps) {
+            (Some(q), rates) => {
+                self.set_att_sp(q);
+                self.yaw_hold_rad = Some(q.euler_angles().2);
+                let ff = rates.map_or(0.0, |r| r.z);
+                self.rates_for(&att, ff)
+            }
+            (None, Some(r)) => {
+                self.yaw_hold_rad = None;
+                Vector3::new(
+                    r.x.clamp(-rp_max, rp_max),
+                    r.y.clamp(-rp_max, rp_max),
+                    r.z.clamp(-yaw_max, yaw_max),
+                )
+            }
+            (None, None) => self.rates_for(&att, 0.0),
+        };
+        self.rates_and_mix(s, rate_sp, thrust, dt_s)
+    }
+}

@@ -1,0 +1,135 @@
+use super::*;
+use crate::params::VehicleParams;
+
+fn model(name: &str) -> MultirotorModel {
+    match crate::params::test_multirotor(name) {
+        VehicleParams::Multirotor(p) => p.model(),
+        other => panic!("{name} is a multirotor, got {}", other.name()),
+    }
+}
+
+/// The rate loop and mixer as they were written before the vector
+/// form: three [`Pid`]s, the moment, [`Mixer::mix`], the rotor speeds.
+struct Scalar {
+    pids: [Pid; 3],
+}
+
+impl Scalar {
+    fn new(g: &McGains, gravity: Real) -> Self {
+        let _ = gravity;
+        let big = 1e9;
+        let rp = PidGains {
+            kp: g.rate_rp_p,
+            ki: g.rate_rp_i,
+            kd: g.rate_rp_d,
+            i_limit: 20.0,
+            out_limit: big,
+        };
+        let yaw = PidGains {
+            kp: g.rate_yaw_p,
+            ki: g.rate_yaw_i,
+            kd: 0.0,
+            i_limit: 5.0,
+            out_limit: big,
+        };
+        Self {
+            pids: [Pid::new(rp), Pid::new(rp), Pid::new(yaw)],
+        }
+    }
+
+    fn step(
+        &mut self,
+        c: &MultirotorController,
+        w: Vector3,
+        rate_sp: Vector3,
+        thrust_n: Real,
+        dt_s: Real,
+    ) -> RotorCommand {
+        let mut ang_acc = Vector3::zeros();
+        for i in 0..3 {
+            ang_acc[i] = self.pids[i].update(rate_sp[i], w[i], 0.0, dt_s);
+        }
+        let i = c.principal_inertia.expect("principal");
+        let moment = i.component_mul(&ang_acc) + w.cross(&i.component_mul(&w));
+        let thrusts = c.mixer.mix(
+            &Wrench {
+                thrust_n,
+                moment_frd_nm: [moment.x, moment.y, moment.z],
+            },
+            c.t_min,
+            c.t_max,
+        );
+        let mut cmd = [0.0; MAX_ROTORS];
+        for i in 0..c.n {
+            let w = (thrusts[i].max(0.0) * c.k_t_inv).sqrt();
+            cmd[i] = w.clamp(c.speed_min, c.speed_max);
+        }
+        RotorCommand(cmd)
+    }
+}
+
+#[test]
+fn the_vector_rate_loop_and_mixer_equal_the_scalar_path_bit_for_bit() {
+    // Quads and hexas, rates and setpoints from gentle to saturating
+    // (the mixer's trade-offs) and signed zeros, with resets between
+    // runs: every command and integrator as the scalar path's.
+    let mut x: u64 = 0x2545_F491_4F6C_DD1D;
+    let mut r = move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as Real / (1u64 << 53) as Real - 0.5
+    };
+    let mut saturated = 0;
+    for name in ["quad", "hexa"] {
+        let m = model(name);
+        let mut c = MultirotorController::new(&m, McGains::default());
+        let mut reference = Scalar::new(&c.gains, c.gravity);
+        let dt = 1.0 / 250.0;
+        let hover = c.mass_kg * c.gravity;
+        for run in 0..200 {
+            let scale = [0.01, 0.3, 3.0, 30.0][run % 4];
+            let zeros = run % 5 == 0;
+            for _ in 0..50 {
+                let mut w = Vector3::new(r(), r(), r()) * scale;
+                let mut sp = Vector3::new(r(), r(), r()) * scale;
+                if zeros {
+                    w = Vector3::new(0.0, -0.0, w.z);
+                    sp = Vector3::new(-0.0, 0.0, 0.0);
+                }
+                let thrust = hover * (1.0 + 2.0 * r() * scale.min(1.0));
+                let s = RigidBodyState {
+                    rates_frd_radps: w,
+                    ..RigidBodyState::default()
+                };
+                let ours = c.rates_and_mix(&s, sp, thrust, dt);
+                let theirs = reference.step(&c, w, sp, thrust, dt);
+                let bits = |c: &RotorCommand| c.0.map(Real::to_bits);
+                assert_eq!(bits(&ours), bits(&theirs), "{name} run {run}");
+                for i in 0..3 {
+                    assert_eq!(
+                        c.rate_pids.integral[i].to_bits(),
+                        reference.pids[i].integral().to_bits(),
+                        "{name} run {run} axis {i}"
+                    );
+                }
+                let u = c.mixer.mix_unlimited(&Wrench {
+                    thrust_n: thrust,
+                    moment_frd_nm: [0.0; 3],
+                });
+                if ours.0[..c.n]
+                    .iter()
+                    .any(|&v| v == c.speed_max || v == c.speed_min)
+                    || u[0] > c.t_max
+                {
+                    saturated += 1;
+                }
+            }
+            if run % 7 == 6 {
+                c.reset();
+                reference.pids.iter_mut().for_each(Pid::reset);
+            }
+        }
+    }
+    assert!(saturated > 100, "the saturated paths ran {saturated} times");
+}
