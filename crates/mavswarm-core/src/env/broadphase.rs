@@ -13,13 +13,20 @@
 //! decides every pair.
 //!
 //! The grid is not built every call. A build finds the candidate pairs of
-//! spheres grown by [`HALF_MARGIN_M`] each; while no sphere has moved more
-//! than that margin from where it was at the build, and the radii are the
-//! same, every overlapping pair is among those candidates
+//! spheres grown by a margin each (at least [`HALF_MARGIN_M`]); while no
+//! sphere has moved more than that margin from where it was at the build,
+//! and the radii are the same, every overlapping pair is among those candidates
 //! (`|a₀ − b₀| ≤ |a − b| + 2h < rₐ + r_b + 2h`), so a call only applies the
 //! exact test to them. The result is the same pairs as a fresh build, in
 //! the same order; vehicles that hover or drive slowly rebuild the grid
 //! every few dozen ticks instead of every tick.
+//!
+//! The margin adapts to how fast the spheres move: each build sets it from
+//! how many calls the last grid lasted, aiming at [`CALLS_PER_BUILD`]
+//! (within [`HALF_MARGIN_M`] and [`MAX_HALF_MARGIN_M`]), so that a fleet of
+//! planes at 20 m/s does not rebuild every other call. The margin decides
+//! only which pairs are candidates, never the result: every candidate
+//! still takes the exact test.
 
 use crate::math::{Real, Vector3};
 use std::collections::HashMap;
@@ -54,12 +61,25 @@ pub struct BroadPhase {
     anchor_radii_m: Vec<Real>,
     /// The pairs of the last build whose grown spheres overlap, ascending.
     candidates: Vec<(usize, usize)>,
+    /// The margin of the last build, m (0 before the first: then
+    /// [`HALF_MARGIN_M`]).
+    half_margin_m: Real,
+    /// Calls that kept the last build's grid.
+    kept: u32,
 }
 
 /// How far a sphere may move from where it was when the grid was built
 /// before the grid is built again, m (the spheres are grown by this much
 /// for the candidate pairs).
 pub const HALF_MARGIN_M: Real = 0.5;
+
+/// The largest margin a fast fleet grows the spheres by, m (the cells grow
+/// with it, and so do the candidates of a dense fleet).
+pub const MAX_HALF_MARGIN_M: Real = 2.0;
+
+/// How many calls a grid should last: the margin of a build is the last
+/// one scaled by this over the calls the last grid lasted.
+pub const CALLS_PER_BUILD: u32 = 8;
 
 /// A multiply-rotate hasher for integer cell keys (the keys come from our
 /// own arithmetic, not from a peer, so no keyed hash is needed).
@@ -148,13 +168,18 @@ impl BroadPhase {
             }
             return;
         }
-        if !self.built_for(positions_ned_m, radii_m, n) {
+        if self.built_for(positions_ned_m, radii_m, n) {
+            self.kept = self.kept.saturating_add(1);
+        } else {
+            self.half_margin_m = self.next_margin_m();
+            self.kept = 0;
             self.anchor_ned_m.clear();
             self.anchor_ned_m.extend_from_slice(&positions_ned_m[..n]);
             self.anchor_radii_m.clear();
             self.anchor_radii_m.extend_from_slice(&radii_m[..n]);
             let mut candidates = std::mem::take(&mut self.candidates);
-            self.grid_pairs(positions_ned_m, radii_m, n, HALF_MARGIN_M, &mut candidates);
+            let margin = self.half_margin_m;
+            self.grid_pairs(positions_ned_m, radii_m, n, margin, &mut candidates);
             self.candidates = candidates;
         }
         out.extend(self.candidates.iter().copied().filter(|&(a, b)| {
@@ -167,11 +192,24 @@ impl BroadPhase {
         }));
     }
 
+    /// The margin of the next build, m: the last one scaled so that a
+    /// grid lasts about [`CALLS_PER_BUILD`] calls at the speed the last
+    /// grid saw (it lasted `kept` calls), within [`HALF_MARGIN_M`] and
+    /// [`MAX_HALF_MARGIN_M`]. A function of the calls before, so the same
+    /// inputs give the same margins.
+    fn next_margin_m(&self) -> Real {
+        if self.half_margin_m <= 0.0 {
+            return HALF_MARGIN_M;
+        }
+        let scale = Real::from(CALLS_PER_BUILD) / Real::from(self.kept.max(1));
+        (self.half_margin_m * scale).clamp(HALF_MARGIN_M, MAX_HALF_MARGIN_M)
+    }
+
     /// True when the last build still covers `n` spheres at these centres
-    /// and radii: the same radii, and no centre further than
-    /// [`HALF_MARGIN_M`] from where it was (a NaN never is).
+    /// and radii: the same radii, and no centre further than the build's
+    /// margin from where it was (a NaN never is).
     fn built_for(&self, positions_ned_m: &[Vector3], radii_m: &[Real], n: usize) -> bool {
-        let h2 = HALF_MARGIN_M * HALF_MARGIN_M;
+        let h2 = self.half_margin_m * self.half_margin_m;
         self.anchor_ned_m.len() == n
             && self.anchor_radii_m[..] == radii_m[..n]
             && positions_ned_m[..n]
@@ -392,6 +430,44 @@ mod tests {
             }
         }
         assert!(reused > 100, "the grid was kept on {reused} calls of 400");
+    }
+
+    #[test]
+    fn fast_spheres_grow_the_margin_and_keep_their_grid() {
+        // 300 spheres 6 m apart, all moving 0.4 m a call (a plane at 20 m/s
+        // checked at 50 Hz) in their own directions: with the fixed 0.5 m
+        // margin every other call would rebuild; the margin grows so that a
+        // grid lasts several calls, and every call gives the brute-force
+        // pairs.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut bp = BroadPhase::new();
+        let mut out = Vec::new();
+        let n = 300;
+        let mut p: Vec<Vector3> = (0..n)
+            .map(|k| Vector3::new(6.0 * (k % 20) as Real, 6.0 * (k / 20) as Real, -10.0))
+            .collect();
+        let v: Vec<Vector3> = (0..n)
+            .map(|_| {
+                let a: Real = rng.random_range(0.0..std::f64::consts::TAU);
+                Vector3::new(a.cos(), a.sin(), 0.0) * 0.4
+            })
+            .collect();
+        let r = vec![2.5; n];
+        let mut builds = 0;
+        for call in 0..200 {
+            let before = bp.anchor_ned_m.clone();
+            bp.pairs(&p, &r, &mut out);
+            builds += usize::from(bp.anchor_ned_m != before);
+            assert_eq!(out, brute(&p, &r), "call {call}");
+            for (q, v) in p.iter_mut().zip(&v) {
+                *q += v;
+            }
+        }
+        assert!(
+            builds < 50,
+            "{builds} builds in 200 calls (about 100 with a fixed 0.5 m margin)"
+        );
+        assert!(bp.half_margin_m > HALF_MARGIN_M && bp.half_margin_m <= MAX_HALF_MARGIN_M);
     }
 
     #[test]
