@@ -22,7 +22,7 @@ const SOURCES: &[&str] = &[
     "src/scenario/script.rs",
     "src/scenario/faults.rs",
     "crates/mavswarm-core/src/env/mod.rs",
-    "crates/mavswarm-core/src/env/wind.rs",
+    "crates/mavswarm-core/src/env/wind/mod.rs",
     "crates/mavswarm-core/src/env/turbulence.rs",
     "crates/mavswarm-core/src/env/atmosphere.rs",
 ];

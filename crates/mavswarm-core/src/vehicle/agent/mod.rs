@@ -1,11 +1,14 @@
 //! [`Agent`]: the common part of every vehicle (arming, modes, setpoints,
 //! events) around a kind-specific body.
 
+mod battery;
+mod bodies;
 mod commands;
 mod config;
 mod core;
 mod faults;
 mod fence;
+mod mission;
 mod nav;
 mod step;
 mod target;
@@ -364,59 +367,6 @@ impl Agent {
         self.core.air_alt_msl_m
     }
 
-    /// Shaft power the propulsion draws, W.
-    #[inline]
-    pub fn power_w(&self) -> Real {
-        self.body.power_w()
-    }
-
-    /// The battery (the truth: state of charge, voltage, current).
-    #[inline]
-    pub fn battery(&self) -> &crate::vehicle::battery::Battery {
-        &self.core.battery
-    }
-
-    /// What the battery monitor reports (what the autopilot acts on, and
-    /// what telemetry shows; a fault can falsify it).
-    #[inline]
-    pub fn battery_reading(&self) -> crate::vehicle::battery::BatteryReading {
-        self.core.battery.reading()
-    }
-
-    /// The battery level of the reading under the failsafe thresholds.
-    pub fn battery_level(&self) -> crate::vehicle::battery::BatteryLevel {
-        self.core
-            .config
-            .battery_failsafe
-            .level(&self.core.battery.reading())
-    }
-
-    /// Sets the battery's state of charge, 0..1 (the control endpoint's
-    /// `PUT /vehicles/{id}/battery`). A level above those announced
-    /// re-arms their warnings and actions.
-    ///
-    /// # Errors
-    /// The value, when it is not within 0..1 (nothing changes).
-    pub fn set_battery_soc(&mut self, soc: Real) -> Result<(), Real> {
-        if !(0.0..=1.0).contains(&soc) {
-            return Err(soc);
-        }
-        self.core.battery.set_soc(soc);
-        self.step_battery();
-        Ok(())
-    }
-
-    /// Sets or clears a battery monitor fault (the hook for
-    /// MAV_CMD_INJECT_FAILURE, unit battery: OFF is
-    /// [`BatteryFault::Off`](crate::vehicle::battery::BatteryFault::Off), WRONG or GARBAGE
-    /// [`BatteryFault::Wrong`](crate::vehicle::battery::BatteryFault::Wrong), OK `None`). The
-    /// autopilot acts on the falsified reading from the next step: Off
-    /// reads empty, so the emergency level (and its action) follows.
-    #[inline]
-    pub fn set_battery_fault(&mut self, fault: Option<crate::vehicle::battery::BatteryFault>) {
-        self.core.battery.set_fault(fault);
-    }
-
     /// The position the agent is holding or was sent to, when it has one
     /// (Hold and its kin, or a guided position setpoint on all axes).
     pub fn position_target(&self) -> Option<Vector3> {
@@ -440,142 +390,6 @@ impl Agent {
                 Vector3::new(home_ned_m.x, home_ned_m.y, self.core.nav.home_ned_m.z);
         }
         ok
-    }
-
-    /// The multirotor body, when this is one.
-    #[inline]
-    pub fn multirotor(&self) -> Option<&MultirotorBody> {
-        self.body.as_any().downcast_ref::<MultirotorBody>()
-    }
-
-    /// True while the vehicle is parked: disarmed at rest on the ground,
-    /// held there, so its last tick ran neither its autopilot nor its
-    /// physics (multirotors; other kinds never park).
-    #[inline]
-    pub fn parked(&self) -> bool {
-        self.body.parked()
-    }
-
-    /// The fixed-wing body, when this is one.
-    #[inline]
-    pub fn fixed_wing(&self) -> Option<&FixedWingBody> {
-        self.body.as_any().downcast_ref::<FixedWingBody>()
-    }
-
-    /// The fixed-wing body, mutable, when this is one.
-    #[inline]
-    pub fn fixed_wing_mut(&mut self) -> Option<&mut FixedWingBody> {
-        self.body.as_any_mut().downcast_mut::<FixedWingBody>()
-    }
-
-    /// The rover body, when this is one.
-    #[inline]
-    pub fn rover(&self) -> Option<&RoverBody> {
-        self.body.as_any().downcast_ref::<RoverBody>()
-    }
-
-    /// The rover body, mutable, when this is one.
-    #[inline]
-    pub fn rover_mut(&mut self) -> Option<&mut RoverBody> {
-        self.body.as_any_mut().downcast_mut::<RoverBody>()
-    }
-
-    /// The boat body, when this is one.
-    #[inline]
-    pub fn boat(&self) -> Option<&BoatBody> {
-        self.body.as_any().downcast_ref::<BoatBody>()
-    }
-
-    /// The boat body, mutable, when this is one.
-    #[inline]
-    pub fn boat_mut(&mut self) -> Option<&mut BoatBody> {
-        self.body.as_any_mut().downcast_mut::<BoatBody>()
-    }
-
-    /// What a multirotor based on this vehicle sees of it (None unless this
-    /// is a rover or a boat).
-    pub fn base_view(&self) -> Option<BaseView> {
-        let (deck_h, radius) = self.body.deck()?;
-        Some(BaseView {
-            deck_ned_m: self.pos_ned_m() - Vector3::new(0.0, 0.0, deck_h),
-            vel_ned_mps: self.vel_ned_mps(),
-            yaw_rad: self.attitude().euler_angles().2,
-            deck_radius_m: radius,
-        })
-    }
-
-    /// The fleet vehicle (agent index) this agent follows in follow mode,
-    /// if any.
-    #[inline]
-    pub fn follow_index(&self) -> Option<usize> {
-        self.core.config.follow.index
-    }
-
-    /// Sets what the agent sees of the fleet vehicle it follows this tick
-    /// (the world calls this before every step).
-    #[inline]
-    pub fn set_follow_view(&mut self, view: Option<crate::vehicle::FollowTarget>) {
-        self.core.follow_view = view;
-    }
-
-    /// The latest pilot sticks while fresh (within the stick-loss
-    /// timeout), else None.
-    #[inline]
-    pub fn sticks_fresh(&self) -> Option<crate::vehicle::Sticks> {
-        self.core.sticks_fresh().then_some(self.core.nav.sticks)
-    }
-
-    /// The orbit being flown or last commanded.
-    #[inline]
-    pub fn orbit_commanded(&self) -> Option<crate::vehicle::Orbit> {
-        self.core.nav.orbit
-    }
-
-    /// The base this agent returns to (agent index), if any.
-    #[inline]
-    pub fn base_index(&self) -> Option<usize> {
-        self.core.nav.base_index
-    }
-
-    /// Sets what the agent sees of its base this tick (the world calls this
-    /// before every step).
-    #[inline]
-    pub fn set_base_view(&mut self, view: Option<BaseView>) {
-        self.core.base = view;
-    }
-
-    /// The multirotor body, mutable, when this is one.
-    #[inline]
-    pub fn multirotor_mut(&mut self) -> Option<&mut MultirotorBody> {
-        self.body.as_any_mut().downcast_mut::<MultirotorBody>()
-    }
-
-    /// The airframe parameters of this agent: (name, is integer, value).
-    /// Multirotors use the curated names of `docs/parameters.md`; the other
-    /// kinds generated ones (`mavswarm params AIRFRAME` prints the table).
-    #[inline]
-    pub fn airframe_params(&self) -> Vec<(String, bool, Real)> {
-        self.body.params()
-    }
-
-    /// Sets an airframe parameter by name with immediate effect. Returns
-    /// false (and changes nothing) for an unknown name or a value the
-    /// params validation rejects.
-    #[inline]
-    pub fn set_airframe_param(&mut self, name: &str, value: Real) -> bool {
-        value.is_finite() && self.body.set_param(name, value, &self.core.config)
-    }
-
-    /// The actuator commands, normalised (see `VehicleBody::actuators`:
-    /// rotor speeds, surfaces and throttle, steering…; `None` when unused).
-    #[inline]
-    pub fn actuators(&self) -> [Option<Real>; 8] {
-        self.body.actuators()
-    }
-
-    /// The wind the agent feels now, NED m/s.
-    pub fn wind_ned_mps(&self) -> Vector3 {
-        self.body.wind_ned_mps()
     }
 
     /// The events since the last [`Agent::drain_events`], without taking
@@ -646,80 +460,5 @@ impl Agent {
         self.core.nav.hold_yaw_rad = yaw_rad;
         self.core.nav.takeoff_target_ned_m = pos_ned_m;
         true
-    }
-
-    /// The mission, fence and rally lists and the executor's progress.
-    #[inline]
-    pub fn mission(&self) -> &MissionExecutor {
-        &self.mission
-    }
-
-    /// Replaces a stored list; positions convert through `frame` (the
-    /// world's home frame).
-    ///
-    /// # Errors
-    /// The index and error of the first invalid item (nothing is stored).
-    pub fn set_mission_items(
-        &mut self,
-        kind: MissionType,
-        items: Vec<MissionItem>,
-        frame: &LocalFrame,
-    ) -> Result<(), (usize, ItemError)> {
-        let fence = if kind == MissionType::Fence {
-            Some(crate::vehicle::mission::fence_of(&items, frame)?)
-        } else {
-            None
-        };
-        self.mission.set_items(kind, items, frame)?;
-        if let Some(list) = fence {
-            self.fence.set_list(list);
-        }
-        if kind == MissionType::Mission {
-            self.core
-                .events
-                .push(Event::Mission(MissionEvent::CurrentChanged(
-                    self.mission.current(),
-                )));
-        }
-        Ok(())
-    }
-
-    /// Empties a stored list.
-    pub fn clear_mission_items(&mut self, kind: MissionType) {
-        self.mission.clear(kind);
-        if kind == MissionType::Fence {
-            self.fence.set_list(Default::default());
-        }
-        if kind == MissionType::Mission {
-            self.core
-                .events
-                .push(Event::Mission(MissionEvent::CurrentChanged(
-                    self.mission.current(),
-                )));
-        }
-    }
-
-    /// Makes `seq` the current mission item.
-    ///
-    /// # Errors
-    /// When `seq` is out of range (nothing changes).
-    #[inline]
-    pub fn set_mission_current(&mut self, seq: u16) -> Result<(), ItemError> {
-        self.mission.set_current(seq, &mut self.core.events)
-    }
-
-    /// Starts the mission (MISSION_START): mission mode, restarting a
-    /// completed mission from its first item.
-    pub fn start_mission(&mut self) -> Outcome {
-        if !self.mission.is_valid() {
-            return Outcome::TemporarilyRejected;
-        }
-        if self.core.mode == FlightMode::Mission {
-            if self.mission.is_complete() {
-                self.mission.activate(&mut self.core.events);
-            }
-            return Outcome::Accepted;
-        }
-        self.enter(FlightMode::Mission)
     }
 }
