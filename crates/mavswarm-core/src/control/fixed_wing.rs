@@ -280,7 +280,6 @@ impl FixedWingController {
         target: &FwTarget,
         dt_s: Real,
     ) -> Surfaces {
-        let g = self.gains;
         // α is not needed here: no atan2.
         let air = FixedWingModel::air_frd_mps(&s.body, wind_ned_mps);
         let va = air.norm();
@@ -288,19 +287,52 @@ impl FixedWingController {
         // Roll and pitch as `euler_angles` gives them; the yaw (one more
         // atan2) only where it is used.
         let (phi, theta, yaw) = roll_pitch_lazy_yaw(&att);
-        let w = s.body.rates_frd_radps;
         // `vel_ned_mps`, with the attitude already normalised.
         let vel = att * s.body.vel_frd_mps;
-        let gs = vel.xy().norm();
         let grav = model.body.gravity_mps2;
-        let bank_max = g.bank_max_deg.to_radians();
+        let phi_c = self.bank_cmd(target.lateral, &vel, va, grav, yaw, dt_s);
+        // sin φ and cos φ in one call (the same values as sin and cos).
+        let (sin_phi, cos_phi) = phi.sin_cos();
+        let alpha_ff = Self::alpha_level(model, va, cos_phi);
+        let (theta_c, climb_cmd) =
+            self.pitch_cmd(target.longitudinal, s, -vel.z, va, alpha_ff, dt_s);
+        self.attitude_cmd_rad = (phi_c, theta_c);
+        let flight = Attitude {
+            phi,
+            theta,
+            sin_phi,
+            alpha_ff,
+            va,
+        };
+        let (da, de, dr) = self.surface_cmds(model, s, &air, &flight, (phi_c, theta_c), dt_s);
+        let dt_cmd = self.throttle_cmd(model, target.speed, va, alpha_ff, climb_cmd, dt_s);
+        model.clamp_surfaces(&Surfaces {
+            elevator_rad: de,
+            aileron_rad: da,
+            rudder_rad: dr,
+            throttle: dt_cmd,
+        })
+    }
 
-        // Lateral: course → bank (coordinated-turn feed-forward).
-        let phi_c = match target.lateral {
+    /// Lateral: course → bank (coordinated-turn feed-forward), or the roll
+    /// given, within the bank limit.
+    #[inline]
+    fn bank_cmd(
+        &mut self,
+        lateral: Lateral,
+        vel: &Vector3,
+        va: Real,
+        grav: Real,
+        yaw: impl Fn() -> Real,
+        dt_s: Real,
+    ) -> Real {
+        let bank_max = self.gains.bank_max_deg.to_radians();
+        match lateral {
             Lateral::Course {
                 course_rad,
                 turn_rate_ff_radps,
             } => {
+                let gs = vel.xy().norm();
                 let chi = if gs > 2.0 { vel.y.atan2(vel.x) } else { yaw() };
                 let err = wrap_pi(course_rad - chi);
                 let ff = (gs.max(va) * turn_rate_ff_radps / grav).atan();
@@ -312,16 +344,26 @@ impl FixedWingController {
                 r
             }
         }
-        .clamp(-bank_max, bank_max);
+        .clamp(-bank_max, bank_max)
+    }
 
-        // Longitudinal: altitude → climb rate → pitch.
-        let climb_now = -vel.z;
+    /// Longitudinal: altitude → climb rate → pitch, or the pitch given,
+    /// within the pitch limits; with the climb rate commanded (0 for a
+    /// pitch target).
+    #[inline]
+    fn pitch_cmd(
+        &mut self,
+        longitudinal: Longitudinal,
+        s: &FixedWingState,
+        climb_now: Real,
+        va: Real,
+        alpha_ff: Real,
+        dt_s: Real,
+    ) -> (Real, Real) {
+        let g = &self.gains;
         let theta_lim = (g.pitch_min_deg.to_radians(), g.pitch_max_deg.to_radians());
-        // sin φ and cos φ in one call (the same values as sin and cos).
-        let (sin_phi, cos_phi) = phi.sin_cos();
-        let alpha_ff = Self::alpha_level(model, va, cos_phi);
         let mut climb_cmd = 0.0;
-        let theta_c = match target.longitudinal {
+        let theta_c = match longitudinal {
             Longitudinal::Pitch(t) => {
                 self.climb.reset();
                 t
@@ -340,16 +382,32 @@ impl FixedWingController {
             }
         }
         .clamp(theta_lim.0, theta_lim.1);
-        self.attitude_cmd_rad = (phi_c, theta_c);
+        (theta_c, climb_cmd)
+    }
 
+    /// The CAS and SAS loops: aileron, elevator and rudder for the
+    /// commanded bank and pitch `(phi_c, theta_c)`.
+    #[inline]
+    fn surface_cmds(
+        &mut self,
+        model: &FixedWingModel,
+        s: &FixedWingState,
+        air: &Vector3,
+        f: &Attitude,
+        (phi_c, theta_c): (Real, Real),
+        dt_s: Real,
+    ) -> (Real, Real, Real) {
+        let g = self.gains;
+        let w = s.body.rates_frd_radps;
+        let grav = model.body.gravity_mps2;
         // CAS + SAS, roll: PI on attitude, damper on p.
-        let da = self.roll.update(phi_c, phi, 0.0, dt_s) - g.roll_damper * w.x;
+        let da = self.roll.update(phi_c, f.phi, 0.0, dt_s) - g.roll_damper * w.x;
         // CAS + SAS, pitch: trim elevator feed-forward, PI on attitude,
         // damper on q minus the steady pitch rate of a coordinated turn.
         let a = &model.aero;
-        let de_ff = -(a.c_m0 + a.c_m_alpha * alpha_ff) / a.c_m_de;
-        let q_turn = grav / va.max(5.0) * sin_phi * phi.tan();
-        let u_theta = self.pitch.update(theta_c, theta, 0.0, dt_s);
+        let de_ff = -(a.c_m0 + a.c_m_alpha * f.alpha_ff) / a.c_m_de;
+        let q_turn = grav / f.va.max(5.0) * f.sin_phi * f.phi.tan();
+        let u_theta = self.pitch.update(theta_c, f.theta, 0.0, dt_s);
         let de = de_ff - u_theta + g.pitch_damper * (w.y - q_turn);
         // SAS, yaw: washed-out yaw-rate damper; sideslip to zero by rudder.
         let tau = g.yaw_washout_s.max(1e-3);
@@ -358,11 +416,23 @@ impl FixedWingController {
         let dr = g.yaw_damper * r_wo
             + self
                 .beta
-                .update(0.0, FixedWingModel::sideslip_rad(&air, va), 0.0, dt_s);
+                .update(0.0, FixedWingModel::sideslip_rad(air, f.va), 0.0, dt_s);
+        (da, de, dr)
+    }
 
-        // Speed: thrust for drag + climb + acceleration, through the
-        // propeller model.
-        let dt_cmd = match target.speed {
+    /// Speed: the throttle given, or thrust for drag + climb +
+    /// acceleration through the propeller model.
+    #[inline]
+    fn throttle_cmd(
+        &mut self,
+        model: &FixedWingModel,
+        speed: Speed,
+        va: Real,
+        alpha_ff: Real,
+        climb_cmd: Real,
+        dt_s: Real,
+    ) -> Real {
+        match speed {
             Speed::Throttle(t) => {
                 self.speed.reset();
                 t
@@ -372,18 +442,27 @@ impl FixedWingController {
                 let cd = model.drag_coeff(alpha_ff);
                 let qs = 0.5 * model.air_density_kg_m3 * va * va * model.wing_area_m2;
                 let m = model.body.mass_kg;
+                let grav = model.body.gravity_mps2;
                 let ff = (qs * cd + m * grav * (climb_cmd / va.max(5.0)).clamp(-0.5, 0.5)) / m;
                 let acc = self.speed.update(v_c, va, ff, dt_s);
                 model.throttle_for_thrust(va, m * acc)
             }
-        };
-        model.clamp_surfaces(&Surfaces {
-            elevator_rad: de,
-            aileron_rad: da,
-            rudder_rad: dr,
-            throttle: dt_cmd,
-        })
+        }
     }
+}
+
+/// The attitude and air of one update, as the inner loops read them.
+struct Attitude {
+    /// Roll, rad.
+    phi: Real,
+    /// Pitch, rad.
+    theta: Real,
+    /// sin of the roll.
+    sin_phi: Real,
+    /// The angle of attack of level flight at this bank, rad.
+    alpha_ff: Real,
+    /// The airspeed, m/s.
+    va: Real,
 }
 
 /// Roll and pitch of `att` as [`UnitQuaternion::euler_angles`] computes

@@ -261,95 +261,125 @@ impl Guidance {
     }
 
     fn update_raw(&mut self, m: &PlanarMeas, target: &GroundTarget, dt_s: Real) -> Demand {
-        let g = self.gains;
         match *target {
             GroundTarget::Stop => {
                 self.reset();
                 Demand::default()
             }
-            GroundTarget::Velocity { vel_ned_mps } => {
-                self.reset();
-                let v = vel_ned_mps.xy();
-                let speed = v.norm().min(g.speed_max_mps);
-                if speed < 0.05 {
-                    return Demand::default();
-                }
-                let hdg = v.y.atan2(v.x);
-                let ld = g.lookahead_m.max(g.lookahead_time_s * speed);
-                Demand {
-                    speed_mps: speed * self.heading_factor(m, hdg),
-                    yaw_rate_radps: self.steer_to(m, hdg, speed, ld),
-                }
-            }
-            GroundTarget::Station { pos_ned_m } => {
-                let e = (pos_ned_m - m.pos_ned_m).xy();
-                let e3 = Vector3::new(e.x, e.y, 0.0);
-                self.station_integral += e3 * dt_s;
-                let cap = 1.0 / g.station_i.max(1e-6);
-                let n = self.station_integral.norm();
-                if n > cap {
-                    self.station_integral *= cap / n;
-                }
-                let w = e3 * g.station_p + self.station_integral * g.station_i;
-                let speed = w.norm().min(g.cruise_speed_mps);
-                if speed < 0.05 {
-                    return Demand::default();
-                }
-                let hdg = w.y.atan2(w.x);
-                Demand {
-                    speed_mps: speed * self.heading_factor(m, hdg),
-                    yaw_rate_radps: self.steer_to(m, hdg, speed, g.lookahead_m),
-                }
-            }
+            GroundTarget::Velocity { vel_ned_mps } => self.velocity(m, &vel_ned_mps),
+            GroundTarget::Station { pos_ned_m } => self.station(m, &pos_ned_m, dt_s),
             GroundTarget::Leg {
                 from,
                 to,
                 next,
                 speed_mps,
-            } => {
-                self.reset();
-                let speed_cmd = speed_mps.min(g.speed_max_mps);
-                let ground_speed = m.vel_ned_mps.xy().norm();
-                let ld = g.lookahead_m.max(g.lookahead_time_s * ground_speed);
-                let dist = (to - m.pos_ned_m).xy().norm();
-                let (xt, along) = cross_track(&from, &to, &m.pos_ned_m);
-                let leg = (to - from).xy();
-                let len = leg.norm();
-                // Look-ahead point on the leg, or the waypoint itself.
-                let aim = if len < 1e-6 || dist < ld {
-                    to.xy()
-                } else {
-                    let t = leg / len;
-                    let ahead = (xt.abs().min(ld).powi(2) - ld * ld).abs().sqrt();
-                    let s = (along + ahead).min(len);
-                    from.xy() + t * s
-                };
-                let d = aim - m.pos_ned_m.xy();
-                let hdg = d.y.atan2(d.x);
-                let v_end = match next {
-                    Some(n) => self.corner_speed(&from, &to, &n),
-                    None => 0.0,
-                };
-                let remaining = (dist
-                    - if next.is_some() {
-                        g.accept_radius_m
-                    } else {
-                        0.0
-                    })
-                .max(0.0);
-                let v_plan = (v_end * v_end + 2.0 * g.decel_plan_mps2 * remaining).sqrt();
-                // Pure pursuit asks for curvature 2 sin η / L_d: at most
-                // r_max L_d / (2 |sin η|) keeps it within the yaw-rate limit.
-                let sin_eta = wrap_pi(hdg - m.course_rad()).sin().abs();
-                let v_turn = self.yaw_rate_max() * ld / (2.0 * sin_eta).max(1e-6);
-                let speed =
-                    speed_cmd.min(v_plan).min(v_turn.max(0.3)) * self.heading_factor(m, hdg);
-                Demand {
-                    speed_mps: speed,
-                    yaw_rate_radps: self.steer_to(m, hdg, ground_speed.max(speed), ld),
-                }
-            }
+            } => self.leg(m, &from, &to, next.as_ref(), speed_mps),
         }
+    }
+
+    /// A velocity target: its horizontal course at its speed (capped).
+    #[inline]
+    fn velocity(&mut self, m: &PlanarMeas, vel_ned_mps: &Vector3) -> Demand {
+        let g = self.gains;
+        self.reset();
+        let v = vel_ned_mps.xy();
+        let speed = v.norm().min(g.speed_max_mps);
+        if speed < 0.05 {
+            return Demand::default();
+        }
+        let hdg = v.y.atan2(v.x);
+        let ld = g.lookahead_m.max(g.lookahead_time_s * speed);
+        Demand {
+            speed_mps: speed * self.heading_factor(m, hdg),
+            yaw_rate_radps: self.steer_to(m, hdg, speed, ld),
+        }
+    }
+
+    /// Station keeping: a PI on the horizontal position error (the integral
+    /// bounded), at most the cruise speed.
+    #[inline]
+    fn station(&mut self, m: &PlanarMeas, pos_ned_m: &Vector3, dt_s: Real) -> Demand {
+        let g = self.gains;
+        let e = (pos_ned_m - m.pos_ned_m).xy();
+        let e3 = Vector3::new(e.x, e.y, 0.0);
+        self.station_integral += e3 * dt_s;
+        let cap = 1.0 / g.station_i.max(1e-6);
+        let n = self.station_integral.norm();
+        if n > cap {
+            self.station_integral *= cap / n;
+        }
+        let w = e3 * g.station_p + self.station_integral * g.station_i;
+        let speed = w.norm().min(g.cruise_speed_mps);
+        if speed < 0.05 {
+            return Demand::default();
+        }
+        let hdg = w.y.atan2(w.x);
+        Demand {
+            speed_mps: speed * self.heading_factor(m, hdg),
+            yaw_rate_radps: self.steer_to(m, hdg, speed, g.lookahead_m),
+        }
+    }
+
+    /// A leg from `from` to `to`: pure pursuit of a look-ahead point on
+    /// it, at the speed that can stop (or turn onto the `next` leg) at its
+    /// end and stay within the yaw-rate limit.
+    #[inline]
+    fn leg(
+        &mut self,
+        m: &PlanarMeas,
+        from: &Vector3,
+        to: &Vector3,
+        next: Option<&Vector3>,
+        speed_mps: Real,
+    ) -> Demand {
+        let g = self.gains;
+        self.reset();
+        let speed_cmd = speed_mps.min(g.speed_max_mps);
+        let ground_speed = m.vel_ned_mps.xy().norm();
+        let ld = g.lookahead_m.max(g.lookahead_time_s * ground_speed);
+        let dist = (to - m.pos_ned_m).xy().norm();
+        let hdg = Self::pursuit_heading(m, from, to, dist, ld);
+        let v_end = match next {
+            Some(n) => self.corner_speed(from, to, n),
+            None => 0.0,
+        };
+        let remaining = (dist
+            - if next.is_some() {
+                g.accept_radius_m
+            } else {
+                0.0
+            })
+        .max(0.0);
+        let v_plan = (v_end * v_end + 2.0 * g.decel_plan_mps2 * remaining).sqrt();
+        // Pure pursuit asks for curvature 2 sin η / L_d: at most
+        // r_max L_d / (2 |sin η|) keeps it within the yaw-rate limit.
+        let sin_eta = wrap_pi(hdg - m.course_rad()).sin().abs();
+        let v_turn = self.yaw_rate_max() * ld / (2.0 * sin_eta).max(1e-6);
+        let speed = speed_cmd.min(v_plan).min(v_turn.max(0.3)) * self.heading_factor(m, hdg);
+        Demand {
+            speed_mps: speed,
+            yaw_rate_radps: self.steer_to(m, hdg, ground_speed.max(speed), ld),
+        }
+    }
+
+    /// The heading to the look-ahead point `ld` ahead on the leg from
+    /// `from` to `to` (`dist` from the vehicle), or to `to` itself when
+    /// it is nearer than that.
+    #[inline]
+    fn pursuit_heading(m: &PlanarMeas, from: &Vector3, to: &Vector3, dist: Real, ld: Real) -> Real {
+        let (xt, along) = cross_track(from, to, &m.pos_ned_m);
+        let leg = (to - from).xy();
+        let len = leg.norm();
+        let aim = if len < 1e-6 || dist < ld {
+            to.xy()
+        } else {
+            let t = leg / len;
+            let ahead = (xt.abs().min(ld).powi(2) - ld * ld).abs().sqrt();
+            let s = (along + ahead).min(len);
+            from.xy() + t * s
+        };
+        let d = aim - m.pos_ned_m.xy();
+        d.y.atan2(d.x)
     }
 }
 

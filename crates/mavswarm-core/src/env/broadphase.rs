@@ -195,25 +195,32 @@ impl BroadPhase {
         self.cells.clear();
         self.entries.clear();
         self.columns.clear();
-        let r_max = radii_m[..n]
-            .iter()
-            .copied()
-            .filter(|r| !r.is_nan())
-            .fold(0.0, Real::max)
-            + grow_m;
-        if r_max <= 0.0 {
+        let Some(inv_cell_m) = inv_cell_size(&radii_m[..n], grow_m) else {
             return;
-        }
-        let cell_m = 2.0 * r_max;
-        // An infinite radius puts everything in one cell (exact, O(N²)).
-        let inv_cell_m = if cell_m.is_finite() {
-            1.0 / cell_m
-        } else {
-            0.0
         };
         self.cells
             .extend(positions_ned_m[..n].iter().map(|p| cell_of(p, inv_cell_m)));
-        // A counting sort into columns: count, place the runs, fill.
+        self.sort_into_columns(n);
+        let test = |a: u32, b: u32, out: &mut Vec<(usize, usize)>| {
+            let (a, b) = (a as usize, b as usize);
+            if spheres_overlap(
+                &positions_ned_m[a],
+                radii_m[a] + grow_m,
+                &positions_ned_m[b],
+                radii_m[b] + grow_m,
+            ) {
+                out.push((a.min(b), a.max(b)));
+            }
+        };
+        self.search_columns(&test, out);
+        out.sort_unstable();
+    }
+
+    /// Sorts the `n` spheres' cells into columns, by a counting sort
+    /// (count, place the runs, fill), each column's run sorted by down
+    /// cell.
+    #[inline]
+    fn sort_into_columns(&mut self, n: usize) {
         for c in &self.cells {
             self.columns.entry((c.0, c.1)).or_insert((0, 0)).1 += 1;
         }
@@ -235,17 +242,16 @@ impl BroadPhase {
                 self.entries[s as usize..(s + len) as usize].sort_unstable();
             }
         }
-        let test = |a: u32, b: u32, out: &mut Vec<(usize, usize)>| {
-            let (a, b) = (a as usize, b as usize);
-            if spheres_overlap(
-                &positions_ned_m[a],
-                radii_m[a] + grow_m,
-                &positions_ned_m[b],
-                radii_m[b] + grow_m,
-            ) {
-                out.push((a.min(b), a.max(b)));
-            }
-        };
+    }
+
+    /// Every pair of spheres in the same or neighbouring cells (each pair
+    /// of columns once), through `test`, into `out`.
+    #[inline]
+    fn search_columns(
+        &self,
+        test: &impl Fn(u32, u32, &mut Vec<(usize, usize)>),
+        out: &mut Vec<(usize, usize)>,
+    ) {
         for (&(x, y), &(s, len)) in &self.columns {
             let here = &self.entries[s as usize..(s + len) as usize];
             // Within the column: the same or the next down cell.
@@ -280,8 +286,30 @@ impl BroadPhase {
                 }
             }
         }
-        out.sort_unstable();
     }
+}
+
+/// The inverse cell size of a grid for spheres of these radii grown by
+/// `grow_m` (cells twice the largest, NaNs aside); `None` when no sphere
+/// has a size. An infinite radius puts everything in one cell (0: exact,
+/// O(N²)).
+#[inline]
+fn inv_cell_size(radii_m: &[Real], grow_m: Real) -> Option<Real> {
+    let r_max = radii_m
+        .iter()
+        .copied()
+        .filter(|r| !r.is_nan())
+        .fold(0.0, Real::max)
+        + grow_m;
+    if r_max <= 0.0 {
+        return None;
+    }
+    let cell_m = 2.0 * r_max;
+    Some(if cell_m.is_finite() {
+        1.0 / cell_m
+    } else {
+        0.0
+    })
 }
 
 #[cfg(test)]

@@ -6,8 +6,8 @@ use crate::control::ground::GroundGains;
 use crate::math::{Matrix3, Real, Vector3};
 use crate::model::surface::BoatModel;
 use crate::params::check::{self, Checker, ParamError, Rule, join};
+use crate::params::ground::check_gains;
 use crate::params::ranges;
-use crate::params::rover::check_gains;
 use crate::params::sensors::SensorNoiseParams;
 
 /// Largest ratio of largest to smallest eigenvalue of the mass matrix.
@@ -101,7 +101,7 @@ const TAU_MIN_S: Real = DAMPING_TIME_CONSTANT_MIN_STEPS * ranges::PHYSICS_DT_REF
 
 /// The per-key checks, before the range tables: hull and thrusters, in
 /// the order their failures are reported (the `[control]` gains follow,
-/// [`crate::params::rover::GAIN_RULES`]). Their keys are also in
+/// [`crate::params::ground::GAIN_RULES`]). Their keys are also in
 /// [`ranges::BOAT`], checked after these; the range check words its
 /// refusal differently (the range and unit), so these stay.
 pub const KEY_RULES: &[Rule<BoatParams>] = &[

@@ -6,6 +6,7 @@ pub mod battery;
 pub mod boat;
 pub mod check;
 pub mod fixed_wing;
+pub mod ground;
 pub mod multirotor;
 pub mod ranges;
 pub mod rover;

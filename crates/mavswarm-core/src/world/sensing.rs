@@ -444,19 +444,7 @@ mod tests {
             .collect();
         assert!(full.iter().all(|p| p.ring_m.iter().any(Option::is_some)));
         // What the unbudgeted tick costs, ray by ray.
-        let mut per_ray = Vec::new();
-        for &i in &ranged {
-            let sc = scene(&env, &frame, &agents, i);
-            let (o, max_m) = (
-                agents[i].pos_ned_m(),
-                agents[i].config().sensors.max_range_m,
-            );
-            for (_, d) in rays(&agents[i]) {
-                let mut c = 0;
-                cast(&sc, &o, &d, max_m, &mut c);
-                per_ray.push(c);
-            }
-        }
+        let per_ray = ray_costs(&env, &frame, &agents, &ranged);
         let total: u64 = per_ray.iter().sum();
         let worst = *per_ray.iter().max().unwrap();
         assert_eq!(per_ray.len(), 6 * 72);
@@ -512,24 +500,45 @@ mod tests {
         for (v, a) in agents.iter().enumerate() {
             assert_eq!(a.proximity().ring_m, full[v].ring_m);
         }
-        // The issue's city (20 000 vertices a building) costs more than
-        // the documented budget in one tick of all six rings.
-        let (env, agents) = city(20_000);
-        let cost: u64 = ranged
-            .iter()
-            .map(|&i| {
-                let sc = scene(&env, &frame, &agents, i);
-                let (o, max_m) = (
-                    agents[i].pos_ned_m(),
-                    agents[i].config().sensors.max_range_m,
-                );
+    }
+
+    /// What each ray of the `ranged` agents costs unbudgeted, in shape
+    /// tests, ring by ring.
+    fn ray_costs(
+        env: &Environment,
+        frame: &LocalFrame,
+        agents: &[Agent],
+        ranged: &[usize],
+    ) -> Vec<u64> {
+        let mut per_ray = Vec::new();
+        for &i in ranged {
+            let sc = scene(env, frame, agents, i);
+            let (o, max_m) = (
+                agents[i].pos_ned_m(),
+                agents[i].config().sensors.max_range_m,
+            );
+            for (_, d) in rays(&agents[i]) {
                 let mut c = 0;
-                for (_, d) in rays(&agents[i]) {
-                    cast(&sc, &o, &d, max_m, &mut c);
-                }
-                c
-            })
-            .sum();
+                cast(&sc, &o, &d, max_m, &mut c);
+                per_ray.push(c);
+            }
+        }
+        per_ray
+    }
+
+    /// Issue 28: the issue's city (20 000 vertices a building) costs more
+    /// than the documented budget in one tick of all six rings, and the
+    /// budget cuts that tick's rays.
+    #[test]
+    fn the_issues_city_costs_more_than_the_ray_budget_in_one_tick() {
+        let frame = LocalFrame::new(crate::env::geodesy::GeoPoint {
+            lat_deg: 47.0,
+            lon_deg: 8.0,
+            alt_msl_m: 400.0,
+        });
+        let (env, agents) = city(20_000);
+        let ranged: Vec<usize> = (0..agents.len()).collect();
+        let cost: u64 = ray_costs(&env, &frame, &agents, &ranged).iter().sum();
         assert!(cost > RAY_BUDGET_PER_TICK, "{cost}");
         let mut b = RayBudget::default();
         let _ = budgeted(

@@ -85,7 +85,7 @@ fn obstacles_ray_to_a_yawed_box() {
 }
 
 #[test]
-fn obstacles_ray_to_cylinder_sphere_and_prism() {
+fn obstacles_ray_to_a_cylinder() {
     let cyl = one(Obstacle::Cylinder {
         center_ne_m: [0.0, 20.0],
         radius_m: 2.0,
@@ -115,7 +115,11 @@ fn obstacles_ray_to_cylinder_sphere_and_prism() {
         .ray_cast(&Vector3::new(0.0, 0.0, -30.0), &d, 100.0)
         .expect("top, slanted");
     assert!((t - 20.0 * 2.0_f64.sqrt()).abs() < 1e-9, "{t}");
+}
 
+#[test]
+fn obstacles_ray_to_a_sphere() {
+    let down = Vector3::new(0.0, 0.0, 1.0);
     let sph = one(Obstacle::Sphere {
         center_ned_m: Vector3::new(0.0, 0.0, -50.0),
         radius_m: 5.0,
@@ -132,7 +136,12 @@ fn obstacles_ray_to_cylinder_sphere_and_prism() {
         sph.ray_cast(&Vector3::new(6.0, 0.0, 0.0), &-down, 100.0)
             .is_none()
     );
+}
 
+#[test]
+fn obstacles_ray_to_a_prism() {
+    let east = Vector3::new(0.0, 1.0, 0.0);
+    let down = Vector3::new(0.0, 0.0, 1.0);
     // The U footprint (notch north 5…10, east 3…7), 20 m tall.
     let u = Polygon::new(vec![
         [0.0, 0.0],
@@ -231,6 +240,44 @@ fn obstacles_sphere_overlaps_at_the_corners() {
 #[test]
 fn obstacles_grid_matches_brute_force_over_thousands() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let items = random_city(&mut rng);
+    let obs = Obstacles::new(items.clone()).expect("obstacles");
+    assert_eq!(obs.grid.large.len(), 1);
+    let mut hits = 0;
+    for _ in 0..3000 {
+        hits += usize::from(random_ray_and_sphere_agree(&mut rng, &items, &obs));
+    }
+    assert!(hits > 300, "{hits} rays hit");
+    // Vertical rays and a far-away origin.
+    let down = Vector3::new(0.0, 0.0, 1.0);
+    let o = Vector3::new(items_first_north(&items), 0.0, -100.0);
+    let want = items
+        .iter()
+        .filter_map(|it| it.ray_cast(&o, &down, 1e9))
+        .reduce(Real::min);
+    assert_eq!(obs.ray_cast(&o, &down, Real::INFINITY), want);
+    // Huge values: no panic, the same answer as the plain scan.
+    for (c, r) in [
+        (Vector3::new(1e300, -1e300, 0.0), 1e300),
+        (Vector3::new(0.0, 0.0, 0.0), 1e300),
+        (Vector3::new(Real::MAX, 0.0, 0.0), Real::INFINITY),
+    ] {
+        let want = items.iter().position(|it| it.overlaps_sphere(&c, r));
+        assert_eq!(obs.hit_sphere(&c, r), want);
+    }
+    assert!(
+        obs.ray_cast(
+            &Vector3::new(1e7, 0.0, -10.0),
+            &Vector3::new(1.0, 0.0, 0.0),
+            1e9
+        )
+        .is_none()
+    );
+}
+
+/// 3000 random boxes, cylinders, spheres and prisms over 4 km, and one
+/// huge sphere (for the always-tested list).
+fn random_city(rng: &mut ChaCha8Rng) -> Vec<Obstacle> {
     let mut items = Vec::new();
     for i in 0..3000 {
         let n = rng.random_range(-2000.0..2000.0);
@@ -265,58 +312,34 @@ fn obstacles_grid_matches_brute_force_over_thousands() {
         center_ned_m: Vector3::new(0.0, 0.0, -5000.0),
         radius_m: 2500.0,
     });
-    let obs = Obstacles::new(items.clone()).expect("obstacles");
-    assert_eq!(obs.grid.large.len(), 1);
-    let mut hits = 0;
-    for _ in 0..3000 {
-        let o = Vector3::new(
-            rng.random_range(-2500.0..2500.0),
-            rng.random_range(-2500.0..2500.0),
-            rng.random_range(-80.0..0.0),
-        );
-        let d = Vector3::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-0.3..0.3),
-        )
-        .normalize();
-        let range = rng.random_range(10.0..3000.0);
-        let want = items
-            .iter()
-            .filter_map(|it| it.ray_cast(&o, &d, range))
-            .fold(None, |a: Option<Real>, t| Some(a.map_or(t, |a| a.min(t))));
-        assert_eq!(obs.ray_cast(&o, &d, range), want, "{o} {d} {range}");
-        hits += usize::from(want.is_some());
-        let r = rng.random_range(0.0..40.0);
-        let want = items.iter().position(|it| it.overlaps_sphere(&o, r));
-        assert_eq!(obs.hit_sphere(&o, r), want);
-    }
-    assert!(hits > 300, "{hits} rays hit");
-    // Vertical rays and a far-away origin.
-    let down = Vector3::new(0.0, 0.0, 1.0);
-    let o = Vector3::new(items_first_north(&items), 0.0, -100.0);
+    items
+}
+
+/// A random ray and a random sphere: the grid answers as the plain scan
+/// over `items`; true when the ray hits.
+fn random_ray_and_sphere_agree(rng: &mut ChaCha8Rng, items: &[Obstacle], obs: &Obstacles) -> bool {
+    let o = Vector3::new(
+        rng.random_range(-2500.0..2500.0),
+        rng.random_range(-2500.0..2500.0),
+        rng.random_range(-80.0..0.0),
+    );
+    let d = Vector3::new(
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-0.3..0.3),
+    )
+    .normalize();
+    let range = rng.random_range(10.0..3000.0);
     let want = items
         .iter()
-        .filter_map(|it| it.ray_cast(&o, &down, 1e9))
-        .reduce(Real::min);
-    assert_eq!(obs.ray_cast(&o, &down, Real::INFINITY), want);
-    // Huge values: no panic, the same answer as the plain scan.
-    for (c, r) in [
-        (Vector3::new(1e300, -1e300, 0.0), 1e300),
-        (Vector3::new(0.0, 0.0, 0.0), 1e300),
-        (Vector3::new(Real::MAX, 0.0, 0.0), Real::INFINITY),
-    ] {
-        let want = items.iter().position(|it| it.overlaps_sphere(&c, r));
-        assert_eq!(obs.hit_sphere(&c, r), want);
-    }
-    assert!(
-        obs.ray_cast(
-            &Vector3::new(1e7, 0.0, -10.0),
-            &Vector3::new(1.0, 0.0, 0.0),
-            1e9
-        )
-        .is_none()
-    );
+        .filter_map(|it| it.ray_cast(&o, &d, range))
+        .fold(None, |a: Option<Real>, t| Some(a.map_or(t, |a| a.min(t))));
+    assert_eq!(obs.ray_cast(&o, &d, range), want, "{o} {d} {range}");
+    let hit = want.is_some();
+    let r = rng.random_range(0.0..40.0);
+    let want = items.iter().position(|it| it.overlaps_sphere(&o, r));
+    assert_eq!(obs.hit_sphere(&o, r), want);
+    hit
 }
 
 fn items_first_north(items: &[Obstacle]) -> Real {

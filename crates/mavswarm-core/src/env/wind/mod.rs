@@ -269,6 +269,16 @@ impl WindConfig {
         c.within("gust_std_mps", self.gust_std_mps, 0.0, MAX_SIGMA_MPS)?;
         c.positive("gust_tau_s", self.gust_tau_s)?;
         c.within("gust_tau_s", self.gust_tau_s, 0.0, MAX_GUST_TAU_S)?;
+        self.check_schedule(c)?;
+        if let Some(t) = &self.turbulence {
+            check_turbulence(t, c)?;
+        }
+        self.check_gusts(c)
+    }
+
+    /// The `schedule` entries: at most [`MAX_SCHEDULE`], times that do
+    /// not decrease, each key in range.
+    fn check_schedule(&self, c: &Checker) -> Result<(), ParamError> {
         if self.schedule.len() > MAX_SCHEDULE {
             return Err(c.fail(
                 "schedule",
@@ -294,34 +304,11 @@ impl WindConfig {
             c.within(&k("down_mps"), s.down_mps, -MAX_WIND_MPS, MAX_WIND_MPS)?;
             c.within(&k("tau_s"), s.tau_s, 0.0, MAX_T_S)?;
         }
-        if let Some(t) = &self.turbulence {
-            let given = [
-                t.preset.is_some(),
-                t.w20_mps.is_some(),
-                t.sigma_mps.is_some(),
-            ];
-            if given.iter().filter(|g| **g).count() != 1 {
-                return Err(c.fail(
-                    "turbulence",
-                    "give exactly one of preset, w20_mps and sigma_mps",
-                ));
-            }
-            if let Some(w) = t.w20_mps {
-                c.within("turbulence.w20_mps", w, 0.0, MAX_WIND_MPS)?;
-            }
-            for (i, s) in t.sigma_mps.iter().flatten().enumerate() {
-                c.within(
-                    &format!("turbulence.sigma_mps[{i}]"),
-                    *s,
-                    0.0,
-                    MAX_SIGMA_MPS,
-                )?;
-            }
-            let (lo, hi) = LENGTH_RANGE_M;
-            for (i, l) in t.length_m.iter().flatten().enumerate() {
-                c.within(&format!("turbulence.length_m[{i}]"), *l, lo, hi)?;
-            }
-        }
+        Ok(())
+    }
+
+    /// The `gusts`: at most [`MAX_GUSTS`], each key in range.
+    fn check_gusts(&self, c: &Checker) -> Result<(), ParamError> {
         if self.gusts.len() > MAX_GUSTS {
             return Err(c.fail(
                 "gusts",
@@ -344,6 +331,38 @@ impl WindConfig {
         }
         Ok(())
     }
+}
+
+/// The `[env.turbulence]` keys: exactly one of `preset`, `w20_mps` and
+/// `sigma_mps`, each in range, and the lengths in range.
+fn check_turbulence(t: &TurbulenceConfig, c: &Checker) -> Result<(), ParamError> {
+    let given = [
+        t.preset.is_some(),
+        t.w20_mps.is_some(),
+        t.sigma_mps.is_some(),
+    ];
+    if given.iter().filter(|g| **g).count() != 1 {
+        return Err(c.fail(
+            "turbulence",
+            "give exactly one of preset, w20_mps and sigma_mps",
+        ));
+    }
+    if let Some(w) = t.w20_mps {
+        c.within("turbulence.w20_mps", w, 0.0, MAX_WIND_MPS)?;
+    }
+    for (i, s) in t.sigma_mps.iter().flatten().enumerate() {
+        c.within(
+            &format!("turbulence.sigma_mps[{i}]"),
+            *s,
+            0.0,
+            MAX_SIGMA_MPS,
+        )?;
+    }
+    let (lo, hi) = LENGTH_RANGE_M;
+    for (i, l) in t.length_m.iter().flatten().enumerate() {
+        c.within(&format!("turbulence.length_m[{i}]"), *l, lo, hi)?;
+    }
+    Ok(())
 }
 
 /// The wind state of one agent with its own random streams: the

@@ -357,8 +357,7 @@ fn calm_is_only_no_wind_at_all() {
 
 #[test]
 fn check_names_the_key_that_is_out_of_range() {
-    let c = Checker::new("env");
-    let key = |cfg: WindConfig| cfg.check(&c).unwrap_err().key;
+    let key = failing_key;
     let change = |t_s| WindChange {
         t_s,
         speed_mps: 1.0,
@@ -366,7 +365,7 @@ fn check_names_the_key_that_is_out_of_range() {
         down_mps: 0.0,
         tau_s: 0.0,
     };
-    assert_eq!(WindConfig::default().check(&c), Ok(()));
+    assert_eq!(WindConfig::default().check(&Checker::new("env")), Ok(()));
     assert_eq!(
         key(WindConfig {
             wind_ned_mps: [0.0, 101.0, 0.0],
@@ -418,6 +417,16 @@ fn check_names_the_key_that_is_out_of_range() {
         }),
         "env.schedule"
     );
+}
+
+/// The key of the first failure of `cfg` under `env`.
+fn failing_key(cfg: WindConfig) -> String {
+    cfg.check(&Checker::new("env")).unwrap_err().key
+}
+
+#[test]
+fn check_names_the_turbulence_key_that_is_out_of_range() {
+    let key = failing_key;
     let turb = |t: TurbulenceConfig| WindConfig {
         turbulence: Some(t),
         ..Default::default()
@@ -446,6 +455,11 @@ fn check_names_the_key_that_is_out_of_range() {
         })),
         "env.turbulence.length_m[2]"
     );
+}
+
+#[test]
+fn check_names_the_gust_key_that_is_out_of_range() {
+    let key = failing_key;
     let gust = DiscreteGust {
         t_s: 1.0,
         duration_s: 1.0,

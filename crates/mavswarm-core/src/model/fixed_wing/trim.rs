@@ -51,31 +51,7 @@ impl FixedWingModel {
         if !(airspeed_mps.is_finite() && airspeed_mps > 0.0) {
             return None;
         }
-        let resid = |x: &[Real; 6]| -> [Real; 6] {
-            let t = Trim {
-                airspeed_mps,
-                alpha_rad: x[0],
-                beta_rad: x[3],
-                surfaces: Surfaces {
-                    elevator_rad: x[1],
-                    aileron_rad: x[4],
-                    rudder_rad: x[5],
-                    throttle: x[2],
-                },
-                residual: 0.0,
-            };
-            let b = t.body_state(Vector3::zeros(), 0.0);
-            let (f, m) = self.forces_moments(&b, &t.surfaces, &Vector3::zeros());
-            let d = self.body.derivative(&b, &f, &m);
-            [
-                d.vel_frd_mps.x,
-                d.vel_frd_mps.z,
-                d.rates_frd_radps.y,
-                d.vel_frd_mps.y,
-                d.rates_frd_radps.x,
-                d.rates_frd_radps.z,
-            ]
-        };
+        let resid = |x: &[Real; 6]| self.trim_residual(airspeed_mps, x);
         let mut x = [0.05, -0.1, 0.8, 0.0, 0.0, 0.0];
         for _ in 0..50 {
             let r = resid(&x);
@@ -86,18 +62,7 @@ impl FixedWingModel {
             if rn < 1e-11 {
                 break;
             }
-            let mut jac = nalgebra::SMatrix::<Real, 6, 6>::zeros();
-            for j in 0..6 {
-                let h = 1e-7;
-                let mut xp = x;
-                xp[j] += h;
-                let mut xm = x;
-                xm[j] -= h;
-                let (rp, rm) = (resid(&xp), resid(&xm));
-                for i in 0..6 {
-                    jac[(i, j)] = (rp[i] - rm[i]) / (2.0 * h);
-                }
-            }
+            let jac = trim_jacobian(&resid, &x);
             let rv = nalgebra::SVector::<Real, 6>::from_column_slice(&r);
             let dx = jac.lu().solve(&rv)?;
             for i in 0..6 {
@@ -108,30 +73,41 @@ impl FixedWingModel {
         }
         let r = resid(&x);
         let residual = r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        if residual > 1e-6 || !self.trim_inside_limits(&x) || x[0] >= self.aero.stall_alpha_rad {
+            return None;
+        }
+        Some(trim_of(airspeed_mps, &x, residual))
+    }
+
+    /// The trim residuals u̇, ẇ, q̇, v̇, ṗ, ṙ of the unknowns `x` (α, δe,
+    /// δt, β, δa, δr) at `airspeed_mps` in still air.
+    fn trim_residual(&self, airspeed_mps: Real, x: &[Real; 6]) -> [Real; 6] {
+        let t = trim_of(airspeed_mps, x, 0.0);
+        let b = t.body_state(Vector3::zeros(), 0.0);
+        let (f, m) = self.forces_moments(&b, &t.surfaces, &Vector3::zeros());
+        let d = self.body.derivative(&b, &f, &m);
+        [
+            d.vel_frd_mps.x,
+            d.vel_frd_mps.z,
+            d.rates_frd_radps.y,
+            d.vel_frd_mps.y,
+            d.rates_frd_radps.x,
+            d.rates_frd_radps.z,
+        ]
+    }
+
+    /// True when the trim's elevator, throttle, aileron and rudder (`x`:
+    /// α, δe, δt, β, δa, δr) are within the actuator limits.
+    fn trim_inside_limits(&self, x: &[Real; 6]) -> bool {
         let a = &self.actuators;
-        let inside = x[1] >= a[0].min
+        x[1] >= a[0].min
             && x[1] <= a[0].max
             && x[2] >= a[3].min
             && x[2] <= a[3].max
             && x[4] >= a[1].min
             && x[4] <= a[1].max
             && x[5] >= a[2].min
-            && x[5] <= a[2].max;
-        if residual > 1e-6 || !inside || x[0] >= self.aero.stall_alpha_rad {
-            return None;
-        }
-        Some(Trim {
-            airspeed_mps,
-            alpha_rad: x[0],
-            beta_rad: x[3],
-            surfaces: Surfaces {
-                elevator_rad: x[1],
-                aileron_rad: x[4],
-                rudder_rad: x[5],
-                throttle: x[2],
-            },
-            residual,
-        })
+            && x[5] <= a[2].max
     }
 
     /// The Euler-angle state derivative used for linearisation:
@@ -212,4 +188,40 @@ impl FixedWingModel {
         };
         (build(&lon), build(&lat))
     }
+}
+
+/// The trim of the unknowns `x` (α, δe, δt, β, δa, δr) at `airspeed_mps`.
+fn trim_of(airspeed_mps: Real, x: &[Real; 6], residual: Real) -> Trim {
+    Trim {
+        airspeed_mps,
+        alpha_rad: x[0],
+        beta_rad: x[3],
+        surfaces: Surfaces {
+            elevator_rad: x[1],
+            aileron_rad: x[4],
+            rudder_rad: x[5],
+            throttle: x[2],
+        },
+        residual,
+    }
+}
+
+/// The central-difference Jacobian of the residuals `resid` at `x`.
+fn trim_jacobian(
+    resid: &impl Fn(&[Real; 6]) -> [Real; 6],
+    x: &[Real; 6],
+) -> nalgebra::SMatrix<Real, 6, 6> {
+    let mut jac = nalgebra::SMatrix::<Real, 6, 6>::zeros();
+    for j in 0..6 {
+        let h = 1e-7;
+        let mut xp = *x;
+        xp[j] += h;
+        let mut xm = *x;
+        xm[j] -= h;
+        let (rp, rm) = (resid(&xp), resid(&xm));
+        for i in 0..6 {
+            jac[(i, j)] = (rp[i] - rm[i]) / (2.0 * h);
+        }
+    }
+    jac
 }

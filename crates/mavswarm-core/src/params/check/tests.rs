@@ -46,7 +46,7 @@ fn rules_report_the_first_failure_in_table_order_under_the_prefix() {
 /// `inertia_kg_m2[0][1]`), or the rotor layout.
 #[test]
 fn every_rule_names_a_key_of_its_kind() {
-    use crate::params::{VehicleKind, boat, fixed_wing, multirotor, ranges, rover};
+    use crate::params::{VehicleKind, boat, fixed_wing, ground, multirotor, ranges, rover};
     fn keys<P>(rules: &[Rule<P>], section: &str) -> Vec<String> {
         rules
             .iter()
@@ -80,7 +80,7 @@ fn every_rule_names_a_key_of_its_kind() {
             keys(fixed_wing::COMBINATION_RULES, ""),
         ),
         (VehicleKind::Rover, keys(rover::CHASSIS_RULES, "")),
-        (VehicleKind::Rover, keys(rover::GAIN_RULES, "control")),
+        (VehicleKind::Rover, keys(ground::GAIN_RULES, "control")),
         (VehicleKind::Boat, keys(boat::KEY_RULES, "")),
         (VehicleKind::Boat, keys(boat::COMBINATION_RULES, "")),
     ];

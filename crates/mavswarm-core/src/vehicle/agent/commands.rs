@@ -288,113 +288,134 @@ impl Agent {
     }
 
     pub(super) fn enter(&mut self, mode: FlightMode) -> Outcome {
-        match mode {
+        // `Some`: the outcome is decided (refused, or accepted by a
+        // command that sets the mode itself); `None`: the mode is entered.
+        let decided = match mode {
             // As PX4 and ArduPilot: no manual mode without manual control.
-            FlightMode::Manual | FlightMode::Stabilized => {
-                // ArduCopter starts in STABILIZE and switches back to it
-                // on the ground while disarmed, with or without a pilot.
-                let ardupilot_ground = self.copter_rules() && !self.core.armed;
-                if !self.core.sticks_fresh() && !ardupilot_ground {
-                    return Outcome::Denied;
-                }
-                if self.core.mode != mode {
-                    self.hold_here();
-                }
-            }
-            FlightMode::Orbit => {
-                if !self.orbits() || !self.core.armed || self.core.landed {
-                    return Outcome::Denied;
-                }
-                if self.core.mode != FlightMode::Orbit {
-                    // Entered by mode (ArduPilot CIRCLE): the centre one
-                    // radius ahead, at CIRCLE_RADIUS' and CIRCLE_RATE's
-                    // defaults (10 m, 20 °/s).
-                    let yaw = self.attitude().euler_angles().2;
-                    let r = DEFAULT_CIRCLE_RADIUS_M;
-                    let p = self.pos_ned_m();
-                    let o = Orbit {
-                        centre_ned_m: p + Vector3::new(yaw.cos() * r, yaw.sin() * r, 0.0),
-                        radius_m: r,
-                        speed_mps: r * DEFAULT_CIRCLE_RATE_RADPS,
-                        yaw: crate::vehicle::OrbitYaw::TowardsCentre,
-                    };
-                    return self.orbit(o);
-                }
-            }
-            FlightMode::Follow => {
-                let f = self.core.config.follow;
-                if !self.kind().follows() || !f.enabled {
-                    return Outcome::Denied;
-                }
-                if !self.core.armed || self.core.landed {
-                    return Outcome::Denied;
-                }
-                if self.core.mode != FlightMode::Follow {
-                    self.hold_here();
-                    let here = self.pos_ned_m();
-                    self.core.nav.follow_filtered_ned_m = None;
-                    self.core.nav.follow_offset_ned_m = match f.offset_ned_m {
-                        // All zero: the offset the vehicle has now.
-                        Some(o) if o == Vector3::zeros() => self
-                            .core
-                            .follow_target()
-                            .map(|t| here - t.pos_ned_m)
-                            .or(Some(Vector3::zeros())),
-                        o => o,
-                    };
-                    self.core.text(Severity::Info, "Following target");
-                }
-            }
-            FlightMode::Mission => {
-                // As real PX4: no mission mode without a valid mission (or,
-                // for ground and surface vehicles, a route set in code).
-                let has_route = self.body.has_route();
-                if !self.mission.is_valid() && !has_route {
-                    return Outcome::TemporarilyRejected;
-                }
-                if self.core.mode != FlightMode::Mission {
-                    self.mission.activate(&mut self.core.events);
-                }
-            }
+            FlightMode::Manual | FlightMode::Stabilized => self.enter_manual(mode),
+            FlightMode::Orbit => self.enter_orbit(),
+            FlightMode::Follow => self.enter_follow(),
+            FlightMode::Mission => self.enter_mission(),
             FlightMode::Takeoff | FlightMode::Land if !self.kind().is_aircraft() => {
-                return Outcome::Denied;
+                Some(Outcome::Denied)
             }
-            FlightMode::Guided => {
-                if self.core.config.guided_needs_stream && !self.core.setpoint_fresh() {
-                    return Outcome::TemporarilyRejected;
-                }
-            }
-            FlightMode::Takeoff => {
-                return self.command(Command::Takeoff { alt_rel_m: None });
-            }
+            FlightMode::Guided => (self.core.config.guided_needs_stream
+                && !self.core.setpoint_fresh())
+            .then_some(Outcome::TemporarilyRejected),
+            FlightMode::Takeoff => Some(self.command(Command::Takeoff { alt_rel_m: None })),
             FlightMode::Hold | FlightMode::PosHold | FlightMode::AltHold => {
                 if self.core.mode != mode {
                     self.hold_here();
                 }
+                None
             }
             FlightMode::Land => {
                 if self.core.mode != FlightMode::Land {
                     self.hold_here();
                     self.core.text(Severity::Info, "Landing");
                 }
+                None
             }
-            FlightMode::ReturnToLaunch => {
-                // ArduCopter enters RTL on the ground while disarmed (it
-                // then refuses to arm in it); flying vehicles only
-                // otherwise.
-                let ardupilot_ground = self.copter_rules() && !self.core.armed;
-                if self.core.landed && self.kind().is_aircraft() && !ardupilot_ground {
-                    return Outcome::Denied;
-                }
-                if self.core.mode != FlightMode::ReturnToLaunch {
-                    self.core.nav.rtl_phase = 0;
-                    self.hold_here();
-                    self.core.nav.rtl_point_ned_m = self.rtl_point();
-                    self.core.text(Severity::Info, "Returning to launch");
-                }
-            }
+            FlightMode::ReturnToLaunch => self.enter_rtl(),
+        };
+        if let Some(outcome) = decided {
+            return outcome;
         }
         self.core.set_mode(mode);
         Outcome::Accepted
+    }
+
+    /// Manual or Stabilized: refused without fresh sticks (but ArduCopter
+    /// starts in STABILIZE and switches back to it on the ground while
+    /// disarmed, with or without a pilot).
+    fn enter_manual(&mut self, mode: FlightMode) -> Option<Outcome> {
+        let ardupilot_ground = self.copter_rules() && !self.core.armed;
+        if !self.core.sticks_fresh() && !ardupilot_ground {
+            return Some(Outcome::Denied);
+        }
+        if self.core.mode != mode {
+            self.hold_here();
+        }
+        None
+    }
+
+    /// Orbit, for a kind that orbits, armed and flying. Entered by mode
+    /// (ArduPilot CIRCLE): the centre one radius ahead, at CIRCLE_RADIUS'
+    /// and CIRCLE_RATE's defaults (10 m, 20 °/s).
+    fn enter_orbit(&mut self) -> Option<Outcome> {
+        if !self.orbits() || !self.core.armed || self.core.landed {
+            return Some(Outcome::Denied);
+        }
+        if self.core.mode == FlightMode::Orbit {
+            return None;
+        }
+        let yaw = self.attitude().euler_angles().2;
+        let r = DEFAULT_CIRCLE_RADIUS_M;
+        let p = self.pos_ned_m();
+        let o = Orbit {
+            centre_ned_m: p + Vector3::new(yaw.cos() * r, yaw.sin() * r, 0.0),
+            radius_m: r,
+            speed_mps: r * DEFAULT_CIRCLE_RATE_RADPS,
+            yaw: crate::vehicle::OrbitYaw::TowardsCentre,
+        };
+        Some(self.orbit(o))
+    }
+
+    /// Follow, for a kind that follows with following enabled, armed and
+    /// flying: holds here and takes the configured offset (all zero: the
+    /// offset the vehicle has now).
+    fn enter_follow(&mut self) -> Option<Outcome> {
+        let f = self.core.config.follow;
+        if !self.kind().follows() || !f.enabled {
+            return Some(Outcome::Denied);
+        }
+        if !self.core.armed || self.core.landed {
+            return Some(Outcome::Denied);
+        }
+        if self.core.mode != FlightMode::Follow {
+            self.hold_here();
+            let here = self.pos_ned_m();
+            self.core.nav.follow_filtered_ned_m = None;
+            self.core.nav.follow_offset_ned_m = match f.offset_ned_m {
+                // All zero: the offset the vehicle has now.
+                Some(o) if o == Vector3::zeros() => self
+                    .core
+                    .follow_target()
+                    .map(|t| here - t.pos_ned_m)
+                    .or(Some(Vector3::zeros())),
+                o => o,
+            };
+            self.core.text(Severity::Info, "Following target");
+        }
+        None
+    }
+
+    /// Mission: as real PX4, refused without a valid mission (or, for
+    /// ground and surface vehicles, a route set in code).
+    fn enter_mission(&mut self) -> Option<Outcome> {
+        let has_route = self.body.has_route();
+        if !self.mission.is_valid() && !has_route {
+            return Some(Outcome::TemporarilyRejected);
+        }
+        if self.core.mode != FlightMode::Mission {
+            self.mission.activate(&mut self.core.events);
+        }
+        None
+    }
+
+    /// Return to launch: flying vehicles only, but ArduCopter enters RTL
+    /// on the ground while disarmed (it then refuses to arm in it).
+    fn enter_rtl(&mut self) -> Option<Outcome> {
+        let ardupilot_ground = self.copter_rules() && !self.core.armed;
+        if self.core.landed && self.kind().is_aircraft() && !ardupilot_ground {
+            return Some(Outcome::Denied);
+        }
+        if self.core.mode != FlightMode::ReturnToLaunch {
+            self.core.nav.rtl_phase = 0;
+            self.hold_here();
+            self.core.nav.rtl_point_ned_m = self.rtl_point();
+            self.core.text(Severity::Info, "Returning to launch");
+        }
+        None
     }
 }

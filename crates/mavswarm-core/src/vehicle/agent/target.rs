@@ -129,55 +129,16 @@ impl Agent {
         }
         let kind = self.kind();
         let nav = &self.core.nav;
-        let pos = self.pos_ned_m();
-        let ground = !kind.is_aircraft();
-        let plane = kind.circles_to_hold();
-        let loiter_r = self.fixed_wing().map(|f| f.ctrl.gains.loiter_radius_m);
-        // Holding a point: a plane circles it, a ground vehicle drives to
-        // it on the surface, a multirotor hovers at it.
-        let hold = |p: Vector3| {
-            let mut t = ActiveTarget::point(p);
-            t.horizontal_only = ground;
-            if plane {
-                t.radius_m = loiter_r;
-            }
-            t
-        };
-        let touchdown = |x: Real, y: Real| ActiveTarget {
-            horizontal_only: true,
-            ..ActiveTarget::point(Vector3::new(x, y, self.core.ground_down_m()))
-        };
-        // A climb to `p` straight up from the ground below it: the error is
-        // the horizontal drift (and any overshoot above `p`).
-        let climb = |p: Vector3| ActiveTarget {
-            leg_from_ned_m: Some(Vector3::new(p.x, p.y, self.core.ground_down_m())),
-            ..ActiveTarget::point(p)
-        };
-        // A plane's takeoff: the runway's centre line (1 km of it) at the
-        // takeoff altitude, counted horizontally.
-        let runway = || {
-            let f = self.fixed_wing()?;
-            let from = f.runway_start_ned_m();
-            let (s, c) = f.runway_yaw_rad.sin_cos();
-            let z = nav.takeoff_target_ned_m.z;
-            Some(ActiveTarget {
-                leg_from_ned_m: Some(Vector3::new(from.x, from.y, z)),
-                horizontal_only: true,
-                ..ActiveTarget::point(Vector3::new(from.x + 1000.0 * c, from.y + 1000.0 * s, z))
-            })
+        let sh = Shapes {
+            ground: !kind.is_aircraft(),
+            plane: kind.circles_to_hold(),
+            loiter_r: self.fixed_wing().map(|f| f.ctrl.gains.loiter_radius_m),
+            ground_down_m: self.core.ground_down_m(),
         };
         let taking_off = self.core.mode == FlightMode::Takeoff
             || (self.core.mode == FlightMode::Mission && nav.mission_takeoff);
         if taking_off {
-            let mut t = if plane {
-                runway()?
-            } else {
-                climb(nav.takeoff_target_ned_m)
-            };
-            if self.core.mode == FlightMode::Mission {
-                t.mission_seq = Some(self.mission.current());
-            }
-            return Some(t);
+            return self.takeoff_target(&sh);
         }
         // An aircraft on the ground, not taking off, tracks nothing.
         if self.core.landed && kind.is_aircraft() {
@@ -185,82 +146,179 @@ impl Agent {
         }
         let t = match self.core.mode {
             FlightMode::Manual | FlightMode::Stabilized => return None,
-            FlightMode::AltHold if !plane => ActiveTarget {
-                vertical_only: true,
-                ..ActiveTarget::point(Vector3::new(pos.x, pos.y, nav.hold_pos_ned_m.z))
-            },
+            FlightMode::AltHold if !sh.plane => {
+                let pos = self.pos_ned_m();
+                ActiveTarget {
+                    vertical_only: true,
+                    ..ActiveTarget::point(Vector3::new(pos.x, pos.y, nav.hold_pos_ned_m.z))
+                }
+            }
             FlightMode::AltHold => return None,
             FlightMode::Takeoff => return None,
-            FlightMode::Guided => {
-                if nav.attitude_target.is_some() && kind.is_aircraft() {
-                    return None;
-                }
-                let sp = nav.setpoint;
-                let velocity = sp.vel_ned_mps.iter().any(Option::is_some);
-                match sp.pos_ned_m {
-                    [Some(x), Some(y), z] if ground || plane => {
-                        hold(Vector3::new(x, y, z.unwrap_or(nav.hold_pos_ned_m.z)))
-                    }
-                    [Some(x), Some(y), Some(z)] => ActiveTarget::point(Vector3::new(x, y, z)),
-                    _ if velocity => return None,
-                    _ => hold(nav.hold_pos_ned_m),
-                }
+            FlightMode::Guided => return self.guided_target(&sh),
+            FlightMode::Mission => self.mission_target(&sh),
+            FlightMode::Land if sh.plane => sh.touchdown(nav.home_ned_m.x, nav.home_ned_m.y),
+            FlightMode::Land => sh.touchdown(nav.hold_pos_ned_m.x, nav.hold_pos_ned_m.y),
+            FlightMode::ReturnToLaunch => self.rtl_target(&sh),
+            FlightMode::Orbit => self.orbit_target(&sh),
+            FlightMode::Hold | FlightMode::PosHold | FlightMode::Follow => {
+                sh.hold(nav.hold_pos_ned_m)
             }
-            FlightMode::Mission => {
-                if !self.mission.is_valid() {
-                    return Some(hold(nav.hold_pos_ned_m));
-                }
-                let mut t = match self.mission.leg() {
-                    Some((from, to)) => ActiveTarget {
-                        leg_from_ned_m: Some(from),
-                        horizontal_only: ground,
-                        ..ActiveTarget::point(to)
-                    },
-                    None => hold(nav.hold_pos_ned_m),
-                };
-                if !self.mission.is_complete() {
-                    t.mission_seq = Some(self.mission.current());
-                }
-                t
-            }
-            FlightMode::Land if plane => touchdown(nav.home_ned_m.x, nav.home_ned_m.y),
-            FlightMode::Land => touchdown(nav.hold_pos_ned_m.x, nav.hold_pos_ned_m.y),
-            FlightMode::ReturnToLaunch => {
-                let home = nav.home_ned_m;
-                let rtl_z = (home.z - self.core.config.rtl_alt_m).min(nav.hold_pos_ned_m.z);
-                if ground {
-                    hold(Vector3::new(home.x, home.y, pos.z))
-                } else if plane {
-                    hold(Vector3::new(home.x, home.y, rtl_z))
-                } else if let (Some(_), Some(base)) = (nav.base_index, self.core.base) {
-                    ActiveTarget::point(base.deck_ned_m)
-                } else {
-                    let above = Vector3::new(nav.hold_pos_ned_m.x, nav.hold_pos_ned_m.y, rtl_z);
-                    match nav.rtl_phase {
-                        0 => climb(above),
-                        1 => ActiveTarget {
-                            leg_from_ned_m: Some(above),
-                            ..ActiveTarget::point(Vector3::new(home.x, home.y, rtl_z))
-                        },
-                        _ => touchdown(home.x, home.y),
-                    }
-                }
-            }
-            FlightMode::Orbit => match nav.orbit {
-                Some(o) if kind.is_aircraft() => {
-                    let r = match loiter_r {
-                        Some(l) => o.radius_m.abs().max(l * 0.5),
-                        None => o.radius_m.abs(),
-                    };
-                    ActiveTarget {
-                        radius_m: Some(r),
-                        ..ActiveTarget::point(o.centre_ned_m)
-                    }
-                }
-                _ => hold(nav.hold_pos_ned_m),
-            },
-            FlightMode::Hold | FlightMode::PosHold | FlightMode::Follow => hold(nav.hold_pos_ned_m),
         };
         Some(t)
+    }
+
+    /// Taking off: a plane's runway centre line, another aircraft's climb
+    /// to the takeoff point; in a mission, with the item's number.
+    fn takeoff_target(&self, sh: &Shapes) -> Option<ActiveTarget> {
+        let nav = &self.core.nav;
+        let mut t = if sh.plane {
+            // A plane's takeoff: the runway's centre line (1 km of it) at
+            // the takeoff altitude, counted horizontally.
+            let f = self.fixed_wing()?;
+            let from = f.runway_start_ned_m();
+            let (s, c) = f.runway_yaw_rad.sin_cos();
+            let z = nav.takeoff_target_ned_m.z;
+            ActiveTarget {
+                leg_from_ned_m: Some(Vector3::new(from.x, from.y, z)),
+                horizontal_only: true,
+                ..ActiveTarget::point(Vector3::new(from.x + 1000.0 * c, from.y + 1000.0 * s, z))
+            }
+        } else {
+            sh.climb(nav.takeoff_target_ned_m)
+        };
+        if self.core.mode == FlightMode::Mission {
+            t.mission_seq = Some(self.mission.current());
+        }
+        Some(t)
+    }
+
+    /// Guided: the position setpoint (held horizontally by a plane or a
+    /// ground vehicle), nothing for a velocity or an aircraft's attitude
+    /// setpoint, else the hold point.
+    fn guided_target(&self, sh: &Shapes) -> Option<ActiveTarget> {
+        let nav = &self.core.nav;
+        if nav.attitude_target.is_some() && self.kind().is_aircraft() {
+            return None;
+        }
+        let sp = nav.setpoint;
+        let velocity = sp.vel_ned_mps.iter().any(Option::is_some);
+        Some(match sp.pos_ned_m {
+            [Some(x), Some(y), z] if sh.ground || sh.plane => {
+                sh.hold(Vector3::new(x, y, z.unwrap_or(nav.hold_pos_ned_m.z)))
+            }
+            [Some(x), Some(y), Some(z)] => ActiveTarget::point(Vector3::new(x, y, z)),
+            _ if velocity => return None,
+            _ => sh.hold(nav.hold_pos_ned_m),
+        })
+    }
+
+    /// Mission: the leg to the active item, with its number until the
+    /// mission is complete; the hold point without a valid mission or a
+    /// leg.
+    fn mission_target(&self, sh: &Shapes) -> ActiveTarget {
+        let nav = &self.core.nav;
+        if !self.mission.is_valid() {
+            return sh.hold(nav.hold_pos_ned_m);
+        }
+        let mut t = match self.mission.leg() {
+            Some((from, to)) => ActiveTarget {
+                leg_from_ned_m: Some(from),
+                horizontal_only: sh.ground,
+                ..ActiveTarget::point(to)
+            },
+            None => sh.hold(nav.hold_pos_ned_m),
+        };
+        if !self.mission.is_complete() {
+            t.mission_seq = Some(self.mission.current());
+        }
+        t
+    }
+
+    /// Return to launch: home on the surface (ground vehicles), at the RTL
+    /// altitude (planes), the mobile base's deck, or a multirotor's climb,
+    /// return leg and touchdown by phase.
+    fn rtl_target(&self, sh: &Shapes) -> ActiveTarget {
+        let nav = &self.core.nav;
+        let home = nav.home_ned_m;
+        let rtl_z = (home.z - self.core.config.rtl_alt_m).min(nav.hold_pos_ned_m.z);
+        if sh.ground {
+            sh.hold(Vector3::new(home.x, home.y, self.pos_ned_m().z))
+        } else if sh.plane {
+            sh.hold(Vector3::new(home.x, home.y, rtl_z))
+        } else if let (Some(_), Some(base)) = (nav.base_index, self.core.base) {
+            ActiveTarget::point(base.deck_ned_m)
+        } else {
+            let above = Vector3::new(nav.hold_pos_ned_m.x, nav.hold_pos_ned_m.y, rtl_z);
+            match nav.rtl_phase {
+                0 => sh.climb(above),
+                1 => ActiveTarget {
+                    leg_from_ned_m: Some(above),
+                    ..ActiveTarget::point(Vector3::new(home.x, home.y, rtl_z))
+                },
+                _ => sh.touchdown(home.x, home.y),
+            }
+        }
+    }
+
+    /// Orbit: an aircraft's circle (a plane's no tighter than half its
+    /// loiter radius), else the hold point.
+    fn orbit_target(&self, sh: &Shapes) -> ActiveTarget {
+        let nav = &self.core.nav;
+        match nav.orbit {
+            Some(o) if self.kind().is_aircraft() => {
+                let r = match sh.loiter_r {
+                    Some(l) => o.radius_m.abs().max(l * 0.5),
+                    None => o.radius_m.abs(),
+                };
+                ActiveTarget {
+                    radius_m: Some(r),
+                    ..ActiveTarget::point(o.centre_ned_m)
+                }
+            }
+            _ => sh.hold(nav.hold_pos_ned_m),
+        }
+    }
+}
+
+/// How the agent's kind tracks a point, for [`Agent::active_target`].
+struct Shapes {
+    /// A ground or surface vehicle: tracks on the surface.
+    ground: bool,
+    /// A plane: circles to hold.
+    plane: bool,
+    /// The plane's loiter radius, m.
+    loiter_r: Option<Real>,
+    /// The ground below the vehicle, NED down, m.
+    ground_down_m: Real,
+}
+
+impl Shapes {
+    /// Holding a point: a plane circles it, a ground vehicle drives to it
+    /// on the surface, a multirotor hovers at it.
+    fn hold(&self, p: Vector3) -> ActiveTarget {
+        let mut t = ActiveTarget::point(p);
+        t.horizontal_only = self.ground;
+        if self.plane {
+            t.radius_m = self.loiter_r;
+        }
+        t
+    }
+
+    /// A touchdown at `(x, y)` on the ground, counted horizontally.
+    fn touchdown(&self, x: Real, y: Real) -> ActiveTarget {
+        ActiveTarget {
+            horizontal_only: true,
+            ..ActiveTarget::point(Vector3::new(x, y, self.ground_down_m))
+        }
+    }
+
+    /// A climb to `p` straight up from the ground below it: the error is
+    /// the horizontal drift (and any overshoot above `p`).
+    fn climb(&self, p: Vector3) -> ActiveTarget {
+        ActiveTarget {
+            leg_from_ned_m: Some(Vector3::new(p.x, p.y, self.ground_down_m)),
+            ..ActiveTarget::point(p)
+        }
     }
 }

@@ -3,6 +3,7 @@
 //! sequences.
 
 use super::*;
+use crate::control::AttitudeTarget;
 
 impl FixedWingBody {
     fn cruise_airspeed(&self, core: &Core) -> Real {
@@ -70,7 +71,6 @@ impl FixedWingBody {
     }
 
     pub(super) fn target(&mut self, core: &mut Core) -> Option<FwTarget> {
-        let pos = self.state.body.pos_ned_m;
         let nav = core.nav;
         let home = nav.home_ned_m;
         let cruise = self.cruise_airspeed(core);
@@ -90,25 +90,7 @@ impl FixedWingBody {
                     speed: Speed::Airspeed(cruise),
                 }
             }
-            _ if Self::taking_off(core) => {
-                let agl = home.z - pos.z;
-                match self.phase {
-                    FwPhase::TakeoffRoll => return None,
-                    _ if agl < self.flight.climb_out_pitch_alt_m => FwTarget {
-                        lateral: Lateral::Roll(0.0),
-                        longitudinal: Longitudinal::Pitch(
-                            self.flight.climb_out_pitch_deg.to_radians(),
-                        ),
-                        speed: Speed::Throttle(1.0),
-                    },
-                    _ => self.along(
-                        self.runway_start_ned_m,
-                        self.runway_yaw_rad,
-                        nav.takeoff_target_ned_m.z,
-                        cruise,
-                    ),
-                }
-            }
+            _ if Self::taking_off(core) => return self.takeoff_target(core, cruise),
             FlightMode::Land => return self.landing_target(core),
             FlightMode::ReturnToLaunch => {
                 // The RTL altitude is a floor: a plane above it keeps the
@@ -116,46 +98,7 @@ impl FixedWingBody {
                 let z = (home.z - core.config.rtl_alt_m).min(nav.hold_pos_ned_m.z);
                 self.orbit(Vector3::new(home.x, home.y, z), core)
             }
-            FlightMode::Guided => {
-                if let Some(t) = nav.attitude_target {
-                    let (roll, pitch) = match t.attitude {
-                        Some(q) => {
-                            let (r, p, _) = q.euler_angles();
-                            (r, p)
-                        }
-                        None => {
-                            // Rates only: integrate into the attitude command.
-                            let r = t.rates_frd_radps.unwrap_or_default();
-                            let dt = 1.0 / self.ctrl.gains.rate_hz;
-                            let (r0, p0) = self.ctrl.attitude_cmd_rad;
-                            (r0 + r.x * dt, p0 + r.y * dt)
-                        }
-                    };
-                    FwTarget {
-                        lateral: Lateral::Roll(roll),
-                        longitudinal: Longitudinal::Pitch(pitch),
-                        speed: Speed::Throttle(t.thrust.clamp(0.0, 1.0)),
-                    }
-                } else {
-                    let sp = nav.setpoint;
-                    let z = sp.pos_ned_m[2].unwrap_or(nav.hold_pos_ned_m.z);
-                    match (sp.pos_ned_m[0], sp.pos_ned_m[1]) {
-                        (Some(x), Some(y)) => self.orbit(Vector3::new(x, y, z), core),
-                        _ => match (sp.vel_ned_mps[0], sp.vel_ned_mps[1]) {
-                            (Some(vx), Some(vy)) if vx.hypot(vy) > 0.5 => {
-                                let dir = vy.atan2(vx);
-                                let mut t = self.along(pos, dir, z, vx.hypot(vy));
-                                t.lateral = Lateral::Course {
-                                    course_rad: dir,
-                                    turn_rate_ff_radps: 0.0,
-                                };
-                                t
-                            }
-                            _ => self.orbit(nav.hold_pos_ned_m, core),
-                        },
-                    }
-                }
-            }
+            FlightMode::Guided => self.guided_target(core),
             FlightMode::AltHold => self.along(
                 nav.hold_pos_ned_m,
                 nav.hold_yaw_rad,
@@ -169,19 +112,93 @@ impl FixedWingBody {
                 let r = o.radius_m.abs().max(self.ctrl.gains.loiter_radius_m * 0.5);
                 self.orbit_with(o.centre_ned_m, r, o.radius_m >= 0.0, core)
             }
-            // MANUAL and FBWA-like: bank and pitch from the sticks, the
-            // throttle direct.
-            FlightMode::Manual | FlightMode::Stabilized => {
-                let st = core.sticks();
-                let g = &self.ctrl.gains;
-                FwTarget {
-                    lateral: Lateral::Roll(st.roll * g.bank_max_deg.to_radians()),
-                    longitudinal: Longitudinal::Pitch(-st.pitch * g.pitch_max_deg.to_radians()),
-                    speed: Speed::Throttle(st.throttle),
-                }
-            }
+            FlightMode::Manual | FlightMode::Stabilized => self.manual_target(core),
             _ => self.orbit(nav.hold_pos_ned_m, core),
         })
+    }
+
+    /// Taking off: nothing on the takeoff roll, full throttle at the
+    /// climb-out pitch below its altitude, then the runway heading up to
+    /// the takeoff altitude.
+    fn takeoff_target(&self, core: &Core, cruise: Real) -> Option<FwTarget> {
+        let agl = core.nav.home_ned_m.z - self.state.body.pos_ned_m.z;
+        Some(match self.phase {
+            FwPhase::TakeoffRoll => return None,
+            _ if agl < self.flight.climb_out_pitch_alt_m => FwTarget {
+                lateral: Lateral::Roll(0.0),
+                longitudinal: Longitudinal::Pitch(self.flight.climb_out_pitch_deg.to_radians()),
+                speed: Speed::Throttle(1.0),
+            },
+            _ => self.along(
+                self.runway_start_ned_m,
+                self.runway_yaw_rad,
+                core.nav.takeoff_target_ned_m.z,
+                cruise,
+            ),
+        })
+    }
+
+    /// Guided: an attitude target's roll, pitch and thrust, else an orbit
+    /// of the position setpoint, the course of a velocity setpoint, or an
+    /// orbit of the hold point.
+    fn guided_target(&self, core: &Core) -> FwTarget {
+        let nav = &core.nav;
+        let pos = self.state.body.pos_ned_m;
+        if let Some(t) = &nav.attitude_target {
+            return self.attitude_target(t);
+        }
+        let sp = nav.setpoint;
+        let z = sp.pos_ned_m[2].unwrap_or(nav.hold_pos_ned_m.z);
+        match (sp.pos_ned_m[0], sp.pos_ned_m[1]) {
+            (Some(x), Some(y)) => self.orbit(Vector3::new(x, y, z), core),
+            _ => match (sp.vel_ned_mps[0], sp.vel_ned_mps[1]) {
+                (Some(vx), Some(vy)) if vx.hypot(vy) > 0.5 => {
+                    let dir = vy.atan2(vx);
+                    let mut t = self.along(pos, dir, z, vx.hypot(vy));
+                    t.lateral = Lateral::Course {
+                        course_rad: dir,
+                        turn_rate_ff_radps: 0.0,
+                    };
+                    t
+                }
+                _ => self.orbit(nav.hold_pos_ned_m, core),
+            },
+        }
+    }
+
+    /// An attitude target's roll and pitch (its rates only: integrated
+    /// into the attitude command) at its thrust.
+    fn attitude_target(&self, t: &AttitudeTarget) -> FwTarget {
+        let (roll, pitch) = match t.attitude {
+            Some(q) => {
+                let (r, p, _) = q.euler_angles();
+                (r, p)
+            }
+            None => {
+                // Rates only: integrate into the attitude command.
+                let r = t.rates_frd_radps.unwrap_or_default();
+                let dt = 1.0 / self.ctrl.gains.rate_hz;
+                let (r0, p0) = self.ctrl.attitude_cmd_rad;
+                (r0 + r.x * dt, p0 + r.y * dt)
+            }
+        };
+        FwTarget {
+            lateral: Lateral::Roll(roll),
+            longitudinal: Longitudinal::Pitch(pitch),
+            speed: Speed::Throttle(t.thrust.clamp(0.0, 1.0)),
+        }
+    }
+
+    /// MANUAL and FBWA-like: bank and pitch from the sticks, the throttle
+    /// direct.
+    fn manual_target(&self, core: &Core) -> FwTarget {
+        let st = core.sticks();
+        let g = &self.ctrl.gains;
+        FwTarget {
+            lateral: Lateral::Roll(st.roll * g.bank_max_deg.to_radians()),
+            longitudinal: Longitudinal::Pitch(-st.pitch * g.pitch_max_deg.to_radians()),
+            speed: Speed::Throttle(st.throttle),
+        }
     }
 
     fn landing_target(&mut self, core: &mut Core) -> Option<FwTarget> {
