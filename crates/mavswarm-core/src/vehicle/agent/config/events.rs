@@ -86,7 +86,7 @@ pub enum Event {
 /// What a vehicle collided with.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CollisionWith {
-    /// Another fleet vehicle, by its fleet ID ([`AgentConfig::fleet_id`]).
+    /// Another fleet vehicle, by its fleet ID ([`AgentConfig::fleet_id`](super::AgentConfig::fleet_id)).
     Vehicle(u32),
     /// An obstacle of the environment, by its index.
     Obstacle(usize),

@@ -108,7 +108,7 @@ pub struct Proximity {
 /// Another fleet vehicle within [`SensorConfig::adsb_range_m`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Traffic {
-    /// Its fleet ID ([`AgentConfig::fleet_id`], the MAVLink system ID).
+    /// Its fleet ID ([`AgentConfig::fleet_id`](super::AgentConfig::fleet_id), the MAVLink system ID).
     pub fleet_id: u32,
     /// Its position, local NED m.
     pub pos_ned_m: Vector3,
