@@ -238,7 +238,23 @@ fn opt(out: &mut String, v: Option<f64>, decimals: usize) {
 
 /// Appends `row` as one CSV line (with its newline) to `out`.
 pub fn format_row(row: &TruthRow, out: &mut String) {
-    let sep = |out: &mut String| out.push(',');
+    format_motion(row, out);
+    format_air_and_target(row, out);
+    format_state(row, out);
+    format_battery_and_local(row, out);
+    out.push('\n');
+}
+
+/// A field separator.
+#[inline]
+fn sep(out: &mut String) {
+    out.push(',');
+}
+
+/// The time, position (NED, geodetic), velocity, attitude (quaternion and
+/// Euler angles) and body rates: the columns from `time_s` to `rates_frd`.
+#[inline]
+fn format_motion(row: &TruthRow, out: &mut String) {
     num(out, row.time_s, 6);
     for v in row.pos_ned_m {
         sep(out);
@@ -269,6 +285,12 @@ pub fn format_row(row: &TruthRow, out: &mut String) {
         sep(out);
         num(out, v, 5);
     }
+}
+
+/// The air data (airspeed, angles of attack and sideslip), the actuators
+/// and the target position.
+#[inline]
+fn format_air_and_target(row: &TruthRow, out: &mut String) {
     sep(out);
     opt(out, row.airspeed_mps, 4);
     sep(out);
@@ -284,6 +306,12 @@ pub fn format_row(row: &TruthRow, out: &mut String) {
         sep(out);
         opt(out, target.map(|t| t[i]), 4);
     }
+}
+
+/// The mode, armed and landed state, wind, power, speed, the tracking of
+/// the target (error, distance, leg track) and the mission item.
+#[inline]
+fn format_state(row: &TruthRow, out: &mut String) {
     sep(out);
     out.push_str(mode_name(row.mode));
     sep(out);
@@ -311,6 +339,12 @@ pub fn format_row(row: &TruthRow, out: &mut String) {
     if let Some(seq) = row.target.and_then(|t| t.mission_seq) {
         let _ = write!(out, "{seq}");
     }
+}
+
+/// The battery (voltage, current, state of charge, power) and the local
+/// position.
+#[inline]
+fn format_battery_and_local(row: &TruthRow, out: &mut String) {
     sep(out);
     opt(out, row.battery_v, 3);
     sep(out);
@@ -323,7 +357,6 @@ pub fn format_row(row: &TruthRow, out: &mut String) {
         sep(out);
         num(out, v, 4);
     }
-    out.push('\n');
 }
 
 /// A truth CSV read back: its header and its whole lines (a last line

@@ -326,11 +326,6 @@ pub fn fly_world(mut w: World) -> ApFlight {
         land_to_disarm_s: Real::INFINITY,
         ..ApFlight::default()
     };
-    let a = |w: &World| {
-        let a = &w.agents[0];
-        let (p, v) = (a.pos_ned_m(), a.vel_ned_mps());
-        ([p.x, p.y, p.z], [v.x, v.y, v.z])
-    };
     let _ = w.agents[0].command(Command::SetMode(FlightMode::Guided));
     if w.agents[0].command(Command::Arm) != Outcome::Accepted {
         return f;
@@ -338,14 +333,31 @@ pub fn fly_world(mut w: World) -> ApFlight {
     let _ = w.agents[0].command(Command::Takeoff {
         alt_rel_m: Some(TAKEOFF_ALT_M),
     });
-    let dt = w.dt_s();
-    let steps = |s: Real| (s / dt).round() as usize;
-    // 1–2: climb until settled, then 2 s.
+    fly_climb(&mut w, &mut f);
+    fly_move(&mut w, &mut f);
+    fly_land(&mut w, &mut f);
+    f
+}
+
+/// Vehicle 0's position and velocity, NED.
+fn pos_vel(w: &World) -> ([Real; 3], [Real; 3]) {
+    let a = &w.agents[0];
+    let (p, v) = (a.pos_ned_m(), a.vel_ned_mps());
+    ([p.x, p.y, p.z], [v.x, v.y, v.z])
+}
+
+/// The ticks of `s` seconds of `w`.
+fn ticks(w: &World, s: Real) -> usize {
+    (s / w.dt_s()).round() as usize
+}
+
+/// Steps 1–2: climb until settled, then 2 s.
+fn fly_climb(w: &mut World, f: &mut ApFlight) {
     let t_arm = w.time_s();
     let mut settled_at = None;
-    for _ in 0..steps(60.0) {
+    for _ in 0..ticks(w, 60.0) {
         w.step();
-        let (p, v) = a(&w);
+        let (p, v) = pos_vel(w);
         let t = w.time_s() - t_arm;
         if -p[2] >= 9.5 && !f.arm_to_9_5_s.is_finite() {
             f.arm_to_9_5_s = t;
@@ -358,7 +370,10 @@ pub fn fly_world(mut w: World) -> ApFlight {
             break;
         }
     }
-    // 3–4: the step, until settled, then 5 s.
+}
+
+/// Steps 3–4: the step to [`TARGET_NED_M`], until settled, then 5 s.
+fn fly_move(w: &mut World, f: &mut ApFlight) {
     let sp = Setpoint {
         pos_ned_m: TARGET_NED_M.map(Some),
         ..Setpoint::default()
@@ -366,9 +381,9 @@ pub fn fly_world(mut w: World) -> ApFlight {
     let _ = w.agents[0].command(Command::Setpoint(sp));
     let t_cmd = w.time_s();
     let mut settled_at = None;
-    for _ in 0..steps(60.0) {
+    for _ in 0..ticks(w, 60.0) {
         w.step();
-        let (p, v) = a(&w);
+        let (p, v) = pos_vel(w);
         let t = w.time_s() - t_cmd;
         f.track.push((t, p));
         let d = dist(p, TARGET_NED_M);
@@ -392,17 +407,19 @@ pub fn fly_world(mut w: World) -> ApFlight {
             break;
         }
     }
-    // 5: land, until disarmed.
+}
+
+/// Step 5: land, until disarmed.
+fn fly_land(w: &mut World, f: &mut ApFlight) {
     let _ = w.agents[0].command(Command::SetMode(FlightMode::Land));
     let t_land = w.time_s();
-    for _ in 0..steps(120.0) {
+    for _ in 0..ticks(w, 120.0) {
         w.step();
         if !w.agents[0].armed() {
             f.land_to_disarm_s = w.time_s() - t_land;
             break;
         }
     }
-    f
 }
 
 /// RMS of the 3-D difference between the model's move and the
@@ -504,6 +521,17 @@ pub fn markdown(f: &ApFlight, untuned: &ApFlight) -> String {
         "| milestone | ArduCopter SITL | model (ArduPilot tuning) | ratio | limit | result | model (own gains) |\n",
     );
     out.push_str("|---|---|---|---|---|---|---|\n");
+    out.push_str(&milestone_rows(f, untuned));
+    let reference = reference_track();
+    out.push_str(&rms_row(f, untuned, &reference));
+    out.push_str(&differences(f, &reference));
+    out
+}
+
+/// One table row per milestone: the reference, the model under the
+/// flavour's tuning (against the limit) and under the quad's own gains.
+fn milestone_rows(f: &ApFlight, untuned: &ApFlight) -> String {
+    let mut out = String::new();
     for (name, unit, want, get, limit) in MILESTONES {
         let got = get(f);
         let own = get(untuned);
@@ -526,9 +554,15 @@ pub fn markdown(f: &ApFlight, untuned: &ApFlight) -> String {
             }
         ));
     }
-    let reference = reference_track();
-    let rms = move_rms_m(&f.track, &reference);
-    let own = move_rms_m(&untuned.track, &reference);
+    out
+}
+
+/// The row of the RMS position difference over the move, both flights
+/// against `reference`.
+fn rms_row(f: &ApFlight, untuned: &ApFlight, reference: &[(Real, [Real; 3])]) -> String {
+    let mut out = String::new();
+    let rms = move_rms_m(&f.track, reference);
+    let own = move_rms_m(&untuned.track, reference);
     out.push_str(&format!(
         "| RMS position difference over the move (commands aligned) | — | {} m | — | ≤ {} m | {} | {} m |\n",
         super::num(rms),
@@ -540,7 +574,13 @@ pub fn markdown(f: &ApFlight, untuned: &ApFlight) -> String {
         },
         super::num(own),
     ));
-    let (shift, at) = best_shift(&f.track, &reference);
+    out
+}
+
+/// The paragraph on where the model's move differs from `reference`.
+fn differences(f: &ApFlight, reference: &[(Real, [Real; 3])]) -> String {
+    let mut out = String::new();
+    let (shift, at) = best_shift(&f.track, reference);
     let model_at = |t: Real| {
         f.track
             .iter()

@@ -107,6 +107,16 @@ fn faults_json(f: &Faults, s: &mut String) {
     s.push(']');
 }
 
+/// The `tg` entries: each target's row and position, dm (up positive).
+fn encode_targets(f: &ViewFrame, s: &mut String) {
+    for (i, (row, p)) in f.targets.iter().enumerate() {
+        if i > 0 {
+            s.push(',');
+        }
+        let _ = write!(s, "{row},{},{},{}", dm(p[0]), dm(p[1]), dm(-p[2]));
+    }
+}
+
 /// One viewer's encoder: remembers the last frame it encoded.
 #[derive(Debug, Default)]
 pub struct Encoder {
@@ -143,31 +153,54 @@ impl Encoder {
             f.fleet_gen
         );
         if key {
-            let meta: Vec<_> = f
-                .meta
-                .iter()
-                .flatten()
-                .map(|m| {
-                    serde_json::json!([
-                        m.id, m.network, m.sysid, m.kind, m.airframe, m.flavor, m.gcs, m.api
-                    ])
-                })
-                .collect();
-            let _ = write!(
-                s,
-                ",\"modes\":{},\"meta\":{}",
-                serde_json::json!(MODE_NAMES),
-                serde_json::Value::Array(meta)
-            );
-            self.prev.clear();
-            self.prev.resize(f.rows.len(), [0; FIELDS]);
-            self.prev_ground.clear();
-            self.prev_ground.resize(f.rows.len(), 0);
-            self.prev_slow.clear();
-            self.prev_slow.resize(f.rows.len(), [0; SLOW]);
-            self.prev_faults.clear();
+            self.encode_key(f, &mut s);
         }
         s.push_str(",\"v\":[");
+        self.encode_rows(f, &mut s);
+        s.push_str("],\"tg\":[");
+        encode_targets(f, &mut s);
+        s.push_str("],\"g\":[");
+        self.encode_ground(f, &mut s);
+        s.push_str("],\"x\":[");
+        self.encode_slow(f, &mut s);
+        s.push_str("],\"fl\":[");
+        self.encode_faults(&f.faults, &mut s);
+        s.push_str("]}");
+        self.known = Some(f.fleet_gen);
+        s
+    }
+
+    /// A key frame's mode names and fleet identities; forgets what the
+    /// client knew, so that every row that follows is sent whole.
+    fn encode_key(&mut self, f: &ViewFrame, s: &mut String) {
+        let meta: Vec<_> = f
+            .meta
+            .iter()
+            .flatten()
+            .map(|m| {
+                serde_json::json!([
+                    m.id, m.network, m.sysid, m.kind, m.airframe, m.flavor, m.gcs, m.api
+                ])
+            })
+            .collect();
+        let _ = write!(
+            s,
+            ",\"modes\":{},\"meta\":{}",
+            serde_json::json!(MODE_NAMES),
+            serde_json::Value::Array(meta)
+        );
+        self.prev.clear();
+        self.prev.resize(f.rows.len(), [0; FIELDS]);
+        self.prev_ground.clear();
+        self.prev_ground.resize(f.rows.len(), 0);
+        self.prev_slow.clear();
+        self.prev_slow.resize(f.rows.len(), [0; SLOW]);
+        self.prev_faults.clear();
+    }
+
+    /// The `v` entries: every row's quantised fields, less what the client
+    /// knows.
+    fn encode_rows(&mut self, f: &ViewFrame, s: &mut String) {
         let mut first = true;
         for (row, prev) in f.rows.iter().zip(self.prev.iter_mut()) {
             let q = row.quantise();
@@ -180,14 +213,10 @@ impl Encoder {
             }
             *prev = q;
         }
-        s.push_str("],\"tg\":[");
-        for (i, (row, p)) in f.targets.iter().enumerate() {
-            if i > 0 {
-                s.push(',');
-            }
-            let _ = write!(s, "{row},{},{},{}", dm(p[0]), dm(p[1]), dm(-p[2]));
-        }
-        s.push_str("],\"g\":[");
+    }
+
+    /// The `g` entries: the rows whose ground height changed.
+    fn encode_ground(&mut self, f: &ViewFrame, s: &mut String) {
         let mut first = true;
         for (i, (row, prev)) in f.rows.iter().zip(self.prev_ground.iter_mut()).enumerate() {
             let g = row.ground_dm();
@@ -200,7 +229,10 @@ impl Encoder {
                 *prev = g;
             }
         }
-        s.push_str("],\"x\":[");
+    }
+
+    /// The `x` entries: the rows whose slow fields changed.
+    fn encode_slow(&mut self, f: &ViewFrame, s: &mut String) {
         let mut first = true;
         for (i, (row, prev)) in f.rows.iter().zip(self.prev_slow.iter_mut()).enumerate() {
             let x = row.slow();
@@ -213,11 +245,6 @@ impl Encoder {
                 *prev = x;
             }
         }
-        s.push_str("],\"fl\":[");
-        self.encode_faults(&f.faults, &mut s);
-        s.push_str("]}");
-        self.known = Some(f.fleet_gen);
-        s
     }
 
     /// The `fl` entries: rows whose faults differ from what the client

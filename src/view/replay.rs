@@ -85,66 +85,7 @@ pub fn load(dir: &Path) -> Result<Value, ReplayError> {
                 _ => None,
             })
             .unwrap_or((VehicleKind::Multirotor.view_name(), String::new()));
-        let rows = table.rows.len();
-        let keep: Vec<usize> = if rows > MAX_SAMPLES {
-            (0..MAX_SAMPLES)
-                .map(|k| k * (rows - 1) / (MAX_SAMPLES - 1))
-                .collect()
-        } else {
-            (0..rows).collect()
-        };
-        let col = |name: &str| table.numbers(name);
-        let (t, n, e, d, yaw, spd) = (
-            col("time_s"),
-            col("pos_n_m"),
-            col("pos_e_m"),
-            col("pos_d_m"),
-            col("yaw_deg"),
-            col("speed_mps"),
-        );
-        let (tn, te, td) = (col("target_n_m"), col("target_e_m"), col("target_d_m"));
-        let (mode_c, armed_c, landed_c) = (
-            table.column("mode"),
-            table.column("armed"),
-            table.column("landed"),
-        );
-        let mut mode_idx = Vec::with_capacity(keep.len());
-        let mut state = Vec::with_capacity(keep.len());
-        for &i in &keep {
-            let row = &table.rows[i];
-            let m = mode_c.map_or("", |c| row[c].as_str());
-            let k = modes.iter().position(|x| x == m).unwrap_or_else(|| {
-                modes.push(m.to_string());
-                modes.len() - 1
-            });
-            mode_idx.push(k);
-            let armed = armed_c.is_some_and(|c| row[c] == "1");
-            let air = landed_c.is_some_and(|c| row[c] != "on_ground" && !row[c].is_empty());
-            state.push(u8::from(armed) | (u8::from(air) << 1));
-        }
-        let pick = |v: &[Option<f64>]| -> Vec<Value> { keep.iter().map(|&i| r1(v[i])).collect() };
-        let up: Vec<Option<f64>> = d.iter().map(|x| x.map(|x| -x)).collect();
-        let tu: Vec<Option<f64>> = td.iter().map(|x| x.map(|x| -x)).collect();
-        let times: Vec<Value> = keep
-            .iter()
-            .map(|&i| t[i].map_or(Value::Null, |x| json!((x * 1000.0).round() / 1000.0)))
-            .collect();
-        vehicles.push(json!({
-            "sysid": sysid,
-            "kind": kind,
-            "airframe": airframe,
-            "t": times,
-            "n": pick(&n),
-            "e": pick(&e),
-            "up": pick(&up),
-            "yaw": pick(&yaw),
-            "spd": pick(&spd),
-            "mode": mode_idx,
-            "st": state,
-            "tn": pick(&tn),
-            "te": pick(&te),
-            "tu": pick(&tu),
-        }));
+        vehicles.push(vehicle_track(*sysid, kind, &airframe, table, &mut modes));
     }
     let summary = std::fs::read_to_string(dir.join(crate::record::SUMMARY_FILE))
         .ok()
@@ -157,6 +98,83 @@ pub fn load(dir: &Path) -> Result<Value, ReplayError> {
         "events": events,
         "summary": summary,
     }))
+}
+
+/// The rows of a track of `rows` kept: all, or [`MAX_SAMPLES`] spread
+/// evenly from the first to the last.
+fn kept_rows(rows: usize) -> Vec<usize> {
+    if rows > MAX_SAMPLES {
+        (0..MAX_SAMPLES)
+            .map(|k| k * (rows - 1) / (MAX_SAMPLES - 1))
+            .collect()
+    } else {
+        (0..rows).collect()
+    }
+}
+
+/// One vehicle's entry of the document from its truth `table`: its
+/// identity and the kept rows' columns (mode names added to `modes` as
+/// they first appear).
+fn vehicle_track(
+    sysid: u8,
+    kind: &str,
+    airframe: &str,
+    table: &crate::record::truth::TruthTable,
+    modes: &mut Vec<String>,
+) -> Value {
+    let keep = kept_rows(table.rows.len());
+    let col = |name: &str| table.numbers(name);
+    let (t, n, e, d, yaw, spd) = (
+        col("time_s"),
+        col("pos_n_m"),
+        col("pos_e_m"),
+        col("pos_d_m"),
+        col("yaw_deg"),
+        col("speed_mps"),
+    );
+    let (tn, te, td) = (col("target_n_m"), col("target_e_m"), col("target_d_m"));
+    let (mode_c, armed_c, landed_c) = (
+        table.column("mode"),
+        table.column("armed"),
+        table.column("landed"),
+    );
+    let mut mode_idx = Vec::with_capacity(keep.len());
+    let mut state = Vec::with_capacity(keep.len());
+    for &i in &keep {
+        let row = &table.rows[i];
+        let m = mode_c.map_or("", |c| row[c].as_str());
+        let k = modes.iter().position(|x| x == m).unwrap_or_else(|| {
+            modes.push(m.to_string());
+            modes.len() - 1
+        });
+        mode_idx.push(k);
+        let armed = armed_c.is_some_and(|c| row[c] == "1");
+        let air = landed_c.is_some_and(|c| row[c] != "on_ground" && !row[c].is_empty());
+        state.push(u8::from(armed) | (u8::from(air) << 1));
+    }
+    let pick = |v: &[Option<f64>]| -> Vec<Value> { keep.iter().map(|&i| r1(v[i])).collect() };
+    let up: Vec<Option<f64>> = d.iter().map(|x| x.map(|x| -x)).collect();
+    let tu: Vec<Option<f64>> = td.iter().map(|x| x.map(|x| -x)).collect();
+    let times: Vec<Value> = keep
+        .iter()
+        .map(|&i| t[i].map_or(Value::Null, |x| json!((x * 1000.0).round() / 1000.0)))
+        .collect();
+    json!({
+        "sysid": sysid,
+        "kind": kind,
+        "airframe": airframe,
+        "t": times,
+        "n": pick(&n),
+        "e": pick(&e),
+        "up": pick(&up),
+        "yaw": pick(&yaw),
+        "spd": pick(&spd),
+        "mode": mode_idx,
+        "st": state,
+        "tn": pick(&tn),
+        "te": pick(&te),
+        "tu": pick(&tu),
+    })
 }
 
 /// The replay's routes: the page's files, `/view/info` and
