@@ -52,7 +52,14 @@ fn to_runway(p: (f64, f64), a: (f64, f64), yaw: f64, len: f64) -> f64 {
 /// at most this much longer than wide (for blocks of more than 10).
 fn check_layout(s: &Scenario, compact: f64) {
     let v = spots(s);
-    // Every pair apart; pairs of different kinds a block gap apart.
+    check_pairs_apart(&v);
+    check_compact_blocks(&v, compact);
+    check_boats_on_water(s, &v);
+    check_runways_clear(&v);
+}
+
+/// Every pair apart; pairs of different kinds a block gap apart.
+fn check_pairs_apart(v: &[Spot]) {
     for (i, a) in v.iter().enumerate() {
         for b in &v[i + 1..] {
             let d = dist(a.ne, b.ne);
@@ -76,6 +83,11 @@ fn check_layout(s: &Scenario, compact: f64) {
             }
         }
     }
+}
+
+/// Each kind's block of more than 10 at most `compact` times longer than
+/// wide, with no other kind inside its bounding box.
+fn check_compact_blocks(v: &[Spot], compact: f64) {
     for kind in VehicleKind::ALL {
         let block: Vec<_> = v.iter().filter(|x| x.kind == kind).collect();
         if block.len() <= 10 {
@@ -102,7 +114,10 @@ fn check_layout(s: &Scenario, compact: f64) {
             );
         }
     }
-    // Boats on the water, 2 m in from any shore.
+}
+
+/// Boats on the water, 2 m in from any shore.
+fn check_boats_on_water(s: &Scenario, v: &[Spot]) {
     let water = &s.environment.water;
     if !water.is_empty() {
         for b in v.iter().filter(|x| x.kind == VehicleKind::Boat) {
@@ -117,10 +132,13 @@ fn check_layout(s: &Scenario, compact: f64) {
             }
         }
     }
-    // Each plane's runway is clear of every other kind and of the planes
-    // of other lanes (the planes behind it in its own lane follow it).
+}
+
+/// Each plane's runway is clear of every other kind and of the planes of
+/// other lanes (the planes behind it in its own lane follow it).
+fn check_runways_clear(v: &[Spot]) {
     for p in v.iter().filter(|x| x.kind == VehicleKind::FixedWing) {
-        for o in &v {
+        for o in v {
             if std::ptr::eq(o, p) {
                 continue;
             }

@@ -124,65 +124,83 @@ fn keys_of(file: &'static str) -> Vec<Key> {
             i = j + 1;
             continue;
         }
-        let mut doc = String::new();
-        let mut rename = None;
-        let mut variant = None;
-        let mut k = j + 1;
-        while k < lines.len() && lines[k] != "}" {
-            let raw = lines[k];
-            let t = raw.trim();
-            if let Some(d) = t.strip_prefix("///") {
-                if !doc.is_empty() {
-                    doc.push(' ');
-                }
-                doc.push_str(d.trim());
-            } else if t.starts_with("#[serde(") {
-                rename = rename.or(attr_value(t, "rename"));
-            } else if is_enum
-                && t.ends_with('{')
-                && t.chars().next().is_some_and(char::is_uppercase)
-            {
-                let v = t.trim_end_matches('{').trim();
-                let v = match rename_all.as_deref() {
-                    Some("snake_case") => snake(v),
-                    Some("lowercase") => v.to_lowercase(),
-                    _ => v.to_string(),
-                };
-                variant = Some(v);
-                doc.clear();
-            } else if t == "}," || t == "}" {
-                variant = None;
-                doc.clear();
-            } else if let Some((lhs, _)) = t.split_once(':') {
-                let name = lhs
-                    .trim_start_matches("pub(super) ")
-                    .trim_start_matches("pub(crate) ")
-                    .trim_start_matches("pub ")
-                    .trim();
-                let field_like = !name.is_empty()
-                    && name
-                        .chars()
-                        .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
-                    && (!is_enum || variant.is_some());
-                if field_like {
-                    out.push(Key {
-                        owner: owner.clone(),
-                        variant: variant.clone(),
-                        name: rename.take().unwrap_or_else(|| name.to_string()),
-                        doc: std::mem::take(&mut doc),
-                        file,
-                    });
-                }
-                rename = None;
-                doc.clear();
-            } else if !t.is_empty() && !t.starts_with("//") {
-                doc.clear();
-            }
-            k += 1;
-        }
+        let k = item_keys(
+            &lines,
+            j + 1,
+            (&owner, is_enum),
+            rename_all.as_deref(),
+            file,
+            &mut out,
+        );
         i = k;
     }
     out
+}
+
+/// The keys of the item whose body starts at line `start` (`owner`, an
+/// enum or not), appended to `out`; the line of its closing brace.
+fn item_keys(
+    lines: &[&str],
+    start: usize,
+    (owner, is_enum): (&str, bool),
+    rename_all: Option<&str>,
+    file: &'static str,
+    out: &mut Vec<Key>,
+) -> usize {
+    let mut doc = String::new();
+    let mut rename = None;
+    let mut variant = None;
+    let mut k = start;
+    while k < lines.len() && lines[k] != "}" {
+        let raw = lines[k];
+        let t = raw.trim();
+        if let Some(d) = t.strip_prefix("///") {
+            if !doc.is_empty() {
+                doc.push(' ');
+            }
+            doc.push_str(d.trim());
+        } else if t.starts_with("#[serde(") {
+            rename = rename.or(attr_value(t, "rename"));
+        } else if is_enum && t.ends_with('{') && t.chars().next().is_some_and(char::is_uppercase) {
+            let v = t.trim_end_matches('{').trim();
+            let v = match rename_all {
+                Some("snake_case") => snake(v),
+                Some("lowercase") => v.to_lowercase(),
+                _ => v.to_string(),
+            };
+            variant = Some(v);
+            doc.clear();
+        } else if t == "}," || t == "}" {
+            variant = None;
+            doc.clear();
+        } else if let Some((lhs, _)) = t.split_once(':') {
+            let name = lhs
+                .trim_start_matches("pub(super) ")
+                .trim_start_matches("pub(crate) ")
+                .trim_start_matches("pub ")
+                .trim();
+            let field_like = !name.is_empty()
+                && name
+                    .chars()
+                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+                && (!is_enum || variant.is_some());
+            if field_like {
+                out.push(Key {
+                    owner: owner.to_string(),
+                    variant: variant.clone(),
+                    name: rename.take().unwrap_or_else(|| name.to_string()),
+                    doc: std::mem::take(&mut doc),
+                    file,
+                });
+            }
+            rename = None;
+            doc.clear();
+        } else if !t.is_empty() && !t.starts_with("//") {
+            doc.clear();
+        }
+        k += 1;
+    }
+    k
 }
 
 fn all_keys() -> Vec<Key> {

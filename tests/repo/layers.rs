@@ -382,72 +382,10 @@ fn kind_matches(code: &str) -> (usize, Vec<usize>) {
         if (at > 0 && is_ident(b[at - 1])) || b.get(at + 5).is_some_and(|&c| is_ident(c)) {
             continue;
         }
-        // The body: the first `{` outside brackets after the scrutinee.
-        let mut j = at + 5;
-        let mut depth = 0i32;
-        while j < b.len() && !(depth == 0 && b[j] == b'{') {
-            match b[j] {
-                b'(' | b'[' => depth += 1,
-                b')' | b']' => depth -= 1,
-                b';' if depth == 0 => break,
-                _ => {}
-            }
-            j += 1;
-        }
-        if j >= b.len() || b[j] != b'{' {
+        let Some(j) = match_body(b, at) else {
             continue;
-        }
-        let mut patterns = Vec::new();
-        let mut pat = String::new();
-        let (mut in_pattern, mut block_arm, mut depth) = (true, false, 0i32);
-        let mut p = j + 1;
-        while p < b.len() {
-            let c = b[p];
-            if in_pattern {
-                if depth == 0 && c == b'=' && b.get(p + 1) == Some(&b'>') {
-                    patterns.push(pat.trim().to_string());
-                    pat.clear();
-                    in_pattern = false;
-                    p += 2;
-                    while p < b.len() && b[p].is_ascii_whitespace() {
-                        p += 1;
-                    }
-                    block_arm = b.get(p) == Some(&b'{');
-                    continue;
-                }
-                match c {
-                    b'(' | b'[' | b'{' => depth += 1,
-                    b')' | b']' => depth -= 1,
-                    b'}' if depth == 0 => break,
-                    b'}' => depth -= 1,
-                    _ => {}
-                }
-                pat.push(c as char);
-            } else {
-                match c {
-                    b'(' | b'[' | b'{' => depth += 1,
-                    b')' | b']' => depth -= 1,
-                    b'}' if depth == 0 => break,
-                    b'}' => {
-                        depth -= 1;
-                        if depth == 0 && block_arm {
-                            in_pattern = true;
-                            // An optional comma after the block.
-                            let mut q = p + 1;
-                            while q < b.len() && b[q].is_ascii_whitespace() {
-                                q += 1;
-                            }
-                            if b.get(q) == Some(&b',') {
-                                p = q;
-                            }
-                        }
-                    }
-                    b',' if depth == 0 => in_pattern = true,
-                    _ => {}
-                }
-            }
-            p += 1;
-        }
+        };
+        let patterns = arm_patterns(b, j);
         let names_kind = patterns.iter().any(|p| names_a_kind(p));
         let wildcard = patterns.iter().any(|p| p == "_" || p.starts_with("_ if"));
         seen += usize::from(names_kind);
@@ -456,6 +394,79 @@ fn kind_matches(code: &str) -> (usize, Vec<usize>) {
         }
     }
     (seen, found)
+}
+
+/// Where the body of the `match` at `at` opens: the first `{` outside
+/// brackets after the scrutinee (None for a `match` that is not one).
+fn match_body(b: &[u8], at: usize) -> Option<usize> {
+    let mut j = at + 5;
+    let mut depth = 0i32;
+    while j < b.len() && !(depth == 0 && b[j] == b'{') {
+        match b[j] {
+            b'(' | b'[' => depth += 1,
+            b')' | b']' => depth -= 1,
+            b';' if depth == 0 => break,
+            _ => {}
+        }
+        j += 1;
+    }
+    (j < b.len() && b[j] == b'{').then_some(j)
+}
+
+/// The arm patterns of the `match` body that opens at `j`.
+fn arm_patterns(b: &[u8], j: usize) -> Vec<String> {
+    let mut patterns = Vec::new();
+    let mut pat = String::new();
+    let (mut in_pattern, mut block_arm, mut depth) = (true, false, 0i32);
+    let mut p = j + 1;
+    while p < b.len() {
+        let c = b[p];
+        if in_pattern {
+            if depth == 0 && c == b'=' && b.get(p + 1) == Some(&b'>') {
+                patterns.push(pat.trim().to_string());
+                pat.clear();
+                in_pattern = false;
+                p += 2;
+                while p < b.len() && b[p].is_ascii_whitespace() {
+                    p += 1;
+                }
+                block_arm = b.get(p) == Some(&b'{');
+                continue;
+            }
+            match c {
+                b'(' | b'[' | b'{' => depth += 1,
+                b')' | b']' => depth -= 1,
+                b'}' if depth == 0 => break,
+                b'}' => depth -= 1,
+                _ => {}
+            }
+            pat.push(c as char);
+        } else {
+            match c {
+                b'(' | b'[' | b'{' => depth += 1,
+                b')' | b']' => depth -= 1,
+                b'}' if depth == 0 => break,
+                b'}' => {
+                    depth -= 1;
+                    if depth == 0 && block_arm {
+                        in_pattern = true;
+                        // An optional comma after the block.
+                        let mut q = p + 1;
+                        while q < b.len() && b[q].is_ascii_whitespace() {
+                            q += 1;
+                        }
+                        if b.get(q) == Some(&b',') {
+                            p = q;
+                        }
+                    }
+                }
+                b',' if depth == 0 => in_pattern = true,
+                _ => {}
+            }
+        }
+        p += 1;
+    }
+    patterns
 }
 
 #[test]
