@@ -66,7 +66,7 @@ fi
 # One build profile for everything: the Rust tests, and the binary the
 # Python tests start, are all built with --release.
 echo "== cargo test --release"
-# tests/protocol/record.rs checks that pymavlink reads a tlog with this Python.
+# tests/protocol/record/ checks that pymavlink reads a tlog with this Python.
 MAVSWARM_PYTHON="$(cd "$VENV" && pwd)/bin/python"
 export MAVSWARM_PYTHON
 cargo test --release --workspace --all-targets

@@ -18,7 +18,7 @@ use crate::vehicle::{ActiveTarget, FlightMode, LandedState};
 pub const ACTUATOR_COLUMNS: usize = 8;
 
 /// The truth CSV header, in order. `docs/recording.md` lists the same names
-/// (checked by `tests/protocol/record.rs`).
+/// (checked by `tests/protocol/record/`).
 pub const TRUTH_COLUMNS: [&str; 54] = [
     "time_s",
     "pos_n_m",

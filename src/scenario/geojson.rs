@@ -208,11 +208,7 @@ mod tests {
 
     #[test]
     fn obstacles_from_geojson_buildings() {
-        let f = LocalFrame::new(GeoPoint {
-            lat_deg: 47.0,
-            lon_deg: 8.0,
-            alt_msl_m: 400.0,
-        });
+        let f = frame();
         // About 7.6 m of east and 11.1 m of north per 0.0001°.
         let text = r#"{"type": "FeatureCollection", "features": [
             {"type": "Feature", "properties": {"height": 12.5},
@@ -270,7 +266,22 @@ mod tests {
             )
             .expect("the first building's south wall");
         assert!((t - lo[0]).abs() < 0.2, "{t}");
+        bad_geojson_is_refused_with_its_error(&f);
+    }
 
+    /// Home of the tests: 47° N, 8° E, 400 m.
+    fn frame() -> LocalFrame {
+        LocalFrame::new(GeoPoint {
+            lat_deg: 47.0,
+            lon_deg: 8.0,
+            alt_msl_m: 400.0,
+        })
+    }
+
+    /// Malformed GeoJSON, a collection without features, features without
+    /// a height, of points, of two vertices or with a floor above the roof
+    /// are refused, each with its error.
+    fn bad_geojson_is_refused_with_its_error(f: &LocalFrame) {
         for (bad, what) in [
             ("[1, 2", "json"),
             (r#"{"type": "Feature"}"#, "collection"),
@@ -295,7 +306,7 @@ mod tests {
                 "floor above roof",
             ),
         ] {
-            let e = from_geojson(bad, &f, 0.0).expect_err(what);
+            let e = from_geojson(bad, f, 0.0).expect_err(what);
             let ok = match what {
                 "json" => matches!(e, GeoJsonError::Json(_)),
                 "collection" => e == GeoJsonError::NotFeatureCollection,

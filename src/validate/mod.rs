@@ -6,7 +6,7 @@
 //! measured, the reference with its source, the tolerance and the verdict.
 //! `mavswarm validate --report` prints them as a Markdown table
 //! ([`Report::markdown`]); the cargo tests (`tests/flight/physics.rs`,
-//! `tests/flight/fixed_wing.rs`, `tests/flight/ground.rs`, `tests/protocol/control.rs`,
+//! `tests/flight/fixed_wing/`, `tests/flight/ground.rs`, `tests/protocol/control.rs`,
 //! `tests/flight/validation.rs`) assert on the same rows, so the report and the
 //! test suite cannot disagree.
 //!

@@ -45,6 +45,16 @@ fn command(world: &mut World, ep: &mut Endpoint, cmd: MavCmd, p: [f32; 7]) -> Ma
 fn homes_takeoffs_and_targets_outside_the_world_are_denied() {
     let mut w = world_of(&["quad:1"]);
     let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    homes_outside_the_world_are_denied(&mut w, &mut ep);
+    takeoff_to_an_impossible_altitude_is_denied(&mut w, &mut ep);
+    run_for(&mut w, 8.0);
+    a_global_target_outside_the_world_is_ignored(&mut w, &mut ep);
+    core_commands_refuse_the_same_values(&mut w);
+}
+
+/// A home at an impossible latitude, longitude or altitude is denied and
+/// leaves home unchanged; one nearby is accepted.
+fn homes_outside_the_world_are_denied(w: &mut World, ep: &mut Endpoint) {
     let home = w.agents[0].home_ned_m();
     use MavCmd::*;
     let nan = f32::NAN;
@@ -55,8 +65,8 @@ fn homes_takeoffs_and_targets_outside_the_world_are_denied() {
     ] {
         assert_eq!(
             command(
-                &mut w,
-                &mut ep,
+                w,
+                ep,
                 MAV_CMD_DO_SET_HOME,
                 [0.0, nan, nan, nan, lat, lon, alt]
             ),
@@ -67,18 +77,24 @@ fn homes_takeoffs_and_targets_outside_the_world_are_denied() {
     assert_eq!(w.agents[0].home_ned_m(), home, "home unchanged");
     assert_eq!(
         command(
-            &mut w,
-            &mut ep,
+            w,
+            ep,
             MAV_CMD_DO_SET_HOME,
             [0.0, nan, nan, nan, 47.3978, 8.5457, 488.0]
         ),
         MavResult::MAV_RESULT_ACCEPTED,
         "a home nearby is fine"
     );
+}
+
+/// Armed, a takeoff to 3.4e38 m is denied and one to 5 m accepted.
+fn takeoff_to_an_impossible_altitude_is_denied(w: &mut World, ep: &mut Endpoint) {
+    use MavCmd::*;
+    let nan = f32::NAN;
     assert_eq!(
         command(
-            &mut w,
-            &mut ep,
+            w,
+            ep,
             MAV_CMD_COMPONENT_ARM_DISARM,
             [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
         ),
@@ -86,8 +102,8 @@ fn homes_takeoffs_and_targets_outside_the_world_are_denied() {
     );
     assert_eq!(
         command(
-            &mut w,
-            &mut ep,
+            w,
+            ep,
             MAV_CMD_NAV_TAKEOFF,
             [0.0, 0.0, 0.0, nan, nan, nan, 3.4e38]
         ),
@@ -95,16 +111,18 @@ fn homes_takeoffs_and_targets_outside_the_world_are_denied() {
     );
     assert_eq!(
         command(
-            &mut w,
-            &mut ep,
+            w,
+            ep,
             MAV_CMD_NAV_TAKEOFF,
             [0.0, 0.0, 0.0, nan, nan, nan, 5.0]
         ),
         MavResult::MAV_RESULT_ACCEPTED
     );
-    run_for(&mut w, 8.0);
+}
+
+/// A global target at latitude 214.7° is ignored: the vehicle stays put.
+fn a_global_target_outside_the_world_is_ignored(w: &mut World, ep: &mut Endpoint) {
     let before = w.agents[0].pos_ned_m();
-    // A global target at latitude 214.7° is ignored.
     let mut out = Vec::new();
     let far = MavMessage::SET_POSITION_TARGET_GLOBAL_INT(SET_POSITION_TARGET_GLOBAL_INT_DATA {
         lat_int: 2_147_000_000,
@@ -118,13 +136,16 @@ fn homes_takeoffs_and_targets_outside_the_world_are_denied() {
     });
     w.agents[0].command(Command::SetMode(mavswarm::vehicle::FlightMode::Guided));
     ep.handle(&mut w.agents[0], &GCS, &far, 0, &mut out);
-    run_for(&mut w, 3.0);
+    run_for(w, 3.0);
     let after = w.agents[0].pos_ned_m();
     assert!(
         (after - before).xy().norm() < 1.0,
         "stayed put: {before} → {after}"
     );
-    // Core commands refuse the same values whatever the edge.
+}
+
+/// Core commands refuse the same values whatever the edge.
+fn core_commands_refuse_the_same_values(w: &mut World) {
     let a = &mut w.agents[0];
     assert_eq!(
         a.command(Command::Reposition {

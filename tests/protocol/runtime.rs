@@ -8,8 +8,9 @@ use std::time::Duration;
 
 use mavswarm::link::codec::decode;
 use mavswarm::scenario::Scenario;
+use mavswarm::sim::control::ClockState;
 use mavswarm::sim::control::{SpawnRequest, TeleportRequest, VehicleRef};
-use mavswarm::sim::{Control, ControlError, RunOptions, Runner};
+use mavswarm::sim::{Control, ControlError, ControlHandle, RunOptions, Runner};
 
 fn scenario(gcs: SocketAddr, api: SocketAddr) -> Scenario {
     let mut s = Scenario::from_fleet_args(&["quad:2".to_string()], std::path::Path::new("."))
@@ -38,13 +39,36 @@ async fn pause_step_spawn_remove_reset_through_the_control_handle() {
     runner.set_announcer(Box::new(move |line| {
         sink.lock().unwrap().push(line.to_string());
     }));
-    let lines = || announced.lock().unwrap().clone();
     let c = runner.control();
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let run = tokio::spawn(runner.run(RunOptions::default(), async {
         let _ = stop_rx.await;
     }));
 
+    let after = pause_step_and_speed(&c).await;
+    spawn_reports_and_announces(&c, &announced).await;
+    teleport_moves_and_refuses_below_ground(&c).await;
+    remove_drops_and_announces(&c, &announced).await;
+    reset_restores_the_scenario_fleet(&c, &announced).await;
+    stop_tx.send(()).unwrap();
+    let report = run.await.unwrap();
+    assert_eq!(report.ticks, after.ticks, "ticks are summed over the reset");
+    assert!(report.tx_frames > report.tx_datagrams, "frames are packed");
+
+    one_datagram_holds_several_frames(&gcs);
+}
+
+/// The announced lines so far.
+fn lines(announced: &Announced) -> Vec<String> {
+    announced.lock().unwrap().clone()
+}
+
+/// The runner's announcer's lines.
+type Announced = std::sync::Arc<std::sync::Mutex<Vec<String>>>;
+
+/// Pause stops the clock, a step runs exactly its ticks, bad steps and
+/// speeds are refused; the clock after the step.
+async fn pause_step_and_speed(c: &ControlHandle) -> ClockState {
     let paused = c.call(Control::Pause).await.unwrap();
     assert!(paused.paused);
     let before = c.call(Control::Clock).await.unwrap();
@@ -65,7 +89,13 @@ async fn pause_step_spawn_remove_reset_through_the_control_handle() {
         Err(ControlError::BadRequest(_))
     ));
     assert_eq!(c.call(|r| Control::Speed(4.0, r)).await.unwrap().speed, 4.0);
+    after
+}
 
+/// A spawned vehicle gets the next ID and sysid and bound ports, and is
+/// announced in the start-up line's format; an unknown airframe is refused.
+async fn spawn_reports_and_announces(c: &ControlHandle, announced: &Announced) {
+    let lines = || lines(announced);
     let info = c
         .call(|r| {
             Control::Spawn(
@@ -112,6 +142,10 @@ async fn pause_step_spawn_remove_reset_through_the_control_handle() {
         .await,
         Err(ControlError::BadRequest(_))
     ));
+}
+
+/// A teleport moves the vehicle; one below the ground is refused.
+async fn teleport_moves_and_refuses_below_ground(c: &ControlHandle) {
     let v3 = VehicleRef {
         network: 0,
         sysid: 3,
@@ -139,6 +173,11 @@ async fn pause_step_spawn_remove_reset_through_the_control_handle() {
         Err(ControlError::BadRequest(_))
     ));
     assert_eq!(c.call(Control::Vehicles).await.unwrap().len(), 3);
+}
+
+/// A removed vehicle is gone (a second remove is not found) and announced.
+async fn remove_drops_and_announces(c: &ControlHandle, announced: &Announced) {
+    let lines = || lines(announced);
     c.call(|r| {
         Control::Remove(
             VehicleRef {
@@ -170,7 +209,12 @@ async fn pause_step_spawn_remove_reset_through_the_control_handle() {
         .collect();
     assert_eq!(sysids, [2, 3]);
     assert_eq!(lines().last().unwrap(), "removed vehicle 0 sysid 1");
+}
 
+/// A reset brings back the scenario's fleet: the spawned vehicle dropped,
+/// vehicle 0 back, both announced.
+async fn reset_restores_the_scenario_fleet(c: &ControlHandle, announced: &Announced) {
+    let lines = || lines(announced);
     let reset = c.call(Control::Reset).await.unwrap();
     assert_eq!((reset.ticks, reset.vehicles), (0, 2));
     let sysids: Vec<u8> = c
@@ -189,13 +233,10 @@ async fn pause_step_spawn_remove_reset_through_the_control_handle() {
         l[3].starts_with("vehicle 0 sysid 1 type quadrotor "),
         "{l:?}"
     );
+}
 
-    stop_tx.send(()).unwrap();
-    let report = run.await.unwrap();
-    assert_eq!(report.ticks, after.ticks, "ticks are summed over the reset");
-    assert!(report.tx_frames > report.tx_datagrams, "frames are packed");
-
-    // One datagram holds several frames of one tick.
+/// One datagram of the GCS link holds several frames of one tick.
+fn one_datagram_holds_several_frames(gcs: &UdpSocket) {
     gcs.set_nonblocking(true).unwrap();
     let mut buf = [0u8; 65_536];
     let mut most = 0;

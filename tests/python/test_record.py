@@ -2,7 +2,7 @@
 
 Until `run --record` exists (phase 2 of the issue), the tlog comes from the
 recorder itself: the Rust test `pymavlink_reads_the_tlog` in
-tests/protocol/record.rs writes 30 s of a synthetic two-vehicle flight with the
+tests/protocol/record/ writes 30 s of a synthetic two-vehicle flight with the
 `record` module and reads it back with this Python's pymavlink
 (MAVSWARM_PYTHON): one HEARTBEAT per simulated second, stamps from the
 scenario epoch, GLOBAL_POSITION_INT matching the truth CSV. This test runs

@@ -10,7 +10,27 @@ use super::*;
 fn a_scenario_mission_is_counted_tracked_and_plotted() {
     let dir = temp_dir("scenario-mission");
     let run = batch_run(&four_mission_scenario(&dir), &dir, "200");
-    let summary = read_summary(&run).unwrap();
+    let summary = missions_are_counted_and_announced(&run);
+    legs_give_a_tracking_error(&run, &summary);
+    // vehicles.csv and `mavswarm summary` say the same.
+    let csv = std::fs::read_to_string(run.join("vehicles.csv")).unwrap();
+    assert!(csv.lines().nth(1).unwrap().contains(",6,6,1,"), "{csv}");
+    let out = mavswarm(&["summary".as_ref(), run.as_os_str()]);
+    let table = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        table.contains("6/6 done") && table.contains("4/4 done"),
+        "{table}"
+    );
+    assert!(table.contains("mission "), "per-mode line: {table}");
+
+    plot_layout_shows_every_track(&dir, &run);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Every vehicle's mission items counted and reached, and its upload
+/// announced with the items and waypoints; the summary.
+fn missions_are_counted_and_announced(run: &Path) -> mavswarm::record::RunSummary {
+    let summary = read_summary(run).unwrap();
     let items: Vec<_> = summary
         .vehicles
         .iter()
@@ -34,7 +54,7 @@ fn a_scenario_mission_is_counted_tracked_and_plotted() {
             ("boat", 5, 5, true),
         ]
     );
-    let events = read_events(&run).unwrap();
+    let events = read_events(run).unwrap();
     for v in &summary.vehicles {
         let uploaded = events.iter().find_map(|e| match &e.event {
             EventRecord::MissionUploaded {
@@ -49,8 +69,12 @@ fn a_scenario_mission_is_counted_tracked_and_plotted() {
             v.sysid
         );
     }
-    // The legs count: a non-zero tracking error in mission mode, and the
-    // cross-track column filled on them.
+    summary
+}
+
+/// The legs count: a non-zero tracking error in mission mode, and the
+/// cross-track column filled on them.
+fn legs_give_a_tracking_error(run: &Path, summary: &mavswarm::record::RunSummary) {
     for sysid in [1u8, 2] {
         let v = &summary.vehicles[usize::from(sysid) - 1];
         let mission = &v.tracking_by_mode["mission"];
@@ -60,7 +84,7 @@ fn a_scenario_mission_is_counted_tracked_and_plotted() {
         );
         assert!(v.max_tracking_error_m.unwrap() > 0.0);
         let t =
-            TruthTable::parse(&std::fs::read_to_string(truth_path(&run, sysid)).unwrap()).unwrap();
+            TruthTable::parse(&std::fs::read_to_string(truth_path(run, sysid)).unwrap()).unwrap();
         let (mode, cross, seq) = (
             t.column("mode").unwrap(),
             t.numbers("cross_track_m"),
@@ -80,20 +104,12 @@ fn a_scenario_mission_is_counted_tracked_and_plotted() {
             "{sysid}: mission_seq"
         );
     }
-    // vehicles.csv and `mavswarm summary` say the same.
-    let csv = std::fs::read_to_string(run.join("vehicles.csv")).unwrap();
-    assert!(csv.lines().nth(1).unwrap().contains(",6,6,1,"), "{csv}");
-    let out = mavswarm(&["summary".as_ref(), run.as_os_str()]);
-    let table = String::from_utf8(out.stdout).unwrap();
-    assert!(
-        table.contains("6/6 done") && table.contains("4/4 done"),
-        "{table}"
-    );
-    assert!(table.contains("mission "), "per-mode line: {table}");
+}
 
-    // The plot: per-vehicle maps (a 700 m plane circuit and 20 m loops),
-    // each track at least a tenth of its panel, waypoints in, colours
-    // kept whatever --vehicles selects.
+/// The plot: per-vehicle maps (a 700 m plane circuit and 20 m loops),
+/// each track at least a tenth of its panel, waypoints in, colours kept
+/// whatever --vehicles selects.
+fn plot_layout_shows_every_track(dir: &Path, run: &Path) {
     let layout = |extra: &[&str]| -> serde_json::Value {
         let (png, json) = (dir.join("p.png"), dir.join("layout.json"));
         let mut args: Vec<&std::ffi::OsStr> = vec![
@@ -152,7 +168,6 @@ fn a_scenario_mission_is_counted_tracked_and_plotted() {
     );
     let only3 = layout(&["--vehicles", "3"]);
     assert_eq!(only3["tracks"][0]["colour"], all["tracks"][2]["colour"]);
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// Issue 23: a vehicle that never arms never has a target: its target

@@ -39,8 +39,16 @@ fn a_recording_has_the_documented_layout_and_reads_back() {
         ]
     );
 
-    // tlog: stamps are the epoch plus simulated time; frames parse.
-    let bytes = std::fs::read(tlog_path(&dir, 1)).unwrap();
+    tlog_stamps_and_frames(&dir);
+    truth_shows_the_climb(&dir);
+    events_in_order(&dir);
+    summary_agrees_with_the_report(&dir, &report);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// tlog: stamps are the epoch plus simulated time; frames parse.
+fn tlog_stamps_and_frames(dir: &Path) {
+    let bytes = std::fs::read(tlog_path(dir, 1)).unwrap();
     let (records, used) = read_records(&bytes);
     assert_eq!(used, bytes.len());
     assert_eq!(records.len(), 13 + 121, "13 HEARTBEATs and 121 positions");
@@ -64,16 +72,20 @@ fn a_recording_has_the_documented_layout_and_reads_back() {
         }
     }
     assert_eq!(heartbeats, 13);
+}
 
-    // Truth: a commanded 10 m climb shows in pos_d_m.
-    let truth = TruthTable::parse(&std::fs::read_to_string(truth_path(&dir, 2)).unwrap()).unwrap();
+/// Truth: a commanded 10 m climb shows in pos_d_m.
+fn truth_shows_the_climb(dir: &Path) {
+    let truth = TruthTable::parse(&std::fs::read_to_string(truth_path(dir, 2)).unwrap()).unwrap();
     assert_eq!(truth.rows.len(), 121);
     let d = truth.numbers("pos_d_m");
     assert_eq!(d[0], Some(0.0));
     assert_eq!(d[120], Some(-10.0));
+}
 
-    // Events: in order, with non-decreasing times.
-    let events = read_events(&dir).unwrap();
+/// Events: in order, with non-decreasing times.
+fn events_in_order(dir: &Path) {
+    let events = read_events(dir).unwrap();
     let of_1: Vec<&EventRecord> = events
         .iter()
         .filter(|e| e.sysid == 1)
@@ -83,9 +95,11 @@ fn a_recording_has_the_documented_layout_and_reads_back() {
     assert_eq!(of_1[2], &EventRecord::Arm);
     assert_eq!(of_1.last(), Some(&&EventRecord::Disarm));
     assert!(events.windows(2).all(|w| w[0].t_s <= w[1].t_s));
+}
 
-    // Summary: file and report agree; the figures of vehicle 2.
-    let summary = read_summary(&dir).unwrap();
+/// Summary: file and report agree; the figures of vehicle 2.
+fn summary_agrees_with_the_report(dir: &Path, report: &mavswarm::record::RecordReport) {
+    let summary = read_summary(dir).unwrap();
     assert_eq!(summary, report.summary);
     let v = &summary.vehicles[1];
     assert_eq!(
@@ -114,7 +128,6 @@ fn a_recording_has_the_documented_layout_and_reads_back() {
     );
     let csv = std::fs::read_to_string(dir.join("vehicles.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3);
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

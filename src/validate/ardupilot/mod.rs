@@ -34,13 +34,12 @@
 
 use super::Check;
 use crate::math::Real;
-use crate::vehicle::{Command, FlightMode, Outcome, Setpoint};
 use crate::world::World;
 
 /// The measured flight, as copied from the reference-flights folder
 /// (20 Hz of sim time).
 pub const REFERENCE_CSV: &str =
-    include_str!("../../assets/reference-flights/ardupilot_copter_4.8_guided_speedup1.csv");
+    include_str!("../../../assets/reference-flights/ardupilot_copter_4.8_guided_speedup1.csv");
 
 /// The citation the data's README asks for.
 pub const CITATION: &str = "ArduCopter 4.8.0-dev SITL, upstream commit \
@@ -306,6 +305,7 @@ pub fn world_untuned() -> World {
     w
 }
 
+/// The distance between two NED points, m.
 fn dist(p: [Real; 3], q: [Real; 3]) -> Real {
     ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
 }
@@ -314,112 +314,6 @@ fn dist(p: [Real; 3], q: [Real; 3]) -> Real {
 /// it as the reference was measured.
 pub fn fly() -> ApFlight {
     fly_world(world())
-}
-
-/// Flies the procedure with vehicle 0 of `w` (for tuning experiments).
-pub fn fly_world(mut w: World) -> ApFlight {
-    let mut f = ApFlight {
-        arm_to_9_5_s: Real::INFINITY,
-        takeoff_settled_s: Real::INFINITY,
-        within_s: [Real::INFINITY; 4],
-        move_settled_s: Real::INFINITY,
-        land_to_disarm_s: Real::INFINITY,
-        ..ApFlight::default()
-    };
-    let _ = w.agents[0].command(Command::SetMode(FlightMode::Guided));
-    if w.agents[0].command(Command::Arm) != Outcome::Accepted {
-        return f;
-    }
-    let _ = w.agents[0].command(Command::Takeoff {
-        alt_rel_m: Some(TAKEOFF_ALT_M),
-    });
-    fly_climb(&mut w, &mut f);
-    fly_move(&mut w, &mut f);
-    fly_land(&mut w, &mut f);
-    f
-}
-
-/// Vehicle 0's position and velocity, NED.
-fn pos_vel(w: &World) -> ([Real; 3], [Real; 3]) {
-    let a = &w.agents[0];
-    let (p, v) = (a.pos_ned_m(), a.vel_ned_mps());
-    ([p.x, p.y, p.z], [v.x, v.y, v.z])
-}
-
-/// The ticks of `s` seconds of `w`.
-fn ticks(w: &World, s: Real) -> usize {
-    (s / w.dt_s()).round() as usize
-}
-
-/// Steps 1–2: climb until settled, then 2 s.
-fn fly_climb(w: &mut World, f: &mut ApFlight) {
-    let t_arm = w.time_s();
-    let mut settled_at = None;
-    for _ in 0..ticks(w, 60.0) {
-        w.step();
-        let (p, v) = pos_vel(w);
-        let t = w.time_s() - t_arm;
-        if -p[2] >= 9.5 && !f.arm_to_9_5_s.is_finite() {
-            f.arm_to_9_5_s = t;
-        }
-        if settled_at.is_none() && (p[2] + TAKEOFF_ALT_M).abs() < 0.3 && v[2].abs() < 0.2 {
-            f.takeoff_settled_s = t;
-            settled_at = Some(w.time_s());
-        }
-        if settled_at.is_some_and(|s| w.time_s() - s >= 2.0) {
-            break;
-        }
-    }
-}
-
-/// Steps 3–4: the step to [`TARGET_NED_M`], until settled, then 5 s.
-fn fly_move(w: &mut World, f: &mut ApFlight) {
-    let sp = Setpoint {
-        pos_ned_m: TARGET_NED_M.map(Some),
-        ..Setpoint::default()
-    };
-    let _ = w.agents[0].command(Command::Setpoint(sp));
-    let t_cmd = w.time_s();
-    let mut settled_at = None;
-    for _ in 0..ticks(w, 60.0) {
-        w.step();
-        let (p, v) = pos_vel(w);
-        let t = w.time_s() - t_cmd;
-        f.track.push((t, p));
-        let d = dist(p, TARGET_NED_M);
-        for (i, r) in [5.0, 1.0, 0.5, 0.2].into_iter().enumerate() {
-            if d < r && !f.within_s[i].is_finite() {
-                f.within_s[i] = t;
-            }
-        }
-        let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-        if settled_at.is_none() && d < 0.2 && speed < 0.1 {
-            f.move_settled_s = t;
-            settled_at = Some(w.time_s());
-        }
-        f.overshoot_m = f.overshoot_m.max(p[0] - TARGET_NED_M[0]);
-        f.peak_speed_mps = f.peak_speed_mps.max(v[0].hypot(v[1]));
-        let (_, pitch, _) = w.agents[0].attitude().euler_angles();
-        f.peak_pitch_deg = f.peak_pitch_deg.max(pitch.to_degrees().abs());
-        f.max_cross_track_m = f.max_cross_track_m.max(p[1].abs());
-        f.max_alt_err_m = f.max_alt_err_m.max((p[2] - TARGET_NED_M[2]).abs());
-        if settled_at.is_some_and(|s| w.time_s() - s >= 5.0) {
-            break;
-        }
-    }
-}
-
-/// Step 5: land, until disarmed.
-fn fly_land(w: &mut World, f: &mut ApFlight) {
-    let _ = w.agents[0].command(Command::SetMode(FlightMode::Land));
-    let t_land = w.time_s();
-    for _ in 0..ticks(w, 120.0) {
-        w.step();
-        if !w.agents[0].armed() {
-            f.land_to_disarm_s = w.time_s() - t_land;
-            break;
-        }
-    }
 }
 
 /// RMS of the 3-D difference between the model's move and the
@@ -505,114 +399,8 @@ pub fn checks(f: &ApFlight) -> Vec<Check> {
     ));
     out
 }
+mod procedure;
+mod report;
 
-/// The side-by-side table: each milestone of the reference and of the
-/// model, their ratio, the limit and the verdict.
-pub fn markdown(f: &ApFlight, untuned: &ApFlight) -> String {
-    let mut out = String::from("## ArduPilot reference flight\n\n");
-    out.push_str(&format!(
-        "The procedure of [F1](references.md#f1) ({CITATION}): GUIDED, arm, take off to 10 m, \
-         settle and wait 2 s, one position setpoint to (20, 0, −10) m NED, settle and wait 5 s, \
-         LAND until disarmed; flown again with the ArduPilot-flavoured `quad` on a headless World, \
-         with the ArduPilot flavour's default tuning of its position controller (`scenario::ARDUPILOT_MULTIROTOR_TUNING`) \
-         and, for comparison only, with the `quad`'s own gains.\n\n"
-    ));
-    out.push_str(
-        "| milestone | ArduCopter SITL | model (ArduPilot tuning) | ratio | limit | result | model (own gains) |\n",
-    );
-    out.push_str("|---|---|---|---|---|---|---|\n");
-    out.push_str(&milestone_rows(f, untuned));
-    let reference = reference_track();
-    out.push_str(&rms_row(f, untuned, &reference));
-    out.push_str(&differences(f, &reference));
-    out
-}
-
-/// One table row per milestone: the reference, the model under the
-/// flavour's tuning (against the limit) and under the quad's own gains.
-fn milestone_rows(f: &ApFlight, untuned: &ApFlight) -> String {
-    let mut out = String::new();
-    for (name, unit, want, get, limit) in MILESTONES {
-        let got = get(f);
-        let own = get(untuned);
-        out.push_str(&format!(
-            "| {name} | {} {unit} | {} {unit} | {} | {} | {} | {} {unit} ({}) |\n",
-            super::num(*want),
-            super::num(got),
-            super::num(got / want),
-            limit.text(unit),
-            if limit.pass(got, *want) {
-                "pass"
-            } else {
-                "**FAIL**"
-            },
-            super::num(own),
-            if limit.pass(own, *want) {
-                "within"
-            } else {
-                "outside"
-            }
-        ));
-    }
-    out
-}
-
-/// The row of the RMS position difference over the move, both flights
-/// against `reference`.
-fn rms_row(f: &ApFlight, untuned: &ApFlight, reference: &[(Real, [Real; 3])]) -> String {
-    let mut out = String::new();
-    let rms = move_rms_m(&f.track, reference);
-    let own = move_rms_m(&untuned.track, reference);
-    out.push_str(&format!(
-        "| RMS position difference over the move (commands aligned) | — | {} m | — | ≤ {} m | {} | {} m |\n",
-        super::num(rms),
-        super::num(MOVE_RMS_LIMIT_M),
-        if rms <= MOVE_RMS_LIMIT_M {
-            "pass"
-        } else {
-            "**FAIL**"
-        },
-        super::num(own),
-    ));
-    out
-}
-
-/// The paragraph on where the model's move differs from `reference`.
-fn differences(f: &ApFlight, reference: &[(Real, [Real; 3])]) -> String {
-    let mut out = String::new();
-    let (shift, at) = best_shift(&f.track, reference);
-    let model_at = |t: Real| {
-        f.track
-            .iter()
-            .find(|s| s.0 >= t)
-            .or(f.track.last())
-            .map_or(Real::NAN, |s| s.1[0])
-    };
-    let ref_at = |t: Real| {
-        reference
-            .iter()
-            .find(|s| s.0 >= t)
-            .map_or(Real::NAN, |s| s.1[0])
-    };
-    let (worst_t, worst) = reference
-        .iter()
-        .map(|(t, p)| (*t, model_at(*t) - p[0]))
-        .fold(
-            (0.0, 0.0),
-            |a: (Real, Real), b| if b.1.abs() > a.1.abs() { b } else { a },
-        );
-    out.push_str(&format!(
-        "\nWhere the model differs: ArduCopter starts the move on a jerk-limited S-curve, the \
-         model at its acceleration limit at once, so 1.5 s after the command the model is {} m \
-         further north; the largest difference is {} m (model − ArduCopter) at {} s. No time \
-         shift within ± 2 s aligns them better than {} m RMS (at {} s). ArduCopter's 0.4 m \
-         overshoot creeps back over about 8 s; the model's returns at once, so the settling \
-         times agree only through the tuning.\n",
-        super::num(model_at(1.5) - ref_at(1.5)),
-        super::num(worst),
-        super::num(worst_t),
-        super::num(at),
-        super::num(shift),
-    ));
-    out
-}
+pub use procedure::fly_world;
+pub use report::markdown;
