@@ -23,7 +23,7 @@ def test_pymavlink_reads_a_recorded_tlog():
     profile = [] if "/debug/" in binary() else ["--release"]
     env = dict(os.environ, MAVSWARM_PYTHON=sys.executable)
     r = subprocess.run(
-        ["cargo", "test", *profile, "--test", "protocol", "--", "--exact", "record::pymavlink_reads_the_tlog"],
+        ["cargo", "test", *profile, "--test", "protocol", "--", "--exact", "record::writers::pymavlink_reads_the_tlog"],
         cwd=ROOT,
         env=env,
         capture_output=True,
@@ -31,5 +31,5 @@ def test_pymavlink_reads_a_recorded_tlog():
         timeout=600,
     )
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "test record::pymavlink_reads_the_tlog ... ok" in r.stdout, r.stdout
+    assert "test record::writers::pymavlink_reads_the_tlog ... ok" in r.stdout, r.stdout
     assert "1 passed" in r.stdout, r.stdout

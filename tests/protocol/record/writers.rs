@@ -251,7 +251,7 @@ fn kill_9_leaves_files_readable_up_to_their_last_record() {
     let mut child = Command::new(std::env::current_exe().unwrap())
         .args([
             "--exact",
-            "record::kill_9_child_records_until_killed",
+            "record::writers::kill_9_child_records_until_killed",
             "--ignored",
             "--nocapture",
         ])
