@@ -9,6 +9,7 @@
 // criterion_group! generates an undocumented public function.
 #![allow(missing_docs)]
 
+use mavswarm::link::ids::{ComponentId, SystemId};
 use std::net::{SocketAddr, UdpSocket};
 use std::time::Instant;
 
@@ -57,7 +58,7 @@ fn bench(c: &mut Criterion) {
                 g.bench_function(name, |b| {
                     b.iter(|| {
                         for _ in 0..frames {
-                            link.send(1, 1, &attitude);
+                            link.send(SystemId::MIN, ComponentId::AUTOPILOT1, &attitude);
                         }
                         link.flush();
                     });

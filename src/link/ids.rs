@@ -67,10 +67,23 @@ impl LinkIndex {
     pub const GCS: Self = Self(0);
     /// The API link (MAVSDK, pymavlink programs).
     pub const API: Self = Self(1);
+    /// Both links, in index order (GCS, API).
+    pub const ALL: [Self; 2] = [Self::GCS, Self::API];
+
+    /// Link `index`, or `None` past the API link (1).
+    pub const fn new(index: usize) -> Option<Self> {
+        if index < 2 { Some(Self(index)) } else { None }
+    }
 
     /// The index into a vehicle's `[link; 2]` (0 or 1).
     pub const fn get(self) -> usize {
         self.0
+    }
+
+    /// The index as a byte (the MAVLink 2 signature's link ID).
+    pub const fn byte(self) -> u8 {
+        // 0 or 1: never truncated.
+        self.0 as u8
     }
 }
 

@@ -33,6 +33,7 @@
 //! latency lasts 50 ms of wall time, a bandwidth is bytes per simulated
 //! second, and while the clock is paused delayed datagrams wait.
 
+use crate::link::ids::LinkIndex;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -58,10 +59,10 @@ pub const MAX_DELAYED: usize = 4_096;
 /// other ChaCha8 streams of the same seed.
 const LINK_STREAM: u64 = 1 << 61;
 
-/// The ChaCha8 stream of a vehicle's link (`link` 0 GCS, 1 API) in one
+/// The ChaCha8 stream of a vehicle's link (`link` GCS or API) in one
 /// direction (`up` to the vehicle).
-pub fn channel_stream(vehicle: u32, link: usize, up: bool) -> u64 {
-    LINK_STREAM | (u64::from(vehicle) << 2) | ((link as u64 & 1) << 1) | u64::from(up)
+pub fn channel_stream(vehicle: u32, link: LinkIndex, up: bool) -> u64 {
+    LINK_STREAM | (u64::from(vehicle) << 2) | (u64::from(link.byte()) << 1) | u64::from(up)
 }
 
 /// A Gilbert–Elliott burst-loss chain. The mean burst (run of the bad
@@ -362,12 +363,12 @@ pub enum LinkChoice {
 }
 
 impl LinkChoice {
-    /// True when it includes link `index` (0 GCS, 1 API).
-    pub fn includes(self, index: usize) -> bool {
+    /// True when it includes link `index`.
+    pub fn includes(self, index: LinkIndex) -> bool {
         match self {
             Self::Both => true,
-            Self::Gcs => index == 0,
-            Self::Api => index == 1,
+            Self::Gcs => index == LinkIndex::GCS,
+            Self::Api => index == LinkIndex::API,
         }
     }
 }
@@ -487,7 +488,7 @@ impl ImpairmentSpec {
             }
         }
         let perfect = [ChannelConfig::default(); 2];
-        Ok([0, 1].map(|l| {
+        Ok(LinkIndex::ALL.map(|l| {
             if self.links.includes(l) {
                 dirs
             } else {
@@ -526,14 +527,14 @@ pub struct LinkImpairment {
 }
 
 impl LinkImpairment {
-    /// Link `link` (0 GCS, 1 API) of vehicle `vehicle` (its stable index)
+    /// Link `link` of vehicle `vehicle` (its stable index)
     /// with `channels` (`[up, down]`) in a scenario seeded with `seed`.
     pub fn new(
         channels: [ChannelConfig; 2],
         outages: Vec<Outage>,
         seed: u64,
         vehicle: u32,
-        link: usize,
+        link: LinkIndex,
     ) -> Self {
         Self {
             up: Channel::new(channels[0], seed, channel_stream(vehicle, link, true)),
@@ -613,7 +614,7 @@ impl ImpairmentPlan {
 
     /// The outages of link `link` of scenario vehicle `index` (`None`:
     /// spawned, which gets the outages that name no vehicles).
-    pub fn outages_of(&self, index: Option<usize>, link: usize) -> Vec<Outage> {
+    pub fn outages_of(&self, index: Option<usize>, link: LinkIndex) -> Vec<Outage> {
         self.outages
             .iter()
             .filter(|o| o.links.includes(link))
@@ -629,9 +630,15 @@ impl ImpairmentPlan {
     /// The impairment of link `link` of the vehicle with stable ID `id`
     /// (scenario index `index`, `None` when spawned) in a world seeded
     /// with `seed`.
-    pub fn link(&self, index: Option<usize>, id: u32, link: usize, seed: u64) -> LinkImpairment {
+    pub fn link(
+        &self,
+        index: Option<usize>,
+        id: u32,
+        link: LinkIndex,
+        seed: u64,
+    ) -> LinkImpairment {
         LinkImpairment::new(
-            self.channels(index)[link],
+            self.channels(index)[link.get()],
             self.outages_of(index, link),
             seed,
             id,
@@ -645,7 +652,7 @@ mod tests {
     use super::*;
 
     fn ch(cfg: ChannelConfig) -> Channel {
-        Channel::new(cfg, 42, channel_stream(0, 1, true))
+        Channel::new(cfg, 42, channel_stream(0, LinkIndex::API, true))
     }
 
     const N: usize = 200_000;
@@ -792,7 +799,7 @@ mod tests {
             }],
             7,
             3,
-            0,
+            LinkIndex::GCS,
         );
         for k in 0..2000 {
             let t = k as f64 * 0.01;
@@ -827,12 +834,12 @@ mod tests {
                 .map(|k| c.offer(k as f64 * 0.02, 60, false))
                 .collect::<Vec<_>>()
         };
-        let a = run(5, channel_stream(2, 0, false));
-        assert_eq!(a, run(5, channel_stream(2, 0, false)));
-        assert_ne!(a, run(6, channel_stream(2, 0, false)));
-        assert_ne!(a, run(5, channel_stream(2, 0, true)));
-        assert_ne!(a, run(5, channel_stream(2, 1, false)));
-        assert_ne!(a, run(5, channel_stream(3, 0, false)));
+        let a = run(5, channel_stream(2, LinkIndex::GCS, false));
+        assert_eq!(a, run(5, channel_stream(2, LinkIndex::GCS, false)));
+        assert_ne!(a, run(6, channel_stream(2, LinkIndex::GCS, false)));
+        assert_ne!(a, run(5, channel_stream(2, LinkIndex::GCS, true)));
+        assert_ne!(a, run(5, channel_stream(2, LinkIndex::API, false)));
+        assert_ne!(a, run(5, channel_stream(3, LinkIndex::GCS, false)));
     }
 
     #[test]

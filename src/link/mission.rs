@@ -32,7 +32,7 @@ use mavlink::MavHeader;
 use crate::env::geodesy::LocalFrame;
 use crate::link::LinkSel;
 use crate::link::dialect::*;
-use crate::link::ids::reply_target;
+use crate::link::ids::{LinkIndex, reply_target};
 use crate::link::mission_items::{
     DecodeError, WireItem, item_from_float, item_from_int, item_to_float, item_to_int, mav_type_of,
     mission_type_of, wire_of,
@@ -71,7 +71,7 @@ struct Upload {
     kind: MissionType,
     count: u16,
     items: Vec<MissionItem>,
-    link: usize,
+    link: LinkIndex,
     peer_sys: u8,
     peer_comp: u8,
     last_request_s: Real,
@@ -214,7 +214,7 @@ impl MissionProtocol {
         frame: &LocalFrame,
         header: &MavHeader,
         msg: &MavMessage,
-        link: usize,
+        link: LinkIndex,
         out: &mut Vec<(LinkSel, MavMessage)>,
     ) -> bool {
         let reply = LinkSel::Only(link);
@@ -315,7 +315,7 @@ impl MissionProtocol {
         agent: &mut Agent,
         header: &MavHeader,
         c: &MISSION_COUNT_DATA,
-        link: usize,
+        link: LinkIndex,
         out: &mut Vec<(LinkSel, MavMessage)>,
     ) {
         let reply = LinkSel::Only(link);
@@ -422,7 +422,7 @@ impl MissionProtocol {
         header: &MavHeader,
         mission_type: MavMissionType,
         item: Result<WireItem, (u16, DecodeError)>,
-        link: usize,
+        link: LinkIndex,
         out: &mut Vec<(LinkSel, MavMessage)>,
     ) {
         let reply = LinkSel::Only(link);

@@ -22,6 +22,7 @@ use std::sync::{Arc, Mutex, RwLock};
 use mavlink::{MAVLinkMessageRaw, MAVLinkV2MessageRaw, MavHeader};
 
 use crate::link::dialect::{MavMessage, SETUP_SIGNING_DATA};
+use crate::link::ids::{LinkIndex, SystemId};
 
 /// The MAVLink 2 incompatibility flag of a signed frame.
 const IFLAG_SIGNED: u8 = 0x01;
@@ -202,7 +203,9 @@ fn wall_timestamp() -> u64 {
 
 /// One vehicle's signing state, shared by its links and their receive tasks.
 pub struct VehicleSigning {
-    sysid: u8,
+    /// `None` for a link not yet given to a vehicle
+    /// ([`VehicleSigning::unassigned`]).
+    sysid: Option<SystemId>,
     require: bool,
     /// True once a key is set: lets unsigned fleets skip the lock.
     active: AtomicBool,
@@ -234,13 +237,23 @@ pub enum SetupOutcome {
 
 impl VehicleSigning {
     /// The signing state of vehicle `sysid` under `policy`.
-    pub fn new(sysid: u8, policy: SigningPolicy) -> Arc<Self> {
+    pub fn new(sysid: SystemId, policy: SigningPolicy) -> Arc<Self> {
         Self::with_clock(sysid, policy, wall_timestamp)
     }
 
     /// As [`VehicleSigning::new`] with `clock` for the wall clock (a signing
     /// timestamp).
-    pub fn with_clock(sysid: u8, policy: SigningPolicy, clock: fn() -> u64) -> Arc<Self> {
+    pub fn with_clock(sysid: SystemId, policy: SigningPolicy, clock: fn() -> u64) -> Arc<Self> {
+        Self::build(Some(sysid), policy, clock)
+    }
+
+    /// The unsigned state of a link not yet given to a vehicle: it answers
+    /// only a SETUP_SIGNING aimed at system 0.
+    pub fn unassigned() -> Arc<Self> {
+        Self::build(None, SigningPolicy::default(), wall_timestamp)
+    }
+
+    fn build(sysid: Option<SystemId>, policy: SigningPolicy, clock: fn() -> u64) -> Arc<Self> {
         let keyed = policy.key.map(|k| Arc::new(Keyed::new(k)));
         Arc::new(Self {
             sysid,
@@ -294,7 +307,7 @@ impl VehicleSigning {
 
     /// A checker for one datagram on `link` (either: both share the replay
     /// state): takes the key and the clock once, then checks every frame.
-    pub fn checker(&self, link: usize) -> Checker {
+    pub fn checker(&self, link: LinkIndex) -> Checker {
         let keyed = self.current();
         let now = if keyed.is_some() { self.now() } else { 0 };
         let _ = link;
@@ -319,7 +332,7 @@ impl VehicleSigning {
     /// - `initial_timestamp` is not used: outgoing timestamps follow the
     ///   wall clock and never go backwards.
     pub fn setup(&self, s: &SETUP_SIGNING_DATA, from: SocketAddr, signed: bool) -> SetupOutcome {
-        if s.target_system != self.sysid {
+        if s.target_system != self.sysid.map_or(0, SystemId::get) {
             return SetupOutcome::Refused;
         }
         let current = self.current();
@@ -352,7 +365,7 @@ impl VehicleSigning {
     /// set.
     pub fn encode_append(
         &self,
-        link: usize,
+        link: LinkIndex,
         buf: &mut Vec<u8>,
         header: MavHeader,
         msg: &MavMessage,
@@ -374,9 +387,9 @@ impl VehicleSigning {
 
     /// Fills in the signature of `raw` (whose signed flag is set): the
     /// link's ID, the next timestamp and the 6 signature bytes.
-    fn sign(&self, keyed: &Keyed, link: usize, raw: &mut MAVLinkV2MessageRaw) {
+    fn sign(&self, keyed: &Keyed, link: LinkIndex, raw: &mut MAVLinkV2MessageRaw) {
         // The MAVLink link ID in outgoing signatures is the link's index.
-        *raw.signature_link_id_mut() = u8::try_from(link.min(1)).unwrap_or(1);
+        *raw.signature_link_id_mut() = link.byte();
         let ts = self.next_timestamp().to_le_bytes();
         raw.signature_timestamp_bytes_mut()
             .copy_from_slice(&ts[..mavlink::consts::v2::SIGNATURE_TIMESTAMP_SIZE]);
@@ -388,7 +401,7 @@ impl VehicleSigning {
     /// Signs the unsigned MAVLink 2 frame in `frame` (of a message whose
     /// CRC_EXTRA is `extra_crc`) in place when a key is set: the signed flag
     /// is set, the CRC recomputed and the 13 signature bytes appended.
-    pub fn sign_raw(&self, link: usize, frame: &mut Vec<u8>, extra_crc: u8) {
+    pub fn sign_raw(&self, link: LinkIndex, frame: &mut Vec<u8>, extra_crc: u8) {
         let Some(keyed) = self.current() else {
             return;
         };
@@ -445,6 +458,10 @@ mod tests {
     use super::*;
     use crate::link::dialect::HEARTBEAT_DATA;
 
+    fn sys(id: u8) -> SystemId {
+        SystemId::new(id).expect("a vehicle's system ID")
+    }
+
     #[test]
     fn hex_keys() {
         let k = SigningKey::from_hex(&"0a".repeat(32)).unwrap();
@@ -459,7 +476,7 @@ mod tests {
     fn setup_policy() {
         let local: SocketAddr = "127.0.0.1:5000".parse().unwrap();
         let remote: SocketAddr = "192.0.2.1:5000".parse().unwrap();
-        let v = VehicleSigning::new(3, SigningPolicy::default());
+        let v = VehicleSigning::new(sys(3), SigningPolicy::default());
         let mut s = SETUP_SIGNING_DATA {
             target_system: 3,
             secret_key: [7; 32],
@@ -477,7 +494,7 @@ mod tests {
         assert_eq!(v.setup(&s, local, true), SetupOutcome::Applied);
         assert_eq!(v.mode(), SigningMode::Off);
         let req = VehicleSigning::new(
-            3,
+            sys(3),
             SigningPolicy {
                 key: Some(SigningKey::new([1; 32])),
                 require: true,
@@ -493,37 +510,43 @@ mod tests {
             key: Some(SigningKey::new([b; 32])),
             require: true,
         };
-        let a = VehicleSigning::new(1, policy(1));
-        let b = VehicleSigning::new(1, policy(1));
-        let wrong = VehicleSigning::new(1, policy(2));
+        let a = VehicleSigning::new(sys(1), policy(1));
+        let b = VehicleSigning::new(sys(1), policy(1));
+        let wrong = VehicleSigning::new(sys(1), policy(2));
         let mut buf = Vec::new();
         let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
-        a.encode_append(0, &mut buf, MavHeader::default(), &hb);
+        a.encode_append(LinkIndex::GCS, &mut buf, MavHeader::default(), &hb);
         assert_eq!(buf.len(), 34);
         let raw = mavlink::MavlinkReader::new(&buf[..])
             .read_any_raw_message::<MavMessage>()
             .unwrap();
-        assert_eq!(wrong.checker(0).check(&raw), Verdict::BadSignature);
-        assert_eq!(b.checker(0).check(&raw), Verdict::Accept { signed: true });
+        assert_eq!(
+            wrong.checker(LinkIndex::GCS).check(&raw),
+            Verdict::BadSignature
+        );
+        assert_eq!(
+            b.checker(LinkIndex::GCS).check(&raw),
+            Verdict::Accept { signed: true }
+        );
         // The same frame again is a replay.
-        assert_eq!(b.checker(0).check(&raw), Verdict::BadSignature);
-        let off = VehicleSigning::new(1, SigningPolicy::default());
+        assert_eq!(b.checker(LinkIndex::GCS).check(&raw), Verdict::BadSignature);
+        let off = VehicleSigning::new(sys(1), SigningPolicy::default());
         buf.clear();
-        off.encode_append(0, &mut buf, MavHeader::default(), &hb);
+        off.encode_append(LinkIndex::GCS, &mut buf, MavHeader::default(), &hb);
         assert_eq!(buf.len(), 21);
         let raw = mavlink::MavlinkReader::new(&buf[..])
             .read_any_raw_message::<MavMessage>()
             .unwrap();
-        assert_eq!(b.checker(0).check(&raw), Verdict::Unsigned);
+        assert_eq!(b.checker(LinkIndex::GCS).check(&raw), Verdict::Unsigned);
         let optional = VehicleSigning::new(
-            1,
+            sys(1),
             SigningPolicy {
                 key: Some(SigningKey::new([1; 32])),
                 require: false,
             },
         );
         assert_eq!(
-            optional.checker(1).check(&raw),
+            optional.checker(LinkIndex::API).check(&raw),
             Verdict::Accept { signed: false }
         );
     }
@@ -542,7 +565,7 @@ mod tests {
 
     fn keyed(clock: fn() -> u64) -> Arc<VehicleSigning> {
         VehicleSigning::with_clock(
-            1,
+            sys(1),
             SigningPolicy {
                 key: Some(SigningKey::new([1; 32])),
                 require: true,
@@ -551,7 +574,7 @@ mod tests {
         )
     }
 
-    fn frame(from: &VehicleSigning, link: usize) -> (Vec<u8>, MAVLinkMessageRaw) {
+    fn frame(from: &VehicleSigning, link: LinkIndex) -> (Vec<u8>, MAVLinkMessageRaw) {
         let mut buf = Vec::new();
         let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
         from.encode_append(link, &mut buf, MavHeader::default(), &hb);
@@ -572,21 +595,30 @@ mod tests {
     fn a_frame_accepted_on_one_link_is_a_replay_on_the_other() {
         let gcs = keyed(at_now);
         let v = keyed(at_now);
-        let (_, raw) = frame(&gcs, 0);
-        assert_eq!(v.checker(0).check(&raw), Verdict::Accept { signed: true });
-        assert_eq!(v.checker(1).check(&raw), Verdict::BadSignature);
-        assert_eq!(v.checker(0).check(&raw), Verdict::BadSignature);
+        let (_, raw) = frame(&gcs, LinkIndex::GCS);
+        assert_eq!(
+            v.checker(LinkIndex::GCS).check(&raw),
+            Verdict::Accept { signed: true }
+        );
+        assert_eq!(v.checker(LinkIndex::API).check(&raw), Verdict::BadSignature);
+        assert_eq!(v.checker(LinkIndex::GCS).check(&raw), Verdict::BadSignature);
         // The next frame of the stream is fine on either link.
-        let (_, next) = frame(&gcs, 0);
-        assert_eq!(v.checker(1).check(&next), Verdict::Accept { signed: true });
+        let (_, next) = frame(&gcs, LinkIndex::GCS);
+        assert_eq!(
+            v.checker(LinkIndex::API).check(&next),
+            Verdict::Accept { signed: true }
+        );
     }
 
     #[test]
     fn setup_signing_with_the_same_key_keeps_the_replay_state() {
         let gcs = keyed(at_now);
         let v = keyed(at_now);
-        let (_, raw) = frame(&gcs, 0);
-        assert_eq!(v.checker(0).check(&raw), Verdict::Accept { signed: true });
+        let (_, raw) = frame(&gcs, LinkIndex::GCS);
+        assert_eq!(
+            v.checker(LinkIndex::GCS).check(&raw),
+            Verdict::Accept { signed: true }
+        );
         let s = SETUP_SIGNING_DATA {
             target_system: 1,
             secret_key: [1; 32],
@@ -594,14 +626,14 @@ mod tests {
         };
         let local: SocketAddr = "127.0.0.1:5000".parse().unwrap();
         assert_eq!(v.setup(&s, local, true), SetupOutcome::Applied);
-        assert_eq!(v.checker(0).check(&raw), Verdict::BadSignature);
+        assert_eq!(v.checker(LinkIndex::GCS).check(&raw), Verdict::BadSignature);
         // A new key starts anew (the old frame does not verify under it).
         let s2 = SETUP_SIGNING_DATA {
             secret_key: [2; 32],
             ..s
         };
         assert_eq!(v.setup(&s2, local, true), SetupOutcome::Applied);
-        assert_eq!(v.checker(0).check(&raw), Verdict::BadSignature);
+        assert_eq!(v.checker(LinkIndex::GCS).check(&raw), Verdict::BadSignature);
     }
 
     #[test]
@@ -609,13 +641,19 @@ mod tests {
         let liar = keyed(two_minutes_ahead);
         let honest = keyed(at_now);
         let v = keyed(at_now);
-        let (_, future) = frame(&liar, 0);
-        assert_eq!(v.checker(0).check(&future), Verdict::BadSignature);
-        let (_, ok) = frame(&honest, 0);
-        assert_eq!(v.checker(0).check(&ok), Verdict::Accept { signed: true });
+        let (_, future) = frame(&liar, LinkIndex::GCS);
+        assert_eq!(
+            v.checker(LinkIndex::GCS).check(&future),
+            Verdict::BadSignature
+        );
+        let (_, ok) = frame(&honest, LinkIndex::GCS);
+        assert_eq!(
+            v.checker(LinkIndex::GCS).check(&ok),
+            Verdict::Accept { signed: true }
+        );
         // Within the window is accepted, and still does not move the
         // vehicle's own clock.
-        let (_, mut near) = frame(&honest, 0);
+        let (_, mut near) = frame(&honest, LinkIndex::GCS);
         if let MAVLinkMessageRaw::V2(v2) = &mut near {
             let ts = (NOW + 30 * TICKS_PER_S).to_le_bytes();
             v2.signature_timestamp_bytes_mut().copy_from_slice(&ts[..6]);
@@ -623,12 +661,18 @@ mod tests {
             v2.calculate_signature(&[1; 32], &mut sig);
             v2.signature_value_mut().copy_from_slice(&sig);
         }
-        assert_eq!(v.checker(0).check(&near), Verdict::Accept { signed: true });
-        let (_, out) = frame(&v, 0);
+        assert_eq!(
+            v.checker(LinkIndex::GCS).check(&near),
+            Verdict::Accept { signed: true }
+        );
+        let (_, out) = frame(&v, LinkIndex::GCS);
         assert!(timestamp(&out) <= NOW + 1, "{}", timestamp(&out));
         // A new stream (another link ID) with a correct clock still gets in.
-        let (_, other) = frame(&honest, 1);
-        assert_eq!(v.checker(0).check(&other), Verdict::Accept { signed: true });
+        let (_, other) = frame(&honest, LinkIndex::API);
+        assert_eq!(
+            v.checker(LinkIndex::GCS).check(&other),
+            Verdict::Accept { signed: true }
+        );
     }
 
     #[test]
@@ -647,7 +691,7 @@ mod tests {
                     SetupOutcome::Applied
                 );
             }
-            let (_, raw) = frame(&v, i % 2);
+            let (_, raw) = frame(&v, LinkIndex::ALL[i % 2]);
             let ts = timestamp(&raw);
             assert!(ts >= last && ts <= TIMESTAMP_MAX, "{ts} after {last}");
             assert!(ts >= TIMESTAMP_MAX - 2, "wrapped to {ts}");
@@ -660,7 +704,7 @@ mod tests {
             &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()),
         )
         .unwrap();
-        v.sign_raw(0, &mut raw_frame, 50);
+        v.sign_raw(LinkIndex::GCS, &mut raw_frame, 50);
         let raw = mavlink::MavlinkReader::new(&raw_frame[..])
             .read_any_raw_message::<MavMessage>()
             .unwrap();

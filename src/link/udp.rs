@@ -20,9 +20,9 @@ use tokio::sync::mpsc;
 use crate::link::LinkError;
 use crate::link::codec::{Frame, decode_kept, encode_raw_command_ack};
 use crate::link::dialect::{COMMAND_ACK_DATA, MavMessage};
-use crate::link::ids::LinkIndex;
+use crate::link::ids::{ComponentId, LinkIndex, SystemId};
 use crate::link::impair::{LinkImpairment, MAX_DELAYED, Verdict};
-use crate::link::signing::{SetupOutcome, SigningMode, SigningPolicy, VehicleSigning};
+use crate::link::signing::{SetupOutcome, SigningMode, VehicleSigning};
 
 /// The socket as the runtime sees it. On Unix the reactor watches it for
 /// reading only: sends are plain non-blocking `sendto` calls, so the write
@@ -475,8 +475,8 @@ pub struct UdpLink {
         allow(dead_code)
     )]
     batched: bool,
-    /// Which link of its vehicle (0 GCS, 1 API): the signature's link ID.
-    index: usize,
+    /// Which link of its vehicle: the signature's link ID.
+    index: LinkIndex,
     /// The vehicle's signing state (shared with its other link).
     signing: Arc<VehicleSigning>,
     /// Counters.
@@ -538,8 +538,8 @@ impl UdpLink {
             ends: Vec::with_capacity(MAX_BATCH),
             frame: Vec::new(),
             batched: true,
-            index: 0,
-            signing: VehicleSigning::new(0, SigningPolicy::default()),
+            index: LinkIndex::GCS,
+            signing: VehicleSigning::unassigned(),
             counters: Arc::new(LinkCounters::default()),
             tap: Arc::default(),
             tapped: Vec::new(),
@@ -573,7 +573,7 @@ impl UdpLink {
 
     /// [`UdpLink::send`] without tapping the frame: for the copy of a
     /// message the vehicle's other link has tapped already.
-    pub fn send_untapped(&mut self, sysid: u8, compid: u8, msg: &MavMessage) {
+    pub fn send_untapped(&mut self, sysid: SystemId, compid: ComponentId, msg: &MavMessage) {
         self.skip_tap = true;
         self.send(sysid, compid, msg);
     }
@@ -581,7 +581,7 @@ impl UdpLink {
     /// This link as link `index` of a vehicle whose signing state is
     /// `signing` (call before [`UdpLink::spawn_receiver`]).
     pub fn with_signing(mut self, index: LinkIndex, signing: Arc<VehicleSigning>) -> Self {
-        self.index = index.get();
+        self.index = index;
         self.signing = signing;
         self
     }
@@ -773,10 +773,10 @@ impl UdpLink {
     /// datagrams of at most [`MAX_DATAGRAM`] bytes, on [`UdpLink::flush`]
     /// (or once [`MAX_BATCH`] datagrams are waiting). Errors are counted,
     /// never fatal.
-    pub fn send(&mut self, sysid: u8, compid: u8, msg: &MavMessage) {
+    pub fn send(&mut self, sysid: SystemId, compid: ComponentId, msg: &MavMessage) {
         let header = mavlink::MavHeader {
-            system_id: u32::from(sysid),
-            component_id: compid,
+            system_id: u32::from(sysid.get()),
+            component_id: compid.0,
             sequence: self.sequence,
         };
         let start = self.out.len();
@@ -962,11 +962,18 @@ impl UdpLink {
 
     /// Queues a COMMAND_ACK for a command ID the dialect does not know
     /// (signed when the vehicle has a key).
-    pub fn send_raw_ack(&mut self, sysid: u8, compid: u8, command: u16, result: u8, to: (u8, u8)) {
+    pub fn send_raw_ack(
+        &mut self,
+        sysid: SystemId,
+        compid: ComponentId,
+        command: u16,
+        result: u8,
+        to: (u8, u8),
+    ) {
         encode_raw_command_ack(
             &mut self.frame,
-            sysid,
-            compid,
+            sysid.get(),
+            compid.0,
             self.sequence,
             command,
             result,
@@ -1140,23 +1147,23 @@ mod tests {
 
     #[tokio::test]
     async fn raw_acks_are_signed_when_the_vehicle_has_a_key() {
-        let policy = SigningPolicy {
+        let policy = crate::link::signing::SigningPolicy {
             key: Some(SigningKey::new([5; 32])),
             require: true,
         };
         let mut l = UdpLink::bind(addr(0), addr(9))
             .unwrap()
-            .with_signing(LinkIndex::API, VehicleSigning::new(1, policy));
+            .with_signing(LinkIndex::API, VehicleSigning::new(SystemId::MIN, policy));
         assert_eq!(l.signing_mode(), SigningMode::Required);
-        l.send_raw_ack(1, 1, 400, 3, (255, 190));
+        l.send_raw_ack(SystemId::MIN, ComponentId::AUTOPILOT1, 400, 3, (255, 190));
         let frame = l.out.clone();
         assert_eq!(frame[2] & 1, 1, "signed flag");
         let raw = mavlink::MavlinkReader::new(&frame[..])
             .read_any_raw_message::<MavMessage>()
             .unwrap();
-        let peer = VehicleSigning::new(9, policy);
+        let peer = VehicleSigning::new(SystemId::new(9).expect("a system ID"), policy);
         assert_eq!(
-            peer.checker(1).check(&raw),
+            peer.checker(LinkIndex::API).check(&raw),
             Verdict::Accept { signed: true }
         );
         let d = crate::link::codec::decode(&frame);

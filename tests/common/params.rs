@@ -3,6 +3,7 @@
 use mavlink::MavHeader;
 use mavswarm::link::Endpoint;
 use mavswarm::link::dialect::*;
+use mavswarm::link::ids::LinkIndex;
 use mavswarm::world::World;
 
 pub const GCS: MavHeader = MavHeader {
@@ -29,7 +30,7 @@ pub fn set(ep: &mut Endpoint, w: &mut World, name: &str, value: f64, kind: MavPa
         &mut w.agents[0],
         &GCS,
         &param_set(name, wire, kind),
-        0,
+        LinkIndex::GCS,
         &mut out,
     );
     match out.as_slice() {

@@ -3,6 +3,7 @@
 //! the scenario keys and the monitor fault hook. Driven tick by tick
 //! through `World` (no wall clock).
 
+use mavswarm::link::ids::SystemId;
 use std::path::Path;
 
 use mavswarm::link::dialect::*;
@@ -107,7 +108,7 @@ fn takeoff(w: &mut World) {
 fn px4_critical_level_returns_and_low_only_warns() {
     // 30 % with BAT_LOW_THR 0.35: PX4 warns ("Return advised") only.
     let mut w = world("", "params = \"quad\"\nbattery_soc = 0.3");
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, *w.frame());
     assert_eq!(
         set(&mut ep, &mut w, "BAT_LOW_THR", 0.35, REAL32) as f32,
         0.35
@@ -127,7 +128,7 @@ fn px4_critical_level_returns_and_low_only_warns() {
     );
     // Critical at 35 % (COM_LOW_BAT_ACT 3: Return at critical).
     let mut w = world("", "params = \"quad\"\nbattery_soc = 0.3");
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, *w.frame());
     set(&mut ep, &mut w, "BAT_LOW_THR", 0.4, REAL32);
     set(&mut ep, &mut w, "BAT_CRIT_THR", 0.35, REAL32);
     set(&mut ep, &mut w, "COM_LOW_BAT_ACT", 3.0, INT32);
@@ -161,7 +162,7 @@ fn the_issue_scenario_scheduled_battery_returns_to_launch() {
     )
     .expect("valid scenario");
     let mut w = sc.build_world();
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Ardupilot, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Ardupilot, *w.frame());
     assert_eq!(set(&mut ep, &mut w, "BATT_LOW_MAH", 1750.0, REAL32), 1750.0);
     assert_eq!(set(&mut ep, &mut w, "BATT_FS_LOW_ACT", 2.0, INT8), 2.0);
     assert_eq!(set(&mut ep, &mut w, "BATT_CAPACITY", 5000.0, INT32), 5000.0);
@@ -180,7 +181,7 @@ fn the_issue_scenario_scheduled_battery_returns_to_launch() {
         "[spawn]\nstart_alt_m = 15.0",
         "params = \"quad\"\nflavor = \"ardupilot\"",
     );
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Ardupilot, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Ardupilot, *w.frame());
     set(&mut ep, &mut w, "BATT_CRT_VOLT", 14.8, REAL32);
     set(&mut ep, &mut w, "BATT_FS_CRT_ACT", 1.0, INT8);
     w.agents[0].set_battery_soc(0.1).unwrap();
@@ -192,7 +193,7 @@ fn the_issue_scenario_scheduled_battery_returns_to_launch() {
 #[test]
 fn ground_vehicles_drain_and_return() {
     let mut w = world("", "params = \"rover\"\nflavor = \"ardupilot\"");
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Ardupilot, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Ardupilot, *w.frame());
     set(&mut ep, &mut w, "BATT_LOW_MAH", 1000.0, REAL32);
     assert_eq!(set(&mut ep, &mut w, "BATT_FS_LOW_ACT", 1.0, INT8), 1.0);
     // Copter's Land (1) is Rover's RTL; Rover has no code 7.
@@ -237,7 +238,7 @@ fn no_drain_keeps_the_old_fixed_battery() {
 #[test]
 fn a_battery_off_fault_reads_empty_and_lands() {
     let mut w = world("[spawn]\nstart_alt_m = 10.0", "params = \"quad\"");
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, *w.frame());
     set(&mut ep, &mut w, "COM_LOW_BAT_ACT", 2.0, INT32);
     w.agents[0].set_battery_fault(Some(BatteryFault::Off));
     run_for(&mut w, 0.1);

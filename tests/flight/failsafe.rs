@@ -4,6 +4,7 @@
 //! through the runner for the paused clock), so no assertion depends on
 //! the wall clock.
 
+use mavswarm::link::ids::{LinkIndex, SystemId};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::Path;
 use std::sync::Arc;
@@ -253,7 +254,7 @@ fn parameters_per_flavor() {
     const INT8: MavParamType = MavParamType::MAV_PARAM_TYPE_INT8;
     const REAL: MavParamType = MavParamType::MAV_PARAM_TYPE_REAL32;
     let mut w = world("quad", "px4", 0.0, "disabled", 10.0);
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, *w.frame());
     assert_eq!(set(&mut ep, &mut w, "COM_DL_LOSS_T", 5.0, INT32), 5.0);
     assert_eq!(
         set(&mut ep, &mut w, "COM_DL_LOSS_T", -1.0, INT32),
@@ -292,7 +293,7 @@ fn parameters_per_flavor() {
     assert_eq!(w.agents[0].config().setpoint_timeout_s, 1.0);
 
     let mut w = world("quad", "ardupilot", 0.0, "disabled", 5.0);
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Ardupilot, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Ardupilot, *w.frame());
     assert_eq!(set(&mut ep, &mut w, "FS_GCS_TIMEOUT", 3.0, REAL), 3.0);
     assert_eq!(set(&mut ep, &mut w, "FS_GCS_ENABLE", 5.0, INT8), 5.0);
     assert_eq!(
@@ -311,7 +312,7 @@ fn parameters_per_flavor() {
 
     // A rover cannot land: Land is refused, Return taken.
     let mut w = world("rover", "px4", 0.0, "disabled", 10.0);
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, *w.frame());
     assert_eq!(set(&mut ep, &mut w, "NAV_DLL_ACT", 3.0, INT32), 0.0);
     assert_eq!(set(&mut ep, &mut w, "NAV_DLL_ACT", 2.0, INT32), 2.0);
 }
@@ -360,14 +361,14 @@ fn gcs_heartbeats_on_either_link_keep_it_up_and_the_endpoint_announces_loss() {
         ),
     ] {
         let mut w = world("quad", flavor, 10.0, "return", 5.0);
-        let mut ep = Endpoint::new(&w.agents[0], 1, name, *w.frame());
+        let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, name, *w.frame());
         let mut out = Vec::new();
         // Another vehicle's heartbeat does not count as a GCS.
         ep.handle(
             &mut w.agents[0],
             &GCS,
             &heartbeat(MavType::MAV_TYPE_QUADROTOR),
-            0,
+            LinkIndex::GCS,
             &mut out,
         );
         run_for(&mut w, 30.0);
@@ -378,7 +379,7 @@ fn gcs_heartbeats_on_either_link_keep_it_up_and_the_endpoint_announces_loss() {
                 &mut w.agents[0],
                 &GCS,
                 &heartbeat(MavType::MAV_TYPE_GCS),
-                k % 2,
+                LinkIndex::ALL[k % 2],
                 &mut out,
             );
             run_for(&mut w, 4.0);
@@ -401,7 +402,7 @@ fn gcs_heartbeats_on_either_link_keep_it_up_and_the_endpoint_announces_loss() {
             &mut w.agents[0],
             &GCS,
             &heartbeat(MavType::MAV_TYPE_GCS),
-            1,
+            LinkIndex::API,
             &mut out,
         );
         ep.tick(&mut w.agents[0], &mut out);

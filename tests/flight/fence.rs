@@ -2,6 +2,7 @@
 //! enforced per flavor (PX4 GF_ACTION, ArduPilot FENCE_ACTION), once per
 //! breach, with the SYS_STATUS geofence bits following it.
 
+use mavswarm::link::ids::{LinkIndex, SystemId};
 use std::path::Path;
 
 use mavswarm::env::fence::Breach;
@@ -152,7 +153,7 @@ fn gf_action_none_and_fence_enable_zero_do_nothing() {
         } else {
             Flavor::Ardupilot
         };
-        let mut ep = Endpoint::new(&w.agents[0], 1, fl, *w.frame());
+        let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, fl, *w.frame());
         assert_eq!(set(&mut ep, &mut w, name, 0.0, kind), 0.0);
         assert!(!w.agents[0].fence_enabled());
         fly_to(&mut w, 40.0, 0.0, 10.0);
@@ -166,7 +167,7 @@ fn gf_action_none_and_fence_enable_zero_do_nothing() {
 #[test]
 fn warning_reports_without_changing_mode_and_land_lands() {
     let mut w = world("px4", CIRCLE_20);
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, *w.frame());
     let int32 = MavParamType::MAV_PARAM_TYPE_INT32;
     assert_eq!(set(&mut ep, &mut w, "GF_ACTION", 1.0, int32), 1.0);
     fly_to(&mut w, 40.0, 0.0, 10.0);
@@ -199,7 +200,7 @@ fn parameters_have_ranges_and_flavor_codes() {
     let int8 = MavParamType::MAV_PARAM_TYPE_INT8;
     let real = MavParamType::MAV_PARAM_TYPE_REAL32;
     let mut w = world("px4", "");
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, *w.frame());
     assert!(!w.agents[0].has_fence(), "no fence without zones or limits");
     assert_eq!(get(&ep, &w, "GF_ACTION"), 2.0, "PX4 default Hold");
     assert_eq!(
@@ -226,7 +227,7 @@ fn parameters_have_ranges_and_flavor_codes() {
     assert!(!w.agents[0].has_fence());
 
     let mut w = world("ardupilot", "");
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Ardupilot, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Ardupilot, *w.frame());
     assert_eq!(get(&ep, &w, "FENCE_ACTION"), 1.0, "ArduPilot default RTL");
     assert_eq!(get(&ep, &w, "FENCE_ENABLE"), 1.0);
     assert_eq!(set(&mut ep, &mut w, "FENCE_ACTION", 3.0, int8), 3.0);
@@ -382,7 +383,7 @@ fn get(ep: &Endpoint, w: &World, name: &str) -> f64 {
             target_component: 1,
             param_id: name.into(),
         }),
-        0,
+        LinkIndex::GCS,
         &mut out,
     );
     match out.as_slice() {
@@ -394,7 +395,7 @@ fn get(ep: &Endpoint, w: &World, name: &str) -> f64 {
 #[test]
 fn terminate_disarms_in_the_air_and_the_vehicle_falls() {
     let mut w = world("px4", CIRCLE_20);
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, *w.frame());
     let int32 = MavParamType::MAV_PARAM_TYPE_INT32;
     assert_eq!(set(&mut ep, &mut w, "GF_ACTION", 4.0, int32), 4.0);
     fly_to(&mut w, 40.0, 0.0, 10.0);

@@ -5,6 +5,7 @@
 
 use mavswarm::airframe;
 use mavswarm::control::fixed_wing::{FixedWingController, FwTarget, Lateral, Longitudinal, Speed};
+use mavswarm::link::ids::{LinkIndex, SystemId};
 use mavswarm::math::{Real, Vector3, wrap_pi};
 use mavswarm::model::fixed_wing::{FixedWingInput, FixedWingModel, FixedWingState, Surfaces};
 use mavswarm::params::{FixedWingParams, VehicleParams};
@@ -584,7 +585,7 @@ fn endpoint_speaks_fixed_wing() {
     use mavswarm::link::{Endpoint, Flavor};
     let mut w = world_of("plane:1", Some(80.0));
     let frame = *w.frame();
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, frame);
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, frame);
     let a = &mut w.agents[0];
     let MavMessage::HEARTBEAT(hb) = ep.heartbeat(a) else {
         panic!("heartbeat")
@@ -615,7 +616,7 @@ fn endpoint_speaks_fixed_wing() {
         type_mask: AttitudeTargetTypemask::from_bits_truncate(128 | 6),
         ..SET_ATTITUDE_TARGET_DATA::default()
     });
-    ep.handle(a, &header, &msg, 0, &mut out);
+    ep.handle(a, &header, &msg, LinkIndex::GCS, &mut out);
     assert_eq!(ep.stats.rejected_setpoints, 0);
     // DO_CHANGE_SPEED and DO_REPOSITION are acknowledged as accepted.
     for (cmd, p) in [
@@ -642,7 +643,7 @@ fn endpoint_speaks_fixed_wing() {
             param7: p[6],
             confirmation: 0,
         });
-        ep.handle(a, &header, &msg, 0, &mut out);
+        ep.handle(a, &header, &msg, LinkIndex::GCS, &mut out);
         let ack = out.iter().find_map(|(_, m)| match m {
             MavMessage::COMMAND_ACK(k) => Some(k.result),
             _ => None,

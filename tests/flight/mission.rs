@@ -4,6 +4,7 @@
 
 #![allow(deprecated)] // MISSION_ITEM, MISSION_REQUEST, MISSION_SET_CURRENT are still sent by clients
 
+use mavswarm::link::ids::{LinkIndex, SystemId};
 use std::path::{Path, PathBuf};
 
 use mavlink::MavHeader;
@@ -123,7 +124,7 @@ struct Rig {
 impl Rig {
     fn new(flavor: Flavor) -> Self {
         let world = world_of("quad:1");
-        let ep = Endpoint::new(&world.agents[0], 1, flavor, *world.frame());
+        let ep = Endpoint::new(&world.agents[0], SystemId::MIN, flavor, *world.frame());
         Self {
             world,
             ep,
@@ -134,8 +135,13 @@ impl Rig {
     /// Handles `msg` from the GCS on link 0 and returns the replies.
     fn send(&mut self, msg: MavMessage) -> Vec<(LinkSel, MavMessage)> {
         self.out.clear();
-        self.ep
-            .handle(&mut self.world.agents[0], &GCS, &msg, 0, &mut self.out);
+        self.ep.handle(
+            &mut self.world.agents[0],
+            &GCS,
+            &msg,
+            LinkIndex::GCS,
+            &mut self.out,
+        );
         std::mem::take(&mut self.out)
     }
 
@@ -213,7 +219,7 @@ fn upload_requests_each_item_with_request_int_then_acks() {
     };
     assert_eq!(
         *sel,
-        LinkSel::Only(0),
+        LinkSel::Only(LinkIndex::GCS),
         "the reply goes where the request came from"
     );
     assert_eq!((q.seq, q.target_system, q.target_component), (0, 245, 190));
@@ -265,7 +271,7 @@ fn download_answers_request_int_with_item_int_and_legacy_request_with_float_item
         },
     ));
     match &r[..] {
-        [(LinkSel::Only(0), MavMessage::MISSION_COUNT(c))] => {
+        [(LinkSel::Only(LinkIndex::GCS), MavMessage::MISSION_COUNT(c))] => {
             assert_eq!(c.count, 3);
             assert_eq!((c.target_system, c.target_component), (245, 190));
         }
@@ -340,7 +346,7 @@ fn upload_re_requests_after_a_timeout_and_gives_up_without_progress() {
         .iter()
         .filter_map(|(sel, m)| match m {
             MavMessage::MISSION_REQUEST_INT(q) => {
-                assert_eq!(*sel, LinkSel::Only(0));
+                assert_eq!(*sel, LinkSel::Only(LinkIndex::GCS));
                 Some(q.seq)
             }
             _ => None,
@@ -448,7 +454,7 @@ fn set_current_in_range_answers_that_seq_and_out_of_range_does_not_flood() {
         target_system: 1,
         target_component: 1,
     }));
-    let [(LinkSel::Only(0), MavMessage::MISSION_CURRENT(c))] = &r[..] else {
+    let [(LinkSel::Only(LinkIndex::GCS), MavMessage::MISSION_CURRENT(c))] = &r[..] else {
         panic!("expected one MISSION_CURRENT, got {r:?}");
     };
     assert_eq!((c.seq, c.total), (2, 3));

@@ -3,6 +3,7 @@
 //! the fleet traffic as ADSB_VEHICLE.
 
 use crate::common;
+use mavswarm::link::ids::SystemId;
 
 use mavswarm::env::Environment;
 use mavswarm::env::obstacles::{Obstacle, Obstacles};
@@ -204,7 +205,7 @@ fn adsb_lists_the_neighbours_within_range() {
     for (i, (n, e)) in pos.into_iter().enumerate() {
         hover_at(&mut world, i, Vector3::new(n, e, -10.0), 0.0);
     }
-    let mut ep = Endpoint::new(&world.agents[0], 1, Flavor::Px4, *world.frame());
+    let mut ep = Endpoint::new(&world.agents[0], SystemId::MIN, Flavor::Px4, *world.frame());
     let mut adsb = Vec::new();
     for _ in 0..common::ticks(&world, 3.0) {
         world.step();
@@ -244,7 +245,7 @@ fn adsb_lists_the_neighbours_within_range() {
 #[test]
 fn sensors_off_by_default_send_nothing() {
     let mut world = world_of(&["quad:2"]);
-    let mut ep = Endpoint::new(&world.agents[0], 1, Flavor::Px4, *world.frame());
+    let mut ep = Endpoint::new(&world.agents[0], SystemId::MIN, Flavor::Px4, *world.frame());
     for _ in 0..common::ticks(&world, 2.0) {
         world.step();
         let mut out = Vec::new();

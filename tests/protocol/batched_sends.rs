@@ -3,6 +3,7 @@
 //! the batched send (`sendmmsg`) and with the portable one (a `send_to`
 //! per datagram), and both count the same.
 
+use mavswarm::link::ids::{ComponentId, SystemId};
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -66,7 +67,11 @@ async fn one_long_flush(batched: bool) {
             ts1: -(k + 1),
             ..TIMESYNC_DATA::default()
         });
-        link.send(7, 1, &msg);
+        link.send(
+            SystemId::new(7).expect("a system ID"),
+            ComponentId::AUTOPILOT1,
+            &msg,
+        );
     }
     link.flush();
     let c = std::sync::Arc::clone(&link.counters);
@@ -126,7 +131,11 @@ async fn a_destination_that_is_gone_costs_its_datagrams_only() {
             ts1: -(k + 1),
             ..TIMESYNC_DATA::default()
         });
-        link.send(7, 1, &msg);
+        link.send(
+            SystemId::new(7).expect("a system ID"),
+            ComponentId::AUTOPILOT1,
+            &msg,
+        );
     }
     link.flush();
     let (sizes, got) = receive_all(&remote, link.local);

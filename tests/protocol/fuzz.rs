@@ -28,6 +28,7 @@
 use mavlink::{MavHeader, Message};
 use mavswarm::link::codec::{Frame, decode, encode_append};
 use mavswarm::link::dialect::*;
+use mavswarm::link::ids::{LinkIndex, SystemId};
 use mavswarm::link::{Endpoint, Flavor, LinkSel};
 use mavswarm::world::World;
 use rand::{Rng, RngCore, SeedableRng};
@@ -102,7 +103,12 @@ fn fleet() -> Fleet {
             } else {
                 Flavor::Ardupilot
             };
-            Endpoint::new(a, (i + 1) as u8, flavor, frame)
+            Endpoint::new(
+                a,
+                SystemId::from_wide(i + 1).expect("a system ID"),
+                flavor,
+                frame,
+            )
         })
         .collect();
     let mut names = Vec::new();
@@ -117,7 +123,7 @@ fn fleet() -> Fleet {
                 target_component: 1,
                 param_id: "".into(),
             });
-            ep.handle(agent, &GCS, &read, 0, &mut out);
+            ep.handle(agent, &GCS, &read, LinkIndex::GCS, &mut out);
             match out.first() {
                 Some((_, MavMessage::PARAM_VALUE(v))) => {
                     list.push(v.param_id.to_str().unwrap_or_default().to_string());
@@ -524,7 +530,7 @@ fn the_inbound_path_survives_hostile_input() {
             out.clear();
             match frame {
                 Frame::Message(m) => {
-                    f.eps[v].handle(&mut f.world.agents[v], header, m, 0, &mut out);
+                    f.eps[v].handle(&mut f.world.agents[v], header, m, LinkIndex::GCS, &mut out);
                 }
                 Frame::UnknownCommand(u) => {
                     f.eps[v].unknown_command(u);
@@ -717,7 +723,14 @@ fn fly_and_check(world: &mut World, ticks: usize, what: &str) -> u64 {
         .agents
         .iter()
         .enumerate()
-        .map(|(i, a)| Endpoint::new(a, (i + 1) as u8, Flavor::Px4, frame))
+        .map(|(i, a)| {
+            Endpoint::new(
+                a,
+                SystemId::from_wide(i + 1).expect("a system ID"),
+                Flavor::Px4,
+                frame,
+            )
+        })
         .collect();
     let mut out = Vec::new();
     let mut sent = 0;

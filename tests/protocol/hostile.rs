@@ -5,6 +5,7 @@
 
 use mavlink::{MavHeader, MessageData};
 use mavswarm::link::dialect::*;
+use mavswarm::link::ids::{LinkIndex, SystemId};
 use mavswarm::link::{Endpoint, Flavor};
 use mavswarm::math::Vector3;
 use mavswarm::vehicle::{Command, Event, Outcome, Severity};
@@ -34,7 +35,7 @@ fn command(world: &mut World, ep: &mut Endpoint, cmd: MavCmd, p: [f32; 7]) -> Ma
         target_component: 1,
         confirmation: 0,
     });
-    ep.handle(&mut world.agents[0], &GCS, &msg, 0, &mut out);
+    ep.handle(&mut world.agents[0], &GCS, &msg, LinkIndex::GCS, &mut out);
     match out.first() {
         Some((_, MavMessage::COMMAND_ACK(a))) => a.result,
         other => panic!("expected an ACK, got {other:?}"),
@@ -44,7 +45,7 @@ fn command(world: &mut World, ep: &mut Endpoint, cmd: MavCmd, p: [f32; 7]) -> Ma
 #[test]
 fn homes_takeoffs_and_targets_outside_the_world_are_denied() {
     let mut w = world_of(&["quad:1"]);
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, *w.frame());
     let home = w.agents[0].home_ned_m();
     use MavCmd::*;
     let nan = f32::NAN;
@@ -117,7 +118,7 @@ fn homes_takeoffs_and_targets_outside_the_world_are_denied() {
         ..SET_POSITION_TARGET_GLOBAL_INT_DATA::default()
     });
     w.agents[0].command(Command::SetMode(mavswarm::vehicle::FlightMode::Guided));
-    ep.handle(&mut w.agents[0], &GCS, &far, 0, &mut out);
+    ep.handle(&mut w.agents[0], &GCS, &far, LinkIndex::GCS, &mut out);
     run_for(&mut w, 3.0);
     let after = w.agents[0].pos_ned_m();
     assert!(
@@ -147,7 +148,7 @@ fn homes_takeoffs_and_targets_outside_the_world_are_denied() {
 #[test]
 fn the_heartbeat_cannot_be_silenced_or_slowed() {
     let mut w = world_of(&["quad:1"]);
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, *w.frame());
     let hb = HEARTBEAT_DATA::ID as f32;
     use MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL as SMI;
     for us in [-1.0, 5e6, f32::INFINITY] {
@@ -187,7 +188,7 @@ fn the_heartbeat_cannot_be_silenced_or_slowed() {
 #[test]
 fn a_vehicle_whose_state_goes_bad_is_stopped_as_crashed() {
     let mut w = world_of(&["quad:1"]);
-    let ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, *w.frame());
     let a = &mut w.agents[0];
     a.command(Command::Arm);
     a.command(Command::Takeoff {

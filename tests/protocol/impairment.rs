@@ -3,6 +3,7 @@
 //! refused naming the file and the key; and `batch` (no MAVLink traffic)
 //! accepts an impaired scenario with byte-identical output.
 
+use mavswarm::link::ids::LinkIndex;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -65,10 +66,10 @@ fn the_scenario_table_outages_and_fleet_override_resolve() {
     assert!(r[1][1].burst.is_some());
     assert_eq!(p.default, p.vehicles[0]);
     // Outages: vehicle 1's GCS link at 10 s; everybody at 40 s.
-    assert_eq!(p.outages_of(Some(1), 0).len(), 2);
-    assert_eq!(p.outages_of(Some(1), 1).len(), 1);
-    assert_eq!(p.outages_of(Some(0), 0).len(), 1);
-    assert_eq!(p.outages_of(None, 1).len(), 1);
+    assert_eq!(p.outages_of(Some(1), LinkIndex::GCS).len(), 2);
+    assert_eq!(p.outages_of(Some(1), LinkIndex::API).len(), 1);
+    assert_eq!(p.outages_of(Some(0), LinkIndex::GCS).len(), 1);
+    assert_eq!(p.outages_of(None, LinkIndex::API).len(), 1);
     assert_eq!(p.outages[0].links, LinkChoice::Gcs);
     // Without the table: perfect links.
     let plain =

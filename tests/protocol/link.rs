@@ -3,6 +3,7 @@
 
 use mavlink::MavHeader;
 use mavswarm::link::dialect::*;
+use mavswarm::link::ids::{LinkIndex, SystemId};
 use mavswarm::link::{Endpoint, Flavor, LinkSel};
 use mavswarm::vehicle::FlightMode;
 use mavswarm::world::World;
@@ -17,7 +18,7 @@ struct Rig {
 
 fn rig(flavor: Flavor) -> Rig {
     let world = world_of(&["quad:1"]);
-    let ep = Endpoint::new(&world.agents[0], 1, flavor, *world.frame());
+    let ep = Endpoint::new(&world.agents[0], SystemId::MIN, flavor, *world.frame());
     Rig { world, ep }
 }
 
@@ -30,10 +31,15 @@ const GCS: MavHeader = MavHeader {
 impl Rig {
     fn send(&mut self, msg: MavMessage) -> Vec<MavMessage> {
         let mut out = Vec::new();
-        self.ep
-            .handle(&mut self.world.agents[0], &GCS, &msg, 0, &mut out);
+        self.ep.handle(
+            &mut self.world.agents[0],
+            &GCS,
+            &msg,
+            LinkIndex::GCS,
+            &mut out,
+        );
         for (sel, _) in &out {
-            assert!(matches!(sel, LinkSel::Only(0) | LinkSel::Both));
+            assert!(matches!(sel, LinkSel::Only(LinkIndex::GCS) | LinkSel::Both));
         }
         out.into_iter().map(|(_, m)| m).collect()
     }
@@ -337,7 +343,7 @@ fn every_kind_exposes_its_params_file_as_parameters() {
         ("boat:1", "CON_CRUISE_SPEED", 1.5),
     ] {
         let world = world_of(&[fleet]);
-        let ep = Endpoint::new(&world.agents[0], 1, Flavor::Px4, *world.frame());
+        let ep = Endpoint::new(&world.agents[0], SystemId::MIN, Flavor::Px4, *world.frame());
         let mut r = Rig { world, ep };
         let all = param_values(&r.param_list());
         assert!(all.len() > 20, "{fleet}: {} parameters", all.len());
@@ -519,7 +525,7 @@ mod receive_task {
 
     use mavlink::MavHeader;
     use mavswarm::link::dialect::*;
-    use mavswarm::link::ids::LinkIndex;
+    use mavswarm::link::ids::{LinkIndex, SystemId};
     use mavswarm::link::signing::{SigningKey, SigningPolicy, VehicleSigning};
     use mavswarm::link::udp::{Inbound, UdpLink};
     use tokio::sync::mpsc;
@@ -541,7 +547,7 @@ mod receive_task {
                 component_id: 191,
                 sequence: k as u8,
             };
-            signer.encode_append(0, &mut buf, h, &msg);
+            signer.encode_append(LinkIndex::GCS, &mut buf, h, &msg);
         }
         buf
     }
@@ -570,7 +576,10 @@ mod receive_task {
         let (tx, mut rx) = mpsc::channel(100_000);
         let task = link.spawn_receiver(0, LinkIndex::GCS, tx);
         let client = std::net::UdpSocket::bind(loopback()).unwrap();
-        let unsigned = VehicleSigning::new(250, SigningPolicy::default());
+        let unsigned = VehicleSigning::new(
+            SystemId::new(250).expect("a system ID"),
+            SigningPolicy::default(),
+        );
         let datagram = frames(40, &unsigned);
         for _ in 0..2000 {
             let _ = client.send_to(&datagram, link.local);
@@ -598,13 +607,16 @@ mod receive_task {
         };
         let link = UdpLink::bind(loopback(), SocketAddr::from(([127, 0, 0, 1], 9)))
             .unwrap()
-            .with_signing(LinkIndex::GCS, VehicleSigning::new(1, key(1)));
+            .with_signing(LinkIndex::GCS, VehicleSigning::new(SystemId::MIN, key(1)));
         let (tx, mut rx) = mpsc::channel(1000);
         let task = link.spawn_receiver(0, LinkIndex::GCS, tx);
         let client = std::net::UdpSocket::bind(loopback()).unwrap();
-        let plain = VehicleSigning::new(250, SigningPolicy::default());
-        let wrong = VehicleSigning::new(250, key(2));
-        let right = VehicleSigning::new(250, key(1));
+        let plain = VehicleSigning::new(
+            SystemId::new(250).expect("a system ID"),
+            SigningPolicy::default(),
+        );
+        let wrong = VehicleSigning::new(SystemId::new(250).expect("a system ID"), key(2));
+        let right = VehicleSigning::new(SystemId::new(250).expect("a system ID"), key(1));
         for s in [&plain, &wrong, &right] {
             client.send_to(&frames(3, s), link.local).unwrap();
         }
@@ -634,7 +646,12 @@ fn ardupilot_rig() -> Rig {
     let world = mavswarm::scenario::Scenario::parse(std::path::Path::new("./ap.toml"), text, &[])
         .unwrap()
         .build_world();
-    let ep = Endpoint::new(&world.agents[0], 1, Flavor::Ardupilot, *world.frame());
+    let ep = Endpoint::new(
+        &world.agents[0],
+        SystemId::MIN,
+        Flavor::Ardupilot,
+        *world.frame(),
+    );
     Rig { world, ep }
 }
 
@@ -650,7 +667,7 @@ fn sys_status(r: &mut Rig) -> SYS_STATUS_DATA {
             target_component: 1,
             ..COMMAND_LONG_DATA::default()
         }),
-        0,
+        LinkIndex::GCS,
         &mut out,
     );
     out.into_iter()
@@ -814,7 +831,7 @@ fn request(r: &mut Rig, id: u32) -> Vec<MavMessage> {
             target_component: 1,
             ..COMMAND_LONG_DATA::default()
         }),
-        0,
+        LinkIndex::GCS,
         &mut out,
     );
     out.into_iter().map(|(_, m)| m).collect()
@@ -832,7 +849,7 @@ fn scaled_pressure_wind_and_airspeed_follow_the_air() {
             ..WindConfig::default()
         },
     );
-    let ep = Endpoint::new(&world.agents[0], 1, Flavor::Px4, *world.frame());
+    let ep = Endpoint::new(&world.agents[0], SystemId::MIN, Flavor::Px4, *world.frame());
     let mut r = Rig { world, ep };
     r.run(1.0);
     // Home is at 488 m MSL: ISA there.

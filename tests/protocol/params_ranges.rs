@@ -306,6 +306,7 @@ fn every_parameter_at_extreme_values_is_refused_or_flies_finite() {
 mod protocol {
     use mavlink::MavHeader;
     use mavswarm::link::dialect::*;
+    use mavswarm::link::ids::{LinkIndex, SystemId};
     use mavswarm::link::params::{LIST_BURST, LIST_RATE_HZ};
     use mavswarm::link::{Endpoint, Flavor, LinkSel};
     use mavswarm::world::World;
@@ -318,13 +319,13 @@ mod protocol {
 
     fn rig(fleet: &str, flavor: Flavor) -> (World, Endpoint) {
         let w = super::world_of(&[fleet]);
-        let ep = Endpoint::new(&w.agents[0], 1, flavor, *w.frame());
+        let ep = Endpoint::new(&w.agents[0], SystemId::MIN, flavor, *w.frame());
         (w, ep)
     }
 
     fn send(w: &mut World, ep: &mut Endpoint, msg: MavMessage) -> Vec<(LinkSel, MavMessage)> {
         let mut out = Vec::new();
-        ep.handle(&mut w.agents[0], &GCS, &msg, 0, &mut out);
+        ep.handle(&mut w.agents[0], &GCS, &msg, LinkIndex::GCS, &mut out);
         out
     }
 
@@ -362,7 +363,7 @@ mod protocol {
                 match out.as_slice() {
                     [
                         (LinkSel::Both, MavMessage::PARAM_VALUE(v)),
-                        (LinkSel::Only(0), MavMessage::PARAM_ERROR(e)),
+                        (LinkSel::Only(LinkIndex::GCS), MavMessage::PARAM_ERROR(e)),
                     ] => {
                         assert_eq!(v.param_id.to_str().unwrap(), name, "{what}");
                         assert!(
@@ -492,7 +493,7 @@ mod protocol {
             ticks.push(
                 out.into_iter()
                     .map(|(sel, m)| {
-                        assert_eq!(sel, LinkSel::Only(0));
+                        assert_eq!(sel, LinkSel::Only(LinkIndex::GCS));
                         match m {
                             MavMessage::PARAM_VALUE(p) => p,
                             other => panic!("{other:?}"),

@@ -6,6 +6,7 @@
 
 use mavlink::{MavHeader, Message, MessageData};
 use mavswarm::link::dialect::*;
+use mavswarm::link::ids::{LinkIndex, SystemId};
 use mavswarm::link::{Endpoint, Flavor, LinkSel};
 use mavswarm::world::World;
 
@@ -39,7 +40,7 @@ fn tally(w: &mut World, ep: &mut Endpoint, seconds: f64) -> Tally {
         for (sel, m) in &out {
             let links: &[usize] = match sel {
                 LinkSel::Both => &[0, 1],
-                LinkSel::Only(0) => &[0],
+                LinkSel::Only(LinkIndex::GCS) => &[0],
                 LinkSel::Only(_) => &[1],
             };
             for &l in links {
@@ -68,10 +69,14 @@ fn set_interval(w: &mut World, ep: &mut Endpoint, link: usize, msg_id: u32, us: 
         target_component: 1,
         ..Default::default()
     });
-    ep.handle(&mut w.agents[0], &GCS, &msg, link, &mut out);
+    ep.handle(&mut w.agents[0], &GCS, &msg, LinkIndex::ALL[link], &mut out);
     match out.first() {
         Some((LinkSel::Only(l), MavMessage::COMMAND_ACK(a))) => {
-            assert_eq!(*l, link, "the ACK goes back on the link asked");
+            assert_eq!(
+                *l,
+                LinkIndex::ALL[link],
+                "the ACK goes back on the link asked"
+            );
             assert_eq!(a.result, MavResult::MAV_RESULT_ACCEPTED);
         }
         other => panic!("expected an ACK, got {other:?}"),
@@ -86,7 +91,7 @@ fn near(n: usize, hz: f64, seconds: f64) -> bool {
 #[test]
 fn px4_streams_the_normal_set_to_the_gcs_and_the_onboard_set_to_the_api() {
     let mut w = world_of(&["quad:1"]);
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, *w.frame());
     let s = 10.0;
     let t = tally(&mut w, &mut ep, s);
     // PX4 mavlink_main.cpp: streams_mode_normal / streams_mode_onboard.
@@ -130,7 +135,7 @@ fn px4_streams_the_normal_set_to_the_gcs_and_the_onboard_set_to_the_api() {
 #[test]
 fn ardupilot_streams_one_set_on_both_links() {
     let mut w = world_of(&["quad:1"]);
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Ardupilot, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Ardupilot, *w.frame());
     let t = tally(&mut w, &mut ep, 10.0);
     for name in [
         "ATTITUDE",
@@ -146,7 +151,7 @@ fn ardupilot_streams_one_set_on_both_links() {
 #[test]
 fn set_message_interval_changes_only_its_own_link() {
     let mut w = world_of(&["quad:1"]);
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, *w.frame());
     // A GCS asks for LOCAL_POSITION_NED at 20 Hz on its link, and the API
     // client stops ATTITUDE on its own.
     set_interval(&mut w, &mut ep, 0, LOCAL_POSITION_NED_DATA::ID, 50_000.0);
@@ -182,7 +187,7 @@ fn set_message_interval_changes_only_its_own_link() {
 #[test]
 fn a_rate_the_grid_does_not_divide_keeps_its_average() {
     let mut w = world_of(&["quad:1"]);
-    let mut ep = Endpoint::new(&w.agents[0], 1, Flavor::Px4, *w.frame());
+    let mut ep = Endpoint::new(&w.agents[0], SystemId::MIN, Flavor::Px4, *w.frame());
     // 30 Hz on the API link's 100 Hz grid, and 7 Hz on the GCS link's 15 Hz one.
     set_interval(&mut w, &mut ep, 1, SCALED_PRESSURE_DATA::ID, 1e6 / 30.0);
     set_interval(&mut w, &mut ep, 0, SCALED_PRESSURE_DATA::ID, 1e6 / 7.0);

@@ -8,7 +8,7 @@ use super::units::{ack, mav_result};
 use super::{Endpoint, LastCommand, LinkSel};
 use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
-use crate::link::ids::reply_target;
+use crate::link::ids::{LinkIndex, reply_target};
 use crate::link::mission::MissionProtocol;
 use crate::link::setpoints::{self, SpeedRequest};
 use crate::math::Real;
@@ -142,7 +142,7 @@ impl Endpoint {
         agent: &mut Agent,
         header: &MavHeader,
         msg: &MavMessage,
-        link: usize,
+        link: LinkIndex,
         out: &mut Vec<(LinkSel, MavMessage)>,
     ) {
         if !self.is_for_us(msg) {
@@ -339,7 +339,7 @@ impl Endpoint {
         cmd: MavCmd,
         p: [f32; 7],
         int_frame: Option<(MavFrame, i32, i32, f32)>,
-        link: usize,
+        link: LinkIndex,
         extra: &mut Vec<MavMessage>,
     ) -> MavResult {
         use MavCmd::*;
@@ -477,11 +477,9 @@ impl Endpoint {
         } else if sysid < 0.5 {
             agent.command(Command::SetBase { index: None })
         } else {
-            match (sysid.round() as usize).checked_sub(usize::from(self.fleet_first_sysid)) {
-                Some(i)
-                    if u8::try_from(i).ok()
-                        != Some(self.sysid.wrapping_sub(self.fleet_first_sysid)) =>
-                {
+            let first = self.fleet_first_sysid.get();
+            match (sysid.round() as usize).checked_sub(usize::from(first)) {
+                Some(i) if u8::try_from(i).ok() != Some(self.sysid.get().wrapping_sub(first)) => {
                     agent.command(Command::SetBase { index: Some(i) })
                 }
                 _ => Outcome::Denied,
@@ -491,7 +489,7 @@ impl Endpoint {
 
     /// MAV_CMD_SET_MESSAGE_INTERVAL: param1 the message ID, param2 the
     /// interval (µs; 0 the default, negative disables).
-    fn set_message_interval(&mut self, agent: &Agent, p: [f32; 7], link: usize) -> Outcome {
+    fn set_message_interval(&mut self, agent: &Agent, p: [f32; 7], link: LinkIndex) -> Outcome {
         let (id, us) = (p[0], p[1]);
         if !id.is_finite() || !us.is_finite() {
             Outcome::Denied
@@ -525,16 +523,15 @@ impl Endpoint {
     /// Sets stream `msg_id`'s interval on link `link` only (PX4 and
     /// ArduPilot keep rates per link), due at once, and refits the link's
     /// grid to its fastest stream.
-    fn set_stream(&mut self, agent: &Agent, link: usize, msg_id: u32, interval_s: Real) {
-        let link = link.min(1);
+    fn set_stream(&mut self, agent: &Agent, link: LinkIndex, msg_id: u32, interval_s: Real) {
         let now = agent.time_s();
         if let Some(s) = self.streams.iter_mut().find(|s| s.msg_id == msg_id) {
-            s.links[link] = super::StreamLink {
+            s.links[link.get()] = super::StreamLink {
                 interval_s,
                 next_due_s: now,
             };
         }
-        self.grids[link] = super::StreamGrid {
+        self.grids[link.get()] = super::StreamGrid {
             period_s: super::grid_period_s(&self.streams, link),
             next_due_s: now,
         };

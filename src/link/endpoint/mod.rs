@@ -26,6 +26,7 @@ use crate::env::geodesy::LocalFrame;
 use crate::link::AUTOPILOT_COMPID;
 use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
+use crate::link::ids::{LinkIndex, SystemId};
 use crate::link::mission::MissionProtocol;
 use crate::link::params::ParamServer;
 use crate::math::Real;
@@ -40,17 +41,18 @@ use telemetry::{
 pub enum LinkSel {
     /// Both links (telemetry, announcements).
     Both,
-    /// Only link `0` (GCS) or `1` (API): replies go where the request came from.
-    Only(usize),
+    /// Only the GCS or the API link: replies go where the request came
+    /// from.
+    Only(LinkIndex),
 }
 
 impl LinkSel {
-    /// The link a reply goes back on: the one named, the GCS link (0) for
+    /// The link a reply goes back on: the one named, the GCS link for
     /// both.
-    pub fn link(self) -> usize {
+    pub fn link(self) -> LinkIndex {
         match self {
             Self::Only(l) => l,
-            Self::Both => 0,
+            Self::Both => LinkIndex::GCS,
         }
     }
 }
@@ -81,7 +83,7 @@ struct LastCommand {
 #[derive(Debug, Clone)]
 pub struct Endpoint {
     /// MAVLink system ID.
-    pub sysid: u8,
+    pub sysid: SystemId,
     /// Autopilot flavor.
     pub flavor: Flavor,
     frame: LocalFrame,
@@ -99,7 +101,7 @@ pub struct Endpoint {
     pub params: ParamServer,
     /// The system ID of fleet vehicle 0 (to turn a system ID in a command,
     /// such as DO_FOLLOW's base, into an agent index).
-    pub fleet_first_sysid: u8,
+    pub fleet_first_sysid: SystemId,
     /// The custom-mode number the HEARTBEAT shows while the vehicle stays
     /// in this mode, when it was entered by a number flown as another mode
     /// (ArduCopter POSHOLD, ArduPlane FBWA; [`Flavor::shown_as`]).
@@ -127,7 +129,7 @@ struct RcOverride {
 impl Endpoint {
     /// An endpoint for system `sysid` of `flavor`, with positions converted
     /// through `frame` (the home tangent plane).
-    pub fn new(agent: &Agent, sysid: u8, flavor: Flavor, frame: LocalFrame) -> Self {
+    pub fn new(agent: &Agent, sysid: SystemId, flavor: Flavor, frame: LocalFrame) -> Self {
         let off = |msg_id| {
             (SENSOR_MODEL_STREAMS.contains(&msg_id) && !agent.sensors_modelled())
                 || !flavor_sends(flavor, msg_id)
@@ -136,7 +138,7 @@ impl Endpoint {
             .iter()
             .map(|&(msg_id, ..)| Stream {
                 msg_id,
-                links: [0, 1].map(|link| StreamLink {
+                links: LinkIndex::ALL.map(|link| StreamLink {
                     interval_s: if off(msg_id) {
                         -1.0
                     } else {
@@ -146,7 +148,7 @@ impl Endpoint {
                 }),
             })
             .collect();
-        let grids = [0, 1].map(|link| StreamGrid {
+        let grids = LinkIndex::ALL.map(|link| StreamGrid {
             period_s: grid_period_s(&streams, link),
             next_due_s: 0.0,
         });
@@ -161,7 +163,7 @@ impl Endpoint {
             epoch_unix_us: DEFAULT_EPOCH_UNIX_S * 1_000_000,
             mission: MissionProtocol::for_flavor(flavor),
             params: ParamServer::new(agent, flavor, sysid),
-            fleet_first_sysid: 1,
+            fleet_first_sysid: SystemId::MIN,
             mode_shown_as: None,
             sensors_next_due_s: 0.0,
             adsb_next_due_s: 0.0,
@@ -235,7 +237,7 @@ impl Endpoint {
         use mavlink::Message;
         let sys_ok = msg
             .target_system_id()
-            .is_none_or(|t| t == 0 || t == self.sysid);
+            .is_none_or(|t| t == 0 || t == self.sysid.get());
         let comp_ok = msg
             .target_component_id()
             .is_none_or(|c| c == 0 || c == AUTOPILOT_COMPID);
@@ -245,7 +247,7 @@ impl Endpoint {
     /// Counts a command the dialect does not know; true when it is addressed
     /// to this vehicle and deserves an UNSUPPORTED answer.
     pub fn unknown_command(&mut self, u: &crate::link::codec::UnknownCommand) -> bool {
-        let ours = (u.target_system == 0 || u.target_system == self.sysid)
+        let ours = (u.target_system == 0 || u.target_system == self.sysid.get())
             && (u.target_component == 0 || u.target_component == AUTOPILOT_COMPID);
         if ours {
             self.stats.handled += 1;

@@ -5,6 +5,7 @@ use super::units::{cm_s, deg_e7, heading_cdeg, statustext};
 use super::{Endpoint, LinkSel};
 use crate::link::dialect::*;
 use crate::link::flavor::Flavor;
+use crate::link::ids::LinkIndex;
 use crate::link::mission::MissionProtocol;
 use crate::math::Real;
 use crate::vehicle::{
@@ -70,14 +71,13 @@ pub(super) const STREAMS: &[(u32, [Real; 2], Real)] = &[
     (RC_CHANNELS_RAW_DATA::ID, [0.0, 0.0], 2.0),
 ];
 
-/// The default rate (Hz; 0 off) of stream `msg_id` on link `link` (0 GCS,
-/// 1 API) for `flavor`, from [`STREAMS`]; 0 for a message not streamed.
-pub(super) fn default_rate_hz(flavor: Flavor, link: usize, msg_id: u32) -> Real {
+/// The default rate (Hz; 0 off) of stream `msg_id` on link `link` for `flavor`, from [`STREAMS`]; 0 for a message not streamed.
+pub(super) fn default_rate_hz(flavor: Flavor, link: LinkIndex, msg_id: u32) -> Real {
     STREAMS
         .iter()
         .find(|s| s.0 == msg_id)
         .map_or(0.0, |&(_, px4, ardupilot)| match flavor {
-            Flavor::Px4 => px4[link.min(1)],
+            Flavor::Px4 => px4[link.get()],
             Flavor::Ardupilot => ardupilot,
         })
 }
@@ -89,10 +89,10 @@ pub(super) fn interval_for(hz: Real) -> Real {
 
 /// The grid a link's streams leave on: as fine as its fastest enabled
 /// stream (the heartbeat's 1 s at the coarsest).
-pub(super) fn grid_period_s(streams: &[Stream], link: usize) -> Real {
+pub(super) fn grid_period_s(streams: &[Stream], link: LinkIndex) -> Real {
     streams
         .iter()
-        .map(|s| s.links[link].interval_s)
+        .map(|s| s.links[link.get()].interval_s)
         .filter(|&i| i > 0.0)
         .fold(1.0, Real::min)
 }
@@ -158,8 +158,8 @@ impl Endpoint {
                 }
                 let sel = match due {
                     [true, true] => LinkSel::Both,
-                    [true, false] => LinkSel::Only(0),
-                    [false, true] => LinkSel::Only(1),
+                    [true, false] => LinkSel::Only(LinkIndex::GCS),
+                    [false, true] => LinkSel::Only(LinkIndex::API),
                     [false, false] => continue,
                 };
                 let msg_id = self.streams[i].msg_id;
@@ -344,7 +344,7 @@ impl Endpoint {
         };
         MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
             capabilities: caps,
-            uid: 0x4d41_5653_0000_0000 | u64::from(self.sysid),
+            uid: 0x4d41_5653_0000_0000 | u64::from(self.sysid.get()),
             flight_sw_version: match self.flavor {
                 Flavor::Px4 => PX4_VERSION,
                 Flavor::Ardupilot => ARDUPILOT_VERSION,

@@ -23,6 +23,7 @@ use mavlink::MavHeader;
 use crate::link::dialect::*;
 use crate::link::endpoint::LinkSel;
 use crate::link::flavor::Flavor;
+use crate::link::ids::SystemId;
 use crate::link::ids::reply_target;
 use crate::math::Real;
 use crate::vehicle::{Agent, FailsafeAction};
@@ -68,10 +69,10 @@ struct ListCursor {
 pub struct ParamServer {
     flavor: Flavor,
     /// This vehicle's system ID.
-    sysid: u8,
+    sysid: SystemId,
     /// The first system ID of the fleet (FOLL_SYSID maps to agent indices
     /// from it).
-    pub first_sysid: u8,
+    pub first_sysid: SystemId,
     entries: Vec<Entry>,
     /// Entry indices sorted by name (a binary search finds one: a few
     /// hundred bytes per vehicle where a hash map took kilobytes).
@@ -88,7 +89,7 @@ impl ParamServer {
     /// The table of `agent` under `flavor`, with indices stable for the run:
     /// the airframe's parameters, then the flavor's autopilot parameters
     /// (the tables above), then a copter's aliases and descent profile.
-    pub fn new(agent: &Agent, flavor: Flavor, sysid: u8) -> Self {
+    pub fn new(agent: &Agent, flavor: Flavor, sysid: SystemId) -> Self {
         let airframe_params = agent.airframe_params();
         let airframe: Vec<Real> = airframe_params.iter().map(|(_, _, v)| *v).collect();
         let mut entries: Vec<Entry> = airframe_params
@@ -134,7 +135,7 @@ impl ParamServer {
         Self {
             flavor,
             sysid,
-            first_sysid: 1,
+            first_sysid: SystemId::MIN,
             entries,
             index,
             airframe,
@@ -203,7 +204,7 @@ impl ParamServer {
                     FollowField::Offset(k) => fc.offset_ned_m.map_or(0.0, |o| o[k]),
                     FollowField::Sysid => fc
                         .index
-                        .map_or(0.0, |i| (i + usize::from(self.first_sysid)) as Real),
+                        .map_or(0.0, |i| (i + usize::from(self.first_sysid.get())) as Real),
                 }
             }
             Slot::FenceAction(code) => {
@@ -249,7 +250,7 @@ impl ParamServer {
             }
             Slot::EkfAction(_) => ekf_action_code(c.position_loss_action),
             Slot::Local(v) => v,
-            Slot::SysId => Real::from(self.sysid),
+            Slot::SysId => Real::from(self.sysid.get()),
         }
     }
 
@@ -337,10 +338,10 @@ impl ParamServer {
                             .get_or_insert_with(crate::math::Vector3::zeros)[*k] = v;
                     }
                     FollowField::Sysid if v.fract() == 0.0 => {
-                        let first = Real::from(self.first_sysid);
+                        let first = Real::from(self.first_sysid.get());
                         fc.index = if v < 0.5 {
                             None
-                        } else if v >= first && v != Real::from(self.sysid) {
+                        } else if v >= first && v != Real::from(self.sysid.get()) {
                             Some((v - first) as usize)
                         } else {
                             return false;
@@ -582,7 +583,11 @@ mod tests {
                 .expect("built-in fleet");
             let world = s.build_world();
             for flavor in [Flavor::Px4, Flavor::Ardupilot] {
-                let p = ParamServer::new(&world.agents[0], flavor, 7);
+                let p = ParamServer::new(
+                    &world.agents[0],
+                    flavor,
+                    SystemId::new(7).expect("a system ID"),
+                );
                 out.push_str(&format!(
                     "# {airframe} {flavor:?}: {} parameters\n",
                     p.count()

@@ -5,6 +5,7 @@
 
 use crate::link::dialect::MavParamType;
 use crate::link::flavor::Flavor;
+use crate::link::ids::SystemId;
 use crate::math::Real;
 use crate::vehicle::{Agent, FailsafeAction};
 
@@ -401,10 +402,10 @@ pub(super) const ARDUPILOT_COPTER_DESCENT: &[LocalSpec] = &[
 ];
 
 /// `slot` with the vehicle's own code where the table holds a placeholder.
-pub(super) fn seeded(slot: Slot, agent: &Agent, flavor: Flavor, sysid: u8) -> Slot {
+pub(super) fn seeded(slot: Slot, agent: &Agent, flavor: Flavor, sysid: SystemId) -> Slot {
     let c = agent.config();
     match slot {
-        Slot::SysId => Slot::Local(Real::from(sysid)),
+        Slot::SysId => Slot::Local(Real::from(sysid.get())),
         Slot::FenceAction(_) => {
             Slot::FenceAction(Real::from(flavor.fence_action_code(c.fence.action)))
         }

@@ -13,7 +13,7 @@ fn lower(debug: impl std::fmt::Debug) -> String {
 }
 
 impl Runner {
-    pub(super) fn removed_line(id: u32, network: usize, sysid: u8) -> String {
+    pub(super) fn removed_line(id: u32, network: usize, sysid: impl std::fmt::Display) -> String {
         if network == 0 {
             format!("removed vehicle {id} sysid {sysid}")
         } else {
@@ -62,7 +62,7 @@ impl Runner {
         VehicleInfo {
             id: s.id,
             network: s.network,
-            sysid: s.endpoint.sysid,
+            sysid: s.endpoint.sysid.get(),
             mav_type: t.trim_start_matches("mav_type_").to_string(),
             airframe: a.name().to_string(),
             flavor: lower(s.endpoint.flavor),
@@ -132,7 +132,7 @@ impl Runner {
     pub(super) fn find(&self, r: VehicleRef) -> Result<usize, ControlError> {
         self.slots
             .iter()
-            .position(|s| s.network == r.network && s.endpoint.sysid == r.sysid)
+            .position(|s| s.network == r.network && s.endpoint.sysid.get() == r.sysid)
             .ok_or_else(|| {
                 ControlError::NotFound(format!(
                     "no vehicle with system ID {} in network {}",

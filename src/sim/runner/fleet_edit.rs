@@ -6,7 +6,8 @@ use std::net::SocketAddr;
 use tokio::task::JoinHandle;
 
 use super::Runner;
-use super::slots::{Slot, bind_links, endpoint};
+use super::slots::{Slot, bind_links, endpoint, system_id};
+use crate::link::ids::SystemId;
 use crate::link::udp::UdpLink;
 use crate::math::{Real, Vector3};
 use crate::scenario::ports::Role;
@@ -88,13 +89,12 @@ impl Runner {
         let yaw = req.yaw_deg.unwrap_or(0.0);
         check_pose(&pos, yaw)?;
         let (network, sysid) = self.free_sysid()?;
-        let sysid = sysid.get();
         let id = self.next_id;
         let (links, tasks) = self.bind_spawned(id, network, sysid)?;
         let config = AgentConfig {
             spawn_ned_m: Vector3::new(pos[0], pos[1], pos[2]),
             spawn_yaw_rad: yaw.to_radians(),
-            fleet_id: u32::from(sysid),
+            fleet_id: u32::from(sysid.get()),
             ..crate::scenario::flavor_config(req.flavor)
         };
         let mut agent = Agent::new(&params, config);
@@ -133,7 +133,7 @@ impl Runner {
             );
             slot.links.iter_mut().for_each(|l| l.set_tap(true));
             for e in crate::sim::tap::spawn_records(agent, self.world.frame()) {
-                tap.sink.event(sysid, agent.time_s(), e);
+                tap.sink.event(sysid.get(), agent.time_s(), e);
             }
         }
         let info = self.info(self.slots.len() - 1);
@@ -149,7 +149,7 @@ impl Runner {
         &mut self,
         id: u32,
         network: usize,
-        sysid: u8,
+        sysid: SystemId,
     ) -> Result<([UdpLink; 2], [JoinHandle<()>; 2]), ControlError> {
         let i = id as usize;
         let [g0, a0, r0] = self.link.first_ports.map(u32::from);
@@ -327,7 +327,8 @@ impl Runner {
         let mut failed = None;
         for (i, v) in self.scenario.vehicles.iter().enumerate() {
             let id = i as u32;
-            let endpoint = endpoint(&world.agents[i], v.sysid, v.flavor, world, &self.scenario);
+            let sysid = system_id(v.sysid);
+            let endpoint = endpoint(&world.agents[i], sysid, v.flavor, world, &self.scenario);
             let (links, tasks) = match kept.remove(&id) {
                 Some(s) => (s.links, s.tasks),
                 None => {
@@ -343,7 +344,7 @@ impl Runner {
                     }
                     match bind_links(
                         id,
-                        v.sysid,
+                        sysid,
                         (v.gcs.local, v.gcs.remote),
                         (v.api.local, v.api.remote),
                         self.scenario.link.signing_for(i),

@@ -5,6 +5,7 @@
 //! time) and releases what they hold back when it is due.
 
 use super::Runner;
+use crate::link::ids::LinkIndex;
 use crate::link::impair::{ImpairmentPlan, ImpairmentSpec, LinkImpairment};
 use crate::link::udp::UdpLink;
 use crate::sim::control::{ControlError, LinkImpairmentState, LinkRequest, VehicleRef};
@@ -18,7 +19,7 @@ pub(super) fn apply_plan(
     id: u32,
     links: &mut [UdpLink; 2],
 ) {
-    for (l, link) in links.iter_mut().enumerate() {
+    for (l, link) in LinkIndex::ALL.into_iter().zip(links.iter_mut()) {
         link.set_impairment(Some(plan.link(index, id, l, seed)));
     }
 }
@@ -40,7 +41,10 @@ impl Runner {
 
     pub(super) fn cut_slot(&mut self, i: usize, cut: bool) {
         let (seed, id) = (self.scenario.seed, self.slots[i].id);
-        for (l, link) in self.slots[i].links.iter_mut().enumerate() {
+        for (l, link) in LinkIndex::ALL
+            .into_iter()
+            .zip(self.slots[i].links.iter_mut())
+        {
             link.set_cut(cut, || {
                 LinkImpairment::new(Default::default(), Vec::new(), seed, id, l)
             });
@@ -62,7 +66,7 @@ impl Runner {
             })
         };
         LinkImpairmentState {
-            sysid: self.slots[i].endpoint.sysid,
+            sysid: self.slots[i].endpoint.sysid.get(),
             gcs: ch(&links[0]).into(),
             api: ch(&links[1]).into(),
             cut: links
@@ -94,14 +98,17 @@ impl Runner {
         let i = self.find(r)?;
         let channels = req.spec.as_ref().map(resolve).transpose()?;
         let (seed, id) = (self.scenario.seed, self.slots[i].id);
-        for (l, link) in self.slots[i].links.iter_mut().enumerate() {
+        for (l, link) in LinkIndex::ALL
+            .into_iter()
+            .zip(self.slots[i].links.iter_mut())
+        {
             let mut imp = match link.impairment() {
                 Some(imp) => imp.clone(),
                 None => LinkImpairment::new(Default::default(), Vec::new(), seed, id, l),
             };
             if let Some(c) = &channels {
-                imp.up.set_config(c[l][0]);
-                imp.down.set_config(c[l][1]);
+                imp.up.set_config(c[l.get()][0]);
+                imp.down.set_config(c[l.get()][1]);
             }
             if let Some(cut) = req.cut {
                 imp.set_cut(cut);

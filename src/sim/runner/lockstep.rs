@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 
 use super::INBOUND_QUEUE;
-use super::slots::{InboundCtx, Slot, drain_inbound, endpoint};
+use super::slots::{InboundCtx, Slot, drain_inbound, endpoint, system_id};
 use crate::link::dialect::MavMessage;
 use crate::link::udp::Inbound;
 use crate::link::{LinkError, LinkSel};
@@ -118,7 +118,7 @@ impl Lockstep {
         self.slots
             .iter()
             .map(|s| LinkPorts {
-                sysid: s.endpoint.sysid,
+                sysid: s.endpoint.sysid.get(),
                 gcs_local: s.links[0].local,
                 gcs_remote: s.links[0].remote,
                 api_local: s.links[1].local,
@@ -145,7 +145,13 @@ impl Lockstep {
     pub fn rebuild(&mut self, scenario: &Scenario, world: &World) {
         for (slot, &i) in self.slots.iter_mut().zip(&self.agent_of) {
             let v = &scenario.vehicles[i];
-            slot.endpoint = endpoint(&world.agents[i], v.sysid, v.flavor, world, scenario);
+            slot.endpoint = endpoint(
+                &world.agents[i],
+                system_id(v.sysid),
+                v.flavor,
+                world,
+                scenario,
+            );
         }
     }
 

@@ -373,7 +373,7 @@ impl Runner {
         let frame = *self.world.frame();
         for (agent, slot) in self.world.agents.iter().zip(self.slots.iter_mut()) {
             slot.links.iter_mut().for_each(|l| l.set_tap(true));
-            let sysid = slot.endpoint.sysid;
+            let sysid = slot.endpoint.sysid.get();
             for e in tap::spawn_records(agent, &frame) {
                 tap.sink.event(sysid, agent.time_s(), e);
             }
@@ -455,14 +455,14 @@ impl Runner {
                 );
             }
             if let Some(tap) = tap {
-                tap.after_step(slot.endpoint.sysid, agent, &frame, &mut slot.rec);
+                tap.after_step(slot.endpoint.sysid.get(), agent, &frame, &mut slot.rec);
             }
             slot.telemetry(agent, tap, link_t);
         });
         if let Some(tap) = &self.tap {
             // Events in fleet order, whatever thread stepped each vehicle.
             for slot in &mut self.slots {
-                tap.flush_events(slot.endpoint.sysid, &mut slot.rec);
+                tap.flush_events(slot.endpoint.sysid.get(), &mut slot.rec);
             }
         }
         if !self.rays_warned && self.world.rays_skipped() > 0 {
@@ -477,7 +477,7 @@ impl Runner {
         }
         for slot in &mut self.slots {
             for (t, e, p) in slot.world_events.drain(..) {
-                if let Some(w) = world_event(t, &e, p, slot.endpoint.sysid, slot.network) {
+                if let Some(w) = world_event(t, &e, p, slot.endpoint.sysid.get(), slot.network) {
                     self.event_log.push(w);
                 }
             }

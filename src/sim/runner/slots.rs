@@ -12,10 +12,10 @@ use super::{INBOUND_QUEUE, Runner};
 use crate::env::geodesy::LocalFrame;
 use crate::link::codec::Frame;
 use crate::link::dialect::{MavMessage, MavResult};
-use crate::link::ids::{LinkIndex, SystemId, reply_target};
+use crate::link::ids::{ComponentId, LinkIndex, SystemId, reply_target};
 use crate::link::signing::{SigningPolicy, VehicleSigning};
 use crate::link::udp::{Inbound, UdpLink};
-use crate::link::{AUTOPILOT_COMPID, Endpoint, Flavor, LinkError, LinkSel};
+use crate::link::{Endpoint, Flavor, LinkError, LinkSel};
 use crate::math::{Real, Vector3};
 use crate::scenario::Scenario;
 use crate::scenario::ports::{NETWORK_GCS_STRIDE, NETWORK_SIZE, Role};
@@ -51,9 +51,10 @@ impl Slot {
         tx: &mpsc::Sender<Inbound>,
     ) -> Result<Self, LinkError> {
         let v = &scenario.vehicles[index];
+        let sysid = system_id(v.sysid);
         let (mut links, tasks) = bind_links(
             id,
-            v.sysid,
+            sysid,
             (v.gcs.local, v.gcs.remote),
             (v.api.local, v.api.remote),
             scenario.link.signing_for(index),
@@ -69,7 +70,7 @@ impl Slot {
         Ok(Self {
             id,
             network: v.network,
-            endpoint: endpoint(&world.agents[index], v.sysid, v.flavor, world, scenario),
+            endpoint: endpoint(&world.agents[index], sysid, v.flavor, world, scenario),
             links,
             tasks,
             rec: Default::default(),
@@ -78,11 +79,18 @@ impl Slot {
     }
 }
 
+/// The system ID of a scenario vehicle: the scenario numbers its vehicles
+/// in 1..=255 ([`crate::scenario::ports::network_of`]), so 0 (broadcast)
+/// never reaches the runner.
+pub(super) fn system_id(sysid: u8) -> SystemId {
+    SystemId::new(sysid).expect("the scenario's system IDs are in 1..=255")
+}
+
 /// Binds a vehicle's two links (sharing one signing state under `signing`)
 /// and starts their receive tasks.
 pub(super) fn bind_links(
     id: u32,
-    sysid: u8,
+    sysid: SystemId,
     gcs: (SocketAddr, SocketAddr),
     api: (SocketAddr, SocketAddr),
     signing: SigningPolicy,
@@ -101,7 +109,7 @@ pub(super) fn bind_links(
 /// A vehicle's endpoint with the scenario's SYSTEM_TIME epoch.
 pub(super) fn endpoint(
     agent: &Agent,
-    sysid: u8,
+    sysid: SystemId,
     flavor: Flavor,
     world: &World,
     s: &Scenario,
@@ -109,17 +117,20 @@ pub(super) fn endpoint(
     let mut e = Endpoint::new(agent, sysid, flavor, *world.frame());
     e.set_environment(world.environment_arc());
     e.epoch_unix_us = s.epoch_unix_s.saturating_mul(1_000_000);
-    e.fleet_first_sysid = s.vehicles.first().map_or(1, |v| v.sysid);
+    e.fleet_first_sysid = s
+        .vehicles
+        .first()
+        .map_or(SystemId::MIN, |v| system_id(v.sysid));
     e.params.first_sysid = e.fleet_first_sysid;
     e
 }
 
 /// Hands the frames `links` sent since the last call to the recording,
 /// stamped `t_s`.
-pub(super) fn drain_taps(tap: &Tap, sysid: u8, t_s: f64, links: &mut [UdpLink; 2]) {
+pub(super) fn drain_taps(tap: &Tap, sysid: SystemId, t_s: f64, links: &mut [UdpLink; 2]) {
     for l in links.iter_mut() {
         l.drain_tap(|f| {
-            tap.sink.frame(sysid, t_s, f);
+            tap.sink.frame(sysid.get(), t_s, f);
         });
     }
 }
@@ -218,20 +229,26 @@ pub(super) fn handle_inbound(
     }
     let t = agent.time_s();
     if let (Some(tap), Some(raw)) = (tap, &m.raw) {
-        tap.sink.frame(ep.sysid, t, raw);
+        tap.sink.frame(ep.sysid.get(), t, raw);
     }
     out.clear();
     match &m.frame {
-        Frame::Message(msg) => ep.handle(agent, &m.header, msg, m.link.get(), out),
+        Frame::Message(msg) => ep.handle(agent, &m.header, msg, m.link, out),
         Frame::UnknownCommand(u) => {
             if ep.unknown_command(u) {
                 if let Some(tap) = tap {
                     tap.sink
-                        .event(ep.sysid, t, tap::unknown_command_record(u.command));
+                        .event(ep.sysid.get(), t, tap::unknown_command_record(u.command));
                 }
                 let to = reply_target(&m.header);
                 let result = MavResult::MAV_RESULT_UNSUPPORTED as u8;
-                links[m.link.get()].send_raw_ack(ep.sysid, AUTOPILOT_COMPID, u.command, result, to);
+                links[m.link.get()].send_raw_ack(
+                    ep.sysid,
+                    ComponentId::AUTOPILOT1,
+                    u.command,
+                    result,
+                    to,
+                );
             }
         }
     }
@@ -243,7 +260,7 @@ pub(super) fn handle_inbound(
             tap::command_record(m).or_else(|| tap::mission_uploaded_record(m, agent, frame))
         });
         for msg in recs {
-            tap.sink.event(ep.sysid, t, msg);
+            tap.sink.event(ep.sysid.get(), t, msg);
             events.fetch_add(1, Ordering::Relaxed);
         }
         drain_taps(tap, ep.sysid, t, links);
@@ -281,15 +298,15 @@ impl Slot {
 }
 
 impl Runner {
-    pub(super) fn send(links: &mut [UdpLink; 2], sysid: u8, sel: LinkSel, msg: &MavMessage) {
+    pub(super) fn send(links: &mut [UdpLink; 2], sysid: SystemId, sel: LinkSel, msg: &MavMessage) {
         match sel {
             // The copy on the second link is not tapped: a recording holds
             // each message once.
             LinkSel::Both => {
-                links[0].send(sysid, AUTOPILOT_COMPID, msg);
-                links[1].send_untapped(sysid, AUTOPILOT_COMPID, msg);
+                links[0].send(sysid, ComponentId::AUTOPILOT1, msg);
+                links[1].send_untapped(sysid, ComponentId::AUTOPILOT1, msg);
             }
-            LinkSel::Only(i) => links[i].send(sysid, AUTOPILOT_COMPID, msg),
+            LinkSel::Only(i) => links[i.get()].send(sysid, ComponentId::AUTOPILOT1, msg),
         }
     }
 
@@ -350,7 +367,7 @@ impl Runner {
     /// A free (network, system ID) for a new vehicle.
     pub(super) fn free_sysid(&mut self) -> Result<(usize, SystemId), ControlError> {
         for k in 0..=self.link.network_gcs_ports.len() {
-            let used: std::collections::HashSet<u8> = self
+            let used: std::collections::HashSet<SystemId> = self
                 .slots
                 .iter()
                 .filter(|s| s.network == k)
@@ -358,7 +375,7 @@ impl Runner {
                 .collect();
             let free = (1..=NETWORK_SIZE)
                 .filter_map(SystemId::from_wide)
-                .find(|id| !used.contains(&id.get()));
+                .find(|id| !used.contains(id));
             if let Some(id) = free {
                 if k == self.link.network_gcs_ports.len() {
                     let base = u32::from(self.link.network_gcs_ports[0]);
