@@ -341,7 +341,8 @@ fn every_scenario_key_has_a_documented_meaning() {
 
 #[test]
 fn mavlink_doc_names_every_default_stream_with_its_rates() {
-    let src = std::fs::read_to_string("src/link/endpoint/telemetry.rs").expect("telemetry.rs");
+    let src =
+        std::fs::read_to_string("src/link/endpoint/telemetry/mod.rs").expect("telemetry/mod.rs");
     let start = src.find("const STREAMS").expect("STREAMS");
     let body = &src[start..start + src[start..].find("];").expect("end")];
     let doc = std::fs::read_to_string("docs/mavlink.md").expect("docs/mavlink.md");
