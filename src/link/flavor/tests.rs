@@ -2,6 +2,8 @@
 //! codes and announcements.
 
 use super::*;
+use crate::math::Real;
+use crate::vehicle::FailsafeAction;
 
 #[test]
 fn px4_custom_modes_match_the_table() {
