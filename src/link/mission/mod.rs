@@ -21,30 +21,40 @@
 //! (degE7 in the `_INT` messages kept as is, the float degrees of the legacy
 //! messages converted to and from degE7); downloads give back the wire item
 //! each stored item keeps.
+//!
+//! Split by direction: `upload` (MISSION_COUNT, the item requests and
+//! their retries, the items stored), `download` (the list count and the
+//! items given back); here the protocol state, clear, set current, start
+//! and progress.
 
 // MISSION_ITEM, MISSION_REQUEST and MISSION_SET_CURRENT are deprecated in
 // common.xml but pymavlink (`waypoint_request_send`), MAVProxy and MAVSDK
 // still send them, so the vehicle must answer them.
 #![allow(deprecated)]
 
+mod download;
+mod upload;
+
+use download::list_count;
 use mavlink::MavHeader;
+use upload::request;
 
 use crate::env::geodesy::LocalFrame;
 use crate::link::LinkSel;
 use crate::link::dialect::*;
 use crate::link::ids::{LinkIndex, reply_target};
 use crate::link::mission_items::{
-    DecodeError, WireItem, item_from_float, item_from_int, item_to_float, item_to_int, mav_type_of,
-    mission_type_of, wire_of,
+    item_from_float, item_from_int, item_to_float, item_to_int, mav_type_of, mission_type_of,
 };
 use crate::math::Real;
 use crate::vehicle::mission::{MissionItem, MissionType};
-use crate::vehicle::{Agent, Command, FlightMode, MissionEvent, MissionState as VState, Outcome};
+use crate::vehicle::{Agent, MissionEvent, MissionState as VState, Outcome};
 
 /// The longest the vehicle waits for an item before requesting it again,
 /// s of simulated time (before the link's round trip is measured, and on
 /// slow links).
 pub const REQUEST_TIMEOUT_S: Real = 1.0;
+
 /// The shortest wait before an item is requested again, s. Between the two,
 /// the wait is [`RETRY_RTT_FACTOR`] times the round trip measured in this
 /// upload (request sent to item received) plus [`RETRY_MARGIN_S`], so that
@@ -52,18 +62,20 @@ pub const REQUEST_TIMEOUT_S: Real = 1.0;
 /// have come: clients time out themselves (MAVSDK after 0.5 s, five times
 /// per item) and a slow re-request would use up their retries.
 pub const MIN_REQUEST_RETRY_S: Real = 0.25;
+
 /// See [`MIN_REQUEST_RETRY_S`].
 pub const RETRY_RTT_FACTOR: Real = 1.25;
+
 /// See [`MIN_REQUEST_RETRY_S`], s.
 pub const RETRY_MARGIN_S: Real = 0.05;
+
 /// An upload that makes no progress (no new item) for this long is given
 /// up with MISSION_ACK OPERATION_CANCELLED, s (PX4's mission protocol
 /// timeout is 5 s too).
 pub const UPLOAD_TIMEOUT_S: Real = 5.0;
+
 /// The most items a list may hold.
 pub const MAX_ITEMS: u16 = 2000;
-/// The most peers remembered as speaking the legacy MISSION_REQUEST.
-const MAX_LEGACY_PEERS: usize = 16;
 
 /// An upload in progress.
 #[derive(Debug, Clone)]
@@ -141,58 +153,6 @@ fn home_item(agent: &Agent, kind: MissionType) -> bool {
 fn item_count(agent: &Agent, kind: MissionType) -> u16 {
     let n = agent.mission().items(kind).len() as u16;
     if home_item(agent, kind) { n.max(1) } else { n }
-}
-
-/// The answer to MISSION_REQUEST_LIST: MISSION_COUNT of the list, or
-/// UNSUPPORTED for a type that is not a list.
-fn list_count(agent: &Agent, to_sys: u8, to_comp: u8, t: MavMissionType) -> MavMessage {
-    match mission_type_of(t) {
-        Some(kind) => MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
-            count: item_count(agent, kind),
-            target_system: to_sys,
-            target_component: to_comp,
-            mission_type: t,
-            opaque_id: 0,
-        }),
-        None => ack(
-            to_sys,
-            to_comp,
-            t,
-            MavMissionResult::MAV_MISSION_UNSUPPORTED,
-        ),
-    }
-}
-
-fn request(u: &Upload, seq: u16) -> MavMessage {
-    if u.legacy {
-        return MavMessage::MISSION_REQUEST(MISSION_REQUEST_DATA {
-            seq,
-            target_system: u.peer_sys,
-            target_component: u.peer_comp,
-            mission_type: mav_type_of(u.kind),
-        });
-    }
-    MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
-        seq,
-        target_system: u.peer_sys,
-        target_component: u.peer_comp,
-        mission_type: mav_type_of(u.kind),
-    })
-}
-
-/// ArduPilot's home item: a NAV_WAYPOINT at home, altitude above mean sea
-/// level (AP_Mission reads item 0 as `AP::ahrs().get_home()`).
-fn home_wire(agent: &Agent, frame: &LocalFrame) -> WireItem {
-    let g = frame.to_geo(&agent.home_ned_m());
-    let e7 = |v: Real| (v * 1e7).round() as i32;
-    WireItem::new(
-        0,
-        crate::link::mission_items::cmd::NAV_WAYPOINT,
-        crate::link::mission_items::frame::GLOBAL,
-        e7(g.lat_deg),
-        e7(g.lon_deg),
-        g.alt_msl_m as f32,
-    )
 }
 
 impl MissionProtocol {
@@ -308,272 +268,6 @@ impl MissionProtocol {
             self.upload = None;
         }
         result
-    }
-
-    fn on_count(
-        &mut self,
-        agent: &mut Agent,
-        header: &MavHeader,
-        c: &MISSION_COUNT_DATA,
-        link: LinkIndex,
-        out: &mut Vec<(LinkSel, MavMessage)>,
-    ) {
-        let reply = LinkSel::Only(link);
-        let (from_sys, from_comp) = reply_target(header);
-        let Some(kind) = mission_type_of(c.mission_type) else {
-            out.push((
-                reply,
-                ack(
-                    from_sys,
-                    from_comp,
-                    c.mission_type,
-                    MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                ),
-            ));
-            return;
-        };
-        if c.count > MAX_ITEMS {
-            out.push((
-                reply,
-                ack(
-                    from_sys,
-                    from_comp,
-                    c.mission_type,
-                    MavMissionResult::MAV_MISSION_NO_SPACE,
-                ),
-            ));
-            return;
-        }
-        if c.count == 0 {
-            self.upload = None;
-            agent.clear_mission_items(kind);
-            self.last_upload = Some((kind, 0, from_sys, from_comp));
-            self.stats.uploads_accepted += 1;
-            out.push((
-                reply,
-                ack(
-                    from_sys,
-                    from_comp,
-                    c.mission_type,
-                    MavMissionResult::MAV_MISSION_ACCEPTED,
-                ),
-            ));
-            return;
-        }
-        // A new (or repeated) count restarts the transfer.
-        let u = Upload {
-            kind,
-            count: c.count,
-            items: Vec::with_capacity(usize::from(c.count)),
-            link,
-            peer_sys: from_sys,
-            peer_comp: from_comp,
-            last_request_s: agent.time_s(),
-            last_progress_s: agent.time_s(),
-            retry_s: REQUEST_TIMEOUT_S,
-            legacy: self.ardupilot && self.legacy_peers.contains(&(from_sys, from_comp)),
-        };
-        out.push((reply, request(&u, 0)));
-        self.upload = Some(u);
-    }
-
-    /// A guided go-to: a MISSION_ITEM_INT or MISSION_ITEM with current = 2
-    /// (ArduPilot's "guided mode waypoint", not part of the mission). As
-    /// ArduCopter: flown in GUIDED (a takeoff under way becomes GUIDED),
-    /// answered with MISSION_ACK ACCEPTED, or ERROR in another mode or for a
-    /// position it cannot use.
-    pub fn guided_goto(
-        agent: &mut Agent,
-        frame: &LocalFrame,
-        header: &MavHeader,
-        msg: &MavMessage,
-        reply: LinkSel,
-        out: &mut Vec<(LinkSel, MavMessage)>,
-    ) {
-        let (from_sys, from_comp) = reply_target(header);
-        let (item, mission_type) = match msg {
-            MavMessage::MISSION_ITEM_INT(m) => (Ok(item_from_int(m)), m.mission_type),
-            MavMessage::MISSION_ITEM(m) => (item_from_float(m), m.mission_type),
-            _ => return,
-        };
-        let sp = item.ok().filter(|it| it.has_position()).and_then(|it| {
-            let f = <MavFrame as num_traits::FromPrimitive>::from_u8(it.frame)?;
-            crate::link::setpoints::guided_goto(f, it.x, it.y, it.z, frame, agent.home_ned_m().z)
-        });
-        let mode = agent.mode();
-        let guided = matches!(mode, FlightMode::Guided | FlightMode::Takeoff);
-        let result = match sp {
-            Some(sp) if guided && agent.command(Command::Setpoint(sp)) == Outcome::Accepted => {
-                if mode == FlightMode::Takeoff {
-                    agent.command(Command::SetMode(FlightMode::Guided));
-                }
-                MavMissionResult::MAV_MISSION_ACCEPTED
-            }
-            _ => MavMissionResult::MAV_MISSION_ERROR,
-        };
-        out.push((reply, ack(from_sys, from_comp, mission_type, result)));
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn on_item(
-        &mut self,
-        agent: &mut Agent,
-        frame: &LocalFrame,
-        header: &MavHeader,
-        mission_type: MavMissionType,
-        item: Result<WireItem, (u16, DecodeError)>,
-        link: LinkIndex,
-        out: &mut Vec<(LinkSel, MavMessage)>,
-    ) {
-        let reply = LinkSel::Only(link);
-        let (from_sys, from_comp) = reply_target(header);
-        let seq = match &item {
-            Ok(i) => i.seq,
-            Err((s, _)) => *s,
-        };
-        let Some(u) = self.upload.as_mut() else {
-            // The last item again: our ACK was lost, so ACK again.
-            if let Some((k, n, s, c)) = self.last_upload
-                && n > 0
-                && seq == n - 1
-                && s == from_sys
-                && c == from_comp
-                && mission_type_of(mission_type) == Some(k)
-            {
-                out.push((
-                    reply,
-                    ack(
-                        from_sys,
-                        from_comp,
-                        mission_type,
-                        MavMissionResult::MAV_MISSION_ACCEPTED,
-                    ),
-                ));
-            }
-            return;
-        };
-        if u.peer_sys != from_sys
-            || u.peer_comp != from_comp
-            || mission_type_of(mission_type) != Some(u.kind)
-        {
-            return;
-        }
-        let expected = u.items.len() as u16;
-        if seq + 1 == expected {
-            // The previous item again: the client missed our request for
-            // the next one (a lossy link, its own timeout), so request it
-            // again now, unless our last request may still be on its way.
-            let now = agent.time_s();
-            if now - u.last_request_s >= u.retry_s / RETRY_RTT_FACTOR {
-                out.push((reply, request(u, expected)));
-                u.last_request_s = now;
-            }
-            return;
-        }
-        if seq < expected {
-            return; // an older duplicate of an item we have
-        }
-        if seq > expected {
-            out.push((reply, request(u, expected)));
-            u.last_request_s = agent.time_s();
-            return;
-        }
-        match item.map_err(|(_, e)| e).and_then(|it| it.decode()) {
-            Err(e) => {
-                out.push((reply, ack(from_sys, from_comp, mission_type, e.result())));
-                self.upload = None;
-                self.stats.uploads_failed += 1;
-            }
-            Ok(it) => {
-                u.items.push(it);
-                let now = agent.time_s();
-                u.retry_s = Upload::retry_after(now - u.last_request_s);
-                u.last_request_s = now;
-                u.last_progress_s = now;
-                if u.items.len() < usize::from(u.count) {
-                    let next = u.items.len() as u16;
-                    out.push((reply, request(u, next)));
-                    return;
-                }
-                let Some(u) = self.upload.take() else {
-                    return;
-                };
-                let r = self.store(agent, frame, u, from_sys, from_comp);
-                out.push((reply, ack(from_sys, from_comp, mission_type, r)));
-            }
-        }
-    }
-
-    /// Stores a completed upload; its MAV_MISSION_RESULT.
-    fn store(
-        &mut self,
-        agent: &mut Agent,
-        frame: &LocalFrame,
-        u: Upload,
-        from_sys: u8,
-        from_comp: u8,
-    ) -> MavMissionResult {
-        match agent.set_mission_items(u.kind, u.items, frame) {
-            Ok(()) => {
-                self.last_upload = Some((u.kind, u.count, from_sys, from_comp));
-                self.stats.uploads_accepted += 1;
-                MavMissionResult::MAV_MISSION_ACCEPTED
-            }
-            Err((_, e)) => {
-                self.stats.uploads_failed += 1;
-                DecodeError::from(e).result()
-            }
-        }
-    }
-
-    /// The wire item `seq` of the list `mission_type` asks for, its list
-    /// and whether it is the current item (ArduPilot's item 0: home).
-    fn download_item(
-        &self,
-        agent: &Agent,
-        frame: &LocalFrame,
-        mission_type: MavMissionType,
-        seq: u16,
-    ) -> Option<(WireItem, MissionType, bool)> {
-        let kind = mission_type_of(mission_type)?;
-        let current = kind == MissionType::Mission && agent.mission().current() == seq;
-        if seq == 0 && home_item(agent, kind) {
-            return Some((home_wire(agent, frame), kind, current));
-        }
-        let it = agent.mission().items(kind).get(usize::from(seq))?;
-        Some((wire_of(it), kind, current))
-    }
-
-    /// Remembers a peer that speaks the legacy MISSION_REQUEST.
-    fn note_legacy_peer(&mut self, sys: u8, comp: u8) {
-        if self.ardupilot && !self.legacy_peers.contains(&(sys, comp)) {
-            if self.legacy_peers.len() >= MAX_LEGACY_PEERS {
-                self.legacy_peers.remove(0);
-            }
-            self.legacy_peers.push((sys, comp));
-        }
-    }
-
-    fn answer_download(
-        &self,
-        m: Option<MavMessage>,
-        header: &MavHeader,
-        mission_type: MavMissionType,
-        reply: LinkSel,
-        out: &mut Vec<(LinkSel, MavMessage)>,
-    ) {
-        out.push((
-            reply,
-            m.unwrap_or_else(|| {
-                let (sys, comp) = reply_target(header);
-                ack(
-                    sys,
-                    comp,
-                    mission_type,
-                    MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
-                )
-            }),
-        ));
     }
 
     /// MAV_CMD_DO_SET_MISSION_CURRENT (224): p1 = seq. In range: ACCEPTED and
