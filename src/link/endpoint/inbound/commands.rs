@@ -290,12 +290,7 @@ impl Endpoint {
 
     /// MAV_CMD_DO_SET_HOME: here (param1 = 1) or at param5..7 (lat, lon,
     /// alt AMSL); the new HOME_POSITION goes to `extra`.
-    fn set_home(
-        &self,
-        agent: &mut Agent,
-        p: [f32; 7],
-        extra: &mut Vec<MavMessage>,
-    ) -> Outcome {
+    fn set_home(&self, agent: &mut Agent, p: [f32; 7], extra: &mut Vec<MavMessage>) -> Outcome {
         let home = if p[0] >= 0.5 {
             Some(agent.pos_ned_m())
         } else if crate::env::bounds::check_lat_lon(f64::from(p[4]), f64::from(p[5]))
