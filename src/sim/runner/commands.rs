@@ -41,12 +41,7 @@ impl Runner {
                 Self::reply(r, res);
             }
             Control::InjectFault(v, f, r) => {
-                let res = self.find(v).and_then(|i| {
-                    let a = &mut self.world.agents[i];
-                    a.inject_fault(f)
-                        .map_err(|e| ControlError::BadRequest(e.to_string()))?;
-                    Ok(FaultInfo::list(a.faults()))
-                });
+                let res = self.inject_fault(v, f);
                 Self::reply(r, res);
             }
             Control::Battery(v, t, r) => {
@@ -76,29 +71,13 @@ impl Runner {
                 self.apply_speed(s);
                 Self::reply(r, Ok(self.clock_state(pacer)));
             }
-            Control::Step(seconds, r) => {
-                let dt = self.world.dt_s();
-                let ticks = (seconds / dt).round();
-                if !pacer.paused() {
-                    Self::reply(
-                        r,
-                        Err(ControlError::Conflict(
-                            "step needs a paused clock: POST /pause first".into(),
-                        )),
-                    );
-                } else if !(seconds.is_finite() && (1.0..=MAX_STEP_TICKS).contains(&ticks)) {
-                    Self::reply(
-                        r,
-                        Err(ControlError::BadRequest(format!(
-                            "seconds: expected from one physics step ({dt} s) to {} s, got {seconds}",
-                            MAX_STEP_TICKS * dt
-                        ))),
-                    );
-                } else {
-                    pacer.add_steps(ticks as u64);
+            Control::Step(seconds, r) => match self.check_step(seconds, pacer) {
+                Ok(ticks) => {
+                    pacer.add_steps(ticks);
                     steps.push(r);
                 }
-            }
+                Err(e) => Self::reply(r, Err(e)),
+            },
             Control::Reset(r) => {
                 let res = self.reset();
                 pacer.restart(now, self.world.time_s());
@@ -125,5 +104,39 @@ impl Runner {
             }
         }
         self.status.send_replace(self.clock_state(pacer));
+    }
+
+    /// Injects fault `f` into vehicle `v` (`POST /vehicles/{sysid}/faults`):
+    /// its active faults after it.
+    fn inject_fault(
+        &mut self,
+        v: crate::sim::control::VehicleRef,
+        f: crate::vehicle::faults::FaultEntry,
+    ) -> Result<Vec<FaultInfo>, ControlError> {
+        self.find(v).and_then(|i| {
+            let a = &mut self.world.agents[i];
+            a.inject_fault(f)
+                .map_err(|e| ControlError::BadRequest(e.to_string()))?;
+            Ok(FaultInfo::list(a.faults()))
+        })
+    }
+
+    /// The ticks a step of `seconds` runs: refused unless the clock is
+    /// paused and it is from one physics step to [`MAX_STEP_TICKS`].
+    fn check_step(&self, seconds: f64, pacer: &Pacer) -> Result<u64, ControlError> {
+        let dt = self.world.dt_s();
+        let ticks = (seconds / dt).round();
+        if !pacer.paused() {
+            Err(ControlError::Conflict(
+                "step needs a paused clock: POST /pause first".into(),
+            ))
+        } else if !(seconds.is_finite() && (1.0..=MAX_STEP_TICKS).contains(&ticks)) {
+            Err(ControlError::BadRequest(format!(
+                "seconds: expected from one physics step ({dt} s) to {} s, got {seconds}",
+                MAX_STEP_TICKS * dt
+            )))
+        } else {
+            Ok(ticks as u64)
+        }
     }
 }

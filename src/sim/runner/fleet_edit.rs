@@ -6,7 +6,7 @@ use std::net::SocketAddr;
 use tokio::task::JoinHandle;
 
 use super::Runner;
-use super::slots::{Slot, bind_links, endpoint, system_id};
+use super::slots::{Slot, bind_links, bind_scenario_links, endpoint};
 use crate::link::ids::SystemId;
 use crate::link::udp::UdpLink;
 use crate::math::{Real, Vector3};
@@ -327,9 +327,7 @@ impl Runner {
         let mut failed = None;
         for (i, v) in self.scenario.vehicles.iter().enumerate() {
             let id = i as u32;
-            let sysid = system_id(v.sysid);
-            let endpoint = endpoint(&world.agents[i], sysid, v.flavor, world, &self.scenario);
-            let (links, tasks) = match kept.remove(&id) {
+            let links = match kept.remove(&id) {
                 Some(s) => (s.links, s.tasks),
                 None => {
                     rebound.push(id);
@@ -342,14 +340,7 @@ impl Runner {
                             let _ = self.link.ports.take(p, role);
                         }
                     }
-                    match bind_links(
-                        id,
-                        sysid,
-                        (v.gcs.local, v.gcs.remote),
-                        (v.api.local, v.api.remote),
-                        self.scenario.link.signing_for(i),
-                        &self.tx,
-                    ) {
+                    match bind_scenario_links(id, i, &self.scenario, &self.tx) {
                         Ok(x) => x,
                         Err(e) => {
                             failed.get_or_insert(e.to_string());
@@ -358,15 +349,7 @@ impl Runner {
                     }
                 }
             };
-            slots.push(Slot {
-                id,
-                network: v.network,
-                endpoint,
-                links,
-                tasks,
-                rec: Default::default(),
-                world_events: Vec::new(),
-            });
+            slots.push(Slot::from_links(id, i, &self.scenario, world, links));
         }
         (slots, failed)
     }

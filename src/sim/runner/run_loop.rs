@@ -34,6 +34,25 @@ struct RunState {
 }
 
 impl RunState {
+    /// The state of a run with `opts` starting at `start` (wall) and
+    /// `sim_t_s` (simulated).
+    fn new(opts: &RunOptions, sim_t_s: Real, start: Instant) -> Self {
+        Self {
+            pacer: Pacer::new(opts.speed, sim_t_s, start),
+            steps: Vec::new(),
+            out: Vec::with_capacity(64),
+            start,
+            last_expire: start,
+            last_heartbeat: start,
+            last_tick: start,
+            paused_s: 0.0,
+            busy_s: 0.0,
+            paused_since: None,
+            duration_s: opts.duration_s,
+            controls: 0,
+        }
+    }
+
     /// Accounts the wall time spent paused, as of `now`.
     fn note_pause(&mut self, now: Instant) {
         match (self.pacer.paused(), self.paused_since) {
@@ -67,35 +86,14 @@ impl Runner {
     /// down: physics steps are never skipped or stretched.
     pub async fn run(mut self, opts: RunOptions, shutdown: impl Future<Output = ()>) -> RunReport {
         tokio::pin!(shutdown);
-        let dt = self.world.dt_s();
         let start = self.wall.now();
-        let mut st = RunState {
-            pacer: Pacer::new(opts.speed, self.world.time_s(), start),
-            steps: Vec::new(),
-            out: Vec::with_capacity(64),
-            start,
-            last_expire: start,
-            last_heartbeat: start,
-            last_tick: start,
-            paused_s: 0.0,
-            busy_s: 0.0,
-            paused_since: None,
-            duration_s: opts.duration_s,
-            controls: 0,
-        };
+        let mut st = RunState::new(&opts, self.world.time_s(), start);
         self.apply_speed(opts.speed);
         self.status.send_replace(self.clock_state(&st.pacer));
         let mut control = self.control_rx.take();
         loop {
             let now = self.wall.now();
-            let due = st
-                .pacer
-                .due(self.world.time_s() + dt, now)
-                .unwrap_or(now + PAUSED_POLL);
-            // A clock slowed to a crawl still answers MAVLink between its
-            // ticks, as a paused one does. The wait is relative, so that an
-            // injected clock need not follow the reactor's.
-            let due = due.min(now + PAUSED_POLL);
+            let due = self.next_wake(&st, now);
             // At most CONTROLS_PER_PASS commands, then the ticks (or the
             // idle pass) due get their turn: requests cannot stop the clock.
             let take_control = st.controls < CONTROLS_PER_PASS;
@@ -109,14 +107,7 @@ impl Runner {
                     }
                 }, if take_control => {
                     match c {
-                        Some(c) => {
-                            st.controls += 1;
-                            // The factor as it is, even when no tick ran.
-                            if st.pacer.measure(self.wall.now(), self.world.time_s()) {
-                                self.status.send_replace(self.clock_state(&st.pacer));
-                            }
-                            self.control_cmd(c, &mut st.pacer, &mut st.steps);
-                        }
+                        Some(c) => self.on_control(c, &mut st),
                         None => control = None,
                     }
                     continue;
@@ -133,12 +124,7 @@ impl Runner {
                 tokio::task::yield_now().await;
                 continue;
             }
-            let idle = st.pacer.paused()
-                || st
-                    .pacer
-                    .due(self.world.time_s() + dt, now)
-                    .is_some_and(|d| d > now);
-            if idle {
+            if self.is_idle(&st, now) {
                 self.idle(&mut st, now);
                 continue;
             }
@@ -153,6 +139,39 @@ impl Runner {
             self.expire_peers(&mut st, now);
         }
         self.finish(st)
+    }
+
+    /// When the loop wakes next at the latest: the next tick, or
+    /// [`PAUSED_POLL`] from `now` (a clock slowed to a crawl still answers
+    /// MAVLink between its ticks, as a paused one does; the wait is
+    /// relative, so that an injected clock need not follow the reactor's).
+    #[inline]
+    fn next_wake(&self, st: &RunState, now: Instant) -> Instant {
+        let due = st
+            .pacer
+            .due(self.world.time_s() + self.world.dt_s(), now)
+            .unwrap_or(now + PAUSED_POLL);
+        due.min(now + PAUSED_POLL)
+    }
+
+    /// True when no tick is due at `now` (or the clock is paused).
+    #[inline]
+    fn is_idle(&self, st: &RunState, now: Instant) -> bool {
+        st.pacer.paused()
+            || st
+                .pacer
+                .due(self.world.time_s() + self.world.dt_s(), now)
+                .is_some_and(|d| d > now)
+    }
+
+    /// Applies control command `c`, after updating the achieved factor
+    /// (as it is, even when no tick ran).
+    fn on_control(&mut self, c: crate::sim::control::Control, st: &mut RunState) {
+        st.controls += 1;
+        if st.pacer.measure(self.wall.now(), self.world.time_s()) {
+            self.status.send_replace(self.clock_state(&st.pacer));
+        }
+        self.control_cmd(c, &mut st.pacer, &mut st.steps);
     }
 
     /// Runs a chunk of the pending steps (a step while paused), answering

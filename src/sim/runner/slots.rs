@@ -50,16 +50,7 @@ impl Slot {
         world: &World,
         tx: &mpsc::Sender<Inbound>,
     ) -> Result<Self, LinkError> {
-        let v = &scenario.vehicles[index];
-        let sysid = system_id(v.sysid);
-        let (mut links, tasks) = bind_links(
-            id,
-            sysid,
-            (v.gcs.local, v.gcs.remote),
-            (v.api.local, v.api.remote),
-            scenario.link.signing_for(index),
-            tx,
-        )?;
+        let (mut links, tasks) = bind_scenario_links(id, index, scenario, tx)?;
         super::impair::apply_plan(
             &scenario.link_impairment,
             scenario.seed,
@@ -67,7 +58,22 @@ impl Slot {
             index as u32,
             &mut links,
         );
-        Ok(Self {
+        Ok(Self::from_links(id, index, scenario, world, (links, tasks)))
+    }
+
+    /// The slot `id` of the scenario's vehicle `index` (agent `index` of
+    /// `world`) over `links` (bound already, their receive tasks started):
+    /// a new endpoint, no events yet.
+    pub(super) fn from_links(
+        id: u32,
+        index: usize,
+        scenario: &Scenario,
+        world: &World,
+        (links, tasks): ([UdpLink; 2], [JoinHandle<()>; 2]),
+    ) -> Self {
+        let v = &scenario.vehicles[index];
+        let sysid = system_id(v.sysid);
+        Self {
             id,
             network: v.network,
             endpoint: endpoint(&world.agents[index], sysid, v.flavor, world, scenario),
@@ -75,8 +81,28 @@ impl Slot {
             tasks,
             rec: Default::default(),
             world_events: Vec::new(),
-        })
+        }
     }
+}
+
+/// Binds the two links of the scenario's vehicle `index` (stable ID `id`)
+/// as the port plan says, with the scenario's signing, and starts their
+/// receive tasks.
+pub(super) fn bind_scenario_links(
+    id: u32,
+    index: usize,
+    scenario: &Scenario,
+    tx: &mpsc::Sender<Inbound>,
+) -> Result<([UdpLink; 2], [JoinHandle<()>; 2]), LinkError> {
+    let v = &scenario.vehicles[index];
+    bind_links(
+        id,
+        system_id(v.sysid),
+        (v.gcs.local, v.gcs.remote),
+        (v.api.local, v.api.remote),
+        scenario.link.signing_for(index),
+        tx,
+    )
 }
 
 /// The system ID of a scenario vehicle: the scenario numbers its vehicles
