@@ -59,16 +59,10 @@ impl Runner {
                 Self::reply(r, Ok(self.clock_state(pacer)));
             }
             Control::Speed(s, r) => {
-                if !pacer.set_speed(s, now, self.world.time_s()) {
-                    Self::reply(
-                        r,
-                        Err(ControlError::BadRequest(format!(
-                            "speed: expected a number in (0, {SPEED_MAX}], got {s}"
-                        ))),
-                    );
+                if let Err(e) = self.change_speed(s, pacer, now) {
+                    Self::reply(r, Err(e));
                     return;
                 }
-                self.apply_speed(s);
                 Self::reply(r, Ok(self.clock_state(pacer)));
             }
             Control::Step(seconds, r) => match self.check_step(seconds, pacer) {
@@ -119,6 +113,22 @@ impl Runner {
                 .map_err(|e| ControlError::BadRequest(e.to_string()))?;
             Ok(FaultInfo::list(a.faults()))
         })
+    }
+
+    /// Sets the clock's speed to `s` (refused outside (0, [`SPEED_MAX`]]).
+    fn change_speed(
+        &mut self,
+        s: f64,
+        pacer: &mut Pacer,
+        now: std::time::Instant,
+    ) -> Result<(), ControlError> {
+        if !pacer.set_speed(s, now, self.world.time_s()) {
+            return Err(ControlError::BadRequest(format!(
+                "speed: expected a number in (0, {SPEED_MAX}], got {s}"
+            )));
+        }
+        self.apply_speed(s);
+        Ok(())
     }
 
     /// The ticks a step of `seconds` runs: refused unless the clock is
