@@ -19,7 +19,7 @@ pub struct LinkCounters {
     /// Signed frames dropped: wrong key, replayed or stale timestamp.
     pub rx_bad_signature: AtomicU64,
     /// Datagrams dropped undecoded because the link was over its inbound
-    /// budget ([`INBOUND_RATE_FPS`], [`INBOUND_BURST`]).
+    /// budget ([`INBOUND_RATE_FPS`](super::INBOUND_RATE_FPS), [`INBOUND_BURST`](super::INBOUND_BURST)).
     pub rx_over_budget: AtomicU64,
     /// Decoded messages dropped because the runner's inbound queue was
     /// full.
@@ -107,7 +107,7 @@ pub struct LinkSnapshot {
     pub rx_impair_waiting: usize,
     /// True while the link is impaired (anything but perfect).
     pub impaired: bool,
-    /// Peers answered now besides the remote (at most [`MAX_PEERS`]).
+    /// Peers answered now besides the remote (at most [`MAX_PEERS`](super::MAX_PEERS)).
     pub peers: usize,
     /// `off`, `optional` or `required`.
     pub signing: Option<SigningMode>,
