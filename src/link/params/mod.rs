@@ -23,10 +23,12 @@ use mavlink::MavHeader;
 use crate::link::dialect::*;
 use crate::link::endpoint::LinkSel;
 use crate::link::flavor::Flavor;
+use crate::link::ids::SystemId;
 use crate::link::ids::reply_target;
 use crate::math::Real;
-use crate::vehicle::{Agent, FailsafeAction};
+use crate::vehicle::Agent;
 
+mod slots;
 mod table;
 
 pub use table::local_range;
@@ -68,10 +70,10 @@ struct ListCursor {
 pub struct ParamServer {
     flavor: Flavor,
     /// This vehicle's system ID.
-    sysid: u8,
+    sysid: SystemId,
     /// The first system ID of the fleet (FOLL_SYSID maps to agent indices
     /// from it).
-    pub first_sysid: u8,
+    pub first_sysid: SystemId,
     entries: Vec<Entry>,
     /// Entry indices sorted by name (a binary search finds one: a few
     /// hundred bytes per vehicle where a hash map took kilobytes).
@@ -88,7 +90,7 @@ impl ParamServer {
     /// The table of `agent` under `flavor`, with indices stable for the run:
     /// the airframe's parameters, then the flavor's autopilot parameters
     /// (the tables above), then a copter's aliases and descent profile.
-    pub fn new(agent: &Agent, flavor: Flavor, sysid: u8) -> Self {
+    pub fn new(agent: &Agent, flavor: Flavor, sysid: SystemId) -> Self {
         let airframe_params = agent.airframe_params();
         let airframe: Vec<Real> = airframe_params.iter().map(|(_, _, v)| *v).collect();
         let mut entries: Vec<Entry> = airframe_params
@@ -134,7 +136,7 @@ impl ParamServer {
         Self {
             flavor,
             sysid,
-            first_sysid: 1,
+            first_sysid: SystemId::MIN,
             entries,
             index,
             airframe,
@@ -158,238 +160,6 @@ impl ParamServer {
     /// True while a parameter list is still streaming on some link.
     pub fn listing(&self) -> bool {
         !self.lists.is_empty()
-    }
-
-    fn value(&self, agent: &Agent, i: usize) -> Real {
-        let e = &self.entries[i];
-        let c = agent.config();
-        match e.slot {
-            Slot::Airframe => self.airframe.get(i).copied().unwrap_or(f64::NAN),
-            Slot::AirframeAlias(of, k) => self
-                .airframe
-                .get(usize::from(of))
-                .map_or(f64::NAN, |v| v * k),
-            Slot::TakeoffAlt(k) => c.takeoff_alt_m * k,
-            Slot::RtlAlt(k) => c.rtl_alt_m * k,
-            Slot::OffboardLoss => c.setpoint_timeout_s,
-            Slot::DatalinkLossTimeout => c.datalink_loss_timeout_s,
-            Slot::DatalinkLossAction => {
-                Real::from(self.flavor.datalink_loss_code(c.datalink_loss_action))
-            }
-            Slot::DisarmPreflight => c.disarm_preflight_s,
-            Slot::DisarmLand => c.disarm_land_s,
-            Slot::Descent(f, k) => {
-                let d = &c.descent;
-                k * match f {
-                    DescentField::Fast => d.fast_mps,
-                    DescentField::LandHigh => d.land_high_mps,
-                    DescentField::SlowFrom => d.slow_from_m,
-                    DescentField::SlowAt => d.slow_at_m,
-                    DescentField::Slow => d.slow_mps,
-                }
-            }
-            Slot::StickLossTimeout => c.stick_loss_timeout_s,
-            Slot::StickLossAction => Real::from(self.flavor.stick_loss_code(c.stick_loss_action)),
-            Slot::FailureInjection => Real::from(u8::from(c.failure_injection)),
-            Slot::MotorFailureAction => Real::from(motor_failure_code(c.motor_failure_action)),
-            Slot::Follow(f) => {
-                let fc = &c.follow;
-                match f {
-                    FollowField::Height => fc.height_m,
-                    FollowField::Distance => fc.distance_m,
-                    FollowField::AngleDeg => fc.angle_rad.to_degrees(),
-                    FollowField::Responsiveness => fc.responsiveness,
-                    FollowField::Enable => Real::from(u8::from(fc.enabled)),
-                    FollowField::Offset(k) => fc.offset_ned_m.map_or(0.0, |o| o[k]),
-                    FollowField::Sysid => fc
-                        .index
-                        .map_or(0.0, |i| (i + usize::from(self.first_sysid)) as Real),
-                }
-            }
-            Slot::FenceAction(code) => {
-                if self.flavor.fence_action(code) == Some(c.fence.action) {
-                    code
-                } else {
-                    Real::from(self.flavor.fence_action_code(c.fence.action))
-                }
-            }
-            Slot::FenceEnable => Real::from(u8::from(c.fence.enabled)),
-            Slot::FenceAltMax => c.fence.max_alt_m.unwrap_or(0.0),
-            Slot::BatteryThreshold(f) => *battery_field(&mut c.battery_failsafe.clone(), f),
-            Slot::Px4LowBatAct(code) => {
-                let now = Flavor::px4_low_bat_code(&c.battery_failsafe);
-                // 1 (PX4's old Return) reads back as set.
-                if code == 1.0 && now == 3 {
-                    code
-                } else {
-                    Real::from(now)
-                }
-            }
-            Slot::ApBatteryAct(critical, code) => {
-                let fs = &c.battery_failsafe;
-                let action = if critical {
-                    fs.critical_action
-                } else {
-                    fs.low_action
-                };
-                if Flavor::ardupilot_battery_action(agent.kind(), code) == Some(action) {
-                    code
-                } else {
-                    ap_battery_code(agent, critical)
-                }
-            }
-            Slot::BatteryCapacity => agent.battery().pack.capacity_mah,
-            Slot::BatteryCells => Real::from(agent.battery().pack.cells),
-            Slot::PositionLossDelay => c.position_loss_timeout_s,
-            // 3 (Land even in Stabilize) reads back as set.
-            Slot::EkfAction(code)
-                if code == 3.0 && c.position_loss_action == FailsafeAction::Land =>
-            {
-                code
-            }
-            Slot::EkfAction(_) => ekf_action_code(c.position_loss_action),
-            Slot::Local(v) => v,
-            Slot::SysId => Real::from(self.sysid),
-        }
-    }
-
-    /// Stores `v` in entry `i`; false (nothing changes) for a value the
-    /// parameter does not take.
-    fn set(&mut self, agent: &mut Agent, i: usize, v: Real) -> bool {
-        if !v.is_finite() {
-            return false;
-        }
-        // A bound sent as REAL32 may arrive just outside it.
-        const F32_EPS: Real = f32::EPSILON as Real;
-        if let Some((lo, hi)) = self.entries[i].range
-            && !(lo - lo.abs() * F32_EPS..=hi + hi.abs() * F32_EPS).contains(&v)
-        {
-            return false;
-        }
-        let kind = agent.kind();
-        let flavor = self.flavor;
-        let airframe = match self.entries[i].slot {
-            Slot::Airframe => Some((i, v)),
-            Slot::AirframeAlias(of, k) => Some((usize::from(of), v / k)),
-            _ => None,
-        };
-        if let Some((of, v)) = airframe {
-            let ok = agent.set_airframe_param(&self.entries[of].name, v);
-            if ok {
-                // One pass: a set can change derived values of others.
-                for (k, (_, _, x)) in agent.airframe_params().into_iter().enumerate() {
-                    if let Some(c) = self.airframe.get_mut(k) {
-                        *c = x;
-                    }
-                }
-            }
-            return ok;
-        }
-        let c = agent.config_mut();
-        match &mut self.entries[i].slot {
-            Slot::Airframe | Slot::AirframeAlias(..) => unreachable!("handled above"),
-            Slot::TakeoffAlt(k) if v > 0.0 => c.takeoff_alt_m = v / *k,
-            Slot::RtlAlt(k) if v > 0.0 => c.rtl_alt_m = v / *k,
-            Slot::OffboardLoss if v > 0.0 => c.setpoint_timeout_s = v,
-            Slot::DatalinkLossTimeout if v > 0.0 => c.datalink_loss_timeout_s = v,
-            Slot::DatalinkLossAction => match flavor.datalink_loss_action(v) {
-                Some(a) if a.possible_for(kind) => c.datalink_loss_action = a,
-                _ => return false,
-            },
-            Slot::DisarmPreflight => c.disarm_preflight_s = v,
-            Slot::DisarmLand => c.disarm_land_s = v,
-            Slot::Descent(f, k) => {
-                let (d, v) = (&mut c.descent, v / *k);
-                match f {
-                    DescentField::Fast => d.fast_mps = v,
-                    DescentField::LandHigh => d.land_high_mps = v,
-                    // ArduPilot's one altitude (LAND_ALT_LOW) is both ends
-                    // of the slowdown: a step from fast to slow.
-                    DescentField::SlowFrom if flavor == Flavor::Ardupilot => {
-                        d.slow_from_m = v;
-                        d.slow_at_m = v;
-                    }
-                    DescentField::SlowFrom => d.slow_from_m = v,
-                    DescentField::SlowAt => d.slow_at_m = v,
-                    DescentField::Slow => d.slow_mps = v,
-                }
-            }
-            Slot::StickLossTimeout if v > 0.0 => c.stick_loss_timeout_s = v,
-            Slot::StickLossAction => match flavor.stick_loss_action(v) {
-                Some(a) if a.possible_for(kind) => c.stick_loss_action = a,
-                _ => return false,
-            },
-            Slot::FailureInjection if v.fract() == 0.0 => c.failure_injection = v >= 0.5,
-            Slot::MotorFailureAction => match motor_failure_action(v) {
-                Some(a) if a.possible_for(kind) => c.motor_failure_action = a,
-                _ => return false,
-            },
-            Slot::Follow(f) => {
-                let fc = &mut c.follow;
-                match f {
-                    FollowField::Height => fc.height_m = v,
-                    FollowField::Distance => fc.distance_m = v,
-                    FollowField::AngleDeg => fc.angle_rad = v.to_radians(),
-                    FollowField::Responsiveness => fc.responsiveness = v,
-                    FollowField::Enable if v.fract() == 0.0 => fc.enabled = v >= 0.5,
-                    FollowField::Offset(k) => {
-                        fc.offset_ned_m
-                            .get_or_insert_with(crate::math::Vector3::zeros)[*k] = v;
-                    }
-                    FollowField::Sysid if v.fract() == 0.0 => {
-                        let first = Real::from(self.first_sysid);
-                        fc.index = if v < 0.5 {
-                            None
-                        } else if v >= first && v != Real::from(self.sysid) {
-                            Some((v - first) as usize)
-                        } else {
-                            return false;
-                        };
-                    }
-                    _ => return false,
-                }
-            }
-            Slot::FenceAction(code) => match flavor.fence_action(v) {
-                Some(a) => {
-                    c.fence.action = a;
-                    *code = v;
-                }
-                None => return false,
-            },
-            Slot::FenceEnable if v.fract() == 0.0 => c.fence.enabled = v >= 0.5,
-            Slot::FenceAltMax => c.fence.max_alt_m = (v > 0.0).then_some(v),
-            Slot::BatteryThreshold(f) => *battery_field(&mut c.battery_failsafe, *f) = v,
-            Slot::Px4LowBatAct(code) => {
-                if v.fract() != 0.0 || !Flavor::px4_set_low_bat(&mut c.battery_failsafe, v) {
-                    return false;
-                }
-                *code = v;
-            }
-            Slot::ApBatteryAct(critical, code) => {
-                match Flavor::ardupilot_battery_action(kind, v) {
-                    Some(a) if *critical => c.battery_failsafe.critical_action = a,
-                    Some(a) => c.battery_failsafe.low_action = a,
-                    None => return false,
-                }
-                *code = v;
-            }
-            // Read-only: the pack is set in the params file; the value in
-            // force is accepted (a client writing back what it read).
-            Slot::BatteryCapacity => return v == agent.battery().pack.capacity_mah.round(),
-            Slot::BatteryCells => return v == Real::from(agent.battery().pack.cells),
-            Slot::PositionLossDelay => c.position_loss_timeout_s = v,
-            Slot::EkfAction(code) if v.fract() == 0.0 => {
-                c.position_loss_action = if v == 2.0 {
-                    FailsafeAction::Hold
-                } else {
-                    FailsafeAction::Land
-                };
-                *code = v;
-            }
-            Slot::Local(x) => *x = v,
-            _ => return false,
-        }
-        true
     }
 
     /// The float that carries `v` of `kind` on the wire under this flavor.
@@ -582,7 +352,11 @@ mod tests {
                 .expect("built-in fleet");
             let world = s.build_world();
             for flavor in [Flavor::Px4, Flavor::Ardupilot] {
-                let p = ParamServer::new(&world.agents[0], flavor, 7);
+                let p = ParamServer::new(
+                    &world.agents[0],
+                    flavor,
+                    SystemId::new(7).expect("a system ID"),
+                );
                 out.push_str(&format!(
                     "# {airframe} {flavor:?}: {} parameters\n",
                     p.count()

@@ -9,6 +9,7 @@
 
 #![allow(deprecated)] // MISSION_ITEM, MISSION_REQUEST, MISSION_SET_CURRENT are still sent by clients
 
+use mavswarm::link::ids::{LinkIndex, SystemId};
 use std::path::{Path, PathBuf};
 
 use mavlink::MavHeader;
@@ -128,7 +129,7 @@ struct Rig {
 impl Rig {
     fn new(flavor: Flavor) -> Self {
         let world = world_of("quad:1");
-        let ep = Endpoint::new(&world.agents[0], 1, flavor, *world.frame());
+        let ep = Endpoint::new(&world.agents[0], SystemId::MIN, flavor, *world.frame());
         Self {
             world,
             ep,
@@ -139,8 +140,13 @@ impl Rig {
     /// Handles `msg` from the GCS on link 0 and returns the replies.
     fn send(&mut self, msg: MavMessage) -> Vec<(LinkSel, MavMessage)> {
         self.out.clear();
-        self.ep
-            .handle(&mut self.world.agents[0], &GCS, &msg, 0, &mut self.out);
+        self.ep.handle(
+            &mut self.world.agents[0],
+            &GCS,
+            &msg,
+            LinkIndex::GCS,
+            &mut self.out,
+        );
         std::mem::take(&mut self.out)
     }
 

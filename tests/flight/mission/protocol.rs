@@ -3,6 +3,7 @@
 //! set-current, fence and rally lists, and MISSION mode without a mission.
 
 use super::*;
+use mavswarm::link::ids::LinkIndex;
 
 #[test]
 fn upload_requests_each_item_with_request_int_then_acks() {
@@ -20,7 +21,7 @@ fn upload_requests_each_item_with_request_int_then_acks() {
     };
     assert_eq!(
         *sel,
-        LinkSel::Only(0),
+        LinkSel::Only(LinkIndex::GCS),
         "the reply goes where the request came from"
     );
     assert_eq!((q.seq, q.target_system, q.target_component), (0, 245, 190));
@@ -72,7 +73,7 @@ fn download_answers_request_int_with_item_int_and_legacy_request_with_float_item
         },
     ));
     match &r[..] {
-        [(LinkSel::Only(0), MavMessage::MISSION_COUNT(c))] => {
+        [(LinkSel::Only(LinkIndex::GCS), MavMessage::MISSION_COUNT(c))] => {
             assert_eq!(c.count, 3);
             assert_eq!((c.target_system, c.target_component), (245, 190));
         }
@@ -147,7 +148,7 @@ fn upload_re_requests_after_a_timeout_and_gives_up_without_progress() {
         .iter()
         .filter_map(|(sel, m)| match m {
             MavMessage::MISSION_REQUEST_INT(q) => {
-                assert_eq!(*sel, LinkSel::Only(0));
+                assert_eq!(*sel, LinkSel::Only(LinkIndex::GCS));
                 Some(q.seq)
             }
             _ => None,
@@ -255,7 +256,7 @@ fn set_current_in_range_answers_that_seq_and_out_of_range_does_not_flood() {
         target_system: 1,
         target_component: 1,
     }));
-    let [(LinkSel::Only(0), MavMessage::MISSION_CURRENT(c))] = &r[..] else {
+    let [(LinkSel::Only(LinkIndex::GCS), MavMessage::MISSION_CURRENT(c))] = &r[..] else {
         panic!("expected one MISSION_CURRENT, got {r:?}");
     };
     assert_eq!((c.seq, c.total), (2, 3));

@@ -2,6 +2,7 @@
 //! extremes): each refused naming the file, or loaded finite and flown.
 
 use super::*;
+use mavswarm::link::ids::SystemId;
 
 /// Hostile numbers for a file, as TOML writes them.
 const NASTY_TOML: &[&str] = &[
@@ -72,7 +73,14 @@ fn fly_and_check(world: &mut World, ticks: usize, what: &str) -> u64 {
         .agents
         .iter()
         .enumerate()
-        .map(|(i, a)| Endpoint::new(a, (i + 1) as u8, Flavor::Px4, frame))
+        .map(|(i, a)| {
+            Endpoint::new(
+                a,
+                SystemId::from_wide(i + 1).expect("a system ID"),
+                Flavor::Px4,
+                frame,
+            )
+        })
         .collect();
     let mut out = Vec::new();
     let mut sent = 0;

@@ -4,6 +4,7 @@
 //! and a check that the finite check reads every field.
 
 use super::*;
+use mavswarm::link::ids::LinkIndex;
 
 /// Every message ID of the dialect.
 fn message_ids() -> Vec<u32> {
@@ -413,7 +414,13 @@ impl InboundRun {
             self.out.clear();
             match frame {
                 Frame::Message(m) => {
-                    f.eps[v].handle(&mut f.world.agents[v], header, m, 0, &mut self.out);
+                    f.eps[v].handle(
+                        &mut f.world.agents[v],
+                        header,
+                        m,
+                        LinkIndex::GCS,
+                        &mut self.out,
+                    );
                 }
                 Frame::UnknownCommand(u) => {
                     f.eps[v].unknown_command(u);

@@ -32,6 +32,7 @@
 use mavlink::{MavHeader, Message};
 use mavswarm::link::codec::{Frame, decode, encode_append};
 use mavswarm::link::dialect::*;
+use mavswarm::link::ids::{LinkIndex, SystemId};
 use mavswarm::link::{Endpoint, Flavor, LinkSel};
 use mavswarm::world::World;
 use rand::{Rng, RngCore, SeedableRng};
@@ -106,7 +107,12 @@ fn fleet() -> Fleet {
             } else {
                 Flavor::Ardupilot
             };
-            Endpoint::new(a, (i + 1) as u8, flavor, frame)
+            Endpoint::new(
+                a,
+                SystemId::from_wide(i + 1).expect("a system ID"),
+                flavor,
+                frame,
+            )
         })
         .collect();
     let mut names = Vec::new();
@@ -121,7 +127,7 @@ fn fleet() -> Fleet {
                 target_component: 1,
                 param_id: "".into(),
             });
-            ep.handle(agent, &GCS, &read, 0, &mut out);
+            ep.handle(agent, &GCS, &read, LinkIndex::GCS, &mut out);
             match out.first() {
                 Some((_, MavMessage::PARAM_VALUE(v))) => {
                     list.push(v.param_id.to_str().unwrap_or_default().to_string());

@@ -7,6 +7,7 @@
 
 use mavlink::MavHeader;
 use mavswarm::link::dialect::*;
+use mavswarm::link::ids::{LinkIndex, SystemId};
 use mavswarm::link::{Endpoint, Flavor, LinkSel};
 use mavswarm::vehicle::FlightMode;
 use mavswarm::world::World;
@@ -21,7 +22,7 @@ struct Rig {
 
 fn rig(flavor: Flavor) -> Rig {
     let world = world_of(&["quad:1"]);
-    let ep = Endpoint::new(&world.agents[0], 1, flavor, *world.frame());
+    let ep = Endpoint::new(&world.agents[0], SystemId::MIN, flavor, *world.frame());
     Rig { world, ep }
 }
 
@@ -34,10 +35,15 @@ const GCS: MavHeader = MavHeader {
 impl Rig {
     fn send(&mut self, msg: MavMessage) -> Vec<MavMessage> {
         let mut out = Vec::new();
-        self.ep
-            .handle(&mut self.world.agents[0], &GCS, &msg, 0, &mut out);
+        self.ep.handle(
+            &mut self.world.agents[0],
+            &GCS,
+            &msg,
+            LinkIndex::GCS,
+            &mut out,
+        );
         for (sel, _) in &out {
-            assert!(matches!(sel, LinkSel::Only(0) | LinkSel::Both));
+            assert!(matches!(sel, LinkSel::Only(LinkIndex::GCS) | LinkSel::Both));
         }
         out.into_iter().map(|(_, m)| m).collect()
     }
@@ -341,7 +347,7 @@ fn every_kind_exposes_its_params_file_as_parameters() {
         ("boat:1", "CON_CRUISE_SPEED", 1.5),
     ] {
         let world = world_of(&[fleet]);
-        let ep = Endpoint::new(&world.agents[0], 1, Flavor::Px4, *world.frame());
+        let ep = Endpoint::new(&world.agents[0], SystemId::MIN, Flavor::Px4, *world.frame());
         let mut r = Rig { world, ep };
         let all = param_values(&r.param_list());
         assert!(all.len() > 20, "{fleet}: {} parameters", all.len());
@@ -390,7 +396,12 @@ fn ardupilot_rig() -> Rig {
     let world = mavswarm::scenario::Scenario::parse(std::path::Path::new("./ap.toml"), text, &[])
         .unwrap()
         .build_world();
-    let ep = Endpoint::new(&world.agents[0], 1, Flavor::Ardupilot, *world.frame());
+    let ep = Endpoint::new(
+        &world.agents[0],
+        SystemId::MIN,
+        Flavor::Ardupilot,
+        *world.frame(),
+    );
     Rig { world, ep }
 }
 

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use mavlink::MavHeader;
 use mavswarm::link::dialect::*;
-use mavswarm::link::ids::LinkIndex;
+use mavswarm::link::ids::{LinkIndex, SystemId};
 use mavswarm::link::signing::{SigningKey, SigningPolicy, VehicleSigning};
 use mavswarm::link::udp::{Inbound, UdpLink};
 use tokio::sync::mpsc;
@@ -29,7 +29,7 @@ fn frames(n: usize, signer: &VehicleSigning) -> Vec<u8> {
             component_id: 191,
             sequence: k as u8,
         };
-        signer.encode_append(0, &mut buf, h, &msg);
+        signer.encode_append(LinkIndex::GCS, &mut buf, h, &msg);
     }
     buf
 }
@@ -58,7 +58,10 @@ async fn a_flood_is_cut_to_the_budget_before_decoding() {
     let (tx, mut rx) = mpsc::channel(100_000);
     let task = link.spawn_receiver(0, LinkIndex::GCS, tx);
     let client = std::net::UdpSocket::bind(loopback()).unwrap();
-    let unsigned = VehicleSigning::new(250, SigningPolicy::default());
+    let unsigned = VehicleSigning::new(
+        SystemId::new(250).expect("a system ID"),
+        SigningPolicy::default(),
+    );
     let datagram = frames(40, &unsigned);
     for _ in 0..2000 {
         let _ = client.send_to(&datagram, link.local);
@@ -86,13 +89,16 @@ async fn required_signing_drops_unsigned_and_wrong_keys() {
     };
     let link = UdpLink::bind(loopback(), SocketAddr::from(([127, 0, 0, 1], 9)))
         .unwrap()
-        .with_signing(LinkIndex::GCS, VehicleSigning::new(1, key(1)));
+        .with_signing(LinkIndex::GCS, VehicleSigning::new(SystemId::MIN, key(1)));
     let (tx, mut rx) = mpsc::channel(1000);
     let task = link.spawn_receiver(0, LinkIndex::GCS, tx);
     let client = std::net::UdpSocket::bind(loopback()).unwrap();
-    let plain = VehicleSigning::new(250, SigningPolicy::default());
-    let wrong = VehicleSigning::new(250, key(2));
-    let right = VehicleSigning::new(250, key(1));
+    let plain = VehicleSigning::new(
+        SystemId::new(250).expect("a system ID"),
+        SigningPolicy::default(),
+    );
+    let wrong = VehicleSigning::new(SystemId::new(250).expect("a system ID"), key(2));
+    let right = VehicleSigning::new(SystemId::new(250).expect("a system ID"), key(1));
     for s in [&plain, &wrong, &right] {
         client.send_to(&frames(3, s), link.local).unwrap();
     }

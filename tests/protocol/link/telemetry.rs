@@ -2,6 +2,7 @@
 //! air data (SCALED_PRESSURE, WIND_COV, airspeed) and TERRAIN_CHECK.
 
 use super::*;
+use mavswarm::link::ids::{LinkIndex, SystemId};
 
 fn sys_status(r: &mut Rig) -> SYS_STATUS_DATA {
     let mut out = Vec::new();
@@ -15,7 +16,7 @@ fn sys_status(r: &mut Rig) -> SYS_STATUS_DATA {
             target_component: 1,
             ..COMMAND_LONG_DATA::default()
         }),
-        0,
+        LinkIndex::GCS,
         &mut out,
     );
     out.into_iter()
@@ -82,7 +83,7 @@ fn request(r: &mut Rig, id: u32) -> Vec<MavMessage> {
             target_component: 1,
             ..COMMAND_LONG_DATA::default()
         }),
-        0,
+        LinkIndex::GCS,
         &mut out,
     );
     out.into_iter().map(|(_, m)| m).collect()
@@ -100,7 +101,7 @@ fn scaled_pressure_wind_and_airspeed_follow_the_air() {
             ..WindConfig::default()
         },
     );
-    let ep = Endpoint::new(&world.agents[0], 1, Flavor::Px4, *world.frame());
+    let ep = Endpoint::new(&world.agents[0], SystemId::MIN, Flavor::Px4, *world.frame());
     let mut r = Rig { world, ep };
     r.run(1.0);
     // Home is at 488 m MSL: ISA there.

@@ -13,6 +13,15 @@
 //! [`FUTURE_WINDOW_S`] ahead of the vehicle's clock is dropped without
 //! moving its stream. That is the link layer only: the simulation never sees
 //! them, and batch mode has no links, so determinism is unaffected.
+//!
+//! The key, the policy and the verdicts are in `key`; the per-vehicle
+//! state and the per-datagram [`Checker`] here.
+
+mod key;
+#[cfg(test)]
+mod tests;
+
+pub use key::{KEY_LEN, SigningKey, SigningMode, SigningPolicy, Verdict};
 
 use std::collections::HashMap;
 use std::net::SocketAddr;
@@ -22,100 +31,10 @@ use std::sync::{Arc, Mutex, RwLock};
 use mavlink::{MAVLinkMessageRaw, MAVLinkV2MessageRaw, MavHeader};
 
 use crate::link::dialect::{MavMessage, SETUP_SIGNING_DATA};
+use crate::link::ids::{LinkIndex, SystemId};
 
 /// The MAVLink 2 incompatibility flag of a signed frame.
 const IFLAG_SIGNED: u8 = 0x01;
-
-/// Bytes of a signing key.
-pub const KEY_LEN: usize = 32;
-
-/// A 32-byte MAVLink 2 signing key. Its `Debug` form does not show it.
-#[derive(Clone, Copy, PartialEq, Eq)]
-pub struct SigningKey([u8; KEY_LEN]);
-
-impl std::fmt::Debug for SigningKey {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("SigningKey(..)")
-    }
-}
-
-impl SigningKey {
-    /// A key from its 32 bytes.
-    pub fn new(bytes: [u8; KEY_LEN]) -> Self {
-        Self(bytes)
-    }
-
-    /// Parses 64 hexadecimal digits (surrounding white space ignored).
-    ///
-    /// # Errors
-    /// A message saying what was expected.
-    pub fn from_hex(text: &str) -> Result<Self, String> {
-        let t = text.trim();
-        if t.len() != 2 * KEY_LEN || !t.bytes().all(|b| b.is_ascii_hexdigit()) {
-            return Err(format!(
-                "expected {} hexadecimal digits (a 32-byte key), got {} characters",
-                2 * KEY_LEN,
-                t.len()
-            ));
-        }
-        let mut key = [0u8; KEY_LEN];
-        for (i, k) in key.iter_mut().enumerate() {
-            *k = u8::from_str_radix(&t[2 * i..2 * i + 2], 16)
-                .map_err(|e| format!("not hexadecimal: {e}"))?;
-        }
-        Ok(Self(key))
-    }
-
-    /// The key's bytes.
-    pub fn bytes(&self) -> &[u8; KEY_LEN] {
-        &self.0
-    }
-
-    /// True for the all-zero key, which SETUP_SIGNING uses to turn signing
-    /// off.
-    pub fn is_zero(&self) -> bool {
-        self.0.iter().all(|b| *b == 0)
-    }
-}
-
-/// The scenario's signing settings for every vehicle (`[link.signing]`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct SigningPolicy {
-    /// The fleet key; `None` leaves the links unsigned until a
-    /// SETUP_SIGNING sets one.
-    pub key: Option<SigningKey>,
-    /// Drop unsigned frames (MAVLink 1 included). Only with a key.
-    pub require: bool,
-}
-
-/// How a link treats signatures now.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SigningMode {
-    /// No key: nothing is signed or checked.
-    Off,
-    /// A key: outgoing frames are signed, signed inbound frames are
-    /// checked, unsigned ones accepted.
-    Optional,
-    /// A key: outgoing frames are signed, only validly signed inbound frames
-    /// are accepted.
-    Required,
-}
-
-/// What the signature check says about one inbound frame.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Verdict {
-    /// Accepted; `signed` when it carried a valid signature.
-    Accept {
-        /// The frame had a valid signature.
-        signed: bool,
-    },
-    /// Unsigned (or MAVLink 1) while signing is required: dropped.
-    Unsigned,
-    /// A signature that does not match the key, or a replayed or stale
-    /// timestamp: dropped.
-    BadSignature,
-}
 
 /// Largest 48-bit signing timestamp: outgoing timestamps stop here rather
 /// than wrap to 0 (in the year 2104).
@@ -202,7 +121,9 @@ fn wall_timestamp() -> u64 {
 
 /// One vehicle's signing state, shared by its links and their receive tasks.
 pub struct VehicleSigning {
-    sysid: u8,
+    /// `None` for a link not yet given to a vehicle
+    /// ([`VehicleSigning::unassigned`]).
+    sysid: Option<SystemId>,
     require: bool,
     /// True once a key is set: lets unsigned fleets skip the lock.
     active: AtomicBool,
@@ -234,13 +155,23 @@ pub enum SetupOutcome {
 
 impl VehicleSigning {
     /// The signing state of vehicle `sysid` under `policy`.
-    pub fn new(sysid: u8, policy: SigningPolicy) -> Arc<Self> {
+    pub fn new(sysid: SystemId, policy: SigningPolicy) -> Arc<Self> {
         Self::with_clock(sysid, policy, wall_timestamp)
     }
 
     /// As [`VehicleSigning::new`] with `clock` for the wall clock (a signing
     /// timestamp).
-    pub fn with_clock(sysid: u8, policy: SigningPolicy, clock: fn() -> u64) -> Arc<Self> {
+    pub fn with_clock(sysid: SystemId, policy: SigningPolicy, clock: fn() -> u64) -> Arc<Self> {
+        Self::build(Some(sysid), policy, clock)
+    }
+
+    /// The unsigned state of a link not yet given to a vehicle: it answers
+    /// only a SETUP_SIGNING aimed at system 0.
+    pub fn unassigned() -> Arc<Self> {
+        Self::build(None, SigningPolicy::default(), wall_timestamp)
+    }
+
+    fn build(sysid: Option<SystemId>, policy: SigningPolicy, clock: fn() -> u64) -> Arc<Self> {
         let keyed = policy.key.map(|k| Arc::new(Keyed::new(k)));
         Arc::new(Self {
             sysid,
@@ -294,7 +225,7 @@ impl VehicleSigning {
 
     /// A checker for one datagram on `link` (either: both share the replay
     /// state): takes the key and the clock once, then checks every frame.
-    pub fn checker(&self, link: usize) -> Checker {
+    pub fn checker(&self, link: LinkIndex) -> Checker {
         let keyed = self.current();
         let now = if keyed.is_some() { self.now() } else { 0 };
         let _ = link;
@@ -319,7 +250,7 @@ impl VehicleSigning {
     /// - `initial_timestamp` is not used: outgoing timestamps follow the
     ///   wall clock and never go backwards.
     pub fn setup(&self, s: &SETUP_SIGNING_DATA, from: SocketAddr, signed: bool) -> SetupOutcome {
-        if s.target_system != self.sysid {
+        if s.target_system != self.sysid.map_or(0, SystemId::get) {
             return SetupOutcome::Refused;
         }
         let current = self.current();
@@ -352,7 +283,7 @@ impl VehicleSigning {
     /// set.
     pub fn encode_append(
         &self,
-        link: usize,
+        link: LinkIndex,
         buf: &mut Vec<u8>,
         header: MavHeader,
         msg: &MavMessage,
@@ -374,9 +305,9 @@ impl VehicleSigning {
 
     /// Fills in the signature of `raw` (whose signed flag is set): the
     /// link's ID, the next timestamp and the 6 signature bytes.
-    fn sign(&self, keyed: &Keyed, link: usize, raw: &mut MAVLinkV2MessageRaw) {
+    fn sign(&self, keyed: &Keyed, link: LinkIndex, raw: &mut MAVLinkV2MessageRaw) {
         // The MAVLink link ID in outgoing signatures is the link's index.
-        *raw.signature_link_id_mut() = u8::try_from(link.min(1)).unwrap_or(1);
+        *raw.signature_link_id_mut() = link.byte();
         let ts = self.next_timestamp().to_le_bytes();
         raw.signature_timestamp_bytes_mut()
             .copy_from_slice(&ts[..mavlink::consts::v2::SIGNATURE_TIMESTAMP_SIZE]);
@@ -388,7 +319,7 @@ impl VehicleSigning {
     /// Signs the unsigned MAVLink 2 frame in `frame` (of a message whose
     /// CRC_EXTRA is `extra_crc`) in place when a key is set: the signed flag
     /// is set, the CRC recomputed and the 13 signature bytes appended.
-    pub fn sign_raw(&self, link: usize, frame: &mut Vec<u8>, extra_crc: u8) {
+    pub fn sign_raw(&self, link: LinkIndex, frame: &mut Vec<u8>, extra_crc: u8) {
         let Some(keyed) = self.current() else {
             return;
         };
@@ -437,233 +368,5 @@ impl Checker {
             _ if self.require => Verdict::Unsigned,
             _ => Verdict::Accept { signed: false },
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::link::dialect::HEARTBEAT_DATA;
-
-    #[test]
-    fn hex_keys() {
-        let k = SigningKey::from_hex(&"0a".repeat(32)).unwrap();
-        assert_eq!(k.bytes(), &[10u8; 32]);
-        assert!(SigningKey::from_hex("abc").is_err());
-        assert!(SigningKey::from_hex(&"zz".repeat(32)).is_err());
-        assert!(SigningKey::new([0; 32]).is_zero());
-        assert_eq!(format!("{k:?}"), "SigningKey(..)");
-    }
-
-    #[test]
-    fn setup_policy() {
-        let local: SocketAddr = "127.0.0.1:5000".parse().unwrap();
-        let remote: SocketAddr = "192.0.2.1:5000".parse().unwrap();
-        let v = VehicleSigning::new(3, SigningPolicy::default());
-        let mut s = SETUP_SIGNING_DATA {
-            target_system: 3,
-            secret_key: [7; 32],
-            ..SETUP_SIGNING_DATA::default()
-        };
-        assert_eq!(v.setup(&s, remote, false), SetupOutcome::Refused);
-        s.target_system = 4;
-        assert_eq!(v.setup(&s, local, false), SetupOutcome::Refused);
-        s.target_system = 3;
-        assert_eq!(v.setup(&s, local, false), SetupOutcome::Applied);
-        assert_eq!(v.mode(), SigningMode::Optional);
-        // Now only a signed one may change it.
-        s.secret_key = [0; 32];
-        assert_eq!(v.setup(&s, local, false), SetupOutcome::Refused);
-        assert_eq!(v.setup(&s, local, true), SetupOutcome::Applied);
-        assert_eq!(v.mode(), SigningMode::Off);
-        let req = VehicleSigning::new(
-            3,
-            SigningPolicy {
-                key: Some(SigningKey::new([1; 32])),
-                require: true,
-            },
-        );
-        assert_eq!(req.setup(&s, local, true), SetupOutcome::Refused);
-        assert_eq!(req.mode(), SigningMode::Required);
-    }
-
-    #[test]
-    fn signed_round_trip_and_wrong_key() {
-        let policy = |b: u8| SigningPolicy {
-            key: Some(SigningKey::new([b; 32])),
-            require: true,
-        };
-        let a = VehicleSigning::new(1, policy(1));
-        let b = VehicleSigning::new(1, policy(1));
-        let wrong = VehicleSigning::new(1, policy(2));
-        let mut buf = Vec::new();
-        let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
-        a.encode_append(0, &mut buf, MavHeader::default(), &hb);
-        assert_eq!(buf.len(), 34);
-        let raw = mavlink::MavlinkReader::new(&buf[..])
-            .read_any_raw_message::<MavMessage>()
-            .unwrap();
-        assert_eq!(wrong.checker(0).check(&raw), Verdict::BadSignature);
-        assert_eq!(b.checker(0).check(&raw), Verdict::Accept { signed: true });
-        // The same frame again is a replay.
-        assert_eq!(b.checker(0).check(&raw), Verdict::BadSignature);
-        let off = VehicleSigning::new(1, SigningPolicy::default());
-        buf.clear();
-        off.encode_append(0, &mut buf, MavHeader::default(), &hb);
-        assert_eq!(buf.len(), 21);
-        let raw = mavlink::MavlinkReader::new(&buf[..])
-            .read_any_raw_message::<MavMessage>()
-            .unwrap();
-        assert_eq!(b.checker(0).check(&raw), Verdict::Unsigned);
-        let optional = VehicleSigning::new(
-            1,
-            SigningPolicy {
-                key: Some(SigningKey::new([1; 32])),
-                require: false,
-            },
-        );
-        assert_eq!(
-            optional.checker(1).check(&raw),
-            Verdict::Accept { signed: false }
-        );
-    }
-
-    /// A fixed wall clock for the vehicle under test (2025, in 10 µs units).
-    const NOW: u64 = 31_500_000_000_000;
-    fn at_now() -> u64 {
-        NOW
-    }
-    fn two_minutes_ahead() -> u64 {
-        NOW + 120 * TICKS_PER_S
-    }
-    fn end_of_time() -> u64 {
-        TIMESTAMP_MAX - 2
-    }
-
-    fn keyed(clock: fn() -> u64) -> Arc<VehicleSigning> {
-        VehicleSigning::with_clock(
-            1,
-            SigningPolicy {
-                key: Some(SigningKey::new([1; 32])),
-                require: true,
-            },
-            clock,
-        )
-    }
-
-    fn frame(from: &VehicleSigning, link: usize) -> (Vec<u8>, MAVLinkMessageRaw) {
-        let mut buf = Vec::new();
-        let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
-        from.encode_append(link, &mut buf, MavHeader::default(), &hb);
-        let raw = mavlink::MavlinkReader::new(&buf[..])
-            .read_any_raw_message::<MavMessage>()
-            .unwrap();
-        (buf, raw)
-    }
-
-    fn timestamp(raw: &MAVLinkMessageRaw) -> u64 {
-        match raw {
-            MAVLinkMessageRaw::V2(v2) => v2.signature_timestamp(),
-            MAVLinkMessageRaw::V1(_) => panic!("not MAVLink 2"),
-        }
-    }
-
-    #[test]
-    fn a_frame_accepted_on_one_link_is_a_replay_on_the_other() {
-        let gcs = keyed(at_now);
-        let v = keyed(at_now);
-        let (_, raw) = frame(&gcs, 0);
-        assert_eq!(v.checker(0).check(&raw), Verdict::Accept { signed: true });
-        assert_eq!(v.checker(1).check(&raw), Verdict::BadSignature);
-        assert_eq!(v.checker(0).check(&raw), Verdict::BadSignature);
-        // The next frame of the stream is fine on either link.
-        let (_, next) = frame(&gcs, 0);
-        assert_eq!(v.checker(1).check(&next), Verdict::Accept { signed: true });
-    }
-
-    #[test]
-    fn setup_signing_with_the_same_key_keeps_the_replay_state() {
-        let gcs = keyed(at_now);
-        let v = keyed(at_now);
-        let (_, raw) = frame(&gcs, 0);
-        assert_eq!(v.checker(0).check(&raw), Verdict::Accept { signed: true });
-        let s = SETUP_SIGNING_DATA {
-            target_system: 1,
-            secret_key: [1; 32],
-            ..SETUP_SIGNING_DATA::default()
-        };
-        let local: SocketAddr = "127.0.0.1:5000".parse().unwrap();
-        assert_eq!(v.setup(&s, local, true), SetupOutcome::Applied);
-        assert_eq!(v.checker(0).check(&raw), Verdict::BadSignature);
-        // A new key starts anew (the old frame does not verify under it).
-        let s2 = SETUP_SIGNING_DATA {
-            secret_key: [2; 32],
-            ..s
-        };
-        assert_eq!(v.setup(&s2, local, true), SetupOutcome::Applied);
-        assert_eq!(v.checker(0).check(&raw), Verdict::BadSignature);
-    }
-
-    #[test]
-    fn a_future_timestamp_is_refused_and_does_not_lock_out_a_correct_peer() {
-        let liar = keyed(two_minutes_ahead);
-        let honest = keyed(at_now);
-        let v = keyed(at_now);
-        let (_, future) = frame(&liar, 0);
-        assert_eq!(v.checker(0).check(&future), Verdict::BadSignature);
-        let (_, ok) = frame(&honest, 0);
-        assert_eq!(v.checker(0).check(&ok), Verdict::Accept { signed: true });
-        // Within the window is accepted, and still does not move the
-        // vehicle's own clock.
-        let (_, mut near) = frame(&honest, 0);
-        if let MAVLinkMessageRaw::V2(v2) = &mut near {
-            let ts = (NOW + 30 * TICKS_PER_S).to_le_bytes();
-            v2.signature_timestamp_bytes_mut().copy_from_slice(&ts[..6]);
-            let mut sig = [0u8; 6];
-            v2.calculate_signature(&[1; 32], &mut sig);
-            v2.signature_value_mut().copy_from_slice(&sig);
-        }
-        assert_eq!(v.checker(0).check(&near), Verdict::Accept { signed: true });
-        let (_, out) = frame(&v, 0);
-        assert!(timestamp(&out) <= NOW + 1, "{}", timestamp(&out));
-        // A new stream (another link ID) with a correct clock still gets in.
-        let (_, other) = frame(&honest, 1);
-        assert_eq!(v.checker(0).check(&other), Verdict::Accept { signed: true });
-    }
-
-    #[test]
-    fn outgoing_timestamps_rise_across_keys_and_never_wrap() {
-        let v = keyed(end_of_time);
-        let mut last = 0;
-        for i in 0..10 {
-            if i == 5 {
-                let s = SETUP_SIGNING_DATA {
-                    target_system: 1,
-                    secret_key: [3; 32],
-                    ..SETUP_SIGNING_DATA::default()
-                };
-                assert_eq!(
-                    v.setup(&s, "127.0.0.1:1".parse().unwrap(), true),
-                    SetupOutcome::Applied
-                );
-            }
-            let (_, raw) = frame(&v, i % 2);
-            let ts = timestamp(&raw);
-            assert!(ts >= last && ts <= TIMESTAMP_MAX, "{ts} after {last}");
-            assert!(ts >= TIMESTAMP_MAX - 2, "wrapped to {ts}");
-            last = ts;
-        }
-        let mut raw_frame = Vec::new();
-        mavlink::write_v2_msg(
-            &mut raw_frame,
-            MavHeader::default(),
-            &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()),
-        )
-        .unwrap();
-        v.sign_raw(0, &mut raw_frame, 50);
-        let raw = mavlink::MavlinkReader::new(&raw_frame[..])
-            .read_any_raw_message::<MavMessage>()
-            .unwrap();
-        assert_eq!(timestamp(&raw), TIMESTAMP_MAX);
     }
 }
