@@ -280,13 +280,50 @@ fn without_test_modules(code: &str) -> String {
     out
 }
 
+/// The files of unit-test modules declared out of line (`#[cfg(test)]
+/// mod tests;` in `a/b.rs` or `a/b/mod.rs` is `a/b/tests.rs` or
+/// `a/b/tests/mod.rs`): test code, as the inline test modules that
+/// [`without_test_modules`] drops.
+fn test_module_files(all: &[Source]) -> BTreeSet<PathBuf> {
+    let mut out = BTreeSet::new();
+    for s in all {
+        let dir = match s.file.file_stem().and_then(|f| f.to_str()) {
+            Some("mod" | "lib" | "main") => s.file.parent().map(Path::to_path_buf),
+            Some(stem) => s.file.parent().map(|p| p.join(stem)),
+            None => None,
+        };
+        let Some(dir) = dir else { continue };
+        let mut rest = s.code.as_str();
+        while let Some(i) = rest.find("#[cfg(test)]") {
+            rest = &rest[i + "#[cfg(test)]".len()..];
+            let decl = rest.trim_start();
+            let Some(name) = decl
+                .strip_prefix("mod ")
+                .and_then(|d| d.split_once(';'))
+                .map(|(n, _)| n.trim())
+            else {
+                continue;
+            };
+            if name.chars().all(|c| c.is_alphanumeric() || c == '_') {
+                out.insert(dir.join(format!("{name}.rs")));
+                out.insert(dir.join(name).join("mod.rs"));
+            }
+        }
+    }
+    out
+}
+
 /// Fails on a cycle among the top-level modules of one crate (their code
-/// outside unit-test modules).
+/// outside unit-test modules, inline or in their own files).
 fn import_cycles(all: &[Source]) {
     let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
     let modules: BTreeSet<String> = all.iter().map(|s| s.module.clone()).collect();
+    let test_files = test_module_files(all);
     for s in all {
         let deps = graph.entry(s.module.clone()).or_default();
+        if test_files.contains(&s.file) {
+            continue;
+        }
         for m in crate_refs(&without_test_modules(&s.code)) {
             if m != s.module && modules.contains(&m) {
                 deps.insert(m);
