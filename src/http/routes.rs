@@ -2,6 +2,7 @@
 //! each handler reads its request, checks it and turns it into a
 //! [`Control`] command for the runner.
 
+use crate::link::ids::SystemId;
 use std::net::SocketAddr;
 use std::sync::Arc;
 
@@ -113,11 +114,15 @@ struct SpeedBody {
 }
 
 fn vehicle_ref(sysid: &str, q: &NetworkQuery) -> Result<VehicleRef, ApiError> {
-    let sysid = sysid.parse::<u8>().ok().filter(|s| *s > 0).ok_or_else(|| {
-        bad(format!(
-            "sysid: expected a system ID in 1..=255, got {sysid:?}"
-        ))
-    })?;
+    let sysid = sysid
+        .parse::<u8>()
+        .ok()
+        .and_then(SystemId::new)
+        .ok_or_else(|| {
+            bad(format!(
+                "sysid: expected a system ID in 1..=255, got {sysid:?}"
+            ))
+        })?;
     if q.network > MAX_NETWORK {
         return Err(bad(format!(
             "network: expected a network index in 0..={MAX_NETWORK}, got {}",

@@ -10,7 +10,11 @@ use mavlink::MavHeader;
 
 /// A vehicle's MAVLink system ID: 1..=255 (0 is broadcast, never a
 /// vehicle's).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+///
+/// Serialized as the plain number (`"sysid": 7` in the control API's and
+/// the view's JSON).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[serde(transparent)]
 pub struct SystemId(u8);
 
 impl SystemId {

@@ -154,6 +154,7 @@ pub use flavor::{ARDUPILOT_MULTIROTOR_TUNING, flavor_config, flavor_param_defaul
 pub use load::DEFAULT_POND;
 pub use sections::SpawnLayout;
 
+use crate::link::ids::SystemId;
 use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
 
@@ -266,7 +267,7 @@ pub struct VehicleSpec {
     /// Autopilot flavor.
     pub flavor: Flavor,
     /// MAVLink system ID.
-    pub sysid: u8,
+    pub sysid: SystemId,
     /// Agent settings (spawn position, timeouts…).
     pub agent: AgentConfig,
     /// The GCS link (QGroundControl, MAVProxy: 18570+i → 14550).

@@ -262,9 +262,9 @@ impl PortMap {
 /// The network and system ID of vehicle `i` in a fleet of `n` starting at
 /// `first_sysid` (see the module docs), or `None` when a custom
 /// `first_sysid` makes the fleet overflow 255.
-pub fn network_of(i: usize, n: usize, first_sysid: u8) -> Option<(usize, u8)> {
+pub fn network_of(i: usize, n: usize, first_sysid: u8) -> Option<(usize, SystemId)> {
     // Checked conversions: an ID past 255 is `None`, never truncated.
-    let id = |k: usize| SystemId::from_wide(k).map(SystemId::get);
+    let id = SystemId::from_wide;
     if first_sysid as usize + n - 1 <= 255 {
         Some((0, id(first_sysid as usize + i)?))
     } else if first_sysid == 1 {

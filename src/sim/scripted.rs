@@ -32,7 +32,7 @@ impl ScriptedRun {
     pub fn new(scenario: &Scenario, tap: Option<&Tap>) -> Self {
         let world = scenario.build_world();
         let frame = *world.frame();
-        let sysids: Vec<u8> = scenario.vehicles.iter().map(|v| v.sysid).collect();
+        let sysids: Vec<u8> = scenario.vehicles.iter().map(|v| v.sysid.get()).collect();
         if let Some(tap) = tap {
             for (a, &sysid) in world.agents.iter().zip(&sysids) {
                 for e in crate::sim::tap::spawn_records(a, &frame) {

@@ -3,6 +3,7 @@
 //! ([`ViewWorld`]) and the uploaded plans ([`ViewPlan`]). The encoding
 //! for the page is `crate::view`'s, off the run loop.
 
+use crate::link::ids::SystemId;
 use serde::Serialize;
 
 use crate::sim::control::ClockState;
@@ -80,7 +81,7 @@ pub struct ViewMeta {
     /// MAVLink network.
     pub network: usize,
     /// MAVLink system ID.
-    pub sysid: u8,
+    pub sysid: SystemId,
     /// `multirotor`, `plane`, `rover` or `boat`.
     pub kind: &'static str,
     /// Airframe name.

@@ -394,7 +394,7 @@ mod tests {
         ViewMeta {
             id,
             network: 0,
-            sysid: id as u8 + 1,
+            sysid: crate::link::ids::SystemId::from_wide(id % 255 + 1).expect("in 1..=255"),
             kind: "multirotor",
             airframe: "quad".into(),
             flavor: "px4".into(),

@@ -38,7 +38,7 @@ fn the_three_quads_use_case_loads() {
     let s = Scenario::load(Path::new("missions/three_quads.toml")).unwrap();
     assert_eq!(s.vehicles.len(), 3);
     for (i, v) in s.vehicles.iter().enumerate() {
-        assert_eq!(v.sysid as usize, 1 + i);
+        assert_eq!(usize::from(v.sysid.get()), 1 + i);
         assert_eq!(v.agent.spawn_ned_m.z, -5.0);
         assert_eq!(v.gcs.local.port() as usize, 18570 + i);
         assert_eq!(v.api.local.port() as usize, 14580 + i);
@@ -192,7 +192,7 @@ fn default_ports_equal_px4_for_the_first_ten() {
     let s = Scenario::from_fleet_args(&["quad:10".to_string()], Path::new(".")).unwrap();
     for (i, v) in s.vehicles.iter().enumerate() {
         let i = i as u16;
-        assert_eq!(v.sysid as u16, 1 + i);
+        assert_eq!(u16::from(v.sysid.get()), 1 + i);
         assert_eq!(v.gcs.local.port(), 18570 + i);
         assert_eq!(v.gcs.remote.port(), 14550);
         assert_eq!(v.api.local.port(), 14580 + i);
@@ -236,8 +236,14 @@ fn eleven_and_a_thousand_vehicles_get_a_collision_free_plan() {
     let s = Scenario::from_fleet_args(&["quad:1000".to_string()], Path::new(".")).unwrap();
     assert_collision_free(&s);
     // System IDs stop at 254 per network; vehicle 254 opens network 1.
-    assert_eq!((s.vehicles[253].network, s.vehicles[253].sysid), (0, 254));
-    assert_eq!((s.vehicles[254].network, s.vehicles[254].sysid), (1, 1));
+    assert_eq!(
+        (s.vehicles[253].network, s.vehicles[253].sysid.get()),
+        (0, 254)
+    );
+    assert_eq!(
+        (s.vehicles[254].network, s.vehicles[254].sysid.get()),
+        (1, 1)
+    );
     assert_eq!(s.vehicles[999].network, 3);
     assert_eq!(s.vehicles[0].gcs.remote.port(), 14550);
     assert_eq!(s.vehicles[254].gcs.remote.port(), 14560);

@@ -3,6 +3,7 @@
 //! tick's telemetry into one datagram. Sockets are on 127.0.0.1 with
 //! OS-chosen ports; no assertion depends on timing.
 
+use mavswarm::link::ids::SystemId;
 use std::net::{SocketAddr, UdpSocket};
 use std::time::Duration;
 
@@ -112,7 +113,7 @@ async fn spawn_reports_and_announces(c: &ControlHandle, announced: &Announced) {
         .await
         .unwrap();
     assert_eq!(
-        (info.id, info.sysid, info.mav_type.as_str()),
+        (info.id, info.sysid.get(), info.mav_type.as_str()),
         (2, 3, "hexarotor")
     );
     // OS-chosen ports are reported as bound, not as port 0.
@@ -148,7 +149,7 @@ async fn spawn_reports_and_announces(c: &ControlHandle, announced: &Announced) {
 async fn teleport_moves_and_refuses_below_ground(c: &ControlHandle) {
     let v3 = VehicleRef {
         network: 0,
-        sysid: 3,
+        sysid: SystemId::new(3).expect("a system ID"),
     };
     let moved = c
         .call(|r| {
@@ -182,7 +183,7 @@ async fn remove_drops_and_announces(c: &ControlHandle, announced: &Announced) {
         Control::Remove(
             VehicleRef {
                 network: 0,
-                sysid: 1,
+                sysid: SystemId::MIN,
             },
             r,
         )
@@ -193,7 +194,7 @@ async fn remove_drops_and_announces(c: &ControlHandle, announced: &Announced) {
         c.call(|r| Control::Remove(
             VehicleRef {
                 network: 0,
-                sysid: 1
+                sysid: SystemId::MIN
             },
             r
         ))
@@ -205,7 +206,7 @@ async fn remove_drops_and_announces(c: &ControlHandle, announced: &Announced) {
         .await
         .unwrap()
         .iter()
-        .map(|v| v.info.sysid)
+        .map(|v| v.info.sysid.get())
         .collect();
     assert_eq!(sysids, [2, 3]);
     assert_eq!(lines().last().unwrap(), "removed vehicle 0 sysid 1");
@@ -222,7 +223,7 @@ async fn reset_restores_the_scenario_fleet(c: &ControlHandle, announced: &Announ
         .await
         .unwrap()
         .iter()
-        .map(|v| v.info.sysid)
+        .map(|v| v.info.sysid.get())
         .collect();
     assert_eq!(sysids, [1, 2]);
     // The reset dropped the spawned vehicle and brought vehicle 0 back.

@@ -6,6 +6,7 @@
 //! Ports 35600–35699 (vehicles) and 35700–35709 (endpoints). No assertion
 //! depends on timing; waits are bounded.
 
+use mavswarm::link::ids::SystemId;
 use std::net::{SocketAddr, UdpSocket};
 use std::time::Duration;
 
@@ -328,11 +329,11 @@ async fn faults_and_a_cut_link_reach_the_frames_and_their_sparse_lists() {
     // Motor 2 of the quad off, the rover's links cut.
     let quad = VehicleRef {
         network: 0,
-        sysid: 1,
+        sysid: SystemId::MIN,
     };
     let rover = VehicleRef {
         network: 0,
-        sysid: 2,
+        sysid: SystemId::new(2).expect("a system ID"),
     };
     let motor = FaultEntry {
         unit: FaultUnit::Motor,

@@ -142,7 +142,7 @@ impl World {
             Some(sysids) => {
                 let mut idx = Vec::with_capacity(sysids.len());
                 for id in sysids {
-                    let i = s.vehicles.iter().position(|v| v.sysid == id);
+                    let i = s.vehicles.iter().position(|v| v.sysid.get() == id);
                     let i = i.ok_or_else(|| {
                         PyKeyError::new_err(format!("links: no vehicle with sysid {id}"))
                     })?;
@@ -489,7 +489,7 @@ impl World {
                 .into_iter()
                 .map(|p| {
                     (
-                        p.sysid,
+                        p.sysid.get(),
                         p.gcs_local.to_string(),
                         p.gcs_remote.to_string(),
                         p.api_local.to_string(),

@@ -1,6 +1,7 @@
 //! The expanded fleet placed: spawn positions (its own or the spawn
 //! layout's), agent settings and the links of each vehicle.
 
+use crate::link::ids::SystemId;
 use std::net::{IpAddr, SocketAddr};
 use std::path::Path;
 
@@ -73,9 +74,9 @@ pub(in crate::scenario) fn place_vehicles(
             battery_soc: e.battery_soc.unwrap_or(1.0),
             ..flavor_config(e.flavor)
         };
-        let (network, sysid) = ports::network_of(i, n, first_sysid).unwrap_or((0, 1));
+        let (network, sysid) = ports::network_of(i, n, first_sysid).unwrap_or((0, SystemId::MIN));
         let agent = AgentConfig {
-            fleet_id: u32::from(sysid),
+            fleet_id: u32::from(sysid.get()),
             ..agent
         };
         vehicles.push(VehicleSpec {

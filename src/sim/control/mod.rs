@@ -19,6 +19,7 @@ pub use state::{
     LinkChannelsState, LinkImpairmentState, LinkOutages, VehicleInfo, VehicleState, WorldEvent,
 };
 
+use crate::link::ids::SystemId;
 use tokio::sync::{mpsc, oneshot};
 
 use crate::math::Real;
@@ -54,7 +55,7 @@ pub struct VehicleRef {
     /// MAVLink network (0 unless the fleet has more than 254 vehicles).
     pub network: usize,
     /// MAVLink system ID.
-    pub sysid: u8,
+    pub sysid: SystemId,
 }
 
 /// Control commands answered at most between two ticks (or two idle

@@ -2,6 +2,7 @@
 //! faults and battery, the clock, a link's impairment, and the world
 //! events.
 
+use crate::link::ids::SystemId;
 use serde::Serialize;
 
 use crate::math::Real;
@@ -68,7 +69,7 @@ pub struct VehicleInfo {
     /// MAVLink network.
     pub network: usize,
     /// MAVLink system ID.
-    pub sysid: u8,
+    pub sysid: SystemId,
     /// MAV_TYPE, lower case without the prefix (`quadrotor`).
     #[serde(rename = "type")]
     pub mav_type: String,
@@ -171,7 +172,7 @@ impl From<[Vec<crate::link::impair::Outage>; 2]> for LinkOutages {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LinkImpairmentState {
     /// The vehicle's system ID.
-    pub sysid: u8,
+    pub sysid: SystemId,
     /// The GCS link (0).
     pub gcs: LinkChannelsState,
     /// The API link (1).
@@ -196,7 +197,7 @@ pub struct WorldEvent {
     /// Simulated time, s.
     pub t_s: Real,
     /// The vehicle's system ID.
-    pub sysid: u8,
+    pub sysid: SystemId,
     /// Its MAVLink network (0 unless the fleet spans several).
     pub network: usize,
     /// `collision`, `crash`, `stopped` or `fence_breach`.

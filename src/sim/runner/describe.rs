@@ -62,7 +62,7 @@ impl Runner {
         VehicleInfo {
             id: s.id,
             network: s.network,
-            sysid: s.endpoint.sysid.get(),
+            sysid: s.endpoint.sysid,
             mav_type: t.trim_start_matches("mav_type_").to_string(),
             airframe: a.name().to_string(),
             flavor: lower(s.endpoint.flavor),
@@ -132,7 +132,7 @@ impl Runner {
     pub(super) fn find(&self, r: VehicleRef) -> Result<usize, ControlError> {
         self.slots
             .iter()
-            .position(|s| s.network == r.network && s.endpoint.sysid.get() == r.sysid)
+            .position(|s| s.network == r.network && s.endpoint.sysid == r.sysid)
             .ok_or_else(|| {
                 ControlError::NotFound(format!(
                     "no vehicle with system ID {} in network {}",

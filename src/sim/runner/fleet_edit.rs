@@ -198,7 +198,7 @@ impl Runner {
         let info = self.info(i);
         if let Some(tap) = &self.tap {
             tap.sink.event(
-                info.sysid,
+                info.sysid.get(),
                 self.world.time_s(),
                 crate::record::EventRecord::Removal {
                     reason: "removed".into(),

@@ -66,7 +66,7 @@ impl Runner {
             })
         };
         LinkImpairmentState {
-            sysid: self.slots[i].endpoint.sysid.get(),
+            sysid: self.slots[i].endpoint.sysid,
             gcs: ch(&links[0]).into(),
             api: ch(&links[1]).into(),
             cut: links

@@ -13,6 +13,7 @@
 //! in wall time sees them time out when the owner steps much faster than
 //! real time.
 
+use crate::link::ids::SystemId;
 use std::net::SocketAddr;
 use std::sync::atomic::AtomicU64;
 use std::time::{Duration, Instant};
@@ -20,7 +21,7 @@ use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 
 use super::INBOUND_QUEUE;
-use super::slots::{InboundCtx, Slot, drain_inbound, endpoint, system_id};
+use super::slots::{InboundCtx, Slot, drain_inbound, endpoint};
 use crate::link::dialect::MavMessage;
 use crate::link::udp::Inbound;
 use crate::link::{LinkError, LinkSel};
@@ -32,7 +33,7 @@ use crate::world::World;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LinkPorts {
     /// Its MAVLink system ID.
-    pub sysid: u8,
+    pub sysid: SystemId,
     /// The GCS link's bound socket.
     pub gcs_local: SocketAddr,
     /// Where the GCS link streams (port 0: only to the peers that send).
@@ -118,7 +119,7 @@ impl Lockstep {
         self.slots
             .iter()
             .map(|s| LinkPorts {
-                sysid: s.endpoint.sysid.get(),
+                sysid: s.endpoint.sysid,
                 gcs_local: s.links[0].local,
                 gcs_remote: s.links[0].remote,
                 api_local: s.links[1].local,
@@ -145,13 +146,7 @@ impl Lockstep {
     pub fn rebuild(&mut self, scenario: &Scenario, world: &World) {
         for (slot, &i) in self.slots.iter_mut().zip(&self.agent_of) {
             let v = &scenario.vehicles[i];
-            slot.endpoint = endpoint(
-                &world.agents[i],
-                system_id(v.sysid),
-                v.flavor,
-                world,
-                scenario,
-            );
+            slot.endpoint = endpoint(&world.agents[i], v.sysid, v.flavor, world, scenario);
         }
     }
 

@@ -7,6 +7,7 @@
 //! an `mpsc` channel and are answered on their `oneshot`; nothing else can
 //! touch the world, so no lock is ever held across an `.await`.
 
+use crate::link::ids::SystemId;
 use std::collections::HashMap;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -198,7 +199,7 @@ fn world_event(
     t_s: Real,
     e: &Event,
     pos: Vector3,
-    sysid: u8,
+    sysid: SystemId,
     network: usize,
 ) -> Option<crate::sim::control::WorldEvent> {
     use crate::vehicle::CollisionWith;
@@ -477,7 +478,7 @@ impl Runner {
         }
         for slot in &mut self.slots {
             for (t, e, p) in slot.world_events.drain(..) {
-                if let Some(w) = world_event(t, &e, p, slot.endpoint.sysid.get(), slot.network) {
+                if let Some(w) = world_event(t, &e, p, slot.endpoint.sysid, slot.network) {
                     self.event_log.push(w);
                 }
             }

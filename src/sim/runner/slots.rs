@@ -72,7 +72,7 @@ impl Slot {
         (links, tasks): ([UdpLink; 2], [JoinHandle<()>; 2]),
     ) -> Self {
         let v = &scenario.vehicles[index];
-        let sysid = system_id(v.sysid);
+        let sysid = v.sysid;
         Self {
             id,
             network: v.network,
@@ -97,19 +97,12 @@ pub(super) fn bind_scenario_links(
     let v = &scenario.vehicles[index];
     bind_links(
         id,
-        system_id(v.sysid),
+        v.sysid,
         (v.gcs.local, v.gcs.remote),
         (v.api.local, v.api.remote),
         scenario.link.signing_for(index),
         tx,
     )
-}
-
-/// The system ID of a scenario vehicle: the scenario numbers its vehicles
-/// in 1..=255 ([`crate::scenario::ports::network_of`]), so 0 (broadcast)
-/// never reaches the runner.
-pub(super) fn system_id(sysid: u8) -> SystemId {
-    SystemId::new(sysid).expect("the scenario's system IDs are in 1..=255")
 }
 
 /// Binds a vehicle's two links (sharing one signing state under `signing`)
@@ -143,10 +136,7 @@ pub(super) fn endpoint(
     let mut e = Endpoint::new(agent, sysid, flavor, *world.frame());
     e.set_environment(world.environment_arc());
     e.epoch_unix_us = s.epoch_unix_s.saturating_mul(1_000_000);
-    e.fleet_first_sysid = s
-        .vehicles
-        .first()
-        .map_or(SystemId::MIN, |v| system_id(v.sysid));
+    e.fleet_first_sysid = s.vehicles.first().map_or(SystemId::MIN, |v| v.sysid);
     e.params.first_sysid = e.fleet_first_sysid;
     e
 }
