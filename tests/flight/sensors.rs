@@ -20,12 +20,7 @@ const HOME: GeoPoint = GeoPoint {
 
 fn params_with(name: &str, sensors: SensorNoiseParams) -> VehicleParams {
     let mut p = mavswarm::airframe::load(name, Path::new(".")).expect("built-in airframe");
-    match &mut p {
-        VehicleParams::Multirotor(m) => m.sensors = sensors,
-        VehicleParams::Rover(r) => r.sensors = sensors,
-        VehicleParams::Boat(b) => b.sensors = sensors,
-        VehicleParams::FixedWing(f) => f.sensors = sensors,
-    }
+    p.common_mut().sensors = sensors;
     p.validate("").expect("valid params");
     p
 }
@@ -280,9 +275,7 @@ fn every_sensors_key_has_a_range_and_bad_values_name_the_key() {
         ..full
     };
     let mut p = mavswarm::airframe::load("quad", Path::new(".")).unwrap();
-    if let VehicleParams::Multirotor(m) = &mut p {
-        m.sensors = bad;
-    }
+    p.common_mut().sensors = bad;
     let e = p.validate("").expect_err("gps_rate_hz 0 refused");
     assert!(e.to_string().contains("sensors.gps_rate_hz"), "{e}");
 }

@@ -143,16 +143,9 @@ pub(super) fn us_per_vehicle_s(steps_per_s: f64) -> f64 {
 
 /// Every vehicle's sensors on the `typical` preset.
 pub(super) fn with_sensors(s: &mut Scenario) {
-    use mavswarm::params::VehicleParams as P;
     use mavswarm::params::sensors::SensorPreset;
     for v in &mut s.vehicles {
-        let sensors = match &mut v.params {
-            P::Multirotor(p) => &mut p.sensors,
-            P::Rover(p) => &mut p.sensors,
-            P::Boat(p) => &mut p.sensors,
-            P::FixedWing(p) => &mut p.sensors,
-        };
-        sensors.preset = SensorPreset::Typical;
+        v.params.common_mut().sensors.preset = SensorPreset::Typical;
     }
 }
 

@@ -6,9 +6,9 @@ use crate::control::ground::GroundGains;
 use crate::math::{Matrix3, Real, Vector3};
 use crate::model::surface::BoatModel;
 use crate::params::check::{self, Checker, ParamError, Rule, join};
+use crate::params::common::kind_params;
 use crate::params::ground::check_gains;
 use crate::params::ranges;
-use crate::params::sensors::SensorNoiseParams;
 
 /// Largest ratio of largest to smallest eigenvalue of the mass matrix.
 pub const MASS_CONDITION_MAX: Real = 1e6;
@@ -34,32 +34,19 @@ pub const DAMPING_TIME_CONSTANT_MIN_STEPS: Real = ranges::TIME_CONSTANT_MIN_STEP
 /// lag). The Otter: 0.12 surge, 0.48 yaw rate.
 pub const LOOP_GAIN_LAG_MAX: Real = 2.0;
 
-/// A surface vessel.
-#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct BoatParams {
-    /// Always `"boat"`.
-    pub kind: String,
-    /// A short name.
-    pub name: String,
-    /// Hull: mass matrix and damping.
-    pub hull: Hull,
-    /// The two thrusters.
-    pub thrusters: Thrusters,
-    /// Autopilot gains and limits.
-    #[serde(default)]
-    pub control: GroundGains,
-    /// The battery pack (`[battery]`; every key optional, the kind's default
-    /// pack otherwise). Not part of the generated parameters.
-    #[serde(
-        default = "crate::params::battery::default_boat",
-        deserialize_with = "crate::params::battery::de_boat",
-        skip_serializing
-    )]
-    pub battery: crate::params::battery::BatteryParams,
-    /// Navigation-sensor noise and timing (`[sensors]`; absent: exact).
-    #[serde(default, skip_serializing_if = "SensorNoiseParams::is_off")]
-    pub sensors: SensorNoiseParams,
+kind_params! {
+    /// A surface vessel.
+    pub struct BoatParams, file "file::BoatParams",
+        battery "crate::params::battery::default_boat" "crate::params::battery::de_boat",
+    {
+        /// Hull: mass matrix and damping.
+        pub hull: Hull,
+        /// The two thrusters.
+        pub thrusters: Thrusters,
+        /// Autopilot gains and limits.
+        #[serde(default)]
+        pub control: GroundGains,
+    }
 }
 
 /// Hull figures in the 3-DOF (surge, sway, yaw) form.
@@ -362,7 +349,8 @@ impl BoatParams {
         check::run(prefix, self, KEY_RULES)?;
         check_gains(&join(prefix, "control"), &self.control)?;
         ranges::check(crate::params::VehicleKind::Boat, self, prefix)?;
-        self.battery
+        self.common
+            .battery
             .validate(crate::params::VehicleKind::Boat, prefix)?;
         check::run(prefix, self, COMBINATION_RULES)
     }

@@ -5,6 +5,7 @@
 pub mod battery;
 pub mod boat;
 pub mod check;
+pub mod common;
 pub mod fixed_wing;
 pub mod ground;
 pub mod multirotor;
@@ -75,34 +76,39 @@ impl VehicleParams {
         }
     }
 
+    /// Name, battery and sensors: what every kind's params hold.
+    pub fn common(&self) -> &common::CommonParams {
+        match self {
+            Self::Multirotor(p) => &p.common,
+            Self::Rover(p) => &p.common,
+            Self::Boat(p) => &p.common,
+            Self::FixedWing(p) => &p.common,
+        }
+    }
+
+    /// Name, battery and sensors, to change them.
+    pub fn common_mut(&mut self) -> &mut common::CommonParams {
+        match self {
+            Self::Multirotor(p) => &mut p.common,
+            Self::Rover(p) => &mut p.common,
+            Self::Boat(p) => &mut p.common,
+            Self::FixedWing(p) => &mut p.common,
+        }
+    }
+
     /// The battery pack (`[battery]`).
     pub fn battery(&self) -> &battery::BatteryParams {
-        match self {
-            Self::Multirotor(p) => &p.battery,
-            Self::Rover(p) => &p.battery,
-            Self::Boat(p) => &p.battery,
-            Self::FixedWing(p) => &p.battery,
-        }
+        &self.common().battery
     }
 
     /// The `[sensors]` table of the airframe.
     pub fn sensors(&self) -> &SensorNoiseParams {
-        match self {
-            Self::Multirotor(p) => &p.sensors,
-            Self::Rover(p) => &p.sensors,
-            Self::Boat(p) => &p.sensors,
-            Self::FixedWing(p) => &p.sensors,
-        }
+        &self.common().sensors
     }
 
     /// The airframe's name (from its `name` key).
     pub fn name(&self) -> &str {
-        match self {
-            Self::Multirotor(p) => &p.name,
-            Self::Rover(p) => &p.name,
-            Self::Boat(p) => &p.name,
-            Self::FixedWing(p) => &p.name,
-        }
+        &self.common().name
     }
 }
 

@@ -6,8 +6,8 @@ use crate::control::ground::GroundGains;
 use crate::math::{GRAVITY_MPS2, Real};
 use crate::model::ground::{RoverModel, Steering};
 use crate::params::check::{self, ParamError, Rule, join};
+use crate::params::common::kind_params;
 pub use crate::params::ground::{GAIN_RULES, check_gains};
-use crate::params::sensors::SensorNoiseParams;
 
 /// Steering kinds as written in params.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
@@ -19,30 +19,17 @@ pub enum SteeringKind {
     Skid,
 }
 
-/// A ground rover.
-#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct RoverParams {
-    /// Always `"rover"`.
-    pub kind: String,
-    /// A short name.
-    pub name: String,
-    /// Chassis and drive.
-    pub chassis: Chassis,
-    /// Autopilot gains and limits.
-    #[serde(default)]
-    pub control: GroundGains,
-    /// The battery pack (`[battery]`; every key optional, the kind's default
-    /// pack otherwise). Not part of the generated parameters.
-    #[serde(
-        default = "crate::params::battery::default_rover",
-        deserialize_with = "crate::params::battery::de_rover",
-        skip_serializing
-    )]
-    pub battery: crate::params::battery::BatteryParams,
-    /// Navigation-sensor noise and timing (`[sensors]`; absent: exact).
-    #[serde(default, skip_serializing_if = "SensorNoiseParams::is_off")]
-    pub sensors: SensorNoiseParams,
+kind_params! {
+    /// A ground rover.
+    pub struct RoverParams, file "file::RoverParams",
+        battery "crate::params::battery::default_rover" "crate::params::battery::de_rover",
+    {
+        /// Chassis and drive.
+        pub chassis: Chassis,
+        /// Autopilot gains and limits.
+        #[serde(default)]
+        pub control: GroundGains,
+    }
 }
 
 /// Chassis, drive and steering figures.
@@ -143,7 +130,8 @@ impl RoverParams {
         check::run(prefix, self, CHASSIS_RULES)?;
         check_gains(&join(prefix, "control"), &self.control)?;
         crate::params::ranges::check(crate::params::VehicleKind::Rover, self, prefix)?;
-        self.battery
+        self.common
+            .battery
             .validate(crate::params::VehicleKind::Rover, prefix)
     }
 

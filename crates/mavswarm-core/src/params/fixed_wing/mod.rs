@@ -7,8 +7,8 @@ use crate::math::{Matrix3, Real};
 use crate::model::RigidBody;
 use crate::model::fixed_wing::{Actuator, AeroCoeffs, FixedWingModel, Ground, Propulsion};
 use crate::params::check::{self, ParamError, Rule};
+use crate::params::common::kind_params;
 use crate::params::ranges::{self, INERTIA_MIN_KG_M2, check_spd};
-use crate::params::sensors::SensorNoiseParams;
 
 mod rules;
 pub use rules::{COMBINATION_RULES, KEY_RULES};
@@ -46,42 +46,29 @@ pub const AERO_DAMPING_MIN_STEPS: Real = 2.0;
 /// pitch 0.46, yaw 0.14).
 pub const DAMPER_GAIN_LAG_MAX: Real = 2.0;
 
-/// A fixed-wing airframe.
-#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct FixedWingParams {
-    /// Always `"fixed_wing"`.
-    pub kind: String,
-    /// A short name for the airframe (`aerosonde`).
-    pub name: String,
-    /// Mass and inertia.
-    pub airframe: FwAirframe,
-    /// Wing geometry and air density.
-    pub geometry: FwGeometry,
-    /// Aerodynamic coefficients.
-    pub aero: FwAero,
-    /// Motor and propeller.
-    pub propulsion: FwPropulsion,
-    /// Actuator limits and lags.
-    pub actuators: FwActuators,
-    /// Wheels, runway and touchdown limits.
-    pub ground: FwGround,
-    /// Takeoff and landing.
-    pub flight: FwFlight,
-    /// Autopilot gains and limits.
-    #[serde(default)]
-    pub control: FwGains,
-    /// The battery pack (`[battery]`; every key optional, the kind's default
-    /// pack otherwise). Not part of the generated parameters.
-    #[serde(
-        default = "crate::params::battery::default_fixed_wing",
-        deserialize_with = "crate::params::battery::de_fixed_wing",
-        skip_serializing
-    )]
-    pub battery: crate::params::battery::BatteryParams,
-    /// Navigation-sensor noise and timing (`[sensors]`; absent: exact).
-    #[serde(default, skip_serializing_if = "SensorNoiseParams::is_off")]
-    pub sensors: SensorNoiseParams,
+kind_params! {
+    /// A fixed-wing airframe.
+    pub struct FixedWingParams, file "file::FixedWingParams",
+        battery "crate::params::battery::default_fixed_wing" "crate::params::battery::de_fixed_wing",
+    {
+        /// Mass and inertia.
+        pub airframe: FwAirframe,
+        /// Wing geometry and air density.
+        pub geometry: FwGeometry,
+        /// Aerodynamic coefficients.
+        pub aero: FwAero,
+        /// Motor and propeller.
+        pub propulsion: FwPropulsion,
+        /// Actuator limits and lags.
+        pub actuators: FwActuators,
+        /// Wheels, runway and touchdown limits.
+        pub ground: FwGround,
+        /// Takeoff and landing.
+        pub flight: FwFlight,
+        /// Autopilot gains and limits.
+        #[serde(default)]
+        pub control: FwGains,
+    }
 }
 
 /// Mass and inertia.
@@ -314,7 +301,8 @@ impl FixedWingParams {
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         check::run(prefix, self, KEY_RULES)?;
         ranges::check(super::VehicleKind::FixedWing, self, prefix)?;
-        self.battery
+        self.common
+            .battery
             .validate(super::VehicleKind::FixedWing, prefix)?;
         check::run(prefix, self, COMBINATION_RULES)
     }

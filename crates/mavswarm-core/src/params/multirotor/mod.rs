@@ -8,8 +8,8 @@ use crate::math::{Matrix3, Real, Vector3};
 use crate::model::RigidBody;
 use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, Rotor};
 use crate::params::check::{self, Checker, ParamError, Rule};
+use crate::params::common::kind_params;
 use crate::params::ranges::{self, INERTIA_MIN_KG_M2, check_spd};
-use crate::params::sensors::SensorNoiseParams;
 
 mod rules;
 pub use rules::{COMBINATION_RULES, KEY_RULES};
@@ -37,32 +37,19 @@ pub const ANGULAR_ACCEL_MAX_RADPS2: Real = 1e4;
 /// 0.23 yaw).
 pub const RATE_LOOP_GAIN_LAG_MAX: Real = 2.0;
 
-/// A multirotor airframe.
-#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct MultirotorParams {
-    /// Always `"multirotor"`.
-    pub kind: String,
-    /// A short name for the airframe (`x500`).
-    pub name: String,
-    /// Mass properties and drag.
-    pub airframe: Airframe,
-    /// Rotor layout and propulsion.
-    pub rotors: Rotors,
-    /// Autopilot gains and limits.
-    #[serde(default)]
-    pub control: McGains,
-    /// The battery pack (`[battery]`; every key optional, the kind's default
-    /// pack otherwise). Not part of the generated parameters.
-    #[serde(
-        default = "crate::params::battery::default_multirotor",
-        deserialize_with = "crate::params::battery::de_multirotor",
-        skip_serializing
-    )]
-    pub battery: crate::params::battery::BatteryParams,
-    /// Navigation-sensor noise and timing (`[sensors]`; absent: exact).
-    #[serde(default, skip_serializing_if = "SensorNoiseParams::is_off")]
-    pub sensors: SensorNoiseParams,
+kind_params! {
+    /// A multirotor airframe.
+    pub struct MultirotorParams, file "file::MultirotorParams",
+        battery "crate::params::battery::default_multirotor" "crate::params::battery::de_multirotor",
+    {
+        /// Mass properties and drag.
+        pub airframe: Airframe,
+        /// Rotor layout and propulsion.
+        pub rotors: Rotors,
+        /// Autopilot gains and limits.
+        #[serde(default)]
+        pub control: McGains,
+    }
 }
 
 /// Mass, inertia and drag.
@@ -176,7 +163,8 @@ impl MultirotorParams {
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         check::run(prefix, self, KEY_RULES)?;
         ranges::check(super::VehicleKind::Multirotor, self, prefix)?;
-        self.battery
+        self.common
+            .battery
             .validate(super::VehicleKind::Multirotor, prefix)?;
         check::run(prefix, self, COMBINATION_RULES)
     }
