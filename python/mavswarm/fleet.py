@@ -40,20 +40,9 @@ from .control import Control
 VEHICLE_LINE = re.compile(
     r"^vehicle (?P<index>\d+) sysid (?P<sysid>\d+) type (?P<type>\S+) airframe (?P<airframe>\S+) "
     r"flavor (?P<flavor>\S+) gcs (?P<gcs_local>\S+) -> (?P<gcs_remote>\S+) "
-    r"api (?P<api_local>\S+) -> (?P<api_remote>\S+)$"
+    r"api (?P<api_local>\S+) -> (?P<api_remote>\S+) kind (?P<kind>\S+)$"
 )
 CONTROL_LINE = re.compile(r"^control (?P<url>http://\S+)$")
-
-#: The vehicle kind of each MAV_TYPE the binary prints.
-KINDS = {
-    "quadrotor": "multirotor",
-    "hexarotor": "multirotor",
-    "octorotor": "multirotor",
-    "tricopter": "multirotor",
-    "fixed_wing": "fixed_wing",
-    "ground_rover": "rover",
-    "surface_boat": "boat",
-}
 
 # SYS_STATUS: the pre-arm check bit (MAV_SYS_STATUS_PREARM_CHECK).
 _PREARM_CHECK = 0x10000000
@@ -102,11 +91,8 @@ class Vehicle:
     gcs_remote: int
     api_local: int
     api_remote: int
-
-    @property
-    def kind(self) -> str:
-        """`multirotor`, `fixed_wing`, `rover` or `boat`."""
-        return KINDS.get(self.type, self.type)
+    #: `multirotor`, `fixed_wing`, `rover` or `boat`, as the binary prints it.
+    kind: str
 
     @property
     def pymavlink_in(self) -> str:
@@ -138,7 +124,7 @@ def parse_vehicle(line: str) -> Vehicle | None:
     return Vehicle(
         index=int(d["index"]), sysid=int(d["sysid"]), type=d["type"], airframe=d["airframe"],
         flavor=d["flavor"], gcs_local=port_of(d["gcs_local"]), gcs_remote=port_of(d["gcs_remote"]),
-        api_local=port_of(d["api_local"]), api_remote=port_of(d["api_remote"]),
+        api_local=port_of(d["api_local"]), api_remote=port_of(d["api_remote"]), kind=d["kind"],
     )
 
 
@@ -281,7 +267,7 @@ class Fleet:
         v = Vehicle(
             index=int(info["id"]), sysid=int(info["sysid"]), type=info["type"], airframe=info["airframe"],
             flavor=info["flavor"], gcs_local=port_of(info["gcs_local"]), gcs_remote=port_of(info["gcs_remote"]),
-            api_local=port_of(info["api_local"]), api_remote=port_of(info["api_remote"]),
+            api_local=port_of(info["api_local"]), api_remote=port_of(info["api_remote"]), kind=info["kind"],
         )
         self.vehicles.append(v)
         return v

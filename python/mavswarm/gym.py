@@ -46,9 +46,6 @@ __all__ = ["ENV_ID", "SwarmEnv", "default_reward", "default_terminated", "make_v
 #: The id `mavswarm.gym` registers with gymnasium on import.
 ENV_ID = "mavswarm/Swarm-v0"
 
-#: Kinds that take off in `reset` (the others are armed and stay on the ground).
-AIR_KINDS = ("multirotor", "fixed_wing", "vtol")
-
 #: Landed states that count as "in the air" for the default termination.
 AIRBORNE = ("in_air", "takeoff", "landing")
 
@@ -161,7 +158,8 @@ class SwarmEnv(gymnasium.Env):
         self.sysids = self.world.sysids.copy()
         s0 = self.world.state()
         self.kinds = s0["kind"].copy()
-        self._flies = np.isin(self.kinds, AIR_KINDS)
+        # Aircraft take off in `reset`; the others are armed and stay on the ground.
+        self._flies = self.world.aircraft.copy()
         if goals is None:
             g = ring_goals(s0["position_ned_m"])
             g[~self._flies, 2] = 0.0

@@ -27,6 +27,7 @@ class Spawned(TypedDict):
     network: int
     sysid: int
     type: str
+    kind: str
     airframe: str
     flavor: str
     gcs_local: str

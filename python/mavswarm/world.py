@@ -151,6 +151,8 @@ class World:
             ports=ports,
         )
         self.sysids = np.frombuffer(self._w.sysids(), dtype="u1").copy()
+        #: True for each vehicle (in `sysids` order) of a kind that flies.
+        self.aircraft = np.array(self._w.aircraft(), dtype=bool)
         # The two calls of a loop that steps and reads every tick, bound
         # once (each lookup costs as much as a tenth of a small step).
         self._step = self._w.step
@@ -208,6 +210,7 @@ class World:
         """The world as built again at time 0 (with `seed` if given)."""
         self._w.reset(seed)
         self.sysids = np.frombuffer(self._w.sysids(), dtype="u1").copy()
+        self.aircraft = np.array(self._w.aircraft(), dtype=bool)
 
     # -- state --------------------------------------------------------------
 

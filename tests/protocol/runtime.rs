@@ -125,7 +125,7 @@ async fn spawn_reports_and_announces(c: &ControlHandle, announced: &Announced) {
     assert_eq!(
         lines(),
         [format!(
-            "vehicle 2 sysid 3 type hexarotor airframe {} flavor px4 gcs {} -> {} api {} -> {}",
+            "vehicle 2 sysid 3 type hexarotor airframe {} flavor px4 gcs {} -> {} api {} -> {} kind multirotor",
             info.airframe, info.gcs_local, info.gcs_remote, info.api_local, info.api_remote
         )]
     );

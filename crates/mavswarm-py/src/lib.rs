@@ -229,6 +229,17 @@ impl World {
         self.run.sysids().to_vec()
     }
 
+    /// For each vehicle, in the world's order: true for a kind that flies
+    /// (the kind's policy, `VehicleKind::is_aircraft`).
+    fn aircraft(&self) -> Vec<bool> {
+        self.run
+            .world
+            .agents
+            .iter()
+            .map(|a| a.kind().is_aircraft())
+            .collect()
+    }
+
     /// The world as built again at time 0, with `seed` (default: the seed
     /// in force); a recording starts again in the same directory.
     #[pyo3(signature = (seed=None))]

@@ -73,6 +73,9 @@ pub struct VehicleInfo {
     /// MAV_TYPE, lower case without the prefix (`quadrotor`).
     #[serde(rename = "type")]
     pub mav_type: String,
+    /// The vehicle kind, as params files spell it (`multirotor`,
+    /// `fixed_wing`, `rover`, `boat`).
+    pub kind: &'static str,
     /// Airframe name.
     pub airframe: String,
     /// `px4` or `ardupilot`.

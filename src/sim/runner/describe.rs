@@ -64,6 +64,7 @@ impl Runner {
             network: s.network,
             sysid: s.endpoint.sysid,
             mav_type: t.trim_start_matches("mav_type_").to_string(),
+            kind: a.kind().policy().name,
             airframe: a.name().to_string(),
             flavor: lower(s.endpoint.flavor),
             gcs_local: s.links[0].local.to_string(),
@@ -76,7 +77,7 @@ impl Runner {
     pub(super) fn describe_one(&self, i: usize) -> String {
         let v = self.info(i);
         format!(
-            "vehicle {} sysid {} type {} airframe {} flavor {} gcs {} -> {} api {} -> {}",
+            "vehicle {} sysid {} type {} airframe {} flavor {} gcs {} -> {} api {} -> {} kind {}",
             v.id,
             v.sysid,
             v.mav_type,
@@ -85,7 +86,8 @@ impl Runner {
             v.gcs_local,
             v.gcs_remote,
             v.api_local,
-            v.api_remote
+            v.api_remote,
+            v.kind
         )
     }
 
