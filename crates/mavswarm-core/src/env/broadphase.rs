@@ -168,10 +168,16 @@ impl BroadPhase {
             }
             return;
         }
-        if self.built_for(positions_ned_m, radii_m, n) {
+        let same_spheres = self.built_for_spheres(radii_m, n);
+        if same_spheres && self.moved_within_margin(positions_ned_m, n) {
             self.kept = self.kept.saturating_add(1);
         } else {
-            self.half_margin_m = self.next_margin_m();
+            // The margin adapts to how far the spheres moved; a build for
+            // a changed fleet (a vehicle added or removed, a radius
+            // changed) keeps the margin it had.
+            if same_spheres || self.half_margin_m <= 0.0 {
+                self.half_margin_m = self.next_margin_m();
+            }
             self.kept = 0;
             self.anchor_ned_m.clear();
             self.anchor_ned_m.extend_from_slice(&positions_ned_m[..n]);
@@ -205,17 +211,19 @@ impl BroadPhase {
         (self.half_margin_m * scale).clamp(HALF_MARGIN_M, MAX_HALF_MARGIN_M)
     }
 
-    /// True when the last build still covers `n` spheres at these centres
-    /// and radii: the same radii, and no centre further than the build's
-    /// margin from where it was (a NaN never is).
-    fn built_for(&self, positions_ned_m: &[Vector3], radii_m: &[Real], n: usize) -> bool {
+    /// True when the last build was for `n` spheres of these radii.
+    fn built_for_spheres(&self, radii_m: &[Real], n: usize) -> bool {
+        self.anchor_ned_m.len() == n && self.anchor_radii_m[..] == radii_m[..n]
+    }
+
+    /// True when no centre is further than the build's margin from where
+    /// it was at the build (a NaN never is); the build was for `n` spheres.
+    fn moved_within_margin(&self, positions_ned_m: &[Vector3], n: usize) -> bool {
         let h2 = self.half_margin_m * self.half_margin_m;
-        self.anchor_ned_m.len() == n
-            && self.anchor_radii_m[..] == radii_m[..n]
-            && positions_ned_m[..n]
-                .iter()
-                .zip(&self.anchor_ned_m)
-                .all(|(p, a)| (p - a).norm_squared() <= h2)
+        positions_ned_m[..n]
+            .iter()
+            .zip(&self.anchor_ned_m)
+            .all(|(p, a)| (p - a).norm_squared() <= h2)
     }
 
     /// The grid search: every pair `(i, j)`, `i < j`, of the first `n`
@@ -496,6 +504,15 @@ mod tests {
             "{builds} builds in 200 calls (about 100 with a fixed 0.5 m margin)"
         );
         assert!(bp.half_margin_m > HALF_MARGIN_M && bp.half_margin_m <= MAX_HALF_MARGIN_M);
+        // A vehicle added rebuilds the grid at once but keeps the margin
+        // (it says nothing about the speed), and the pairs stay exact.
+        let grown = bp.half_margin_m;
+        p.push(Vector3::new(0.0, 0.0, -10.0));
+        let r = vec![2.5; n + 1];
+        bp.pairs(&p, &r, &mut out);
+        assert_eq!(bp.anchor_ned_m.len(), n + 1);
+        assert_eq!(bp.half_margin_m, grown);
+        assert_eq!(out, brute(&p, &r));
     }
 
     #[test]
