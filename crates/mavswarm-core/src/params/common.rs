@@ -3,7 +3,7 @@
 //! struct ([`CommonParams`]) that every kind's params carry as `common`.
 //!
 //! The file stays flat (`name`, `[battery]` and `[sensors]` beside the
-//! kind's own tables): [`kind_params!`] writes each kind's params struct
+//! kind's own tables): `kind_params!` writes each kind's params struct
 //! together with a private mirror of the file's layout that serde reads
 //! and writes (`#[serde(from, into)]`), so unknown keys, missing keys and
 //! their messages are those of one flat struct of the kind's name.

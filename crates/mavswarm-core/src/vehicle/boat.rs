@@ -42,6 +42,8 @@ pub struct BoatBody {
     /// The last step's fixed point (at rest on still water, thrusters
     /// off): the model is not stepped while it holds.
     still: FixedPoint<BoatState, BoatInput>,
+    /// The ticks between two autopilot updates.
+    control_every: crate::vehicle::every::TicksPerRun,
 }
 
 impl BoatBody {
@@ -84,6 +86,7 @@ impl BoatBody {
             demand: Demand::default(),
             leg: LegMemory::default(),
             still: FixedPoint::default(),
+            control_every: Default::default(),
         }
     }
 
@@ -155,7 +158,7 @@ impl BoatBody {
     }
 
     fn step_autopilot_and_physics(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
-        let every = ((1.0 / (self.gains.rate_hz * dt_s)).round() as u64).max(1);
+        let every = self.control_every.get(self.gains.rate_hz, dt_s);
         let apply = self.held_cmd;
         if tick.is_multiple_of(every) {
             // The autopilot steers on its estimate (truth plus its error).

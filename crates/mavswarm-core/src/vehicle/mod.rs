@@ -7,6 +7,7 @@ pub mod battery;
 pub mod boat;
 pub mod body;
 pub mod command;
+pub mod every;
 pub mod faults;
 pub mod fixed_wing;
 pub mod ground_modes;

@@ -48,6 +48,8 @@ pub struct RoverBody {
     /// The last step's fixed point (a braked rover at rest): the model is
     /// not stepped while it holds.
     still: FixedPoint<RoverState, RoverInput>,
+    /// The ticks between two autopilot updates.
+    control_every: crate::vehicle::every::TicksPerRun,
 }
 
 impl RoverBody {
@@ -84,6 +86,7 @@ impl RoverBody {
             held_cmd: RoverCommand::default(),
             stuck: None,
             still: FixedPoint::default(),
+            control_every: Default::default(),
             ground: GroundSurface::default(),
             wind_ned_mps: Vector3::zeros(),
             route: None,
@@ -156,7 +159,7 @@ impl RoverBody {
     }
 
     fn step_autopilot_and_physics(&mut self, core: &mut Core, dt_s: Real, tick: u64) {
-        let every = ((1.0 / (self.gains.rate_hz * dt_s)).round() as u64).max(1);
+        let every = self.control_every.get(self.gains.rate_hz, dt_s);
         let apply = self.held_cmd;
         if tick.is_multiple_of(every) {
             // The autopilot steers on its estimate (truth plus its error).

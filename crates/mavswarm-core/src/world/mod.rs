@@ -414,7 +414,7 @@ impl World {
     /// check rate).
     fn post_step(&mut self) {
         let c = &self.env.collisions;
-        let every = ((1.0 / (self.dt_s * c.check_rate_hz)).round() as u64).max(1);
+        let every = crate::vehicle::every::ticks_per_run(c.check_rate_hz, self.dt_s);
         let due = self.tick.is_multiple_of(every);
         let env = Arc::clone(&self.env);
         self.contacts

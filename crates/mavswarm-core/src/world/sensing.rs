@@ -7,6 +7,7 @@
 use crate::env::Environment;
 use crate::env::geodesy::LocalFrame;
 use crate::math::{Real, Vector3};
+use crate::vehicle::every::ticks_per_run;
 use crate::vehicle::{Agent, Proximity, SENSOR_MIN_RANGE_M, SensorConfig, Traffic};
 
 /// Horizontal speed above which traffic reports its course over ground
@@ -15,12 +16,6 @@ const COURSE_MIN_SPEED_MPS: Real = 0.5;
 
 /// Bisection steps refining a terrain crossing (2⁻²⁰ of a march step).
 const BISECT_STEPS: usize = 20;
-
-/// The ticks between sensor updates at `rate_hz` with a step of `dt_s`
-/// (at least 1).
-pub(super) fn every_ticks(dt_s: Real, rate_hz: Real) -> u64 {
-    ((1.0 / (dt_s * rate_hz)).round() as u64).max(1)
-}
 
 /// The distance along the ray `o + t d` (`d` a unit vector) to the ground,
 /// within `max_m`: the terrain's when the environment has one (marched,
@@ -334,7 +329,7 @@ pub(super) fn update(
     let due: Vec<usize> = (0..agents.len())
         .filter(|&i| {
             let s = &agents[i].config().sensors;
-            s.any() && tick.is_multiple_of(every_ticks(dt_s, s.rate_hz))
+            s.any() && tick.is_multiple_of(ticks_per_run(s.rate_hz, dt_s))
         })
         .collect();
     if due.is_empty() {

@@ -82,9 +82,8 @@ pub struct FixedWingBody {
     pub params: FixedWingParams,
     /// The positions of stuck surfaces (aileron, elevator, rudder), rad.
     stuck: [Option<Real>; 3],
-    /// The controller's rate (Hz), the physics step (s) and the physics
-    /// ticks per controller tick they give.
-    control_every: Option<(Real, Real, u64)>,
+    /// The physics ticks per controller tick.
+    control_every: crate::vehicle::every::TicksPerRun,
     /// Parked this tick: disarmed at rest on its wheels with the surfaces
     /// and the throttle at zero, so neither the autopilot nor the physics
     /// run (the brakes hold it, wind or not): a parked plane costs only
@@ -113,7 +112,7 @@ impl FixedWingBody {
             trim,
             held_cmd: Surfaces::default(),
             stuck: [None; 3],
-            control_every: None,
+            control_every: Default::default(),
             env: FixedWingEnv::default(),
             phase: FwPhase::None,
             crashed: false,
@@ -176,7 +175,7 @@ impl FixedWingBody {
             core.set_landed(true);
             return;
         }
-        let every = self.control_every(dt_s);
+        let every = self.control_every.get(self.ctrl.gains.rate_hz, dt_s);
         let ctrl_dt = every as Real * dt_s;
         let mut apply = self.held_cmd;
         if tick.is_multiple_of(every) {
@@ -238,24 +237,6 @@ impl FixedWingBody {
             && [s.elevator_rad, s.aileron_rad, s.rudder_rad, s.throttle]
                 .iter()
                 .all(|x| x.abs() < PARKED_SURFACE)
-    }
-
-    /// Physics ticks of `dt_s` per controller tick (at least 1), kept for
-    /// the step and the rate it was worked out for.
-    fn control_every(&mut self, dt_s: Real) -> u64 {
-        let rate_hz = self.ctrl.gains.rate_hz;
-        match self.control_every {
-            Some((r, dt, every))
-                if r.to_bits() == rate_hz.to_bits() && dt.to_bits() == dt_s.to_bits() =>
-            {
-                every
-            }
-            _ => {
-                let every = ((1.0 / (rate_hz * dt_s)).round() as u64).max(1);
-                self.control_every = Some((rate_hz, dt_s, every));
-                every
-            }
-        }
     }
 
     fn compute(&mut self, core: &mut Core, dt_s: Real) -> Surfaces {

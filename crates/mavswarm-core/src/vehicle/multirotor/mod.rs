@@ -169,7 +169,8 @@ impl MultirotorBody {
         if self.lag.dt_s != dt_s {
             self.lag = self.model.motor_lag(dt_s);
             self.lane_airframe = LaneAirframe::new(&self.model, &self.lag);
-            self.ticks_per_ctrl = ((1.0 / (self.ctrl.gains.rate_hz * dt_s)).round() as u64).max(1);
+            self.ticks_per_ctrl =
+                crate::vehicle::every::ticks_per_run(self.ctrl.gains.rate_hz, dt_s);
         }
         let every = self.ticks_per_ctrl;
         self.parked = self.parks(core);
