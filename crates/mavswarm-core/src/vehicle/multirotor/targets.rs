@@ -4,6 +4,7 @@
 
 use super::*;
 use crate::vehicle::Orbit;
+use crate::vehicle::agent::Nav;
 
 impl MultirotorBody {
     /// The autopilot's target in the current flight mode.
@@ -11,15 +12,14 @@ impl MultirotorBody {
         // Where the autopilot believes it is.
         let pos = self.state.body.pos_ned_m + core.nav_error_ned_m;
         let nav = core.nav;
-        let hold = |p: Vector3, yaw: Real| hold_at(p, yaw, nav.cruise_speed_mps);
         match core.mode {
             FlightMode::Takeoff => McTarget {
                 speed_up_max_mps: Some(self.ctrl.gains.takeoff_speed_mps),
-                ..hold(nav.takeoff_target_ned_m, nav.hold_yaw_rad)
+                ..hold_at(&nav, nav.takeoff_target_ned_m)
             },
             FlightMode::Mission if nav.mission_takeoff => McTarget {
                 speed_up_max_mps: Some(self.ctrl.gains.takeoff_speed_mps),
-                ..hold(nav.takeoff_target_ned_m, nav.hold_yaw_rad)
+                ..hold_at(&nav, nav.takeoff_target_ned_m)
             },
             FlightMode::Land => land_at(nav.hold_pos_ned_m, nav.hold_yaw_rad, self.descent(core)),
             FlightMode::Guided => Self::guided_target(core, &pos),
@@ -33,7 +33,7 @@ impl MultirotorBody {
                 Self::orbit_target(core, &pos, &nav.orbit.expect("checked"))
             }
             FlightMode::Follow => self.follow_target(core),
-            _ => hold(nav.hold_pos_ned_m, nav.hold_yaw_rad),
+            _ => hold_at(&nav, nav.hold_pos_ned_m),
         }
     }
 
@@ -73,7 +73,6 @@ impl MultirotorBody {
     /// where the autopilot believes it is.
     fn rtl_target(&self, core: &mut Core, pos: &Vector3) -> McTarget {
         let nav = core.nav;
-        let hold = |p: Vector3, yaw: Real| hold_at(p, yaw, nav.cruise_speed_mps);
         let home = nav.rtl_point_ned_m.unwrap_or(nav.home_ned_m);
         let rtl_z = (home.z - core.config.rtl_alt_m).min(nav.hold_pos_ned_m.z);
         match nav.rtl_phase {
@@ -81,9 +80,9 @@ impl MultirotorBody {
                 if (pos.z - rtl_z).abs() < 0.5 {
                     core.nav.rtl_phase = 1;
                 }
-                hold(
+                hold_at(
+                    &nav,
                     Vector3::new(nav.hold_pos_ned_m.x, nav.hold_pos_ned_m.y, rtl_z),
-                    nav.hold_yaw_rad,
                 )
             }
             1 => {
@@ -91,7 +90,7 @@ impl MultirotorBody {
                 if (pos - target).xy().norm() < 1.0 {
                     core.nav.rtl_phase = 2;
                 }
-                hold(target, nav.hold_yaw_rad)
+                hold_at(&nav, target)
             }
             _ => land_at(home, nav.hold_yaw_rad, self.descent(core)),
         }
@@ -327,13 +326,13 @@ impl MultirotorBody {
     }
 }
 
-/// Hold position `p` (NED, m) facing `yaw` (rad), flying there at most at
-/// `speed_xy_max_mps`.
-fn hold_at(p: Vector3, yaw: Real, speed_xy_max_mps: Option<Real>) -> McTarget {
+/// Hold position `p` (NED, m) facing the hold heading, flying there at
+/// most at the cruise speed.
+fn hold_at(nav: &Nav, p: Vector3) -> McTarget {
     McTarget {
         pos_ned_m: [Some(p.x), Some(p.y), Some(p.z)],
-        yaw_rad: Some(yaw),
-        speed_xy_max_mps,
+        yaw_rad: Some(nav.hold_yaw_rad),
+        speed_xy_max_mps: nav.cruise_speed_mps,
         ..McTarget::default()
     }
 }
