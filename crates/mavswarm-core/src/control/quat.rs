@@ -6,8 +6,12 @@
 //! loop's products are inlined and the constant operands (the unit axis
 //! `ẑ`, a yaw-only quaternion) fold where IEEE arithmetic allows, instead
 //! of nalgebra's out-of-line calls by reference.
+//!
+//! One exception: [`rotation_onto`], the tilt rotation, is PX4's half-way
+//! quaternion (no `acos`, no `sin_cos`), equal to nalgebra's
+//! `rotation_between` to rounding, not bit for bit.
 
-use crate::math::{Quaternion, Real, UnitQuaternion, Vector3};
+use crate::math::{Quaternion, Real, Vector3};
 
 /// `a · b`, as nalgebra's `Quaternion * Quaternion`.
 #[inline(always)]
@@ -76,12 +80,12 @@ fn try_unit(v: &Vector3, min_norm: Real) -> Option<Vector3> {
 /// The identity quaternion, as nalgebra's `UnitQuaternion::identity`.
 pub(crate) const IDENTITY: Quaternion = Quaternion::new(1.0, 0.0, 0.0, 0.0);
 
-/// A rotation from [`rotation_between`].
+/// A rotation from [`rotation_onto`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Between {
     /// nalgebra's identity (either vector zero, or the two agree).
     Identity,
-    /// The rotation of the axis-angle construction.
+    /// The shortest rotation (unit, from the half-way construction).
     Rotation(Quaternion),
     /// The vectors are opposite: no unique rotation.
     Opposite,
@@ -104,11 +108,13 @@ pub(crate) fn identity_times(b: &Quaternion) -> Quaternion {
     if plain { *b } else { mul(&IDENTITY, b) }
 }
 
-/// nalgebra's `UnitQuaternion::rotation_between(a, b)`: the shortest
-/// rotation that takes the direction of `a` onto that of `b` (identity when
-/// either is zero or they agree, `None` when they are opposite), telling
-/// the identity apart. The axis-angle construction, where they differ, is
-/// nalgebra's own call.
+/// The shortest rotation that takes the direction of `a` onto that of `b`
+/// (identity when either is zero or they agree, `None` when they are
+/// opposite), as PX4's `Quaternion(src, dst)` builds it: the half-way
+/// quaternion `(1 + cos θ, a × b)` of the unit vectors, normalised, with
+/// no trigonometry. Equal to nalgebra's `UnitQuaternion::rotation_between`
+/// to rounding (its axis-angle construction takes an `acos` and a
+/// `sin_cos`; tests below compare the two).
 #[cfg(test)]
 pub(crate) fn rotation_between(a: &Vector3, b: &Vector3) -> Between {
     rotation_onto(a, direction(b))
@@ -129,28 +135,31 @@ pub(crate) fn rotation_onto(a: &Vector3, b_direction: Option<Vector3>) -> Betwee
         return Between::Identity;
     };
     let c = cross(&na, &nb);
-    match try_unit(&c, Real::EPSILON) {
-        Some(axis) => {
-            let cos = dot(&na, &nb);
-            if cos <= -1.0 {
-                Between::Opposite
-            } else if cos >= 1.0 {
-                Between::Identity
-            } else {
-                let axis = nalgebra::Unit::new_unchecked(axis);
-                Between::Rotation(
-                    UnitQuaternion::from_axis_angle(&axis, cos.acos() * 1.0).into_inner(),
-                )
-            }
-        }
-        None if dot(&na, &nb) < 0.0 => Between::Opposite,
-        None => Between::Identity,
+    let cos = dot(&na, &nb);
+    // The axis is undefined (the cross product within rounding of zero,
+    // the threshold nalgebra's construction uses), or cos θ rounds to ±1
+    // (θ within about 2e-8 rad of 0 or π): the vectors agree or are
+    // opposite, as nalgebra has it. Holding still, the thrust axes agree
+    // this closely on most ticks, and the identity costs no product.
+    let parallel = dot(&c, &c) <= Real::EPSILON * Real::EPSILON;
+    if parallel || cos <= -1.0 || cos >= 1.0 {
+        return if cos < 0.0 {
+            Between::Opposite
+        } else {
+            Between::Identity
+        };
     }
+    // |(1 + cos θ, sin θ · axis)| = 2 cos(θ/2), so the normalised
+    // quaternion is (cos(θ/2), sin(θ/2) · axis).
+    let w = 1.0 + cos;
+    let n = (w * w + dot(&c, &c)).sqrt();
+    Between::Rotation(Quaternion::new(w / n, c.x / n, c.y / n, c.z / n))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::UnitQuaternion;
 
     /// Values with signed zeros, tiny and large magnitudes among them.
     fn values(seed: u64) -> impl FnMut() -> Real {
@@ -232,7 +241,7 @@ mod tests {
     }
 
     #[test]
-    fn the_inlined_rotation_between_equals_nalgebra_bit_for_bit() {
+    fn the_half_way_rotation_equals_nalgebra_to_rounding() {
         let mut r = values(11);
         let mut cases = vec![
             (Vector3::z(), Vector3::z()),
@@ -240,6 +249,7 @@ mod tests {
             (Vector3::zeros(), Vector3::z()),
             (Vector3::z(), Vector3::new(1e-17, 0.0, 1.0)),
             (Vector3::new(0.0, 0.0, 2.0), Vector3::new(1e-9, -1e-9, 1.0)),
+            (Vector3::x(), Vector3::new(-1.0, 1e-3, 0.0)),
         ];
         for _ in 0..20_000 {
             let a = Vector3::new(r(), r(), r());
@@ -249,18 +259,47 @@ mod tests {
             cases.push((a, b));
             cases.push((a, c));
         }
+        let mut rotations = 0;
         for (a, b) in cases {
             let ours = match rotation_between(&a, &b) {
                 Between::Identity => Some(IDENTITY),
-                Between::Rotation(q) => Some(q),
+                Between::Rotation(q) => {
+                    rotations += 1;
+                    Some(q)
+                }
                 Between::Opposite => None,
             };
             let theirs = UnitQuaternion::rotation_between(&a, &b).map(|q| q.into_inner());
             match (ours, theirs) {
-                (Some(x), Some(y)) => assert!(same_q(&x, &y), "{a:?} {b:?}: {x:?} {y:?}"),
+                (Some(x), Some(y)) => {
+                    assert!((x.norm() - 1.0).abs() < 4.0 * Real::EPSILON, "{x:?}");
+                    if a.norm() == 0.0 || b.norm() == 0.0 {
+                        assert!(same_q(&x, &y), "{a:?} {b:?}: {x:?} {y:?}");
+                        continue;
+                    }
+                    let (ua, ub) = (a.normalize(), b.normalize());
+                    let cos = ua.dot(&ub);
+                    // It takes a's direction onto b's: to rounding, or to
+                    // what rounding in cos θ leaves of the rotation near
+                    // θ = π, where the construction is ill-conditioned;
+                    // the identity where cos θ rounds to 1 (θ < √(2ε)).
+                    let moved = UnitQuaternion::new_unchecked(x) * ua;
+                    let tol = 16.0 * Real::EPSILON / (1.0 + cos).max(1e-300).sqrt();
+                    let tol = if cos >= 1.0 { 2.2e-8 } else { tol.max(1e-15) };
+                    assert!((moved - ub).norm() < tol, "{a:?} {b:?}: {moved:?}");
+                    // The same rotation as nalgebra's where its acos is
+                    // well-conditioned (below 1e-6 rad acos quantises the
+                    // angle to steps of √(2ε) ≈ 1.5e-8 rad; the half-way
+                    // quaternion does not).
+                    if cos < 1.0 - 1e-12 && cos > -1.0 + 1e-6 {
+                        let d = (x - y).norm();
+                        assert!(d < 1e-10, "{a:?} {b:?}: {x:?} {y:?} ({d:e})");
+                    }
+                }
                 (None, None) => {}
                 other => panic!("{a:?} {b:?}: {other:?}"),
             }
         }
+        assert!(rotations > 20_000, "{rotations} rotations");
     }
 }
