@@ -67,23 +67,21 @@ impl MultirotorController {
         if q_mix.w < 0.0 {
             q_mix = -q_mix;
         }
-        let w = clamp(q_mix.w, -1.0, 1.0);
         let z = clamp(q_mix.k, -1.0, 1.0);
-        // cos(yaw_w·acos w) and sin(yaw_w·asin z), without the four libm
-        // calls where their results are exact: acos 1 = 0 and cos 0 = 1;
-        // below 2⁻²⁶ asin x and sin x round to x itself (the cubic term is
-        // under half an ulp), so sin(yaw_w·asin z) = yaw_w·z, bit for bit.
+        // PX4 takes cos(yaw_w·acos w) and sin(yaw_w·asin z) of the yaw
+        // rotation (w, 0, 0, z), w ≥ 0: the cosine and sine of one angle
+        // within ±yaw_w·π/2, so the cosine is √(1 − sin²) (and acos w,
+        // which near w = 1 rounds the angle to steps of 1.5e-8 rad, is not
+        // needed). Below 2⁻²⁶ asin x and sin x round to x itself (the
+        // cubic term is under half an ulp), so sin(yaw_w·asin z) = yaw_w·z,
+        // bit for bit, without the libm calls.
         const TINY: Real = 1.0 / 67_108_864.0;
-        let c = if w == 1.0 {
-            1.0
-        } else {
-            (yaw_w * w.acos()).cos()
-        };
         let s = if z.abs() < TINY {
             yaw_w * z
         } else {
             (yaw_w * z.asin()).sin()
         };
+        let c = (1.0 - s * s).sqrt();
         quat::mul(&q_red, &Quaternion::new(c, 0.0, 0.0, s))
     }
 
