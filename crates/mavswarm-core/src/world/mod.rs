@@ -43,6 +43,10 @@ struct AirStep<'a> {
     wind: &'a WindConfig,
     /// [`WindConfig::is_calm`], once per tick.
     calm: bool,
+    /// The wind has turbulence that is not calm: the one part of the wind
+    /// that needs the vehicle's airspeed (its length scales), so the
+    /// airspeed is worked out only then. Once per tick.
+    turbulent: bool,
     atmosphere: &'a Atmosphere,
     time_s: Real,
     dt_s: Real,
@@ -70,7 +74,13 @@ impl AirStep<'_> {
             (false, stale) => {
                 // Height above the ground for the turbulence's scales.
                 let agl_m = -a.pos_ned_m().z;
-                let w = g.step_at(self.wind, self.time_s, self.dt_s, agl_m, a.airspeed_mps());
+                // Without turbulence the airspeed is not read: 0 stands in.
+                let airspeed_mps = if self.turbulent {
+                    a.airspeed_mps()
+                } else {
+                    0.0
+                };
+                let w = g.step_at(self.wind, self.time_s, self.dt_s, agl_m, airspeed_mps);
                 if stale {
                     let air = self.atmosphere.at_geometric(alt_m);
                     a.set_air(w, air, alt_m);
@@ -475,6 +485,7 @@ impl World {
         let air = AirStep {
             wind: &self.wind,
             calm: self.wind.is_calm(),
+            turbulent: self.wind.turbulence.as_ref().is_some_and(|t| !t.is_calm()),
             atmosphere: &self.atmosphere,
             time_s: self.tick as Real * self.dt_s,
             dt_s: self.dt_s,

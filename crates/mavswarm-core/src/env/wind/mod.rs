@@ -457,7 +457,8 @@ impl Gusts {
     /// and returns the wind at the vehicle, NED, m/s: the steady wind
     /// (with the schedule) + the first-order gusts + Dryden turbulence at
     /// `alt_agl_m` (m above ground) for a vehicle flying at
-    /// `airspeed_mps` (m/s) + the 1-cosine gusts.
+    /// `airspeed_mps` (m/s) + the 1-cosine gusts. Only the turbulence
+    /// reads `alt_agl_m` and `airspeed_mps`.
     ///
     /// With no schedule, turbulence or discrete gusts this returns, and
     /// draws, exactly what [`Gusts::step`] does. The turbulence draws from
