@@ -525,7 +525,9 @@ def test_eight_spawn_clients_with_big_params_files_never_stop_the_clock(tmp_path
         clock_stop = threading.Event()
 
         def sample_clock():
-            while not clock_stop.is_set():
+            # Through the storm, and on until four samples are in: a fast
+            # machine gets through the eighty spawns in under 1.5 s.
+            while not (clock_stop.is_set() and len(clock) >= 4):
                 clock.append(http(ctl, "GET", "/clock", timeout=120)[1]["sim_time_s"])
                 clock_stop.wait(0.5)
 
