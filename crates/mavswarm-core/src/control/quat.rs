@@ -141,7 +141,8 @@ pub(crate) fn rotation_onto(a: &Vector3, b_direction: Option<Vector3>) -> Betwee
     // (θ within about 2e-8 rad of 0 or π): the vectors agree or are
     // opposite, as nalgebra has it. Holding still, the thrust axes agree
     // this closely on most ticks, and the identity costs no product.
-    let parallel = dot(&c, &c) <= Real::EPSILON * Real::EPSILON;
+    let sin2 = dot(&c, &c);
+    let parallel = sin2 <= Real::EPSILON * Real::EPSILON;
     if parallel || cos <= -1.0 || cos >= 1.0 {
         return if cos < 0.0 {
             Between::Opposite
@@ -152,7 +153,7 @@ pub(crate) fn rotation_onto(a: &Vector3, b_direction: Option<Vector3>) -> Betwee
     // |(1 + cos θ, sin θ · axis)| = 2 cos(θ/2), so the normalised
     // quaternion is (cos(θ/2), sin(θ/2) · axis).
     let w = 1.0 + cos;
-    let n = (w * w + dot(&c, &c)).sqrt();
+    let n = (w * w + sin2).sqrt();
     Between::Rotation(Quaternion::new(w / n, c.x / n, c.y / n, c.z / n))
 }
 

@@ -43,7 +43,7 @@ struct AirStep<'a> {
     wind: &'a WindConfig,
     /// [`WindConfig::is_calm`], once per tick.
     calm: bool,
-    /// The wind has turbulence that is not calm: the one part of the wind
+    /// [`WindConfig::active_turbulence`] is some: the one part of the wind
     /// that needs the vehicle's airspeed (its length scales), so the
     /// airspeed is worked out only then. Once per tick.
     turbulent: bool,
@@ -485,7 +485,7 @@ impl World {
         let air = AirStep {
             wind: &self.wind,
             calm: self.wind.is_calm(),
-            turbulent: self.wind.turbulence.as_ref().is_some_and(|t| !t.is_calm()),
+            turbulent: self.wind.active_turbulence().is_some(),
             atmosphere: &self.atmosphere,
             time_s: self.tick as Real * self.dt_s,
             dt_s: self.dt_s,

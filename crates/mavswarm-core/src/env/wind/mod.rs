@@ -229,6 +229,12 @@ impl WindConfig {
         seg.at(t_s)
     }
 
+    /// The Dryden turbulence when it is on (given and not calm): the one
+    /// part of the wind that reads a vehicle's height and airspeed.
+    pub fn active_turbulence(&self) -> Option<&TurbulenceConfig> {
+        self.turbulence.as_ref().filter(|t| !t.is_calm())
+    }
+
     /// True when there is no wind at all at any time: no steady wind, no
     /// schedule, no gusts, no turbulence; the world may skip the wind then.
     pub fn is_calm(&self) -> bool {
@@ -238,10 +244,7 @@ impl WindConfig {
             && self.gust_std_mps <= 0.0
             && self.schedule.is_empty()
             && self.gusts.is_empty()
-            && self
-                .turbulence
-                .as_ref()
-                .is_none_or(TurbulenceConfig::is_calm)
+            && self.active_turbulence().is_none()
     }
 
     /// Range checks on every key (see the [module docs](self)), naming the
@@ -476,7 +479,7 @@ impl Gusts {
         if cfg.gust_std_mps > 0.0 {
             w += self.first_order(cfg, dt_s);
         }
-        if let Some(t) = cfg.turbulence.as_ref().filter(|t| !t.is_calm()) {
+        if let Some(t) = cfg.active_turbulence() {
             let scales = t.scales(alt_agl_m);
             let speed = airspeed_mps.max(steady.norm());
             let uvw = self.dryden.step(&scales, dt_s, speed, &mut self.turb_rng);
