@@ -107,6 +107,8 @@ pub struct Batch {
     runs_per_point: usize,
     seed: u64,
     duration_s: Real,
+    /// The first run's fleet size, for [`Batch::group_size`].
+    vehicles_per_run: usize,
 }
 
 /// SplitMix64: the seed of run `index` from the batch seed.
@@ -173,8 +175,10 @@ impl Batch {
             runs_per_point,
             seed,
             duration_s: 0.0,
+            vehicles_per_run: 0,
         };
         let first = b.scenario(&b.specs()[0])?;
+        b.vehicles_per_run = first.vehicles.len();
         b.duration_s = match duration_s.or(first.duration_s) {
             Some(d) if d.is_finite() && d > 0.0 && d <= MAX_DURATION_S => d,
             other => {
@@ -282,21 +286,28 @@ impl Batch {
             source,
         })?;
         let pool = pool(jobs)?;
+        let group = self.group_size(specs.len(), pool.current_num_threads());
         pool.install(|| {
-            specs
-                .par_iter()
-                .map(|spec| {
-                    let s = self.scenario(spec)?;
-                    let r = run_recorded_one(&s, spec.clone(), self.duration_s, dir)?;
-                    progress();
-                    Ok(r)
+            let groups: Vec<Vec<RunResult>> = specs
+                .par_chunks(group)
+                .map(|specs| {
+                    let scenarios = self.scenarios(specs)?;
+                    let r = run_recorded_group(&scenarios, specs, self.duration_s, dir)?;
+                    r.iter().for_each(|_| progress());
+                    Ok::<_, BatchError>(r)
                 })
-                .collect()
+                .collect::<Result<_, _>>()?;
+            Ok(groups.into_iter().flatten().collect())
         })
     }
 
     /// Runs `specs` on `jobs` threads (0: all cores), calling `progress`
     /// after each run, and returns the results in run order.
+    ///
+    /// Runs of a few vehicles go a few at a time on one thread, their
+    /// worlds stepped together ([`ScriptedRun::tick_together`]) so that
+    /// their multirotors fill the physics lanes; each run's result is the
+    /// same, bit for bit, as when it runs alone.
     ///
     /// # Errors
     /// A run whose scenario does not validate.
@@ -307,103 +318,195 @@ impl Batch {
         progress: &(dyn Fn() + Sync),
     ) -> Result<Vec<RunResult>, ConfigError> {
         let pool = pool(jobs)?;
+        let group = self.group_size(specs.len(), pool.current_num_threads());
         pool.install(|| {
-            specs
-                .par_iter()
-                .map(|spec| {
-                    let s = self.scenario(spec)?;
-                    let r = run_one(&s, spec.clone(), self.duration_s);
-                    progress();
+            let groups: Vec<Vec<RunResult>> = specs
+                .par_chunks(group)
+                .map(|specs| {
+                    let scenarios = self.scenarios(specs)?;
+                    let r = run_group(&scenarios, specs, self.duration_s, &[]);
+                    r.iter().for_each(|_| progress());
                     Ok(r)
                 })
-                .collect()
+                .collect::<Result<_, ConfigError>>()?;
+            Ok(groups.into_iter().flatten().collect())
         })
+    }
+
+    fn scenarios(&self, specs: &[RunSpec]) -> Result<Vec<Scenario>, ConfigError> {
+        specs.iter().map(|s| self.scenario(s)).collect()
+    }
+
+    /// How many of `runs` runs one thread of `threads` steps together: up
+    /// to [`GROUP_RUNS`] while a run holds fewer than
+    /// [`GROUP_MAX_VEHICLES`] vehicles (as the first run's scenario has
+    /// it), and never so many that a thread is left without runs.
+    fn group_size(&self, runs: usize, threads: usize) -> usize {
+        if self.vehicles_per_run >= GROUP_MAX_VEHICLES {
+            return 1;
+        }
+        runs.div_ceil(threads.max(1)).clamp(1, GROUP_RUNS)
     }
 }
 
-/// Records one run into `dir` (blocking when the writer falls behind, so
-/// that every record is written and two batches give identical files).
-fn run_recorded_one(
-    scenario: &Scenario,
-    spec: RunSpec,
+/// Most runs stepped together on one thread: four runs hold a multiple of
+/// the four physics lanes, whatever their fleet.
+pub const GROUP_RUNS: usize = 4;
+
+/// Runs of this many vehicles or more fill their lanes alone and are
+/// stepped one at a time.
+pub const GROUP_MAX_VEHICLES: usize = 16;
+
+/// Records each run of a group into `dir` (blocking when a writer falls
+/// behind, so that every record is written and two batches give identical
+/// files).
+fn run_recorded_group(
+    scenarios: &[Scenario],
+    specs: &[RunSpec],
     duration_s: Real,
     dir: &Path,
-) -> Result<RunResult, RecordError> {
-    let mut cfg = RecordConfig::new(
-        run_dir(dir, spec.index),
-        scenario.epoch_unix_s.saturating_mul(1_000_000),
-    );
-    cfg.when_full = WhenFull::Block;
-    cfg.queue_len = 4096;
-    let recorder = Recorder::create(cfg)?;
-    let dt = 1.0 / scenario.physics_rate_hz;
-    let tap = Tap::new(recorder.sink(), dt, scenario.truth_rate_hz);
-    let r = run_one_tapped(scenario, spec, duration_s, Some(&tap));
-    drop(tap);
-    let report = recorder.finish()?;
-    if let Some(e) = report.error {
-        tracing::error!("recording of run {}: {e}", r.spec.index);
+) -> Result<Vec<RunResult>, RecordError> {
+    let mut recorders = Vec::with_capacity(specs.len());
+    for (scenario, spec) in scenarios.iter().zip(specs) {
+        let mut cfg = RecordConfig::new(
+            run_dir(dir, spec.index),
+            scenario.epoch_unix_s.saturating_mul(1_000_000),
+        );
+        cfg.when_full = WhenFull::Block;
+        cfg.queue_len = 4096;
+        recorders.push(Recorder::create(cfg)?);
     }
-    Ok(r)
+    let taps: Vec<Tap> = scenarios
+        .iter()
+        .zip(&recorders)
+        .map(|(s, rec)| Tap::new(rec.sink(), 1.0 / s.physics_rate_hz, s.truth_rate_hz))
+        .collect();
+    let tap_refs: Vec<Option<&Tap>> = taps.iter().map(Some).collect();
+    let results = run_group(scenarios, specs, duration_s, &tap_refs);
+    drop(tap_refs);
+    drop(taps);
+    for (recorder, r) in recorders.into_iter().zip(&results) {
+        let report = recorder.finish()?;
+        if let Some(e) = report.error {
+            tracing::error!("recording of run {}: {e}", r.spec.index);
+        }
+    }
+    Ok(results)
 }
 
 /// Runs one scenario for `duration_s` of simulated time, serially.
 pub fn run_one(scenario: &Scenario, spec: RunSpec, duration_s: Real) -> RunResult {
-    run_one_tapped(scenario, spec, duration_s, None)
+    let mut r = run_group(std::slice::from_ref(scenario), &[spec], duration_s, &[]);
+    r.pop().expect("one run")
 }
 
-/// [`run_one`], recording truth rows and events into `tap` when given.
-/// Not inlined: the instruction-count guard counts this function.
-#[inline(never)]
-pub fn run_one_tapped(
-    scenario: &Scenario,
-    spec: RunSpec,
-    duration_s: Real,
-    tap: Option<&Tap>,
-) -> RunResult {
-    let mut run = ScriptedRun::new(scenario, tap);
-    run.world.set_parallel(false);
-    let n = run.world.agents.len();
-    let dt = run.world.dt_s();
-    let ticks = (duration_s / dt).round() as u64;
-    let mut targets: Vec<(Option<Vector3>, Real)> = vec![(None, 0.0); n];
-    let mut r = RunResult {
-        spec,
-        completed: false,
-        flight_time_s: 0.0,
-        collisions: 0,
-        worst_tracking_error_m: 0.0,
-        energy_j: 0.0,
-        state_hash: 0,
-    };
-    for _ in 0..ticks {
-        run.tick(tap, None, None);
-        let world = &run.world;
-        let now = world.time_s();
-        for (i, a) in world.agents.iter().enumerate() {
+/// What a run measures as it goes.
+struct Tally {
+    r: RunResult,
+    ticks: u64,
+    /// Each vehicle's held target and since when.
+    targets: Vec<(Option<Vector3>, Real)>,
+}
+
+impl Tally {
+    fn new(spec: RunSpec, run: &ScriptedRun, duration_s: Real) -> Self {
+        let n = run.world.agents.len();
+        Self {
+            r: RunResult {
+                spec,
+                completed: false,
+                flight_time_s: 0.0,
+                collisions: 0,
+                worst_tracking_error_m: 0.0,
+                energy_j: 0.0,
+                state_hash: 0,
+            },
+            ticks: (duration_s / run.world.dt_s()).round() as u64,
+            targets: vec![(None, 0.0); n],
+        }
+    }
+
+    fn after_tick(&mut self, world: &crate::world::World) {
+        let (dt, now, r) = (world.dt_s(), world.time_s(), &mut self.r);
+        for (a, target) in world.agents.iter().zip(&mut self.targets) {
             if a.landed_state() != LandedState::OnGround {
                 r.flight_time_s += dt;
             }
             r.energy_j += a.power_w() * dt;
             let t = a.position_target();
-            if t != targets[i].0 {
-                targets[i] = (t, now);
+            if t != target.0 {
+                *target = (t, now);
             } else if let Some(t) = t
-                && now - targets[i].1 >= 10.0
+                && now - target.1 >= 10.0
             {
                 r.worst_tracking_error_m = r.worst_tracking_error_m.max((a.pos_ned_m() - t).norm());
             }
         }
     }
-    let world = &run.world;
-    r.collisions = u32::try_from(world.collisions()).unwrap_or(u32::MAX);
-    r.completed = run.script_done()
-        && world
-            .agents
-            .iter()
-            .all(|a| !a.armed() && a.landed_state() == LandedState::OnGround);
-    r.state_hash = world.state_hash();
-    r
+
+    fn finish(mut self, run: &ScriptedRun) -> RunResult {
+        let world = &run.world;
+        self.r.collisions = u32::try_from(world.collisions()).unwrap_or(u32::MAX);
+        self.r.completed = run.script_done()
+            && world
+                .agents
+                .iter()
+                .all(|a| !a.armed() && a.landed_state() == LandedState::OnGround);
+        self.r.state_hash = world.state_hash();
+        self.r
+    }
+}
+
+/// Runs a group of scenarios for `duration_s` of simulated time each, on
+/// this thread, their worlds stepped together while every one of them has
+/// ticks to go (each alone after that), recording truth rows and events
+/// into each run's tap when `taps` has them (as long as `scenarios`, or
+/// empty). Each result equals the run's alone, bit for bit. Not inlined:
+/// the instruction-count guard counts this function.
+#[inline(never)]
+pub fn run_group(
+    scenarios: &[Scenario],
+    specs: &[RunSpec],
+    duration_s: Real,
+    taps: &[Option<&Tap>],
+) -> Vec<RunResult> {
+    let tap = |i: usize| taps.get(i).copied().flatten();
+    let mut runs: Vec<ScriptedRun> = scenarios
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let mut run = ScriptedRun::new(s, tap(i));
+            run.world.set_parallel(false);
+            run
+        })
+        .collect();
+    let mut tallies: Vec<Tally> = runs
+        .iter()
+        .zip(specs)
+        .map(|(run, spec)| Tally::new(spec.clone(), run, duration_s))
+        .collect();
+    let longest = tallies.iter().map(|t| t.ticks).max().unwrap_or(0);
+    for tick in 0..longest {
+        if tallies.iter().all(|t| tick < t.ticks) {
+            ScriptedRun::tick_together(&mut runs, taps);
+        } else {
+            for (i, (run, t)) in runs.iter_mut().zip(&tallies).enumerate() {
+                if tick < t.ticks {
+                    run.tick(tap(i), None, None);
+                }
+            }
+        }
+        for (run, t) in runs.iter().zip(&mut tallies) {
+            if tick < t.ticks {
+                t.after_tick(&run.world);
+            }
+        }
+    }
+    tallies
+        .into_iter()
+        .zip(&runs)
+        .map(|(t, run)| t.finish(run))
+        .collect()
 }
 
 impl RunResult {

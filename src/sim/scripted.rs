@@ -72,15 +72,53 @@ impl ScriptedRun {
     pub fn tick(
         &mut self,
         tap: Option<&Tap>,
-        mut events: Option<&mut Vec<(u8, Real, Event)>>,
+        events: Option<&mut Vec<(u8, Real, Event)>>,
         mut links: Option<&mut Lockstep>,
     ) {
-        if let Some(l) = links.as_deref_mut() {
+        self.before_step(tap, links.as_deref_mut());
+        self.world.step();
+        self.after_step(tap, events, links);
+    }
+
+    /// One tick of each run of `runs`, with no links or event lists, their
+    /// worlds stepped together ([`World::step_together`]): each run ends
+    /// the tick as [`ScriptedRun::tick`] leaves it, bit for bit. `taps`
+    /// holds each run's tap (as long as `runs`) or is empty.
+    ///
+    /// # Panics
+    /// When `taps` is neither empty nor as long as `runs`.
+    pub fn tick_together(runs: &mut [Self], taps: &[Option<&Tap>]) {
+        assert!(
+            taps.is_empty() || taps.len() == runs.len(),
+            "one tap per run"
+        );
+        let tap = |i: usize| taps.get(i).copied().flatten();
+        for (i, r) in runs.iter_mut().enumerate() {
+            r.before_step(tap(i), None);
+        }
+        World::step_together(runs);
+        for (i, r) in runs.iter_mut().enumerate() {
+            r.after_step(tap(i), None, None);
+        }
+    }
+
+    /// What a tick does before the world steps: the links' messages, then
+    /// the script and faults due.
+    fn before_step(&mut self, tap: Option<&Tap>, links: Option<&mut Lockstep>) {
+        if let Some(l) = links {
             l.before_tick(&mut self.world, tap);
         }
         self.script.apply_due(&mut self.world);
         self.faults.apply_due(&mut self.world);
-        self.world.step();
+    }
+
+    /// What a tick does after the world stepped (see [`ScriptedRun::tick`]).
+    fn after_step(
+        &mut self,
+        tap: Option<&Tap>,
+        mut events: Option<&mut Vec<(u8, Real, Event)>>,
+        links: Option<&mut Lockstep>,
+    ) {
         if tap.is_none() && events.is_none() && links.is_none() {
             return;
         }
@@ -107,5 +145,11 @@ impl ScriptedRun {
         if let Some(l) = links {
             l.after_tick(&mut self.world, tap);
         }
+    }
+}
+
+impl AsMut<World> for ScriptedRun {
+    fn as_mut(&mut self) -> &mut World {
+        &mut self.world
     }
 }

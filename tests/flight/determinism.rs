@@ -100,6 +100,83 @@ fn stepping_multirotors_in_lanes_equals_stepping_each_alone() {
 }
 
 #[test]
+fn worlds_stepped_together_equal_worlds_stepped_alone() {
+    // Small worlds of every kind, in gusts, one at another physics rate:
+    // stepped together their multirotors share lane blocks (and leave
+    // them part filled at the end), and each world must end every tick as
+    // it does stepped alone.
+    let world = |fleet: &str, rate_hz: f64, seed: u64| {
+        let text = format!(
+            "[link]\napi_remote_port = 30580\n\n[env]\nwind_ned_mps = [1.0, 2.0, 0.0]\ngust_std_mps = 1.5\n\n[sim]\nseed = {seed}\nphysics_rate_hz = {rate_hz:?}\n\n{fleet}"
+        );
+        let s = Scenario::parse(Path::new("./together.toml"), &text, &[]).unwrap();
+        let mut w = s.build_world();
+        for (i, a) in w.agents.iter_mut().enumerate() {
+            a.command(Command::Arm);
+            a.command(Command::Takeoff {
+                alt_rel_m: Some(3.0 + i as f64 * 0.3),
+            });
+        }
+        w
+    };
+    let fleet = |kinds: &[(&str, usize)]| {
+        kinds
+            .iter()
+            .map(|(k, n)| format!("[[fleet]]\nparams = \"{k}\"\ncount = {n}\n\n"))
+            .collect::<String>()
+    };
+    let mut together = vec![
+        world(&fleet(&[("quad", 3)]), 250.0, 1),
+        world(&fleet(&[("hexa", 1), ("plane", 1), ("quad", 2)]), 250.0, 2),
+        world(&fleet(&[("quad", 1), ("rover", 1), ("boat", 1)]), 200.0, 3),
+        world(&fleet(&[("quad", 2)]), 250.0, 4),
+    ];
+    let mut alone = together.clone();
+    for k in 0..1500 {
+        World::step_together(&mut together);
+        alone.iter_mut().for_each(World::step);
+        if k % 100 == 99 {
+            for (i, (a, b)) in together.iter().zip(&alone).enumerate() {
+                assert_eq!(a.tick(), b.tick(), "world {i} tick");
+                assert_eq!(a.state_hash(), b.state_hash(), "world {i} at tick {k}");
+            }
+        }
+    }
+    for w in &together {
+        for a in w.agents.iter().filter(|a| a.multirotor().is_some()) {
+            assert!(a.pos_ned_m().z < -1.0, "every multirotor took off");
+        }
+    }
+}
+
+#[test]
+fn batch_runs_stepped_together_equal_runs_stepped_alone() {
+    // A batch steps its small runs four at a time on a thread; two physics
+    // rates in one group (so the runs end at other ticks) and a single
+    // thread, so every group is full.
+    let b = Batch::new(
+        Path::new("missions/batch_gusts.toml"),
+        &["sim.duration_s=30.0".to_string()],
+        &["sim.physics_rate_hz=200..250:2".to_string()],
+        3,
+        11,
+        None,
+    )
+    .unwrap();
+    let specs = b.specs();
+    let grouped = table(&b, &specs, 1);
+    let alone: Vec<String> = specs
+        .iter()
+        .map(|spec| {
+            let s = b.scenario(spec).unwrap();
+            mavswarm::sim::batch::run_one(&s, spec.clone(), 30.0).csv_row()
+        })
+        .collect();
+    assert_eq!(grouped.len(), 6);
+    assert_eq!(grouped, alone);
+}
+
+#[test]
 fn a_different_seed_changes_the_gusts() {
     let mut a = gusty_fleet(2);
     let mut b = gusty_fleet(2).with_environment(43, a_wind());

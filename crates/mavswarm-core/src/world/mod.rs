@@ -3,6 +3,7 @@
 
 mod contacts;
 mod sensing;
+mod step;
 
 use std::sync::Arc;
 
@@ -19,146 +20,11 @@ use crate::env::wind::{Gusts, WindConfig};
 use crate::math::Real;
 use crate::model::lanes::{LANES, MultirotorLanes};
 use crate::vehicle::Agent;
-use crate::vehicle::multirotor::MultirotorBody;
+use step::{AirStep, CHUNK, physics_in_lanes, step_chunk};
 
 /// Fleets at least this large are stepped in parallel (results are identical
 /// to serial stepping: agents do not share state within a tick).
 pub const PARALLEL_THRESHOLD: usize = 64;
-
-/// The climb or descent after which a vehicle's air is recomputed, m.
-const AIR_ALT_STEP_M: Real = 0.5;
-
-/// Agents stepped together: their autopilots, then their multirotors'
-/// physics in lanes of [`LANES`], then the rest of their steps. The chunks
-/// are the same with any number of threads (and a lane's result does not
-/// depend on its block), so parallel stepping equals serial stepping.
-const CHUNK: usize = 16;
-
-/// What a tick sets before an agent moves: the wind of its own random
-/// stream and, once it climbed or sank by [`AIR_ALT_STEP_M`], its air.
-/// Depends on the agent alone, so it runs in the agent's chunk, on any
-/// thread, with the same result as before the fleet moves.
-#[derive(Clone, Copy)]
-struct AirStep<'a> {
-    wind: &'a WindConfig,
-    /// [`WindConfig::is_calm`], once per tick.
-    calm: bool,
-    /// [`WindConfig::active_turbulence`] is some: the one part of the wind
-    /// that needs the vehicle's airspeed (its length scales), so the
-    /// airspeed is worked out only then. Once per tick.
-    turbulent: bool,
-    atmosphere: &'a Atmosphere,
-    time_s: Real,
-    dt_s: Real,
-    home_alt_m: Real,
-}
-
-impl AirStep<'_> {
-    fn apply(&self, a: &mut Agent, g: &mut Gusts) {
-        if a.parked() {
-            // Held by the ground where it was: neither its air nor the
-            // wind change anything (its gusts resume when it unparks).
-            return;
-        }
-        // The air is recomputed when the vehicle has climbed or sunk by
-        // more than AIR_ALT_STEP_M (0.006 % of density per half metre).
-        let alt_m = self.home_alt_m - a.pos_ned_m().z;
-        let stale =
-            (alt_m - a.air_alt_msl_m()).abs() > AIR_ALT_STEP_M || a.air_alt_msl_m().is_nan();
-        match (self.calm, stale) {
-            (true, false) => {}
-            (true, true) => {
-                let air = self.atmosphere.at_geometric(alt_m);
-                a.set_air(a.wind_ned_mps(), air, alt_m);
-            }
-            (false, stale) => {
-                // Height above the ground for the turbulence's scales.
-                let agl_m = -a.pos_ned_m().z;
-                // Without turbulence the airspeed is not read: 0 stands in.
-                let airspeed_mps = if self.turbulent {
-                    a.airspeed_mps()
-                } else {
-                    0.0
-                };
-                let w = g.step_at(self.wind, self.time_s, self.dt_s, agl_m, airspeed_mps);
-                if stale {
-                    let air = self.atmosphere.at_geometric(alt_m);
-                    a.set_air(w, air, alt_m);
-                } else {
-                    a.set_wind_ned(w);
-                }
-            }
-        }
-    }
-}
-
-/// Steps a chunk of agents by one tick (see [`CHUNK`]), calling `after` on
-/// each agent and its partner at the end.
-fn step_chunk<T>(
-    agents: &mut [Agent],
-    others: &mut [T],
-    gusts: &mut [Gusts],
-    air: AirStep<'_>,
-    tick: u64,
-    lanes: &mut MultirotorLanes<LANES>,
-    after: &impl Fn(&mut Agent, &mut T),
-) {
-    let dt_s = air.dt_s;
-    for (a, g) in agents.iter_mut().zip(gusts.iter_mut()) {
-        air.apply(a, g);
-        a.step_begin(dt_s, tick);
-    }
-    // Multirotor physics in lanes; the body of each lane.
-    lanes.clear();
-    let mut block: [Option<&mut MultirotorBody>; LANES] = Default::default();
-    let mut filled = 0;
-    for a in agents.iter_mut() {
-        let Some(b) = a.multirotor_mut() else {
-            continue;
-        };
-        if b.parked() {
-            continue;
-        }
-        if b.push_physics(lanes).is_some() {
-            block[filled] = Some(b);
-            filled += 1;
-            if filled == LANES {
-                step_lanes(lanes, &mut block);
-                filled = 0;
-            }
-        } else {
-            b.step_physics();
-        }
-    }
-    step_lanes(lanes, &mut block[..filled]);
-    for (a, o) in agents.iter_mut().zip(others.iter_mut()) {
-        a.step_end();
-        after(a, o);
-    }
-}
-
-/// Steps the lanes in use (lane `i` holds the physics of `bodies[i]`) and
-/// hands each its result back, then empties them.
-fn step_lanes(lanes: &mut MultirotorLanes<LANES>, bodies: &mut [Option<&mut MultirotorBody>]) {
-    match bodies {
-        [] => return,
-        [b] => {
-            // A lone vehicle is cheaper on the scalar path (same result).
-            if let Some(b) = b.take() {
-                b.step_physics();
-            }
-            lanes.clear();
-            return;
-        }
-        _ => lanes.step(),
-    }
-    for (lane, b) in bodies.iter_mut().enumerate() {
-        if let Some(b) = b.take() {
-            b.take_physics(lanes, lane);
-        }
-    }
-    lanes.clear();
-}
 
 /// The stream agent `i`'s sensors draw from is `i | SENSOR_STREAM` of the
 /// world seed (the wind uses `i` and `i | 1 << 63`).
@@ -482,15 +348,7 @@ impl World {
         assert_eq!(others.len(), self.agents.len(), "one partner per agent");
         self.pre_step();
         let tick = self.tick;
-        let air = AirStep {
-            wind: &self.wind,
-            calm: self.wind.is_calm(),
-            turbulent: self.wind.active_turbulence().is_some(),
-            atmosphere: &self.atmosphere,
-            time_s: self.tick as Real * self.dt_s,
-            dt_s: self.dt_s,
-            home_alt_m: self.frame.origin().alt_msl_m,
-        };
+        let air = AirStep::new(&self.wind, &self.atmosphere, &self.frame, tick, self.dt_s);
         if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
             self.agents
                 .par_chunks_mut(CHUNK)
@@ -511,6 +369,45 @@ impl World {
         }
         self.tick += 1;
         self.post_step();
+    }
+
+    /// Advances every world of `worlds` by one tick, with the physics of
+    /// all their multirotors in shared lanes: each world ends as
+    /// [`World::step`] leaves it, bit for bit (agents share nothing within
+    /// a tick, and a lane's result does not depend on its block), but
+    /// worlds of a few vehicles fill the lanes that alone they would leave
+    /// part empty. What a batch steps its small runs with, a few at a time.
+    /// The worlds may differ in anything, their tick and step included.
+    pub fn step_together<W: AsMut<Self>>(worlds: &mut [W]) {
+        let Some((first, rest)) = worlds.split_first_mut() else {
+            return;
+        };
+        if rest.is_empty() {
+            first.as_mut().step();
+            return;
+        }
+        for w in worlds.iter_mut() {
+            let w = w.as_mut();
+            w.pre_step();
+            let air = AirStep::new(&w.wind, &w.atmosphere, &w.frame, w.tick, w.dt_s);
+            for (a, g) in w.agents.iter_mut().zip(w.gusts.iter_mut()) {
+                air.apply(a, g);
+                a.step_begin(w.dt_s, w.tick);
+            }
+        }
+        let (first, rest) = worlds.split_first_mut().expect("two worlds or more");
+        let w0 = first.as_mut();
+        let agents = w0
+            .agents
+            .iter_mut()
+            .chain(rest.iter_mut().flat_map(|w| w.as_mut().agents.iter_mut()));
+        physics_in_lanes(agents, &mut w0.lanes);
+        for w in worlds.iter_mut() {
+            let w = w.as_mut();
+            w.agents.iter_mut().for_each(Agent::step_end);
+            w.tick += 1;
+            w.post_step();
+        }
     }
 
     /// A hash of every agent's state, for determinism checks and golden
@@ -566,5 +463,11 @@ impl World {
             }
         }
         h.finish()
+    }
+}
+
+impl AsMut<Self> for World {
+    fn as_mut(&mut self) -> &mut Self {
+        self
     }
 }

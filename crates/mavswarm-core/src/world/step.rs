@@ -1,0 +1,174 @@
+//! One tick of a world's agents: the air each meets, their autopilots,
+//! their multirotors' physics in lanes, the rest of their steps.
+
+use crate::env::atmosphere::Atmosphere;
+use crate::env::geodesy::LocalFrame;
+use crate::env::wind::{Gusts, WindConfig};
+use crate::math::Real;
+use crate::model::lanes::{LANES, MultirotorLanes};
+use crate::vehicle::Agent;
+use crate::vehicle::multirotor::MultirotorBody;
+
+/// The climb or descent after which a vehicle's air is recomputed, m.
+const AIR_ALT_STEP_M: Real = 0.5;
+
+/// Agents stepped together: their autopilots, then their multirotors'
+/// physics in lanes of [`LANES`], then the rest of their steps. The chunks
+/// are the same with any number of threads (and a lane's result does not
+/// depend on its block), so parallel stepping equals serial stepping.
+pub(super) const CHUNK: usize = 16;
+
+/// What a tick sets before an agent moves: the wind of its own random
+/// stream and, once it climbed or sank by [`AIR_ALT_STEP_M`], its air.
+/// Depends on the agent alone, so it runs in the agent's chunk, on any
+/// thread, with the same result as before the fleet moves.
+#[derive(Clone, Copy)]
+pub(super) struct AirStep<'a> {
+    wind: &'a WindConfig,
+    /// [`WindConfig::is_calm`], once per tick.
+    calm: bool,
+    /// [`WindConfig::active_turbulence`] is some: the one part of the wind
+    /// that needs the vehicle's airspeed (its length scales), so the
+    /// airspeed is worked out only then. Once per tick.
+    turbulent: bool,
+    atmosphere: &'a Atmosphere,
+    time_s: Real,
+    dt_s: Real,
+    home_alt_m: Real,
+}
+
+impl<'a> AirStep<'a> {
+    /// The air step of tick `tick` of a world with this wind, atmosphere
+    /// and home frame.
+    pub(super) fn new(
+        wind: &'a WindConfig,
+        atmosphere: &'a Atmosphere,
+        frame: &LocalFrame,
+        tick: u64,
+        dt_s: Real,
+    ) -> Self {
+        Self {
+            wind,
+            calm: wind.is_calm(),
+            turbulent: wind.active_turbulence().is_some(),
+            atmosphere,
+            time_s: tick as Real * dt_s,
+            dt_s,
+            home_alt_m: frame.origin().alt_msl_m,
+        }
+    }
+
+    pub(super) fn apply(&self, a: &mut Agent, g: &mut Gusts) {
+        if a.parked() {
+            // Held by the ground where it was: neither its air nor the
+            // wind change anything (its gusts resume when it unparks).
+            return;
+        }
+        // The air is recomputed when the vehicle has climbed or sunk by
+        // more than AIR_ALT_STEP_M (0.006 % of density per half metre).
+        let alt_m = self.home_alt_m - a.pos_ned_m().z;
+        let stale =
+            (alt_m - a.air_alt_msl_m()).abs() > AIR_ALT_STEP_M || a.air_alt_msl_m().is_nan();
+        match (self.calm, stale) {
+            (true, false) => {}
+            (true, true) => {
+                let air = self.atmosphere.at_geometric(alt_m);
+                a.set_air(a.wind_ned_mps(), air, alt_m);
+            }
+            (false, stale) => {
+                // Height above the ground for the turbulence's scales.
+                let agl_m = -a.pos_ned_m().z;
+                // Without turbulence the airspeed is not read: 0 stands in.
+                let airspeed_mps = if self.turbulent {
+                    a.airspeed_mps()
+                } else {
+                    0.0
+                };
+                let w = g.step_at(self.wind, self.time_s, self.dt_s, agl_m, airspeed_mps);
+                if stale {
+                    let air = self.atmosphere.at_geometric(alt_m);
+                    a.set_air(w, air, alt_m);
+                } else {
+                    a.set_wind_ned(w);
+                }
+            }
+        }
+    }
+}
+
+/// Steps a chunk of agents by one tick (see [`CHUNK`]), calling `after` on
+/// each agent and its partner at the end.
+pub(super) fn step_chunk<T>(
+    agents: &mut [Agent],
+    others: &mut [T],
+    gusts: &mut [Gusts],
+    air: AirStep<'_>,
+    tick: u64,
+    lanes: &mut MultirotorLanes<LANES>,
+    after: &impl Fn(&mut Agent, &mut T),
+) {
+    let dt_s = air.dt_s;
+    for (a, g) in agents.iter_mut().zip(gusts.iter_mut()) {
+        air.apply(a, g);
+        a.step_begin(dt_s, tick);
+    }
+    physics_in_lanes(agents.iter_mut(), lanes);
+    for (a, o) in agents.iter_mut().zip(others.iter_mut()) {
+        a.step_end();
+        after(a, o);
+    }
+}
+
+/// The physics of every moving multirotor among `agents`, [`LANES`] at a
+/// time in `lanes` (in the order given; a lane's result does not depend on
+/// its block or its neighbours), the rest on the scalar path.
+pub(super) fn physics_in_lanes<'a>(
+    agents: impl Iterator<Item = &'a mut Agent>,
+    lanes: &mut MultirotorLanes<LANES>,
+) {
+    lanes.clear();
+    let mut block: [Option<&mut MultirotorBody>; LANES] = Default::default();
+    let mut filled = 0;
+    for a in agents {
+        let Some(b) = a.multirotor_mut() else {
+            continue;
+        };
+        if b.parked() {
+            continue;
+        }
+        if b.push_physics(lanes).is_some() {
+            block[filled] = Some(b);
+            filled += 1;
+            if filled == LANES {
+                step_lanes(lanes, &mut block);
+                filled = 0;
+            }
+        } else {
+            b.step_physics();
+        }
+    }
+    step_lanes(lanes, &mut block[..filled]);
+}
+
+/// Steps the lanes in use (lane `i` holds the physics of `bodies[i]`) and
+/// hands each its result back, then empties them.
+fn step_lanes(lanes: &mut MultirotorLanes<LANES>, bodies: &mut [Option<&mut MultirotorBody>]) {
+    match bodies {
+        [] => return,
+        [b] => {
+            // A lone vehicle is cheaper on the scalar path (same result).
+            if let Some(b) = b.take() {
+                b.step_physics();
+            }
+            lanes.clear();
+            return;
+        }
+        _ => lanes.step(),
+    }
+    for (lane, b) in bodies.iter_mut().enumerate() {
+        if let Some(b) = b.take() {
+            b.take_physics(lanes, lane);
+        }
+    }
+    lanes.clear();
+}
