@@ -23,8 +23,7 @@ impl MultirotorController {
     #[inline(always)]
     pub(super) fn rates_for(&self, att: &UnitQuaternion, yaw_ff: Real) -> Vector3 {
         let rp_p = self.att_p.0;
-        let q_des = self.tilt_first(att);
-        let q_err = quat::mul(&quat::conj(att), &q_des);
+        let q_err = self.attitude_error(att);
         let sgn = if q_err.w < 0.0 { -1.0 } else { 1.0 };
         let e = q_err.imag() * 2.0 * sgn;
         let (rp_max, yaw_max) = (self.rate_rp_max_radps, self.rate_yaw_max_radps);
@@ -43,25 +42,31 @@ impl MultirotorController {
         )
     }
 
-    /// The attitude setpoint with its heading part weighted after the tilt
-    /// (PX4 `AttitudeControl::update`): the shortest rotation that brings
-    /// the body's thrust axis onto the setpoint's, then only the fraction
-    /// `att_yaw_p / att_rp_p` of the remaining rotation about that axis.
+    /// The rotation from the attitude `att` to the setpoint with its
+    /// heading part weighted after the tilt (PX4 `AttitudeControl::update`:
+    /// the shortest rotation that brings the body's thrust axis onto the
+    /// setpoint's, then only the fraction `att_yaw_p / att_rp_p` of the
+    /// remaining rotation about that axis), in the body frame: `att⁻¹ · q_d`.
     #[inline(always)]
-    fn tilt_first(&self, att: &UnitQuaternion) -> Quaternion {
+    pub(super) fn attitude_error(&self, att: &UnitQuaternion) -> Quaternion {
         let q_des = self.att_sp.quaternion();
+        let att = att.quaternion();
         let yaw_w = self.yaw_w;
         if yaw_w >= 1.0 {
-            return *q_des;
+            return quat::mul(&quat::conj(att), q_des);
         }
-        let att = att.quaternion();
         let e_z = quat::rotate(att, &Vector3::z());
-        let q_red = match quat::rotation_onto(&e_z, self.att_sp_down_dir) {
-            // Thrust axes aligned (holding still): no product to compute.
-            quat::Between::Identity => quat::identity_times(att),
-            quat::Between::Rotation(q_tilt) => quat::mul(&q_tilt, att),
+        let q_tilt = match quat::rotation_onto(&e_z, self.att_sp_down_dir) {
+            // Thrust axes aligned (holding still): the reduced setpoint is
+            // the attitude itself.
+            quat::Between::Identity => None,
+            quat::Between::Rotation(q_tilt) => Some(q_tilt),
             // Thrust axes opposite: no unique tilt rotation.
-            quat::Between::Opposite => return *q_des,
+            quat::Between::Opposite => return quat::mul(&quat::conj(att), q_des),
+        };
+        let q_red = match &q_tilt {
+            None => quat::identity_times(att),
+            Some(q_tilt) => quat::mul(q_tilt, att),
         };
         let mut q_mix = quat::mul(&quat::conj(&q_red), q_des);
         if q_mix.w < 0.0 {
@@ -82,7 +87,13 @@ impl MultirotorController {
             (yaw_w * z.asin()).sin()
         };
         let c = (1.0 - s * s).sqrt();
-        quat::mul(&q_red, &Quaternion::new(c, 0.0, 0.0, s))
+        let yaw = Quaternion::new(c, 0.0, 0.0, s);
+        match q_tilt {
+            // q_d = att · yaw, so att⁻¹ · q_d is the yaw rotation itself
+            // (exactly, where the two products would round it).
+            None => yaw,
+            Some(_) => quat::mul(&quat::conj(att), &quat::mul(&q_red, &yaw)),
+        }
     }
 
     /// The collective thrust that `fraction` (0..1) of the maximum gives, N.

@@ -133,3 +133,42 @@ fn the_vector_rate_loop_and_mixer_equal_the_scalar_path_bit_for_bit() {
     }
     assert!(saturated > 100, "the saturated paths ran {saturated} times");
 }
+
+#[test]
+fn holding_still_the_attitude_error_is_the_weighted_yaw_rotation() {
+    // Thrust axes aligned (a setpoint that differs from the attitude by a
+    // heading change only): PX4's att⁻¹ · (att · yaw) is the weighted yaw
+    // rotation itself, which the loop now returns without the products.
+    // It equals the products to rounding, and its roll and pitch parts
+    // are exactly zero.
+    let m = model("quad");
+    let mut c = MultirotorController::new(&m, McGains::default());
+    assert!(c.yaw_w < 1.0, "the heading is weighted after the tilt");
+    let mut identity = 0;
+    for k in 0..400 {
+        let t = k as Real * 0.37;
+        let att = UnitQuaternion::from_euler_angles(0.3 * t.sin(), -0.2 * t.cos(), t);
+        let dpsi = [1e-9, -3e-4, 0.05, -0.8, 2.5][k % 5];
+        c.set_att_sp(att * UnitQuaternion::from_euler_angles(0.0, 0.0, dpsi));
+        let e_z = att * Vector3::z();
+        if quat::rotation_onto(&e_z, c.att_sp_down_dir) != quat::Between::Identity {
+            continue;
+        }
+        identity += 1;
+        let q_err = c.attitude_error(&att);
+        assert_eq!((q_err.i, q_err.j), (0.0, 0.0), "case {k}");
+        // The products as PX4 writes them, in nalgebra's arithmetic.
+        let q = *att.quaternion();
+        let mut q_mix = q.conjugate() * c.att_sp.quaternion();
+        if q_mix.w < 0.0 {
+            q_mix = -q_mix;
+        }
+        let z = q_mix.k.clamp(-1.0, 1.0);
+        let half = c.yaw_w * z.asin();
+        let yaw = Quaternion::new(half.cos(), 0.0, 0.0, half.sin());
+        let full = q.conjugate() * (q * yaw);
+        assert!((q_err.coords - full.coords).norm() < 1e-12, "case {k}");
+        assert!((q_err.norm() - 1.0).abs() < 1e-15, "case {k}");
+    }
+    assert!(identity > 300, "the aligned branch ran {identity} times");
+}
