@@ -19,11 +19,17 @@ impl MultirotorController {
     /// as PX4's attitude controller: the tilt (the thrust direction) first,
     /// the heading after it with the weight `att_yaw_p / att_rp_p`, so that
     /// a large heading change never tilts the thrust beyond the setpoint's;
-    /// then P per axis and limits.
+    /// then P per axis and limits. `down_ned` is the body's down axis
+    /// ([`down_axis_ned`] of `att`).
     #[inline(always)]
-    pub(super) fn rates_for(&self, att: &UnitQuaternion, yaw_ff: Real) -> Vector3 {
+    pub(super) fn rates_for(
+        &self,
+        att: &UnitQuaternion,
+        down_ned: &Vector3,
+        yaw_ff: Real,
+    ) -> Vector3 {
         let rp_p = self.att_p.0;
-        let q_err = self.attitude_error(att);
+        let q_err = self.attitude_error(att, down_ned);
         let sgn = if q_err.w < 0.0 { -1.0 } else { 1.0 };
         let e = q_err.imag() * 2.0 * sgn;
         let (rp_max, yaw_max) = (self.rate_rp_max_radps, self.rate_yaw_max_radps);
@@ -47,16 +53,16 @@ impl MultirotorController {
     /// the shortest rotation that brings the body's thrust axis onto the
     /// setpoint's, then only the fraction `att_yaw_p / att_rp_p` of the
     /// remaining rotation about that axis), in the body frame: `att⁻¹ · q_d`.
+    /// `down_ned` is the body's down axis ([`down_axis_ned`] of `att`).
     #[inline(always)]
-    pub(super) fn attitude_error(&self, att: &UnitQuaternion) -> Quaternion {
+    pub(super) fn attitude_error(&self, att: &UnitQuaternion, down_ned: &Vector3) -> Quaternion {
         let q_des = self.att_sp.quaternion();
         let att = att.quaternion();
         let yaw_w = self.yaw_w;
         if yaw_w >= 1.0 {
             return quat::mul(&quat::conj(att), q_des);
         }
-        let e_z = quat::rotate(att, &Vector3::z());
-        let q_tilt = match quat::rotation_onto(&e_z, self.att_sp_down_dir) {
+        let q_tilt = match quat::rotation_onto(down_ned, self.att_sp_down_dir) {
             // Thrust axes aligned (holding still): the reduced setpoint is
             // the attitude itself.
             quat::Between::Identity => None,
@@ -121,7 +127,7 @@ impl MultirotorController {
                 self.set_att_sp(q);
                 self.yaw_hold_rad = Some(q.euler_angles().2);
                 let ff = rates.map_or(0.0, |r| r.z);
-                self.rates_for(&att, ff)
+                self.rates_for(&att, &down_axis_ned(att.quaternion()), ff)
             }
             (None, Some(r)) => {
                 self.yaw_hold_rad = None;
@@ -131,7 +137,7 @@ impl MultirotorController {
                     r.z.clamp(-yaw_max, yaw_max),
                 )
             }
-            (None, None) => self.rates_for(&att, 0.0),
+            (None, None) => self.rates_for(&att, &down_axis_ned(att.quaternion()), 0.0),
         };
         self.rates_and_mix(s, rate_sp, thrust, dt_s)
     }

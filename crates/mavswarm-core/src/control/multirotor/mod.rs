@@ -370,19 +370,25 @@ impl MultirotorController {
         // The integrator keeps the quaternion unit.
         let att = UnitQuaternion::new_unchecked(s.quat);
         self.outer_countdown = self.outer_countdown.saturating_sub(1);
-        // The body's down axis in NED: the third column of R(q).
-        let q = &s.quat;
-        let z_now = Vector3::new(
-            2.0 * (q.i * q.k + q.w * q.j),
-            2.0 * (q.j * q.k - q.w * q.i),
-            1.0 - 2.0 * (q.i * q.i + q.j * q.j),
-        );
+        let z_now = down_axis_ned(&s.quat);
         let f = self.thrust_ned_n;
         let thrust = clamp(-f.dot(&z_now), 0.0, self.n as Real * self.t_max);
         self.throttle = thrust * self.throttle_per_n;
-        let rate_sp = self.rates_for(&att, self.yaw_ff_radps);
+        let rate_sp = self.rates_for(&att, &z_now, self.yaw_ff_radps);
         self.rates_and_mix(s, rate_sp, thrust, dt_s)
     }
+}
+
+/// The body's down (thrust) axis in NED of the unit attitude `q`: the
+/// third column of R(q), what the thrust along it and the attitude loop's
+/// tilt both start from.
+#[inline(always)]
+fn down_axis_ned(q: &Quaternion) -> Vector3 {
+    Vector3::new(
+        2.0 * (q.i * q.k + q.w * q.j),
+        2.0 * (q.j * q.k - q.w * q.i),
+        1.0 - 2.0 * (q.i * q.i + q.j * q.j),
+    )
 }
 
 /// `x.clamp(lo, hi)` for limits known to be ordered, without the check

@@ -150,12 +150,12 @@ fn holding_still_the_attitude_error_is_the_weighted_yaw_rotation() {
         let att = UnitQuaternion::from_euler_angles(0.3 * t.sin(), -0.2 * t.cos(), t);
         let dpsi = [1e-9, -3e-4, 0.05, -0.8, 2.5][k % 5];
         c.set_att_sp(att * UnitQuaternion::from_euler_angles(0.0, 0.0, dpsi));
-        let e_z = att * Vector3::z();
-        if quat::rotation_onto(&e_z, c.att_sp_down_dir) != quat::Between::Identity {
+        let down = down_axis_ned(att.quaternion());
+        if quat::rotation_onto(&down, c.att_sp_down_dir) != quat::Between::Identity {
             continue;
         }
         identity += 1;
-        let q_err = c.attitude_error(&att);
+        let q_err = c.attitude_error(&att, &down);
         assert_eq!((q_err.i, q_err.j), (0.0, 0.0), "case {k}");
         // The products as PX4 writes them, in nalgebra's arithmetic.
         let q = *att.quaternion();
