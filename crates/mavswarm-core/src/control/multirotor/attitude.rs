@@ -139,6 +139,6 @@ impl MultirotorController {
             }
             (None, None) => self.rates_for(&att, &down_axis_ned(att.quaternion()), 0.0),
         };
-        self.rates_and_mix(s, rate_sp, thrust, dt_s)
+        super::rate_mix::rates_and_mix_simd(self, s, rate_sp, thrust, dt_s)
     }
 }

@@ -367,16 +367,24 @@ impl MultirotorController {
     /// [`MultirotorController::outer_due`] says it is needed.
     #[inline(always)]
     pub fn update_inner(&mut self, s: &RigidBodyState, dt_s: Real) -> RotorCommand {
-        // The integrator keeps the quaternion unit.
-        let att = UnitQuaternion::new_unchecked(s.quat);
-        self.outer_countdown = self.outer_countdown.saturating_sub(1);
-        let z_now = down_axis_ned(&s.quat);
-        let f = self.thrust_ned_n;
-        let thrust = clamp(-f.dot(&z_now), 0.0, self.n as Real * self.t_max);
-        self.throttle = thrust * self.throttle_per_n;
-        let rate_sp = self.rates_for(&att, &z_now, self.yaw_ff_radps);
-        self.rates_and_mix(s, rate_sp, thrust, dt_s)
+        inner_tick(self, s, dt_s)
     }
+}
+
+/// [`MultirotorController::update_inner`], compiled for the SIMD extensions
+/// the CPU may have (the same IEEE operations on any of them: Rust never
+/// fuses a multiply and an add by itself).
+#[multiversion(targets("x86_64+avx2+avx", "x86_64+avx"))]
+fn inner_tick(c: &mut MultirotorController, s: &RigidBodyState, dt_s: Real) -> RotorCommand {
+    // The integrator keeps the quaternion unit.
+    let att = UnitQuaternion::new_unchecked(s.quat);
+    c.outer_countdown = c.outer_countdown.saturating_sub(1);
+    let z_now = down_axis_ned(&s.quat);
+    let f = c.thrust_ned_n;
+    let thrust = clamp(-f.dot(&z_now), 0.0, c.n as Real * c.t_max);
+    c.throttle = thrust * c.throttle_per_n;
+    let rate_sp = c.rates_for(&att, &z_now, c.yaw_ff_radps);
+    c.rates_and_mix(s, rate_sp, thrust, dt_s)
 }
 
 /// The body's down (thrust) axis in NED of the unit attitude `q`: the

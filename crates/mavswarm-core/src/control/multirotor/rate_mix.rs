@@ -1,6 +1,8 @@
 //! The rate loop and the mixer of the multirotor autopilot: body rates →
 //! moments → rotor thrusts → rotor speeds, in vector form for the common
-//! airframe (principal-axis inertia, every rotor working).
+//! airframe (principal-axis inertia, every rotor working), inlined into
+//! callers compiled for the SIMD extensions the CPU may have
+//! (`inner_tick`, [`rates_and_mix_simd`]).
 
 use super::*;
 
@@ -27,7 +29,7 @@ impl MultirotorController {
             Some(i) if self.mixer.failed() == 0 => {
                 let i = *i;
                 if self.n <= 4 {
-                    rate_mix_4(
+                    rate_mix::<4>(
                         &mut self.rate_pids,
                         &self.mixer,
                         (&i, &w, &rate_sp),
@@ -36,7 +38,7 @@ impl MultirotorController {
                         &limits,
                     )
                 } else {
-                    rate_mix_8(
+                    rate_mix::<MAX_ROTORS>(
                         &mut self.rate_pids,
                         &self.mixer,
                         (&i, &w, &rate_sp),
@@ -215,29 +217,16 @@ fn saturated_mix(mixer: &Mixer, thrust_n: Real, m: &Vector3, k: &MixLimits) -> [
     )
 }
 
-/// [`rate_mix`] for up to four rotors, compiled for the SIMD extensions
-/// the CPU may have.
+/// [`MultirotorController::rates_and_mix`] compiled for the SIMD extensions
+/// the CPU may have (the same results bit for bit), for the callers outside
+/// the attitude loop's tick, which is compiled so as a whole.
 #[multiversion(targets("x86_64+avx2+avx", "x86_64+avx"))]
-fn rate_mix_4(
-    pids: &mut RatePids,
-    mixer: &Mixer,
-    vectors: (&Vector3, &Vector3, &Vector3),
+pub(super) fn rates_and_mix_simd(
+    c: &mut MultirotorController,
+    s: &RigidBodyState,
+    rate_sp: Vector3,
     thrust_n: Real,
     dt_s: Real,
-    k: &MixLimits,
 ) -> RotorCommand {
-    rate_mix::<4>(pids, mixer, vectors, thrust_n, dt_s, k)
-}
-
-/// [`rate_mix`] for up to eight rotors (see [`rate_mix_4`]).
-#[multiversion(targets("x86_64+avx2+avx", "x86_64+avx"))]
-fn rate_mix_8(
-    pids: &mut RatePids,
-    mixer: &Mixer,
-    vectors: (&Vector3, &Vector3, &Vector3),
-    thrust_n: Real,
-    dt_s: Real,
-    k: &MixLimits,
-) -> RotorCommand {
-    rate_mix::<MAX_ROTORS>(pids, mixer, vectors, thrust_n, dt_s, k)
+    c.rates_and_mix(s, rate_sp, thrust_n, dt_s)
 }

@@ -102,10 +102,16 @@ fn the_vector_rate_loop_and_mixer_equal_the_scalar_path_bit_for_bit() {
                     rates_frd_radps: w,
                     ..RigidBodyState::default()
                 };
+                // The build for the CPU's SIMD extensions, on a copy, and
+                // the baseline build: both as the scalar path.
+                let mut simd = c.clone();
+                let vector = super::rate_mix::rates_and_mix_simd(&mut simd, &s, sp, thrust, dt);
                 let ours = c.rates_and_mix(&s, sp, thrust, dt);
                 let theirs = reference.step(&c, w, sp, thrust, dt);
                 let bits = |c: &RotorCommand| c.0.map(Real::to_bits);
                 assert_eq!(bits(&ours), bits(&theirs), "{name} run {run}");
+                assert_eq!(bits(&vector), bits(&theirs), "{name} run {run}, SIMD build");
+                assert_eq!(simd.rate_pids, c.rate_pids, "{name} run {run}, SIMD build");
                 for i in 0..3 {
                     assert_eq!(
                         c.rate_pids.integral[i].to_bits(),
