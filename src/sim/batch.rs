@@ -285,19 +285,8 @@ impl Batch {
             path: dir.to_path_buf(),
             source,
         })?;
-        let pool = pool(jobs)?;
-        let group = self.group_size(specs.len(), pool.current_num_threads());
-        pool.install(|| {
-            let groups: Vec<Vec<RunResult>> = specs
-                .par_chunks(group)
-                .map(|specs| {
-                    let scenarios = self.scenarios(specs)?;
-                    let r = run_recorded_group(&scenarios, specs, self.duration_s, dir)?;
-                    r.iter().for_each(|_| progress());
-                    Ok::<_, BatchError>(r)
-                })
-                .collect::<Result<_, _>>()?;
-            Ok(groups.into_iter().flatten().collect())
+        self.in_groups(specs, jobs, progress, |scenarios, specs| {
+            Ok(run_recorded_group(scenarios, specs, self.duration_s, dir)?)
         })
     }
 
@@ -317,24 +306,38 @@ impl Batch {
         jobs: usize,
         progress: &(dyn Fn() + Sync),
     ) -> Result<Vec<RunResult>, ConfigError> {
+        self.in_groups(specs, jobs, progress, |scenarios, specs| {
+            Ok(run_group(scenarios, specs, self.duration_s, &[]))
+        })
+    }
+
+    /// `specs` in groups of [`Batch::group_size`] on `jobs` threads, each
+    /// group's scenarios run by `run`, `progress` called for each run of a
+    /// finished group; the results in run order.
+    fn in_groups<E: From<ConfigError> + Send>(
+        &self,
+        specs: &[RunSpec],
+        jobs: usize,
+        progress: &(dyn Fn() + Sync),
+        run: impl Fn(&[Scenario], &[RunSpec]) -> Result<Vec<RunResult>, E> + Sync,
+    ) -> Result<Vec<RunResult>, E> {
         let pool = pool(jobs)?;
         let group = self.group_size(specs.len(), pool.current_num_threads());
         pool.install(|| {
             let groups: Vec<Vec<RunResult>> = specs
                 .par_chunks(group)
                 .map(|specs| {
-                    let scenarios = self.scenarios(specs)?;
-                    let r = run_group(&scenarios, specs, self.duration_s, &[]);
+                    let scenarios: Vec<Scenario> = specs
+                        .iter()
+                        .map(|s| self.scenario(s))
+                        .collect::<Result<_, _>>()?;
+                    let r = run(&scenarios, specs)?;
                     r.iter().for_each(|_| progress());
                     Ok(r)
                 })
-                .collect::<Result<_, ConfigError>>()?;
+                .collect::<Result<_, E>>()?;
             Ok(groups.into_iter().flatten().collect())
         })
-    }
-
-    fn scenarios(&self, specs: &[RunSpec]) -> Result<Vec<Scenario>, ConfigError> {
-        specs.iter().map(|s| self.scenario(s)).collect()
     }
 
     /// How many of `runs` runs one thread of `threads` steps together: up

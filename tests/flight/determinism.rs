@@ -10,19 +10,25 @@ use mavswarm::sim::batch::{Batch, shard};
 use mavswarm::vehicle::{Command, FlightMode, Setpoint};
 use mavswarm::world::World;
 
-fn gusty_fleet(n: usize) -> World {
-    let text = format!(
-        "[link]\napi_remote_port = 30540\n\n[env]\nwind_ned_mps = [1.0, 2.0, 0.0]\ngust_std_mps = 1.5\n\n[sim]\nseed = 42\n\n[[fleet]]\nparams = \"quad\"\ncount = {n}\n"
-    );
-    let s = Scenario::parse(Path::new("./determinism.toml"), &text, &[]).unwrap();
+/// The world of scenario `text` (read as `file`), every vehicle armed and
+/// taking off to `first_m` + `step_m` × its index.
+fn taking_off(file: &str, text: &str, first_m: f64, step_m: f64) -> World {
+    let s = Scenario::parse(Path::new(file), text, &[]).unwrap();
     let mut w = s.build_world();
     for (i, a) in w.agents.iter_mut().enumerate() {
         a.command(Command::Arm);
         a.command(Command::Takeoff {
-            alt_rel_m: Some(3.0 + i as f64 * 0.1),
+            alt_rel_m: Some(first_m + i as f64 * step_m),
         });
     }
     w
+}
+
+fn gusty_fleet(n: usize) -> World {
+    let text = format!(
+        "[link]\napi_remote_port = 30540\n\n[env]\nwind_ned_mps = [1.0, 2.0, 0.0]\ngust_std_mps = 1.5\n\n[sim]\nseed = 42\n\n[[fleet]]\nparams = \"quad\"\ncount = {n}\n"
+    );
+    taking_off("./determinism.toml", &text, 3.0, 0.1)
 }
 
 #[test]
@@ -64,14 +70,7 @@ fn stepping_multirotors_in_lanes_equals_stepping_each_alone() {
     // leaves partly filled lane blocks: the world's lane stepping gives
     // every vehicle the state it gets when stepped on its own.
     let text = "[link]\napi_remote_port = 30560\n\n[[fleet]]\nparams = \"quad\"\ncount = 13\n\n[[fleet]]\nparams = \"rover\"\ncount = 2\n\n[[fleet]]\nparams = \"hexa\"\ncount = 7\n\n[[fleet]]\nparams = \"plane\"\ncount = 1\n\n[[fleet]]\nparams = \"quad\"\ncount = 14\n";
-    let s = Scenario::parse(Path::new("./lanes.toml"), text, &[]).unwrap();
-    let mut world = s.build_world();
-    for (i, a) in world.agents.iter_mut().enumerate() {
-        a.command(Command::Arm);
-        a.command(Command::Takeoff {
-            alt_rel_m: Some(2.0 + i as f64 * 0.2),
-        });
-    }
+    let mut world = taking_off("./lanes.toml", text, 2.0, 0.2);
     let mut alone = world.agents.clone();
     let dt = world.dt_s();
     for _ in 0..2000 {
@@ -109,15 +108,7 @@ fn worlds_stepped_together_equal_worlds_stepped_alone() {
         let text = format!(
             "[link]\napi_remote_port = 30580\n\n[env]\nwind_ned_mps = [1.0, 2.0, 0.0]\ngust_std_mps = 1.5\n\n[sim]\nseed = {seed}\nphysics_rate_hz = {rate_hz:?}\n\n{fleet}"
         );
-        let s = Scenario::parse(Path::new("./together.toml"), &text, &[]).unwrap();
-        let mut w = s.build_world();
-        for (i, a) in w.agents.iter_mut().enumerate() {
-            a.command(Command::Arm);
-            a.command(Command::Takeoff {
-                alt_rel_m: Some(3.0 + i as f64 * 0.3),
-            });
-        }
-        w
+        taking_off("./together.toml", &text, 3.0, 0.3)
     };
     let fleet = |kinds: &[(&str, usize)]| {
         kinds
