@@ -145,6 +145,7 @@ pub fn decode_kept(datagram: &[u8], checker: Option<&Checker>, keep_raw: bool) -
     out
 }
 
+#[cfg(test)]
 fn crc_accumulate(byte: u8, crc: u16) -> u16 {
     let mut tmp = byte ^ (crc & 0xff) as u8;
     tmp ^= tmp << 4;
@@ -152,13 +153,19 @@ fn crc_accumulate(byte: u8, crc: u16) -> u16 {
     (crc >> 8) ^ (t << 8) ^ (t << 3) ^ (t >> 4)
 }
 
+/// The MAVLink checksum: CRC-16/MCRF4XX (X.25's polynomial, reflected,
+/// initial 0xFFFF, no final xor), the C library's `crc_accumulate`, on
+/// sixteen-byte tables (several bytes per step instead of one).
+const MAVLINK_CRC: crc::Crc<u16, crc::Table<16>> =
+    crc::Crc::<u16, crc::Table<16>>::new(&crc::CRC_16_MCRF4XX);
+
 /// The MAVLink CRC (X.25) of `bytes` (a frame without its start byte and
 /// checksum) followed by the message's CRC_EXTRA.
 pub fn frame_crc(bytes: &[u8], extra_crc: u8) -> u16 {
-    let crc = bytes
-        .iter()
-        .fold(0xFFFFu16, |crc, &b| crc_accumulate(b, crc));
-    crc_accumulate(extra_crc, crc)
+    let mut d = MAVLINK_CRC.digest();
+    d.update(bytes);
+    d.update(&[extra_crc]);
+    d.finalize()
 }
 
 /// A MAVLink 2 COMMAND_ACK frame for a command ID the dialect's enum cannot
@@ -205,8 +212,47 @@ pub fn encode_append(buf: &mut Vec<u8>, sysid: u8, compid: u8, sequence: u8, msg
         component_id: compid,
         sequence,
     };
-    // Writing into a Vec cannot fail.
-    let _ = mavlink::write_v2_msg(buf, header, msg);
+    append_v2(buf, header, msg);
+}
+
+/// The bytes of a MAVLink 2 header (after the start byte) and of the
+/// checksum.
+const V2_HEADER_LEN: usize = 9;
+const CHECKSUM_LEN: usize = 2;
+
+/// Appends `msg` as one unsigned MAVLink 2 frame from `header` to `buf`:
+/// the bytes `mavlink::write_v2_msg` writes (the payload from the
+/// dialect's own serializer, its trailing zeros cut), written in place at
+/// the end of `buf` instead of through a zeroed frame buffer and a copy,
+/// with the checksum on [`frame_crc`]'s tables. A system ID above 255 is
+/// the caller's error (the links' IDs are `u8`); it is cut to its low byte.
+pub fn append_v2(buf: &mut Vec<u8>, header: MavHeader, msg: &MavMessage) {
+    const PAYLOAD_AT: usize = 1 + V2_HEADER_LEN;
+    const MAX_PAYLOAD: usize = mavlink::consts::MAX_PAYLOAD_LEN;
+    let start = buf.len();
+    buf.resize(start + PAYLOAD_AT + MAX_PAYLOAD + CHECKSUM_LEN, 0);
+    let frame = &mut buf[start..];
+    let len = msg.ser(
+        mavlink::MavlinkVersion::V2,
+        &mut frame[PAYLOAD_AT..PAYLOAD_AT + MAX_PAYLOAD],
+    );
+    let id = msg.message_id();
+    let id_le = id.to_le_bytes();
+    frame[..PAYLOAD_AT].copy_from_slice(&[
+        mavlink::MAV_STX_V2,
+        len as u8,
+        0, // incompatibility flags: unsigned
+        0, // compatibility flags
+        header.sequence,
+        header.system_id as u8,
+        header.component_id,
+        id_le[0],
+        id_le[1],
+        id_le[2],
+    ]);
+    let crc = frame_crc(&frame[1..PAYLOAD_AT + len], MavMessage::extra_crc(id));
+    frame[PAYLOAD_AT + len..PAYLOAD_AT + len + CHECKSUM_LEN].copy_from_slice(&crc.to_le_bytes());
+    buf.truncate(start + PAYLOAD_AT + len + CHECKSUM_LEN);
 }
 
 #[cfg(test)]
@@ -231,6 +277,64 @@ mod tests {
         assert!(decode(&garbage).frames.is_empty());
         assert!(decode(&[]).frames.is_empty());
         assert!(decode(&buf[..10]).frames.is_empty());
+    }
+
+    /// Every message of the dialect, with its default payload and with
+    /// payloads of random bytes (those the dialect can parse), encodes to
+    /// the bytes of mavlink's own `write_v2_msg`, header and CRC included.
+    #[test]
+    fn append_v2_writes_what_mavlink_writes_for_every_message() {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let (mut ids, mut frames) = (0, 0);
+        for id in 0..=u32::from(u16::MAX) {
+            let Some(default) = MavMessage::default_message_from_id(id) else {
+                continue;
+            };
+            ids += 1;
+            let mut msgs = vec![default];
+            for _ in 0..20 {
+                let payload: Vec<u8> = (0..255).map(|_| next() as u8).collect();
+                if let Ok(m) = MavMessage::parse(mavlink::MavlinkVersion::V2, id, &payload) {
+                    msgs.push(m);
+                }
+            }
+            for m in &msgs {
+                let r = next();
+                let header = MavHeader {
+                    system_id: u32::from(r as u8),
+                    component_id: (r >> 8) as u8,
+                    sequence: (r >> 16) as u8,
+                };
+                let mut ours = vec![0xAA; (r >> 24) as usize % 7];
+                let mut theirs = ours.clone();
+                append_v2(&mut ours, header, m);
+                mavlink::write_v2_msg(&mut theirs, header, m).expect("a Vec takes it");
+                assert_eq!(ours, theirs, "message {id}: {m:?}");
+                frames += 1;
+            }
+        }
+        assert!(
+            ids > 200 && frames > 2 * ids,
+            "{ids} messages, {frames} frames"
+        );
+    }
+
+    /// The table CRC equals the C library's byte-wise `crc_accumulate`.
+    #[test]
+    fn frame_crc_equals_crc_accumulate() {
+        for n in 0..300usize {
+            let bytes: Vec<u8> = (0..n).map(|i| (i * 131 + n * 7) as u8).collect();
+            let extra = n as u8;
+            let mut crc = bytes.iter().fold(0xFFFFu16, |c, &b| crc_accumulate(b, c));
+            crc = crc_accumulate(extra, crc);
+            assert_eq!(frame_crc(&bytes, extra), crc, "{n} bytes");
+        }
     }
 
     #[test]

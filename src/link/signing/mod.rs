@@ -297,9 +297,7 @@ impl VehicleSigning {
                 self.sign(&keyed, link, &mut raw);
                 buf.extend_from_slice(raw.raw_bytes());
             }
-            None => {
-                let _ = mavlink::write_v2_msg(buf, header, msg);
-            }
+            None => crate::link::codec::append_v2(buf, header, msg),
         }
     }
 
