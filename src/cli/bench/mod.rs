@@ -50,8 +50,11 @@ pub struct BenchArgs {
     /// in equal shares; `+sensors` and `+terrain` turn those on, e.g.
     /// `mixed+terrain`; `+parked` starts every vehicle disarmed on the
     /// ground or the water) for `--ticks` ticks on one thread, no sockets, and
-    /// print its state hash. Deterministic: the instruction-count guard
-    /// (scripts/instructions.py) counts it under callgrind.
+    /// print its state hash; `+telemetry` runs it on the real runner
+    /// instead, every vehicle's two links on loopback ports streaming the
+    /// default telemetry to sockets never read. Deterministic: the
+    /// instruction-count guard (scripts/instructions.py) counts it under
+    /// callgrind.
     #[arg(long, value_name = "KIND")]
     workload: Option<String>,
     /// Ticks of a `--workload` (1 … 1 000 000).

@@ -116,13 +116,18 @@ pub(super) fn run_workload(name: &str, args: &BenchArgs) -> anyhow::Result<std::
     let fleet = workload_fleet(kind, args.step_vehicles)?;
     let features: Vec<&str> = parts.collect();
     let mut s = scenario_placed(&fleet, features.contains(&"parked"))?;
-    for feature in features {
+    for &feature in &features {
         match feature {
             "sensors" => with_sensors(&mut s),
             "terrain" => with_terrain(&mut s)?,
-            "parked" => {}
-            f => anyhow::bail!("--workload: expected +sensors, +terrain or +parked, got +{f}"),
+            "parked" | "telemetry" => {}
+            f => anyhow::bail!(
+                "--workload: expected +sensors, +terrain, +parked or +telemetry, got +{f}"
+            ),
         }
+    }
+    if features.contains(&"telemetry") {
+        return run_telemetry_workload(name, s, args.ticks);
     }
     let mut world = s.build_world();
     world.set_parallel(false);
@@ -132,6 +137,55 @@ pub(super) fn run_workload(name: &str, args: &BenchArgs) -> anyhow::Result<std::
         world.agents.len(),
         args.ticks,
         world.state_hash()
+    );
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// Runs `ticks` ticks of `runner` on this thread. Not inlined, and named
+/// so that the guard's pattern for the stepping (`*workload_steps*`)
+/// counts it alone, not the binding of the sockets.
+#[inline(never)]
+pub fn workload_steps_with_links(
+    runner: &mut mavswarm::sim::runner::Runner,
+    ticks: u64,
+) -> mavswarm::sim::runner::RunReport {
+    runner.step_ticks(ticks)
+}
+
+/// A `+telemetry` workload: the fleet of `s` on the real runner, every
+/// vehicle's two links bound to OS-picked loopback ports and streaming
+/// the default telemetry to a GCS and an API socket that are never read
+/// (as the bench's fleets do), stepped without pacing. Prints the
+/// frames and datagrams sent beside the state hash.
+fn run_telemetry_workload(
+    name: &str,
+    mut s: Scenario,
+    ticks: u64,
+) -> anyhow::Result<std::process::ExitCode> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("starting the runtime")?;
+    let _in_runtime = rt.enter();
+    let gcs_sink = std::net::UdpSocket::bind("127.0.0.1:0").context("binding the GCS sink")?;
+    let api_sink = std::net::UdpSocket::bind("127.0.0.1:0").context("binding the API sink")?;
+    let any = std::net::SocketAddr::from(([127, 0, 0, 1], 0));
+    for v in &mut s.vehicles {
+        v.gcs.local = any;
+        v.api.local = any;
+        v.gcs.remote = gcs_sink.local_addr()?;
+        v.api.remote = api_sink.local_addr()?;
+    }
+    let mut runner =
+        mavswarm::sim::runner::Runner::bind(&s).context("binding the workload's fleet")?;
+    let report = workload_steps_with_links(&mut runner, ticks);
+    println!(
+        "workload {name}: {} vehicles, {} ticks, state hash {:016x}, {} frames in {} datagrams",
+        runner.world().agents.len(),
+        ticks,
+        runner.world().state_hash(),
+        report.tx_frames,
+        report.tx_datagrams,
     );
     Ok(std::process::ExitCode::SUCCESS)
 }

@@ -425,6 +425,25 @@ impl Runner {
 
     /// One physics tick with its I/O: inbound, step, telemetry. The frames
     /// of one tick and one link leave in as few datagrams as fit.
+    /// Runs `ticks` ticks of the fleet back to back on this thread, in
+    /// fleet order: each as a running fleet's tick (inbound drained, the
+    /// world stepped, every vehicle's telemetry built, encoded and sent),
+    /// without the pacing, the clock or the control endpoint. For the
+    /// bench's telemetry workload, whose instructions the guard counts.
+    /// Returns the links' counters (datagrams and frames sent).
+    pub fn step_ticks(&mut self, ticks: u64) -> RunReport {
+        self.world.set_parallel(false);
+        let mut out = Vec::new();
+        for _ in 0..ticks {
+            self.tick(&mut out);
+        }
+        let mut report = RunReport::default();
+        for l in self.slots.iter().flat_map(|s| s.links.iter()) {
+            report.add_link(l);
+        }
+        report
+    }
+
     pub(super) fn tick(&mut self, out: &mut Vec<(LinkSel, MavMessage)>) {
         self.apply_queued_spawns();
         self.drain_inbound(out);
