@@ -13,6 +13,7 @@ pub use health::{GEOFENCE_SENSOR, HEALTHY_SENSORS, enabled_bits, health_bits, se
 pub use identity::{ARDUPILOT_CAPABILITIES, ARDUPILOT_VERSION, PX4_CAPABILITIES, PX4_VERSION};
 pub use rc::RC_OVERRIDE_TIME_S;
 pub use sensors::sensor_messages;
+use state::TickShared;
 
 use super::units::statustext;
 use super::{Endpoint, LinkSel};
@@ -155,6 +156,7 @@ impl Endpoint {
             }
         }
         if go[0] || go[1] {
+            let shared = TickShared::default();
             for i in 0..self.streams.len() {
                 let mut due = [false; 2];
                 for l in 0..2 {
@@ -176,7 +178,7 @@ impl Endpoint {
                 if msg_id == HEARTBEAT_DATA::ID && heartbeat_now {
                     continue;
                 }
-                if let Some(m) = self.message(agent, msg_id) {
+                if let Some(m) = self.message_shared(agent, msg_id, &shared) {
                     out.push((sel, m));
                 }
             }

@@ -2,11 +2,14 @@
 //! vehicle's kinematic state: attitude, local and global position, GPS,
 //! VFR_HUD, SYSTEM_TIME and the wind estimate.
 
+use std::cell::{Cell, OnceCell};
+
+use crate::env::geodesy::{GeoPoint, LocalFrame};
 use crate::link::dialect::*;
 use crate::link::endpoint::Endpoint;
 use crate::link::endpoint::units::{cm_s, deg_e7, heading_cdeg};
 use crate::link::mission::MissionProtocol;
-use crate::math::Real;
+use crate::math::{Real, Vector3};
 use crate::vehicle::Agent;
 use mavlink::MessageData;
 
@@ -16,10 +19,52 @@ use super::health::{
 };
 use super::sensors::{highres_imu, scaled_imu, scaled_pressure};
 
+/// What several messages of one tick read, worked out once for them all:
+/// the Euler angles (ATTITUDE, GLOBAL_POSITION_INT's and VFR_HUD's
+/// heading) and the geodetic point of the last position converted
+/// (GLOBAL_POSITION_INT, GPS_RAW_INT). The values are those each message
+/// would compute itself, so the messages are the same bit for bit.
+#[derive(Debug, Default)]
+pub(in crate::link::endpoint) struct TickShared {
+    euler: OnceCell<(Real, Real, Real)>,
+    geo: Cell<Option<([u64; 3], GeoPoint)>>,
+}
+
+impl TickShared {
+    /// The agent's attitude as nalgebra's Euler angles (roll, pitch, yaw).
+    fn euler(&self, agent: &Agent) -> (Real, Real, Real) {
+        *self.euler.get_or_init(|| agent.attitude().euler_angles())
+    }
+
+    /// `frame.to_geo(pos)`, converted once for the same position (bit for
+    /// bit) within the tick.
+    fn to_geo(&self, frame: &LocalFrame, pos: &Vector3) -> GeoPoint {
+        let key = [pos.x.to_bits(), pos.y.to_bits(), pos.z.to_bits()];
+        if let Some((k, g)) = self.geo.get()
+            && k == key
+        {
+            return g;
+        }
+        let g = frame.to_geo(pos);
+        self.geo.set(Some((key, g)));
+        g
+    }
+}
+
 impl Endpoint {
     /// The message `msg_id` with the agent's current values, if this
     /// endpoint can produce it.
     pub fn message(&self, agent: &Agent, msg_id: u32) -> Option<MavMessage> {
+        self.message_shared(agent, msg_id, &TickShared::default())
+    }
+
+    /// [`Endpoint::message`] with the values a tick's messages share.
+    pub(in crate::link::endpoint) fn message_shared(
+        &self,
+        agent: &Agent,
+        msg_id: u32,
+        shared: &TickShared,
+    ) -> Option<MavMessage> {
         if !flavor_sends(self.flavor, msg_id) {
             return None;
         }
@@ -27,18 +72,18 @@ impl Endpoint {
         Some(match msg_id {
             HEARTBEAT_DATA::ID => self.heartbeat(agent),
             SYS_STATUS_DATA::ID => sys_status(agent),
-            ATTITUDE_DATA::ID => attitude(agent, t_ms),
+            ATTITUDE_DATA::ID => attitude(agent, shared.euler(agent), t_ms),
             ATTITUDE_QUATERNION_DATA::ID => attitude_quaternion(agent, t_ms),
             LOCAL_POSITION_NED_DATA::ID if !agent.position_valid() => return None,
             LOCAL_POSITION_NED_DATA::ID => local_position_ned(agent, t_ms),
             // PX4 publishes no global position without one.
             GLOBAL_POSITION_INT_DATA::ID if !agent.position_valid() => return None,
-            GLOBAL_POSITION_INT_DATA::ID => self.global_position_int(agent, t_ms),
+            GLOBAL_POSITION_INT_DATA::ID => self.global_position_int(agent, shared, t_ms),
             GPS_RAW_INT_DATA::ID if agent.sensors_modelled() => self.gps_raw_int_modelled(agent),
-            GPS_RAW_INT_DATA::ID => self.gps_raw_int(agent),
+            GPS_RAW_INT_DATA::ID => self.gps_raw_int(agent, shared),
             HIGHRES_IMU_DATA::ID => highres_imu(agent, self.frame.origin().alt_msl_m),
             SCALED_IMU_DATA::ID => scaled_imu(agent, t_ms),
-            VFR_HUD_DATA::ID => self.vfr_hud(agent),
+            VFR_HUD_DATA::ID => self.vfr_hud(agent, shared.euler(agent).2),
             EXTENDED_SYS_STATE_DATA::ID => extended_sys_state(agent),
             BATTERY_STATUS_DATA::ID => battery_status(agent),
             HOME_POSITION_DATA::ID => self.home_position(agent),
@@ -62,9 +107,8 @@ impl Endpoint {
 
     /// VFR_HUD: air and ground speed, altitude MSL, climb, heading and
     /// throttle.
-    fn vfr_hud(&self, agent: &Agent) -> MavMessage {
+    fn vfr_hud(&self, agent: &Agent, yaw: Real) -> MavMessage {
         let (pos, vel) = (agent.pos_ned_m(), agent.vel_ned_mps());
-        let yaw = agent.attitude().euler_angles().2;
         MavMessage::VFR_HUD(VFR_HUD_DATA {
             airspeed: agent.airspeed_mps() as f32,
             groundspeed: vel.xy().norm() as f32,
@@ -93,8 +137,7 @@ impl Endpoint {
 }
 
 /// ATTITUDE: Euler angles and body rates (FRD).
-fn attitude(agent: &Agent, t_ms: u32) -> MavMessage {
-    let (roll, pitch, yaw) = agent.attitude().euler_angles();
+fn attitude(agent: &Agent, (roll, pitch, yaw): (Real, Real, Real), t_ms: u32) -> MavMessage {
     let rates = agent.rates_frd_radps();
     MavMessage::ATTITUDE(ATTITUDE_DATA {
         time_boot_ms: t_ms,
@@ -141,14 +184,14 @@ fn local_position_ned(agent: &Agent, t_ms: u32) -> MavMessage {
 }
 
 impl Endpoint {
-    fn global_position_int(&self, agent: &Agent, t_ms: u32) -> MavMessage {
+    fn global_position_int(&self, agent: &Agent, shared: &TickShared, t_ms: u32) -> MavMessage {
         let (pos, vel, home) = (
             agent.estimate_pos_ned_m(),
             agent.vel_ned_mps(),
             agent.home_ned_m(),
         );
-        let yaw = agent.attitude().euler_angles().2;
-        let g = self.frame.to_geo(&pos);
+        let yaw = shared.euler(agent).2;
+        let g = shared.to_geo(&self.frame, &pos);
         MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
             time_boot_ms: t_ms,
             lat: deg_e7(g.lat_deg),
@@ -206,9 +249,9 @@ impl Endpoint {
         })
     }
 
-    fn gps_raw_int(&self, agent: &Agent) -> MavMessage {
+    fn gps_raw_int(&self, agent: &Agent, shared: &TickShared) -> MavMessage {
         let (pos, vel) = (agent.pos_ned_m(), agent.vel_ned_mps());
-        let g = self.frame.to_geo(&pos);
+        let g = shared.to_geo(&self.frame, &pos);
         MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
             time_usec: (agent.time_s() * 1e6) as u64,
             lat: deg_e7(g.lat_deg),
