@@ -32,8 +32,7 @@ use crate::link::params::ParamServer;
 use crate::math::Real;
 use crate::vehicle::{Agent, Command, FlightMode, Outcome};
 use telemetry::{
-    SENSOR_MODEL_STREAMS, STREAMS, Stream, StreamGrid, StreamLink, default_rate_hz, flavor_sends,
-    grid_period_s, interval_for,
+    SENSOR_MODEL_STREAMS, StreamGrid, Streams, default_rate_hz, flavor_sends, interval_for,
 };
 
 /// Which of a vehicle's links a message goes out on.
@@ -87,7 +86,7 @@ pub struct Endpoint {
     /// Autopilot flavor.
     pub flavor: Flavor,
     frame: LocalFrame,
-    streams: Vec<Stream>,
+    streams: Streams,
     /// When each link's streams next go out.
     grids: [StreamGrid; 2],
     last_command: Option<LastCommand>,
@@ -134,22 +133,15 @@ impl Endpoint {
             (SENSOR_MODEL_STREAMS.contains(&msg_id) && !agent.sensors_modelled())
                 || !flavor_sends(flavor, msg_id)
         };
-        let streams: Vec<Stream> = STREAMS
-            .iter()
-            .map(|&(msg_id, ..)| Stream {
-                msg_id,
-                links: LinkIndex::ALL.map(|link| StreamLink {
-                    interval_s: if off(msg_id) {
-                        -1.0
-                    } else {
-                        interval_for(default_rate_hz(flavor, link, msg_id))
-                    },
-                    next_due_s: 0.0,
-                }),
-            })
-            .collect();
+        let streams = Streams::new(|link, msg_id| {
+            if off(msg_id) {
+                -1.0
+            } else {
+                interval_for(default_rate_hz(flavor, link, msg_id))
+            }
+        });
         let grids = LinkIndex::ALL.map(|link| StreamGrid {
-            period_s: grid_period_s(&streams, link),
+            period_s: streams.grid_period_s(link),
             next_due_s: 0.0,
         });
         Self {

@@ -61,13 +61,6 @@ impl UdpLink {
         self.now_s = now_s;
     }
 
-    /// Sends the outbound datagrams due by the link clock (ahead of the
-    /// frames queued and not yet flushed).
-    pub fn flush_due(&mut self) {
-        self.release_due();
-        self.transmit();
-    }
-
     /// Moves the held-back datagrams due by the link clock into the batch,
     /// in order, ahead of the open datagram.
     pub(super) fn release_due(&mut self) {

@@ -62,7 +62,8 @@ impl UdpLink {
     /// Seals the open datagram at `end` (bytes after it are the next one's
     /// first frame). A perfect link batches it; an impaired one passes it
     /// through its `down` channel first: it goes now, or is held back
-    /// until due (sent by [`UdpLink::flush_due`]), or is dropped (counted).
+    /// until due (sent by the first flush at or after that time), or is
+    /// dropped (counted).
     fn seal(&mut self, end: usize) {
         let start = self.open_start();
         if end <= start {
@@ -127,7 +128,7 @@ impl UdpLink {
     /// peer: in one `sendmmsg` call where the OS has it
     /// ([`UdpLink::set_batched`]). An impaired link passes each datagram
     /// through its `down` channel first: it goes now, or is held back until
-    /// due (sent by a later flush or [`UdpLink::flush_due`]), or is dropped
+    /// due (sent by a later flush), or is dropped
     /// (counted).
     pub fn flush(&mut self) {
         self.seal(self.out.len());

@@ -308,7 +308,6 @@ impl Slot {
         for l in &mut self.links {
             l.set_time(link_t);
             l.flush();
-            l.flush_due();
         }
     }
 }
@@ -331,7 +330,6 @@ impl Runner {
         for l in self.slots.iter_mut().flat_map(|s| s.links.iter_mut()) {
             l.set_time(t);
             l.flush();
-            l.flush_due();
         }
     }
 

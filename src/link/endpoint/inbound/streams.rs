@@ -63,10 +63,8 @@ impl Endpoint {
             // 1 Hz: GCSs take a vehicle for lost without it (PX4
             // refuses to disable it).
             Outcome::Denied
-        } else if self
-            .streams
-            .iter()
-            .any(|s| s.msg_id == id as u32 && super::super::flavor_sends(self.flavor, s.msg_id))
+        } else if super::super::Streams::index(id as u32).is_some()
+            && super::super::flavor_sends(self.flavor, id as u32)
         {
             let id = id as u32;
             let interval_s = if us == 0.0 {
@@ -94,14 +92,11 @@ impl Endpoint {
         interval_s: Real,
     ) {
         let now = agent.time_s();
-        if let Some(s) = self.streams.iter_mut().find(|s| s.msg_id == msg_id) {
-            s.links[link.get()] = super::super::StreamLink {
-                interval_s,
-                next_due_s: now,
-            };
+        if let Some(i) = super::super::Streams::index(msg_id) {
+            self.streams.set(link, i, interval_s, now);
         }
         self.grids[link.get()] = super::super::StreamGrid {
-            period_s: super::super::grid_period_s(&self.streams, link),
+            period_s: self.streams.grid_period_s(link),
             next_due_s: now,
         };
     }

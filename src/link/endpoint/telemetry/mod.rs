@@ -24,20 +24,62 @@ use crate::math::Real;
 use crate::vehicle::{Agent, Event};
 use mavlink::MessageData;
 
-/// One telemetry stream on one link.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct StreamLink {
+/// The number of telemetry streams ([`STREAMS`]).
+pub(super) const STREAM_COUNT: usize = STREAMS.len();
+
+/// The schedule of every stream of [`STREAMS`] (same order) on each of the
+/// vehicle's links (0 the GCS link, 1 the API link), array by array, so
+/// that a tick's check of what is due reads one small array per link.
+#[derive(Debug, Clone)]
+pub(super) struct Streams {
     /// Current interval, s; ≤ 0 disables.
-    pub(super) interval_s: Real,
-    pub(super) next_due_s: Real,
+    interval_s: [[Real; STREAM_COUNT]; 2],
+    /// When the stream is next due, s: +∞ while it is disabled, so that
+    /// the check of what is due is one comparison.
+    next_due_s: [[Real; STREAM_COUNT]; 2],
 }
 
-/// One telemetry stream, scheduled on each of the vehicle's links.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct Stream {
-    pub(super) msg_id: u32,
-    /// On the GCS link (0) and on the API link (1).
-    pub(super) links: [StreamLink; 2],
+impl Streams {
+    /// Every stream at `interval_s(link, msg_id)` (≤ 0: off), due at once.
+    pub(super) fn new(interval_s: impl Fn(LinkIndex, u32) -> Real) -> Self {
+        let mut s = Self {
+            interval_s: [[-1.0; STREAM_COUNT]; 2],
+            next_due_s: [[Real::INFINITY; STREAM_COUNT]; 2],
+        };
+        for link in LinkIndex::ALL {
+            for (i, &(msg_id, ..)) in STREAMS.iter().enumerate() {
+                s.set(link, i, interval_s(link, msg_id), 0.0);
+            }
+        }
+        s
+    }
+
+    /// The index of stream `msg_id` in [`STREAMS`].
+    pub(super) fn index(msg_id: u32) -> Option<usize> {
+        STREAMS.iter().position(|s| s.0 == msg_id)
+    }
+
+    /// Sets stream `i`'s interval on `link` (≤ 0: off), next due at
+    /// `due_s`.
+    pub(super) fn set(&mut self, link: LinkIndex, i: usize, interval_s: Real, due_s: Real) {
+        let l = link.get();
+        self.interval_s[l][i] = interval_s;
+        self.next_due_s[l][i] = if interval_s > 0.0 {
+            due_s
+        } else {
+            Real::INFINITY
+        };
+    }
+
+    /// The grid a link's streams leave on: as fine as its fastest enabled
+    /// stream (the heartbeat's 1 s at the coarsest).
+    pub(super) fn grid_period_s(&self, link: LinkIndex) -> Real {
+        self.interval_s[link.get()]
+            .iter()
+            .copied()
+            .filter(|&i| i > 0.0)
+            .fold(1.0, Real::min)
+    }
 }
 
 /// When one link's streams next go out. They leave together, on a grid as
@@ -98,16 +140,6 @@ pub(super) fn interval_for(hz: Real) -> Real {
     if hz > 0.0 { 1.0 / hz } else { -1.0 }
 }
 
-/// The grid a link's streams leave on: as fine as its fastest enabled
-/// stream (the heartbeat's 1 s at the coarsest).
-pub(super) fn grid_period_s(streams: &[Stream], link: LinkIndex) -> Real {
-    streams
-        .iter()
-        .map(|s| s.links[link.get()].interval_s)
-        .filter(|&i| i > 0.0)
-        .fold(1.0, Real::min)
-}
-
 /// The streams only one flavor sends: ArduPilot's EKF_STATUS_REPORT (its
 /// EXTRA3 group) and RC_CHANNELS_RAW (its RC_CHANNELS group), PX4's
 /// ESTIMATOR_STATUS (`mavlink_main.cpp`, 0.5 Hz).
@@ -157,15 +189,17 @@ impl Endpoint {
         }
         if go[0] || go[1] {
             let shared = TickShared::default();
-            for i in 0..self.streams.len() {
+            for (i, &(msg_id, ..)) in STREAMS.iter().enumerate() {
                 let mut due = [false; 2];
+                let st = &mut self.streams;
                 for l in 0..2 {
-                    let s = &mut self.streams[i].links[l];
-                    if !go[l] || s.interval_s <= 0.0 || now + 1e-9 < s.next_due_s {
+                    // A disabled stream is never due (+∞).
+                    if !go[l] || now + 1e-9 < st.next_due_s[l][i] {
                         continue;
                     }
-                    let next = s.next_due_s + s.interval_s;
-                    s.next_due_s = if next < now { now + s.interval_s } else { next };
+                    let interval = st.interval_s[l][i];
+                    let next = st.next_due_s[l][i] + interval;
+                    st.next_due_s[l][i] = if next < now { now + interval } else { next };
                     due[l] = true;
                 }
                 let sel = match due {
@@ -174,7 +208,6 @@ impl Endpoint {
                     [false, true] => LinkSel::Only(LinkIndex::API),
                     [false, false] => continue,
                 };
-                let msg_id = self.streams[i].msg_id;
                 if msg_id == HEARTBEAT_DATA::ID && heartbeat_now {
                     continue;
                 }
