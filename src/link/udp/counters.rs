@@ -37,7 +37,8 @@ pub struct LinkCounters {
     pub rx_errors: AtomicU64,
     /// Datagrams sent (each may hold several frames).
     pub tx_datagrams: AtomicU64,
-    /// Frames queued for sending.
+    /// Frames queued for sending (added at each flush, not frame by
+    /// frame: the send path touches no shared counter per frame).
     pub tx_frames: AtomicU64,
     /// Send errors (nobody listening, buffer full…).
     pub tx_errors: AtomicU64,

@@ -19,6 +19,7 @@ mod send;
 pub use counters::{LinkCounters, LinkSnapshot};
 pub use recv::{FrameBudget, INBOUND_BURST, INBOUND_RATE_FPS, Inbound};
 
+use smallvec::SmallVec;
 use std::collections::VecDeque;
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -104,8 +105,9 @@ pub struct UdpLink {
     /// (the frames queued since the last one was sealed). Frames are
     /// encoded straight into it; reused.
     out: Vec<u8>,
-    /// Where each sealed datagram of `out` ends (at most [`MAX_BATCH`]).
-    ends: Vec<usize>,
+    /// Where each sealed datagram of `out` ends (at most [`MAX_BATCH`]),
+    /// inline: every flush of every link reads it.
+    ends: SmallVec<[usize; MAX_BATCH]>,
     /// One raw COMMAND_ACK being signed (reused; empty until the first).
     frame: Vec<u8>,
     /// Sends with one `sendmmsg` per flush where the OS has it
@@ -129,6 +131,13 @@ pub struct UdpLink {
     /// True while the link keeps a copy of the frames it sends and
     /// receives (for a recording; shared with its receive task).
     tap: Arc<AtomicBool>,
+    /// `tap` as the send path reads it: set with it by
+    /// [`UdpLink::set_tap`], its only writer, so that a frame sent reads
+    /// no shared memory.
+    tapping: bool,
+    /// Frames queued and not yet added to [`LinkCounters::tx_frames`]
+    /// (added on the next transmit, with the datagrams).
+    frames_unpublished: u64,
     /// Frames sent since the last [`UdpLink::drain_tap`], end to end, and
     /// where each ends (reused).
     tapped: Vec<u8>,
@@ -180,13 +189,15 @@ impl UdpLink {
             peers: Vec::with_capacity(MAX_PEERS),
             sequence: 0,
             out: Vec::with_capacity(MAX_DATAGRAM + 300),
-            ends: Vec::with_capacity(MAX_BATCH),
+            ends: SmallVec::new(),
             frame: Vec::new(),
             batched: true,
             index: LinkIndex::GCS,
             signing: VehicleSigning::unassigned(),
             counters: Arc::new(LinkCounters::default()),
             tap: Arc::default(),
+            tapping: false,
+            frames_unpublished: 0,
             tapped: Vec::new(),
             tapped_ends: Vec::new(),
             skip_tap: false,
@@ -203,6 +214,7 @@ impl UdpLink {
     /// [`Inbound::raw`]. Off unless set.
     pub fn set_tap(&mut self, on: bool) {
         self.tap.store(on, Ordering::Relaxed);
+        self.tapping = on;
     }
 
     /// Hands every frame sent since the last call to `f`, in order.

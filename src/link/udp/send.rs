@@ -48,11 +48,11 @@ impl UdpLink {
     /// and seals the open datagram before it when the frame makes it too
     /// long.
     pub(super) fn queued(&mut self, start: usize) {
-        if !std::mem::take(&mut self.skip_tap) && self.tap.load(Ordering::Relaxed) {
+        if !std::mem::take(&mut self.skip_tap) && self.tapping {
             self.tapped.extend_from_slice(&self.out[start..]);
             self.tapped_ends.push(self.tapped.len());
         }
-        self.counters.tx_frames.fetch_add(1, Ordering::Relaxed);
+        self.frames_unpublished += 1;
         let open = self.open_start();
         if start > open && self.out.len() - open > MAX_DATAGRAM {
             self.seal(start);
@@ -140,17 +140,30 @@ impl UdpLink {
     /// fixed remote) and every peer now, datagram by datagram, and keeps
     /// the open one.
     pub(super) fn transmit(&mut self) {
+        if self.frames_unpublished > 0 {
+            let n = std::mem::take(&mut self.frames_unpublished);
+            self.counters.tx_frames.fetch_add(n, Ordering::Relaxed);
+        }
         let Some(&sealed) = self.ends.last() else {
             return;
         };
-        let mut dests = [self.remote; 1 + MAX_PEERS];
-        let mut n = 0;
         let remote = Some(self.remote).filter(|r| r.port() != 0);
-        for to in remote.into_iter().chain(self.peers.iter().map(|(a, _)| *a)) {
-            dests[n] = to;
-            n += 1;
-        }
-        let dests = &dests[..n];
+        let all;
+        let dests: &[SocketAddr] = match (&remote, self.peers.is_empty()) {
+            // The common link: its fixed remote alone.
+            (Some(r), true) => std::slice::from_ref(r),
+            (None, true) => &[],
+            (_, false) => {
+                let mut d = [self.remote; 1 + MAX_PEERS];
+                let mut n = 0;
+                for to in remote.into_iter().chain(self.peers.iter().map(|(a, _)| *a)) {
+                    d[n] = to;
+                    n += 1;
+                }
+                all = (d, n);
+                &all.0[..all.1]
+            }
+        };
         if !dests.is_empty() {
             let mut spans = [(0, 0); MAX_BATCH];
             let mut a = 0;
