@@ -279,6 +279,12 @@ impl VehicleSigning {
         self.active.store(on, Ordering::Release);
     }
 
+    /// True when outgoing frames are signed now (a key is set and
+    /// signing is on).
+    pub fn signs_outgoing(&self) -> bool {
+        self.current().is_some()
+    }
+
     /// Appends `msg` as one MAVLink 2 frame to `buf`, signed when a key is
     /// set.
     pub fn encode_append(

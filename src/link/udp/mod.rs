@@ -301,6 +301,7 @@ mod tests {
     use crate::link::dialect::MavMessage;
     use crate::link::ids::{ComponentId, SystemId};
     use crate::link::signing::{SigningKey, Verdict};
+    use mavlink::Message;
 
     fn addr(port: u16) -> SocketAddr {
         SocketAddr::from(([127, 0, 0, 1], port))
@@ -351,6 +352,55 @@ mod tests {
             b.spend(1);
         }
         assert!(!b.admit(t0 + Duration::from_secs(100)));
+    }
+
+    /// A message sent on both links once (`send_both`) leaves each link's
+    /// buffer with the bytes a send on each writes: for every message of
+    /// the dialect, with the links' sequence numbers apart, and signed.
+    #[tokio::test]
+    async fn send_both_writes_what_two_sends_write() {
+        let pair = || {
+            [LinkIndex::GCS, LinkIndex::API].map(|i| {
+                let mut l = UdpLink::bind(addr(0), addr(9)).unwrap();
+                l.index = i;
+                l
+            })
+        };
+        let (mut once, mut twice) = (pair(), pair());
+        for l in [&mut once[1], &mut twice[1]] {
+            l.sequence = 200;
+        }
+        let sysid = SystemId::new(7).expect("a system ID");
+        let c = ComponentId::AUTOPILOT1;
+        let mut n = 0;
+        for id in 0..=u32::from(u16::MAX) {
+            if let Some(m) = MavMessage::default_message_from_id(id) {
+                UdpLink::send_both(&mut once, sysid, c, &m);
+                twice[0].send(sysid, c, &m);
+                twice[1].send_untapped(sysid, c, &m);
+                n += 1;
+            }
+        }
+        assert!(n > 200);
+        for (a, b) in once.iter().zip(&twice) {
+            assert_eq!((&a.out, &a.ends, a.sequence), (&b.out, &b.ends, b.sequence));
+        }
+        // Signed, each link's frame is its own (the signature names it).
+        let policy = crate::link::signing::SigningPolicy {
+            key: Some(SigningKey::new([5; 32])),
+            require: false,
+        };
+        let signing = VehicleSigning::new(sysid, policy);
+        let mut signed = pair().map(|l| {
+            let i = l.index;
+            l.with_signing(i, Arc::clone(&signing))
+        });
+        let hb = MavMessage::default_message_from_id(0).expect("HEARTBEAT");
+        UdpLink::send_both(&mut signed, sysid, c, &hb);
+        for (l, id) in signed.iter().zip([0u8, 1]) {
+            assert_eq!(l.out[2] & 1, 1, "signed flag");
+            assert_eq!(l.out[l.out.len() - 13], id, "the signature's link ID");
+        }
     }
 
     #[tokio::test]

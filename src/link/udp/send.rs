@@ -5,10 +5,10 @@
 use std::net::SocketAddr;
 use std::sync::atomic::Ordering;
 
-use mavlink::MessageData;
+use mavlink::{Message, MessageData};
 
 use super::{MAX_BATCH, MAX_DATAGRAM, MAX_PEERS, UdpLink, try_send_to};
-use crate::link::codec::encode_raw_command_ack;
+use crate::link::codec::{encode_raw_command_ack, frame_crc};
 use crate::link::dialect::{COMMAND_ACK_DATA, MavMessage};
 use crate::link::ids::{ComponentId, SystemId};
 use crate::link::impair::{MAX_DELAYED, Verdict};
@@ -25,8 +25,9 @@ impl UdpLink {
     /// the remote and every peer, without blocking. Queued frames go out in
     /// datagrams of at most [`MAX_DATAGRAM`] bytes, on [`UdpLink::flush`]
     /// (or once [`MAX_BATCH`] datagrams are waiting). Errors are counted,
-    /// never fatal.
-    pub fn send(&mut self, sysid: SystemId, compid: ComponentId, msg: &MavMessage) {
+    /// never fatal. Returns the frame's length: it is the last bytes
+    /// queued.
+    pub fn send(&mut self, sysid: SystemId, compid: ComponentId, msg: &MavMessage) -> usize {
         let header = mavlink::MavHeader {
             system_id: u32::from(sysid.get()),
             component_id: compid.0,
@@ -35,8 +36,41 @@ impl UdpLink {
         let start = self.out.len();
         self.signing
             .encode_append(self.index, &mut self.out, header, msg);
+        let len = self.out.len() - start;
         self.sequence = self.sequence.wrapping_add(1);
         self.queued(start);
+        len
+    }
+
+    /// Sends `msg` on both of a vehicle's links (`links[0]` taps it, the
+    /// copy on `links[1]` is not tapped), encoded once: an unsigned frame
+    /// is copied to the second link with its own sequence number and the
+    /// checksum that follows from it, the bytes [`UdpLink::send`] would
+    /// write there. A signed frame (its signature names the link) is
+    /// encoded for each link.
+    pub fn send_both(
+        links: &mut [Self; 2],
+        sysid: SystemId,
+        compid: ComponentId,
+        msg: &MavMessage,
+    ) {
+        let [first, second] = links;
+        let len = first.send(sysid, compid, msg);
+        let frame = &first.out[first.out.len() - len..];
+        if frame[2] != 0 || second.signing.signs_outgoing() {
+            second.send_untapped(sysid, compid, msg);
+            return;
+        }
+        second.skip_tap = true;
+        let start = second.out.len();
+        second.out.extend_from_slice(frame);
+        let copy = &mut second.out[start..];
+        copy[4] = second.sequence;
+        let end = copy.len() - 2;
+        let crc = frame_crc(&copy[1..end], MavMessage::extra_crc(msg.message_id()));
+        copy[end..].copy_from_slice(&crc.to_le_bytes());
+        second.sequence = second.sequence.wrapping_add(1);
+        second.queued(start);
     }
 
     /// Where the open datagram starts in `out`.

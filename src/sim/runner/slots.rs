@@ -317,11 +317,10 @@ impl Runner {
         match sel {
             // The copy on the second link is not tapped: a recording holds
             // each message once.
-            LinkSel::Both => {
-                links[0].send(sysid, ComponentId::AUTOPILOT1, msg);
-                links[1].send_untapped(sysid, ComponentId::AUTOPILOT1, msg);
+            LinkSel::Both => UdpLink::send_both(links, sysid, ComponentId::AUTOPILOT1, msg),
+            LinkSel::Only(i) => {
+                links[i.get()].send(sysid, ComponentId::AUTOPILOT1, msg);
             }
-            LinkSel::Only(i) => links[i.get()].send(sysid, ComponentId::AUTOPILOT1, msg),
         }
     }
 
