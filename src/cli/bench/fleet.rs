@@ -73,18 +73,15 @@ pub(super) struct FleetRun {
     pub(super) recorded: Option<(u64, u64)>,
 }
 
-pub(super) async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
-    let shares: Vec<(&str, usize)> = KINDS
-        .iter()
-        .enumerate()
-        .map(|(i, k)| (*k, n / KINDS.len() + usize::from(i < n % KINDS.len())))
-        .collect();
-    let mut s = scenario(&shares)?;
-    // Every vehicle binds two OS-chosen loopback ports (no clash with
-    // anything else on the machine) and streams to a GCS socket and an API
-    // socket that are bound but never read: the kernel queues datagrams
-    // until their buffers are full and drops the rest, the cheapest
-    // faithful stand-in for a listening client.
+/// Points every vehicle of `s` at sinks: each binds two OS-chosen
+/// loopback ports (no clash with anything else on the machine) and
+/// streams to a GCS socket and an API socket that are bound but never
+/// read: the kernel queues datagrams until their buffers are full and
+/// drops the rest, the cheapest faithful stand-in for a listening client.
+/// The sinks are returned; the fleet streams to them while they live.
+pub(super) fn stream_to_sinks(
+    s: &mut mavswarm::scenario::Scenario,
+) -> anyhow::Result<[std::net::UdpSocket; 2]> {
     let gcs_sink = std::net::UdpSocket::bind("127.0.0.1:0").context("binding the GCS sink")?;
     let api_sink = std::net::UdpSocket::bind("127.0.0.1:0").context("binding the API sink")?;
     let any = std::net::SocketAddr::from(([127, 0, 0, 1], 0));
@@ -94,6 +91,17 @@ pub(super) async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<Flee
         v.gcs.remote = gcs_sink.local_addr()?;
         v.api.remote = api_sink.local_addr()?;
     }
+    Ok([gcs_sink, api_sink])
+}
+
+pub(super) async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
+    let shares: Vec<(&str, usize)> = KINDS
+        .iter()
+        .enumerate()
+        .map(|(i, k)| (*k, n / KINDS.len() + usize::from(i < n % KINDS.len())))
+        .collect();
+    let mut s = scenario(&shares)?;
+    let sinks = stream_to_sinks(&mut s)?;
     let recorder = if args.record {
         s.truth_rate_hz = BENCH_TRUTH_RATE_HZ;
         let dir = std::env::temp_dir().join(format!("mavswarm-bench-{}-{n}", std::process::id()));
@@ -128,7 +136,7 @@ pub(super) async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<Flee
     for v in viewers {
         let _ = v.await;
     }
-    drop((gcs_sink, api_sink));
+    drop(sinks);
     let cpu = cpu_s() - cpu0;
     let recorded = match recorder {
         Some(r) => {

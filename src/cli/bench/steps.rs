@@ -153,9 +153,9 @@ pub fn workload_steps_with_links(
 }
 
 /// A `+telemetry` workload: the fleet of `s` on the real runner, every
-/// vehicle's two links bound to OS-picked loopback ports and streaming
-/// the default telemetry to a GCS and an API socket that are never read
-/// (as the bench's fleets do), stepped without pacing. Prints the
+/// vehicle's two links streaming the default telemetry to sinks that are
+/// never read (as the bench's fleets do, [`super::fleet::stream_to_sinks`]),
+/// stepped without pacing. Prints the
 /// frames and datagrams sent beside the state hash.
 fn run_telemetry_workload(
     name: &str,
@@ -167,15 +167,7 @@ fn run_telemetry_workload(
         .build()
         .context("starting the runtime")?;
     let _in_runtime = rt.enter();
-    let gcs_sink = std::net::UdpSocket::bind("127.0.0.1:0").context("binding the GCS sink")?;
-    let api_sink = std::net::UdpSocket::bind("127.0.0.1:0").context("binding the API sink")?;
-    let any = std::net::SocketAddr::from(([127, 0, 0, 1], 0));
-    for v in &mut s.vehicles {
-        v.gcs.local = any;
-        v.api.local = any;
-        v.gcs.remote = gcs_sink.local_addr()?;
-        v.api.remote = api_sink.local_addr()?;
-    }
+    let _sinks = super::fleet::stream_to_sinks(&mut s)?;
     let mut runner =
         mavswarm::sim::runner::Runner::bind(&s).context("binding the workload's fleet")?;
     let report = workload_steps_with_links(&mut runner, ticks);
