@@ -6,6 +6,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# phase WHAT: a heading with the seconds since the start, so a CI log shows
+# where the run's time goes.
+phase() { echo "== [${SECONDS} s] $*"; }
+
 # make_venv DIR REQUIREMENTS: a venv in DIR with REQUIREMENTS installed,
 # reinstalled only when the file differs from the copy kept in DIR.
 make_venv() {
@@ -51,7 +55,7 @@ install_or_skip chromium "the browser tests"
 # valgrind's callgrind.
 install_or_skip valgrind "the instruction-count guard"
 
-echo "== formatting, lints, docs"
+phase "formatting, lints, docs"
 cargo fmt --all -- --check
 cargo clippy --release --workspace --all-targets -- -D warnings
 RUSTDOCFLAGS="-D warnings" cargo doc --release --workspace --no-deps --quiet
@@ -65,7 +69,7 @@ fi
 
 # One build profile for everything: the Rust tests, and the binary the
 # Python tests start, are all built with --release.
-echo "== cargo test --release"
+phase "cargo test --release"
 # tests/protocol/record/ checks that pymavlink reads a tlog with this Python.
 MAVSWARM_PYTHON="$(cd "$VENV" && pwd)/bin/python"
 export MAVSWARM_PYTHON
@@ -74,13 +78,13 @@ cargo test --release --workspace --doc
 
 # A no-op after cargo test (Cargo.toml's resolver = "1" gives both the same
 # features), kept so the binary the Python tests start is the one built.
-echo "== cargo build --release (the binary the Python tests start)"
+phase "cargo build --release (the binary the Python tests start)"
 cargo build --release --workspace
 
 # The only test that judges speed: instruction counts of fixed workloads
 # against the budgets in benches/instructions.toml (fails more than 3 %
 # above budget).
-echo "== instruction-count guard (callgrind)"
+phase "instruction-count guard (callgrind)"
 python3 scripts/instructions.py --bin target/release/mavswarm
 
 # The Python package (python/: launcher and pytest plugin) as a wheel, into
@@ -89,7 +93,7 @@ python3 scripts/instructions.py --bin target/release/mavswarm
 # same wheel into a fresh venv without cargo. maturin (pinned in
 # requirements.txt) builds from the same target/ and profile, so it reuses
 # the binary just built: seconds, not a second cargo build.
-echo "== pip wheel ./python (into target/wheels), installed into $VENV"
+phase "pip wheel ./python (into target/wheels), installed into $VENV"
 WHEELS="$PWD/target/wheels"
 mkdir -p "$WHEELS"
 rm -f "$WHEELS"/mavswarm-*.whl
@@ -99,22 +103,27 @@ MAVSWARM_WHEEL="$(ls "$WHEELS"/mavswarm-*.whl)"
 export MAVSWARM_WHEEL
 "$VENV/bin/python" -m pip install --quiet --no-deps --force-reinstall "$MAVSWARM_WHEEL"
 
-# Four workers (the tests wait on simulated flights far more than they
-# compute: four halve the wall time on two cores); the tests of one file
-# run on one worker, one after another, so port bases need only be unique
-# across files. Long scale runs are marked and skipped.
-echo "== pytest (four workers; long scale runs are marked and skipped)"
+# Six workers: the tests wait on simulated flights far more than they
+# compute (the suite keeps about 0.9 of two cores busy with six). Every
+# fleet takes ports the OS picks; the tests of one file run on one worker,
+# one after another, so a file's module fixtures (one browser, one fleet)
+# start once, and the tests of PX4's fixed ports (xdist_group
+# "default_ports", all in one file) never overlap. Long scale runs are
+# marked and skipped.
+phase "pytest (six workers; long scale runs are marked and skipped)"
 MAVSWARM_BIN="$PWD/target/release/mavswarm" "$VENV/bin/python" -m pytest tests/python \
-    --ignore tests/python/mavsdk3 -m "not scale" -n 4 --dist loadfile "$@"
+    --ignore tests/python/mavsdk3 -m "not scale" -n 6 --dist loadfile "$@"
 
-# The MAVSDK 3.x tests in their own venv. Every test there has its own port
-# base and gRPC port, so they spread over the workers test by test. The
+# The MAVSDK 3.x tests in their own venv, eight workers for their eight
+# flights. Every test there has its own ports and gRPC port, so they
+# spread over the workers test by test. The
 # same extra arguments apply; "no tests collected" (5, e.g. for a -k that
 # selects none of them) is not a failure.
-echo "== pytest, MAVSDK-Python 3.x ($VENV3)"
+phase "pytest, MAVSDK-Python 3.x ($VENV3)"
 rc=0
 MAVSWARM_BIN="$PWD/target/release/mavswarm" "$VENV3/bin/python" -m pytest tests/python/mavsdk3 \
-    -m "not scale" -n 4 --dist load "$@" || rc=$?
+    -m "not scale" -n 8 --dist load "$@" || rc=$?
 if [ "$rc" -ne 0 ] && [ "$rc" -ne 5 ]; then
     exit "$rc"
 fi
+phase "all tests passed"

@@ -6,7 +6,7 @@ the tests need no build of the package.
 
 Every fleet a test starts binds ports the OS picks and streams to ports
 held for it (mavswarm.fleet's module docs), so fleets of tests running in
-parallel (scripts/test.sh runs four pytest-xdist workers) never collide;
+parallel (scripts/test.sh runs six pytest-xdist workers) never collide;
 only the tests of the defaults use PX4's fixed ports, each alone on them.
 The binary prints one machine-readable line per vehicle, with the ports
 bound, then `ready`; `start_fleet` returns once it did (it does not wait

@@ -198,7 +198,7 @@ def test_flight_software_versions_are_each_flavors_own(mavswarm_fleet):
 RALLY_SCENARIO = APM_QUAD
 
 
-@pytest.mark.mavswarm(scenario_text=RALLY_SCENARIO)
+@pytest.mark.mavswarm(scenario_text=RALLY_SCENARIO, speed=3)
 def test_ardupilot_rtl_goes_to_a_rally_point(mavswarm_fleet):
     """ArduCopter RTL returns to the nearest of home and the rally points
     (ArduCopter/mode_rtl.cpp: build_path → compute_return_target →

@@ -167,7 +167,7 @@ def test_vehicle_state(mavswarm_fleet):
         vehicle.close()
 
 
-@pytest.mark.mavswarm(scenario_text=APM_QUAD)
+@pytest.mark.mavswarm(scenario_text=APM_QUAD, speed=2)
 def test_simple_goto(mavswarm_fleet):
     """simple_goto.py: take off to 10 m, airspeed 3 m/s, go to a point
     40 m away at 20 m, then to another at groundspeed 8 m/s, then RTL.
@@ -211,7 +211,7 @@ def test_simple_goto(mavswarm_fleet):
         vehicle.close()
 
 
-@pytest.mark.mavswarm(scenario_text=APM_QUAD)
+@pytest.mark.mavswarm(scenario_text=APM_QUAD, speed=2)
 def test_mission_basic(mavswarm_fleet):
     """mission_basic.py: download (home at item 0), clear, add a takeoff
     and a 20 m square of waypoints at 10 m and a last dummy point, upload
@@ -297,7 +297,7 @@ def send_ned_velocity(vehicle, vn: float, ve: float, vd: float, seconds: int) ->
         time.sleep(1)
 
 
-@pytest.mark.mavswarm(scenario_text=APM_QUAD)
+@pytest.mark.mavswarm(scenario_text=APM_QUAD, speed=2)
 def test_guided_set_speed_yaw(mavswarm_fleet):
     """guided_set_speed_yaw.py: take off to 5 m, groundspeed 5; go to
     points by simple_goto, by SET_POSITION_TARGET_GLOBAL_INT and by

@@ -40,6 +40,18 @@ class DrainingGcs(Gcs):
         return super().command(*a, **kw)
 
 
+def sample_sim(f, seconds: float, every_s: float, read):
+    """`read()` every `every_s` simulated seconds for `seconds` simulated
+    seconds: the samples of a flight judged in simulated time, however
+    fast the fleet runs (the plane tests run at --speed 4)."""
+    out = []
+    end = f.sim_time_s() + seconds
+    while f.sim_time_s() < end:
+        out.append(read())
+        f.wait_sim(every_s)
+    return out
+
+
 def gcs_of(fleet, i: int = 0) -> DrainingGcs:
     g = DrainingGcs(fleet.vehicles[i].pymavlink_out)
     g.send_heartbeat()
@@ -183,7 +195,7 @@ def test_manual_control_buttons_arm_nothing_and_switch_nothing(mavswarm_fleet):
 PLANE_AIRBORNE = '[spawn]\nstart_alt_m = 60.0\n[[fleet]]\nparams = "plane"\n'
 
 
-@pytest.mark.mavswarm(scenario_text=PLANE_AIRBORNE)
+@pytest.mark.mavswarm(scenario_text=PLANE_AIRBORNE, speed=4)
 def test_plane_do_orbit_circles_the_centre(mavswarm_fleet):
     """PX4 fixed wing DO_ORBIT (navigator: the loiter of an orbit command,
     FixedWingModeManager): radius 80 m around a point 150 m north, at
@@ -195,14 +207,10 @@ def test_plane_do_orbit_circles_the_centre(mavswarm_fleet):
         clat = HOME_LAT + 150.0 / M_PER_DEG_LAT
         res = g.command_result(sysid, mavlink.MAV_CMD_DO_ORBIT, (80.0, NAN, 0, NAN, clat, HOME_LON, HOME_AMSL + 60.0))
         assert res == ACCEPTED, f"DO_ORBIT: {res}"
-        time.sleep(40.0)
-        radii, angles = [], []
-        t_end = time.monotonic() + 15.0
-        while time.monotonic() < t_end:
-            n, e, d = pos(f, sysid)
-            radii.append(math.hypot(n - 150.0, e))
-            angles.append(math.atan2(e, n - 150.0))
-            time.sleep(0.2)
+        f.wait_sim(40.0)
+        pts = sample_sim(f, 15.0, 0.2, lambda: pos(f, sysid))
+        radii = [math.hypot(n - 150.0, e) for n, e, _ in pts]
+        angles = [math.atan2(e, n - 150.0) for n, e, _ in pts]
         assert all(abs(r - 80.0) < 10.0 for r in radii), f"radius {min(radii):.0f} .. {max(radii):.0f} m"
         swept = sum(abs(math.remainder(b - a, math.tau)) for a, b in zip(angles, angles[1:]))
         assert math.degrees(swept) > 45.0, f"swept {math.degrees(swept):.0f} deg in 15 s"
@@ -293,7 +301,7 @@ def test_rover_and_boat_steer_on_their_estimate(mavswarm_fleet):
 PLANE_LOITER = '[spawn]\nstart_alt_m = 80.0\n[[fleet]]\nparams = "plane"\n'
 
 
-@pytest.mark.mavswarm(scenario_text=PLANE_LOITER)
+@pytest.mark.mavswarm(scenario_text=PLANE_LOITER, speed=4)
 def test_a_plane_loiters_on_its_estimate(mavswarm_fleet):
     """A plane's loiter circles the point it believes it holds: with a GPS
     reading 20 m north, the circle flown in truth is centred 20 m south
@@ -301,20 +309,15 @@ def test_a_plane_loiters_on_its_estimate(mavswarm_fleet):
     vehicle_local_position)."""
     f = mavswarm_fleet
     sysid = f.vehicles[0].sysid
-    time.sleep(20.0)
+    f.wait_sim(20.0)
     f.control.inject_fault(sysid, "gps", "wrong")
-    time.sleep(25.0)
-    pts = []
-    t_end = time.monotonic() + 45.0
-    while time.monotonic() < t_end:
-        n, e, _ = pos(f, sysid)
-        pts.append((n, e))
-        time.sleep(0.25)
+    f.wait_sim(25.0)
+    pts = [(n, e) for n, e, _ in sample_sim(f, 45.0, 0.25, lambda: pos(f, sysid))]
     (cn, ce), r = circle_fit(pts)
     assert abs(cn + 20.0) < 4.0 and abs(ce) < 4.0, f"circle centred {cn:.1f} N {ce:.1f} E (radius {r:.0f} m)"
 
 
-@pytest.mark.mavswarm(scenario_text=PLANE_LOITER)
+@pytest.mark.mavswarm(scenario_text=PLANE_LOITER, speed=4)
 def test_a_plane_without_gps_circles_at_px4s_fixed_bank(mavswarm_fleet):
     """PX4's fixed-wing GPS failure (navigator/gpsfailure.cpp): without a
     position the plane circles at the fixed bank FW_GPSF_R (15 deg),
@@ -322,17 +325,13 @@ def test_a_plane_without_gps_circles_at_px4s_fixed_bank(mavswarm_fleet):
     find."""
     f = mavswarm_fleet
     sysid = f.vehicles[0].sysid
-    time.sleep(5.0)
+    f.wait_sim(5.0)
     f.control.inject_fault(sysid, "gps", "off")
-    time.sleep(15.0)
-    rolls, alts, yaws = [], [], []
-    t_end = time.monotonic() + 20.0
-    while time.monotonic() < t_end:
-        t = f.truth(sysid)
-        rolls.append(t["attitude_deg"][0])
-        yaws.append(math.radians(t["attitude_deg"][2]))
-        alts.append(-t["position_ned_m"][2])
-        time.sleep(0.25)
+    f.wait_sim(15.0)
+    truths = sample_sim(f, 20.0, 0.25, lambda: f.truth(sysid))
+    rolls = [t["attitude_deg"][0] for t in truths]
+    yaws = [math.radians(t["attitude_deg"][2]) for t in truths]
+    alts = [-t["position_ned_m"][2] for t in truths]
     assert all(abs(r - 15.0) < 3.0 for r in rolls), f"bank {min(rolls):.1f} .. {max(rolls):.1f} deg"
     assert max(alts) - min(alts) < 10.0 and min(alts) > 60.0, f"altitude {min(alts):.0f} .. {max(alts):.0f} m"
     turned = sum(math.remainder(b - a, math.tau) for a, b in zip(yaws, yaws[1:]))

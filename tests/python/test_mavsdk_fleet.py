@@ -217,7 +217,9 @@ PLANE_POINTS = [(300.0, 0.0), (700.0, 0.0), (700.0, 500.0), (150.0, 500.0)]
 
 def test_plane_mission_flies_to_completion():
     async def body():
-        with start_fleet(["--fleet", "plane:1"]) as fleet:
+        # At --speed 3: the mission is judged in simulated time (progress,
+        # position), and every wait below is an upper bound.
+        with start_fleet(["--fleet", "plane:1", "--speed", "3"]) as fleet:
             v = fleet.vehicles[0]
             assert v.type == "fixed_wing"
             async with mavsdk_gcs(v.mavsdk) as m:
