@@ -211,9 +211,7 @@ impl Endpoint {
                 if msg_id == HEARTBEAT_DATA::ID && heartbeat_now {
                     continue;
                 }
-                if let Some(m) = self.message_shared(agent, msg_id, &shared) {
-                    out.push((sel, m));
-                }
+                self.message_into(agent, msg_id, &shared, |m| out.push((sel, m)));
             }
         }
         self.sensor_streams(agent, out);

@@ -55,29 +55,35 @@ impl Endpoint {
     /// The message `msg_id` with the agent's current values, if this
     /// endpoint can produce it.
     pub fn message(&self, agent: &Agent, msg_id: u32) -> Option<MavMessage> {
-        self.message_shared(agent, msg_id, &TickShared::default())
+        let mut made = None;
+        self.message_into(agent, msg_id, &TickShared::default(), |m| made = Some(m));
+        made
     }
 
-    /// [`Endpoint::message`] with the values a tick's messages share.
-    pub(in crate::link::endpoint) fn message_shared(
+    /// [`Endpoint::message`] with the values a tick's messages share,
+    /// handed to `put` (the tick pushes it straight into its list: one
+    /// copy of the 280-byte message fewer than through an `Option`).
+    #[inline(always)]
+    pub(in crate::link::endpoint) fn message_into(
         &self,
         agent: &Agent,
         msg_id: u32,
         shared: &TickShared,
-    ) -> Option<MavMessage> {
+        put: impl FnOnce(MavMessage),
+    ) {
         if !flavor_sends(self.flavor, msg_id) {
-            return None;
+            return;
         }
         let t_ms = (agent.time_s() * 1000.0).round() as u32;
-        Some(match msg_id {
+        put(match msg_id {
             HEARTBEAT_DATA::ID => self.heartbeat(agent),
             SYS_STATUS_DATA::ID => sys_status(agent),
             ATTITUDE_DATA::ID => attitude(agent, shared.euler(agent), t_ms),
             ATTITUDE_QUATERNION_DATA::ID => attitude_quaternion(agent, t_ms),
-            LOCAL_POSITION_NED_DATA::ID if !agent.position_valid() => return None,
+            LOCAL_POSITION_NED_DATA::ID if !agent.position_valid() => return,
             LOCAL_POSITION_NED_DATA::ID => local_position_ned(agent, t_ms),
             // PX4 publishes no global position without one.
-            GLOBAL_POSITION_INT_DATA::ID if !agent.position_valid() => return None,
+            GLOBAL_POSITION_INT_DATA::ID if !agent.position_valid() => return,
             GLOBAL_POSITION_INT_DATA::ID => self.global_position_int(agent, shared, t_ms),
             GPS_RAW_INT_DATA::ID if agent.sensors_modelled() => self.gps_raw_int_modelled(agent),
             GPS_RAW_INT_DATA::ID => self.gps_raw_int(agent, shared),
@@ -95,14 +101,14 @@ impl Endpoint {
             MISSION_CURRENT_DATA::ID => MissionProtocol::mission_current(agent),
             RC_CHANNELS_DATA::ID => self.rc_channels(agent, t_ms),
             RC_CHANNELS_RAW_DATA::ID => self.rc_channels_raw(agent, t_ms),
-            GPS_GLOBAL_ORIGIN_DATA::ID if !agent.position_valid() => return None,
+            GPS_GLOBAL_ORIGIN_DATA::ID if !agent.position_valid() => return,
             GPS_GLOBAL_ORIGIN_DATA::ID => self.gps_global_origin(agent),
             EKF_STATUS_REPORT_DATA::ID => ekf_status_report(agent),
             ESTIMATOR_STATUS_DATA::ID => estimator_status(agent),
             SCALED_PRESSURE_DATA::ID => scaled_pressure(agent, t_ms),
             WIND_COV_DATA::ID => self.wind_cov(agent),
-            _ => return None,
-        })
+            _ => return,
+        });
     }
 
     /// VFR_HUD: air and ground speed, altitude MSL, climb, heading and
