@@ -61,8 +61,8 @@ impl Endpoint {
     }
 
     /// [`Endpoint::message`] with the values a tick's messages share,
-    /// handed to `put` (the tick pushes it straight into its list: one
-    /// copy of the 280-byte message fewer than through an `Option`).
+    /// handed to `put` (the tick pushes it into its list). Inlined into
+    /// the tick, this spares the `Option` the tick used to unwrap.
     #[inline(always)]
     pub(in crate::link::endpoint) fn message_into(
         &self,
