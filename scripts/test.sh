@@ -32,6 +32,12 @@ VENV=${MAVSWARM_VENV:-.venv}
 VENV3=${MAVSWARM_VENV3:-.venv-mavsdk3}
 make_venv "$VENV" tests/python/requirements.txt
 make_venv "$VENV3" tests/python/requirements-mavsdk3.txt
+# PyO3 (crates/mavswarm-py) takes its interpreter from PYO3_PYTHON, else from
+# PATH, and rebuilds when either changes: one interpreter for every cargo
+# step here, so that the wheel's own cargo build of the workspace (below,
+# with the venv first on PATH) finds everything built (30 s less).
+PYO3_PYTHON="$(cd "$VENV" && pwd)/bin/python"
+export PYO3_PYTHON
 
 # install_or_skip PKG WHAT: Debian's PKG (its command of the same name)
 # installed where we can (root with apt-get); elsewhere WHAT skips and says
@@ -103,7 +109,8 @@ MAVSWARM_WHEEL="$(ls "$WHEELS"/mavswarm-*.whl)"
 export MAVSWARM_WHEEL
 "$VENV/bin/python" -m pip install --quiet --no-deps --force-reinstall "$MAVSWARM_WHEEL"
 
-# Six workers: the tests wait on simulated flights far more than they
+# Six workers (the fifteen slowest tests are listed at the end): the
+# tests wait on simulated flights far more than they
 # compute (the suite keeps about 0.9 of two cores busy with six). Every
 # fleet takes ports the OS picks; the tests of one file run on one worker,
 # one after another, so a file's module fixtures (one browser, one fleet)
@@ -112,7 +119,7 @@ export MAVSWARM_WHEEL
 # marked and skipped.
 phase "pytest (six workers; long scale runs are marked and skipped)"
 MAVSWARM_BIN="$PWD/target/release/mavswarm" "$VENV/bin/python" -m pytest tests/python \
-    --ignore tests/python/mavsdk3 -m "not scale" -n 6 --dist loadfile "$@"
+    --ignore tests/python/mavsdk3 -m "not scale" -n 6 --dist loadfile --durations=15 "$@"
 
 # The MAVSDK 3.x tests in their own venv, eight workers for their eight
 # flights. Every test there has its own ports and gRPC port, so they
