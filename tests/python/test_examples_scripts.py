@@ -76,7 +76,10 @@ def test_monte_carlo_sweep_and_plot(tmp_path):
 
 def test_world_only_rust_example():
     exe = ROOT / "target" / "release" / "examples" / "world_only"
-    if not exe.exists():  # cargo test --release --all-targets builds it
+    # cargo test builds the examples as tests only: the binary is built
+    # here on first use (about 100 s on two cores, overlapping the other
+    # workers' flights, which is cheaper for the suite than a build step).
+    if not exe.exists():
         subprocess.run(["cargo", "build", "--release", "--example", "world_only"], cwd=ROOT, check=True)
     out = subprocess.run([str(exe), "40"], capture_output=True, text=True, timeout=60, check=True).stdout
     rows = list(csv.DictReader(out.splitlines()))
