@@ -77,10 +77,12 @@ def test_monte_carlo_sweep_and_plot(tmp_path):
 def test_world_only_rust_example():
     exe = ROOT / "target" / "release" / "examples" / "world_only"
     # cargo test builds the examples as tests only: the binary is built
-    # here on first use (about 100 s on two cores, overlapping the other
-    # workers' flights, which is cheaper for the suite than a build step).
+    # here on first use. --workspace resolves the features the test
+    # command's builds use, so only the example compiles (2 s); without it
+    # the root package's own feature set rebuilt nalgebra, rand, the core
+    # and the library (about 130 s of the suite).
     if not exe.exists():
-        subprocess.run(["cargo", "build", "--release", "--example", "world_only"], cwd=ROOT, check=True)
+        subprocess.run(["cargo", "build", "--release", "--workspace", "--example", "world_only"], cwd=ROOT, check=True)
     out = subprocess.run([str(exe), "40"], capture_output=True, text=True, timeout=60, check=True).stdout
     rows = list(csv.DictReader(out.splitlines()))
     at = {(float(r["t_s"]), int(r["vehicle"])): r for r in rows}

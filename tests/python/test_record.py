@@ -23,7 +23,10 @@ def test_pymavlink_reads_a_recorded_tlog():
     profile = [] if "/debug/" in binary() else ["--release"]
     env = dict(os.environ, MAVSWARM_PYTHON=sys.executable)
     r = subprocess.run(
-        ["cargo", "test", *profile, "--test", "protocol", "--", "--exact", "record::writers::pymavlink_reads_the_tlog"],
+        # --workspace: the features of the test command's cargo test, so
+        # the test binary it built is reused, not rebuilt.
+        ["cargo", "test", *profile, "--workspace", "--test", "protocol", "--", "--exact",
+         "record::writers::pymavlink_reads_the_tlog"],
         cwd=ROOT,
         env=env,
         capture_output=True,
