@@ -168,6 +168,15 @@ pub fn frame_crc(bytes: &[u8], extra_crc: u8) -> u16 {
     d.finalize()
 }
 
+/// Writes the checksum of the unsigned MAVLink 2 frame `frame` (start
+/// byte to checksum, of a message whose CRC_EXTRA is `extra_crc`) into its
+/// last two bytes, after its header or payload changed.
+pub fn reseal(frame: &mut [u8], extra_crc: u8) {
+    let end = frame.len() - 2;
+    let crc = frame_crc(&frame[1..end], extra_crc);
+    frame[end..].copy_from_slice(&crc.to_le_bytes());
+}
+
 /// A MAVLink 2 COMMAND_ACK frame for a command ID the dialect's enum cannot
 /// hold (built by hand: same bytes the typed encoder would write).
 pub fn encode_raw_command_ack(
@@ -250,8 +259,10 @@ pub fn append_v2(buf: &mut Vec<u8>, header: MavHeader, msg: &MavMessage) {
         id_le[1],
         id_le[2],
     ]);
-    let crc = frame_crc(&frame[1..PAYLOAD_AT + len], MavMessage::extra_crc(id));
-    frame[PAYLOAD_AT + len..PAYLOAD_AT + len + CHECKSUM_LEN].copy_from_slice(&crc.to_le_bytes());
+    reseal(
+        &mut frame[..PAYLOAD_AT + len + CHECKSUM_LEN],
+        MavMessage::extra_crc(id),
+    );
     buf.truncate(start + PAYLOAD_AT + len + CHECKSUM_LEN);
 }
 

@@ -334,9 +334,7 @@ impl VehicleSigning {
             return;
         }
         frame[2] |= IFLAG_SIGNED;
-        let end = frame.len() - 2;
-        let crc = crate::link::codec::frame_crc(&frame[1..end], extra_crc);
-        frame[end..].copy_from_slice(&crc.to_le_bytes());
+        crate::link::codec::reseal(frame, extra_crc);
         let mut bytes = [0u8; mavlink::consts::MAX_FRAME_SIZE];
         bytes[..frame.len()].copy_from_slice(frame);
         let mut raw = MAVLinkV2MessageRaw::from_bytes_unparsed(bytes);

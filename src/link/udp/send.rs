@@ -8,7 +8,7 @@ use std::sync::atomic::Ordering;
 use mavlink::{Message, MessageData};
 
 use super::{MAX_BATCH, MAX_DATAGRAM, MAX_PEERS, UdpLink, try_send_to};
-use crate::link::codec::{encode_raw_command_ack, frame_crc};
+use crate::link::codec::{encode_raw_command_ack, reseal};
 use crate::link::dialect::{COMMAND_ACK_DATA, MavMessage};
 use crate::link::ids::{ComponentId, SystemId};
 use crate::link::impair::{MAX_DELAYED, Verdict};
@@ -66,9 +66,7 @@ impl UdpLink {
         second.out.extend_from_slice(frame);
         let copy = &mut second.out[start..];
         copy[4] = second.sequence;
-        let end = copy.len() - 2;
-        let crc = frame_crc(&copy[1..end], MavMessage::extra_crc(msg.message_id()));
-        copy[end..].copy_from_slice(&crc.to_le_bytes());
+        reseal(copy, MavMessage::extra_crc(msg.message_id()));
         second.sequence = second.sequence.wrapping_add(1);
         second.queued(start);
     }
