@@ -97,7 +97,7 @@ impl<const N: usize> F<N> {
 
     /// `if mask { a } else { b }`, lane by lane.
     #[inline(always)]
-    fn select(mask: [bool; N], a: Self, b: Self) -> Self {
+    pub(crate) fn select(mask: [bool; N], a: Self, b: Self) -> Self {
         let mut r = b;
         for ((r, a), m) in r.0.iter_mut().zip(a.0).zip(mask) {
             if m {
@@ -177,7 +177,7 @@ pub struct LaneAirframe {
     rotors: [[Real; 3]; MAX_ROTORS],
     rotor_count: usize,
     /// The same number for airframes equal bit for bit, and for no other
-    /// ([`intern`]); 0 when not interned. A lane that holds the airframe of
+    /// ([`intern_airframe`]); 0 when not interned. A lane that holds the airframe of
     /// an id already is not loaded again.
     id: u32,
 }
@@ -186,34 +186,40 @@ pub struct LaneAirframe {
 /// (loaded into their lane at every step, as before ids).
 const MAX_INTERNED: usize = 1024;
 
-/// The number of the airframe `consts`, `rotors`, `rotor_count` among
-/// those seen so far in the process (from 1, equal bit for bit: the same
-/// number), or 0 once [`MAX_INTERNED`] are known. Called only when an
-/// airframe is built (at a vehicle's first step or a change of its params
-/// or step length), never per tick; the numbers only let a lane skip
+/// The number of `bits` among those `seen` so far in the process (from 1,
+/// equal bit for bit: the same number), or 0 once [`MAX_INTERNED`] are
+/// known. Called only when a block's constants are built (an airframe at a
+/// vehicle's first step or a change of its params or step length, a
+/// controller's gains), never per tick; the numbers only let a lane skip
 /// loading what it holds, so their order changes no result.
-fn intern(consts: &[Real; CONSTS], rotors: &[[Real; 3]; MAX_ROTORS], rotor_count: usize) -> u32 {
-    type Key = (Vec<u64>, usize);
-    static SEEN: std::sync::Mutex<Vec<Key>> = std::sync::Mutex::new(Vec::new());
-    let bits: Vec<u64> = consts
-        .iter()
-        .chain(rotors.iter().flatten())
-        .map(|v| v.to_bits())
-        .collect();
-    let Ok(mut seen) = SEEN.lock() else {
+pub(crate) fn intern(seen: &std::sync::Mutex<Vec<Vec<u64>>>, bits: Vec<u64>) -> u32 {
+    let Ok(mut seen) = seen.lock() else {
         return 0;
     };
-    if let Some(i) = seen
-        .iter()
-        .position(|(b, n)| *b == bits && *n == rotor_count)
-    {
+    if let Some(i) = seen.iter().position(|b| *b == bits) {
         return i as u32 + 1;
     }
     if seen.len() >= MAX_INTERNED {
         return 0;
     }
-    seen.push((bits, rotor_count));
+    seen.push(bits);
     seen.len() as u32
+}
+
+/// [`intern`] of an airframe's lane form.
+fn intern_airframe(
+    consts: &[Real; CONSTS],
+    rotors: &[[Real; 3]; MAX_ROTORS],
+    rotor_count: usize,
+) -> u32 {
+    static SEEN: std::sync::Mutex<Vec<Vec<u64>>> = std::sync::Mutex::new(Vec::new());
+    let bits = consts
+        .iter()
+        .chain(rotors.iter().flatten())
+        .map(|v| v.to_bits())
+        .chain([rotor_count as u64])
+        .collect();
+    intern(&SEEN, bits)
 }
 
 impl LaneAirframe {
@@ -246,7 +252,7 @@ impl LaneAirframe {
         }
         let rotor_count = model.rotor_count();
         Some(Self {
-            id: intern(&consts, &rotors, rotor_count),
+            id: intern_airframe(&consts, &rotors, rotor_count),
             consts,
             rotors,
             rotor_count,

@@ -18,9 +18,8 @@ use crate::env::atmosphere::Atmosphere;
 use crate::env::geodesy::{GeoPoint, LocalFrame};
 use crate::env::wind::{Gusts, WindConfig};
 use crate::math::Real;
-use crate::model::lanes::{LANES, MultirotorLanes};
 use crate::vehicle::Agent;
-use step::{AirStep, CHUNK, physics_in_lanes, step_chunk};
+use step::{AirStep, CHUNK, Lanes, physics_in_lanes, step_chunk};
 
 /// Fleets at least this large are stepped in parallel (results are identical
 /// to serial stepping: agents do not share state within a tick).
@@ -55,8 +54,9 @@ pub struct World {
     /// The sensors' random stream of each agent (apart from the wind's, so
     /// sensor noise leaves the gusts unchanged).
     sensor_rngs: Vec<ChaCha8Rng>,
-    /// Scratch space of serial lane stepping (holds nothing between ticks).
-    lanes: Box<MultirotorLanes<LANES>>,
+    /// Scratch space of serial lane stepping (what it keeps between ticks
+    /// changes no result).
+    lanes: Box<Lanes>,
     /// The ground, water and obstacles (shared by the world's clones).
     env: Arc<Environment>,
     /// Contact state between ticks.
@@ -354,7 +354,7 @@ impl World {
                 .par_chunks_mut(CHUNK)
                 .zip(others.par_chunks_mut(CHUNK))
                 .zip(self.gusts.par_chunks_mut(CHUNK))
-                .for_each_init(MultirotorLanes::default, |lanes, ((a, o), g)| {
+                .for_each_init(Lanes::default, |lanes, ((a, o), g)| {
                     step_chunk(a, o, g, air, tick, lanes, &after);
                 });
         } else {

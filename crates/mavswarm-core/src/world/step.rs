@@ -1,6 +1,7 @@
 //! One tick of a world's agents: the air each meets, their autopilots,
 //! their multirotors' physics in lanes, the rest of their steps.
 
+use crate::control::multirotor::{InnerBlock, InnerLanes};
 use crate::env::atmosphere::Atmosphere;
 use crate::env::geodesy::LocalFrame;
 use crate::env::wind::{Gusts, WindConfig};
@@ -17,6 +18,15 @@ const AIR_ALT_STEP_M: Real = 0.5;
 /// are the same with any number of threads (and a lane's result does not
 /// depend on its block), so parallel stepping equals serial stepping.
 pub(super) const CHUNK: usize = 16;
+
+/// The lanes a run of chunks steps in, kept between chunks (and, stepping
+/// serially, between ticks) as scratch space that changes no result: the
+/// physics' and the inner loops' of the multirotor autopilot.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Lanes {
+    physics: MultirotorLanes<LANES>,
+    inner: InnerLanes,
+}
 
 /// What a tick sets before an agent moves: the wind of its own random
 /// stream and, once it climbed or sank by [`AIR_ALT_STEP_M`], its air.
@@ -104,7 +114,7 @@ pub(super) fn step_chunk<T>(
     gusts: &mut [Gusts],
     air: AirStep<'_>,
     tick: u64,
-    lanes: &mut MultirotorLanes<LANES>,
+    lanes: &mut Lanes,
     after: &impl Fn(&mut Agent, &mut T),
 ) {
     let dt_s = air.dt_s;
@@ -122,11 +132,8 @@ pub(super) fn step_chunk<T>(
 /// The physics of every moving multirotor among `agents`, [`LANES`] at a
 /// time in `lanes` (in the order given; a lane's result does not depend on
 /// its block or its neighbours), the rest on the scalar path.
-pub(super) fn physics_in_lanes<'a>(
-    agents: impl Iterator<Item = &'a mut Agent>,
-    lanes: &mut MultirotorLanes<LANES>,
-) {
-    lanes.clear();
+pub(super) fn physics_in_lanes<'a>(agents: impl Iterator<Item = &'a mut Agent>, lanes: &mut Lanes) {
+    lanes.physics.clear();
     let mut block: [Option<&mut MultirotorBody>; LANES] = Default::default();
     let mut filled = 0;
     for a in agents {
@@ -136,7 +143,7 @@ pub(super) fn physics_in_lanes<'a>(
         if b.parked() {
             continue;
         }
-        if b.push_physics(lanes).is_some() {
+        if b.push_physics(&mut lanes.physics).is_some() {
             block[filled] = Some(b);
             filled += 1;
             if filled == LANES {
@@ -150,9 +157,25 @@ pub(super) fn physics_in_lanes<'a>(
     step_lanes(lanes, &mut block[..filled]);
 }
 
+/// The inner-loop ticks due among `bodies` (before their physics), in
+/// lanes by kind of airframe, the rest on the scalar path.
+fn inner_in_lanes(bodies: &mut [Option<&mut MultirotorBody>], lanes: &mut InnerLanes) {
+    let mut small = InnerBlock::new(true);
+    let mut large = InnerBlock::new(false);
+    for b in bodies.iter_mut().flatten() {
+        match b.take_inner() {
+            Some((true, job)) => small.push(job),
+            Some((false, job)) => large.push(job),
+            None => {}
+        }
+    }
+    small.run(lanes);
+    large.run(lanes);
+}
+
 /// Steps the lanes in use (lane `i` holds the physics of `bodies[i]`) and
 /// hands each its result back, then empties them.
-fn step_lanes(lanes: &mut MultirotorLanes<LANES>, bodies: &mut [Option<&mut MultirotorBody>]) {
+fn step_lanes(lanes: &mut Lanes, bodies: &mut [Option<&mut MultirotorBody>]) {
     match bodies {
         [] => return,
         [b] => {
@@ -160,15 +183,18 @@ fn step_lanes(lanes: &mut MultirotorLanes<LANES>, bodies: &mut [Option<&mut Mult
             if let Some(b) = b.take() {
                 b.step_physics();
             }
-            lanes.clear();
+            lanes.physics.clear();
             return;
         }
-        _ => lanes.step(),
+        _ => {
+            inner_in_lanes(bodies, &mut lanes.inner);
+            lanes.physics.step();
+        }
     }
     for (lane, b) in bodies.iter_mut().enumerate() {
         if let Some(b) = b.take() {
-            b.take_physics(lanes, lane);
+            b.take_physics(&lanes.physics, lane);
         }
     }
-    lanes.clear();
+    lanes.physics.clear();
 }

@@ -15,11 +15,13 @@ use crate::model::lanes::F;
 use crate::model::multirotor::{MAX_ROTORS, MultirotorModel, RotorCommand};
 
 mod attitude;
+mod lanes;
 mod position;
 mod rate_mix;
 #[cfg(test)]
 mod tests;
 
+pub(crate) use lanes::{InnerBlock, InnerJob, InnerLanes};
 use rate_mix::RatePids;
 
 /// Gains and limits of the multirotor autopilot (the `[control]` table of a
@@ -196,6 +198,9 @@ pub struct MultirotorController {
     yaw_sp_cos_sin: (Real, Real, Real),
     /// `tan(tilt_max)`.
     tan_tilt_max: Real,
+    /// The number of the inner loops' constants (`refresh_lane_id`), by
+    /// which the lanes see that they hold them already.
+    lane_id: u32,
 }
 
 impl MultirotorController {
@@ -235,6 +240,7 @@ impl MultirotorController {
             att_sp: UnitQuaternion::identity(),
             att_sp_down_dir: quat::direction(&Vector3::z()),
             throttle: 0.0,
+            lane_id: 0,
         };
         c.set_gains(gains);
         c
@@ -250,6 +256,7 @@ impl MultirotorController {
                 model.torque_coeff,
                 failed,
             );
+            self.refresh_lane_id();
         }
     }
 
@@ -301,6 +308,7 @@ impl MultirotorController {
             pid.gains = gains;
         }
         self.rate_pids.set_gains([rp, rp, yaw]);
+        self.refresh_lane_id();
     }
 
     /// Takes the integrators and held yaw of `other` (after a rebuild with
@@ -345,13 +353,20 @@ impl MultirotorController {
     /// and velocity loops every `rate_hz / pos_rate_hz` ticks (and at the
     /// first tick after [`MultirotorController::reset`]).
     pub fn update(&mut self, s: &RigidBodyState, target: &McTarget, dt_s: Real) -> RotorCommand {
+        self.update_outer(s, target, dt_s);
+        self.update_inner(s, dt_s)
+    }
+
+    /// The first part of [`MultirotorController::update`]: the position and
+    /// velocity loops when they are due. [`MultirotorController::update_inner`]
+    /// (or the lanes of several controllers) completes the tick.
+    pub fn update_outer(&mut self, s: &RigidBodyState, target: &McTarget, dt_s: Real) {
         if self.outer_due() {
             let att = UnitQuaternion::new_unchecked(s.quat);
             let every = self.outer_every;
             self.outer(s, &att, target, Real::from(every) * dt_s);
             self.outer_countdown = every;
         }
-        self.update_inner(s, dt_s)
     }
 
     /// True when the next [`MultirotorController::update`] runs the

@@ -82,14 +82,14 @@ impl MultirotorController {
 /// they hold a last measurement.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(super) struct RatePids {
-    kp: [Real; 4],
-    ki: [Real; 4],
-    kd: [Real; 4],
-    i_limit: [Real; 4],
-    out_limit: [Real; 4],
+    pub(super) kp: [Real; 4],
+    pub(super) ki: [Real; 4],
+    pub(super) kd: [Real; 4],
+    pub(super) i_limit: [Real; 4],
+    pub(super) out_limit: [Real; 4],
     pub(super) integral: [Real; 4],
-    last_meas: [Real; 4],
-    has_last: bool,
+    pub(super) last_meas: [Real; 4],
+    pub(super) has_last: bool,
 }
 
 impl RatePids {
@@ -151,12 +151,12 @@ impl RatePids {
 }
 
 /// The rotor limits of the mixer and the thrust-to-speed conversion.
-struct MixLimits {
-    t_min: Real,
-    t_max: Real,
-    k_t_inv: Real,
-    speed_min: Real,
-    speed_max: Real,
+pub(super) struct MixLimits {
+    pub(super) t_min: Real,
+    pub(super) t_max: Real,
+    pub(super) k_t_inv: Real,
+    pub(super) speed_min: Real,
+    pub(super) speed_max: Real,
 }
 
 /// Rates → moments → mixer → rotor speeds of a principal-axis airframe
@@ -206,7 +206,12 @@ fn rate_mix<const R: usize>(
 /// [`Mixer::mix`] out of line (the rare case of [`rate_mix`]).
 #[cold]
 #[inline(never)]
-fn saturated_mix(mixer: &Mixer, thrust_n: Real, m: &Vector3, k: &MixLimits) -> [Real; MAX_ROTORS] {
+pub(super) fn saturated_mix(
+    mixer: &Mixer,
+    thrust_n: Real,
+    m: &Vector3,
+    k: &MixLimits,
+) -> [Real; MAX_ROTORS] {
     mixer.mix(
         &Wrench {
             thrust_n,

@@ -178,3 +178,164 @@ fn holding_still_the_attitude_error_is_the_weighted_yaw_rotation() {
     }
     assert!(identity > 300, "the aligned branch ran {identity} times");
 }
+
+/// One lane of [`the_inner_loops_in_lanes_equal_the_scalar_path_bit_for_bit`]'s
+/// block `case`, lane `k`: a controller of `m` and the state it flies.
+fn lane_case(
+    m: &MultirotorModel,
+    r: &mut impl FnMut() -> Real,
+    case: usize,
+    k: usize,
+) -> (MultirotorController, RigidBodyState) {
+    let mut g = McGains::default();
+    match (case + k) % 4 {
+        1 => g.att_yaw_p = 7.0,
+        2 => g.rate_rp_d = 0.0,
+        3 => g.att_rp_p = 4.0,
+        _ => {}
+    }
+    let mut c = MultirotorController::new(m, g);
+    let att = UnitQuaternion::from_euler_angles(r() * 2.0, r() * 2.0, r() * 7.0);
+    // Every fourth block takes one kind of setpoint in every lane (the
+    // kernel skips a product no lane needs).
+    let kind = if case.is_multiple_of(4) {
+        case / 4
+    } else {
+        case / 3 + k
+    };
+    let sp = match kind % 5 {
+        0 => att,
+        1 => {
+            let dpsi = [1e-9, -3e-4, 0.05, 2.5][case % 4];
+            att * UnitQuaternion::from_euler_angles(0.0, 0.0, dpsi)
+        }
+        2 => att * UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, r()),
+        _ => UnitQuaternion::from_euler_angles(r(), r(), r() * 7.0),
+    };
+    c.set_att_sp(sp);
+    let hover = c.mass_kg * c.gravity;
+    let scale = [0.02, 0.5, 1.0, 4.0][(case + k) % 4];
+    c.thrust_ned_n = Vector3::new(r(), r(), -1.0 - r()) * hover * scale;
+    c.yaw_ff_radps = match case % 3 {
+        0 => 0.0,
+        1 => r() * 3.0,
+        _ if k.is_multiple_of(2) => 0.0,
+        _ => r() * 3.0,
+    };
+    let s = RigidBodyState {
+        quat: *att.quaternion(),
+        rates_frd_radps: Vector3::new(r(), r(), r()) * scale * 3.0,
+        ..RigidBodyState::default()
+    };
+    // Integrators running (or fresh: no last measurement).
+    if !case.is_multiple_of(5) {
+        let mut before = s;
+        before.rates_frd_radps *= 0.9;
+        c.update_inner(&before, 0.004);
+    }
+    (c, s)
+}
+
+/// What a lane of the kernel must equal bit for bit: the command, the rate
+/// integrators and last measurements, the throttle and the countdown.
+fn lane_bits(c: &MultirotorController, cmd: &RotorCommand) -> impl PartialEq + std::fmt::Debug {
+    let p = &c.rate_pids;
+    (
+        cmd.0.map(Real::to_bits),
+        p.integral.map(Real::to_bits),
+        p.last_meas.map(Real::to_bits),
+        p.has_last,
+        c.throttle.to_bits(),
+        c.outer_countdown,
+    )
+}
+
+#[test]
+fn the_inner_loops_in_lanes_equal_the_scalar_path_bit_for_bit() {
+    // Blocks of two to four controllers, quads and hexas with gains that
+    // weight the heading or not and a rate D or none, against their own
+    // scalar update_inner: setpoints equal to the attitude, a heading
+    // away (tiny to large), opposite thrust axes and anything else, with
+    // and without a yaw-rate feed-forward, gentle to saturating thrust,
+    // integrators fresh or running. Every command, integrator, throttle
+    // and countdown as the scalar path's.
+    let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut r = move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as Real / (1u64 << 53) as Real - 0.5
+    };
+    let (mut tilted, mut asin, mut opposite, mut saturated) = (0, 0, 0, 0);
+    let mut aligned_blocks = 0;
+    // Kept across blocks, as the world keeps it: lanes that hold a
+    // controller's constants already are not loaded again.
+    let mut lanes = InnerLanes::default();
+    for (name, small) in [("quad", true), ("hexa", false)] {
+        let m = model(name);
+        for case in 0..3000 {
+            let count = 2 + case % 3;
+            let (mut ctrls, states): (Vec<_>, Vec<_>) =
+                (0..count).map(|k| lane_case(&m, &mut r, case, k)).unzip();
+            let between = |k: usize| {
+                quat::rotation_onto(&down_axis_ned(&states[k].quat), ctrls[k].att_sp_down_dir)
+            };
+            let kinds: Vec<_> = (0..count).map(between).collect();
+            tilted += kinds
+                .iter()
+                .filter(|b| matches!(b, quat::Between::Rotation(_)))
+                .count();
+            opposite += kinds
+                .iter()
+                .filter(|b| **b == quat::Between::Opposite)
+                .count();
+            if kinds.iter().all(|b| *b == quat::Between::Identity) {
+                aligned_blocks += 1;
+            }
+            let dt = [0.004, 0.02, 0.0][case % 7 / 3];
+            let mut scalar = ctrls.clone();
+            let want: Vec<RotorCommand> = scalar
+                .iter_mut()
+                .zip(&states)
+                .map(|(c, s)| c.update_inner(s, dt))
+                .collect();
+            let mut got = vec![RotorCommand::default(); count];
+            let mut block = InnerBlock::new(small);
+            for ((c, s), cmd) in ctrls.iter_mut().zip(&states).zip(got.iter_mut()) {
+                assert_eq!(c.inner_lane_class(), Some(small));
+                block.push(InnerJob {
+                    ctrl: c,
+                    state: s,
+                    dt_s: dt,
+                    cmd,
+                });
+            }
+            block.run(&mut lanes);
+            for k in 0..count {
+                let theirs = &scalar[k];
+                assert_eq!(
+                    lane_bits(&ctrls[k], &got[k]),
+                    lane_bits(theirs, &want[k]),
+                    "{name} case {case} lane {k}"
+                );
+                let q =
+                    theirs.attitude_error(&states[k].attitude(), &down_axis_ned(&states[k].quat));
+                if q.k.abs() >= 1.0 / 67_108_864.0 && theirs.yaw_w < 1.0 {
+                    asin += 1;
+                }
+                if want[k].0[..theirs.n]
+                    .iter()
+                    .any(|&v| v == theirs.speed_max || v == theirs.speed_min)
+                {
+                    saturated += 1;
+                }
+            }
+        }
+    }
+    assert!(tilted > 1000 && asin > 1000, "tilted {tilted}, asin {asin}");
+    assert!(
+        opposite > 100 && saturated > 1000,
+        "opposite {opposite}, saturated {saturated}"
+    );
+    assert!(aligned_blocks > 100, "aligned blocks {aligned_blocks}");
+}

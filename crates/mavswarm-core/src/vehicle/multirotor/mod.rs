@@ -2,7 +2,7 @@
 //! turns the flight mode into an autopilot target.
 
 use crate::control::guidance::orbit_point;
-use crate::control::multirotor::{McTarget, MultirotorController};
+use crate::control::multirotor::{InnerJob, McTarget, MultirotorController};
 use crate::env::atmosphere::AirState;
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::model::lanes::{LaneAirframe, MultirotorLanes};
@@ -65,6 +65,12 @@ pub struct MultirotorBody {
     /// stopped, so neither the autopilot nor the physics run (the ground
     /// holds it, wind or not): a parked vehicle costs only its telemetry.
     parked: bool,
+    /// The controller period of an inner-loop tick (attitude and rate
+    /// loops, mixer) due this step and not yet run: it runs before the
+    /// physics, in the world's lanes with other vehicles'
+    /// ([`MultirotorBody::take_inner`]) or alone
+    /// ([`MultirotorBody::step_physics`]), into `held_cmd`.
+    inner_due: Option<Real>,
 }
 
 /// Rotor speeds below this count as stopped for parking, rad/s (a rotor
@@ -124,6 +130,7 @@ impl MultirotorBody {
             contact: false,
             near_ground_s: 0.0,
             parked: false,
+            inner_due: None,
             model,
         }
     }
@@ -194,18 +201,23 @@ impl MultirotorBody {
             }
         }
         if every == 1 || tick.is_multiple_of(every) {
-            self.held_cmd = self.control_tick(core, every as Real * dt_s);
+            let period_s = every as Real * dt_s;
+            match self.control_tick(core, period_s) {
+                Some(cmd) => self.held_cmd = cmd,
+                None => self.inner_due = Some(period_s),
+            }
         }
         self.ground_down_m = self.ground_down(core);
     }
 
     /// One tick of the autopilot over `period_s`: the rotor command it
-    /// holds until the next. An attitude target (guided's
+    /// holds until the next, or `None` when only the inner loops are left
+    /// to run (see `inner_due`). An attitude target (guided's
     /// SET_ATTITUDE_TARGET, the sticks in manual and stabilized) when one
     /// applies, else the position loops towards the mode's target; idle or
     /// stopped on the ground and disarmed.
     #[inline(always)]
-    fn control_tick(&mut self, core: &mut Core, period_s: Real) -> RotorCommand {
+    fn control_tick(&mut self, core: &mut Core, period_s: Real) -> Option<RotorCommand> {
         let attitude_target = match core.mode {
             FlightMode::Guided => core.nav.attitude_target,
             FlightMode::Manual | FlightMode::Stabilized => {
@@ -217,28 +229,31 @@ impl MultirotorBody {
             // Attitude control (SET_ATTITUDE_TARGET): lifts off once the
             // commanded thrust carries the weight.
             let weight = self.model.body.mass_kg * self.model.body.gravity_mps2;
-            if core.landed && self.ctrl.thrust_of_fraction(t.thrust) <= weight {
-                self.ctrl.reset();
-                self.ctrl.throttle = 0.0;
-                self.ctrl.idle()
-            } else {
-                self.ctrl.update_attitude(&self.state.body, &t, period_s)
-            }
+            Some(
+                if core.landed && self.ctrl.thrust_of_fraction(t.thrust) <= weight {
+                    self.ctrl.reset();
+                    self.ctrl.throttle = 0.0;
+                    self.ctrl.idle()
+                } else {
+                    self.ctrl.update_attitude(&self.state.body, &t, period_s)
+                },
+            )
         } else if core.armed && !core.landed && !self.ctrl.outer_due() {
             // Between runs of the position loops no target is needed.
-            self.ctrl.update_inner(&self.state.body, period_s)
+            None
         } else if core.armed {
             self.position_control(core, period_s)
         } else {
             self.ctrl.reset();
-            RotorCommand::default()
+            Some(RotorCommand::default())
         }
     }
 
     /// The position loops towards the mode's target (vertical only and
     /// level without a position), with the land detector: idle once on
-    /// the ground and not asked up.
-    fn position_control(&mut self, core: &mut Core, period_s: Real) -> RotorCommand {
+    /// the ground and not asked up; `None` when the inner loops are left
+    /// to run.
+    fn position_control(&mut self, core: &mut Core, period_s: Real) -> Option<RotorCommand> {
         let mut target = self.target(core);
         if !core.position_valid {
             // No position: vertical control only, level.
@@ -270,15 +285,17 @@ impl MultirotorBody {
         if ((core.landed || touchdown) && !wants_up) || held_down {
             self.ctrl.reset();
             self.ctrl.throttle = 0.0;
-            self.ctrl.idle()
+            return Some(self.ctrl.idle());
         } else if core.nav_error_ned_m == Vector3::zeros() {
-            self.ctrl.update(&self.state.body, &target, period_s)
+            self.ctrl.update_outer(&self.state.body, &target, period_s);
         } else {
-            // The position loops fly on the estimate.
+            // The position loops fly on the estimate (the inner loops read
+            // only the attitude and rates, which it shares).
             let mut believed = self.state.body;
             believed.pos_ned_m += core.nav_error_ned_m;
-            self.ctrl.update(&believed, &target, period_s)
+            self.ctrl.update_outer(&believed, &target, period_s);
         }
+        None
     }
 
     /// True when this tick parks the vehicle (see `parked`): disarmed,
@@ -310,6 +327,9 @@ impl MultirotorBody {
     /// The physics of the step, alone (the world steps fleets in lanes:
     /// [`MultirotorBody::push_physics`]).
     pub(crate) fn step_physics(&mut self) {
+        if let Some(period_s) = self.inner_due.take() {
+            self.held_cmd = self.ctrl.update_inner(&self.state.body, period_s);
+        }
         if self.parked {
             return;
         }
@@ -331,6 +351,25 @@ impl MultirotorBody {
     ) -> Option<usize> {
         let airframe = self.lane_airframe.as_ref()?;
         Some(lanes.push(airframe, &self.state, &self.applied_cmd, &self.env))
+    }
+
+    /// The inner-loop tick due this step (see `inner_due`) as a job for the
+    /// world's lanes, or `None` when none is due or it cannot run in lanes
+    /// (then it runs here, on the scalar path), with its lane class
+    /// (`MultirotorController::inner_lane_class`). Call before the physics.
+    pub(crate) fn take_inner(&mut self) -> Option<(bool, InnerJob<'_>)> {
+        let period_s = self.inner_due.take()?;
+        let Some(small) = self.ctrl.inner_lane_class() else {
+            self.held_cmd = self.ctrl.update_inner(&self.state.body, period_s);
+            return None;
+        };
+        let job = InnerJob {
+            ctrl: &mut self.ctrl,
+            state: &self.state.body,
+            dt_s: period_s,
+            cmd: &mut self.held_cmd,
+        };
+        Some((small, job))
     }
 
     /// Takes the stepped state of lane `lane` back, then the ground contact.
