@@ -97,7 +97,7 @@ impl<const N: usize> F<N> {
 
     /// `if mask { a } else { b }`, lane by lane.
     #[inline(always)]
-    pub(crate) fn select(mask: [bool; N], a: Self, b: Self) -> Self {
+    fn select(mask: [bool; N], a: Self, b: Self) -> Self {
         let mut r = b;
         for ((r, a), m) in r.0.iter_mut().zip(a.0).zip(mask) {
             if m {

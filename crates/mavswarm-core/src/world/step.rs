@@ -1,5 +1,6 @@
 //! One tick of a world's agents: the air each meets, their autopilots,
-//! their multirotors' physics in lanes, the rest of their steps.
+//! their multirotors' inner loops and physics in lanes, the rest of their
+//! steps.
 
 use crate::control::multirotor::{InnerBlock, InnerLanes};
 use crate::env::atmosphere::Atmosphere;
@@ -14,7 +15,8 @@ use crate::vehicle::multirotor::MultirotorBody;
 const AIR_ALT_STEP_M: Real = 0.5;
 
 /// Agents stepped together: their autopilots, then their multirotors'
-/// physics in lanes of [`LANES`], then the rest of their steps. The chunks
+/// inner loops and physics in lanes of [`LANES`], then the rest of their
+/// steps. The chunks
 /// are the same with any number of threads (and a lane's result does not
 /// depend on its block), so parallel stepping equals serial stepping.
 pub(super) const CHUNK: usize = 16;
@@ -129,9 +131,10 @@ pub(super) fn step_chunk<T>(
     }
 }
 
-/// The physics of every moving multirotor among `agents`, [`LANES`] at a
-/// time in `lanes` (in the order given; a lane's result does not depend on
-/// its block or its neighbours), the rest on the scalar path.
+/// The physics of every moving multirotor among `agents`, and the inner
+/// loops of their autopilots' tick, [`LANES`] at a time in `lanes` (in the
+/// order given; a lane's result does not depend on its block or its
+/// neighbours), the rest on the scalar path.
 pub(super) fn physics_in_lanes<'a>(agents: impl Iterator<Item = &'a mut Agent>, lanes: &mut Lanes) {
     lanes.physics.clear();
     let mut block: [Option<&mut MultirotorBody>; LANES] = Default::default();
