@@ -8,6 +8,17 @@ fn model(name: &str) -> MultirotorModel {
     }
 }
 
+/// A xorshift stream of values in [-0.5, 0.5) from `seed`.
+fn uniform(seed: u64) -> impl FnMut() -> Real {
+    let mut x = seed;
+    move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as Real / (1u64 << 53) as Real - 0.5
+    }
+}
+
 /// The rate loop and mixer as they were written before the vector
 /// form: three [`Pid`]s, the moment, [`Mixer::mix`], the rotor speeds.
 struct Scalar {
@@ -73,13 +84,7 @@ fn the_vector_rate_loop_and_mixer_equal_the_scalar_path_bit_for_bit() {
     // Quads and hexas, rates and setpoints from gentle to saturating
     // (the mixer's trade-offs) and signed zeros, with resets between
     // runs: every command and integrator as the scalar path's.
-    let mut x: u64 = 0x2545_F491_4F6C_DD1D;
-    let mut r = move || {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        (x >> 11) as Real / (1u64 << 53) as Real - 0.5
-    };
+    let mut r = uniform(0x2545_F491_4F6C_DD1D);
     let mut saturated = 0;
     for name in ["quad", "hexa"] {
         let m = model(name);
@@ -259,13 +264,7 @@ fn the_inner_loops_in_lanes_equal_the_scalar_path_bit_for_bit() {
     // and without a yaw-rate feed-forward, gentle to saturating thrust,
     // integrators fresh or running. Every command, integrator, throttle
     // and countdown as the scalar path's.
-    let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
-    let mut r = move || {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        (x >> 11) as Real / (1u64 << 53) as Real - 0.5
-    };
+    let mut r = uniform(0x9E37_79B9_7F4A_7C15);
     let (mut tilted, mut asin, mut opposite, mut saturated) = (0, 0, 0, 0);
     let mut aligned_blocks = 0;
     // Kept across blocks, as the world keeps it: lanes that hold a
