@@ -169,7 +169,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         }
         None => None,
     };
-    rt.block_on(run_fleet(&args, &scenario, opts, recorder))
+    rt.block_on(run_fleet(&args, scenario, opts, recorder))
 }
 
 /// How the run shows its progress: nothing with `--quiet`, a live line on
@@ -187,8 +187,8 @@ fn status_mode(quiet: bool) -> StatusMode {
 /// The start-up warnings: the link's security, and the worst per-tick
 /// cost of the range sensors against the obstacles when it is over the
 /// bound.
-fn warn_at_start(scenario: &Scenario, runner: &Runner) {
-    for w in scenario.link.security_warnings() {
+fn warn_at_start(runner: &Runner) {
+    for w in runner.scenario().link.security_warnings() {
         eprintln!("mavswarm: warning: {w}");
     }
     let world = runner.world();
@@ -210,12 +210,12 @@ fn warn_at_start(scenario: &Scenario, runner: &Runner) {
 /// network, the control and view URLs, `ready`.
 fn start_lines(
     args: &RunArgs,
-    scenario: &Scenario,
     runner: &Runner,
     speed: f64,
     control_url: Option<&str>,
     launched: std::time::Instant,
 ) -> Vec<String> {
+    let scenario = runner.scenario();
     let mut start = vec![format!(
         "mavswarm {}: {}, physics {} Hz, speed {}",
         env!("CARGO_PKG_VERSION"),
@@ -240,20 +240,20 @@ fn start_lines(
 }
 
 /// Binds the links and the control endpoint, runs the fleet, closes the
-/// recording and prints the report.
+/// recording and prints the report. The runner keeps the scenario.
 async fn run_fleet(
     args: &RunArgs,
-    scenario: &Scenario,
+    scenario: Scenario,
     opts: RunOptions,
     recorder: Option<Recorder>,
 ) -> anyhow::Result<ExitCode> {
     let launched = std::time::Instant::now();
     let out = Out::new();
-    let mut runner = Runner::bind(scenario).context("binding the vehicle links")?;
+    let mut runner = Runner::bind_owned(scenario).context("binding the vehicle links")?;
     if let Some(r) = &recorder {
         runner.set_recording(r.sink());
     }
-    warn_at_start(scenario, &runner);
+    warn_at_start(&runner);
     // Vehicles spawned or removed through the control endpoint get
     // their line too, flushed before the request is answered.
     let mode = status_mode(args.quiet);
@@ -265,15 +265,8 @@ async fn run_fleet(
         }
         announce.line(line);
     }));
-    let (stop_http, control_url) = serve_control(args, scenario, &runner).await?;
-    let start = start_lines(
-        args,
-        scenario,
-        &runner,
-        opts.speed,
-        control_url.as_deref(),
-        launched,
-    );
+    let (stop_http, control_url) = serve_control(args, &runner).await?;
+    let start = start_lines(args, &runner, opts.speed, control_url.as_deref(), launched);
     if !start.iter().all(|line| out.line(line)) {
         // Nobody reads the output: nothing to run for.
         let _ = stop_http.send(());
@@ -325,7 +318,6 @@ fn finish_recording(r: Recorder) {
 /// sender that stops it and its URL.
 async fn serve_control(
     args: &RunArgs,
-    scenario: &Scenario,
     runner: &Runner,
 ) -> anyhow::Result<(tokio::sync::oneshot::Sender<()>, Option<String>)> {
     let (stop_http, http_stopped) = tokio::sync::oneshot::channel::<()>();
@@ -336,7 +328,7 @@ async fn serve_control(
         Some(port) => {
             let addr = std::net::SocketAddr::new(ip, port);
             let options = mavswarm::http::HttpOptions {
-                params_root: scenario_folder(&scenario.file),
+                params_root: scenario_folder(&runner.scenario().file),
                 allow_params_anywhere: args.allow_params_anywhere,
                 view: args.view,
             };

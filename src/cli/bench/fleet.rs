@@ -84,14 +84,20 @@ pub(super) fn stream_to_sinks(
 ) -> anyhow::Result<[std::net::UdpSocket; 2]> {
     let gcs_sink = std::net::UdpSocket::bind("127.0.0.1:0").context("binding the GCS sink")?;
     let api_sink = std::net::UdpSocket::bind("127.0.0.1:0").context("binding the API sink")?;
+    point_at(s, [gcs_sink.local_addr()?, api_sink.local_addr()?]);
+    Ok([gcs_sink, api_sink])
+}
+
+/// Binds every vehicle of `s` to two OS-chosen loopback ports streaming
+/// to `[gcs, api]`.
+fn point_at(s: &mut mavswarm::scenario::Scenario, [gcs, api]: [std::net::SocketAddr; 2]) {
     let any = std::net::SocketAddr::from(([127, 0, 0, 1], 0));
     for v in &mut s.vehicles {
         v.gcs.local = any;
         v.api.local = any;
-        v.gcs.remote = gcs_sink.local_addr()?;
-        v.api.remote = api_sink.local_addr()?;
+        v.gcs.remote = gcs;
+        v.api.remote = api;
     }
-    Ok([gcs_sink, api_sink])
 }
 
 pub(super) async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<FleetRun> {
@@ -102,6 +108,7 @@ pub(super) async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<Flee
         .collect();
     let mut s = scenario(&shares)?;
     let sinks = stream_to_sinks(&mut s)?;
+    let sink_addrs = [sinks[0].local_addr()?, sinks[1].local_addr()?];
     let recorder = if args.record {
         s.truth_rate_hz = BENCH_TRUTH_RATE_HZ;
         let dir = std::env::temp_dir().join(format!("mavswarm-bench-{}-{n}", std::process::id()));
@@ -112,12 +119,18 @@ pub(super) async fn fleet_run(n: usize, args: &BenchArgs) -> anyhow::Result<Flee
     };
     let rss0 = rss_bytes();
     let t0 = Instant::now();
-    let mut runner = match Runner::bind(&s) {
+    // The runner keeps the scenario (as `mavswarm run`'s does): one copy.
+    let mut runner = match Runner::bind_owned(s) {
         Ok(r) => r,
         Err(_) => {
             // The previous run's sockets may still be closing.
             tokio::time::sleep(Duration::from_secs(1)).await;
-            Runner::bind(&s).context("binding the bench fleet")?
+            let mut s = scenario(&shares)?;
+            if args.record {
+                s.truth_rate_hz = BENCH_TRUTH_RATE_HZ;
+            }
+            point_at(&mut s, sink_addrs);
+            Runner::bind_owned(s).context("binding the bench fleet")?
         }
     };
     let bind_ms = t0.elapsed().as_secs_f64() * 1000.0;

@@ -82,6 +82,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
     if !args.fleets_only {
         step_table(args)?;
         features(args)?;
+        release_freed_memory();
     }
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -101,6 +102,19 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<std::process::ExitCode> {
         None => println!("no fleet size tried held real time"),
     }
     Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// Returns the heap pages the step tables' worlds freed to the OS: glibc
+/// keeps them resident (in every thread's arena), which would count them
+/// in the fleets' process RSS, which is then a fleet's own, as under
+/// `mavswarm run`.
+fn release_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim only hands free pages of the allocator's own
+    // heaps back to the kernel; no live allocation is touched.
+    unsafe {
+        libc::malloc_trim(0);
+    }
 }
 
 /// Refuses a `--seconds`, `--sizes`, `--step-vehicles` or

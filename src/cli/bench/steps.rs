@@ -169,7 +169,7 @@ fn run_telemetry_workload(
     let _in_runtime = rt.enter();
     let _sinks = super::fleet::stream_to_sinks(&mut s)?;
     let mut runner =
-        mavswarm::sim::runner::Runner::bind(&s).context("binding the workload's fleet")?;
+        mavswarm::sim::runner::Runner::bind_owned(s).context("binding the workload's fleet")?;
     let report = workload_steps_with_links(&mut runner, ticks);
     println!(
         "workload {name}: {} vehicles, {} ticks, state hash {:016x}, {} frames in {} datagrams",

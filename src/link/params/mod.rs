@@ -4,8 +4,10 @@
 //! ArduPilot; the PARAM_VALUE echo carries the stored name, type and value.
 //!
 //! Serving is O(1) per value: the airframe values are cached here (and
-//! refreshed in one pass after a successful set), names are looked up in a
-//! hash map. A PARAM_REQUEST_LIST is not answered in one burst: as PX4
+//! refreshed in one pass after a successful set), names are found by a
+//! binary search of a name index, and the names, types and ranges are one
+//! table shared by every vehicle of the same airframe and flavor (a
+//! vehicle keeps only its values). A PARAM_REQUEST_LIST is not answered in one burst: as PX4
 //! does, the list is streamed, [`LIST_RATE_HZ`] values per second of
 //! simulated time per reply link, from [`ParamServer::tick`] (called every
 //! physics tick). A request while a list is still streaming on that link
@@ -17,6 +19,8 @@
 //! not finite is refused: the PARAM_VALUE echo carries the value still in
 //! force, and the requester also gets PARAM_ERROR
 //! `MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE` (both flavors).
+
+use std::sync::{Arc, Mutex, PoisonError, Weak};
 
 use mavlink::MavHeader;
 
@@ -34,14 +38,57 @@ mod table;
 pub use table::local_range;
 use table::*;
 
-#[derive(Debug, Clone)]
+/// One parameter's name, wire type and range.
+#[derive(Debug, Clone, PartialEq)]
 struct Entry {
     name: String,
     kind: MavParamType,
-    slot: Slot,
     /// Valid range of a local parameter, in its wire units (airframe
     /// parameters are checked by the params validation).
     range: Option<(Real, Real)>,
+}
+
+/// The part of a parameter table that does not change: every vehicle whose
+/// entries are the same (one airframe under one flavor) shares one, so a
+/// fleet of thousands holds a few tables instead of a few kilobytes each.
+#[derive(Debug, PartialEq)]
+struct Table {
+    entries: Vec<Entry>,
+    /// Entry indices sorted by name (a binary search finds one).
+    index: Vec<u16>,
+}
+
+/// The tables in use ([`Table::shared`]).
+static TABLES: Mutex<Vec<Weak<Table>>> = Mutex::new(Vec::new());
+
+impl Table {
+    /// The table of `entries`, indexed by name.
+    fn new(mut entries: Vec<Entry>) -> Self {
+        entries.shrink_to_fit();
+        let mut index: Vec<u16> = (0..entries.len() as u16).collect();
+        index.sort_by(|&a, &b| {
+            entries[usize::from(a)]
+                .name
+                .cmp(&entries[usize::from(b)].name)
+        });
+        Self { entries, index }
+    }
+
+    /// The table in use that equals this one, or this one, now in use.
+    fn shared(self) -> Arc<Self> {
+        let mut tables = TABLES.lock().unwrap_or_else(PoisonError::into_inner);
+        tables.retain(|t| t.strong_count() > 0);
+        if let Some(t) = tables
+            .iter()
+            .filter_map(Weak::upgrade)
+            .find(|t| **t == self)
+        {
+            return t;
+        }
+        let t = Arc::new(self);
+        tables.push(Arc::downgrade(&t));
+        t
+    }
 }
 
 /// PARAM_VALUE messages per second of simulated time that a streamed
@@ -74,12 +121,13 @@ pub struct ParamServer {
     /// The first system ID of the fleet (FOLL_SYSID maps to agent indices
     /// from it).
     pub first_sysid: SystemId,
-    entries: Vec<Entry>,
-    /// Entry indices sorted by name (a binary search finds one: a few
-    /// hundred bytes per vehicle where a hash map took kilobytes).
-    index: Vec<u16>,
-    /// The airframe values (entries `0..airframe.len()`), cached.
+    /// The names, types and ranges (shared).
+    table: Arc<Table>,
+    /// The airframe values (entries `0..airframe.len()`, whose slot is
+    /// [`Slot::Airframe`]), cached.
     airframe: Vec<Real>,
+    /// The slots of the other entries (`airframe.len()..`), this vehicle's.
+    local: Box<[Slot]>,
     /// Lists being streamed, one per reply link.
     lists: Vec<ListCursor>,
     /// Simulated time of the last [`ParamServer::tick`].
@@ -98,63 +146,73 @@ impl ParamServer {
             .map(|(name, int, _)| Entry {
                 name,
                 kind: if int { int_type(flavor, INT32) } else { REAL },
-                slot: Slot::Airframe,
                 range: None,
             })
             .collect();
-        let local = |&(name, kind, slot): &LocalSpec| Entry {
-            name: name.to_string(),
-            kind,
-            slot: seeded(slot, agent, flavor, sysid),
-            range: local_range(name),
+        let mut local = Vec::new();
+        let mut add = |entries: &mut Vec<Entry>, &(name, kind, slot): &LocalSpec| {
+            entries.push(Entry {
+                name: name.to_string(),
+                kind,
+                range: local_range(name),
+            });
+            local.push(seeded(slot, agent, flavor, sysid));
         };
         let (common, descent) = match flavor {
             Flavor::Px4 => (PX4_LOCAL, PX4_COPTER_DESCENT),
             Flavor::Ardupilot => (ARDUPILOT_LOCAL, ARDUPILOT_COPTER_DESCENT),
         };
-        entries.extend(common.iter().map(local));
+        for spec in common {
+            add(&mut entries, spec);
+        }
         if agent.kind().flies_as_copter() {
             if flavor == Flavor::Ardupilot {
                 // ArduCopter's names for the position controller's gains and
                 // limits (the flavour's defaults: scenario::ARDUPILOT_MULTIROTOR_TUNING).
                 for (name, of, k) in ARDUPILOT_MC_ALIASES {
                     if let Some(i) = entries.iter().position(|e| e.name == *of) {
-                        let alias = (*name, REAL, Slot::AirframeAlias(i as u16, *k));
-                        entries.push(local(&alias));
+                        add(
+                            &mut entries,
+                            &(*name, REAL, Slot::AirframeAlias(i as u16, *k)),
+                        );
                     }
                 }
             }
-            entries.extend(descent.iter().map(local));
+            for spec in descent {
+                add(&mut entries, spec);
+            }
         }
-        entries.shrink_to_fit();
-        let mut index: Vec<u16> = (0..entries.len() as u16).collect();
-        index.sort_by(|&a, &b| {
-            entries[usize::from(a)]
-                .name
-                .cmp(&entries[usize::from(b)].name)
-        });
         Self {
             flavor,
             sysid,
             first_sysid: SystemId::MIN,
-            entries,
-            index,
+            table: Table::new(entries).shared(),
             airframe,
+            local: local.into_boxed_slice(),
             lists: Vec::new(),
             last_tick_s: None,
         }
     }
 
+    /// Where entry `i`'s value lives.
+    fn slot(&self, i: usize) -> Slot {
+        match i.checked_sub(self.airframe.len()) {
+            None => Slot::Airframe,
+            Some(k) => self.local[k],
+        }
+    }
+
     /// Number of parameters.
     pub fn count(&self) -> usize {
-        self.entries.len()
+        self.table.entries.len()
     }
 
     /// The valid range `(min, max)` of parameter `name` in its wire units,
     /// when it is a local (autopilot) parameter; airframe parameters have
     /// theirs in [`crate::params::ranges`].
     pub fn local_range(&self, name: &str) -> Option<(Real, Real)> {
-        self.find_name(name).and_then(|i| self.entries[i].range)
+        self.find_name(name)
+            .and_then(|i| self.table.entries[i].range)
     }
 
     /// True while a parameter list is still streaming on some link.
@@ -185,10 +243,10 @@ impl ParamServer {
     }
 
     fn param_value(&self, agent: &Agent, i: usize) -> MavMessage {
-        let e = &self.entries[i];
+        let e = &self.table.entries[i];
         MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
             param_value: self.encode(e.kind, self.value(agent, i)),
-            param_count: self.entries.len() as u16,
+            param_count: self.table.entries.len() as u16,
             param_index: i as u16,
             param_id: e.name.as_str().into(),
             param_type: e.kind,
@@ -201,10 +259,11 @@ impl ParamServer {
 
     /// The entry named `name`.
     fn find_name(&self, name: &str) -> Option<usize> {
-        self.index
-            .binary_search_by(|&i| self.entries[usize::from(i)].name.as_str().cmp(name))
+        self.table
+            .index
+            .binary_search_by(|&i| self.table.entries[usize::from(i)].name.as_str().cmp(name))
             .ok()
-            .map(|k| usize::from(self.index[k]))
+            .map(|k| usize::from(self.table.index[k]))
     }
 
     fn error(
@@ -225,7 +284,7 @@ impl ParamServer {
     /// Starts (or, when one is streaming there, renews for one full round
     /// from where it is) the parameter list to `link`.
     fn request_list(&mut self, link: LinkSel) {
-        let count = self.entries.len();
+        let count = self.table.entries.len();
         match self.lists.iter_mut().find(|l| l.link == link) {
             Some(l) => l.remaining = count,
             None => self.lists.push(ListCursor {
@@ -247,7 +306,7 @@ impl ParamServer {
         if self.lists.is_empty() {
             return;
         }
-        let count = self.entries.len();
+        let count = self.table.entries.len();
         let mut lists = std::mem::take(&mut self.lists);
         for l in &mut lists {
             l.credit = (l.credit + dt * LIST_RATE_HZ).min(LIST_BURST as Real);
@@ -276,7 +335,7 @@ impl ParamServer {
             MavMessage::PARAM_REQUEST_LIST(_) => self.request_list(reply),
             MavMessage::PARAM_REQUEST_READ(r) => {
                 let i = if r.param_index >= 0 {
-                    Some(r.param_index as usize).filter(|&i| i < self.entries.len())
+                    Some(r.param_index as usize).filter(|&i| i < self.table.entries.len())
                 } else {
                     self.find(&r.param_id)
                 };
@@ -297,7 +356,7 @@ impl ParamServer {
                 Some(i) => {
                     // Decode with the stored type (a client may send the
                     // type it learned, or a generic one).
-                    let kind = self.entries[i].kind;
+                    let kind = self.table.entries[i].kind;
                     let v = self.decode(
                         if s.param_type == kind {
                             kind
@@ -361,7 +420,7 @@ mod tests {
                     "# {airframe} {flavor:?}: {} parameters\n",
                     p.count()
                 ));
-                for (i, e) in p.entries.iter().enumerate() {
+                for (i, e) in p.table.entries.iter().enumerate() {
                     out.push_str(&format!(
                         "{i} {} {:?} {} {:?}\n",
                         e.name,
@@ -393,5 +452,31 @@ mod tests {
             "the parameter tables differ from {}",
             file.display()
         );
+    }
+
+    /// Vehicles of one airframe under one flavor share one table, and
+    /// each keeps its own values: the system ID, and a local parameter
+    /// set on one of them.
+    #[test]
+    fn vehicles_share_the_table_and_keep_their_values() {
+        let args = vec!["quad:2".to_string(), "plane:1".to_string()];
+        let s = crate::scenario::Scenario::from_fleet_args(&args, std::path::Path::new("."))
+            .expect("built-in fleet");
+        let mut world = s.build_world();
+        let id = |n| SystemId::new(n).expect("a system ID");
+        let mut a = ParamServer::new(&world.agents[0], Flavor::Px4, id(7));
+        let b = ParamServer::new(&world.agents[1], Flavor::Px4, id(8));
+        let plane = ParamServer::new(&world.agents[2], Flavor::Px4, id(9));
+        let ardupilot = ParamServer::new(&world.agents[0], Flavor::Ardupilot, id(7));
+        assert!(Arc::ptr_eq(&a.table, &b.table));
+        assert!(!Arc::ptr_eq(&a.table, &plane.table));
+        assert!(!Arc::ptr_eq(&a.table, &ardupilot.table));
+        let sys = a.find_name("MAV_SYS_ID").expect("MAV_SYS_ID");
+        assert_eq!(a.value(&world.agents[0], sys), 7.0);
+        assert_eq!(b.value(&world.agents[1], sys), 8.0);
+        let vel = a.find_name("FLW_TGT_MAX_VEL").expect("FLW_TGT_MAX_VEL");
+        assert!(a.set(&mut world.agents[0], vel, 3.5));
+        assert_eq!(a.value(&world.agents[0], vel), 3.5);
+        assert_eq!(b.value(&world.agents[1], vel), 5.0);
     }
 }

@@ -23,9 +23,9 @@ struct SetCtx {
 impl ParamServer {
     /// The value of entry `i`, in its wire units.
     pub(super) fn value(&self, agent: &Agent, i: usize) -> Real {
-        let e = &self.entries[i];
         let c = agent.config();
-        match e.slot {
+        let slot = self.slot(i);
+        match slot {
             Slot::Airframe => self.airframe.get(i).copied().unwrap_or(f64::NAN),
             Slot::AirframeAlias(of, k) => self
                 .airframe
@@ -59,7 +59,7 @@ impl ParamServer {
             | Slot::Px4LowBatAct(_)
             | Slot::ApBatteryAct(..)
             | Slot::BatteryCapacity
-            | Slot::BatteryCells => battery_value(agent, e.slot),
+            | Slot::BatteryCells => battery_value(agent, slot),
             Slot::PositionLossDelay => c.position_loss_timeout_s,
             // 3 (Land even in Stabilize) reads back as set.
             Slot::EkfAction(code)
@@ -81,12 +81,12 @@ impl ParamServer {
         }
         // A bound sent as REAL32 may arrive just outside it.
         const F32_EPS: Real = f32::EPSILON as Real;
-        if let Some((lo, hi)) = self.entries[i].range
+        if let Some((lo, hi)) = self.table.entries[i].range
             && !(lo - lo.abs() * F32_EPS..=hi + hi.abs() * F32_EPS).contains(&v)
         {
             return false;
         }
-        let airframe = match self.entries[i].slot {
+        let airframe = match self.slot(i) {
             Slot::Airframe => Some((i, v)),
             Slot::AirframeAlias(of, k) => Some((usize::from(of), v / k)),
             _ => None,
@@ -100,13 +100,14 @@ impl ParamServer {
             first_sysid: self.first_sysid,
             sysid: self.sysid,
         };
-        set_local(&mut self.entries[i].slot, agent, v, ctx)
+        let k = i - self.airframe.len();
+        set_local(&mut self.local[k], agent, v, ctx)
     }
 
     /// Sets airframe parameter `of` to `v` and refreshes the cached values
     /// (a set can change derived values of others).
     fn set_airframe(&mut self, agent: &mut Agent, of: usize, v: Real) -> bool {
-        let ok = agent.set_airframe_param(&self.entries[of].name, v);
+        let ok = agent.set_airframe_param(&self.table.entries[of].name, v);
         if ok {
             // One pass: a set can change derived values of others.
             for (k, (_, _, x)) in agent.airframe_params().into_iter().enumerate() {

@@ -186,7 +186,7 @@ impl UdpLink {
             remote,
             local,
             requested_local,
-            peers: Vec::with_capacity(MAX_PEERS),
+            peers: Vec::new(),
             sequence: 0,
             out: Vec::with_capacity(MAX_DATAGRAM + 300),
             ends: SmallVec::new(),

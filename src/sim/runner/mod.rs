@@ -307,12 +307,21 @@ impl Runner {
     /// # Errors
     /// [`LinkError::Bind`] naming the first address that could not be bound.
     pub fn bind(scenario: &Scenario) -> Result<Self, LinkError> {
+        Self::bind_owned(scenario.clone())
+    }
+
+    /// [`Runner::bind`], keeping `scenario` itself instead of a copy (a
+    /// fleet of thousands holds one copy of its vehicles' specs, not two).
+    ///
+    /// # Errors
+    /// [`LinkError::Bind`] naming the first address that could not be bound.
+    pub fn bind_owned(scenario: Scenario) -> Result<Self, LinkError> {
         let world = scenario.build_world();
         let (tx, rx) = mpsc::channel(INBOUND_QUEUE);
         let (control_tx, control_rx) = mpsc::channel(64);
         let mut slots = Vec::with_capacity(scenario.vehicles.len());
         for i in 0..scenario.vehicles.len() {
-            slots.push(Slot::bind(i as u32, i, scenario, &world, &tx)?);
+            slots.push(Slot::bind(i as u32, i, &scenario, &world, &tx)?);
         }
         let index_of = slots.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
         let (status, _) = watch::channel(ClockState {
@@ -329,7 +338,6 @@ impl Runner {
             next_id: slots.len() as u32,
             slots,
             index_of,
-            scenario: scenario.clone(),
             link: scenario.link.clone(),
             rx,
             tx,
@@ -348,7 +356,13 @@ impl Runner {
             event_log: EventLog::default(),
             view_fleet: (Vec::new(), 0),
             spawn_queue: std::collections::VecDeque::new(),
+            scenario,
         })
+    }
+
+    /// The scenario the runner was bound with.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
     }
 
     /// Sends a line for every vehicle spawned, removed, or brought back or
