@@ -11,5 +11,6 @@ pub mod env;
 pub mod math;
 pub mod model;
 pub mod params;
+pub mod stream;
 pub mod vehicle;
 pub mod world;

@@ -7,8 +7,6 @@ mod step;
 
 use std::sync::Arc;
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::env::Environment;
@@ -18,6 +16,7 @@ use crate::env::atmosphere::Atmosphere;
 use crate::env::geodesy::{GeoPoint, LocalFrame};
 use crate::env::wind::{Gusts, WindConfig};
 use crate::math::Real;
+use crate::stream::LazyStream;
 use crate::vehicle::Agent;
 use step::{AirStep, CHUNK, Lanes, physics_in_lanes, step_chunk};
 
@@ -31,10 +30,8 @@ const SENSOR_STREAM: u64 = 1 << 62;
 
 /// The sensors' random stream of agent `index` in a world seeded with
 /// `seed`.
-fn sensor_rng(seed: u64, index: usize) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(index as u64 | SENSOR_STREAM);
-    rng
+fn sensor_rng(seed: u64, index: usize) -> LazyStream {
+    LazyStream::new(seed, index as u64 | SENSOR_STREAM)
 }
 
 /// The fleet and its environment.
@@ -53,7 +50,7 @@ pub struct World {
     gusts: Vec<Gusts>,
     /// The sensors' random stream of each agent (apart from the wind's, so
     /// sensor noise leaves the gusts unchanged).
-    sensor_rngs: Vec<ChaCha8Rng>,
+    sensor_rngs: Vec<LazyStream>,
     /// Scratch space of serial lane stepping (what it keeps between ticks
     /// changes no result).
     lanes: Box<Lanes>,
@@ -354,8 +351,8 @@ impl World {
                 .par_chunks_mut(CHUNK)
                 .zip(others.par_chunks_mut(CHUNK))
                 .zip(self.gusts.par_chunks_mut(CHUNK))
-                .for_each_init(Lanes::default, |lanes, ((a, o), g)| {
-                    step_chunk(a, o, g, air, tick, lanes, &after);
+                .for_each(|((a, o), g)| {
+                    step::with_worker_lanes(|lanes| step_chunk(a, o, g, air, tick, lanes, &after));
                 });
         } else {
             for ((a, o), g) in self

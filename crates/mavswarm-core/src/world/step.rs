@@ -2,6 +2,8 @@
 //! their multirotors' inner loops and physics in lanes, the rest of their
 //! steps.
 
+use std::cell::RefCell;
+
 use crate::control::multirotor::{InnerBlock, InnerLanes};
 use crate::env::atmosphere::Atmosphere;
 use crate::env::geodesy::LocalFrame;
@@ -28,6 +30,19 @@ pub(super) const CHUNK: usize = 16;
 pub(super) struct Lanes {
     physics: MultirotorLanes<LANES>,
     inner: InnerLanes,
+}
+
+thread_local! {
+    /// Each thread's lanes for the chunks it steps in parallel, kept
+    /// between chunks and ticks as the serial path keeps the world's: a
+    /// parallel tick neither zeroes new lanes nor loads their constants
+    /// again (scratch space, so no result depends on it).
+    static WORKER_LANES: RefCell<Lanes> = RefCell::new(Lanes::default());
+}
+
+/// Runs `f` with this thread's lanes (see `WORKER_LANES`).
+pub(super) fn with_worker_lanes<R>(f: impl FnOnce(&mut Lanes) -> R) -> R {
+    WORKER_LANES.with_borrow_mut(f)
 }
 
 /// What a tick sets before an agent moves: the wind of its own random

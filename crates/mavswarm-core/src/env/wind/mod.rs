@@ -47,14 +47,13 @@
 //! calm, below [`CALM_MPS`]), v to its right, w down. The speed through
 //! the frozen field is max(airspeed, |steady|, 1 m/s).
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Deserialize;
 
 use crate::env::turbulence::{Dryden, TurbulenceConfig};
 use crate::math::{Real, Vector3};
 use crate::params::check::{Checker, ParamError};
+use crate::stream::LazyStream;
 
 /// The most `schedule` entries a scenario may list.
 pub const MAX_SCHEDULE: usize = 1000;
@@ -372,9 +371,9 @@ fn check_turbulence(t: &TurbulenceConfig, c: &Checker) -> Result<(), ParamError>
 /// first-order gusts, the Dryden filters and the place in the schedule.
 #[derive(Debug, Clone)]
 pub struct Gusts {
-    rng: ChaCha8Rng,
+    rng: LazyStream,
     gust_ned_mps: Vector3,
-    turb_rng: ChaCha8Rng,
+    turb_rng: LazyStream,
     dryden: Dryden,
     /// The current schedule segment and how many entries it has passed.
     seg: Option<(Segment, usize)>,
@@ -388,14 +387,10 @@ impl Gusts {
     /// The gusts of agent `index` in a world seeded with `seed`: every agent
     /// has its own streams, so results do not depend on stepping order.
     pub fn new(seed: u64, index: usize) -> Self {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(index as u64);
-        let mut turb_rng = ChaCha8Rng::seed_from_u64(seed);
-        turb_rng.set_stream(index as u64 | TURB_STREAM);
         Self {
-            rng,
+            rng: LazyStream::new(seed, index as u64),
             gust_ned_mps: Vector3::zeros(),
-            turb_rng,
+            turb_rng: LazyStream::new(seed, index as u64 | TURB_STREAM),
             dryden: Dryden::new(),
             seg: None,
             first_order_k: None,
@@ -429,8 +424,9 @@ impl Gusts {
                 (a, b)
             }
         };
+        let rng = self.rng.rng();
         for i in 0..3 {
-            let w: Real = StandardNormal.sample(&mut self.rng);
+            let w: Real = StandardNormal.sample(rng);
             self.gust_ned_mps[i] = a * self.gust_ned_mps[i] + b * w;
         }
         self.gust_ned_mps
@@ -482,7 +478,7 @@ impl Gusts {
         if let Some(t) = cfg.active_turbulence() {
             let scales = t.scales(alt_agl_m);
             let speed = airspeed_mps.max(steady.norm());
-            let uvw = self.dryden.step(&scales, dt_s, speed, &mut self.turb_rng);
+            let uvw = self.dryden.step(&scales, dt_s, speed, self.turb_rng.rng());
             let horizontal = steady.x.hypot(steady.y);
             let (c, s) = if horizontal >= CALM_MPS {
                 (steady.x / horizontal, steady.y / horizontal)

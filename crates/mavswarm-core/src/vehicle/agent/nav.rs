@@ -1,12 +1,11 @@
 //! The agent's navigation sensors, its position estimate, the sensor
 //! faults and the position-loss failsafe.
 
-use rand_chacha::ChaCha8Rng;
-
 use super::Agent;
 use super::core::TIME_EPS_S;
 use crate::math::{Real, Vector3};
 use crate::params::SensorNoise;
+use crate::stream::LazyStream;
 use crate::vehicle::sensors::{SensorFaultMode, SensorId, SensorReadings, SensorTruth};
 use crate::vehicle::{FailsafeAction, FlightMode, Severity};
 
@@ -14,7 +13,7 @@ impl Agent {
     /// Advances the sensors by one physics step of `dt_s` (the world's
     /// job, after the physics, with the agent's own random stream) and
     /// updates the estimate the autopilot flies on.
-    pub(crate) fn step_sensors(&mut self, rng: &mut ChaCha8Rng, dt_s: Real) {
+    pub(crate) fn step_sensors(&mut self, rng: &mut LazyStream, dt_s: Real) {
         if !self.sensors.is_modelled() {
             // Exact sensors: only the velocity (no truth to build), as the
             // body stores it (rotated when read).
@@ -23,7 +22,7 @@ impl Agent {
             return;
         }
         let truth = self.sensor_truth();
-        self.sensors.step(&truth, dt_s, rng);
+        self.sensors.step(&truth, dt_s, rng.rng());
         self.update_estimate();
     }
 
