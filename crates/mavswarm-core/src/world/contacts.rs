@@ -44,6 +44,8 @@ pub(crate) struct Contacts {
     broad: BroadPhase,
     /// Collisions reported since the start (vehicle pairs count once).
     pub(crate) collisions: u64,
+    /// The last check stopped or crashed a vehicle (moved its state).
+    moved: bool,
 }
 
 impl Contacts {
@@ -91,14 +93,16 @@ impl Contacts {
     }
 
     /// The checks after a tick. `check_pairs` says whether vehicle pairs
-    /// are due this tick.
+    /// are due this tick. True when they stopped or crashed a vehicle
+    /// (moved its state after its step).
     pub(crate) fn check(
         &mut self,
         env: &Environment,
         frame: &LocalFrame,
         agents: &mut [Agent],
         check_pairs: bool,
-    ) {
+    ) -> bool {
+        self.moved = false;
         if Self::needs_before(env) {
             for i in 0..agents.len() {
                 self.ground_and_water(env, frame, agents, i);
@@ -120,6 +124,7 @@ impl Contacts {
                     });
                     if env.collisions.response == CollisionResponse::Crash {
                         a.crash(&format!("hit obstacle {k}"));
+                        self.moved = true;
                     }
                 }
                 self.obstacle[i] = hit;
@@ -128,6 +133,7 @@ impl Contacts {
         if env.collisions.enabled && check_pairs && agents.len() >= 2 {
             self.vehicle_pairs(env, agents);
         }
+        self.moved
     }
 
     /// Terrain impacts and walls, shores and water's edges for agent `i`.
@@ -161,6 +167,7 @@ impl Contacts {
                         };
                         let at = Vector3::new(p0.x, p0.y, p.z);
                         a.stop_at(at, why, self.stopped[i].is_none());
+                        self.moved = true;
                         self.stopped[i].get_or_insert(at);
                     } else if self.stopped[i].is_some_and(|s| (p - s).xy().norm() > STOP_CLEAR_M) {
                         self.stopped[i] = None;
@@ -172,6 +179,7 @@ impl Contacts {
                     {
                         let speed = v0.norm();
                         a.crash(&format!("water impact at {speed:.1} m/s"));
+                        self.moved = true;
                         return;
                     }
                 }
@@ -192,6 +200,7 @@ impl Contacts {
             let closing = v0.z - (gn * v0.x + ge * v0.y);
             if touching && !was_touching && closing > env.collisions.impact_speed_mps {
                 a.crash(&format!("ground impact at {closing:.1} m/s"));
+                self.moved = true;
             }
         } else if kind.crashes_into_walls() {
             let v = a.vel_ned_mps();
@@ -204,6 +213,7 @@ impl Contacts {
                         "drove into a slope of {:.0}°",
                         rise.atan().to_degrees()
                     ));
+                    self.moved = true;
                 }
             }
         }
@@ -240,6 +250,7 @@ impl Contacts {
                 });
                 if env.collisions.response == CollisionResponse::Crash {
                     a.crash(&format!("collided with vehicle {other}"));
+                    self.moved = true;
                 }
             }
         }

@@ -284,13 +284,17 @@ impl World {
     }
 
     /// The contact checks after a tick (vehicle pairs at the environment's
-    /// check rate).
-    fn post_step(&mut self) {
+    /// check rate), the range sensors, and the sensors' step of every agent
+    /// when some agent's sensors are modelled (`modelled`) or the checks
+    /// moved a vehicle (the exact sensors' step, taken in its chunk, is
+    /// then taken again: at the same time it replaces the sample).
+    fn post_step(&mut self, modelled: bool) {
         let c = &self.env.collisions;
         let every = crate::vehicle::every::ticks_per_run(c.check_rate_hz, self.dt_s);
         let due = self.tick.is_multiple_of(every);
         let env = Arc::clone(&self.env);
-        self.contacts
+        let moved = self
+            .contacts
             .check(&env, &self.frame, &mut self.agents, due);
         sensing::update(
             &env,
@@ -299,6 +303,9 @@ impl World {
             (self.dt_s, self.tick),
             &mut self.ray_budget,
         );
+        if !modelled && !moved {
+            return;
+        }
         let dt = self.dt_s;
         if self.stepped_in_parallel() {
             // Each agent's sensors draw from its own stream: any order
@@ -346,26 +353,29 @@ impl World {
         self.pre_step();
         let tick = self.tick;
         let air = AirStep::new(&self.wind, &self.atmosphere, &self.frame, tick, self.dt_s);
-        if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
+        let modelled = if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
             self.agents
                 .par_chunks_mut(CHUNK)
                 .zip(others.par_chunks_mut(CHUNK))
                 .zip(self.gusts.par_chunks_mut(CHUNK))
-                .for_each(|((a, o), g)| {
-                    step::with_worker_lanes(|lanes| step_chunk(a, o, g, air, tick, lanes, &after));
-                });
+                .map(|((a, o), g)| {
+                    step::with_worker_lanes(|lanes| step_chunk(a, o, g, air, tick, lanes, &after))
+                })
+                .reduce(|| false, |x, y| x || y)
         } else {
+            let mut modelled = false;
             for ((a, o), g) in self
                 .agents
                 .chunks_mut(CHUNK)
                 .zip(others.chunks_mut(CHUNK))
                 .zip(self.gusts.chunks_mut(CHUNK))
             {
-                step_chunk(a, o, g, air, tick, &mut self.lanes, &after);
+                modelled |= step_chunk(a, o, g, air, tick, &mut self.lanes, &after);
             }
-        }
+            modelled
+        };
         self.tick += 1;
-        self.post_step();
+        self.post_step(modelled);
     }
 
     /// Advances every world of `worlds` by one tick, with the physics of
@@ -401,9 +411,13 @@ impl World {
         physics_in_lanes(agents, &mut w0.lanes);
         for w in worlds.iter_mut() {
             let w = w.as_mut();
-            w.agents.iter_mut().for_each(Agent::step_end);
+            let mut modelled = false;
+            for a in &mut w.agents {
+                a.step_end();
+                modelled |= !a.step_exact_sensors();
+            }
             w.tick += 1;
-            w.post_step();
+            w.post_step(modelled);
         }
     }
 

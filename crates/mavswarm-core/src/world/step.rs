@@ -124,7 +124,9 @@ impl<'a> AirStep<'a> {
 }
 
 /// Steps a chunk of agents by one tick (see [`CHUNK`]), calling `after` on
-/// each agent and its partner at the end.
+/// each agent and its partner at the end, then stepping its exact sensors.
+/// True when an agent of the chunk has modelled sensors, whose step waits
+/// for the tick's contacts.
 pub(super) fn step_chunk<T>(
     agents: &mut [Agent],
     others: &mut [T],
@@ -133,17 +135,22 @@ pub(super) fn step_chunk<T>(
     tick: u64,
     lanes: &mut Lanes,
     after: &impl Fn(&mut Agent, &mut T),
-) {
+) -> bool {
     let dt_s = air.dt_s;
     for (a, g) in agents.iter_mut().zip(gusts.iter_mut()) {
         air.apply(a, g);
         a.step_begin(dt_s, tick);
     }
     physics_in_lanes(agents.iter_mut(), lanes);
+    let mut modelled = false;
     for (a, o) in agents.iter_mut().zip(others.iter_mut()) {
         a.step_end();
         after(a, o);
+        // After `after`: the runner's telemetry of this tick reads the
+        // sensors as the last tick left them.
+        modelled |= !a.step_exact_sensors();
     }
+    modelled
 }
 
 /// The physics of every moving multirotor among `agents`, and the inner

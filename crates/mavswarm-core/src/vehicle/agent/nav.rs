@@ -10,9 +10,23 @@ use crate::vehicle::sensors::{SensorFaultMode, SensorId, SensorReadings, SensorT
 use crate::vehicle::{FailsafeAction, FlightMode, Severity};
 
 impl Agent {
+    /// The step of exact sensors, which reads only the vehicle's own state
+    /// (the velocity sample, see [`Agent::step_sensors`]), so it runs in the
+    /// agent's chunk right after its step; false (nothing done) when the
+    /// sensors are modelled, whose step waits for the tick's contacts. A
+    /// second call at the same time replaces the sample.
+    pub(crate) fn step_exact_sensors(&mut self) -> bool {
+        if self.sensors.is_modelled() {
+            return false;
+        }
+        let v = self.body.vel_sample();
+        self.sensors.step_exact(self.core.time_s, v);
+        true
+    }
+
     /// Advances the sensors by one physics step of `dt_s` (the world's
-    /// job, after the physics, with the agent's own random stream) and
-    /// updates the estimate the autopilot flies on.
+    /// job, after the physics and the contacts, with the agent's own
+    /// random stream) and updates the estimate the autopilot flies on.
     pub(crate) fn step_sensors(&mut self, rng: &mut LazyStream, dt_s: Real) {
         if !self.sensors.is_modelled() {
             // Exact sensors: only the velocity (no truth to build), as the
