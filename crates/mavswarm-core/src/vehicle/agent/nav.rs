@@ -19,6 +19,8 @@ impl Agent {
         if self.sensors.is_modelled() {
             return false;
         }
+        // Only the velocity (no truth to build), as the body stores it
+        // (rotated when read).
         let v = self.body.vel_sample();
         self.sensors.step_exact(self.core.time_s, v);
         true
@@ -28,11 +30,7 @@ impl Agent {
     /// job, after the physics and the contacts, with the agent's own
     /// random stream) and updates the estimate the autopilot flies on.
     pub(crate) fn step_sensors(&mut self, rng: &mut LazyStream, dt_s: Real) {
-        if !self.sensors.is_modelled() {
-            // Exact sensors: only the velocity (no truth to build), as the
-            // body stores it (rotated when read).
-            let v = self.body.vel_sample();
-            self.sensors.step_exact(self.core.time_s, v);
+        if self.step_exact_sensors() {
             return;
         }
         let truth = self.sensor_truth();
