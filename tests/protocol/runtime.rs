@@ -23,6 +23,11 @@ fn scenario(gcs: SocketAddr, api: SocketAddr) -> Scenario {
         v.gcs.remote = gcs;
         v.api.remote = api;
     }
+    // A vehicle spawned while running takes ports the OS picks and streams
+    // to the sink, not the default plan's (another test's spawn takes
+    // those at the same time).
+    s.link.first_ports = [0; 3];
+    s.link.network_gcs_ports = vec![gcs.port()];
     s
 }
 

@@ -34,6 +34,11 @@ fn scenario(base: u16) -> (Scenario, UdpSocket, UdpSocket) {
         v.gcs.remote = gcs.local_addr().unwrap();
         v.api.remote = api.local_addr().unwrap();
     }
+    // A vehicle spawned while running takes ports the OS picks and streams
+    // to the sink, not the default plan's (another test's spawn takes
+    // those at the same time).
+    s.link.first_ports = [0; 3];
+    s.link.network_gcs_ports = vec![gcs.local_addr().unwrap().port()];
     (s, gcs, api)
 }
 
