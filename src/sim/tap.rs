@@ -82,7 +82,7 @@ pub fn truth_row(agent: &Agent, frame: &LocalFrame) -> TruthRow {
     let c = q.coords; // [x, y, z, w]
     let air = agent
         .fixed_wing()
-        .map(|f| f.model.air_data(&f.state.body, &f.env.wind_ned_mps));
+        .map(|f| f.model().air_data(&f.state.body, &f.env.wind_ned_mps));
     let aircraft = agent.kind().is_aircraft();
     let a = agent.actuators();
     TruthRow {

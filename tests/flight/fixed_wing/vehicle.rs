@@ -189,9 +189,9 @@ fn change_speed_never_goes_below_the_stall_margin() {
     let va = w.agents[0].airspeed_mps();
     println!(
         "stall speed {:.2} m/s, floor {floor:.2} m/s, airspeed {va:.2}",
-        b.model.stall_speed_mps()
+        b.model().stall_speed_mps()
     );
-    assert!(floor >= 1.3 * b.model.stall_speed_mps() - 1e-9);
+    assert!(floor >= 1.3 * b.model().stall_speed_mps() - 1e-9);
     assert!(va > floor - 1.0, "airspeed {va} below the floor {floor}");
 }
 

@@ -19,7 +19,7 @@ use serde::Deserialize;
 
 use crate::control::pid::{Pid, PidGains};
 use crate::math::{Real, UnitQuaternion, Vector3, wrap_pi};
-use crate::model::fixed_wing::{FixedWingModel, FixedWingState, Surfaces};
+use crate::model::fixed_wing::{Consts, FixedWingModel, FixedWingState, Surfaces};
 
 /// Gains and limits of the fixed-wing autopilot (the `[control]` table of a
 /// fixed-wing params file). Every field has a default tuned for the
@@ -280,6 +280,21 @@ impl FixedWingController {
         target: &FwTarget,
         dt_s: Real,
     ) -> Surfaces {
+        self.update_with(model, &model.consts(), s, wind_ned_mps, target, dt_s)
+    }
+
+    /// [`FixedWingController::update`] with the model's constants `k`
+    /// already worked out ([`FixedWingModel::consts`], or a cache of
+    /// them): the same commands.
+    pub(crate) fn update_with(
+        &mut self,
+        model: &FixedWingModel,
+        k: &Consts,
+        s: &FixedWingState,
+        wind_ned_mps: &Vector3,
+        target: &FwTarget,
+        dt_s: Real,
+    ) -> Surfaces {
         // α is not needed here: no atan2.
         let air = FixedWingModel::air_frd_mps(&s.body, wind_ned_mps);
         let va = air.norm();
@@ -305,7 +320,7 @@ impl FixedWingController {
             va,
         };
         let (da, de, dr) = self.surface_cmds(model, s, &air, &flight, (phi_c, theta_c), dt_s);
-        let dt_cmd = self.throttle_cmd(model, target.speed, va, alpha_ff, climb_cmd, dt_s);
+        let dt_cmd = self.throttle_cmd(model, k, target.speed, va, alpha_ff, climb_cmd, dt_s);
         model.clamp_surfaces(&Surfaces {
             elevator_rad: de,
             aileron_rad: da,
@@ -423,9 +438,11 @@ impl FixedWingController {
     /// Speed: the throttle given, or thrust for drag + climb +
     /// acceleration through the propeller model.
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     fn throttle_cmd(
         &mut self,
         model: &FixedWingModel,
+        k: &Consts,
         speed: Speed,
         va: Real,
         alpha_ff: Real,
@@ -439,13 +456,13 @@ impl FixedWingController {
             }
             Speed::Airspeed(v) => {
                 let v_c = self.limit_airspeed(v);
-                let cd = model.drag_coeff(alpha_ff);
+                let cd = model.drag_coeff_with(k, alpha_ff);
                 let qs = 0.5 * model.air_density_kg_m3 * va * va * model.wing_area_m2;
                 let m = model.body.mass_kg;
                 let grav = model.body.gravity_mps2;
                 let ff = (qs * cd + m * grav * (climb_cmd / va.max(5.0)).clamp(-0.5, 0.5)) / m;
                 let acc = self.speed.update(v_c, va, ff, dt_s);
-                model.throttle_for_thrust(va, m * acc)
+                model.throttle_for_thrust_with(k, va, m * acc)
             }
         }
     }

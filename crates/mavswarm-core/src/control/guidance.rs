@@ -86,31 +86,16 @@ pub struct OrbitFollower {
 }
 
 impl OrbitFollower {
-    /// The field's course at `pos_ne_m`, with the signed distance from the
-    /// circle.
-    fn course_at(
-        &self,
-        centre_ne_m: [Real; 2],
-        radius_m: Real,
-        lambda: Real,
-        pos_ne_m: [Real; 2],
-    ) -> (Real, Real) {
-        let dn = pos_ne_m[0] - centre_ne_m[0];
-        let de = pos_ne_m[1] - centre_ne_m[1];
-        let d = dn.hypot(de);
-        let bearing = de.atan2(dn);
-        let e = d - radius_m;
-        (
-            bearing + lambda * (std::f64::consts::FRAC_PI_2 + (self.gain * e / radius_m).atan()),
-            e,
-        )
-    }
-
     /// The course to fly from `pos_ne_m` at ground velocity `vel_ne_mps`
     /// to converge on the orbit of `radius_m` (`clockwise` seen from above).
-    /// The feed-forward turn rate is the rate at which the field's course
-    /// changes along the current velocity: V/R on the circle, and the turn
-    /// that the capture needs on the way in.
+    ///
+    /// The field's course at distance `d` from the centre, at bearing `ψ`
+    /// from it, is `χ = ψ + λ (π/2 + atan(k (d − R) / R))` (λ = ±1 for the
+    /// direction). The feed-forward turn rate is the rate at which that
+    /// course changes along the current velocity, its exact derivative:
+    /// `ψ̇ = (d_n v_e − d_e v_n) / d²` and `ḋ = (d_n v_n + d_e v_e) / d`,
+    /// so V/R on the circle, and the turn that the capture needs on the way
+    /// in. At the centre itself (no bearing) it is 0.
     pub fn command(
         &self,
         centre_ne_m: [Real; 2],
@@ -121,16 +106,25 @@ impl OrbitFollower {
     ) -> CourseCommand {
         let lambda = if clockwise { 1.0 } else { -1.0 };
         let radius = radius_m.max(1.0);
-        let (course, e) = self.course_at(centre_ne_m, radius, lambda, pos_ne_m);
-        let h = 0.02;
-        let ahead = [
-            pos_ne_m[0] + vel_ne_mps[0] * h,
-            pos_ne_m[1] + vel_ne_mps[1] * h,
-        ];
-        let (course_ahead, _) = self.course_at(centre_ne_m, radius, lambda, ahead);
+        let dn = pos_ne_m[0] - centre_ne_m[0];
+        let de = pos_ne_m[1] - centre_ne_m[1];
+        let d2 = dn * dn + de * de;
+        let d = d2.sqrt();
+        let bearing = de.atan2(dn);
+        let e = d - radius;
+        let x = self.gain * e / radius;
+        let course = bearing + lambda * (std::f64::consts::FRAC_PI_2 + x.atan());
+        let [vn, ve] = vel_ne_mps;
+        let turn_rate = if d > 1e-6 {
+            let bearing_rate = (dn * ve - de * vn) / d2;
+            let e_rate = (dn * vn + de * ve) / d;
+            bearing_rate + lambda * self.gain / radius * e_rate / (1.0 + x * x)
+        } else {
+            0.0
+        };
         CourseCommand {
             course_rad: wrap_pi(course),
-            turn_rate_ff_radps: wrap_pi(course_ahead - course) / h,
+            turn_rate_ff_radps: turn_rate,
             cross_track_m: e,
         }
     }
@@ -223,6 +217,34 @@ mod tests {
         // Far outside: head nearly towards the centre.
         let far = f.command([0.0, 0.0], 100.0, true, [1000.0, 0.0], [-25.0, 0.0]);
         assert!((wrap_pi(far.course_rad - std::f64::consts::PI)).abs() < 0.4);
+    }
+
+    /// The feed-forward turn rate is the derivative of the field's course
+    /// along the velocity: a central difference of 0.1 ms agrees to a
+    /// millionth everywhere off the centre, inside and outside the circle,
+    /// either way round.
+    #[test]
+    fn orbit_turn_rate_is_the_fields_course_rate() {
+        let f = OrbitFollower { gain: 3.0 };
+        let (c, r) = ([40.0, -25.0], 120.0);
+        for k in 0..200 {
+            let a = Real::from(k) * 0.37;
+            let dist = 5.0 + Real::from(k % 17) * 20.0;
+            let p = [c[0] + dist * a.cos(), c[1] + dist * a.sin()];
+            let v = [25.0 * (1.3 * a).cos(), 25.0 * (1.3 * a).sin()];
+            for cw in [true, false] {
+                let h = 1e-4;
+                let at = |t: Real| f.command(c, r, cw, [p[0] + v[0] * t, p[1] + v[1] * t], v);
+                let fd = wrap_pi(at(h).course_rad - at(-h).course_rad) / (2.0 * h);
+                let ff = at(0.0).turn_rate_ff_radps;
+                assert!(
+                    (ff - fd).abs() < 1e-6 * (1.0 + ff.abs()),
+                    "{k} {cw}: {ff} vs {fd}"
+                );
+            }
+        }
+        // At the centre: no bearing, no feed-forward.
+        assert_eq!(f.command(c, r, true, c, [5.0, 0.0]).turn_rate_ff_radps, 0.0);
     }
 
     #[test]

@@ -101,8 +101,15 @@ impl FixedWingModel {
     /// [`FixedWingModel::lift_drag_coeffs`], bit for bit (the flat plate's
     /// drag needs sin α only).
     pub fn drag_coeff(&self, alpha_rad: Real) -> Real {
-        let sigma = self.stall_blend(alpha_rad);
-        self.drag_blend(&self.consts(), alpha_rad, sigma, alpha_rad.sin())
+        self.drag_coeff_with(&self.consts(), alpha_rad)
+    }
+
+    /// [`FixedWingModel::drag_coeff`] with this model's constants `k`:
+    /// the same value.
+    #[inline]
+    pub(crate) fn drag_coeff_with(&self, k: &Consts, alpha_rad: Real) -> Real {
+        let sigma = self.stall_blend_with(k.stall_e, alpha_rad);
+        self.drag_blend(k, alpha_rad, sigma, alpha_rad.sin())
     }
 
     /// The drag of [`FixedWingModel::lift_drag_coeffs_sin_cos`] with the

@@ -16,11 +16,12 @@
 //!   hard or far from level is a crash.
 //!
 //! Split by concern: `aero` (air data, coefficients, forces and moments),
-//! `propulsion` (propeller and throttle), `stages` (the model as the RK4
+//! `consts` (the per-step constants), `propulsion` (propeller and throttle), `stages` (the model as the RK4
 //! integrator sees it) and `trim` (trim and linearisation); the types, the
 //! step and the ground contact are here.
 
 mod aero;
+mod consts;
 mod propulsion;
 mod stages;
 mod trim;
@@ -29,6 +30,7 @@ pub use trim::Trim;
 
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::model::{OdeState, RigidBody, RigidBodyState};
+pub(crate) use consts::Consts;
 use stages::{Prepared, Staged, rk4_staged};
 
 /// Non-dimensional aerodynamic coefficients (stability and control
@@ -187,64 +189,6 @@ pub(crate) fn clamp(x: Real, lo: Real, hi: Real) -> Real {
 #[inline(always)]
 fn is_calm(wind_ned_mps: &Vector3) -> bool {
     (wind_ned_mps.x.to_bits() | wind_ned_mps.y.to_bits() | wind_ned_mps.z.to_bits()) == 0
-}
-
-/// The parts of the force model that depend on the params and the air
-/// density alone, computed once a step ([`FixedWingModel::consts`]) with
-/// the operations the per-stage formulas used, so every stage sees the
-/// same values bit for bit.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Consts {
-    /// ρ, kg/m³.
-    rho: Real,
-    /// ½ ρ.
-    half_rho: Real,
-    /// π e AR, the quadratic polar's denominator.
-    polar_k: Real,
-    /// d⁴ and d⁵ of the propeller diameter.
-    d4: Real,
-    d5: Real,
-    /// The motor balance of `motor_balance`: 2a, 4a, a ≠ 0, b = b_va·Va
-    /// + b0, c_aero = c_va2·Va·Va, c_idle, and k_Q / R.
-    mb_2a: Real,
-    mb_4a: Real,
-    mb_a_ok: bool,
-    mb_b_va: Real,
-    mb_b0: Real,
-    mb_c_va2: Real,
-    mb_idle: Real,
-    kq_per_r: Real,
-    /// e^(2 M α₀) of the stall blend ([`FixedWingModel::stall_exp`]).
-    stall_e: Real,
-}
-
-impl FixedWingModel {
-    /// The step's constants of this model at its current density.
-    #[inline]
-    pub(crate) fn consts(&self) -> Consts {
-        let p = &self.prop;
-        let rho = self.air_density_kg_m3;
-        let d = p.prop_diameter_m;
-        let tau = std::f64::consts::TAU;
-        let ar = self.span_m * self.span_m / self.wing_area_m2;
-        let a = p.c_q[0] * rho * d.powi(5) / (tau * tau);
-        Consts {
-            rho,
-            half_rho: 0.5 * rho,
-            polar_k: std::f64::consts::PI * self.aero.oswald * ar,
-            d4: d.powi(4),
-            d5: d.powi(5),
-            mb_2a: 2.0 * a,
-            mb_4a: 4.0 * a,
-            mb_a_ok: a.abs() > 1e-15,
-            mb_b_va: p.c_q[1] * rho * d.powi(4) / tau,
-            mb_b0: p.k_q_nm_per_a * p.k_v_vs_per_rad / p.resistance_ohm,
-            mb_c_va2: p.c_q[2] * rho * d.powi(3),
-            mb_idle: p.k_q_nm_per_a * p.no_load_current_a,
-            kq_per_r: p.k_q_nm_per_a / p.resistance_ohm,
-            stall_e: self.stall_exp(),
-        }
-    }
 }
 
 /// Runway, wheels and touchdown limits.
@@ -419,12 +363,26 @@ impl FixedWingModel {
         dt_s: Real,
         ground_down_m: Real,
     ) -> GroundContact {
+        self.step_with(&self.consts(), state, input, dt_s, ground_down_m)
+    }
+
+    /// [`FixedWingModel::step`] with this model's constants `k` already
+    /// worked out ([`FixedWingModel::consts`], kept by the vehicle while
+    /// the model stays the same): the same result.
+    pub(crate) fn step_with(
+        &self,
+        k: &Consts,
+        state: &mut FixedWingState,
+        input: &FixedWingInput,
+        dt_s: Real,
+        ground_down_m: Real,
+    ) -> GroundContact {
         let was_on_ground = state.body.pos_ned_m.z >= ground_down_m - 1e-9;
         let a = &self.actuators;
         let c = &input.cmd;
         let staged = Staged {
             model: self,
-            k: self.consts(),
+            k: *k,
             calm: is_calm(&input.env.wind_ned_mps),
         };
         let prepared = Prepared {

@@ -16,7 +16,7 @@ impl FixedWingModel {
     /// order, the parts that depend on the params and the density alone
     /// taken from `k`.
     #[inline(always)]
-    pub(super) fn propeller_with(
+    pub(crate) fn propeller_with(
         &self,
         k: &Consts,
         va_mps: Real,
@@ -71,10 +71,21 @@ impl FixedWingModel {
     /// thrust is quadratic in the propeller speed ω, and the motor balance
     /// is linear in the voltage; bisection where that does not apply.
     pub fn throttle_for_thrust(&self, va_mps: Real, thrust_n: Real) -> Real {
+        self.throttle_for_thrust_with(&self.consts(), va_mps, thrust_n)
+    }
+
+    /// [`FixedWingModel::throttle_for_thrust`] with this model's constants
+    /// `k`: the same throttle.
+    pub(crate) fn throttle_for_thrust_with(
+        &self,
+        k: &Consts,
+        va_mps: Real,
+        thrust_n: Real,
+    ) -> Real {
         if !thrust_n.is_finite() || thrust_n <= 0.0 {
             return 0.0;
         }
-        if self.propeller_with(&self.consts(), va_mps, 1.0).1 <= thrust_n {
+        if self.propeller_with(k, va_mps, 1.0).1 <= thrust_n {
             return 1.0;
         }
         if let Some(t) = self.throttle_closed_form(va_mps, thrust_n) {

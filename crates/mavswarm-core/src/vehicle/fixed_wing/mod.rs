@@ -15,7 +15,8 @@ use crate::control::guidance::{LineFollower, OrbitFollower};
 use crate::env::atmosphere::AirState;
 use crate::math::{Real, UnitQuaternion, Vector3, wrap_pi};
 use crate::model::fixed_wing::{
-    FixedWingEnv, FixedWingInput, FixedWingModel, FixedWingState, GroundContact, Surfaces, Trim,
+    Consts, FixedWingEnv, FixedWingInput, FixedWingModel, FixedWingState, GroundContact, Surfaces,
+    Trim,
 };
 use crate::params::fixed_wing::{FixedWingParams, FwFlight, LaunchMethod};
 use crate::vehicle::agent::{AgentConfig, Core};
@@ -53,8 +54,10 @@ pub const FW_GPSF_ROLL_RAD: Real = 15.0 * std::f64::consts::PI / 180.0;
 /// A fixed-wing aircraft's model, state and autopilot.
 #[derive(Debug, Clone)]
 pub struct FixedWingBody {
-    /// The airframe.
-    pub model: FixedWingModel,
+    /// The airframe ([`FixedWingBody::model`]): changed only through
+    /// [`VehicleBody::set_air`] and [`FixedWingBody::set_params`], which
+    /// keep `consts` its constants.
+    model: FixedWingModel,
     /// The integrated state.
     pub state: FixedWingState,
     /// The autopilot.
@@ -89,6 +92,9 @@ pub struct FixedWingBody {
     /// run (the brakes hold it, wind or not): a parked plane costs only
     /// its telemetry.
     parked: bool,
+    /// [`FixedWingModel::consts`] of `model`, worked out again whenever the
+    /// model changes (its density or its params).
+    consts: Consts,
 }
 
 /// Surface deflections (rad) and throttle below this count as neutral for
@@ -105,6 +111,7 @@ impl FixedWingBody {
             .expect("params validation checks that the cruise airspeed trims");
         Self {
             params: p.clone(),
+            consts: model.consts(),
             model,
             state: FixedWingState::default(),
             ctrl,
@@ -122,6 +129,11 @@ impl FixedWingBody {
             last_mode: FlightMode::Hold,
             parked: false,
         }
+    }
+
+    /// The airframe's model (its density follows the air the vehicle is in).
+    pub fn model(&self) -> &FixedWingModel {
+        &self.model
     }
 
     /// Throttle, 0..1.
@@ -178,8 +190,9 @@ impl FixedWingBody {
         let every = self.control_every.get(self.ctrl.gains.rate_hz, dt_s);
         let ctrl_dt = every as Real * dt_s;
         let mut apply = self.held_cmd;
+        let k = self.consts;
         if tick.is_multiple_of(every) {
-            self.held_cmd = self.compute(core, ctrl_dt);
+            self.held_cmd = self.compute(core, &k, ctrl_dt);
         }
         let f = &core.faults;
         if !f.actuators_clear() {
@@ -197,7 +210,7 @@ impl FixedWingBody {
         };
         let contact = self
             .model
-            .step(&mut self.state, &input, dt_s, core.ground_down_m());
+            .step_with(&k, &mut self.state, &input, dt_s, core.ground_down_m());
         match contact {
             GroundContact::Crashed => {
                 self.crashed = true;
@@ -239,7 +252,7 @@ impl FixedWingBody {
                 .all(|x| x.abs() < PARKED_SURFACE)
     }
 
-    fn compute(&mut self, core: &mut Core, dt_s: Real) -> Surfaces {
+    fn compute(&mut self, core: &mut Core, k: &Consts, dt_s: Real) -> Surfaces {
         if !core.armed {
             self.ctrl.reset();
             return self.idle();
@@ -261,8 +274,14 @@ impl FixedWingBody {
         self.state.body.pos_ned_m = truth + core.nav_error_ned_m;
         let target = self.target(core);
         let out = target.map(|t| {
-            self.ctrl
-                .update(&self.model, &self.state, &self.env.wind_ned_mps, &t, dt_s)
+            self.ctrl.update_with(
+                &self.model,
+                k,
+                &self.state,
+                &self.env.wind_ned_mps,
+                &t,
+                dt_s,
+            )
         });
         self.state.body.pos_ned_m = truth;
         match out {
@@ -303,6 +322,7 @@ impl FixedWingBody {
         p.validate("")?;
         let fresh = Self::new(&p, cfg);
         self.model = fresh.model;
+        self.consts = fresh.consts;
         self.ctrl = fresh.ctrl;
         self.flight = fresh.flight;
         self.trim = fresh.trim;
@@ -394,6 +414,7 @@ impl VehicleBody for FixedWingBody {
         // The params give the density at sea level (the references' ρ);
         // the atmosphere scales it with altitude and temperature.
         self.model.air_density_kg_m3 = self.params.geometry.air_density_kg_m3 * air.density_ratio();
+        self.consts = self.model.consts();
     }
 
     fn actuators(&self) -> [Option<Real>; crate::vehicle::body::ACTUATORS] {
@@ -418,7 +439,9 @@ impl VehicleBody for FixedWingBody {
             // the throttle at 0).
             return 0.0;
         }
-        let (omega, _, torque) = self.model.propeller(self.airspeed_mps(), self.throttle());
+        let (omega, _, torque) =
+            self.model
+                .propeller_with(&self.consts, self.airspeed_mps(), self.throttle());
         (omega * torque).abs()
     }
 
@@ -432,4 +455,39 @@ impl VehicleBody for FixedWingBody {
     }
 
     body_any!();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::atmosphere::Atmosphere;
+
+    /// The kept constants are the model's after each way the model
+    /// changes: the air at another altitude, and a parameter.
+    #[test]
+    fn the_kept_constants_follow_the_model() {
+        let p: FixedWingParams = toml::from_str(include_str!("../../../../../params/plane.toml"))
+            .expect("the shipped plane");
+        let cfg = AgentConfig::default();
+        let mut b = FixedWingBody::new(&p, &cfg);
+        assert_eq!(b.consts, b.model.consts());
+        for alt_m in [0.0, 350.0, 2500.0, 9000.0] {
+            let before = b.consts;
+            b.set_air(
+                Vector3::new(3.0, -1.0, 0.0),
+                &Atmosphere::default().at_geometric(alt_m),
+            );
+            assert_eq!(b.consts, b.model.consts(), "at {alt_m} m");
+            assert!(
+                alt_m == 0.0 || b.consts != before,
+                "the density moved at {alt_m} m"
+            );
+        }
+        for (name, value) in [("GEO_SPAN", 3.2), ("PRO_C_Q0", 0.006), ("AER_OSWALD", 0.8)] {
+            let before = b.consts;
+            assert!(b.set_param(name, value, &cfg), "{name}");
+            assert_eq!(b.consts, b.model.consts(), "after {name}");
+            assert_ne!(b.consts, before, "{name} changes the constants");
+        }
+    }
 }
