@@ -316,6 +316,7 @@ impl FixedWingController {
             phi,
             theta,
             sin_phi,
+            cos_phi,
             alpha_ff,
             va,
         };
@@ -421,7 +422,8 @@ impl FixedWingController {
         // damper on q minus the steady pitch rate of a coordinated turn.
         let a = &model.aero;
         let de_ff = -(a.c_m0 + a.c_m_alpha * f.alpha_ff) / a.c_m_de;
-        let q_turn = grav / f.va.max(5.0) * f.sin_phi * f.phi.tan();
+        // tan φ as sin φ / cos φ: the two are at hand.
+        let q_turn = grav / f.va.max(5.0) * f.sin_phi * (f.sin_phi / f.cos_phi);
         let u_theta = self.pitch.update(theta_c, f.theta, 0.0, dt_s);
         let de = de_ff - u_theta + g.pitch_damper * (w.y - q_turn);
         // SAS, yaw: washed-out yaw-rate damper; sideslip to zero by rudder.
@@ -476,22 +478,26 @@ struct Attitude {
     theta: Real,
     /// sin of the roll.
     sin_phi: Real,
+    /// cos of the roll.
+    cos_phi: Real,
     /// The angle of attack of level flight at this bank, rad.
     alpha_ff: Real,
     /// The airspeed, m/s.
     va: Real,
 }
 
-/// Roll and pitch of `att` as [`UnitQuaternion::euler_angles`] computes
-/// them (the same rotation matrix and operations, bit for bit), and its yaw
-/// as a closure, for a caller that needs it only sometimes.
+/// Roll and pitch of `att` as [`UnitQuaternion::euler_angles`] gives them
+/// (the same rotation matrix, the same branches), and its yaw as a closure,
+/// for a caller that needs it only sometimes. Away from ±90° of pitch the
+/// roll and yaw are the atan2 of the matrix entries themselves: nalgebra
+/// divides both by cos θ > 0 first, which changes no angle (only its last
+/// bit, sometimes) and costs a cosine and four divisions.
 fn roll_pitch_lazy_yaw(att: &UnitQuaternion) -> (Real, Real, impl Fn() -> Real) {
     let r = att.to_rotation_matrix().into_inner();
     let (roll, pitch, yaw) = if r[(2, 0)].abs() < 1.0 {
         let pitch = -r[(2, 0)].asin();
-        let c = pitch.cos();
-        let roll = (r[(2, 1)] / c).atan2(r[(2, 2)] / c);
-        (roll, pitch, Some((r[(1, 0)] / c, r[(0, 0)] / c)))
+        let roll = r[(2, 1)].atan2(r[(2, 2)]);
+        (roll, pitch, Some((r[(1, 0)], r[(0, 0)])))
     } else if r[(2, 0)] <= -1.0 {
         (
             r[(0, 1)].atan2(r[(0, 2)]),
@@ -506,4 +512,40 @@ fn roll_pitch_lazy_yaw(att: &UnitQuaternion) -> (Real, Real, impl Fn() -> Real) 
         )
     };
     (roll, pitch, move || yaw.map_or(0.0, |(y, x)| y.atan2(x)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Roll, pitch and yaw agree with nalgebra's `euler_angles` to a few
+    /// ulp over attitudes all round the sphere (pitch up to 89.9°), and
+    /// exactly at ±90°.
+    #[test]
+    fn roll_pitch_yaw_are_the_euler_angles() {
+        let mut worst: Real = 0.0;
+        for i in 0..40 {
+            for j in 0..=40 {
+                for k in 0..8 {
+                    let roll = -3.1 + Real::from(i) * 0.155;
+                    let pitch = (-1.0 + Real::from(j) / 20.0) * 89.9_f64.to_radians();
+                    let yaw = -3.0 + Real::from(k) * 0.8;
+                    let q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+                    let (r0, p0, y0) = q.euler_angles();
+                    let (r1, p1, y1) = roll_pitch_lazy_yaw(&q);
+                    assert_eq!(p1.to_bits(), p0.to_bits(), "pitch is the same asin");
+                    for (a, b) in [(r1, r0), (y1(), y0)] {
+                        worst = worst.max(wrap_pi(a - b).abs());
+                    }
+                }
+            }
+        }
+        assert!(worst < 2e-15, "worst difference {worst:e} rad");
+        for pitch in [std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2] {
+            let q = UnitQuaternion::from_euler_angles(0.3, pitch, -0.2);
+            let (r0, p0, _) = q.euler_angles();
+            let (r1, p1, _) = roll_pitch_lazy_yaw(&q);
+            assert_eq!((r1.to_bits(), p1.to_bits()), (r0.to_bits(), p0.to_bits()));
+        }
+    }
 }
