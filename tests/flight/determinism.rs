@@ -99,6 +99,42 @@ fn stepping_multirotors_in_lanes_equals_stepping_each_alone() {
 }
 
 #[test]
+fn stepping_planes_in_lanes_equals_stepping_each_alone() {
+    // Planes among other kinds, in blocks of four, two and one: each gets
+    // the state it gets when stepped on its own, through the takeoff and
+    // the climb (in wind, so the air vector is not the body velocity).
+    let text = "[link]\napi_remote_port = 30570\n\n[env]\nwind_ned_mps = [2.0, -1.0, 0.0]\n\n[[fleet]]\nparams = \"plane\"\ncount = 5\n\n[[fleet]]\nparams = \"quad\"\ncount = 3\n\n[[fleet]]\nparams = \"plane\"\ncount = 2\n\n[[fleet]]\nparams = \"rover\"\ncount = 1\n\n[[fleet]]\nparams = \"plane\"\ncount = 1\n";
+    let mut world = taking_off("./plane_lanes.toml", text, 30.0, 2.0);
+    let mut alone = world.agents.clone();
+    let dt = world.dt_s();
+    for _ in 0..5000 {
+        let tick = world.tick();
+        world.step();
+        for (a, w) in alone.iter_mut().zip(&world.agents) {
+            // The wind and air the world gave the vehicle for this tick.
+            a.set_air(w.wind_ned_mps(), *w.air(), w.air_alt_msl_m());
+            a.step(dt, tick);
+        }
+    }
+    let mut flying = 0;
+    for (i, (a, b)) in world.agents.iter().zip(&alone).enumerate() {
+        if a.fixed_wing().is_some() && a.vel_ned_mps().norm() > 10.0 {
+            flying += 1;
+        }
+        assert_eq!(a.pos_ned_m(), b.pos_ned_m(), "vehicle {i} position");
+        assert_eq!(a.vel_ned_mps(), b.vel_ned_mps(), "vehicle {i} velocity");
+        assert_eq!(a.attitude(), b.attitude(), "vehicle {i} attitude");
+        assert_eq!(
+            a.rates_frd_radps(),
+            b.rates_frd_radps(),
+            "vehicle {i} rates"
+        );
+        assert_eq!(a.throttle(), b.throttle(), "vehicle {i} throttle");
+    }
+    assert_eq!(flying, 8, "every plane is flying");
+}
+
+#[test]
 fn worlds_stepped_together_equal_worlds_stepped_alone() {
     // Small worlds of every kind, in gusts, one at another physics rate:
     // stepped together their multirotors share lane blocks (and leave

@@ -85,7 +85,7 @@ impl<const N: usize> F<N> {
 
     /// `if self > o { a } else { b }`, lane by lane.
     #[inline(always)]
-    fn gt_select(self, o: Self, a: Self, b: Self) -> Self {
+    pub(crate) fn gt_select(self, o: Self, a: Self, b: Self) -> Self {
         let mut r = b;
         for l in 0..N {
             if self.0[l] > o.0[l] {
@@ -97,7 +97,7 @@ impl<const N: usize> F<N> {
 
     /// `if mask { a } else { b }`, lane by lane.
     #[inline(always)]
-    fn select(mask: [bool; N], a: Self, b: Self) -> Self {
+    pub(crate) fn select(mask: [bool; N], a: Self, b: Self) -> Self {
         let mut r = b;
         for ((r, a), m) in r.0.iter_mut().zip(a.0).zip(mask) {
             if m {

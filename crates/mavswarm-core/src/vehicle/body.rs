@@ -217,6 +217,22 @@ pub(crate) trait VehicleBody: std::fmt::Debug + Send + Sync {
 
     /// For the kind-specific accessors.
     fn as_any_mut(&mut self) -> &mut dyn Any;
+
+    /// The body as the world's lanes step it: a multirotor or a plane, or
+    /// neither. One call, where two downcasts would compare type ids.
+    fn lane_body(&mut self) -> LaneBody<'_> {
+        LaneBody::Neither
+    }
+}
+
+/// A body the world's lanes may step ([`VehicleBody::lane_body`]).
+pub(crate) enum LaneBody<'a> {
+    /// A multirotor (its physics and inner loops step in lanes).
+    Multirotor(&'a mut crate::vehicle::multirotor::MultirotorBody),
+    /// A plane (its physics steps in lanes).
+    FixedWing(&'a mut crate::vehicle::fixed_wing::FixedWingBody),
+    /// Any other body (it steps its physics itself).
+    Neither,
 }
 
 impl Clone for Box<dyn VehicleBody> {

@@ -9,8 +9,11 @@ use crate::env::atmosphere::Atmosphere;
 use crate::env::geodesy::LocalFrame;
 use crate::env::wind::{Gusts, WindConfig};
 use crate::math::Real;
+use crate::model::fixed_wing::{FixedWingLanes, FixedWingModel};
 use crate::model::lanes::{LANES, MultirotorLanes};
 use crate::vehicle::Agent;
+use crate::vehicle::body::LaneBody;
+use crate::vehicle::fixed_wing::FixedWingBody;
 use crate::vehicle::multirotor::MultirotorBody;
 
 /// The climb or descent after which a vehicle's air is recomputed, m.
@@ -25,11 +28,13 @@ pub(super) const CHUNK: usize = 16;
 
 /// The lanes a run of chunks steps in, kept between chunks (and, stepping
 /// serially, between ticks) as scratch space that changes no result: the
-/// physics' and the inner loops' of the multirotor autopilot.
+/// physics' and the inner loops' of the multirotor autopilot, and the
+/// planes' physics.
 #[derive(Debug, Clone, Default)]
 pub(super) struct Lanes {
     physics: MultirotorLanes<LANES>,
     inner: InnerLanes,
+    planes: FixedWingLanes<LANES>,
 }
 
 thread_local! {
@@ -153,17 +158,32 @@ pub(super) fn step_chunk<T>(
     modelled
 }
 
-/// The physics of every moving multirotor among `agents`, and the inner
-/// loops of their autopilots' tick, [`LANES`] at a time in `lanes` (in the
-/// order given; a lane's result does not depend on its block or its
-/// neighbours), the rest on the scalar path.
+/// The physics of every moving multirotor and plane among `agents`, and
+/// the inner loops of the multirotors' autopilots' tick, [`LANES`] at a
+/// time in `lanes` (in the order given; a lane's result does not depend on
+/// its block or its neighbours), the rest on the scalar path.
 pub(super) fn physics_in_lanes<'a>(agents: impl Iterator<Item = &'a mut Agent>, lanes: &mut Lanes) {
     lanes.physics.clear();
+    lanes.planes.clear();
     let mut block: [Option<&mut MultirotorBody>; LANES] = Default::default();
+    let mut planes: [Option<&mut FixedWingBody>; LANES] = Default::default();
     let mut filled = 0;
     for a in agents {
-        let Some(b) = a.multirotor_mut() else {
-            continue;
+        let b = match a.lane_body() {
+            LaneBody::Multirotor(b) => b,
+            LaneBody::FixedWing(p) => {
+                if p.has_physics() {
+                    let lane = lanes.planes.len();
+                    if p.push_physics(&mut lanes.planes).is_some() {
+                        planes[lane] = Some(p);
+                        if lane + 1 == LANES {
+                            step_plane_lanes(&mut lanes.planes, &mut planes);
+                        }
+                    }
+                }
+                continue;
+            }
+            LaneBody::Neither => continue,
         };
         if b.parked() {
             continue;
@@ -180,6 +200,39 @@ pub(super) fn physics_in_lanes<'a>(agents: impl Iterator<Item = &'a mut Agent>, 
         }
     }
     step_lanes(lanes, &mut block[..filled]);
+    let used = lanes.planes.len();
+    step_plane_lanes(&mut lanes.planes, &mut planes[..used]);
+}
+
+/// Steps the planes' lanes in use (lane `i` holds the physics of
+/// `bodies[i]`) and hands each its result back, then empties them. A lone
+/// plane steps on the scalar path (the same result).
+fn step_plane_lanes(lanes: &mut FixedWingLanes<LANES>, bodies: &mut [Option<&mut FixedWingBody>]) {
+    if let [b] = bodies {
+        if let Some(b) = b.take() {
+            b.step_physics();
+        }
+    } else if !bodies.is_empty() {
+        // Lane i's model; the lanes past the block's are never read.
+        let first = bodies.iter().flatten().next().map(|b| b.model());
+        let Some(first) = first else {
+            lanes.clear();
+            return;
+        };
+        let mut models: [&FixedWingModel; LANES] = [first; LANES];
+        for (m, b) in models.iter_mut().zip(bodies.iter()) {
+            if let Some(b) = b.as_deref() {
+                *m = b.model();
+            }
+        }
+        lanes.step(&models[..bodies.len()]);
+        for (lane, b) in bodies.iter_mut().enumerate() {
+            if let Some(b) = b.take() {
+                b.take_physics(lanes, lane);
+            }
+        }
+    }
+    lanes.clear();
 }
 
 /// The inner-loop ticks due among `bodies` (before their physics), in

@@ -16,12 +16,14 @@
 //!   hard or far from level is a crash.
 //!
 //! Split by concern: `aero` (air data, coefficients, forces and moments),
-//! `consts` (the per-step constants), `propulsion` (propeller and throttle), `stages` (the model as the RK4
+//! `consts` (the per-step constants), `lanes` (several planes' steps at
+//! once), `propulsion` (propeller and throttle), `stages` (the model as the RK4
 //! integrator sees it) and `trim` (trim and linearisation); the types, the
 //! step and the ground contact are here.
 
 mod aero;
 mod consts;
+mod lanes;
 mod propulsion;
 mod stages;
 mod trim;
@@ -31,7 +33,9 @@ pub use trim::Trim;
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::model::{OdeState, RigidBody, RigidBodyState};
 pub(crate) use consts::Consts;
-use stages::{Prepared, Staged, rk4_staged};
+pub(crate) use lanes::FixedWingLanes;
+pub(crate) use stages::Prepared;
+use stages::{Staged, rk4_staged};
 
 /// Non-dimensional aerodynamic coefficients (stability and control
 /// derivatives). Angles in rad, rates made non-dimensional with c/2Va
@@ -377,15 +381,18 @@ impl FixedWingModel {
         dt_s: Real,
         ground_down_m: Real,
     ) -> GroundContact {
-        let was_on_ground = state.body.pos_ned_m.z >= ground_down_m - 1e-9;
+        let prepared = self.prepare(input);
+        let next = self.integrate(k, state, &prepared, dt_s);
+        self.finish_step(state, next, input, dt_s, ground_down_m)
+    }
+
+    /// The first part of [`FixedWingModel::step_with`]: the input as the
+    /// integrator holds it over the step.
+    #[inline]
+    pub(crate) fn prepare(&self, input: &FixedWingInput) -> Prepared {
         let a = &self.actuators;
         let c = &input.cmd;
-        let staged = Staged {
-            model: self,
-            k: *k,
-            calm: is_calm(&input.env.wind_ned_mps),
-        };
-        let prepared = Prepared {
+        Prepared {
             targets: [
                 a[0].target(c.elevator_rad),
                 a[1].target(c.aileron_rad),
@@ -393,8 +400,40 @@ impl FixedWingModel {
                 a[3].target(c.throttle),
             ],
             wind_ned_mps: input.env.wind_ned_mps,
+        }
+    }
+
+    /// The second part of [`FixedWingModel::step_with`]: the RK4 step of
+    /// `state` under `prepared` (what [`FixedWingLanes`] computes for
+    /// several planes at once, bit for bit).
+    #[inline]
+    pub(crate) fn integrate(
+        &self,
+        k: &Consts,
+        state: &FixedWingState,
+        prepared: &Prepared,
+        dt_s: Real,
+    ) -> FixedWingState {
+        let staged = Staged {
+            model: self,
+            k: *k,
+            calm: is_calm(&prepared.wind_ned_mps),
         };
-        let next = rk4_staged(&staged, state, &prepared, dt_s);
+        rk4_staged(&staged, state, prepared, dt_s)
+    }
+
+    /// The last part of [`FixedWingModel::step_with`]: `state` (as it was
+    /// before the step) becomes `next`, the integrated state, with the
+    /// surfaces within their limits and the ground's contact.
+    pub(crate) fn finish_step(
+        &self,
+        state: &mut FixedWingState,
+        next: FixedWingState,
+        input: &FixedWingInput,
+        dt_s: Real,
+        ground_down_m: Real,
+    ) -> GroundContact {
+        let was_on_ground = state.body.pos_ned_m.z >= ground_down_m - 1e-9;
         // The sink before the step matters only to a touchdown from the
         // air.
         let sink_before = if !was_on_ground && next.body.pos_ned_m.z >= ground_down_m {

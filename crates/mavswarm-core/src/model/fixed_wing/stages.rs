@@ -34,7 +34,8 @@ pub(super) struct Staged<'a> {
 
 /// The input of a step as [`Staged`] holds it: the actuators' targets
 /// ([`Actuator::target`]) and the wind.
-pub(super) struct Prepared {
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Prepared {
     /// The actuators' targets.
     pub(super) targets: [Real; 4],
     /// The wind, NED, m/s.

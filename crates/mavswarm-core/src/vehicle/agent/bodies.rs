@@ -25,6 +25,12 @@ impl Agent {
         self.body.as_any().downcast_ref::<FixedWingBody>()
     }
 
+    /// The body as the world's lanes step it.
+    #[inline]
+    pub(crate) fn lane_body(&mut self) -> crate::vehicle::body::LaneBody<'_> {
+        self.body.lane_body()
+    }
+
     /// The fixed-wing body, mutable, when this is one.
     #[inline]
     pub fn fixed_wing_mut(&mut self) -> Option<&mut FixedWingBody> {

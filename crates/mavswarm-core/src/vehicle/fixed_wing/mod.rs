@@ -15,8 +15,8 @@ use crate::control::guidance::{LineFollower, OrbitFollower};
 use crate::env::atmosphere::AirState;
 use crate::math::{Real, UnitQuaternion, Vector3, wrap_pi};
 use crate::model::fixed_wing::{
-    Consts, FixedWingEnv, FixedWingInput, FixedWingModel, FixedWingState, GroundContact, Surfaces,
-    Trim,
+    Consts, FixedWingEnv, FixedWingInput, FixedWingLanes, FixedWingModel, FixedWingState,
+    GroundContact, Prepared, Surfaces, Trim,
 };
 use crate::params::fixed_wing::{FixedWingParams, FwFlight, LaunchMethod};
 use crate::vehicle::agent::{AgentConfig, Core};
@@ -95,6 +95,20 @@ pub struct FixedWingBody {
     /// [`FixedWingModel::consts`] of `model`, worked out again whenever the
     /// model changes (its density or its params).
     consts: Consts,
+    /// This tick's physics, between `step` and `step_finish`.
+    pending: Option<Pending>,
+    /// Its result, once stepped (`step_physics` or the world's lanes).
+    stepped: Option<FixedWingState>,
+}
+
+/// A tick's physics as `step` leaves it to its caller.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    input: FixedWingInput,
+    prepared: Prepared,
+    k: Consts,
+    dt_s: Real,
+    ground_down_m: Real,
 }
 
 /// Surface deflections (rad) and throttle below this count as neutral for
@@ -128,6 +142,8 @@ impl FixedWingBody {
             on_wheels: true,
             last_mode: FlightMode::Hold,
             parked: false,
+            pending: None,
+            stepped: None,
         }
     }
 
@@ -208,9 +224,60 @@ impl FixedWingBody {
             cmd: apply,
             env: self.env,
         };
-        let contact = self
-            .model
-            .step_with(&k, &mut self.state, &input, dt_s, core.ground_down_m());
+        // The physics is the caller's (`step_physics`, or the world's
+        // lanes), then `step_finish`.
+        self.pending = Some(Pending {
+            prepared: self.model.prepare(&input),
+            input,
+            k,
+            dt_s,
+            ground_down_m: core.ground_down_m(),
+        });
+    }
+
+    /// The physics of this tick's step, on the scalar path.
+    pub(crate) fn step_physics(&mut self) {
+        if let Some(p) = &self.pending {
+            let next = self.model.integrate(&p.k, &self.state, &p.prepared, p.dt_s);
+            self.stepped = Some(next);
+        }
+    }
+
+    /// Loads this tick's physics into the next lane of `lanes` (see
+    /// [`FixedWingLanes::push`]): its lane, or None when there is none to
+    /// step or the block is full.
+    pub(crate) fn push_physics<const N: usize>(
+        &self,
+        lanes: &mut FixedWingLanes<N>,
+    ) -> Option<usize> {
+        let p = self.pending.as_ref()?;
+        lanes.push(&self.model, &p.k, &self.state, &p.prepared, p.dt_s)
+    }
+
+    /// True when this tick has physics to step (see `push_physics`).
+    pub(crate) fn has_physics(&self) -> bool {
+        self.pending.is_some()
+    }
+
+    /// Takes the stepped state of lane `lane` of `lanes`.
+    pub(crate) fn take_physics<const N: usize>(&mut self, lanes: &FixedWingLanes<N>, lane: usize) {
+        self.stepped = Some(lanes.state(lane));
+    }
+
+    /// The end of this tick's step, after its physics: the surfaces within
+    /// their limits, the ground's contact (a crash, the wheels), landed,
+    /// the end of a takeoff.
+    fn finish(&mut self, core: &mut Core) {
+        let Some(p) = self.pending.take() else {
+            return;
+        };
+        let next = match self.stepped.take() {
+            Some(next) => next,
+            None => self.model.integrate(&p.k, &self.state, &p.prepared, p.dt_s),
+        };
+        let contact =
+            self.model
+                .finish_step(&mut self.state, next, &p.input, p.dt_s, p.ground_down_m);
         match contact {
             GroundContact::Crashed => {
                 self.crashed = true;
@@ -391,6 +458,18 @@ impl VehicleBody for FixedWingBody {
         self.parked
     }
 
+    fn steps_physics_apart(&self) -> bool {
+        true
+    }
+
+    fn step_physics(&mut self) {
+        Self::step_physics(self);
+    }
+
+    fn step_finish(&mut self, core: &mut Core) {
+        self.finish(core);
+    }
+
     rigid_body_kinematics!(state.body);
 
     fn raw_state(&self) -> RawState {
@@ -452,6 +531,10 @@ impl VehicleBody for FixedWingBody {
     fn set_param(&mut self, name: &str, value: Real, config: &AgentConfig) -> bool {
         with_generated_param(&self.params, name, value)
             .is_some_and(|p| self.set_params(p, config).is_ok())
+    }
+
+    fn lane_body(&mut self) -> crate::vehicle::body::LaneBody<'_> {
+        crate::vehicle::body::LaneBody::FixedWing(self)
     }
 
     body_any!();

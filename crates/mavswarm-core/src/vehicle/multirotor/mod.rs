@@ -576,5 +576,9 @@ impl VehicleBody for MultirotorBody {
         self.set_params(p).is_ok()
     }
 
+    fn lane_body(&mut self) -> crate::vehicle::body::LaneBody<'_> {
+        crate::vehicle::body::LaneBody::Multirotor(self)
+    }
+
     body_any!();
 }

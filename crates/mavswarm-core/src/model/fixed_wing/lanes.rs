@@ -1,0 +1,470 @@
+//! Fixed-wing physics for several planes at once.
+//!
+//! [`FixedWingLanes`] holds up to `N` planes' states in structure-of-arrays
+//! form (one entry per plane, a "lane") and advances them together by one
+//! RK4 step. Each lane goes through exactly the computation of
+//! [`rk4_staged`](super::stages::rk4_staged): the same operations in the
+//! same order, so a plane's result does not depend on the block it is
+//! stepped in or its neighbours (a test checks this bit for bit).
+//!
+//! The aerodynamic and propulsive forces are each lane's own call of the
+//! scalar force model (its angles, stall blend and propeller take libm
+//! calls and branches of their own); the rigid body's equations, the
+//! actuator lags and the RK4 combinations, the same arithmetic for every
+//! lane, run lane-wise, and the block of [`LANES`] is compiled for AVX2 and
+//! AVX as the multirotors' is.
+
+use multiversion::multiversion;
+
+use super::{Consts, FixedWingModel, FixedWingState, Prepared, Surfaces};
+use crate::math::{Quaternion, Real, Vector3};
+use crate::model::RigidBodyState;
+use crate::model::lanes::{F, LANES};
+
+/// The rows of a state: NED position (m), FRD velocity (m/s), attitude
+/// quaternion (w, i, j, k), FRD rates (rad/s), then the elevator, aileron,
+/// rudder and throttle.
+const ROWS: usize = 17;
+type Rows<const N: usize> = [F<N>; ROWS];
+const POS: usize = 0;
+const VEL: usize = 3;
+const QUAT: usize = 6;
+const RATES: usize = 10;
+const SURF: usize = 13;
+
+/// Up to `N` planes stepped together: their states, what their step holds
+/// constant (actuator targets and limits, wind, mass properties), and
+/// their force models' constants.
+#[derive(Debug, Clone)]
+pub(crate) struct FixedWingLanes<const N: usize> {
+    len: usize,
+    x: Rows<N>,
+    /// The step length, s.
+    dt_s: F<N>,
+    /// Each lane's wind, NED, m/s (as the scalar step passes it on).
+    wind: [Vector3; N],
+    /// Each lane's force constants.
+    consts: [Option<Consts>; N],
+    /// 1/m and g.
+    mass_inv: F<N>,
+    gravity: F<N>,
+    /// The inertia tensor and its inverse, row by row.
+    inertia: [[F<N>; 3]; 3],
+    inertia_inv: [[F<N>; 3]; 3],
+    /// The diagonals of both, for the lanes whose tensor is diagonal
+    /// (`principal`).
+    inertia_diag: [F<N>; 3],
+    inertia_inv_diag: [F<N>; 3],
+    principal: [bool; N],
+    /// Per actuator channel (elevator, aileron, rudder, throttle): its
+    /// target over the step, whether that target is NaN (hold), and its
+    /// limits, lag and rate limit.
+    target: [F<N>; 4],
+    hold: [[bool; N]; 4],
+    min: [F<N>; 4],
+    max: [F<N>; 4],
+    tau: [F<N>; 4],
+    rate_max: [F<N>; 4],
+    rate_min: [F<N>; 4],
+}
+
+impl<const N: usize> Default for FixedWingLanes<N> {
+    fn default() -> Self {
+        let z = F::ZERO;
+        Self {
+            len: 0,
+            x: [z; ROWS],
+            dt_s: z,
+            wind: [Vector3::zeros(); N],
+            consts: [None; N],
+            mass_inv: z,
+            gravity: z,
+            inertia: [[z; 3]; 3],
+            inertia_inv: [[z; 3]; 3],
+            inertia_diag: [z; 3],
+            inertia_inv_diag: [z; 3],
+            principal: [false; N],
+            target: [z; 4],
+            hold: [[false; N]; 4],
+            min: [z; 4],
+            max: [z; 4],
+            tau: [z; 4],
+            rate_max: [z; 4],
+            rate_min: [z; 4],
+        }
+    }
+}
+
+impl<const N: usize> FixedWingLanes<N> {
+    /// The lanes in use.
+    pub(crate) fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Empties the block (the rows keep stale values that no result reads).
+    pub(crate) fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Loads a plane into the next lane: its model (with its constants `k`
+    /// of [`FixedWingModel::consts`]), state, prepared input and step
+    /// length. Returns its lane, or None when the block is full.
+    pub(crate) fn push(
+        &mut self,
+        model: &FixedWingModel,
+        k: &Consts,
+        state: &FixedWingState,
+        prepared: &Prepared,
+        dt_s: Real,
+    ) -> Option<usize> {
+        let l = self.len;
+        if l == N {
+            return None;
+        }
+        self.len += 1;
+        let b = &state.body;
+        let s = &state.surfaces;
+        let q = &b.quat;
+        let values = [
+            b.pos_ned_m.x,
+            b.pos_ned_m.y,
+            b.pos_ned_m.z,
+            b.vel_frd_mps.x,
+            b.vel_frd_mps.y,
+            b.vel_frd_mps.z,
+            q.w,
+            q.i,
+            q.j,
+            q.k,
+            b.rates_frd_radps.x,
+            b.rates_frd_radps.y,
+            b.rates_frd_radps.z,
+            s.elevator_rad,
+            s.aileron_rad,
+            s.rudder_rad,
+            s.throttle,
+        ];
+        for (row, v) in self.x.iter_mut().zip(values) {
+            row.0[l] = v;
+        }
+        self.dt_s.0[l] = dt_s;
+        self.wind[l] = prepared.wind_ned_mps;
+        self.consts[l] = Some(*k);
+        let body = &model.body;
+        self.mass_inv.0[l] = 1.0 / body.mass_kg;
+        self.gravity.0[l] = body.gravity_mps2;
+        let (i, i_inv) = (body.inertia_kg_m2(), body.inertia_inv());
+        for r in 0..3 {
+            for c in 0..3 {
+                self.inertia[r][c].0[l] = i[(r, c)];
+                self.inertia_inv[r][c].0[l] = i_inv[(r, c)];
+            }
+        }
+        match (body.principal_inertia_kg_m2(), body.principal_inertia_inv()) {
+            (Some(d), Some(d_inv)) => {
+                self.principal[l] = true;
+                for a in 0..3 {
+                    self.inertia_diag[a].0[l] = d[a];
+                    self.inertia_inv_diag[a].0[l] = d_inv[a];
+                }
+            }
+            _ => self.principal[l] = false,
+        }
+        for (c, a) in model.actuators.iter().enumerate() {
+            let t = prepared.targets[c];
+            self.hold[c][l] = t.is_nan();
+            self.target[c].0[l] = t;
+            self.min[c].0[l] = a.min;
+            self.max[c].0[l] = a.max;
+            self.tau[c].0[l] = a.tau_s;
+            self.rate_max[c].0[l] = a.rate_max;
+            self.rate_min[c].0[l] = -a.rate_max;
+        }
+        Some(l)
+    }
+
+    /// Lane `lane`'s state as it stands (stepped, after [`FixedWingLanes::step`]).
+    pub(crate) fn state(&self, lane: usize) -> FixedWingState {
+        state_of(&self.x, lane)
+    }
+
+    /// Advances every lane in use by one RK4 step; `models[l]` is lane
+    /// `l`'s model (the one it was pushed with).
+    #[inline(always)]
+    fn step_lanes(&mut self, models: &[&FixedWingModel]) {
+        let x = self.x;
+        let h = self.dt_s;
+        let half = F::splat(0.5) * h;
+        let k1 = self.derivative(models, &x);
+        let k2 = self.derivative(models, &add_scaled(&x, &k1, half));
+        let k3 = self.derivative(models, &add_scaled(&x, &k2, half));
+        let k4 = self.derivative(models, &add_scaled(&x, &k3, h));
+        // `OdeState::rk4_combine`'s default, as the plane's state takes it.
+        let (a, b) = (h / F::splat(6.0), h / F::splat(3.0));
+        let next = add_scaled(&x, &k1, a);
+        let next = add_scaled(&next, &k2, b);
+        let next = add_scaled(&next, &k3, b);
+        let mut next = add_scaled(&next, &k4, a);
+        // `project`: |q| summed as nalgebra sums a 4-vector (storage order
+        // i, j, k, w), then q · (1 / |q|) when |q| > 0.
+        let [w, i, j, k] = [next[QUAT], next[QUAT + 1], next[QUAT + 2], next[QUAT + 3]];
+        let n = ((i * i + k * k) + (j * j + w * w)).sqrt();
+        let scale = n.gt_select(F::ZERO, F::splat(1.0) / n, F::splat(1.0));
+        for q in &mut next[QUAT..QUAT + 4] {
+            *q = *q * scale;
+        }
+        self.x = next;
+    }
+
+    /// The derivative of every lane's state: the lane's own scalar forces,
+    /// then the rigid body's equations and the actuator lags lane-wise (the
+    /// operations of `Staged`'s `Dynamics::derivative`).
+    #[inline(always)]
+    fn derivative(&self, models: &[&FixedWingModel], s: &Rows<N>) -> Rows<N> {
+        let mut force = [F::<N>::ZERO; 3];
+        let mut moment = [F::<N>::ZERO; 3];
+        for (l, m) in models.iter().enumerate().take(self.len) {
+            let st = state_of(s, l);
+            let Some(k) = &self.consts[l] else {
+                continue;
+            };
+            let (f, mo) = m.forces_moments_with(k, &st.body, &st.surfaces, &self.wind[l]);
+            for a in 0..3 {
+                force[a].0[l] = f[a];
+                moment[a].0[l] = mo[a];
+            }
+        }
+        let (one, two, half) = (F::splat(1.0), F::splat(2.0), F::splat(0.5));
+        let [w, x, y, z] = [s[QUAT], s[QUAT + 1], s[QUAT + 2], s[QUAT + 3]];
+        // body_to_ned(q).
+        let (xx, yy, zz) = (x * x, y * y, z * z);
+        let (xy, xz, yz) = (x * y, x * z, y * z);
+        let (wx, wy, wz) = (w * x, w * y, w * z);
+        let r = [
+            [one - two * (yy + zz), two * (xy - wz), two * (xz + wy)],
+            [two * (xy + wz), one - two * (xx + zz), two * (yz - wx)],
+            [two * (xz - wy), two * (yz + wx), one - two * (xx + yy)],
+        ];
+        let v = [s[VEL], s[VEL + 1], s[VEL + 2]];
+        let om = [s[RATES], s[RATES + 1], s[RATES + 2]];
+        let mut d = [F::ZERO; ROWS];
+        // (1), translational, with gravity rotated into FRD (6).
+        let om_x_v = cross(&om, &v);
+        for i in 0..3 {
+            d[VEL + i] = force[i] * self.mass_inv + r[2][i] * self.gravity - om_x_v[i];
+        }
+        // (1), rotational: the full tensor, or its diagonal per lane.
+        let i_om = mat_vec(&self.inertia, &om);
+        let gyro = cross(&om, &i_om);
+        let net = [
+            moment[0] - gyro[0],
+            moment[1] - gyro[1],
+            moment[2] - gyro[2],
+        ];
+        let full = mat_vec(&self.inertia_inv, &net);
+        let di = &self.inertia_diag;
+        let i_om_p = [di[0] * om[0], di[1] * om[1], di[2] * om[2]];
+        let gyro_p = cross(&om, &i_om_p);
+        for i in 0..3 {
+            let p = (moment[i] - gyro_p[i]) * self.inertia_inv_diag[i];
+            d[RATES + i] = F::select(self.principal, p, full[i]);
+        }
+        // (2).
+        let pos = mat_vec(&r, &v);
+        d[POS..POS + 3].copy_from_slice(&pos);
+        // q̇ = ½ q ⊗ (0, ω).
+        let (hx, hy, hz) = (half * om[0], half * om[1], half * om[2]);
+        d[QUAT] = -x * hx - y * hy - z * hz;
+        d[QUAT + 1] = w * hx + y * hz - z * hy;
+        d[QUAT + 2] = w * hy + z * hx - x * hz;
+        d[QUAT + 3] = w * hz + x * hy - y * hx;
+        // The actuator lags (`Actuator::rate_to`).
+        for c in 0..4 {
+            let pos = s[SURF + c];
+            let target = F::select(self.hold[c], pos, self.target[c]);
+            let err = target - pos.clamp(self.min[c], self.max[c]);
+            d[SURF + c] = (err / self.tau[c]).clamp(self.rate_min[c], self.rate_max[c]);
+        }
+        d
+    }
+}
+
+impl FixedWingLanes<LANES> {
+    /// Advances every lane in use by one step; `models[l]` is lane `l`'s
+    /// model.
+    pub(crate) fn step(&mut self, models: &[&FixedWingModel]) {
+        step_block(self, models);
+    }
+}
+
+/// [`FixedWingLanes::step`] of a [`LANES`]-wide block, compiled for the
+/// SIMD extensions the CPU may have.
+#[multiversion(targets("x86_64+avx2+avx", "x86_64+avx"))]
+fn step_block(lanes: &mut FixedWingLanes<LANES>, models: &[&FixedWingModel]) {
+    lanes.step_lanes(models);
+}
+
+/// Lane `l` of the rows `x` as a plane's state.
+#[inline(always)]
+fn state_of<const N: usize>(x: &Rows<N>, l: usize) -> FixedWingState {
+    let v = |i: usize| x[i].0[l];
+    FixedWingState {
+        body: RigidBodyState {
+            pos_ned_m: Vector3::new(v(POS), v(POS + 1), v(POS + 2)),
+            vel_frd_mps: Vector3::new(v(VEL), v(VEL + 1), v(VEL + 2)),
+            quat: Quaternion::new(v(QUAT), v(QUAT + 1), v(QUAT + 2), v(QUAT + 3)),
+            rates_frd_radps: Vector3::new(v(RATES), v(RATES + 1), v(RATES + 2)),
+        },
+        surfaces: Surfaces {
+            elevator_rad: v(SURF),
+            aileron_rad: v(SURF + 1),
+            rudder_rad: v(SURF + 2),
+            throttle: v(SURF + 3),
+        },
+    }
+}
+
+/// `x + d · h` row by row, as the body's and the surfaces' `add_scaled`.
+#[inline(always)]
+fn add_scaled<const N: usize>(x: &Rows<N>, d: &Rows<N>, h: F<N>) -> Rows<N> {
+    let mut out = *x;
+    for (o, dx) in out.iter_mut().zip(d) {
+        *o = *o + *dx * h;
+    }
+    out
+}
+
+/// `m · v`, as nalgebra orders a 3 × 3 matrix times a vector.
+#[inline(always)]
+fn mat_vec<const N: usize>(m: &[[F<N>; 3]; 3], v: &[F<N>; 3]) -> [F<N>; 3] {
+    [
+        m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
+        m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
+        m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2],
+    ]
+}
+
+/// `a × b`, as nalgebra orders it.
+#[inline(always)]
+fn cross<const N: usize>(a: &[F<N>; 3], b: &[F<N>; 3]) -> [F<N>; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::FixedWingParams;
+
+    fn plane(jxz_kg_m2: Option<Real>) -> FixedWingModel {
+        let mut p: FixedWingParams =
+            toml::from_str(include_str!("../../../../../params/plane.toml")).expect("the plane");
+        if let Some(j) = jxz_kg_m2 {
+            p.airframe.jxz_kg_m2 = j;
+        }
+        p.model()
+    }
+
+    /// A small deterministic generator of test values in [-1, 1).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> Real {
+            self.0 = self
+                .0
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (self.0 >> 11) as Real / (1u64 << 52) as Real - 1.0
+        }
+    }
+
+    /// A plane in some state of flight (or none: backwards, still, NaN
+    /// targets, wind or calm), with its input.
+    fn case(g: &mut Lcg, i: usize) -> (FixedWingState, Prepared) {
+        let mut v = |s: Real| s * g.next();
+        let q = Quaternion::new(1.0 + v(0.3), v(0.3), v(0.3), v(1.0));
+        let q = q / q.norm();
+        let speed = match i % 5 {
+            0 => 0.0,
+            1 => -3.0,
+            _ => 25.0,
+        };
+        let st = FixedWingState {
+            body: RigidBodyState {
+                pos_ned_m: Vector3::new(v(500.0), v(500.0), -50.0 + v(40.0)),
+                vel_frd_mps: Vector3::new(speed + v(5.0), v(3.0), v(4.0)),
+                quat: q,
+                rates_frd_radps: Vector3::new(v(1.0), v(1.0), v(0.5)),
+            },
+            surfaces: Surfaces {
+                elevator_rad: v(0.3),
+                aileron_rad: v(0.3),
+                rudder_rad: v(0.3),
+                throttle: 0.5 + v(0.5),
+            },
+        };
+        let mut targets = [v(0.4), v(0.4), v(0.4), 0.5 + v(0.6)];
+        if i % 7 == 3 {
+            targets[i % 4] = Real::NAN;
+        }
+        let wind = if i.is_multiple_of(3) {
+            Vector3::zeros()
+        } else {
+            Vector3::new(v(8.0), v(8.0), v(1.0))
+        };
+        (
+            st,
+            Prepared {
+                targets,
+                wind_ned_mps: wind,
+            },
+        )
+    }
+
+    fn bits(s: &FixedWingState) -> Vec<u64> {
+        let b = &s.body;
+        let f = &s.surfaces;
+        b.pos_ned_m
+            .iter()
+            .chain(b.vel_frd_mps.iter())
+            .chain(b.quat.coords.iter())
+            .chain(b.rates_frd_radps.iter())
+            .chain([f.elevator_rad, f.aileron_rad, f.rudder_rad, f.throttle].iter())
+            .map(|x| x.to_bits())
+            .collect()
+    }
+
+    /// Every lane of a block, full or not, steps exactly as the scalar
+    /// step does: planes with and without a product of inertia, at two
+    /// densities, in calm and wind, flying, backwards and still.
+    #[test]
+    fn lanes_step_as_the_scalar_step_bit_for_bit() {
+        let mut models = [plane(None), plane(Some(0.0)), plane(None), plane(Some(0.0))];
+        models[2].air_density_kg_m3 *= 0.8;
+        assert!(models[0].body.principal_inertia_kg_m2().is_none());
+        assert!(models[1].body.principal_inertia_kg_m2().is_some());
+        let mut g = Lcg(7);
+        let mut lanes = FixedWingLanes::<LANES>::default();
+        for round in 0..200 {
+            lanes.clear();
+            let used = 2 + round % 3;
+            let mut expected = Vec::new();
+            let mut refs = Vec::new();
+            for l in 0..used {
+                let m = &models[(round + l) % 4];
+                let k = m.consts();
+                let (st, prep) = case(&mut g, round * 4 + l);
+                let dt = if round % 2 == 0 { 0.004 } else { 0.002 };
+                assert_eq!(lanes.push(m, &k, &st, &prep, dt), Some(l));
+                expected.push(m.integrate(&k, &st, &prep, dt));
+                refs.push(m);
+            }
+            lanes.step(&refs);
+            for (l, e) in expected.iter().enumerate() {
+                assert_eq!(bits(&lanes.state(l)), bits(e), "round {round}, lane {l}");
+            }
+        }
+    }
+}
