@@ -1,0 +1,247 @@
+//! The planes' forces and moments in lanes: the operations of
+//! [`FixedWingModel::forces_moments_with`] lane-wise.
+
+use super::{FixedWingLanes, QUAT, RATES, Rows, SURF, VEL, cross};
+use crate::math::{Real, Vector3};
+use crate::model::fixed_wing::{Consts, FixedWingModel};
+use crate::model::lanes::F;
+
+/// A block's force-model coefficients, one row each ([`AeroCoeffs`](crate::model::fixed_wing::AeroCoeffs),
+/// the geometry, and the constants of [`Consts`] the forces take).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct AeroRows<const N: usize> {
+    c_l0: F<N>,
+    c_l_alpha: F<N>,
+    c_l_q: F<N>,
+    c_l_de: F<N>,
+    c_d0: F<N>,
+    c_d_alpha: F<N>,
+    c_d_q: F<N>,
+    c_d_de: F<N>,
+    c_d_p: F<N>,
+    drag_polar: [bool; N],
+    c_m0: F<N>,
+    c_m_alpha: F<N>,
+    c_m_q: F<N>,
+    c_m_de: F<N>,
+    /// C_Y, C_ℓ and C_n: the constant, β, p, r, δa and δr terms.
+    c_y: [F<N>; 6],
+    c_ell: [F<N>; 6],
+    c_n: [F<N>; 6],
+    wing_area: F<N>,
+    span: F<N>,
+    chord: F<N>,
+    half_rho: F<N>,
+    polar_k: F<N>,
+}
+
+impl<const N: usize> Default for AeroRows<N> {
+    fn default() -> Self {
+        let z = F::ZERO;
+        Self {
+            c_l0: z,
+            c_l_alpha: z,
+            c_l_q: z,
+            c_l_de: z,
+            c_d0: z,
+            c_d_alpha: z,
+            c_d_q: z,
+            c_d_de: z,
+            c_d_p: z,
+            drag_polar: [false; N],
+            c_m0: z,
+            c_m_alpha: z,
+            c_m_q: z,
+            c_m_de: z,
+            c_y: [z; 6],
+            c_ell: [z; 6],
+            c_n: [z; 6],
+            wing_area: z,
+            span: z,
+            chord: z,
+            half_rho: z,
+            polar_k: z,
+        }
+    }
+}
+
+impl<const N: usize> AeroRows<N> {
+    /// Loads lane `l` with `model`'s coefficients and `k`'s constants.
+    pub(super) fn load(&mut self, l: usize, model: &FixedWingModel, k: &Consts) {
+        let a = &model.aero;
+        let set = |row: &mut F<N>, v: Real| row.0[l] = v;
+        set(&mut self.c_l0, a.c_l0);
+        set(&mut self.c_l_alpha, a.c_l_alpha);
+        set(&mut self.c_l_q, a.c_l_q);
+        set(&mut self.c_l_de, a.c_l_de);
+        set(&mut self.c_d0, a.c_d0);
+        set(&mut self.c_d_alpha, a.c_d_alpha);
+        set(&mut self.c_d_q, a.c_d_q);
+        set(&mut self.c_d_de, a.c_d_de);
+        set(&mut self.c_d_p, a.c_d_p);
+        set(&mut self.c_m0, a.c_m0);
+        set(&mut self.c_m_alpha, a.c_m_alpha);
+        set(&mut self.c_m_q, a.c_m_q);
+        set(&mut self.c_m_de, a.c_m_de);
+        set(&mut self.wing_area, model.wing_area_m2);
+        set(&mut self.span, model.span_m);
+        set(&mut self.chord, model.chord_m);
+        set(&mut self.half_rho, k.half_rho);
+        set(&mut self.polar_k, k.polar_k);
+        let y = [a.c_y0, a.c_y_beta, a.c_y_p, a.c_y_r, a.c_y_da, a.c_y_dr];
+        let ell = [
+            a.c_ell0,
+            a.c_ell_beta,
+            a.c_ell_p,
+            a.c_ell_r,
+            a.c_ell_da,
+            a.c_ell_dr,
+        ];
+        let n = [a.c_n0, a.c_n_beta, a.c_n_p, a.c_n_r, a.c_n_da, a.c_n_dr];
+        for i in 0..6 {
+            self.c_y[i].0[l] = y[i];
+            self.c_ell[i].0[l] = ell[i];
+            self.c_n[i].0[l] = n[i];
+        }
+        self.drag_polar[l] = a.drag_polar;
+    }
+}
+
+impl<const N: usize> FixedWingLanes<N> {
+    /// Every lane's body-frame force and moment: the operations of
+    /// [`FixedWingModel::forces_moments_with`] lane-wise, with each lane's
+    /// angles of attack and sideslip, stall blend and propeller its own
+    /// scalar calls (their libm calls and branches).
+    #[inline(always)]
+    pub(super) fn forces_moments(
+        &self,
+        models: &[&FixedWingModel],
+        s: &Rows<N>,
+    ) -> ([F<N>; 3], [F<N>; 3]) {
+        let c = &self.aero;
+        let two = F::splat(2.0);
+        let de = s[SURF].clamp(self.min[0], self.max[0]);
+        let da = s[SURF + 1].clamp(self.min[1], self.max[1]);
+        let dr = s[SURF + 2].clamp(self.min[2], self.max[2]);
+        let dt = s[SURF + 3].clamp(self.min[3], self.max[3]);
+        // The air-relative velocity: v − q⁻¹ w as nalgebra rotates by a
+        // unit quaternion (t = 2 u × w, w + s t + u × t with u the
+        // conjugate's vector part), or v itself in calm air.
+        let v = [s[VEL], s[VEL + 1], s[VEL + 2]];
+        let qs = s[QUAT];
+        let u = [-s[QUAT + 1], -s[QUAT + 2], -s[QUAT + 3]];
+        let mut wind = [F::<N>::ZERO; 3];
+        let mut calm = [true; N];
+        for (l, (w, c)) in self.wind.iter().zip(&mut calm).enumerate().take(self.len) {
+            *c = crate::model::fixed_wing::is_calm(w);
+            for (row, x) in wind.iter_mut().zip(w.iter()) {
+                row.0[l] = *x;
+            }
+        }
+        let uw = cross(&u, &wind);
+        let t = [uw[0] * two, uw[1] * two, uw[2] * two];
+        let ut = cross(&u, &t);
+        let mut air = v;
+        for i in 0..3 {
+            let rotated = t[i] * qs + ut[i] + wind[i];
+            air[i] = F::select(calm, v[i], v[i] - rotated);
+        }
+        let va = (air[0] * air[0] + air[1] * air[1] + air[2] * air[2]).sqrt();
+        let r_xz = (air[0] * air[0] + air[2] * air[2]).sqrt();
+        let mut sa = air[2] / r_xz;
+        let mut ca = air[0] / r_xz;
+        let own = self.own_parts(models, &air, va, r_xz, dt);
+        let [alpha, beta, sigma, thrust, torque] = own.rows;
+        for (l, (s, c)) in own.sin_cos.iter().enumerate() {
+            if let Some((s, c)) = s.zip(*c) {
+                sa.0[l] = s;
+                ca.0[l] = c;
+            }
+        }
+        let om = [s[RATES], s[RATES + 1], s[RATES + 2]];
+        let qbar_s = c.half_rho * va * va * c.wing_area;
+        let va_nd = va.max(F::splat(crate::model::fixed_wing::VA_MIN_MPS));
+        let qc = c.chord / (two * va_nd) * om[1];
+        let pb = c.span / (two * va_nd) * om[0];
+        let rb = c.span / (two * va_nd) * om[2];
+        // `lift_drag_coeffs_sin_cos`.
+        let one = F::splat(1.0);
+        let cl_lin = c.c_l0 + c.c_l_alpha * alpha;
+        let mut sign = sa;
+        for x in &mut sign.0 {
+            *x = x.signum();
+        }
+        let cl_plate = two * sign * sa * sa * ca;
+        let cl = (one - sigma) * cl_lin + sigma * cl_plate;
+        // `drag_blend`.
+        let cd_polar = c.c_d_p + cl_lin * cl_lin / c.polar_k;
+        let cd_linear = c.c_d0 + c.c_d_alpha * alpha;
+        let cd_att = F::select(c.drag_polar, cd_polar, cd_linear);
+        let cd_plate = c.c_d_p + two * sa * sa;
+        let cd = (one - sigma) * cd_att + sigma * cd_plate;
+        let lift = qbar_s * (cl + c.c_l_q * qc + c.c_l_de * de);
+        let drag = qbar_s * (cd + c.c_d_q * qc + c.c_d_de * de);
+        let fx = -ca * drag + sa * lift;
+        let fz = -sa * drag - ca * lift;
+        let terms = [beta, pb, rb, da, dr];
+        let sum = |k: &[F<N>; 6]| {
+            let mut acc = k[0];
+            for (ki, x) in k[1..].iter().zip(terms) {
+                acc = acc + *ki * x;
+            }
+            acc
+        };
+        let fy = qbar_s * sum(&c.c_y);
+        let l = qbar_s * c.span * sum(&c.c_ell);
+        let m = qbar_s * c.chord * (c.c_m0 + c.c_m_alpha * alpha + c.c_m_q * qc + c.c_m_de * de);
+        let n = qbar_s * c.span * sum(&c.c_n);
+        ([fx + thrust, fy, fz], [l - torque, m, n])
+    }
+
+    /// Each lane's own scalar parts of its forces: α, β, the stall blend,
+    /// the propeller's thrust and torque, and sin α, cos α where the air
+    /// vector has no x–z part (`r_xz` not > 0).
+    #[inline(always)]
+    fn own_parts(
+        &self,
+        models: &[&FixedWingModel],
+        air: &[F<N>; 3],
+        va: F<N>,
+        r_xz: F<N>,
+        throttle: F<N>,
+    ) -> OwnParts<N> {
+        let mut rows = [F::<N>::ZERO; 5];
+        let mut sin_cos = [(None, None); N];
+        for (l, m) in models.iter().enumerate().take(self.len) {
+            let Some(k) = &self.consts[l] else {
+                continue;
+            };
+            let a = Vector3::new(air[0].0[l], air[1].0[l], air[2].0[l]);
+            let alpha = FixedWingModel::alpha_rad(&a);
+            let (_, thrust, torque) = m.propeller_with(k, va.0[l], throttle.0[l]);
+            let own = [
+                alpha,
+                FixedWingModel::sideslip_rad(&a, va.0[l]),
+                m.stall_blend_with(k.stall_e, alpha),
+                thrust,
+                torque,
+            ];
+            for (row, x) in rows.iter_mut().zip(own) {
+                row.0[l] = x;
+            }
+            if r_xz.0[l] > 0.0 {
+                continue;
+            }
+            let (s, c) = alpha.sin_cos();
+            sin_cos[l] = (Some(s), Some(c));
+        }
+        OwnParts { rows, sin_cos }
+    }
+}
+
+/// [`FixedWingLanes::own_parts`]: α, β, σ, thrust and torque, and the
+/// lanes' sin α and cos α where they come from α itself.
+struct OwnParts<const N: usize> {
+    rows: [F<N>; 5],
+    sin_cos: [(Option<Real>, Option<Real>); N],
+}
