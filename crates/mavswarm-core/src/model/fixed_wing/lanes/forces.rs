@@ -33,6 +33,112 @@ pub(super) struct AeroRows<const N: usize> {
     chord: F<N>,
     half_rho: F<N>,
     polar_k: F<N>,
+    /// The propeller and motor ([`FixedWingModel::propeller_with`]).
+    prop: PropRows<N>,
+}
+
+/// A block's propeller and motor constants, one row each.
+#[derive(Debug, Clone, Copy)]
+struct PropRows<const N: usize> {
+    voltage_max: F<N>,
+    diameter: F<N>,
+    c_t: [F<N>; 3],
+    c_q: [F<N>; 3],
+    rho: F<N>,
+    d4: F<N>,
+    d5: F<N>,
+    mb_2a: F<N>,
+    mb_4a: F<N>,
+    mb_a_ok: [bool; N],
+    mb_b_va: F<N>,
+    mb_b0: F<N>,
+    mb_c_va2: F<N>,
+    mb_idle: F<N>,
+    kq_per_r: F<N>,
+}
+
+impl<const N: usize> Default for PropRows<N> {
+    fn default() -> Self {
+        let z = F::ZERO;
+        Self {
+            voltage_max: z,
+            diameter: z,
+            c_t: [z; 3],
+            c_q: [z; 3],
+            rho: z,
+            d4: z,
+            d5: z,
+            mb_2a: z,
+            mb_4a: z,
+            mb_a_ok: [false; N],
+            mb_b_va: z,
+            mb_b0: z,
+            mb_c_va2: z,
+            mb_idle: z,
+            kq_per_r: z,
+        }
+    }
+}
+
+impl<const N: usize> PropRows<N> {
+    /// Loads lane `l` with `model`'s propeller and `k`'s constants.
+    fn load(&mut self, l: usize, model: &FixedWingModel, k: &Consts) {
+        let p = &model.prop;
+        let set = |row: &mut F<N>, v: Real| row.0[l] = v;
+        set(&mut self.voltage_max, p.voltage_max_v);
+        set(&mut self.diameter, p.prop_diameter_m);
+        for i in 0..3 {
+            self.c_t[i].0[l] = p.c_t[i];
+            self.c_q[i].0[l] = p.c_q[i];
+        }
+        set(&mut self.rho, k.rho);
+        set(&mut self.d4, k.d4);
+        set(&mut self.d5, k.d5);
+        set(&mut self.mb_2a, k.mb_2a);
+        set(&mut self.mb_4a, k.mb_4a);
+        set(&mut self.mb_b_va, k.mb_b_va);
+        set(&mut self.mb_b0, k.mb_b0);
+        set(&mut self.mb_c_va2, k.mb_c_va2);
+        set(&mut self.mb_idle, k.mb_idle);
+        set(&mut self.kq_per_r, k.kq_per_r);
+        self.mb_a_ok[l] = k.mb_a_ok;
+    }
+
+    /// Thrust (N) and torque (N·m) at airspeed `va` and throttle
+    /// `throttle`: [`FixedWingModel::propeller_with`] lane-wise, its
+    /// branches as selections.
+    #[inline(always)]
+    fn thrust_torque(&self, va: F<N>, throttle: F<N>) -> (F<N>, F<N>) {
+        let zero = F::ZERO;
+        let tau = F::splat(std::f64::consts::TAU);
+        let va = va.max(zero);
+        let v_in = self.voltage_max * throttle.clamp(zero, F::splat(1.0));
+        let b = self.mb_b_va * va + self.mb_b0;
+        let c_aero = self.mb_c_va2 * va * va;
+        let c = c_aero - self.kq_per_r * v_in + self.mb_idle;
+        let disc = b * b - self.mb_4a * c;
+        let root = ((-b + disc.sqrt()) / self.mb_2a).max(zero);
+        let mut turns = [false; N];
+        for (t, (d, ok)) in turns.iter_mut().zip(disc.0.iter().zip(self.mb_a_ok)) {
+            *t = *d > 0.0 && ok;
+        }
+        let omega = F::select(turns, root, zero);
+        let j = tau * va / (omega * self.diameter);
+        let ct = self.c_t[0] + self.c_t[1] * j + self.c_t[2] * j * j;
+        let cq = self.c_q[0] + self.c_q[1] * j + self.c_q[2] * j * j;
+        let n = omega / tau;
+        let thrust = self.rho * n * n * self.d4 * ct;
+        let torque = self.rho * n * n * self.d5 * cq;
+        // A propeller below 1e-6 rad/s gives nothing.
+        let mut spins = [false; N];
+        for (s, w) in spins.iter_mut().zip(omega.0) {
+            *s = w >= 1e-6;
+        }
+        (
+            F::select(spins, thrust.max(zero), zero),
+            F::select(spins, torque.max(zero), zero),
+        )
+    }
 }
 
 impl<const N: usize> Default for AeroRows<N> {
@@ -61,6 +167,7 @@ impl<const N: usize> Default for AeroRows<N> {
             chord: z,
             half_rho: z,
             polar_k: z,
+            prop: PropRows::default(),
         }
     }
 }
@@ -104,14 +211,16 @@ impl<const N: usize> AeroRows<N> {
             self.c_n[i].0[l] = n[i];
         }
         self.drag_polar[l] = a.drag_polar;
+        self.prop.load(l, model, k);
     }
 }
 
 impl<const N: usize> FixedWingLanes<N> {
     /// Every lane's body-frame force and moment: the operations of
-    /// [`FixedWingModel::forces_moments_with`] lane-wise, with each lane's
-    /// angles of attack and sideslip, stall blend and propeller its own
-    /// scalar calls (their libm calls and branches).
+    /// [`FixedWingModel::forces_moments_with`] lane-wise (the propeller's
+    /// branches as selections), with each lane's angles of attack and
+    /// sideslip and its stall blend its own scalar calls (libm's atan,
+    /// asin and exp, and their branches).
     #[inline(always)]
     pub(super) fn forces_moments(
         &self,
@@ -150,8 +259,9 @@ impl<const N: usize> FixedWingLanes<N> {
         let r_xz = (air[0] * air[0] + air[2] * air[2]).sqrt();
         let mut sa = air[2] / r_xz;
         let mut ca = air[0] / r_xz;
-        let own = self.own_parts(models, &air, va, r_xz, dt);
-        let [alpha, beta, sigma, thrust, torque] = own.rows;
+        let own = self.own_parts(models, &air, va, r_xz);
+        let [alpha, beta, sigma] = own.rows;
+        let (thrust, torque) = c.prop.thrust_torque(va, dt);
         for (l, (s, c)) in own.sin_cos.iter().enumerate() {
             if let Some((s, c)) = s.zip(*c) {
                 sa.0[l] = s;
@@ -199,7 +309,7 @@ impl<const N: usize> FixedWingLanes<N> {
     }
 
     /// Each lane's own scalar parts of its forces: α, β, the stall blend,
-    /// the propeller's thrust and torque, and sin α, cos α where the air
+    /// and sin α, cos α where the air
     /// vector has no x–z part (`r_xz` not > 0).
     #[inline(always)]
     fn own_parts(
@@ -208,9 +318,8 @@ impl<const N: usize> FixedWingLanes<N> {
         air: &[F<N>; 3],
         va: F<N>,
         r_xz: F<N>,
-        throttle: F<N>,
     ) -> OwnParts<N> {
-        let mut rows = [F::<N>::ZERO; 5];
+        let mut rows = [F::<N>::ZERO; 3];
         let mut sin_cos = [(None, None); N];
         for (l, m) in models.iter().enumerate().take(self.len) {
             let Some(k) = &self.consts[l] else {
@@ -218,13 +327,10 @@ impl<const N: usize> FixedWingLanes<N> {
             };
             let a = Vector3::new(air[0].0[l], air[1].0[l], air[2].0[l]);
             let alpha = FixedWingModel::alpha_rad(&a);
-            let (_, thrust, torque) = m.propeller_with(k, va.0[l], throttle.0[l]);
             let own = [
                 alpha,
                 FixedWingModel::sideslip_rad(&a, va.0[l]),
                 m.stall_blend_with(k.stall_e, alpha),
-                thrust,
-                torque,
             ];
             for (row, x) in rows.iter_mut().zip(own) {
                 row.0[l] = x;
@@ -239,9 +345,9 @@ impl<const N: usize> FixedWingLanes<N> {
     }
 }
 
-/// [`FixedWingLanes::own_parts`]: α, β, σ, thrust and torque, and the
+/// [`FixedWingLanes::own_parts`]: α, β and σ, and the
 /// lanes' sin α and cos α where they come from α itself.
 struct OwnParts<const N: usize> {
-    rows: [F<N>; 5],
+    rows: [F<N>; 3],
     sin_cos: [(Option<Real>, Option<Real>); N],
 }

@@ -7,12 +7,12 @@
 //! same order, so a plane's result does not depend on the block it is
 //! stepped in or its neighbours (a test checks this bit for bit).
 //!
-//! The aerodynamic and propulsive forces are each lane's own call of the
-//! scalar force model (its angles, stall blend and propeller take libm
-//! calls and branches of their own); the rigid body's equations, the
-//! actuator lags and the RK4 combinations, the same arithmetic for every
-//! lane, run lane-wise, and the block of [`LANES`] is compiled for AVX2 and
-//! AVX as the multirotors' is.
+//! Everything runs lane-wise (the forces and moments, the propeller, the
+//! rigid body's equations, the actuator lags, the RK4 combinations and the
+//! projection; branches as selections) but each lane's angles of attack
+//! and sideslip and its stall blend, which are its own scalar calls of
+//! libm's atan, asin and exp. The block of [`LANES`] is compiled for AVX2
+//! and AVX as the multirotors' is.
 
 use multiversion::multiversion;
 

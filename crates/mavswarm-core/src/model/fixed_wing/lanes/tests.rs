@@ -25,11 +25,13 @@ impl Lcg {
 }
 
 /// A plane in some state of flight (or none: backwards, still, NaN
-/// targets, wind or calm), with its input.
+/// targets, windmilling, wind or calm), with its input.
 fn case(g: &mut Lcg, i: usize) -> (FixedWingState, Prepared) {
     let mut v = |s: Real| s * g.next();
     let q = Quaternion::new(1.0 + v(0.3), v(0.3), v(0.3), v(1.0));
     let q = q / q.norm();
+    // Some lanes windmill: no throttle at speed, the propeller stopped.
+    let windmill = i % 11 == 5;
     let speed = match i % 5 {
         0 => 0.0,
         1 => -3.0,
@@ -46,10 +48,13 @@ fn case(g: &mut Lcg, i: usize) -> (FixedWingState, Prepared) {
             elevator_rad: v(0.3),
             aileron_rad: v(0.3),
             rudder_rad: v(0.3),
-            throttle: 0.5 + v(0.5),
+            throttle: if windmill { 0.0 } else { 0.5 + v(0.5) },
         },
     };
     let mut targets = [v(0.4), v(0.4), v(0.4), 0.5 + v(0.6)];
+    if windmill {
+        targets[3] = 0.0;
+    }
     if i % 7 == 3 {
         targets[i % 4] = Real::NAN;
     }
