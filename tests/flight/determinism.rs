@@ -64,63 +64,22 @@ fn parallel_stepping_gives_the_same_state_as_serial() {
     assert_eq!(serial, run(2, false), "serial path on a pool of two");
 }
 
-#[test]
-fn stepping_multirotors_in_lanes_equals_stepping_each_alone() {
-    // Quads and hexas interleaved with other kinds, a fleet size that
-    // leaves partly filled lane blocks: the world's lane stepping gives
-    // every vehicle the state it gets when stepped on its own.
-    let text = "[link]\napi_remote_port = 30560\n\n[[fleet]]\nparams = \"quad\"\ncount = 13\n\n[[fleet]]\nparams = \"rover\"\ncount = 2\n\n[[fleet]]\nparams = \"hexa\"\ncount = 7\n\n[[fleet]]\nparams = \"plane\"\ncount = 1\n\n[[fleet]]\nparams = \"quad\"\ncount = 14\n";
-    let mut world = taking_off("./lanes.toml", text, 2.0, 0.2);
+/// Steps `world` for `ticks` ticks and, beside it, a copy of each of its
+/// agents on its own (`Agent::step`, with the wind and air the world gave
+/// it that tick); then asserts every agent's state is the same both ways.
+fn assert_world_steps_each_as_alone(world: &mut World, ticks: usize) {
     let mut alone = world.agents.clone();
     let dt = world.dt_s();
-    for _ in 0..2000 {
+    for _ in 0..ticks {
         let tick = world.tick();
         world.step();
         for (a, w) in alone.iter_mut().zip(&world.agents) {
-            // The air the world gave the vehicle for this tick.
-            a.set_air(a.wind_ned_mps(), *w.air(), w.air_alt_msl_m());
+            a.set_air(w.wind_ned_mps(), *w.air(), w.air_alt_msl_m());
             a.step(dt, tick);
         }
     }
     assert_eq!(world.agents.len(), alone.len());
     for (i, (a, b)) in world.agents.iter().zip(&alone).enumerate() {
-        if a.multirotor().is_some() {
-            assert!(a.pos_ned_m().z < -1.0, "multirotor {i} took off");
-        }
-        assert_eq!(a.pos_ned_m(), b.pos_ned_m(), "vehicle {i} position");
-        assert_eq!(a.vel_ned_mps(), b.vel_ned_mps(), "vehicle {i} velocity");
-        assert_eq!(a.attitude(), b.attitude(), "vehicle {i} attitude");
-        assert_eq!(
-            a.rates_frd_radps(),
-            b.rates_frd_radps(),
-            "vehicle {i} rates"
-        );
-    }
-}
-
-#[test]
-fn stepping_planes_in_lanes_equals_stepping_each_alone() {
-    // Planes among other kinds, in blocks of four, two and one: each gets
-    // the state it gets when stepped on its own, through the takeoff and
-    // the climb (in wind, so the air vector is not the body velocity).
-    let text = "[link]\napi_remote_port = 30570\n\n[env]\nwind_ned_mps = [2.0, -1.0, 0.0]\n\n[[fleet]]\nparams = \"plane\"\ncount = 5\n\n[[fleet]]\nparams = \"quad\"\ncount = 3\n\n[[fleet]]\nparams = \"plane\"\ncount = 2\n\n[[fleet]]\nparams = \"rover\"\ncount = 1\n\n[[fleet]]\nparams = \"plane\"\ncount = 1\n";
-    let mut world = taking_off("./plane_lanes.toml", text, 30.0, 2.0);
-    let mut alone = world.agents.clone();
-    let dt = world.dt_s();
-    for _ in 0..5000 {
-        let tick = world.tick();
-        world.step();
-        for (a, w) in alone.iter_mut().zip(&world.agents) {
-            // The wind and air the world gave the vehicle for this tick.
-            a.set_air(w.wind_ned_mps(), *w.air(), w.air_alt_msl_m());
-            a.step(dt, tick);
-        }
-    }
-    let mut flying = 0;
-    for (i, (a, b)) in world.agents.iter().zip(&alone).enumerate() {
-        if a.fixed_wing().is_some() && a.vel_ned_mps().norm() > 10.0 {
-            flying += 1;
-        }
         assert_eq!(a.pos_ned_m(), b.pos_ned_m(), "vehicle {i} position");
         assert_eq!(a.vel_ned_mps(), b.vel_ned_mps(), "vehicle {i} velocity");
         assert_eq!(a.attitude(), b.attitude(), "vehicle {i} attitude");
@@ -131,6 +90,36 @@ fn stepping_planes_in_lanes_equals_stepping_each_alone() {
         );
         assert_eq!(a.throttle(), b.throttle(), "vehicle {i} throttle");
     }
+}
+
+#[test]
+fn stepping_multirotors_in_lanes_equals_stepping_each_alone() {
+    // Quads and hexas interleaved with other kinds, a fleet size that
+    // leaves partly filled lane blocks: the world's lane stepping gives
+    // every vehicle the state it gets when stepped on its own.
+    let text = "[link]\napi_remote_port = 30560\n\n[[fleet]]\nparams = \"quad\"\ncount = 13\n\n[[fleet]]\nparams = \"rover\"\ncount = 2\n\n[[fleet]]\nparams = \"hexa\"\ncount = 7\n\n[[fleet]]\nparams = \"plane\"\ncount = 1\n\n[[fleet]]\nparams = \"quad\"\ncount = 14\n";
+    let mut world = taking_off("./lanes.toml", text, 2.0, 0.2);
+    assert_world_steps_each_as_alone(&mut world, 2000);
+    for (i, a) in world.agents.iter().enumerate() {
+        if a.multirotor().is_some() {
+            assert!(a.pos_ned_m().z < -1.0, "multirotor {i} took off");
+        }
+    }
+}
+
+#[test]
+fn stepping_planes_in_lanes_equals_stepping_each_alone() {
+    // Planes among other kinds, in blocks of four, two and one: each gets
+    // the state it gets when stepped on its own, through the takeoff and
+    // the climb (in wind, so the air vector is not the body velocity).
+    let text = "[link]\napi_remote_port = 30570\n\n[env]\nwind_ned_mps = [2.0, -1.0, 0.0]\n\n[[fleet]]\nparams = \"plane\"\ncount = 5\n\n[[fleet]]\nparams = \"quad\"\ncount = 3\n\n[[fleet]]\nparams = \"plane\"\ncount = 2\n\n[[fleet]]\nparams = \"rover\"\ncount = 1\n\n[[fleet]]\nparams = \"plane\"\ncount = 1\n";
+    let mut world = taking_off("./plane_lanes.toml", text, 30.0, 2.0);
+    assert_world_steps_each_as_alone(&mut world, 5000);
+    let flying = world
+        .agents
+        .iter()
+        .filter(|a| a.fixed_wing().is_some() && a.vel_ned_mps().norm() > 10.0)
+        .count();
     assert_eq!(flying, 8, "every plane is flying");
 }
 

@@ -16,8 +16,7 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use multiversion::multiversion;
 
-use crate::math::{Quaternion, Real, Vector3};
-use crate::model::RigidBodyState;
+use crate::math::{Real, Vector3};
 use crate::model::multirotor::{
     MAX_ROTORS, MotorLag, MultirotorEnv, MultirotorModel, MultirotorState, RotorCommand,
 };
@@ -144,16 +143,6 @@ const POS: usize = 0;
 const VEL: usize = 3;
 const QUAT: usize = 6;
 const RATES: usize = 10;
-
-/// `x + d · h`, as [`crate::model::OdeState::add_scaled`].
-#[inline(always)]
-fn add_scaled<const N: usize>(x: &Bodies<N>, d: &Bodies<N>, h: F<N>) -> Bodies<N> {
-    let mut out = *x;
-    for (o, dx) in out.iter_mut().zip(d) {
-        *o = *o + *dx * h;
-    }
-    out
-}
 
 /// The per-lane constants of a block, one row each.
 const MASS_INV: usize = 0;
@@ -380,23 +369,7 @@ impl<const N: usize> MultirotorLanes<N> {
                 self.wind_ned[i].0[l] = env.wind_ned_mps[i];
             }
         }
-        let b = &state.body;
-        let q = &b.quat;
-        let values = [
-            b.pos_ned_m.x,
-            b.pos_ned_m.y,
-            b.pos_ned_m.z,
-            b.vel_frd_mps.x,
-            b.vel_frd_mps.y,
-            b.vel_frd_mps.z,
-            q.w,
-            q.i,
-            q.j,
-            q.k,
-            b.rates_frd_radps.x,
-            b.rates_frd_radps.y,
-            b.rates_frd_radps.z,
-        ];
+        let values = rigid_body_rows(&state.body);
         for (row, v) in self.body.iter_mut().zip(values) {
             row.0[l] = v;
         }
@@ -407,13 +380,7 @@ impl<const N: usize> MultirotorLanes<N> {
     /// the rotor speeds (those past the lane's airframe stay zero). Ground
     /// contact is the caller's: [`MultirotorModel::ground_contact`].
     pub fn store(&self, lane: usize, state: &mut MultirotorState) {
-        let v = |i: usize| self.body[i].0[lane];
-        state.body = RigidBodyState {
-            pos_ned_m: Vector3::new(v(POS), v(POS + 1), v(POS + 2)),
-            vel_frd_mps: Vector3::new(v(VEL), v(VEL + 1), v(VEL + 2)),
-            quat: Quaternion::new(v(QUAT), v(QUAT + 1), v(QUAT + 2), v(QUAT + 3)),
-            rates_frd_radps: Vector3::new(v(RATES), v(RATES + 1), v(RATES + 2)),
-        };
+        state.body = rigid_body_of(&self.body, lane);
         for (w, rotor) in state.rotor_speed_radps.iter_mut().zip(&self.rotor) {
             *w = rotor[3].0[lane];
         }
@@ -572,15 +539,8 @@ fn step_block(lanes: &mut MultirotorLanes<LANES>) {
     lanes.step_lanes();
 }
 
-/// `a × b`, as nalgebra orders it.
-#[inline(always)]
-fn cross<const N: usize>(a: &[F<N>; 3], b: &[F<N>; 3]) -> [F<N>; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
+mod rows;
+pub(crate) use rows::{add_scaled, cross, rigid_body_of, rigid_body_rows};
 
 #[cfg(test)]
 mod tests;

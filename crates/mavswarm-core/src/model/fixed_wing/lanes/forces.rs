@@ -1,10 +1,10 @@
 //! The planes' forces and moments in lanes: the operations of
 //! [`FixedWingModel::forces_moments_with`] lane-wise.
 
-use super::{FixedWingLanes, QUAT, RATES, Rows, SURF, VEL, cross};
+use super::{FixedWingLanes, QUAT, RATES, Rows, SURF, VEL};
 use crate::math::{Real, Vector3};
 use crate::model::fixed_wing::{Consts, FixedWingModel};
-use crate::model::lanes::F;
+use crate::model::lanes::{F, cross};
 
 /// A block's force-model coefficients, one row each ([`AeroCoeffs`](crate::model::fixed_wing::AeroCoeffs),
 /// the geometry, and the constants of [`Consts`] the forces take).

@@ -20,9 +20,8 @@ mod forces;
 use forces::AeroRows;
 
 use super::{Consts, FixedWingModel, FixedWingState, Prepared, Surfaces};
-use crate::math::{Quaternion, Real, Vector3};
-use crate::model::RigidBodyState;
-use crate::model::lanes::{F, LANES};
+use crate::math::{Real, Vector3};
+use crate::model::lanes::{F, LANES, add_scaled, cross, rigid_body_of, rigid_body_rows};
 
 /// The rows of a state: NED position (m), FRD velocity (m/s), attitude
 /// quaternion (w, i, j, k), FRD rates (rad/s), then the elevator, aileron,
@@ -128,30 +127,12 @@ impl<const N: usize> FixedWingLanes<N> {
             return None;
         }
         self.len += 1;
-        let b = &state.body;
         let s = &state.surfaces;
-        let q = &b.quat;
-        let values = [
-            b.pos_ned_m.x,
-            b.pos_ned_m.y,
-            b.pos_ned_m.z,
-            b.vel_frd_mps.x,
-            b.vel_frd_mps.y,
-            b.vel_frd_mps.z,
-            q.w,
-            q.i,
-            q.j,
-            q.k,
-            b.rates_frd_radps.x,
-            b.rates_frd_radps.y,
-            b.rates_frd_radps.z,
-            s.elevator_rad,
-            s.aileron_rad,
-            s.rudder_rad,
-            s.throttle,
-        ];
+        let body = rigid_body_rows(&state.body);
+        let surfaces = [s.elevator_rad, s.aileron_rad, s.rudder_rad, s.throttle];
+        let values = body.iter().chain(&surfaces);
         for (row, v) in self.x.iter_mut().zip(values) {
-            row.0[l] = v;
+            row.0[l] = *v;
         }
         self.dt_s.0[l] = dt_s;
         self.wind[l] = prepared.wind_ned_mps;
@@ -304,12 +285,7 @@ fn step_block(lanes: &mut FixedWingLanes<LANES>, models: &[&FixedWingModel]) {
 fn state_of<const N: usize>(x: &Rows<N>, l: usize) -> FixedWingState {
     let v = |i: usize| x[i].0[l];
     FixedWingState {
-        body: RigidBodyState {
-            pos_ned_m: Vector3::new(v(POS), v(POS + 1), v(POS + 2)),
-            vel_frd_mps: Vector3::new(v(VEL), v(VEL + 1), v(VEL + 2)),
-            quat: Quaternion::new(v(QUAT), v(QUAT + 1), v(QUAT + 2), v(QUAT + 3)),
-            rates_frd_radps: Vector3::new(v(RATES), v(RATES + 1), v(RATES + 2)),
-        },
+        body: rigid_body_of(x, l),
         surfaces: Surfaces {
             elevator_rad: v(SURF),
             aileron_rad: v(SURF + 1),
@@ -319,16 +295,6 @@ fn state_of<const N: usize>(x: &Rows<N>, l: usize) -> FixedWingState {
     }
 }
 
-/// `x + d · h` row by row, as the body's and the surfaces' `add_scaled`.
-#[inline(always)]
-fn add_scaled<const N: usize>(x: &Rows<N>, d: &Rows<N>, h: F<N>) -> Rows<N> {
-    let mut out = *x;
-    for (o, dx) in out.iter_mut().zip(d) {
-        *o = *o + *dx * h;
-    }
-    out
-}
-
 /// `m · v`, as nalgebra orders a 3 × 3 matrix times a vector.
 #[inline(always)]
 fn mat_vec<const N: usize>(m: &[[F<N>; 3]; 3], v: &[F<N>; 3]) -> [F<N>; 3] {
@@ -336,16 +302,6 @@ fn mat_vec<const N: usize>(m: &[[F<N>; 3]; 3], v: &[F<N>; 3]) -> [F<N>; 3] {
         m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
         m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
         m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2],
-    ]
-}
-
-/// `a × b`, as nalgebra orders it.
-#[inline(always)]
-fn cross<const N: usize>(a: &[F<N>; 3], b: &[F<N>; 3]) -> [F<N>; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
     ]
 }
 

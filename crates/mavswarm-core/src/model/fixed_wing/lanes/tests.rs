@@ -1,6 +1,8 @@
 //! The planes' lanes against the scalar step, bit for bit.
 
 use super::*;
+use crate::math::Quaternion;
+use crate::model::RigidBodyState;
 use crate::params::FixedWingParams;
 
 fn plane(jxz_kg_m2: Option<Real>) -> FixedWingModel {

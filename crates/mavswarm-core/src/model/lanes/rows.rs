@@ -1,0 +1,67 @@
+//! Rows of lanes shared by the multirotors' and the planes' lanes: the
+//! integrator's `x + d · h`, a rigid body's state as rows and back, and
+//! nalgebra's cross product.
+
+use super::{F, POS, QUAT, RATES, VEL};
+use crate::math::{Quaternion, Real, Vector3};
+use crate::model::RigidBodyState;
+
+/// `x + d · h` row by row, as [`crate::model::OdeState::add_scaled`]
+/// (the rigid body's, and a plane's with its surfaces).
+#[inline(always)]
+pub(crate) fn add_scaled<const N: usize, const R: usize>(
+    x: &[F<N>; R],
+    d: &[F<N>; R],
+    h: F<N>,
+) -> [F<N>; R] {
+    let mut out = *x;
+    for (o, dx) in out.iter_mut().zip(d) {
+        *o = *o + *dx * h;
+    }
+    out
+}
+
+/// A rigid body's state as the 13 rows of a lane: NED position, FRD
+/// velocity, attitude quaternion (w, i, j, k), FRD rates.
+#[inline(always)]
+pub(crate) fn rigid_body_rows(b: &RigidBodyState) -> [Real; 13] {
+    let q = &b.quat;
+    [
+        b.pos_ned_m.x,
+        b.pos_ned_m.y,
+        b.pos_ned_m.z,
+        b.vel_frd_mps.x,
+        b.vel_frd_mps.y,
+        b.vel_frd_mps.z,
+        q.w,
+        q.i,
+        q.j,
+        q.k,
+        b.rates_frd_radps.x,
+        b.rates_frd_radps.y,
+        b.rates_frd_radps.z,
+    ]
+}
+
+/// Lane `lane` of the first 13 rows of `x` ([`rigid_body_rows`]) as a
+/// rigid body's state.
+#[inline(always)]
+pub(crate) fn rigid_body_of<const N: usize>(x: &[F<N>], lane: usize) -> RigidBodyState {
+    let v = |i: usize| x[i].0[lane];
+    RigidBodyState {
+        pos_ned_m: Vector3::new(v(POS), v(POS + 1), v(POS + 2)),
+        vel_frd_mps: Vector3::new(v(VEL), v(VEL + 1), v(VEL + 2)),
+        quat: Quaternion::new(v(QUAT), v(QUAT + 1), v(QUAT + 2), v(QUAT + 3)),
+        rates_frd_radps: Vector3::new(v(RATES), v(RATES + 1), v(RATES + 2)),
+    }
+}
+
+/// `a × b`, as nalgebra orders it.
+#[inline(always)]
+pub(crate) fn cross<const N: usize>(a: &[F<N>; 3], b: &[F<N>; 3]) -> [F<N>; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
