@@ -424,17 +424,9 @@ impl<const N: usize> MultirotorLanes<N> {
     #[inline(always)]
     fn derivative<const WIND: bool>(&self, s: &Bodies<N>, u: &[F<N>; 4]) -> Bodies<N> {
         let c = &self.consts;
-        let (one, two, half) = (F::splat(1.0), F::splat(2.0), F::splat(0.5));
+        let half = F::<N>::splat(0.5);
         let [w, x, y, z] = [s[QUAT], s[QUAT + 1], s[QUAT + 2], s[QUAT + 3]];
-        // body_to_ned(q).
-        let (xx, yy, zz) = (x * x, y * y, z * z);
-        let (xy, xz, yz) = (x * y, x * z, y * z);
-        let (wx, wy, wz) = (w * x, w * y, w * z);
-        let r = [
-            [one - two * (yy + zz), two * (xy - wz), two * (xz + wy)],
-            [two * (xy + wz), one - two * (xx + zz), two * (yz - wx)],
-            [two * (xz - wy), two * (yz + wx), one - two * (xx + yy)],
-        ];
+        let r = body_to_ned(s);
         let v = [s[VEL], s[VEL + 1], s[VEL + 2]];
         // Linear drag on the air-relative velocity.
         let air = if WIND {
@@ -500,13 +492,7 @@ impl<const N: usize> MultirotorLanes<N> {
         for i in 0..13 {
             next[i] = x[i] + a * (k1[i] + k4[i]) + b * (k2[i] + k3[i]);
         }
-        // |q| summed as nalgebra sums a 4-vector (storage order i, j, k, w).
-        let [w, i, j, k] = [next[QUAT], next[QUAT + 1], next[QUAT + 2], next[QUAT + 3]];
-        let n = ((i * i + k * k) + (j * j + w * w)).sqrt();
-        let scale = n.gt_select(F::ZERO, F::splat(1.0) / n, F::splat(1.0));
-        for q in &mut next[QUAT..QUAT + 4] {
-            *q = *q * scale;
-        }
+        normalise_quat(&mut next);
         self.body = next;
     }
 
@@ -540,7 +526,9 @@ fn step_block(lanes: &mut MultirotorLanes<LANES>) {
 }
 
 mod rows;
-pub(crate) use rows::{add_scaled, cross, rigid_body_of, rigid_body_rows};
+pub(crate) use rows::{
+    add_scaled, body_to_ned, cross, normalise_quat, rigid_body_of, rigid_body_rows,
+};
 
 #[cfg(test)]
 mod tests;

@@ -65,3 +65,32 @@ pub(crate) fn cross<const N: usize>(a: &[F<N>; 3], b: &[F<N>; 3]) -> [F<N>; 3] {
         a[0] * b[1] - a[1] * b[0],
     ]
 }
+
+/// `RigidBodyState::project` lane-wise on the quaternion rows of `x`: |q|
+/// summed as nalgebra sums a 4-vector (storage order i, j, k, w), then
+/// q · (1 / |q|) where |q| > 0.
+#[inline(always)]
+pub(crate) fn normalise_quat<const N: usize>(x: &mut [F<N>]) {
+    let [w, i, j, k] = [x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]];
+    let n = ((i * i + k * k) + (j * j + w * w)).sqrt();
+    let scale = n.gt_select(F::ZERO, F::splat(1.0) / n, F::splat(1.0));
+    for q in &mut x[QUAT..QUAT + 4] {
+        *q = *q * scale;
+    }
+}
+
+/// `body_to_ned` of the quaternion rows of `x`, lane-wise: the rotation
+/// matrix, row by row.
+#[inline(always)]
+pub(crate) fn body_to_ned<const N: usize>(x: &[F<N>]) -> [[F<N>; 3]; 3] {
+    let (one, two) = (F::splat(1.0), F::splat(2.0));
+    let [w, x, y, z] = [x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]];
+    let (xx, yy, zz) = (x * x, y * y, z * z);
+    let (xy, xz, yz) = (x * y, x * z, y * z);
+    let (wx, wy, wz) = (w * x, w * y, w * z);
+    [
+        [one - two * (yy + zz), two * (xy - wz), two * (xz + wy)],
+        [two * (xy + wz), one - two * (xx + zz), two * (yz - wx)],
+        [two * (xz - wy), two * (yz + wx), one - two * (xx + yy)],
+    ]
+}

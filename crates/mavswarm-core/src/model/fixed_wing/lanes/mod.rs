@@ -21,7 +21,9 @@ use forces::AeroRows;
 
 use super::{Consts, FixedWingModel, FixedWingState, Prepared, Surfaces};
 use crate::math::{Real, Vector3};
-use crate::model::lanes::{F, LANES, add_scaled, cross, rigid_body_of, rigid_body_rows};
+use crate::model::lanes::{
+    F, LANES, add_scaled, body_to_ned, cross, normalise_quat, rigid_body_of, rigid_body_rows,
+};
 
 /// The rows of a state: NED position (m), FRD velocity (m/s), attitude
 /// quaternion (w, i, j, k), FRD rates (rad/s), then the elevator, aileron,
@@ -193,14 +195,7 @@ impl<const N: usize> FixedWingLanes<N> {
         let next = add_scaled(&next, &k2, b);
         let next = add_scaled(&next, &k3, b);
         let mut next = add_scaled(&next, &k4, a);
-        // `project`: |q| summed as nalgebra sums a 4-vector (storage order
-        // i, j, k, w), then q · (1 / |q|) when |q| > 0.
-        let [w, i, j, k] = [next[QUAT], next[QUAT + 1], next[QUAT + 2], next[QUAT + 3]];
-        let n = ((i * i + k * k) + (j * j + w * w)).sqrt();
-        let scale = n.gt_select(F::ZERO, F::splat(1.0) / n, F::splat(1.0));
-        for q in &mut next[QUAT..QUAT + 4] {
-            *q = *q * scale;
-        }
+        normalise_quat(&mut next);
         self.x = next;
     }
 
@@ -210,17 +205,9 @@ impl<const N: usize> FixedWingLanes<N> {
     #[inline(always)]
     fn derivative(&self, models: &[&FixedWingModel], s: &Rows<N>) -> Rows<N> {
         let (force, moment) = self.forces_moments(models, s);
-        let (one, two, half) = (F::splat(1.0), F::splat(2.0), F::splat(0.5));
+        let half = F::<N>::splat(0.5);
         let [w, x, y, z] = [s[QUAT], s[QUAT + 1], s[QUAT + 2], s[QUAT + 3]];
-        // body_to_ned(q).
-        let (xx, yy, zz) = (x * x, y * y, z * z);
-        let (xy, xz, yz) = (x * y, x * z, y * z);
-        let (wx, wy, wz) = (w * x, w * y, w * z);
-        let r = [
-            [one - two * (yy + zz), two * (xy - wz), two * (xz + wy)],
-            [two * (xy + wz), one - two * (xx + zz), two * (yz - wx)],
-            [two * (xz - wy), two * (yz + wx), one - two * (xx + yy)],
-        ];
+        let r = body_to_ned(s);
         let v = [s[VEL], s[VEL + 1], s[VEL + 2]];
         let om = [s[RATES], s[RATES + 1], s[RATES + 2]];
         let mut d = [F::ZERO; ROWS];
