@@ -239,21 +239,14 @@ impl<const N: usize> FixedWingLanes<N> {
         let v = [s[VEL], s[VEL + 1], s[VEL + 2]];
         let qs = s[QUAT];
         let u = [-s[QUAT + 1], -s[QUAT + 2], -s[QUAT + 3]];
-        let mut wind = [F::<N>::ZERO; 3];
-        let mut calm = [true; N];
-        for (l, (w, c)) in self.wind.iter().zip(&mut calm).enumerate().take(self.len) {
-            *c = crate::model::fixed_wing::is_calm(w);
-            for (row, x) in wind.iter_mut().zip(w.iter()) {
-                row.0[l] = *x;
-            }
-        }
-        let uw = cross(&u, &wind);
+        let wind = &self.wind;
+        let uw = cross(&u, wind);
         let t = [uw[0] * two, uw[1] * two, uw[2] * two];
         let ut = cross(&u, &t);
         let mut air = v;
         for i in 0..3 {
             let rotated = t[i] * qs + ut[i] + wind[i];
-            air[i] = F::select(calm, v[i], v[i] - rotated);
+            air[i] = F::select(self.calm, v[i], v[i] - rotated);
         }
         let va = (air[0] * air[0] + air[1] * air[1] + air[2] * air[2]).sqrt();
         let r_xz = (air[0] * air[0] + air[2] * air[2]).sqrt();
@@ -262,8 +255,8 @@ impl<const N: usize> FixedWingLanes<N> {
         let own = self.own_parts(models, &air, va, r_xz);
         let [alpha, beta, sigma] = own.rows;
         let (thrust, torque) = c.prop.thrust_torque(va, dt);
-        for (l, (s, c)) in own.sin_cos.iter().enumerate() {
-            if let Some((s, c)) = s.zip(*c) {
+        for (l, sc) in own.sin_cos.iter().enumerate() {
+            if let Some((s, c)) = *sc {
                 sa.0[l] = s;
                 ca.0[l] = c;
             }
@@ -320,17 +313,14 @@ impl<const N: usize> FixedWingLanes<N> {
         r_xz: F<N>,
     ) -> OwnParts<N> {
         let mut rows = [F::<N>::ZERO; 3];
-        let mut sin_cos = [(None, None); N];
+        let mut sin_cos = [None; N];
         for (l, m) in models.iter().enumerate().take(self.len) {
-            let Some(k) = &self.consts[l] else {
-                continue;
-            };
             let a = Vector3::new(air[0].0[l], air[1].0[l], air[2].0[l]);
             let alpha = FixedWingModel::alpha_rad(&a);
             let own = [
                 alpha,
                 FixedWingModel::sideslip_rad(&a, va.0[l]),
-                m.stall_blend_with(k.stall_e, alpha),
+                m.stall_blend_with(self.stall_e.0[l], alpha),
             ];
             for (row, x) in rows.iter_mut().zip(own) {
                 row.0[l] = x;
@@ -338,8 +328,7 @@ impl<const N: usize> FixedWingLanes<N> {
             if r_xz.0[l] > 0.0 {
                 continue;
             }
-            let (s, c) = alpha.sin_cos();
-            sin_cos[l] = (Some(s), Some(c));
+            sin_cos[l] = Some(alpha.sin_cos());
         }
         OwnParts { rows, sin_cos }
     }
@@ -349,5 +338,5 @@ impl<const N: usize> FixedWingLanes<N> {
 /// lanes' sin α and cos α where they come from α itself.
 struct OwnParts<const N: usize> {
     rows: [F<N>; 3],
-    sin_cos: [(Option<Real>, Option<Real>); N],
+    sin_cos: [Option<(Real, Real)>; N],
 }

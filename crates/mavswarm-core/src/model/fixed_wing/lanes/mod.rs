@@ -20,7 +20,7 @@ mod forces;
 use forces::AeroRows;
 
 use super::{Consts, FixedWingModel, FixedWingState, Prepared, Surfaces};
-use crate::math::{Real, Vector3};
+use crate::math::Real;
 use crate::model::lanes::{
     F, LANES, add_scaled, body_to_ned, cross, normalise_quat, rigid_body_of, rigid_body_rows,
 };
@@ -45,10 +45,12 @@ pub(crate) struct FixedWingLanes<const N: usize> {
     x: Rows<N>,
     /// The step length, s.
     dt_s: F<N>,
-    /// Each lane's wind, NED, m/s (as the scalar step passes it on).
-    wind: [Vector3; N],
-    /// Each lane's force constants.
-    consts: [Option<Consts>; N],
+    /// Each lane's wind, NED, m/s (as the scalar step passes it on), and
+    /// whether it is calm (`is_calm`: the air vector is the velocity).
+    wind: [F<N>; 3],
+    calm: [bool; N],
+    /// Each lane's e^(2 M α₀) of its stall blend ([`Consts`]).
+    stall_e: F<N>,
     /// 1/m and g.
     mass_inv: F<N>,
     gravity: F<N>,
@@ -81,8 +83,9 @@ impl<const N: usize> Default for FixedWingLanes<N> {
             len: 0,
             x: [z; ROWS],
             dt_s: z,
-            wind: [Vector3::zeros(); N],
-            consts: [None; N],
+            wind: [z; 3],
+            calm: [true; N],
+            stall_e: z,
             mass_inv: z,
             gravity: z,
             inertia: [[z; 3]; 3],
@@ -137,8 +140,12 @@ impl<const N: usize> FixedWingLanes<N> {
             row.0[l] = *v;
         }
         self.dt_s.0[l] = dt_s;
-        self.wind[l] = prepared.wind_ned_mps;
-        self.consts[l] = Some(*k);
+        let wind = &prepared.wind_ned_mps;
+        for (row, w) in self.wind.iter_mut().zip(wind.iter()) {
+            row.0[l] = *w;
+        }
+        self.calm[l] = super::is_calm(wind);
+        self.stall_e.0[l] = k.stall_e;
         let body = &model.body;
         self.mass_inv.0[l] = 1.0 / body.mass_kg;
         self.gravity.0[l] = body.gravity_mps2;

@@ -1,7 +1,7 @@
 //! The planes' lanes against the scalar step, bit for bit.
 
 use super::*;
-use crate::math::Quaternion;
+use crate::math::{Quaternion, Vector3};
 use crate::model::RigidBodyState;
 use crate::params::FixedWingParams;
 
