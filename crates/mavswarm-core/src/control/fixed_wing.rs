@@ -20,6 +20,7 @@ use serde::Deserialize;
 use crate::control::pid::{Pid, PidGains};
 use crate::math::{Real, UnitQuaternion, Vector3, wrap_pi};
 use crate::model::fixed_wing::{Consts, FixedWingModel, FixedWingState, Surfaces};
+use crate::model::lanes::elementary as lanes_fn;
 
 /// Gains and limits of the fixed-wing autopilot (the `[control]` table of a
 /// fixed-wing params file). Every field has a default tuned for the
@@ -349,9 +350,13 @@ impl FixedWingController {
                 turn_rate_ff_radps,
             } => {
                 let gs = vel.xy().norm();
-                let chi = if gs > 2.0 { vel.y.atan2(vel.x) } else { yaw() };
+                let chi = if gs > 2.0 {
+                    lanes_fn::atan2(vel.y, vel.x)
+                } else {
+                    yaw()
+                };
                 let err = wrap_pi(course_rad - chi);
-                let ff = (gs.max(va) * turn_rate_ff_radps / grav).atan();
+                let ff = lanes_fn::atan(gs.max(va) * turn_rate_ff_radps / grav);
                 // The PID sees the wrapped error as setpoint − 0.
                 self.course.update(err, 0.0, ff, dt_s)
             }
@@ -491,12 +496,14 @@ struct Attitude {
 /// for a caller that needs it only sometimes. Away from ±90° of pitch the
 /// roll and yaw are the atan2 of the matrix entries themselves: nalgebra
 /// divides both by cos θ > 0 first, which changes no angle (only its last
-/// bit, sometimes) and costs a cosine and four divisions.
+/// bit, sometimes) and costs a cosine and four divisions; and there the
+/// atan2 is the planes' lanes' (within two ulps of libm's, for half its
+/// instructions).
 fn roll_pitch_lazy_yaw(att: &UnitQuaternion) -> (Real, Real, impl Fn() -> Real) {
     let r = att.to_rotation_matrix().into_inner();
     let (roll, pitch, yaw) = if r[(2, 0)].abs() < 1.0 {
         let pitch = -r[(2, 0)].asin();
-        let roll = r[(2, 1)].atan2(r[(2, 2)]);
+        let roll = lanes_fn::atan2(r[(2, 1)], r[(2, 2)]);
         (roll, pitch, Some((r[(1, 0)], r[(0, 0)])))
     } else if r[(2, 0)] <= -1.0 {
         (
@@ -511,7 +518,9 @@ fn roll_pitch_lazy_yaw(att: &UnitQuaternion) -> (Real, Real, impl Fn() -> Real) 
             None,
         )
     };
-    (roll, pitch, move || yaw.map_or(0.0, |(y, x)| y.atan2(x)))
+    (roll, pitch, move || {
+        yaw.map_or(0.0, |(y, x)| lanes_fn::atan2(y, x))
+    })
 }
 
 #[cfg(test)]
@@ -519,8 +528,9 @@ mod tests {
     use super::*;
 
     /// Roll, pitch and yaw agree with nalgebra's `euler_angles` to a few
-    /// ulp over attitudes all round the sphere (pitch up to 89.9°), and
-    /// exactly at ±90°.
+    /// ulp over attitudes all round the sphere (pitch up to 89.9°), and at
+    /// ±90° (the pitch exactly, the roll within two ulps: its atan2 is the
+    /// lanes').
     #[test]
     fn roll_pitch_yaw_are_the_euler_angles() {
         let mut worst: Real = 0.0;
@@ -545,7 +555,8 @@ mod tests {
             let q = UnitQuaternion::from_euler_angles(0.3, pitch, -0.2);
             let (r0, p0, _) = q.euler_angles();
             let (r1, p1, _) = roll_pitch_lazy_yaw(&q);
-            assert_eq!((r1.to_bits(), p1.to_bits()), (r0.to_bits(), p0.to_bits()));
+            assert_eq!(p1.to_bits(), p0.to_bits());
+            assert!(r1.to_bits().abs_diff(r0.to_bits()) <= 2, "{r1} {r0}");
         }
     }
 }

@@ -4,6 +4,7 @@
 //! Nothing here is aircraft-specific: a rover can steer to the same course.
 
 use crate::math::{Real, wrap_pi};
+use crate::model::lanes::elementary as lanes_fn;
 
 /// A course command from a path follower.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,7 +42,8 @@ impl LineFollower {
         // Cross-track error, positive right of the path direction.
         let e = -s * dn + c * de;
         let course = dir_rad
-            - self.approach_max_rad * 2.0 / std::f64::consts::PI * (self.gain_per_m * e).atan();
+            - self.approach_max_rad * 2.0 / std::f64::consts::PI
+                * lanes_fn::atan(self.gain_per_m * e);
         CourseCommand {
             course_rad: wrap_pi(course),
             turn_rate_ff_radps: 0.0,
@@ -110,10 +112,10 @@ impl OrbitFollower {
         let de = pos_ne_m[1] - centre_ne_m[1];
         let d2 = dn * dn + de * de;
         let d = d2.sqrt();
-        let bearing = de.atan2(dn);
+        let bearing = lanes_fn::atan2(de, dn);
         let e = d - radius;
         let x = self.gain * e / radius;
-        let course = bearing + lambda * (std::f64::consts::FRAC_PI_2 + x.atan());
+        let course = bearing + lambda * (std::f64::consts::FRAC_PI_2 + lanes_fn::atan(x));
         let [vn, ve] = vel_ne_mps;
         let turn_rate = if d > 1e-6 {
             let bearing_rate = (dn * ve - de * vn) / d2;

@@ -525,6 +525,7 @@ fn step_block(lanes: &mut MultirotorLanes<LANES>) {
     lanes.step_lanes();
 }
 
+pub(crate) mod elementary;
 mod rows;
 pub(crate) use rows::{
     add_scaled, body_to_ned, cross, normalise_quat, rigid_body_of, rigid_body_rows,

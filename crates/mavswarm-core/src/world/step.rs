@@ -9,7 +9,7 @@ use crate::env::atmosphere::Atmosphere;
 use crate::env::geodesy::LocalFrame;
 use crate::env::wind::{Gusts, WindConfig};
 use crate::math::Real;
-use crate::model::fixed_wing::{FixedWingLanes, FixedWingModel};
+use crate::model::fixed_wing::FixedWingLanes;
 use crate::model::lanes::{LANES, MultirotorLanes};
 use crate::vehicle::Agent;
 use crate::vehicle::body::LaneBody;
@@ -213,19 +213,7 @@ fn step_plane_lanes(lanes: &mut FixedWingLanes<LANES>, bodies: &mut [Option<&mut
             b.step_physics();
         }
     } else if !bodies.is_empty() {
-        // Lane i's model; the lanes past the block's are never read.
-        let first = bodies.iter().flatten().next().map(|b| b.model());
-        let Some(first) = first else {
-            lanes.clear();
-            return;
-        };
-        let mut models: [&FixedWingModel; LANES] = [first; LANES];
-        for (m, b) in models.iter_mut().zip(bodies.iter()) {
-            if let Some(b) = b.as_deref() {
-                *m = b.model();
-            }
-        }
-        lanes.step(&models[..bodies.len()]);
+        lanes.step();
         for (lane, b) in bodies.iter_mut().enumerate() {
             if let Some(b) = b.take() {
                 b.take_physics(lanes, lane);

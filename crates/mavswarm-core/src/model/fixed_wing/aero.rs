@@ -2,6 +2,8 @@
 //! body-frame forces and moments of equations (7)–(9).
 
 use super::*;
+use crate::model::lanes::F;
+use crate::model::lanes::elementary as lanes_fn;
 
 impl FixedWingModel {
     /// Air data of a body state in wind `wind_ned_mps`.
@@ -34,23 +36,25 @@ impl FixedWingModel {
 
     /// Angle of attack α of the air-relative velocity `air` (body FRD),
     /// rad: atan2(w, u), taken as atan(w / u) when u > 0 (the same angle
-    /// to an ulp or two, for a third of glibc's `atan2`; the wing flies
-    /// with u > 0, and the other half-plane keeps `atan2`).
+    /// to an ulp or two, with the atan the planes' lanes take, within two
+    /// ulps of libm's; the wing flies with u > 0, and the other half-plane
+    /// keeps libm's `atan2`).
     #[inline]
     pub fn alpha_rad(air: &Vector3) -> Real {
         if air.x > 0.0 {
-            (air.z / air.x).atan()
+            lanes_fn::atan(air.z / air.x)
         } else {
             air.z.atan2(air.x)
         }
     }
 
     /// Sideslip β = asin(v / Va) of the air-relative velocity `air` whose
-    /// norm is `va_mps`, rad (0 below 1e-9 m/s).
+    /// norm is `va_mps`, rad (0 below 1e-9 m/s), with the planes' lanes'
+    /// asin.
     #[inline]
     pub fn sideslip_rad(air: &Vector3, va_mps: Real) -> Real {
         if va_mps > 1e-9 {
-            clamp(air.y / va_mps, -1.0, 1.0).asin()
+            lanes_fn::asin(clamp(air.y / va_mps, -1.0, 1.0))
         } else {
             0.0
         }
@@ -75,7 +79,8 @@ impl FixedWingModel {
     /// σ = (t₁ + t₁² + e) / ((1 + t₁)(t₁ + e)), one exponential instead
     /// of two. Where an exponent leaves ±50 (|α| past about 30° for the
     /// built-in planes) both are clamped there, so the blend stays finite
-    /// for any α, and each is taken alone.
+    /// for any α, and each is taken alone. The exponentials are the planes'
+    /// lanes'.
     #[inline(always)]
     pub(super) fn stall_blend_with(&self, e: Real, alpha_rad: Real) -> Real {
         let m = self.aero.stall_sharpness;
@@ -83,11 +88,11 @@ impl FixedWingModel {
         let x1 = -m * (alpha_rad - a0);
         let x2 = m * (alpha_rad + a0);
         if x1.abs() <= 50.0 && x2.abs() <= 50.0 {
-            let t1 = x1.exp();
+            let t1 = lanes_fn::exp(x1);
             return clamp((t1 + t1 * t1 + e) / ((1.0 + t1) * (t1 + e)), 0.0, 1.0);
         }
-        let t1 = clamp(x1, -50.0, 50.0).exp();
-        let t2 = clamp(x2, -50.0, 50.0).exp();
+        let (c1, c2) = (clamp(x1, -50.0, 50.0), clamp(x2, -50.0, 50.0));
+        let [t1, t2] = F([c1, c2]).exp().0;
         clamp((1.0 + t1 + t2) / ((1.0 + t1) * (1.0 + t2)), 0.0, 1.0)
     }
 

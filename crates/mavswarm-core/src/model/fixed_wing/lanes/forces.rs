@@ -2,7 +2,7 @@
 //! [`FixedWingModel::forces_moments_with`] lane-wise.
 
 use super::{FixedWingLanes, QUAT, RATES, Rows, SURF, VEL};
-use crate::math::{Real, Vector3};
+use crate::math::Real;
 use crate::model::fixed_wing::{Consts, FixedWingModel};
 use crate::model::lanes::{F, cross};
 
@@ -219,14 +219,9 @@ impl<const N: usize> FixedWingLanes<N> {
     /// Every lane's body-frame force and moment: the operations of
     /// [`FixedWingModel::forces_moments_with`] lane-wise (the propeller's
     /// branches as selections), with each lane's angles of attack and
-    /// sideslip and its stall blend its own scalar calls (libm's atan,
-    /// asin and exp, and their branches).
+    /// sideslip and its stall blend lane-wise too ([`FixedWingLanes::own_parts`]).
     #[inline(always)]
-    pub(super) fn forces_moments(
-        &self,
-        models: &[&FixedWingModel],
-        s: &Rows<N>,
-    ) -> ([F<N>; 3], [F<N>; 3]) {
+    pub(super) fn forces_moments(&self, s: &Rows<N>) -> ([F<N>; 3], [F<N>; 3]) {
         let c = &self.aero;
         let two = F::splat(2.0);
         let de = s[SURF].clamp(self.min[0], self.max[0]);
@@ -252,7 +247,7 @@ impl<const N: usize> FixedWingLanes<N> {
         let r_xz = (air[0] * air[0] + air[2] * air[2]).sqrt();
         let mut sa = air[2] / r_xz;
         let mut ca = air[0] / r_xz;
-        let own = self.own_parts(models, &air, va, r_xz);
+        let own = self.own_parts(&air, va, r_xz);
         let [alpha, beta, sigma] = own.rows;
         let (thrust, torque) = c.prop.thrust_torque(va, dt);
         for (l, sc) in own.sin_cos.iter().enumerate() {
@@ -301,36 +296,54 @@ impl<const N: usize> FixedWingLanes<N> {
         ([fx + thrust, fy, fz], [l - torque, m, n])
     }
 
-    /// Each lane's own scalar parts of its forces: α, β, the stall blend,
-    /// and sin α, cos α where the air
-    /// vector has no x–z part (`r_xz` not > 0).
+    /// α, β and the stall blend of every lane, and sin α, cos α where the
+    /// air vector has no x–z part (`r_xz` not > 0): the operations of
+    /// [`FixedWingModel::alpha_rad`], [`FixedWingModel::sideslip_rad`] and
+    /// `stall_blend_with` lane-wise, with the lanes' atan, asin and exp
+    /// ([`F::atan`], [`F::asin`], [`F::exp`]). A lane with u ≤ 0 takes
+    /// libm's atan2 for its α, and its sin α, cos α from α where r_xz is
+    /// 0, as the scalar path does.
     #[inline(always)]
-    fn own_parts(
-        &self,
-        models: &[&FixedWingModel],
-        air: &[F<N>; 3],
-        va: F<N>,
-        r_xz: F<N>,
-    ) -> OwnParts<N> {
-        let mut rows = [F::<N>::ZERO; 3];
-        let mut sin_cos = [None; N];
-        for (l, m) in models.iter().enumerate().take(self.len) {
-            let a = Vector3::new(air[0].0[l], air[1].0[l], air[2].0[l]);
-            let alpha = FixedWingModel::alpha_rad(&a);
-            let own = [
-                alpha,
-                FixedWingModel::sideslip_rad(&a, va.0[l]),
-                m.stall_blend_with(self.stall_e.0[l], alpha),
-            ];
-            for (row, x) in rows.iter_mut().zip(own) {
-                row.0[l] = x;
+    fn own_parts(&self, air: &[F<N>; 3], va: F<N>, r_xz: F<N>) -> OwnParts<N> {
+        let (zero, one) = (F::ZERO, F::splat(1.0));
+        let mut alpha = (air[2] / air[0]).atan();
+        for (l, a) in alpha.0.iter_mut().enumerate().take(self.len) {
+            let (u, w) = (air[0].0[l], air[2].0[l]);
+            if u > 0.0 {
+                continue;
             }
+            *a = w.atan2(u);
+        }
+        let ratio = (air[1] / va).clamp(-one, one);
+        let beta = va.gt_select(F::splat(1e-9), ratio.asin(), zero);
+        // The stall blend: one exponential where both exponents are
+        // within ±50, both (clamped) in the lanes where one is not.
+        let (m, a0, e) = (self.stall_m, self.stall_a0, self.stall_e);
+        let x1 = -m * (alpha - a0);
+        let x2 = m * (alpha + a0);
+        let lim = F::splat(50.0);
+        let t1 = x1.clamp(-lim, lim).exp();
+        let mut sigma = ((t1 + t1 * t1 + e) / ((one + t1) * (t1 + e))).clamp(zero, one);
+        let mut inside = [true; N];
+        for (i, (a, b)) in inside.iter_mut().zip(x1.0.iter().zip(&x2.0)) {
+            *i = a.abs() <= 50.0 && b.abs() <= 50.0;
+        }
+        if !inside[..self.len].iter().all(|i| *i) {
+            let t2 = x2.clamp(-lim, lim).exp();
+            let apart = ((one + t1 + t2) / ((one + t1) * (one + t2))).clamp(zero, one);
+            sigma = F::select(inside, sigma, apart);
+        }
+        let mut sin_cos = [None; N];
+        for (l, sc) in sin_cos.iter_mut().enumerate().take(self.len) {
             if r_xz.0[l] > 0.0 {
                 continue;
             }
-            sin_cos[l] = Some(alpha.sin_cos());
+            *sc = Some(alpha.0[l].sin_cos());
         }
-        OwnParts { rows, sin_cos }
+        OwnParts {
+            rows: [alpha, beta, sigma],
+            sin_cos,
+        }
     }
 }
 

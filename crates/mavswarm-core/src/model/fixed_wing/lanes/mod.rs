@@ -9,10 +9,10 @@
 //!
 //! Everything runs lane-wise (the forces and moments, the propeller, the
 //! rigid body's equations, the actuator lags, the RK4 combinations and the
-//! projection; branches as selections) but each lane's angles of attack
-//! and sideslip and its stall blend, which are its own scalar calls of
-//! libm's atan, asin and exp. The block of [`LANES`] is compiled for AVX2
-//! and AVX as the multirotors' is.
+//! projection; branches as selections), the angles of attack and sideslip
+//! and the stall blend with the atan, asin and exp of
+//! [`math::four`](crate::math::four) that the scalar path takes too. The
+//! block of [`LANES`] is compiled for AVX2 and AVX as the multirotors' is.
 
 use multiversion::multiversion;
 
@@ -49,7 +49,10 @@ pub(crate) struct FixedWingLanes<const N: usize> {
     /// whether it is calm (`is_calm`: the air vector is the velocity).
     wind: [F<N>; 3],
     calm: [bool; N],
-    /// Each lane's e^(2 M α₀) of its stall blend ([`Consts`]).
+    /// Each lane's stall blend: its sharpness M, stall angle α₀ (rad) and
+    /// e^(2 M α₀) ([`Consts`]).
+    stall_m: F<N>,
+    stall_a0: F<N>,
     stall_e: F<N>,
     /// 1/m and g.
     mass_inv: F<N>,
@@ -85,6 +88,8 @@ impl<const N: usize> Default for FixedWingLanes<N> {
             dt_s: z,
             wind: [z; 3],
             calm: [true; N],
+            stall_m: z,
+            stall_a0: z,
             stall_e: z,
             mass_inv: z,
             gravity: z,
@@ -145,6 +150,8 @@ impl<const N: usize> FixedWingLanes<N> {
             row.0[l] = *w;
         }
         self.calm[l] = super::is_calm(wind);
+        self.stall_m.0[l] = model.aero.stall_sharpness;
+        self.stall_a0.0[l] = model.aero.stall_alpha_rad;
         self.stall_e.0[l] = k.stall_e;
         let body = &model.body;
         self.mass_inv.0[l] = 1.0 / body.mass_kg;
@@ -185,17 +192,16 @@ impl<const N: usize> FixedWingLanes<N> {
         state_of(&self.x, lane)
     }
 
-    /// Advances every lane in use by one RK4 step; `models[l]` is lane
-    /// `l`'s model (the one it was pushed with).
+    /// Advances every lane in use by one RK4 step.
     #[inline(always)]
-    fn step_lanes(&mut self, models: &[&FixedWingModel]) {
+    fn step_lanes(&mut self) {
         let x = self.x;
         let h = self.dt_s;
         let half = F::splat(0.5) * h;
-        let k1 = self.derivative(models, &x);
-        let k2 = self.derivative(models, &add_scaled(&x, &k1, half));
-        let k3 = self.derivative(models, &add_scaled(&x, &k2, half));
-        let k4 = self.derivative(models, &add_scaled(&x, &k3, h));
+        let k1 = self.derivative(&x);
+        let k2 = self.derivative(&add_scaled(&x, &k1, half));
+        let k3 = self.derivative(&add_scaled(&x, &k2, half));
+        let k4 = self.derivative(&add_scaled(&x, &k3, h));
         // `OdeState::rk4_combine`'s default, as the plane's state takes it.
         let (a, b) = (h / F::splat(6.0), h / F::splat(3.0));
         let next = add_scaled(&x, &k1, a);
@@ -206,12 +212,12 @@ impl<const N: usize> FixedWingLanes<N> {
         self.x = next;
     }
 
-    /// The derivative of every lane's state: the lane's own scalar forces,
-    /// then the rigid body's equations and the actuator lags lane-wise (the
-    /// operations of `Staged`'s `Dynamics::derivative`).
+    /// The derivative of every lane's state: the forces, the rigid body's
+    /// equations and the actuator lags lane-wise (the operations of
+    /// `Staged`'s `Dynamics::derivative`).
     #[inline(always)]
-    fn derivative(&self, models: &[&FixedWingModel], s: &Rows<N>) -> Rows<N> {
-        let (force, moment) = self.forces_moments(models, s);
+    fn derivative(&self, s: &Rows<N>) -> Rows<N> {
+        let (force, moment) = self.forces_moments(s);
         let half = F::<N>::splat(0.5);
         let [w, x, y, z] = [s[QUAT], s[QUAT + 1], s[QUAT + 2], s[QUAT + 3]];
         let r = body_to_ned(s);
@@ -260,18 +266,17 @@ impl<const N: usize> FixedWingLanes<N> {
 }
 
 impl FixedWingLanes<LANES> {
-    /// Advances every lane in use by one step; `models[l]` is lane `l`'s
-    /// model.
-    pub(crate) fn step(&mut self, models: &[&FixedWingModel]) {
-        step_block(self, models);
+    /// Advances every lane in use by one step.
+    pub(crate) fn step(&mut self) {
+        step_block(self);
     }
 }
 
 /// [`FixedWingLanes::step`] of a [`LANES`]-wide block, compiled for the
 /// SIMD extensions the CPU may have.
 #[multiversion(targets("x86_64+avx2+avx", "x86_64+avx"))]
-fn step_block(lanes: &mut FixedWingLanes<LANES>, models: &[&FixedWingModel]) {
-    lanes.step_lanes(models);
+fn step_block(lanes: &mut FixedWingLanes<LANES>) {
+    lanes.step_lanes();
 }
 
 /// Lane `l` of the rows `x` as a plane's state.

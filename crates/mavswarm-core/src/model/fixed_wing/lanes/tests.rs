@@ -89,11 +89,15 @@ fn bits(s: &FixedWingState) -> Vec<u64> {
 
 /// Every lane of a block, full or not, steps exactly as the scalar
 /// step does: planes with and without a product of inertia, at two
-/// densities, in calm and wind, flying, backwards and still.
+/// densities, with two stall blends, in calm and wind, flying, backwards
+/// and still.
 #[test]
 fn lanes_step_as_the_scalar_step_bit_for_bit() {
     let mut models = [plane(None), plane(Some(0.0)), plane(None), plane(Some(0.0))];
     models[2].air_density_kg_m3 *= 0.8;
+    // Each lane's own stall blend.
+    models[1].aero.stall_sharpness *= 1.5;
+    models[3].aero.stall_alpha_rad *= 0.8;
     assert!(models[0].body.principal_inertia_kg_m2().is_none());
     assert!(models[1].body.principal_inertia_kg_m2().is_some());
     let mut g = Lcg(7);
@@ -102,7 +106,6 @@ fn lanes_step_as_the_scalar_step_bit_for_bit() {
         lanes.clear();
         let used = 2 + round % 3;
         let mut expected = Vec::new();
-        let mut refs = Vec::new();
         for l in 0..used {
             let m = &models[(round + l) % 4];
             let k = m.consts();
@@ -110,9 +113,8 @@ fn lanes_step_as_the_scalar_step_bit_for_bit() {
             let dt = if round % 2 == 0 { 0.004 } else { 0.002 };
             assert_eq!(lanes.push(m, &k, &st, &prep, dt), Some(l));
             expected.push(m.integrate(&k, &st, &prep, dt));
-            refs.push(m);
         }
-        lanes.step(&refs);
+        lanes.step();
         for (l, e) in expected.iter().enumerate() {
             assert_eq!(bits(&lanes.state(l)), bits(e), "round {round}, lane {l}");
         }
