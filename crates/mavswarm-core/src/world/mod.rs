@@ -18,7 +18,7 @@ use crate::env::wind::{Gusts, WindConfig};
 use crate::math::Real;
 use crate::stream::LazyStream;
 use crate::vehicle::Agent;
-use step::{AirStep, CHUNK, Lanes, physics_in_lanes, step_chunk};
+use step::{AirStep, CHUNK, ChunkLanes, Lanes, PlaneLanes, physics_in_lanes, step_chunk};
 
 /// Fleets at least this large are stepped in parallel (results are identical
 /// to serial stepping: agents do not share state within a tick).
@@ -54,6 +54,9 @@ pub struct World {
     /// Scratch space of serial lane stepping (what it keeps between ticks
     /// changes no result).
     lanes: Box<Lanes>,
+    /// The planes' lanes of each chunk of the fleet, kept between ticks
+    /// (scratch space too).
+    plane_lanes: Vec<PlaneLanes>,
     /// The ground, water and obstacles (shared by the world's clones).
     env: Arc<Environment>,
     /// Contact state between ticks.
@@ -79,11 +82,18 @@ impl World {
             atmosphere: Atmosphere::default(),
             gusts,
             lanes: Box::default(),
+            plane_lanes: Vec::new(),
             env: Arc::default(),
             contacts: contacts::Contacts::default(),
             ray_budget: sensing::RayBudget::default(),
         }
         .with_contacts_sized()
+    }
+
+    /// One [`PlaneLanes`] per chunk of the fleet (one at least).
+    fn size_plane_lanes(&mut self) {
+        let chunks = self.agents.len().div_ceil(CHUNK).max(1);
+        self.plane_lanes.resize_with(chunks, PlaneLanes::default);
     }
 
     fn with_contacts_sized(mut self) -> Self {
@@ -351,6 +361,7 @@ impl World {
     ) {
         assert_eq!(others.len(), self.agents.len(), "one partner per agent");
         self.pre_step();
+        self.size_plane_lanes();
         let tick = self.tick;
         let air = AirStep::new(&self.wind, &self.atmosphere, &self.frame, tick, self.dt_s);
         let modelled = if self.parallel && self.agents.len() >= PARALLEL_THRESHOLD {
@@ -358,19 +369,28 @@ impl World {
                 .par_chunks_mut(CHUNK)
                 .zip(others.par_chunks_mut(CHUNK))
                 .zip(self.gusts.par_chunks_mut(CHUNK))
-                .map(|((a, o), g)| {
-                    step::with_worker_lanes(|lanes| step_chunk(a, o, g, air, tick, lanes, &after))
+                .zip(self.plane_lanes.par_iter_mut())
+                .map(|(((a, o), g), p)| {
+                    step::with_worker_lanes(|shared| {
+                        let lanes = ChunkLanes { shared, planes: p };
+                        step_chunk(a, o, g, air, tick, lanes, &after)
+                    })
                 })
                 .reduce(|| false, |x, y| x || y)
         } else {
             let mut modelled = false;
-            for ((a, o), g) in self
+            for (((a, o), g), p) in self
                 .agents
                 .chunks_mut(CHUNK)
                 .zip(others.chunks_mut(CHUNK))
                 .zip(self.gusts.chunks_mut(CHUNK))
+                .zip(self.plane_lanes.iter_mut())
             {
-                modelled |= step_chunk(a, o, g, air, tick, &mut self.lanes, &after);
+                let lanes = ChunkLanes {
+                    shared: &mut self.lanes,
+                    planes: p,
+                };
+                modelled |= step_chunk(a, o, g, air, tick, lanes, &after);
             }
             modelled
         };
@@ -404,11 +424,16 @@ impl World {
         }
         let (first, rest) = worlds.split_first_mut().expect("two worlds or more");
         let w0 = first.as_mut();
+        w0.size_plane_lanes();
         let agents = w0
             .agents
             .iter_mut()
             .chain(rest.iter_mut().flat_map(|w| w.as_mut().agents.iter_mut()));
-        physics_in_lanes(agents, &mut w0.lanes);
+        let lanes = ChunkLanes {
+            shared: &mut w0.lanes,
+            planes: w0.plane_lanes.first_mut().expect("sized for its chunks"),
+        };
+        physics_in_lanes(agents, lanes);
         for w in worlds.iter_mut() {
             let w = w.as_mut();
             let mut modelled = false;

@@ -34,7 +34,32 @@ pub(super) const CHUNK: usize = 16;
 pub(super) struct Lanes {
     physics: MultirotorLanes<LANES>,
     inner: InnerLanes,
-    planes: FixedWingLanes<LANES>,
+}
+
+/// The planes' lanes of one chunk of the fleet, a block per [`LANES`]
+/// planes, kept with the chunk between ticks (whatever thread steps it) so
+/// that a plane in the same lane as last tick keeps its constant rows
+/// there ([`FixedWingLanes::push`]). Scratch space: no result depends on
+/// it.
+#[derive(Debug, Clone, Default)]
+pub(super) struct PlaneLanes(Vec<FixedWingLanes<LANES>>);
+
+/// The lanes a chunk steps in: its thread's (or the world's) and its
+/// planes' own.
+pub(super) struct ChunkLanes<'a> {
+    pub(super) shared: &'a mut Lanes,
+    pub(super) planes: &'a mut PlaneLanes,
+}
+
+impl PlaneLanes {
+    /// Block `b` (blocks added up to it). A block is empty between ticks:
+    /// `step_plane_lanes` empties it.
+    fn block(&mut self, b: usize) -> &mut FixedWingLanes<LANES> {
+        if self.0.len() <= b {
+            self.0.resize_with(b + 1, Default::default);
+        }
+        &mut self.0[b]
+    }
 }
 
 thread_local! {
@@ -138,7 +163,7 @@ pub(super) fn step_chunk<T>(
     gusts: &mut [Gusts],
     air: AirStep<'_>,
     tick: u64,
-    lanes: &mut Lanes,
+    lanes: ChunkLanes<'_>,
     after: &impl Fn(&mut Agent, &mut T),
 ) -> bool {
     let dt_s = air.dt_s;
@@ -162,22 +187,31 @@ pub(super) fn step_chunk<T>(
 /// the inner loops of the multirotors' autopilots' tick, [`LANES`] at a
 /// time in `lanes` (in the order given; a lane's result does not depend on
 /// its block or its neighbours), the rest on the scalar path.
-pub(super) fn physics_in_lanes<'a>(agents: impl Iterator<Item = &'a mut Agent>, lanes: &mut Lanes) {
+pub(super) fn physics_in_lanes<'a>(
+    agents: impl Iterator<Item = &'a mut Agent>,
+    lanes: ChunkLanes<'_>,
+) {
+    let ChunkLanes {
+        shared: lanes,
+        planes: plane_lanes,
+    } = lanes;
     lanes.physics.clear();
-    lanes.planes.clear();
     let mut block: [Option<&mut MultirotorBody>; LANES] = Default::default();
     let mut planes: [Option<&mut FixedWingBody>; LANES] = Default::default();
+    let mut plane_block = 0;
     let mut filled = 0;
     for a in agents {
         let b = match a.lane_body() {
             LaneBody::Multirotor(b) => b,
             LaneBody::FixedWing(p) => {
                 if p.has_physics() {
-                    let lane = lanes.planes.len();
-                    if p.push_physics(&mut lanes.planes).is_some() {
+                    let into = plane_lanes.block(plane_block);
+                    let lane = into.len();
+                    if p.push_physics(into).is_some() {
                         planes[lane] = Some(p);
                         if lane + 1 == LANES {
-                            step_plane_lanes(&mut lanes.planes, &mut planes);
+                            step_plane_lanes(into, &mut planes);
+                            plane_block += 1;
                         }
                     }
                 }
@@ -200,8 +234,10 @@ pub(super) fn physics_in_lanes<'a>(agents: impl Iterator<Item = &'a mut Agent>, 
         }
     }
     step_lanes(lanes, &mut block[..filled]);
-    let used = lanes.planes.len();
-    step_plane_lanes(&mut lanes.planes, &mut planes[..used]);
+    if let Some(into) = plane_lanes.0.get_mut(plane_block) {
+        let used = into.len();
+        step_plane_lanes(into, &mut planes[..used]);
+    }
 }
 
 /// Steps the planes' lanes in use (lane `i` holds the physics of

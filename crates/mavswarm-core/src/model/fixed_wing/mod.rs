@@ -33,7 +33,7 @@ pub use trim::Trim;
 use crate::math::{Real, UnitQuaternion, Vector3};
 use crate::model::{OdeState, RigidBody, RigidBodyState};
 pub(crate) use consts::Consts;
-pub(crate) use lanes::FixedWingLanes;
+pub(crate) use lanes::{FixedWingLanes, lanes_key};
 pub(crate) use stages::Prepared;
 use stages::{Staged, rk4_staged};
 

@@ -16,7 +16,7 @@ use crate::env::atmosphere::AirState;
 use crate::math::{Real, UnitQuaternion, Vector3, wrap_pi};
 use crate::model::fixed_wing::{
     Consts, FixedWingEnv, FixedWingInput, FixedWingLanes, FixedWingModel, FixedWingState,
-    GroundContact, Prepared, Surfaces, Trim,
+    GroundContact, Prepared, Surfaces, Trim, lanes_key,
 };
 use crate::params::fixed_wing::{FixedWingParams, FwFlight, LaunchMethod};
 use crate::vehicle::agent::{AgentConfig, Core};
@@ -95,6 +95,11 @@ pub struct FixedWingBody {
     /// [`FixedWingModel::consts`] of `model`, worked out again whenever the
     /// model changes (its density or its params).
     consts: Consts,
+    /// Names `model` and `consts` for the world's lanes, which keep a
+    /// plane's constant rows while its key is the same: a new one from
+    /// `lanes_key` whenever they change. (A clone shares it, and the same
+    /// model, until one of them changes.)
+    lanes_key: u64,
     /// This tick's physics, between `step` and `step_finish`.
     pending: Option<Pending>,
     /// Its result, once stepped (`step_physics` or the world's lanes).
@@ -126,6 +131,7 @@ impl FixedWingBody {
         Self {
             params: p.clone(),
             consts: model.consts(),
+            lanes_key: lanes_key(),
             model,
             state: FixedWingState::default(),
             ctrl,
@@ -251,7 +257,14 @@ impl FixedWingBody {
         lanes: &mut FixedWingLanes<N>,
     ) -> Option<usize> {
         let p = self.pending.as_ref()?;
-        lanes.push(&self.model, &p.k, &self.state, &p.prepared, p.dt_s)
+        lanes.push(
+            self.lanes_key,
+            &self.model,
+            &p.k,
+            &self.state,
+            &p.prepared,
+            p.dt_s,
+        )
     }
 
     /// True when this tick has physics to step (see `push_physics`).
@@ -390,6 +403,7 @@ impl FixedWingBody {
         let fresh = Self::new(&p, cfg);
         self.model = fresh.model;
         self.consts = fresh.consts;
+        self.lanes_key = fresh.lanes_key;
         self.ctrl = fresh.ctrl;
         self.flight = fresh.flight;
         self.trim = fresh.trim;
@@ -494,6 +508,7 @@ impl VehicleBody for FixedWingBody {
         // the atmosphere scales it with altitude and temperature.
         self.model.air_density_kg_m3 = self.params.geometry.air_density_kg_m3 * air.density_ratio();
         self.consts = self.model.consts();
+        self.lanes_key = lanes_key();
     }
 
     fn actuators(&self) -> [Option<Real>; crate::vehicle::body::ACTUATORS] {

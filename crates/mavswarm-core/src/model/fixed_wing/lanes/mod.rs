@@ -14,6 +14,8 @@
 //! [`math::four`](crate::math::four) that the scalar path takes too. The
 //! block of [`LANES`] is compiled for AVX2 and AVX as the multirotors' is.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use multiversion::multiversion;
 
 mod forces;
@@ -24,6 +26,14 @@ use crate::math::Real;
 use crate::model::lanes::{
     F, LANES, add_scaled, body_to_ned, cross, normalise_quat, rigid_body_of, rigid_body_rows,
 };
+
+/// A key no plane's model had before (1, 2, 3, …; 0 is none), to name a
+/// model and its constants in [`FixedWingLanes::push`]. Which key a plane
+/// gets changes no result.
+pub(crate) fn lanes_key() -> u64 {
+    static NEXT: AtomicU64 = AtomicU64::new(1);
+    NEXT.fetch_add(1, Ordering::Relaxed)
+}
 
 /// The rows of a state: NED position (m), FRD velocity (m/s), attitude
 /// quaternion (w, i, j, k), FRD rates (rad/s), then the elevator, aileron,
@@ -42,6 +52,8 @@ const SURF: usize = 13;
 #[derive(Debug, Clone)]
 pub(crate) struct FixedWingLanes<const N: usize> {
     len: usize,
+    /// The key of the constants each lane holds (0: none; see `push`).
+    keys: [u64; N],
     x: Rows<N>,
     /// The step length, s.
     dt_s: F<N>,
@@ -84,6 +96,7 @@ impl<const N: usize> Default for FixedWingLanes<N> {
         let z = F::ZERO;
         Self {
             len: 0,
+            keys: [0; N],
             x: [z; ROWS],
             dt_s: z,
             wind: [z; 3],
@@ -116,7 +129,8 @@ impl<const N: usize> FixedWingLanes<N> {
         self.len
     }
 
-    /// Empties the block (the rows keep stale values that no result reads).
+    /// Empties the block (the rows keep stale values that no result reads,
+    /// and the lanes their constants for the same keys).
     pub(crate) fn clear(&mut self) {
         self.len = 0;
     }
@@ -124,8 +138,13 @@ impl<const N: usize> FixedWingLanes<N> {
     /// Loads a plane into the next lane: its model (with its constants `k`
     /// of [`FixedWingModel::consts`]), state, prepared input and step
     /// length. Returns its lane, or None when the block is full.
+    ///
+    /// `key` names the model and its constants (a new key whenever either
+    /// changes; never 0): when the lane last held the same key, its
+    /// constant rows are kept, not loaded again.
     pub(crate) fn push(
         &mut self,
+        key: u64,
         model: &FixedWingModel,
         k: &Consts,
         state: &FixedWingState,
@@ -150,6 +169,19 @@ impl<const N: usize> FixedWingLanes<N> {
             row.0[l] = *w;
         }
         self.calm[l] = super::is_calm(wind);
+        for (c, t) in prepared.targets.iter().enumerate() {
+            self.hold[c][l] = t.is_nan();
+            self.target[c].0[l] = *t;
+        }
+        if self.keys[l] != key {
+            self.load_constants(l, model, k);
+            self.keys[l] = key;
+        }
+        Some(l)
+    }
+
+    /// Loads lane `l`'s constant rows: `model`'s and its constants `k`'s.
+    fn load_constants(&mut self, l: usize, model: &FixedWingModel, k: &Consts) {
         self.stall_m.0[l] = model.aero.stall_sharpness;
         self.stall_a0.0[l] = model.aero.stall_alpha_rad;
         self.stall_e.0[l] = k.stall_e;
@@ -174,9 +206,6 @@ impl<const N: usize> FixedWingLanes<N> {
             _ => self.principal[l] = false,
         }
         for (c, a) in model.actuators.iter().enumerate() {
-            let t = prepared.targets[c];
-            self.hold[c][l] = t.is_nan();
-            self.target[c].0[l] = t;
             self.min[c].0[l] = a.min;
             self.max[c].0[l] = a.max;
             self.tau[c].0[l] = a.tau_s;
@@ -184,7 +213,6 @@ impl<const N: usize> FixedWingLanes<N> {
             self.rate_min[c].0[l] = -a.rate_max;
         }
         self.aero.load(l, model, k);
-        Some(l)
     }
 
     /// Lane `lane`'s state as it stands (stepped, after [`FixedWingLanes::step`]).

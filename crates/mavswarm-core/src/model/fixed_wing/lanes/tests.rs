@@ -111,7 +111,10 @@ fn lanes_step_as_the_scalar_step_bit_for_bit() {
             let k = m.consts();
             let (st, prep) = case(&mut g, round * 4 + l);
             let dt = if round % 2 == 0 { 0.004 } else { 0.002 };
-            assert_eq!(lanes.push(m, &k, &st, &prep, dt), Some(l));
+            // The model's key: a lane that held the same model keeps its
+            // constants.
+            let key = ((round + l) % 4 + 1) as u64;
+            assert_eq!(lanes.push(key, m, &k, &st, &prep, dt), Some(l));
             expected.push(m.integrate(&k, &st, &prep, dt));
         }
         lanes.step();
