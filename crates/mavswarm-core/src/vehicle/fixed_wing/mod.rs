@@ -106,12 +106,12 @@ pub struct FixedWingBody {
     stepped: Option<FixedWingState>,
 }
 
-/// A tick's physics as `step` leaves it to its caller.
+/// A tick's physics as `step` leaves it to its caller (with the body's
+/// `consts`, which do not change between `step` and `step_finish`).
 #[derive(Debug, Clone, Copy)]
 struct Pending {
     input: FixedWingInput,
     prepared: Prepared,
-    k: Consts,
     dt_s: Real,
     ground_down_m: Real,
 }
@@ -235,7 +235,6 @@ impl FixedWingBody {
         self.pending = Some(Pending {
             prepared: self.model.prepare(&input),
             input,
-            k,
             dt_s,
             ground_down_m: core.ground_down_m(),
         });
@@ -244,7 +243,9 @@ impl FixedWingBody {
     /// The physics of this tick's step, on the scalar path.
     pub(crate) fn step_physics(&mut self) {
         if let Some(p) = &self.pending {
-            let next = self.model.integrate(&p.k, &self.state, &p.prepared, p.dt_s);
+            let next = self
+                .model
+                .integrate(&self.consts, &self.state, &p.prepared, p.dt_s);
             self.stepped = Some(next);
         }
     }
@@ -260,7 +261,7 @@ impl FixedWingBody {
         lanes.push(
             self.lanes_key,
             &self.model,
-            &p.k,
+            &self.consts,
             &self.state,
             &p.prepared,
             p.dt_s,
@@ -286,7 +287,9 @@ impl FixedWingBody {
         };
         let next = match self.stepped.take() {
             Some(next) => next,
-            None => self.model.integrate(&p.k, &self.state, &p.prepared, p.dt_s),
+            None => self
+                .model
+                .integrate(&self.consts, &self.state, &p.prepared, p.dt_s),
         };
         let contact =
             self.model
