@@ -1,12 +1,13 @@
 //! atan, asin and exp lane by lane, for the planes' lanes and their scalar
 //! path alike (a lone plane and the autopilot take lane 0 of one).
 //!
-//! Each is a fixed sequence of IEEE operations (Cephes' rational and
-//! polynomial approximations, every branch a selection), so a lane's value
-//! does not depend on its neighbours, the lane width or the SIMD extension
-//! the block was compiled for (Rust never fuses a multiply and an add), and
-//! the compiler vectorises the block (libm's calls are one per lane). Within
-//! two ulps of libm on the ranges the planes use; a test checks it.
+//! Each lane goes through a fixed sequence of IEEE operations (Cephes'
+//! rational and polynomial approximations; their range reductions are
+//! selections, atan2's quadrants a fix-up per lane), so a lane's value does
+//! not depend on its neighbours, the lane width or the SIMD extension the
+//! block was compiled for (Rust never fuses a multiply and an add), and the
+//! compiler vectorises the block, where libm would be a call per lane.
+//! Within two ulps of libm on the ranges the planes use; a test checks it.
 //!
 //! `wide`'s f64x4 has the same approximations, but in this build it runs as
 //! pairs of SSE2 registers with scalar 64-bit compares, for about twice these
