@@ -383,7 +383,7 @@ impl FixedWingModel {
     ) -> GroundContact {
         let prepared = self.prepare(input);
         let next = self.integrate(k, state, &prepared, dt_s);
-        self.finish_step(state, next, input, dt_s, ground_down_m)
+        self.finish_step(state, &next, input, dt_s, ground_down_m)
     }
 
     /// The first part of [`FixedWingModel::step_with`]: the input as the
@@ -428,7 +428,7 @@ impl FixedWingModel {
     pub(crate) fn finish_step(
         &self,
         state: &mut FixedWingState,
-        next: FixedWingState,
+        next: &FixedWingState,
         input: &FixedWingInput,
         dt_s: Real,
         ground_down_m: Real,
@@ -441,7 +441,7 @@ impl FixedWingModel {
         } else {
             0.0
         };
-        *state = next;
+        *state = *next;
         state.surfaces = self.clamp_surfaces(&state.surfaces);
         self.ground_contact(
             state,

@@ -285,15 +285,18 @@ impl FixedWingBody {
         let Some(p) = self.pending.take() else {
             return;
         };
-        let next = match self.stepped.take() {
-            Some(next) => next,
-            None => self
+        if self.stepped.is_none() {
+            let next = self
                 .model
-                .integrate(&self.consts, &self.state, &p.prepared, p.dt_s),
-        };
+                .integrate(&self.consts, &self.state, &p.prepared, p.dt_s);
+            self.stepped = Some(next);
+        }
+        // Read in place: the state is copied once, into `state`.
+        let next = self.stepped.as_ref().expect("stepped just above");
         let contact =
             self.model
                 .finish_step(&mut self.state, next, &p.input, p.dt_s, p.ground_down_m);
+        self.stepped = None;
         match contact {
             GroundContact::Crashed => {
                 self.crashed = true;
