@@ -3,7 +3,6 @@
 
 use super::*;
 use crate::model::lanes::F;
-use crate::model::lanes::elementary as lanes_fn;
 
 impl FixedWingModel {
     /// Air data of a body state in wind `wind_ned_mps`.
@@ -41,11 +40,7 @@ impl FixedWingModel {
     /// keeps libm's `atan2`).
     #[inline]
     pub fn alpha_rad(air: &Vector3) -> Real {
-        if air.x > 0.0 {
-            lanes_fn::atan(air.z / air.x)
-        } else {
-            air.z.atan2(air.x)
-        }
+        alpha_rows(F([air.x]), F([air.z]), 1).0[0]
     }
 
     /// Sideslip β = asin(v / Va) of the air-relative velocity `air` whose
@@ -53,11 +48,7 @@ impl FixedWingModel {
     /// asin.
     #[inline]
     pub fn sideslip_rad(air: &Vector3, va_mps: Real) -> Real {
-        if va_mps > 1e-9 {
-            lanes_fn::asin(clamp(air.y / va_mps, -1.0, 1.0))
-        } else {
-            0.0
-        }
+        sideslip_rows(F([air.y]), F([va_mps])).0[0]
     }
 
     /// The stall blend σ(α) ∈ [0, 1]: 0 attached flow, 1 flat plate.
@@ -83,17 +74,8 @@ impl FixedWingModel {
     /// lanes'.
     #[inline(always)]
     pub(super) fn stall_blend_with(&self, e: Real, alpha_rad: Real) -> Real {
-        let m = self.aero.stall_sharpness;
-        let a0 = self.aero.stall_alpha_rad;
-        let x1 = -m * (alpha_rad - a0);
-        let x2 = m * (alpha_rad + a0);
-        if x1.abs() <= 50.0 && x2.abs() <= 50.0 {
-            let t1 = lanes_fn::exp(x1);
-            return clamp((t1 + t1 * t1 + e) / ((1.0 + t1) * (t1 + e)), 0.0, 1.0);
-        }
-        let (c1, c2) = (clamp(x1, -50.0, 50.0), clamp(x2, -50.0, 50.0));
-        let [t1, t2] = F([c1, c2]).exp().0;
-        clamp((1.0 + t1 + t2) / ((1.0 + t1) * (1.0 + t2)), 0.0, 1.0)
+        let (m, a0) = (self.aero.stall_sharpness, self.aero.stall_alpha_rad);
+        stall_blend_rows(F([m]), F([a0]), F([e]), F([alpha_rad]), 1).0[0]
     }
 
     /// Static lift and drag coefficients at `alpha_rad` (no rate or
@@ -252,4 +234,59 @@ impl FixedWingModel {
             Vector3::new(l - torque, m, n),
         )
     }
+}
+
+/// [`FixedWingModel::alpha_rad`] of each lane's air vector (its FRD rows
+/// `u` and `w`), for the first `len` lanes: the one formula of the scalar
+/// path (a lane of one) and the planes' lanes.
+#[inline(always)]
+pub(super) fn alpha_rows<const N: usize>(u: F<N>, w: F<N>, len: usize) -> F<N> {
+    let mut alpha = (w / u).atan();
+    for (l, a) in alpha.0.iter_mut().enumerate().take(len) {
+        let (ul, wl) = (u.0[l], w.0[l]);
+        if ul > 0.0 {
+            continue;
+        }
+        *a = wl.atan2(ul);
+    }
+    alpha
+}
+
+/// [`FixedWingModel::sideslip_rad`] of each lane (`v` the air vector's
+/// FRD y row, `va` its norm).
+#[inline(always)]
+pub(super) fn sideslip_rows<const N: usize>(v: F<N>, va: F<N>) -> F<N> {
+    let one = F::splat(1.0);
+    let ratio = (v / va).clamp(-one, one);
+    va.gt_select(F::splat(1e-9), ratio.asin(), F::ZERO)
+}
+
+/// `FixedWingModel::stall_blend_with` of each lane (sharpness `m`, stall
+/// angle `a0`, `e` = e^(2 M α₀), angle of attack `alpha`), for the first
+/// `len` lanes: one exponential where both exponents are within ±50, both
+/// (clamped) in a lane where one is not.
+#[inline(always)]
+pub(super) fn stall_blend_rows<const N: usize>(
+    m: F<N>,
+    a0: F<N>,
+    e: F<N>,
+    alpha: F<N>,
+    len: usize,
+) -> F<N> {
+    let (zero, one) = (F::ZERO, F::splat(1.0));
+    let x1 = -m * (alpha - a0);
+    let x2 = m * (alpha + a0);
+    let lim = F::splat(50.0);
+    let t1 = x1.clamp(-lim, lim).exp();
+    let mut sigma = ((t1 + t1 * t1 + e) / ((one + t1) * (t1 + e))).clamp(zero, one);
+    let mut inside = [true; N];
+    for (i, (a, b)) in inside.iter_mut().zip(x1.0.iter().zip(&x2.0)) {
+        *i = a.abs() <= 50.0 && b.abs() <= 50.0;
+    }
+    if !inside[..len].iter().all(|i| *i) {
+        let t2 = x2.clamp(-lim, lim).exp();
+        let apart = ((one + t1 + t2) / ((one + t1) * (one + t2))).clamp(zero, one);
+        sigma = F::select(inside, sigma, apart);
+    }
+    sigma
 }

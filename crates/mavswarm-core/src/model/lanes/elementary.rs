@@ -237,14 +237,14 @@ pub(crate) fn atan2(y: Real, x: Real) -> Real {
 }
 
 /// asin(x), rad: [`F::asin`] of one lane.
-#[inline]
-pub(crate) fn asin(x: Real) -> Real {
+#[cfg(test)]
+fn asin(x: Real) -> Real {
     F([x]).asin().0[0]
 }
 
 /// e^x: [`F::exp`] of one lane.
-#[inline]
-pub(crate) fn exp(x: Real) -> Real {
+#[cfg(test)]
+fn exp(x: Real) -> Real {
     F([x]).exp().0[0]
 }
 

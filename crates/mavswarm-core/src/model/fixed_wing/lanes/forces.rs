@@ -3,6 +3,7 @@
 
 use super::{FixedWingLanes, QUAT, RATES, Rows, SURF, VEL};
 use crate::math::Real;
+use crate::model::fixed_wing::aero::{alpha_rows, sideslip_rows, stall_blend_rows};
 use crate::model::fixed_wing::{Consts, FixedWingModel};
 use crate::model::lanes::{F, cross};
 
@@ -296,43 +297,16 @@ impl<const N: usize> FixedWingLanes<N> {
         ([fx + thrust, fy, fz], [l - torque, m, n])
     }
 
-    /// α, β and the stall blend of every lane, and sin α, cos α where the
-    /// air vector has no x–z part (`r_xz` not > 0): the operations of
-    /// [`FixedWingModel::alpha_rad`], [`FixedWingModel::sideslip_rad`] and
-    /// `stall_blend_with` lane-wise, with the lanes' atan, asin and exp
-    /// ([`F::atan`], [`F::asin`], [`F::exp`]). A lane with u ≤ 0 takes
-    /// libm's atan2 for its α, and its sin α, cos α from α where r_xz is
-    /// 0, as the scalar path does.
+    /// α, β and the stall blend of every lane (the same functions as the
+    /// scalar path's [`FixedWingModel::alpha_rad`],
+    /// [`FixedWingModel::sideslip_rad`] and `stall_blend_with`, which take
+    /// them on a lane of one), and sin α, cos α from α where the air
+    /// vector has no x–z part (`r_xz` not > 0), as the scalar path does.
     #[inline(always)]
     fn own_parts(&self, air: &[F<N>; 3], va: F<N>, r_xz: F<N>) -> OwnParts<N> {
-        let (zero, one) = (F::ZERO, F::splat(1.0));
-        let mut alpha = (air[2] / air[0]).atan();
-        for (l, a) in alpha.0.iter_mut().enumerate().take(self.len) {
-            let (u, w) = (air[0].0[l], air[2].0[l]);
-            if u > 0.0 {
-                continue;
-            }
-            *a = w.atan2(u);
-        }
-        let ratio = (air[1] / va).clamp(-one, one);
-        let beta = va.gt_select(F::splat(1e-9), ratio.asin(), zero);
-        // The stall blend: one exponential where both exponents are
-        // within ±50, both (clamped) in the lanes where one is not.
-        let (m, a0, e) = (self.stall_m, self.stall_a0, self.stall_e);
-        let x1 = -m * (alpha - a0);
-        let x2 = m * (alpha + a0);
-        let lim = F::splat(50.0);
-        let t1 = x1.clamp(-lim, lim).exp();
-        let mut sigma = ((t1 + t1 * t1 + e) / ((one + t1) * (t1 + e))).clamp(zero, one);
-        let mut inside = [true; N];
-        for (i, (a, b)) in inside.iter_mut().zip(x1.0.iter().zip(&x2.0)) {
-            *i = a.abs() <= 50.0 && b.abs() <= 50.0;
-        }
-        if !inside[..self.len].iter().all(|i| *i) {
-            let t2 = x2.clamp(-lim, lim).exp();
-            let apart = ((one + t1 + t2) / ((one + t1) * (one + t2))).clamp(zero, one);
-            sigma = F::select(inside, sigma, apart);
-        }
+        let alpha = alpha_rows(air[0], air[2], self.len);
+        let beta = sideslip_rows(air[1], va);
+        let sigma = stall_blend_rows(self.stall_m, self.stall_a0, self.stall_e, alpha, self.len);
         let mut sin_cos = [None; N];
         for (l, sc) in sin_cos.iter_mut().enumerate().take(self.len) {
             if r_xz.0[l] > 0.0 {
