@@ -10,9 +10,9 @@
 //! Everything runs lane-wise (the forces and moments, the propeller, the
 //! rigid body's equations, the actuator lags, the RK4 combinations and the
 //! projection; branches as selections), the angles of attack and sideslip
-//! and the stall blend with the atan, asin and exp of
-//! [`math::four`](crate::math::four) that the scalar path takes too. The
-//! block of [`LANES`] is compiled for AVX2 and AVX as the multirotors' is.
+//! and the stall blend with the lane-wise atan, asin and exp of
+//! `model::lanes::elementary` that the scalar path takes too. The block of
+//! [`LANES`] is compiled for AVX2 and AVX as the multirotors' is.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
